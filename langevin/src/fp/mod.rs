@@ -1,0 +1,1 @@
+//! Velocity-space Fokker-Planck equation: Scharfetter-Gummel finite volumes (issue 5).

@@ -1,0 +1,61 @@
+//! `granvdf`: the command line of the toolkit (DEM runs, Langevin ensembles, Fokker-Planck, fits, figures).
+
+use clap::{Parser, Subcommand};
+
+mod cmd_dem;
+mod cmd_fp;
+mod cmd_langevin;
+mod output;
+
+/// granvdf: non-Gaussian velocity distributions of a vibrated granular bed, and the
+/// Coulomb-friction Langevin model that explains them.
+#[derive(Parser)]
+#[command(name = "granvdf", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// DEM simulations of a scene (file or preset).
+    #[command(subcommand)]
+    Dem(cmd_dem::DemCmd),
+    /// Scenes: print a preset as an editable TOML file.
+    #[command(subcommand)]
+    Scene(cmd_dem::SceneCmd),
+    /// Benchmarks: steps per second and particle-steps per second.
+    #[command(subcommand)]
+    Bench(BenchCmd),
+    /// The Coulomb-friction Langevin equation: ensembles and the speed-accuracy study.
+    #[command(subcommand)]
+    Langevin(cmd_langevin::LangevinCmd),
+    /// The velocity-space Fokker-Planck equation: steady state and relaxation.
+    #[command(subcommand)]
+    Fp(cmd_fp::FpCmd),
+}
+
+#[derive(Subcommand)]
+enum BenchCmd {
+    /// Benchmark the DEM on the letter's bed.
+    Dem(cmd_dem::BenchDemArgs),
+    /// Benchmark the Langevin ensemble.
+    Langevin(cmd_langevin::BenchLangevinArgs),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => cmd_dem::default_run(),
+        Some(Command::Dem(c)) => cmd_dem::run(c),
+        Some(Command::Scene(c)) => cmd_dem::scene(c),
+        Some(Command::Bench(BenchCmd::Dem(a))) => cmd_dem::bench(a),
+        Some(Command::Bench(BenchCmd::Langevin(a))) => cmd_langevin::bench(a),
+        Some(Command::Langevin(c)) => cmd_langevin::run(c),
+        Some(Command::Fp(c)) => cmd_fp::run(c),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,44 @@
+//! Output files: atomic writes (temp file, then rename) so that nothing already written is lost.
+
+use std::io::Write;
+use std::path::Path;
+
+/// Error type of the CLI: a message for the user.
+pub type CliResult<T = ()> = Result<T, Box<dyn std::error::Error>>;
+
+/// Writes `bytes` to `path` atomically: a temporary file beside it, flushed, then renamed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("")
+    ));
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+}
+
+/// Writes a JSON value, pretty-printed, atomically.
+pub fn write_json(path: &Path, value: &serde_json::Value) -> std::io::Result<()> {
+    let mut s = serde_json::to_string_pretty(value).expect("JSON values always serialise");
+    s.push('\n');
+    write_atomic(path, s.as_bytes())
+}
+
+/// Creates the output folder (and parents).
+pub fn ensure_dir(dir: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)
+}
+
+/// A progress bar with rate and ETA, hidden when stderr is not a terminal.
+pub fn progress_bar(total: u64, unit: &str) -> indicatif::ProgressBar {
+    let pb = indicatif::ProgressBar::new(total);
+    let style = indicatif::ProgressStyle::with_template(&format!(
+        "{{spinner}} [{{elapsed_precise}}] {{wide_bar}} {{pos}}/{{len}} {unit} ({{per_sec}}, ETA {{eta}})"
+    ))
+    .expect("valid progress template");
+    pb.set_style(style);
+    pb
+}
