@@ -1,1 +1,23 @@
+//! granvdf-dem: a compact DEM for vibrated granular beds (SPEC section 1): spheres with translation
+//! and rotation, linear spring-dashpot contacts with Coulomb slip, flat walls and fixed spheres
+//! moving with a prescribed container drive, AB2 or velocity-Verlet integration.
+//!
+//! Units: diameter d = 1, mass m = 1, gravity g = 1. The library never prints; errors are typed.
 
+pub mod contact;
+pub mod container;
+pub mod energy;
+pub mod error;
+pub(crate) mod forces;
+pub mod grid;
+mod integrate;
+pub mod math;
+pub mod state;
+pub mod system;
+
+pub use contact::{ContactParams, DampingMass, TangentialLaw};
+pub use container::{Container, Drive, DriveForm};
+pub use energy::Energies;
+pub use error::DemError;
+pub use math::{Real, V3};
+pub use system::{Counters, Families, FixedSphere, Scheme, Sphere, System, SystemConfig};

@@ -1,0 +1,123 @@
+//! The container: a box Lx x Ly with flat side walls, a bottom plate and an optional top board,
+//! moved rigidly (with the fixed spheres) along z by a prescribed drive z_c(t).
+
+use crate::error::DemError;
+use crate::math::Real;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Shape of the vertical drive.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DriveForm {
+    /// z_c = A sin(2 pi f t + phase) (the letter's, default).
+    Sin,
+    /// z_c = A (1 - cos(2 pi f t + phase)), as LAMMPS `wiggle` moves a wall.
+    OneMinusCos,
+}
+
+/// Vertical drive of the container: position z_c(t) and velocity, stopped after `stop_time`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Drive {
+    /// Amplitude A (d).
+    pub amplitude: Real,
+    /// Frequency f (sqrt(g/d)).
+    pub frequency: Real,
+    /// Phase (radians) added to 2 pi f t.
+    pub phase: Real,
+    pub form: DriveForm,
+    /// Time after which the box rests where it is (free cooling); infinity: never.
+    pub stop_time: Real,
+}
+
+impl Drive {
+    /// A box at rest.
+    pub fn none() -> Drive {
+        Drive { amplitude: 0.0, frequency: 0.0, phase: 0.0, form: DriveForm::Sin, stop_time: Real::INFINITY }
+    }
+
+    /// Dimensionless peak acceleration Gamma = A (2 pi f)^2 / g.
+    pub fn gamma(&self, g: Real) -> Real {
+        self.amplitude * (2.0 * PI * self.frequency).powi(2) / g
+    }
+
+    /// Period 1/f (infinite for no drive).
+    pub fn period(&self) -> Real {
+        1.0 / self.frequency
+    }
+
+    /// Position and velocity (z_c, dz_c/dt) of the box at time t.
+    #[inline]
+    pub fn at(&self, t: Real) -> (Real, Real) {
+        if self.amplitude == 0.0 || self.frequency == 0.0 {
+            return (0.0, 0.0);
+        }
+        let moving = t < self.stop_time;
+        let te = if moving { t } else { self.stop_time };
+        let w = 2.0 * PI * self.frequency;
+        let (s, c) = (w * te + self.phase).sin_cos();
+        let (z, v) = match self.form {
+            DriveForm::Sin => (self.amplitude * s, self.amplitude * w * c),
+            DriveForm::OneMinusCos => (self.amplitude * (1.0 - c), self.amplitude * w * s),
+        };
+        (z, if moving { v } else { 0.0 })
+    }
+
+    /// Checks the drive parameters.
+    pub fn validate(&self) -> Result<(), DemError> {
+        if !(self.amplitude >= 0.0 && self.amplitude.is_finite()) {
+            return Err(DemError::range("drive.amplitude", self.amplitude, "must be >= 0 and finite"));
+        }
+        if !(self.frequency >= 0.0 && self.frequency.is_finite()) {
+            return Err(DemError::range("drive.frequency", self.frequency, "must be >= 0 and finite"));
+        }
+        if !self.phase.is_finite() {
+            return Err(DemError::range("drive.phase", self.phase, "must be finite (radians)"));
+        }
+        if self.stop_time.is_nan() || self.stop_time < 0.0 {
+            return Err(DemError::range("drive.stop_time", self.stop_time, "must be >= 0 (omit it for a drive that never stops)"));
+        }
+        Ok(())
+    }
+}
+
+/// The box: side walls at x = 0, Lx and y = 0, Ly; bottom plate at z = z_c; top board at z_c + height.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Container {
+    pub lx: Real,
+    pub ly: Real,
+    /// Height of the top board above the bottom plate (None: open top).
+    pub height: Option<Real>,
+    pub drive: Drive,
+}
+
+/// The six walls, in the order of the per-particle wall history slab.
+pub const WALLS: usize = 6;
+
+/// Index of each wall in the slab.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Wall {
+    Bottom = 0,
+    Top = 1,
+    X0 = 2,
+    X1 = 3,
+    Y0 = 4,
+    Y1 = 5,
+}
+
+impl Container {
+    /// Checks the geometry.
+    pub fn validate(&self) -> Result<(), DemError> {
+        for (k, v) in [("box.lx", self.lx), ("box.ly", self.ly)] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(DemError::range(k, v, "must be > 0 and finite"));
+            }
+        }
+        if let Some(h) = self.height {
+            if !(h > 0.0 && h.is_finite()) {
+                return Err(DemError::range("box.height", h, "must be > 0 and finite (omit it for an open top)"));
+            }
+        }
+        self.drive.validate()
+    }
+}

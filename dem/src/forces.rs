@@ -1,0 +1,179 @@
+//! Contact forces: the mobile-pair stage (one result per listed pair) and the per-particle stage
+//! (gravity, gathered pair forces, walls, fixed spheres). Each particle sums its terms in a fixed
+//! order, so the result does not depend on the thread count.
+
+use crate::contact::{normal_force, tangential_force, ContactGeom, ContactParams};
+use crate::container::Wall;
+use crate::grid::StaticGrid;
+use crate::math::{Real, V3};
+use crate::state::{Body, PairList, Props, Slab, FIXED_SLOTS, J_SIDE, NO_FIXED};
+use crate::system::{Families, SystemConfig};
+use rayon::prelude::*;
+
+/// Below this many items a stage runs on the calling thread (rayon's overhead would dominate).
+pub(crate) const PAR_MIN: usize = 512;
+
+/// Force on i and torques on i and j of one mobile pair; updates its spring.
+#[inline(always)]
+fn pair_force(p: &ContactParams, bi: &Body, bj: &Body, pi: &Props, pj: &Props, xi: &mut V3, dt_hist: Real, rot: bool) -> [V3; 3] {
+    let d = bi.x - bj.x;
+    let rsum = pi.r + pj.r;
+    let d2 = d.norm2();
+    if d2 >= rsum * rsum {
+        *xi = V3::ZERO;
+        return [V3::ZERO; 3];
+    }
+    let dist = d2.sqrt();
+    let n = d / dist;
+    let s = bi.w * pi.r + bj.w * pj.r;
+    let g = ContactGeom::new(n, rsum - dist, bi.v - bj.v, s, p.damp_mass(pi.m, Some(pj.m)));
+    let fnorm = normal_force(p, &g);
+    let ft = tangential_force(p, &g, fnorm, xi, dt_hist);
+    let f = n * fnorm + ft;
+    if rot {
+        let tq = n.cross(ft);
+        [f, -(tq * pi.r), -(tq * pj.r)]
+    } else {
+        [f, V3::ZERO, V3::ZERO]
+    }
+}
+
+/// Pair stage: evaluates every listed pair into `out` (force on i, torque on i, torque on j).
+pub(crate) fn pair_stage(p: &ContactParams, bodies: &[Body], props: &[Props], pairs: &mut PairList, out: &mut [[V3; 3]], dt_hist: Real, rot: bool) {
+    let (pi, pj) = (&pairs.i, &pairs.j);
+    let work = |(k, (xi, o)): (usize, (&mut V3, &mut [V3; 3]))| {
+        let (a, b) = (pi[k] as usize, pj[k] as usize);
+        *o = pair_force(p, &bodies[a], &bodies[b], &props[a], &props[b], xi, dt_hist, rot);
+    };
+    if pairs.xi.len() >= PAR_MIN {
+        pairs.xi.par_iter_mut().zip(out.par_iter_mut()).enumerate().with_min_len(256).for_each(work);
+    } else {
+        pairs.xi.iter_mut().zip(out.iter_mut()).enumerate().for_each(work);
+    }
+}
+
+/// Read-only context of the per-particle stage.
+pub(crate) struct ParticleCtx<'a> {
+    pub fam: &'a Families,
+    pub lx: Real,
+    pub ly: Real,
+    pub height: Option<Real>,
+    pub gravity: Real,
+    /// Container position and velocity.
+    pub zc: Real,
+    pub vc: Real,
+    pub sgrid: Option<&'a StaticGrid>,
+    pub pairs: &'a PairList,
+    pub pair_out: &'a [[V3; 3]],
+    pub dt_hist: Real,
+    pub rot: bool,
+}
+
+impl<'a> ParticleCtx<'a> {
+    pub fn new(cfg: &'a SystemConfig, zc: Real, vc: Real, sgrid: Option<&'a StaticGrid>, pairs: &'a PairList, pair_out: &'a [[V3; 3]], dt_hist: Real, rot: bool) -> Self {
+        ParticleCtx {
+            fam: &cfg.families,
+            lx: cfg.container.lx,
+            ly: cfg.container.ly,
+            height: cfg.container.height,
+            gravity: cfg.gravity,
+            zc,
+            vc,
+            sgrid,
+            pairs,
+            pair_out,
+            dt_hist,
+            rot,
+        }
+    }
+}
+
+/// Force and torque of one contact of i with an immobile partner (wall or fixed sphere) moving at `vw`.
+#[inline(always)]
+fn immobile_contact(p: &ContactParams, b: &Body, pr: &Props, n: V3, delta: Real, vw: V3, xi: &mut V3, dt_hist: Real, rot: bool) -> (V3, V3) {
+    let s = b.w * pr.r;
+    let g = ContactGeom::new(n, delta, b.v - vw, s, p.damp_mass(pr.m, None));
+    let fnorm = normal_force(p, &g);
+    let ft = tangential_force(p, &g, fnorm, xi, dt_hist);
+    let tq = if rot { -(n.cross(ft) * pr.r) } else { V3::ZERO };
+    (n * fnorm + ft, tq)
+}
+
+/// Total force and torque on particle i; updates its wall and fixed-sphere springs.
+/// Returns the number of fixed contacts that found no history slot.
+#[inline(always)]
+pub(crate) fn particle_forces(c: &ParticleCtx, i: usize, b: &Body, pr: &Props, slab: &mut Slab) -> (V3, V3, u64) {
+    let mut f = V3::new(0.0, 0.0, -pr.m * c.gravity);
+    let mut tq = V3::ZERO;
+    let (s, e) = (c.pairs.start[i] as usize, c.pairs.start[i + 1] as usize);
+    for &mk in &c.pairs.members[s..e] {
+        let o = &c.pair_out[(mk & !J_SIDE) as usize];
+        if mk & J_SIDE == 0 {
+            f += o[0];
+            tq += o[1];
+        } else {
+            f -= o[0];
+            tq += o[2];
+        }
+    }
+    let vw = V3::new(0.0, 0.0, c.vc);
+    let zb = b.x.z - c.zc;
+    let r = pr.r;
+    let mut wall = |k: Wall, p: &ContactParams, n: V3, delta: Real, f: &mut V3, tq: &mut V3| {
+        let xi = &mut slab.wall_xi[k as usize];
+        if delta > 0.0 {
+            let (df, dt) = immobile_contact(p, b, pr, n, delta, vw, xi, c.dt_hist, c.rot);
+            *f += df;
+            *tq += dt;
+        } else {
+            *xi = V3::ZERO;
+        }
+    };
+    wall(Wall::Bottom, &c.fam.bottom, V3::new(0.0, 0.0, 1.0), r - zb, &mut f, &mut tq);
+    if let Some(h) = c.height {
+        wall(Wall::Top, &c.fam.top, V3::new(0.0, 0.0, -1.0), r - (h - zb), &mut f, &mut tq);
+    }
+    wall(Wall::X0, &c.fam.side, V3::new(1.0, 0.0, 0.0), r - b.x.x, &mut f, &mut tq);
+    wall(Wall::X1, &c.fam.side, V3::new(-1.0, 0.0, 0.0), r - (c.lx - b.x.x), &mut f, &mut tq);
+    wall(Wall::Y0, &c.fam.side, V3::new(0.0, 1.0, 0.0), r - b.x.y, &mut f, &mut tq);
+    wall(Wall::Y1, &c.fam.side, V3::new(0.0, -1.0, 0.0), r - (c.ly - b.x.y), &mut f, &mut tq);
+    let mut overflow = 0;
+    if let Some(g) = c.sgrid {
+        let pb = V3::new(b.x.x, b.x.y, zb);
+        let cands = g.candidates(pb, r);
+        if !cands.is_empty() || slab.fix_id[0] != NO_FIXED {
+            let mut ids = [NO_FIXED; FIXED_SLOTS];
+            let mut xis = [V3::ZERO; FIXED_SLOTS];
+            let mut cnt = 0;
+            for e in cands {
+                let d = pb - V3::new(e.x, e.y, e.z);
+                let rsum = r + e.r;
+                let d2 = d.norm2();
+                if d2 >= rsum * rsum {
+                    continue;
+                }
+                let dist = d2.sqrt();
+                let mut xi = V3::ZERO;
+                for q in 0..FIXED_SLOTS {
+                    if slab.fix_id[q] == e.id {
+                        xi = slab.fix_xi[q];
+                        break;
+                    }
+                }
+                let (df, dt) = immobile_contact(&c.fam.fixed, b, pr, d / dist, rsum - dist, vw, &mut xi, c.dt_hist, c.rot);
+                f += df;
+                tq += dt;
+                if cnt < FIXED_SLOTS {
+                    ids[cnt] = e.id;
+                    xis[cnt] = xi;
+                    cnt += 1;
+                } else {
+                    overflow += 1;
+                }
+            }
+            slab.fix_id = ids;
+            slab.fix_xi = xis;
+        }
+    }
+    (f, tq, overflow)
+}

@@ -1,0 +1,227 @@
+//! Neighbour search: linked cells that build the mobile-pair list, and the static grid of the fixed
+//! spheres in the box frame (they never move relative to the box, so it is built once).
+
+use crate::math::{Real, V3};
+
+/// Sorted candidate pairs (i < j, lexicographic) of mobile spheres closer than r_i + r_j + skin.
+pub fn build_pairs(x: &[V3], radius: &[Real], skin: Real, out_i: &mut Vec<u32>, out_j: &mut Vec<u32>) {
+    out_i.clear();
+    out_j.clear();
+    let n = x.len();
+    if n < 2 {
+        return;
+    }
+    let rmax = radius.iter().cloned().fold(0.0, Real::max);
+    let (mut lo, mut hi) = (x[0], x[0]);
+    for p in x {
+        lo = V3::new(lo.x.min(p.x), lo.y.min(p.y), lo.z.min(p.z));
+        hi = V3::new(hi.x.max(p.x), hi.y.max(p.y), hi.z.max(p.z));
+    }
+    // Cell edge >= the largest interaction range; grown if the cloud is so spread that the
+    // cell count would exceed a few per particle.
+    let mut c = 2.0 * rmax + skin;
+    let ext = hi - lo;
+    let cells_for = |c: Real| {
+        ((ext.x / c) as usize + 1) * ((ext.y / c) as usize + 1) * ((ext.z / c) as usize + 1)
+    };
+    while cells_for(c) > 8 * n + 64 {
+        c *= 1.5;
+    }
+    let dims = [(ext.x / c) as usize + 1, (ext.y / c) as usize + 1, (ext.z / c) as usize + 1];
+    let cell_of = |p: &V3| -> [usize; 3] {
+        [
+            (((p.x - lo.x) / c) as usize).min(dims[0] - 1),
+            (((p.y - lo.y) / c) as usize).min(dims[1] - 1),
+            (((p.z - lo.z) / c) as usize).min(dims[2] - 1),
+        ]
+    };
+    let flat = |q: [usize; 3]| (q[2] * dims[1] + q[1]) * dims[0] + q[0];
+    let ncell = dims[0] * dims[1] * dims[2];
+    let mut start = vec![0u32; ncell + 1];
+    let cells: Vec<usize> = x.iter().map(|p| flat(cell_of(p))).collect();
+    for &k in &cells {
+        start[k + 1] += 1;
+    }
+    for k in 0..ncell {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut members = vec![0u32; n];
+    for (i, &k) in cells.iter().enumerate() {
+        members[fill[k] as usize] = i as u32;
+        fill[k] += 1;
+    }
+    let mut js: Vec<u32> = Vec::new();
+    for i in 0..n {
+        let q = cell_of(&x[i]);
+        js.clear();
+        for dz in -1i64..=1 {
+            let cz = q[2] as i64 + dz;
+            if cz < 0 || cz >= dims[2] as i64 {
+                continue;
+            }
+            for dy in -1i64..=1 {
+                let cy = q[1] as i64 + dy;
+                if cy < 0 || cy >= dims[1] as i64 {
+                    continue;
+                }
+                for dx in -1i64..=1 {
+                    let cx = q[0] as i64 + dx;
+                    if cx < 0 || cx >= dims[0] as i64 {
+                        continue;
+                    }
+                    let k = flat([cx as usize, cy as usize, cz as usize]);
+                    for &j in &members[start[k] as usize..start[k + 1] as usize] {
+                        if (j as usize) <= i {
+                            continue;
+                        }
+                        let r = radius[i] + radius[j as usize] + skin;
+                        if (x[i] - x[j as usize]).norm2() < r * r {
+                            js.push(j);
+                        }
+                    }
+                }
+            }
+        }
+        js.sort_unstable();
+        for &j in &js {
+            out_i.push(i as u32);
+            out_j.push(j);
+        }
+    }
+}
+
+/// One fixed sphere as stored in a grid column: box-frame centre, radius, index.
+#[derive(Clone, Copy, Debug)]
+pub struct FixedEntry {
+    pub x: Real,
+    pub y: Real,
+    pub z: Real,
+    pub r: Real,
+    pub id: u32,
+}
+
+/// Columns over the box floor; each holds every fixed sphere a mobile sphere of radius <= `reach`
+/// whose centre lies in the column could touch, and the z-band they occupy (for a quick reject).
+#[derive(Clone, Debug)]
+pub struct StaticGrid {
+    cell: Real,
+    nx: usize,
+    ny: usize,
+    start: Vec<u32>,
+    zband: Vec<(Real, Real)>,
+    entries: Vec<FixedEntry>,
+}
+
+impl StaticGrid {
+    /// Builds the columns (edge `cell`) over [0, lx] x [0, ly] for fixed spheres `(centre, radius)`
+    /// and mobile radii up to `reach`.
+    pub fn new(fixed: &[(V3, Real)], lx: Real, ly: Real, reach: Real, cell: Real) -> StaticGrid {
+        let nx = ((lx / cell).ceil() as usize).max(1);
+        let ny = ((ly / cell).ceil() as usize).max(1);
+        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
+        for (id, &(c, r)) in fixed.iter().enumerate() {
+            let range = r + reach;
+            let ix0 = (((c.x - range) / cell).floor().max(0.0) as usize).min(nx - 1);
+            let ix1 = (((c.x + range) / cell).floor().max(0.0) as usize).min(nx - 1);
+            let iy0 = (((c.y - range) / cell).floor().max(0.0) as usize).min(ny - 1);
+            let iy1 = (((c.y + range) / cell).floor().max(0.0) as usize).min(ny - 1);
+            for iy in iy0..=iy1 {
+                for ix in ix0..=ix1 {
+                    // distance from the centre to the column rectangle
+                    let (x0, y0) = (ix as Real * cell, iy as Real * cell);
+                    let dx = (x0 - c.x).max(0.0).max(c.x - (x0 + cell));
+                    let dy = (y0 - c.y).max(0.0).max(c.y - (y0 + cell));
+                    if dx * dx + dy * dy < range * range {
+                        lists[iy * nx + ix].push(id as u32);
+                    }
+                }
+            }
+        }
+        let mut start = Vec::with_capacity(nx * ny + 1);
+        let mut entries = Vec::new();
+        let mut zband = Vec::with_capacity(nx * ny);
+        start.push(0);
+        for l in &lists {
+            let (mut zlo, mut zhi) = (Real::INFINITY, Real::NEG_INFINITY);
+            for &id in l {
+                let (c, r) = fixed[id as usize];
+                entries.push(FixedEntry { x: c.x, y: c.y, z: c.z, r, id });
+                zlo = zlo.min(c.z - r);
+                zhi = zhi.max(c.z + r);
+            }
+            zband.push((zlo, zhi));
+            start.push(entries.len() as u32);
+        }
+        StaticGrid { cell, nx, ny, start, zband, entries }
+    }
+
+    /// Fixed spheres possibly touching a mobile sphere at box-frame `p` with radius `r` (empty slice
+    /// when the column's z-band is out of reach).
+    #[inline(always)]
+    pub fn candidates(&self, p: V3, r: Real) -> &[FixedEntry] {
+        let ix = ((p.x / self.cell).max(0.0) as usize).min(self.nx - 1);
+        let iy = ((p.y / self.cell).max(0.0) as usize).min(self.ny - 1);
+        let k = iy * self.nx + ix;
+        let (zlo, zhi) = self.zband[k];
+        if p.z + r <= zlo || p.z - r >= zhi {
+            return &[];
+        }
+        &self.entries[self.start[k] as usize..self.start[k + 1] as usize]
+    }
+
+    /// Number of columns (for diagnostics).
+    pub fn columns(&self) -> usize {
+        self.nx * self.ny
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cell_pairs_equal_brute_force_pairs() {
+        let mut s = 12345u64;
+        let mut rnd = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let x: Vec<V3> = (0..400).map(|_| V3::new(20.0 * rnd(), 20.0 * rnd(), 3.0 * rnd())).collect();
+        let r: Vec<Real> = (0..400).map(|_| 0.4 + 0.1 * rnd()).collect();
+        let (mut pi, mut pj) = (Vec::new(), Vec::new());
+        build_pairs(&x, &r, 0.1, &mut pi, &mut pj);
+        let mut brute = Vec::new();
+        for i in 0..400 {
+            for j in i + 1..400 {
+                let rr = r[i] + r[j] + 0.1;
+                if (x[i] - x[j]).norm2() < rr * rr {
+                    brute.push((i as u32, j as u32));
+                }
+            }
+        }
+        let got: Vec<(u32, u32)> = pi.into_iter().zip(pj).collect();
+        assert_eq!(got, brute);
+    }
+
+    #[test]
+    fn static_grid_finds_every_touching_fixed_sphere() {
+        let fixed: Vec<(V3, Real)> = (0..50)
+            .map(|k| (V3::new(0.37 * k as Real % 9.0, 0.71 * k as Real % 9.0, 1.9), 0.35))
+            .collect();
+        let g = StaticGrid::new(&fixed, 9.0, 9.0, 0.5, 0.5);
+        for a in 0..90 {
+            for b in 0..90 {
+                let p = V3::new(0.1 * a as Real, 0.1 * b as Real, 1.3);
+                let got: Vec<u32> = g.candidates(p, 0.5).iter().map(|e| e.id).collect();
+                for (id, &(c, r)) in fixed.iter().enumerate() {
+                    if (p - c).norm() < r + 0.5 {
+                        assert!(got.contains(&(id as u32)), "missed {id} at {p:?}");
+                    }
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,324 @@
+//! The DEM system: configuration, construction with validation, and read access for observers.
+
+use crate::contact::ContactParams;
+use crate::container::Container;
+use crate::error::DemError;
+use crate::grid::{build_pairs, StaticGrid};
+use crate::math::{Real, V3};
+use crate::state::{Body, PairList, Props, Slab};
+use serde::{Deserialize, Serialize};
+
+/// Time-integration scheme.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scheme {
+    /// Second-order Adams-Bashforth for positions, velocities and spins, first step Euler (the letter's).
+    Ab2,
+    /// Velocity Verlet (forces evaluated with the half-step velocities).
+    Verlet,
+}
+
+/// Contact coefficients per family: mobile pairs, mobile-fixed sphere, and the three wall families.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Families {
+    pub pair: ContactParams,
+    pub fixed: ContactParams,
+    pub bottom: ContactParams,
+    pub top: ContactParams,
+    pub side: ContactParams,
+}
+
+impl Families {
+    /// The same coefficients for every family.
+    pub fn uniform(p: ContactParams) -> Families {
+        Families { pair: p, fixed: p, bottom: p, top: p, side: p }
+    }
+    fn all(&self) -> [(&'static str, &ContactParams); 5] {
+        [
+            ("contact.pair", &self.pair),
+            ("contact.fixed", &self.fixed),
+            ("contact.bottom", &self.bottom),
+            ("contact.top", &self.top),
+            ("contact.side", &self.side),
+        ]
+    }
+}
+
+/// Everything but the spheres.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SystemConfig {
+    /// Time step (sqrt(d/g)).
+    pub dt: Real,
+    pub scheme: Scheme,
+    /// Gravitational acceleration g along -z (g = 1 in the letter's units).
+    pub gravity: Real,
+    pub container: Container,
+    pub families: Families,
+    /// Neighbour-list skin (d): pairs within r_i + r_j + skin are listed; the list is rebuilt when a
+    /// sphere has moved more than skin/2.
+    pub skin: Real,
+}
+
+/// A mobile sphere as the user gives it (lab frame).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sphere {
+    pub x: V3,
+    pub v: V3,
+    pub w: V3,
+    /// Diameter (d); mass d^3.
+    pub d: Real,
+}
+
+/// A sphere glued to the container, position in the box frame (bottom plate at z = 0).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FixedSphere {
+    pub x: V3,
+    pub d: Real,
+}
+
+/// Counters the engine keeps (diagnostics, and proofs in tests of what was integrated).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    pub neighbor_rebuilds: u64,
+    /// Particle-steps in which the spin was integrated (0 when no family has tangential forces).
+    pub rotation_updates: u64,
+    /// Fixed-sphere contacts beyond the per-sphere history slots (their spring restarts at 0).
+    pub fixed_slot_overflows: u64,
+}
+
+/// The DEM system and its solver state.
+pub struct System {
+    pub(crate) cfg: SystemConfig,
+    pub(crate) bodies: Vec<Body>,
+    pub(crate) props: Vec<Props>,
+    pub(crate) slabs: Vec<Slab>,
+    pub(crate) pairs: PairList,
+    pub(crate) pair_out: Vec<[V3; 3]>,
+    pub(crate) fixed: Vec<FixedSphere>,
+    pub(crate) sgrid: Option<StaticGrid>,
+    pub(crate) rotation: bool,
+    pub(crate) time: Real,
+    pub(crate) steps: u64,
+    pub(crate) started: bool,
+    pub(crate) counters: Counters,
+}
+
+/// The shortest collision time over the families and the smallest masses, and its family, or an error.
+fn check_time_step(cfg: &SystemConfig, m_min: Real, has_pairs: bool, has_fixed: bool) -> Result<(), DemError> {
+    let f = &cfg.families;
+    let top = cfg.container.height.is_some();
+    let mut cands: Vec<(&str, &ContactParams, Option<Real>)> =
+        vec![("contact.bottom", &f.bottom, None), ("contact.side", &f.side, None)];
+    if top {
+        cands.push(("contact.top", &f.top, None));
+    }
+    if has_pairs {
+        cands.push(("contact.pair", &f.pair, Some(m_min)));
+    }
+    if has_fixed {
+        cands.push(("contact.fixed", &f.fixed, None));
+    }
+    for (name, p, mj) in cands {
+        let mred = mj.map_or(m_min, |mj| m_min * mj / (m_min + mj));
+        let tc = p.collision_time(m_min, mj).unwrap_or(std::f64::consts::PI * (mred / p.kn).sqrt());
+        let limit = tc / 10.0;
+        if cfg.dt > limit {
+            return Err(DemError::TimeStepTooLarge {
+                dt: cfg.dt,
+                family: name.to_string(),
+                kn: p.kn,
+                eta_n: p.eta_n,
+                mass: m_min,
+                t_c: tc,
+                limit,
+            });
+        }
+    }
+    Ok(())
+}
+
+impl System {
+    /// Builds a system, refusing bad parameters, a too large dt and overlapping initial spheres.
+    pub fn new(cfg: SystemConfig, spheres: &[Sphere], fixed: &[FixedSphere]) -> Result<System, DemError> {
+        if !(cfg.dt > 0.0 && cfg.dt.is_finite()) {
+            return Err(DemError::range("dt", cfg.dt, "must be > 0 and finite"));
+        }
+        if !(cfg.gravity >= 0.0 && cfg.gravity.is_finite()) {
+            return Err(DemError::range("gravity", cfg.gravity, "must be >= 0 and finite"));
+        }
+        if !(cfg.skin > 0.0 && cfg.skin.is_finite()) {
+            return Err(DemError::range("neighbor_skin", cfg.skin, "must be > 0 and finite"));
+        }
+        cfg.container.validate()?;
+        for (name, p) in cfg.families.all() {
+            p.validate(name)?;
+        }
+        for (i, s) in spheres.iter().enumerate() {
+            if !(s.d > 0.0 && s.d.is_finite()) {
+                return Err(DemError::range(format!("sphere[{i}].d"), s.d, "must be > 0"));
+            }
+            let fin = |v: V3| v.x.is_finite() && v.y.is_finite() && v.z.is_finite();
+            if !(fin(s.x) && fin(s.v) && fin(s.w)) {
+                return Err(DemError::Invalid(format!("sphere {i} has a non-finite position, velocity or spin")));
+            }
+        }
+        for (i, s) in fixed.iter().enumerate() {
+            if !(s.d > 0.0 && s.d.is_finite()) {
+                return Err(DemError::range(format!("fixed[{i}].d"), s.d, "must be > 0"));
+            }
+        }
+        let m_min = spheres.iter().map(|s| s.d.powi(3)).fold(Real::INFINITY, Real::min);
+        if spheres.is_empty() {
+            return Err(DemError::Invalid("a scene needs at least one mobile sphere".into()));
+        }
+        check_time_step(&cfg, m_min, spheres.len() > 1, !fixed.is_empty())?;
+        let props: Vec<Props> = spheres.iter().map(|s| Props::of_diameter(s.d)).collect();
+        let bodies: Vec<Body> = spheres.iter().map(|s| Body { x: s.x, v: s.v, w: s.w, ..Default::default() }).collect();
+        let rmax = props.iter().map(|p| p.r).fold(0.0, Real::max);
+        let sgrid = (!fixed.is_empty()).then(|| {
+            let list: Vec<(V3, Real)> = fixed.iter().map(|f| (f.x, 0.5 * f.d)).collect();
+            StaticGrid::new(&list, cfg.container.lx, cfg.container.ly, rmax, (2.0 * rmax).clamp(0.25, 1.0) * 0.5)
+        });
+        let f = &cfg.families;
+        let mut rotation = f.bottom.has_tangential() || f.side.has_tangential();
+        rotation |= cfg.container.height.is_some() && f.top.has_tangential();
+        rotation |= spheres.len() > 1 && f.pair.has_tangential();
+        rotation |= !fixed.is_empty() && f.fixed.has_tangential();
+        let mut sys = System {
+            cfg,
+            slabs: vec![Slab::default(); bodies.len()],
+            bodies,
+            props,
+            pairs: PairList::default(),
+            pair_out: Vec::new(),
+            fixed: fixed.to_vec(),
+            sgrid,
+            rotation,
+            time: 0.0,
+            steps: 0,
+            started: false,
+            counters: Counters::default(),
+        };
+        sys.check_overlaps()?;
+        sys.rebuild_pairs();
+        Ok(sys)
+    }
+
+    fn check_overlaps(&self) -> Result<(), DemError> {
+        let x: Vec<V3> = self.bodies.iter().map(|b| b.x).collect();
+        let r: Vec<Real> = self.props.iter().map(|p| p.r).collect();
+        let (mut pi, mut pj) = (Vec::new(), Vec::new());
+        build_pairs(&x, &r, 1e-12, &mut pi, &mut pj);
+        for (&i, &j) in pi.iter().zip(&pj) {
+            let (i, j) = (i as usize, j as usize);
+            let dist = (x[i] - x[j]).norm();
+            let rsum = r[i] + r[j];
+            if dist < rsum {
+                return Err(DemError::Overlap { i, j, overlap: rsum - dist, dist, rsum });
+            }
+        }
+        let c = &self.cfg.container;
+        let (zc, _) = c.drive.at(0.0);
+        for (i, (p, rr)) in x.iter().zip(&r).enumerate() {
+            let zb = p.z - zc;
+            // a resting contact (overlap up to 1 % of the radius) is allowed
+            let q = rr * 0.99;
+            let out = p.x < q || p.x > c.lx - q || p.y < q || p.y > c.ly - q || zb < q
+                || c.height.is_some_and(|h| zb > h - q);
+            if out {
+                return Err(DemError::OutsideBox { i, x: p.x, y: p.y, z: p.z, r: *rr });
+            }
+            if let Some(g) = &self.sgrid {
+                let pb = V3::new(p.x, p.y, zb);
+                for e in g.candidates(pb, *rr) {
+                    let dist = (pb - V3::new(e.x, e.y, e.z)).norm();
+                    if dist < rr + e.r {
+                        return Err(DemError::Invalid(format!(
+                            "initial sphere {i} overlaps fixed sphere {} by {:.3e}; move it",
+                            e.id,
+                            rr + e.r - dist
+                        )));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Rebuilds the mobile-pair list, keeping the springs of surviving pairs.
+    pub(crate) fn rebuild_pairs(&mut self) {
+        let x: Vec<V3> = self.bodies.iter().map(|b| b.x).collect();
+        let r: Vec<Real> = self.props.iter().map(|p| p.r).collect();
+        let (mut ni, mut nj) = (Vec::new(), Vec::new());
+        build_pairs(&x, &r, self.cfg.skin, &mut ni, &mut nj);
+        self.pairs.replace(ni, nj, x.len());
+        self.pairs.x_ref = x;
+        self.pair_out.resize(self.pairs.i.len(), [V3::ZERO; 3]);
+        self.counters.neighbor_rebuilds += 1;
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SystemConfig {
+        &self.cfg
+    }
+    /// Simulated time (sqrt(d/g)).
+    pub fn time(&self) -> Real {
+        self.time
+    }
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+    /// Number of mobile spheres.
+    pub fn len(&self) -> usize {
+        self.bodies.len()
+    }
+    /// Whether there is no mobile sphere (never, for a built system).
+    pub fn is_empty(&self) -> bool {
+        self.bodies.is_empty()
+    }
+    /// Whether spins are integrated (false when no family has a tangential force).
+    pub fn integrates_rotation(&self) -> bool {
+        self.rotation
+    }
+    /// Whether a static grid of fixed spheres exists (false for scenes without fixed spheres).
+    pub fn has_fixed_grid(&self) -> bool {
+        self.sgrid.is_some()
+    }
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+    /// Position of sphere i (lab frame).
+    pub fn position(&self, i: usize) -> V3 {
+        self.bodies[i].x
+    }
+    pub fn velocity(&self, i: usize) -> V3 {
+        self.bodies[i].v
+    }
+    pub fn spin(&self, i: usize) -> V3 {
+        self.bodies[i].w
+    }
+    pub fn radius(&self, i: usize) -> Real {
+        self.props[i].r
+    }
+    pub fn mass(&self, i: usize) -> Real {
+        self.props[i].m
+    }
+    /// Moment of inertia of sphere i, m d^2 / 10.
+    pub fn inertia(&self, i: usize) -> Real {
+        1.0 / self.props[i].inv_i
+    }
+    /// The fixed spheres (box frame).
+    pub fn fixed(&self) -> &[FixedSphere] {
+        &self.fixed
+    }
+    /// Container position and velocity now.
+    pub fn container_at_now(&self) -> (Real, Real) {
+        self.cfg.container.drive.at(self.time)
+    }
+    /// Sets the velocity of sphere i (for prepared collisions in tests and tools).
+    pub fn set_velocity(&mut self, i: usize, v: V3) {
+        self.bodies[i].v = v;
+    }
+}
