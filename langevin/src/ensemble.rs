@@ -1,0 +1,293 @@
+//! The ensemble loop: independent trajectories in fixed chunks run by rayon, each trajectory with
+//! its own random stream from `(seed, index)`, observables accumulated per chunk and merged in
+//! chunk order, so results are bit-identical for any number of threads.
+
+use crate::error::{check_dim, check_positive, check_range, LangevinError};
+use crate::exact::Stationary;
+use crate::normal::{self, NoiseLaw, Tables};
+use crate::observe::{Accum, CorrRing, ObserveConfig, Path};
+use crate::potential::{Free, Potential};
+use crate::rng::Xoshiro256pp;
+use crate::scheme::{EulerMaruyama, ExactFriction, Scheme, SchemeKind, Strang};
+use crate::state::{Lane, Lanes, StepConsts, LANES};
+use rayon::prelude::*;
+
+/// Initial velocities of the trajectories (positions start at the origin).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Init {
+    /// Drawn from the exact stationary law P_st (so little burn-in is needed).
+    Stationary,
+    /// The same velocity for all (components beyond `dim` ignored), in [u].
+    Fixed([f64; 3]),
+}
+
+/// Settings of an ensemble run of the Coulomb-friction Langevin equation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnsembleConfig {
+    /// Dimension d in 1..=3.
+    pub dim: usize,
+    /// Coulomb friction gamma >= 0, in [u]/[t].
+    pub gamma: f64,
+    /// Noise strength D >= 0 (<eta eta> = 2 D delta), in [u]^2/[t].
+    pub noise: f64,
+    /// Time step dt > 0, in [t].
+    pub dt: f64,
+    /// Number of independent trajectories, >= 1.
+    pub particles: usize,
+    /// Measured steps (after the burn-in).
+    pub steps: usize,
+    /// Steps run before measuring.
+    pub burn_in: usize,
+    /// Run seed; trajectory i uses stream (seed, i).
+    pub seed: u64,
+    /// Law of the noise increments.
+    pub noise_law: NoiseLaw,
+    /// Initial velocities.
+    pub init: Init,
+    /// What to measure.
+    pub observe: ObserveConfig,
+}
+
+impl Default for EnsembleConfig {
+    fn default() -> Self {
+        Self {
+            dim: 2,
+            gamma: 1.0,
+            noise: 1.0,
+            dt: 0.01,
+            particles: 10_000,
+            steps: 10_000,
+            burn_in: 1_000,
+            seed: 1,
+            noise_law: NoiseLaw::Gaussian,
+            init: Init::Stationary,
+            observe: ObserveConfig::default(),
+        }
+    }
+}
+
+impl EnsembleConfig {
+    /// Checks every field; the error names the field and its allowed range.
+    ///
+    /// ```
+    /// let mut c = granvdf_langevin::ensemble::EnsembleConfig::default();
+    /// assert!(c.validate().is_ok());
+    /// c.dt = 0.0;
+    /// assert!(c.validate().unwrap_err().to_string().contains("dt"));
+    /// ```
+    pub fn validate(&self) -> Result<(), LangevinError> {
+        check_dim(self.dim)?;
+        check_range("gamma", self.gamma, 0.0, f64::MAX, "gamma >= 0 and finite")?;
+        check_range("noise", self.noise, 0.0, f64::MAX, "noise >= 0 and finite")?;
+        check_positive("dt", self.dt)?;
+        check_range("particles", self.particles as f64, 1.0, f64::INFINITY, "particles >= 1")?;
+        let o = &self.observe;
+        check_range("sample_every", o.sample_every as f64, 1.0, f64::INFINITY, "sample_every >= 1")?;
+        check_range("corr_every", o.corr_every as f64, 1.0, f64::INFINITY, "corr_every >= 1")?;
+        check_range("path_every", o.path_every as f64, 1.0, f64::INFINITY, "path_every >= 1")?;
+        check_range("hist_bins", o.hist_bins as f64, 1.0, 1e8, "hist_bins in 1..=1e8")?;
+        check_positive("hist_range", o.hist_range)?;
+        if self.init == Init::Stationary && !(self.gamma > 0.0 && self.noise > 0.0) {
+            return Err(LangevinError::Incompatible(
+                "init = stationary needs gamma > 0 and noise > 0; use Init::Fixed".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Trajectories per chunk: a multiple of `LANES`, about particles/64, at most 4096. Depends
+    /// only on the number of particles, never on the threads.
+    pub fn chunk_size(&self) -> usize {
+        let c = self.particles.div_ceil(64).clamp(1, 4096);
+        c.div_ceil(LANES) * LANES
+    }
+
+    /// Total particle-steps of the run (burn-in included).
+    pub fn particle_steps(&self) -> u64 {
+        self.particles as u64 * (self.steps + self.burn_in) as u64
+    }
+}
+
+/// The result of an ensemble run: per-chunk sums (for error bars), their total, stored paths.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    /// The settings of the run.
+    pub config: EnsembleConfig,
+    /// Sums of each chunk, in chunk order.
+    pub chunks: Vec<Accum>,
+    /// Sums over all chunks.
+    pub total: Accum,
+    /// Stored paths, by trajectory index.
+    pub paths: Vec<Path>,
+}
+
+/// Draws noise variates of one law; monomorphised into the loop.
+trait NoiseGen: Sync {
+    fn draw(&self, t: &Tables, rng: &mut Xoshiro256pp) -> f64;
+}
+
+struct Gauss;
+impl NoiseGen for Gauss {
+    #[inline(always)]
+    fn draw(&self, t: &Tables, rng: &mut Xoshiro256pp) -> f64 {
+        normal::standard_normal_with(t, rng)
+    }
+}
+
+struct ThreePt;
+impl NoiseGen for ThreePt {
+    #[inline(always)]
+    fn draw(&self, _t: &Tables, rng: &mut Xoshiro256pp) -> f64 {
+        normal::three_point(rng)
+    }
+}
+
+/// Runs the free-particle ensemble with a built-in scheme (dimension and scheme matched once).
+///
+/// `progress` is called with the particle-steps of each finished chunk.
+///
+/// ```
+/// use granvdf_langevin::{ensemble::{run_free, EnsembleConfig}, scheme::SchemeKind};
+/// let cfg = EnsembleConfig { dim: 1, particles: 64, steps: 2000, burn_in: 0, dt: 0.05, ..Default::default() };
+/// let out = run_free(&cfg, SchemeKind::Exact, &|_| {}).unwrap();
+/// assert!((out.var_component().value - 2.0).abs() < 0.5);
+/// ```
+pub fn run_free(cfg: &EnsembleConfig, kind: SchemeKind, progress: &(dyn Fn(u64) + Sync)) -> Result<Outcome, LangevinError> {
+    fn with_dim<const D: usize>(cfg: &EnsembleConfig, kind: SchemeKind, p: &(dyn Fn(u64) + Sync)) -> Result<Outcome, LangevinError> {
+        match kind {
+            SchemeKind::Em => run::<D, _, _>(cfg, &EulerMaruyama, &Free, p),
+            SchemeKind::Exact => run::<D, _, _>(cfg, &ExactFriction, &Free, p),
+            SchemeKind::Strang => run::<D, _, _>(cfg, &Strang, &Free, p),
+        }
+    }
+    check_dim(cfg.dim)?;
+    match cfg.dim {
+        1 => with_dim::<1>(cfg, kind, progress),
+        2 => with_dim::<2>(cfg, kind, progress),
+        _ => with_dim::<3>(cfg, kind, progress),
+    }
+}
+
+/// Runs an ensemble with any scheme and external potential in dimension `D` (= `cfg.dim`).
+pub fn run<const D: usize, S: Scheme, P: Potential<D>>(
+    cfg: &EnsembleConfig,
+    scheme: &S,
+    pot: &P,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Outcome, LangevinError> {
+    cfg.validate()?;
+    if cfg.dim != D {
+        return Err(LangevinError::Incompatible(format!("cfg.dim = {} but the run is compiled for D = {D}", cfg.dim)));
+    }
+    match cfg.noise_law {
+        NoiseLaw::Gaussian => run_with_noise::<D, _, _, _>(cfg, scheme, pot, &Gauss, progress),
+        NoiseLaw::ThreePoint => run_with_noise::<D, _, _, _>(cfg, scheme, pot, &ThreePt, progress),
+    }
+}
+
+fn run_with_noise<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
+    cfg: &EnsembleConfig,
+    scheme: &S,
+    pot: &P,
+    noise: &N,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Outcome, LangevinError> {
+    let chunk = cfg.chunk_size();
+    let n_chunks = cfg.particles.div_ceil(chunk);
+    let results: Vec<(Accum, Vec<Path>)> = (0..n_chunks)
+        .into_par_iter()
+        .map(|i| {
+            let first = i * chunk;
+            let count = chunk.min(cfg.particles - first);
+            let r = run_chunk::<D, S, P, N>(cfg, scheme, pot, noise, first, count);
+            progress(count as u64 * (cfg.steps + cfg.burn_in) as u64);
+            r
+        })
+        .collect();
+    let mut total = Accum::new(&cfg.observe);
+    let mut chunks = Vec::with_capacity(results.len());
+    let mut paths = Vec::new();
+    for (acc, p) in results {
+        total.merge(&acc);
+        chunks.push(acc);
+        paths.extend(p);
+    }
+    Ok(Outcome { config: cfg.clone(), chunks, total, paths })
+}
+
+/// Draws the initial velocities of a group from `init`.
+fn initial<const D: usize>(cfg: &EnsembleConfig, t: &Tables, rngs: &mut [Xoshiro256pp; LANES]) -> Lanes<D> {
+    let mut s = Lanes::<D>::zero();
+    for (k, rng) in rngs.iter_mut().enumerate() {
+        match cfg.init {
+            Init::Fixed(v) => (0..D).for_each(|c| s.u[c][k] = v[c]),
+            Init::Stationary => {
+                let a = Stationary::new(D, cfg.gamma, cfg.noise).map(|p| p.a()).unwrap_or(1.0);
+                let speed = -(0..D).map(|_| rng.uniform_open0().ln()).sum::<f64>() / a;
+                let dir: [f64; D] = std::array::from_fn(|_| normal::standard_normal_with(t, rng));
+                let norm = dir.iter().map(|v| v * v).sum::<f64>().sqrt();
+                (0..D).for_each(|c| s.u[c][k] = if norm > 0.0 { speed * dir[c] / norm } else { 0.0 });
+            }
+        }
+    }
+    s
+}
+
+fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
+    cfg: &EnsembleConfig,
+    scheme: &S,
+    pot: &P,
+    noise: &N,
+    first: usize,
+    count: usize,
+) -> (Accum, Vec<Path>) {
+    let t = normal::tables();
+    let o = &cfg.observe;
+    let c = StepConsts::new(cfg.gamma, cfg.noise, cfg.dt);
+    let mut acc = Accum::new(o);
+    let mut ring = CorrRing::<D>::new(o.corr_lags);
+    let mut paths = Vec::new();
+    let total_steps = cfg.burn_in + cfg.steps;
+    let mut xi: [Lane; D] = [[0.0; LANES]; D];
+    for g in (first..first + count).step_by(LANES) {
+        let active = LANES.min(first + count - g);
+        let mut rngs: [Xoshiro256pp; LANES] = std::array::from_fn(|k| Xoshiro256pp::stream(cfg.seed, (g + k) as u64));
+        let mut s = initial::<D>(cfg, t, &mut rngs);
+        ring.reset();
+        let mut group_paths: Vec<Path> =
+            (g..g + active).filter(|&i| i < o.paths).map(|index| Path { index, ..Default::default() }).collect();
+        let record_path = |paths: &mut Vec<Path>, s: &Lanes<D>, step: usize| {
+            for p in paths.iter_mut() {
+                let k = p.index - g;
+                p.t.push(step as f64 * cfg.dt);
+                p.u.push(std::array::from_fn(|c| if c < D { s.u[c][k] } else { 0.0 }));
+                p.x.push(std::array::from_fn(|c| if c < D { s.x[c][k] } else { 0.0 }));
+            }
+        };
+        if !group_paths.is_empty() {
+            record_path(&mut group_paths, &s, 0);
+        }
+        for step in 1..=total_steps {
+            for (k, rng) in rngs.iter_mut().enumerate() {
+                for comp in xi.iter_mut() {
+                    comp[k] = noise.draw(t, rng);
+                }
+            }
+            scheme.step(&mut s, &xi, &c, pot);
+            if step > cfg.burn_in {
+                let m = step - cfg.burn_in;
+                if m % o.sample_every == 0 {
+                    acc.record(&s, active, o);
+                }
+                if o.corr_lags > 0 && m % o.corr_every == 0 {
+                    ring.record(&s, active, &mut acc);
+                }
+            }
+            if !group_paths.is_empty() && step % o.path_every == 0 {
+                record_path(&mut group_paths, &s, step);
+            }
+        }
+        paths.extend(group_paths);
+    }
+    (acc, paths)
+}

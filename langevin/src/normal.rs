@@ -1,0 +1,127 @@
+//! Standard normal variates: a 256-layer ziggurat (Marsaglia and Tsang 2000, in the symmetric form
+//! of Doornik 2005), and a bounded three-point alternative for weak-order schemes.
+
+use crate::rng::Xoshiro256pp;
+use std::sync::OnceLock;
+
+/// Number of layers of the ziggurat.
+const LAYERS: usize = 256;
+/// Right edge of the base layer (Marsaglia and Tsang 2000, 256 layers).
+const ZIG_R: f64 = 3.654_152_885_361_008_8;
+/// Area of each layer, the base layer including its tail.
+const ZIG_V: f64 = 0.004_928_673_233_99;
+
+/// Ziggurat tables: layer edges `x` (decreasing, `x[256] = 0`) and the density `f = exp(-x^2/2)`.
+pub(crate) struct Tables {
+    pub(crate) x: [f64; LAYERS + 1],
+    pub(crate) f: [f64; LAYERS + 1],
+}
+
+fn pdf(x: f64) -> f64 {
+    (-0.5 * x * x).exp()
+}
+
+fn build() -> Tables {
+    let mut x = [0.0; LAYERS + 1];
+    x[0] = ZIG_V / pdf(ZIG_R);
+    x[1] = ZIG_R;
+    for i in 1..LAYERS {
+        let y = ZIG_V / x[i] + pdf(x[i]);
+        x[i + 1] = if i + 1 == LAYERS || y >= 1.0 { 0.0 } else { (-2.0 * y.ln()).sqrt() };
+    }
+    let mut f = [0.0; LAYERS + 1];
+    for i in 0..=LAYERS {
+        f[i] = pdf(x[i]);
+    }
+    Tables { x, f }
+}
+
+/// The ziggurat tables, computed once.
+pub(crate) fn tables() -> &'static Tables {
+    static T: OnceLock<Tables> = OnceLock::new();
+    T.get_or_init(build)
+}
+
+/// One standard normal variate N(0, 1).
+///
+/// ```
+/// use granvdf_langevin::{normal::standard_normal, rng::Xoshiro256pp};
+/// let mut r = Xoshiro256pp::stream(42, 0);
+/// let n = 100_000;
+/// let m2: f64 = (0..n).map(|_| standard_normal(&mut r).powi(2)).sum::<f64>() / n as f64;
+/// assert!((m2 - 1.0).abs() < 0.02);
+/// ```
+#[inline(always)]
+pub fn standard_normal(rng: &mut Xoshiro256pp) -> f64 {
+    standard_normal_with(tables(), rng)
+}
+
+/// [`standard_normal`] with the tables passed in (hoists the `OnceLock` out of hot loops).
+#[inline(always)]
+pub(crate) fn standard_normal_with(t: &Tables, rng: &mut Xoshiro256pp) -> f64 {
+    loop {
+        let bits = rng.next_u64();
+        let i = (bits & 0xff) as usize;
+        // Uniform in [-1, 1) from the top 52 bits: a float in [2, 4), minus 3.
+        let u = f64::from_bits((bits >> 12) | 0x4000_0000_0000_0000) - 3.0;
+        let x = u * t.x[i];
+        if x.abs() < t.x[i + 1] {
+            return x;
+        }
+        if let Some(v) = slow_path(t, rng, i, u, x) {
+            return v;
+        }
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn slow_path(t: &Tables, rng: &mut Xoshiro256pp, i: usize, u: f64, x: f64) -> Option<f64> {
+    if i == 0 {
+        // Tail beyond R (Marsaglia 1964).
+        loop {
+            let a = rng.uniform_open0().ln() / ZIG_R;
+            let b = rng.uniform_open0().ln();
+            if -2.0 * b >= a * a {
+                return Some(if u < 0.0 { a - ZIG_R } else { ZIG_R - a });
+            }
+        }
+    }
+    if t.f[i + 1] + (t.f[i] - t.f[i + 1]) * rng.uniform() < pdf(x) {
+        Some(x)
+    } else {
+        None
+    }
+}
+
+/// The noise increment law used by an ensemble, per component and per step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum NoiseLaw {
+    /// Gaussian N(0, 1): the default, exact in law for the Wiener increment.
+    #[default]
+    Gaussian,
+    /// Three-point law: +-sqrt(3) with probability 1/6 each, 0 with 2/3. Matches the Gaussian
+    /// moments up to order five, so it keeps the weak order of the schemes (Kloeden and Platen
+    /// 1992, section 14.2), but paths are not Brownian. An option for speed, never the default.
+    ThreePoint,
+}
+
+/// One three-point variate (see [`NoiseLaw::ThreePoint`]): mean 0, variance 1, fourth moment 3.
+///
+/// ```
+/// use granvdf_langevin::{normal::three_point, rng::Xoshiro256pp};
+/// let mut r = Xoshiro256pp::stream(1, 1);
+/// let v = three_point(&mut r);
+/// assert!(v == 0.0 || (v.abs() - 3f64.sqrt()).abs() < 1e-15);
+/// ```
+#[inline(always)]
+pub fn three_point(rng: &mut Xoshiro256pp) -> f64 {
+    // 6 * U in [0, 6): 0 -> -sqrt3, 1 -> +sqrt3, else 0.
+    let k = ((rng.next_u64() >> 32) * 6) >> 32;
+    const S3: f64 = 1.732_050_807_568_877_2;
+    match k {
+        0 => -S3,
+        1 => S3,
+        _ => 0.0,
+    }
+}

@@ -1,0 +1,198 @@
+//! Observables accumulated while an ensemble runs (no paths stored unless asked): moments,
+//! histograms of components and of |u|, the velocity autocorrelation and the mean square
+//! displacement. Each chunk of trajectories fills its own [`Accum`]; chunks are merged in index
+//! order, and their spread gives the jackknife error bars.
+
+use crate::state::{Lanes, LANES};
+
+/// What to measure and how often.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObserveConfig {
+    /// Moments and histograms every this many steps (after the burn-in), >= 1.
+    pub sample_every: usize,
+    /// Number of histogram bins (components over [-range, range], speed over [0, range]).
+    pub hist_bins: usize,
+    /// Histogram range, in [u].
+    pub hist_range: f64,
+    /// Lags of the velocity autocorrelation and MSD (0 switches them off).
+    pub corr_lags: usize,
+    /// Steps between two correlation samples, >= 1.
+    pub corr_every: usize,
+    /// Number of trajectories (indices 0..paths) whose sampled path is stored.
+    pub paths: usize,
+    /// Steps between two stored path points, >= 1.
+    pub path_every: usize,
+}
+
+impl Default for ObserveConfig {
+    fn default() -> Self {
+        Self { sample_every: 1, hist_bins: 200, hist_range: 10.0, corr_lags: 0, corr_every: 1, paths: 0, path_every: 1 }
+    }
+}
+
+/// Indices into [`Accum::sums`].
+pub(crate) mod idx {
+    /// Number of particle samples.
+    pub const N: usize = 0;
+    /// Sum of u_c^2, c = 0, 1, 2.
+    pub const U2: usize = 1;
+    /// Sum of u_c^4, c = 0, 1, 2.
+    pub const U4: usize = 4;
+    /// Sum of |u|^n, n = 1..=4.
+    pub const SPEED: usize = 7;
+    /// Number of samples with u = 0 exactly.
+    pub const ZERO: usize = 11;
+    /// Sum of u_c, pooled over components.
+    pub const U1: usize = 12;
+    /// Sum of u_c^6, pooled over components.
+    pub const U6: usize = 13;
+    /// Start of the correlation sums (VACF sums, then MSD sums, then counts, `lags` each).
+    pub const CORR: usize = 14;
+}
+
+/// Sums accumulated over a set of trajectories.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Accum {
+    /// Scalar sums (see `idx`), then correlation sums.
+    pub sums: Vec<f64>,
+    /// Histogram of components, pooled; bin 0 and the last bin also count the overflows.
+    pub hist_component: Vec<u64>,
+    /// Histogram of the speed |u|; the last bin also counts the overflows.
+    pub hist_speed: Vec<u64>,
+    /// Lags of the correlation sums.
+    pub lags: usize,
+}
+
+impl Accum {
+    /// Empty sums for the configuration `o`.
+    pub fn new(o: &ObserveConfig) -> Self {
+        Self {
+            sums: vec![0.0; idx::CORR + 3 * o.corr_lags],
+            hist_component: vec![0; o.hist_bins],
+            hist_speed: vec![0; o.hist_bins],
+            lags: o.corr_lags,
+        }
+    }
+
+    /// Adds `other` into `self`.
+    pub fn merge(&mut self, other: &Accum) {
+        for (a, b) in self.sums.iter_mut().zip(&other.sums) {
+            *a += b;
+        }
+        for (a, b) in self.hist_component.iter_mut().zip(&other.hist_component) {
+            *a += b;
+        }
+        for (a, b) in self.hist_speed.iter_mut().zip(&other.hist_speed) {
+            *a += b;
+        }
+    }
+
+    /// Records the first `active` lanes of `s` (moments and histograms).
+    #[inline]
+    pub(crate) fn record<const D: usize>(&mut self, s: &Lanes<D>, active: usize, o: &ObserveConfig) {
+        let nb = self.hist_component.len();
+        let inv_w = nb as f64 / (2.0 * o.hist_range);
+        let inv_ws = nb as f64 / o.hist_range;
+        let mut u2 = [0.0; 3];
+        let mut u4 = [0.0; 3];
+        let mut sp = [0.0; 4];
+        let (mut zero, mut u1, mut u6) = (0.0, 0.0, 0.0);
+        for k in 0..active {
+            let mut r2 = 0.0;
+            for c in 0..D {
+                let v = s.u[c][k];
+                let v2 = v * v;
+                r2 += v2;
+                u2[c] += v2;
+                u4[c] += v2 * v2;
+                u6 += v2 * v2 * v2;
+                u1 += v;
+                let b = ((v + o.hist_range) * inv_w).clamp(0.0, (nb - 1) as f64) as usize;
+                self.hist_component[b] += 1;
+            }
+            let r = r2.sqrt();
+            sp[0] += r;
+            sp[1] += r2;
+            sp[2] += r2 * r;
+            sp[3] += r2 * r2;
+            if r2 == 0.0 {
+                zero += 1.0;
+            }
+            let b = (r * inv_ws).min((nb - 1) as f64) as usize;
+            self.hist_speed[b] += 1;
+        }
+        let s_ = &mut self.sums;
+        s_[idx::N] += active as f64;
+        for c in 0..3 {
+            s_[idx::U2 + c] += u2[c];
+            s_[idx::U4 + c] += u4[c];
+        }
+        for n in 0..4 {
+            s_[idx::SPEED + n] += sp[n];
+        }
+        s_[idx::ZERO] += zero;
+        s_[idx::U1] += u1;
+        s_[idx::U6] += u6;
+    }
+}
+
+/// Ring buffers of past velocities and positions of one group, for the correlations.
+pub(crate) struct CorrRing<const D: usize> {
+    lags: usize,
+    filled: usize,
+    head: usize,
+    u: Vec<[[f64; D]; LANES]>,
+    x: Vec<[[f64; D]; LANES]>,
+}
+
+impl<const D: usize> CorrRing<D> {
+    pub(crate) fn new(lags: usize) -> Self {
+        Self { lags, filled: 0, head: 0, u: vec![[[0.0; D]; LANES]; lags], x: vec![[[0.0; D]; LANES]; lags] }
+    }
+
+    pub(crate) fn reset(&mut self) {
+        self.filled = 0;
+        self.head = 0;
+    }
+
+    /// Pushes the current state and adds u(t).u(t - k tau) and |x(t) - x(t - k tau)|^2 for every
+    /// available lag k into `acc`.
+    pub(crate) fn record(&mut self, s: &Lanes<D>, active: usize, acc: &mut Accum) {
+        let l = self.lags;
+        let now_u: [[f64; D]; LANES] = std::array::from_fn(|k| s.velocity(k));
+        let now_x: [[f64; D]; LANES] = std::array::from_fn(|k| s.position(k));
+        self.u[self.head] = now_u;
+        self.x[self.head] = now_x;
+        self.filled = (self.filled + 1).min(l);
+        let base = idx::CORR;
+        for lag in 0..self.filled {
+            let j = (self.head + l - lag) % l;
+            let (pu, px) = (&self.u[j], &self.x[j]);
+            let (mut cu, mut cx) = (0.0, 0.0);
+            for k in 0..active {
+                for c in 0..D {
+                    cu += now_u[k][c] * pu[k][c];
+                    let dx = now_x[k][c] - px[k][c];
+                    cx += dx * dx;
+                }
+            }
+            acc.sums[base + lag] += cu;
+            acc.sums[base + l + lag] += cx;
+            acc.sums[base + 2 * l + lag] += active as f64;
+        }
+        self.head = (self.head + 1) % l;
+    }
+}
+
+/// A stored path: times, velocities and positions of one trajectory (components padded to 3).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Path {
+    /// Trajectory index.
+    pub index: usize,
+    /// Times, in [t], counted from the start of the burn-in.
+    pub t: Vec<f64>,
+    /// Velocities, in [u].
+    pub u: Vec<[f64; 3]>,
+    /// Positions, in [u][t].
+    pub x: Vec<[f64; 3]>,
+}

@@ -1,0 +1,123 @@
+//! Estimators over an [`Outcome`]: moments, flatness, speed moments, zero mass, correlations and
+//! the spatial diffusion coefficient, each with a jackknife standard error over the chunks.
+
+use crate::ensemble::Outcome;
+use crate::observe::idx;
+use crate::stats::{jackknife, Estimate};
+
+impl Outcome {
+    fn sums(&self) -> Vec<Vec<f64>> {
+        self.chunks.iter().map(|c| c.sums.clone()).collect()
+    }
+
+    /// Jackknife estimate of any function of the summed accumulators.
+    pub fn estimate(&self, f: impl Fn(&[f64]) -> f64) -> Estimate {
+        jackknife(&self.sums(), &self.total.sums, f)
+    }
+
+    fn d(&self) -> f64 {
+        self.config.dim as f64
+    }
+
+    /// Per-component variance <u_x^2>, pooled over components, in [u]^2.
+    pub fn var_component(&self) -> Estimate {
+        let d = self.d();
+        self.estimate(|s| (0..3).map(|c| s[idx::U2 + c]).sum::<f64>() / (d * s[idx::N]))
+    }
+
+    /// Variance of component `c` alone, in [u]^2.
+    pub fn var_of_component(&self, c: usize) -> Estimate {
+        self.estimate(|s| s[idx::U2 + c] / s[idx::N])
+    }
+
+    /// Per-component flatness <u_x^4> / <u_x^2>^2, pooled over components.
+    pub fn flatness(&self) -> Estimate {
+        let d = self.d();
+        self.estimate(move |s| {
+            let n = d * s[idx::N];
+            let m2 = (0..3).map(|c| s[idx::U2 + c]).sum::<f64>() / n;
+            let m4 = (0..3).map(|c| s[idx::U4 + c]).sum::<f64>() / n;
+            m4 / (m2 * m2)
+        })
+    }
+
+    /// Speed moment <|u|^n>, n in 1..=4, in [u]^n.
+    pub fn speed_moment(&self, n: usize) -> Estimate {
+        assert!((1..=4).contains(&n), "speed moments are kept for n = 1..=4");
+        self.estimate(move |s| s[idx::SPEED + n - 1] / s[idx::N])
+    }
+
+    /// Fraction of samples with u = 0 exactly (the exact-friction step's O(dt) mass at rest).
+    pub fn zero_fraction(&self) -> Estimate {
+        self.estimate(|s| s[idx::ZERO] / s[idx::N])
+    }
+
+    /// Mean of the components, pooled (0 by symmetry), in [u].
+    pub fn mean_component(&self) -> Estimate {
+        let d = self.d();
+        self.estimate(move |s| s[idx::U1] / (d * s[idx::N]))
+    }
+
+    /// Time between two correlation samples, in [t].
+    pub fn corr_tau(&self) -> f64 {
+        self.config.observe.corr_every as f64 * self.config.dt
+    }
+
+    fn corr(&self, s: &[f64], which: usize, lag: usize) -> f64 {
+        let l = self.total.lags;
+        s[idx::CORR + which * l + lag] / (self.d() * s[idx::CORR + 2 * l + lag])
+    }
+
+    /// The velocity autocorrelation per component, (lag time, <u_x(t) u_x(t + lag)>), in [u]^2.
+    pub fn vacf(&self) -> Vec<(f64, f64)> {
+        (0..self.total.lags).map(|k| (k as f64 * self.corr_tau(), self.corr(&self.total.sums, 0, k))).collect()
+    }
+
+    /// The mean square displacement per component, (lag time, <(x(t + lag) - x(t))^2>), in [x]^2.
+    pub fn msd(&self) -> Vec<(f64, f64)> {
+        (0..self.total.lags).map(|k| (k as f64 * self.corr_tau(), self.corr(&self.total.sums, 1, k))).collect()
+    }
+
+    /// Spatial diffusion coefficient from the MSD slope between lags L/2 and L-1:
+    /// D_x = (MSD(t2) - MSD(t1)) / (2 (t2 - t1)), in [x]^2/[t]. Exact for the sampled process
+    /// once the lags exceed the velocity correlation time; NaN without correlations (lags < 4).
+    pub fn diffusion_x(&self) -> Estimate {
+        let l = self.total.lags;
+        if l < 4 {
+            return Estimate { value: f64::NAN, se: f64::NAN };
+        }
+        let (k1, k2) = (l / 2, l - 1);
+        let dt = (k2 - k1) as f64 * self.corr_tau();
+        self.estimate(|s| (self.corr(s, 1, k2) - self.corr(s, 1, k1)) / (2.0 * dt))
+    }
+
+    /// Spatial diffusion coefficient by Green-Kubo, the trapezoid integral of the VACF over the
+    /// lags, in [x]^2/[t].
+    pub fn diffusion_x_green_kubo(&self) -> Estimate {
+        let l = self.total.lags;
+        if l < 2 {
+            return Estimate { value: f64::NAN, se: f64::NAN };
+        }
+        let tau = self.corr_tau();
+        self.estimate(|s| {
+            let v: Vec<f64> = (0..l).map(|k| self.corr(s, 0, k)).collect();
+            tau * (v.iter().sum::<f64>() - 0.5 * (v[0] + v[l - 1]))
+        })
+    }
+
+    /// Histogram of components: (bin centre in [u], count).
+    pub fn component_histogram(&self) -> Vec<(f64, u64)> {
+        let r = self.config.observe.hist_range;
+        let nb = self.total.hist_component.len();
+        let w = 2.0 * r / nb as f64;
+        self.total.hist_component.iter().enumerate().map(|(i, &n)| (-r + (i as f64 + 0.5) * w, n)).collect()
+    }
+
+    /// Histogram of the speed: (bin centre in [u], count).
+    pub fn speed_histogram(&self) -> Vec<(f64, u64)> {
+        let r = self.config.observe.hist_range;
+        let nb = self.total.hist_speed.len();
+        let w = r / nb as f64;
+        self.total.hist_speed.iter().enumerate().map(|(i, &n)| ((i as f64 + 0.5) * w, n)).collect()
+    }
+}
