@@ -1,1 +1,37 @@
-//! Velocity-space Fokker-Planck equation: Scharfetter-Gummel finite volumes (issue 5).
+//! Velocity-space Fokker-Planck equation dP/dt = div(gamma u/|u| P + D grad P) (+ an external or
+//! user drift) of the Coulomb-friction Langevin model, by Scharfetter-Gummel finite volumes
+//! (SPEC section 5, issue 5): steady state by a direct or preconditioned solve, relaxation by
+//! implicit time stepping.
+//!
+//! - [`bernoulli`]: B(x) = x / (e^x - 1) without overflow or cancellation.
+//! - [`grid`]: the 1D line, the radial line (d = 1, 2, 3), the 2D square.
+//! - [`drift`]: Coulomb, smoothed and user drifts, and the edge drift the SG flux needs.
+//! - [`assemble`]: the generator K (V dP/dt = -K P).
+//! - [`linalg`]: Thomas, ILU(0), BiCGSTAB.
+//! - [`steady`]: K P = 0 with the null space pinned, normalised.
+//! - [`relax`]: backward Euler and Crank-Nicolson, observers, the fitted decay rate.
+//! - [`density`]: mass, moments, flatness, L1 distances.
+//! - [`reference`]: P_st and its moments (SPEC section 4).
+
+pub mod assemble;
+pub mod bernoulli;
+pub mod density;
+pub mod drift;
+pub mod grid;
+pub mod linalg;
+pub mod reference;
+pub mod relax;
+pub mod steady;
+
+pub use assemble::{assemble, Generator, Operator, Stencil5, Tridiag};
+pub use bernoulli::{bernoulli, bernoulli_pair};
+pub use density::{edge_integral, Density, Moments};
+pub use drift::{DriftFn, EdgeRule, FpModel, Friction};
+pub use grid::{sphere_surface, Grid};
+pub use linalg::{bicgstab, Ilu0, KrylovStats, ThomasLu};
+pub use reference::{
+    box_relaxation_rate, stationary_density, stationary_flatness, stationary_speed_moment,
+    stationary_var_component, truncated_mass,
+};
+pub use relax::{fit_decay_rate, DecayFit, Relaxation, TimeScheme};
+pub use steady::{steady_state, steady_state_of, Guess, LineMethod, SteadyOptions, SteadyState};
