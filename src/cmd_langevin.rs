@@ -1,21 +1,373 @@
-//! `granvdf langevin ...` and `granvdf bench langevin`: owned by the Langevin toolkit work (issue 4).
+//! `granvdf langevin run|study` and `granvdf bench langevin`: Coulomb-friction Langevin ensembles,
+//! the scheme speed-accuracy study, and the particle-steps benchmark.
 
-use crate::output::CliResult;
+use crate::output::{ensure_dir, progress_bar, write_atomic, write_json, CliResult};
+use crate::plot::{self, Chart, Mark, Series};
 use clap::{Args, Subcommand};
+use granvdf_langevin::ensemble::{run_free, EnsembleConfig, Init, Outcome};
+use granvdf_langevin::exact::{self, Stationary};
+use granvdf_langevin::normal::NoiseLaw;
+use granvdf_langevin::observe::ObserveConfig;
+use granvdf_langevin::scheme::SchemeKind;
+use granvdf_langevin::study::{run_study, StudyConfig};
+use serde_json::json;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
 
 #[derive(Subcommand)]
 pub enum LangevinCmd {
     /// Run an ensemble and write summary.json and histograms.
-    Run,
+    Run(RunArgs),
+    /// For each scheme and dt: bias of <u_x^2> and flatness, wall time to a target error (CSV + PNG).
+    Study(StudyArgs),
+}
+
+/// Physical and numerical parameters shared by `run` and `bench`.
+#[derive(Args, Clone)]
+pub struct ModelArgs {
+    /// Dimension d (1, 2 or 3).
+    #[arg(long, default_value_t = 2)]
+    dim: usize,
+    /// Coulomb friction gamma, [u]/[t].
+    #[arg(long, default_value_t = 1.0)]
+    gamma: f64,
+    /// Noise strength D (<eta eta> = 2 D delta), [u]^2/[t].
+    #[arg(long, default_value_t = 1.0)]
+    noise: f64,
+    /// Time step, [t].
+    #[arg(long, default_value_t = 0.01)]
+    dt: f64,
+    /// Scheme: em, exact or strang.
+    #[arg(long, default_value = "exact")]
+    scheme: SchemeKind,
+    /// Noise law: gaussian (default) or three-point (weak-order option, faster).
+    #[arg(long, default_value = "gaussian", value_parser = parse_law)]
+    noise_law: NoiseLaw,
+    /// Run seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Moments and histograms every this many steps.
+    #[arg(long, default_value_t = 1)]
+    sample_every: usize,
+}
+
+fn parse_law(s: &str) -> Result<NoiseLaw, String> {
+    match s {
+        "gaussian" => Ok(NoiseLaw::Gaussian),
+        "three-point" => Ok(NoiseLaw::ThreePoint),
+        _ => Err(format!("unknown noise law '{s}': use gaussian or three-point")),
+    }
 }
 
 #[derive(Args)]
-pub struct BenchLangevinArgs {}
-
-pub fn run(_c: LangevinCmd) -> CliResult {
-    Err("not implemented yet".into())
+pub struct RunArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Number of independent trajectories.
+    #[arg(long, default_value_t = 10_000)]
+    particles: usize,
+    /// Measured steps per trajectory.
+    #[arg(long, default_value_t = 10_000)]
+    steps: usize,
+    /// Steps before measuring (the start is drawn from P_st, so little is needed).
+    #[arg(long, default_value_t = 1_000)]
+    burn_in: usize,
+    /// Longest lag of the VACF and MSD, in relaxation times D/gamma^2.
+    #[arg(long, default_value_t = 40.0)]
+    corr_time: f64,
+    /// Number of VACF/MSD lags.
+    #[arg(long, default_value_t = 80)]
+    corr_lags: usize,
+    /// Histogram bins.
+    #[arg(long, default_value_t = 200)]
+    hist_bins: usize,
+    /// Histogram range, in units of D/gamma (default 12).
+    #[arg(long, default_value_t = 12.0)]
+    hist_range: f64,
+    /// Store the paths of this many trajectories (paths.csv).
+    #[arg(long, default_value_t = 0)]
+    paths: usize,
+    /// Steps between stored path points.
+    #[arg(long, default_value_t = 10)]
+    path_every: usize,
+    /// Worker threads (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Output folder.
+    #[arg(long, default_value = "out/lv")]
+    out: PathBuf,
 }
 
-pub fn bench(_a: BenchLangevinArgs) -> CliResult {
-    Err("not implemented yet".into())
+#[derive(Args)]
+pub struct StudyArgs {
+    /// Dimension d (1, 2 or 3).
+    #[arg(long, default_value_t = 2)]
+    dim: usize,
+    /// Coulomb friction gamma.
+    #[arg(long, default_value_t = 1.0)]
+    gamma: f64,
+    /// Noise strength D.
+    #[arg(long, default_value_t = 1.0)]
+    noise: f64,
+    /// Steps, comma separated, in relaxation times D/gamma^2.
+    #[arg(long, default_value = "0.8,0.4,0.2,0.1,0.05,0.025")]
+    dts: String,
+    /// Schemes, comma separated.
+    #[arg(long, default_value = "em,exact,strang")]
+    schemes: String,
+    /// Trajectories per point.
+    #[arg(long, default_value_t = 8192)]
+    particles: usize,
+    /// Measured time per trajectory, in relaxation times.
+    #[arg(long, default_value_t = 400.0)]
+    duration: f64,
+    /// Target relative error of <u_x^2> for the time-to-error column.
+    #[arg(long, default_value_t = 0.01)]
+    target: f64,
+    /// Run seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder.
+    #[arg(long, default_value = "out/lv-study")]
+    out: PathBuf,
+}
+
+#[derive(Args)]
+pub struct BenchLangevinArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Number of independent trajectories.
+    #[arg(long, default_value_t = 1_000_000)]
+    particles: usize,
+    /// Steps per trajectory.
+    #[arg(long, default_value_t = 200)]
+    steps: usize,
+    /// Worker threads (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+}
+
+pub fn run(c: LangevinCmd) -> CliResult {
+    match c {
+        LangevinCmd::Run(a) => run_cmd(a),
+        LangevinCmd::Study(a) => study_cmd(a),
+    }
+}
+
+fn pool(threads: usize) -> CliResult<rayon::ThreadPool> {
+    Ok(rayon::ThreadPoolBuilder::new().num_threads(threads).build()?)
+}
+
+fn cores() -> usize {
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+}
+
+fn base_config(m: &ModelArgs, particles: usize, steps: usize, burn_in: usize) -> EnsembleConfig {
+    EnsembleConfig {
+        dim: m.dim,
+        gamma: m.gamma,
+        noise: m.noise,
+        dt: m.dt,
+        particles,
+        steps,
+        burn_in,
+        seed: m.seed,
+        noise_law: m.noise_law,
+        init: if m.gamma > 0.0 && m.noise > 0.0 { Init::Stationary } else { Init::Fixed([0.0; 3]) },
+        observe: ObserveConfig { sample_every: m.sample_every, ..Default::default() },
+    }
+}
+
+fn run_cmd(a: RunArgs) -> CliResult {
+    let m = &a.model;
+    let mut cfg = base_config(m, a.particles, a.steps, a.burn_in);
+    let scale = if m.gamma > 0.0 { m.noise / m.gamma } else { 1.0 };
+    let tau = if m.gamma > 0.0 { m.noise / (m.gamma * m.gamma) } else { 1.0 };
+    cfg.observe.hist_bins = a.hist_bins;
+    cfg.observe.hist_range = a.hist_range * scale;
+    cfg.observe.corr_lags = a.corr_lags;
+    cfg.observe.corr_every = ((a.corr_time * tau) / (a.corr_lags.max(1) as f64 * m.dt)).round().max(1.0) as usize;
+    cfg.observe.paths = a.paths;
+    cfg.observe.path_every = a.path_every;
+    cfg.validate()?;
+    ensure_dir(&a.out)?;
+    let pb = progress_bar(cfg.particle_steps(), "particle-steps");
+    let threads = if a.threads == 0 { cores() } else { a.threads };
+    let t0 = Instant::now();
+    let out = pool(threads)?.install(|| run_free(&cfg, m.scheme, &|n| pb.inc(n)))?;
+    let wall = t0.elapsed().as_secs_f64();
+    pb.finish_and_clear();
+    write_run_outputs(&a, &cfg, &out, wall, threads)?;
+    eprintln!("wrote {}", a.out.display());
+    Ok(())
+}
+
+fn write_run_outputs(a: &RunArgs, cfg: &EnsembleConfig, out: &Outcome, wall: f64, threads: usize) -> CliResult {
+    let m = &a.model;
+    let st = Stationary::new(cfg.dim, cfg.gamma, cfg.noise).ok();
+    let ex = |f: &dyn Fn(&Stationary) -> f64| st.as_ref().map(f);
+    let var = out.var_component();
+    let flat = out.flatness();
+    let dx = out.diffusion_x();
+    let gk = out.diffusion_x_green_kubo();
+    let speed: Vec<_> = (1..=4)
+        .map(|n| {
+            let e = out.speed_moment(n);
+            json!({"n": n, "measured": e.value, "err": e.se, "exact": ex(&|s| s.speed_moment(n as u32))})
+        })
+        .collect();
+    let summary = json!({
+        "dim": cfg.dim, "gamma": cfg.gamma, "noise": cfg.noise, "dt": cfg.dt, "scheme": m.scheme.name(),
+        "noise_law": format!("{:?}", cfg.noise_law), "particles": cfg.particles, "steps": cfg.steps,
+        "burn_in": cfg.burn_in, "seed": cfg.seed, "sample_every": cfg.observe.sample_every,
+        "var_component": var.value, "var_component_err": var.se, "var_component_exact": ex(&|s| s.component_variance()),
+        "flatness": flat.value, "flatness_err": flat.se, "flatness_exact": ex(&|s| s.flatness()),
+        "speed_moments": speed,
+        "zero_fraction": out.zero_fraction().value,
+        "mean_component": out.mean_component().value, "mean_component_err": out.mean_component().se,
+        "diffusion_x": dx.value, "diffusion_x_err": dx.se,
+        "diffusion_x_exact": if cfg.gamma > 0.0 { Some(exact::diffusion_x(cfg.dim, cfg.gamma, cfg.noise)) } else { None },
+        "diffusion_x_green_kubo": gk.value, "diffusion_x_green_kubo_err": gk.se,
+        "temperature_over_mass_exact": if cfg.gamma > 0.0 { Some(exact::temperature(1.0, cfg.dim, cfg.noise, cfg.gamma)) } else { None },
+        "particle_steps": cfg.particle_steps(), "wall_seconds": wall,
+        "particle_steps_per_second": cfg.particle_steps() as f64 / wall, "threads": threads,
+        "errors": "jackknife over independent chunks of trajectories",
+    });
+    write_json(&a.out.join("summary.json"), &summary)?;
+    let n_comp: u64 = out.total.hist_component.iter().sum();
+    let hist = out.component_histogram();
+    let w = 2.0 * cfg.observe.hist_range / hist.len() as f64;
+    let mut s = String::from("u,count,density,exact_density\n");
+    let mut comp_pts = Vec::new();
+    let mut exact_pts = Vec::new();
+    for (u, n) in &hist {
+        let dens = *n as f64 / (n_comp as f64 * w);
+        let e = ex(&|st| st.component_pdf(*u));
+        writeln!(s, "{u},{n},{dens},{}", e.map_or(String::new(), |v| v.to_string()))?;
+        // The edge bins also hold the overflows: left out of the figure.
+        let edge = (*u - hist[0].0).abs() < 1e-12 || (*u - hist[hist.len() - 1].0).abs() < 1e-12;
+        if !edge {
+            comp_pts.push((*u, dens));
+        }
+        if let Some(e) = e {
+            exact_pts.push((*u, e));
+        }
+    }
+    write_atomic(&a.out.join("hist_component.csv"), s.as_bytes())?;
+    let sh = out.speed_histogram();
+    let ws = cfg.observe.hist_range / sh.len() as f64;
+    let n_sp: u64 = out.total.hist_speed.iter().sum();
+    let mut s = String::from("speed,count,density,exact_density\n");
+    for (r, n) in &sh {
+        let e = ex(&|st| st.speed_pdf(*r));
+        writeln!(s, "{r},{n},{},{}", *n as f64 / (n_sp as f64 * ws), e.map_or(String::new(), |v| v.to_string()))?;
+    }
+    write_atomic(&a.out.join("hist_speed.csv"), s.as_bytes())?;
+    let mut s = String::from("lag,vacf,msd\n");
+    for ((t, v), (_, x)) in out.vacf().iter().zip(out.msd()) {
+        writeln!(s, "{t},{v},{x}")?;
+    }
+    write_atomic(&a.out.join("correlations.csv"), s.as_bytes())?;
+    if !out.paths.is_empty() {
+        let mut s = String::from("index,t,ux,uy,uz,x,y,z\n");
+        for p in &out.paths {
+            for ((t, u), x) in p.t.iter().zip(&p.u).zip(&p.x) {
+                writeln!(s, "{},{t},{},{},{},{},{},{}", p.index, u[0], u[1], u[2], x[0], x[1], x[2])?;
+            }
+        }
+        write_atomic(&a.out.join("paths.csv"), s.as_bytes())?;
+    }
+    let chart = Chart {
+        title: format!("u_x histogram, d = {}, {} scheme, dt = {}", cfg.dim, m.scheme.name(), cfg.dt),
+        x_label: "u_x".into(),
+        y_label: "density".into(),
+        log_x: false,
+        log_y: true,
+    };
+    let series = vec![
+        Series { name: "measured".into(), points: comp_pts, mark: Mark::Points },
+        Series { name: "exact marginal of P_st".into(), points: exact_pts, mark: Mark::Line },
+    ];
+    plot::write_png(&a.out.join("hist_component.png"), 800, 560, &[(chart, series)])?;
+    Ok(())
+}
+
+fn study_cmd(a: StudyArgs) -> CliResult {
+    let tau = a.noise / (a.gamma * a.gamma);
+    let dts = a.dts.split(',').map(|s| s.trim().parse::<f64>().map(|v| v * tau)).collect::<Result<Vec<_>, _>>()?;
+    let schemes = a.schemes.split(',').map(|s| s.trim().parse::<SchemeKind>()).collect::<Result<Vec<_>, _>>()?;
+    let base = EnsembleConfig { dim: a.dim, gamma: a.gamma, noise: a.noise, particles: a.particles, seed: a.seed, ..Default::default() };
+    let cfg = StudyConfig {
+        base,
+        dts,
+        schemes: schemes.clone(),
+        duration: a.duration * tau,
+        burn_in_time: 10.0 * tau,
+        target_rel_error: a.target,
+    };
+    ensure_dir(&a.out)?;
+    let pb = progress_bar((cfg.dts.len() * schemes.len()) as u64, "points");
+    let points = run_study(&cfg, &|_, _| pb.inc(1))?;
+    pb.finish_and_clear();
+    let mut s = String::from("scheme,dt,var,var_err,var_rel_error,flatness,flatness_err,flatness_error,wall_s,time_to_target_s\n");
+    for p in &points {
+        writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{},{}",
+            p.scheme.name(), p.dt, p.var.value, p.var.se, p.var_rel_error, p.flatness.value, p.flatness.se, p.flatness_error, p.wall, p.time_to_target
+        )?;
+    }
+    write_atomic(&a.out.join("study.csv"), s.as_bytes())?;
+    let per = |f: &dyn Fn(&granvdf_langevin::study::StudyPoint) -> f64| -> Vec<Series> {
+        schemes
+            .iter()
+            .map(|k| Series {
+                name: k.name().into(),
+                points: points.iter().filter(|p| p.scheme == *k).map(|p| (p.dt, f(p))).collect(),
+                mark: Mark::LinePoints,
+            })
+            .collect()
+    };
+    let mk = |title: &str, y: &str| Chart { title: title.into(), x_label: "dt".into(), y_label: y.into(), log_x: true, log_y: true };
+    let mut err_series = per(&|p| p.var_rel_error.abs());
+    err_series.push(Series {
+        name: "statistical error (1 SE)".into(),
+        points: points.iter().filter(|p| p.scheme == schemes[0]).map(|p| (p.dt, p.var.se / p.var.value)).collect(),
+        mark: Mark::Line,
+    });
+    let charts = vec![
+        (mk("|relative error of <u_x^2>|", "|<u_x^2>/exact - 1|"), err_series),
+        (mk("|error of the flatness|", "|F - 3(d+3)/(d+1)|"), per(&|p| p.flatness_error.abs())),
+        (mk(&format!("wall time to {} relative error", a.target), "seconds"), per(&|p| p.time_to_target)),
+    ];
+    plot::write_png(&a.out.join("study.png"), 620, 520, &charts)?;
+    eprintln!("wrote {}", a.out.display());
+    Ok(())
+}
+
+pub fn bench(a: BenchLangevinArgs) -> CliResult {
+    let m = &a.model;
+    let mut cfg = base_config(m, a.particles, a.steps, 0);
+    cfg.observe.hist_bins = 64;
+    cfg.validate()?;
+    let threads = if a.threads == 0 { cores() } else { a.threads };
+    let p = pool(threads)?;
+    // Warm-up (tables, pages, thread start), then the timed run.
+    let mut warm = cfg.clone();
+    warm.particles = (cfg.particles / 100).max(1);
+    p.install(|| run_free(&warm, m.scheme, &|_| {}))?;
+    let t0 = Instant::now();
+    let out = p.install(|| run_free(&cfg, m.scheme, &|_| {}))?;
+    let wall = t0.elapsed().as_secs_f64();
+    let rate = cfg.particle_steps() as f64 / wall;
+    let line = json!({
+        "bench": "langevin", "dim": cfg.dim, "scheme": m.scheme.name(), "noise_law": format!("{:?}", cfg.noise_law),
+        "particles": cfg.particles, "steps": cfg.steps, "sample_every": cfg.observe.sample_every,
+        "threads": threads, "cores": cores(), "wall_seconds": wall,
+        "particle_steps_per_second": rate, "particle_steps_per_second_per_thread": rate / threads as f64,
+        "var_component": out.var_component().value,
+    });
+    println!("{}", serde_json::to_string(&line)?);
+    Ok(())
 }

@@ -6,6 +6,7 @@ mod cmd_dem;
 mod cmd_fp;
 mod cmd_langevin;
 mod output;
+mod plot;
 
 /// granvdf: non-Gaussian velocity distributions of a vibrated granular bed, and the
 /// Coulomb-friction Langevin model that explains them.

@@ -1,16 +1,9 @@
-use granvdf_langevin::{ensemble::*, scheme::SchemeKind, observe::ObserveConfig, exact};
-use std::time::Instant;
+use granvdf_langevin::{ensemble::*, scheme::SchemeKind, observe::ObserveConfig, study::*};
 fn main() {
-    for d in 1..=3 {
-        for k in SchemeKind::ALL {
-            let cfg = EnsembleConfig { dim: d, particles: 4096, steps: 20000, burn_in: 1000, dt: 0.02,
-               observe: ObserveConfig { corr_lags: 64, corr_every: 25, sample_every: 5, ..Default::default() }, ..Default::default() };
-            let t = Instant::now();
-            let o = run_free(&cfg, k, &|_| {}).unwrap();
-            let el = t.elapsed().as_secs_f64();
-            println!("d={d} {:6} var {:.4}±{:.4} F {:.4}±{:.4} Dx {:.3}±{:.3} gk {:.3} exact Dx {} zero {:.4} rate {:.3e}",
-              k.name(), o.var_component().value, o.var_component().se, o.flatness().value, o.flatness().se,
-              o.diffusion_x().value, o.diffusion_x().se, o.diffusion_x_green_kubo().value, exact::diffusion_x(d,1.0,1.0), o.zero_fraction().value, cfg.particle_steps() as f64/el);
-        }
+    let d: usize = std::env::args().nth(1).unwrap().parse().unwrap();
+    let cfg = StudyConfig { base: EnsembleConfig { dim: d, particles: 16384, observe: ObserveConfig { sample_every: 1, ..Default::default() }, ..Default::default() },
+        dts: vec![0.8, 0.4, 0.2, 0.1, 0.05], schemes: SchemeKind::ALL.to_vec(), duration: 1000.0, burn_in_time: 20.0, target_rel_error: 1e-3 };
+    for p in run_study(&cfg, &|_, _| {}).unwrap() {
+        println!("{:6} dt {:5} var {:.5}±{:.5} relerr {:+.5} F {:.4}±{:.4} Ferr {:+.4} wall {:.2}", p.scheme.name(), p.dt, p.var.value, p.var.se, p.var_rel_error, p.flatness.value, p.flatness.se, p.flatness_error, p.wall);
     }
 }

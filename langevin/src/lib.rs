@@ -30,6 +30,7 @@ pub mod rng;
 pub mod scheme;
 pub mod state;
 pub mod stats;
+pub mod study;
 pub mod summary;
 
 pub use error::LangevinError;
