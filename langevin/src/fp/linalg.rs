@@ -137,11 +137,12 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Right-preconditioned BiCGSTAB (van der Vorst 1992) for A x = b from the guess in `x`, to
+/// Right-preconditioned BiCGSTAB (van der Vorst 1992) for A x = b from the guess in `x`, with
+/// `pre(r, z)` setting z ~ A^-1 r (a fixed linear map), to
 /// ||b - A x|| <= tol ||b||; fails after `max_iter` iterations or on breakdown.
 pub fn bicgstab(
     a: &Stencil5,
-    pre: &Ilu0,
+    pre: impl Fn(&[f64], &mut [f64]),
     b: &[f64],
     x: &mut [f64],
     tol: f64,
@@ -174,13 +175,13 @@ pub fn bicgstab(
         for k in 0..n {
             p[k] = r[k] + beta * (p[k] - omega * v[k]);
         }
-        pre.solve(a, &p, &mut y);
+        pre(&p, &mut y);
         a.apply(&y, &mut v);
         alpha = rho / dot(&r0, &v);
         for k in 0..n {
             s[k] = r[k] - alpha * v[k];
         }
-        pre.solve(a, &s, &mut z);
+        pre(&s, &mut z);
         a.apply(&z, &mut t);
         let tt = dot(&t, &t);
         omega = if tt > 0.0 { dot(&t, &s) / tt } else { 0.0 };

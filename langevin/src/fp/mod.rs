@@ -8,6 +8,7 @@
 //! - [`drift`]: Coulomb, smoothed and user drifts, and the edge drift the SG flux needs.
 //! - [`assemble`]: the generator K (V dP/dt = -K P).
 //! - [`linalg`]: Thomas, ILU(0), BiCGSTAB.
+//! - [`mg`]: the multigrid V-cycle preconditioner on the square.
 //! - [`steady`]: K P = 0 with the null space pinned, normalised.
 //! - [`relax`]: backward Euler and Crank-Nicolson, observers, the fitted decay rate.
 //! - [`density`]: mass, moments, flatness, L1 distances.
@@ -19,6 +20,7 @@ pub mod density;
 pub mod drift;
 pub mod grid;
 pub mod linalg;
+pub mod mg;
 pub mod reference;
 pub mod relax;
 pub mod steady;
@@ -29,6 +31,7 @@ pub use density::{edge_integral, Density, Moments};
 pub use drift::{DriftFn, EdgeRule, FpModel, Friction};
 pub use grid::{sphere_surface, Grid};
 pub use linalg::{bicgstab, Ilu0, KrylovStats, ThomasLu};
+pub use mg::Multigrid;
 pub use reference::{
     box_relaxation_rate, stationary_density, stationary_flatness, stationary_speed_moment,
     stationary_var_component, truncated_mass,

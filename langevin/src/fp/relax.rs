@@ -193,7 +193,7 @@ impl Relaxation {
                     (true, Some((b, p))) => (b, p),
                     _ => (a, pre),
                 };
-                let stats = bicgstab(a, pre, &rhs, &mut self.state, self.tol, 1000)?;
+                let stats = bicgstab(a, |r, z| pre.solve(a, r, z), &rhs, &mut self.state, self.tol, 1000)?;
                 self.iterations += stats.iterations;
             }
         }

@@ -7,8 +7,9 @@
 //!   exactly; the log-density is the compensated running sum of the edge Peclet numbers.
 //! - Lines, [`LineMethod::Thomas`]: the pinned tridiagonal system, solved directly (the check).
 //! - Square: the pinned 5-point system in the variable rho = P / pi, pi = exp(-V / D) of the
-//!   model's potential part (friction and external drift; 1 for [`Guess::Flat`]), by
-//!   ILU(0)-preconditioned BiCGSTAB from rho = 1. With the rows also divided by pi the residual
+//!   model's potential part (friction and external drift; 1 for [`Guess::Flat`]), by BiCGSTAB
+//!   from rho = 1, preconditioned by a multigrid V-cycle on the SG rediscretisations of the
+//!   model on the nested grids (cells, cells/2, ..., >= 8; or by ILU(0) alone). With the rows also divided by pi the residual
 //!   is relative node by node, so the tails are as accurate as the peak.
 //!
 //! What the scheme is exact for: with [`EdgeRule::EdgeMean`](super::EdgeRule) a gradient drift
@@ -26,6 +27,7 @@ use super::density::Density;
 use super::drift::FpModel;
 use super::grid::{out_of_range, Grid};
 use super::linalg::{bicgstab, Ilu0, ThomasLu};
+use super::mg::Multigrid;
 use crate::LangevinError;
 
 /// How the steady state is found on the 1D and radial lines.
@@ -57,11 +59,13 @@ pub struct SteadyOptions {
     pub tol: f64,
     /// BiCGSTAB iteration cap on the square.
     pub max_iter: usize,
+    /// Multigrid V-cycle preconditioning on the square (else ILU(0)).
+    pub multigrid: bool,
 }
 
 impl Default for SteadyOptions {
     fn default() -> Self {
-        SteadyOptions { line_method: LineMethod::Recursion, guess: Guess::Gibbs, tol: 1e-12, max_iter: 5000 }
+        SteadyOptions { line_method: LineMethod::Recursion, guess: Guess::Gibbs, tol: 1e-12, max_iter: 5000, multigrid: true }
     }
 }
 
@@ -177,25 +181,54 @@ fn pinned_thomas(t: &Tridiag, pin: usize) -> Result<Vec<f64>, LangevinError> {
 
 type SquareSolve = (Vec<f64>, usize, f64, usize);
 
-fn square(grid: Grid, k: &Stencil5, model: &FpModel, opts: &SteadyOptions) -> Result<SquareSolve, LangevinError> {
+/// Exponents of pi = exp(-V/D) (max 0), clamped at -300 so that neighbour ratios never overflow.
+fn gibbs_exponents(grid: Grid, model: &FpModel, guess: Guess) -> Vec<f64> {
+    if guess == Guess::Flat {
+        return vec![0.0; grid.len()];
+    }
     let axis = grid.axis();
     let dmean = 0.5 * (model.diffusion[0] + model.diffusion[1]);
-    // exponents of pi, clamped so that neighbour ratios never overflow
-    let expo: Vec<f64> = match opts.guess {
-        Guess::Flat => vec![0.0; grid.len()],
-        Guess::Gibbs => {
-            let v: Vec<f64> = (0..grid.len()).map(|i| -model.potential(grid.point(&axis, i)) / dmean).collect();
-            let top = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-            v.iter().map(|e| (e - top).max(-300.0)).collect()
-        }
-    };
+    let v: Vec<f64> = (0..grid.len()).map(|i| -model.potential(grid.point(&axis, i)) / dmean).collect();
+    let top = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    v.iter().map(|e| (e - top).max(-300.0)).collect()
+}
+
+/// The coarse levels below the fine one: every grid with cells/2^l even-halvable, >= 8 cells, on
+/// which the pinned node is a node; each the pinned, scaled SG system of the same model.
+fn coarse_levels(grid: Grid, model: &FpModel, guess: Guess, pin: usize) -> Result<Vec<(Stencil5, Option<usize>)>, LangevinError> {
+    let (mut cells, extent) = (grid.cells(), grid.extent());
+    let (mut pi, mut pj) = (pin % (cells + 1), pin / (cells + 1));
+    let mut out = Vec::new();
+    while cells % 2 == 0 && cells / 2 >= 8 && pi % 2 == 0 && pj % 2 == 0 {
+        cells /= 2;
+        pi /= 2;
+        pj /= 2;
+        let g = Grid::Cartesian { cells, extent };
+        let Generator::Square(k) = assemble(g, model)?.generator else { unreachable!("square grid") };
+        let p = pi + (cells + 1) * pj;
+        let (a, _) = pinned_scaled(&k, &gibbs_exponents(g, model, guess), p);
+        out.push((a, Some(p)));
+    }
+    Ok(out)
+}
+
+fn square(grid: Grid, k: &Stencil5, model: &FpModel, opts: &SteadyOptions) -> Result<SquareSolve, LangevinError> {
+    let expo = gibbs_exponents(grid, model, opts.guess);
     let mut pin = potential_minimum(grid, model, opts.guess);
     let mut total = 0;
     for _attempt in 0..2 {
         let (a, b) = pinned_scaled(k, &expo, pin);
         let mut rho = vec![1.0; b.len()];
-        let pre = Ilu0::new(&a)?;
-        let stats = bicgstab(&a, &pre, &b, &mut rho, opts.tol, opts.max_iter)?;
+        let coarse = if opts.multigrid { coarse_levels(grid, model, opts.guess, pin)? } else { Vec::new() };
+        let stats = if coarse.is_empty() {
+            let pre = Ilu0::new(&a)?;
+            bicgstab(&a, |r, z| pre.solve(&a, r, z), &b, &mut rho, opts.tol, opts.max_iter)?
+        } else {
+            let mut systems = vec![(a.clone(), Some(pin))];
+            systems.extend(coarse);
+            let mg = Multigrid::new(systems)?;
+            bicgstab(&a, |r, z| mg.apply(r, z), &b, &mut rho, opts.tol, opts.max_iter)?
+        };
         total += stats.iterations;
         let p: Vec<f64> = rho.iter().zip(&expo).map(|(r, e)| r * e.exp()).collect();
         let top = argmax(&p);
