@@ -77,6 +77,13 @@ pub fn edge_integral(s_a: f64, s_b: f64, p_a: f64, p_b: f64, m: usize) -> f64 {
     }
     // an underflowed neighbour is taken as the smallest subnormal, so the exponent stays finite
     let z = (p0.ln() - p1.max(f64::from_bits(1)).ln()).max(0.0);
+    edge_integral_rate(s0, s1, p0, z, m)
+}
+
+/// int over [s0, s1] of s^m P0 e^{-z t}, t = (s - s0)/(s1 - s0), z >= 0: [`edge_integral`] with
+/// the log-ratio z = ln(P0/P1) given (the steady state's edge Peclet number), so that an
+/// underflowed P1 costs no accuracy.
+pub fn edge_integral_rate(s0: f64, s1: f64, p0: f64, z: f64, m: usize) -> f64 {
     let e = exp_power_integrals::<9>(z);
     let delta = s1 - s0;
     let (mut sum, mut binom, mut dpow) = (0.0, 1.0, 1.0);
@@ -218,6 +225,28 @@ impl Density {
                 (e > floor).then(|| (p / e - 1.0).abs())
             })
             .fold(0.0, f64::max)
+    }
+
+    /// The mass of a line or radial steady state from its edge log-ratios x_i = ln(P_{i+1}/P_i)
+    /// (exact even where nodal values underflow); the trapezoidal sum on the square.
+    pub fn mass_with_log_ratios(&self, log_ratio: &[f64]) -> f64 {
+        let (s, p) = (self.grid.axis(), &self.values);
+        let (scale, m) = match self.grid {
+            Grid::Radial { dim, .. } => (sphere_surface(dim), dim - 1),
+            Grid::Line { .. } => (1.0, 0),
+            Grid::Cartesian { .. } => return self.speed_moment(0),
+        };
+        let sum: f64 = (0..s.len() - 1)
+            .map(|i| {
+                let x = log_ratio[i];
+                if x <= 0.0 {
+                    edge_integral_rate(s[i], s[i + 1], p[i], -x, m)
+                } else {
+                    edge_integral_rate(s[i + 1], s[i], p[i + 1], x, m)
+                }
+            })
+            .sum();
+        scale * sum
     }
 
     /// Rescales so that the mass (as in [`Density::moments`]) is 1; returns the old mass.

@@ -27,7 +27,7 @@ pub mod steady;
 
 pub use assemble::{assemble, Generator, Operator, Stencil5, Tridiag};
 pub use bernoulli::{bernoulli, bernoulli_pair};
-pub use density::{edge_integral, Density, Moments};
+pub use density::{edge_integral, edge_integral_rate, Density, Moments};
 pub use drift::{DriftFn, EdgeRule, FpModel, Friction};
 pub use grid::{sphere_surface, Grid};
 pub use linalg::{bicgstab, Ilu0, KrylovStats, ThomasLu};

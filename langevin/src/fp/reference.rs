@@ -25,6 +25,18 @@ pub fn stationary_density(dim: usize, a: f64, speed: f64) -> f64 {
 /// ```
 pub fn truncated_mass(dim: usize, a: f64, radius: f64) -> f64 {
     let x = a * radius;
+    if x < 5.0 {
+        // e^{-x} sum_{k >= d} x^k / k!: no cancellation for small a R
+        let (mut term, mut sum) = (x.powi(dim as i32) / factorial(dim), 0.0);
+        for k in dim + 1..200 {
+            sum += term;
+            term *= x / k as f64;
+            if term < 1e-18 * sum {
+                break;
+            }
+        }
+        return (sum + term) * (-x).exp();
+    }
     let tail: f64 = (0..dim).map(|k| x.powi(k as i32) / factorial(k)).sum::<f64>() * (-x).exp();
     1.0 - tail
 }

@@ -117,7 +117,11 @@ pub fn steady_state_of(op: &Operator, model: &FpModel, opts: &SteadyOptions) -> 
         (Generator::Square(k), _) => square(op.grid, k, model, opts)?,
     };
     let mut density = Density { grid: op.grid, values };
-    let mass = density.normalise();
+    let mass = match (&op.generator, opts.line_method) {
+        (Generator::Line(_), LineMethod::Recursion) => density.mass_with_log_ratios(&op.peclet),
+        _ => density.speed_moment(0),
+    };
+    density.values.iter_mut().for_each(|p| *p /= mass);
     if !(mass > 0.0 && mass.is_finite()) {
         return Err(out_of_range("mass", mass, "finite and > 0 before normalisation"));
     }
