@@ -155,7 +155,8 @@ fn potential_minimum(grid: Grid, model: &FpModel, guess: Guess) -> usize {
         Grid::Line { .. } => grid.len() / 2,
         Grid::Cartesian { .. } => grid.len() / 2,
     };
-    if guess == Guess::Flat {
+    let no_potential = model.friction == super::drift::Friction::None && model.external == [0.0, 0.0];
+    if guess == Guess::Flat || no_potential {
         return centre;
     }
     let v: Vec<f64> = (0..grid.len()).map(|k| -model.potential(grid.point(&axis, k))).collect();
@@ -185,7 +186,7 @@ fn pinned_thomas(t: &Tridiag, pin: usize) -> Result<Vec<f64>, LangevinError> {
 
 type SquareSolve = (Vec<f64>, usize, f64, usize);
 
-/// Exponents of pi = exp(-V/D) (max 0), clamped at -300 so that neighbour ratios never overflow.
+/// Exponents of pi = exp(-V/D), max 0 (pi underflows to 0 in far tails, where P is then 0).
 fn gibbs_exponents(grid: Grid, model: &FpModel, guess: Guess) -> Vec<f64> {
     if guess == Guess::Flat {
         return vec![0.0; grid.len()];
@@ -194,7 +195,7 @@ fn gibbs_exponents(grid: Grid, model: &FpModel, guess: Guess) -> Vec<f64> {
     let dmean = 0.5 * (model.diffusion[0] + model.diffusion[1]);
     let v: Vec<f64> = (0..grid.len()).map(|i| -model.potential(grid.point(&axis, i)) / dmean).collect();
     let top = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    v.iter().map(|e| (e - top).max(-300.0)).collect()
+    v.iter().map(|e| e - top).collect()
 }
 
 /// The coarse levels below the fine one: every grid with cells/2^l even-halvable, >= 8 cells, on
@@ -234,7 +235,7 @@ fn square(grid: Grid, k: &Stencil5, model: &FpModel, opts: &SteadyOptions) -> Re
             bicgstab(&a, |r, z| mg.apply(r, z), &b, &mut rho, opts.tol, opts.max_iter)?
         };
         total += stats.iterations;
-        let p: Vec<f64> = rho.iter().zip(&expo).map(|(r, e)| r * e.exp()).collect();
+        let p: Vec<f64> = rho.iter().zip(&expo).map(|(r, e)| if *e < -745.0 { 0.0 } else { r * e.exp() }).collect();
         let top = argmax(&p);
         if p[top] <= 1e6 * p[pin] {
             return Ok((p, total, stats.relative_residual, pin));
@@ -249,20 +250,27 @@ fn square(grid: Grid, k: &Stencil5, model: &FpModel, opts: &SteadyOptions) -> Re
 fn pinned_scaled(k: &Stencil5, expo: &[f64], pin: usize) -> (Stencil5, Vec<f64>) {
     let m = k.m;
     let n = k.diag.len();
-    let ratio = |from: usize, to: usize| (expo[from] - expo[to]).exp();
+    // K_ik pi_k / pi_i as -exp(ln(-K_ik) + e_k - e_i): no overflow where pi_k / pi_i would
+    let scaled = |kik: f64, from: usize, to: usize| {
+        if kik == 0.0 {
+            0.0
+        } else {
+            -((-kik).ln() + expo[from] - expo[to]).exp()
+        }
+    };
     let mut a = k.clone();
     for i in 0..n {
         if i % m > 0 {
-            a.west[i] *= ratio(i - 1, i);
+            a.west[i] = scaled(k.west[i], i - 1, i);
         }
         if i % m + 1 < m {
-            a.east[i] *= ratio(i + 1, i);
+            a.east[i] = scaled(k.east[i], i + 1, i);
         }
         if i >= m {
-            a.south[i] *= ratio(i - m, i);
+            a.south[i] = scaled(k.south[i], i - m, i);
         }
         if i + m < n {
-            a.north[i] *= ratio(i + m, i);
+            a.north[i] = scaled(k.north[i], i + m, i);
         }
     }
     let mut b = vec![0.0; n];
