@@ -50,6 +50,9 @@ pub struct ModelArgs {
     /// Moments and histograms every this many steps.
     #[arg(long, default_value_t = 1)]
     sample_every: usize,
+    /// Histograms every this many steps.
+    #[arg(long, default_value_t = 10)]
+    hist_every: usize,
 }
 
 fn parse_law(s: &str) -> Result<NoiseLaw, String> {
@@ -175,7 +178,7 @@ fn base_config(m: &ModelArgs, particles: usize, steps: usize, burn_in: usize) ->
         seed: m.seed,
         noise_law: m.noise_law,
         init: if m.gamma > 0.0 && m.noise > 0.0 { Init::Stationary } else { Init::Fixed([0.0; 3]) },
-        observe: ObserveConfig { sample_every: m.sample_every, ..Default::default() },
+        observe: ObserveConfig { sample_every: m.sample_every, hist_every: m.hist_every, ..Default::default() },
     }
 }
 
@@ -220,7 +223,7 @@ fn write_run_outputs(a: &RunArgs, cfg: &EnsembleConfig, out: &Outcome, wall: f64
     let summary = json!({
         "dim": cfg.dim, "gamma": cfg.gamma, "noise": cfg.noise, "dt": cfg.dt, "scheme": m.scheme.name(),
         "noise_law": format!("{:?}", cfg.noise_law), "particles": cfg.particles, "steps": cfg.steps,
-        "burn_in": cfg.burn_in, "seed": cfg.seed, "sample_every": cfg.observe.sample_every,
+        "burn_in": cfg.burn_in, "seed": cfg.seed, "sample_every": cfg.observe.sample_every, "hist_every": cfg.observe.hist_every,
         "var_component": var.value, "var_component_err": var.se, "var_component_exact": ex(&|s| s.component_variance()),
         "flatness": flat.value, "flatness_err": flat.se, "flatness_exact": ex(&|s| s.flatness()),
         "speed_moments": speed,
@@ -363,7 +366,7 @@ pub fn bench(a: BenchLangevinArgs) -> CliResult {
     let rate = cfg.particle_steps() as f64 / wall;
     let line = json!({
         "bench": "langevin", "dim": cfg.dim, "scheme": m.scheme.name(), "noise_law": format!("{:?}", cfg.noise_law),
-        "particles": cfg.particles, "steps": cfg.steps, "sample_every": cfg.observe.sample_every,
+        "particles": cfg.particles, "steps": cfg.steps, "sample_every": cfg.observe.sample_every, "hist_every": cfg.observe.hist_every,
         "threads": threads, "cores": cores(), "wall_seconds": wall,
         "particle_steps_per_second": rate, "particle_steps_per_second_per_thread": rate / threads as f64,
         "var_component": out.var_component().value,

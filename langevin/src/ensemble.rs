@@ -5,7 +5,7 @@
 use crate::error::{check_dim, check_positive, check_range, LangevinError};
 use crate::exact::Stationary;
 use crate::normal::{self, NoiseLaw, Tables};
-use crate::observe::{Accum, CorrRing, ObserveConfig, Path};
+use crate::observe::{Accum, CorrRing, LaneMoments, ObserveConfig, Path};
 use crate::potential::{Free, Potential};
 use crate::rng::Xoshiro256pp;
 use crate::scheme::{EulerMaruyama, ExactFriction, Scheme, SchemeKind, Strang};
@@ -83,6 +83,7 @@ impl EnsembleConfig {
         check_range("particles", self.particles as f64, 1.0, f64::INFINITY, "particles >= 1")?;
         let o = &self.observe;
         check_range("sample_every", o.sample_every as f64, 1.0, f64::INFINITY, "sample_every >= 1")?;
+        check_range("hist_every", o.hist_every as f64, 1.0, f64::INFINITY, "hist_every >= 1")?;
         check_range("corr_every", o.corr_every as f64, 1.0, f64::INFINITY, "corr_every >= 1")?;
         check_range("path_every", o.path_every as f64, 1.0, f64::INFINITY, "path_every >= 1")?;
         check_range("hist_bins", o.hist_bins as f64, 1.0, 1e8, "hist_bins in 1..=1e8")?;
@@ -199,7 +200,7 @@ fn run_with_noise<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
         .map(|i| {
             let first = i * chunk;
             let count = chunk.min(cfg.particles - first);
-            let r = run_chunk::<D, S, P, N>(cfg, scheme, pot, noise, first, count);
+            let r = run_chunk_dispatch::<D, S, P, N>(cfg, scheme, pot, noise, first, count);
             progress(count as u64 * (cfg.steps + cfg.burn_in) as u64);
             r
         })
@@ -233,6 +234,40 @@ fn initial<const D: usize>(cfg: &EnsembleConfig, t: &Tables, rngs: &mut [Xoshiro
     s
 }
 
+/// Runs a chunk with AVX2 code when the CPU has it (same results: Rust never contracts a * b + c
+/// into an FMA, and sqrt and division are correctly rounded in both paths).
+fn run_chunk_dispatch<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
+    cfg: &EnsembleConfig,
+    scheme: &S,
+    pot: &P,
+    noise: &N,
+    first: usize,
+    count: usize,
+) -> (Accum, Vec<Path>) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::env::var_os("GRANVDF_NO_AVX2").is_none() {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { run_chunk_avx2::<D, S, P, N>(cfg, scheme, pot, noise, first, count) };
+        }
+    }
+    run_chunk::<D, S, P, N>(cfg, scheme, pot, noise, first, count)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_chunk_avx2<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
+    cfg: &EnsembleConfig,
+    scheme: &S,
+    pot: &P,
+    noise: &N,
+    first: usize,
+    count: usize,
+) -> (Accum, Vec<Path>) {
+    run_chunk::<D, S, P, N>(cfg, scheme, pot, noise, first, count)
+}
+
+#[inline(always)]
 fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
     cfg: &EnsembleConfig,
     scheme: &S,
@@ -253,6 +288,7 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
         let active = LANES.min(first + count - g);
         let mut rngs: [Xoshiro256pp; LANES] = std::array::from_fn(|k| Xoshiro256pp::stream(cfg.seed, (g + k) as u64));
         let mut s = initial::<D>(cfg, t, &mut rngs);
+        let mut moments = LaneMoments::new(active);
         ring.reset();
         let mut group_paths: Vec<Path> =
             (g..g + active).filter(|&i| i < o.paths).map(|index| Path { index, ..Default::default() }).collect();
@@ -277,7 +313,10 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
             if step > cfg.burn_in {
                 let m = step - cfg.burn_in;
                 if m % o.sample_every == 0 {
-                    acc.record(&s, active, o);
+                    moments.record(&s);
+                }
+                if m % o.hist_every == 0 {
+                    acc.record_histograms(&s, active, o);
                 }
                 if o.corr_lags > 0 && m % o.corr_every == 0 {
                     ring.record(&s, active, &mut acc);
@@ -287,6 +326,7 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
                 record_path(&mut group_paths, &s, step);
             }
         }
+        moments.flush(&mut acc);
         paths.extend(group_paths);
     }
     (acc, paths)

@@ -119,9 +119,7 @@ pub fn three_point(rng: &mut Xoshiro256pp) -> f64 {
     // 6 * U in [0, 6): 0 -> -sqrt3, 1 -> +sqrt3, else 0.
     let k = ((rng.next_u64() >> 32) * 6) >> 32;
     const S3: f64 = 1.732_050_807_568_877_2;
-    match k {
-        0 => -S3,
-        1 => S3,
-        _ => 0.0,
-    }
+    // A table, not a match: the branch would be mispredicted a third of the time.
+    const VALUES: [f64; 6] = [-S3, S3, 0.0, 0.0, 0.0, 0.0];
+    VALUES[k as usize]
 }

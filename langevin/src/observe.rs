@@ -10,6 +10,9 @@ use crate::state::{Lanes, LANES};
 pub struct ObserveConfig {
     /// Moments and histograms every this many steps (after the burn-in), >= 1.
     pub sample_every: usize,
+    /// Histograms every this many steps (after the burn-in), >= 1. Consecutive steps are strongly
+    /// correlated for small dt, so sparser histogram samples lose little and cost much less.
+    pub hist_every: usize,
     /// Number of histogram bins (components over [-range, range], speed over [0, range]).
     pub hist_bins: usize,
     /// Histogram range, in [u].
@@ -26,7 +29,7 @@ pub struct ObserveConfig {
 
 impl Default for ObserveConfig {
     fn default() -> Self {
-        Self { sample_every: 1, hist_bins: 200, hist_range: 10.0, corr_lags: 0, corr_every: 1, paths: 0, path_every: 1 }
+        Self { sample_every: 1, hist_every: 10, hist_bins: 200, hist_range: 10.0, corr_lags: 0, corr_every: 1, paths: 0, path_every: 1 }
     }
 }
 
@@ -87,52 +90,97 @@ impl Accum {
         }
     }
 
-    /// Records the first `active` lanes of `s` (moments and histograms).
+    /// Adds the first `active` lanes of `s` to the histograms.
     #[inline]
-    pub(crate) fn record<const D: usize>(&mut self, s: &Lanes<D>, active: usize, o: &ObserveConfig) {
+    pub(crate) fn record_histograms<const D: usize>(&mut self, s: &Lanes<D>, active: usize, o: &ObserveConfig) {
         let nb = self.hist_component.len();
+        let top = (nb - 1) as f64;
         let inv_w = nb as f64 / (2.0 * o.hist_range);
         let inv_ws = nb as f64 / o.hist_range;
-        let mut u2 = [0.0; 3];
-        let mut u4 = [0.0; 3];
-        let mut sp = [0.0; 4];
-        let (mut zero, mut u1, mut u6) = (0.0, 0.0, 0.0);
         for k in 0..active {
             let mut r2 = 0.0;
             for c in 0..D {
                 let v = s.u[c][k];
-                let v2 = v * v;
-                r2 += v2;
-                u2[c] += v2;
-                u4[c] += v2 * v2;
-                u6 += v2 * v2 * v2;
-                u1 += v;
-                let b = ((v + o.hist_range) * inv_w).clamp(0.0, (nb - 1) as f64) as usize;
+                r2 += v * v;
+                let b = ((v + o.hist_range) * inv_w).clamp(0.0, top) as usize;
                 self.hist_component[b] += 1;
             }
-            let r = r2.sqrt();
-            sp[0] += r;
-            sp[1] += r2;
-            sp[2] += r2 * r;
-            sp[3] += r2 * r2;
-            if r2 == 0.0 {
-                zero += 1.0;
-            }
-            let b = (r * inv_ws).min((nb - 1) as f64) as usize;
+            let b = (r2.sqrt() * inv_ws).min(top) as usize;
             self.hist_speed[b] += 1;
         }
-        let s_ = &mut self.sums;
-        s_[idx::N] += active as f64;
+    }
+}
+
+/// Per-lane moment sums of one group: accumulated every sample without horizontal reductions
+/// (the loop over lanes vectorises), added into an [`Accum`] when the group ends.
+#[derive(Clone, Debug)]
+pub(crate) struct LaneMoments {
+    u2: [[f64; LANES]; 3],
+    u4: [[f64; LANES]; 3],
+    sp: [[f64; LANES]; 4],
+    zero: [f64; LANES],
+    u1: [f64; LANES],
+    u6: [f64; LANES],
+    n: f64,
+    w: [f64; LANES],
+}
+
+impl LaneMoments {
+    /// Empty sums; lanes `active..` get weight 0.
+    pub(crate) fn new(active: usize) -> Self {
+        Self {
+            u2: [[0.0; LANES]; 3],
+            u4: [[0.0; LANES]; 3],
+            sp: [[0.0; LANES]; 4],
+            zero: [0.0; LANES],
+            u1: [0.0; LANES],
+            u6: [0.0; LANES],
+            n: 0.0,
+            w: std::array::from_fn(|k| if k < active { 1.0 } else { 0.0 }),
+        }
+    }
+
+    /// Adds one sample of every lane.
+    #[inline(always)]
+    pub(crate) fn record<const D: usize>(&mut self, s: &Lanes<D>) {
+        let mut r2 = [0.0; LANES];
+        for c in 0..D {
+            for k in 0..LANES {
+                let v = s.u[c][k] * self.w[k];
+                let v2 = v * v;
+                r2[k] += v2;
+                self.u1[k] += v;
+                self.u2[c][k] += v2;
+                self.u4[c][k] += v2 * v2;
+                self.u6[k] += v2 * v2 * v2;
+            }
+        }
+        for k in 0..LANES {
+            let r = r2[k].sqrt();
+            self.sp[0][k] += r;
+            self.sp[1][k] += r2[k];
+            self.sp[2][k] += r2[k] * r;
+            self.sp[3][k] += r2[k] * r2[k];
+            self.zero[k] += if r2[k] == 0.0 { self.w[k] } else { 0.0 };
+        }
+        self.n += 1.0;
+    }
+
+    /// Adds the sums into `acc`.
+    pub(crate) fn flush(&self, acc: &mut Accum) {
+        let s = &mut acc.sums;
+        let tot = |a: &[f64; LANES]| a.iter().sum::<f64>();
+        s[idx::N] += self.n * tot(&self.w);
         for c in 0..3 {
-            s_[idx::U2 + c] += u2[c];
-            s_[idx::U4 + c] += u4[c];
+            s[idx::U2 + c] += tot(&self.u2[c]);
+            s[idx::U4 + c] += tot(&self.u4[c]);
         }
         for n in 0..4 {
-            s_[idx::SPEED + n] += sp[n];
+            s[idx::SPEED + n] += tot(&self.sp[n]);
         }
-        s_[idx::ZERO] += zero;
-        s_[idx::U1] += u1;
-        s_[idx::U6] += u6;
+        s[idx::ZERO] += tot(&self.zero);
+        s[idx::U1] += tot(&self.u1);
+        s[idx::U6] += tot(&self.u6);
     }
 }
 

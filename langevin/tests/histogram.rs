@@ -15,7 +15,7 @@ use granvdf_langevin::stats::{chi_square, chi_square_p_value};
 fn fit(dim: usize, seed: u64) -> (f64, usize, f64) {
     let dt = 0.01;
     let mut cfg = config(dim, dt, 20_000, 200.0, seed);
-    cfg.observe.sample_every = 2000;
+    cfg.observe.hist_every = 2000;
     cfg.observe.hist_bins = 80;
     cfg.observe.hist_range = 8.0;
     let out = run_free(&cfg, SchemeKind::Strang, &|_| {}).unwrap();
@@ -56,7 +56,7 @@ fn two_dimensional_x_marginal_rejects_a_laplace_density_of_the_same_variance() {
     // The test has power: the same data against a Laplace law with <u_x^2> = 3 fails.
     let dt = 0.01;
     let mut cfg = config(2, dt, 20_000, 200.0, 22);
-    cfg.observe.sample_every = 2000;
+    cfg.observe.hist_every = 2000;
     cfg.observe.hist_bins = 80;
     cfg.observe.hist_range = 8.0;
     let out = run_free(&cfg, SchemeKind::Strang, &|_| {}).unwrap();
