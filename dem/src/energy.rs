@@ -74,14 +74,14 @@ impl System {
             }
             if let Some(g) = &self.sgrid {
                 let pb = V3::new(b.x.x, b.x.y, zb);
-                for e in g.candidates(pb, r) {
+                g.for_candidates(pb, r, |e| {
                     let delta = r + e.r - (pb - V3::new(e.x, e.y, e.z)).norm();
                     if delta > 0.0 {
                         let slab = &self.slabs[i];
                         let xi = (0..slab.fix_id.len()).find(|&q| slab.fix_id[q] == e.id).map_or(V3::ZERO, |q| slab.fix_xi[q]);
                         el += 0.5 * f.fixed.kn * delta * delta + 0.5 * f.fixed.kt * xi.norm2();
                     }
-                }
+                });
             }
         }
         el

@@ -4,9 +4,8 @@
 
 use crate::contact::{normal_force, tangential_force, ContactGeom, ContactParams};
 use crate::container::Wall;
-use crate::grid::StaticGrid;
 use crate::math::{Real, V3};
-use crate::state::{Body, PairList, Props, Slab, FIXED_SLOTS, J_SIDE, NO_FIXED};
+use crate::state::{Body, FixedList, PairList, Props, Slab, FIXED_SLOTS, J_SIDE, NO_FIXED};
 use crate::system::{Families, SystemConfig};
 use rayon::prelude::*;
 
@@ -62,7 +61,8 @@ pub(crate) struct ParticleCtx<'a> {
     /// Container position and velocity.
     pub zc: Real,
     pub vc: Real,
-    pub sgrid: Option<&'a StaticGrid>,
+    /// Fixed-sphere candidates per sphere (None: the scene has no fixed spheres).
+    pub fixed: Option<&'a FixedList>,
     pub pairs: &'a PairList,
     pub pair_out: &'a [[V3; 3]],
     pub dt_hist: Real,
@@ -70,7 +70,7 @@ pub(crate) struct ParticleCtx<'a> {
 }
 
 impl<'a> ParticleCtx<'a> {
-    pub fn new(cfg: &'a SystemConfig, zc: Real, vc: Real, sgrid: Option<&'a StaticGrid>, pairs: &'a PairList, pair_out: &'a [[V3; 3]], dt_hist: Real, rot: bool) -> Self {
+    pub fn new(cfg: &'a SystemConfig, zc: Real, vc: Real, fixed: Option<&'a FixedList>, pairs: &'a PairList, pair_out: &'a [[V3; 3]], dt_hist: Real, rot: bool) -> Self {
         ParticleCtx {
             fam: &cfg.families,
             lx: cfg.container.lx,
@@ -79,7 +79,7 @@ impl<'a> ParticleCtx<'a> {
             gravity: cfg.gravity,
             zc,
             vc,
-            sgrid,
+            fixed,
             pairs,
             pair_out,
             dt_hist,
@@ -119,29 +119,41 @@ pub(crate) fn particle_forces(c: &ParticleCtx, i: usize, b: &Body, pr: &Props, s
     let vw = V3::new(0.0, 0.0, c.vc);
     let zb = b.x.z - c.zc;
     let r = pr.r;
-    let mut wall = |k: Wall, p: &ContactParams, n: V3, delta: Real, f: &mut V3, tq: &mut V3| {
-        let xi = &mut slab.wall_xi[k as usize];
-        if delta > 0.0 {
-            let (df, dt) = immobile_contact(p, b, pr, n, delta, vw, xi, c.dt_hist, c.rot);
-            *f += df;
-            *tq += dt;
-        } else {
-            *xi = V3::ZERO;
+    // walls: overlaps first; the contact code runs only for touching walls or springs to clear
+    let top = c.height.map_or(Real::NEG_INFINITY, |h| r - (h - zb));
+    let deltas = [r - zb, top, r - b.x.x, r - (c.lx - b.x.x), r - b.x.y, r - (c.ly - b.x.y)];
+    let touching = deltas.iter().fold(0u8, |m, &d| (m << 1) | (d > 0.0) as u8);
+    if touching != 0 || slab.wall_touch != 0 {
+        const NORMALS: [V3; 6] = [
+            V3::new(0.0, 0.0, 1.0),
+            V3::new(0.0, 0.0, -1.0),
+            V3::new(1.0, 0.0, 0.0),
+            V3::new(-1.0, 0.0, 0.0),
+            V3::new(0.0, 1.0, 0.0),
+            V3::new(0.0, -1.0, 0.0),
+        ];
+        for k in 0..6 {
+            let xi = &mut slab.wall_xi[k];
+            if deltas[k] > 0.0 {
+                let p = match k {
+                    k if k == Wall::Bottom as usize => &c.fam.bottom,
+                    k if k == Wall::Top as usize => &c.fam.top,
+                    _ => &c.fam.side,
+                };
+                let (df, dt) = immobile_contact(p, b, pr, NORMALS[k], deltas[k], vw, xi, c.dt_hist, c.rot);
+                f += df;
+                tq += dt;
+            } else {
+                *xi = V3::ZERO;
+            }
         }
-    };
-    wall(Wall::Bottom, &c.fam.bottom, V3::new(0.0, 0.0, 1.0), r - zb, &mut f, &mut tq);
-    if let Some(h) = c.height {
-        wall(Wall::Top, &c.fam.top, V3::new(0.0, 0.0, -1.0), r - (h - zb), &mut f, &mut tq);
+        slab.wall_touch = touching;
     }
-    wall(Wall::X0, &c.fam.side, V3::new(1.0, 0.0, 0.0), r - b.x.x, &mut f, &mut tq);
-    wall(Wall::X1, &c.fam.side, V3::new(-1.0, 0.0, 0.0), r - (c.lx - b.x.x), &mut f, &mut tq);
-    wall(Wall::Y0, &c.fam.side, V3::new(0.0, 1.0, 0.0), r - b.x.y, &mut f, &mut tq);
-    wall(Wall::Y1, &c.fam.side, V3::new(0.0, -1.0, 0.0), r - (c.ly - b.x.y), &mut f, &mut tq);
     let mut overflow = 0;
-    if let Some(g) = c.sgrid {
+    if let Some(fl) = c.fixed {
         let pb = V3::new(b.x.x, b.x.y, zb);
-        let cands = g.candidates(pb, r);
-        if !cands.is_empty() || slab.fix_id[0] != NO_FIXED {
+        let cands = &fl.entries[fl.start[i] as usize..fl.start[i + 1] as usize];
+        if !cands.is_empty() {
             let mut ids = [NO_FIXED; FIXED_SLOTS];
             let mut xis = [V3::ZERO; FIXED_SLOTS];
             let mut cnt = 0;
@@ -171,8 +183,10 @@ pub(crate) fn particle_forces(c: &ParticleCtx, i: usize, b: &Body, pr: &Props, s
                     overflow += 1;
                 }
             }
-            slab.fix_id = ids;
-            slab.fix_xi = xis;
+            if cnt > 0 || slab.fix_id[0] != NO_FIXED {
+                slab.fix_id = ids;
+                slab.fix_xi = xis;
+            }
         }
     }
     (f, tq, overflow)

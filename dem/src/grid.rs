@@ -101,78 +101,128 @@ pub struct FixedEntry {
     pub id: u32,
 }
 
-/// Columns over the box floor; each holds every fixed sphere a mobile sphere of radius <= `reach`
-/// whose centre lies in the column could touch, and the z-band they occupy (for a quick reject).
+/// Fixed spheres whose z-bands overlap, with the band they fill; a large group is searched
+/// through columns over the floor, a small one (corner spheres) by a direct scan.
+#[derive(Clone, Debug)]
+struct Group {
+    zlo: Real,
+    zhi: Real,
+    /// Columns: start offsets into `entries` (empty for a direct scan).
+    start: Vec<u32>,
+    entries: Vec<FixedEntry>,
+}
+
+/// Static search structure for the fixed spheres in the box frame: groups by height (scatterers
+/// under the board, corner spheres on the plate), each with a z-band for a quick reject, so a
+/// sphere far from every fixed sphere costs two comparisons per group.
 #[derive(Clone, Debug)]
 pub struct StaticGrid {
     cell: Real,
     nx: usize,
     ny: usize,
-    start: Vec<u32>,
-    zband: Vec<(Real, Real)>,
-    entries: Vec<FixedEntry>,
+    groups: Vec<Group>,
 }
 
+/// Groups up to this size are scanned directly.
+const SCAN_MAX: usize = 16;
+
 impl StaticGrid {
-    /// Builds the columns (edge `cell`) over [0, lx] x [0, ly] for fixed spheres `(centre, radius)`
-    /// and mobile radii up to `reach`.
+    /// Builds the groups and columns (edge `cell`) over [0, lx] x [0, ly] for fixed spheres
+    /// `(centre, radius)` and mobile radii up to `reach`.
     pub fn new(fixed: &[(V3, Real)], lx: Real, ly: Real, reach: Real, cell: Real) -> StaticGrid {
         let nx = ((lx / cell).ceil() as usize).max(1);
         let ny = ((ly / cell).ceil() as usize).max(1);
-        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
-        for (id, &(c, r)) in fixed.iter().enumerate() {
-            let range = r + reach;
-            let ix0 = (((c.x - range) / cell).floor().max(0.0) as usize).min(nx - 1);
-            let ix1 = (((c.x + range) / cell).floor().max(0.0) as usize).min(nx - 1);
-            let iy0 = (((c.y - range) / cell).floor().max(0.0) as usize).min(ny - 1);
-            let iy1 = (((c.y + range) / cell).floor().max(0.0) as usize).min(ny - 1);
-            for iy in iy0..=iy1 {
-                for ix in ix0..=ix1 {
-                    // distance from the centre to the column rectangle
-                    let (x0, y0) = (ix as Real * cell, iy as Real * cell);
-                    let dx = (x0 - c.x).max(0.0).max(c.x - (x0 + cell));
-                    let dy = (y0 - c.y).max(0.0).max(c.y - (y0 + cell));
-                    if dx * dx + dy * dy < range * range {
-                        lists[iy * nx + ix].push(id as u32);
+        // cluster by overlapping z-bands
+        let mut order: Vec<usize> = (0..fixed.len()).collect();
+        order.sort_by(|&a, &b| (fixed[a].0.z - fixed[a].1).total_cmp(&(fixed[b].0.z - fixed[b].1)));
+        let mut clusters: Vec<(Real, Real, Vec<usize>)> = Vec::new();
+        for id in order {
+            let (c, r) = fixed[id];
+            match clusters.last_mut() {
+                Some(cl) if c.z - r <= cl.1 => {
+                    cl.1 = cl.1.max(c.z + r);
+                    cl.2.push(id);
+                }
+                _ => clusters.push((c.z - r, c.z + r, vec![id])),
+            }
+        }
+        let entry = |id: usize| {
+            let (c, r) = fixed[id];
+            FixedEntry { x: c.x, y: c.y, z: c.z, r, id: id as u32 }
+        };
+        let groups = clusters
+            .into_iter()
+            .map(|(zlo, zhi, mut ids)| {
+                ids.sort_unstable();
+                if ids.len() <= SCAN_MAX {
+                    return Group { zlo, zhi, start: Vec::new(), entries: ids.into_iter().map(entry).collect() };
+                }
+                let mut lists: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
+                for &id in &ids {
+                    let (c, r) = fixed[id];
+                    let range = r + reach;
+                    let ix0 = (((c.x - range) / cell).floor().max(0.0) as usize).min(nx - 1);
+                    let ix1 = (((c.x + range) / cell).floor().max(0.0) as usize).min(nx - 1);
+                    let iy0 = (((c.y - range) / cell).floor().max(0.0) as usize).min(ny - 1);
+                    let iy1 = (((c.y + range) / cell).floor().max(0.0) as usize).min(ny - 1);
+                    for iy in iy0..=iy1 {
+                        for ix in ix0..=ix1 {
+                            // distance from the centre to the column rectangle
+                            let (x0, y0) = (ix as Real * cell, iy as Real * cell);
+                            let dx = (x0 - c.x).max(0.0).max(c.x - (x0 + cell));
+                            let dy = (y0 - c.y).max(0.0).max(c.y - (y0 + cell));
+                            if dx * dx + dy * dy < range * range {
+                                lists[iy * nx + ix].push(id as u32);
+                            }
+                        }
                     }
                 }
-            }
-        }
-        let mut start = Vec::with_capacity(nx * ny + 1);
-        let mut entries = Vec::new();
-        let mut zband = Vec::with_capacity(nx * ny);
-        start.push(0);
-        for l in &lists {
-            let (mut zlo, mut zhi) = (Real::INFINITY, Real::NEG_INFINITY);
-            for &id in l {
-                let (c, r) = fixed[id as usize];
-                entries.push(FixedEntry { x: c.x, y: c.y, z: c.z, r, id });
-                zlo = zlo.min(c.z - r);
-                zhi = zhi.max(c.z + r);
-            }
-            zband.push((zlo, zhi));
-            start.push(entries.len() as u32);
-        }
-        StaticGrid { cell, nx, ny, start, zband, entries }
+                let mut start = Vec::with_capacity(nx * ny + 1);
+                let mut entries = Vec::new();
+                start.push(0);
+                for l in &lists {
+                    entries.extend(l.iter().map(|&id| entry(id as usize)));
+                    start.push(entries.len() as u32);
+                }
+                Group { zlo, zhi, start, entries }
+            })
+            .collect();
+        StaticGrid { cell, nx, ny, groups }
     }
 
-    /// Fixed spheres possibly touching a mobile sphere at box-frame `p` with radius `r` (empty slice
-    /// when the column's z-band is out of reach).
+    /// Calls `f` for every fixed sphere that may touch a mobile sphere at box-frame `p` with radius
+    /// `r` (a superset of the touching ones), in a fixed order.
     #[inline(always)]
-    pub fn candidates(&self, p: V3, r: Real) -> &[FixedEntry] {
-        let ix = ((p.x / self.cell).max(0.0) as usize).min(self.nx - 1);
-        let iy = ((p.y / self.cell).max(0.0) as usize).min(self.ny - 1);
-        let k = iy * self.nx + ix;
-        let (zlo, zhi) = self.zband[k];
-        if p.z + r <= zlo || p.z - r >= zhi {
-            return &[];
+    pub fn for_candidates(&self, p: V3, r: Real, mut f: impl FnMut(&FixedEntry)) {
+        for g in &self.groups {
+            if p.z + r <= g.zlo || p.z - r >= g.zhi {
+                continue;
+            }
+            if g.start.is_empty() {
+                for e in &g.entries {
+                    let reach = r + e.r;
+                    if (p.x - e.x).abs() < reach && (p.y - e.y).abs() < reach {
+                        f(e);
+                    }
+                }
+            } else {
+                let ix = ((p.x / self.cell).max(0.0) as usize).min(self.nx - 1);
+                let iy = ((p.y / self.cell).max(0.0) as usize).min(self.ny - 1);
+                let k = iy * self.nx + ix;
+                g.entries[g.start[k] as usize..g.start[k + 1] as usize].iter().for_each(&mut f);
+            }
         }
-        &self.entries[self.start[k] as usize..self.start[k + 1] as usize]
     }
 
-    /// Number of columns (for diagnostics).
-    pub fn columns(&self) -> usize {
-        self.nx * self.ny
+    /// Whether a mobile sphere at box-frame height z with radius r is within the band of any group.
+    #[inline(always)]
+    pub fn in_reach(&self, z: Real, r: Real) -> bool {
+        self.groups.iter().any(|g| z + r > g.zlo && z - r < g.zhi)
+    }
+
+    /// Number of height groups (for diagnostics).
+    pub fn groups(&self) -> usize {
+        self.groups.len()
     }
 }
 
@@ -208,18 +258,22 @@ mod tests {
 
     #[test]
     fn static_grid_finds_every_touching_fixed_sphere() {
-        let fixed: Vec<(V3, Real)> = (0..50)
+        let mut fixed: Vec<(V3, Real)> = (0..50)
             .map(|k| (V3::new(0.37 * k as Real % 9.0, 0.71 * k as Real % 9.0, 1.9), 0.35))
             .collect();
+        fixed.extend([(V3::new(0.5, 0.5, 0.5), 0.5), (V3::new(8.5, 8.5, 0.5), 0.5)]);
         let g = StaticGrid::new(&fixed, 9.0, 9.0, 0.5, 0.5);
         for a in 0..90 {
             for b in 0..90 {
-                let p = V3::new(0.1 * a as Real, 0.1 * b as Real, 1.3);
-                let got: Vec<u32> = g.candidates(p, 0.5).iter().map(|e| e.id).collect();
+                for z in [0.5, 1.0, 1.3] {
+                let p = V3::new(0.1 * a as Real, 0.1 * b as Real, z);
+                let mut got: Vec<u32> = Vec::new();
+                g.for_candidates(p, 0.5, |e| got.push(e.id));
                 for (id, &(c, r)) in fixed.iter().enumerate() {
                     if (p - c).norm() < r + 0.5 {
                         assert!(got.contains(&(id as u32)), "missed {id} at {p:?}");
                     }
+                }
                 }
             }
         }

@@ -91,7 +91,8 @@ impl System {
     /// Rebuilds the pair list when some sphere moved more than half the skin since the last build.
     fn maybe_rebuild(&mut self) {
         let lim = 0.25 * self.cfg.skin * self.cfg.skin;
-        let moved = self.bodies.iter().zip(&self.pairs.x_ref).any(|(b, r)| (b.x - *r).norm2() > lim);
+        let (zc, _) = self.cfg.container.drive.at(self.time);
+        let moved = self.bodies.iter().zip(&self.pairs.x_ref).any(|(b, r)| (b.x - V3::new(r.x, r.y, r.z + zc)).norm2() > lim);
         if moved {
             self.rebuild_pairs();
         }
@@ -121,7 +122,7 @@ impl System {
         pair_stage(&self.cfg.families.pair, &self.bodies, &self.props, &mut self.pairs, &mut self.pair_out, dt_hist, rot);
         let (zc, vc) = self.cfg.container.drive.at(t);
         let dt = self.cfg.dt;
-        let ctx = ParticleCtx::new(&self.cfg, zc, vc, self.sgrid.as_ref(), &self.pairs, &self.pair_out, dt_hist, rot);
+        let ctx = ParticleCtx::new(&self.cfg, zc, vc, self.sgrid.as_ref().map(|_| &self.fixed_list), &self.pairs, &self.pair_out, dt_hist, rot);
         let work = |(i, ((b, pr), slab)): (usize, ((&mut Body, &Props), &mut Slab))| -> u64 {
             let (f, tq, over) = particle_forces(&ctx, i, b, pr, slab);
             apply(u, b, f * pr.inv_m, tq * pr.inv_i, dt, rot);

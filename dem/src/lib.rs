@@ -4,6 +4,8 @@
 //!
 //! Units: diameter d = 1, mass m = 1, gravity g = 1. The library never prints; errors are typed.
 
+pub mod bed;
+pub mod checkpoint;
 pub mod contact;
 pub mod container;
 pub mod energy;
@@ -12,6 +14,9 @@ pub(crate) mod forces;
 pub mod grid;
 mod integrate;
 pub mod math;
+mod order;
+pub mod presets;
+pub mod scene;
 pub mod state;
 pub mod system;
 

@@ -5,7 +5,7 @@ use crate::container::WALLS;
 use crate::math::{Real, V3};
 
 /// History slots for contacts with fixed spheres, per mobile sphere.
-pub const FIXED_SLOTS: usize = 8;
+pub const FIXED_SLOTS: usize = 6;
 /// Marks an empty fixed-contact slot.
 pub const NO_FIXED: u32 = u32::MAX;
 
@@ -42,6 +42,8 @@ impl Props {
 /// Tangential springs of one mobile sphere's contacts with the walls and fixed spheres.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Slab {
+    /// Bit mask of the walls touched at the last evaluation (bit 5 - k for wall k).
+    pub wall_touch: u8,
     pub wall_xi: [V3; WALLS],
     pub fix_id: [u32; FIXED_SLOTS],
     pub fix_xi: [V3; FIXED_SLOTS],
@@ -49,7 +51,7 @@ pub struct Slab {
 
 impl Default for Slab {
     fn default() -> Self {
-        Slab { wall_xi: [V3::ZERO; WALLS], fix_id: [NO_FIXED; FIXED_SLOTS], fix_xi: [V3::ZERO; FIXED_SLOTS] }
+        Slab { wall_touch: 0, wall_xi: [V3::ZERO; WALLS], fix_id: [NO_FIXED; FIXED_SLOTS], fix_xi: [V3::ZERO; FIXED_SLOTS] }
     }
 }
 
@@ -62,8 +64,16 @@ pub struct PairList {
     pub xi: Vec<V3>,
     pub start: Vec<u32>,
     pub members: Vec<u32>,
-    /// Positions at the last rebuild.
+    /// Box-frame positions at the last rebuild (a common vertical shift does not move pairs, and
+    /// the fixed spheres are at rest in the box frame).
     pub x_ref: Vec<V3>,
+}
+
+/// For each mobile sphere, the fixed spheres within r + r_f + skin at the last rebuild (box frame).
+#[derive(Clone, Debug, Default)]
+pub struct FixedList {
+    pub start: Vec<u32>,
+    pub entries: Vec<crate::grid::FixedEntry>,
 }
 
 /// Marks the j side in [`PairList::members`].

@@ -5,7 +5,7 @@ use crate::container::Container;
 use crate::error::DemError;
 use crate::grid::{build_pairs, StaticGrid};
 use crate::math::{Real, V3};
-use crate::state::{Body, PairList, Props, Slab};
+use crate::state::{Body, FixedList, PairList, Props, Slab};
 use serde::{Deserialize, Serialize};
 
 /// Time-integration scheme.
@@ -58,6 +58,9 @@ pub struct SystemConfig {
     /// Neighbour-list skin (d): pairs within r_i + r_j + skin are listed; the list is rebuilt when a
     /// sphere has moved more than skin/2.
     pub skin: Real,
+    /// Reorder the spheres in memory by their place at each list rebuild, so neighbours in space
+    /// are neighbours in memory (fewer cache misses; results identical up to summation order).
+    pub spatial_sort: bool,
 }
 
 /// A mobile sphere as the user gives it (lab frame).
@@ -97,11 +100,15 @@ pub struct System {
     pub(crate) pair_out: Vec<[V3; 3]>,
     pub(crate) fixed: Vec<FixedSphere>,
     pub(crate) sgrid: Option<StaticGrid>,
+    pub(crate) fixed_list: FixedList,
     pub(crate) rotation: bool,
     pub(crate) time: Real,
     pub(crate) steps: u64,
     pub(crate) started: bool,
     pub(crate) counters: Counters,
+    /// Identity (input index) of the sphere in each storage slot, and its inverse.
+    pub(crate) ids: Vec<u32>,
+    pub(crate) slot_of: Vec<u32>,
 }
 
 /// The shortest collision time over the families and the smallest masses, and its family, or an error.
@@ -178,7 +185,7 @@ impl System {
         let rmax = props.iter().map(|p| p.r).fold(0.0, Real::max);
         let sgrid = (!fixed.is_empty()).then(|| {
             let list: Vec<(V3, Real)> = fixed.iter().map(|f| (f.x, 0.5 * f.d)).collect();
-            StaticGrid::new(&list, cfg.container.lx, cfg.container.ly, rmax, (2.0 * rmax).clamp(0.25, 1.0) * 0.5)
+            StaticGrid::new(&list, cfg.container.lx, cfg.container.ly, rmax + cfg.skin, 1.0)
         });
         let f = &cfg.families;
         let mut rotation = f.bottom.has_tangential() || f.side.has_tangential();
@@ -194,11 +201,14 @@ impl System {
             pair_out: Vec::new(),
             fixed: fixed.to_vec(),
             sgrid,
+            fixed_list: FixedList::default(),
             rotation,
             time: 0.0,
             steps: 0,
             started: false,
             counters: Counters::default(),
+            ids: (0..spheres.len() as u32).collect(),
+            slot_of: (0..spheres.len() as u32).collect(),
         };
         sys.check_overlaps()?;
         sys.rebuild_pairs();
@@ -231,31 +241,56 @@ impl System {
             }
             if let Some(g) = &self.sgrid {
                 let pb = V3::new(p.x, p.y, zb);
-                for e in g.candidates(pb, *rr) {
+                let mut hit = None;
+                g.for_candidates(pb, *rr, |e| {
                     let dist = (pb - V3::new(e.x, e.y, e.z)).norm();
-                    if dist < rr + e.r {
-                        return Err(DemError::Invalid(format!(
-                            "initial sphere {i} overlaps fixed sphere {} by {:.3e}; move it",
-                            e.id,
-                            rr + e.r - dist
-                        )));
+                    if dist < rr + e.r && hit.is_none() {
+                        hit = Some((e.id, rr + e.r - dist));
                     }
+                });
+                if let Some((id, ov)) = hit {
+                    return Err(DemError::Invalid(format!("initial sphere {i} overlaps fixed sphere {id} by {ov:.3e}; move it")));
                 }
             }
         }
         Ok(())
     }
 
-    /// Rebuilds the mobile-pair list, keeping the springs of surviving pairs.
+    /// Rebuilds the mobile-pair list (keeping the springs of surviving pairs) and the fixed-sphere
+    /// candidate lists.
     pub(crate) fn rebuild_pairs(&mut self) {
+        if self.cfg.spatial_sort && self.bodies.len() >= 64 {
+            self.spatial_sort();
+        }
         let x: Vec<V3> = self.bodies.iter().map(|b| b.x).collect();
         let r: Vec<Real> = self.props.iter().map(|p| p.r).collect();
         let (mut ni, mut nj) = (Vec::new(), Vec::new());
         build_pairs(&x, &r, self.cfg.skin, &mut ni, &mut nj);
         self.pairs.replace(ni, nj, x.len());
-        self.pairs.x_ref = x;
+        let (zc, _) = self.cfg.container.drive.at(self.time);
+        self.pairs.x_ref = x.iter().map(|p| V3::new(p.x, p.y, p.z - zc)).collect();
         self.pair_out.resize(self.pairs.i.len(), [V3::ZERO; 3]);
+        self.rebuild_fixed_list();
         self.counters.neighbor_rebuilds += 1;
+    }
+
+    /// Fixed spheres within reach + skin of each mobile sphere's box-frame reference position.
+    pub(crate) fn rebuild_fixed_list(&mut self) {
+        let Some(g) = &self.sgrid else { return };
+        let skin = self.cfg.skin;
+        let fl = &mut self.fixed_list;
+        fl.start.clear();
+        fl.entries.clear();
+        fl.start.push(0);
+        for (pb, pr) in self.pairs.x_ref.iter().zip(&self.props) {
+            g.for_candidates(*pb, pr.r + skin, |e| {
+                let reach = pr.r + e.r + skin;
+                if (*pb - V3::new(e.x, e.y, e.z)).norm2() < reach * reach {
+                    fl.entries.push(*e);
+                }
+            });
+            fl.start.push(fl.entries.len() as u32);
+        }
     }
 
     /// The configuration.
@@ -289,25 +324,36 @@ impl System {
     pub fn counters(&self) -> Counters {
         self.counters
     }
-    /// Position of sphere i (lab frame).
-    pub fn position(&self, i: usize) -> V3 {
-        self.bodies[i].x
+    #[inline]
+    fn slot(&self, id: usize) -> usize {
+        self.slot_of[id] as usize
     }
-    pub fn velocity(&self, i: usize) -> V3 {
-        self.bodies[i].v
+    /// Position of sphere `id` (its index in the input; lab frame).
+    pub fn position(&self, id: usize) -> V3 {
+        self.bodies[self.slot(id)].x
     }
-    pub fn spin(&self, i: usize) -> V3 {
-        self.bodies[i].w
+    pub fn velocity(&self, id: usize) -> V3 {
+        self.bodies[self.slot(id)].v
     }
-    pub fn radius(&self, i: usize) -> Real {
-        self.props[i].r
+    pub fn spin(&self, id: usize) -> V3 {
+        self.bodies[self.slot(id)].w
     }
-    pub fn mass(&self, i: usize) -> Real {
-        self.props[i].m
+    pub fn radius(&self, id: usize) -> Real {
+        self.props[self.slot(id)].r
     }
-    /// Moment of inertia of sphere i, m d^2 / 10.
-    pub fn inertia(&self, i: usize) -> Real {
-        1.0 / self.props[i].inv_i
+    pub fn mass(&self, id: usize) -> Real {
+        self.props[self.slot(id)].m
+    }
+    /// Moment of inertia of sphere `id`, m d^2 / 10.
+    pub fn inertia(&self, id: usize) -> Real {
+        1.0 / self.props[self.slot(id)].inv_i
+    }
+    /// Calls `f(id, position, velocity, spin, radius)` for every sphere in id order.
+    pub fn for_each_sphere(&self, mut f: impl FnMut(usize, V3, V3, V3, Real)) {
+        for id in 0..self.bodies.len() {
+            let s = self.slot(id);
+            f(id, self.bodies[s].x, self.bodies[s].v, self.bodies[s].w, self.props[s].r);
+        }
     }
     /// The fixed spheres (box frame).
     pub fn fixed(&self) -> &[FixedSphere] {
@@ -318,7 +364,8 @@ impl System {
         self.cfg.container.drive.at(self.time)
     }
     /// Sets the velocity of sphere i (for prepared collisions in tests and tools).
-    pub fn set_velocity(&mut self, i: usize, v: V3) {
-        self.bodies[i].v = v;
+    pub fn set_velocity(&mut self, id: usize, v: V3) {
+        let s = self.slot(id);
+        self.bodies[s].v = v;
     }
 }

@@ -13,6 +13,7 @@ fn gas(scheme: Scheme, dt: f64, p: ContactParams) -> System {
         container: Container { lx: 8.0, ly: 8.0, height: Some(1.8), drive: Drive::none() },
         families: Families::uniform(p),
         skin: 0.1,
+        spatial_sort: true,
     };
     let mut s = 7u64;
     let mut rnd = move || {

@@ -12,6 +12,7 @@ pub fn config(g: f64, p: ContactParams, scheme: Scheme, dt: f64) -> SystemConfig
         container: Container { lx: 20.0, ly: 20.0, height: None, drive: Drive::none() },
         families: Families::uniform(p),
         skin: 0.1,
+        spatial_sort: true,
     }
 }
 

@@ -1,0 +1,214 @@
+//! Checkpoints: the complete solver state (and opaque observer blobs) in a little-endian binary
+//! file, written atomically (temporary file, fsync, rename), so a resumed run continues bit for bit.
+
+use crate::error::DemError;
+use crate::math::V3;
+use crate::state::{Body, Slab, FIXED_SLOTS};
+use crate::system::System;
+use std::io::Write;
+use std::path::Path;
+
+const MAGIC: &[u8; 8] = b"GVDFCK01";
+
+/// Little-endian byte writer.
+#[derive(Default)]
+pub struct Writer(pub Vec<u8>);
+
+impl Writer {
+    pub fn u64(&mut self, x: u64) {
+        self.0.extend_from_slice(&x.to_le_bytes());
+    }
+    pub fn u32(&mut self, x: u32) {
+        self.0.extend_from_slice(&x.to_le_bytes());
+    }
+    pub fn f64(&mut self, x: f64) {
+        self.0.extend_from_slice(&x.to_le_bytes());
+    }
+    pub fn v3(&mut self, v: V3) {
+        self.f64(v.x);
+        self.f64(v.y);
+        self.f64(v.z);
+    }
+    pub fn bytes(&mut self, b: &[u8]) {
+        self.u64(b.len() as u64);
+        self.0.extend_from_slice(b);
+    }
+}
+
+/// Little-endian byte reader; every read checks the length.
+pub struct Reader<'a> {
+    buf: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    pub fn new(buf: &'a [u8]) -> Self {
+        Reader { buf, pos: 0 }
+    }
+    fn take(&mut self, n: usize) -> Result<&'a [u8], DemError> {
+        if self.pos + n > self.buf.len() {
+            return Err(DemError::Checkpoint("file is truncated".into()));
+        }
+        let s = &self.buf[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(s)
+    }
+    pub fn u64(&mut self) -> Result<u64, DemError> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap()))
+    }
+    pub fn u32(&mut self) -> Result<u32, DemError> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
+    }
+    pub fn f64(&mut self) -> Result<f64, DemError> {
+        Ok(f64::from_le_bytes(self.take(8)?.try_into().unwrap()))
+    }
+    pub fn v3(&mut self) -> Result<V3, DemError> {
+        Ok(V3::new(self.f64()?, self.f64()?, self.f64()?))
+    }
+    pub fn bytes(&mut self) -> Result<&'a [u8], DemError> {
+        let n = self.u64()? as usize;
+        self.take(n)
+    }
+}
+
+/// FNV-1a hash of the configuration and the particle properties: a checkpoint only resumes the
+/// scene it was written for.
+fn fingerprint(sys: &System) -> u64 {
+    let by_id: Vec<_> = (0..sys.props.len()).map(|id| sys.props[sys.slot_of[id] as usize]).collect();
+    let text = format!("{:?}|{:?}|{:?}", sys.cfg, by_id, sys.fixed);
+    text.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
+}
+
+impl System {
+    /// The full solver state as bytes (also used to compare runs bit for bit).
+    pub fn state_bytes(&self) -> Vec<u8> {
+        let mut w = Writer::default();
+        w.0.extend_from_slice(MAGIC);
+        w.u64(fingerprint(self));
+        w.u64(self.bodies.len() as u64);
+        w.u64(self.steps);
+        w.u64(self.started as u64);
+        let c = self.counters;
+        for x in [c.neighbor_rebuilds, c.rotation_updates, c.fixed_slot_overflows] {
+            w.u64(x);
+        }
+        self.ids.iter().for_each(|&id| w.u32(id));
+        for b in &self.bodies {
+            for v in [b.x, b.v, b.w, b.a_prev, b.alpha_prev, b.v_prev] {
+                w.v3(v);
+            }
+        }
+        for s in &self.slabs {
+            w.u32(s.wall_touch as u32);
+            s.wall_xi.iter().for_each(|&v| w.v3(v));
+            s.fix_id.iter().for_each(|&k| w.u32(k));
+            s.fix_xi.iter().for_each(|&v| w.v3(v));
+        }
+        let p = &self.pairs;
+        w.u64(p.i.len() as u64);
+        for k in 0..p.i.len() {
+            w.u32(p.i[k]);
+            w.u32(p.j[k]);
+            w.v3(p.xi[k]);
+        }
+        p.x_ref.iter().for_each(|&v| w.v3(v));
+        w.0
+    }
+
+    /// Restores a state written by [`System::state_bytes`] for the same scene; returns the bytes after it.
+    pub fn restore_state<'a>(&mut self, bytes: &'a [u8]) -> Result<&'a [u8], DemError> {
+        let mut r = Reader::new(bytes);
+        if r.take(8)? != MAGIC {
+            return Err(DemError::Checkpoint("not a granvdf checkpoint (bad magic)".into()));
+        }
+        if r.u64()? != fingerprint(self) {
+            return Err(DemError::Checkpoint("written for a different scene (configuration or particles differ)".into()));
+        }
+        let n = r.u64()? as usize;
+        if n != self.bodies.len() {
+            return Err(DemError::Checkpoint(format!("has {n} spheres, the scene {}", self.bodies.len())));
+        }
+        self.steps = r.u64()?;
+        self.started = r.u64()? != 0;
+        self.counters.neighbor_rebuilds = r.u64()?;
+        self.counters.rotation_updates = r.u64()?;
+        self.counters.fixed_slot_overflows = r.u64()?;
+        let by_id: Vec<_> = (0..n).map(|id| self.props[self.slot_of[id] as usize]).collect();
+        let mut ids = Vec::with_capacity(n);
+        for _ in 0..n {
+            let id = r.u32()?;
+            if id as usize >= n {
+                return Err(DemError::Checkpoint("corrupt sphere order".into()));
+            }
+            ids.push(id);
+        }
+        for (s, &id) in ids.iter().enumerate() {
+            self.slot_of[id as usize] = s as u32;
+            self.props[s] = by_id[id as usize];
+        }
+        self.ids = ids;
+        for b in self.bodies.iter_mut() {
+            *b = Body { x: r.v3()?, v: r.v3()?, w: r.v3()?, a_prev: r.v3()?, alpha_prev: r.v3()?, v_prev: r.v3()? };
+        }
+        for s in self.slabs.iter_mut() {
+            let mut slab = Slab { wall_touch: r.u32()? as u8, ..Default::default() };
+            for v in slab.wall_xi.iter_mut() {
+                *v = r.v3()?;
+            }
+            for k in 0..FIXED_SLOTS {
+                slab.fix_id[k] = r.u32()?;
+            }
+            for v in slab.fix_xi.iter_mut() {
+                *v = r.v3()?;
+            }
+            *s = slab;
+        }
+        let np = r.u64()? as usize;
+        let (mut pi, mut pj, mut xi) = (Vec::with_capacity(np), Vec::with_capacity(np), Vec::with_capacity(np));
+        for _ in 0..np {
+            pi.push(r.u32()?);
+            pj.push(r.u32()?);
+            xi.push(r.v3()?);
+        }
+        let mut x_ref = Vec::with_capacity(n);
+        for _ in 0..n {
+            x_ref.push(r.v3()?);
+        }
+        self.pairs.i = pi;
+        self.pairs.j = pj;
+        self.pairs.xi = xi;
+        self.pairs.x_ref = x_ref;
+        self.rebuild_fixed_list();
+        self.pairs.rebuild_members(n);
+        self.pair_out.resize(np, [V3::ZERO; 3]);
+        self.time = self.steps as f64 * self.cfg.dt;
+        Ok(&bytes[r.pos..])
+    }
+
+    /// Writes the state and `extra` (observer state) to `path` atomically.
+    pub fn write_checkpoint(&self, path: &Path, extra: &[u8]) -> Result<(), DemError> {
+        let mut bytes = self.state_bytes();
+        let mut w = Writer::default();
+        w.bytes(extra);
+        bytes.extend_from_slice(&w.0);
+        write_atomic(path, &bytes)
+    }
+
+    /// Reads a checkpoint written by [`System::write_checkpoint`]; returns the observer state.
+    pub fn read_checkpoint(&mut self, path: &Path) -> Result<Vec<u8>, DemError> {
+        let bytes = std::fs::read(path).map_err(|source| DemError::Io { path: path.display().to_string(), source })?;
+        let rest = self.restore_state(&bytes)?;
+        let mut r = Reader::new(rest);
+        Ok(r.bytes()?.to_vec())
+    }
+}
+
+/// Writes `bytes` to `path` via a temporary file in the same folder, fsync, then rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DemError> {
+    let io = |source| DemError::Io { path: path.display().to_string(), source };
+    let tmp = path.with_file_name(format!(".{}.tmp", path.file_name().and_then(|s| s.to_str()).unwrap_or("out")));
+    let mut f = std::fs::File::create(&tmp).map_err(io)?;
+    f.write_all(bytes).map_err(io)?;
+    f.sync_all().map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(io)
+}

@@ -1,0 +1,426 @@
+//! Scene files (TOML): every reading of the letter as a named option. A scene resolves to a
+//! [`SystemConfig`], the spheres, the fixed spheres and a run plan; unknown keys are refused.
+
+use crate::bed;
+use crate::contact::{ContactParams, DampingMass, TangentialLaw};
+use crate::container::{Container, Drive, DriveForm};
+use crate::error::DemError;
+use crate::math::{Real, V3};
+use crate::system::{Families, FixedSphere, Scheme, Sphere, SystemConfig};
+use serde::{Deserialize, Serialize};
+
+/// A scene file. Every table is optional; what is missing takes the letter's value.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// A label for outputs.
+    pub name: Option<String>,
+    /// Seed of every random choice of the set-up (sizes, scatterers, placement).
+    pub seed: Option<u64>,
+    /// Time step (sqrt(d/g)); default 1e-4; at most a tenth of the shortest collision time.
+    pub dt: Option<Real>,
+    /// "ab2" (default) or "verlet".
+    pub scheme: Option<Scheme>,
+    /// g (default 1).
+    pub gravity: Option<Real>,
+    /// Neighbour-list skin (d), default 0.1.
+    pub neighbor_skin: Option<Real>,
+    /// Keep spheres sorted in memory by place (default true; false only to measure its effect).
+    pub spatial_sort: Option<bool>,
+    pub run: Option<RunSpec>,
+    pub particles: Option<ParticleSpec>,
+    #[serde(rename = "box")]
+    pub box_: Option<BoxSpec>,
+    pub drive: Option<DriveSpec>,
+    pub scatterers: Option<ScatterSpec>,
+    pub corners: Option<CornerSpec>,
+    pub contact: Option<ContactSpecs>,
+    pub output: Option<OutputSpec>,
+    /// Explicit mobile spheres (instead of `[particles]`).
+    pub sphere: Option<Vec<SphereSpec>>,
+    /// Explicit fixed spheres, box frame (in addition to scatterers and corners).
+    pub fixed: Option<Vec<FixedSpec>>,
+}
+
+/// Run length and measurement window.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Length in drive cycles (needs a drive); default 75.
+    pub cycles: Option<Real>,
+    /// Length in time units (instead of cycles).
+    pub time: Option<Real>,
+    /// Start of the statistics window in cycles (default 25); `measure_from_time` in time units.
+    pub measure_from_cycles: Option<Real>,
+    pub measure_from_time: Option<Real>,
+}
+
+/// Generated mobile spheres.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSpec {
+    /// Number of mobile spheres N.
+    pub count: usize,
+    /// Diameters uniform in [min, max] (default [1, 1]).
+    pub diameter: Option<[Real; 2]>,
+    /// Area fraction Psi = sum(pi d^2/4) / L^2; sets a square box when box.lx/ly are not given.
+    pub area_fraction: Option<Real>,
+    /// "random-on-plate" (default: at rest on the plate) or "layers" (a loose pile).
+    pub placement: Option<Placement>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Placement {
+    RandomOnPlate,
+    Layers,
+}
+
+/// The box; lx and ly default to the square side from the area fraction.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSpec {
+    pub lx: Option<Real>,
+    pub ly: Option<Real>,
+    /// Height of the top board above the plate (default 1.8).
+    pub height: Option<Real>,
+    /// Whether there is a top board (default true).
+    pub top: Option<bool>,
+}
+
+/// The drive z_c(t): (amplitude, frequency) or (gamma, frequency).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriveSpec {
+    /// A (d), default 1.2.
+    pub amplitude: Option<Real>,
+    /// Gamma = A (2 pi f)^2 / g, instead of the amplitude.
+    pub gamma: Option<Real>,
+    /// f (sqrt(g/d)), default 0.5.
+    pub frequency: Option<Real>,
+    /// "sin" (default) or "one-minus-cos".
+    pub form: Option<DriveForm>,
+    /// Phase in radians (default 0).
+    pub phase: Option<Real>,
+    /// The box stops after this many cycles (free cooling); `stop_time` in time units.
+    pub stop_after_cycles: Option<Real>,
+    pub stop_time: Option<Real>,
+}
+
+/// Scatterers glued to the top board.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScatterSpec {
+    /// Projected area fraction phi_s of the board they cover (0: none).
+    pub fraction: Real,
+    /// Diameters uniform in [min, max] (default [0.6, 0.8]).
+    pub diameter: Option<[Real; 2]>,
+    /// Centre height above the board plane (default +0.15: they reach 0.15-0.25 below it).
+    pub center_offset: Option<Real>,
+}
+
+/// The four corner spheres on the plate.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CornerSpec {
+    /// Whether to place them (default true when the scene has a square bed).
+    pub enabled: Option<bool>,
+    /// Diameter (default 1).
+    pub diameter: Option<Real>,
+}
+
+/// Contact coefficients: `all` sets every family, each family overrides what it names.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSpecs {
+    pub all: Option<ContactSpec>,
+    pub pair: Option<ContactSpec>,
+    pub fixed: Option<ContactSpec>,
+    pub bottom: Option<ContactSpec>,
+    pub top: Option<ContactSpec>,
+    pub side: Option<ContactSpec>,
+}
+
+/// A partial [`ContactParams`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSpec {
+    pub kn: Option<Real>,
+    pub kt: Option<Real>,
+    pub eta_n: Option<Real>,
+    pub eta_t: Option<Real>,
+    pub mu: Option<Real>,
+    pub tangential: Option<TangentialLaw>,
+    pub slip: Option<bool>,
+    pub damping_mass: Option<DampingMass>,
+}
+
+impl ContactSpec {
+    fn apply(&self, mut p: ContactParams) -> ContactParams {
+        p.kn = self.kn.unwrap_or(p.kn);
+        p.kt = self.kt.unwrap_or(p.kt);
+        p.eta_n = self.eta_n.unwrap_or(p.eta_n);
+        p.eta_t = self.eta_t.unwrap_or(p.eta_t);
+        p.mu = self.mu.unwrap_or(p.mu);
+        p.tangential = self.tangential.unwrap_or(p.tangential);
+        p.slip = self.slip.unwrap_or(p.slip);
+        p.damping_mass = self.damping_mass.unwrap_or(p.damping_mass);
+        p
+    }
+    /// The full spec of resolved parameters (for printing a scene).
+    pub fn full(p: &ContactParams) -> ContactSpec {
+        ContactSpec {
+            kn: Some(p.kn),
+            kt: Some(p.kt),
+            eta_n: Some(p.eta_n),
+            eta_t: Some(p.eta_t),
+            mu: Some(p.mu),
+            tangential: Some(p.tangential),
+            slip: Some(p.slip),
+            damping_mass: Some(p.damping_mass),
+        }
+    }
+}
+
+/// What is written, and how often (time units).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// VDF and flatness sampling interval (default 0.05, at most 0.05).
+    pub sample_interval: Option<Real>,
+    /// Energy time series interval (default 0.05).
+    pub energy_interval: Option<Real>,
+    /// LAMMPS-format snapshot interval (default: a snapshot at the start and the end only).
+    pub dump_interval: Option<Real>,
+    /// Checkpoint interval (default 10).
+    pub checkpoint_interval: Option<Real>,
+    /// Bins of the drive phase for phase-resolved T and K (default 0: off).
+    pub phase_bins: Option<usize>,
+}
+
+/// One explicit mobile sphere.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SphereSpec {
+    pub x: [Real; 3],
+    #[serde(default)]
+    pub v: [Real; 3],
+    #[serde(default)]
+    pub w: [Real; 3],
+    pub d: Option<Real>,
+}
+
+/// One explicit fixed sphere (box frame).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FixedSpec {
+    pub x: [Real; 3],
+    pub d: Real,
+}
+
+/// A resolved scene: what the engine and the run loop need.
+#[derive(Clone, Debug)]
+pub struct Built {
+    pub name: String,
+    pub seed: u64,
+    pub config: SystemConfig,
+    pub spheres: Vec<Sphere>,
+    pub fixed: Vec<FixedSphere>,
+    /// Total run length and measurement start (time units).
+    pub t_end: Real,
+    pub t_measure: Real,
+    pub sample_interval: Real,
+    pub energy_interval: Real,
+    pub dump_interval: Option<Real>,
+    pub checkpoint_interval: Real,
+    pub phase_bins: usize,
+    /// Scatterers placed and the projected fraction they reach.
+    pub scatterer_count: usize,
+    pub scatterer_fraction: Real,
+    pub corner_count: usize,
+}
+
+fn v3(a: [Real; 3]) -> V3 {
+    V3::new(a[0], a[1], a[2])
+}
+
+fn positive(field: &str, v: Real) -> Result<Real, DemError> {
+    if v > 0.0 && v.is_finite() {
+        Ok(v)
+    } else {
+        Err(DemError::range(field, v, "must be > 0 and finite"))
+    }
+}
+
+fn range_pair(field: &str, d: [Real; 2]) -> Result<(Real, Real), DemError> {
+    if !(d[0] > 0.0 && d[1] >= d[0] && d[1].is_finite()) {
+        return Err(DemError::Invalid(format!("{field} = [{}, {}] must satisfy 0 < min <= max", d[0], d[1])));
+    }
+    Ok((d[0], d[1]))
+}
+
+impl Scene {
+    /// Parses a scene from TOML text; errors name the key and the line.
+    pub fn from_toml(text: &str) -> Result<Scene, DemError> {
+        toml::from_str(text).map_err(|e| DemError::Scene(e.to_string()))
+    }
+
+    /// The scene as TOML text.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("scenes always serialise")
+    }
+
+    /// Resolves defaults, builds the bed and checks every value.
+    pub fn build(&self) -> Result<Built, DemError> {
+        let seed = self.seed.unwrap_or(1);
+        let gravity = self.gravity.unwrap_or(1.0);
+        let bx = self.box_.clone().unwrap_or_default();
+        let height = positive("box.height", bx.height.unwrap_or(1.8))?;
+        let top = bx.top.unwrap_or(true);
+        // drive
+        let ds = self.drive.clone().unwrap_or_default();
+        let frequency = ds.frequency.unwrap_or(0.5);
+        if !(frequency >= 0.0 && frequency.is_finite()) {
+            return Err(DemError::range("drive.frequency", frequency, "must be >= 0 and finite"));
+        }
+        let w = 2.0 * std::f64::consts::PI * frequency;
+        let amplitude = match (ds.amplitude, ds.gamma) {
+            (Some(_), Some(_)) => return Err(DemError::Invalid("drive: give amplitude or gamma, not both".into())),
+            (Some(a), None) => a,
+            (None, Some(g)) if frequency > 0.0 => g * gravity / (w * w),
+            (None, Some(_)) => return Err(DemError::Invalid("drive.gamma needs drive.frequency > 0".into())),
+            (None, None) => 1.2,
+        };
+        let period = if frequency > 0.0 { 1.0 / frequency } else { Real::INFINITY };
+        let stop_time = match (ds.stop_after_cycles, ds.stop_time) {
+            (Some(_), Some(_)) => return Err(DemError::Invalid("drive: give stop_after_cycles or stop_time, not both".into())),
+            (Some(c), None) => c * period,
+            (None, Some(t)) => t,
+            (None, None) => Real::INFINITY,
+        };
+        let drive = Drive { amplitude, frequency, phase: ds.phase.unwrap_or(0.0), form: ds.form.unwrap_or(DriveForm::Sin), stop_time };
+        drive.validate()?;
+        // particles and box
+        let (mut spheres, lx, ly, generated) = match (&self.particles, &self.sphere) {
+            (Some(_), Some(_)) => return Err(DemError::Invalid("give [particles] or [[sphere]] entries, not both".into())),
+            (None, None) => return Err(DemError::Invalid("the scene has no mobile spheres: add a [particles] table (count = ...) or [[sphere]] entries".into())),
+            (None, Some(list)) => {
+                let lx = positive("box.lx", bx.lx.ok_or_else(|| DemError::Invalid("box.lx is required with explicit spheres".into()))?)?;
+                let ly = positive("box.ly", bx.ly.ok_or_else(|| DemError::Invalid("box.ly is required with explicit spheres".into()))?)?;
+                let s = list.iter().map(|s| Sphere { x: v3(s.x), v: v3(s.v), w: v3(s.w), d: s.d.unwrap_or(1.0) }).collect::<Vec<_>>();
+                (s, lx, ly, None)
+            }
+            (Some(p), None) => {
+                if p.count == 0 {
+                    return Err(DemError::range("particles.count", 0.0, "must be >= 1"));
+                }
+                let (lo, hi) = range_pair("particles.diameter", p.diameter.unwrap_or([1.0, 1.0]))?;
+                let d = bed::diameters(p.count, lo, hi, seed);
+                let (lx, ly) = match (bx.lx, bx.ly, p.area_fraction) {
+                    (Some(lx), Some(ly), None) => (positive("box.lx", lx)?, positive("box.ly", ly)?),
+                    (None, None, Some(psi)) => {
+                        if !(psi > 0.0 && psi < 0.9) {
+                            return Err(DemError::range("particles.area_fraction", psi, "must be in (0, 0.9)"));
+                        }
+                        let l = bed::box_side(&d, psi);
+                        (l, l)
+                    }
+                    (_, _, Some(_)) => return Err(DemError::Invalid("give particles.area_fraction or box.lx and box.ly, not both".into())),
+                    _ => return Err(DemError::Invalid("the box needs particles.area_fraction, or both box.lx and box.ly".into())),
+                };
+                (Vec::new(), lx, ly, Some((d, p.placement.unwrap_or(Placement::RandomOnPlate))))
+            }
+        };
+        // fixed spheres
+        let mut fixed = Vec::new();
+        let (mut scatterer_count, mut scatterer_fraction) = (0, 0.0);
+        if let Some(s) = &self.scatterers {
+            if !top {
+                return Err(DemError::Invalid("scatterers are glued to the top board: set box.top = true or remove [scatterers]".into()));
+            }
+            if s.fraction > 0.0 {
+                let dr = range_pair("scatterers.diameter", s.diameter.unwrap_or([0.6, 0.8]))?;
+                let (sc, phi) = bed::scatterers(lx, ly, height, s.fraction, dr, s.center_offset.unwrap_or(0.15), seed)?;
+                scatterer_count = sc.len();
+                scatterer_fraction = phi;
+                fixed.extend(sc);
+            }
+        }
+        let c = self.corners.clone().unwrap_or_default();
+        let mut corner_count = 0;
+        if c.enabled.unwrap_or(generated.is_some() && self.scatterers.is_some()) {
+            let dc = positive("corners.diameter", c.diameter.unwrap_or(1.0))?;
+            fixed.extend(bed::corners(lx, ly, dc));
+            corner_count = 4;
+        }
+        for (k, f) in self.fixed.iter().flatten().enumerate() {
+            fixed.push(FixedSphere { x: v3(f.x), d: positive(&format!("fixed[{k}].d"), f.d)? });
+        }
+        if let Some((d, placement)) = generated {
+            spheres = match placement {
+                Placement::RandomOnPlate => bed::on_plate(&d, lx, ly, &fixed, seed)?,
+                Placement::Layers => bed::layers(&d, lx, ly, seed)?,
+            };
+            // the plate is at z_c(0) at the start
+            let (zc0, _) = drive.at(0.0);
+            for s in spheres.iter_mut() {
+                s.x.z += zc0;
+            }
+        }
+        // contacts
+        let cs = self.contact.clone().unwrap_or_default();
+        let base = cs.all.unwrap_or_default().apply(ContactParams::default());
+        let fam = |s: &Option<ContactSpec>| s.unwrap_or_default().apply(base);
+        let families = Families { pair: fam(&cs.pair), fixed: fam(&cs.fixed), bottom: fam(&cs.bottom), top: fam(&cs.top), side: fam(&cs.side) };
+        let config = SystemConfig {
+            dt: self.dt.unwrap_or(1e-4),
+            scheme: self.scheme.unwrap_or(Scheme::Ab2),
+            gravity,
+            container: Container { lx, ly, height: top.then_some(height), drive },
+            families,
+            skin: self.neighbor_skin.unwrap_or(0.1),
+            spatial_sort: self.spatial_sort.unwrap_or(true),
+        };
+        // run plan
+        let r = self.run.clone().unwrap_or_default();
+        let in_time = |cycles: Option<Real>, time: Option<Real>, default_cycles: Real, what: &str| -> Result<Real, DemError> {
+            match (cycles, time) {
+                (Some(_), Some(_)) => Err(DemError::Invalid(format!("run: give {what}cycles or {what}time, not both"))),
+                (None, Some(t)) => Ok(t),
+                (Some(c), None) if period.is_finite() => Ok(c * period),
+                (None, None) if period.is_finite() => Ok(default_cycles * period),
+                _ => Err(DemError::Invalid(format!("run: without a drive give the {what}time (time units)"))),
+            }
+        };
+        let t_end = in_time(r.cycles, r.time, 75.0, "")?;
+        let t_measure = in_time(r.measure_from_cycles, r.measure_from_time, 25.0, "measure_from_")?;
+        if !(t_end > 0.0 && t_end.is_finite()) {
+            return Err(DemError::range("run.cycles", t_end, "the run length must be > 0"));
+        }
+        let o = self.output.clone().unwrap_or_default();
+        let sample_interval = o.sample_interval.unwrap_or(0.05);
+        if !(sample_interval > 0.0 && sample_interval <= 0.05) {
+            return Err(DemError::range("output.sample_interval", sample_interval, "must be in (0, 0.05] (SPEC: at most 0.05)"));
+        }
+        let energy_interval = positive("output.energy_interval", o.energy_interval.unwrap_or(0.05))?;
+        let checkpoint_interval = positive("output.checkpoint_interval", o.checkpoint_interval.unwrap_or(10.0))?;
+        let dump_interval = o.dump_interval.map(|d| positive("output.dump_interval", d)).transpose()?;
+        Ok(Built {
+            name: self.name.clone().unwrap_or_else(|| "scene".into()),
+            seed,
+            config,
+            spheres,
+            fixed,
+            t_end,
+            t_measure: t_measure.min(t_end),
+            sample_interval,
+            energy_interval,
+            dump_interval,
+            checkpoint_interval,
+            phase_bins: o.phase_bins.unwrap_or(0),
+            scatterer_count,
+            scatterer_fraction,
+            corner_count,
+        })
+    }
+}
