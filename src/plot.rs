@@ -73,10 +73,24 @@ fn range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
         return (1.0, 10.0);
     }
     if log {
-        (lo / 1.5, hi * 1.5)
+        (lo / 1.25, hi * 1.25)
     } else {
         let pad = 0.05 * (hi - lo).max(1e-12);
         (lo - pad, hi + pad)
+    }
+}
+
+/// A compact tick label: 3 significant digits, scientific outside [1e-3, 1e4).
+fn short(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 {
+        "0".into()
+    } else if !(1e-3..1e4).contains(&a) {
+        format!("{v:.1e}")
+    } else {
+        let s = format!("{v:.3}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_string()
     }
 }
 
@@ -89,6 +103,10 @@ macro_rules! draw_chart {
             .y_label_area_size(70)
             .build_cartesian_2d($xr, $yr)?;
         ch.configure_mesh()
+            .x_labels(8)
+            .y_labels(8)
+            .x_label_formatter(&|v| short(*v))
+            .y_label_formatter(&|v| short(*v))
             .x_desc($chart.x_label.as_str())
             .y_desc($chart.y_label.as_str())
             .label_style(("sans-serif", 14))
