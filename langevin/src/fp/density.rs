@@ -33,10 +33,15 @@ pub struct Moments {
 
 /// E_j(z) = int_0^1 t^j e^{-z t} dt for j = 0..=M, z >= 0: the series for z < 3 (at most one
 /// digit lost to cancellation), the upward recurrence E_j = (j E_{j-1} - e^{-z}) / z beyond.
-fn exp_power_integrals<const M: usize>(z: f64) -> [f64; M] {
+fn exp_power_integrals<const M: usize>(z: f64, m: usize) -> [f64; M] {
     let mut e = [0.0; M];
+    if m == 0 {
+        // -expm1(-z)/z has no cancellation at any z > 0
+        e[0] = if z > 0.0 { -(-z).exp_m1() / z } else { 1.0 };
+        return e;
+    }
     if z < 3.0 {
-        for (j, ej) in e.iter_mut().enumerate() {
+        for (j, ej) in e.iter_mut().enumerate().take(m + 1) {
             let (mut term, mut sum) = (1.0, 0.0);
             for n in 0..60 {
                 let add = term / (n + j + 1) as f64;
@@ -51,7 +56,7 @@ fn exp_power_integrals<const M: usize>(z: f64) -> [f64; M] {
     } else {
         let ez = (-z).exp();
         e[0] = -(-z).exp_m1() / z;
-        for j in 1..M {
+        for j in 1..=m.min(M - 1) {
             e[j] = (j as f64 * e[j - 1] - ez) / z;
         }
     }
@@ -84,7 +89,7 @@ pub fn edge_integral(s_a: f64, s_b: f64, p_a: f64, p_b: f64, m: usize) -> f64 {
 /// the log-ratio z = ln(P0/P1) given (the steady state's edge Peclet number), so that an
 /// underflowed P1 costs no accuracy.
 pub fn edge_integral_rate(s0: f64, s1: f64, p0: f64, z: f64, m: usize) -> f64 {
-    let e = exp_power_integrals::<9>(z);
+    let e = exp_power_integrals::<9>(z, m);
     let delta = s1 - s0;
     let (mut sum, mut binom, mut dpow) = (0.0, 1.0, 1.0);
     for (j, ej) in e.iter().enumerate().take(m + 1) {

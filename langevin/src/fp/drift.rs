@@ -190,8 +190,8 @@ impl FpModel {
         };
         let mut f = match self.rule {
             EdgeRule::EdgeMean => {
-                let dv = self.friction.potential(b[0].hypot(b[1]))
-                    - self.friction.potential(a[0].hypot(a[1]));
+                let speed = |p: [f64; 2]| if p[1] == 0.0 { p[0].abs() } else if p[0] == 0.0 { p[1].abs() } else { p[0].hypot(p[1]) };
+                let dv = self.friction.potential(speed(b)) - self.friction.potential(speed(a));
                 -dv / len + self.external[axis]
             }
             EdgeRule::Midpoint => {
