@@ -225,7 +225,7 @@ pub fn diffusion_x(dim: usize, gamma: f64, noise: f64) -> f64 {
 ///
 /// ```
 /// // d = 2: D = gamma sqrt(T / 3m).
-/// let (m, g, t) = (2.0, 3.0, 5.0);
+/// let (m, g, t) = (2.0f64, 3.0f64, 5.0f64);
 /// let d_noise = g * (t / (3.0 * m)).sqrt();
 /// assert!((granvdf_langevin::exact::temperature(m, 2, d_noise, g) - t).abs() < 1e-12);
 /// ```

@@ -5,11 +5,37 @@
 //!
 //! # Which scheme to pick
 //!
-//! Use [`scheme::ExactFriction`] (`exact`) or its symmetric form [`scheme::Strang`] (`strang`):
-//! they solve the friction exactly (shrink |u| by gamma dt, stop at 0), never chatter, stay stable
-//! for any gamma dt, and cost the same per step as Euler-Maruyama. See the crate's study
-//! (`granvdf langevin study`) for the measured bias against dt; Euler-Maruyama (`em`) is kept as
-//! the baseline only.
+//! Pick [`scheme::Strang`] (`strang`). It solves the friction exactly (shrink |u| by gamma dt/2,
+//! stop at 0, on both sides of the noise), never chatters, is stable for any gamma dt, costs the
+//! same per step as the others, and its bias on <u_x^2> is ten times smaller: measured in d = 2
+//! (gamma = D = 1, `granvdf langevin study`, tests/convergence.rs) the relative bias of <u_x^2> is
+//!
+//! | dt (units D/gamma^2) | 0.8    | 0.4    | 0.2    | 0.1    |
+//! |----------------------|--------|--------|--------|--------|
+//! | `em`                 | +0.32  | +0.15  | +0.072 | +0.036 |
+//! | `exact` (Lie)        | -0.22  | -0.12  | -0.062 | -0.030 |
+//! | `strang`             | +0.024 | +0.009 | +0.003 | < 0.002|
+//!
+//! so observed weak orders 1, 1 and about 1.5. For 1 % accuracy on <u_x^2>, Strang at dt = 0.4
+//! is enough where Euler-Maruyama needs dt < 0.025. [`scheme::ExactFriction`] (`exact`) is the
+//! simplest exact-friction step (and the deterministic stopping time is exact); Euler-Maruyama
+//! (`em`) is the baseline only. Every exact-friction step leaves an O(dt) mass at u = 0 (visible in
+//! d = 1): compare moments or CDFs, not the bin at 0.
+//!
+//! The spatial diffusion coefficient of the free particle has the closed form
+//! D_x = (d+1)(2d+3)/2 D^3/gamma^4 ([`exact::diffusion_x`], derived there), checked against the
+//! MSD and Green-Kubo estimates of the ensembles.
+//!
+//! # Performance
+//!
+//! Trajectories run in groups of [`state::LANES`] (structure of arrays), each with its own
+//! xoshiro256++ stream and a ziggurat normal generator; the hot loop allocates nothing. On x86-64
+//! with AVX2 the chunk loop is compiled twice and the AVX2 copy is used (same results bit for bit;
+//! set `GRANVDF_NO_AVX2=1` to force the baseline copy). The bounded three-point noise
+//! ([`normal::NoiseLaw::ThreePoint`]) is an option for weak-order studies, never the default.
+//!
+//! Not yet here: interacting particles (soft pair repulsion with a cell list, walls or periodic
+//! box); external potentials ([`potential`]) are supported for independent particles.
 //!
 //! # Layout
 //! - [`exact`]: stationary law, moments, flatness, marginals, T-D-gamma relation, D_x.
@@ -17,6 +43,7 @@
 //! - [`rng`], [`normal`]: per-trajectory streams and the ziggurat.
 //! - [`state`], [`scheme`], [`potential`]: the step.
 //! - [`ensemble`], [`observe`], [`summary`], [`stats`]: the loop, its measurements and error bars.
+//! - [`study`]: bias and cost per scheme and dt.
 
 pub mod bessel;
 pub mod ensemble;
