@@ -17,7 +17,7 @@ use rayon::prelude::*;
 pub enum Init {
     /// Drawn from the exact stationary law P_st (so little burn-in is needed).
     Stationary,
-    /// The same velocity for all (components beyond `dim` ignored), in [u].
+    /// The same velocity for all (components beyond `dim` ignored), in \[u\].
     Fixed([f64; 3]),
 }
 
@@ -26,11 +26,11 @@ pub enum Init {
 pub struct EnsembleConfig {
     /// Dimension d in 1..=3.
     pub dim: usize,
-    /// Coulomb friction gamma >= 0, in [u]/[t].
+    /// Coulomb friction gamma >= 0, in \[u\]/\[t\].
     pub gamma: f64,
-    /// Noise strength D >= 0 (<eta eta> = 2 D delta), in [u]^2/[t].
+    /// Noise strength D >= 0 (<eta eta> = 2 D delta), in \[u\]^2/\[t\].
     pub noise: f64,
-    /// Time step dt > 0, in [t].
+    /// Time step dt > 0, in \[t\].
     pub dt: f64,
     /// Number of independent trajectories, >= 1.
     pub particles: usize,

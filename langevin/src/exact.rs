@@ -1,8 +1,8 @@
 //! Exact results for the free Coulomb-friction Langevin particle du/dt = -gamma u/|u| + eta,
 //! <eta_a(t) eta_b(s)> = 2 D delta_ab delta(t - s), in d = 1, 2, 3 (SPEC section 4).
 //!
-//! Units: velocities in [u], time in [t]; gamma in [u]/[t], the noise strength D in [u]^2/[t],
-//! so a = gamma / D is in 1/[u].
+//! Units: velocities in \[u\], time in \[t\]; gamma in \[u\]/\[t\], the noise strength D in \[u\]^2/\[t\],
+//! so a = gamma / D is in 1/\[u\].
 
 use crate::bessel;
 use crate::error::{check_dim, check_positive, LangevinError};
@@ -48,17 +48,17 @@ impl Stationary {
         self.dim
     }
 
-    /// a = gamma / D, in 1/[u].
+    /// a = gamma / D, in 1/\[u\].
     pub fn a(&self) -> f64 {
         self.a
     }
 
-    /// The normalisation C = a^d / (S_d (d-1)!), in 1/[u]^d.
+    /// The normalisation C = a^d / (S_d (d-1)!), in 1/\[u\]^d.
     pub fn normalisation(&self) -> f64 {
         self.a.powi(self.dim as i32) / (sphere_surface(self.dim) * factorial(self.dim as u32 - 1))
     }
 
-    /// P_st(u) at a velocity of modulus `speed` (the density in R^d), in 1/[u]^d.
+    /// P_st(u) at a velocity of modulus `speed` (the density in R^d), in 1/\[u\]^d.
     ///
     /// ```
     /// let p = granvdf_langevin::exact::Stationary::new(1, 1.0, 1.0).unwrap();
@@ -68,7 +68,7 @@ impl Stationary {
         self.normalisation() * (-self.a * speed.abs()).exp()
     }
 
-    /// Density of the speed |u|: a Gamma(d, a) law, a^d s^(d-1) e^(-a s) / (d-1)!, in 1/[u].
+    /// Density of the speed |u|: a Gamma(d, a) law, a^d s^(d-1) e^(-a s) / (d-1)!, in 1/\[u\].
     pub fn speed_pdf(&self, s: f64) -> f64 {
         if s < 0.0 {
             return 0.0;
@@ -93,7 +93,7 @@ impl Stationary {
         1.0 - (-z).exp() * sum
     }
 
-    /// The speed moment <|u|^n> = (d+n-1)! / ((d-1)! a^n), in [u]^n.
+    /// The speed moment <|u|^n> = (d+n-1)! / ((d-1)! a^n), in \[u\]^n.
     ///
     /// ```
     /// let p = granvdf_langevin::exact::Stationary::new(2, 1.0, 1.0).unwrap();
@@ -121,7 +121,7 @@ impl Stationary {
         dfact * self.speed_moment(n) / denom
     }
 
-    /// Per-component variance <u_x^2> = (d+1) / a^2, in [u]^2.
+    /// Per-component variance <u_x^2> = (d+1) / a^2, in \[u\]^2.
     pub fn component_variance(&self) -> f64 {
         (self.dim as f64 + 1.0) / (self.a * self.a)
     }
@@ -152,7 +152,7 @@ impl Stationary {
         g2 * g2 * v22 + g4 * g4 * v44 + 2.0 * g2 * g4 * v24
     }
 
-    /// Density of one component u_x, in 1/[u]:
+    /// Density of one component u_x, in 1/\[u\]:
     /// d = 1: (a/2) e^(-a|u|); d = 2: (a^2/pi) |u| K_1(a|u|); d = 3: (a^2/4)(|u| + 1/a) e^(-a|u|).
     ///
     /// ```
@@ -191,7 +191,7 @@ impl Stationary {
         }
     }
 
-    /// The velocity relaxation time D / gamma^2 = 1 / (a gamma), in [t]: the time for the friction
+    /// The velocity relaxation time D / gamma^2 = 1 / (a gamma), in \[t\]: the time for the friction
     /// to remove a typical speed D / gamma.
     ///
     /// ```
@@ -204,7 +204,7 @@ impl Stationary {
 }
 
 /// The spatial diffusion coefficient D_x = (d+1)(2d+3)/2 D^3/gamma^4 of the free Coulomb-Langevin
-/// particle, in [x]^2/[t] (5, 10.5, 18 times D^3/gamma^4 for d = 1, 2, 3).
+/// particle, in \[x\]^2/\[t\] (5, 10.5, 18 times D^3/gamma^4 for d = 1, 2, 3).
 ///
 /// Derivation (this crate; checked against simulation in the tests, no published closed form was
 /// found for d > 1): by Green-Kubo, D_x = int_0^inf <u_x(0) u_x(t)> dt = <u_x g(u)>_st, where g
@@ -221,7 +221,7 @@ pub fn diffusion_x(dim: usize, gamma: f64, noise: f64) -> f64 {
     (d + 1.0) * (2.0 * d + 3.0) / 2.0 * noise.powi(3) / gamma.powi(4)
 }
 
-/// The granular temperature T = m <u_x^2> = m (d+1) (D/gamma)^2, in [m][u]^2.
+/// The granular temperature T = m <u_x^2> = m (d+1) (D/gamma)^2, in \[m\]\[u\]^2.
 ///
 /// ```
 /// // d = 2: D = gamma sqrt(T / 3m).

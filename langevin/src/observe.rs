@@ -15,7 +15,7 @@ pub struct ObserveConfig {
     pub hist_every: usize,
     /// Number of histogram bins (components over [-range, range], speed over [0, range]).
     pub hist_bins: usize,
-    /// Histogram range, in [u].
+    /// Histogram range, in \[u\].
     pub hist_range: f64,
     /// Lags of the velocity autocorrelation and MSD (0 switches them off).
     pub corr_lags: usize,
@@ -237,10 +237,10 @@ impl<const D: usize> CorrRing<D> {
 pub struct Path {
     /// Trajectory index.
     pub index: usize,
-    /// Times, in [t], counted from the start of the burn-in.
+    /// Times, in \[t\], counted from the start of the burn-in.
     pub t: Vec<f64>,
-    /// Velocities, in [u].
+    /// Velocities, in \[u\].
     pub u: Vec<[f64; 3]>,
-    /// Positions, in [u][t].
+    /// Positions, in \[u\]\[t\].
     pub x: Vec<[f64; 3]>,
 }

@@ -1,6 +1,6 @@
 //! External potentials Phi(x): the acceleration -grad Phi / m that enters the velocity equation.
 
-/// An external potential, through the acceleration it gives, a = -grad Phi(x) / m, in [u]/[t].
+/// An external potential, through the acceleration it gives, a = -grad Phi(x) / m, in \[u\]/\[t\].
 pub trait Potential<const D: usize>: Sync {
     /// True when the acceleration is identically zero (the schemes then skip it).
     const FREE: bool = false;
@@ -29,7 +29,7 @@ impl<const D: usize> Potential<D> for Free {
 /// ```
 #[derive(Clone, Copy, Debug)]
 pub struct Harmonic {
-    /// omega^2 = k / m, in 1/[t]^2.
+    /// omega^2 = k / m, in 1/\[t\]^2.
     pub omega2: f64,
 }
 

@@ -10,9 +10,9 @@ pub type Lane = [f64; LANES];
 /// Velocities `u[c][k]` and positions `x[c][k]` (component c, lane k) of a group of trajectories.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Lanes<const D: usize> {
-    /// Velocity components, in [u].
+    /// Velocity components, in \[u\].
     pub u: [Lane; D],
-    /// Position components, in [u][t].
+    /// Position components, in \[u\]\[t\].
     pub x: [Lane; D],
 }
 
@@ -38,13 +38,13 @@ impl<const D: usize> Lanes<D> {
 /// Per-step constants, computed once per run from the parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepConsts {
-    /// Time step dt, in [t].
+    /// Time step dt, in \[t\].
     pub dt: f64,
-    /// Friction gamma, in [u]/[t].
+    /// Friction gamma, in \[u\]/\[t\].
     pub gamma: f64,
-    /// Velocity removed by the friction in one step, gamma dt, in [u].
+    /// Velocity removed by the friction in one step, gamma dt, in \[u\].
     pub gamma_dt: f64,
-    /// Standard deviation of the noise increment per component, sqrt(2 D dt), in [u].
+    /// Standard deviation of the noise increment per component, sqrt(2 D dt), in \[u\].
     pub sigma: f64,
 }
 

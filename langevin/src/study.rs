@@ -14,14 +14,14 @@ pub struct StudyConfig {
     /// Base ensemble (dim, gamma, noise, particles, seed, observe); dt, steps and burn_in are set
     /// per point.
     pub base: EnsembleConfig,
-    /// Steps to study, in [t].
+    /// Steps to study, in \[t\].
     pub dts: Vec<f64>,
     /// Schemes to study.
     pub schemes: Vec<SchemeKind>,
-    /// Measured time per trajectory, in [t] (the same for every dt, so every point has the same
+    /// Measured time per trajectory, in \[t\] (the same for every dt, so every point has the same
     /// statistical weight).
     pub duration: f64,
-    /// Burn-in time per trajectory, in [t].
+    /// Burn-in time per trajectory, in \[t\].
     pub burn_in_time: f64,
     /// Target relative statistical error of <u_x^2> for the time-to-error column.
     pub target_rel_error: f64,
@@ -32,9 +32,9 @@ pub struct StudyConfig {
 pub struct StudyPoint {
     /// The scheme.
     pub scheme: SchemeKind,
-    /// The step, in [t].
+    /// The step, in \[t\].
     pub dt: f64,
-    /// Measured <u_x^2>, in [u]^2.
+    /// Measured <u_x^2>, in \[u\]^2.
     pub var: Estimate,
     /// Measured flatness.
     pub flatness: Estimate,

@@ -19,13 +19,13 @@ impl Outcome {
         self.config.dim as f64
     }
 
-    /// Per-component variance <u_x^2>, pooled over components, in [u]^2.
+    /// Per-component variance <u_x^2>, pooled over components, in \[u\]^2.
     pub fn var_component(&self) -> Estimate {
         let d = self.d();
         self.estimate(|s| (0..3).map(|c| s[idx::U2 + c]).sum::<f64>() / (d * s[idx::N]))
     }
 
-    /// Variance of component `c` alone, in [u]^2.
+    /// Variance of component `c` alone, in \[u\]^2.
     pub fn var_of_component(&self, c: usize) -> Estimate {
         self.estimate(|s| s[idx::U2 + c] / s[idx::N])
     }
@@ -41,7 +41,7 @@ impl Outcome {
         })
     }
 
-    /// Speed moment <|u|^n>, n in 1..=4, in [u]^n.
+    /// Speed moment <|u|^n>, n in 1..=4, in \[u\]^n.
     pub fn speed_moment(&self, n: usize) -> Estimate {
         assert!((1..=4).contains(&n), "speed moments are kept for n = 1..=4");
         self.estimate(move |s| s[idx::SPEED + n - 1] / s[idx::N])
@@ -52,13 +52,13 @@ impl Outcome {
         self.estimate(|s| s[idx::ZERO] / s[idx::N])
     }
 
-    /// Mean of the components, pooled (0 by symmetry), in [u].
+    /// Mean of the components, pooled (0 by symmetry), in \[u\].
     pub fn mean_component(&self) -> Estimate {
         let d = self.d();
         self.estimate(move |s| s[idx::U1] / (d * s[idx::N]))
     }
 
-    /// Time between two correlation samples, in [t].
+    /// Time between two correlation samples, in \[t\].
     pub fn corr_tau(&self) -> f64 {
         self.config.observe.corr_every as f64 * self.config.dt
     }
@@ -68,18 +68,18 @@ impl Outcome {
         s[idx::CORR + which * l + lag] / (self.d() * s[idx::CORR + 2 * l + lag])
     }
 
-    /// The velocity autocorrelation per component, (lag time, <u_x(t) u_x(t + lag)>), in [u]^2.
+    /// The velocity autocorrelation per component, (lag time, <u_x(t) u_x(t + lag)>), in \[u\]^2.
     pub fn vacf(&self) -> Vec<(f64, f64)> {
         (0..self.total.lags).map(|k| (k as f64 * self.corr_tau(), self.corr(&self.total.sums, 0, k))).collect()
     }
 
-    /// The mean square displacement per component, (lag time, <(x(t + lag) - x(t))^2>), in [x]^2.
+    /// The mean square displacement per component, (lag time, <(x(t + lag) - x(t))^2>), in \[x\]^2.
     pub fn msd(&self) -> Vec<(f64, f64)> {
         (0..self.total.lags).map(|k| (k as f64 * self.corr_tau(), self.corr(&self.total.sums, 1, k))).collect()
     }
 
     /// Spatial diffusion coefficient from the MSD slope between lags L/2 and L-1:
-    /// D_x = (MSD(t2) - MSD(t1)) / (2 (t2 - t1)), in [x]^2/[t]. Exact for the sampled process
+    /// D_x = (MSD(t2) - MSD(t1)) / (2 (t2 - t1)), in \[x\]^2/\[t\]. Exact for the sampled process
     /// once the lags exceed the velocity correlation time; NaN without correlations (lags < 4).
     pub fn diffusion_x(&self) -> Estimate {
         let l = self.total.lags;
@@ -92,7 +92,7 @@ impl Outcome {
     }
 
     /// Spatial diffusion coefficient by Green-Kubo, the trapezoid integral of the VACF over the
-    /// lags, in [x]^2/[t].
+    /// lags, in \[x\]^2/\[t\].
     pub fn diffusion_x_green_kubo(&self) -> Estimate {
         let l = self.total.lags;
         if l < 2 {
@@ -105,7 +105,7 @@ impl Outcome {
         })
     }
 
-    /// Histogram of components: (bin centre in [u], count).
+    /// Histogram of components: (bin centre in \[u\], count).
     pub fn component_histogram(&self) -> Vec<(f64, u64)> {
         let r = self.config.observe.hist_range;
         let nb = self.total.hist_component.len();
@@ -113,7 +113,7 @@ impl Outcome {
         self.total.hist_component.iter().enumerate().map(|(i, &n)| (-r + (i as f64 + 0.5) * w, n)).collect()
     }
 
-    /// Histogram of the speed: (bin centre in [u], count).
+    /// Histogram of the speed: (bin centre in \[u\], count).
     pub fn speed_histogram(&self) -> Vec<(f64, u64)> {
         let r = self.config.observe.hist_range;
         let nb = self.total.hist_speed.len();
