@@ -1,22 +1,58 @@
 //! `granvdf dem ...`, `granvdf scene ...`, `granvdf bench dem`.
 
-use crate::output::CliResult;
+use crate::output::{ensure_dir, progress_bar, write_atomic, write_json, CliResult};
 use clap::{Args, Subcommand};
+use granvdf_dem::output::{EnergyCsv, LammpsDump};
 use granvdf_dem::presets;
-use granvdf_dem::scene::{Scene, ScatterSpec};
+use granvdf_dem::run::{CheckpointPlan, Observer, Runner};
+use granvdf_dem::scene::{Built, RunSpec, Scene, ScatterSpec};
 use granvdf_dem::System;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 #[derive(Subcommand)]
 pub enum DemCmd {
-    /// Run a scene.
-    Run,
+    /// Run a scene (a preset name such as paper/steady-1000-6.5, or a TOML file) into --out DIR,
+    /// or continue one with --resume DIR.
+    Run(RunArgs),
+    /// List the presets.
+    Presets,
+}
+
+#[derive(Args)]
+pub struct RunArgs {
+    /// Preset name or scene file (omit with --resume).
+    scene: Option<String>,
+    /// Output folder (summary.json, energy.csv, dump.lammpstrj, checkpoint.bin, scene.toml).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Continue the run in this folder from its checkpoint.
+    #[arg(long)]
+    resume: Option<PathBuf>,
+    /// Worker threads (default: all cores); results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Override the run length in drive cycles.
+    #[arg(long)]
+    cycles: Option<f64>,
+    /// Override the run length in steps (total, counted from the start).
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Override the number of mobile spheres (the area fraction is kept, so the box shrinks).
+    #[arg(long)]
+    particles: Option<usize>,
+    /// Override the seed.
+    #[arg(long)]
+    seed: Option<u64>,
 }
 
 #[derive(Subcommand)]
 pub enum SceneCmd {
-    /// Print a preset as TOML.
-    Show,
+    /// Print a preset (or a scene file, resolved) as TOML, to edit and run.
+    Show {
+        /// Preset name (see `granvdf dem presets`) or scene file.
+        preset: String,
+    },
 }
 
 /// `granvdf bench dem`: builds the letter's bed and times it from rest.
@@ -105,12 +141,202 @@ pub fn bench(a: BenchDemArgs) -> CliResult {
     Ok(())
 }
 
+/// Applies the command-line overrides to a scene.
+fn apply_overrides(scene: &mut Scene, a: &RunArgs) -> CliResult {
+    if let Some(n) = a.particles {
+        let p = scene.particles.as_mut().ok_or("--particles needs a scene with a [particles] table")?;
+        if n == 0 {
+            return Err("--particles must be at least 1".into());
+        }
+        p.count = n;
+    }
+    if let Some(c) = a.cycles {
+        if !(c > 0.0) {
+            return Err(format!("--cycles = {c} must be > 0").into());
+        }
+        let r = scene.run.get_or_insert_with(RunSpec::default);
+        r.cycles = Some(c);
+        r.time = None;
+        // keep a measurement window in a shortened run: start at a third of it at most
+        if r.measure_from_cycles.unwrap_or(25.0) >= c {
+            r.measure_from_cycles = Some(c / 3.0);
+        }
+    }
+    if let Some(s) = a.seed {
+        scene.seed = Some(s);
+    }
+    Ok(())
+}
+
+/// Observers of a run, in a fixed order (the checkpoint relies on it).
+fn observers(dir: &Path, b: &Built, fresh: bool) -> CliResult<Vec<Box<dyn Observer>>> {
+    let steps = |t: f64| ((t / b.config.dt).round() as u64).max(1);
+    let dump_every = b.dump_interval.map_or(u64::MAX, steps);
+    let (e, d) = (dir.join("energy.csv"), dir.join("dump.lammpstrj"));
+    if !fresh {
+        // the files exist; the observers reopen them and are cut back at restore
+        for p in [&e, &d] {
+            if !p.exists() {
+                return Err(format!("{} is missing: cannot resume this run", p.display()).into());
+            }
+        }
+    }
+    let keep = |p: &Path| -> CliResult<Option<Vec<u8>>> { Ok(if fresh { None } else { Some(std::fs::read(p)?) }) };
+    let (ke, kd) = (keep(&e)?, keep(&d)?);
+    let energy = EnergyCsv::new(&e, steps(b.energy_interval))?;
+    let dump = LammpsDump::new(&d, dump_every)?;
+    // Sink::create truncated the files: put their content back for the restore to cut
+    if let Some(k) = ke {
+        std::fs::write(&e, k)?;
+    }
+    if let Some(k) = kd {
+        std::fs::write(&d, k)?;
+    }
+    Ok(vec![Box::new(energy), Box::new(dump)])
+}
+
+/// `granvdf dem run`.
+pub fn run(c: DemCmd) -> CliResult {
+    match c {
+        DemCmd::Presets => {
+            for n in presets::names() {
+                println!("{n}");
+            }
+            Ok(())
+        }
+        DemCmd::Run(a) => run_scene(a),
+    }
+}
+
+fn run_scene(a: RunArgs) -> CliResult {
+    let (dir, mut scene, fresh) = match (&a.resume, &a.out, &a.scene) {
+        (Some(_), Some(_), _) | (Some(_), _, Some(_)) => {
+            return Err("--resume DIR continues the run in DIR with its own scene.toml: give no scene and no --out".into())
+        }
+        (Some(d), None, None) => {
+            let text = std::fs::read_to_string(d.join("scene.toml")).map_err(|e| format!("{}: {e} (is it a granvdf run folder?)", d.join("scene.toml").display()))?;
+            (d.clone(), Scene::from_toml(&text)?, false)
+        }
+        (None, out, Some(s)) => {
+            let dir = out.clone().unwrap_or_else(|| PathBuf::from("out").join(s.trim_end_matches(".toml").replace('/', "-")));
+            if dir.join("checkpoint.bin").exists() || dir.join("summary.json").exists() {
+                return Err(format!("{} already holds a run; continue it with --resume {0} or choose another --out (nothing was overwritten)", dir.display()).into());
+            }
+            (dir, load_scene(s)?, true)
+        }
+        (None, _, None) => return Err("give a scene (a preset such as paper/steady-1000-6.5, or a TOML file), or --resume DIR".into()),
+    };
+    if fresh {
+        apply_overrides(&mut scene, &a)?;
+    } else if a.particles.is_some() || a.seed.is_some() {
+        return Err("--particles and --seed cannot change on --resume (the checkpoint belongs to the scene as it was)".into());
+    } else if let Some(c) = a.cycles {
+        scene.run.get_or_insert_with(RunSpec::default).cycles = Some(c);
+    }
+    let built = scene.build()?;
+    let mut sys = System::new(built.config, &built.spheres, &built.fixed)?;
+    ensure_dir(&dir)?;
+    if fresh {
+        let mut text = format!("# granvdf scene `{}`, as run (resolved with overrides)\n", built.name);
+        text.push_str(&scene.to_toml());
+        write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
+    }
+    let until = a.steps.unwrap_or_else(|| (built.t_end / built.config.dt).round() as u64);
+    let mut runner = Runner {
+        observers: observers(&dir, &built, fresh)?,
+        checkpoint: Some(CheckpointPlan { every: ((built.checkpoint_interval / built.config.dt).round() as u64).max(1), path: dir.join("checkpoint.bin") }),
+    };
+    if !fresh {
+        runner.resume(&mut sys)?;
+    }
+    let start_step = sys.steps();
+    if until < start_step {
+        return Err(format!("the run is already at step {start_step}, past the requested end {until}").into());
+    }
+    eprintln!(
+        "granvdf: {} — {} spheres, {} fixed ({} scatterers covering {:.3}), box {:.2} x {:.2}, Gamma = {:.2}; steps {} -> {}",
+        built.name,
+        sys.len(),
+        built.fixed.len(),
+        built.scatterer_count,
+        built.scatterer_fraction,
+        built.config.container.lx,
+        built.config.container.ly,
+        built.config.container.drive.gamma(built.config.gravity),
+        start_step,
+        until
+    );
+    let pb = progress_bar(until, "steps");
+    pb.set_position(start_step);
+    let t0 = Instant::now();
+    let (threads, res) = with_threads(a.threads, || runner.run(&mut sys, until, 1000, &mut |s| pb.set_position(s)))?;
+    res?;
+    pb.finish_and_clear();
+    let wall = t0.elapsed().as_secs_f64();
+    let done = sys.steps() - start_step;
+    let e = sys.energies();
+    let summary = serde_json::json!({
+        "scene": built.name,
+        "seed": built.seed,
+        "steps": sys.steps(),
+        "steps_this_run": done,
+        "resumed_from_step": if fresh { serde_json::Value::Null } else { start_step.into() },
+        "simulated_time": sys.time(),
+        "dt": built.config.dt,
+        "scheme": format!("{:?}", built.config.scheme).to_lowercase(),
+        "wall_seconds": wall,
+        "steps_per_second": done as f64 / wall,
+        "particle_steps_per_second": done as f64 * sys.len() as f64 / wall,
+        "particles": sys.len(),
+        "fixed_spheres": built.fixed.len(),
+        "scatterers": built.scatterer_count,
+        "scatterer_fraction": built.scatterer_fraction,
+        "box": [built.config.container.lx, built.config.container.ly, built.config.container.height],
+        "drive_gamma": built.config.container.drive.gamma(built.config.gravity),
+        "threads": threads,
+        "cores": std::thread::available_parallelism().map_or(1, |n| n.get()),
+        "integrates_rotation": sys.integrates_rotation(),
+        "neighbor_rebuilds": sys.counters().neighbor_rebuilds,
+        "fixed_slot_overflows": sys.counters().fixed_slot_overflows,
+        "final": {
+            "translational": e.translational,
+            "rotational": e.rotational,
+            "temperature_h": e.temperature_h,
+        },
+    });
+    write_json(&dir.join("summary.json"), &summary)?;
+    println!("{}", serde_json::to_string_pretty(&summary)?);
+    eprintln!("granvdf: wrote {}/{{summary.json, energy.csv, dump.lammpstrj, checkpoint.bin, scene.toml}}", dir.display());
+    Ok(())
+}
+
+/// `granvdf scene show`.
+pub fn scene(c: SceneCmd) -> CliResult {
+    match c {
+        SceneCmd::Show { preset } => {
+            let s = load_scene(&preset)?;
+            s.build()?; // refuse to print a scene that does not build
+            println!("# granvdf scene `{preset}`: edit and run with `granvdf dem run FILE --out DIR`\n{}", s.to_toml());
+            Ok(())
+        }
+    }
+}
+
+/// What `cargo run --release` does without arguments: a short run of the letter's main scene.
 pub fn default_run() -> CliResult {
-    Err("not implemented yet".into())
-}
-pub fn run(_c: DemCmd) -> CliResult {
-    Err("not implemented yet".into())
-}
-pub fn scene(_c: SceneCmd) -> CliResult {
-    Err("not implemented yet".into())
+    eprintln!("granvdf: no command given; running a short demonstration of the letter's bed (paper/steady-1000-6.5 with 300 spheres, 3 cycles) into out/demo. `granvdf --help` lists the commands.");
+    let dir = PathBuf::from("out/demo");
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir)?;
+    }
+    run_scene(RunArgs {
+        scene: Some("paper/steady-1000-6.5".into()),
+        out: Some(dir),
+        resume: None,
+        threads: None,
+        cycles: Some(3.0),
+        steps: None,
+        particles: Some(300),
+        seed: None,
+    })
 }

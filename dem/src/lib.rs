@@ -15,6 +15,8 @@ pub mod grid;
 mod integrate;
 pub mod math;
 mod order;
+pub mod output;
+pub mod run;
 pub mod presets;
 pub mod scene;
 pub mod state;
