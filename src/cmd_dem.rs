@@ -2,12 +2,14 @@
 
 use crate::output::{ensure_dir, progress_bar, write_atomic, write_json, CliResult};
 use clap::{Args, Subcommand};
+use granvdf_dem::measure::{Measure, MeasureConfig};
 use granvdf_dem::output::{EnergyCsv, LammpsDump};
 use granvdf_dem::presets;
 use granvdf_dem::run::{CheckpointPlan, Observer, Runner};
 use granvdf_dem::scene::{Built, RunSpec, Scene, ScatterSpec};
 use granvdf_dem::System;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 #[derive(Subcommand)]
@@ -168,23 +170,42 @@ fn apply_overrides(scene: &mut Scene, a: &RunArgs) -> CliResult {
     Ok(())
 }
 
+/// The measurement settings of a built scene.
+pub fn measure_config(b: &Built) -> MeasureConfig {
+    let d = b.config.container.drive;
+    let moving = d.amplitude > 0.0 && d.frequency > 0.0;
+    MeasureConfig {
+        t_measure: b.t_measure,
+        t_end: b.t_end,
+        block: if moving { d.period() } else { 2.0 },
+        frequency: d.frequency,
+        phase: d.phase,
+        phase_bins: b.phase_bins,
+        stop_time: d.stop_time,
+        vz_range: (5.0 * d.amplitude * std::f64::consts::TAU * d.frequency).max(10.0),
+    }
+}
+
+type Report = Arc<Mutex<Option<serde_json::Value>>>;
+
 /// Observers of a run, in a fixed order (the checkpoint relies on it).
-fn observers(dir: &Path, b: &Built, fresh: bool) -> CliResult<Vec<Box<dyn Observer>>> {
+fn observers(dir: &Path, b: &Built, fresh: bool, report: &Report) -> CliResult<Vec<Box<dyn Observer>>> {
     let steps = |t: f64| ((t / b.config.dt).round() as u64).max(1);
     let dump_every = b.dump_interval.map_or(u64::MAX, steps);
-    let (e, d) = (dir.join("energy.csv"), dir.join("dump.lammpstrj"));
+    let (e, d, se) = (dir.join("energy.csv"), dir.join("dump.lammpstrj"), dir.join("series.csv"));
     if !fresh {
         // the files exist; the observers reopen them and are cut back at restore
-        for p in [&e, &d] {
+        for p in [&e, &d, &se] {
             if !p.exists() {
                 return Err(format!("{} is missing: cannot resume this run", p.display()).into());
             }
         }
     }
     let keep = |p: &Path| -> CliResult<Option<Vec<u8>>> { Ok(if fresh { None } else { Some(std::fs::read(p)?) }) };
-    let (ke, kd) = (keep(&e)?, keep(&d)?);
+    let (ke, kd, ks) = (keep(&e)?, keep(&d)?, keep(&se)?);
     let energy = EnergyCsv::new(&e, steps(b.energy_interval))?;
     let dump = LammpsDump::new(&d, dump_every)?;
+    let measure = Measure::new(measure_config(b), steps(b.sample_interval), dir, report.clone())?;
     // Sink::create truncated the files: put their content back for the restore to cut
     if let Some(k) = ke {
         std::fs::write(&e, k)?;
@@ -192,7 +213,10 @@ fn observers(dir: &Path, b: &Built, fresh: bool) -> CliResult<Vec<Box<dyn Observ
     if let Some(k) = kd {
         std::fs::write(&d, k)?;
     }
-    Ok(vec![Box::new(energy), Box::new(dump)])
+    if let Some(k) = ks {
+        std::fs::write(&se, k)?;
+    }
+    Ok(vec![Box::new(energy), Box::new(dump), Box::new(measure)])
 }
 
 /// `granvdf dem run`.
@@ -242,8 +266,9 @@ fn run_scene(a: RunArgs) -> CliResult {
         write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
     }
     let until = a.steps.unwrap_or_else(|| (built.t_end / built.config.dt).round() as u64);
+    let report: Report = Arc::new(Mutex::new(None));
     let mut runner = Runner {
-        observers: observers(&dir, &built, fresh)?,
+        observers: observers(&dir, &built, fresh, &report)?,
         checkpoint: Some(CheckpointPlan { every: ((built.checkpoint_interval / built.config.dt).round() as u64).max(1), path: dir.join("checkpoint.bin") }),
     };
     if !fresh {
@@ -275,7 +300,7 @@ fn run_scene(a: RunArgs) -> CliResult {
     let wall = t0.elapsed().as_secs_f64();
     let done = sys.steps() - start_step;
     let e = sys.energies();
-    let summary = serde_json::json!({
+    let mut summary = serde_json::json!({
         "scene": built.name,
         "seed": built.seed,
         "steps": sys.steps(),
@@ -304,9 +329,12 @@ fn run_scene(a: RunArgs) -> CliResult {
             "temperature_h": e.temperature_h,
         },
     });
+    if let (Some(serde_json::Value::Object(m)), serde_json::Value::Object(out)) = (report.lock().expect("report").take(), &mut summary) {
+        out.extend(m);
+    }
     write_json(&dir.join("summary.json"), &summary)?;
     println!("{}", serde_json::to_string_pretty(&summary)?);
-    eprintln!("granvdf: wrote {}/{{summary.json, energy.csv, dump.lammpstrj, checkpoint.bin, scene.toml}}", dir.display());
+    eprintln!("granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, series.csv, msd.csv, energy.csv, dump.lammpstrj, checkpoint.bin, scene.toml}}", dir.display());
     Ok(())
 }
 

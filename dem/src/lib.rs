@@ -14,6 +14,7 @@ pub(crate) mod forces;
 pub mod grid;
 mod integrate;
 pub mod math;
+pub mod measure;
 mod order;
 pub mod output;
 pub mod run;

@@ -1,0 +1,277 @@
+//! Measurements of SPEC section 3, streaming: the horizontal VDF, T, the flatness K with a
+//! jackknife error over cycles, the 2D speed flatness, the moving fraction, per-cycle and
+//! phase-resolved series, the vertical VDF, the MSD and D, and a verdict on steadiness. Fed by
+//! frames (time, positions, velocities, masses), so DEM runs and external dumps share it.
+
+pub mod histogram;
+pub mod moments;
+pub mod msd;
+mod verdict;
+
+use crate::checkpoint::{Reader, Writer};
+use crate::error::DemError;
+use crate::math::{Real, V3};
+use crate::output::Sink;
+use crate::run::Observer;
+use crate::system::System;
+use histogram::{LinHist, SignedLogHist};
+use moments::{jackknife, Sums};
+use msd::Msd;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+/// Horizontal speed above which a sphere counts as moving (sqrt(g d)).
+pub const MOVING_SPEED: Real = 0.05;
+
+/// What to measure and when (time units).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeasureConfig {
+    /// Start of the statistics window t0 and end of the run.
+    pub t_measure: Real,
+    pub t_end: Real,
+    /// Length of a block (the drive period; 2 time units without drive).
+    pub block: Real,
+    /// Drive frequency and phase for phase-resolved statistics (bins 0: off).
+    pub frequency: Real,
+    pub phase: Real,
+    pub phase_bins: usize,
+    /// Time at which the drive stops (infinity: never).
+    pub stop_time: Real,
+    /// Range of the vertical VDF histogram (+-).
+    pub vz_range: Real,
+}
+
+/// The measurement observer; writes its CSVs into `dir` at the end and leaves a JSON report in
+/// the shared slot.
+pub struct Measure {
+    cfg: MeasureConfig,
+    interval: u64,
+    dir: PathBuf,
+    blocks: Vec<Sums>,
+    window: Vec<Sums>,
+    first_window_block: Option<usize>,
+    hist_h: SignedLogHist,
+    hist_z: LinHist,
+    phase: Vec<Sums>,
+    msd: Msd,
+    series: Sink,
+    report: Arc<Mutex<Option<serde_json::Value>>>,
+}
+
+/// Sums of one frame.
+pub fn frame_sums(v: &[V3], m: &[Real]) -> Sums {
+    let mut s = Sums::default();
+    for (v, &m) in v.iter().zip(m) {
+        let (x2, y2) = (v.x * v.x, v.y * v.y);
+        s.n += 2.0;
+        s.mv2 += m * (x2 + y2);
+        s.v2 += x2 + y2;
+        s.v4 += x2 * x2 + y2 * y2;
+        let h2 = x2 + y2;
+        s.ns += 1.0;
+        s.s2 += h2;
+        s.s4 += h2 * h2;
+        s.mvz2 += m * v.z * v.z;
+        s.moving += (h2 > MOVING_SPEED * MOVING_SPEED) as u8 as Real;
+    }
+    s
+}
+
+impl Measure {
+    /// A measurement every `interval` steps writing into `dir`.
+    pub fn new(cfg: MeasureConfig, interval: u64, dir: &Path, report: Arc<Mutex<Option<serde_json::Value>>>) -> Result<Self, DemError> {
+        let mut series = Sink::create(&dir.join("series.csv"))?;
+        series.write("time,temperature,flatness,speed_flatness,moving_fraction,temperature_z\n")?;
+        let window_len = (cfg.t_end - cfg.t_measure).max(0.0);
+        Ok(Measure {
+            hist_z: LinHist::new(-cfg.vz_range, cfg.vz_range, 400),
+            phase: vec![Sums::default(); cfg.phase_bins],
+            msd: Msd::new((0.1 * window_len).max(2.0 * cfg.block).min(0.5 * window_len)),
+            cfg,
+            interval: interval.max(1),
+            dir: dir.to_path_buf(),
+            blocks: Vec::new(),
+            window: Vec::new(),
+            first_window_block: None,
+            hist_h: SignedLogHist::default(),
+            series,
+            report,
+        })
+    }
+
+    /// Adds one frame: time t, positions and velocities (lab frame) and masses, in sphere order.
+    pub fn sample(&mut self, t: Real, x: &[V3], v: &[V3], m: &[Real]) -> Result<(), DemError> {
+        let s = frame_sums(v, m);
+        let b = (t / self.cfg.block + 1e-9).floor().max(0.0) as usize;
+        if self.blocks.len() <= b {
+            self.blocks.resize(b + 1, Sums::default());
+        }
+        self.blocks[b].add(&s);
+        self.series.write(&format!(
+            "{:.6},{:.8e},{:.6},{:.6},{:.6},{:.8e}\n",
+            t,
+            s.temperature(),
+            s.flatness(),
+            s.speed_flatness(),
+            s.moving_fraction(),
+            s.temperature_z()
+        ))?;
+        if t + 1e-9 < self.cfg.t_measure {
+            return Ok(());
+        }
+        let fb = *self.first_window_block.get_or_insert(b);
+        let wb = b - fb;
+        if self.window.len() <= wb {
+            self.window.resize(wb + 1, Sums::default());
+        }
+        self.window[wb].add(&s);
+        for p in v {
+            self.hist_h.add(p.x);
+            self.hist_h.add(p.y);
+            self.hist_z.add(p.z);
+        }
+        if self.cfg.phase_bins > 0 && self.cfg.frequency > 0.0 && t < self.cfg.stop_time {
+            let ph = (self.cfg.frequency * t + self.cfg.phase / std::f64::consts::TAU).rem_euclid(1.0);
+            let k = ((ph * self.cfg.phase_bins as Real) as usize).min(self.cfg.phase_bins - 1);
+            self.phase[k].add(&s);
+        }
+        self.msd.sample(t, x);
+        Ok(())
+    }
+
+    /// Writes the CSVs and returns the report (T, K, D, ... with errors, and the verdict).
+    pub fn finish_outputs(&mut self) -> Result<serde_json::Value, DemError> {
+        self.series.flush()?;
+        let total = {
+            let mut t = Sums::default();
+            self.window.iter().for_each(|b| t.add(b));
+            t
+        };
+        let (temp, temp_err) = jackknife(&self.window, |s| s.temperature());
+        let (k, k_err) = jackknife(&self.window, |s| s.flatness());
+        let (sk, sk_err) = jackknife(&self.window, |s| s.speed_flatness());
+        let last = &self.window[self.window.len().saturating_sub(5)..];
+        let (k_last, k_last_err) = jackknife(last, |s| s.flatness());
+        let diff = self.msd.diffusion();
+        let verdict = verdict::judge(&self.cfg, &self.window);
+        let scale = temp.sqrt(); // c = v / sqrt(T/m), m = 1
+        self.write_csvs(scale)?;
+        let num = |x: Real| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null };
+        Ok(serde_json::json!({
+            "window": [self.cfg.t_measure, self.cfg.t_end],
+            "sphere_samples": total.ns as u64,
+            "temperature": num(temp),
+            "temperature_err": num(temp_err),
+            "temperature_z": num(total.temperature_z()),
+            "flatness": num(k),
+            "flatness_err": num(k_err),
+            "flatness_last5": num(k_last),
+            "flatness_last5_err": num(k_last_err),
+            "speed_flatness": num(sk),
+            "speed_flatness_err": num(sk_err),
+            "moving_fraction": num(total.moving_fraction()),
+            "diffusion": diff.map_or(serde_json::Value::Null, |d| num(d.d)),
+            "diffusion_err": diff.map_or(serde_json::Value::Null, |d| num(d.err)),
+            "steady": verdict.0,
+            "steady_reason": verdict.1,
+        }))
+    }
+
+    fn write_csvs(&self, scale: Real) -> Result<(), DemError> {
+        let mut s = String::from("c_lo,c_hi,c,density,count\n");
+        for r in self.hist_h.scaled_rows(scale) {
+            s.push_str(&format!("{:.6e},{:.6e},{:.6e},{:.6e},{}\n", r[0], r[1], r[2], r[3], r[4]));
+        }
+        crate::checkpoint::write_atomic(&self.dir.join("vdf_h.csv"), s.as_bytes())?;
+        let mut s = String::from("vz_lo,vz_hi,density,count\n");
+        for r in self.hist_z.rows() {
+            s.push_str(&format!("{:.4},{:.4},{:.6e},{}\n", r[0], r[1], r[2], r[3]));
+        }
+        crate::checkpoint::write_atomic(&self.dir.join("vdf_z.csv"), s.as_bytes())?;
+        let mut s = String::from("block,t_start,temperature,flatness,speed_flatness,moving_fraction,temperature_z,in_window\n");
+        let fb = self.first_window_block.unwrap_or(usize::MAX);
+        for (b, x) in self.blocks.iter().enumerate() {
+            if x.n > 0.0 {
+                s.push_str(&format!(
+                    "{b},{:.4},{:.6e},{:.5},{:.5},{:.4},{:.6e},{}\n",
+                    b as Real * self.cfg.block,
+                    x.temperature(),
+                    x.flatness(),
+                    x.speed_flatness(),
+                    x.moving_fraction(),
+                    x.temperature_z(),
+                    (b >= fb) as u8
+                ));
+            }
+        }
+        crate::checkpoint::write_atomic(&self.dir.join("cycles.csv"), s.as_bytes())?;
+        if self.cfg.phase_bins > 0 {
+            let mut s = String::from("phase_lo,phase_hi,temperature,flatness,moving_fraction\n");
+            let nb = self.cfg.phase_bins as Real;
+            for (k, x) in self.phase.iter().enumerate() {
+                s.push_str(&format!("{:.4},{:.4},{:.6e},{:.5},{:.4}\n", k as Real / nb, (k + 1) as Real / nb, x.temperature(), x.flatness(), x.moving_fraction()));
+            }
+            crate::checkpoint::write_atomic(&self.dir.join("phase.csv"), s.as_bytes())?;
+        }
+        let mut s = String::from("tau,msd\n");
+        for &(t, m) in &self.msd.curve {
+            s.push_str(&format!("{t:.5},{m:.8e}\n"));
+        }
+        crate::checkpoint::write_atomic(&self.dir.join("msd.csv"), s.as_bytes())
+    }
+}
+
+fn save_blocks(w: &mut Writer, b: &[Sums]) {
+    w.u64(b.len() as u64);
+    b.iter().for_each(|s| s.save(w));
+}
+
+fn restore_blocks(r: &mut Reader) -> Result<Vec<Sums>, DemError> {
+    let n = r.u64()? as usize;
+    (0..n).map(|_| Sums::restore(r)).collect()
+}
+
+impl Observer for Measure {
+    fn name(&self) -> &'static str {
+        "measure"
+    }
+    fn interval(&self) -> u64 {
+        self.interval
+    }
+    fn observe(&mut self, sys: &System) -> Result<(), DemError> {
+        let n = sys.len();
+        let (mut x, mut v, mut m) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        sys.for_each_sphere(|id, xi, vi, _, _| {
+            x.push(xi);
+            v.push(vi);
+            m.push(sys.mass(id));
+        });
+        self.sample(sys.time(), &x, &v, &m)
+    }
+    fn save(&mut self, w: &mut Writer) -> Result<(), DemError> {
+        save_blocks(w, &self.blocks);
+        save_blocks(w, &self.window);
+        w.u64(self.first_window_block.map_or(u64::MAX, |b| b as u64));
+        self.hist_h.save(w);
+        self.hist_z.save(w);
+        save_blocks(w, &self.phase);
+        self.msd.save(w);
+        self.series.save(w)
+    }
+    fn restore(&mut self, r: &mut Reader) -> Result<(), DemError> {
+        self.blocks = restore_blocks(r)?;
+        self.window = restore_blocks(r)?;
+        let fb = r.u64()?;
+        self.first_window_block = (fb != u64::MAX).then_some(fb as usize);
+        self.hist_h.restore(r)?;
+        self.hist_z.restore(r)?;
+        self.phase = restore_blocks(r)?;
+        self.msd.restore(r)?;
+        self.series.restore(r)
+    }
+    fn finish(&mut self, _sys: &System) -> Result<(), DemError> {
+        let rep = self.finish_outputs()?;
+        *self.report.lock().expect("report slot") = Some(rep);
+        Ok(())
+    }
+}

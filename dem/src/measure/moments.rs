@@ -1,0 +1,159 @@
+//! Streaming moments of pooled velocity components, in blocks (one block per drive cycle), with
+//! jackknife errors over the blocks for ratios such as the flatness.
+
+use crate::checkpoint::{Reader, Writer};
+use crate::error::DemError;
+use crate::math::Real;
+
+/// Sums over samples of one block: count, m v^2 and v^2, v^4 of the pooled horizontal
+/// components, |v_h|^2 and |v_h|^4 of the 2D speed, v_z^2 (m v_z^2), and moving spheres.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Sums {
+    /// Pooled components counted (2 per sphere and sample).
+    pub n: Real,
+    pub mv2: Real,
+    pub v2: Real,
+    pub v4: Real,
+    /// Spheres counted (1 per sphere and sample).
+    pub ns: Real,
+    pub s2: Real,
+    pub s4: Real,
+    pub mvz2: Real,
+    pub moving: Real,
+}
+
+impl Sums {
+    pub fn add(&mut self, o: &Sums) {
+        self.n += o.n;
+        self.mv2 += o.mv2;
+        self.v2 += o.v2;
+        self.v4 += o.v4;
+        self.ns += o.ns;
+        self.s2 += o.s2;
+        self.s4 += o.s4;
+        self.mvz2 += o.mvz2;
+        self.moving += o.moving;
+    }
+    pub fn sub(&self, o: &Sums) -> Sums {
+        Sums {
+            n: self.n - o.n,
+            mv2: self.mv2 - o.mv2,
+            v2: self.v2 - o.v2,
+            v4: self.v4 - o.v4,
+            ns: self.ns - o.ns,
+            s2: self.s2 - o.s2,
+            s4: self.s4 - o.s4,
+            mvz2: self.mvz2 - o.mvz2,
+            moving: self.moving - o.moving,
+        }
+    }
+    /// Horizontal temperature T = <m v_x^2> (pooled over x and y).
+    pub fn temperature(&self) -> Real {
+        self.mv2 / self.n
+    }
+    /// Vertical temperature <m v_z^2>.
+    pub fn temperature_z(&self) -> Real {
+        self.mvz2 / self.ns
+    }
+    /// Per-component flatness <v_x^4> / <v_x^2>^2 (3 Gaussian, 6 Laplace).
+    pub fn flatness(&self) -> Real {
+        let m2 = self.v2 / self.n;
+        (self.v4 / self.n) / (m2 * m2)
+    }
+    /// 2D speed flatness <|v|^4> / <|v|^2>^2 (2 Gaussian).
+    pub fn speed_flatness(&self) -> Real {
+        let m2 = self.s2 / self.ns;
+        (self.s4 / self.ns) / (m2 * m2)
+    }
+    /// Fraction of spheres moving horizontally.
+    pub fn moving_fraction(&self) -> Real {
+        self.moving / self.ns
+    }
+    pub fn save(&self, w: &mut Writer) {
+        for x in [self.n, self.mv2, self.v2, self.v4, self.ns, self.s2, self.s4, self.mvz2, self.moving] {
+            w.f64(x);
+        }
+    }
+    pub fn restore(r: &mut Reader) -> Result<Sums, DemError> {
+        Ok(Sums {
+            n: r.f64()?,
+            mv2: r.f64()?,
+            v2: r.f64()?,
+            v4: r.f64()?,
+            ns: r.f64()?,
+            s2: r.f64()?,
+            s4: r.f64()?,
+            mvz2: r.f64()?,
+            moving: r.f64()?,
+        })
+    }
+}
+
+/// Estimate and jackknife standard error of a statistic of the pooled sums over blocks.
+pub fn jackknife(blocks: &[Sums], f: impl Fn(&Sums) -> Real) -> (Real, Real) {
+    let mut total = Sums::default();
+    blocks.iter().for_each(|b| total.add(b));
+    let est = f(&total);
+    let nb = blocks.iter().filter(|b| b.n > 0.0).count();
+    if nb < 2 {
+        return (est, Real::NAN);
+    }
+    let loo: Vec<Real> = blocks.iter().filter(|b| b.n > 0.0).map(|b| f(&total.sub(b))).collect();
+    let mean = loo.iter().sum::<Real>() / nb as Real;
+    let var = loo.iter().map(|x| (x - mean).powi(2)).sum::<Real>() * (nb as Real - 1.0) / nb as Real;
+    (est, var.sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_distr::{Distribution, Exp, Normal};
+
+    fn blocks_of(samples: &[Real], per_block: usize) -> Vec<Sums> {
+        samples
+            .chunks(per_block)
+            .map(|c| {
+                let mut s = Sums::default();
+                for &v in c {
+                    s.n += 1.0;
+                    s.mv2 += v * v;
+                    s.v2 += v * v;
+                    s.v4 += v.powi(4);
+                }
+                s
+            })
+            .collect()
+    }
+
+    /// Flatness of a sample is within 4 standard errors of the exact value, and the jackknife
+    /// error agrees with the asymptotic one, Var K = (m8 - 4 K m6 m2 ... ) estimated by the delta method.
+    fn check(samples: &[Real], exact: Real) {
+        let b = blocks_of(samples, samples.len() / 50);
+        let (k, err) = jackknife(&b, |s| s.flatness());
+        // delta-method standard error from the sample moments
+        let n = samples.len() as Real;
+        let m = |p: i32| samples.iter().map(|v| v.powi(p)).sum::<Real>() / n;
+        let (m2, m4, m6, m8) = (m(2), m(4), m(6), m(8));
+        let var = (m8 - m4 * m4 - 4.0 * (m4 / m2) * (m6 - m4 * m2) + 4.0 * (m4 / m2).powi(2) * (m4 - m2 * m2)) / (m2.powi(4) * n);
+        let se = var.sqrt();
+        assert!((k - exact).abs() < 4.0 * se, "K = {k} vs {exact}, SE {se}");
+        assert!((err / se - 1.0).abs() < 0.35, "jackknife {err} vs delta method {se}");
+    }
+
+    #[test]
+    fn a_gaussian_sample_has_flatness_three_within_its_standard_error() {
+        let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(11);
+        let g = Normal::new(0.0, 1.7).unwrap();
+        let s: Vec<Real> = (0..400_000).map(|_| g.sample(&mut r)).collect();
+        check(&s, 3.0);
+    }
+
+    #[test]
+    fn a_laplace_sample_has_flatness_six_within_its_standard_error() {
+        let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(12);
+        let e = Exp::new(2.0).unwrap();
+        let s: Vec<Real> = (0..400_000).map(|_| if r.random::<bool>() { 1.0 } else { -1.0 } * e.sample(&mut r)).collect();
+        check(&s, 6.0);
+    }
+}

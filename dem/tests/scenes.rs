@@ -1,0 +1,121 @@
+//! Scenes model only what they require, and the measurement pipeline gets known distributions right.
+
+use granvdf_dem::measure::{Measure, MeasureConfig};
+use granvdf_dem::presets;
+use granvdf_dem::scene::{CornerSpec, Scene};
+use granvdf_dem::{System, V3};
+use rand::{RngExt, SeedableRng};
+use rand_distr::{Distribution, Exp, Normal};
+use std::sync::{Arc, Mutex};
+
+fn build(s: &Scene) -> System {
+    let b = s.build().unwrap();
+    System::new(b.config, &b.spheres, &b.fixed).unwrap()
+}
+
+#[test]
+fn a_scene_without_scatterers_or_corners_builds_no_fixed_grid() {
+    let mut s = presets::preset("paper/steady-1000-6.5").unwrap();
+    s.particles.as_mut().unwrap().count = 50;
+    assert!(build(&s).has_fixed_grid());
+    s.scatterers = None;
+    s.corners = Some(CornerSpec { enabled: Some(false), diameter: None });
+    let sys = build(&s);
+    assert!(!sys.has_fixed_grid() && sys.fixed().is_empty());
+}
+
+#[test]
+fn the_no_tangential_preset_integrates_no_rotation() {
+    let mut s = presets::preset("paper/no-tangential-1000-6.5").unwrap();
+    s.particles.as_mut().unwrap().count = 100;
+    let mut sys = build(&s);
+    assert!(!sys.integrates_rotation());
+    sys.run(3000);
+    assert_eq!(sys.counters().rotation_updates, 0);
+    assert!(build(&presets::preset("paper/steady-1000-6.5").unwrap()).integrates_rotation());
+}
+
+#[test]
+fn the_presets_have_the_letters_geometry() {
+    let b = presets::preset("paper/steady-1000-6.5").unwrap().build().unwrap();
+    let vol = 1000.0 * std::f64::consts::PI / 6.0 / (b.config.container.lx * b.config.container.ly * 1.8);
+    assert!((vol - 0.024).abs() < 5e-4);
+    assert!((6300..6900).contains(&b.scatterer_count), "{}", b.scatterer_count);
+    assert_eq!(b.corner_count, 4);
+    assert!((b.config.container.drive.gamma(1.0) - 11.84).abs() < 0.01);
+    assert!((b.t_end - 150.0).abs() < 1e-9 && (b.t_measure - 50.0).abs() < 1e-9);
+    let u = presets::preset("paper/undulation-1300").unwrap().build().unwrap();
+    assert_eq!(u.spheres.len(), 1300);
+    assert!(u.config.container.height.is_none() && u.fixed.is_empty());
+    let top = u.spheres.iter().map(|s| s.x.z).fold(0.0, f64::max);
+    assert!((5.0..8.0).contains(&top), "about 6 layers: top at {top}");
+}
+
+fn feed(draw: &mut dyn FnMut() -> f64, dir: &std::path::Path) -> serde_json::Value {
+    let cfg = MeasureConfig { t_measure: 0.0, t_end: 100.0, block: 2.0, frequency: 0.0, phase: 0.0, phase_bins: 0, stop_time: f64::INFINITY, vz_range: 10.0 };
+    let slot = Arc::new(Mutex::new(None));
+    let mut m = Measure::new(cfg, 1, dir, slot).unwrap();
+    let n = 500;
+    let mut x = vec![V3::ZERO; n];
+    for k in 0..=200 {
+        let t = k as f64 * 0.5;
+        let v: Vec<V3> = (0..n).map(|_| V3::new(draw(), draw(), draw())).collect();
+        for (p, q) in x.iter_mut().zip(&v) {
+            *p += *q * 0.5;
+        }
+        m.sample(t, &x, &v, &vec![1.0; n]).unwrap();
+    }
+    m.finish_outputs().unwrap()
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("granvdf-scenes-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn gaussian_velocities_give_flatness_three_and_a_normalised_scaled_vdf() {
+    let d = tmp("gauss");
+    let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(3);
+    let g = Normal::new(0.0, 0.8).unwrap();
+    let rep = feed(&mut || g.sample(&mut r), &d);
+    let (k, e) = (rep["flatness"].as_f64().unwrap(), rep["flatness_err"].as_f64().unwrap());
+    // SE of K for a Gaussian: sqrt(24 / n) with n = 2 * 500 * 201 components
+    let se = (24.0f64 / (2.0 * 500.0 * 201.0)).sqrt();
+    assert!((k - 3.0).abs() < 4.0 * se, "K = {k}");
+    assert!((e / se - 1.0).abs() < 0.4, "jackknife error {e} vs {se}");
+    assert!((rep["temperature"].as_f64().unwrap() - 0.64).abs() < 4.0 * 0.64 * (2.0f64 / 201_000.0).sqrt());
+    assert!((rep["speed_flatness"].as_f64().unwrap() - 2.0).abs() < 0.03);
+    let csv = std::fs::read_to_string(d.join("vdf_h.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = csv.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let mass: f64 = rows.iter().map(|r| r[3] * (r[1] - r[0])).sum();
+    assert!((mass - 1.0).abs() < 1e-3, "scaled VDF integrates to {mass}");
+    // density near c = 1 against the unit Gaussian, within counting error of the pooled bins
+    let (mut c, mut w) = (0.0, 0.0);
+    for r in rows.iter().filter(|r| r[2] > 0.9 && r[2] < 1.1) {
+        c += r[4];
+        w += r[1] - r[0];
+    }
+    let dens = c / (201_000.0 * w);
+    let exact = (-0.5f64).exp() / (2.0 * std::f64::consts::PI).sqrt();
+    assert!((dens / exact - 1.0).abs() < 4.0 / c.sqrt(), "f(1) = {dens} vs {exact}");
+    // random walk with step 0.5 v: D = <v_x^2> dt / 2 ... only checks it exists and is positive
+    assert!(rep["diffusion"].as_f64().unwrap() > 0.0 && rep["steady"].as_bool().unwrap());
+}
+
+#[test]
+fn laplace_velocities_give_flatness_six() {
+    let d = tmp("laplace");
+    let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(4);
+    let e = Exp::new(1.3).unwrap();
+    let rep = feed(&mut || if r.random::<bool>() { 1.0 } else { -1.0 } * e.sample(&mut r), &d);
+    let k = rep["flatness"].as_f64().unwrap();
+    // delta method, Var K = [(m8 - m4^2)/m2^4 - 4 m4 (m6 - m2 m4)/m2^5 + 4 m4^2 (m4 - m2^2)/m2^6] / n,
+    // with the Laplace moments m2 = 2, m4 = 24, m6 = 720, m8 = 40320 (scale 1): 1188 / n
+    let se = (1188.0f64 / 201_000.0).sqrt();
+    assert!((k - 6.0).abs() < 4.0 * se, "K = {k} +- {se}");
+    let ke = rep["flatness_err"].as_f64().unwrap();
+    // an error estimate from ~50 blocks, dominated by the eighth moment, scatters by tens of %
+    assert!((ke / se - 1.0).abs() < 0.5, "jackknife error {ke} vs {se}");
+}
