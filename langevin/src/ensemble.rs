@@ -123,11 +123,11 @@ pub struct Outcome {
 }
 
 /// Draws noise variates of one law; monomorphised into the loop.
-trait NoiseGen: Sync {
+pub(crate) trait NoiseGen: Sync {
     fn draw(&self, t: &Tables, rng: &mut Xoshiro256pp) -> f64;
 }
 
-struct Gauss;
+pub(crate) struct Gauss;
 impl NoiseGen for Gauss {
     #[inline(always)]
     fn draw(&self, t: &Tables, rng: &mut Xoshiro256pp) -> f64 {
@@ -135,7 +135,7 @@ impl NoiseGen for Gauss {
     }
 }
 
-struct ThreePt;
+pub(crate) struct ThreePt;
 impl NoiseGen for ThreePt {
     #[inline(always)]
     fn draw(&self, _t: &Tables, rng: &mut Xoshiro256pp) -> f64 {
@@ -217,7 +217,7 @@ fn run_with_noise<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
 }
 
 /// Draws the initial velocities of a group from `init`.
-fn initial<const D: usize>(cfg: &EnsembleConfig, t: &Tables, rngs: &mut [Xoshiro256pp; LANES]) -> Lanes<D> {
+pub(crate) fn initial<const D: usize>(cfg: &EnsembleConfig, t: &Tables, rngs: &mut [Xoshiro256pp; LANES]) -> Lanes<D> {
     let mut s = Lanes::<D>::zero();
     for (k, rng) in rngs.iter_mut().enumerate() {
         match cfg.init {

@@ -34,8 +34,9 @@
 //! set `GRANVDF_NO_AVX2=1` to force the baseline copy). The bounded three-point noise
 //! ([`normal::NoiseLaw::ThreePoint`]) is an option for weak-order studies, never the default.
 //!
-//! Not yet here: interacting particles (soft pair repulsion with a cell list, walls or periodic
-//! box); external potentials ([`potential`]) are supported for independent particles.
+//! Interacting particles ([`interact`]): soft pair repulsion (or a user force law) with a cell
+//! list, in a periodic, reflecting or soft-walled box, stepped by the same schemes with the pair
+//! force as a drift evaluated at the start of the step; error bars from blocks in time.
 //!
 //! # Layout
 //! - [`exact`]: stationary law, moments, flatness, marginals, T-D-gamma relation, D_x.
@@ -44,14 +45,19 @@
 //! - [`state`], [`scheme`], [`potential`]: the step.
 //! - [`ensemble`], [`observe`], [`summary`], [`stats`]: the loop, its measurements and error bars.
 //! - [`study`]: bias and cost per scheme and dt.
+//! - [`cells`], [`pair`], [`interact`]: the box and cell list, pair laws and forces, the
+//!   interacting system and its run loop.
 
 pub mod bessel;
+pub mod cells;
 pub mod ensemble;
 pub mod error;
 pub mod exact;
 pub mod fp;
+pub mod interact;
 pub mod normal;
 pub mod observe;
+pub mod pair;
 pub mod potential;
 pub mod rng;
 pub mod scheme;

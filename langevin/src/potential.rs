@@ -1,11 +1,44 @@
 //! External potentials Phi(x): the acceleration -grad Phi / m that enters the velocity equation.
 
+use crate::state::{Lane, Lanes};
+
 /// An external potential, through the acceleration it gives, a = -grad Phi(x) / m, in \[u\]/\[t\].
 pub trait Potential<const D: usize>: Sync {
     /// True when the acceleration is identically zero (the schemes then skip it).
     const FREE: bool = false;
     /// The acceleration -grad Phi(x)/m at position `x`.
     fn accel(&self, x: &[f64; D]) -> [f64; D];
+    /// The acceleration of lane `k` of the group `s`, what the schemes call. By default
+    /// [`Potential::accel`] at the lane's position; a per-lane field (the pair forces of an
+    /// interacting ensemble, [`LaneField`]) overrides it.
+    #[inline(always)]
+    fn accel_lane(&self, s: &Lanes<D>, k: usize) -> [f64; D] {
+        self.accel(&s.position(k))
+    }
+}
+
+/// Accelerations given per lane, evaluated once at the start of the step (so every kick of a
+/// split scheme uses these values): how the pair forces of [`crate::interact`] enter the
+/// schemes. [`Potential::accel`] of a position alone is not defined for it and returns zero.
+///
+/// ```
+/// use granvdf_langevin::potential::{LaneField, Potential};
+/// use granvdf_langevin::state::Lanes;
+/// let a = [[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]];
+/// assert_eq!(LaneField(&a).accel_lane(&Lanes::<1>::zero(), 2), [3.0]);
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct LaneField<'a, const D: usize>(pub &'a [Lane; D]);
+
+impl<const D: usize> Potential<D> for LaneField<'_, D> {
+    #[inline(always)]
+    fn accel(&self, _x: &[f64; D]) -> [f64; D] {
+        [0.0; D]
+    }
+    #[inline(always)]
+    fn accel_lane(&self, _s: &Lanes<D>, k: usize) -> [f64; D] {
+        std::array::from_fn(|c| self.0[c][k])
+    }
 }
 
 /// No potential: free particles.

@@ -50,7 +50,7 @@ fn kick<const D: usize, P: Potential<D>>(s: &mut Lanes<D>, pot: &P, h: f64) {
         return;
     }
     for k in 0..LANES {
-        let a = pot.accel(&s.position(k));
+        let a = pot.accel_lane(s, k);
         for c in 0..D {
             s.u[c][k] += h * a[c];
         }

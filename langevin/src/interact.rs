@@ -1,0 +1,374 @@
+//! Interacting particles: du/dt = -gamma u/|u| - grad Phi/m + eta, dx/dt = u with Phi a pair
+//! potential (soft spheres or a user force law, [`crate::pair`]) plus walls and an optional
+//! external potential, in the box of [`crate::cells`].
+//!
+//! One step: the cell list is rebuilt, each particle gathers its pair (and soft-wall and
+//! external) acceleration at the start of the step, and every group of [`LANES`] particles is
+//! advanced by the chosen [`Scheme`] with these accelerations as a per-lane drift
+//! ([`LaneField`]); the friction is handled by the scheme exactly as for independent particles.
+//! Reflecting walls are applied after the step. Particle i draws its noise from stream
+//! (seed, i), so with zero pair strength the velocities are those of the independent ensemble bit
+//! for bit, and every result is the same on any number of threads.
+//!
+//! The particles of one system are correlated, so the error bars come from blocks in time
+//! ([`InteractConfig::blocks`]): [`Outcome::chunks`] holds one accumulator per time block.
+
+use crate::cells::{Boundary, BoxGeom, CellList};
+use crate::ensemble::{initial, EnsembleConfig, Gauss, NoiseGen, Outcome, ThreePt};
+use crate::error::{check_positive, check_range, LangevinError};
+use crate::normal::{self, NoiseLaw};
+use crate::observe::{Accum, CorrRing, LaneMoments, Path};
+use crate::pair::{pair_accelerations, PairLaw, SoftSphere};
+use crate::potential::{Free, LaneField, Potential};
+use crate::rng::Xoshiro256pp;
+use crate::scheme::{EulerMaruyama, ExactFriction, Scheme, SchemeKind, Strang};
+use crate::state::{Lane, Lanes, StepConsts, LANES};
+use rayon::prelude::*;
+
+/// Initial positions of the particles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Placement {
+    /// A simple cubic lattice of ceil(N^(1/d)) sites per side, spacing L / sites, offset half a
+    /// spacing from the faces.
+    Lattice,
+    /// Independent uniform positions in the box (stream (seed + 0x5EED, i) of particle i).
+    Uniform,
+}
+
+/// Settings of an interacting run: the ensemble settings (`base.particles` particles in one box,
+/// `base.init` for the velocities) and the box.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InteractConfig {
+    /// Dimension, friction, noise, dt, particles, steps, seed, noise law, velocities, observables.
+    pub base: EnsembleConfig,
+    /// The box and its boundary.
+    pub geom: BoxGeom,
+    /// Particle mass m > 0 (the pair and wall forces are divided by it), in \[m\].
+    pub mass: f64,
+    /// Time blocks for the error bars, in 1..=steps (20 by default).
+    pub blocks: usize,
+    /// Initial positions.
+    pub placement: Placement,
+}
+
+impl Default for InteractConfig {
+    fn default() -> Self {
+        Self {
+            base: EnsembleConfig { particles: 256, ..Default::default() },
+            geom: BoxGeom { length: 16.0, boundary: Boundary::Periodic },
+            mass: 1.0,
+            blocks: 20,
+            placement: Placement::Lattice,
+        }
+    }
+}
+
+impl InteractConfig {
+    /// Checks every field for a pair law of cutoff `cutoff`; the error names the field.
+    ///
+    /// ```
+    /// let mut c = granvdf_langevin::interact::InteractConfig::default();
+    /// assert!(c.validate(1.0).is_ok());
+    /// c.blocks = 0;
+    /// assert!(c.validate(1.0).unwrap_err().to_string().contains("blocks"));
+    /// ```
+    pub fn validate(&self, cutoff: f64) -> Result<(), LangevinError> {
+        self.base.validate()?;
+        check_positive("pair cutoff", cutoff)?;
+        self.geom.validate(cutoff)?;
+        check_positive("mass", self.mass)?;
+        let max_blocks = self.base.steps.max(1) as f64;
+        check_range("blocks", self.blocks as f64, 1.0, max_blocks, "blocks in 1..=steps")
+    }
+}
+
+/// The state of one interacting system, advanced step by step (the run loop of
+/// [`run_interacting`] owns one; tests drive it directly).
+pub struct System<const D: usize> {
+    cfg: InteractConfig,
+    consts: StepConsts,
+    groups: Vec<Lanes<D>>,
+    rngs: Vec<[Xoshiro256pp; LANES]>,
+    accel: Vec<[Lane; D]>,
+    cells: CellList<D>,
+    x: Vec<[f64; D]>,
+    a: Vec<[f64; D]>,
+    pair_energy: f64,
+    wall_energy: f64,
+    n: usize,
+}
+
+impl<const D: usize> System<D> {
+    /// A system at its initial state (positions from `cfg.placement`, velocities from
+    /// `cfg.base.init`), for a pair law of cutoff `cutoff`.
+    pub fn new(cfg: &InteractConfig, cutoff: f64) -> Result<Self, LangevinError> {
+        cfg.validate(cutoff)?;
+        if cfg.base.dim != D {
+            return Err(LangevinError::Incompatible(format!("base.dim = {} but the system is compiled for D = {D}", cfg.base.dim)));
+        }
+        let b = &cfg.base;
+        let n = b.particles;
+        let t = normal::tables();
+        let ng = n.div_ceil(LANES);
+        let mut rngs: Vec<[Xoshiro256pp; LANES]> =
+            (0..ng).map(|g| std::array::from_fn(|k| Xoshiro256pp::stream(b.seed, (g * LANES + k) as u64))).collect();
+        let mut groups: Vec<Lanes<D>> = rngs.iter_mut().map(|r| initial::<D>(b, t, r)).collect();
+        let l = cfg.geom.length;
+        let sites = (1..).find(|s: &usize| s.pow(D as u32) >= n).unwrap_or(1);
+        for i in 0..n {
+            let (g, k) = (i / LANES, i % LANES);
+            let mut r = Xoshiro256pp::stream(b.seed.wrapping_add(0x5EED), i as u64);
+            let mut q = i;
+            for c in 0..D {
+                groups[g].x[c][k] = match cfg.placement {
+                    Placement::Lattice => ((q % sites) as f64 + 0.5) * l / sites as f64,
+                    Placement::Uniform => r.uniform() * l,
+                };
+                q /= sites;
+            }
+        }
+        let mut s = Self {
+            cfg: cfg.clone(),
+            consts: StepConsts::new(b.gamma, b.noise, b.dt),
+            groups,
+            rngs,
+            accel: vec![[[0.0; LANES]; D]; ng],
+            cells: CellList::new(&cfg.geom, cutoff, n),
+            x: vec![[0.0; D]; n],
+            a: vec![[0.0; D]; n],
+            pair_energy: 0.0,
+            wall_energy: 0.0,
+            n,
+        };
+        s.gather_positions();
+        Ok(s)
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Never true (a system has at least one particle).
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// The groups of [`LANES`] particles (particle i is lane i % LANES of group i / LANES; the
+    /// lanes past the last particle are padding).
+    pub fn groups(&self) -> &[Lanes<D>] {
+        &self.groups
+    }
+
+    /// Positions (unwrapped when periodic), in \[x\].
+    pub fn positions(&self) -> Vec<[f64; D]> {
+        (0..self.n).map(|i| self.groups[i / LANES].position(i % LANES)).collect()
+    }
+
+    /// Velocities, in \[u\].
+    pub fn velocities(&self) -> Vec<[f64; D]> {
+        (0..self.n).map(|i| self.groups[i / LANES].velocity(i % LANES)).collect()
+    }
+
+    /// Replaces the velocities (one per particle), in \[u\].
+    pub fn set_velocities(&mut self, u: &[[f64; D]]) {
+        for (i, v) in u.iter().enumerate().take(self.n) {
+            (0..D).for_each(|c| self.groups[i / LANES].u[c][i % LANES] = v[c]);
+        }
+    }
+
+    /// Replaces the positions (one per particle), in \[x\].
+    pub fn set_positions(&mut self, x: &[[f64; D]]) {
+        for (i, v) in x.iter().enumerate().take(self.n) {
+            (0..D).for_each(|c| self.groups[i / LANES].x[c][i % LANES] = v[c]);
+        }
+        self.gather_positions();
+    }
+
+    fn gather_positions(&mut self) {
+        for i in 0..self.n {
+            self.x[i] = self.groups[i / LANES].position(i % LANES);
+        }
+    }
+
+    /// Total momentum per unit mass sum_i u_i, in \[u\].
+    pub fn momentum(&self) -> [f64; D] {
+        let mut p = [0.0; D];
+        for i in 0..self.n {
+            let u = self.groups[i / LANES].velocity(i % LANES);
+            (0..D).for_each(|c| p[c] += u[c]);
+        }
+        p
+    }
+
+    /// Kinetic energy m/2 sum_i |u_i|^2, in \[m\]\[u\]^2.
+    pub fn kinetic_energy(&self) -> f64 {
+        let sum: f64 = (0..self.n).map(|i| self.groups[i / LANES].velocity(i % LANES).iter().map(|v| v * v).sum::<f64>()).sum();
+        0.5 * self.cfg.mass * sum
+    }
+
+    /// Pair plus soft-wall energy at the current positions, in \[m\]\[u\]^2 (external potentials
+    /// are given by their force only and are not included; NaN for a force-only pair law).
+    pub fn potential_energy<L: PairLaw>(&mut self, law: &L) -> f64 {
+        self.forces(law, &Free);
+        self.pair_energy + self.wall_energy
+    }
+
+    /// The accelerations of the last force evaluation, per particle, in \[u\]/\[t\].
+    pub fn accelerations(&self) -> &[[f64; D]] {
+        &self.a
+    }
+
+    /// Evaluates the pair, wall and external accelerations at the current positions.
+    pub fn forces<L: PairLaw, P: Potential<D>>(&mut self, law: &L, pot: &P) {
+        let g = self.cfg.geom;
+        self.gather_positions();
+        self.cells.build(&g, &self.x);
+        self.pair_energy = pair_accelerations(&self.cells, &g, law, self.cfg.mass, &self.x, &mut self.a);
+        self.wall_energy = 0.0;
+        for i in 0..self.n {
+            let (w, e) = g.wall_force(&self.x[i], self.cfg.mass);
+            let ext = if P::FREE { [0.0; D] } else { pot.accel(&self.x[i]) };
+            (0..D).for_each(|c| self.a[i][c] += w[c] + ext[c]);
+            self.wall_energy += e;
+        }
+        for i in 0..self.n {
+            (0..D).for_each(|c| self.accel[i / LANES][c][i % LANES] = self.a[i][c]);
+        }
+    }
+
+    /// Advances the system by one step of `scheme` with pair law `law` and external potential
+    /// `pot` (forces at the start of the step).
+    pub fn step<S: Scheme, L: PairLaw, P: Potential<D>>(&mut self, scheme: &S, law: &L, pot: &P) {
+        match self.cfg.base.noise_law {
+            NoiseLaw::Gaussian => self.step_with(scheme, law, pot, &Gauss),
+            NoiseLaw::ThreePoint => self.step_with(scheme, law, pot, &ThreePt),
+        }
+    }
+
+    fn step_with<S: Scheme, L: PairLaw, P: Potential<D>, N: NoiseGen>(&mut self, scheme: &S, law: &L, pot: &P, noise: &N) {
+        self.forces(law, pot);
+        let (c, g) = (self.consts, self.cfg.geom);
+        let t = normal::tables();
+        self.groups.par_iter_mut().zip(self.rngs.par_iter_mut()).zip(self.accel.par_iter()).with_min_len(16).for_each(
+            |((s, rngs), a)| {
+                let mut xi: [Lane; D] = [[0.0; LANES]; D];
+                for (k, rng) in rngs.iter_mut().enumerate() {
+                    for comp in xi.iter_mut() {
+                        comp[k] = noise.draw(t, rng);
+                    }
+                }
+                scheme.step(s, &xi, &c, &LaneField(a));
+                if g.boundary == Boundary::Reflecting {
+                    for comp in 0..D {
+                        for k in 0..LANES {
+                            let (x, flip) = g.reflect(s.x[comp][k]);
+                            s.x[comp][k] = x;
+                            if flip {
+                                s.u[comp][k] = -s.u[comp][k];
+                            }
+                        }
+                    }
+                }
+            },
+        );
+    }
+}
+
+/// Runs the soft-sphere system (pair strength `eps`, diameter `sigma`) with a built-in scheme
+/// and no external potential; dimension and scheme matched once.
+///
+/// ```
+/// use granvdf_langevin::{interact::{run_soft, InteractConfig}, scheme::SchemeKind};
+/// let mut cfg = InteractConfig::default();
+/// cfg.base.dim = 2;
+/// cfg.base.particles = 64;
+/// (cfg.base.steps, cfg.base.burn_in, cfg.base.dt) = (400, 0, 0.05);
+/// let out = run_soft(&cfg, SchemeKind::Strang, 1.0, 0.5, &|_| {}).unwrap();
+/// assert_eq!(out.chunks.len(), 20);
+/// assert!((out.var_component().value - 3.0).abs() < 1.0);
+/// ```
+pub fn run_soft(cfg: &InteractConfig, kind: SchemeKind, eps: f64, sigma: f64, progress: &(dyn Fn(u64) + Sync)) -> Result<Outcome, LangevinError> {
+    fn with_dim<const D: usize>(cfg: &InteractConfig, kind: SchemeKind, law: &SoftSphere, p: &(dyn Fn(u64) + Sync)) -> Result<Outcome, LangevinError> {
+        match kind {
+            SchemeKind::Em => run_interacting::<D, _, _, _>(cfg, &EulerMaruyama, law, &Free, p),
+            SchemeKind::Exact => run_interacting::<D, _, _, _>(cfg, &ExactFriction, law, &Free, p),
+            SchemeKind::Strang => run_interacting::<D, _, _, _>(cfg, &Strang, law, &Free, p),
+        }
+    }
+    check_range("pair eps", eps, 0.0, f64::MAX, "eps >= 0 and finite")?;
+    check_positive("pair sigma", sigma)?;
+    let law = SoftSphere { eps, sigma };
+    crate::error::check_dim(cfg.base.dim)?;
+    match cfg.base.dim {
+        1 => with_dim::<1>(cfg, kind, &law, progress),
+        2 => with_dim::<2>(cfg, kind, &law, progress),
+        _ => with_dim::<3>(cfg, kind, &law, progress),
+    }
+}
+
+/// Runs an interacting system with any scheme, pair law and external potential in dimension
+/// `D` (= `cfg.base.dim`): burn-in, then `steps` measured steps in `blocks` time blocks, the
+/// observables of the independent ensemble ([`crate::observe`]) over all particles.
+/// `progress` is called with the particle-steps of each finished step.
+pub fn run_interacting<const D: usize, S: Scheme, L: PairLaw, P: Potential<D>>(
+    cfg: &InteractConfig,
+    scheme: &S,
+    law: &L,
+    pot: &P,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Outcome, LangevinError> {
+    let mut sys = System::<D>::new(cfg, law.cutoff())?;
+    let b = &cfg.base;
+    let o = &b.observe;
+    let n = sys.n;
+    let ng = sys.groups.len();
+    let active = |g: usize| LANES.min(n - g * LANES);
+    let mut moments: Vec<LaneMoments> = (0..ng).map(|g| LaneMoments::new(active(g))).collect();
+    let mut rings: Vec<CorrRing<D>> = (0..ng).map(|_| CorrRing::new(o.corr_lags)).collect();
+    let mut paths: Vec<Path> = (0..n.min(o.paths)).map(|index| Path { index, ..Default::default() }).collect();
+    let record_path = |paths: &mut Vec<Path>, sys: &System<D>, step: usize| {
+        for p in paths.iter_mut() {
+            let s = &sys.groups[p.index / LANES];
+            let k = p.index % LANES;
+            p.t.push(step as f64 * b.dt);
+            p.u.push(std::array::from_fn(|c| if c < D { s.u[c][k] } else { 0.0 }));
+            p.x.push(std::array::from_fn(|c| if c < D { s.x[c][k] } else { 0.0 }));
+        }
+    };
+    record_path(&mut paths, &sys, 0);
+    let mut chunks = Vec::with_capacity(cfg.blocks);
+    let mut acc = Accum::new(o);
+    let block_of = |m: usize| (m - 1) * cfg.blocks / b.steps.max(1);
+    for step in 1..=b.burn_in + b.steps {
+        sys.step(scheme, law, pot);
+        if step > b.burn_in {
+            let m = step - b.burn_in;
+            for (g, s) in sys.groups.iter().enumerate() {
+                if m % o.sample_every == 0 {
+                    moments[g].record(s);
+                }
+                if m % o.hist_every == 0 {
+                    acc.record_histograms(s, active(g), o);
+                }
+                if o.corr_lags > 0 && m % o.corr_every == 0 {
+                    rings[g].record(s, active(g), &mut acc);
+                }
+            }
+            if m == b.steps || block_of(m + 1) != block_of(m) {
+                for (g, mom) in moments.iter_mut().enumerate() {
+                    mom.flush(&mut acc);
+                    *mom = LaneMoments::new(active(g));
+                }
+                chunks.push(std::mem::replace(&mut acc, Accum::new(o)));
+            }
+        }
+        if !paths.is_empty() && step % o.path_every == 0 {
+            record_path(&mut paths, &sys, step);
+        }
+        progress(n as u64);
+    }
+    let mut total = Accum::new(o);
+    chunks.iter().for_each(|c| total.merge(c));
+    Ok(Outcome { config: b.clone(), chunks, total, paths })
+}
