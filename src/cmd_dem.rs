@@ -257,18 +257,26 @@ fn run_scene(a: RunArgs) -> CliResult {
     } else if let Some(c) = a.cycles {
         scene.run.get_or_insert_with(RunSpec::default).cycles = Some(c);
     }
+    let summary = execute(&dir, &scene, fresh, a.threads, a.steps, false)?;
+    println!("{}", serde_json::to_string_pretty(&summary)?);
+    Ok(())
+}
+
+/// Runs (or resumes, `fresh` false) `scene` in `dir` until `steps` (default: the scene's end);
+/// returns the summary, also written to dir/summary.json. `quiet`: no progress bar or messages.
+pub fn execute(dir: &Path, scene: &Scene, fresh: bool, threads: Option<usize>, steps: Option<u64>, quiet: bool) -> CliResult<serde_json::Value> {
     let built = scene.build()?;
     let mut sys = System::new(built.config, &built.spheres, &built.fixed)?;
-    ensure_dir(&dir)?;
+    ensure_dir(dir)?;
     if fresh {
         let mut text = format!("# granvdf scene `{}`, as run (resolved with overrides)\n", built.name);
         text.push_str(&scene.to_toml());
         write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
     }
-    let until = a.steps.unwrap_or_else(|| (built.t_end / built.config.dt).round() as u64);
+    let until = steps.unwrap_or_else(|| (built.t_end / built.config.dt).round() as u64);
     let report: Report = Arc::new(Mutex::new(None));
     let mut runner = Runner {
-        observers: observers(&dir, &built, fresh, &report)?,
+        observers: observers(dir, &built, fresh, &report)?,
         checkpoint: Some(CheckpointPlan { every: ((built.checkpoint_interval / built.config.dt).round() as u64).max(1), path: dir.join("checkpoint.bin") }),
     };
     if !fresh {
@@ -278,7 +286,8 @@ fn run_scene(a: RunArgs) -> CliResult {
     if until < start_step {
         return Err(format!("the run is already at step {start_step}, past the requested end {until}").into());
     }
-    eprintln!(
+    if !quiet {
+        eprintln!(
         "granvdf: {} — {} spheres, {} fixed ({} scatterers covering {:.3}), box {:.2} x {:.2}, Gamma = {:.2}; steps {} -> {}",
         built.name,
         sys.len(),
@@ -291,10 +300,11 @@ fn run_scene(a: RunArgs) -> CliResult {
         start_step,
         until
     );
-    let pb = progress_bar(until, "steps");
+    }
+    let pb = if quiet { indicatif::ProgressBar::hidden() } else { progress_bar(until, "steps") };
     pb.set_position(start_step);
     let t0 = Instant::now();
-    let (threads, res) = with_threads(a.threads, || runner.run(&mut sys, until, 1000, &mut |s| pb.set_position(s)))?;
+    let (threads, res) = with_threads(threads, || runner.run(&mut sys, until, 1000, &mut |s| pb.set_position(s)))?;
     res?;
     pb.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
@@ -333,9 +343,10 @@ fn run_scene(a: RunArgs) -> CliResult {
         out.extend(m);
     }
     write_json(&dir.join("summary.json"), &summary)?;
-    println!("{}", serde_json::to_string_pretty(&summary)?);
-    eprintln!("granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, series.csv, msd.csv, energy.csv, dump.lammpstrj, checkpoint.bin, scene.toml}}", dir.display());
-    Ok(())
+    if !quiet {
+        eprintln!("granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, series.csv, msd.csv, energy.csv, dump.lammpstrj, checkpoint.bin, scene.toml}}", dir.display());
+    }
+    Ok(summary)
 }
 
 /// `granvdf scene show`.

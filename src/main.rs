@@ -5,6 +5,9 @@ use clap::{Parser, Subcommand};
 mod cmd_dem;
 mod cmd_fp;
 mod cmd_langevin;
+mod cmd_sweep;
+mod figures;
+mod fit;
 mod output;
 mod plot;
 
@@ -34,6 +37,9 @@ enum Command {
     /// The velocity-space Fokker-Planck equation: steady state and relaxation.
     #[command(subcommand)]
     Fp(cmd_fp::FpCmd),
+    /// Sweeps: many DEM runs over option values, in parallel, resumable, shardable, merged.
+    #[command(subcommand)]
+    Sweep(cmd_sweep::SweepCmd),
 }
 
 #[derive(Subcommand)]
@@ -54,6 +60,7 @@ fn main() {
         Some(Command::Bench(BenchCmd::Langevin(a))) => cmd_langevin::bench(a),
         Some(Command::Langevin(c)) => cmd_langevin::run(c),
         Some(Command::Fp(c)) => cmd_fp::run(c),
+        Some(Command::Sweep(c)) => cmd_sweep::run(c),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -1,0 +1,308 @@
+//! `granvdf sweep`: many runs of a base scene over option values (a product of axes, times a list
+//! of named runs), in parallel on the machine's cores, resumable (finished runs are skipped,
+//! interrupted ones resume from their checkpoint) and shardable (`--shard i/n` for job arrays);
+//! `granvdf sweep merge` collects every summary into one table.
+
+use crate::cmd_dem::{execute, load_scene};
+use crate::output::{progress_bar, write_atomic, write_json, CliResult};
+use clap::{Args, Subcommand};
+use granvdf_dem::scene::Scene;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+#[derive(Subcommand)]
+pub enum SweepCmd {
+    /// Run every point of a sweep file (skipping finished ones).
+    Run(SweepRunArgs),
+    /// List the runs of a sweep file.
+    List { file: PathBuf },
+    /// Collect DIR/*/summary.json into DIR/table.csv and DIR/table.json.
+    Merge { dir: PathBuf },
+}
+
+#[derive(Args)]
+pub struct SweepRunArgs {
+    /// The sweep file (TOML).
+    file: PathBuf,
+    /// Output folder (default out/sweep-NAME).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Runs at once (default: the number of cores); each run uses one thread.
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Only the runs k with k mod n == i, written i/n (for cluster job arrays).
+    #[arg(long)]
+    shard: Option<String>,
+}
+
+/// A sweep file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepFile {
+    /// Name (default output folder out/sweep-NAME).
+    pub name: String,
+    /// Base scene: a preset name or a scene file (relative to the sweep file).
+    pub base: Option<String>,
+    /// Dotted keys set in every run, e.g. "run.cycles" = 25.
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+    /// Axes: every combination of their values is run.
+    #[serde(default)]
+    pub axis: Vec<Axis>,
+    /// Named runs (each with its own base and settings); the axes apply to each.
+    #[serde(default)]
+    pub run: Vec<RunEntry>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Axis {
+    /// Dotted key into the scene, e.g. "contact.bottom.mu".
+    pub key: String,
+    pub values: Vec<toml::Value>,
+    /// Short label for run names (default: the last part of the key).
+    pub label: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunEntry {
+    pub name: String,
+    pub base: Option<String>,
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+}
+
+/// One resolved run: its folder name, base and every key it sets.
+#[derive(Debug, Clone)]
+pub struct Point {
+    pub name: String,
+    pub base: String,
+    pub set: Vec<(String, toml::Value)>,
+}
+
+fn text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// Every run of a sweep, in a fixed order.
+pub fn points(f: &SweepFile) -> CliResult<Vec<Point>> {
+    let runs: Vec<RunEntry> = if f.run.is_empty() {
+        vec![RunEntry { name: String::new(), base: None, set: BTreeMap::new() }]
+    } else {
+        f.run.iter().map(|r| RunEntry { name: r.name.clone(), base: r.base.clone(), set: r.set.clone() }).collect()
+    };
+    let mut out = Vec::new();
+    for r in &runs {
+        let base = r.base.clone().or_else(|| f.base.clone()).ok_or_else(|| format!("run `{}` has no base scene: set `base` in the sweep or the run", r.name))?;
+        let mut combos: Vec<(Vec<String>, Vec<(String, toml::Value)>)> = vec![(Vec::new(), Vec::new())];
+        for a in &f.axis {
+            if a.values.is_empty() {
+                return Err(format!("axis `{}` has no values", a.key).into());
+            }
+            let label = a.label.clone().unwrap_or_else(|| a.key.rsplit('.').next().unwrap_or(&a.key).to_string());
+            combos = combos
+                .into_iter()
+                .flat_map(|(names, sets)| {
+                    let label = &label;
+                    a.values.iter().map(move |v| {
+                        let mut n = names.clone();
+                        n.push(format!("{label}={}", text(v)));
+                        let mut s = sets.clone();
+                        s.push((a.key.clone(), v.clone()));
+                        (n, s)
+                    }).collect::<Vec<_>>()
+                })
+                .collect();
+        }
+        for (names, sets) in combos {
+            let mut set: Vec<(String, toml::Value)> = f.set.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+            set.extend(r.set.iter().map(|(k, v)| (k.clone(), v.clone())));
+            set.extend(sets);
+            let mut parts: Vec<String> = Vec::new();
+            if !r.name.is_empty() {
+                parts.push(r.name.clone());
+            }
+            parts.extend(names);
+            let name = if parts.is_empty() { "run".to_string() } else { parts.join("_") };
+            let name: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || "=._-+".contains(c) { c } else { '-' }).collect();
+            out.push(Point { name, base: base.clone(), set });
+        }
+    }
+    let mut seen = std::collections::HashSet::new();
+    for p in &out {
+        if !seen.insert(p.name.clone()) {
+            return Err(format!("two runs are both named `{}`: give the runs distinct names", p.name).into());
+        }
+    }
+    Ok(out)
+}
+
+/// Sets a dotted key in a TOML table, creating tables on the way.
+fn set_key(root: &mut toml::Table, key: &str, v: toml::Value) -> CliResult {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut t = root;
+    for p in &parts[..parts.len() - 1] {
+        let e = t.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = e.as_table_mut().ok_or_else(|| format!("`{key}`: `{p}` is not a table in the scene"))?;
+    }
+    t.insert(parts[parts.len() - 1].to_string(), v);
+    Ok(())
+}
+
+/// The scene of a point: its base with every key set, checked like a scene file.
+pub fn scene_of(p: &Point, rel: &Path) -> CliResult<Scene> {
+    let base = if granvdf_dem::presets::preset(&p.base).is_some() { p.base.clone() } else { rel.join(&p.base).display().to_string() };
+    let scene = load_scene(&base)?;
+    let mut table: toml::Table = toml::from_str(&scene.to_toml())?;
+    for (k, v) in &p.set {
+        set_key(&mut table, k, v.clone())?;
+    }
+    let text = toml::to_string(&table)?;
+    Ok(Scene::from_toml(&text).map_err(|e| format!("run `{}`: {e}", p.name))?)
+}
+
+fn load(file: &Path) -> CliResult<SweepFile> {
+    let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
+    Ok(toml::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?)
+}
+
+fn parse_shard(s: &str) -> CliResult<(usize, usize)> {
+    let (i, n) = s.split_once('/').ok_or("--shard takes i/n, e.g. 0/4")?;
+    let (i, n): (usize, usize) = (i.parse()?, n.parse()?);
+    if n == 0 || i >= n {
+        return Err(format!("--shard {s}: need 0 <= i < n").into());
+    }
+    Ok((i, n))
+}
+
+pub fn run(c: SweepCmd) -> CliResult {
+    match c {
+        SweepCmd::List { file } => {
+            let f = load(&file)?;
+            for (k, p) in points(&f)?.iter().enumerate() {
+                let sets: Vec<String> = p.set.iter().map(|(k, v)| format!("{k}={}", text(v))).collect();
+                println!("{k:4} {:40} {} {}", p.name, p.base, sets.join(" "));
+            }
+            Ok(())
+        }
+        SweepCmd::Merge { dir } => merge(&dir),
+        SweepCmd::Run(a) => run_sweep(a),
+    }
+}
+
+fn run_sweep(a: SweepRunArgs) -> CliResult {
+    let f = load(&a.file)?;
+    let rel = a.file.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let dir = a.out.clone().unwrap_or_else(|| PathBuf::from("out").join(format!("sweep-{}", f.name)));
+    let (si, sn) = a.shard.as_deref().map(parse_shard).transpose()?.unwrap_or((0, 1));
+    let all = points(&f)?;
+    // check every scene before running any
+    for p in &all {
+        scene_of(p, &rel)?.build().map_err(|e| format!("run `{}`: {e}", p.name))?;
+    }
+    let mine: Vec<&Point> = all.iter().enumerate().filter(|(k, _)| k % sn == si).map(|(_, p)| p).collect();
+    std::fs::create_dir_all(&dir)?;
+    let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
+    eprintln!("granvdf sweep `{}`: {} runs here (of {}), {} at a time, into {}", f.name, mine.len(), all.len(), jobs, dir.display());
+    let pb = progress_bar(mine.len() as u64, "runs");
+    let next = AtomicUsize::new(0);
+    let failures = Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let Some(p) = mine.get(k) else { break };
+                if let Err(e) = run_point(p, &rel, &dir) {
+                    let msg = format!("{}: {e}", p.name);
+                    let _ = std::fs::write(dir.join(&p.name).join("error.txt"), &msg);
+                    failures.lock().unwrap().push(msg);
+                }
+                pb.inc(1);
+            });
+        }
+    });
+    pb.finish_and_clear();
+    let failures = failures.into_inner().unwrap();
+    merge(&dir)?;
+    if !failures.is_empty() {
+        return Err(format!("{} runs failed:\n  {}", failures.len(), failures.join("\n  ")).into());
+    }
+    Ok(())
+}
+
+/// Runs one point unless finished; resumes it from its checkpoint if interrupted.
+fn run_point(p: &Point, rel: &Path, dir: &Path) -> CliResult {
+    let d = dir.join(&p.name);
+    if d.join("summary.json").exists() {
+        return Ok(());
+    }
+    std::fs::create_dir_all(&d)?;
+    let sets: serde_json::Map<String, serde_json::Value> = p.set.iter().map(|(k, v)| (k.clone(), serde_json::to_value(v).unwrap_or(serde_json::Value::Null))).collect();
+    write_json(&d.join("point.json"), &serde_json::json!({"name": p.name, "base": p.base, "set": sets}))?;
+    if d.join("checkpoint.bin").exists() && d.join("scene.toml").exists() {
+        let text = std::fs::read_to_string(d.join("scene.toml"))?;
+        execute(&d, &Scene::from_toml(&text)?, false, Some(1), None, true)?;
+    } else {
+        execute(&d, &scene_of(p, rel)?, true, Some(1), None, true)?;
+    }
+    Ok(())
+}
+
+/// Columns of the merged table taken from each summary.
+const COLUMNS: [&str; 17] = [
+    "particles", "drive_gamma", "temperature", "temperature_err", "temperature_z", "flatness", "flatness_err", "flatness_last5", "flatness_last5_err",
+    "speed_flatness", "speed_flatness_err", "diffusion", "diffusion_err", "moving_fraction", "steady", "steady_reason", "wall_seconds",
+];
+
+fn merge(dir: &Path) -> CliResult {
+    let mut rows = Vec::new();
+    let mut keys: Vec<String> = Vec::new();
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.join("summary.json").exists()).collect();
+    entries.sort();
+    for e in &entries {
+        let s: serde_json::Value = serde_json::from_slice(&std::fs::read(e.join("summary.json"))?)?;
+        let point: serde_json::Value = std::fs::read(e.join("point.json")).ok().and_then(|b| serde_json::from_slice(&b).ok()).unwrap_or_default();
+        if let Some(m) = point["set"].as_object() {
+            for k in m.keys() {
+                if !keys.contains(k) {
+                    keys.push(k.clone());
+                }
+            }
+        }
+        rows.push((e.file_name().unwrap().to_string_lossy().to_string(), point, s));
+    }
+    let cell = |v: &serde_json::Value| -> String {
+        match v {
+            serde_json::Value::Null => String::new(),
+            serde_json::Value::String(s) => format!("\"{}\"", s.replace('"', "'")),
+            o => o.to_string(),
+        }
+    };
+    let mut csv = format!("run,base,{},{}\n", keys.join(","), COLUMNS.join(","));
+    let mut json = Vec::new();
+    for (name, point, s) in &rows {
+        let mut line = vec![name.clone(), cell(&point["base"])];
+        line.extend(keys.iter().map(|k| cell(&point["set"][k])));
+        line.extend(COLUMNS.iter().map(|c| cell(&s[*c])));
+        csv.push_str(&line.join(","));
+        csv.push('\n');
+        let mut o = serde_json::Map::new();
+        o.insert("run".into(), name.clone().into());
+        o.insert("point".into(), point.clone());
+        for c in COLUMNS {
+            o.insert(c.into(), s[c].clone());
+        }
+        json.push(serde_json::Value::Object(o));
+    }
+    write_atomic(&dir.join("table.csv"), csv.as_bytes())?;
+    write_json(&dir.join("table.json"), &serde_json::Value::Array(json))?;
+    eprintln!("granvdf: merged {} runs into {}/table.csv and table.json", rows.len(), dir.display());
+    Ok(())
+}

@@ -1,0 +1,69 @@
+//! End-to-end tests of `granvdf sweep`: a product of axes runs once per point, a second call skips
+//! finished runs, shards split the points, and merge writes one table row per run.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn granvdf(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_granvdf")).args(args).output().expect("granvdf runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("granvdf-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const SWEEP: &str = r#"
+name = "tiny"
+base = "paper/steady-1000-6.5"
+set = { "particles.count" = 20, "run.cycles" = 0.1, "run.measure_from_cycles" = 0.02 }
+[[axis]]
+key = "contact.bottom.mu"
+label = "mu"
+values = [0.8, 0.0]
+[[axis]]
+key = "drive.amplitude"
+label = "A"
+values = [1.2, 0.6]
+"#;
+
+#[test]
+fn a_sweep_runs_every_point_once_and_merges_a_table() {
+    let d = tmp("product");
+    let f = d.join("s.toml");
+    std::fs::write(&f, SWEEP).unwrap();
+    let out = d.join("o");
+    let (fs, os) = (f.to_str().unwrap(), out.to_str().unwrap());
+    // shard 1/2 runs points 1 and 3 only
+    let r = granvdf(&["sweep", "run", fs, "--out", os, "--shard", "1/2"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let done = |name: &str| out.join(name).join("summary.json").exists();
+    assert!(!done("mu=0.8_A=1.2") && done("mu=0.8_A=0.6") && !done("mu=0_A=1.2") && done("mu=0_A=0.6"));
+    let stamp = std::fs::metadata(out.join("mu=0_A=0.6/summary.json")).unwrap().modified().unwrap();
+    let r = granvdf(&["sweep", "run", fs, "--out", os, "--jobs", "2"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(done("mu=0.8_A=1.2") && done("mu=0_A=1.2"));
+    let again = std::fs::metadata(out.join("mu=0_A=0.6/summary.json")).unwrap().modified().unwrap();
+    assert_eq!(stamp, again, "a finished run is not run again");
+    let table = std::fs::read_to_string(out.join("table.csv")).unwrap();
+    let lines: Vec<&str> = table.lines().collect();
+    assert_eq!(lines.len(), 5, "{table}");
+    assert!(lines[0].contains("contact.bottom.mu") && lines[0].contains("flatness_err"));
+    let scene = std::fs::read_to_string(out.join("mu=0_A=0.6/scene.toml")).unwrap();
+    assert!(scene.contains("amplitude = 0.6") && scene.contains("count = 20"), "{scene}");
+}
+
+#[test]
+fn a_sweep_with_a_bad_key_is_refused_before_any_run() {
+    let d = tmp("bad");
+    let f = d.join("s.toml");
+    std::fs::write(&f, SWEEP.replace("contact.bottom.mu", "contact.bottom.muu")).unwrap();
+    let out = d.join("o");
+    let r = granvdf(&["sweep", "run", f.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(!r.status.success());
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(e.contains("muu") && e.contains("mu=0.8"), "{e}");
+    assert!(!out.exists(), "nothing is written");
+}
