@@ -40,18 +40,18 @@ fn a_sweep_runs_every_point_once_and_merges_a_table() {
     let r = granvdf(&["sweep", "run", fs, "--out", os, "--shard", "1/2"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let done = |name: &str| out.join(name).join("summary.json").exists();
-    assert!(!done("mu=0.8_A=1.2") && done("mu=0.8_A=0.6") && !done("mu=0_A=1.2") && done("mu=0_A=0.6"));
-    let stamp = std::fs::metadata(out.join("mu=0_A=0.6/summary.json")).unwrap().modified().unwrap();
+    assert!(!done("mu=0.8_A=1.2") && done("mu=0.8_A=0.6") && !done("mu=0.0_A=1.2") && done("mu=0.0_A=0.6"));
+    let stamp = std::fs::metadata(out.join("mu=0.0_A=0.6/summary.json")).unwrap().modified().unwrap();
     let r = granvdf(&["sweep", "run", fs, "--out", os, "--jobs", "2"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    assert!(done("mu=0.8_A=1.2") && done("mu=0_A=1.2"));
-    let again = std::fs::metadata(out.join("mu=0_A=0.6/summary.json")).unwrap().modified().unwrap();
+    assert!(done("mu=0.8_A=1.2") && done("mu=0.0_A=1.2"));
+    let again = std::fs::metadata(out.join("mu=0.0_A=0.6/summary.json")).unwrap().modified().unwrap();
     assert_eq!(stamp, again, "a finished run is not run again");
     let table = std::fs::read_to_string(out.join("table.csv")).unwrap();
     let lines: Vec<&str> = table.lines().collect();
     assert_eq!(lines.len(), 5, "{table}");
     assert!(lines[0].contains("contact.bottom.mu") && lines[0].contains("flatness_err"));
-    let scene = std::fs::read_to_string(out.join("mu=0_A=0.6/scene.toml")).unwrap();
+    let scene = std::fs::read_to_string(out.join("mu=0.0_A=0.6/scene.toml")).unwrap();
     assert!(scene.contains("amplitude = 0.6") && scene.contains("count = 20"), "{scene}");
 }
 
