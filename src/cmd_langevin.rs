@@ -179,6 +179,7 @@ fn base_config(m: &ModelArgs, particles: usize, steps: usize, burn_in: usize) ->
         noise_law: m.noise_law,
         init: if m.gamma > 0.0 && m.noise > 0.0 { Init::Stationary } else { Init::Fixed([0.0; 3]) },
         observe: ObserveConfig { sample_every: m.sample_every, hist_every: m.hist_every, ..Default::default() },
+        time_blocks: 1,
     }
 }
 

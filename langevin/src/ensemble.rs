@@ -46,6 +46,10 @@ pub struct EnsembleConfig {
     pub init: Init,
     /// What to measure.
     pub observe: ObserveConfig,
+    /// Error-bar batches: 1 (default) uses the chunks of trajectories; B > 1 uses B blocks in
+    /// time over all trajectories (batch means), for ensembles with few trajectories. In
+    /// 1..=steps; each block should span many relaxation times.
+    pub time_blocks: usize,
 }
 
 impl Default for EnsembleConfig {
@@ -62,6 +66,7 @@ impl Default for EnsembleConfig {
             noise_law: NoiseLaw::Gaussian,
             init: Init::Stationary,
             observe: ObserveConfig::default(),
+            time_blocks: 1,
         }
     }
 }
@@ -88,6 +93,7 @@ impl EnsembleConfig {
         check_range("path_every", o.path_every as f64, 1.0, f64::INFINITY, "path_every >= 1")?;
         check_range("hist_bins", o.hist_bins as f64, 1.0, 1e8, "hist_bins in 1..=1e8")?;
         check_positive("hist_range", o.hist_range)?;
+        check_range("time_blocks", self.time_blocks as f64, 1.0, self.steps.max(1) as f64, "time_blocks in 1..=steps")?;
         if self.init == Init::Stationary && !(self.gamma > 0.0 && self.noise > 0.0) {
             return Err(LangevinError::Incompatible(
                 "init = stationary needs gamma > 0 and noise > 0; use Init::Fixed".into(),
@@ -109,12 +115,13 @@ impl EnsembleConfig {
     }
 }
 
-/// The result of an ensemble run: per-chunk sums (for error bars), their total, stored paths.
+/// The result of an ensemble run: per-batch sums (for error bars), their total, stored paths.
 #[derive(Clone, Debug)]
 pub struct Outcome {
     /// The settings of the run.
     pub config: EnsembleConfig,
-    /// Sums of each chunk, in chunk order.
+    /// Sums of each error-bar batch: chunks of trajectories in index order, or blocks in time
+    /// in time order (`time_blocks` > 1, or an interacting run).
     pub chunks: Vec<Accum>,
     /// Sums over all chunks.
     pub total: Accum,
@@ -195,7 +202,7 @@ fn run_with_noise<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
 ) -> Result<Outcome, LangevinError> {
     let chunk = cfg.chunk_size();
     let n_chunks = cfg.particles.div_ceil(chunk);
-    let results: Vec<(Accum, Vec<Path>)> = (0..n_chunks)
+    let results: Vec<(Vec<Accum>, Vec<Path>)> = (0..n_chunks)
         .into_par_iter()
         .map(|i| {
             let first = i * chunk;
@@ -206,11 +213,20 @@ fn run_with_noise<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
         })
         .collect();
     let mut total = Accum::new(&cfg.observe);
-    let mut chunks = Vec::with_capacity(results.len());
+    let mut chunks: Vec<Accum> = Vec::with_capacity(results.len().max(cfg.time_blocks));
+    if cfg.time_blocks > 1 {
+        chunks.resize(cfg.time_blocks, Accum::new(&cfg.observe));
+    }
     let mut paths = Vec::new();
-    for (acc, p) in results {
-        total.merge(&acc);
-        chunks.push(acc);
+    for (blocks, p) in results {
+        for (b, acc) in blocks.into_iter().enumerate() {
+            total.merge(&acc);
+            if cfg.time_blocks > 1 {
+                chunks[b].merge(&acc);
+            } else {
+                chunks.push(acc);
+            }
+        }
         paths.extend(p);
     }
     Ok(Outcome { config: cfg.clone(), chunks, total, paths })
@@ -243,7 +259,7 @@ fn run_chunk_dispatch<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
     noise: &N,
     first: usize,
     count: usize,
-) -> (Accum, Vec<Path>) {
+) -> (Vec<Accum>, Vec<Path>) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") && std::env::var_os("GRANVDF_NO_AVX2").is_none() {
@@ -263,7 +279,7 @@ unsafe fn run_chunk_avx2<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen
     noise: &N,
     first: usize,
     count: usize,
-) -> (Accum, Vec<Path>) {
+) -> (Vec<Accum>, Vec<Path>) {
     run_chunk::<D, S, P, N>(cfg, scheme, pot, noise, first, count)
 }
 
@@ -275,11 +291,13 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
     noise: &N,
     first: usize,
     count: usize,
-) -> (Accum, Vec<Path>) {
+) -> (Vec<Accum>, Vec<Path>) {
     let t = normal::tables();
     let o = &cfg.observe;
     let c = StepConsts::new(cfg.gamma, cfg.noise, cfg.dt);
-    let mut acc = Accum::new(o);
+    let mut accs: Vec<Accum> = (0..cfg.time_blocks).map(|_| Accum::new(o)).collect();
+    // Measured step m (1-based) belongs to block (m - 1) B / steps.
+    let block_of = |m: usize| (m - 1) * cfg.time_blocks / cfg.steps.max(1);
     let mut ring = CorrRing::<D>::new(o.corr_lags);
     let mut paths = Vec::new();
     let total_steps = cfg.burn_in + cfg.steps;
@@ -312,6 +330,8 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
             scheme.step(&mut s, &xi, &c, pot);
             if step > cfg.burn_in {
                 let m = step - cfg.burn_in;
+                let b = if cfg.time_blocks > 1 { block_of(m) } else { 0 };
+                let acc = &mut accs[b];
                 if m % o.sample_every == 0 {
                     moments.record(&s);
                 }
@@ -319,15 +339,21 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
                     acc.record_histograms(&s, active, o);
                 }
                 if o.corr_lags > 0 && m % o.corr_every == 0 {
-                    ring.record(&s, active, &mut acc);
+                    ring.record(&s, active, acc);
+                }
+                if cfg.time_blocks > 1 && m < cfg.steps && block_of(m + 1) != b {
+                    moments.flush(acc);
+                    moments = LaneMoments::new(active);
                 }
             }
             if !group_paths.is_empty() && step % o.path_every == 0 {
                 record_path(&mut group_paths, &s, step);
             }
         }
-        moments.flush(&mut acc);
+        if cfg.steps > 0 {
+            moments.flush(&mut accs[if cfg.time_blocks > 1 { block_of(cfg.steps) } else { 0 }]);
+        }
         paths.extend(group_paths);
     }
-    (acc, paths)
+    (accs, paths)
 }

@@ -11,7 +11,7 @@
 //! for bit, and every result is the same on any number of threads.
 //!
 //! The particles of one system are correlated, so the error bars come from blocks in time
-//! ([`InteractConfig::blocks`]): [`Outcome::chunks`] holds one accumulator per time block.
+//! (`base.time_blocks`, 20 by default): [`Outcome::chunks`] holds one accumulator per block.
 
 use crate::cells::{Boundary, BoxGeom, CellList};
 use crate::ensemble::{initial, EnsembleConfig, Gauss, NoiseGen, Outcome, ThreePt};
@@ -36,7 +36,8 @@ pub enum Placement {
 }
 
 /// Settings of an interacting run: the ensemble settings (`base.particles` particles in one box,
-/// `base.init` for the velocities) and the box.
+/// `base.init` for the velocities, `base.time_blocks` blocks in time for the error bars) and the
+/// box.
 #[derive(Clone, Debug, PartialEq)]
 pub struct InteractConfig {
     /// Dimension, friction, noise, dt, particles, steps, seed, noise law, velocities, observables.
@@ -45,8 +46,6 @@ pub struct InteractConfig {
     pub geom: BoxGeom,
     /// Particle mass m > 0 (the pair and wall forces are divided by it), in \[m\].
     pub mass: f64,
-    /// Time blocks for the error bars, in 1..=steps (20 by default).
-    pub blocks: usize,
     /// Initial positions.
     pub placement: Placement,
 }
@@ -54,10 +53,9 @@ pub struct InteractConfig {
 impl Default for InteractConfig {
     fn default() -> Self {
         Self {
-            base: EnsembleConfig { particles: 256, ..Default::default() },
+            base: EnsembleConfig { particles: 256, time_blocks: 20, ..Default::default() },
             geom: BoxGeom { length: 16.0, boundary: Boundary::Periodic },
             mass: 1.0,
-            blocks: 20,
             placement: Placement::Lattice,
         }
     }
@@ -69,16 +67,14 @@ impl InteractConfig {
     /// ```
     /// let mut c = granvdf_langevin::interact::InteractConfig::default();
     /// assert!(c.validate(1.0).is_ok());
-    /// c.blocks = 0;
-    /// assert!(c.validate(1.0).unwrap_err().to_string().contains("blocks"));
+    /// c.mass = 0.0;
+    /// assert!(c.validate(1.0).unwrap_err().to_string().contains("mass"));
     /// ```
     pub fn validate(&self, cutoff: f64) -> Result<(), LangevinError> {
         self.base.validate()?;
         check_positive("pair cutoff", cutoff)?;
         self.geom.validate(cutoff)?;
-        check_positive("mass", self.mass)?;
-        let max_blocks = self.base.steps.max(1) as f64;
-        check_range("blocks", self.blocks as f64, 1.0, max_blocks, "blocks in 1..=steps")
+        check_positive("mass", self.mass)
     }
 }
 
@@ -308,8 +304,9 @@ pub fn run_soft(cfg: &InteractConfig, kind: SchemeKind, eps: f64, sigma: f64, pr
 }
 
 /// Runs an interacting system with any scheme, pair law and external potential in dimension
-/// `D` (= `cfg.base.dim`): burn-in, then `steps` measured steps in `blocks` time blocks, the
-/// observables of the independent ensemble ([`crate::observe`]) over all particles.
+/// `D` (= `cfg.base.dim`): burn-in, then `steps` measured steps, the
+/// observables of the independent ensemble ([`crate::observe`]) over all particles, one
+/// accumulator per block of `base.time_blocks`.
 /// `progress` is called with the particle-steps of each finished step.
 pub fn run_interacting<const D: usize, S: Scheme, L: PairLaw, P: Potential<D>>(
     cfg: &InteractConfig,
@@ -337,9 +334,10 @@ pub fn run_interacting<const D: usize, S: Scheme, L: PairLaw, P: Potential<D>>(
         }
     };
     record_path(&mut paths, &sys, 0);
-    let mut chunks = Vec::with_capacity(cfg.blocks);
+    let blocks = b.time_blocks;
+    let mut chunks = Vec::with_capacity(blocks);
     let mut acc = Accum::new(o);
-    let block_of = |m: usize| (m - 1) * cfg.blocks / b.steps.max(1);
+    let block_of = |m: usize| (m - 1) * blocks / b.steps.max(1);
     for step in 1..=b.burn_in + b.steps {
         sys.step(scheme, law, pot);
         if step > b.burn_in {

@@ -62,6 +62,7 @@ fn zero_pair_strength_reproduces_the_independent_ensemble_bit_for_bit() {
     base.observe.path_every = 3;
     base.observe.corr_lags = 8;
     base.observe.corr_every = 4;
+    base.time_blocks = 20;
     let free = run_free(&base, SchemeKind::Strang, &|_| {}).unwrap();
     let cfg = InteractConfig { base: base.clone(), geom: BoxGeom { length: 6.0, boundary: Boundary::Periodic }, ..Default::default() };
     let int = run_soft(&cfg, SchemeKind::Strang, 0.0, 1.0, &|_| {}).unwrap();
@@ -142,7 +143,8 @@ fn one_and_two_threads_give_bit_identical_interacting_runs() {
         base.observe.corr_every = 5;
         base.observe.paths = 3;
         let length = [60.0, 30.0, 10.0][dim - 1];
-        let cfg = InteractConfig { base, geom: BoxGeom { length, boundary }, blocks: 10, ..Default::default() };
+        base.time_blocks = 10;
+        let cfg = InteractConfig { base, geom: BoxGeom { length, boundary }, ..Default::default() };
         let a = p1.install(|| run_soft(&cfg, SchemeKind::Strang, 3.0, 1.0, &|_| {})).unwrap();
         let b = p2.install(|| run_soft(&cfg, SchemeKind::Strang, 3.0, 1.0, &|_| {})).unwrap();
         assert_eq!(a.chunks.len(), 10);
@@ -155,7 +157,7 @@ fn independent_particles_between_reflecting_walls_fill_the_box_uniformly() {
     // 1D, L = 5: positions decorrelate over L^2 / D_x = 5 (D_x = 5 D^3/gamma^4), sampled every 10.
     let mut base = config(1, 0.02, 512, 1.0, 61);
     base.steps = 1;
-    let cfg = InteractConfig { base, geom: BoxGeom { length: 5.0, boundary: Boundary::Reflecting }, blocks: 1, ..Default::default() };
+    let cfg = InteractConfig { base, geom: BoxGeom { length: 5.0, boundary: Boundary::Reflecting }, ..Default::default() };
     let law = SoftSphere { eps: 0.0, sigma: 1.0 };
     let mut sys = System::<1>::new(&cfg, 1.0).unwrap();
     let mut counts = vec![0u64; 10];
@@ -184,7 +186,8 @@ fn dilute_soft_spheres_have_the_independent_particle_moments_and_diffusion() {
     base.observe.sample_every = 4;
     base.observe.corr_lags = 80;
     base.observe.corr_every = 10; // lags up to 40 relaxation times
-    let cfg = InteractConfig { base, geom: BoxGeom { length: 128.0, boundary: Boundary::Periodic }, blocks: 30, ..Default::default() };
+    base.time_blocks = 30;
+    let cfg = InteractConfig { base, geom: BoxGeom { length: 128.0, boundary: Boundary::Periodic }, ..Default::default() };
     let out = run_soft(&cfg, SchemeKind::Strang, 1.0, 0.1, &|_| {}).unwrap();
     let st = exact::Stationary::new(2, 1.0, 1.0).unwrap();
     let (v, f, dx) = (out.var_component(), out.flatness(), out.diffusion_x());
