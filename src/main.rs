@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 mod cmd_dem;
+mod cmd_fit;
 mod cmd_fp;
 mod cmd_langevin;
 mod cmd_sweep;
@@ -40,6 +41,8 @@ enum Command {
     /// Sweeps: many DEM runs over option values, in parallel, resumable, shardable, merged.
     #[command(subcommand)]
     Sweep(cmd_sweep::SweepCmd),
+    /// Fits of D(T) from a table: D = a sqrt(T) + b, D = a T^b + c, gamma, Langevin comparison, fig4.png.
+    Fit(cmd_fit::FitArgs),
 }
 
 #[derive(Subcommand)]
@@ -60,6 +63,7 @@ fn main() {
         Some(Command::Bench(BenchCmd::Langevin(a))) => cmd_langevin::bench(a),
         Some(Command::Langevin(c)) => cmd_langevin::run(c),
         Some(Command::Fp(c)) => cmd_fp::run(c),
+        Some(Command::Fit(a)) => cmd_fit::run(a),
         Some(Command::Sweep(c)) => cmd_sweep::run(c),
     };
     if let Err(e) = result {

@@ -50,7 +50,8 @@ pub struct Chart {
     pub log_y: bool,
 }
 
-const COLOURS: [RGBColor; 6] = [
+/// The colour cycle of every chart (matplotlib's first six).
+pub const COLOURS: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -81,7 +82,7 @@ fn range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
 }
 
 /// A compact tick label: 3 significant digits, scientific outside [1e-3, 1e4).
-fn short(v: f64) -> String {
+pub fn short(v: f64) -> String {
     let a = v.abs();
     if v == 0.0 {
         "0".into()
