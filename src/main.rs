@@ -9,6 +9,7 @@ mod cmd_langevin;
 mod cmd_sweep;
 mod figures;
 mod fit;
+mod lammps;
 mod output;
 mod plot;
 
@@ -41,6 +42,11 @@ enum Command {
     /// Sweeps: many DEM runs over option values, in parallel, resumable, shardable, merged.
     #[command(subcommand)]
     Sweep(cmd_sweep::SweepCmd),
+    /// Export a scene to another engine (LAMMPS data file and input deck).
+    #[command(subcommand)]
+    Export(lammps::ExportCmd),
+    /// Measurements (T, K, D, VDFs) on a trajectory from another engine (a LAMMPS dump).
+    Analyze(lammps::AnalyzeArgs),
     /// Fits of D(T) from a table: D = a sqrt(T) + b, D = a T^b + c, gamma, Langevin comparison, fig4.png.
     Fit(cmd_fit::FitArgs),
 }
@@ -58,6 +64,8 @@ fn main() {
     let result = match cli.command {
         None => cmd_dem::default_run(),
         Some(Command::Dem(c)) => cmd_dem::run(c),
+        Some(Command::Export(c)) => lammps::export(c),
+        Some(Command::Analyze(a)) => lammps::analyze(a),
         Some(Command::Scene(c)) => cmd_dem::scene(c),
         Some(Command::Bench(BenchCmd::Dem(a))) => cmd_dem::bench(a),
         Some(Command::Bench(BenchCmd::Langevin(a))) => cmd_langevin::bench(a),
