@@ -4,7 +4,9 @@
 use crate::output::{ensure_dir, progress_bar, write_atomic, write_json, CliResult};
 use crate::plot::{self, Chart, Mark, Series};
 use clap::{Args, Subcommand};
+use granvdf_langevin::cells::{Boundary, BoxGeom};
 use granvdf_langevin::ensemble::{run_free, EnsembleConfig, Init, Outcome};
+use granvdf_langevin::interact::{run_soft, InteractConfig};
 use granvdf_langevin::exact::{self, Stationary};
 use granvdf_langevin::normal::NoiseLaw;
 use granvdf_langevin::observe::ObserveConfig;
@@ -100,6 +102,22 @@ pub struct RunArgs {
     /// Output folder.
     #[arg(long, default_value = "out/lv")]
     out: PathBuf,
+    /// Error bars from this many blocks in time (1: from chunks of trajectories; interacting
+    /// runs need >= 2, default 20 there).
+    #[arg(long)]
+    time_blocks: Option<usize>,
+    /// Soft-sphere diameter sigma: makes the particles interact (harmonic soft spheres in one box).
+    #[arg(long)]
+    pair_sigma: Option<f64>,
+    /// Soft-sphere strength eps (energy eps/2 at full overlap), with --pair-sigma.
+    #[arg(long, default_value_t = 1.0)]
+    pair_eps: f64,
+    /// Side L of the box [0, L]^d of an interacting run.
+    #[arg(long = "box", default_value_t = 32.0)]
+    box_length: f64,
+    /// Boundary of the box: periodic, reflecting, or soft (harmonic walls of range sigma/2, strength --pair-eps).
+    #[arg(long, default_value = "periodic")]
+    boundary: String,
 }
 
 #[derive(Args)]
@@ -194,17 +212,38 @@ fn run_cmd(a: RunArgs) -> CliResult {
     cfg.observe.corr_every = ((a.corr_time * tau) / (a.corr_lags.max(1) as f64 * m.dt)).round().max(1.0) as usize;
     cfg.observe.paths = a.paths;
     cfg.observe.path_every = a.path_every;
+    let interacting = a.pair_sigma.map(|sigma| interact_config(&a, &cfg, sigma)).transpose()?;
+    cfg.time_blocks = a.time_blocks.unwrap_or(if interacting.is_some() { 20 } else { 1 });
     cfg.validate()?;
     ensure_dir(&a.out)?;
     let pb = progress_bar(cfg.particle_steps(), "particle-steps");
     let threads = if a.threads == 0 { cores() } else { a.threads };
     let t0 = Instant::now();
-    let out = pool(threads)?.install(|| run_free(&cfg, m.scheme, &|n| pb.inc(n)))?;
+    let out = match interacting {
+        Some(mut ic) => {
+            ic.base = cfg.clone();
+            let sigma = a.pair_sigma.unwrap_or(1.0);
+            pool(threads)?.install(|| run_soft(&ic, m.scheme, a.pair_eps, sigma, &|n| pb.inc(n)))?
+        }
+        None => pool(threads)?.install(|| run_free(&cfg, m.scheme, &|n| pb.inc(n)))?,
+    };
     let wall = t0.elapsed().as_secs_f64();
     pb.finish_and_clear();
     write_run_outputs(&a, &cfg, &out, wall, threads)?;
     eprintln!("wrote {}", a.out.display());
     Ok(())
+}
+
+/// The box of an interacting run from the flags (the ensemble settings are filled in later).
+fn interact_config(a: &RunArgs, cfg: &EnsembleConfig, sigma: f64) -> CliResult<InteractConfig> {
+    let boundary = match a.boundary.as_str() {
+        "periodic" => Boundary::Periodic,
+        "reflecting" => Boundary::Reflecting,
+        "soft" => Boundary::Soft { eps: a.pair_eps, range: 0.5 * sigma },
+        other => return Err(format!("unknown boundary '{other}': use periodic, reflecting or soft").into()),
+    };
+    let ic = InteractConfig { base: cfg.clone(), geom: BoxGeom { length: a.box_length, boundary }, ..Default::default() };
+    Ok(ic)
 }
 
 fn write_run_outputs(a: &RunArgs, cfg: &EnsembleConfig, out: &Outcome, wall: f64, threads: usize) -> CliResult {
@@ -236,7 +275,8 @@ fn write_run_outputs(a: &RunArgs, cfg: &EnsembleConfig, out: &Outcome, wall: f64
         "temperature_over_mass_exact": if cfg.gamma > 0.0 { Some(exact::temperature(1.0, cfg.dim, cfg.noise, cfg.gamma)) } else { None },
         "particle_steps": cfg.particle_steps(), "wall_seconds": wall,
         "particle_steps_per_second": cfg.particle_steps() as f64 / wall, "threads": threads,
-        "errors": "jackknife over independent chunks of trajectories",
+        "errors": if cfg.time_blocks > 1 { format!("jackknife over {} blocks in time", cfg.time_blocks) } else { "jackknife over independent chunks of trajectories".to_string() },
+        "interacting": a.pair_sigma.map(|s| json!({"pair_eps": a.pair_eps, "pair_sigma": s, "box": a.box_length, "boundary": a.boundary})),
     });
     write_json(&a.out.join("summary.json"), &summary)?;
     let n_comp: u64 = out.total.hist_component.iter().sum();
