@@ -208,18 +208,29 @@ fn run_sweep(a: SweepRunArgs) -> CliResult {
         scene_of(p, &rel)?.build().map_err(|e| format!("run `{}`: {e}", p.name))?;
     }
     let mine: Vec<&Point> = all.iter().enumerate().filter(|(k, _)| k % sn == si).map(|(_, p)| p).collect();
-    std::fs::create_dir_all(&dir)?;
     let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
     eprintln!("granvdf sweep `{}`: {} runs here (of {}), {} at a time, into {}", f.name, mine.len(), all.len(), jobs, dir.display());
-    let pb = progress_bar(mine.len() as u64, "runs");
+    let failures = run_points(&mine, &rel, &dir, jobs)?;
+    merge(&dir)?;
+    if !failures.is_empty() {
+        return Err(format!("{} runs failed:\n  {}", failures.len(), failures.join("\n  ")).into());
+    }
+    Ok(())
+}
+
+/// Runs `points` into `dir`, `jobs` at a time (one thread each), skipping finished ones; returns
+/// the failures (each also written to its folder's error.txt).
+pub fn run_points(points: &[&Point], rel: &Path, dir: &Path, jobs: usize) -> CliResult<Vec<String>> {
+    std::fs::create_dir_all(dir)?;
+    let pb = progress_bar(points.len() as u64, "runs");
     let next = AtomicUsize::new(0);
     let failures = Mutex::new(Vec::new());
     std::thread::scope(|s| {
-        for _ in 0..jobs {
+        for _ in 0..jobs.max(1) {
             s.spawn(|| loop {
                 let k = next.fetch_add(1, Ordering::Relaxed);
-                let Some(p) = mine.get(k) else { break };
-                if let Err(e) = run_point(p, &rel, &dir) {
+                let Some(p) = points.get(k) else { break };
+                if let Err(e) = run_point(p, rel, dir) {
                     let msg = format!("{}: {e}", p.name);
                     let _ = std::fs::write(dir.join(&p.name).join("error.txt"), &msg);
                     failures.lock().unwrap().push(msg);
@@ -229,12 +240,7 @@ fn run_sweep(a: SweepRunArgs) -> CliResult {
         }
     });
     pb.finish_and_clear();
-    let failures = failures.into_inner().unwrap();
-    merge(&dir)?;
-    if !failures.is_empty() {
-        return Err(format!("{} runs failed:\n  {}", failures.len(), failures.join("\n  ")).into());
-    }
-    Ok(())
+    Ok(failures.into_inner().unwrap())
 }
 
 /// Runs one point unless finished; resumes it from its checkpoint if interrupted.
@@ -261,7 +267,7 @@ const COLUMNS: [&str; 17] = [
     "speed_flatness", "speed_flatness_err", "diffusion", "diffusion_err", "moving_fraction", "steady", "steady_reason", "wall_seconds",
 ];
 
-fn merge(dir: &Path) -> CliResult {
+pub fn merge(dir: &Path) -> CliResult {
     let mut rows = Vec::new();
     let mut keys: Vec<String> = Vec::new();
     let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.join("summary.json").exists()).collect();

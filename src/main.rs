@@ -11,6 +11,7 @@ mod figures;
 mod fit;
 mod lammps;
 mod output;
+mod reproduce;
 mod plot;
 
 /// granvdf: non-Gaussian velocity distributions of a vibrated granular bed, and the
@@ -42,6 +43,8 @@ enum Command {
     /// Sweeps: many DEM runs over option values, in parallel, resumable, shardable, merged.
     #[command(subcommand)]
     Sweep(cmd_sweep::SweepCmd),
+    /// Reproduce the letter: Table 1, Figs. 2-4, the Langevin and Fokker-Planck checks, a report.
+    Reproduce(reproduce::ReproduceArgs),
     /// Export a scene to another engine (LAMMPS data file and input deck).
     #[command(subcommand)]
     Export(lammps::ExportCmd),
@@ -59,9 +62,15 @@ enum BenchCmd {
     Langevin(cmd_langevin::BenchLangevinArgs),
 }
 
-fn main() {
-    let cli = Cli::parse();
-    let result = match cli.command {
+/// Runs one command line (without the program name) in this process: how `reproduce` calls the
+/// other commands, so that each job has one implementation.
+pub fn dispatch(args: &[&str]) -> output::CliResult {
+    let cli = Cli::try_parse_from(std::iter::once("granvdf").chain(args.iter().copied()))?;
+    execute(cli.command)
+}
+
+fn execute(command: Option<Command>) -> output::CliResult {
+    match command {
         None => cmd_dem::default_run(),
         Some(Command::Dem(c)) => cmd_dem::run(c),
         Some(Command::Export(c)) => lammps::export(c),
@@ -73,8 +82,13 @@ fn main() {
         Some(Command::Fp(c)) => cmd_fp::run(c),
         Some(Command::Fit(a)) => cmd_fit::run(a),
         Some(Command::Sweep(c)) => cmd_sweep::run(c),
-    };
-    if let Err(e) = result {
+        Some(Command::Reproduce(a)) => reproduce::run(a),
+    }
+}
+
+fn main() {
+    let cli = Cli::parse();
+    if let Err(e) = execute(cli.command) {
         eprintln!("error: {e:#}");
         std::process::exit(1);
     }
