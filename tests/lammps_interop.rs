@@ -251,3 +251,43 @@ fn a_one_minus_cos_drive_needs_no_pre_roll_and_a_sin_drive_a_quarter_period() {
     let sin = deck("sin");
     assert!(sin.contains("run 5000\n") && sin.contains("zplane -1.2 NULL wiggle z 1.2 2"), "{sin}");
 }
+
+#[test]
+fn fixed_spheres_in_lammps_follow_granvdfs_sin_drive_of_the_box() {
+    let dir = scratch("drive");
+    let scene = dir.join("bed.toml");
+    std::fs::write(&scene, BED).unwrap();
+    let out = dir.join("lammps");
+    run(Command::new(GRANVDF).args(["export", "lammps"]).arg(&scene).arg("--out").arg(&out));
+    // the deck with a dump of the fixed spheres over half a period after granvdf's t = 0 (step 5000)
+    let deck = std::fs::read_to_string(out.join("in.granvdf")).unwrap();
+    assert!(deck.contains("run 240000\n"), "{deck}");
+    let check = deck.replace("run 240000\n", "dump f fixed custom 1250 fixed.dump id z vz\ndump_modify f sort id format float %.15g\nrun 10000\n");
+    std::fs::write(out.join("in.check"), check).unwrap();
+    run(Command::new(lammps()).args(["-in", "in.check", "-log", "none", "-screen", "none"]).current_dir(&out));
+    // box-frame heights: the data file holds them at LAMMPS time 0, where the box is at z0 = -A
+    let (a, w) = (1.2, std::f64::consts::PI);
+    let zbox: std::collections::HashMap<u64, f64> = std::fs::read_to_string(out.join("data.granvdf"))
+        .unwrap()
+        .lines()
+        .filter_map(|l| {
+            let p: Vec<&str> = l.split_whitespace().collect();
+            (p.len() == 7 && p[1] == "2").then(|| (p[0].parse().unwrap(), p[6].parse::<f64>().unwrap() + a))
+        })
+        .collect();
+    assert!(zbox.len() > 100, "scatterers and corners: {}", zbox.len());
+    let text = std::fs::read_to_string(out.join("fixed.dump")).unwrap();
+    let mut frames = 0;
+    for block in text.split("ITEM: TIMESTEP\n").skip(1) {
+        let lines: Vec<&str> = block.lines().collect();
+        let t = (lines[0].trim().parse::<f64>().unwrap() - 5000.0) * 1e-4;
+        let (zc, vc) = (a * (w * t).sin(), a * w * (w * t).cos());
+        for l in &lines[8..] {
+            let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            // fix move evaluates the same closed form: round-off only
+            assert!((v[1] - (zbox[&(v[0] as u64)] + zc)).abs() < 1e-9 && (v[2] - vc).abs() < 1e-9, "t = {t}: z = {}, vz = {}, box z_c = {zc}, v_c = {vc}", v[1], v[2]);
+        }
+        frames += 1;
+    }
+    assert_eq!(frames, 9);
+}
