@@ -43,7 +43,7 @@ pub fn fit_line(x: &[f64], y: &[f64], sigma: &[f64]) -> Result<Line, FitError> {
         sxy += w[i] * dx * (y[i] - ym);
     }
     let spread = x.iter().map(|v| (v - xm).abs()).fold(0.0, f64::max);
-    if !(sxx > 0.0) || spread <= 1e-12 * xm.abs().max(1e-300) {
+    if sxx.is_nan() || sxx <= 0.0 || spread <= 1e-12 * xm.abs().max(1e-300) {
         return Err(FitError::Singular { model: MODEL });
     }
     let slope = sxy / sxx;
