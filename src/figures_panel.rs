@@ -67,7 +67,7 @@ pub(super) fn auto_range(vals: impl Iterator<Item = f64>, log: bool) -> Option<(
     }
     Some(if log {
         let (lo, hi) = if hi / lo < 1.01 { (lo / 2.0, hi * 2.0) } else { (lo, hi) };
-        (lo / 1.3, hi * 1.3)
+        (lo / 1.7, hi * 1.3)
     } else {
         let pad = 0.05 * (hi - lo).max(1e-12 * hi.abs().max(1.0));
         (lo - pad, hi + pad)
