@@ -136,10 +136,24 @@ fn csv_columns(p: &Path, names: &[&str]) -> CliResult<Vec<Vec<f64>>> {
     Ok(cols)
 }
 
+/// The scaled VDF of a run for a figure: the logarithmic bins narrower than `W` (near c = 0) are
+/// pooled into linear bins of width `W`, the wider tail bins kept; bins with few counts left out.
 fn vdf_series(dir: &Path, label: &str) -> CliResult<(String, Vec<(f64, f64)>)> {
-    let c = csv_columns(&dir.join("vdf_h.csv"), &["c", "density", "count"])?;
-    // bins with few counts only add noise to a log plot
-    let pts = (0..c[0].len()).filter(|&k| c[2][k] >= 5.0 && c[0][k].abs() <= 12.0).map(|k| (c[0][k], c[1][k])).collect();
+    const W: f64 = 0.2;
+    let c = csv_columns(&dir.join("vdf_h.csv"), &["c_lo", "c_hi", "density", "count"])?;
+    let n = (0..c[0].len()).find(|&k| c[3][k] > 0.0).map_or(1.0, |k| c[3][k] / (c[2][k] * (c[1][k] - c[0][k])));
+    let mut lin: std::collections::BTreeMap<i64, f64> = std::collections::BTreeMap::new();
+    let mut pts = Vec::new();
+    for k in 0..c[0].len() {
+        let (lo, hi, count) = (c[0][k], c[1][k], c[3][k]);
+        if hi - lo < W {
+            *lin.entry((0.5 * (lo + hi) / W).floor() as i64).or_default() += count;
+        } else if count >= 5.0 && lo.abs().min(hi.abs()) <= 12.0 {
+            pts.push((0.5 * (lo + hi), count / (n * (hi - lo))));
+        }
+    }
+    pts.extend(lin.iter().filter(|(_, &c)| c >= 5.0).map(|(&b, &c)| ((b as f64 + 0.5) * W, c / (n * W))));
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     Ok((label.to_string(), pts))
 }
 
