@@ -360,22 +360,3 @@ pub fn scene(c: SceneCmd) -> CliResult {
         }
     }
 }
-
-/// What `cargo run --release` does without arguments: a short run of the letter's main scene.
-pub fn default_run() -> CliResult {
-    eprintln!("granvdf: no command given; running a short demonstration of the letter's bed (paper/steady-1000-6.5 with 300 spheres, 3 cycles) into out/demo. `granvdf --help` lists the commands.");
-    let dir = PathBuf::from("out/demo");
-    if dir.exists() {
-        std::fs::remove_dir_all(&dir)?;
-    }
-    run_scene(RunArgs {
-        scene: Some("paper/steady-1000-6.5".into()),
-        out: Some(dir),
-        resume: None,
-        threads: None,
-        cycles: Some(3.0),
-        steps: None,
-        particles: Some(300),
-        seed: None,
-    })
-}

@@ -71,7 +71,10 @@ pub fn dispatch(args: &[&str]) -> output::CliResult {
 
 fn execute(command: Option<Command>) -> output::CliResult {
     match command {
-        None => cmd_dem::default_run(),
+        None => {
+            eprintln!("granvdf: no command given; running `granvdf reproduce --quick` (`granvdf --help` lists the commands)");
+            reproduce::run(reproduce::ReproduceArgs::quick_default())
+        }
         Some(Command::Dem(c)) => cmd_dem::run(c),
         Some(Command::Export(c)) => lammps::export(c),
         Some(Command::Analyze(a)) => lammps::analyze(a),

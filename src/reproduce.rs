@@ -33,6 +33,13 @@ pub struct ReproduceArgs {
     jobs: Option<usize>,
 }
 
+impl ReproduceArgs {
+    /// What `cargo run --release` does: the quick reproduction with default folders.
+    pub fn quick_default() -> Self {
+        ReproduceArgs { quick: true, full: false, smoke: false, out: None, figures: None, jobs: None }
+    }
+}
+
 /// Sizes and lengths of a mode.
 struct Mode {
     name: &'static str,
@@ -301,7 +308,9 @@ fn langevin_and_fp(r: &mut String, out: &Path, figs: &Path) -> CliResult {
         num(&s["var_component_err"])
     )?;
     let c = csv_columns(&lv.join("hist_component.csv"), &["u", "density"])?;
-    let sim: Vec<(f64, f64)> = c[0].iter().zip(&c[1]).filter(|p| p.1.is_finite() && *p.1 > 0.0).map(|(&u, &d)| (u, d)).collect();
+    // the two edge bins also hold the overflow: left out
+    let inner = 1..c[0].len().saturating_sub(1);
+    let sim: Vec<(f64, f64)> = inner.filter(|&k| c[1][k].is_finite() && c[1][k] > 0.0).map(|k| (c[0][k], c[1][k])).collect();
     let st = granvdf_langevin::exact::Stationary::new(2, 1.0, 1.0)?;
     let exact = figures::exact_curve(|u| st.component_pdf(u), -15.0, 15.0, 600, false);
     figures::fig_density_vs_exact(&figs.join("langevin_vs_exact.png"), "Langevin ensemble, d = 2: x-marginal", "u_x (D/γ units)", "density", &[("ensemble".into(), sim)], &[("(a²/π)|u|K₁(a|u|)".into(), exact)], false, figures::DENSITY_SIZE)?;
