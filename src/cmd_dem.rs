@@ -143,16 +143,16 @@ pub fn bench(a: BenchDemArgs) -> CliResult {
     Ok(())
 }
 
-/// Applies the command-line overrides to a scene.
-fn apply_overrides(scene: &mut Scene, a: &RunArgs) -> CliResult {
-    if let Some(n) = a.particles {
+/// Applies the command-line overrides `--particles`, `--cycles` and `--seed` to a scene.
+pub fn apply_overrides(scene: &mut Scene, particles: Option<usize>, cycles: Option<f64>, seed: Option<u64>) -> CliResult {
+    if let Some(n) = particles {
         let p = scene.particles.as_mut().ok_or("--particles needs a scene with a [particles] table")?;
         if n == 0 {
             return Err("--particles must be at least 1".into());
         }
         p.count = n;
     }
-    if let Some(c) = a.cycles {
+    if let Some(c) = cycles {
         if !(c > 0.0) {
             return Err(format!("--cycles = {c} must be > 0").into());
         }
@@ -164,7 +164,7 @@ fn apply_overrides(scene: &mut Scene, a: &RunArgs) -> CliResult {
             r.measure_from_cycles = Some(c / 3.0);
         }
     }
-    if let Some(s) = a.seed {
+    if let Some(s) = seed {
         scene.seed = Some(s);
     }
     Ok(())
@@ -251,7 +251,7 @@ fn run_scene(a: RunArgs) -> CliResult {
         (None, _, None) => return Err("give a scene (a preset such as paper/steady-1000-6.5, or a TOML file), or --resume DIR".into()),
     };
     if fresh {
-        apply_overrides(&mut scene, &a)?;
+        apply_overrides(&mut scene, a.particles, a.cycles, a.seed)?;
     } else if a.particles.is_some() || a.seed.is_some() {
         return Err("--particles and --seed cannot change on --resume (the checkpoint belongs to the scene as it was)".into());
     } else if let Some(c) = a.cycles {

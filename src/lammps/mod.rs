@@ -9,7 +9,7 @@ use crate::cmd_dem::{load_scene, measure_config};
 use crate::output::{ensure_dir, write_atomic, write_json, CliResult};
 use clap::{Args, Subcommand};
 use granvdf_dem::measure::Measure;
-use granvdf_dem::scene::{Built, RunSpec, Scene};
+use granvdf_dem::scene::Built;
 use std::io::BufReader;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -54,33 +54,11 @@ pub struct AnalyzeArgs {
     out: PathBuf,
 }
 
-fn overrides(scene: &mut Scene, particles: Option<usize>, cycles: Option<f64>) -> CliResult {
-    if let Some(n) = particles {
-        let p = scene.particles.as_mut().ok_or("--particles needs a scene with a [particles] table")?;
-        if n == 0 {
-            return Err("--particles must be at least 1".into());
-        }
-        p.count = n;
-    }
-    if let Some(c) = cycles {
-        if !(c > 0.0) {
-            return Err(format!("--cycles = {c} must be > 0").into());
-        }
-        let r = scene.run.get_or_insert_with(RunSpec::default);
-        r.cycles = Some(c);
-        r.time = None;
-        if r.measure_from_cycles.unwrap_or(25.0) >= c {
-            r.measure_from_cycles = Some(c / 3.0);
-        }
-    }
-    Ok(())
-}
-
 /// `granvdf export lammps`.
 pub fn export(c: ExportCmd) -> CliResult {
     let ExportCmd::Lammps(a) = c;
     let mut scene = load_scene(&a.scene)?;
-    overrides(&mut scene, a.particles, a.cycles)?;
+    crate::cmd_dem::apply_overrides(&mut scene, a.particles, a.cycles, None)?;
     let built = scene.build()?;
     let deck = export::deck(&built)?;
     ensure_dir(&a.out)?;
