@@ -58,18 +58,21 @@ fn apply(u: Update, b: &mut Body, a: V3, al: V3, dt: Real, rot: bool) {
 impl System {
     /// Advances the system by one time step dt.
     pub fn step(&mut self) {
-        self.maybe_rebuild();
         let dt = self.cfg.dt;
         match self.cfg.scheme {
             Scheme::Ab2 => {
+                self.maybe_rebuild(self.time);
                 let first = !self.started;
                 self.force_pass(self.time, dt, Update::Ab2 { first });
             }
             Scheme::Verlet => {
                 if !self.started {
+                    self.maybe_rebuild(self.time);
                     self.force_pass(self.time, 0.0, Update::StoreOnly);
                 }
                 self.drift_pass();
+                // the lists must hold for the positions the forces are computed at
+                self.maybe_rebuild(self.time + dt);
                 self.force_pass(self.time + dt, dt, Update::VerletKick);
             }
         }
@@ -88,13 +91,14 @@ impl System {
         }
     }
 
-    /// Rebuilds the pair list when some sphere moved more than half the skin since the last build.
-    fn maybe_rebuild(&mut self) {
+    /// Rebuilds the lists when some sphere moved more than half the skin (box frame at time `t`)
+    /// since the last build.
+    fn maybe_rebuild(&mut self, t: Real) {
         let lim = 0.25 * self.cfg.skin * self.cfg.skin;
-        let (zc, _) = self.cfg.container.drive.at(self.time);
+        let (zc, _) = self.cfg.container.drive.at(t);
         let moved = self.bodies.iter().zip(&self.pairs.x_ref).any(|(b, r)| (b.x - V3::new(r.x, r.y, r.z + zc)).norm2() > lim);
         if moved {
-            self.rebuild_pairs();
+            self.rebuild_pairs_at(t);
         }
     }
 

@@ -259,6 +259,11 @@ impl System {
     /// Rebuilds the mobile-pair list (keeping the springs of surviving pairs) and the fixed-sphere
     /// candidate lists.
     pub(crate) fn rebuild_pairs(&mut self) {
+        self.rebuild_pairs_at(self.time);
+    }
+
+    /// [`System::rebuild_pairs`] with the box at its position of time `t`.
+    pub(crate) fn rebuild_pairs_at(&mut self, t: Real) {
         if self.cfg.spatial_sort && self.bodies.len() >= 64 {
             self.spatial_sort();
         }
@@ -267,7 +272,7 @@ impl System {
         let (mut ni, mut nj) = (Vec::new(), Vec::new());
         build_pairs(&x, &r, self.cfg.skin, &mut ni, &mut nj);
         self.pairs.replace(ni, nj, x.len());
-        let (zc, _) = self.cfg.container.drive.at(self.time);
+        let (zc, _) = self.cfg.container.drive.at(t);
         self.pairs.x_ref = x.iter().map(|p| V3::new(p.x, p.y, p.z - zc)).collect();
         self.pair_out.resize(self.pairs.i.len(), [V3::ZERO; 3]);
         self.rebuild_fixed_list();
