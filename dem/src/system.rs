@@ -374,3 +374,40 @@ impl System {
         self.bodies[s].v = v;
     }
 }
+
+impl System {
+    /// Diagnostic (O(N^2 + N F)): the number of touching sphere pairs and sphere-fixed contacts
+    /// that the neighbour lists do not hold. Always 0 unless the list invariant is broken.
+    pub fn missing_contacts(&self) -> usize {
+        let n = self.bodies.len();
+        let mut listed = std::collections::HashSet::new();
+        for (&i, &j) in self.pairs.i.iter().zip(&self.pairs.j) {
+            listed.insert((i, j));
+        }
+        let mut missing = 0;
+        for i in 0..n {
+            for j in i + 1..n {
+                let r = self.props[i].r + self.props[j].r;
+                if (self.bodies[i].x - self.bodies[j].x).norm2() < r * r && !listed.contains(&(i as u32, j as u32)) {
+                    missing += 1;
+                }
+            }
+        }
+        let (zc, _) = self.cfg.container.drive.at(self.time);
+        for (i, b) in self.bodies.iter().enumerate() {
+            let pb = V3::new(b.x.x, b.x.y, b.x.z - zc);
+            let list = if self.sgrid.is_some() {
+                &self.fixed_list.entries[self.fixed_list.start[i] as usize..self.fixed_list.start[i + 1] as usize]
+            } else {
+                &[]
+            };
+            for (id, f) in self.fixed.iter().enumerate() {
+                let r = self.props[i].r + 0.5 * f.d;
+                if (pb - f.x).norm2() < r * r && !list.iter().any(|e| e.id == id as u32) {
+                    missing += 1;
+                }
+            }
+        }
+        missing
+    }
+}
