@@ -103,3 +103,21 @@ fn sliding_sphere_reaches_rolling_at_five_sevenths_and_keeps_rolling() {
         assert!((sys.velocity(0).x - v.x).abs() < 1e-3 * v.x, "{law:?}: rolling decays: {} -> {}", v.x, sys.velocity(0).x);
     }
 }
+
+#[test]
+fn at_the_largest_allowed_step_collisions_stay_stable_and_a_larger_one_is_refused() {
+    let p = ContactParams::default();
+    let limit = p.collision_time(1.0, Some(1.0)).unwrap() / 10.0;
+    for scheme in [Scheme::Ab2, Scheme::Verlet] {
+        let cfg = config(0.0, p, scheme, limit);
+        let s = [sphere(V3::new(9.4, 10.0, 5.0), V3::new(0.5, 0.0, 0.0)), sphere(V3::new(10.6, 10.0, 5.0), V3::new(-0.5, 0.0, 0.0))];
+        let mut sys = System::new(cfg, &s, &[]).unwrap();
+        sys.run((0.5 / limit) as u64);
+        let e = sys.velocity(1).x - sys.velocity(0).x;
+        let e_th = p.restitution(1.0, Some(1.0));
+        eprintln!("{scheme:?} at dt = {limit:.3e}: e = {e:.4} (theory {e_th:.4})");
+        assert!((e / e_th - 1.0).abs() < 0.1, "{scheme:?}: e = {e} at the stability limit");
+        let too_big = System::new(config(0.0, p, scheme, 1.01 * limit), &s, &[]);
+        assert!(matches!(too_big, Err(DemError::TimeStepTooLarge { .. })));
+    }
+}
