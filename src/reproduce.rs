@@ -208,8 +208,8 @@ fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], f
     writeln!(r, "# granvdf reproduction of Kawarada & Hayakawa, Table 1 and Figs. 2-4 (`--{}`)\n", m.name)?;
     writeln!(r, "Mode `{}`: N = {} x the letter's (at least {}), {} cycles, statistics from cycle {}. DEM wall time {:.0} s on {} cores. Every run's settings are in `{}/runs/*/scene.toml`; rerun with `granvdf reproduce --{}`.\n", m.name, m.n_scale, m.n_min, m.cycles, m.measure_from, dem_seconds, std::thread::available_parallelism().map_or(1, |n| n.get()), out.display(), m.name)?;
     writeln!(r, "## Table 1: flatness K = <v_x^4>/<v_x^2>^2\n")?;
-    writeln!(r, "| state | N | K (letter) | K (granvdf) | (ours - letter)/err | T | D | moving | steady |")?;
-    writeln!(r, "|---|---|---|---|---|---|---|---|---|")?;
+    writeln!(r, "| state | N | K (letter) | K (granvdf) | (ours - letter)/err | K of the moving spheres | T | D | moving | steady |")?;
+    writeln!(r, "|---|---|---|---|---|---|---|---|---|---|")?;
     let mut notes = Vec::new();
     for (row, p) in TABLE1.iter().zip(rows) {
         let s = read_json(&runs.join(&p.name).join("summary.json"))?;
@@ -217,7 +217,7 @@ fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], f
         let z = (k - row.k_letter) / e;
         writeln!(
             r,
-            "| {}{} | {} | {:.2} | {:.2} ± {:.2} | {:+.1} | {:.4} | {:.4} ± {:.4} | {:.2} | {} |",
+            "| {}{} | {} | {:.2} | {:.2} ± {:.2} | {:+.1} | {:.2} ± {:.2} | {:.4} | {:.4} ± {:.4} | {:.2} | {} |",
             row.label,
             if row.last { " (last 5 cycles)" } else { "" },
             s["particles"],
@@ -225,6 +225,8 @@ fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], f
             k,
             e,
             z,
+            num(&s["flatness_moving"]),
+            num(&s["flatness_moving_err"]),
             num(&s["temperature"]),
             num(&s["diffusion"]),
             num(&s["diffusion_err"]),

@@ -119,3 +119,27 @@ fn laplace_velocities_give_flatness_six() {
     // an error estimate from ~50 blocks, dominated by the eighth moment, scatters by tens of %
     assert!((ke / se - 1.0).abs() < 0.5, "jackknife error {ke} vs {se}");
 }
+
+#[test]
+fn spheres_at_rest_raise_the_flatness_as_one_over_the_moving_fraction() {
+    // a fraction q of Gaussian movers and 1 - q spheres at rest: K = 3 / q, while the flatness of
+    // the moving spheres alone stays 3 (the mixture effect behind large K in a dying bed)
+    let d = tmp("mixture");
+    let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(9);
+    let g = Normal::new(0.0, 1.0).unwrap();
+    let q = 0.4;
+    let mut k = 0usize;
+    let rep = feed(
+        &mut || {
+            k += 1;
+            // three draws per sphere: x, y, z; a sphere moves when its index mod 5 < 2
+            if (k / 3) % 5 < 2 { g.sample(&mut r) } else { 0.0 }
+        },
+        &d,
+    );
+    let (kf, kf_err) = (rep["flatness"].as_f64().unwrap(), rep["flatness_err"].as_f64().unwrap());
+    assert!((kf - 3.0 / q).abs() < 4.0 * kf_err, "K = {kf} +- {kf_err} vs {}", 3.0 / q);
+    let (km, km_err) = (rep["flatness_moving"].as_f64().unwrap(), rep["flatness_moving_err"].as_f64().unwrap());
+    assert!((km - 3.0).abs() < 4.0 * km_err, "moving K = {km} +- {km_err}");
+    assert!((rep["moving_fraction"].as_f64().unwrap() - q).abs() < 0.01);
+}

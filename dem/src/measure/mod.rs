@@ -72,7 +72,12 @@ pub fn frame_sums(v: &[V3], m: &[Real]) -> Sums {
         s.s2 += h2;
         s.s4 += h2 * h2;
         s.mvz2 += m * v.z * v.z;
-        s.moving += (h2 > MOVING_SPEED * MOVING_SPEED) as u8 as Real;
+        if h2 > MOVING_SPEED * MOVING_SPEED {
+            s.moving += 1.0;
+            s.nm += 2.0;
+            s.v2m += x2 + y2;
+            s.v4m += x2 * x2 + y2 * y2;
+        }
     }
     s
 }
@@ -150,6 +155,7 @@ impl Measure {
         let (temp, temp_err) = jackknife(&self.window, |s| s.temperature());
         let (k, k_err) = jackknife(&self.window, |s| s.flatness());
         let (sk, sk_err) = jackknife(&self.window, |s| s.speed_flatness());
+        let (km, km_err) = jackknife(&self.window, |s| s.flatness_moving());
         let last = &self.window[self.window.len().saturating_sub(5)..];
         let (k_last, k_last_err) = jackknife(last, |s| s.flatness());
         let diff = self.msd.diffusion();
@@ -167,6 +173,8 @@ impl Measure {
             "flatness_err": num(k_err),
             "flatness_last5": num(k_last),
             "flatness_last5_err": num(k_last_err),
+            "flatness_moving": num(km),
+            "flatness_moving_err": num(km_err),
             "speed_flatness": num(sk),
             "speed_flatness_err": num(sk_err),
             "moving_fraction": num(total.moving_fraction()),
@@ -188,19 +196,20 @@ impl Measure {
             s.push_str(&format!("{:.4},{:.4},{:.6e},{}\n", r[0], r[1], r[2], r[3]));
         }
         crate::checkpoint::write_atomic(&self.dir.join("vdf_z.csv"), s.as_bytes())?;
-        let mut s = String::from("block,t_start,temperature,flatness,speed_flatness,moving_fraction,temperature_z,in_window\n");
+        let mut s = String::from("block,t_start,temperature,flatness,speed_flatness,moving_fraction,temperature_z,in_window,flatness_moving\n");
         let fb = self.first_window_block.unwrap_or(usize::MAX);
         for (b, x) in self.blocks.iter().enumerate() {
             if x.n > 0.0 {
                 s.push_str(&format!(
-                    "{b},{:.4},{:.6e},{:.5},{:.5},{:.4},{:.6e},{}\n",
+                    "{b},{:.4},{:.6e},{:.5},{:.5},{:.4},{:.6e},{},{:.5}\n",
                     b as Real * self.cfg.block,
                     x.temperature(),
                     x.flatness(),
                     x.speed_flatness(),
                     x.moving_fraction(),
                     x.temperature_z(),
-                    (b >= fb) as u8
+                    (b >= fb) as u8,
+                    x.flatness_moving()
                 ));
             }
         }

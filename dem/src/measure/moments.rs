@@ -20,6 +20,10 @@ pub struct Sums {
     pub s4: Real,
     pub mvz2: Real,
     pub moving: Real,
+    /// Components of the moving spheres only (|v_h| above the threshold): count, v^2, v^4.
+    pub nm: Real,
+    pub v2m: Real,
+    pub v4m: Real,
 }
 
 impl Sums {
@@ -33,6 +37,9 @@ impl Sums {
         self.s4 += o.s4;
         self.mvz2 += o.mvz2;
         self.moving += o.moving;
+        self.nm += o.nm;
+        self.v2m += o.v2m;
+        self.v4m += o.v4m;
     }
     pub fn sub(&self, o: &Sums) -> Sums {
         Sums {
@@ -45,6 +52,9 @@ impl Sums {
             s4: self.s4 - o.s4,
             mvz2: self.mvz2 - o.mvz2,
             moving: self.moving - o.moving,
+            nm: self.nm - o.nm,
+            v2m: self.v2m - o.v2m,
+            v4m: self.v4m - o.v4m,
         }
     }
     /// Horizontal temperature T = <m v_x^2> (pooled over x and y).
@@ -65,12 +75,18 @@ impl Sums {
         let m2 = self.s2 / self.ns;
         (self.s4 / self.ns) / (m2 * m2)
     }
+    /// Flatness of the components of the moving spheres only: separates the shape of the moving
+    /// population from the weight of spheres at rest (a fraction phi at rest multiplies K by 1/(1-phi)).
+    pub fn flatness_moving(&self) -> Real {
+        let m2 = self.v2m / self.nm;
+        (self.v4m / self.nm) / (m2 * m2)
+    }
     /// Fraction of spheres moving horizontally.
     pub fn moving_fraction(&self) -> Real {
         self.moving / self.ns
     }
     pub fn save(&self, w: &mut Writer) {
-        for x in [self.n, self.mv2, self.v2, self.v4, self.ns, self.s2, self.s4, self.mvz2, self.moving] {
+        for x in [self.n, self.mv2, self.v2, self.v4, self.ns, self.s2, self.s4, self.mvz2, self.moving, self.nm, self.v2m, self.v4m] {
             w.f64(x);
         }
     }
@@ -85,6 +101,9 @@ impl Sums {
             s4: r.f64()?,
             mvz2: r.f64()?,
             moving: r.f64()?,
+            nm: r.f64()?,
+            v2m: r.f64()?,
+            v4m: r.f64()?,
         })
     }
 }
