@@ -34,11 +34,14 @@ fn a_short_preset_run_writes_every_output_with_the_summary_keys() {
     let d = tmp("outputs");
     let out = d.join("run");
     ok(granvdf(&["dem", "run", "paper/steady-1000-6.5", "--particles", "60", "--steps", "3000", "--out", out.to_str().unwrap()]));
-    for f in ["summary.json", "energy.csv", "dump.lammpstrj", "checkpoint.bin", "scene.toml"] {
+    for f in ["summary.json", "energy.csv", "dump.lammpstrj", "checkpoint.bin", "scene.toml", "vdf_h.csv", "vdf_z.csv", "cycles.csv", "series.csv", "msd.csv"] {
         assert!(out.join(f).exists(), "{f} missing");
     }
     let s: serde_json::Value = serde_json::from_slice(&bytes(&out.join("summary.json"))).unwrap();
-    for k in ["steps", "simulated_time", "wall_seconds", "steps_per_second", "particles", "threads", "seed"] {
+    for k in [
+        "steps", "simulated_time", "wall_seconds", "steps_per_second", "particles", "threads", "seed", "temperature", "flatness", "flatness_err",
+        "speed_flatness", "diffusion", "diffusion_err", "moving_fraction", "steady", "steady_reason",
+    ] {
         assert!(!s[k].is_null(), "summary.json lacks {k}");
     }
     assert_eq!(s["steps"], 3000);
