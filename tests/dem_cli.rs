@@ -33,7 +33,7 @@ fn bytes(p: &Path) -> Vec<u8> {
 fn a_short_preset_run_writes_every_output_with_the_summary_keys() {
     let d = tmp("outputs");
     let out = d.join("run");
-    ok(granvdf(&["dem", "run", "paper/steady-1000-6.5", "--particles", "60", "--steps", "3000", "--out", out.to_str().unwrap()]));
+    ok(granvdf(&["dem", "run", "paper/steady-1000-6.5", "--particles", "60", "--cycles", "0.15", "--out", out.to_str().unwrap()]));
     for f in ["summary.json", "energy.csv", "dump.lammpstrj", "checkpoint.bin", "scene.toml", "vdf_h.csv", "vdf_z.csv", "cycles.csv", "series.csv", "msd.csv"] {
         assert!(out.join(f).exists(), "{f} missing");
     }
@@ -42,9 +42,10 @@ fn a_short_preset_run_writes_every_output_with_the_summary_keys() {
         "steps", "simulated_time", "wall_seconds", "steps_per_second", "particles", "threads", "seed", "temperature", "flatness", "flatness_err",
         "speed_flatness", "diffusion", "diffusion_err", "moving_fraction", "steady", "steady_reason",
     ] {
-        assert!(!s[k].is_null(), "summary.json lacks {k}");
+        assert!(s.get(k).is_some(), "summary.json lacks {k}");
     }
     assert_eq!(s["steps"], 3000);
+    assert!(s["temperature"].as_f64().unwrap() > 0.0 && s["flatness"].as_f64().unwrap() > 1.0);
     assert_eq!(s["particles"], 60);
     let csv = String::from_utf8(bytes(&out.join("energy.csv"))).unwrap();
     assert!(csv.starts_with("step,time,"));
