@@ -88,7 +88,7 @@ pub fn load_scene(what: &str) -> CliResult<Scene> {
     if let Some(s) = presets::preset(what) {
         return Ok(s);
     }
-    if what.starts_with("paper/") {
+    if what.starts_with("paper/") || what.starts_with("lowfriction/") {
         return Err(format!("unknown preset `{what}`; the presets are:\n  {}", presets::names().join("\n  ")).into());
     }
     let text = std::fs::read_to_string(what).map_err(|e| format!("{what}: {e} (give a scene file or a preset: {})", presets::names().join(", ")))?;

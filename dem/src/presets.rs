@@ -1,23 +1,24 @@
 //! Named scenes for every row of the letter's Table 1, printable as TOML so a user can edit them.
-//! Two readings of the letter: `paper/...` (the default, the reading our study found to give a
-//! steady bed: plate and board with mu = 0.05, scatterer centres 0.15 *below* the board) and
-//! `literal/...` (SPEC's literal defaults: mu = 0.8 on every wall, centres 0.15 above the board,
-//! which falls into the absorbing pocket state). See docs/reproduction.md.
+//! Two readings of the letter: `paper/...` (the default: SPEC's literal readings, mu = 0.8 on every
+//! wall, scatterer centres 0.15 above the board; it reproduces the dense rows of Table 1 and lets
+//! the dilute bed fall into the absorbing pocket state) and `lowfriction/...` (plate and board with
+//! mu = 0.05, centres 0.15 *below* the board: the dilute bed stays alive, K near the letter's at
+//! 6.5 %, too low when denser). See docs/reproduction.md.
 
 use crate::contact::TangentialLaw;
 use crate::scene::*;
 
-/// Every preset name: the `paper/` family in Table 1 order, then the `literal/` family.
+/// Every preset name: the `paper/` family in Table 1 order, then the `lowfriction/` family.
 pub fn names() -> Vec<String> {
     let v = table_names();
-    let lit: Vec<String> = v.iter().map(|n| n.replacen("paper/", "literal/", 1)).collect();
-    v.into_iter().chain(lit).collect()
+    let alt: Vec<String> = v.iter().map(|n| n.replacen("paper/", "lowfriction/", 1)).collect();
+    v.into_iter().chain(alt).collect()
 }
 
-/// Wall friction of the plate and the board in the `paper/` reading.
-pub const PAPER_WALL_MU: f64 = 0.05;
-/// Scatterer centre height above the board plane in the `paper/` reading (d).
-pub const PAPER_CENTER_OFFSET: f64 = -0.15;
+/// Wall friction of the plate and the board in the `lowfriction/` reading.
+pub const LOW_WALL_MU: f64 = 0.05;
+/// Scatterer centre height above the board plane in the `lowfriction/` reading (d).
+pub const LOW_CENTER_OFFSET: f64 = -0.15;
 
 fn table_names() -> Vec<String> {
     let mut v = Vec::new();
@@ -62,19 +63,16 @@ pub fn bed(name: &str, n: usize, psi_percent: f64) -> Scene {
 
 /// The preset of that name, or None.
 pub fn preset(name: &str) -> Option<Scene> {
-    if let Some(rest) = name.strip_prefix("literal/") {
-        let mut s = literal(&format!("paper/{rest}"))?;
-        s.name = Some(name.to_string());
-        return Some(s);
-    }
-    let mut s = literal(name)?;
+    let Some(rest) = name.strip_prefix("lowfriction/") else { return literal(name) };
+    let mut s = literal(&format!("paper/{rest}"))?;
+    s.name = Some(name.to_string());
     if s.scatterers.is_some() {
-        // the reading of docs/reproduction.md: slightly frictional plate and board, lower scatterers
+        // slightly frictional plate and board, lower scatterers (docs/reproduction.md)
         let c = s.contact.as_mut()?;
-        let wall = ContactSpec { mu: Some(PAPER_WALL_MU), ..Default::default() };
+        let wall = ContactSpec { mu: Some(LOW_WALL_MU), ..Default::default() };
         c.bottom = Some(wall);
         c.top = Some(wall);
-        s.scatterers.as_mut()?.center_offset = Some(PAPER_CENTER_OFFSET);
+        s.scatterers.as_mut()?.center_offset = Some(LOW_CENTER_OFFSET);
     }
     Some(s)
 }
@@ -146,18 +144,18 @@ mod tests {
     }
 
     #[test]
-    fn the_paper_reading_differs_from_the_literal_one_only_in_walls_and_scatterer_height() {
-        let (p, l) = (preset("paper/steady-1000-6.5").unwrap(), preset("literal/steady-1000-6.5").unwrap());
+    fn the_low_friction_reading_differs_from_the_paper_one_only_in_walls_and_scatterer_height() {
+        let (p, l) = (preset("lowfriction/steady-1000-6.5").unwrap(), preset("paper/steady-1000-6.5").unwrap());
         let (bp, bl) = (p.build().unwrap(), l.build().unwrap());
-        assert_eq!(bp.config.families.bottom.mu, PAPER_WALL_MU);
-        assert_eq!(bp.config.families.top.mu, PAPER_WALL_MU);
+        assert_eq!(bp.config.families.bottom.mu, LOW_WALL_MU);
+        assert_eq!(bp.config.families.top.mu, LOW_WALL_MU);
         assert_eq!(bl.config.families.bottom.mu, 0.8);
         assert_eq!(bp.config.families.pair, bl.config.families.pair);
         assert_eq!(bp.config.families.side, bl.config.families.side);
-        assert!((bp.fixed[0].x.z - (1.8 + PAPER_CENTER_OFFSET)).abs() < 1e-12);
+        assert!((bp.fixed[0].x.z - (1.8 + LOW_CENTER_OFFSET)).abs() < 1e-12);
         assert!((bl.fixed[0].x.z - 1.95).abs() < 1e-12);
         // the undulation scene has no scatterers and stays as the letter gives it
-        assert_eq!(preset("paper/undulation-1300").unwrap().contact, preset("literal/undulation-1300").unwrap().contact);
+        assert_eq!(preset("paper/undulation-1300").unwrap().contact, preset("lowfriction/undulation-1300").unwrap().contact);
     }
 
     #[test]
