@@ -287,7 +287,7 @@ pub fn merge(dir: &Path) -> CliResult {
     let cell = |v: &serde_json::Value| -> String {
         match v {
             serde_json::Value::Null => String::new(),
-            serde_json::Value::String(s) => format!("\"{}\"", s.replace('"', "'")),
+            serde_json::Value::String(s) => format!("\"{}\"", s.replace('"', "'").replace(',', ";")),
             o => o.to_string(),
         }
     };

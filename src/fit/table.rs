@@ -26,13 +26,24 @@ struct Columns {
     d: usize,
     d_err: usize,
     group: Option<usize>,
+    /// A `steady` column (sweep tables): rows with `false` are left out.
+    steady: Option<usize>,
     count: usize,
 }
 
 fn columns(header: &str) -> Result<Columns, TableError> {
     let names: Vec<String> = header.split(',').map(|s| s.trim().to_ascii_lowercase()).collect();
-    let find = |n: &'static str| names.iter().position(|h| h == &n.to_ascii_lowercase()).ok_or(TableError::MissingColumn(n));
-    Ok(Columns { t: find("T")?, t_err: find("T_err")?, d: find("D")?, d_err: find("D_err")?, group: find("group").ok(), count: names.len() })
+    // each field under its short name, or the summary key a sweep table (`granvdf sweep merge`) uses
+    let find = |n: &'static str, alias: &str| names.iter().position(|h| h == &n.to_ascii_lowercase() || h == alias).ok_or(TableError::MissingColumn(n));
+    Ok(Columns {
+        t: find("T", "temperature")?,
+        t_err: find("T_err", "temperature_err")?,
+        d: find("D", "diffusion")?,
+        d_err: find("D_err", "diffusion_err")?,
+        group: find("group", "particles").ok(),
+        steady: names.iter().position(|h| h == "steady"),
+        count: names.len(),
+    })
 }
 
 /// Parses CSV text into points (values are not range-checked here: the fits do that).
@@ -52,13 +63,16 @@ pub fn parse_table(text: &str) -> Result<Vec<Point>, TableError> {
         if f.len() != c.count {
             return Err(TableError::FieldCount { line, found: f.len(), expected: c.count });
         }
+        if c.steady.is_some_and(|k| f[k] == "false") {
+            continue;
+        }
         let num = |k: usize, column: &'static str| f[k].parse::<f64>().map_err(|_| TableError::NotANumber { line, column, text: f[k].into() });
         out.push(Point {
             t: num(c.t, "T")?,
             t_err: num(c.t_err, "T_err")?,
             d: num(c.d, "D")?,
             d_err: num(c.d_err, "D_err")?,
-            group: c.group.map(|g| f[g].to_string()).unwrap_or_default(),
+            group: c.group.map(|g| if header.to_ascii_lowercase().split(',').nth(g).map(str::trim) == Some("particles") { format!("N={}", f[g]) } else { f[g].to_string() }).unwrap_or_default(),
         });
     }
     Ok(out)
