@@ -126,20 +126,19 @@ fn check_time_step(cfg: &SystemConfig, m_min: Real, has_pairs: bool, has_fixed: 
     if has_fixed {
         cands.push(("contact.fixed", &f.fixed, None));
     }
+    // the most restrictive family sets the limit (and is the one the message names)
+    let mut worst: Option<(&str, &ContactParams, Real, Real)> = None;
     for (name, p, mj) in cands {
         let mred = mj.map_or(m_min, |mj| m_min * mj / (m_min + mj));
         let tc = p.collision_time(m_min, mj).unwrap_or(std::f64::consts::PI * (mred / p.kn).sqrt());
+        if worst.is_none_or(|w| tc < w.2) {
+            worst = Some((name, p, tc, mred));
+        }
+    }
+    if let Some((name, p, tc, _)) = worst {
         let limit = tc / 10.0;
         if cfg.dt > limit {
-            return Err(DemError::TimeStepTooLarge {
-                dt: cfg.dt,
-                family: name.to_string(),
-                kn: p.kn,
-                eta_n: p.eta_n,
-                mass: m_min,
-                t_c: tc,
-                limit,
-            });
+            return Err(DemError::TimeStepTooLarge { dt: cfg.dt, family: name.to_string(), kn: p.kn, eta_n: p.eta_n, mass: m_min, t_c: tc, limit });
         }
     }
     Ok(())
