@@ -112,10 +112,12 @@ fn sized(m: &Mode, name: String, preset: &str, n: usize) -> Point {
 
 fn points(m: &Mode) -> (Vec<Point>, Vec<(Point, String)>) {
     let rows: Vec<Point> = TABLE1.iter().map(|r| sized(m, r.preset.trim_start_matches("paper/").to_string(), r.preset, r.n)).collect();
+    // Fig. 4 in the low-friction reading: in the literal one the dilute beds of the letter's
+    // Fig. 4 die (docs/reproduction.md), leaving no diffusion to fit
     let mut fig4 = Vec::new();
-    for (preset, n, g) in [("paper/steady-1000-6.5", 1000, "N=1000"), ("paper/steady-3000-6.0", 3000, "N=3000")] {
+    for (preset, n, g) in [("lowfriction/steady-1000-6.5", 1000, "N=1000"), ("lowfriction/steady-3000-6.0", 3000, "N=3000")] {
         for &a in m.amplitudes {
-            let mut p = sized(m, format!("fig4-{g}-A={a}"), preset, n);
+            let mut p = sized(m, format!("fig4-lowfriction-{g}-A={a}"), preset, n);
             p.set.push(("drive.amplitude".to_string(), tv(a)));
             fig4.push((p, g.to_string()));
         }
@@ -242,8 +244,9 @@ fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], f
     }
     // Fig. 2 and 3
     let series = |names: &[(&str, &str)]| -> CliResult<Vec<(String, Vec<(f64, f64)>)>> { names.iter().map(|(n, l)| vdf_series(&runs.join(n), l)).collect() };
-    let f2 = series(&[("steady-1000-6.5", "Ψ = 6.5 %"), ("steady-1000-20", "Ψ = 20 %"), ("steady-1000-50", "Ψ = 50 %"), ("steady-3000-6.0", "N = 3000, Ψ = 6 %")])?;
-    figures::fig_vdf(&figs.join("fig2_vdf_steady.png"), "Steady states: scaled horizontal VDF", &f2, &VdfOverlays::default(), figures::VDF_SIZE)?;
+    // the rows that stay alive in the literal reading (the dilute ones fall into the absorbing state)
+    let f2 = series(&[("steady-1000-20", "N = 1000, Ψ = 20 %"), ("steady-1000-30", "N = 1000, Ψ = 30 %"), ("steady-1000-50", "N = 1000, Ψ = 50 %"), ("steady-3000-40", "N = 3000, Ψ = 40 %")])?;
+    figures::fig_vdf(&figs.join("fig2_vdf_steady.png"), "Driven beds (paper/ reading): scaled horizontal VDF", &f2, &VdfOverlays::default(), figures::VDF_SIZE)?;
     let f3 = series(&[("cooling-10000-7.2", "free cooling"), ("no-tangential-3000-6.0", "no tangential"), ("no-slip-3000-6.0", "no slip"), ("undulation-1300", "undulation")])?;
     figures::fig_vdf(&figs.join("fig3_vdf_other.png"), "Cooling, no tangential force, no slip, undulation", &f3, &VdfOverlays::default(), figures::VDF_SIZE)?;
     // K per cycle
@@ -251,7 +254,11 @@ fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], f
         let c = csv_columns(&runs.join(n).join("cycles.csv"), &["t_start", "flatness"])?;
         Ok((label.to_string(), c[0].iter().zip(&c[1]).filter(|p| p.1.is_finite()).map(|(&t, &k)| (t, k.min(50.0), 0.0)).collect()))
     };
-    let ks = vec![per_cycle("steady-1000-6.5", "steady N = 1000, 6.5 %")?, per_cycle("cooling-10000-7.2", "cooling N = 10000, 7.2 %")?];
+    let ks = vec![
+        per_cycle("steady-1000-6.5", "driven N = 1000, 6.5 %")?,
+        per_cycle("steady-1000-40", "driven N = 1000, 40 %")?,
+        per_cycle("cooling-10000-7.2", "cooling N = 10000, 7.2 %")?,
+    ];
     figures::fig_timeseries(&figs.join("flatness_per_cycle.png"), "Flatness per drive cycle (capped at 50)", "time (sqrt(d/g))", "K", &ks, &[("Gaussian".into(), 3.0), ("Laplace".into(), 6.0)], figures::TIMESERIES_SIZE)?;
     // Fig. 4 and the fits
     let mut pts = Vec::new();
@@ -262,7 +269,8 @@ fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], f
             pts.push(fit::Point { t, t_err: te, d, d_err: de, group: g.clone() });
         }
     }
-    writeln!(r, "\n## Fig. 4: D against T over drive amplitudes {:?} at f = 0.5\n", m.amplitudes)?;
+    writeln!(r, "\n## Fig. 4: D against T over drive amplitudes {:?} at f = 0.5 (`lowfriction/` reading)\n", m.amplitudes)?;
+    writeln!(r, "In the literal `paper/` reading the dilute beds of Fig. 4 fall into the absorbing state, so the sweep uses the `lowfriction/` presets (plate and board mu = 0.05, scatterers 0.15 below the board).\n")?;
     writeln!(r, "{} steady runs of {} enter the fits (unsteady ones are left out).\n", pts.len(), fig4.len())?;
     let mut curves = DiffusionCurves { letter: true, mass: 1.0, ..Default::default() };
     match fit::report::fit_all(&pts, &FitOptions::default(), 1.0) {
