@@ -179,6 +179,7 @@ impl System {
         self.pairs.xi = xi;
         self.pairs.x_ref = x_ref;
         self.rebuild_fixed_list();
+        self.max_disp2 = None;
         self.pairs.rebuild_members(n);
         self.pair_out.resize(np, [V3::ZERO; 3]);
         self.time = self.steps as f64 * self.cfg.dt;

@@ -109,6 +109,9 @@ pub struct System {
     /// Identity (input index) of the sphere in each storage slot, and its inverse.
     pub(crate) ids: Vec<u32>,
     pub(crate) slot_of: Vec<u32>,
+    /// Largest squared box-frame displacement from the list positions, measured by the last pass
+    /// for the next list check (None: compute it there).
+    pub(crate) max_disp2: Option<Real>,
 }
 
 /// The shortest collision time over the families and the smallest masses, and its family, or an error.
@@ -208,6 +211,7 @@ impl System {
             counters: Counters::default(),
             ids: (0..spheres.len() as u32).collect(),
             slot_of: (0..spheres.len() as u32).collect(),
+            max_disp2: None,
         };
         sys.check_overlaps()?;
         sys.rebuild_pairs();
