@@ -1,23 +1,16 @@
 //! Output files: atomic writes (temp file, then rename) so that nothing already written is lost.
 
-use std::io::Write;
 use std::path::Path;
 
 /// Error type of the CLI: a message for the user.
 pub type CliResult<T = ()> = Result<T, Box<dyn std::error::Error>>;
 
-/// Writes `bytes` to `path` atomically: a temporary file beside it, flushed, then renamed.
+/// Writes `bytes` to `path` atomically (the engine's temporary file, fsync and rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("")
-    ));
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path)
+    granvdf_dem::checkpoint::write_atomic(path, bytes).map_err(|e| match e {
+        granvdf_dem::DemError::Io { source, .. } => source,
+        other => std::io::Error::other(other.to_string()),
+    })
 }
 
 /// Writes a JSON value, pretty-printed, atomically.
