@@ -262,8 +262,8 @@ fn run_point(p: &Point, rel: &Path, dir: &Path) -> CliResult {
 }
 
 /// Columns of the merged table taken from each summary.
-const COLUMNS: [&str; 19] = [
-    "particles", "drive_gamma", "temperature", "temperature_err", "temperature_z", "flatness", "flatness_err", "flatness_last5", "flatness_last5_err", "flatness_moving", "flatness_moving_err",
+const COLUMNS: [&str; 21] = [
+    "particles", "drive_gamma", "temperature", "temperature_err", "temperature_z", "flatness", "flatness_err", "flatness_last5", "flatness_last5_err", "flatness_moving", "flatness_moving_err", "flatness_x", "flatness_x_err",
     "speed_flatness", "speed_flatness_err", "diffusion", "diffusion_err", "moving_fraction", "steady", "steady_reason", "wall_seconds",
 ];
 

@@ -87,6 +87,8 @@ fn gaussian_velocities_give_flatness_three_and_a_normalised_scaled_vdf() {
     assert!((e / se - 1.0).abs() < 0.4, "jackknife error {e} vs {se}");
     assert!((rep["temperature"].as_f64().unwrap() - 0.64).abs() < 4.0 * 0.64 * (2.0f64 / 201_000.0).sqrt());
     assert!((rep["speed_flatness"].as_f64().unwrap() - 2.0).abs() < 0.03);
+    // v_x alone: half the components, SE sqrt(24 / (n/2))
+    assert!((rep["flatness_x"].as_f64().unwrap() - 3.0).abs() < 4.0 * se * 2f64.sqrt(), "K_x = {}", rep["flatness_x"]);
     let csv = std::fs::read_to_string(d.join("vdf_h.csv")).unwrap();
     let rows: Vec<Vec<f64>> = csv.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
     let mass: f64 = rows.iter().map(|r| r[3] * (r[1] - r[0])).sum();

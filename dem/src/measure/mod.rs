@@ -72,6 +72,8 @@ pub fn frame_sums(v: &[V3], m: &[Real]) -> Sums {
         s.s2 += h2;
         s.s4 += h2 * h2;
         s.mvz2 += m * v.z * v.z;
+        s.x2 += x2;
+        s.x4 += x2 * x2;
         if h2 > MOVING_SPEED * MOVING_SPEED {
             s.moving += 1.0;
             s.nm += 2.0;
@@ -156,6 +158,7 @@ impl Measure {
         let (k, k_err) = jackknife(&self.window, |s| s.flatness());
         let (sk, sk_err) = jackknife(&self.window, |s| s.speed_flatness());
         let (km, km_err) = jackknife(&self.window, |s| s.flatness_moving());
+        let (kx, kx_err) = jackknife(&self.window, |s| s.flatness_x());
         let last = &self.window[self.window.len().saturating_sub(5)..];
         let (k_last, k_last_err) = jackknife(last, |s| s.flatness());
         let diff = self.msd.diffusion();
@@ -173,6 +176,8 @@ impl Measure {
             "flatness_err": num(k_err),
             "flatness_last5": num(k_last),
             "flatness_last5_err": num(k_last_err),
+            "flatness_x": num(kx),
+            "flatness_x_err": num(kx_err),
             "flatness_moving": num(km),
             "flatness_moving_err": num(km_err),
             "speed_flatness": num(sk),

@@ -24,6 +24,9 @@ pub struct Sums {
     pub nm: Real,
     pub v2m: Real,
     pub v4m: Real,
+    /// The x component alone (one per sphere): v_x^2, v_x^4 (for boxes where y is confined).
+    pub x2: Real,
+    pub x4: Real,
 }
 
 impl Sums {
@@ -40,6 +43,8 @@ impl Sums {
         self.nm += o.nm;
         self.v2m += o.v2m;
         self.v4m += o.v4m;
+        self.x2 += o.x2;
+        self.x4 += o.x4;
     }
     pub fn sub(&self, o: &Sums) -> Sums {
         Sums {
@@ -55,6 +60,8 @@ impl Sums {
             nm: self.nm - o.nm,
             v2m: self.v2m - o.v2m,
             v4m: self.v4m - o.v4m,
+            x2: self.x2 - o.x2,
+            x4: self.x4 - o.x4,
         }
     }
     /// Horizontal temperature T = <m v_x^2> (pooled over x and y).
@@ -81,12 +88,17 @@ impl Sums {
         let m2 = self.v2m / self.nm;
         (self.v4m / self.nm) / (m2 * m2)
     }
+    /// Flatness of v_x alone (the wide direction of a thin box).
+    pub fn flatness_x(&self) -> Real {
+        let m2 = self.x2 / self.ns;
+        (self.x4 / self.ns) / (m2 * m2)
+    }
     /// Fraction of spheres moving horizontally.
     pub fn moving_fraction(&self) -> Real {
         self.moving / self.ns
     }
     pub fn save(&self, w: &mut Writer) {
-        for x in [self.n, self.mv2, self.v2, self.v4, self.ns, self.s2, self.s4, self.mvz2, self.moving, self.nm, self.v2m, self.v4m] {
+        for x in [self.n, self.mv2, self.v2, self.v4, self.ns, self.s2, self.s4, self.mvz2, self.moving, self.nm, self.v2m, self.v4m, self.x2, self.x4] {
             w.f64(x);
         }
     }
@@ -104,6 +116,8 @@ impl Sums {
             nm: r.f64()?,
             v2m: r.f64()?,
             v4m: r.f64()?,
+            x2: r.f64()?,
+            x4: r.f64()?,
         })
     }
 }
