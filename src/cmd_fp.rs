@@ -86,6 +86,9 @@ pub struct SteadyArgs {
     /// Start the square's iterative solve from a flat density (no Gibbs guess).
     #[arg(long)]
     flat_start: bool,
+    /// Do not print the summary (it is in DIR/summary.json).
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Args)]
@@ -213,7 +216,9 @@ fn steady(a: SteadyArgs) -> CliResult {
     write_json(&a.p.out.join("summary.json"), &summary)?;
     let exact = refp.as_ref().map(|(f, _)| f.as_ref());
     write_atomic(&a.p.out.join("density.csv"), density_csv(&st.density, exact).as_bytes())?;
-    println!("{}", serde_json::to_string(&summary)?);
+    if !a.quiet {
+        println!("{}", serde_json::to_string(&summary)?);
+    }
     Ok(())
 }
 
