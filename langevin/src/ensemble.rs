@@ -7,7 +7,7 @@ use crate::exact::Stationary;
 use crate::normal::{self, NoiseLaw, Tables};
 use crate::observe::{Accum, CorrRing, LaneMoments, ObserveConfig, Path};
 use crate::potential::{Free, Potential};
-use crate::rng::Xoshiro256pp;
+use crate::rng::LaneRng;
 use crate::scheme::{EulerMaruyama, ExactFriction, Scheme, SchemeKind, Strang};
 use crate::state::{Lane, Lanes, StepConsts, LANES};
 use rayon::prelude::*;
@@ -85,15 +85,57 @@ impl EnsembleConfig {
         check_range("gamma", self.gamma, 0.0, f64::MAX, "gamma >= 0 and finite")?;
         check_range("noise", self.noise, 0.0, f64::MAX, "noise >= 0 and finite")?;
         check_positive("dt", self.dt)?;
-        check_range("particles", self.particles as f64, 1.0, f64::INFINITY, "particles >= 1")?;
+        check_range(
+            "particles",
+            self.particles as f64,
+            1.0,
+            f64::INFINITY,
+            "particles >= 1",
+        )?;
         let o = &self.observe;
-        check_range("sample_every", o.sample_every as f64, 1.0, f64::INFINITY, "sample_every >= 1")?;
-        check_range("hist_every", o.hist_every as f64, 1.0, f64::INFINITY, "hist_every >= 1")?;
-        check_range("corr_every", o.corr_every as f64, 1.0, f64::INFINITY, "corr_every >= 1")?;
-        check_range("path_every", o.path_every as f64, 1.0, f64::INFINITY, "path_every >= 1")?;
-        check_range("hist_bins", o.hist_bins as f64, 1.0, 1e8, "hist_bins in 1..=1e8")?;
+        check_range(
+            "sample_every",
+            o.sample_every as f64,
+            1.0,
+            f64::INFINITY,
+            "sample_every >= 1",
+        )?;
+        check_range(
+            "hist_every",
+            o.hist_every as f64,
+            1.0,
+            f64::INFINITY,
+            "hist_every >= 1",
+        )?;
+        check_range(
+            "corr_every",
+            o.corr_every as f64,
+            1.0,
+            f64::INFINITY,
+            "corr_every >= 1",
+        )?;
+        check_range(
+            "path_every",
+            o.path_every as f64,
+            1.0,
+            f64::INFINITY,
+            "path_every >= 1",
+        )?;
+        check_range(
+            "hist_bins",
+            o.hist_bins as f64,
+            1.0,
+            1e8,
+            "hist_bins in 1..=1e8",
+        )?;
         check_positive("hist_range", o.hist_range)?;
-        check_range("time_blocks", self.time_blocks as f64, 1.0, self.steps.max(1) as f64, "time_blocks in 1..=steps")?;
+        check_range(
+            "time_blocks",
+            self.time_blocks as f64,
+            1.0,
+            self.steps.max(1) as f64,
+            "time_blocks in 1..=steps",
+        )?;
         if self.init == Init::Stationary && !(self.gamma > 0.0 && self.noise > 0.0) {
             return Err(LangevinError::Incompatible(
                 "init = stationary needs gamma > 0 and noise > 0; use Init::Fixed".into(),
@@ -129,24 +171,34 @@ pub struct Outcome {
     pub paths: Vec<Path>,
 }
 
-/// Draws noise variates of one law; monomorphised into the loop.
+/// Draws noise variates of one law, one per lane from the lane's stream; monomorphised into
+/// the loop.
 pub(crate) trait NoiseGen: Sync {
-    fn draw(&self, t: &Tables, rng: &mut Xoshiro256pp) -> f64;
+    fn draw(&self, t: &Tables, rng: &mut LaneRng, out: &mut Lane);
+
+    /// One variate per component and lane, components in order (each lane's stream gives its
+    /// components one after the other).
+    #[inline(always)]
+    fn draw_all<const D: usize>(&self, t: &Tables, rng: &mut LaneRng, xi: &mut [Lane; D]) {
+        for comp in xi.iter_mut() {
+            self.draw(t, rng, comp);
+        }
+    }
 }
 
 pub(crate) struct Gauss;
 impl NoiseGen for Gauss {
     #[inline(always)]
-    fn draw(&self, t: &Tables, rng: &mut Xoshiro256pp) -> f64 {
-        normal::standard_normal_with(t, rng)
+    fn draw(&self, t: &Tables, rng: &mut LaneRng, out: &mut Lane) {
+        normal::standard_normal_lanes(t, rng, out)
     }
 }
 
 pub(crate) struct ThreePt;
 impl NoiseGen for ThreePt {
     #[inline(always)]
-    fn draw(&self, _t: &Tables, rng: &mut Xoshiro256pp) -> f64 {
-        normal::three_point(rng)
+    fn draw(&self, _t: &Tables, rng: &mut LaneRng, out: &mut Lane) {
+        normal::three_point_lanes(rng, out)
     }
 }
 
@@ -160,8 +212,16 @@ impl NoiseGen for ThreePt {
 /// let out = run_free(&cfg, SchemeKind::Exact, &|_| {}).unwrap();
 /// assert!((out.var_component().value - 2.0).abs() < 0.5);
 /// ```
-pub fn run_free(cfg: &EnsembleConfig, kind: SchemeKind, progress: &(dyn Fn(u64) + Sync)) -> Result<Outcome, LangevinError> {
-    fn with_dim<const D: usize>(cfg: &EnsembleConfig, kind: SchemeKind, p: &(dyn Fn(u64) + Sync)) -> Result<Outcome, LangevinError> {
+pub fn run_free(
+    cfg: &EnsembleConfig,
+    kind: SchemeKind,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Outcome, LangevinError> {
+    fn with_dim<const D: usize>(
+        cfg: &EnsembleConfig,
+        kind: SchemeKind,
+        p: &(dyn Fn(u64) + Sync),
+    ) -> Result<Outcome, LangevinError> {
         match kind {
             SchemeKind::Em => run::<D, _, _>(cfg, &EulerMaruyama, &Free, p),
             SchemeKind::Exact => run::<D, _, _>(cfg, &ExactFriction, &Free, p),
@@ -185,7 +245,10 @@ pub fn run<const D: usize, S: Scheme, P: Potential<D>>(
 ) -> Result<Outcome, LangevinError> {
     cfg.validate()?;
     if cfg.dim != D {
-        return Err(LangevinError::Incompatible(format!("cfg.dim = {} but the run is compiled for D = {D}", cfg.dim)));
+        return Err(LangevinError::Incompatible(format!(
+            "cfg.dim = {} but the run is compiled for D = {D}",
+            cfg.dim
+        )));
     }
     match cfg.noise_law {
         NoiseLaw::Gaussian => run_with_noise::<D, _, _, _>(cfg, scheme, pot, &Gauss, progress),
@@ -229,29 +292,50 @@ fn run_with_noise<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
         }
         paths.extend(p);
     }
-    Ok(Outcome { config: cfg.clone(), chunks, total, paths })
+    Ok(Outcome {
+        config: cfg.clone(),
+        chunks,
+        total,
+        paths,
+    })
 }
 
 /// Draws the initial velocities of a group from `init`.
-pub(crate) fn initial<const D: usize>(cfg: &EnsembleConfig, t: &Tables, rngs: &mut [Xoshiro256pp; LANES]) -> Lanes<D> {
+pub(crate) fn initial<const D: usize>(
+    cfg: &EnsembleConfig,
+    t: &Tables,
+    rngs: &mut LaneRng,
+) -> Lanes<D> {
     let mut s = Lanes::<D>::zero();
-    for (k, rng) in rngs.iter_mut().enumerate() {
+    for k in 0..LANES {
+        let mut r = rngs.lane(k);
+        let rng = &mut r;
         match cfg.init {
             Init::Fixed(v) => (0..D).for_each(|c| s.u[c][k] = v[c]),
             Init::Stationary => {
-                let a = Stationary::new(D, cfg.gamma, cfg.noise).map(|p| p.a()).unwrap_or(1.0);
+                let a = Stationary::new(D, cfg.gamma, cfg.noise)
+                    .map(|p| p.a())
+                    .unwrap_or(1.0);
                 let speed = -(0..D).map(|_| rng.uniform_open0().ln()).sum::<f64>() / a;
                 let dir: [f64; D] = std::array::from_fn(|_| normal::standard_normal_with(t, rng));
                 let norm = dir.iter().map(|v| v * v).sum::<f64>().sqrt();
-                (0..D).for_each(|c| s.u[c][k] = if norm > 0.0 { speed * dir[c] / norm } else { 0.0 });
+                (0..D).for_each(|c| {
+                    s.u[c][k] = if norm > 0.0 {
+                        speed * dir[c] / norm
+                    } else {
+                        0.0
+                    }
+                });
             }
         }
+        rngs.set_lane(k, &r);
     }
     s
 }
 
 /// Runs a chunk with AVX2 code when the CPU has it (same results: Rust never contracts a * b + c
-/// into an FMA, and sqrt and division are correctly rounded in both paths).
+/// into an FMA, and sqrt and division are correctly rounded in both paths). An AVX-512 path was
+/// measured slower on this project's Xeon (1.3e8 against 1.5e8 particle-steps/s) and dropped.
 fn run_chunk_dispatch<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
     cfg: &EnsembleConfig,
     scheme: &S,
@@ -262,7 +346,9 @@ fn run_chunk_dispatch<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
 ) -> (Vec<Accum>, Vec<Path>) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") && std::env::var_os("GRANVDF_NO_AVX2").is_none() {
+        if std::arch::is_x86_feature_detected!("avx2")
+            && std::env::var_os("GRANVDF_NO_AVX2").is_none()
+        {
             // SAFETY: the CPU supports AVX2, checked just above.
             return unsafe { run_chunk_avx2::<D, S, P, N>(cfg, scheme, pot, noise, first, count) };
         }
@@ -304,12 +390,17 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
     let mut xi: [Lane; D] = [[0.0; LANES]; D];
     for g in (first..first + count).step_by(LANES) {
         let active = LANES.min(first + count - g);
-        let mut rngs: [Xoshiro256pp; LANES] = std::array::from_fn(|k| Xoshiro256pp::stream(cfg.seed, (g + k) as u64));
+        let mut rngs = LaneRng::streams(cfg.seed, g as u64);
         let mut s = initial::<D>(cfg, t, &mut rngs);
         let mut moments = LaneMoments::new(active);
         ring.reset();
-        let mut group_paths: Vec<Path> =
-            (g..g + active).filter(|&i| i < o.paths).map(|index| Path { index, ..Default::default() }).collect();
+        let mut group_paths: Vec<Path> = (g..g + active)
+            .filter(|&i| i < o.paths)
+            .map(|index| Path {
+                index,
+                ..Default::default()
+            })
+            .collect();
         let record_path = |paths: &mut Vec<Path>, s: &Lanes<D>, step: usize| {
             for p in paths.iter_mut() {
                 let k = p.index - g;
@@ -322,11 +413,7 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
             record_path(&mut group_paths, &s, 0);
         }
         for step in 1..=total_steps {
-            for (k, rng) in rngs.iter_mut().enumerate() {
-                for comp in xi.iter_mut() {
-                    comp[k] = noise.draw(t, rng);
-                }
-            }
+            noise.draw_all(t, &mut rngs, &mut xi);
             scheme.step(&mut s, &xi, &c, pot);
             if step > cfg.burn_in {
                 let m = step - cfg.burn_in;
@@ -351,7 +438,13 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
             }
         }
         if cfg.steps > 0 {
-            moments.flush(&mut accs[if cfg.time_blocks > 1 { block_of(cfg.steps) } else { 0 }]);
+            moments.flush(
+                &mut accs[if cfg.time_blocks > 1 {
+                    block_of(cfg.steps)
+                } else {
+                    0
+                }],
+            );
         }
         paths.extend(group_paths);
     }

@@ -20,7 +20,7 @@ use crate::normal::{self, NoiseLaw};
 use crate::observe::{Accum, CorrRing, LaneMoments, Path};
 use crate::pair::{pair_accelerations, PairLaw, SoftSphere};
 use crate::potential::{Free, LaneField, Potential};
-use crate::rng::Xoshiro256pp;
+use crate::rng::{LaneRng, Xoshiro256pp};
 use crate::scheme::{EulerMaruyama, ExactFriction, Scheme, SchemeKind, Strang};
 use crate::state::{Lane, Lanes, StepConsts, LANES};
 use rayon::prelude::*;
@@ -53,8 +53,15 @@ pub struct InteractConfig {
 impl Default for InteractConfig {
     fn default() -> Self {
         Self {
-            base: EnsembleConfig { particles: 256, time_blocks: 20, ..Default::default() },
-            geom: BoxGeom { length: 16.0, boundary: Boundary::Periodic },
+            base: EnsembleConfig {
+                particles: 256,
+                time_blocks: 20,
+                ..Default::default()
+            },
+            geom: BoxGeom {
+                length: 16.0,
+                boundary: Boundary::Periodic,
+            },
             mass: 1.0,
             placement: Placement::Lattice,
         }
@@ -84,7 +91,7 @@ pub struct System<const D: usize> {
     cfg: InteractConfig,
     consts: StepConsts,
     groups: Vec<Lanes<D>>,
-    rngs: Vec<[Xoshiro256pp; LANES]>,
+    rngs: Vec<LaneRng>,
     accel: Vec<[Lane; D]>,
     cells: CellList<D>,
     x: Vec<[f64; D]>,
@@ -92,6 +99,9 @@ pub struct System<const D: usize> {
     pair_energy: f64,
     wall_energy: f64,
     n: usize,
+    /// Whether `accel` holds the accelerations at the current positions (from the end of the
+    /// last step or a call of [`System::forces`]).
+    fresh: bool,
 }
 
 impl<const D: usize> System<D> {
@@ -100,14 +110,18 @@ impl<const D: usize> System<D> {
     pub fn new(cfg: &InteractConfig, cutoff: f64) -> Result<Self, LangevinError> {
         cfg.validate(cutoff)?;
         if cfg.base.dim != D {
-            return Err(LangevinError::Incompatible(format!("base.dim = {} but the system is compiled for D = {D}", cfg.base.dim)));
+            return Err(LangevinError::Incompatible(format!(
+                "base.dim = {} but the system is compiled for D = {D}",
+                cfg.base.dim
+            )));
         }
         let b = &cfg.base;
         let n = b.particles;
         let t = normal::tables();
         let ng = n.div_ceil(LANES);
-        let mut rngs: Vec<[Xoshiro256pp; LANES]> =
-            (0..ng).map(|g| std::array::from_fn(|k| Xoshiro256pp::stream(b.seed, (g * LANES + k) as u64))).collect();
+        let mut rngs: Vec<LaneRng> = (0..ng)
+            .map(|g| LaneRng::streams(b.seed, (g * LANES) as u64))
+            .collect();
         let mut groups: Vec<Lanes<D>> = rngs.iter_mut().map(|r| initial::<D>(b, t, r)).collect();
         let l = cfg.geom.length;
         let sites = (1..).find(|s: &usize| s.pow(D as u32) >= n).unwrap_or(1);
@@ -135,6 +149,7 @@ impl<const D: usize> System<D> {
             pair_energy: 0.0,
             wall_energy: 0.0,
             n,
+            fresh: false,
         };
         s.gather_positions();
         Ok(s)
@@ -158,12 +173,16 @@ impl<const D: usize> System<D> {
 
     /// Positions (unwrapped when periodic), in \[x\].
     pub fn positions(&self) -> Vec<[f64; D]> {
-        (0..self.n).map(|i| self.groups[i / LANES].position(i % LANES)).collect()
+        (0..self.n)
+            .map(|i| self.groups[i / LANES].position(i % LANES))
+            .collect()
     }
 
     /// Velocities, in \[u\].
     pub fn velocities(&self) -> Vec<[f64; D]> {
-        (0..self.n).map(|i| self.groups[i / LANES].velocity(i % LANES)).collect()
+        (0..self.n)
+            .map(|i| self.groups[i / LANES].velocity(i % LANES))
+            .collect()
     }
 
     /// Replaces the velocities (one per particle), in \[u\].
@@ -179,6 +198,7 @@ impl<const D: usize> System<D> {
             (0..D).for_each(|c| self.groups[i / LANES].x[c][i % LANES] = v[c]);
         }
         self.gather_positions();
+        self.fresh = false;
     }
 
     fn gather_positions(&mut self) {
@@ -199,7 +219,15 @@ impl<const D: usize> System<D> {
 
     /// Kinetic energy m/2 sum_i |u_i|^2, in \[m\]\[u\]^2.
     pub fn kinetic_energy(&self) -> f64 {
-        let sum: f64 = (0..self.n).map(|i| self.groups[i / LANES].velocity(i % LANES).iter().map(|v| v * v).sum::<f64>()).sum();
+        let sum: f64 = (0..self.n)
+            .map(|i| {
+                self.groups[i / LANES]
+                    .velocity(i % LANES)
+                    .iter()
+                    .map(|v| v * v)
+                    .sum::<f64>()
+            })
+            .sum();
         0.5 * self.cfg.mass * sum
     }
 
@@ -207,6 +235,7 @@ impl<const D: usize> System<D> {
     /// are given by their force only and are not included; NaN for a force-only pair law).
     pub fn potential_energy<L: PairLaw>(&mut self, law: &L) -> f64 {
         self.forces(law, &Free);
+        self.fresh = false;
         self.pair_energy + self.wall_energy
     }
 
@@ -215,16 +244,25 @@ impl<const D: usize> System<D> {
         &self.a
     }
 
-    /// Evaluates the pair, wall and external accelerations at the current positions.
+    /// Evaluates the pair, wall and external accelerations at the current positions; the next
+    /// [`System::step`] starts from them. A caller that changes the law or the potential
+    /// between steps calls this first (a step otherwise reuses the accelerations evaluated at
+    /// the end of the previous one).
     pub fn forces<L: PairLaw, P: Potential<D>>(&mut self, law: &L, pot: &P) {
+        self.fresh = true;
         let g = self.cfg.geom;
         self.gather_positions();
         self.cells.build(&g, &self.x);
-        self.pair_energy = pair_accelerations(&self.cells, &g, law, self.cfg.mass, &self.x, &mut self.a);
+        self.pair_energy =
+            pair_accelerations(&self.cells, &g, law, self.cfg.mass, &self.x, &mut self.a);
         self.wall_energy = 0.0;
         for i in 0..self.n {
             let (w, e) = g.wall_force(&self.x[i], self.cfg.mass);
-            let ext = if P::FREE { [0.0; D] } else { pot.accel(&self.x[i]) };
+            let ext = if P::FREE {
+                [0.0; D]
+            } else {
+                pot.accel(&self.x[i])
+            };
             (0..D).for_each(|c| self.a[i][c] += w[c] + ext[c]);
             self.wall_energy += e;
         }
@@ -234,7 +272,9 @@ impl<const D: usize> System<D> {
     }
 
     /// Advances the system by one step of `scheme` with pair law `law` and external potential
-    /// `pot` (forces at the start of the step).
+    /// `pot`: [`Scheme::advance`] with the accelerations at the start of the step, one force
+    /// evaluation at the new positions, [`Scheme::finish`] with it (so one evaluation per step,
+    /// and a split scheme keeps its order).
     pub fn step<S: Scheme, L: PairLaw, P: Potential<D>>(&mut self, scheme: &S, law: &L, pot: &P) {
         match self.cfg.base.noise_law {
             NoiseLaw::Gaussian => self.step_with(scheme, law, pot, &Gauss),
@@ -242,19 +282,27 @@ impl<const D: usize> System<D> {
         }
     }
 
-    fn step_with<S: Scheme, L: PairLaw, P: Potential<D>, N: NoiseGen>(&mut self, scheme: &S, law: &L, pot: &P, noise: &N) {
-        self.forces(law, pot);
+    fn step_with<S: Scheme, L: PairLaw, P: Potential<D>, N: NoiseGen>(
+        &mut self,
+        scheme: &S,
+        law: &L,
+        pot: &P,
+        noise: &N,
+    ) {
+        if !self.fresh {
+            self.forces(law, pot);
+        }
         let (c, g) = (self.consts, self.cfg.geom);
         let t = normal::tables();
-        self.groups.par_iter_mut().zip(self.rngs.par_iter_mut()).zip(self.accel.par_iter()).with_min_len(16).for_each(
-            |((s, rngs), a)| {
+        self.groups
+            .par_iter_mut()
+            .zip(self.rngs.par_iter_mut())
+            .zip(self.accel.par_iter())
+            .with_min_len(16)
+            .for_each(|((s, rngs), a)| {
                 let mut xi: [Lane; D] = [[0.0; LANES]; D];
-                for (k, rng) in rngs.iter_mut().enumerate() {
-                    for comp in xi.iter_mut() {
-                        comp[k] = noise.draw(t, rng);
-                    }
-                }
-                scheme.step(s, &xi, &c, &LaneField(a));
+                noise.draw_all(t, rngs, &mut xi);
+                scheme.advance(s, &xi, &c, &LaneField(a));
                 if g.boundary == Boundary::Reflecting {
                     for comp in 0..D {
                         for k in 0..LANES {
@@ -266,8 +314,15 @@ impl<const D: usize> System<D> {
                         }
                     }
                 }
-            },
-        );
+            });
+        self.forces(law, pot);
+        if S::SPLIT {
+            self.groups
+                .par_iter_mut()
+                .zip(self.accel.par_iter())
+                .with_min_len(16)
+                .for_each(|(s, a)| scheme.finish(s, &c, &LaneField(a)));
+        }
     }
 }
 
@@ -284,8 +339,19 @@ impl<const D: usize> System<D> {
 /// assert_eq!(out.chunks.len(), 20);
 /// assert!((out.var_component().value - 3.0).abs() < 1.0);
 /// ```
-pub fn run_soft(cfg: &InteractConfig, kind: SchemeKind, eps: f64, sigma: f64, progress: &(dyn Fn(u64) + Sync)) -> Result<Outcome, LangevinError> {
-    fn with_dim<const D: usize>(cfg: &InteractConfig, kind: SchemeKind, law: &SoftSphere, p: &(dyn Fn(u64) + Sync)) -> Result<Outcome, LangevinError> {
+pub fn run_soft(
+    cfg: &InteractConfig,
+    kind: SchemeKind,
+    eps: f64,
+    sigma: f64,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Outcome, LangevinError> {
+    fn with_dim<const D: usize>(
+        cfg: &InteractConfig,
+        kind: SchemeKind,
+        law: &SoftSphere,
+        p: &(dyn Fn(u64) + Sync),
+    ) -> Result<Outcome, LangevinError> {
         match kind {
             SchemeKind::Em => run_interacting::<D, _, _, _>(cfg, &EulerMaruyama, law, &Free, p),
             SchemeKind::Exact => run_interacting::<D, _, _, _>(cfg, &ExactFriction, law, &Free, p),
@@ -323,7 +389,12 @@ pub fn run_interacting<const D: usize, S: Scheme, L: PairLaw, P: Potential<D>>(
     let active = |g: usize| LANES.min(n - g * LANES);
     let mut moments: Vec<LaneMoments> = (0..ng).map(|g| LaneMoments::new(active(g))).collect();
     let mut rings: Vec<CorrRing<D>> = (0..ng).map(|_| CorrRing::new(o.corr_lags)).collect();
-    let mut paths: Vec<Path> = (0..n.min(o.paths)).map(|index| Path { index, ..Default::default() }).collect();
+    let mut paths: Vec<Path> = (0..n.min(o.paths))
+        .map(|index| Path {
+            index,
+            ..Default::default()
+        })
+        .collect();
     let record_path = |paths: &mut Vec<Path>, sys: &System<D>, step: usize| {
         for p in paths.iter_mut() {
             let s = &sys.groups[p.index / LANES];
@@ -368,5 +439,10 @@ pub fn run_interacting<const D: usize, S: Scheme, L: PairLaw, P: Potential<D>>(
     }
     let mut total = Accum::new(o);
     chunks.iter().for_each(|c| total.merge(c));
-    Ok(Outcome { config: b.clone(), chunks, total, paths })
+    Ok(Outcome {
+        config: b.clone(),
+        chunks,
+        total,
+        paths,
+    })
 }

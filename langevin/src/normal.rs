@@ -1,7 +1,8 @@
 //! Standard normal variates: a 256-layer ziggurat (Marsaglia and Tsang 2000, in the symmetric form
 //! of Doornik 2005), and a bounded three-point alternative for weak-order schemes.
 
-use crate::rng::Xoshiro256pp;
+use crate::rng::{LaneRng, Xoshiro256pp};
+use crate::state::{Lane, LANES};
 use std::sync::OnceLock;
 
 /// Number of layers of the ziggurat.
@@ -27,7 +28,11 @@ fn build() -> Tables {
     x[1] = ZIG_R;
     for i in 1..LAYERS {
         let y = ZIG_V / x[i] + pdf(x[i]);
-        x[i + 1] = if i + 1 == LAYERS || y >= 1.0 { 0.0 } else { (-2.0 * y.ln()).sqrt() };
+        x[i + 1] = if i + 1 == LAYERS || y >= 1.0 {
+            0.0
+        } else {
+            (-2.0 * y.ln()).sqrt()
+        };
     }
     let mut f = [0.0; LAYERS + 1];
     for i in 0..=LAYERS {
@@ -71,6 +76,61 @@ pub(crate) fn standard_normal_with(t: &Tables, rng: &mut Xoshiro256pp) -> f64 {
         if let Some(v) = slow_path(t, rng, i, u, x) {
             return v;
         }
+    }
+}
+
+/// One standard normal per lane, each from its own stream: the same numbers as
+/// [`standard_normal_with`] on each lane's generator, with the fast path of all lanes vectorised
+/// and the rare rejections (about 1 %) finished lane by lane.
+#[inline(always)]
+pub(crate) fn standard_normal_lanes(t: &Tables, rng: &mut LaneRng, out: &mut Lane) {
+    let bits = rng.next_u64();
+    let mut miss = 0u32;
+    let mut uu = [0.0; LANES];
+    for k in 0..LANES {
+        let i = (bits[k] & 0xff) as usize;
+        let u = f64::from_bits((bits[k] >> 12) | 0x4000_0000_0000_0000) - 3.0;
+        let x = u * t.x[i];
+        out[k] = x;
+        uu[k] = u;
+        miss |= ((x.abs() >= t.x[i + 1]) as u32) << k;
+    }
+    if miss != 0 {
+        finish_lanes(t, rng, out, &bits, &uu, miss);
+    }
+}
+
+/// The lanes of [`standard_normal_lanes`] (bits set in `miss`) whose first draw fell outside
+/// the rectangles.
+#[cold]
+#[inline(never)]
+fn finish_lanes(
+    t: &Tables,
+    rng: &mut LaneRng,
+    out: &mut Lane,
+    bits: &[u64; LANES],
+    uu: &[f64; LANES],
+    mut miss: u32,
+) {
+    while miss != 0 {
+        let k = miss.trailing_zeros() as usize;
+        miss &= miss - 1;
+        let mut r = rng.lane(k);
+        out[k] = match slow_path(t, &mut r, (bits[k] & 0xff) as usize, uu[k], out[k]) {
+            Some(v) => v,
+            None => standard_normal_with(t, &mut r),
+        };
+        rng.set_lane(k, &r);
+    }
+}
+
+/// One three-point variate per lane (see [`three_point`]), each from its own stream.
+#[inline(always)]
+pub(crate) fn three_point_lanes(rng: &mut LaneRng, out: &mut Lane) {
+    let bits = rng.next_u64();
+    for k in 0..LANES {
+        let j = ((bits[k] >> 32) * 6) >> 32;
+        out[k] = THREE_POINT[j as usize];
     }
 }
 
@@ -118,8 +178,42 @@ pub enum NoiseLaw {
 pub fn three_point(rng: &mut Xoshiro256pp) -> f64 {
     // 6 * U in [0, 6): 0 -> -sqrt3, 1 -> +sqrt3, else 0.
     let k = ((rng.next_u64() >> 32) * 6) >> 32;
-    const S3: f64 = 1.732_050_807_568_877_2;
-    // A table, not a match: the branch would be mispredicted a third of the time.
-    const VALUES: [f64; 6] = [-S3, S3, 0.0, 0.0, 0.0, 0.0];
-    VALUES[k as usize]
+    THREE_POINT[k as usize]
+}
+
+const S3: f64 = 1.732_050_807_568_877_2;
+/// Values of the three-point law by 6 U: a table, not a match (the branch would be mispredicted
+/// a third of the time).
+const THREE_POINT: [f64; 6] = [-S3, S3, 0.0, 0.0, 0.0, 0.0];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lane generator gives each lane exactly its scalar stream, through the rejections too
+    /// (16 lanes x 20000 draws: about 4000 rejections, some in the tail).
+    #[test]
+    fn lane_normals_are_the_scalar_normals_of_each_lane() {
+        let t = tables();
+        let mut lanes = LaneRng::streams(11, 32);
+        let mut scalar: Vec<Xoshiro256pp> = (0..LANES)
+            .map(|k| Xoshiro256pp::stream(11, 32 + k as u64))
+            .collect();
+        let mut out = [0.0; LANES];
+        let mut tail = 0;
+        for _ in 0..20_000 {
+            standard_normal_lanes(t, &mut lanes, &mut out);
+            for (k, r) in scalar.iter_mut().enumerate() {
+                let v = standard_normal_with(t, r);
+                assert_eq!(out[k].to_bits(), v.to_bits());
+                tail += (v.abs() > ZIG_R) as usize;
+            }
+        }
+        assert!(tail > 0, "no draw reached the tail");
+        let mut three = [0.0; LANES];
+        three_point_lanes(&mut lanes, &mut three);
+        for (k, r) in scalar.iter_mut().enumerate() {
+            assert_eq!(three[k], three_point(r));
+        }
+    }
 }

@@ -24,7 +24,7 @@ pub trait Potential<const D: usize>: Sync {
 /// ```
 /// use granvdf_langevin::potential::{LaneField, Potential};
 /// use granvdf_langevin::state::Lanes;
-/// let a = [[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]];
+/// let a = [std::array::from_fn(|k| k as f64 + 1.0)];
 /// assert_eq!(LaneField(&a).accel_lane(&Lanes::<1>::zero(), 2), [3.0]);
 /// ```
 #[derive(Clone, Copy, Debug)]

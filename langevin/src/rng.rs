@@ -82,3 +82,68 @@ impl Xoshiro256pp {
         ((self.next_u64() >> 11) + 1) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 }
+
+/// `LANES` xoshiro256++ streams in structure-of-arrays form, advanced together so the update
+/// vectorises. Lane k gives exactly the sequence of its own [`Xoshiro256pp`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LaneRng {
+    s: [[u64; crate::state::LANES]; 4],
+}
+
+impl LaneRng {
+    /// The streams `(seed, first)`, `(seed, first + 1)`, ... one per lane.
+    ///
+    /// ```
+    /// use granvdf_langevin::rng::{LaneRng, Xoshiro256pp};
+    /// let mut l = LaneRng::streams(5, 16);
+    /// let mut s = Xoshiro256pp::stream(5, 19);
+    /// let (a, b) = (l.next_u64(), l.next_u64());
+    /// assert_eq!((a[3], b[3]), (s.next_u64(), s.next_u64()));
+    /// ```
+    pub fn streams(seed: u64, first: u64) -> Self {
+        let mut l = Self {
+            s: [[0; crate::state::LANES]; 4],
+        };
+        for k in 0..crate::state::LANES {
+            l.set_lane(k, &Xoshiro256pp::stream(seed, first + k as u64));
+        }
+        l
+    }
+
+    /// The generator of lane `k`, at its current state.
+    #[inline]
+    pub fn lane(&self, k: usize) -> Xoshiro256pp {
+        Xoshiro256pp {
+            s: [self.s[0][k], self.s[1][k], self.s[2][k], self.s[3][k]],
+        }
+    }
+
+    /// Sets lane `k` to the state of `r`.
+    #[inline]
+    pub fn set_lane(&mut self, k: usize, r: &Xoshiro256pp) {
+        for w in 0..4 {
+            self.s[w][k] = r.s[w];
+        }
+    }
+
+    /// The next 64 random bits of every lane.
+    #[inline(always)]
+    pub fn next_u64(&mut self) -> [u64; crate::state::LANES] {
+        let [s0, s1, s2, s3] = &mut self.s;
+        let mut out = [0u64; crate::state::LANES];
+        for k in 0..crate::state::LANES {
+            out[k] = s0[k]
+                .wrapping_add(s3[k])
+                .rotate_left(23)
+                .wrapping_add(s0[k]);
+            let t = s1[k] << 17;
+            s2[k] ^= s0[k];
+            s3[k] ^= s1[k];
+            s1[k] ^= s2[k];
+            s0[k] ^= s3[k];
+            s2[k] ^= t;
+            s3[k] = s3[k].rotate_left(45);
+        }
+        out
+    }
+}

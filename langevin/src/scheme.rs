@@ -1,19 +1,56 @@
 //! Integration schemes for du = (-gamma u/|u| + a(x)) dt + sqrt(2D) dW, dx = u dt, behind one
 //! trait [`Scheme`]: Euler-Maruyama, the exact-friction (Lie / backward Euler) step and its Strang
-//! form. A user adds a scheme by implementing [`Scheme::step`].
+//! form. A user adds a scheme by implementing [`Scheme::advance`] (and [`Scheme::finish`] for a
+//! split scheme with a closing kick).
 
 use crate::potential::Potential;
 use crate::state::{Lane, Lanes, StepConsts, LANES};
 
-/// One step of an SDE scheme over a group of trajectories.
+/// One step of an SDE scheme over a group of trajectories, in two parts around the one force
+/// evaluation per step: [`Scheme::advance`] moves the positions (using the accelerations at the
+/// start of the step), then, once the accelerations at the new positions are known,
+/// [`Scheme::finish`] ends the step with them. One-stage schemes do all in `advance`; a split
+/// scheme puts its closing kick in `finish`, which is what keeps it second order when the force
+/// is an array evaluated by the caller (pair forces) rather than a closed-form potential.
 ///
 /// `xi[c][k]` holds one standard normal (or three-point, see `NoiseLaw`) variate per component and
 /// lane, drawn fresh for this step; the noise increment is `c.sigma * xi`.
 pub trait Scheme: Sync {
     /// Short name used in files and on the command line.
     fn name(&self) -> &'static str;
-    /// Advances the group `s` by one step of size `c.dt` in the potential `pot`.
-    fn step<const D: usize, P: Potential<D>>(&self, s: &mut Lanes<D>, xi: &[Lane; D], c: &StepConsts, pot: &P);
+    /// True when [`Scheme::finish`] does something (callers may skip it otherwise).
+    const SPLIT: bool = false;
+    /// The step up to the force evaluation: `pot` gives the accelerations at the current
+    /// positions; every position update of the step happens here.
+    fn advance<const D: usize, P: Potential<D>>(
+        &self,
+        s: &mut Lanes<D>,
+        xi: &[Lane; D],
+        c: &StepConsts,
+        pot: &P,
+    );
+    /// The rest of the step, with `pot` giving the accelerations at the positions `advance`
+    /// left (velocities only). Default: nothing.
+    #[inline(always)]
+    fn finish<const D: usize, P: Potential<D>>(
+        &self,
+        _s: &mut Lanes<D>,
+        _c: &StepConsts,
+        _pot: &P,
+    ) {
+    }
+    /// A whole step of size `c.dt` in a closed-form potential `pot`.
+    #[inline(always)]
+    fn step<const D: usize, P: Potential<D>>(
+        &self,
+        s: &mut Lanes<D>,
+        xi: &[Lane; D],
+        c: &StepConsts,
+        pot: &P,
+    ) {
+        self.advance(s, xi, c, pot);
+        self.finish(s, c, pot);
+    }
 }
 
 /// The exact flow of du/dt = -gamma u/|u| over a time h/gamma: shrink |u| by `h`, stop at 0.
@@ -22,7 +59,7 @@ pub trait Scheme: Sync {
 ///
 /// ```
 /// use granvdf_langevin::scheme::shrink;
-/// let mut u = [[3.0; 8], [4.0; 8]];
+/// let mut u = [[3.0; granvdf_langevin::state::LANES], [4.0; granvdf_langevin::state::LANES]];
 /// shrink(&mut u, 2.5);
 /// assert_eq!((u[0][0], u[1][0]), (1.5, 2.0));
 /// shrink(&mut u, 10.0);
@@ -30,16 +67,22 @@ pub trait Scheme: Sync {
 /// ```
 #[inline(always)]
 pub fn shrink<const D: usize>(u: &mut [Lane; D], h: f64) {
-    for k in 0..LANES {
-        let mut r2 = 0.0;
-        for c in u.iter() {
-            r2 += c[k] * c[k];
+    // Component-major loops: each is one vector operation over the lanes.
+    let mut r2 = [0.0; LANES];
+    for c in u.iter() {
+        for k in 0..LANES {
+            r2[k] += c[k] * c[k];
         }
-        let t = 1.0 - h / r2.sqrt();
+    }
+    let mut f = [0.0; LANES];
+    for k in 0..LANES {
+        let t = 1.0 - h / r2[k].sqrt();
         // NaN (0/0) and negative both give 0: a select, which vectorises to a max.
-        let f = if t > 0.0 { t } else { 0.0 };
-        for c in u.iter_mut() {
-            c[k] *= f;
+        f[k] = if t > 0.0 { t } else { 0.0 };
+    }
+    for c in u.iter_mut() {
+        for k in 0..LANES {
+            c[k] *= f[k];
         }
     }
 }
@@ -86,7 +129,13 @@ impl Scheme for EulerMaruyama {
     }
 
     #[inline(always)]
-    fn step<const D: usize, P: Potential<D>>(&self, s: &mut Lanes<D>, xi: &[Lane; D], c: &StepConsts, pot: &P) {
+    fn advance<const D: usize, P: Potential<D>>(
+        &self,
+        s: &mut Lanes<D>,
+        xi: &[Lane; D],
+        c: &StepConsts,
+        pot: &P,
+    ) {
         let old = s.u;
         let mut fr = [0.0; LANES];
         for (k, f) in fr.iter_mut().enumerate() {
@@ -94,7 +143,11 @@ impl Scheme for EulerMaruyama {
             for comp in old.iter() {
                 r2 += comp[k] * comp[k];
             }
-            *f = if r2 > 0.0 { c.gamma_dt / r2.sqrt() } else { 0.0 };
+            *f = if r2 > 0.0 {
+                c.gamma_dt / r2.sqrt()
+            } else {
+                0.0
+            };
         }
         kick(s, pot, c.dt);
         for comp in 0..D {
@@ -118,7 +171,13 @@ impl Scheme for ExactFriction {
     }
 
     #[inline(always)]
-    fn step<const D: usize, P: Potential<D>>(&self, s: &mut Lanes<D>, xi: &[Lane; D], c: &StepConsts, pot: &P) {
+    fn advance<const D: usize, P: Potential<D>>(
+        &self,
+        s: &mut Lanes<D>,
+        xi: &[Lane; D],
+        c: &StepConsts,
+        pot: &P,
+    ) {
         kick(s, pot, c.dt);
         add_noise(s, xi, c.sigma);
         shrink(&mut s.u, c.gamma_dt);
@@ -132,19 +191,31 @@ impl Scheme for ExactFriction {
 pub struct Strang;
 
 impl Scheme for Strang {
+    const SPLIT: bool = true;
+
     fn name(&self) -> &'static str {
         "strang"
     }
 
     #[inline(always)]
-    fn step<const D: usize, P: Potential<D>>(&self, s: &mut Lanes<D>, xi: &[Lane; D], c: &StepConsts, pot: &P) {
+    fn advance<const D: usize, P: Potential<D>>(
+        &self,
+        s: &mut Lanes<D>,
+        xi: &[Lane; D],
+        c: &StepConsts,
+        pot: &P,
+    ) {
         let h = 0.5 * c.dt;
         shrink(&mut s.u, 0.5 * c.gamma_dt);
         kick(s, pot, h);
         drift(s, h);
         add_noise(s, xi, c.sigma);
         drift(s, h);
-        kick(s, pot, h);
+    }
+
+    #[inline(always)]
+    fn finish<const D: usize, P: Potential<D>>(&self, s: &mut Lanes<D>, c: &StepConsts, pot: &P) {
+        kick(s, pot, 0.5 * c.dt);
         shrink(&mut s.u, 0.5 * c.gamma_dt);
     }
 }

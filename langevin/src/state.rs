@@ -1,8 +1,13 @@
 //! The solver's storage: a group of `LANES` trajectories in structure-of-arrays form, advanced
 //! together so that the per-step arithmetic vectorises and independent dependency chains overlap.
 
-/// Trajectories advanced together (one SIMD-friendly group).
-pub const LANES: usize = 8;
+/// Trajectories advanced together (one SIMD-friendly group). A step of one group is a chain of
+/// dependent operations (a square root and a division among them), so the group must be wide
+/// enough to hide their latency: measured on the 2D exact-friction bench, 8 lanes give 1.0e8
+/// particle-steps/s, 16 give 1.5e8, 32 give 1.2e8 (register spills). At most 32 (lane masks are
+/// `u32`).
+pub const LANES: usize = 16;
+const _: () = assert!(LANES <= 32);
 
 /// One component of a group: the value of each lane.
 pub type Lane = [f64; LANES];
@@ -19,7 +24,10 @@ pub struct Lanes<const D: usize> {
 impl<const D: usize> Lanes<D> {
     /// All lanes at rest at the origin.
     pub fn zero() -> Self {
-        Self { u: [[0.0; LANES]; D], x: [[0.0; LANES]; D] }
+        Self {
+            u: [[0.0; LANES]; D],
+            x: [[0.0; LANES]; D],
+        }
     }
 
     /// The velocity of lane `k` as a vector.
@@ -57,6 +65,11 @@ impl StepConsts {
     /// assert!((c.sigma - 0.1).abs() < 1e-15);
     /// ```
     pub fn new(gamma: f64, noise: f64, dt: f64) -> Self {
-        Self { dt, gamma, gamma_dt: gamma * dt, sigma: (2.0 * noise * dt).sqrt() }
+        Self {
+            dt,
+            gamma,
+            gamma_dt: gamma * dt,
+            sigma: (2.0 * noise * dt).sqrt(),
+        }
     }
 }
