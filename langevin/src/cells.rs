@@ -4,6 +4,7 @@
 //! so that every neighbour loop visits the same particles in the same order on any thread count.
 
 use crate::error::{check_positive, LangevinError};
+use rayon::prelude::*;
 
 /// What happens at the faces of the box [0, L]^d.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -58,7 +59,9 @@ impl BoxGeom {
         }
     }
 
-    /// The separation x_i - x_j, by minimum image when periodic, in \[x\].
+    /// The separation x_i - x_j of two folded positions (each in [0, L) per axis when periodic),
+    /// by minimum image when periodic, in \[x\]. Selects, not `round` (a libm call on
+    /// baseline x86-64, 12 % of an interacting run's profile).
     ///
     /// ```
     /// use granvdf_langevin::cells::{BoxGeom, Boundary};
@@ -71,7 +74,13 @@ impl BoxGeom {
         std::array::from_fn(|c| {
             let d = xi[c] - xj[c];
             if self.boundary == Boundary::Periodic {
-                d - l * (d / l).round()
+                if d > 0.5 * l {
+                    d - l
+                } else if d < -0.5 * l {
+                    d + l
+                } else {
+                    d
+                }
             } else {
                 d
             }
@@ -85,7 +94,7 @@ impl BoxGeom {
         let l = self.length;
         std::array::from_fn(|c| match self.boundary {
             Boundary::Periodic => {
-                let w = x[c] - l * (x[c] / l).floor();
+                let w = x[c] - l * floor(x[c] / l);
                 if w >= l {
                     0.0
                 } else {
@@ -159,6 +168,8 @@ pub struct CellList<const D: usize> {
     /// Folded positions in the order of `order`.
     pub pos: Vec<[f64; D]>,
     cell_of: Vec<u32>,
+    /// Folded positions by particle index (scratch of `build`).
+    folded: Vec<[f64; D]>,
 }
 
 impl<const D: usize> CellList<D> {
@@ -209,7 +220,7 @@ impl<const D: usize> CellList<D> {
             }
         }
         nb_start.push(neighbours.len() as u32);
-        Self { per_axis, side, nb_start, neighbours, start: vec![0; cells + 1], order: Vec::new(), pos: Vec::new(), cell_of: Vec::new() }
+        Self { per_axis, side, nb_start, neighbours, start: vec![0; cells + 1], order: Vec::new(), pos: Vec::new(), cell_of: Vec::new(), folded: Vec::new() }
     }
 
     fn coords(mut cell: usize, n: usize) -> [usize; D] {
@@ -223,21 +234,22 @@ impl<const D: usize> CellList<D> {
     /// The cell of a folded position.
     #[inline(always)]
     pub fn cell_of_position(&self, w: &[f64; D]) -> usize {
-        let mut id = 0;
-        for c in (0..D).rev() {
-            let q = ((w[c] / self.side) as usize).min(self.per_axis - 1);
-            id = id * self.per_axis + q;
-        }
-        id
+        cell_index(w, self.per_axis, self.side)
     }
 
     /// Sorts the particles at positions `x` (any order of magnitude; folded with `b`) into cells:
     /// a counting sort, stable in the particle index.
     pub fn build(&mut self, b: &BoxGeom, x: &[[f64; D]]) {
         let cells = self.start.len() - 1;
-        let folded: Vec<[f64; D]> = x.iter().map(|p| b.fold(p)).collect();
-        let cell_of: Vec<u32> = folded.iter().map(|w| self.cell_of_position(w) as u32).collect();
-        self.cell_of = cell_of;
+        // Folding and binning in parallel (each particle alone: the same for any thread count),
+        // the counting sort itself serially (a pass of increments).
+        self.folded.resize(x.len(), [0.0; D]);
+        self.cell_of.resize(x.len(), 0);
+        let (per_axis, side) = (self.per_axis, self.side);
+        self.folded.par_iter_mut().zip(self.cell_of.par_iter_mut()).zip(x.par_iter()).with_min_len(4096).for_each(|((f, c), p)| {
+            *f = b.fold(p);
+            *c = cell_index(f, per_axis, side) as u32;
+        });
         self.start.iter_mut().for_each(|s| *s = 0);
         for &c in &self.cell_of {
             self.start[c as usize + 1] += 1;
@@ -252,7 +264,7 @@ impl<const D: usize> CellList<D> {
             let slot = fill[c as usize] as usize;
             fill[c as usize] += 1;
             self.order[slot] = i as u32;
-            self.pos[slot] = folded[i];
+            self.pos[slot] = self.folded[i];
         }
     }
 
@@ -266,6 +278,34 @@ impl<const D: usize> CellList<D> {
     #[inline(always)]
     pub fn neighbour_cells(&self, cell: usize) -> &[u32] {
         &self.neighbours[self.nb_start[cell] as usize..self.nb_start[cell + 1] as usize]
+    }
+}
+
+/// The cell of a folded position `w` in a grid of `per_axis` cells of side `side` per axis
+/// (coordinates past the last face clamp to the last cell).
+#[inline(always)]
+fn cell_index<const D: usize>(w: &[f64; D], per_axis: usize, side: f64) -> usize {
+    let mut id = 0;
+    for c in (0..D).rev() {
+        let q = ((w[c] / side) as usize).min(per_axis - 1);
+        id = id * per_axis + q;
+    }
+    id
+}
+
+/// floor(t) for |t| < 2^62 by truncation (inlined; `f64::floor` is a libm call on baseline
+/// x86-64), the same value as `f64::floor` there.
+#[inline(always)]
+fn floor(t: f64) -> f64 {
+    if t.abs() < 4.0e18 {
+        let q = t as i64 as f64;
+        if q > t {
+            q - 1.0
+        } else {
+            q
+        }
+    } else {
+        t.floor()
     }
 }
 
@@ -296,5 +336,27 @@ mod tests {
         cl.build(&b, &[[3.5], [0.2], [3.9], [0.1], [2.0]]);
         assert_eq!(cl.order, vec![1, 3, 4, 0, 2]);
         assert_eq!(cl.start, vec![0, 2, 2, 3, 5]);
+    }
+
+    #[test]
+    fn truncating_floor_and_select_minimum_image_match_the_libm_forms() {
+        let mut r = crate::rng::Xoshiro256pp::stream(3, 0);
+        for _ in 0..100_000 {
+            let t = (r.uniform() - 0.5) * 10f64.powi((r.uniform() * 30.0) as i32 - 10);
+            assert_eq!(floor(t), t.floor(), "{t}");
+        }
+        for t in [-1.0, -0.5, 0.0, 0.5, 1.0, 3.0, -3.0, 1e300, -1e300, f64::MAX] {
+            assert_eq!(floor(t), t.floor(), "{t}");
+        }
+        assert!(floor(f64::NAN).is_nan());
+        let b = BoxGeom { length: 7.0, boundary: Boundary::Periodic };
+        for _ in 0..100_000 {
+            let (xi, xj) = ([r.uniform() * 7.0], [r.uniform() * 7.0]);
+            let d = xi[0] - xj[0];
+            let want = d - 7.0 * (d / 7.0).round();
+            if (d.abs() - 3.5).abs() > 1e-12 {
+                assert_eq!(b.separation(&xi, &xj)[0], want);
+            }
+        }
     }
 }

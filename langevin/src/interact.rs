@@ -202,9 +202,11 @@ impl<const D: usize> System<D> {
     }
 
     fn gather_positions(&mut self) {
-        for i in 0..self.n {
-            self.x[i] = self.groups[i / LANES].position(i % LANES);
-        }
+        self.x.par_chunks_mut(LANES).zip(self.groups.par_iter()).with_min_len(256).for_each(|(x, s)| {
+            for (k, p) in x.iter_mut().enumerate() {
+                *p = s.position(k);
+            }
+        });
     }
 
     /// Total momentum per unit mass sum_i u_i, in \[u\].
@@ -255,20 +257,28 @@ impl<const D: usize> System<D> {
         self.cells.build(&g, &self.x);
         self.pair_energy =
             pair_accelerations(&self.cells, &g, law, self.cfg.mass, &self.x, &mut self.a);
-        self.wall_energy = 0.0;
-        for i in 0..self.n {
-            let (w, e) = g.wall_force(&self.x[i], self.cfg.mass);
-            let ext = if P::FREE {
-                [0.0; D]
-            } else {
-                pot.accel(&self.x[i])
-            };
-            (0..D).for_each(|c| self.a[i][c] += w[c] + ext[c]);
-            self.wall_energy += e;
-        }
-        for i in 0..self.n {
-            (0..D).for_each(|c| self.accel[i / LANES][c][i % LANES] = self.a[i][c]);
-        }
+        // Walls, external field and the copy into lanes, group by group in parallel; the wall
+        // energy summed over groups in index order (the same bits for any thread count).
+        let mass = self.cfg.mass;
+        let walls: Vec<f64> = self
+            .a
+            .par_chunks_mut(LANES)
+            .zip(self.x.par_chunks(LANES))
+            .zip(self.accel.par_iter_mut())
+            .with_min_len(256)
+            .map(|((a, x), lanes)| {
+                let mut energy = 0.0;
+                for (k, (ai, xi)) in a.iter_mut().zip(x).enumerate() {
+                    let (w, e) = g.wall_force(xi, mass);
+                    let ext = if P::FREE { [0.0; D] } else { pot.accel(xi) };
+                    (0..D).for_each(|c| ai[c] += w[c] + ext[c]);
+                    (0..D).for_each(|c| lanes[c][k] = ai[c]);
+                    energy += e;
+                }
+                energy
+            })
+            .collect();
+        self.wall_energy = walls.iter().sum();
     }
 
     /// Advances the system by one step of `scheme` with pair law `law` and external potential
