@@ -234,9 +234,10 @@ impl<const D: usize> System<D> {
     }
 
     /// Pair plus soft-wall energy at the current positions, in \[m\]\[u\]^2 (external potentials
-    /// are given by their force only and are not included; NaN for a force-only pair law).
+    /// are given by their force only and are not included; a force-only pair law integrates its
+    /// force, [`crate::pair::energy_from_force`]).
     pub fn potential_energy<L: PairLaw>(&mut self, law: &L) -> f64 {
-        self.forces(law, &Free);
+        self.evaluate(law, &Free, true);
         self.fresh = false;
         self.pair_energy + self.wall_energy
     }
@@ -251,12 +252,18 @@ impl<const D: usize> System<D> {
     /// between steps calls this first (a step otherwise reuses the accelerations evaluated at
     /// the end of the previous one).
     pub fn forces<L: PairLaw, P: Potential<D>>(&mut self, law: &L, pot: &P) {
+        self.evaluate(law, pot, false);
         self.fresh = true;
+    }
+
+    /// Accelerations at the current positions into `a` and `accel`; the pair energy too when
+    /// `energy` (else `pair_energy` is 0).
+    fn evaluate<L: PairLaw, P: Potential<D>>(&mut self, law: &L, pot: &P, energy: bool) {
         let g = self.cfg.geom;
         self.gather_positions();
         self.cells.build(&g, &self.x);
         self.pair_energy =
-            pair_accelerations(&self.cells, &g, law, self.cfg.mass, &self.x, &mut self.a);
+            pair_accelerations(&self.cells, &g, law, self.cfg.mass, &self.x, &mut self.a, energy);
         // Walls, external field and the copy into lanes, group by group in parallel; the wall
         // energy summed over groups in index order (the same bits for any thread count).
         let mass = self.cfg.mass;

@@ -9,7 +9,7 @@ use granvdf_langevin::cells::{Boundary, BoxGeom, CellList};
 use granvdf_langevin::ensemble::{run, run_free, Init, Outcome};
 use granvdf_langevin::exact;
 use granvdf_langevin::interact::{run_soft, InteractConfig, Placement, System};
-use granvdf_langevin::pair::{brute_force_accelerations, pair_accelerations, PairFn, SoftSphere};
+use granvdf_langevin::pair::{brute_force_accelerations, pair_accelerations, PairFn, PairLaw, SoftSphere};
 use granvdf_langevin::potential::{Free, Harmonic};
 use granvdf_langevin::rng::Xoshiro256pp;
 use granvdf_langevin::scheme::{EulerMaruyama, ExactFriction, Scheme, SchemeKind, Strang};
@@ -27,13 +27,13 @@ fn compare_with_brute_force<const D: usize>(
     n: usize,
     lo: f64,
     hi: f64,
-    law: &impl granvdf_langevin::pair::PairLaw,
+    law: &impl PairLaw,
 ) {
     let x = random_positions::<D>(n, lo, hi, 7 + D as u64);
     let mut cl = CellList::<D>::new(&b, law.cutoff(), n);
     cl.build(&b, &x);
     let (mut a, mut r) = (vec![[0.0; D]; n], vec![[0.0; D]; n]);
-    let e = pair_accelerations(&cl, &b, law, 2.0, &x, &mut a);
+    let e = pair_accelerations(&cl, &b, law, 2.0, &x, &mut a, true);
     let e_ref = brute_force_accelerations(&b, law, 2.0, &x, &mut r);
     let scale = r.iter().flatten().map(|v| v.abs()).fold(0.0, f64::max);
     assert!(scale > 0.0, "no overlaps: the test would be empty");
@@ -47,9 +47,8 @@ fn compare_with_brute_force<const D: usize>(
         err <= 1e-12 * scale,
         "{b:?} D = {D}: max |a - a_ref| = {err} (scale {scale})"
     );
-    if e_ref.is_finite() {
-        assert!((e - e_ref).abs() <= 1e-12 * e_ref, "energy {e} vs {e_ref}");
-    }
+    assert!(e_ref > 0.0, "no pair energy: the test would be empty");
+    assert!((e - e_ref).abs() <= 1e-12 * e_ref, "energy {e} vs {e_ref}");
 }
 
 #[test]
@@ -80,7 +79,8 @@ fn cell_list_forces_equal_the_brute_force_double_loop_in_every_box_and_dimension
             compare_with_brute_force::<3>(b, 300, lo, hi, &law);
         }
     }
-    // A user force law (force only) and unwrapped periodic positions several boxes away.
+    // A user force law (force only: its energy integrated) and unwrapped periodic positions
+    // several boxes away.
     let user = PairFn {
         cutoff: 0.8,
         force: |r: f64| (0.8 - r).powi(2) / r,
@@ -184,6 +184,15 @@ fn an_external_potential_through_the_force_arrays_matches_the_closed_form_route(
 /// Max relative energy error over [0, T] and the final momentum drift of the noiseless,
 /// frictionless soft-sphere gas (64 particles, 2D periodic, heavy overlaps).
 fn conservative_run<S: Scheme>(scheme: &S, dt: f64) -> (f64, f64) {
+    let law = SoftSphere {
+        eps: 4.0,
+        sigma: 1.0,
+    };
+    conservative_run_with(scheme, &law, dt)
+}
+
+/// [`conservative_run`] with any pair law of cutoff 1.
+fn conservative_run_with<S: Scheme, L: PairLaw>(scheme: &S, law: &L, dt: f64) -> (f64, f64) {
     let mut base = config(2, dt, 64, 1.0, 5);
     (base.gamma, base.noise, base.init) = (0.0, 0.0, Init::Fixed([0.0; 3]));
     let cfg = InteractConfig {
@@ -195,11 +204,7 @@ fn conservative_run<S: Scheme>(scheme: &S, dt: f64) -> (f64, f64) {
         placement: Placement::Uniform,
         ..Default::default()
     };
-    let law = SoftSphere {
-        eps: 4.0,
-        sigma: 1.0,
-    };
-    let mut sys = System::<2>::new(&cfg, law.sigma).unwrap();
+    let mut sys = System::<2>::new(&cfg, law.cutoff()).unwrap();
     let mut r = Xoshiro256pp::stream(99, 0);
     let mut u: Vec<[f64; 2]> = (0..64)
         .map(|_| [r.uniform() - 0.5, r.uniform() - 0.5])
@@ -212,11 +217,11 @@ fn conservative_run<S: Scheme>(scheme: &S, dt: f64) -> (f64, f64) {
         .for_each(|v| *v = [v[0] - mean[0] + 0.3, v[1] - mean[1]]);
     sys.set_velocities(&u);
     let p0 = sys.momentum();
-    let e0 = sys.kinetic_energy() + sys.potential_energy(&law);
+    let e0 = sys.kinetic_energy() + sys.potential_energy(law);
     let mut worst: f64 = 0.0;
     for _ in 0..(4.0 / dt).round() as usize {
-        sys.step(scheme, &law, &Free);
-        let e = sys.kinetic_energy() + sys.potential_energy(&law);
+        sys.step(scheme, law, &Free);
+        let e = sys.kinetic_energy() + sys.potential_energy(law);
         worst = worst.max((e / e0 - 1.0).abs());
     }
     let p = sys.momentum();
@@ -249,6 +254,23 @@ fn without_friction_and_noise_momentum_is_conserved_and_energy_to_the_order_of_e
             "{name}: energy errors {e1:e}, {e2:e}, order {order:.2}, expected {want}"
         );
     }
+}
+
+/// A force-only user closure (Hertz, F = 6 (1 - r)^1.5) has an energy, the integral of its force,
+/// and Strang conserves it to second order in dt.
+#[test]
+fn a_force_only_closure_conserves_its_integrated_energy_to_second_order_with_strang() {
+    let hertz = PairFn {
+        cutoff: 1.0,
+        force: |r: f64| 6.0 * (1.0 - r).powf(1.5),
+    };
+    assert!((hertz.energy(0.6) - 2.4 * 0.4f64.powf(2.5)).abs() < 1e-13);
+    let (e1, p1) = conservative_run_with(&Strang, &hertz, 0.004);
+    let (e2, _) = conservative_run_with(&Strang, &hertz, 0.002);
+    let order = (e1 / e2).log2();
+    eprintln!("hertz closure: max |dE/E| = {e1:.3e} (dt 0.004), {e2:.3e} (dt 0.002), order {order:.2}; |dP| {p1:.1e}");
+    assert!(e1.is_finite() && e2 > 0.0, "energies {e1}, {e2}");
+    assert!((1.75..2.3).contains(&order), "energy errors {e1:e}, {e2:e}, order {order:.2}");
 }
 
 fn bits(o: &Outcome) -> Vec<u64> {
