@@ -300,6 +300,30 @@ fn run_with_noise<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
     })
 }
 
+/// True once every `period` calls (on calls period, 2 period, ...): `m % period == 0` for the
+/// m-th call without a division.
+struct Every {
+    period: usize,
+    left: usize,
+}
+
+impl Every {
+    fn new(period: usize) -> Self {
+        Self { period, left: period }
+    }
+
+    #[inline(always)]
+    fn tick(&mut self) -> bool {
+        self.left -= 1;
+        if self.left == 0 {
+            self.left = self.period;
+            true
+        } else {
+            false
+        }
+    }
+}
+
 /// Draws the initial velocities of a group from `init`.
 pub(crate) fn initial<const D: usize>(
     cfg: &EnsembleConfig,
@@ -412,6 +436,9 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
         if !group_paths.is_empty() {
             record_path(&mut group_paths, &s, 0);
         }
+        // Countdowns, not `m % every` (a 64-bit division per group-step, 5 % of the 2D bench).
+        let (mut sample, mut hist, mut corr, mut path) =
+            (Every::new(o.sample_every), Every::new(o.hist_every), Every::new(o.corr_every), Every::new(o.path_every));
         for step in 1..=total_steps {
             noise.draw_all(t, &mut rngs, &mut xi);
             scheme.step(&mut s, &xi, &c, pot);
@@ -419,13 +446,13 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
                 let m = step - cfg.burn_in;
                 let b = if cfg.time_blocks > 1 { block_of(m) } else { 0 };
                 let acc = &mut accs[b];
-                if m % o.sample_every == 0 {
+                if sample.tick() {
                     moments.record(&s);
                 }
-                if m % o.hist_every == 0 {
+                if hist.tick() {
                     acc.record_histograms(&s, active, o);
                 }
-                if o.corr_lags > 0 && m % o.corr_every == 0 {
+                if corr.tick() && o.corr_lags > 0 {
                     ring.record(&s, active, acc);
                 }
                 if cfg.time_blocks > 1 && m < cfg.steps && block_of(m + 1) != b {
@@ -433,7 +460,7 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
                     moments = LaneMoments::new(active);
                 }
             }
-            if !group_paths.is_empty() && step % o.path_every == 0 {
+            if path.tick() && !group_paths.is_empty() {
                 record_path(&mut group_paths, &s, step);
             }
         }
