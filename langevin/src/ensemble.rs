@@ -28,7 +28,7 @@ pub struct EnsembleConfig {
     pub dim: usize,
     /// Coulomb friction gamma >= 0, in \[u\]/\[t\].
     pub gamma: f64,
-    /// Noise strength D >= 0 (<eta eta> = 2 D delta), in \[u\]^2/\[t\].
+    /// Noise strength D >= 0 (`<eta eta> = 2 D delta`), in \[u\]^2/\[t\].
     pub noise: f64,
     /// Time step dt > 0, in \[t\].
     pub dt: f64,

@@ -28,15 +28,29 @@
 //!
 //! # Performance
 //!
-//! Trajectories run in groups of [`state::LANES`] (structure of arrays), each with its own
-//! xoshiro256++ stream and a ziggurat normal generator; the hot loop allocates nothing. On x86-64
-//! with AVX2 the chunk loop is compiled twice and the AVX2 copy is used (same results bit for bit;
-//! set `GRANVDF_NO_AVX2=1` to force the baseline copy). The bounded three-point noise
+//! Trajectories run in groups of [`state::LANES`] = 16 (structure of arrays): a step of one group
+//! is a chain of dependent operations (a square root and a division among them), and 16
+//! independent lanes hide their latency. Each trajectory has its own xoshiro256++ stream; the 16
+//! streams of a group advance together in one vectorised update ([`rng::LaneRng`]), and the
+//! ziggurat's fast path runs over all lanes at once, the rare rejections (about 1 % of draws)
+//! lane by lane, so every lane draws exactly the numbers of its scalar stream. The hot loop
+//! allocates nothing and divides nothing but the friction factor. On x86-64 with AVX2 the chunk
+//! loop is compiled twice and the AVX2 copy is used (same results bit for bit; set
+//! `GRANVDF_NO_AVX2=1` to force the baseline copy). The bounded three-point noise
 //! ([`normal::NoiseLaw::ThreePoint`]) is an option for weak-order studies, never the default.
 //!
-//! Interacting particles ([`interact`]): soft pair repulsion (or a user force law) with a cell
-//! list, in a periodic, reflecting or soft-walled box, stepped by the same schemes with the pair
-//! force as a drift evaluated at the start of the step; error bars from blocks in time.
+//! Measured (`granvdf bench langevin --dim 2 --particles 1000000 --steps 300 --scheme exact
+//! --threads N`, moments every step and histograms every 10, 2-core Xeon VM, medians of 5):
+//! 1.5e8 particle-steps/s on one thread, 3.1e8 on two; with sparse sampling
+//! (`--sample-every 1000 --hist-every 1000`) 2.2e8 and 4.0e8. A vectorised numpy
+//! Euler-Maruyama does about 1e7.
+//!
+//! Interacting particles ([`interact`]): soft pair repulsion (or a user force law, whose energy
+//! is the integral of its force) with a cell list, in a periodic, reflecting or soft-walled box,
+//! stepped by the same schemes with one force evaluation per step: [`scheme::Scheme::advance`]
+//! with the forces at the start of the step, then [`scheme::Scheme::finish`] with the forces at
+//! the new positions, so Strang stays second order (velocity Verlet without friction and noise);
+//! error bars from blocks in time.
 //!
 //! # Layout
 //! - [`exact`]: stationary law, moments, flatness, marginals, T-D-gamma relation, D_x.

@@ -10,7 +10,7 @@
 use argmin::core::{Error, IterState, Jacobian, Operator, Problem, Solver, State, TerminationReason, TerminationStatus, KV};
 use nalgebra::{DMatrix, DVector};
 
-/// The state of the loop: parameters Vec<f64>, Jacobian DMatrix (n x p), residuals Vec<f64>,
+/// The state of the loop: parameters `Vec<f64>`, Jacobian `DMatrix` (n x p), residuals `Vec<f64>`,
 /// cost chi^2.
 pub type LmState = IterState<Vec<f64>, (), DMatrix<f64>, (), Vec<f64>, f64>;
 

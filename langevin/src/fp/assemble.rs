@@ -13,7 +13,7 @@ use super::drift::FpModel;
 use super::grid::{out_of_range, sphere_surface, Grid};
 use crate::LangevinError;
 
-/// A tridiagonal matrix: `lower[i]` = K[i][i-1] (lower[0] = 0), `upper[i]` = K[i][i+1]
+/// A tridiagonal matrix: `lower[i] = K[i][i-1]` (`lower[0] = 0`), `upper[i] = K[i][i+1]`
 /// (upper[n-1] = 0).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tridiag {

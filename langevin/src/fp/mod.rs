@@ -12,7 +12,7 @@
 //! - [`steady`]: K P = 0 with the null space pinned, normalised.
 //! - [`relax`]: backward Euler and Crank-Nicolson, observers, the fitted decay rate.
 //! - [`density`]: mass, moments, flatness, L1 distances.
-//! - [`reference`]: P_st and its moments (SPEC section 4).
+//! - [`reference`](mod@reference): P_st and its moments (SPEC section 4).
 
 pub mod assemble;
 pub mod bernoulli;
