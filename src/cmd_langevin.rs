@@ -2,7 +2,7 @@
 //! the scheme speed-accuracy study, and the particle-steps benchmark.
 
 use crate::output::{ensure_dir, progress_bar, write_atomic, write_json, CliResult};
-use crate::plot::{self, Chart, Mark, Series};
+use crate::figures::{fig_density_vs_exact, fig_loglog_panels, LogLogPanel};
 use clap::{Args, Subcommand};
 use granvdf_langevin::cells::{Boundary, BoxGeom};
 use granvdf_langevin::ensemble::{run_free, EnsembleConfig, Init, Outcome};
@@ -322,18 +322,18 @@ fn write_run_outputs(a: &RunArgs, cfg: &EnsembleConfig, out: &Outcome, wall: f64
         }
         write_atomic(&a.out.join("paths.csv"), s.as_bytes())?;
     }
-    let chart = Chart {
-        title: format!("u_x histogram, d = {}, {} scheme, dt = {}", cfg.dim, m.scheme.name(), cfg.dt),
-        x_label: "u_x".into(),
-        y_label: "density".into(),
-        log_x: false,
-        log_y: true,
-    };
-    let series = vec![
-        Series { name: "measured".into(), points: comp_pts, mark: Mark::Points },
-        Series { name: "exact marginal of P_st".into(), points: exact_pts, mark: Mark::Line },
-    ];
-    plot::write_png(&a.out.join("hist_component.png"), 800, 560, &[(chart, series)])?;
+    let title = format!("u_x histogram, d = {}, {} scheme, dt = {}", cfg.dim, m.scheme.name(), cfg.dt);
+    let exact_curves = if exact_pts.is_empty() { vec![] } else { vec![("exact marginal of P_st".to_string(), exact_pts)] };
+    fig_density_vs_exact(
+        &a.out.join("hist_component.png"),
+        &title,
+        "u_x",
+        "density",
+        &[("measured".to_string(), comp_pts)],
+        &exact_curves,
+        false,
+        (800, 560),
+    )?;
     Ok(())
 }
 
@@ -363,29 +363,17 @@ fn study_cmd(a: StudyArgs) -> CliResult {
         )?;
     }
     write_atomic(&a.out.join("study.csv"), s.as_bytes())?;
-    let per = |f: &dyn Fn(&granvdf_langevin::study::StudyPoint) -> f64| -> Vec<Series> {
-        schemes
-            .iter()
-            .map(|k| Series {
-                name: k.name().into(),
-                points: points.iter().filter(|p| p.scheme == *k).map(|p| (p.dt, f(p))).collect(),
-                mark: Mark::LinePoints,
-            })
-            .collect()
+    let per = |f: &dyn Fn(&granvdf_langevin::study::StudyPoint) -> f64| -> Vec<(String, Vec<(f64, f64)>)> {
+        schemes.iter().map(|k| (k.name().to_string(), points.iter().filter(|p| p.scheme == *k).map(|p| (p.dt, f(p))).collect())).collect()
     };
-    let mk = |title: &str, y: &str| Chart { title: title.into(), x_label: "dt".into(), y_label: y.into(), log_x: true, log_y: true };
-    let mut err_series = per(&|p| p.var_rel_error.abs());
-    err_series.push(Series {
-        name: "statistical error (1 SE)".into(),
-        points: points.iter().filter(|p| p.scheme == schemes[0]).map(|p| (p.dt, p.var.se / p.var.value)).collect(),
-        mark: Mark::Line,
-    });
-    let charts = vec![
-        (mk("|relative error of <u_x^2>|", "|<u_x^2>/exact - 1|"), err_series),
-        (mk("|error of the flatness|", "|F - 3(d+3)/(d+1)|"), per(&|p| p.flatness_error.abs())),
-        (mk(&format!("wall time to {} relative error", a.target), "seconds"), per(&|p| p.time_to_target)),
+    let panel = |title: &str, y: &str, curves, references| LogLogPanel { title: title.into(), x_label: "dt".into(), y_label: y.into(), curves, references };
+    let se: Vec<(f64, f64)> = points.iter().filter(|p| p.scheme == schemes[0]).map(|p| (p.dt, p.var.se / p.var.value)).collect();
+    let panels = [
+        panel("|relative error of <u_x^2>|", "|<u_x^2>/exact - 1|", per(&|p| p.var_rel_error.abs()), vec![("statistical error (1 SE)".to_string(), se)]),
+        panel("|error of the flatness|", "|F - 3(d+3)/(d+1)|", per(&|p| p.flatness_error.abs()), vec![]),
+        panel(&format!("wall time to {} relative error", a.target), "seconds", per(&|p| p.time_to_target), vec![]),
     ];
-    plot::write_png(&a.out.join("study.png"), 620, 520, &charts)?;
+    fig_loglog_panels(&a.out.join("study.png"), &panels, (620, 520))?;
     eprintln!("wrote {}", a.out.display());
     Ok(())
 }

@@ -312,6 +312,52 @@ pub fn fig_density_vs_exact(
     render(path, size, &[p])
 }
 
+/// One panel of [`fig_loglog_panels`]: curves drawn as lines with markers, references as dashed
+/// lines, each (label, [(x, y)]).
+pub struct LogLogPanel {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub curves: Vec<(String, Vec<(f64, f64)>)>,
+    pub references: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+/// Panels side by side on log-log axes (error and cost against the step size, say), each
+/// `panel_size` pixels; points that are not positive are left out.
+pub fn fig_loglog_panels(path: &Path, panels: &[LogLogPanel], panel_size: (u32, u32)) -> Result<(), FigureError> {
+    let empty = || FigureError::Empty(path.display().to_string());
+    let mut out = Vec::new();
+    for lp in panels {
+        let all = || lp.curves.iter().chain(&lp.references).flat_map(|c| c.1.iter().copied()).filter(|p| p.0 > 0.0 && p.1 > 0.0);
+        let x_range = auto_range(all().map(|p| p.0), true).ok_or_else(empty)?;
+        let y_range = auto_range(all().map(|p| p.1), true).ok_or_else(empty)?;
+        let mut layers = Vec::new();
+        for (i, (name, pts)) in lp.curves.iter().enumerate() {
+            let q: Vec<[f64; 4]> = pts.iter().map(|&(x, y)| [x, y, 0.0, 0.0]).collect();
+            layers.push(Layer { name: String::new(), style: Style::Line, colour: colour(i), pts: q.clone() });
+            layers.push(Layer { name: name.clone(), style: Style::Points(MARKERS[i % 4]), colour: colour(i), pts: q });
+        }
+        for (name, pts) in &lp.references {
+            layers.push(Layer::curve(name, Style::Dashed, GREY, pts.iter().copied()));
+        }
+        out.push(Panel {
+            title: lp.title.clone(),
+            x_label: lp.x_label.clone(),
+            y_label: lp.y_label.clone(),
+            log_x: true,
+            log_y: true,
+            x_range,
+            y_range,
+            legend: SeriesLabelPosition::UpperLeft,
+            layers,
+        });
+    }
+    if out.is_empty() {
+        return Err(empty());
+    }
+    render(path, (panel_size.0 * out.len() as u32, panel_size.1), &out)
+}
+
 /// Tabulates `f` at `n` + 1 points on [lo, hi] (geometric spacing if `log`), e.g. P_st for
 /// [`fig_density_vs_exact`].
 pub fn exact_curve(f: impl Fn(f64) -> f64, lo: f64, hi: f64, n: usize, log: bool) -> Vec<(f64, f64)> {

@@ -135,6 +135,23 @@ fn the_density_figure_is_a_png_of_the_stated_size_on_both_axis_kinds() {
 }
 
 #[test]
+fn the_loglog_panels_figure_is_a_png_of_three_panel_widths() {
+    let dts: [f64; 6] = [0.025, 0.05, 0.1, 0.2, 0.4, 0.8];
+    let panel = |title: &str, slope: f64| LogLogPanel {
+        title: title.into(),
+        x_label: "dt".into(),
+        y_label: "error".into(),
+        curves: vec![("order 1".into(), dts.iter().map(|&h| (h, 0.4 * h.powf(slope))).collect()), ("zero".into(), vec![(0.1, 0.0)])],
+        references: vec![("1 SE".into(), dts.iter().map(|&h| (h, 2e-3)).collect())],
+    };
+    let p = out("loglog.png");
+    fig_loglog_panels(&p, &[panel("a", 1.0), panel("b", 1.5), panel("c", 2.0)], (500, 400)).unwrap();
+    assert_eq!(png_size(&p), (1500, 400));
+    let none = LogLogPanel { title: "x".into(), x_label: "x".into(), y_label: "y".into(), curves: vec![("neg".into(), vec![(-1.0, 1.0)])], references: vec![] };
+    assert!(matches!(fig_loglog_panels(&out("none.png"), &[none], (500, 400)), Err(FigureError::Empty(_))));
+}
+
+#[test]
 fn empty_or_tiny_figures_are_refused_with_a_clear_error() {
     let p = out("empty.png");
     let e = fig_vdf(&p, "t", &[("x".into(), vec![(0.0, f64::NAN)])], &VdfOverlays::default(), VDF_SIZE).unwrap_err();
