@@ -1,18 +1,25 @@
-//! Standard normal variates: a 256-layer ziggurat (Marsaglia and Tsang 2000, in the symmetric form
+//! Standard normal variates: a 1024-layer ziggurat (Marsaglia and Tsang 2000, in the symmetric form
 //! of Doornik 2005), and a bounded three-point alternative for weak-order schemes.
 
 use crate::rng::{LaneRng, Xoshiro256pp};
 use crate::state::{Lane, LANES};
 use std::sync::OnceLock;
 
-/// Number of layers of the ziggurat.
-const LAYERS: usize = 256;
-/// Right edge of the base layer (Marsaglia and Tsang 2000, 256 layers).
-const ZIG_R: f64 = 3.654_152_885_361_008_8;
-/// Area of each layer, the base layer including its tail.
-const ZIG_V: f64 = 0.004_928_673_233_99;
+/// Number of layers of the ziggurat. 1024 rather than Marsaglia and Tsang's 256: a draw leaves
+/// the fast path with probability 0.43 % instead of 1.49 %, which matters when 16 lanes draw
+/// together (a group falls back to the lane-by-lane path 6.6 % of the time instead of 21 %); the
+/// tables (16 KiB) still sit in L1.
+const LAYERS: usize = 1024;
+/// Low bits of a draw that pick the layer.
+const LAYER_MASK: u64 = LAYERS as u64 - 1;
+/// Right edge of the base layer for 1024 layers: the root R of the closing condition (the top
+/// layer ends at f = 1), found by bisection in double precision.
+const ZIG_R: f64 = 4.038_849_846_109_505;
+/// Area of each layer, the base layer including its tail: R f(R) + sqrt(pi/2) erfc(R/sqrt 2).
+const ZIG_V: f64 = 0.001_226_324_646_353_085_2;
 
-/// Ziggurat tables: layer edges `x` (decreasing, `x[256] = 0`) and the density `f = exp(-x^2/2)`.
+/// Ziggurat tables: layer edges `x` (decreasing, `x[LAYERS] = 0`) and the density
+/// `f = exp(-x^2/2)`.
 pub(crate) struct Tables {
     pub(crate) x: [f64; LAYERS + 1],
     pub(crate) f: [f64; LAYERS + 1],
@@ -66,7 +73,7 @@ pub fn standard_normal(rng: &mut Xoshiro256pp) -> f64 {
 pub(crate) fn standard_normal_with(t: &Tables, rng: &mut Xoshiro256pp) -> f64 {
     loop {
         let bits = rng.next_u64();
-        let i = (bits & 0xff) as usize;
+        let i = (bits & LAYER_MASK) as usize;
         // Uniform in [-1, 1) from the top 52 bits: a float in [2, 4), minus 3.
         let u = f64::from_bits((bits >> 12) | 0x4000_0000_0000_0000) - 3.0;
         let x = u * t.x[i];
@@ -88,7 +95,7 @@ pub(crate) fn standard_normal_lanes(t: &Tables, rng: &mut LaneRng, out: &mut Lan
     let mut miss = 0u32;
     let mut uu = [0.0; LANES];
     for k in 0..LANES {
-        let i = (bits[k] & 0xff) as usize;
+        let i = (bits[k] & LAYER_MASK) as usize;
         let u = f64::from_bits((bits[k] >> 12) | 0x4000_0000_0000_0000) - 3.0;
         let x = u * t.x[i];
         out[k] = x;
@@ -116,7 +123,7 @@ fn finish_lanes(
         let k = miss.trailing_zeros() as usize;
         miss &= miss - 1;
         let mut r = rng.lane(k);
-        out[k] = match slow_path(t, &mut r, (bits[k] & 0xff) as usize, uu[k], out[k]) {
+        out[k] = match slow_path(t, &mut r, (bits[k] & LAYER_MASK) as usize, uu[k], out[k]) {
             Some(v) => v,
             None => standard_normal_with(t, &mut r),
         };
@@ -190,8 +197,60 @@ const THREE_POINT: [f64; 6] = [-S3, S3, 0.0, 0.0, 0.0, 0.0];
 mod tests {
     use super::*;
 
+    /// The tables close: every layer has the area V, the base layer with its tail, and the top
+    /// layer ends at the mode (f = 1) to rounding.
+    #[test]
+    fn the_ziggurat_layers_have_equal_areas_and_close_at_the_mode() {
+        let t = tables();
+        let tail = (std::f64::consts::PI / 2.0).sqrt() * statrs::function::erf::erfc(ZIG_R / 2f64.sqrt());
+        let v = ZIG_R * pdf(ZIG_R) + tail;
+        // (statrs erfc is good to about 1e-10 relative here; V came from libm erfc.)
+        assert!((v / ZIG_V - 1.0).abs() < 1e-11, "V = {v} vs {ZIG_V}");
+        assert!((t.x[0] * t.f[1] - ZIG_V).abs() < 1e-15);
+        for i in 1..LAYERS - 1 {
+            let area = t.x[i] * (t.f[i + 1] - t.f[i]);
+            assert!((area / ZIG_V - 1.0).abs() < 1e-9, "layer {i}: area {area} vs {ZIG_V}");
+        }
+        let top = ZIG_V / t.x[LAYERS - 1] + t.f[LAYERS - 1];
+        assert!((top - 1.0).abs() < 1e-12, "top layer ends at f = {top}");
+        assert_eq!(t.x[LAYERS], 0.0);
+    }
+
+    /// The ziggurat draws a standard normal: chi-square over 80 bins of [-5, 5] plus the two
+    /// tails, and the 2nd and 4th moments within 4 standard errors, from 4e6 draws.
+    #[test]
+    fn ziggurat_draws_follow_the_standard_normal_law() {
+        let t = tables();
+        let mut lanes = LaneRng::streams(2026, 0);
+        let (bins, lo, w) = (80usize, -5.0, 0.125);
+        let mut counts = vec![0u64; bins + 2];
+        let (mut m2, mut m4) = (0.0, 0.0);
+        let mut out = [0.0; LANES];
+        let draws = 250_000;
+        for _ in 0..draws {
+            standard_normal_lanes(t, &mut lanes, &mut out);
+            for &v in &out {
+                m2 += v * v;
+                m4 += v * v * v * v;
+                let b = ((v - lo) / w).floor();
+                counts[if b < 0.0 { 0 } else if b >= bins as f64 { bins + 1 } else { b as usize + 1 }] += 1;
+            }
+        }
+        let n = (draws * LANES) as f64;
+        let (m2, m4) = (m2 / n, m4 / n);
+        assert!((m2 - 1.0).abs() < 4.0 * (2.0 / n).sqrt(), "<z^2> = {m2}");
+        assert!((m4 - 3.0).abs() < 4.0 * (96.0 / n).sqrt(), "<z^4> = {m4}");
+        let cdf = |x: f64| 0.5 * statrs::function::erf::erfc(-x / 2f64.sqrt());
+        let mut p = vec![cdf(lo)];
+        p.extend((0..bins).map(|i| cdf(lo + (i + 1) as f64 * w) - cdf(lo + i as f64 * w)));
+        p.push(1.0 - cdf(lo + bins as f64 * w));
+        let (chi2, dof) = crate::stats::chi_square(&counts, &p, 5.0);
+        let pv = crate::stats::chi_square_p_value(chi2, dof);
+        assert!(pv > 1e-3, "chi2 = {chi2} for {dof} dof, p = {pv}");
+    }
+
     /// The lane generator gives each lane exactly its scalar stream, through the rejections too
-    /// (16 lanes x 20000 draws: about 4000 rejections, some in the tail).
+    /// (16 lanes x 20000 draws: about 1400 rejections, some in the tail).
     #[test]
     fn lane_normals_are_the_scalar_normals_of_each_lane() {
         let t = tables();
