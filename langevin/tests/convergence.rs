@@ -55,8 +55,12 @@ fn euler_maruyama_and_exact_friction_converge_at_first_order_with_opposite_biase
 #[test]
 fn strang_bias_is_an_order_of_magnitude_smaller_and_converges_faster_than_first_order() {
     let dts = [1.6, 0.8, 0.4, 0.2];
-    let st = errors(SchemeKind::Strang, &dts, 16384, 1000.0);
+    // The bias at dt = 0.2 (about +0.003) is under 3 SE with 16384 trajectories: four times as
+    // many there put it near 5.5 SE, so "resolved at 2 SE" holds with high probability for any seed.
+    let st: Vec<(f64, f64)> =
+        dts.iter().zip([16384, 16384, 16384, 65536]).map(|(&dt, n)| errors(SchemeKind::Strang, &[dt], n, 1000.0)[0]).collect();
     let ex = errors(SchemeKind::Exact, &dts[1..2], 8192, 1000.0);
+    eprintln!("Strang relative bias of <u_x^2> (value, SE) at dt {dts:?}: {st:?}");
     assert!(st[1].0.abs() * 5.0 < ex[0].0.abs(), "Strang {:?} vs exact-friction {:?} at dt = 0.8", st[1], ex[0]);
     for e in &st {
         assert!(e.0 > 2.0 * e.1, "Strang bias {e:?} should be positive and resolved");
