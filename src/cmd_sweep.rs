@@ -62,6 +62,9 @@ pub struct SweepFile {
 pub struct Axis {
     /// Dotted key into the scene, e.g. "contact.bottom.mu".
     pub key: String,
+    /// Further keys that take the same value at each point (plate and board friction together).
+    #[serde(default)]
+    pub also: Vec<String>,
     pub values: Vec<toml::Value>,
     /// Short label for run names (default: the last part of the key).
     pub label: Option<String>,
@@ -116,6 +119,7 @@ pub fn points(f: &SweepFile) -> CliResult<Vec<Point>> {
                         n.push(format!("{label}={}", text(v)));
                         let mut s = sets.clone();
                         s.push((a.key.clone(), v.clone()));
+                        s.extend(a.also.iter().map(|k| (k.clone(), v.clone())));
                         (n, s)
                     }).collect::<Vec<_>>()
                 })
@@ -311,4 +315,31 @@ pub fn merge(dir: &Path) -> CliResult {
     write_json(&dir.join("table.json"), &serde_json::Value::Array(json))?;
     eprintln!("granvdf: merged {} runs into {}/table.csv and table.json", rows.len(), dir.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An axis with `also` sets its further keys to the same value at each point.
+    #[test]
+    fn an_axis_sets_its_tied_keys_to_the_same_value() {
+        let f: SweepFile = toml::from_str(
+            r#"
+name = "t"
+base = "paper/steady-1000-6.5"
+[[axis]]
+key = "contact.bottom.mu"
+also = ["contact.top.mu"]
+label = "mu_w"
+values = [0.05, 0.1]
+"#,
+        )
+        .unwrap();
+        let p = points(&f).unwrap();
+        assert_eq!(p.len(), 2);
+        assert!(p[1].name.contains("mu_w=0.1"), "{}", p[1].name);
+        let v = |pt: &Point, k: &str| pt.set.iter().find(|(key, _)| key == k).map(|(_, v)| v.as_float().unwrap());
+        assert_eq!((v(&p[1], "contact.bottom.mu"), v(&p[1], "contact.top.mu")), (Some(0.1), Some(0.1)));
+    }
 }
