@@ -233,13 +233,21 @@ impl<const D: usize> System<D> {
         0.5 * self.cfg.mass * sum
     }
 
-    /// Pair plus soft-wall energy at the current positions, in \[m\]\[u\]^2 (external potentials
-    /// are given by their force only and are not included; a force-only pair law integrates its
-    /// force, [`crate::pair::energy_from_force`]).
+    /// Pair plus soft-wall energy at the current positions, in \[m\]\[u\]^2 (a force-only pair law
+    /// integrates its force, [`crate::pair::energy_from_force`]; the external potential is in
+    /// [`System::total_energy`]).
     pub fn potential_energy<L: PairLaw>(&mut self, law: &L) -> f64 {
         self.evaluate(law, &Free, true);
         self.fresh = false;
         self.pair_energy + self.wall_energy
+    }
+
+    /// Kinetic, pair, soft-wall and external energy at the current state, in \[m\]\[u\]^2: what
+    /// the noiseless, frictionless dynamics conserves (NaN for an external potential known by
+    /// its force only).
+    pub fn total_energy<L: PairLaw, P: Potential<D>>(&mut self, law: &L, pot: &P) -> f64 {
+        let external: f64 = (0..self.n).map(|i| pot.potential(&self.groups[i / LANES].position(i % LANES))).sum();
+        self.kinetic_energy() + self.potential_energy(law) + self.cfg.mass * external
     }
 
     /// The accelerations of the last force evaluation, per particle, in \[u\]/\[t\].

@@ -15,11 +15,18 @@ pub trait Potential<const D: usize>: Sync {
     fn accel_lane(&self, s: &Lanes<D>, k: usize) -> [f64; D] {
         self.accel(&s.position(k))
     }
+    /// The potential per unit mass Phi(x)/m, in \[u\]^2, for energy checks; NaN when only the
+    /// force is known (a closure: a force field in d > 1 need not even have a potential).
+    fn potential(&self, _x: &[f64; D]) -> f64 {
+        f64::NAN
+    }
 }
 
-/// Accelerations given per lane, evaluated once at the start of the step (so every kick of a
-/// split scheme uses these values): how the pair forces of [`crate::interact`] enter the
-/// schemes. [`Potential::accel`] of a position alone is not defined for it and returns zero.
+/// Accelerations given per lane, evaluated by the caller: how the pair forces of
+/// [`crate::interact`] enter the schemes (the forces at the start of the step for
+/// [`crate::scheme::Scheme::advance`], at the new positions for
+/// [`crate::scheme::Scheme::finish`]). [`Potential::accel`] of a position alone is not defined
+/// for it and returns zero.
 ///
 /// ```
 /// use granvdf_langevin::potential::{LaneField, Potential};
@@ -51,6 +58,9 @@ impl<const D: usize> Potential<D> for Free {
     fn accel(&self, _x: &[f64; D]) -> [f64; D] {
         [0.0; D]
     }
+    fn potential(&self, _x: &[f64; D]) -> f64 {
+        0.0
+    }
 }
 
 /// Harmonic trap Phi = m omega^2 |x|^2 / 2: acceleration -omega^2 x.
@@ -59,6 +69,7 @@ impl<const D: usize> Potential<D> for Free {
 /// use granvdf_langevin::potential::{Harmonic, Potential};
 /// let h = Harmonic { omega2: 4.0 };
 /// assert_eq!(Potential::<2>::accel(&h, &[1.0, -0.5]), [-4.0, 2.0]);
+/// assert_eq!(Potential::<2>::potential(&h, &[1.0, -0.5]), 2.5);
 /// ```
 #[derive(Clone, Copy, Debug)]
 pub struct Harmonic {
@@ -70,6 +81,9 @@ impl<const D: usize> Potential<D> for Harmonic {
     #[inline(always)]
     fn accel(&self, x: &[f64; D]) -> [f64; D] {
         std::array::from_fn(|c| -self.omega2 * x[c])
+    }
+    fn potential(&self, x: &[f64; D]) -> f64 {
+        0.5 * self.omega2 * x.iter().map(|v| v * v).sum::<f64>()
     }
 }
 

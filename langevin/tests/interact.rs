@@ -273,6 +273,42 @@ fn a_force_only_closure_conserves_its_integrated_energy_to_second_order_with_str
     assert!((1.75..2.3).contains(&order), "energy errors {e1:e}, {e2:e}, order {order:.2}");
 }
 
+/// Soft spheres in a harmonic trap (2D, 48 particles, noiseless, frictionless, one trap period):
+/// the total energy with the trap's own is conserved to first order by EM and to second order by
+/// Strang.
+#[test]
+fn soft_spheres_in_a_trap_conserve_the_total_energy_to_each_schemes_order() {
+    fn run<S: Scheme>(scheme: &S, dt: f64) -> f64 {
+        let mut base = config(2, dt, 48, 1.0, 8);
+        (base.gamma, base.noise, base.init) = (0.0, 0.0, Init::Fixed([0.0; 3]));
+        let cfg = InteractConfig { base, geom: BoxGeom { length: 40.0, boundary: Boundary::Periodic }, ..Default::default() };
+        // eps = 20: the full-overlap barrier eps/2 = 10 is above any sphere's energy in the trap. With
+        // eps = 4 spheres falling into the trap pass through each other, where the soft-sphere
+        // force flips direction (a jump at r = 0), and Strang's error stalls near 8e-5 (order 0.15).
+        let (law, trap) = (SoftSphere { eps: 20.0, sigma: 1.0 }, Harmonic { omega2: 1.0 });
+        let mut sys = System::<2>::new(&cfg, law.sigma).unwrap();
+        let mut r = Xoshiro256pp::stream(5, 1);
+        let x: Vec<[f64; 2]> = (0..48).map(|_| [6.0 * r.uniform() - 3.0, 6.0 * r.uniform() - 3.0]).collect();
+        let u: Vec<[f64; 2]> = (0..48).map(|_| [r.uniform() - 0.5, r.uniform() - 0.5]).collect();
+        sys.set_positions(&x);
+        sys.set_velocities(&u);
+        let e0 = sys.total_energy(&law, &trap);
+        let mut worst: f64 = 0.0;
+        for _ in 0..(2.0 * std::f64::consts::PI / dt).round() as usize {
+            sys.step(scheme, &law, &trap);
+            worst = worst.max((sys.total_energy(&law, &trap) / e0 - 1.0).abs());
+        }
+        worst
+    }
+    let (em1, em2) = (run(&EulerMaruyama, 0.004), run(&EulerMaruyama, 0.002));
+    let (st1, st2) = (run(&Strang, 0.004), run(&Strang, 0.002));
+    let (p_em, p_st) = ((em1 / em2).log2(), (st1 / st2).log2());
+    eprintln!("trap: EM {em1:.2e} / {em2:.2e} (order {p_em:.2}), Strang {st1:.2e} / {st2:.2e} (order {p_st:.2})");
+    assert!((0.75..1.3).contains(&p_em), "EM order {p_em:.2}");
+    assert!((1.75..2.3).contains(&p_st), "Strang order {p_st:.2}");
+    assert!(st2 < 0.01 * em2, "Strang {st2:e} vs EM {em2:e}");
+}
+
 fn bits(o: &Outcome) -> Vec<u64> {
     let mut v: Vec<u64> = o
         .chunks
