@@ -41,8 +41,9 @@
 //!
 //! Measured (`granvdf bench langevin --dim 2 --particles 1000000 --steps 300 --scheme exact
 //! --threads N`, moments every step and histograms every 10, 2-core Xeon VM, medians of 5):
-//! 1.5e8 particle-steps/s on one thread, 3.1e8 on two; with sparse sampling
-//! (`--sample-every 1000 --hist-every 1000`) 2.2e8 and 4.0e8. A vectorised numpy
+//! 1.7e8 particle-steps/s on one thread, 3.5e8 on two; with sparse sampling
+//! (`--sample-every 1000 --hist-every 1000`) 2.7e8 and 5.0e8. One thread, default sampling:
+//! strang 1.4e8, em 1.2e8, exact in d = 1 2.8e8 and in d = 3 1.4e8. A vectorised numpy
 //! Euler-Maruyama does about 1e7.
 //!
 //! Interacting particles ([`interact`]): soft pair repulsion (or a user force law, whose energy

@@ -4,7 +4,8 @@
 /// Trajectories advanced together (one SIMD-friendly group). A step of one group is a chain of
 /// dependent operations (a square root and a division among them), so the group must be wide
 /// enough to hide their latency: measured on the 2D exact-friction bench, 8 lanes give 1.0e8
-/// particle-steps/s, 16 give 1.5e8, 32 give 1.2e8 (register spills). At most 32 (lane masks are
+/// particle-steps/s, 16 give 1.5e8, 32 give 1.2e8 (register spills; measured with the 256-layer
+/// ziggurat, before the 1024-layer one brought 16 lanes to 1.7e8). At most 32 (lane masks are
 /// `u32`).
 pub const LANES: usize = 16;
 const _: () = assert!(LANES <= 32);
