@@ -1,7 +1,8 @@
 //! `granvdf sweep`: many runs of a base scene over option values (a product of axes, times a list
 //! of named runs), in parallel on the machine's cores, resumable (finished runs are skipped,
 //! interrupted ones resume from their checkpoint) and shardable (`--shard i/n` for job arrays);
-//! `granvdf sweep merge` collects every summary into one table.
+//! `granvdf sweep merge` collects every summary into one table, `granvdf sweep plot` draws a
+//! column of it against an option.
 
 use crate::cmd_dem::{execute, load_scene};
 use crate::output::{progress_bar, write_atomic, write_json, CliResult};
@@ -21,6 +22,8 @@ pub enum SweepCmd {
     List { file: PathBuf },
     /// Collect DIR/*/summary.json into DIR/table.csv and DIR/table.json.
     Merge { dir: PathBuf },
+    /// Plot a summary column of a merged sweep against an option, one series per group (PNG).
+    Plot(crate::sweep_plot::SweepPlotArgs),
 }
 
 #[derive(Args)]
@@ -197,6 +200,7 @@ pub fn run(c: SweepCmd) -> CliResult {
             Ok(())
         }
         SweepCmd::Merge { dir } => merge(&dir),
+        SweepCmd::Plot(a) => crate::sweep_plot::plot(a),
         SweepCmd::Run(a) => run_sweep(a),
     }
 }

@@ -227,9 +227,12 @@ fn diffusion_log_panel(ok: &[Point], curves: &DiffusionCurves, path: &Path) -> R
     })
 }
 
-/// Time series with error bars (K per cycle, T(t), ...): each series is (label, [(t, y, y_err)]),
-/// with optional dashed horizontal references (label, y), e.g. K = 3 (Gaussian) and 6 (Laplace).
-/// Linear axes; [`TIMESERIES_SIZE`] is the default size.
+/// Series with error bars against a time or a parameter (K per cycle, T(t), K against a sweep
+/// option): each series is (label, [(x, y, y_err)]), markers joined by light lines, with optional
+/// dashed horizontal references (label, y), e.g. K = 3 (Gaussian) and 6 (Laplace). Linear x; y
+/// linear or logarithmic (`log_y`: points and error bar ends that are not positive are left
+/// out). [`TIMESERIES_SIZE`] is the default size.
+#[allow(clippy::too_many_arguments)]
 pub fn fig_timeseries(
     path: &Path,
     title: &str,
@@ -237,17 +240,21 @@ pub fn fig_timeseries(
     y_label: &str,
     series: &[ErrSeries],
     hlines: &[(String, f64)],
+    log_y: bool,
     size: (u32, u32),
 ) -> Result<(), FigureError> {
     let empty = || FigureError::Empty(path.display().to_string());
-    let all = || series.iter().flat_map(|s| s.1.iter().copied()).filter(|p| p.0.is_finite() && p.1.is_finite());
+    let all = || {
+        series.iter().flat_map(|s| s.1.iter().copied()).filter(|p| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0))
+    };
     let x_range = auto_range(all().map(|p| p.0), false).ok_or_else(empty)?;
     let ys = all().flat_map(|p| [p.1 - p.2.max(0.0), p.1 + p.2.max(0.0)]).chain(hlines.iter().map(|h| h.1));
-    let (y0, y1) = auto_range(ys, false).ok_or_else(empty)?;
-    let y_range = (y0, y1 + 0.3 * (y1 - y0));
+    let (y0, y1) = auto_range(ys, log_y).ok_or_else(empty)?;
+    // Room above the data for the legend.
+    let y_range = if log_y { (y0, y1 * 3.0) } else { (y0, y1 + 0.3 * (y1 - y0)) };
     let mut layers: Vec<Layer> = Vec::new();
     for (i, (name, pts)) in series.iter().enumerate() {
-        let q: Vec<[f64; 4]> = pts.iter().map(|&(t, y, e)| [t, y, 0.0, e.max(0.0)]).collect();
+        let q: Vec<[f64; 4]> = pts.iter().filter(|p| !log_y || p.1 > 0.0).map(|&(t, y, e)| [t, y, 0.0, e.max(0.0)]).collect();
         layers.push(Layer { name: String::new(), style: Style::Line, colour: lighten(colour(i)), pts: q.clone() });
         layers.push(Layer { name: name.clone(), style: Style::Points(MARKERS[i % 4]), colour: colour(i), pts: q });
     }
@@ -259,7 +266,7 @@ pub fn fig_timeseries(
         x_label: x_label.into(),
         y_label: y_label.into(),
         log_x: false,
-        log_y: false,
+        log_y,
         x_range,
         y_range,
         legend: SeriesLabelPosition::UpperRight,

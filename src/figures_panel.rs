@@ -163,6 +163,16 @@ macro_rules! markers {
     }};
 }
 
+/// A tick value within rounding of zero on a linear axis (2.8e-17 from stepping -0.15 by 0.05)
+/// shown as 0.
+pub(super) fn snap(v: f64, range: (f64, f64), log: bool) -> f64 {
+    if !log && v.abs() < 1e-9 * (range.1 - range.0).abs() {
+        0.0
+    } else {
+        v
+    }
+}
+
 macro_rules! draw_panel {
     ($area:expr, $p:expr, $xr:expr, $yr:expr) => {{
         let p = $p;
@@ -175,8 +185,8 @@ macro_rules! draw_panel {
         ch.configure_mesh()
             .x_labels(8)
             .y_labels(8)
-            .x_label_formatter(&|v| short(*v))
-            .y_label_formatter(&|v| short(*v))
+            .x_label_formatter(&|v| short(snap(*v, p.x_range, p.log_x)))
+            .y_label_formatter(&|v| short(snap(*v, p.y_range, p.log_y)))
             .x_desc(p.x_label.as_str())
             .y_desc(p.y_label.as_str())
             .label_style(("sans-serif", 15))

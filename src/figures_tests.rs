@@ -114,7 +114,7 @@ fn the_timeseries_figure_is_a_png_of_the_stated_size() {
     let series = vec![("steady, N=1000".to_string(), k), ("free cooling".to_string(), cool)];
     let h = vec![("Gaussian K = 3".to_string(), 3.0), ("Laplace K = 6".to_string(), 6.0)];
     let p = out("timeseries.png");
-    fig_timeseries(&p, "Flatness per cycle (synthetic)", "t  (cycles)", "K = <v_x^4>/<v_x^2>^2", &series, &h, TIMESERIES_SIZE).unwrap();
+    fig_timeseries(&p, "Flatness per cycle (synthetic)", "t  (cycles)", "K = <v_x^4>/<v_x^2>^2", &series, &h, false, TIMESERIES_SIZE).unwrap();
     assert_eq!(png_size(&p), TIMESERIES_SIZE);
 }
 
@@ -152,11 +152,20 @@ fn the_loglog_panels_figure_is_a_png_of_three_panel_widths() {
 }
 
 #[test]
+fn ticks_within_rounding_of_zero_read_zero_on_linear_axes_only() {
+    use super::panel::snap;
+    assert_eq!(snap(-2.8e-17, (-0.16, 0.16), false), 0.0);
+    assert_eq!(snap(0.05, (-0.16, 0.16), false), 0.05);
+    assert_eq!(snap(1e-13, (0.0, 1e-12), false), 1e-13);
+    assert_eq!(snap(1e-17, (1e-18, 1e-16), true), 1e-17);
+}
+
+#[test]
 fn empty_or_tiny_figures_are_refused_with_a_clear_error() {
     let p = out("empty.png");
     let e = fig_vdf(&p, "t", &[("x".into(), vec![(0.0, f64::NAN)])], &VdfOverlays::default(), VDF_SIZE).unwrap_err();
     assert!(matches!(e, FigureError::Empty(_)) && e.to_string().contains("nothing to draw"), "{e}");
-    let e = fig_timeseries(&p, "t", "x", "y", &[("x".into(), vec![(1.0, 1.0, 0.0)])], &[], (100, 100)).unwrap_err();
+    let e = fig_timeseries(&p, "t", "x", "y", &[("x".into(), vec![(1.0, 1.0, 0.0)])], &[], false, (100, 100)).unwrap_err();
     assert!(matches!(e, FigureError::TooSmall { w: 100, .. }));
     assert!(!p.exists());
 }

@@ -11,8 +11,9 @@ mod figures;
 mod fit;
 mod lammps;
 mod output;
-mod reproduce;
 mod plot;
+mod reproduce;
+mod sweep_plot;
 
 /// granvdf: non-Gaussian velocity distributions of a vibrated granular bed, and the
 /// Coulomb-friction Langevin model that explains them.

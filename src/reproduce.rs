@@ -259,7 +259,7 @@ fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], f
         per_cycle("steady-1000-40", "driven N = 1000, 40 %")?,
         per_cycle("cooling-10000-7.2", "cooling N = 10000, 7.2 %")?,
     ];
-    figures::fig_timeseries(&figs.join("flatness_per_cycle.png"), "Flatness per drive cycle (capped at 50)", "time (sqrt(d/g))", "K", &ks, &[("Gaussian".into(), 3.0), ("Laplace".into(), 6.0)], figures::TIMESERIES_SIZE)?;
+    figures::fig_timeseries(&figs.join("flatness_per_cycle.png"), "Flatness per drive cycle (capped at 50)", "time (sqrt(d/g))", "K", &ks, &[("Gaussian".into(), 3.0), ("Laplace".into(), 6.0)], false, figures::TIMESERIES_SIZE)?;
     // Fig. 4 and the fits
     let mut pts = Vec::new();
     for (p, g) in fig4 {

@@ -1,0 +1,209 @@
+//! `granvdf sweep plot`: one summary column of a merged sweep (`DIR/table.json`) against one
+//! option, a series per value of a grouping key, error bars from the matching `_err` column, as
+//! a PNG; so a sweep is read without a page of numpy.
+
+use crate::figures::{fig_timeseries, ErrSeries};
+use crate::output::CliResult;
+use clap::Args;
+use serde_json::Value;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct SweepPlotArgs {
+    /// The sweep's output folder (holding table.json from `granvdf sweep merge`).
+    dir: PathBuf,
+    /// The option on the x axis: a key set by the sweep (e.g. contact.bottom.mu) or a summary
+    /// column.
+    #[arg(long)]
+    x: String,
+    /// The summary column on the y axis (its `_err` column, if any, gives the error bars).
+    #[arg(long, default_value = "flatness")]
+    y: String,
+    /// One series per value of this key (a sweep key, `base`, or a summary column).
+    #[arg(long, default_value = "base")]
+    group: String,
+    /// Keep only the runs where KEY has VALUE (repeatable), e.g. --where contact.bottom.mu=0.8.
+    #[arg(long = "where", value_name = "KEY=VALUE")]
+    filters: Vec<String>,
+    /// Leave out the runs whose summary says they are not steady.
+    #[arg(long)]
+    steady_only: bool,
+    /// Logarithmic y axis.
+    #[arg(long)]
+    log_y: bool,
+    /// Dashed horizontal reference lines, LABEL=VALUE (repeatable), e.g. --hline "letter 6.5 %=8.00".
+    #[arg(long = "hline", value_name = "LABEL=VALUE")]
+    hlines: Vec<String>,
+    /// Figure title (default: "Y against X").
+    #[arg(long)]
+    title: Option<String>,
+    /// Axis labels (default: the keys).
+    #[arg(long)]
+    x_label: Option<String>,
+    #[arg(long)]
+    y_label: Option<String>,
+    /// Output PNG (default DIR/plot-Y-X.png).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// The value of `key` in one row of table.json: a summary column, a key the sweep set, or a
+/// field of the point (`base`, `name`).
+fn lookup<'a>(row: &'a Value, key: &str) -> Option<&'a Value> {
+    let found = |v: &'a Value| if v.is_null() { None } else { Some(v) };
+    found(&row[key]).or_else(|| found(&row["point"]["set"][key])).or_else(|| found(&row["point"][key]))
+}
+
+fn text(v: &Value) -> String {
+    match v {
+        Value::String(s) => s.clone(),
+        o => o.to_string(),
+    }
+}
+
+/// Whether `v` equals the command-line `want` (numerically when both are numbers).
+fn matches(v: &Value, want: &str) -> bool {
+    match (v.as_f64(), want.parse::<f64>()) {
+        (Some(a), Ok(b)) => a == b,
+        _ => text(v) == want,
+    }
+}
+
+fn split_pair<'a>(s: &'a str, what: &str) -> CliResult<(&'a str, &'a str)> {
+    s.rsplit_once('=').ok_or_else(|| format!("{what} `{s}`: expected KEY=VALUE").into())
+}
+
+pub fn plot(a: SweepPlotArgs) -> CliResult {
+    let table = a.dir.join("table.json");
+    let rows: Vec<Value> = serde_json::from_slice(
+        &std::fs::read(&table).map_err(|e| format!("{}: {e} (run `granvdf sweep merge {}` first)", table.display(), a.dir.display()))?,
+    )?;
+    let filters: Vec<(&str, &str)> = a.filters.iter().map(|f| split_pair(f, "--where")).collect::<CliResult<_>>()?;
+    let hlines: Vec<(String, f64)> = a
+        .hlines
+        .iter()
+        .map(|h| {
+            let (l, v) = split_pair(h, "--hline")?;
+            let v: f64 = v.parse().map_err(|_| format!("--hline `{h}`: `{v}` is not a number"))?;
+            Ok((l.to_string(), v))
+        })
+        .collect::<CliResult<_>>()?;
+    let series = collect(&rows, &a.x, &a.y, &a.group, &filters, a.steady_only)?;
+    let name = |s: &str| s.replace(['/', '.', ' '], "_");
+    let out = a.out.clone().unwrap_or_else(|| a.dir.join(format!("plot-{}-{}.png", name(&a.y), name(&a.x))));
+    let title = a.title.clone().unwrap_or_else(|| format!("{} against {}", a.y, a.x));
+    let (xl, yl) = (a.x_label.as_deref().unwrap_or(&a.x), a.y_label.as_deref().unwrap_or(&a.y));
+    fig_timeseries(&out, &title, xl, yl, &series, &hlines, a.log_y, (900, 600))?;
+    eprintln!("wrote {}", out.display());
+    Ok(())
+}
+
+/// Orders labels with their numbers compared as numbers ("psi=6.5" before "psi=20").
+fn natural(a: &str, b: &str) -> std::cmp::Ordering {
+    fn chunks(s: &str) -> Vec<(bool, String)> {
+        let mut out: Vec<(bool, String)> = Vec::new();
+        for c in s.chars() {
+            let num = c.is_ascii_digit() || (c == '.' && out.last().is_some_and(|l| l.0));
+            match out.last_mut() {
+                Some(l) if l.0 == num => l.1.push(c),
+                _ => out.push((num, c.to_string())),
+            }
+        }
+        out
+    }
+    let (ca, cb) = (chunks(a), chunks(b));
+    for (x, y) in ca.iter().zip(&cb) {
+        let o = match (x.0, y.0, x.1.parse::<f64>(), y.1.parse::<f64>()) {
+            (true, true, Ok(p), Ok(q)) => p.total_cmp(&q),
+            _ => x.1.cmp(&y.1),
+        };
+        if o != std::cmp::Ordering::Equal {
+            return o;
+        }
+    }
+    ca.len().cmp(&cb.len())
+}
+
+/// The series of the plot, groups in natural order of their labels, points sorted by x.
+fn collect(rows: &[Value], x: &str, y: &str, group: &str, filters: &[(&str, &str)], steady_only: bool) -> CliResult<Vec<ErrSeries>> {
+    let mut series: Vec<ErrSeries> = Vec::new();
+    let (mut seen_x, mut seen_y) = (false, false);
+    for row in rows {
+        if !filters.iter().all(|(k, v)| lookup(row, k).is_some_and(|got| matches(got, v))) {
+            continue;
+        }
+        if steady_only && row["steady"] == Value::Bool(false) {
+            continue;
+        }
+        let xv = lookup(row, x).and_then(Value::as_f64);
+        let yv = lookup(row, y).and_then(Value::as_f64);
+        seen_x |= xv.is_some();
+        seen_y |= yv.is_some();
+        let (Some(xv), Some(yv)) = (xv, yv) else { continue };
+        let err = lookup(row, &format!("{y}_err")).and_then(Value::as_f64).unwrap_or(0.0);
+        let label = lookup(row, group).map(text).unwrap_or_else(|| "(none)".into());
+        match series.iter_mut().find(|s| s.0 == label) {
+            Some(s) => s.1.push((xv, yv, err)),
+            None => series.push((label, vec![(xv, yv, err)])),
+        }
+    }
+    let keys = || rows.first().map(|r| {
+        let mut k: Vec<String> = r.as_object().map(|o| o.keys().filter(|k| *k != "point").cloned().collect()).unwrap_or_default();
+        k.extend(r["point"]["set"].as_object().map(|o| o.keys().cloned().collect::<Vec<_>>()).unwrap_or_default());
+        k.join(", ")
+    }).unwrap_or_default();
+    if !seen_x {
+        return Err(format!("--x {x}: no run has a number there; keys: {}", keys()).into());
+    }
+    if !seen_y {
+        return Err(format!("--y {y}: no run has a number there; keys: {}", keys()).into());
+    }
+    for s in &mut series {
+        s.1.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+    series.sort_by(|a, b| natural(&a.0, &b.0));
+    Ok(series)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn rows() -> Vec<Value> {
+        let row = |base: &str, mu: f64, k: f64, steady: bool| {
+            json!({"flatness": k, "flatness_err": 0.1, "steady": steady,
+                   "point": {"base": base, "name": "n", "set": {"contact.bottom.mu": mu}}})
+        };
+        vec![row("b", 0.1, 7.0, false), row("a", 0.2, 5.0, true), row("a", 0.1, 4.0, true), row("b", 0.2, 9.0, true)]
+    }
+
+    #[test]
+    fn labels_sort_with_their_numbers_as_numbers() {
+        let mut v = vec!["p/s-1000-6.5", "p/s-1000-40", "p/s-1000-20", "p/s-300-20", "a"];
+        v.sort_by(|a, b| natural(a, b));
+        assert_eq!(v, ["a", "p/s-300-20", "p/s-1000-6.5", "p/s-1000-20", "p/s-1000-40"]);
+    }
+
+    /// Series by group in natural order, points sorted by x, errors from the `_err` column;
+    /// filters and the steady-only switch drop runs.
+    #[test]
+    fn a_merged_table_becomes_one_series_per_group() {
+        let s = collect(&rows(), "contact.bottom.mu", "flatness", "base", &[], false).unwrap();
+        assert_eq!(s.len(), 2);
+        assert_eq!(s[0], ("a".to_string(), vec![(0.1, 4.0, 0.1), (0.2, 5.0, 0.1)]));
+        let s = collect(&rows(), "contact.bottom.mu", "flatness", "base", &[("base", "b")], true).unwrap();
+        assert_eq!(s, vec![("b".to_string(), vec![(0.2, 9.0, 0.1)])]);
+        let s = collect(&rows(), "contact.bottom.mu", "flatness", "base", &[("contact.bottom.mu", "0.10")], false).unwrap();
+        assert_eq!(s.iter().map(|x| x.1.len()).sum::<usize>(), 2);
+    }
+
+    /// A key that no run has is named in the error with the keys that exist.
+    #[test]
+    fn an_unknown_key_is_refused_with_the_keys_there_are() {
+        let e = collect(&rows(), "contact.bottom.muu", "flatness", "base", &[], false).unwrap_err().to_string();
+        assert!(e.contains("--x contact.bottom.muu") && e.contains("keys: ") && e.contains("contact.bottom.mu"), "{e}");
+        let e = collect(&rows(), "contact.bottom.mu", "flatnes", "base", &[], false).unwrap_err().to_string();
+        assert!(e.contains("--y flatnes") && e.contains("flatness_err"), "{e}");
+    }
+}
