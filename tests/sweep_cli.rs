@@ -1,5 +1,5 @@
 //! End-to-end tests of `granvdf sweep`: a product of axes runs once per point, a second call skips
-//! finished runs, shards split the points, and merge writes one table row per run.
+//! finished runs, shards split the points, merge writes one table row per run, and plot draws it.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -53,6 +53,15 @@ fn a_sweep_runs_every_point_once_and_merges_a_table() {
     assert!(lines[0].contains("contact.bottom.mu") && lines[0].contains("flatness_err"));
     let scene = std::fs::read_to_string(out.join("mu=0.0_A=0.6/scene.toml")).unwrap();
     assert!(scene.contains("amplitude = 0.6") && scene.contains("count = 20"), "{scene}");
+    // The merged table plots: T against the amplitude, a series per wall friction.
+    let png = d.join("t.png");
+    let r = granvdf(&["sweep", "plot", os, "--x", "drive.amplitude", "--y", "temperature", "--group", "contact.bottom.mu", "--hline", "ref=0.5", "--out", png.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let b = std::fs::read(&png).unwrap();
+    assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n");
+    let r = granvdf(&["sweep", "plot", os, "--x", "drive.amplitud"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success() && err.contains("--x drive.amplitud") && err.contains("drive.amplitude"), "{err}");
 }
 
 #[test]
