@@ -104,6 +104,22 @@ pub fn points(f: &SweepFile) -> CliResult<Vec<Point>> {
     } else {
         f.run.iter().map(|r| RunEntry { name: r.name.clone(), base: r.base.clone(), set: r.set.clone() }).collect()
     };
+    // Each key has one source: two axes (or an axis and its `also`) may not set the same key,
+    // nor may a `set` table set a key an axis varies.
+    let mut axis_keys: Vec<&str> = Vec::new();
+    for a in &f.axis {
+        for k in std::iter::once(&a.key).chain(&a.also) {
+            if axis_keys.contains(&k.as_str()) {
+                return Err(format!("key `{k}` is set by two axes (or twice by one); give each key one axis").into());
+            }
+            axis_keys.push(k);
+        }
+    }
+    for k in f.set.keys().chain(runs.iter().flat_map(|r| r.set.keys())) {
+        if axis_keys.contains(&k.as_str()) {
+            return Err(format!("key `{k}` is both in a `set` table and on an axis; keep one").into());
+        }
+    }
     let mut out = Vec::new();
     for r in &runs {
         let base = r.base.clone().or_else(|| f.base.clone()).ok_or_else(|| format!("run `{}` has no base scene: set `base` in the sweep or the run", r.name))?;
@@ -254,12 +270,26 @@ pub fn run_points(points: &[&Point], rel: &Path, dir: &Path, jobs: usize) -> Cli
 /// Runs one point unless finished; resumes it from its checkpoint if interrupted.
 fn run_point(p: &Point, rel: &Path, dir: &Path) -> CliResult {
     let d = dir.join(&p.name);
+    let sets: serde_json::Map<String, serde_json::Value> = p.set.iter().map(|(k, v)| (k.clone(), serde_json::to_value(v).unwrap_or(serde_json::Value::Null))).collect();
+    let point = serde_json::json!({"name": p.name, "base": p.base, "set": sets});
+    // A folder of this name from an earlier sweep file with other settings is never reused.
+    if let Ok(b) = std::fs::read(d.join("point.json")) {
+        let old: serde_json::Value = serde_json::from_slice(&b).unwrap_or_default();
+        if old["base"] != point["base"] || old["set"] != point["set"] {
+            return Err(format!(
+                "{}: this run was started with other settings (base {}, set {}); remove the folder or use another --out",
+                d.display(),
+                old["base"],
+                old["set"]
+            )
+            .into());
+        }
+    }
     if d.join("summary.json").exists() {
         return Ok(());
     }
     std::fs::create_dir_all(&d)?;
-    let sets: serde_json::Map<String, serde_json::Value> = p.set.iter().map(|(k, v)| (k.clone(), serde_json::to_value(v).unwrap_or(serde_json::Value::Null))).collect();
-    write_json(&d.join("point.json"), &serde_json::json!({"name": p.name, "base": p.base, "set": sets}))?;
+    write_json(&d.join("point.json"), &point)?;
     if d.join("checkpoint.bin").exists() && d.join("scene.toml").exists() {
         let text = std::fs::read_to_string(d.join("scene.toml"))?;
         execute(&d, &Scene::from_toml(&text)?, false, Some(1), None, true)?;
@@ -345,5 +375,20 @@ values = [0.05, 0.1]
         assert!(p[1].name.contains("mu_w=0.1"), "{}", p[1].name);
         let v = |pt: &Point, k: &str| pt.set.iter().find(|(key, _)| key == k).map(|(_, v)| v.as_float().unwrap());
         assert_eq!((v(&p[1], "contact.bottom.mu"), v(&p[1], "contact.top.mu")), (Some(0.1), Some(0.1)));
+    }
+
+    /// A key set by two axes, or by an axis and a `set` table, is refused by name.
+    #[test]
+    fn a_key_with_two_sources_is_refused() {
+        let file = |extra: &str| -> SweepFile {
+            toml::from_str(&format!(
+                "name = \"t\"\nbase = \"paper/steady-1000-6.5\"\n{extra}\n[[axis]]\nkey = \"contact.bottom.mu\"\nalso = [\"contact.top.mu\"]\nvalues = [0.05]\n"
+            ))
+            .unwrap()
+        };
+        let e = points(&file("set = { \"contact.top.mu\" = 0.3 }")).unwrap_err().to_string();
+        assert!(e.contains("`contact.top.mu` is both in a `set` table and on an axis"), "{e}");
+        let e = points(&file("[[axis]]\nkey = \"contact.top.mu\"\nvalues = [0.1]")).unwrap_err().to_string();
+        assert!(e.contains("`contact.top.mu` is set by two axes"), "{e}");
     }
 }

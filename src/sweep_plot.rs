@@ -69,6 +69,7 @@ fn matches(v: &Value, want: &str) -> bool {
     }
 }
 
+/// LABEL=VALUE split at the last '=' (labels may hold one, numbers never do).
 fn split_pair<'a>(s: &'a str, what: &str) -> CliResult<(&'a str, &'a str)> {
     s.rsplit_once('=').ok_or_else(|| format!("{what} `{s}`: expected KEY=VALUE").into())
 }
@@ -78,7 +79,12 @@ pub fn plot(a: SweepPlotArgs) -> CliResult {
     let rows: Vec<Value> = serde_json::from_slice(
         &std::fs::read(&table).map_err(|e| format!("{}: {e} (run `granvdf sweep merge {}` first)", table.display(), a.dir.display()))?,
     )?;
-    let filters: Vec<(&str, &str)> = a.filters.iter().map(|f| split_pair(f, "--where")).collect::<CliResult<_>>()?;
+    // Keys never hold '=', values may (run names): split --where at the first one.
+    let filters: Vec<(&str, &str)> = a
+        .filters
+        .iter()
+        .map(|f| f.split_once('=').ok_or_else(|| format!("--where `{f}`: expected KEY=VALUE").into()))
+        .collect::<CliResult<_>>()?;
     let hlines: Vec<(String, f64)> = a
         .hlines
         .iter()
@@ -98,8 +104,12 @@ pub fn plot(a: SweepPlotArgs) -> CliResult {
     Ok(())
 }
 
-/// Orders labels with their numbers compared as numbers ("psi=6.5" before "psi=20").
+/// Orders labels with their numbers compared as numbers ("psi=6.5" before "psi=20"; labels
+/// that are whole numbers, negative ones too, by value).
 fn natural(a: &str, b: &str) -> std::cmp::Ordering {
+    if let (Ok(p), Ok(q)) = (a.parse::<f64>(), b.parse::<f64>()) {
+        return p.total_cmp(&q);
+    }
     fn chunks(s: &str) -> Vec<(bool, String)> {
         let mut out: Vec<(bool, String)> = Vec::new();
         for c in s.chars() {
@@ -183,6 +193,9 @@ mod tests {
         let mut v = vec!["p/s-1000-6.5", "p/s-1000-40", "p/s-1000-20", "p/s-300-20", "a"];
         v.sort_by(|a, b| natural(a, b));
         assert_eq!(v, ["a", "p/s-300-20", "p/s-1000-6.5", "p/s-1000-20", "p/s-1000-40"]);
+        let mut w = vec!["0.15", "-0.05", "0", "-0.15"];
+        w.sort_by(|a, b| natural(a, b));
+        assert_eq!(w, ["-0.15", "-0.05", "0", "0.15"]);
     }
 
     /// Series by group in natural order, points sorted by x, errors from the `_err` column;

@@ -62,6 +62,11 @@ fn a_sweep_runs_every_point_once_and_merges_a_table() {
     let r = granvdf(&["sweep", "plot", os, "--x", "drive.amplitud"]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(!r.status.success() && err.contains("--x drive.amplitud") && err.contains("drive.amplitude"), "{err}");
+    // The same run names with other settings are refused, not skipped as finished.
+    std::fs::write(&f, SWEEP.replace("\"particles.count\" = 20", "\"particles.count\" = 21")).unwrap();
+    let r = granvdf(&["sweep", "run", fs, "--out", os]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success() && err.contains("started with other settings"), "{err}");
 }
 
 #[test]

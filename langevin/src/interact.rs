@@ -2,11 +2,12 @@
 //! potential (soft spheres or a user force law, [`crate::pair`]) plus walls and an optional
 //! external potential, in the box of [`crate::cells`].
 //!
-//! One step: the cell list is rebuilt, each particle gathers its pair (and soft-wall and
-//! external) acceleration at the start of the step, and every group of [`LANES`] particles is
-//! advanced by the chosen [`Scheme`] with these accelerations as a per-lane drift
-//! ([`LaneField`]); the friction is handled by the scheme exactly as for independent particles.
-//! Reflecting walls are applied after the step. Particle i draws its noise from stream
+//! One step: every group of [`LANES`] particles is advanced by [`Scheme::advance`] with the
+//! accelerations at the start of the step as a per-lane drift ([`LaneField`]), reflecting walls
+//! fold the new positions back, the cell list is rebuilt and each particle gathers its pair (and
+//! soft-wall and external) acceleration at the new positions, and [`Scheme::finish`] ends the
+//! step with them (Strang's closing kick); those accelerations start the next step. The friction
+//! is handled by the scheme exactly as for independent particles. Particle i draws its noise from stream
 //! (seed, i), so with zero pair strength the velocities are those of the independent ensemble bit
 //! for bit, and every result is the same on any number of threads.
 //!
@@ -341,13 +342,11 @@ impl<const D: usize> System<D> {
                 }
             });
         self.forces(law, pot);
-        if S::SPLIT {
-            self.groups
-                .par_iter_mut()
-                .zip(self.accel.par_iter())
-                .with_min_len(16)
-                .for_each(|(s, a)| scheme.finish(s, &c, &LaneField(a)));
-        }
+        self.groups
+            .par_iter_mut()
+            .zip(self.accel.par_iter())
+            .with_min_len(16)
+            .for_each(|(s, a)| scheme.finish(s, &c, &LaneField(a)));
     }
 }
 

@@ -32,9 +32,9 @@
 //! is a chain of dependent operations (a square root and a division among them), and 16
 //! independent lanes hide their latency. Each trajectory has its own xoshiro256++ stream; the 16
 //! streams of a group advance together in one vectorised update ([`rng::LaneRng`]), and the
-//! ziggurat's fast path runs over all lanes at once, the rare rejections (about 1 % of draws)
+//! ziggurat's fast path runs over all lanes at once, the rare rejections (0.43 % of draws)
 //! lane by lane, so every lane draws exactly the numbers of its scalar stream. The hot loop
-//! allocates nothing and divides nothing but the friction factor. On x86-64 with AVX2 the chunk
+//! allocates nothing. On x86-64 with AVX2 the chunk
 //! loop is compiled twice and the AVX2 copy is used (same results bit for bit; set
 //! `GRANVDF_NO_AVX2=1` to force the baseline copy). The bounded three-point noise
 //! ([`normal::NoiseLaw::ThreePoint`]) is an option for weak-order studies, never the default.

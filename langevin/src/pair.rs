@@ -107,7 +107,8 @@ fn tanh_sinh(f: &impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
 /// The pair energy of a force law, U(r) = int_r^rc F(s) ds (so U(rc) = 0), in \[m\]\[u\]^2:
 /// the tanh-sinh rule (57 nodes) on 4 panels spaced geometrically from r to rc, for steep
 /// cores near r and a non-smooth vanishing of F at rc (Hertz: (1 - r)^1.5) alike, to about
-/// 1e-13 relative. 0 at r >= rc. Called only when an energy is asked for, never in the force loop.
+/// 1e-13 relative. 0 at r >= rc, NaN for r < 0 or a NaN argument. Called only when an energy is
+/// asked for, never in the force loop.
 ///
 /// ```
 /// use granvdf_langevin::pair::energy_from_force;
@@ -121,10 +122,14 @@ fn tanh_sinh(f: &impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
 /// let e = energy_from_force(|r: f64| 6.0 * (1.0 - r).powf(1.5), 0.6, 1.0);
 /// assert!((e / (2.4 * 0.4f64.powf(2.5)) - 1.0).abs() < 1e-13);
 /// assert_eq!(energy_from_force(f, 3.0, 2.5), 0.0);
+/// assert!(energy_from_force(f, -0.1, 2.5).is_nan());
 /// ```
 pub fn energy_from_force(f: impl Fn(f64) -> f64, r: f64, rc: f64) -> f64 {
-    if !(r < rc) {
-        return if r.is_nan() { f64::NAN } else { 0.0 };
+    if r.is_nan() || rc.is_nan() || r < 0.0 {
+        return f64::NAN;
+    }
+    if r >= rc {
+        return 0.0;
     }
     // Geometric panels when r > 0 (steep cores sit near r); uniform otherwise.
     let edge = |k: usize| {

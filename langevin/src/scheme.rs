@@ -18,8 +18,6 @@ use crate::state::{Lane, Lanes, StepConsts, LANES};
 pub trait Scheme: Sync {
     /// Short name used in files and on the command line.
     fn name(&self) -> &'static str;
-    /// True when [`Scheme::finish`] does something (callers may skip it otherwise).
-    const SPLIT: bool = false;
     /// The step up to the force evaluation: `pot` gives the accelerations at the current
     /// positions; every position update of the step happens here.
     fn advance<const D: usize, P: Potential<D>>(
@@ -191,8 +189,6 @@ impl Scheme for ExactFriction {
 pub struct Strang;
 
 impl Scheme for Strang {
-    const SPLIT: bool = true;
-
     fn name(&self) -> &'static str {
         "strang"
     }
