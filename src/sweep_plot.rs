@@ -37,9 +37,10 @@ pub struct SweepPlotArgs {
     /// Figure title (default: "Y against X").
     #[arg(long)]
     title: Option<String>,
-    /// Axis labels (default: the keys).
+    /// Label of the x axis (default: the --x key).
     #[arg(long)]
     x_label: Option<String>,
+    /// Label of the y axis (default: the --y column).
     #[arg(long)]
     y_label: Option<String>,
     /// Output PNG (default DIR/plot-Y-X.png).
