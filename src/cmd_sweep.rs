@@ -270,17 +270,16 @@ pub fn run_points(points: &[&Point], rel: &Path, dir: &Path, jobs: usize) -> Cli
 /// Runs one point unless finished; resumes it from its checkpoint if interrupted.
 fn run_point(p: &Point, rel: &Path, dir: &Path) -> CliResult {
     let d = dir.join(&p.name);
-    let sets: serde_json::Map<String, serde_json::Value> = p.set.iter().map(|(k, v)| (k.clone(), serde_json::to_value(v).unwrap_or(serde_json::Value::Null))).collect();
-    let point = serde_json::json!({"name": p.name, "base": p.base, "set": sets});
-    // A folder of this name from an earlier sweep file with other settings is never reused.
-    if let Ok(b) = std::fs::read(d.join("point.json")) {
-        let old: serde_json::Value = serde_json::from_slice(&b).unwrap_or_default();
-        if old["base"] != point["base"] || old["set"] != point["set"] {
+    let scene = scene_of(p, rel)?;
+    // A folder of this name that ran another scene (an earlier sweep file, other settings) is
+    // never reused: the scenes are compared, not the names.
+    if let Ok(text) = std::fs::read_to_string(d.join("scene.toml")) {
+        let old = Scene::from_toml(&text).map_err(|e| format!("{}: {e}", d.join("scene.toml").display()))?;
+        if old != scene {
             return Err(format!(
-                "{}: this run was started with other settings (base {}, set {}); remove the folder or use another --out",
+                "{}: this run was started with another scene ({} differ); remove the folder or use another --out",
                 d.display(),
-                old["base"],
-                old["set"]
+                scene_differences(&old, &scene)
             )
             .into());
         }
@@ -289,14 +288,50 @@ fn run_point(p: &Point, rel: &Path, dir: &Path) -> CliResult {
         return Ok(());
     }
     std::fs::create_dir_all(&d)?;
-    write_json(&d.join("point.json"), &point)?;
+    let sets: serde_json::Map<String, serde_json::Value> = p.set.iter().map(|(k, v)| (k.clone(), serde_json::to_value(v).unwrap_or(serde_json::Value::Null))).collect();
+    write_json(&d.join("point.json"), &serde_json::json!({"name": p.name, "base": p.base, "set": sets}))?;
     if d.join("checkpoint.bin").exists() && d.join("scene.toml").exists() {
-        let text = std::fs::read_to_string(d.join("scene.toml"))?;
-        execute(&d, &Scene::from_toml(&text)?, false, Some(1), None, true)?;
+        execute(&d, &scene, false, Some(1), None, true)?;
     } else {
-        execute(&d, &scene_of(p, rel)?, true, Some(1), None, true)?;
+        execute(&d, &scene, true, Some(1), None, true)?;
     }
     Ok(())
+}
+
+/// The dotted keys whose values differ between two scenes (at most five, then a count).
+fn scene_differences(a: &Scene, b: &Scene) -> String {
+    fn flat(prefix: &str, t: &toml::Table, out: &mut BTreeMap<String, String>) {
+        for (k, v) in t {
+            let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+            match v {
+                toml::Value::Table(sub) => flat(&key, sub, out),
+                other => {
+                    out.insert(key, other.to_string());
+                }
+            }
+        }
+    }
+    let table = |s: &Scene| {
+        let mut m = BTreeMap::new();
+        flat("", &toml::from_str(&s.to_toml()).unwrap_or_default(), &mut m);
+        m
+    };
+    let (ta, tb) = (table(a), table(b));
+    let keys: Vec<String> =
+        ta.keys().chain(tb.keys()).filter(|k| ta.get(*k) != tb.get(*k)).cloned().collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    let n = keys.len();
+    let shown: Vec<String> = keys
+        .iter()
+        .take(5)
+        .map(|k| format!("{k}: {} then, {} now", ta.get(k).map_or("unset", |v| v.as_str()), tb.get(k).map_or("unset", |v| v.as_str())))
+        .collect();
+    if n > 5 {
+        format!("{} and {} more", shown.join("; "), n - 5)
+    } else if shown.is_empty() {
+        "the scenes".to_string()
+    } else {
+        shown.join("; ")
+    }
 }
 
 /// Columns of the merged table taken from each summary.

@@ -66,7 +66,7 @@ fn a_sweep_runs_every_point_once_and_merges_a_table() {
     std::fs::write(&f, SWEEP.replace("\"particles.count\" = 20", "\"particles.count\" = 21")).unwrap();
     let r = granvdf(&["sweep", "run", fs, "--out", os]);
     let err = String::from_utf8_lossy(&r.stderr);
-    assert!(!r.status.success() && err.contains("started with other settings"), "{err}");
+    assert!(!r.status.success() && err.contains("started with another scene") && err.contains("particles.count: 20 then, 21 now"), "{err}");
 }
 
 #[test]
