@@ -274,7 +274,8 @@ fn write_run_outputs(a: &RunArgs, cfg: &EnsembleConfig, out: &Outcome, wall: f64
         "diffusion_x_green_kubo": gk.value, "diffusion_x_green_kubo_err": gk.se,
         "temperature_over_mass_exact": if cfg.gamma > 0.0 { Some(exact::temperature(1.0, cfg.dim, cfg.noise, cfg.gamma)) } else { None },
         "particle_steps": cfg.particle_steps(), "wall_seconds": wall,
-        "particle_steps_per_second": cfg.particle_steps() as f64 / wall, "threads": threads,
+        "particle_steps_per_second": cfg.particle_steps() as f64 / wall, "threads": threads, "cores": cores(),
+        "steps_per_second": (cfg.steps + cfg.burn_in) as f64 / wall,
         "errors": if cfg.time_blocks > 1 { format!("jackknife over {} blocks in time", cfg.time_blocks) } else { "jackknife over independent chunks of trajectories".to_string() },
         "interacting": a.pair_sigma.map(|s| json!({"pair_eps": a.pair_eps, "pair_sigma": s, "box": a.box_length, "boundary": a.boundary})),
     });
@@ -398,6 +399,7 @@ pub fn bench(a: BenchLangevinArgs) -> CliResult {
         "particles": cfg.particles, "steps": cfg.steps, "sample_every": cfg.observe.sample_every, "hist_every": cfg.observe.hist_every,
         "threads": threads, "cores": cores(), "wall_seconds": wall,
         "particle_steps_per_second": rate, "particle_steps_per_second_per_thread": rate / threads as f64,
+        "steps_per_second": (cfg.steps + cfg.burn_in) as f64 / wall,
         "var_component": out.var_component().value,
     });
     println!("{}", serde_json::to_string(&line)?);
