@@ -1,6 +1,6 @@
 //! `granvdf fp ...`: the velocity-space Fokker-Planck solver (steady state, relaxation, benchmark).
 
-use crate::output::{ensure_dir, write_atomic, write_json, CliResult};
+use crate::output::{ensure_dir, refuse_existing, write_atomic, write_json, CliResult};
 use clap::{Args, Subcommand, ValueEnum};
 use granvdf_langevin::fp::*;
 use serde_json::json;
@@ -185,6 +185,7 @@ fn density_csv(d: &Density, exact: Option<&dyn Fn([f64; 2]) -> f64>) -> String {
 }
 
 fn steady(a: SteadyArgs) -> CliResult {
+    refuse_existing(&a.p.out, "summary.json")?;
     let (grid, model) = build(&a.p)?;
     let opts = SteadyOptions { guess: if a.flat_start { Guess::Flat } else { Guess::Gibbs }, ..Default::default() };
     let t0 = Instant::now();
@@ -223,6 +224,7 @@ fn steady(a: SteadyArgs) -> CliResult {
 }
 
 fn relax(a: RelaxArgs) -> CliResult {
+    refuse_existing(&a.p.out, "summary.json")?;
     let (grid, model) = build(&a.p)?;
     let steady = steady_state(grid, &model, &SteadyOptions::default())?.density;
     let sm = steady.moments();

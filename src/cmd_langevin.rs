@@ -1,7 +1,7 @@
 //! `granvdf langevin run|study` and `granvdf bench langevin`: Coulomb-friction Langevin ensembles,
 //! the scheme speed-accuracy study, and the particle-steps benchmark.
 
-use crate::output::{ensure_dir, progress_bar, write_atomic, write_json, CliResult};
+use crate::output::{ensure_dir, progress_bar, refuse_existing, write_atomic, write_json, CliResult};
 use crate::figures::{fig_density_vs_exact, fig_loglog_panels, LogLogPanel};
 use clap::{Args, Subcommand};
 use granvdf_langevin::cells::{Boundary, BoxGeom};
@@ -202,6 +202,7 @@ fn base_config(m: &ModelArgs, particles: usize, steps: usize, burn_in: usize) ->
 }
 
 fn run_cmd(a: RunArgs) -> CliResult {
+    refuse_existing(&a.out, "summary.json")?;
     let m = &a.model;
     let mut cfg = base_config(m, a.particles, a.steps, a.burn_in);
     let scale = if m.gamma > 0.0 { m.noise / m.gamma } else { 1.0 };
@@ -339,6 +340,7 @@ fn write_run_outputs(a: &RunArgs, cfg: &EnsembleConfig, out: &Outcome, wall: f64
 }
 
 fn study_cmd(a: StudyArgs) -> CliResult {
+    refuse_existing(&a.out, "study.csv")?;
     let tau = a.noise / (a.gamma * a.gamma);
     let dts = a.dts.split(',').map(|s| s.trim().parse::<f64>().map(|v| v * tau)).collect::<Result<Vec<_>, _>>()?;
     let schemes = a.schemes.split(',').map(|s| s.trim().parse::<SchemeKind>()).collect::<Result<Vec<_>, _>>()?;

@@ -333,11 +333,19 @@ pub struct LogLogPanel {
 /// `panel_size` pixels; points that are not positive are left out.
 pub fn fig_loglog_panels(path: &Path, panels: &[LogLogPanel], panel_size: (u32, u32)) -> Result<(), FigureError> {
     let empty = || FigureError::Empty(path.display().to_string());
+    let positive = |lp: &LogLogPanel| -> Vec<(f64, f64)> {
+        lp.curves.iter().chain(&lp.references).flat_map(|c| c.1.iter().copied()).filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite()).collect()
+    };
+    // A panel with no finite positive point (no scheme reached a target, say) is drawn empty,
+    // on the x range of the others, with a note in its title; only all panels empty is an error.
+    let all_x: Vec<f64> = panels.iter().flat_map(|lp| positive(lp).into_iter().map(|p| p.0)).collect();
+    let shared_x = auto_range(all_x.iter().copied(), true).ok_or_else(empty)?;
     let mut out = Vec::new();
     for lp in panels {
-        let all = || lp.curves.iter().chain(&lp.references).flat_map(|c| c.1.iter().copied()).filter(|p| p.0 > 0.0 && p.1 > 0.0);
-        let x_range = auto_range(all().map(|p| p.0), true).ok_or_else(empty)?;
-        let y_range = auto_range(all().map(|p| p.1), true).ok_or_else(empty)?;
+        let pts = positive(lp);
+        let x_range = auto_range(pts.iter().map(|p| p.0), true).unwrap_or(shared_x);
+        let y_range = auto_range(pts.iter().map(|p| p.1), true).unwrap_or((1.0, 10.0));
+        let title = if pts.is_empty() { format!("{} (no finite point)", lp.title) } else { lp.title.clone() };
         let mut layers = Vec::new();
         for (i, (name, pts)) in lp.curves.iter().enumerate() {
             let q: Vec<[f64; 4]> = pts.iter().map(|&(x, y)| [x, y, 0.0, 0.0]).collect();
@@ -348,7 +356,7 @@ pub fn fig_loglog_panels(path: &Path, panels: &[LogLogPanel], panel_size: (u32, 
             layers.push(Layer::curve(name, Style::Dashed, GREY, pts.iter().copied()));
         }
         out.push(Panel {
-            title: lp.title.clone(),
+            title,
             x_label: lp.x_label.clone(),
             y_label: lp.y_label.clone(),
             log_x: true,

@@ -147,8 +147,12 @@ fn the_loglog_panels_figure_is_a_png_of_three_panel_widths() {
     let p = out("loglog.png");
     fig_loglog_panels(&p, &[panel("a", 1.0), panel("b", 1.5), panel("c", 2.0)], (500, 400)).unwrap();
     assert_eq!(png_size(&p), (1500, 400));
-    let none = LogLogPanel { title: "x".into(), x_label: "x".into(), y_label: "y".into(), curves: vec![("neg".into(), vec![(-1.0, 1.0)])], references: vec![] };
-    assert!(matches!(fig_loglog_panels(&out("none.png"), &[none], (500, 400)), Err(FigureError::Empty(_))));
+    let none = || LogLogPanel { title: "x".into(), x_label: "x".into(), y_label: "y".into(), curves: vec![("inf".into(), vec![(0.1, f64::INFINITY), (-1.0, 1.0)])], references: vec![] };
+    // One empty panel among others is drawn empty; all empty is an error.
+    let p2 = out("loglog_one_empty.png");
+    fig_loglog_panels(&p2, &[panel("a", 1.0), none()], (500, 400)).unwrap();
+    assert_eq!(png_size(&p2), (1000, 400));
+    assert!(matches!(fig_loglog_panels(&out("none.png"), &[none()], (500, 400)), Err(FigureError::Empty(_))));
 }
 
 #[test]

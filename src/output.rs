@@ -20,6 +20,19 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> std::io::Result<()>
     write_atomic(path, s.as_bytes())
 }
 
+/// Refuses an output folder that already holds results (its `marker` file), so that nothing
+/// already written is lost; called before any work.
+pub fn refuse_existing(dir: &Path, marker: &str) -> CliResult {
+    if dir.join(marker).exists() {
+        return Err(format!(
+            "{} already holds results ({marker}); choose another --out or remove the folder (nothing was overwritten)",
+            dir.display()
+        )
+        .into());
+    }
+    Ok(())
+}
+
 /// Creates the output folder (and parents).
 pub fn ensure_dir(dir: &Path) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)

@@ -192,6 +192,12 @@ pub fn run(a: ReproduceArgs) -> CliResult {
     let lv = out.join("langevin");
     let fp = out.join("fp");
     let s = |x: &Path| x.display().to_string();
+    // These are the report's own outputs, remade on every call (the DEM runs above are reused).
+    for d in [&lv, &fp] {
+        if d.exists() {
+            std::fs::remove_dir_all(d)?;
+        }
+    }
     crate::dispatch(&["langevin", "run", "--dim", "2", "--gamma", "1", "--noise", "1", "--dt", "0.01", "--scheme", "strang", "--particles", m.langevin[0], "--steps", m.langevin[1], "--burn-in", "1000", "--seed", "1", "--out", &s(&lv)])?;
     crate::dispatch(&["fp", "steady", "--dim", "1", "--grid", "line", "--gamma", "1", "--noise", "1", "--quiet", "--out", &s(&fp)])?;
     let report = write_figures_and_report(&m, &out, &figs, &rows, &fig4, dem_seconds)?;
