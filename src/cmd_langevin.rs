@@ -40,8 +40,9 @@ pub struct ModelArgs {
     /// Time step, [t].
     #[arg(long, default_value_t = 0.01)]
     dt: f64,
-    /// Scheme: em, exact or strang.
-    #[arg(long, default_value = "exact")]
+    /// Scheme: em, exact or strang (the recommended one: exact friction on both sides of the
+    /// noise, ten times less bias; see the crate docs).
+    #[arg(long, default_value = "strang")]
     scheme: SchemeKind,
     /// Noise law: gaussian (default) or three-point (weak-order option, faster).
     #[arg(long, default_value = "gaussian", value_parser = parse_law)]

@@ -6,8 +6,9 @@
 //! # Which scheme to pick
 //!
 //! Pick [`scheme::Strang`] (`strang`). It solves the friction exactly (shrink |u| by gamma dt/2,
-//! stop at 0, on both sides of the noise), never chatters, is stable for any gamma dt, costs the
-//! same per step as the others, and its bias on <u_x^2> is ten times smaller: measured in d = 2
+//! stop at 0, on both sides of the noise), never chatters, is stable for any gamma dt, costs about
+//! as much per step as the others (1.4e8 particle-steps/s on one thread against 1.7e8 for `exact`
+//! and 1.2e8 for `em`), and its bias on <u_x^2> is ten times smaller: measured in d = 2
 //! (gamma = D = 1, `granvdf langevin study`, tests/convergence.rs) the relative bias of <u_x^2> is
 //!
 //! | dt (units D/gamma^2) | 0.8    | 0.4    | 0.2    | 0.1    |
