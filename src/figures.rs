@@ -84,7 +84,7 @@ pub fn fig_vdf(path: &Path, title: &str, series: &[(String, Vec<(f64, f64)>)], o
     let mut layers: Vec<Layer> = series
         .iter()
         .enumerate()
-        .map(|(i, (name, pts))| Layer { name: name.clone(), style: Style::Points(MARKERS[i % 4]), colour: colour(i), pts: pts.iter().map(|&(x, y)| [x, y, 0.0, 0.0]).collect() })
+        .map(|(i, (name, pts))| Layer::markers(name, i, plain(pts)))
         .collect();
     let grid = |f: fn(f64) -> f64| sample(f, x_range.0, x_range.1, 600, false);
     if overlays.gaussian {
@@ -141,11 +141,9 @@ fn diffusion_layers(points: &[Point], log: bool) -> Vec<Layer> {
     groups
         .iter()
         .enumerate()
-        .map(|(i, g)| Layer {
-            name: if g.is_empty() { "DEM".into() } else { format!("DEM {g}") },
-            style: Style::Points(MARKERS[i % 4]),
-            colour: colour(i),
-            pts: points.iter().filter(|p| p.group == *g && (!log || p.d > 0.0)).map(|p| [p.t, p.d, p.t_err, p.d_err]).collect(),
+        .map(|(i, g)| {
+            let name = if g.is_empty() { "DEM".into() } else { format!("DEM {g}") };
+            Layer::markers(&name, i, points.iter().filter(|p| p.group == *g && (!log || p.d > 0.0)).map(|p| [p.t, p.d, p.t_err, p.d_err]).collect())
         })
         .collect()
 }
@@ -255,8 +253,7 @@ pub fn fig_timeseries(
     let mut layers: Vec<Layer> = Vec::new();
     for (i, (name, pts)) in series.iter().enumerate() {
         let q: Vec<[f64; 4]> = pts.iter().filter(|p| !log_y || p.1 > 0.0).map(|&(t, y, e)| [t, y, 0.0, e.max(0.0)]).collect();
-        layers.push(Layer { name: String::new(), style: Style::Line, colour: lighten(colour(i)), pts: q.clone() });
-        layers.push(Layer { name: name.clone(), style: Style::Points(MARKERS[i % 4]), colour: colour(i), pts: q });
+        layers.extend(Layer::joined(name, i, q, lighten(colour(i))));
     }
     for (k, (name, y)) in hlines.iter().enumerate() {
         layers.push(Layer::curve(name, Style::Dashed, [GREY, RGBColor(150, 150, 150)][k % 2], [(x_range.0, *y), (x_range.1, *y)]));
@@ -299,7 +296,7 @@ pub fn fig_density_vs_exact(
     let mut layers: Vec<Layer> = samples
         .iter()
         .enumerate()
-        .map(|(i, (name, pts))| Layer { name: name.clone(), style: Style::Points(MARKERS[i % 4]), colour: colour(i), pts: pts.iter().map(|&(x, y)| [x, y, 0.0, 0.0]).collect() })
+        .map(|(i, (name, pts))| Layer::markers(name, i, plain(pts)))
         .collect();
     for (k, (name, pts)) in exact.iter().enumerate() {
         let st = if k == 0 { Style::Line } else { Style::Dashed };
@@ -332,25 +329,24 @@ pub struct LogLogPanel {
 /// Panels side by side on log-log axes (error and cost against the step size, say), each
 /// `panel_size` pixels; points that are not positive are left out.
 pub fn fig_loglog_panels(path: &Path, panels: &[LogLogPanel], panel_size: (u32, u32)) -> Result<(), FigureError> {
-    let empty = || FigureError::Empty(path.display().to_string());
-    let positive = |lp: &LogLogPanel| -> Vec<(f64, f64)> {
-        lp.curves.iter().chain(&lp.references).flat_map(|c| c.1.iter().copied()).filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite()).collect()
-    };
+    let positive: Vec<Vec<(f64, f64)>> = panels
+        .iter()
+        .map(|lp| {
+            let pts = lp.curves.iter().chain(&lp.references).flat_map(|c| c.1.iter().copied());
+            pts.filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite()).collect()
+        })
+        .collect();
     // A panel with no finite positive point (no scheme reached a target, say) is drawn empty,
     // on the x range of the others, with a note in its title; only all panels empty is an error.
-    let all_x: Vec<f64> = panels.iter().flat_map(|lp| positive(lp).into_iter().map(|p| p.0)).collect();
-    let shared_x = auto_range(all_x.iter().copied(), true).ok_or_else(empty)?;
+    let shared_x = auto_range(positive.iter().flatten().map(|p| p.0), true).ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
     let mut out = Vec::new();
-    for lp in panels {
-        let pts = positive(lp);
+    for (lp, pts) in panels.iter().zip(&positive) {
         let x_range = auto_range(pts.iter().map(|p| p.0), true).unwrap_or(shared_x);
         let y_range = auto_range(pts.iter().map(|p| p.1), true).unwrap_or((1.0, 10.0));
         let title = if pts.is_empty() { format!("{} (no finite point)", lp.title) } else { lp.title.clone() };
         let mut layers = Vec::new();
         for (i, (name, pts)) in lp.curves.iter().enumerate() {
-            let q: Vec<[f64; 4]> = pts.iter().map(|&(x, y)| [x, y, 0.0, 0.0]).collect();
-            layers.push(Layer { name: String::new(), style: Style::Line, colour: colour(i), pts: q.clone() });
-            layers.push(Layer { name: name.clone(), style: Style::Points(MARKERS[i % 4]), colour: colour(i), pts: q });
+            layers.extend(Layer::joined(name, i, plain(pts), colour(i)));
         }
         for (name, pts) in &lp.references {
             layers.push(Layer::curve(name, Style::Dashed, GREY, pts.iter().copied()));
@@ -366,9 +362,6 @@ pub fn fig_loglog_panels(path: &Path, panels: &[LogLogPanel], panel_size: (u32, 
             legend: SeriesLabelPosition::UpperLeft,
             layers,
         });
-    }
-    if out.is_empty() {
-        return Err(empty());
     }
     render(path, (panel_size.0 * out.len() as u32, panel_size.1), &out)
 }

@@ -40,6 +40,21 @@ impl Layer {
     pub fn curve(name: &str, style: Style, colour: RGBColor, pts: impl IntoIterator<Item = (f64, f64)>) -> Self {
         Self { name: name.into(), style, colour, pts: pts.into_iter().map(|(x, y)| [x, y, 0.0, 0.0]).collect() }
     }
+
+    /// The markers of data group `i` (its colour and marker shape).
+    pub fn markers(name: &str, i: usize, pts: Vec<[f64; 4]>) -> Self {
+        Self { name: name.into(), style: Style::Points(MARKERS[i % 4]), colour: colour(i), pts }
+    }
+
+    /// The markers of data group `i` joined by an unlabelled line of colour `line`, drawn first.
+    pub fn joined(name: &str, i: usize, pts: Vec<[f64; 4]>, line: RGBColor) -> [Self; 2] {
+        [Self { name: String::new(), style: Style::Line, colour: line, pts: pts.clone() }, Self::markers(name, i, pts)]
+    }
+}
+
+/// (x, y) points as layer points without error bars.
+pub(super) fn plain(pts: &[(f64, f64)]) -> Vec<[f64; 4]> {
+    pts.iter().map(|&(x, y)| [x, y, 0.0, 0.0]).collect()
 }
 
 /// One chart.
