@@ -72,11 +72,7 @@ pub fn standard_normal(rng: &mut Xoshiro256pp) -> f64 {
 #[inline(always)]
 pub(crate) fn standard_normal_with(t: &Tables, rng: &mut Xoshiro256pp) -> f64 {
     loop {
-        let bits = rng.next_u64();
-        let i = (bits & LAYER_MASK) as usize;
-        // Uniform in [-1, 1) from the top 52 bits: a float in [2, 4), minus 3.
-        let u = f64::from_bits((bits >> 12) | 0x4000_0000_0000_0000) - 3.0;
-        let x = u * t.x[i];
+        let (i, u, x) = first_try(t, rng.next_u64());
         if x.abs() < t.x[i + 1] {
             return x;
         }
@@ -84,6 +80,16 @@ pub(crate) fn standard_normal_with(t: &Tables, rng: &mut Xoshiro256pp) -> f64 {
             return v;
         }
     }
+}
+
+/// The ziggurat's first try from 64 random bits, shared by the scalar and the lane generators:
+/// the layer i (low bits), the uniform u in [-1, 1) (the top 52 bits: a float in [2, 4), minus
+/// 3), and the candidate x = u x_i, accepted when |x| < x_{i+1}.
+#[inline(always)]
+fn first_try(t: &Tables, bits: u64) -> (usize, f64, f64) {
+    let i = (bits & LAYER_MASK) as usize;
+    let u = f64::from_bits((bits >> 12) | 0x4000_0000_0000_0000) - 3.0;
+    (i, u, u * t.x[i])
 }
 
 /// One standard normal per lane, each from its own stream: the same numbers as
@@ -95,9 +101,7 @@ pub(crate) fn standard_normal_lanes(t: &Tables, rng: &mut LaneRng, out: &mut Lan
     let mut miss = 0u32;
     let mut uu = [0.0; LANES];
     for k in 0..LANES {
-        let i = (bits[k] & LAYER_MASK) as usize;
-        let u = f64::from_bits((bits[k] >> 12) | 0x4000_0000_0000_0000) - 3.0;
-        let x = u * t.x[i];
+        let (i, u, x) = first_try(t, bits[k]);
         out[k] = x;
         uu[k] = u;
         miss |= ((x.abs() >= t.x[i + 1]) as u32) << k;
@@ -136,8 +140,7 @@ fn finish_lanes(
 pub(crate) fn three_point_lanes(rng: &mut LaneRng, out: &mut Lane) {
     let bits = rng.next_u64();
     for k in 0..LANES {
-        let j = ((bits[k] >> 32) * 6) >> 32;
-        out[k] = THREE_POINT[j as usize];
+        out[k] = three_point_of(bits[k]);
     }
 }
 
@@ -183,9 +186,14 @@ pub enum NoiseLaw {
 /// ```
 #[inline(always)]
 pub fn three_point(rng: &mut Xoshiro256pp) -> f64 {
-    // 6 * U in [0, 6): 0 -> -sqrt3, 1 -> +sqrt3, else 0.
-    let k = ((rng.next_u64() >> 32) * 6) >> 32;
-    THREE_POINT[k as usize]
+    three_point_of(rng.next_u64())
+}
+
+/// The three-point variate of 64 random bits: 6 U in [0, 6) from the top 32 bits, 0 -> -sqrt3,
+/// 1 -> +sqrt3, else 0.
+#[inline(always)]
+fn three_point_of(bits: u64) -> f64 {
+    THREE_POINT[(((bits >> 32) * 6) >> 32) as usize]
 }
 
 const S3: f64 = 1.732_050_807_568_877_2;
