@@ -14,6 +14,21 @@ pub fn splitmix64(state: &mut u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// One xoshiro256++ step on the four state words: the output, and the state moved on. Shared by
+/// the scalar generator and the lanes of [`LaneRng`], so both give the same numbers.
+#[inline(always)]
+fn advance(s0: &mut u64, s1: &mut u64, s2: &mut u64, s3: &mut u64) -> u64 {
+    let result = s0.wrapping_add(*s3).rotate_left(23).wrapping_add(*s0);
+    let t = *s1 << 17;
+    *s2 ^= *s0;
+    *s3 ^= *s1;
+    *s1 ^= *s2;
+    *s0 ^= *s3;
+    *s2 ^= t;
+    *s3 = s3.rotate_left(45);
+    result
+}
+
 /// The xoshiro256++ generator (Blackman and Vigna 2018): 256 bits of state, period 2^256 - 1.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Xoshiro256pp {
@@ -52,16 +67,8 @@ impl Xoshiro256pp {
     /// The next 64 random bits.
     #[inline(always)]
     pub fn next_u64(&mut self) -> u64 {
-        let s = &mut self.s;
-        let result = s[0].wrapping_add(s[3]).rotate_left(23).wrapping_add(s[0]);
-        let t = s[1] << 17;
-        s[2] ^= s[0];
-        s[3] ^= s[1];
-        s[1] ^= s[2];
-        s[0] ^= s[3];
-        s[2] ^= t;
-        s[3] = s[3].rotate_left(45);
-        result
+        let [s0, s1, s2, s3] = &mut self.s;
+        advance(s0, s1, s2, s3)
     }
 
     /// A uniform number in [0, 1) with 53 random bits.
@@ -132,17 +139,7 @@ impl LaneRng {
         let [s0, s1, s2, s3] = &mut self.s;
         let mut out = [0u64; crate::state::LANES];
         for k in 0..crate::state::LANES {
-            out[k] = s0[k]
-                .wrapping_add(s3[k])
-                .rotate_left(23)
-                .wrapping_add(s0[k]);
-            let t = s1[k] << 17;
-            s2[k] ^= s0[k];
-            s3[k] ^= s1[k];
-            s1[k] ^= s2[k];
-            s0[k] ^= s3[k];
-            s2[k] ^= t;
-            s3[k] = s3[k].rotate_left(45);
+            out[k] = advance(&mut s0[k], &mut s1[k], &mut s2[k], &mut s3[k]);
         }
         out
     }
