@@ -247,8 +247,10 @@ impl<const D: usize> System<D> {
     /// the noiseless, frictionless dynamics conserves (NaN for an external potential known by
     /// its force only).
     pub fn total_energy<L: PairLaw, P: Potential<D>>(&mut self, law: &L, pot: &P) -> f64 {
-        let external: f64 = (0..self.n).map(|i| pot.potential(&self.groups[i / LANES].position(i % LANES))).sum();
-        self.kinetic_energy() + self.potential_energy(law) + self.cfg.mass * external
+        let pair_and_walls = self.potential_energy(law);
+        // potential_energy gathered the positions into `x`.
+        let external: f64 = self.x.iter().map(|x| pot.potential(x)).sum();
+        self.kinetic_energy() + pair_and_walls + self.cfg.mass * external
     }
 
     /// The accelerations of the last force evaluation, per particle, in \[u\]/\[t\].
