@@ -74,24 +74,20 @@ impl Sums {
     }
     /// Per-component flatness <v_x^4> / <v_x^2>^2 (3 Gaussian, 6 Laplace).
     pub fn flatness(&self) -> Real {
-        let m2 = self.v2 / self.n;
-        (self.v4 / self.n) / (m2 * m2)
+        flatness_of(self.v2, self.v4, self.n)
     }
     /// 2D speed flatness <|v|^4> / <|v|^2>^2 (2 Gaussian).
     pub fn speed_flatness(&self) -> Real {
-        let m2 = self.s2 / self.ns;
-        (self.s4 / self.ns) / (m2 * m2)
+        flatness_of(self.s2, self.s4, self.ns)
     }
     /// Flatness of the components of the moving spheres only: separates the shape of the moving
     /// population from the weight of spheres at rest (a fraction phi at rest multiplies K by 1/(1-phi)).
     pub fn flatness_moving(&self) -> Real {
-        let m2 = self.v2m / self.nm;
-        (self.v4m / self.nm) / (m2 * m2)
+        flatness_of(self.v2m, self.v4m, self.nm)
     }
     /// Flatness of v_x alone (the wide direction of a thin box).
     pub fn flatness_x(&self) -> Real {
-        let m2 = self.x2 / self.ns;
-        (self.x4 / self.ns) / (m2 * m2)
+        flatness_of(self.x2, self.x4, self.ns)
     }
     /// Fraction of spheres moving horizontally.
     pub fn moving_fraction(&self) -> Real {
@@ -135,6 +131,12 @@ pub fn jackknife(blocks: &[Sums], f: impl Fn(&Sums) -> Real) -> (Real, Real) {
     let mean = loo.iter().sum::<Real>() / nb as Real;
     let var = loo.iter().map(|x| (x - mean).powi(2)).sum::<Real>() * (nb as Real - 1.0) / nb as Real;
     (est, var.sqrt())
+}
+
+/// <w^4> / <w^2>^2 from the sums of w^2 and w^4 over n samples.
+fn flatness_of(sum2: Real, sum4: Real, n: Real) -> Real {
+    let m2 = sum2 / n;
+    (sum4 / n) / (m2 * m2)
 }
 
 #[cfg(test)]
