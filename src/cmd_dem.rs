@@ -5,7 +5,7 @@ use clap::{Args, Subcommand};
 use granvdf_dem::measure::{Measure, MeasureConfig};
 use granvdf_dem::output::{EnergyCsv, LammpsDump};
 use granvdf_dem::presets;
-use granvdf_dem::run::{CheckpointPlan, Observer, Runner};
+use granvdf_dem::run::{CheckpointPlan, Observer, Runner, Stage};
 use granvdf_dem::scene::{Built, RunSpec, Scene, ScatterSpec};
 use granvdf_dem::System;
 use std::path::{Path, PathBuf};
@@ -95,14 +95,24 @@ pub fn load_scene(what: &str) -> CliResult<Scene> {
     Ok(Scene::from_toml(&text).map_err(|e| format!("{what}: {e}"))?)
 }
 
+/// Most worker threads `--threads` accepts.
+pub const MAX_THREADS: usize = 1024;
+
+/// A rayon pool of `threads` workers (default: every core) and its size; refuses 0 and absurd
+/// counts, so callers check it before they write anything.
+pub fn thread_pool(threads: Option<usize>) -> CliResult<(usize, rayon::ThreadPool)> {
+    let n = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if !(1..=MAX_THREADS).contains(&n) {
+        return Err(format!("--threads = {n} is out of range: must be in [1, {MAX_THREADS}] (omit it to use every core)").into());
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| format!("thread pool: {e}"))?;
+    Ok((n, pool))
+}
+
 /// Runs `f` on a rayon pool of `threads` workers (default: every core), the caller being one of
 /// them, so a one-thread run has no hand-over between threads. Returns the thread count too.
 pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> CliResult<(usize, T)> {
-    let n = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if n == 0 {
-        return Err("--threads must be at least 1".into());
-    }
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| format!("thread pool: {e}"))?;
+    let (n, pool) = thread_pool(threads)?;
     Ok((n, pool.install(f)))
 }
 
@@ -156,13 +166,7 @@ pub fn apply_overrides(scene: &mut Scene, particles: Option<usize>, cycles: Opti
         if !(c > 0.0) {
             return Err(format!("--cycles = {c} must be > 0").into());
         }
-        let r = scene.run.get_or_insert_with(RunSpec::default);
-        r.cycles = Some(c);
-        r.time = None;
-        // keep a measurement window in a shortened run: start at a third of it at most
-        if r.measure_from_cycles.unwrap_or(25.0) >= c {
-            r.measure_from_cycles = Some(c / 3.0);
-        }
+        scene.set_cycles(c);
     }
     if let Some(s) = seed {
         scene.seed = Some(s);
@@ -188,35 +192,55 @@ pub fn measure_config(b: &Built) -> MeasureConfig {
 
 type Report = Arc<Mutex<Option<serde_json::Value>>>;
 
-/// Observers of a run, in a fixed order (the checkpoint relies on it).
+/// Observers of a run, in a fixed order (the checkpoint relies on it). Nothing is written here:
+/// the streamed files are created, or cut back to the checkpoint on a resume, at their first flush.
 fn observers(dir: &Path, b: &Built, fresh: bool, report: &Report) -> CliResult<Vec<Box<dyn Observer>>> {
     let steps = |t: f64| ((t / b.config.dt).round() as u64).max(1);
     let dump_every = b.dump_interval.map_or(u64::MAX, steps);
     let (e, d, se) = (dir.join("energy.csv"), dir.join("dump.lammpstrj"), dir.join("series.csv"));
     if !fresh {
-        // the files exist; the observers reopen them and are cut back at restore
         for p in [&e, &d, &se] {
             if !p.exists() {
                 return Err(format!("{} is missing: cannot resume this run", p.display()).into());
             }
         }
     }
-    let keep = |p: &Path| -> CliResult<Option<Vec<u8>>> { Ok(if fresh { None } else { Some(std::fs::read(p)?) }) };
-    let (ke, kd, ks) = (keep(&e)?, keep(&d)?, keep(&se)?);
     let energy = EnergyCsv::new(&e, steps(b.energy_interval))?;
     let dump = LammpsDump::new(&d, dump_every)?;
     let measure = Measure::new(measure_config(b), steps(b.sample_interval), dir, report.clone())?;
-    // Sink::create truncated the files: put their content back for the restore to cut
-    if let Some(k) = ke {
-        std::fs::write(&e, k)?;
-    }
-    if let Some(k) = kd {
-        std::fs::write(&d, k)?;
-    }
-    if let Some(k) = ks {
-        std::fs::write(&se, k)?;
-    }
     Ok(vec![Box::new(energy), Box::new(dump), Box::new(measure)])
+}
+
+/// A test hook: `GRANVDF_PAUSE_AT=STAGE[:N]` stops the process (it sleeps until killed) at the
+/// N-th (default first) moment STAGE of the run loop, after printing `granvdf: paused at STAGE`
+/// on stderr, so that tests can SIGKILL it at an exact place. STAGE is `checkpoint-written`
+/// (temporary file synced, not renamed), `checkpoint-done`, `finished-K` (observer K wrote its
+/// closing output) or `outputs-written` (every file but summary.json written).
+fn pause_hook() -> Option<Box<dyn FnMut(&str) + Send>> {
+    let spec = std::env::var("GRANVDF_PAUSE_AT").ok()?;
+    let (want, mut left) = match spec.split_once(':') {
+        Some((s, n)) => (s.to_string(), n.parse::<u64>().unwrap_or(1)),
+        None => (spec.clone(), 1),
+    };
+    Some(Box::new(move |stage: &str| {
+        if stage == want {
+            left = left.saturating_sub(1);
+            if left == 0 {
+                eprintln!("granvdf: paused at {stage}");
+                loop {
+                    std::thread::sleep(std::time::Duration::from_secs(3600));
+                }
+            }
+        }
+    }))
+}
+
+fn stage_name(s: Stage) -> String {
+    match s {
+        Stage::CheckpointWritten => "checkpoint-written".into(),
+        Stage::CheckpointDone => "checkpoint-done".into(),
+        Stage::Finished(k) => format!("finished-{k}"),
+    }
 }
 
 /// `granvdf dem run`.
@@ -239,7 +263,13 @@ fn run_scene(a: RunArgs) -> CliResult {
         }
         (Some(d), None, None) => {
             let text = std::fs::read_to_string(d.join("scene.toml")).map_err(|e| format!("{}: {e} (is it a granvdf run folder?)", d.join("scene.toml").display()))?;
-            (d.clone(), Scene::from_toml(&text)?, false)
+            let scene = Scene::from_toml(&text).map_err(|e| format!("{}: {e}", d.join("scene.toml").display()))?;
+            // stopped before its first checkpoint (during set-up): nothing was recorded, start over
+            let has_checkpoint = d.join("checkpoint.bin").exists();
+            if !has_checkpoint {
+                eprintln!("granvdf: {} has no checkpoint yet (the run stopped during its set-up): starting it again from step 0", d.display());
+            }
+            (d.clone(), scene, !has_checkpoint)
         }
         (None, out, Some(s)) => {
             let dir = out.clone().unwrap_or_else(|| PathBuf::from("out").join(s.trim_end_matches(".toml").replace('/', "-")));
@@ -250,7 +280,7 @@ fn run_scene(a: RunArgs) -> CliResult {
         }
         (None, _, None) => return Err("give a scene (a preset such as paper/steady-1000-6.5, or a TOML file), or --resume DIR".into()),
     };
-    if fresh {
+    if a.resume.is_none() {
         apply_overrides(&mut scene, a.particles, a.cycles, a.seed)?;
     } else if a.particles.is_some() || a.seed.is_some() {
         return Err("--particles and --seed cannot change on --resume (the checkpoint belongs to the scene as it was)".into());
@@ -265,26 +295,32 @@ fn run_scene(a: RunArgs) -> CliResult {
 /// Runs (or resumes, `fresh` false) `scene` in `dir` until `steps` (default: the scene's end);
 /// returns the summary, also written to dir/summary.json. `quiet`: no progress bar or messages.
 pub fn execute(dir: &Path, scene: &Scene, fresh: bool, threads: Option<usize>, steps: Option<u64>, quiet: bool) -> CliResult<serde_json::Value> {
+    // every input is checked before the first byte is written
+    let pool = thread_pool(threads)?;
     let built = scene.build()?;
     let mut sys = System::new(built.config, &built.spheres, &built.fixed)?;
-    ensure_dir(dir)?;
-    if fresh {
-        let mut text = format!("# granvdf scene `{}`, as run (resolved with overrides)\n", built.name);
-        text.push_str(&scene.to_toml());
-        write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
-    }
     let until = steps.unwrap_or_else(|| (built.t_end / built.config.dt).round() as u64);
+    if fresh && steps.is_some_and(|s| s == 0) {
+        return Err("--steps must be at least 1".into());
+    }
+    let mut runner = Runner::new(Vec::new(), Some(CheckpointPlan { every: ((built.checkpoint_interval / built.config.dt).round() as u64).max(1), path: dir.join("checkpoint.bin") }));
     let report: Report = Arc::new(Mutex::new(None));
-    let mut runner = Runner {
-        observers: observers(dir, &built, fresh, &report)?,
-        checkpoint: Some(CheckpointPlan { every: ((built.checkpoint_interval / built.config.dt).round() as u64).max(1), path: dir.join("checkpoint.bin") }),
-    };
+    runner.observers = observers(dir, &built, fresh, &report)?;
     if !fresh {
         runner.resume(&mut sys)?;
     }
     let start_step = sys.steps();
     if until < start_step {
         return Err(format!("the run is already at step {start_step}, past the requested end {until}").into());
+    }
+    ensure_dir(dir)?;
+    if fresh {
+        let mut text = format!("# granvdf scene `{}`, as run (resolved with overrides)\n", built.name);
+        text.push_str(&scene.to_toml());
+        write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
+    }
+    if let Some(mut hook) = pause_hook() {
+        runner.on_stage = Some(Box::new(move |s: Stage| hook(&stage_name(s))));
     }
     if !quiet {
         eprintln!(
@@ -304,8 +340,9 @@ pub fn execute(dir: &Path, scene: &Scene, fresh: bool, threads: Option<usize>, s
     let pb = if quiet { indicatif::ProgressBar::hidden() } else { progress_bar(until, "steps") };
     pb.set_position(start_step);
     let t0 = Instant::now();
-    let (threads, res) = with_threads(threads, || runner.run(&mut sys, until, 1000, &mut |s| pb.set_position(s)))?;
-    res?;
+    let (threads, pool) = pool;
+    pool.install(|| runner.run(&mut sys, until, 1000, &mut |s| pb.set_position(s)))?;
+    drop(runner);
     pb.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
     let done = sys.steps() - start_step;
@@ -318,7 +355,7 @@ pub fn execute(dir: &Path, scene: &Scene, fresh: bool, threads: Option<usize>, s
         "resumed_from_step": if fresh { serde_json::Value::Null } else { start_step.into() },
         "simulated_time": sys.time(),
         "dt": built.config.dt,
-        "scheme": format!("{:?}", built.config.scheme).to_lowercase(),
+        "scheme": built.config.scheme.name(),
         "wall_seconds": wall,
         "steps_per_second": done as f64 / wall,
         "particle_steps_per_second": done as f64 * sys.len() as f64 / wall,
@@ -341,6 +378,9 @@ pub fn execute(dir: &Path, scene: &Scene, fresh: bool, threads: Option<usize>, s
     });
     if let (Some(serde_json::Value::Object(m)), serde_json::Value::Object(out)) = (report.lock().expect("report").take(), &mut summary) {
         out.extend(m);
+    }
+    if let Some(mut hook) = pause_hook() {
+        hook("outputs-written");
     }
     write_json(&dir.join("summary.json"), &summary)?;
     if !quiet {

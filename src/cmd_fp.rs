@@ -153,6 +153,62 @@ fn build(p: &ProblemArgs) -> CliResult<(Grid, FpModel)> {
     Ok((grid, model))
 }
 
+/// The grid as a summary records it.
+#[derive(serde::Serialize)]
+struct GridSummary {
+    /// "line", "radial" or "cartesian".
+    kind: &'static str,
+    dim: usize,
+    cells: usize,
+    nodes: usize,
+    extent: f64,
+    spacing: f64,
+}
+
+impl GridSummary {
+    fn of(g: &Grid) -> GridSummary {
+        let kind = match g {
+            Grid::Line { .. } => "line",
+            Grid::Radial { .. } => "radial",
+            Grid::Cartesian { .. } => "cartesian",
+        };
+        GridSummary { kind, dim: g.dim(), cells: g.cells(), nodes: g.len(), extent: g.extent(), spacing: g.spacing() }
+    }
+}
+
+/// The drift and diffusion as a summary records them.
+#[derive(serde::Serialize)]
+struct ModelSummary {
+    /// "none", "coulomb" or "smoothed".
+    friction: &'static str,
+    gamma: f64,
+    /// Smoothing speed of the smoothed friction (null otherwise).
+    eps: Option<f64>,
+    /// Constant external acceleration (x, y).
+    external: [f64; 2],
+    /// D per axis (x, y).
+    diffusion: [f64; 2],
+    /// "edge-mean" or "midpoint".
+    rule: &'static str,
+    /// Whether a user drift field is added (never from the command line).
+    user_field: bool,
+}
+
+impl ModelSummary {
+    fn of(m: &FpModel) -> ModelSummary {
+        let (friction, gamma, eps) = match m.friction {
+            Friction::None => ("none", 0.0, None),
+            Friction::Coulomb { gamma } => ("coulomb", gamma, None),
+            Friction::Smoothed { gamma, eps } => ("smoothed", gamma, Some(eps)),
+        };
+        let rule = match m.rule {
+            EdgeRule::EdgeMean => "edge-mean",
+            EdgeRule::Midpoint => "midpoint",
+        };
+        ModelSummary { friction, gamma, eps, external: m.external, diffusion: m.diffusion, rule, user_field: m.field.is_some() }
+    }
+}
+
 /// P_st where it is known (force-free Coulomb friction): (P_st, P_st renormalised on the domain).
 fn reference(grid: Grid, model: &FpModel, p: &ProblemArgs) -> Option<(Box<dyn Fn([f64; 2]) -> f64>, f64)> {
     if !matches!(model.friction, Friction::Coulomb { .. }) || model.external != [0.0, 0.0] {
@@ -202,9 +258,9 @@ fn steady(a: SteadyArgs) -> CliResult {
     };
     ensure_dir(&a.p.out)?;
     let summary = json!({
-        "grid": format!("{grid:?}"), "dim": grid.dim(), "cells": grid.cells(), "nodes": grid.len(),
+        "grid": GridSummary::of(&grid), "dim": grid.dim(), "cells": grid.cells(), "nodes": grid.len(),
         "extent": grid.extent(), "spacing": grid.spacing(), "gamma": a.p.gamma, "noise": a.p.noise,
-        "model": format!("{model:?}"),
+        "model": ModelSummary::of(&model),
         "l1_error": l1, "max_rel_error_nodes": maxrel,
         "max_rel_error_note": "nodes vs P_st renormalised over the truncated domain (line, radial) or P_st (square)",
         "flatness": m.flatness, "var_component": m.var_component, "mean_component": m.mean_component,
@@ -218,7 +274,7 @@ fn steady(a: SteadyArgs) -> CliResult {
     let exact = refp.as_ref().map(|(f, _)| f.as_ref());
     write_atomic(&a.p.out.join("density.csv"), density_csv(&st.density, exact).as_bytes())?;
     if !a.quiet {
-        println!("{}", serde_json::to_string(&summary)?);
+        println!("{}", serde_json::to_string_pretty(&summary)?);
     }
     Ok(())
 }
@@ -261,7 +317,7 @@ fn relax(a: RelaxArgs) -> CliResult {
     ensure_dir(&a.p.out)?;
     write_atomic(&a.p.out.join("moments.csv"), csv.as_bytes())?;
     let summary = json!({
-        "grid": format!("{grid:?}"), "cells": grid.cells(), "dt": a.dt, "until": a.until,
+        "grid": GridSummary::of(&grid), "cells": grid.cells(), "dt": a.dt, "until": a.until,
         "steps": r.steps, "seconds": seconds, "iterations": r.iterations,
         "decay_rate": fit.map(|f| f.rate), "fit_window": fit.map(|f| [f.t_start, f.t_end]),
         "fit_points": fit.map(|f| f.points), "fit_quantity": "|<|u|^2>(t) - <|u|^2>_steady|",
@@ -270,7 +326,7 @@ fn relax(a: RelaxArgs) -> CliResult {
         "steady_speed2": sm.speed2, "steady_flatness": sm.flatness,
     });
     write_json(&a.p.out.join("summary.json"), &summary)?;
-    println!("{}", serde_json::to_string(&summary)?);
+    println!("{}", serde_json::to_string_pretty(&summary)?);
     Ok(())
 }
 

@@ -264,7 +264,7 @@ fn write_run_outputs(a: &RunArgs, cfg: &EnsembleConfig, out: &Outcome, wall: f64
         .collect();
     let summary = json!({
         "dim": cfg.dim, "gamma": cfg.gamma, "noise": cfg.noise, "dt": cfg.dt, "scheme": m.scheme.name(),
-        "noise_law": format!("{:?}", cfg.noise_law), "particles": cfg.particles, "steps": cfg.steps,
+        "noise_law": cfg.noise_law.name(), "particles": cfg.particles, "steps": cfg.steps,
         "burn_in": cfg.burn_in, "seed": cfg.seed, "sample_every": cfg.observe.sample_every, "hist_every": cfg.observe.hist_every,
         "var_component": var.value, "var_component_err": var.se, "var_component_exact": ex(&|s| s.component_variance()),
         "flatness": flat.value, "flatness_err": flat.se, "flatness_exact": ex(&|s| s.flatness()),
@@ -398,7 +398,7 @@ pub fn bench(a: BenchLangevinArgs) -> CliResult {
     let wall = t0.elapsed().as_secs_f64();
     let rate = cfg.particle_steps() as f64 / wall;
     let line = json!({
-        "bench": "langevin", "dim": cfg.dim, "scheme": m.scheme.name(), "noise_law": format!("{:?}", cfg.noise_law),
+        "bench": "langevin", "dim": cfg.dim, "scheme": m.scheme.name(), "noise_law": cfg.noise_law.name(),
         "particles": cfg.particles, "steps": cfg.steps, "sample_every": cfg.observe.sample_every, "hist_every": cfg.observe.hist_every,
         "threads": threads, "cores": cores(), "wall_seconds": wall,
         "particle_steps_per_second": rate, "particle_steps_per_second_per_thread": rate / threads as f64,

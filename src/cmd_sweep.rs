@@ -188,7 +188,15 @@ pub fn scene_of(p: &Point, rel: &Path) -> CliResult<Scene> {
         set_key(&mut table, k, v.clone())?;
     }
     let text = toml::to_string(&table)?;
-    Ok(Scene::from_toml(&text).map_err(|e| format!("run `{}`: {e}", p.name))?)
+    let mut scene = Scene::from_toml(&text).map_err(|e| format!("run `{}`: {e}", p.name))?;
+    // a sweep that shortens the run without naming a window keeps one, as `dem run --cycles` does
+    let sets = |k: &str| p.set.iter().any(|(key, _)| key == k);
+    if sets("run.cycles") && !sets("run.measure_from_cycles") && !sets("run.measure_from_time") {
+        if let Some(c) = scene.run.as_ref().and_then(|r| r.cycles) {
+            scene.set_cycles(c);
+        }
+    }
+    Ok(scene)
 }
 
 fn load(file: &Path) -> CliResult<SweepFile> {

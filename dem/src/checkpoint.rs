@@ -6,9 +6,12 @@ use crate::math::V3;
 use crate::state::{Body, Slab, FIXED_SLOTS};
 use crate::system::System;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-const MAGIC: &[u8; 8] = b"GVDFCK01";
+/// The file starts with this tag and a two-digit format version.
+const MAGIC_TAG: &[u8; 6] = b"GVDFCK";
+/// The format this build writes and reads: 02 added the trailing length and checksum.
+const VERSION: &[u8; 2] = b"02";
 
 /// Little-endian byte writer.
 #[derive(Default)]
@@ -75,15 +78,15 @@ impl<'a> Reader<'a> {
 /// scene it was written for.
 fn fingerprint(sys: &System) -> u64 {
     let by_id: Vec<_> = (0..sys.props.len()).map(|id| sys.props[sys.slot_of[id] as usize]).collect();
-    let text = format!("{:?}|{:?}|{:?}", sys.cfg, by_id, sys.fixed);
-    text.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
+    fnv1a(format!("{:?}|{:?}|{:?}", sys.cfg, by_id, sys.fixed).as_bytes())
 }
 
 impl System {
     /// The full solver state as bytes (also used to compare runs bit for bit).
     pub fn state_bytes(&self) -> Vec<u8> {
         let mut w = Writer::default();
-        w.0.extend_from_slice(MAGIC);
+        w.0.extend_from_slice(MAGIC_TAG);
+        w.0.extend_from_slice(VERSION);
         w.u64(fingerprint(self));
         w.u64(self.bodies.len() as u64);
         w.u64(self.steps);
@@ -118,8 +121,16 @@ impl System {
     /// Restores a state written by [`System::state_bytes`] for the same scene; returns the bytes after it.
     pub fn restore_state<'a>(&mut self, bytes: &'a [u8]) -> Result<&'a [u8], DemError> {
         let mut r = Reader::new(bytes);
-        if r.take(8)? != MAGIC {
-            return Err(DemError::Checkpoint("not a granvdf checkpoint (bad magic)".into()));
+        if r.take(6)? != MAGIC_TAG {
+            return Err(DemError::Checkpoint("not a granvdf checkpoint (it does not start with GVDFCK)".into()));
+        }
+        let version = r.take(2)?;
+        if version != VERSION {
+            return Err(DemError::Checkpoint(format!(
+                "format version {} is not the version {} this granvdf reads; finish the run with the granvdf that started it",
+                String::from_utf8_lossy(version),
+                String::from_utf8_lossy(VERSION)
+            )));
         }
         if r.u64()? != fingerprint(self) {
             return Err(DemError::Checkpoint("written for a different scene (configuration or particles differ)".into()));
@@ -186,30 +197,80 @@ impl System {
         Ok(&bytes[r.pos..])
     }
 
-    /// Writes the state and `extra` (observer state) to `path` atomically.
-    pub fn write_checkpoint(&self, path: &Path, extra: &[u8]) -> Result<(), DemError> {
-        let mut bytes = self.state_bytes();
-        let mut w = Writer::default();
+    /// The checkpoint file's bytes: the state, `extra` (observer state), then the length and an
+    /// FNV-1a checksum of all that precedes them, so a truncated or damaged file is recognised.
+    pub fn checkpoint_bytes(&self, extra: &[u8]) -> Vec<u8> {
+        let mut w = Writer(self.state_bytes());
         w.bytes(extra);
-        bytes.extend_from_slice(&w.0);
-        write_atomic(path, &bytes)
+        let (len, sum) = (w.0.len() as u64, fnv1a(&w.0));
+        w.u64(len);
+        w.u64(sum);
+        w.0
+    }
+
+    /// Writes [`System::checkpoint_bytes`] to `path` atomically.
+    pub fn write_checkpoint(&self, path: &Path, extra: &[u8]) -> Result<(), DemError> {
+        write_atomic(path, &self.checkpoint_bytes(extra))
     }
 
     /// Reads a checkpoint written by [`System::write_checkpoint`]; returns the observer state.
+    /// The file is checked whole (tag, version, length, checksum) before the state is touched.
     pub fn read_checkpoint(&mut self, path: &Path) -> Result<Vec<u8>, DemError> {
         let bytes = std::fs::read(path).map_err(|source| DemError::Io { path: path.display().to_string(), source })?;
-        let rest = self.restore_state(&bytes)?;
+        let body = verified_body(&bytes)?;
+        let rest = self.restore_state(body)?;
         let mut r = Reader::new(rest);
         Ok(r.bytes()?.to_vec())
     }
 }
 
+/// FNV-1a, 64 bits.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x100000001b3))
+}
+
+/// The checkpoint without its trailer, after checking the tag, the version, the length and the
+/// checksum.
+fn verified_body(bytes: &[u8]) -> Result<&[u8], DemError> {
+    if bytes.len() < 8 || &bytes[..6] != MAGIC_TAG {
+        return Err(DemError::Checkpoint("not a granvdf checkpoint (it does not start with GVDFCK)".into()));
+    }
+    if &bytes[6..8] != VERSION {
+        // restore_state words the version error
+        return Ok(bytes);
+    }
+    let n = bytes.len();
+    let trailer = |k: usize| u64::from_le_bytes(bytes[n - k..n - k + 8].try_into().expect("8 bytes"));
+    if n < 24 || trailer(16) != (n - 16) as u64 || trailer(8) != fnv1a(&bytes[..n - 16]) {
+        return Err(DemError::Checkpoint(format!("the file is truncated or damaged ({n} bytes, length or checksum wrong)")));
+    }
+    Ok(&bytes[..n - 16])
+}
+
 /// Writes `bytes` to `path` via a temporary file in the same folder, fsync, then rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DemError> {
-    let io = |source| DemError::Io { path: path.display().to_string(), source };
+    let tmp = write_temporary(path, bytes)?;
+    commit_temporary(&tmp, path)
+}
+
+/// The first half of [`write_atomic`]: `bytes` in a synced temporary file beside `path`.
+pub fn write_temporary(path: &Path, bytes: &[u8]) -> Result<PathBuf, DemError> {
     let tmp = path.with_file_name(format!(".{}.tmp", path.file_name().and_then(|s| s.to_str()).unwrap_or("out")));
+    let io = |source| DemError::Io { path: tmp.display().to_string(), source };
     let mut f = std::fs::File::create(&tmp).map_err(io)?;
     f.write_all(bytes).map_err(io)?;
     f.sync_all().map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(io)
+    Ok(tmp)
+}
+
+/// The second half of [`write_atomic`]: the temporary file renamed over `path`, and the folder
+/// synced so that the rename itself is on disk.
+pub fn commit_temporary(tmp: &Path, path: &Path) -> Result<(), DemError> {
+    std::fs::rename(tmp, path).map_err(|source| DemError::Io { path: path.display().to_string(), source })?;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if let Ok(d) = std::fs::File::open(dir) {
+            let _ = d.sync_all();
+        }
+    }
+    Ok(())
 }

@@ -24,6 +24,9 @@ pub enum DemError {
     /// A checkpoint that cannot be read or does not match the scene.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
+    /// The run went wrong (non-finite state, a sphere through a wall, energy from nowhere).
+    #[error("the run went wrong at step {step}{}: {what}. Likely cause: {hint}. The last checkpoint holds the last good state", sphere.map_or(String::new(), |s| format!(", sphere {s}")))]
+    Blowup { step: u64, sphere: Option<usize>, what: String, hint: String },
     /// File input/output.
     #[error("{path}: {source}")]
     Io { path: String, source: std::io::Error },

@@ -12,6 +12,7 @@ pub mod energy;
 pub mod error;
 pub(crate) mod forces;
 pub mod grid;
+pub mod health;
 mod integrate;
 pub mod math;
 pub mod measure;

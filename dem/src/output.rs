@@ -6,54 +6,84 @@ use crate::error::DemError;
 use crate::run::Observer;
 use crate::system::System;
 use std::fs::{File, OpenOptions};
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// An append-only text file that knows its length, so a checkpoint can record it and a resume
-/// can cut off what was written after.
+/// can cut off what was written after. Nothing reaches the disk before the first flush: a sink
+/// created for a resumed run holds its header in memory until [`Sink::restore`] drops it, so a
+/// resume that fails (a bad checkpoint, a file shorter than recorded) leaves every file as it was.
 pub struct Sink {
     path: PathBuf,
-    out: BufWriter<File>,
+    /// Bytes written but not yet on disk.
+    buf: Vec<u8>,
+    /// Open file (appending), or None until the first flush.
+    file: Option<File>,
+    /// On the first flush: cut the file to this length (0: a new file).
+    cut_to: u64,
+    /// Logical length: what is on disk plus `buf`.
     len: u64,
 }
+
+/// Buffer size (bytes) above which [`Sink::write`] writes through.
+const SINK_BUFFER: usize = 1 << 16;
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> DemError + '_ {
     move |source| DemError::Io { path: path.display().to_string(), source }
 }
 
 impl Sink {
-    /// Creates (truncates) the file.
+    /// A sink for `path`; the file is created (or cut to what a checkpoint recorded, after
+    /// [`Sink::restore`]) only at the first flush.
     pub fn create(path: &Path) -> Result<Sink, DemError> {
-        let f = File::create(path).map_err(io(path))?;
-        Ok(Sink { path: path.to_path_buf(), out: BufWriter::new(f), len: 0 })
+        Ok(Sink { path: path.to_path_buf(), buf: Vec::new(), file: None, cut_to: 0, len: 0 })
     }
     pub fn write(&mut self, s: &str) -> Result<(), DemError> {
-        self.out.write_all(s.as_bytes()).map_err(io(&self.path))?;
+        self.buf.extend_from_slice(s.as_bytes());
         self.len += s.len() as u64;
+        if self.buf.len() >= SINK_BUFFER {
+            self.flush()?;
+        }
         Ok(())
     }
     /// Flushes and records the length.
     pub fn save(&mut self, w: &mut Writer) -> Result<(), DemError> {
-        self.out.flush().map_err(io(&self.path))?;
+        self.flush()?;
+        // on disk before the checkpoint that records the length (survives a power cut too)
+        self.file.as_ref().expect("flush opens the file").sync_data().map_err(io(&self.path))?;
         w.u64(self.len);
         Ok(())
     }
-    /// Cuts the file to the recorded length and appends from there.
+    /// Takes the length recorded by [`Sink::save`]: checks the file holds at least that much and
+    /// drops what this sink buffered since it was made; the file is cut at the first flush.
     pub fn restore(&mut self, r: &mut Reader) -> Result<(), DemError> {
         let len = r.u64()?;
-        let f = OpenOptions::new().write(true).open(&self.path).map_err(io(&self.path))?;
-        let have = f.metadata().map_err(io(&self.path))?.len();
+        let have = std::fs::metadata(&self.path).map_err(io(&self.path))?.len();
         if have < len {
-            return Err(DemError::Checkpoint(format!("{} is shorter ({have} bytes) than at the checkpoint ({len})", self.path.display())));
+            return Err(DemError::Checkpoint(format!(
+                "{} is shorter ({have} bytes) than at the checkpoint ({len} bytes): it was changed after the run stopped",
+                self.path.display()
+            )));
         }
-        f.set_len(len).map_err(io(&self.path))?;
-        let f = OpenOptions::new().append(true).open(&self.path).map_err(io(&self.path))?;
-        self.out = BufWriter::new(f);
+        self.buf.clear();
+        self.file = None;
+        self.cut_to = len;
         self.len = len;
         Ok(())
     }
+    /// Writes the buffer to the file (opening it, and cutting it to the checkpoint's length, the
+    /// first time).
     pub fn flush(&mut self) -> Result<(), DemError> {
-        self.out.flush().map_err(io(&self.path))
+        if self.file.is_none() {
+            let f = OpenOptions::new().create(true).write(true).truncate(false).open(&self.path).map_err(io(&self.path))?;
+            f.set_len(self.cut_to).map_err(io(&self.path))?;
+            drop(f);
+            self.file = Some(OpenOptions::new().append(true).open(&self.path).map_err(io(&self.path))?);
+        }
+        let f = self.file.as_mut().expect("opened above");
+        f.write_all(&self.buf).map_err(io(&self.path))?;
+        self.buf.clear();
+        Ok(())
     }
 }
 

@@ -2,8 +2,9 @@
 //! every n steps, never inside the numerics; their state goes into the checkpoints, so a resumed
 //! run writes exactly what an uninterrupted one would.
 
-use crate::checkpoint::{Reader, Writer};
+use crate::checkpoint::{commit_temporary, write_temporary, Reader, Writer};
 use crate::error::DemError;
+use crate::health::Health;
 use crate::system::System;
 use std::path::PathBuf;
 
@@ -32,26 +33,65 @@ pub struct CheckpointPlan {
     pub path: PathBuf,
 }
 
+/// Moments of the run loop that a caller can watch (to report, or, in tests, to stop the process
+/// at an exact place).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// A checkpoint's temporary file is written and synced, not yet renamed over the old one.
+    CheckpointWritten,
+    /// A checkpoint is in place.
+    CheckpointDone,
+    /// Observer `k` (in order) has written its closing output.
+    Finished(usize),
+}
+
+/// Steps between two health checks (blow-up detection), besides the one before each checkpoint.
+pub const HEALTH_EVERY: u64 = 500;
+
 /// The loop owner.
 pub struct Runner<'a> {
     pub observers: Vec<Box<dyn Observer + 'a>>,
     pub checkpoint: Option<CheckpointPlan>,
+    /// Blow-up detection state (saved in checkpoints).
+    pub health: Health,
+    /// Called at each [`Stage`].
+    pub on_stage: Option<Box<dyn FnMut(Stage) + Send + 'a>>,
+    /// Restored from a checkpoint (whose step-0 observations are already made).
+    resumed: bool,
 }
 
 impl<'a> Runner<'a> {
-    /// Writes a checkpoint now.
+    /// A runner with these observers and checkpoint policy.
+    pub fn new(observers: Vec<Box<dyn Observer + 'a>>, checkpoint: Option<CheckpointPlan>) -> Self {
+        Runner { observers, checkpoint, health: Health::default(), on_stage: None, resumed: false }
+    }
+
+    fn stage(&mut self, s: Stage) {
+        if let Some(f) = self.on_stage.as_mut() {
+            f(s);
+        }
+    }
+
+    /// Writes a checkpoint now (after a health check: a bad state never reaches a checkpoint).
     pub fn checkpoint_now(&mut self, sys: &System) -> Result<(), DemError> {
-        let Some(plan) = &self.checkpoint else { return Ok(()) };
+        let Some(plan) = self.checkpoint.clone() else { return Ok(()) };
+        self.health.check(sys)?;
         let mut w = Writer::default();
         w.u64(self.observers.len() as u64);
         for o in self.observers.iter_mut() {
             w.bytes(o.name().as_bytes());
             o.save(&mut w)?;
         }
-        sys.write_checkpoint(&plan.path, &w.0)
+        w.f64(self.health.undriven_min_energy.unwrap_or(f64::NAN));
+        let tmp = write_temporary(&plan.path, &sys.checkpoint_bytes(&w.0))?;
+        self.stage(Stage::CheckpointWritten);
+        commit_temporary(&tmp, &plan.path)?;
+        self.stage(Stage::CheckpointDone);
+        Ok(())
     }
 
-    /// Restores the system and every observer from the checkpoint file.
+    /// Restores the system and every observer from the checkpoint file. Nothing on disk changes
+    /// here: the observers' files are cut back to the checkpoint at their first write.
     pub fn resume(&mut self, sys: &mut System) -> Result<(), DemError> {
         let Some(plan) = &self.checkpoint else {
             return Err(DemError::Checkpoint("no checkpoint path to resume from".into()));
@@ -69,15 +109,22 @@ impl<'a> Runner<'a> {
             }
             o.restore(&mut r)?;
         }
+        let e = r.f64()?;
+        self.health.undriven_min_energy = (!e.is_nan()).then_some(e);
+        self.resumed = true;
         Ok(())
     }
 
-    /// Steps until `sys.steps() == until`, calling observers, checkpointing and reporting progress
+    /// Steps until `sys.steps() == until`, calling observers, checking for blow-ups,
+    /// checkpointing (also at step 0, so a run folder always holds one) and reporting progress
     /// (the callback gets the step count about every `progress_every` steps).
     pub fn run(&mut self, sys: &mut System, until: u64, progress_every: u64, progress: &mut dyn FnMut(u64)) -> Result<(), DemError> {
-        if sys.steps() == 0 {
+        if sys.steps() == 0 && !self.resumed {
             for o in self.observers.iter_mut() {
                 o.observe(sys)?;
+            }
+            if until > 0 {
+                self.checkpoint_now(sys)?;
             }
         }
         while sys.steps() < until {
@@ -87,6 +134,9 @@ impl<'a> Runner<'a> {
                 if s % o.interval() == 0 {
                     o.observe(sys)?;
                 }
+            }
+            if s % HEALTH_EVERY == 0 {
+                self.health.check(sys)?;
             }
             if let Some(plan) = &self.checkpoint {
                 if s % plan.every == 0 && s < until {
@@ -101,8 +151,9 @@ impl<'a> Runner<'a> {
         // checkpoint before the observers' closing output (a last snapshot, say), so a resumed
         // run cuts that output off and writes only what an uninterrupted run would
         self.checkpoint_now(sys)?;
-        for o in self.observers.iter_mut() {
-            o.finish(sys)?;
+        for k in 0..self.observers.len() {
+            self.observers[k].finish(sys)?;
+            self.stage(Stage::Finished(k));
         }
         Ok(())
     }

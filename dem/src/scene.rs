@@ -259,7 +259,22 @@ fn range_pair(field: &str, d: [Real; 2]) -> Result<(Real, Real), DemError> {
     Ok((d[0], d[1]))
 }
 
+/// Start of the measurement window when a scene gives none (cycles; SPEC section 2).
+pub const DEFAULT_MEASURE_FROM_CYCLES: Real = 25.0;
+
 impl Scene {
+    /// Sets the run length to `cycles` drive cycles, keeping a measurement window: a window that
+    /// would start at or after the new end starts at a third of the run instead (what
+    /// `dem run --cycles` and a sweep's `run.cycles` do).
+    pub fn set_cycles(&mut self, cycles: Real) {
+        let r = self.run.get_or_insert_with(RunSpec::default);
+        r.cycles = Some(cycles);
+        r.time = None;
+        if r.measure_from_time.is_none() && r.measure_from_cycles.unwrap_or(DEFAULT_MEASURE_FROM_CYCLES) >= cycles {
+            r.measure_from_cycles = Some(cycles / 3.0);
+        }
+    }
+
     /// Parses a scene from TOML text; errors name the key and the line.
     pub fn from_toml(text: &str) -> Result<Scene, DemError> {
         toml::from_str(text).map_err(|e| DemError::Scene(e.to_string()))
@@ -331,6 +346,21 @@ impl Scene {
                 (Vec::new(), lx, ly, Some((d, p.placement.unwrap_or(Placement::RandomOnPlate))))
             }
         };
+        // the spheres must fit between plate and board
+        let d_max = match (&generated, &self.sphere) {
+            (Some((d, _)), _) => d.iter().copied().fold(0.0, Real::max),
+            (None, _) => spheres.iter().map(|s| s.d).fold(0.0, Real::max),
+        };
+        if top && height <= d_max {
+            return Err(DemError::range("box.height", height, format!("must exceed the largest sphere diameter {d_max} (spheres must fit between the plate and the board)")));
+        }
+        let gamma = drive.gamma(gravity);
+        if generated.is_some() && drive.amplitude > 0.0 && frequency > 0.0 && gravity > 0.0 && gamma < 1.0 {
+            return Err(DemError::Invalid(format!(
+                "drive: Gamma = A (2 pi f)^2 / g = {gamma:.4} < 1 never lifts a sphere off the plate (the spheres start at rest on it); \
+                 raise drive.amplitude or drive.frequency, or set drive.amplitude = 0 for a box at rest"
+            )));
+        }
         // fixed spheres
         let mut fixed = Vec::new();
         let (mut scatterer_count, mut scatterer_fraction) = (0, 0.0);
@@ -393,14 +423,43 @@ impl Scene {
             }
         };
         let t_end = in_time(r.cycles, r.time, 75.0, "")?;
-        let t_measure = in_time(r.measure_from_cycles, r.measure_from_time, 25.0, "measure_from_")?;
+        let length_key = if r.time.is_some() { "run.time" } else { "run.cycles" };
         if !(t_end > 0.0 && t_end.is_finite()) {
-            return Err(DemError::range("run.cycles", t_end, "the run length must be > 0"));
+            return Err(DemError::range(length_key, r.time.or(r.cycles).unwrap_or(t_end), "the run length must be > 0 and finite"));
+        }
+        let explicit_window = r.measure_from_cycles.is_some() || r.measure_from_time.is_some();
+        let mut t_measure = in_time(r.measure_from_cycles, r.measure_from_time, DEFAULT_MEASURE_FROM_CYCLES, "measure_from_")?;
+        if !(t_measure >= 0.0 && t_measure.is_finite()) {
+            let key = if r.measure_from_time.is_some() { "run.measure_from_time" } else { "run.measure_from_cycles" };
+            return Err(DemError::range(key, r.measure_from_time.or(r.measure_from_cycles).unwrap_or(t_measure), "must be >= 0 and finite"));
+        }
+        if t_measure >= t_end {
+            if explicit_window {
+                let (key, value) = match (r.measure_from_cycles, r.measure_from_time) {
+                    (Some(c), _) => ("run.measure_from_cycles", c),
+                    (_, Some(t)) => ("run.measure_from_time", t),
+                    _ => unreachable!("explicit"),
+                };
+                return Err(DemError::range(
+                    key,
+                    value,
+                    format!("the measurement window must start before the end of the run ({length_key} = {}); lower it or lengthen the run", r.time.or(r.cycles).unwrap_or(t_end)),
+                ));
+            }
+            // the default start (25 cycles) is past a short run's end: measure its last two thirds
+            t_measure = t_end / 3.0;
         }
         let o = self.output.clone().unwrap_or_default();
         let sample_interval = o.sample_interval.unwrap_or(0.05);
         if !(sample_interval > 0.0 && sample_interval <= 0.05) {
             return Err(DemError::range("output.sample_interval", sample_interval, "must be in (0, 0.05] (SPEC: at most 0.05)"));
+        }
+        if sample_interval > t_end - t_measure {
+            return Err(DemError::range(
+                "output.sample_interval",
+                sample_interval,
+                format!("must not exceed the measurement window ({:.4} time units, from {t_measure:.4} to {t_end:.4}); lower it or widen the window", t_end - t_measure),
+            ));
         }
         let energy_interval = positive("output.energy_interval", o.energy_interval.unwrap_or(0.05))?;
         let checkpoint_interval = positive("output.checkpoint_interval", o.checkpoint_interval.unwrap_or(10.0))?;
@@ -412,7 +471,7 @@ impl Scene {
             spheres,
             fixed,
             t_end,
-            t_measure: t_measure.min(t_end),
+            t_measure,
             sample_interval,
             energy_interval,
             dump_interval,

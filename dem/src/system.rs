@@ -18,6 +18,16 @@ pub enum Scheme {
     Verlet,
 }
 
+impl Scheme {
+    /// The scheme's name as scene files spell it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Scheme::Ab2 => "ab2",
+            Scheme::Verlet => "verlet",
+        }
+    }
+}
+
 /// Contact coefficients per family: mobile pairs, mobile-fixed sphere, and the three wall families.
 #[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -114,11 +124,12 @@ pub struct System {
     pub(crate) max_disp2: Option<Real>,
 }
 
-/// The shortest collision time over the families and the smallest masses, and its family, or an error.
-fn check_time_step(cfg: &SystemConfig, m_min: Real, has_pairs: bool, has_fixed: bool) -> Result<(), DemError> {
+/// The family with the shortest collision time for the smallest mass: its name, its parameters
+/// and t_c.
+fn shortest_collision(cfg: &SystemConfig, m_min: Real, has_pairs: bool, has_fixed: bool) -> Option<(&'static str, ContactParams, Real)> {
     let f = &cfg.families;
     let top = cfg.container.height.is_some();
-    let mut cands: Vec<(&str, &ContactParams, Option<Real>)> =
+    let mut cands: Vec<(&'static str, &ContactParams, Option<Real>)> =
         vec![("contact.bottom", &f.bottom, None), ("contact.side", &f.side, None)];
     if top {
         cands.push(("contact.top", &f.top, None));
@@ -130,15 +141,20 @@ fn check_time_step(cfg: &SystemConfig, m_min: Real, has_pairs: bool, has_fixed: 
         cands.push(("contact.fixed", &f.fixed, None));
     }
     // the most restrictive family sets the limit (and is the one the message names)
-    let mut worst: Option<(&str, &ContactParams, Real, Real)> = None;
+    let mut worst: Option<(&'static str, ContactParams, Real)> = None;
     for (name, p, mj) in cands {
         let mred = mj.map_or(m_min, |mj| m_min * mj / (m_min + mj));
         let tc = p.collision_time(m_min, mj).unwrap_or(std::f64::consts::PI * (mred / p.kn).sqrt());
         if worst.is_none_or(|w| tc < w.2) {
-            worst = Some((name, p, tc, mred));
+            worst = Some((name, *p, tc));
         }
     }
-    if let Some((name, p, tc, _)) = worst {
+    worst
+}
+
+/// Refuses a dt above a tenth of the shortest collision time.
+fn check_time_step(cfg: &SystemConfig, m_min: Real, has_pairs: bool, has_fixed: bool) -> Result<(), DemError> {
+    if let Some((name, p, tc)) = shortest_collision(cfg, m_min, has_pairs, has_fixed) {
         let limit = tc / 10.0;
         if cfg.dt > limit {
             return Err(DemError::TimeStepTooLarge { dt: cfg.dt, family: name.to_string(), kn: p.kn, eta_n: p.eta_n, mass: m_min, t_c: tc, limit });
@@ -301,6 +317,11 @@ impl System {
         }
     }
 
+    /// The largest dt the system accepts: a tenth of its shortest collision time.
+    pub fn time_step_limit(&self) -> Real {
+        let m_min = self.props.iter().map(|p| p.m).fold(Real::INFINITY, Real::min);
+        shortest_collision(&self.cfg, m_min, self.bodies.len() > 1, !self.fixed.is_empty()).map_or(Real::INFINITY, |w| w.2 / 10.0)
+    }
     /// The configuration.
     pub fn config(&self) -> &SystemConfig {
         &self.cfg

@@ -135,6 +135,16 @@ fn finish_lanes(
     }
 }
 
+impl NoiseLaw {
+    /// The law's name as the command line spells it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            NoiseLaw::Gaussian => "gaussian",
+            NoiseLaw::ThreePoint => "three-point",
+        }
+    }
+}
+
 /// One three-point variate per lane (see [`three_point`]), each from its own stream.
 #[inline(always)]
 pub(crate) fn three_point_lanes(rng: &mut LaneRng, out: &mut Lane) {

@@ -182,9 +182,9 @@ pub fn deck(b: &Built) -> Result<String, ExportError> {
          # Run: lmp -in {DECK_NAME}   or   mpirun -np N lmp -in {DECK_NAME}\n\
          # Read back: granvdf analyze --lammps-dump {DUMP_NAME} --scene SCENE --out DIR\n\
          # Units: d = m = g = 1 (units lj). Mobile spheres: type {MOBILE_TYPE}; fixed spheres: type {FIXED_TYPE}.\n\
-         # Integration: velocity Verlet (fix nve/sphere); granvdf's scene asked for {:?}.\n\
+         # Integration: velocity Verlet (fix nve/sphere); granvdf's scene asked for {}.\n\
          # granvdf t = 0 is LAMMPS step {} (pre-roll that sets the drive phase).\n",
-        b.name, cfg.scheme, t.preroll_steps
+        b.name, cfg.scheme.name(), t.preroll_steps
     );
     s.push_str("units lj\natom_style sphere\nboundary f f m\ncomm_modify vel yes\n");
     let _ = writeln!(s, "read_data {DATA_NAME}");
