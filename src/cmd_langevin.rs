@@ -178,7 +178,7 @@ pub fn run(c: LangevinCmd) -> CliResult {
 }
 
 fn pool(threads: usize) -> CliResult<rayon::ThreadPool> {
-    Ok(rayon::ThreadPoolBuilder::new().num_threads(threads).build()?)
+    Ok(crate::cmd_dem::thread_pool(Some(threads))?.1)
 }
 
 fn cores() -> usize {
@@ -214,20 +214,25 @@ fn run_cmd(a: RunArgs) -> CliResult {
     cfg.observe.corr_every = ((a.corr_time * tau) / (a.corr_lags.max(1) as f64 * m.dt)).round().max(1.0) as usize;
     cfg.observe.paths = a.paths;
     cfg.observe.path_every = a.path_every;
-    let interacting = a.pair_sigma.map(|sigma| interact_config(&a, &cfg, sigma)).transpose()?;
+    let mut interacting = a.pair_sigma.map(|sigma| interact_config(&a, &cfg, sigma)).transpose()?;
     cfg.time_blocks = a.time_blocks.unwrap_or(if interacting.is_some() { 20 } else { 1 });
+    // every input is checked before the output folder is made
     cfg.validate()?;
+    if let Some(ic) = interacting.as_mut() {
+        ic.base = cfg.clone();
+        ic.validate(a.pair_sigma.unwrap_or(1.0)).map_err(|e| format!("{e} (--pair-sigma, --box, --boundary)"))?;
+    }
+    let threads = if a.threads == 0 { cores() } else { a.threads };
+    let pool = pool(threads)?;
     ensure_dir(&a.out)?;
     let pb = progress_bar(cfg.particle_steps(), "particle-steps");
-    let threads = if a.threads == 0 { cores() } else { a.threads };
     let t0 = Instant::now();
     let out = match interacting {
-        Some(mut ic) => {
-            ic.base = cfg.clone();
+        Some(ic) => {
             let sigma = a.pair_sigma.unwrap_or(1.0);
-            pool(threads)?.install(|| run_soft(&ic, m.scheme, a.pair_eps, sigma, &|n| pb.inc(n)))?
+            pool.install(|| run_soft(&ic, m.scheme, a.pair_eps, sigma, &|n| pb.inc(n)))?
         }
-        None => pool(threads)?.install(|| run_free(&cfg, m.scheme, &|n| pb.inc(n)))?,
+        None => pool.install(|| run_free(&cfg, m.scheme, &|n| pb.inc(n)))?,
     };
     let wall = t0.elapsed().as_secs_f64();
     pb.finish_and_clear();

@@ -200,8 +200,15 @@ pub fn run(a: ReproduceArgs) -> CliResult {
     }
     crate::dispatch(&["langevin", "run", "--dim", "2", "--gamma", "1", "--noise", "1", "--dt", "0.01", "--scheme", "strang", "--particles", m.langevin[0], "--steps", m.langevin[1], "--burn-in", "1000", "--seed", "1", "--out", &s(&lv)])?;
     crate::dispatch(&["fp", "steady", "--dim", "1", "--grid", "line", "--gamma", "1", "--noise", "1", "--quiet", "--out", &s(&fp)])?;
-    let report = write_figures_and_report(&m, &out, &figs, &rows, &fig4, dem_seconds)?;
-    write_atomic(&out.join("report.md"), report.as_bytes())?;
+    let report = write_figures_and_report(&m, &out, &figs, &rows, &fig4)?;
+    let this_run = format!(
+        "\n## This run\n\nOutput folder `{}`, figures in `{}`. DEM wall time {dem_seconds:.0} s, all {:.0} s, on {} cores.\n",
+        out.display(),
+        figs.display(),
+        t0.elapsed().as_secs_f64(),
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
+    write_atomic(&out.join("report.md"), format!("{report}{this_run}").as_bytes())?;
     if !a.smoke {
         write_atomic(&figs.join(format!("report-{}.md", m.name)), report.as_bytes())?;
     }
@@ -210,11 +217,13 @@ pub fn run(a: ReproduceArgs) -> CliResult {
     Ok(())
 }
 
-fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], fig4: &[(Point, String)], dem_seconds: f64) -> CliResult<String> {
+/// The figures and the report; the report holds no path and no timing of this machine (it is
+/// committed beside the figures), those go into the output folder's copy only.
+fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], fig4: &[(Point, String)]) -> CliResult<String> {
     let runs = out.join("runs");
     let mut r = String::new();
     writeln!(r, "# granvdf reproduction of Kawarada & Hayakawa, Table 1 and Figs. 2-4 (`--{}`)\n", m.name)?;
-    writeln!(r, "Mode `{}`: N = {} x the letter's (at least {}), {} cycles, statistics from cycle {}. DEM wall time {:.0} s on {} cores. Every run's settings are in `{}/runs/*/scene.toml`; rerun with `granvdf reproduce --{}`.\n", m.name, m.n_scale, m.n_min, m.cycles, m.measure_from, dem_seconds, std::thread::available_parallelism().map_or(1, |n| n.get()), out.display(), m.name)?;
+    writeln!(r, "Mode `{}`: N = {} x the letter's (at least {}), {} cycles, statistics from cycle {}. Every run's settings are in `runs/*/scene.toml` of the output folder (`--out`, default `out/reproduce-{}`); rerun with `granvdf reproduce --{}`.\n", m.name, m.n_scale, m.n_min, m.cycles, m.measure_from, m.name, m.name)?;
     writeln!(r, "## Table 1: flatness K = <v_x^4>/<v_x^2>^2\n")?;
     writeln!(r, "| state | N | K (letter) | K (granvdf) | (ours - letter)/err | K of the moving spheres | T | D | moving | steady |")?;
     writeln!(r, "|---|---|---|---|---|---|---|---|---|---|")?;
@@ -307,7 +316,7 @@ fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], f
         figures::fig_diffusion(&figs.join("fig4_diffusion.png"), &pts, &curves, figures::DIFFUSION_SIZE)?;
     }
     langevin_and_fp(&mut r, out, figs)?;
-    writeln!(r, "\n## Figures\n\nfig2_vdf_steady.png, fig3_vdf_other.png, fig4_diffusion.png, flatness_per_cycle.png, langevin_vs_exact.png, fp_vs_exact.png in `{}`.", figs.display())?;
+    writeln!(r, "\n## Figures\n\nfig2_vdf_steady.png, fig3_vdf_other.png, fig4_diffusion.png, flatness_per_cycle.png, langevin_vs_exact.png, fp_vs_exact.png in the figures folder (`--figures`, default `figures/`).")?;
     Ok(r)
 }
 

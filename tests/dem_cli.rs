@@ -134,3 +134,34 @@ fn every_preset_prints_as_a_scene_file_that_runs() {
     let e = err(granvdf(&["scene", "show", "paper/steady-1000-6.6"]));
     assert!(e.contains("unknown preset") && e.contains("paper/steady-1000-6.5"), "{e}");
 }
+
+#[test]
+fn bad_values_and_cross_field_errors_name_the_key_and_write_nothing() {
+    let d = tmp("cross");
+    let bed = ok(granvdf(&["scene", "show", "paper/steady-1000-6.5"]));
+    let cases: Vec<(String, Vec<&str>, Vec<&str>)> = vec![
+        (bed.replace("height = 1.8", "height = 0.8"), vec![], vec!["box.height = 0.8", "largest sphere diameter 1"]),
+        (bed.replace("measure_from_cycles = 25.0", "measure_from_cycles = 80.0"), vec![], vec!["run.measure_from_cycles = 80", "before the end of the run", "run.cycles = 75"]),
+        (bed.clone(), vec!["--cycles", "0.01"], vec!["output.sample_interval = 0.05", "measurement window"]),
+        (bed.replace("amplitude = 1.2", "amplitude = 0.05"), vec![], vec!["Gamma", "never lifts a sphere", "drive.amplitude"]),
+        (bed.replace("count = 1000", "count = 20000000"), vec![], vec!["particles.count = 20000000", "[1, 10000000]"]),
+        (bed.clone(), vec!["--threads", "0"], vec!["--threads = 0", "[1, 1024]"]),
+        (bed.replace("[output]", "[output]\nphase_bins = 100000"), vec![], vec!["output.phase_bins = 100000"]),
+    ];
+    for (k, (text, extra, want)) in cases.iter().enumerate() {
+        let f = d.join(format!("bad{k}.toml"));
+        std::fs::write(&f, text).unwrap();
+        let out = d.join(format!("o{k}"));
+        let mut args = vec!["dem", "run", f.to_str().unwrap(), "--particles", "30", "--out", out.to_str().unwrap()];
+        if want[0] == "particles.count = 20000000" {
+            args.truncate(3);
+            args.extend(["--out", out.to_str().unwrap()]);
+        }
+        args.extend(extra.iter().copied());
+        let e = err(granvdf(&args));
+        for w in want {
+            assert!(e.contains(w), "case {k}: the error should say `{w}`: {e}");
+        }
+        assert!(!out.exists(), "case {k}: a refused run wrote {}", out.display());
+    }
+}

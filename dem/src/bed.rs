@@ -64,6 +64,9 @@ impl DiscGrid {
     }
 }
 
+/// Most fixed spheres a generated bed may have (memory bound; the letter's largest bed has 25,000).
+pub const MAX_FIXED: usize = 10_000_000;
+
 /// Scatterers glued to the top board: diameters uniform in `d_range`, centres `center_offset`
 /// above the board plane at height `h`, placed at random without overlap of their projections
 /// until they cover `fraction` of the board. Returns the spheres (box frame) and the fraction reached.
@@ -75,8 +78,14 @@ pub fn scatterers(lx: Real, ly: Real, h: Real, fraction: Real, d_range: (Real, R
     if !(lo > 0.0 && hi >= lo && hi < lx.min(ly)) {
         return Err(DemError::Invalid(format!("scatterers.diameter = [{lo}, {hi}] must satisfy 0 < min <= max < box side")));
     }
-    let mut r = rng(seed, 2);
     let target = fraction * lx * ly;
+    let expected = target / (0.25 * std::f64::consts::PI * lo * lo);
+    if expected > MAX_FIXED as Real {
+        return Err(DemError::Invalid(format!(
+            "scatterers: covering {fraction} of a {lx} x {ly} board takes about {expected:.3e} scatterers, more than the {MAX_FIXED} allowed; lower scatterers.fraction or the box"
+        )));
+    }
+    let mut r = rng(seed, 2);
     let mut grid = DiscGrid::new(lx, ly, hi);
     let (mut out, mut area, mut fails) = (Vec::new(), 0.0, 0u64);
     while area < target {

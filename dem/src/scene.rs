@@ -259,6 +259,13 @@ fn range_pair(field: &str, d: [Real; 2]) -> Result<(Real, Real), DemError> {
     Ok((d[0], d[1]))
 }
 
+/// Most mobile spheres a scene may generate (memory bound).
+pub const MAX_PARTICLES: usize = 10_000_000;
+/// Largest box side (d): the fixed-sphere grid has a column per unit area.
+pub const MAX_BOX_SIDE: Real = 10_000.0;
+/// Most phase bins.
+pub const MAX_PHASE_BINS: usize = 10_000;
+
 /// Start of the measurement window when a scene gives none (cycles; SPEC section 2).
 pub const DEFAULT_MEASURE_FROM_CYCLES: Real = 25.0;
 
@@ -326,8 +333,8 @@ impl Scene {
                 (s, lx, ly, None)
             }
             (Some(p), None) => {
-                if p.count == 0 {
-                    return Err(DemError::range("particles.count", 0.0, "must be >= 1"));
+                if !(1..=MAX_PARTICLES).contains(&p.count) {
+                    return Err(DemError::range("particles.count", p.count as Real, format!("must be in [1, {MAX_PARTICLES}]")));
                 }
                 let (lo, hi) = range_pair("particles.diameter", p.diameter.unwrap_or([1.0, 1.0]))?;
                 let d = bed::diameters(p.count, lo, hi, seed);
@@ -346,6 +353,11 @@ impl Scene {
                 (Vec::new(), lx, ly, Some((d, p.placement.unwrap_or(Placement::RandomOnPlate))))
             }
         };
+        for (key, side) in [("box.lx", lx), ("box.ly", ly)] {
+            if side > MAX_BOX_SIDE {
+                return Err(DemError::range(key, side, format!("must be at most {MAX_BOX_SIDE} d (raise particles.area_fraction or give a smaller box)")));
+            }
+        }
         // the spheres must fit between plate and board
         let d_max = match (&generated, &self.sphere) {
             (Some((d, _)), _) => d.iter().copied().fold(0.0, Real::max),
@@ -461,6 +473,10 @@ impl Scene {
                 format!("must not exceed the measurement window ({:.4} time units, from {t_measure:.4} to {t_end:.4}); lower it or widen the window", t_end - t_measure),
             ));
         }
+        let phase_bins = o.phase_bins.unwrap_or(0);
+        if phase_bins > MAX_PHASE_BINS {
+            return Err(DemError::range("output.phase_bins", phase_bins as Real, format!("must be in [0, {MAX_PHASE_BINS}]")));
+        }
         let energy_interval = positive("output.energy_interval", o.energy_interval.unwrap_or(0.05))?;
         let checkpoint_interval = positive("output.checkpoint_interval", o.checkpoint_interval.unwrap_or(10.0))?;
         let dump_interval = o.dump_interval.map(|d| positive("output.dump_interval", d)).transpose()?;
@@ -476,7 +492,7 @@ impl Scene {
             energy_interval,
             dump_interval,
             checkpoint_interval,
-            phase_bins: o.phase_bins.unwrap_or(0),
+            phase_bins,
             scatterer_count,
             scatterer_fraction,
             corner_count,
