@@ -22,6 +22,7 @@ pub enum DemCmd {
 }
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 pub struct RunArgs {
     /// Preset name or scene file (omit with --resume).
     scene: Option<String>,
@@ -59,6 +60,7 @@ pub enum SceneCmd {
 
 /// `granvdf bench dem`: builds the letter's bed and times it from rest.
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 pub struct BenchDemArgs {
     /// A preset or scene file to time instead of the generated bed.
     #[arg(long)]

@@ -7,10 +7,10 @@ use crate::fit::table::read_table;
 use crate::fit::{ErrorScale, FitOptions};
 use crate::output::{ensure_dir, write_atomic, write_json, CliResult};
 use clap::Args;
-use std::fmt::Write as _;
 use std::path::PathBuf;
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 pub struct FitArgs {
     /// CSV table with a header naming at least T,T_err,D,D_err (optional group), T in m g d, D in
     /// d^1/2 g^3/2; lines starting with '#' are skipped.
@@ -45,11 +45,11 @@ pub fn run(a: FitArgs) -> CliResult {
     let mut v = serde_json::to_value(&rep)?;
     v["table"] = serde_json::Value::String(a.table.display().to_string());
     write_json(&a.out.join("fit.json"), &v)?;
-    let mut csv = String::from("T,D_measured,D_measured_err,D_langevin,D_langevin_err,ratio,gamma_matching,group\n");
-    for r in &rep.langevin {
+    let rows = rep.langevin.iter().map(|r| {
         let gm = r.gamma_matching.map(|g| g.to_string()).unwrap_or_default();
-        writeln!(csv, "{},{},{},{},{},{},{},{}", r.t, r.d_measured, r.d_measured_err, r.d_langevin, r.d_langevin_err, r.ratio, gm, r.group)?;
-    }
+        [r.t.to_string(), r.d_measured.to_string(), r.d_measured_err.to_string(), r.d_langevin.to_string(), r.d_langevin_err.to_string(), r.ratio.to_string(), gm, r.group.clone()]
+    });
+    let csv = crate::csvio::write_rows(&["T", "D_measured", "D_measured_err", "D_langevin", "D_langevin_err", "ratio", "gamma_matching", "group"], rows);
     write_atomic(&a.out.join("langevin.csv"), csv.as_bytes())?;
     let s = &rep.sqrt_fit;
     let curves = DiffusionCurves {

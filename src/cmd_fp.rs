@@ -80,6 +80,7 @@ pub struct ProblemArgs {
 }
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 pub struct SteadyArgs {
     #[command(flatten)]
     p: ProblemArgs,
@@ -92,6 +93,7 @@ pub struct SteadyArgs {
 }
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 pub struct RelaxArgs {
     #[command(flatten)]
     p: ProblemArgs,
@@ -282,6 +284,14 @@ fn steady(a: SteadyArgs) -> CliResult {
 fn relax(a: RelaxArgs) -> CliResult {
     refuse_existing(&a.p.out, "summary.json")?;
     let (grid, model) = build(&a.p)?;
+    for (flag, v) in [("--dt", a.dt), ("--until", a.until), ("--width", a.width)] {
+        if !(v > 0.0 && v.is_finite()) {
+            return Err(format!("{flag} = {v} is out of range: must be > 0 and finite").into());
+        }
+    }
+    if a.every == 0 {
+        return Err("--every = 0 is out of range: must be >= 1 (record every this many steps)".into());
+    }
     let steady = steady_state(grid, &model, &SteadyOptions::default())?.density;
     let sm = steady.moments();
     let axis = grid.axis();

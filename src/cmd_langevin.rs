@@ -67,6 +67,7 @@ fn parse_law(s: &str) -> Result<NoiseLaw, String> {
 }
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 pub struct RunArgs {
     #[command(flatten)]
     model: ModelArgs,
@@ -122,6 +123,7 @@ pub struct RunArgs {
 }
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 pub struct StudyArgs {
     /// Dimension d (1, 2 or 3).
     #[arg(long, default_value_t = 2)]
@@ -156,6 +158,7 @@ pub struct StudyArgs {
 }
 
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 pub struct BenchLangevinArgs {
     #[command(flatten)]
     model: ModelArgs,
@@ -218,6 +221,9 @@ fn run_cmd(a: RunArgs) -> CliResult {
     cfg.time_blocks = a.time_blocks.unwrap_or(if interacting.is_some() { 20 } else { 1 });
     // every input is checked before the output folder is made
     cfg.validate()?;
+    if a.steps == 0 {
+        return Err("--steps = 0 is out of range: must be >= 1 (steps measured after the burn-in)".into());
+    }
     if let Some(ic) = interacting.as_mut() {
         ic.base = cfg.clone();
         ic.validate(a.pair_sigma.unwrap_or(1.0)).map_err(|e| format!("{e} (--pair-sigma, --box, --boundary)"))?;
@@ -359,6 +365,19 @@ fn study_cmd(a: StudyArgs) -> CliResult {
         burn_in_time: 10.0 * tau,
         target_rel_error: a.target,
     };
+    // every input is checked before the output folder is made
+    if !(a.gamma > 0.0 && a.noise > 0.0 && a.gamma.is_finite() && a.noise.is_finite()) {
+        return Err(format!("--gamma = {} and --noise = {} must both be > 0 and finite (the study is in units of tau = D/gamma^2)", a.gamma, a.noise).into());
+    }
+    if !(a.duration > 0.0 && a.duration.is_finite()) {
+        return Err(format!("--duration = {} is out of range: must be > 0 (in units of tau)", a.duration).into());
+    }
+    if cfg.dts.is_empty() || schemes.is_empty() {
+        return Err("--dts and --schemes need at least one value each".into());
+    }
+    for &dt in &cfg.dts {
+        EnsembleConfig { dt, ..cfg.base.clone() }.validate().map_err(|e| format!("--dts: {e}"))?;
+    }
     ensure_dir(&a.out)?;
     let pb = progress_bar((cfg.dts.len() * schemes.len()) as u64, "points");
     let points = run_study(&cfg, &|_, _| pb.inc(1))?;

@@ -368,18 +368,20 @@ pub fn merge(dir: &Path) -> CliResult {
     let cell = |v: &serde_json::Value| -> String {
         match v {
             serde_json::Value::Null => String::new(),
-            serde_json::Value::String(s) => format!("\"{}\"", s.replace('"', "'").replace(',', ";")),
+            serde_json::Value::String(s) => s.clone(),
             o => o.to_string(),
         }
     };
-    let mut csv = format!("run,base,{},{}\n", keys.join(","), COLUMNS.join(","));
+    let mut header: Vec<&str> = vec!["run", "base"];
+    header.extend(keys.iter().map(String::as_str));
+    header.extend(COLUMNS);
+    let mut lines = Vec::new();
     let mut json = Vec::new();
     for (name, point, s) in &rows {
         let mut line = vec![name.clone(), cell(&point["base"])];
         line.extend(keys.iter().map(|k| cell(&point["set"][k])));
         line.extend(COLUMNS.iter().map(|c| cell(&s[*c])));
-        csv.push_str(&line.join(","));
-        csv.push('\n');
+        lines.push(line);
         let mut o = serde_json::Map::new();
         o.insert("run".into(), name.clone().into());
         o.insert("point".into(), point.clone());
@@ -388,6 +390,7 @@ pub fn merge(dir: &Path) -> CliResult {
         }
         json.push(serde_json::Value::Object(o));
     }
+    let csv = crate::csvio::write_rows(&header, lines);
     write_atomic(&dir.join("table.csv"), csv.as_bytes())?;
     write_json(&dir.join("table.json"), &serde_json::Value::Array(json))?;
     eprintln!("granvdf: merged {} runs into {}/table.csv and table.json", rows.len(), dir.display());

@@ -7,6 +7,7 @@ mod cmd_fit;
 mod cmd_fp;
 mod cmd_langevin;
 mod cmd_sweep;
+mod csvio;
 mod figures;
 mod fit;
 mod lammps;

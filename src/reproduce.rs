@@ -131,18 +131,7 @@ fn read_json(p: &Path) -> CliResult<serde_json::Value> {
 
 /// Columns of a CSV by header name.
 fn csv_columns(p: &Path, names: &[&str]) -> CliResult<Vec<Vec<f64>>> {
-    let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
-    let mut lines = text.lines();
-    let head: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let idx: Vec<usize> = names.iter().map(|n| head.iter().position(|h| h == n).ok_or_else(|| format!("{}: no column {n}", p.display()))).collect::<Result<_, _>>()?;
-    let mut cols = vec![Vec::new(); names.len()];
-    for l in lines {
-        let f: Vec<&str> = l.split(',').collect();
-        for (c, &i) in idx.iter().enumerate() {
-            cols[c].push(f.get(i).and_then(|s| s.parse().ok()).unwrap_or(f64::NAN));
-        }
-    }
-    Ok(cols)
+    Ok(crate::csvio::read_columns(p, names)?)
 }
 
 /// The scaled VDF of a run for a figure: the logarithmic bins narrower than `W` (near c = 0) are

@@ -31,8 +31,7 @@ struct Columns {
     count: usize,
 }
 
-fn columns(header: &str) -> Result<Columns, TableError> {
-    let names: Vec<String> = header.split(',').map(|s| s.trim().to_ascii_lowercase()).collect();
+fn columns(names: &[String]) -> Result<Columns, TableError> {
     // each field under its short name, or the summary key a sweep table (`granvdf sweep merge`) uses
     let find = |n: &'static str, alias: &str| names.iter().position(|h| h == &n.to_ascii_lowercase() || h == alias).ok_or(TableError::MissingColumn(n));
     Ok(Columns {
@@ -46,33 +45,39 @@ fn columns(header: &str) -> Result<Columns, TableError> {
     })
 }
 
-/// Parses CSV text into points (values are not range-checked here: the fits do that).
+/// Parses CSV text into points (values are not range-checked here: the fits do that). Read with
+/// the csv crate: quoted fields may hold commas.
 ///
 /// ```ignore
 /// let p = parse_table("T,T_err,D,D_err\n1.0,0.01,0.07,0.002\n").unwrap();
 /// assert_eq!(p[0].d, 0.07);
 /// ```
 pub fn parse_table(text: &str) -> Result<Vec<Point>, TableError> {
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
-    let (_, header) = lines.next().ok_or(TableError::NoHeader)?;
-    let c = columns(header)?;
+    let mut r = crate::csvio::reader(text);
+    let header = r.headers().map_err(|e| TableError::Io { path: "table".into(), message: e.to_string() })?.clone();
+    if header.iter().all(str::is_empty) {
+        return Err(TableError::NoHeader);
+    }
+    let names: Vec<String> = header.iter().map(str::to_ascii_lowercase).collect();
+    let c = columns(&names)?;
     let mut out = Vec::new();
-    for (i, l) in lines {
-        let line = i + 1;
-        let f: Vec<&str> = l.split(',').map(str::trim).collect();
-        if f.len() != c.count {
-            return Err(TableError::FieldCount { line, found: f.len(), expected: c.count });
+    for rec in r.records() {
+        let rec = rec.map_err(|e| TableError::Io { path: "table".into(), message: e.to_string() })?;
+        let line = rec.position().map_or(0, |p| p.line() as usize);
+        if rec.len() != c.count {
+            return Err(TableError::FieldCount { line, found: rec.len(), expected: c.count });
         }
-        if c.steady.is_some_and(|k| f[k] == "false") {
+        let f = |k: usize| rec.get(k).unwrap_or("");
+        if c.steady.is_some_and(|k| f(k) == "false") {
             continue;
         }
-        let num = |k: usize, column: &'static str| f[k].parse::<f64>().map_err(|_| TableError::NotANumber { line, column, text: f[k].into() });
+        let num = |k: usize, column: &'static str| f(k).parse::<f64>().map_err(|_| TableError::NotANumber { line, column, text: f(k).into() });
         out.push(Point {
             t: num(c.t, "T")?,
             t_err: num(c.t_err, "T_err")?,
             d: num(c.d, "D")?,
             d_err: num(c.d_err, "D_err")?,
-            group: c.group.map(|g| if header.to_ascii_lowercase().split(',').nth(g).map(str::trim) == Some("particles") { format!("N={}", f[g]) } else { f[g].to_string() }).unwrap_or_default(),
+            group: c.group.map(|g| if names[g] == "particles" { format!("N={}", f(g)) } else { f(g).to_string() }).unwrap_or_default(),
         });
     }
     Ok(out)
@@ -103,5 +108,11 @@ mod tests {
         assert_eq!(e, TableError::FieldCount { line: 2, found: 3, expected: 4 });
         let e = parse_table("T,T_err,D,D_err\n1,0,x,0.1\n").unwrap_err();
         assert!(e.to_string().contains("line 2, column D"), "{e}");
+    }
+
+    #[test]
+    fn a_quoted_group_with_a_comma_is_one_field() {
+        let p = parse_table("T,T_err,D,D_err,group\n1,0.1,0.07,0.002,\"N=1000, mu=0.8\"\n").unwrap();
+        assert_eq!(p[0].group, "N=1000, mu=0.8");
     }
 }
