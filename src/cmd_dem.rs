@@ -6,7 +6,7 @@ use granvdf_dem::measure::{Measure, MeasureConfig};
 use granvdf_dem::output::{EnergyCsv, LammpsDump};
 use granvdf_dem::presets;
 use granvdf_dem::run::{CheckpointPlan, Observer, Runner, Stage};
-use granvdf_dem::scene::{Built, RunSpec, Scene, ScatterSpec};
+use granvdf_dem::scene::{Built, RunSpec, ScatterSpec, Scene};
 use granvdf_dem::System;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -91,9 +91,18 @@ pub fn load_scene(what: &str) -> CliResult<Scene> {
         return Ok(s);
     }
     if what.starts_with("paper/") || what.starts_with("lowfriction/") {
-        return Err(format!("unknown preset `{what}`; the presets are:\n  {}", presets::names().join("\n  ")).into());
+        return Err(format!(
+            "unknown preset `{what}`; the presets are:\n  {}",
+            presets::names().join("\n  ")
+        )
+        .into());
     }
-    let text = std::fs::read_to_string(what).map_err(|e| format!("{what}: {e} (give a scene file or a preset: {})", presets::names().join(", ")))?;
+    let text = std::fs::read_to_string(what).map_err(|e| {
+        format!(
+            "{what}: {e} (give a scene file or a preset: {})",
+            presets::names().join(", ")
+        )
+    })?;
     Ok(Scene::from_toml(&text).map_err(|e| format!("{what}: {e}"))?)
 }
 
@@ -107,13 +116,19 @@ pub fn thread_pool(threads: Option<usize>) -> CliResult<(usize, rayon::ThreadPoo
     if !(1..=MAX_THREADS).contains(&n) {
         return Err(format!("--threads = {n} is out of range: must be in [1, {MAX_THREADS}] (omit it to use every core)").into());
     }
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| format!("thread pool: {e}"))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .map_err(|e| format!("thread pool: {e}"))?;
     Ok((n, pool))
 }
 
 /// Runs `f` on a rayon pool of `threads` workers (default: every core), the caller being one of
 /// them, so a one-thread run has no hand-over between threads. Returns the thread count too.
-pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> CliResult<(usize, T)> {
+pub fn with_threads<T: Send>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> T + Send,
+) -> CliResult<(usize, T)> {
     let (n, pool) = thread_pool(threads)?;
     Ok((n, pool.install(f)))
 }
@@ -123,7 +138,10 @@ pub fn bench(a: BenchDemArgs) -> CliResult {
         Some(p) => load_scene(p)?,
         None => {
             let mut s = presets::bed("bench", a.particles, 100.0 * a.area_fraction);
-            s.scatterers = (a.scatterers > 0.0).then(|| ScatterSpec { fraction: a.scatterers, ..s.scatterers.clone().unwrap() });
+            s.scatterers = (a.scatterers > 0.0).then(|| ScatterSpec {
+                fraction: a.scatterers,
+                ..s.scatterers.clone().unwrap()
+            });
             s
         }
     };
@@ -156,9 +174,17 @@ pub fn bench(a: BenchDemArgs) -> CliResult {
 }
 
 /// Applies the command-line overrides `--particles`, `--cycles` and `--seed` to a scene.
-pub fn apply_overrides(scene: &mut Scene, particles: Option<usize>, cycles: Option<f64>, seed: Option<u64>) -> CliResult {
+pub fn apply_overrides(
+    scene: &mut Scene,
+    particles: Option<usize>,
+    cycles: Option<f64>,
+    seed: Option<u64>,
+) -> CliResult {
     if let Some(n) = particles {
-        let p = scene.particles.as_mut().ok_or("--particles needs a scene with a [particles] table")?;
+        let p = scene
+            .particles
+            .as_mut()
+            .ok_or("--particles needs a scene with a [particles] table")?;
         if n == 0 {
             return Err("--particles must be at least 1".into());
         }
@@ -194,12 +220,24 @@ pub fn measure_config(b: &Built) -> MeasureConfig {
 
 type Report = Arc<Mutex<Option<serde_json::Value>>>;
 
+/// A callback told the name of each stage of a run.
+type StageHook = Box<dyn FnMut(&str) + Send>;
+
 /// Observers of a run, in a fixed order (the checkpoint relies on it). Nothing is written here:
 /// the streamed files are created, or cut back to the checkpoint on a resume, at their first flush.
-fn observers(dir: &Path, b: &Built, fresh: bool, report: &Report) -> CliResult<Vec<Box<dyn Observer>>> {
+fn observers(
+    dir: &Path,
+    b: &Built,
+    fresh: bool,
+    report: &Report,
+) -> CliResult<Vec<Box<dyn Observer>>> {
     let steps = |t: f64| ((t / b.config.dt).round() as u64).max(1);
     let dump_every = b.dump_interval.map_or(u64::MAX, steps);
-    let (e, d, se) = (dir.join("energy.csv"), dir.join("dump.lammpstrj"), dir.join("series.csv"));
+    let (e, d, se) = (
+        dir.join("energy.csv"),
+        dir.join("dump.lammpstrj"),
+        dir.join("series.csv"),
+    );
     if !fresh {
         for p in [&e, &d, &se] {
             if !p.exists() {
@@ -209,7 +247,12 @@ fn observers(dir: &Path, b: &Built, fresh: bool, report: &Report) -> CliResult<V
     }
     let energy = EnergyCsv::new(&e, steps(b.energy_interval))?;
     let dump = LammpsDump::new(&d, dump_every)?;
-    let measure = Measure::new(measure_config(b), steps(b.sample_interval), dir, report.clone())?;
+    let measure = Measure::new(
+        measure_config(b),
+        steps(b.sample_interval),
+        dir,
+        report.clone(),
+    )?;
     Ok(vec![Box::new(energy), Box::new(dump), Box::new(measure)])
 }
 
@@ -218,7 +261,7 @@ fn observers(dir: &Path, b: &Built, fresh: bool, report: &Report) -> CliResult<V
 /// on stderr, so that tests can SIGKILL it at an exact place. STAGE is `checkpoint-written`
 /// (temporary file synced, not renamed), `checkpoint-done`, `finished-K` (observer K wrote its
 /// closing output) or `outputs-written` (every file but summary.json written).
-fn pause_hook() -> Option<Box<dyn FnMut(&str) + Send>> {
+fn pause_hook() -> Option<StageHook> {
     let spec = std::env::var("GRANVDF_PAUSE_AT").ok()?;
     let (want, mut left) = match spec.split_once(':') {
         Some((s, n)) => (s.to_string(), n.parse::<u64>().unwrap_or(1)),
@@ -296,7 +339,14 @@ fn run_scene(a: RunArgs) -> CliResult {
 
 /// Runs (or resumes, `fresh` false) `scene` in `dir` until `steps` (default: the scene's end);
 /// returns the summary, also written to dir/summary.json. `quiet`: no progress bar or messages.
-pub fn execute(dir: &Path, scene: &Scene, fresh: bool, threads: Option<usize>, steps: Option<u64>, quiet: bool) -> CliResult<serde_json::Value> {
+pub fn execute(
+    dir: &Path,
+    scene: &Scene,
+    fresh: bool,
+    threads: Option<usize>,
+    steps: Option<u64>,
+    quiet: bool,
+) -> CliResult<serde_json::Value> {
     // every input is checked before the first byte is written
     let pool = thread_pool(threads)?;
     let built = scene.build()?;
@@ -305,7 +355,13 @@ pub fn execute(dir: &Path, scene: &Scene, fresh: bool, threads: Option<usize>, s
     if fresh && steps.is_some_and(|s| s == 0) {
         return Err("--steps must be at least 1".into());
     }
-    let mut runner = Runner::new(Vec::new(), Some(CheckpointPlan { every: ((built.checkpoint_interval / built.config.dt).round() as u64).max(1), path: dir.join("checkpoint.bin") }));
+    let mut runner = Runner::new(
+        Vec::new(),
+        Some(CheckpointPlan {
+            every: ((built.checkpoint_interval / built.config.dt).round() as u64).max(1),
+            path: dir.join("checkpoint.bin"),
+        }),
+    );
     let report: Report = Arc::new(Mutex::new(None));
     runner.observers = observers(dir, &built, fresh, &report)?;
     if !fresh {
@@ -313,11 +369,17 @@ pub fn execute(dir: &Path, scene: &Scene, fresh: bool, threads: Option<usize>, s
     }
     let start_step = sys.steps();
     if until < start_step {
-        return Err(format!("the run is already at step {start_step}, past the requested end {until}").into());
+        return Err(format!(
+            "the run is already at step {start_step}, past the requested end {until}"
+        )
+        .into());
     }
     ensure_dir(dir)?;
     if fresh {
-        let mut text = format!("# granvdf scene `{}`, as run (resolved with overrides)\n", built.name);
+        let mut text = format!(
+            "# granvdf scene `{}`, as run (resolved with overrides)\n",
+            built.name
+        );
         text.push_str(&scene.to_toml());
         write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
     }
@@ -339,7 +401,11 @@ pub fn execute(dir: &Path, scene: &Scene, fresh: bool, threads: Option<usize>, s
         until
     );
     }
-    let pb = if quiet { indicatif::ProgressBar::hidden() } else { progress_bar(until, "steps") };
+    let pb = if quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        progress_bar(until, "steps")
+    };
     pb.set_position(start_step);
     let t0 = Instant::now();
     let (threads, pool) = pool;
@@ -378,7 +444,9 @@ pub fn execute(dir: &Path, scene: &Scene, fresh: bool, threads: Option<usize>, s
             "temperature_h": e.temperature_h,
         },
     });
-    if let (Some(serde_json::Value::Object(m)), serde_json::Value::Object(out)) = (report.lock().expect("report").take(), &mut summary) {
+    if let (Some(serde_json::Value::Object(m)), serde_json::Value::Object(out)) =
+        (report.lock().expect("report").take(), &mut summary)
+    {
         out.extend(m);
     }
     if let Some(mut hook) = pause_hook() {

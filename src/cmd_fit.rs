@@ -38,7 +38,11 @@ pub fn run(a: FitArgs) -> CliResult {
     let pts = read_table(&a.table)?;
     let opts = FitOptions {
         effective_variance: a.effective_variance,
-        error_scale: if a.scale_errors { ErrorScale::ReducedChi2 } else { ErrorScale::Absolute },
+        error_scale: if a.scale_errors {
+            ErrorScale::ReducedChi2
+        } else {
+            ErrorScale::Absolute
+        },
     };
     let rep = fit_all(&pts, &opts, a.mass).map_err(|e| format!("{}: {e}", a.table.display()))?;
     ensure_dir(&a.out)?;
@@ -47,14 +51,38 @@ pub fn run(a: FitArgs) -> CliResult {
     write_json(&a.out.join("fit.json"), &v)?;
     let rows = rep.langevin.iter().map(|r| {
         let gm = r.gamma_matching.map(|g| g.to_string()).unwrap_or_default();
-        [r.t.to_string(), r.d_measured.to_string(), r.d_measured_err.to_string(), r.d_langevin.to_string(), r.d_langevin_err.to_string(), r.ratio.to_string(), gm, r.group.clone()]
+        [
+            r.t.to_string(),
+            r.d_measured.to_string(),
+            r.d_measured_err.to_string(),
+            r.d_langevin.to_string(),
+            r.d_langevin_err.to_string(),
+            r.ratio.to_string(),
+            gm,
+            r.group.clone(),
+        ]
     });
-    let csv = crate::csvio::write_rows(&["T", "D_measured", "D_measured_err", "D_langevin", "D_langevin_err", "ratio", "gamma_matching", "group"], rows);
+    let csv = crate::csvio::write_rows(
+        &[
+            "T",
+            "D_measured",
+            "D_measured_err",
+            "D_langevin",
+            "D_langevin_err",
+            "ratio",
+            "gamma_matching",
+            "group",
+        ],
+        rows,
+    );
     write_atomic(&a.out.join("langevin.csv"), csv.as_bytes())?;
     let s = &rep.sqrt_fit;
     let curves = DiffusionCurves {
         sqrt_fit: Some([s.params[0], s.params[1]]),
-        power_fit: rep.power_fit.as_ref().map(|f| [f.params[0], f.params[1], f.params[2]]),
+        power_fit: rep
+            .power_fit
+            .as_ref()
+            .map(|f| [f.params[0], f.params[1], f.params[2]]),
         letter: true,
         langevin_gamma: Some(rep.gamma.gamma),
         mass: a.mass,
@@ -69,7 +97,16 @@ fn print_summary(rep: &crate::fit::report::FitReport) {
     let s = &rep.sqrt_fit;
     let pv = |p: Option<f64>| p.map(|p| format!("{p:.3}")).unwrap_or_else(|| "-".into());
     println!("{} points", rep.points);
-    println!("D = a sqrt(T) + b: a = {:.5} +- {:.5}, b = {:.5} +- {:.5}, chi2/dof = {:.2}/{}, p = {}", s.params[0], s.stderr[0], s.params[1], s.stderr[1], s.chi2, s.dof, pv(s.p_value));
+    println!(
+        "D = a sqrt(T) + b: a = {:.5} +- {:.5}, b = {:.5} +- {:.5}, chi2/dof = {:.2}/{}, p = {}",
+        s.params[0],
+        s.stderr[0],
+        s.params[1],
+        s.stderr[1],
+        s.chi2,
+        s.dof,
+        pv(s.p_value)
+    );
     match (&rep.power_fit, &rep.power_fit_error) {
         (Some(f), _) => println!(
             "D = a T^b + c: a = {:.5} +- {:.5}, b = {:.4} +- {:.4}, c = {:.5} +- {:.5}, chi2/dof = {:.2}/{}, p = {}",
@@ -78,7 +115,13 @@ fn print_summary(rep: &crate::fit::report::FitReport) {
         (None, Some(e)) => println!("D = a T^b + c: not fitted ({e})"),
         _ => {}
     }
-    println!("gamma = a sqrt(3m) = {:.4} +- {:.4} g (letter: 0.129)", rep.gamma.gamma, rep.gamma.gamma_err);
+    println!(
+        "gamma = a sqrt(3m) = {:.4} +- {:.4} g (letter: 0.129)",
+        rep.gamma.gamma, rep.gamma.gamma_err
+    );
     let l = &rep.langevin_summary;
-    println!("measured D / Langevin D_x at that gamma: {:.3e} .. {:.3e}", l.ratio_min, l.ratio_max);
+    println!(
+        "measured D / Langevin D_x at that gamma: {:.3e} .. {:.3e}",
+        l.ratio_min, l.ratio_max
+    );
 }

@@ -135,15 +135,36 @@ pub fn run(c: FpCmd) -> CliResult {
 fn build(p: &ProblemArgs) -> CliResult<(Grid, FpModel)> {
     let a = p.gamma / p.noise;
     let grid = match p.grid {
-        GridKind::Line if p.dim != 1 => return Err(format!("--grid line needs --dim 1 (got {}); use --grid radial", p.dim).into()),
-        GridKind::Cartesian if p.dim != 2 => return Err(format!("--grid cartesian needs --dim 2 (got {})", p.dim).into()),
-        GridKind::Line => Grid::Line { cells: p.cells, extent: p.extent.unwrap_or(40.0 / a) },
-        GridKind::Radial => Grid::Radial { dim: p.dim, cells: p.cells, extent: p.extent.unwrap_or(40.0 / a) },
-        GridKind::Cartesian => Grid::Cartesian { cells: p.cells, extent: p.extent.unwrap_or(30.0 / a) },
+        GridKind::Line if p.dim != 1 => {
+            return Err(format!(
+                "--grid line needs --dim 1 (got {}); use --grid radial",
+                p.dim
+            )
+            .into())
+        }
+        GridKind::Cartesian if p.dim != 2 => {
+            return Err(format!("--grid cartesian needs --dim 2 (got {})", p.dim).into())
+        }
+        GridKind::Line => Grid::Line {
+            cells: p.cells,
+            extent: p.extent.unwrap_or(40.0 / a),
+        },
+        GridKind::Radial => Grid::Radial {
+            dim: p.dim,
+            cells: p.cells,
+            extent: p.extent.unwrap_or(40.0 / a),
+        },
+        GridKind::Cartesian => Grid::Cartesian {
+            cells: p.cells,
+            extent: p.extent.unwrap_or(30.0 / a),
+        },
     };
     let friction = match p.friction {
         FrictionKind::Coulomb => Friction::Coulomb { gamma: p.gamma },
-        FrictionKind::Smoothed => Friction::Smoothed { gamma: p.gamma, eps: p.eps },
+        FrictionKind::Smoothed => Friction::Smoothed {
+            gamma: p.gamma,
+            eps: p.eps,
+        },
     };
     let mut model = FpModel::with_friction(friction, p.noise)?;
     model.rule = match p.rule {
@@ -174,7 +195,14 @@ impl GridSummary {
             Grid::Radial { .. } => "radial",
             Grid::Cartesian { .. } => "cartesian",
         };
-        GridSummary { kind, dim: g.dim(), cells: g.cells(), nodes: g.len(), extent: g.extent(), spacing: g.spacing() }
+        GridSummary {
+            kind,
+            dim: g.dim(),
+            cells: g.cells(),
+            nodes: g.len(),
+            extent: g.extent(),
+            spacing: g.spacing(),
+        }
     }
 }
 
@@ -207,12 +235,23 @@ impl ModelSummary {
             EdgeRule::EdgeMean => "edge-mean",
             EdgeRule::Midpoint => "midpoint",
         };
-        ModelSummary { friction, gamma, eps, external: m.external, diffusion: m.diffusion, rule, user_field: m.field.is_some() }
+        ModelSummary {
+            friction,
+            gamma,
+            eps,
+            external: m.external,
+            diffusion: m.diffusion,
+            rule,
+            user_field: m.field.is_some(),
+        }
     }
 }
 
+/// P_st as a function of the velocity, and its mass on the truncated domain.
+type Reference = (Box<dyn Fn([f64; 2]) -> f64>, f64);
+
 /// P_st where it is known (force-free Coulomb friction): (P_st, P_st renormalised on the domain).
-fn reference(grid: Grid, model: &FpModel, p: &ProblemArgs) -> Option<(Box<dyn Fn([f64; 2]) -> f64>, f64)> {
+fn reference(grid: Grid, model: &FpModel, p: &ProblemArgs) -> Option<Reference> {
     if !matches!(model.friction, Friction::Coulomb { .. }) || model.external != [0.0, 0.0] {
         return None;
     }
@@ -221,7 +260,10 @@ fn reference(grid: Grid, model: &FpModel, p: &ProblemArgs) -> Option<(Box<dyn Fn
         Grid::Cartesian { .. } => 1.0,
         _ => truncated_mass(dim, a, grid.extent()),
     };
-    Some((Box::new(move |u: [f64; 2]| stationary_density(dim, a, u[0].hypot(u[1]))), trunc))
+    Some((
+        Box::new(move |u: [f64; 2]| stationary_density(dim, a, u[0].hypot(u[1]))),
+        trunc,
+    ))
 }
 
 fn density_csv(d: &Density, exact: Option<&dyn Fn([f64; 2]) -> f64>) -> String {
@@ -245,7 +287,14 @@ fn density_csv(d: &Density, exact: Option<&dyn Fn([f64; 2]) -> f64>) -> String {
 fn steady(a: SteadyArgs) -> CliResult {
     refuse_existing(&a.p.out, "summary.json")?;
     let (grid, model) = build(&a.p)?;
-    let opts = SteadyOptions { guess: if a.flat_start { Guess::Flat } else { Guess::Gibbs }, ..Default::default() };
+    let opts = SteadyOptions {
+        guess: if a.flat_start {
+            Guess::Flat
+        } else {
+            Guess::Gibbs
+        },
+        ..Default::default()
+    };
     let t0 = Instant::now();
     let st = steady_state(grid, &model, &opts)?;
     let solve_seconds = t0.elapsed().as_secs_f64();
@@ -274,7 +323,10 @@ fn steady(a: SteadyArgs) -> CliResult {
     });
     write_json(&a.p.out.join("summary.json"), &summary)?;
     let exact = refp.as_ref().map(|(f, _)| f.as_ref());
-    write_atomic(&a.p.out.join("density.csv"), density_csv(&st.density, exact).as_bytes())?;
+    write_atomic(
+        &a.p.out.join("density.csv"),
+        density_csv(&st.density, exact).as_bytes(),
+    )?;
     if !a.quiet {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     }
@@ -290,7 +342,9 @@ fn relax(a: RelaxArgs) -> CliResult {
         }
     }
     if a.every == 0 {
-        return Err("--every = 0 is out of range: must be >= 1 (record every this many steps)".into());
+        return Err(
+            "--every = 0 is out of range: must be >= 1 (record every this many steps)".into(),
+        );
     }
     let steady = steady_state(grid, &model, &SteadyOptions::default())?.density;
     let sm = steady.moments();
@@ -303,7 +357,11 @@ fn relax(a: RelaxArgs) -> CliResult {
             (-(dx * dx + dy * dy) / (2.0 * w * w)).exp()
         })
         .collect();
-    let m0 = Density { grid, values: p0.clone() }.fv_mass();
+    let m0 = Density {
+        grid,
+        values: p0.clone(),
+    }
+    .fv_mass();
     p0.iter_mut().for_each(|p| *p /= m0);
     let scheme = match a.scheme {
         SchemeKind::Be => TimeScheme::BackwardEuler,
@@ -316,8 +374,23 @@ fn relax(a: RelaxArgs) -> CliResult {
     r.run_until(a.until, a.every, |s| {
         let d = s.density();
         let m = d.moments();
-        let l1: f64 = d.values.iter().zip(&steady.values).zip(&grid.control_volumes()).map(|((p, q), v)| v * (p - q).abs()).sum();
-        csv.push_str(&format!("{},{:e},{:e},{:e},{:e},{:.17e},{:e}\n", s.time, m.speed2, m.var_component[0], m.flatness[0], m.mean_component[0], d.fv_mass(), l1));
+        let l1: f64 = d
+            .values
+            .iter()
+            .zip(&steady.values)
+            .zip(&grid.control_volumes())
+            .map(|((p, q), v)| v * (p - q).abs())
+            .sum();
+        csv.push_str(&format!(
+            "{},{:e},{:e},{:e},{:e},{:.17e},{:e}\n",
+            s.time,
+            m.speed2,
+            m.var_component[0],
+            m.flatness[0],
+            m.mean_component[0],
+            d.fv_mass(),
+            l1
+        ));
         t.push(s.time);
         dev.push((m.speed2 - sm.speed2).abs());
     })?;
@@ -354,11 +427,22 @@ fn best_of<T>(repeat: usize, mut f: impl FnMut() -> CliResult<T>) -> CliResult<(
 
 fn bench(a: BenchArgs) -> CliResult {
     let model = FpModel::coulomb(1.0, 1.0)?;
-    let line = Grid::Line { cells: 100_000, extent: 40.0 };
-    let (t_rec, _) = best_of(a.repeat, || Ok(steady_state(line, &model, &SteadyOptions::default())?))?;
-    let thomas = SteadyOptions { line_method: LineMethod::Thomas, ..Default::default() };
+    let line = Grid::Line {
+        cells: 100_000,
+        extent: 40.0,
+    };
+    let (t_rec, _) = best_of(a.repeat, || {
+        Ok(steady_state(line, &model, &SteadyOptions::default())?)
+    })?;
+    let thomas = SteadyOptions {
+        line_method: LineMethod::Thomas,
+        ..Default::default()
+    };
     let (t_tho, _) = best_of(a.repeat, || Ok(steady_state(line, &model, &thomas)?))?;
-    let sq = Grid::Cartesian { cells: 512, extent: 30.0 };
+    let sq = Grid::Cartesian {
+        cells: 512,
+        extent: 30.0,
+    };
     let mut runs = Vec::new();
     for (name, rule, guess) in [
         ("edge_mean_flat_start", EdgeRule::EdgeMean, Guess::Flat),
@@ -366,8 +450,14 @@ fn bench(a: BenchArgs) -> CliResult {
         ("midpoint_gibbs_start", EdgeRule::Midpoint, Guess::Gibbs),
         ("edge_mean_gibbs_start", EdgeRule::EdgeMean, Guess::Gibbs),
     ] {
-        let m = FpModel { rule, ..model.clone() };
-        let opts = SteadyOptions { guess, ..Default::default() };
+        let m = FpModel {
+            rule,
+            ..model.clone()
+        };
+        let opts = SteadyOptions {
+            guess,
+            ..Default::default()
+        };
         let (t, st) = best_of(a.repeat, || Ok(steady_state(sq, &m, &opts)?))?;
         runs.push(json!({"case": name, "seconds": t, "iterations": st.iterations, "relative_residual": st.relative_residual}));
     }

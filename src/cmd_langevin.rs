@@ -1,13 +1,15 @@
 //! `granvdf langevin run|study` and `granvdf bench langevin`: Coulomb-friction Langevin ensembles,
 //! the scheme speed-accuracy study, and the particle-steps benchmark.
 
-use crate::output::{ensure_dir, progress_bar, refuse_existing, write_atomic, write_json, CliResult};
 use crate::figures::{fig_density_vs_exact, fig_loglog_panels, LogLogPanel};
+use crate::output::{
+    ensure_dir, progress_bar, refuse_existing, write_atomic, write_json, CliResult,
+};
 use clap::{Args, Subcommand};
 use granvdf_langevin::cells::{Boundary, BoxGeom};
 use granvdf_langevin::ensemble::{run_free, EnsembleConfig, Init, Outcome};
-use granvdf_langevin::interact::{run_soft, InteractConfig};
 use granvdf_langevin::exact::{self, Stationary};
+use granvdf_langevin::interact::{run_soft, InteractConfig};
 use granvdf_langevin::normal::NoiseLaw;
 use granvdf_langevin::observe::ObserveConfig;
 use granvdf_langevin::scheme::SchemeKind;
@@ -62,7 +64,9 @@ fn parse_law(s: &str) -> Result<NoiseLaw, String> {
     match s {
         "gaussian" => Ok(NoiseLaw::Gaussian),
         "three-point" => Ok(NoiseLaw::ThreePoint),
-        _ => Err(format!("unknown noise law '{s}': use gaussian or three-point")),
+        _ => Err(format!(
+            "unknown noise law '{s}': use gaussian or three-point"
+        )),
     }
 }
 
@@ -185,7 +189,9 @@ fn pool(threads: usize) -> CliResult<rayon::ThreadPool> {
 }
 
 fn cores() -> usize {
-    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
 }
 
 fn base_config(m: &ModelArgs, particles: usize, steps: usize, burn_in: usize) -> EnsembleConfig {
@@ -199,8 +205,16 @@ fn base_config(m: &ModelArgs, particles: usize, steps: usize, burn_in: usize) ->
         burn_in,
         seed: m.seed,
         noise_law: m.noise_law,
-        init: if m.gamma > 0.0 && m.noise > 0.0 { Init::Stationary } else { Init::Fixed([0.0; 3]) },
-        observe: ObserveConfig { sample_every: m.sample_every, hist_every: m.hist_every, ..Default::default() },
+        init: if m.gamma > 0.0 && m.noise > 0.0 {
+            Init::Stationary
+        } else {
+            Init::Fixed([0.0; 3])
+        },
+        observe: ObserveConfig {
+            sample_every: m.sample_every,
+            hist_every: m.hist_every,
+            ..Default::default()
+        },
         time_blocks: 1,
     }
 }
@@ -209,24 +223,42 @@ fn run_cmd(a: RunArgs) -> CliResult {
     refuse_existing(&a.out, "summary.json")?;
     let m = &a.model;
     let mut cfg = base_config(m, a.particles, a.steps, a.burn_in);
-    let scale = if m.gamma > 0.0 { m.noise / m.gamma } else { 1.0 };
-    let tau = if m.gamma > 0.0 { m.noise / (m.gamma * m.gamma) } else { 1.0 };
+    let scale = if m.gamma > 0.0 {
+        m.noise / m.gamma
+    } else {
+        1.0
+    };
+    let tau = if m.gamma > 0.0 {
+        m.noise / (m.gamma * m.gamma)
+    } else {
+        1.0
+    };
     cfg.observe.hist_bins = a.hist_bins;
     cfg.observe.hist_range = a.hist_range * scale;
     cfg.observe.corr_lags = a.corr_lags;
-    cfg.observe.corr_every = ((a.corr_time * tau) / (a.corr_lags.max(1) as f64 * m.dt)).round().max(1.0) as usize;
+    cfg.observe.corr_every = ((a.corr_time * tau) / (a.corr_lags.max(1) as f64 * m.dt))
+        .round()
+        .max(1.0) as usize;
     cfg.observe.paths = a.paths;
     cfg.observe.path_every = a.path_every;
-    let mut interacting = a.pair_sigma.map(|sigma| interact_config(&a, &cfg, sigma)).transpose()?;
-    cfg.time_blocks = a.time_blocks.unwrap_or(if interacting.is_some() { 20 } else { 1 });
+    let mut interacting = a
+        .pair_sigma
+        .map(|sigma| interact_config(&a, &cfg, sigma))
+        .transpose()?;
+    cfg.time_blocks = a
+        .time_blocks
+        .unwrap_or(if interacting.is_some() { 20 } else { 1 });
     // every input is checked before the output folder is made
     cfg.validate()?;
     if a.steps == 0 {
-        return Err("--steps = 0 is out of range: must be >= 1 (steps measured after the burn-in)".into());
+        return Err(
+            "--steps = 0 is out of range: must be >= 1 (steps measured after the burn-in)".into(),
+        );
     }
     if let Some(ic) = interacting.as_mut() {
         ic.base = cfg.clone();
-        ic.validate(a.pair_sigma.unwrap_or(1.0)).map_err(|e| format!("{e} (--pair-sigma, --box, --boundary)"))?;
+        ic.validate(a.pair_sigma.unwrap_or(1.0))
+            .map_err(|e| format!("{e} (--pair-sigma, --box, --boundary)"))?;
     }
     let threads = if a.threads == 0 { cores() } else { a.threads };
     let pool = pool(threads)?;
@@ -252,14 +284,34 @@ fn interact_config(a: &RunArgs, cfg: &EnsembleConfig, sigma: f64) -> CliResult<I
     let boundary = match a.boundary.as_str() {
         "periodic" => Boundary::Periodic,
         "reflecting" => Boundary::Reflecting,
-        "soft" => Boundary::Soft { eps: a.pair_eps, range: 0.5 * sigma },
-        other => return Err(format!("unknown boundary '{other}': use periodic, reflecting or soft").into()),
+        "soft" => Boundary::Soft {
+            eps: a.pair_eps,
+            range: 0.5 * sigma,
+        },
+        other => {
+            return Err(
+                format!("unknown boundary '{other}': use periodic, reflecting or soft").into(),
+            )
+        }
     };
-    let ic = InteractConfig { base: cfg.clone(), geom: BoxGeom { length: a.box_length, boundary }, ..Default::default() };
+    let ic = InteractConfig {
+        base: cfg.clone(),
+        geom: BoxGeom {
+            length: a.box_length,
+            boundary,
+        },
+        ..Default::default()
+    };
     Ok(ic)
 }
 
-fn write_run_outputs(a: &RunArgs, cfg: &EnsembleConfig, out: &Outcome, wall: f64, threads: usize) -> CliResult {
+fn write_run_outputs(
+    a: &RunArgs,
+    cfg: &EnsembleConfig,
+    out: &Outcome,
+    wall: f64,
+    threads: usize,
+) -> CliResult {
     let m = &a.model;
     let st = Stationary::new(cfg.dim, cfg.gamma, cfg.noise).ok();
     let ex = |f: &dyn Fn(&Stationary) -> f64| st.as_ref().map(f);
@@ -302,7 +354,11 @@ fn write_run_outputs(a: &RunArgs, cfg: &EnsembleConfig, out: &Outcome, wall: f64
     for (u, n) in &hist {
         let dens = *n as f64 / (n_comp as f64 * w);
         let e = ex(&|st| st.component_pdf(*u));
-        writeln!(s, "{u},{n},{dens},{}", e.map_or(String::new(), |v| v.to_string()))?;
+        writeln!(
+            s,
+            "{u},{n},{dens},{}",
+            e.map_or(String::new(), |v| v.to_string())
+        )?;
         // The edge bins also hold the overflows: left out of the figure.
         let edge = (*u - hist[0].0).abs() < 1e-12 || (*u - hist[hist.len() - 1].0).abs() < 1e-12;
         if !edge {
@@ -319,7 +375,12 @@ fn write_run_outputs(a: &RunArgs, cfg: &EnsembleConfig, out: &Outcome, wall: f64
     let mut s = String::from("speed,count,density,exact_density\n");
     for (r, n) in &sh {
         let e = ex(&|st| st.speed_pdf(*r));
-        writeln!(s, "{r},{n},{},{}", *n as f64 / (n_sp as f64 * ws), e.map_or(String::new(), |v| v.to_string()))?;
+        writeln!(
+            s,
+            "{r},{n},{},{}",
+            *n as f64 / (n_sp as f64 * ws),
+            e.map_or(String::new(), |v| v.to_string())
+        )?;
     }
     write_atomic(&a.out.join("hist_speed.csv"), s.as_bytes())?;
     let mut s = String::from("lag,vacf,msd\n");
@@ -331,13 +392,26 @@ fn write_run_outputs(a: &RunArgs, cfg: &EnsembleConfig, out: &Outcome, wall: f64
         let mut s = String::from("index,t,ux,uy,uz,x,y,z\n");
         for p in &out.paths {
             for ((t, u), x) in p.t.iter().zip(&p.u).zip(&p.x) {
-                writeln!(s, "{},{t},{},{},{},{},{},{}", p.index, u[0], u[1], u[2], x[0], x[1], x[2])?;
+                writeln!(
+                    s,
+                    "{},{t},{},{},{},{},{},{}",
+                    p.index, u[0], u[1], u[2], x[0], x[1], x[2]
+                )?;
             }
         }
         write_atomic(&a.out.join("paths.csv"), s.as_bytes())?;
     }
-    let title = format!("u_x histogram, d = {}, {} scheme, dt = {}", cfg.dim, m.scheme.name(), cfg.dt);
-    let exact_curves = if exact_pts.is_empty() { vec![] } else { vec![("exact marginal of P_st".to_string(), exact_pts)] };
+    let title = format!(
+        "u_x histogram, d = {}, {} scheme, dt = {}",
+        cfg.dim,
+        m.scheme.name(),
+        cfg.dt
+    );
+    let exact_curves = if exact_pts.is_empty() {
+        vec![]
+    } else {
+        vec![("exact marginal of P_st".to_string(), exact_pts)]
+    };
     fig_density_vs_exact(
         &a.out.join("hist_component.png"),
         &title,
@@ -354,9 +428,24 @@ fn write_run_outputs(a: &RunArgs, cfg: &EnsembleConfig, out: &Outcome, wall: f64
 fn study_cmd(a: StudyArgs) -> CliResult {
     refuse_existing(&a.out, "study.csv")?;
     let tau = a.noise / (a.gamma * a.gamma);
-    let dts = a.dts.split(',').map(|s| s.trim().parse::<f64>().map(|v| v * tau)).collect::<Result<Vec<_>, _>>()?;
-    let schemes = a.schemes.split(',').map(|s| s.trim().parse::<SchemeKind>()).collect::<Result<Vec<_>, _>>()?;
-    let base = EnsembleConfig { dim: a.dim, gamma: a.gamma, noise: a.noise, particles: a.particles, seed: a.seed, ..Default::default() };
+    let dts = a
+        .dts
+        .split(',')
+        .map(|s| s.trim().parse::<f64>().map(|v| v * tau))
+        .collect::<Result<Vec<_>, _>>()?;
+    let schemes = a
+        .schemes
+        .split(',')
+        .map(|s| s.trim().parse::<SchemeKind>())
+        .collect::<Result<Vec<_>, _>>()?;
+    let base = EnsembleConfig {
+        dim: a.dim,
+        gamma: a.gamma,
+        noise: a.noise,
+        particles: a.particles,
+        seed: a.seed,
+        ..Default::default()
+    };
     let cfg = StudyConfig {
         base,
         dts,
@@ -370,13 +459,22 @@ fn study_cmd(a: StudyArgs) -> CliResult {
         return Err(format!("--gamma = {} and --noise = {} must both be > 0 and finite (the study is in units of tau = D/gamma^2)", a.gamma, a.noise).into());
     }
     if !(a.duration > 0.0 && a.duration.is_finite()) {
-        return Err(format!("--duration = {} is out of range: must be > 0 (in units of tau)", a.duration).into());
+        return Err(format!(
+            "--duration = {} is out of range: must be > 0 (in units of tau)",
+            a.duration
+        )
+        .into());
     }
     if cfg.dts.is_empty() || schemes.is_empty() {
         return Err("--dts and --schemes need at least one value each".into());
     }
     for &dt in &cfg.dts {
-        EnsembleConfig { dt, ..cfg.base.clone() }.validate().map_err(|e| format!("--dts: {e}"))?;
+        EnsembleConfig {
+            dt,
+            ..cfg.base.clone()
+        }
+        .validate()
+        .map_err(|e| format!("--dts: {e}"))?;
     }
     ensure_dir(&a.out)?;
     let pb = progress_bar((cfg.dts.len() * schemes.len()) as u64, "points");
@@ -387,19 +485,53 @@ fn study_cmd(a: StudyArgs) -> CliResult {
         writeln!(
             s,
             "{},{},{},{},{},{},{},{},{},{}",
-            p.scheme.name(), p.dt, p.var.value, p.var.se, p.var_rel_error, p.flatness.value, p.flatness.se, p.flatness_error, p.wall, p.time_to_target
+            p.scheme.name(),
+            p.dt,
+            p.var.value,
+            p.var.se,
+            p.var_rel_error,
+            p.flatness.value,
+            p.flatness.se,
+            p.flatness_error,
+            p.wall,
+            p.time_to_target
         )?;
     }
     write_atomic(&a.out.join("study.csv"), s.as_bytes())?;
     let per = |f: &dyn Fn(&granvdf_langevin::study::StudyPoint) -> f64| -> Vec<(String, Vec<(f64, f64)>)> {
         schemes.iter().map(|k| (k.name().to_string(), points.iter().filter(|p| p.scheme == *k).map(|p| (p.dt, f(p))).collect())).collect()
     };
-    let panel = |title: &str, y: &str, curves, references| LogLogPanel { title: title.into(), x_label: "dt".into(), y_label: y.into(), curves, references };
-    let se: Vec<(f64, f64)> = points.iter().filter(|p| p.scheme == schemes[0]).map(|p| (p.dt, p.var.se / p.var.value)).collect();
+    let panel = |title: &str, y: &str, curves, references| LogLogPanel {
+        title: title.into(),
+        x_label: "dt".into(),
+        y_label: y.into(),
+        curves,
+        references,
+    };
+    let se: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|p| p.scheme == schemes[0])
+        .map(|p| (p.dt, p.var.se / p.var.value))
+        .collect();
     let panels = [
-        panel("|relative error of <u_x^2>|", "|<u_x^2>/exact - 1|", per(&|p| p.var_rel_error.abs()), vec![("statistical error (1 SE)".to_string(), se)]),
-        panel("|error of the flatness|", "|F - 3(d+3)/(d+1)|", per(&|p| p.flatness_error.abs()), vec![]),
-        panel(&format!("wall time to {} relative error", a.target), "seconds", per(&|p| p.time_to_target), vec![]),
+        panel(
+            "|relative error of <u_x^2>|",
+            "|<u_x^2>/exact - 1|",
+            per(&|p| p.var_rel_error.abs()),
+            vec![("statistical error (1 SE)".to_string(), se)],
+        ),
+        panel(
+            "|error of the flatness|",
+            "|F - 3(d+3)/(d+1)|",
+            per(&|p| p.flatness_error.abs()),
+            vec![],
+        ),
+        panel(
+            &format!("wall time to {} relative error", a.target),
+            "seconds",
+            per(&|p| p.time_to_target),
+            vec![],
+        ),
     ];
     fig_loglog_panels(&a.out.join("study.png"), &panels, (620, 520))?;
     eprintln!("wrote {}", a.out.display());

@@ -97,12 +97,26 @@ fn text(v: &toml::Value) -> String {
     }
 }
 
+/// A combination of axis values: the name parts and the keys it sets.
+type Combo = (Vec<String>, Vec<(String, toml::Value)>);
+
 /// Every run of a sweep, in a fixed order.
 pub fn points(f: &SweepFile) -> CliResult<Vec<Point>> {
     let runs: Vec<RunEntry> = if f.run.is_empty() {
-        vec![RunEntry { name: String::new(), base: None, set: BTreeMap::new() }]
+        vec![RunEntry {
+            name: String::new(),
+            base: None,
+            set: BTreeMap::new(),
+        }]
     } else {
-        f.run.iter().map(|r| RunEntry { name: r.name.clone(), base: r.base.clone(), set: r.set.clone() }).collect()
+        f.run
+            .iter()
+            .map(|r| RunEntry {
+                name: r.name.clone(),
+                base: r.base.clone(),
+                set: r.set.clone(),
+            })
+            .collect()
     };
     // Each key has one source: two axes (or an axis and its `also`) may not set the same key,
     // nor may a `set` table set a key an axis varies.
@@ -110,42 +124,59 @@ pub fn points(f: &SweepFile) -> CliResult<Vec<Point>> {
     for a in &f.axis {
         for k in std::iter::once(&a.key).chain(&a.also) {
             if axis_keys.contains(&k.as_str()) {
-                return Err(format!("key `{k}` is set by two axes (or twice by one); give each key one axis").into());
+                return Err(format!(
+                    "key `{k}` is set by two axes (or twice by one); give each key one axis"
+                )
+                .into());
             }
             axis_keys.push(k);
         }
     }
     for k in f.set.keys().chain(runs.iter().flat_map(|r| r.set.keys())) {
         if axis_keys.contains(&k.as_str()) {
-            return Err(format!("key `{k}` is both in a `set` table and on an axis; keep one").into());
+            return Err(
+                format!("key `{k}` is both in a `set` table and on an axis; keep one").into(),
+            );
         }
     }
     let mut out = Vec::new();
     for r in &runs {
-        let base = r.base.clone().or_else(|| f.base.clone()).ok_or_else(|| format!("run `{}` has no base scene: set `base` in the sweep or the run", r.name))?;
-        let mut combos: Vec<(Vec<String>, Vec<(String, toml::Value)>)> = vec![(Vec::new(), Vec::new())];
+        let base = r.base.clone().or_else(|| f.base.clone()).ok_or_else(|| {
+            format!(
+                "run `{}` has no base scene: set `base` in the sweep or the run",
+                r.name
+            )
+        })?;
+        let mut combos: Vec<Combo> = vec![(Vec::new(), Vec::new())];
         for a in &f.axis {
             if a.values.is_empty() {
                 return Err(format!("axis `{}` has no values", a.key).into());
             }
-            let label = a.label.clone().unwrap_or_else(|| a.key.rsplit('.').next().unwrap_or(&a.key).to_string());
+            let label = a
+                .label
+                .clone()
+                .unwrap_or_else(|| a.key.rsplit('.').next().unwrap_or(&a.key).to_string());
             combos = combos
                 .into_iter()
                 .flat_map(|(names, sets)| {
                     let label = &label;
-                    a.values.iter().map(move |v| {
-                        let mut n = names.clone();
-                        n.push(format!("{label}={}", text(v)));
-                        let mut s = sets.clone();
-                        s.push((a.key.clone(), v.clone()));
-                        s.extend(a.also.iter().map(|k| (k.clone(), v.clone())));
-                        (n, s)
-                    }).collect::<Vec<_>>()
+                    a.values
+                        .iter()
+                        .map(move |v| {
+                            let mut n = names.clone();
+                            n.push(format!("{label}={}", text(v)));
+                            let mut s = sets.clone();
+                            s.push((a.key.clone(), v.clone()));
+                            s.extend(a.also.iter().map(|k| (k.clone(), v.clone())));
+                            (n, s)
+                        })
+                        .collect::<Vec<_>>()
                 })
                 .collect();
         }
         for (names, sets) in combos {
-            let mut set: Vec<(String, toml::Value)> = f.set.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+            let mut set: Vec<(String, toml::Value)> =
+                f.set.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
             set.extend(r.set.iter().map(|(k, v)| (k.clone(), v.clone())));
             set.extend(sets);
             let mut parts: Vec<String> = Vec::new();
@@ -153,15 +184,36 @@ pub fn points(f: &SweepFile) -> CliResult<Vec<Point>> {
                 parts.push(r.name.clone());
             }
             parts.extend(names);
-            let name = if parts.is_empty() { "run".to_string() } else { parts.join("_") };
-            let name: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || "=._-+".contains(c) { c } else { '-' }).collect();
-            out.push(Point { name, base: base.clone(), set });
+            let name = if parts.is_empty() {
+                "run".to_string()
+            } else {
+                parts.join("_")
+            };
+            let name: String = name
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || "=._-+".contains(c) {
+                        c
+                    } else {
+                        '-'
+                    }
+                })
+                .collect();
+            out.push(Point {
+                name,
+                base: base.clone(),
+                set,
+            });
         }
     }
     let mut seen = std::collections::HashSet::new();
     for p in &out {
         if !seen.insert(p.name.clone()) {
-            return Err(format!("two runs are both named `{}`: give the runs distinct names", p.name).into());
+            return Err(format!(
+                "two runs are both named `{}`: give the runs distinct names",
+                p.name
+            )
+            .into());
         }
     }
     Ok(out)
@@ -172,8 +224,12 @@ fn set_key(root: &mut toml::Table, key: &str, v: toml::Value) -> CliResult {
     let parts: Vec<&str> = key.split('.').collect();
     let mut t = root;
     for p in &parts[..parts.len() - 1] {
-        let e = t.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        t = e.as_table_mut().ok_or_else(|| format!("`{key}`: `{p}` is not a table in the scene"))?;
+        let e = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = e
+            .as_table_mut()
+            .ok_or_else(|| format!("`{key}`: `{p}` is not a table in the scene"))?;
     }
     t.insert(parts[parts.len() - 1].to_string(), v);
     Ok(())
@@ -181,7 +237,11 @@ fn set_key(root: &mut toml::Table, key: &str, v: toml::Value) -> CliResult {
 
 /// The scene of a point: its base with every key set, checked like a scene file.
 pub fn scene_of(p: &Point, rel: &Path) -> CliResult<Scene> {
-    let base = if granvdf_dem::presets::preset(&p.base).is_some() { p.base.clone() } else { rel.join(&p.base).display().to_string() };
+    let base = if granvdf_dem::presets::preset(&p.base).is_some() {
+        p.base.clone()
+    } else {
+        rel.join(&p.base).display().to_string()
+    };
     let scene = load_scene(&base)?;
     let mut table: toml::Table = toml::from_str(&scene.to_toml())?;
     for (k, v) in &p.set {
@@ -218,7 +278,11 @@ pub fn run(c: SweepCmd) -> CliResult {
         SweepCmd::List { file } => {
             let f = load(&file)?;
             for (k, p) in points(&f)?.iter().enumerate() {
-                let sets: Vec<String> = p.set.iter().map(|(k, v)| format!("{k}={}", text(v))).collect();
+                let sets: Vec<String> = p
+                    .set
+                    .iter()
+                    .map(|(k, v)| format!("{k}={}", text(v)))
+                    .collect();
                 println!("{k:4} {:40} {} {}", p.name, p.base, sets.join(" "));
             }
             Ok(())
@@ -232,27 +296,69 @@ pub fn run(c: SweepCmd) -> CliResult {
 fn run_sweep(a: SweepRunArgs) -> CliResult {
     let f = load(&a.file)?;
     let rel = a.file.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let dir = a.out.clone().unwrap_or_else(|| PathBuf::from("out").join(format!("sweep-{}", f.name)));
-    let (si, sn) = a.shard.as_deref().map(parse_shard).transpose()?.unwrap_or((0, 1));
+    let dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("sweep-{}", f.name)));
+    let (si, sn) = a
+        .shard
+        .as_deref()
+        .map(parse_shard)
+        .transpose()?
+        .unwrap_or((0, 1));
     let all = points(&f)?;
-    // check every scene before running any
+    // check every scene (its values, its time step, its initial spheres) before running any
     for p in &all {
-        scene_of(p, &rel)?.build().map_err(|e| format!("run `{}`: {e}", p.name))?;
+        let b = scene_of(p, &rel)?
+            .build()
+            .map_err(|e| format!("run `{}`: {e}", p.name))?;
+        granvdf_dem::System::new(b.config, &b.spheres, &b.fixed)
+            .map_err(|e| format!("run `{}`: {e}", p.name))?;
     }
-    let mine: Vec<&Point> = all.iter().enumerate().filter(|(k, _)| k % sn == si).map(|(_, p)| p).collect();
-    let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
-    eprintln!("granvdf sweep `{}`: {} runs here (of {}), {} at a time, into {}", f.name, mine.len(), all.len(), jobs, dir.display());
+    if a.jobs == Some(0) {
+        return Err(
+            "--jobs = 0 is out of range: must be >= 1 (omit it for one run per core)".into(),
+        );
+    }
+    let mine: Vec<&Point> = all
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| k % sn == si)
+        .map(|(_, p)| p)
+        .collect();
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1);
+    eprintln!(
+        "granvdf sweep `{}`: {} runs here (of {}), {} at a time, into {}",
+        f.name,
+        mine.len(),
+        all.len(),
+        jobs,
+        dir.display()
+    );
     let failures = run_points(&mine, &rel, &dir, jobs)?;
     merge(&dir)?;
     if !failures.is_empty() {
-        return Err(format!("{} runs failed:\n  {}", failures.len(), failures.join("\n  ")).into());
+        return Err(format!(
+            "{} runs failed:\n  {}",
+            failures.len(),
+            failures.join("\n  ")
+        )
+        .into());
     }
     Ok(())
 }
 
 /// Runs `points` into `dir`, `jobs` at a time (one thread each), skipping finished ones; returns
 /// the failures (each also written to its folder's error.txt).
-pub fn run_points(points: &[&Point], rel: &Path, dir: &Path, jobs: usize) -> CliResult<Vec<String>> {
+pub fn run_points(
+    points: &[&Point],
+    rel: &Path,
+    dir: &Path,
+    jobs: usize,
+) -> CliResult<Vec<String>> {
     std::fs::create_dir_all(dir)?;
     let pb = progress_bar(points.len() as u64, "runs");
     let next = AtomicUsize::new(0);
@@ -282,7 +388,8 @@ fn run_point(p: &Point, rel: &Path, dir: &Path) -> CliResult {
     // A folder of this name that ran another scene (an earlier sweep file, other settings) is
     // never reused: the scenes are compared, not the names.
     if let Ok(text) = std::fs::read_to_string(d.join("scene.toml")) {
-        let old = Scene::from_toml(&text).map_err(|e| format!("{}: {e}", d.join("scene.toml").display()))?;
+        let old = Scene::from_toml(&text)
+            .map_err(|e| format!("{}: {e}", d.join("scene.toml").display()))?;
         if old != scene {
             return Err(format!(
                 "{}: this run was started with another scene ({} differ); remove the folder or use another --out",
@@ -296,8 +403,20 @@ fn run_point(p: &Point, rel: &Path, dir: &Path) -> CliResult {
         return Ok(());
     }
     std::fs::create_dir_all(&d)?;
-    let sets: serde_json::Map<String, serde_json::Value> = p.set.iter().map(|(k, v)| (k.clone(), serde_json::to_value(v).unwrap_or(serde_json::Value::Null))).collect();
-    write_json(&d.join("point.json"), &serde_json::json!({"name": p.name, "base": p.base, "set": sets}))?;
+    let sets: serde_json::Map<String, serde_json::Value> = p
+        .set
+        .iter()
+        .map(|(k, v)| {
+            (
+                k.clone(),
+                serde_json::to_value(v).unwrap_or(serde_json::Value::Null),
+            )
+        })
+        .collect();
+    write_json(
+        &d.join("point.json"),
+        &serde_json::json!({"name": p.name, "base": p.base, "set": sets}),
+    )?;
     if d.join("checkpoint.bin").exists() && d.join("scene.toml").exists() {
         execute(&d, &scene, false, Some(1), None, true)?;
     } else {
@@ -310,7 +429,11 @@ fn run_point(p: &Point, rel: &Path, dir: &Path) -> CliResult {
 fn scene_differences(a: &Scene, b: &Scene) -> String {
     fn flat(prefix: &str, t: &toml::Table, out: &mut BTreeMap<String, String>) {
         for (k, v) in t {
-            let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+            let key = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
             match v {
                 toml::Value::Table(sub) => flat(&key, sub, out),
                 other => {
@@ -321,17 +444,33 @@ fn scene_differences(a: &Scene, b: &Scene) -> String {
     }
     let table = |s: &Scene| {
         let mut m = BTreeMap::new();
-        flat("", &toml::from_str(&s.to_toml()).unwrap_or_default(), &mut m);
+        flat(
+            "",
+            &toml::from_str(&s.to_toml()).unwrap_or_default(),
+            &mut m,
+        );
         m
     };
     let (ta, tb) = (table(a), table(b));
-    let keys: Vec<String> =
-        ta.keys().chain(tb.keys()).filter(|k| ta.get(*k) != tb.get(*k)).cloned().collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    let keys: Vec<String> = ta
+        .keys()
+        .chain(tb.keys())
+        .filter(|k| ta.get(*k) != tb.get(*k))
+        .cloned()
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
     let n = keys.len();
     let shown: Vec<String> = keys
         .iter()
         .take(5)
-        .map(|k| format!("{k}: {} then, {} now", ta.get(k).map_or("unset", |v| v.as_str()), tb.get(k).map_or("unset", |v| v.as_str())))
+        .map(|k| {
+            format!(
+                "{k}: {} then, {} now",
+                ta.get(k).map_or("unset", |v| v.as_str()),
+                tb.get(k).map_or("unset", |v| v.as_str())
+            )
+        })
         .collect();
     if n > 5 {
         format!("{} and {} more", shown.join("; "), n - 5)
@@ -344,18 +483,43 @@ fn scene_differences(a: &Scene, b: &Scene) -> String {
 
 /// Columns of the merged table taken from each summary.
 const COLUMNS: [&str; 21] = [
-    "particles", "drive_gamma", "temperature", "temperature_err", "temperature_z", "flatness", "flatness_err", "flatness_last5", "flatness_last5_err", "flatness_moving", "flatness_moving_err", "flatness_x", "flatness_x_err",
-    "speed_flatness", "speed_flatness_err", "diffusion", "diffusion_err", "moving_fraction", "steady", "steady_reason", "wall_seconds",
+    "particles",
+    "drive_gamma",
+    "temperature",
+    "temperature_err",
+    "temperature_z",
+    "flatness",
+    "flatness_err",
+    "flatness_last5",
+    "flatness_last5_err",
+    "flatness_moving",
+    "flatness_moving_err",
+    "flatness_x",
+    "flatness_x_err",
+    "speed_flatness",
+    "speed_flatness_err",
+    "diffusion",
+    "diffusion_err",
+    "moving_fraction",
+    "steady",
+    "steady_reason",
+    "wall_seconds",
 ];
 
 pub fn merge(dir: &Path) -> CliResult {
     let mut rows = Vec::new();
     let mut keys: Vec<String> = Vec::new();
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.join("summary.json").exists()).collect();
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("summary.json").exists())
+        .collect();
     entries.sort();
     for e in &entries {
         let s: serde_json::Value = serde_json::from_slice(&std::fs::read(e.join("summary.json"))?)?;
-        let point: serde_json::Value = std::fs::read(e.join("point.json")).ok().and_then(|b| serde_json::from_slice(&b).ok()).unwrap_or_default();
+        let point: serde_json::Value = std::fs::read(e.join("point.json"))
+            .ok()
+            .and_then(|b| serde_json::from_slice(&b).ok())
+            .unwrap_or_default();
         if let Some(m) = point["set"].as_object() {
             for k in m.keys() {
                 if !keys.contains(k) {
@@ -363,7 +527,11 @@ pub fn merge(dir: &Path) -> CliResult {
                 }
             }
         }
-        rows.push((e.file_name().unwrap().to_string_lossy().to_string(), point, s));
+        rows.push((
+            e.file_name().unwrap().to_string_lossy().to_string(),
+            point,
+            s,
+        ));
     }
     let cell = |v: &serde_json::Value| -> String {
         match v {
@@ -393,7 +561,11 @@ pub fn merge(dir: &Path) -> CliResult {
     let csv = crate::csvio::write_rows(&header, lines);
     write_atomic(&dir.join("table.csv"), csv.as_bytes())?;
     write_json(&dir.join("table.json"), &serde_json::Value::Array(json))?;
-    eprintln!("granvdf: merged {} runs into {}/table.csv and table.json", rows.len(), dir.display());
+    eprintln!(
+        "granvdf: merged {} runs into {}/table.csv and table.json",
+        rows.len(),
+        dir.display()
+    );
     Ok(())
 }
 
@@ -419,8 +591,16 @@ values = [0.05, 0.1]
         let p = points(&f).unwrap();
         assert_eq!(p.len(), 2);
         assert!(p[1].name.contains("mu_w=0.1"), "{}", p[1].name);
-        let v = |pt: &Point, k: &str| pt.set.iter().find(|(key, _)| key == k).map(|(_, v)| v.as_float().unwrap());
-        assert_eq!((v(&p[1], "contact.bottom.mu"), v(&p[1], "contact.top.mu")), (Some(0.1), Some(0.1)));
+        let v = |pt: &Point, k: &str| {
+            pt.set
+                .iter()
+                .find(|(key, _)| key == k)
+                .map(|(_, v)| v.as_float().unwrap())
+        };
+        assert_eq!(
+            (v(&p[1], "contact.bottom.mu"), v(&p[1], "contact.top.mu")),
+            (Some(0.1), Some(0.1))
+        );
     }
 
     /// A key set by two axes, or by an axis and a `set` table, is refused by name.
@@ -432,9 +612,16 @@ values = [0.05, 0.1]
             ))
             .unwrap()
         };
-        let e = points(&file("set = { \"contact.top.mu\" = 0.3 }")).unwrap_err().to_string();
-        assert!(e.contains("`contact.top.mu` is both in a `set` table and on an axis"), "{e}");
-        let e = points(&file("[[axis]]\nkey = \"contact.top.mu\"\nvalues = [0.1]")).unwrap_err().to_string();
+        let e = points(&file("set = { \"contact.top.mu\" = 0.3 }"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`contact.top.mu` is both in a `set` table and on an axis"),
+            "{e}"
+        );
+        let e = points(&file("[[axis]]\nkey = \"contact.top.mu\"\nvalues = [0.1]"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("`contact.top.mu` is set by two axes"), "{e}");
     }
 }

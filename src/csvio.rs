@@ -7,16 +7,29 @@ use std::path::Path;
 /// A reader over CSV text: '#' starts a comment line, fields are trimmed, rows may differ in
 /// length (the callers name the line that does).
 pub fn reader(text: &str) -> csv::Reader<&[u8]> {
-    csv::ReaderBuilder::new().comment(Some(b'#')).trim(csv::Trim::All).flexible(true).from_reader(text.as_bytes())
+    csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(text.as_bytes())
 }
 
 /// The columns `names` of a CSV file as numbers (NaN where a field is empty or not a number).
 pub fn read_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut r = reader(&text);
-    let head = r.headers().map_err(|e| format!("{}: {e}", path.display()))?.clone();
-    let idx: Vec<usize> =
-        names.iter().map(|n| head.iter().position(|h| h == *n).ok_or_else(|| format!("{}: no column {n}", path.display()))).collect::<Result<_, _>>()?;
+    let head = r
+        .headers()
+        .map_err(|e| format!("{}: {e}", path.display()))?
+        .clone();
+    let idx: Vec<usize> = names
+        .iter()
+        .map(|n| {
+            head.iter()
+                .position(|h| h == *n)
+                .ok_or_else(|| format!("{}: no column {n}", path.display()))
+        })
+        .collect::<Result<_, _>>()?;
     let mut cols = vec![Vec::new(); names.len()];
     for rec in r.records() {
         let rec = rec.map_err(|e| format!("{}: {e}", path.display()))?;
@@ -35,10 +48,13 @@ where
     R: IntoIterator<Item = S>,
     S: AsRef<[u8]>,
 {
-    let mut w = csv::WriterBuilder::new().flexible(false).from_writer(Vec::new());
+    let mut w = csv::WriterBuilder::new()
+        .flexible(false)
+        .from_writer(Vec::new());
     w.write_record(header).expect("writing to memory");
     for row in rows {
-        w.write_record(row).expect("writing to memory (rows as long as the header)");
+        w.write_record(row)
+            .expect("writing to memory (rows as long as the header)");
     }
     String::from_utf8(w.into_inner().expect("writing to memory")).expect("UTF-8 fields")
 }
@@ -49,10 +65,16 @@ mod tests {
 
     #[test]
     fn text_with_commas_and_quotes_survives_a_round_trip() {
-        let text = write_rows(&["run", "reason"], [vec!["a", "T = 1, 2 \"sigma\""], vec!["b", "plain"]]);
+        let text = write_rows(
+            &["run", "reason"],
+            [vec!["a", "T = 1, 2 \"sigma\""], vec!["b", "plain"]],
+        );
         assert!(text.contains("\"T = 1, 2 \"\"sigma\"\"\""), "{text}");
         let mut r = reader(&text);
-        let rows: Vec<Vec<String>> = r.records().map(|x| x.unwrap().iter().map(str::to_string).collect()).collect();
+        let rows: Vec<Vec<String>> = r
+            .records()
+            .map(|x| x.unwrap().iter().map(str::to_string).collect())
+            .collect();
         assert_eq!(rows[0][1], "T = 1, 2 \"sigma\"");
         assert_eq!(rows[1], vec!["b", "plain"]);
     }

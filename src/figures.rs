@@ -21,6 +21,9 @@ pub const DIFFUSION_SIZE: (u32, u32) = (1500, 640);
 pub const TIMESERIES_SIZE: (u32, u32) = (900, 520);
 pub const DENSITY_SIZE: (u32, u32) = (900, 650);
 
+/// A labelled series of (x, y) points.
+pub type Series = (String, Vec<(f64, f64)>);
+
 /// A labelled series of (t, y, y_err) points.
 pub type ErrSeries = (String, Vec<(f64, f64, f64)>);
 
@@ -43,7 +46,9 @@ pub fn gaussian_scaled(c: f64) -> f64 {
 /// The x-marginal of the 2D Coulomb-Langevin P_st in scaled units c = u_x / sqrt(T/m):
 /// (a^2/pi) |c| K_1(a |c|) with a = sqrt(3), since <u_x^2> = (d+1)/a^2 = 3/a^2 must be 1.
 pub fn k1_marginal_scaled(c: f64) -> f64 {
-    Stationary::new(2, 3f64.sqrt(), 1.0).expect("a = sqrt(3) > 0").component_pdf(c)
+    Stationary::new(2, 3f64.sqrt(), 1.0)
+        .expect("a = sqrt(3) > 0")
+        .component_pdf(c)
 }
 
 /// The Laplace density of unit variance, exp(-sqrt(2) |c|) / sqrt(2) (flatness 6).
@@ -68,17 +73,33 @@ pub struct VdfOverlays {
 
 impl Default for VdfOverlays {
     fn default() -> Self {
-        Self { gaussian: true, k1: true, laplace: false }
+        Self {
+            gaussian: true,
+            k1: true,
+            laplace: false,
+        }
     }
 }
 
 /// The scaled horizontal VDF (letter's Figs. 2, 3): each series is (label, [(c, density)]) with
 /// c = v_x / sqrt(T/m) and the density of c (integral 1), on a log-y axis, with the chosen
 /// reference densities. Size in pixels; [`VDF_SIZE`] is the default.
-pub fn fig_vdf(path: &Path, title: &str, series: &[(String, Vec<(f64, f64)>)], overlays: &VdfOverlays, size: (u32, u32)) -> Result<(), FigureError> {
-    let data = || series.iter().flat_map(|s| s.1.iter().copied()).filter(|p| p.0.is_finite() && p.1 > 0.0 && p.1.is_finite());
+pub fn fig_vdf(
+    path: &Path,
+    title: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+    overlays: &VdfOverlays,
+    size: (u32, u32),
+) -> Result<(), FigureError> {
+    let data = || {
+        series
+            .iter()
+            .flat_map(|s| s.1.iter().copied())
+            .filter(|p| p.0.is_finite() && p.1 > 0.0 && p.1.is_finite())
+    };
     let cmax = data().map(|p| p.0.abs()).fold(0.0, f64::max);
-    let (ylo, yhi) = auto_range(data().map(|p| p.1), true).ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
+    let (ylo, yhi) = auto_range(data().map(|p| p.1), true)
+        .ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
     let x_range = (-cmax.max(1.0) * 1.05, cmax.max(1.0) * 1.05);
     let y_range = (ylo, yhi.max(0.5) * 3.0);
     let mut layers: Vec<Layer> = series
@@ -88,13 +109,28 @@ pub fn fig_vdf(path: &Path, title: &str, series: &[(String, Vec<(f64, f64)>)], o
         .collect();
     let grid = |f: fn(f64) -> f64| sample(f, x_range.0, x_range.1, 600, false);
     if overlays.gaussian {
-        layers.push(Layer::curve("Gaussian", Style::Line, GREY, grid(gaussian_scaled)));
+        layers.push(Layer::curve(
+            "Gaussian",
+            Style::Line,
+            GREY,
+            grid(gaussian_scaled),
+        ));
     }
     if overlays.k1 {
-        layers.push(Layer::curve("Langevin 2D: (3/π)|c| K₁(√3 |c|)", Style::Line, RGBColor(200, 30, 30), grid(k1_marginal_scaled)));
+        layers.push(Layer::curve(
+            "Langevin 2D: (3/π)|c| K₁(√3 |c|)",
+            Style::Line,
+            RGBColor(200, 30, 30),
+            grid(k1_marginal_scaled),
+        ));
     }
     if overlays.laplace {
-        layers.push(Layer::curve("Laplace: e^(-√2|c|)/√2", Style::Dashed, RGBColor(90, 90, 200), grid(laplace_scaled)));
+        layers.push(Layer::curve(
+            "Laplace: e^(-√2|c|)/√2",
+            Style::Dashed,
+            RGBColor(90, 90, 200),
+            grid(laplace_scaled),
+        ));
     }
     let p = Panel {
         title: title.into(),
@@ -142,8 +178,20 @@ fn diffusion_layers(points: &[Point], log: bool) -> Vec<Layer> {
         .iter()
         .enumerate()
         .map(|(i, g)| {
-            let name = if g.is_empty() { "DEM".into() } else { format!("DEM {g}") };
-            Layer::markers(&name, i, points.iter().filter(|p| p.group == *g && (!log || p.d > 0.0)).map(|p| [p.t, p.d, p.t_err, p.d_err]).collect())
+            let name = if g.is_empty() {
+                "DEM".into()
+            } else {
+                format!("DEM {g}")
+            };
+            Layer::markers(
+                &name,
+                i,
+                points
+                    .iter()
+                    .filter(|p| p.group == *g && (!log || p.d > 0.0))
+                    .map(|p| [p.t, p.d, p.t_err, p.d_err])
+                    .collect(),
+            )
         })
         .collect()
 }
@@ -151,28 +199,65 @@ fn diffusion_layers(points: &[Point], log: bool) -> Vec<Layer> {
 /// D against T with error bars per group (letter's Fig. 4): panel (a) linear axes with the fits
 /// and the letter's curves; panel (b) log-log with the Langevin model's own spatial diffusion at
 /// the fitted gamma. T in m g d, D in d^(1/2) g^(3/2). [`DIFFUSION_SIZE`] is the default size.
-pub fn fig_diffusion(path: &Path, points: &[Point], curves: &DiffusionCurves, size: (u32, u32)) -> Result<(), FigureError> {
+pub fn fig_diffusion(
+    path: &Path,
+    points: &[Point],
+    curves: &DiffusionCurves,
+    size: (u32, u32),
+) -> Result<(), FigureError> {
     let empty = || FigureError::Empty(path.display().to_string());
-    let ok: Vec<Point> = points.iter().filter(|p| p.t.is_finite() && p.d.is_finite() && p.t > 0.0).cloned().collect();
-    let tmax = ok.iter().map(|p| p.t + p.t_err.max(0.0)).fold(0.0, f64::max);
+    let ok: Vec<Point> = points
+        .iter()
+        .filter(|p| p.t.is_finite() && p.d.is_finite() && p.t > 0.0)
+        .cloned()
+        .collect();
+    let tmax = ok
+        .iter()
+        .map(|p| p.t + p.t_err.max(0.0))
+        .fold(0.0, f64::max);
     if ok.is_empty() {
         return Err(empty());
     }
     let x_range = (0.0, tmax * 1.08);
-    let (d0, d1) = auto_range(ok.iter().flat_map(|p| [p.d - p.d_err.max(0.0), p.d + p.d_err.max(0.0)]), false).ok_or_else(empty)?;
+    let (d0, d1) = auto_range(
+        ok.iter()
+            .flat_map(|p| [p.d - p.d_err.max(0.0), p.d + p.d_err.max(0.0)]),
+        false,
+    )
+    .ok_or_else(empty)?;
     let y_range = (d0.min(0.0), d1 + 0.15 * (d1 - d0.min(0.0)));
     let lin = |f: &dyn Fn(f64) -> f64| sample(f, 0.0, x_range.1, 400, false);
     let mut a = diffusion_layers(&ok, false);
     if let Some(q) = curves.sqrt_fit {
-        a.push(Layer::curve(&format!("fit: {:.4} √T {}", q[0], signed(q[1])), Style::Line, RGBColor(0, 0, 0), lin(&|t| sqrt_model(&q, t))));
+        a.push(Layer::curve(
+            &format!("fit: {:.4} √T {}", q[0], signed(q[1])),
+            Style::Line,
+            RGBColor(0, 0, 0),
+            lin(&|t| sqrt_model(&q, t)),
+        ));
     }
     if let Some(q) = curves.power_fit {
-        a.push(Layer::curve(&format!("fit: {:.4} T^{:.3} {}", q[0], q[1], signed(q[2])), Style::Line, colour(4), lin(&|t| power_model(&q, t))));
+        a.push(Layer::curve(
+            &format!("fit: {:.4} T^{:.3} {}", q[0], q[1], signed(q[2])),
+            Style::Line,
+            colour(4),
+            lin(&|t| power_model(&q, t)),
+        ));
     }
     if curves.letter {
         let (pw, sq) = ([0.0735, 0.452, -0.0078], [0.0744, -0.0054]);
-        a.push(Layer::curve("letter: 0.0735 T^0.452 - 0.0078", Style::Dashed, colour(3), lin(&|t| power_model(&pw, t))));
-        a.push(Layer::curve("letter: 0.0744 √T - 0.0054", Style::Dashed, GREY, lin(&|t| sqrt_model(&sq, t))));
+        a.push(Layer::curve(
+            "letter: 0.0735 T^0.452 - 0.0078",
+            Style::Dashed,
+            colour(3),
+            lin(&|t| power_model(&pw, t)),
+        ));
+        a.push(Layer::curve(
+            "letter: 0.0744 √T - 0.0054",
+            Style::Dashed,
+            GREY,
+            lin(&|t| sqrt_model(&sq, t)),
+        ));
     }
     let pa = Panel {
         title: "(a) D against T".into(),
@@ -190,8 +275,13 @@ pub fn fig_diffusion(path: &Path, points: &[Point], curves: &DiffusionCurves, si
 }
 
 /// Panel (b) of [`fig_diffusion`]: log-log, data, the sqrt fit and the Langevin D_x(T).
-fn diffusion_log_panel(ok: &[Point], curves: &DiffusionCurves, path: &Path) -> Result<Panel, FigureError> {
-    let (t0, t1) = auto_range(ok.iter().map(|p| p.t), true).ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
+fn diffusion_log_panel(
+    ok: &[Point],
+    curves: &DiffusionCurves,
+    path: &Path,
+) -> Result<Panel, FigureError> {
+    let (t0, t1) = auto_range(ok.iter().map(|p| p.t), true)
+        .ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
     let logc = |f: &dyn Fn(f64) -> f64| sample(f, t0, t1, 200, true);
     let mut b = diffusion_layers(ok, true);
     let mut ys: Vec<f64> = ok.iter().map(|p| p.d).collect();
@@ -201,17 +291,32 @@ fn diffusion_log_panel(ok: &[Point], curves: &DiffusionCurves, path: &Path) -> R
         gammas.push((format!("Langevin D_x, γ = {g:.3} g (fit)"), g, Style::Line));
     }
     if curves.letter {
-        gammas.push(("Langevin D_x, γ = 0.129 g (letter)".into(), 0.129, Style::Dashed));
+        gammas.push((
+            "Langevin D_x, γ = 0.129 g (letter)".into(),
+            0.129,
+            Style::Dashed,
+        ));
     }
     if let Some(q) = curves.sqrt_fit {
-        b.push(Layer::curve("fit: a √T + b", Style::Line, RGBColor(0, 0, 0), logc(&|t| sqrt_model(&q, t))));
+        b.push(Layer::curve(
+            "fit: a √T + b",
+            Style::Line,
+            RGBColor(0, 0, 0),
+            logc(&|t| sqrt_model(&q, t)),
+        ));
     }
     for (k, (name, g, st)) in gammas.into_iter().enumerate() {
         let c = logc(&|t| langevin_spatial_diffusion(t, g, m));
         ys.extend(c.iter().map(|p| p.1));
-        b.push(Layer::curve(&name, st, [RGBColor(200, 30, 30), RGBColor(230, 120, 120)][k], c));
+        b.push(Layer::curve(
+            &name,
+            st,
+            [RGBColor(200, 30, 30), RGBColor(230, 120, 120)][k],
+            c,
+        ));
     }
-    let (y0, y1) = auto_range(ys.into_iter(), true).ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
+    let (y0, y1) = auto_range(ys.into_iter(), true)
+        .ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
     Ok(Panel {
         title: "(b) measured D and the Langevin model's spatial D_x".into(),
         x_label: "T  (m g d)".into(),
@@ -243,20 +348,38 @@ pub fn fig_timeseries(
 ) -> Result<(), FigureError> {
     let empty = || FigureError::Empty(path.display().to_string());
     let all = || {
-        series.iter().flat_map(|s| s.1.iter().copied()).filter(|p| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0))
+        series
+            .iter()
+            .flat_map(|s| s.1.iter().copied())
+            .filter(|p| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0))
     };
     let x_range = auto_range(all().map(|p| p.0), false).ok_or_else(empty)?;
-    let ys = all().flat_map(|p| [p.1 - p.2.max(0.0), p.1 + p.2.max(0.0)]).chain(hlines.iter().map(|h| h.1));
+    let ys = all()
+        .flat_map(|p| [p.1 - p.2.max(0.0), p.1 + p.2.max(0.0)])
+        .chain(hlines.iter().map(|h| h.1));
     let (y0, y1) = auto_range(ys, log_y).ok_or_else(empty)?;
     // Room above the data for the legend.
-    let y_range = if log_y { (y0, y1 * 3.0) } else { (y0, y1 + 0.3 * (y1 - y0)) };
+    let y_range = if log_y {
+        (y0, y1 * 3.0)
+    } else {
+        (y0, y1 + 0.3 * (y1 - y0))
+    };
     let mut layers: Vec<Layer> = Vec::new();
     for (i, (name, pts)) in series.iter().enumerate() {
-        let q: Vec<[f64; 4]> = pts.iter().filter(|p| !log_y || p.1 > 0.0).map(|&(t, y, e)| [t, y, 0.0, e.max(0.0)]).collect();
+        let q: Vec<[f64; 4]> = pts
+            .iter()
+            .filter(|p| !log_y || p.1 > 0.0)
+            .map(|&(t, y, e)| [t, y, 0.0, e.max(0.0)])
+            .collect();
         layers.extend(Layer::joined(name, i, q, lighten(colour(i))));
     }
     for (k, (name, y)) in hlines.iter().enumerate() {
-        layers.push(Layer::curve(name, Style::Dashed, [GREY, RGBColor(150, 150, 150)][k % 2], [(x_range.0, *y), (x_range.1, *y)]));
+        layers.push(Layer::curve(
+            name,
+            Style::Dashed,
+            [GREY, RGBColor(150, 150, 150)][k % 2],
+            [(x_range.0, *y), (x_range.1, *y)],
+        ));
     }
     let p = Panel {
         title: title.into(),
@@ -288,10 +411,20 @@ pub fn fig_density_vs_exact(
     size: (u32, u32),
 ) -> Result<(), FigureError> {
     let empty = || FigureError::Empty(path.display().to_string());
-    let data = || samples.iter().flat_map(|s| s.1.iter().copied()).filter(|p| p.1 > 0.0 && p.1.is_finite() && (!log_x || p.0 > 0.0));
+    let data = || {
+        samples
+            .iter()
+            .flat_map(|s| s.1.iter().copied())
+            .filter(|p| p.1 > 0.0 && p.1.is_finite() && (!log_x || p.0 > 0.0))
+    };
     let x_range = auto_range(data().map(|p| p.0), log_x).ok_or_else(empty)?;
     let (y0, y1) = auto_range(data().map(|p| p.1), true).ok_or_else(empty)?;
-    let ex_max = exact.iter().flat_map(|s| s.1.iter()).filter(|p| p.0 >= x_range.0 && p.0 <= x_range.1).map(|p| p.1).fold(0.0, f64::max);
+    let ex_max = exact
+        .iter()
+        .flat_map(|s| s.1.iter())
+        .filter(|p| p.0 >= x_range.0 && p.0 <= x_range.1)
+        .map(|p| p.1)
+        .fold(0.0, f64::max);
     let y_range = (y0, y1.max(ex_max) * 4.0);
     let mut layers: Vec<Layer> = samples
         .iter()
@@ -300,7 +433,12 @@ pub fn fig_density_vs_exact(
         .collect();
     for (k, (name, pts)) in exact.iter().enumerate() {
         let st = if k == 0 { Style::Line } else { Style::Dashed };
-        layers.push(Layer::curve(name, st, [RGBColor(0, 0, 0), RGBColor(200, 30, 30), GREY][k % 3], pts.iter().copied()));
+        layers.push(Layer::curve(
+            name,
+            st,
+            [RGBColor(0, 0, 0), RGBColor(200, 30, 30), GREY][k % 3],
+            pts.iter().copied(),
+        ));
     }
     let p = Panel {
         title: title.into(),
@@ -328,22 +466,36 @@ pub struct LogLogPanel {
 
 /// Panels side by side on log-log axes (error and cost against the step size, say), each
 /// `panel_size` pixels; points that are not positive are left out.
-pub fn fig_loglog_panels(path: &Path, panels: &[LogLogPanel], panel_size: (u32, u32)) -> Result<(), FigureError> {
+pub fn fig_loglog_panels(
+    path: &Path,
+    panels: &[LogLogPanel],
+    panel_size: (u32, u32),
+) -> Result<(), FigureError> {
     let positive: Vec<Vec<(f64, f64)>> = panels
         .iter()
         .map(|lp| {
-            let pts = lp.curves.iter().chain(&lp.references).flat_map(|c| c.1.iter().copied());
-            pts.filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite()).collect()
+            let pts = lp
+                .curves
+                .iter()
+                .chain(&lp.references)
+                .flat_map(|c| c.1.iter().copied());
+            pts.filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite())
+                .collect()
         })
         .collect();
     // A panel with no finite positive point (no scheme reached a target, say) is drawn empty,
     // on the x range of the others, with a note in its title; only all panels empty is an error.
-    let shared_x = auto_range(positive.iter().flatten().map(|p| p.0), true).ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
+    let shared_x = auto_range(positive.iter().flatten().map(|p| p.0), true)
+        .ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
     let mut out = Vec::new();
     for (lp, pts) in panels.iter().zip(&positive) {
         let x_range = auto_range(pts.iter().map(|p| p.0), true).unwrap_or(shared_x);
         let y_range = auto_range(pts.iter().map(|p| p.1), true).unwrap_or((1.0, 10.0));
-        let title = if pts.is_empty() { format!("{} (no finite point)", lp.title) } else { lp.title.clone() };
+        let title = if pts.is_empty() {
+            format!("{} (no finite point)", lp.title)
+        } else {
+            lp.title.clone()
+        };
         let mut layers = Vec::new();
         for (i, (name, pts)) in lp.curves.iter().enumerate() {
             layers.extend(Layer::joined(name, i, plain(pts), colour(i)));
@@ -368,7 +520,13 @@ pub fn fig_loglog_panels(path: &Path, panels: &[LogLogPanel], panel_size: (u32, 
 
 /// Tabulates `f` at `n` + 1 points on [lo, hi] (geometric spacing if `log`), e.g. P_st for
 /// [`fig_density_vs_exact`].
-pub fn exact_curve(f: impl Fn(f64) -> f64, lo: f64, hi: f64, n: usize, log: bool) -> Vec<(f64, f64)> {
+pub fn exact_curve(
+    f: impl Fn(f64) -> f64,
+    lo: f64,
+    hi: f64,
+    n: usize,
+    log: bool,
+) -> Vec<(f64, f64)> {
     sample(f, lo, hi, n.max(1), log)
 }
 

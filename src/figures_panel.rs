@@ -17,7 +17,12 @@ pub(super) enum Marker {
     Cross,
 }
 
-pub(super) const MARKERS: [Marker; 4] = [Marker::Circle, Marker::Triangle, Marker::Square, Marker::Cross];
+pub(super) const MARKERS: [Marker; 4] = [
+    Marker::Circle,
+    Marker::Triangle,
+    Marker::Square,
+    Marker::Cross,
+];
 
 /// How a layer is drawn.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -37,18 +42,41 @@ pub(super) struct Layer {
 }
 
 impl Layer {
-    pub fn curve(name: &str, style: Style, colour: RGBColor, pts: impl IntoIterator<Item = (f64, f64)>) -> Self {
-        Self { name: name.into(), style, colour, pts: pts.into_iter().map(|(x, y)| [x, y, 0.0, 0.0]).collect() }
+    pub fn curve(
+        name: &str,
+        style: Style,
+        colour: RGBColor,
+        pts: impl IntoIterator<Item = (f64, f64)>,
+    ) -> Self {
+        Self {
+            name: name.into(),
+            style,
+            colour,
+            pts: pts.into_iter().map(|(x, y)| [x, y, 0.0, 0.0]).collect(),
+        }
     }
 
     /// The markers of data group `i` (its colour and marker shape).
     pub fn markers(name: &str, i: usize, pts: Vec<[f64; 4]>) -> Self {
-        Self { name: name.into(), style: Style::Points(MARKERS[i % 4]), colour: colour(i), pts }
+        Self {
+            name: name.into(),
+            style: Style::Points(MARKERS[i % 4]),
+            colour: colour(i),
+            pts,
+        }
     }
 
     /// The markers of data group `i` joined by an unlabelled line of colour `line`, drawn first.
     pub fn joined(name: &str, i: usize, pts: Vec<[f64; 4]>, line: RGBColor) -> [Self; 2] {
-        [Self { name: String::new(), style: Style::Line, colour: line, pts: pts.clone() }, Self::markers(name, i, pts)]
+        [
+            Self {
+                name: String::new(),
+                style: Style::Line,
+                colour: line,
+                pts: pts.clone(),
+            },
+            Self::markers(name, i, pts),
+        ]
     }
 }
 
@@ -81,7 +109,11 @@ pub(super) fn auto_range(vals: impl Iterator<Item = f64>, log: bool) -> Option<(
         return None;
     }
     Some(if log {
-        let (lo, hi) = if hi / lo < 1.01 { (lo / 2.0, hi * 2.0) } else { (lo, hi) };
+        let (lo, hi) = if hi / lo < 1.01 {
+            (lo / 2.0, hi * 2.0)
+        } else {
+            (lo, hi)
+        };
         (lo / 1.7, hi * 1.3)
     } else {
         let pad = 0.05 * (hi - lo).max(1e-12 * hi.abs().max(1.0));
@@ -90,11 +122,21 @@ pub(super) fn auto_range(vals: impl Iterator<Item = f64>, log: bool) -> Option<(
 }
 
 /// `n` + 1 points of `f` on [lo, hi] (geometric spacing if `log`).
-pub(super) fn sample(f: impl Fn(f64) -> f64, lo: f64, hi: f64, n: usize, log: bool) -> Vec<(f64, f64)> {
+pub(super) fn sample(
+    f: impl Fn(f64) -> f64,
+    lo: f64,
+    hi: f64,
+    n: usize,
+    log: bool,
+) -> Vec<(f64, f64)> {
     (0..=n)
         .map(|i| {
             let s = i as f64 / n as f64;
-            let x = if log { lo * (hi / lo).powf(s) } else { lo + (hi - lo) * s };
+            let x = if log {
+                lo * (hi / lo).powf(s)
+            } else {
+                lo + (hi - lo) * s
+            };
             (x, f(x))
         })
         .collect()
@@ -107,7 +149,12 @@ pub(super) fn clip(pts: &[[f64; 4]], p: &Panel) -> Vec<Vec<(f64, f64)>> {
     let fy = |v: f64| if p.log_y { v.ln() } else { v };
     let gx = |v: f64| if p.log_x { v.exp() } else { v };
     let gy = |v: f64| if p.log_y { v.exp() } else { v };
-    let (x0, x1, y0, y1) = (fx(p.x_range.0), fx(p.x_range.1), fy(p.y_range.0), fy(p.y_range.1));
+    let (x0, x1, y0, y1) = (
+        fx(p.x_range.0),
+        fx(p.x_range.1),
+        fy(p.y_range.0),
+        fy(p.y_range.1),
+    );
     let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
     let mut cur: Vec<(f64, f64)> = Vec::new();
     for w in pts.windows(2) {
@@ -159,21 +206,35 @@ macro_rules! markers {
         let c = $col;
         let pts = $pts;
         let ann = match $m {
-            Marker::Circle => $ch.draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))?,
-            Marker::Triangle => $ch.draw_series(pts.iter().map(|&p| TriangleMarker::new(p, 6, c.filled())))?,
-            Marker::Square => $ch.draw_series(pts.iter().map(|&p| EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], c.filled())))?,
-            Marker::Cross => $ch.draw_series(pts.iter().map(|&p| Cross::new(p, 5, c.stroke_width(2))))?,
+            Marker::Circle => {
+                $ch.draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))?
+            }
+            Marker::Triangle => {
+                $ch.draw_series(pts.iter().map(|&p| TriangleMarker::new(p, 6, c.filled())))?
+            }
+            Marker::Square => $ch
+                .draw_series(pts.iter().map(|&p| {
+                    EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], c.filled())
+                }))?,
+            Marker::Cross => {
+                $ch.draw_series(pts.iter().map(|&p| Cross::new(p, 5, c.stroke_width(2))))?
+            }
         };
         if !$name.is_empty() {
             let m = $m;
-            ann.label($name.as_str()).legend(move |(x, y)| -> DynElement<'static, _, (i32, i32)> {
-                match m {
-                    Marker::Circle => Circle::new((x + 9, y), 4, c.filled()).into_dyn(),
-                    Marker::Triangle => TriangleMarker::new((x + 9, y), 6, c.filled()).into_dyn(),
-                    Marker::Square => Rectangle::new([(x + 5, y - 4), (x + 13, y + 4)], c.filled()).into_dyn(),
-                    Marker::Cross => Cross::new((x + 9, y), 5, c.stroke_width(2)).into_dyn(),
-                }
-            });
+            ann.label($name.as_str())
+                .legend(move |(x, y)| -> DynElement<'static, _, (i32, i32)> {
+                    match m {
+                        Marker::Circle => Circle::new((x + 9, y), 4, c.filled()).into_dyn(),
+                        Marker::Triangle => {
+                            TriangleMarker::new((x + 9, y), 6, c.filled()).into_dyn()
+                        }
+                        Marker::Square => {
+                            Rectangle::new([(x + 5, y - 4), (x + 13, y + 4)], c.filled()).into_dyn()
+                        }
+                        Marker::Cross => Cross::new((x + 9, y), 5, c.stroke_width(2)).into_dyn(),
+                    }
+                });
         }
     }};
 }
@@ -230,19 +291,34 @@ macro_rules! draw_panel {
                     }
                 }
                 Style::Points(m) => {
-                    let pts: Vec<[f64; 4]> = l.pts.iter().copied().filter(|q| inside(q[0], q[1])).collect();
+                    let pts: Vec<[f64; 4]> = l
+                        .pts
+                        .iter()
+                        .copied()
+                        .filter(|q| inside(q[0], q[1]))
+                        .collect();
                     let bar = col.mix(0.8).stroke_width(1);
                     for q in &pts {
                         let (ylo, yhi) = ((q[1] - q[3]).max(yr.0), (q[1] + q[3]).min(yr.1));
                         let (xlo, xhi) = ((q[0] - q[2]).max(xr.0), (q[0] + q[2]).min(xr.1));
-                        let cap_h = |x: f64, y: f64| EmptyElement::at((x, y)) + PathElement::new(vec![(-4, 0), (4, 0)], bar);
-                        let cap_v = |x: f64, y: f64| EmptyElement::at((x, y)) + PathElement::new(vec![(0, -4), (0, 4)], bar);
+                        let cap_h = |x: f64, y: f64| {
+                            EmptyElement::at((x, y)) + PathElement::new(vec![(-4, 0), (4, 0)], bar)
+                        };
+                        let cap_v = |x: f64, y: f64| {
+                            EmptyElement::at((x, y)) + PathElement::new(vec![(0, -4), (0, 4)], bar)
+                        };
                         if q[3] > 0.0 {
-                            ch.draw_series([PathElement::new(vec![(q[0], ylo), (q[0], yhi)], bar)])?;
+                            ch.draw_series([PathElement::new(
+                                vec![(q[0], ylo), (q[0], yhi)],
+                                bar,
+                            )])?;
                             ch.draw_series([cap_h(q[0], ylo), cap_h(q[0], yhi)])?;
                         }
                         if q[2] > 0.0 {
-                            ch.draw_series([PathElement::new(vec![(xlo, q[1]), (xhi, q[1])], bar)])?;
+                            ch.draw_series([PathElement::new(
+                                vec![(xlo, q[1]), (xhi, q[1])],
+                                bar,
+                            )])?;
                             ch.draw_series([cap_v(xlo, q[1]), cap_v(xhi, q[1])])?;
                         }
                     }
@@ -266,14 +342,47 @@ macro_rules! draw_panel {
 /// ties), from the legend's estimated size in pixels on an area of `px` pixels.
 pub(super) fn legend_corner(p: &Panel, px: (u32, u32)) -> SeriesLabelPosition {
     let named: Vec<&Layer> = p.layers.iter().filter(|l| !l.name.is_empty()).collect();
-    let chars = named.iter().map(|l| l.name.chars().count()).max().unwrap_or(0) as f64;
-    let (pw, ph) = ((px.0 as f64 - 110.0).max(50.0), (px.1 as f64 - 110.0).max(50.0));
-    let (w, h) = ((chars * 8.5 + 50.0) / pw, (named.len() as f64 * 21.0 + 14.0) / ph);
-    let f = |v: f64, r: (f64, f64), log: bool| if log { (v / r.0).ln() / (r.1 / r.0).ln() } else { (v - r.0) / (r.1 - r.0) };
-    let pts: Vec<(f64, f64)> = p.layers.iter().flat_map(|l| l.pts.iter()).map(|q| (f(q[0], p.x_range, p.log_x), f(q[1], p.y_range, p.log_y))).filter(|q| q.0.is_finite() && q.1.is_finite()).collect();
+    let chars = named
+        .iter()
+        .map(|l| l.name.chars().count())
+        .max()
+        .unwrap_or(0) as f64;
+    let (pw, ph) = (
+        (px.0 as f64 - 110.0).max(50.0),
+        (px.1 as f64 - 110.0).max(50.0),
+    );
+    let (w, h) = (
+        (chars * 8.5 + 50.0) / pw,
+        (named.len() as f64 * 21.0 + 14.0) / ph,
+    );
+    let f = |v: f64, r: (f64, f64), log: bool| {
+        if log {
+            (v / r.0).ln() / (r.1 / r.0).ln()
+        } else {
+            (v - r.0) / (r.1 - r.0)
+        }
+    };
+    let pts: Vec<(f64, f64)> = p
+        .layers
+        .iter()
+        .flat_map(|l| l.pts.iter())
+        .map(|q| (f(q[0], p.x_range, p.log_x), f(q[1], p.y_range, p.log_y)))
+        .filter(|q| q.0.is_finite() && q.1.is_finite())
+        .collect();
     use SeriesLabelPosition as S;
-    let boxes = [(S::UpperRight, 1.0 - w, 1.0 - h), (S::UpperLeft, 0.0, 1.0 - h), (S::LowerRight, 1.0 - w, 0.0), (S::LowerLeft, 0.0, 0.0)];
-    let count = |x0: f64, y0: f64| pts.iter().filter(|q| q.0 >= x0 - 0.02 && q.0 <= x0 + w + 0.02 && q.1 >= y0 - 0.02 && q.1 <= y0 + h + 0.02).count();
+    let boxes = [
+        (S::UpperRight, 1.0 - w, 1.0 - h),
+        (S::UpperLeft, 0.0, 1.0 - h),
+        (S::LowerRight, 1.0 - w, 0.0),
+        (S::LowerLeft, 0.0, 0.0),
+    ];
+    let count = |x0: f64, y0: f64| {
+        pts.iter()
+            .filter(|q| {
+                q.0 >= x0 - 0.02 && q.0 <= x0 + w + 0.02 && q.1 >= y0 - 0.02 && q.1 <= y0 + h + 0.02
+            })
+            .count()
+    };
     let mut best = (p.legend.clone(), usize::MAX);
     for (pos, x0, y0) in boxes.iter().cloned() {
         let c = count(x0, y0) + if pos == p.legend { 0 } else { 1 };
@@ -308,13 +417,26 @@ pub(super) fn log_ticks(r: (f64, f64), major: bool) -> Vec<f64> {
     out
 }
 
-fn draw_one<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<(), Box<dyn std::error::Error>>
+fn draw_one<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    p: &Panel,
+) -> Result<(), Box<dyn std::error::Error>>
 where
     DB::ErrorType: 'static,
 {
     let (x, y) = (p.x_range.0..p.x_range.1, p.y_range.0..p.y_range.1);
-    let lx = || x.clone().log_scale().with_key_points(log_ticks(p.x_range, true)).with_light_points(log_ticks(p.x_range, false));
-    let ly = || y.clone().log_scale().with_key_points(log_ticks(p.y_range, true)).with_light_points(log_ticks(p.y_range, false));
+    let lx = || {
+        x.clone()
+            .log_scale()
+            .with_key_points(log_ticks(p.x_range, true))
+            .with_light_points(log_ticks(p.x_range, false))
+    };
+    let ly = || {
+        y.clone()
+            .log_scale()
+            .with_key_points(log_ticks(p.y_range, true))
+            .with_light_points(log_ticks(p.y_range, false))
+    };
     match (p.log_x, p.log_y) {
         (false, false) => draw_panel!(area, p, x, y),
         (true, false) => draw_panel!(area, p, lx(), y),
@@ -328,10 +450,17 @@ where
 pub(super) fn render(path: &Path, size: (u32, u32), panels: &[Panel]) -> Result<(), FigureError> {
     let name = path.display().to_string();
     if size.0 < 200 || size.1 < 150 {
-        return Err(FigureError::TooSmall { path: name, w: size.0, h: size.1 });
+        return Err(FigureError::TooSmall {
+            path: name,
+            w: size.0,
+            h: size.1,
+        });
     }
     ensure_font();
-    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("figure");
+    let stem = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("figure");
     let tmp = path.with_file_name(format!(".{stem}.tmp.png"));
     let draw = || -> Result<(), Box<dyn std::error::Error>> {
         let root = BitMapBackend::new(&tmp, size).into_drawing_area();
@@ -343,7 +472,10 @@ pub(super) fn render(path: &Path, size: (u32, u32), panels: &[Panel]) -> Result<
         root.present()?;
         Ok(())
     };
-    let fail = |message: String| FigureError::Draw { path: name.clone(), message };
+    let fail = |message: String| FigureError::Draw {
+        path: name.clone(),
+        message,
+    };
     draw().map_err(|e| fail(e.to_string()))?;
     std::fs::rename(&tmp, path).map_err(|e| fail(e.to_string()))
 }
@@ -359,4 +491,3 @@ pub(super) fn lighten(c: RGBColor) -> RGBColor {
     let h = |v: u8| ((v as u16 + 255) / 2) as u8;
     RGBColor(h(c.0), h(c.1), h(c.2))
 }
-

@@ -21,7 +21,12 @@ fn png_size(p: &Path) -> (u32, u32) {
     assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{}: not a PNG", p.display());
     assert_eq!(&b[12..16], b"IHDR");
     let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
-    assert!(b.len() > 5000, "{}: suspiciously small ({} bytes)", p.display(), b.len());
+    assert!(
+        b.len() > 5000,
+        "{}: suspiciously small ({} bytes)",
+        p.display(),
+        b.len()
+    );
     (be(16), be(20))
 }
 
@@ -35,7 +40,11 @@ fn histogram(x: &[f64], w: f64, bins: usize) -> Vec<(f64, f64)> {
             c[k as usize] += 1;
         }
     }
-    c.iter().enumerate().filter(|(_, &n)| n > 0).map(|(i, &n)| (-w + (i as f64 + 0.5) * h, n as f64 / (x.len() as f64 * h))).collect()
+    c.iter()
+        .enumerate()
+        .filter(|(_, &n)| n > 0)
+        .map(|(i, &n)| (-w + (i as f64 + 0.5) * h, n as f64 / (x.len() as f64 * h)))
+        .collect()
 }
 
 /// Scaled x-components of the 2D stationary law: speed ~ Gamma(2, a), uniform direction.
@@ -43,7 +52,9 @@ fn langevin_components(seed: u64, n: usize) -> Vec<f64> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let a = 3f64.sqrt();
     let g = Gamma::new(2.0, 1.0 / a).unwrap();
-    (0..n).map(|_| g.sample(&mut rng) * (2.0 * std::f64::consts::PI * rng.random::<f64>()).cos()).collect()
+    (0..n)
+        .map(|_| g.sample(&mut rng) * (2.0 * std::f64::consts::PI * rng.random::<f64>()).cos())
+        .collect()
 }
 
 fn integrate(f: impl Fn(f64) -> f64, w: f64) -> f64 {
@@ -54,12 +65,23 @@ fn integrate(f: impl Fn(f64) -> f64, w: f64) -> f64 {
 
 #[test]
 fn the_scaled_k1_marginal_has_unit_variance_and_flatness_five() {
-    for (f, k) in [(k1_marginal_scaled as fn(f64) -> f64, 5.0), (gaussian_scaled, 3.0), (laplace_scaled, 6.0)] {
+    for (f, k) in [
+        (k1_marginal_scaled as fn(f64) -> f64, 5.0),
+        (gaussian_scaled, 3.0),
+        (laplace_scaled, 6.0),
+    ] {
         let m0 = integrate(f, 40.0);
         let m2 = integrate(|c| c * c * f(c), 40.0);
         let m4 = integrate(|c| c.powi(4) * f(c), 40.0);
-        assert!((m0 - 1.0).abs() < 1e-5 && (m2 - 1.0).abs() < 1e-5, "m0 {m0}, m2 {m2}");
-        assert!((m4 / (m2 * m2) - k).abs() < 1e-3, "flatness {} vs {k}", m4 / (m2 * m2));
+        assert!(
+            (m0 - 1.0).abs() < 1e-5 && (m2 - 1.0).abs() < 1e-5,
+            "m0 {m0}, m2 {m2}"
+        );
+        assert!(
+            (m4 / (m2 * m2) - k).abs() < 1e-3,
+            "flatness {} vs {k}",
+            m4 / (m2 * m2)
+        );
     }
 }
 
@@ -69,10 +91,23 @@ fn the_vdf_figure_is_a_png_of_the_stated_size() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
     let z = Normal::new(0.0, 1.0).unwrap();
     let gauss: Vec<f64> = (0..200_000).map(|_| z.sample(&mut rng)).collect();
-    let series = vec![("Langevin 2D samples".to_string(), histogram(&lang, 8.0, 80)), ("Gaussian samples".to_string(), histogram(&gauss, 8.0, 80))];
+    let series = vec![
+        ("Langevin 2D samples".to_string(), histogram(&lang, 8.0, 80)),
+        ("Gaussian samples".to_string(), histogram(&gauss, 8.0, 80)),
+    ];
     let p = out("vdf.png");
-    let ov = VdfOverlays { laplace: true, ..Default::default() };
-    fig_vdf(&p, "Scaled horizontal VDF (synthetic)", &series, &ov, VDF_SIZE).unwrap();
+    let ov = VdfOverlays {
+        laplace: true,
+        ..Default::default()
+    };
+    fig_vdf(
+        &p,
+        "Scaled horizontal VDF (synthetic)",
+        &series,
+        &ov,
+        VDF_SIZE,
+    )
+    .unwrap();
     assert_eq!(png_size(&p), VDF_SIZE);
     assert!(!p.with_file_name(".vdf.tmp.png").exists());
 }
@@ -84,7 +119,13 @@ fn diffusion_points() -> Vec<Point> {
         .map(|i| {
             let t = 0.15 + 0.18 * i as f64;
             let d = 0.0735 * f64::powf(t, 0.452) - 0.0078 + 0.003 * z.sample(&mut rng);
-            Point { t, t_err: 0.03 * t, d, d_err: 0.003, group: if i % 2 == 0 { "N=1000" } else { "N=3000" }.into() }
+            Point {
+                t,
+                t_err: 0.03 * t,
+                d,
+                d_err: 0.003,
+                group: if i % 2 == 0 { "N=1000" } else { "N=3000" }.into(),
+            }
         })
         .collect()
 }
@@ -109,12 +150,32 @@ fn the_diffusion_figure_is_a_png_of_the_stated_size() {
 
 #[test]
 fn the_timeseries_figure_is_a_png_of_the_stated_size() {
-    let k: Vec<(f64, f64, f64)> = (0..50).map(|c| (25.0 + c as f64, 7.5 + 0.4 * (c as f64 * 0.7).sin(), 0.3)).collect();
-    let cool: Vec<(f64, f64, f64)> = (0..50).map(|c| (25.0 + c as f64, 3.0 + 1.2 * (-(c as f64) / 10.0).exp(), 0.2)).collect();
-    let series = vec![("steady, N=1000".to_string(), k), ("free cooling".to_string(), cool)];
-    let h = vec![("Gaussian K = 3".to_string(), 3.0), ("Laplace K = 6".to_string(), 6.0)];
+    let k: Vec<(f64, f64, f64)> = (0..50)
+        .map(|c| (25.0 + c as f64, 7.5 + 0.4 * (c as f64 * 0.7).sin(), 0.3))
+        .collect();
+    let cool: Vec<(f64, f64, f64)> = (0..50)
+        .map(|c| (25.0 + c as f64, 3.0 + 1.2 * (-(c as f64) / 10.0).exp(), 0.2))
+        .collect();
+    let series = vec![
+        ("steady, N=1000".to_string(), k),
+        ("free cooling".to_string(), cool),
+    ];
+    let h = vec![
+        ("Gaussian K = 3".to_string(), 3.0),
+        ("Laplace K = 6".to_string(), 6.0),
+    ];
     let p = out("timeseries.png");
-    fig_timeseries(&p, "Flatness per cycle (synthetic)", "t  (cycles)", "K = <v_x^4>/<v_x^2>^2", &series, &h, false, TIMESERIES_SIZE).unwrap();
+    fig_timeseries(
+        &p,
+        "Flatness per cycle (synthetic)",
+        "t  (cycles)",
+        "K = <v_x^4>/<v_x^2>^2",
+        &series,
+        &h,
+        false,
+        TIMESERIES_SIZE,
+    )
+    .unwrap();
     assert_eq!(png_size(&p), TIMESERIES_SIZE);
 }
 
@@ -122,15 +183,48 @@ fn the_timeseries_figure_is_a_png_of_the_stated_size() {
 fn the_density_figure_is_a_png_of_the_stated_size_on_both_axis_kinds() {
     let st = Stationary::new(2, 1.0, 1.0).unwrap();
     let lang = langevin_components(4, 100_000);
-    let hist = histogram(&lang.iter().map(|c| c * st.component_variance().sqrt() / 1.0).collect::<Vec<_>>(), 10.0, 100);
-    let exact = vec![("P_st x-marginal, d = 2".to_string(), exact_curve(|u| st.component_pdf(u), -10.0, 10.0, 400, false))];
+    let hist = histogram(
+        &lang
+            .iter()
+            .map(|c| c * st.component_variance().sqrt() / 1.0)
+            .collect::<Vec<_>>(),
+        10.0,
+        100,
+    );
+    let exact = vec![(
+        "P_st x-marginal, d = 2".to_string(),
+        exact_curve(|u| st.component_pdf(u), -10.0, 10.0, 400, false),
+    )];
     let p = out("density.png");
-    fig_density_vs_exact(&p, "Langevin histogram vs P_st", "u_x  (D/γ)", "density", &[("ensemble".into(), hist)], &exact, false, DENSITY_SIZE).unwrap();
+    fig_density_vs_exact(
+        &p,
+        "Langevin histogram vs P_st",
+        "u_x  (D/γ)",
+        "density",
+        &[("ensemble".into(), hist)],
+        &exact,
+        false,
+        DENSITY_SIZE,
+    )
+    .unwrap();
     assert_eq!(png_size(&p), DENSITY_SIZE);
     let speed: Vec<(f64, f64)> = exact_curve(|s| st.speed_pdf(s) * 1.02, 0.05, 20.0, 40, true);
-    let exact = vec![("speed pdf a² s e^(-a s)".to_string(), exact_curve(|s| st.speed_pdf(s), 0.01, 30.0, 300, true))];
+    let exact = vec![(
+        "speed pdf a² s e^(-a s)".to_string(),
+        exact_curve(|s| st.speed_pdf(s), 0.01, 30.0, 300, true),
+    )];
     let p = out("density_loglog.png");
-    fig_density_vs_exact(&p, "Fokker-Planck speed density", "|u|  (D/γ)", "density", &[("FP".into(), speed)], &exact, true, (700, 500)).unwrap();
+    fig_density_vs_exact(
+        &p,
+        "Fokker-Planck speed density",
+        "|u|  (D/γ)",
+        "density",
+        &[("FP".into(), speed)],
+        &exact,
+        true,
+        (700, 500),
+    )
+    .unwrap();
     assert_eq!(png_size(&p), (700, 500));
 }
 
@@ -141,18 +235,38 @@ fn the_loglog_panels_figure_is_a_png_of_three_panel_widths() {
         title: title.into(),
         x_label: "dt".into(),
         y_label: "error".into(),
-        curves: vec![("order 1".into(), dts.iter().map(|&h| (h, 0.4 * h.powf(slope))).collect()), ("zero".into(), vec![(0.1, 0.0)])],
+        curves: vec![
+            (
+                "order 1".into(),
+                dts.iter().map(|&h| (h, 0.4 * h.powf(slope))).collect(),
+            ),
+            ("zero".into(), vec![(0.1, 0.0)]),
+        ],
         references: vec![("1 SE".into(), dts.iter().map(|&h| (h, 2e-3)).collect())],
     };
     let p = out("loglog.png");
-    fig_loglog_panels(&p, &[panel("a", 1.0), panel("b", 1.5), panel("c", 2.0)], (500, 400)).unwrap();
+    fig_loglog_panels(
+        &p,
+        &[panel("a", 1.0), panel("b", 1.5), panel("c", 2.0)],
+        (500, 400),
+    )
+    .unwrap();
     assert_eq!(png_size(&p), (1500, 400));
-    let none = || LogLogPanel { title: "x".into(), x_label: "x".into(), y_label: "y".into(), curves: vec![("inf".into(), vec![(0.1, f64::INFINITY), (-1.0, 1.0)])], references: vec![] };
+    let none = || LogLogPanel {
+        title: "x".into(),
+        x_label: "x".into(),
+        y_label: "y".into(),
+        curves: vec![("inf".into(), vec![(0.1, f64::INFINITY), (-1.0, 1.0)])],
+        references: vec![],
+    };
     // One empty panel among others is drawn empty; all empty is an error.
     let p2 = out("loglog_one_empty.png");
     fig_loglog_panels(&p2, &[panel("a", 1.0), none()], (500, 400)).unwrap();
     assert_eq!(png_size(&p2), (1000, 400));
-    assert!(matches!(fig_loglog_panels(&out("none.png"), &[none()], (500, 400)), Err(FigureError::Empty(_))));
+    assert!(matches!(
+        fig_loglog_panels(&out("none.png"), &[none()], (500, 400)),
+        Err(FigureError::Empty(_))
+    ));
 }
 
 #[test]
@@ -167,9 +281,29 @@ fn ticks_within_rounding_of_zero_read_zero_on_linear_axes_only() {
 #[test]
 fn empty_or_tiny_figures_are_refused_with_a_clear_error() {
     let p = out("empty.png");
-    let e = fig_vdf(&p, "t", &[("x".into(), vec![(0.0, f64::NAN)])], &VdfOverlays::default(), VDF_SIZE).unwrap_err();
-    assert!(matches!(e, FigureError::Empty(_)) && e.to_string().contains("nothing to draw"), "{e}");
-    let e = fig_timeseries(&p, "t", "x", "y", &[("x".into(), vec![(1.0, 1.0, 0.0)])], &[], false, (100, 100)).unwrap_err();
+    let e = fig_vdf(
+        &p,
+        "t",
+        &[("x".into(), vec![(0.0, f64::NAN)])],
+        &VdfOverlays::default(),
+        VDF_SIZE,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, FigureError::Empty(_)) && e.to_string().contains("nothing to draw"),
+        "{e}"
+    );
+    let e = fig_timeseries(
+        &p,
+        "t",
+        "x",
+        "y",
+        &[("x".into(), vec![(1.0, 1.0, 0.0)])],
+        &[],
+        false,
+        (100, 100),
+    )
+    .unwrap_err();
     assert!(matches!(e, FigureError::TooSmall { w: 100, .. }));
     assert!(!p.exists());
 }
@@ -187,11 +321,20 @@ fn clipping_keeps_the_part_of_a_line_inside_the_box() {
         legend: SeriesLabelPosition::UpperLeft,
         layers: vec![],
     };
-    let pts: Vec<[f64; 4]> = [(0.0, 0.1), (5.0, 10.0), (10.0, 1000.0)].iter().map(|&(x, y)| [x, y, 0.0, 0.0]).collect();
+    let pts: Vec<[f64; 4]> = [(0.0, 0.1), (5.0, 10.0), (10.0, 1000.0)]
+        .iter()
+        .map(|&(x, y)| [x, y, 0.0, 0.0])
+        .collect();
     let segs = clip(&pts, &p);
     assert_eq!(segs.len(), 1);
     let s = &segs[0];
     // In log y the line from (0, 0.1) to (5, 10) enters at y = 1 at x = 2.5; leaves y = 100 at 7.5.
-    assert!((s[0].0 - 2.5).abs() < 1e-12 && (s[0].1 - 1.0).abs() < 1e-12, "{s:?}");
-    assert!((s.last().unwrap().0 - 7.5).abs() < 1e-12 && (s.last().unwrap().1 - 100.0).abs() < 1e-9, "{s:?}");
+    assert!(
+        (s[0].0 - 2.5).abs() < 1e-12 && (s[0].1 - 1.0).abs() < 1e-12,
+        "{s:?}"
+    );
+    assert!(
+        (s.last().unwrap().0 - 7.5).abs() < 1e-12 && (s.last().unwrap().1 - 100.0).abs() < 1e-9,
+        "{s:?}"
+    );
 }

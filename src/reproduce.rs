@@ -36,7 +36,14 @@ pub struct ReproduceArgs {
 impl ReproduceArgs {
     /// What `cargo run --release` does: the quick reproduction with default folders.
     pub fn quick_default() -> Self {
-        ReproduceArgs { quick: true, full: false, smoke: false, out: None, figures: None, jobs: None }
+        ReproduceArgs {
+            quick: true,
+            full: false,
+            smoke: false,
+            out: None,
+            figures: None,
+            jobs: None,
+        }
     }
 }
 
@@ -52,9 +59,33 @@ struct Mode {
     langevin: [&'static str; 2],
 }
 
-const QUICK: Mode = Mode { name: "quick", n_scale: 0.2, n_min: 60, cycles: 30.0, measure_from: 10.0, amplitudes: &[0.6, 0.9, 1.2, 1.5], langevin: ["200000", "4000"] };
-const FULL: Mode = Mode { name: "full", n_scale: 1.0, n_min: 1, cycles: 75.0, measure_from: 25.0, amplitudes: &[0.5, 0.7, 0.9, 1.2, 1.5, 1.8], langevin: ["1000000", "10000"] };
-const SMOKE: Mode = Mode { name: "smoke", n_scale: 0.02, n_min: 30, cycles: 2.0, measure_from: 1.0, amplitudes: &[0.9, 1.2, 1.5], langevin: ["2000", "500"] };
+const QUICK: Mode = Mode {
+    name: "quick",
+    n_scale: 0.2,
+    n_min: 60,
+    cycles: 30.0,
+    measure_from: 10.0,
+    amplitudes: &[0.6, 0.9, 1.2, 1.5],
+    langevin: ["200000", "4000"],
+};
+const FULL: Mode = Mode {
+    name: "full",
+    n_scale: 1.0,
+    n_min: 1,
+    cycles: 75.0,
+    measure_from: 25.0,
+    amplitudes: &[0.5, 0.7, 0.9, 1.2, 1.5, 1.8],
+    langevin: ["1000000", "10000"],
+};
+const SMOKE: Mode = Mode {
+    name: "smoke",
+    n_scale: 0.02,
+    n_min: 30,
+    cycles: 2.0,
+    measure_from: 1.0,
+    amplitudes: &[0.9, 1.2, 1.5],
+    langevin: ["2000", "500"],
+};
 
 /// One row of the letter's Table 1: label, preset, the letter's N and K, and which K to compare.
 struct Row {
@@ -67,25 +98,139 @@ struct Row {
 }
 
 const TABLE1: [Row; 19] = [
-    Row { label: "steady 1000, 6.5 %", preset: "paper/steady-1000-6.5", n: 1000, k_letter: 8.00, last: false },
-    Row { label: "steady 1000, 10 %", preset: "paper/steady-1000-10", n: 1000, k_letter: 7.63, last: false },
-    Row { label: "steady 1000, 20 %", preset: "paper/steady-1000-20", n: 1000, k_letter: 6.90, last: false },
-    Row { label: "steady 1000, 30 %", preset: "paper/steady-1000-30", n: 1000, k_letter: 6.26, last: false },
-    Row { label: "steady 1000, 40 %", preset: "paper/steady-1000-40", n: 1000, k_letter: 5.67, last: false },
-    Row { label: "steady 1000, 50 %", preset: "paper/steady-1000-50", n: 1000, k_letter: 5.36, last: false },
-    Row { label: "steady 3000, 6.0 %", preset: "paper/steady-3000-6.0", n: 3000, k_letter: 9.57, last: false },
-    Row { label: "steady 3000, 10 %", preset: "paper/steady-3000-10", n: 3000, k_letter: 8.13, last: false },
-    Row { label: "steady 3000, 20 %", preset: "paper/steady-3000-20", n: 3000, k_letter: 7.03, last: false },
-    Row { label: "steady 3000, 30 %", preset: "paper/steady-3000-30", n: 3000, k_letter: 6.34, last: false },
-    Row { label: "steady 3000, 40 %", preset: "paper/steady-3000-40", n: 3000, k_letter: 5.64, last: false },
-    Row { label: "steady 3000, 50 %", preset: "paper/steady-3000-50", n: 3000, k_letter: 5.27, last: false },
-    Row { label: "steady 10000, 7.2 %", preset: "paper/steady-10000-7.2", n: 10000, k_letter: 6.85, last: false },
-    Row { label: "free cooling 10000, 7.2 %", preset: "paper/cooling-10000-7.2", n: 10000, k_letter: 4.20, last: true },
-    Row { label: "no tangential 1000, 6.5 %", preset: "paper/no-tangential-1000-6.5", n: 1000, k_letter: 3.26, last: false },
-    Row { label: "no tangential 3000, 6.0 %", preset: "paper/no-tangential-3000-6.0", n: 3000, k_letter: 3.43, last: false },
-    Row { label: "no slip 1000, 6.5 %", preset: "paper/no-slip-1000-6.5", n: 1000, k_letter: 3.27, last: false },
-    Row { label: "no slip 3000, 6.0 %", preset: "paper/no-slip-3000-6.0", n: 3000, k_letter: 3.43, last: false },
-    Row { label: "undulation 1300", preset: "paper/undulation-1300", n: 1300, k_letter: 4.10, last: false },
+    Row {
+        label: "steady 1000, 6.5 %",
+        preset: "paper/steady-1000-6.5",
+        n: 1000,
+        k_letter: 8.00,
+        last: false,
+    },
+    Row {
+        label: "steady 1000, 10 %",
+        preset: "paper/steady-1000-10",
+        n: 1000,
+        k_letter: 7.63,
+        last: false,
+    },
+    Row {
+        label: "steady 1000, 20 %",
+        preset: "paper/steady-1000-20",
+        n: 1000,
+        k_letter: 6.90,
+        last: false,
+    },
+    Row {
+        label: "steady 1000, 30 %",
+        preset: "paper/steady-1000-30",
+        n: 1000,
+        k_letter: 6.26,
+        last: false,
+    },
+    Row {
+        label: "steady 1000, 40 %",
+        preset: "paper/steady-1000-40",
+        n: 1000,
+        k_letter: 5.67,
+        last: false,
+    },
+    Row {
+        label: "steady 1000, 50 %",
+        preset: "paper/steady-1000-50",
+        n: 1000,
+        k_letter: 5.36,
+        last: false,
+    },
+    Row {
+        label: "steady 3000, 6.0 %",
+        preset: "paper/steady-3000-6.0",
+        n: 3000,
+        k_letter: 9.57,
+        last: false,
+    },
+    Row {
+        label: "steady 3000, 10 %",
+        preset: "paper/steady-3000-10",
+        n: 3000,
+        k_letter: 8.13,
+        last: false,
+    },
+    Row {
+        label: "steady 3000, 20 %",
+        preset: "paper/steady-3000-20",
+        n: 3000,
+        k_letter: 7.03,
+        last: false,
+    },
+    Row {
+        label: "steady 3000, 30 %",
+        preset: "paper/steady-3000-30",
+        n: 3000,
+        k_letter: 6.34,
+        last: false,
+    },
+    Row {
+        label: "steady 3000, 40 %",
+        preset: "paper/steady-3000-40",
+        n: 3000,
+        k_letter: 5.64,
+        last: false,
+    },
+    Row {
+        label: "steady 3000, 50 %",
+        preset: "paper/steady-3000-50",
+        n: 3000,
+        k_letter: 5.27,
+        last: false,
+    },
+    Row {
+        label: "steady 10000, 7.2 %",
+        preset: "paper/steady-10000-7.2",
+        n: 10000,
+        k_letter: 6.85,
+        last: false,
+    },
+    Row {
+        label: "free cooling 10000, 7.2 %",
+        preset: "paper/cooling-10000-7.2",
+        n: 10000,
+        k_letter: 4.20,
+        last: true,
+    },
+    Row {
+        label: "no tangential 1000, 6.5 %",
+        preset: "paper/no-tangential-1000-6.5",
+        n: 1000,
+        k_letter: 3.26,
+        last: false,
+    },
+    Row {
+        label: "no tangential 3000, 6.0 %",
+        preset: "paper/no-tangential-3000-6.0",
+        n: 3000,
+        k_letter: 3.43,
+        last: false,
+    },
+    Row {
+        label: "no slip 1000, 6.5 %",
+        preset: "paper/no-slip-1000-6.5",
+        n: 1000,
+        k_letter: 3.27,
+        last: false,
+    },
+    Row {
+        label: "no slip 3000, 6.0 %",
+        preset: "paper/no-slip-3000-6.0",
+        n: 3000,
+        k_letter: 3.43,
+        last: false,
+    },
+    Row {
+        label: "undulation 1300",
+        preset: "paper/undulation-1300",
+        n: 1300,
+        k_letter: 4.10,
+        last: false,
+    },
 ];
 
 fn tv(x: f64) -> toml::Value {
@@ -94,28 +239,53 @@ fn tv(x: f64) -> toml::Value {
 
 /// The run settings common to a mode: size, length, window.
 fn sized(m: &Mode, name: String, preset: &str, n: usize) -> Point {
-    let count = ((n as f64 * m.n_scale).round() as usize).max(m.n_min).min(n);
+    let count = ((n as f64 * m.n_scale).round() as usize)
+        .max(m.n_min)
+        .min(n);
     let mut set = vec![
-        ("particles.count".to_string(), toml::Value::Integer(count as i64)),
+        (
+            "particles.count".to_string(),
+            toml::Value::Integer(count as i64),
+        ),
         ("run.cycles".to_string(), tv(m.cycles)),
         ("run.measure_from_cycles".to_string(), tv(m.measure_from)),
     ];
     if preset.contains("undulation") && count < n {
         // keep about six layers: narrow the box with the number of spheres
-        set.push(("box.lx".to_string(), tv((60.0 * count as f64 / n as f64).max(4.0))));
+        set.push((
+            "box.lx".to_string(),
+            tv((60.0 * count as f64 / n as f64).max(4.0)),
+        ));
     }
     if preset.contains("cooling") {
         set.push(("drive.stop_after_cycles".to_string(), tv(m.measure_from)));
     }
-    Point { name, base: preset.to_string(), set }
+    Point {
+        name,
+        base: preset.to_string(),
+        set,
+    }
 }
 
 fn points(m: &Mode) -> (Vec<Point>, Vec<(Point, String)>) {
-    let rows: Vec<Point> = TABLE1.iter().map(|r| sized(m, r.preset.trim_start_matches("paper/").to_string(), r.preset, r.n)).collect();
+    let rows: Vec<Point> = TABLE1
+        .iter()
+        .map(|r| {
+            sized(
+                m,
+                r.preset.trim_start_matches("paper/").to_string(),
+                r.preset,
+                r.n,
+            )
+        })
+        .collect();
     // Fig. 4 in the low-friction reading: in the literal one the dilute beds of the letter's
     // Fig. 4 die (docs/reproduction.md), leaving no diffusion to fit
     let mut fig4 = Vec::new();
-    for (preset, n, g) in [("lowfriction/steady-1000-6.5", 1000, "N=1000"), ("lowfriction/steady-3000-6.0", 3000, "N=3000")] {
+    for (preset, n, g) in [
+        ("lowfriction/steady-1000-6.5", 1000, "N=1000"),
+        ("lowfriction/steady-3000-6.0", 3000, "N=3000"),
+    ] {
         for &a in m.amplitudes {
             let mut p = sized(m, format!("fig4-lowfriction-{g}-A={a}"), preset, n);
             p.set.push(("drive.amplitude".to_string(), tv(a)));
@@ -126,7 +296,9 @@ fn points(m: &Mode) -> (Vec<Point>, Vec<(Point, String)>) {
 }
 
 fn read_json(p: &Path) -> CliResult<serde_json::Value> {
-    Ok(serde_json::from_slice(&std::fs::read(p).map_err(|e| format!("{}: {e}", p.display()))?)?)
+    Ok(serde_json::from_slice(
+        &std::fs::read(p).map_err(|e| format!("{}: {e}", p.display()))?,
+    )?)
 }
 
 /// Columns of a CSV by header name.
@@ -138,8 +310,13 @@ fn csv_columns(p: &Path, names: &[&str]) -> CliResult<Vec<Vec<f64>>> {
 /// pooled into linear bins of width `W`, the wider tail bins kept; bins with few counts left out.
 fn vdf_series(dir: &Path, label: &str) -> CliResult<(String, Vec<(f64, f64)>)> {
     const W: f64 = 0.2;
-    let c = csv_columns(&dir.join("vdf_h.csv"), &["c_lo", "c_hi", "density", "count"])?;
-    let n = (0..c[0].len()).find(|&k| c[3][k] > 0.0).map_or(1.0, |k| c[3][k] / (c[2][k] * (c[1][k] - c[0][k])));
+    let c = csv_columns(
+        &dir.join("vdf_h.csv"),
+        &["c_lo", "c_hi", "density", "count"],
+    )?;
+    let n = (0..c[0].len())
+        .find(|&k| c[3][k] > 0.0)
+        .map_or(1.0, |k| c[3][k] / (c[2][k] * (c[1][k] - c[0][k])));
     let mut lin: std::collections::BTreeMap<i64, f64> = std::collections::BTreeMap::new();
     let mut pts = Vec::new();
     for k in 0..c[0].len() {
@@ -150,7 +327,11 @@ fn vdf_series(dir: &Path, label: &str) -> CliResult<(String, Vec<(f64, f64)>)> {
             pts.push((0.5 * (lo + hi), count / (n * (hi - lo))));
         }
     }
-    pts.extend(lin.iter().filter(|(_, &c)| c >= 5.0).map(|(&b, &c)| ((b as f64 + 0.5) * W, c / (n * W))));
+    pts.extend(
+        lin.iter()
+            .filter(|(_, &c)| c >= 5.0)
+            .map(|(&b, &c)| ((b as f64 + 0.5) * W, c / (n * W))),
+    );
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     Ok((label.to_string(), pts))
 }
@@ -160,20 +341,49 @@ fn num(v: &serde_json::Value) -> f64 {
 }
 
 pub fn run(a: ReproduceArgs) -> CliResult {
-    let m = if a.full { FULL } else if a.smoke { SMOKE } else { QUICK };
-    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("out").join(format!("reproduce-{}", m.name)));
-    let figs = a.figures.clone().unwrap_or_else(|| if a.smoke { out.join("figures") } else { PathBuf::from("figures") });
+    let m = if a.full {
+        FULL
+    } else if a.smoke {
+        SMOKE
+    } else {
+        QUICK
+    };
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("reproduce-{}", m.name)));
+    let figs = a.figures.clone().unwrap_or_else(|| {
+        if a.smoke {
+            out.join("figures")
+        } else {
+            PathBuf::from("figures")
+        }
+    });
     std::fs::create_dir_all(&figs)?;
     let t0 = Instant::now();
     let (rows, fig4) = points(&m);
     let mut all: Vec<&Point> = rows.iter().collect();
     all.extend(fig4.iter().map(|p| &p.0));
-    let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    eprintln!("granvdf reproduce --{}: {} DEM runs ({} at a time) into {}, figures into {}", m.name, all.len(), jobs, out.display(), figs.display());
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    eprintln!(
+        "granvdf reproduce --{}: {} DEM runs ({} at a time) into {}, figures into {}",
+        m.name,
+        all.len(),
+        jobs,
+        out.display(),
+        figs.display()
+    );
     let runs = out.join("runs");
     let failures = run_points(&all, Path::new("."), &runs, jobs)?;
     if !failures.is_empty() {
-        return Err(format!("{} runs failed:\n  {}", failures.len(), failures.join("\n  ")).into());
+        return Err(format!(
+            "{} runs failed:\n  {}",
+            failures.len(),
+            failures.join("\n  ")
+        )
+        .into());
     }
     crate::cmd_sweep::merge(&runs)?;
     let dem_seconds = t0.elapsed().as_secs_f64();
@@ -187,8 +397,45 @@ pub fn run(a: ReproduceArgs) -> CliResult {
             std::fs::remove_dir_all(d)?;
         }
     }
-    crate::dispatch(&["langevin", "run", "--dim", "2", "--gamma", "1", "--noise", "1", "--dt", "0.01", "--scheme", "strang", "--particles", m.langevin[0], "--steps", m.langevin[1], "--burn-in", "1000", "--seed", "1", "--out", &s(&lv)])?;
-    crate::dispatch(&["fp", "steady", "--dim", "1", "--grid", "line", "--gamma", "1", "--noise", "1", "--quiet", "--out", &s(&fp)])?;
+    crate::dispatch(&[
+        "langevin",
+        "run",
+        "--dim",
+        "2",
+        "--gamma",
+        "1",
+        "--noise",
+        "1",
+        "--dt",
+        "0.01",
+        "--scheme",
+        "strang",
+        "--particles",
+        m.langevin[0],
+        "--steps",
+        m.langevin[1],
+        "--burn-in",
+        "1000",
+        "--seed",
+        "1",
+        "--out",
+        &s(&lv),
+    ])?;
+    crate::dispatch(&[
+        "fp",
+        "steady",
+        "--dim",
+        "1",
+        "--grid",
+        "line",
+        "--gamma",
+        "1",
+        "--noise",
+        "1",
+        "--quiet",
+        "--out",
+        &s(&fp),
+    ])?;
     let report = write_figures_and_report(&m, &out, &figs, &rows, &fig4)?;
     let this_run = format!(
         "\n## This run\n\nOutput folder `{}`, figures in `{}`. DEM wall time {dem_seconds:.0} s, all {:.0} s, on {} cores.\n",
@@ -197,21 +444,42 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         t0.elapsed().as_secs_f64(),
         std::thread::available_parallelism().map_or(1, |n| n.get())
     );
-    write_atomic(&out.join("report.md"), format!("{report}{this_run}").as_bytes())?;
+    write_atomic(
+        &out.join("report.md"),
+        format!("{report}{this_run}").as_bytes(),
+    )?;
     if !a.smoke {
-        write_atomic(&figs.join(format!("report-{}.md", m.name)), report.as_bytes())?;
+        write_atomic(
+            &figs.join(format!("report-{}.md", m.name)),
+            report.as_bytes(),
+        )?;
     }
-    eprintln!("granvdf: wrote {}/report.md and the figures in {} ({:.0} s)", out.display(), figs.display(), t0.elapsed().as_secs_f64());
+    eprintln!(
+        "granvdf: wrote {}/report.md and the figures in {} ({:.0} s)",
+        out.display(),
+        figs.display(),
+        t0.elapsed().as_secs_f64()
+    );
     println!("{report}");
     Ok(())
 }
 
 /// The figures and the report; the report holds no path and no timing of this machine (it is
 /// committed beside the figures), those go into the output folder's copy only.
-fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], fig4: &[(Point, String)]) -> CliResult<String> {
+fn write_figures_and_report(
+    m: &Mode,
+    out: &Path,
+    figs: &Path,
+    rows: &[Point],
+    fig4: &[(Point, String)],
+) -> CliResult<String> {
     let runs = out.join("runs");
     let mut r = String::new();
-    writeln!(r, "# granvdf reproduction of Kawarada & Hayakawa, Table 1 and Figs. 2-4 (`--{}`)\n", m.name)?;
+    writeln!(
+        r,
+        "# granvdf reproduction of Kawarada & Hayakawa, Table 1 and Figs. 2-4 (`--{}`)\n",
+        m.name
+    )?;
     writeln!(r, "Mode `{}`: N = {} x the letter's (at least {}), {} cycles, statistics from cycle {}. Every run's settings are in `runs/*/scene.toml` of the output folder (`--out`, default `out/reproduce-{}`); rerun with `granvdf reproduce --{}`.\n", m.name, m.n_scale, m.n_min, m.cycles, m.measure_from, m.name, m.name)?;
     writeln!(r, "## Table 1: flatness K = <v_x^4>/<v_x^2>^2\n")?;
     writeln!(r, "| state | N | K (letter) | K (granvdf) | (ours - letter)/err | K of the moving spheres | T | D | moving | steady |")?;
@@ -219,7 +487,11 @@ fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], f
     let mut notes = Vec::new();
     for (row, p) in TABLE1.iter().zip(rows) {
         let s = read_json(&runs.join(&p.name).join("summary.json"))?;
-        let (k, e) = if row.last { (num(&s["flatness_last5"]), num(&s["flatness_last5_err"])) } else { (num(&s["flatness"]), num(&s["flatness_err"])) };
+        let (k, e) = if row.last {
+            (num(&s["flatness_last5"]), num(&s["flatness_last5_err"]))
+        } else {
+            (num(&s["flatness"]), num(&s["flatness_err"]))
+        };
         let z = (k - row.k_letter) / e;
         writeln!(
             r,
@@ -240,43 +512,121 @@ fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], f
             if s["steady"].as_bool() == Some(true) { "yes" } else { "no" }
         )?;
         if s["steady"].as_bool() != Some(true) && !row.last {
-            notes.push(format!("- {}: {}", row.label, s["steady_reason"].as_str().unwrap_or("")));
+            notes.push(format!(
+                "- {}: {}",
+                row.label,
+                s["steady_reason"].as_str().unwrap_or("")
+            ));
         }
     }
     if !notes.is_empty() {
-        writeln!(r, "\nRows whose window was not a steady state (their K is not comparable):\n\n{}", notes.join("\n"))?;
+        writeln!(
+            r,
+            "\nRows whose window was not a steady state (their K is not comparable):\n\n{}",
+            notes.join("\n")
+        )?;
     }
     // Fig. 2 and 3
-    let series = |names: &[(&str, &str)]| -> CliResult<Vec<(String, Vec<(f64, f64)>)>> { names.iter().map(|(n, l)| vdf_series(&runs.join(n), l)).collect() };
+    let series = |names: &[(&str, &str)]| -> CliResult<Vec<figures::Series>> {
+        names
+            .iter()
+            .map(|(n, l)| vdf_series(&runs.join(n), l))
+            .collect()
+    };
     // the rows that stay alive in the literal reading (the dilute ones fall into the absorbing state)
-    let f2 = series(&[("steady-1000-20", "N = 1000, Ψ = 20 %"), ("steady-1000-30", "N = 1000, Ψ = 30 %"), ("steady-1000-50", "N = 1000, Ψ = 50 %"), ("steady-3000-40", "N = 3000, Ψ = 40 %")])?;
-    figures::fig_vdf(&figs.join("fig2_vdf_steady.png"), "Driven beds (paper/ reading): scaled horizontal VDF", &f2, &VdfOverlays::default(), figures::VDF_SIZE)?;
-    let f3 = series(&[("cooling-10000-7.2", "free cooling"), ("no-tangential-3000-6.0", "no tangential"), ("no-slip-3000-6.0", "no slip"), ("undulation-1300", "undulation")])?;
-    figures::fig_vdf(&figs.join("fig3_vdf_other.png"), "Cooling, no tangential force, no slip, undulation", &f3, &VdfOverlays::default(), figures::VDF_SIZE)?;
+    let f2 = series(&[
+        ("steady-1000-20", "N = 1000, Ψ = 20 %"),
+        ("steady-1000-30", "N = 1000, Ψ = 30 %"),
+        ("steady-1000-50", "N = 1000, Ψ = 50 %"),
+        ("steady-3000-40", "N = 3000, Ψ = 40 %"),
+    ])?;
+    figures::fig_vdf(
+        &figs.join("fig2_vdf_steady.png"),
+        "Driven beds (paper/ reading): scaled horizontal VDF",
+        &f2,
+        &VdfOverlays::default(),
+        figures::VDF_SIZE,
+    )?;
+    let f3 = series(&[
+        ("cooling-10000-7.2", "free cooling"),
+        ("no-tangential-3000-6.0", "no tangential"),
+        ("no-slip-3000-6.0", "no slip"),
+        ("undulation-1300", "undulation"),
+    ])?;
+    figures::fig_vdf(
+        &figs.join("fig3_vdf_other.png"),
+        "Cooling, no tangential force, no slip, undulation",
+        &f3,
+        &VdfOverlays::default(),
+        figures::VDF_SIZE,
+    )?;
     // K per cycle
-    let per_cycle = |n: &str, label: &str| -> CliResult<(String, Vec<(f64, f64, f64)>)> {
+    let per_cycle = |n: &str, label: &str| -> CliResult<figures::ErrSeries> {
         let c = csv_columns(&runs.join(n).join("cycles.csv"), &["t_start", "flatness"])?;
-        Ok((label.to_string(), c[0].iter().zip(&c[1]).filter(|p| p.1.is_finite()).map(|(&t, &k)| (t, k.min(50.0), 0.0)).collect()))
+        Ok((
+            label.to_string(),
+            c[0].iter()
+                .zip(&c[1])
+                .filter(|p| p.1.is_finite())
+                .map(|(&t, &k)| (t, k.min(50.0), 0.0))
+                .collect(),
+        ))
     };
     let ks = vec![
         per_cycle("steady-1000-6.5", "driven N = 1000, 6.5 %")?,
         per_cycle("steady-1000-40", "driven N = 1000, 40 %")?,
         per_cycle("cooling-10000-7.2", "cooling N = 10000, 7.2 %")?,
     ];
-    figures::fig_timeseries(&figs.join("flatness_per_cycle.png"), "Flatness per drive cycle (capped at 50)", "time (sqrt(d/g))", "K", &ks, &[("Gaussian".into(), 3.0), ("Laplace".into(), 6.0)], false, figures::TIMESERIES_SIZE)?;
+    figures::fig_timeseries(
+        &figs.join("flatness_per_cycle.png"),
+        "Flatness per drive cycle (capped at 50)",
+        "time (sqrt(d/g))",
+        "K",
+        &ks,
+        &[("Gaussian".into(), 3.0), ("Laplace".into(), 6.0)],
+        false,
+        figures::TIMESERIES_SIZE,
+    )?;
     // Fig. 4 and the fits
     let mut pts = Vec::new();
     for (p, g) in fig4 {
         let s = read_json(&runs.join(&p.name).join("summary.json"))?;
-        let (t, te, d, de) = (num(&s["temperature"]), num(&s["temperature_err"]), num(&s["diffusion"]), num(&s["diffusion_err"]));
-        if [t, te, d, de].iter().all(|x| x.is_finite()) && de > 0.0 && s["steady"].as_bool() == Some(true) {
-            pts.push(fit::Point { t, t_err: te, d, d_err: de, group: g.clone() });
+        let (t, te, d, de) = (
+            num(&s["temperature"]),
+            num(&s["temperature_err"]),
+            num(&s["diffusion"]),
+            num(&s["diffusion_err"]),
+        );
+        if [t, te, d, de].iter().all(|x| x.is_finite())
+            && de > 0.0
+            && s["steady"].as_bool() == Some(true)
+        {
+            pts.push(fit::Point {
+                t,
+                t_err: te,
+                d,
+                d_err: de,
+                group: g.clone(),
+            });
         }
     }
-    writeln!(r, "\n## Fig. 4: D against T over drive amplitudes {:?} at f = 0.5 (`lowfriction/` reading)\n", m.amplitudes)?;
+    writeln!(
+        r,
+        "\n## Fig. 4: D against T over drive amplitudes {:?} at f = 0.5 (`lowfriction/` reading)\n",
+        m.amplitudes
+    )?;
     writeln!(r, "In the literal `paper/` reading the dilute beds of Fig. 4 fall into the absorbing state, so the sweep uses the `lowfriction/` presets (plate and board mu = 0.05, scatterers 0.15 below the board).\n")?;
-    writeln!(r, "{} steady runs of {} enter the fits (unsteady ones are left out).\n", pts.len(), fig4.len())?;
-    let mut curves = DiffusionCurves { letter: true, mass: 1.0, ..Default::default() };
+    writeln!(
+        r,
+        "{} steady runs of {} enter the fits (unsteady ones are left out).\n",
+        pts.len(),
+        fig4.len()
+    )?;
+    let mut curves = DiffusionCurves {
+        letter: true,
+        mass: 1.0,
+        ..Default::default()
+    };
     match fit::report::fit_all(&pts, &FitOptions::default(), 1.0) {
         Ok(rep) => {
             let (a, ae) = rep.sqrt_fit.param("a").unwrap_or((f64::NAN, f64::NAN));
@@ -287,9 +637,16 @@ fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], f
                 writeln!(r, "| D = a T^b + c | a = {:.4} ± {:.4}, b = {:.3} ± {:.3}, c = {:.4} ± {:.4} | 0.0735, 0.452, -0.0078 |", pf.params[0], pf.stderr[0], pf.params[1], pf.stderr[1], pf.params[2], pf.stderr[2])?;
                 curves.power_fit = Some([pf.params[0], pf.params[1], pf.params[2]]);
             } else if let Some(e) = &rep.power_fit_error {
-                writeln!(r, "| D = a T^b + c | not fitted: {e} | 0.0735, 0.452, -0.0078 |")?;
+                writeln!(
+                    r,
+                    "| D = a T^b + c | not fitted: {e} | 0.0735, 0.452, -0.0078 |"
+                )?;
             }
-            writeln!(r, "| gamma = a sqrt(3) g (the letter's reading) | {:.4} ± {:.4} | 0.129 |", rep.gamma.gamma, rep.gamma.gamma_err)?;
+            writeln!(
+                r,
+                "| gamma = a sqrt(3) g (the letter's reading) | {:.4} ± {:.4} | 0.129 |",
+                rep.gamma.gamma, rep.gamma.gamma_err
+            )?;
             writeln!(
                 r,
                 "\nThe Langevin model at that gamma predicts a spatial diffusion D_x = 10.5 (T/3m)^(3/2)/gamma (SPEC section 4, exact result of `granvdf-langevin`); measured D / D_x ranges over [{:.3}, {:.3}]. A ratio far from 1 means the letter's identification of the MSD slope with the velocity-noise strength does not hold.",
@@ -297,12 +654,20 @@ fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], f
             )?;
             curves.sqrt_fit = Some([a, b]);
             curves.langevin_gamma = Some(rep.gamma.gamma);
-            write_atomic(&out.join("fit.json"), serde_json::to_string_pretty(&rep)?.as_bytes())?;
+            write_atomic(
+                &out.join("fit.json"),
+                serde_json::to_string_pretty(&rep)?.as_bytes(),
+            )?;
         }
         Err(e) => writeln!(r, "No fit: {e}")?,
     }
     if !pts.is_empty() {
-        figures::fig_diffusion(&figs.join("fig4_diffusion.png"), &pts, &curves, figures::DIFFUSION_SIZE)?;
+        figures::fig_diffusion(
+            &figs.join("fig4_diffusion.png"),
+            &pts,
+            &curves,
+            figures::DIFFUSION_SIZE,
+        )?;
     }
     langevin_and_fp(&mut r, out, figs)?;
     writeln!(r, "\n## Figures\n\nfig2_vdf_steady.png, fig3_vdf_other.png, fig4_diffusion.png, flatness_per_cycle.png, langevin_vs_exact.png, fp_vs_exact.png in the figures folder (`--figures`, default `figures/`).")?;
@@ -312,7 +677,10 @@ fn write_figures_and_report(m: &Mode, out: &Path, figs: &Path, rows: &[Point], f
 fn langevin_and_fp(r: &mut String, out: &Path, figs: &Path) -> CliResult {
     let lv = out.join("langevin");
     let s = read_json(&lv.join("summary.json"))?;
-    writeln!(r, "\n## The Coulomb-friction Langevin model (d = 2, gamma = D = 1, Strang, dt = 0.01)\n")?;
+    writeln!(
+        r,
+        "\n## The Coulomb-friction Langevin model (d = 2, gamma = D = 1, Strang, dt = 0.01)\n"
+    )?;
     writeln!(
         r,
         "Per-component flatness {:.4} ± {:.4} (exact 5: a 2D exponential gives 5, not the 6 of a 1D Laplace law); <u_x^2> = {:.4} ± {:.4} (exact 3).",
@@ -324,16 +692,52 @@ fn langevin_and_fp(r: &mut String, out: &Path, figs: &Path) -> CliResult {
     let c = csv_columns(&lv.join("hist_component.csv"), &["u", "density"])?;
     // the two edge bins also hold the overflow: left out
     let inner = 1..c[0].len().saturating_sub(1);
-    let sim: Vec<(f64, f64)> = inner.filter(|&k| c[1][k].is_finite() && c[1][k] > 0.0).map(|k| (c[0][k], c[1][k])).collect();
+    let sim: Vec<(f64, f64)> = inner
+        .filter(|&k| c[1][k].is_finite() && c[1][k] > 0.0)
+        .map(|k| (c[0][k], c[1][k]))
+        .collect();
     let st = granvdf_langevin::exact::Stationary::new(2, 1.0, 1.0)?;
     let exact = figures::exact_curve(|u| st.component_pdf(u), -15.0, 15.0, 600, false);
-    figures::fig_density_vs_exact(&figs.join("langevin_vs_exact.png"), "Langevin ensemble, d = 2: x-marginal", "u_x (D/γ units)", "density", &[("ensemble".into(), sim)], &[("(a²/π)|u|K₁(a|u|)".into(), exact)], false, figures::DENSITY_SIZE)?;
+    figures::fig_density_vs_exact(
+        &figs.join("langevin_vs_exact.png"),
+        "Langevin ensemble, d = 2: x-marginal",
+        "u_x (D/γ units)",
+        "density",
+        &[("ensemble".into(), sim)],
+        &[("(a²/π)|u|K₁(a|u|)".into(), exact)],
+        false,
+        figures::DENSITY_SIZE,
+    )?;
     let fp = out.join("fp");
     let f = csv_columns(&fp.join("density.csv"), &["u", "p", "p_st"])?;
-    let num: Vec<(f64, f64)> = f[0].iter().zip(&f[1]).filter(|p| *p.1 > 0.0).map(|(&u, &p)| (u, p)).step_by(4).collect();
-    let ex: Vec<(f64, f64)> = f[0].iter().zip(&f[2]).filter(|p| *p.1 > 0.0).map(|(&u, &p)| (u, p)).collect();
-    figures::fig_density_vs_exact(&figs.join("fp_vs_exact.png"), "Fokker-Planck steady state, d = 1", "u (D/γ units)", "density", &[("Scharfetter-Gummel".into(), num)], &[("P_st = (a/2) e^(-a|u|)".into(), ex)], false, figures::DENSITY_SIZE)?;
+    let num: Vec<(f64, f64)> = f[0]
+        .iter()
+        .zip(&f[1])
+        .filter(|p| *p.1 > 0.0)
+        .map(|(&u, &p)| (u, p))
+        .step_by(4)
+        .collect();
+    let ex: Vec<(f64, f64)> = f[0]
+        .iter()
+        .zip(&f[2])
+        .filter(|p| *p.1 > 0.0)
+        .map(|(&u, &p)| (u, p))
+        .collect();
+    figures::fig_density_vs_exact(
+        &figs.join("fp_vs_exact.png"),
+        "Fokker-Planck steady state, d = 1",
+        "u (D/γ units)",
+        "density",
+        &[("Scharfetter-Gummel".into(), num)],
+        &[("P_st = (a/2) e^(-a|u|)".into(), ex)],
+        false,
+        figures::DENSITY_SIZE,
+    )?;
     let fs = read_json(&fp.join("summary.json"))?;
-    writeln!(r, "\nFokker-Planck (line grid, d = 1): largest relative error at the nodes {} , L1 error {}.", fs["max_rel_error_nodes"], fs["l1_error"])?;
+    writeln!(
+        r,
+        "\nFokker-Planck (line grid, d = 1): largest relative error at the nodes {} , L1 error {}.",
+        fs["max_rel_error_nodes"], fs["l1_error"]
+    )?;
     Ok(())
 }

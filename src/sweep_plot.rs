@@ -52,7 +52,9 @@ pub struct SweepPlotArgs {
 /// field of the point (`base`, `name`).
 fn lookup<'a>(row: &'a Value, key: &str) -> Option<&'a Value> {
     let found = |v: &'a Value| if v.is_null() { None } else { Some(v) };
-    found(&row[key]).or_else(|| found(&row["point"]["set"][key])).or_else(|| found(&row["point"][key]))
+    found(&row[key])
+        .or_else(|| found(&row["point"]["set"][key]))
+        .or_else(|| found(&row["point"][key]))
 }
 
 fn text(v: &Value) -> String {
@@ -72,34 +74,53 @@ fn matches(v: &Value, want: &str) -> bool {
 
 /// LABEL=VALUE split at the last '=' (labels may hold one, numbers never do).
 fn split_pair<'a>(s: &'a str, what: &str) -> CliResult<(&'a str, &'a str)> {
-    s.rsplit_once('=').ok_or_else(|| format!("{what} `{s}`: expected KEY=VALUE").into())
+    s.rsplit_once('=')
+        .ok_or_else(|| format!("{what} `{s}`: expected KEY=VALUE").into())
 }
 
 pub fn plot(a: SweepPlotArgs) -> CliResult {
     let table = a.dir.join("table.json");
-    let rows: Vec<Value> = serde_json::from_slice(
-        &std::fs::read(&table).map_err(|e| format!("{}: {e} (run `granvdf sweep merge {}` first)", table.display(), a.dir.display()))?,
-    )?;
+    let rows: Vec<Value> = serde_json::from_slice(&std::fs::read(&table).map_err(|e| {
+        format!(
+            "{}: {e} (run `granvdf sweep merge {}` first)",
+            table.display(),
+            a.dir.display()
+        )
+    })?)?;
     // Keys never hold '=', values may (run names): split --where at the first one.
     let filters: Vec<(&str, &str)> = a
         .filters
         .iter()
-        .map(|f| f.split_once('=').ok_or_else(|| format!("--where `{f}`: expected KEY=VALUE").into()))
+        .map(|f| {
+            f.split_once('=')
+                .ok_or_else(|| format!("--where `{f}`: expected KEY=VALUE").into())
+        })
         .collect::<CliResult<_>>()?;
     let hlines: Vec<(String, f64)> = a
         .hlines
         .iter()
         .map(|h| {
             let (l, v) = split_pair(h, "--hline")?;
-            let v: f64 = v.parse().map_err(|_| format!("--hline `{h}`: `{v}` is not a number"))?;
+            let v: f64 = v
+                .parse()
+                .map_err(|_| format!("--hline `{h}`: `{v}` is not a number"))?;
             Ok((l.to_string(), v))
         })
         .collect::<CliResult<_>>()?;
     let series = collect(&rows, &a.x, &a.y, &a.group, &filters, a.steady_only)?;
     let name = |s: &str| s.replace(['/', '.', ' '], "_");
-    let out = a.out.clone().unwrap_or_else(|| a.dir.join(format!("plot-{}-{}.png", name(&a.y), name(&a.x))));
-    let title = a.title.clone().unwrap_or_else(|| format!("{} against {}", a.y, a.x));
-    let (xl, yl) = (a.x_label.as_deref().unwrap_or(&a.x), a.y_label.as_deref().unwrap_or(&a.y));
+    let out = a.out.clone().unwrap_or_else(|| {
+        a.dir
+            .join(format!("plot-{}-{}.png", name(&a.y), name(&a.x)))
+    });
+    let title = a
+        .title
+        .clone()
+        .unwrap_or_else(|| format!("{} against {}", a.y, a.x));
+    let (xl, yl) = (
+        a.x_label.as_deref().unwrap_or(&a.x),
+        a.y_label.as_deref().unwrap_or(&a.y),
+    );
     fig_timeseries(&out, &title, xl, yl, &series, &hlines, a.log_y, (900, 600))?;
     eprintln!("wrote {}", out.display());
     Ok(())
@@ -136,11 +157,21 @@ fn natural(a: &str, b: &str) -> std::cmp::Ordering {
 }
 
 /// The series of the plot, groups in natural order of their labels, points sorted by x.
-fn collect(rows: &[Value], x: &str, y: &str, group: &str, filters: &[(&str, &str)], steady_only: bool) -> CliResult<Vec<ErrSeries>> {
+fn collect(
+    rows: &[Value],
+    x: &str,
+    y: &str,
+    group: &str,
+    filters: &[(&str, &str)],
+    steady_only: bool,
+) -> CliResult<Vec<ErrSeries>> {
     let mut series: Vec<ErrSeries> = Vec::new();
     let (mut seen_x, mut seen_y) = (false, false);
     for row in rows {
-        if !filters.iter().all(|(k, v)| lookup(row, k).is_some_and(|got| matches(got, v))) {
+        if !filters
+            .iter()
+            .all(|(k, v)| lookup(row, k).is_some_and(|got| matches(got, v)))
+        {
             continue;
         }
         if steady_only && row["steady"] == Value::Bool(false) {
@@ -150,19 +181,37 @@ fn collect(rows: &[Value], x: &str, y: &str, group: &str, filters: &[(&str, &str
         let yv = lookup(row, y).and_then(Value::as_f64);
         seen_x |= xv.is_some();
         seen_y |= yv.is_some();
-        let (Some(xv), Some(yv)) = (xv, yv) else { continue };
-        let err = lookup(row, &format!("{y}_err")).and_then(Value::as_f64).unwrap_or(0.0);
-        let label = lookup(row, group).map(text).unwrap_or_else(|| "(none)".into());
+        let (Some(xv), Some(yv)) = (xv, yv) else {
+            continue;
+        };
+        let err = lookup(row, &format!("{y}_err"))
+            .and_then(Value::as_f64)
+            .unwrap_or(0.0);
+        let label = lookup(row, group)
+            .map(text)
+            .unwrap_or_else(|| "(none)".into());
         match series.iter_mut().find(|s| s.0 == label) {
             Some(s) => s.1.push((xv, yv, err)),
             None => series.push((label, vec![(xv, yv, err)])),
         }
     }
-    let keys = || rows.first().map(|r| {
-        let mut k: Vec<String> = r.as_object().map(|o| o.keys().filter(|k| *k != "point").cloned().collect()).unwrap_or_default();
-        k.extend(r["point"]["set"].as_object().map(|o| o.keys().cloned().collect::<Vec<_>>()).unwrap_or_default());
-        k.join(", ")
-    }).unwrap_or_default();
+    let keys = || {
+        rows.first()
+            .map(|r| {
+                let mut k: Vec<String> = r
+                    .as_object()
+                    .map(|o| o.keys().filter(|k| *k != "point").cloned().collect())
+                    .unwrap_or_default();
+                k.extend(
+                    r["point"]["set"]
+                        .as_object()
+                        .map(|o| o.keys().cloned().collect::<Vec<_>>())
+                        .unwrap_or_default(),
+                );
+                k.join(", ")
+            })
+            .unwrap_or_default()
+    };
     if !seen_x {
         return Err(format!("--x {x}: no run has a number there; keys: {}", keys()).into());
     }
@@ -186,14 +235,34 @@ mod tests {
             json!({"flatness": k, "flatness_err": 0.1, "steady": steady,
                    "point": {"base": base, "name": "n", "set": {"contact.bottom.mu": mu}}})
         };
-        vec![row("b", 0.1, 7.0, false), row("a", 0.2, 5.0, true), row("a", 0.1, 4.0, true), row("b", 0.2, 9.0, true)]
+        vec![
+            row("b", 0.1, 7.0, false),
+            row("a", 0.2, 5.0, true),
+            row("a", 0.1, 4.0, true),
+            row("b", 0.2, 9.0, true),
+        ]
     }
 
     #[test]
     fn labels_sort_with_their_numbers_as_numbers() {
-        let mut v = vec!["p/s-1000-6.5", "p/s-1000-40", "p/s-1000-20", "p/s-300-20", "a"];
+        let mut v = vec![
+            "p/s-1000-6.5",
+            "p/s-1000-40",
+            "p/s-1000-20",
+            "p/s-300-20",
+            "a",
+        ];
         v.sort_by(|a, b| natural(a, b));
-        assert_eq!(v, ["a", "p/s-300-20", "p/s-1000-6.5", "p/s-1000-20", "p/s-1000-40"]);
+        assert_eq!(
+            v,
+            [
+                "a",
+                "p/s-300-20",
+                "p/s-1000-6.5",
+                "p/s-1000-20",
+                "p/s-1000-40"
+            ]
+        );
         let mut w = vec!["0.15", "-0.05", "0", "-0.15"];
         w.sort_by(|a, b| natural(a, b));
         assert_eq!(w, ["-0.15", "-0.05", "0", "0.15"]);
@@ -205,19 +274,57 @@ mod tests {
     fn a_merged_table_becomes_one_series_per_group() {
         let s = collect(&rows(), "contact.bottom.mu", "flatness", "base", &[], false).unwrap();
         assert_eq!(s.len(), 2);
-        assert_eq!(s[0], ("a".to_string(), vec![(0.1, 4.0, 0.1), (0.2, 5.0, 0.1)]));
-        let s = collect(&rows(), "contact.bottom.mu", "flatness", "base", &[("base", "b")], true).unwrap();
+        assert_eq!(
+            s[0],
+            ("a".to_string(), vec![(0.1, 4.0, 0.1), (0.2, 5.0, 0.1)])
+        );
+        let s = collect(
+            &rows(),
+            "contact.bottom.mu",
+            "flatness",
+            "base",
+            &[("base", "b")],
+            true,
+        )
+        .unwrap();
         assert_eq!(s, vec![("b".to_string(), vec![(0.2, 9.0, 0.1)])]);
-        let s = collect(&rows(), "contact.bottom.mu", "flatness", "base", &[("contact.bottom.mu", "0.10")], false).unwrap();
+        let s = collect(
+            &rows(),
+            "contact.bottom.mu",
+            "flatness",
+            "base",
+            &[("contact.bottom.mu", "0.10")],
+            false,
+        )
+        .unwrap();
         assert_eq!(s.iter().map(|x| x.1.len()).sum::<usize>(), 2);
     }
 
     /// A key that no run has is named in the error with the keys that exist.
     #[test]
     fn an_unknown_key_is_refused_with_the_keys_there_are() {
-        let e = collect(&rows(), "contact.bottom.muu", "flatness", "base", &[], false).unwrap_err().to_string();
-        assert!(e.contains("--x contact.bottom.muu") && e.contains("keys: ") && e.contains("contact.bottom.mu"), "{e}");
-        let e = collect(&rows(), "contact.bottom.mu", "flatnes", "base", &[], false).unwrap_err().to_string();
-        assert!(e.contains("--y flatnes") && e.contains("flatness_err"), "{e}");
+        let e = collect(
+            &rows(),
+            "contact.bottom.muu",
+            "flatness",
+            "base",
+            &[],
+            false,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("--x contact.bottom.muu")
+                && e.contains("keys: ")
+                && e.contains("contact.bottom.mu"),
+            "{e}"
+        );
+        let e = collect(&rows(), "contact.bottom.mu", "flatnes", "base", &[], false)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--y flatnes") && e.contains("flatness_err"),
+            "{e}"
+        );
     }
 }

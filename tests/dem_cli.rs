@@ -5,7 +5,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn granvdf(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_granvdf")).args(args).output().expect("granvdf runs")
+    Command::new(env!("CARGO_BIN_EXE_granvdf"))
+        .args(args)
+        .output()
+        .expect("granvdf runs")
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -16,7 +19,11 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn ok(out: std::process::Output) -> String {
-    assert!(out.status.success(), "granvdf failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "granvdf failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8(out.stdout).unwrap()
 }
 
@@ -33,14 +40,49 @@ fn bytes(p: &Path) -> Vec<u8> {
 fn a_short_preset_run_writes_every_output_with_the_summary_keys() {
     let d = tmp("outputs");
     let out = d.join("run");
-    ok(granvdf(&["dem", "run", "paper/steady-1000-6.5", "--particles", "60", "--cycles", "0.15", "--out", out.to_str().unwrap()]));
-    for f in ["summary.json", "energy.csv", "dump.lammpstrj", "checkpoint.bin", "scene.toml", "vdf_h.csv", "vdf_z.csv", "cycles.csv", "series.csv", "msd.csv"] {
+    ok(granvdf(&[
+        "dem",
+        "run",
+        "paper/steady-1000-6.5",
+        "--particles",
+        "60",
+        "--cycles",
+        "0.15",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    for f in [
+        "summary.json",
+        "energy.csv",
+        "dump.lammpstrj",
+        "checkpoint.bin",
+        "scene.toml",
+        "vdf_h.csv",
+        "vdf_z.csv",
+        "cycles.csv",
+        "series.csv",
+        "msd.csv",
+    ] {
         assert!(out.join(f).exists(), "{f} missing");
     }
     let s: serde_json::Value = serde_json::from_slice(&bytes(&out.join("summary.json"))).unwrap();
     for k in [
-        "steps", "simulated_time", "wall_seconds", "steps_per_second", "particles", "threads", "seed", "temperature", "flatness", "flatness_err",
-        "speed_flatness", "diffusion", "diffusion_err", "moving_fraction", "steady", "steady_reason",
+        "steps",
+        "simulated_time",
+        "wall_seconds",
+        "steps_per_second",
+        "particles",
+        "threads",
+        "seed",
+        "temperature",
+        "flatness",
+        "flatness_err",
+        "speed_flatness",
+        "diffusion",
+        "diffusion_err",
+        "moving_fraction",
+        "steady",
+        "steady_reason",
     ] {
         assert!(s.get(k).is_some(), "summary.json lacks {k}");
     }
@@ -51,10 +93,24 @@ fn a_short_preset_run_writes_every_output_with_the_summary_keys() {
     assert!(csv.starts_with("step,time,"));
     assert_eq!(csv.lines().count(), 1 + 1 + 3000 / 500);
     let dump = String::from_utf8(bytes(&out.join("dump.lammpstrj"))).unwrap();
-    assert_eq!(dump.matches("ITEM: ATOMS id type x y z vx vy vz wx wy wz radius").count(), 2, "first and last frame");
+    assert_eq!(
+        dump.matches("ITEM: ATOMS id type x y z vx vy vz wx wy wz radius")
+            .count(),
+        2,
+        "first and last frame"
+    );
     // the run folder is not overwritten
-    let e = err(granvdf(&["dem", "run", "paper/steady-1000-6.5", "--out", out.to_str().unwrap()]));
-    assert!(e.contains("already holds a run") && e.contains("--resume"), "{e}");
+    let e = err(granvdf(&[
+        "dem",
+        "run",
+        "paper/steady-1000-6.5",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(
+        e.contains("already holds a run") && e.contains("--resume"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -63,11 +119,30 @@ fn a_resumed_run_equals_an_uninterrupted_one_byte_for_byte() {
     let (a, b) = (d.join("a"), d.join("b"));
     let common = ["--particles", "80", "--threads", "1"];
     let run = |dir: &Path, steps: &str| {
-        let mut args = vec!["dem", "run", "paper/steady-1000-6.5", "--steps", steps, "--out", dir.to_str().unwrap()];
+        let mut args = vec![
+            "dem",
+            "run",
+            "paper/steady-1000-6.5",
+            "--steps",
+            steps,
+            "--out",
+            dir.to_str().unwrap(),
+        ];
         args.extend(common);
         ok(granvdf(&args));
     };
-    let resume = |dir: &Path, steps: &str| ok(granvdf(&["dem", "run", "--resume", dir.to_str().unwrap(), "--steps", steps, "--threads", "1"]));
+    let resume = |dir: &Path, steps: &str| {
+        ok(granvdf(&[
+            "dem",
+            "run",
+            "--resume",
+            dir.to_str().unwrap(),
+            "--steps",
+            steps,
+            "--threads",
+            "1",
+        ]))
+    };
     run(&a, "4000");
     run(&b, "2000");
     // keep the checkpoint at 2000, run on to 2600, then resume from the kept one as after a crash:
@@ -77,7 +152,10 @@ fn a_resumed_run_equals_an_uninterrupted_one_byte_for_byte() {
     std::fs::write(b.join("checkpoint.bin"), keep).unwrap();
     resume(&b, "4000");
     for f in ["checkpoint.bin", "energy.csv", "dump.lammpstrj"] {
-        assert!(bytes(&a.join(f)) == bytes(&b.join(f)), "{f} differs after resume");
+        assert!(
+            bytes(&a.join(f)) == bytes(&b.join(f)),
+            "{f} differs after resume"
+        );
     }
 }
 
@@ -86,9 +164,24 @@ fn the_result_does_not_depend_on_the_thread_count() {
     let d = tmp("threads");
     let (a, b) = (d.join("t1"), d.join("t2"));
     for (dir, t) in [(&a, "1"), (&b, "2")] {
-        ok(granvdf(&["dem", "run", "paper/steady-1000-20", "--particles", "700", "--steps", "1500", "--threads", t, "--out", dir.to_str().unwrap()]));
+        ok(granvdf(&[
+            "dem",
+            "run",
+            "paper/steady-1000-20",
+            "--particles",
+            "700",
+            "--steps",
+            "1500",
+            "--threads",
+            t,
+            "--out",
+            dir.to_str().unwrap(),
+        ]));
     }
-    assert!(bytes(&a.join("checkpoint.bin")) == bytes(&b.join("checkpoint.bin")), "state differs between 1 and 2 threads");
+    assert!(
+        bytes(&a.join("checkpoint.bin")) == bytes(&b.join("checkpoint.bin")),
+        "state differs between 1 and 2 threads"
+    );
 }
 
 fn scene_file(dir: &Path, text: &str) -> String {
@@ -97,30 +190,61 @@ fn scene_file(dir: &Path, text: &str) -> String {
     p.to_str().unwrap().to_string()
 }
 
-const TWO: &str = "[box]\nlx = 10.0\nly = 10.0\nheight = 1.8\n[drive]\namplitude = 0.0\n[run]\ntime = 0.1\n";
+const TWO: &str =
+    "[box]\nlx = 10.0\nly = 10.0\nheight = 1.8\n[drive]\namplitude = 0.0\n[run]\ntime = 0.1\n";
 
 #[test]
 fn a_typo_in_a_scene_file_names_the_key_and_the_allowed_ones() {
     let d = tmp("typo");
-    let f = scene_file(&d, &format!("{TWO}[scatterers]\nfraction = 0.2\ncentre_offset = 0.1\n"));
-    let e = err(granvdf(&["dem", "run", &f, "--out", d.join("o").to_str().unwrap()]));
-    assert!(e.contains("centre_offset") && e.contains("center_offset") && e.contains("line"), "{e}");
+    let f = scene_file(
+        &d,
+        &format!("{TWO}[scatterers]\nfraction = 0.2\ncentre_offset = 0.1\n"),
+    );
+    let e = err(granvdf(&[
+        "dem",
+        "run",
+        &f,
+        "--out",
+        d.join("o").to_str().unwrap(),
+    ]));
+    assert!(
+        e.contains("centre_offset") && e.contains("center_offset") && e.contains("line"),
+        "{e}"
+    );
     assert!(!d.join("o").exists(), "nothing is written for a bad scene");
 }
 
 #[test]
 fn a_too_large_time_step_is_refused_with_the_computed_limit() {
     let d = tmp("dt");
-    let f = scene_file(&d, &format!("dt = 5e-3\n{TWO}[[sphere]]\nx = [5.0, 5.0, 0.5]\n"));
-    let e = err(granvdf(&["dem", "run", &f, "--out", d.join("o").to_str().unwrap()]));
-    assert!(e.contains("dt = 5e-3") && e.contains("t_c/10 = 1.41"), "{e}");
+    let f = scene_file(
+        &d,
+        &format!("dt = 5e-3\n{TWO}[[sphere]]\nx = [5.0, 5.0, 0.5]\n"),
+    );
+    let e = err(granvdf(&[
+        "dem",
+        "run",
+        &f,
+        "--out",
+        d.join("o").to_str().unwrap(),
+    ]));
+    assert!(
+        e.contains("dt = 5e-3") && e.contains("t_c/10 = 1.41"),
+        "{e}"
+    );
 }
 
 #[test]
 fn overlapping_initial_spheres_are_refused_with_their_indices() {
     let d = tmp("overlap");
     let f = scene_file(&d, &format!("{TWO}[[sphere]]\nx = [5.0, 5.0, 0.5]\n[[sphere]]\nx = [3.0, 3.0, 0.5]\n[[sphere]]\nx = [5.6, 5.0, 0.5]\n"));
-    let e = err(granvdf(&["dem", "run", &f, "--out", d.join("o").to_str().unwrap()]));
+    let e = err(granvdf(&[
+        "dem",
+        "run",
+        &f,
+        "--out",
+        d.join("o").to_str().unwrap(),
+    ]));
     assert!(e.contains("spheres 0 and 2 overlap"), "{e}");
 }
 
@@ -130,9 +254,22 @@ fn every_preset_prints_as_a_scene_file_that_runs() {
     let out = ok(granvdf(&["scene", "show", "paper/no-slip-1000-6.5"]));
     assert!(out.contains("slip = false"));
     let f = scene_file(&d, &out);
-    ok(granvdf(&["dem", "run", &f, "--particles", "30", "--steps", "200", "--out", d.join("o").to_str().unwrap()]));
+    ok(granvdf(&[
+        "dem",
+        "run",
+        &f,
+        "--particles",
+        "30",
+        "--steps",
+        "200",
+        "--out",
+        d.join("o").to_str().unwrap(),
+    ]));
     let e = err(granvdf(&["scene", "show", "paper/steady-1000-6.6"]));
-    assert!(e.contains("unknown preset") && e.contains("paper/steady-1000-6.5"), "{e}");
+    assert!(
+        e.contains("unknown preset") && e.contains("paper/steady-1000-6.5"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -140,19 +277,59 @@ fn bad_values_and_cross_field_errors_name_the_key_and_write_nothing() {
     let d = tmp("cross");
     let bed = ok(granvdf(&["scene", "show", "paper/steady-1000-6.5"]));
     let cases: Vec<(String, Vec<&str>, Vec<&str>)> = vec![
-        (bed.replace("height = 1.8", "height = 0.8"), vec![], vec!["box.height = 0.8", "largest sphere diameter 1"]),
-        (bed.replace("measure_from_cycles = 25.0", "measure_from_cycles = 80.0"), vec![], vec!["run.measure_from_cycles = 80", "before the end of the run", "run.cycles = 75"]),
-        (bed.clone(), vec!["--cycles", "0.01"], vec!["output.sample_interval = 0.05", "measurement window"]),
-        (bed.replace("amplitude = 1.2", "amplitude = 0.05"), vec![], vec!["Gamma", "never lifts a sphere", "drive.amplitude"]),
-        (bed.replace("count = 1000", "count = 20000000"), vec![], vec!["particles.count = 20000000", "[1, 10000000]"]),
-        (bed.clone(), vec!["--threads", "0"], vec!["--threads = 0", "[1, 1024]"]),
-        (bed.replace("[output]", "[output]\nphase_bins = 100000"), vec![], vec!["output.phase_bins = 100000"]),
+        (
+            bed.replace("height = 1.8", "height = 0.8"),
+            vec![],
+            vec!["box.height = 0.8", "largest sphere diameter 1"],
+        ),
+        (
+            bed.replace("measure_from_cycles = 25.0", "measure_from_cycles = 80.0"),
+            vec![],
+            vec![
+                "run.measure_from_cycles = 80",
+                "before the end of the run",
+                "run.cycles = 75",
+            ],
+        ),
+        (
+            bed.clone(),
+            vec!["--cycles", "0.01"],
+            vec!["output.sample_interval = 0.05", "measurement window"],
+        ),
+        (
+            bed.replace("amplitude = 1.2", "amplitude = 0.05"),
+            vec![],
+            vec!["Gamma", "never lifts a sphere", "drive.amplitude"],
+        ),
+        (
+            bed.replace("count = 1000", "count = 20000000"),
+            vec![],
+            vec!["particles.count = 20000000", "[1, 10000000]"],
+        ),
+        (
+            bed.clone(),
+            vec!["--threads", "0"],
+            vec!["--threads = 0", "[1, 1024]"],
+        ),
+        (
+            bed.replace("[output]", "[output]\nphase_bins = 100000"),
+            vec![],
+            vec!["output.phase_bins = 100000"],
+        ),
     ];
     for (k, (text, extra, want)) in cases.iter().enumerate() {
         let f = d.join(format!("bad{k}.toml"));
         std::fs::write(&f, text).unwrap();
         let out = d.join(format!("o{k}"));
-        let mut args = vec!["dem", "run", f.to_str().unwrap(), "--particles", "30", "--out", out.to_str().unwrap()];
+        let mut args = vec![
+            "dem",
+            "run",
+            f.to_str().unwrap(),
+            "--particles",
+            "30",
+            "--out",
+            out.to_str().unwrap(),
+        ];
         if want[0] == "particles.count = 20000000" {
             args.truncate(3);
             args.extend(["--out", out.to_str().unwrap()]);
@@ -162,6 +339,10 @@ fn bad_values_and_cross_field_errors_name_the_key_and_write_nothing() {
         for w in want {
             assert!(e.contains(w), "case {k}: the error should say `{w}`: {e}");
         }
-        assert!(!out.exists(), "case {k}: a refused run wrote {}", out.display());
+        assert!(
+            !out.exists(),
+            "case {k}: a refused run wrote {}",
+            out.display()
+        );
     }
 }

@@ -5,7 +5,10 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn granvdf(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_granvdf")).args(args).output().expect("granvdf runs")
+    Command::new(env!("CARGO_BIN_EXE_granvdf"))
+        .args(args)
+        .output()
+        .expect("granvdf runs")
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -22,7 +25,11 @@ fn letter_table() -> String {
         let t = 0.2 + 0.2 * i as f64;
         let sign = [1.0, -1.0, 0.5, -0.5, 0.0][i % 5];
         let d = 0.0744 * f64::sqrt(t) - 0.0054 + sign * 0.002;
-        s += &format!("{t},{},{d},0.002,N={}\n", 0.02 * t, if i % 2 == 0 { 1000 } else { 3000 });
+        s += &format!(
+            "{t},{},{d},0.002,N={}\n",
+            0.02 * t,
+            if i % 2 == 0 { 1000 } else { 3000 }
+        );
     }
     s
 }
@@ -33,17 +40,29 @@ fn fitting_a_table_writes_fit_json_langevin_csv_and_fig4() {
     let table = d.join("dt.csv");
     std::fs::write(&table, letter_table()).unwrap();
     let out = d.join("fit");
-    let o = granvdf(&["fit", "--table", table.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = granvdf(&[
+        "fit",
+        "--table",
+        table.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8(o.stdout).unwrap();
     assert!(stdout.contains("gamma = a sqrt(3m)"), "{stdout}");
-    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("fit.json")).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("fit.json")).unwrap()).unwrap();
     let a = v["sqrt_fit"]["params"][0].as_f64().unwrap();
     let sa = v["sqrt_fit"]["stderr"][0].as_f64().unwrap();
     assert!((a - 0.0744).abs() < 3.0 * sa, "a = {a} +- {sa}");
     let g = v["gamma"]["gamma"].as_f64().unwrap();
-    assert!((g - 0.129).abs() < 3.0 * v["gamma"]["gamma_err"].as_f64().unwrap(), "gamma {g}");
-    assert!(v["power_fit"]["params"].as_array().unwrap().len() == 3 && v["power_fit_error"].is_null());
+    assert!(
+        (g - 0.129).abs() < 3.0 * v["gamma"]["gamma_err"].as_f64().unwrap(),
+        "gamma {g}"
+    );
+    assert!(
+        v["power_fit"]["params"].as_array().unwrap().len() == 3 && v["power_fit_error"].is_null()
+    );
     assert_eq!(v["sqrt_fit_by_group"].as_array().unwrap().len(), 2);
     assert_eq!(v["langevin"].as_array().unwrap().len(), 14);
     assert!(v["langevin_summary"]["ratio_max"].as_f64().unwrap() < 0.05);
@@ -59,15 +78,37 @@ fn fitting_a_table_writes_fit_json_langevin_csv_and_fig4() {
 fn bad_tables_are_refused_with_a_message_that_names_the_problem() {
     let d = tmp("bad");
     let cases = [
-        ("nocol.csv", "T,D,D_err\n1,0.07,0.002\n", "no column \"T_err\""),
-        ("nan.csv", "T,T_err,D,D_err\n1,0,0.07,0.002\n2,0,NaN,0.002\n3,0,0.12,0.002\n", "D = NaN is not a finite number"),
-        ("zero.csv", "T,T_err,D,D_err\n1,0,0.07,0.002\n2,0,0.1,0\n", "D_err = 0 must be > 0"),
-        ("one.csv", "T,T_err,D,D_err\n1,0,0.07,0.002\n", "1 points for 2 parameters"),
+        (
+            "nocol.csv",
+            "T,D,D_err\n1,0.07,0.002\n",
+            "no column \"T_err\"",
+        ),
+        (
+            "nan.csv",
+            "T,T_err,D,D_err\n1,0,0.07,0.002\n2,0,NaN,0.002\n3,0,0.12,0.002\n",
+            "D = NaN is not a finite number",
+        ),
+        (
+            "zero.csv",
+            "T,T_err,D,D_err\n1,0,0.07,0.002\n2,0,0.1,0\n",
+            "D_err = 0 must be > 0",
+        ),
+        (
+            "one.csv",
+            "T,T_err,D,D_err\n1,0,0.07,0.002\n",
+            "1 points for 2 parameters",
+        ),
     ];
     for (name, text, msg) in cases {
         let p = d.join(name);
         std::fs::write(&p, text).unwrap();
-        let o = granvdf(&["fit", "--table", p.to_str().unwrap(), "--out", d.join("o").to_str().unwrap()]);
+        let o = granvdf(&[
+            "fit",
+            "--table",
+            p.to_str().unwrap(),
+            "--out",
+            d.join("o").to_str().unwrap(),
+        ]);
         assert!(!o.status.success(), "{name} should be refused");
         let e = String::from_utf8_lossy(&o.stderr);
         assert!(e.contains(msg), "{name}: {e}");

@@ -26,7 +26,11 @@ fn tmp(name: &str) -> PathBuf {
 
 fn run_ok(c: &mut Command) {
     let out = c.output().expect("granvdf runs");
-    assert!(out.status.success(), "granvdf failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "granvdf failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// A short scene of the letter's bed (scatterers, rotation, a dump frame every time unit,
@@ -43,7 +47,14 @@ fn scene(dir: &Path, scheme: &str) -> PathBuf {
 }
 
 /// Summary keys that depend on the wall clock or on how the run was split.
-const VOLATILE: [&str; 6] = ["wall_seconds", "steps_per_second", "particle_steps_per_second", "steps_this_run", "resumed_from_step", "threads"];
+const VOLATILE: [&str; 6] = [
+    "wall_seconds",
+    "steps_per_second",
+    "particle_steps_per_second",
+    "steps_this_run",
+    "resumed_from_step",
+    "threads",
+];
 
 /// Every file of a run folder (recursively), the summaries without their volatile keys.
 fn contents(dir: &Path) -> BTreeMap<String, Vec<u8>> {
@@ -91,14 +102,20 @@ fn csv_without_volatile(bytes: &[u8]) -> Vec<u8> {
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
     let keep = header.iter().take_while(|h| !VOLATILE.contains(h)).count();
-    assert!(header[keep..].iter().all(|h| VOLATILE.contains(h)), "volatile columns come last: {header:?}");
+    assert!(
+        header[keep..].iter().all(|h| VOLATILE.contains(h)),
+        "volatile columns come last: {header:?}"
+    );
     if keep == header.len() {
         return bytes.to_vec();
     }
     let mut out = header[..keep].join(",");
     for l in lines {
         // the kept columns are before the volatile ones, which are numbers (no quoted commas)
-        let cut = l.rmatch_indices(',').nth(header.len() - keep - 1).map_or(l.len(), |(i, _)| i);
+        let cut = l
+            .rmatch_indices(',')
+            .nth(header.len() - keep - 1)
+            .map_or(l.len(), |(i, _)| i);
         out.push('\n');
         out.push_str(&l[..cut]);
     }
@@ -107,16 +124,28 @@ fn csv_without_volatile(bytes: &[u8]) -> Vec<u8> {
 
 fn assert_same(reference: &Path, resumed: &Path, what: &str) {
     let (a, b) = (contents(reference), contents(resumed));
-    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>(), "{what}: other files");
+    assert_eq!(
+        a.keys().collect::<Vec<_>>(),
+        b.keys().collect::<Vec<_>>(),
+        "{what}: other files"
+    );
     for (k, v) in &a {
-        assert!(v == &b[k], "{what}: {k} differs from the unbroken run's ({} against {} bytes)", b[k].len(), v.len());
+        assert!(
+            v == &b[k],
+            "{what}: {k} differs from the unbroken run's ({} against {} bytes)",
+            b[k].len(),
+            v.len()
+        );
     }
 }
 
 /// Spawns `dem run` (or a resume) with stderr piped.
 fn spawn(args: &[&str], threads: usize, pause: Option<&str>) -> Child {
     let mut c = bin();
-    c.args(args).args(["--threads", &threads.to_string()]).stdout(Stdio::null()).stderr(Stdio::piped());
+    c.args(args)
+        .args(["--threads", &threads.to_string()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
     if let Some(p) = pause {
         c.env("GRANVDF_PAUSE_AT", p);
     }
@@ -132,7 +161,10 @@ fn kill(mut child: Child) {
 /// Waits until the child says it paused (or ends), then kills it; true if it paused.
 fn kill_when_paused(mut child: Child) -> bool {
     let err = child.stderr.take().unwrap();
-    let paused = BufReader::new(err).lines().map_while(Result::ok).any(|l| l.contains("granvdf: paused at"));
+    let paused = BufReader::new(err)
+        .lines()
+        .map_while(Result::ok)
+        .any(|l| l.contains("granvdf: paused at"));
     kill(child);
     paused
 }
@@ -141,13 +173,23 @@ fn kill_when_paused(mut child: Child) -> bool {
 struct Lcg(u64);
 impl Lcg {
     fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
 }
 
 fn resume(dir: &Path, threads: usize) {
-    run_ok(bin().args(["dem", "run", "--resume", dir.to_str().unwrap(), "--threads", &threads.to_string()]));
+    run_ok(bin().args([
+        "dem",
+        "run",
+        "--resume",
+        dir.to_str().unwrap(),
+        "--threads",
+        &threads.to_string(),
+    ]));
 }
 
 #[test]
@@ -160,16 +202,36 @@ fn sigkill_at_any_moment_then_resume_gives_the_unbroken_run_byte_for_byte() {
         let sc = sc.to_str().unwrap();
         let reference = d.join(format!("ref-{scheme}"));
         let t0 = Instant::now();
-        run_ok(bin().args(["dem", "run", sc, "--threads", "1", "--out", reference.to_str().unwrap()]));
+        run_ok(bin().args([
+            "dem",
+            "run",
+            sc,
+            "--threads",
+            "1",
+            "--out",
+            reference.to_str().unwrap(),
+        ]));
         let wall = t0.elapsed().as_secs_f64();
         // the reference does not depend on the thread count
         let two = d.join(format!("ref2-{scheme}"));
-        run_ok(bin().args(["dem", "run", sc, "--threads", "2", "--out", two.to_str().unwrap()]));
+        run_ok(bin().args([
+            "dem",
+            "run",
+            sc,
+            "--threads",
+            "2",
+            "--out",
+            two.to_str().unwrap(),
+        ]));
         assert_same(&reference, &two, &format!("{scheme}, 2 threads against 1"));
         for k in 0..12 {
             let run = d.join(format!("{scheme}-{k}"));
             let (t_kill, t_resume) = (1 + k % 2, 1 + (k / 2) % 2);
-            let child = spawn(&["dem", "run", sc, "--out", run.to_str().unwrap()], t_kill, None);
+            let child = spawn(
+                &["dem", "run", sc, "--out", run.to_str().unwrap()],
+                t_kill,
+                None,
+            );
             // from the set-up to past the end (the closing outputs)
             std::thread::sleep(Duration::from_secs_f64(rng.uniform() * 1.15 * wall));
             kill(child);
@@ -178,7 +240,11 @@ fn sigkill_at_any_moment_then_resume_gives_the_unbroken_run_byte_for_byte() {
             }
             if k % 3 == 2 {
                 // killed again while resuming
-                let child = spawn(&["dem", "run", "--resume", run.to_str().unwrap()], t_resume, None);
+                let child = spawn(
+                    &["dem", "run", "--resume", run.to_str().unwrap()],
+                    t_resume,
+                    None,
+                );
                 std::thread::sleep(Duration::from_secs_f64(rng.uniform() * 0.6 * wall));
                 kill(child);
             }
@@ -197,12 +263,35 @@ fn sigkill_at_each_stage_of_checkpoints_and_closing_outputs_loses_nothing() {
         let sc = scene(&d, scheme);
         let sc = sc.to_str().unwrap();
         let reference = d.join(format!("ref-{scheme}"));
-        run_ok(bin().args(["dem", "run", sc, "--threads", "1", "--out", reference.to_str().unwrap()]));
+        run_ok(bin().args([
+            "dem",
+            "run",
+            sc,
+            "--threads",
+            "1",
+            "--out",
+            reference.to_str().unwrap(),
+        ]));
         // checkpoint-written:1 is the step-0 checkpoint: the run stops before it has one
-        for stage in ["checkpoint-written:1", "checkpoint-written:4", "checkpoint-done:3", "finished-0", "finished-1", "finished-2", "outputs-written"] {
+        for stage in [
+            "checkpoint-written:1",
+            "checkpoint-written:4",
+            "checkpoint-done:3",
+            "finished-0",
+            "finished-1",
+            "finished-2",
+            "outputs-written",
+        ] {
             let run = d.join(format!("{scheme}-{}", stage.replace(':', "-")));
-            let child = spawn(&["dem", "run", sc, "--out", run.to_str().unwrap()], 2, Some(stage));
-            assert!(kill_when_paused(child), "{scheme}: the run never reached {stage}");
+            let child = spawn(
+                &["dem", "run", sc, "--out", run.to_str().unwrap()],
+                2,
+                Some(stage),
+            );
+            assert!(
+                kill_when_paused(child),
+                "{scheme}: the run never reached {stage}"
+            );
             resume(&run, 1);
             assert_same(&reference, &run, &format!("{scheme}, killed at {stage}"));
         }
@@ -221,32 +310,69 @@ fn a_sweep_killed_and_run_again_gives_the_unbroken_sweep() {
     .unwrap();
     let reference = d.join("ref");
     let t0 = Instant::now();
-    run_ok(bin().args(["sweep", "run", sweep.to_str().unwrap(), "--jobs", "2", "--out", reference.to_str().unwrap()]));
+    run_ok(bin().args([
+        "sweep",
+        "run",
+        sweep.to_str().unwrap(),
+        "--jobs",
+        "2",
+        "--out",
+        reference.to_str().unwrap(),
+    ]));
     let wall = t0.elapsed().as_secs_f64();
     let mut rng = Lcg(7);
     for k in 0..3 {
         let out = d.join(format!("killed-{k}"));
         let child = bin()
-            .args(["sweep", "run", sweep.to_str().unwrap(), "--jobs", "2", "--out", out.to_str().unwrap()])
+            .args([
+                "sweep",
+                "run",
+                sweep.to_str().unwrap(),
+                "--jobs",
+                "2",
+                "--out",
+                out.to_str().unwrap(),
+            ])
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
             .unwrap();
         std::thread::sleep(Duration::from_secs_f64((0.2 + 0.7 * rng.uniform()) * wall));
         kill(child);
-        run_ok(bin().args(["sweep", "run", sweep.to_str().unwrap(), "--jobs", "1", "--out", out.to_str().unwrap()]));
+        run_ok(bin().args([
+            "sweep",
+            "run",
+            sweep.to_str().unwrap(),
+            "--jobs",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ]));
         assert_same(&reference, &out, &format!("sweep killed at trial {k}"));
     }
 }
 
 /// Every file of a folder with its bytes (no key dropped).
 fn raw(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.is_file()).map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap())).collect()
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_file())
+        .map(|p| {
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                std::fs::read(&p).unwrap(),
+            )
+        })
+        .collect()
 }
 
 fn refused_and_untouched(run: &Path, expect: &str) {
     let before = raw(run);
-    let out = bin().args(["dem", "run", "--resume", run.to_str().unwrap()]).output().unwrap();
+    let out = bin()
+        .args(["dem", "run", "--resume", run.to_str().unwrap()])
+        .output()
+        .unwrap();
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "a bad checkpoint was accepted");
     assert!(e.contains(expect), "the error should say `{expect}`: {e}");
@@ -261,7 +387,19 @@ fn a_checkpoint_of_another_scene_version_or_length_is_refused_and_the_folder_kep
     let (a, b) = (d.join("a"), d.join("b"));
     // two runs stopped half-way, at their third checkpoint
     for (dir, seed) in [(&a, "1"), (&b, "2")] {
-        let child = spawn(&["dem", "run", sc, "--seed", seed, "--out", dir.to_str().unwrap()], 1, Some("checkpoint-done:3"));
+        let child = spawn(
+            &[
+                "dem",
+                "run",
+                sc,
+                "--seed",
+                seed,
+                "--out",
+                dir.to_str().unwrap(),
+            ],
+            1,
+            Some("checkpoint-done:3"),
+        );
         assert!(kill_when_paused(child));
     }
     let good = std::fs::read(b.join("checkpoint.bin")).unwrap();

@@ -9,7 +9,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn granvdf(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_granvdf")).args(args).output().expect("granvdf runs")
+    Command::new(env!("CARGO_BIN_EXE_granvdf"))
+        .args(args)
+        .output()
+        .expect("granvdf runs")
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -24,7 +27,26 @@ fn summary(dir: &Path) -> Value {
 
 fn run(out: &Path, threads: &str) -> std::process::Output {
     let o = out.to_str().unwrap();
-    granvdf(&["langevin", "run", "--dim", "2", "--dt", "0.05", "--scheme", "strang", "--particles", "2000", "--steps", "4000", "--seed", "3", "--threads", threads, "--out", o])
+    granvdf(&[
+        "langevin",
+        "run",
+        "--dim",
+        "2",
+        "--dt",
+        "0.05",
+        "--scheme",
+        "strang",
+        "--particles",
+        "2000",
+        "--steps",
+        "4000",
+        "--seed",
+        "3",
+        "--threads",
+        threads,
+        "--out",
+        o,
+    ])
 }
 
 #[test]
@@ -33,31 +55,69 @@ fn a_run_writes_every_measured_value_beside_its_exact_one() {
     let r = run(&out, "2");
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let s = summary(&out);
-    for k in ["var_component", "flatness", "flatness_err", "speed_moments", "diffusion_x", "diffusion_x_err", "particle_steps_per_second", "steps_per_second", "cores", "var_component_exact", "flatness_exact", "diffusion_x_exact"] {
+    for k in [
+        "var_component",
+        "flatness",
+        "flatness_err",
+        "speed_moments",
+        "diffusion_x",
+        "diffusion_x_err",
+        "particle_steps_per_second",
+        "steps_per_second",
+        "cores",
+        "var_component_exact",
+        "flatness_exact",
+        "diffusion_x_exact",
+    ] {
         assert!(!s[k].is_null(), "summary.json lacks {k}: {s}");
     }
     // gamma = D = 1, d = 2: <u_x^2> = 3, flatness 5; Strang at dt = 0.05 is biased by < 0.2 %.
     let within = |k: &str| {
-        let (v, e, x) = (s[k].as_f64().unwrap(), s[&format!("{k}_err")].as_f64().unwrap(), s[&format!("{k}_exact")].as_f64().unwrap());
-        assert!((v - x).abs() < 4.5 * e + 0.002 * x, "{k} = {v} +- {e}, exact {x}");
+        let (v, e, x) = (
+            s[k].as_f64().unwrap(),
+            s[&format!("{k}_err")].as_f64().unwrap(),
+            s[&format!("{k}_exact")].as_f64().unwrap(),
+        );
+        assert!(
+            (v - x).abs() < 4.5 * e + 0.002 * x,
+            "{k} = {v} +- {e}, exact {x}"
+        );
     };
     within("var_component");
     within("flatness");
     for m in s["speed_moments"].as_array().unwrap() {
-        let (v, e, x) = (m["measured"].as_f64().unwrap(), m["err"].as_f64().unwrap(), m["exact"].as_f64().unwrap());
+        let (v, e, x) = (
+            m["measured"].as_f64().unwrap(),
+            m["err"].as_f64().unwrap(),
+            m["exact"].as_f64().unwrap(),
+        );
         assert!((v - x).abs() < 4.5 * e + 0.004 * x, "speed moment {m}");
     }
     for f in ["hist_component.csv", "hist_speed.csv", "correlations.csv"] {
         let text = std::fs::read_to_string(out.join(f)).unwrap();
-        assert!(text.lines().count() > 50, "{f}: {} lines", text.lines().count());
+        assert!(
+            text.lines().count() > 50,
+            "{f}: {} lines",
+            text.lines().count()
+        );
     }
-    assert!(std::fs::read_to_string(out.join("hist_component.csv")).unwrap().starts_with("u,count,density,exact_density"));
-    assert_eq!(&std::fs::read(out.join("hist_component.png")).unwrap()[..4], b"\x89PNG");
+    assert!(std::fs::read_to_string(out.join("hist_component.csv"))
+        .unwrap()
+        .starts_with("u,count,density,exact_density"));
+    assert_eq!(
+        &std::fs::read(out.join("hist_component.png")).unwrap()[..4],
+        b"\x89PNG"
+    );
     // The same folder again: refused, nothing overwritten.
     let before = std::fs::read(out.join("summary.json")).unwrap();
     let r = run(&out, "2");
     let err = String::from_utf8_lossy(&r.stderr);
-    assert!(!r.status.success() && err.contains("already holds results") && err.contains("another --out"), "{err}");
+    assert!(
+        !r.status.success()
+            && err.contains("already holds results")
+            && err.contains("another --out"),
+        "{err}"
+    );
     assert_eq!(before, std::fs::read(out.join("summary.json")).unwrap());
 }
 
@@ -68,28 +128,54 @@ fn one_and_two_threads_give_the_same_summary() {
     let (mut sa, mut sb) = (summary(&a), summary(&b));
     for s in [&mut sa, &mut sb] {
         let o = s.as_object_mut().unwrap();
-        for k in ["wall_seconds", "particle_steps_per_second", "steps_per_second", "threads"] {
+        for k in [
+            "wall_seconds",
+            "particle_steps_per_second",
+            "steps_per_second",
+            "threads",
+        ] {
             o.remove(k);
         }
     }
     assert_eq!(sa, sb);
-    assert_eq!(std::fs::read(a.join("hist_component.csv")).unwrap(), std::fs::read(b.join("hist_component.csv")).unwrap());
+    assert_eq!(
+        std::fs::read(a.join("hist_component.csv")).unwrap(),
+        std::fs::read(b.join("hist_component.csv")).unwrap()
+    );
 }
 
 #[test]
 fn the_study_writes_its_table_and_figure_and_fp_keeps_its_folder() {
     let out = tmp("study");
     let o = out.to_str().unwrap();
-    let r = granvdf(&["langevin", "study", "--dts", "0.4,0.2", "--particles", "512", "--duration", "100", "--out", o]);
+    let r = granvdf(&[
+        "langevin",
+        "study",
+        "--dts",
+        "0.4,0.2",
+        "--particles",
+        "512",
+        "--duration",
+        "100",
+        "--out",
+        o,
+    ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 2 * 3, "{csv}");
     assert!(csv.starts_with("scheme,dt,var,var_err,var_rel_error"));
-    assert_eq!(&std::fs::read(out.join("study.png")).unwrap()[..4], b"\x89PNG");
+    assert_eq!(
+        &std::fs::read(out.join("study.png")).unwrap()[..4],
+        b"\x89PNG"
+    );
     let fp = tmp("fp");
     let f = fp.to_str().unwrap();
-    let args = ["fp", "steady", "--dim", "1", "--grid", "line", "--quiet", "--out", f];
+    let args = [
+        "fp", "steady", "--dim", "1", "--grid", "line", "--quiet", "--out", f,
+    ];
     assert!(granvdf(&args).status.success());
     let r = granvdf(&args);
-    assert!(!r.status.success() && String::from_utf8_lossy(&r.stderr).contains("already holds results"));
+    assert!(
+        !r.status.success() && String::from_utf8_lossy(&r.stderr).contains("already holds results")
+    );
 }

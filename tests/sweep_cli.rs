@@ -5,7 +5,10 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn granvdf(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_granvdf")).args(args).output().expect("granvdf runs")
+    Command::new(env!("CARGO_BIN_EXE_granvdf"))
+        .args(args)
+        .output()
+        .expect("granvdf runs")
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -40,33 +43,75 @@ fn a_sweep_runs_every_point_once_and_merges_a_table() {
     let r = granvdf(&["sweep", "run", fs, "--out", os, "--shard", "1/2"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let done = |name: &str| out.join(name).join("summary.json").exists();
-    assert!(!done("mu=0.8_A=1.2") && done("mu=0.8_A=0.6") && !done("mu=0.0_A=1.2") && done("mu=0.0_A=0.6"));
-    let stamp = std::fs::metadata(out.join("mu=0.0_A=0.6/summary.json")).unwrap().modified().unwrap();
+    assert!(
+        !done("mu=0.8_A=1.2")
+            && done("mu=0.8_A=0.6")
+            && !done("mu=0.0_A=1.2")
+            && done("mu=0.0_A=0.6")
+    );
+    let stamp = std::fs::metadata(out.join("mu=0.0_A=0.6/summary.json"))
+        .unwrap()
+        .modified()
+        .unwrap();
     let r = granvdf(&["sweep", "run", fs, "--out", os, "--jobs", "2"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert!(done("mu=0.8_A=1.2") && done("mu=0.0_A=1.2"));
-    let again = std::fs::metadata(out.join("mu=0.0_A=0.6/summary.json")).unwrap().modified().unwrap();
+    let again = std::fs::metadata(out.join("mu=0.0_A=0.6/summary.json"))
+        .unwrap()
+        .modified()
+        .unwrap();
     assert_eq!(stamp, again, "a finished run is not run again");
     let table = std::fs::read_to_string(out.join("table.csv")).unwrap();
     let lines: Vec<&str> = table.lines().collect();
     assert_eq!(lines.len(), 5, "{table}");
     assert!(lines[0].contains("contact.bottom.mu") && lines[0].contains("flatness_err"));
     let scene = std::fs::read_to_string(out.join("mu=0.0_A=0.6/scene.toml")).unwrap();
-    assert!(scene.contains("amplitude = 0.6") && scene.contains("count = 20"), "{scene}");
+    assert!(
+        scene.contains("amplitude = 0.6") && scene.contains("count = 20"),
+        "{scene}"
+    );
     // The merged table plots: T against the amplitude, a series per wall friction.
     let png = d.join("t.png");
-    let r = granvdf(&["sweep", "plot", os, "--x", "drive.amplitude", "--y", "temperature", "--group", "contact.bottom.mu", "--hline", "ref=0.5", "--out", png.to_str().unwrap()]);
+    let r = granvdf(&[
+        "sweep",
+        "plot",
+        os,
+        "--x",
+        "drive.amplitude",
+        "--y",
+        "temperature",
+        "--group",
+        "contact.bottom.mu",
+        "--hline",
+        "ref=0.5",
+        "--out",
+        png.to_str().unwrap(),
+    ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let b = std::fs::read(&png).unwrap();
     assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n");
     let r = granvdf(&["sweep", "plot", os, "--x", "drive.amplitud"]);
     let err = String::from_utf8_lossy(&r.stderr);
-    assert!(!r.status.success() && err.contains("--x drive.amplitud") && err.contains("drive.amplitude"), "{err}");
+    assert!(
+        !r.status.success()
+            && err.contains("--x drive.amplitud")
+            && err.contains("drive.amplitude"),
+        "{err}"
+    );
     // The same run names with other settings are refused, not skipped as finished.
-    std::fs::write(&f, SWEEP.replace("\"particles.count\" = 20", "\"particles.count\" = 21")).unwrap();
+    std::fs::write(
+        &f,
+        SWEEP.replace("\"particles.count\" = 20", "\"particles.count\" = 21"),
+    )
+    .unwrap();
     let r = granvdf(&["sweep", "run", fs, "--out", os]);
     let err = String::from_utf8_lossy(&r.stderr);
-    assert!(!r.status.success() && err.contains("started with another scene") && err.contains("particles.count: 20 then, 21 now"), "{err}");
+    assert!(
+        !r.status.success()
+            && err.contains("started with another scene")
+            && err.contains("particles.count: 20 then, 21 now"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -75,7 +120,13 @@ fn a_sweep_with_a_bad_key_is_refused_before_any_run() {
     let f = d.join("s.toml");
     std::fs::write(&f, SWEEP.replace("contact.bottom.mu", "contact.bottom.muu")).unwrap();
     let out = d.join("o");
-    let r = granvdf(&["sweep", "run", f.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let r = granvdf(&[
+        "sweep",
+        "run",
+        f.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(!r.status.success());
     let e = String::from_utf8_lossy(&r.stderr);
     assert!(e.contains("muu") && e.contains("mu=0.8"), "{e}");

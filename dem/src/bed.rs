@@ -9,13 +9,17 @@ use rand::{RngExt, SeedableRng};
 
 /// Independent random streams of a scene, derived from its seed.
 pub fn rng(seed: u64, stream: u64) -> Xoshiro256PlusPlus {
-    Xoshiro256PlusPlus::seed_from_u64(seed.wrapping_mul(0x9E3779B97F4A7C15) ^ stream.wrapping_mul(0xD1B54A32D192ED03))
+    Xoshiro256PlusPlus::seed_from_u64(
+        seed.wrapping_mul(0x9E3779B97F4A7C15) ^ stream.wrapping_mul(0xD1B54A32D192ED03),
+    )
 }
 
 /// Diameters uniform in [lo, hi] (all equal when lo == hi).
 pub fn diameters(n: usize, lo: Real, hi: Real, seed: u64) -> Vec<Real> {
     let mut r = rng(seed, 1);
-    (0..n).map(|_| if hi > lo { r.random_range(lo..hi) } else { lo }).collect()
+    (0..n)
+        .map(|_| if hi > lo { r.random_range(lo..hi) } else { lo })
+        .collect()
 }
 
 /// Side L of a square box in which spheres of these diameters cover the area fraction `psi`:
@@ -37,10 +41,18 @@ impl DiscGrid {
     fn new(lx: Real, ly: Real, cell: Real) -> Self {
         let nx = ((lx / cell).ceil() as usize).max(1);
         let ny = ((ly / cell).ceil() as usize).max(1);
-        DiscGrid { cell, nx, ny, cells: vec![Vec::new(); nx * ny] }
+        DiscGrid {
+            cell,
+            nx,
+            ny,
+            cells: vec![Vec::new(); nx * ny],
+        }
     }
     fn idx(&self, x: Real, y: Real) -> (usize, usize) {
-        (((x / self.cell) as usize).min(self.nx - 1), ((y / self.cell) as usize).min(self.ny - 1))
+        (
+            ((x / self.cell) as usize).min(self.nx - 1),
+            ((y / self.cell) as usize).min(self.ny - 1),
+        )
     }
     /// Whether a disc (x, y, r) keeps at least `gap` from every stored disc.
     fn free(&self, x: Real, y: Real, r: Real, gap: Real) -> bool {
@@ -70,13 +82,27 @@ pub const MAX_FIXED: usize = 10_000_000;
 /// Scatterers glued to the top board: diameters uniform in `d_range`, centres `center_offset`
 /// above the board plane at height `h`, placed at random without overlap of their projections
 /// until they cover `fraction` of the board. Returns the spheres (box frame) and the fraction reached.
-pub fn scatterers(lx: Real, ly: Real, h: Real, fraction: Real, d_range: (Real, Real), center_offset: Real, seed: u64) -> Result<(Vec<FixedSphere>, Real), DemError> {
+pub fn scatterers(
+    lx: Real,
+    ly: Real,
+    h: Real,
+    fraction: Real,
+    d_range: (Real, Real),
+    center_offset: Real,
+    seed: u64,
+) -> Result<(Vec<FixedSphere>, Real), DemError> {
     if !(0.0..0.5).contains(&fraction) {
-        return Err(DemError::range("scatterers.fraction", fraction, "must be in [0, 0.5) (random placement jams near 0.547)"));
+        return Err(DemError::range(
+            "scatterers.fraction",
+            fraction,
+            "must be in [0, 0.5) (random placement jams near 0.547)",
+        ));
     }
     let (lo, hi) = d_range;
     if !(lo > 0.0 && hi >= lo && hi < lx.min(ly)) {
-        return Err(DemError::Invalid(format!("scatterers.diameter = [{lo}, {hi}] must satisfy 0 < min <= max < box side")));
+        return Err(DemError::Invalid(format!(
+            "scatterers.diameter = [{lo}, {hi}] must satisfy 0 < min <= max < box side"
+        )));
     }
     let target = fraction * lx * ly;
     let expected = target / (0.25 * std::f64::consts::PI * lo * lo);
@@ -95,7 +121,10 @@ pub fn scatterers(lx: Real, ly: Real, h: Real, fraction: Real, d_range: (Real, R
         let y = r.random_range(rad..ly - rad);
         if grid.free(x, y, rad, 0.0) {
             grid.insert(x, y, rad);
-            out.push(FixedSphere { x: V3::new(x, y, h + center_offset), d });
+            out.push(FixedSphere {
+                x: V3::new(x, y, h + center_offset),
+                d,
+            });
             area += std::f64::consts::PI * rad * rad;
             fails = 0;
         } else {
@@ -111,13 +140,25 @@ pub fn scatterers(lx: Real, ly: Real, h: Real, fraction: Real, d_range: (Real, R
 /// Four fixed spheres of diameter `d` on the bottom plate in the corners (box frame).
 pub fn corners(lx: Real, ly: Real, d: Real) -> Vec<FixedSphere> {
     let r = 0.5 * d;
-    [(r, r), (lx - r, r), (r, ly - r), (lx - r, ly - r)].iter().map(|&(x, y)| FixedSphere { x: V3::new(x, y, r), d }).collect()
+    [(r, r), (lx - r, r), (r, ly - r), (lx - r, ly - r)]
+        .iter()
+        .map(|&(x, y)| FixedSphere {
+            x: V3::new(x, y, r),
+            d,
+        })
+        .collect()
 }
 
 /// Mobile spheres at rest on the bottom plate at random places, clear of each other, of the walls
 /// and of the fixed spheres near the plate; random sequential placement, and a jittered
 /// hexagonal lattice when the packing is too dense for it.
-pub fn on_plate(d: &[Real], lx: Real, ly: Real, fixed: &[FixedSphere], seed: u64) -> Result<Vec<Sphere>, DemError> {
+pub fn on_plate(
+    d: &[Real],
+    lx: Real,
+    ly: Real,
+    fixed: &[FixedSphere],
+    seed: u64,
+) -> Result<Vec<Sphere>, DemError> {
     let dmax = d.iter().cloned().fold(0.0, Real::max);
     let gap = 1e-3;
     let mut r = rng(seed, 3);
@@ -140,7 +181,12 @@ pub fn on_plate(d: &[Real], lx: Real, ly: Real, fixed: &[FixedSphere], seed: u64
             let y = r.random_range(rad + gap..ly - rad - gap);
             if grid.free(x, y, rad, gap) {
                 grid.insert(x, y, rad);
-                out.push(Sphere { x: V3::new(x, y, rad), v: V3::ZERO, w: V3::ZERO, d: di });
+                out.push(Sphere {
+                    x: V3::new(x, y, rad),
+                    v: V3::ZERO,
+                    w: V3::ZERO,
+                    d: di,
+                });
                 break;
             }
         }
@@ -149,7 +195,13 @@ pub fn on_plate(d: &[Real], lx: Real, ly: Real, fixed: &[FixedSphere], seed: u64
 }
 
 /// Dense fallback of [`on_plate`]: a random subset of a hexagonal lattice of pitch d_max + gap.
-fn hex_on_plate(d: &[Real], lx: Real, ly: Real, fixed: &[FixedSphere], seed: u64) -> Result<Vec<Sphere>, DemError> {
+fn hex_on_plate(
+    d: &[Real],
+    lx: Real,
+    ly: Real,
+    fixed: &[FixedSphere],
+    seed: u64,
+) -> Result<Vec<Sphere>, DemError> {
     let dmax = d.iter().cloned().fold(0.0, Real::max);
     let pitch = dmax * 1.002;
     let row = pitch * 3f64.sqrt() / 2.0;
@@ -159,7 +211,10 @@ fn hex_on_plate(d: &[Real], lx: Real, ly: Real, fixed: &[FixedSphere], seed: u64
         let y = dmax / 2.0 + iy as Real * row;
         let mut x = dmax / 2.0 + if iy % 2 == 1 { pitch / 2.0 } else { 0.0 };
         while x <= lx - dmax / 2.0 {
-            let clear = fixed.iter().all(|f| f.x.z - 0.5 * f.d >= dmax || (f.x.x - x).hypot(f.x.y - y) >= 0.5 * (f.d + dmax) + 1e-3);
+            let clear = fixed.iter().all(|f| {
+                f.x.z - 0.5 * f.d >= dmax
+                    || (f.x.x - x).hypot(f.x.y - y) >= 0.5 * (f.d + dmax) + 1e-3
+            });
             if clear {
                 sites.push((x, y));
             }
@@ -168,14 +223,26 @@ fn hex_on_plate(d: &[Real], lx: Real, ly: Real, fixed: &[FixedSphere], seed: u64
         iy += 1;
     }
     if sites.len() < d.len() {
-        return Err(DemError::Invalid(format!("{} spheres do not fit on the plate ({} places); lower particles.area_fraction", d.len(), sites.len())));
+        return Err(DemError::Invalid(format!(
+            "{} spheres do not fit on the plate ({} places); lower particles.area_fraction",
+            d.len(),
+            sites.len()
+        )));
     }
     let mut r = rng(seed, 4);
     for k in 0..d.len() {
         let j = r.random_range(k..sites.len());
         sites.swap(k, j);
     }
-    Ok(d.iter().zip(&sites).map(|(&di, &(x, y))| Sphere { x: V3::new(x, y, 0.5 * di), v: V3::ZERO, w: V3::ZERO, d: di }).collect())
+    Ok(d.iter()
+        .zip(&sites)
+        .map(|(&di, &(x, y))| Sphere {
+            x: V3::new(x, y, 0.5 * di),
+            v: V3::ZERO,
+            w: V3::ZERO,
+            d: di,
+        })
+        .collect())
 }
 
 /// Spheres on a loose simple-cubic lattice filled layer by layer from the plate up (pitch
@@ -186,7 +253,9 @@ pub fn layers(d: &[Real], lx: Real, ly: Real, seed: u64) -> Result<Vec<Sphere>, 
     let nx = ((lx - dmax) / pitch).floor() as usize + 1;
     let ny = ((ly - dmax) / pitch).floor() as usize + 1;
     if nx == 0 || ny == 0 || lx < dmax || ly < dmax {
-        return Err(DemError::Invalid(format!("the box {lx} x {ly} is narrower than the largest sphere {dmax}")));
+        return Err(DemError::Invalid(format!(
+            "the box {lx} x {ly} is narrower than the largest sphere {dmax}"
+        )));
     }
     let mut r = rng(seed, 5);
     let jit = 0.02 * dmax;
@@ -194,10 +263,23 @@ pub fn layers(d: &[Real], lx: Real, ly: Real, seed: u64) -> Result<Vec<Sphere>, 
         .enumerate()
         .map(|(k, &di)| {
             let (ix, iy, iz) = (k % nx, (k / nx) % ny, k / (nx * ny));
-            let x = 0.5 * dmax + ix as Real * pitch + r.random_range(-jit..jit) * ((nx > 1) as u8 as Real);
-            let y = 0.5 * dmax + iy as Real * pitch + r.random_range(-jit..jit) * ((ny > 1) as u8 as Real);
+            let x = 0.5 * dmax
+                + ix as Real * pitch
+                + r.random_range(-jit..jit) * ((nx > 1) as u8 as Real);
+            let y = 0.5 * dmax
+                + iy as Real * pitch
+                + r.random_range(-jit..jit) * ((ny > 1) as u8 as Real);
             let z = 0.5 * dmax + iz as Real * pitch;
-            Sphere { x: V3::new(x.clamp(0.5 * di, lx - 0.5 * di), y.clamp(0.5 * di, ly - 0.5 * di), z), v: V3::ZERO, w: V3::ZERO, d: di }
+            Sphere {
+                x: V3::new(
+                    x.clamp(0.5 * di, lx - 0.5 * di),
+                    y.clamp(0.5 * di, ly - 0.5 * di),
+                    z,
+                ),
+                v: V3::ZERO,
+                w: V3::ZERO,
+                d: di,
+            }
         })
         .collect())
 }
@@ -210,8 +292,15 @@ mod tests {
     fn scatterers_reach_their_target_fraction_without_overlap() {
         let l = box_side(&vec![1.0; 1000], 0.065);
         let (s, phi) = scatterers(l, l, 1.8, 0.21, (0.6, 0.8), 0.15, 1).unwrap();
-        assert!(phi >= 0.21 && phi < 0.21 + 0.8 * 0.8 / (l * l), "fraction {phi}");
-        assert!((6300..6900).contains(&s.len()), "about 6600 scatterers for N = 1000: {}", s.len());
+        assert!(
+            phi >= 0.21 && phi < 0.21 + 0.8 * 0.8 / (l * l),
+            "fraction {phi}"
+        );
+        assert!(
+            (6300..6900).contains(&s.len()),
+            "about 6600 scatterers for N = 1000: {}",
+            s.len()
+        );
         for (a, p) in s.iter().enumerate() {
             assert!(p.d >= 0.6 && p.d <= 0.8 && (p.x.z - 1.95).abs() < 1e-12);
             for q in &s[a + 1..] {

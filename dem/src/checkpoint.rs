@@ -77,7 +77,9 @@ impl<'a> Reader<'a> {
 /// FNV-1a hash of the configuration and the particle properties: a checkpoint only resumes the
 /// scene it was written for.
 fn fingerprint(sys: &System) -> u64 {
-    let by_id: Vec<_> = (0..sys.props.len()).map(|id| sys.props[sys.slot_of[id] as usize]).collect();
+    let by_id: Vec<_> = (0..sys.props.len())
+        .map(|id| sys.props[sys.slot_of[id] as usize])
+        .collect();
     fnv1a(format!("{:?}|{:?}|{:?}", sys.cfg, by_id, sys.fixed).as_bytes())
 }
 
@@ -92,7 +94,11 @@ impl System {
         w.u64(self.steps);
         w.u64(self.started as u64);
         let c = self.counters;
-        for x in [c.neighbor_rebuilds, c.rotation_updates, c.fixed_slot_overflows] {
+        for x in [
+            c.neighbor_rebuilds,
+            c.rotation_updates,
+            c.fixed_slot_overflows,
+        ] {
             w.u64(x);
         }
         self.ids.iter().for_each(|&id| w.u32(id));
@@ -122,7 +128,9 @@ impl System {
     pub fn restore_state<'a>(&mut self, bytes: &'a [u8]) -> Result<&'a [u8], DemError> {
         let mut r = Reader::new(bytes);
         if r.take(6)? != MAGIC_TAG {
-            return Err(DemError::Checkpoint("not a granvdf checkpoint (it does not start with GVDFCK)".into()));
+            return Err(DemError::Checkpoint(
+                "not a granvdf checkpoint (it does not start with GVDFCK)".into(),
+            ));
         }
         let version = r.take(2)?;
         if version != VERSION {
@@ -133,18 +141,25 @@ impl System {
             )));
         }
         if r.u64()? != fingerprint(self) {
-            return Err(DemError::Checkpoint("written for a different scene (configuration or particles differ)".into()));
+            return Err(DemError::Checkpoint(
+                "written for a different scene (configuration or particles differ)".into(),
+            ));
         }
         let n = r.u64()? as usize;
         if n != self.bodies.len() {
-            return Err(DemError::Checkpoint(format!("has {n} spheres, the scene {}", self.bodies.len())));
+            return Err(DemError::Checkpoint(format!(
+                "has {n} spheres, the scene {}",
+                self.bodies.len()
+            )));
         }
         self.steps = r.u64()?;
         self.started = r.u64()? != 0;
         self.counters.neighbor_rebuilds = r.u64()?;
         self.counters.rotation_updates = r.u64()?;
         self.counters.fixed_slot_overflows = r.u64()?;
-        let by_id: Vec<_> = (0..n).map(|id| self.props[self.slot_of[id] as usize]).collect();
+        let by_id: Vec<_> = (0..n)
+            .map(|id| self.props[self.slot_of[id] as usize])
+            .collect();
         let mut ids = Vec::with_capacity(n);
         for _ in 0..n {
             let id = r.u32()?;
@@ -159,10 +174,20 @@ impl System {
         }
         self.ids = ids;
         for b in self.bodies.iter_mut() {
-            *b = Body { x: r.v3()?, v: r.v3()?, w: r.v3()?, a_prev: r.v3()?, alpha_prev: r.v3()?, v_prev: r.v3()? };
+            *b = Body {
+                x: r.v3()?,
+                v: r.v3()?,
+                w: r.v3()?,
+                a_prev: r.v3()?,
+                alpha_prev: r.v3()?,
+                v_prev: r.v3()?,
+            };
         }
         for s in self.slabs.iter_mut() {
-            let mut slab = Slab { wall_touch: r.u32()? as u8, ..Default::default() };
+            let mut slab = Slab {
+                wall_touch: r.u32()? as u8,
+                ..Default::default()
+            };
             for v in slab.wall_xi.iter_mut() {
                 *v = r.v3()?;
             }
@@ -175,7 +200,11 @@ impl System {
             *s = slab;
         }
         let np = r.u64()? as usize;
-        let (mut pi, mut pj, mut xi) = (Vec::with_capacity(np), Vec::with_capacity(np), Vec::with_capacity(np));
+        let (mut pi, mut pj, mut xi) = (
+            Vec::with_capacity(np),
+            Vec::with_capacity(np),
+            Vec::with_capacity(np),
+        );
         for _ in 0..np {
             pi.push(r.u32()?);
             pj.push(r.u32()?);
@@ -216,7 +245,10 @@ impl System {
     /// Reads a checkpoint written by [`System::write_checkpoint`]; returns the observer state.
     /// The file is checked whole (tag, version, length, checksum) before the state is touched.
     pub fn read_checkpoint(&mut self, path: &Path) -> Result<Vec<u8>, DemError> {
-        let bytes = std::fs::read(path).map_err(|source| DemError::Io { path: path.display().to_string(), source })?;
+        let bytes = std::fs::read(path).map_err(|source| DemError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
         let body = verified_body(&bytes)?;
         let rest = self.restore_state(body)?;
         let mut r = Reader::new(rest);
@@ -226,23 +258,30 @@ impl System {
 
 /// FNV-1a, 64 bits.
 fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x100000001b3))
+    bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x100000001b3)
+    })
 }
 
 /// The checkpoint without its trailer, after checking the tag, the version, the length and the
 /// checksum.
 fn verified_body(bytes: &[u8]) -> Result<&[u8], DemError> {
     if bytes.len() < 8 || &bytes[..6] != MAGIC_TAG {
-        return Err(DemError::Checkpoint("not a granvdf checkpoint (it does not start with GVDFCK)".into()));
+        return Err(DemError::Checkpoint(
+            "not a granvdf checkpoint (it does not start with GVDFCK)".into(),
+        ));
     }
     if &bytes[6..8] != VERSION {
         // restore_state words the version error
         return Ok(bytes);
     }
     let n = bytes.len();
-    let trailer = |k: usize| u64::from_le_bytes(bytes[n - k..n - k + 8].try_into().expect("8 bytes"));
+    let trailer =
+        |k: usize| u64::from_le_bytes(bytes[n - k..n - k + 8].try_into().expect("8 bytes"));
     if n < 24 || trailer(16) != (n - 16) as u64 || trailer(8) != fnv1a(&bytes[..n - 16]) {
-        return Err(DemError::Checkpoint(format!("the file is truncated or damaged ({n} bytes, length or checksum wrong)")));
+        return Err(DemError::Checkpoint(format!(
+            "the file is truncated or damaged ({n} bytes, length or checksum wrong)"
+        )));
     }
     Ok(&bytes[..n - 16])
 }
@@ -255,8 +294,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DemError> {
 
 /// The first half of [`write_atomic`]: `bytes` in a synced temporary file beside `path`.
 pub fn write_temporary(path: &Path, bytes: &[u8]) -> Result<PathBuf, DemError> {
-    let tmp = path.with_file_name(format!(".{}.tmp", path.file_name().and_then(|s| s.to_str()).unwrap_or("out")));
-    let io = |source| DemError::Io { path: tmp.display().to_string(), source };
+    let tmp = path.with_file_name(format!(
+        ".{}.tmp",
+        path.file_name().and_then(|s| s.to_str()).unwrap_or("out")
+    ));
+    let io = |source| DemError::Io {
+        path: tmp.display().to_string(),
+        source,
+    };
     let mut f = std::fs::File::create(&tmp).map_err(io)?;
     f.write_all(bytes).map_err(io)?;
     f.sync_all().map_err(io)?;
@@ -266,7 +311,10 @@ pub fn write_temporary(path: &Path, bytes: &[u8]) -> Result<PathBuf, DemError> {
 /// The second half of [`write_atomic`]: the temporary file renamed over `path`, and the folder
 /// synced so that the rename itself is on disk.
 pub fn commit_temporary(tmp: &Path, path: &Path) -> Result<(), DemError> {
-    std::fs::rename(tmp, path).map_err(|source| DemError::Io { path: path.display().to_string(), source })?;
+    std::fs::rename(tmp, path).map_err(|source| DemError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         if let Ok(d) = std::fs::File::open(dir) {
             let _ = d.sync_all();

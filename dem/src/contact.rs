@@ -84,7 +84,11 @@ impl ContactParams {
         if self.tangential == TangentialLaw::History && self.kt == 0.0 {
             return Err(DemError::range(f("kt"), self.kt, "must be > 0 with tangential = \"history\" (use tangential = \"none\" for no tangential force)"));
         }
-        for (k, v) in [("eta_n", self.eta_n), ("eta_t", self.eta_t), ("mu", self.mu)] {
+        for (k, v) in [
+            ("eta_n", self.eta_n),
+            ("eta_t", self.eta_t),
+            ("mu", self.mu),
+        ] {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(DemError::range(f(k), v, "must be >= 0 and finite"));
             }
@@ -157,7 +161,13 @@ impl ContactGeom {
     pub fn new(n: V3, delta: Real, vij: V3, s: V3, m: Real) -> ContactGeom {
         let vc = vij - s.cross(n);
         let vn_c = vc.dot(n);
-        ContactGeom { n, delta, vn: vij.dot(n), vt: vc - n * vn_c, m }
+        ContactGeom {
+            n,
+            delta,
+            vn: vij.dot(n),
+            vt: vc - n * vn_c,
+            m,
+        }
     }
 }
 
@@ -170,7 +180,13 @@ pub fn normal_force(p: &ContactParams, g: &ContactGeom) -> Real {
 /// Tangential force on i for normal force `fnorm`; updates the history spring `xi` (history law).
 /// `dt_hist` is the time the contact point moved since the last call (0 for a repeated evaluation).
 #[inline(always)]
-pub fn tangential_force(p: &ContactParams, g: &ContactGeom, fnorm: Real, xi: &mut V3, dt_hist: Real) -> V3 {
+pub fn tangential_force(
+    p: &ContactParams,
+    g: &ContactGeom,
+    fnorm: Real,
+    xi: &mut V3,
+    dt_hist: Real,
+) -> V3 {
     match p.tangential {
         TangentialLaw::None => V3::ZERO,
         TangentialLaw::History => history_force(p, g, fnorm, xi, dt_hist),
@@ -181,7 +197,13 @@ pub fn tangential_force(p: &ContactParams, g: &ContactGeom, fnorm: Real, xi: &mu
 /// Cundall-Strack: rotate xi into the tangent plane (keeping |xi|), add v_t dt, trial
 /// F_t = -k_t xi - m eta_t v_t, and at slip cut to mu |F_n| with xi reset to match.
 #[inline(always)]
-pub fn history_force(p: &ContactParams, g: &ContactGeom, fnorm: Real, xi: &mut V3, dt_hist: Real) -> V3 {
+pub fn history_force(
+    p: &ContactParams,
+    g: &ContactGeom,
+    fnorm: Real,
+    xi: &mut V3,
+    dt_hist: Real,
+) -> V3 {
     let xn = xi.dot(g.n);
     if xn != 0.0 {
         let l0 = xi.norm2();
@@ -225,7 +247,13 @@ mod tests {
     use super::*;
 
     fn geom(vt: V3, delta: Real) -> ContactGeom {
-        ContactGeom { n: V3::EZ, delta, vn: -1.0, vt, m: 1.0 }
+        ContactGeom {
+            n: V3::EZ,
+            delta,
+            vn: -1.0,
+            vt,
+            m: 1.0,
+        }
     }
 
     #[test]
@@ -252,7 +280,10 @@ mod tests {
 
     #[test]
     fn history_spring_is_rotated_into_the_tangent_plane_with_its_length() {
-        let p = ContactParams { slip: false, ..Default::default() };
+        let p = ContactParams {
+            slip: false,
+            ..Default::default()
+        };
         let g = geom(V3::ZERO, 1e-3);
         let mut xi = V3::new(0.3, 0.0, 0.4);
         history_force(&p, &g, 1.0, &mut xi, 0.0);
@@ -261,7 +292,10 @@ mod tests {
 
     #[test]
     fn no_slip_never_caps() {
-        let p = ContactParams { slip: false, ..Default::default() };
+        let p = ContactParams {
+            slip: false,
+            ..Default::default()
+        };
         let g = geom(V3::new(100.0, 0.0, 0.0), 1e-4);
         let mut xi = V3::ZERO;
         let ft = history_force(&p, &g, 1.0, &mut xi, 1e-4);

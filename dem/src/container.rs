@@ -33,7 +33,13 @@ pub struct Drive {
 impl Drive {
     /// A box at rest.
     pub fn none() -> Drive {
-        Drive { amplitude: 0.0, frequency: 0.0, phase: 0.0, form: DriveForm::Sin, stop_time: Real::INFINITY }
+        Drive {
+            amplitude: 0.0,
+            frequency: 0.0,
+            phase: 0.0,
+            form: DriveForm::Sin,
+            stop_time: Real::INFINITY,
+        }
     }
 
     /// Dimensionless peak acceleration Gamma = A (2 pi f)^2 / g.
@@ -66,16 +72,32 @@ impl Drive {
     /// Checks the drive parameters.
     pub fn validate(&self) -> Result<(), DemError> {
         if !(self.amplitude >= 0.0 && self.amplitude.is_finite()) {
-            return Err(DemError::range("drive.amplitude", self.amplitude, "must be >= 0 and finite"));
+            return Err(DemError::range(
+                "drive.amplitude",
+                self.amplitude,
+                "must be >= 0 and finite",
+            ));
         }
         if !(self.frequency >= 0.0 && self.frequency.is_finite()) {
-            return Err(DemError::range("drive.frequency", self.frequency, "must be >= 0 and finite"));
+            return Err(DemError::range(
+                "drive.frequency",
+                self.frequency,
+                "must be >= 0 and finite",
+            ));
         }
         if !self.phase.is_finite() {
-            return Err(DemError::range("drive.phase", self.phase, "must be finite (radians)"));
+            return Err(DemError::range(
+                "drive.phase",
+                self.phase,
+                "must be finite (radians)",
+            ));
         }
         if self.stop_time.is_nan() || self.stop_time < 0.0 {
-            return Err(DemError::range("drive.stop_time", self.stop_time, "must be >= 0 (omit it for a drive that never stops)"));
+            return Err(DemError::range(
+                "drive.stop_time",
+                self.stop_time,
+                "must be >= 0 (omit it for a drive that never stops)",
+            ));
         }
         Ok(())
     }
@@ -115,7 +137,11 @@ impl Container {
         }
         if let Some(h) = self.height {
             if !(h > 0.0 && h.is_finite()) {
-                return Err(DemError::range("box.height", h, "must be > 0 and finite (omit it for an open top)"));
+                return Err(DemError::range(
+                    "box.height",
+                    h,
+                    "must be > 0 and finite (omit it for an open top)",
+                ));
             }
         }
         self.drive.validate()

@@ -49,7 +49,8 @@ impl System {
         let mut el = 0.0;
         for k in 0..self.pairs.i.len() {
             let (i, j) = (self.pairs.i[k] as usize, self.pairs.j[k] as usize);
-            let delta = self.props[i].r + self.props[j].r - (self.bodies[i].x - self.bodies[j].x).norm();
+            let delta =
+                self.props[i].r + self.props[j].r - (self.bodies[i].x - self.bodies[j].x).norm();
             if delta > 0.0 {
                 el += 0.5 * f.pair.kn * delta * delta + 0.5 * f.pair.kt * self.pairs.xi[k].norm2();
             }
@@ -69,7 +70,8 @@ impl System {
             walls.push((Wall::Y1, &f.side, r - (c.ly - b.x.y)));
             for (w, pp, delta) in walls {
                 if delta > 0.0 {
-                    el += 0.5 * pp.kn * delta * delta + 0.5 * pp.kt * self.slabs[i].wall_xi[w as usize].norm2();
+                    el += 0.5 * pp.kn * delta * delta
+                        + 0.5 * pp.kt * self.slabs[i].wall_xi[w as usize].norm2();
                 }
             }
             if let Some(g) = &self.sgrid {
@@ -78,7 +80,9 @@ impl System {
                     let delta = r + e.r - (pb - V3::new(e.x, e.y, e.z)).norm();
                     if delta > 0.0 {
                         let slab = &self.slabs[i];
-                        let xi = (0..slab.fix_id.len()).find(|&q| slab.fix_id[q] == e.id).map_or(V3::ZERO, |q| slab.fix_xi[q]);
+                        let xi = (0..slab.fix_id.len())
+                            .find(|&q| slab.fix_id[q] == e.id)
+                            .map_or(V3::ZERO, |q| slab.fix_xi[q]);
                         el += 0.5 * f.fixed.kn * delta * delta + 0.5 * f.fixed.kt * xi.norm2();
                     }
                 });

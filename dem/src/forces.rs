@@ -14,7 +14,16 @@ pub(crate) const PAR_MIN: usize = 512;
 
 /// Force on i and torques on i and j of one mobile pair; updates its spring.
 #[inline(always)]
-fn pair_force(p: &ContactParams, bi: &Body, bj: &Body, pi: &Props, pj: &Props, xi: &mut V3, dt_hist: Real, rot: bool) -> [V3; 3] {
+fn pair_force(
+    p: &ContactParams,
+    bi: &Body,
+    bj: &Body,
+    pi: &Props,
+    pj: &Props,
+    xi: &mut V3,
+    dt_hist: Real,
+    rot: bool,
+) -> [V3; 3] {
     let d = bi.x - bj.x;
     let rsum = pi.r + pj.r;
     let d2 = d.norm2();
@@ -25,7 +34,13 @@ fn pair_force(p: &ContactParams, bi: &Body, bj: &Body, pi: &Props, pj: &Props, x
     let dist = d2.sqrt();
     let n = d / dist;
     let s = bi.w * pi.r + bj.w * pj.r;
-    let g = ContactGeom::new(n, rsum - dist, bi.v - bj.v, s, p.damp_mass(pi.m, Some(pj.m)));
+    let g = ContactGeom::new(
+        n,
+        rsum - dist,
+        bi.v - bj.v,
+        s,
+        p.damp_mass(pi.m, Some(pj.m)),
+    );
     let fnorm = normal_force(p, &g);
     let ft = tangential_force(p, &g, fnorm, xi, dt_hist);
     let f = n * fnorm + ft;
@@ -38,16 +53,37 @@ fn pair_force(p: &ContactParams, bi: &Body, bj: &Body, pi: &Props, pj: &Props, x
 }
 
 /// Pair stage: evaluates every listed pair into `out` (force on i, torque on i, torque on j).
-pub(crate) fn pair_stage(p: &ContactParams, bodies: &[Body], props: &[Props], pairs: &mut PairList, out: &mut [[V3; 3]], dt_hist: Real, rot: bool) {
+pub(crate) fn pair_stage(
+    p: &ContactParams,
+    bodies: &[Body],
+    props: &[Props],
+    pairs: &mut PairList,
+    out: &mut [[V3; 3]],
+    dt_hist: Real,
+    rot: bool,
+) {
     let (pi, pj) = (&pairs.i, &pairs.j);
     let work = |(k, (xi, o)): (usize, (&mut V3, &mut [V3; 3]))| {
         let (a, b) = (pi[k] as usize, pj[k] as usize);
-        *o = pair_force(p, &bodies[a], &bodies[b], &props[a], &props[b], xi, dt_hist, rot);
+        *o = pair_force(
+            p, &bodies[a], &bodies[b], &props[a], &props[b], xi, dt_hist, rot,
+        );
     };
     if pairs.xi.len() >= PAR_MIN {
-        pairs.xi.par_iter_mut().zip(out.par_iter_mut()).enumerate().with_min_len(256).for_each(work);
+        pairs
+            .xi
+            .par_iter_mut()
+            .zip(out.par_iter_mut())
+            .enumerate()
+            .with_min_len(256)
+            .for_each(work);
     } else {
-        pairs.xi.iter_mut().zip(out.iter_mut()).enumerate().for_each(work);
+        pairs
+            .xi
+            .iter_mut()
+            .zip(out.iter_mut())
+            .enumerate()
+            .for_each(work);
     }
 }
 
@@ -70,7 +106,16 @@ pub(crate) struct ParticleCtx<'a> {
 }
 
 impl<'a> ParticleCtx<'a> {
-    pub fn new(cfg: &'a SystemConfig, zc: Real, vc: Real, fixed: Option<&'a FixedList>, pairs: &'a PairList, pair_out: &'a [[V3; 3]], dt_hist: Real, rot: bool) -> Self {
+    pub fn new(
+        cfg: &'a SystemConfig,
+        zc: Real,
+        vc: Real,
+        fixed: Option<&'a FixedList>,
+        pairs: &'a PairList,
+        pair_out: &'a [[V3; 3]],
+        dt_hist: Real,
+        rot: bool,
+    ) -> Self {
         ParticleCtx {
             fam: &cfg.families,
             lx: cfg.container.lx,
@@ -90,7 +135,17 @@ impl<'a> ParticleCtx<'a> {
 
 /// Force and torque of one contact of i with an immobile partner (wall or fixed sphere) moving at `vw`.
 #[inline(always)]
-fn immobile_contact(p: &ContactParams, b: &Body, pr: &Props, n: V3, delta: Real, vw: V3, xi: &mut V3, dt_hist: Real, rot: bool) -> (V3, V3) {
+fn immobile_contact(
+    p: &ContactParams,
+    b: &Body,
+    pr: &Props,
+    n: V3,
+    delta: Real,
+    vw: V3,
+    xi: &mut V3,
+    dt_hist: Real,
+    rot: bool,
+) -> (V3, V3) {
     let s = b.w * pr.r;
     let g = ContactGeom::new(n, delta, b.v - vw, s, p.damp_mass(pr.m, None));
     let fnorm = normal_force(p, &g);
@@ -102,7 +157,13 @@ fn immobile_contact(p: &ContactParams, b: &Body, pr: &Props, n: V3, delta: Real,
 /// Total force and torque on particle i; updates its wall and fixed-sphere springs.
 /// Returns the number of fixed contacts that found no history slot.
 #[inline(always)]
-pub(crate) fn particle_forces(c: &ParticleCtx, i: usize, b: &Body, pr: &Props, slab: &mut Slab) -> (V3, V3, u64) {
+pub(crate) fn particle_forces(
+    c: &ParticleCtx,
+    i: usize,
+    b: &Body,
+    pr: &Props,
+    slab: &mut Slab,
+) -> (V3, V3, u64) {
     let mut f = V3::new(0.0, 0.0, -pr.m * c.gravity);
     let mut tq = V3::ZERO;
     let (s, e) = (c.pairs.start[i] as usize, c.pairs.start[i + 1] as usize);
@@ -121,7 +182,14 @@ pub(crate) fn particle_forces(c: &ParticleCtx, i: usize, b: &Body, pr: &Props, s
     let r = pr.r;
     // walls: overlaps first; the contact code runs only for touching walls or springs to clear
     let top = c.height.map_or(Real::NEG_INFINITY, |h| r - (h - zb));
-    let deltas = [r - zb, top, r - b.x.x, r - (c.lx - b.x.x), r - b.x.y, r - (c.ly - b.x.y)];
+    let deltas = [
+        r - zb,
+        top,
+        r - b.x.x,
+        r - (c.lx - b.x.x),
+        r - b.x.y,
+        r - (c.ly - b.x.y),
+    ];
     let touching = deltas.iter().fold(0u8, |m, &d| (m << 1) | (d > 0.0) as u8);
     if touching != 0 || slab.wall_touch != 0 {
         const NORMALS: [V3; 6] = [
@@ -140,7 +208,8 @@ pub(crate) fn particle_forces(c: &ParticleCtx, i: usize, b: &Body, pr: &Props, s
                     k if k == Wall::Top as usize => &c.fam.top,
                     _ => &c.fam.side,
                 };
-                let (df, dt) = immobile_contact(p, b, pr, NORMALS[k], deltas[k], vw, xi, c.dt_hist, c.rot);
+                let (df, dt) =
+                    immobile_contact(p, b, pr, NORMALS[k], deltas[k], vw, xi, c.dt_hist, c.rot);
                 f += df;
                 tq += dt;
             } else {
@@ -172,7 +241,17 @@ pub(crate) fn particle_forces(c: &ParticleCtx, i: usize, b: &Body, pr: &Props, s
                         break;
                     }
                 }
-                let (df, dt) = immobile_contact(&c.fam.fixed, b, pr, d / dist, rsum - dist, vw, &mut xi, c.dt_hist, c.rot);
+                let (df, dt) = immobile_contact(
+                    &c.fam.fixed,
+                    b,
+                    pr,
+                    d / dist,
+                    rsum - dist,
+                    vw,
+                    &mut xi,
+                    c.dt_hist,
+                    c.rot,
+                );
                 f += df;
                 tq += dt;
                 if cnt < FIXED_SLOTS {

@@ -4,7 +4,13 @@
 use crate::math::{Real, V3};
 
 /// Sorted candidate pairs (i < j, lexicographic) of mobile spheres closer than r_i + r_j + skin.
-pub fn build_pairs(x: &[V3], radius: &[Real], skin: Real, out_i: &mut Vec<u32>, out_j: &mut Vec<u32>) {
+pub fn build_pairs(
+    x: &[V3],
+    radius: &[Real],
+    skin: Real,
+    out_i: &mut Vec<u32>,
+    out_j: &mut Vec<u32>,
+) {
     out_i.clear();
     out_j.clear();
     let n = x.len();
@@ -27,7 +33,11 @@ pub fn build_pairs(x: &[V3], radius: &[Real], skin: Real, out_i: &mut Vec<u32>, 
     while cells_for(c) > 8 * n + 64 {
         c *= 1.5;
     }
-    let dims = [(ext.x / c) as usize + 1, (ext.y / c) as usize + 1, (ext.z / c) as usize + 1];
+    let dims = [
+        (ext.x / c) as usize + 1,
+        (ext.y / c) as usize + 1,
+        (ext.z / c) as usize + 1,
+    ];
     let cell_of = |p: &V3| -> [usize; 3] {
         [
             (((p.x - lo.x) / c) as usize).min(dims[0] - 1),
@@ -148,14 +158,25 @@ impl StaticGrid {
         }
         let entry = |id: usize| {
             let (c, r) = fixed[id];
-            FixedEntry { x: c.x, y: c.y, z: c.z, r, id: id as u32 }
+            FixedEntry {
+                x: c.x,
+                y: c.y,
+                z: c.z,
+                r,
+                id: id as u32,
+            }
         };
         let groups = clusters
             .into_iter()
             .map(|(zlo, zhi, mut ids)| {
                 ids.sort_unstable();
                 if ids.len() <= SCAN_MAX {
-                    return Group { zlo, zhi, start: Vec::new(), entries: ids.into_iter().map(entry).collect() };
+                    return Group {
+                        zlo,
+                        zhi,
+                        start: Vec::new(),
+                        entries: ids.into_iter().map(entry).collect(),
+                    };
                 }
                 let mut lists: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
                 for &id in &ids {
@@ -184,10 +205,20 @@ impl StaticGrid {
                     entries.extend(l.iter().map(|&id| entry(id as usize)));
                     start.push(entries.len() as u32);
                 }
-                Group { zlo, zhi, start, entries }
+                Group {
+                    zlo,
+                    zhi,
+                    start,
+                    entries,
+                }
             })
             .collect();
-        StaticGrid { cell, nx, ny, groups }
+        StaticGrid {
+            cell,
+            nx,
+            ny,
+            groups,
+        }
     }
 
     /// Calls `f` for every fixed sphere that may touch a mobile sphere at box-frame `p` with radius
@@ -209,7 +240,9 @@ impl StaticGrid {
                 let ix = ((p.x / self.cell).max(0.0) as usize).min(self.nx - 1);
                 let iy = ((p.y / self.cell).max(0.0) as usize).min(self.ny - 1);
                 let k = iy * self.nx + ix;
-                g.entries[g.start[k] as usize..g.start[k + 1] as usize].iter().for_each(&mut f);
+                g.entries[g.start[k] as usize..g.start[k + 1] as usize]
+                    .iter()
+                    .for_each(&mut f);
             }
         }
     }
@@ -239,7 +272,9 @@ mod tests {
             s ^= s << 17;
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
-        let x: Vec<V3> = (0..400).map(|_| V3::new(20.0 * rnd(), 20.0 * rnd(), 3.0 * rnd())).collect();
+        let x: Vec<V3> = (0..400)
+            .map(|_| V3::new(20.0 * rnd(), 20.0 * rnd(), 3.0 * rnd()))
+            .collect();
         let r: Vec<Real> = (0..400).map(|_| 0.4 + 0.1 * rnd()).collect();
         let (mut pi, mut pj) = (Vec::new(), Vec::new());
         build_pairs(&x, &r, 0.1, &mut pi, &mut pj);
@@ -259,21 +294,26 @@ mod tests {
     #[test]
     fn static_grid_finds_every_touching_fixed_sphere() {
         let mut fixed: Vec<(V3, Real)> = (0..50)
-            .map(|k| (V3::new(0.37 * k as Real % 9.0, 0.71 * k as Real % 9.0, 1.9), 0.35))
+            .map(|k| {
+                (
+                    V3::new(0.37 * k as Real % 9.0, 0.71 * k as Real % 9.0, 1.9),
+                    0.35,
+                )
+            })
             .collect();
         fixed.extend([(V3::new(0.5, 0.5, 0.5), 0.5), (V3::new(8.5, 8.5, 0.5), 0.5)]);
         let g = StaticGrid::new(&fixed, 9.0, 9.0, 0.5, 0.5);
         for a in 0..90 {
             for b in 0..90 {
                 for z in [0.5, 1.0, 1.3] {
-                let p = V3::new(0.1 * a as Real, 0.1 * b as Real, z);
-                let mut got: Vec<u32> = Vec::new();
-                g.for_candidates(p, 0.5, |e| got.push(e.id));
-                for (id, &(c, r)) in fixed.iter().enumerate() {
-                    if (p - c).norm() < r + 0.5 {
-                        assert!(got.contains(&(id as u32)), "missed {id} at {p:?}");
+                    let p = V3::new(0.1 * a as Real, 0.1 * b as Real, z);
+                    let mut got: Vec<u32> = Vec::new();
+                    g.for_candidates(p, 0.5, |e| got.push(e.id));
+                    for (id, &(c, r)) in fixed.iter().enumerate() {
+                        if (p - c).norm() < r + 0.5 {
+                            assert!(got.contains(&(id as u32)), "missed {id} at {p:?}");
+                        }
                     }
-                }
                 }
             }
         }

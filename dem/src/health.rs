@@ -53,13 +53,16 @@ impl Health {
         if let Some((sphere, what)) = bad {
             return Err(self.blowup(sys, Some(sphere), what, vmax));
         }
-        let driven = c.drive.amplitude > 0.0 && c.drive.frequency > 0.0 && sys.time() < c.drive.stop_time;
+        let driven =
+            c.drive.amplitude > 0.0 && c.drive.frequency > 0.0 && sys.time() < c.drive.stop_time;
         if driven {
             self.undriven_min_energy = None;
             return Ok(());
         }
         let total = sys.energies().total();
-        let scale: Real = (0..sys.len()).map(|id| sys.mass(id) * cfg.gravity.max(1.0) * 2.0 * sys.radius(id)).sum();
+        let scale: Real = (0..sys.len())
+            .map(|id| sys.mass(id) * cfg.gravity.max(1.0) * 2.0 * sys.radius(id))
+            .sum();
         let min = self.undriven_min_energy.get_or_insert(total);
         if total > *min + MAX_UNDRIVEN_GAIN * scale {
             let what = format!("total energy grew from {:.6e} to {:.6e} without a drive (more than {MAX_UNDRIVEN_GAIN} m g d per sphere)", *min, total);
@@ -72,16 +75,23 @@ impl Health {
     fn blowup(&self, sys: &System, sphere: Option<usize>, what: String, vmax: Real) -> DemError {
         let cfg = sys.config();
         let limit = sys.time_step_limit();
-        let dmin = (0..sys.len()).map(|id| 2.0 * sys.radius(id)).fold(Real::INFINITY, Real::min);
+        let dmin = (0..sys.len())
+            .map(|id| 2.0 * sys.radius(id))
+            .fold(Real::INFINITY, Real::min);
         let mut hint = format!("dt = {:e} against the limit t_c/10 = {:.3e}", cfg.dt, limit);
         if vmax.is_finite() && vmax > 0.0 {
-            hint.push_str(&format!("; the fastest sphere moves {:.3e} d per step", vmax * cfg.dt));
+            hint.push_str(&format!(
+                "; the fastest sphere moves {:.3e} d per step",
+                vmax * cfg.dt
+            ));
             if vmax * cfg.dt > 0.05 * dmin {
                 hint.push_str(" (more than 5 % of the smallest diameter: lower dt or the drive)");
             }
         }
         let f = &cfg.families;
-        let kn = [f.pair.kn, f.fixed.kn, f.bottom.kn, f.top.kn, f.side.kn].into_iter().fold(Real::INFINITY, Real::min);
+        let kn = [f.pair.kn, f.fixed.kn, f.bottom.kn, f.top.kn, f.side.kn]
+            .into_iter()
+            .fold(Real::INFINITY, Real::min);
         let m_max = (0..sys.len()).map(|id| sys.mass(id)).fold(0.0, Real::max);
         let depth = vmax * (m_max / kn).sqrt();
         if depth.is_finite() && depth > MAX_WALL_OVERLAP * dmin {
@@ -89,11 +99,21 @@ impl Health {
                 "; a sphere at the top speed {vmax:.3e} enters a contact by about v sqrt(m/k_n) = {depth:.3} d: lower the speeds (initial velocities, drive) or raise k_n"
             ));
         }
-        let gamma = cfg.container.drive.gamma(cfg.gravity.max(f64::MIN_POSITIVE));
+        let gamma = cfg
+            .container
+            .drive
+            .gamma(cfg.gravity.max(f64::MIN_POSITIVE));
         hint.push_str(&format!("; drive Gamma = {gamma:.3}"));
         if cfg.dt > 0.5 * limit {
-            hint.push_str("; the step is near the stability limit: lower dt or the contact stiffness k_n");
+            hint.push_str(
+                "; the step is near the stability limit: lower dt or the contact stiffness k_n",
+            );
         }
-        DemError::Blowup { step: sys.steps(), sphere, what, hint }
+        DemError::Blowup {
+            step: sys.steps(),
+            sphere,
+            what,
+            hint,
+        }
     }
 }

@@ -104,7 +104,11 @@ impl System {
             Some(d2) => d2,
             None => {
                 let (zc, _) = self.cfg.container.drive.at(t);
-                self.bodies.iter().zip(&self.pairs.x_ref).map(|(b, r)| disp2(b, r, zc)).fold(0.0, Real::max)
+                self.bodies
+                    .iter()
+                    .zip(&self.pairs.x_ref)
+                    .map(|(b, r)| disp2(b, r, zc))
+                    .fold(0.0, Real::max)
             }
         };
         if d2 > lim {
@@ -128,9 +132,18 @@ impl System {
             disp2(b, r, zc)
         };
         if self.bodies.len() >= PAR_MIN {
-            self.bodies.par_iter_mut().zip(x_ref.par_iter()).with_min_len(128).map(work).reduce(|| 0.0, Real::max)
+            self.bodies
+                .par_iter_mut()
+                .zip(x_ref.par_iter())
+                .with_min_len(128)
+                .map(work)
+                .reduce(|| 0.0, Real::max)
         } else {
-            self.bodies.iter_mut().zip(x_ref.iter()).map(work).fold(0.0, Real::max)
+            self.bodies
+                .iter_mut()
+                .zip(x_ref.iter())
+                .map(work)
+                .fold(0.0, Real::max)
         }
     }
 
@@ -139,17 +152,35 @@ impl System {
     /// positions from the list positions with the box at t' (0 otherwise).
     fn force_pass(&mut self, t: Real, dt_hist: Real, u: Update, next: Option<Real>) -> Real {
         let rot = self.rotation;
-        pair_stage(&self.cfg.families.pair, &self.bodies, &self.props, &mut self.pairs, &mut self.pair_out, dt_hist, rot);
+        pair_stage(
+            &self.cfg.families.pair,
+            &self.bodies,
+            &self.props,
+            &mut self.pairs,
+            &mut self.pair_out,
+            dt_hist,
+            rot,
+        );
         let (zc, vc) = self.cfg.container.drive.at(t);
         let zn = next.map(|tn| self.cfg.container.drive.at(tn).0);
         let dt = self.cfg.dt;
-        let ctx = ParticleCtx::new(&self.cfg, zc, vc, self.sgrid.as_ref().map(|_| &self.fixed_list), &self.pairs, &self.pair_out, dt_hist, rot);
+        let ctx = ParticleCtx::new(
+            &self.cfg,
+            zc,
+            vc,
+            self.sgrid.as_ref().map(|_| &self.fixed_list),
+            &self.pairs,
+            &self.pair_out,
+            dt_hist,
+            rot,
+        );
         let x_ref = &self.pairs.x_ref;
-        let work = |(i, ((b, pr), slab)): (usize, ((&mut Body, &Props), &mut Slab))| -> (u64, Real) {
-            let (f, tq, over) = particle_forces(&ctx, i, b, pr, slab);
-            apply(u, b, f * pr.inv_m, tq * pr.inv_i, dt, rot);
-            (over, zn.map_or(0.0, |z| disp2(b, &x_ref[i], z)))
-        };
+        let work =
+            |(i, ((b, pr), slab)): (usize, ((&mut Body, &Props), &mut Slab))| -> (u64, Real) {
+                let (f, tq, over) = particle_forces(&ctx, i, b, pr, slab);
+                apply(u, b, f * pr.inv_m, tq * pr.inv_i, dt, rot);
+                (over, zn.map_or(0.0, |z| disp2(b, &x_ref[i], z)))
+            };
         let merge = |a: (u64, Real), b: (u64, Real)| (a.0 + b.0, a.1.max(b.1));
         let (over, d2) = if self.bodies.len() >= PAR_MIN {
             self.bodies
@@ -161,7 +192,13 @@ impl System {
                 .map(work)
                 .reduce(|| (0, 0.0), merge)
         } else {
-            self.bodies.iter_mut().zip(self.props.iter()).zip(self.slabs.iter_mut()).enumerate().map(work).fold((0, 0.0), merge)
+            self.bodies
+                .iter_mut()
+                .zip(self.props.iter())
+                .zip(self.slabs.iter_mut())
+                .enumerate()
+                .map(work)
+                .fold((0, 0.0), merge)
         };
         self.counters.fixed_slot_overflows += over;
         d2

@@ -15,8 +15,16 @@ pub struct V3 {
 }
 
 impl V3 {
-    pub const ZERO: V3 = V3 { x: 0.0, y: 0.0, z: 0.0 };
-    pub const EZ: V3 = V3 { x: 0.0, y: 0.0, z: 1.0 };
+    pub const ZERO: V3 = V3 {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+    };
+    pub const EZ: V3 = V3 {
+        x: 0.0,
+        y: 0.0,
+        z: 1.0,
+    };
 
     #[inline(always)]
     pub const fn new(x: Real, y: Real, z: Real) -> V3 {

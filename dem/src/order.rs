@@ -23,7 +23,9 @@ impl System {
             let iz = (((b.x.z - zc) / CELL).max(0.0) as u64).min(1 << 20);
             (iz * ny + iy) * nx + ix
         };
-        let mut order: Vec<(u64, u32, u32)> = (0..n).map(|s| (key(&self.bodies[s]), self.ids[s], s as u32)).collect();
+        let mut order: Vec<(u64, u32, u32)> = (0..n)
+            .map(|s| (key(&self.bodies[s]), self.ids[s], s as u32))
+            .collect();
         order.sort_unstable();
         if order.iter().enumerate().all(|(k, o)| o.2 as usize == k) {
             return;
@@ -47,7 +49,10 @@ impl System {
             if xi == V3::ZERO {
                 continue;
             }
-            let (a, b) = (new_of_old[self.pairs.i[k] as usize], new_of_old[self.pairs.j[k] as usize]);
+            let (a, b) = (
+                new_of_old[self.pairs.i[k] as usize],
+                new_of_old[self.pairs.j[k] as usize],
+            );
             kept.push(if a < b { (a, b, xi) } else { (b, a, -xi) });
         }
         kept.sort_unstable_by_key(|t| (t.0, t.1));

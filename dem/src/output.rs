@@ -29,14 +29,23 @@ pub struct Sink {
 const SINK_BUFFER: usize = 1 << 16;
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> DemError + '_ {
-    move |source| DemError::Io { path: path.display().to_string(), source }
+    move |source| DemError::Io {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 impl Sink {
     /// A sink for `path`; the file is created (or cut to what a checkpoint recorded, after
     /// [`Sink::restore`]) only at the first flush.
     pub fn create(path: &Path) -> Result<Sink, DemError> {
-        Ok(Sink { path: path.to_path_buf(), buf: Vec::new(), file: None, cut_to: 0, len: 0 })
+        Ok(Sink {
+            path: path.to_path_buf(),
+            buf: Vec::new(),
+            file: None,
+            cut_to: 0,
+            len: 0,
+        })
     }
     pub fn write(&mut self, s: &str) -> Result<(), DemError> {
         self.buf.extend_from_slice(s.as_bytes());
@@ -50,7 +59,11 @@ impl Sink {
     pub fn save(&mut self, w: &mut Writer) -> Result<(), DemError> {
         self.flush()?;
         // on disk before the checkpoint that records the length (survives a power cut too)
-        self.file.as_ref().expect("flush opens the file").sync_data().map_err(io(&self.path))?;
+        self.file
+            .as_ref()
+            .expect("flush opens the file")
+            .sync_data()
+            .map_err(io(&self.path))?;
         w.u64(self.len);
         Ok(())
     }
@@ -75,10 +88,20 @@ impl Sink {
     /// first time).
     pub fn flush(&mut self) -> Result<(), DemError> {
         if self.file.is_none() {
-            let f = OpenOptions::new().create(true).write(true).truncate(false).open(&self.path).map_err(io(&self.path))?;
+            let f = OpenOptions::new()
+                .create(true)
+                .write(true)
+                .truncate(false)
+                .open(&self.path)
+                .map_err(io(&self.path))?;
             f.set_len(self.cut_to).map_err(io(&self.path))?;
             drop(f);
-            self.file = Some(OpenOptions::new().append(true).open(&self.path).map_err(io(&self.path))?);
+            self.file = Some(
+                OpenOptions::new()
+                    .append(true)
+                    .open(&self.path)
+                    .map_err(io(&self.path))?,
+            );
         }
         let f = self.file.as_mut().expect("opened above");
         f.write_all(&self.buf).map_err(io(&self.path))?;
@@ -96,8 +119,13 @@ pub struct EnergyCsv {
 impl EnergyCsv {
     pub fn new(path: &Path, interval: u64) -> Result<Self, DemError> {
         let mut sink = Sink::create(path)?;
-        sink.write("step,time,box_z,translational,rotational,gravitational,elastic,temperature_h\n")?;
-        Ok(EnergyCsv { sink, interval: interval.max(1) })
+        sink.write(
+            "step,time,box_z,translational,rotational,gravitational,elastic,temperature_h\n",
+        )?;
+        Ok(EnergyCsv {
+            sink,
+            interval: interval.max(1),
+        })
     }
 }
 
@@ -144,7 +172,11 @@ pub struct LammpsDump {
 
 impl LammpsDump {
     pub fn new(path: &Path, interval: u64) -> Result<Self, DemError> {
-        Ok(LammpsDump { sink: Sink::create(path)?, interval: interval.max(1), last: None })
+        Ok(LammpsDump {
+            sink: Sink::create(path)?,
+            interval: interval.max(1),
+            last: None,
+        })
     }
 
     fn frame(&mut self, sys: &System) -> Result<(), DemError> {
@@ -154,7 +186,12 @@ impl LammpsDump {
         self.last = Some(sys.steps());
         let c = sys.config().container;
         let (zc, _) = sys.container_at_now();
-        let zhi = zc + c.height.unwrap_or_else(|| (0..sys.len()).map(|i| sys.position(i).z - zc + sys.radius(i)).fold(1.0, f64::max));
+        let zhi = zc
+            + c.height.unwrap_or_else(|| {
+                (0..sys.len())
+                    .map(|i| sys.position(i).z - zc + sys.radius(i))
+                    .fold(1.0, f64::max)
+            });
         let mut s = format!(
             "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n0 {}\n0 {}\n{} {}\nITEM: ATOMS id type x y z vx vy vz wx wy wz radius\n",
             sys.steps(),
@@ -166,7 +203,21 @@ impl LammpsDump {
         );
         sys.for_each_sphere(|id, x, v, w, r| {
             use std::fmt::Write;
-            let _ = writeln!(s, "{} 1 {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {}", id + 1, x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z, r);
+            let _ = writeln!(
+                s,
+                "{} 1 {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {}",
+                id + 1,
+                x.x,
+                x.y,
+                x.z,
+                v.x,
+                v.y,
+                v.z,
+                w.x,
+                w.y,
+                w.z,
+                r
+            );
         });
         self.sink.write(&s)
     }

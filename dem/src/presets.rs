@@ -11,7 +11,10 @@ use crate::scene::*;
 /// Every preset name: the `paper/` family in Table 1 order, then the `lowfriction/` family.
 pub fn names() -> Vec<String> {
     let v = table_names();
-    let alt: Vec<String> = v.iter().map(|n| n.replacen("paper/", "lowfriction/", 1)).collect();
+    let alt: Vec<String> = v
+        .iter()
+        .map(|n| n.replacen("paper/", "lowfriction/", 1))
+        .collect();
     v.into_iter().chain(alt).collect()
 }
 
@@ -49,27 +52,63 @@ pub fn bed(name: &str, n: usize, psi_percent: f64) -> Scene {
         name: Some(name.to_string()),
         seed: Some(1),
         dt: Some(1e-4),
-        run: Some(RunSpec { cycles: Some(75.0), measure_from_cycles: Some(25.0), ..Default::default() }),
-        particles: Some(ParticleSpec { count: n, diameter: Some([1.0, 1.0]), area_fraction: Some(psi_percent / 100.0), placement: None }),
-        box_: Some(BoxSpec { height: Some(1.8), top: Some(true), ..Default::default() }),
-        drive: Some(DriveSpec { amplitude: Some(1.2), frequency: Some(0.5), phase: Some(0.0), ..Default::default() }),
-        scatterers: Some(ScatterSpec { fraction: phi_s, diameter: Some([0.6, 0.8]), center_offset: Some(0.15) }),
-        corners: Some(CornerSpec { enabled: Some(true), diameter: Some(1.0) }),
-        contact: Some(ContactSpecs { all: Some(ContactSpec::full(&Default::default())), ..Default::default() }),
-        output: Some(OutputSpec { sample_interval: Some(0.05), ..Default::default() }),
+        run: Some(RunSpec {
+            cycles: Some(75.0),
+            measure_from_cycles: Some(25.0),
+            ..Default::default()
+        }),
+        particles: Some(ParticleSpec {
+            count: n,
+            diameter: Some([1.0, 1.0]),
+            area_fraction: Some(psi_percent / 100.0),
+            placement: None,
+        }),
+        box_: Some(BoxSpec {
+            height: Some(1.8),
+            top: Some(true),
+            ..Default::default()
+        }),
+        drive: Some(DriveSpec {
+            amplitude: Some(1.2),
+            frequency: Some(0.5),
+            phase: Some(0.0),
+            ..Default::default()
+        }),
+        scatterers: Some(ScatterSpec {
+            fraction: phi_s,
+            diameter: Some([0.6, 0.8]),
+            center_offset: Some(0.15),
+        }),
+        corners: Some(CornerSpec {
+            enabled: Some(true),
+            diameter: Some(1.0),
+        }),
+        contact: Some(ContactSpecs {
+            all: Some(ContactSpec::full(&Default::default())),
+            ..Default::default()
+        }),
+        output: Some(OutputSpec {
+            sample_interval: Some(0.05),
+            ..Default::default()
+        }),
         ..Default::default()
     }
 }
 
 /// The preset of that name, or None.
 pub fn preset(name: &str) -> Option<Scene> {
-    let Some(rest) = name.strip_prefix("lowfriction/") else { return literal(name) };
+    let Some(rest) = name.strip_prefix("lowfriction/") else {
+        return literal(name);
+    };
     let mut s = literal(&format!("paper/{rest}"))?;
     s.name = Some(name.to_string());
     if s.scatterers.is_some() {
         // slightly frictional plate and board, lower scatterers (docs/reproduction.md)
         let c = s.contact.as_mut()?;
-        let wall = ContactSpec { mu: Some(LOW_WALL_MU), ..Default::default() };
+        let wall = ContactSpec {
+            mu: Some(LOW_WALL_MU),
+            ..Default::default()
+        };
         c.bottom = Some(wall);
         c.top = Some(wall);
         s.scatterers.as_mut()?.center_offset = Some(LOW_CENTER_OFFSET);
@@ -112,18 +151,53 @@ fn literal(name: &str) -> Option<Scene> {
         return Some(sc);
     }
     if rest == "undulation-1300" {
-        let p = crate::ContactParams { kn: 2.0e4, kt: 1.0e4, eta_n: 38.0, eta_t: 38.0, mu: 0.4, ..Default::default() };
+        let p = crate::ContactParams {
+            kn: 2.0e4,
+            kt: 1.0e4,
+            eta_n: 38.0,
+            eta_t: 38.0,
+            mu: 0.4,
+            ..Default::default()
+        };
         return Some(Scene {
             name: Some(name.to_string()),
             seed: Some(1),
             dt: Some(1e-4),
-            run: Some(RunSpec { cycles: Some(75.0), measure_from_cycles: Some(25.0), ..Default::default() }),
-            particles: Some(ParticleSpec { count: 1300, diameter: Some([0.8, 1.0]), area_fraction: None, placement: Some(Placement::Layers) }),
-            box_: Some(BoxSpec { lx: Some(60.0), ly: Some(4.5), height: None, top: Some(false) }),
-            drive: Some(DriveSpec { amplitude: Some(1.2), frequency: Some(0.5), phase: Some(0.0), ..Default::default() }),
-            corners: Some(CornerSpec { enabled: Some(false), diameter: None }),
-            contact: Some(ContactSpecs { all: Some(ContactSpec::full(&p)), ..Default::default() }),
-            output: Some(OutputSpec { sample_interval: Some(0.05), ..Default::default() }),
+            run: Some(RunSpec {
+                cycles: Some(75.0),
+                measure_from_cycles: Some(25.0),
+                ..Default::default()
+            }),
+            particles: Some(ParticleSpec {
+                count: 1300,
+                diameter: Some([0.8, 1.0]),
+                area_fraction: None,
+                placement: Some(Placement::Layers),
+            }),
+            box_: Some(BoxSpec {
+                lx: Some(60.0),
+                ly: Some(4.5),
+                height: None,
+                top: Some(false),
+            }),
+            drive: Some(DriveSpec {
+                amplitude: Some(1.2),
+                frequency: Some(0.5),
+                phase: Some(0.0),
+                ..Default::default()
+            }),
+            corners: Some(CornerSpec {
+                enabled: Some(false),
+                diameter: None,
+            }),
+            contact: Some(ContactSpecs {
+                all: Some(ContactSpec::full(&p)),
+                ..Default::default()
+            }),
+            output: Some(OutputSpec {
+                sample_interval: Some(0.05),
+                ..Default::default()
+            }),
             ..Default::default()
         });
     }
@@ -145,7 +219,10 @@ mod tests {
 
     #[test]
     fn the_low_friction_reading_differs_from_the_paper_one_only_in_walls_and_scatterer_height() {
-        let (p, l) = (preset("lowfriction/steady-1000-6.5").unwrap(), preset("paper/steady-1000-6.5").unwrap());
+        let (p, l) = (
+            preset("lowfriction/steady-1000-6.5").unwrap(),
+            preset("paper/steady-1000-6.5").unwrap(),
+        );
         let (bp, bl) = (p.build().unwrap(), l.build().unwrap());
         assert_eq!(bp.config.families.bottom.mu, LOW_WALL_MU);
         assert_eq!(bp.config.families.top.mu, LOW_WALL_MU);
@@ -155,12 +232,17 @@ mod tests {
         assert!((bp.fixed[0].x.z - (1.8 + LOW_CENTER_OFFSET)).abs() < 1e-12);
         assert!((bl.fixed[0].x.z - 1.95).abs() < 1e-12);
         // the undulation scene has no scatterers and stays as the letter gives it
-        assert_eq!(preset("paper/undulation-1300").unwrap().contact, preset("lowfriction/undulation-1300").unwrap().contact);
+        assert_eq!(
+            preset("paper/undulation-1300").unwrap().contact,
+            preset("lowfriction/undulation-1300").unwrap().contact
+        );
     }
 
     #[test]
     fn unknown_keys_are_refused_with_their_name() {
-        let e = Scene::from_toml("[drive]\namplitud = 1.2\n").unwrap_err().to_string();
+        let e = Scene::from_toml("[drive]\namplitud = 1.2\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("amplitud") && e.contains("amplitude"), "{e}");
     }
 }

@@ -63,7 +63,13 @@ pub struct Runner<'a> {
 impl<'a> Runner<'a> {
     /// A runner with these observers and checkpoint policy.
     pub fn new(observers: Vec<Box<dyn Observer + 'a>>, checkpoint: Option<CheckpointPlan>) -> Self {
-        Runner { observers, checkpoint, health: Health::default(), on_stage: None, resumed: false }
+        Runner {
+            observers,
+            checkpoint,
+            health: Health::default(),
+            on_stage: None,
+            resumed: false,
+        }
     }
 
     fn stage(&mut self, s: Stage) {
@@ -74,7 +80,9 @@ impl<'a> Runner<'a> {
 
     /// Writes a checkpoint now (after a health check: a bad state never reaches a checkpoint).
     pub fn checkpoint_now(&mut self, sys: &System) -> Result<(), DemError> {
-        let Some(plan) = self.checkpoint.clone() else { return Ok(()) };
+        let Some(plan) = self.checkpoint.clone() else {
+            return Ok(());
+        };
         self.health.check(sys)?;
         let mut w = Writer::default();
         w.u64(self.observers.len() as u64);
@@ -94,18 +102,27 @@ impl<'a> Runner<'a> {
     /// here: the observers' files are cut back to the checkpoint at their first write.
     pub fn resume(&mut self, sys: &mut System) -> Result<(), DemError> {
         let Some(plan) = &self.checkpoint else {
-            return Err(DemError::Checkpoint("no checkpoint path to resume from".into()));
+            return Err(DemError::Checkpoint(
+                "no checkpoint path to resume from".into(),
+            ));
         };
         let blob = sys.read_checkpoint(&plan.path)?;
         let mut r = Reader::new(&blob);
         let n = r.u64()? as usize;
         if n != self.observers.len() {
-            return Err(DemError::Checkpoint(format!("holds {n} observers, this run has {}", self.observers.len())));
+            return Err(DemError::Checkpoint(format!(
+                "holds {n} observers, this run has {}",
+                self.observers.len()
+            )));
         }
         for o in self.observers.iter_mut() {
             let name = r.bytes()?;
             if name != o.name().as_bytes() {
-                return Err(DemError::Checkpoint(format!("observer `{}` where `{}` was expected", String::from_utf8_lossy(name), o.name())));
+                return Err(DemError::Checkpoint(format!(
+                    "observer `{}` where `{}` was expected",
+                    String::from_utf8_lossy(name),
+                    o.name()
+                )));
             }
             o.restore(&mut r)?;
         }
@@ -118,7 +135,13 @@ impl<'a> Runner<'a> {
     /// Steps until `sys.steps() == until`, calling observers, checking for blow-ups,
     /// checkpointing (also at step 0, so a run folder always holds one) and reporting progress
     /// (the callback gets the step count about every `progress_every` steps).
-    pub fn run(&mut self, sys: &mut System, until: u64, progress_every: u64, progress: &mut dyn FnMut(u64)) -> Result<(), DemError> {
+    pub fn run(
+        &mut self,
+        sys: &mut System,
+        until: u64,
+        progress_every: u64,
+        progress: &mut dyn FnMut(u64),
+    ) -> Result<(), DemError> {
         if sys.steps() == 0 && !self.resumed {
             for o in self.observers.iter_mut() {
                 o.observe(sys)?;
@@ -131,19 +154,19 @@ impl<'a> Runner<'a> {
             sys.step();
             let s = sys.steps();
             for o in self.observers.iter_mut() {
-                if s % o.interval() == 0 {
+                if s.is_multiple_of(o.interval()) {
                     o.observe(sys)?;
                 }
             }
-            if s % HEALTH_EVERY == 0 {
+            if s.is_multiple_of(HEALTH_EVERY) {
                 self.health.check(sys)?;
             }
             if let Some(plan) = &self.checkpoint {
-                if s % plan.every == 0 && s < until {
+                if s.is_multiple_of(plan.every) && s < until {
                     self.checkpoint_now(sys)?;
                 }
             }
-            if s % progress_every == 0 {
+            if s.is_multiple_of(progress_every) {
                 progress(s);
             }
         }

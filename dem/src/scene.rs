@@ -254,7 +254,10 @@ fn positive(field: &str, v: Real) -> Result<Real, DemError> {
 
 fn range_pair(field: &str, d: [Real; 2]) -> Result<(Real, Real), DemError> {
     if !(d[0] > 0.0 && d[1] >= d[0] && d[1].is_finite()) {
-        return Err(DemError::Invalid(format!("{field} = [{}, {}] must satisfy 0 < min <= max", d[0], d[1])));
+        return Err(DemError::Invalid(format!(
+            "{field} = [{}, {}] must satisfy 0 < min <= max",
+            d[0], d[1]
+        )));
     }
     Ok((d[0], d[1]))
 }
@@ -277,7 +280,9 @@ impl Scene {
         let r = self.run.get_or_insert_with(RunSpec::default);
         r.cycles = Some(cycles);
         r.time = None;
-        if r.measure_from_time.is_none() && r.measure_from_cycles.unwrap_or(DEFAULT_MEASURE_FROM_CYCLES) >= cycles {
+        if r.measure_from_time.is_none()
+            && r.measure_from_cycles.unwrap_or(DEFAULT_MEASURE_FROM_CYCLES) >= cycles
+        {
             r.measure_from_cycles = Some(cycles / 3.0);
         }
     }
@@ -303,24 +308,50 @@ impl Scene {
         let ds = self.drive.clone().unwrap_or_default();
         let frequency = ds.frequency.unwrap_or(0.5);
         if !(frequency >= 0.0 && frequency.is_finite()) {
-            return Err(DemError::range("drive.frequency", frequency, "must be >= 0 and finite"));
+            return Err(DemError::range(
+                "drive.frequency",
+                frequency,
+                "must be >= 0 and finite",
+            ));
         }
         let w = 2.0 * std::f64::consts::PI * frequency;
         let amplitude = match (ds.amplitude, ds.gamma) {
-            (Some(_), Some(_)) => return Err(DemError::Invalid("drive: give amplitude or gamma, not both".into())),
+            (Some(_), Some(_)) => {
+                return Err(DemError::Invalid(
+                    "drive: give amplitude or gamma, not both".into(),
+                ))
+            }
             (Some(a), None) => a,
             (None, Some(g)) if frequency > 0.0 => g * gravity / (w * w),
-            (None, Some(_)) => return Err(DemError::Invalid("drive.gamma needs drive.frequency > 0".into())),
+            (None, Some(_)) => {
+                return Err(DemError::Invalid(
+                    "drive.gamma needs drive.frequency > 0".into(),
+                ))
+            }
             (None, None) => 1.2,
         };
-        let period = if frequency > 0.0 { 1.0 / frequency } else { Real::INFINITY };
+        let period = if frequency > 0.0 {
+            1.0 / frequency
+        } else {
+            Real::INFINITY
+        };
         let stop_time = match (ds.stop_after_cycles, ds.stop_time) {
-            (Some(_), Some(_)) => return Err(DemError::Invalid("drive: give stop_after_cycles or stop_time, not both".into())),
+            (Some(_), Some(_)) => {
+                return Err(DemError::Invalid(
+                    "drive: give stop_after_cycles or stop_time, not both".into(),
+                ))
+            }
             (Some(c), None) => c * period,
             (None, Some(t)) => t,
             (None, None) => Real::INFINITY,
         };
-        let drive = Drive { amplitude, frequency, phase: ds.phase.unwrap_or(0.0), form: ds.form.unwrap_or(DriveForm::Sin), stop_time };
+        let drive = Drive {
+            amplitude,
+            frequency,
+            phase: ds.phase.unwrap_or(0.0),
+            form: ds.form.unwrap_or(DriveForm::Sin),
+            stop_time,
+        };
         drive.validate()?;
         // particles and box
         let (mut spheres, lx, ly, generated) = match (&self.particles, &self.sphere) {
@@ -367,7 +398,12 @@ impl Scene {
             return Err(DemError::range("box.height", height, format!("must exceed the largest sphere diameter {d_max} (spheres must fit between the plate and the board)")));
         }
         let gamma = drive.gamma(gravity);
-        if generated.is_some() && drive.amplitude > 0.0 && frequency > 0.0 && gravity > 0.0 && gamma < 1.0 {
+        if generated.is_some()
+            && drive.amplitude > 0.0
+            && frequency > 0.0
+            && gravity > 0.0
+            && gamma < 1.0
+        {
             return Err(DemError::Invalid(format!(
                 "drive: Gamma = A (2 pi f)^2 / g = {gamma:.4} < 1 never lifts a sphere off the plate (the spheres start at rest on it); \
                  raise drive.amplitude or drive.frequency, or set drive.amplitude = 0 for a box at rest"
@@ -382,7 +418,15 @@ impl Scene {
             }
             if s.fraction > 0.0 {
                 let dr = range_pair("scatterers.diameter", s.diameter.unwrap_or([0.6, 0.8]))?;
-                let (sc, phi) = bed::scatterers(lx, ly, height, s.fraction, dr, s.center_offset.unwrap_or(0.15), seed)?;
+                let (sc, phi) = bed::scatterers(
+                    lx,
+                    ly,
+                    height,
+                    s.fraction,
+                    dr,
+                    s.center_offset.unwrap_or(0.15),
+                    seed,
+                )?;
                 scatterer_count = sc.len();
                 scatterer_fraction = phi;
                 fixed.extend(sc);
@@ -390,13 +434,18 @@ impl Scene {
         }
         let c = self.corners.clone().unwrap_or_default();
         let mut corner_count = 0;
-        if c.enabled.unwrap_or(generated.is_some() && self.scatterers.is_some()) {
+        if c.enabled
+            .unwrap_or(generated.is_some() && self.scatterers.is_some())
+        {
             let dc = positive("corners.diameter", c.diameter.unwrap_or(1.0))?;
             fixed.extend(bed::corners(lx, ly, dc));
             corner_count = 4;
         }
         for (k, f) in self.fixed.iter().flatten().enumerate() {
-            fixed.push(FixedSphere { x: v3(f.x), d: positive(&format!("fixed[{k}].d"), f.d)? });
+            fixed.push(FixedSphere {
+                x: v3(f.x),
+                d: positive(&format!("fixed[{k}].d"), f.d)?,
+            });
         }
         if let Some((d, placement)) = generated {
             spheres = match placement {
@@ -413,37 +462,79 @@ impl Scene {
         let cs = self.contact.clone().unwrap_or_default();
         let base = cs.all.unwrap_or_default().apply(ContactParams::default());
         let fam = |s: &Option<ContactSpec>| s.unwrap_or_default().apply(base);
-        let families = Families { pair: fam(&cs.pair), fixed: fam(&cs.fixed), bottom: fam(&cs.bottom), top: fam(&cs.top), side: fam(&cs.side) };
+        let families = Families {
+            pair: fam(&cs.pair),
+            fixed: fam(&cs.fixed),
+            bottom: fam(&cs.bottom),
+            top: fam(&cs.top),
+            side: fam(&cs.side),
+        };
         let config = SystemConfig {
             dt: self.dt.unwrap_or(1e-4),
             scheme: self.scheme.unwrap_or(Scheme::Ab2),
             gravity,
-            container: Container { lx, ly, height: top.then_some(height), drive },
+            container: Container {
+                lx,
+                ly,
+                height: top.then_some(height),
+                drive,
+            },
             families,
             skin: self.neighbor_skin.unwrap_or(0.1),
             spatial_sort: self.spatial_sort.unwrap_or(true),
         };
         // run plan
         let r = self.run.clone().unwrap_or_default();
-        let in_time = |cycles: Option<Real>, time: Option<Real>, default_cycles: Real, what: &str| -> Result<Real, DemError> {
+        let in_time = |cycles: Option<Real>,
+                       time: Option<Real>,
+                       default_cycles: Real,
+                       what: &str|
+         -> Result<Real, DemError> {
             match (cycles, time) {
-                (Some(_), Some(_)) => Err(DemError::Invalid(format!("run: give {what}cycles or {what}time, not both"))),
+                (Some(_), Some(_)) => Err(DemError::Invalid(format!(
+                    "run: give {what}cycles or {what}time, not both"
+                ))),
                 (None, Some(t)) => Ok(t),
                 (Some(c), None) if period.is_finite() => Ok(c * period),
                 (None, None) if period.is_finite() => Ok(default_cycles * period),
-                _ => Err(DemError::Invalid(format!("run: without a drive give the {what}time (time units)"))),
+                _ => Err(DemError::Invalid(format!(
+                    "run: without a drive give the {what}time (time units)"
+                ))),
             }
         };
         let t_end = in_time(r.cycles, r.time, 75.0, "")?;
-        let length_key = if r.time.is_some() { "run.time" } else { "run.cycles" };
+        let length_key = if r.time.is_some() {
+            "run.time"
+        } else {
+            "run.cycles"
+        };
         if !(t_end > 0.0 && t_end.is_finite()) {
-            return Err(DemError::range(length_key, r.time.or(r.cycles).unwrap_or(t_end), "the run length must be > 0 and finite"));
+            return Err(DemError::range(
+                length_key,
+                r.time.or(r.cycles).unwrap_or(t_end),
+                "the run length must be > 0 and finite",
+            ));
         }
         let explicit_window = r.measure_from_cycles.is_some() || r.measure_from_time.is_some();
-        let mut t_measure = in_time(r.measure_from_cycles, r.measure_from_time, DEFAULT_MEASURE_FROM_CYCLES, "measure_from_")?;
+        let mut t_measure = in_time(
+            r.measure_from_cycles,
+            r.measure_from_time,
+            DEFAULT_MEASURE_FROM_CYCLES,
+            "measure_from_",
+        )?;
         if !(t_measure >= 0.0 && t_measure.is_finite()) {
-            let key = if r.measure_from_time.is_some() { "run.measure_from_time" } else { "run.measure_from_cycles" };
-            return Err(DemError::range(key, r.measure_from_time.or(r.measure_from_cycles).unwrap_or(t_measure), "must be >= 0 and finite"));
+            let key = if r.measure_from_time.is_some() {
+                "run.measure_from_time"
+            } else {
+                "run.measure_from_cycles"
+            };
+            return Err(DemError::range(
+                key,
+                r.measure_from_time
+                    .or(r.measure_from_cycles)
+                    .unwrap_or(t_measure),
+                "must be >= 0 and finite",
+            ));
         }
         if t_measure >= t_end {
             if explicit_window {
@@ -464,7 +555,11 @@ impl Scene {
         let o = self.output.clone().unwrap_or_default();
         let sample_interval = o.sample_interval.unwrap_or(0.05);
         if !(sample_interval > 0.0 && sample_interval <= 0.05) {
-            return Err(DemError::range("output.sample_interval", sample_interval, "must be in (0, 0.05] (SPEC: at most 0.05)"));
+            return Err(DemError::range(
+                "output.sample_interval",
+                sample_interval,
+                "must be in (0, 0.05] (SPEC: at most 0.05)",
+            ));
         }
         if sample_interval > t_end - t_measure {
             return Err(DemError::range(
@@ -475,11 +570,22 @@ impl Scene {
         }
         let phase_bins = o.phase_bins.unwrap_or(0);
         if phase_bins > MAX_PHASE_BINS {
-            return Err(DemError::range("output.phase_bins", phase_bins as Real, format!("must be in [0, {MAX_PHASE_BINS}]")));
+            return Err(DemError::range(
+                "output.phase_bins",
+                phase_bins as Real,
+                format!("must be in [0, {MAX_PHASE_BINS}]"),
+            ));
         }
-        let energy_interval = positive("output.energy_interval", o.energy_interval.unwrap_or(0.05))?;
-        let checkpoint_interval = positive("output.checkpoint_interval", o.checkpoint_interval.unwrap_or(10.0))?;
-        let dump_interval = o.dump_interval.map(|d| positive("output.dump_interval", d)).transpose()?;
+        let energy_interval =
+            positive("output.energy_interval", o.energy_interval.unwrap_or(0.05))?;
+        let checkpoint_interval = positive(
+            "output.checkpoint_interval",
+            o.checkpoint_interval.unwrap_or(10.0),
+        )?;
+        let dump_interval = o
+            .dump_interval
+            .map(|d| positive("output.dump_interval", d))
+            .transpose()?;
         Ok(Built {
             name: self.name.clone().unwrap_or_else(|| "scene".into()),
             seed,

@@ -35,7 +35,12 @@ impl Props {
     /// Sphere of diameter d: m = d^3, I = m d^2 / 10.
     pub fn of_diameter(d: Real) -> Props {
         let m = d * d * d;
-        Props { r: 0.5 * d, m, inv_m: 1.0 / m, inv_i: 10.0 / (m * d * d) }
+        Props {
+            r: 0.5 * d,
+            m,
+            inv_m: 1.0 / m,
+            inv_i: 10.0 / (m * d * d),
+        }
     }
 }
 
@@ -51,7 +56,12 @@ pub struct Slab {
 
 impl Default for Slab {
     fn default() -> Self {
-        Slab { wall_touch: 0, wall_xi: [V3::ZERO; WALLS], fix_id: [NO_FIXED; FIXED_SLOTS], fix_xi: [V3::ZERO; FIXED_SLOTS] }
+        Slab {
+            wall_touch: 0,
+            wall_xi: [V3::ZERO; WALLS],
+            fix_id: [NO_FIXED; FIXED_SLOTS],
+            fix_xi: [V3::ZERO; FIXED_SLOTS],
+        }
     }
 }
 

@@ -42,7 +42,13 @@ pub struct Families {
 impl Families {
     /// The same coefficients for every family.
     pub fn uniform(p: ContactParams) -> Families {
-        Families { pair: p, fixed: p, bottom: p, top: p, side: p }
+        Families {
+            pair: p,
+            fixed: p,
+            bottom: p,
+            top: p,
+            side: p,
+        }
     }
     fn all(&self) -> [(&'static str, &ContactParams); 5] {
         [
@@ -126,11 +132,18 @@ pub struct System {
 
 /// The family with the shortest collision time for the smallest mass: its name, its parameters
 /// and t_c.
-fn shortest_collision(cfg: &SystemConfig, m_min: Real, has_pairs: bool, has_fixed: bool) -> Option<(&'static str, ContactParams, Real)> {
+fn shortest_collision(
+    cfg: &SystemConfig,
+    m_min: Real,
+    has_pairs: bool,
+    has_fixed: bool,
+) -> Option<(&'static str, ContactParams, Real)> {
     let f = &cfg.families;
     let top = cfg.container.height.is_some();
-    let mut cands: Vec<(&'static str, &ContactParams, Option<Real>)> =
-        vec![("contact.bottom", &f.bottom, None), ("contact.side", &f.side, None)];
+    let mut cands: Vec<(&'static str, &ContactParams, Option<Real>)> = vec![
+        ("contact.bottom", &f.bottom, None),
+        ("contact.side", &f.side, None),
+    ];
     if top {
         cands.push(("contact.top", &f.top, None));
     }
@@ -144,7 +157,9 @@ fn shortest_collision(cfg: &SystemConfig, m_min: Real, has_pairs: bool, has_fixe
     let mut worst: Option<(&'static str, ContactParams, Real)> = None;
     for (name, p, mj) in cands {
         let mred = mj.map_or(m_min, |mj| m_min * mj / (m_min + mj));
-        let tc = p.collision_time(m_min, mj).unwrap_or(std::f64::consts::PI * (mred / p.kn).sqrt());
+        let tc = p
+            .collision_time(m_min, mj)
+            .unwrap_or(std::f64::consts::PI * (mred / p.kn).sqrt());
         if worst.is_none_or(|w| tc < w.2) {
             worst = Some((name, *p, tc));
         }
@@ -153,11 +168,24 @@ fn shortest_collision(cfg: &SystemConfig, m_min: Real, has_pairs: bool, has_fixe
 }
 
 /// Refuses a dt above a tenth of the shortest collision time.
-fn check_time_step(cfg: &SystemConfig, m_min: Real, has_pairs: bool, has_fixed: bool) -> Result<(), DemError> {
+fn check_time_step(
+    cfg: &SystemConfig,
+    m_min: Real,
+    has_pairs: bool,
+    has_fixed: bool,
+) -> Result<(), DemError> {
     if let Some((name, p, tc)) = shortest_collision(cfg, m_min, has_pairs, has_fixed) {
         let limit = tc / 10.0;
         if cfg.dt > limit {
-            return Err(DemError::TimeStepTooLarge { dt: cfg.dt, family: name.to_string(), kn: p.kn, eta_n: p.eta_n, mass: m_min, t_c: tc, limit });
+            return Err(DemError::TimeStepTooLarge {
+                dt: cfg.dt,
+                family: name.to_string(),
+                kn: p.kn,
+                eta_n: p.eta_n,
+                mass: m_min,
+                t_c: tc,
+                limit,
+            });
         }
     }
     Ok(())
@@ -165,15 +193,27 @@ fn check_time_step(cfg: &SystemConfig, m_min: Real, has_pairs: bool, has_fixed: 
 
 impl System {
     /// Builds a system, refusing bad parameters, a too large dt and overlapping initial spheres.
-    pub fn new(cfg: SystemConfig, spheres: &[Sphere], fixed: &[FixedSphere]) -> Result<System, DemError> {
+    pub fn new(
+        cfg: SystemConfig,
+        spheres: &[Sphere],
+        fixed: &[FixedSphere],
+    ) -> Result<System, DemError> {
         if !(cfg.dt > 0.0 && cfg.dt.is_finite()) {
             return Err(DemError::range("dt", cfg.dt, "must be > 0 and finite"));
         }
         if !(cfg.gravity >= 0.0 && cfg.gravity.is_finite()) {
-            return Err(DemError::range("gravity", cfg.gravity, "must be >= 0 and finite"));
+            return Err(DemError::range(
+                "gravity",
+                cfg.gravity,
+                "must be >= 0 and finite",
+            ));
         }
         if !(cfg.skin > 0.0 && cfg.skin.is_finite()) {
-            return Err(DemError::range("neighbor_skin", cfg.skin, "must be > 0 and finite"));
+            return Err(DemError::range(
+                "neighbor_skin",
+                cfg.skin,
+                "must be > 0 and finite",
+            ));
         }
         cfg.container.validate()?;
         for (name, p) in cfg.families.all() {
@@ -181,11 +221,17 @@ impl System {
         }
         for (i, s) in spheres.iter().enumerate() {
             if !(s.d > 0.0 && s.d.is_finite()) {
-                return Err(DemError::range(format!("sphere[{i}].d"), s.d, "must be > 0"));
+                return Err(DemError::range(
+                    format!("sphere[{i}].d"),
+                    s.d,
+                    "must be > 0",
+                ));
             }
             let fin = |v: V3| v.x.is_finite() && v.y.is_finite() && v.z.is_finite();
             if !(fin(s.x) && fin(s.v) && fin(s.w)) {
-                return Err(DemError::Invalid(format!("sphere {i} has a non-finite position, velocity or spin")));
+                return Err(DemError::Invalid(format!(
+                    "sphere {i} has a non-finite position, velocity or spin"
+                )));
             }
         }
         for (i, s) in fixed.iter().enumerate() {
@@ -193,17 +239,36 @@ impl System {
                 return Err(DemError::range(format!("fixed[{i}].d"), s.d, "must be > 0"));
             }
         }
-        let m_min = spheres.iter().map(|s| s.d.powi(3)).fold(Real::INFINITY, Real::min);
+        let m_min = spheres
+            .iter()
+            .map(|s| s.d.powi(3))
+            .fold(Real::INFINITY, Real::min);
         if spheres.is_empty() {
-            return Err(DemError::Invalid("a scene needs at least one mobile sphere".into()));
+            return Err(DemError::Invalid(
+                "a scene needs at least one mobile sphere".into(),
+            ));
         }
         check_time_step(&cfg, m_min, spheres.len() > 1, !fixed.is_empty())?;
         let props: Vec<Props> = spheres.iter().map(|s| Props::of_diameter(s.d)).collect();
-        let bodies: Vec<Body> = spheres.iter().map(|s| Body { x: s.x, v: s.v, w: s.w, ..Default::default() }).collect();
+        let bodies: Vec<Body> = spheres
+            .iter()
+            .map(|s| Body {
+                x: s.x,
+                v: s.v,
+                w: s.w,
+                ..Default::default()
+            })
+            .collect();
         let rmax = props.iter().map(|p| p.r).fold(0.0, Real::max);
         let sgrid = (!fixed.is_empty()).then(|| {
             let list: Vec<(V3, Real)> = fixed.iter().map(|f| (f.x, 0.5 * f.d)).collect();
-            StaticGrid::new(&list, cfg.container.lx, cfg.container.ly, rmax + cfg.skin, 1.0)
+            StaticGrid::new(
+                &list,
+                cfg.container.lx,
+                cfg.container.ly,
+                rmax + cfg.skin,
+                1.0,
+            )
         });
         let f = &cfg.families;
         let mut rotation = f.bottom.has_tangential() || f.side.has_tangential();
@@ -244,7 +309,13 @@ impl System {
             let dist = (x[i] - x[j]).norm();
             let rsum = r[i] + r[j];
             if dist < rsum {
-                return Err(DemError::Overlap { i, j, overlap: rsum - dist, dist, rsum });
+                return Err(DemError::Overlap {
+                    i,
+                    j,
+                    overlap: rsum - dist,
+                    dist,
+                    rsum,
+                });
             }
         }
         let c = &self.cfg.container;
@@ -253,10 +324,20 @@ impl System {
             let zb = p.z - zc;
             // a resting contact (overlap up to 1 % of the radius) is allowed
             let q = rr * 0.99;
-            let out = p.x < q || p.x > c.lx - q || p.y < q || p.y > c.ly - q || zb < q
+            let out = p.x < q
+                || p.x > c.lx - q
+                || p.y < q
+                || p.y > c.ly - q
+                || zb < q
                 || c.height.is_some_and(|h| zb > h - q);
             if out {
-                return Err(DemError::OutsideBox { i, x: p.x, y: p.y, z: p.z, r: *rr });
+                return Err(DemError::OutsideBox {
+                    i,
+                    x: p.x,
+                    y: p.y,
+                    z: p.z,
+                    r: *rr,
+                });
             }
             if let Some(g) = &self.sgrid {
                 let pb = V3::new(p.x, p.y, zb);
@@ -268,7 +349,9 @@ impl System {
                     }
                 });
                 if let Some((id, ov)) = hit {
-                    return Err(DemError::Invalid(format!("initial sphere {i} overlaps fixed sphere {id} by {ov:.3e}; move it")));
+                    return Err(DemError::Invalid(format!(
+                        "initial sphere {i} overlaps fixed sphere {id} by {ov:.3e}; move it"
+                    )));
                 }
             }
         }
@@ -319,8 +402,18 @@ impl System {
 
     /// The largest dt the system accepts: a tenth of its shortest collision time.
     pub fn time_step_limit(&self) -> Real {
-        let m_min = self.props.iter().map(|p| p.m).fold(Real::INFINITY, Real::min);
-        shortest_collision(&self.cfg, m_min, self.bodies.len() > 1, !self.fixed.is_empty()).map_or(Real::INFINITY, |w| w.2 / 10.0)
+        let m_min = self
+            .props
+            .iter()
+            .map(|p| p.m)
+            .fold(Real::INFINITY, Real::min);
+        shortest_collision(
+            &self.cfg,
+            m_min,
+            self.bodies.len() > 1,
+            !self.fixed.is_empty(),
+        )
+        .map_or(Real::INFINITY, |w| w.2 / 10.0)
     }
     /// The configuration.
     pub fn config(&self) -> &SystemConfig {
@@ -381,7 +474,13 @@ impl System {
     pub fn for_each_sphere(&self, mut f: impl FnMut(usize, V3, V3, V3, Real)) {
         for id in 0..self.bodies.len() {
             let s = self.slot(id);
-            f(id, self.bodies[s].x, self.bodies[s].v, self.bodies[s].w, self.props[s].r);
+            f(
+                id,
+                self.bodies[s].x,
+                self.bodies[s].v,
+                self.bodies[s].w,
+                self.props[s].r,
+            );
         }
     }
     /// The fixed spheres (box frame).
@@ -412,7 +511,9 @@ impl System {
         for i in 0..n {
             for j in i + 1..n {
                 let r = self.props[i].r + self.props[j].r;
-                if (self.bodies[i].x - self.bodies[j].x).norm2() < r * r && !listed.contains(&(i as u32, j as u32)) {
+                if (self.bodies[i].x - self.bodies[j].x).norm2() < r * r
+                    && !listed.contains(&(i as u32, j as u32))
+                {
                     missing += 1;
                 }
             }
@@ -421,7 +522,8 @@ impl System {
         for (i, b) in self.bodies.iter().enumerate() {
             let pb = V3::new(b.x.x, b.x.y, b.x.z - zc);
             let list = if self.sgrid.is_some() {
-                &self.fixed_list.entries[self.fixed_list.start[i] as usize..self.fixed_list.start[i + 1] as usize]
+                &self.fixed_list.entries
+                    [self.fixed_list.start[i] as usize..self.fixed_list.start[i + 1] as usize]
             } else {
                 &[]
             };

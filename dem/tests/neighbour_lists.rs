@@ -18,6 +18,9 @@ fn the_neighbour_lists_never_miss_a_contact() {
                 assert_eq!(sys.missing_contacts(), 0, "{scheme:?}: step {k}");
             }
         }
-        assert!(sys.counters().neighbor_rebuilds > 10, "the lists were rebuilt");
+        assert!(
+            sys.counters().neighbor_rebuilds > 10,
+            "the lists were rebuilt"
+        );
     }
 }

@@ -10,21 +10,46 @@ use proptest::prelude::*;
 /// Valid scenes to mutate: the letter's bed, free cooling, the undulation (small N), and an
 /// explicit two-sphere scene.
 fn bases() -> Vec<String> {
-    let mut v: Vec<String> = ["paper/steady-1000-6.5", "lowfriction/cooling-10000-7.2", "paper/undulation-1300", "paper/no-tangential-1000-6.5"]
-        .iter()
-        .map(|n| {
-            let mut s = presets::preset(n).unwrap_or_else(|| panic!("preset {n}"));
-            s.particles.as_mut().unwrap().count = 30;
-            s.to_toml()
-        })
-        .collect();
+    let mut v: Vec<String> = [
+        "paper/steady-1000-6.5",
+        "lowfriction/cooling-10000-7.2",
+        "paper/undulation-1300",
+        "paper/no-tangential-1000-6.5",
+    ]
+    .iter()
+    .map(|n| {
+        let mut s = presets::preset(n).unwrap_or_else(|| panic!("preset {n}"));
+        s.particles.as_mut().unwrap().count = 30;
+        s.to_toml()
+    })
+    .collect();
     v.push("[box]\nlx = 10.0\nly = 10.0\nheight = 1.8\n[drive]\namplitude = 0.0\n[run]\ntime = 0.1\nmeasure_from_time = 0.0\n[[sphere]]\nx = [2.0, 5.0, 0.5]\nv = [1.0, 0.0, 0.0]\n[[sphere]]\nx = [4.0, 5.0, 0.5]\n".into());
     v
 }
 
 const VALUES: [&str; 22] = [
-    "0", "-1", "1", "2", "0.5", "1e300", "-1e-300", "1e-9", "nan", "inf", "-inf", "123456789", "18446744073709551615", "\"text\"", "true", "[1, 2]", "[0.0, 1e9]", "[]",
-    "{}", "[1, 2, 3]", "\"ab2\"", "\"literal\"",
+    "0",
+    "-1",
+    "1",
+    "2",
+    "0.5",
+    "1e300",
+    "-1e-300",
+    "1e-9",
+    "nan",
+    "inf",
+    "-inf",
+    "123456789",
+    "18446744073709551615",
+    "\"text\"",
+    "true",
+    "[1, 2]",
+    "[0.0, 1e9]",
+    "[]",
+    "{}",
+    "[1, 2, 3]",
+    "\"ab2\"",
+    "\"literal\"",
 ];
 
 #[derive(Debug, Clone)]
@@ -52,7 +77,9 @@ fn apply(text: &str, m: &Mutation) -> String {
     match *m {
         Mutation::Value(l, v) => {
             // the l-th line holding a value
-            let with: Vec<usize> = (0..lines.len()).filter(|&k| lines[k].contains(" = ")).collect();
+            let with: Vec<usize> = (0..lines.len())
+                .filter(|&k| lines[k].contains(" = "))
+                .collect();
             if let Some(&k) = with.get(l % with.len().max(1)) {
                 let key = lines[k].split(" = ").next().unwrap().to_string();
                 lines[k] = format!("{key} = {}", VALUES[v]);
@@ -63,7 +90,10 @@ fn apply(text: &str, m: &Mutation) -> String {
                 lines.remove(l % n);
             }
         }
-        Mutation::Extra(l, k) => lines.insert(l % n, ["centre_offset = 0.1", "[unknown]", "dt = 1e-4"][k].to_string()),
+        Mutation::Extra(l, k) => lines.insert(
+            l % n,
+            ["centre_offset = 0.1", "[unknown]", "dt = 1e-4"][k].to_string(),
+        ),
         Mutation::Duplicate(l) => {
             if !lines.is_empty() {
                 let d = lines[l % n].clone();
@@ -73,7 +103,10 @@ fn apply(text: &str, m: &Mutation) -> String {
         Mutation::Truncate(at) => {
             let t = lines.join("\n");
             let cut = at % (t.len() + 1);
-            let cut = (0..=cut).rev().find(|&c| t.is_char_boundary(c)).unwrap_or(0);
+            let cut = (0..=cut)
+                .rev()
+                .find(|&c| t.is_char_boundary(c))
+                .unwrap_or(0);
             return t[..cut].to_string();
         }
     }

@@ -19,7 +19,10 @@ fn a_scene_without_scatterers_or_corners_builds_no_fixed_grid() {
     s.particles.as_mut().unwrap().count = 50;
     assert!(build(&s).has_fixed_grid());
     s.scatterers = None;
-    s.corners = Some(CornerSpec { enabled: Some(false), diameter: None });
+    s.corners = Some(CornerSpec {
+        enabled: Some(false),
+        diameter: None,
+    });
     let sys = build(&s);
     assert!(!sys.has_fixed_grid() && sys.fixed().is_empty());
 }
@@ -37,14 +40,25 @@ fn the_no_tangential_preset_integrates_no_rotation() {
 
 #[test]
 fn the_presets_have_the_letters_geometry() {
-    let b = presets::preset("paper/steady-1000-6.5").unwrap().build().unwrap();
-    let vol = 1000.0 * std::f64::consts::PI / 6.0 / (b.config.container.lx * b.config.container.ly * 1.8);
+    let b = presets::preset("paper/steady-1000-6.5")
+        .unwrap()
+        .build()
+        .unwrap();
+    let vol =
+        1000.0 * std::f64::consts::PI / 6.0 / (b.config.container.lx * b.config.container.ly * 1.8);
     assert!((vol - 0.024).abs() < 5e-4);
-    assert!((6300..6900).contains(&b.scatterer_count), "{}", b.scatterer_count);
+    assert!(
+        (6300..6900).contains(&b.scatterer_count),
+        "{}",
+        b.scatterer_count
+    );
     assert_eq!(b.corner_count, 4);
     assert!((b.config.container.drive.gamma(1.0) - 11.84).abs() < 0.01);
     assert!((b.t_end - 150.0).abs() < 1e-9 && (b.t_measure - 50.0).abs() < 1e-9);
-    let u = presets::preset("paper/undulation-1300").unwrap().build().unwrap();
+    let u = presets::preset("paper/undulation-1300")
+        .unwrap()
+        .build()
+        .unwrap();
     assert_eq!(u.spheres.len(), 1300);
     assert!(u.config.container.height.is_none() && u.fixed.is_empty());
     let top = u.spheres.iter().map(|s| s.x.z).fold(0.0, f64::max);
@@ -52,7 +66,16 @@ fn the_presets_have_the_letters_geometry() {
 }
 
 fn feed(draw: &mut dyn FnMut() -> f64, dir: &std::path::Path) -> serde_json::Value {
-    let cfg = MeasureConfig { t_measure: 0.0, t_end: 100.0, block: 2.0, frequency: 0.0, phase: 0.0, phase_bins: 0, stop_time: f64::INFINITY, vz_range: 10.0 };
+    let cfg = MeasureConfig {
+        t_measure: 0.0,
+        t_end: 100.0,
+        block: 2.0,
+        frequency: 0.0,
+        phase: 0.0,
+        phase_bins: 0,
+        stop_time: f64::INFINITY,
+        vz_range: 10.0,
+    };
     let slot = Arc::new(Mutex::new(None));
     let mut m = Measure::new(cfg, 1, dir, slot).unwrap();
     let n = 500;
@@ -80,17 +103,31 @@ fn gaussian_velocities_give_flatness_three_and_a_normalised_scaled_vdf() {
     let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(3);
     let g = Normal::new(0.0, 0.8).unwrap();
     let rep = feed(&mut || g.sample(&mut r), &d);
-    let (k, e) = (rep["flatness"].as_f64().unwrap(), rep["flatness_err"].as_f64().unwrap());
+    let (k, e) = (
+        rep["flatness"].as_f64().unwrap(),
+        rep["flatness_err"].as_f64().unwrap(),
+    );
     // SE of K for a Gaussian: sqrt(24 / n) with n = 2 * 500 * 201 components
     let se = (24.0f64 / (2.0 * 500.0 * 201.0)).sqrt();
     assert!((k - 3.0).abs() < 4.0 * se, "K = {k}");
     assert!((e / se - 1.0).abs() < 0.4, "jackknife error {e} vs {se}");
-    assert!((rep["temperature"].as_f64().unwrap() - 0.64).abs() < 4.0 * 0.64 * (2.0f64 / 201_000.0).sqrt());
+    assert!(
+        (rep["temperature"].as_f64().unwrap() - 0.64).abs()
+            < 4.0 * 0.64 * (2.0f64 / 201_000.0).sqrt()
+    );
     assert!((rep["speed_flatness"].as_f64().unwrap() - 2.0).abs() < 0.03);
     // v_x alone: half the components, SE sqrt(24 / (n/2))
-    assert!((rep["flatness_x"].as_f64().unwrap() - 3.0).abs() < 4.0 * se * 2f64.sqrt(), "K_x = {}", rep["flatness_x"]);
+    assert!(
+        (rep["flatness_x"].as_f64().unwrap() - 3.0).abs() < 4.0 * se * 2f64.sqrt(),
+        "K_x = {}",
+        rep["flatness_x"]
+    );
     let csv = std::fs::read_to_string(d.join("vdf_h.csv")).unwrap();
-    let rows: Vec<Vec<f64>> = csv.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
     let mass: f64 = rows.iter().map(|r| r[3] * (r[1] - r[0])).sum();
     assert!((mass - 1.0).abs() < 1e-3, "scaled VDF integrates to {mass}");
     // density near c = 1 against the unit Gaussian, within counting error of the pooled bins
@@ -101,7 +138,10 @@ fn gaussian_velocities_give_flatness_three_and_a_normalised_scaled_vdf() {
     }
     let dens = c / (201_000.0 * w);
     let exact = (-0.5f64).exp() / (2.0 * std::f64::consts::PI).sqrt();
-    assert!((dens / exact - 1.0).abs() < 4.0 / c.sqrt(), "f(1) = {dens} vs {exact}");
+    assert!(
+        (dens / exact - 1.0).abs() < 4.0 / c.sqrt(),
+        "f(1) = {dens} vs {exact}"
+    );
     // random walk with step 0.5 v: D = <v_x^2> dt / 2 ... only checks it exists and is positive
     assert!(rep["diffusion"].as_f64().unwrap() > 0.0 && rep["steady"].as_bool().unwrap());
 }
@@ -111,7 +151,10 @@ fn laplace_velocities_give_flatness_six() {
     let d = tmp("laplace");
     let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(4);
     let e = Exp::new(1.3).unwrap();
-    let rep = feed(&mut || if r.random::<bool>() { 1.0 } else { -1.0 } * e.sample(&mut r), &d);
+    let rep = feed(
+        &mut || if r.random::<bool>() { 1.0 } else { -1.0 } * e.sample(&mut r),
+        &d,
+    );
     let k = rep["flatness"].as_f64().unwrap();
     // delta method, Var K = [(m8 - m4^2)/m2^4 - 4 m4 (m6 - m2 m4)/m2^5 + 4 m4^2 (m4 - m2^2)/m2^6] / n,
     // with the Laplace moments m2 = 2, m4 = 24, m6 = 720, m8 = 40320 (scale 1): 1188 / n
@@ -135,13 +178,30 @@ fn spheres_at_rest_raise_the_flatness_as_one_over_the_moving_fraction() {
         &mut || {
             k += 1;
             // three draws per sphere: x, y, z; a sphere moves when its index mod 5 < 2
-            if (k / 3) % 5 < 2 { g.sample(&mut r) } else { 0.0 }
+            if (k / 3) % 5 < 2 {
+                g.sample(&mut r)
+            } else {
+                0.0
+            }
         },
         &d,
     );
-    let (kf, kf_err) = (rep["flatness"].as_f64().unwrap(), rep["flatness_err"].as_f64().unwrap());
-    assert!((kf - 3.0 / q).abs() < 4.0 * kf_err, "K = {kf} +- {kf_err} vs {}", 3.0 / q);
-    let (km, km_err) = (rep["flatness_moving"].as_f64().unwrap(), rep["flatness_moving_err"].as_f64().unwrap());
-    assert!((km - 3.0).abs() < 4.0 * km_err, "moving K = {km} +- {km_err}");
+    let (kf, kf_err) = (
+        rep["flatness"].as_f64().unwrap(),
+        rep["flatness_err"].as_f64().unwrap(),
+    );
+    assert!(
+        (kf - 3.0 / q).abs() < 4.0 * kf_err,
+        "K = {kf} +- {kf_err} vs {}",
+        3.0 / q
+    );
+    let (km, km_err) = (
+        rep["flatness_moving"].as_f64().unwrap(),
+        rep["flatness_moving_err"].as_f64().unwrap(),
+    );
+    assert!(
+        (km - 3.0).abs() < 4.0 * km_err,
+        "moving K = {km} +- {km_err}"
+    );
     assert!((rep["moving_fraction"].as_f64().unwrap() - q).abs() < 0.01);
 }

@@ -49,7 +49,10 @@ impl BoxGeom {
             Boundary::Periodic if self.length < 2.0 * cutoff => Err(LangevinError::OutOfRange {
                 field: "box_length",
                 value: self.length,
-                allowed: format!("box_length >= 2 cutoff = {} in a periodic box (one image)", 2.0 * cutoff),
+                allowed: format!(
+                    "box_length >= 2 cutoff = {} in a periodic box (one image)",
+                    2.0 * cutoff
+                ),
             }),
             Boundary::Soft { eps, range } => {
                 check_positive("wall_eps", eps)?;
@@ -195,7 +198,11 @@ impl<const D: usize> CellList<D> {
                 let mut v = Vec::with_capacity(3);
                 for off in -1i64..=1 {
                     let q = coord[c] as i64 + off;
-                    let q = if periodic { q.rem_euclid(per_axis as i64) } else { q };
+                    let q = if periodic {
+                        q.rem_euclid(per_axis as i64)
+                    } else {
+                        q
+                    };
                     if (0..per_axis as i64).contains(&q) && !v.contains(&(q as usize)) {
                         v.push(q as usize);
                     }
@@ -220,7 +227,17 @@ impl<const D: usize> CellList<D> {
             }
         }
         nb_start.push(neighbours.len() as u32);
-        Self { per_axis, side, nb_start, neighbours, start: vec![0; cells + 1], order: Vec::new(), pos: Vec::new(), cell_of: Vec::new(), folded: Vec::new() }
+        Self {
+            per_axis,
+            side,
+            nb_start,
+            neighbours,
+            start: vec![0; cells + 1],
+            order: Vec::new(),
+            pos: Vec::new(),
+            cell_of: Vec::new(),
+            folded: Vec::new(),
+        }
     }
 
     fn coords(mut cell: usize, n: usize) -> [usize; D] {
@@ -246,10 +263,15 @@ impl<const D: usize> CellList<D> {
         self.folded.resize(x.len(), [0.0; D]);
         self.cell_of.resize(x.len(), 0);
         let (per_axis, side) = (self.per_axis, self.side);
-        self.folded.par_iter_mut().zip(self.cell_of.par_iter_mut()).zip(x.par_iter()).with_min_len(4096).for_each(|((f, c), p)| {
-            *f = b.fold(p);
-            *c = cell_index(f, per_axis, side) as u32;
-        });
+        self.folded
+            .par_iter_mut()
+            .zip(self.cell_of.par_iter_mut())
+            .zip(x.par_iter())
+            .with_min_len(4096)
+            .for_each(|((f, c), p)| {
+                *f = b.fold(p);
+                *c = cell_index(f, per_axis, side) as u32;
+            });
         self.start.iter_mut().for_each(|s| *s = 0);
         for &c in &self.cell_of {
             self.start[c as usize + 1] += 1;
@@ -316,7 +338,10 @@ mod tests {
     #[test]
     fn every_cell_lists_each_neighbour_once_even_on_narrow_periodic_axes() {
         for n in [1.0, 2.0, 3.0, 5.0] {
-            let b = BoxGeom { length: n, boundary: Boundary::Periodic };
+            let b = BoxGeom {
+                length: n,
+                boundary: Boundary::Periodic,
+            };
             let cl = CellList::<2>::new(&b, 0.5 * n.min(1.0), 100);
             for cell in 0..cl.per_axis.pow(2) {
                 let mut v = cl.neighbour_cells(cell).to_vec();
@@ -331,7 +356,10 @@ mod tests {
 
     #[test]
     fn the_counting_sort_keeps_index_order_within_a_cell() {
-        let b = BoxGeom { length: 4.0, boundary: Boundary::Reflecting };
+        let b = BoxGeom {
+            length: 4.0,
+            boundary: Boundary::Reflecting,
+        };
         let mut cl = CellList::<1>::new(&b, 1.0, 5);
         cl.build(&b, &[[3.5], [0.2], [3.9], [0.1], [2.0]]);
         assert_eq!(cl.order, vec![1, 3, 4, 0, 2]);
@@ -345,11 +373,25 @@ mod tests {
             let t = (r.uniform() - 0.5) * 10f64.powi((r.uniform() * 30.0) as i32 - 10);
             assert_eq!(floor(t), t.floor(), "{t}");
         }
-        for t in [-1.0, -0.5, 0.0, 0.5, 1.0, 3.0, -3.0, 1e300, -1e300, f64::MAX] {
+        for t in [
+            -1.0,
+            -0.5,
+            0.0,
+            0.5,
+            1.0,
+            3.0,
+            -3.0,
+            1e300,
+            -1e300,
+            f64::MAX,
+        ] {
             assert_eq!(floor(t), t.floor(), "{t}");
         }
         assert!(floor(f64::NAN).is_nan());
-        let b = BoxGeom { length: 7.0, boundary: Boundary::Periodic };
+        let b = BoxGeom {
+            length: 7.0,
+            boundary: Boundary::Periodic,
+        };
         for _ in 0..100_000 {
             let (xi, xj) = ([r.uniform() * 7.0], [r.uniform() * 7.0]);
             let d = xi[0] - xj[0];

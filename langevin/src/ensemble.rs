@@ -309,7 +309,10 @@ struct Every {
 
 impl Every {
     fn new(period: usize) -> Self {
-        Self { period, left: period }
+        Self {
+            period,
+            left: period,
+        }
     }
 
     #[inline(always)]
@@ -437,8 +440,12 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
             record_path(&mut group_paths, &s, 0);
         }
         // Countdowns, not `m % every` (a 64-bit division per group-step, 5 % of the 2D bench).
-        let (mut sample, mut hist, mut corr, mut path) =
-            (Every::new(o.sample_every), Every::new(o.hist_every), Every::new(o.corr_every), Every::new(o.path_every));
+        let (mut sample, mut hist, mut corr, mut path) = (
+            Every::new(o.sample_every),
+            Every::new(o.hist_every),
+            Every::new(o.corr_every),
+            Every::new(o.path_every),
+        );
         for step in 1..=total_steps {
             noise.draw_all(t, &mut rngs, &mut xi);
             scheme.step(&mut s, &xi, &c, pot);

@@ -40,7 +40,10 @@ impl Stationary {
         check_dim(dim)?;
         check_positive("gamma", gamma)?;
         check_positive("noise", noise)?;
-        Ok(Self { dim, a: gamma / noise })
+        Ok(Self {
+            dim,
+            a: gamma / noise,
+        })
     }
 
     /// The dimension d.
@@ -89,7 +92,9 @@ impl Stationary {
             return 0.0;
         }
         let z = self.a * s;
-        let sum: f64 = (0..self.dim as u32).map(|k| z.powi(k as i32) / factorial(k)).sum();
+        let sum: f64 = (0..self.dim as u32)
+            .map(|k| z.powi(k as i32) / factorial(k))
+            .sum();
         1.0 - (-z).exp() * sum
     }
 
@@ -246,8 +251,18 @@ pub fn noise_for_temperature(mass: f64, dim: usize, t: f64, gamma: f64) -> f64 {
 /// int_0^z t K_1(t) dt, by 8-point Gauss-Legendre on panels of width 0.25 up to min(z, 60)
 /// (the integral to infinity is pi/2).
 pub fn x_k1_integral(z: f64) -> f64 {
-    const NODES: [f64; 4] = [0.183_434_642_495_649_8, 0.525_532_409_916_329, 0.796_666_477_413_626_7, 0.960_289_856_497_536_3];
-    const WEIGHTS: [f64; 4] = [0.362_683_783_378_362, 0.313_706_645_877_887_3, 0.222_381_034_453_374_5, 0.101_228_536_290_376_3];
+    const NODES: [f64; 4] = [
+        0.183_434_642_495_649_8,
+        0.525_532_409_916_329,
+        0.796_666_477_413_626_7,
+        0.960_289_856_497_536_3,
+    ];
+    const WEIGHTS: [f64; 4] = [
+        0.362_683_783_378_362,
+        0.313_706_645_877_887_3,
+        0.222_381_034_453_374_5,
+        0.101_228_536_290_376_3,
+    ];
     let z = z.min(60.0);
     if z <= 0.0 {
         return 0.0;
@@ -271,10 +286,13 @@ mod tests {
 
     fn trapezoid(f: impl Fn(f64) -> f64, lo: f64, hi: f64, n: usize) -> f64 {
         let h = (hi - lo) / n as f64;
-        (0..=n).map(|i| {
-            let w = if i == 0 || i == n { 0.5 } else { 1.0 };
-            w * f(lo + i as f64 * h)
-        }).sum::<f64>() * h
+        (0..=n)
+            .map(|i| {
+                let w = if i == 0 || i == n { 0.5 } else { 1.0 };
+                w * f(lo + i as f64 * h)
+            })
+            .sum::<f64>()
+            * h
     }
 
     #[test]
@@ -282,7 +300,12 @@ mod tests {
         for d in 1..=3 {
             let p = Stationary::new(d, 1.3, 0.7).unwrap();
             let s = sphere_surface(d);
-            let total = trapezoid(|r| s * r.powi(d as i32 - 1) * p.density(r), 0.0, 60.0, 200_000);
+            let total = trapezoid(
+                |r| s * r.powi(d as i32 - 1) * p.density(r),
+                0.0,
+                60.0,
+                200_000,
+            );
             assert!((total - 1.0).abs() < 1e-6, "d = {d}: {total}");
         }
     }
@@ -294,7 +317,10 @@ mod tests {
             let norm = trapezoid(|u| p.component_pdf(u), -60.0, 60.0, 400_000);
             let var = trapezoid(|u| u * u * p.component_pdf(u), -60.0, 60.0, 400_000);
             assert!((norm - 1.0).abs() < 2e-6, "d = {d}: {norm}");
-            assert!((var / p.component_variance() - 1.0).abs() < 2e-6, "d = {d}: {var}");
+            assert!(
+                (var / p.component_variance() - 1.0).abs() < 2e-6,
+                "d = {d}: {var}"
+            );
         }
     }
 

@@ -203,11 +203,15 @@ impl<const D: usize> System<D> {
     }
 
     fn gather_positions(&mut self) {
-        self.x.par_chunks_mut(LANES).zip(self.groups.par_iter()).with_min_len(256).for_each(|(x, s)| {
-            for (k, p) in x.iter_mut().enumerate() {
-                *p = s.position(k);
-            }
-        });
+        self.x
+            .par_chunks_mut(LANES)
+            .zip(self.groups.par_iter())
+            .with_min_len(256)
+            .for_each(|(x, s)| {
+                for (k, p) in x.iter_mut().enumerate() {
+                    *p = s.position(k);
+                }
+            });
     }
 
     /// Total momentum per unit mass sum_i u_i, in \[u\].
@@ -273,8 +277,15 @@ impl<const D: usize> System<D> {
         let g = self.cfg.geom;
         self.gather_positions();
         self.cells.build(&g, &self.x);
-        self.pair_energy =
-            pair_accelerations(&self.cells, &g, law, self.cfg.mass, &self.x, &mut self.a, energy);
+        self.pair_energy = pair_accelerations(
+            &self.cells,
+            &g,
+            law,
+            self.cfg.mass,
+            &self.x,
+            &mut self.a,
+            energy,
+        );
         // Walls, external field and the copy into lanes, group by group in parallel; the wall
         // energy summed over groups in index order (the same bits for any thread count).
         let mass = self.cfg.mass;
@@ -440,13 +451,13 @@ pub fn run_interacting<const D: usize, S: Scheme, L: PairLaw, P: Potential<D>>(
         if step > b.burn_in {
             let m = step - b.burn_in;
             for (g, s) in sys.groups.iter().enumerate() {
-                if m % o.sample_every == 0 {
+                if m.is_multiple_of(o.sample_every) {
                     moments[g].record(s);
                 }
-                if m % o.hist_every == 0 {
+                if m.is_multiple_of(o.hist_every) {
                     acc.record_histograms(s, active(g), o);
                 }
-                if o.corr_lags > 0 && m % o.corr_every == 0 {
+                if o.corr_lags > 0 && m.is_multiple_of(o.corr_every) {
                     rings[g].record(s, active(g), &mut acc);
                 }
             }

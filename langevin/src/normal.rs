@@ -220,14 +220,18 @@ mod tests {
     #[test]
     fn the_ziggurat_layers_have_equal_areas_and_close_at_the_mode() {
         let t = tables();
-        let tail = (std::f64::consts::PI / 2.0).sqrt() * statrs::function::erf::erfc(ZIG_R / 2f64.sqrt());
+        let tail =
+            (std::f64::consts::PI / 2.0).sqrt() * statrs::function::erf::erfc(ZIG_R / 2f64.sqrt());
         let v = ZIG_R * pdf(ZIG_R) + tail;
         // (statrs erfc is good to about 1e-10 relative here; V came from libm erfc.)
         assert!((v / ZIG_V - 1.0).abs() < 1e-11, "V = {v} vs {ZIG_V}");
         assert!((t.x[0] * t.f[1] - ZIG_V).abs() < 1e-15);
         for i in 1..LAYERS - 1 {
             let area = t.x[i] * (t.f[i + 1] - t.f[i]);
-            assert!((area / ZIG_V - 1.0).abs() < 1e-9, "layer {i}: area {area} vs {ZIG_V}");
+            assert!(
+                (area / ZIG_V - 1.0).abs() < 1e-9,
+                "layer {i}: area {area} vs {ZIG_V}"
+            );
         }
         let top = ZIG_V / t.x[LAYERS - 1] + t.f[LAYERS - 1];
         assert!((top - 1.0).abs() < 1e-12, "top layer ends at f = {top}");
@@ -251,7 +255,13 @@ mod tests {
                 m2 += v * v;
                 m4 += v * v * v * v;
                 let b = ((v - lo) / w).floor();
-                counts[if b < 0.0 { 0 } else if b >= bins as f64 { bins + 1 } else { b as usize + 1 }] += 1;
+                counts[if b < 0.0 {
+                    0
+                } else if b >= bins as f64 {
+                    bins + 1
+                } else {
+                    b as usize + 1
+                }] += 1;
             }
         }
         let n = (draws * LANES) as f64;

@@ -29,7 +29,16 @@ pub struct ObserveConfig {
 
 impl Default for ObserveConfig {
     fn default() -> Self {
-        Self { sample_every: 1, hist_every: 10, hist_bins: 200, hist_range: 10.0, corr_lags: 0, corr_every: 1, paths: 0, path_every: 1 }
+        Self {
+            sample_every: 1,
+            hist_every: 10,
+            hist_bins: 200,
+            hist_range: 10.0,
+            corr_lags: 0,
+            corr_every: 1,
+            paths: 0,
+            path_every: 1,
+        }
     }
 }
 
@@ -92,7 +101,12 @@ impl Accum {
 
     /// Adds the first `active` lanes of `s` to the histograms.
     #[inline]
-    pub(crate) fn record_histograms<const D: usize>(&mut self, s: &Lanes<D>, active: usize, o: &ObserveConfig) {
+    pub(crate) fn record_histograms<const D: usize>(
+        &mut self,
+        s: &Lanes<D>,
+        active: usize,
+        o: &ObserveConfig,
+    ) {
         let nb = self.hist_component.len();
         let top = (nb - 1) as f64;
         let inv_w = nb as f64 / (2.0 * o.hist_range);
@@ -202,7 +216,13 @@ pub(crate) struct CorrRing<const D: usize> {
 
 impl<const D: usize> CorrRing<D> {
     pub(crate) fn new(lags: usize) -> Self {
-        Self { lags, filled: 0, head: 0, u: vec![[[0.0; D]; LANES]; lags], x: vec![[[0.0; D]; LANES]; lags] }
+        Self {
+            lags,
+            filled: 0,
+            head: 0,
+            u: vec![[[0.0; D]; LANES]; lags],
+            x: vec![[[0.0; D]; LANES]; lags],
+        }
     }
 
     pub(crate) fn reset(&mut self) {

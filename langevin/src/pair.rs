@@ -98,7 +98,11 @@ fn tanh_sinh(f: &impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
         // 1 - |x| = 2 / (1 + e^{2|u|}), x = tanh(u); weight (pi/2) cosh t / cosh^2 u.
         let gap = 2.0 / (1.0 + (2.0 * u.abs()).exp());
         let w = std::f64::consts::FRAC_PI_2 * t.cosh() / (u.cosh() * u.cosh());
-        let s = if u < 0.0 { a + half * gap } else { b - half * gap };
+        let s = if u < 0.0 {
+            a + half * gap
+        } else {
+            b - half * gap
+        };
         sum += w * f(s);
     }
     half * TS_STEP * sum
@@ -142,7 +146,9 @@ pub fn energy_from_force(f: impl Fn(f64) -> f64, r: f64, rc: f64) -> f64 {
             rc * t
         }
     };
-    (0..PANELS).map(|k| tanh_sinh(&f, edge(k), edge(k + 1))).sum()
+    (0..PANELS)
+        .map(|k| tanh_sinh(&f, edge(k), edge(k + 1)))
+        .sum()
 }
 
 /// Adds the acceleration on particle `i` (position `xi`) from its neighbours in the cell list,
@@ -163,7 +169,10 @@ fn gather_one<const D: usize, L: PairLaw>(
     let mut e = 0.0;
     let wi = b.fold(xi);
     for &cell in cl.neighbour_cells(cl.cell(i)) {
-        let (lo, hi) = (cl.start[cell as usize] as usize, cl.start[cell as usize + 1] as usize);
+        let (lo, hi) = (
+            cl.start[cell as usize] as usize,
+            cl.start[cell as usize + 1] as usize,
+        );
         for slot in lo..hi {
             if cl.order[slot] as usize == i {
                 continue;

@@ -38,7 +38,10 @@ pub fn jackknife(batches: &[Vec<f64>], total: &[f64], f: impl Fn(&[f64]) -> f64)
     let value = f(total);
     let n = batches.len();
     if n < 2 {
-        return Estimate { value, se: f64::NAN };
+        return Estimate {
+            value,
+            se: f64::NAN,
+        };
     }
     let mut tmp = total.to_vec();
     let leave: Vec<f64> = batches
@@ -52,7 +55,10 @@ pub fn jackknife(batches: &[Vec<f64>], total: &[f64], f: impl Fn(&[f64]) -> f64)
         .collect();
     let mean = leave.iter().sum::<f64>() / n as f64;
     let var = leave.iter().map(|v| (v - mean).powi(2)).sum::<f64>() * (n as f64 - 1.0) / n as f64;
-    Estimate { value, se: var.sqrt() }
+    Estimate {
+        value,
+        se: var.sqrt(),
+    }
 }
 
 /// Pearson's chi-square of observed counts against expected probabilities, merging neighbouring
@@ -112,7 +118,15 @@ pub fn slope(x: &[f64], y: &[f64]) -> (f64, f64) {
     let sxx: f64 = x.iter().map(|v| (v - mx).powi(2)).sum();
     let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
     let s = sxy / sxx;
-    let res: f64 = x.iter().zip(y).map(|(a, b)| (b - my - s * (a - mx)).powi(2)).sum();
-    let se = if n > 2.0 { (res / (n - 2.0) / sxx).sqrt() } else { f64::NAN };
+    let res: f64 = x
+        .iter()
+        .zip(y)
+        .map(|(a, b)| (b - my - s * (a - mx)).powi(2))
+        .sum();
+    let se = if n > 2.0 {
+        (res / (n - 2.0) / sxx).sqrt()
+    } else {
+        f64::NAN
+    };
     (s, se)
 }

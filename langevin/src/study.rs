@@ -50,7 +50,10 @@ pub struct StudyPoint {
 }
 
 /// Runs the study; `progress` is called after each point with (points done, points total).
-pub fn run_study(cfg: &StudyConfig, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Vec<StudyPoint>, LangevinError> {
+pub fn run_study(
+    cfg: &StudyConfig,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<StudyPoint>, LangevinError> {
     let st = Stationary::new(cfg.base.dim, cfg.base.gamma, cfg.base.noise)?;
     let total = cfg.dts.len() * cfg.schemes.len();
     let mut out = Vec::with_capacity(total);
@@ -69,8 +72,11 @@ pub fn run_study(cfg: &StudyConfig, progress: &(dyn Fn(usize, usize) + Sync)) ->
             let var_rel_error = var.value / exact_var - 1.0;
             let rel_se = var.se / exact_var;
             let eps = cfg.target_rel_error;
-            let time_to_target =
-                if var_rel_error.abs() >= eps { f64::INFINITY } else { wall * (rel_se / (eps * eps - var_rel_error.powi(2)).sqrt()).powi(2) };
+            let time_to_target = if var_rel_error.abs() >= eps {
+                f64::INFINITY
+            } else {
+                wall * (rel_se / (eps * eps - var_rel_error.powi(2)).sqrt()).powi(2)
+            };
             out.push(StudyPoint {
                 scheme,
                 dt,

@@ -70,12 +70,26 @@ impl Outcome {
 
     /// The velocity autocorrelation per component, (lag time, <u_x(t) u_x(t + lag)>), in \[u\]^2.
     pub fn vacf(&self) -> Vec<(f64, f64)> {
-        (0..self.total.lags).map(|k| (k as f64 * self.corr_tau(), self.corr(&self.total.sums, 0, k))).collect()
+        (0..self.total.lags)
+            .map(|k| {
+                (
+                    k as f64 * self.corr_tau(),
+                    self.corr(&self.total.sums, 0, k),
+                )
+            })
+            .collect()
     }
 
     /// The mean square displacement per component, (lag time, <(x(t + lag) - x(t))^2>), in \[x\]^2.
     pub fn msd(&self) -> Vec<(f64, f64)> {
-        (0..self.total.lags).map(|k| (k as f64 * self.corr_tau(), self.corr(&self.total.sums, 1, k))).collect()
+        (0..self.total.lags)
+            .map(|k| {
+                (
+                    k as f64 * self.corr_tau(),
+                    self.corr(&self.total.sums, 1, k),
+                )
+            })
+            .collect()
     }
 
     /// Spatial diffusion coefficient from the MSD slope between lags L/2 and L-1:
@@ -84,7 +98,10 @@ impl Outcome {
     pub fn diffusion_x(&self) -> Estimate {
         let l = self.total.lags;
         if l < 4 {
-            return Estimate { value: f64::NAN, se: f64::NAN };
+            return Estimate {
+                value: f64::NAN,
+                se: f64::NAN,
+            };
         }
         let (k1, k2) = (l / 2, l - 1);
         let dt = (k2 - k1) as f64 * self.corr_tau();
@@ -96,7 +113,10 @@ impl Outcome {
     pub fn diffusion_x_green_kubo(&self) -> Estimate {
         let l = self.total.lags;
         if l < 2 {
-            return Estimate { value: f64::NAN, se: f64::NAN };
+            return Estimate {
+                value: f64::NAN,
+                se: f64::NAN,
+            };
         }
         let tau = self.corr_tau();
         self.estimate(|s| {
@@ -110,7 +130,12 @@ impl Outcome {
         let r = self.config.observe.hist_range;
         let nb = self.total.hist_component.len();
         let w = 2.0 * r / nb as f64;
-        self.total.hist_component.iter().enumerate().map(|(i, &n)| (-r + (i as f64 + 0.5) * w, n)).collect()
+        self.total
+            .hist_component
+            .iter()
+            .enumerate()
+            .map(|(i, &n)| (-r + (i as f64 + 0.5) * w, n))
+            .collect()
     }
 
     /// Histogram of the speed: (bin centre in \[u\], count).
@@ -118,6 +143,11 @@ impl Outcome {
         let r = self.config.observe.hist_range;
         let nb = self.total.hist_speed.len();
         let w = r / nb as f64;
-        self.total.hist_speed.iter().enumerate().map(|(i, &n)| ((i as f64 + 0.5) * w, n)).collect()
+        self.total
+            .hist_speed
+            .iter()
+            .enumerate()
+            .map(|(i, &n)| ((i as f64 + 0.5) * w, n))
+            .collect()
     }
 }

@@ -25,6 +25,14 @@ pub fn config(dim: usize, dt: f64, particles: usize, duration: f64, seed: u64) -
 /// Asserts that `e` is within `k` standard errors of `exact`.
 pub fn assert_within(what: &str, e: Estimate, exact: f64, k: f64) {
     let z = e.z(exact);
-    assert!(e.se.is_finite() && e.se > 0.0, "{what}: no standard error ({e:?})");
-    assert!(z.abs() < k, "{what}: {} +- {} vs exact {exact}: {z:.2} SE", e.value, e.se);
+    assert!(
+        e.se.is_finite() && e.se > 0.0,
+        "{what}: no standard error ({e:?})"
+    );
+    assert!(
+        z.abs() < k,
+        "{what}: {} +- {} vs exact {exact}: {z:.2} SE",
+        e.value,
+        e.se
+    );
 }

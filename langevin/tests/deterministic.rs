@@ -29,11 +29,18 @@ fn speeds<const D: usize, S: Scheme>(s: &S, dt: f64, steps: usize) -> Vec<f64> {
 #[test]
 fn exact_friction_step_stops_exactly_at_the_deterministic_stopping_time_and_stays_at_rest() {
     // |u0| = 1, gamma = 1, dt = 1/8: stop at t = 1, i.e. after step 8, in every dimension.
-    for (d, v) in [(1, speeds::<1, _>(&ExactFriction, 0.125, 40)), (2, speeds::<2, _>(&ExactFriction, 0.125, 40)), (3, speeds::<3, _>(&ExactFriction, 0.125, 40))] {
+    for (d, v) in [
+        (1, speeds::<1, _>(&ExactFriction, 0.125, 40)),
+        (2, speeds::<2, _>(&ExactFriction, 0.125, 40)),
+        (3, speeds::<3, _>(&ExactFriction, 0.125, 40)),
+    ] {
         for (n, s) in v.iter().enumerate() {
             let t = (n + 1) as f64 * 0.125;
             let expect = (1.0 - t).max(0.0);
-            assert!((s - expect).abs() < 1e-12, "d = {d}, t = {t}: |u| = {s}, expected {expect}");
+            assert!(
+                (s - expect).abs() < 1e-12,
+                "d = {d}, t = {t}: |u| = {s}, expected {expect}"
+            );
             // At t = 1 exactly (step 8) |u| is zero up to rounding of the shrink factors (exactly 0
             // in d = 1, where u0 - n gamma dt is exact in binary); from the next step on it is 0.
             if n == 7 && d == 1 {
@@ -57,8 +64,15 @@ fn euler_maruyama_chatters_around_zero_within_gamma_dt() {
     let dt = 0.3; // not a divisor of the stopping time: EM overshoots
     let v = speeds::<1, _>(&EulerMaruyama, dt, 200);
     let stop = (1.0f64 / dt).ceil() as usize;
-    assert!(v[stop..].iter().all(|&s| s <= dt + 1e-12), "chatter beyond gamma dt: {:?}", &v[stop..stop + 6]);
-    assert!(v[stop..].iter().any(|&s| s > 0.0), "EM is expected to chatter, not to stop");
+    assert!(
+        v[stop..].iter().all(|&s| s <= dt + 1e-12),
+        "chatter beyond gamma dt: {:?}",
+        &v[stop..stop + 6]
+    );
+    assert!(
+        v[stop..].iter().any(|&s| s > 0.0),
+        "EM is expected to chatter, not to stop"
+    );
     let v2 = speeds::<2, _>(&EulerMaruyama, dt, 200);
     assert!(v2[stop..].iter().all(|&s| s <= dt + 1e-12));
 }

@@ -65,37 +65,76 @@ fn check_moments(what: &str, out: &Outcome, fp_mean: f64, fp_m2: f64) {
     // The pooled mean is (sum over components)/d, and only u_x has a mean here.
     let d = out.config.dim as f64;
     let pooled = out.mean_component();
-    let mean_x = Estimate { value: d * pooled.value, se: d * pooled.se };
-    eprintln!("{what}: <u_x> {:.4} +- {:.4} (FP {fp_mean:.4}), <u_x^2> {:.4} +- {:.4} (FP {fp_m2:.4})", mean_x.value, mean_x.se, out.var_of_component(0).value, out.var_of_component(0).se);
+    let mean_x = Estimate {
+        value: d * pooled.value,
+        se: d * pooled.se,
+    };
+    eprintln!(
+        "{what}: <u_x> {:.4} +- {:.4} (FP {fp_mean:.4}), <u_x^2> {:.4} +- {:.4} (FP {fp_m2:.4})",
+        mean_x.value,
+        mean_x.se,
+        out.var_of_component(0).value,
+        out.var_of_component(0).se
+    );
     assert_within(&format!("{what}: <u_x>"), mean_x, fp_mean, 4.0);
-    assert_within(&format!("{what}: <u_x^2>"), out.var_of_component(0), fp_m2, 4.0);
+    assert_within(
+        &format!("{what}: <u_x^2>"),
+        out.var_of_component(0),
+        fp_m2,
+        4.0,
+    );
 }
 
 #[test]
 fn one_dimensional_line_with_a_constant_force_matches_the_ensemble_histogram() {
-    let grid = Grid::Line { cells: 1920, extent: 48.0 }; // h = 0.05: every 4th node is a bin edge
+    let grid = Grid::Line {
+        cells: 1920,
+        extent: 48.0,
+    }; // h = 0.05: every 4th node is a bin edge
     let mut model = FpModel::coulomb(1.0, 1.0).unwrap();
     model.external = [G, 0.0];
     let st = steady_state(grid, &model, &SteadyOptions::default()).unwrap();
     let (u, p) = (grid.axis(), &st.density.values);
     let prob = component_bins(&u, p);
-    let out = run::<1, _, _>(&ensemble_config(1, 81), &Strang, &Closure(|_: &[f64; 1]| [G]), &|_| {}).unwrap();
+    let out = run::<1, _, _>(
+        &ensemble_config(1, 81),
+        &Strang,
+        &Closure(|_: &[f64; 1]| [G]),
+        &|_| {},
+    )
+    .unwrap();
     let (chi2, dof, pv) = p_value(&out.total.hist_component, &prob, &[BINS / 2 - 1, BINS / 2]);
     eprintln!("1D, g = {G}: chi2 = {chi2:.1} for {dof} dof, p = {pv:.3}");
     assert!(pv > 1e-3, "chi2 = {chi2} for {dof} dof, p = {pv}");
-    let m = |n| (0..u.len() - 1).map(|i| edge_integral(u[i], u[i + 1], p[i], p[i + 1], n)).sum::<f64>();
+    let m = |n| {
+        (0..u.len() - 1)
+            .map(|i| edge_integral(u[i], u[i + 1], p[i], p[i + 1], n))
+            .sum::<f64>()
+    };
     let (mean, m2) = (m(1) / m(0), m(2) / m(0));
     // Closed form for the check of the FP side: p ~ e^{-(1-g)u} (u > 0), e^{(1+g)u} (u < 0).
     let (a, b) = (1.0 - G, 1.0 + G);
     let exact_mean = (1.0 / (a * a) - 1.0 / (b * b)) / (1.0 / a + 1.0 / b);
-    assert!((mean - exact_mean).abs() < 1e-10, "FP mean {mean} vs {exact_mean}");
+    assert!(
+        (mean - exact_mean).abs() < 1e-10,
+        "FP mean {mean} vs {exact_mean}"
+    );
     check_moments("1D", &out, mean, m2);
 }
 
 #[test]
 fn two_dimensional_radial_density_matches_the_ensemble_speed_histogram() {
-    let grid = Grid::Radial { dim: 2, cells: 480, extent: 24.0 }; // h = 0.05: bin edges every 2
-    let st = steady_state(grid, &FpModel::coulomb(1.0, 1.0).unwrap(), &SteadyOptions::default()).unwrap();
+    let grid = Grid::Radial {
+        dim: 2,
+        cells: 480,
+        extent: 24.0,
+    }; // h = 0.05: bin edges every 2
+    let st = steady_state(
+        grid,
+        &FpModel::coulomb(1.0, 1.0).unwrap(),
+        &SteadyOptions::default(),
+    )
+    .unwrap();
     let (r, p) = (grid.axis(), &st.density.values);
     let w = RANGE / BINS as f64;
     let mut prob = vec![0.0; BINS];
@@ -103,7 +142,13 @@ fn two_dimensional_radial_density_matches_the_ensemble_speed_histogram() {
         let b = ((0.5 * (r[i] + r[i + 1]) / w) as usize).min(BINS - 1);
         prob[b] += 2.0 * std::f64::consts::PI * edge_integral(r[i], r[i + 1], p[i], p[i + 1], 1);
     }
-    let out = run::<2, _, _>(&ensemble_config(2, 82), &Strang, &Closure(|_: &[f64; 2]| [0.0, 0.0]), &|_| {}).unwrap();
+    let out = run::<2, _, _>(
+        &ensemble_config(2, 82),
+        &Strang,
+        &Closure(|_: &[f64; 2]| [0.0, 0.0]),
+        &|_| {},
+    )
+    .unwrap();
     let (chi2, dof, pv) = p_value(&out.total.hist_speed, &prob, &[0]);
     eprintln!("2D speed: chi2 = {chi2:.1} for {dof} dof, p = {pv:.3}");
     assert!(pv > 1e-3, "chi2 = {chi2} for {dof} dof, p = {pv}");
@@ -113,15 +158,28 @@ fn two_dimensional_radial_density_matches_the_ensemble_speed_histogram() {
 
 #[test]
 fn two_dimensional_square_with_a_constant_force_matches_the_ensemble_x_marginal() {
-    let grid = Grid::Cartesian { cells: 480, extent: 24.0 }; // h = 0.1: bin edges every 2 nodes
+    let grid = Grid::Cartesian {
+        cells: 480,
+        extent: 24.0,
+    }; // h = 0.1: bin edges every 2 nodes
     let mut model = FpModel::coulomb(1.0, 1.0).unwrap();
     model.external = [G, 0.0];
     let st = steady_state(grid, &model, &SteadyOptions::default()).unwrap();
-    let out = run::<2, _, _>(&ensemble_config(2, 83), &Strang, &Closure(|_: &[f64; 2]| [G, 0.0]), &|_| {}).unwrap();
+    let out = run::<2, _, _>(
+        &ensemble_config(2, 83),
+        &Strang,
+        &Closure(|_: &[f64; 2]| [G, 0.0]),
+        &|_| {},
+    )
+    .unwrap();
     // The component histogram pools u_x and u_y: its law is the mean of the two marginals.
     let (px, py) = (marginal_bins(&st.density, 0), marginal_bins(&st.density, 1));
     let pooled: Vec<f64> = px.iter().zip(&py).map(|(a, b)| 0.5 * (a + b)).collect();
-    let (chi2, dof, pv) = p_value(&out.total.hist_component, &pooled, &[BINS / 2 - 1, BINS / 2]);
+    let (chi2, dof, pv) = p_value(
+        &out.total.hist_component,
+        &pooled,
+        &[BINS / 2 - 1, BINS / 2],
+    );
     eprintln!("2D x/y marginals, g = {G}: chi2 = {chi2:.1} for {dof} dof, p = {pv:.3}");
     assert!(pv > 1e-3, "chi2 = {chi2} for {dof} dof, p = {pv}");
     let fp = st.density.moments();
@@ -130,8 +188,15 @@ fn two_dimensional_square_with_a_constant_force_matches_the_ensemble_x_marginal(
     // so <u_x> = d ln Z / dg = 3 g / (1 - g^2) and <u_x^2> = Z''/Z = <u_x>^2 + 3 (1 + g^2) / (1 - g^2)^2.
     let exact_mean = 3.0 * G / (1.0 - G * G);
     let exact_m2 = exact_mean.powi(2) + 3.0 * (1.0 + G * G) / (1.0 - G * G).powi(2);
-    assert!((fp.mean_component[0] / exact_mean - 1.0).abs() < 1e-3, "FP <u_x> {} vs {exact_mean}", fp.mean_component[0]);
-    assert!((m2 / exact_m2 - 1.0).abs() < 1e-3, "FP <u_x^2> {m2} vs {exact_m2}");
+    assert!(
+        (fp.mean_component[0] / exact_mean - 1.0).abs() < 1e-3,
+        "FP <u_x> {} vs {exact_mean}",
+        fp.mean_component[0]
+    );
+    assert!(
+        (m2 / exact_m2 - 1.0).abs() < 1e-3,
+        "FP <u_x^2> {m2} vs {exact_m2}"
+    );
     check_moments("2D", &out, fp.mean_component[0], m2);
 }
 
@@ -144,7 +209,11 @@ fn marginal_bins(d: &Density, axis: usize) -> Vec<f64> {
     let mut marg = vec![0.0; m];
     for (k, p) in d.values.iter().enumerate() {
         let keep = if axis == 0 { k % m } else { k / m };
-        let width = if keep == 0 || keep == m - 1 { 0.5 * h } else { h };
+        let width = if keep == 0 || keep == m - 1 {
+            0.5 * h
+        } else {
+            h
+        };
         marg[keep] += v[k] * p / width;
     }
     let u = d.grid.axis();

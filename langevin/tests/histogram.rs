@@ -24,7 +24,15 @@ fn fit(dim: usize, seed: u64) -> (f64, usize, f64) {
     let w = 2.0 * cfg.observe.hist_range / nb as f64;
     let edge = |i: usize| -cfg.observe.hist_range + i as f64 * w;
     // Edge bins hold the overflows: their probabilities run to -inf and +inf.
-    let cdf = |i: usize| if i == 0 { 0.0 } else if i == nb { 1.0 } else { st.component_cdf(edge(i)) };
+    let cdf = |i: usize| {
+        if i == 0 {
+            0.0
+        } else if i == nb {
+            1.0
+        } else {
+            st.component_cdf(edge(i))
+        }
+    };
     let centre = [nb / 2 - 1, nb / 2];
     let (mut obs, mut prob) = (Vec::new(), Vec::new());
     for i in 0..nb {
@@ -61,11 +69,28 @@ fn two_dimensional_x_marginal_rejects_a_laplace_density_of_the_same_variance() {
     cfg.observe.hist_range = 8.0;
     let out = run_free(&cfg, SchemeKind::Strang, &|_| {}).unwrap();
     let b = (3.0f64 / 2.0).sqrt(); // Laplace scale with variance 2 b^2 = 3
-    let lap_cdf = |u: f64| if u < 0.0 { 0.5 * (u / b).exp() } else { 1.0 - 0.5 * (-u / b).exp() };
+    let lap_cdf = |u: f64| {
+        if u < 0.0 {
+            0.5 * (u / b).exp()
+        } else {
+            1.0 - 0.5 * (-u / b).exp()
+        }
+    };
     let nb = 80;
     let w = 16.0 / nb as f64;
-    let cdf = |i: usize| if i == 0 { 0.0 } else if i == nb { 1.0 } else { lap_cdf(-8.0 + i as f64 * w) };
+    let cdf = |i: usize| {
+        if i == 0 {
+            0.0
+        } else if i == nb {
+            1.0
+        } else {
+            lap_cdf(-8.0 + i as f64 * w)
+        }
+    };
     let prob: Vec<f64> = (0..nb).map(|i| cdf(i + 1) - cdf(i)).collect();
     let (chi2, dof) = chi_square(&out.total.hist_component, &prob, 5.0);
-    assert!(chi_square_p_value(chi2, dof) < 1e-10, "chi2 = {chi2} for {dof} dof");
+    assert!(
+        chi_square_p_value(chi2, dof) < 1e-10,
+        "chi2 = {chi2} for {dof} dof"
+    );
 }

@@ -9,7 +9,9 @@ use granvdf_langevin::cells::{Boundary, BoxGeom, CellList};
 use granvdf_langevin::ensemble::{run, run_free, Init, Outcome};
 use granvdf_langevin::exact;
 use granvdf_langevin::interact::{run_soft, InteractConfig, Placement, System};
-use granvdf_langevin::pair::{brute_force_accelerations, pair_accelerations, PairFn, PairLaw, SoftSphere};
+use granvdf_langevin::pair::{
+    brute_force_accelerations, pair_accelerations, PairFn, PairLaw, SoftSphere,
+};
 use granvdf_langevin::potential::{Free, Harmonic};
 use granvdf_langevin::rng::Xoshiro256pp;
 use granvdf_langevin::scheme::{EulerMaruyama, ExactFriction, Scheme, SchemeKind, Strang};
@@ -270,7 +272,10 @@ fn a_force_only_closure_conserves_its_integrated_energy_to_second_order_with_str
     let order = (e1 / e2).log2();
     eprintln!("hertz closure: max |dE/E| = {e1:.3e} (dt 0.004), {e2:.3e} (dt 0.002), order {order:.2}; |dP| {p1:.1e}");
     assert!(e1.is_finite() && e2 > 0.0, "energies {e1}, {e2}");
-    assert!((1.75..2.3).contains(&order), "energy errors {e1:e}, {e2:e}, order {order:.2}");
+    assert!(
+        (1.75..2.3).contains(&order),
+        "energy errors {e1:e}, {e2:e}, order {order:.2}"
+    );
 }
 
 /// Soft spheres in a harmonic trap (2D, 48 particles, noiseless, frictionless, one trap period):
@@ -281,15 +286,32 @@ fn soft_spheres_in_a_trap_conserve_the_total_energy_to_each_schemes_order() {
     fn run<S: Scheme>(scheme: &S, dt: f64) -> f64 {
         let mut base = config(2, dt, 48, 1.0, 8);
         (base.gamma, base.noise, base.init) = (0.0, 0.0, Init::Fixed([0.0; 3]));
-        let cfg = InteractConfig { base, geom: BoxGeom { length: 40.0, boundary: Boundary::Periodic }, ..Default::default() };
+        let cfg = InteractConfig {
+            base,
+            geom: BoxGeom {
+                length: 40.0,
+                boundary: Boundary::Periodic,
+            },
+            ..Default::default()
+        };
         // eps = 20: the full-overlap barrier eps/2 = 10 is above any sphere's energy in the trap. With
         // eps = 4 spheres falling into the trap pass through each other, where the soft-sphere
         // force flips direction (a jump at r = 0), and Strang's error stalls near 8e-5 (order 0.15).
-        let (law, trap) = (SoftSphere { eps: 20.0, sigma: 1.0 }, Harmonic { omega2: 1.0 });
+        let (law, trap) = (
+            SoftSphere {
+                eps: 20.0,
+                sigma: 1.0,
+            },
+            Harmonic { omega2: 1.0 },
+        );
         let mut sys = System::<2>::new(&cfg, law.sigma).unwrap();
         let mut r = Xoshiro256pp::stream(5, 1);
-        let x: Vec<[f64; 2]> = (0..48).map(|_| [6.0 * r.uniform() - 3.0, 6.0 * r.uniform() - 3.0]).collect();
-        let u: Vec<[f64; 2]> = (0..48).map(|_| [r.uniform() - 0.5, r.uniform() - 0.5]).collect();
+        let x: Vec<[f64; 2]> = (0..48)
+            .map(|_| [6.0 * r.uniform() - 3.0, 6.0 * r.uniform() - 3.0])
+            .collect();
+        let u: Vec<[f64; 2]> = (0..48)
+            .map(|_| [r.uniform() - 0.5, r.uniform() - 0.5])
+            .collect();
         sys.set_positions(&x);
         sys.set_velocities(&u);
         let e0 = sys.total_energy(&law, &trap);

@@ -9,7 +9,10 @@ use granvdf_langevin::scheme::SchemeKind;
 
 fn all_finite(cfg: &EnsembleConfig, kind: SchemeKind) -> granvdf_langevin::ensemble::Outcome {
     let out = run_free(cfg, kind, &|_| {}).unwrap();
-    assert!(out.total.sums.iter().all(|v| v.is_finite()), "{kind:?}: non-finite sums for {cfg:?}");
+    assert!(
+        out.total.sums.iter().all(|v| v.is_finite()),
+        "{kind:?}: non-finite sums for {cfg:?}"
+    );
     out
 }
 
@@ -79,18 +82,30 @@ fn zero_friction_is_free_brownian_motion_in_velocity() {
     cfg.observe.hist_range = 20.0;
     let out = all_finite(&cfg, SchemeKind::Exact);
     let v = out.var_component();
-    assert!((v.value - 2.0).abs() < 5.0 * v.se.max(2.0 * (2.0f64 / 4096.0).sqrt()), "{v:?}");
+    assert!(
+        (v.value - 2.0).abs() < 5.0 * v.se.max(2.0 * (2.0f64 / 4096.0).sqrt()),
+        "{v:?}"
+    );
 }
 
 #[test]
 fn invalid_parameters_are_refused_with_the_field_named() {
     let mut cfg = config(2, 0.01, 8, 1.0, 1);
     cfg.dt = -1.0;
-    assert!(run_free(&cfg, SchemeKind::Exact, &|_| {}).unwrap_err().to_string().contains("dt"));
+    assert!(run_free(&cfg, SchemeKind::Exact, &|_| {})
+        .unwrap_err()
+        .to_string()
+        .contains("dt"));
     cfg.dt = 0.01;
     cfg.gamma = -1.0;
-    assert!(run_free(&cfg, SchemeKind::Exact, &|_| {}).unwrap_err().to_string().contains("gamma"));
+    assert!(run_free(&cfg, SchemeKind::Exact, &|_| {})
+        .unwrap_err()
+        .to_string()
+        .contains("gamma"));
     cfg.gamma = 1.0;
     cfg.dim = 4;
-    assert!(run_free(&cfg, SchemeKind::Exact, &|_| {}).unwrap_err().to_string().contains("dim"));
+    assert!(run_free(&cfg, SchemeKind::Exact, &|_| {})
+        .unwrap_err()
+        .to_string()
+        .contains("dim"));
 }

@@ -15,20 +15,48 @@ fn check_dimension(dim: usize, seed: u64) {
     cfg.observe.corr_every = 50; // lags up to 40 relaxation times
     let out = run_free(&cfg, SchemeKind::Strang, &|_| {}).unwrap();
     let st = Stationary::new(dim, 1.0, 1.0).unwrap();
-    assert_within(&format!("d = {dim}: <u_x^2>"), out.var_component(), st.component_variance(), 4.5);
-    assert_within(&format!("d = {dim}: flatness"), out.flatness(), st.flatness(), 4.5);
+    assert_within(
+        &format!("d = {dim}: <u_x^2>"),
+        out.var_component(),
+        st.component_variance(),
+        4.5,
+    );
+    assert_within(
+        &format!("d = {dim}: flatness"),
+        out.flatness(),
+        st.flatness(),
+        4.5,
+    );
     for n in 1..=4 {
-        assert_within(&format!("d = {dim}: <|u|^{n}>"), out.speed_moment(n), st.speed_moment(n as u32), 4.5);
+        assert_within(
+            &format!("d = {dim}: <|u|^{n}>"),
+            out.speed_moment(n),
+            st.speed_moment(n as u32),
+            4.5,
+        );
     }
     assert_within(&format!("d = {dim}: <u_x>"), out.mean_component(), 0.0, 4.5);
-    assert_within(&format!("d = {dim}: D_x from the MSD"), out.diffusion_x(), diffusion_x(dim, 1.0, 1.0), 4.5);
-    assert_within(&format!("d = {dim}: D_x by Green-Kubo"), out.diffusion_x_green_kubo(), diffusion_x(dim, 1.0, 1.0), 4.5);
+    assert_within(
+        &format!("d = {dim}: D_x from the MSD"),
+        out.diffusion_x(),
+        diffusion_x(dim, 1.0, 1.0),
+        4.5,
+    );
+    assert_within(
+        &format!("d = {dim}: D_x by Green-Kubo"),
+        out.diffusion_x_green_kubo(),
+        diffusion_x(dim, 1.0, 1.0),
+        4.5,
+    );
     // The flatness error bar is consistent with the delta-method variance from the exact moments:
     // SE^2 * samples / Var_1 is the integrated autocorrelation factor, between 1 and the number
     // of correlated samples per relaxation-time window.
     let samples = out.total.sums[0] * dim as f64;
     let inflation = out.flatness().se.powi(2) * samples / st.flatness_sample_variance();
-    assert!((1.0..2000.0).contains(&inflation), "d = {dim}: implausible flatness SE, inflation {inflation}");
+    assert!(
+        (1.0..2000.0).contains(&inflation),
+        "d = {dim}: implausible flatness SE, inflation {inflation}"
+    );
 }
 
 #[test]

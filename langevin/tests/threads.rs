@@ -8,16 +8,31 @@ use granvdf_langevin::normal::NoiseLaw;
 use granvdf_langevin::scheme::SchemeKind;
 
 fn bits(o: &Outcome) -> Vec<u64> {
-    let mut v: Vec<u64> = o.chunks.iter().flat_map(|c| c.sums.iter().map(|x| x.to_bits())).collect();
+    let mut v: Vec<u64> = o
+        .chunks
+        .iter()
+        .flat_map(|c| c.sums.iter().map(|x| x.to_bits()))
+        .collect();
     v.extend(o.total.hist_component.iter().chain(&o.total.hist_speed));
-    v.extend(o.paths.iter().flat_map(|p| p.u.iter().flatten().chain(p.x.iter().flatten()).map(|x| x.to_bits())));
+    v.extend(o.paths.iter().flat_map(|p| {
+        p.u.iter()
+            .flatten()
+            .chain(p.x.iter().flatten())
+            .map(|x| x.to_bits())
+    }));
     v
 }
 
 #[test]
 fn one_and_two_threads_give_bit_identical_results_for_every_scheme_and_noise_law() {
-    let p1 = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    let p2 = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let p1 = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let p2 = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
     for kind in SchemeKind::ALL {
         for law in [NoiseLaw::Gaussian, NoiseLaw::ThreePoint] {
             let mut cfg = config(2, 0.05, 1003, 20.0, 51);

@@ -17,13 +17,36 @@ fn eight_trajectories_with_time_blocks_get_error_bars_as_large_as_chunks_of_many
     let a = run_free(&few, SchemeKind::Strang, &|_| {}).unwrap();
     assert_eq!(a.chunks.len(), 40);
     let chunked = run_free(&config(2, 0.05, 8, 200.0, 92), SchemeKind::Strang, &|_| {}).unwrap();
-    assert!(chunked.var_component().se.is_nan(), "one chunk of 8: no error bar without time blocks");
-    let many = run_free(&config(2, 0.05, 1024, 156.25, 93), SchemeKind::Strang, &|_| {}).unwrap();
-    assert_within("<u_x^2> (8 particles, time blocks)", a.var_component(), st.component_variance(), 4.0);
-    assert_within("flatness (8 particles, time blocks)", a.flatness(), st.flatness(), 4.0);
-    for (what, x, y) in [("<u_x^2>", a.var_component().se, many.var_component().se), ("flatness", a.flatness().se, many.flatness().se)] {
+    assert!(
+        chunked.var_component().se.is_nan(),
+        "one chunk of 8: no error bar without time blocks"
+    );
+    let many = run_free(
+        &config(2, 0.05, 1024, 156.25, 93),
+        SchemeKind::Strang,
+        &|_| {},
+    )
+    .unwrap();
+    assert_within(
+        "<u_x^2> (8 particles, time blocks)",
+        a.var_component(),
+        st.component_variance(),
+        4.0,
+    );
+    assert_within(
+        "flatness (8 particles, time blocks)",
+        a.flatness(),
+        st.flatness(),
+        4.0,
+    );
+    for (what, x, y) in [
+        ("<u_x^2>", a.var_component().se, many.var_component().se),
+        ("flatness", a.flatness().se, many.flatness().se),
+    ] {
         let ratio = x / y;
-        eprintln!("{what}: SE from 40 time blocks {x:.4e}, from 64 chunks {y:.4e}, ratio {ratio:.2}");
+        eprintln!(
+            "{what}: SE from 40 time blocks {x:.4e}, from 64 chunks {y:.4e}, ratio {ratio:.2}"
+        );
         assert!((0.6..1.6).contains(&ratio), "{what}: SE ratio {ratio}");
     }
 }

@@ -36,7 +36,12 @@ pub struct GammaReading {
 /// ```
 pub fn gamma_from_sqrt_coefficient(a: f64, a_err: f64, mass: f64) -> GammaReading {
     let k = (3.0 * mass).sqrt();
-    GammaReading { a, a_err, gamma: a * k, gamma_err: a_err * k }
+    GammaReading {
+        a,
+        a_err,
+        gamma: a * k,
+        gamma_err: a_err * k,
+    }
 }
 
 /// The Langevin model's spatial diffusion coefficient at temperature `t` (m g d) for friction
@@ -71,7 +76,11 @@ pub struct ComparisonRow {
 }
 
 /// The table (T, D_measured, D_langevin, ratio) for the points at the given gamma reading.
-pub fn langevin_comparison(pts: &[super::Point], g: &GammaReading, mass: f64) -> Vec<ComparisonRow> {
+pub fn langevin_comparison(
+    pts: &[super::Point],
+    g: &GammaReading,
+    mass: f64,
+) -> Vec<ComparisonRow> {
     pts.iter()
         .map(|p| {
             let dl = langevin_spatial_diffusion(p.t, g.gamma, mass);
@@ -113,7 +122,10 @@ mod tests {
 
     #[test]
     fn the_comparison_shows_the_letters_reading_is_off_by_orders_of_magnitude() {
-        let pts: Vec<Point> = [0.5, 1.0, 2.0].iter().map(|&t| Point::new(t, 0.0, 0.0744 * f64::sqrt(t) - 0.0054, 0.002)).collect();
+        let pts: Vec<Point> = [0.5, 1.0, 2.0]
+            .iter()
+            .map(|&t| Point::new(t, 0.0, 0.0744 * f64::sqrt(t) - 0.0054, 0.002))
+            .collect();
         let g = gamma_from_sqrt_coefficient(0.0744, 0.002, 1.0);
         let rows = langevin_comparison(&pts, &g, 1.0);
         for r in &rows {

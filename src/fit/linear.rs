@@ -30,7 +30,11 @@ pub struct Line {
 pub fn fit_line(x: &[f64], y: &[f64], sigma: &[f64]) -> Result<Line, FitError> {
     const MODEL: &str = "straight line";
     if x.len() < 2 {
-        return Err(FitError::TooFewPoints { model: MODEL, n: x.len(), p: 2 });
+        return Err(FitError::TooFewPoints {
+            model: MODEL,
+            n: x.len(),
+            p: 2,
+        });
     }
     let w: Vec<f64> = sigma.iter().map(|s| 1.0 / (s * s)).collect();
     let sw: f64 = w.iter().sum();
@@ -51,8 +55,15 @@ pub fn fit_line(x: &[f64], y: &[f64], sigma: &[f64]) -> Result<Line, FitError> {
     // With centred x the estimates (slope, ym) are uncorrelated: var ym = 1/sw.
     let va = 1.0 / sxx;
     let cov = [[va, -xm * va], [-xm * va, 1.0 / sw + xm * xm * va]];
-    let chi2 = (0..x.len()).map(|i| w[i] * (y[i] - slope * x[i] - intercept).powi(2)).sum();
-    Ok(Line { slope, intercept, cov, chi2 })
+    let chi2 = (0..x.len())
+        .map(|i| w[i] * (y[i] - slope * x[i] - intercept).powi(2))
+        .sum();
+    Ok(Line {
+        slope,
+        intercept,
+        cov,
+        chi2,
+    })
 }
 
 /// Fits D = a sqrt(T) + b to the points (weights 1 / sigma_D^2, or with
@@ -78,7 +89,11 @@ pub fn fit_sqrt(pts: &[Point], opts: &FitOptions) -> Result<FitResult, FitError>
     if opts.effective_variance && sx.iter().any(|&s| s > 0.0) {
         for _ in 0..100 {
             let a = line.slope;
-            let se: Vec<f64> = sy.iter().zip(&sx).map(|(s, t)| (s * s + a * a * t * t).sqrt()).collect();
+            let se: Vec<f64> = sy
+                .iter()
+                .zip(&sx)
+                .map(|(s, t)| (s * s + a * a * t * t).sqrt())
+                .collect();
             line = fit_line(&x, &y, &se).map_err(|_| FitError::Singular { model: MODEL })?;
             passes += 1;
             if (line.slope - a).abs() <= 1e-12 * a.abs().max(1e-300) {
@@ -142,21 +157,42 @@ mod tests {
             cb += ((f.params[1] + 0.0054).abs() < f.stderr[1]) as u32;
             chi2 += f.chi2 / f.dof as f64;
         }
-        eprintln!("coverage a {ca}/400, b {cb}/400, mean reduced chi2 {:.4}", chi2 / n as f64);
+        eprintln!(
+            "coverage a {ca}/400, b {cb}/400, mean reduced chi2 {:.4}",
+            chi2 / n as f64
+        );
         // Binomial(400, 0.6827): sd 9.3, so +-3.5 sd is [240, 306].
         for c in [ca, cb] {
             assert!((240..=306).contains(&c), "coverage {c}/400");
         }
-        assert!((chi2 / n as f64 - 1.0).abs() < 0.05, "mean reduced chi2 {}", chi2 / n as f64);
+        assert!(
+            (chi2 / n as f64 - 1.0).abs() < 0.05,
+            "mean reduced chi2 {}",
+            chi2 / n as f64
+        );
     }
 
     #[test]
     fn the_effective_variance_widens_errors_when_temperatures_are_uncertain() {
         let pts = synthetic(3, 20, 0.01, 0.05, letter_sqrt);
         let plain = fit_sqrt(&pts, &FitOptions::default()).unwrap();
-        let ev = fit_sqrt(&pts, &FitOptions { effective_variance: true, ..Default::default() }).unwrap();
+        let ev = fit_sqrt(
+            &pts,
+            &FitOptions {
+                effective_variance: true,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         assert!(ev.stderr[0] > plain.stderr[0] && ev.chi2 < plain.chi2 && ev.iterations > 2);
-        let sc = fit_sqrt(&pts, &FitOptions { error_scale: ErrorScale::ReducedChi2, ..Default::default() }).unwrap();
+        let sc = fit_sqrt(
+            &pts,
+            &FitOptions {
+                error_scale: ErrorScale::ReducedChi2,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let r = plain.reduced_chi2.unwrap().sqrt();
         assert!((sc.stderr[0] / plain.stderr[0] - r).abs() < 1e-12);
     }
@@ -164,17 +200,35 @@ mod tests {
     #[test]
     fn degenerate_input_gives_a_clear_error() {
         let one = vec![Point::new(1.0, 0.0, 0.07, 0.01)];
-        assert!(matches!(fit_sqrt(&one, &FitOptions::default()), Err(FitError::TooFewPoints { n: 1, p: 2, .. })));
+        assert!(matches!(
+            fit_sqrt(&one, &FitOptions::default()),
+            Err(FitError::TooFewPoints { n: 1, p: 2, .. })
+        ));
         let mut pts = synthetic(1, 5, 0.01, 0.0, letter_sqrt);
         pts[2].d_err = 0.0;
         let e = fit_sqrt(&pts, &FitOptions::default()).unwrap_err();
         assert!(e.to_string().contains("D_err = 0 must be > 0"), "{e}");
         pts[2].d_err = -1.0;
-        assert!(matches!(fit_sqrt(&pts, &FitOptions::default()), Err(FitError::OutOfRange { index: 2, .. })));
+        assert!(matches!(
+            fit_sqrt(&pts, &FitOptions::default()),
+            Err(FitError::OutOfRange { index: 2, .. })
+        ));
         pts[2].d_err = 0.01;
         pts[3].d = f64::NAN;
-        assert!(matches!(fit_sqrt(&pts, &FitOptions::default()), Err(FitError::NotFinite { index: 3, what: "D", .. })));
-        let same: Vec<Point> = (0..4).map(|i| Point::new(2.0, 0.0, 0.1 + 0.01 * i as f64, 0.01)).collect();
-        assert!(matches!(fit_sqrt(&same, &FitOptions::default()), Err(FitError::Singular { .. })));
+        assert!(matches!(
+            fit_sqrt(&pts, &FitOptions::default()),
+            Err(FitError::NotFinite {
+                index: 3,
+                what: "D",
+                ..
+            })
+        ));
+        let same: Vec<Point> = (0..4)
+            .map(|i| Point::new(2.0, 0.0, 0.1 + 0.01 * i as f64, 0.01))
+            .collect();
+        assert!(matches!(
+            fit_sqrt(&same, &FitOptions::default()),
+            Err(FitError::Singular { .. })
+        ));
     }
 }

@@ -7,7 +7,10 @@
 //! Source: K. Levenberg, Q. Appl. Math. 2, 164 (1944); D. W. Marquardt, J. SIAM 11, 431 (1963);
 //! the diagonal scaling and the factors 1/3 and 2 as in Numerical Recipes, section 15.5.
 
-use argmin::core::{Error, IterState, Jacobian, Operator, Problem, Solver, State, TerminationReason, TerminationStatus, KV};
+use argmin::core::{
+    Error, IterState, Jacobian, Operator, Problem, Solver, State, TerminationReason,
+    TerminationStatus, KV,
+};
 use nalgebra::{DMatrix, DVector};
 
 /// The state of the loop: parameters `Vec<f64>`, Jacobian `DMatrix` (n x p), residuals `Vec<f64>`,
@@ -30,7 +33,13 @@ pub struct LevenbergMarquardt {
 
 impl Default for LevenbergMarquardt {
     fn default() -> Self {
-        Self { lambda0: 1e-3, tol_cost: 1e-12, tol_step: 1e-10, lambda: 1e-3, converged: false }
+        Self {
+            lambda0: 1e-3,
+            tol_cost: 1e-12,
+            tol_step: 1e-10,
+            lambda: 1e-3,
+            converged: false,
+        }
     }
 }
 
@@ -49,26 +58,42 @@ fn damped_solve(a: &DMatrix<f64>, b: &DVector<f64>, lambda: f64) -> Option<DVect
 
 impl<O> Solver<O, LmState> for LevenbergMarquardt
 where
-    O: Operator<Param = Vec<f64>, Output = Vec<f64>> + Jacobian<Param = Vec<f64>, Jacobian = DMatrix<f64>>,
+    O: Operator<Param = Vec<f64>, Output = Vec<f64>>
+        + Jacobian<Param = Vec<f64>, Jacobian = DMatrix<f64>>,
 {
     fn name(&self) -> &str {
         "Levenberg-Marquardt"
     }
 
-    fn init(&mut self, problem: &mut Problem<O>, state: LmState) -> Result<(LmState, Option<KV>), Error> {
+    fn init(
+        &mut self,
+        problem: &mut Problem<O>,
+        state: LmState,
+    ) -> Result<(LmState, Option<KV>), Error> {
         self.lambda = self.lambda0;
         self.converged = false;
-        let p = state.get_param().ok_or_else(|| Error::msg("Levenberg-Marquardt needs a starting point: configure state.param(p0)"))?.clone();
+        let p = state
+            .get_param()
+            .ok_or_else(|| {
+                Error::msg("Levenberg-Marquardt needs a starting point: configure state.param(p0)")
+            })?
+            .clone();
         let r = problem.apply(&p)?;
         let cost = sum_sq(&r);
         if !cost.is_finite() {
-            return Err(Error::msg("chi^2 is not finite at the starting point; choose another start"));
+            return Err(Error::msg(
+                "chi^2 is not finite at the starting point; choose another start",
+            ));
         }
         let j = problem.jacobian(&p)?;
         Ok((state.residuals(r).jacobian(j).cost(cost), None))
     }
 
-    fn next_iter(&mut self, problem: &mut Problem<O>, mut state: LmState) -> Result<(LmState, Option<KV>), Error> {
+    fn next_iter(
+        &mut self,
+        problem: &mut Problem<O>,
+        mut state: LmState,
+    ) -> Result<(LmState, Option<KV>), Error> {
         let p = state.get_param().expect("set in init").clone();
         let r = DVector::from_vec(state.take_residuals().expect("set in init"));
         let j = state.take_jacobian().expect("set in init");
@@ -86,10 +111,20 @@ where
             let c_new = sum_sq(&r_new);
             if c_new.is_finite() && c_new < cost {
                 self.lambda = (self.lambda / 3.0).max(1e-12);
-                let small_step = delta.iter().zip(&p).all(|(d, p)| d.abs() <= self.tol_step * (p.abs() + self.tol_step));
+                let small_step = delta
+                    .iter()
+                    .zip(&p)
+                    .all(|(d, p)| d.abs() <= self.tol_step * (p.abs() + self.tol_step));
                 self.converged = cost - c_new <= self.tol_cost * c_new.max(1e-300) && small_step;
                 let j_new = problem.jacobian(&trial)?;
-                return Ok((state.param(trial).residuals(r_new).jacobian(j_new).cost(c_new), None));
+                return Ok((
+                    state
+                        .param(trial)
+                        .residuals(r_new)
+                        .jacobian(j_new)
+                        .cost(c_new),
+                    None,
+                ));
             }
             self.lambda *= 2.0;
         }
@@ -125,7 +160,11 @@ mod tests {
         type Param = Vec<f64>;
         type Jacobian = DMatrix<f64>;
         fn jacobian(&self, p: &Vec<f64>) -> Result<DMatrix<f64>, Error> {
-            Ok(DMatrix::from_row_slice(2, 2, &[-20.0 * p[0], 10.0, -1.0, 0.0]))
+            Ok(DMatrix::from_row_slice(
+                2,
+                2,
+                &[-20.0 * p[0], 10.0, -1.0, 0.0],
+            ))
         }
     }
 
@@ -136,7 +175,13 @@ mod tests {
             .run()
             .unwrap();
         let p = res.state().get_best_param().unwrap();
-        assert!((p[0] - 1.0).abs() < 1e-8 && (p[1] - 1.0).abs() < 1e-8, "{p:?}");
-        assert_eq!(res.state().get_termination_reason(), Some(&TerminationReason::SolverConverged));
+        assert!(
+            (p[0] - 1.0).abs() < 1e-8 && (p[1] - 1.0).abs() < 1e-8,
+            "{p:?}"
+        );
+        assert_eq!(
+            res.state().get_termination_reason(),
+            Some(&TerminationReason::SolverConverged)
+        );
     }
 }

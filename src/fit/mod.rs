@@ -18,7 +18,10 @@ mod power;
 pub mod report;
 pub mod table;
 
-pub use langevin_cmp::{gamma_from_sqrt_coefficient, langevin_comparison, langevin_spatial_diffusion, ComparisonRow, GammaReading};
+pub use langevin_cmp::{
+    gamma_from_sqrt_coefficient, langevin_comparison, langevin_spatial_diffusion, ComparisonRow,
+    GammaReading,
+};
 pub use linear::{fit_line, fit_sqrt};
 pub use power::fit_power;
 
@@ -42,7 +45,13 @@ pub struct Point {
 impl Point {
     /// A point without a group label.
     pub fn new(t: f64, t_err: f64, d: f64, d_err: f64) -> Self {
-        Self { t, t_err, d, d_err, group: String::new() }
+        Self {
+            t,
+            t_err,
+            d,
+            d_err,
+            group: String::new(),
+        }
     }
 }
 
@@ -50,17 +59,36 @@ impl Point {
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum FitError {
     #[error("{model}: {n} points for {p} parameters; give at least {p} points")]
-    TooFewPoints { model: &'static str, n: usize, p: usize },
+    TooFewPoints {
+        model: &'static str,
+        n: usize,
+        p: usize,
+    },
     #[error("point {index}: {what} = {value} is not a finite number; fix or remove that row")]
-    NotFinite { index: usize, what: &'static str, value: f64 },
+    NotFinite {
+        index: usize,
+        what: &'static str,
+        value: f64,
+    },
     #[error("point {index}: {what} = {value} must be {bound}; fix that row (an error bar of 0 would give it infinite weight)")]
-    OutOfRange { index: usize, what: &'static str, value: f64, bound: &'static str },
+    OutOfRange {
+        index: usize,
+        what: &'static str,
+        value: f64,
+        bound: &'static str,
+    },
     #[error("{model}: the normal equations are singular (are all temperatures equal?); use points at several temperatures")]
     Singular { model: &'static str },
     #[error("{model}: no convergence after {iterations} iterations; check the data or give a starting point")]
-    NoConvergence { model: &'static str, iterations: u64 },
+    NoConvergence {
+        model: &'static str,
+        iterations: u64,
+    },
     #[error("{model}: solver failed: {message}")]
-    Solver { model: &'static str, message: String },
+    Solver {
+        model: &'static str,
+        message: String,
+    },
 }
 
 /// How the parameter covariance is scaled.
@@ -122,22 +150,46 @@ impl FitResult {
 /// Checks the points: finite values, T > 0, sigma_T >= 0, sigma_D > 0, at least `p` points.
 pub fn validate(model: &'static str, pts: &[Point], p: usize) -> Result<(), FitError> {
     if pts.len() < p {
-        return Err(FitError::TooFewPoints { model, n: pts.len(), p });
+        return Err(FitError::TooFewPoints {
+            model,
+            n: pts.len(),
+            p,
+        });
     }
     for (index, q) in pts.iter().enumerate() {
-        for (what, value) in [("T", q.t), ("T_err", q.t_err), ("D", q.d), ("D_err", q.d_err)] {
+        for (what, value) in [
+            ("T", q.t),
+            ("T_err", q.t_err),
+            ("D", q.d),
+            ("D_err", q.d_err),
+        ] {
             if !value.is_finite() {
                 return Err(FitError::NotFinite { index, what, value });
             }
         }
         if q.t <= 0.0 {
-            return Err(FitError::OutOfRange { index, what: "T", value: q.t, bound: "> 0" });
+            return Err(FitError::OutOfRange {
+                index,
+                what: "T",
+                value: q.t,
+                bound: "> 0",
+            });
         }
         if q.t_err < 0.0 {
-            return Err(FitError::OutOfRange { index, what: "T_err", value: q.t_err, bound: ">= 0" });
+            return Err(FitError::OutOfRange {
+                index,
+                what: "T_err",
+                value: q.t_err,
+                bound: ">= 0",
+            });
         }
         if q.d_err <= 0.0 {
-            return Err(FitError::OutOfRange { index, what: "D_err", value: q.d_err, bound: "> 0" });
+            return Err(FitError::OutOfRange {
+                index,
+                what: "D_err",
+                value: q.d_err,
+                bound: "> 0",
+            });
         }
     }
     Ok(())
@@ -155,7 +207,12 @@ pub(crate) fn goodness(chi2: f64, n: usize, p: usize) -> (usize, Option<f64>, Op
 }
 
 /// Scales a covariance matrix by chi^2 / dof if asked (and dof > 0); returns it with the errors.
-pub(crate) fn finish_cov(mut cov: Vec<Vec<f64>>, chi2: f64, dof: usize, scale: ErrorScale) -> (Vec<Vec<f64>>, Vec<f64>) {
+pub(crate) fn finish_cov(
+    mut cov: Vec<Vec<f64>>,
+    chi2: f64,
+    dof: usize,
+    scale: ErrorScale,
+) -> (Vec<Vec<f64>>, Vec<f64>) {
     if scale == ErrorScale::ReducedChi2 && dof > 0 {
         let s2 = chi2 / dof as f64;
         cov.iter_mut().flatten().for_each(|c| *c *= s2);

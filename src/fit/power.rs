@@ -4,7 +4,10 @@
 //! Jacobian at the optimum, covariance (J^T W J)^-1, or s^2 (J^T W J)^-1 if asked.
 
 use super::lm::LevenbergMarquardt;
-use super::{finish_cov, fit_line, fit_sqrt, goodness, power_model, validate, FitError, FitOptions, FitResult, Point};
+use super::{
+    finish_cov, fit_line, fit_sqrt, goodness, power_model, validate, FitError, FitOptions,
+    FitResult, Point,
+};
 use argmin::core::{Error, Executor, Jacobian, Operator, State, TerminationReason};
 use nalgebra::DMatrix;
 
@@ -22,7 +25,9 @@ impl Operator for PowerLaw<'_> {
     type Param = Vec<f64>;
     type Output = Vec<f64>;
     fn apply(&self, p: &Vec<f64>) -> Result<Vec<f64>, Error> {
-        Ok((0..self.t.len()).map(|i| (power_model(p, self.t[i]) - self.d[i]) / self.sigma[i]).collect())
+        Ok((0..self.t.len())
+            .map(|i| (power_model(p, self.t[i]) - self.d[i]) / self.sigma[i])
+            .collect())
     }
 }
 
@@ -44,17 +49,31 @@ impl Jacobian for PowerLaw<'_> {
 }
 
 /// One Levenberg-Marquardt run from `start`: (parameters, chi^2, iterations).
-fn run_lm(t: &[f64], d: &[f64], sigma: &[f64], start: Vec<f64>) -> Result<(Vec<f64>, f64, u64), FitError> {
+fn run_lm(
+    t: &[f64],
+    d: &[f64],
+    sigma: &[f64],
+    start: Vec<f64>,
+) -> Result<(Vec<f64>, f64, u64), FitError> {
     let problem = PowerLaw { t, d, sigma };
     let res = Executor::new(problem, LevenbergMarquardt::default())
         .configure(|s| s.param(start).max_iters(MAX_ITERS))
         .run()
-        .map_err(|e| FitError::Solver { model: MODEL, message: e.to_string() })?;
+        .map_err(|e| FitError::Solver {
+            model: MODEL,
+            message: e.to_string(),
+        })?;
     let st = res.state();
     if st.get_termination_reason() != Some(&TerminationReason::SolverConverged) {
-        return Err(FitError::NoConvergence { model: MODEL, iterations: st.get_iter() });
+        return Err(FitError::NoConvergence {
+            model: MODEL,
+            iterations: st.get_iter(),
+        });
     }
-    let p = st.get_best_param().expect("a converged run has a best point").clone();
+    let p = st
+        .get_best_param()
+        .expect("a converged run has a best point")
+        .clone();
     Ok((p, st.get_best_cost(), st.get_iter()))
 }
 
@@ -78,7 +97,12 @@ fn starts(pts: &[Point]) -> Vec<Vec<f64>> {
 }
 
 /// The best of the runs from every start (or from `start` only, if given).
-fn best_run(t: &[f64], d: &[f64], sigma: &[f64], starts: Vec<Vec<f64>>) -> Result<(Vec<f64>, f64, u64), FitError> {
+fn best_run(
+    t: &[f64],
+    d: &[f64],
+    sigma: &[f64],
+    starts: Vec<Vec<f64>>,
+) -> Result<(Vec<f64>, f64, u64), FitError> {
     let mut best: Option<(Vec<f64>, f64, u64)> = None;
     let mut last_err = None;
     for s in starts {
@@ -96,7 +120,11 @@ fn best_run(t: &[f64], d: &[f64], sigma: &[f64], starts: Vec<Vec<f64>>) -> Resul
 ///
 /// With `opts.effective_variance` the error of T enters as sigma_eff^2 = sigma_D^2 +
 /// (a b T^(b-1) sigma_T)^2, re-fitted until the parameters change by less than 1e-10 relative.
-pub fn fit_power(pts: &[Point], opts: &FitOptions, start: Option<[f64; 3]>) -> Result<FitResult, FitError> {
+pub fn fit_power(
+    pts: &[Point],
+    opts: &FitOptions,
+    start: Option<[f64; 3]>,
+) -> Result<FitResult, FitError> {
     validate(MODEL, pts, 3)?;
     let t: Vec<f64> = pts.iter().map(|p| p.t).collect();
     let d: Vec<f64> = pts.iter().map(|p| p.d).collect();
@@ -108,19 +136,40 @@ pub fn fit_power(pts: &[Point], opts: &FitOptions, start: Option<[f64; 3]>) -> R
     let (mut p, mut chi2, mut iters) = best_run(&t, &d, &sigma, first)?;
     if opts.effective_variance && pts.iter().any(|q| q.t_err > 0.0) {
         for _ in 0..50 {
-            sigma = pts.iter().map(|q| (q.d_err.powi(2) + (p[0] * p[1] * q.t.powf(p[1] - 1.0) * q.t_err).powi(2)).sqrt()).collect();
+            sigma = pts
+                .iter()
+                .map(|q| {
+                    (q.d_err.powi(2) + (p[0] * p[1] * q.t.powf(p[1] - 1.0) * q.t_err).powi(2))
+                        .sqrt()
+                })
+                .collect();
             let (p2, c2, i2) = best_run(&t, &d, &sigma, vec![p.clone()])?;
-            let change = p2.iter().zip(&p).map(|(a, b)| (a - b).abs() / b.abs().max(1e-300)).fold(0.0, f64::max);
+            let change = p2
+                .iter()
+                .zip(&p)
+                .map(|(a, b)| (a - b).abs() / b.abs().max(1e-300))
+                .fold(0.0, f64::max);
             (p, chi2, iters) = (p2, c2, iters + i2);
             if change < 1e-10 {
                 break;
             }
         }
     }
-    let j = PowerLaw { t: &t, d: &d, sigma: &sigma }.jacobian(&p).expect("the Jacobian is infallible");
-    let inv = (j.transpose() * &j).try_inverse().filter(|m| m.iter().all(|v| v.is_finite())).ok_or(FitError::Singular { model: MODEL })?;
+    let j = PowerLaw {
+        t: &t,
+        d: &d,
+        sigma: &sigma,
+    }
+    .jacobian(&p)
+    .expect("the Jacobian is infallible");
+    let inv = (j.transpose() * &j)
+        .try_inverse()
+        .filter(|m| m.iter().all(|v| v.is_finite()))
+        .ok_or(FitError::Singular { model: MODEL })?;
     let (dof, reduced_chi2, p_value) = goodness(chi2, pts.len(), 3);
-    let cov = (0..3).map(|r| (0..3).map(|c| inv[(r, c)]).collect()).collect();
+    let cov = (0..3)
+        .map(|r| (0..3).map(|c| inv[(r, c)]).collect())
+        .collect();
     let (cov, stderr) = finish_cov(cov, chi2, dof, opts.error_scale);
     if stderr.iter().any(|s| !s.is_finite()) {
         return Err(FitError::Singular { model: MODEL });
@@ -152,8 +201,14 @@ mod tests {
         for (name, truth) in [("a", 0.0735), ("b", 0.452), ("c", -0.0078)] {
             let (v, s) = f.param(name).unwrap();
             eprintln!("power law {name} = {v:.5} +- {s:.5} (truth {truth})");
-            assert!((v - truth).abs() < 3.0 * s, "{name} = {v} +- {s}, truth {truth}");
-            assert!(s < 0.1 * truth.abs() || (name == "c" && s < 0.01), "{name}: error {s} too large");
+            assert!(
+                (v - truth).abs() < 3.0 * s,
+                "{name} = {v} +- {s}, truth {truth}"
+            );
+            assert!(
+                s < 0.1 * truth.abs() || (name == "c" && s < 0.01),
+                "{name}: error {s} too large"
+            );
         }
         assert_eq!(f.dof, 57);
         assert!(f.p_value.unwrap() > 0.001 && (f.reduced_chi2.unwrap() - 1.0).abs() < 0.5);
@@ -173,22 +228,41 @@ mod tests {
         let mut b = Vec::new();
         let mut se = 0.0;
         for k in 0..100 {
-            let f = fit_power(&synthetic(500 + k, 25, 0.002, 0.0, letter_power), &FitOptions::default(), None).unwrap();
+            let f = fit_power(
+                &synthetic(500 + k, 25, 0.002, 0.0, letter_power),
+                &FitOptions::default(),
+                None,
+            )
+            .unwrap();
             b.push(f.params[1]);
             se += f.stderr[1] / 100.0;
         }
         let mean = b.iter().sum::<f64>() / 100.0;
         let sd = (b.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 99.0).sqrt();
         eprintln!("power law b: mean {mean:.5}, scatter {sd:.5}, mean stated error {se:.5}");
-        assert!((sd / se - 1.0).abs() < 0.25, "scatter {sd}, mean error {se}");
-        assert!((mean - 0.452).abs() < 3.0 * sd / 10.0 + 0.01, "mean b {mean}");
+        assert!(
+            (sd / se - 1.0).abs() < 0.25,
+            "scatter {sd}, mean error {se}"
+        );
+        assert!(
+            (mean - 0.452).abs() < 3.0 * sd / 10.0 + 0.01,
+            "mean b {mean}"
+        );
     }
 
     #[test]
     fn the_effective_variance_power_fit_converges_and_widens_the_errors() {
         let pts = synthetic(4, 30, 0.002, 0.04, letter_power);
         let plain = fit_power(&pts, &FitOptions::default(), None).unwrap();
-        let ev = fit_power(&pts, &FitOptions { effective_variance: true, ..Default::default() }, None).unwrap();
+        let ev = fit_power(
+            &pts,
+            &FitOptions {
+                effective_variance: true,
+                ..Default::default()
+            },
+            None,
+        )
+        .unwrap();
         assert!(ev.stderr[1] > plain.stderr[1] && ev.chi2 < plain.chi2);
     }
 
@@ -196,7 +270,14 @@ mod tests {
     fn too_few_points_for_three_parameters_are_refused() {
         let pts = synthetic(1, 2, 0.01, 0.0, letter_power);
         let e = fit_power(&pts, &FitOptions::default(), None).unwrap_err();
-        assert_eq!(e, FitError::TooFewPoints { model: MODEL, n: 2, p: 3 });
+        assert_eq!(
+            e,
+            FitError::TooFewPoints {
+                model: MODEL,
+                n: 2,
+                p: 3
+            }
+        );
         assert!(e.to_string().contains("give at least 3 points"));
     }
 }

@@ -1,7 +1,10 @@
 //! Every fit of one D(T) table in one serialisable report: the sqrt fit (all points and per
 //! group), the power law, gamma from the letter's reading, and the Langevin comparison.
 
-use super::{fit_power, fit_sqrt, gamma_from_sqrt_coefficient, langevin_comparison, ComparisonRow, FitError, FitOptions, FitResult, GammaReading, Point};
+use super::{
+    fit_power, fit_sqrt, gamma_from_sqrt_coefficient, langevin_comparison, ComparisonRow, FitError,
+    FitOptions, FitResult, GammaReading, Point,
+};
 use serde::Serialize;
 
 /// The letter's published numbers (Fig. 4 and the text), for comparison.
@@ -16,7 +19,11 @@ pub struct LetterValues {
 }
 
 /// The letter's values.
-pub const LETTER: LetterValues = LetterValues { sqrt_fit: [0.0744, -0.0054], power_fit: [0.0735, 0.452, -0.0078], gamma: 0.129 };
+pub const LETTER: LetterValues = LetterValues {
+    sqrt_fit: [0.0744, -0.0054],
+    power_fit: [0.0735, 0.452, -0.0078],
+    gamma: 0.129,
+};
 
 /// A sqrt fit of the points of one group.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -80,7 +87,8 @@ fn summary(rows: &[ComparisonRow]) -> ComparisonSummary {
     ComparisonSummary {
         ratio_min: ratios.clone().fold(f64::INFINITY, f64::min),
         ratio_max: ratios.fold(f64::NEG_INFINITY, f64::max),
-        gamma_matching_geomean: (!gm.is_empty()).then(|| (gm.iter().map(|g| g.ln()).sum::<f64>() / gm.len() as f64).exp()),
+        gamma_matching_geomean: (!gm.is_empty())
+            .then(|| (gm.iter().map(|g| g.ln()).sum::<f64>() / gm.len() as f64).exp()),
     }
 }
 
@@ -94,7 +102,10 @@ pub fn fit_all(pts: &[Point], opts: &FitOptions, mass: f64) -> Result<FitReport,
             .iter()
             .filter_map(|g| {
                 let sub: Vec<Point> = pts.iter().filter(|p| &p.group == g).cloned().collect();
-                fit_sqrt(&sub, opts).ok().map(|fit| GroupFit { group: g.clone(), fit })
+                fit_sqrt(&sub, opts).ok().map(|fit| GroupFit {
+                    group: g.clone(),
+                    fit,
+                })
             })
             .collect()
     } else {
@@ -132,7 +143,11 @@ mod tests {
     fn a_table_drawn_from_the_letters_sqrt_law_gives_the_letters_gamma() {
         let pts = synthetic(21, 30, 0.002, 0.01, letter_sqrt);
         let r = fit_all(&pts, &FitOptions::default(), 1.0).unwrap();
-        assert!((r.gamma.gamma - 0.129).abs() < 3.0 * r.gamma.gamma_err, "{:?}", r.gamma);
+        assert!(
+            (r.gamma.gamma - 0.129).abs() < 3.0 * r.gamma.gamma_err,
+            "{:?}",
+            r.gamma
+        );
         assert_eq!(r.sqrt_fit_by_group.len(), 2);
         assert!(r.power_fit.is_some() && r.power_fit_error.is_none());
         assert!(r.langevin_summary.ratio_max < 0.05);

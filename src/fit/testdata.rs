@@ -25,7 +25,13 @@ pub fn synthetic(seed: u64, n: usize, sigma_d: f64, rel_t: f64, law: fn(f64) -> 
             let t = 0.2 + 2.8 * i as f64 / (n - 1).max(1) as f64;
             let d = law(t) + sigma_d * z.sample(&mut rng);
             let t_obs = t + rel_t * t * z.sample(&mut rng);
-            Point { t: t_obs, t_err: rel_t * t, d, d_err: sigma_d, group: if i % 2 == 0 { "N=1000" } else { "N=3000" }.into() }
+            Point {
+                t: t_obs,
+                t_err: rel_t * t,
+                d,
+                d_err: sigma_d,
+                group: if i % 2 == 0 { "N=1000" } else { "N=3000" }.into(),
+            }
         })
         .collect()
 }

@@ -45,16 +45,24 @@ impl<R: BufRead> Lines<R> {
         Ok(Some(self.buf.trim_end()))
     }
     fn err(&self, what: impl Into<String>) -> DumpError {
-        DumpError::Format { line: self.line, what: what.into() }
+        DumpError::Format {
+            line: self.line,
+            what: what.into(),
+        }
     }
     fn need_num<T: std::str::FromStr>(&mut self, what: &str) -> Result<T, DumpError> {
         let s = self.need(what)?;
-        s.trim().parse().map_err(|_| self.err(format!("`{}` is not a number ({what})", s.trim())))
+        s.trim()
+            .parse()
+            .map_err(|_| self.err(format!("`{}` is not a number ({what})", s.trim())))
     }
     fn need(&mut self, what: &str) -> Result<String, DumpError> {
         match self.next()? {
             Some(l) => Ok(l.to_string()),
-            None => Err(DumpError::Format { line: self.line, what: format!("the file ends where {what} was expected") }),
+            None => Err(DumpError::Format {
+                line: self.line,
+                what: format!("the file ends where {what} was expected"),
+            }),
         }
     }
 }
@@ -71,17 +79,42 @@ struct Columns {
 fn columns(header: &str) -> Result<Columns, String> {
     let names: Vec<&str> = header.split_whitespace().collect();
     let find = |n: &str| names.iter().position(|c| *c == n);
-    let pick = |a: &str, b: &str| find(a).or_else(|| find(b)).ok_or_else(|| format!("no `{a}` column (the columns are: {})", names.join(" ")));
-    let id = find("id").ok_or_else(|| format!("no `id` column (the columns are: {}); dump with `dump custom ... id x y z vx vy vz`", names.join(" ")))?;
+    let pick = |a: &str, b: &str| {
+        find(a)
+            .or_else(|| find(b))
+            .ok_or_else(|| format!("no `{a}` column (the columns are: {})", names.join(" ")))
+    };
+    let id = find("id").ok_or_else(|| {
+        format!(
+            "no `id` column (the columns are: {}); dump with `dump custom ... id x y z vx vy vz`",
+            names.join(" ")
+        )
+    })?;
     let x = [pick("x", "xu")?, pick("y", "yu")?, pick("z", "zu")?];
     let v = [pick("vx", "vx")?, pick("vy", "vy")?, pick("vz", "vz")?];
-    let mass = find("mass").map(|c| (c, 1.0, 1.0)).or_else(|| find("diameter").map(|c| (c, 1.0, 3.0))).or_else(|| find("radius").map(|c| (c, 8.0, 3.0)));
-    Ok(Columns { id, x, v, mass, count: names.len() })
+    let mass = find("mass")
+        .map(|c| (c, 1.0, 1.0))
+        .or_else(|| find("diameter").map(|c| (c, 1.0, 3.0)))
+        .or_else(|| find("radius").map(|c| (c, 8.0, 3.0)));
+    Ok(Columns {
+        id,
+        x,
+        v,
+        mass,
+        count: names.len(),
+    })
 }
 
 /// Streams the frames of a dump to `f`, in file order.
-pub fn read_frames<R: BufRead>(r: R, mut f: impl FnMut(Frame) -> Result<(), DumpError>) -> Result<usize, DumpError> {
-    let mut l = Lines { r, line: 0, buf: String::new() };
+pub fn read_frames<R: BufRead>(
+    r: R,
+    mut f: impl FnMut(Frame) -> Result<(), DumpError>,
+) -> Result<usize, DumpError> {
+    let mut l = Lines {
+        r,
+        line: 0,
+        buf: String::new(),
+    };
     let mut frames = 0;
     let mut pending: Option<String> = l.next()?.map(str::to_string);
     while let Some(head) = pending.take() {
@@ -90,9 +123,14 @@ pub fn read_frames<R: BufRead>(r: R, mut f: impl FnMut(Frame) -> Result<(), Dump
             continue;
         }
         if head.trim() != "ITEM: TIMESTEP" {
-            return Err(l.err(format!("expected `ITEM: TIMESTEP`, found `{head}` (is this a LAMMPS text dump?)")));
+            return Err(l.err(format!(
+                "expected `ITEM: TIMESTEP`, found `{head}` (is this a LAMMPS text dump?)"
+            )));
         }
-        let mut fr = Frame { step: l.need_num("the timestep")?, ..Default::default() };
+        let mut fr = Frame {
+            step: l.need_num("the timestep")?,
+            ..Default::default()
+        };
         let mut natoms = None;
         loop {
             let item = l.need("an ITEM line")?;
@@ -109,7 +147,8 @@ pub fn read_frames<R: BufRead>(r: R, mut f: impl FnMut(Frame) -> Result<(), Dump
                 }
             } else if let Some(cols) = item.strip_prefix("ITEM: ATOMS") {
                 let c = columns(cols).map_err(|e| l.err(e))?;
-                let n = natoms.ok_or_else(|| l.err("`ITEM: ATOMS` before `ITEM: NUMBER OF ATOMS`"))?;
+                let n =
+                    natoms.ok_or_else(|| l.err("`ITEM: ATOMS` before `ITEM: NUMBER OF ATOMS`"))?;
                 read_atoms(&mut l, &c, n, &mut fr)?;
                 break;
             } else {
@@ -124,14 +163,21 @@ pub fn read_frames<R: BufRead>(r: R, mut f: impl FnMut(Frame) -> Result<(), Dump
     Ok(frames)
 }
 
-fn read_atoms<R: BufRead>(l: &mut Lines<R>, c: &Columns, n: usize, fr: &mut Frame) -> Result<(), DumpError> {
+fn read_atoms<R: BufRead>(
+    l: &mut Lines<R>,
+    c: &Columns,
+    n: usize,
+    fr: &mut Frame,
+) -> Result<(), DumpError> {
     let mut m = c.mass.map(|_| Vec::with_capacity(n));
     let mut vals = vec![0.0; c.count];
     for _ in 0..n {
         let line = l.need("an atom line")?;
         let mut k = 0;
         for (slot, tok) in vals.iter_mut().zip(line.split_whitespace()) {
-            *slot = tok.parse().map_err(|_| l.err(format!("`{tok}` is not a number")))?;
+            *slot = tok
+                .parse()
+                .map_err(|_| l.err(format!("`{tok}` is not a number")))?;
             k += 1;
         }
         if k != c.count {
@@ -181,7 +227,10 @@ ITEM: TIMESTEP\n200\nITEM: TIME\n0.02\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUND
         assert_eq!(n, 2);
         let f = &frames[0];
         assert_eq!((f.step, f.ids.clone()), (100, vec![1, 2]));
-        assert_eq!((f.x[0], f.v[1]), (V3::new(-1.0, -2.0, -3.0), V3::new(4.0, 5.0, 6.0)));
+        assert_eq!(
+            (f.x[0], f.v[1]),
+            (V3::new(-1.0, -2.0, -3.0), V3::new(4.0, 5.0, 6.0))
+        );
         assert_eq!(f.m.as_deref(), Some(&[8.0, 1.0][..]));
         assert_eq!((frames[1].time, frames[1].m.is_none()), (Some(0.02), true));
     }
@@ -189,14 +238,21 @@ ITEM: TIMESTEP\n200\nITEM: TIME\n0.02\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUND
     #[test]
     fn a_dump_without_velocities_is_refused_with_the_columns_it_has() {
         let text = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS ff ff ff\n0 1\n0 1\n0 1\nITEM: ATOMS id x y z\n1 0 0 0\n";
-        let e = read_frames(text.as_bytes(), |_| Ok(())).unwrap_err().to_string();
-        assert!(e.contains("line 9") && e.contains("vx") && e.contains("id x y z"), "{e}");
+        let e = read_frames(text.as_bytes(), |_| Ok(()))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 9") && e.contains("vx") && e.contains("id x y z"),
+            "{e}"
+        );
     }
 
     #[test]
     fn a_truncated_frame_is_an_error_naming_the_line() {
         let text = &TWO_FRAMES[..TWO_FRAMES.len() - 14];
-        let e = read_frames(text.as_bytes(), |_| Ok(())).unwrap_err().to_string();
+        let e = read_frames(text.as_bytes(), |_| Ok(()))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("dump line"), "{e}");
     }
 }

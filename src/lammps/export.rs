@@ -37,7 +37,10 @@ pub enum ExportError {
 }
 
 fn unsupported(option: impl Into<String>, why: impl Into<String>) -> ExportError {
-    ExportError::Unsupported { option: option.into(), why: why.into() }
+    ExportError::Unsupported {
+        option: option.into(),
+        why: why.into(),
+    }
 }
 
 /// Coulomb coefficient standing for "no slip" (no cap).
@@ -52,7 +55,12 @@ pub const DENSITY: Real = 6.0 / PI;
 
 /// The LAMMPS granular model arguments of one family (`hooke ... tangential ...`), for a partner
 /// that is a second mobile sphere (`pair`) or immobile (wall, fixed sphere).
-pub fn model_args(family: &str, p: &ContactParams, pair: bool, equal_masses: bool) -> Result<String, ExportError> {
+pub fn model_args(
+    family: &str,
+    p: &ContactParams,
+    pair: bool,
+    equal_masses: bool,
+) -> Result<String, ExportError> {
     // c such that c m_eff = m_damp, per unit eta_n
     let factor = match (p.damping_mass, pair) {
         (DampingMass::Mobile, true) if equal_masses => 2.0, // m / (m/2)
@@ -88,7 +96,10 @@ pub fn model_args(family: &str, p: &ContactParams, pair: bool, equal_masses: boo
             format!("tangential linear_history {} {} {}", p.kt, xt, mu)
         }
     };
-    Ok(format!("hooke {} {} damping mass_velocity {}", p.kn, c, tang))
+    Ok(format!(
+        "hooke {} {} damping mass_velocity {}",
+        p.kn, c, tang
+    ))
 }
 
 /// Timing of the deck: the pre-roll that sets the wall phase, and granvdf's time zero in LAMMPS.
@@ -104,7 +115,10 @@ pub struct Timing {
 pub fn timing(b: &Built) -> Timing {
     let d = b.config.container.drive;
     if d.amplitude == 0.0 || d.frequency == 0.0 {
-        return Timing { preroll_steps: 0, z0: 0.0 };
+        return Timing {
+            preroll_steps: 0,
+            z0: 0.0,
+        };
     }
     let (shift, z0) = match d.form {
         DriveForm::OneMinusCos => (d.phase, 0.0),
@@ -112,7 +126,10 @@ pub fn timing(b: &Built) -> Timing {
     };
     let w = TAU * d.frequency;
     let tau0 = shift.rem_euclid(TAU) / w;
-    Timing { preroll_steps: (tau0 / b.config.dt).round() as u64, z0 }
+    Timing {
+        preroll_steps: (tau0 / b.config.dt).round() as u64,
+        z0,
+    }
 }
 
 /// Whether every mobile sphere has the same diameter.
@@ -130,19 +147,54 @@ pub fn data_file(b: &Built) -> String {
     let a = c.drive.amplitude;
     let (zlo, zhi) = (t.z0 - 2.0, t.z0 + 2.0 * a + c.height.unwrap_or(4.0) + 2.0);
     let mut s = String::new();
-    let _ = writeln!(s, "granvdf scene `{}` (seed {}): mobile type {MOBILE_TYPE}, fixed type {FIXED_TYPE}\n", b.name, b.seed);
+    let _ = writeln!(
+        s,
+        "granvdf scene `{}` (seed {}): mobile type {MOBILE_TYPE}, fixed type {FIXED_TYPE}\n",
+        b.name, b.seed
+    );
     let _ = writeln!(s, "{n} atoms\n2 atom types\n");
-    let _ = writeln!(s, "-1 {} xlo xhi\n-1 {} ylo yhi\n{zlo} {zhi} zlo zhi\n", c.lx + 1.0, c.ly + 1.0);
+    let _ = writeln!(
+        s,
+        "-1 {} xlo xhi\n-1 {} ylo yhi\n{zlo} {zhi} zlo zhi\n",
+        c.lx + 1.0,
+        c.ly + 1.0
+    );
     s.push_str("Atoms # sphere\n\n");
     for (k, p) in b.spheres.iter().enumerate() {
-        let _ = writeln!(s, "{} {MOBILE_TYPE} {} {DENSITY:.17} {:.17} {:.17} {:.17}", k + 1, p.d, p.x.x, p.x.y, p.x.z);
+        let _ = writeln!(
+            s,
+            "{} {MOBILE_TYPE} {} {DENSITY:.17} {:.17} {:.17} {:.17}",
+            k + 1,
+            p.d,
+            p.x.x,
+            p.x.y,
+            p.x.z
+        );
     }
     for (k, f) in b.fixed.iter().enumerate() {
-        let _ = writeln!(s, "{} {FIXED_TYPE} {} {DENSITY:.17} {:.17} {:.17} {:.17}", b.spheres.len() + k + 1, f.d, f.x.x, f.x.y, f.x.z + t.z0);
+        let _ = writeln!(
+            s,
+            "{} {FIXED_TYPE} {} {DENSITY:.17} {:.17} {:.17} {:.17}",
+            b.spheres.len() + k + 1,
+            f.d,
+            f.x.x,
+            f.x.y,
+            f.x.z + t.z0
+        );
     }
     s.push_str("\nVelocities\n\n");
     for (k, p) in b.spheres.iter().enumerate() {
-        let _ = writeln!(s, "{} {:.17} {:.17} {:.17} {:.17} {:.17} {:.17}", k + 1, p.v.x, p.v.y, p.v.z, p.w.x, p.w.y, p.w.z);
+        let _ = writeln!(
+            s,
+            "{} {:.17} {:.17} {:.17} {:.17} {:.17} {:.17}",
+            k + 1,
+            p.v.x,
+            p.v.y,
+            p.v.z,
+            p.w.x,
+            p.w.y,
+            p.w.z
+        );
     }
     for k in 0..b.fixed.len() {
         let _ = writeln!(s, "{} 0 0 0 0 0 0", b.spheres.len() + k + 1);
@@ -172,7 +224,11 @@ pub fn deck(b: &Built) -> Result<String, ExportError> {
     let dt = cfg.dt;
     let steps = |x: Real| (x / dt).round() as u64;
     let run_steps = steps(b.t_end);
-    let stop_steps = if moving && d.stop_time < b.t_end { Some(steps(d.stop_time)) } else { None };
+    let stop_steps = if moving && d.stop_time < b.t_end {
+        Some(steps(d.stop_time))
+    } else {
+        None
+    };
     let sample = steps(b.sample_interval).max(1);
     let mut s = String::new();
     let w = TAU * d.frequency;
@@ -189,35 +245,73 @@ pub fn deck(b: &Built) -> Result<String, ExportError> {
     s.push_str("units lj\natom_style sphere\nboundary f f m\ncomm_modify vel yes\n");
     let _ = writeln!(s, "read_data {DATA_NAME}");
     s.push_str("group mobile type 1\ngroup fixed type 2\n");
-    let _ = writeln!(s, "neighbor {} bin\nneigh_modify delay 0 every 1 check yes exclude type 2 2", cfg.skin);
+    let _ = writeln!(
+        s,
+        "neighbor {} bin\nneigh_modify delay 0 every 1 check yes exclude type 2 2",
+        cfg.skin
+    );
     s.push_str("\n# contact law: F_n = k_n delta - c m_eff (v.n), see granvdf src/lammps/export.rs\npair_style granular\n");
-    let _ = writeln!(s, "pair_coeff 1 1 {pair}\npair_coeff 1 2 {fixed}\npair_coeff 2 2 {fixed}");
+    let _ = writeln!(
+        s,
+        "pair_coeff 1 1 {pair}\npair_coeff 1 2 {fixed}\npair_coeff 2 2 {fixed}"
+    );
     let _ = writeln!(s, "timestep {dt}\n");
     // drive of the walls and of the fixed spheres, LAMMPS time tau from step 0
-    let wiggle = if moving { format!(" wiggle z {} {}", d.amplitude, d.period()) } else { String::new() };
+    let wiggle = if moving {
+        format!(" wiggle z {} {}", d.amplitude, d.period())
+    } else {
+        String::new()
+    };
     s.push_str("fix freeze fixed freeze\n");
     if moving {
         let stop_tau = d.stop_time + t.preroll_steps as Real * dt;
-        let tau = if stop_tau.is_finite() { format!("min(time,{stop_tau})") } else { "time".into() };
-        let on = if stop_tau.is_finite() { format!("*(time<{stop_tau})") } else { String::new() };
+        let tau = if stop_tau.is_finite() {
+            format!("min(time,{stop_tau})")
+        } else {
+            "time".into()
+        };
+        let on = if stop_tau.is_finite() {
+            format!("*(time<{stop_tau})")
+        } else {
+            String::new()
+        };
         let _ = writeln!(s, "variable dz equal {}*(1-cos({w}*{tau}))", d.amplitude);
         let _ = writeln!(s, "variable vz equal {}*{w}*sin({w}*time){on}", d.amplitude);
         s.push_str("fix box fixed move variable NULL NULL v_dz NULL NULL v_vz\n");
     }
     let walls = |s: &mut String, z: Real, wig: &str| {
-        let _ = writeln!(s, "fix bottom mobile wall/gran granular {bottom} zplane {z} NULL{wig}");
+        let _ = writeln!(
+            s,
+            "fix bottom mobile wall/gran granular {bottom} zplane {z} NULL{wig}"
+        );
         if let Some(h) = c.height {
-            let _ = writeln!(s, "fix top mobile wall/gran granular {top} zplane NULL {}{wig}", z + h);
+            let _ = writeln!(
+                s,
+                "fix top mobile wall/gran granular {top} zplane NULL {}{wig}",
+                z + h
+            );
         }
     };
     walls(&mut s, t.z0, &wiggle);
-    let _ = writeln!(s, "fix sidex mobile wall/gran granular {side} xplane 0 {}", c.lx);
-    let _ = writeln!(s, "fix sidey mobile wall/gran granular {side} yplane 0 {}", c.ly);
+    let _ = writeln!(
+        s,
+        "fix sidex mobile wall/gran granular {side} xplane 0 {}",
+        c.lx
+    );
+    let _ = writeln!(
+        s,
+        "fix sidey mobile wall/gran granular {side} yplane 0 {}",
+        c.ly
+    );
     s.push_str("thermo 10000\n");
     if t.preroll_steps > 0 {
         let _ = writeln!(s, "\n# pre-roll: walls and fixed spheres reach granvdf's t = 0, mobile spheres held\nrun {}", t.preroll_steps);
     }
-    let _ = writeln!(s, "\nfix integrate mobile nve/sphere\nfix gravity mobile gravity {} vector 0 0 -1", cfg.gravity);
+    let _ = writeln!(
+        s,
+        "\nfix integrate mobile nve/sphere\nfix gravity mobile gravity {} vector 0 0 -1",
+        cfg.gravity
+    );
     let _ = writeln!(s, "dump spheres mobile custom {sample} {DUMP_NAME} id x y z vx vy vz\ndump_modify spheres sort id format float %.12g");
     match stop_steps {
         None => {

@@ -62,7 +62,10 @@ pub fn export(c: ExportCmd) -> CliResult {
     let built = scene.build()?;
     let deck = export::deck(&built)?;
     ensure_dir(&a.out)?;
-    write_atomic(&a.out.join(export::DATA_NAME), export::data_file(&built).as_bytes())?;
+    write_atomic(
+        &a.out.join(export::DATA_NAME),
+        export::data_file(&built).as_bytes(),
+    )?;
     write_atomic(&a.out.join(export::DECK_NAME), deck.as_bytes())?;
     let mut text = format!("# granvdf scene `{}`, as exported to LAMMPS\n", built.name);
     text.push_str(&scene.to_toml());
@@ -99,9 +102,17 @@ fn scan_steps(path: &std::path::Path) -> CliResult<(u64, u64, usize)> {
 /// `granvdf analyze --lammps-dump`.
 pub fn analyze(a: AnalyzeArgs) -> CliResult {
     let (first, last, nframes) = scan_steps(&a.lammps_dump)?;
-    let built: Option<Built> = a.scene.as_deref().map(|s| load_scene(s).and_then(|sc| Ok(sc.build()?))).transpose()?;
+    let built: Option<Built> = a
+        .scene
+        .as_deref()
+        .map(|s| load_scene(s).and_then(|sc| Ok(sc.build()?)))
+        .transpose()?;
     let (dt, step0, cfg) = match &built {
-        Some(b) => (b.config.dt, export::timing(b).preroll_steps, measure_config(b)),
+        Some(b) => (
+            b.config.dt,
+            export::timing(b).preroll_steps,
+            measure_config(b),
+        ),
         None => {
             if !(a.dt > 0.0) {
                 return Err(format!("--dt = {} must be > 0", a.dt).into());
@@ -126,20 +137,35 @@ pub fn analyze(a: AnalyzeArgs) -> CliResult {
     ensure_dir(&a.out)?;
     let report = Arc::new(Mutex::new(None));
     let mut m = Measure::new(cfg, 1, &a.out, report)?;
-    let masses: Option<Vec<f64>> = built.as_ref().map(|b| b.spheres.iter().map(|s| s.d.powi(3)).collect());
+    let masses: Option<Vec<f64>> = built
+        .as_ref()
+        .map(|b| b.spheres.iter().map(|s| s.d.powi(3)).collect());
     let f = std::fs::File::open(&a.lammps_dump)?;
     let mut natoms = None;
     dump::read_frames(BufReader::new(f), |fr| {
         let n = *natoms.get_or_insert(fr.ids.len());
         if fr.ids.len() != n {
-            return Err(dump::DumpError::Format { line: 0, what: format!("frame at step {} has {} atoms, the first had {n}", fr.step, fr.ids.len()) });
+            return Err(dump::DumpError::Format {
+                line: 0,
+                what: format!(
+                    "frame at step {} has {} atoms, the first had {n}",
+                    fr.step,
+                    fr.ids.len()
+                ),
+            });
         }
         let ones;
         let mass: &[f64] = match (&fr.m, &masses) {
             (Some(mm), _) => mm,
             (None, Some(ms)) if ms.len() == n => ms,
             (None, Some(ms)) => {
-                return Err(dump::DumpError::Format { line: 0, what: format!("the dump has {n} atoms, the scene {} mobile spheres", ms.len()) });
+                return Err(dump::DumpError::Format {
+                    line: 0,
+                    what: format!(
+                        "the dump has {n} atoms, the scene {} mobile spheres",
+                        ms.len()
+                    ),
+                });
             }
             (None, None) => {
                 ones = vec![1.0; n];
@@ -147,7 +173,11 @@ pub fn analyze(a: AnalyzeArgs) -> CliResult {
             }
         };
         let t = (fr.step - step0) as f64 * dt;
-        m.sample(t, &fr.x, &fr.v, mass).map_err(|e| dump::DumpError::Format { line: 0, what: e.to_string() })
+        m.sample(t, &fr.x, &fr.v, mass)
+            .map_err(|e| dump::DumpError::Format {
+                line: 0,
+                what: e.to_string(),
+            })
     })?;
     let rep = m.finish_outputs()?;
     let mut summary = serde_json::json!({
@@ -167,6 +197,9 @@ pub fn analyze(a: AnalyzeArgs) -> CliResult {
     }
     write_json(&a.out.join("summary.json"), &summary)?;
     println!("{}", serde_json::to_string_pretty(&summary)?);
-    eprintln!("granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, msd.csv, series.csv}}", a.out.display());
+    eprintln!(
+        "granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, msd.csv, series.csv}}",
+        a.out.display()
+    );
     Ok(())
 }

@@ -24,7 +24,12 @@ pub struct SignedLogHist {
 impl Default for SignedLogHist {
     fn default() -> Self {
         let nb = PER_DECADE * (LOG_MAX - LOG_MIN) as usize;
-        SignedLogHist { neg: vec![0; nb], pos: vec![0; nb], tiny: 0, total: 0 }
+        SignedLogHist {
+            neg: vec![0; nb],
+            pos: vec![0; nb],
+            tiny: 0,
+            total: 0,
+        }
     }
 }
 
@@ -54,15 +59,31 @@ impl SignedLogHist {
     pub fn scaled_rows(&self, scale: Real) -> Vec<[Real; 5]> {
         let n = self.total.max(1) as Real;
         let mut rows = Vec::new();
-        let row = |lo: Real, hi: Real, c: u64| [lo, hi, 0.5 * (lo + hi), c as Real / (n * (hi - lo)), c as Real];
+        let row = |lo: Real, hi: Real, c: u64| {
+            [
+                lo,
+                hi,
+                0.5 * (lo + hi),
+                c as Real / (n * (hi - lo)),
+                c as Real,
+            ]
+        };
         for k in (0..self.neg.len()).rev() {
             if self.neg[k] > 0 {
-                rows.push(row(-Self::edge(k + 1) / scale, -Self::edge(k) / scale, self.neg[k]));
+                rows.push(row(
+                    -Self::edge(k + 1) / scale,
+                    -Self::edge(k) / scale,
+                    self.neg[k],
+                ));
             }
         }
         for k in 0..self.pos.len() {
             if self.pos[k] > 0 {
-                rows.push(row(Self::edge(k) / scale, Self::edge(k + 1) / scale, self.pos[k]));
+                rows.push(row(
+                    Self::edge(k) / scale,
+                    Self::edge(k + 1) / scale,
+                    self.pos[k],
+                ));
             }
         }
         rows
@@ -100,7 +121,13 @@ pub struct LinHist {
 
 impl LinHist {
     pub fn new(lo: Real, hi: Real, bins: usize) -> Self {
-        LinHist { lo, hi, counts: vec![0; bins], under: 0, over: 0 }
+        LinHist {
+            lo,
+            hi,
+            counts: vec![0; bins],
+            under: 0,
+            over: 0,
+        }
     }
     #[inline]
     pub fn add(&mut self, v: Real) {
@@ -118,7 +145,18 @@ impl LinHist {
     pub fn rows(&self) -> Vec<[Real; 4]> {
         let n = (self.counts.iter().sum::<u64>() + self.under + self.over).max(1) as Real;
         let w = (self.hi - self.lo) / self.counts.len() as Real;
-        self.counts.iter().enumerate().map(|(k, &c)| [self.lo + k as Real * w, self.lo + (k + 1) as Real * w, c as Real / (n * w), c as Real]).collect()
+        self.counts
+            .iter()
+            .enumerate()
+            .map(|(k, &c)| {
+                [
+                    self.lo + k as Real * w,
+                    self.lo + (k + 1) as Real * w,
+                    c as Real / (n * w),
+                    c as Real,
+                ]
+            })
+            .collect()
     }
     pub fn save(&self, w: &mut Writer) {
         w.u64(self.under);

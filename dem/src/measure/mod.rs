@@ -86,14 +86,23 @@ pub fn frame_sums(v: &[V3], m: &[Real]) -> Sums {
 
 impl Measure {
     /// A measurement every `interval` steps writing into `dir`.
-    pub fn new(cfg: MeasureConfig, interval: u64, dir: &Path, report: Arc<Mutex<Option<serde_json::Value>>>) -> Result<Self, DemError> {
+    pub fn new(
+        cfg: MeasureConfig,
+        interval: u64,
+        dir: &Path,
+        report: Arc<Mutex<Option<serde_json::Value>>>,
+    ) -> Result<Self, DemError> {
         let mut series = Sink::create(&dir.join("series.csv"))?;
         series.write("time,temperature,flatness,speed_flatness,moving_fraction,temperature_z\n")?;
         let window_len = (cfg.t_end - cfg.t_measure).max(0.0);
         Ok(Measure {
             hist_z: LinHist::new(-cfg.vz_range, cfg.vz_range, 400),
             phase: vec![Sums::default(); cfg.phase_bins],
-            msd: Msd::new((0.1 * window_len).max(2.0 * cfg.block).min(0.5 * window_len)),
+            msd: Msd::new(
+                (0.1 * window_len)
+                    .max(2.0 * cfg.block)
+                    .min(0.5 * window_len),
+            ),
             cfg,
             interval: interval.max(1),
             dir: dir.to_path_buf(),
@@ -138,7 +147,8 @@ impl Measure {
             self.hist_z.add(p.z);
         }
         if self.cfg.phase_bins > 0 && self.cfg.frequency > 0.0 && t < self.cfg.stop_time {
-            let ph = (self.cfg.frequency * t + self.cfg.phase / std::f64::consts::TAU).rem_euclid(1.0);
+            let ph =
+                (self.cfg.frequency * t + self.cfg.phase / std::f64::consts::TAU).rem_euclid(1.0);
             let k = ((ph * self.cfg.phase_bins as Real) as usize).min(self.cfg.phase_bins - 1);
             self.phase[k].add(&s);
         }
@@ -165,7 +175,13 @@ impl Measure {
         let verdict = verdict::judge(&self.cfg, &self.window);
         let scale = temp.sqrt(); // c = v / sqrt(T/m), m = 1
         self.write_csvs(scale)?;
-        let num = |x: Real| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null };
+        let num = |x: Real| {
+            if x.is_finite() {
+                serde_json::json!(x)
+            } else {
+                serde_json::Value::Null
+            }
+        };
         Ok(serde_json::json!({
             "window": [self.cfg.t_measure, self.cfg.t_end],
             "sphere_samples": total.ns as u64,
@@ -193,7 +209,10 @@ impl Measure {
     fn write_csvs(&self, scale: Real) -> Result<(), DemError> {
         let mut s = String::from("c_lo,c_hi,c,density,count\n");
         for r in self.hist_h.scaled_rows(scale) {
-            s.push_str(&format!("{:.6e},{:.6e},{:.6e},{:.6e},{}\n", r[0], r[1], r[2], r[3], r[4]));
+            s.push_str(&format!(
+                "{:.6e},{:.6e},{:.6e},{:.6e},{}\n",
+                r[0], r[1], r[2], r[3], r[4]
+            ));
         }
         crate::checkpoint::write_atomic(&self.dir.join("vdf_h.csv"), s.as_bytes())?;
         let mut s = String::from("vz_lo,vz_hi,density,count\n");
@@ -223,7 +242,14 @@ impl Measure {
             let mut s = String::from("phase_lo,phase_hi,temperature,flatness,moving_fraction\n");
             let nb = self.cfg.phase_bins as Real;
             for (k, x) in self.phase.iter().enumerate() {
-                s.push_str(&format!("{:.4},{:.4},{:.6e},{:.5},{:.4}\n", k as Real / nb, (k + 1) as Real / nb, x.temperature(), x.flatness(), x.moving_fraction()));
+                s.push_str(&format!(
+                    "{:.4},{:.4},{:.6e},{:.5},{:.4}\n",
+                    k as Real / nb,
+                    (k + 1) as Real / nb,
+                    x.temperature(),
+                    x.flatness(),
+                    x.moving_fraction()
+                ));
             }
             crate::checkpoint::write_atomic(&self.dir.join("phase.csv"), s.as_bytes())?;
         }
@@ -254,7 +280,11 @@ impl Observer for Measure {
     }
     fn observe(&mut self, sys: &System) -> Result<(), DemError> {
         let n = sys.len();
-        let (mut x, mut v, mut m) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        let (mut x, mut v, mut m) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
         sys.for_each_sphere(|id, xi, vi, _, _| {
             x.push(xi);
             v.push(vi);

@@ -94,7 +94,22 @@ impl Sums {
         self.moving / self.ns
     }
     pub fn save(&self, w: &mut Writer) {
-        for x in [self.n, self.mv2, self.v2, self.v4, self.ns, self.s2, self.s4, self.mvz2, self.moving, self.nm, self.v2m, self.v4m, self.x2, self.x4] {
+        for x in [
+            self.n,
+            self.mv2,
+            self.v2,
+            self.v4,
+            self.ns,
+            self.s2,
+            self.s4,
+            self.mvz2,
+            self.moving,
+            self.nm,
+            self.v2m,
+            self.v4m,
+            self.x2,
+            self.x4,
+        ] {
             w.f64(x);
         }
     }
@@ -127,9 +142,14 @@ pub fn jackknife(blocks: &[Sums], f: impl Fn(&Sums) -> Real) -> (Real, Real) {
     if nb < 2 {
         return (est, Real::NAN);
     }
-    let loo: Vec<Real> = blocks.iter().filter(|b| b.n > 0.0).map(|b| f(&total.sub(b))).collect();
+    let loo: Vec<Real> = blocks
+        .iter()
+        .filter(|b| b.n > 0.0)
+        .map(|b| f(&total.sub(b)))
+        .collect();
     let mean = loo.iter().sum::<Real>() / nb as Real;
-    let var = loo.iter().map(|x| (x - mean).powi(2)).sum::<Real>() * (nb as Real - 1.0) / nb as Real;
+    let var =
+        loo.iter().map(|x| (x - mean).powi(2)).sum::<Real>() * (nb as Real - 1.0) / nb as Real;
     (est, var.sqrt())
 }
 
@@ -170,10 +190,15 @@ mod tests {
         let n = samples.len() as Real;
         let m = |p: i32| samples.iter().map(|v| v.powi(p)).sum::<Real>() / n;
         let (m2, m4, m6, m8) = (m(2), m(4), m(6), m(8));
-        let var = (m8 - m4 * m4 - 4.0 * (m4 / m2) * (m6 - m4 * m2) + 4.0 * (m4 / m2).powi(2) * (m4 - m2 * m2)) / (m2.powi(4) * n);
+        let var = (m8 - m4 * m4 - 4.0 * (m4 / m2) * (m6 - m4 * m2)
+            + 4.0 * (m4 / m2).powi(2) * (m4 - m2 * m2))
+            / (m2.powi(4) * n);
         let se = var.sqrt();
         assert!((k - exact).abs() < 4.0 * se, "K = {k} vs {exact}, SE {se}");
-        assert!((err / se - 1.0).abs() < 0.35, "jackknife {err} vs delta method {se}");
+        assert!(
+            (err / se - 1.0).abs() < 0.35,
+            "jackknife {err} vs delta method {se}"
+        );
     }
 
     #[test]
@@ -188,7 +213,9 @@ mod tests {
     fn a_laplace_sample_has_flatness_six_within_its_standard_error() {
         let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(12);
         let e = Exp::new(2.0).unwrap();
-        let s: Vec<Real> = (0..400_000).map(|_| if r.random::<bool>() { 1.0 } else { -1.0 } * e.sample(&mut r)).collect();
+        let s: Vec<Real> = (0..400_000)
+            .map(|_| if r.random::<bool>() { 1.0 } else { -1.0 } * e.sample(&mut r))
+            .collect();
         check(&s, 6.0);
     }
 }

@@ -29,7 +29,10 @@ pub struct Diffusion {
 
 impl Msd {
     pub fn new(tau_fit_min: Real) -> Self {
-        Msd { tau_fit_min, ..Default::default() }
+        Msd {
+            tau_fit_min,
+            ..Default::default()
+        }
     }
 
     /// Records positions `x` (in sphere id order) at time t >= the window start.
@@ -63,10 +66,17 @@ impl Msd {
             return None;
         }
         let n = self.acc.len() as Real;
-        let di: Vec<Real> = self.acc.iter().map(|a| a / (4.0 * self.fit_samples as Real)).collect();
+        let di: Vec<Real> = self
+            .acc
+            .iter()
+            .map(|a| a / (4.0 * self.fit_samples as Real))
+            .collect();
         let d = di.iter().sum::<Real>() / n;
         let var = di.iter().map(|x| (x - d).powi(2)).sum::<Real>() / (n - 1.0);
-        Some(Diffusion { d, err: (var / n).sqrt() })
+        Some(Diffusion {
+            d,
+            err: (var / n).sqrt(),
+        })
     }
 
     pub fn save(&self, w: &mut Writer) {
@@ -113,9 +123,9 @@ mod tests {
 
     #[test]
     fn random_walks_give_their_diffusion_coefficient_within_the_standard_error() {
-        let (n, d, dt) = (2000, 0.37, 0.05);
+        let (n, d, dt): (usize, f64, f64) = (2000, 0.37, 0.05);
         let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(5);
-        let g = Normal::new(0.0, (2.0 * d * dt as f64).sqrt()).unwrap();
+        let g = Normal::new(0.0, (2.0 * d * dt).sqrt()).unwrap();
         let mut x = vec![V3::ZERO; n];
         let mut m = Msd::new(1.0);
         for k in 0..400 {
@@ -128,7 +138,12 @@ mod tests {
             m.sample(k as Real * dt, &x);
         }
         let r = m.diffusion().unwrap();
-        assert!((r.d - d).abs() < 4.0 * r.err, "D = {} +- {} vs {d}", r.d, r.err);
+        assert!(
+            (r.d - d).abs() < 4.0 * r.err,
+            "D = {} +- {} vs {d}",
+            r.d,
+            r.err
+        );
         assert!(r.err < 0.05 * d);
         // MSD grows linearly: 4 D tau at the end within 5 %
         let &(tau, msd) = m.curve.last().unwrap();
@@ -138,7 +153,9 @@ mod tests {
     #[test]
     fn ballistic_motion_gives_msd_growing_as_tau_squared() {
         let n = 100;
-        let v: Vec<(Real, Real)> = (0..n).map(|k| ((k as Real * 0.7).cos(), (k as Real * 0.7).sin())).collect();
+        let v: Vec<(Real, Real)> = (0..n)
+            .map(|k| ((k as Real * 0.7).cos(), (k as Real * 0.7).sin()))
+            .collect();
         let mut m = Msd::new(0.0);
         for k in 0..50 {
             let t = k as Real * 0.1;
@@ -146,7 +163,10 @@ mod tests {
             m.sample(t, &x);
         }
         for &(tau, msd) in &m.curve[1..] {
-            assert!((msd - tau * tau).abs() < 1e-12 * (1.0 + tau * tau), "{tau} {msd}");
+            assert!(
+                (msd - tau * tau).abs() < 1e-12 * (1.0 + tau * tau),
+                "{tau} {msd}"
+            );
         }
     }
 }

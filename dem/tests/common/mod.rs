@@ -9,7 +9,12 @@ pub fn config(g: f64, p: ContactParams, scheme: Scheme, dt: f64) -> SystemConfig
         dt,
         scheme,
         gravity: g,
-        container: Container { lx: 20.0, ly: 20.0, height: None, drive: Drive::none() },
+        container: Container {
+            lx: 20.0,
+            ly: 20.0,
+            height: None,
+            drive: Drive::none(),
+        },
         families: Families::uniform(p),
         skin: 0.1,
         spatial_sort: true,
@@ -17,7 +22,12 @@ pub fn config(g: f64, p: ContactParams, scheme: Scheme, dt: f64) -> SystemConfig
 }
 
 pub fn sphere(x: V3, v: V3) -> Sphere {
-    Sphere { x, v, w: V3::ZERO, d: 1.0 }
+    Sphere {
+        x,
+        v,
+        w: V3::ZERO,
+        d: 1.0,
+    }
 }
 
 /// Time at which a sampled signal s(t_k) first crosses zero upwards after index `from`, linearly
@@ -25,7 +35,11 @@ pub fn sphere(x: V3, v: V3) -> Sphere {
 pub fn crossing(t: &[f64], s: &[f64], from: usize, up: bool) -> Option<(f64, usize)> {
     for k in from.max(1)..s.len() {
         let (a, b) = (s[k - 1], s[k]);
-        let hit = if up { a <= 0.0 && b > 0.0 } else { a > 0.0 && b <= 0.0 };
+        let hit = if up {
+            a <= 0.0 && b > 0.0
+        } else {
+            a > 0.0 && b <= 0.0
+        };
         if hit {
             return Some((t[k - 1] + (t[k] - t[k - 1]) * (-a) / (b - a), k));
         }

@@ -79,22 +79,42 @@ pub fn assemble(grid: Grid, model: &FpModel) -> Result<Operator, LangevinError> 
     if let Grid::Radial { .. } = grid {
         if model.external != [0.0, 0.0] {
             let v = model.external[0].hypot(model.external[1]);
-            return Err(out_of_range("external", v, "0 on the radial grid (use the Cartesian grid)"));
+            return Err(out_of_range(
+                "external",
+                v,
+                "0 on the radial grid (use the Cartesian grid)",
+            ));
         }
         if model.diffusion[0] != model.diffusion[1] {
-            return Err(out_of_range("diffusion_y", model.diffusion[1], "equal to diffusion_x on the radial grid"));
+            return Err(out_of_range(
+                "diffusion_y",
+                model.diffusion[1],
+                "equal to diffusion_x on the radial grid",
+            ));
         }
     }
     let volumes = grid.control_volumes();
     match grid {
         Grid::Cartesian { .. } => {
             let (st, max_peclet) = assemble_square(grid, model);
-            Ok(Operator { grid, volumes, generator: Generator::Square(st), peclet: Vec::new(), max_peclet })
+            Ok(Operator {
+                grid,
+                volumes,
+                generator: Generator::Square(st),
+                peclet: Vec::new(),
+                max_peclet,
+            })
         }
         _ => {
             let (t, peclet) = assemble_line(grid, model);
             let max_peclet = peclet.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            Ok(Operator { grid, volumes, generator: Generator::Line(t), peclet, max_peclet })
+            Ok(Operator {
+                grid,
+                volumes,
+                generator: Generator::Line(t),
+                peclet,
+                max_peclet,
+            })
         }
     }
 }
@@ -103,12 +123,18 @@ fn assemble_line(grid: Grid, model: &FpModel) -> (Tridiag, Vec<f64>) {
     let s = grid.axis();
     let n = s.len();
     let d = model.diffusion[0];
-    let mut t = Tridiag { lower: vec![0.0; n], diag: vec![0.0; n], upper: vec![0.0; n] };
+    let mut t = Tridiag {
+        lower: vec![0.0; n],
+        diag: vec![0.0; n],
+        upper: vec![0.0; n],
+    };
     let mut peclet = Vec::with_capacity(n - 1);
     for i in 0..n - 1 {
         let h = s[i + 1] - s[i];
         let area = match grid {
-            Grid::Radial { dim, .. } => sphere_surface(dim) * (0.5 * (s[i] + s[i + 1])).powi(dim as i32 - 1),
+            Grid::Radial { dim, .. } => {
+                sphere_surface(dim) * (0.5 * (s[i] + s[i + 1])).powi(dim as i32 - 1)
+            }
             _ => 1.0,
         };
         let f = model.edge_drift([s[i], 0.0], [s[i + 1], 0.0], 0);
@@ -129,7 +155,14 @@ fn assemble_square(grid: Grid, model: &FpModel) -> (Stencil5, f64) {
     let m = u.len();
     let n = m - 1;
     let z = vec![0.0; m * m];
-    let mut st = Stencil5 { m, diag: z.clone(), west: z.clone(), east: z.clone(), south: z.clone(), north: z };
+    let mut st = Stencil5 {
+        m,
+        diag: z.clone(),
+        west: z.clone(),
+        east: z.clone(),
+        south: z.clone(),
+        north: z,
+    };
     let mut max_peclet = 0.0f64;
     for j in 0..m {
         // boundary rows and columns have half faces

@@ -76,7 +76,11 @@ fn exp_power_integrals<const M: usize>(z: f64, m: usize) -> [f64; M] {
 /// assert!((v - (1.0 - 2.0 / std::f64::consts::E)).abs() < 1e-15);
 /// ```
 pub fn edge_integral(s_a: f64, s_b: f64, p_a: f64, p_b: f64, m: usize) -> f64 {
-    let (s0, s1, p0, p1) = if p_a >= p_b { (s_a, s_b, p_a, p_b) } else { (s_b, s_a, p_b, p_a) };
+    let (s0, s1, p0, p1) = if p_a >= p_b {
+        (s_a, s_b, p_a, p_b)
+    } else {
+        (s_b, s_a, p_b, p_a)
+    };
     if p0 <= 0.0 {
         return 0.0;
     }
@@ -108,24 +112,35 @@ impl Density {
         match self.grid {
             Grid::Line { .. } => {
                 let s = self.grid.axis();
-                (0..s.len() - 1).map(|i| edge_integral(s[i], s[i + 1], p[i], p[i + 1], n)).sum()
+                (0..s.len() - 1)
+                    .map(|i| edge_integral(s[i], s[i + 1], p[i], p[i + 1], n))
+                    .sum()
             }
             Grid::Radial { dim, .. } => {
                 let s = self.grid.axis();
                 let m = dim - 1 + n;
                 sphere_surface(dim)
-                    * (0..s.len() - 1).map(|i| edge_integral(s[i], s[i + 1], p[i], p[i + 1], m)).sum::<f64>()
+                    * (0..s.len() - 1)
+                        .map(|i| edge_integral(s[i], s[i + 1], p[i], p[i + 1], m))
+                        .sum::<f64>()
             }
             Grid::Cartesian { .. } => {
                 let (v, r) = (self.grid.control_volumes(), self.grid.speeds());
-                (0..p.len()).map(|k| v[k] * r[k].powi(n as i32) * p[k]).sum()
+                (0..p.len())
+                    .map(|k| v[k] * r[k].powi(n as i32) * p[k])
+                    .sum()
             }
         }
     }
 
     /// The mass the time stepping conserves: sum of V_i P_i.
     pub fn fv_mass(&self) -> f64 {
-        self.grid.control_volumes().iter().zip(&self.values).map(|(v, p)| v * p).sum()
+        self.grid
+            .control_volumes()
+            .iter()
+            .zip(&self.values)
+            .map(|(v, p)| v * p)
+            .sum()
     }
 
     /// The moments (normalised by the mass) and per-component flatness.
@@ -173,7 +188,9 @@ impl Density {
     fn speed_moment_odd(&self) -> f64 {
         let s = self.grid.axis();
         let p = &self.values;
-        (0..s.len() - 1).map(|i| edge_integral(s[i], s[i + 1], p[i], p[i + 1], 1)).sum()
+        (0..s.len() - 1)
+            .map(|i| edge_integral(s[i], s[i + 1], p[i], p[i + 1], 1))
+            .sum()
     }
 
     fn square_moments(&self, mass: f64, speed2: f64, speed4: f64) -> Moments {
@@ -190,7 +207,9 @@ impl Density {
         }
         let mean: Vec<f64> = acc.iter().map(|a| a[0] / mass).collect();
         // central moments, so that a drifted density still gets its own flatness
-        let var: Vec<f64> = (0..2).map(|c| acc[c][1] / mass - mean[c] * mean[c]).collect();
+        let var: Vec<f64> = (0..2)
+            .map(|c| acc[c][1] / mass - mean[c] * mean[c])
+            .collect();
         let flatness = (0..2)
             .map(|c| {
                 let (m1, m2, m4) = (mean[c], acc[c][1] / mass, acc[c][2] / mass);
@@ -199,12 +218,23 @@ impl Density {
                 c4 / (var[c] * var[c])
             })
             .collect();
-        Moments { mass, speed2, speed4, var_component: var, flatness, mean_component: mean }
+        Moments {
+            mass,
+            speed2,
+            speed4,
+            var_component: var,
+            flatness,
+            mean_component: mean,
+        }
     }
 
     fn raw_component_moment(&self, c: usize, n: i32) -> f64 {
         let (v, axis) = (self.grid.control_volumes(), self.grid.axis());
-        self.values.iter().enumerate().map(|(k, p)| v[k] * p * self.grid.point(&axis, k)[c].powi(n)).sum()
+        self.values
+            .iter()
+            .enumerate()
+            .map(|(k, p)| v[k] * p * self.grid.point(&axis, k)[c].powi(n))
+            .sum()
     }
 
     /// sum_i V_i |P_i - f(u_i)|: the L1 distance to a density f given as a function of the node point.
@@ -213,9 +243,7 @@ impl Density {
         self.values
             .iter()
             .enumerate()
-            .map(|(k, p)| {
-                v[k] * (p - f(self.grid.point(&axis, k))).abs()
-            })
+            .map(|(k, p)| v[k] * (p - f(self.grid.point(&axis, k))).abs())
             .sum()
     }
 

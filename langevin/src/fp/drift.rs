@@ -145,7 +145,10 @@ impl FpModel {
         }
         pos("diffusion_x", self.diffusion[0])?;
         pos("diffusion_y", self.diffusion[1])?;
-        for (field, v) in [("external_x", self.external[0]), ("external_y", self.external[1])] {
+        for (field, v) in [
+            ("external_x", self.external[0]),
+            ("external_y", self.external[1]),
+        ] {
             if !v.is_finite() {
                 return Err(out_of_range(field, v, "finite"));
             }
@@ -155,13 +158,19 @@ impl FpModel {
 
     /// The potential part V(u) = V_friction(|u|) - g . u (the user field has none), in g sqrt(g d).
     pub fn potential(&self, u: [f64; 2]) -> f64 {
-        self.friction.potential(u[0].hypot(u[1])) - self.external[0] * u[0] - self.external[1] * u[1]
+        self.friction.potential(u[0].hypot(u[1]))
+            - self.external[0] * u[0]
+            - self.external[1] * u[1]
     }
 
     /// The drift a(u) at a point (acceleration in g); at u = 0 the friction part is taken as 0.
     pub fn drift(&self, u: [f64; 2]) -> [f64; 2] {
         let s = u[0].hypot(u[1]);
-        let f = if s > 0.0 { self.friction.magnitude(s) / s } else { 0.0 };
+        let f = if s > 0.0 {
+            self.friction.magnitude(s) / s
+        } else {
+            0.0
+        };
         let mut a = [-f * u[0] + self.external[0], -f * u[1] + self.external[1]];
         if let Some(field) = &self.field {
             let b = field(u);
@@ -190,14 +199,26 @@ impl FpModel {
         };
         let mut f = match self.rule {
             EdgeRule::EdgeMean => {
-                let speed = |p: [f64; 2]| if p[1] == 0.0 { p[0].abs() } else if p[0] == 0.0 { p[1].abs() } else { p[0].hypot(p[1]) };
+                let speed = |p: [f64; 2]| {
+                    if p[1] == 0.0 {
+                        p[0].abs()
+                    } else if p[0] == 0.0 {
+                        p[1].abs()
+                    } else {
+                        p[0].hypot(p[1])
+                    }
+                };
                 let dv = self.friction.potential(speed(b)) - self.friction.potential(speed(a));
                 -dv / len + self.external[axis]
             }
             EdgeRule::Midpoint => {
                 let m = at(0.5);
                 let s = m[0].hypot(m[1]);
-                let fr = if s > 0.0 { self.friction.magnitude(s) * m[axis] / s } else { 0.0 };
+                let fr = if s > 0.0 {
+                    self.friction.magnitude(s) * m[axis] / s
+                } else {
+                    0.0
+                };
                 -fr + self.external[axis]
             }
         };

@@ -29,7 +29,11 @@ pub enum Grid {
     Line { cells: usize, extent: f64 },
     /// r_i = i h on [0, R], h = R / cells, for an isotropic density in `dim` = 1, 2, 3
     /// dimensions, measure S_d r^(d-1) dr (dim = 1 is the folded line, S_1 = 2).
-    Radial { dim: usize, cells: usize, extent: f64 },
+    Radial {
+        dim: usize,
+        cells: usize,
+        extent: f64,
+    },
     /// (cells + 1)^2 nodes (u_x, u_y) = (-U + i h, -U + j h) on [-U, U]^2, h = 2U / cells;
     /// node index k = i + (cells + 1) j.
     Cartesian { cells: usize, extent: f64 },
@@ -49,9 +53,11 @@ impl Grid {
             return Err(out_of_range("extent", extent, "finite and > 0"));
         }
         match *self {
-            Grid::Line { cells, .. } if cells < 2 || cells % 2 == 1 => {
-                Err(out_of_range("cells", cells as f64, "even and >= 2 on the line (node at u = 0)"))
-            }
+            Grid::Line { cells, .. } if cells < 2 || cells % 2 == 1 => Err(out_of_range(
+                "cells",
+                cells as f64,
+                "even and >= 2 on the line (node at u = 0)",
+            )),
             Grid::Radial { dim, .. } if !(1..=3).contains(&dim) => {
                 Err(out_of_range("dim", dim as f64, "1, 2 or 3"))
             }
@@ -63,9 +69,9 @@ impl Grid {
     /// Number of intervals per axis.
     pub fn cells(&self) -> usize {
         match *self {
-            Grid::Line { cells, .. } | Grid::Radial { cells, .. } | Grid::Cartesian { cells, .. } => {
-                cells
-            }
+            Grid::Line { cells, .. }
+            | Grid::Radial { cells, .. }
+            | Grid::Cartesian { cells, .. } => cells,
         }
     }
 
@@ -125,9 +131,9 @@ impl Grid {
     pub fn axis(&self) -> Vec<f64> {
         let (h, n) = (self.spacing(), self.cells());
         match self {
-            Grid::Radial { extent, .. } => {
-                (0..=n).map(|i| if i == n { *extent } else { i as f64 * h }).collect()
-            }
+            Grid::Radial { extent, .. } => (0..=n)
+                .map(|i| if i == n { *extent } else { i as f64 * h })
+                .collect(),
             _ => {
                 let u = self.extent();
                 let half = n / 2;
@@ -181,7 +187,9 @@ impl Grid {
         let h = self.spacing();
         let n = self.cells();
         match *self {
-            Grid::Line { .. } => (0..=n).map(|j| if j == 0 || j == n { 0.5 * h } else { h }).collect(),
+            Grid::Line { .. } => (0..=n)
+                .map(|j| if j == 0 || j == n { 0.5 * h } else { h })
+                .collect(),
             Grid::Radial { dim, extent, .. } => {
                 let r = self.axis();
                 let ball = |x: f64| sphere_surface(dim) * x.powi(dim as i32) / dim as f64;
@@ -204,5 +212,9 @@ impl Grid {
 
 /// The typed error for a field outside its range.
 pub(crate) fn out_of_range(field: &'static str, value: f64, allowed: &str) -> LangevinError {
-    LangevinError::OutOfRange { field, value, allowed: allowed.to_string() }
+    LangevinError::OutOfRange {
+        field,
+        value,
+        allowed: allowed.to_string(),
+    }
 }

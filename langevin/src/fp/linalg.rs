@@ -33,14 +33,26 @@ impl ThomasLu {
         let mut inv_pivot = vec![0.0; n];
         let mut upper_scaled = vec![0.0; n];
         for i in 0..n {
-            let pivot = if i == 0 { t.diag[0] } else { t.diag[i] - t.lower[i] * upper_scaled[i - 1] };
+            let pivot = if i == 0 {
+                t.diag[0]
+            } else {
+                t.diag[i] - t.lower[i] * upper_scaled[i - 1]
+            };
             if pivot == 0.0 || !pivot.is_finite() {
-                return Err(out_of_range("pivot", pivot, "non-zero and finite (singular system)"));
+                return Err(out_of_range(
+                    "pivot",
+                    pivot,
+                    "non-zero and finite (singular system)",
+                ));
             }
             inv_pivot[i] = 1.0 / pivot;
             upper_scaled[i] = t.upper[i] * inv_pivot[i];
         }
-        Ok(ThomasLu { lower: t.lower.clone(), inv_pivot, upper_scaled })
+        Ok(ThomasLu {
+            lower: t.lower.clone(),
+            inv_pivot,
+            upper_scaled,
+        })
     }
 
     /// Solves in place: `rhs` becomes the solution.
@@ -100,7 +112,9 @@ impl Ilu0 {
                 return Err(out_of_range("ilu_pivot", d[k], "non-zero and finite"));
             }
         }
-        Ok(Ilu0 { inv_d: d.iter().map(|v| 1.0 / v).collect() })
+        Ok(Ilu0 {
+            inv_d: d.iter().map(|v| 1.0 / v).collect(),
+        })
     }
 
     /// z = M^-1 r.
@@ -152,19 +166,31 @@ pub fn bicgstab(
     let bnorm = dot(b, b).sqrt();
     if bnorm == 0.0 {
         x.iter_mut().for_each(|v| *v = 0.0);
-        return Ok(KrylovStats { iterations: 0, relative_residual: 0.0 });
+        return Ok(KrylovStats {
+            iterations: 0,
+            relative_residual: 0.0,
+        });
     }
     let mut r = vec![0.0; n];
     a.apply(x, &mut r);
     r.iter_mut().zip(b).for_each(|(ri, bi)| *ri = bi - *ri);
     let r0 = r.clone();
-    let (mut p, mut v, mut y, mut s, mut z, mut t) =
-        (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut p, mut v, mut y, mut s, mut z, mut t) = (
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+    );
     let (mut rho, mut alpha, mut omega) = (1.0, 1.0, 1.0);
     let mut res = dot(&r, &r).sqrt() / bnorm;
     for it in 0..max_iter {
         if res <= tol {
-            return Ok(KrylovStats { iterations: it, relative_residual: res });
+            return Ok(KrylovStats {
+                iterations: it,
+                relative_residual: res,
+            });
         }
         let rho_new = dot(&r0, &r);
         if rho_new == 0.0 || omega == 0.0 {
@@ -195,7 +221,14 @@ pub fn bicgstab(
         }
     }
     if res <= tol {
-        return Ok(KrylovStats { iterations: max_iter, relative_residual: res });
+        return Ok(KrylovStats {
+            iterations: max_iter,
+            relative_residual: res,
+        });
     }
-    Err(out_of_range("relative_residual", res, &format!("<= tol = {tol:e} within max_iter = {max_iter} (raise max_iter or tol)")))
+    Err(out_of_range(
+        "relative_residual",
+        res,
+        &format!("<= tol = {tol:e} within max_iter = {max_iter} (raise max_iter or tol)"),
+    ))
 }

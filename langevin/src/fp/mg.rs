@@ -50,9 +50,19 @@ impl DenseLu {
         }
         let mut perm: Vec<usize> = (0..n).collect();
         for c in 0..n {
-            let p = (c..n).fold(c, |b, r| if lu[r * n + c].abs() > lu[b * n + c].abs() { r } else { b });
+            let p = (c..n).fold(c, |b, r| {
+                if lu[r * n + c].abs() > lu[b * n + c].abs() {
+                    r
+                } else {
+                    b
+                }
+            });
             if lu[p * n + c] == 0.0 {
-                return Err(out_of_range("coarse_pivot", 0.0, "non-zero (singular coarse system)"));
+                return Err(out_of_range(
+                    "coarse_pivot",
+                    0.0,
+                    "non-zero (singular coarse system)",
+                ));
             }
             if p != c {
                 for j in 0..n {

@@ -37,7 +37,10 @@ pub fn truncated_mass(dim: usize, a: f64, radius: f64) -> f64 {
         }
         return (sum + term) * (-x).exp();
     }
-    let tail: f64 = (0..dim).map(|k| x.powi(k as i32) / factorial(k)).sum::<f64>() * (-x).exp();
+    let tail: f64 = (0..dim)
+        .map(|k| x.powi(k as i32) / factorial(k))
+        .sum::<f64>()
+        * (-x).exp();
     1.0 - tail
 }
 

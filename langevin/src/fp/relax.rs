@@ -23,9 +23,19 @@ pub enum TimeScheme {
     CrankNicolson { startup: usize },
 }
 
+#[allow(clippy::large_enum_variant)] // one per relaxation: boxing the large variant buys nothing
 enum Stepper {
-    Line { k: Tridiag, lu: ThomasLu, lu_be: Option<ThomasLu> },
-    Square { k: Stencil5, a: Stencil5, pre: Ilu0, be: Option<(Stencil5, Ilu0)> },
+    Line {
+        k: Tridiag,
+        lu: ThomasLu,
+        lu_be: Option<ThomasLu>,
+    },
+    Square {
+        k: Stencil5,
+        a: Stencil5,
+        pre: Ilu0,
+        be: Option<(Stencil5, Ilu0)>,
+    },
 }
 
 /// A density being relaxed: the one loop owner calls [`Relaxation::step`] or
@@ -93,17 +103,32 @@ impl Relaxation {
     /// for _ in 0..50 { r.step().unwrap(); }
     /// assert!((r.density().fv_mass() / m0 - 1.0).abs() < 1e-12);
     /// ```
-    pub fn new(grid: Grid, model: &FpModel, initial: Vec<f64>, scheme: TimeScheme, dt: f64) -> Result<Self, LangevinError> {
+    pub fn new(
+        grid: Grid,
+        model: &FpModel,
+        initial: Vec<f64>,
+        scheme: TimeScheme,
+        dt: f64,
+    ) -> Result<Self, LangevinError> {
         Self::from_operator(&assemble(grid, model)?, initial, scheme, dt)
     }
 
     /// [`Relaxation::new`] for an assembled operator.
-    pub fn from_operator(op: &Operator, initial: Vec<f64>, scheme: TimeScheme, dt: f64) -> Result<Self, LangevinError> {
+    pub fn from_operator(
+        op: &Operator,
+        initial: Vec<f64>,
+        scheme: TimeScheme,
+        dt: f64,
+    ) -> Result<Self, LangevinError> {
         if !(dt > 0.0 && dt.is_finite()) {
             return Err(out_of_range("dt", dt, "finite and > 0"));
         }
         if initial.len() != op.grid.len() {
-            return Err(out_of_range("initial_len", initial.len() as f64, &format!("the grid's {} nodes", op.grid.len())));
+            return Err(out_of_range(
+                "initial_len",
+                initial.len() as f64,
+                &format!("the grid's {} nodes", op.grid.len()),
+            ));
         }
         if let Some(bad) = initial.iter().find(|p| !(p.is_finite() && **p >= 0.0)) {
             return Err(out_of_range("initial_value", *bad, "finite and >= 0"));
@@ -117,7 +142,11 @@ impl Relaxation {
             Generator::Line(k) => Stepper::Line {
                 k: k.clone(),
                 lu: ThomasLu::new(&shifted_line(k, v, theta * dt))?,
-                lu_be: if startup { Some(ThomasLu::new(&shifted_line(k, v, dt))?) } else { None },
+                lu_be: if startup {
+                    Some(ThomasLu::new(&shifted_line(k, v, dt))?)
+                } else {
+                    None
+                },
             },
             Generator::Square(k) => {
                 let a = shifted_square(k, v, theta * dt);
@@ -129,7 +158,12 @@ impl Relaxation {
                 } else {
                     None
                 };
-                Stepper::Square { k: k.clone(), a, pre, be }
+                Stepper::Square {
+                    k: k.clone(),
+                    a,
+                    pre,
+                    be,
+                }
             }
         };
         Ok(Relaxation {
@@ -153,7 +187,10 @@ impl Relaxation {
 
     /// The current density (a copy).
     pub fn density(&self) -> Density {
-        Density { grid: self.grid, values: self.state.clone() }
+        Density {
+            grid: self.grid,
+            values: self.state.clone(),
+        }
     }
 
     /// Time step in sqrt(d/g).
@@ -171,7 +208,10 @@ impl Relaxation {
         let mut rhs = vec![0.0; n];
         // rhs = V P (Euler) or V P - dt/2 K P (CN)
         if euler {
-            rhs.iter_mut().zip(&self.volumes).zip(&self.state).for_each(|((r, v), p)| *r = v * p);
+            rhs.iter_mut()
+                .zip(&self.volumes)
+                .zip(&self.state)
+                .for_each(|((r, v), p)| *r = v * p);
         } else {
             let mut kp = vec![0.0; n];
             match &self.stepper {
@@ -184,7 +224,11 @@ impl Relaxation {
         }
         match &self.stepper {
             Stepper::Line { lu, lu_be, .. } => {
-                let f = if euler { lu_be.as_ref().unwrap_or(lu) } else { lu };
+                let f = if euler {
+                    lu_be.as_ref().unwrap_or(lu)
+                } else {
+                    lu
+                };
                 f.solve(&mut rhs);
                 self.state = rhs;
             }
@@ -193,7 +237,14 @@ impl Relaxation {
                     (true, Some((b, p))) => (b, p),
                     _ => (a, pre),
                 };
-                let stats = bicgstab(a, |r, z| pre.solve(a, r, z), &rhs, &mut self.state, self.tol, 1000)?;
+                let stats = bicgstab(
+                    a,
+                    |r, z| pre.solve(a, r, z),
+                    &rhs,
+                    &mut self.state,
+                    self.tol,
+                    1000,
+                )?;
                 self.iterations += stats.iterations;
             }
         }
@@ -204,12 +255,17 @@ impl Relaxation {
 
     /// Steps until `t_end` (the last step lands within dt/2 of it), calling `observe` at the start
     /// and every `every` steps.
-    pub fn run_until(&mut self, t_end: f64, every: usize, mut observe: impl FnMut(&Self)) -> Result<(), LangevinError> {
+    pub fn run_until(
+        &mut self,
+        t_end: f64,
+        every: usize,
+        mut observe: impl FnMut(&Self),
+    ) -> Result<(), LangevinError> {
         let every = every.max(1);
         observe(self);
         while self.time + 0.5 * self.dt < t_end {
             self.step()?;
-            if self.steps % every == 0 {
+            if self.steps.is_multiple_of(every) {
                 observe(self);
             }
         }
@@ -248,7 +304,9 @@ pub fn fit_decay_rate(t: &[f64], y: &[f64], floor: f64) -> Option<DecayFit> {
         return None;
     }
     let n = idx.len() as f64;
-    let (mt, ml) = idx.iter().fold((0.0, 0.0), |(a, b), &i| (a + t[i] / n, b + y[i].ln() / n));
+    let (mt, ml) = idx
+        .iter()
+        .fold((0.0, 0.0), |(a, b), &i| (a + t[i] / n, b + y[i].ln() / n));
     let (mut sxy, mut sxx) = (0.0, 0.0);
     for &i in &idx {
         sxy += (t[i] - mt) * (y[i].ln() - ml);

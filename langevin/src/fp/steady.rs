@@ -65,7 +65,13 @@ pub struct SteadyOptions {
 
 impl Default for SteadyOptions {
     fn default() -> Self {
-        SteadyOptions { line_method: LineMethod::Recursion, guess: Guess::Gibbs, tol: 1e-12, max_iter: 5000, multigrid: true }
+        SteadyOptions {
+            line_method: LineMethod::Recursion,
+            guess: Guess::Gibbs,
+            tol: 1e-12,
+            max_iter: 5000,
+            multigrid: true,
+        }
     }
 }
 
@@ -95,13 +101,21 @@ pub struct SteadyState {
 ///     assert!((st.density.values[i] / exact(r[i]) - 1.0).abs() < 1e-13);
 /// }
 /// ```
-pub fn steady_state(grid: Grid, model: &FpModel, opts: &SteadyOptions) -> Result<SteadyState, LangevinError> {
+pub fn steady_state(
+    grid: Grid,
+    model: &FpModel,
+    opts: &SteadyOptions,
+) -> Result<SteadyState, LangevinError> {
     let op = assemble(grid, model)?;
     steady_state_of(&op, model, opts)
 }
 
 /// [`steady_state`] for an assembled operator (`model` supplies the potential of the guess).
-pub fn steady_state_of(op: &Operator, model: &FpModel, opts: &SteadyOptions) -> Result<SteadyState, LangevinError> {
+pub fn steady_state_of(
+    op: &Operator,
+    model: &FpModel,
+    opts: &SteadyOptions,
+) -> Result<SteadyState, LangevinError> {
     let (values, iterations, relative_residual, pinned) = match (&op.generator, opts.line_method) {
         (Generator::Line(_), LineMethod::Recursion) => (recursion(&op.peclet), 0, 0.0, 0),
         (Generator::Line(t), LineMethod::Thomas) => {
@@ -116,16 +130,29 @@ pub fn steady_state_of(op: &Operator, model: &FpModel, opts: &SteadyOptions) -> 
         }
         (Generator::Square(k), _) => square(op.grid, k, model, opts)?,
     };
-    let mut density = Density { grid: op.grid, values };
+    let mut density = Density {
+        grid: op.grid,
+        values,
+    };
     let mass = match (&op.generator, opts.line_method) {
         (Generator::Line(_), LineMethod::Recursion) => density.mass_with_log_ratios(&op.peclet),
         _ => density.speed_moment(0),
     };
     density.values.iter_mut().for_each(|p| *p /= mass);
     if !(mass > 0.0 && mass.is_finite()) {
-        return Err(out_of_range("mass", mass, "finite and > 0 before normalisation"));
+        return Err(out_of_range(
+            "mass",
+            mass,
+            "finite and > 0 before normalisation",
+        ));
     }
-    Ok(SteadyState { density, iterations, relative_residual, max_peclet: op.max_peclet, pinned })
+    Ok(SteadyState {
+        density,
+        iterations,
+        relative_residual,
+        max_peclet: op.max_peclet,
+        pinned,
+    })
 }
 
 /// ln P by the compensated (Neumaier) running sum of the Peclet numbers, then P / max P.
@@ -135,7 +162,11 @@ fn recursion(peclet: &[f64]) -> Vec<f64> {
     l.push(0.0);
     for &x in peclet {
         let t = sum + x;
-        comp += if sum.abs() >= x.abs() { (sum - t) + x } else { (x - t) + sum };
+        comp += if sum.abs() >= x.abs() {
+            (sum - t) + x
+        } else {
+            (x - t) + sum
+        };
         sum = t;
         l.push(sum + comp);
     }
@@ -155,11 +186,14 @@ fn potential_minimum(grid: Grid, model: &FpModel, guess: Guess) -> usize {
         Grid::Line { .. } => grid.len() / 2,
         Grid::Cartesian { .. } => grid.len() / 2,
     };
-    let no_potential = model.friction == super::drift::Friction::None && model.external == [0.0, 0.0];
+    let no_potential =
+        model.friction == super::drift::Friction::None && model.external == [0.0, 0.0];
     if guess == Guess::Flat || no_potential {
         return centre;
     }
-    let v: Vec<f64> = (0..grid.len()).map(|k| -model.potential(grid.point(&axis, k))).collect();
+    let v: Vec<f64> = (0..grid.len())
+        .map(|k| -model.potential(grid.point(&axis, k)))
+        .collect();
     argmax(&v)
 }
 
@@ -193,14 +227,21 @@ fn gibbs_exponents(grid: Grid, model: &FpModel, guess: Guess) -> Vec<f64> {
     }
     let axis = grid.axis();
     let dmean = 0.5 * (model.diffusion[0] + model.diffusion[1]);
-    let v: Vec<f64> = (0..grid.len()).map(|i| -model.potential(grid.point(&axis, i)) / dmean).collect();
+    let v: Vec<f64> = (0..grid.len())
+        .map(|i| -model.potential(grid.point(&axis, i)) / dmean)
+        .collect();
     let top = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
     v.iter().map(|e| e - top).collect()
 }
 
 /// The coarse levels below the fine one: every grid with cells/2^l even-halvable, >= 8 cells, on
 /// which the pinned node is a node; each the pinned, scaled SG system of the same model.
-fn coarse_levels(grid: Grid, model: &FpModel, guess: Guess, pin: usize) -> Result<Vec<(Stencil5, Option<usize>)>, LangevinError> {
+fn coarse_levels(
+    grid: Grid,
+    model: &FpModel,
+    guess: Guess,
+    pin: usize,
+) -> Result<Vec<(Stencil5, Option<usize>)>, LangevinError> {
     let (mut cells, extent) = (grid.cells(), grid.extent());
     let (mut pi, mut pj) = (pin % (cells + 1), pin / (cells + 1));
     let mut out = Vec::new();
@@ -209,7 +250,9 @@ fn coarse_levels(grid: Grid, model: &FpModel, guess: Guess, pin: usize) -> Resul
         pi /= 2;
         pj /= 2;
         let g = Grid::Cartesian { cells, extent };
-        let Generator::Square(k) = assemble(g, model)?.generator else { unreachable!("square grid") };
+        let Generator::Square(k) = assemble(g, model)?.generator else {
+            unreachable!("square grid")
+        };
         let p = pi + (cells + 1) * pj;
         let (a, _) = pinned_scaled(&k, &gibbs_exponents(g, model, guess), p);
         out.push((a, Some(p)));
@@ -217,32 +260,63 @@ fn coarse_levels(grid: Grid, model: &FpModel, guess: Guess, pin: usize) -> Resul
     Ok(out)
 }
 
-fn square(grid: Grid, k: &Stencil5, model: &FpModel, opts: &SteadyOptions) -> Result<SquareSolve, LangevinError> {
+fn square(
+    grid: Grid,
+    k: &Stencil5,
+    model: &FpModel,
+    opts: &SteadyOptions,
+) -> Result<SquareSolve, LangevinError> {
     let expo = gibbs_exponents(grid, model, opts.guess);
     let mut pin = potential_minimum(grid, model, opts.guess);
     let mut total = 0;
     for _attempt in 0..2 {
         let (a, b) = pinned_scaled(k, &expo, pin);
         let mut rho = vec![1.0; b.len()];
-        let coarse = if opts.multigrid { coarse_levels(grid, model, opts.guess, pin)? } else { Vec::new() };
+        let coarse = if opts.multigrid {
+            coarse_levels(grid, model, opts.guess, pin)?
+        } else {
+            Vec::new()
+        };
         let stats = if coarse.is_empty() {
             let pre = Ilu0::new(&a)?;
-            bicgstab(&a, |r, z| pre.solve(&a, r, z), &b, &mut rho, opts.tol, opts.max_iter)?
+            bicgstab(
+                &a,
+                |r, z| pre.solve(&a, r, z),
+                &b,
+                &mut rho,
+                opts.tol,
+                opts.max_iter,
+            )?
         } else {
             let mut systems = vec![(a.clone(), Some(pin))];
             systems.extend(coarse);
             let mg = Multigrid::new(systems)?;
-            bicgstab(&a, |r, z| mg.apply(r, z), &b, &mut rho, opts.tol, opts.max_iter)?
+            bicgstab(
+                &a,
+                |r, z| mg.apply(r, z),
+                &b,
+                &mut rho,
+                opts.tol,
+                opts.max_iter,
+            )?
         };
         total += stats.iterations;
-        let p: Vec<f64> = rho.iter().zip(&expo).map(|(r, e)| if *e < -745.0 { 0.0 } else { r * e.exp() }).collect();
+        let p: Vec<f64> = rho
+            .iter()
+            .zip(&expo)
+            .map(|(r, e)| if *e < -745.0 { 0.0 } else { r * e.exp() })
+            .collect();
         let top = argmax(&p);
         if p[top] <= 1e6 * p[pin] {
             return Ok((p, total, stats.relative_residual, pin));
         }
         pin = top;
     }
-    Err(out_of_range("pinned_node_density", 0.0, "the density peak (no converged pin found)"))
+    Err(out_of_range(
+        "pinned_node_density",
+        0.0,
+        "the density peak (no converged pin found)",
+    ))
 }
 
 /// diag(1/pi) K~ diag(pi) and its right-hand side, K~ the stencil with row `pin` the identity and
@@ -280,7 +354,7 @@ fn pinned_scaled(k: &Stencil5, expo: &[f64], pin: usize) -> (Stencil5, Vec<f64>)
     a.east[pin] = 0.0;
     a.south[pin] = 0.0;
     a.north[pin] = 0.0;
-    if pin % m > 0 {
+    if !pin.is_multiple_of(m) {
         b[pin - 1] = -a.east[pin - 1];
         a.east[pin - 1] = 0.0;
     }
