@@ -59,35 +59,29 @@ fn run_lammps(dir: &Path, scene: &Path) -> PathBuf {
     out.join("dump.lammpstrj")
 }
 
-/// Frames of a text dump: (step, rows of id x y z vx vy vz sorted by id).
+/// Frames of a text dump: (step, rows of id x y z vx vy vz sorted by id), read by granvdf's own
+/// dump reader.
 fn frames(path: &Path) -> Vec<(u64, Vec<[f64; 7]>)> {
-    let text = std::fs::read_to_string(path).unwrap();
     let mut out = Vec::new();
-    for block in text.split("ITEM: TIMESTEP\n").skip(1) {
-        let lines: Vec<&str> = block.lines().collect();
-        let step = lines[0].trim().parse().unwrap();
-        let cols: Vec<&str> = lines[7].split_whitespace().skip(2).collect();
-        let at = |n: &str| cols.iter().position(|c| *c == n).unwrap();
-        let idx = [
-            at("id"),
-            at("x"),
-            at("y"),
-            at("z"),
-            at("vx"),
-            at("vy"),
-            at("vz"),
-        ];
-        let mut rows: Vec<[f64; 7]> = lines[8..]
-            .iter()
-            .filter(|l| !l.trim().is_empty())
-            .map(|l| {
-                let v: Vec<f64> = l.split_whitespace().map(|t| t.parse().unwrap()).collect();
-                idx.map(|k| v[k])
+    let f = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    granvdf::interop::dump::read_frames(f, |fr| {
+        let rows = (0..fr.ids.len())
+            .map(|k| {
+                [
+                    fr.ids[k] as f64,
+                    fr.x[k].x,
+                    fr.x[k].y,
+                    fr.x[k].z,
+                    fr.v[k].x,
+                    fr.v[k].y,
+                    fr.v[k].z,
+                ]
             })
             .collect();
-        rows.sort_by(|a, b| a[0].total_cmp(&b[0]));
-        out.push((step, rows));
-    }
+        out.push((fr.step, rows));
+        Ok(())
+    })
+    .unwrap();
     out
 }
 

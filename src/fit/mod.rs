@@ -9,7 +9,6 @@
 //! Everything here takes plain data ([`Point`]) and returns typed errors ([`FitError`]); nothing
 //! prints. The usual entry is [`report::fit_all`], which runs every fit of one table.
 // Library API for `granvdf reproduce`; the `fit` command uses only part of it.
-#![allow(dead_code)]
 
 mod langevin_cmp;
 mod linear;

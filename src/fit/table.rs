@@ -66,7 +66,7 @@ fn columns(names: &[String]) -> Result<Columns, TableError> {
 /// assert_eq!(p[0].d, 0.07);
 /// ```
 pub fn parse_table(text: &str) -> Result<Vec<Point>, TableError> {
-    let mut r = crate::csvio::reader(text);
+    let mut r = crate::interop::csv::reader(text);
     let header = r
         .headers()
         .map_err(|e| TableError::Io {

@@ -1,9 +1,9 @@
 //! Streaming moments of pooled velocity components, in blocks (one block per drive cycle), with
 //! jackknife errors over the blocks for ratios such as the flatness.
 
-use crate::checkpoint::{Reader, Writer};
-use crate::error::DemError;
-use crate::math::Real;
+use granvdf_dem::checkpoint::{Reader, Writer};
+use granvdf_dem::DemError;
+use granvdf_dem::Real;
 
 /// Sums over samples of one block: count, m v^2 and v^2, v^4 of the pooled horizontal
 /// components, |v_h|^2 and |v_h|^4 of the 2D speed, v_z^2 (m v_z^2), and moving spheres.

@@ -6,14 +6,15 @@
 pub mod histogram;
 pub mod moments;
 pub mod msd;
+pub mod stream;
 mod verdict;
 
-use crate::checkpoint::{Reader, Writer};
-use crate::error::DemError;
-use crate::math::{Real, V3};
-use crate::output::Sink;
-use crate::run::Observer;
-use crate::system::System;
+use crate::analysis::stream::Sink;
+use granvdf_dem::checkpoint::{Reader, Writer};
+use granvdf_dem::run::Observer;
+use granvdf_dem::DemError;
+use granvdf_dem::System;
+use granvdf_dem::{Real, V3};
 use histogram::{LinHist, SignedLogHist};
 use moments::{jackknife, Sums};
 use msd::Msd;
@@ -214,12 +215,12 @@ impl Measure {
                 r[0], r[1], r[2], r[3], r[4]
             ));
         }
-        crate::checkpoint::write_atomic(&self.dir.join("vdf_h.csv"), s.as_bytes())?;
+        granvdf_dem::checkpoint::write_atomic(&self.dir.join("vdf_h.csv"), s.as_bytes())?;
         let mut s = String::from("vz_lo,vz_hi,density,count\n");
         for r in self.hist_z.rows() {
             s.push_str(&format!("{:.4},{:.4},{:.6e},{}\n", r[0], r[1], r[2], r[3]));
         }
-        crate::checkpoint::write_atomic(&self.dir.join("vdf_z.csv"), s.as_bytes())?;
+        granvdf_dem::checkpoint::write_atomic(&self.dir.join("vdf_z.csv"), s.as_bytes())?;
         let mut s = String::from("block,t_start,temperature,flatness,speed_flatness,moving_fraction,temperature_z,in_window,flatness_moving\n");
         let fb = self.first_window_block.unwrap_or(usize::MAX);
         for (b, x) in self.blocks.iter().enumerate() {
@@ -237,7 +238,7 @@ impl Measure {
                 ));
             }
         }
-        crate::checkpoint::write_atomic(&self.dir.join("cycles.csv"), s.as_bytes())?;
+        granvdf_dem::checkpoint::write_atomic(&self.dir.join("cycles.csv"), s.as_bytes())?;
         if self.cfg.phase_bins > 0 {
             let mut s = String::from("phase_lo,phase_hi,temperature,flatness,moving_fraction\n");
             let nb = self.cfg.phase_bins as Real;
@@ -251,13 +252,13 @@ impl Measure {
                     x.moving_fraction()
                 ));
             }
-            crate::checkpoint::write_atomic(&self.dir.join("phase.csv"), s.as_bytes())?;
+            granvdf_dem::checkpoint::write_atomic(&self.dir.join("phase.csv"), s.as_bytes())?;
         }
         let mut s = String::from("tau,msd\n");
         for &(t, m) in &self.msd.curve {
             s.push_str(&format!("{t:.5},{m:.8e}\n"));
         }
-        crate::checkpoint::write_atomic(&self.dir.join("msd.csv"), s.as_bytes())
+        granvdf_dem::checkpoint::write_atomic(&self.dir.join("msd.csv"), s.as_bytes())
     }
 }
 

@@ -1,9 +1,10 @@
 //! `granvdf dem ...`, `granvdf scene ...`, `granvdf bench dem`.
 
+use crate::analysis::stream::EnergyCsv;
+use crate::analysis::{Measure, MeasureConfig};
+use crate::interop::dump::LammpsDump;
 use crate::output::{ensure_dir, progress_bar, write_atomic, write_json, CliResult};
 use clap::{Args, Subcommand};
-use granvdf_dem::measure::{Measure, MeasureConfig};
-use granvdf_dem::output::{EnergyCsv, LammpsDump};
 use granvdf_dem::presets;
 use granvdf_dem::run::{CheckpointPlan, Observer, Runner, Stage};
 use granvdf_dem::scene::{Built, RunSpec, ScatterSpec, Scene};

@@ -1,11 +1,13 @@
 //! What every figure shares: the embedded DejaVu Sans font (so no system font is needed), the
-//! colour cycle and the tick-label format. The figures themselves are in [`crate::figures`].
+//! colour cycle and the tick-label format. The figures themselves are in [`figures`].
+
+pub mod figures;
 
 use plotters::prelude::*;
 use std::sync::Once;
 
 /// The embedded font, registered once as "sans-serif".
-static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
 /// Registers the embedded font with plotters (idempotent).
 pub fn ensure_font() {

@@ -4,7 +4,9 @@
 //! `granvdf sweep merge` collects every summary into one table, `granvdf sweep plot` draws a
 //! column of it against an option.
 
-use crate::cmd_dem::{execute, load_scene};
+pub mod plot;
+
+use crate::cli::dem::{execute, load_scene};
 use crate::output::{progress_bar, write_atomic, write_json, CliResult};
 use clap::{Args, Subcommand};
 use granvdf_dem::scene::Scene;
@@ -23,7 +25,7 @@ pub enum SweepCmd {
     /// Collect DIR/*/summary.json into DIR/table.csv and DIR/table.json.
     Merge { dir: PathBuf },
     /// Plot a summary column of a merged sweep against an option, one series per group (PNG).
-    Plot(crate::sweep_plot::SweepPlotArgs),
+    Plot(crate::sweep::plot::SweepPlotArgs),
 }
 
 #[derive(Args)]
@@ -288,7 +290,7 @@ pub fn run(c: SweepCmd) -> CliResult {
             Ok(())
         }
         SweepCmd::Merge { dir } => merge(&dir),
-        SweepCmd::Plot(a) => crate::sweep_plot::plot(a),
+        SweepCmd::Plot(a) => crate::sweep::plot::plot(a),
         SweepCmd::Run(a) => run_sweep(a),
     }
 }
@@ -558,7 +560,7 @@ pub fn merge(dir: &Path) -> CliResult {
         }
         json.push(serde_json::Value::Object(o));
     }
-    let csv = crate::csvio::write_rows(&header, lines);
+    let csv = crate::interop::csv::write_rows(&header, lines);
     write_atomic(&dir.join("table.csv"), csv.as_bytes())?;
     write_json(&dir.join("table.json"), &serde_json::Value::Array(json))?;
     eprintln!(

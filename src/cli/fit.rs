@@ -1,11 +1,11 @@
 //! `granvdf fit`: the fits of D(T) from a table (SPEC section 6): fit.json with both fits, gamma
 //! from the letter's reading and the Langevin comparison, langevin.csv, and fig4.png.
 
-use crate::figures::{fig_diffusion, DiffusionCurves, DIFFUSION_SIZE};
 use crate::fit::report::fit_all;
 use crate::fit::table::read_table;
 use crate::fit::{ErrorScale, FitOptions};
 use crate::output::{ensure_dir, write_atomic, write_json, CliResult};
+use crate::plot::figures::{fig_diffusion, DiffusionCurves, DIFFUSION_SIZE};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -62,7 +62,7 @@ pub fn run(a: FitArgs) -> CliResult {
             r.group.clone(),
         ]
     });
-    let csv = crate::csvio::write_rows(
+    let csv = crate::interop::csv::write_rows(
         &[
             "T",
             "D_measured",

@@ -2,13 +2,12 @@
 //! The export writes a data file and a deck that build the scene in LAMMPS (see [`export`] for the
 //! mapping and what is refused); the analysis runs granvdf's measurements on a LAMMPS dump.
 
-pub mod dump;
-pub mod export;
+use crate::interop::{dump, export};
 
-use crate::cmd_dem::{load_scene, measure_config};
+use crate::analysis::Measure;
+use crate::cli::dem::{load_scene, measure_config};
 use crate::output::{ensure_dir, write_atomic, write_json, CliResult};
 use clap::{Args, Subcommand};
-use granvdf_dem::measure::Measure;
 use granvdf_dem::scene::Built;
 use std::io::BufReader;
 use std::path::PathBuf;
@@ -58,7 +57,7 @@ pub struct AnalyzeArgs {
 pub fn export(c: ExportCmd) -> CliResult {
     let ExportCmd::Lammps(a) = c;
     let mut scene = load_scene(&a.scene)?;
-    crate::cmd_dem::apply_overrides(&mut scene, a.particles, a.cycles, None)?;
+    crate::cli::dem::apply_overrides(&mut scene, a.particles, a.cycles, None)?;
     let built = scene.build()?;
     let deck = export::deck(&built)?;
     ensure_dir(&a.out)?;
@@ -118,7 +117,7 @@ pub fn analyze(a: AnalyzeArgs) -> CliResult {
                 return Err(format!("--dt = {} must be > 0", a.dt).into());
             }
             let t_end = (last - first) as f64 * a.dt;
-            let cfg = granvdf_dem::measure::MeasureConfig {
+            let cfg = crate::analysis::MeasureConfig {
                 t_measure: t_end / 3.0,
                 t_end,
                 block: 2.0,

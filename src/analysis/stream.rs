@@ -1,10 +1,11 @@
-//! File outputs as observers: the energy time series (CSV) and snapshots in the LAMMPS dump text
-//! format (id type x y z vx vy vz wx wy wz radius), which OVITO opens.
+//! Streamed outputs of a run: [`Sink`], an append-only file whose length goes into checkpoints,
+//! and the energy time series (CSV) observer. (Snapshots in the LAMMPS dump format are written by
+//! [`crate::interop::dump::LammpsDump`].)
 
-use crate::checkpoint::{Reader, Writer};
-use crate::error::DemError;
-use crate::run::Observer;
-use crate::system::System;
+use granvdf_dem::checkpoint::{Reader, Writer};
+use granvdf_dem::run::Observer;
+use granvdf_dem::DemError;
+use granvdf_dem::System;
 use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -158,92 +159,6 @@ impl Observer for EnergyCsv {
         self.sink.restore(r)
     }
     fn finish(&mut self, _sys: &System) -> Result<(), DemError> {
-        self.sink.flush()
-    }
-}
-
-/// Snapshots of the mobile spheres in the LAMMPS text dump format, every `interval` steps (and
-/// at the end). Coordinates in the lab frame; the box bounds follow the container.
-pub struct LammpsDump {
-    sink: Sink,
-    interval: u64,
-    last: Option<u64>,
-}
-
-impl LammpsDump {
-    pub fn new(path: &Path, interval: u64) -> Result<Self, DemError> {
-        Ok(LammpsDump {
-            sink: Sink::create(path)?,
-            interval: interval.max(1),
-            last: None,
-        })
-    }
-
-    fn frame(&mut self, sys: &System) -> Result<(), DemError> {
-        if self.last == Some(sys.steps()) {
-            return Ok(());
-        }
-        self.last = Some(sys.steps());
-        let c = sys.config().container;
-        let (zc, _) = sys.container_at_now();
-        let zhi = zc
-            + c.height.unwrap_or_else(|| {
-                (0..sys.len())
-                    .map(|i| sys.position(i).z - zc + sys.radius(i))
-                    .fold(1.0, f64::max)
-            });
-        let mut s = format!(
-            "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n0 {}\n0 {}\n{} {}\nITEM: ATOMS id type x y z vx vy vz wx wy wz radius\n",
-            sys.steps(),
-            sys.len(),
-            c.lx,
-            c.ly,
-            zc,
-            zhi
-        );
-        sys.for_each_sphere(|id, x, v, w, r| {
-            use std::fmt::Write;
-            let _ = writeln!(
-                s,
-                "{} 1 {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {}",
-                id + 1,
-                x.x,
-                x.y,
-                x.z,
-                v.x,
-                v.y,
-                v.z,
-                w.x,
-                w.y,
-                w.z,
-                r
-            );
-        });
-        self.sink.write(&s)
-    }
-}
-
-impl Observer for LammpsDump {
-    fn name(&self) -> &'static str {
-        "dump"
-    }
-    fn interval(&self) -> u64 {
-        self.interval
-    }
-    fn observe(&mut self, sys: &System) -> Result<(), DemError> {
-        self.frame(sys)
-    }
-    fn save(&mut self, w: &mut Writer) -> Result<(), DemError> {
-        w.u64(self.last.map_or(u64::MAX, |s| s));
-        self.sink.save(w)
-    }
-    fn restore(&mut self, r: &mut Reader) -> Result<(), DemError> {
-        let last = r.u64()?;
-        self.last = (last != u64::MAX).then_some(last);
-        self.sink.restore(r)
-    }
-    fn finish(&mut self, sys: &System) -> Result<(), DemError> {
-        self.frame(sys)?;
         self.sink.flush()
     }
 }

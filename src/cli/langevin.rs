@@ -1,10 +1,10 @@
 //! `granvdf langevin run|study` and `granvdf bench langevin`: Coulomb-friction Langevin ensembles,
 //! the scheme speed-accuracy study, and the particle-steps benchmark.
 
-use crate::figures::{fig_density_vs_exact, fig_loglog_panels, LogLogPanel};
 use crate::output::{
     ensure_dir, progress_bar, refuse_existing, write_atomic, write_json, CliResult,
 };
+use crate::plot::figures::{fig_density_vs_exact, fig_loglog_panels, LogLogPanel};
 use clap::{Args, Subcommand};
 use granvdf_langevin::cells::{Boundary, BoxGeom};
 use granvdf_langevin::ensemble::{run_free, EnsembleConfig, Init, Outcome};
@@ -185,7 +185,7 @@ pub fn run(c: LangevinCmd) -> CliResult {
 }
 
 fn pool(threads: usize) -> CliResult<rayon::ThreadPool> {
-    Ok(crate::cmd_dem::thread_pool(Some(threads))?.1)
+    Ok(crate::cli::dem::thread_pool(Some(threads))?.1)
 }
 
 fn cores() -> usize {

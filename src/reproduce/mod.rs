@@ -2,10 +2,10 @@
 //! drive sweep for Fig. 4, a Langevin ensemble and a Fokker-Planck solve), then writes the
 //! figures and a report that sets our numbers beside the letter's, row by row.
 
-use crate::cmd_sweep::{run_points, Point};
-use crate::figures::{self, DiffusionCurves, VdfOverlays};
 use crate::fit::{self, FitOptions};
 use crate::output::{write_atomic, CliResult};
+use crate::plot::figures::{self, DiffusionCurves, VdfOverlays};
+use crate::sweep::{run_points, Point};
 use clap::Args;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -303,7 +303,7 @@ fn read_json(p: &Path) -> CliResult<serde_json::Value> {
 
 /// Columns of a CSV by header name.
 fn csv_columns(p: &Path, names: &[&str]) -> CliResult<Vec<Vec<f64>>> {
-    Ok(crate::csvio::read_columns(p, names)?)
+    Ok(crate::interop::csv::read_columns(p, names)?)
 }
 
 /// The scaled VDF of a run for a figure: the logarithmic bins narrower than `W` (near c = 0) are
@@ -385,7 +385,7 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         )
         .into());
     }
-    crate::cmd_sweep::merge(&runs)?;
+    crate::sweep::merge(&runs)?;
     let dem_seconds = t0.elapsed().as_secs_f64();
     // Langevin ensemble and Fokker-Planck solves, through their own commands
     let lv = out.join("langevin");
@@ -397,7 +397,7 @@ pub fn run(a: ReproduceArgs) -> CliResult {
             std::fs::remove_dir_all(d)?;
         }
     }
-    crate::dispatch(&[
+    crate::cli::dispatch(&[
         "langevin",
         "run",
         "--dim",
@@ -421,7 +421,7 @@ pub fn run(a: ReproduceArgs) -> CliResult {
         "--out",
         &s(&lv),
     ])?;
-    crate::dispatch(&[
+    crate::cli::dispatch(&[
         "fp",
         "steady",
         "--dim",

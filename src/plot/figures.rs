@@ -7,7 +7,6 @@
 //! Every function takes plain data and writes one PNG of the stated size (atomically: a temporary
 //! file, then a rename); errors are typed ([`FigureError`]) and nothing prints.
 // Library API for `granvdf reproduce`; the `fit` command uses only part of it.
-#![allow(dead_code)]
 
 use crate::fit::{langevin_spatial_diffusion, power_model, sqrt_model, Point};
 use granvdf_langevin::exact::Stationary;
@@ -56,7 +55,7 @@ pub fn laplace_scaled(c: f64) -> f64 {
     (-(2f64.sqrt()) * c.abs()).exp() / 2f64.sqrt()
 }
 
-#[path = "figures_panel.rs"]
+#[path = "panel.rs"]
 mod panel;
 use panel::*;
 
@@ -531,5 +530,5 @@ pub fn exact_curve(
 }
 
 #[cfg(test)]
-#[path = "figures_tests.rs"]
+#[path = "tests.rs"]
 mod tests;

@@ -2,9 +2,9 @@
 //! temperature, tails to many thermal speeds, rescaled to c = v / sqrt(T/m) at the end) and
 //! linear bins for the vertical component.
 
-use crate::checkpoint::{Reader, Writer};
-use crate::error::DemError;
-use crate::math::Real;
+use granvdf_dem::checkpoint::{Reader, Writer};
+use granvdf_dem::DemError;
+use granvdf_dem::Real;
 
 /// Bins of |v| per decade, and the decade range of the horizontal histogram.
 pub const PER_DECADE: usize = 40;

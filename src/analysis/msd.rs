@@ -3,9 +3,9 @@
 //! the later part of the window (weights 1/tau^2, as the variance of |dr|^2 grows like tau^2),
 //! then the mean over spheres with its standard error.
 
-use crate::checkpoint::{Reader, Writer};
-use crate::error::DemError;
-use crate::math::{Real, V3};
+use granvdf_dem::checkpoint::{Reader, Writer};
+use granvdf_dem::DemError;
+use granvdf_dem::{Real, V3};
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Msd {

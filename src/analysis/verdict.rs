@@ -3,7 +3,7 @@
 
 use super::moments::Sums;
 use super::MeasureConfig;
-use crate::math::Real;
+use granvdf_dem::Real;
 
 /// (steady, reason).
 pub fn judge(cfg: &MeasureConfig, window: &[Sums]) -> (bool, String) {

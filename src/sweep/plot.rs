@@ -2,8 +2,8 @@
 //! option, a series per value of a grouping key, error bars from the matching `_err` column, as
 //! a PNG; so a sweep is read without a page of numpy.
 
-use crate::figures::{fig_timeseries, ErrSeries};
 use crate::output::CliResult;
+use crate::plot::figures::{fig_timeseries, ErrSeries};
 use clap::Args;
 use serde_json::Value;
 use std::path::PathBuf;

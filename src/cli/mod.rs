@@ -1,0 +1,93 @@
+//! The command line: parses arguments, calls the library and prints. One module a command group.
+
+pub mod dem;
+pub mod fit;
+pub mod fp;
+pub mod interop;
+pub mod langevin;
+
+use clap::{Parser, Subcommand};
+
+/// granvdf: non-Gaussian velocity distributions of a vibrated granular bed, and the
+/// Coulomb-friction Langevin model that explains them.
+#[derive(Parser)]
+#[command(name = "granvdf", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// DEM simulations of a scene (file or preset).
+    #[command(subcommand)]
+    Dem(dem::DemCmd),
+    /// Scenes: print a preset as an editable TOML file.
+    #[command(subcommand)]
+    Scene(dem::SceneCmd),
+    /// Benchmarks: steps per second and particle-steps per second.
+    #[command(subcommand)]
+    Bench(BenchCmd),
+    /// The Coulomb-friction Langevin equation: ensembles and the speed-accuracy study.
+    #[command(subcommand)]
+    Langevin(langevin::LangevinCmd),
+    /// The velocity-space Fokker-Planck equation: steady state and relaxation.
+    #[command(subcommand)]
+    Fp(fp::FpCmd),
+    /// Sweeps: many DEM runs over option values, in parallel, resumable, shardable, merged.
+    #[command(subcommand)]
+    Sweep(crate::sweep::SweepCmd),
+    /// Reproduce the letter: Table 1, Figs. 2-4, the Langevin and Fokker-Planck checks, a report.
+    Reproduce(crate::reproduce::ReproduceArgs),
+    /// Export a scene to another engine (LAMMPS data file and input deck).
+    #[command(subcommand)]
+    Export(interop::ExportCmd),
+    /// Measurements (T, K, D, VDFs) on a trajectory from another engine (a LAMMPS dump).
+    Analyze(interop::AnalyzeArgs),
+    /// Fits of D(T) from a table: D = a sqrt(T) + b, D = a T^b + c, gamma, Langevin comparison, fig4.png.
+    Fit(fit::FitArgs),
+}
+
+#[derive(Subcommand)]
+enum BenchCmd {
+    /// Benchmark the DEM on the letter's bed.
+    Dem(dem::BenchDemArgs),
+    /// Benchmark the Langevin ensemble.
+    Langevin(langevin::BenchLangevinArgs),
+}
+
+/// Runs one command line (without the program name) in this process: how `reproduce` calls the
+/// other commands, so that each job has one implementation.
+pub fn dispatch(args: &[&str]) -> crate::output::CliResult {
+    let cli = Cli::try_parse_from(std::iter::once("granvdf").chain(args.iter().copied()))?;
+    execute(cli.command)
+}
+
+fn execute(command: Option<Command>) -> crate::output::CliResult {
+    match command {
+        None => {
+            eprintln!("granvdf: no command given; running `granvdf reproduce --quick` (`granvdf --help` lists the commands)");
+            crate::reproduce::run(crate::reproduce::ReproduceArgs::quick_default())
+        }
+        Some(Command::Dem(c)) => dem::run(c),
+        Some(Command::Export(c)) => interop::export(c),
+        Some(Command::Analyze(a)) => interop::analyze(a),
+        Some(Command::Scene(c)) => dem::scene(c),
+        Some(Command::Bench(BenchCmd::Dem(a))) => dem::bench(a),
+        Some(Command::Bench(BenchCmd::Langevin(a))) => langevin::bench(a),
+        Some(Command::Langevin(c)) => langevin::run(c),
+        Some(Command::Fp(c)) => fp::run(c),
+        Some(Command::Fit(a)) => fit::run(a),
+        Some(Command::Sweep(c)) => crate::sweep::run(c),
+        Some(Command::Reproduce(a)) => crate::reproduce::run(a),
+    }
+}
+
+/// The program: parses the command line, runs it, prints an error and exits 1 on failure.
+pub fn main() {
+    let cli = Cli::parse();
+    if let Err(e) = execute(cli.command) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,148 @@
+//! The measurement pipeline gets known distributions right: Gaussian, Laplace, and spheres at rest.
+
+use granvdf::analysis::{Measure, MeasureConfig};
+use granvdf_dem::V3;
+use rand::{RngExt, SeedableRng};
+use rand_distr::{Distribution, Exp, Normal};
+use std::sync::{Arc, Mutex};
+
+fn feed(draw: &mut dyn FnMut() -> f64, dir: &std::path::Path) -> serde_json::Value {
+    let cfg = MeasureConfig {
+        t_measure: 0.0,
+        t_end: 100.0,
+        block: 2.0,
+        frequency: 0.0,
+        phase: 0.0,
+        phase_bins: 0,
+        stop_time: f64::INFINITY,
+        vz_range: 10.0,
+    };
+    let slot = Arc::new(Mutex::new(None));
+    let mut m = Measure::new(cfg, 1, dir, slot).unwrap();
+    let n = 500;
+    let mut x = vec![V3::ZERO; n];
+    for k in 0..=200 {
+        let t = k as f64 * 0.5;
+        let v: Vec<V3> = (0..n).map(|_| V3::new(draw(), draw(), draw())).collect();
+        for (p, q) in x.iter_mut().zip(&v) {
+            *p += *q * 0.5;
+        }
+        m.sample(t, &x, &v, &vec![1.0; n]).unwrap();
+    }
+    m.finish_outputs().unwrap()
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("granvdf-scenes-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn gaussian_velocities_give_flatness_three_and_a_normalised_scaled_vdf() {
+    let d = tmp("gauss");
+    let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(3);
+    let g = Normal::new(0.0, 0.8).unwrap();
+    let rep = feed(&mut || g.sample(&mut r), &d);
+    let (k, e) = (
+        rep["flatness"].as_f64().unwrap(),
+        rep["flatness_err"].as_f64().unwrap(),
+    );
+    // SE of K for a Gaussian: sqrt(24 / n) with n = 2 * 500 * 201 components
+    let se = (24.0f64 / (2.0 * 500.0 * 201.0)).sqrt();
+    assert!((k - 3.0).abs() < 4.0 * se, "K = {k}");
+    assert!((e / se - 1.0).abs() < 0.4, "jackknife error {e} vs {se}");
+    assert!(
+        (rep["temperature"].as_f64().unwrap() - 0.64).abs()
+            < 4.0 * 0.64 * (2.0f64 / 201_000.0).sqrt()
+    );
+    assert!((rep["speed_flatness"].as_f64().unwrap() - 2.0).abs() < 0.03);
+    // v_x alone: half the components, SE sqrt(24 / (n/2))
+    assert!(
+        (rep["flatness_x"].as_f64().unwrap() - 3.0).abs() < 4.0 * se * 2f64.sqrt(),
+        "K_x = {}",
+        rep["flatness_x"]
+    );
+    let csv = std::fs::read_to_string(d.join("vdf_h.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let mass: f64 = rows.iter().map(|r| r[3] * (r[1] - r[0])).sum();
+    assert!((mass - 1.0).abs() < 1e-3, "scaled VDF integrates to {mass}");
+    // density near c = 1 against the unit Gaussian, within counting error of the pooled bins
+    let (mut c, mut w) = (0.0, 0.0);
+    for r in rows.iter().filter(|r| r[2] > 0.9 && r[2] < 1.1) {
+        c += r[4];
+        w += r[1] - r[0];
+    }
+    let dens = c / (201_000.0 * w);
+    let exact = (-0.5f64).exp() / (2.0 * std::f64::consts::PI).sqrt();
+    assert!(
+        (dens / exact - 1.0).abs() < 4.0 / c.sqrt(),
+        "f(1) = {dens} vs {exact}"
+    );
+    // random walk with step 0.5 v: D = <v_x^2> dt / 2 ... only checks it exists and is positive
+    assert!(rep["diffusion"].as_f64().unwrap() > 0.0 && rep["steady"].as_bool().unwrap());
+}
+
+#[test]
+fn laplace_velocities_give_flatness_six() {
+    let d = tmp("laplace");
+    let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(4);
+    let e = Exp::new(1.3).unwrap();
+    let rep = feed(
+        &mut || if r.random::<bool>() { 1.0 } else { -1.0 } * e.sample(&mut r),
+        &d,
+    );
+    let k = rep["flatness"].as_f64().unwrap();
+    // delta method, Var K = [(m8 - m4^2)/m2^4 - 4 m4 (m6 - m2 m4)/m2^5 + 4 m4^2 (m4 - m2^2)/m2^6] / n,
+    // with the Laplace moments m2 = 2, m4 = 24, m6 = 720, m8 = 40320 (scale 1): 1188 / n
+    let se = (1188.0f64 / 201_000.0).sqrt();
+    assert!((k - 6.0).abs() < 4.0 * se, "K = {k} +- {se}");
+    let ke = rep["flatness_err"].as_f64().unwrap();
+    // an error estimate from ~50 blocks, dominated by the eighth moment, scatters by tens of %
+    assert!((ke / se - 1.0).abs() < 0.5, "jackknife error {ke} vs {se}");
+}
+
+#[test]
+fn spheres_at_rest_raise_the_flatness_as_one_over_the_moving_fraction() {
+    // a fraction q of Gaussian movers and 1 - q spheres at rest: K = 3 / q, while the flatness of
+    // the moving spheres alone stays 3 (the mixture effect behind large K in a dying bed)
+    let d = tmp("mixture");
+    let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(9);
+    let g = Normal::new(0.0, 1.0).unwrap();
+    let q = 0.4;
+    let mut k = 0usize;
+    let rep = feed(
+        &mut || {
+            k += 1;
+            // three draws per sphere: x, y, z; a sphere moves when its index mod 5 < 2
+            if (k / 3) % 5 < 2 {
+                g.sample(&mut r)
+            } else {
+                0.0
+            }
+        },
+        &d,
+    );
+    let (kf, kf_err) = (
+        rep["flatness"].as_f64().unwrap(),
+        rep["flatness_err"].as_f64().unwrap(),
+    );
+    assert!(
+        (kf - 3.0 / q).abs() < 4.0 * kf_err,
+        "K = {kf} +- {kf_err} vs {}",
+        3.0 / q
+    );
+    let (km, km_err) = (
+        rep["flatness_moving"].as_f64().unwrap(),
+        rep["flatness_moving_err"].as_f64().unwrap(),
+    );
+    assert!(
+        (km - 3.0).abs() < 4.0 * km_err,
+        "moving K = {km} +- {km_err}"
+    );
+    assert!((rep["moving_fraction"].as_f64().unwrap() - q).abs() < 0.01);
+}
