@@ -2,7 +2,7 @@
 //! moved rigidly (with the fixed spheres) along z by a prescribed drive z_c(t).
 
 use crate::error::DemError;
-use crate::math::Real;
+use crate::math::{Real, V3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -127,7 +127,43 @@ pub enum Wall {
     Y1 = 5,
 }
 
+/// The unit normal of each wall, pointing into the box, in [`Wall`] order.
+pub const WALL_NORMALS: [V3; WALLS] = [
+    V3::new(0.0, 0.0, 1.0),
+    V3::new(0.0, 0.0, -1.0),
+    V3::new(1.0, 0.0, 0.0),
+    V3::new(-1.0, 0.0, 0.0),
+    V3::new(0.0, 1.0, 0.0),
+    V3::new(0.0, -1.0, 0.0),
+];
+
+/// A name of each wall for messages, in [`Wall`] order.
+pub const WALL_NAMES: [&str; WALLS] = [
+    "bottom plate",
+    "top board",
+    "x = 0 side wall",
+    "x = lx side wall",
+    "y = 0 side wall",
+    "y = ly side wall",
+];
+
 impl Container {
+    /// Overlaps delta = r - gap (d) of a sphere of radius `r` at box-frame position `(x, y, zb)`
+    /// (`zb` above the plate) with the six walls, in [`Wall`] order: positive when touching; an
+    /// open top gives -infinity. The one wall geometry of the forces, energies and checks.
+    #[inline]
+    pub fn wall_overlaps(&self, x: Real, y: Real, zb: Real, r: Real) -> [Real; WALLS] {
+        let top = self.height.map_or(Real::NEG_INFINITY, |h| r - (h - zb));
+        [
+            r - zb,
+            top,
+            r - x,
+            r - (self.lx - x),
+            r - y,
+            r - (self.ly - y),
+        ]
+    }
+
     /// Checks the geometry.
     pub fn validate(&self) -> Result<(), DemError> {
         for (k, v) in [("box.lx", self.lx), ("box.ly", self.ly)] {

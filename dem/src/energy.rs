@@ -60,18 +60,16 @@ impl System {
         for (i, (b, p)) in self.bodies.iter().zip(&self.props).enumerate() {
             let zb = b.x.z - zc;
             let r = p.r;
-            let mut walls = vec![(Wall::Bottom, &f.bottom, r - zb)];
-            if let Some(h) = c.height {
-                walls.push((Wall::Top, &f.top, r - (h - zb)));
-            }
-            walls.push((Wall::X0, &f.side, r - b.x.x));
-            walls.push((Wall::X1, &f.side, r - (c.lx - b.x.x)));
-            walls.push((Wall::Y0, &f.side, r - b.x.y));
-            walls.push((Wall::Y1, &f.side, r - (c.ly - b.x.y)));
-            for (w, pp, delta) in walls {
+            let deltas = c.wall_overlaps(b.x.x, b.x.y, zb, r);
+            for (k, &delta) in deltas.iter().enumerate() {
+                let pp = match k {
+                    k if k == Wall::Bottom as usize => &f.bottom,
+                    k if k == Wall::Top as usize => &f.top,
+                    _ => &f.side,
+                };
                 if delta > 0.0 {
                     el += 0.5 * pp.kn * delta * delta
-                        + 0.5 * pp.kt * self.slabs[i].wall_xi[w as usize].norm2();
+                        + 0.5 * pp.kt * self.slabs[i].wall_xi[k].norm2();
                 }
             }
             if let Some(g) = &self.sgrid {

@@ -3,7 +3,7 @@
 //! order, so the result does not depend on the thread count.
 
 use crate::contact::{normal_force, tangential_force, ContactGeom, ContactParams};
-use crate::container::Wall;
+use crate::container::{Container, Wall, WALLS, WALL_NORMALS};
 use crate::math::{Real, V3};
 use crate::state::{Body, FixedList, PairList, Props, Slab, FIXED_SLOTS, J_SIDE, NO_FIXED};
 use crate::system::{Families, SystemConfig};
@@ -90,9 +90,7 @@ pub(crate) fn pair_stage(
 /// Read-only context of the per-particle stage.
 pub(crate) struct ParticleCtx<'a> {
     pub fam: &'a Families,
-    pub lx: Real,
-    pub ly: Real,
-    pub height: Option<Real>,
+    pub container: &'a Container,
     pub gravity: Real,
     /// Container position and velocity.
     pub zc: Real,
@@ -118,9 +116,7 @@ impl<'a> ParticleCtx<'a> {
     ) -> Self {
         ParticleCtx {
             fam: &cfg.families,
-            lx: cfg.container.lx,
-            ly: cfg.container.ly,
-            height: cfg.container.height,
+            container: &cfg.container,
             gravity: cfg.gravity,
             zc,
             vc,
@@ -181,26 +177,10 @@ pub(crate) fn particle_forces(
     let zb = b.x.z - c.zc;
     let r = pr.r;
     // walls: overlaps first; the contact code runs only for touching walls or springs to clear
-    let top = c.height.map_or(Real::NEG_INFINITY, |h| r - (h - zb));
-    let deltas = [
-        r - zb,
-        top,
-        r - b.x.x,
-        r - (c.lx - b.x.x),
-        r - b.x.y,
-        r - (c.ly - b.x.y),
-    ];
+    let deltas = c.container.wall_overlaps(b.x.x, b.x.y, zb, r);
     let touching = deltas.iter().fold(0u8, |m, &d| (m << 1) | (d > 0.0) as u8);
     if touching != 0 || slab.wall_touch != 0 {
-        const NORMALS: [V3; 6] = [
-            V3::new(0.0, 0.0, 1.0),
-            V3::new(0.0, 0.0, -1.0),
-            V3::new(1.0, 0.0, 0.0),
-            V3::new(-1.0, 0.0, 0.0),
-            V3::new(0.0, 1.0, 0.0),
-            V3::new(0.0, -1.0, 0.0),
-        ];
-        for k in 0..6 {
+        for k in 0..WALLS {
             let xi = &mut slab.wall_xi[k];
             if deltas[k] > 0.0 {
                 let p = match k {
@@ -208,8 +188,17 @@ pub(crate) fn particle_forces(
                     k if k == Wall::Top as usize => &c.fam.top,
                     _ => &c.fam.side,
                 };
-                let (df, dt) =
-                    immobile_contact(p, b, pr, NORMALS[k], deltas[k], vw, xi, c.dt_hist, c.rot);
+                let (df, dt) = immobile_contact(
+                    p,
+                    b,
+                    pr,
+                    WALL_NORMALS[k],
+                    deltas[k],
+                    vw,
+                    xi,
+                    c.dt_hist,
+                    c.rot,
+                );
                 f += df;
                 tq += dt;
             } else {

@@ -2,6 +2,7 @@
 //! the likely cause, before a bad state reaches a checkpoint. Checked every few hundred steps and
 //! before every checkpoint; costs one pass over the spheres (no forces).
 
+use crate::container::WALL_NAMES;
 use crate::error::DemError;
 use crate::math::Real;
 use crate::system::System;
@@ -37,15 +38,20 @@ impl Health {
                 return;
             }
             vmax = vmax.max(v.norm2().sqrt());
-            let zb = x.z - zc;
-            let mut gaps = vec![("x = 0 side wall", x.x), ("x = lx side wall", c.lx - x.x), ("y = 0 side wall", x.y), ("y = ly side wall", c.ly - x.y), ("bottom plate", zb)];
-            if let Some(h) = c.height {
-                gaps.push(("top board", h - zb));
-            }
-            for (wall, gap) in gaps {
-                let overlap = r - gap;
+            let overlaps = c.wall_overlaps(x.x, x.y, x.z - zc, r);
+            for (k, &overlap) in overlaps.iter().enumerate() {
                 if overlap > MAX_WALL_OVERLAP * 2.0 * r {
-                    bad = Some((id, format!("overlaps the {wall} by {overlap:.3} (more than {MAX_WALL_OVERLAP} of its diameter; at ({:.3}, {:.3}, {:.3}), speed {:.3e})", x.x, x.y, x.z, v.norm2().sqrt())));
+                    bad = Some((
+                        id,
+                        format!(
+                            "overlaps the {} by {overlap:.3} (more than {MAX_WALL_OVERLAP} of its diameter; at ({:.3}, {:.3}, {:.3}), speed {:.3e})",
+                            WALL_NAMES[k],
+                            x.x,
+                            x.y,
+                            x.z,
+                            v.norm2().sqrt()
+                        ),
+                    ));
                     return;
                 }
             }

@@ -323,13 +323,10 @@ impl System {
         for (i, (p, rr)) in x.iter().zip(&r).enumerate() {
             let zb = p.z - zc;
             // a resting contact (overlap up to 1 % of the radius) is allowed
-            let q = rr * 0.99;
-            let out = p.x < q
-                || p.x > c.lx - q
-                || p.y < q
-                || p.y > c.ly - q
-                || zb < q
-                || c.height.is_some_and(|h| zb > h - q);
+            let out = c
+                .wall_overlaps(p.x, p.y, zb, *rr)
+                .iter()
+                .any(|&o| o > 0.01 * rr);
             if out {
                 return Err(DemError::OutsideBox {
                     i,

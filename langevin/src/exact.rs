@@ -14,11 +14,51 @@ pub struct Stationary {
     a: f64,
 }
 
-fn factorial(n: u32) -> f64 {
+/// n! as a float.
+pub fn factorial(n: u32) -> f64 {
     (1..=n).map(f64::from).product()
 }
 
-/// Surface of the unit sphere in R^d: S_1 = 2, S_2 = 2 pi, S_3 = 4 pi.
+/// P_st(|u|) = a^d / (S_d (d-1)!) exp(-a |u|) in d dimensions, in 1/\[u\]^d (the one formula
+/// behind [`Stationary::density`] and the Fokker-Planck checks).
+///
+/// ```
+/// use granvdf_langevin::exact::stationary_density;
+/// assert_eq!(stationary_density(1, 2.0, 0.0), 1.0);
+/// ```
+pub fn stationary_density(dim: usize, a: f64, speed: f64) -> f64 {
+    a.powi(dim as i32) / (sphere_surface(dim) * factorial(dim as u32 - 1))
+        * (-a * speed.abs()).exp()
+}
+
+/// <|u|^n> = (d+n-1)! / ((d-1)! a^n), in \[u\]^n.
+pub fn stationary_speed_moment(dim: usize, a: f64, n: u32) -> f64 {
+    let d = dim as u32;
+    factorial(d + n - 1) / (factorial(d - 1) * a.powi(n as i32))
+}
+
+/// <u_x^2> = (d+1) / a^2, in \[u\]^2.
+pub fn stationary_var_component(dim: usize, a: f64) -> f64 {
+    (dim as f64 + 1.0) / (a * a)
+}
+
+/// Per-component flatness 3 (d+3) / (d+1): 6, 5, 4.5 for d = 1, 2, 3.
+///
+/// ```
+/// use granvdf_langevin::fp::stationary_flatness;
+/// assert_eq!(stationary_flatness(2), 5.0);
+/// ```
+pub fn stationary_flatness(dim: usize) -> f64 {
+    3.0 * (dim as f64 + 3.0) / (dim as f64 + 1.0)
+}
+
+/// Surface of the unit sphere in R^d: S_1 = 2, S_2 = 2 pi, S_3 = 4 pi (NaN for other d).
+///
+/// ```
+/// use granvdf_langevin::exact::sphere_surface;
+/// assert_eq!(sphere_surface(1), 2.0);
+/// assert!((sphere_surface(3) - 4.0 * std::f64::consts::PI).abs() < 1e-15);
+/// ```
 pub fn sphere_surface(dim: usize) -> f64 {
     match dim {
         1 => 2.0,
@@ -58,7 +98,7 @@ impl Stationary {
 
     /// The normalisation C = a^d / (S_d (d-1)!), in 1/\[u\]^d.
     pub fn normalisation(&self) -> f64 {
-        self.a.powi(self.dim as i32) / (sphere_surface(self.dim) * factorial(self.dim as u32 - 1))
+        stationary_density(self.dim, self.a, 0.0)
     }
 
     /// P_st(u) at a velocity of modulus `speed` (the density in R^d), in 1/\[u\]^d.
@@ -68,7 +108,7 @@ impl Stationary {
     /// assert!((p.density(0.0) - 0.5).abs() < 1e-15);
     /// ```
     pub fn density(&self, speed: f64) -> f64 {
-        self.normalisation() * (-self.a * speed.abs()).exp()
+        stationary_density(self.dim, self.a, speed)
     }
 
     /// Density of the speed |u|: a Gamma(d, a) law, a^d s^(d-1) e^(-a s) / (d-1)!, in 1/\[u\].
@@ -105,8 +145,7 @@ impl Stationary {
     /// assert_eq!(p.speed_moment(2), 6.0);
     /// ```
     pub fn speed_moment(&self, n: u32) -> f64 {
-        let d = self.dim as u32;
-        factorial(d + n - 1) / (factorial(d - 1) * self.a.powi(n as i32))
+        stationary_speed_moment(self.dim, self.a, n)
     }
 
     /// The even component moment <u_x^(2k)> = (2k-1)!! <|u|^(2k)> / (d (d+2) ... (d+2k-2)).
@@ -128,7 +167,7 @@ impl Stationary {
 
     /// Per-component variance <u_x^2> = (d+1) / a^2, in \[u\]^2.
     pub fn component_variance(&self) -> f64 {
-        (self.dim as f64 + 1.0) / (self.a * self.a)
+        stationary_var_component(self.dim, self.a)
     }
 
     /// Per-component flatness <u_x^4> / <u_x^2>^2 = 3 (d+3) / (d+1): 6, 5, 4.5 for d = 1, 2, 3.
@@ -138,7 +177,7 @@ impl Stationary {
     /// assert_eq!((f(1), f(2), f(3)), (6.0, 5.0, 4.5));
     /// ```
     pub fn flatness(&self) -> f64 {
-        3.0 * (self.dim as f64 + 3.0) / (self.dim as f64 + 1.0)
+        stationary_flatness(self.dim)
     }
 
     /// Asymptotic variance of the one-sample flatness estimator, Var(F_hat) * n for n independent

@@ -53,12 +53,32 @@ pub fn jackknife(batches: &[Vec<f64>], total: &[f64], f: impl Fn(&[f64]) -> f64)
             f(&tmp)
         })
         .collect();
-    let mean = leave.iter().sum::<f64>() / n as f64;
-    let var = leave.iter().map(|v| (v - mean).powi(2)).sum::<f64>() * (n as f64 - 1.0) / n as f64;
     Estimate {
         value,
-        se: var.sqrt(),
+        se: jackknife_se(&leave),
     }
+}
+
+/// The delete-one jackknife standard error from the n leave-one-out estimates:
+/// sqrt((n-1)/n sum (x_i - mean)^2); NaN below two. Every jackknife of granvdf ends here.
+///
+/// ```
+/// let se = granvdf_langevin::stats::jackknife_se(&[2.5, 2.0, 1.5]);
+/// assert!((se - (1.0f64 / 3.0).sqrt()).abs() < 1e-12);
+/// ```
+pub fn jackknife_se(leave_one_out: &[f64]) -> f64 {
+    let n = leave_one_out.len();
+    if n < 2 {
+        return f64::NAN;
+    }
+    let mean = leave_one_out.iter().sum::<f64>() / n as f64;
+    let var = leave_one_out
+        .iter()
+        .map(|v| (v - mean).powi(2))
+        .sum::<f64>()
+        * (n as f64 - 1.0)
+        / n as f64;
+    var.sqrt()
 }
 
 /// Pearson's chi-square of observed counts against expected probabilities, merging neighbouring

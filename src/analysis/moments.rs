@@ -147,10 +147,7 @@ pub fn jackknife(blocks: &[Sums], f: impl Fn(&Sums) -> Real) -> (Real, Real) {
         .filter(|b| b.n > 0.0)
         .map(|b| f(&total.sub(b)))
         .collect();
-    let mean = loo.iter().sum::<Real>() / nb as Real;
-    let var =
-        loo.iter().map(|x| (x - mean).powi(2)).sum::<Real>() * (nb as Real - 1.0) / nb as Real;
-    (est, var.sqrt())
+    (est, granvdf_langevin::stats::jackknife_se(&loo))
 }
 
 /// <w^4> / <w^2>^2 from the sums of w^2 and w^4 over n samples.

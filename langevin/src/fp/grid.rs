@@ -3,20 +3,7 @@
 
 use crate::LangevinError;
 
-/// Surface of the unit sphere in d dimensions: S_1 = 2, S_2 = 2 pi, S_3 = 4 pi.
-///
-/// ```
-/// use granvdf_langevin::fp::sphere_surface;
-/// assert_eq!(sphere_surface(1), 2.0);
-/// assert!((sphere_surface(3) - 4.0 * std::f64::consts::PI).abs() < 1e-15);
-/// ```
-pub fn sphere_surface(dim: usize) -> f64 {
-    match dim {
-        1 => 2.0,
-        2 => 2.0 * std::f64::consts::PI,
-        _ => 4.0 * std::f64::consts::PI,
-    }
-}
+pub use crate::exact::sphere_surface;
 
 /// A grid of `cells` intervals per axis with a node on every interval end (velocities in sqrt(g d)).
 ///

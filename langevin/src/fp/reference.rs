@@ -1,21 +1,8 @@
 //! Closed forms of the force-free Coulomb model (SPEC section 4) that the solver is checked
 //! against: P_st(u) = C exp(-a |u|), a = gamma / D, C = a^d / (S_d (d-1)!), and its moments.
 
-use super::grid::sphere_surface;
-
-fn factorial(n: usize) -> f64 {
-    (1..=n).map(|k| k as f64).product()
-}
-
-/// P_st(|u|) in d dimensions, in (sqrt(g d))^-d; `a` = gamma / D in (sqrt(g d))^-1.
-///
-/// ```
-/// use granvdf_langevin::fp::stationary_density;
-/// assert_eq!(stationary_density(1, 2.0, 0.0), 1.0);
-/// ```
-pub fn stationary_density(dim: usize, a: f64, speed: f64) -> f64 {
-    a.powi(dim as i32) / (sphere_surface(dim) * factorial(dim - 1)) * (-a * speed).exp()
-}
+use crate::exact::factorial;
+pub use crate::exact::{stationary_density, stationary_flatness, stationary_var_component};
 
 /// The mass of P_st inside |u| <= R: the regularised lower incomplete gamma P(d, a R).
 ///
@@ -27,7 +14,7 @@ pub fn truncated_mass(dim: usize, a: f64, radius: f64) -> f64 {
     let x = a * radius;
     if x < 5.0 {
         // e^{-x} sum_{k >= d} x^k / k!: no cancellation for small a R
-        let (mut term, mut sum) = (x.powi(dim as i32) / factorial(dim), 0.0);
+        let (mut term, mut sum) = (x.powi(dim as i32) / factorial(dim as u32), 0.0);
         for k in dim + 1..200 {
             sum += term;
             term *= x / k as f64;
@@ -38,35 +25,20 @@ pub fn truncated_mass(dim: usize, a: f64, radius: f64) -> f64 {
         return (sum + term) * (-x).exp();
     }
     let tail: f64 = (0..dim)
-        .map(|k| x.powi(k as i32) / factorial(k))
+        .map(|k| x.powi(k as i32) / factorial(k as u32))
         .sum::<f64>()
         * (-x).exp();
     1.0 - tail
 }
 
-/// <|u|^n> = (d + n - 1)! / ((d - 1)! a^n).
+/// <|u|^n> = (d + n - 1)! / ((d - 1)! a^n) ([`crate::exact::stationary_speed_moment`]).
 ///
 /// ```
 /// use granvdf_langevin::fp::stationary_speed_moment;
 /// assert_eq!(stationary_speed_moment(2, 1.0, 2), 6.0);
 /// ```
 pub fn stationary_speed_moment(dim: usize, a: f64, n: usize) -> f64 {
-    factorial(dim + n - 1) / (factorial(dim - 1) * a.powi(n as i32))
-}
-
-/// <u_x^2> = (d + 1) / a^2.
-pub fn stationary_var_component(dim: usize, a: f64) -> f64 {
-    (dim as f64 + 1.0) / (a * a)
-}
-
-/// Per-component flatness 3 (d + 3) / (d + 1): 6, 5, 4.5 for d = 1, 2, 3.
-///
-/// ```
-/// use granvdf_langevin::fp::stationary_flatness;
-/// assert_eq!(stationary_flatness(2), 5.0);
-/// ```
-pub fn stationary_flatness(dim: usize) -> f64 {
-    3.0 * (dim as f64 + 3.0) / (dim as f64 + 1.0)
+    crate::exact::stationary_speed_moment(dim, a, n as u32)
 }
 
 /// The slowest relaxation rate of the 1D Coulomb Fokker-Planck equation on [-U, U] with zero-flux
