@@ -6,9 +6,15 @@
 
 pub mod analysis;
 pub mod cli;
+pub mod dem;
+pub mod ensemble;
+pub mod error;
 pub mod fit;
+pub mod fokker_planck;
 pub mod interop;
 pub mod output;
 pub mod plot;
 pub mod reproduce;
 pub mod sweep;
+
+pub use error::{Error, Result};

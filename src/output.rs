@@ -1,9 +1,7 @@
 //! Output files: atomic writes (temp file, then rename) so that nothing already written is lost.
 
+use crate::Result;
 use std::path::Path;
-
-/// Error type of the CLI: a message for the user.
-pub type CliResult<T = ()> = Result<T, Box<dyn std::error::Error>>;
 
 /// Writes `bytes` to `path` atomically (the engine's temporary file, fsync and rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
@@ -22,7 +20,7 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> std::io::Result<()>
 
 /// Refuses an output folder that already holds results (its `marker` file), so that nothing
 /// already written is lost; called before any work.
-pub fn refuse_existing(dir: &Path, marker: &str) -> CliResult {
+pub fn refuse_existing(dir: &Path, marker: &str) -> Result {
     if dir.join(marker).exists() {
         return Err(format!(
             "{} already holds results ({marker}); choose another --out or remove the folder (nothing was overwritten)",

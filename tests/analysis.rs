@@ -1,12 +1,11 @@
 //! The measurement pipeline gets known distributions right: Gaussian, Laplace, and spheres at rest.
 
-use granvdf::analysis::{Measure, MeasureConfig};
+use granvdf::analysis::{Measure, MeasureConfig, MeasureReport};
 use granvdf_dem::V3;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Exp, Normal};
-use std::sync::{Arc, Mutex};
 
-fn feed(draw: &mut dyn FnMut() -> f64, dir: &std::path::Path) -> serde_json::Value {
+fn feed(draw: &mut dyn FnMut() -> f64, dir: &std::path::Path) -> MeasureReport {
     let cfg = MeasureConfig {
         t_measure: 0.0,
         t_end: 100.0,
@@ -17,8 +16,7 @@ fn feed(draw: &mut dyn FnMut() -> f64, dir: &std::path::Path) -> serde_json::Val
         stop_time: f64::INFINITY,
         vz_range: 10.0,
     };
-    let slot = Arc::new(Mutex::new(None));
-    let mut m = Measure::new(cfg, 1, dir, slot).unwrap();
+    let mut m = Measure::new(cfg, 1, dir).unwrap();
     let n = 500;
     let mut x = vec![V3::ZERO; n];
     for k in 0..=200 {
@@ -44,24 +42,18 @@ fn gaussian_velocities_give_flatness_three_and_a_normalised_scaled_vdf() {
     let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(3);
     let g = Normal::new(0.0, 0.8).unwrap();
     let rep = feed(&mut || g.sample(&mut r), &d);
-    let (k, e) = (
-        rep["flatness"].as_f64().unwrap(),
-        rep["flatness_err"].as_f64().unwrap(),
-    );
+    let (k, e) = (rep.flatness, rep.flatness_err);
     // SE of K for a Gaussian: sqrt(24 / n) with n = 2 * 500 * 201 components
     let se = (24.0f64 / (2.0 * 500.0 * 201.0)).sqrt();
     assert!((k - 3.0).abs() < 4.0 * se, "K = {k}");
     assert!((e / se - 1.0).abs() < 0.4, "jackknife error {e} vs {se}");
-    assert!(
-        (rep["temperature"].as_f64().unwrap() - 0.64).abs()
-            < 4.0 * 0.64 * (2.0f64 / 201_000.0).sqrt()
-    );
-    assert!((rep["speed_flatness"].as_f64().unwrap() - 2.0).abs() < 0.03);
+    assert!((rep.temperature - 0.64).abs() < 4.0 * 0.64 * (2.0f64 / 201_000.0).sqrt());
+    assert!((rep.speed_flatness - 2.0).abs() < 0.03);
     // v_x alone: half the components, SE sqrt(24 / (n/2))
     assert!(
-        (rep["flatness_x"].as_f64().unwrap() - 3.0).abs() < 4.0 * se * 2f64.sqrt(),
+        (rep.flatness_x - 3.0).abs() < 4.0 * se * 2f64.sqrt(),
         "K_x = {}",
-        rep["flatness_x"]
+        rep.flatness_x
     );
     let csv = std::fs::read_to_string(d.join("vdf_h.csv")).unwrap();
     let rows: Vec<Vec<f64>> = csv
@@ -84,7 +76,7 @@ fn gaussian_velocities_give_flatness_three_and_a_normalised_scaled_vdf() {
         "f(1) = {dens} vs {exact}"
     );
     // random walk with step 0.5 v: D = <v_x^2> dt / 2 ... only checks it exists and is positive
-    assert!(rep["diffusion"].as_f64().unwrap() > 0.0 && rep["steady"].as_bool().unwrap());
+    assert!(rep.diffusion > 0.0 && rep.steady);
 }
 
 #[test]
@@ -96,12 +88,12 @@ fn laplace_velocities_give_flatness_six() {
         &mut || if r.random::<bool>() { 1.0 } else { -1.0 } * e.sample(&mut r),
         &d,
     );
-    let k = rep["flatness"].as_f64().unwrap();
+    let k = rep.flatness;
     // delta method, Var K = [(m8 - m4^2)/m2^4 - 4 m4 (m6 - m2 m4)/m2^5 + 4 m4^2 (m4 - m2^2)/m2^6] / n,
     // with the Laplace moments m2 = 2, m4 = 24, m6 = 720, m8 = 40320 (scale 1): 1188 / n
     let se = (1188.0f64 / 201_000.0).sqrt();
     assert!((k - 6.0).abs() < 4.0 * se, "K = {k} +- {se}");
-    let ke = rep["flatness_err"].as_f64().unwrap();
+    let ke = rep.flatness_err;
     // an error estimate from ~50 blocks, dominated by the eighth moment, scatters by tens of %
     assert!((ke / se - 1.0).abs() < 0.5, "jackknife error {ke} vs {se}");
 }
@@ -127,22 +119,16 @@ fn spheres_at_rest_raise_the_flatness_as_one_over_the_moving_fraction() {
         },
         &d,
     );
-    let (kf, kf_err) = (
-        rep["flatness"].as_f64().unwrap(),
-        rep["flatness_err"].as_f64().unwrap(),
-    );
+    let (kf, kf_err) = (rep.flatness, rep.flatness_err);
     assert!(
         (kf - 3.0 / q).abs() < 4.0 * kf_err,
         "K = {kf} +- {kf_err} vs {}",
         3.0 / q
     );
-    let (km, km_err) = (
-        rep["flatness_moving"].as_f64().unwrap(),
-        rep["flatness_moving_err"].as_f64().unwrap(),
-    );
+    let (km, km_err) = (rep.flatness_moving, rep.flatness_moving_err);
     assert!(
         (km - 3.0).abs() < 4.0 * km_err,
         "moving K = {km} +- {km_err}"
     );
-    assert!((rep["moving_fraction"].as_f64().unwrap() - q).abs() < 0.01);
+    assert!((rep.moving_fraction - q).abs() < 0.01);
 }

@@ -50,7 +50,8 @@ pub const HEALTH_EVERY: u64 = 500;
 
 /// The loop owner.
 pub struct Runner<'a> {
-    pub observers: Vec<Box<dyn Observer + 'a>>,
+    /// The observers, borrowed: the caller keeps them and reads their results after the run.
+    pub observers: Vec<&'a mut dyn Observer>,
     pub checkpoint: Option<CheckpointPlan>,
     /// Blow-up detection state (saved in checkpoints).
     pub health: Health,
@@ -62,7 +63,7 @@ pub struct Runner<'a> {
 
 impl<'a> Runner<'a> {
     /// A runner with these observers and checkpoint policy.
-    pub fn new(observers: Vec<Box<dyn Observer + 'a>>, checkpoint: Option<CheckpointPlan>) -> Self {
+    pub fn new(observers: Vec<&'a mut dyn Observer>, checkpoint: Option<CheckpointPlan>) -> Self {
         Runner {
             observers,
             checkpoint,

@@ -18,8 +18,8 @@ use granvdf_dem::{Real, V3};
 use histogram::{LinHist, SignedLogHist};
 use moments::{jackknife, Sums};
 use msd::Msd;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
 
 /// Horizontal speed above which a sphere counts as moving (sqrt(g d)).
 pub const MOVING_SPEED: Real = 0.05;
@@ -42,8 +42,79 @@ pub struct MeasureConfig {
     pub vz_range: Real,
 }
 
-/// The measurement observer; writes its CSVs into `dir` at the end and leaves a JSON report in
-/// the shared slot.
+/// What a run's measurements give (SPEC section 3), with jackknife errors over cycles; written
+/// into summary.json (non-finite values as null, read back as NaN).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MeasureReport {
+    /// The statistics window [t0, t_end] (time units).
+    pub window: [Real; 2],
+    /// Sphere-samples in the window.
+    pub sphere_samples: u64,
+    /// Horizontal granular temperature T = m <v_x^2> (m g d) and its error.
+    #[serde(with = "nan_null")]
+    pub temperature: Real,
+    #[serde(with = "nan_null")]
+    pub temperature_err: Real,
+    /// m <v_z^2>.
+    #[serde(with = "nan_null")]
+    pub temperature_z: Real,
+    /// Pooled component flatness K = <v_x^4>/<v_x^2>^2 (x and y pooled).
+    #[serde(with = "nan_null")]
+    pub flatness: Real,
+    #[serde(with = "nan_null")]
+    pub flatness_err: Real,
+    /// K over the last five cycles of the window.
+    #[serde(with = "nan_null")]
+    pub flatness_last5: Real,
+    #[serde(with = "nan_null")]
+    pub flatness_last5_err: Real,
+    /// K of v_x alone.
+    #[serde(with = "nan_null")]
+    pub flatness_x: Real,
+    #[serde(with = "nan_null")]
+    pub flatness_x_err: Real,
+    /// K of the spheres with |v_h| > [`MOVING_SPEED`] alone.
+    #[serde(with = "nan_null")]
+    pub flatness_moving: Real,
+    #[serde(with = "nan_null")]
+    pub flatness_moving_err: Real,
+    /// 2D speed flatness <|v_h|^4>/<|v_h|^2>^2 (2 for a Gaussian).
+    #[serde(with = "nan_null")]
+    pub speed_flatness: Real,
+    #[serde(with = "nan_null")]
+    pub speed_flatness_err: Real,
+    /// Share of sphere-samples with |v_h| > [`MOVING_SPEED`].
+    #[serde(with = "nan_null")]
+    pub moving_fraction: Real,
+    /// D from <(r(t) - r(t0))^2> = 4 D (t - t0) (d^2 per time unit) and its error.
+    #[serde(with = "nan_null")]
+    pub diffusion: Real,
+    #[serde(with = "nan_null")]
+    pub diffusion_err: Real,
+    /// Whether the window was a steady state, and why (or why not).
+    pub steady: bool,
+    pub steady_reason: String,
+}
+
+/// Serde for a float that JSON holds as null when it is not finite.
+pub mod nan_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if x.is_finite() {
+            s.serialize_f64(*x)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
+
+/// The measurement observer; writes its CSVs into `dir` at the end and keeps its report
+/// ([`Measure::report`]).
 pub struct Measure {
     cfg: MeasureConfig,
     interval: u64,
@@ -56,7 +127,7 @@ pub struct Measure {
     phase: Vec<Sums>,
     msd: Msd,
     series: Sink,
-    report: Arc<Mutex<Option<serde_json::Value>>>,
+    report: Option<MeasureReport>,
 }
 
 /// Sums of one frame.
@@ -87,12 +158,7 @@ pub fn frame_sums(v: &[V3], m: &[Real]) -> Sums {
 
 impl Measure {
     /// A measurement every `interval` steps writing into `dir`.
-    pub fn new(
-        cfg: MeasureConfig,
-        interval: u64,
-        dir: &Path,
-        report: Arc<Mutex<Option<serde_json::Value>>>,
-    ) -> Result<Self, DemError> {
+    pub fn new(cfg: MeasureConfig, interval: u64, dir: &Path) -> Result<Self, DemError> {
         let mut series = Sink::create(&dir.join("series.csv"))?;
         series.write("time,temperature,flatness,speed_flatness,moving_fraction,temperature_z\n")?;
         let window_len = (cfg.t_end - cfg.t_measure).max(0.0);
@@ -112,7 +178,7 @@ impl Measure {
             first_window_block: None,
             hist_h: SignedLogHist::default(),
             series,
-            report,
+            report: None,
         })
     }
 
@@ -158,7 +224,7 @@ impl Measure {
     }
 
     /// Writes the CSVs and returns the report (T, K, D, ... with errors, and the verdict).
-    pub fn finish_outputs(&mut self) -> Result<serde_json::Value, DemError> {
+    pub fn finish_outputs(&mut self) -> Result<MeasureReport, DemError> {
         self.series.flush()?;
         let total = {
             let mut t = Sums::default();
@@ -173,38 +239,36 @@ impl Measure {
         let last = &self.window[self.window.len().saturating_sub(5)..];
         let (k_last, k_last_err) = jackknife(last, |s| s.flatness());
         let diff = self.msd.diffusion();
-        let verdict = verdict::judge(&self.cfg, &self.window);
+        let (steady, steady_reason) = verdict::judge(&self.cfg, &self.window);
         let scale = temp.sqrt(); // c = v / sqrt(T/m), m = 1
         self.write_csvs(scale)?;
-        let num = |x: Real| {
-            if x.is_finite() {
-                serde_json::json!(x)
-            } else {
-                serde_json::Value::Null
-            }
-        };
-        Ok(serde_json::json!({
-            "window": [self.cfg.t_measure, self.cfg.t_end],
-            "sphere_samples": total.ns as u64,
-            "temperature": num(temp),
-            "temperature_err": num(temp_err),
-            "temperature_z": num(total.temperature_z()),
-            "flatness": num(k),
-            "flatness_err": num(k_err),
-            "flatness_last5": num(k_last),
-            "flatness_last5_err": num(k_last_err),
-            "flatness_x": num(kx),
-            "flatness_x_err": num(kx_err),
-            "flatness_moving": num(km),
-            "flatness_moving_err": num(km_err),
-            "speed_flatness": num(sk),
-            "speed_flatness_err": num(sk_err),
-            "moving_fraction": num(total.moving_fraction()),
-            "diffusion": diff.map_or(serde_json::Value::Null, |d| num(d.d)),
-            "diffusion_err": diff.map_or(serde_json::Value::Null, |d| num(d.err)),
-            "steady": verdict.0,
-            "steady_reason": verdict.1,
-        }))
+        Ok(MeasureReport {
+            window: [self.cfg.t_measure, self.cfg.t_end],
+            sphere_samples: total.ns as u64,
+            temperature: temp,
+            temperature_err: temp_err,
+            temperature_z: total.temperature_z(),
+            flatness: k,
+            flatness_err: k_err,
+            flatness_last5: k_last,
+            flatness_last5_err: k_last_err,
+            flatness_x: kx,
+            flatness_x_err: kx_err,
+            flatness_moving: km,
+            flatness_moving_err: km_err,
+            speed_flatness: sk,
+            speed_flatness_err: sk_err,
+            moving_fraction: total.moving_fraction(),
+            diffusion: diff.map_or(Real::NAN, |d| d.d),
+            diffusion_err: diff.map_or(Real::NAN, |d| d.err),
+            steady,
+            steady_reason,
+        })
+    }
+
+    /// The report of a finished run (None before [`Observer::finish`]).
+    pub fn report(&self) -> Option<&MeasureReport> {
+        self.report.as_ref()
     }
 
     fn write_csvs(&self, scale: Real) -> Result<(), DemError> {
@@ -315,8 +379,7 @@ impl Observer for Measure {
         self.series.restore(r)
     }
     fn finish(&mut self, _sys: &System) -> Result<(), DemError> {
-        let rep = self.finish_outputs()?;
-        *self.report.lock().expect("report slot") = Some(rep);
+        self.report = Some(self.finish_outputs()?);
         Ok(())
     }
 }

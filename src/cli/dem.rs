@@ -1,16 +1,15 @@
 //! `granvdf dem ...`, `granvdf scene ...`, `granvdf bench dem`.
 
-use crate::analysis::stream::EnergyCsv;
-use crate::analysis::{Measure, MeasureConfig};
-use crate::interop::dump::LammpsDump;
-use crate::output::{ensure_dir, progress_bar, write_atomic, write_json, CliResult};
+use crate::dem::{
+    self, apply_overrides, cores, load_scene, with_threads, RunOptions, RunPlan, StageHook,
+};
+use crate::output::progress_bar;
+use crate::Result;
 use clap::{Args, Subcommand};
 use granvdf_dem::presets;
-use granvdf_dem::run::{CheckpointPlan, Observer, Runner, Stage};
-use granvdf_dem::scene::{Built, RunSpec, ScatterSpec, Scene};
+use granvdf_dem::scene::{RunSpec, ScatterSpec, Scene};
 use granvdf_dem::System;
-use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
+use std::path::PathBuf;
 use std::time::Instant;
 
 #[derive(Subcommand)]
@@ -86,55 +85,7 @@ pub struct BenchDemArgs {
     no_sort: bool,
 }
 
-/// Loads a scene from a preset name or a TOML file.
-pub fn load_scene(what: &str) -> CliResult<Scene> {
-    if let Some(s) = presets::preset(what) {
-        return Ok(s);
-    }
-    if what.starts_with("paper/") || what.starts_with("lowfriction/") {
-        return Err(format!(
-            "unknown preset `{what}`; the presets are:\n  {}",
-            presets::names().join("\n  ")
-        )
-        .into());
-    }
-    let text = std::fs::read_to_string(what).map_err(|e| {
-        format!(
-            "{what}: {e} (give a scene file or a preset: {})",
-            presets::names().join(", ")
-        )
-    })?;
-    Ok(Scene::from_toml(&text).map_err(|e| format!("{what}: {e}"))?)
-}
-
-/// Most worker threads `--threads` accepts.
-pub const MAX_THREADS: usize = 1024;
-
-/// A rayon pool of `threads` workers (default: every core) and its size; refuses 0 and absurd
-/// counts, so callers check it before they write anything.
-pub fn thread_pool(threads: Option<usize>) -> CliResult<(usize, rayon::ThreadPool)> {
-    let n = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if !(1..=MAX_THREADS).contains(&n) {
-        return Err(format!("--threads = {n} is out of range: must be in [1, {MAX_THREADS}] (omit it to use every core)").into());
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(n)
-        .build()
-        .map_err(|e| format!("thread pool: {e}"))?;
-    Ok((n, pool))
-}
-
-/// Runs `f` on a rayon pool of `threads` workers (default: every core), the caller being one of
-/// them, so a one-thread run has no hand-over between threads. Returns the thread count too.
-pub fn with_threads<T: Send>(
-    threads: Option<usize>,
-    f: impl FnOnce() -> T + Send,
-) -> CliResult<(usize, T)> {
-    let (n, pool) = thread_pool(threads)?;
-    Ok((n, pool.install(f)))
-}
-
-pub fn bench(a: BenchDemArgs) -> CliResult {
+pub fn bench(a: BenchDemArgs) -> Result {
     let scene = match &a.preset {
         Some(p) => load_scene(p)?,
         None => {
@@ -155,7 +106,7 @@ pub fn bench(a: BenchDemArgs) -> CliResult {
         t0.elapsed().as_secs_f64()
     })?;
     let sps = a.steps as f64 / secs;
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cores = cores();
     let line = serde_json::json!({
         "bench": "dem",
         "scene": built.name,
@@ -172,89 +123,6 @@ pub fn bench(a: BenchDemArgs) -> CliResult {
     });
     println!("{line}");
     Ok(())
-}
-
-/// Applies the command-line overrides `--particles`, `--cycles` and `--seed` to a scene.
-pub fn apply_overrides(
-    scene: &mut Scene,
-    particles: Option<usize>,
-    cycles: Option<f64>,
-    seed: Option<u64>,
-) -> CliResult {
-    if let Some(n) = particles {
-        let p = scene
-            .particles
-            .as_mut()
-            .ok_or("--particles needs a scene with a [particles] table")?;
-        if n == 0 {
-            return Err("--particles must be at least 1".into());
-        }
-        p.count = n;
-    }
-    if let Some(c) = cycles {
-        if !(c > 0.0) {
-            return Err(format!("--cycles = {c} must be > 0").into());
-        }
-        scene.set_cycles(c);
-    }
-    if let Some(s) = seed {
-        scene.seed = Some(s);
-    }
-    Ok(())
-}
-
-/// The measurement settings of a built scene.
-pub fn measure_config(b: &Built) -> MeasureConfig {
-    let d = b.config.container.drive;
-    let moving = d.amplitude > 0.0 && d.frequency > 0.0;
-    MeasureConfig {
-        t_measure: b.t_measure,
-        t_end: b.t_end,
-        block: if moving { d.period() } else { 2.0 },
-        frequency: d.frequency,
-        phase: d.phase,
-        phase_bins: b.phase_bins,
-        stop_time: d.stop_time,
-        vz_range: (5.0 * d.amplitude * std::f64::consts::TAU * d.frequency).max(10.0),
-    }
-}
-
-type Report = Arc<Mutex<Option<serde_json::Value>>>;
-
-/// A callback told the name of each stage of a run.
-type StageHook = Box<dyn FnMut(&str) + Send>;
-
-/// Observers of a run, in a fixed order (the checkpoint relies on it). Nothing is written here:
-/// the streamed files are created, or cut back to the checkpoint on a resume, at their first flush.
-fn observers(
-    dir: &Path,
-    b: &Built,
-    fresh: bool,
-    report: &Report,
-) -> CliResult<Vec<Box<dyn Observer>>> {
-    let steps = |t: f64| ((t / b.config.dt).round() as u64).max(1);
-    let dump_every = b.dump_interval.map_or(u64::MAX, steps);
-    let (e, d, se) = (
-        dir.join("energy.csv"),
-        dir.join("dump.lammpstrj"),
-        dir.join("series.csv"),
-    );
-    if !fresh {
-        for p in [&e, &d, &se] {
-            if !p.exists() {
-                return Err(format!("{} is missing: cannot resume this run", p.display()).into());
-            }
-        }
-    }
-    let energy = EnergyCsv::new(&e, steps(b.energy_interval))?;
-    let dump = LammpsDump::new(&d, dump_every)?;
-    let measure = Measure::new(
-        measure_config(b),
-        steps(b.sample_interval),
-        dir,
-        report.clone(),
-    )?;
-    Ok(vec![Box::new(energy), Box::new(dump), Box::new(measure)])
 }
 
 /// A test hook: `GRANVDF_PAUSE_AT=STAGE[:N]` stops the process (it sleeps until killed) at the
@@ -281,16 +149,8 @@ fn pause_hook() -> Option<StageHook> {
     }))
 }
 
-fn stage_name(s: Stage) -> String {
-    match s {
-        Stage::CheckpointWritten => "checkpoint-written".into(),
-        Stage::CheckpointDone => "checkpoint-done".into(),
-        Stage::Finished(k) => format!("finished-{k}"),
-    }
-}
-
 /// `granvdf dem run`.
-pub fn run(c: DemCmd) -> CliResult {
+pub fn run(c: DemCmd) -> Result {
     match c {
         DemCmd::Presets => {
             for n in presets::names() {
@@ -302,7 +162,7 @@ pub fn run(c: DemCmd) -> CliResult {
     }
 }
 
-fn run_scene(a: RunArgs) -> CliResult {
+fn run_scene(a: RunArgs) -> Result {
     let (dir, mut scene, fresh) = match (&a.resume, &a.out, &a.scene) {
         (Some(_), Some(_), _) | (Some(_), _, Some(_)) => {
             return Err("--resume DIR continues the run in DIR with its own scene.toml: give no scene and no --out".into())
@@ -333,135 +193,45 @@ fn run_scene(a: RunArgs) -> CliResult {
     } else if let Some(c) = a.cycles {
         scene.run.get_or_insert_with(RunSpec::default).cycles = Some(c);
     }
-    let summary = execute(&dir, &scene, fresh, a.threads, a.steps, false)?;
-    println!("{}", serde_json::to_string_pretty(&summary)?);
+    let pb = progress_bar(0, "steps");
+    let opts = RunOptions {
+        threads: a.threads,
+        steps: a.steps,
+        on_stage: pause_hook(),
+    };
+    let mut on_plan = |p: &RunPlan| {
+        let b = p.built;
+        eprintln!(
+            "granvdf: {} — {} spheres, {} fixed ({} scatterers covering {:.3}), box {:.2} x {:.2}, Gamma = {:.2}; steps {} -> {}",
+            b.name,
+            p.particles,
+            b.fixed.len(),
+            b.scatterer_count,
+            b.scatterer_fraction,
+            b.config.container.lx,
+            b.config.container.ly,
+            b.config.container.drive.gamma(b.config.gravity),
+            p.start_step,
+            p.until
+        );
+        pb.set_length(p.until);
+        pb.set_position(p.start_step);
+    };
+    let pb2 = pb.clone();
+    let summary = dem::run_scene(&dir, &scene, fresh, opts, &mut on_plan, &mut |s| {
+        pb2.set_position(s)
+    })?;
+    pb.finish_and_clear();
+    eprintln!("granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, series.csv, msd.csv, energy.csv, dump.lammpstrj, checkpoint.bin, scene.toml}}", dir.display());
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&serde_json::to_value(&summary)?)?
+    );
     Ok(())
 }
 
-/// Runs (or resumes, `fresh` false) `scene` in `dir` until `steps` (default: the scene's end);
-/// returns the summary, also written to dir/summary.json. `quiet`: no progress bar or messages.
-pub fn execute(
-    dir: &Path,
-    scene: &Scene,
-    fresh: bool,
-    threads: Option<usize>,
-    steps: Option<u64>,
-    quiet: bool,
-) -> CliResult<serde_json::Value> {
-    // every input is checked before the first byte is written
-    let pool = thread_pool(threads)?;
-    let built = scene.build()?;
-    let mut sys = System::new(built.config, &built.spheres, &built.fixed)?;
-    let until = steps.unwrap_or_else(|| (built.t_end / built.config.dt).round() as u64);
-    if fresh && steps.is_some_and(|s| s == 0) {
-        return Err("--steps must be at least 1".into());
-    }
-    let mut runner = Runner::new(
-        Vec::new(),
-        Some(CheckpointPlan {
-            every: ((built.checkpoint_interval / built.config.dt).round() as u64).max(1),
-            path: dir.join("checkpoint.bin"),
-        }),
-    );
-    let report: Report = Arc::new(Mutex::new(None));
-    runner.observers = observers(dir, &built, fresh, &report)?;
-    if !fresh {
-        runner.resume(&mut sys)?;
-    }
-    let start_step = sys.steps();
-    if until < start_step {
-        return Err(format!(
-            "the run is already at step {start_step}, past the requested end {until}"
-        )
-        .into());
-    }
-    ensure_dir(dir)?;
-    if fresh {
-        let mut text = format!(
-            "# granvdf scene `{}`, as run (resolved with overrides)\n",
-            built.name
-        );
-        text.push_str(&scene.to_toml());
-        write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
-    }
-    if let Some(mut hook) = pause_hook() {
-        runner.on_stage = Some(Box::new(move |s: Stage| hook(&stage_name(s))));
-    }
-    if !quiet {
-        eprintln!(
-        "granvdf: {} — {} spheres, {} fixed ({} scatterers covering {:.3}), box {:.2} x {:.2}, Gamma = {:.2}; steps {} -> {}",
-        built.name,
-        sys.len(),
-        built.fixed.len(),
-        built.scatterer_count,
-        built.scatterer_fraction,
-        built.config.container.lx,
-        built.config.container.ly,
-        built.config.container.drive.gamma(built.config.gravity),
-        start_step,
-        until
-    );
-    }
-    let pb = if quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        progress_bar(until, "steps")
-    };
-    pb.set_position(start_step);
-    let t0 = Instant::now();
-    let (threads, pool) = pool;
-    pool.install(|| runner.run(&mut sys, until, 1000, &mut |s| pb.set_position(s)))?;
-    drop(runner);
-    pb.finish_and_clear();
-    let wall = t0.elapsed().as_secs_f64();
-    let done = sys.steps() - start_step;
-    let e = sys.energies();
-    let mut summary = serde_json::json!({
-        "scene": built.name,
-        "seed": built.seed,
-        "steps": sys.steps(),
-        "steps_this_run": done,
-        "resumed_from_step": if fresh { serde_json::Value::Null } else { start_step.into() },
-        "simulated_time": sys.time(),
-        "dt": built.config.dt,
-        "scheme": built.config.scheme.name(),
-        "wall_seconds": wall,
-        "steps_per_second": done as f64 / wall,
-        "particle_steps_per_second": done as f64 * sys.len() as f64 / wall,
-        "particles": sys.len(),
-        "fixed_spheres": built.fixed.len(),
-        "scatterers": built.scatterer_count,
-        "scatterer_fraction": built.scatterer_fraction,
-        "box": [built.config.container.lx, built.config.container.ly, built.config.container.height],
-        "drive_gamma": built.config.container.drive.gamma(built.config.gravity),
-        "threads": threads,
-        "cores": std::thread::available_parallelism().map_or(1, |n| n.get()),
-        "integrates_rotation": sys.integrates_rotation(),
-        "neighbor_rebuilds": sys.counters().neighbor_rebuilds,
-        "fixed_slot_overflows": sys.counters().fixed_slot_overflows,
-        "final": {
-            "translational": e.translational,
-            "rotational": e.rotational,
-            "temperature_h": e.temperature_h,
-        },
-    });
-    if let (Some(serde_json::Value::Object(m)), serde_json::Value::Object(out)) =
-        (report.lock().expect("report").take(), &mut summary)
-    {
-        out.extend(m);
-    }
-    if let Some(mut hook) = pause_hook() {
-        hook("outputs-written");
-    }
-    write_json(&dir.join("summary.json"), &summary)?;
-    if !quiet {
-        eprintln!("granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, series.csv, msd.csv, energy.csv, dump.lammpstrj, checkpoint.bin, scene.toml}}", dir.display());
-    }
-    Ok(summary)
-}
-
 /// `granvdf scene show`.
-pub fn scene(c: SceneCmd) -> CliResult {
+pub fn scene(c: SceneCmd) -> Result {
     match c {
         SceneCmd::Show { preset } => {
             let s = load_scene(&preset)?;

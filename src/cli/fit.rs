@@ -4,8 +4,9 @@
 use crate::fit::report::fit_all;
 use crate::fit::table::read_table;
 use crate::fit::{ErrorScale, FitOptions};
-use crate::output::{ensure_dir, write_atomic, write_json, CliResult};
+use crate::output::{ensure_dir, write_atomic, write_json};
 use crate::plot::figures::{fig_diffusion, DiffusionCurves, DIFFUSION_SIZE};
+use crate::Result;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -31,7 +32,7 @@ pub struct FitArgs {
 }
 
 /// Runs the fits and writes the outputs; prints a short summary.
-pub fn run(a: FitArgs) -> CliResult {
+pub fn run(a: FitArgs) -> Result {
     if !(a.mass > 0.0 && a.mass.is_finite()) {
         return Err(format!("--mass must be a positive number, got {}", a.mass).into());
     }

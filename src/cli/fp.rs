@@ -1,6 +1,8 @@
 //! `granvdf fp ...`: the velocity-space Fokker-Planck solver (steady state, relaxation, benchmark).
 
-use crate::output::{ensure_dir, refuse_existing, write_atomic, write_json, CliResult};
+use crate::fokker_planck::solve_steady;
+use crate::output::{ensure_dir, refuse_existing, write_atomic, write_json};
+use crate::Result;
 use clap::{Args, Subcommand, ValueEnum};
 use granvdf_langevin::fp::*;
 use serde_json::json;
@@ -124,7 +126,7 @@ pub struct BenchArgs {
     repeat: usize,
 }
 
-pub fn run(c: FpCmd) -> CliResult {
+pub fn run(c: FpCmd) -> Result {
     match c {
         FpCmd::Steady(a) => steady(a),
         FpCmd::Relax(a) => relax(a),
@@ -132,7 +134,7 @@ pub fn run(c: FpCmd) -> CliResult {
     }
 }
 
-fn build(p: &ProblemArgs) -> CliResult<(Grid, FpModel)> {
+fn build(p: &ProblemArgs) -> Result<(Grid, FpModel)> {
     let a = p.gamma / p.noise;
     let grid = match p.grid {
         GridKind::Line if p.dim != 1 => {
@@ -176,164 +178,20 @@ fn build(p: &ProblemArgs) -> CliResult<(Grid, FpModel)> {
     Ok((grid, model))
 }
 
-/// The grid as a summary records it.
-#[derive(serde::Serialize)]
-struct GridSummary {
-    /// "line", "radial" or "cartesian".
-    kind: &'static str,
-    dim: usize,
-    cells: usize,
-    nodes: usize,
-    extent: f64,
-    spacing: f64,
-}
-
-impl GridSummary {
-    fn of(g: &Grid) -> GridSummary {
-        let kind = match g {
-            Grid::Line { .. } => "line",
-            Grid::Radial { .. } => "radial",
-            Grid::Cartesian { .. } => "cartesian",
-        };
-        GridSummary {
-            kind,
-            dim: g.dim(),
-            cells: g.cells(),
-            nodes: g.len(),
-            extent: g.extent(),
-            spacing: g.spacing(),
-        }
-    }
-}
-
-/// The drift and diffusion as a summary records them.
-#[derive(serde::Serialize)]
-struct ModelSummary {
-    /// "none", "coulomb" or "smoothed".
-    friction: &'static str,
-    gamma: f64,
-    /// Smoothing speed of the smoothed friction (null otherwise).
-    eps: Option<f64>,
-    /// Constant external acceleration (x, y).
-    external: [f64; 2],
-    /// D per axis (x, y).
-    diffusion: [f64; 2],
-    /// "edge-mean" or "midpoint".
-    rule: &'static str,
-    /// Whether a user drift field is added (never from the command line).
-    user_field: bool,
-}
-
-impl ModelSummary {
-    fn of(m: &FpModel) -> ModelSummary {
-        let (friction, gamma, eps) = match m.friction {
-            Friction::None => ("none", 0.0, None),
-            Friction::Coulomb { gamma } => ("coulomb", gamma, None),
-            Friction::Smoothed { gamma, eps } => ("smoothed", gamma, Some(eps)),
-        };
-        let rule = match m.rule {
-            EdgeRule::EdgeMean => "edge-mean",
-            EdgeRule::Midpoint => "midpoint",
-        };
-        ModelSummary {
-            friction,
-            gamma,
-            eps,
-            external: m.external,
-            diffusion: m.diffusion,
-            rule,
-            user_field: m.field.is_some(),
-        }
-    }
-}
-
-/// P_st as a function of the velocity, and its mass on the truncated domain.
-type Reference = (Box<dyn Fn([f64; 2]) -> f64>, f64);
-
-/// P_st where it is known (force-free Coulomb friction): (P_st, P_st renormalised on the domain).
-fn reference(grid: Grid, model: &FpModel, p: &ProblemArgs) -> Option<Reference> {
-    if !matches!(model.friction, Friction::Coulomb { .. }) || model.external != [0.0, 0.0] {
-        return None;
-    }
-    let (dim, a) = (grid.dim(), p.gamma / p.noise);
-    let trunc = match grid {
-        Grid::Cartesian { .. } => 1.0,
-        _ => truncated_mass(dim, a, grid.extent()),
-    };
-    Some((
-        Box::new(move |u: [f64; 2]| stationary_density(dim, a, u[0].hypot(u[1]))),
-        trunc,
-    ))
-}
-
-fn density_csv(d: &Density, exact: Option<&dyn Fn([f64; 2]) -> f64>) -> String {
-    let axis = d.grid.axis();
-    let mut s = String::from(match d.grid {
-        Grid::Line { .. } => "u,p,p_st\n",
-        Grid::Radial { .. } => "r,p,p_st\n",
-        Grid::Cartesian { .. } => "ux,uy,p,p_st\n",
-    });
-    for (k, v) in d.values.iter().enumerate() {
-        let u = d.grid.point(&axis, k);
-        let e = exact.map(|f| f(u)).unwrap_or(f64::NAN);
-        match d.grid {
-            Grid::Cartesian { .. } => s.push_str(&format!("{},{},{:e},{:e}\n", u[0], u[1], v, e)),
-            _ => s.push_str(&format!("{},{:e},{:e}\n", u[0], v, e)),
-        }
-    }
-    s
-}
-
-fn steady(a: SteadyArgs) -> CliResult {
+fn steady(a: SteadyArgs) -> Result {
     refuse_existing(&a.p.out, "summary.json")?;
     let (grid, model) = build(&a.p)?;
-    let opts = SteadyOptions {
-        guess: if a.flat_start {
-            Guess::Flat
-        } else {
-            Guess::Gibbs
-        },
-        ..Default::default()
-    };
-    let t0 = Instant::now();
-    let st = steady_state(grid, &model, &opts)?;
-    let solve_seconds = t0.elapsed().as_secs_f64();
-    let m = st.density.moments();
-    let refp = reference(grid, &model, &a.p);
-    let (l1, maxrel) = match &refp {
-        Some((f, trunc)) => {
-            let maxrel = st.density.max_rel_error(|u| f(u) / trunc, 1e-300);
-            (json!(st.density.l1_distance(f)), json!(maxrel))
-        }
-        None => (serde_json::Value::Null, serde_json::Value::Null),
-    };
-    ensure_dir(&a.p.out)?;
-    let summary = json!({
-        "grid": GridSummary::of(&grid), "dim": grid.dim(), "cells": grid.cells(), "nodes": grid.len(),
-        "extent": grid.extent(), "spacing": grid.spacing(), "gamma": a.p.gamma, "noise": a.p.noise,
-        "model": ModelSummary::of(&model),
-        "l1_error": l1, "max_rel_error_nodes": maxrel,
-        "max_rel_error_note": "nodes vs P_st renormalised over the truncated domain (line, radial) or P_st (square)",
-        "flatness": m.flatness, "var_component": m.var_component, "mean_component": m.mean_component,
-        "speed2": m.speed2, "speed4": m.speed4, "mass": m.mass,
-        "exact_flatness": stationary_flatness(grid.dim()),
-        "exact_var_component": stationary_var_component(grid.dim(), a.p.gamma / a.p.noise),
-        "solve_seconds": solve_seconds, "iterations": st.iterations,
-        "relative_residual": st.relative_residual, "max_cell_peclet": st.max_peclet,
-    });
-    write_json(&a.p.out.join("summary.json"), &summary)?;
-    let exact = refp.as_ref().map(|(f, _)| f.as_ref());
-    write_atomic(
-        &a.p.out.join("density.csv"),
-        density_csv(&st.density, exact).as_bytes(),
-    )?;
+    let summary = solve_steady(grid, &model, a.p.gamma, a.p.noise, a.flat_start, &a.p.out)?;
     if !a.quiet {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::to_value(&summary)?)?
+        );
     }
     Ok(())
 }
 
-fn relax(a: RelaxArgs) -> CliResult {
+fn relax(a: RelaxArgs) -> Result {
     refuse_existing(&a.p.out, "summary.json")?;
     let (grid, model) = build(&a.p)?;
     for (flag, v) in [("--dt", a.dt), ("--until", a.until), ("--width", a.width)] {
@@ -400,7 +258,7 @@ fn relax(a: RelaxArgs) -> CliResult {
     ensure_dir(&a.p.out)?;
     write_atomic(&a.p.out.join("moments.csv"), csv.as_bytes())?;
     let summary = json!({
-        "grid": GridSummary::of(&grid), "cells": grid.cells(), "dt": a.dt, "until": a.until,
+        "grid": crate::fokker_planck::GridSummary::of(&grid), "cells": grid.cells(), "dt": a.dt, "until": a.until,
         "steps": r.steps, "seconds": seconds, "iterations": r.iterations,
         "decay_rate": fit.map(|f| f.rate), "fit_window": fit.map(|f| [f.t_start, f.t_end]),
         "fit_points": fit.map(|f| f.points), "fit_quantity": "|<|u|^2>(t) - <|u|^2>_steady|",
@@ -413,7 +271,7 @@ fn relax(a: RelaxArgs) -> CliResult {
     Ok(())
 }
 
-fn best_of<T>(repeat: usize, mut f: impl FnMut() -> CliResult<T>) -> CliResult<(f64, T)> {
+fn best_of<T>(repeat: usize, mut f: impl FnMut() -> Result<T>) -> Result<(f64, T)> {
     let mut best = f64::INFINITY;
     let mut out = None;
     for _ in 0..repeat.max(1) {
@@ -425,7 +283,7 @@ fn best_of<T>(repeat: usize, mut f: impl FnMut() -> CliResult<T>) -> CliResult<(
     Ok((best, out.expect("at least one repetition")))
 }
 
-fn bench(a: BenchArgs) -> CliResult {
+fn bench(a: BenchArgs) -> Result {
     let model = FpModel::coulomb(1.0, 1.0)?;
     let line = Grid::Line {
         cells: 100_000,

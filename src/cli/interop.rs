@@ -2,16 +2,16 @@
 //! The export writes a data file and a deck that build the scene in LAMMPS (see [`export`] for the
 //! mapping and what is refused); the analysis runs granvdf's measurements on a LAMMPS dump.
 
-use crate::interop::{dump, export};
+use crate::interop::{dump, export, DumpAnalysis};
 
 use crate::analysis::Measure;
-use crate::cli::dem::{load_scene, measure_config};
-use crate::output::{ensure_dir, write_atomic, write_json, CliResult};
+use crate::dem::{load_scene, measure_config};
+use crate::output::{ensure_dir, write_atomic, write_json};
+use crate::Result;
 use clap::{Args, Subcommand};
 use granvdf_dem::scene::Built;
 use std::io::BufReader;
 use std::path::PathBuf;
-use std::sync::{Arc, Mutex};
 
 #[derive(Subcommand)]
 pub enum ExportCmd {
@@ -54,10 +54,10 @@ pub struct AnalyzeArgs {
 }
 
 /// `granvdf export lammps`.
-pub fn export(c: ExportCmd) -> CliResult {
+pub fn export(c: ExportCmd) -> Result {
     let ExportCmd::Lammps(a) = c;
     let mut scene = load_scene(&a.scene)?;
-    crate::cli::dem::apply_overrides(&mut scene, a.particles, a.cycles, None)?;
+    crate::dem::apply_overrides(&mut scene, a.particles, a.cycles, None)?;
     let built = scene.build()?;
     let deck = export::deck(&built)?;
     ensure_dir(&a.out)?;
@@ -85,7 +85,7 @@ pub fn export(c: ExportCmd) -> CliResult {
 }
 
 /// First and last timestep and the frame count, from a quick pass over the file.
-fn scan_steps(path: &std::path::Path) -> CliResult<(u64, u64, usize)> {
+fn scan_steps(path: &std::path::Path) -> Result<(u64, u64, usize)> {
     let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let (mut first, mut last, mut n) = (None, 0, 0);
     dump::read_frames(BufReader::new(f), |fr| {
@@ -99,7 +99,7 @@ fn scan_steps(path: &std::path::Path) -> CliResult<(u64, u64, usize)> {
 }
 
 /// `granvdf analyze --lammps-dump`.
-pub fn analyze(a: AnalyzeArgs) -> CliResult {
+pub fn analyze(a: AnalyzeArgs) -> Result {
     let (first, last, nframes) = scan_steps(&a.lammps_dump)?;
     let built: Option<Built> = a
         .scene
@@ -134,8 +134,7 @@ pub fn analyze(a: AnalyzeArgs) -> CliResult {
         return Err(format!("the dump starts at step {first}, before granvdf's t = 0 at step {step0} of this scene: is it the scene that ran?").into());
     }
     ensure_dir(&a.out)?;
-    let report = Arc::new(Mutex::new(None));
-    let mut m = Measure::new(cfg, 1, &a.out, report)?;
+    let mut m = Measure::new(cfg, 1, &a.out)?;
     let masses: Option<Vec<f64>> = built
         .as_ref()
         .map(|b| b.spheres.iter().map(|s| s.d.powi(3)).collect());
@@ -178,22 +177,20 @@ pub fn analyze(a: AnalyzeArgs) -> CliResult {
                 what: e.to_string(),
             })
     })?;
-    let rep = m.finish_outputs()?;
-    let mut summary = serde_json::json!({
-        "source": "lammps",
-        "dump": a.lammps_dump.display().to_string(),
-        "scene": built.as_ref().map(|b| b.name.clone()),
-        "frames": nframes,
-        "first_step": first,
-        "last_step": last,
-        "dt": dt,
-        "time_zero_step": step0,
-        "particles": natoms,
-        "simulated_time": (last - step0) as f64 * dt,
-    });
-    if let (serde_json::Value::Object(out), serde_json::Value::Object(r)) = (&mut summary, rep) {
-        out.extend(r);
-    }
+    let summary = DumpAnalysis {
+        source: "lammps".into(),
+        dump: a.lammps_dump.display().to_string(),
+        scene: built.as_ref().map(|b| b.name.clone()),
+        frames: nframes,
+        first_step: first,
+        last_step: last,
+        dt,
+        time_zero_step: step0,
+        particles: natoms,
+        simulated_time: (last - step0) as f64 * dt,
+        measure: m.finish_outputs()?,
+    };
+    let summary = serde_json::to_value(&summary)?;
     write_json(&a.out.join("summary.json"), &summary)?;
     println!("{}", serde_json::to_string_pretty(&summary)?);
     eprintln!(

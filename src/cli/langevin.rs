@@ -1,15 +1,14 @@
 //! `granvdf langevin run|study` and `granvdf bench langevin`: Coulomb-friction Langevin ensembles,
 //! the scheme speed-accuracy study, and the particle-steps benchmark.
 
-use crate::output::{
-    ensure_dir, progress_bar, refuse_existing, write_atomic, write_json, CliResult,
-};
-use crate::plot::figures::{fig_density_vs_exact, fig_loglog_panels, LogLogPanel};
+use crate::ensemble::{run_ensemble, EnsembleSettings, Interacting, InteractingSummary};
+use crate::output::{ensure_dir, progress_bar, refuse_existing, write_atomic};
+use crate::plot::figures::{fig_loglog_panels, LogLogPanel};
+use crate::Result;
 use clap::{Args, Subcommand};
 use granvdf_langevin::cells::{Boundary, BoxGeom};
-use granvdf_langevin::ensemble::{run_free, EnsembleConfig, Init, Outcome};
-use granvdf_langevin::exact::{self, Stationary};
-use granvdf_langevin::interact::{run_soft, InteractConfig};
+use granvdf_langevin::ensemble::{run_free, EnsembleConfig, Init};
+use granvdf_langevin::interact::InteractConfig;
 use granvdf_langevin::normal::NoiseLaw;
 use granvdf_langevin::observe::ObserveConfig;
 use granvdf_langevin::scheme::SchemeKind;
@@ -177,15 +176,15 @@ pub struct BenchLangevinArgs {
     threads: usize,
 }
 
-pub fn run(c: LangevinCmd) -> CliResult {
+pub fn run(c: LangevinCmd) -> Result {
     match c {
         LangevinCmd::Run(a) => run_cmd(a),
         LangevinCmd::Study(a) => study_cmd(a),
     }
 }
 
-fn pool(threads: usize) -> CliResult<rayon::ThreadPool> {
-    Ok(crate::cli::dem::thread_pool(Some(threads))?.1)
+fn pool(threads: usize) -> Result<rayon::ThreadPool> {
+    Ok(crate::dem::thread_pool(Some(threads))?.1)
 }
 
 fn cores() -> usize {
@@ -219,68 +218,55 @@ fn base_config(m: &ModelArgs, particles: usize, steps: usize, burn_in: usize) ->
     }
 }
 
-fn run_cmd(a: RunArgs) -> CliResult {
-    refuse_existing(&a.out, "summary.json")?;
-    let m = &a.model;
-    let mut cfg = base_config(m, a.particles, a.steps, a.burn_in);
-    let scale = if m.gamma > 0.0 {
-        m.noise / m.gamma
-    } else {
-        1.0
-    };
-    let tau = if m.gamma > 0.0 {
-        m.noise / (m.gamma * m.gamma)
-    } else {
-        1.0
-    };
-    cfg.observe.hist_bins = a.hist_bins;
-    cfg.observe.hist_range = a.hist_range * scale;
-    cfg.observe.corr_lags = a.corr_lags;
-    cfg.observe.corr_every = ((a.corr_time * tau) / (a.corr_lags.max(1) as f64 * m.dt))
-        .round()
-        .max(1.0) as usize;
-    cfg.observe.paths = a.paths;
-    cfg.observe.path_every = a.path_every;
-    let mut interacting = a
-        .pair_sigma
-        .map(|sigma| interact_config(&a, &cfg, sigma))
-        .transpose()?;
-    cfg.time_blocks = a
-        .time_blocks
-        .unwrap_or(if interacting.is_some() { 20 } else { 1 });
-    // every input is checked before the output folder is made
-    cfg.validate()?;
-    if a.steps == 0 {
-        return Err(
-            "--steps = 0 is out of range: must be >= 1 (steps measured after the burn-in)".into(),
-        );
-    }
-    if let Some(ic) = interacting.as_mut() {
-        ic.base = cfg.clone();
-        ic.validate(a.pair_sigma.unwrap_or(1.0))
-            .map_err(|e| format!("{e} (--pair-sigma, --box, --boundary)"))?;
-    }
-    let threads = if a.threads == 0 { cores() } else { a.threads };
-    let pool = pool(threads)?;
-    ensure_dir(&a.out)?;
-    let pb = progress_bar(cfg.particle_steps(), "particle-steps");
-    let t0 = Instant::now();
-    let out = match interacting {
-        Some(ic) => {
-            let sigma = a.pair_sigma.unwrap_or(1.0);
-            pool.install(|| run_soft(&ic, m.scheme, a.pair_eps, sigma, &|n| pb.inc(n)))?
+impl RunArgs {
+    /// The library settings of these flags.
+    fn settings(&self) -> EnsembleSettings {
+        let m = &self.model;
+        EnsembleSettings {
+            dim: m.dim,
+            gamma: m.gamma,
+            noise: m.noise,
+            dt: m.dt,
+            scheme: m.scheme,
+            noise_law: m.noise_law,
+            seed: m.seed,
+            sample_every: m.sample_every,
+            hist_every: m.hist_every,
+            particles: self.particles,
+            steps: self.steps,
+            burn_in: self.burn_in,
+            corr_time: self.corr_time,
+            corr_lags: self.corr_lags,
+            hist_bins: self.hist_bins,
+            hist_range: self.hist_range,
+            paths: self.paths,
+            path_every: self.path_every,
+            time_blocks: self.time_blocks,
+            threads: self.threads,
         }
-        None => pool.install(|| run_free(&cfg, m.scheme, &|n| pb.inc(n)))?,
-    };
-    let wall = t0.elapsed().as_secs_f64();
+    }
+}
+
+fn run_cmd(a: RunArgs) -> Result {
+    refuse_existing(&a.out, "summary.json")?;
+    let settings = a.settings();
+    let base = settings.config(a.pair_sigma.is_some());
+    let interacting = a
+        .pair_sigma
+        .map(|sigma| interact_config(&a, &base, sigma))
+        .transpose()?;
+    let mut job = settings.job(interacting, a.out.clone());
+    // every input is checked before the output folder is made
+    job.validate()?;
+    let pb = progress_bar(job.cfg.particle_steps(), "particle-steps");
+    run_ensemble(job, &|n| pb.inc(n))?;
     pb.finish_and_clear();
-    write_run_outputs(&a, &cfg, &out, wall, threads)?;
     eprintln!("wrote {}", a.out.display());
     Ok(())
 }
 
 /// The box of an interacting run from the flags (the ensemble settings are filled in later).
-fn interact_config(a: &RunArgs, cfg: &EnsembleConfig, sigma: f64) -> CliResult<InteractConfig> {
+fn interact_config(a: &RunArgs, cfg: &EnsembleConfig, sigma: f64) -> Result<Interacting> {
     let boundary = match a.boundary.as_str() {
         "periodic" => Boundary::Periodic,
         "reflecting" => Boundary::Reflecting,
@@ -294,7 +280,7 @@ fn interact_config(a: &RunArgs, cfg: &EnsembleConfig, sigma: f64) -> CliResult<I
             )
         }
     };
-    let ic = InteractConfig {
+    let config = InteractConfig {
         base: cfg.clone(),
         geom: BoxGeom {
             length: a.box_length,
@@ -302,136 +288,34 @@ fn interact_config(a: &RunArgs, cfg: &EnsembleConfig, sigma: f64) -> CliResult<I
         },
         ..Default::default()
     };
-    Ok(ic)
-}
-
-fn write_run_outputs(
-    a: &RunArgs,
-    cfg: &EnsembleConfig,
-    out: &Outcome,
-    wall: f64,
-    threads: usize,
-) -> CliResult {
-    let m = &a.model;
-    let st = Stationary::new(cfg.dim, cfg.gamma, cfg.noise).ok();
-    let ex = |f: &dyn Fn(&Stationary) -> f64| st.as_ref().map(f);
-    let var = out.var_component();
-    let flat = out.flatness();
-    let dx = out.diffusion_x();
-    let gk = out.diffusion_x_green_kubo();
-    let speed: Vec<_> = (1..=4)
-        .map(|n| {
-            let e = out.speed_moment(n);
-            json!({"n": n, "measured": e.value, "err": e.se, "exact": ex(&|s| s.speed_moment(n as u32))})
-        })
-        .collect();
-    let summary = json!({
-        "dim": cfg.dim, "gamma": cfg.gamma, "noise": cfg.noise, "dt": cfg.dt, "scheme": m.scheme.name(),
-        "noise_law": cfg.noise_law.name(), "particles": cfg.particles, "steps": cfg.steps,
-        "burn_in": cfg.burn_in, "seed": cfg.seed, "sample_every": cfg.observe.sample_every, "hist_every": cfg.observe.hist_every,
-        "var_component": var.value, "var_component_err": var.se, "var_component_exact": ex(&|s| s.component_variance()),
-        "flatness": flat.value, "flatness_err": flat.se, "flatness_exact": ex(&|s| s.flatness()),
-        "speed_moments": speed,
-        "zero_fraction": out.zero_fraction().value,
-        "mean_component": out.mean_component().value, "mean_component_err": out.mean_component().se,
-        "diffusion_x": dx.value, "diffusion_x_err": dx.se,
-        "diffusion_x_exact": if cfg.gamma > 0.0 { Some(exact::diffusion_x(cfg.dim, cfg.gamma, cfg.noise)) } else { None },
-        "diffusion_x_green_kubo": gk.value, "diffusion_x_green_kubo_err": gk.se,
-        "temperature_over_mass_exact": if cfg.gamma > 0.0 { Some(exact::temperature(1.0, cfg.dim, cfg.noise, cfg.gamma)) } else { None },
-        "particle_steps": cfg.particle_steps(), "wall_seconds": wall,
-        "particle_steps_per_second": cfg.particle_steps() as f64 / wall, "threads": threads, "cores": cores(),
-        "steps_per_second": (cfg.steps + cfg.burn_in) as f64 / wall,
-        "errors": if cfg.time_blocks > 1 { format!("jackknife over {} blocks in time", cfg.time_blocks) } else { "jackknife over independent chunks of trajectories".to_string() },
-        "interacting": a.pair_sigma.map(|s| json!({"pair_eps": a.pair_eps, "pair_sigma": s, "box": a.box_length, "boundary": a.boundary})),
-    });
-    write_json(&a.out.join("summary.json"), &summary)?;
-    let n_comp: u64 = out.total.hist_component.iter().sum();
-    let hist = out.component_histogram();
-    let w = 2.0 * cfg.observe.hist_range / hist.len() as f64;
-    let mut s = String::from("u,count,density,exact_density\n");
-    let mut comp_pts = Vec::new();
-    let mut exact_pts = Vec::new();
-    for (u, n) in &hist {
-        let dens = *n as f64 / (n_comp as f64 * w);
-        let e = ex(&|st| st.component_pdf(*u));
-        writeln!(
-            s,
-            "{u},{n},{dens},{}",
-            e.map_or(String::new(), |v| v.to_string())
-        )?;
-        // The edge bins also hold the overflows: left out of the figure.
-        let edge = (*u - hist[0].0).abs() < 1e-12 || (*u - hist[hist.len() - 1].0).abs() < 1e-12;
-        if !edge {
-            comp_pts.push((*u, dens));
-        }
-        if let Some(e) = e {
-            exact_pts.push((*u, e));
-        }
-    }
-    write_atomic(&a.out.join("hist_component.csv"), s.as_bytes())?;
-    let sh = out.speed_histogram();
-    let ws = cfg.observe.hist_range / sh.len() as f64;
-    let n_sp: u64 = out.total.hist_speed.iter().sum();
-    let mut s = String::from("speed,count,density,exact_density\n");
-    for (r, n) in &sh {
-        let e = ex(&|st| st.speed_pdf(*r));
-        writeln!(
-            s,
-            "{r},{n},{},{}",
-            *n as f64 / (n_sp as f64 * ws),
-            e.map_or(String::new(), |v| v.to_string())
-        )?;
-    }
-    write_atomic(&a.out.join("hist_speed.csv"), s.as_bytes())?;
-    let mut s = String::from("lag,vacf,msd\n");
-    for ((t, v), (_, x)) in out.vacf().iter().zip(out.msd()) {
-        writeln!(s, "{t},{v},{x}")?;
-    }
-    write_atomic(&a.out.join("correlations.csv"), s.as_bytes())?;
-    if !out.paths.is_empty() {
-        let mut s = String::from("index,t,ux,uy,uz,x,y,z\n");
-        for p in &out.paths {
-            for ((t, u), x) in p.t.iter().zip(&p.u).zip(&p.x) {
-                writeln!(
-                    s,
-                    "{},{t},{},{},{},{},{},{}",
-                    p.index, u[0], u[1], u[2], x[0], x[1], x[2]
-                )?;
-            }
-        }
-        write_atomic(&a.out.join("paths.csv"), s.as_bytes())?;
-    }
-    let title = format!(
-        "u_x histogram, d = {}, {} scheme, dt = {}",
-        cfg.dim,
-        m.scheme.name(),
-        cfg.dt
-    );
-    let exact_curves = if exact_pts.is_empty() {
-        vec![]
-    } else {
-        vec![("exact marginal of P_st".to_string(), exact_pts)]
+    let summary = InteractingSummary {
+        pair_eps: a.pair_eps,
+        pair_sigma: sigma,
+        box_length: a.box_length,
+        boundary: a.boundary.clone(),
     };
-    fig_density_vs_exact(
-        &a.out.join("hist_component.png"),
-        &title,
-        "u_x",
-        "density",
-        &[("measured".to_string(), comp_pts)],
-        &exact_curves,
-        false,
-        (800, 560),
-    )?;
-    Ok(())
+    Ok(Interacting {
+        config,
+        pair_sigma: sigma,
+        pair_eps: a.pair_eps,
+        summary,
+    })
 }
 
-fn study_cmd(a: StudyArgs) -> CliResult {
+fn study_cmd(a: StudyArgs) -> Result {
     refuse_existing(&a.out, "study.csv")?;
     let tau = a.noise / (a.gamma * a.gamma);
     let dts = a
         .dts
         .split(',')
-        .map(|s| s.trim().parse::<f64>().map(|v| v * tau))
+        .map(|s| {
+            s.trim().parse::<f64>().map(|v| v * tau).map_err(|_| {
+                format!(
+                    "--dts: `{}` is not a number (give dt/tau values separated by commas)",
+                    s.trim()
+                )
+            })
+        })
         .collect::<Result<Vec<_>, _>>()?;
     let schemes = a
         .schemes
@@ -538,7 +422,7 @@ fn study_cmd(a: StudyArgs) -> CliResult {
     Ok(())
 }
 
-pub fn bench(a: BenchLangevinArgs) -> CliResult {
+pub fn bench(a: BenchLangevinArgs) -> Result {
     let m = &a.model;
     let mut cfg = base_config(m, a.particles, a.steps, 0);
     cfg.observe.hist_bins = 64;
@@ -563,4 +447,27 @@ pub fn bench(a: BenchLangevinArgs) -> CliResult {
     });
     println!("{}", serde_json::to_string(&line)?);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Wrap {
+        #[command(subcommand)]
+        c: LangevinCmd,
+    }
+
+    #[test]
+    fn the_run_flags_default_to_the_library_settings() {
+        let Wrap {
+            c: LangevinCmd::Run(a),
+        } = Wrap::try_parse_from(["x", "run"]).unwrap()
+        else {
+            panic!("run")
+        };
+        assert_eq!(a.settings(), EnsembleSettings::default());
+    }
 }

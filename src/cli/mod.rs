@@ -56,14 +56,7 @@ enum BenchCmd {
     Langevin(langevin::BenchLangevinArgs),
 }
 
-/// Runs one command line (without the program name) in this process: how `reproduce` calls the
-/// other commands, so that each job has one implementation.
-pub fn dispatch(args: &[&str]) -> crate::output::CliResult {
-    let cli = Cli::try_parse_from(std::iter::once("granvdf").chain(args.iter().copied()))?;
-    execute(cli.command)
-}
-
-fn execute(command: Option<Command>) -> crate::output::CliResult {
+fn execute(command: Option<Command>) -> crate::Result {
     match command {
         None => {
             eprintln!("granvdf: no command given; running `granvdf reproduce --quick` (`granvdf --help` lists the commands)");

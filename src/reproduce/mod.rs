@@ -2,11 +2,16 @@
 //! drive sweep for Fig. 4, a Langevin ensemble and a Fokker-Planck solve), then writes the
 //! figures and a report that sets our numbers beside the letter's, row by row.
 
+use crate::dem::RunSummary;
+use crate::ensemble::{EnsembleSettings, LangevinSummary};
 use crate::fit::{self, FitOptions};
-use crate::output::{write_atomic, CliResult};
+use crate::fokker_planck::FpSummary;
+use crate::output::write_atomic;
 use crate::plot::figures::{self, DiffusionCurves, VdfOverlays};
 use crate::sweep::{run_points, Point};
+use crate::Result;
 use clap::Args;
+use granvdf_langevin::fp::{EdgeRule, FpModel, Friction, Grid};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -56,7 +61,7 @@ struct Mode {
     cycles: f64,
     measure_from: f64,
     amplitudes: &'static [f64],
-    langevin: [&'static str; 2],
+    langevin: [usize; 2],
 }
 
 const QUICK: Mode = Mode {
@@ -66,7 +71,7 @@ const QUICK: Mode = Mode {
     cycles: 30.0,
     measure_from: 10.0,
     amplitudes: &[0.6, 0.9, 1.2, 1.5],
-    langevin: ["200000", "4000"],
+    langevin: [200_000, 4000],
 };
 const FULL: Mode = Mode {
     name: "full",
@@ -75,7 +80,7 @@ const FULL: Mode = Mode {
     cycles: 75.0,
     measure_from: 25.0,
     amplitudes: &[0.5, 0.7, 0.9, 1.2, 1.5, 1.8],
-    langevin: ["1000000", "10000"],
+    langevin: [1_000_000, 10_000],
 };
 const SMOKE: Mode = Mode {
     name: "smoke",
@@ -84,7 +89,7 @@ const SMOKE: Mode = Mode {
     cycles: 2.0,
     measure_from: 1.0,
     amplitudes: &[0.9, 1.2, 1.5],
-    langevin: ["2000", "500"],
+    langevin: [2000, 500],
 };
 
 /// One row of the letter's Table 1: label, preset, the letter's N and K, and which K to compare.
@@ -295,20 +300,14 @@ fn points(m: &Mode) -> (Vec<Point>, Vec<(Point, String)>) {
     (rows, fig4)
 }
 
-fn read_json(p: &Path) -> CliResult<serde_json::Value> {
-    Ok(serde_json::from_slice(
-        &std::fs::read(p).map_err(|e| format!("{}: {e}", p.display()))?,
-    )?)
-}
-
 /// Columns of a CSV by header name.
-fn csv_columns(p: &Path, names: &[&str]) -> CliResult<Vec<Vec<f64>>> {
+fn csv_columns(p: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>> {
     Ok(crate::interop::csv::read_columns(p, names)?)
 }
 
 /// The scaled VDF of a run for a figure: the logarithmic bins narrower than `W` (near c = 0) are
 /// pooled into linear bins of width `W`, the wider tail bins kept; bins with few counts left out.
-fn vdf_series(dir: &Path, label: &str) -> CliResult<(String, Vec<(f64, f64)>)> {
+fn vdf_series(dir: &Path, label: &str) -> Result<(String, Vec<(f64, f64)>)> {
     const W: f64 = 0.2;
     let c = csv_columns(
         &dir.join("vdf_h.csv"),
@@ -336,11 +335,7 @@ fn vdf_series(dir: &Path, label: &str) -> CliResult<(String, Vec<(f64, f64)>)> {
     Ok((label.to_string(), pts))
 }
 
-fn num(v: &serde_json::Value) -> f64 {
-    v.as_f64().unwrap_or(f64::NAN)
-}
-
-pub fn run(a: ReproduceArgs) -> CliResult {
+pub fn run(a: ReproduceArgs) -> Result {
     let m = if a.full {
         FULL
     } else if a.smoke {
@@ -390,53 +385,28 @@ pub fn run(a: ReproduceArgs) -> CliResult {
     // Langevin ensemble and Fokker-Planck solves, through their own commands
     let lv = out.join("langevin");
     let fp = out.join("fp");
-    let s = |x: &Path| x.display().to_string();
     // These are the report's own outputs, remade on every call (the DEM runs above are reused).
     for d in [&lv, &fp] {
         if d.exists() {
             std::fs::remove_dir_all(d)?;
         }
     }
-    crate::cli::dispatch(&[
-        "langevin",
-        "run",
-        "--dim",
-        "2",
-        "--gamma",
-        "1",
-        "--noise",
-        "1",
-        "--dt",
-        "0.01",
-        "--scheme",
-        "strang",
-        "--particles",
-        m.langevin[0],
-        "--steps",
-        m.langevin[1],
-        "--burn-in",
-        "1000",
-        "--seed",
-        "1",
-        "--out",
-        &s(&lv),
-    ])?;
-    crate::cli::dispatch(&[
-        "fp",
-        "steady",
-        "--dim",
-        "1",
-        "--grid",
-        "line",
-        "--gamma",
-        "1",
-        "--noise",
-        "1",
-        "--quiet",
-        "--out",
-        &s(&fp),
-    ])?;
-    let report = write_figures_and_report(&m, &out, &figs, &rows, &fig4)?;
+    let settings = EnsembleSettings {
+        particles: m.langevin[0],
+        steps: m.langevin[1],
+        ..EnsembleSettings::default()
+    };
+    let lv_summary = crate::ensemble::run_ensemble(settings.job(None, lv.clone()), &|_| {})?;
+    // `granvdf fp steady --dim 1 --grid line`: 400 cells, extent 40 D/gamma, edge-mean rule
+    let grid = Grid::Line {
+        cells: 400,
+        extent: 40.0,
+    };
+    grid.validate()?;
+    let mut model = FpModel::with_friction(Friction::Coulomb { gamma: 1.0 }, 1.0)?;
+    model.rule = EdgeRule::EdgeMean;
+    let fp_summary = crate::fokker_planck::solve_steady(grid, &model, 1.0, 1.0, false, &fp)?;
+    let report = write_figures_and_report(&m, &out, &figs, &rows, &fig4, &lv_summary, &fp_summary)?;
     let this_run = format!(
         "\n## This run\n\nOutput folder `{}`, figures in `{}`. DEM wall time {dem_seconds:.0} s, all {:.0} s, on {} cores.\n",
         out.display(),
@@ -472,7 +442,9 @@ fn write_figures_and_report(
     figs: &Path,
     rows: &[Point],
     fig4: &[(Point, String)],
-) -> CliResult<String> {
+    lv: &LangevinSummary,
+    fp: &FpSummary,
+) -> Result<String> {
     let runs = out.join("runs");
     let mut r = String::new();
     writeln!(
@@ -486,11 +458,12 @@ fn write_figures_and_report(
     writeln!(r, "|---|---|---|---|---|---|---|---|---|---|")?;
     let mut notes = Vec::new();
     for (row, p) in TABLE1.iter().zip(rows) {
-        let s = read_json(&runs.join(&p.name).join("summary.json"))?;
+        let s = RunSummary::read(&runs.join(&p.name))?;
+        let m = &s.measure;
         let (k, e) = if row.last {
-            (num(&s["flatness_last5"]), num(&s["flatness_last5_err"]))
+            (m.flatness_last5, m.flatness_last5_err)
         } else {
-            (num(&s["flatness"]), num(&s["flatness_err"]))
+            (m.flatness, m.flatness_err)
         };
         let z = (k - row.k_letter) / e;
         writeln!(
@@ -498,25 +471,21 @@ fn write_figures_and_report(
             "| {}{} | {} | {:.2} | {:.2} ± {:.2} | {:+.1} | {:.2} ± {:.2} | {:.4} | {:.4} ± {:.4} | {:.2} | {} |",
             row.label,
             if row.last { " (last 5 cycles)" } else { "" },
-            s["particles"],
+            s.particles,
             row.k_letter,
             k,
             e,
             z,
-            num(&s["flatness_moving"]),
-            num(&s["flatness_moving_err"]),
-            num(&s["temperature"]),
-            num(&s["diffusion"]),
-            num(&s["diffusion_err"]),
-            num(&s["moving_fraction"]),
-            if s["steady"].as_bool() == Some(true) { "yes" } else { "no" }
+            m.flatness_moving,
+            m.flatness_moving_err,
+            m.temperature,
+            m.diffusion,
+            m.diffusion_err,
+            m.moving_fraction,
+            if m.steady { "yes" } else { "no" }
         )?;
-        if s["steady"].as_bool() != Some(true) && !row.last {
-            notes.push(format!(
-                "- {}: {}",
-                row.label,
-                s["steady_reason"].as_str().unwrap_or("")
-            ));
+        if !m.steady && !row.last {
+            notes.push(format!("- {}: {}", row.label, m.steady_reason));
         }
     }
     if !notes.is_empty() {
@@ -527,7 +496,7 @@ fn write_figures_and_report(
         )?;
     }
     // Fig. 2 and 3
-    let series = |names: &[(&str, &str)]| -> CliResult<Vec<figures::Series>> {
+    let series = |names: &[(&str, &str)]| -> Result<Vec<figures::Series>> {
         names
             .iter()
             .map(|(n, l)| vdf_series(&runs.join(n), l))
@@ -561,7 +530,7 @@ fn write_figures_and_report(
         figures::VDF_SIZE,
     )?;
     // K per cycle
-    let per_cycle = |n: &str, label: &str| -> CliResult<figures::ErrSeries> {
+    let per_cycle = |n: &str, label: &str| -> Result<figures::ErrSeries> {
         let c = csv_columns(&runs.join(n).join("cycles.csv"), &["t_start", "flatness"])?;
         Ok((
             label.to_string(),
@@ -590,17 +559,14 @@ fn write_figures_and_report(
     // Fig. 4 and the fits
     let mut pts = Vec::new();
     for (p, g) in fig4 {
-        let s = read_json(&runs.join(&p.name).join("summary.json"))?;
+        let m = RunSummary::read(&runs.join(&p.name))?.measure;
         let (t, te, d, de) = (
-            num(&s["temperature"]),
-            num(&s["temperature_err"]),
-            num(&s["diffusion"]),
-            num(&s["diffusion_err"]),
+            m.temperature,
+            m.temperature_err,
+            m.diffusion,
+            m.diffusion_err,
         );
-        if [t, te, d, de].iter().all(|x| x.is_finite())
-            && de > 0.0
-            && s["steady"].as_bool() == Some(true)
-        {
+        if [t, te, d, de].iter().all(|x| x.is_finite()) && de > 0.0 && m.steady {
             pts.push(fit::Point {
                 t,
                 t_err: te,
@@ -669,14 +635,19 @@ fn write_figures_and_report(
             figures::DIFFUSION_SIZE,
         )?;
     }
-    langevin_and_fp(&mut r, out, figs)?;
+    langevin_and_fp(&mut r, out, figs, lv, fp)?;
     writeln!(r, "\n## Figures\n\nfig2_vdf_steady.png, fig3_vdf_other.png, fig4_diffusion.png, flatness_per_cycle.png, langevin_vs_exact.png, fp_vs_exact.png in the figures folder (`--figures`, default `figures/`).")?;
     Ok(r)
 }
 
-fn langevin_and_fp(r: &mut String, out: &Path, figs: &Path) -> CliResult {
+fn langevin_and_fp(
+    r: &mut String,
+    out: &Path,
+    figs: &Path,
+    s: &LangevinSummary,
+    fs: &FpSummary,
+) -> Result {
     let lv = out.join("langevin");
-    let s = read_json(&lv.join("summary.json"))?;
     writeln!(
         r,
         "\n## The Coulomb-friction Langevin model (d = 2, gamma = D = 1, Strang, dt = 0.01)\n"
@@ -684,10 +655,7 @@ fn langevin_and_fp(r: &mut String, out: &Path, figs: &Path) -> CliResult {
     writeln!(
         r,
         "Per-component flatness {:.4} ± {:.4} (exact 5: a 2D exponential gives 5, not the 6 of a 1D Laplace law); <u_x^2> = {:.4} ± {:.4} (exact 3).",
-        num(&s["flatness"]),
-        num(&s["flatness_err"]),
-        num(&s["var_component"]),
-        num(&s["var_component_err"])
+        s.flatness, s.flatness_err, s.var_component, s.var_component_err
     )?;
     let c = csv_columns(&lv.join("hist_component.csv"), &["u", "density"])?;
     // the two edge bins also hold the overflow: left out
@@ -733,11 +701,11 @@ fn langevin_and_fp(r: &mut String, out: &Path, figs: &Path) -> CliResult {
         false,
         figures::DENSITY_SIZE,
     )?;
-    let fs = read_json(&fp.join("summary.json"))?;
     writeln!(
         r,
         "\nFokker-Planck (line grid, d = 1): largest relative error at the nodes {} , L1 error {}.",
-        fs["max_rel_error_nodes"], fs["l1_error"]
+        serde_json::to_string(&fs.max_rel_error_nodes)?,
+        serde_json::to_string(&fs.l1_error)?
     )?;
     Ok(())
 }

@@ -6,8 +6,9 @@
 
 pub mod plot;
 
-use crate::cli::dem::{execute, load_scene};
-use crate::output::{progress_bar, write_atomic, write_json, CliResult};
+use crate::dem::{load_scene, run_scene, RunOptions};
+use crate::output::{progress_bar, write_atomic, write_json};
+use crate::Result;
 use clap::{Args, Subcommand};
 use granvdf_dem::scene::Scene;
 use serde::Deserialize;
@@ -103,7 +104,7 @@ fn text(v: &toml::Value) -> String {
 type Combo = (Vec<String>, Vec<(String, toml::Value)>);
 
 /// Every run of a sweep, in a fixed order.
-pub fn points(f: &SweepFile) -> CliResult<Vec<Point>> {
+pub fn points(f: &SweepFile) -> Result<Vec<Point>> {
     let runs: Vec<RunEntry> = if f.run.is_empty() {
         vec![RunEntry {
             name: String::new(),
@@ -222,7 +223,7 @@ pub fn points(f: &SweepFile) -> CliResult<Vec<Point>> {
 }
 
 /// Sets a dotted key in a TOML table, creating tables on the way.
-fn set_key(root: &mut toml::Table, key: &str, v: toml::Value) -> CliResult {
+fn set_key(root: &mut toml::Table, key: &str, v: toml::Value) -> Result {
     let parts: Vec<&str> = key.split('.').collect();
     let mut t = root;
     for p in &parts[..parts.len() - 1] {
@@ -238,7 +239,7 @@ fn set_key(root: &mut toml::Table, key: &str, v: toml::Value) -> CliResult {
 }
 
 /// The scene of a point: its base with every key set, checked like a scene file.
-pub fn scene_of(p: &Point, rel: &Path) -> CliResult<Scene> {
+pub fn scene_of(p: &Point, rel: &Path) -> Result<Scene> {
     let base = if granvdf_dem::presets::preset(&p.base).is_some() {
         p.base.clone()
     } else {
@@ -261,21 +262,26 @@ pub fn scene_of(p: &Point, rel: &Path) -> CliResult<Scene> {
     Ok(scene)
 }
 
-fn load(file: &Path) -> CliResult<SweepFile> {
+fn load(file: &Path) -> Result<SweepFile> {
     let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
     Ok(toml::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?)
 }
 
-fn parse_shard(s: &str) -> CliResult<(usize, usize)> {
+fn parse_shard(s: &str) -> Result<(usize, usize)> {
     let (i, n) = s.split_once('/').ok_or("--shard takes i/n, e.g. 0/4")?;
-    let (i, n): (usize, usize) = (i.parse()?, n.parse()?);
+    let num = |x: &str| {
+        x.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("--shard {s}: `{x}` is not a whole number (give i/n, e.g. 0/4)"))
+    };
+    let (i, n): (usize, usize) = (num(i)?, num(n)?);
     if n == 0 || i >= n {
         return Err(format!("--shard {s}: need 0 <= i < n").into());
     }
     Ok((i, n))
 }
 
-pub fn run(c: SweepCmd) -> CliResult {
+pub fn run(c: SweepCmd) -> Result {
     match c {
         SweepCmd::List { file } => {
             let f = load(&file)?;
@@ -295,7 +301,7 @@ pub fn run(c: SweepCmd) -> CliResult {
     }
 }
 
-fn run_sweep(a: SweepRunArgs) -> CliResult {
+fn run_sweep(a: SweepRunArgs) -> Result {
     let f = load(&a.file)?;
     let rel = a.file.parent().unwrap_or(Path::new(".")).to_path_buf();
     let dir = a
@@ -355,12 +361,7 @@ fn run_sweep(a: SweepRunArgs) -> CliResult {
 
 /// Runs `points` into `dir`, `jobs` at a time (one thread each), skipping finished ones; returns
 /// the failures (each also written to its folder's error.txt).
-pub fn run_points(
-    points: &[&Point],
-    rel: &Path,
-    dir: &Path,
-    jobs: usize,
-) -> CliResult<Vec<String>> {
+pub fn run_points(points: &[&Point], rel: &Path, dir: &Path, jobs: usize) -> Result<Vec<String>> {
     std::fs::create_dir_all(dir)?;
     let pb = progress_bar(points.len() as u64, "runs");
     let next = AtomicUsize::new(0);
@@ -384,7 +385,7 @@ pub fn run_points(
 }
 
 /// Runs one point unless finished; resumes it from its checkpoint if interrupted.
-fn run_point(p: &Point, rel: &Path, dir: &Path) -> CliResult {
+fn run_point(p: &Point, rel: &Path, dir: &Path) -> Result {
     let d = dir.join(&p.name);
     let scene = scene_of(p, rel)?;
     // A folder of this name that ran another scene (an earlier sweep file, other settings) is
@@ -420,9 +421,29 @@ fn run_point(p: &Point, rel: &Path, dir: &Path) -> CliResult {
         &serde_json::json!({"name": p.name, "base": p.base, "set": sets}),
     )?;
     if d.join("checkpoint.bin").exists() && d.join("scene.toml").exists() {
-        execute(&d, &scene, false, Some(1), None, true)?;
+        run_scene(
+            &d,
+            &scene,
+            false,
+            RunOptions {
+                threads: Some(1),
+                ..Default::default()
+            },
+            &mut |_| {},
+            &mut |_| {},
+        )?;
     } else {
-        execute(&d, &scene, true, Some(1), None, true)?;
+        run_scene(
+            &d,
+            &scene,
+            true,
+            RunOptions {
+                threads: Some(1),
+                ..Default::default()
+            },
+            &mut |_| {},
+            &mut |_| {},
+        )?;
     }
     Ok(())
 }
@@ -508,7 +529,7 @@ const COLUMNS: [&str; 21] = [
     "wall_seconds",
 ];
 
-pub fn merge(dir: &Path) -> CliResult {
+pub fn merge(dir: &Path) -> Result {
     let mut rows = Vec::new();
     let mut keys: Vec<String> = Vec::new();
     let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)?

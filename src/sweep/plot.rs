@@ -2,8 +2,8 @@
 //! option, a series per value of a grouping key, error bars from the matching `_err` column, as
 //! a PNG; so a sweep is read without a page of numpy.
 
-use crate::output::CliResult;
 use crate::plot::figures::{fig_timeseries, ErrSeries};
+use crate::Result;
 use clap::Args;
 use serde_json::Value;
 use std::path::PathBuf;
@@ -73,12 +73,12 @@ fn matches(v: &Value, want: &str) -> bool {
 }
 
 /// LABEL=VALUE split at the last '=' (labels may hold one, numbers never do).
-fn split_pair<'a>(s: &'a str, what: &str) -> CliResult<(&'a str, &'a str)> {
+fn split_pair<'a>(s: &'a str, what: &str) -> Result<(&'a str, &'a str)> {
     s.rsplit_once('=')
         .ok_or_else(|| format!("{what} `{s}`: expected KEY=VALUE").into())
 }
 
-pub fn plot(a: SweepPlotArgs) -> CliResult {
+pub fn plot(a: SweepPlotArgs) -> Result {
     let table = a.dir.join("table.json");
     let rows: Vec<Value> = serde_json::from_slice(&std::fs::read(&table).map_err(|e| {
         format!(
@@ -95,7 +95,7 @@ pub fn plot(a: SweepPlotArgs) -> CliResult {
             f.split_once('=')
                 .ok_or_else(|| format!("--where `{f}`: expected KEY=VALUE").into())
         })
-        .collect::<CliResult<_>>()?;
+        .collect::<Result<_>>()?;
     let hlines: Vec<(String, f64)> = a
         .hlines
         .iter()
@@ -106,7 +106,7 @@ pub fn plot(a: SweepPlotArgs) -> CliResult {
                 .map_err(|_| format!("--hline `{h}`: `{v}` is not a number"))?;
             Ok((l.to_string(), v))
         })
-        .collect::<CliResult<_>>()?;
+        .collect::<Result<_>>()?;
     let series = collect(&rows, &a.x, &a.y, &a.group, &filters, a.steady_only)?;
     let name = |s: &str| s.replace(['/', '.', ' '], "_");
     let out = a.out.clone().unwrap_or_else(|| {
@@ -164,7 +164,7 @@ fn collect(
     group: &str,
     filters: &[(&str, &str)],
     steady_only: bool,
-) -> CliResult<Vec<ErrSeries>> {
+) -> Result<Vec<ErrSeries>> {
     let mut series: Vec<ErrSeries> = Vec::new();
     let (mut seen_x, mut seen_y) = (false, false);
     for row in rows {

@@ -1,0 +1,352 @@
+//! DEM runs as library calls: load a scene (preset or file), apply the usual overrides, run or
+//! resume it in a folder with its measurements, streamed outputs and checkpoints, and get a typed
+//! [`RunSummary`] back (also written to summary.json). Nothing here prints: the caller is told the
+//! plan, the progress and each stage through callbacks.
+
+use crate::analysis::stream::EnergyCsv;
+use crate::analysis::{nan_null, Measure, MeasureConfig, MeasureReport};
+use crate::interop::dump::LammpsDump;
+use crate::output::{ensure_dir, write_atomic, write_json};
+use crate::Result;
+use granvdf_dem::presets;
+use granvdf_dem::run::{CheckpointPlan, Observer, Runner, Stage};
+use granvdf_dem::scene::{Built, Scene};
+use granvdf_dem::System;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::Instant;
+
+/// Loads a scene from a preset name or a TOML file.
+pub fn load_scene(what: &str) -> Result<Scene> {
+    if let Some(s) = presets::preset(what) {
+        return Ok(s);
+    }
+    if what.starts_with("paper/") || what.starts_with("lowfriction/") {
+        return Err(format!(
+            "unknown preset `{what}`; the presets are:\n  {}",
+            presets::names().join("\n  ")
+        )
+        .into());
+    }
+    let text = std::fs::read_to_string(what).map_err(|e| {
+        format!(
+            "{what}: {e} (give a scene file or a preset: {})",
+            presets::names().join(", ")
+        )
+    })?;
+    Ok(Scene::from_toml(&text).map_err(|e| format!("{what}: {e}"))?)
+}
+
+/// Most worker threads `--threads` accepts.
+pub const MAX_THREADS: usize = 1024;
+
+/// A rayon pool of `threads` workers (default: every core) and its size; refuses 0 and absurd
+/// counts, so callers check it before they write anything.
+pub fn thread_pool(threads: Option<usize>) -> Result<(usize, rayon::ThreadPool)> {
+    let n = threads.unwrap_or_else(cores);
+    if !(1..=MAX_THREADS).contains(&n) {
+        return Err(format!("--threads = {n} is out of range: must be in [1, {MAX_THREADS}] (omit it to use every core)").into());
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .map_err(|e| format!("thread pool: {e}"))?;
+    Ok((n, pool))
+}
+
+/// Runs `f` on a rayon pool of `threads` workers (default: every core), the caller being one of
+/// them, so a one-thread run has no hand-over between threads. Returns the thread count too.
+pub fn with_threads<T: Send>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> T + Send,
+) -> Result<(usize, T)> {
+    let (n, pool) = thread_pool(threads)?;
+    Ok((n, pool.install(f)))
+}
+
+/// The machine's core count.
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// Applies the command-line overrides `--particles`, `--cycles` and `--seed` to a scene.
+pub fn apply_overrides(
+    scene: &mut Scene,
+    particles: Option<usize>,
+    cycles: Option<f64>,
+    seed: Option<u64>,
+) -> Result {
+    if let Some(n) = particles {
+        let p = scene
+            .particles
+            .as_mut()
+            .ok_or("--particles needs a scene with a [particles] table")?;
+        if n == 0 {
+            return Err("--particles must be at least 1".into());
+        }
+        p.count = n;
+    }
+    if let Some(c) = cycles {
+        if !(c > 0.0) {
+            return Err(format!("--cycles = {c} must be > 0").into());
+        }
+        scene.set_cycles(c);
+    }
+    if let Some(s) = seed {
+        scene.seed = Some(s);
+    }
+    Ok(())
+}
+
+/// The measurement settings of a built scene.
+pub fn measure_config(b: &Built) -> MeasureConfig {
+    let d = b.config.container.drive;
+    let moving = d.amplitude > 0.0 && d.frequency > 0.0;
+    MeasureConfig {
+        t_measure: b.t_measure,
+        t_end: b.t_end,
+        block: if moving { d.period() } else { 2.0 },
+        frequency: d.frequency,
+        phase: d.phase,
+        phase_bins: b.phase_bins,
+        stop_time: d.stop_time,
+        vz_range: (5.0 * d.amplitude * std::f64::consts::TAU * d.frequency).max(10.0),
+    }
+}
+
+/// The kinetic energies and temperature at the end of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FinalEnergies {
+    /// Sum of m v^2 / 2 (m g d).
+    pub translational: f64,
+    /// Sum of I w^2 / 2 (m g d).
+    pub rotational: f64,
+    /// Horizontal temperature m <v_x^2> at the last step (m g d).
+    #[serde(with = "nan_null")]
+    pub temperature_h: f64,
+}
+
+/// What `granvdf dem run` writes to summary.json: the run, its cost, and its measurements
+/// (flattened into the same object). Written and read by this struct only.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    pub scene: String,
+    pub seed: u64,
+    /// Steps taken in all (from the start) and in this call.
+    pub steps: u64,
+    pub steps_this_run: u64,
+    /// The step this call resumed from (None: a fresh run).
+    pub resumed_from_step: Option<u64>,
+    /// Time reached (sqrt(d/g)) and the time step.
+    pub simulated_time: f64,
+    pub dt: f64,
+    /// "ab2" or "verlet".
+    pub scheme: String,
+    /// Wall time of this call and its rates.
+    pub wall_seconds: f64,
+    #[serde(with = "nan_null")]
+    pub steps_per_second: f64,
+    #[serde(with = "nan_null")]
+    pub particle_steps_per_second: f64,
+    pub particles: usize,
+    pub fixed_spheres: usize,
+    pub scatterers: usize,
+    pub scatterer_fraction: f64,
+    /// Lx, Ly and the board height (None: open top), in d.
+    #[serde(rename = "box")]
+    pub box_size: (f64, f64, Option<f64>),
+    /// Gamma = A (2 pi f)^2 / g.
+    pub drive_gamma: f64,
+    pub threads: usize,
+    pub cores: usize,
+    pub integrates_rotation: bool,
+    pub neighbor_rebuilds: u64,
+    pub fixed_slot_overflows: u64,
+    #[serde(rename = "final")]
+    pub final_energies: FinalEnergies,
+    #[serde(flatten)]
+    pub measure: MeasureReport,
+}
+
+impl RunSummary {
+    /// Reads DIR/summary.json.
+    pub fn read(dir: &Path) -> Result<RunSummary> {
+        let p = dir.join("summary.json");
+        let bytes = std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+        Ok(serde_json::from_slice(&bytes).map_err(|e| format!("{}: {e}", p.display()))?)
+    }
+}
+
+/// A callback told the name of each stage of a run: `checkpoint-written`, `checkpoint-done`,
+/// `finished-K` (observer K wrote its closing output) and `outputs-written` (every file but
+/// summary.json written).
+pub type StageHook = Box<dyn FnMut(&str) + Send>;
+
+/// What a run will do, told to the caller before the first step.
+pub struct RunPlan<'a> {
+    pub built: &'a Built,
+    pub particles: usize,
+    pub start_step: u64,
+    pub until: u64,
+}
+
+/// How to run: worker threads (default every core), the last step (default the scene's end),
+/// and a stage hook.
+#[derive(Default)]
+pub struct RunOptions {
+    pub threads: Option<usize>,
+    pub steps: Option<u64>,
+    pub on_stage: Option<StageHook>,
+}
+
+fn stage_name(s: Stage) -> String {
+    match s {
+        Stage::CheckpointWritten => "checkpoint-written".into(),
+        Stage::CheckpointDone => "checkpoint-done".into(),
+        Stage::Finished(k) => format!("finished-{k}"),
+    }
+}
+
+/// The observers of a run, in a fixed order (the checkpoint relies on it). Nothing is written
+/// here: the streamed files are created, or cut back to the checkpoint on a resume, at their first
+/// flush.
+struct Observers {
+    energy: EnergyCsv,
+    dump: LammpsDump,
+    measure: Measure,
+}
+
+impl Observers {
+    fn new(dir: &Path, b: &Built, fresh: bool) -> Result<Observers> {
+        let steps = |t: f64| ((t / b.config.dt).round() as u64).max(1);
+        let dump_every = b.dump_interval.map_or(u64::MAX, steps);
+        let (e, d, se) = (
+            dir.join("energy.csv"),
+            dir.join("dump.lammpstrj"),
+            dir.join("series.csv"),
+        );
+        if !fresh {
+            for p in [&e, &d, &se] {
+                if !p.exists() {
+                    return Err(
+                        format!("{} is missing: cannot resume this run", p.display()).into(),
+                    );
+                }
+            }
+        }
+        Ok(Observers {
+            energy: EnergyCsv::new(&e, steps(b.energy_interval))?,
+            dump: LammpsDump::new(&d, dump_every)?,
+            measure: Measure::new(measure_config(b), steps(b.sample_interval), dir)?,
+        })
+    }
+
+    fn all(&mut self) -> Vec<&mut dyn Observer> {
+        vec![&mut self.energy, &mut self.dump, &mut self.measure]
+    }
+}
+
+/// Runs (or resumes, `fresh` false) `scene` in `dir`; returns the summary, also written to
+/// dir/summary.json. Every input is checked before the first byte is written. `on_plan` is told
+/// the plan before the first step, `progress` the step count about every 1000 steps.
+pub fn run_scene(
+    dir: &Path,
+    scene: &Scene,
+    fresh: bool,
+    mut opts: RunOptions,
+    on_plan: &mut dyn FnMut(&RunPlan),
+    progress: &mut (dyn FnMut(u64) + Send),
+) -> Result<RunSummary> {
+    let (threads, pool) = thread_pool(opts.threads)?;
+    let built = scene.build()?;
+    let mut sys = System::new(built.config, &built.spheres, &built.fixed)?;
+    let until = opts
+        .steps
+        .unwrap_or_else(|| (built.t_end / built.config.dt).round() as u64);
+    if fresh && opts.steps == Some(0) {
+        return Err("--steps must be at least 1".into());
+    }
+    let mut hook = opts.on_stage.take();
+    let mut obs = Observers::new(dir, &built, fresh)?;
+    let plan = CheckpointPlan {
+        every: ((built.checkpoint_interval / built.config.dt).round() as u64).max(1),
+        path: dir.join("checkpoint.bin"),
+    };
+    let mut runner = Runner::new(obs.all(), Some(plan));
+    if !fresh {
+        runner.resume(&mut sys)?;
+    }
+    let start_step = sys.steps();
+    if until < start_step {
+        return Err(format!(
+            "the run is already at step {start_step}, past the requested end {until}"
+        )
+        .into());
+    }
+    ensure_dir(dir)?;
+    if fresh {
+        let mut text = format!(
+            "# granvdf scene `{}`, as run (resolved with overrides)\n",
+            built.name
+        );
+        text.push_str(&scene.to_toml());
+        write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
+    }
+    if let Some(h) = hook.as_mut() {
+        let h: &mut (dyn FnMut(&str) + Send) = h.as_mut();
+        runner.on_stage = Some(Box::new(move |s: Stage| h(&stage_name(s))));
+    }
+    on_plan(&RunPlan {
+        built: &built,
+        particles: sys.len(),
+        start_step,
+        until,
+    });
+    let t0 = Instant::now();
+    pool.install(|| runner.run(&mut sys, until, 1000, progress))?;
+    drop(runner);
+    let wall = t0.elapsed().as_secs_f64();
+    let done = sys.steps() - start_step;
+    let e = sys.energies();
+    let c = &built.config.container;
+    let measure = obs
+        .measure
+        .report()
+        .cloned()
+        .ok_or("the measurement observer gave no report")?;
+    let summary = RunSummary {
+        scene: built.name.clone(),
+        seed: built.seed,
+        steps: sys.steps(),
+        steps_this_run: done,
+        resumed_from_step: (!fresh).then_some(start_step),
+        simulated_time: sys.time(),
+        dt: built.config.dt,
+        scheme: built.config.scheme.name().to_string(),
+        wall_seconds: wall,
+        steps_per_second: done as f64 / wall,
+        particle_steps_per_second: done as f64 * sys.len() as f64 / wall,
+        particles: sys.len(),
+        fixed_spheres: built.fixed.len(),
+        scatterers: built.scatterer_count,
+        scatterer_fraction: built.scatterer_fraction,
+        box_size: (c.lx, c.ly, c.height),
+        drive_gamma: c.drive.gamma(built.config.gravity),
+        threads,
+        cores: cores(),
+        integrates_rotation: sys.integrates_rotation(),
+        neighbor_rebuilds: sys.counters().neighbor_rebuilds,
+        fixed_slot_overflows: sys.counters().fixed_slot_overflows,
+        final_energies: FinalEnergies {
+            translational: e.translational,
+            rotational: e.rotational,
+            temperature_h: e.temperature_h,
+        },
+        measure,
+    };
+    if let Some(h) = hook.as_mut() {
+        h("outputs-written");
+    }
+    write_json(&dir.join("summary.json"), &serde_json::to_value(&summary)?)?;
+    Ok(summary)
+}

@@ -1,0 +1,404 @@
+//! Coulomb-friction Langevin ensembles as library calls: run an ensemble (free or interacting)
+//! described by an [`EnsembleJob`], write its histograms, correlations and figure, and get a typed
+//! [`LangevinSummary`] back (also written to summary.json).
+
+use crate::output::{ensure_dir, write_atomic, write_json};
+use crate::plot::figures::fig_density_vs_exact;
+use crate::Result;
+use granvdf_langevin::ensemble::{run_free, EnsembleConfig, Init, Outcome};
+use granvdf_langevin::exact::{self, Stationary};
+use granvdf_langevin::interact::{run_soft, InteractConfig};
+use granvdf_langevin::normal::NoiseLaw;
+use granvdf_langevin::observe::ObserveConfig;
+use granvdf_langevin::scheme::SchemeKind;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// One speed moment <|u|^n>, measured and exact.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SpeedMoment {
+    pub n: usize,
+    pub measured: f64,
+    pub err: f64,
+    pub exact: Option<f64>,
+}
+
+/// The interacting box of a run, as its summary records it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InteractingSummary {
+    pub pair_eps: f64,
+    pub pair_sigma: f64,
+    #[serde(rename = "box")]
+    pub box_length: f64,
+    pub boundary: String,
+}
+
+/// What `granvdf langevin run` writes to summary.json: the settings, the measured moments with
+/// their jackknife errors beside the exact values (None where no closed form holds), the cost.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LangevinSummary {
+    pub dim: usize,
+    pub gamma: f64,
+    pub noise: f64,
+    pub dt: f64,
+    pub scheme: String,
+    pub noise_law: String,
+    pub particles: usize,
+    pub steps: usize,
+    pub burn_in: usize,
+    pub seed: u64,
+    pub sample_every: usize,
+    pub hist_every: usize,
+    pub var_component: f64,
+    pub var_component_err: f64,
+    pub var_component_exact: Option<f64>,
+    pub flatness: f64,
+    pub flatness_err: f64,
+    pub flatness_exact: Option<f64>,
+    pub speed_moments: Vec<SpeedMoment>,
+    pub zero_fraction: f64,
+    pub mean_component: f64,
+    pub mean_component_err: f64,
+    pub diffusion_x: f64,
+    pub diffusion_x_err: f64,
+    pub diffusion_x_exact: Option<f64>,
+    pub diffusion_x_green_kubo: f64,
+    pub diffusion_x_green_kubo_err: f64,
+    pub temperature_over_mass_exact: Option<f64>,
+    pub particle_steps: u64,
+    pub wall_seconds: f64,
+    pub particle_steps_per_second: f64,
+    pub threads: usize,
+    pub cores: usize,
+    pub steps_per_second: f64,
+    /// How the errors were estimated.
+    pub errors: String,
+    pub interacting: Option<InteractingSummary>,
+}
+
+/// An interacting ensemble: the box and pair law, and how the summary names them.
+pub struct Interacting {
+    pub config: InteractConfig,
+    pub pair_sigma: f64,
+    pub pair_eps: f64,
+    pub summary: InteractingSummary,
+}
+
+/// An ensemble to run: the ensemble settings, the scheme, an optional interacting box, the
+/// worker threads and the output folder.
+pub struct EnsembleJob {
+    pub cfg: EnsembleConfig,
+    pub scheme: SchemeKind,
+    pub interacting: Option<Interacting>,
+    pub threads: usize,
+    pub out: PathBuf,
+}
+
+impl EnsembleJob {
+    /// Checks every setting (the output folder is not touched).
+    pub fn validate(&mut self) -> Result {
+        self.cfg.validate()?;
+        if self.cfg.steps == 0 {
+            return Err(
+                "--steps = 0 is out of range: must be >= 1 (steps measured after the burn-in)"
+                    .into(),
+            );
+        }
+        if let Some(i) = self.interacting.as_mut() {
+            i.config.base = self.cfg.clone();
+            i.config
+                .validate(i.pair_sigma)
+                .map_err(|e| format!("{e} (--pair-sigma, --box, --boundary)"))?;
+        }
+        Ok(())
+    }
+}
+
+/// The settings of `granvdf langevin run` (one field a flag), with the command's defaults: what a
+/// script gives to run the ensemble the command would run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnsembleSettings {
+    pub dim: usize,
+    /// Friction gamma and noise strength D.
+    pub gamma: f64,
+    pub noise: f64,
+    pub dt: f64,
+    pub scheme: SchemeKind,
+    pub noise_law: NoiseLaw,
+    pub seed: u64,
+    /// Moments every this many steps, histograms every `hist_every`.
+    pub sample_every: usize,
+    pub hist_every: usize,
+    pub particles: usize,
+    pub steps: usize,
+    pub burn_in: usize,
+    /// Longest VACF/MSD lag in relaxation times D/gamma^2, and the number of lags.
+    pub corr_time: f64,
+    pub corr_lags: usize,
+    /// Histogram bins and range (in D/gamma).
+    pub hist_bins: usize,
+    pub hist_range: f64,
+    /// Stored paths and their spacing in steps.
+    pub paths: usize,
+    pub path_every: usize,
+    /// Blocks in time for the errors (None: 1, or 20 for an interacting run).
+    pub time_blocks: Option<usize>,
+    /// Worker threads (0: every core).
+    pub threads: usize,
+}
+
+impl Default for EnsembleSettings {
+    fn default() -> Self {
+        EnsembleSettings {
+            dim: 2,
+            gamma: 1.0,
+            noise: 1.0,
+            dt: 0.01,
+            scheme: SchemeKind::Strang,
+            noise_law: NoiseLaw::Gaussian,
+            seed: 1,
+            sample_every: 1,
+            hist_every: 10,
+            particles: 10_000,
+            steps: 10_000,
+            burn_in: 1_000,
+            corr_time: 40.0,
+            corr_lags: 80,
+            hist_bins: 200,
+            hist_range: 12.0,
+            paths: 0,
+            path_every: 10,
+            time_blocks: None,
+            threads: 0,
+        }
+    }
+}
+
+impl EnsembleSettings {
+    /// The ensemble configuration these settings give (histogram range and correlation spacing
+    /// in the model's own units).
+    pub fn config(&self, interacting: bool) -> EnsembleConfig {
+        let (scale, tau) = if self.gamma > 0.0 {
+            (
+                self.noise / self.gamma,
+                self.noise / (self.gamma * self.gamma),
+            )
+        } else {
+            (1.0, 1.0)
+        };
+        EnsembleConfig {
+            dim: self.dim,
+            gamma: self.gamma,
+            noise: self.noise,
+            dt: self.dt,
+            particles: self.particles,
+            steps: self.steps,
+            burn_in: self.burn_in,
+            seed: self.seed,
+            noise_law: self.noise_law,
+            init: if self.gamma > 0.0 && self.noise > 0.0 {
+                Init::Stationary
+            } else {
+                Init::Fixed([0.0; 3])
+            },
+            observe: ObserveConfig {
+                sample_every: self.sample_every,
+                hist_every: self.hist_every,
+                hist_bins: self.hist_bins,
+                hist_range: self.hist_range * scale,
+                corr_lags: self.corr_lags,
+                corr_every: ((self.corr_time * tau) / (self.corr_lags.max(1) as f64 * self.dt))
+                    .round()
+                    .max(1.0) as usize,
+                paths: self.paths,
+                path_every: self.path_every,
+            },
+            time_blocks: self.time_blocks.unwrap_or(if interacting { 20 } else { 1 }),
+        }
+    }
+
+    /// The job of these settings, writing into `out`.
+    pub fn job(&self, interacting: Option<Interacting>, out: PathBuf) -> EnsembleJob {
+        EnsembleJob {
+            cfg: self.config(interacting.is_some()),
+            scheme: self.scheme,
+            interacting,
+            threads: if self.threads == 0 {
+                crate::dem::cores()
+            } else {
+                self.threads
+            },
+            out,
+        }
+    }
+}
+
+/// Runs the ensemble and writes its outputs; `progress` is told the particle-steps done.
+pub fn run_ensemble(
+    mut job: EnsembleJob,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<LangevinSummary> {
+    job.validate()?;
+    let (_, pool) = crate::dem::thread_pool(Some(job.threads))?;
+    ensure_dir(&job.out)?;
+    let t0 = Instant::now();
+    let out = match &job.interacting {
+        Some(i) => {
+            pool.install(|| run_soft(&i.config, job.scheme, i.pair_eps, i.pair_sigma, progress))?
+        }
+        None => pool.install(|| run_free(&job.cfg, job.scheme, progress))?,
+    };
+    let wall = t0.elapsed().as_secs_f64();
+    write_outputs(&job, &out, wall)
+}
+
+/// Writes summary.json, the histograms, the correlations, the paths and the figure of a finished
+/// ensemble into `job.out`; returns the summary.
+fn write_outputs(job: &EnsembleJob, out: &Outcome, wall: f64) -> Result<LangevinSummary> {
+    let cfg = &job.cfg;
+    let st = Stationary::new(cfg.dim, cfg.gamma, cfg.noise).ok();
+    let ex = |f: &dyn Fn(&Stationary) -> f64| st.as_ref().map(f);
+    let var = out.var_component();
+    let flat = out.flatness();
+    let dx = out.diffusion_x();
+    let gk = out.diffusion_x_green_kubo();
+    let speed_moments = (1..=4)
+        .map(|n| {
+            let e = out.speed_moment(n);
+            SpeedMoment {
+                n,
+                measured: e.value,
+                err: e.se,
+                exact: ex(&|s| s.speed_moment(n as u32)),
+            }
+        })
+        .collect();
+    let free = cfg.gamma > 0.0;
+    let summary = LangevinSummary {
+        dim: cfg.dim,
+        gamma: cfg.gamma,
+        noise: cfg.noise,
+        dt: cfg.dt,
+        scheme: job.scheme.name().to_string(),
+        noise_law: cfg.noise_law.name().to_string(),
+        particles: cfg.particles,
+        steps: cfg.steps,
+        burn_in: cfg.burn_in,
+        seed: cfg.seed,
+        sample_every: cfg.observe.sample_every,
+        hist_every: cfg.observe.hist_every,
+        var_component: var.value,
+        var_component_err: var.se,
+        var_component_exact: ex(&|s| s.component_variance()),
+        flatness: flat.value,
+        flatness_err: flat.se,
+        flatness_exact: ex(&|s| s.flatness()),
+        speed_moments,
+        zero_fraction: out.zero_fraction().value,
+        mean_component: out.mean_component().value,
+        mean_component_err: out.mean_component().se,
+        diffusion_x: dx.value,
+        diffusion_x_err: dx.se,
+        diffusion_x_exact: free.then(|| exact::diffusion_x(cfg.dim, cfg.gamma, cfg.noise)),
+        diffusion_x_green_kubo: gk.value,
+        diffusion_x_green_kubo_err: gk.se,
+        temperature_over_mass_exact: free
+            .then(|| exact::temperature(1.0, cfg.dim, cfg.noise, cfg.gamma)),
+        particle_steps: cfg.particle_steps(),
+        wall_seconds: wall,
+        particle_steps_per_second: cfg.particle_steps() as f64 / wall,
+        threads: job.threads,
+        cores: crate::dem::cores(),
+        steps_per_second: (cfg.steps + cfg.burn_in) as f64 / wall,
+        errors: if cfg.time_blocks > 1 {
+            format!("jackknife over {} blocks in time", cfg.time_blocks)
+        } else {
+            "jackknife over independent chunks of trajectories".to_string()
+        },
+        interacting: job.interacting.as_ref().map(|i| i.summary.clone()),
+    };
+    write_json(
+        &job.out.join("summary.json"),
+        &serde_json::to_value(&summary)?,
+    )?;
+    let n_comp: u64 = out.total.hist_component.iter().sum();
+    let hist = out.component_histogram();
+    let w = 2.0 * cfg.observe.hist_range / hist.len() as f64;
+    let mut s = String::from("u,count,density,exact_density\n");
+    let mut comp_pts = Vec::new();
+    let mut exact_pts = Vec::new();
+    for (u, n) in &hist {
+        let dens = *n as f64 / (n_comp as f64 * w);
+        let e = ex(&|st| st.component_pdf(*u));
+        writeln!(
+            s,
+            "{u},{n},{dens},{}",
+            e.map_or(String::new(), |v| v.to_string())
+        )?;
+        // The edge bins also hold the overflows: left out of the figure.
+        let edge = (*u - hist[0].0).abs() < 1e-12 || (*u - hist[hist.len() - 1].0).abs() < 1e-12;
+        if !edge {
+            comp_pts.push((*u, dens));
+        }
+        if let Some(e) = e {
+            exact_pts.push((*u, e));
+        }
+    }
+    write_atomic(&job.out.join("hist_component.csv"), s.as_bytes())?;
+    let sh = out.speed_histogram();
+    let ws = cfg.observe.hist_range / sh.len() as f64;
+    let n_sp: u64 = out.total.hist_speed.iter().sum();
+    let mut s = String::from("speed,count,density,exact_density\n");
+    for (r, n) in &sh {
+        let e = ex(&|st| st.speed_pdf(*r));
+        writeln!(
+            s,
+            "{r},{n},{},{}",
+            *n as f64 / (n_sp as f64 * ws),
+            e.map_or(String::new(), |v| v.to_string())
+        )?;
+    }
+    write_atomic(&job.out.join("hist_speed.csv"), s.as_bytes())?;
+    let mut s = String::from("lag,vacf,msd\n");
+    for ((t, v), (_, x)) in out.vacf().iter().zip(out.msd()) {
+        writeln!(s, "{t},{v},{x}")?;
+    }
+    write_atomic(&job.out.join("correlations.csv"), s.as_bytes())?;
+    if !out.paths.is_empty() {
+        let mut s = String::from("index,t,ux,uy,uz,x,y,z\n");
+        for p in &out.paths {
+            for ((t, u), x) in p.t.iter().zip(&p.u).zip(&p.x) {
+                writeln!(
+                    s,
+                    "{},{t},{},{},{},{},{},{}",
+                    p.index, u[0], u[1], u[2], x[0], x[1], x[2]
+                )?;
+            }
+        }
+        write_atomic(&job.out.join("paths.csv"), s.as_bytes())?;
+    }
+    let title = format!(
+        "u_x histogram, d = {}, {} scheme, dt = {}",
+        cfg.dim,
+        job.scheme.name(),
+        cfg.dt
+    );
+    let exact_curves = if exact_pts.is_empty() {
+        vec![]
+    } else {
+        vec![("exact marginal of P_st".to_string(), exact_pts)]
+    };
+    fig_density_vs_exact(
+        &job.out.join("hist_component.png"),
+        &title,
+        "u_x",
+        "density",
+        &[("measured".to_string(), comp_pts)],
+        &exact_curves,
+        false,
+        (800, 560),
+    )?;
+    Ok(summary)
+}
