@@ -3,6 +3,20 @@
 //! moving with a prescribed container drive, AB2 or velocity-Verlet integration.
 //!
 //! Units: diameter d = 1, mass m = 1, gravity g = 1. The library never prints; errors are typed.
+//!
+//! # Build a preset's bed and step it
+//!
+//! ```
+//! use granvdf_dem::{presets, System};
+//! let mut scene = presets::preset("paper/steady-1000-20").unwrap();
+//! scene.particles.as_mut().unwrap().count = 40; // a small box at the same area fraction
+//! let b = scene.build().unwrap();
+//! let mut sys = System::new(b.config, &b.spheres, &b.fixed).unwrap();
+//! let e0 = sys.energies();
+//! sys.run(2000); // 0.2 time units: the spheres fall onto the rising plate
+//! assert_eq!(sys.steps(), 2000);
+//! assert!(sys.energies().translational > e0.translational);
+//! ```
 
 pub mod bed;
 pub mod checkpoint;

@@ -3,6 +3,18 @@
 //!
 //! The library never prints; errors are typed ([`LangevinError`]).
 //!
+//! # The Fokker-Planck steady state against P_st
+//!
+//! ```
+//! use granvdf_langevin::fp::{steady_state, stationary_density, FpModel, Friction, Grid, SteadyOptions};
+//! let grid = Grid::Line { cells: 400, extent: 40.0 };
+//! let model = FpModel::with_friction(Friction::Coulomb { gamma: 1.0 }, 1.0).unwrap();
+//! let st = steady_state(grid, &model, &SteadyOptions::default()).unwrap();
+//! // Scharfetter-Gummel fluxes are exact for a constant drift per cell: P_st to round-off
+//! let l1 = st.density.l1_distance(|u: [f64; 2]| stationary_density(1, 1.0, u[0].abs()));
+//! assert!(l1 < 1e-10, "{l1}");
+//! ```
+//!
 //! # Which scheme to pick
 //!
 //! Pick [`scheme::Strang`] (`strang`). It solves the friction exactly (shrink |u| by gamma dt/2,
