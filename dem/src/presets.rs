@@ -8,38 +8,215 @@
 use crate::contact::TangentialLaw;
 use crate::scene::*;
 
+/// What a row of the letter's Table 1 runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// The driven bed, 75 cycles, statistics from cycle 25.
+    Steady,
+    /// The driven bed for 25 cycles, then the box rests (free cooling).
+    Cooling,
+    /// No tangential force anywhere (rotation not integrated).
+    NoTangential,
+    /// Tangential springs without the Coulomb cap (the letter's "no friction").
+    NoSlip,
+    /// The thick undulating bed of the last row.
+    Undulation,
+}
+
+/// One preset of the `paper/` family: its name, what it runs, N and the area fraction (%).
+#[derive(Clone, Copy, Debug)]
+pub struct Preset {
+    /// The name after `paper/` (or `lowfriction/`).
+    pub stem: &'static str,
+    pub kind: Kind,
+    pub particles: usize,
+    pub area_percent: f64,
+    /// One line for `granvdf dem presets`.
+    pub about: &'static str,
+}
+
+const fn row(
+    stem: &'static str,
+    kind: Kind,
+    particles: usize,
+    area_percent: f64,
+    about: &'static str,
+) -> Preset {
+    Preset {
+        stem,
+        kind,
+        particles,
+        area_percent,
+        about,
+    }
+}
+
+/// Every row of the letter's Table 1, in its order: the one table the names and scenes come from.
+pub const TABLE: [Preset; 19] = [
+    row(
+        "steady-1000-6.5",
+        Kind::Steady,
+        1000,
+        6.5,
+        "steady, N = 1000, area 6.5 % (letter K = 8.00)",
+    ),
+    row(
+        "steady-1000-10",
+        Kind::Steady,
+        1000,
+        10.0,
+        "steady, N = 1000, area 10 % (K = 7.63)",
+    ),
+    row(
+        "steady-1000-20",
+        Kind::Steady,
+        1000,
+        20.0,
+        "steady, N = 1000, area 20 % (K = 6.90)",
+    ),
+    row(
+        "steady-1000-30",
+        Kind::Steady,
+        1000,
+        30.0,
+        "steady, N = 1000, area 30 % (K = 6.26)",
+    ),
+    row(
+        "steady-1000-40",
+        Kind::Steady,
+        1000,
+        40.0,
+        "steady, N = 1000, area 40 % (K = 5.67)",
+    ),
+    row(
+        "steady-1000-50",
+        Kind::Steady,
+        1000,
+        50.0,
+        "steady, N = 1000, area 50 % (K = 5.36)",
+    ),
+    row(
+        "steady-3000-6.0",
+        Kind::Steady,
+        3000,
+        6.0,
+        "steady, N = 3000, area 6.0 % (K = 9.57)",
+    ),
+    row(
+        "steady-3000-10",
+        Kind::Steady,
+        3000,
+        10.0,
+        "steady, N = 3000, area 10 % (K = 8.13)",
+    ),
+    row(
+        "steady-3000-20",
+        Kind::Steady,
+        3000,
+        20.0,
+        "steady, N = 3000, area 20 % (K = 7.03)",
+    ),
+    row(
+        "steady-3000-30",
+        Kind::Steady,
+        3000,
+        30.0,
+        "steady, N = 3000, area 30 % (K = 6.34)",
+    ),
+    row(
+        "steady-3000-40",
+        Kind::Steady,
+        3000,
+        40.0,
+        "steady, N = 3000, area 40 % (K = 5.64)",
+    ),
+    row(
+        "steady-3000-50",
+        Kind::Steady,
+        3000,
+        50.0,
+        "steady, N = 3000, area 50 % (K = 5.27)",
+    ),
+    row(
+        "steady-10000-7.2",
+        Kind::Steady,
+        10_000,
+        7.2,
+        "steady, N = 10000, area 7.2 % (K = 6.85)",
+    ),
+    row(
+        "cooling-10000-7.2",
+        Kind::Cooling,
+        10_000,
+        7.2,
+        "free cooling after 25 driven cycles, N = 10000, 7.2 % (K = 4.20 saturated)",
+    ),
+    row(
+        "no-tangential-1000-6.5",
+        Kind::NoTangential,
+        1000,
+        6.5,
+        "no tangential force, N = 1000, 6.5 % (K = 3.26)",
+    ),
+    row(
+        "no-tangential-3000-6.0",
+        Kind::NoTangential,
+        3000,
+        6.0,
+        "no tangential force, N = 3000, 6.0 % (K = 3.43)",
+    ),
+    row(
+        "no-slip-1000-6.5",
+        Kind::NoSlip,
+        1000,
+        6.5,
+        "no Coulomb cap (\"no friction\"), N = 1000, 6.5 % (K = 3.27)",
+    ),
+    row(
+        "no-slip-3000-6.0",
+        Kind::NoSlip,
+        3000,
+        6.0,
+        "no Coulomb cap (\"no friction\"), N = 3000, 6.0 % (K = 3.43)",
+    ),
+    row(
+        "undulation-1300",
+        Kind::Undulation,
+        1300,
+        0.0,
+        "thick undulating bed, 1300 spheres of 0.8-1.0 d, no scatterers (K = 4.10)",
+    ),
+];
+
+/// The two readings of the letter: the literal one and the low-friction walls.
+pub const FAMILIES: [&str; 2] = ["paper/", "lowfriction/"];
+
 /// Every preset name: the `paper/` family in Table 1 order, then the `lowfriction/` family.
 pub fn names() -> Vec<String> {
-    let v = table_names();
-    let alt: Vec<String> = v
+    FAMILIES
         .iter()
-        .map(|n| n.replacen("paper/", "lowfriction/", 1))
-        .collect();
-    v.into_iter().chain(alt).collect()
+        .flat_map(|f| TABLE.iter().map(move |p| format!("{f}{}", p.stem)))
+        .collect()
+}
+
+/// One line about the preset of that name (None: no such preset).
+pub fn about(name: &str) -> Option<String> {
+    let (family, stem) = FAMILIES
+        .iter()
+        .find_map(|f| name.strip_prefix(f).map(|s| (*f, s)))?;
+    let row = TABLE.iter().find(|p| p.stem == stem)?;
+    let reading = if family == "paper/" {
+        "literal reading (mu = 0.8 on every wall, scatterers 0.15 above the board)"
+    } else {
+        "plate and board mu = 0.05, scatterers 0.15 below the board"
+    };
+    Some(format!("{}; {reading}", row.about))
 }
 
 /// Wall friction of the plate and the board in the `lowfriction/` reading.
 pub const LOW_WALL_MU: f64 = 0.05;
 /// Scatterer centre height above the board plane in the `lowfriction/` reading (d).
 pub const LOW_CENTER_OFFSET: f64 = -0.15;
-
-fn table_names() -> Vec<String> {
-    let mut v = Vec::new();
-    for psi in ["6.5", "10", "20", "30", "40", "50"] {
-        v.push(format!("paper/steady-1000-{psi}"));
-    }
-    for psi in ["6.0", "10", "20", "30", "40", "50"] {
-        v.push(format!("paper/steady-3000-{psi}"));
-    }
-    v.push("paper/steady-10000-7.2".into());
-    v.push("paper/cooling-10000-7.2".into());
-    v.push("paper/no-tangential-1000-6.5".into());
-    v.push("paper/no-tangential-3000-6.0".into());
-    v.push("paper/no-slip-1000-6.5".into());
-    v.push("paper/no-slip-3000-6.0".into());
-    v.push("paper/undulation-1300".into());
-    v
-}
 
 /// The letter's vibrated bed: N spheres at area fraction psi (%), scatterer fraction by N.
 pub fn bed(name: &str, n: usize, psi_percent: f64) -> Scene {
@@ -116,92 +293,84 @@ pub fn preset(name: &str) -> Option<Scene> {
     Some(s)
 }
 
-/// The preset with SPEC's literal defaults (names of the `paper/` family).
+/// The preset with SPEC's literal defaults (names of the `paper/` family), from [`TABLE`].
 fn literal(name: &str) -> Option<Scene> {
-    let rest = name.strip_prefix("paper/")?;
-    let parse = |s: &str| -> Option<(usize, f64)> {
-        let (n, psi) = s.split_once('-')?;
-        Some((n.parse().ok()?, psi.parse().ok()?))
+    let stem = name.strip_prefix("paper/")?;
+    let row = TABLE.iter().find(|p| p.stem == stem)?;
+    let (n, psi) = (row.particles, row.area_percent);
+    match row.kind {
+        Kind::Steady => Some(bed(name, n, psi)),
+        Kind::Cooling => {
+            let mut sc = bed(name, n, psi);
+            // steady state for 25 cycles, then the box rests; K(t) followed for 50 cycles of time
+            sc.drive.as_mut()?.stop_after_cycles = Some(25.0);
+            Some(sc)
+        }
+        Kind::NoTangential => {
+            let mut sc = bed(name, n, psi);
+            sc.contact.as_mut()?.all.as_mut()?.tangential = Some(TangentialLaw::None);
+            Some(sc)
+        }
+        Kind::NoSlip => {
+            let mut sc = bed(name, n, psi);
+            sc.contact.as_mut()?.all.as_mut()?.slip = Some(false);
+            Some(sc)
+        }
+        Kind::Undulation => Some(undulation(name)),
+    }
+}
+
+/// The undulation scene of the last row (SPEC section 2).
+fn undulation(name: &str) -> Scene {
+    let p = crate::ContactParams {
+        kn: 2.0e4,
+        kt: 1.0e4,
+        eta_n: 38.0,
+        eta_t: 38.0,
+        mu: 0.4,
+        ..Default::default()
     };
-    let known = table_names().iter().any(|n| n == name);
-    if !known {
-        return None;
-    }
-    if let Some(s) = rest.strip_prefix("steady-") {
-        let (n, psi) = parse(s)?;
-        return Some(bed(name, n, psi));
-    }
-    if let Some(s) = rest.strip_prefix("cooling-") {
-        let (n, psi) = parse(s)?;
-        let mut sc = bed(name, n, psi);
-        // steady state for 25 cycles, then the box rests; K(t) followed for 50 cycles of time
-        sc.drive.as_mut()?.stop_after_cycles = Some(25.0);
-        return Some(sc);
-    }
-    if let Some(s) = rest.strip_prefix("no-tangential-") {
-        let (n, psi) = parse(s)?;
-        let mut sc = bed(name, n, psi);
-        sc.contact.as_mut()?.all.as_mut()?.tangential = Some(TangentialLaw::None);
-        return Some(sc);
-    }
-    if let Some(s) = rest.strip_prefix("no-slip-") {
-        let (n, psi) = parse(s)?;
-        let mut sc = bed(name, n, psi);
-        sc.contact.as_mut()?.all.as_mut()?.slip = Some(false);
-        return Some(sc);
-    }
-    if rest == "undulation-1300" {
-        let p = crate::ContactParams {
-            kn: 2.0e4,
-            kt: 1.0e4,
-            eta_n: 38.0,
-            eta_t: 38.0,
-            mu: 0.4,
+    Scene {
+        name: Some(name.to_string()),
+        seed: Some(1),
+        dt: Some(1e-4),
+        run: Some(RunSpec {
+            cycles: Some(75.0),
+            measure_from_cycles: Some(25.0),
             ..Default::default()
-        };
-        return Some(Scene {
-            name: Some(name.to_string()),
-            seed: Some(1),
-            dt: Some(1e-4),
-            run: Some(RunSpec {
-                cycles: Some(75.0),
-                measure_from_cycles: Some(25.0),
-                ..Default::default()
-            }),
-            particles: Some(ParticleSpec {
-                count: 1300,
-                diameter: Some([0.8, 1.0]),
-                area_fraction: None,
-                placement: Some(Placement::Layers),
-            }),
-            box_: Some(BoxSpec {
-                lx: Some(60.0),
-                ly: Some(4.5),
-                height: None,
-                top: Some(false),
-            }),
-            drive: Some(DriveSpec {
-                amplitude: Some(1.2),
-                frequency: Some(0.5),
-                phase: Some(0.0),
-                ..Default::default()
-            }),
-            corners: Some(CornerSpec {
-                enabled: Some(false),
-                diameter: None,
-            }),
-            contact: Some(ContactSpecs {
-                all: Some(ContactSpec::full(&p)),
-                ..Default::default()
-            }),
-            output: Some(OutputSpec {
-                sample_interval: Some(0.05),
-                ..Default::default()
-            }),
+        }),
+        particles: Some(ParticleSpec {
+            count: 1300,
+            diameter: Some([0.8, 1.0]),
+            area_fraction: None,
+            placement: Some(Placement::Layers),
+        }),
+        box_: Some(BoxSpec {
+            lx: Some(60.0),
+            ly: Some(4.5),
+            height: None,
+            top: Some(false),
+        }),
+        drive: Some(DriveSpec {
+            amplitude: Some(1.2),
+            frequency: Some(0.5),
+            phase: Some(0.0),
             ..Default::default()
-        });
+        }),
+        corners: Some(CornerSpec {
+            enabled: Some(false),
+            diameter: None,
+        }),
+        contact: Some(ContactSpecs {
+            all: Some(ContactSpec::full(&p)),
+            ..Default::default()
+        }),
+        output: Some(OutputSpec {
+            sample_interval: Some(0.05),
+            ..Default::default()
+        }),
+        ..Default::default()
     }
-    None
 }
 
 #[cfg(test)]

@@ -218,6 +218,23 @@ pub struct FixedSpec {
     pub d: Real,
 }
 
+/// The fixed spheres of a scene and what they are.
+struct FixedSet {
+    spheres: Vec<FixedSphere>,
+    scatterer_count: usize,
+    scatterer_fraction: Real,
+    corner_count: usize,
+}
+
+/// The output intervals of a scene (time units).
+struct OutputPlan {
+    sample_interval: Real,
+    energy_interval: Real,
+    dump_interval: Option<Real>,
+    checkpoint_interval: Real,
+    phase_bins: usize,
+}
+
 /// A resolved scene: what the engine and the run loop need.
 #[derive(Clone, Debug)]
 pub struct Built {
@@ -304,6 +321,90 @@ impl Scene {
         let bx = self.box_.clone().unwrap_or_default();
         let height = positive("box.height", bx.height.unwrap_or(1.8))?;
         let top = bx.top.unwrap_or(true);
+        let drive = self.drive_of(gravity)?;
+        let frequency = drive.frequency;
+        let period = if frequency > 0.0 {
+            1.0 / frequency
+        } else {
+            Real::INFINITY
+        };
+        let (mut spheres, lx, ly, generated) = self.mobile_spheres(&bx, seed)?;
+        for (key, side) in [("box.lx", lx), ("box.ly", ly)] {
+            if side > MAX_BOX_SIDE {
+                return Err(DemError::range(key, side, format!("must be at most {MAX_BOX_SIDE} d (raise particles.area_fraction or give a smaller box)")));
+            }
+        }
+        // the spheres must fit between plate and board
+        let d_max = match (&generated, &self.sphere) {
+            (Some((d, _)), _) => d.iter().copied().fold(0.0, Real::max),
+            (None, _) => spheres.iter().map(|s| s.d).fold(0.0, Real::max),
+        };
+        if top && height <= d_max {
+            return Err(DemError::range("box.height", height, format!("must exceed the largest sphere diameter {d_max} (spheres must fit between the plate and the board)")));
+        }
+        let gamma = drive.gamma(gravity);
+        if generated.is_some()
+            && drive.amplitude > 0.0
+            && frequency > 0.0
+            && gravity > 0.0
+            && gamma < 1.0
+        {
+            return Err(DemError::Invalid(format!(
+                "drive: Gamma = A (2 pi f)^2 / g = {gamma:.4} < 1 never lifts a sphere off the plate (the spheres start at rest on it); \
+                 raise drive.amplitude or drive.frequency, or set drive.amplitude = 0 for a box at rest"
+            )));
+        }
+        let fx = self.fixed_spheres(lx, ly, height, top, generated.is_some(), seed)?;
+        let fixed = fx.spheres;
+        if let Some((d, placement)) = generated {
+            spheres = match placement {
+                Placement::RandomOnPlate => bed::on_plate(&d, lx, ly, &fixed, seed)?,
+                Placement::Layers => bed::layers(&d, lx, ly, seed)?,
+            };
+            // the plate is at z_c(0) at the start
+            let (zc0, _) = drive.at(0.0);
+            for s in spheres.iter_mut() {
+                s.x.z += zc0;
+            }
+        }
+        let families = self.families();
+        let config = SystemConfig {
+            dt: self.dt.unwrap_or(1e-4),
+            scheme: self.scheme.unwrap_or(Scheme::Ab2),
+            gravity,
+            container: Container {
+                lx,
+                ly,
+                height: top.then_some(height),
+                drive,
+            },
+            families,
+            skin: self.neighbor_skin.unwrap_or(0.1),
+            spatial_sort: self.spatial_sort.unwrap_or(true),
+        };
+        let (t_end, t_measure) = self.window(period)?;
+        let o = self.outputs(t_end, t_measure)?;
+        Ok(Built {
+            name: self.name.clone().unwrap_or_else(|| "scene".into()),
+            seed,
+            config,
+            spheres,
+            fixed,
+            t_end,
+            t_measure,
+            sample_interval: o.sample_interval,
+            energy_interval: o.energy_interval,
+            dump_interval: o.dump_interval,
+            checkpoint_interval: o.checkpoint_interval,
+            phase_bins: o.phase_bins,
+            scatterer_count: fx.scatterer_count,
+            scatterer_fraction: fx.scatterer_fraction,
+            corner_count: fx.corner_count,
+        })
+    }
+
+    /// The drive z_c(t): amplitude or Gamma, frequency, phase, form, stop.
+    fn drive_of(&self, gravity: Real) -> Result<Drive, DemError> {
         // drive
         let ds = self.drive.clone().unwrap_or_default();
         let frequency = ds.frequency.unwrap_or(0.5);
@@ -353,15 +454,25 @@ impl Scene {
             stop_time,
         };
         drive.validate()?;
-        // particles and box
-        let (mut spheres, lx, ly, generated) = match (&self.particles, &self.sphere) {
-            (Some(_), Some(_)) => return Err(DemError::Invalid("give [particles] or [[sphere]] entries, not both".into())),
-            (None, None) => return Err(DemError::Invalid("the scene has no mobile spheres: add a [particles] table (count = ...) or [[sphere]] entries".into())),
+        Ok(drive)
+    }
+
+    /// The mobile spheres: explicit ones, or N diameters to place (the placement comes after the
+    /// fixed spheres); and the box side lengths.
+    #[allow(clippy::type_complexity)] // (explicit spheres, lx, ly, diameters to place)
+    fn mobile_spheres(
+        &self,
+        bx: &BoxSpec,
+        seed: u64,
+    ) -> Result<(Vec<Sphere>, Real, Real, Option<(Vec<Real>, Placement)>), DemError> {
+        match (&self.particles, &self.sphere) {
+            (Some(_), Some(_)) => Err(DemError::Invalid("give [particles] or [[sphere]] entries, not both".into())),
+            (None, None) => Err(DemError::Invalid("the scene has no mobile spheres: add a [particles] table (count = ...) or [[sphere]] entries".into())),
             (None, Some(list)) => {
                 let lx = positive("box.lx", bx.lx.ok_or_else(|| DemError::Invalid("box.lx is required with explicit spheres".into()))?)?;
                 let ly = positive("box.ly", bx.ly.ok_or_else(|| DemError::Invalid("box.ly is required with explicit spheres".into()))?)?;
                 let s = list.iter().map(|s| Sphere { x: v3(s.x), v: v3(s.v), w: v3(s.w), d: s.d.unwrap_or(1.0) }).collect::<Vec<_>>();
-                (s, lx, ly, None)
+                Ok((s, lx, ly, None))
             }
             (Some(p), None) => {
                 if !(1..=MAX_PARTICLES).contains(&p.count) {
@@ -381,35 +492,21 @@ impl Scene {
                     (_, _, Some(_)) => return Err(DemError::Invalid("give particles.area_fraction or box.lx and box.ly, not both".into())),
                     _ => return Err(DemError::Invalid("the box needs particles.area_fraction, or both box.lx and box.ly".into())),
                 };
-                (Vec::new(), lx, ly, Some((d, p.placement.unwrap_or(Placement::RandomOnPlate))))
-            }
-        };
-        for (key, side) in [("box.lx", lx), ("box.ly", ly)] {
-            if side > MAX_BOX_SIDE {
-                return Err(DemError::range(key, side, format!("must be at most {MAX_BOX_SIDE} d (raise particles.area_fraction or give a smaller box)")));
+                Ok((Vec::new(), lx, ly, Some((d, p.placement.unwrap_or(Placement::RandomOnPlate)))))
             }
         }
-        // the spheres must fit between plate and board
-        let d_max = match (&generated, &self.sphere) {
-            (Some((d, _)), _) => d.iter().copied().fold(0.0, Real::max),
-            (None, _) => spheres.iter().map(|s| s.d).fold(0.0, Real::max),
-        };
-        if top && height <= d_max {
-            return Err(DemError::range("box.height", height, format!("must exceed the largest sphere diameter {d_max} (spheres must fit between the plate and the board)")));
-        }
-        let gamma = drive.gamma(gravity);
-        if generated.is_some()
-            && drive.amplitude > 0.0
-            && frequency > 0.0
-            && gravity > 0.0
-            && gamma < 1.0
-        {
-            return Err(DemError::Invalid(format!(
-                "drive: Gamma = A (2 pi f)^2 / g = {gamma:.4} < 1 never lifts a sphere off the plate (the spheres start at rest on it); \
-                 raise drive.amplitude or drive.frequency, or set drive.amplitude = 0 for a box at rest"
-            )));
-        }
-        // fixed spheres
+    }
+
+    /// Scatterers, corner spheres and explicit fixed spheres (box frame).
+    fn fixed_spheres(
+        &self,
+        lx: Real,
+        ly: Real,
+        height: Real,
+        top: bool,
+        generated: bool,
+        seed: u64,
+    ) -> Result<FixedSet, DemError> {
         let mut fixed = Vec::new();
         let (mut scatterer_count, mut scatterer_fraction) = (0, 0.0);
         if let Some(s) = &self.scatterers {
@@ -434,9 +531,7 @@ impl Scene {
         }
         let c = self.corners.clone().unwrap_or_default();
         let mut corner_count = 0;
-        if c.enabled
-            .unwrap_or(generated.is_some() && self.scatterers.is_some())
-        {
+        if c.enabled.unwrap_or(generated && self.scatterers.is_some()) {
             let dc = positive("corners.diameter", c.diameter.unwrap_or(1.0))?;
             fixed.extend(bed::corners(lx, ly, dc));
             corner_count = 4;
@@ -447,43 +542,30 @@ impl Scene {
                 d: positive(&format!("fixed[{k}].d"), f.d)?,
             });
         }
-        if let Some((d, placement)) = generated {
-            spheres = match placement {
-                Placement::RandomOnPlate => bed::on_plate(&d, lx, ly, &fixed, seed)?,
-                Placement::Layers => bed::layers(&d, lx, ly, seed)?,
-            };
-            // the plate is at z_c(0) at the start
-            let (zc0, _) = drive.at(0.0);
-            for s in spheres.iter_mut() {
-                s.x.z += zc0;
-            }
-        }
-        // contacts
+        Ok(FixedSet {
+            spheres: fixed,
+            scatterer_count,
+            scatterer_fraction,
+            corner_count,
+        })
+    }
+
+    /// The contact coefficients of each family: `[contact.all]` over the letter's, each family over that.
+    fn families(&self) -> Families {
         let cs = self.contact.clone().unwrap_or_default();
         let base = cs.all.unwrap_or_default().apply(ContactParams::default());
         let fam = |s: &Option<ContactSpec>| s.unwrap_or_default().apply(base);
-        let families = Families {
+        Families {
             pair: fam(&cs.pair),
             fixed: fam(&cs.fixed),
             bottom: fam(&cs.bottom),
             top: fam(&cs.top),
             side: fam(&cs.side),
-        };
-        let config = SystemConfig {
-            dt: self.dt.unwrap_or(1e-4),
-            scheme: self.scheme.unwrap_or(Scheme::Ab2),
-            gravity,
-            container: Container {
-                lx,
-                ly,
-                height: top.then_some(height),
-                drive,
-            },
-            families,
-            skin: self.neighbor_skin.unwrap_or(0.1),
-            spatial_sort: self.spatial_sort.unwrap_or(true),
-        };
-        // run plan
+        }
+    }
+
+    /// The run length and the start of the measurement window (time units).
+    fn window(&self, period: Real) -> Result<(Real, Real), DemError> {
         let r = self.run.clone().unwrap_or_default();
         let in_time = |cycles: Option<Real>,
                        time: Option<Real>,
@@ -552,6 +634,11 @@ impl Scene {
             // the default start (25 cycles) is past a short run's end: measure its last two thirds
             t_measure = t_end / 3.0;
         }
+        Ok((t_end, t_measure))
+    }
+
+    /// Sampling, energy, dump and checkpoint intervals and phase bins, checked against the window.
+    fn outputs(&self, t_end: Real, t_measure: Real) -> Result<OutputPlan, DemError> {
         let o = self.output.clone().unwrap_or_default();
         let sample_interval = o.sample_interval.unwrap_or(0.05);
         if !(sample_interval > 0.0 && sample_interval <= 0.05) {
@@ -586,22 +673,12 @@ impl Scene {
             .dump_interval
             .map(|d| positive("output.dump_interval", d))
             .transpose()?;
-        Ok(Built {
-            name: self.name.clone().unwrap_or_else(|| "scene".into()),
-            seed,
-            config,
-            spheres,
-            fixed,
-            t_end,
-            t_measure,
+        Ok(OutputPlan {
             sample_interval,
             energy_interval,
             dump_interval,
             checkpoint_interval,
             phase_bins,
-            scatterer_count,
-            scatterer_fraction,
-            corner_count,
         })
     }
 }

@@ -154,7 +154,7 @@ pub fn run(c: DemCmd) -> Result {
     match c {
         DemCmd::Presets => {
             for n in presets::names() {
-                println!("{n}");
+                println!("{n:40} {}", presets::about(&n).unwrap_or_default());
             }
             Ok(())
         }

@@ -246,12 +246,13 @@ pub fn scene_of(p: &Point, rel: &Path) -> Result<Scene> {
         rel.join(&p.base).display().to_string()
     };
     let scene = load_scene(&base)?;
-    let mut table: toml::Table = toml::from_str(&scene.to_toml())?;
+    let mut table = toml::Table::try_from(&scene)?;
     for (k, v) in &p.set {
         set_key(&mut table, k, v.clone())?;
     }
-    let text = toml::to_string(&table)?;
-    let mut scene = Scene::from_toml(&text).map_err(|e| format!("run `{}`: {e}", p.name))?;
+    let mut scene: Scene = toml::Value::Table(table)
+        .try_into()
+        .map_err(|e| format!("run `{}`: scene file: {e}", p.name))?;
     // a sweep that shortens the run without naming a window keeps one, as `dem run --cycles` does
     let sets = |k: &str| p.set.iter().any(|(key, _)| key == k);
     if sets("run.cycles") && !sets("run.measure_from_cycles") && !sets("run.measure_from_time") {
@@ -467,11 +468,7 @@ fn scene_differences(a: &Scene, b: &Scene) -> String {
     }
     let table = |s: &Scene| {
         let mut m = BTreeMap::new();
-        flat(
-            "",
-            &toml::from_str(&s.to_toml()).unwrap_or_default(),
-            &mut m,
-        );
+        flat("", &toml::Table::try_from(s).unwrap_or_default(), &mut m);
         m
     };
     let (ta, tb) = (table(a), table(b));
