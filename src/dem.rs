@@ -14,6 +14,7 @@ use granvdf_dem::scene::{Built, Scene};
 use granvdf_dem::System;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 /// Loads a scene from a preset name or a TOML file.
@@ -197,6 +198,8 @@ pub struct RunOptions {
     pub threads: Option<usize>,
     pub steps: Option<u64>,
     pub on_stage: Option<StageHook>,
+    /// Set to stop the run with a checkpoint of the current step ([`granvdf_dem::DemError::Interrupted`]).
+    pub stop: Option<&'static AtomicBool>,
 }
 
 fn stage_name(s: Stage) -> String {
@@ -273,6 +276,7 @@ pub fn run_scene(
         path: dir.join("checkpoint.bin"),
     };
     let mut runner = Runner::new(obs.all(), Some(plan));
+    runner.stop = opts.stop;
     if !fresh {
         runner.resume(&mut sys)?;
     }

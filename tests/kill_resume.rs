@@ -424,3 +424,56 @@ fn a_checkpoint_of_another_scene_version_or_length_is_refused_and_the_folder_kep
     std::fs::write(b.join("energy.csv"), &energy).unwrap();
     resume(&b, 1);
 }
+
+#[test]
+fn ctrl_c_writes_a_checkpoint_of_the_current_step_and_the_resume_is_exact() {
+    let d = tmp("sigint");
+    let sc = scene(&d, "ab2");
+    let sc = sc.to_str().unwrap();
+    let reference = d.join("ref");
+    run_ok(bin().args([
+        "dem",
+        "run",
+        sc,
+        "--threads",
+        "1",
+        "--out",
+        reference.to_str().unwrap(),
+    ]));
+    let run = d.join("run");
+    // wait for the first periodic checkpoint, then interrupt between two of them
+    let child = spawn(&["dem", "run", sc, "--out", run.to_str().unwrap()], 1, None);
+    let t0 = Instant::now();
+    while !run.join("checkpoint.bin").exists() && t0.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(120));
+    let pid = child.id().to_string();
+    assert!(Command::new("kill")
+        .args(["-INT", &pid])
+        .status()
+        .unwrap()
+        .success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("interrupted at step") && err.contains("--resume"),
+        "{err}"
+    );
+    let step: u64 = err
+        .split("interrupted at step ")
+        .nth(1)
+        .unwrap()
+        .split(';')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    resume(&run, 2);
+    // the resume started from the step the run stopped at, not from a periodic checkpoint
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["resumed_from_step"], step);
+    assert_same(&reference, &run, "interrupted with SIGINT");
+}

@@ -276,8 +276,10 @@ fn lammps_and_granvdf_agree_on_temperature_and_flatness_of_a_steady_bed_within_t
             g[k]
         );
     }
+    // 8 cycles: short enough that a 15 % change of T may be noise (undetermined), but not a
+    // drift or the absorbing state
     assert!(
-        l["steady"].as_bool().unwrap() && g["steady"].as_bool().unwrap(),
+        l["steady_verdict"] != "no" && g["steady_verdict"] != "no",
         "LAMMPS: {}; granvdf: {}",
         l["steady_reason"],
         g["steady_reason"]

@@ -56,6 +56,9 @@ pub enum DemError {
         what: String,
         hint: String,
     },
+    /// The run was asked to stop (Ctrl-C); a checkpoint at `step` holds its state.
+    #[error("interrupted at step {step}; a checkpoint of that step was written")]
+    Interrupted { step: u64 },
     /// File input/output.
     #[error("{path}: {source}")]
     Io {

@@ -7,6 +7,7 @@ use crate::error::DemError;
 use crate::health::Health;
 use crate::system::System;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// A measurement or output called every `interval()` steps (and at step 0).
 pub trait Observer: Send {
@@ -59,6 +60,9 @@ pub struct Runner<'a> {
     pub on_stage: Option<Box<dyn FnMut(Stage) + Send + 'a>>,
     /// Restored from a checkpoint (whose step-0 observations are already made).
     resumed: bool,
+    /// Set (by a signal handler, say) to stop the run: it writes a checkpoint at the current step
+    /// and returns [`DemError::Interrupted`].
+    pub stop: Option<&'a AtomicBool>,
 }
 
 impl<'a> Runner<'a> {
@@ -70,6 +74,7 @@ impl<'a> Runner<'a> {
             health: Health::default(),
             on_stage: None,
             resumed: false,
+            stop: None,
         }
     }
 
@@ -169,6 +174,10 @@ impl<'a> Runner<'a> {
             }
             if s.is_multiple_of(progress_every) {
                 progress(s);
+            }
+            if self.stop.is_some_and(|f| f.load(Ordering::Relaxed)) && s < until {
+                self.checkpoint_now(sys)?;
+                return Err(DemError::Interrupted { step: s });
             }
         }
         progress(sys.steps());

@@ -9,6 +9,8 @@ pub mod msd;
 pub mod stream;
 mod verdict;
 
+pub use verdict::Verdict;
+
 use crate::analysis::stream::Sink;
 use granvdf_dem::checkpoint::{Reader, Writer};
 use granvdf_dem::run::Observer;
@@ -91,8 +93,10 @@ pub struct MeasureReport {
     pub diffusion: Real,
     #[serde(with = "nan_null")]
     pub diffusion_err: Real,
-    /// Whether the window was a steady state, and why (or why not).
+    /// Whether the window was a steady state (`steady_verdict` is yes), the verdict (yes, no or
+    /// undetermined) and why.
     pub steady: bool,
+    pub steady_verdict: Verdict,
     pub steady_reason: String,
 }
 
@@ -239,7 +243,7 @@ impl Measure {
         let last = &self.window[self.window.len().saturating_sub(5)..];
         let (k_last, k_last_err) = jackknife(last, |s| s.flatness());
         let diff = self.msd.diffusion();
-        let (steady, steady_reason) = verdict::judge(&self.cfg, &self.window);
+        let (steady_verdict, steady_reason) = verdict::judge(&self.cfg, &self.window);
         let scale = temp.sqrt(); // c = v / sqrt(T/m), m = 1
         self.write_csvs(scale)?;
         Ok(MeasureReport {
@@ -261,7 +265,8 @@ impl Measure {
             moving_fraction: total.moving_fraction(),
             diffusion: diff.map_or(Real::NAN, |d| d.d),
             diffusion_err: diff.map_or(Real::NAN, |d| d.err),
-            steady,
+            steady: steady_verdict == Verdict::Yes,
+            steady_verdict,
             steady_reason,
         })
     }

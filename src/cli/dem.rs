@@ -10,6 +10,7 @@ use granvdf_dem::presets;
 use granvdf_dem::scene::{RunSpec, ScatterSpec, Scene};
 use granvdf_dem::System;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 #[derive(Subcommand)]
@@ -125,6 +126,22 @@ pub fn bench(a: BenchDemArgs) -> Result {
     Ok(())
 }
 
+/// The flag a first Ctrl-C (SIGINT or SIGTERM) sets: the run writes a checkpoint and stops; a
+/// second one ends the process at once.
+fn interrupt_flag() -> &'static AtomicBool {
+    static FLAG: AtomicBool = AtomicBool::new(false);
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = ctrlc::set_handler(|| {
+            if FLAG.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+            eprintln!("\ngranvdf: stopping at the next step with a checkpoint (Ctrl-C again to quit at once)");
+        });
+    });
+    &FLAG
+}
+
 /// A test hook: `GRANVDF_PAUSE_AT=STAGE[:N]` stops the process (it sleeps until killed) at the
 /// N-th (default first) moment STAGE of the run loop, after printing `granvdf: paused at STAGE`
 /// on stderr, so that tests can SIGKILL it at an exact place. STAGE is `checkpoint-written`
@@ -198,6 +215,7 @@ fn run_scene(a: RunArgs) -> Result {
         threads: a.threads,
         steps: a.steps,
         on_stage: pause_hook(),
+        stop: Some(interrupt_flag()),
     };
     let mut on_plan = |p: &RunPlan| {
         let b = p.built;
@@ -218,10 +236,37 @@ fn run_scene(a: RunArgs) -> Result {
         pb.set_position(p.start_step);
     };
     let pb2 = pb.clone();
-    let summary = dem::run_scene(&dir, &scene, fresh, opts, &mut on_plan, &mut |s| {
+    let run = dem::run_scene(&dir, &scene, fresh, opts, &mut on_plan, &mut |s| {
         pb2.set_position(s)
-    })?;
+    });
+    let summary = match run {
+        Err(crate::Error::Dem(granvdf_dem::DemError::Interrupted { step })) => {
+            pb.finish_and_clear();
+            eprintln!(
+                "granvdf: interrupted at step {step}; the checkpoint of that step is written: continue with `granvdf dem run --resume {}`",
+                dir.display()
+            );
+            std::process::exit(130);
+        }
+        other => other?,
+    };
     pb.finish_and_clear();
+    let m = &summary.measure;
+    eprintln!(
+        "granvdf: T = {:.4} ± {:.4}, K = {:.3} ± {:.3} (moving spheres {:.3}, moving fraction {:.3}), D = {:.4} ± {:.4}; steady: {} ({}); window t = {:.1} to {:.1}",
+        m.temperature,
+        m.temperature_err,
+        m.flatness,
+        m.flatness_err,
+        m.flatness_moving,
+        m.moving_fraction,
+        m.diffusion,
+        m.diffusion_err,
+        m.steady_verdict.name(),
+        m.steady_reason,
+        m.window[0],
+        m.window[1]
+    );
     eprintln!("granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, series.csv, msd.csv, energy.csv, dump.lammpstrj, checkpoint.bin, scene.toml}}", dir.display());
     println!(
         "{}",

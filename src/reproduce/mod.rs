@@ -2,6 +2,7 @@
 //! drive sweep for Fig. 4, a Langevin ensemble and a Fokker-Planck solve), then writes the
 //! figures and a report that sets our numbers beside the letter's, row by row.
 
+use crate::analysis::Verdict;
 use crate::dem::RunSummary;
 use crate::ensemble::{EnsembleSettings, LangevinSummary};
 use crate::fit::{self, FitOptions};
@@ -482,7 +483,7 @@ fn write_figures_and_report(
             m.diffusion,
             m.diffusion_err,
             m.moving_fraction,
-            if m.steady { "yes" } else { "no" }
+            m.steady_verdict.name()
         )?;
         if !m.steady && !row.last {
             notes.push(format!("- {}: {}", row.label, m.steady_reason));
@@ -558,6 +559,7 @@ fn write_figures_and_report(
     )?;
     // Fig. 4 and the fits
     let mut pts = Vec::new();
+    let mut undetermined = 0;
     for (p, g) in fig4 {
         let m = RunSummary::read(&runs.join(&p.name))?.measure;
         let (t, te, d, de) = (
@@ -566,7 +568,14 @@ fn write_figures_and_report(
             m.diffusion,
             m.diffusion_err,
         );
-        if [t, te, d, de].iter().all(|x| x.is_finite()) && de > 0.0 && m.steady {
+        // a window too short or noisy to judge (undetermined) enters, counted below; a drift does not
+        if m.steady_verdict == Verdict::Undetermined {
+            undetermined += 1;
+        }
+        if [t, te, d, de].iter().all(|x| x.is_finite())
+            && de > 0.0
+            && m.steady_verdict != Verdict::No
+        {
             pts.push(fit::Point {
                 t,
                 t_err: te,
@@ -584,9 +593,10 @@ fn write_figures_and_report(
     writeln!(r, "In the literal `paper/` reading the dilute beds of Fig. 4 fall into the absorbing state, so the sweep uses the `lowfriction/` presets (plate and board mu = 0.05, scatterers 0.15 below the board).\n")?;
     writeln!(
         r,
-        "{} steady runs of {} enter the fits (unsteady ones are left out).\n",
+        "{} runs of {} enter the fits ({} of them with an undetermined steady verdict: too short or noisy to judge; drifting ones are left out).\n",
         pts.len(),
-        fig4.len()
+        fig4.len(),
+        undetermined
     )?;
     let mut curves = DiffusionCurves {
         letter: true,

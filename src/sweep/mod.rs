@@ -502,7 +502,7 @@ fn scene_differences(a: &Scene, b: &Scene) -> String {
 }
 
 /// Columns of the merged table taken from each summary.
-const COLUMNS: [&str; 21] = [
+const COLUMNS: [&str; 22] = [
     "particles",
     "drive_gamma",
     "temperature",
@@ -522,6 +522,7 @@ const COLUMNS: [&str; 21] = [
     "diffusion_err",
     "moving_fraction",
     "steady",
+    "steady_verdict",
     "steady_reason",
     "wall_seconds",
 ];
