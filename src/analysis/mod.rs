@@ -96,6 +96,7 @@ pub struct MeasureReport {
     /// Whether the window was a steady state (`steady_verdict` is yes), the verdict (yes, no or
     /// undetermined) and why.
     pub steady: bool,
+    #[serde(default)]
     pub steady_verdict: Verdict,
     pub steady_reason: String,
 }

@@ -8,14 +8,16 @@ use granvdf_dem::Real;
 use serde::{Deserialize, Serialize};
 
 /// The steady-state verdict of a measurement window.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Verdict {
     /// Driven throughout, moving, and T equal within 10 % in the window's two halves.
     Yes,
     /// Free cooling, motion dying out, or T drifting by more than 10 % and 3 sigma.
     No,
-    /// Fewer than four cycles, or T changing by more than 10 % but within 3 sigma: cannot tell.
+    /// Fewer than four cycles, or T changing by more than 10 % but within 3 sigma: cannot tell
+    /// (also the verdict of a summary written before verdicts had three values).
+    #[default]
     Undetermined,
 }
 
