@@ -76,6 +76,11 @@ pub struct LangevinSummary {
     /// How the errors were estimated.
     pub errors: String,
     pub interacting: Option<InteractingSummary>,
+    /// Component samples below -range and above +range (not in hist_component.csv, whose
+    /// densities are per all samples).
+    pub hist_component_outside: [u64; 2],
+    /// Speed samples beyond the range (not in hist_speed.csv).
+    pub hist_speed_outside: u64,
 }
 
 /// An interacting ensemble: the box and pair law, and how the summary names them.
@@ -318,6 +323,8 @@ fn write_outputs(job: &EnsembleJob, out: &Outcome, wall: f64) -> Result<Langevin
             "jackknife over independent chunks of trajectories".to_string()
         },
         interacting: job.interacting.as_ref().map(|i| i.summary.clone()),
+        hist_component_outside: out.component_outside(),
+        hist_speed_outside: out.speed_outside(),
     };
     write_json(
         &job.out.join("summary.json"),
@@ -337,11 +344,7 @@ fn write_outputs(job: &EnsembleJob, out: &Outcome, wall: f64) -> Result<Langevin
             "{u},{n},{dens},{}",
             e.map_or(String::new(), |v| v.to_string())
         )?;
-        // The edge bins also hold the overflows: left out of the figure.
-        let edge = (*u - hist[0].0).abs() < 1e-12 || (*u - hist[hist.len() - 1].0).abs() < 1e-12;
-        if !edge {
-            comp_pts.push((*u, dens));
-        }
+        comp_pts.push((*u, dens));
         if let Some(e) = e {
             exact_pts.push((*u, e));
         }

@@ -131,4 +131,23 @@ fn spheres_at_rest_raise_the_flatness_as_one_over_the_moving_fraction() {
         "moving K = {km} +- {km_err}"
     );
     assert!((rep.moving_fraction - q).abs() < 0.01);
+    // the spheres at rest fall below the first bin of vdf_h.csv, which then integrates to q
+    assert!(
+        (rep.vdf_h_below_first_bin - (1.0 - q)).abs() < 0.01,
+        "{}",
+        rep.vdf_h_below_first_bin
+    );
+    let csv = std::fs::read_to_string(d.join("vdf_h.csv")).unwrap();
+    let mass: f64 = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let r: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            r[3] * (r[1] - r[0])
+        })
+        .sum();
+    assert!(
+        (mass - (1.0 - rep.vdf_h_below_first_bin)).abs() < 1e-6,
+        "vdf_h.csv integrates to {mass}"
+    );
 }

@@ -101,9 +101,36 @@ fn a_run_writes_every_measured_value_beside_its_exact_one() {
             text.lines().count()
         );
     }
-    assert!(std::fs::read_to_string(out.join("hist_component.csv"))
-        .unwrap()
-        .starts_with("u,count,density,exact_density"));
+    let hist = std::fs::read_to_string(out.join("hist_component.csv")).unwrap();
+    assert!(hist.starts_with("u,count,density,exact_density"));
+    // the samples beyond the range are counted in the summary, not in the edge bins: the
+    // outermost bins hold about as many as their neighbours (no spike), and everything adds up
+    let counts: Vec<u64> = hist
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    let outside = &s["hist_component_outside"];
+    let (below, above) = (outside[0].as_u64().unwrap(), outside[1].as_u64().unwrap());
+    let n = counts.len();
+    for (edge, next) in [(counts[0], counts[1]), (counts[n - 1], counts[n - 2])] {
+        let tol = 5.0 * ((edge + next) as f64).sqrt() + 5.0;
+        assert!(
+            (edge as f64 - next as f64).abs() < tol,
+            "edge bin {edge} against {next} beside it"
+        );
+    }
+    let speed = std::fs::read_to_string(out.join("hist_speed.csv")).unwrap();
+    let n_speed: u64 = speed
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse::<u64>().unwrap())
+        .sum();
+    let dim = s["dim"].as_u64().unwrap();
+    assert_eq!(
+        (counts.iter().sum::<u64>() + below + above),
+        dim * (n_speed + s["hist_speed_outside"].as_u64().unwrap())
+    );
     assert_eq!(
         &std::fs::read(out.join("hist_component.png")).unwrap()[..4],
         b"\x89PNG"

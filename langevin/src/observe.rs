@@ -67,9 +67,10 @@ pub(crate) mod idx {
 pub struct Accum {
     /// Scalar sums (see `idx`), then correlation sums.
     pub sums: Vec<f64>,
-    /// Histogram of components, pooled; bin 0 and the last bin also count the overflows.
+    /// Histogram of components, pooled: `hist_bins` bins over [-range, range] between an
+    /// underflow count (first entry) and an overflow count (last entry).
     pub hist_component: Vec<u64>,
-    /// Histogram of the speed |u|; the last bin also counts the overflows.
+    /// Histogram of the speed |u|: `hist_bins` bins over [0, range], then the overflow count.
     pub hist_speed: Vec<u64>,
     /// Lags of the correlation sums.
     pub lags: usize,
@@ -80,8 +81,8 @@ impl Accum {
     pub fn new(o: &ObserveConfig) -> Self {
         Self {
             sums: vec![0.0; idx::CORR + 3 * o.corr_lags],
-            hist_component: vec![0; o.hist_bins],
-            hist_speed: vec![0; o.hist_bins],
+            hist_component: vec![0; o.hist_bins + 2],
+            hist_speed: vec![0; o.hist_bins + 1],
             lags: o.corr_lags,
         }
     }
@@ -107,8 +108,9 @@ impl Accum {
         active: usize,
         o: &ObserveConfig,
     ) {
-        let nb = self.hist_component.len();
-        let top = (nb - 1) as f64;
+        // bins 1..=nb, with 0 and nb + 1 the underflow and the overflow; speed bins 0..nb and nb
+        let nb = self.hist_component.len() - 2;
+        let top = (nb + 1) as f64;
         let inv_w = nb as f64 / (2.0 * o.hist_range);
         let inv_ws = nb as f64 / o.hist_range;
         // Bin indices of all lanes first (vector loops), then the scattered increments: 7 %
@@ -119,10 +121,11 @@ impl Accum {
             for k in 0..LANES {
                 let v = s.u[c][k];
                 r2[k] += v * v;
-                bins[c][k] = ((v + o.hist_range) * inv_w).clamp(0.0, top) as u32;
+                bins[c][k] = ((v + o.hist_range) * inv_w + 1.0).clamp(0.0, top) as u32;
             }
         }
-        let speed: [u32; LANES] = std::array::from_fn(|k| (r2[k].sqrt() * inv_ws).min(top) as u32);
+        let speed: [u32; LANES] =
+            std::array::from_fn(|k| (r2[k].sqrt() * inv_ws).min(nb as f64) as u32);
         for k in 0..active {
             for b in &bins {
                 self.hist_component[b[k] as usize] += 1;

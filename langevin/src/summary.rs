@@ -125,29 +125,62 @@ impl Outcome {
         })
     }
 
-    /// Histogram of components: (bin centre in \[u\], count).
+    /// Histogram of components: (bin centre in \[u\], count), the `hist_bins` bins over
+    /// [-range, range] only; the counts outside are [`Outcome::component_outside`].
     pub fn component_histogram(&self) -> Vec<(f64, u64)> {
         let r = self.config.observe.hist_range;
-        let nb = self.total.hist_component.len();
+        let h = &self.total.hist_component;
+        let nb = h.len() - 2;
         let w = 2.0 * r / nb as f64;
-        self.total
-            .hist_component
+        h[1..=nb]
             .iter()
             .enumerate()
             .map(|(i, &n)| (-r + (i as f64 + 0.5) * w, n))
             .collect()
     }
 
-    /// Histogram of the speed: (bin centre in \[u\], count).
+    /// Component counts below -range and above +range.
+    pub fn component_outside(&self) -> [u64; 2] {
+        let h = &self.total.hist_component;
+        [h[0], h[h.len() - 1]]
+    }
+
+    /// The component histogram with the counts outside added to the edge bins (for tests of
+    /// the law: the edge bins then run to -inf and +inf).
+    pub fn component_histogram_clamped(&self) -> Vec<u64> {
+        let h = &self.total.hist_component;
+        let mut c = h[1..h.len() - 1].to_vec();
+        let nb = c.len();
+        c[0] += h[0];
+        c[nb - 1] += h[h.len() - 1];
+        c
+    }
+
+    /// Histogram of the speed: (bin centre in \[u\], count), the bins over [0, range] only; the
+    /// count beyond is [`Outcome::speed_outside`].
     pub fn speed_histogram(&self) -> Vec<(f64, u64)> {
         let r = self.config.observe.hist_range;
-        let nb = self.total.hist_speed.len();
+        let h = &self.total.hist_speed;
+        let nb = h.len() - 1;
         let w = r / nb as f64;
-        self.total
-            .hist_speed
+        h[..nb]
             .iter()
             .enumerate()
             .map(|(i, &n)| ((i as f64 + 0.5) * w, n))
             .collect()
+    }
+
+    /// The speed histogram with the count beyond the range added to the last bin (for tests).
+    pub fn speed_histogram_clamped(&self) -> Vec<u64> {
+        let h = &self.total.hist_speed;
+        let mut c = h[..h.len() - 1].to_vec();
+        let nb = c.len();
+        c[nb - 1] += h[h.len() - 1];
+        c
+    }
+
+    /// Speed samples beyond the range.
+    pub fn speed_outside(&self) -> u64 {
+        self.total.hist_speed[self.total.hist_speed.len() - 1]
     }
 }

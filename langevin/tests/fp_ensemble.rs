@@ -103,7 +103,11 @@ fn one_dimensional_line_with_a_constant_force_matches_the_ensemble_histogram() {
         &|_| {},
     )
     .unwrap();
-    let (chi2, dof, pv) = p_value(&out.total.hist_component, &prob, &[BINS / 2 - 1, BINS / 2]);
+    let (chi2, dof, pv) = p_value(
+        &out.component_histogram_clamped(),
+        &prob,
+        &[BINS / 2 - 1, BINS / 2],
+    );
     eprintln!("1D, g = {G}: chi2 = {chi2:.1} for {dof} dof, p = {pv:.3}");
     assert!(pv > 1e-3, "chi2 = {chi2} for {dof} dof, p = {pv}");
     let m = |n| {
@@ -149,7 +153,7 @@ fn two_dimensional_radial_density_matches_the_ensemble_speed_histogram() {
         &|_| {},
     )
     .unwrap();
-    let (chi2, dof, pv) = p_value(&out.total.hist_speed, &prob, &[0]);
+    let (chi2, dof, pv) = p_value(&out.speed_histogram_clamped(), &prob, &[0]);
     eprintln!("2D speed: chi2 = {chi2:.1} for {dof} dof, p = {pv:.3}");
     assert!(pv > 1e-3, "chi2 = {chi2} for {dof} dof, p = {pv}");
     let fp = st.density.moments();
@@ -176,7 +180,7 @@ fn two_dimensional_square_with_a_constant_force_matches_the_ensemble_x_marginal(
     let (px, py) = (marginal_bins(&st.density, 0), marginal_bins(&st.density, 1));
     let pooled: Vec<f64> = px.iter().zip(&py).map(|(a, b)| 0.5 * (a + b)).collect();
     let (chi2, dof, pv) = p_value(
-        &out.total.hist_component,
+        &out.component_histogram_clamped(),
         &pooled,
         &[BINS / 2 - 1, BINS / 2],
     );

@@ -37,7 +37,7 @@ fn fit(dim: usize, seed: u64) -> (f64, usize, f64) {
     let (mut obs, mut prob) = (Vec::new(), Vec::new());
     for i in 0..nb {
         if !centre.contains(&i) {
-            obs.push(out.total.hist_component[i]);
+            obs.push(out.component_histogram_clamped()[i]);
             prob.push(cdf(i + 1) - cdf(i));
         }
     }
@@ -88,7 +88,7 @@ fn two_dimensional_x_marginal_rejects_a_laplace_density_of_the_same_variance() {
         }
     };
     let prob: Vec<f64> = (0..nb).map(|i| cdf(i + 1) - cdf(i)).collect();
-    let (chi2, dof) = chi_square(&out.total.hist_component, &prob, 5.0);
+    let (chi2, dof) = chi_square(&out.component_histogram_clamped(), &prob, 5.0);
     assert!(
         chi_square_p_value(chi2, dof) < 1e-10,
         "chi2 = {chi2} for {dof} dof"

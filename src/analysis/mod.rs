@@ -93,6 +93,11 @@ pub struct MeasureReport {
     pub diffusion: Real,
     #[serde(with = "nan_null")]
     pub diffusion_err: Real,
+    /// Share of the horizontal components with |v| below the first bin of vdf_h.csv
+    /// (1e-6 sqrt(g d), `histogram::LOG_MIN`), spheres at rest mostly: vdf_h.csv integrates to 1
+    /// minus this.
+    #[serde(default, with = "nan_null")]
+    pub vdf_h_below_first_bin: Real,
     /// Whether the window was a steady state (`steady_verdict` is yes), the verdict (yes, no or
     /// undetermined) and why.
     pub steady: bool,
@@ -266,6 +271,7 @@ impl Measure {
             moving_fraction: total.moving_fraction(),
             diffusion: diff.map_or(Real::NAN, |d| d.d),
             diffusion_err: diff.map_or(Real::NAN, |d| d.err),
+            vdf_h_below_first_bin: self.hist_h.tiny as Real / self.hist_h.total.max(1) as Real,
             steady: steady_verdict == Verdict::Yes,
             steady_verdict,
             steady_reason,

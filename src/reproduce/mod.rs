@@ -668,9 +668,7 @@ fn langevin_and_fp(
         s.flatness, s.flatness_err, s.var_component, s.var_component_err
     )?;
     let c = csv_columns(&lv.join("hist_component.csv"), &["u", "density"])?;
-    // the two edge bins also hold the overflow: left out
-    let inner = 1..c[0].len().saturating_sub(1);
-    let sim: Vec<(f64, f64)> = inner
+    let sim: Vec<(f64, f64)> = (0..c[0].len())
         .filter(|&k| c[1][k].is_finite() && c[1][k] > 0.0)
         .map(|k| (c[0][k], c[1][k]))
         .collect();
