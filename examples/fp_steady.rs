@@ -13,11 +13,11 @@ fn main() -> granvdf::Result {
         };
         let model = FpModel::with_friction(Friction::Coulomb { gamma: 1.0 }, 1.0)?;
         let dir = std::env::temp_dir().join(format!("granvdf-example-fp-{dim}"));
-        let s = solve_steady(grid, &model, 1.0, 1.0, false, &dir)?;
+        let s = solve_steady(grid, &model, false, &dir)?;
         println!(
             "d = {dim}: flatness {:.6} (exact {}), L1 error {:.2e}",
             s.flatness[0],
-            s.exact_flatness,
+            s.exact_flatness.unwrap_or(f64::NAN),
             s.l1_error.unwrap_or(f64::NAN)
         );
     }

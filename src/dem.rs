@@ -156,7 +156,8 @@ pub struct RunSummary {
     /// Lx, Ly and the board height (None: open top), in d.
     #[serde(rename = "box")]
     pub box_size: (f64, f64, Option<f64>),
-    /// Gamma = A (2 pi f)^2 / g.
+    /// Gamma = A (2 pi f)^2 / g (null without gravity).
+    #[serde(with = "nan_null")]
     pub drive_gamma: f64,
     pub threads: usize,
     pub cores: usize,
@@ -249,6 +250,26 @@ impl Observers {
     }
 }
 
+/// FNV-1a of the settings the observers are made with (not the run length, which a resume may
+/// extend).
+fn plan_tag(b: &Built) -> u64 {
+    let m = measure_config(b);
+    let text = format!(
+        "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
+        b.sample_interval,
+        b.energy_interval,
+        b.dump_interval,
+        b.checkpoint_interval,
+        b.phase_bins,
+        b.t_measure,
+        m.block,
+        b.seed
+    );
+    text.bytes().fold(0xcbf29ce484222325u64, |h, c| {
+        (h ^ c as u64).wrapping_mul(0x100000001b3)
+    })
+}
+
 /// Runs (or resumes, `fresh` false) `scene` in `dir`; returns the summary, also written to
 /// dir/summary.json. Every input is checked before the first byte is written. `on_plan` is told
 /// the plan before the first step, `progress` the step count about every 1000 steps.
@@ -277,6 +298,7 @@ pub fn run_scene(
     };
     let mut runner = Runner::new(obs.all(), Some(plan));
     runner.stop = opts.stop;
+    runner.plan_tag = plan_tag(&built);
     if !fresh {
         runner.resume(&mut sys)?;
     }
@@ -289,13 +311,18 @@ pub fn run_scene(
     }
     ensure_dir(dir)?;
     if fresh {
-        let mut text = format!(
-            "# granvdf scene `{}`, as run (resolved with overrides)\n",
-            built.name
-        );
-        text.push_str(&scene.to_toml());
-        write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
+        // a fresh run in a used folder: nothing of an earlier run may stay behind
+        for f in ["checkpoint.bin", "summary.json", "phase.csv"] {
+            let _ = std::fs::remove_file(dir.join(f));
+        }
     }
+    // the scene as run (on a resume, with the new run length if one was given)
+    let mut text = format!(
+        "# granvdf scene `{}`, as run (resolved with overrides)\n",
+        built.name
+    );
+    text.push_str(&scene.to_toml());
+    write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
     if let Some(h) = hook.as_mut() {
         let h: &mut (dyn FnMut(&str) + Send) = h.as_mut();
         runner.on_stage = Some(Box::new(move |s: Stage| h(&stage_name(s))));

@@ -263,7 +263,11 @@ pub fn run_ensemble(
 /// ensemble into `job.out`; returns the summary.
 fn write_outputs(job: &EnsembleJob, out: &Outcome, wall: f64) -> Result<LangevinSummary> {
     let cfg = &job.cfg;
-    let st = Stationary::new(cfg.dim, cfg.gamma, cfg.noise).ok();
+    // the closed forms hold for free particles only
+    let free_particles = job.interacting.is_none();
+    let st = Stationary::new(cfg.dim, cfg.gamma, cfg.noise)
+        .ok()
+        .filter(|_| free_particles);
     let ex = |f: &dyn Fn(&Stationary) -> f64| st.as_ref().map(f);
     let var = out.var_component();
     let flat = out.flatness();
@@ -280,7 +284,7 @@ fn write_outputs(job: &EnsembleJob, out: &Outcome, wall: f64) -> Result<Langevin
             }
         })
         .collect();
-    let free = cfg.gamma > 0.0;
+    let free = cfg.gamma > 0.0 && free_particles;
     let summary = LangevinSummary {
         dim: cfg.dim,
         gamma: cfg.gamma,
@@ -326,10 +330,6 @@ fn write_outputs(job: &EnsembleJob, out: &Outcome, wall: f64) -> Result<Langevin
         hist_component_outside: out.component_outside(),
         hist_speed_outside: out.speed_outside(),
     };
-    write_json(
-        &job.out.join("summary.json"),
-        &serde_json::to_value(&summary)?,
-    )?;
     let n_comp: u64 = out.total.hist_component.iter().sum();
     let hist = out.component_histogram();
     let w = 2.0 * cfg.observe.hist_range / hist.len() as f64;
@@ -402,6 +402,11 @@ fn write_outputs(job: &EnsembleJob, out: &Outcome, wall: f64) -> Result<Langevin
         &exact_curves,
         false,
         (800, 560),
+    )?;
+    // last: the folder's marker of finished results
+    write_json(
+        &job.out.join("summary.json"),
+        &serde_json::to_value(&summary)?,
     )?;
     Ok(summary)
 }

@@ -85,8 +85,14 @@ impl ModelSummary {
 type Reference = (Box<dyn Fn([f64; 2]) -> f64>, f64);
 
 /// P_st where it is known (force-free Coulomb friction): (P_st, P_st renormalised on the domain).
-fn reference(grid: Grid, model: &FpModel, gamma: f64, noise: f64) -> Option<Reference> {
-    if !matches!(model.friction, Friction::Coulomb { .. }) || model.external != [0.0, 0.0] {
+/// Taken from the model itself: None unless it is isotropic Coulomb friction with no external or
+/// user drift.
+fn reference(grid: Grid, model: &FpModel) -> Option<Reference> {
+    let Friction::Coulomb { gamma } = model.friction else {
+        return None;
+    };
+    let noise = model.diffusion[0];
+    if model.external != [0.0, 0.0] || model.field.is_some() || model.diffusion[1] != noise {
         return None;
     }
     let (dim, a) = (grid.dim(), gamma / noise);
@@ -140,24 +146,28 @@ pub struct FpSummary {
     pub speed2: f64,
     pub speed4: f64,
     pub mass: f64,
-    pub exact_flatness: f64,
-    pub exact_var_component: f64,
+    /// The exact flatness and <u_x^2> of P_st (None where the model has no closed form).
+    pub exact_flatness: Option<f64>,
+    pub exact_var_component: Option<f64>,
     pub solve_seconds: f64,
     pub iterations: usize,
     pub relative_residual: f64,
     pub max_cell_peclet: f64,
 }
 
-/// Solves the steady state of `model` on `grid` (friction `gamma`, noise `noise`, for the exact
-/// reference), writes summary.json and density.csv into `out`, and returns the summary.
+/// Solves the steady state of `model` on `grid`, compares it with P_st where the model has one,
+/// writes density.csv and summary.json into `out`, and returns the summary.
 pub fn solve_steady(
     grid: Grid,
     model: &FpModel,
-    gamma: f64,
-    noise: f64,
     flat_start: bool,
     out: &Path,
 ) -> Result<FpSummary> {
+    let gamma = match model.friction {
+        Friction::None => 0.0,
+        Friction::Coulomb { gamma } | Friction::Smoothed { gamma, .. } => gamma,
+    };
+    let noise = model.diffusion[0];
     let opts = SteadyOptions {
         guess: if flat_start {
             Guess::Flat
@@ -170,7 +180,7 @@ pub fn solve_steady(
     let st = steady_state(grid, model, &opts)?;
     let solve_seconds = t0.elapsed().as_secs_f64();
     let m = st.density.moments();
-    let refp = reference(grid, model, gamma, noise);
+    let refp = reference(grid, model);
     let (l1_error, max_rel_error_nodes) = match &refp {
         Some((f, trunc)) => (
             Some(st.density.l1_distance(f)),
@@ -200,18 +210,21 @@ pub fn solve_steady(
         speed2: m.speed2,
         speed4: m.speed4,
         mass: m.mass,
-        exact_flatness: stationary_flatness(grid.dim()),
-        exact_var_component: stationary_var_component(grid.dim(), gamma / noise),
+        exact_flatness: refp.is_some().then(|| stationary_flatness(grid.dim())),
+        exact_var_component: refp
+            .is_some()
+            .then(|| stationary_var_component(grid.dim(), gamma / noise)),
         solve_seconds,
         iterations: st.iterations,
         relative_residual: st.relative_residual,
         max_cell_peclet: st.max_peclet,
     };
-    write_json(&out.join("summary.json"), &serde_json::to_value(&summary)?)?;
     let exact = refp.as_ref().map(|(f, _)| f.as_ref());
     write_atomic(
         &out.join("density.csv"),
         density_csv(&st.density, exact).as_bytes(),
     )?;
+    // last: the folder's marker of finished results
+    write_json(&out.join("summary.json"), &serde_json::to_value(&summary)?)?;
     Ok(summary)
 }

@@ -420,8 +420,17 @@ fn a_checkpoint_of_another_scene_version_or_length_is_refused_and_the_folder_kep
     let energy = std::fs::read(b.join("energy.csv")).unwrap();
     std::fs::write(b.join("energy.csv"), &energy[..100]).unwrap();
     refused_and_untouched(&b, "shorter");
-    // and the intact checkpoint still resumes
+    // a scene.toml edited after the stop (other output settings) is refused too
     std::fs::write(b.join("energy.csv"), &energy).unwrap();
+    let scene_text = std::fs::read_to_string(b.join("scene.toml")).unwrap();
+    std::fs::write(
+        b.join("scene.toml"),
+        scene_text.replace("phase_bins = 4", "phase_bins = 8"),
+    )
+    .unwrap();
+    refused_and_untouched(&b, "other output or measurement settings");
+    std::fs::write(b.join("scene.toml"), &scene_text).unwrap();
+    // and the intact checkpoint still resumes
     resume(&b, 1);
 }
 
@@ -430,24 +439,39 @@ fn ctrl_c_writes_a_checkpoint_of_the_current_step_and_the_resume_is_exact() {
     let d = tmp("sigint");
     let sc = scene(&d, "ab2");
     let sc = sc.to_str().unwrap();
+    // 20 cycles (a few seconds): long enough that the interrupt lands mid-run on any machine
     let reference = d.join("ref");
     run_ok(bin().args([
         "dem",
         "run",
         sc,
+        "--cycles",
+        "20",
         "--threads",
         "1",
         "--out",
         reference.to_str().unwrap(),
     ]));
     let run = d.join("run");
-    // wait for the first periodic checkpoint, then interrupt between two of them
-    let child = spawn(&["dem", "run", sc, "--out", run.to_str().unwrap()], 1, None);
+    // wait for the step-0 checkpoint (the run is under way), then interrupt it
+    let child = spawn(
+        &[
+            "dem",
+            "run",
+            sc,
+            "--cycles",
+            "20",
+            "--out",
+            run.to_str().unwrap(),
+        ],
+        1,
+        None,
+    );
     let t0 = Instant::now();
     while !run.join("checkpoint.bin").exists() && t0.elapsed() < Duration::from_secs(30) {
         std::thread::sleep(Duration::from_millis(5));
     }
-    std::thread::sleep(Duration::from_millis(120));
+    std::thread::sleep(Duration::from_millis(200));
     let pid = child.id().to_string();
     assert!(Command::new("kill")
         .args(["-INT", &pid])

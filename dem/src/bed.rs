@@ -247,7 +247,13 @@ fn hex_on_plate(
 
 /// Spheres on a loose simple-cubic lattice filled layer by layer from the plate up (pitch
 /// 1.05 d_max, small random jitter), at rest: a pile that settles under gravity.
-pub fn layers(d: &[Real], lx: Real, ly: Real, seed: u64) -> Result<Vec<Sphere>, DemError> {
+pub fn layers(
+    d: &[Real],
+    lx: Real,
+    ly: Real,
+    height: Option<Real>,
+    seed: u64,
+) -> Result<Vec<Sphere>, DemError> {
     let dmax = d.iter().cloned().fold(0.0, Real::max);
     let pitch = 1.05 * dmax;
     let nx = ((lx - dmax) / pitch).floor() as usize + 1;
@@ -256,6 +262,15 @@ pub fn layers(d: &[Real], lx: Real, ly: Real, seed: u64) -> Result<Vec<Sphere>, 
         return Err(DemError::Invalid(format!(
             "the box {lx} x {ly} is narrower than the largest sphere {dmax}"
         )));
+    }
+    let n_layers = d.len().div_ceil(nx * ny);
+    let top = dmax + (n_layers - 1) as Real * pitch;
+    if let Some(h) = height.filter(|&h| top >= h) {
+        return Err(DemError::range(
+            "box.height",
+            h,
+            format!("the {} spheres stack in {n_layers} layers of {nx} x {ny}, up to z = {top:.3}: raise box.height, enlarge the box or use placement = \"random-on-plate\"", d.len()),
+        ));
     }
     let mut r = rng(seed, 5);
     let jit = 0.02 * dmax;

@@ -37,7 +37,7 @@ impl Health {
                 bad = Some((id, "has a non-finite position, velocity or spin".to_string()));
                 return;
             }
-            vmax = vmax.max(v.norm2().sqrt());
+
             let overlaps = c.wall_overlaps(x.x, x.y, x.z - zc, r);
             for (k, &overlap) in overlaps.iter().enumerate() {
                 if overlap > MAX_WALL_OVERLAP * 2.0 * r {
@@ -56,6 +56,8 @@ impl Health {
                 }
             }
         });
+        // the fastest sphere over all of them (the scan above stops at the first bad one)
+        sys.for_each_sphere(|_, _, v, _, _| vmax = vmax.max(v.norm2().sqrt()));
         if let Some((sphere, what)) = bad {
             return Err(self.blowup(sys, Some(sphere), what, vmax));
         }

@@ -60,6 +60,9 @@ pub struct Runner<'a> {
     pub on_stage: Option<Box<dyn FnMut(Stage) + Send + 'a>>,
     /// Restored from a checkpoint (whose step-0 observations are already made).
     resumed: bool,
+    /// A fingerprint of what the caller's observers were set up with (intervals, window, seed):
+    /// saved in checkpoints, and a resume with another one is refused.
+    pub plan_tag: u64,
     /// Set (by a signal handler, say) to stop the run: it writes a checkpoint at the current step
     /// and returns [`DemError::Interrupted`].
     pub stop: Option<&'a AtomicBool>,
@@ -74,6 +77,7 @@ impl<'a> Runner<'a> {
             health: Health::default(),
             on_stage: None,
             resumed: false,
+            plan_tag: 0,
             stop: None,
         }
     }
@@ -97,6 +101,7 @@ impl<'a> Runner<'a> {
             o.save(&mut w)?;
         }
         w.f64(self.health.undriven_min_energy.unwrap_or(f64::NAN));
+        w.u64(self.plan_tag);
         let tmp = write_temporary(&plan.path, &sys.checkpoint_bytes(&w.0))?;
         self.stage(Stage::CheckpointWritten);
         commit_temporary(&tmp, &plan.path)?;
@@ -133,6 +138,11 @@ impl<'a> Runner<'a> {
             o.restore(&mut r)?;
         }
         let e = r.f64()?;
+        if r.u64()? != self.plan_tag {
+            return Err(DemError::Checkpoint(
+                "written with other output or measurement settings (sampling, energy, dump or checkpoint interval, phase bins, window start or seed); restore the scene.toml the run started with".into(),
+            ));
+        }
         self.health.undriven_min_energy = (!e.is_nan()).then_some(e);
         self.resumed = true;
         Ok(())

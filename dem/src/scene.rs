@@ -339,6 +339,11 @@ impl Scene {
             (Some((d, _)), _) => d.iter().copied().fold(0.0, Real::max),
             (None, _) => spheres.iter().map(|s| s.d).fold(0.0, Real::max),
         };
+        for (key, side) in [("box.lx", lx), ("box.ly", ly)] {
+            if side <= d_max + 0.01 {
+                return Err(DemError::range(key, side, format!("must exceed the largest sphere diameter {d_max} (with a margin of 0.01 d); raise the box or lower particles.area_fraction")));
+            }
+        }
         if top && height <= d_max {
             return Err(DemError::range("box.height", height, format!("must exceed the largest sphere diameter {d_max} (spheres must fit between the plate and the board)")));
         }
@@ -359,7 +364,7 @@ impl Scene {
         if let Some((d, placement)) = generated {
             spheres = match placement {
                 Placement::RandomOnPlate => bed::on_plate(&d, lx, ly, &fixed, seed)?,
-                Placement::Layers => bed::layers(&d, lx, ly, seed)?,
+                Placement::Layers => bed::layers(&d, lx, ly, top.then_some(height), seed)?,
             };
             // the plate is at z_c(0) at the start
             let (zc0, _) = drive.at(0.0);

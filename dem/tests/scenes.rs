@@ -60,3 +60,29 @@ fn the_presets_have_the_letters_geometry() {
     let top = u.spheres.iter().map(|s| s.x.z).fold(0.0, f64::max);
     assert!((5.0..8.0).contains(&top), "about 6 layers: top at {top}");
 }
+
+#[test]
+fn a_box_too_small_or_a_pile_above_the_board_is_refused_by_name() {
+    // one sphere at 85 %: a box side of 0.96, under the sphere's diameter
+    let text = "[particles]\ncount = 1\narea_fraction = 0.85\n[drive]\namplitude = 0.0\n[run]\ntime = 1.0\nmeasure_from_time = 0.0\n";
+    let e = Scene::from_toml(text)
+        .unwrap()
+        .build()
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("box.lx") && e.contains("largest sphere diameter"),
+        "{e}"
+    );
+    // 40 spheres in layers on a 4 x 4 floor: three layers, far above a board at 1.8
+    let text = "[particles]\ncount = 40\nplacement = \"layers\"\n[box]\nlx = 4.2\nly = 4.2\n[drive]\namplitude = 0.0\n[run]\ntime = 1.0\nmeasure_from_time = 0.0\n";
+    let e = Scene::from_toml(text)
+        .unwrap()
+        .build()
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("box.height = 1.8") && e.contains("3 layers"),
+        "{e}"
+    );
+}

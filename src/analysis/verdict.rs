@@ -15,8 +15,9 @@ pub enum Verdict {
     Yes,
     /// Free cooling, motion dying out, or T drifting by more than 10 % and 3 sigma.
     No,
-    /// Fewer than four cycles, or T changing by more than 10 % but within 3 sigma: cannot tell
-    /// (also the verdict of a summary written before verdicts had three values).
+    /// Fewer than four cycles, T changing by more than 10 % but within 3 sigma, or a standard
+    /// error of the halves' difference above 10 % of T: cannot tell (also the verdict of a
+    /// summary written before verdicts had three values).
     #[default]
     Undetermined,
 }
@@ -40,7 +41,16 @@ pub const DRIFT_SIGMAS: Real = 3.0;
 /// The verdict and its reason.
 pub fn judge(cfg: &MeasureConfig, window: &[Sums]) -> (Verdict, String) {
     let (yes, no, undetermined) = (Verdict::Yes, Verdict::No, Verdict::Undetermined);
-    let blocks: Vec<&Sums> = window.iter().filter(|b| b.n > 0.0).collect();
+    // blocks with samples; a block at the window's end holding less than half of a typical one
+    // (the frame at t_end opens a new block) is left out: it is not a cycle
+    let mut blocks: Vec<&Sums> = window.iter().filter(|b| b.n > 0.0).collect();
+    let mut sizes: Vec<Real> = blocks.iter().map(|b| b.ns).collect();
+    sizes.sort_by(|a, b| a.total_cmp(b));
+    if let Some(&typical) = sizes.get(sizes.len() / 2) {
+        while blocks.len() > 1 && blocks[blocks.len() - 1].ns < 0.5 * typical {
+            blocks.pop();
+        }
+    }
     if blocks.is_empty() {
         return (no, "no samples in the measurement window".into());
     }
@@ -82,6 +92,12 @@ pub fn judge(cfg: &MeasureConfig, window: &[Sums]) -> (Verdict, String) {
     let (t2, e2) = stats(&blocks[half..]);
     let sig = (e1 * e1 + e2 * e2).sqrt();
     let (rel, z) = ((t2 / t1 - 1.0).abs(), (t2 - t1).abs() / sig.max(1e-300));
+    if sig > DRIFT_TOLERANCE * t1 {
+        return (
+            undetermined,
+            format!("T = {t1:.4e} and {t2:.4e} in the two halves of the window, but their standard error is {:.0} % of T: too noisy to tell; lengthen the window", 100.0 * sig / t1),
+        );
+    }
     if rel <= DRIFT_TOLERANCE {
         return (
             yes,
@@ -146,5 +162,24 @@ mod tests {
         assert!(why.contains("too noisy"), "{why}");
         let short = blocks(&[1.0, 1.0, 1.0]);
         assert_eq!(judge(&cfg(), &short).0, Verdict::Undetermined);
+        // equal halves, but blocks scattering by a factor of three: not a yes
+        let wild = blocks(&[0.5, 1.5, 1.0, 1.5, 0.5, 1.0]);
+        assert_eq!(judge(&cfg(), &wild).0, Verdict::Undetermined);
+    }
+
+    #[test]
+    fn a_one_frame_block_at_the_end_of_the_window_is_not_a_cycle() {
+        let mut w = blocks(&[1.0, 1.0, 1.0]);
+        // the frame at t_end: a block of one frame against four-frame blocks
+        w.iter_mut().for_each(|b| {
+            let c = *b;
+            for _ in 0..3 {
+                b.add(&c);
+            }
+        });
+        w.push(blocks(&[1.0])[0]);
+        let (v, why) = judge(&cfg(), &w);
+        assert_eq!(v, Verdict::Undetermined, "{why}");
+        assert!(why.contains("only 3 cycles"), "{why}");
     }
 }

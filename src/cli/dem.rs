@@ -7,7 +7,7 @@ use crate::output::progress_bar;
 use crate::Result;
 use clap::{Args, Subcommand};
 use granvdf_dem::presets;
-use granvdf_dem::scene::{RunSpec, ScatterSpec, Scene};
+use granvdf_dem::scene::{ScatterSpec, Scene};
 use granvdf_dem::System;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -208,7 +208,7 @@ fn run_scene(a: RunArgs) -> Result {
     } else if a.particles.is_some() || a.seed.is_some() {
         return Err("--particles and --seed cannot change on --resume (the checkpoint belongs to the scene as it was)".into());
     } else if let Some(c) = a.cycles {
-        scene.run.get_or_insert_with(RunSpec::default).cycles = Some(c);
+        scene.set_cycles(c);
     }
     let pb = progress_bar(0, "steps");
     let opts = RunOptions {

@@ -181,7 +181,7 @@ fn build(p: &ProblemArgs) -> Result<(Grid, FpModel)> {
 fn steady(a: SteadyArgs) -> Result {
     refuse_existing(&a.p.out, "summary.json")?;
     let (grid, model) = build(&a.p)?;
-    let summary = solve_steady(grid, &model, a.p.gamma, a.p.noise, a.flat_start, &a.p.out)?;
+    let summary = solve_steady(grid, &model, a.flat_start, &a.p.out)?;
     if !a.quiet {
         println!(
             "{}",

@@ -406,7 +406,7 @@ pub fn run(a: ReproduceArgs) -> Result {
     grid.validate()?;
     let mut model = FpModel::with_friction(Friction::Coulomb { gamma: 1.0 }, 1.0)?;
     model.rule = EdgeRule::EdgeMean;
-    let fp_summary = crate::fokker_planck::solve_steady(grid, &model, 1.0, 1.0, false, &fp)?;
+    let fp_summary = crate::fokker_planck::solve_steady(grid, &model, false, &fp)?;
     let report = write_figures_and_report(&m, &out, &figs, &rows, &fig4, &lv_summary, &fp_summary)?;
     let this_run = format!(
         "\n## This run\n\nOutput folder `{}`, figures in `{}`. DEM wall time {dem_seconds:.0} s, all {:.0} s, on {} cores.\n",
