@@ -22,6 +22,7 @@ pub mod bed;
 pub mod checkpoint;
 pub mod contact;
 pub mod container;
+pub mod defaults;
 pub mod energy;
 pub mod error;
 pub(crate) mod forces;

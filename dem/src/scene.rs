@@ -4,6 +4,7 @@
 use crate::bed;
 use crate::contact::{ContactParams, DampingMass, TangentialLaw};
 use crate::container::{Container, Drive, DriveForm};
+use crate::defaults as D;
 use crate::error::DemError;
 use crate::math::{Real, V3};
 use crate::system::{Families, FixedSphere, Scheme, Sphere, SystemConfig};
@@ -287,7 +288,7 @@ pub const MAX_BOX_SIDE: Real = 10_000.0;
 pub const MAX_PHASE_BINS: usize = 10_000;
 
 /// Start of the measurement window when a scene gives none (cycles; SPEC section 2).
-pub const DEFAULT_MEASURE_FROM_CYCLES: Real = 25.0;
+pub const DEFAULT_MEASURE_FROM_CYCLES: Real = D::MEASURE_FROM_CYCLES;
 
 impl Scene {
     /// Sets the run length to `cycles` drive cycles, keeping a measurement window: a window that
@@ -316,10 +317,10 @@ impl Scene {
 
     /// Resolves defaults, builds the bed and checks every value.
     pub fn build(&self) -> Result<Built, DemError> {
-        let seed = self.seed.unwrap_or(1);
-        let gravity = self.gravity.unwrap_or(1.0);
+        let seed = self.seed.unwrap_or(D::SEED);
+        let gravity = self.gravity.unwrap_or(D::GRAVITY);
         let bx = self.box_.clone().unwrap_or_default();
-        let height = positive("box.height", bx.height.unwrap_or(1.8))?;
+        let height = positive("box.height", bx.height.unwrap_or(D::BOX_HEIGHT))?;
         let top = bx.top.unwrap_or(true);
         let drive = self.drive_of(gravity)?;
         let frequency = drive.frequency;
@@ -374,7 +375,7 @@ impl Scene {
         }
         let families = self.families();
         let config = SystemConfig {
-            dt: self.dt.unwrap_or(1e-4),
+            dt: self.dt.unwrap_or(D::DT),
             scheme: self.scheme.unwrap_or(Scheme::Ab2),
             gravity,
             container: Container {
@@ -384,7 +385,7 @@ impl Scene {
                 drive,
             },
             families,
-            skin: self.neighbor_skin.unwrap_or(0.1),
+            skin: self.neighbor_skin.unwrap_or(D::NEIGHBOR_SKIN),
             spatial_sort: self.spatial_sort.unwrap_or(true),
         };
         let (t_end, t_measure) = self.window(period)?;
@@ -412,7 +413,7 @@ impl Scene {
     fn drive_of(&self, gravity: Real) -> Result<Drive, DemError> {
         // drive
         let ds = self.drive.clone().unwrap_or_default();
-        let frequency = ds.frequency.unwrap_or(0.5);
+        let frequency = ds.frequency.unwrap_or(D::DRIVE_FREQUENCY);
         if !(frequency >= 0.0 && frequency.is_finite()) {
             return Err(DemError::range(
                 "drive.frequency",
@@ -434,7 +435,7 @@ impl Scene {
                     "drive.gamma needs drive.frequency > 0".into(),
                 ))
             }
-            (None, None) => 1.2,
+            (None, None) => D::DRIVE_AMPLITUDE,
         };
         let period = if frequency > 0.0 {
             1.0 / frequency
@@ -476,14 +477,14 @@ impl Scene {
             (None, Some(list)) => {
                 let lx = positive("box.lx", bx.lx.ok_or_else(|| DemError::Invalid("box.lx is required with explicit spheres".into()))?)?;
                 let ly = positive("box.ly", bx.ly.ok_or_else(|| DemError::Invalid("box.ly is required with explicit spheres".into()))?)?;
-                let s = list.iter().map(|s| Sphere { x: v3(s.x), v: v3(s.v), w: v3(s.w), d: s.d.unwrap_or(1.0) }).collect::<Vec<_>>();
+                let s = list.iter().map(|s| Sphere { x: v3(s.x), v: v3(s.v), w: v3(s.w), d: s.d.unwrap_or(D::DIAMETER) }).collect::<Vec<_>>();
                 Ok((s, lx, ly, None))
             }
             (Some(p), None) => {
                 if !(1..=MAX_PARTICLES).contains(&p.count) {
                     return Err(DemError::range("particles.count", p.count as Real, format!("must be in [1, {MAX_PARTICLES}]")));
                 }
-                let (lo, hi) = range_pair("particles.diameter", p.diameter.unwrap_or([1.0, 1.0]))?;
+                let (lo, hi) = range_pair("particles.diameter", p.diameter.unwrap_or([D::DIAMETER; 2]))?;
                 let d = bed::diameters(p.count, lo, hi, seed);
                 let (lx, ly) = match (bx.lx, bx.ly, p.area_fraction) {
                     (Some(lx), Some(ly), None) => (positive("box.lx", lx)?, positive("box.ly", ly)?),
@@ -519,14 +520,17 @@ impl Scene {
                 return Err(DemError::Invalid("scatterers are glued to the top board: set box.top = true or remove [scatterers]".into()));
             }
             if s.fraction > 0.0 {
-                let dr = range_pair("scatterers.diameter", s.diameter.unwrap_or([0.6, 0.8]))?;
+                let dr = range_pair(
+                    "scatterers.diameter",
+                    s.diameter.unwrap_or(D::SCATTERER_DIAMETER),
+                )?;
                 let (sc, phi) = bed::scatterers(
                     lx,
                     ly,
                     height,
                     s.fraction,
                     dr,
-                    s.center_offset.unwrap_or(0.15),
+                    s.center_offset.unwrap_or(D::SCATTERER_CENTER_OFFSET),
                     seed,
                 )?;
                 scatterer_count = sc.len();
@@ -537,7 +541,7 @@ impl Scene {
         let c = self.corners.clone().unwrap_or_default();
         let mut corner_count = 0;
         if c.enabled.unwrap_or(generated && self.scatterers.is_some()) {
-            let dc = positive("corners.diameter", c.diameter.unwrap_or(1.0))?;
+            let dc = positive("corners.diameter", c.diameter.unwrap_or(D::CORNER_DIAMETER))?;
             fixed.extend(bed::corners(lx, ly, dc));
             corner_count = 4;
         }
@@ -589,7 +593,7 @@ impl Scene {
                 ))),
             }
         };
-        let t_end = in_time(r.cycles, r.time, 75.0, "")?;
+        let t_end = in_time(r.cycles, r.time, D::RUN_CYCLES, "")?;
         let length_key = if r.time.is_some() {
             "run.time"
         } else {
@@ -645,7 +649,7 @@ impl Scene {
     /// Sampling, energy, dump and checkpoint intervals and phase bins, checked against the window.
     fn outputs(&self, t_end: Real, t_measure: Real) -> Result<OutputPlan, DemError> {
         let o = self.output.clone().unwrap_or_default();
-        let sample_interval = o.sample_interval.unwrap_or(0.05);
+        let sample_interval = o.sample_interval.unwrap_or(D::SAMPLE_INTERVAL);
         if !(sample_interval > 0.0 && sample_interval <= 0.05) {
             return Err(DemError::range(
                 "output.sample_interval",
@@ -668,11 +672,13 @@ impl Scene {
                 format!("must be in [0, {MAX_PHASE_BINS}]"),
             ));
         }
-        let energy_interval =
-            positive("output.energy_interval", o.energy_interval.unwrap_or(0.05))?;
+        let energy_interval = positive(
+            "output.energy_interval",
+            o.energy_interval.unwrap_or(D::ENERGY_INTERVAL),
+        )?;
         let checkpoint_interval = positive(
             "output.checkpoint_interval",
-            o.checkpoint_interval.unwrap_or(10.0),
+            o.checkpoint_interval.unwrap_or(D::CHECKPOINT_INTERVAL),
         )?;
         let dump_interval = o
             .dump_interval

@@ -86,3 +86,46 @@ fn a_box_too_small_or_a_pile_above_the_board_is_refused_by_name() {
         "{e}"
     );
 }
+
+#[test]
+fn every_key_of_the_defaults_table_is_a_scene_key_and_its_default_is_what_a_scene_gets() {
+    use granvdf_dem::defaults::table;
+    // each key with a literal default, set to that default in a scene file, parses and builds
+    // to the same scene as leaving it out
+    let base = "[particles]\ncount = 30\narea_fraction = 0.2\n[scatterers]\nfraction = 0.2\n";
+    let plain = Scene::from_toml(base).unwrap().build().unwrap();
+    for k in table() {
+        if k.default.starts_with('(') {
+            continue;
+        }
+        let (table_name, leaf) = k
+            .key
+            .rsplit_once('.')
+            .map_or((None, k.key.as_str()), |(t, l)| (Some(t), l));
+        let text = match table_name {
+            None => format!("{leaf} = {}\n{base}", k.default),
+            Some(t) if base.contains(&format!("[{t}]")) => base.replace(
+                &format!("[{t}]\n"),
+                &format!("[{t}]\n{leaf} = {}\n", k.default),
+            ),
+            Some(t) => format!("{base}[{t}]\n{leaf} = {}\n", k.default),
+        };
+        let scene = Scene::from_toml(&text).unwrap_or_else(|e| panic!("{}: {e}", k.key));
+        let b = scene.build().unwrap_or_else(|e| panic!("{}: {e}", k.key));
+        if k.key != "name" {
+            assert_eq!(
+                format!("{:?}", b.config),
+                format!("{:?}", plain.config),
+                "{}",
+                k.key
+            );
+            assert_eq!(b.spheres, plain.spheres, "{}", k.key);
+            assert_eq!(
+                (b.t_end, b.t_measure, b.sample_interval),
+                (plain.t_end, plain.t_measure, plain.sample_interval),
+                "{}",
+                k.key
+            );
+        }
+    }
+}

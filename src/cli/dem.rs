@@ -57,6 +57,8 @@ pub enum SceneCmd {
         /// Preset name (see `granvdf dem presets`) or scene file.
         preset: String,
     },
+    /// List every key of a scene file with its default, unit and meaning.
+    Keys,
 }
 
 /// `granvdf bench dem`: builds the letter's bed and times it from rest.
@@ -170,9 +172,11 @@ fn pause_hook() -> Option<StageHook> {
 pub fn run(c: DemCmd) -> Result {
     match c {
         DemCmd::Presets => {
-            for n in presets::names() {
-                println!("{n:40} {}", presets::about(&n).unwrap_or_default());
-            }
+            let out: String = presets::names()
+                .iter()
+                .map(|n| format!("{n:40} {}\n", presets::about(n).unwrap_or_default()))
+                .collect();
+            print_listing(&out);
             Ok(())
         }
         DemCmd::Run(a) => run_scene(a),
@@ -275,9 +279,26 @@ fn run_scene(a: RunArgs) -> Result {
     Ok(())
 }
 
+/// Prints a listing to stdout; a closed pipe (`| head`) ends it quietly instead of panicking.
+fn print_listing(text: &str) {
+    use std::io::Write;
+    let _ = std::io::stdout().lock().write_all(text.as_bytes());
+}
+
 /// `granvdf scene show`.
 pub fn scene(c: SceneCmd) -> Result {
     match c {
+        SceneCmd::Keys => {
+            let mut out = format!("{:34} {:26} {:14} meaning\n", "key", "default", "unit");
+            for k in granvdf_dem::defaults::table() {
+                out.push_str(&format!(
+                    "{:34} {:26} {:14} {}\n",
+                    k.key, k.default, k.unit, k.meaning
+                ));
+            }
+            print_listing(&out);
+            Ok(())
+        }
         SceneCmd::Show { preset } => {
             let s = load_scene(&preset)?;
             s.build()?; // refuse to print a scene that does not build
