@@ -265,9 +265,7 @@ fn plan_tag(b: &Built) -> u64 {
         m.block,
         b.seed
     );
-    text.bytes().fold(0xcbf29ce484222325u64, |h, c| {
-        (h ^ c as u64).wrapping_mul(0x100000001b3)
-    })
+    granvdf_dem::checkpoint::fnv1a(text.as_bytes())
 }
 
 /// Runs (or resumes, `fresh` false) `scene` in `dir`; returns the summary, also written to

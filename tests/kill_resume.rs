@@ -181,6 +181,23 @@ impl Lcg {
     }
 }
 
+/// An unbroken run of `scene` into `out` on `threads` threads, with `extra` arguments.
+fn unbroken(scene: &str, out: &Path, threads: &str, extra: &[&str]) {
+    run_ok(
+        bin()
+            .args([
+                "dem",
+                "run",
+                scene,
+                "--threads",
+                threads,
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .args(extra),
+    );
+}
+
 fn resume(dir: &Path, threads: usize) {
     run_ok(bin().args([
         "dem",
@@ -202,27 +219,11 @@ fn sigkill_at_any_moment_then_resume_gives_the_unbroken_run_byte_for_byte() {
         let sc = sc.to_str().unwrap();
         let reference = d.join(format!("ref-{scheme}"));
         let t0 = Instant::now();
-        run_ok(bin().args([
-            "dem",
-            "run",
-            sc,
-            "--threads",
-            "1",
-            "--out",
-            reference.to_str().unwrap(),
-        ]));
+        unbroken(sc, &reference, "1", &[]);
         let wall = t0.elapsed().as_secs_f64();
         // the reference does not depend on the thread count
         let two = d.join(format!("ref2-{scheme}"));
-        run_ok(bin().args([
-            "dem",
-            "run",
-            sc,
-            "--threads",
-            "2",
-            "--out",
-            two.to_str().unwrap(),
-        ]));
+        unbroken(sc, &two, "2", &[]);
         assert_same(&reference, &two, &format!("{scheme}, 2 threads against 1"));
         for k in 0..12 {
             let run = d.join(format!("{scheme}-{k}"));
@@ -263,15 +264,7 @@ fn sigkill_at_each_stage_of_checkpoints_and_closing_outputs_loses_nothing() {
         let sc = scene(&d, scheme);
         let sc = sc.to_str().unwrap();
         let reference = d.join(format!("ref-{scheme}"));
-        run_ok(bin().args([
-            "dem",
-            "run",
-            sc,
-            "--threads",
-            "1",
-            "--out",
-            reference.to_str().unwrap(),
-        ]));
+        unbroken(sc, &reference, "1", &[]);
         // checkpoint-written:1 is the step-0 checkpoint: the run stops before it has one
         for stage in [
             "checkpoint-written:1",
@@ -441,17 +434,7 @@ fn ctrl_c_writes_a_checkpoint_of_the_current_step_and_the_resume_is_exact() {
     let sc = sc.to_str().unwrap();
     // 20 cycles (a few seconds): long enough that the interrupt lands mid-run on any machine
     let reference = d.join("ref");
-    run_ok(bin().args([
-        "dem",
-        "run",
-        sc,
-        "--cycles",
-        "20",
-        "--threads",
-        "1",
-        "--out",
-        reference.to_str().unwrap(),
-    ]));
+    unbroken(sc, &reference, "1", &["--cycles", "20"]);
     let run = d.join("run");
     // wait for the step-0 checkpoint (the run is under way), then interrupt it
     let child = spawn(
