@@ -226,7 +226,7 @@ impl Observers {
         let dump_every = b.dump_interval.map_or(u64::MAX, steps);
         let (e, d, se) = (
             dir.join("energy.csv"),
-            dir.join("dump.lammpstrj"),
+            dir.join(crate::interop::dump::DUMP_FILE),
             dir.join("series.csv"),
         );
         if !fresh {

@@ -410,3 +410,66 @@ fn write_outputs(job: &EnsembleJob, out: &Outcome, wall: f64) -> Result<Langevin
     )?;
     Ok(summary)
 }
+
+/// What `granvdf bench langevin` prints: the cost of a free ensemble with histograms, one line.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LangevinBench {
+    pub bench: String,
+    pub dim: usize,
+    pub scheme: String,
+    pub noise_law: String,
+    pub particles: usize,
+    pub steps: usize,
+    pub sample_every: usize,
+    pub hist_every: usize,
+    pub threads: usize,
+    pub cores: usize,
+    pub wall_seconds: f64,
+    pub particle_steps_per_second: f64,
+    pub particle_steps_per_second_per_thread: f64,
+    pub steps_per_second: f64,
+    /// <u_x^2> of the timed run (a check that the work was done).
+    pub var_component: f64,
+}
+
+/// Times a free ensemble of these settings after a warm-up of 1 % of its trajectories; the
+/// workload is the run's without correlations or paths, 64 histogram bins, no burn-in.
+pub fn bench(settings: &EnsembleSettings) -> Result<LangevinBench> {
+    let s = EnsembleSettings {
+        burn_in: 0,
+        corr_lags: 0,
+        paths: 0,
+        hist_bins: 64,
+        ..settings.clone()
+    };
+    let cfg = s.config(false);
+    cfg.validate()?;
+    let (threads, pool) = crate::dem::thread_pool((s.threads > 0).then_some(s.threads))?;
+    // warm-up (tables, pages, thread start), then the timed run
+    let warm = EnsembleConfig {
+        particles: (cfg.particles / 100).max(1),
+        ..cfg.clone()
+    };
+    pool.install(|| run_free(&warm, s.scheme, &|_| {}))?;
+    let t0 = Instant::now();
+    let out = pool.install(|| run_free(&cfg, s.scheme, &|_| {}))?;
+    let wall = t0.elapsed().as_secs_f64();
+    let rate = cfg.particle_steps() as f64 / wall;
+    Ok(LangevinBench {
+        bench: "langevin".into(),
+        dim: cfg.dim,
+        scheme: s.scheme.name().into(),
+        noise_law: cfg.noise_law.name().into(),
+        particles: cfg.particles,
+        steps: cfg.steps,
+        sample_every: cfg.observe.sample_every,
+        hist_every: cfg.observe.hist_every,
+        threads,
+        cores: crate::dem::cores(),
+        wall_seconds: wall,
+        particle_steps_per_second: rate,
+        particle_steps_per_second_per_thread: rate / threads as f64,
+        steps_per_second: (cfg.steps + cfg.burn_in) as f64 / wall,
+        var_component: out.var_component().value,
+    })
+}

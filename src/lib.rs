@@ -50,6 +50,7 @@ pub mod interop;
 pub mod output;
 pub mod plot;
 pub mod reproduce;
+pub mod scheme_study;
 pub mod sweep;
 
 pub use error::{Error, Result};

@@ -346,3 +346,120 @@ fn bad_values_and_cross_field_errors_name_the_key_and_write_nothing() {
         );
     }
 }
+
+/// A small driven bed that keeps a dump at every sample.
+const DUMPED_BED: &str = r#"
+name = "dumped-bed"
+seed = 2
+[run]
+cycles = 12.0
+measure_from_cycles = MEASURE_FROM
+[particles]
+count = 100
+area_fraction = 0.4
+[box]
+height = 1.8
+[drive]
+amplitude = 1.2
+frequency = 0.5
+[scatterers]
+fraction = 0.21
+[output]
+sample_interval = 0.05
+dump_interval = 0.05
+"#;
+
+fn rel(a: &serde_json::Value, b: &serde_json::Value, k: &str) -> f64 {
+    let (x, y) = (a[k].as_f64().unwrap(), b[k].as_f64().unwrap());
+    (x - y).abs() / y.abs().max(1e-300)
+}
+
+#[test]
+fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_there() {
+    let d = tmp("reanalyze");
+    let run = |from: &str, name: &str| -> (PathBuf, serde_json::Value) {
+        let scene = d.join(format!("{name}.toml"));
+        std::fs::write(&scene, DUMPED_BED.replace("MEASURE_FROM", from)).unwrap();
+        let out = d.join(name);
+        let text = ok(granvdf(&[
+            "dem",
+            "run",
+            scene.to_str().unwrap(),
+            "--threads",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ]));
+        (out, serde_json::from_str(&text).unwrap())
+    };
+    let (a, sa) = run("4.0", "from4");
+    let (_, sb) = run("8.0", "from8");
+    let analyze = |extra: &[&str], name: &str| -> serde_json::Value {
+        let out = d.join(name);
+        let mut args = vec![
+            "analyze",
+            a.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        serde_json::from_str(&ok(granvdf(&args))).unwrap()
+    };
+    let same = analyze(&[], "same");
+    let moved = analyze(&["--window", "8:12"], "moved");
+    assert_eq!(same["source"], "granvdf");
+    // the dump holds every sample at 9 decimals: the same frames give the same statistics
+    for k in [
+        "temperature",
+        "flatness",
+        "speed_flatness",
+        "moving_fraction",
+        "diffusion",
+    ] {
+        assert!(
+            rel(&same, &sa, k) < 1e-6,
+            "{k}: {} vs the run's {}",
+            same[k],
+            sa[k]
+        );
+        assert!(
+            rel(&moved, &sb, k) < 1e-6,
+            "{k} in 8:12: {} vs {}",
+            moved[k],
+            sb[k]
+        );
+    }
+    assert_eq!(same["sphere_samples"], sa["sphere_samples"]);
+    assert_eq!(moved["sphere_samples"], sb["sphere_samples"]);
+    assert!(
+        rel(&same, &moved, "temperature") > 1e-6,
+        "another window, another T"
+    );
+    // a window beyond the dump, a malformed one, a folder without a dump: refused by name
+    let e = err(granvdf(&[
+        "analyze",
+        a.to_str().unwrap(),
+        "--window",
+        "8:40",
+        "--out",
+        d.join("x").to_str().unwrap(),
+    ]));
+    assert!(e.contains("ends after the dump"), "{e}");
+    let e = err(granvdf(&[
+        "analyze",
+        a.to_str().unwrap(),
+        "--window",
+        "8",
+        "--out",
+        d.join("x").to_str().unwrap(),
+    ]));
+    assert!(e.contains("START:END"), "{e}");
+    let e = err(granvdf(&[
+        "analyze",
+        d.to_str().unwrap(),
+        "--out",
+        d.join("x").to_str().unwrap(),
+    ]));
+    assert!(e.contains("no dump.lammpstrj"), "{e}");
+    assert!(!d.join("x").exists());
+}

@@ -160,8 +160,21 @@ pub(crate) fn particle_forces(
     pr: &Props,
     slab: &mut Slab,
 ) -> (V3, V3, u64) {
-    let mut f = V3::new(0.0, 0.0, -pr.m * c.gravity);
-    let mut tq = V3::ZERO;
+    let (mut f, mut tq) = pair_sums(c, i, V3::new(0.0, 0.0, -pr.m * c.gravity));
+    let vw = V3::new(0.0, 0.0, c.vc);
+    let zb = b.x.z - c.zc;
+    (f, tq) = wall_forces(c, b, pr, zb, vw, slab, f, tq);
+    match c.fixed {
+        Some(fl) => fixed_forces(c, fl, i, b, pr, zb, vw, slab, f, tq),
+        None => (f, tq, 0),
+    }
+}
+
+/// Force and torque on sphere `i` from its pair contacts (the pair stage's outputs, each pair
+/// computed once: the second sphere takes the reaction and its own torque), added to `f0`.
+#[inline(always)]
+fn pair_sums(c: &ParticleCtx, i: usize, f0: V3) -> (V3, V3) {
+    let (mut f, mut tq) = (f0, V3::ZERO);
     let (s, e) = (c.pairs.start[i] as usize, c.pairs.start[i + 1] as usize);
     for &mk in &c.pairs.members[s..e] {
         let o = &c.pair_out[(mk & !J_SIDE) as usize];
@@ -173,11 +186,23 @@ pub(crate) fn particle_forces(
             tq += o[2];
         }
     }
-    let vw = V3::new(0.0, 0.0, c.vc);
-    let zb = b.x.z - c.zc;
-    let r = pr.r;
-    // walls: overlaps first; the contact code runs only for touching walls or springs to clear
-    let deltas = c.container.wall_overlaps(b.x.x, b.x.y, zb, r);
+    (f, tq)
+}
+
+/// Force and torque from the box walls at height `zb` in the box frame: overlaps first; the
+/// contact code runs only for touching walls or tangential springs still to clear.
+#[inline(always)]
+fn wall_forces(
+    c: &ParticleCtx,
+    b: &Body,
+    pr: &Props,
+    zb: f64,
+    vw: V3,
+    slab: &mut Slab,
+    mut f: V3,
+    mut tq: V3,
+) -> (V3, V3) {
+    let deltas = c.container.wall_overlaps(b.x.x, b.x.y, zb, pr.r);
     let touching = deltas.iter().fold(0u8, |m, &d| (m << 1) | (d > 0.0) as u8);
     if touching != 0 || slab.wall_touch != 0 {
         for k in 0..WALLS {
@@ -207,55 +232,73 @@ pub(crate) fn particle_forces(
         }
         slab.wall_touch = touching;
     }
+    (f, tq)
+}
+
+/// Force and torque from the fixed spheres (scatterers, board) near sphere `i`, with their
+/// tangential springs kept in the sphere's slots; the third value counts contacts beyond the slots.
+#[inline(always)]
+fn fixed_forces(
+    c: &ParticleCtx,
+    fl: &FixedList,
+    i: usize,
+    b: &Body,
+    pr: &Props,
+    zb: f64,
+    vw: V3,
+    slab: &mut Slab,
+    mut f: V3,
+    mut tq: V3,
+) -> (V3, V3, u64) {
     let mut overflow = 0;
-    if let Some(fl) = c.fixed {
-        let pb = V3::new(b.x.x, b.x.y, zb);
-        let cands = &fl.entries[fl.start[i] as usize..fl.start[i + 1] as usize];
-        if !cands.is_empty() {
-            let mut ids = [NO_FIXED; FIXED_SLOTS];
-            let mut xis = [V3::ZERO; FIXED_SLOTS];
-            let mut cnt = 0;
-            for e in cands {
-                let d = pb - V3::new(e.x, e.y, e.z);
-                let rsum = r + e.r;
-                let d2 = d.norm2();
-                if d2 >= rsum * rsum {
-                    continue;
-                }
-                let dist = d2.sqrt();
-                let mut xi = V3::ZERO;
-                for q in 0..FIXED_SLOTS {
-                    if slab.fix_id[q] == e.id {
-                        xi = slab.fix_xi[q];
-                        break;
-                    }
-                }
-                let (df, dt) = immobile_contact(
-                    &c.fam.fixed,
-                    b,
-                    pr,
-                    d / dist,
-                    rsum - dist,
-                    vw,
-                    &mut xi,
-                    c.dt_hist,
-                    c.rot,
-                );
-                f += df;
-                tq += dt;
-                if cnt < FIXED_SLOTS {
-                    ids[cnt] = e.id;
-                    xis[cnt] = xi;
-                    cnt += 1;
-                } else {
-                    overflow += 1;
-                }
-            }
-            if cnt > 0 || slab.fix_id[0] != NO_FIXED {
-                slab.fix_id = ids;
-                slab.fix_xi = xis;
+    let r = pr.r;
+    let pb = V3::new(b.x.x, b.x.y, zb);
+    let cands = &fl.entries[fl.start[i] as usize..fl.start[i + 1] as usize];
+    if cands.is_empty() {
+        return (f, tq, 0);
+    }
+    let mut ids = [NO_FIXED; FIXED_SLOTS];
+    let mut xis = [V3::ZERO; FIXED_SLOTS];
+    let mut cnt = 0;
+    for e in cands {
+        let d = pb - V3::new(e.x, e.y, e.z);
+        let rsum = r + e.r;
+        let d2 = d.norm2();
+        if d2 >= rsum * rsum {
+            continue;
+        }
+        let dist = d2.sqrt();
+        let mut xi = V3::ZERO;
+        for q in 0..FIXED_SLOTS {
+            if slab.fix_id[q] == e.id {
+                xi = slab.fix_xi[q];
+                break;
             }
         }
+        let (df, dt) = immobile_contact(
+            &c.fam.fixed,
+            b,
+            pr,
+            d / dist,
+            rsum - dist,
+            vw,
+            &mut xi,
+            c.dt_hist,
+            c.rot,
+        );
+        f += df;
+        tq += dt;
+        if cnt < FIXED_SLOTS {
+            ids[cnt] = e.id;
+            xis[cnt] = xi;
+            cnt += 1;
+        } else {
+            overflow += 1;
+        }
+    }
+    if cnt > 0 || slab.fix_id[0] != NO_FIXED {
+        slab.fix_id = ids;
+        slab.fix_xi = xis;
     }
     (f, tq, overflow)
 }

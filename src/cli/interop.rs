@@ -2,15 +2,14 @@
 //! The export writes a data file and a deck that build the scene in LAMMPS (see [`export`] for the
 //! mapping and what is refused); the analysis runs granvdf's measurements on a LAMMPS dump.
 
-use crate::interop::{dump, export, DumpAnalysis};
+use crate::interop::analyze::{analyze_dump, AnalyzeSettings, Engine};
+use crate::interop::dump::DUMP_FILE;
+use crate::interop::export;
 
-use crate::analysis::Measure;
-use crate::dem::{load_scene, measure_config};
-use crate::output::{ensure_dir, write_atomic, write_json};
+use crate::dem::load_scene;
+use crate::output::{ensure_dir, refuse_existing, write_atomic};
 use crate::Result;
 use clap::{Args, Subcommand};
-use granvdf_dem::scene::Built;
-use std::io::BufReader;
 use std::path::PathBuf;
 
 #[derive(Subcommand)]
@@ -34,23 +33,44 @@ pub struct ExportArgs {
     cycles: Option<f64>,
 }
 
-/// `granvdf analyze`: measurements on a trajectory written by another engine.
+/// `granvdf analyze`: measurements on a trajectory, written by LAMMPS or kept by a granvdf run.
 #[derive(Args)]
+#[command(allow_negative_numbers = true)]
 pub struct AnalyzeArgs {
+    /// A granvdf run folder that kept its dump (`output.dump_interval`): re-analysed from its
+    /// dump.lammpstrj and scene.toml, e.g. with another --window.
+    run_dir: Option<PathBuf>,
     /// A LAMMPS text dump of the mobile spheres (`dump custom ... id x y z vx vy vz`, any column order).
-    #[arg(long)]
-    lammps_dump: PathBuf,
+    #[arg(long, conflicts_with = "run_dir", required_unless_present = "run_dir")]
+    lammps_dump: Option<PathBuf>,
     /// The scene it ran (preset or file; e.g. the scene.toml that `export lammps` wrote): gives the
     /// time step, the pre-roll, the drive, the window and the masses. Without it: t = 0 at the first
     /// frame, the window from a third of the run, blocks of 2 time units, masses from the dump or 1.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "run_dir")]
     scene: Option<String>,
     /// Time step (sqrt(d/g)) when no scene is given.
     #[arg(long, default_value_t = 1e-4)]
     dt: f64,
+    /// Statistics window START:END in blocks (drive cycles; 2 time units when the box is still),
+    /// instead of the scene's.
+    #[arg(long, value_parser = parse_window)]
+    window: Option<Window>,
     /// Output folder (summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, msd.csv, series.csv).
     #[arg(long)]
     out: PathBuf,
+}
+
+/// A window START:END (blocks).
+#[derive(Clone, Copy, Debug)]
+pub struct Window([f64; 2]);
+
+fn parse_window(s: &str) -> Result<Window, String> {
+    let bad =
+        || format!("`{s}` is not a window: give START:END in blocks (drive cycles), e.g. 25:75");
+    let (a, b) = s.split_once(':').ok_or_else(bad)?;
+    let a: f64 = a.trim().parse().map_err(|_| bad())?;
+    let b: f64 = b.trim().parse().map_err(|_| bad())?;
+    Ok(Window([a, b]))
 }
 
 /// `granvdf export lammps`.
@@ -84,114 +104,38 @@ pub fn export(c: ExportCmd) -> Result {
     Ok(())
 }
 
-/// First and last timestep and the frame count, from a quick pass over the file.
-fn scan_steps(path: &std::path::Path) -> Result<(u64, u64, usize)> {
-    let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let (mut first, mut last, mut n) = (None, 0, 0);
-    dump::read_frames(BufReader::new(f), |fr| {
-        first.get_or_insert(fr.step);
-        last = fr.step;
-        n += 1;
-        Ok(())
-    })?;
-    let first = first.ok_or_else(|| format!("{} holds no frame", path.display()))?;
-    Ok((first, last, n))
-}
-
-/// `granvdf analyze --lammps-dump`.
+/// `granvdf analyze`.
 pub fn analyze(a: AnalyzeArgs) -> Result {
-    let (first, last, nframes) = scan_steps(&a.lammps_dump)?;
-    let built: Option<Built> = a
-        .scene
-        .as_deref()
-        .map(|s| load_scene(s).and_then(|sc| Ok(sc.build()?)))
-        .transpose()?;
-    let (dt, step0, cfg) = match &built {
-        Some(b) => (
-            b.config.dt,
-            export::timing(b).preroll_steps,
-            measure_config(b),
-        ),
-        None => {
-            if !(a.dt > 0.0) {
-                return Err(format!("--dt = {} must be > 0", a.dt).into());
+    refuse_existing(&a.out, "summary.json")?;
+    let settings = match (&a.run_dir, &a.lammps_dump) {
+        (Some(dir), _) => {
+            let dump = dir.join(DUMP_FILE);
+            if !dump.exists() {
+                return Err(format!("{} holds no {DUMP_FILE}: the run kept no dump (set output.dump_interval in its scene to keep one)", dir.display()).into());
             }
-            let t_end = (last - first) as f64 * a.dt;
-            let cfg = crate::analysis::MeasureConfig {
-                t_measure: t_end / 3.0,
-                t_end,
-                block: 2.0,
-                frequency: 0.0,
-                phase: 0.0,
-                phase_bins: 0,
-                stop_time: f64::INFINITY,
-                vz_range: 10.0,
-            };
-            (a.dt, first, cfg)
+            let scene = load_scene(&dir.join("scene.toml").display().to_string())?.build()?;
+            AnalyzeSettings {
+                dump,
+                engine: Engine::Granvdf,
+                scene: Some(scene),
+                dt: a.dt,
+                window: a.window.map(|w| w.0),
+            }
         }
+        (None, Some(dump)) => AnalyzeSettings {
+            dump: dump.clone(),
+            engine: Engine::Lammps,
+            scene: a
+                .scene
+                .as_deref()
+                .map(|s| load_scene(s).and_then(|sc| Ok(sc.build()?)))
+                .transpose()?,
+            dt: a.dt,
+            window: a.window.map(|w| w.0),
+        },
+        (None, None) => return Err("give a run folder or --lammps-dump FILE".into()),
     };
-    if first < step0 {
-        return Err(format!("the dump starts at step {first}, before granvdf's t = 0 at step {step0} of this scene: is it the scene that ran?").into());
-    }
-    ensure_dir(&a.out)?;
-    let mut m = Measure::new(cfg, 1, &a.out)?;
-    let masses: Option<Vec<f64>> = built
-        .as_ref()
-        .map(|b| b.spheres.iter().map(|s| s.d.powi(3)).collect());
-    let f = std::fs::File::open(&a.lammps_dump)?;
-    let mut natoms = None;
-    dump::read_frames(BufReader::new(f), |fr| {
-        let n = *natoms.get_or_insert(fr.ids.len());
-        if fr.ids.len() != n {
-            return Err(dump::DumpError::Format {
-                line: 0,
-                what: format!(
-                    "frame at step {} has {} atoms, the first had {n}",
-                    fr.step,
-                    fr.ids.len()
-                ),
-            });
-        }
-        let ones;
-        let mass: &[f64] = match (&fr.m, &masses) {
-            (Some(mm), _) => mm,
-            (None, Some(ms)) if ms.len() == n => ms,
-            (None, Some(ms)) => {
-                return Err(dump::DumpError::Format {
-                    line: 0,
-                    what: format!(
-                        "the dump has {n} atoms, the scene {} mobile spheres",
-                        ms.len()
-                    ),
-                });
-            }
-            (None, None) => {
-                ones = vec![1.0; n];
-                &ones
-            }
-        };
-        let t = (fr.step - step0) as f64 * dt;
-        m.sample(t, &fr.x, &fr.v, mass)
-            .map_err(|e| dump::DumpError::Format {
-                line: 0,
-                what: e.to_string(),
-            })
-    })?;
-    let summary = DumpAnalysis {
-        source: "lammps".into(),
-        dump: a.lammps_dump.display().to_string(),
-        scene: built.as_ref().map(|b| b.name.clone()),
-        frames: nframes,
-        first_step: first,
-        last_step: last,
-        dt,
-        time_zero_step: step0,
-        particles: natoms,
-        simulated_time: (last - step0) as f64 * dt,
-        measure: m.finish_outputs()?,
-    };
-    let summary = serde_json::to_value(&summary)?;
-    write_json(&a.out.join("summary.json"), &summary)?;
+    let summary = analyze_dump(&settings, &a.out)?;
     println!("{}", serde_json::to_string_pretty(&summary)?);
     eprintln!(
         "granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, msd.csv, series.csv}}",

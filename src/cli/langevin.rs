@@ -2,21 +2,16 @@
 //! the scheme speed-accuracy study, and the particle-steps benchmark.
 
 use crate::ensemble::{run_ensemble, EnsembleSettings, Interacting, InteractingSummary};
-use crate::output::{ensure_dir, progress_bar, refuse_existing, write_atomic};
-use crate::plot::figures::{fig_loglog_panels, LogLogPanel};
+use crate::output::{progress_bar, refuse_existing};
+use crate::scheme_study::{self, StudySettings};
 use crate::Result;
 use clap::{Args, Subcommand};
 use granvdf_langevin::cells::{Boundary, BoxGeom};
-use granvdf_langevin::ensemble::{run_free, EnsembleConfig, Init};
+use granvdf_langevin::ensemble::EnsembleConfig;
 use granvdf_langevin::interact::InteractConfig;
 use granvdf_langevin::normal::NoiseLaw;
-use granvdf_langevin::observe::ObserveConfig;
 use granvdf_langevin::scheme::SchemeKind;
-use granvdf_langevin::study::{run_study, StudyConfig};
-use serde_json::json;
-use std::fmt::Write as _;
 use std::path::PathBuf;
-use std::time::Instant;
 
 #[derive(Subcommand)]
 pub enum LangevinCmd {
@@ -183,45 +178,9 @@ pub fn run(c: LangevinCmd) -> Result {
     }
 }
 
-fn pool(threads: usize) -> Result<rayon::ThreadPool> {
-    Ok(crate::dem::thread_pool(Some(threads))?.1)
-}
-
-fn cores() -> usize {
-    std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
-}
-
-fn base_config(m: &ModelArgs, particles: usize, steps: usize, burn_in: usize) -> EnsembleConfig {
-    EnsembleConfig {
-        dim: m.dim,
-        gamma: m.gamma,
-        noise: m.noise,
-        dt: m.dt,
-        particles,
-        steps,
-        burn_in,
-        seed: m.seed,
-        noise_law: m.noise_law,
-        init: if m.gamma > 0.0 && m.noise > 0.0 {
-            Init::Stationary
-        } else {
-            Init::Fixed([0.0; 3])
-        },
-        observe: ObserveConfig {
-            sample_every: m.sample_every,
-            hist_every: m.hist_every,
-            ..Default::default()
-        },
-        time_blocks: 1,
-    }
-}
-
 impl RunArgs {
-    /// The library settings of these flags.
-    fn settings(&self) -> EnsembleSettings {
-        let m = &self.model;
+    /// The library settings of the model flags, the rest at their defaults.
+    fn model_settings(m: &ModelArgs) -> EnsembleSettings {
         EnsembleSettings {
             dim: m.dim,
             gamma: m.gamma,
@@ -232,6 +191,13 @@ impl RunArgs {
             seed: m.seed,
             sample_every: m.sample_every,
             hist_every: m.hist_every,
+            ..EnsembleSettings::default()
+        }
+    }
+
+    /// The library settings of these flags.
+    fn settings(&self) -> EnsembleSettings {
+        EnsembleSettings {
             particles: self.particles,
             steps: self.steps,
             burn_in: self.burn_in,
@@ -243,6 +209,7 @@ impl RunArgs {
             path_every: self.path_every,
             time_blocks: self.time_blocks,
             threads: self.threads,
+            ..Self::model_settings(&self.model)
         }
     }
 }
@@ -302,150 +269,81 @@ fn interact_config(a: &RunArgs, cfg: &EnsembleConfig, sigma: f64) -> Result<Inte
     })
 }
 
-fn study_cmd(a: StudyArgs) -> Result {
-    refuse_existing(&a.out, "study.csv")?;
-    let tau = a.noise / (a.gamma * a.gamma);
-    let dts = a
-        .dts
-        .split(',')
-        .map(|s| {
-            s.trim().parse::<f64>().map(|v| v * tau).map_err(|_| {
-                format!(
-                    "--dts: `{}` is not a number (give dt/tau values separated by commas)",
-                    s.trim()
-                )
+impl StudyArgs {
+    /// The library settings of these flags (the lists parsed, each bad item named).
+    fn settings(&self) -> Result<StudySettings> {
+        let dts = self
+            .dts
+            .split(',')
+            .map(|s| {
+                s.trim().parse::<f64>().map_err(|_| {
+                    format!(
+                        "--dts: `{}` is not a number (give dt/tau values separated by commas)",
+                        s.trim()
+                    )
+                })
             })
+            .collect::<Result<Vec<_>, _>>()?;
+        let schemes = self
+            .schemes
+            .split(',')
+            .map(|s| s.trim().parse::<SchemeKind>())
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(StudySettings {
+            dim: self.dim,
+            gamma: self.gamma,
+            noise: self.noise,
+            dts,
+            schemes,
+            particles: self.particles,
+            duration: self.duration,
+            target: self.target,
+            seed: self.seed,
         })
-        .collect::<Result<Vec<_>, _>>()?;
-    let schemes = a
-        .schemes
-        .split(',')
-        .map(|s| s.trim().parse::<SchemeKind>())
-        .collect::<Result<Vec<_>, _>>()?;
-    let base = EnsembleConfig {
-        dim: a.dim,
-        gamma: a.gamma,
-        noise: a.noise,
-        particles: a.particles,
-        seed: a.seed,
-        ..Default::default()
-    };
-    let cfg = StudyConfig {
-        base,
-        dts,
-        schemes: schemes.clone(),
-        duration: a.duration * tau,
-        burn_in_time: 10.0 * tau,
-        target_rel_error: a.target,
-    };
+    }
+}
+
+fn study_cmd(a: StudyArgs) -> Result {
+    refuse_existing(&a.out, "study.json")?;
+    let settings = a.settings()?;
     // every input is checked before the output folder is made
-    if !(a.gamma > 0.0 && a.noise > 0.0 && a.gamma.is_finite() && a.noise.is_finite()) {
-        return Err(format!("--gamma = {} and --noise = {} must both be > 0 and finite (the study is in units of tau = D/gamma^2)", a.gamma, a.noise).into());
-    }
-    if !(a.duration > 0.0 && a.duration.is_finite()) {
-        return Err(format!(
-            "--duration = {} is out of range: must be > 0 (in units of tau)",
-            a.duration
-        )
-        .into());
-    }
-    if cfg.dts.is_empty() || schemes.is_empty() {
-        return Err("--dts and --schemes need at least one value each".into());
-    }
-    for &dt in &cfg.dts {
-        EnsembleConfig {
-            dt,
-            ..cfg.base.clone()
-        }
-        .validate()
-        .map_err(|e| format!("--dts: {e}"))?;
-    }
-    ensure_dir(&a.out)?;
-    let pb = progress_bar((cfg.dts.len() * schemes.len()) as u64, "points");
-    let points = run_study(&cfg, &|_, _| pb.inc(1))?;
+    settings.config()?;
+    let points = settings.dts.len() * settings.schemes.len();
+    let pb = progress_bar(points as u64, "points");
+    let rep = scheme_study::write(&settings, &a.out, &|_, _| pb.inc(1))?;
     pb.finish_and_clear();
-    let mut s = String::from("scheme,dt,var,var_err,var_rel_error,flatness,flatness_err,flatness_error,wall_s,time_to_target_s\n");
-    for p in &points {
-        writeln!(
-            s,
-            "{},{},{},{},{},{},{},{},{},{}",
-            p.scheme.name(),
-            p.dt,
-            p.var.value,
-            p.var.se,
-            p.var_rel_error,
-            p.flatness.value,
-            p.flatness.se,
-            p.flatness_error,
-            p.wall,
-            p.time_to_target
-        )?;
+    match &rep.recommended {
+        Some(r) => eprintln!(
+            "granvdf: cheapest to {:.2} % on <u_x^2>: {} at dt = {} tau ({} [t]), {:.3} s of this machine",
+            100.0 * rep.target,
+            r.scheme,
+            r.dt_over_tau,
+            r.dt,
+            r.time_to_target_s
+        ),
+        None => eprintln!(
+            "granvdf: no step reaches {:.2} % on <u_x^2>: every bias is above it; try smaller --dts",
+            100.0 * rep.target
+        ),
     }
-    write_atomic(&a.out.join("study.csv"), s.as_bytes())?;
-    let per = |f: &dyn Fn(&granvdf_langevin::study::StudyPoint) -> f64| -> Vec<(String, Vec<(f64, f64)>)> {
-        schemes.iter().map(|k| (k.name().to_string(), points.iter().filter(|p| p.scheme == *k).map(|p| (p.dt, f(p))).collect())).collect()
-    };
-    let panel = |title: &str, y: &str, curves, references| LogLogPanel {
-        title: title.into(),
-        x_label: "dt".into(),
-        y_label: y.into(),
-        curves,
-        references,
-    };
-    let se: Vec<(f64, f64)> = points
-        .iter()
-        .filter(|p| p.scheme == schemes[0])
-        .map(|p| (p.dt, p.var.se / p.var.value))
-        .collect();
-    let panels = [
-        panel(
-            "|relative error of <u_x^2>|",
-            "|<u_x^2>/exact - 1|",
-            per(&|p| p.var_rel_error.abs()),
-            vec![("statistical error (1 SE)".to_string(), se)],
-        ),
-        panel(
-            "|error of the flatness|",
-            "|F - 3(d+3)/(d+1)|",
-            per(&|p| p.flatness_error.abs()),
-            vec![],
-        ),
-        panel(
-            &format!("wall time to {} relative error", a.target),
-            "seconds",
-            per(&|p| p.time_to_target),
-            vec![],
-        ),
-    ];
-    fig_loglog_panels(&a.out.join("study.png"), &panels, (620, 520))?;
-    eprintln!("wrote {}", a.out.display());
+    eprintln!(
+        "wrote {}/{{study.csv, study.json, study.png}}",
+        a.out.display()
+    );
     Ok(())
 }
 
 pub fn bench(a: BenchLangevinArgs) -> Result {
-    let m = &a.model;
-    let mut cfg = base_config(m, a.particles, a.steps, 0);
-    cfg.observe.hist_bins = 64;
-    cfg.validate()?;
-    let threads = if a.threads == 0 { cores() } else { a.threads };
-    let p = pool(threads)?;
-    // Warm-up (tables, pages, thread start), then the timed run.
-    let mut warm = cfg.clone();
-    warm.particles = (cfg.particles / 100).max(1);
-    p.install(|| run_free(&warm, m.scheme, &|_| {}))?;
-    let t0 = Instant::now();
-    let out = p.install(|| run_free(&cfg, m.scheme, &|_| {}))?;
-    let wall = t0.elapsed().as_secs_f64();
-    let rate = cfg.particle_steps() as f64 / wall;
-    let line = json!({
-        "bench": "langevin", "dim": cfg.dim, "scheme": m.scheme.name(), "noise_law": cfg.noise_law.name(),
-        "particles": cfg.particles, "steps": cfg.steps, "sample_every": cfg.observe.sample_every, "hist_every": cfg.observe.hist_every,
-        "threads": threads, "cores": cores(), "wall_seconds": wall,
-        "particle_steps_per_second": rate, "particle_steps_per_second_per_thread": rate / threads as f64,
-        "steps_per_second": (cfg.steps + cfg.burn_in) as f64 / wall,
-        "var_component": out.var_component().value,
-    });
-    println!("{}", serde_json::to_string(&line)?);
+    let settings = EnsembleSettings {
+        particles: a.particles,
+        steps: a.steps,
+        threads: a.threads,
+        ..RunArgs::model_settings(&a.model)
+    };
+    println!(
+        "{}",
+        serde_json::to_string(&crate::ensemble::bench(&settings)?)?
+    );
     Ok(())
 }
 
@@ -469,5 +367,12 @@ mod tests {
             panic!("run")
         };
         assert_eq!(a.settings(), EnsembleSettings::default());
+        let Ok(Wrap {
+            c: LangevinCmd::Study(a),
+        }) = Wrap::try_parse_from(["x", "study"])
+        else {
+            panic!("study")
+        };
+        assert_eq!(a.settings().unwrap(), StudySettings::default());
     }
 }

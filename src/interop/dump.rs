@@ -13,6 +13,9 @@ use granvdf_dem::{DemError, Real, System, V3};
 use std::io::BufRead;
 use std::path::Path;
 
+/// The dump file of a run folder (and of the deck `export lammps` writes).
+pub const DUMP_FILE: &str = "dump.lammpstrj";
+
 /// Snapshots of the mobile spheres in the LAMMPS text dump format, every `interval` steps (and
 /// at the end). Coordinates in the lab frame; the box bounds follow the container.
 pub struct LammpsDump {

@@ -205,7 +205,7 @@ pub fn data_file(b: &Built) -> String {
 /// Names of the files the deck reads and writes.
 pub const DATA_NAME: &str = "data.granvdf";
 pub const DECK_NAME: &str = "in.granvdf";
-pub const DUMP_NAME: &str = "dump.lammpstrj";
+pub const DUMP_NAME: &str = super::dump::DUMP_FILE;
 
 /// The input deck. Refuses what LAMMPS cannot reproduce.
 pub fn deck(b: &Built) -> Result<String, ExportError> {

@@ -1,6 +1,7 @@
 //! Other engines and file formats: the LAMMPS export (data file and deck), the LAMMPS dump format
 //! (one module writes and reads it), and CSV tables.
 
+pub mod analyze;
 pub mod csv;
 pub mod dump;
 pub mod export;

@@ -448,6 +448,16 @@ fn write_figures_and_report(
 ) -> Result<String> {
     let runs = out.join("runs");
     let mut r = String::new();
+    table1(&mut r, m, &runs, rows)?;
+    vdf_figures(&runs, figs)?;
+    fig4_and_fits(&mut r, m, out, &runs, figs, fig4)?;
+    langevin_and_fp(&mut r, out, figs, lv, fp)?;
+    writeln!(r, "\n## Figures\n\nfig2_vdf_steady.png, fig3_vdf_other.png, fig4_diffusion.png, flatness_per_cycle.png, langevin_vs_exact.png, fp_vs_exact.png in the figures folder (`--figures`, default `figures/`).")?;
+    Ok(r)
+}
+
+/// The report's title and its Table 1 (K of every row beside the letter's, with the steady verdict).
+fn table1(r: &mut String, m: &Mode, runs: &Path, rows: &[Point]) -> Result {
     writeln!(
         r,
         "# granvdf reproduction of Kawarada & Hayakawa, Table 1 and Figs. 2-4 (`--{}`)\n",
@@ -496,7 +506,11 @@ fn write_figures_and_report(
             notes.join("\n")
         )?;
     }
-    // Fig. 2 and 3
+    Ok(())
+}
+
+/// Figs. 2 and 3 (scaled VDFs) and the flatness per drive cycle.
+fn vdf_figures(runs: &Path, figs: &Path) -> Result {
     let series = |names: &[(&str, &str)]| -> Result<Vec<figures::Series>> {
         names
             .iter()
@@ -557,7 +571,18 @@ fn write_figures_and_report(
         false,
         figures::TIMESERIES_SIZE,
     )?;
-    // Fig. 4 and the fits
+    Ok(())
+}
+
+/// Fig. 4 (D against T) and the D(T) fits, with fit.json in the output folder.
+fn fig4_and_fits(
+    r: &mut String,
+    m: &Mode,
+    out: &Path,
+    runs: &Path,
+    figs: &Path,
+    fig4: &[(Point, String)],
+) -> Result {
     let mut pts = Vec::new();
     let mut undetermined = 0;
     for (p, g) in fig4 {
@@ -645,9 +670,7 @@ fn write_figures_and_report(
             figures::DIFFUSION_SIZE,
         )?;
     }
-    langevin_and_fp(&mut r, out, figs, lv, fp)?;
-    writeln!(r, "\n## Figures\n\nfig2_vdf_steady.png, fig3_vdf_other.png, fig4_diffusion.png, flatness_per_cycle.png, langevin_vs_exact.png, fp_vs_exact.png in the figures folder (`--figures`, default `figures/`).")?;
-    Ok(r)
+    Ok(())
 }
 
 fn langevin_and_fp(

@@ -1,0 +1,172 @@
+//! granvdf's measurements on a dump: a LAMMPS run of an exported scene, or a granvdf run that
+//! kept its dump, re-analysed with another window without re-running.
+
+use super::{dump, export, DumpAnalysis};
+use crate::analysis::{Measure, MeasureConfig};
+use crate::dem::measure_config;
+use crate::output::{ensure_dir, write_json};
+use crate::Result;
+use granvdf_dem::scene::Built;
+use std::io::BufReader;
+use std::path::{Path, PathBuf};
+
+/// Which engine wrote the dump: it fixes the step at granvdf's t = 0.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Engine {
+    /// A deck of `granvdf export lammps`: t = 0 after its pre-roll (none without a scene: the
+    /// first frame).
+    Lammps,
+    /// A granvdf run: t = 0 at step 0.
+    Granvdf,
+}
+
+/// What to analyse and how.
+#[derive(Clone, Debug)]
+pub struct AnalyzeSettings {
+    pub dump: PathBuf,
+    pub engine: Engine,
+    /// The scene that ran: time step, drive, window and masses.
+    pub scene: Option<Built>,
+    /// Time step (sqrt(d/g)) when no scene is given.
+    pub dt: f64,
+    /// Statistics window [start, end] in blocks (drive cycles; 2 time units when the box is
+    /// still), instead of the scene's (or, without a scene, from a third of the run).
+    pub window: Option<[f64; 2]>,
+}
+
+/// First and last timestep and the frame count, from a quick pass over the file.
+fn scan_steps(path: &Path) -> Result<(u64, u64, usize)> {
+    let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let (mut first, mut last, mut n) = (None, 0, 0);
+    dump::read_frames(BufReader::new(f), |fr| {
+        first.get_or_insert(fr.step);
+        last = fr.step;
+        n += 1;
+        Ok(())
+    })?;
+    let first = first.ok_or_else(|| format!("{} holds no frame", path.display()))?;
+    Ok((first, last, n))
+}
+
+/// Runs the measurements of a granvdf run on the dump's frames and writes their files and
+/// summary.json (last) into `out`.
+pub fn analyze_dump(s: &AnalyzeSettings, out: &Path) -> Result<DumpAnalysis> {
+    let (first, last, nframes) = scan_steps(&s.dump)?;
+    let (dt, step0, mut cfg) = match &s.scene {
+        Some(b) => {
+            let step0 = match s.engine {
+                Engine::Lammps => export::timing(b).preroll_steps,
+                Engine::Granvdf => 0,
+            };
+            (b.config.dt, step0, measure_config(b))
+        }
+        None => {
+            if !(s.dt > 0.0 && s.dt.is_finite()) {
+                return Err(format!("--dt = {} is out of range: must be > 0", s.dt).into());
+            }
+            let step0 = match s.engine {
+                Engine::Lammps => first,
+                Engine::Granvdf => 0,
+            };
+            let t_end = (last - step0) as f64 * s.dt;
+            let cfg = MeasureConfig {
+                t_measure: t_end / 3.0,
+                t_end,
+                block: 2.0,
+                frequency: 0.0,
+                phase: 0.0,
+                phase_bins: 0,
+                stop_time: f64::INFINITY,
+                vz_range: 10.0,
+            };
+            (s.dt, step0, cfg)
+        }
+    };
+    if first < step0 {
+        return Err(format!("the dump starts at step {first}, before granvdf's t = 0 at step {step0} of this scene: is it the scene that ran?").into());
+    }
+    if let Some([a, b]) = s.window {
+        let t_last = (last - step0) as f64 * dt;
+        let blocks = t_last / cfg.block;
+        if !(a >= 0.0 && b > a && a.is_finite() && b.is_finite()) {
+            return Err(format!("--window {a}:{b} is out of range: need 0 <= start < end (in blocks of {} time units)", cfg.block).into());
+        }
+        if b > blocks * (1.0 + 1e-9) {
+            return Err(format!("--window {a}:{b} ends after the dump: its last frame is at {blocks:.3} blocks of {} time units", cfg.block).into());
+        }
+        cfg.t_measure = a * cfg.block;
+        cfg.t_end = b * cfg.block;
+    }
+    ensure_dir(out)?;
+    // frames after an asked window's end are left out (half a step of slack for the rounding)
+    let t_cut = match s.window {
+        Some(_) => cfg.t_end + 0.5 * dt,
+        None => f64::INFINITY,
+    };
+    let mut m = Measure::new(cfg, 1, out)?;
+    let masses: Option<Vec<f64>> = s
+        .scene
+        .as_ref()
+        .map(|b| b.spheres.iter().map(|s| s.d.powi(3)).collect());
+    let f = std::fs::File::open(&s.dump)?;
+    let mut natoms = None;
+    dump::read_frames(BufReader::new(f), |fr| {
+        let n = *natoms.get_or_insert(fr.ids.len());
+        if fr.ids.len() != n {
+            return Err(dump::DumpError::Format {
+                line: 0,
+                what: format!(
+                    "frame at step {} has {} atoms, the first had {n}",
+                    fr.step,
+                    fr.ids.len()
+                ),
+            });
+        }
+        let ones;
+        let mass: &[f64] = match (&fr.m, &masses) {
+            (Some(mm), _) => mm,
+            (None, Some(ms)) if ms.len() == n => ms,
+            (None, Some(ms)) => {
+                return Err(dump::DumpError::Format {
+                    line: 0,
+                    what: format!(
+                        "the dump has {n} atoms, the scene {} mobile spheres",
+                        ms.len()
+                    ),
+                });
+            }
+            (None, None) => {
+                ones = vec![1.0; n];
+                &ones
+            }
+        };
+        let t = (fr.step - step0) as f64 * dt;
+        if t > t_cut {
+            return Ok(());
+        }
+        m.sample(t, &fr.x, &fr.v, mass)
+            .map_err(|e| dump::DumpError::Format {
+                line: 0,
+                what: e.to_string(),
+            })
+    })?;
+    let summary = DumpAnalysis {
+        source: match s.engine {
+            Engine::Lammps => "lammps",
+            Engine::Granvdf => "granvdf",
+        }
+        .into(),
+        dump: s.dump.display().to_string(),
+        scene: s.scene.as_ref().map(|b| b.name.clone()),
+        frames: nframes,
+        first_step: first,
+        last_step: last,
+        dt,
+        time_zero_step: step0,
+        particles: natoms,
+        simulated_time: (last - step0) as f64 * dt,
+        measure: m.finish_outputs()?,
+    };
+    write_json(&out.join("summary.json"), &serde_json::to_value(&summary)?)?;
+    Ok(summary)
+}
