@@ -379,3 +379,53 @@ pub fn run_scene(
     write_json(&dir.join("summary.json"), &serde_json::to_value(&summary)?)?;
     Ok(summary)
 }
+
+/// What `granvdf bench dem` prints: the speed of a scene stepped from rest, one line.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DemBench {
+    pub bench: String,
+    pub scene: String,
+    pub particles: usize,
+    pub fixed_spheres: usize,
+    pub steps: u64,
+    pub threads: usize,
+    pub cores: usize,
+    pub wall_seconds: f64,
+    pub steps_per_second: f64,
+    pub particle_steps_per_second: f64,
+    pub neighbor_rebuilds: u64,
+    pub spatial_sort: bool,
+}
+
+/// Times `steps` steps of `scene` from rest on `threads` workers (default: every core), with or
+/// without the spatial sort of the spheres in memory; no observer, no output.
+pub fn bench(
+    scene: &Scene,
+    steps: u64,
+    threads: Option<usize>,
+    spatial_sort: bool,
+) -> Result<DemBench> {
+    let mut built = scene.build()?;
+    built.config.spatial_sort = spatial_sort;
+    let mut sys = System::new(built.config, &built.spheres, &built.fixed)?;
+    let (threads, secs) = with_threads(threads, || {
+        let t0 = Instant::now();
+        sys.run(steps);
+        t0.elapsed().as_secs_f64()
+    })?;
+    let sps = steps as f64 / secs;
+    Ok(DemBench {
+        bench: "dem".into(),
+        scene: built.name,
+        particles: sys.len(),
+        fixed_spheres: built.fixed.len(),
+        steps,
+        threads,
+        cores: cores(),
+        wall_seconds: secs,
+        steps_per_second: sps,
+        particle_steps_per_second: sps * sys.len() as f64,
+        neighbor_rebuilds: sys.counters().neighbor_rebuilds,
+        spatial_sort,
+    })
+}

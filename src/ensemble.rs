@@ -246,8 +246,20 @@ pub fn run_ensemble(
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<LangevinSummary> {
     job.validate()?;
-    let (_, pool) = crate::dem::thread_pool(Some(job.threads))?;
     ensure_dir(&job.out)?;
+    let (summary, out) = simulate(&mut job, progress)?;
+    write_outputs(&job, &out, &summary)?;
+    Ok(summary)
+}
+
+/// Runs the ensemble of `job` and returns its summary and the raw outcome (histograms,
+/// correlations, paths); nothing is written (`job.out` is not used).
+pub fn simulate(
+    job: &mut EnsembleJob,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<(LangevinSummary, Outcome)> {
+    job.validate()?;
+    let (_, pool) = crate::dem::thread_pool(Some(job.threads))?;
     let t0 = Instant::now();
     let out = match &job.interacting {
         Some(i) => {
@@ -256,18 +268,23 @@ pub fn run_ensemble(
         None => pool.install(|| run_free(&job.cfg, job.scheme, progress))?,
     };
     let wall = t0.elapsed().as_secs_f64();
-    write_outputs(&job, &out, wall)
+    Ok((summary_of(job, &out, wall), out))
+}
+
+/// The closed forms of the job's model, for free particles only.
+fn stationary(job: &EnsembleJob) -> Option<Stationary> {
+    let cfg = &job.cfg;
+    Stationary::new(cfg.dim, cfg.gamma, cfg.noise)
+        .ok()
+        .filter(|_| job.interacting.is_none())
 }
 
 /// Writes summary.json, the histograms, the correlations, the paths and the figure of a finished
 /// ensemble into `job.out`; returns the summary.
-fn write_outputs(job: &EnsembleJob, out: &Outcome, wall: f64) -> Result<LangevinSummary> {
+fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
     let cfg = &job.cfg;
-    // the closed forms hold for free particles only
     let free_particles = job.interacting.is_none();
-    let st = Stationary::new(cfg.dim, cfg.gamma, cfg.noise)
-        .ok()
-        .filter(|_| free_particles);
+    let st = stationary(job);
     let ex = |f: &dyn Fn(&Stationary) -> f64| st.as_ref().map(f);
     let var = out.var_component();
     let flat = out.flatness();
@@ -285,7 +302,7 @@ fn write_outputs(job: &EnsembleJob, out: &Outcome, wall: f64) -> Result<Langevin
         })
         .collect();
     let free = cfg.gamma > 0.0 && free_particles;
-    let summary = LangevinSummary {
+    LangevinSummary {
         dim: cfg.dim,
         gamma: cfg.gamma,
         noise: cfg.noise,
@@ -329,7 +346,14 @@ fn write_outputs(job: &EnsembleJob, out: &Outcome, wall: f64) -> Result<Langevin
         interacting: job.interacting.as_ref().map(|i| i.summary.clone()),
         hist_component_outside: out.component_outside(),
         hist_speed_outside: out.speed_outside(),
-    };
+    }
+}
+
+/// Writes the histograms, correlations, paths, the figure and summary.json (last) into `job.out`.
+fn write_outputs(job: &EnsembleJob, out: &Outcome, summary: &LangevinSummary) -> Result {
+    let cfg = &job.cfg;
+    let st = stationary(job);
+    let ex = |f: &dyn Fn(&Stationary) -> f64| st.as_ref().map(f);
     let n_comp: u64 = out.total.hist_component.iter().sum();
     let hist = out.component_histogram();
     let w = 2.0 * cfg.observe.hist_range / hist.len() as f64;
@@ -364,6 +388,18 @@ fn write_outputs(job: &EnsembleJob, out: &Outcome, wall: f64) -> Result<Langevin
         )?;
     }
     write_atomic(&job.out.join("hist_speed.csv"), s.as_bytes())?;
+    write_correlations(job, out)?;
+    figure(job, comp_pts, exact_pts)?;
+    // last: the folder's marker of finished results
+    write_json(
+        &job.out.join("summary.json"),
+        &serde_json::to_value(summary)?,
+    )?;
+    Ok(())
+}
+
+/// correlations.csv (VACF and MSD against the lag) and, when paths were kept, paths.csv.
+fn write_correlations(job: &EnsembleJob, out: &Outcome) -> Result {
     let mut s = String::from("lag,vacf,msd\n");
     for ((t, v), (_, x)) in out.vacf().iter().zip(out.msd()) {
         writeln!(s, "{t},{v},{x}")?;
@@ -382,6 +418,12 @@ fn write_outputs(job: &EnsembleJob, out: &Outcome, wall: f64) -> Result<Langevin
         }
         write_atomic(&job.out.join("paths.csv"), s.as_bytes())?;
     }
+    Ok(())
+}
+
+/// hist_component.png: the measured x-marginal against the exact one where it is known.
+fn figure(job: &EnsembleJob, comp_pts: Vec<(f64, f64)>, exact_pts: Vec<(f64, f64)>) -> Result {
+    let cfg = &job.cfg;
     let title = format!(
         "u_x histogram, d = {}, {} scheme, dt = {}",
         cfg.dim,
@@ -403,12 +445,7 @@ fn write_outputs(job: &EnsembleJob, out: &Outcome, wall: f64) -> Result<Langevin
         false,
         (800, 560),
     )?;
-    // last: the folder's marker of finished results
-    write_json(
-        &job.out.join("summary.json"),
-        &serde_json::to_value(&summary)?,
-    )?;
-    Ok(summary)
+    Ok(())
 }
 
 /// What `granvdf bench langevin` prints: the cost of a free ensemble with histograms, one line.

@@ -1,17 +1,13 @@
 //! `granvdf dem ...`, `granvdf scene ...`, `granvdf bench dem`.
 
-use crate::dem::{
-    self, apply_overrides, cores, load_scene, with_threads, RunOptions, RunPlan, StageHook,
-};
+use crate::dem::{self, apply_overrides, load_scene, RunOptions, RunPlan, StageHook};
 use crate::output::progress_bar;
 use crate::Result;
 use clap::{Args, Subcommand};
 use granvdf_dem::presets;
 use granvdf_dem::scene::{ScatterSpec, Scene};
-use granvdf_dem::System;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
 
 #[derive(Subcommand)]
 pub enum DemCmd {
@@ -100,31 +96,8 @@ pub fn bench(a: BenchDemArgs) -> Result {
             s
         }
     };
-    let mut built = scene.build()?;
-    built.config.spatial_sort = !a.no_sort;
-    let mut sys = System::new(built.config, &built.spheres, &built.fixed)?;
-    let (threads, secs) = with_threads(a.threads, || {
-        let t0 = Instant::now();
-        sys.run(a.steps);
-        t0.elapsed().as_secs_f64()
-    })?;
-    let sps = a.steps as f64 / secs;
-    let cores = cores();
-    let line = serde_json::json!({
-        "bench": "dem",
-        "scene": built.name,
-        "particles": sys.len(),
-        "fixed_spheres": built.fixed.len(),
-        "steps": a.steps,
-        "threads": threads,
-        "cores": cores,
-        "wall_seconds": secs,
-        "steps_per_second": sps,
-        "particle_steps_per_second": sps * sys.len() as f64,
-        "neighbor_rebuilds": sys.counters().neighbor_rebuilds,
-        "spatial_sort": !a.no_sort,
-    });
-    println!("{line}");
+    let line = crate::dem::bench(&scene, a.steps, a.threads, !a.no_sort)?;
+    println!("{}", serde_json::to_string(&line)?);
     Ok(())
 }
 

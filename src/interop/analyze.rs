@@ -48,10 +48,9 @@ fn scan_steps(path: &Path) -> Result<(u64, u64, usize)> {
     Ok((first, last, n))
 }
 
-/// Runs the measurements of a granvdf run on the dump's frames and writes their files and
-/// summary.json (last) into `out`.
-pub fn analyze_dump(s: &AnalyzeSettings, out: &Path) -> Result<DumpAnalysis> {
-    let (first, last, nframes) = scan_steps(&s.dump)?;
+/// The time step, the step at t = 0 and the measurement settings of a dump whose frames run
+/// from step `first` to `last`, the asked window checked against them.
+fn timing(s: &AnalyzeSettings, first: u64, last: u64) -> Result<(f64, u64, MeasureConfig)> {
     let (dt, step0, mut cfg) = match &s.scene {
         Some(b) => {
             let step0 = match s.engine {
@@ -97,6 +96,14 @@ pub fn analyze_dump(s: &AnalyzeSettings, out: &Path) -> Result<DumpAnalysis> {
         cfg.t_measure = a * cfg.block;
         cfg.t_end = b * cfg.block;
     }
+    Ok((dt, step0, cfg))
+}
+
+/// Runs the measurements of a granvdf run on the dump's frames and writes their files and
+/// summary.json (last) into `out`.
+pub fn analyze_dump(s: &AnalyzeSettings, out: &Path) -> Result<DumpAnalysis> {
+    let (first, last, nframes) = scan_steps(&s.dump)?;
+    let (dt, step0, cfg) = timing(s, first, last)?;
     ensure_dir(out)?;
     // frames after an asked window's end are left out (half a step of slack for the rounding)
     let t_cut = match s.window {
