@@ -13,7 +13,7 @@ use granvdf_dem::run::{CheckpointPlan, Observer, Runner, Stage};
 use granvdf_dem::scene::{Built, Scene};
 use granvdf_dem::System;
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
@@ -36,6 +36,61 @@ pub fn load_scene(what: &str) -> Result<Scene> {
         )
     })?;
     Ok(Scene::from_toml(&text).map_err(|e| format!("{what}: {e}"))?)
+}
+
+/// Where a run goes: a new run of a scene into a folder that holds none, or the continuation of
+/// the run in a folder (its own scene.toml and checkpoint).
+#[derive(Clone, Debug)]
+pub enum RunTarget {
+    New { scene: Box<Scene>, out: PathBuf },
+    Resume(PathBuf),
+}
+
+/// A run ready to start: its folder and scene, whether it starts from step 0, and whether that
+/// is a restart of a folder stopped before its first checkpoint.
+#[derive(Clone, Debug)]
+pub struct OpenRun {
+    pub dir: PathBuf,
+    pub scene: Scene,
+    pub fresh: bool,
+    pub restarted: bool,
+}
+
+/// The default output folder of a scene given by name: out/NAME with / as -.
+pub fn default_out(scene: &str) -> PathBuf {
+    PathBuf::from("out").join(scene.trim_end_matches(".toml").replace('/', "-"))
+}
+
+/// Resolves a run target; refuses a new run into a folder that holds one (nothing is
+/// overwritten) and a resume of a folder that is not a run.
+pub fn open_run(t: RunTarget) -> Result<OpenRun> {
+    match t {
+        RunTarget::Resume(d) => {
+            let path = d.join("scene.toml");
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| format!("{}: {e} (is it a granvdf run folder?)", path.display()))?;
+            let scene = Scene::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+            // stopped before its first checkpoint (during set-up): nothing was recorded, start over
+            let has_checkpoint = d.join("checkpoint.bin").exists();
+            Ok(OpenRun {
+                dir: d,
+                scene,
+                fresh: !has_checkpoint,
+                restarted: !has_checkpoint,
+            })
+        }
+        RunTarget::New { scene, out } => {
+            if out.join("checkpoint.bin").exists() || out.join("summary.json").exists() {
+                return Err(format!("{} already holds a run; continue it with --resume {0} or choose another --out (nothing was overwritten)", out.display()).into());
+            }
+            Ok(OpenRun {
+                dir: out,
+                scene: *scene,
+                fresh: true,
+                restarted: false,
+            })
+        }
+    }
 }
 
 /// Most worker threads `--threads` accepts.

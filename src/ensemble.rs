@@ -152,6 +152,8 @@ pub struct EnsembleSettings {
     pub time_blocks: Option<usize>,
     /// Worker threads (0: every core).
     pub threads: usize,
+    /// Keep every trajectory's final velocity in the outcome (for scripts; not written).
+    pub keep_final: bool,
 }
 
 impl Default for EnsembleSettings {
@@ -177,6 +179,7 @@ impl Default for EnsembleSettings {
             path_every: 10,
             time_blocks: None,
             threads: 0,
+            keep_final: false,
         }
     }
 }
@@ -219,6 +222,7 @@ impl EnsembleSettings {
                     .max(1.0) as usize,
                 paths: self.paths,
                 path_every: self.path_every,
+                keep_final: self.keep_final,
             },
             time_blocks: self.time_blocks.unwrap_or(if interacting { 20 } else { 1 }),
         }
@@ -349,41 +353,76 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
     }
 }
 
-/// Writes the histograms, correlations, paths, the figure and summary.json (last) into `job.out`.
-fn write_outputs(job: &EnsembleJob, out: &Outcome, summary: &LangevinSummary) -> Result {
+/// A histogram of an ensemble: bin centres, counts, the density (counts over all in-range
+/// counts and the bin width) and the exact density at the centres where a closed form holds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Histogram {
+    pub x: Vec<f64>,
+    pub count: Vec<u64>,
+    pub density: Vec<f64>,
+    pub exact: Option<Vec<f64>>,
+}
+
+/// The component (u_x) and speed histograms of an outcome of `job`.
+pub fn histograms(job: &EnsembleJob, out: &Outcome) -> (Histogram, Histogram) {
     let cfg = &job.cfg;
     let st = stationary(job);
-    let ex = |f: &dyn Fn(&Stationary) -> f64| st.as_ref().map(f);
-    let n_comp: u64 = out.total.hist_component.iter().sum();
+    let make =
+        |bins: Vec<(f64, u64)>, total: u64, width: f64, pdf: &dyn Fn(&Stationary, f64) -> f64| {
+            Histogram {
+                x: bins.iter().map(|b| b.0).collect(),
+                count: bins.iter().map(|b| b.1).collect(),
+                density: bins
+                    .iter()
+                    .map(|b| b.1 as f64 / (total as f64 * width))
+                    .collect(),
+                exact: st
+                    .as_ref()
+                    .map(|s| bins.iter().map(|b| pdf(s, b.0)).collect()),
+            }
+        };
     let hist = out.component_histogram();
     let w = 2.0 * cfg.observe.hist_range / hist.len() as f64;
+    let comp = make(hist, out.total.hist_component.iter().sum(), w, &|s, u| {
+        s.component_pdf(u)
+    });
+    let sh = out.speed_histogram();
+    let ws = cfg.observe.hist_range / sh.len() as f64;
+    let speed = make(sh, out.total.hist_speed.iter().sum(), ws, &|s, r| {
+        s.speed_pdf(r)
+    });
+    (comp, speed)
+}
+
+/// Writes the histograms, correlations, paths, the figure and summary.json (last) into `job.out`.
+fn write_outputs(job: &EnsembleJob, out: &Outcome, summary: &LangevinSummary) -> Result {
+    let (comp, speed) = histograms(job, out);
     let mut s = String::from("u,count,density,exact_density\n");
     let mut comp_pts = Vec::new();
     let mut exact_pts = Vec::new();
-    for (u, n) in &hist {
-        let dens = *n as f64 / (n_comp as f64 * w);
-        let e = ex(&|st| st.component_pdf(*u));
+    for k in 0..comp.x.len() {
+        let (u, n, dens) = (comp.x[k], comp.count[k], comp.density[k]);
+        let e = comp.exact.as_ref().map(|e| e[k]);
         writeln!(
             s,
             "{u},{n},{dens},{}",
             e.map_or(String::new(), |v| v.to_string())
         )?;
-        comp_pts.push((*u, dens));
+        comp_pts.push((u, dens));
         if let Some(e) = e {
-            exact_pts.push((*u, e));
+            exact_pts.push((u, e));
         }
     }
     write_atomic(&job.out.join("hist_component.csv"), s.as_bytes())?;
-    let sh = out.speed_histogram();
-    let ws = cfg.observe.hist_range / sh.len() as f64;
-    let n_sp: u64 = out.total.hist_speed.iter().sum();
     let mut s = String::from("speed,count,density,exact_density\n");
-    for (r, n) in &sh {
-        let e = ex(&|st| st.speed_pdf(*r));
+    for k in 0..speed.x.len() {
+        let e = speed.exact.as_ref().map(|e| e[k]);
         writeln!(
             s,
-            "{r},{n},{},{}",
-            *n as f64 / (n_sp as f64 * ws),
+            "{},{},{},{}",
+            speed.x[k],
+            speed.count[k],
+            speed.density[k],
             e.map_or(String::new(), |v| v.to_string())
         )?;
     }

@@ -84,12 +84,12 @@ impl ModelSummary {
 }
 
 /// P_st as a function of the velocity, and its mass on the truncated domain.
-type Reference = (Box<dyn Fn([f64; 2]) -> f64>, f64);
+pub type Reference = (Box<dyn Fn([f64; 2]) -> f64>, f64);
 
 /// P_st where it is known (force-free Coulomb friction): (P_st, P_st renormalised on the domain).
 /// Taken from the model itself: None unless it is isotropic Coulomb friction with no external or
 /// user drift.
-fn reference(grid: Grid, model: &FpModel) -> Option<Reference> {
+pub fn reference(grid: Grid, model: &FpModel) -> Option<Reference> {
     let Friction::Coulomb { gamma } = model.friction else {
         return None;
     };

@@ -169,7 +169,14 @@ pub struct Outcome {
     pub total: Accum,
     /// Stored paths, by trajectory index.
     pub paths: Vec<Path>,
+    /// Final velocities, `dim` components per trajectory in index order (empty unless
+    /// `observe.keep_final`).
+    pub final_velocities: Vec<f64>,
 }
+
+/// What a chunk of trajectories returns: its accumulators (one per time block), its stored
+/// paths and, when kept, its final velocities.
+type Chunk = (Vec<Accum>, Vec<Path>, Vec<f64>);
 
 /// Draws noise variates of one law, one per lane from the lane's stream; monomorphised into
 /// the loop.
@@ -265,7 +272,7 @@ fn run_with_noise<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
 ) -> Result<Outcome, LangevinError> {
     let chunk = cfg.chunk_size();
     let n_chunks = cfg.particles.div_ceil(chunk);
-    let results: Vec<(Vec<Accum>, Vec<Path>)> = (0..n_chunks)
+    let results: Vec<Chunk> = (0..n_chunks)
         .into_par_iter()
         .map(|i| {
             let first = i * chunk;
@@ -281,7 +288,9 @@ fn run_with_noise<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
         chunks.resize(cfg.time_blocks, Accum::new(&cfg.observe));
     }
     let mut paths = Vec::new();
-    for (blocks, p) in results {
+    let mut final_velocities = Vec::new();
+    for (blocks, p, f) in results {
+        final_velocities.extend(f);
         for (b, acc) in blocks.into_iter().enumerate() {
             total.merge(&acc);
             if cfg.time_blocks > 1 {
@@ -297,6 +306,7 @@ fn run_with_noise<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
         chunks,
         total,
         paths,
+        final_velocities,
     })
 }
 
@@ -370,7 +380,7 @@ fn run_chunk_dispatch<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
     noise: &N,
     first: usize,
     count: usize,
-) -> (Vec<Accum>, Vec<Path>) {
+) -> Chunk {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2")
@@ -392,7 +402,7 @@ unsafe fn run_chunk_avx2<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen
     noise: &N,
     first: usize,
     count: usize,
-) -> (Vec<Accum>, Vec<Path>) {
+) -> Chunk {
     run_chunk::<D, S, P, N>(cfg, scheme, pot, noise, first, count)
 }
 
@@ -404,7 +414,7 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
     noise: &N,
     first: usize,
     count: usize,
-) -> (Vec<Accum>, Vec<Path>) {
+) -> Chunk {
     let t = normal::tables();
     let o = &cfg.observe;
     let c = StepConsts::new(cfg.gamma, cfg.noise, cfg.dt);
@@ -413,6 +423,7 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
     let block_of = |m: usize| (m - 1) * cfg.time_blocks / cfg.steps.max(1);
     let mut ring = CorrRing::<D>::new(o.corr_lags);
     let mut paths = Vec::new();
+    let mut finals = Vec::new();
     let total_steps = cfg.burn_in + cfg.steps;
     let mut xi: [Lane; D] = [[0.0; LANES]; D];
     for g in (first..first + count).step_by(LANES) {
@@ -481,6 +492,11 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
             );
         }
         paths.extend(group_paths);
+        if o.keep_final {
+            for k in 0..active {
+                finals.extend((0..D).map(|c| s.u[c][k]));
+            }
+        }
     }
-    (accs, paths)
+    (accs, paths, finals)
 }

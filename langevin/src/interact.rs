@@ -476,10 +476,18 @@ pub fn run_interacting<const D: usize, S: Scheme, L: PairLaw, P: Potential<D>>(
     }
     let mut total = Accum::new(o);
     chunks.iter().for_each(|c| total.merge(c));
+    let mut final_velocities = Vec::new();
+    if o.keep_final {
+        for i in 0..sys.n {
+            let (g, k) = (i / LANES, i % LANES);
+            final_velocities.extend((0..D).map(|c| sys.groups[g].u[c][k]));
+        }
+    }
     Ok(Outcome {
         config: b.clone(),
         chunks,
         total,
         paths,
+        final_velocities,
     })
 }

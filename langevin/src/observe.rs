@@ -25,6 +25,8 @@ pub struct ObserveConfig {
     pub paths: usize,
     /// Steps between two stored path points, >= 1.
     pub path_every: usize,
+    /// Keep every trajectory's final velocity ([`crate::ensemble::Outcome::final_velocities`]).
+    pub keep_final: bool,
 }
 
 impl Default for ObserveConfig {
@@ -38,6 +40,7 @@ impl Default for ObserveConfig {
             corr_every: 1,
             paths: 0,
             path_every: 1,
+            keep_final: false,
         }
     }
 }

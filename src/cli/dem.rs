@@ -1,11 +1,13 @@
 //! `granvdf dem ...`, `granvdf scene ...`, `granvdf bench dem`.
 
-use crate::dem::{self, apply_overrides, load_scene, RunOptions, RunPlan, StageHook};
+use crate::dem::{
+    self, apply_overrides, load_scene, OpenRun, RunOptions, RunPlan, RunTarget, StageHook,
+};
 use crate::output::progress_bar;
 use crate::Result;
 use clap::{Args, Subcommand};
 use granvdf_dem::presets;
-use granvdf_dem::scene::{ScatterSpec, Scene};
+use granvdf_dem::scene::ScatterSpec;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -157,29 +159,26 @@ pub fn run(c: DemCmd) -> Result {
 }
 
 fn run_scene(a: RunArgs) -> Result {
-    let (dir, mut scene, fresh) = match (&a.resume, &a.out, &a.scene) {
+    let target = match (&a.resume, &a.out, &a.scene) {
         (Some(_), Some(_), _) | (Some(_), _, Some(_)) => {
             return Err("--resume DIR continues the run in DIR with its own scene.toml: give no scene and no --out".into())
         }
-        (Some(d), None, None) => {
-            let text = std::fs::read_to_string(d.join("scene.toml")).map_err(|e| format!("{}: {e} (is it a granvdf run folder?)", d.join("scene.toml").display()))?;
-            let scene = Scene::from_toml(&text).map_err(|e| format!("{}: {e}", d.join("scene.toml").display()))?;
-            // stopped before its first checkpoint (during set-up): nothing was recorded, start over
-            let has_checkpoint = d.join("checkpoint.bin").exists();
-            if !has_checkpoint {
-                eprintln!("granvdf: {} has no checkpoint yet (the run stopped during its set-up): starting it again from step 0", d.display());
-            }
-            (d.clone(), scene, !has_checkpoint)
-        }
-        (None, out, Some(s)) => {
-            let dir = out.clone().unwrap_or_else(|| PathBuf::from("out").join(s.trim_end_matches(".toml").replace('/', "-")));
-            if dir.join("checkpoint.bin").exists() || dir.join("summary.json").exists() {
-                return Err(format!("{} already holds a run; continue it with --resume {0} or choose another --out (nothing was overwritten)", dir.display()).into());
-            }
-            (dir, load_scene(s)?, true)
-        }
+        (Some(d), None, None) => RunTarget::Resume(d.clone()),
+        (None, out, Some(s)) => RunTarget::New {
+            scene: Box::new(load_scene(s)?),
+            out: out.clone().unwrap_or_else(|| dem::default_out(s)),
+        },
         (None, _, None) => return Err("give a scene (a preset such as paper/steady-1000-6.5, or a TOML file), or --resume DIR".into()),
     };
+    let OpenRun {
+        dir,
+        mut scene,
+        fresh,
+        restarted,
+    } = dem::open_run(target)?;
+    if restarted {
+        eprintln!("granvdf: {} has no checkpoint yet (the run stopped during its set-up): starting it again from step 0", dir.display());
+    }
     if a.resume.is_none() {
         apply_overrides(&mut scene, a.particles, a.cycles, a.seed)?;
     } else if a.particles.is_some() || a.seed.is_some() {

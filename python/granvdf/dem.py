@@ -1,0 +1,88 @@
+"""DEM runs of the vibrated quasi-2D bed and their run folders."""
+
+import csv
+import json
+import os
+
+import numpy as np
+
+from . import _granvdf
+
+
+def presets():
+    """{name: one-line description} of the built-in scenes."""
+    return dict(_granvdf.dem_presets())
+
+
+def scene_toml(scene):
+    """The scene file text of a preset name, a TOML file or a dict (keys as in a scene file),
+    checked: it must build."""
+    if isinstance(scene, dict):
+        return _granvdf.scene_toml(None, json.dumps(scene))
+    return _granvdf.scene_toml(str(scene), None)
+
+
+def run(scene=None, out=None, cycles=None, particles=None, seed=None, threads=None, resume=None):
+    """Runs `scene` (a preset name such as "paper/steady-1000-6.5", a TOML file path, or a dict
+    of scene keys) into the folder `out`, or continues the run in `resume`. The GIL is released
+    while the bed steps; Ctrl-C writes a checkpoint of the current step and raises
+    KeyboardInterrupt (continue with run(resume=out)). Returns the summary dict (summary.json)."""
+    if resume is not None:
+        text = _granvdf.dem_run(None, None, None, os.fspath(resume), cycles, particles, seed,
+                                threads)
+    elif isinstance(scene, dict):
+        if out is None:
+            raise _granvdf.GranvdfError("out: a scene given as a dict needs an output folder")
+        toml = _granvdf.scene_toml(None, json.dumps(scene))
+        text = _granvdf.dem_run(None, toml, os.fspath(out), None, cycles, particles, seed,
+                                threads)
+    elif scene is not None:
+        text = _granvdf.dem_run(os.fspath(scene), None, None if out is None else os.fspath(out),
+                                None, cycles, particles, seed, threads)
+    else:
+        raise _granvdf.GranvdfError("give a scene (preset, TOML file or dict) or resume=RUN_DIR")
+    return json.loads(text)
+
+
+def _table(path):
+    """A CSV with a header row (lines starting with # skipped) as {column: float array}."""
+    with open(path, newline="") as f:
+        rows = [r for r in csv.reader(line for line in f if not line.startswith("#"))]
+    if not rows:
+        return {}
+    head, body = rows[0], rows[1:]
+    cols = {}
+    for k, name in enumerate(head):
+        vals = []
+        for r in body:
+            try:
+                vals.append(float(r[k]) if r[k] != "" else np.nan)
+            except ValueError:
+                vals.append(np.nan)
+        cols[name] = np.array(vals)
+    return cols
+
+
+TABLES = ("vdf_h", "vdf_z", "cycles", "msd", "series", "energy", "phase")
+
+
+def load(run_dir, frames=False):
+    """Reads a run folder (of `dem run`, or of `analyze`): {"summary": dict, "vdf_h": {column:
+    array}, "vdf_z", "cycles", "msd", "series", "energy", "phase": ...} for the files present.
+    frames=True gives pandas DataFrames instead of column dicts (pandas needed then only)."""
+    run_dir = os.fspath(run_dir)
+    path = os.path.join(run_dir, "summary.json")
+    if not os.path.exists(path):
+        raise _granvdf.GranvdfError(f"{run_dir}: no summary.json (is it a finished granvdf run folder?)")
+    with open(path) as f:
+        out = {"summary": json.load(f)}
+    for name in TABLES:
+        p = os.path.join(run_dir, name + ".csv")
+        if os.path.exists(p):
+            out[name] = _table(p)
+    if frames:
+        import pandas as pd
+        for name in TABLES:
+            if name in out:
+                out[name] = pd.DataFrame(out[name])
+    return out

@@ -1,0 +1,513 @@
+//! `granvdf._granvdf`: the native half of the Python package. Each function calls the granvdf
+//! library, returns its typed summary as JSON text (the Python half turns it into a dict with
+//! the same keys as the CLI's summary.json) and its arrays as numpy arrays. Errors are raised as
+//! `granvdf.GranvdfError` with the library's message (the key, the value, the range).
+
+use granvdf::ensemble::{self, EnsembleSettings};
+use granvdf::fit::{self, ErrorScale, FitOptions};
+use granvdf::fokker_planck::{self, Problem, RelaxSettings};
+use granvdf_langevin::exact::{self, Stationary};
+use granvdf_langevin::normal::NoiseLaw;
+use granvdf_langevin::scheme::SchemeKind;
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
+use pyo3::create_exception;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+create_exception!(
+    granvdf,
+    GranvdfError,
+    pyo3::exceptions::PyValueError,
+    "A granvdf input or run error; the message names the field and its allowed range."
+);
+
+fn err(e: impl std::fmt::Display) -> PyErr {
+    GranvdfError::new_err(e.to_string())
+}
+
+fn json(v: &impl serde::Serialize) -> PyResult<String> {
+    serde_json::to_string(v).map_err(err)
+}
+
+/// Parses a choice the way the CLI does (its value names, case-insensitive).
+fn choice<T: clap::ValueEnum>(field: &str, s: &str) -> PyResult<T> {
+    T::from_str(s, true).map_err(|_| {
+        let names: Vec<String> = T::value_variants()
+            .iter()
+            .filter_map(|v| v.to_possible_value().map(|p| p.get_name().to_string()))
+            .collect();
+        err(format!(
+            "{field} = '{s}' is not one of: {}",
+            names.join(", ")
+        ))
+    })
+}
+
+fn arr<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_vec(py, v)
+}
+
+/// A Langevin ensemble (free particles): the summary and, in a dict, the component and speed
+/// histograms, the VACF and MSD and, with `keep_final`, the final velocities (particles x dim).
+#[pyfunction]
+#[pyo3(signature = (dim, gamma, noise, dt, particles, steps, burn_in, scheme, seed, noise_law, threads, sample_every, hist_every, hist_bins, hist_range, corr_time, corr_lags, keep_final))]
+fn langevin_run<'py>(
+    py: Python<'py>,
+    dim: usize,
+    gamma: f64,
+    noise: f64,
+    dt: f64,
+    particles: usize,
+    steps: usize,
+    burn_in: usize,
+    scheme: &str,
+    seed: u64,
+    noise_law: &str,
+    threads: Option<usize>,
+    sample_every: usize,
+    hist_every: usize,
+    hist_bins: usize,
+    hist_range: f64,
+    corr_time: f64,
+    corr_lags: usize,
+    keep_final: bool,
+) -> PyResult<(String, Bound<'py, PyDict>)> {
+    let scheme: SchemeKind = scheme.parse().map_err(err)?;
+    let noise_law = match noise_law {
+        "gaussian" => NoiseLaw::Gaussian,
+        "three-point" => NoiseLaw::ThreePoint,
+        other => {
+            return Err(err(format!(
+                "noise_law = '{other}' is not one of: gaussian, three-point"
+            )))
+        }
+    };
+    let settings = EnsembleSettings {
+        dim,
+        gamma,
+        noise,
+        dt,
+        scheme,
+        noise_law,
+        seed,
+        sample_every,
+        hist_every,
+        particles,
+        steps,
+        burn_in,
+        corr_time,
+        corr_lags,
+        hist_bins,
+        hist_range,
+        threads: threads.unwrap_or(0),
+        keep_final,
+        ..EnsembleSettings::default()
+    };
+    let mut job = settings.job(None, PathBuf::new());
+    let (summary, out) = py
+        .detach(|| ensemble::simulate(&mut job, &|_| {}))
+        .map_err(err)?;
+    let (comp, speed) = ensemble::histograms(&job, &out);
+    let d = PyDict::new(py);
+    for (prefix, h) in [("component", comp), ("speed", speed)] {
+        d.set_item(format!("{prefix}_x"), arr(py, h.x))?;
+        d.set_item(format!("{prefix}_count"), PyArray1::from_vec(py, h.count))?;
+        d.set_item(format!("{prefix}_density"), arr(py, h.density))?;
+        if let Some(e) = h.exact {
+            d.set_item(format!("{prefix}_exact"), arr(py, e))?;
+        }
+    }
+    let (lag, vacf): (Vec<f64>, Vec<f64>) = out.vacf().into_iter().unzip();
+    let msd: Vec<f64> = out.msd().into_iter().map(|p| p.1).collect();
+    d.set_item("lag", arr(py, lag))?;
+    d.set_item("vacf", arr(py, vacf))?;
+    d.set_item("msd", arr(py, msd))?;
+    if keep_final {
+        let v = arr(py, out.final_velocities).reshape([particles, dim])?;
+        d.set_item("final_velocities", v)?;
+    }
+    Ok((json(&summary)?, d))
+}
+
+/// One closed form of the stationary Coulomb-Langevin law at each point of `x`:
+/// density (P_st at speed |u|), speed_pdf, speed_cdf, component_pdf, component_cdf.
+#[pyfunction]
+fn exact_eval<'py>(
+    py: Python<'py>,
+    what: &str,
+    dim: usize,
+    gamma: f64,
+    noise: f64,
+    x: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let st = Stationary::new(dim, gamma, noise).map_err(err)?;
+    let f: fn(&Stationary, f64) -> f64 = match what {
+        "density" => |s, x| s.density(x.abs()),
+        "speed_pdf" => |s, x| s.speed_pdf(x),
+        "speed_cdf" => |s, x| s.speed_cdf(x),
+        "component_pdf" => |s, x| s.component_pdf(x),
+        "component_cdf" => |s, x| s.component_cdf(x),
+        other => return Err(err(format!("unknown exact function '{other}'"))),
+    };
+    let xs = x.as_slice().map_err(err)?;
+    Ok(arr(py, xs.iter().map(|&u| f(&st, u)).collect()))
+}
+
+/// The scalar closed forms: <u_x^2>, flatness, <|u|^n> (n = 1..=4), <u_x^n> (even n to 8),
+/// D_x, T/m, the relaxation time and the normalisation, as JSON.
+#[pyfunction]
+fn exact_scalars(dim: usize, gamma: f64, noise: f64) -> PyResult<String> {
+    let st = Stationary::new(dim, gamma, noise).map_err(err)?;
+    let component_moments: Vec<f64> = [2, 4, 6, 8].map(|n| st.component_moment(n)).to_vec();
+    let speed_moments: Vec<f64> = (1..=4).map(|n| st.speed_moment(n)).collect();
+    let v = serde_json::json!({
+        "dim": dim, "gamma": gamma, "noise": noise, "a": st.a(),
+        "var_component": st.component_variance(),
+        "flatness": st.flatness(),
+        "flatness_sample_variance": st.flatness_sample_variance(),
+        "speed_moments": speed_moments,
+        "component_moments": component_moments,
+        "diffusion_x": exact::diffusion_x(dim, gamma, noise),
+        "temperature_over_mass": exact::temperature(1.0, dim, noise, gamma),
+        "relaxation_time": st.relaxation_time(gamma),
+        "normalisation": st.normalisation(),
+    });
+    json(&v)
+}
+
+fn problem(
+    dim: usize,
+    gamma: f64,
+    noise: f64,
+    cells: usize,
+    extent: Option<f64>,
+    grid: &str,
+    friction: &str,
+    eps: f64,
+    rule: &str,
+    external: [f64; 2],
+) -> PyResult<Problem> {
+    Ok(Problem {
+        dim,
+        gamma,
+        noise,
+        cells,
+        extent,
+        grid: choice("grid", grid)?,
+        friction: choice("friction", friction)?,
+        eps,
+        rule: choice("rule", rule)?,
+        external,
+    })
+}
+
+/// The Fokker-Planck steady state: the summary, the axis nodes and the density (a vector on
+/// the lines, nodes x nodes on the square, row = u_x) with P_st where it is known.
+#[pyfunction]
+#[pyo3(signature = (dim, gamma, noise, cells, extent, grid, friction, eps, rule, external, flat_start))]
+fn fp_steady<'py>(
+    py: Python<'py>,
+    dim: usize,
+    gamma: f64,
+    noise: f64,
+    cells: usize,
+    extent: Option<f64>,
+    grid: &str,
+    friction: &str,
+    eps: f64,
+    rule: &str,
+    external: [f64; 2],
+    flat_start: bool,
+) -> PyResult<(String, Bound<'py, PyDict>)> {
+    let p = problem(
+        dim, gamma, noise, cells, extent, grid, friction, eps, rule, external,
+    )?;
+    let (g, model) = p.build().map_err(err)?;
+    let (summary, density) = py
+        .detach(|| fokker_planck::steady(g, &model, flat_start))
+        .map_err(err)?;
+    let d = PyDict::new(py);
+    let axis = g.axis();
+    let n = axis.len();
+    let exact = fokker_planck::reference(g, &model).map(|(f, _)| {
+        (0..g.len())
+            .map(|k| f(g.point(&axis, k)))
+            .collect::<Vec<f64>>()
+    });
+    let square = matches!(g, granvdf_langevin::fp::Grid::Cartesian { .. });
+    let shape = |v: Vec<f64>| -> PyResult<Bound<'py, PyAny>> {
+        let a = arr(py, v);
+        Ok(if square {
+            a.reshape([n, n])?.into_any()
+        } else {
+            a.into_any()
+        })
+    };
+    d.set_item("u", arr(py, axis.clone()))?;
+    d.set_item("p", shape(density.values)?)?;
+    if let Some(e) = exact {
+        d.set_item("p_st", shape(e)?)?;
+    }
+    Ok((json(&summary)?, d))
+}
+
+/// A Fokker-Planck relaxation from a Gaussian: the summary (with the fitted decay rate) and the
+/// recorded moments.
+#[pyfunction]
+#[pyo3(signature = (dim, gamma, noise, cells, extent, grid, friction, eps, rule, external, until, dt, scheme, centre, width, every))]
+fn fp_relax<'py>(
+    py: Python<'py>,
+    dim: usize,
+    gamma: f64,
+    noise: f64,
+    cells: usize,
+    extent: Option<f64>,
+    grid: &str,
+    friction: &str,
+    eps: f64,
+    rule: &str,
+    external: [f64; 2],
+    until: f64,
+    dt: f64,
+    scheme: &str,
+    centre: [f64; 2],
+    width: f64,
+    every: usize,
+) -> PyResult<(String, Bound<'py, PyDict>)> {
+    let p = problem(
+        dim, gamma, noise, cells, extent, grid, friction, eps, rule, external,
+    )?;
+    let (g, model) = p.build().map_err(err)?;
+    let s = RelaxSettings {
+        until,
+        dt,
+        scheme: choice("scheme", scheme)?,
+        centre,
+        width,
+        every,
+    };
+    let (summary, q) = py
+        .detach(|| fokker_planck::relax(g, &model, &s))
+        .map_err(err)?;
+    let d = PyDict::new(py);
+    for (k, v) in [
+        ("t", q.t),
+        ("speed2", q.speed2),
+        ("var_x", q.var_x),
+        ("flatness_x", q.flatness_x),
+        ("mean_x", q.mean_x),
+        ("fv_mass", q.fv_mass),
+        ("l1_to_steady", q.l1_to_steady),
+    ] {
+        d.set_item(k, arr(py, v))?;
+    }
+    Ok((json(&summary)?, d))
+}
+
+/// A DEM run of a scene (a preset name or TOML file in `scene`, or TOML text in `scene_text`)
+/// into `out`, or the continuation of the run in `resume`. The GIL is released while the bed
+/// steps; Ctrl-C writes a checkpoint of the current step and raises KeyboardInterrupt (continue
+/// with resume=out).
+#[pyfunction]
+#[pyo3(signature = (scene, scene_text, out, resume, cycles, particles, seed, threads))]
+fn dem_run(
+    py: Python<'_>,
+    scene: Option<String>,
+    scene_text: Option<String>,
+    out: Option<PathBuf>,
+    resume: Option<PathBuf>,
+    cycles: Option<f64>,
+    particles: Option<usize>,
+    seed: Option<u64>,
+    threads: Option<usize>,
+) -> PyResult<String> {
+    use granvdf::dem::{self, OpenRun, RunOptions, RunTarget};
+    let target = match (resume, scene, scene_text) {
+        (Some(d), None, None) => {
+            if particles.is_some() || seed.is_some() || out.is_some() {
+                return Err(err(
+                    "resume continues a run with its own scene: give no out, particles or seed",
+                ));
+            }
+            RunTarget::Resume(d)
+        }
+        (None, Some(name), None) => RunTarget::New {
+            scene: Box::new(dem::load_scene(&name).map_err(err)?),
+            out: out.unwrap_or_else(|| dem::default_out(&name)),
+        },
+        (None, None, Some(text)) => {
+            let scene = granvdf_dem::scene::Scene::from_toml(&text)
+                .map_err(|e| err(format!("scene: {e}")))?;
+            let out =
+                out.ok_or_else(|| err("out: a scene given as a dict needs an output folder"))?;
+            RunTarget::New {
+                scene: Box::new(scene),
+                out,
+            }
+        }
+        _ => {
+            return Err(err(
+                "give one of: a scene (preset, TOML file or dict), or resume=RUN_DIR",
+            ))
+        }
+    };
+    let resuming = matches!(target, RunTarget::Resume(_));
+    let OpenRun {
+        dir,
+        mut scene,
+        fresh,
+        ..
+    } = dem::open_run(target).map_err(err)?;
+    if resuming {
+        if let Some(c) = cycles {
+            scene.set_cycles(c);
+        }
+    } else {
+        dem::apply_overrides(&mut scene, particles, cycles, seed).map_err(err)?;
+    }
+    // one flag per call, set from the Python thread when a signal (Ctrl-C) arrives
+    let stop: &'static AtomicBool = Box::leak(Box::new(AtomicBool::new(false)));
+    let (result, signal) = py.detach(|| {
+        std::thread::scope(|sc| {
+            let h = sc.spawn(|| {
+                let opts = RunOptions {
+                    threads,
+                    steps: None,
+                    on_stage: None,
+                    stop: Some(stop),
+                };
+                dem::run_scene(&dir, &scene, fresh, opts, &mut |_| {}, &mut |_| {})
+            });
+            let mut signal = None;
+            while !h.is_finished() {
+                std::thread::sleep(std::time::Duration::from_millis(20));
+                if signal.is_none() {
+                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                        stop.store(true, Ordering::Relaxed);
+                        signal = Some(e);
+                    }
+                }
+            }
+            (h.join().expect("the run thread does not panic"), signal)
+        })
+    });
+    match (result, signal) {
+        (_, Some(e)) => Err(e),
+        (Ok(summary), None) => json(&summary),
+        (Err(e), None) => Err(err(e)),
+    }
+}
+
+/// A scene as TOML text, checked (it must build): from a preset name or file, or from JSON
+/// text of a dict (its keys as in a scene file).
+#[pyfunction]
+#[pyo3(signature = (scene=None, scene_json=None))]
+fn scene_toml(scene: Option<String>, scene_json: Option<String>) -> PyResult<String> {
+    let s = match (scene, scene_json) {
+        (Some(name), None) => granvdf::dem::load_scene(&name).map_err(err)?,
+        (None, Some(j)) => {
+            let v: toml::Value =
+                serde_json::from_str(&j).map_err(|e| err(format!("scene: {e}")))?;
+            let text = toml::to_string(&v).map_err(|e| err(format!("scene: {e}")))?;
+            granvdf_dem::scene::Scene::from_toml(&text).map_err(|e| err(format!("scene: {e}")))?
+        }
+        _ => return Err(err("give a scene name or a dict")),
+    };
+    s.build().map_err(|e| err(format!("scene: {e}")))?;
+    Ok(s.to_toml())
+}
+
+/// The preset names and their one-line descriptions.
+#[pyfunction]
+fn dem_presets() -> Vec<(String, String)> {
+    granvdf_dem::presets::names()
+        .into_iter()
+        .map(|n| {
+            let about = granvdf_dem::presets::about(&n).unwrap_or_default();
+            (n.to_string(), about.to_string())
+        })
+        .collect()
+}
+
+fn points(
+    t: &[f64],
+    d: &[f64],
+    sigma_d: &[f64],
+    t_err: Option<&[f64]>,
+) -> PyResult<Vec<fit::Point>> {
+    if t.len() != d.len() || t.len() != sigma_d.len() || t_err.is_some_and(|e| e.len() != t.len()) {
+        return Err(err(format!(
+            "T, D, sigma_D (and T_err) must have one length: got {}, {}, {}",
+            t.len(),
+            d.len(),
+            sigma_d.len()
+        )));
+    }
+    Ok((0..t.len())
+        .map(|k| fit::Point {
+            t: t[k],
+            t_err: t_err.map_or(0.0, |e| e[k]),
+            d: d[k],
+            d_err: sigma_d[k],
+            group: String::new(),
+        })
+        .collect())
+}
+
+/// D = a sqrt(T) + b ("sqrt") or D = a T^b + c ("power"), weighted by sigma_D (and T_err
+/// through the slope with effective_variance): the fit as JSON (params, cov, stderr, chi2, ...).
+#[pyfunction]
+#[pyo3(signature = (model, t, d, sigma_d, t_err, effective_variance, scale_by_chi2))]
+fn fit_law(
+    model: &str,
+    t: PyReadonlyArray1<'_, f64>,
+    d: PyReadonlyArray1<'_, f64>,
+    sigma_d: PyReadonlyArray1<'_, f64>,
+    t_err: Option<PyReadonlyArray1<'_, f64>>,
+    effective_variance: bool,
+    scale_by_chi2: bool,
+) -> PyResult<String> {
+    let te = t_err
+        .as_ref()
+        .map(|e| e.as_slice())
+        .transpose()
+        .map_err(err)?;
+    let pts = points(
+        t.as_slice().map_err(err)?,
+        d.as_slice().map_err(err)?,
+        sigma_d.as_slice().map_err(err)?,
+        te,
+    )?;
+    let opts = FitOptions {
+        effective_variance,
+        error_scale: if scale_by_chi2 {
+            ErrorScale::ReducedChi2
+        } else {
+            ErrorScale::Absolute
+        },
+    };
+    let r = match model {
+        "sqrt" => fit::fit_sqrt(&pts, &opts),
+        "power" => fit::fit_power(&pts, &opts, None),
+        other => return Err(err(format!("model = '{other}' is not one of: sqrt, power"))),
+    }
+    .map_err(err)?;
+    json(&r)
+}
+
+#[pymodule]
+fn _granvdf(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("GranvdfError", m.py().get_type::<GranvdfError>())?;
+    m.add_function(wrap_pyfunction!(langevin_run, m)?)?;
+    m.add_function(wrap_pyfunction!(exact_eval, m)?)?;
+    m.add_function(wrap_pyfunction!(exact_scalars, m)?)?;
+    m.add_function(wrap_pyfunction!(fp_steady, m)?)?;
+    m.add_function(wrap_pyfunction!(fp_relax, m)?)?;
+    m.add_function(wrap_pyfunction!(dem_run, m)?)?;
+    m.add_function(wrap_pyfunction!(scene_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(dem_presets, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_law, m)?)?;
+    Ok(())
+}

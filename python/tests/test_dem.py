@@ -1,0 +1,113 @@
+"""DEM runs from Python: run and load round trip, scenes as dicts, errors, the GIL released while
+the bed steps, Ctrl-C leaving a checkpoint that resumes."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import granvdf
+from granvdf import dem
+
+SMALL = dict(particles=60, cycles=0.15, threads=1)
+
+
+def test_a_preset_run_and_its_folder_load_back_the_same_numbers(tmp_run):
+    s = dem.run("paper/steady-1000-6.5", out=tmp_run, **SMALL)
+    assert s["particles"] == 60
+    with open(tmp_run / "summary.json") as f:
+        assert json.load(f) == s
+    r = dem.load(tmp_run)
+    assert r["summary"] == s
+    v = r["vdf_h"]
+    assert {"c_lo", "c_hi", "density", "count"} <= set(v)
+    assert v["count"].sum() > 0 and np.all(v["c_hi"] > v["c_lo"])
+    assert "series" in r and r["series"]["time"].size > 0
+    # the run's folder refuses a second run, naming the way out
+    with pytest.raises(granvdf.GranvdfError, match="already holds a run"):
+        dem.run("paper/steady-1000-6.5", out=tmp_run, **SMALL)
+
+
+def test_a_scene_as_a_dict_runs_like_its_toml_file(tmp_path):
+    scene = {"name": "dict-bed", "seed": 4, "run": {"cycles": 0.1},
+             "particles": {"count": 40, "area_fraction": 0.3},
+             "drive": {"amplitude": 1.2, "frequency": 0.5}}
+    a = dem.run(scene, out=tmp_path / "a", threads=1)
+    text = dem.scene_toml(scene)
+    (tmp_path / "b.toml").write_text(text)
+    b = dem.run(tmp_path / "b.toml", out=tmp_path / "b", threads=1)
+    for k in ("temperature", "flatness", "sphere_samples", "final", "seed", "particles"):
+        assert a[k] == b[k], k
+
+
+def test_scene_errors_name_the_key_and_the_allowed_ones(tmp_path):
+    with pytest.raises(granvdf.GranvdfError, match=r"unknown field `cont`.*`count`"):
+        dem.run({"name": "x", "particles": {"cont": 10}}, out=tmp_path / "x")
+    with pytest.raises(granvdf.GranvdfError, match="unknown preset"):
+        dem.run("paper/nothing", out=tmp_path / "y")
+    with pytest.raises(granvdf.GranvdfError, match="threads"):
+        dem.run("paper/steady-1000-6.5", out=tmp_path / "z", particles=60, cycles=0.1, threads=0)
+    assert not (tmp_path / "x").exists() and not (tmp_path / "z" / "summary.json").exists()
+    assert "paper/steady-1000-6.5" in dem.presets()
+
+
+def test_the_gil_is_released_while_the_bed_steps(tmp_run):
+    ticks = []
+    done = threading.Event()
+
+    def count():
+        while not done.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.001)
+
+    t = threading.Thread(target=count)
+    t.start()
+    t0 = time.perf_counter()
+    try:
+        dem.run("paper/steady-1000-6.5", out=tmp_run, particles=400, cycles=4.0, threads=1)
+    finally:
+        done.set()
+        t.join()
+    wall = time.perf_counter() - t0
+    during = [x for x in ticks if t0 < x < t0 + wall]
+    # a thread that sleeps 1 ms per tick makes ~1000 ticks per second when the run lets it, and
+    # none while a run holds the GIL
+    assert wall > 0.2, "the run is too short to tell"
+    assert len(during) > 200 * wall, (len(during), wall)
+
+
+CHILD = r"""
+import sys, granvdf
+try:
+    granvdf.dem.run("paper/steady-1000-6.5", out=sys.argv[1], particles=400, cycles=40.0,
+                    threads=1)
+    print("finished")
+except KeyboardInterrupt:
+    print("interrupted")
+"""
+
+
+def test_ctrl_c_leaves_a_checkpoint_and_the_run_resumes(tmp_run):
+    p = subprocess.Popen([sys.executable, "-c", CHILD, str(tmp_run)], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    ck = tmp_run / "checkpoint.bin"
+    deadline = time.time() + 60
+    while not ck.exists() and time.time() < deadline:
+        time.sleep(0.02)
+    assert ck.exists(), "no step-0 checkpoint within a minute"
+    time.sleep(0.1)
+    first = ck.stat().st_mtime_ns
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert "interrupted" in out, (out, err)
+    assert not (tmp_run / "summary.json").exists()
+    assert ck.stat().st_mtime_ns >= first
+    # the checkpoint is of the step where Ctrl-C arrived: the resume finishes the run
+    s = dem.run(resume=tmp_run)
+    assert s["particles"] == 400 and (tmp_run / "summary.json").exists()

@@ -1,0 +1,90 @@
+"""The Langevin ensembles against the closed forms, within their standard errors (fixed seeds)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import granvdf
+from granvdf import exact
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_ensemble_moments_meet_the_exact_ones_within_four_standard_errors(dim):
+    s, _ = granvdf.langevin.run(dim=dim, particles=40_000, steps=4_000, burn_in=500, dt=0.01,
+                                seed=7, corr_lags=0)
+    m = exact.moments(dim)
+    assert s["flatness_exact"] == pytest.approx(m["flatness"])
+    assert m["flatness"] == pytest.approx(3 * (dim + 3) / (dim + 1))
+    assert abs(s["var_component"] - m["var_component"]) < 4 * s["var_component_err"]
+    assert abs(s["flatness"] - m["flatness"]) < 4 * s["flatness_err"]
+    # the cost is reported both ways
+    assert s["particle_steps_per_second"] > 0 and s["steps_per_second"] > 0
+
+
+def test_histogram_and_final_velocities_follow_the_exact_marginal():
+    n = 50_000
+    s, h = granvdf.langevin.run(dim=2, particles=n, steps=2_000, burn_in=2_000, seed=3,
+                                final_velocities=True, corr_lags=0)
+    v = h["final_velocities"]
+    assert v.shape == (n, 2)
+    # the final velocities are independent draws of P_st: <u_x^2> within 4 SE
+    m = exact.moments(2)
+    var = np.mean(v[:, 0] ** 2)
+    se = math.sqrt((m["component_moments"][1] - m["var_component"] ** 2) / n)
+    assert abs(var - m["var_component"]) < 4 * se
+    # the histogram against the exact density at the bin centres: the bins' counts are Poisson
+    x, count, dens = h["component_x"], h["component_count"], h["component_density"]
+    assert np.allclose(h["component_exact"], exact.component_pdf(x))
+    width = x[1] - x[0]
+    total = count.sum()
+    big = count > 400
+    # the mean density over a bin differs from the centre value by ~ p'' w^2/24: far below 1 %
+    sigma = np.sqrt(count[big]) / (total * width)
+    z = (dens[big] - h["component_exact"][big]) / np.hypot(sigma, 0.01 * h["component_exact"][big])
+    assert np.max(np.abs(z)) < 5, z
+
+
+def test_same_seed_same_result_whatever_the_thread_count():
+    a, ha = granvdf.langevin.run(particles=5_000, steps=500, seed=11, threads=1)
+    b, hb = granvdf.langevin.run(particles=5_000, steps=500, seed=11, threads=2)
+    assert a["flatness"] == b["flatness"] and a["var_component"] == b["var_component"]
+    assert np.array_equal(ha["component_count"], hb["component_count"])
+
+
+def test_exact_functions_are_normalised_and_consistent():
+    u = np.linspace(-60, 60, 240_001)
+    for dim in (1, 2, 3):
+        p = exact.component_pdf(u, dim=dim, gamma=2.0, noise=1.5)
+        assert np.trapezoid(p, u) == pytest.approx(1, abs=1e-6)
+        assert np.trapezoid(u * u * p, u) == pytest.approx(
+            exact.var_component(dim, 2.0, 1.5), rel=1e-5)
+        s = np.linspace(0, 80, 160_001)
+        surface = 2 * math.pi ** (dim / 2) / math.gamma(dim / 2)
+        assert np.trapezoid(surface * s ** (dim - 1) * exact.density(s, dim, 2.0, 1.5), s) \
+            == pytest.approx(1, abs=1e-6)
+        assert np.trapezoid(exact.speed_pdf(s, dim, 2.0, 1.5), s) == pytest.approx(1, abs=1e-6)
+        assert exact.speed_cdf(3.0, dim, 2.0, 1.5) == pytest.approx(
+            np.trapezoid(exact.speed_pdf(s[s <= 3.0], dim, 2.0, 1.5), s[s <= 3.0]), abs=1e-6)
+        assert exact.speed_moment(2, dim, 2.0, 1.5) == pytest.approx(
+            dim * exact.var_component(dim, 2.0, 1.5))
+
+
+def test_exact_functions_keep_the_shape_like_ufuncs():
+    assert isinstance(exact.component_pdf(0.3), float)
+    grid = np.ones((3, 4))
+    assert exact.component_pdf(grid).shape == (3, 4)
+    assert exact.density([0.0, 1.0]).shape == (2,)
+
+
+def test_bad_input_raises_the_cli_message():
+    with pytest.raises(granvdf.GranvdfError, match=r"dt = -1 is out of range"):
+        granvdf.langevin.run(dt=-1.0)
+    with pytest.raises(granvdf.GranvdfError, match="scheme"):
+        granvdf.langevin.run(scheme="rk4")
+    with pytest.raises(granvdf.GranvdfError, match="noise_law"):
+        granvdf.langevin.run(noise_law="cauchy")
+    with pytest.raises(granvdf.GranvdfError, match="dim"):
+        exact.moments(dim=4)
+    with pytest.raises(ValueError):  # GranvdfError is a ValueError
+        exact.speed_moment(7)
