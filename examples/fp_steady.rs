@@ -17,7 +17,7 @@ fn main() -> granvdf::Result {
         println!(
             "d = {dim}: flatness {:.6} (exact {}), L1 error {:.2e}",
             s.flatness[0],
-            s.exact_flatness.unwrap_or(f64::NAN),
+            s.flatness_exact.unwrap_or(f64::NAN),
             s.l1_error.unwrap_or(f64::NAN)
         );
     }

@@ -62,8 +62,9 @@ pub fn default_out(scene: &str) -> PathBuf {
 }
 
 /// Resolves a run target; refuses a new run into a folder that holds one (nothing is
-/// overwritten) and a resume of a folder that is not a run.
-pub fn open_run(t: RunTarget) -> Result<OpenRun> {
+/// overwritten) unless `force` (the caller then replaces it with [`crate::output::replace_existing`]
+/// once the scene is checked), and a resume of a folder that is not a run.
+pub fn open_run(t: RunTarget, force: bool) -> Result<OpenRun> {
     match t {
         RunTarget::Resume(d) => {
             let path = d.join("scene.toml");
@@ -80,8 +81,9 @@ pub fn open_run(t: RunTarget) -> Result<OpenRun> {
             })
         }
         RunTarget::New { scene, out } => {
-            if out.join("checkpoint.bin").exists() || out.join("summary.json").exists() {
-                return Err(format!("{} already holds a run; continue it with --resume {0} or choose another --out (nothing was overwritten)", out.display()).into());
+            if !force && (out.join("checkpoint.bin").exists() || out.join("summary.json").exists())
+            {
+                return Err(format!("{} already holds a run; continue it with --resume {0}, choose another --out, or --force to replace it (nothing was overwritten)", out.display()).into());
             }
             Ok(OpenRun {
                 dir: out,

@@ -149,8 +149,10 @@ pub struct FpSummary {
     pub speed4: f64,
     pub mass: f64,
     /// The exact flatness and <u_x^2> of P_st (None where the model has no closed form).
-    pub exact_flatness: Option<f64>,
-    pub exact_var_component: Option<f64>,
+    #[serde(alias = "exact_flatness")]
+    pub flatness_exact: Option<f64>,
+    #[serde(alias = "exact_var_component")]
+    pub var_component_exact: Option<f64>,
     pub solve_seconds: f64,
     pub iterations: usize,
     pub relative_residual: f64,
@@ -227,8 +229,8 @@ pub fn steady(grid: Grid, model: &FpModel, flat_start: bool) -> Result<(FpSummar
         speed2: m.speed2,
         speed4: m.speed4,
         mass: m.mass,
-        exact_flatness: refp.is_some().then(|| stationary_flatness(grid.dim())),
-        exact_var_component: refp
+        flatness_exact: refp.is_some().then(|| stationary_flatness(grid.dim())),
+        var_component_exact: refp
             .is_some()
             .then(|| stationary_var_component(grid.dim(), gamma / noise)),
         solve_seconds,

@@ -19,14 +19,23 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> std::io::Result<()>
 }
 
 /// Refuses an output folder that already holds results (its `marker` file), so that nothing
-/// already written is lost; called before any work.
-pub fn refuse_existing(dir: &Path, marker: &str) -> Result {
-    if dir.join(marker).exists() {
+/// already written is lost, unless `force`; called before any work.
+pub fn refuse_existing(dir: &Path, marker: &str, force: bool) -> Result {
+    if !force && dir.join(marker).exists() {
         return Err(format!(
-            "{} already holds results ({marker}); choose another --out or remove the folder (nothing was overwritten)",
+            "{} already holds results ({marker}); choose another --out, or --force to replace them (nothing was overwritten)",
             dir.display()
         )
         .into());
+    }
+    Ok(())
+}
+
+/// With `force`, removes an output folder of an earlier run of the same command (one that holds
+/// one of `markers`), after the caller has checked its inputs; anything else is left alone.
+pub fn replace_existing(dir: &Path, markers: &[&str], force: bool) -> std::io::Result<()> {
+    if force && markers.iter().any(|m| dir.join(m).exists()) {
+        std::fs::remove_dir_all(dir)?;
     }
     Ok(())
 }
@@ -36,13 +45,116 @@ pub fn ensure_dir(dir: &Path) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)
 }
 
-/// A progress bar with rate and ETA, hidden when stderr is not a terminal.
-pub fn progress_bar(total: u64, unit: &str) -> indicatif::ProgressBar {
+/// Progress of a long command: a bar with rate and ETA on a terminal; otherwise (a log file, a
+/// batch job) a plain line on stderr at most every `GRANVDF_PROGRESS_EVERY` seconds (default 30).
+#[derive(Clone)]
+pub struct Progress {
+    bar: indicatif::ProgressBar,
+    plain: Option<std::sync::Arc<std::sync::Mutex<Plain>>>,
+}
+
+struct Plain {
+    unit: String,
+    len: u64,
+    pos: u64,
+    start: std::time::Instant,
+    last: std::time::Instant,
+    every: f64,
+}
+
+impl Plain {
+    fn report(&mut self, force: bool) {
+        let now = std::time::Instant::now();
+        if !force && now.duration_since(self.last).as_secs_f64() < self.every {
+            return;
+        }
+        self.last = now;
+        let el = now.duration_since(self.start).as_secs_f64();
+        let rate = self.pos as f64 / el.max(1e-9);
+        let eta = if rate > 0.0 && self.len > self.pos {
+            format!(", ETA {:.0} s", (self.len - self.pos) as f64 / rate)
+        } else {
+            String::new()
+        };
+        let pct = if self.len > 0 {
+            format!("{:.1} % ", 100.0 * self.pos as f64 / self.len as f64)
+        } else {
+            String::new()
+        };
+        let rate = if rate >= 10.0 {
+            format!("{rate:.0}")
+        } else {
+            format!("{rate:.3}")
+        };
+        eprintln!(
+            "granvdf: {pct}({} / {} {}), {rate} {}/s after {:.1} s{eta}",
+            self.pos, self.len, self.unit, self.unit, el
+        );
+    }
+}
+
+impl Progress {
+    pub fn inc(&self, n: u64) {
+        self.bar.inc(n);
+        if let Some(p) = &self.plain {
+            let mut p = p.lock().expect("progress lock");
+            p.pos += n;
+            p.report(false);
+        }
+    }
+
+    pub fn set_position(&self, pos: u64) {
+        self.bar.set_position(pos);
+        if let Some(p) = &self.plain {
+            let mut p = p.lock().expect("progress lock");
+            p.pos = pos;
+            p.report(false);
+        }
+    }
+
+    pub fn set_length(&self, len: u64) {
+        self.bar.set_length(len);
+        if let Some(p) = &self.plain {
+            p.lock().expect("progress lock").len = len;
+        }
+    }
+
+    /// Clears the bar; the plain form ends with a last line.
+    pub fn finish_and_clear(&self) {
+        self.bar.finish_and_clear();
+        if let Some(p) = &self.plain {
+            let mut p = p.lock().expect("progress lock");
+            if p.start.elapsed().as_secs_f64() >= p.every {
+                p.report(true);
+            }
+        }
+    }
+}
+
+/// The progress of `total` units (steps, runs, points).
+pub fn progress_bar(total: u64, unit: &str) -> Progress {
+    use std::io::IsTerminal;
     let pb = indicatif::ProgressBar::new(total);
     let style = indicatif::ProgressStyle::with_template(&format!(
         "{{spinner}} [{{elapsed_precise}}] {{wide_bar}} {{pos}}/{{len}} {unit} ({{per_sec}}, ETA {{eta}})"
     ))
     .expect("valid progress template");
     pb.set_style(style);
-    pb
+    let plain = (!std::io::stderr().is_terminal()).then(|| {
+        let every = std::env::var("GRANVDF_PROGRESS_EVERY")
+            .ok()
+            .and_then(|v| v.parse::<f64>().ok())
+            .filter(|v| *v >= 0.0)
+            .unwrap_or(30.0);
+        let now = std::time::Instant::now();
+        std::sync::Arc::new(std::sync::Mutex::new(Plain {
+            unit: unit.to_string(),
+            len: total,
+            pos: 0,
+            start: now,
+            last: now,
+            every,
+        }))
+    });
+    Progress { bar: pb, plain }
 }

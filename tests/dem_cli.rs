@@ -462,4 +462,71 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
     ]));
     assert!(e.contains("no dump.lammpstrj"), "{e}");
     assert!(!d.join("x").exists());
+    // the run and its re-analysis side by side: the same numbers, 0 sigma apart
+    let plots = d.join("plots");
+    let table = ok(granvdf(&[
+        "plot",
+        a.to_str().unwrap(),
+        d.join("same").to_str().unwrap(),
+        "--labels",
+        "run,analysis",
+        "--out",
+        plots.to_str().unwrap(),
+    ]));
+    assert!(table.contains("| quantity | run | analysis |"), "{table}");
+    let t_row = table.lines().find(|l| l.starts_with("| T |")).unwrap();
+    assert!(
+        t_row.contains("(+0.0 σ)") || t_row.contains("(-0.0 σ)"),
+        "{t_row}"
+    );
+    for f in [
+        "vdf.png",
+        "temperature.png",
+        "flatness.png",
+        "msd.png",
+        "compare.md",
+    ] {
+        assert!(plots.join(f).exists(), "plot wrote no {f}");
+    }
+    let e = err(granvdf(&["plot", d.join("nothing").to_str().unwrap()]));
+    assert!(e.contains("summary.json"), "{e}");
+}
+
+#[test]
+fn force_replaces_an_earlier_run_only_once_the_new_scene_is_checked() {
+    let d = tmp("force");
+    let out = d.join("run");
+    let o = out.to_str().unwrap();
+    let base = [
+        "dem",
+        "run",
+        "paper/steady-1000-6.5",
+        "--particles",
+        "40",
+        "--cycles",
+        "0.05",
+        "--threads",
+        "1",
+        "--out",
+        o,
+    ];
+    ok(granvdf(&base));
+    let first = bytes(&out.join("summary.json"));
+    // without --force: refused, naming the way out
+    let e = err(granvdf(&base));
+    assert!(e.contains("--force"), "{e}");
+    // with --force and a bad override: refused, the old run untouched
+    let mut bad = base.to_vec();
+    bad.extend(["--seed", "3", "--force"]);
+    bad[4] = "0"; // --particles 0
+    let e = err(granvdf(&bad));
+    assert!(e.contains("particles"), "{e}");
+    assert_eq!(bytes(&out.join("summary.json")), first);
+    // with --force and a good scene: replaced (another seed, another summary)
+    let mut good = base.to_vec();
+    good.extend(["--seed", "3", "--force"]);
+    ok(granvdf(&good));
+    let second: serde_json::Value =
+        serde_json::from_slice(&bytes(&out.join("summary.json"))).unwrap();
+    assert_eq!(second["seed"], 3);
 }

@@ -231,7 +231,6 @@ fn lammps_and_granvdf_agree_on_temperature_and_flatness_of_a_steady_bed_within_t
     let dump = run_lammps(&dir, &scene);
     let text = run(Command::new(GRANVDF)
         .arg("analyze")
-        .arg("--lammps-dump")
         .arg(&dump)
         .arg("--scene")
         .arg(dir.join("lammps/scene.toml"))

@@ -22,23 +22,25 @@ def scene_toml(scene):
     return _granvdf.scene_toml(str(scene), None)
 
 
-def run(scene=None, out=None, cycles=None, particles=None, seed=None, threads=None, resume=None):
+def run(scene=None, out=None, cycles=None, particles=None, seed=None, threads=None, resume=None,
+        force=False):
     """Runs `scene` (a preset name such as "paper/steady-1000-6.5", a TOML file path, or a dict
     of scene keys) into the folder `out`, or continues the run in `resume`. The GIL is released
     while the bed steps; Ctrl-C writes a checkpoint of the current step and raises
-    KeyboardInterrupt (continue with run(resume=out)). Returns the summary dict (summary.json)."""
+    KeyboardInterrupt (continue with run(resume=out)). force=True replaces an earlier run in `out`
+    (once the scene is checked). Returns the summary dict (summary.json)."""
     if resume is not None:
         text = _granvdf.dem_run(None, None, None, os.fspath(resume), cycles, particles, seed,
-                                threads)
+                                threads, False)
     elif isinstance(scene, dict):
         if out is None:
             raise _granvdf.GranvdfError("out: a scene given as a dict needs an output folder")
         toml = _granvdf.scene_toml(None, json.dumps(scene))
         text = _granvdf.dem_run(None, toml, os.fspath(out), None, cycles, particles, seed,
-                                threads)
+                                threads, bool(force))
     elif scene is not None:
         text = _granvdf.dem_run(os.fspath(scene), None, None if out is None else os.fspath(out),
-                                None, cycles, particles, seed, threads)
+                                None, cycles, particles, seed, threads, bool(force))
     else:
         raise _granvdf.GranvdfError("give a scene (preset, TOML file or dict) or resume=RUN_DIR")
     return json.loads(text)

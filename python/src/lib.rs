@@ -311,7 +311,7 @@ fn fp_relax<'py>(
 /// steps; Ctrl-C writes a checkpoint of the current step and raises KeyboardInterrupt (continue
 /// with resume=out).
 #[pyfunction]
-#[pyo3(signature = (scene, scene_text, out, resume, cycles, particles, seed, threads))]
+#[pyo3(signature = (scene, scene_text, out, resume, cycles, particles, seed, threads, force))]
 fn dem_run(
     py: Python<'_>,
     scene: Option<String>,
@@ -322,6 +322,7 @@ fn dem_run(
     particles: Option<usize>,
     seed: Option<u64>,
     threads: Option<usize>,
+    force: bool,
 ) -> PyResult<String> {
     use granvdf::dem::{self, OpenRun, RunOptions, RunTarget};
     let target = match (resume, scene, scene_text) {
@@ -359,13 +360,18 @@ fn dem_run(
         mut scene,
         fresh,
         ..
-    } = dem::open_run(target).map_err(err)?;
+    } = dem::open_run(target, force && !resuming).map_err(err)?;
     if resuming {
         if let Some(c) = cycles {
             scene.set_cycles(c);
         }
     } else {
         dem::apply_overrides(&mut scene, particles, cycles, seed).map_err(err)?;
+        if force {
+            scene.build().map_err(err)?; // a bad scene replaces nothing
+            granvdf::output::replace_existing(&dir, &["checkpoint.bin", "summary.json"], true)
+                .map_err(err)?;
+        }
     }
     // one flag per call, set from the Python thread when a signal (Ctrl-C) arrives
     let stop: &'static AtomicBool = Box::leak(Box::new(AtomicBool::new(false)));

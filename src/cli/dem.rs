@@ -31,9 +31,12 @@ pub struct RunArgs {
     /// Continue the run in this folder from its checkpoint.
     #[arg(long)]
     resume: Option<PathBuf>,
-    /// Worker threads (default: all cores); results do not depend on it.
+    /// Worker threads (default: every core); the results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
+    /// Replace the run already in the output folder (after the scene is checked).
+    #[arg(long)]
+    force: bool,
     /// Override the run length in drive cycles.
     #[arg(long)]
     cycles: Option<f64>,
@@ -64,8 +67,7 @@ pub enum SceneCmd {
 #[command(allow_negative_numbers = true)]
 pub struct BenchDemArgs {
     /// A preset or scene file to time instead of the generated bed.
-    #[arg(long)]
-    preset: Option<String>,
+    scene: Option<String>,
     /// Mobile spheres N.
     #[arg(long, default_value_t = 1000)]
     particles: usize,
@@ -78,7 +80,7 @@ pub struct BenchDemArgs {
     /// Steps to time.
     #[arg(long, default_value_t = 20_000)]
     steps: u64,
-    /// Worker threads (default: all cores).
+    /// Worker threads (default: every core); the results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
     /// Turn off the spatial sort of the spheres in memory (to measure what it buys).
@@ -87,7 +89,7 @@ pub struct BenchDemArgs {
 }
 
 pub fn bench(a: BenchDemArgs) -> Result {
-    let scene = match &a.preset {
+    let scene = match &a.scene {
         Some(p) => load_scene(p)?,
         None => {
             let mut s = presets::bed("bench", a.particles, 100.0 * a.area_fraction);
@@ -175,7 +177,7 @@ fn run_scene(a: RunArgs) -> Result {
         mut scene,
         fresh,
         restarted,
-    } = dem::open_run(target)?;
+    } = dem::open_run(target, a.force && a.resume.is_none())?;
     if restarted {
         eprintln!("granvdf: {} has no checkpoint yet (the run stopped during its set-up): starting it again from step 0", dir.display());
     }
@@ -185,6 +187,10 @@ fn run_scene(a: RunArgs) -> Result {
         return Err("--particles and --seed cannot change on --resume (the checkpoint belongs to the scene as it was)".into());
     } else if let Some(c) = a.cycles {
         scene.set_cycles(c);
+    }
+    if a.force && a.resume.is_none() {
+        scene.build()?; // a bad scene replaces nothing
+        crate::output::replace_existing(&dir, &["checkpoint.bin", "summary.json"], true)?;
     }
     let pb = progress_bar(0, "steps");
     let opts = RunOptions {

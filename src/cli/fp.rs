@@ -3,7 +3,7 @@
 use crate::fokker_planck::{
     solve_steady, write_relax, FrictionKind, GridKind, Problem, RelaxSettings, RuleKind, TimeKind,
 };
-use crate::output::refuse_existing;
+use crate::output::{refuse_existing, replace_existing};
 use crate::Result;
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
@@ -53,6 +53,9 @@ pub struct ProblemArgs {
     /// Output folder.
     #[arg(long, default_value = "out/fp")]
     out: PathBuf,
+    /// Replace the results already in the output folder (after the inputs are checked).
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Args)]
@@ -141,8 +144,9 @@ impl RelaxArgs {
 }
 
 fn steady(a: SteadyArgs) -> Result {
-    refuse_existing(&a.p.out, "summary.json")?;
+    refuse_existing(&a.p.out, "summary.json", a.p.force)?;
     let (grid, model) = a.p.problem().build()?;
+    replace_existing(&a.p.out, &["summary.json"], a.p.force)?;
     let summary = solve_steady(grid, &model, a.flat_start, &a.p.out)?;
     if !a.quiet {
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -151,8 +155,10 @@ fn steady(a: SteadyArgs) -> Result {
 }
 
 fn relax(a: RelaxArgs) -> Result {
-    refuse_existing(&a.p.out, "summary.json")?;
+    refuse_existing(&a.p.out, "summary.json", a.p.force)?;
     let (grid, model) = a.p.problem().build()?;
+    a.settings().validate()?;
+    replace_existing(&a.p.out, &["summary.json"], a.p.force)?;
     let summary = write_relax(grid, &model, &a.settings(), &a.p.out)?;
     println!("{}", serde_json::to_string_pretty(&summary)?);
     Ok(())

@@ -7,7 +7,7 @@ use crate::interop::dump::DUMP_FILE;
 use crate::interop::export;
 
 use crate::dem::load_scene;
-use crate::output::{ensure_dir, refuse_existing, write_atomic};
+use crate::output::{ensure_dir, refuse_existing, replace_existing, write_atomic};
 use crate::Result;
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
@@ -22,9 +22,12 @@ pub enum ExportCmd {
 pub struct ExportArgs {
     /// Preset name (see `granvdf dem presets`) or scene file.
     scene: String,
-    /// Output folder (data.granvdf, in.granvdf, scene.toml).
+    /// Output folder (data.granvdf, in.granvdf, scene.toml); default out/lammps-SCENE.
     #[arg(long)]
-    out: PathBuf,
+    out: Option<PathBuf>,
+    /// Replace an earlier export in the output folder.
+    #[arg(long)]
+    force: bool,
     /// Override the number of mobile spheres (area fraction kept).
     #[arg(long)]
     particles: Option<usize>,
@@ -37,16 +40,18 @@ pub struct ExportArgs {
 #[derive(Args)]
 #[command(allow_negative_numbers = true)]
 pub struct AnalyzeArgs {
-    /// A granvdf run folder that kept its dump (`output.dump_interval`): re-analysed from its
-    /// dump.lammpstrj and scene.toml, e.g. with another --window.
-    run_dir: Option<PathBuf>,
-    /// A LAMMPS text dump of the mobile spheres (`dump custom ... id x y z vx vy vz`, any column order).
-    #[arg(long, conflicts_with = "run_dir", required_unless_present = "run_dir")]
+    /// What to analyse: a granvdf run folder that kept its dump (`output.dump_interval`),
+    /// re-analysed from its dump.lammpstrj and scene.toml (e.g. with another --window), or a
+    /// LAMMPS text dump file of the mobile spheres (`dump custom ... id x y z vx vy vz`, any
+    /// column order).
+    input: Option<PathBuf>,
+    /// The LAMMPS dump, as a flag (same as giving the file as INPUT).
+    #[arg(long, conflicts_with = "input", required_unless_present = "input")]
     lammps_dump: Option<PathBuf>,
     /// The scene it ran (preset or file; e.g. the scene.toml that `export lammps` wrote): gives the
     /// time step, the pre-roll, the drive, the window and the masses. Without it: t = 0 at the first
     /// frame, the window from a third of the run, blocks of 2 time units, masses from the dump or 1.
-    #[arg(long, conflicts_with = "run_dir")]
+    #[arg(long)]
     scene: Option<String>,
     /// Time step (sqrt(d/g)) when no scene is given.
     #[arg(long, default_value_t = 1e-4)]
@@ -55,9 +60,13 @@ pub struct AnalyzeArgs {
     /// instead of the scene's.
     #[arg(long, value_parser = parse_window)]
     window: Option<Window>,
-    /// Output folder (summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, msd.csv, series.csv).
+    /// Output folder (summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, msd.csv, series.csv);
+    /// default out/analyze-NAME (NAME: the run folder's or the dump's).
     #[arg(long)]
-    out: PathBuf,
+    out: Option<PathBuf>,
+    /// Replace an earlier analysis in the output folder.
+    #[arg(long)]
+    force: bool,
 }
 
 /// A window START:END (blocks).
@@ -76,23 +85,29 @@ fn parse_window(s: &str) -> Result<Window, String> {
 /// `granvdf export lammps`.
 pub fn export(c: ExportCmd) -> Result {
     let ExportCmd::Lammps(a) = c;
+    let out = a.out.clone().unwrap_or_else(|| {
+        let name = crate::dem::default_out(&a.scene);
+        let stem = name.file_name().map(|n| n.to_string_lossy().into_owned());
+        PathBuf::from("out").join(format!("lammps-{}", stem.unwrap_or_default()))
+    });
+    refuse_existing(&out, export::DECK_NAME, a.force)?;
     let mut scene = load_scene(&a.scene)?;
     crate::dem::apply_overrides(&mut scene, a.particles, a.cycles, None)?;
     let built = scene.build()?;
     let deck = export::deck(&built)?;
-    ensure_dir(&a.out)?;
+    ensure_dir(&out)?;
     write_atomic(
-        &a.out.join(export::DATA_NAME),
+        &out.join(export::DATA_NAME),
         export::data_file(&built).as_bytes(),
     )?;
-    write_atomic(&a.out.join(export::DECK_NAME), deck.as_bytes())?;
+    write_atomic(&out.join(export::DECK_NAME), deck.as_bytes())?;
     let mut text = format!("# granvdf scene `{}`, as exported to LAMMPS\n", built.name);
     text.push_str(&scene.to_toml());
-    write_atomic(&a.out.join("scene.toml"), text.as_bytes())?;
+    write_atomic(&out.join("scene.toml"), text.as_bytes())?;
     let t = export::timing(&built);
     eprintln!(
-        "granvdf: wrote {0}/{{{1}, {2}, scene.toml}}: {3} mobile, {4} fixed spheres, {5} steps after a pre-roll of {6}. Run: (cd {0} && lmp -in {2}); read back: granvdf analyze --lammps-dump {0}/{7} --scene {0}/scene.toml --out DIR",
-        a.out.display(),
+        "granvdf: wrote {0}/{{{1}, {2}, scene.toml}}: {3} mobile, {4} fixed spheres, {5} steps after a pre-roll of {6}. Run: (cd {0} && lmp -in {2}); read back: granvdf analyze {0}/{7} --scene {0}/scene.toml",
+        out.display(),
         export::DATA_NAME,
         export::DECK_NAME,
         built.spheres.len(),
@@ -106,9 +121,22 @@ pub fn export(c: ExportCmd) -> Result {
 
 /// `granvdf analyze`.
 pub fn analyze(a: AnalyzeArgs) -> Result {
-    refuse_existing(&a.out, "summary.json")?;
-    let settings = match (&a.run_dir, &a.lammps_dump) {
-        (Some(dir), _) => {
+    let input = a.input.clone().or(a.lammps_dump.clone());
+    let out = a.out.clone().unwrap_or_else(|| {
+        let name = input
+            .as_ref()
+            .and_then(|p| p.file_stem())
+            .map(|n| n.to_string_lossy().into_owned());
+        PathBuf::from("out").join(format!("analyze-{}", name.unwrap_or_default()))
+    });
+    refuse_existing(&out, "summary.json", a.force)?;
+    let settings = match &input {
+        Some(dir) if dir.is_dir() => {
+            if a.scene.is_some() {
+                return Err(
+                    "--scene is for a LAMMPS dump: a run folder brings its own scene.toml".into(),
+                );
+            }
             let dump = dir.join(DUMP_FILE);
             if !dump.exists() {
                 return Err(format!("{} holds no {DUMP_FILE}: the run kept no dump (set output.dump_interval in its scene to keep one)", dir.display()).into());
@@ -122,7 +150,7 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
                 window: a.window.map(|w| w.0),
             }
         }
-        (None, Some(dump)) => AnalyzeSettings {
+        Some(dump) => AnalyzeSettings {
             dump: dump.clone(),
             engine: Engine::Lammps,
             scene: a
@@ -133,13 +161,14 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
             dt: a.dt,
             window: a.window.map(|w| w.0),
         },
-        (None, None) => return Err("give a run folder or --lammps-dump FILE".into()),
+        None => return Err("give a run folder or a LAMMPS dump file".into()),
     };
-    let summary = analyze_dump(&settings, &a.out)?;
+    replace_existing(&out, &["summary.json"], a.force)?;
+    let summary = analyze_dump(&settings, &out)?;
     println!("{}", serde_json::to_string_pretty(&summary)?);
     eprintln!(
         "granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, msd.csv, series.csv}}",
-        a.out.display()
+        out.display()
     );
     Ok(())
 }

@@ -2,7 +2,7 @@
 //! the scheme speed-accuracy study, and the particle-steps benchmark.
 
 use crate::ensemble::{run_ensemble, EnsembleSettings, Interacting, InteractingSummary};
-use crate::output::{progress_bar, refuse_existing};
+use crate::output::{progress_bar, refuse_existing, replace_existing};
 use crate::scheme_study::{self, StudySettings};
 use crate::Result;
 use clap::{Args, Subcommand};
@@ -96,12 +96,15 @@ pub struct RunArgs {
     /// Steps between stored path points.
     #[arg(long, default_value_t = 10)]
     path_every: usize,
-    /// Worker threads (0: all cores).
-    #[arg(long, default_value_t = 0)]
-    threads: usize,
+    /// Worker threads (default: every core); the results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
     /// Output folder.
     #[arg(long, default_value = "out/lv")]
     out: PathBuf,
+    /// Replace the results already in the output folder (after the inputs are checked).
+    #[arg(long)]
+    force: bool,
     /// Error bars from this many blocks in time (1: from chunks of trajectories; interacting
     /// runs need >= 2, default 20 there).
     #[arg(long)]
@@ -153,6 +156,9 @@ pub struct StudyArgs {
     /// Output folder.
     #[arg(long, default_value = "out/lv-study")]
     out: PathBuf,
+    /// Replace the results already in the output folder (after the inputs are checked).
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Args)]
@@ -166,9 +172,9 @@ pub struct BenchLangevinArgs {
     /// Steps per trajectory.
     #[arg(long, default_value_t = 200)]
     steps: usize,
-    /// Worker threads (0: all cores).
-    #[arg(long, default_value_t = 0)]
-    threads: usize,
+    /// Worker threads (default: every core); the results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 pub fn run(c: LangevinCmd) -> Result {
@@ -208,14 +214,14 @@ impl RunArgs {
             paths: self.paths,
             path_every: self.path_every,
             time_blocks: self.time_blocks,
-            threads: self.threads,
+            threads: self.threads.unwrap_or(0),
             ..Self::model_settings(&self.model)
         }
     }
 }
 
 fn run_cmd(a: RunArgs) -> Result {
-    refuse_existing(&a.out, "summary.json")?;
+    refuse_existing(&a.out, "summary.json", a.force)?;
     let settings = a.settings();
     let base = settings.config(a.pair_sigma.is_some());
     let interacting = a
@@ -225,6 +231,7 @@ fn run_cmd(a: RunArgs) -> Result {
     let mut job = settings.job(interacting, a.out.clone());
     // every input is checked before the output folder is made
     job.validate()?;
+    replace_existing(&a.out, &["summary.json"], a.force)?;
     let pb = progress_bar(job.cfg.particle_steps(), "particle-steps");
     run_ensemble(job, &|n| pb.inc(n))?;
     pb.finish_and_clear();
@@ -304,10 +311,11 @@ impl StudyArgs {
 }
 
 fn study_cmd(a: StudyArgs) -> Result {
-    refuse_existing(&a.out, "study.json")?;
+    refuse_existing(&a.out, "study.json", a.force)?;
     let settings = a.settings()?;
     // every input is checked before the output folder is made
     settings.config()?;
+    replace_existing(&a.out, &["study.json"], a.force)?;
     let points = settings.dts.len() * settings.schemes.len();
     let pb = progress_bar(points as u64, "points");
     let rep = scheme_study::write(&settings, &a.out, &|_, _| pb.inc(1))?;
@@ -337,7 +345,7 @@ pub fn bench(a: BenchLangevinArgs) -> Result {
     let settings = EnsembleSettings {
         particles: a.particles,
         steps: a.steps,
-        threads: a.threads,
+        threads: a.threads.unwrap_or(0),
         ..RunArgs::model_settings(&a.model)
     };
     println!(

@@ -5,6 +5,7 @@ pub mod fit;
 pub mod fp;
 pub mod interop;
 pub mod langevin;
+pub mod plot;
 
 use clap::{Parser, Subcommand};
 
@@ -42,8 +43,10 @@ enum Command {
     /// Export a scene to another engine (LAMMPS data file and input deck).
     #[command(subcommand)]
     Export(interop::ExportCmd),
-    /// Measurements (T, K, D, VDFs) on a trajectory from another engine (a LAMMPS dump).
+    /// Measurements (T, K, D, VDFs) on a dump: a LAMMPS run, or a granvdf run folder re-analysed.
     Analyze(interop::AnalyzeArgs),
+    /// Quick-look figures of run folders (VDF, T and K per cycle, MSD) and their comparison.
+    Plot(plot::PlotArgs),
     /// Fits of D(T) from a table: D = a sqrt(T) + b, D = a T^b + c, gamma, Langevin comparison, fig4.png.
     Fit(fit::FitArgs),
 }
@@ -65,6 +68,7 @@ fn execute(command: Option<Command>) -> crate::Result {
         Some(Command::Dem(c)) => dem::run(c),
         Some(Command::Export(c)) => interop::export(c),
         Some(Command::Analyze(a)) => interop::analyze(a),
+        Some(Command::Plot(a)) => plot::run(a),
         Some(Command::Scene(c)) => dem::scene(c),
         Some(Command::Bench(BenchCmd::Dem(a))) => dem::bench(a),
         Some(Command::Bench(BenchCmd::Langevin(a))) => langevin::bench(a),

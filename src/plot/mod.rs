@@ -2,6 +2,7 @@
 //! colour cycle and the tick-label format. The figures themselves are in [`figures`].
 
 pub mod figures;
+pub mod runs;
 
 use plotters::prelude::*;
 use std::sync::Once;

@@ -9,6 +9,7 @@ use crate::fit::{self, FitOptions};
 use crate::fokker_planck::FpSummary;
 use crate::output::write_atomic;
 use crate::plot::figures::{self, DiffusionCurves, VdfOverlays};
+use crate::plot::runs::vdf_series;
 use crate::sweep::{run_points, Point};
 use crate::Result;
 use clap::Args;
@@ -304,36 +305,6 @@ fn points(m: &Mode) -> (Vec<Point>, Vec<(Point, String)>) {
 /// Columns of a CSV by header name.
 fn csv_columns(p: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>> {
     Ok(crate::interop::csv::read_columns(p, names)?)
-}
-
-/// The scaled VDF of a run for a figure: the logarithmic bins narrower than `W` (near c = 0) are
-/// pooled into linear bins of width `W`, the wider tail bins kept; bins with few counts left out.
-fn vdf_series(dir: &Path, label: &str) -> Result<(String, Vec<(f64, f64)>)> {
-    const W: f64 = 0.2;
-    let c = csv_columns(
-        &dir.join("vdf_h.csv"),
-        &["c_lo", "c_hi", "density", "count"],
-    )?;
-    let n = (0..c[0].len())
-        .find(|&k| c[3][k] > 0.0)
-        .map_or(1.0, |k| c[3][k] / (c[2][k] * (c[1][k] - c[0][k])));
-    let mut lin: std::collections::BTreeMap<i64, f64> = std::collections::BTreeMap::new();
-    let mut pts = Vec::new();
-    for k in 0..c[0].len() {
-        let (lo, hi, count) = (c[0][k], c[1][k], c[3][k]);
-        if hi - lo < W {
-            *lin.entry((0.5 * (lo + hi) / W).floor() as i64).or_default() += count;
-        } else if count >= 5.0 && lo.abs().min(hi.abs()) <= 12.0 {
-            pts.push((0.5 * (lo + hi), count / (n * (hi - lo))));
-        }
-    }
-    pts.extend(
-        lin.iter()
-            .filter(|(_, &c)| c >= 5.0)
-            .map(|(&b, &c)| ((b as f64 + 0.5) * W, c / (n * W))),
-    );
-    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-    Ok((label.to_string(), pts))
 }
 
 pub fn run(a: ReproduceArgs) -> Result {

@@ -1,0 +1,248 @@
+//! Quick-look figures of run folders (granvdf runs, analyses of LAMMPS dumps) and their
+//! comparison: `granvdf plot DIR [DIR ...]`.
+
+use super::figures::{self, ErrSeries, LogLogPanel, Series, VdfOverlays};
+use crate::analysis::MeasureReport;
+use crate::interop::csv::read_columns;
+use crate::output::{ensure_dir, write_atomic};
+use crate::Result;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The scaled VDF of a run for a figure: the logarithmic bins narrower than `W` (near c = 0) are
+/// pooled into linear bins of width `W`, the wider tail bins kept; bins with few counts left out.
+pub fn vdf_series(dir: &Path, label: &str) -> Result<Series> {
+    const W: f64 = 0.2;
+    let c = read_columns(
+        &dir.join("vdf_h.csv"),
+        &["c_lo", "c_hi", "density", "count"],
+    )?;
+    let n = (0..c[0].len())
+        .find(|&k| c[3][k] > 0.0)
+        .map_or(1.0, |k| c[3][k] / (c[2][k] * (c[1][k] - c[0][k])));
+    let mut lin: std::collections::BTreeMap<i64, f64> = std::collections::BTreeMap::new();
+    let mut pts = Vec::new();
+    for k in 0..c[0].len() {
+        let (lo, hi, count) = (c[0][k], c[1][k], c[3][k]);
+        if hi - lo < W {
+            *lin.entry((0.5 * (lo + hi) / W).floor() as i64).or_default() += count;
+        } else if count >= 5.0 && lo.abs().min(hi.abs()) <= 12.0 {
+            pts.push((0.5 * (lo + hi), count / (n * (hi - lo))));
+        }
+    }
+    pts.extend(
+        lin.iter()
+            .filter(|(_, &c)| c >= 5.0)
+            .map(|(&b, &c)| ((b as f64 + 0.5) * W, c / (n * W))),
+    );
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok((label.to_string(), pts))
+}
+
+/// One measured quantity of every folder, with its difference from the first folder's in
+/// combined standard errors (NaN where an error is unknown).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CompareRow {
+    pub key: String,
+    pub values: Vec<f64>,
+    pub errors: Vec<f64>,
+    /// (x_i - x_0) / sqrt(e_i^2 + e_0^2); the first entry 0.
+    pub z_to_first: Vec<f64>,
+}
+
+/// What `granvdf plot` made.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlotReport {
+    pub folders: Vec<String>,
+    pub labels: Vec<String>,
+    pub figures: Vec<String>,
+    pub rows: Vec<CompareRow>,
+}
+
+impl PlotReport {
+    /// The comparison as a Markdown table.
+    pub fn table(&self) -> String {
+        let mut s = format!("| quantity | {} |\n|---|", self.labels.join(" | "));
+        s.push_str(&"---|".repeat(self.labels.len()));
+        s.push('\n');
+        for r in &self.rows {
+            let _ = write!(s, "| {} |", r.key);
+            for k in 0..r.values.len() {
+                let z = r.z_to_first[k];
+                let z = if k > 0 && z.is_finite() {
+                    format!(" ({z:+.1} σ)")
+                } else {
+                    String::new()
+                };
+                let e = r.errors[k];
+                let e = if e.is_finite() && e > 0.0 {
+                    format!(" ± {e:.4}")
+                } else {
+                    String::new()
+                };
+                let _ = write!(s, " {:.4}{e}{z} |", r.values[k]);
+            }
+            s.push('\n');
+        }
+        s
+    }
+}
+
+fn measure(dir: &Path) -> Result<MeasureReport> {
+    let p = dir.join("summary.json");
+    let text = std::fs::read_to_string(&p).map_err(|e| {
+        format!(
+            "{}: {e} (is it a finished run or analysis folder?)",
+            p.display()
+        )
+    })?;
+    Ok(serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?)
+}
+
+fn per_cycle(dir: &Path, label: &str, col: &str) -> Result<ErrSeries> {
+    let c = read_columns(&dir.join("cycles.csv"), &["t_start", col])?;
+    Ok((
+        label.to_string(),
+        c[0].iter()
+            .zip(&c[1])
+            .filter(|p| p.1.is_finite())
+            .map(|(&t, &v)| (t, v, 0.0))
+            .collect(),
+    ))
+}
+
+/// Draws the figures of `dirs` into `out`: vdf.png (the scaled VDFs on log-y against the
+/// Gaussian and the 2D Coulomb-Langevin marginal), temperature.png and flatness.png (per drive
+/// cycle), msd.png (the MSD with the line 4 D tau of each fitted D); returns the comparison of
+/// T, K, K of the moving spheres, the moving fraction and D.
+pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<PlotReport> {
+    if dirs.is_empty() {
+        return Err("give at least one run folder".into());
+    }
+    if labels.len() != dirs.len() {
+        return Err(format!(
+            "--labels: {} labels for {} folders",
+            labels.len(),
+            dirs.len()
+        )
+        .into());
+    }
+    let ms: Vec<MeasureReport> = dirs.iter().map(|d| measure(d)).collect::<Result<_>>()?;
+    ensure_dir(out)?;
+    let mut made = Vec::new();
+    let fig = |name: &str| out.join(name);
+    let vdfs: Vec<Series> = dirs
+        .iter()
+        .zip(labels)
+        .map(|(d, l)| vdf_series(d, l))
+        .collect::<Result<_>>()?;
+    figures::fig_vdf(
+        &fig("vdf.png"),
+        "Scaled horizontal VDF, c = v_x / sqrt(<v_x^2>)",
+        &vdfs,
+        &VdfOverlays::default(),
+        figures::VDF_SIZE,
+    )?;
+    made.push("vdf.png".to_string());
+    for (col, name, title, refs) in [
+        (
+            "temperature",
+            "temperature.png",
+            "Temperature T = m <v_x^2> per drive cycle",
+            vec![],
+        ),
+        (
+            "flatness",
+            "flatness.png",
+            "Flatness K per drive cycle",
+            vec![
+                ("Gaussian".to_string(), 3.0),
+                ("2D Coulomb-Langevin".to_string(), 5.0),
+            ],
+        ),
+    ] {
+        let series: Vec<ErrSeries> = dirs
+            .iter()
+            .zip(labels)
+            .map(|(d, l)| per_cycle(d, l, col))
+            .collect::<Result<_>>()?;
+        figures::fig_timeseries(
+            &fig(name),
+            title,
+            "time (sqrt(d/g))",
+            col,
+            &series,
+            &refs,
+            false,
+            figures::TIMESERIES_SIZE,
+        )?;
+        made.push(name.to_string());
+    }
+    let mut curves = Vec::new();
+    let mut lines = Vec::new();
+    for ((d, l), m) in dirs.iter().zip(labels).zip(&ms) {
+        let c = read_columns(&d.join("msd.csv"), &["tau", "msd"])?;
+        let pts: Vec<(f64, f64)> = c[0].iter().copied().zip(c[1].iter().copied()).collect();
+        if m.diffusion.is_finite() {
+            lines.push((
+                format!("{l}: 4 D tau, D = {:.4}", m.diffusion),
+                pts.iter()
+                    .map(|&(t, _)| (t, 4.0 * m.diffusion * t))
+                    .collect(),
+            ));
+        }
+        curves.push((l.clone(), pts));
+    }
+    figures::fig_loglog_panels(
+        &fig("msd.png"),
+        &[LogLogPanel {
+            title: "Horizontal mean squared displacement".into(),
+            x_label: "lag tau (sqrt(d/g))".into(),
+            y_label: "<|r(t + tau) - r(t)|^2> (d^2)".into(),
+            curves,
+            references: lines,
+        }],
+        (900, 620),
+    )?;
+    made.push("msd.png".to_string());
+    type Pick = fn(&MeasureReport) -> (f64, f64);
+    let picks: [(&str, Pick); 5] = [
+        ("T", |m| (m.temperature, m.temperature_err)),
+        ("K", |m| (m.flatness, m.flatness_err)),
+        ("K of the moving spheres", |m| {
+            (m.flatness_moving, m.flatness_moving_err)
+        }),
+        ("D", |m| (m.diffusion, m.diffusion_err)),
+        ("moving fraction", |m| (m.moving_fraction, f64::NAN)),
+    ];
+    let rows = picks
+        .iter()
+        .map(|(key, f)| {
+            let (values, errors): (Vec<f64>, Vec<f64>) = ms.iter().map(f).unzip();
+            let z_to_first = (0..values.len())
+                .map(|k| {
+                    if k == 0 {
+                        0.0
+                    } else {
+                        (values[k] - values[0]) / errors[k].hypot(errors[0])
+                    }
+                })
+                .collect();
+            CompareRow {
+                key: key.to_string(),
+                values,
+                errors,
+                z_to_first,
+            }
+        })
+        .collect();
+    let rep = PlotReport {
+        folders: dirs.iter().map(|d| d.display().to_string()).collect(),
+        labels: labels.to_vec(),
+        figures: made,
+        rows,
+    };
+    write_atomic(&out.join("compare.md"), rep.table().as_bytes())?;
+    Ok(rep)
+}
