@@ -397,7 +397,15 @@ pub fn histograms(job: &EnsembleJob, out: &Outcome) -> (Histogram, Histogram) {
 /// Writes the histograms, correlations, paths, the figure and summary.json (last) into `job.out`.
 fn write_outputs(job: &EnsembleJob, out: &Outcome, summary: &LangevinSummary) -> Result {
     let (comp, speed) = histograms(job, out);
-    let mut s = String::from("u,count,density,exact_density\n");
+    let mut s = crate::output::csv_head(
+        "granvdf hist_component.csv: histogram of one velocity component u_x (all components pooled),\nD/gamma units as run; the density integrates to the share inside the range (the rest is\nhist_component_outside in summary.json).",
+        &[
+            ("u", "bin centre, [u]"),
+            ("count", "samples in the bin"),
+            ("density", "count / (all in-range samples x bin width), 1/[u]"),
+            ("exact_density", "the exact marginal of P_st at the centre (empty: no closed form)"),
+        ],
+    );
     let mut comp_pts = Vec::new();
     let mut exact_pts = Vec::new();
     for k in 0..comp.x.len() {
@@ -414,7 +422,21 @@ fn write_outputs(job: &EnsembleJob, out: &Outcome, summary: &LangevinSummary) ->
         }
     }
     write_atomic(&job.out.join("hist_component.csv"), s.as_bytes())?;
-    let mut s = String::from("speed,count,density,exact_density\n");
+    let mut s = crate::output::csv_head(
+        "granvdf hist_speed.csv: histogram of the speed |u|; the rest is hist_speed_outside.",
+        &[
+            ("speed", "bin centre, [u]"),
+            ("count", "samples in the bin"),
+            (
+                "density",
+                "count / (all in-range samples x bin width), 1/[u]",
+            ),
+            (
+                "exact_density",
+                "the exact speed density at the centre (empty: no closed form)",
+            ),
+        ],
+    );
     for k in 0..speed.x.len() {
         let e = speed.exact.as_ref().map(|e| e[k]);
         writeln!(
@@ -439,13 +461,32 @@ fn write_outputs(job: &EnsembleJob, out: &Outcome, summary: &LangevinSummary) ->
 
 /// correlations.csv (VACF and MSD against the lag) and, when paths were kept, paths.csv.
 fn write_correlations(job: &EnsembleJob, out: &Outcome) -> Result {
-    let mut s = String::from("lag,vacf,msd\n");
+    let mut s = crate::output::csv_head(
+        "granvdf correlations.csv: velocity autocorrelation and mean squared displacement of one\ncomponent, averaged over trajectories and time origins.",
+        &[
+            ("lag", "lag, [t]"),
+            ("vacf", "<u_x(t) u_x(t + lag)>, [u]^2"),
+            ("msd", "<(x(t + lag) - x(t))^2>, [u]^2 [t]^2"),
+        ],
+    );
     for ((t, v), (_, x)) in out.vacf().iter().zip(out.msd()) {
         writeln!(s, "{t},{v},{x}")?;
     }
     write_atomic(&job.out.join("correlations.csv"), s.as_bytes())?;
     if !out.paths.is_empty() {
-        let mut s = String::from("index,t,ux,uy,uz,x,y,z\n");
+        let mut s = crate::output::csv_head(
+            "granvdf paths.csv: stored trajectories (unused components 0).",
+            &[
+                ("index", "trajectory index"),
+                ("t", "time, [t]"),
+                ("ux", "velocity, [u]"),
+                ("uy", "velocity, [u]"),
+                ("uz", "velocity, [u]"),
+                ("x", "position, [u][t]"),
+                ("y", "position, [u][t]"),
+                ("z", "position, [u][t]"),
+            ],
+        );
         for p in &out.paths {
             for ((t, u), x) in p.t.iter().zip(&p.u).zip(&p.x) {
                 writeln!(

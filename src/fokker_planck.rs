@@ -110,11 +110,20 @@ pub fn reference(grid: Grid, model: &FpModel) -> Option<Reference> {
 
 pub fn density_csv(d: &Density, exact: Option<&dyn Fn([f64; 2]) -> f64>) -> String {
     let axis = d.grid.axis();
-    let mut s = String::from(match d.grid {
-        Grid::Line { .. } => "u,p,p_st\n",
-        Grid::Radial { .. } => "r,p,p_st\n",
-        Grid::Cartesian { .. } => "ux,uy,p,p_st\n",
-    });
+    let about = "granvdf density.csv: the Fokker-Planck steady state at the grid nodes (P normalised\nover the velocity space of the grid's dimension) and P_st where it is known (NaN otherwise).";
+    let (p, e) = (
+        ("p", "the numerical density P at the node"),
+        ("p_st", "the exact stationary density at the node"),
+    );
+    let mut s = match d.grid {
+        Grid::Line { .. } => crate::output::csv_head(about, &[("u", "node, [u]"), p, e]),
+        Grid::Radial { .. } => {
+            crate::output::csv_head(about, &[("r", "speed |u| at the node, [u]"), p, e])
+        }
+        Grid::Cartesian { .. } => {
+            crate::output::csv_head(about, &[("ux", "node, [u]"), ("uy", "node, [u]"), p, e])
+        }
+    };
     for (k, v) in d.values.iter().enumerate() {
         let u = d.grid.point(&axis, k);
         let e = exact.map(|f| f(u)).unwrap_or(f64::NAN);
@@ -534,7 +543,18 @@ pub fn write_relax(
     out: &Path,
 ) -> Result<RelaxSummary> {
     let (summary, q) = relax(grid, model, s)?;
-    let mut csv = String::from("t,speed2,var_x,flatness_x,mean_x,fv_mass,l1_to_steady\n");
+    let mut csv = crate::output::csv_head(
+        "granvdf moments.csv: moments of the relaxing density, one line per record.",
+        &[
+            ("t", "time, [t]"),
+            ("speed2", "<|u|^2>, [u]^2"),
+            ("var_x", "<u_x^2> - <u_x>^2, [u]^2"),
+            ("flatness_x", "flatness of u_x"),
+            ("mean_x", "<u_x>, [u]"),
+            ("fv_mass", "finite-volume mass (1 up to round-off)"),
+            ("l1_to_steady", "L1 distance to the steady density"),
+        ],
+    );
     for k in 0..q.t.len() {
         writeln!(
             csv,

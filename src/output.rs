@@ -158,3 +158,24 @@ pub fn progress_bar(total: u64, unit: &str) -> Progress {
     });
     Progress { bar: pb, plain }
 }
+
+/// The head of a self-describing CSV: `# ` lines saying what the table is and what each column
+/// means (with its unit), then the header row (none without columns: the caller writes it). Readers skip the `#` lines (granvdf's reader,
+/// numpy's loadtxt and pandas with comment='#').
+pub fn csv_head(about: &str, columns: &[(&str, &str)]) -> String {
+    let mut s = String::new();
+    for line in about.lines() {
+        s.push_str("# ");
+        s.push_str(line);
+        s.push('\n');
+    }
+    for (name, meaning) in columns {
+        s.push_str(&format!("#   {name}: {meaning}\n"));
+    }
+    if !columns.is_empty() {
+        let names: Vec<&str> = columns.iter().map(|c| c.0).collect();
+        s.push_str(&names.join(","));
+        s.push('\n');
+    }
+    s
+}

@@ -195,7 +195,28 @@ pub fn write(
     s.config()?;
     ensure_dir(out)?;
     let rep = run(s, progress)?;
-    let mut csv = String::from("scheme,dt,var,var_err,var_rel_error,flatness,flatness_err,flatness_error,wall_s,time_to_target_s,dt_over_tau\n");
+    let mut csv = crate::output::csv_head(
+        "granvdf study.csv: bias and cost of each scheme against the step (tau = D/gamma^2).",
+        &[
+            ("scheme", "em, exact or strang"),
+            ("dt", "time step, [t]"),
+            ("var", "measured <u_x^2>, [u]^2"),
+            (
+                "var_err",
+                "its standard error (jackknife over trajectories)",
+            ),
+            ("var_rel_error", "<u_x^2>/exact - 1"),
+            ("flatness", "measured <u_x^4>/<u_x^2>^2"),
+            ("flatness_err", "its standard error"),
+            ("flatness_error", "flatness - 3(d+3)/(d+1)"),
+            ("wall_s", "wall time of the point, s"),
+            (
+                "time_to_target_s",
+                "wall time to the target relative error (inf: the bias exceeds it)",
+            ),
+            ("dt_over_tau", "dt / tau"),
+        ],
+    );
     for p in &rep.rows {
         writeln!(
             csv,

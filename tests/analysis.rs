@@ -58,6 +58,7 @@ fn gaussian_velocities_give_flatness_three_and_a_normalised_scaled_vdf() {
     let csv = std::fs::read_to_string(d.join("vdf_h.csv")).unwrap();
     let rows: Vec<Vec<f64>> = csv
         .lines()
+        .filter(|l| !l.starts_with('#'))
         .skip(1)
         .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
         .collect();
@@ -140,6 +141,7 @@ fn spheres_at_rest_raise_the_flatness_as_one_over_the_moving_fraction() {
     let csv = std::fs::read_to_string(d.join("vdf_h.csv")).unwrap();
     let mass: f64 = csv
         .lines()
+        .filter(|l| !l.starts_with('#'))
         .skip(1)
         .map(|l| {
             let r: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();

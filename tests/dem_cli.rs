@@ -90,8 +90,12 @@ fn a_short_preset_run_writes_every_output_with_the_summary_keys() {
     assert!(s["temperature"].as_f64().unwrap() > 0.0 && s["flatness"].as_f64().unwrap() > 1.0);
     assert_eq!(s["particles"], 60);
     let csv = String::from_utf8(bytes(&out.join("energy.csv"))).unwrap();
-    assert!(csv.starts_with("step,time,"));
-    assert_eq!(csv.lines().count(), 1 + 1 + 3000 / 500);
+    // comment lines name each column and its unit, then the header row and the rows
+    assert!(csv.starts_with("# granvdf energy.csv"));
+    assert!(csv.contains("#   translational: sum of m v^2 / 2"));
+    let table: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
+    assert!(table[0].starts_with("step,time,"));
+    assert_eq!(table.len(), 1 + 1 + 3000 / 500);
     let dump = String::from_utf8(bytes(&out.join("dump.lammpstrj"))).unwrap();
     assert_eq!(
         dump.matches("ITEM: ATOMS id type x y z vx vy vz wx wy wz radius")

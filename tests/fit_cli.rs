@@ -67,7 +67,7 @@ fn fitting_a_table_writes_fit_json_langevin_csv_and_fig4() {
     assert_eq!(v["langevin"].as_array().unwrap().len(), 14);
     assert!(v["langevin_summary"]["ratio_max"].as_f64().unwrap() < 0.05);
     let csv = std::fs::read_to_string(out.join("langevin.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 15);
+    assert_eq!(csv.lines().filter(|l| !l.starts_with('#')).count(), 15);
     let png = std::fs::read(out.join("fig4.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     let be = |i: usize| u32::from_be_bytes([png[i], png[i + 1], png[i + 2], png[i + 3]]);

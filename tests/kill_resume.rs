@@ -99,7 +99,8 @@ fn drop_volatile(v: &mut serde_json::Value) {
 /// A sweep table without its volatile columns (the last ones, by the header).
 fn csv_without_volatile(bytes: &[u8]) -> Vec<u8> {
     let text = String::from_utf8_lossy(bytes);
-    let mut lines = text.lines();
+    let comments: Vec<&str> = text.lines().take_while(|l| l.starts_with('#')).collect();
+    let mut lines = text.lines().skip(comments.len());
     let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
     let keep = header.iter().take_while(|h| !VOLATILE.contains(h)).count();
     assert!(
@@ -109,7 +110,9 @@ fn csv_without_volatile(bytes: &[u8]) -> Vec<u8> {
     if keep == header.len() {
         return bytes.to_vec();
     }
-    let mut out = header[..keep].join(",");
+    let mut out = comments.join("\n");
+    out.push('\n');
+    out.push_str(&header[..keep].join(","));
     for l in lines {
         // the kept columns are before the volatile ones, which are numbers (no quoted commas)
         let cut = l

@@ -218,6 +218,7 @@ fn series_tz(path: &Path) -> Vec<f64> {
     std::fs::read_to_string(path)
         .unwrap()
         .lines()
+        .filter(|l| !l.starts_with('#'))
         .skip(1)
         .map(|l| l.split(',').nth(5).unwrap().parse().unwrap())
         .collect()

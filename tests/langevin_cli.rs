@@ -96,17 +96,22 @@ fn a_run_writes_every_measured_value_beside_its_exact_one() {
     for f in ["hist_component.csv", "hist_speed.csv", "correlations.csv"] {
         let text = std::fs::read_to_string(out.join(f)).unwrap();
         assert!(
-            text.lines().count() > 50,
+            text.lines().filter(|l| !l.starts_with('#')).count() > 50,
             "{f}: {} lines",
             text.lines().count()
         );
     }
     let hist = std::fs::read_to_string(out.join("hist_component.csv")).unwrap();
-    assert!(hist.starts_with("u,count,density,exact_density"));
+    assert!(hist
+        .lines()
+        .find(|l| !l.starts_with('#'))
+        .unwrap()
+        .starts_with("u,count,density,exact_density"));
     // the samples beyond the range are counted in the summary, not in the edge bins: the
     // outermost bins hold about as many as their neighbours (no spike), and everything adds up
     let counts: Vec<u64> = hist
         .lines()
+        .filter(|l| !l.starts_with('#'))
         .skip(1)
         .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
         .collect();
@@ -123,6 +128,7 @@ fn a_run_writes_every_measured_value_beside_its_exact_one() {
     let speed = std::fs::read_to_string(out.join("hist_speed.csv")).unwrap();
     let n_speed: u64 = speed
         .lines()
+        .filter(|l| !l.starts_with('#'))
         .skip(1)
         .map(|l| l.split(',').nth(1).unwrap().parse::<u64>().unwrap())
         .sum();
@@ -189,8 +195,9 @@ fn the_study_writes_its_table_and_figure_and_fp_keeps_its_folder() {
     ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 2 * 3, "{csv}");
-    assert!(csv.starts_with("scheme,dt,var,var_err,var_rel_error"));
+    let table: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(table.len(), 1 + 2 * 3, "{csv}");
+    assert!(table[0].starts_with("scheme,dt,var,var_err,var_rel_error"));
     assert_eq!(
         &std::fs::read(out.join("study.png")).unwrap()[..4],
         b"\x89PNG"

@@ -62,7 +62,7 @@ fn a_sweep_runs_every_point_once_and_merges_a_table() {
         .unwrap();
     assert_eq!(stamp, again, "a finished run is not run again");
     let table = std::fs::read_to_string(out.join("table.csv")).unwrap();
-    let lines: Vec<&str> = table.lines().collect();
+    let lines: Vec<&str> = table.lines().filter(|l| !l.starts_with('#')).collect();
     assert_eq!(lines.len(), 5, "{table}");
     assert!(lines[0].contains("contact.bottom.mu") && lines[0].contains("flatness_err"));
     let scene = std::fs::read_to_string(out.join("mu=0.0_A=0.6/scene.toml")).unwrap();

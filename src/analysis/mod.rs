@@ -170,7 +170,17 @@ impl Measure {
     /// A measurement every `interval` steps writing into `dir`.
     pub fn new(cfg: MeasureConfig, interval: u64, dir: &Path) -> Result<Self, DemError> {
         let mut series = Sink::create(&dir.join("series.csv"))?;
-        series.write("time,temperature,flatness,speed_flatness,moving_fraction,temperature_z\n")?;
+        series.write(&crate::output::csv_head(
+            "granvdf series.csv: one line per sample (every output.sample_interval), all spheres.",
+            &[
+                ("time", "t, sqrt(d/g)"),
+                ("temperature", "T = m <v_x^2> (x and y pooled), m g d"),
+                ("flatness", "K = <v_x^4>/<v_x^2>^2"),
+                ("speed_flatness", "<|v_h|^4>/<|v_h|^2>^2"),
+                ("moving_fraction", "share of spheres moving"),
+                ("temperature_z", "m <v_z^2>, m g d"),
+            ],
+        ))?;
         let window_len = (cfg.t_end - cfg.t_measure).max(0.0);
         Ok(Measure {
             hist_z: LinHist::new(-cfg.vz_range, cfg.vz_range, 400),
@@ -284,7 +294,16 @@ impl Measure {
     }
 
     fn write_csvs(&self, scale: Real) -> Result<(), DemError> {
-        let mut s = String::from("c_lo,c_hi,c,density,count\n");
+        let mut s = crate::output::csv_head(
+            "granvdf vdf_h.csv: the horizontal VDF in the statistics window (v_x and v_y of every sphere\nat every sample), scaled: c = v / sqrt(<v_x^2>). Logarithmic bins; the density integrates to\nthe share of samples inside the bins (1 minus summary.json's vdf_h_below_first_bin for spheres\nat rest below the smallest |c|).",
+            &[
+                ("c_lo", "lower edge of the bin in c (dimensionless)"),
+                ("c_hi", "upper edge of the bin in c"),
+                ("c", "centre of the bin"),
+                ("density", "samples in the bin / (all samples x bin width): probability density of c"),
+                ("count", "samples in the bin"),
+            ],
+        );
         for r in self.hist_h.scaled_rows(scale) {
             s.push_str(&format!(
                 "{:.6e},{:.6e},{:.6e},{:.6e},{}\n",
@@ -292,12 +311,33 @@ impl Measure {
             ));
         }
         granvdf_dem::checkpoint::write_atomic(&self.dir.join("vdf_h.csv"), s.as_bytes())?;
-        let mut s = String::from("vz_lo,vz_hi,density,count\n");
+        let mut s = crate::output::csv_head(
+            "granvdf vdf_z.csv: the vertical VDF in the statistics window, unscaled; the density\nintegrates to the share of samples inside the range.",
+            &[
+                ("vz_lo", "lower edge of the bin, sqrt(g d)"),
+                ("vz_hi", "upper edge of the bin, sqrt(g d)"),
+                ("density", "samples in the bin / (all samples x bin width), 1/sqrt(g d)"),
+                ("count", "samples in the bin"),
+            ],
+        );
         for r in self.hist_z.rows() {
             s.push_str(&format!("{:.4},{:.4},{:.6e},{}\n", r[0], r[1], r[2], r[3]));
         }
         granvdf_dem::checkpoint::write_atomic(&self.dir.join("vdf_z.csv"), s.as_bytes())?;
-        let mut s = String::from("block,t_start,temperature,flatness,speed_flatness,moving_fraction,temperature_z,in_window,flatness_moving\n");
+        let mut s = crate::output::csv_head(
+            "granvdf cycles.csv: statistics per block (a drive cycle; 2 time units when the box is still),\npooled over the samples in the block; the jackknife errors of summary.json are over these blocks.",
+            &[
+                ("block", "block index from t = 0"),
+                ("t_start", "start of the block, sqrt(d/g)"),
+                ("temperature", "T = m <v_x^2> (x and y pooled), m g d"),
+                ("flatness", "K = <v_x^4>/<v_x^2>^2 (x and y pooled)"),
+                ("speed_flatness", "<|v|^4>/<|v|^2>^2 of the horizontal speed"),
+                ("moving_fraction", "share of spheres with |v_h| above the rest threshold"),
+                ("temperature_z", "m <v_z^2>, m g d"),
+                ("in_window", "1 if the block is in the statistics window"),
+                ("flatness_moving", "K of the moving spheres only"),
+            ],
+        );
         let fb = self.first_window_block.unwrap_or(usize::MAX);
         for (b, x) in self.blocks.iter().enumerate() {
             if x.n > 0.0 {
@@ -316,7 +356,16 @@ impl Measure {
         }
         granvdf_dem::checkpoint::write_atomic(&self.dir.join("cycles.csv"), s.as_bytes())?;
         if self.cfg.phase_bins > 0 {
-            let mut s = String::from("phase_lo,phase_hi,temperature,flatness,moving_fraction\n");
+            let mut s = crate::output::csv_head(
+                "granvdf phase.csv: stroboscopic statistics in the window, by phase of the drive (0..1).",
+                &[
+                    ("phase_lo", "lower edge of the phase bin (cycles)"),
+                    ("phase_hi", "upper edge of the phase bin (cycles)"),
+                    ("temperature", "T = m <v_x^2> at that phase, m g d"),
+                    ("flatness", "K = <v_x^4>/<v_x^2>^2 at that phase"),
+                    ("moving_fraction", "share of spheres moving at that phase"),
+                ],
+            );
             let nb = self.cfg.phase_bins as Real;
             for (k, x) in self.phase.iter().enumerate() {
                 s.push_str(&format!(
@@ -330,7 +379,13 @@ impl Measure {
             }
             granvdf_dem::checkpoint::write_atomic(&self.dir.join("phase.csv"), s.as_bytes())?;
         }
-        let mut s = String::from("tau,msd\n");
+        let mut s = crate::output::csv_head(
+            "granvdf msd.csv: horizontal mean squared displacement in the window (unwrapped), averaged\nover spheres and time origins; D of summary.json is its slope / 4 at long lags.",
+            &[
+                ("tau", "lag, sqrt(d/g)"),
+                ("msd", "<|r_h(t + tau) - r_h(t)|^2>, d^2"),
+            ],
+        );
         for &(t, m) in &self.msd.curve {
             s.push_str(&format!("{t:.5},{m:.8e}\n"));
         }

@@ -120,9 +120,19 @@ pub struct EnergyCsv {
 impl EnergyCsv {
     pub fn new(path: &Path, interval: u64) -> Result<Self, DemError> {
         let mut sink = Sink::create(path)?;
-        sink.write(
-            "step,time,box_z,translational,rotational,gravitational,elastic,temperature_h\n",
-        )?;
+        sink.write(&crate::output::csv_head(
+            "granvdf energy.csv: energies of the mobile spheres every output.energy_interval, m g d.",
+            &[
+                ("step", "time step"),
+                ("time", "t, sqrt(d/g)"),
+                ("box_z", "height of the box floor (the drive), d"),
+                ("translational", "sum of m v^2 / 2"),
+                ("rotational", "sum of I w^2 / 2"),
+                ("gravitational", "sum of m g z"),
+                ("elastic", "energy in the normal springs of the contacts"),
+                ("temperature_h", "T = m <v_x^2> at this step"),
+            ],
+        ))?;
         Ok(EnergyCsv {
             sink,
             interval: interval.max(1),

@@ -63,7 +63,10 @@ pub fn run(a: FitArgs) -> Result {
             r.group.clone(),
         ]
     });
-    let csv = crate::interop::csv::write_rows(
+    let csv = crate::output::csv_head(
+        "granvdf langevin.csv: the measured D beside the Coulomb-Langevin D_x = 10.5 (T/3m)^(3/2)/gamma\nat each T, with the gamma of the letter's reading (SPEC section 4).",
+        &[],
+    ) + &crate::interop::csv::write_rows(
         &[
             "T",
             "D_measured",

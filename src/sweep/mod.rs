@@ -579,7 +579,10 @@ pub fn merge(dir: &Path) -> Result {
         }
         json.push(serde_json::Value::Object(o));
     }
-    let csv = crate::interop::csv::write_rows(&header, lines);
+    let csv = format!(
+        "# granvdf table.csv: one row per sweep point: its run folder, base scene and the keys the sweep\n# set, then values of its summary.json (same names and units as `dem run`; _err columns are\n# jackknife errors over cycles)\n{}",
+        crate::interop::csv::write_rows(&header, lines)
+    );
     write_atomic(&dir.join("table.csv"), csv.as_bytes())?;
     write_json(&dir.join("table.json"), &serde_json::Value::Array(json))?;
     eprintln!(
