@@ -80,8 +80,8 @@ fn bad_tables_are_refused_with_a_message_that_names_the_problem() {
     let cases = [
         (
             "nocol.csv",
-            "T,D,D_err\n1,0.07,0.002\n",
-            "no column \"T_err\"",
+            "temp,D,D_err\n1,0.07,0.002\n",
+            "no column \"T\"",
         ),
         (
             "nan.csv",
@@ -115,4 +115,52 @@ fn bad_tables_are_refused_with_a_message_that_names_the_problem() {
     }
     let o = granvdf(&["fit", "--table", d.join("missing.csv").to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("cannot read"));
+}
+
+#[test]
+fn a_table_without_errors_and_with_other_column_names_is_fitted_unweighted() {
+    let d = tmp("unweighted");
+    let p = d.join("t.csv");
+    let mut text = String::from("# my own table\ntemp,diff\n");
+    for t in [0.5, 1.0, 1.5, 2.0, 3.0, 4.0] {
+        let dd: f64 = 0.0744 * f64::sqrt(t) - 0.0054;
+        text.push_str(&format!("{t},{dd}\n"));
+    }
+    std::fs::write(&p, text).unwrap();
+    let out = d.join("o");
+    let o = granvdf(&[
+        "fit",
+        p.to_str().unwrap(),
+        "--t-col",
+        "temp",
+        "--d-col",
+        "diff",
+        "--no-letter",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no D error column: unweighted fit"));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("unweighted: rms residual"));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
+    assert_eq!(v["weighted"], false);
+    let a = v["sqrt_fit"]["params"][0].as_f64().unwrap();
+    let b = v["sqrt_fit"]["params"][1].as_f64().unwrap();
+    // exact data: the law is recovered and the scatter-scaled errors vanish with the residuals
+    assert!(
+        (a - 0.0744).abs() < 1e-9 && (b + 0.0054).abs() < 1e-9,
+        "a {a} b {b}"
+    );
+    assert!(v["sqrt_fit"]["stderr"][0].as_f64().unwrap() < 1e-9);
+    // a column named by the user must be there
+    let o = granvdf(&[
+        "fit",
+        p.to_str().unwrap(),
+        "--t-col",
+        "T2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no column \"t2\""));
 }

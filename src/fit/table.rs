@@ -1,5 +1,6 @@
-//! Reading a D(T) table: CSV with a header naming at least the columns T, T_err, D, D_err (any
-//! order, case-insensitive), optionally group; blank lines and lines starting with '#' skipped.
+//! Reading a D(T) table: CSV with a header naming at least the columns T and D, with T_err, D_err
+//! and group where known (any order, case-insensitive; other names through [`ColumnNames`]);
+//! blank lines and lines starting with '#' skipped.
 
 use super::Point;
 use std::path::Path;
@@ -11,8 +12,8 @@ pub enum TableError {
     Io { path: String, message: String },
     #[error("the table has no header line; the first line must name the columns, e.g. T,T_err,D,D_err,group")]
     NoHeader,
-    #[error("the header has no column {0:?}; it needs T, T_err, D and D_err (group optional)")]
-    MissingColumn(&'static str),
+    #[error("the header has no column {0:?}; it needs T and D (T_err, D_err and group optional; other names with --t-col, --d-col, ...)")]
+    MissingColumn(String),
     #[error("line {line}: {found} fields, the header has {expected}; fix the row")]
     FieldCount {
         line: usize,
@@ -27,32 +28,67 @@ pub enum TableError {
     },
 }
 
+/// The names of a table's columns (matched case-insensitively); None: the default name or the
+/// sweep table's summary key.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ColumnNames {
+    pub t: Option<String>,
+    pub t_err: Option<String>,
+    pub d: Option<String>,
+    pub d_err: Option<String>,
+    pub group: Option<String>,
+}
+
+/// A parsed table: its points, and whether it had error columns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Table {
+    pub points: Vec<Point>,
+    /// False: no D error column, every D_err set to 1 (fit unweighted, errors from the scatter).
+    pub has_d_err: bool,
+    pub has_t_err: bool,
+}
+
 /// Column positions of the required fields and the optional group.
 struct Columns {
     t: usize,
-    t_err: usize,
+    t_err: Option<usize>,
     d: usize,
-    d_err: usize,
+    d_err: Option<usize>,
     group: Option<usize>,
     /// A `steady` column (sweep tables): rows with `false` are left out.
     steady: Option<usize>,
     count: usize,
 }
 
-fn columns(names: &[String]) -> Result<Columns, TableError> {
-    // each field under its short name, or the summary key a sweep table (`granvdf sweep merge`) uses
-    let find = |n: &'static str, alias: &str| {
-        names
-            .iter()
-            .position(|h| h == &n.to_ascii_lowercase() || h == alias)
-            .ok_or(TableError::MissingColumn(n))
+fn columns(names: &[String], spec: &ColumnNames) -> Result<Columns, TableError> {
+    // each field under its given name, else its short name or the summary key a sweep table
+    // (`granvdf sweep merge`) uses
+    let find = |given: &Option<String>, n: &str, alias: &str| -> Result<usize, TableError> {
+        match given {
+            Some(g) => {
+                let g = g.to_ascii_lowercase();
+                names
+                    .iter()
+                    .position(|h| *h == g)
+                    .ok_or(TableError::MissingColumn(g))
+            }
+            None => names
+                .iter()
+                .position(|h| h == &n.to_ascii_lowercase() || h == alias)
+                .ok_or(TableError::MissingColumn(n.to_string())),
+        }
+    };
+    // a named optional column must exist; an unnamed one may be absent
+    let optional = |given: &Option<String>, n: &str, alias: &str| match given {
+        Some(_) => find(given, n, alias).map(Some),
+        None => Ok(find(given, n, alias).ok()),
     };
     Ok(Columns {
-        t: find("T", "temperature")?,
-        t_err: find("T_err", "temperature_err")?,
-        d: find("D", "diffusion")?,
-        d_err: find("D_err", "diffusion_err")?,
-        group: find("group", "particles").ok(),
+        t: find(&spec.t, "T", "temperature")?,
+        t_err: optional(&spec.t_err, "T_err", "temperature_err")?,
+        d: find(&spec.d, "D", "diffusion")?,
+        d_err: optional(&spec.d_err, "D_err", "diffusion_err")?,
+        group: optional(&spec.group, "group", "particles")?,
         steady: names.iter().position(|h| h == "steady"),
         count: names.len(),
     })
@@ -66,6 +102,12 @@ fn columns(names: &[String]) -> Result<Columns, TableError> {
 /// assert_eq!(p[0].d, 0.07);
 /// ```
 pub fn parse_table(text: &str) -> Result<Vec<Point>, TableError> {
+    Ok(parse_table_with(text, &ColumnNames::default())?.points)
+}
+
+/// Parses CSV text with the columns named by `spec`; a missing T_err is 0, a missing D_err 1
+/// (said in [`Table::has_d_err`]).
+pub fn parse_table_with(text: &str, spec: &ColumnNames) -> Result<Table, TableError> {
     let mut r = crate::interop::csv::reader(text);
     let header = r
         .headers()
@@ -78,7 +120,7 @@ pub fn parse_table(text: &str) -> Result<Vec<Point>, TableError> {
         return Err(TableError::NoHeader);
     }
     let names: Vec<String> = header.iter().map(str::to_ascii_lowercase).collect();
-    let c = columns(&names)?;
+    let c = columns(&names, spec)?;
     let mut out = Vec::new();
     for rec in r.records() {
         let rec = rec.map_err(|e| TableError::Io {
@@ -104,11 +146,14 @@ pub fn parse_table(text: &str) -> Result<Vec<Point>, TableError> {
                 text: f(k).into(),
             })
         };
+        let or = |k: Option<usize>, column: &'static str, default: f64| {
+            k.map_or(Ok(default), |k| num(k, column))
+        };
         out.push(Point {
             t: num(c.t, "T")?,
-            t_err: num(c.t_err, "T_err")?,
+            t_err: or(c.t_err, "T_err", 0.0)?,
             d: num(c.d, "D")?,
-            d_err: num(c.d_err, "D_err")?,
+            d_err: or(c.d_err, "D_err", 1.0)?,
             group: c
                 .group
                 .map(|g| {
@@ -121,16 +166,25 @@ pub fn parse_table(text: &str) -> Result<Vec<Point>, TableError> {
                 .unwrap_or_default(),
         });
     }
-    Ok(out)
+    Ok(Table {
+        points: out,
+        has_d_err: c.d_err.is_some(),
+        has_t_err: c.t_err.is_some(),
+    })
 }
 
-/// Reads and parses a CSV table file.
+/// Reads and parses a CSV table file with the default column names.
 pub fn read_table(path: &Path) -> Result<Vec<Point>, TableError> {
+    Ok(read_table_with(path, &ColumnNames::default())?.points)
+}
+
+/// Reads and parses a CSV table file with the columns named by `spec`.
+pub fn read_table_with(path: &Path, spec: &ColumnNames) -> Result<Table, TableError> {
     let text = std::fs::read_to_string(path).map_err(|e| TableError::Io {
         path: path.display().to_string(),
         message: e.to_string(),
     })?;
-    parse_table(&text)
+    parse_table_with(&text, spec)
 }
 
 #[cfg(test)]
@@ -157,8 +211,20 @@ mod tests {
     fn bad_tables_name_the_line_and_the_fix() {
         assert_eq!(parse_table("").unwrap_err(), TableError::NoHeader);
         assert_eq!(
-            parse_table("T,D,D_err\n").unwrap_err(),
-            TableError::MissingColumn("T_err")
+            parse_table("T,T_err,D_err\n").unwrap_err(),
+            TableError::MissingColumn("D".into())
+        );
+        // the errors are optional, but a column named by the caller must be there
+        let t = parse_table_with("T,D\n1,0.07\n", &ColumnNames::default()).unwrap();
+        assert!(!t.has_d_err && !t.has_t_err);
+        assert_eq!((t.points[0].t_err, t.points[0].d_err), (0.0, 1.0));
+        let named = ColumnNames {
+            d_err: Some("sigma".into()),
+            ..Default::default()
+        };
+        assert_eq!(
+            parse_table_with("T,D\n1,0.07\n", &named).unwrap_err(),
+            TableError::MissingColumn("sigma".into())
         );
         let e = parse_table("T,T_err,D,D_err\n1,0,0.1\n").unwrap_err();
         assert_eq!(
