@@ -165,27 +165,32 @@ fn a_resumed_run_equals_an_uninterrupted_one_byte_for_byte() {
 
 #[test]
 fn the_result_does_not_depend_on_the_thread_count() {
+    // a team of 1, 2 and 3 threads (800 spheres: at least 256 a thread), dilute and dense
     let d = tmp("threads");
-    let (a, b) = (d.join("t1"), d.join("t2"));
-    for (dir, t) in [(&a, "1"), (&b, "2")] {
-        ok(granvdf(&[
-            "dem",
-            "run",
-            "paper/steady-1000-20",
-            "--particles",
-            "700",
-            "--steps",
-            "1500",
-            "--threads",
-            t,
-            "--out",
-            dir.to_str().unwrap(),
-        ]));
+    for preset in ["paper/steady-1000-20", "paper/steady-1000-40"] {
+        let mut states = Vec::new();
+        for t in ["1", "2", "3"] {
+            let dir = d.join(format!("{}-{t}", preset.replace('/', "-")));
+            ok(granvdf(&[
+                "dem",
+                "run",
+                preset,
+                "--particles",
+                "800",
+                "--steps",
+                "1500",
+                "--threads",
+                t,
+                "--out",
+                dir.to_str().unwrap(),
+            ]));
+            states.push(bytes(&dir.join("checkpoint.bin")));
+        }
+        assert!(
+            states[0] == states[1] && states[0] == states[2],
+            "{preset}: the state differs between 1, 2 and 3 threads"
+        );
     }
-    assert!(
-        bytes(&a.join("checkpoint.bin")) == bytes(&b.join("checkpoint.bin")),
-        "state differs between 1 and 2 threads"
-    );
 }
 
 fn scene_file(dir: &Path, text: &str) -> String {

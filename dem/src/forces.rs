@@ -14,7 +14,7 @@ pub(crate) const PAR_MIN: usize = 512;
 
 /// Force on i and torques on i and j of one mobile pair; updates its spring.
 #[inline(always)]
-fn pair_force(
+pub(crate) fn pair_force(
     p: &ContactParams,
     bi: &Body,
     bj: &Body,

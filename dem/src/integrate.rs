@@ -1,11 +1,13 @@
 //! Time integration: one step of second-order Adams-Bashforth (first step Euler) or velocity
 //! Verlet, each as stages over the dense arrays (pair forces, then one pass per particle).
 
-use crate::forces::{pair_stage, particle_forces, ParticleCtx, PAR_MIN};
+use crate::forces::{pair_force, pair_stage, particle_forces, ParticleCtx, PAR_MIN};
 use crate::math::{Real, V3};
 use crate::state::{Body, Props, Slab};
 use crate::system::{Scheme, System};
+use crate::team::{run_team, team_size, SpinBarrier};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// What the per-particle pass does after computing the forces.
 #[derive(Clone, Copy)]
@@ -58,42 +60,188 @@ fn apply(u: Update, b: &mut Body, a: V3, al: V3, dt: Real, rot: bool) {
 impl System {
     /// Advances the system by one time step dt.
     pub fn step(&mut self) {
-        let dt = self.cfg.dt;
-        match self.cfg.scheme {
-            Scheme::Ab2 => {
-                self.maybe_rebuild(self.time);
-                let first = !self.started;
-                // the pass also measures how far the spheres will be from their list positions
-                // (the box at the next step's time, computed as that step will compute it)
-                let t_next = (self.steps + 1) as Real * dt;
-                let d2 = self.force_pass(self.time, dt, Update::Ab2 { first }, Some(t_next));
-                self.max_disp2 = Some(d2);
-            }
-            Scheme::Verlet => {
-                if !self.started {
+        self.run(1);
+    }
+
+    /// Advances by `n` steps: AB2 in blocks of steps run by a team of threads (a block ends where
+    /// the lists must be rebuilt), Verlet a step at a time.
+    pub fn run(&mut self, n: u64) {
+        let mut left = n;
+        while left > 0 {
+            match self.cfg.scheme {
+                Scheme::Ab2 => {
                     self.maybe_rebuild(self.time);
-                    self.force_pass(self.time, 0.0, Update::StoreOnly, None);
+                    left -= self.ab2_block(left);
                 }
-                // the lists must hold for the positions the forces are computed at
-                self.max_disp2 = Some(self.drift_pass(self.time + dt));
-                self.maybe_rebuild(self.time + dt);
-                self.force_pass(self.time + dt, dt, Update::VerletKick, None);
-                self.max_disp2 = None;
+                Scheme::Verlet => {
+                    self.verlet_step();
+                    left -= 1;
+                }
             }
-        }
-        self.started = true;
-        self.steps += 1;
-        self.time = self.steps as Real * dt;
-        if self.rotation {
-            self.counters.rotation_updates += self.bodies.len() as u64;
         }
     }
 
-    /// Advances by `n` steps.
-    pub fn run(&mut self, n: u64) {
-        for _ in 0..n {
-            self.step();
+    /// One velocity-Verlet step.
+    fn verlet_step(&mut self) {
+        let dt = self.cfg.dt;
+        if !self.started {
+            self.maybe_rebuild(self.time);
+            self.force_pass(self.time, 0.0, Update::StoreOnly, None);
         }
+        // the lists must hold for the positions the forces are computed at
+        self.max_disp2 = Some(self.drift_pass(self.time + dt));
+        self.maybe_rebuild(self.time + dt);
+        self.force_pass(self.time + dt, dt, Update::VerletKick, None);
+        self.max_disp2 = None;
+        self.finish_steps(1);
+    }
+
+    /// The bookkeeping after `k` steps.
+    fn finish_steps(&mut self, k: u64) {
+        self.started = true;
+        self.steps += k;
+        self.time = self.steps as Real * self.cfg.dt;
+        if self.rotation {
+            self.counters.rotation_updates += k * self.bodies.len() as u64;
+        }
+    }
+
+    /// Up to `n` AB2 steps on the current lists, by a team of threads (one parallel region; a
+    /// barrier between the pair stage and the particle stage, one after it); stops after the
+    /// first step that moves a sphere more than half the skin from its list position. Returns
+    /// the steps done. Each thread computes its own pairs and spheres, always the same ones for a
+    /// given team, and every value does not depend on which thread computed it.
+    fn ab2_block(&mut self, n: u64) -> u64 {
+        let threads = team_size(self.bodies.len());
+        let lim = 0.25 * self.cfg.skin * self.cfg.skin;
+        let (nb, np) = (self.bodies.len(), self.pairs.xi.len());
+        let shared = Shared {
+            bodies: self.bodies.as_mut_ptr(),
+            slabs: self.slabs.as_mut_ptr(),
+            xi: self.pairs.xi.as_mut_ptr(),
+            out: self.pair_out.as_mut_ptr(),
+        };
+        let (cfg, props, pairs) = (&self.cfg, &self.props[..], &self.pairs);
+        let fixed = self.sgrid.as_ref().map(|_| &self.fixed_list);
+        let (rot, dt, steps0, started) = (self.rotation, cfg.dt, self.steps, self.started);
+        // the spheres split by their work (contacts listed, fixed candidates), each pair given
+        // to the thread of its first sphere, so that a thread mostly reads what it wrote
+        let bounds = self.work_split(threads);
+        let owned: Vec<Vec<u32>> = if threads == 1 {
+            vec![(0..np as u32).collect()]
+        } else {
+            let mut owner = vec![0u8; nb];
+            for k in 0..threads {
+                owner[bounds[k]..bounds[k + 1]].fill(k as u8);
+            }
+            let mut v = vec![Vec::with_capacity(np / threads + 16); threads];
+            for (q, &i) in self.pairs.i.iter().enumerate() {
+                v[owner[i as usize] as usize].push(q as u32);
+            }
+            v
+        };
+        let barrier = SpinBarrier::new(threads);
+        let slots: Vec<[AtomicU64; 2]> = (0..threads)
+            .map(|_| [AtomicU64::new(0), AtomicU64::new(0)])
+            .collect();
+        let body = |k: usize| -> (u64, u64, Real) {
+            let sh = &shared;
+            let br = bounds[k]..bounds[k + 1];
+            let (mut done, mut over_total, mut d2_all) = (0u64, 0u64, 0.0);
+            while done < n {
+                let step = steps0 + done;
+                let t = step as Real * dt;
+                // pair stage: this thread's pairs, reading every sphere
+                {
+                    // SAFETY: no sphere is written in this stage; each pair's spring and output
+                    // are written by the one thread that owns its range (barrier-separated).
+                    let bodies = unsafe { std::slice::from_raw_parts(sh.bodies, nb) };
+                    for &q in &owned[k] {
+                        let q = q as usize;
+                        let (a, b) = (pairs.i[q] as usize, pairs.j[q] as usize);
+                        let (xi, o) = unsafe { (&mut *sh.xi.add(q), &mut *sh.out.add(q)) };
+                        *o = pair_force(
+                            &cfg.families.pair,
+                            &bodies[a],
+                            &bodies[b],
+                            &props[a],
+                            &props[b],
+                            xi,
+                            dt,
+                            rot,
+                        );
+                    }
+                }
+                barrier.wait();
+                // particle stage: this thread's spheres, reading every pair output
+                let (zc, vc) = cfg.container.drive.at(t);
+                let zn = cfg.container.drive.at((step + 1) as Real * dt).0;
+                // SAFETY: the pair outputs are not written in this stage.
+                let pair_out = unsafe { std::slice::from_raw_parts(sh.out as *const [V3; 3], np) };
+                let ctx = ParticleCtx::new(cfg, zc, vc, fixed, pairs, pair_out, dt, rot);
+                let u = Update::Ab2 {
+                    first: !started && done == 0,
+                };
+                let (mut over, mut d2) = (0u64, 0.0 as Real);
+                for i in br.clone() {
+                    // SAFETY: sphere i and its slab belong to this thread's range alone.
+                    let (b, slab) = unsafe { (&mut *sh.bodies.add(i), &mut *sh.slabs.add(i)) };
+                    let pr = &props[i];
+                    let (f, tq, o) = particle_forces(&ctx, i, b, pr, slab);
+                    apply(u, b, f * pr.inv_m, tq * pr.inv_i, dt, rot);
+                    over += o;
+                    d2 = d2.max(disp2(b, &pairs.x_ref[i], zn));
+                }
+                slots[k][0].store(over, Ordering::Relaxed);
+                slots[k][1].store(d2.to_bits(), Ordering::Relaxed);
+                barrier.wait();
+                // every thread reduces the same slots the same way, so all stop together
+                let mut d2_max: Real = 0.0;
+                for s in &slots {
+                    over_total += s[0].load(Ordering::Relaxed);
+                    d2_max = d2_max.max(Real::from_bits(s[1].load(Ordering::Relaxed)));
+                }
+                d2_all = d2_max;
+                done += 1;
+                if d2_max > lim {
+                    break;
+                }
+            }
+            (done, over_total, d2_all)
+        };
+        let (done, over, d2) = run_team(threads, body);
+        self.counters.fixed_slot_overflows += over;
+        self.max_disp2 = Some(d2);
+        self.finish_steps(done);
+        done
+    }
+
+    /// Sphere bounds of `threads` contiguous ranges of about equal work: a sphere weighs 4 plus
+    /// its listed pair contacts plus twice its fixed-sphere candidates.
+    fn work_split(&self, threads: usize) -> Vec<usize> {
+        let nb = self.bodies.len();
+        if threads == 1 {
+            return vec![0, nb];
+        }
+        let fixed = self.sgrid.as_ref().map(|_| &self.fixed_list);
+        let w = |i: usize| -> u64 {
+            let p = (self.pairs.start[i + 1] - self.pairs.start[i]) as u64;
+            let f = fixed.map_or(0, |fl| (fl.start[i + 1] - fl.start[i]) as u64);
+            4 + p + 2 * f
+        };
+        let total: u64 = (0..nb).map(w).sum();
+        let mut bounds = vec![0];
+        let mut acc = 0u64;
+        for i in 0..nb {
+            acc += w(i);
+            let k = bounds.len() as u64;
+            if k < threads as u64 && acc * threads as u64 >= k * total {
+                bounds.push(i + 1);
+            }
+        }
+        bounds.resize(threads, nb);
+        bounds.push(nb);
+        bounds
     }
 
     /// Rebuilds the lists when some sphere moved more than half the skin (box frame at time `t`)
@@ -210,3 +358,15 @@ impl System {
 fn disp2(b: &Body, r: &V3, zc: Real) -> Real {
     (b.x - V3::new(r.x, r.y, r.z + zc)).norm2()
 }
+
+/// The arrays the team writes, each element by one thread in a stage (see `ab2_block`).
+struct Shared {
+    bodies: *mut Body,
+    slabs: *mut Slab,
+    xi: *mut V3,
+    out: *mut [V3; 3],
+}
+
+// SAFETY: the team's stages are separated by barriers and each element is written by one thread
+// per stage; the pointers outlive the scoped team.
+unsafe impl Sync for Shared {}

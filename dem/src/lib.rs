@@ -36,6 +36,7 @@ pub mod run;
 pub mod scene;
 pub mod state;
 pub mod system;
+mod team;
 
 pub use contact::{ContactParams, DampingMass, TangentialLaw};
 pub use container::{Container, Drive, DriveForm};
