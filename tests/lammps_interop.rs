@@ -446,3 +446,33 @@ fn fixed_spheres_in_lammps_follow_granvdfs_sin_drive_of_the_box() {
     }
     assert_eq!(frames, 9);
 }
+
+#[test]
+fn bench_dem_lammps_times_both_engines_on_the_same_bed() {
+    let dir = scratch("bench");
+    let mut cmd = Command::new(GRANVDF);
+    cmd.args([
+        "bench",
+        "dem",
+        "--lammps",
+        "--particles",
+        "100",
+        "--steps",
+        "400",
+    ])
+    .current_dir(&dir);
+    if let Ok(p) = std::env::var("LAMMPS_BIN") {
+        cmd.args(["--lammps-bin", &p]);
+    }
+    let v: serde_json::Value = serde_json::from_str(&run(&mut cmd)).unwrap();
+    let runs = v["runs"].as_array().unwrap();
+    assert!(!runs.is_empty());
+    assert_eq!(runs[0]["workers"], 1);
+    for r in runs {
+        // both engines ran the same number of steps of the same bed, and were timed
+        assert_eq!(r["lammps"]["steps"], r["granvdf"]["steps"]);
+        let ratio = r["ratio"].as_f64().unwrap();
+        assert!(ratio.is_finite() && ratio > 0.0, "{r}");
+    }
+    assert!(dir.join("out/bench-lammps/in.bench").exists());
+}

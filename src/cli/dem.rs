@@ -86,6 +86,13 @@ pub struct BenchDemArgs {
     /// Turn off the spatial sort of the spheres in memory (to measure what it buys).
     #[arg(long)]
     no_sort: bool,
+    /// Also time the same bed in LAMMPS (1 rank, and every core with mpirun where present) and
+    /// print both engines' speeds and their ratios (the deck in out/bench-lammps).
+    #[arg(long)]
+    lammps: bool,
+    /// The LAMMPS binary for --lammps (default: lmp, lmp_serial, lmp_stable or lmp_mpi on the PATH).
+    #[arg(long)]
+    lammps_bin: Option<PathBuf>,
 }
 
 pub fn bench(a: BenchDemArgs) -> Result {
@@ -100,8 +107,55 @@ pub fn bench(a: BenchDemArgs) -> Result {
             s
         }
     };
-    let line = crate::dem::bench(&scene, a.steps, a.threads, !a.no_sort)?;
-    println!("{}", serde_json::to_string(&line)?);
+    if !a.lammps {
+        let line = crate::dem::bench(&scene, a.steps, a.threads, !a.no_sort)?;
+        println!("{}", serde_json::to_string(&line)?);
+        return Ok(());
+    }
+    let lmp = match &a.lammps_bin {
+        Some(p) => p.clone(),
+        None => ["lmp", "lmp_serial", "lmp_stable", "lmp_mpi"]
+            .iter()
+            .find(|n| {
+                std::process::Command::new(n)
+                    .arg("-h")
+                    .output()
+                    .is_ok_and(|o| o.status.success())
+            })
+            .map(PathBuf::from)
+            .ok_or("--lammps: no LAMMPS binary on the PATH (lmp, lmp_serial, lmp_stable, lmp_mpi); install it (Debian: apt-get install lammps) or give --lammps-bin")?,
+    };
+    let cores = dem::cores();
+    let has_mpirun = std::process::Command::new("mpirun")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    let mut ranks = vec![1];
+    if has_mpirun && cores > 1 {
+        ranks.push(cores);
+    }
+    let lammps = crate::interop::bench::bench_lammps(
+        &scene,
+        a.steps,
+        &lmp,
+        &ranks,
+        &PathBuf::from("out").join("bench-lammps"),
+    )?;
+    let mut line = serde_json::json!({"bench": "dem-vs-lammps", "cores": cores});
+    let mut engines = Vec::new();
+    for l in &lammps {
+        let g = crate::dem::bench(&scene, a.steps, Some(l.ranks), !a.no_sort)?;
+        engines.push(serde_json::json!({
+            "workers": l.ranks,
+            "granvdf_steps_per_second": g.steps_per_second,
+            "lammps_steps_per_second": l.steps_per_second,
+            "ratio": g.steps_per_second / l.steps_per_second,
+            "granvdf": g,
+            "lammps": l,
+        }));
+    }
+    line["runs"] = serde_json::Value::Array(engines);
+    println!("{}", serde_json::to_string_pretty(&line)?);
     Ok(())
 }
 

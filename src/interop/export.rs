@@ -236,7 +236,7 @@ pub fn deck(b: &Built) -> Result<String, ExportError> {
         s,
         "# granvdf scene `{}` exported for LAMMPS (granvdf export lammps).\n\
          # Run: lmp -in {DECK_NAME}   or   mpirun -np N lmp -in {DECK_NAME}\n\
-         # Read back: granvdf analyze --lammps-dump {DUMP_NAME} --scene SCENE --out DIR\n\
+         # Read back: granvdf analyze {DUMP_NAME} --scene SCENE --out DIR\n\
          # Units: d = m = g = 1 (units lj). Mobile spheres: type {MOBILE_TYPE}; fixed spheres: type {FIXED_TYPE}.\n\
          # Integration: velocity Verlet (fix nve/sphere); granvdf's scene asked for {}.\n\
          # granvdf t = 0 is LAMMPS step {} (pre-roll that sets the drive phase).\n",

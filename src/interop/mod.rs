@@ -2,6 +2,7 @@
 //! (one module writes and reads it), and CSV tables.
 
 pub mod analyze;
+pub mod bench;
 pub mod csv;
 pub mod dump;
 pub mod export;
