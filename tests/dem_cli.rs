@@ -415,7 +415,23 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         serde_json::from_str(&ok(granvdf(&args))).unwrap()
     };
     let same = analyze(&[], "same");
-    let moved = analyze(&["--window", "8:12"], "moved");
+    let moved = analyze(&["--window", "8:12", "--structure"], "moved");
+    // the structure of the same window: its files, and numbers a bed of 100 spheres can have
+    let st: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("moved/structure.json")).unwrap())
+            .unwrap();
+    assert!(st["frames"].as_u64().unwrap() >= 79, "{}", st["frames"]);
+    let ratio = st["density_variance_ratio"].as_f64().unwrap();
+    assert!(ratio > 0.0 && ratio < 10.0, "{ratio}");
+    for f in [
+        "gr.csv",
+        "walls.csv",
+        "gr.png",
+        "velocity_correlation.png",
+        "walls.png",
+    ] {
+        assert!(d.join("moved").join(f).exists(), "no {f}");
+    }
     assert_eq!(same["source"], "granvdf");
     // the dump holds every sample at 9 decimals: the same frames give the same statistics
     for k in [

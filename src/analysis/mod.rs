@@ -7,6 +7,7 @@ pub mod histogram;
 pub mod moments;
 pub mod msd;
 pub mod stream;
+pub mod structure;
 mod verdict;
 
 pub use verdict::Verdict;

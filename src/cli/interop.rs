@@ -67,6 +67,19 @@ pub struct AnalyzeArgs {
     /// Replace an earlier analysis in the output folder.
     #[arg(long)]
     force: bool,
+    /// Also the spatial structure in the window: g(r), velocity correlations, density and flow
+    /// fields, wall profiles, clusters (structure.json, gr.csv, walls.csv and their figures).
+    #[arg(long)]
+    structure: bool,
+    /// Largest distance of g(r) and the velocity correlations (default 10 d or half the box).
+    #[arg(long)]
+    r_max: Option<f64>,
+    /// Bin width of g(r), d.
+    #[arg(long, default_value_t = 0.1)]
+    dr: f64,
+    /// Cells per side of the density and flow fields.
+    #[arg(long, default_value_t = 8)]
+    cells: usize,
 }
 
 /// A window START:END (blocks).
@@ -165,6 +178,26 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
     };
     replace_existing(&out, &["summary.json"], a.force)?;
     let summary = analyze_dump(&settings, &out)?;
+    if a.structure {
+        let st = crate::interop::analyze::structure_of_dump(&settings, &|c| {
+            if let Some(r) = a.r_max {
+                c.r_max = r;
+            }
+            c.dr = a.dr;
+            c.cells = a.cells;
+        })?;
+        crate::plot::runs::write_structure(&st, &out)?;
+        eprintln!(
+            "granvdf: structure over {} frames: density variance / Poisson {:.3}, mean flow / thermal speed {:.3}, cells' flow / thermal {:.3}, largest cluster {:.3} of the spheres, velocity correlation length {}, wall layer {:.2} d",
+            st.frames,
+            st.density_variance_ratio,
+            st.mean_flow_over_thermal,
+            st.cell_flow_rms_over_thermal,
+            st.largest_cluster_fraction,
+            st.velocity_correlation_length.map_or("beyond r_max".to_string(), |l| format!("{l:.2} d")),
+            st.wall_layer_width
+        );
+    }
     println!("{}", serde_json::to_string_pretty(&summary)?);
     eprintln!(
         "granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, msd.csv, series.csv}}",

@@ -50,7 +50,11 @@ fn scan_steps(path: &Path) -> Result<(u64, u64, usize)> {
 
 /// The time step, the step at t = 0 and the measurement settings of a dump whose frames run
 /// from step `first` to `last`, the asked window checked against them.
-fn timing(s: &AnalyzeSettings, first: u64, last: u64) -> Result<(f64, u64, MeasureConfig)> {
+pub(crate) fn timing(
+    s: &AnalyzeSettings,
+    first: u64,
+    last: u64,
+) -> Result<(f64, u64, MeasureConfig)> {
     let (dt, step0, mut cfg) = match &s.scene {
         Some(b) => {
             let step0 = match s.engine {
@@ -176,4 +180,44 @@ pub fn analyze_dump(s: &AnalyzeSettings, out: &Path) -> Result<DumpAnalysis> {
     };
     write_json(&out.join("summary.json"), &serde_json::to_value(&summary)?)?;
     Ok(summary)
+}
+
+/// The spatial structure ([`crate::analysis::structure`]) of the dump's frames in the statistics
+/// window (the scene's, or `s.window`); needs the scene for the box.
+pub fn structure_of_dump(
+    s: &AnalyzeSettings,
+    adjust: &dyn Fn(&mut crate::analysis::structure::StructureConfig),
+) -> Result<crate::analysis::structure::StructureReport> {
+    use crate::analysis::structure::{Structure, StructureConfig};
+    let b = s
+        .scene
+        .as_ref()
+        .ok_or("the structure needs the box: give the run folder, or --scene with a LAMMPS dump")?;
+    let (first, last, _) = scan_steps(&s.dump)?;
+    let (dt, step0, mc) = timing(s, first, last)?;
+    let c = &b.config.container;
+    let mut cfg = StructureConfig::for_box(c.lx, c.ly);
+    let dmean = b.spheres.iter().map(|p| p.d).sum::<f64>() / b.spheres.len().max(1) as f64;
+    cfg.wall_gap = 0.5 * dmean;
+    adjust(&mut cfg);
+    let mut st = Structure::new(cfg)?;
+    let f = std::fs::File::open(&s.dump)?;
+    let (t0, t1) = (mc.t_measure, mc.t_end + 0.5 * dt);
+    dump::read_frames(BufReader::new(f), |fr| {
+        let t = (fr.step.saturating_sub(step0)) as f64 * dt;
+        if t + 1e-9 >= t0 && t <= t1 {
+            st.add(&fr.x, &fr.v);
+        }
+        Ok(())
+    })?;
+    let rep = st.report();
+    if rep.frames == 0 {
+        return Err(format!(
+            "{}: no frame in the window t = {t0:.3} to {:.3}",
+            s.dump.display(),
+            mc.t_end
+        )
+        .into());
+    }
+    Ok(rep)
 }

@@ -246,3 +246,97 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
     write_atomic(&out.join("compare.md"), rep.table().as_bytes())?;
     Ok(rep)
 }
+
+/// Writes a structure report: structure.json (last), gr.csv, walls.csv, and the figures gr.png,
+/// velocity_correlation.png and walls.png.
+pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &Path) -> Result {
+    use crate::output::{csv_head, write_json};
+    let mut s = csv_head(
+        "granvdf gr.csv: horizontal pair correlation and velocity correlations in the window, edge-corrected\nfor the rectangle the centres reach (uniform independent positions give g = 1 at every r).",
+        &[
+            ("r", "bin centre, d"),
+            ("pairs", "pairs counted in the bin (all frames)"),
+            ("g", "g(r)"),
+            ("g_err", "its Poisson error"),
+            ("vv", "<v_i . v_j> / <|v|^2> of the pairs at r (horizontal)"),
+            ("vl", "longitudinal part <v_i,r v_j,r> / (<|v|^2>/2)"),
+            ("vt", "transverse part / (<|v|^2>/2)"),
+        ],
+    );
+    for b in &st.bins {
+        s.push_str(&format!(
+            "{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.6}\n",
+            b.r, b.pairs, b.g, b.g_err, b.vv, b.vl, b.vt
+        ));
+    }
+    write_atomic(&out.join("gr.csv"), s.as_bytes())?;
+    let mut s = csv_head(
+        "granvdf walls.csv: density and temperature against the distance of the centre from the nearest\nside wall (from the closest a centre can come), against their means over the box.",
+        &[
+            ("distance", "bin centre, d"),
+            ("samples", "sphere-samples in the bin"),
+            ("density_ratio", "density / mean density"),
+            ("temperature_ratio", "<|v|^2> / mean <|v|^2>"),
+        ],
+    );
+    for w in &st.walls {
+        s.push_str(&format!(
+            "{:.3},{},{:.6},{:.6}\n",
+            w.distance, w.samples, w.density_ratio, w.temperature_ratio
+        ));
+    }
+    write_atomic(&out.join("walls.csv"), s.as_bytes())?;
+    let pts = |f: &dyn Fn(&crate::analysis::structure::CorrBin) -> f64| -> Vec<(f64, f64, f64)> {
+        st.bins
+            .iter()
+            .filter(|b| b.pairs >= 100)
+            .map(|b| (b.r, f(b), 0.0))
+            .collect()
+    };
+    figures::fig_timeseries(
+        &out.join("gr.png"),
+        "Pair correlation g(r) in the plane (bins of at least 100 pairs)",
+        "r (d)",
+        "g(r)",
+        &[("g(r)".to_string(), pts(&|b| b.g))],
+        &[("uniform".to_string(), 1.0)],
+        false,
+        figures::TIMESERIES_SIZE,
+    )?;
+    figures::fig_timeseries(
+        &out.join("velocity_correlation.png"),
+        "Velocity correlations against distance",
+        "r (d)",
+        "correlation",
+        &[
+            ("<v_i . v_j> / <v^2>".to_string(), pts(&|b| b.vv)),
+            ("longitudinal".to_string(), pts(&|b| b.vl)),
+            ("transverse".to_string(), pts(&|b| b.vt)),
+        ],
+        &[("none".to_string(), 0.0)],
+        false,
+        figures::TIMESERIES_SIZE,
+    )?;
+    let w = |f: &dyn Fn(&crate::analysis::structure::WallBin) -> f64| -> Vec<(f64, f64, f64)> {
+        st.walls
+            .iter()
+            .filter(|w| w.samples >= 100 && f(w).is_finite())
+            .map(|w| (w.distance, f(w), 0.0))
+            .collect()
+    };
+    figures::fig_timeseries(
+        &out.join("walls.png"),
+        "Density and T against the distance from the side walls (bins of 100 samples or more)",
+        "distance from the nearest side wall (d)",
+        "ratio to the mean",
+        &[
+            ("density".to_string(), w(&|w| w.density_ratio)),
+            ("temperature".to_string(), w(&|w| w.temperature_ratio)),
+        ],
+        &[("uniform".to_string(), 1.0)],
+        false,
+        figures::TIMESERIES_SIZE,
+    )?;
+    write_json(&out.join("structure.json"), &serde_json::to_value(st)?)?;
+    Ok(())
+}
