@@ -153,3 +153,140 @@ fn spheres_at_rest_raise_the_flatness_as_one_over_the_moving_fraction() {
         "vdf_h.csv integrates to {mass}"
     );
 }
+
+/// Feeds 201 snapshots of `n` spheres whose horizontal velocities `draw(k)` gives at snapshot k.
+fn feed_snapshots(
+    n: usize,
+    draw: &mut dyn FnMut(usize) -> V3,
+    dir: &std::path::Path,
+) -> MeasureReport {
+    let cfg = MeasureConfig {
+        t_measure: 0.0,
+        t_end: 100.0,
+        block: 2.0,
+        frequency: 0.0,
+        phase: 0.0,
+        phase_bins: 0,
+        stop_time: f64::INFINITY,
+        vz_range: 10.0,
+    };
+    let mut m = Measure::new(cfg, 1, dir).unwrap();
+    let x = vec![V3::ZERO; n];
+    for k in 0..=200 {
+        let v: Vec<V3> = (0..n).map(|_| draw(k)).collect();
+        m.sample(k as f64 * 0.5, &x, &v, &vec![1.0; n]).unwrap();
+    }
+    m.finish_outputs().unwrap()
+}
+
+/// |got - exact| within 4 jackknife errors (over the 50 blocks of 4 snapshots).
+fn near(name: &str, got: f64, err: f64, exact: f64) {
+    assert!(err > 0.0 && err.is_finite(), "{name}: error {err}");
+    assert!(
+        (got - exact).abs() < 4.0 * err,
+        "{name} = {got} ± {err}, exact {exact}"
+    );
+}
+
+#[test]
+fn the_letters_flatness_readings_meet_the_spec_table() {
+    let d = tmp("readings");
+    let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(21);
+    let g = Normal::new(0.0, 0.7).unwrap();
+    // a 2D Gaussian: 3 in the pooled, snapshot-scaled and radial readings
+    let rep = feed_snapshots(
+        2000,
+        &mut |_| V3::new(g.sample(&mut r), g.sample(&mut r), 0.0),
+        &d,
+    );
+    near("Gaussian K", rep.flatness, rep.flatness_err, 3.0);
+    near(
+        "Gaussian K_scaled",
+        rep.flatness_scaled,
+        rep.flatness_scaled_err,
+        3.0,
+    );
+    near(
+        "Gaussian K_r",
+        rep.flatness_radial,
+        rep.flatness_radial_err,
+        3.0,
+    );
+    assert_eq!(rep.flatness_radial_bin, 0.1);
+    // the 2D exponential exp(-a |v|) (the Coulomb-Langevin P_st): 5, 5 and 6
+    let e = Exp::new(1.0).unwrap();
+    let mut exp2 = |_: usize| {
+        let s = (e.sample(&mut r) + e.sample(&mut r)) * 0.4;
+        let t = r.random::<f64>() * std::f64::consts::TAU;
+        V3::new(s * t.cos(), s * t.sin(), 0.0)
+    };
+    let rep = feed_snapshots(2000, &mut exp2, &tmp("readings-exp"));
+    near("exponential K", rep.flatness, rep.flatness_err, 5.0);
+    near(
+        "exponential K_scaled",
+        rep.flatness_scaled,
+        rep.flatness_scaled_err,
+        5.0,
+    );
+    near(
+        "exponential K_r",
+        rep.flatness_radial,
+        rep.flatness_radial_err,
+        6.0,
+    );
+    // the bins bias <c^-1> low by O(w) (1/c is convex within each bin): the estimate rises
+    // towards 6 as the width halves
+    near(
+        "exponential K_r at 0.05",
+        rep.flatness_radial_half_bin,
+        rep.flatness_radial_err,
+        6.0,
+    );
+    assert!(
+        rep.flatness_radial_double_bin < rep.flatness_radial
+            && rep.flatness_radial < rep.flatness_radial_half_bin,
+        "K_r {} at 0.2, {} at 0.1, {} at 0.05",
+        rep.flatness_radial_double_bin,
+        rep.flatness_radial,
+        rep.flatness_radial_half_bin
+    );
+    // independent Laplace components: 6 and 6
+    let mut lap = |_: usize| {
+        let mut l = || e.sample(&mut r) * if r.random::<bool>() { 1.0 } else { -1.0 };
+        V3::new(l(), l(), 0.0)
+    };
+    let rep = feed_snapshots(2000, &mut lap, &tmp("readings-lap"));
+    near("Laplace K", rep.flatness, rep.flatness_err, 6.0);
+    near(
+        "Laplace K_scaled",
+        rep.flatness_scaled,
+        rep.flatness_scaled_err,
+        6.0,
+    );
+}
+
+#[test]
+fn a_temperature_that_changes_between_snapshots_raises_the_pooled_flatness_only() {
+    // Gaussian snapshots at sigma 0.5 and 1.5 in turn: each is Gaussian (K_scaled = 3), their pool
+    // a mixture: K = 3 <s^4>/<s^2>^2 = 3 (0.5^4 + 1.5^4)/2 / ((0.5^2 + 1.5^2)/2)^2 = 4.92
+    let d = tmp("changing");
+    let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(5);
+    let g = Normal::new(0.0, 1.0).unwrap();
+    let rep = feed_snapshots(
+        2000,
+        &mut |k| {
+            let s = if k % 2 == 0 { 0.5 } else { 1.5 };
+            V3::new(s * g.sample(&mut r), s * g.sample(&mut r), 0.0)
+        },
+        &d,
+    );
+    near(
+        "K_scaled",
+        rep.flatness_scaled,
+        rep.flatness_scaled_err,
+        3.0,
+    );
+    let mixture = 3.0 * (0.5f64.powi(4) + 1.5f64.powi(4)) / 2.0 / ((0.25 + 2.25) / 2.0f64).powi(2);
+    near("pooled K", rep.flatness, rep.flatness_err, mixture);
+    assert!(rep.flatness > 4.5);
+}

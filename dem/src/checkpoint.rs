@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 /// The file starts with this tag and a two-digit format version.
 const MAGIC_TAG: &[u8; 6] = b"GVDFCK";
 /// The format this build writes and reads: 02 added the trailing length and checksum.
-const VERSION: &[u8; 2] = b"02";
+const VERSION: &[u8; 2] = b"03";
 
 /// Little-endian byte writer.
 #[derive(Default)]

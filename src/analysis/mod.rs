@@ -19,7 +19,7 @@ use granvdf_dem::DemError;
 use granvdf_dem::System;
 use granvdf_dem::{Real, V3};
 use histogram::{LinHist, SignedLogHist};
-use moments::{jackknife, Sums};
+use moments::{jackknife, Sums, RADIAL_BINS};
 use msd::Msd;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -81,6 +81,24 @@ pub struct MeasureReport {
     pub flatness_moving: Real,
     #[serde(with = "nan_null")]
     pub flatness_moving_err: Real,
+    /// The snapshot-scaled component flatness (SPEC 7a): each snapshot's own K, averaged.
+    #[serde(default, with = "nan_null")]
+    pub flatness_scaled: Real,
+    #[serde(default, with = "nan_null")]
+    pub flatness_scaled_err: Real,
+    /// The radial-profile flatness K_r = <c^3><c^-1>/<c>^2 (SPEC 7a) from bins of
+    /// `flatness_radial_bin` in c = |v_h|/sqrt(<v_x^2>) of the snapshot, and at half and twice
+    /// that width (it depends on it when spheres rest: <c^-1> diverges).
+    #[serde(default, with = "nan_null")]
+    pub flatness_radial: Real,
+    #[serde(default, with = "nan_null")]
+    pub flatness_radial_err: Real,
+    #[serde(default, with = "nan_null")]
+    pub flatness_radial_bin: Real,
+    #[serde(default, with = "nan_null")]
+    pub flatness_radial_half_bin: Real,
+    #[serde(default, with = "nan_null")]
+    pub flatness_radial_double_bin: Real,
     /// 2D speed flatness <|v_h|^4>/<|v_h|^2>^2 (2 for a Gaussian).
     #[serde(with = "nan_null")]
     pub speed_flatness: Real,
@@ -164,6 +182,7 @@ pub fn frame_sums(v: &[V3], m: &[Real]) -> Sums {
             s.v4m += x2 * x2 + y2 * y2;
         }
     }
+    s.add_snapshot(v);
     s
 }
 
@@ -257,6 +276,8 @@ impl Measure {
         let (sk, sk_err) = jackknife(&self.window, |s| s.speed_flatness());
         let (km, km_err) = jackknife(&self.window, |s| s.flatness_moving());
         let (kx, kx_err) = jackknife(&self.window, |s| s.flatness_x());
+        let (ks, ks_err) = jackknife(&self.window, |s| s.flatness_scaled());
+        let (kr, kr_err) = jackknife(&self.window, |s| s.flatness_radial(1));
         let last = &self.window[self.window.len().saturating_sub(5)..];
         let (k_last, k_last_err) = jackknife(last, |s| s.flatness());
         let diff = self.msd.diffusion();
@@ -277,6 +298,13 @@ impl Measure {
             flatness_x_err: kx_err,
             flatness_moving: km,
             flatness_moving_err: km_err,
+            flatness_scaled: ks,
+            flatness_scaled_err: ks_err,
+            flatness_radial: kr,
+            flatness_radial_err: kr_err,
+            flatness_radial_bin: RADIAL_BINS[1],
+            flatness_radial_half_bin: total.flatness_radial(0),
+            flatness_radial_double_bin: total.flatness_radial(2),
             speed_flatness: sk,
             speed_flatness_err: sk_err,
             moving_fraction: total.moving_fraction(),
@@ -337,13 +365,15 @@ impl Measure {
                 ("temperature_z", "m <v_z^2>, m g d"),
                 ("in_window", "1 if the block is in the statistics window"),
                 ("flatness_moving", "K of the moving spheres only"),
+                ("flatness_scaled", "mean over the block's snapshots of their own K (SPEC 7a)"),
+                ("flatness_radial", "radial-profile K_r = <c^3><c^-1>/<c>^2, bins of 0.1 in c (SPEC 7a)"),
             ],
         );
         let fb = self.first_window_block.unwrap_or(usize::MAX);
         for (b, x) in self.blocks.iter().enumerate() {
             if x.n > 0.0 {
                 s.push_str(&format!(
-                    "{b},{:.4},{:.6e},{:.5},{:.5},{:.4},{:.6e},{},{:.5}\n",
+                    "{b},{:.4},{:.6e},{:.5},{:.5},{:.4},{:.6e},{},{:.5},{:.5},{:.5}\n",
                     b as Real * self.cfg.block,
                     x.temperature(),
                     x.flatness(),
@@ -351,7 +381,9 @@ impl Measure {
                     x.moving_fraction(),
                     x.temperature_z(),
                     (b >= fb) as u8,
-                    x.flatness_moving()
+                    x.flatness_moving(),
+                    x.flatness_scaled(),
+                    x.flatness_radial(1)
                 ));
             }
         }

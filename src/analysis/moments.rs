@@ -27,7 +27,18 @@ pub struct Sums {
     /// The x component alone (one per sphere): v_x^2, v_x^4 (for boxes where y is confined).
     pub x2: Real,
     pub x4: Real,
+    /// Samples (snapshots) counted, and the sum of their own component flatness
+    /// <v_x^4>_s/<v_x^2>_s^2 (the snapshot-scaled reading, SPEC 7a).
+    pub snaps: Real,
+    pub snap_k: Real,
+    /// The radial-profile reading at the bin widths [`RADIAL_BINS`] of c = |v_h|/sqrt(<v_x^2>_s):
+    /// per width the count, and the sums of the bin centre c_k, c_k^3 and 1/c_k.
+    pub rad: [[Real; 4]; 3],
 }
+
+/// Bin widths of the radial profile, in c = |v_h| / sqrt(<v_x^2>) of the snapshot: half, the
+/// reported one, and twice it (to show how K_r depends on the width).
+pub const RADIAL_BINS: [Real; 3] = [0.05, 0.1, 0.2];
 
 impl Sums {
     pub fn add(&mut self, o: &Sums) {
@@ -45,6 +56,13 @@ impl Sums {
         self.v4m += o.v4m;
         self.x2 += o.x2;
         self.x4 += o.x4;
+        self.snaps += o.snaps;
+        self.snap_k += o.snap_k;
+        for (a, b) in self.rad.iter_mut().zip(&o.rad) {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += y;
+            }
+        }
     }
     pub fn sub(&self, o: &Sums) -> Sums {
         Sums {
@@ -62,6 +80,47 @@ impl Sums {
             v4m: self.v4m - o.v4m,
             x2: self.x2 - o.x2,
             x4: self.x4 - o.x4,
+            snaps: self.snaps - o.snaps,
+            snap_k: self.snap_k - o.snap_k,
+            rad: std::array::from_fn(|k| std::array::from_fn(|q| self.rad[k][q] - o.rad[k][q])),
+        }
+    }
+    /// The snapshot-scaled component flatness: the mean over snapshots of their own K.
+    pub fn flatness_scaled(&self) -> Real {
+        self.snap_k / self.snaps
+    }
+    /// The radial-profile flatness K_r = <c^3><c^-1>/<c>^2 from the bins of width
+    /// [`RADIAL_BINS`]`[k]` (3 for a 2D Gaussian, 6 for the 2D exponential).
+    pub fn flatness_radial(&self, k: usize) -> Real {
+        let [n, c1, c3, cinv] = self.rad[k];
+        (c3 / n) * (cinv / n) / ((c1 / n) * (c1 / n))
+    }
+    /// Adds one snapshot's snapshot-scaled and radial terms (horizontal velocities).
+    pub fn add_snapshot(&mut self, v: &[granvdf_dem::V3]) {
+        let (mut v2, mut v4) = (0.0, 0.0);
+        for p in v {
+            let (x2, y2) = (p.x * p.x, p.y * p.y);
+            v2 += x2 + y2;
+            v4 += x2 * x2 + y2 * y2;
+        }
+        let n = 2.0 * v.len() as Real;
+        if !(v2 > 0.0) {
+            return;
+        }
+        let m2 = v2 / n;
+        self.snaps += 1.0;
+        self.snap_k += (v4 / n) / (m2 * m2);
+        let scale = m2.sqrt();
+        for (k, w) in RADIAL_BINS.iter().enumerate() {
+            let r = &mut self.rad[k];
+            for p in v {
+                let c = (p.x * p.x + p.y * p.y).sqrt() / scale;
+                let ck = ((c / w).floor() + 0.5) * w;
+                r[0] += 1.0;
+                r[1] += ck;
+                r[2] += ck * ck * ck;
+                r[3] += 1.0 / ck;
+            }
         }
     }
     /// Horizontal temperature T = <m v_x^2> (pooled over x and y).
@@ -109,9 +168,12 @@ impl Sums {
             self.v4m,
             self.x2,
             self.x4,
+            self.snaps,
+            self.snap_k,
         ] {
             w.f64(x);
         }
+        self.rad.iter().flatten().for_each(|x| w.f64(*x));
     }
     pub fn restore(r: &mut Reader) -> Result<Sums, DemError> {
         Ok(Sums {
@@ -129,6 +191,17 @@ impl Sums {
             v4m: r.f64()?,
             x2: r.f64()?,
             x4: r.f64()?,
+            snaps: r.f64()?,
+            snap_k: r.f64()?,
+            rad: {
+                let mut a = [[0.0; 4]; 3];
+                for row in a.iter_mut() {
+                    for x in row.iter_mut() {
+                        *x = r.f64()?;
+                    }
+                }
+                a
+            },
         })
     }
 }

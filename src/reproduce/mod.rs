@@ -477,6 +477,72 @@ fn table1(r: &mut String, m: &Mode, runs: &Path, rows: &[Point]) -> Result {
             notes.join("\n")
         )?;
     }
+    definitions(r, runs, rows)?;
+    Ok(())
+}
+
+/// Table 1 under each reading of the letter's flatness (SPEC 7a), and which reading fits the
+/// letter's column best (chi^2 over the rows, with each run's jackknife error).
+fn definitions(r: &mut String, runs: &Path, rows: &[Point]) -> Result {
+    writeln!(
+        r,
+        "\n### Table 1 under each reading of the letter's flatness (SPEC section 7a)\n"
+    )?;
+    writeln!(r, "Pooled: <v_x^4>/<v_x^2>^2 over all samples (the table above). Snapshot-scaled: each sample's own K, averaged. Radial: K_r = <c^3><c^-1>/<c>^2 of the speed histogram with bins of 0.1 in c (at 0.05 and 0.2 in brackets; <c^-1> grows as spheres rest). Speed: <|v|^4>/<|v|^2>^2. Errors: jackknife over cycles of one run (one seed).\n")?;
+    writeln!(
+        r,
+        "| state | K (letter) | pooled | snapshot-scaled | radial [0.05, 0.2] | speed |"
+    )?;
+    writeln!(r, "|---|---|---|---|---|---|")?;
+    let names = ["pooled", "snapshot-scaled", "radial"];
+    let mut chi2 = [0.0f64; 3];
+    let mut used = [0usize; 3];
+    for (row, p) in TABLE1.iter().zip(rows).filter(|(row, _)| !row.last) {
+        let m = RunSummary::read(&runs.join(&p.name))?.measure;
+        writeln!(
+            r,
+            "| {} | {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} [{:.2}, {:.2}] | {:.2} ± {:.2} |",
+            row.label,
+            row.k_letter,
+            m.flatness,
+            m.flatness_err,
+            m.flatness_scaled,
+            m.flatness_scaled_err,
+            m.flatness_radial,
+            m.flatness_radial_err,
+            m.flatness_radial_half_bin,
+            m.flatness_radial_double_bin,
+            m.speed_flatness,
+            m.speed_flatness_err
+        )?;
+        for (k, (v, e)) in [
+            (m.flatness, m.flatness_err),
+            (m.flatness_scaled, m.flatness_scaled_err),
+            (m.flatness_radial, m.flatness_radial_err),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            if v.is_finite() && e.is_finite() && e > 0.0 {
+                chi2[k] += ((v - row.k_letter) / e).powi(2);
+                used[k] += 1;
+            }
+        }
+    }
+    writeln!(r)?;
+    for k in 0..3 {
+        writeln!(
+            r,
+            "- {}: chi^2 = {:.0} over {} rows",
+            names[k], chi2[k], used[k]
+        )?;
+    }
+    let best = (0..3)
+        .filter(|&k| used[k] > 0)
+        .min_by(|&a, &b| (chi2[a] / used[a] as f64).total_cmp(&(chi2[b] / used[b] as f64)));
+    if let Some(b) = best {
+        writeln!(r, "\nClosest to the letter's column: the {} reading (chi^2 per row {:.1}); with one seed and jackknife errors only, a chi^2 per row far above 1 means no reading reproduces the column at this N and length.", names[b], chi2[b] / used[b] as f64)?;
+    }
     Ok(())
 }
 
