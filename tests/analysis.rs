@@ -290,3 +290,56 @@ fn a_temperature_that_changes_between_snapshots_raises_the_pooled_flatness_only(
     near("pooled K", rep.flatness, rep.flatness_err, mixture);
     assert!(rep.flatness > 4.5);
 }
+
+#[test]
+fn a_temperature_that_follows_the_drive_phase_leaves_the_stroboscopic_flatness_gaussian() {
+    // sigma(t) = 1 + sin(2 pi f t) / 2: Gaussian at every phase, so every phase bin's K is 3
+    // (to the small spread of sigma within a bin), while the pool over phases is the mixture
+    // 3 <sigma^4>/<sigma^2>^2 = 4.20
+    let d = tmp("strobe");
+    let f = 0.5;
+    let cfg = MeasureConfig {
+        t_measure: 0.0,
+        t_end: 100.0,
+        block: 1.0 / f,
+        frequency: f,
+        phase: 0.0,
+        phase_bins: 0,
+        stop_time: f64::INFINITY,
+        vz_range: 10.0,
+    };
+    let mut m = Measure::new(cfg, 1, &d).unwrap();
+    let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(8);
+    let g = Normal::new(0.0, 1.0).unwrap();
+    let n = 200;
+    let x = vec![V3::ZERO; n];
+    for k in 0..2000 {
+        let t = k as f64 * 0.05;
+        let s = 1.0 + 0.5 * (std::f64::consts::TAU * f * t).sin();
+        let v: Vec<V3> = (0..n)
+            .map(|_| V3::new(s * g.sample(&mut r), s * g.sample(&mut r), 0.0))
+            .collect();
+        m.sample(t, &x, &v, &vec![1.0; n]).unwrap();
+    }
+    let rep = m.finish_outputs().unwrap();
+    near("pooled K", rep.flatness, rep.flatness_err, 4.2);
+    near(
+        "stroboscopic mean",
+        rep.flatness_strobe_mean,
+        rep.flatness_strobe_mean_err,
+        3.0,
+    );
+    // the extremes of 20 noisy bins: within 4 errors of 3 plus the spread a bin's K has (sqrt(24/n))
+    let bin_se = (24.0f64 / (2.0 * n as f64 * 2000.0 / 20.0)).sqrt();
+    assert!(
+        rep.flatness_strobe_min > 3.0 - 4.0 * bin_se,
+        "{}",
+        rep.flatness_strobe_min
+    );
+    assert!(
+        rep.flatness_strobe_max < 3.0 + 4.0 * bin_se,
+        "{}",
+        rep.flatness_strobe_max
+    );
+    assert!(rep.flatness_strobe_min_err > 0.0 && rep.flatness_strobe_max_err > 0.0);
+}

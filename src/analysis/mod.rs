@@ -99,6 +99,20 @@ pub struct MeasureReport {
     pub flatness_radial_half_bin: Real,
     #[serde(default, with = "nan_null")]
     pub flatness_radial_double_bin: Real,
+    /// The stroboscopic reading (SPEC 7a): the pooled K in each of 20 drive-phase bins of the
+    /// window, and its min, mean and max over the bins (NaN without a moving box).
+    #[serde(default, with = "nan_null")]
+    pub flatness_strobe_min: Real,
+    #[serde(default, with = "nan_null")]
+    pub flatness_strobe_min_err: Real,
+    #[serde(default, with = "nan_null")]
+    pub flatness_strobe_mean: Real,
+    #[serde(default, with = "nan_null")]
+    pub flatness_strobe_mean_err: Real,
+    #[serde(default, with = "nan_null")]
+    pub flatness_strobe_max: Real,
+    #[serde(default, with = "nan_null")]
+    pub flatness_strobe_max_err: Real,
     /// 2D speed flatness <|v_h|^4>/<|v_h|^2>^2 (2 for a Gaussian).
     #[serde(with = "nan_null")]
     pub speed_flatness: Real,
@@ -154,9 +168,62 @@ pub struct Measure {
     hist_h: SignedLogHist,
     hist_z: LinHist,
     phase: Vec<Sums>,
+    /// Per window block, the sums in each of [`STROBE_BINS`] drive-phase bins (stroboscopic K).
+    strobe: Vec<Vec<Sums>>,
     msd: Msd,
     series: Sink,
     report: Option<MeasureReport>,
+}
+
+/// Drive-phase bins of the stroboscopic flatness (SPEC 7a), always on for a moving box.
+pub const STROBE_BINS: usize = 20;
+
+/// Min, mean and max over the phase bins of the pooled K in each bin, from per-block sums.
+fn strobe_stats(blocks: &[Vec<Sums>]) -> [Real; 3] {
+    let mut tot = vec![Sums::default(); STROBE_BINS];
+    for b in blocks {
+        for (t, s) in tot.iter_mut().zip(b) {
+            t.add(s);
+        }
+    }
+    let ks: Vec<Real> = tot
+        .iter()
+        .filter(|s| s.n > 0.0)
+        .map(|s| s.flatness())
+        .collect();
+    if ks.is_empty() {
+        return [Real::NAN; 3];
+    }
+    let min = ks.iter().copied().fold(Real::INFINITY, Real::min);
+    let max = ks.iter().copied().fold(Real::NEG_INFINITY, Real::max);
+    [min, ks.iter().sum::<Real>() / ks.len() as Real, max]
+}
+
+/// The stroboscopic min, mean and max with jackknife errors over the blocks.
+fn strobe_jackknife(blocks: &[Vec<Sums>]) -> [(Real, Real); 3] {
+    let est = strobe_stats(blocks);
+    let used: Vec<usize> = (0..blocks.len())
+        .filter(|&k| blocks[k].iter().any(|s| s.n > 0.0))
+        .collect();
+    if used.len() < 2 {
+        return est.map(|e| (e, Real::NAN));
+    }
+    let loo: Vec<[Real; 3]> = used
+        .iter()
+        .map(|&k| {
+            let rest: Vec<Vec<Sums>> = blocks
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| *j != k)
+                .map(|(_, b)| b.clone())
+                .collect();
+            strobe_stats(&rest)
+        })
+        .collect();
+    std::array::from_fn(|q| {
+        let v: Vec<Real> = loo.iter().map(|l| l[q]).collect();
+        (est[q], granvdf_langevin::stats::jackknife_se(&v))
+    })
 }
 
 /// Sums of one frame.
@@ -205,6 +272,7 @@ impl Measure {
         Ok(Measure {
             hist_z: LinHist::new(-cfg.vz_range, cfg.vz_range, 400),
             phase: vec![Sums::default(); cfg.phase_bins],
+            strobe: Vec::new(),
             msd: Msd::new(
                 (0.1 * window_len)
                     .max(2.0 * cfg.block)
@@ -253,6 +321,16 @@ impl Measure {
             self.hist_h.add(p.y);
             self.hist_z.add(p.z);
         }
+        if self.cfg.frequency > 0.0 && t < self.cfg.stop_time {
+            let ph =
+                (self.cfg.frequency * t + self.cfg.phase / std::f64::consts::TAU).rem_euclid(1.0);
+            let k = ((ph * STROBE_BINS as Real) as usize).min(STROBE_BINS - 1);
+            if self.strobe.len() <= wb {
+                self.strobe
+                    .resize(wb + 1, vec![Sums::default(); STROBE_BINS]);
+            }
+            self.strobe[wb][k].add(&s);
+        }
         if self.cfg.phase_bins > 0 && self.cfg.frequency > 0.0 && t < self.cfg.stop_time {
             let ph =
                 (self.cfg.frequency * t + self.cfg.phase / std::f64::consts::TAU).rem_euclid(1.0);
@@ -278,6 +356,7 @@ impl Measure {
         let (kx, kx_err) = jackknife(&self.window, |s| s.flatness_x());
         let (ks, ks_err) = jackknife(&self.window, |s| s.flatness_scaled());
         let (kr, kr_err) = jackknife(&self.window, |s| s.flatness_radial(1));
+        let [strobe_min, strobe_mean, strobe_max] = strobe_jackknife(&self.strobe);
         let last = &self.window[self.window.len().saturating_sub(5)..];
         let (k_last, k_last_err) = jackknife(last, |s| s.flatness());
         let diff = self.msd.diffusion();
@@ -303,6 +382,12 @@ impl Measure {
             flatness_radial: kr,
             flatness_radial_err: kr_err,
             flatness_radial_bin: RADIAL_BINS[1],
+            flatness_strobe_min: strobe_min.0,
+            flatness_strobe_min_err: strobe_min.1,
+            flatness_strobe_mean: strobe_mean.0,
+            flatness_strobe_mean_err: strobe_mean.1,
+            flatness_strobe_max: strobe_max.0,
+            flatness_strobe_max_err: strobe_max.1,
             flatness_radial_half_bin: total.flatness_radial(0),
             flatness_radial_double_bin: total.flatness_radial(2),
             speed_flatness: sk,
@@ -464,6 +549,8 @@ impl Observer for Measure {
         self.hist_h.save(w);
         self.hist_z.save(w);
         save_blocks(w, &self.phase);
+        w.u64(self.strobe.len() as u64);
+        self.strobe.iter().for_each(|b| save_blocks(w, b));
         self.msd.save(w);
         self.series.save(w)
     }
@@ -475,6 +562,10 @@ impl Observer for Measure {
         self.hist_h.restore(r)?;
         self.hist_z.restore(r)?;
         self.phase = restore_blocks(r)?;
+        let ns = r.u64()? as usize;
+        self.strobe = (0..ns)
+            .map(|_| restore_blocks(r))
+            .collect::<Result<_, _>>()?;
         self.msd.restore(r)?;
         self.series.restore(r)
     }

@@ -488,20 +488,20 @@ fn definitions(r: &mut String, runs: &Path, rows: &[Point]) -> Result {
         r,
         "\n### Table 1 under each reading of the letter's flatness (SPEC section 7a)\n"
     )?;
-    writeln!(r, "Pooled: <v_x^4>/<v_x^2>^2 over all samples (the table above). Snapshot-scaled: each sample's own K, averaged. Radial: K_r = <c^3><c^-1>/<c>^2 of the speed histogram with bins of 0.1 in c (at 0.05 and 0.2 in brackets; <c^-1> grows as spheres rest). Speed: <|v|^4>/<|v|^2>^2. Errors: jackknife over cycles of one run (one seed).\n")?;
+    writeln!(r, "Pooled: <v_x^4>/<v_x^2>^2 over all samples (the table above). Snapshot-scaled: each sample's own K, averaged. Radial: K_r = <c^3><c^-1>/<c>^2 of the speed histogram with bins of 0.1 in c (at 0.05 and 0.2 in brackets; <c^-1> grows as spheres rest). Stroboscopic: the pooled K in each of 20 drive-phase bins, their mean [min, max]. Speed: <|v|^4>/<|v|^2>^2. Errors: jackknife over cycles of one run (one seed).\n")?;
     writeln!(
         r,
-        "| state | K (letter) | pooled | snapshot-scaled | radial [0.05, 0.2] | speed |"
+        "| state | K (letter) | pooled | snapshot-scaled | radial [0.05, 0.2] | stroboscopic [min, max] | speed |"
     )?;
-    writeln!(r, "|---|---|---|---|---|---|")?;
-    let names = ["pooled", "snapshot-scaled", "radial"];
-    let mut chi2 = [0.0f64; 3];
-    let mut used = [0usize; 3];
+    writeln!(r, "|---|---|---|---|---|---|---|")?;
+    let names = ["pooled", "snapshot-scaled", "radial", "stroboscopic mean"];
+    let mut chi2 = [0.0f64; 4];
+    let mut used = [0usize; 4];
     for (row, p) in TABLE1.iter().zip(rows).filter(|(row, _)| !row.last) {
         let m = RunSummary::read(&runs.join(&p.name))?.measure;
         writeln!(
             r,
-            "| {} | {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} [{:.2}, {:.2}] | {:.2} ± {:.2} |",
+            "| {} | {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} [{:.2}, {:.2}] | {:.2} ± {:.2} [{:.2}, {:.2}] | {:.2} ± {:.2} |",
             row.label,
             row.k_letter,
             m.flatness,
@@ -512,6 +512,10 @@ fn definitions(r: &mut String, runs: &Path, rows: &[Point]) -> Result {
             m.flatness_radial_err,
             m.flatness_radial_half_bin,
             m.flatness_radial_double_bin,
+            m.flatness_strobe_mean,
+            m.flatness_strobe_mean_err,
+            m.flatness_strobe_min,
+            m.flatness_strobe_max,
             m.speed_flatness,
             m.speed_flatness_err
         )?;
@@ -519,6 +523,7 @@ fn definitions(r: &mut String, runs: &Path, rows: &[Point]) -> Result {
             (m.flatness, m.flatness_err),
             (m.flatness_scaled, m.flatness_scaled_err),
             (m.flatness_radial, m.flatness_radial_err),
+            (m.flatness_strobe_mean, m.flatness_strobe_mean_err),
         ]
         .into_iter()
         .enumerate()
@@ -530,14 +535,14 @@ fn definitions(r: &mut String, runs: &Path, rows: &[Point]) -> Result {
         }
     }
     writeln!(r)?;
-    for k in 0..3 {
+    for k in 0..4 {
         writeln!(
             r,
             "- {}: chi^2 = {:.0} over {} rows",
             names[k], chi2[k], used[k]
         )?;
     }
-    let best = (0..3)
+    let best = (0..4)
         .filter(|&k| used[k] > 0)
         .min_by(|&a, &b| (chi2[a] / used[a] as f64).total_cmp(&(chi2[b] / used[b] as f64)));
     if let Some(b) = best {
