@@ -167,7 +167,20 @@ impl<'a> Runner<'a> {
             }
         }
         while sys.steps() < until {
-            sys.step();
+            // step in blocks up to the next step where something happens (an observer, a health
+            // check, a checkpoint, progress, the end), so the engine's team of threads runs a
+            // block, not a step, per parallel region; every event falls on the same step as if
+            // stepping one at a time
+            let s0 = sys.steps();
+            let next = |every: u64| (s0 / every.max(1) + 1).saturating_mul(every.max(1));
+            let mut target = until.min(next(HEALTH_EVERY)).min(next(progress_every));
+            for o in &self.observers {
+                target = target.min(next(o.interval()));
+            }
+            if let Some(plan) = &self.checkpoint {
+                target = target.min(next(plan.every));
+            }
+            sys.run(target - s0);
             let s = sys.steps();
             for o in self.observers.iter_mut() {
                 if s.is_multiple_of(o.interval()) {
