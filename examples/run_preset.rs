@@ -26,7 +26,7 @@ fn main() -> granvdf::Result {
         true,
         RunOptions::default(),
         &mut |_| {},
-        &mut |_| {},
+        &mut |_, _| {},
     )?;
     let m = &s.measure;
     println!("{preset}, N = {}, {} cycles: T = {:.4} ± {:.4}, K = {:.3} ± {:.3}, D = {:.4} ± {:.4}, steady: {} ({})",

@@ -327,14 +327,15 @@ fn plan_tag(b: &Built) -> u64 {
 
 /// Runs (or resumes, `fresh` false) `scene` in `dir`; returns the summary, also written to
 /// dir/summary.json. Every input is checked before the first byte is written. `on_plan` is told
-/// the plan before the first step, `progress` the step count about every 1000 steps.
+/// the plan before the first step, `progress` the step count and the horizontal temperature
+/// about every 1000 steps.
 pub fn run_scene(
     dir: &Path,
     scene: &Scene,
     fresh: bool,
     mut opts: RunOptions,
     on_plan: &mut dyn FnMut(&RunPlan),
-    progress: &mut (dyn FnMut(u64) + Send),
+    progress: &mut (dyn FnMut(u64, f64) + Send),
 ) -> Result<RunSummary> {
     let (threads, pool) = thread_pool(opts.threads)?;
     let built = scene.build()?;

@@ -15,7 +15,7 @@
 //! let dir = std::env::temp_dir().join(format!("granvdf-doc-{}", std::process::id()));
 //! let _ = std::fs::remove_dir_all(&dir);
 //! let opts = RunOptions { threads: Some(1), ..Default::default() };
-//! let s = run_scene(&dir, &scene, true, opts, &mut |_| {}, &mut |_| {})?;
+//! let s = run_scene(&dir, &scene, true, opts, &mut |_| {}, &mut |_, _| {})?;
 //! assert_eq!(s.steps, 10_000);
 //! assert!(s.measure.flatness > 1.0 && s.measure.temperature > 0.0);
 //! println!("K = {:.2} ± {:.2}, T = {:.3}", s.measure.flatness, s.measure.flatness_err, s.measure.temperature);

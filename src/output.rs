@@ -55,6 +55,7 @@ pub struct Progress {
 
 struct Plain {
     unit: String,
+    message: String,
     len: u64,
     pos: u64,
     start: std::time::Instant,
@@ -87,8 +88,17 @@ impl Plain {
             format!("{rate:.3}")
         };
         eprintln!(
-            "granvdf: {pct}({} / {} {}), {rate} {}/s after {:.1} s{eta}",
-            self.pos, self.len, self.unit, self.unit, el
+            "granvdf: {pct}({} / {} {}), {rate} {}/s after {:.1} s{eta}{}",
+            self.pos,
+            self.len,
+            self.unit,
+            self.unit,
+            el,
+            if self.message.is_empty() {
+                String::new()
+            } else {
+                format!("; {}", self.message)
+            }
         );
     }
 }
@@ -110,6 +120,14 @@ impl Progress {
             p.pos = pos;
             p.report(false);
         }
+    }
+
+    /// A short state shown beside the bar (the current T, say).
+    pub fn set_message(&self, m: String) {
+        if let Some(p) = &self.plain {
+            p.lock().expect("progress lock").message = m.clone();
+        }
+        self.bar.set_message(m);
     }
 
     pub fn set_length(&self, len: u64) {
@@ -136,7 +154,7 @@ pub fn progress_bar(total: u64, unit: &str) -> Progress {
     use std::io::IsTerminal;
     let pb = indicatif::ProgressBar::new(total);
     let style = indicatif::ProgressStyle::with_template(&format!(
-        "{{spinner}} [{{elapsed_precise}}] {{wide_bar}} {{pos}}/{{len}} {unit} ({{per_sec}}, ETA {{eta}})"
+        "{{spinner}} [{{elapsed_precise}}] {{wide_bar}} {{pos}}/{{len}} {unit} ({{per_sec}}, ETA {{eta}}) {{msg}}"
     ))
     .expect("valid progress template");
     pb.set_style(style);
@@ -149,6 +167,7 @@ pub fn progress_bar(total: u64, unit: &str) -> Progress {
         let now = std::time::Instant::now();
         std::sync::Arc::new(std::sync::Mutex::new(Plain {
             unit: unit.to_string(),
+            message: String::new(),
             len: total,
             pos: 0,
             start: now,

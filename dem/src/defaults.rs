@@ -21,13 +21,59 @@ pub const SAMPLE_INTERVAL: Real = 0.05;
 pub const ENERGY_INTERVAL: Real = 0.05;
 pub const CHECKPOINT_INTERVAL: Real = 10.0;
 
-/// One scene key: its dotted name, default, unit and meaning.
+/// One scene key: its dotted name, default, unit, allowed range and meaning.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Key {
     pub key: String,
     pub default: String,
     pub unit: &'static str,
+    pub range: &'static str,
     pub meaning: &'static str,
+}
+
+/// The values a key accepts (what `Scene::build` checks; its errors say the same).
+fn range_of(key: &str) -> &'static str {
+    let leaf = key.rsplit('.').next().unwrap_or(key);
+    if key.starts_with("contact.") {
+        return match leaf {
+            "kn" => "> 0",
+            "kt" => ">= 0 (> 0 with history)",
+            "eta_n" | "eta_t" | "mu" => ">= 0",
+            "tangential" => "history, literal, none",
+            "slip" => "true, false",
+            "damping_mass" => "mobile, reduced, half",
+            _ => "",
+        };
+    }
+    match key {
+        "name" => "text",
+        "seed" => "0 to 2^64 - 1",
+        "dt" => "> 0, <= t_c / 10",
+        "scheme" => "ab2, verlet",
+        "gravity" => ">= 0",
+        "neighbor_skin" => "> 0",
+        "spatial_sort" | "box.top" | "corners.enabled" => "true, false",
+        "run.cycles" | "run.time" => "> 0",
+        "run.measure_from_cycles" | "run.measure_from_time" => ">= 0, before the run's end",
+        "particles.count" => "1 to 10^7",
+        "particles.diameter" | "scatterers.diameter" => "0 < min <= max",
+        "particles.area_fraction" => "(0, 0.9)",
+        "particles.placement" => "random-on-plate, layers",
+        "box.lx" | "box.ly" => "> d_max + 0.01, <= 10^4",
+        "box.height" => "> d_max",
+        "drive.amplitude" | "drive.frequency" => ">= 0",
+        "drive.gamma" => ">= 1",
+        "drive.form" => "sin, one-minus-cos",
+        "drive.phase" => "finite",
+        "drive.stop_after_cycles" | "drive.stop_time" => ">= 0",
+        "scatterers.fraction" => "[0, 0.5)",
+        "scatterers.center_offset" => "finite",
+        "corners.diameter" => "> 0",
+        "output.sample_interval" => "(0, 0.05], <= window",
+        "output.energy_interval" | "output.dump_interval" | "output.checkpoint_interval" => "> 0",
+        "output.phase_bins" => "0 to 10^4",
+        _ => "",
+    }
 }
 
 fn key(key: &str, default: impl ToString, unit: &'static str, meaning: &'static str) -> Key {
@@ -35,6 +81,7 @@ fn key(key: &str, default: impl ToString, unit: &'static str, meaning: &'static 
         key: key.to_string(),
         default: default.to_string(),
         unit,
+        range: range_of(key),
         meaning,
     }
 }

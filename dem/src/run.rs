@@ -6,6 +6,7 @@ use crate::checkpoint::{commit_temporary, write_temporary, Reader, Writer};
 use crate::error::DemError;
 use crate::health::Health;
 use crate::system::System;
+use crate::Real;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -150,13 +151,14 @@ impl<'a> Runner<'a> {
 
     /// Steps until `sys.steps() == until`, calling observers, checking for blow-ups,
     /// checkpointing (also at step 0, so a run folder always holds one) and reporting progress
-    /// (the callback gets the step count about every `progress_every` steps).
+    /// (the callback gets the step count and the horizontal temperature m <v_x^2>, m g d, about
+    /// every `progress_every` steps).
     pub fn run(
         &mut self,
         sys: &mut System,
         until: u64,
         progress_every: u64,
-        progress: &mut dyn FnMut(u64),
+        progress: &mut dyn FnMut(u64, Real),
     ) -> Result<(), DemError> {
         if sys.steps() == 0 && !self.resumed {
             for o in self.observers.iter_mut() {
@@ -196,14 +198,14 @@ impl<'a> Runner<'a> {
                 }
             }
             if s.is_multiple_of(progress_every) {
-                progress(s);
+                progress(s, temperature_h(sys));
             }
             if self.stop.is_some_and(|f| f.load(Ordering::Relaxed)) && s < until {
                 self.checkpoint_now(sys)?;
                 return Err(DemError::Interrupted { step: s });
             }
         }
-        progress(sys.steps());
+        progress(sys.steps(), temperature_h(sys));
         // checkpoint before the observers' closing output (a last snapshot, say), so a resumed
         // run cuts that output off and writes only what an uninterrupted run would
         self.checkpoint_now(sys)?;
@@ -213,4 +215,14 @@ impl<'a> Runner<'a> {
         }
         Ok(())
     }
+}
+
+/// The horizontal temperature m <v_x^2> (x and y pooled) of the mobile spheres, m g d.
+fn temperature_h(sys: &System) -> Real {
+    let (mut sum, mut n) = (0.0, 0usize);
+    sys.for_each_sphere(|id, _, v, _, _| {
+        sum += sys.mass(id) * (v.x * v.x + v.y * v.y);
+        n += 2;
+    });
+    sum / n.max(1) as Real
 }

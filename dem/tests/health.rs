@@ -43,7 +43,9 @@ fn a_sphere_shot_through_a_wall_stops_the_run_before_a_bad_checkpoint() {
             path: path.clone(),
         }),
     );
-    let err = runner.run(&mut sys, 10_000, 1000, &mut |_| {}).unwrap_err();
+    let err = runner
+        .run(&mut sys, 10_000, 1000, &mut |_, _| {})
+        .unwrap_err();
     let msg = err.to_string();
     assert!(
         matches!(
@@ -126,5 +128,5 @@ fn a_driven_bed_passes_every_check() {
         .collect();
     let mut sys = System::new(cfg, &spheres, &[]).unwrap();
     let mut runner = Runner::new(Vec::new(), None);
-    runner.run(&mut sys, 40_000, 1000, &mut |_| {}).unwrap();
+    runner.run(&mut sys, 40_000, 1000, &mut |_, _| {}).unwrap();
 }

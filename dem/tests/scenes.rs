@@ -129,3 +129,29 @@ fn every_key_of_the_defaults_table_is_a_scene_key_and_its_default_is_what_a_scen
         }
     }
 }
+
+#[test]
+fn every_key_states_its_range_and_a_zero_where_it_must_be_positive_is_refused_by_name() {
+    use granvdf_dem::defaults::table;
+    let base = "[particles]\ncount = 30\narea_fraction = 0.2\n[scatterers]\nfraction = 0.2\n";
+    for k in table() {
+        assert!(!k.range.is_empty(), "{} has no range", k.key);
+        // the keys whose range is "> 0" refuse 0, and the error names them
+        if k.range == "> 0" && !k.key.starts_with("contact.") && k.key.contains('.') {
+            let (table_name, leaf) = k.key.rsplit_once('.').unwrap();
+            let text = if base.contains(&format!("[{table_name}]")) {
+                base.replace(
+                    &format!("[{table_name}]\n"),
+                    &format!("[{table_name}]\n{leaf} = 0.0\n"),
+                )
+            } else {
+                format!("{base}[{table_name}]\n{leaf} = 0.0\n")
+            };
+            let e = Scene::from_toml(&text)
+                .and_then(|s| s.build())
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(&k.key), "{}: {e}", k.key);
+        }
+    }
+}

@@ -384,7 +384,7 @@ fn dem_run(
                     on_stage: None,
                     stop: Some(stop),
                 };
-                dem::run_scene(&dir, &scene, fresh, opts, &mut |_| {}, &mut |_| {})
+                dem::run_scene(&dir, &scene, fresh, opts, &mut |_| {}, &mut |_, _| {})
             });
             let mut signal = None;
             while !h.is_finished() {

@@ -272,7 +272,8 @@ fn run_scene(a: RunArgs) -> Result {
         pb.set_position(p.start_step);
     };
     let pb2 = pb.clone();
-    let run = dem::run_scene(&dir, &scene, fresh, opts, &mut on_plan, &mut |s| {
+    let run = dem::run_scene(&dir, &scene, fresh, opts, &mut on_plan, &mut |s, t| {
+        pb2.set_message(format!("T = {t:.4}"));
         pb2.set_position(s)
     });
     let summary = match run {
@@ -321,11 +322,14 @@ fn print_listing(text: &str) {
 pub fn scene(c: SceneCmd) -> Result {
     match c {
         SceneCmd::Keys => {
-            let mut out = format!("{:34} {:26} {:14} meaning\n", "key", "default", "unit");
+            let mut out = format!(
+                "{:34} {:26} {:14} {:27} meaning\n",
+                "key", "default", "unit", "range"
+            );
             for k in granvdf_dem::defaults::table() {
                 out.push_str(&format!(
-                    "{:34} {:26} {:14} {}\n",
-                    k.key, k.default, k.unit, k.meaning
+                    "{:34} {:26} {:14} {:27} {}\n",
+                    k.key, k.default, k.unit, k.range, k.meaning
                 ));
             }
             print_listing(&out);

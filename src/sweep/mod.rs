@@ -431,7 +431,7 @@ fn run_point(p: &Point, rel: &Path, dir: &Path) -> Result {
                 ..Default::default()
             },
             &mut |_| {},
-            &mut |_| {},
+            &mut |_, _| {},
         )?;
     } else {
         run_scene(
@@ -443,7 +443,7 @@ fn run_point(p: &Point, rel: &Path, dir: &Path) -> Result {
                 ..Default::default()
             },
             &mut |_| {},
-            &mut |_| {},
+            &mut |_, _| {},
         )?;
     }
     Ok(())
