@@ -429,9 +429,14 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         "gr.png",
         "velocity_correlation.png",
         "walls.png",
+        "structure_series.png",
     ] {
         assert!(d.join("moved").join(f).exists(), "no {f}");
     }
+    // the series covers every drive cycle of the dump (12 cycles), not only the window
+    let series = std::fs::read_to_string(d.join("moved/structure_series.csv")).unwrap();
+    let rows = series.lines().filter(|l| !l.starts_with('#')).count() - 1;
+    assert!(rows >= 12, "{rows} blocks in\n{series}");
     assert_eq!(same["source"], "granvdf");
     // the dump holds every sample at 9 decimals: the same frames give the same statistics
     for k in [

@@ -283,6 +283,11 @@ impl Structure {
         }
     }
 
+    /// Frames added.
+    pub fn frames(&self) -> u64 {
+        self.frames
+    }
+
     /// The report over the frames added.
     pub fn report(&self) -> StructureReport {
         let c = &self.cfg;
@@ -365,6 +370,44 @@ impl Structure {
             bins,
             walls,
             config: self.cfg.clone(),
+        }
+    }
+}
+
+/// The structure of one block of frames (a row of structure_series.csv).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SeriesRow {
+    pub block: usize,
+    /// Start of the block, sqrt(d/g).
+    pub t_start: f64,
+    pub frames: u64,
+    pub density_variance_ratio: f64,
+    pub mean_flow_over_thermal: f64,
+    pub cell_flow_rms_over_thermal: f64,
+    pub largest_cluster_fraction: f64,
+    /// NaN: not within r_max.
+    pub velocity_correlation_length: f64,
+    /// The largest g(r) over the bins of at least 100 pairs (the contact peak of a dense bed).
+    pub g_peak: f64,
+}
+
+impl SeriesRow {
+    pub fn of(block: usize, t_start: f64, r: &StructureReport) -> SeriesRow {
+        SeriesRow {
+            block,
+            t_start,
+            frames: r.frames,
+            density_variance_ratio: r.density_variance_ratio,
+            mean_flow_over_thermal: r.mean_flow_over_thermal,
+            cell_flow_rms_over_thermal: r.cell_flow_rms_over_thermal,
+            largest_cluster_fraction: r.largest_cluster_fraction,
+            velocity_correlation_length: r.velocity_correlation_length.unwrap_or(f64::NAN),
+            g_peak: r
+                .bins
+                .iter()
+                .filter(|b| b.pairs >= 100)
+                .map(|b| b.g)
+                .fold(f64::NAN, f64::max),
         }
     }
 }

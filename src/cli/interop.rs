@@ -179,7 +179,7 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
     replace_existing(&out, &["summary.json"], a.force)?;
     let summary = analyze_dump(&settings, &out)?;
     if a.structure {
-        let st = crate::interop::analyze::structure_of_dump(&settings, &|c| {
+        let (st, series) = crate::interop::analyze::structure_of_dump(&settings, &|c| {
             if let Some(r) = a.r_max {
                 c.r_max = r;
             }
@@ -187,6 +187,7 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
             c.cells = a.cells;
         })?;
         crate::plot::runs::write_structure(&st, &out)?;
+        crate::plot::runs::write_structure_series(&series, &out)?;
         eprintln!(
             "granvdf: structure over {} frames: density variance / Poisson {:.3}, mean flow / thermal speed {:.3}, cells' flow / thermal {:.3}, largest cluster {:.3} of the spheres, velocity correlation length {}, wall layer {:.2} d",
             st.frames,

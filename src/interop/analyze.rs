@@ -183,12 +183,17 @@ pub fn analyze_dump(s: &AnalyzeSettings, out: &Path) -> Result<DumpAnalysis> {
 }
 
 /// The spatial structure ([`crate::analysis::structure`]) of the dump's frames in the statistics
-/// window (the scene's, or `s.window`); needs the scene for the box.
+/// window (the scene's, or `s.window`), and its series block by block (a drive cycle; 2 time
+/// units when the box is still) over the whole dump, free cooling included; needs the scene for
+/// the box.
 pub fn structure_of_dump(
     s: &AnalyzeSettings,
     adjust: &dyn Fn(&mut crate::analysis::structure::StructureConfig),
-) -> Result<crate::analysis::structure::StructureReport> {
-    use crate::analysis::structure::{Structure, StructureConfig};
+) -> Result<(
+    crate::analysis::structure::StructureReport,
+    Vec<crate::analysis::structure::SeriesRow>,
+)> {
+    use crate::analysis::structure::{SeriesRow, Structure, StructureConfig};
     let b = s
         .scene
         .as_ref()
@@ -200,16 +205,39 @@ pub fn structure_of_dump(
     let dmean = b.spheres.iter().map(|p| p.d).sum::<f64>() / b.spheres.len().max(1) as f64;
     cfg.wall_gap = 0.5 * dmean;
     adjust(&mut cfg);
-    let mut st = Structure::new(cfg)?;
+    let mut st = Structure::new(cfg.clone())?;
+    let mut blocks: Vec<Structure> = Vec::new();
     let f = std::fs::File::open(&s.dump)?;
     let (t0, t1) = (mc.t_measure, mc.t_end + 0.5 * dt);
+    let block = mc.block;
+    let mut fail = None;
     dump::read_frames(BufReader::new(f), |fr| {
         let t = (fr.step.saturating_sub(step0)) as f64 * dt;
         if t + 1e-9 >= t0 && t <= t1 {
             st.add(&fr.x, &fr.v);
         }
+        let k = (t / block + 1e-9).floor().max(0.0) as usize;
+        while blocks.len() <= k {
+            match Structure::new(cfg.clone()) {
+                Ok(b) => blocks.push(b),
+                Err(e) => {
+                    fail = Some(e);
+                    return Ok(());
+                }
+            }
+        }
+        blocks[k].add(&fr.x, &fr.v);
         Ok(())
     })?;
+    if let Some(e) = fail {
+        return Err(e);
+    }
+    let series: Vec<SeriesRow> = blocks
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| b.frames() > 0)
+        .map(|(k, b)| SeriesRow::of(k, k as f64 * block, &b.report()))
+        .collect();
     let rep = st.report();
     if rep.frames == 0 {
         return Err(format!(
@@ -219,5 +247,5 @@ pub fn structure_of_dump(
         )
         .into());
     }
-    Ok(rep)
+    Ok((rep, series))
 }

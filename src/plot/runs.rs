@@ -340,3 +340,66 @@ pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &P
     write_json(&out.join("structure.json"), &serde_json::to_value(st)?)?;
     Ok(())
 }
+
+/// structure_series.csv and structure_series.png: the structure block by block over the dump.
+pub fn write_structure_series(
+    rows: &[crate::analysis::structure::SeriesRow],
+    out: &Path,
+) -> Result {
+    let mut s = crate::output::csv_head(
+        "granvdf structure_series.csv: the spatial structure block by block (a drive cycle; 2 time units\nwhen the box is still) over the whole dump, the free cooling after a stop included.",
+        &[
+            ("block", "block index from t = 0"),
+            ("t_start", "start of the block, sqrt(d/g)"),
+            ("frames", "frames in the block"),
+            ("density_variance_ratio", "variance of the cell counts / mean (1: Poisson)"),
+            ("mean_flow_over_thermal", "|mean velocity| / sqrt(<|v|^2>)"),
+            ("cell_flow_rms_over_thermal", "rms of the cells' mean velocity / sqrt(<|v|^2>)"),
+            ("largest_cluster_fraction", "largest cluster of spheres within 1.1 d / all spheres"),
+            ("velocity_correlation_length", "where <v.v>(r)/<v^2> falls below 1/e, d (NaN: beyond r_max)"),
+            ("g_peak", "largest g(r) over bins of 100 pairs or more"),
+        ],
+    );
+    for r in rows {
+        s.push_str(&format!(
+            "{},{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.4},{:.5}\n",
+            r.block,
+            r.t_start,
+            r.frames,
+            r.density_variance_ratio,
+            r.mean_flow_over_thermal,
+            r.cell_flow_rms_over_thermal,
+            r.largest_cluster_fraction,
+            r.velocity_correlation_length,
+            r.g_peak
+        ));
+    }
+    write_atomic(&out.join("structure_series.csv"), s.as_bytes())?;
+    let series = |label: &str, f: &dyn Fn(&crate::analysis::structure::SeriesRow) -> f64| {
+        (
+            label.to_string(),
+            rows.iter()
+                .filter(|r| f(r).is_finite())
+                .map(|r| (r.t_start, f(r), 0.0))
+                .collect::<Vec<_>>(),
+        )
+    };
+    figures::fig_timeseries(
+        &out.join("structure_series.png"),
+        "Structure per block: density variance / Poisson, cell flow, largest cluster, g peak",
+        "time (sqrt(d/g))",
+        "value",
+        &[
+            series("density variance / Poisson", &|r| r.density_variance_ratio),
+            series("cell flow / thermal speed", &|r| {
+                r.cell_flow_rms_over_thermal
+            }),
+            series("largest cluster fraction", &|r| r.largest_cluster_fraction),
+            series("g(r) peak", &|r| r.g_peak),
+        ],
+        &[("Poisson, uniform".to_string(), 1.0)],
+        false,
+        figures::TIMESERIES_SIZE,
+    )?;
+    Ok(())
+}
