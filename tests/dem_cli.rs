@@ -415,7 +415,20 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         serde_json::from_str(&ok(granvdf(&args))).unwrap()
     };
     let same = analyze(&[], "same");
-    let moved = analyze(&["--window", "8:12", "--structure"], "moved");
+    let moved = analyze(
+        &["--window", "8:12", "--structure", "--velocity-space"],
+        "moved",
+    );
+    let lf: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("moved/langevin_fit.json")).unwrap())
+            .unwrap();
+    // 4 cycles of frames 0.05 apart: the increments are there, and friction slows the movers
+    assert!(lf["increments"].as_u64().unwrap() > 1000, "{lf}");
+    assert!((lf["lag"].as_f64().unwrap() - 0.05).abs() < 1e-9);
+    assert!(
+        lf["gamma_eff"].as_f64().unwrap() > 0.0 && lf["noise_v"].as_f64().unwrap() > 0.0,
+        "{lf}"
+    );
     // the structure of the same window: its files, and numbers a bed of 100 spheres can have
     let st: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("moved/structure.json")).unwrap())

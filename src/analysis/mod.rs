@@ -8,6 +8,7 @@ pub mod moments;
 pub mod msd;
 pub mod stream;
 pub mod structure;
+pub mod velocity_space;
 mod verdict;
 
 pub use verdict::Verdict;

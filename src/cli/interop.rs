@@ -71,6 +71,11 @@ pub struct AnalyzeArgs {
     /// fields, wall profiles, clusters (structure.json, gr.csv, walls.csv and their figures).
     #[arg(long)]
     structure: bool,
+    /// Also the Coulomb-Langevin coefficients in velocity space from consecutive frames:
+    /// gamma_eff and D_v of the moving spheres, and the <v_x^2> the model predicts from them
+    /// (langevin_fit.json). The dump interval must be well below D_v/gamma^2.
+    #[arg(long)]
+    velocity_space: bool,
     /// Largest distance of g(r) and the velocity correlations (default 10 d or half the box).
     #[arg(long)]
     r_max: Option<f64>,
@@ -197,6 +202,15 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
             st.largest_cluster_fraction,
             st.velocity_correlation_length.map_or("beyond r_max".to_string(), |l| format!("{l:.2} d")),
             st.wall_layer_width
+        );
+    }
+    if a.velocity_space {
+        let v = crate::interop::analyze::velocity_space_of_dump(&settings)?;
+        crate::output::write_json(&out.join("langevin_fit.json"), &serde_json::to_value(&v)?)?;
+        eprintln!(
+            "granvdf: velocity space over {} increments {:.4} apart: gamma_eff = {:.4} ± {:.4}, D_v = {:.4} ± {:.4}; the 2D model predicts <v_x^2> = {:.4} ± {:.4} against {:.4} measured for the moving spheres (lag / model time {:.3})",
+            v.increments, v.lag, v.gamma_eff, v.gamma_eff_err, v.noise_v, v.noise_v_err,
+            v.var_predicted, v.var_predicted_err, v.var_measured, v.lag_over_tau_model
         );
     }
     println!("{}", serde_json::to_string_pretty(&summary)?);

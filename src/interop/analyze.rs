@@ -249,3 +249,43 @@ pub fn structure_of_dump(
     }
     Ok((rep, series))
 }
+
+/// The Coulomb-Langevin coefficients in velocity space ([`crate::analysis::velocity_space`])
+/// from consecutive frames of the dump in the window, blocks of a drive cycle; spheres moving
+/// above [`crate::analysis::MOVING_SPEED`].
+pub fn velocity_space_of_dump(
+    s: &AnalyzeSettings,
+) -> Result<crate::analysis::velocity_space::VelocitySpaceReport> {
+    use crate::analysis::velocity_space::VelocitySpace;
+    let (first, last, _) = scan_steps(&s.dump)?;
+    let (dt, step0, mc) = timing(s, first, last)?;
+    let mut vs = VelocitySpace::new(crate::analysis::MOVING_SPEED);
+    let (t0, t1) = (mc.t_measure, mc.t_end + 0.5 * dt);
+    let mut prev: Option<(f64, Vec<granvdf_dem::V3>)> = None;
+    let mut fail = None;
+    let f = std::fs::File::open(&s.dump)?;
+    dump::read_frames(BufReader::new(f), |fr| {
+        let t = (fr.step.saturating_sub(step0)) as f64 * dt;
+        if !(t + 1e-9 >= t0 && t <= t1) || fail.is_some() {
+            return Ok(());
+        }
+        if let Some((tp, vp)) = &prev {
+            let k = (tp / mc.block + 1e-9).floor().max(0.0) as usize;
+            if let Err(e) = vs.add(k, vp, &fr.v, t - tp) {
+                fail = Some(e);
+            }
+        }
+        prev = Some((t, fr.v.clone()));
+        Ok(())
+    })?;
+    if let Some(e) = fail {
+        return Err(format!("{}: {e}", s.dump.display()).into());
+    }
+    vs.report().ok_or_else(|| {
+        format!(
+            "{}: no moving sphere in two consecutive frames of the window",
+            s.dump.display()
+        )
+        .into()
+    })
+}

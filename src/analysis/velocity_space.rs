@@ -1,0 +1,235 @@
+//! The Coulomb-Langevin model's coefficients measured where they live, in velocity space (SPEC
+//! section 7c), from velocity increments between frames a lag tau apart: the friction
+//! gamma_eff = -<dv . v/|v|>/tau and the noise D_v = <dv_perp^2>/(2 tau) (the part of the
+//! increment across the velocity, where the friction does not act) of the moving spheres, with
+//! errors over blocks, and the model's prediction of T and K from them. The increments measure
+//! the model's drift and diffusion to O(tau): frames must be close (tau well below D/gamma^2).
+
+use granvdf_dem::V3;
+use serde::{Deserialize, Serialize};
+
+/// Sums of one block.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Sums {
+    n: f64,
+    par: f64,
+    perp2: f64,
+    /// Horizontal <v_x^2> sums of the moving spheres (x and y pooled), for the T they have.
+    v2: f64,
+}
+
+impl Sums {
+    fn add(&mut self, o: &Sums) {
+        self.n += o.n;
+        self.par += o.par;
+        self.perp2 += o.perp2;
+        self.v2 += o.v2;
+    }
+    fn sub(&self, o: &Sums) -> Sums {
+        Sums {
+            n: self.n - o.n,
+            par: self.par - o.par,
+            perp2: self.perp2 - o.perp2,
+            v2: self.v2 - o.v2,
+        }
+    }
+}
+
+/// Velocity increments of the moving spheres (|v_h| above `threshold`), in blocks.
+#[derive(Clone, Debug)]
+pub struct VelocitySpace {
+    threshold: f64,
+    blocks: Vec<Sums>,
+    tau: Option<f64>,
+}
+
+/// What the estimators give, with jackknife errors over the blocks.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VelocitySpaceReport {
+    /// The lag between the frames, sqrt(d/g), and the increments used.
+    pub lag: f64,
+    pub increments: u64,
+    /// Speed above which a sphere counts as moving, sqrt(g d).
+    pub threshold: f64,
+    /// gamma_eff = -<dv . v/|v|>/tau, g.
+    pub gamma_eff: f64,
+    pub gamma_eff_err: f64,
+    /// D_v = <dv_perp^2>/(2 tau), g^2 d / sqrt(d/g).
+    pub noise_v: f64,
+    pub noise_v_err: f64,
+    /// The 2D model's stationary <v_x^2> = 3 (D_v/gamma_eff)^2 against the moving spheres' own,
+    /// m = 1 (the model holds where their ratio is 1).
+    pub var_predicted: f64,
+    pub var_predicted_err: f64,
+    pub var_measured: f64,
+    /// lag / (D_v / gamma_eff^2): the increments resolve the model's relaxation when small.
+    pub lag_over_tau_model: f64,
+}
+
+impl VelocitySpace {
+    pub fn new(threshold: f64) -> VelocitySpace {
+        VelocitySpace {
+            threshold,
+            blocks: Vec::new(),
+            tau: None,
+        }
+    }
+
+    /// Adds the increments from `v0` to `v1` (the same spheres in the same order, `lag` apart)
+    /// to block `block`. A lag unlike the first is refused (the estimators assume one lag).
+    pub fn add(&mut self, block: usize, v0: &[V3], v1: &[V3], lag: f64) -> crate::Result {
+        let tau = *self.tau.get_or_insert(lag);
+        if (lag - tau).abs() > 1e-9 * tau {
+            return Err(format!("frames {lag} apart after frames {tau} apart: the velocity-space estimators need one lag (dump at a fixed interval)").into());
+        }
+        if v0.len() != v1.len() {
+            return Err("frames with different sphere counts".into());
+        }
+        if self.blocks.len() <= block {
+            self.blocks.resize(block + 1, Sums::default());
+        }
+        let b = &mut self.blocks[block];
+        for (a, c) in v0.iter().zip(v1) {
+            let s = a.x.hypot(a.y);
+            if s <= self.threshold {
+                continue;
+            }
+            let (ex, ey) = (a.x / s, a.y / s);
+            let (dx, dy) = (c.x - a.x, c.y - a.y);
+            let par = dx * ex + dy * ey;
+            let perp = -dx * ey + dy * ex;
+            b.n += 1.0;
+            b.par += par;
+            b.perp2 += perp * perp;
+            b.v2 += 0.5 * (a.x * a.x + a.y * a.y);
+        }
+        Ok(())
+    }
+
+    /// The estimates (None before any increment).
+    pub fn report(&self) -> Option<VelocitySpaceReport> {
+        let tau = self.tau?;
+        let mut tot = Sums::default();
+        self.blocks.iter().for_each(|b| tot.add(b));
+        if tot.n == 0.0 {
+            return None;
+        }
+        let gamma = |s: &Sums| -s.par / s.n / tau;
+        let noise = |s: &Sums| s.perp2 / s.n / (2.0 * tau);
+        let var = |s: &Sums| 3.0 * (noise(s) / gamma(s)).powi(2);
+        let used: Vec<&Sums> = self.blocks.iter().filter(|b| b.n > 0.0).collect();
+        let se = |f: &dyn Fn(&Sums) -> f64| -> f64 {
+            if used.len() < 2 {
+                return f64::NAN;
+            }
+            let loo: Vec<f64> = used.iter().map(|b| f(&tot.sub(b))).collect();
+            granvdf_langevin::stats::jackknife_se(&loo)
+        };
+        let (g, d) = (gamma(&tot), noise(&tot));
+        Some(VelocitySpaceReport {
+            lag: tau,
+            increments: tot.n as u64,
+            threshold: self.threshold,
+            gamma_eff: g,
+            gamma_eff_err: se(&gamma),
+            noise_v: d,
+            noise_v_err: se(&noise),
+            var_predicted: var(&tot),
+            var_predicted_err: se(&var),
+            var_measured: tot.v2 / tot.n,
+            lag_over_tau_model: tau / (d / (g * g)),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use granvdf_langevin::ensemble::{run_free, EnsembleConfig, Init};
+    use granvdf_langevin::observe::ObserveConfig;
+    use granvdf_langevin::scheme::SchemeKind;
+
+    /// A 2D Coulomb-Langevin ensemble with known gamma and D, its paths recorded every `every`
+    /// steps, fed through the estimators in 20 blocks of trajectories.
+    fn measure(gamma: f64, noise: f64, dt: f64, every: usize) -> VelocitySpaceReport {
+        let particles = 400;
+        let cfg = EnsembleConfig {
+            dim: 2,
+            gamma,
+            noise,
+            dt,
+            particles,
+            steps: 20 * every * 100,
+            burn_in: 0,
+            seed: 3,
+            init: Init::Stationary,
+            observe: ObserveConfig {
+                paths: particles,
+                path_every: every,
+                hist_bins: 8,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let out = run_free(&cfg, SchemeKind::Strang, &|_| {}).unwrap();
+        let mut vs = VelocitySpace::new(0.0);
+        for p in &out.paths {
+            let v: Vec<V3> = p.u.iter().map(|u| V3::new(u[0], u[1], 0.0)).collect();
+            for k in 1..v.len() {
+                vs.add(
+                    p.index % 20,
+                    &v[k - 1..k],
+                    &v[k..k + 1],
+                    p.t[k] - p.t[k - 1],
+                )
+                .unwrap();
+            }
+        }
+        vs.report().unwrap()
+    }
+
+    #[test]
+    fn a_coulomb_langevin_ensemble_gives_back_its_gamma_and_noise() {
+        // lag 0.01 tau: the increments' bias is O(lag) (a 1 % level), far below 4 SE here
+        let (gamma, noise) = (1.5, 0.8);
+        let tau_model = noise / (gamma * gamma);
+        let r = measure(gamma, noise, 0.001 * tau_model, 10);
+        eprintln!("{r:?}");
+        assert!(
+            (r.lag_over_tau_model - 0.01).abs() < 0.002,
+            "{}",
+            r.lag_over_tau_model
+        );
+        assert!(
+            (r.gamma_eff - gamma).abs() < 4.0 * r.gamma_eff_err + 0.02 * gamma,
+            "gamma_eff {} ± {}",
+            r.gamma_eff,
+            r.gamma_eff_err
+        );
+        assert!(
+            (r.noise_v - noise).abs() < 4.0 * r.noise_v_err + 0.02 * noise,
+            "D_v {} ± {}",
+            r.noise_v,
+            r.noise_v_err
+        );
+        // the model's own <v_x^2> = 3 (D/gamma)^2 from the estimates, against the ensemble's
+        let exact = 3.0 * (noise / gamma).powi(2);
+        assert!(
+            (r.var_measured / exact - 1.0).abs() < 0.05,
+            "{} vs {exact}",
+            r.var_measured
+        );
+        assert!(
+            (r.var_predicted / r.var_measured - 1.0).abs()
+                < 4.0 * r.var_predicted_err / r.var_measured + 0.05
+        );
+    }
+
+    #[test]
+    fn frames_at_another_lag_are_refused() {
+        let mut vs = VelocitySpace::new(0.0);
+        let v = [V3::new(1.0, 0.0, 0.0)];
+        vs.add(0, &v, &v, 0.1).unwrap();
+        assert!(vs.add(0, &v, &v, 0.2).is_err());
+    }
+}
