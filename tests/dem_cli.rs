@@ -425,6 +425,14 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
     // 4 cycles of frames 0.05 apart: the increments are there, and friction slows the movers
     assert!(lf["increments"].as_u64().unwrap() > 1000, "{lf}");
     assert!((lf["lag"].as_f64().unwrap() - 0.05).abs() < 1e-9);
+    // and at two and four dump intervals, to show the lag dependence
+    let lags: Vec<f64> = lf["by_lag"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["lag"].as_f64().unwrap())
+        .collect();
+    assert!(lags.len() == 3 && (lags[2] - 0.2).abs() < 1e-9, "{lags:?}");
     assert!(
         lf["gamma_eff"].as_f64().unwrap() > 0.0 && lf["noise_v"].as_f64().unwrap() > 0.0,
         "{lf}"

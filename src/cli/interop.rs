@@ -205,13 +205,22 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
         );
     }
     if a.velocity_space {
-        let v = crate::interop::analyze::velocity_space_of_dump(&settings)?;
-        crate::output::write_json(&out.join("langevin_fit.json"), &serde_json::to_value(&v)?)?;
+        let by_lag = crate::interop::analyze::velocity_space_of_dump(&settings)?;
+        let v = &by_lag[0];
+        let mut j = serde_json::to_value(v)?;
+        j["by_lag"] = serde_json::to_value(&by_lag)?;
+        crate::output::write_json(&out.join("langevin_fit.json"), &j)?;
         eprintln!(
             "granvdf: velocity space over {} increments {:.4} apart: gamma_eff = {:.4} ± {:.4}, D_v = {:.4} ± {:.4}; the 2D model predicts <v_x^2> = {:.4} ± {:.4} against {:.4} measured for the moving spheres (lag / model time {:.3})",
             v.increments, v.lag, v.gamma_eff, v.gamma_eff_err, v.noise_v, v.noise_v_err,
             v.var_predicted, v.var_predicted_err, v.var_measured, v.lag_over_tau_model
         );
+        for w in &by_lag[1..] {
+            eprintln!(
+                "granvdf: at a lag of {:.4}: gamma_eff = {:.4} ± {:.4}, D_v = {:.4} ± {:.4} (the drift with the lag is the estimators' O(lag) bias)",
+                w.lag, w.gamma_eff, w.gamma_eff_err, w.noise_v, w.noise_v_err
+            );
+        }
     }
     println!("{}", serde_json::to_string_pretty(&summary)?);
     eprintln!(

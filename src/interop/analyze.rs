@@ -250,18 +250,28 @@ pub fn structure_of_dump(
     Ok((rep, series))
 }
 
+/// Multiples of the dump interval at which the velocity-space estimators are evaluated: their
+/// drift with the lag shows how far the frames resolve the model's relaxation.
+pub const LAG_MULTIPLES: [usize; 3] = [1, 2, 4];
+
 /// The Coulomb-Langevin coefficients in velocity space ([`crate::analysis::velocity_space`])
-/// from consecutive frames of the dump in the window, blocks of a drive cycle; spheres moving
-/// above [`crate::analysis::MOVING_SPEED`].
+/// from frames of the dump in the window one, two and four dump intervals apart
+/// ([`LAG_MULTIPLES`], the first returned), blocks of a drive cycle; spheres moving above
+/// [`crate::analysis::MOVING_SPEED`].
 pub fn velocity_space_of_dump(
     s: &AnalyzeSettings,
-) -> Result<crate::analysis::velocity_space::VelocitySpaceReport> {
+) -> Result<Vec<crate::analysis::velocity_space::VelocitySpaceReport>> {
     use crate::analysis::velocity_space::VelocitySpace;
     let (first, last, _) = scan_steps(&s.dump)?;
     let (dt, step0, mc) = timing(s, first, last)?;
-    let mut vs = VelocitySpace::new(crate::analysis::MOVING_SPEED);
+    let mut vs: Vec<VelocitySpace> = LAG_MULTIPLES
+        .iter()
+        .map(|_| VelocitySpace::new(crate::analysis::MOVING_SPEED))
+        .collect();
     let (t0, t1) = (mc.t_measure, mc.t_end + 0.5 * dt);
-    let mut prev: Option<(f64, Vec<granvdf_dem::V3>)> = None;
+    // the last frames, newest last
+    let mut prev: std::collections::VecDeque<(f64, Vec<granvdf_dem::V3>)> =
+        std::collections::VecDeque::new();
     let mut fail = None;
     let f = std::fs::File::open(&s.dump)?;
     dump::read_frames(BufReader::new(f), |fr| {
@@ -269,23 +279,31 @@ pub fn velocity_space_of_dump(
         if !(t + 1e-9 >= t0 && t <= t1) || fail.is_some() {
             return Ok(());
         }
-        if let Some((tp, vp)) = &prev {
-            let k = (tp / mc.block + 1e-9).floor().max(0.0) as usize;
-            if let Err(e) = vs.add(k, vp, &fr.v, t - tp) {
-                fail = Some(e);
+        for (q, &m) in LAG_MULTIPLES.iter().enumerate() {
+            if prev.len() >= m {
+                let (tp, vp) = &prev[prev.len() - m];
+                let k = (tp / mc.block + 1e-9).floor().max(0.0) as usize;
+                if let Err(e) = vs[q].add(k, vp, &fr.v, t - tp) {
+                    fail = Some(e);
+                }
             }
         }
-        prev = Some((t, fr.v.clone()));
+        prev.push_back((t, fr.v.clone()));
+        if prev.len() > LAG_MULTIPLES[LAG_MULTIPLES.len() - 1] {
+            prev.pop_front();
+        }
         Ok(())
     })?;
     if let Some(e) = fail {
         return Err(format!("{}: {e}", s.dump.display()).into());
     }
-    vs.report().ok_or_else(|| {
-        format!(
+    let reps: Vec<_> = vs.iter().filter_map(|v| v.report()).collect();
+    if reps.is_empty() {
+        return Err(format!(
             "{}: no moving sphere in two consecutive frames of the window",
             s.dump.display()
         )
-        .into()
-    })
+        .into());
+    }
+    Ok(reps)
 }
