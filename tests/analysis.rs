@@ -5,8 +5,9 @@ use granvdf_dem::V3;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Exp, Normal};
 
-fn feed(draw: &mut dyn FnMut() -> f64, dir: &std::path::Path) -> MeasureReport {
-    let cfg = MeasureConfig {
+/// The measurement of 100 time units of a still box in blocks of 2, all in the window.
+fn still_box() -> MeasureConfig {
+    MeasureConfig {
         t_measure: 0.0,
         t_end: 100.0,
         block: 2.0,
@@ -15,7 +16,11 @@ fn feed(draw: &mut dyn FnMut() -> f64, dir: &std::path::Path) -> MeasureReport {
         phase_bins: 0,
         stop_time: f64::INFINITY,
         vz_range: 10.0,
-    };
+    }
+}
+
+fn feed(draw: &mut dyn FnMut() -> f64, dir: &std::path::Path) -> MeasureReport {
+    let cfg = still_box();
     let mut m = Measure::new(cfg, 1, dir).unwrap();
     let n = 500;
     let mut x = vec![V3::ZERO; n];
@@ -160,16 +165,7 @@ fn feed_snapshots(
     draw: &mut dyn FnMut(usize) -> V3,
     dir: &std::path::Path,
 ) -> MeasureReport {
-    let cfg = MeasureConfig {
-        t_measure: 0.0,
-        t_end: 100.0,
-        block: 2.0,
-        frequency: 0.0,
-        phase: 0.0,
-        phase_bins: 0,
-        stop_time: f64::INFINITY,
-        vz_range: 10.0,
-    };
+    let cfg = still_box();
     let mut m = Measure::new(cfg, 1, dir).unwrap();
     let x = vec![V3::ZERO; n];
     for k in 0..=200 {
@@ -299,14 +295,9 @@ fn a_temperature_that_follows_the_drive_phase_leaves_the_stroboscopic_flatness_g
     let d = tmp("strobe");
     let f = 0.5;
     let cfg = MeasureConfig {
-        t_measure: 0.0,
-        t_end: 100.0,
         block: 1.0 / f,
         frequency: f,
-        phase: 0.0,
-        phase_bins: 0,
-        stop_time: f64::INFINITY,
-        vz_range: 10.0,
+        ..still_box()
     };
     let mut m = Measure::new(cfg, 1, &d).unwrap();
     let mut r = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(8);

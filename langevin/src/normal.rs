@@ -135,6 +135,20 @@ fn finish_lanes(
     }
 }
 
+impl std::str::FromStr for NoiseLaw {
+    type Err = String;
+    /// The law from its name ([`NoiseLaw::name`]).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "gaussian" => Ok(NoiseLaw::Gaussian),
+            "three-point" => Ok(NoiseLaw::ThreePoint),
+            _ => Err(format!(
+                "unknown noise law '{s}': use gaussian or three-point"
+            )),
+        }
+    }
+}
+
 impl NoiseLaw {
     /// The law's name as the command line spells it.
     pub fn name(&self) -> &'static str {

@@ -21,7 +21,7 @@ def steady(dim=2, gamma=1.0, noise=1.0, cells=400, extent=None, grid="radial",
     solver cost) and u (axis nodes), p (the density: a vector, or nodes x nodes on the square
     with rows along u_x) and p_st (P_st at the nodes where it is known)."""
     text, arrays = _granvdf.fp_steady(
-        *_problem(dim, gamma, noise, cells, extent, grid, friction, eps, rule, external),
+        _problem(dim, gamma, noise, cells, extent, grid, friction, eps, rule, external),
         bool(flat_start))
     return json.loads(text), arrays
 
@@ -35,6 +35,6 @@ def relax(dim=2, gamma=1.0, noise=1.0, cells=400, extent=None, grid="radial",
     continuum edge gamma^2/(4D)) and the arrays t, speed2, var_x, flatness_x, mean_x, fv_mass,
     l1_to_steady, one entry per record."""
     text, arrays = _granvdf.fp_relax(
-        *_problem(dim, gamma, noise, cells, extent, grid, friction, eps, rule, external),
+        _problem(dim, gamma, noise, cells, extent, grid, friction, eps, rule, external),
         until, dt, scheme, (float(centre[0]), float(centre[1])), width, every)
     return json.loads(text), arrays

@@ -75,15 +75,9 @@ fn langevin_run<'py>(
     keep_final: bool,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
     let scheme: SchemeKind = scheme.parse().map_err(err)?;
-    let noise_law = match noise_law {
-        "gaussian" => NoiseLaw::Gaussian,
-        "three-point" => NoiseLaw::ThreePoint,
-        other => {
-            return Err(err(format!(
-                "noise_law = '{other}' is not one of: gaussian, three-point"
-            )))
-        }
-    };
+    let noise_law: NoiseLaw = noise_law
+        .parse()
+        .map_err(|e| err(format!("noise_law: {e}")))?;
     let settings = EnsembleSettings {
         dim,
         gamma,
@@ -177,54 +171,50 @@ fn exact_scalars(dim: usize, gamma: f64, noise: f64) -> PyResult<String> {
     json(&v)
 }
 
-fn problem(
-    dim: usize,
-    gamma: f64,
-    noise: f64,
-    cells: usize,
-    extent: Option<f64>,
-    grid: &str,
-    friction: &str,
-    eps: f64,
-    rule: &str,
-    external: [f64; 2],
-) -> PyResult<Problem> {
-    Ok(Problem {
-        dim,
-        gamma,
-        noise,
-        cells,
-        extent,
-        grid: choice("grid", grid)?,
-        friction: choice("friction", friction)?,
-        eps,
-        rule: choice("rule", rule)?,
-        external,
-    })
+/// A Fokker-Planck problem as the Python side packs it: (dim, gamma, noise, cells, extent, grid,
+/// friction, eps, rule, external).
+#[derive(FromPyObject)]
+struct ProblemArgs(
+    usize,
+    f64,
+    f64,
+    usize,
+    Option<f64>,
+    String,
+    String,
+    f64,
+    String,
+    [f64; 2],
+);
+
+impl ProblemArgs {
+    fn problem(&self) -> PyResult<Problem> {
+        let ProblemArgs(dim, gamma, noise, cells, extent, grid, friction, eps, rule, external) =
+            self;
+        Ok(Problem {
+            dim: *dim,
+            gamma: *gamma,
+            noise: *noise,
+            cells: *cells,
+            extent: *extent,
+            grid: choice("grid", grid)?,
+            friction: choice("friction", friction)?,
+            eps: *eps,
+            rule: choice("rule", rule)?,
+            external: *external,
+        })
+    }
 }
 
 /// The Fokker-Planck steady state: the summary, the axis nodes and the density (a vector on
 /// the lines, nodes x nodes on the square, row = u_x) with P_st where it is known.
 #[pyfunction]
-#[pyo3(signature = (dim, gamma, noise, cells, extent, grid, friction, eps, rule, external, flat_start))]
 fn fp_steady<'py>(
     py: Python<'py>,
-    dim: usize,
-    gamma: f64,
-    noise: f64,
-    cells: usize,
-    extent: Option<f64>,
-    grid: &str,
-    friction: &str,
-    eps: f64,
-    rule: &str,
-    external: [f64; 2],
+    problem: ProblemArgs,
     flat_start: bool,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
-    let p = problem(
-        dim, gamma, noise, cells, extent, grid, friction, eps, rule, external,
-    )?;
-    let (g, model) = p.build().map_err(err)?;
+    let (g, model) = problem.problem()?.build().map_err(err)?;
     let (summary, density) = py
         .detach(|| fokker_planck::steady(g, &model, flat_start))
         .map_err(err)?;
@@ -256,19 +246,9 @@ fn fp_steady<'py>(
 /// A Fokker-Planck relaxation from a Gaussian: the summary (with the fitted decay rate) and the
 /// recorded moments.
 #[pyfunction]
-#[pyo3(signature = (dim, gamma, noise, cells, extent, grid, friction, eps, rule, external, until, dt, scheme, centre, width, every))]
 fn fp_relax<'py>(
     py: Python<'py>,
-    dim: usize,
-    gamma: f64,
-    noise: f64,
-    cells: usize,
-    extent: Option<f64>,
-    grid: &str,
-    friction: &str,
-    eps: f64,
-    rule: &str,
-    external: [f64; 2],
+    problem: ProblemArgs,
     until: f64,
     dt: f64,
     scheme: &str,
@@ -276,10 +256,7 @@ fn fp_relax<'py>(
     width: f64,
     every: usize,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
-    let p = problem(
-        dim, gamma, noise, cells, extent, grid, friction, eps, rule, external,
-    )?;
-    let (g, model) = p.build().map_err(err)?;
+    let (g, model) = problem.problem()?.build().map_err(err)?;
     let s = RelaxSettings {
         until,
         dt,

@@ -179,15 +179,9 @@ pub struct Measure {
 /// Drive-phase bins of the stroboscopic flatness (SPEC 7a), always on for a moving box.
 pub const STROBE_BINS: usize = 20;
 
-/// Min, mean and max over the phase bins of the pooled K in each bin, from per-block sums.
-fn strobe_stats(blocks: &[Vec<Sums>]) -> [Real; 3] {
-    let mut tot = vec![Sums::default(); STROBE_BINS];
-    for b in blocks {
-        for (t, s) in tot.iter_mut().zip(b) {
-            t.add(s);
-        }
-    }
-    let ks: Vec<Real> = tot
+/// Min, mean and max over the phase bins of the pooled K of each bin's sums.
+fn strobe_stats(bins: &[Sums]) -> [Real; 3] {
+    let ks: Vec<Real> = bins
         .iter()
         .filter(|s| s.n > 0.0)
         .map(|s| s.flatness())
@@ -200,24 +194,27 @@ fn strobe_stats(blocks: &[Vec<Sums>]) -> [Real; 3] {
     [min, ks.iter().sum::<Real>() / ks.len() as Real, max]
 }
 
-/// The stroboscopic min, mean and max with jackknife errors over the blocks.
+/// The stroboscopic min, mean and max with jackknife errors over the blocks (each left out by
+/// subtracting its sums from the totals, as [`moments::jackknife`] does).
 fn strobe_jackknife(blocks: &[Vec<Sums>]) -> [(Real, Real); 3] {
-    let est = strobe_stats(blocks);
-    let used: Vec<usize> = (0..blocks.len())
-        .filter(|&k| blocks[k].iter().any(|s| s.n > 0.0))
+    let mut tot = vec![Sums::default(); STROBE_BINS];
+    for b in blocks {
+        for (t, s) in tot.iter_mut().zip(b) {
+            t.add(s);
+        }
+    }
+    let est = strobe_stats(&tot);
+    let used: Vec<&Vec<Sums>> = blocks
+        .iter()
+        .filter(|b| b.iter().any(|s| s.n > 0.0))
         .collect();
     if used.len() < 2 {
         return est.map(|e| (e, Real::NAN));
     }
     let loo: Vec<[Real; 3]> = used
         .iter()
-        .map(|&k| {
-            let rest: Vec<Vec<Sums>> = blocks
-                .iter()
-                .enumerate()
-                .filter(|(j, _)| *j != k)
-                .map(|(_, b)| b.clone())
-                .collect();
+        .map(|b| {
+            let rest: Vec<Sums> = tot.iter().zip(b.iter()).map(|(t, s)| t.sub(s)).collect();
             strobe_stats(&rest)
         })
         .collect();

@@ -114,24 +114,11 @@ pub fn bench(a: BenchDemArgs) -> Result {
     }
     let lmp = match &a.lammps_bin {
         Some(p) => p.clone(),
-        None => ["lmp", "lmp_serial", "lmp_stable", "lmp_mpi"]
-            .iter()
-            .find(|n| {
-                std::process::Command::new(n)
-                    .arg("-h")
-                    .output()
-                    .is_ok_and(|o| o.status.success())
-            })
-            .map(PathBuf::from)
-            .ok_or("--lammps: no LAMMPS binary on the PATH (lmp, lmp_serial, lmp_stable, lmp_mpi); install it (Debian: apt-get install lammps) or give --lammps-bin")?,
+        None => crate::interop::bench::find_lammps().ok_or("--lammps: no LAMMPS binary on the PATH (lmp, lmp_serial, lmp_stable, lmp_mpi); install it (Debian: apt-get install lammps) or give --lammps-bin")?,
     };
     let cores = dem::cores();
-    let has_mpirun = std::process::Command::new("mpirun")
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success());
     let mut ranks = vec![1];
-    if has_mpirun && cores > 1 {
+    if crate::interop::bench::runs("mpirun", "--version") && cores > 1 {
         ranks.push(cores);
     }
     let lammps = crate::interop::bench::bench_lammps(

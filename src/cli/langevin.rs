@@ -41,7 +41,7 @@ pub struct ModelArgs {
     #[arg(long, default_value = "strang")]
     scheme: SchemeKind,
     /// Noise law: gaussian (default) or three-point (weak-order option, faster).
-    #[arg(long, default_value = "gaussian", value_parser = parse_law)]
+    #[arg(long, default_value = "gaussian", value_parser = |s: &str| s.parse::<NoiseLaw>())]
     noise_law: NoiseLaw,
     /// Run seed.
     #[arg(long, default_value_t = 1)]
@@ -52,16 +52,6 @@ pub struct ModelArgs {
     /// Histograms every this many steps.
     #[arg(long, default_value_t = 10)]
     hist_every: usize,
-}
-
-fn parse_law(s: &str) -> Result<NoiseLaw, String> {
-    match s {
-        "gaussian" => Ok(NoiseLaw::Gaussian),
-        "three-point" => Ok(NoiseLaw::ThreePoint),
-        _ => Err(format!(
-            "unknown noise law '{s}': use gaussian or three-point"
-        )),
-    }
 }
 
 #[derive(Args)]

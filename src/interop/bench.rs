@@ -10,6 +10,22 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::process::Command;
 
+/// Whether `program arg` runs and succeeds (a binary present on the PATH).
+pub fn runs(program: &str, arg: &str) -> bool {
+    Command::new(program)
+        .arg(arg)
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// The first LAMMPS binary on the PATH: lmp, lmp_serial, lmp_stable or lmp_mpi.
+pub fn find_lammps() -> Option<std::path::PathBuf> {
+    ["lmp", "lmp_serial", "lmp_stable", "lmp_mpi"]
+        .into_iter()
+        .find(|n| runs(n, "-h"))
+        .map(std::path::PathBuf::from)
+}
+
 /// One LAMMPS run of the benchmark deck.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LammpsRun {

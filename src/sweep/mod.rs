@@ -421,31 +421,19 @@ fn run_point(p: &Point, rel: &Path, dir: &Path) -> Result {
         &d.join("point.json"),
         &serde_json::json!({"name": p.name, "base": p.base, "set": sets}),
     )?;
-    if d.join("checkpoint.bin").exists() && d.join("scene.toml").exists() {
-        run_scene(
-            &d,
-            &scene,
-            false,
-            RunOptions {
-                threads: Some(1),
-                ..Default::default()
-            },
-            &mut |_| {},
-            &mut |_, _| {},
-        )?;
-    } else {
-        run_scene(
-            &d,
-            &scene,
-            true,
-            RunOptions {
-                threads: Some(1),
-                ..Default::default()
-            },
-            &mut |_| {},
-            &mut |_, _| {},
-        )?;
-    }
+    // a point with its checkpoint and scene resumes; any other starts afresh
+    let fresh = !(d.join("checkpoint.bin").exists() && d.join("scene.toml").exists());
+    run_scene(
+        &d,
+        &scene,
+        fresh,
+        RunOptions {
+            threads: Some(1),
+            ..Default::default()
+        },
+        &mut |_| {},
+        &mut |_, _| {},
+    )?;
     Ok(())
 }
 
