@@ -40,6 +40,7 @@
 //! ```
 
 pub mod analysis;
+pub mod calibrate;
 pub mod cli;
 pub mod dem;
 pub mod ensemble;

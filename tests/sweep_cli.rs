@@ -132,3 +132,78 @@ fn a_sweep_with_a_bad_key_is_refused_before_any_run() {
     assert!(e.contains("muu") && e.contains("mu=0.8"), "{e}");
     assert!(!out.exists(), "nothing is written");
 }
+
+/// `--seeds 3` runs each point with seeds 1 to 3; merge groups them: one line per point in
+/// groups.csv with the mean over seeds, its error from their spread and the jackknife error,
+/// and `sweep plot --seed-means` draws the groups.
+#[test]
+fn seeds_are_run_and_grouped_into_mean_and_spread() {
+    let d = tmp("seeds");
+    let f = d.join("s.toml");
+    let sweep = SWEEP
+        .replace("values = [1.2, 0.6]", "values = [1.2]")
+        .replace(
+            "\"run.cycles\" = 0.1, \"run.measure_from_cycles\" = 0.02",
+            "\"run.cycles\" = 1.5, \"run.measure_from_cycles\" = 0.5",
+        );
+    std::fs::write(&f, sweep).unwrap();
+    let out = d.join("o");
+    let (fs, os) = (f.to_str().unwrap(), out.to_str().unwrap());
+    let r = granvdf(&["sweep", "run", fs, "--out", os, "--seeds", "3"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let t: Vec<serde_json::Value> =
+        serde_json::from_slice(&std::fs::read(out.join("table.json")).unwrap()).unwrap();
+    assert_eq!(t.len(), 6);
+    let g: Vec<serde_json::Value> =
+        serde_json::from_slice(&std::fs::read(out.join("groups.json")).unwrap()).unwrap();
+    assert_eq!(g.len(), 2);
+    for grp in &g {
+        assert_eq!(grp["count"], 3);
+        let name = grp["run"].as_str().unwrap();
+        let temps: Vec<f64> = t
+            .iter()
+            .filter(|r| {
+                r["run"]
+                    .as_str()
+                    .unwrap()
+                    .starts_with(&format!("{name}_seed="))
+            })
+            .map(|r| r["temperature"].as_f64().unwrap())
+            .collect();
+        assert_eq!(temps.len(), 3, "{name}");
+        let mean = temps.iter().sum::<f64>() / 3.0;
+        let sd = (temps.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
+        let got = |k: &str| grp[k].as_f64().unwrap();
+        assert!((got("temperature") - mean).abs() <= 1e-12 * mean.abs().max(1.0));
+        assert!((got("temperature_sd") - sd).abs() <= 1e-12 * sd.max(1.0));
+        assert!((got("temperature_err") - sd / 3f64.sqrt()).abs() <= 1e-12 * sd.max(1.0));
+        // the seeds differ: three runs of one point are not one run three times
+        assert!(sd > 0.0, "{temps:?}");
+    }
+    let csv = std::fs::read_to_string(out.join("groups.csv")).unwrap();
+    let header = csv.lines().find(|l| !l.starts_with('#')).unwrap();
+    assert!(
+        header.starts_with("group,base,contact.bottom.mu,drive.amplitude,")
+            && header.contains(",count,steady_count,error_from,"),
+        "{header}"
+    );
+    assert!(
+        header.contains("flatness,flatness_err,flatness_sd,flatness_jk"),
+        "{header}"
+    );
+    let png = d.join("g.png");
+    let r = granvdf(&[
+        "sweep",
+        "plot",
+        os,
+        "--seed-means",
+        "--x",
+        "contact.bottom.mu",
+        "--y",
+        "temperature",
+        "--out",
+        png.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(png.exists());
+}

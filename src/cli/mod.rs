@@ -1,5 +1,6 @@
 //! The command line: parses arguments, calls the library and prints. One module a command group.
 
+pub mod calibrate;
 pub mod dem;
 pub mod fit;
 pub mod fp;
@@ -38,6 +39,8 @@ enum Command {
     /// Sweeps: many DEM runs over option values, in parallel, resumable, shardable, merged.
     #[command(subcommand)]
     Sweep(crate::sweep::SweepCmd),
+    /// A fitted reading: Nelder-Mead over scene parameters against the letter's Table 1 rows.
+    Calibrate(calibrate::CalibrateArgs),
     /// Reproduce the letter: Table 1, Figs. 2-4, the Langevin and Fokker-Planck checks, a report.
     Reproduce(crate::reproduce::ReproduceArgs),
     /// Export a scene to another engine (LAMMPS data file and input deck).
@@ -76,6 +79,7 @@ fn execute(command: Option<Command>) -> crate::Result {
         Some(Command::Fp(c)) => fp::run(c),
         Some(Command::Fit(a)) => fit::run(a),
         Some(Command::Sweep(c)) => crate::sweep::run(c),
+        Some(Command::Calibrate(a)) => calibrate::run(a),
         Some(Command::Reproduce(a)) => crate::reproduce::run(a),
     }
 }

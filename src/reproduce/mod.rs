@@ -95,16 +95,17 @@ const SMOKE: Mode = Mode {
 };
 
 /// One row of the letter's Table 1: label, preset, the letter's N and K, and which K to compare.
-struct Row {
-    label: &'static str,
-    preset: &'static str,
-    n: usize,
-    k_letter: f64,
+pub struct Row {
+    pub label: &'static str,
+    pub preset: &'static str,
+    pub n: usize,
+    pub k_letter: f64,
     /// Compare the flatness of the last 5 cycles (free cooling: the saturated value).
-    last: bool,
+    pub last: bool,
 }
 
-const TABLE1: [Row; 19] = [
+/// The letter's Table 1, row by row.
+pub const TABLE1: [Row; 19] = [
     Row {
         label: "steady 1000, 6.5 %",
         preset: "paper/steady-1000-6.5",

@@ -22,8 +22,14 @@ pub enum SweepCmd {
     /// Run every point of a sweep file (skipping finished ones).
     Run(SweepRunArgs),
     /// List the runs of a sweep file.
-    List { file: PathBuf },
-    /// Collect DIR/*/summary.json into DIR/table.csv and DIR/table.json.
+    List {
+        file: PathBuf,
+        /// As `sweep run --seeds`.
+        #[arg(long)]
+        seeds: Option<u64>,
+    },
+    /// Collect DIR/*/summary.json into DIR/table.csv and DIR/table.json, and the runs that differ
+    /// only in their seed into DIR/groups.csv and DIR/groups.json (mean, spread, count).
     Merge { dir: PathBuf },
     /// Plot a summary column of a merged sweep against an option, one series per group (PNG).
     Plot(crate::sweep::plot::SweepPlotArgs),
@@ -42,6 +48,10 @@ pub struct SweepRunArgs {
     /// Only the runs k with k mod n == i, written i/n (for cluster job arrays).
     #[arg(long)]
     shard: Option<String>,
+    /// Run every point with the seeds 1 to K (folders NAME_seed=k); overrides the file's
+    /// `seeds`. `sweep merge` then gives each point's mean and spread over its seeds.
+    #[arg(long)]
+    seeds: Option<u64>,
 }
 
 /// A sweep file.
@@ -61,6 +71,8 @@ pub struct SweepFile {
     /// Named runs (each with its own base and settings); the axes apply to each.
     #[serde(default)]
     pub run: Vec<RunEntry>,
+    /// Every point is run with the seeds 1 to `seeds` (a `seed` axis in all but name).
+    pub seeds: Option<u64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -103,8 +115,42 @@ fn text(v: &toml::Value) -> String {
 /// A combination of axis values: the name parts and the keys it sets.
 type Combo = (Vec<String>, Vec<(String, toml::Value)>);
 
-/// Every run of a sweep, in a fixed order.
+/// Every run of a sweep, in a fixed order; with `seeds`, each point once per seed 1..=seeds.
 pub fn points(f: &SweepFile) -> Result<Vec<Point>> {
+    let mut out = points_one_seed(f)?;
+    if let Some(k) = f.seeds {
+        if k == 0 {
+            return Err(
+                "seeds = 0 is out of range: must be >= 1 (the seeds run are 1 to seeds)".into(),
+            );
+        }
+        if let Some(p) = out
+            .iter()
+            .find(|p| p.set.iter().any(|(key, _)| key == "seed"))
+        {
+            return Err(format!(
+                "run `{}` sets `seed` and the sweep asks for seeds 1 to {k}: keep one of the two",
+                p.name
+            )
+            .into());
+        }
+        out = out
+            .into_iter()
+            .flat_map(|p| {
+                (1..=k).map(move |seed| {
+                    let mut q = p.clone();
+                    q.name = format!("{}_seed={seed}", p.name);
+                    q.set
+                        .push(("seed".to_string(), toml::Value::Integer(seed as i64)));
+                    q
+                })
+            })
+            .collect();
+    }
+    Ok(out)
+}
+
+fn points_one_seed(f: &SweepFile) -> Result<Vec<Point>> {
     let runs: Vec<RunEntry> = if f.run.is_empty() {
         vec![RunEntry {
             name: String::new(),
@@ -284,8 +330,11 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 
 pub fn run(c: SweepCmd) -> Result {
     match c {
-        SweepCmd::List { file } => {
-            let f = load(&file)?;
+        SweepCmd::List { file, seeds } => {
+            let mut f = load(&file)?;
+            if seeds.is_some() {
+                f.seeds = seeds;
+            }
             for (k, p) in points(&f)?.iter().enumerate() {
                 let sets: Vec<String> = p
                     .set
@@ -303,7 +352,10 @@ pub fn run(c: SweepCmd) -> Result {
 }
 
 fn run_sweep(a: SweepRunArgs) -> Result {
-    let f = load(&a.file)?;
+    let mut f = load(&a.file)?;
+    if a.seeds.is_some() {
+        f.seeds = a.seeds;
+    }
     let rel = a.file.parent().unwrap_or(Path::new(".")).to_path_buf();
     let dir = a
         .out
@@ -490,8 +542,9 @@ fn scene_differences(a: &Scene, b: &Scene) -> String {
 }
 
 /// Columns of the merged table taken from each summary.
-const COLUMNS: [&str; 22] = [
+pub const COLUMNS: [&str; 36] = [
     "particles",
+    "seed",
     "drive_gamma",
     "temperature",
     "temperature_err",
@@ -504,6 +557,17 @@ const COLUMNS: [&str; 22] = [
     "flatness_moving_err",
     "flatness_x",
     "flatness_x_err",
+    "flatness_scaled",
+    "flatness_scaled_err",
+    "flatness_radial",
+    "flatness_radial_err",
+    "flatness_radial_bin",
+    "flatness_strobe_min",
+    "flatness_strobe_min_err",
+    "flatness_strobe_mean",
+    "flatness_strobe_mean_err",
+    "flatness_strobe_max",
+    "flatness_strobe_max_err",
     "speed_flatness",
     "speed_flatness_err",
     "diffusion",
@@ -512,8 +576,126 @@ const COLUMNS: [&str; 22] = [
     "steady",
     "steady_verdict",
     "steady_reason",
+    "window",
+    "steps_per_second",
     "wall_seconds",
 ];
+
+/// Columns of groups.csv that are the same for every seed of a point (taken from its first run).
+const SAME_IN_GROUP: [&str; 3] = ["particles", "drive_gamma", "flatness_radial_bin"];
+
+/// The name of a run's seed group: its name without the `seed=...` part.
+pub fn group_name(run: &str) -> String {
+    let parts: Vec<&str> = run.split('_').filter(|p| !p.starts_with("seed=")).collect();
+    if parts.is_empty() {
+        "run".to_string()
+    } else {
+        parts.join("_")
+    }
+}
+
+/// Mean, sample standard deviation and the standard error of the mean of finite values
+/// (the deviation is 0 and the error None for one value).
+pub fn spread(v: &[f64]) -> (f64, f64, Option<f64>) {
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    if v.len() < 2 {
+        return (mean, 0.0, None);
+    }
+    let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    (mean, sd, Some(sd / n.sqrt()))
+}
+
+/// The seed groups of merged rows (rows differing only in `seed`): for each numeric column its
+/// mean over the seeds, `_err` the standard error of that mean from the spread over seeds (for a
+/// single seed, the run's own jackknife error, and `error_from` says which), `_sd` the spread,
+/// `_jk` the jackknife error of the mean (sqrt of the summed squared errors over n); `count`,
+/// `seeds`, and `steady_count` the seeds whose run was steady.
+pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
+    use serde_json::{json, Map, Value};
+    let mut order: Vec<String> = Vec::new();
+    let mut members: BTreeMap<String, Vec<&Value>> = BTreeMap::new();
+    for r in rows {
+        let mut set = r["point"]["set"].as_object().cloned().unwrap_or_default();
+        set.remove("seed");
+        let key = format!("{}|{}", r["point"]["base"], Value::Object(set));
+        if !members.contains_key(&key) {
+            order.push(key.clone());
+        }
+        members.entry(key).or_default().push(r);
+    }
+    order
+        .iter()
+        .map(|key| {
+            let m = &members[key];
+            let first = m[0];
+            let mut set = first["point"]["set"]
+                .as_object()
+                .cloned()
+                .unwrap_or_default();
+            set.remove("seed");
+            let mut o = Map::new();
+            o.insert(
+                "run".into(),
+                group_name(first["run"].as_str().unwrap_or("run")).into(),
+            );
+            o.insert(
+                "point".into(),
+                json!({"base": first["point"]["base"], "set": set}),
+            );
+            o.insert("count".into(), m.len().into());
+            o.insert(
+                "seeds".into(),
+                m.iter()
+                    .map(|r| r["seed"].clone())
+                    .collect::<Vec<_>>()
+                    .into(),
+            );
+            o.insert(
+                "error_from".into(),
+                if m.len() > 1 { "seeds" } else { "jackknife" }.into(),
+            );
+            let steady = m
+                .iter()
+                .filter(|r| r["steady"].as_bool() == Some(true))
+                .count();
+            o.insert("steady_count".into(), steady.into());
+            o.insert("steady".into(), (steady == m.len()).into());
+            for c in COLUMNS {
+                if SAME_IN_GROUP.contains(&c) {
+                    o.insert(c.into(), first[c].clone());
+                    continue;
+                }
+                if c.ends_with("_err") || c == "seed" || c == "steady" {
+                    continue;
+                }
+                let vals: Vec<f64> = m
+                    .iter()
+                    .filter_map(|r| r[c].as_f64())
+                    .filter(|x| x.is_finite())
+                    .collect();
+                if vals.len() != m.len() {
+                    continue;
+                }
+                let (mean, sd, sem) = spread(&vals);
+                let errs: Vec<f64> = m
+                    .iter()
+                    .filter_map(|r| r[format!("{c}_err")].as_f64())
+                    .collect();
+                let jk = (errs.len() == m.len() && !errs.is_empty())
+                    .then(|| errs.iter().map(|e| e * e).sum::<f64>().sqrt() / errs.len() as f64);
+                o.insert(c.into(), mean.into());
+                o.insert(
+                    format!("{c}_err"),
+                    sem.or(jk).map_or(Value::Null, Value::from),
+                );
+                o.insert(format!("{c}_sd"), sd.into());
+                o.insert(format!("{c}_jk"), jk.map_or(Value::Null, Value::from));
+            }
+            Value::Object(o)
+        })
+        .collect()
+}
 
 pub fn merge(dir: &Path) -> Result {
     let mut rows = Vec::new();
@@ -572,12 +754,73 @@ pub fn merge(dir: &Path) -> Result {
         crate::interop::csv::write_rows(&header, lines)
     );
     write_atomic(&dir.join("table.csv"), csv.as_bytes())?;
+    let groups = groups(&json);
     write_json(&dir.join("table.json"), &serde_json::Value::Array(json))?;
+    write_groups(dir, &keys, &groups)?;
     eprintln!(
-        "granvdf: merged {} runs into {}/table.csv and table.json",
+        "granvdf: merged {} runs into {}/table.csv and table.json, {} seed groups into groups.csv and groups.json",
         rows.len(),
-        dir.display()
+        dir.display(),
+        groups.len()
     );
+    Ok(())
+}
+
+/// groups.csv: a line per seed group with the sweep's keys (but the seed) and, per quantity, the
+/// mean, its error (from the spread over seeds) and the jackknife error of the mean.
+fn write_groups(dir: &Path, keys: &[String], groups: &[serde_json::Value]) -> Result {
+    let keys: Vec<&String> = keys.iter().filter(|k| *k != "seed").collect();
+    let quantities: Vec<&str> = COLUMNS
+        .iter()
+        .copied()
+        .filter(|c| {
+            !c.ends_with("_err")
+                && !SAME_IN_GROUP.contains(c)
+                && groups.iter().any(|g| g.get(format!("{c}_sd")).is_some())
+        })
+        .collect();
+    let mut header: Vec<String> = vec!["group".into(), "base".into()];
+    header.extend(keys.iter().map(|k| k.to_string()));
+    header.extend(["count", "steady_count", "error_from"].map(String::from));
+    for q in &quantities {
+        header.extend([
+            q.to_string(),
+            format!("{q}_err"),
+            format!("{q}_sd"),
+            format!("{q}_jk"),
+        ]);
+    }
+    let cell = |v: &serde_json::Value| -> String {
+        match v {
+            serde_json::Value::Null => String::new(),
+            serde_json::Value::String(s) => s.clone(),
+            o => o.to_string(),
+        }
+    };
+    let lines: Vec<Vec<String>> = groups
+        .iter()
+        .map(|g| {
+            let mut line = vec![cell(&g["run"]), cell(&g["point"]["base"])];
+            line.extend(keys.iter().map(|k| cell(&g["point"]["set"][k.as_str()])));
+            line.extend(["count", "steady_count", "error_from"].map(|c| cell(&g[c])));
+            for q in &quantities {
+                for suffix in ["", "_err", "_sd", "_jk"] {
+                    line.push(cell(&g[format!("{q}{suffix}")]));
+                }
+            }
+            line
+        })
+        .collect();
+    let header: Vec<&str> = header.iter().map(String::as_str).collect();
+    let csv = format!(
+        "# granvdf groups.csv: the runs of a sweep that differ only in their seed, one line per group:\n# X is the mean over the seeds, X_err the standard error of that mean from their spread\n# (sd / sqrt(count); the run's jackknife error when count = 1, see error_from), X_sd the spread,\n# X_jk the jackknife error of the mean; steady_count the seeds whose run was steady\n{}",
+        crate::interop::csv::write_rows(&header, lines)
+    );
+    write_atomic(&dir.join("groups.csv"), csv.as_bytes())?;
+    write_json(
+        &dir.join("groups.json"),
+        &serde_json::Value::Array(groups.to_vec()),
+    )?;
     Ok(())
 }
 
@@ -635,5 +878,71 @@ values = [0.05, 0.1]
             .unwrap_err()
             .to_string();
         assert!(e.contains("`contact.top.mu` is set by two axes"), "{e}");
+    }
+
+    /// `seeds = K` runs each point with the seeds 1..=K, and refuses a point that sets its seed.
+    #[test]
+    fn seeds_replicate_every_point() {
+        let f: SweepFile = toml::from_str(
+            "name = \"t\"\nbase = \"paper/steady-1000-6.5\"\nseeds = 3\n[[axis]]\nkey = \"contact.bottom.mu\"\nlabel = \"mu\"\nvalues = [0.05, 0.1]\n",
+        )
+        .unwrap();
+        let p = points(&f).unwrap();
+        assert_eq!(p.len(), 6);
+        assert_eq!(p[2].name, "mu=0.05_seed=3");
+        assert_eq!(group_name(&p[2].name), "mu=0.05");
+        let seed = |q: &Point| {
+            q.set
+                .iter()
+                .find(|(k, _)| k == "seed")
+                .map(|(_, v)| v.as_integer())
+        };
+        assert_eq!(
+            p.iter().map(seed).collect::<Vec<_>>()[..3],
+            [Some(Some(1)), Some(Some(2)), Some(Some(3))]
+        );
+        let g: SweepFile = toml::from_str(
+            "name = \"t\"\nbase = \"paper/steady-1000-6.5\"\nseeds = 2\n[[axis]]\nkey = \"seed\"\nvalues = [4]\n",
+        )
+        .unwrap();
+        let e = points(&g).unwrap_err().to_string();
+        assert!(
+            e.contains("sets `seed` and the sweep asks for seeds 1 to 2"),
+            "{e}"
+        );
+    }
+
+    /// Runs that differ only in the seed are grouped: mean, sample spread, its standard error and
+    /// the jackknife error of the mean; a lone run keeps its own jackknife error.
+    #[test]
+    fn groups_give_the_mean_and_spread_over_seeds() {
+        use serde_json::json;
+        let row = |name: &str, mu: f64, seed: u64, k: f64, err: f64, steady: bool| {
+            json!({"run": name, "point": {"base": "b", "set": {"mu": mu, "seed": seed}},
+                   "seed": seed, "flatness": k, "flatness_err": err, "steady": steady,
+                   "particles": 1000})
+        };
+        let rows = vec![
+            row("mu=0.1_seed=1", 0.1, 1, 5.0, 0.3, true),
+            row("mu=0.1_seed=2", 0.1, 2, 6.0, 0.4, true),
+            row("mu=0.1_seed=3", 0.1, 3, 7.0, 0.0, false),
+            row("mu=0.2_seed=1", 0.2, 1, 4.0, 0.2, true),
+        ];
+        let g = groups(&rows);
+        assert_eq!(g.len(), 2);
+        assert_eq!(g[0]["run"], "mu=0.1");
+        assert_eq!(g[0]["count"], 3);
+        assert_eq!(g[0]["steady_count"], 2);
+        assert_eq!(g[0]["steady"], false);
+        assert_eq!(g[0]["particles"], 1000);
+        let f = |v: &serde_json::Value| v.as_f64().unwrap();
+        assert!((f(&g[0]["flatness"]) - 6.0).abs() < 1e-12);
+        assert!((f(&g[0]["flatness_sd"]) - 1.0).abs() < 1e-12);
+        assert!((f(&g[0]["flatness_err"]) - 1.0 / 3f64.sqrt()).abs() < 1e-12);
+        assert!((f(&g[0]["flatness_jk"]) - 0.5 / 3.0).abs() < 1e-12);
+        assert_eq!(g[0]["error_from"], "seeds");
+        assert_eq!(g[1]["error_from"], "jackknife");
+        assert!((f(&g[1]["flatness_err"]) - 0.2).abs() < 1e-12);
+        assert!(g[1]["point"]["set"].get("seed").is_none());
     }
 }

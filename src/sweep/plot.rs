@@ -43,6 +43,10 @@ pub struct SweepPlotArgs {
     /// Label of the y axis (default: the --y column).
     #[arg(long)]
     y_label: Option<String>,
+    /// Plot the seed groups (DIR/groups.json: means over seeds, error bars from their spread)
+    /// instead of every run.
+    #[arg(long)]
+    seed_means: bool,
     /// Output PNG (default DIR/plot-Y-X.png).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -79,7 +83,11 @@ fn split_pair<'a>(s: &'a str, what: &str) -> Result<(&'a str, &'a str)> {
 }
 
 pub fn plot(a: SweepPlotArgs) -> Result {
-    let table = a.dir.join("table.json");
+    let table = a.dir.join(if a.seed_means {
+        "groups.json"
+    } else {
+        "table.json"
+    });
     let rows: Vec<Value> = serde_json::from_slice(&std::fs::read(&table).map_err(|e| {
         format!(
             "{}: {e} (run `granvdf sweep merge {}` first)",
@@ -110,8 +118,12 @@ pub fn plot(a: SweepPlotArgs) -> Result {
     let series = collect(&rows, &a.x, &a.y, &a.group, &filters, a.steady_only)?;
     let name = |s: &str| s.replace(['/', '.', ' '], "_");
     let out = a.out.clone().unwrap_or_else(|| {
-        a.dir
-            .join(format!("plot-{}-{}.png", name(&a.y), name(&a.x)))
+        a.dir.join(format!(
+            "plot-{}-{}{}.png",
+            name(&a.y),
+            name(&a.x),
+            if a.seed_means { "-seed-means" } else { "" }
+        ))
     });
     let title = a
         .title
