@@ -8,6 +8,7 @@ use crate::Result;
 use granvdf_langevin::ensemble::{run_free, EnsembleConfig, Init, Outcome};
 use granvdf_langevin::exact::{self, Stationary};
 use granvdf_langevin::interact::{run_soft, InteractConfig};
+use granvdf_langevin::kicks::{KickSize, Kicks, Laplace1d};
 use granvdf_langevin::normal::NoiseLaw;
 use granvdf_langevin::observe::ObserveConfig;
 use granvdf_langevin::scheme::SchemeKind;
@@ -76,11 +77,31 @@ pub struct LangevinSummary {
     /// How the errors were estimated.
     pub errors: String,
     pub interacting: Option<InteractingSummary>,
+    /// The kicks of a kicked ensemble, with their exact results.
+    pub kicks: Option<KickedSummary>,
     /// Component samples below -range and above +range (not in hist_component.csv, whose
     /// densities are per all samples).
     pub hist_component_outside: [u64; 2],
     /// Speed samples beyond the range (not in hist_speed.csv).
     pub hist_speed_outside: u64,
+}
+
+/// A kicked ensemble (Coulomb friction and Poisson kicks, [`granvdf_langevin::kicks`]): the
+/// rate and size law, and the exact results that hold: <|u|> in any d, <|u|^3> from the measured
+/// <u^2>, and in d = 1 with exponential sizes the atom, <u_x^2> and the flatness.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct KickedSummary {
+    /// lambda, kicks per unit time per trajectory.
+    pub rate: f64,
+    /// The size law (exp:MEAN, fixed:SIZE, or empirical:N for N sizes).
+    pub size: String,
+    pub mean_size: f64,
+    /// The Gaussian-noise strength many small kicks tend to, lambda <J^2> / (2 d).
+    pub noise_limit: f64,
+    pub mean_speed_exact: f64,
+    pub speed_cubed_exact: f64,
+    /// The weight of the atom at u = 0 where it is known (d = 1, exponential sizes).
+    pub zero_fraction_exact: Option<f64>,
 }
 
 /// An interacting ensemble: the box and pair law, and how the summary names them.
@@ -154,6 +175,8 @@ pub struct EnsembleSettings {
     pub threads: usize,
     /// Keep every trajectory's final velocity in the outcome (for scripts; not written).
     pub keep_final: bool,
+    /// Poisson kicks instead of the Gaussian noise (`noise` must then be 0).
+    pub kicks: Option<Kicks>,
 }
 
 impl Default for EnsembleSettings {
@@ -180,6 +203,7 @@ impl Default for EnsembleSettings {
             time_blocks: None,
             threads: 0,
             keep_final: false,
+            kicks: None,
         }
     }
 }
@@ -188,11 +212,13 @@ impl EnsembleSettings {
     /// The ensemble configuration these settings give (histogram range and correlation spacing
     /// in the model's own units).
     pub fn config(&self, interacting: bool) -> EnsembleConfig {
-        let (scale, tau) = if self.gamma > 0.0 {
-            (
-                self.noise / self.gamma,
-                self.noise / (self.gamma * self.gamma),
-            )
+        // kicks scale like the Gaussian noise they tend to, D = lambda <J^2> / (2 d)
+        let noise = self
+            .kicks
+            .as_ref()
+            .map_or(self.noise, |k| k.noise_limit(self.dim));
+        let (scale, tau) = if self.gamma > 0.0 && noise > 0.0 {
+            (noise / self.gamma, noise / (self.gamma * self.gamma))
         } else {
             (1.0, 1.0)
         };
@@ -206,6 +232,7 @@ impl EnsembleSettings {
             burn_in: self.burn_in,
             seed: self.seed,
             noise_law: self.noise_law,
+            kicks: self.kicks.clone(),
             init: if self.gamma > 0.0 && self.noise > 0.0 {
                 Init::Stationary
             } else {
@@ -280,7 +307,36 @@ fn stationary(job: &EnsembleJob) -> Option<Stationary> {
     let cfg = &job.cfg;
     Stationary::new(cfg.dim, cfg.gamma, cfg.noise)
         .ok()
-        .filter(|_| job.interacting.is_none())
+        .filter(|_| job.interacting.is_none() && cfg.kicks.is_none())
+}
+
+/// The exact law of 1D Laplace kicks, where the kicks are those.
+fn laplace_1d(cfg: &EnsembleConfig) -> Option<Laplace1d> {
+    match &cfg.kicks {
+        Some(Kicks {
+            rate,
+            size: KickSize::Exponential { mean },
+        }) if cfg.dim == 1 && cfg.gamma > 0.0 => Some(Laplace1d::new(cfg.gamma, *rate, *mean)),
+        _ => None,
+    }
+}
+
+fn kicked_summary(cfg: &EnsembleConfig, out: &Outcome) -> Option<KickedSummary> {
+    let k = cfg.kicks.as_ref()?;
+    let u2 = out.speed_moment(2).value;
+    Some(KickedSummary {
+        rate: k.rate,
+        size: match &k.size {
+            KickSize::Exponential { mean } => format!("exp:{mean}"),
+            KickSize::Fixed { size } => format!("fixed:{size}"),
+            KickSize::Empirical(v) => format!("empirical:{}", v.len()),
+        },
+        mean_size: k.size.moment(1),
+        noise_limit: k.noise_limit(cfg.dim),
+        mean_speed_exact: k.mean_speed(cfg.gamma),
+        speed_cubed_exact: k.speed_cubed(cfg.gamma, cfg.dim, u2),
+        zero_fraction_exact: laplace_1d(cfg).map(|l| l.p0),
+    })
 }
 
 /// Writes summary.json, the histograms, the correlations, the paths and the figure of a finished
@@ -297,22 +353,32 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
     let speed_moments = (1..=4)
         .map(|n| {
             let e = out.speed_moment(n);
+            let kicked = cfg.kicks.as_ref().and_then(|k| match n {
+                1 => Some(k.mean_speed(cfg.gamma)),
+                2 | 4 => laplace_1d(cfg).map(|l| l.moment(n as i32)),
+                _ => None,
+            });
             SpeedMoment {
                 n,
                 measured: e.value,
                 err: e.se,
-                exact: ex(&|s| s.speed_moment(n as u32)),
+                exact: ex(&|s| s.speed_moment(n as u32)).or(kicked),
             }
         })
         .collect();
-    let free = cfg.gamma > 0.0 && free_particles;
+    let free = cfg.gamma > 0.0 && free_particles && cfg.kicks.is_none();
+    let l1 = laplace_1d(cfg);
     LangevinSummary {
         dim: cfg.dim,
         gamma: cfg.gamma,
         noise: cfg.noise,
         dt: cfg.dt,
         scheme: job.scheme.name().to_string(),
-        noise_law: cfg.noise_law.name().to_string(),
+        noise_law: if cfg.kicks.is_some() {
+            "kicks".to_string()
+        } else {
+            cfg.noise_law.name().to_string()
+        },
         particles: cfg.particles,
         steps: cfg.steps,
         burn_in: cfg.burn_in,
@@ -321,10 +387,10 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
         hist_every: cfg.observe.hist_every,
         var_component: var.value,
         var_component_err: var.se,
-        var_component_exact: ex(&|s| s.component_variance()),
+        var_component_exact: ex(&|s| s.component_variance()).or(l1.map(|l| l.moment(2))),
         flatness: flat.value,
         flatness_err: flat.se,
-        flatness_exact: ex(&|s| s.flatness()),
+        flatness_exact: ex(&|s| s.flatness()).or(l1.map(|l| l.flatness())),
         speed_moments,
         zero_fraction: out.zero_fraction().value,
         mean_component: out.mean_component().value,
@@ -348,6 +414,7 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
             "jackknife over independent chunks of trajectories".to_string()
         },
         interacting: job.interacting.as_ref().map(|i| i.summary.clone()),
+        kicks: kicked_summary(cfg, out),
         hist_component_outside: out.component_outside(),
         hist_speed_outside: out.speed_outside(),
     }

@@ -213,3 +213,101 @@ fn the_study_writes_its_table_and_figure_and_fp_keeps_its_folder() {
         !r.status.success() && String::from_utf8_lossy(&r.stderr).contains("already holds results")
     );
 }
+
+/// `--noise-law kicks` runs Coulomb friction driven by Poisson kicks: in d = 1 with exponential
+/// sizes the summary carries the exact atom, <u_x^2> and flatness, and the ensemble meets them
+/// within 4 standard errors; a file of sizes is read as an empirical law; missing flags are named.
+#[test]
+fn kicks_replace_the_gaussian_noise() {
+    let out = tmp("kicks");
+    let o = out.to_str().unwrap();
+    let args = [
+        "langevin",
+        "run",
+        "--dim",
+        "1",
+        "--noise-law",
+        "kicks",
+        "--kick-rate",
+        "0.8",
+        "--kick-size",
+        "exp:0.7",
+        "--dt",
+        "0.05",
+        "--particles",
+        "8000",
+        "--steps",
+        "2000",
+        "--burn-in",
+        "400",
+        "--corr-lags",
+        "0",
+        "--out",
+        o,
+    ];
+    let r = granvdf(&args);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let s = summary(&out);
+    assert_eq!(s["noise_law"], "kicks");
+    let f = |k: &str| s[k].as_f64().unwrap();
+    for (m, e, x) in [
+        ("var_component", "var_component_err", "var_component_exact"),
+        ("flatness", "flatness_err", "flatness_exact"),
+    ] {
+        assert!(
+            (f(m) - f(x)).abs() < 4.0 * f(e),
+            "{m}: {} ± {} vs {}",
+            f(m),
+            f(e),
+            f(x)
+        );
+    }
+    let p0 = s["kicks"]["zero_fraction_exact"].as_f64().unwrap();
+    // the atom's error: binomial over the independent trajectories (a bound: samples in time
+    // are correlated, so use the trajectory count only)
+    let se = (p0 * (1.0 - p0) / 8000.0).sqrt();
+    assert!(
+        (f("zero_fraction") - p0).abs() < 4.0 * se,
+        "{} vs {p0}",
+        f("zero_fraction")
+    );
+    // an empirical law from a file of sizes, with a header line
+    let sizes = out.with_extension("sizes.csv");
+    std::fs::write(&sizes, "size\n0.5\n1.0\n1.5\n").unwrap();
+    let o2 = tmp("kicks-file");
+    let r = granvdf(&[
+        "langevin",
+        "run",
+        "--dim",
+        "2",
+        "--noise-law",
+        "kicks",
+        "--kick-rate",
+        "1.0",
+        "--kick-size",
+        sizes.to_str().unwrap(),
+        "--particles",
+        "64",
+        "--steps",
+        "10",
+        "--corr-lags",
+        "0",
+        "--out",
+        o2.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(summary(&o2)["kicks"]["size"], "empirical:3");
+    let r = granvdf(&[
+        "langevin",
+        "run",
+        "--noise-law",
+        "kicks",
+        "--out",
+        tmp("kicks-bad").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("--noise-law kicks needs --kick-rate"),
+        "{err}"
+    );
+}

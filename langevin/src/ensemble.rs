@@ -42,6 +42,9 @@ pub struct EnsembleConfig {
     pub seed: u64,
     /// Law of the noise increments.
     pub noise_law: NoiseLaw,
+    /// Poisson kicks instead of Gaussian noise (with `noise` = 0; run by [`run_free`] with the
+    /// exact kicked scheme of [`crate::kicks`], whatever the scheme asked).
+    pub kicks: Option<crate::kicks::Kicks>,
     /// Initial velocities.
     pub init: Init,
     /// What to measure.
@@ -64,6 +67,7 @@ impl Default for EnsembleConfig {
             burn_in: 1_000,
             seed: 1,
             noise_law: NoiseLaw::Gaussian,
+            kicks: None,
             init: Init::Stationary,
             observe: ObserveConfig::default(),
             time_blocks: 1,
@@ -229,6 +233,9 @@ pub fn run_free(
         kind: SchemeKind,
         p: &(dyn Fn(u64) + Sync),
     ) -> Result<Outcome, LangevinError> {
+        if let Some(k) = &cfg.kicks {
+            return crate::kicks::run_kicked::<D>(cfg, k, p);
+        }
         match kind {
             SchemeKind::Em => run::<D, _, _>(cfg, &EulerMaruyama, &Free, p),
             SchemeKind::Exact => run::<D, _, _>(cfg, &ExactFriction, &Free, p),
@@ -251,6 +258,11 @@ pub fn run<const D: usize, S: Scheme, P: Potential<D>>(
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Outcome, LangevinError> {
     cfg.validate()?;
+    if cfg.kicks.is_some() {
+        return Err(LangevinError::Incompatible(
+            "kicks run with the free particle only: use run_free".into(),
+        ));
+    }
     if cfg.dim != D {
         return Err(LangevinError::Incompatible(format!(
             "cfg.dim = {} but the run is compiled for D = {D}",

@@ -83,6 +83,7 @@ pub mod error;
 pub mod exact;
 pub mod fp;
 pub mod interact;
+pub mod kicks;
 pub mod normal;
 pub mod observe;
 pub mod pair;

@@ -9,6 +9,7 @@ use clap::{Args, Subcommand};
 use granvdf_langevin::cells::{Boundary, BoxGeom};
 use granvdf_langevin::ensemble::EnsembleConfig;
 use granvdf_langevin::interact::InteractConfig;
+use granvdf_langevin::kicks::{KickSize, Kicks};
 use granvdf_langevin::normal::NoiseLaw;
 use granvdf_langevin::scheme::SchemeKind;
 use std::path::PathBuf;
@@ -40,9 +41,18 @@ pub struct ModelArgs {
     /// noise, ten times less bias; see the crate docs).
     #[arg(long, default_value = "strang")]
     scheme: SchemeKind,
-    /// Noise law: gaussian (default) or three-point (weak-order option, faster).
-    #[arg(long, default_value = "gaussian", value_parser = |s: &str| s.parse::<NoiseLaw>())]
-    noise_law: NoiseLaw,
+    /// Noise law: gaussian (default), three-point (weak-order option, faster), or kicks
+    /// (Coulomb friction driven by Poisson kicks, with --kick-rate and --kick-size, in place of
+    /// the Gaussian noise; exact scheme, --scheme and --noise are then not used).
+    #[arg(long, default_value = "gaussian", value_parser = parse_law)]
+    noise_law: LawArg,
+    /// Kicks per unit time per trajectory, lambda [1/t] (with --noise-law kicks).
+    #[arg(long)]
+    kick_rate: Option<f64>,
+    /// Kick sizes |J| [u]: exp:MEAN, fixed:SIZE, or a file of sizes (one per line, or the first
+    /// column of a CSV with a header), e.g. the DEM's own velocity jumps (with --noise-law kicks).
+    #[arg(long)]
+    kick_size: Option<String>,
     /// Run seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -174,26 +184,91 @@ pub fn run(c: LangevinCmd) -> Result {
     }
 }
 
+/// The --noise-law flag: a law of the Gaussian-noise increments, or kicks in their place.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LawArg {
+    Noise(NoiseLaw),
+    Kicks,
+}
+
+fn parse_law(s: &str) -> std::result::Result<LawArg, String> {
+    if s == "kicks" {
+        return Ok(LawArg::Kicks);
+    }
+    s.parse::<NoiseLaw>()
+        .map(LawArg::Noise)
+        .map_err(|e| format!("{e}, or kicks"))
+}
+
+/// The kicks of the model flags (None unless --noise-law kicks).
+fn kicks_of(m: &ModelArgs) -> Result<Option<Kicks>> {
+    if m.noise_law != LawArg::Kicks {
+        if m.kick_rate.is_some() || m.kick_size.is_some() {
+            return Err("--kick-rate and --kick-size need --noise-law kicks".into());
+        }
+        return Ok(None);
+    }
+    let rate = m
+        .kick_rate
+        .ok_or("--noise-law kicks needs --kick-rate (kicks per unit time, > 0)")?;
+    let size = m
+        .kick_size
+        .as_deref()
+        .ok_or("--noise-law kicks needs --kick-size (exp:MEAN, fixed:SIZE or a file of sizes)")?;
+    let size = if size.starts_with("exp:") || size.starts_with("fixed:") {
+        size.parse::<KickSize>()?
+    } else {
+        let text = std::fs::read_to_string(size).map_err(|e| format!("--kick-size {size}: {e}"))?;
+        let mut v = Vec::new();
+        for (n, line) in text.lines().enumerate() {
+            let cell = line.split(',').next().unwrap_or("").trim();
+            if cell.is_empty() || cell.starts_with('#') {
+                continue;
+            }
+            match cell.parse::<f64>() {
+                Ok(x) => v.push(x),
+                Err(_) if v.is_empty() => {} // a header
+                Err(_) => {
+                    return Err(format!(
+                        "--kick-size {size}: line {}: `{cell}` is not a number",
+                        n + 1
+                    )
+                    .into())
+                }
+            }
+        }
+        KickSize::Empirical(v)
+    };
+    let k = Kicks { rate, size };
+    k.validate()?;
+    Ok(Some(k))
+}
+
 impl RunArgs {
     /// The library settings of the model flags, the rest at their defaults.
-    fn model_settings(m: &ModelArgs) -> EnsembleSettings {
-        EnsembleSettings {
+    fn model_settings(m: &ModelArgs) -> Result<EnsembleSettings> {
+        let kicks = kicks_of(m)?;
+        Ok(EnsembleSettings {
             dim: m.dim,
             gamma: m.gamma,
-            noise: m.noise,
+            noise: if kicks.is_some() { 0.0 } else { m.noise },
             dt: m.dt,
             scheme: m.scheme,
-            noise_law: m.noise_law,
+            noise_law: match m.noise_law {
+                LawArg::Noise(l) => l,
+                LawArg::Kicks => NoiseLaw::Gaussian,
+            },
+            kicks,
             seed: m.seed,
             sample_every: m.sample_every,
             hist_every: m.hist_every,
             ..EnsembleSettings::default()
-        }
+        })
     }
 
     /// The library settings of these flags.
-    fn settings(&self) -> EnsembleSettings {
-        EnsembleSettings {
+    fn settings(&self) -> Result<EnsembleSettings> {
+        Ok(EnsembleSettings {
             particles: self.particles,
             steps: self.steps,
             burn_in: self.burn_in,
@@ -205,14 +280,14 @@ impl RunArgs {
             path_every: self.path_every,
             time_blocks: self.time_blocks,
             threads: self.threads.unwrap_or(0),
-            ..Self::model_settings(&self.model)
-        }
+            ..Self::model_settings(&self.model)?
+        })
     }
 }
 
 fn run_cmd(a: RunArgs) -> Result {
     refuse_existing(&a.out, "summary.json", a.force)?;
-    let settings = a.settings();
+    let settings = a.settings()?;
     let base = settings.config(a.pair_sigma.is_some());
     let interacting = a
         .pair_sigma
@@ -336,7 +411,7 @@ pub fn bench(a: BenchLangevinArgs) -> Result {
         particles: a.particles,
         steps: a.steps,
         threads: a.threads.unwrap_or(0),
-        ..RunArgs::model_settings(&a.model)
+        ..RunArgs::model_settings(&a.model)?
     };
     println!(
         "{}",
@@ -364,7 +439,7 @@ mod tests {
         else {
             panic!("run")
         };
-        assert_eq!(a.settings(), EnsembleSettings::default());
+        assert_eq!(a.settings().unwrap(), EnsembleSettings::default());
         let Ok(Wrap {
             c: LangevinCmd::Study(a),
         }) = Wrap::try_parse_from(["x", "study"])
