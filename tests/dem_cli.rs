@@ -437,6 +437,18 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         lf["gamma_eff"].as_f64().unwrap() > 0.0 && lf["noise_v"].as_f64().unwrap() > 0.0,
         "{lf}"
     );
+    // the kicks: a rate falling with the threshold, each with the kicked model's prediction
+    let kicks = lf["kicks"].as_array().unwrap();
+    assert!(!kicks.is_empty(), "{lf}");
+    let rates: Vec<f64> = kicks.iter().map(|k| k["rate"].as_f64().unwrap()).collect();
+    assert!(rates.windows(2).all(|w| w[1] <= w[0]), "{rates:?}");
+    let p = &kicks[0]["predicted"];
+    let phi = p["moving_fraction"].as_f64().unwrap();
+    assert!(
+        phi > 0.0 && phi <= 1.0 && p["flatness"].as_f64().unwrap() > 1.0,
+        "{p}"
+    );
+    assert!(lf["measured"]["flatness"].as_f64().unwrap() > 1.0, "{lf}");
     // the structure of the same window: its files, and numbers a bed of 100 spheres can have
     let st: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("moved/structure.json")).unwrap())

@@ -4,6 +4,7 @@
 //! frames (time, positions, velocities, masses), so DEM runs and external dumps share it.
 
 pub mod histogram;
+pub mod kicks;
 pub mod moments;
 pub mod msd;
 pub mod stream;

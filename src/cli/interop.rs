@@ -205,10 +205,16 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
         );
     }
     if a.velocity_space {
-        let by_lag = crate::interop::analyze::velocity_space_of_dump(&settings)?;
+        let vsd = crate::interop::analyze::velocity_space_of_dump(&settings)?;
+        let by_lag = &vsd.by_lag;
         let v = &by_lag[0];
         let mut j = serde_json::to_value(v)?;
-        j["by_lag"] = serde_json::to_value(&by_lag)?;
+        j["by_lag"] = serde_json::to_value(by_lag)?;
+        j["kicks"] = serde_json::to_value(&vsd.kicks)?;
+        j["measured"] = serde_json::json!({
+            "flatness": summary.measure.flatness, "flatness_moving": summary.measure.flatness_moving,
+            "moving_fraction": summary.measure.moving_fraction, "temperature": summary.measure.temperature,
+        });
         crate::output::write_json(&out.join("langevin_fit.json"), &j)?;
         eprintln!(
             "granvdf: velocity space over {} increments {:.4} apart: gamma_eff = {:.4} ± {:.4}, D_v = {:.4} ± {:.4}; the 2D model predicts <v_x^2> = {:.4} ± {:.4} against {:.4} measured for the moving spheres (lag / model time {:.3})",
@@ -219,6 +225,21 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
             eprintln!(
                 "granvdf: at a lag of {:.4}: gamma_eff = {:.4} ± {:.4}, D_v = {:.4} ± {:.4} (the drift with the lag is the estimators' O(lag) bias)",
                 w.lag, w.gamma_eff, w.gamma_eff_err, w.noise_v, w.noise_v_err
+            );
+        }
+        eprintln!(
+            "granvdf: the bed: K = {:.2}, K_moving = {:.2}, moving fraction {:.3}, T = {:.4}; the kicked Coulomb model at gamma_eff and each threshold's kicks:",
+            summary.measure.flatness, summary.measure.flatness_moving, summary.measure.moving_fraction, summary.measure.temperature
+        );
+        for k in &vsd.kicks {
+            let p = k.predicted.as_ref();
+            eprintln!(
+                "  |dv_h| > {:.2}: rate {:.3} ± {:.3} per sphere, sizes {:.3} / {:.3} / {:.3} (10/50/90 %) -> K = {}, K_moving = {}, moving fraction {}, <v_x^2> = {}",
+                k.threshold, k.rate, k.rate_err, k.size_quantiles[0], k.size_quantiles[1], k.size_quantiles[2],
+                p.map_or("-".into(), |p| format!("{:.2}", p.flatness)),
+                p.map_or("-".into(), |p| format!("{:.2}", p.flatness_moving)),
+                p.map_or("-".into(), |p| format!("{:.3}", p.moving_fraction)),
+                p.map_or("-".into(), |p| format!("{:.4}", p.var_component)),
             );
         }
     }

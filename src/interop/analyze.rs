@@ -258,10 +258,10 @@ pub const LAG_MULTIPLES: [usize; 3] = [1, 2, 4];
 /// from frames of the dump in the window one, two and four dump intervals apart
 /// ([`LAG_MULTIPLES`], the first returned), blocks of a drive cycle; spheres moving above
 /// [`crate::analysis::MOVING_SPEED`].
-pub fn velocity_space_of_dump(
-    s: &AnalyzeSettings,
-) -> Result<Vec<crate::analysis::velocity_space::VelocitySpaceReport>> {
+pub fn velocity_space_of_dump(s: &AnalyzeSettings) -> Result<VelocitySpaceOfDump> {
+    use crate::analysis::kicks::{predict, KickCounter};
     use crate::analysis::velocity_space::VelocitySpace;
+    let mut kicks = KickCounter::new();
     let (first, last, _) = scan_steps(&s.dump)?;
     let (dt, step0, mc) = timing(s, first, last)?;
     let mut vs: Vec<VelocitySpace> = LAG_MULTIPLES
@@ -286,6 +286,11 @@ pub fn velocity_space_of_dump(
                 if let Err(e) = vs[q].add(k, vp, &fr.v, t - tp) {
                     fail = Some(e);
                 }
+                if m == 1 {
+                    if let Err(e) = kicks.add(k, vp, &fr.v, t - tp) {
+                        fail = Some(e);
+                    }
+                }
             }
         }
         prev.push_back((t, fr.v.clone()));
@@ -305,5 +310,34 @@ pub fn velocity_space_of_dump(
         )
         .into());
     }
-    Ok(reps)
+    // the kicked Coulomb model at each threshold's rate and sizes, with the measured friction
+    let gamma = reps[0].gamma_eff;
+    let mut kick_reports = kicks.reports();
+    for (q, r) in kick_reports.iter_mut().enumerate() {
+        let th = crate::analysis::kicks::KICK_THRESHOLDS
+            .iter()
+            .position(|&t| t == r.threshold)
+            .unwrap_or(q);
+        if gamma > 0.0 && r.rate > 0.0 {
+            r.predicted = Some(predict(
+                gamma,
+                r.rate,
+                kicks.sizes(th),
+                crate::analysis::MOVING_SPEED,
+                1,
+            )?);
+        }
+    }
+    Ok(VelocitySpaceOfDump {
+        by_lag: reps,
+        kicks: kick_reports,
+    })
+}
+
+/// The velocity-space estimators of a dump at each lag, and its kicks at each threshold with
+/// the kicked model's predictions.
+#[derive(Clone, Debug)]
+pub struct VelocitySpaceOfDump {
+    pub by_lag: Vec<crate::analysis::velocity_space::VelocitySpaceReport>,
+    pub kicks: Vec<crate::analysis::kicks::KickReport>,
 }
