@@ -299,6 +299,7 @@ pub fn points_at(f: &CalibrationFile, x: &[f64]) -> Result<Vec<Point>> {
                 n,
                 Point {
                     name: format!("{}_seed={seed}", r.preset.trim_start_matches("paper/")),
+                    entry: r.preset.to_string(),
                     base: r.preset.to_string(),
                     set,
                 },

@@ -269,6 +269,7 @@ fn sized(m: &Mode, name: String, preset: &str, n: usize) -> Point {
         set.push(("drive.stop_after_cycles".to_string(), tv(m.measure_from)));
     }
     Point {
+        entry: name.clone(),
         name,
         base: preset.to_string(),
         set,

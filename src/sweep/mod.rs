@@ -101,6 +101,8 @@ pub struct RunEntry {
 #[derive(Debug, Clone)]
 pub struct Point {
     pub name: String,
+    /// The named run (`[[run]] name`) it comes from, empty for a sweep without named runs.
+    pub entry: String,
     pub base: String,
     pub set: Vec<(String, toml::Value)>,
 }
@@ -250,6 +252,7 @@ fn points_one_seed(f: &SweepFile) -> Result<Vec<Point>> {
                 .collect();
             out.push(Point {
                 name,
+                entry: r.name.clone(),
                 base: base.clone(),
                 set,
             });
@@ -471,7 +474,7 @@ fn run_point(p: &Point, rel: &Path, dir: &Path) -> Result {
         .collect();
     write_json(
         &d.join("point.json"),
-        &serde_json::json!({"name": p.name, "base": p.base, "set": sets}),
+        &serde_json::json!({"name": p.name, "entry": p.entry, "base": p.base, "set": sets}),
     )?;
     // a point with its checkpoint and scene resumes; any other starts afresh
     let fresh = !(d.join("checkpoint.bin").exists() && d.join("scene.toml").exists());
@@ -641,7 +644,7 @@ pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
             );
             o.insert(
                 "point".into(),
-                json!({"base": first["point"]["base"], "set": set}),
+                json!({"base": first["point"]["base"], "entry": first["point"]["entry"], "set": set}),
             );
             o.insert("count".into(), m.len().into());
             o.insert(

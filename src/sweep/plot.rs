@@ -43,6 +43,10 @@ pub struct SweepPlotArgs {
     /// Label of the y axis (default: the --y column).
     #[arg(long)]
     y_label: Option<String>,
+    /// A reference curve LABEL=X:Y,X:Y,... drawn beside the sweep's series (repeatable), e.g.
+    /// --series "letter=0.065:8.00,0.2:6.90,0.4:5.67".
+    #[arg(long = "series", value_name = "LABEL=X:Y,...")]
+    references: Vec<String>,
     /// Plot the seed groups (DIR/groups.json: means over seeds, error bars from their spread)
     /// instead of every run.
     #[arg(long)]
@@ -115,7 +119,10 @@ pub fn plot(a: SweepPlotArgs) -> Result {
             Ok((l.to_string(), v))
         })
         .collect::<Result<_>>()?;
-    let series = collect(&rows, &a.x, &a.y, &a.group, &filters, a.steady_only)?;
+    let mut series = collect(&rows, &a.x, &a.y, &a.group, &filters, a.steady_only)?;
+    for r in &a.references {
+        series.push(reference(r)?);
+    }
     let name = |s: &str| s.replace(['/', '.', ' '], "_");
     let out = a.out.clone().unwrap_or_else(|| {
         a.dir.join(format!(
@@ -136,6 +143,26 @@ pub fn plot(a: SweepPlotArgs) -> Result {
     fig_timeseries(&out, &title, xl, yl, &series, &hlines, a.log_y, (900, 600))?;
     eprintln!("wrote {}", out.display());
     Ok(())
+}
+
+/// A reference curve from LABEL=X:Y,X:Y,... (no error bars).
+fn reference(s: &str) -> Result<ErrSeries> {
+    let (label, pts) = split_pair(s, "--series")?;
+    let pts = pts
+        .split(',')
+        .map(|p| {
+            let (x, y) = p
+                .split_once(':')
+                .ok_or_else(|| format!("--series `{s}`: `{p}` is not X:Y"))?;
+            let num = |v: &str| {
+                v.trim()
+                    .parse::<f64>()
+                    .map_err(|_| format!("--series `{s}`: `{v}` is not a number"))
+            };
+            Ok((num(x)?, num(y)?, 0.0))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok((label.to_string(), pts))
 }
 
 /// Orders labels with their numbers compared as numbers ("psi=6.5" before "psi=20"; labels
