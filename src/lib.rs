@@ -42,6 +42,7 @@
 pub mod analysis;
 pub mod calibrate;
 pub mod cli;
+pub mod compare;
 pub mod dem;
 pub mod ensemble;
 pub mod error;

@@ -449,6 +449,47 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         "{p}"
     );
     assert!(lf["measured"]["flatness"].as_f64().unwrap() > 1.0, "{lf}");
+    // compare: both models at the measured coefficients against the run, with a verdict each;
+    // the Gaussian-noise model's K is the exact 2D value 5 and its T = 3 (D_v / gamma_eff)^2
+    let cmp = d.join("cmp");
+    ok(granvdf(&[
+        "compare",
+        a.to_str().unwrap(),
+        "--window",
+        "8:12",
+        "--out",
+        cmp.to_str().unwrap(),
+    ]));
+    let c: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cmp.join("compare.json")).unwrap()).unwrap();
+    let rows = c["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 5, "{c}");
+    assert!(
+        (rows[1]["gaussian_noise"].as_f64().unwrap() - 5.0).abs() < 1e-9,
+        "{c}"
+    );
+    let (g, dv) = (
+        c["gamma_eff"].as_f64().unwrap(),
+        c["noise_v"].as_f64().unwrap(),
+    );
+    let t = rows[0]["gaussian_noise"].as_f64().unwrap();
+    assert!((t - 3.0 * (dv / g).powi(2)).abs() < 1e-9 * t, "{c}");
+    assert_eq!(c["verdict"].as_array().unwrap().len(), 2);
+    assert!(cmp.join("compare_vdf.png").exists() && cmp.join("compare.md").exists());
+    let e = granvdf(&[
+        "compare",
+        a.to_str().unwrap(),
+        "--threshold",
+        "0.3",
+        "--out",
+        cmp.to_str().unwrap(),
+        "--force",
+    ]);
+    let msg = String::from_utf8_lossy(&e.stderr);
+    assert!(
+        !e.status.success() && msg.contains("--threshold 0.3: must be one of"),
+        "{msg}"
+    );
     // the structure of the same window: its files, and numbers a bed of 100 spheres can have
     let st: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("moved/structure.json")).unwrap())

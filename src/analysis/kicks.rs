@@ -152,6 +152,17 @@ pub fn predict(
     moving_speed: f64,
     seed: u64,
 ) -> crate::Result<KickedPrediction> {
+    Ok(predict_with_samples(gamma, rate, sizes, moving_speed, seed)?.0)
+}
+
+/// [`predict`], with the model's final velocities (x, y per trajectory).
+pub fn predict_with_samples(
+    gamma: f64,
+    rate: f64,
+    sizes: &[f64],
+    moving_speed: f64,
+    seed: u64,
+) -> crate::Result<(KickedPrediction, Vec<f64>)> {
     let n = sizes.len().max(1) as f64;
     let mean = sizes.iter().sum::<f64>() / n;
     let sq = sizes.iter().map(|x| x * x).sum::<f64>() / n;
@@ -200,14 +211,15 @@ pub fn predict(
             }
         }
     }
-    Ok(KickedPrediction {
+    let p = KickedPrediction {
         gamma,
         flatness: m4 / n / (m2 / n).powi(2),
         flatness_moving: mm4 / nm / (mm2 / nm).powi(2),
         moving_fraction: nm / n,
         var_component: m2 / n,
         samples: v.len() / 2,
-    })
+    };
+    Ok((p, out.final_velocities))
 }
 
 #[cfg(test)]

@@ -89,9 +89,9 @@ pub struct AnalyzeArgs {
 
 /// A window START:END (blocks).
 #[derive(Clone, Copy, Debug)]
-pub struct Window([f64; 2]);
+pub struct Window(pub [f64; 2]);
 
-fn parse_window(s: &str) -> Result<Window, String> {
+pub fn parse_window(s: &str) -> Result<Window, String> {
     let bad =
         || format!("`{s}` is not a window: give START:END in blocks (drive cycles), e.g. 25:75");
     let (a, b) = s.split_once(':').ok_or_else(bad)?;
@@ -148,39 +148,7 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
         PathBuf::from("out").join(format!("analyze-{}", name.unwrap_or_default()))
     });
     refuse_existing(&out, "summary.json", a.force)?;
-    let settings = match &input {
-        Some(dir) if dir.is_dir() => {
-            if a.scene.is_some() {
-                return Err(
-                    "--scene is for a LAMMPS dump: a run folder brings its own scene.toml".into(),
-                );
-            }
-            let dump = dir.join(DUMP_FILE);
-            if !dump.exists() {
-                return Err(format!("{} holds no {DUMP_FILE}: the run kept no dump (set output.dump_interval in its scene to keep one)", dir.display()).into());
-            }
-            let scene = load_scene(&dir.join("scene.toml").display().to_string())?.build()?;
-            AnalyzeSettings {
-                dump,
-                engine: Engine::Granvdf,
-                scene: Some(scene),
-                dt: a.dt,
-                window: a.window.map(|w| w.0),
-            }
-        }
-        Some(dump) => AnalyzeSettings {
-            dump: dump.clone(),
-            engine: Engine::Lammps,
-            scene: a
-                .scene
-                .as_deref()
-                .map(|s| load_scene(s).and_then(|sc| Ok(sc.build()?)))
-                .transpose()?,
-            dt: a.dt,
-            window: a.window.map(|w| w.0),
-        },
-        None => return Err("give a run folder or a LAMMPS dump file".into()),
-    };
+    let settings = settings_of(input.as_ref(), a.scene.as_deref(), a.dt, a.window)?;
     replace_existing(&out, &["summary.json"], a.force)?;
     let summary = analyze_dump(&settings, &out)?;
     if a.structure {
@@ -249,4 +217,45 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
         out.display()
     );
     Ok(())
+}
+
+/// The analysis settings of an input: a run folder (its dump and scene) or a LAMMPS dump (with
+/// `--scene` for the box and the drive).
+pub fn settings_of(
+    input: Option<&PathBuf>,
+    scene: Option<&str>,
+    dt: f64,
+    window: Option<Window>,
+) -> Result<AnalyzeSettings> {
+    Ok(match input {
+        Some(dir) if dir.is_dir() => {
+            if scene.is_some() {
+                return Err(
+                    "--scene is for a LAMMPS dump: a run folder brings its own scene.toml".into(),
+                );
+            }
+            let dump = dir.join(DUMP_FILE);
+            if !dump.exists() {
+                return Err(format!("{} holds no {DUMP_FILE}: the run kept no dump (set output.dump_interval in its scene to keep one)", dir.display()).into());
+            }
+            let scene = load_scene(&dir.join("scene.toml").display().to_string())?.build()?;
+            AnalyzeSettings {
+                dump,
+                engine: Engine::Granvdf,
+                scene: Some(scene),
+                dt,
+                window: window.map(|w| w.0),
+            }
+        }
+        Some(dump) => AnalyzeSettings {
+            dump: dump.clone(),
+            engine: Engine::Lammps,
+            scene: scene
+                .map(|s| load_scene(s).and_then(|sc| Ok(sc.build()?)))
+                .transpose()?,
+            dt,
+            window: window.map(|w| w.0),
+        },
+        None => return Err("give a run folder or a LAMMPS dump file".into()),
+    })
 }

@@ -1,6 +1,7 @@
 //! The command line: parses arguments, calls the library and prints. One module a command group.
 
 pub mod calibrate;
+pub mod compare;
 pub mod dem;
 pub mod fit;
 pub mod fp;
@@ -39,6 +40,9 @@ enum Command {
     /// Sweeps: many DEM runs over option values, in parallel, resumable, shardable, merged.
     #[command(subcommand)]
     Sweep(crate::sweep::SweepCmd),
+    /// The Coulomb-Langevin models (Gaussian noise, Poisson kicks) at a run's measured
+    /// coefficients against the run: T, K, K_moving, moving fraction, D, the VDFs.
+    Compare(compare::CompareArgs),
     /// A fitted reading: Nelder-Mead over scene parameters against the letter's Table 1 rows.
     Calibrate(calibrate::CalibrateArgs),
     /// Reproduce the letter: Table 1, Figs. 2-4, the Langevin and Fokker-Planck checks, a report.
@@ -79,6 +83,7 @@ fn execute(command: Option<Command>) -> crate::Result {
         Some(Command::Fp(c)) => fp::run(c),
         Some(Command::Fit(a)) => fit::run(a),
         Some(Command::Sweep(c)) => crate::sweep::run(c),
+        Some(Command::Compare(a)) => compare::run(a),
         Some(Command::Calibrate(a)) => calibrate::run(a),
         Some(Command::Reproduce(a)) => crate::reproduce::run(a),
     }

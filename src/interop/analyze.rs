@@ -331,6 +331,9 @@ pub fn velocity_space_of_dump(s: &AnalyzeSettings) -> Result<VelocitySpaceOfDump
     Ok(VelocitySpaceOfDump {
         by_lag: reps,
         kicks: kick_reports,
+        kick_sizes: (0..crate::analysis::kicks::KICK_THRESHOLDS.len())
+            .map(|q| kicks.sizes(q).to_vec())
+            .collect(),
     })
 }
 
@@ -340,4 +343,6 @@ pub fn velocity_space_of_dump(s: &AnalyzeSettings) -> Result<VelocitySpaceOfDump
 pub struct VelocitySpaceOfDump {
     pub by_lag: Vec<crate::analysis::velocity_space::VelocitySpaceReport>,
     pub kicks: Vec<crate::analysis::kicks::KickReport>,
+    /// The kick sizes kept at each of [`crate::analysis::kicks::KICK_THRESHOLDS`].
+    pub kick_sizes: Vec<Vec<f64>>,
 }
