@@ -331,8 +331,10 @@ pub fn run(a: ReproduceArgs) -> Result {
     std::fs::create_dir_all(&figs)?;
     let t0 = Instant::now();
     let (rows, fig4) = points(&m);
+    let cmp = compare_point(&m);
     let mut all: Vec<&Point> = rows.iter().collect();
     all.extend(fig4.iter().map(|p| &p.0));
+    all.push(&cmp);
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -424,9 +426,80 @@ fn write_figures_and_report(
     table1(&mut r, m, &runs, rows)?;
     vdf_figures(&runs, figs)?;
     fig4_and_fits(&mut r, m, out, &runs, figs, fig4)?;
+    model_test(&mut r, out, &runs, figs)?;
     langevin_and_fp(&mut r, out, figs, lv, fp)?;
-    writeln!(r, "\n## Figures\n\nfig2_vdf_steady.png, fig3_vdf_other.png, fig4_diffusion.png, flatness_per_cycle.png, langevin_vs_exact.png, fp_vs_exact.png in the figures folder (`--figures`, default `figures/`).")?;
+    writeln!(r, "\n## Figures\n\nfig2_vdf_steady.png, fig3_vdf_other.png, fig4_diffusion.png, flatness_per_cycle.png, compare_vdf.png, langevin_vs_exact.png, fp_vs_exact.png in the figures folder (`--figures`, default `figures/`).")?;
     Ok(r)
+}
+
+/// The run of the model test: the dense literal row (40 %) with a dump every 0.05 over its
+/// window and ten cycles past its start (the velocity-space estimators need close frames).
+fn compare_point(m: &Mode) -> Point {
+    let mut p = sized(m, COMPARE_RUN.into(), "paper/steady-1000-40", 1000);
+    let cycles = m.cycles.min(m.measure_from + 10.0);
+    for (k, v) in p.set.iter_mut() {
+        if k == "run.cycles" {
+            *v = tv(cycles);
+        }
+    }
+    p.set.push(("output.dump_interval".into(), tv(0.05)));
+    p
+}
+
+const COMPARE_RUN: &str = "compare-1000-40";
+
+/// Does the Coulomb-Langevin model describe the bed? `granvdf compare` on the dense literal row:
+/// both models at the coefficients measured in velocity space against the bed.
+fn model_test(r: &mut String, out: &Path, runs: &Path, figs: &Path) -> Result {
+    let dir = runs.join(COMPARE_RUN);
+    writeln!(r, "\n## Does the Coulomb-Langevin model describe the bed? (`granvdf compare`, 40 % literal row)\n")?;
+    let scene = crate::dem::load_scene(&dir.join("scene.toml").display().to_string())?.build()?;
+    let settings = crate::interop::analyze::AnalyzeSettings {
+        dump: dir.join(crate::interop::dump::DUMP_FILE),
+        engine: crate::interop::analyze::Engine::Granvdf,
+        scene: Some(scene),
+        dt: 1e-4,
+        window: None,
+    };
+    let cmp_out = out.join(COMPARE_RUN);
+    if cmp_out.exists() {
+        std::fs::remove_dir_all(&cmp_out)?;
+    }
+    match crate::compare::compare(&settings, &cmp_out, 0.1) {
+        Err(e) => writeln!(r, "Not measured: {e}")?,
+        Ok(c) => {
+            writeln!(r, "Measured in velocity space from frames {:.2} apart: gamma_eff = {:.3} ± {:.3}, D_v = {:.3} ± {:.3}; kicks |dv_h| > 0.1 at {}.\n", c.lag, c.gamma_eff, c.gamma_eff_err, c.noise_v, c.noise_v_err, c.kicks.as_ref().map_or("-".into(), |k| format!("{:.2} ± {:.2} per sphere per unit time", k.rate, k.rate_err)))?;
+            writeln!(
+                r,
+                "| quantity | DEM | Gaussian-noise model | kicked model |\n|---|---|---|---|"
+            )?;
+            let f = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
+            for row in &c.rows {
+                let e = if row.dem_err.is_finite() {
+                    format!(" ± {:.3}", row.dem_err)
+                } else {
+                    String::new()
+                };
+                writeln!(
+                    r,
+                    "| {} | {:.3}{e} | {} | {} |",
+                    row.quantity,
+                    row.dem,
+                    f(row.gaussian_noise),
+                    f(row.kicked)
+                )?;
+            }
+            writeln!(r)?;
+            for v in &c.verdict {
+                writeln!(r, "- {v}")?;
+            }
+            std::fs::copy(
+                cmp_out.join("compare_vdf.png"),
+                figs.join("compare_vdf.png"),
+            )?;
+        }
+    }
+    Ok(())
 }
 
 /// The report's title and its Table 1 (K of every row beside the letter's, with the steady verdict).
@@ -676,8 +749,16 @@ fn fig4_and_fits(
         Ok(rep) => {
             let (a, ae) = rep.sqrt_fit.param("a").unwrap_or((f64::NAN, f64::NAN));
             let (b, be) = rep.sqrt_fit.param("b").unwrap_or((f64::NAN, f64::NAN));
+            // a coefficient whose error exceeds its size is not a result: say so and why
+            let t_span = pts.iter().map(|p| p.t).fold(f64::INFINITY, f64::min)
+                ..=pts.iter().map(|p| p.t).fold(0.0, f64::max);
+            let undetermined = !(ae < a.abs());
             writeln!(r, "| fit | granvdf | letter |\n|---|---|---|")?;
-            writeln!(r, "| D = a sqrt(T) + b | a = {a:.4} ± {ae:.4}, b = {b:.4} ± {be:.4} (chi2/dof {}) | a = 0.0744, b = -0.0054 |", rep.sqrt_fit.reduced_chi2.map_or("-".into(), |x| format!("{x:.1}")))?;
+            if undetermined {
+                writeln!(r, "| D = a sqrt(T) + b | undetermined: a = {a:.4} ± {ae:.4} (its error exceeds its value), b = {b:.4} ± {be:.4}, from {} steady points over T = {:.3} to {:.3} | a = 0.0744, b = -0.0054 |", pts.len(), t_span.start(), t_span.end())?;
+            } else {
+                writeln!(r, "| D = a sqrt(T) + b | a = {a:.4} ± {ae:.4}, b = {b:.4} ± {be:.4} (chi2/dof {}) | a = 0.0744, b = -0.0054 |", rep.sqrt_fit.reduced_chi2.map_or("-".into(), |x| format!("{x:.1}")))?;
+            }
             if let Some(pf) = &rep.power_fit {
                 writeln!(r, "| D = a T^b + c | a = {:.4} ± {:.4}, b = {:.3} ± {:.3}, c = {:.4} ± {:.4} | 0.0735, 0.452, -0.0078 |", pf.params[0], pf.stderr[0], pf.params[1], pf.stderr[1], pf.params[2], pf.stderr[2])?;
                 curves.power_fit = Some([pf.params[0], pf.params[1], pf.params[2]]);
@@ -687,11 +768,20 @@ fn fig4_and_fits(
                     "| D = a T^b + c | not fitted: {e} | 0.0735, 0.452, -0.0078 |"
                 )?;
             }
-            writeln!(
-                r,
-                "| gamma = a sqrt(3) g (the letter's reading) | {:.4} ± {:.4} | 0.129 |",
-                rep.gamma.gamma, rep.gamma.gamma_err
-            )?;
+            if undetermined {
+                writeln!(
+                    r,
+                    "| gamma = a sqrt(3) g (the letter's reading) | undetermined (a is): {:.4} ± {:.4} | 0.129 |",
+                    rep.gamma.gamma, rep.gamma.gamma_err
+                )?;
+                writeln!(r, "\nThe sqrt(T) fit is undetermined: too few steady points ({}; a fit of D(T) needs at least 8) over too narrow a range of T. `granvdf reproduce --full` runs the letter's lengths, and `granvdf compare RUN_DIR` measures gamma in velocity space instead of from the MSD.", pts.len())?;
+            } else {
+                writeln!(
+                    r,
+                    "| gamma = a sqrt(3) g (the letter's reading) | {:.4} ± {:.4} | 0.129 |",
+                    rep.gamma.gamma, rep.gamma.gamma_err
+                )?;
+            }
             writeln!(
                 r,
                 "\nThe Langevin model at that gamma predicts a spatial diffusion D_x = 10.5 (T/3m)^(3/2)/gamma (SPEC section 4, exact result of `granvdf-langevin`); measured D / D_x ranges over [{:.3}, {:.3}]. A ratio far from 1 means the letter's identification of the MSD slope with the velocity-noise strength does not hold.",
