@@ -267,6 +267,8 @@ fn sized(m: &Mode, name: String, preset: &str, n: usize) -> Point {
     }
     if preset.contains("cooling") {
         set.push(("drive.stop_after_cycles".to_string(), tv(m.measure_from)));
+        // frames for the structure over free cooling (the letter's growing correlations)
+        set.push(("output.dump_interval".to_string(), tv(2.0)));
     }
     Point {
         entry: name.clone(),
@@ -427,6 +429,7 @@ fn write_figures_and_report(
     vdf_figures(&runs, figs)?;
     fig4_and_fits(&mut r, m, out, &runs, figs, fig4)?;
     model_test(&mut r, out, &runs, figs)?;
+    structure_claims(&mut r, &runs)?;
     langevin_and_fp(&mut r, out, figs, lv, fp)?;
     writeln!(r, "\n## Figures\n\nfig2_vdf_steady.png, fig3_vdf_other.png, fig4_diffusion.png, flatness_per_cycle.png, compare_vdf.png, langevin_vs_exact.png, fp_vs_exact.png in the figures folder (`--figures`, default `figures/`).")?;
     Ok(r)
@@ -498,6 +501,93 @@ fn model_test(r: &mut String, out: &Path, runs: &Path, figs: &Path) -> Result {
                 figs.join("compare_vdf.png"),
             )?;
         }
+    }
+    Ok(())
+}
+
+/// The analysis settings of a run folder's dump.
+fn dump_of(dir: &Path) -> Result<crate::interop::analyze::AnalyzeSettings> {
+    let scene = crate::dem::load_scene(&dir.join("scene.toml").display().to_string())?.build()?;
+    Ok(crate::interop::analyze::AnalyzeSettings {
+        dump: dir.join(crate::interop::dump::DUMP_FILE),
+        engine: crate::interop::analyze::Engine::Granvdf,
+        scene: Some(scene),
+        dt: 1e-4,
+        window: None,
+    })
+}
+
+/// The letter's four claims on the bed's structure, yes or no with the numbers: on the dense
+/// steady row (the model test's run) and over the free cooling of the cooling row.
+fn structure_claims(r: &mut String, runs: &Path) -> Result {
+    writeln!(
+        r,
+        "\n## The letter's claims on the bed's structure (`granvdf analyze --structure`)\n"
+    )?;
+    let steady =
+        crate::interop::analyze::structure_of_dump(&dump_of(&runs.join(COMPARE_RUN))?, &|_| {});
+    let cooling = TABLE1
+        .iter()
+        .find(|row| row.last)
+        .map(|row| runs.join(row.preset.trim_start_matches("paper/")));
+    let series = cooling.as_ref().map(|d| {
+        dump_of(d).and_then(|s| {
+            let stop = s
+                .scene
+                .as_ref()
+                .map_or(0.0, |b| b.config.container.drive.stop_time);
+            Ok((
+                stop,
+                crate::interop::analyze::structure_of_dump(&s, &|_| {})?,
+            ))
+        })
+    });
+    writeln!(
+        r,
+        "| claim | criterion | measured | holds |\n|---|---|---|---|"
+    )?;
+    let yes = |b: bool| if b { "yes" } else { "no" };
+    match steady {
+        Ok((st, _)) => {
+            let uniform = st.density_variance_ratio <= 1.5
+                && st.mean_flow_over_thermal <= 0.1
+                && st.largest_cluster_fraction <= 0.5;
+            writeln!(r, "| uniform density, no flow, no cluster (40 % row) | cell-count variance <= 1.5 Poisson, mean flow <= 0.1 thermal speed, largest cluster <= half the spheres | {:.2} Poisson, flow {:.3}, cluster {:.2} | {} |", st.density_variance_ratio, st.mean_flow_over_thermal, st.largest_cluster_fraction, yes(uniform))?;
+            let short = st.velocity_correlation_length.is_some_and(|l| l <= 2.0);
+            writeln!(r, "| no long-range correlation (40 % row) | <v.v>(r)/<v^2> below 1/e within 2 d | {} | {} |", st.velocity_correlation_length.map_or("beyond r_max".into(), |l| format!("{l:.2} d")), yes(short))?;
+            writeln!(r, "| side walls negligible (40 % row) | layer of density or T off by 20 % at most 2 d wide | {:.2} d | {} |", st.wall_layer_width, yes(st.wall_layer_width <= 2.0))?;
+        }
+        Err(e) => writeln!(r, "| steady-state claims | - | not measured: {e} | - |")?,
+    }
+    match series {
+        Some(Ok((stop, (_, rows)))) => {
+            // blocks after the drive stops, with a finite correlation length
+            let cool: Vec<_> = rows
+                .iter()
+                .filter(|b| b.t_start > stop && b.velocity_correlation_length.is_finite())
+                .collect();
+            let n = cool.len();
+            if n >= 4 {
+                let first = cool[..n / 4]
+                    .iter()
+                    .map(|b| b.velocity_correlation_length)
+                    .sum::<f64>()
+                    / (n / 4) as f64;
+                let last = cool[n - n / 4..]
+                    .iter()
+                    .map(|b| b.velocity_correlation_length)
+                    .sum::<f64>()
+                    / (n / 4) as f64;
+                writeln!(r, "| correlations grow in free cooling (cooling row) | correlation length in the last quarter of the blocks > 1.2 x the first quarter's | {first:.2} d to {last:.2} d over {n} blocks | {} |", yes(last > 1.2 * first))?;
+            } else {
+                writeln!(r, "| correlations grow in free cooling (cooling row) | - | too few blocks with a correlation length ({n}) | - |")?;
+            }
+        }
+        Some(Err(e)) => writeln!(
+            r,
+            "| correlations grow in free cooling | - | not measured: {e} | - |"
+        )?,
+        None => {}
     }
     Ok(())
 }
