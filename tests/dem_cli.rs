@@ -500,6 +500,7 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
     for f in [
         "gr.csv",
         "walls.csv",
+        "sk.csv",
         "gr.png",
         "velocity_correlation.png",
         "walls.png",

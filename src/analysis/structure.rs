@@ -121,6 +121,26 @@ pub struct Structure {
     wall_v2: Vec<f64>,
     largest_cluster: Vec<f64>,
     spheres: usize,
+    /// Sum over frames of |rho_k|^2 / N for the modes of [`SK_MODES`].
+    sk: Vec<f64>,
+}
+
+/// Largest mode number per axis of the structure factor: k = 2 pi (n_x / lx, n_y / ly) over the
+/// region the centres reach, where a uniform density has no Fourier component (so independent
+/// positions give S(k) = 1 exactly at every mode).
+pub const SK_MODES: i32 = 6;
+
+/// The modes (n_x, n_y) of the half plane, (0, 0) left out.
+fn sk_modes() -> Vec<(i32, i32)> {
+    let mut m = Vec::new();
+    for ny in 0..=SK_MODES {
+        for nx in -SK_MODES..=SK_MODES {
+            if ny > 0 || nx > 0 {
+                m.push((nx, ny));
+            }
+        }
+    }
+    m
 }
 
 impl Structure {
@@ -144,6 +164,7 @@ impl Structure {
             wall_v2: vec![0.0; nw],
             largest_cluster: Vec::new(),
             spheres: 0,
+            sk: vec![0.0; sk_modes().len()],
             cfg,
         })
     }
@@ -158,6 +179,11 @@ impl Structure {
         let x = &x[..];
         self.frames += 1;
         self.spheres = n;
+        let sk = self.structure_factor_of(x, lx, ly);
+        for (a, b) in self.sk.iter_mut().zip(sk) {
+            *a += b;
+        }
+        let c = &self.cfg;
         self.pair_norm += n as f64 * (n as f64 - 1.0) / 2.0;
         // frame means: the flow, and <|v|^2>
         let (mut mx, mut my, mut v2) = (0.0, 0.0, 0.0);
@@ -283,6 +309,41 @@ impl Structure {
         }
     }
 
+    /// |rho_k|^2 / N of one frame at every mode, by powers of exp(i 2 pi x / lx) and
+    /// exp(i 2 pi y / ly) (no trigonometric call per mode).
+    fn structure_factor_of(&self, x: &[V3], lx: f64, ly: f64) -> Vec<f64> {
+        let modes = sk_modes();
+        let nm = SK_MODES as usize;
+        let mut re = vec![0.0; modes.len()];
+        let mut im = vec![0.0; modes.len()];
+        let mut px = vec![(0.0, 0.0); 2 * nm + 1];
+        let mut py = vec![(0.0, 0.0); nm + 1];
+        let tau = 2.0 * std::f64::consts::PI;
+        for p in x {
+            let (sx, cx) = (tau * p.x / lx).sin_cos();
+            let (sy, cy) = (tau * p.y / ly).sin_cos();
+            px[nm] = (1.0, 0.0);
+            py[0] = (1.0, 0.0);
+            for k in 1..=nm {
+                let (a, b) = px[nm + k - 1];
+                px[nm + k] = (a * cx - b * sx, a * sx + b * cx);
+                px[nm - k] = (px[nm + k].0, -px[nm + k].1);
+                let (a, b) = py[k - 1];
+                py[k] = (a * cy - b * sy, a * sy + b * cy);
+            }
+            for (q, &(nx, ny)) in modes.iter().enumerate() {
+                let (a, b) = px[(nx + SK_MODES) as usize];
+                let (c, d) = py[ny as usize];
+                re[q] += a * c - b * d;
+                im[q] += a * d + b * c;
+            }
+        }
+        let n = x.len().max(1) as f64;
+        (0..modes.len())
+            .map(|q| (re[q] * re[q] + im[q] * im[q]) / n)
+            .collect()
+    }
+
     /// Frames added.
     pub fn frames(&self) -> u64 {
         self.frames
@@ -355,7 +416,31 @@ impl Structure {
             .count() as f64
             * c.wall_bin;
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        // S(k), modes of one |k| together
+        let mut sk: Vec<SkBin> = Vec::new();
+        let mut modes: Vec<(f64, f64)> = sk_modes()
+            .iter()
+            .zip(&self.sk)
+            .map(|(&(nx, ny), s)| {
+                let k = 2.0
+                    * std::f64::consts::PI
+                    * ((nx as f64 / lx).powi(2) + (ny as f64 / ly).powi(2)).sqrt();
+                (k, s / f)
+            })
+            .collect();
+        modes.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (k, s) in modes {
+            match sk.last_mut() {
+                Some(b) if (b.k - k).abs() < 1e-9 * k => {
+                    b.s = (b.s * b.modes as f64 + s) / (b.modes + 1) as f64;
+                    b.modes += 1;
+                }
+                _ => sk.push(SkBin { k, s, modes: 1 }),
+            }
+        }
         StructureReport {
+            s_k_min: sk.first().map_or(f64::NAN, |b| b.s),
+            structure_factor: sk,
             frames: self.frames,
             spheres: self.spheres,
             mean_flow: [self.mean_v[0] / f, self.mean_v[1] / f],
@@ -389,6 +474,8 @@ pub struct SeriesRow {
     pub velocity_correlation_length: f64,
     /// The largest g(r) over the bins of at least 100 pairs (the contact peak of a dense bed).
     pub g_peak: f64,
+    /// S(k) at the smallest k (above 1: density fluctuations on the scale of the box).
+    pub s_k_min: f64,
 }
 
 impl SeriesRow {
@@ -408,6 +495,7 @@ impl SeriesRow {
                 .filter(|b| b.pairs >= 100)
                 .map(|b| b.g)
                 .fold(f64::NAN, f64::max),
+            s_k_min: r.s_k_min,
         }
     }
 }
@@ -456,7 +544,21 @@ pub struct StructureReport {
     pub wall_layer_width: f64,
     pub bins: Vec<CorrBin>,
     pub walls: Vec<WallBin>,
+    /// S(k) = <|rho_k|^2> / N at the smallest wavenumbers of the region (1 for independent
+    /// positions; above 1 where the spheres cluster on the scale 2 pi / k).
+    pub structure_factor: Vec<SkBin>,
+    /// S at the smallest k (2 pi over the longer side).
+    pub s_k_min: f64,
     pub config: StructureConfig,
+}
+
+/// S(k) at one wavenumber, averaged over its modes and the frames.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SkBin {
+    /// |k|, 1/d.
+    pub k: f64,
+    pub s: f64,
+    pub modes: usize,
 }
 
 #[cfg(test)]
@@ -508,6 +610,20 @@ mod tests {
                 b.vv
             );
         }
+        // S(k) of independent uniform points is 1 at every mode: each mode's |rho_k|^2 / N is
+        // exponential with mean 1 - 1/N, so a bin of m modes over 40 frames has error 1/sqrt(40 m)
+        for b in &r.structure_factor {
+            let se = 1.0 / (40.0 * b.modes as f64).sqrt();
+            assert!(
+                (b.s - (1.0 - 1.0 / 800.0)).abs() < 4.0 * se,
+                "S({}) = {} over {} modes",
+                b.k,
+                b.s,
+                b.modes
+            );
+        }
+        assert_eq!(r.structure_factor[0].modes, 2);
+        assert!((r.structure_factor[0].k - 2.0 * std::f64::consts::PI / l).abs() < 1e-12);
         // cell counts of independent uniform points: variance / mean = 1 - 1/cells^2 (multinomial)
         let expect = 1.0 - 1.0 / 64.0;
         let se = expect * (2.0 / 63.0f64).sqrt() / (40f64).sqrt();
@@ -619,5 +735,31 @@ mod tests {
             ..StructureConfig::for_box(lx, ly)
         })
         .is_err());
+    }
+
+    /// A square lattice of spacing l/6 has its Bragg peak S = N at the mode (6, 0) and nothing at
+    /// the modes between (S = 0 up to rounding).
+    #[test]
+    fn a_lattice_has_its_bragg_peak_in_the_structure_factor() {
+        let l = 12.0;
+        let mut s = Structure::new(StructureConfig {
+            wall_gap: 0.0,
+            ..StructureConfig::for_box(l, l)
+        })
+        .unwrap();
+        let x: Vec<V3> = (0..36)
+            .map(|k| V3::new((k % 6) as f64 * 2.0 + 1.0, (k / 6) as f64 * 2.0 + 1.0, 0.5))
+            .collect();
+        s.add(&x, &vec![V3::ZERO; 36]);
+        let r = s.report();
+        let peak = 2.0 * std::f64::consts::PI * 6.0 / l;
+        for b in &r.structure_factor {
+            if (b.k - peak).abs() < 1e-9 {
+                // (6, 0) and (0, 6): both Bragg peaks
+                assert!((b.s - 36.0).abs() < 1e-9, "{b:?}");
+            } else if b.k < peak {
+                assert!(b.s < 1e-9, "{b:?}");
+            }
+        }
     }
 }

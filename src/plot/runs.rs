@@ -286,6 +286,18 @@ pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &P
         ));
     }
     write_atomic(&out.join("walls.csv"), s.as_bytes())?;
+    let mut s = csv_head(
+        "granvdf sk.csv: the structure factor S(k) = <|rho_k|^2>/N at the smallest wavenumbers of the region\nthe centres reach (k = 2 pi (n_x/lx, n_y/ly)); independent positions give 1.",
+        &[
+            ("k", "|k|, 1/d"),
+            ("s", "S(k), averaged over the modes of this |k| and the frames"),
+            ("modes", "modes (n_x, n_y) of this |k|"),
+        ],
+    );
+    for b in &st.structure_factor {
+        s.push_str(&format!("{:.5},{:.6},{}\n", b.k, b.s, b.modes));
+    }
+    write_atomic(&out.join("sk.csv"), s.as_bytes())?;
     let pts = |f: &dyn Fn(&crate::analysis::structure::CorrBin) -> f64| -> Vec<(f64, f64, f64)> {
         st.bins
             .iter()
@@ -358,11 +370,12 @@ pub fn write_structure_series(
             ("largest_cluster_fraction", "largest cluster of spheres within 1.1 d / all spheres"),
             ("velocity_correlation_length", "where <v.v>(r)/<v^2> falls below 1/e, d (NaN: beyond r_max)"),
             ("g_peak", "largest g(r) over bins of 100 pairs or more"),
+            ("s_k_min", "structure factor at the smallest k (1: independent positions)"),
         ],
     );
     for r in rows {
         s.push_str(&format!(
-            "{},{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.4},{:.5}\n",
+            "{},{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.4},{:.5},{:.5}\n",
             r.block,
             r.t_start,
             r.frames,
@@ -371,7 +384,8 @@ pub fn write_structure_series(
             r.cell_flow_rms_over_thermal,
             r.largest_cluster_fraction,
             r.velocity_correlation_length,
-            r.g_peak
+            r.g_peak,
+            r.s_k_min
         ));
     }
     write_atomic(&out.join("structure_series.csv"), s.as_bytes())?;
@@ -386,7 +400,7 @@ pub fn write_structure_series(
     };
     figures::fig_timeseries(
         &out.join("structure_series.png"),
-        "Structure per block: density variance / Poisson, cell flow, largest cluster, g peak",
+        "Structure per block: density variance / Poisson, cell flow, largest cluster, g peak, S(k_min)",
         "time (sqrt(d/g))",
         "value",
         &[
@@ -396,6 +410,7 @@ pub fn write_structure_series(
             }),
             series("largest cluster fraction", &|r| r.largest_cluster_fraction),
             series("g(r) peak", &|r| r.g_peak),
+            series("S(k) at the smallest k", &|r| r.s_k_min),
         ],
         &[("Poisson, uniform".to_string(), 1.0)],
         false,

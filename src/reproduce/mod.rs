@@ -578,7 +578,11 @@ fn structure_claims(r: &mut String, runs: &Path) -> Result {
                     .map(|b| b.velocity_correlation_length)
                     .sum::<f64>()
                     / (n / 4) as f64;
-                writeln!(r, "| correlations grow in free cooling (cooling row) | correlation length in the last quarter of the blocks > 1.2 x the first quarter's | {first:.2} d to {last:.2} d over {n} blocks | {} |", yes(last > 1.2 * first))?;
+                let q = n / 4;
+                let sk = |b: &[&crate::analysis::structure::SeriesRow]| {
+                    b.iter().map(|r| r.s_k_min).sum::<f64>() / b.len() as f64
+                };
+                writeln!(r, "| correlations grow in free cooling (cooling row) | correlation length in the last quarter of the blocks > 1.2 x the first quarter's | {first:.2} d to {last:.2} d over {n} blocks (S(k_min) {:.2} to {:.2}) | {} |", sk(&cool[..q]), sk(&cool[n - q..]), yes(last > 1.2 * first))?;
             } else {
                 writeln!(r, "| correlations grow in free cooling (cooling row) | - | too few blocks with a correlation length ({n}) | - |")?;
             }
