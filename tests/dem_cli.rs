@@ -501,6 +501,7 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         "gr.csv",
         "walls.csv",
         "sk.csv",
+        "density_maps.png",
         "gr.png",
         "velocity_correlation.png",
         "walls.png",

@@ -123,6 +123,8 @@ pub struct Structure {
     spheres: usize,
     /// Sum over frames of |rho_k|^2 / N for the modes of [`SK_MODES`].
     sk: Vec<f64>,
+    /// Sum over frames of each cell's count / the mean count.
+    cell_density: Vec<f64>,
 }
 
 /// Largest mode number per axis of the structure factor: k = 2 pi (n_x / lx, n_y / ly) over the
@@ -165,6 +167,7 @@ impl Structure {
             largest_cluster: Vec::new(),
             spheres: 0,
             sk: vec![0.0; sk_modes().len()],
+            cell_density: vec![0.0; cfg.cells * cfg.cells],
             cfg,
         })
     }
@@ -287,6 +290,11 @@ impl Structure {
             mom[i + m * j][1] += w.y;
         }
         let mean = n as f64 / (m * m) as f64;
+        if mean > 0.0 {
+            for (a, k) in self.cell_density.iter_mut().zip(&count) {
+                *a += k / mean;
+            }
+        }
         let var = count.iter().map(|k| (k - mean).powi(2)).sum::<f64>() / (m * m) as f64;
         self.density_ratio
             .push(if mean > 0.0 { var / mean } else { f64::NAN });
@@ -439,6 +447,7 @@ impl Structure {
             }
         }
         StructureReport {
+            density_map: self.cell_density.iter().map(|d| d / f).collect(),
             s_k_min: sk.first().map_or(f64::NAN, |b| b.s),
             structure_factor: sk,
             frames: self.frames,
@@ -476,6 +485,9 @@ pub struct SeriesRow {
     pub g_peak: f64,
     /// S(k) at the smallest k (above 1: density fluctuations on the scale of the box).
     pub s_k_min: f64,
+    /// The block's density map (see [`StructureReport::density_map`]) and its cells per side.
+    pub density_map: Vec<f64>,
+    pub cells: usize,
 }
 
 impl SeriesRow {
@@ -496,6 +508,8 @@ impl SeriesRow {
                 .map(|b| b.g)
                 .fold(f64::NAN, f64::max),
             s_k_min: r.s_k_min,
+            density_map: r.density_map.clone(),
+            cells: r.config.cells,
         }
     }
 }
@@ -549,6 +563,8 @@ pub struct StructureReport {
     pub structure_factor: Vec<SkBin>,
     /// S at the smallest k (2 pi over the longer side).
     pub s_k_min: f64,
+    /// Each cell's mean count over the mean count (cells x cells, x fastest, from the low corner).
+    pub density_map: Vec<f64>,
     pub config: StructureConfig,
 }
 

@@ -532,3 +532,68 @@ pub fn exact_curve(
 #[cfg(test)]
 #[path = "tests.rs"]
 mod tests;
+
+/// Density maps side by side (letter's free cooling: clusters grow): each map is (label, cells
+/// per side, cell density / mean, x fastest), on one colour scale from 0 (white) to 3 x the mean
+/// (black), the mean in mid grey-blue.
+pub fn fig_density_maps(
+    path: &Path,
+    title: &str,
+    maps: &[(String, usize, Vec<f64>)],
+) -> Result<(), FigureError> {
+    let name = path.display().to_string();
+    if maps.is_empty() || maps.iter().any(|m| m.1 == 0 || m.2.len() != m.1 * m.1) {
+        return Err(FigureError::Empty(name));
+    }
+    crate::plot::ensure_font();
+    let size = (300 * maps.len() as u32 + 40, 380);
+    let tmp = path.with_extension("tmp.png");
+    let colour = |d: f64| {
+        let t = (d / 3.0).clamp(0.0, 1.0);
+        // white -> steel blue -> near black
+        let (r, g, b) = if t < 0.5 {
+            let u = t / 0.5;
+            (
+                255.0 - u * (255.0 - 70.0),
+                255.0 - u * (255.0 - 110.0),
+                255.0 - u * (255.0 - 170.0),
+            )
+        } else {
+            let u = (t - 0.5) / 0.5;
+            (70.0 - u * 60.0, 110.0 - u * 100.0, 170.0 - u * 140.0)
+        };
+        RGBColor(r as u8, g as u8, b as u8)
+    };
+    let draw = || -> Result<(), Box<dyn std::error::Error>> {
+        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        root.fill(&WHITE)?;
+        let root = root.titled(title, ("sans-serif", 18))?;
+        let areas = root.split_evenly((1, maps.len()));
+        for (a, (label, m, d)) in areas.iter().zip(maps) {
+            let mut c = ChartBuilder::on(a)
+                .caption(label, ("sans-serif", 15))
+                .margin(12)
+                .x_label_area_size(22)
+                .y_label_area_size(28)
+                .build_cartesian_2d(0.0..*m as f64, 0.0..*m as f64)?;
+            c.configure_mesh()
+                .disable_mesh()
+                .x_labels(3)
+                .y_labels(3)
+                .label_style(("sans-serif", 12))
+                .draw()?;
+            c.draw_series((0..m * m).map(|k| {
+                let (i, j) = ((k % m) as f64, (k / m) as f64);
+                Rectangle::new([(i, j), (i + 1.0, j + 1.0)], colour(d[k]).filled())
+            }))?;
+        }
+        root.present()?;
+        Ok(())
+    };
+    let fail = |message: String| FigureError::Draw {
+        path: name.clone(),
+        message,
+    };
+    draw().map_err(|e| fail(e.to_string()))?;
+    std::fs::rename(&tmp, path).map_err(|e| fail(e.to_string()))
+}

@@ -416,5 +416,27 @@ pub fn write_structure_series(
         false,
         figures::TIMESERIES_SIZE,
     )?;
+    // density maps of four blocks: the first, a third and two thirds in, the last
+    if rows.len() >= 2 {
+        let n = rows.len();
+        let mut picks: Vec<usize> = vec![0, n / 3, 2 * n / 3, n - 1];
+        picks.dedup();
+        let maps: Vec<(String, usize, Vec<f64>)> = picks
+            .iter()
+            .map(|&k| {
+                let r = &rows[k];
+                (
+                    format!("t = {:.0}", r.t_start),
+                    r.cells,
+                    r.density_map.clone(),
+                )
+            })
+            .collect();
+        figures::fig_density_maps(
+            &out.join("density_maps.png"),
+            "Density per cell / mean (white 0, blue 1.5, black 3) over the dump",
+            &maps,
+        )?;
+    }
     Ok(())
 }
