@@ -515,12 +515,17 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
     assert!(rows >= 12, "{rows} blocks in\n{series}");
     assert_eq!(same["source"], "granvdf");
     // the dump holds every sample at 9 decimals: the same frames give the same statistics
+    // the velocity-space estimators and the kicks are streamed by the run itself: the same as
+    // the dump's re-analysis of the same samples
     for k in [
         "temperature",
         "flatness",
         "speed_flatness",
         "moving_fraction",
         "diffusion",
+        "gamma_eff",
+        "noise_v",
+        "kick_rate",
     ] {
         assert!(
             rel(&same, &sa, k) < 1e-6,

@@ -15,8 +15,9 @@ use serde::{Deserialize, Serialize};
 /// Thresholds of |dv_h| (sqrt(g d)) at which kicks are counted.
 pub const KICK_THRESHOLDS: [f64; 4] = [0.05, 0.1, 0.2, 0.4];
 
-/// At most this many kick sizes are kept per threshold (the first ones).
-const MAX_SIZES: usize = 1 << 20;
+/// At most this many kick sizes are kept per threshold by default (a uniform random sample of
+/// all of them beyond, by reservoir sampling with a fixed seed: the same run keeps the same).
+pub const MAX_SIZES: usize = 1 << 20;
 
 /// Kick counts per block and the sizes, for each threshold.
 #[derive(Clone, Debug, Default)]
@@ -27,19 +28,29 @@ pub struct KickCounter {
     /// counts[threshold][block].
     counts: Vec<Vec<f64>>,
     sizes: Vec<Vec<f64>>,
+    /// Kicks seen per threshold (for the reservoir), its capacity and its random state.
+    seen: Vec<u64>,
+    cap: usize,
+    rng: u64,
 }
 
 /// The kicks at one threshold.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct KickReport {
+    #[serde(with = "crate::analysis::nan_null")]
     pub threshold: f64,
+    #[serde(with = "crate::analysis::nan_null")]
     pub lag: f64,
     pub kicks: u64,
     /// lambda, kicks per sphere per unit time (1/sqrt(d/g)), jackknife error over blocks.
+    #[serde(with = "crate::analysis::nan_null")]
     pub rate: f64,
+    #[serde(with = "crate::analysis::nan_null")]
     pub rate_err: f64,
     /// Mean, <J^2>, and the 10, 50 and 90 % quantiles of the kick sizes, sqrt(g d).
+    #[serde(with = "crate::analysis::nan_null")]
     pub size_mean: f64,
+    #[serde(with = "crate::analysis::nan_null")]
     pub size_sq_mean: f64,
     pub size_quantiles: [f64; 3],
     /// The kicked Coulomb model at the measured gamma_eff, rate and sizes (None if not run).
@@ -50,21 +61,79 @@ pub struct KickReport {
 /// speed above `moving_speed`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct KickedPrediction {
+    #[serde(with = "crate::analysis::nan_null")]
     pub gamma: f64,
+    #[serde(with = "crate::analysis::nan_null")]
     pub flatness: f64,
+    #[serde(with = "crate::analysis::nan_null")]
     pub flatness_moving: f64,
+    #[serde(with = "crate::analysis::nan_null")]
     pub moving_fraction: f64,
+    #[serde(with = "crate::analysis::nan_null")]
     pub var_component: f64,
     pub samples: usize,
 }
 
 impl KickCounter {
     pub fn new() -> KickCounter {
+        KickCounter::with_capacity(MAX_SIZES)
+    }
+
+    /// A counter keeping at most `cap` sizes per threshold.
+    pub fn with_capacity(cap: usize) -> KickCounter {
         KickCounter {
             counts: vec![Vec::new(); KICK_THRESHOLDS.len()],
             sizes: vec![Vec::new(); KICK_THRESHOLDS.len()],
+            seen: vec![0; KICK_THRESHOLDS.len()],
+            cap: cap.max(1),
+            rng: 0x9e37_79b9_7f4a_7c15,
             ..Default::default()
         }
+    }
+
+    /// Appends the state for a checkpoint.
+    pub fn save(&self, w: &mut granvdf_dem::checkpoint::Writer) {
+        w.f64(self.tau.unwrap_or(f64::NAN));
+        w.u64(self.cap as u64);
+        w.u64(self.rng);
+        let vec = |w: &mut granvdf_dem::checkpoint::Writer, v: &[f64]| {
+            w.u64(v.len() as u64);
+            v.iter().for_each(|x| w.f64(*x));
+        };
+        vec(w, &self.exposure);
+        for q in 0..KICK_THRESHOLDS.len() {
+            vec(w, &self.counts[q]);
+            vec(w, &self.sizes[q]);
+            w.u64(self.seen[q]);
+        }
+    }
+
+    /// Restores the state of [`KickCounter::save`].
+    pub fn restore(
+        &mut self,
+        r: &mut granvdf_dem::checkpoint::Reader,
+    ) -> Result<(), granvdf_dem::DemError> {
+        let tau = r.f64()?;
+        self.tau = (!tau.is_nan()).then_some(tau);
+        self.cap = r.u64()? as usize;
+        self.rng = r.u64()?;
+        let vec =
+            |r: &mut granvdf_dem::checkpoint::Reader| -> Result<Vec<f64>, granvdf_dem::DemError> {
+                let n = r.u64()? as usize;
+                (0..n).map(|_| r.f64()).collect()
+            };
+        self.exposure = vec(r)?;
+        for q in 0..KICK_THRESHOLDS.len() {
+            self.counts[q] = vec(r)?;
+            self.sizes[q] = vec(r)?;
+            self.seen[q] = r.u64()?;
+        }
+        Ok(())
+    }
+
+    /// The lag of the jumps so far (None before the first).
+    pub fn lag(&self) -> Option<f64> {
+        self.tau
     }
 
     /// Adds the jumps from `v0` to `v1` (same spheres, `lag` apart) to block `block`.
@@ -85,8 +154,16 @@ impl KickCounter {
             for (q, &th) in KICK_THRESHOLDS.iter().enumerate() {
                 if j > th {
                     self.counts[q][block] += 1.0;
-                    if self.sizes[q].len() < MAX_SIZES {
+                    self.seen[q] += 1;
+                    if self.sizes[q].len() < self.cap {
                         self.sizes[q].push(j);
+                    } else {
+                        // reservoir: keep the new one with probability cap / seen
+                        let u = granvdf_langevin::rng::splitmix64(&mut self.rng);
+                        let k = (u % self.seen[q]) as usize;
+                        if k < self.cap {
+                            self.sizes[q][k] = j;
+                        }
                     }
                 }
             }

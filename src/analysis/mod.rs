@@ -47,6 +47,10 @@ pub struct MeasureConfig {
     pub vz_range: Real,
 }
 
+fn nan() -> Real {
+    Real::NAN
+}
+
 /// What a run's measurements give (SPEC section 3), with jackknife errors over cycles; written
 /// into summary.json (non-finite values as null, read back as NaN).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -133,6 +137,30 @@ pub struct MeasureReport {
     /// minus this.
     #[serde(default, with = "nan_null")]
     pub vdf_h_below_first_bin: Real,
+    /// The Coulomb-Langevin friction gamma_eff = -<dv . v/|v|>/tau and noise strength
+    /// D_v = <dv_perp^2>/(2 tau) of the moving spheres, from consecutive samples of the window
+    /// (tau = output.sample_interval), with jackknife errors over cycles (SPEC 7c).
+    #[serde(default = "nan", with = "nan_null")]
+    pub gamma_eff: Real,
+    #[serde(default = "nan", with = "nan_null")]
+    pub gamma_eff_err: Real,
+    #[serde(default = "nan", with = "nan_null")]
+    pub noise_v: Real,
+    #[serde(default = "nan", with = "nan_null")]
+    pub noise_v_err: Real,
+    /// Horizontal kicks |dv_h| > 0.1 sqrt(g d) between samples: per sphere per unit time, with
+    /// the jackknife error, and the 10, 50, 90 % quantiles of their size.
+    #[serde(default = "nan", with = "nan_null")]
+    pub kick_rate: Real,
+    #[serde(default = "nan", with = "nan_null")]
+    pub kick_rate_err: Real,
+    #[serde(default)]
+    pub kick_size_quantiles: Option<[Real; 3]>,
+    /// The velocity-space estimators in full, and the kicks at every threshold.
+    #[serde(default)]
+    pub velocity_space: Option<velocity_space::VelocitySpaceReport>,
+    #[serde(default)]
+    pub kicks: Vec<kicks::KickReport>,
     /// Whether the window was a steady state (`steady_verdict` is yes), the verdict (yes, no or
     /// undetermined) and why.
     pub steady: bool,
@@ -175,7 +203,16 @@ pub struct Measure {
     msd: Msd,
     series: Sink,
     report: Option<MeasureReport>,
+    /// The Coulomb-Langevin coefficients in velocity space and the kicks, from consecutive
+    /// samples of the window (SPEC 7c), and the last sample's block and velocities.
+    vs: velocity_space::VelocitySpace,
+    kicks: kicks::KickCounter,
+    prev: Option<(Real, usize, Vec<V3>)>,
 }
+
+/// Kick sizes kept per threshold by a run's streamed measurement (a uniform sample of them all):
+/// enough for the kicked model's size law, small in a checkpoint.
+const STREAMED_KICK_SIZES: usize = 20_000;
 
 /// Drive-phase bins of the stroboscopic flatness (SPEC 7a), always on for a moving box.
 pub const STROBE_BINS: usize = 20;
@@ -286,6 +323,9 @@ impl Measure {
             hist_h: SignedLogHist::default(),
             series,
             report: None,
+            vs: velocity_space::VelocitySpace::new(MOVING_SPEED),
+            kicks: kicks::KickCounter::with_capacity(STREAMED_KICK_SIZES),
+            prev: None,
         })
     }
 
@@ -337,6 +377,17 @@ impl Measure {
             self.phase[k].add(&s);
         }
         self.msd.sample(t, x);
+        // increments between consecutive samples of the window (one lag: others are skipped)
+        if let Some((tp, bp, vp)) = &self.prev {
+            let lag = t - tp;
+            let same = self.vs.lag().is_none_or(|l| (lag - l).abs() <= 1e-6 * l);
+            if same && vp.len() == v.len() && lag > 0.0 {
+                // the lags agree, so neither can refuse the increments
+                let _ = self.vs.add(*bp, vp, v, lag);
+                let _ = self.kicks.add(*bp, vp, v, lag);
+            }
+        }
+        self.prev = Some((t, wb, v.to_vec()));
         Ok(())
     }
 
@@ -362,7 +413,20 @@ impl Measure {
         let (steady_verdict, steady_reason) = verdict::judge(&self.cfg, &self.window);
         let scale = temp.sqrt(); // c = v / sqrt(T/m), m = 1
         self.write_csvs(scale)?;
+        let vs = self.vs.report();
+        let kick_reports = self.kicks.reports();
+        let kick = kick_reports.iter().find(|k| k.threshold == 0.1);
+        let nan = Real::NAN;
         Ok(MeasureReport {
+            gamma_eff: vs.as_ref().map_or(nan, |v| v.gamma_eff),
+            gamma_eff_err: vs.as_ref().map_or(nan, |v| v.gamma_eff_err),
+            noise_v: vs.as_ref().map_or(nan, |v| v.noise_v),
+            noise_v_err: vs.as_ref().map_or(nan, |v| v.noise_v_err),
+            kick_rate: kick.map_or(nan, |k| k.rate),
+            kick_rate_err: kick.map_or(nan, |k| k.rate_err),
+            kick_size_quantiles: kick.map(|k| k.size_quantiles),
+            velocity_space: vs,
+            kicks: kick_reports,
             window: [self.cfg.t_measure, self.cfg.t_end],
             sphere_samples: total.ns as u64,
             temperature: temp,
@@ -404,6 +468,12 @@ impl Measure {
     /// The report of a finished run (None before [`Observer::finish`]).
     pub fn report(&self) -> Option<&MeasureReport> {
         self.report.as_ref()
+    }
+
+    /// The kick sizes kept at threshold index `q` of [`kicks::KICK_THRESHOLDS`] (a uniform
+    /// sample of at most 20000).
+    pub fn kick_sizes(&self, q: usize) -> &[f64] {
+        self.kicks.sizes(q)
     }
 
     fn write_csvs(&self, scale: Real) -> Result<(), DemError> {
@@ -551,6 +621,21 @@ impl Observer for Measure {
         w.u64(self.strobe.len() as u64);
         self.strobe.iter().for_each(|b| save_blocks(w, b));
         self.msd.save(w);
+        self.vs.save(w);
+        self.kicks.save(w);
+        match &self.prev {
+            None => w.f64(Real::NAN),
+            Some((t, b, v)) => {
+                w.f64(*t);
+                w.u64(*b as u64);
+                w.u64(v.len() as u64);
+                for p in v {
+                    w.f64(p.x);
+                    w.f64(p.y);
+                    w.f64(p.z);
+                }
+            }
+        }
         self.series.save(w)
     }
     fn restore(&mut self, r: &mut Reader) -> Result<(), DemError> {
@@ -566,6 +651,19 @@ impl Observer for Measure {
             .map(|_| restore_blocks(r))
             .collect::<Result<_, _>>()?;
         self.msd.restore(r)?;
+        self.vs.restore(r)?;
+        self.kicks.restore(r)?;
+        let t = r.f64()?;
+        self.prev = if t.is_nan() {
+            None
+        } else {
+            let b = r.u64()? as usize;
+            let n = r.u64()? as usize;
+            let v = (0..n)
+                .map(|_| Ok(V3::new(r.f64()?, r.f64()?, r.f64()?)))
+                .collect::<Result<Vec<V3>, DemError>>()?;
+            Some((t, b, v))
+        };
         self.series.restore(r)
     }
     fn finish(&mut self, _sys: &System) -> Result<(), DemError> {

@@ -47,22 +47,32 @@ pub struct VelocitySpace {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VelocitySpaceReport {
     /// The lag between the frames, sqrt(d/g), and the increments used.
+    #[serde(with = "crate::analysis::nan_null")]
     pub lag: f64,
     pub increments: u64,
     /// Speed above which a sphere counts as moving, sqrt(g d).
+    #[serde(with = "crate::analysis::nan_null")]
     pub threshold: f64,
     /// gamma_eff = -<dv . v/|v|>/tau, g.
+    #[serde(with = "crate::analysis::nan_null")]
     pub gamma_eff: f64,
+    #[serde(with = "crate::analysis::nan_null")]
     pub gamma_eff_err: f64,
     /// D_v = <dv_perp^2>/(2 tau), g^2 d / sqrt(d/g).
+    #[serde(with = "crate::analysis::nan_null")]
     pub noise_v: f64,
+    #[serde(with = "crate::analysis::nan_null")]
     pub noise_v_err: f64,
     /// The 2D model's stationary <v_x^2> = 3 (D_v/gamma_eff)^2 against the moving spheres' own,
     /// m = 1 (the model holds where their ratio is 1).
+    #[serde(with = "crate::analysis::nan_null")]
     pub var_predicted: f64,
+    #[serde(with = "crate::analysis::nan_null")]
     pub var_predicted_err: f64,
+    #[serde(with = "crate::analysis::nan_null")]
     pub var_measured: f64,
     /// lag / (D_v / gamma_eff^2): the increments resolve the model's relaxation when small.
+    #[serde(with = "crate::analysis::nan_null")]
     pub lag_over_tau_model: f64,
 }
 
@@ -103,6 +113,45 @@ impl VelocitySpace {
             b.perp2 += perp * perp;
             b.v2 += 0.5 * (a.x * a.x + a.y * a.y);
         }
+        Ok(())
+    }
+
+    /// The lag of the increments so far (None before the first).
+    pub fn lag(&self) -> Option<f64> {
+        self.tau
+    }
+
+    /// Appends the state for a checkpoint.
+    pub fn save(&self, w: &mut granvdf_dem::checkpoint::Writer) {
+        w.f64(self.threshold);
+        w.f64(self.tau.unwrap_or(f64::NAN));
+        w.u64(self.blocks.len() as u64);
+        for b in &self.blocks {
+            for x in [b.n, b.par, b.perp2, b.v2] {
+                w.f64(x);
+            }
+        }
+    }
+
+    /// Restores the state of [`VelocitySpace::save`].
+    pub fn restore(
+        &mut self,
+        r: &mut granvdf_dem::checkpoint::Reader,
+    ) -> Result<(), granvdf_dem::DemError> {
+        self.threshold = r.f64()?;
+        let tau = r.f64()?;
+        self.tau = (!tau.is_nan()).then_some(tau);
+        let n = r.u64()? as usize;
+        self.blocks = (0..n)
+            .map(|_| {
+                Ok(Sums {
+                    n: r.f64()?,
+                    par: r.f64()?,
+                    perp2: r.f64()?,
+                    v2: r.f64()?,
+                })
+            })
+            .collect::<Result<_, granvdf_dem::DemError>>()?;
         Ok(())
     }
 

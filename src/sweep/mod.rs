@@ -545,7 +545,7 @@ fn scene_differences(a: &Scene, b: &Scene) -> String {
 }
 
 /// Columns of the merged table taken from each summary.
-pub const COLUMNS: [&str; 36] = [
+pub const COLUMNS: [&str; 42] = [
     "particles",
     "seed",
     "drive_gamma",
@@ -576,6 +576,12 @@ pub const COLUMNS: [&str; 36] = [
     "diffusion",
     "diffusion_err",
     "moving_fraction",
+    "gamma_eff",
+    "gamma_eff_err",
+    "noise_v",
+    "noise_v_err",
+    "kick_rate",
+    "kick_rate_err",
     "steady",
     "steady_verdict",
     "steady_reason",
@@ -669,7 +675,10 @@ pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
                     o.insert(c.into(), first[c].clone());
                     continue;
                 }
-                if c.ends_with("_err") || c == "seed" || c == "steady" {
+                // the wall clock is no property of the point
+                if c.ends_with("_err")
+                    || ["seed", "steady", "steps_per_second", "wall_seconds"].contains(&c)
+                {
                     continue;
                 }
                 let vals: Vec<f64> = m
