@@ -21,20 +21,28 @@ pub fn vdf_series(dir: &Path, label: &str) -> Result<Series> {
     let n = (0..c[0].len())
         .find(|&k| c[3][k] > 0.0)
         .map_or(1.0, |k| c[3][k] / (c[2][k] * (c[1][k] - c[0][k])));
-    let mut lin: std::collections::BTreeMap<i64, f64> = std::collections::BTreeMap::new();
+    // narrow bins merged into bins of W: (count, width covered, width-weighted centre), so a
+    // merged bin at the edge of the narrow ones is divided by the width it really covers
+    let mut lin: std::collections::BTreeMap<i64, (f64, f64, f64)> =
+        std::collections::BTreeMap::new();
     let mut pts = Vec::new();
     for k in 0..c[0].len() {
         let (lo, hi, count) = (c[0][k], c[1][k], c[3][k]);
         if hi - lo < W {
-            *lin.entry((0.5 * (lo + hi) / W).floor() as i64).or_default() += count;
+            let e = lin
+                .entry((0.5 * (lo + hi) / W).floor() as i64)
+                .or_default();
+            e.0 += count;
+            e.1 += hi - lo;
+            e.2 += 0.5 * (lo + hi) * (hi - lo);
         } else if count >= 5.0 && lo.abs().min(hi.abs()) <= 12.0 {
             pts.push((0.5 * (lo + hi), count / (n * (hi - lo))));
         }
     }
     pts.extend(
-        lin.iter()
-            .filter(|(_, &c)| c >= 5.0)
-            .map(|(&b, &c)| ((b as f64 + 0.5) * W, c / (n * W))),
+        lin.values()
+            .filter(|e| e.0 >= 5.0 && e.1 > 0.0)
+            .map(|&(c, w, cw)| (cw / w, c / (n * w))),
     );
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     Ok((label.to_string(), pts))
