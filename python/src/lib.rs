@@ -7,6 +7,7 @@ use granvdf::ensemble::{self, EnsembleSettings};
 use granvdf::fit::{self, ErrorScale, FitOptions};
 use granvdf::fokker_planck::{self, Problem, RelaxSettings};
 use granvdf_langevin::exact::{self, Stationary};
+use granvdf_langevin::kicks::{KickSize, Kicks};
 use granvdf_langevin::normal::NoiseLaw;
 use granvdf_langevin::scheme::SchemeKind;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
@@ -52,7 +53,7 @@ fn arr<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
 /// A Langevin ensemble (free particles): the summary and, in a dict, the component and speed
 /// histograms, the VACF and MSD and, with `keep_final`, the final velocities (particles x dim).
 #[pyfunction]
-#[pyo3(signature = (dim, gamma, noise, dt, particles, steps, burn_in, scheme, seed, noise_law, threads, sample_every, hist_every, hist_bins, hist_range, corr_time, corr_lags, keep_final))]
+#[pyo3(signature = (dim, gamma, noise, dt, particles, steps, burn_in, scheme, seed, noise_law, threads, sample_every, hist_every, hist_bins, hist_range, corr_time, corr_lags, keep_final, kick_rate, kick_size, kick_sizes))]
 fn langevin_run<'py>(
     py: Python<'py>,
     dim: usize,
@@ -73,11 +74,42 @@ fn langevin_run<'py>(
     corr_time: f64,
     corr_lags: usize,
     keep_final: bool,
+    kick_rate: Option<f64>,
+    kick_size: Option<String>,
+    kick_sizes: Option<Vec<f64>>,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
     let scheme: SchemeKind = scheme.parse().map_err(err)?;
-    let noise_law: NoiseLaw = noise_law
-        .parse()
-        .map_err(|e| err(format!("noise_law: {e}")))?;
+    // "kicks": Coulomb friction driven by Poisson kicks in place of the Gaussian noise
+    let kicks = if noise_law == "kicks" {
+        let rate = kick_rate.ok_or_else(|| err("noise_law=\"kicks\" needs kick_rate (> 0)"))?;
+        let size = match (kick_size, kick_sizes) {
+            (Some(s), None) => s.parse::<KickSize>().map_err(err)?,
+            (None, Some(v)) => KickSize::Empirical(v),
+            _ => {
+                return Err(err(
+                    "noise_law=\"kicks\" needs one of kick_size (\"exp:MEAN\" or \"fixed:SIZE\") or kick_sizes (a sample)",
+                ))
+            }
+        };
+        let k = Kicks { rate, size };
+        k.validate().map_err(err)?;
+        Some(k)
+    } else {
+        if kick_rate.is_some() || kick_size.is_some() || kick_sizes.is_some() {
+            return Err(err(
+                "kick_rate, kick_size and kick_sizes need noise_law=\"kicks\"",
+            ));
+        }
+        None
+    };
+    let noise_law: NoiseLaw = if kicks.is_some() {
+        NoiseLaw::Gaussian
+    } else {
+        noise_law
+            .parse()
+            .map_err(|e| err(format!("noise_law: {e}, or kicks")))?
+    };
+    let noise = if kicks.is_some() { 0.0 } else { noise };
     let settings = EnsembleSettings {
         dim,
         gamma,
@@ -97,6 +129,7 @@ fn langevin_run<'py>(
         hist_range,
         threads: threads.unwrap_or(0),
         keep_final,
+        kicks,
         ..EnsembleSettings::default()
     };
     let mut job = settings.job(None, PathBuf::new());

@@ -88,3 +88,22 @@ def test_bad_input_raises_the_cli_message():
         exact.moments(dim=4)
     with pytest.raises(ValueError):  # GranvdfError is a ValueError
         exact.speed_moment(7)
+
+
+def test_kicks_in_1d_meet_the_exact_laplace_law():
+    """noise_law="kicks": Coulomb friction driven by Poisson kicks of exponential size in 1D has
+    an exact law (an atom at rest and a Laplace part); the ensemble meets its <u_x^2>, flatness
+    and atom within 4 standard errors, and a sample of sizes is taken as the size law."""
+    s, _ = granvdf.langevin.run(dim=1, gamma=1.0, dt=0.05, particles=8000, steps=2000,
+                                burn_in=400, noise_law="kicks", kick_rate=0.8,
+                                kick_size="exp:0.7", corr_lags=0)
+    assert s["noise_law"] == "kicks"
+    for m in ("var_component", "flatness"):
+        assert abs(s[m] - s[m + "_exact"]) < 4 * s[m + "_err"], (m, s[m], s[m + "_exact"])
+    p0 = s["kicks"]["zero_fraction_exact"]
+    assert abs(s["zero_fraction"] - p0) < 4 * (p0 * (1 - p0) / 8000) ** 0.5
+    s2, _ = granvdf.langevin.run(dim=2, particles=64, steps=10, noise_law="kicks",
+                                 kick_rate=1.0, kick_sizes=[0.5, 1.0, 1.5], corr_lags=0)
+    assert s2["kicks"]["size"] == "empirical:3"
+    with pytest.raises(granvdf.GranvdfError, match="needs kick_rate"):
+        granvdf.langevin.run(noise_law="kicks")

@@ -29,9 +29,7 @@ pub fn vdf_series(dir: &Path, label: &str) -> Result<Series> {
     for k in 0..c[0].len() {
         let (lo, hi, count) = (c[0][k], c[1][k], c[3][k]);
         if hi - lo < W {
-            let e = lin
-                .entry((0.5 * (lo + hi) / W).floor() as i64)
-                .or_default();
+            let e = lin.entry((0.5 * (lo + hi) / W).floor() as i64).or_default();
             e.0 += count;
             e.1 += hi - lo;
             e.2 += 0.5 * (lo + hi) * (hi - lo);
