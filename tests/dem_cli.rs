@@ -641,3 +641,43 @@ fn force_replaces_an_earlier_run_only_once_the_new_scene_is_checked() {
         serde_json::from_slice(&bytes(&out.join("summary.json"))).unwrap();
     assert_eq!(second["seed"], 3);
 }
+
+/// With output.phase_bins, phase.csv gives the velocity-space friction and noise by drive phase,
+/// and their increment-weighted mean over the phases is the run's own gamma_eff (the same sums).
+#[test]
+fn phase_bins_give_the_velocity_space_estimators_by_phase() {
+    let d = tmp("phase-vs");
+    let scene = d.join("s.toml");
+    std::fs::write(
+        &scene,
+        DUMPED_BED
+            .replace("MEASURE_FROM", "4.0")
+            .replace("[output]", "[output]\nphase_bins = 4"),
+    )
+    .unwrap();
+    let out = d.join("run");
+    let s: serde_json::Value = serde_json::from_str(&ok(granvdf(&[
+        "dem",
+        "run",
+        scene.to_str().unwrap(),
+        "--threads",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ])))
+    .unwrap();
+    let c = granvdf::interop::csv::read_columns(&out.join("phase.csv"), &["gamma_eff", "noise_v"])
+        .unwrap();
+    assert_eq!(c[0].len(), 4);
+    assert!(
+        c[0].iter().chain(&c[1]).all(|x| x.is_finite() && *x > 0.0),
+        "{c:?}"
+    );
+    let g = s["gamma_eff"].as_f64().unwrap();
+    let lo = c[0].iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = c[0].iter().copied().fold(0.0, f64::max);
+    assert!(
+        lo <= g && g <= hi,
+        "run's gamma_eff {g} outside the phases' [{lo}, {hi}]"
+    );
+}

@@ -206,6 +206,8 @@ pub struct Measure {
     /// The Coulomb-Langevin coefficients in velocity space and the kicks, from consecutive
     /// samples of the window (SPEC 7c), and the last sample's block and velocities.
     vs: velocity_space::VelocitySpace,
+    /// The same estimators by drive phase at the increment's start (with output.phase_bins).
+    vs_phase: Vec<velocity_space::VelocitySpace>,
     kicks: kicks::KickCounter,
     prev: Option<(Real, usize, Vec<V3>)>,
 }
@@ -305,6 +307,9 @@ impl Measure {
             ],
         ))?;
         let window_len = (cfg.t_end - cfg.t_measure).max(0.0);
+        let vs_phase = (0..cfg.phase_bins)
+            .map(|_| velocity_space::VelocitySpace::new(MOVING_SPEED))
+            .collect();
         Ok(Measure {
             hist_z: LinHist::new(-cfg.vz_range, cfg.vz_range, 400),
             phase: vec![Sums::default(); cfg.phase_bins],
@@ -324,6 +329,7 @@ impl Measure {
             series,
             report: None,
             vs: velocity_space::VelocitySpace::new(MOVING_SPEED),
+            vs_phase,
             kicks: kicks::KickCounter::with_capacity(STREAMED_KICK_SIZES),
             prev: None,
         })
@@ -385,6 +391,14 @@ impl Measure {
                 // the lags agree, so neither can refuse the increments
                 let _ = self.vs.add(*bp, vp, v, lag);
                 let _ = self.kicks.add(*bp, vp, v, lag);
+                if !self.vs_phase.is_empty() && self.cfg.frequency > 0.0 && *tp < self.cfg.stop_time
+                {
+                    let ph = (self.cfg.frequency * tp + self.cfg.phase / std::f64::consts::TAU)
+                        .rem_euclid(1.0);
+                    let nb = self.vs_phase.len();
+                    let k = ((ph * nb as Real) as usize).min(nb - 1);
+                    let _ = self.vs_phase[k].add(*bp, vp, v, lag);
+                }
             }
         }
         self.prev = Some((t, wb, v.to_vec()));
@@ -551,17 +565,29 @@ impl Measure {
                     ("temperature", "T = m <v_x^2> at that phase, m g d"),
                     ("flatness", "K = <v_x^4>/<v_x^2>^2 at that phase"),
                     ("moving_fraction", "share of spheres moving at that phase"),
+                    ("gamma_eff", "-<dv . v/|v|>/tau of the moving spheres, increments starting at that phase, g"),
+                    ("gamma_eff_err", "its jackknife error over cycles"),
+                    ("noise_v", "<dv_perp^2>/(2 tau), the same increments, g^2 d / sqrt(d/g)"),
+                    ("noise_v_err", "its jackknife error over cycles"),
                 ],
             );
             let nb = self.cfg.phase_bins as Real;
             for (k, x) in self.phase.iter().enumerate() {
+                let r = self.vs_phase.get(k).and_then(|v| v.report());
+                let g = |f: fn(&velocity_space::VelocitySpaceReport) -> Real| {
+                    r.as_ref().map_or(Real::NAN, f)
+                };
                 s.push_str(&format!(
-                    "{:.4},{:.4},{:.6e},{:.5},{:.4}\n",
+                    "{:.4},{:.4},{:.6e},{:.5},{:.4},{:.5},{:.5},{:.5},{:.5}\n",
                     k as Real / nb,
                     (k + 1) as Real / nb,
                     x.temperature(),
                     x.flatness(),
-                    x.moving_fraction()
+                    x.moving_fraction(),
+                    g(|r| r.gamma_eff),
+                    g(|r| r.gamma_eff_err),
+                    g(|r| r.noise_v),
+                    g(|r| r.noise_v_err)
                 ));
             }
             granvdf_dem::checkpoint::write_atomic(&self.dir.join("phase.csv"), s.as_bytes())?;
@@ -622,6 +648,8 @@ impl Observer for Measure {
         self.strobe.iter().for_each(|b| save_blocks(w, b));
         self.msd.save(w);
         self.vs.save(w);
+        w.u64(self.vs_phase.len() as u64);
+        self.vs_phase.iter().for_each(|v| v.save(w));
         self.kicks.save(w);
         match &self.prev {
             None => w.f64(Real::NAN),
@@ -652,6 +680,15 @@ impl Observer for Measure {
             .collect::<Result<_, _>>()?;
         self.msd.restore(r)?;
         self.vs.restore(r)?;
+        // as many phase bins as were saved (another count is refused by the plan tag, which
+        // names the settings)
+        let np = r.u64()? as usize;
+        self.vs_phase = (0..np)
+            .map(|_| {
+                let mut v = velocity_space::VelocitySpace::new(MOVING_SPEED);
+                v.restore(r).map(|_| v)
+            })
+            .collect::<Result<_, _>>()?;
         self.kicks.restore(r)?;
         let t = r.f64()?;
         self.prev = if t.is_nan() {
