@@ -19,7 +19,7 @@
 use crate::ensemble::{EnsembleConfig, Outcome};
 use crate::error::{check_range, LangevinError};
 use crate::normal;
-use crate::observe::{Accum, CorrRing, LaneMoments};
+use crate::observe::{Accum, CorrRing, LaneMoments, Path};
 use crate::rng::{LaneRng, Xoshiro256pp};
 use crate::state::LANES;
 use rayon::prelude::*;
@@ -252,14 +252,15 @@ pub fn run_kicked<const D: usize>(
                 .into(),
         ));
     }
-    if cfg.observe.paths > 0 || cfg.time_blocks > 1 {
+    if cfg.time_blocks > 1 {
         return Err(LangevinError::Incompatible(
-            "a kicked ensemble stores no paths and takes its errors from chunks: set paths = 0 and time_blocks = 1".into(),
+            "a kicked ensemble takes its errors from chunks of trajectories: set time_blocks = 1"
+                .into(),
         ));
     }
     let chunk = cfg.chunk_size();
     let n_chunks = cfg.particles.div_ceil(chunk);
-    let results: Vec<(Accum, Vec<f64>)> = (0..n_chunks)
+    let results: Vec<(Accum, Vec<f64>, Vec<Path>)> = (0..n_chunks)
         .into_par_iter()
         .map(|i| {
             let first = i * chunk;
@@ -272,16 +273,18 @@ pub fn run_kicked<const D: usize>(
     let mut total = Accum::new(&cfg.observe);
     let mut chunks = Vec::with_capacity(results.len());
     let mut final_velocities = Vec::new();
-    for (acc, f) in results {
+    let mut paths = Vec::new();
+    for (acc, f, p) in results {
         total.merge(&acc);
         chunks.push(acc);
         final_velocities.extend(f);
+        paths.extend(p);
     }
     Ok(Outcome {
         config: cfg.clone(),
         chunks,
         total,
-        paths: Vec::new(),
+        paths,
         final_velocities,
     })
 }
@@ -291,12 +294,13 @@ fn chunk_kicked<const D: usize>(
     k: &Kicks,
     first: usize,
     count: usize,
-) -> (Accum, Vec<f64>) {
+) -> (Accum, Vec<f64>, Vec<Path>) {
     let t = normal::tables();
     let o = &cfg.observe;
     let mut acc = Accum::new(o);
     let mut ring = CorrRing::<D>::new(o.corr_lags);
     let mut finals = Vec::new();
+    let mut paths: Vec<Path> = Vec::new();
     for g in (first..first + count).step_by(LANES) {
         let active = LANES.min(first + count - g);
         let mut rngs = LaneRng::streams(cfg.seed, g as u64);
@@ -306,6 +310,22 @@ fn chunk_kicked<const D: usize>(
             std::array::from_fn(|q| -lanes[q].uniform_open0().ln() / k.rate);
         let mut moments = LaneMoments::new(active);
         ring.reset();
+        let mut group_paths: Vec<Path> = (g..g + active)
+            .filter(|&i| i < o.paths)
+            .map(|index| Path {
+                index,
+                ..Default::default()
+            })
+            .collect();
+        let record = |paths: &mut Vec<Path>, s: &crate::state::Lanes<D>, step: usize| {
+            for p in paths.iter_mut() {
+                let q = p.index - g;
+                p.t.push(step as f64 * cfg.dt);
+                p.u.push(std::array::from_fn(|c| if c < D { s.u[c][q] } else { 0.0 }));
+                p.x.push(std::array::from_fn(|c| if c < D { s.x[c][q] } else { 0.0 }));
+            }
+        };
+        record(&mut group_paths, &s, 0);
         for step in 1..=cfg.burn_in + cfg.steps {
             for q in 0..LANES {
                 let mut u: [f64; D] = std::array::from_fn(|c| s.u[c][q]);
@@ -324,6 +344,9 @@ fn chunk_kicked<const D: usize>(
                     s.u[c][q] = u[c];
                     s.x[c][q] = x[c];
                 }
+            }
+            if !group_paths.is_empty() && step.is_multiple_of(o.path_every) {
+                record(&mut group_paths, &s, step);
             }
             if step > cfg.burn_in {
                 let m = step - cfg.burn_in;
@@ -346,8 +369,9 @@ fn chunk_kicked<const D: usize>(
                 finals.extend((0..D).map(|c| s.u[c][q]));
             }
         }
+        paths.extend(group_paths);
     }
-    (acc, finals)
+    (acc, finals, paths)
 }
 
 #[cfg(test)]

@@ -12,7 +12,9 @@ use granvdf_langevin::observe::ObserveConfig;
 use granvdf_langevin::scheme::SchemeKind;
 use serde::{Deserialize, Serialize};
 
-/// Thresholds of |dv_h| (sqrt(g d)) at which kicks are counted.
+/// Thresholds of |dv_h| (sqrt(g d)) at which kicks are counted. A threshold must stand above the
+/// friction of one lag, gamma_eff tau (0.05 to 0.075 in the letter's beds at tau = 0.05): the
+/// lowest one counts sliding frames too there, and is kept to show it.
 pub const KICK_THRESHOLDS: [f64; 4] = [0.05, 0.1, 0.2, 0.4];
 
 /// At most this many kick sizes are kept per threshold by default (a uniform random sample of
@@ -339,5 +341,62 @@ mod tests {
         // the mixture identity K = K_moving / phi_moving, up to the few slow movers below 0.02
         let mix = rare.flatness_moving / rare.moving_fraction;
         assert!((mix / rare.flatness - 1.0).abs() < 0.05, "{rare:?}");
+    }
+
+    /// A kicked Coulomb process of granvdf-langevin (rate 0.5, kicks of size 1, gamma 1), its
+    /// paths read as DEM frames 0.05 apart: the counter recovers the rate of frames with a kick,
+    /// (1 - exp(-lambda tau)) / tau, within 4 standard errors, and the size law (a kick of 1
+    /// give or take the friction of one lag, gamma tau = 0.05).
+    #[test]
+    fn a_kicked_process_gives_back_its_rate_and_kick_size() {
+        let (rate, tau) = (0.5, 0.05);
+        let cfg = EnsembleConfig {
+            dim: 2,
+            gamma: 1.0,
+            noise: 0.0,
+            dt: tau,
+            particles: 400,
+            steps: 4000,
+            burn_in: 0,
+            seed: 3,
+            init: Init::Fixed([0.0; 3]),
+            kicks: Some(Kicks {
+                rate,
+                size: KickSize::Fixed { size: 1.0 },
+            }),
+            observe: ObserveConfig {
+                paths: 400,
+                path_every: 1,
+                hist_bins: 8,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let out = run_free(&cfg, SchemeKind::Exact, &|_| {}).unwrap();
+        let frame = |k: usize| -> Vec<V3> {
+            out.paths
+                .iter()
+                .map(|p| V3::new(p.u[k][0], p.u[k][1], 0.0))
+                .collect()
+        };
+        let mut c = KickCounter::new();
+        for k in 1..=cfg.steps {
+            c.add(k / 200, &frame(k - 1), &frame(k), tau).unwrap();
+        }
+        let r = c.reports();
+        let at = |th: f64| r.iter().find(|x| x.threshold == th).unwrap();
+        let want = (1.0 - (-rate * tau).exp()) / tau;
+        let k = at(0.2);
+        assert!(
+            (k.rate - want).abs() < 4.0 * k.rate_err,
+            "{} ± {} against {want}",
+            k.rate,
+            k.rate_err
+        );
+        assert!((k.size_quantiles[1] - 1.0).abs() <= 0.05 + 1e-9, "{k:?}");
+        // thresholds above gamma tau agree; one at gamma tau (0.05 here) counts every frame of
+        // sliding as a kick: a threshold must stand above the friction of one lag
+        assert!((at(0.1).rate - at(0.4).rate).abs() < 4.0 * k.rate_err, "{r:?}");
+        assert!(at(0.05).rate > 5.0 * k.rate, "{r:?}");
     }
 }
