@@ -396,7 +396,10 @@ mod tests {
         assert!((k.size_quantiles[1] - 1.0).abs() <= 0.05 + 1e-9, "{k:?}");
         // thresholds above gamma tau agree; one at gamma tau (0.05 here) counts every frame of
         // sliding as a kick: a threshold must stand above the friction of one lag
-        assert!((at(0.1).rate - at(0.4).rate).abs() < 4.0 * k.rate_err, "{r:?}");
+        assert!(
+            (at(0.1).rate - at(0.4).rate).abs() < 4.0 * k.rate_err,
+            "{r:?}"
+        );
         assert!(at(0.05).rate > 5.0 * k.rate, "{r:?}");
     }
 }

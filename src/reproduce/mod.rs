@@ -582,7 +582,14 @@ fn structure_claims(r: &mut String, runs: &Path) -> Result {
                 let sk = |b: &[&crate::analysis::structure::SeriesRow]| {
                     b.iter().map(|r| r.s_k_min).sum::<f64>() / b.len() as f64
                 };
-                writeln!(r, "| correlations grow in free cooling (cooling row) | correlation length in the last quarter of the blocks > 1.2 x the first quarter's | {first:.2} d to {last:.2} d over {n} blocks (S(k_min) {:.2} to {:.2}) | {} |", sk(&cool[..q]), sk(&cool[n - q..]), yes(last > 1.2 * first))?;
+                let (s0, s1) = (sk(&cool[..q]), sk(&cool[n - q..]));
+                let holds = match (last > 1.2 * first, s1 > 1.2 * s0) {
+                    (true, true) => "yes, in velocity and density",
+                    (true, false) => "yes, in velocity",
+                    (false, true) => "yes, in density",
+                    (false, false) => "no",
+                };
+                writeln!(r, "| correlations grow in free cooling (cooling row) | the velocity correlation length or S(k_min) in the last quarter of the blocks > 1.2 x the first quarter's | correlation length {first:.2} d to {last:.2} d, S(k_min) {s0:.2} to {s1:.2}, over {n} blocks | {holds} |")?;
             } else {
                 writeln!(r, "| correlations grow in free cooling (cooling row) | - | too few blocks with a correlation length ({n}) | - |")?;
             }
