@@ -444,19 +444,10 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
         let mut s = initial::<D>(cfg, t, &mut rngs);
         let mut moments = LaneMoments::new(active);
         ring.reset();
-        let mut group_paths: Vec<Path> = (g..g + active)
-            .filter(|&i| i < o.paths)
-            .map(|index| Path {
-                index,
-                ..Default::default()
-            })
-            .collect();
+        let mut group_paths = Path::for_group(g, active, o.paths);
         let record_path = |paths: &mut Vec<Path>, s: &Lanes<D>, step: usize| {
             for p in paths.iter_mut() {
-                let k = p.index - g;
-                p.t.push(step as f64 * cfg.dt);
-                p.u.push(std::array::from_fn(|c| if c < D { s.u[c][k] } else { 0.0 }));
-                p.x.push(std::array::from_fn(|c| if c < D { s.x[c][k] } else { 0.0 }));
+                p.push_lane(s, p.index - g, step as f64 * cfg.dt);
             }
         };
         if !group_paths.is_empty() {

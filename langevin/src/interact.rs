@@ -426,19 +426,14 @@ pub fn run_interacting<const D: usize, S: Scheme, L: PairLaw, P: Potential<D>>(
     let active = |g: usize| LANES.min(n - g * LANES);
     let mut moments: Vec<LaneMoments> = (0..ng).map(|g| LaneMoments::new(active(g))).collect();
     let mut rings: Vec<CorrRing<D>> = (0..ng).map(|_| CorrRing::new(o.corr_lags)).collect();
-    let mut paths: Vec<Path> = (0..n.min(o.paths))
-        .map(|index| Path {
-            index,
-            ..Default::default()
-        })
-        .collect();
+    let mut paths = Path::for_group(0, n, o.paths);
     let record_path = |paths: &mut Vec<Path>, sys: &System<D>, step: usize| {
         for p in paths.iter_mut() {
-            let s = &sys.groups[p.index / LANES];
-            let k = p.index % LANES;
-            p.t.push(step as f64 * b.dt);
-            p.u.push(std::array::from_fn(|c| if c < D { s.u[c][k] } else { 0.0 }));
-            p.x.push(std::array::from_fn(|c| if c < D { s.x[c][k] } else { 0.0 }));
+            p.push_lane(
+                &sys.groups[p.index / LANES],
+                p.index % LANES,
+                step as f64 * b.dt,
+            );
         }
     };
     record_path(&mut paths, &sys, 0);

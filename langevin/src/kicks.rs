@@ -310,19 +310,10 @@ fn chunk_kicked<const D: usize>(
             std::array::from_fn(|q| -lanes[q].uniform_open0().ln() / k.rate);
         let mut moments = LaneMoments::new(active);
         ring.reset();
-        let mut group_paths: Vec<Path> = (g..g + active)
-            .filter(|&i| i < o.paths)
-            .map(|index| Path {
-                index,
-                ..Default::default()
-            })
-            .collect();
+        let mut group_paths = Path::for_group(g, active, o.paths);
         let record = |paths: &mut Vec<Path>, s: &crate::state::Lanes<D>, step: usize| {
             for p in paths.iter_mut() {
-                let q = p.index - g;
-                p.t.push(step as f64 * cfg.dt);
-                p.u.push(std::array::from_fn(|c| if c < D { s.u[c][q] } else { 0.0 }));
-                p.x.push(std::array::from_fn(|c| if c < D { s.x[c][q] } else { 0.0 }));
+                p.push_lane(s, p.index - g, step as f64 * cfg.dt);
             }
         };
         record(&mut group_paths, &s, 0);

@@ -277,3 +277,26 @@ pub struct Path {
     /// Positions, in \[u\]\[t\].
     pub x: Vec<[f64; 3]>,
 }
+
+impl Path {
+    /// Empty paths for the stored trajectories (index < `stored`) of the lane group starting at
+    /// trajectory `first` with `active` lanes.
+    pub(crate) fn for_group(first: usize, active: usize, stored: usize) -> Vec<Path> {
+        (first..first + active)
+            .filter(|&i| i < stored)
+            .map(|index| Path {
+                index,
+                ..Default::default()
+            })
+            .collect()
+    }
+
+    /// Appends lane `k` of `s` at time `t` (components padded to 3).
+    pub(crate) fn push_lane<const D: usize>(&mut self, s: &Lanes<D>, k: usize, t: f64) {
+        self.t.push(t);
+        self.u
+            .push(std::array::from_fn(|c| if c < D { s.u[c][k] } else { 0.0 }));
+        self.x
+            .push(std::array::from_fn(|c| if c < D { s.x[c][k] } else { 0.0 }));
+    }
+}

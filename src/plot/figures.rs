@@ -541,13 +541,10 @@ pub fn fig_density_maps(
     title: &str,
     maps: &[(String, usize, Vec<f64>)],
 ) -> Result<(), FigureError> {
-    let name = path.display().to_string();
     if maps.is_empty() || maps.iter().any(|m| m.1 == 0 || m.2.len() != m.1 * m.1) {
-        return Err(FigureError::Empty(name));
+        return Err(FigureError::Empty(path.display().to_string()));
     }
-    crate::plot::ensure_font();
     let size = (300 * maps.len() as u32 + 40, 380);
-    let tmp = path.with_extension("tmp.png");
     let colour = |d: f64| {
         let t = (d / 3.0).clamp(0.0, 1.0);
         // white -> steel blue -> near black
@@ -564,9 +561,7 @@ pub fn fig_density_maps(
         };
         RGBColor(r as u8, g as u8, b as u8)
     };
-    let draw = || -> Result<(), Box<dyn std::error::Error>> {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-        root.fill(&WHITE)?;
+    panel::render_with(path, size, |root| {
         let root = root.titled(title, ("sans-serif", 18))?;
         let areas = root.split_evenly((1, maps.len()));
         for (a, (label, m, d)) in areas.iter().zip(maps) {
@@ -587,13 +582,6 @@ pub fn fig_density_maps(
                 Rectangle::new([(i, j), (i + 1.0, j + 1.0)], colour(d[k]).filled())
             }))?;
         }
-        root.present()?;
         Ok(())
-    };
-    let fail = |message: String| FigureError::Draw {
-        path: name.clone(),
-        message,
-    };
-    draw().map_err(|e| fail(e.to_string()))?;
-    std::fs::rename(&tmp, path).map_err(|e| fail(e.to_string()))
+    })
 }

@@ -448,6 +448,22 @@ where
 
 /// Renders the panels side by side into `path` (size in pixels), through a temporary file.
 pub(super) fn render(path: &Path, size: (u32, u32), panels: &[Panel]) -> Result<(), FigureError> {
+    render_with(path, size, |root| {
+        let areas = root.split_evenly((1, panels.len().max(1)));
+        for (a, p) in areas.iter().zip(panels) {
+            draw_one(a, p)?;
+        }
+        Ok(())
+    })
+}
+
+/// A PNG of `size` pixels drawn by `draw` on a white canvas with the embedded font, written
+/// through a temporary file and renamed into `path` (no half-drawn figure is ever left there).
+pub(super) fn render_with(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> Result<(), Box<dyn std::error::Error>>,
+) -> Result<(), FigureError> {
     let name = path.display().to_string();
     if size.0 < 200 || size.1 < 150 {
         return Err(FigureError::TooSmall {
@@ -462,13 +478,10 @@ pub(super) fn render(path: &Path, size: (u32, u32), panels: &[Panel]) -> Result<
         .and_then(|s| s.to_str())
         .unwrap_or("figure");
     let tmp = path.with_file_name(format!(".{stem}.tmp.png"));
-    let draw = || -> Result<(), Box<dyn std::error::Error>> {
+    let run = || -> Result<(), Box<dyn std::error::Error>> {
         let root = BitMapBackend::new(&tmp, size).into_drawing_area();
         root.fill(&WHITE)?;
-        let areas = root.split_evenly((1, panels.len().max(1)));
-        for (a, p) in areas.iter().zip(panels) {
-            draw_one(a, p)?;
-        }
+        draw(&root)?;
         root.present()?;
         Ok(())
     };
@@ -476,7 +489,7 @@ pub(super) fn render(path: &Path, size: (u32, u32), panels: &[Panel]) -> Result<
         path: name.clone(),
         message,
     };
-    draw().map_err(|e| fail(e.to_string()))?;
+    run().map_err(|e| fail(e.to_string()))?;
     std::fs::rename(&tmp, path).map_err(|e| fail(e.to_string()))
 }
 

@@ -709,6 +709,15 @@ pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
         .collect()
 }
 
+/// A JSON value as a CSV cell: empty for null, strings without quotes.
+fn cell(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::Null => String::new(),
+        serde_json::Value::String(s) => s.clone(),
+        o => o.to_string(),
+    }
+}
+
 pub fn merge(dir: &Path) -> Result {
     let mut rows = Vec::new();
     let mut keys: Vec<String> = Vec::new();
@@ -736,13 +745,6 @@ pub fn merge(dir: &Path) -> Result {
             s,
         ));
     }
-    let cell = |v: &serde_json::Value| -> String {
-        match v {
-            serde_json::Value::Null => String::new(),
-            serde_json::Value::String(s) => s.clone(),
-            o => o.to_string(),
-        }
-    };
     let mut header: Vec<&str> = vec!["run", "base"];
     header.extend(keys.iter().map(String::as_str));
     header.extend(COLUMNS);
@@ -802,13 +804,6 @@ fn write_groups(dir: &Path, keys: &[String], groups: &[serde_json::Value]) -> Re
             format!("{q}_jk"),
         ]);
     }
-    let cell = |v: &serde_json::Value| -> String {
-        match v {
-            serde_json::Value::Null => String::new(),
-            serde_json::Value::String(s) => s.clone(),
-            o => o.to_string(),
-        }
-    };
     let lines: Vec<Vec<String>> = groups
         .iter()
         .map(|g| {
