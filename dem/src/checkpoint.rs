@@ -107,8 +107,8 @@ impl System {
                 w.v3(v);
             }
         }
-        for s in &self.slabs {
-            w.u32(s.wall_touch as u32);
+        for (s, &touch) in self.slabs.iter().zip(&self.wall_touch) {
+            w.u32(touch as u32);
             s.wall_xi.iter().for_each(|&v| w.v3(v));
             s.fix_id.iter().for_each(|&k| w.u32(k));
             s.fix_xi.iter().for_each(|&v| w.v3(v));
@@ -183,11 +183,9 @@ impl System {
                 v_prev: r.v3()?,
             };
         }
-        for s in self.slabs.iter_mut() {
-            let mut slab = Slab {
-                wall_touch: r.u32()? as u8,
-                ..Default::default()
-            };
+        for (s, touch) in self.slabs.iter_mut().zip(self.wall_touch.iter_mut()) {
+            *touch = r.u32()? as u8;
+            let mut slab = Slab::default();
             for v in slab.wall_xi.iter_mut() {
                 *v = r.v3()?;
             }

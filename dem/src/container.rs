@@ -164,6 +164,15 @@ impl Container {
         ]
     }
 
+    /// Whether a sphere of radius `r` at box-frame `(x, y, zb)` touches any wall: the smallest gap
+    /// below r, the same test as a positive [`Container::wall_overlaps`] in a third of the work.
+    #[inline(always)]
+    pub fn touches_a_wall(&self, x: Real, y: Real, zb: Real, r: Real) -> bool {
+        let gap = zb.min(x).min(self.lx - x).min(y).min(self.ly - y);
+        let gap = self.height.map_or(gap, |h| gap.min(h - zb));
+        r > gap
+    }
+
     /// Checks the geometry.
     pub fn validate(&self) -> Result<(), DemError> {
         for (k, v) in [("box.lx", self.lx), ("box.ly", self.ly)] {

@@ -159,11 +159,12 @@ pub(crate) fn particle_forces(
     b: &Body,
     pr: &Props,
     slab: &mut Slab,
+    touch: &mut u8,
 ) -> (V3, V3, u64) {
     let (mut f, mut tq) = pair_sums(c, i, V3::new(0.0, 0.0, -pr.m * c.gravity));
     let vw = V3::new(0.0, 0.0, c.vc);
     let zb = b.x.z - c.zc;
-    (f, tq) = wall_forces(c, b, pr, zb, vw, slab, f, tq);
+    (f, tq) = wall_forces(c, b, pr, zb, vw, slab, touch, f, tq);
     match c.fixed {
         Some(fl) => fixed_forces(c, fl, i, b, pr, zb, vw, slab, f, tq),
         None => (f, tq, 0),
@@ -199,12 +200,17 @@ fn wall_forces(
     zb: f64,
     vw: V3,
     slab: &mut Slab,
+    touch: &mut u8,
     mut f: V3,
     mut tq: V3,
 ) -> (V3, V3) {
+    // a free sphere away from the walls (the common case) costs one test
+    if !c.container.touches_a_wall(b.x.x, b.x.y, zb, pr.r) && *touch == 0 {
+        return (f, tq);
+    }
     let deltas = c.container.wall_overlaps(b.x.x, b.x.y, zb, pr.r);
     let touching = deltas.iter().fold(0u8, |m, &d| (m << 1) | (d > 0.0) as u8);
-    if touching != 0 || slab.wall_touch != 0 {
+    {
         for k in 0..WALLS {
             let xi = &mut slab.wall_xi[k];
             if deltas[k] > 0.0 {
@@ -230,7 +236,7 @@ fn wall_forces(
                 *xi = V3::ZERO;
             }
         }
-        slab.wall_touch = touching;
+        *touch = touching;
     }
     (f, tq)
 }

@@ -2,6 +2,7 @@
 //! spheres in the box frame (they never move relative to the box, so it is built once).
 
 use crate::math::{Real, V3};
+use rayon::prelude::*;
 
 /// Sorted candidate pairs (i < j, lexicographic) of mobile spheres closer than r_i + r_j + skin.
 pub fn build_pairs(
@@ -61,45 +62,64 @@ pub fn build_pairs(
         members[fill[k] as usize] = i as u32;
         fill[k] += 1;
     }
-    let mut js: Vec<u32> = Vec::new();
-    for i in 0..n {
-        let q = cell_of(&x[i]);
-        js.clear();
-        for dz in -1i64..=1 {
-            let cz = q[2] as i64 + dz;
-            if cz < 0 || cz >= dims[2] as i64 {
-                continue;
-            }
-            for dy in -1i64..=1 {
-                let cy = q[1] as i64 + dy;
-                if cy < 0 || cy >= dims[1] as i64 {
+    // each chunk of spheres lists its pairs apart (in parallel for a large cloud), joined in order
+    let chunk = n.div_ceil(CHUNKS).max(MIN_CHUNK);
+    let list_chunk = |c0: usize| -> (Vec<u32>, Vec<u32>) {
+        let (mut ci, mut cj) = (Vec::new(), Vec::new());
+        let mut js: Vec<u32> = Vec::new();
+        for i in c0..(c0 + chunk).min(n) {
+            let q = cell_of(&x[i]);
+            js.clear();
+            for dz in -1i64..=1 {
+                let cz = q[2] as i64 + dz;
+                if cz < 0 || cz >= dims[2] as i64 {
                     continue;
                 }
-                for dx in -1i64..=1 {
-                    let cx = q[0] as i64 + dx;
-                    if cx < 0 || cx >= dims[0] as i64 {
+                for dy in -1i64..=1 {
+                    let cy = q[1] as i64 + dy;
+                    if cy < 0 || cy >= dims[1] as i64 {
                         continue;
                     }
-                    let k = flat([cx as usize, cy as usize, cz as usize]);
-                    for &j in &members[start[k] as usize..start[k + 1] as usize] {
-                        if (j as usize) <= i {
+                    for dx in -1i64..=1 {
+                        let cx = q[0] as i64 + dx;
+                        if cx < 0 || cx >= dims[0] as i64 {
                             continue;
                         }
-                        let r = radius[i] + radius[j as usize] + skin;
-                        if (x[i] - x[j as usize]).norm2() < r * r {
-                            js.push(j);
+                        let k = flat([cx as usize, cy as usize, cz as usize]);
+                        for &j in &members[start[k] as usize..start[k + 1] as usize] {
+                            if (j as usize) <= i {
+                                continue;
+                            }
+                            let r = radius[i] + radius[j as usize] + skin;
+                            if (x[i] - x[j as usize]).norm2() < r * r {
+                                js.push(j);
+                            }
                         }
                     }
                 }
             }
+            js.sort_unstable();
+            ci.extend(std::iter::repeat_n(i as u32, js.len()));
+            cj.extend_from_slice(&js);
         }
-        js.sort_unstable();
-        for &j in &js {
-            out_i.push(i as u32);
-            out_j.push(j);
-        }
+        (ci, cj)
+    };
+    let starts: Vec<usize> = (0..n).step_by(chunk).collect();
+    let parts: Vec<(Vec<u32>, Vec<u32>)> = if starts.len() > 1 {
+        starts.into_par_iter().map(list_chunk).collect()
+    } else {
+        starts.into_iter().map(list_chunk).collect()
+    };
+    for (ci, cj) in parts {
+        out_i.extend_from_slice(&ci);
+        out_j.extend_from_slice(&cj);
     }
 }
+
+/// Chunks a neighbour search is cut into (so that it runs on any thread count the same way), and
+/// the fewest spheres in a chunk (below, a chunk costs more to hand out than to compute).
+pub(crate) const CHUNKS: usize = 16;
+pub(crate) const MIN_CHUNK: usize = 256;
 
 /// One fixed sphere as stored in a grid column: box-frame centre, radius, index.
 #[derive(Clone, Copy, Debug)]

@@ -113,20 +113,21 @@ impl System {
     /// given team, and every value does not depend on which thread computed it.
     fn ab2_block(&mut self, n: u64) -> u64 {
         let threads = team_size(self.bodies.len());
+        // the spheres split by their work (contacts listed, fixed candidates), each pair given
+        // to the thread of its first sphere, so that a thread mostly reads what it wrote
+        let bounds = self.work_split(threads);
         let lim = 0.25 * self.cfg.skin * self.cfg.skin;
         let (nb, np) = (self.bodies.len(), self.pairs.xi.len());
         let shared = Shared {
             bodies: self.bodies.as_mut_ptr(),
             slabs: self.slabs.as_mut_ptr(),
+            touch: self.wall_touch.as_mut_ptr(),
             xi: self.pairs.xi.as_mut_ptr(),
             out: self.pair_out.as_mut_ptr(),
         };
         let (cfg, props, pairs) = (&self.cfg, &self.props[..], &self.pairs);
         let fixed = self.sgrid.as_ref().map(|_| &self.fixed_list);
         let (rot, dt, steps0, started) = (self.rotation, cfg.dt, self.steps, self.started);
-        // the spheres split by their work (contacts listed, fixed candidates), each pair given
-        // to the thread of its first sphere, so that a thread mostly reads what it wrote
-        let bounds = self.work_split(threads);
         let owned: Vec<Vec<u32>> = if threads == 1 {
             vec![(0..np as u32).collect()]
         } else {
@@ -141,14 +142,15 @@ impl System {
             v
         };
         let barrier = SpinBarrier::new(threads);
-        let slots: Vec<[AtomicU64; 2]> = (0..threads)
-            .map(|_| [AtomicU64::new(0), AtomicU64::new(0)])
-            .collect();
+        let slots: Vec<Slot> = (0..threads).map(|_| Slot::default()).collect();
+        let timed = threads > 1;
         let body = |k: usize| -> (u64, u64, Real) {
             let sh = &shared;
             let br = bounds[k]..bounds[k + 1];
             let (mut done, mut over_total, mut d2_all) = (0u64, 0u64, 0.0);
+            let mut busy = std::time::Duration::ZERO;
             while done < n {
+                let t_pair = timed.then(std::time::Instant::now);
                 let step = steps0 + done;
                 let t = step as Real * dt;
                 // pair stage: this thread's pairs, reading every sphere
@@ -172,7 +174,11 @@ impl System {
                         );
                     }
                 }
+                if let Some(t0) = t_pair {
+                    busy += t0.elapsed();
+                }
                 barrier.wait();
+                let t_part = timed.then(std::time::Instant::now);
                 // particle stage: this thread's spheres, reading every pair output
                 let (zc, vc) = cfg.container.drive.at(t);
                 let zn = cfg.container.drive.at((step + 1) as Real * dt).0;
@@ -184,22 +190,31 @@ impl System {
                 };
                 let (mut over, mut d2) = (0u64, 0.0 as Real);
                 for i in br.clone() {
-                    // SAFETY: sphere i and its slab belong to this thread's range alone.
-                    let (b, slab) = unsafe { (&mut *sh.bodies.add(i), &mut *sh.slabs.add(i)) };
+                    // SAFETY: sphere i, its slab and wall mask belong to this thread's range alone.
+                    let (b, slab, touch) = unsafe {
+                        (
+                            &mut *sh.bodies.add(i),
+                            &mut *sh.slabs.add(i),
+                            &mut *sh.touch.add(i),
+                        )
+                    };
                     let pr = &props[i];
-                    let (f, tq, o) = particle_forces(&ctx, i, b, pr, slab);
+                    let (f, tq, o) = particle_forces(&ctx, i, b, pr, slab, touch);
                     apply(u, b, f * pr.inv_m, tq * pr.inv_i, dt, rot);
                     over += o;
                     d2 = d2.max(disp2(b, &pairs.x_ref[i], zn));
                 }
-                slots[k][0].store(over, Ordering::Relaxed);
-                slots[k][1].store(d2.to_bits(), Ordering::Relaxed);
+                if let Some(t0) = t_part {
+                    busy += t0.elapsed();
+                }
+                slots[k].over.store(over, Ordering::Relaxed);
+                slots[k].d2.store(d2.to_bits(), Ordering::Relaxed);
                 barrier.wait();
                 // every thread reduces the same slots the same way, so all stop together
                 let mut d2_max: Real = 0.0;
                 for s in &slots {
-                    over_total += s[0].load(Ordering::Relaxed);
-                    d2_max = d2_max.max(Real::from_bits(s[1].load(Ordering::Relaxed)));
+                    over_total += s.over.load(Ordering::Relaxed);
+                    d2_max = d2_max.max(Real::from_bits(s.d2.load(Ordering::Relaxed)));
                 }
                 d2_all = d2_max;
                 done += 1;
@@ -207,21 +222,50 @@ impl System {
                     break;
                 }
             }
+            slots[k]
+                .busy_ns
+                .store(busy.as_nanos() as u64, Ordering::Relaxed);
             (done, over_total, d2_all)
         };
         let (done, over, d2) = run_team(threads, body);
+        if timed {
+            let busy: Vec<f64> = slots
+                .iter()
+                .map(|s| s.busy_ns.load(Ordering::Relaxed) as f64)
+                .collect();
+            self.rebalance(&busy);
+        }
         self.counters.fixed_slot_overflows += over;
         self.max_disp2 = Some(d2);
         self.finish_steps(done);
         done
     }
 
-    /// Sphere bounds of `threads` contiguous ranges of about equal work: a sphere weighs 4 plus
-    /// its listed pair contacts plus twice its fixed-sphere candidates.
-    fn work_split(&self, threads: usize) -> Vec<usize> {
+    /// Moves the team's shares toward equal busy times: a thread that was busy longer than the
+    /// others for its share of the weight gets less of it (halfway to the balance, each block).
+    fn rebalance(&mut self, busy: &[f64]) {
+        let share = &mut self.team_share;
+        if share.len() != busy.len() || busy.iter().any(|&b| b <= 0.0) {
+            return;
+        }
+        // a thread's speed is its share over its busy time; the balanced share follows the speed
+        let speed: Vec<f64> = share.iter().zip(busy).map(|(s, b)| s / b).collect();
+        let total: f64 = speed.iter().sum();
+        for (s, v) in share.iter_mut().zip(&speed) {
+            *s = 0.5 * *s + 0.5 * v / total;
+        }
+    }
+
+    /// Sphere bounds of `threads` contiguous ranges carrying the team's shares of the work (equal
+    /// at first): a sphere weighs 4 plus its listed pair contacts plus twice its fixed-sphere
+    /// candidates.
+    fn work_split(&mut self, threads: usize) -> Vec<usize> {
         let nb = self.bodies.len();
         if threads == 1 {
             return vec![0, nb];
+        }
+        if self.team_share.len() != threads {
+            self.team_share = vec![1.0 / threads as f64; threads];
         }
         let fixed = self.sgrid.as_ref().map(|_| &self.fixed_list);
         let w = |i: usize| -> u64 {
@@ -229,13 +273,21 @@ impl System {
             let f = fixed.map_or(0, |fl| (fl.start[i + 1] - fl.start[i]) as u64);
             4 + p + 2 * f
         };
-        let total: u64 = (0..nb).map(w).sum();
+        let total = (0..nb).map(w).sum::<u64>() as f64;
+        let mut cut = 0.0;
+        let cuts: Vec<f64> = self.team_share[..threads - 1]
+            .iter()
+            .map(|s| {
+                cut += s * total;
+                cut
+            })
+            .collect();
         let mut bounds = vec![0];
         let mut acc = 0u64;
         for i in 0..nb {
             acc += w(i);
-            let k = bounds.len() as u64;
-            if k < threads as u64 && acc * threads as u64 >= k * total {
+            let k = bounds.len();
+            if k < threads && acc as f64 >= cuts[k - 1] {
                 bounds.push(i + 1);
             }
         }
@@ -323,18 +375,22 @@ impl System {
             rot,
         );
         let x_ref = &self.pairs.x_ref;
-        let work =
-            |(i, ((b, pr), slab)): (usize, ((&mut Body, &Props), &mut Slab))| -> (u64, Real) {
-                let (f, tq, over) = particle_forces(&ctx, i, b, pr, slab);
-                apply(u, b, f * pr.inv_m, tq * pr.inv_i, dt, rot);
-                (over, zn.map_or(0.0, |z| disp2(b, &x_ref[i], z)))
-            };
+        type Item<'a> = (
+            usize,
+            (((&'a mut Body, &'a Props), &'a mut Slab), &'a mut u8),
+        );
+        let work = |(i, (((b, pr), slab), touch)): Item| -> (u64, Real) {
+            let (f, tq, over) = particle_forces(&ctx, i, b, pr, slab, touch);
+            apply(u, b, f * pr.inv_m, tq * pr.inv_i, dt, rot);
+            (over, zn.map_or(0.0, |z| disp2(b, &x_ref[i], z)))
+        };
         let merge = |a: (u64, Real), b: (u64, Real)| (a.0 + b.0, a.1.max(b.1));
         let (over, d2) = if self.bodies.len() >= PAR_MIN {
             self.bodies
                 .par_iter_mut()
                 .zip(self.props.par_iter())
                 .zip(self.slabs.par_iter_mut())
+                .zip(self.wall_touch.par_iter_mut())
                 .enumerate()
                 .with_min_len(128)
                 .map(work)
@@ -344,6 +400,7 @@ impl System {
                 .iter_mut()
                 .zip(self.props.iter())
                 .zip(self.slabs.iter_mut())
+                .zip(self.wall_touch.iter_mut())
                 .enumerate()
                 .map(work)
                 .fold((0, 0.0), merge)
@@ -359,10 +416,21 @@ fn disp2(b: &Body, r: &V3, zc: Real) -> Real {
     (b.x - V3::new(r.x, r.y, r.z + zc)).norm2()
 }
 
+/// What a team thread reports after a step (the reduction) and after its block (its busy time),
+/// alone on its cache lines.
+#[derive(Default)]
+#[repr(align(128))]
+struct Slot {
+    over: AtomicU64,
+    d2: AtomicU64,
+    busy_ns: AtomicU64,
+}
+
 /// The arrays the team writes, each element by one thread in a stage (see `ab2_block`).
 struct Shared {
     bodies: *mut Body,
     slabs: *mut Slab,
+    touch: *mut u8,
     xi: *mut V3,
     out: *mut [V3; 3],
 }

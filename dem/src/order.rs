@@ -38,6 +38,7 @@ impl System {
         self.bodies = (0..n).map(|k| self.bodies[take(k)]).collect();
         self.props = (0..n).map(|k| self.props[take(k)]).collect();
         self.slabs = (0..n).map(|k| self.slabs[take(k)]).collect();
+        self.wall_touch = (0..n).map(|k| self.wall_touch[take(k)]).collect();
         self.ids = order.iter().map(|o| o.1).collect();
         for (s, &id) in self.ids.iter().enumerate() {
             self.slot_of[id as usize] = s as u32;

@@ -47,8 +47,6 @@ impl Props {
 /// Tangential springs of one mobile sphere's contacts with the walls and fixed spheres.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Slab {
-    /// Bit mask of the walls touched at the last evaluation (bit 5 - k for wall k).
-    pub wall_touch: u8,
     pub wall_xi: [V3; WALLS],
     pub fix_id: [u32; FIXED_SLOTS],
     pub fix_xi: [V3; FIXED_SLOTS],
@@ -57,7 +55,6 @@ pub struct Slab {
 impl Default for Slab {
     fn default() -> Self {
         Slab {
-            wall_touch: 0,
             wall_xi: [V3::ZERO; WALLS],
             fix_id: [NO_FIXED; FIXED_SLOTS],
             fix_xi: [V3::ZERO; FIXED_SLOTS],

@@ -3,9 +3,10 @@
 use crate::contact::ContactParams;
 use crate::container::Container;
 use crate::error::DemError;
-use crate::grid::{build_pairs, StaticGrid};
+use crate::grid::{build_pairs, FixedEntry, StaticGrid, CHUNKS, MIN_CHUNK};
 use crate::math::{Real, V3};
 use crate::state::{Body, FixedList, PairList, Props, Slab};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Time-integration scheme.
@@ -112,6 +113,9 @@ pub struct System {
     pub(crate) bodies: Vec<Body>,
     pub(crate) props: Vec<Props>,
     pub(crate) slabs: Vec<Slab>,
+    /// Per sphere, the bit mask of the walls touched at the last evaluation (bit 5 - k for wall
+    /// k), apart from the slabs so that a free sphere reads one byte, not a slab's cache line.
+    pub(crate) wall_touch: Vec<u8>,
     pub(crate) pairs: PairList,
     pub(crate) pair_out: Vec<[V3; 3]>,
     pub(crate) fixed: Vec<FixedSphere>,
@@ -128,6 +132,9 @@ pub struct System {
     /// Largest squared box-frame displacement from the list positions, measured by the last pass
     /// for the next list check (None: compute it there).
     pub(crate) max_disp2: Option<Real>,
+    /// Each team thread's share of the work weight in the next block, from the busy times it
+    /// measured (equal at first): it moves only who computes what, never a result.
+    pub(crate) team_share: Vec<f64>,
 }
 
 /// The family with the shortest collision time for the smallest mass: its name, its parameters
@@ -278,6 +285,7 @@ impl System {
         let mut sys = System {
             cfg,
             slabs: vec![Slab::default(); bodies.len()],
+            wall_touch: vec![0; bodies.len()],
             bodies,
             props,
             pairs: PairList::default(),
@@ -293,6 +301,7 @@ impl System {
             ids: (0..spheres.len() as u32).collect(),
             slot_of: (0..spheres.len() as u32).collect(),
             max_disp2: None,
+            team_share: Vec::new(),
         };
         sys.check_overlaps()?;
         sys.rebuild_pairs();
@@ -382,18 +391,42 @@ impl System {
     pub(crate) fn rebuild_fixed_list(&mut self) {
         let Some(g) = &self.sgrid else { return };
         let skin = self.cfg.skin;
+        let (x_ref, props) = (&self.pairs.x_ref, &self.props);
+        let n = x_ref.len();
+        // by chunks of spheres (in parallel for many), joined in order
+        let chunk = n.div_ceil(CHUNKS).max(MIN_CHUNK);
+        let list_chunk = |c0: usize| -> (Vec<u32>, Vec<FixedEntry>) {
+            let (mut counts, mut entries) = (Vec::with_capacity(chunk), Vec::new());
+            for i in c0..(c0 + chunk).min(n) {
+                let (pb, r) = (x_ref[i], props[i].r);
+                let before = entries.len();
+                g.for_candidates(pb, r + skin, |e| {
+                    let reach = r + e.r + skin;
+                    if (pb - V3::new(e.x, e.y, e.z)).norm2() < reach * reach {
+                        entries.push(*e);
+                    }
+                });
+                counts.push((entries.len() - before) as u32);
+            }
+            (counts, entries)
+        };
+        let starts: Vec<usize> = (0..n).step_by(chunk).collect();
+        let parts: Vec<(Vec<u32>, Vec<FixedEntry>)> = if starts.len() > 1 {
+            starts.into_par_iter().map(list_chunk).collect()
+        } else {
+            starts.into_iter().map(list_chunk).collect()
+        };
         let fl = &mut self.fixed_list;
         fl.start.clear();
         fl.entries.clear();
         fl.start.push(0);
-        for (pb, pr) in self.pairs.x_ref.iter().zip(&self.props) {
-            g.for_candidates(*pb, pr.r + skin, |e| {
-                let reach = pr.r + e.r + skin;
-                if (*pb - V3::new(e.x, e.y, e.z)).norm2() < reach * reach {
-                    fl.entries.push(*e);
-                }
-            });
-            fl.start.push(fl.entries.len() as u32);
+        for (counts, entries) in parts {
+            let mut at = fl.entries.len() as u32;
+            for c in counts {
+                at += c;
+                fl.start.push(at);
+            }
+            fl.entries.extend_from_slice(&entries);
         }
     }
 

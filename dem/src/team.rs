@@ -9,16 +9,28 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 /// lasts microseconds, less than a futex wake-up on a virtual machine.
 pub(crate) struct SpinBarrier {
     n: usize,
-    count: AtomicUsize,
-    generation: AtomicUsize,
+    count: Padded,
+    generation: Padded,
+}
+
+/// An atomic alone on its cache lines, so that the threads spinning on the generation do not
+/// steal the line of the count from the thread that arrives (two lines: adjacent-line prefetch).
+#[repr(align(128))]
+struct Padded(AtomicUsize);
+
+impl std::ops::Deref for Padded {
+    type Target = AtomicUsize;
+    fn deref(&self) -> &AtomicUsize {
+        &self.0
+    }
 }
 
 impl SpinBarrier {
     pub fn new(n: usize) -> Self {
         SpinBarrier {
             n,
-            count: AtomicUsize::new(0),
-            generation: AtomicUsize::new(0),
+            count: Padded(AtomicUsize::new(0)),
+            generation: Padded(AtomicUsize::new(0)),
         }
     }
 
