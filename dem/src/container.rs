@@ -2,7 +2,7 @@
 //! moved rigidly (with the fixed spheres) along z by a prescribed drive z_c(t).
 
 use crate::error::DemError;
-use crate::math::{Real, V3};
+use crate::math::{min_fast, Real, V3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -168,8 +168,11 @@ impl Container {
     /// below r, the same test as a positive [`Container::wall_overlaps`] in a third of the work.
     #[inline(always)]
     pub fn touches_a_wall(&self, x: Real, y: Real, zb: Real, r: Real) -> bool {
-        let gap = zb.min(x).min(self.lx - x).min(y).min(self.ly - y);
-        let gap = self.height.map_or(gap, |h| gap.min(h - zb));
+        let gap = min_fast(
+            min_fast(min_fast(zb, x), self.lx - x),
+            min_fast(y, self.ly - y),
+        );
+        let gap = self.height.map_or(gap, |h| min_fast(gap, h - zb));
         r > gap
     }
 

@@ -2,7 +2,7 @@
 //! Verlet, each as stages over the dense arrays (pair forces, then one pass per particle).
 
 use crate::forces::{pair_force, pair_stage, particle_forces, ParticleCtx, PAR_MIN};
-use crate::math::{Real, V3};
+use crate::math::{max_fast, Real, V3};
 use crate::state::{Body, Props, Slab};
 use crate::system::{Scheme, System};
 use crate::team::{run_team, team_size, SpinBarrier};
@@ -202,7 +202,7 @@ impl System {
                     let (f, tq, o) = particle_forces(&ctx, i, b, pr, slab, touch);
                     apply(u, b, f * pr.inv_m, tq * pr.inv_i, dt, rot);
                     over += o;
-                    d2 = d2.max(disp2(b, &pairs.x_ref[i], zn));
+                    d2 = max_fast(d2, disp2(b, &pairs.x_ref[i], zn));
                 }
                 if let Some(t0) = t_part {
                     busy += t0.elapsed();

@@ -6,6 +6,27 @@ use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 /// The scalar type of the engine.
 pub type Real = f64;
 
+/// The smaller of a and b in one instruction (minsd), for the hot loop: unlike `f64::min` it
+/// does not look for NaN (a NaN `b` gives `a`; a NaN sphere is the health check's business).
+#[inline(always)]
+pub fn min_fast(a: Real, b: Real) -> Real {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
+
+/// The larger of a and b in one instruction (maxsd); a NaN `b` gives `a`, as `f64::max` does.
+#[inline(always)]
+pub fn max_fast(a: Real, b: Real) -> Real {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
 /// A 3-vector (x, y, z); z is vertical (gravity along -z).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct V3 {
