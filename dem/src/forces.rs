@@ -210,34 +210,37 @@ fn wall_forces(
     }
     let deltas = c.container.wall_overlaps(b.x.x, b.x.y, zb, pr.r);
     let touching = deltas.iter().fold(0u8, |m, &d| (m << 1) | (d > 0.0) as u8);
-    {
-        for k in 0..WALLS {
-            let xi = &mut slab.wall_xi[k];
-            if deltas[k] > 0.0 {
-                let p = match k {
-                    k if k == Wall::Bottom as usize => &c.fam.bottom,
-                    k if k == Wall::Top as usize => &c.fam.top,
-                    _ => &c.fam.side,
-                };
-                let (df, dt) = immobile_contact(
-                    p,
-                    b,
-                    pr,
-                    WALL_NORMALS[k],
-                    deltas[k],
-                    vw,
-                    xi,
-                    c.dt_hist,
-                    c.rot,
-                );
-                f += df;
-                tq += dt;
-            } else {
-                *xi = V3::ZERO;
-            }
+    // only the walls touched now or at the last evaluation: the others' springs are already 0
+    let active = touching | *touch;
+    for k in 0..WALLS {
+        if active & (1 << (WALLS - 1 - k)) == 0 {
+            continue;
         }
-        *touch = touching;
+        let xi = &mut slab.wall_xi[k];
+        if deltas[k] > 0.0 {
+            let p = match k {
+                k if k == Wall::Bottom as usize => &c.fam.bottom,
+                k if k == Wall::Top as usize => &c.fam.top,
+                _ => &c.fam.side,
+            };
+            let (df, dt) = immobile_contact(
+                p,
+                b,
+                pr,
+                WALL_NORMALS[k],
+                deltas[k],
+                vw,
+                xi,
+                c.dt_hist,
+                c.rot,
+            );
+            f += df;
+            tq += dt;
+        } else {
+            *xi = V3::ZERO;
+        }
     }
+    *touch = touching;
     (f, tq)
 }
 

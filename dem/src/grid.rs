@@ -2,7 +2,7 @@
 //! spheres in the box frame (they never move relative to the box, so it is built once).
 
 use crate::math::{Real, V3};
-use rayon::prelude::*;
+use crate::team::{map_chunks, team_size};
 
 /// Sorted candidate pairs (i < j, lexicographic) of mobile spheres closer than r_i + r_j + skin.
 pub fn build_pairs(
@@ -104,12 +104,7 @@ pub fn build_pairs(
         }
         (ci, cj)
     };
-    let starts: Vec<usize> = (0..n).step_by(chunk).collect();
-    let parts: Vec<(Vec<u32>, Vec<u32>)> = if starts.len() > 1 {
-        starts.into_par_iter().map(list_chunk).collect()
-    } else {
-        starts.into_iter().map(list_chunk).collect()
-    };
+    let parts = map_chunks(team_size(n), n.div_ceil(chunk), |c| list_chunk(c * chunk));
     for (ci, cj) in parts {
         out_i.extend_from_slice(&ci);
         out_j.extend_from_slice(&cj);

@@ -6,7 +6,7 @@ use crate::error::DemError;
 use crate::grid::{build_pairs, FixedEntry, StaticGrid, CHUNKS, MIN_CHUNK};
 use crate::math::{Real, V3};
 use crate::state::{Body, FixedList, PairList, Props, Slab};
-use rayon::prelude::*;
+use crate::team::{map_chunks, team_size};
 use serde::{Deserialize, Serialize};
 
 /// Time-integration scheme.
@@ -410,12 +410,7 @@ impl System {
             }
             (counts, entries)
         };
-        let starts: Vec<usize> = (0..n).step_by(chunk).collect();
-        let parts: Vec<(Vec<u32>, Vec<FixedEntry>)> = if starts.len() > 1 {
-            starts.into_par_iter().map(list_chunk).collect()
-        } else {
-            starts.into_iter().map(list_chunk).collect()
-        };
+        let parts = map_chunks(team_size(n), n.div_ceil(chunk), |c| list_chunk(c * chunk));
         let fl = &mut self.fixed_list;
         fl.start.clear();
         fl.entries.clear();

@@ -1,7 +1,9 @@
 //! A team of threads for a block of time steps: one parallel region per block (between list
-//! rebuilds) instead of a fork-join per pass, the stages separated by a spinning barrier. Each
-//! thread owns a fixed contiguous range of spheres (split by their work) and their pairs, so the result does not depend on the
-//! thread count: every pair and every sphere is computed by the same code from the same inputs.
+//! rebuilds) instead of a fork-join per pass, the stages separated by a spinning barrier, on
+//! workers that persist from block to block (and also build the lists' chunks). Each thread owns
+//! a contiguous range of spheres (split by their work) and their pairs, so the result does not
+//! depend on the thread count: every pair and every sphere is computed by the same code from the
+//! same inputs.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -69,25 +71,200 @@ pub(crate) fn team_size(spheres: usize) -> usize {
         .max(1)
 }
 
-/// Runs `body(k)` for k = 0..threads, k = 0 on the calling thread, the others on scoped threads;
-/// returns thread 0's value.
+/// Runs `body(k)` for k = 0..threads, k = 0 on the calling thread, the others on the calling
+/// thread's persistent team (started on first use, kept for the next block: a thread start costs
+/// about 100 us on this kind of machine, as much as ten steps of a 1000-sphere bed); returns
+/// thread 0's value. Every `body(k)` runs at the same time as the others, so they may wait for
+/// each other at a [`SpinBarrier`].
 pub(crate) fn run_team<R: Send>(threads: usize, body: impl Fn(usize) -> R + Sync) -> R {
     if threads == 1 {
         return body(0);
     }
-    std::thread::scope(|s| {
-        let others: Vec<_> = (1..threads)
+    TEAM.with(|cell| {
+        let mut team = cell.borrow_mut();
+        if team.as_ref().is_none_or(|t| t.workers.len() + 1 != threads) {
+            *team = None; // the old team stops and is joined first
+            *team = Some(Team::start(threads));
+        }
+        team.as_ref().expect("started").run(&body)
+    })
+}
+
+/// `f(c)` for the chunks c = 0..chunks, on a team of `threads` (thread k takes the chunks
+/// k, k + threads, ...), in chunk order: the same values for any thread count.
+pub(crate) fn map_chunks<T: Send>(
+    threads: usize,
+    chunks: usize,
+    f: impl Fn(usize) -> T + Sync,
+) -> Vec<T> {
+    let threads = threads.clamp(1, chunks.max(1));
+    if threads == 1 {
+        return (0..chunks).map(f).collect();
+    }
+    let out: Vec<std::sync::Mutex<Option<T>>> =
+        (0..chunks).map(|_| std::sync::Mutex::new(None)).collect();
+    run_team(threads, |k| {
+        for c in (k..chunks).step_by(threads) {
+            *out[c].lock().expect("chunk lock") = Some(f(c));
+        }
+    });
+    out.into_iter()
+        .map(|m| {
+            m.into_inner()
+                .expect("chunk lock")
+                .expect("every chunk ran")
+        })
+        .collect()
+}
+
+thread_local! {
+    /// The team of the calling thread (each caller its own: two runs on two threads never
+    /// share workers, so neither can wait on the other's).
+    static TEAM: std::cell::RefCell<Option<Team>> = const { std::cell::RefCell::new(None) };
+}
+
+/// A job as the workers see it: the caller's closure with its lifetime erased.
+type Job = *const (dyn Fn(usize) + Sync);
+
+/// Workers 1..n of a team, waiting for a job: they spin a little after each job (the next
+/// block follows within a list rebuild), then sleep on a condition variable.
+struct Team {
+    shared: std::sync::Arc<Shared>,
+    workers: Vec<std::thread::JoinHandle<()>>,
+}
+
+struct Shared {
+    /// The current job; written by the caller before it bumps `generation`.
+    job: std::sync::Mutex<Option<SendJob>>,
+    generation: Padded,
+    done: Padded,
+    panicked: std::sync::atomic::AtomicBool,
+    stop: std::sync::atomic::AtomicBool,
+    sleep: std::sync::Condvar,
+}
+
+#[derive(Clone, Copy)]
+struct SendJob(Job);
+// SAFETY: the job is a `Sync` closure that the caller keeps alive until every worker is done.
+unsafe impl Send for SendJob {}
+
+/// Spins of a worker waiting for its next job before it sleeps (about a millisecond: the
+/// first 2000 pause, the others yield the core).
+const IDLE_SPINS: u32 = 5_000;
+
+impl Team {
+    fn start(threads: usize) -> Team {
+        let shared = std::sync::Arc::new(Shared {
+            job: std::sync::Mutex::new(None),
+            generation: Padded(AtomicUsize::new(0)),
+            done: Padded(AtomicUsize::new(0)),
+            panicked: std::sync::atomic::AtomicBool::new(false),
+            stop: std::sync::atomic::AtomicBool::new(false),
+            sleep: std::sync::Condvar::new(),
+        });
+        let workers = (1..threads)
             .map(|k| {
-                let body = &body;
-                s.spawn(move || body(k))
+                let sh = shared.clone();
+                std::thread::Builder::new()
+                    .name(format!("granvdf-dem-{k}"))
+                    .spawn(move || worker(&sh, k))
+                    .expect("a DEM team thread could not start")
             })
             .collect();
-        let r = body(0);
-        for h in others {
-            h.join().expect("a team thread panicked");
+        Team { shared, workers }
+    }
+
+    /// Runs `body` on the team and the caller; returns the caller's value once all are done.
+    fn run<R>(&self, body: &(dyn Fn(usize) -> R + Sync)) -> R {
+        let sh = &*self.shared;
+        // the workers run the unit-valued wrapper; thread 0's value is kept here
+        let wrapped = |k: usize| {
+            if k != 0 {
+                body(k);
+            }
+        };
+        let dynjob: &(dyn Fn(usize) + Sync) = &wrapped;
+        // SAFETY: the lifetime is erased for the workers; this function does not return (nor
+        // unwind, see the guard) before every worker has finished the job.
+        let job: Job = unsafe { std::mem::transmute::<&(dyn Fn(usize) + Sync), Job>(dynjob) };
+        sh.done.store(0, Ordering::Relaxed);
+        *sh.job.lock().expect("team lock") = Some(SendJob(job));
+        {
+            let _g = sh.job.lock().expect("team lock");
+            sh.generation.fetch_add(1, Ordering::Release);
+            sh.sleep.notify_all();
         }
-        r
-    })
+        struct WaitAll<'a>(&'a Shared, usize);
+        impl Drop for WaitAll<'_> {
+            fn drop(&mut self) {
+                let mut spins = 0u32;
+                while self.0.done.load(Ordering::Acquire) < self.1 {
+                    if spins < 2_000 {
+                        std::hint::spin_loop();
+                        spins += 1;
+                    } else {
+                        std::thread::yield_now();
+                    }
+                }
+            }
+        }
+        let mine = {
+            let _wait = WaitAll(sh, self.workers.len());
+            body(0)
+        };
+        if sh.panicked.swap(false, Ordering::Relaxed) {
+            panic!("a DEM team thread panicked");
+        }
+        mine
+    }
+}
+
+impl Drop for Team {
+    fn drop(&mut self) {
+        {
+            let _g = self.shared.job.lock();
+            self.shared.stop.store(true, Ordering::Release);
+            self.shared.generation.fetch_add(1, Ordering::Release);
+            self.shared.sleep.notify_all();
+        }
+        for h in self.workers.drain(..) {
+            let _ = h.join();
+        }
+    }
+}
+
+/// A worker's life: wait for a new generation (spin, then sleep), run the job as thread `k`,
+/// report done.
+fn worker(sh: &Shared, k: usize) {
+    let mut seen = 0usize;
+    loop {
+        // spin, then spin yielding the core (to a rayon worker, say), then sleep
+        let mut spins = 0u32;
+        while sh.generation.load(Ordering::Acquire) == seen && spins < IDLE_SPINS {
+            if spins < 2_000 {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+            spins += 1;
+        }
+        let mut g = sh.job.lock().expect("team lock");
+        while sh.generation.load(Ordering::Acquire) == seen {
+            g = sh.sleep.wait(g).expect("team lock");
+        }
+        seen = sh.generation.load(Ordering::Acquire);
+        if sh.stop.load(Ordering::Acquire) {
+            return;
+        }
+        let job = g.expect("a job comes with its generation").0;
+        drop(g);
+        // SAFETY: the caller keeps the closure alive until `done` counts this worker.
+        let f = unsafe { &*job };
+        if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(k))).is_err() {
+            sh.panicked.store(true, Ordering::Relaxed);
+        }
+        sh.done.fetch_add(1, Ordering::Release);
+    }
 }
 
 #[cfg(test)]
@@ -113,5 +290,40 @@ mod tests {
             }
         });
         assert_eq!(bad.load(Ordering::Relaxed), 0);
+    }
+
+    #[test]
+    fn the_team_is_kept_between_jobs_and_resized_on_demand() {
+        // many short jobs on one team, then a larger team, then a smaller one: every thread
+        // index runs once per job
+        for threads in [2, 2, 3, 2] {
+            for _ in 0..200 {
+                let seen: Vec<AtomicU64> = (0..threads).map(|_| AtomicU64::new(0)).collect();
+                let r = run_team(threads, |k| {
+                    seen[k].fetch_add(1, Ordering::Relaxed);
+                    k + 10
+                });
+                assert_eq!(r, 10, "thread 0's value is returned");
+                assert!(seen.iter().all(|s| s.load(Ordering::Relaxed) == 1));
+            }
+        }
+    }
+
+    #[test]
+    fn chunks_come_back_in_order_for_any_team() {
+        for threads in 1..=3 {
+            let v = map_chunks(threads, 7, |c| c * c);
+            assert_eq!(v, vec![0, 1, 4, 9, 16, 25, 36]);
+        }
+    }
+
+    #[test]
+    #[should_panic(expected = "a DEM team thread panicked")]
+    fn a_worker_panic_reaches_the_caller() {
+        run_team(2, |k| {
+            if k == 1 {
+                panic!("worker 1 fails");
+            }
+        });
     }
 }
