@@ -7,7 +7,7 @@
 
 use crate::analysis::kicks::{predict_with_samples, KickReport, KICK_THRESHOLDS};
 use crate::analysis::MOVING_SPEED;
-use crate::interop::analyze::{analyze_dump, velocity_space_of_dump, AnalyzeSettings};
+use crate::interop::analyze::{analyze_dump_with, AnalyzeSettings, DumpClock, VelocitySpaceSink};
 use crate::output::{write_atomic, write_json};
 use crate::plot::figures::{fig_vdf, VdfOverlays, VDF_SIZE};
 use crate::Result;
@@ -58,8 +58,11 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
         .ok_or_else(|| {
             format!("--threshold {threshold}: must be one of {KICK_THRESHOLDS:?} (sqrt(g d))")
         })?;
-    let a = analyze_dump(s, out)?;
-    let vs = velocity_space_of_dump(s)?;
+    // one pass over the dump for the measurements and the velocity-space estimators
+    let clock = DumpClock::of(s)?;
+    let mut lags = VelocitySpaceSink::new(&clock);
+    let a = analyze_dump_with(s, &clock, out, &mut [&mut lags])?;
+    let vs = lags.finish(s)?;
     let v = &vs.by_lag[0];
     let m = &a.measure;
     let (g, d) = (v.gamma_eff, v.noise_v);

@@ -4,6 +4,7 @@
 //! plan, the progress and each stage through callbacks.
 
 use crate::analysis::stream::EnergyCsv;
+use crate::analysis::structure::{StructureConfig, StructureObserver};
 use crate::analysis::{nan_null, Measure, MeasureConfig, MeasureReport};
 use crate::interop::dump::LammpsDump;
 use crate::output::{ensure_dir, write_atomic, write_json};
@@ -172,6 +173,16 @@ pub fn measure_config(b: &Built) -> MeasureConfig {
     }
 }
 
+/// The structure settings of a scene's box: the defaults of [`StructureConfig::for_box`], the
+/// centres kept a mean radius from the side walls.
+pub fn structure_config(b: &Built) -> StructureConfig {
+    let c = &b.config.container;
+    let mut cfg = StructureConfig::for_box(c.lx, c.ly);
+    let dmean = b.spheres.iter().map(|p| p.d).sum::<f64>() / b.spheres.len().max(1) as f64;
+    cfg.wall_gap = 0.5 * dmean;
+    cfg
+}
+
 /// The kinetic energies and temperature at the end of a run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FinalEnergies {
@@ -225,6 +236,49 @@ pub struct RunSummary {
     pub final_energies: FinalEnergies,
     #[serde(flatten)]
     pub measure: MeasureReport,
+    /// The spatial structure's headline numbers over the window (with
+    /// `output.structure_interval`; structure.json has the rest).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub structure: Option<StructureSummary>,
+}
+
+/// The structure's numbers in summary.json: those the letter's claims are judged by.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StructureSummary {
+    pub frames: u64,
+    /// Variance of the cell counts over the Poisson value (1: uniform and independent).
+    #[serde(with = "nan_null")]
+    pub density_variance_ratio: f64,
+    /// |mean velocity| and the rms of the cells' mean velocity, over the thermal speed.
+    #[serde(with = "nan_null")]
+    pub mean_flow_over_thermal: f64,
+    #[serde(with = "nan_null")]
+    pub cell_flow_rms_over_thermal: f64,
+    #[serde(with = "nan_null")]
+    pub largest_cluster_fraction: f64,
+    /// Where <v.v>(r)/<v^2> falls below 1/e (d; null: beyond r_max).
+    pub velocity_correlation_length: Option<f64>,
+    /// Width of the layer at the side walls where the density departs from its mean (d).
+    #[serde(with = "nan_null")]
+    pub wall_layer_width: f64,
+    /// S(k) at the box's smallest k (1: independent positions).
+    #[serde(with = "nan_null")]
+    pub s_k_min: f64,
+}
+
+impl StructureSummary {
+    pub fn of(r: &crate::analysis::structure::StructureReport) -> StructureSummary {
+        StructureSummary {
+            frames: r.frames,
+            density_variance_ratio: r.density_variance_ratio,
+            mean_flow_over_thermal: r.mean_flow_over_thermal,
+            cell_flow_rms_over_thermal: r.cell_flow_rms_over_thermal,
+            largest_cluster_fraction: r.largest_cluster_fraction,
+            velocity_correlation_length: r.velocity_correlation_length,
+            wall_layer_width: r.wall_layer_width,
+            s_k_min: r.s_k_min,
+        }
+    }
 }
 
 impl RunSummary {
@@ -275,6 +329,8 @@ struct Observers {
     energy: EnergyCsv,
     dump: LammpsDump,
     measure: Measure,
+    /// With `output.structure_interval` only.
+    structure: Option<StructureObserver>,
 }
 
 impl Observers {
@@ -299,11 +355,20 @@ impl Observers {
             energy: EnergyCsv::new(&e, steps(b.energy_interval))?,
             dump: LammpsDump::new(&d, dump_every)?,
             measure: Measure::new(measure_config(b), steps(b.sample_interval), dir)?,
+            structure: b
+                .structure_interval
+                .map(|t| StructureObserver::new(structure_config(b), &measure_config(b), steps(t)))
+                .transpose()?,
         })
     }
 
     fn all(&mut self) -> Vec<&mut dyn Observer> {
-        vec![&mut self.energy, &mut self.dump, &mut self.measure]
+        let mut v: Vec<&mut dyn Observer> =
+            vec![&mut self.energy, &mut self.dump, &mut self.measure];
+        if let Some(s) = self.structure.as_mut() {
+            v.push(s);
+        }
+        v
     }
 }
 
@@ -312,7 +377,7 @@ impl Observers {
 fn plan_tag(b: &Built) -> u64 {
     let m = measure_config(b);
     let text = format!(
-        "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
+        "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}{}",
         b.sample_interval,
         b.energy_interval,
         b.dump_interval,
@@ -320,7 +385,10 @@ fn plan_tag(b: &Built) -> u64 {
         b.phase_bins,
         b.t_measure,
         m.block,
-        b.seed
+        b.seed,
+        // absent from the tags of runs without it, so that their checkpoints stay valid
+        b.structure_interval
+            .map_or(String::new(), |t| format!("|structure {t:?}"))
     );
     granvdf_dem::checkpoint::fnv1a(text.as_bytes())
 }
@@ -401,7 +469,7 @@ pub fn run_scene(
         .report()
         .cloned()
         .ok_or("the measurement observer gave no report")?;
-    let summary = RunSummary {
+    let mut summary = RunSummary {
         scene: built.name.clone(),
         seed: built.seed,
         steps: sys.steps(),
@@ -430,7 +498,15 @@ pub fn run_scene(
             temperature_h: e.temperature_h,
         },
         measure,
+        structure: None,
     };
+    if let Some((rep, series)) = obs.structure.as_ref().and_then(|s| s.result()) {
+        if let Some(rep) = rep {
+            crate::plot::runs::write_structure(rep, dir)?;
+            summary.structure = Some(StructureSummary::of(rep));
+        }
+        crate::plot::runs::write_structure_series(series, dir)?;
+    }
     if let Some(h) = hook.as_mut() {
         h("outputs-written");
     }

@@ -376,6 +376,7 @@ fraction = 0.21
 [output]
 sample_interval = 0.05
 dump_interval = 0.05
+structure_interval = 0.05
 "#;
 
 fn rel(a: &serde_json::Value, b: &serde_json::Value, k: &str) -> f64 {
@@ -402,7 +403,7 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         (out, serde_json::from_str(&text).unwrap())
     };
     let (a, sa) = run("4.0", "from4");
-    let (_, sb) = run("8.0", "from8");
+    let (b, sb) = run("8.0", "from8");
     let analyze = |extra: &[&str], name: &str| -> serde_json::Value {
         let out = d.join(name);
         let mut args = vec![
@@ -513,6 +514,46 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
     let series = std::fs::read_to_string(d.join("moved/structure_series.csv")).unwrap();
     let rows = series.lines().filter(|l| !l.starts_with('#')).count() - 1;
     assert!(rows >= 12, "{rows} blocks in\n{series}");
+    // the structure streamed by the run measured from cycle 8 (output.structure_interval: no
+    // dump needed) is the dump's of the same frames, which hold the samples to 9 decimals
+    let streamed: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(b.join("structure.json")).unwrap()).unwrap();
+    assert_eq!(streamed["frames"], st["frames"]);
+    for k in [
+        "density_variance_ratio",
+        "mean_flow_over_thermal",
+        "cell_flow_rms_over_thermal",
+        "largest_cluster_fraction",
+        "s_k_min",
+    ] {
+        assert!(
+            rel(&streamed, &st, k) < 1e-6,
+            "{k}: streamed {} against the dump's {}",
+            streamed[k],
+            st[k]
+        );
+    }
+    assert_eq!(
+        std::fs::read_to_string(b.join("structure_series.csv"))
+            .unwrap()
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .count()
+            - 1,
+        rows,
+        "the streamed series has a row per block too"
+    );
+    // and its headline numbers in the run's summary.json
+    assert_eq!(sb["structure"]["frames"], streamed["frames"]);
+    assert_eq!(
+        sb["structure"]["density_variance_ratio"],
+        streamed["density_variance_ratio"]
+    );
+    assert!(
+        sa["structure"]["wall_layer_width"].is_number(),
+        "{}",
+        sa["structure"]
+    );
     assert_eq!(same["source"], "granvdf");
     // the dump holds every sample at 9 decimals: the same frames give the same statistics
     // the velocity-space estimators and the kicks are streamed by the run itself: the same as

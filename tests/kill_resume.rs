@@ -40,7 +40,8 @@ fn scene(dir: &Path, scheme: &str) -> PathBuf {
     let text = format!(
         "name = \"kill-{scheme}\"\nseed = 7\nscheme = \"{scheme}\"\n[run]\ncycles = 3\nmeasure_from_cycles = 1\n\
          [particles]\ncount = 150\narea_fraction = 0.2\n[scatterers]\nfraction = 0.23\n\
-         [output]\ncheckpoint_interval = 0.5\ndump_interval = 1.0\nphase_bins = 4\n"
+         [output]\ncheckpoint_interval = 0.5\ndump_interval = 1.0\nphase_bins = 4\n\
+         structure_interval = 0.5\n"
     );
     std::fs::write(&p, text).unwrap();
     p

@@ -70,7 +70,10 @@ fn range_of(key: &str) -> &'static str {
         "scatterers.center_offset" => "finite",
         "corners.diameter" => "> 0",
         "output.sample_interval" => "(0, 0.05], <= window",
-        "output.energy_interval" | "output.dump_interval" | "output.checkpoint_interval" => "> 0",
+        "output.energy_interval"
+        | "output.dump_interval"
+        | "output.checkpoint_interval"
+        | "output.structure_interval" => "> 0",
         "output.phase_bins" => "0 to 10^4",
         _ => "",
     }
@@ -125,6 +128,7 @@ pub fn table() -> Vec<Key> {
         key("output.sample_interval", SAMPLE_INTERVAL, "sqrt(d/g)", "VDF and flatness sampling, in (0, 0.05], within the window"),
         key("output.energy_interval", ENERGY_INTERVAL, "sqrt(d/g)", "energy.csv interval"),
         key("output.dump_interval", "(first and last frame)", "sqrt(d/g)", "dump.lammpstrj interval"),
+        key("output.structure_interval", "(off)", "sqrt(d/g)", "spatial structure (g(r), S(k), density maps) streamed into structure.json"),
         key("output.checkpoint_interval", CHECKPOINT_INTERVAL, "sqrt(d/g)", "checkpoint.bin interval"),
         key("output.phase_bins", 0, "", "bins of the drive phase for phase.csv (0: off), at most 10^4"),
     ];

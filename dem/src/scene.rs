@@ -197,6 +197,9 @@ pub struct OutputSpec {
     pub checkpoint_interval: Option<Real>,
     /// Bins of the drive phase for phase-resolved T and K (default 0: off).
     pub phase_bins: Option<usize>,
+    /// Spatial-structure sampling interval: g(r), S(k), density maps, velocity correlations
+    /// streamed into structure.json without a dump (default: off).
+    pub structure_interval: Option<Real>,
 }
 
 /// One explicit mobile sphere.
@@ -234,6 +237,7 @@ struct OutputPlan {
     dump_interval: Option<Real>,
     checkpoint_interval: Real,
     phase_bins: usize,
+    structure_interval: Option<Real>,
 }
 
 /// A resolved scene: what the engine and the run loop need.
@@ -252,6 +256,8 @@ pub struct Built {
     pub dump_interval: Option<Real>,
     pub checkpoint_interval: Real,
     pub phase_bins: usize,
+    /// Spatial-structure sampling interval (None: no structure is measured).
+    pub structure_interval: Option<Real>,
     /// Scatterers placed and the projected fraction they reach.
     pub scatterer_count: usize,
     pub scatterer_fraction: Real,
@@ -403,6 +409,7 @@ impl Scene {
             dump_interval: o.dump_interval,
             checkpoint_interval: o.checkpoint_interval,
             phase_bins: o.phase_bins,
+            structure_interval: o.structure_interval,
             scatterer_count: fx.scatterer_count,
             scatterer_fraction: fx.scatterer_fraction,
             corner_count: fx.corner_count,
@@ -684,12 +691,24 @@ impl Scene {
             .dump_interval
             .map(|d| positive("output.dump_interval", d))
             .transpose()?;
+        let structure_interval = o
+            .structure_interval
+            .map(|d| positive("output.structure_interval", d))
+            .transpose()?;
+        if let Some(d) = structure_interval.filter(|&d| d > t_end - t_measure) {
+            return Err(DemError::range(
+                "output.structure_interval",
+                d,
+                format!("must not exceed the measurement window ({:.4} time units, from {t_measure:.4} to {t_end:.4}); lower it or widen the window", t_end - t_measure),
+            ));
+        }
         Ok(OutputPlan {
             sample_interval,
             energy_interval,
             dump_interval,
             checkpoint_interval,
             phase_bins,
+            structure_interval,
         })
     }
 }

@@ -6,7 +6,9 @@
 //! the largest cluster of near spheres.
 
 use crate::Result;
-use granvdf_dem::V3;
+use granvdf_dem::checkpoint::{Reader, Writer};
+use granvdf_dem::run::Observer;
+use granvdf_dem::{DemError, System, V3};
 use serde::{Deserialize, Serialize};
 
 /// What to measure and at which resolution.
@@ -575,6 +577,196 @@ pub struct SkBin {
     pub k: f64,
     pub s: f64,
     pub modes: usize,
+}
+
+/// Writes a vector of f64 for a checkpoint (its length first).
+fn save_vec(w: &mut Writer, v: &[f64]) {
+    w.u64(v.len() as u64);
+    v.iter().for_each(|&x| w.f64(x));
+}
+
+/// Reads what [`save_vec`] wrote.
+fn restore_vec(r: &mut Reader) -> std::result::Result<Vec<f64>, DemError> {
+    let n = r.u64()? as usize;
+    (0..n).map(|_| r.f64()).collect()
+}
+
+impl Structure {
+    /// Appends the sums to a checkpoint (the settings are the scene's, not saved).
+    pub fn save(&self, w: &mut Writer) {
+        w.u64(self.frames);
+        w.f64(self.pair_norm);
+        for v in [&self.pairs, &self.vv, &self.vl, &self.vt] {
+            save_vec(w, v);
+        }
+        w.f64(self.v2);
+        w.f64(self.mean_v[0]);
+        w.f64(self.mean_v[1]);
+        for v in [
+            &self.density_ratio,
+            &self.flow_rms,
+            &self.wall_n,
+            &self.wall_v2,
+            &self.largest_cluster,
+        ] {
+            save_vec(w, v);
+        }
+        w.u64(self.spheres as u64);
+        save_vec(w, &self.sk);
+        save_vec(w, &self.cell_density);
+    }
+
+    /// Restores what [`Structure::save`] wrote.
+    pub fn restore(&mut self, r: &mut Reader) -> std::result::Result<(), DemError> {
+        self.frames = r.u64()?;
+        self.pair_norm = r.f64()?;
+        self.pairs = restore_vec(r)?;
+        self.vv = restore_vec(r)?;
+        self.vl = restore_vec(r)?;
+        self.vt = restore_vec(r)?;
+        self.v2 = r.f64()?;
+        self.mean_v = [r.f64()?, r.f64()?];
+        self.density_ratio = restore_vec(r)?;
+        self.flow_rms = restore_vec(r)?;
+        self.wall_n = restore_vec(r)?;
+        self.wall_v2 = restore_vec(r)?;
+        self.largest_cluster = restore_vec(r)?;
+        self.spheres = r.u64()? as usize;
+        self.sk = restore_vec(r)?;
+        self.cell_density = restore_vec(r)?;
+        Ok(())
+    }
+}
+
+/// The structure of a run's frames, fed in time order: over the statistics window, and block by
+/// block (a drive cycle; 2 time units when the box is still) over the whole run, free cooling
+/// included. A dump's frames feed it after the run, a run's samples during it.
+#[derive(Clone, Debug)]
+pub struct StructureStream {
+    cfg: StructureConfig,
+    window: Structure,
+    blocks: Vec<Structure>,
+    /// The window [t0, t1] and the block length (time units).
+    t0: f64,
+    t1: f64,
+    block: f64,
+}
+
+impl StructureStream {
+    pub fn new(cfg: StructureConfig, t0: f64, t1: f64, block: f64) -> Result<StructureStream> {
+        Ok(StructureStream {
+            window: Structure::new(cfg.clone())?,
+            cfg,
+            blocks: Vec::new(),
+            t0,
+            t1,
+            block,
+        })
+    }
+
+    /// Adds the frame of time `t`.
+    pub fn add(&mut self, t: f64, x: &[V3], v: &[V3]) -> Result {
+        if t + 1e-9 >= self.t0 && t <= self.t1 {
+            self.window.add(x, v);
+        }
+        let k = (t / self.block + 1e-9).floor().max(0.0) as usize;
+        while self.blocks.len() <= k {
+            self.blocks.push(Structure::new(self.cfg.clone())?);
+        }
+        self.blocks[k].add(x, v);
+        Ok(())
+    }
+
+    /// The window's report (None when no frame fell in it) and the series of the blocks that
+    /// hold frames.
+    pub fn finish(&self) -> (Option<StructureReport>, Vec<SeriesRow>) {
+        let series = self
+            .blocks
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| b.frames() > 0)
+            .map(|(k, b)| SeriesRow::of(k, k as f64 * self.block, &b.report()))
+            .collect();
+        let rep = (self.window.frames() > 0).then(|| self.window.report());
+        (rep, series)
+    }
+
+    fn save(&self, w: &mut Writer) {
+        self.window.save(w);
+        w.u64(self.blocks.len() as u64);
+        self.blocks.iter().for_each(|b| b.save(w));
+    }
+
+    fn restore(&mut self, r: &mut Reader) -> std::result::Result<(), DemError> {
+        self.window.restore(r)?;
+        let n = r.u64()? as usize;
+        self.blocks = (0..n)
+            .map(|_| {
+                let mut b = Structure::new(self.cfg.clone())
+                    .map_err(|e| DemError::Checkpoint(e.to_string()))?;
+                b.restore(r).map(|_| b)
+            })
+            .collect::<std::result::Result<_, _>>()?;
+        Ok(())
+    }
+}
+
+/// The structure streamed during a run (`output.structure_interval`): no dump needed, kept in
+/// the checkpoints, so a resumed run gives the same bytes as an uninterrupted one.
+pub struct StructureObserver {
+    stream: StructureStream,
+    interval: u64,
+    result: Option<(Option<StructureReport>, Vec<SeriesRow>)>,
+}
+
+impl StructureObserver {
+    /// Every `interval` steps, with the window and block of the run's measurements.
+    pub fn new(
+        cfg: StructureConfig,
+        m: &crate::analysis::MeasureConfig,
+        interval: u64,
+    ) -> Result<StructureObserver> {
+        Ok(StructureObserver {
+            stream: StructureStream::new(cfg, m.t_measure, f64::INFINITY, m.block)?,
+            interval: interval.max(1),
+            result: None,
+        })
+    }
+
+    /// The window's report and the block series, once the run has finished.
+    pub fn result(&self) -> Option<&(Option<StructureReport>, Vec<SeriesRow>)> {
+        self.result.as_ref()
+    }
+}
+
+impl Observer for StructureObserver {
+    fn name(&self) -> &'static str {
+        "structure"
+    }
+    fn interval(&self) -> u64 {
+        self.interval
+    }
+    fn observe(&mut self, sys: &System) -> std::result::Result<(), DemError> {
+        let (mut x, mut v) = (Vec::with_capacity(sys.len()), Vec::with_capacity(sys.len()));
+        sys.for_each_sphere(|_, xi, vi, _, _| {
+            x.push(xi);
+            v.push(vi);
+        });
+        self.stream
+            .add(sys.time(), &x, &v)
+            .map_err(|e| DemError::Invalid(format!("structure: {e}")))
+    }
+    fn save(&mut self, w: &mut Writer) -> std::result::Result<(), DemError> {
+        self.stream.save(w);
+        Ok(())
+    }
+    fn restore(&mut self, r: &mut Reader) -> std::result::Result<(), DemError> {
+        self.stream.restore(r)
+    }
+    fn finish(&mut self, _sys: &System) -> std::result::Result<(), DemError> {
+        self.result = Some(self.stream.finish());
+        Ok(())
+    }
 }
 
 #[cfg(test)]

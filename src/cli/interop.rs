@@ -2,7 +2,10 @@
 //! The export writes a data file and a deck that build the scene in LAMMPS (see [`export`] for the
 //! mapping and what is refused); the analysis runs granvdf's measurements on a LAMMPS dump.
 
-use crate::interop::analyze::{analyze_dump, AnalyzeSettings, Engine};
+use crate::interop::analyze::{
+    analyze_dump_with, AnalyzeSettings, DumpClock, Engine, FrameSink, StructureSink,
+    VelocitySpaceSink,
+};
 use crate::interop::dump::DUMP_FILE;
 use crate::interop::export;
 
@@ -150,15 +153,29 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
     refuse_existing(&out, "summary.json", a.force)?;
     let settings = settings_of(input.as_ref(), a.scene.as_deref(), a.dt, a.window)?;
     replace_existing(&out, &["summary.json"], a.force)?;
-    let summary = analyze_dump(&settings, &out)?;
-    if a.structure {
-        let (st, series) = crate::interop::analyze::structure_of_dump(&settings, &|c| {
+    // one pass over the dump for the measurements, the structure and the velocity space
+    let clock = DumpClock::of(&settings)?;
+    let mut structure = match a.structure {
+        true => Some(StructureSink::new(&settings, &clock, &|c| {
             if let Some(r) = a.r_max {
                 c.r_max = r;
             }
             c.dr = a.dr;
             c.cells = a.cells;
-        })?;
+        })?),
+        false => None,
+    };
+    let mut lags = a.velocity_space.then(|| VelocitySpaceSink::new(&clock));
+    let mut extra: Vec<&mut dyn FrameSink> = Vec::new();
+    if let Some(s) = structure.as_mut() {
+        extra.push(s);
+    }
+    if let Some(l) = lags.as_mut() {
+        extra.push(l);
+    }
+    let summary = analyze_dump_with(&settings, &clock, &out, &mut extra)?;
+    if let Some(sink) = structure {
+        let (st, series) = sink.finish(&settings)?;
         crate::plot::runs::write_structure(&st, &out)?;
         crate::plot::runs::write_structure_series(&series, &out)?;
         eprintln!(
@@ -172,8 +189,8 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
             st.wall_layer_width
         );
     }
-    if a.velocity_space {
-        let vsd = crate::interop::analyze::velocity_space_of_dump(&settings)?;
+    if let Some(sink) = lags {
+        let vsd = sink.finish(&settings)?;
         let by_lag = &vsd.by_lag;
         let v = &by_lag[0];
         let mut j = serde_json::to_value(v)?;

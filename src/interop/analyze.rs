@@ -2,6 +2,7 @@
 //! kept its dump, re-analysed with another window without re-running.
 
 use super::{dump, export, DumpAnalysis};
+use crate::analysis::structure::{SeriesRow, StructureConfig, StructureReport, StructureStream};
 use crate::analysis::{Measure, MeasureConfig};
 use crate::dem::measure_config;
 use crate::output::{ensure_dir, write_json};
@@ -103,64 +104,152 @@ pub(crate) fn timing(
     Ok((dt, step0, cfg))
 }
 
-/// Runs the measurements of a granvdf run on the dump's frames and writes their files and
-/// summary.json (last) into `out`.
-pub fn analyze_dump(s: &AnalyzeSettings, out: &Path) -> Result<DumpAnalysis> {
-    let (first, last, nframes) = scan_steps(&s.dump)?;
-    let (dt, step0, cfg) = timing(s, first, last)?;
-    ensure_dir(out)?;
-    // frames after an asked window's end are left out (half a step of slack for the rounding)
-    let t_cut = match s.window {
-        Some(_) => cfg.t_end + 0.5 * dt,
-        None => f64::INFINITY,
-    };
-    let mut m = Measure::new(cfg, 1, out)?;
-    let masses: Option<Vec<f64>> = s
-        .scene
-        .as_ref()
-        .map(|b| b.spheres.iter().map(|s| s.d.powi(3)).collect());
-    let f = std::fs::File::open(&s.dump)?;
-    let mut natoms = None;
+/// A dump's clock, from one quick pass over the file: its first and last step and frame count,
+/// the time step, the step at granvdf's t = 0 and the measurement settings (window checked).
+#[derive(Clone, Debug)]
+pub struct DumpClock {
+    pub first: u64,
+    pub last: u64,
+    pub frames: usize,
+    pub dt: f64,
+    pub step0: u64,
+    pub cfg: MeasureConfig,
+}
+
+impl DumpClock {
+    /// Reads the clock of `s.dump`.
+    pub fn of(s: &AnalyzeSettings) -> Result<DumpClock> {
+        let (first, last, frames) = scan_steps(&s.dump)?;
+        let (dt, step0, cfg) = timing(s, first, last)?;
+        Ok(DumpClock {
+            first,
+            last,
+            frames,
+            dt,
+            step0,
+            cfg,
+        })
+    }
+
+    /// granvdf's time of a frame's step (sqrt(d/g)).
+    fn time(&self, step: u64) -> f64 {
+        step.saturating_sub(self.step0) as f64 * self.dt
+    }
+
+    /// Whether time `t` is in the statistics window (half a step of slack at its end).
+    fn in_window(&self, t: f64) -> bool {
+        t + 1e-9 >= self.cfg.t_measure && t <= self.cfg.t_end + 0.5 * self.dt
+    }
+}
+
+/// What takes a dump's frames, in time order, in the one pass that reads them: the
+/// measurements, the structure, the velocity-space lags.
+pub trait FrameSink {
+    /// One frame at granvdf's time `t`.
+    fn frame(&mut self, t: f64, fr: &dump::Frame) -> Result<()>;
+}
+
+/// Reads the dump once and hands every frame to each sink in turn; the first error stops it,
+/// named with the dump.
+fn pass(s: &AnalyzeSettings, clock: &DumpClock, sinks: &mut [&mut dyn FrameSink]) -> Result<()> {
+    let f = std::fs::File::open(&s.dump).map_err(|e| format!("{}: {e}", s.dump.display()))?;
+    let mut fail = None;
     dump::read_frames(BufReader::new(f), |fr| {
-        let n = *natoms.get_or_insert(fr.ids.len());
+        if fail.is_none() {
+            let t = clock.time(fr.step);
+            for sink in sinks.iter_mut() {
+                if let Err(e) = sink.frame(t, &fr) {
+                    fail = Some(e);
+                    break;
+                }
+            }
+        }
+        Ok(())
+    })?;
+    match fail {
+        Some(e) => Err(format!("{}: {e}", s.dump.display()).into()),
+        None => Ok(()),
+    }
+}
+
+/// The measurements of a granvdf run, fed frame by frame.
+struct MeasureSink {
+    m: Measure,
+    /// The scene's masses (d^3) when the dump has none.
+    masses: Option<Vec<f64>>,
+    natoms: Option<usize>,
+    /// Frames after this time are left out (an asked window's end).
+    t_cut: f64,
+}
+
+impl FrameSink for MeasureSink {
+    fn frame(&mut self, t: f64, fr: &dump::Frame) -> Result<()> {
+        let n = *self.natoms.get_or_insert(fr.ids.len());
         if fr.ids.len() != n {
-            return Err(dump::DumpError::Format {
-                line: 0,
-                what: format!(
-                    "frame at step {} has {} atoms, the first had {n}",
-                    fr.step,
-                    fr.ids.len()
-                ),
-            });
+            return Err(format!(
+                "frame at step {} has {} atoms, the first had {n}",
+                fr.step,
+                fr.ids.len()
+            )
+            .into());
         }
         let ones;
-        let mass: &[f64] = match (&fr.m, &masses) {
+        let mass: &[f64] = match (&fr.m, &self.masses) {
             (Some(mm), _) => mm,
             (None, Some(ms)) if ms.len() == n => ms,
             (None, Some(ms)) => {
-                return Err(dump::DumpError::Format {
-                    line: 0,
-                    what: format!(
-                        "the dump has {n} atoms, the scene {} mobile spheres",
-                        ms.len()
-                    ),
-                });
+                return Err(format!(
+                    "the dump has {n} atoms, the scene {} mobile spheres",
+                    ms.len()
+                )
+                .into());
             }
             (None, None) => {
                 ones = vec![1.0; n];
                 &ones
             }
         };
-        let t = (fr.step - step0) as f64 * dt;
-        if t > t_cut {
+        if t > self.t_cut {
             return Ok(());
         }
-        m.sample(t, &fr.x, &fr.v, mass)
-            .map_err(|e| dump::DumpError::Format {
-                line: 0,
-                what: e.to_string(),
-            })
-    })?;
+        self.m.sample(t, &fr.x, &fr.v, mass)?;
+        Ok(())
+    }
+}
+
+/// Runs the measurements of a granvdf run on the dump's frames and writes their files and
+/// summary.json (last) into `out`.
+pub fn analyze_dump(s: &AnalyzeSettings, out: &Path) -> Result<DumpAnalysis> {
+    analyze_dump_with(s, &DumpClock::of(s)?, out, &mut [])
+}
+
+/// [`analyze_dump`] with the clock already read, and `extra` sinks fed in the same pass (the
+/// structure, the velocity-space lags): the dump is read once more, not once per analysis.
+pub fn analyze_dump_with(
+    s: &AnalyzeSettings,
+    clock: &DumpClock,
+    out: &Path,
+    extra: &mut [&mut dyn FrameSink],
+) -> Result<DumpAnalysis> {
+    ensure_dir(out)?;
+    let mut ms = MeasureSink {
+        m: Measure::new(clock.cfg.clone(), 1, out)?,
+        masses: s
+            .scene
+            .as_ref()
+            .map(|b| b.spheres.iter().map(|s| s.d.powi(3)).collect()),
+        natoms: None,
+        // frames after an asked window's end are left out (half a step of slack)
+        t_cut: match s.window {
+            Some(_) => clock.cfg.t_end + 0.5 * clock.dt,
+            None => f64::INFINITY,
+        },
+    };
+    {
+        let mut sinks: Vec<&mut dyn FrameSink> = vec![&mut ms];
+        sinks.extend(extra.iter_mut().map(|e| &mut **e as &mut dyn FrameSink));
+        pass(s, clock, &mut sinks)?;
+    }
     let summary = DumpAnalysis {
         source: match s.engine {
             Engine::Lammps => "lammps",
@@ -169,85 +258,71 @@ pub fn analyze_dump(s: &AnalyzeSettings, out: &Path) -> Result<DumpAnalysis> {
         .into(),
         dump: s.dump.display().to_string(),
         scene: s.scene.as_ref().map(|b| b.name.clone()),
-        frames: nframes,
-        first_step: first,
-        last_step: last,
-        dt,
-        time_zero_step: step0,
-        particles: natoms,
-        simulated_time: (last - step0) as f64 * dt,
-        measure: m.finish_outputs()?,
+        frames: clock.frames,
+        first_step: clock.first,
+        last_step: clock.last,
+        dt: clock.dt,
+        time_zero_step: clock.step0,
+        particles: ms.natoms,
+        simulated_time: (clock.last - clock.step0) as f64 * clock.dt,
+        measure: ms.m.finish_outputs()?,
     };
     write_json(&out.join("summary.json"), &serde_json::to_value(&summary)?)?;
     Ok(summary)
 }
 
-/// The spatial structure ([`crate::analysis::structure`]) of the dump's frames in the statistics
-/// window (the scene's, or `s.window`), and its series block by block (a drive cycle; 2 time
-/// units when the box is still) over the whole dump, free cooling included; needs the scene for
-/// the box.
-pub fn structure_of_dump(
-    s: &AnalyzeSettings,
-    adjust: &dyn Fn(&mut crate::analysis::structure::StructureConfig),
-) -> Result<(
-    crate::analysis::structure::StructureReport,
-    Vec<crate::analysis::structure::SeriesRow>,
-)> {
-    use crate::analysis::structure::{SeriesRow, Structure, StructureConfig};
-    let b = s
-        .scene
-        .as_ref()
-        .ok_or("the structure needs the box: give the run folder, or --scene with a LAMMPS dump")?;
-    let (first, last, _) = scan_steps(&s.dump)?;
-    let (dt, step0, mc) = timing(s, first, last)?;
-    let c = &b.config.container;
-    let mut cfg = StructureConfig::for_box(c.lx, c.ly);
-    let dmean = b.spheres.iter().map(|p| p.d).sum::<f64>() / b.spheres.len().max(1) as f64;
-    cfg.wall_gap = 0.5 * dmean;
-    adjust(&mut cfg);
-    let mut st = Structure::new(cfg.clone())?;
-    let mut blocks: Vec<Structure> = Vec::new();
-    let f = std::fs::File::open(&s.dump)?;
-    let (t0, t1) = (mc.t_measure, mc.t_end + 0.5 * dt);
-    let block = mc.block;
-    let mut fail = None;
-    dump::read_frames(BufReader::new(f), |fr| {
-        let t = (fr.step.saturating_sub(step0)) as f64 * dt;
-        if t + 1e-9 >= t0 && t <= t1 {
-            st.add(&fr.x, &fr.v);
-        }
-        let k = (t / block + 1e-9).floor().max(0.0) as usize;
-        while blocks.len() <= k {
-            match Structure::new(cfg.clone()) {
-                Ok(b) => blocks.push(b),
-                Err(e) => {
-                    fail = Some(e);
-                    return Ok(());
-                }
+/// The spatial structure ([`crate::analysis::structure`]) of a dump's frames: over the statistics
+/// window, and block by block over the whole dump ([`StructureStream`]).
+pub struct StructureSink {
+    stream: StructureStream,
+}
+
+impl StructureSink {
+    /// The structure of `s`'s box (it needs the scene), its settings changed by `adjust`.
+    pub fn new(
+        s: &AnalyzeSettings,
+        clock: &DumpClock,
+        adjust: &dyn Fn(&mut StructureConfig),
+    ) -> Result<StructureSink> {
+        let b = s.scene.as_ref().ok_or(
+            "the structure needs the box: give the run folder, or --scene with a LAMMPS dump",
+        )?;
+        let mut cfg = crate::dem::structure_config(b);
+        adjust(&mut cfg);
+        let m = &clock.cfg;
+        Ok(StructureSink {
+            stream: StructureStream::new(cfg, m.t_measure, m.t_end + 0.5 * clock.dt, m.block)?,
+        })
+    }
+
+    /// The window's report and the series of the blocks that hold frames.
+    pub fn finish(self, s: &AnalyzeSettings) -> Result<(StructureReport, Vec<SeriesRow>)> {
+        match self.stream.finish() {
+            (Some(rep), series) => Ok((rep, series)),
+            (None, _) => {
+                Err(format!("{}: no frame in the statistics window", s.dump.display()).into())
             }
         }
-        blocks[k].add(&fr.x, &fr.v);
-        Ok(())
-    })?;
-    if let Some(e) = fail {
-        return Err(e);
     }
-    let series: Vec<SeriesRow> = blocks
-        .iter()
-        .enumerate()
-        .filter(|(_, b)| b.frames() > 0)
-        .map(|(k, b)| SeriesRow::of(k, k as f64 * block, &b.report()))
-        .collect();
-    let rep = st.report();
-    if rep.frames == 0 {
-        return Err(format!(
-            "{}: no frame in the window t = {t0:.3} to {:.3}",
-            s.dump.display(),
-            mc.t_end
-        )
-        .into());
+}
+
+impl FrameSink for StructureSink {
+    fn frame(&mut self, t: f64, fr: &dump::Frame) -> Result<()> {
+        self.stream.add(t, &fr.x, &fr.v)
     }
-    Ok((rep, series))
+}
+
+/// The spatial structure of the dump's frames in the statistics window (the scene's, or
+/// `s.window`), and its series block by block over the whole dump, free cooling included; needs
+/// the scene for the box. One pass of its own: see [`StructureSink`] to share a pass.
+pub fn structure_of_dump(
+    s: &AnalyzeSettings,
+    adjust: &dyn Fn(&mut StructureConfig),
+) -> Result<(StructureReport, Vec<SeriesRow>)> {
+    let clock = DumpClock::of(s)?;
+    let mut sink = StructureSink::new(s, &clock, adjust)?;
+    pass(s, &clock, &mut [&mut sink])?;
+    sink.finish(s)
 }
 
 /// Multiples of the dump interval at which the velocity-space estimators are evaluated: their
@@ -255,86 +330,104 @@ pub fn structure_of_dump(
 pub const LAG_MULTIPLES: [usize; 3] = [1, 2, 4];
 
 /// The Coulomb-Langevin coefficients in velocity space ([`crate::analysis::velocity_space`])
-/// from frames of the dump in the window one, two and four dump intervals apart
-/// ([`LAG_MULTIPLES`], the first returned), blocks of a drive cycle; spheres moving above
-/// [`crate::analysis::MOVING_SPEED`].
-pub fn velocity_space_of_dump(s: &AnalyzeSettings) -> Result<VelocitySpaceOfDump> {
-    use crate::analysis::kicks::{predict, KickCounter};
-    use crate::analysis::velocity_space::VelocitySpace;
-    let mut kicks = KickCounter::new();
-    let (first, last, _) = scan_steps(&s.dump)?;
-    let (dt, step0, mc) = timing(s, first, last)?;
-    let mut vs: Vec<VelocitySpace> = LAG_MULTIPLES
-        .iter()
-        .map(|_| VelocitySpace::new(crate::analysis::MOVING_SPEED))
-        .collect();
-    let (t0, t1) = (mc.t_measure, mc.t_end + 0.5 * dt);
-    // the last frames, newest last
-    let mut prev: std::collections::VecDeque<(f64, Vec<granvdf_dem::V3>)> =
-        std::collections::VecDeque::new();
-    let mut fail = None;
-    let f = std::fs::File::open(&s.dump)?;
-    dump::read_frames(BufReader::new(f), |fr| {
-        let t = (fr.step.saturating_sub(step0)) as f64 * dt;
-        if !(t + 1e-9 >= t0 && t <= t1) || fail.is_some() {
+/// from frames in the window one, two and four dump intervals apart ([`LAG_MULTIPLES`]), blocks
+/// of a drive cycle, spheres moving above [`crate::analysis::MOVING_SPEED`]; and the kicks of
+/// consecutive frames.
+pub struct VelocitySpaceSink {
+    vs: Vec<crate::analysis::velocity_space::VelocitySpace>,
+    kicks: crate::analysis::kicks::KickCounter,
+    /// The last frames' times and velocities, newest last.
+    prev: std::collections::VecDeque<(f64, Vec<granvdf_dem::V3>)>,
+    clock: DumpClock,
+}
+
+impl VelocitySpaceSink {
+    pub fn new(clock: &DumpClock) -> VelocitySpaceSink {
+        VelocitySpaceSink {
+            vs: LAG_MULTIPLES
+                .iter()
+                .map(|_| {
+                    crate::analysis::velocity_space::VelocitySpace::new(
+                        crate::analysis::MOVING_SPEED,
+                    )
+                })
+                .collect(),
+            kicks: crate::analysis::kicks::KickCounter::new(),
+            prev: std::collections::VecDeque::new(),
+            clock: clock.clone(),
+        }
+    }
+
+    /// The estimators at each lag (the first at one interval) and the kicked Coulomb model at
+    /// each threshold's rate and sizes with the measured friction.
+    pub fn finish(self, s: &AnalyzeSettings) -> Result<VelocitySpaceOfDump> {
+        use crate::analysis::kicks::{predict, KICK_THRESHOLDS};
+        let reps: Vec<_> = self.vs.iter().filter_map(|v| v.report()).collect();
+        if reps.is_empty() {
+            return Err(format!(
+                "{}: no moving sphere in two consecutive frames of the window",
+                s.dump.display()
+            )
+            .into());
+        }
+        let gamma = reps[0].gamma_eff;
+        let mut kick_reports = self.kicks.reports();
+        for (q, r) in kick_reports.iter_mut().enumerate() {
+            let th = KICK_THRESHOLDS
+                .iter()
+                .position(|&t| t == r.threshold)
+                .unwrap_or(q);
+            if gamma > 0.0 && r.rate > 0.0 {
+                r.predicted = Some(predict(
+                    gamma,
+                    r.rate,
+                    self.kicks.sizes(th),
+                    crate::analysis::MOVING_SPEED,
+                    1,
+                )?);
+            }
+        }
+        Ok(VelocitySpaceOfDump {
+            by_lag: reps,
+            kicks: kick_reports,
+            kick_sizes: (0..KICK_THRESHOLDS.len())
+                .map(|q| self.kicks.sizes(q).to_vec())
+                .collect(),
+        })
+    }
+}
+
+impl FrameSink for VelocitySpaceSink {
+    fn frame(&mut self, t: f64, fr: &dump::Frame) -> Result<()> {
+        if !self.clock.in_window(t) {
             return Ok(());
         }
+        let block = self.clock.cfg.block;
         for (q, &m) in LAG_MULTIPLES.iter().enumerate() {
-            if prev.len() >= m {
-                let (tp, vp) = &prev[prev.len() - m];
-                let k = (tp / mc.block + 1e-9).floor().max(0.0) as usize;
-                if let Err(e) = vs[q].add(k, vp, &fr.v, t - tp) {
-                    fail = Some(e);
-                }
+            if self.prev.len() >= m {
+                let (tp, vp) = &self.prev[self.prev.len() - m];
+                let k = (tp / block + 1e-9).floor().max(0.0) as usize;
+                self.vs[q].add(k, vp, &fr.v, t - tp)?;
                 if m == 1 {
-                    if let Err(e) = kicks.add(k, vp, &fr.v, t - tp) {
-                        fail = Some(e);
-                    }
+                    self.kicks.add(k, vp, &fr.v, t - tp)?;
                 }
             }
         }
-        prev.push_back((t, fr.v.clone()));
-        if prev.len() > LAG_MULTIPLES[LAG_MULTIPLES.len() - 1] {
-            prev.pop_front();
+        self.prev.push_back((t, fr.v.clone()));
+        if self.prev.len() > LAG_MULTIPLES[LAG_MULTIPLES.len() - 1] {
+            self.prev.pop_front();
         }
         Ok(())
-    })?;
-    if let Some(e) = fail {
-        return Err(format!("{}: {e}", s.dump.display()).into());
     }
-    let reps: Vec<_> = vs.iter().filter_map(|v| v.report()).collect();
-    if reps.is_empty() {
-        return Err(format!(
-            "{}: no moving sphere in two consecutive frames of the window",
-            s.dump.display()
-        )
-        .into());
-    }
-    // the kicked Coulomb model at each threshold's rate and sizes, with the measured friction
-    let gamma = reps[0].gamma_eff;
-    let mut kick_reports = kicks.reports();
-    for (q, r) in kick_reports.iter_mut().enumerate() {
-        let th = crate::analysis::kicks::KICK_THRESHOLDS
-            .iter()
-            .position(|&t| t == r.threshold)
-            .unwrap_or(q);
-        if gamma > 0.0 && r.rate > 0.0 {
-            r.predicted = Some(predict(
-                gamma,
-                r.rate,
-                kicks.sizes(th),
-                crate::analysis::MOVING_SPEED,
-                1,
-            )?);
-        }
-    }
-    Ok(VelocitySpaceOfDump {
-        by_lag: reps,
-        kicks: kick_reports,
-        kick_sizes: (0..crate::analysis::kicks::KICK_THRESHOLDS.len())
-            .map(|q| kicks.sizes(q).to_vec())
-            .collect(),
-    })
+}
+
+/// The velocity-space estimators and kicks of a dump ([`VelocitySpaceSink`]) in a pass of its
+/// own.
+pub fn velocity_space_of_dump(s: &AnalyzeSettings) -> Result<VelocitySpaceOfDump> {
+    let clock = DumpClock::of(s)?;
+    let mut sink = VelocitySpaceSink::new(&clock);
+    pass(s, &clock, &mut [&mut sink])?;
+    sink.finish(s)
 }
 
 /// The velocity-space estimators of a dump at each lag, and its kicks at each threshold with

@@ -359,13 +359,13 @@ pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &P
     Ok(())
 }
 
-/// structure_series.csv and structure_series.png: the structure block by block over the dump.
+/// structure_series.csv and structure_series.png: the structure block by block over the run.
 pub fn write_structure_series(
     rows: &[crate::analysis::structure::SeriesRow],
     out: &Path,
 ) -> Result {
     let mut s = crate::output::csv_head(
-        "granvdf structure_series.csv: the spatial structure block by block (a drive cycle; 2 time units\nwhen the box is still) over the whole dump, the free cooling after a stop included.",
+        "granvdf structure_series.csv: the spatial structure block by block (a drive cycle; 2 time units\nwhen the box is still) over the whole run, the free cooling after a stop included.",
         &[
             ("block", "block index from t = 0"),
             ("t_start", "start of the block, sqrt(d/g)"),
@@ -440,7 +440,7 @@ pub fn write_structure_series(
             .collect();
         figures::fig_density_maps(
             &out.join("density_maps.png"),
-            "Density per cell / mean (white 0, blue 1.5, black 3) over the dump",
+            "Density per cell / mean (white 0, blue 1.5, black 3) through the run",
             &maps,
         )?;
     }
