@@ -175,7 +175,8 @@ pub struct EnsembleSettings {
     pub threads: usize,
     /// Keep every trajectory's final velocity in the outcome (for scripts; not written).
     pub keep_final: bool,
-    /// Poisson kicks instead of the Gaussian noise (`noise` must then be 0).
+    /// Poisson kicks (Coulomb friction driven by them); `noise` is then the Gaussian noise on top
+    /// (0: kicks alone).
     pub kicks: Option<Kicks>,
 }
 
@@ -212,11 +213,9 @@ impl EnsembleSettings {
     /// The ensemble configuration these settings give (histogram range and correlation spacing
     /// in the model's own units).
     pub fn config(&self, interacting: bool) -> EnsembleConfig {
-        // kicks scale like the Gaussian noise they tend to, D = lambda <J^2> / (2 d)
-        let noise = self
-            .kicks
-            .as_ref()
-            .map_or(self.noise, |k| k.noise_limit(self.dim));
+        // kicks scale like the Gaussian noise they tend to, D = lambda <J^2> / (2 d), added to
+        // the Gaussian noise on top of them
+        let noise = self.noise + self.kicks.as_ref().map_or(0.0, |k| k.noise_limit(self.dim));
         let (scale, tau) = if self.gamma > 0.0 && noise > 0.0 {
             (noise / self.gamma, noise / (self.gamma * self.gamma))
         } else {
@@ -316,7 +315,9 @@ fn laplace_1d(cfg: &EnsembleConfig) -> Option<Laplace1d> {
         Some(Kicks {
             rate,
             size: KickSize::Exponential { mean },
-        }) if cfg.dim == 1 && cfg.gamma > 0.0 => Some(Laplace1d::new(cfg.gamma, *rate, *mean)),
+        }) if cfg.dim == 1 && cfg.gamma > 0.0 && cfg.noise == 0.0 => {
+            Some(Laplace1d::new(cfg.gamma, *rate, *mean))
+        }
         _ => None,
     }
 }
@@ -333,8 +334,8 @@ fn kicked_summary(cfg: &EnsembleConfig, out: &Outcome) -> Option<KickedSummary> 
         },
         mean_size: k.size.moment(1),
         noise_limit: k.noise_limit(cfg.dim),
-        mean_speed_exact: k.mean_speed(cfg.gamma),
-        speed_cubed_exact: k.speed_cubed(cfg.gamma, cfg.dim, u2),
+        mean_speed_exact: k.mean_speed(cfg.gamma, cfg.dim, cfg.noise),
+        speed_cubed_exact: k.speed_cubed(cfg.gamma, cfg.dim, cfg.noise, u2),
         zero_fraction_exact: laplace_1d(cfg).map(|l| l.p0),
     })
 }
@@ -354,7 +355,7 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
         .map(|n| {
             let e = out.speed_moment(n);
             let kicked = cfg.kicks.as_ref().and_then(|k| match n {
-                1 => Some(k.mean_speed(cfg.gamma)),
+                1 => Some(k.mean_speed(cfg.gamma, cfg.dim, cfg.noise)),
                 2 | 4 => laplace_1d(cfg).map(|l| l.moment(n as i32)),
                 _ => None,
             });
@@ -375,7 +376,12 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
         dt: cfg.dt,
         scheme: job.scheme.name().to_string(),
         noise_law: if cfg.kicks.is_some() {
-            "kicks".to_string()
+            if cfg.noise > 0.0 {
+                "kicks+gaussian"
+            } else {
+                "kicks"
+            }
+            .to_string()
         } else {
             cfg.noise_law.name().to_string()
         },

@@ -310,4 +310,59 @@ fn kicks_replace_the_gaussian_noise() {
         !r.status.success() && err.contains("--noise-law kicks needs --kick-rate"),
         "{err}"
     );
+    // Gaussian noise on top of the kicks: the mixed law is named, <|u|> = (2 d D + lambda <J^2>)
+    // / (2 gamma) is met, and --kick-noise alone is refused by name
+    let o3 = tmp("kicks-noise");
+    let r = granvdf(&[
+        "langevin",
+        "run",
+        "--dim",
+        "2",
+        "--noise-law",
+        "kicks",
+        "--kick-rate",
+        "1.3",
+        "--kick-size",
+        "exp:0.5",
+        "--kick-noise",
+        "0.3",
+        "--dt",
+        "0.02",
+        "--particles",
+        "8000",
+        "--steps",
+        "1000",
+        "--burn-in",
+        "400",
+        "--corr-lags",
+        "0",
+        "--out",
+        o3.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let s = summary(&o3);
+    assert_eq!(s["noise_law"], "kicks+gaussian");
+    let m1 = &s["speed_moments"][0];
+    let (got, se) = (
+        m1["measured"].as_f64().unwrap(),
+        m1["err"].as_f64().unwrap(),
+    );
+    let want = (2.0 * 2.0 * 0.3 + 1.3 * 2.0 * 0.25) / 2.0;
+    assert!(
+        (got - want).abs() < 4.0 * se,
+        "<|u|> {got} ± {se} vs {want}"
+    );
+    let r = granvdf(&[
+        "langevin",
+        "run",
+        "--kick-noise",
+        "0.3",
+        "--out",
+        tmp("kicks-noise-bad").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("--kick-noise need --noise-law kicks"),
+        "{err}"
+    );
 }

@@ -15,6 +15,14 @@
 //!   flatness 6 / phi_moving;
 //! - many small kicks (lambda -> infinity at fixed lambda <J^2>) give the Gaussian-noise model
 //!   with D = lambda <J^2> / (2 d) per component.
+//!
+//! Gaussian noise of strength D may ride on top (`noise` > 0: a bed kicked by scatterers and
+//! shaken by its neighbours). The kick times stay exact; between them each piece of a step is a
+//! Strang step of its own length (half friction, half drift, the noise, half drift, half
+//! friction), the splitting of [`crate::scheme::Strang`]. The identities above then read
+//! <|u|> = (2 d D + lambda <J^2>) / (2 gamma) and
+//! <|u|^3> = (lambda (<J^4> + (2 + 4/d) <J^2> <u^2>) + 4 (d + 2) D <u^2>) / (4 gamma), and a rare
+//! kick gives back the Gaussian-noise model's exact law.
 
 use crate::ensemble::{EnsembleConfig, Outcome};
 use crate::error::{check_range, LangevinError};
@@ -116,15 +124,19 @@ impl Kicks {
         }
     }
 
-    /// The exact stationary <|u|> = lambda <J^2> / (2 gamma), any d.
-    pub fn mean_speed(&self, gamma: f64) -> f64 {
-        self.rate * self.size.moment(2) / (2.0 * gamma)
+    /// The exact stationary <|u|> = (2 d D + lambda <J^2>) / (2 gamma) in d dimensions, with
+    /// Gaussian noise D on top of the kicks (0: kicks alone).
+    pub fn mean_speed(&self, gamma: f64, dim: usize, noise: f64) -> f64 {
+        (2.0 * dim as f64 * noise + self.rate * self.size.moment(2)) / (2.0 * gamma)
     }
 
-    /// The exact stationary <|u|^3> given the stationary <u^2>, in d dimensions.
-    pub fn speed_cubed(&self, gamma: f64, dim: usize, u2: f64) -> f64 {
-        let j2 = self.size.moment(2);
-        self.rate * (self.size.moment(4) + (2.0 + 4.0 / dim as f64) * j2 * u2) / (4.0 * gamma)
+    /// The exact stationary <|u|^3> given the stationary <u^2>, in d dimensions, with Gaussian
+    /// noise D on top (from d<u^4>/dt = 0; the noise adds D Laplacian(u^4) = 4 (d + 2) D u^2).
+    pub fn speed_cubed(&self, gamma: f64, dim: usize, noise: f64, u2: f64) -> f64 {
+        let (d, j2) = (dim as f64, self.size.moment(2));
+        (self.rate * (self.size.moment(4) + (2.0 + 4.0 / d) * j2 * u2)
+            + 4.0 * (d + 2.0) * noise * u2)
+            / (4.0 * gamma)
     }
 
     /// The Gaussian-noise strength D (per component) that many small kicks tend to.
@@ -200,6 +212,38 @@ fn slide<const D: usize>(u: &mut [f64; D], x: &mut [f64; D], tau: f64, gamma: f6
     }
 }
 
+/// Friction and Gaussian noise of strength D for a time tau: one Strang step of length tau (half
+/// friction, half drift, the noise sqrt(2 D tau) xi, half drift, half friction).
+#[inline]
+fn slide_noisy<const D: usize>(
+    u: &mut [f64; D],
+    x: &mut [f64; D],
+    tau: f64,
+    gamma: f64,
+    noise: f64,
+    t: &normal::Tables,
+    rng: &mut Xoshiro256pp,
+) {
+    let shrink = |u: &mut [f64; D], h: f64| {
+        let s = u.iter().map(|v| v * v).sum::<f64>().sqrt();
+        // at rest (0/0) the factor is NaN, and max gives 0
+        let f = (1.0 - h / s).max(0.0);
+        u.iter_mut().for_each(|v| *v *= f);
+    };
+    let sigma = (2.0 * noise * tau).sqrt();
+    shrink(u, 0.5 * gamma * tau);
+    for c in 0..D {
+        x[c] += 0.5 * tau * u[c];
+    }
+    for c in 0..D {
+        u[c] += sigma * normal::standard_normal_with(t, rng);
+    }
+    for c in 0..D {
+        x[c] += 0.5 * tau * u[c];
+    }
+    shrink(u, 0.5 * gamma * tau);
+}
+
 /// One isotropic kick of a drawn size.
 #[inline]
 fn kick<const D: usize>(u: &mut [f64; D], k: &Kicks, t: &normal::Tables, rng: &mut Xoshiro256pp) {
@@ -213,7 +257,7 @@ fn kick<const D: usize>(u: &mut [f64; D], k: &Kicks, t: &normal::Tables, rng: &m
     }
 }
 
-/// Advances one trajectory exactly by dt; `wait` is the time to its next kick.
+/// Advances one trajectory by dt (exactly without noise); `wait` is the time to its next kick.
 #[inline]
 fn advance<const D: usize>(
     u: &mut [f64; D],
@@ -221,23 +265,31 @@ fn advance<const D: usize>(
     wait: &mut f64,
     dt: f64,
     gamma: f64,
+    noise: f64,
     k: &Kicks,
     t: &normal::Tables,
     rng: &mut Xoshiro256pp,
 ) {
+    let piece = |u: &mut [f64; D], x: &mut [f64; D], tau: f64, rng: &mut Xoshiro256pp| {
+        if noise > 0.0 {
+            slide_noisy(u, x, tau, gamma, noise, t, rng);
+        } else {
+            slide(u, x, tau, gamma);
+        }
+    };
     let mut left = dt;
     while *wait <= left {
-        slide(u, x, *wait, gamma);
+        piece(u, x, *wait, rng);
         left -= *wait;
         kick(u, k, t, rng);
         *wait = -rng.uniform_open0().ln() / k.rate;
     }
-    slide(u, x, left, gamma);
+    piece(u, x, left, rng);
     *wait -= left;
 }
 
-/// Runs the kicked ensemble of `cfg` (its gamma, dt, sizes, seed and observations; noise must be
-/// 0 and the start fixed) in dimension D, in the chunks of [`crate::ensemble`], so the result is
+/// Runs the kicked ensemble of `cfg` (its gamma, Gaussian noise on top of the kicks, dt, sizes,
+/// seed and observations) in dimension D, in the chunks of [`crate::ensemble`], so the result is
 /// the same for any number of threads.
 pub fn run_kicked<const D: usize>(
     cfg: &EnsembleConfig,
@@ -246,12 +298,6 @@ pub fn run_kicked<const D: usize>(
 ) -> Result<Outcome, LangevinError> {
     cfg.validate()?;
     k.validate()?;
-    if cfg.noise != 0.0 {
-        return Err(LangevinError::Incompatible(
-            "kicks with Gaussian noise on top (noise > 0) are not implemented: set noise = 0"
-                .into(),
-        ));
-    }
     if cfg.time_blocks > 1 {
         return Err(LangevinError::Incompatible(
             "a kicked ensemble takes its errors from chunks of trajectories: set time_blocks = 1"
@@ -327,6 +373,7 @@ fn chunk_kicked<const D: usize>(
                     &mut wait[q],
                     cfg.dt,
                     cfg.gamma,
+                    cfg.noise,
                     k,
                     t,
                     &mut lanes[q],
@@ -413,7 +460,7 @@ mod tests {
         within(out.zero_fraction(), exact.p0, "atom at 0");
         within(out.var_component(), exact.moment(2), "<u^2>");
         within(out.flatness(), exact.flatness(), "flatness");
-        within(out.speed_moment(1), k.mean_speed(1.0), "<|u|>");
+        within(out.speed_moment(1), k.mean_speed(1.0, 1, 0.0), "<|u|>");
         // normalisation of the exact law: P0 + 2A/alpha = 1
         assert!((exact.p0 + 2.0 * exact.amplitude / exact.alpha - 1.0).abs() < 1e-12);
     }
@@ -435,13 +482,13 @@ mod tests {
             let out = run(dim);
             within(
                 out.speed_moment(1),
-                k.mean_speed(1.0),
+                k.mean_speed(1.0, dim, 0.0),
                 &format!("<|u|> d={dim}"),
             );
             let u2 = out.speed_moment(2).value;
             within(
                 out.speed_moment(3),
-                k.speed_cubed(1.0, dim, u2),
+                k.speed_cubed(1.0, dim, 0.0, u2),
                 &format!("<|u|^3> d={dim}"),
             );
         }
@@ -465,6 +512,56 @@ mod tests {
         within(out.flatness(), exact.flatness(), "flatness");
         within(out.var_component(), exact.component_variance(), "<u_x^2>");
         assert!(out.zero_fraction().value < 1e-3);
+    }
+
+    /// Kicks with Gaussian noise on top: a kick so rare that none comes gives back the
+    /// Gaussian-noise model's exact law (2D: <u_x^2> = 3 (D/gamma)^2, K = 5).
+    #[test]
+    fn rare_kicks_on_gaussian_noise_give_the_gaussian_model() {
+        let k = Kicks {
+            rate: 1e-9,
+            size: KickSize::Fixed { size: 1.0 },
+        };
+        let mut c = cfg(2, 20_000, 2000);
+        c.noise = 1.0;
+        c.dt = 0.02;
+        let out = run_kicked::<2>(&c, &k, &|_| {}).unwrap();
+        let exact = crate::exact::Stationary::new(2, 1.0, 1.0).unwrap();
+        within(out.var_component(), exact.component_variance(), "<u_x^2>");
+        within(out.flatness(), exact.flatness(), "flatness");
+        within(out.speed_moment(1), k.mean_speed(1.0, 2, 1.0), "<|u|>");
+    }
+
+    /// With noise D on top, <|u|> = (2 d D + lambda <J^2>) / (2 gamma) and
+    /// <|u|^3> = (lambda (<J^4> + (2 + 4/d) <J^2> <u^2>) + 4 (d + 2) D <u^2>) / (4 gamma), in 2D
+    /// and 3D; the noise moves both away from the kicks-alone values by many errors.
+    #[test]
+    fn the_moment_identities_hold_with_noise_on_top() {
+        let k = Kicks {
+            rate: 1.3,
+            size: KickSize::Exponential { mean: 0.5 },
+        };
+        for dim in [2, 3] {
+            let mut c = cfg(dim, 20_000, 2000);
+            c.noise = 0.3;
+            c.dt = 0.02;
+            let out = match dim {
+                2 => run_kicked::<2>(&c, &k, &|_| {}).unwrap(),
+                _ => run_kicked::<3>(&c, &k, &|_| {}).unwrap(),
+            };
+            let m1 = out.speed_moment(1);
+            within(m1, k.mean_speed(1.0, dim, 0.3), &format!("<|u|> d={dim}"));
+            assert!(
+                (m1.value - k.mean_speed(1.0, dim, 0.0)).abs() > 20.0 * m1.se,
+                "the noise must show in <|u|>"
+            );
+            let u2 = out.speed_moment(2).value;
+            within(
+                out.speed_moment(3),
+                k.speed_cubed(1.0, dim, 0.3, u2),
+                &format!("<|u|^3> d={dim}"),
+            );
+        }
     }
 
     /// Same seed, same result, whatever the thread count; bad kick laws are refused by name.

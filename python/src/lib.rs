@@ -53,7 +53,7 @@ fn arr<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
 /// A Langevin ensemble (free particles): the summary and, in a dict, the component and speed
 /// histograms, the VACF and MSD and, with `keep_final`, the final velocities (particles x dim).
 #[pyfunction]
-#[pyo3(signature = (dim, gamma, noise, dt, particles, steps, burn_in, scheme, seed, noise_law, threads, sample_every, hist_every, hist_bins, hist_range, corr_time, corr_lags, keep_final, kick_rate, kick_size, kick_sizes))]
+#[pyo3(signature = (dim, gamma, noise, dt, particles, steps, burn_in, scheme, seed, noise_law, threads, sample_every, hist_every, hist_bins, hist_range, corr_time, corr_lags, keep_final, kick_rate, kick_size, kick_sizes, kick_noise))]
 fn langevin_run<'py>(
     py: Python<'py>,
     dim: usize,
@@ -77,6 +77,7 @@ fn langevin_run<'py>(
     kick_rate: Option<f64>,
     kick_size: Option<String>,
     kick_sizes: Option<Vec<f64>>,
+    kick_noise: Option<f64>,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
     let scheme: SchemeKind = scheme.parse().map_err(err)?;
     // "kicks": Coulomb friction driven by Poisson kicks in place of the Gaussian noise
@@ -95,9 +96,13 @@ fn langevin_run<'py>(
         k.validate().map_err(err)?;
         Some(k)
     } else {
-        if kick_rate.is_some() || kick_size.is_some() || kick_sizes.is_some() {
+        if kick_rate.is_some()
+            || kick_size.is_some()
+            || kick_sizes.is_some()
+            || kick_noise.is_some()
+        {
             return Err(err(
-                "kick_rate, kick_size and kick_sizes need noise_law=\"kicks\"",
+                "kick_rate, kick_size, kick_sizes and kick_noise need noise_law=\"kicks\"",
             ));
         }
         None
@@ -109,7 +114,12 @@ fn langevin_run<'py>(
             .parse()
             .map_err(|e| err(format!("noise_law: {e}, or kicks")))?
     };
-    let noise = if kicks.is_some() { 0.0 } else { noise };
+    // with kicks, `noise` is not used: the Gaussian noise on top of them is `kick_noise`
+    let noise = if kicks.is_some() {
+        kick_noise.unwrap_or(0.0)
+    } else {
+        noise
+    };
     let settings = EnsembleSettings {
         dim,
         gamma,

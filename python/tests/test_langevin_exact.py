@@ -107,3 +107,17 @@ def test_kicks_in_1d_meet_the_exact_laplace_law():
     assert s2["kicks"]["size"] == "empirical:3"
     with pytest.raises(granvdf.GranvdfError, match="needs kick_rate"):
         granvdf.langevin.run(noise_law="kicks")
+
+
+def test_kicks_with_gaussian_noise_on_top_meet_the_mean_speed_identity():
+    """kick_noise adds Gaussian noise D on top of the kicks: <|u|> = (2 d D + lambda <J^2>) /
+    (2 gamma) holds within 4 standard errors, and the summary names the mixed law."""
+    s, _ = granvdf.langevin.run(dim=2, gamma=1.0, dt=0.02, particles=8000, steps=2000,
+                                burn_in=400, noise_law="kicks", kick_rate=1.3,
+                                kick_size="exp:0.5", kick_noise=0.3, corr_lags=0)
+    assert s["noise_law"] == "kicks+gaussian" and s["noise"] == 0.3
+    m1 = s["speed_moments"][0]
+    assert m1["exact"] == s["kicks"]["mean_speed_exact"]
+    assert abs(m1["measured"] - m1["exact"]) < 4 * m1["err"], m1
+    with pytest.raises(granvdf.GranvdfError, match="need noise_law"):
+        granvdf.langevin.run(kick_noise=0.3)

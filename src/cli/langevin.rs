@@ -43,7 +43,8 @@ pub struct ModelArgs {
     scheme: SchemeKind,
     /// Noise law: gaussian (default), three-point (weak-order option, faster), or kicks
     /// (Coulomb friction driven by Poisson kicks, with --kick-rate and --kick-size, in place of
-    /// the Gaussian noise; exact scheme, --scheme and --noise are then not used).
+    /// the Gaussian noise, or beside it with --kick-noise; exact kick times, --scheme and --noise
+    /// are then not used).
     #[arg(long, default_value = "gaussian", value_parser = parse_law)]
     noise_law: LawArg,
     /// Kicks per unit time per trajectory, lambda [1/t] (with --noise-law kicks).
@@ -53,6 +54,10 @@ pub struct ModelArgs {
     /// column of a CSV with a header), e.g. the DEM's own velocity jumps (with --noise-law kicks).
     #[arg(long)]
     kick_size: Option<String>,
+    /// Gaussian noise D on top of the kicks, [u]^2/[t] (with --noise-law kicks; default 0, the
+    /// kicks alone). Between kicks each piece of a step is then a Strang step.
+    #[arg(long)]
+    kick_noise: Option<f64>,
     /// Run seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -203,8 +208,8 @@ fn parse_law(s: &str) -> std::result::Result<LawArg, String> {
 /// The kicks of the model flags (None unless --noise-law kicks).
 fn kicks_of(m: &ModelArgs) -> Result<Option<Kicks>> {
     if m.noise_law != LawArg::Kicks {
-        if m.kick_rate.is_some() || m.kick_size.is_some() {
-            return Err("--kick-rate and --kick-size need --noise-law kicks".into());
+        if m.kick_rate.is_some() || m.kick_size.is_some() || m.kick_noise.is_some() {
+            return Err("--kick-rate, --kick-size and --kick-noise need --noise-law kicks".into());
         }
         return Ok(None);
     }
@@ -251,7 +256,11 @@ impl RunArgs {
         Ok(EnsembleSettings {
             dim: m.dim,
             gamma: m.gamma,
-            noise: if kicks.is_some() { 0.0 } else { m.noise },
+            noise: if kicks.is_some() {
+                m.kick_noise.unwrap_or(0.0)
+            } else {
+                m.noise
+            },
             dt: m.dt,
             scheme: m.scheme,
             noise_law: match m.noise_law {
