@@ -333,10 +333,10 @@ pub fn run(a: ReproduceArgs) -> Result {
     std::fs::create_dir_all(&figs)?;
     let t0 = Instant::now();
     let (rows, fig4) = points(&m);
-    let cmp = compare_point(&m);
+    let cmp = compare_points(&m);
     let mut all: Vec<&Point> = rows.iter().collect();
     all.extend(fig4.iter().map(|p| &p.0));
-    all.push(&cmp);
+    all.extend(cmp.iter());
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -431,75 +431,115 @@ fn write_figures_and_report(
     model_test(&mut r, out, &runs, figs)?;
     structure_claims(&mut r, &runs)?;
     langevin_and_fp(&mut r, out, figs, lv, fp)?;
-    writeln!(r, "\n## Figures\n\nfig2_vdf_steady.png, fig3_vdf_other.png, fig4_diffusion.png, flatness_per_cycle.png, compare_vdf.png, langevin_vs_exact.png, fp_vs_exact.png in the figures folder (`--figures`, default `figures/`).")?;
+    writeln!(r, "\n## Figures\n\nfig2_vdf_steady.png, fig3_vdf_other.png, fig4_diffusion.png, flatness_per_cycle.png, compare_vdf.png, compare_vdf_walls_reversing.png, langevin_vs_exact.png, fp_vs_exact.png in the figures folder (`--figures`, default `figures/`).")?;
     Ok(r)
 }
 
-/// The run of the model test: the dense literal row (40 %) with a dump every 0.05 over its
-/// window and ten cycles past its start (the velocity-space estimators need close frames).
-fn compare_point(m: &Mode) -> Point {
-    let mut p = sized(m, COMPARE_RUN.into(), "paper/steady-1000-40", 1000);
-    let cycles = m.cycles.min(m.measure_from + 10.0);
-    for (k, v) in p.set.iter_mut() {
-        if k == "run.cycles" {
-            *v = tv(cycles);
-        }
-    }
-    p.set.push(("output.dump_interval".into(), tv(0.05)));
-    p
+/// A bed of the model test: its run, its preset and reading, the report's name for it, and the
+/// figure its predicted VDFs go to.
+struct CompareBed {
+    run: &'static str,
+    preset: &'static str,
+    set: &'static [(&'static str, f64)],
+    label: &'static str,
+    figure: &'static str,
+}
+
+/// The beds of the model test: the dense literal row (40 %), and the dilute row under the one
+/// reading of the Table 1 study that keeps it steady (walls whose tangential spring reverses a
+/// sticking impact: k_t = 1.4e4, eta_t = 0 at plate, board and side walls).
+const COMPARE_BEDS: [CompareBed; 2] = [
+    CompareBed {
+        run: COMPARE_RUN,
+        preset: "paper/steady-1000-40",
+        set: &[],
+        label: "40 % literal row",
+        figure: "compare_vdf.png",
+    },
+    CompareBed {
+        run: "compare-1000-6.5-walls-reversing",
+        preset: "paper/steady-1000-6.5",
+        set: &[
+            ("contact.bottom.kt", 14000.0),
+            ("contact.top.kt", 14000.0),
+            ("contact.side.kt", 14000.0),
+            ("contact.bottom.eta_t", 0.0),
+            ("contact.top.eta_t", 0.0),
+            ("contact.side.eta_t", 0.0),
+        ],
+        label: "6.5 % row under walls reversing, the study's one steady dilute reading",
+        figure: "compare_vdf_walls_reversing.png",
+    },
+];
+
+/// The runs of the model test, each with a dump every 0.05 over its window and ten cycles past
+/// its start (the velocity-space estimators need close frames).
+fn compare_points(m: &Mode) -> Vec<Point> {
+    COMPARE_BEDS
+        .iter()
+        .map(|bed| {
+            let mut p = sized(m, bed.run.into(), bed.preset, 1000);
+            let cycles = m.cycles.min(m.measure_from + 10.0);
+            for (k, v) in p.set.iter_mut() {
+                if k == "run.cycles" {
+                    *v = tv(cycles);
+                }
+            }
+            p.set.push(("output.dump_interval".into(), tv(0.05)));
+            p.set
+                .extend(bed.set.iter().map(|(k, v)| (k.to_string(), tv(*v))));
+            p
+        })
+        .collect()
 }
 
 const COMPARE_RUN: &str = "compare-1000-40";
 
-/// Does the Coulomb-Langevin model describe the bed? `granvdf compare` on the dense literal row:
-/// both models at the coefficients measured in velocity space against the bed.
+/// Does the Coulomb-Langevin model describe the bed? `granvdf compare` on each bed of
+/// [`COMPARE_BEDS`]: both models at the coefficients measured in velocity space against the bed.
 fn model_test(r: &mut String, out: &Path, runs: &Path, figs: &Path) -> Result {
-    let dir = runs.join(COMPARE_RUN);
-    writeln!(r, "\n## Does the Coulomb-Langevin model describe the bed? (`granvdf compare`, 40 % literal row)\n")?;
-    let scene = crate::dem::load_scene(&dir.join("scene.toml").display().to_string())?.build()?;
-    let settings = crate::interop::analyze::AnalyzeSettings {
-        dump: dir.join(crate::interop::dump::DUMP_FILE),
-        engine: crate::interop::analyze::Engine::Granvdf,
-        scene: Some(scene),
-        dt: 1e-4,
-        window: None,
-    };
-    let cmp_out = out.join(COMPARE_RUN);
-    if cmp_out.exists() {
-        std::fs::remove_dir_all(&cmp_out)?;
-    }
-    match crate::compare::compare(&settings, &cmp_out, 0.1) {
-        Err(e) => writeln!(r, "Not measured: {e}")?,
-        Ok(c) => {
-            writeln!(r, "Measured in velocity space from frames {:.2} apart: gamma_eff = {:.3} ± {:.3}, D_v = {:.3} ± {:.3}; kicks |dv_h| > 0.1 at {}.\n", c.lag, c.gamma_eff, c.gamma_eff_err, c.noise_v, c.noise_v_err, c.kicks.as_ref().map_or("-".into(), |k| format!("{:.2} ± {:.2} per sphere per unit time", k.rate, k.rate_err)))?;
-            writeln!(
-                r,
-                "| quantity | DEM | Gaussian-noise model | kicked model |\n|---|---|---|---|"
-            )?;
-            let f = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
-            for row in &c.rows {
-                let e = if row.dem_err.is_finite() {
-                    format!(" ± {:.3}", row.dem_err)
-                } else {
-                    String::new()
-                };
+    for bed in &COMPARE_BEDS {
+        let dir = runs.join(bed.run);
+        writeln!(
+            r,
+            "\n## Does the Coulomb-Langevin model describe the bed? (`granvdf compare`, {})\n",
+            bed.label
+        )?;
+        let settings = dump_of(&dir)?;
+        let cmp_out = out.join(bed.run);
+        if cmp_out.exists() {
+            std::fs::remove_dir_all(&cmp_out)?;
+        }
+        match crate::compare::compare(&settings, &cmp_out, 0.1) {
+            Err(e) => writeln!(r, "Not measured: {e}")?,
+            Ok(c) => {
+                writeln!(r, "Measured in velocity space from frames {:.2} apart: gamma_eff = {:.3} ± {:.3}, D_v = {:.3} ± {:.3}; kicks |dv_h| > 0.1 at {}.\n", c.lag, c.gamma_eff, c.gamma_eff_err, c.noise_v, c.noise_v_err, c.kicks.as_ref().map_or("-".into(), |k| format!("{:.2} ± {:.2} per sphere per unit time", k.rate, k.rate_err)))?;
                 writeln!(
                     r,
-                    "| {} | {:.3}{e} | {} | {} |",
-                    row.quantity,
-                    row.dem,
-                    f(row.gaussian_noise),
-                    f(row.kicked)
+                    "| quantity | DEM | Gaussian-noise model | kicked model |\n|---|---|---|---|"
                 )?;
+                let f = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
+                for row in &c.rows {
+                    let e = if row.dem_err.is_finite() {
+                        format!(" ± {:.3}", row.dem_err)
+                    } else {
+                        String::new()
+                    };
+                    writeln!(
+                        r,
+                        "| {} | {:.3}{e} | {} | {} |",
+                        row.quantity,
+                        row.dem,
+                        f(row.gaussian_noise),
+                        f(row.kicked)
+                    )?;
+                }
+                writeln!(r)?;
+                for v in &c.verdict {
+                    writeln!(r, "- {v}")?;
+                }
+                std::fs::copy(cmp_out.join("compare_vdf.png"), figs.join(bed.figure))?;
             }
-            writeln!(r)?;
-            for v in &c.verdict {
-                writeln!(r, "- {v}")?;
-            }
-            std::fs::copy(
-                cmp_out.join("compare_vdf.png"),
-                figs.join("compare_vdf.png"),
-            )?;
         }
     }
     Ok(())
