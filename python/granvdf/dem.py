@@ -65,13 +65,17 @@ def _table(path):
     return cols
 
 
-TABLES = ("vdf_h", "vdf_z", "cycles", "msd", "series", "energy", "phase")
+TABLES = ("vdf_h", "vdf_z", "cycles", "msd", "series", "energy", "phase",
+          "gr", "walls", "sk", "structure_series")
 
 
 def load(run_dir, frames=False):
     """Reads a run folder (of `dem run`, or of `analyze`): {"summary": dict, "vdf_h": {column:
-    array}, "vdf_z", "cycles", "msd", "series", "energy", "phase": ...} for the files present.
-    frames=True gives pandas DataFrames instead of column dicts (pandas needed then only)."""
+    array}, "vdf_z", "cycles", "msd", "series", "energy", "phase": ...} for the files present,
+    and the spatial structure where it was measured (`output.structure_interval`, or `analyze
+    --structure`): the tables "gr", "walls", "sk", "structure_series" and "structure", the dict
+    of structure.json. frames=True gives pandas DataFrames instead of column dicts (pandas
+    needed then only)."""
     run_dir = os.fspath(run_dir)
     path = os.path.join(run_dir, "summary.json")
     if not os.path.exists(path):
@@ -82,6 +86,10 @@ def load(run_dir, frames=False):
         p = os.path.join(run_dir, name + ".csv")
         if os.path.exists(p):
             out[name] = _table(p)
+    p = os.path.join(run_dir, "structure.json")
+    if os.path.exists(p):
+        with open(p) as f:
+            out["structure"] = json.load(f)
     if frames:
         import pandas as pd
         for name in TABLES:

@@ -46,6 +46,36 @@ def test_a_scene_as_a_dict_runs_like_its_toml_file(tmp_path):
         assert a[k] == b[k], k
 
 
+def test_a_run_streams_its_structure_and_load_reads_it(tmp_path):
+    """output.structure_interval: the run measures its spatial structure without a dump; the
+    summary's headline numbers agree with structure.json, and load() gives g(r) as arrays. A bed
+    that falls to rest has no velocity correlations: its run still ends, without that figure."""
+    scene = {"name": "structure-bed", "seed": 2, "run": {"cycles": 4, "measure_from_cycles": 1},
+             "particles": {"count": 100, "area_fraction": 0.4}, "box": {"height": 1.8},
+             "drive": {"amplitude": 1.2, "frequency": 0.5}, "scatterers": {"fraction": 0.21},
+             "output": {"structure_interval": 0.2}}
+    s = dem.run(scene, out=tmp_path / "st", threads=1)
+    assert s["moving_fraction"] > 0.5, "the bed must be alive"
+    r = dem.load(tmp_path / "st")
+    st = r["structure"]
+    assert s["structure"]["frames"] == st["frames"] > 0
+    assert s["structure"]["density_variance_ratio"] == st["density_variance_ratio"]
+    g = r["gr"]
+    assert {"r", "g", "vv", "pairs"} <= set(g) and g["r"].size > 10
+    # far from contact, pairs of a gas come at the ideal-gas rate within a factor 2
+    far = (g["r"] > 3) & (g["pairs"] >= 100)
+    assert far.any() and np.all(np.abs(g["g"][far] - 1) < 0.5)
+    assert (tmp_path / "st" / "velocity_correlation.png").exists()
+    assert "structure_series" in r and r["structure_series"]["block"].size >= 3
+    dead = {"name": "dead-bed", "seed": 5, "run": {"cycles": 3, "measure_from_cycles": 1},
+            "particles": {"count": 120, "area_fraction": 0.3},
+            "drive": {"amplitude": 1.2, "frequency": 0.5}, "output": {"structure_interval": 0.2}}
+    s = dem.run(dead, out=tmp_path / "dead", threads=1)
+    assert s["moving_fraction"] == 0.0 and s["structure"]["velocity_correlation_length"] is None
+    assert (tmp_path / "dead" / "structure.json").exists()
+    assert not (tmp_path / "dead" / "velocity_correlation.png").exists()
+
+
 def test_scene_errors_name_the_key_and_the_allowed_ones(tmp_path):
     with pytest.raises(granvdf.GranvdfError, match=r"unknown field `cont`.*`count`"):
         dem.run({"name": "x", "particles": {"cont": 10}}, out=tmp_path / "x")

@@ -255,6 +255,15 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
 
 /// Writes a structure report: structure.json (last), gr.csv, walls.csv, and the figures gr.png,
 /// velocity_correlation.png and walls.png.
+/// A figure that may have nothing to draw (a bed at rest has no velocity correlations, a short
+/// run no wall profile of 100 samples): left out then; its CSV and structure.json keep the numbers.
+fn unless_empty(r: std::result::Result<(), figures::FigureError>) -> Result {
+    match r {
+        Err(figures::FigureError::Empty(_)) => Ok(()),
+        other => Ok(other?),
+    }
+}
+
 pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &Path) -> Result {
     use crate::output::{csv_head, write_json};
     let mut s = csv_head(
@@ -311,7 +320,7 @@ pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &P
             .map(|b| (b.r, f(b), 0.0))
             .collect()
     };
-    figures::fig_timeseries(
+    unless_empty(figures::fig_timeseries(
         &out.join("gr.png"),
         "Pair correlation g(r) in the plane (bins of at least 100 pairs)",
         "r (d)",
@@ -320,8 +329,8 @@ pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &P
         &[("uniform".to_string(), 1.0)],
         false,
         figures::TIMESERIES_SIZE,
-    )?;
-    figures::fig_timeseries(
+    ))?;
+    unless_empty(figures::fig_timeseries(
         &out.join("velocity_correlation.png"),
         "Velocity correlations against distance",
         "r (d)",
@@ -334,7 +343,7 @@ pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &P
         &[("none".to_string(), 0.0)],
         false,
         figures::TIMESERIES_SIZE,
-    )?;
+    ))?;
     let w = |f: &dyn Fn(&crate::analysis::structure::WallBin) -> f64| -> Vec<(f64, f64, f64)> {
         st.walls
             .iter()
@@ -342,7 +351,7 @@ pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &P
             .map(|w| (w.distance, f(w), 0.0))
             .collect()
     };
-    figures::fig_timeseries(
+    unless_empty(figures::fig_timeseries(
         &out.join("walls.png"),
         "Density and T against the distance from the side walls (bins of 100 samples or more)",
         "distance from the nearest side wall (d)",
@@ -354,7 +363,7 @@ pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &P
         &[("uniform".to_string(), 1.0)],
         false,
         figures::TIMESERIES_SIZE,
-    )?;
+    ))?;
     write_json(&out.join("structure.json"), &serde_json::to_value(st)?)?;
     Ok(())
 }
@@ -404,7 +413,7 @@ pub fn write_structure_series(
                 .collect::<Vec<_>>(),
         )
     };
-    figures::fig_timeseries(
+    unless_empty(figures::fig_timeseries(
         &out.join("structure_series.png"),
         "Structure per block: density variance / Poisson, cell flow, largest cluster, g peak, S(k_min)",
         "time (sqrt(d/g))",
@@ -421,7 +430,7 @@ pub fn write_structure_series(
         &[("Poisson, uniform".to_string(), 1.0)],
         false,
         figures::TIMESERIES_SIZE,
-    )?;
+    ))?;
     // density maps of four blocks: the first, a third and two thirds in, the last
     if rows.len() >= 2 {
         let n = rows.len();
