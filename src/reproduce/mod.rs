@@ -431,7 +431,7 @@ fn write_figures_and_report(
     model_test(&mut r, out, &runs, figs)?;
     structure_claims(&mut r, &runs)?;
     langevin_and_fp(&mut r, out, figs, lv, fp)?;
-    writeln!(r, "\n## Figures\n\nfig2_vdf_steady.png, fig3_vdf_other.png, fig4_diffusion.png, flatness_per_cycle.png, compare_vdf.png, compare_vdf_walls_reversing.png, langevin_vs_exact.png, fp_vs_exact.png in the figures folder (`--figures`, default `figures/`).")?;
+    writeln!(r, "\n## Figures\n\nfig2_vdf_steady.png, fig3_vdf_other.png, fig4_diffusion.png, flatness_per_cycle.png, compare_vdf.png, compare_vdf_literal20.png, compare_vdf_walls_reversing.png, langevin_vs_exact.png, fp_vs_exact.png in the figures folder (`--figures`, default `figures/`).")?;
     Ok(r)
 }
 
@@ -445,16 +445,23 @@ struct CompareBed {
     figure: &'static str,
 }
 
-/// The beds of the model test: the dense literal row (40 %), and the dilute row under the one
-/// reading of the Table 1 study that keeps it steady (walls whose tangential spring reverses a
-/// sticking impact: k_t = 1.4e4, eta_t = 0 at plate, board and side walls).
-const COMPARE_BEDS: [CompareBed; 2] = [
+/// The beds of the model test: the dense literal rows (40 % and 20 %), and the dilute row under
+/// the one reading of the Table 1 study that keeps it steady (walls whose tangential spring
+/// reverses a sticking impact: k_t = 1.4e4, eta_t = 0 at plate, board and side walls).
+const COMPARE_BEDS: [CompareBed; 3] = [
     CompareBed {
         run: COMPARE_RUN,
         preset: "paper/steady-1000-40",
         set: &[],
         label: "40 % literal row",
         figure: "compare_vdf.png",
+    },
+    CompareBed {
+        run: "compare-1000-20",
+        preset: "paper/steady-1000-20",
+        set: &[],
+        label: "20 % literal row",
+        figure: "compare_vdf_literal20.png",
     },
     CompareBed {
         run: "compare-1000-6.5-walls-reversing",
