@@ -2,7 +2,7 @@
 //! spheres in the box frame (they never move relative to the box, so it is built once).
 
 use crate::math::{Real, V3};
-use crate::team::{map_chunks, team_size};
+use crate::team::map_sphere_chunks;
 
 /// Sorted candidate pairs (i < j, lexicographic) of mobile spheres closer than r_i + r_j + skin.
 pub fn build_pairs(
@@ -63,11 +63,10 @@ pub fn build_pairs(
         fill[k] += 1;
     }
     // each chunk of spheres lists its pairs apart (in parallel for a large cloud), joined in order
-    let chunk = n.div_ceil(CHUNKS).max(MIN_CHUNK);
-    let list_chunk = |c0: usize| -> (Vec<u32>, Vec<u32>) {
+    let parts = map_sphere_chunks(n, |spheres| {
         let (mut ci, mut cj) = (Vec::new(), Vec::new());
         let mut js: Vec<u32> = Vec::new();
-        for i in c0..(c0 + chunk).min(n) {
+        for i in spheres {
             let q = cell_of(&x[i]);
             js.clear();
             for dz in -1i64..=1 {
@@ -103,18 +102,12 @@ pub fn build_pairs(
             cj.extend_from_slice(&js);
         }
         (ci, cj)
-    };
-    let parts = map_chunks(team_size(n), n.div_ceil(chunk), |c| list_chunk(c * chunk));
+    });
     for (ci, cj) in parts {
         out_i.extend_from_slice(&ci);
         out_j.extend_from_slice(&cj);
     }
 }
-
-/// Chunks a neighbour search is cut into (so that it runs on any thread count the same way), and
-/// the fewest spheres in a chunk (below, a chunk costs more to hand out than to compute).
-pub(crate) const CHUNKS: usize = 16;
-pub(crate) const MIN_CHUNK: usize = 256;
 
 /// One fixed sphere as stored in a grid column: box-frame centre, radius, index.
 #[derive(Clone, Copy, Debug)]

@@ -3,10 +3,10 @@
 use crate::contact::ContactParams;
 use crate::container::Container;
 use crate::error::DemError;
-use crate::grid::{build_pairs, FixedEntry, StaticGrid, CHUNKS, MIN_CHUNK};
+use crate::grid::{build_pairs, StaticGrid};
 use crate::math::{Real, V3};
 use crate::state::{Body, FixedList, PairList, Props, Slab};
-use crate::team::{map_chunks, team_size};
+use crate::team::map_sphere_chunks;
 use serde::{Deserialize, Serialize};
 
 /// Time-integration scheme.
@@ -394,10 +394,9 @@ impl System {
         let (x_ref, props) = (&self.pairs.x_ref, &self.props);
         let n = x_ref.len();
         // by chunks of spheres (in parallel for many), joined in order
-        let chunk = n.div_ceil(CHUNKS).max(MIN_CHUNK);
-        let list_chunk = |c0: usize| -> (Vec<u32>, Vec<FixedEntry>) {
-            let (mut counts, mut entries) = (Vec::with_capacity(chunk), Vec::new());
-            for i in c0..(c0 + chunk).min(n) {
+        let parts = map_sphere_chunks(n, |spheres| {
+            let (mut counts, mut entries) = (Vec::with_capacity(spheres.len()), Vec::new());
+            for i in spheres {
                 let (pb, r) = (x_ref[i], props[i].r);
                 let before = entries.len();
                 g.for_candidates(pb, r + skin, |e| {
@@ -409,8 +408,7 @@ impl System {
                 counts.push((entries.len() - before) as u32);
             }
             (counts, entries)
-        };
-        let parts = map_chunks(team_size(n), n.div_ceil(chunk), |c| list_chunk(c * chunk));
+        });
         let fl = &mut self.fixed_list;
         fl.start.clear();
         fl.entries.clear();

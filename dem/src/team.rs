@@ -27,6 +27,29 @@ impl std::ops::Deref for Padded {
     }
 }
 
+/// How a thread waits a few microseconds for another: it spins (pause) at first, then yields the
+/// core at each try (to the thread it waits for, or to a rayon worker).
+#[derive(Default)]
+struct Backoff {
+    tries: u32,
+}
+
+impl Backoff {
+    /// Pauses that come before the first yield.
+    const SPINS: u32 = 2_000;
+
+    /// One more wait.
+    #[inline]
+    fn snooze(&mut self) {
+        if self.tries < Self::SPINS {
+            std::hint::spin_loop();
+        } else {
+            std::thread::yield_now();
+        }
+        self.tries = self.tries.saturating_add(1);
+    }
+}
+
 impl SpinBarrier {
     pub fn new(n: usize) -> Self {
         SpinBarrier {
@@ -48,14 +71,9 @@ impl SpinBarrier {
             self.generation.store(g.wrapping_add(1), Ordering::Release);
             return;
         }
-        let mut spins = 0u32;
+        let mut b = Backoff::default();
         while self.generation.load(Ordering::Acquire) == g {
-            if spins < 2_000 {
-                std::hint::spin_loop();
-                spins += 1;
-            } else {
-                std::thread::yield_now();
-            }
+            b.snooze();
         }
     }
 }
@@ -87,6 +105,24 @@ pub(crate) fn run_team<R: Send>(threads: usize, body: impl Fn(usize) -> R + Sync
             *team = Some(Team::start(threads));
         }
         team.as_ref().expect("started").run(&body)
+    })
+}
+
+/// Chunks a pass over the spheres (a list rebuild) is cut into, so that it runs the same way on
+/// any thread count, and the fewest spheres in a chunk (below, a chunk costs more to hand out
+/// than to compute).
+const CHUNKS: usize = 16;
+const MIN_CHUNK: usize = 256;
+
+/// `f(range)` for the chunks of the spheres 0..n (see [`CHUNKS`]), on the calling thread's team,
+/// in sphere order: the same values for any thread count.
+pub(crate) fn map_sphere_chunks<T: Send>(
+    n: usize,
+    f: impl Fn(std::ops::Range<usize>) -> T + Sync,
+) -> Vec<T> {
+    let chunk = n.div_ceil(CHUNKS).max(MIN_CHUNK);
+    map_chunks(team_size(n), n.div_ceil(chunk), |c| {
+        f(c * chunk..((c + 1) * chunk).min(n))
     })
 }
 
@@ -148,8 +184,8 @@ struct SendJob(Job);
 // SAFETY: the job is a `Sync` closure that the caller keeps alive until every worker is done.
 unsafe impl Send for SendJob {}
 
-/// Spins of a worker waiting for its next job before it sleeps (about a millisecond: the
-/// first 2000 pause, the others yield the core).
+/// Tries of a worker waiting for its next job before it sleeps (about a millisecond: the first
+/// [`Backoff::SPINS`] pause, the others yield the core).
 const IDLE_SPINS: u32 = 5_000;
 
 impl Team {
@@ -188,23 +224,19 @@ impl Team {
         // unwind, see the guard) before every worker has finished the job.
         let job: Job = unsafe { std::mem::transmute::<&(dyn Fn(usize) + Sync), Job>(dynjob) };
         sh.done.store(0, Ordering::Relaxed);
-        *sh.job.lock().expect("team lock") = Some(SendJob(job));
         {
-            let _g = sh.job.lock().expect("team lock");
+            // the job and its generation under one lock: a waking worker sees both
+            let mut g = sh.job.lock().expect("team lock");
+            *g = Some(SendJob(job));
             sh.generation.fetch_add(1, Ordering::Release);
             sh.sleep.notify_all();
         }
         struct WaitAll<'a>(&'a Shared, usize);
         impl Drop for WaitAll<'_> {
             fn drop(&mut self) {
-                let mut spins = 0u32;
+                let mut b = Backoff::default();
                 while self.0.done.load(Ordering::Acquire) < self.1 {
-                    if spins < 2_000 {
-                        std::hint::spin_loop();
-                        spins += 1;
-                    } else {
-                        std::thread::yield_now();
-                    }
+                    b.snooze();
                 }
             }
         }
@@ -239,14 +271,9 @@ fn worker(sh: &Shared, k: usize) {
     let mut seen = 0usize;
     loop {
         // spin, then spin yielding the core (to a rayon worker, say), then sleep
-        let mut spins = 0u32;
-        while sh.generation.load(Ordering::Acquire) == seen && spins < IDLE_SPINS {
-            if spins < 2_000 {
-                std::hint::spin_loop();
-            } else {
-                std::thread::yield_now();
-            }
-            spins += 1;
+        let mut b = Backoff::default();
+        while sh.generation.load(Ordering::Acquire) == seen && b.tries < IDLE_SPINS {
+            b.snooze();
         }
         let mut g = sh.job.lock().expect("team lock");
         while sh.generation.load(Ordering::Acquire) == seen {
