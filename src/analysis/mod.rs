@@ -29,6 +29,12 @@ use std::path::{Path, PathBuf};
 /// Horizontal speed above which a sphere counts as moving (sqrt(g d)).
 pub const MOVING_SPEED: Real = 0.05;
 
+/// The block (drive cycle, or 2 time units without drive) that time `t` falls in, counted from
+/// t = 0; a time a rounding error short of a block's start counts in that block.
+pub fn block_index(t: Real, block: Real) -> usize {
+    (t / block + 1e-9).floor().max(0.0) as usize
+}
+
 /// What to measure and when (time units).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MeasureConfig {
@@ -338,7 +344,7 @@ impl Measure {
     /// Adds one frame: time t, positions and velocities (lab frame) and masses, in sphere order.
     pub fn sample(&mut self, t: Real, x: &[V3], v: &[V3], m: &[Real]) -> Result<(), DemError> {
         let s = frame_sums(v, m);
-        let b = (t / self.cfg.block + 1e-9).floor().max(0.0) as usize;
+        let b = block_index(t, self.cfg.block);
         if self.blocks.len() <= b {
             self.blocks.resize(b + 1, Sums::default());
         }

@@ -669,7 +669,7 @@ impl StructureStream {
         if t + 1e-9 >= self.t0 && t <= self.t1 {
             self.window.add(x, v);
         }
-        let k = (t / self.block + 1e-9).floor().max(0.0) as usize;
+        let k = crate::analysis::block_index(t, self.block);
         while self.blocks.len() <= k {
             self.blocks.push(Structure::new(self.cfg.clone())?);
         }

@@ -406,7 +406,7 @@ impl FrameSink for VelocitySpaceSink {
         for (q, &m) in LAG_MULTIPLES.iter().enumerate() {
             if self.prev.len() >= m {
                 let (tp, vp) = &self.prev[self.prev.len() - m];
-                let k = (tp / block + 1e-9).floor().max(0.0) as usize;
+                let k = crate::analysis::block_index(*tp, block);
                 self.vs[q].add(k, vp, &fr.v, t - tp)?;
                 if m == 1 {
                     self.kicks.add(k, vp, &fr.v, t - tp)?;
