@@ -379,6 +379,11 @@ dump_interval = 0.05
 structure_interval = 0.05
 "#;
 
+/// Data rows of a granvdf CSV (comment lines and the header left out).
+fn data_rows(csv: &str) -> usize {
+    csv.lines().filter(|l| !l.starts_with('#')).count() - 1
+}
+
 fn rel(a: &serde_json::Value, b: &serde_json::Value, k: &str) -> f64 {
     let (x, y) = (a[k].as_f64().unwrap(), b[k].as_f64().unwrap());
     (x - y).abs() / y.abs().max(1e-300)
@@ -512,7 +517,7 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
     }
     // the series covers every drive cycle of the dump (12 cycles), not only the window
     let series = std::fs::read_to_string(d.join("moved/structure_series.csv")).unwrap();
-    let rows = series.lines().filter(|l| !l.starts_with('#')).count() - 1;
+    let rows = data_rows(&series);
     assert!(rows >= 12, "{rows} blocks in\n{series}");
     // the structure streamed by the run measured from cycle 8 (output.structure_interval: no
     // dump needed) is the dump's of the same frames, which hold the samples to 9 decimals
@@ -534,12 +539,7 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         );
     }
     assert_eq!(
-        std::fs::read_to_string(b.join("structure_series.csv"))
-            .unwrap()
-            .lines()
-            .filter(|l| !l.starts_with('#'))
-            .count()
-            - 1,
+        data_rows(&std::fs::read_to_string(b.join("structure_series.csv")).unwrap()),
         rows,
         "the streamed series has a row per block too"
     );

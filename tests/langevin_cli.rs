@@ -15,6 +15,12 @@ fn granvdf(args: &[&str]) -> std::process::Output {
         .expect("granvdf runs")
 }
 
+/// The message of a command that must fail.
+fn refused(out: std::process::Output) -> String {
+    assert!(!out.status.success(), "granvdf should have refused");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("granvdf-lv-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -143,12 +149,9 @@ fn a_run_writes_every_measured_value_beside_its_exact_one() {
     );
     // The same folder again: refused, nothing overwritten.
     let before = std::fs::read(out.join("summary.json")).unwrap();
-    let r = run(&out, "2");
-    let err = String::from_utf8_lossy(&r.stderr);
+    let err = refused(run(&out, "2"));
     assert!(
-        !r.status.success()
-            && err.contains("already holds results")
-            && err.contains("another --out"),
+        err.contains("already holds results") && err.contains("another --out"),
         "{err}"
     );
     assert_eq!(before, std::fs::read(out.join("summary.json")).unwrap());
@@ -208,10 +211,8 @@ fn the_study_writes_its_table_and_figure_and_fp_keeps_its_folder() {
         "fp", "steady", "--dim", "1", "--grid", "line", "--quiet", "--out", f,
     ];
     assert!(granvdf(&args).status.success());
-    let r = granvdf(&args);
-    assert!(
-        !r.status.success() && String::from_utf8_lossy(&r.stderr).contains("already holds results")
-    );
+    let err = refused(granvdf(&args));
+    assert!(err.contains("already holds results"), "{err}");
 }
 
 /// `--noise-law kicks` runs Coulomb friction driven by Poisson kicks: in d = 1 with exponential
@@ -297,19 +298,15 @@ fn kicks_replace_the_gaussian_noise() {
     ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_eq!(summary(&o2)["kicks"]["size"], "empirical:3");
-    let r = granvdf(&[
+    let err = refused(granvdf(&[
         "langevin",
         "run",
         "--noise-law",
         "kicks",
         "--out",
         tmp("kicks-bad").to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert!(
-        !r.status.success() && err.contains("--noise-law kicks needs --kick-rate"),
-        "{err}"
-    );
+    ]));
+    assert!(err.contains("--noise-law kicks needs --kick-rate"), "{err}");
     // Gaussian noise on top of the kicks: the mixed law is named, <|u|> = (2 d D + lambda <J^2>)
     // / (2 gamma) is met, and --kick-noise alone is refused by name
     let o3 = tmp("kicks-noise");
@@ -352,17 +349,13 @@ fn kicks_replace_the_gaussian_noise() {
         (got - want).abs() < 4.0 * se,
         "<|u|> {got} ± {se} vs {want}"
     );
-    let r = granvdf(&[
+    let err = refused(granvdf(&[
         "langevin",
         "run",
         "--kick-noise",
         "0.3",
         "--out",
         tmp("kicks-noise-bad").to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert!(
-        !r.status.success() && err.contains("--kick-noise need --noise-law kicks"),
-        "{err}"
-    );
+    ]));
+    assert!(err.contains("--kick-noise need --noise-law kicks"), "{err}");
 }
