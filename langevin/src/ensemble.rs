@@ -8,7 +8,7 @@ use crate::normal::{self, NoiseLaw, Tables};
 use crate::observe::{Accum, CorrRing, LaneMoments, ObserveConfig, Path};
 use crate::potential::{Free, Potential};
 use crate::rng::LaneRng;
-use crate::scheme::{EulerMaruyama, ExactFriction, Scheme, SchemeKind, Strang};
+use crate::scheme::{Carry, EulerMaruyama, ExactFriction, Scheme, SchemeKind, Strang};
 use crate::state::{Lane, Lanes, StepConsts, LANES};
 use rayon::prelude::*;
 
@@ -443,6 +443,7 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
         let mut rngs = LaneRng::streams(cfg.seed, g as u64);
         let mut s = initial::<D>(cfg, t, &mut rngs);
         let mut moments = LaneMoments::new(active);
+        let mut carry = Carry::default();
         ring.reset();
         let mut group_paths = Path::for_group(g, active, o.paths);
         let record_path = |paths: &mut Vec<Path>, s: &Lanes<D>, step: usize| {
@@ -462,16 +463,16 @@ fn run_chunk<const D: usize, S: Scheme, P: Potential<D>, N: NoiseGen>(
         );
         for step in 1..=total_steps {
             noise.draw_all(t, &mut rngs, &mut xi);
-            scheme.step(&mut s, &xi, &c, pot);
+            scheme.step_carry(&mut s, &xi, &c, pot, &mut carry);
             if step > cfg.burn_in {
                 let m = step - cfg.burn_in;
                 let b = if cfg.time_blocks > 1 { block_of(m) } else { 0 };
                 let acc = &mut accs[b];
                 if sample.tick() {
-                    moments.record(&s);
+                    moments.record(&s, carry.speed());
                 }
                 if hist.tick() {
-                    acc.record_histograms(&s, active, o);
+                    acc.record_histograms(&s, carry.speed(), active, o);
                 }
                 if corr.tick() && o.corr_lags > 0 {
                     ring.record(&s, active, acc);

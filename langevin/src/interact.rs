@@ -22,7 +22,7 @@ use crate::observe::{Accum, CorrRing, LaneMoments, Path};
 use crate::pair::{pair_accelerations, PairLaw, SoftSphere};
 use crate::potential::{Free, LaneField, Potential};
 use crate::rng::{LaneRng, Xoshiro256pp};
-use crate::scheme::{EulerMaruyama, ExactFriction, Scheme, SchemeKind, Strang};
+use crate::scheme::{Carry, EulerMaruyama, ExactFriction, Scheme, SchemeKind, Strang};
 use crate::state::{Lane, Lanes, StepConsts, LANES};
 use rayon::prelude::*;
 
@@ -92,6 +92,8 @@ pub struct System<const D: usize> {
     cfg: InteractConfig,
     consts: StepConsts,
     groups: Vec<Lanes<D>>,
+    /// What each group's last step left for the next (cleared when the velocities are set).
+    carries: Vec<Carry>,
     rngs: Vec<LaneRng>,
     accel: Vec<[Lane; D]>,
     cells: CellList<D>,
@@ -141,6 +143,7 @@ impl<const D: usize> System<D> {
         let mut s = Self {
             cfg: cfg.clone(),
             consts: StepConsts::new(b.gamma, b.noise, b.dt),
+            carries: vec![Carry::default(); groups.len()],
             groups,
             rngs,
             accel: vec![[[0.0; LANES]; D]; ng],
@@ -191,6 +194,7 @@ impl<const D: usize> System<D> {
         for (i, v) in u.iter().enumerate().take(self.n) {
             (0..D).for_each(|c| self.groups[i / LANES].u[c][i % LANES] = v[c]);
         }
+        self.carries.iter_mut().for_each(Carry::clear);
     }
 
     /// Replaces the positions (one per particle), in \[x\].
@@ -335,13 +339,14 @@ impl<const D: usize> System<D> {
         let t = normal::tables();
         self.groups
             .par_iter_mut()
+            .zip(self.carries.par_iter_mut())
             .zip(self.rngs.par_iter_mut())
             .zip(self.accel.par_iter())
             .with_min_len(16)
-            .for_each(|((s, rngs), a)| {
+            .for_each(|(((s, carry), rngs), a)| {
                 let mut xi: [Lane; D] = [[0.0; LANES]; D];
                 noise.draw_all(t, rngs, &mut xi);
-                scheme.advance(s, &xi, &c, &LaneField(a));
+                scheme.advance_carry(s, &xi, &c, &LaneField(a), carry);
                 if g.boundary == Boundary::Reflecting {
                     for comp in 0..D {
                         for k in 0..LANES {
@@ -357,9 +362,10 @@ impl<const D: usize> System<D> {
         self.forces(law, pot);
         self.groups
             .par_iter_mut()
+            .zip(self.carries.par_iter_mut())
             .zip(self.accel.par_iter())
             .with_min_len(16)
-            .for_each(|(s, a)| scheme.finish(s, &c, &LaneField(a)));
+            .for_each(|((s, carry), a)| scheme.finish_carry(s, &c, &LaneField(a), carry));
     }
 }
 
@@ -447,10 +453,10 @@ pub fn run_interacting<const D: usize, S: Scheme, L: PairLaw, P: Potential<D>>(
             let m = step - b.burn_in;
             for (g, s) in sys.groups.iter().enumerate() {
                 if m.is_multiple_of(o.sample_every) {
-                    moments[g].record(s);
+                    moments[g].record(s, sys.carries[g].speed());
                 }
                 if m.is_multiple_of(o.hist_every) {
-                    acc.record_histograms(s, active(g), o);
+                    acc.record_histograms(s, sys.carries[g].speed(), active(g), o);
                 }
                 if o.corr_lags > 0 && m.is_multiple_of(o.corr_every) {
                     rings[g].record(s, active(g), &mut acc);

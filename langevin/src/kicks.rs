@@ -389,10 +389,10 @@ fn chunk_kicked<const D: usize>(
             if step > cfg.burn_in {
                 let m = step - cfg.burn_in;
                 if m.is_multiple_of(o.sample_every) {
-                    moments.record(&s);
+                    moments.record(&s, None);
                 }
                 if m.is_multiple_of(o.hist_every) {
-                    acc.record_histograms(&s, active, o);
+                    acc.record_histograms(&s, None, active, o);
                 }
                 if o.corr_lags > 0 && m.is_multiple_of(o.corr_every) {
                     ring.record(&s, active, &mut acc);

@@ -3,7 +3,7 @@
 //! displacement. Each chunk of trajectories fills its own [`Accum`]; chunks are merged in index
 //! order, and their spread gives the jackknife error bars.
 
-use crate::state::{Lanes, LANES};
+use crate::state::{Lane, Lanes, LANES};
 
 /// What to measure and how often.
 #[derive(Clone, Debug, PartialEq)]
@@ -108,6 +108,7 @@ impl Accum {
     pub(crate) fn record_histograms<const D: usize>(
         &mut self,
         s: &Lanes<D>,
+        speed: Option<&Lane>,
         active: usize,
         o: &ObserveConfig,
     ) {
@@ -127,8 +128,11 @@ impl Accum {
                 bins[c][k] = ((v + o.hist_range) * inv_w + 1.0).clamp(0.0, top) as u32;
             }
         }
-        let speed: [u32; LANES] =
-            std::array::from_fn(|k| (r2[k].sqrt() * inv_ws).min(nb as f64) as u32);
+        let r: Lane = match speed {
+            Some(sp) => *sp,
+            None => std::array::from_fn(|k| r2[k].sqrt()),
+        };
+        let speed: [u32; LANES] = std::array::from_fn(|k| (r[k] * inv_ws).min(nb as f64) as u32);
         for k in 0..active {
             for b in &bins {
                 self.hist_component[b[k] as usize] += 1;
@@ -144,7 +148,8 @@ impl Accum {
 pub(crate) struct LaneMoments {
     u2: [[f64; LANES]; 3],
     u4: [[f64; LANES]; 3],
-    sp: [[f64; LANES]; 4],
+    /// Sums of |u|, |u|^3 and |u|^4 (that of |u|^2 is the sum of `u2`).
+    sp: [[f64; LANES]; 3],
     zero: [f64; LANES],
     u1: [f64; LANES],
     u6: [f64; LANES],
@@ -158,7 +163,7 @@ impl LaneMoments {
         Self {
             u2: [[0.0; LANES]; 3],
             u4: [[0.0; LANES]; 3],
-            sp: [[0.0; LANES]; 4],
+            sp: [[0.0; LANES]; 3],
             zero: [0.0; LANES],
             u1: [0.0; LANES],
             u6: [0.0; LANES],
@@ -167,44 +172,62 @@ impl LaneMoments {
         }
     }
 
-    /// Adds one sample of every lane.
+    /// Adds one sample of every lane; `speed` gives |u| per lane when the step left it (see
+    /// [`crate::scheme::Carry`]), saving a square root. The lanes past `active` are summed too
+    /// and dropped by [`LaneMoments::flush`]: no weight per sample.
     #[inline(always)]
-    pub(crate) fn record<const D: usize>(&mut self, s: &Lanes<D>) {
+    pub(crate) fn record<const D: usize>(&mut self, s: &Lanes<D>, speed: Option<&Lane>) {
         let mut r2 = [0.0; LANES];
         for c in 0..D {
             for k in 0..LANES {
-                let v = s.u[c][k] * self.w[k];
+                let v = s.u[c][k];
                 let v2 = v * v;
-                r2[k] += v2;
+                let v4 = v2 * v2;
+                r2[k] = if c == 0 { v2 } else { r2[k] + v2 };
                 self.u1[k] += v;
                 self.u2[c][k] += v2;
-                self.u4[c][k] += v2 * v2;
-                self.u6[k] += v2 * v2 * v2;
+                self.u4[c][k] += v4;
+                self.u6[k] += v4 * v2;
             }
         }
+        let mut rs = [0.0; LANES];
+        match speed {
+            Some(sp) => rs = *sp,
+            None => (0..LANES).for_each(|k| rs[k] = r2[k].sqrt()),
+        }
         for k in 0..LANES {
-            let r = r2[k].sqrt();
+            let r = rs[k];
+            // sum |u|^2 is the sum of the u2 over the components (flush)
             self.sp[0][k] += r;
-            self.sp[1][k] += r2[k];
-            self.sp[2][k] += r2[k] * r;
-            self.sp[3][k] += r2[k] * r2[k];
-            self.zero[k] += if r2[k] == 0.0 { self.w[k] } else { 0.0 };
+            self.sp[1][k] += r2[k] * r;
+            self.sp[2][k] += r2[k] * r2[k];
+            self.zero[k] += if r2[k] == 0.0 { 1.0 } else { 0.0 };
         }
         self.n += 1.0;
     }
 
-    /// Adds the sums into `acc`.
+    /// Adds the sums of the active lanes into `acc`.
     pub(crate) fn flush(&self, acc: &mut Accum) {
         let s = &mut acc.sums;
-        let tot = |a: &[f64; LANES]| a.iter().sum::<f64>();
-        s[idx::N] += self.n * tot(&self.w);
+        // a select, not a product: an inactive lane's sums are dropped whatever they hold
+        let tot = |a: &[f64; LANES]| {
+            a.iter()
+                .zip(&self.w)
+                .map(|(x, w)| if *w > 0.0 { *x } else { 0.0 })
+                .sum::<f64>()
+        };
+        s[idx::N] += self.n * self.w.iter().sum::<f64>();
+        let mut speed2 = 0.0;
         for c in 0..3 {
-            s[idx::U2 + c] += tot(&self.u2[c]);
+            let u2 = tot(&self.u2[c]);
+            s[idx::U2 + c] += u2;
             s[idx::U4 + c] += tot(&self.u4[c]);
+            speed2 += u2;
         }
-        for n in 0..4 {
-            s[idx::SPEED + n] += tot(&self.sp[n]);
-        }
+        s[idx::SPEED] += tot(&self.sp[0]);
+        s[idx::SPEED + 1] += speed2;
+        s[idx::SPEED + 2] += tot(&self.sp[1]);
+        s[idx::SPEED + 3] += tot(&self.sp[2]);
         s[idx::ZERO] += tot(&self.zero);
         s[idx::U1] += tot(&self.u1);
         s[idx::U6] += tot(&self.u6);
