@@ -218,6 +218,9 @@ pub struct RunSummary {
     #[serde(with = "nan_null")]
     pub particle_steps_per_second: f64,
     pub particles: usize,
+    /// Psi = sum of pi d^2/4 over the moving spheres / (Lx Ly): Table 1's area fraction, whether
+    /// the scene gave it or a box.
+    pub area_fraction: f64,
     pub fixed_spheres: usize,
     pub scatterers: usize,
     pub scatterer_fraction: f64,
@@ -482,6 +485,10 @@ pub fn run_scene(
         steps_per_second: done as f64 / wall,
         particle_steps_per_second: done as f64 * sys.len() as f64 / wall,
         particles: sys.len(),
+        area_fraction: (0..sys.len())
+            .map(|i| std::f64::consts::PI * sys.radius(i).powi(2))
+            .sum::<f64>()
+            / (c.lx * c.ly),
         fixed_spheres: built.fixed.len(),
         scatterers: built.scatterer_count,
         scatterer_fraction: built.scatterer_fraction,

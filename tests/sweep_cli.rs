@@ -90,6 +90,46 @@ fn a_sweep_runs_every_point_once_and_merges_a_table() {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let b = std::fs::read(&png).unwrap();
     assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n");
+    // Every run gives its area fraction, Table 1's x axis, whatever set it: the preset's 6.5 %
+    // stays with 20 spheres (the box shrinks).
+    let t: Vec<serde_json::Value> =
+        serde_json::from_slice(&std::fs::read(out.join("table.json")).unwrap()).unwrap();
+    for row in &t {
+        let psi = row["area_fraction"].as_f64().unwrap();
+        assert!((psi - 0.065).abs() < 1e-12, "{row}");
+    }
+    // Several sweeps on one figure, and a folder without a table named in the error.
+    let png2 = d.join("two.png");
+    let r = granvdf(&[
+        "sweep",
+        "plot",
+        os,
+        os,
+        "--x",
+        "area_fraction",
+        "--y",
+        "temperature",
+        "--group",
+        "contact.bottom.mu",
+        "--out",
+        png2.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(png2.exists());
+    let none = d.join("nothing");
+    let r = granvdf(&[
+        "sweep",
+        "plot",
+        os,
+        none.to_str().unwrap(),
+        "--x",
+        "area_fraction",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("nothing") && err.contains("sweep merge"),
+        "{err}"
+    );
     let r = granvdf(&["sweep", "plot", os, "--x", "drive.amplitud"]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(
@@ -184,7 +224,7 @@ fn seeds_are_run_and_grouped_into_mean_and_spread() {
     let header = csv.lines().find(|l| !l.starts_with('#')).unwrap();
     assert!(
         header.starts_with("group,base,contact.bottom.mu,drive.amplitude,")
-            && header.contains(",count,steady_count,error_from,"),
+            && header.contains(",count,steady_count,error_from,particles,area_fraction,"),
         "{header}"
     );
     assert!(

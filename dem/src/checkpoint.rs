@@ -3,7 +3,7 @@
 
 use crate::error::DemError;
 use crate::math::V3;
-use crate::state::{Body, Slab, FIXED_SLOTS};
+use crate::state::{Body, PropTable, Slab, FIXED_SLOTS};
 use crate::system::System;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -170,8 +170,8 @@ impl System {
         }
         for (s, &id) in ids.iter().enumerate() {
             self.slot_of[id as usize] = s as u32;
-            self.props[s] = by_id[id as usize];
         }
+        self.props = PropTable::new(ids.iter().map(|&id| by_id[id as usize]).collect());
         self.ids = ids;
         for b in self.bodies.iter_mut() {
             *b = Body {

@@ -33,7 +33,7 @@ impl System {
         let mut e = Energies::default();
         let g = self.cfg.gravity;
         let mut th = 0.0;
-        for (b, p) in self.bodies.iter().zip(&self.props) {
+        for (b, p) in self.bodies.iter().zip(self.props.iter()) {
             e.translational += 0.5 * p.m * b.v.norm2();
             e.rotational += 0.5 * b.w.norm2() / p.inv_i;
             e.gravitational += p.m * g * b.x.z;
@@ -57,7 +57,7 @@ impl System {
         }
         let (zc, _) = self.cfg.container.drive.at(self.time);
         let c = &self.cfg.container;
-        for (i, (b, p)) in self.bodies.iter().zip(&self.props).enumerate() {
+        for (i, (b, p)) in self.bodies.iter().zip(self.props.iter()).enumerate() {
             let zb = b.x.z - zc;
             let r = p.r;
             let deltas = c.wall_overlaps(b.x.x, b.x.y, zb, r);

@@ -5,7 +5,9 @@
 use crate::contact::{normal_force, tangential_force, ContactGeom, ContactParams};
 use crate::container::{Container, Wall, WALLS, WALL_NORMALS};
 use crate::math::{Real, V3};
-use crate::state::{Body, FixedList, PairList, Props, Slab, FIXED_SLOTS, J_SIDE, NO_FIXED};
+use crate::state::{
+    Body, FixedList, PairList, PropTable, Props, Slab, FIXED_SLOTS, J_SIDE, NO_FIXED,
+};
 use crate::system::{Families, SystemConfig};
 use rayon::prelude::*;
 
@@ -56,7 +58,7 @@ pub(crate) fn pair_force(
 pub(crate) fn pair_stage(
     p: &ContactParams,
     bodies: &[Body],
-    props: &[Props],
+    props: &PropTable,
     pairs: &mut PairList,
     out: &mut [[V3; 3]],
     dt_hist: Real,

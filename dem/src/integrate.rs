@@ -3,7 +3,7 @@
 
 use crate::forces::{pair_force, pair_stage, particle_forces, ParticleCtx, PAR_MIN};
 use crate::math::{max_fast, Real, V3};
-use crate::state::{Body, Props, Slab};
+use crate::state::{Body, Slab};
 use crate::system::{Scheme, System};
 use crate::team::{run_team, team_size, SpinBarrier};
 use rayon::prelude::*;
@@ -125,7 +125,7 @@ impl System {
             xi: self.pairs.xi.as_mut_ptr(),
             out: self.pair_out.as_mut_ptr(),
         };
-        let (cfg, props, pairs) = (&self.cfg, &self.props[..], &self.pairs);
+        let (cfg, props, pairs) = (&self.cfg, &self.props, &self.pairs);
         let fixed = self.sgrid.as_ref().map(|_| &self.fixed_list);
         let (rot, dt, steps0, started) = (self.rotation, cfg.dt, self.steps, self.started);
         let owned: Vec<Vec<u32>> = if threads == 1 {
@@ -375,11 +375,10 @@ impl System {
             rot,
         );
         let x_ref = &self.pairs.x_ref;
-        type Item<'a> = (
-            usize,
-            (((&'a mut Body, &'a Props), &'a mut Slab), &'a mut u8),
-        );
-        let work = |(i, (((b, pr), slab), touch)): Item| -> (u64, Real) {
+        let props = &self.props;
+        type Item<'a> = (usize, ((&'a mut Body, &'a mut Slab), &'a mut u8));
+        let work = |(i, ((b, slab), touch)): Item| -> (u64, Real) {
+            let pr = &props[i];
             let (f, tq, over) = particle_forces(&ctx, i, b, pr, slab, touch);
             apply(u, b, f * pr.inv_m, tq * pr.inv_i, dt, rot);
             (over, zn.map_or(0.0, |z| disp2(b, &x_ref[i], z)))
@@ -388,7 +387,6 @@ impl System {
         let (over, d2) = if self.bodies.len() >= PAR_MIN {
             self.bodies
                 .par_iter_mut()
-                .zip(self.props.par_iter())
                 .zip(self.slabs.par_iter_mut())
                 .zip(self.wall_touch.par_iter_mut())
                 .enumerate()
@@ -398,7 +396,6 @@ impl System {
         } else {
             self.bodies
                 .iter_mut()
-                .zip(self.props.iter())
                 .zip(self.slabs.iter_mut())
                 .zip(self.wall_touch.iter_mut())
                 .enumerate()

@@ -36,7 +36,7 @@ impl System {
         }
         let take = |k: usize| order[k].2 as usize;
         self.bodies = (0..n).map(|k| self.bodies[take(k)]).collect();
-        self.props = (0..n).map(|k| self.props[take(k)]).collect();
+        self.props = self.props.permuted(take);
         self.slabs = (0..n).map(|k| self.slabs[take(k)]).collect();
         self.wall_touch = (0..n).map(|k| self.wall_touch[take(k)]).collect();
         self.ids = order.iter().map(|o| o.1).collect();

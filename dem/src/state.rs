@@ -44,6 +44,58 @@ impl Props {
     }
 }
 
+/// The properties of every mobile sphere, indexed by slot: one shared entry when the bed is
+/// monodisperse, so that the hot loops read no per-sphere bytes for them (32 of about 350 bytes
+/// a free sphere moves per step), one entry per sphere otherwise.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PropTable {
+    all: Vec<Props>,
+    uniform: bool,
+    n: usize,
+}
+
+impl PropTable {
+    /// The table of `p` (slot order); shared when every entry is the same.
+    pub fn new(p: Vec<Props>) -> Self {
+        let n = p.len();
+        let uniform = n > 0 && p.iter().all(|q| *q == p[0]);
+        let all = if uniform { vec![p[0]] } else { p };
+        Self { all, uniform, n }
+    }
+
+    /// Number of spheres.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// True for a table of no sphere.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// The properties in slot order.
+    pub fn iter(&self) -> impl Iterator<Item = &Props> + '_ {
+        (0..self.n).map(move |i| &self[i])
+    }
+
+    /// The table with slot k taking the sphere of slot `take(k)`.
+    pub fn permuted(&self, take: impl Fn(usize) -> usize) -> Self {
+        if self.uniform {
+            return self.clone();
+        }
+        Self::new((0..self.n).map(|k| self.all[take(k)]).collect())
+    }
+}
+
+impl std::ops::Index<usize> for PropTable {
+    type Output = Props;
+
+    #[inline(always)]
+    fn index(&self, i: usize) -> &Props {
+        &self.all[if self.uniform { 0 } else { i }]
+    }
+}
+
 /// Tangential springs of one mobile sphere's contacts with the walls and fixed spheres.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Slab {

@@ -5,7 +5,7 @@ use crate::container::Container;
 use crate::error::DemError;
 use crate::grid::{build_pairs, StaticGrid};
 use crate::math::{Real, V3};
-use crate::state::{Body, FixedList, PairList, Props, Slab};
+use crate::state::{Body, FixedList, PairList, PropTable, Props, Slab};
 use crate::team::map_sphere_chunks;
 use serde::{Deserialize, Serialize};
 
@@ -111,7 +111,7 @@ pub struct Counters {
 pub struct System {
     pub(crate) cfg: SystemConfig,
     pub(crate) bodies: Vec<Body>,
-    pub(crate) props: Vec<Props>,
+    pub(crate) props: PropTable,
     pub(crate) slabs: Vec<Slab>,
     /// Per sphere, the bit mask of the walls touched at the last evaluation (bit 5 - k for wall
     /// k), apart from the slabs so that a free sphere reads one byte, not a slab's cache line.
@@ -256,7 +256,7 @@ impl System {
             ));
         }
         check_time_step(&cfg, m_min, spheres.len() > 1, !fixed.is_empty())?;
-        let props: Vec<Props> = spheres.iter().map(|s| Props::of_diameter(s.d)).collect();
+        let props = PropTable::new(spheres.iter().map(|s| Props::of_diameter(s.d)).collect());
         let bodies: Vec<Body> = spheres
             .iter()
             .map(|s| Body {

@@ -545,8 +545,9 @@ fn scene_differences(a: &Scene, b: &Scene) -> String {
 }
 
 /// Columns of the merged table taken from each summary.
-pub const COLUMNS: [&str; 42] = [
+pub const COLUMNS: [&str; 43] = [
     "particles",
+    "area_fraction",
     "seed",
     "drive_gamma",
     "temperature",
@@ -591,7 +592,12 @@ pub const COLUMNS: [&str; 42] = [
 ];
 
 /// Columns of groups.csv that are the same for every seed of a point (taken from its first run).
-const SAME_IN_GROUP: [&str; 3] = ["particles", "drive_gamma", "flatness_radial_bin"];
+const SAME_IN_GROUP: [&str; 4] = [
+    "particles",
+    "area_fraction",
+    "drive_gamma",
+    "flatness_radial_bin",
+];
 
 /// The name of a run's seed group: its name without the `seed=...` part.
 pub fn group_name(run: &str) -> String {
@@ -796,6 +802,7 @@ fn write_groups(dir: &Path, keys: &[String], groups: &[serde_json::Value]) -> Re
     let mut header: Vec<String> = vec!["group".into(), "base".into()];
     header.extend(keys.iter().map(|k| k.to_string()));
     header.extend(["count", "steady_count", "error_from"].map(String::from));
+    header.extend(SAME_IN_GROUP.map(String::from));
     for q in &quantities {
         header.extend([
             q.to_string(),
@@ -810,6 +817,7 @@ fn write_groups(dir: &Path, keys: &[String], groups: &[serde_json::Value]) -> Re
             let mut line = vec![cell(&g["run"]), cell(&g["point"]["base"])];
             line.extend(keys.iter().map(|k| cell(&g["point"]["set"][k.as_str()])));
             line.extend(["count", "steady_count", "error_from"].map(|c| cell(&g[c])));
+            line.extend(SAME_IN_GROUP.map(|c| cell(&g[c])));
             for q in &quantities {
                 for suffix in ["", "_err", "_sd", "_jk"] {
                     line.push(cell(&g[format!("{q}{suffix}")]));
@@ -820,7 +828,7 @@ fn write_groups(dir: &Path, keys: &[String], groups: &[serde_json::Value]) -> Re
         .collect();
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
     let csv = format!(
-        "# granvdf groups.csv: the runs of a sweep that differ only in their seed, one line per group:\n# X is the mean over the seeds, X_err the standard error of that mean from their spread\n# (sd / sqrt(count); the run's jackknife error when count = 1, see error_from), X_sd the spread,\n# X_jk the jackknife error of the mean; steady_count the seeds whose run was steady\n{}",
+        "# granvdf groups.csv: the runs of a sweep that differ only in their seed, one line per group:\n# X is the mean over the seeds, X_err the standard error of that mean from their spread\n# (sd / sqrt(count); the run's jackknife error when count = 1, see error_from), X_sd the spread,\n# X_jk the jackknife error of the mean; steady_count the seeds whose run was steady; particles,\n# area_fraction, drive_gamma and flatness_radial_bin are the same for every seed of a group\n{}",
         crate::interop::csv::write_rows(&header, lines)
     );
     write_atomic(&dir.join("groups.csv"), csv.as_bytes())?;

@@ -1,6 +1,6 @@
-//! `granvdf sweep plot`: one summary column of a merged sweep (`DIR/table.json`) against one
-//! option, a series per value of a grouping key, error bars from the matching `_err` column, as
-//! a PNG; so a sweep is read without a page of numpy.
+//! `granvdf sweep plot`: one summary column of merged sweeps (`DIR/table.json`, one or more
+//! folders) against one option, a series per value of a grouping key (and per sweep), error bars
+//! from the matching `_err` column, as a PNG; so a sweep is read without a page of numpy.
 
 use crate::plot::figures::{fig_timeseries, ErrSeries};
 use crate::Result;
@@ -10,8 +10,10 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct SweepPlotArgs {
-    /// The sweep's output folder (holding table.json from `granvdf sweep merge`).
-    dir: PathBuf,
+    /// The sweep's output folder (holding table.json from `granvdf sweep merge`); several
+    /// folders draw their series side by side, each label led by its sweep's name.
+    #[arg(required = true, num_args = 1..)]
+    dirs: Vec<PathBuf>,
     /// The option on the x axis: a key set by the sweep (e.g. contact.bottom.mu) or a summary
     /// column.
     #[arg(long)]
@@ -22,7 +24,8 @@ pub struct SweepPlotArgs {
     /// One series per value of this key (a sweep key, `base`, or a summary column).
     #[arg(long, default_value = "base")]
     group: String,
-    /// Keep only the runs where KEY has VALUE (repeatable), e.g. --where contact.bottom.mu=0.8.
+    /// Keep only the runs where KEY has VALUE (repeatable), e.g. --where contact.bottom.mu=0.8;
+    /// a VALUE ending in `*` keeps the values that start with the rest, e.g. --where run=steady-*.
     #[arg(long = "where", value_name = "KEY=VALUE")]
     filters: Vec<String>,
     /// Leave out the runs whose summary says they are not steady.
@@ -51,7 +54,7 @@ pub struct SweepPlotArgs {
     /// instead of every run.
     #[arg(long)]
     seed_means: bool,
-    /// Output PNG (default DIR/plot-Y-X.png).
+    /// Output PNG (default DIR/plot-Y-X.png, in the first folder).
     #[arg(long)]
     out: Option<PathBuf>,
 }
@@ -72,8 +75,12 @@ fn text(v: &Value) -> String {
     }
 }
 
-/// Whether `v` equals the command-line `want` (numerically when both are numbers).
+/// Whether `v` equals the command-line `want` (numerically when both are numbers); a `want`
+/// ending in `*` matches the values that start with the rest (`run=steady-*`).
 fn matches(v: &Value, want: &str) -> bool {
+    if let Some(prefix) = want.strip_suffix('*') {
+        return text(v).starts_with(prefix);
+    }
     match (v.as_f64(), want.parse::<f64>()) {
         (Some(a), Ok(b)) => a == b,
         _ => text(v) == want,
@@ -86,19 +93,35 @@ fn split_pair<'a>(s: &'a str, what: &str) -> Result<(&'a str, &'a str)> {
         .ok_or_else(|| format!("{what} `{s}`: expected KEY=VALUE").into())
 }
 
-pub fn plot(a: SweepPlotArgs) -> Result {
-    let table = a.dir.join(if a.seed_means {
+/// The rows of one sweep folder's table.json (or groups.json with `seed_means`).
+fn read_rows(dir: &std::path::Path, seed_means: bool) -> Result<Vec<Value>> {
+    let table = dir.join(if seed_means {
         "groups.json"
     } else {
         "table.json"
     });
-    let rows: Vec<Value> = serde_json::from_slice(&std::fs::read(&table).map_err(|e| {
+    let bytes = std::fs::read(&table).map_err(|e| {
         format!(
             "{}: {e} (run `granvdf sweep merge {}` first)",
             table.display(),
-            a.dir.display()
+            dir.display()
         )
-    })?)?;
+    })?;
+    Ok(serde_json::from_slice(&bytes).map_err(|e| format!("{}: {e}", table.display()))?)
+}
+
+/// The sweep's name as the folder gives it (`out/sweep-NAME` gives NAME).
+fn sweep_label(dir: &std::path::Path) -> String {
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| dir.display().to_string());
+    name.strip_prefix("sweep-")
+        .map(str::to_string)
+        .unwrap_or(name)
+}
+
+pub fn plot(a: SweepPlotArgs) -> Result {
     // Keys never hold '=', values may (run names): split --where at the first one.
     let filters: Vec<(&str, &str)> = a
         .filters
@@ -119,13 +142,29 @@ pub fn plot(a: SweepPlotArgs) -> Result {
             Ok((l.to_string(), v))
         })
         .collect::<Result<_>>()?;
-    let mut series = collect(&rows, &a.x, &a.y, &a.group, &filters, a.steady_only)?;
+    let tables: Vec<Vec<Value>> = a
+        .dirs
+        .iter()
+        .map(|d| read_rows(d, a.seed_means))
+        .collect::<Result<_>>()?;
+    let mut series = Vec::new();
+    for (dir, rows) in a.dirs.iter().zip(&tables) {
+        let mut own = collect(rows, &a.x, &a.y, &a.group, &filters, a.steady_only)
+            .map_err(|e| format!("{}: {e}", dir.display()))?;
+        if a.dirs.len() > 1 {
+            let sweep = sweep_label(dir);
+            for s in &mut own {
+                s.0 = format!("{sweep}: {}={}", a.group, s.0);
+            }
+        }
+        series.extend(own);
+    }
     for r in &a.references {
         series.push(reference(r)?);
     }
     let name = |s: &str| s.replace(['/', '.', ' '], "_");
     let out = a.out.clone().unwrap_or_else(|| {
-        a.dir.join(format!(
+        a.dirs[0].join(format!(
             "plot-{}-{}{}.png",
             name(&a.y),
             name(&a.x),
@@ -337,6 +376,24 @@ mod tests {
         )
         .unwrap();
         assert_eq!(s.iter().map(|x| x.1.len()).sum::<usize>(), 2);
+        // a trailing * keeps the values with that start, and only those
+        let rows = [
+            json!({"flatness": 1.0, "point": {"name": "steady-1000-20", "set": {"x": 1.0}}}),
+            json!({"flatness": 2.0, "point": {"name": "no-slip-1000-6.5", "set": {"x": 2.0}}}),
+        ];
+        let s = collect(
+            &rows,
+            "x",
+            "flatness",
+            "name",
+            &[("name", "steady-*")],
+            false,
+        )
+        .unwrap();
+        assert_eq!(
+            s,
+            vec![("steady-1000-20".to_string(), vec![(1.0, 1.0, 0.0)])]
+        );
     }
 
     /// A key that no run has is named in the error with the keys that exist.
