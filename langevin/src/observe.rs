@@ -51,18 +51,16 @@ pub(crate) mod idx {
     pub const N: usize = 0;
     /// Sum of u_c^2, c = 0, 1, 2.
     pub const U2: usize = 1;
-    /// Sum of u_c^4, c = 0, 1, 2.
+    /// Sum of u_c^4, pooled over components (the flatness is pooled).
     pub const U4: usize = 4;
     /// Sum of |u|^n, n = 1..=4.
-    pub const SPEED: usize = 7;
+    pub const SPEED: usize = 5;
     /// Number of samples with u = 0 exactly.
-    pub const ZERO: usize = 11;
+    pub const ZERO: usize = 9;
     /// Sum of u_c, pooled over components.
-    pub const U1: usize = 12;
-    /// Sum of u_c^6, pooled over components.
-    pub const U6: usize = 13;
+    pub const U1: usize = 10;
     /// Start of the correlation sums (VACF sums, then MSD sums, then counts, `lags` each).
-    pub const CORR: usize = 14;
+    pub const CORR: usize = 11;
 }
 
 /// Sums accumulated over a set of trajectories.
@@ -147,12 +145,12 @@ impl Accum {
 #[derive(Clone, Debug)]
 pub(crate) struct LaneMoments {
     u2: [[f64; LANES]; 3],
-    u4: [[f64; LANES]; 3],
+    /// Pooled over the components, like [`idx::U4`].
+    u4: [f64; LANES],
     /// Sums of |u|, |u|^3 and |u|^4 (that of |u|^2 is the sum of `u2`).
     sp: [[f64; LANES]; 3],
     zero: [f64; LANES],
     u1: [f64; LANES],
-    u6: [f64; LANES],
     n: f64,
     w: [f64; LANES],
 }
@@ -162,11 +160,10 @@ impl LaneMoments {
     pub(crate) fn new(active: usize) -> Self {
         Self {
             u2: [[0.0; LANES]; 3],
-            u4: [[0.0; LANES]; 3],
+            u4: [0.0; LANES],
             sp: [[0.0; LANES]; 3],
             zero: [0.0; LANES],
             u1: [0.0; LANES],
-            u6: [0.0; LANES],
             n: 0.0,
             w: std::array::from_fn(|k| if k < active { 1.0 } else { 0.0 }),
         }
@@ -182,12 +179,10 @@ impl LaneMoments {
             for k in 0..LANES {
                 let v = s.u[c][k];
                 let v2 = v * v;
-                let v4 = v2 * v2;
                 r2[k] = if c == 0 { v2 } else { r2[k] + v2 };
                 self.u1[k] += v;
                 self.u2[c][k] += v2;
-                self.u4[c][k] += v4;
-                self.u6[k] += v4 * v2;
+                self.u4[k] += v2 * v2;
             }
         }
         let mut rs = [0.0; LANES];
@@ -221,16 +216,15 @@ impl LaneMoments {
         for c in 0..3 {
             let u2 = tot(&self.u2[c]);
             s[idx::U2 + c] += u2;
-            s[idx::U4 + c] += tot(&self.u4[c]);
             speed2 += u2;
         }
+        s[idx::U4] += tot(&self.u4);
         s[idx::SPEED] += tot(&self.sp[0]);
         s[idx::SPEED + 1] += speed2;
         s[idx::SPEED + 2] += tot(&self.sp[1]);
         s[idx::SPEED + 3] += tot(&self.sp[2]);
         s[idx::ZERO] += tot(&self.zero);
         s[idx::U1] += tot(&self.u1);
-        s[idx::U6] += tot(&self.u6);
     }
 }
 

@@ -36,7 +36,7 @@ impl Outcome {
         self.estimate(move |s| {
             let n = d * s[idx::N];
             let m2 = (0..3).map(|c| s[idx::U2 + c]).sum::<f64>() / n;
-            let m4 = (0..3).map(|c| s[idx::U4 + c]).sum::<f64>() / n;
+            let m4 = s[idx::U4] / n;
             m4 / (m2 * m2)
         })
     }
