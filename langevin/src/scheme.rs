@@ -129,15 +129,32 @@ impl Carry {
     }
 }
 
-/// [`shrink`] by `h`, leaving the new speeds max(|u| - h, 0) in `carry` (no second square root).
+/// |u|^2 of every lane. Component-major loops: each is one vector operation over the lanes.
 #[inline(always)]
-fn shrink_leaving_speed<const D: usize>(u: &mut [Lane; D], h: f64, carry: &mut Carry) {
+fn norm2<const D: usize>(u: &[Lane; D]) -> Lane {
     let mut r2 = [0.0; LANES];
     for c in u.iter() {
         for k in 0..LANES {
             r2[k] += c[k] * c[k];
         }
     }
+    r2
+}
+
+/// u <- u f, lane by lane.
+#[inline(always)]
+fn scale<const D: usize>(u: &mut [Lane; D], f: &Lane) {
+    for c in u.iter_mut() {
+        for k in 0..LANES {
+            c[k] *= f[k];
+        }
+    }
+}
+
+/// [`shrink`] by `h`, leaving the new speeds max(|u| - h, 0) in `carry` (no second square root).
+#[inline(always)]
+fn shrink_leaving_speed<const D: usize>(u: &mut [Lane; D], h: f64, carry: &mut Carry) {
+    let r2 = norm2(u);
     let mut f = [0.0; LANES];
     for k in 0..LANES {
         let r = r2[k].sqrt();
@@ -146,11 +163,7 @@ fn shrink_leaving_speed<const D: usize>(u: &mut [Lane; D], h: f64, carry: &mut C
         let e = r - h;
         carry.speed[k] = if e > 0.0 { e } else { 0.0 };
     }
-    for c in u.iter_mut() {
-        for k in 0..LANES {
-            c[k] *= f[k];
-        }
-    }
+    scale(u, &f);
     carry.has_speed = true;
     carry.has_next = false;
 }
@@ -162,12 +175,7 @@ fn shrink_leaving_speed<const D: usize>(u: &mut [Lane; D], h: f64, carry: &mut C
 /// (for h > 0 only: at h = 0 the products round where 1 - 0/r is 1 exactly).
 #[inline(always)]
 fn shrink_twice<const D: usize>(u: &mut [Lane; D], h: f64, carry: &mut Carry) {
-    let mut r2 = [0.0; LANES];
-    for c in u.iter() {
-        for k in 0..LANES {
-            r2[k] += c[k] * c[k];
-        }
-    }
+    let r2 = norm2(u);
     let mut f = [0.0; LANES];
     for k in 0..LANES {
         let r = r2[k].sqrt();
@@ -179,11 +187,7 @@ fn shrink_twice<const D: usize>(u: &mut [Lane; D], h: f64, carry: &mut Carry) {
         carry.speed[k] = if e > 0.0 { e } else { 0.0 };
         carry.next[k] = if e > h { g } else { 0.0 };
     }
-    for c in u.iter_mut() {
-        for k in 0..LANES {
-            c[k] *= f[k];
-        }
-    }
+    scale(u, &f);
     carry.has_speed = true;
     carry.has_next = true;
 }
@@ -202,24 +206,14 @@ fn shrink_twice<const D: usize>(u: &mut [Lane; D], h: f64, carry: &mut Carry) {
 /// ```
 #[inline(always)]
 pub fn shrink<const D: usize>(u: &mut [Lane; D], h: f64) {
-    // Component-major loops: each is one vector operation over the lanes.
-    let mut r2 = [0.0; LANES];
-    for c in u.iter() {
-        for k in 0..LANES {
-            r2[k] += c[k] * c[k];
-        }
-    }
+    let r2 = norm2(u);
     let mut f = [0.0; LANES];
     for k in 0..LANES {
         let t = 1.0 - h / r2[k].sqrt();
         // NaN (0/0) and negative both give 0: a select, which vectorises to a max.
         f[k] = if t > 0.0 { t } else { 0.0 };
     }
-    for c in u.iter_mut() {
-        for k in 0..LANES {
-            c[k] *= f[k];
-        }
-    }
+    scale(u, &f);
 }
 
 #[inline(always)]
@@ -392,11 +386,7 @@ impl Scheme for Strang {
         carry: &mut Carry,
     ) {
         if carry.has_next {
-            for comp in s.u.iter_mut() {
-                for k in 0..LANES {
-                    comp[k] *= carry.next[k];
-                }
-            }
+            scale(&mut s.u, &carry.next);
         } else {
             shrink(&mut s.u, 0.5 * c.gamma_dt);
         }
