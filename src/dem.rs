@@ -485,10 +485,11 @@ pub fn run_scene(
         steps_per_second: done as f64 / wall,
         particle_steps_per_second: done as f64 * sys.len() as f64 / wall,
         particles: sys.len(),
-        area_fraction: (0..sys.len())
-            .map(|i| std::f64::consts::PI * sys.radius(i).powi(2))
-            .sum::<f64>()
-            / (c.lx * c.ly),
+        area_fraction: granvdf_dem::bed::disc_area(
+            &(0..sys.len())
+                .map(|i| 2.0 * sys.radius(i))
+                .collect::<Vec<_>>(),
+        ) / (c.lx * c.ly),
         fixed_spheres: built.fixed.len(),
         scatterers: built.scatterer_count,
         scatterer_fraction: built.scatterer_fraction,

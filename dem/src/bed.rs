@@ -22,11 +22,15 @@ pub fn diameters(n: usize, lo: Real, hi: Real, seed: u64) -> Vec<Real> {
         .collect()
 }
 
+/// The area the spheres of these diameters cover on the plate, sum(pi d_i^2 / 4), in d^2.
+pub fn disc_area(d: &[Real]) -> Real {
+    d.iter().map(|d| std::f64::consts::PI * d * d / 4.0).sum()
+}
+
 /// Side L of a square box in which spheres of these diameters cover the area fraction `psi`:
 /// psi = sum(pi d_i^2 / 4) / L^2.
 pub fn box_side(d: &[Real], psi: Real) -> Real {
-    let area: Real = d.iter().map(|d| std::f64::consts::PI * d * d / 4.0).sum();
-    (area / psi).sqrt()
+    (disc_area(d) / psi).sqrt()
 }
 
 /// Uniform hash grid of discs in the plane, for overlap tests during random placement.

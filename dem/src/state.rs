@@ -49,8 +49,8 @@ impl Props {
 /// a free sphere moves per step), one entry per sphere otherwise.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PropTable {
+    /// One entry (shared by every slot) or one per slot.
     all: Vec<Props>,
-    uniform: bool,
     n: usize,
 }
 
@@ -58,9 +58,12 @@ impl PropTable {
     /// The table of `p` (slot order); shared when every entry is the same.
     pub fn new(p: Vec<Props>) -> Self {
         let n = p.len();
-        let uniform = n > 0 && p.iter().all(|q| *q == p[0]);
-        let all = if uniform { vec![p[0]] } else { p };
-        Self { all, uniform, n }
+        let all = if n > 0 && p.iter().all(|q| *q == p[0]) {
+            vec![p[0]]
+        } else {
+            p
+        };
+        Self { all, n }
     }
 
     /// Number of spheres.
@@ -80,7 +83,7 @@ impl PropTable {
 
     /// The table with slot k taking the sphere of slot `take(k)`.
     pub fn permuted(&self, take: impl Fn(usize) -> usize) -> Self {
-        if self.uniform {
+        if self.all.len() == 1 {
             return self.clone();
         }
         Self::new((0..self.n).map(|k| self.all[take(k)]).collect())
@@ -92,7 +95,7 @@ impl std::ops::Index<usize> for PropTable {
 
     #[inline(always)]
     fn index(&self, i: usize) -> &Props {
-        &self.all[if self.uniform { 0 } else { i }]
+        &self.all[if self.all.len() == 1 { 0 } else { i }]
     }
 }
 

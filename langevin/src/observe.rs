@@ -152,7 +152,8 @@ pub(crate) struct LaneMoments {
     zero: [f64; LANES],
     u1: [f64; LANES],
     n: f64,
-    w: [f64; LANES],
+    /// Lanes 0..active are trajectories; the rest is padding, summed but dropped at the flush.
+    active: usize,
 }
 
 impl LaneMoments {
@@ -165,7 +166,7 @@ impl LaneMoments {
             zero: [0.0; LANES],
             u1: [0.0; LANES],
             n: 0.0,
-            w: std::array::from_fn(|k| if k < active { 1.0 } else { 0.0 }),
+            active,
         }
     }
 
@@ -204,14 +205,9 @@ impl LaneMoments {
     /// Adds the sums of the active lanes into `acc`.
     pub(crate) fn flush(&self, acc: &mut Accum) {
         let s = &mut acc.sums;
-        // a select, not a product: an inactive lane's sums are dropped whatever they hold
-        let tot = |a: &[f64; LANES]| {
-            a.iter()
-                .zip(&self.w)
-                .map(|(x, w)| if *w > 0.0 { *x } else { 0.0 })
-                .sum::<f64>()
-        };
-        s[idx::N] += self.n * self.w.iter().sum::<f64>();
+        // the padding lanes' sums are dropped whatever they hold
+        let tot = |a: &[f64; LANES]| a[..self.active].iter().sum::<f64>();
+        s[idx::N] += self.n * self.active as f64;
         let mut speed2 = 0.0;
         for c in 0..3 {
             let u2 = tot(&self.u2[c]);

@@ -358,12 +358,8 @@ impl Scheme for Strang {
         c: &StepConsts,
         pot: &P,
     ) {
-        let h = 0.5 * c.dt;
-        shrink(&mut s.u, 0.5 * c.gamma_dt);
-        kick(s, pot, h);
-        drift(s, h);
-        add_noise(s, xi, c.sigma);
-        drift(s, h);
+        // the carried advance from an empty carry: the same operations
+        self.advance_carry(s, xi, c, pot, &mut Carry::default());
     }
 
     #[inline(always)]
