@@ -117,18 +117,24 @@ impl Accum {
         let inv_ws = nb as f64 / o.hist_range;
         // Bin indices of all lanes first (vector loops), then the scattered increments: 7 %
         // faster on the 2D bench than binning lane by lane.
-        let mut r2 = [0.0; LANES];
         let mut bins = [[0u32; LANES]; D];
         for c in 0..D {
             for k in 0..LANES {
                 let v = s.u[c][k];
-                r2[k] += v * v;
                 bins[c][k] = ((v + o.hist_range) * inv_w + 1.0).clamp(0.0, top) as u32;
             }
         }
         let r: Lane = match speed {
             Some(sp) => *sp,
-            None => std::array::from_fn(|k| r2[k].sqrt()),
+            None => {
+                let mut r2 = [0.0; LANES];
+                for c in 0..D {
+                    for k in 0..LANES {
+                        r2[k] += s.u[c][k] * s.u[c][k];
+                    }
+                }
+                r2.map(f64::sqrt)
+            }
         };
         let speed: [u32; LANES] = std::array::from_fn(|k| (r[k] * inv_ws).min(nb as f64) as u32);
         for k in 0..active {
@@ -140,73 +146,132 @@ impl Accum {
     }
 }
 
-/// Per-lane moment sums of one group: accumulated every sample without horizontal reductions
-/// (the loop over lanes vectorises), added into an [`Accum`] when the group ends.
+/// Lanes of the moment sums: the 16 lanes of a sample are folded into 4 (one AVX2 register per
+/// sum) before they are added, so the 8 sums stay a quarter of the memory traffic per step.
+const FOLD: usize = 4;
+const _: () = assert!(LANES.is_multiple_of(FOLD));
+type Folded = [f64; FOLD];
+
+/// Adds the lanes k, k + FOLD, k + 2 FOLD, ... of `t` into `acc[k]`.
+#[inline(always)]
+fn fold_add(acc: &mut Folded, t: &Lane) {
+    let mut f = [0.0; FOLD];
+    f.copy_from_slice(&t[..FOLD]);
+    for j in 1..LANES / FOLD {
+        for k in 0..FOLD {
+            f[k] += t[j * FOLD + k];
+        }
+    }
+    for k in 0..FOLD {
+        acc[k] += f[k];
+    }
+}
+
+/// Moment sums of one group: accumulated every sample without horizontal reductions (the loops
+/// over lanes vectorise), added into an [`Accum`] when the group ends.
 #[derive(Clone, Debug)]
 pub(crate) struct LaneMoments {
-    u2: [[f64; LANES]; 3],
+    u2: [Folded; 3],
     /// Pooled over the components, like [`idx::U4`].
-    u4: [f64; LANES],
+    u4: Folded,
     /// Sums of |u|, |u|^3 and |u|^4 (that of |u|^2 is the sum of `u2`).
-    sp: [[f64; LANES]; 3],
-    zero: [f64; LANES],
-    u1: [f64; LANES],
+    sp: [Folded; 3],
+    zero: Folded,
+    u1: Folded,
     n: f64,
-    /// Lanes 0..active are trajectories; the rest is padding, summed but dropped at the flush.
+    /// Lanes 0..active are trajectories, the rest padding that is never summed.
     active: usize,
 }
 
 impl LaneMoments {
-    /// Empty sums; lanes `active..` get weight 0.
+    /// Empty sums of a group whose lanes `active..` are padding.
     pub(crate) fn new(active: usize) -> Self {
         Self {
-            u2: [[0.0; LANES]; 3],
-            u4: [0.0; LANES],
-            sp: [[0.0; LANES]; 3],
-            zero: [0.0; LANES],
-            u1: [0.0; LANES],
+            u2: [[0.0; FOLD]; 3],
+            u4: [0.0; FOLD],
+            sp: [[0.0; FOLD]; 3],
+            zero: [0.0; FOLD],
+            u1: [0.0; FOLD],
             n: 0.0,
             active,
         }
     }
 
     /// Adds one sample of every lane; `speed` gives |u| per lane when the step left it (see
-    /// [`crate::scheme::Carry`]), saving a square root. The lanes past `active` are summed too
-    /// and dropped by [`LaneMoments::flush`]: no weight per sample.
+    /// [`crate::scheme::Carry`]), saving a square root. A group with padding lanes (at most one
+    /// per chunk) takes the masked path, out of line so that the full groups' loop stays one.
     #[inline(always)]
     pub(crate) fn record<const D: usize>(&mut self, s: &Lanes<D>, speed: Option<&Lane>) {
+        if self.active < LANES {
+            self.record_partial(s, speed);
+            return;
+        }
         let mut r2 = [0.0; LANES];
+        let (mut u1, mut u4) = ([0.0; LANES], [0.0; LANES]);
         for c in 0..D {
+            let mut u2 = [0.0; LANES];
             for k in 0..LANES {
                 let v = s.u[c][k];
                 let v2 = v * v;
                 r2[k] = if c == 0 { v2 } else { r2[k] + v2 };
-                self.u1[k] += v;
-                self.u2[c][k] += v2;
-                self.u4[k] += v2 * v2;
+                u1[k] = if c == 0 { v } else { u1[k] + v };
+                u4[k] = if c == 0 { v2 * v2 } else { u4[k] + v2 * v2 };
+                u2[k] = v2;
             }
+            fold_add(&mut self.u2[c], &u2);
         }
+        fold_add(&mut self.u1, &u1);
+        fold_add(&mut self.u4, &u4);
         let mut rs = [0.0; LANES];
         match speed {
             Some(sp) => rs = *sp,
             None => (0..LANES).for_each(|k| rs[k] = r2[k].sqrt()),
         }
+        let (mut s1, mut s3, mut s4, mut z) =
+            ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
         for k in 0..LANES {
             let r = rs[k];
             // sum |u|^2 is the sum of the u2 over the components (flush)
-            self.sp[0][k] += r;
-            self.sp[1][k] += r2[k] * r;
-            self.sp[2][k] += r2[k] * r2[k];
-            self.zero[k] += if r2[k] == 0.0 { 1.0 } else { 0.0 };
+            s1[k] = r;
+            s3[k] = r2[k] * r;
+            s4[k] = r2[k] * r2[k];
+            z[k] = if r2[k] == 0.0 { 1.0 } else { 0.0 };
+        }
+        fold_add(&mut self.sp[0], &s1);
+        fold_add(&mut self.sp[1], &s3);
+        fold_add(&mut self.sp[2], &s4);
+        fold_add(&mut self.zero, &z);
+        self.n += 1.0;
+    }
+
+    /// [`LaneMoments::record`] for the lanes `0..active` only.
+    #[cold]
+    #[inline(never)]
+    fn record_partial<const D: usize>(&mut self, s: &Lanes<D>, speed: Option<&Lane>) {
+        for k in 0..self.active {
+            let f = k % FOLD;
+            let mut r2 = 0.0;
+            for c in 0..D {
+                let v = s.u[c][k];
+                let v2 = v * v;
+                r2 += v2;
+                self.u1[f] += v;
+                self.u2[c][f] += v2;
+                self.u4[f] += v2 * v2;
+            }
+            let r = speed.map_or_else(|| r2.sqrt(), |sp| sp[k]);
+            self.sp[0][f] += r;
+            self.sp[1][f] += r2 * r;
+            self.sp[2][f] += r2 * r2;
+            self.zero[f] += if r2 == 0.0 { 1.0 } else { 0.0 };
         }
         self.n += 1.0;
     }
 
-    /// Adds the sums of the active lanes into `acc`.
+    /// Adds the sums into `acc`.
     pub(crate) fn flush(&self, acc: &mut Accum) {
         let s = &mut acc.sums;
-        // the padding lanes' sums are dropped whatever they hold
-        let tot = |a: &[f64; LANES]| a[..self.active].iter().sum::<f64>();
+        let tot = |a: &Folded| a.iter().sum::<f64>();
         s[idx::N] += self.n * self.active as f64;
         let mut speed2 = 0.0;
         for c in 0..3 {
@@ -311,5 +376,77 @@ impl Path {
             .push(std::array::from_fn(|c| if c < D { s.u[c][k] } else { 0.0 }));
         self.x
             .push(std::array::from_fn(|c| if c < D { s.x[c][k] } else { 0.0 }));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The sums of lanes 0..active computed one sample at a time, in the order of `idx`.
+    fn direct(samples: &[Lanes<2>], active: usize) -> Vec<f64> {
+        let mut s = vec![0.0; idx::CORR];
+        for st in samples {
+            for k in 0..active {
+                let (a, b) = (st.u[0][k], st.u[1][k]);
+                let r2 = a * a + b * b;
+                let r = r2.sqrt();
+                s[idx::N] += 1.0;
+                s[idx::U2] += a * a;
+                s[idx::U2 + 1] += b * b;
+                s[idx::U4] += a.powi(4) + b.powi(4);
+                s[idx::SPEED] += r;
+                s[idx::SPEED + 1] += r2;
+                s[idx::SPEED + 2] += r2 * r;
+                s[idx::SPEED + 3] += r2 * r2;
+                s[idx::ZERO] += (r2 == 0.0) as u8 as f64;
+                s[idx::U1] += a + b;
+            }
+        }
+        s
+    }
+
+    /// Folded lanes (a full group) and the masked path (a group with padding, whose lanes hold
+    /// values that would show if they were summed: large, and exactly zero) give the direct sums
+    /// of the active lanes, to rounding.
+    #[test]
+    fn folded_and_partial_sums_are_the_direct_sums_of_the_active_lanes() {
+        let mut rng = crate::rng::Xoshiro256pp::stream(7, 0);
+        let samples: Vec<Lanes<2>> = (0..50)
+            .map(|t| {
+                let mut s = Lanes::<2>::zero();
+                for c in 0..2 {
+                    for k in 0..LANES {
+                        s.u[c][k] = 2.0 * rng.uniform() - 1.0;
+                    }
+                }
+                // some stopped lanes, some padding that would dominate every sum
+                s.u[0][(t % 5) as usize] = 0.0;
+                s.u[1][(t % 5) as usize] = 0.0;
+                for k in 9..LANES {
+                    s.u[0][k] = if t % 2 == 0 { 1e6 } else { 0.0 };
+                    s.u[1][k] = 0.0;
+                }
+                s
+            })
+            .collect();
+        for active in [LANES, 9, 1] {
+            for carried in [false, true] {
+                let mut m = LaneMoments::new(active);
+                for s in &samples {
+                    let sp: Lane = std::array::from_fn(|k| s.u[0][k].hypot(s.u[1][k]));
+                    m.record(s, carried.then_some(&sp));
+                }
+                let mut acc = Accum::new(&ObserveConfig::default());
+                m.flush(&mut acc);
+                let want = direct(&samples, active);
+                for (i, (&g, &w)) in acc.sums[..idx::CORR].iter().zip(&want).enumerate() {
+                    assert!(
+                        (g - w).abs() <= 1e-12 * w.abs().max(1.0),
+                        "active {active}, carried {carried}, sum {i}: {g} against {w}"
+                    );
+                }
+            }
+        }
     }
 }
