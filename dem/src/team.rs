@@ -27,22 +27,25 @@ impl std::ops::Deref for Padded {
     }
 }
 
-/// How a thread waits a few microseconds for another: it spins (pause) at first, then yields the
-/// core at each try (to the thread it waits for, or to a rayon worker).
+/// How a thread waits a few microseconds for another: it re-reads at first (a few microseconds),
+/// then yields the core at each try (to the thread it waits for, or to a rayon worker). The first
+/// tries do not `pause`: on this project's VM a vCPU spinning on `pause` left a barrier late,
+/// and two threads then took turns waiting for each other (1-2 us per barrier instead of 0.3).
+/// Without it the 1000-sphere bed ran 8-14 % faster on two threads (docs/performance.md).
 #[derive(Default)]
 struct Backoff {
     tries: u32,
 }
 
 impl Backoff {
-    /// Pauses that come before the first yield.
+    /// Re-reads that come before the first yield.
     const SPINS: u32 = 2_000;
 
     /// One more wait.
     #[inline]
     fn snooze(&mut self) {
         if self.tries < Self::SPINS {
-            std::hint::spin_loop();
+            // a plain re-read: the caller's atomic load is the whole try
         } else {
             std::thread::yield_now();
         }
@@ -185,7 +188,7 @@ struct SendJob(Job);
 unsafe impl Send for SendJob {}
 
 /// Tries of a worker waiting for its next job before it sleeps (about a millisecond: the first
-/// [`Backoff::SPINS`] pause, the others yield the core).
+/// [`Backoff::SPINS`] re-read, the others yield the core).
 const IDLE_SPINS: u32 = 5_000;
 
 impl Team {
