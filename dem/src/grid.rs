@@ -14,60 +14,108 @@ pub fn build_pairs(
 ) {
     out_i.clear();
     out_j.clear();
-    let n = x.len();
-    if n < 2 {
+    let Some(bins) = PairBins::new(x, radius, skin) else {
         return;
-    }
-    let rmax = radius.iter().cloned().fold(0.0, Real::max);
-    let (mut lo, mut hi) = (x[0], x[0]);
-    for p in x {
-        lo = V3::new(lo.x.min(p.x), lo.y.min(p.y), lo.z.min(p.z));
-        hi = V3::new(hi.x.max(p.x), hi.y.max(p.y), hi.z.max(p.z));
-    }
-    // Cell edge >= the largest interaction range; grown if the cloud is so spread that the
-    // cell count would exceed a few per particle.
-    let mut c = 2.0 * rmax + skin;
-    let ext = hi - lo;
-    let cells_for = |c: Real| {
-        ((ext.x / c) as usize + 1) * ((ext.y / c) as usize + 1) * ((ext.z / c) as usize + 1)
     };
-    while cells_for(c) > 8 * n + 64 {
-        c *= 1.5;
+    // each chunk of spheres lists its pairs apart (in parallel for a large cloud), joined in order
+    for (ci, cj) in map_sphere_chunks(x.len(), |spheres| bins.pairs_of(spheres)) {
+        out_i.extend_from_slice(&ci);
+        out_j.extend_from_slice(&cj);
     }
-    let dims = [
-        (ext.x / c) as usize + 1,
-        (ext.y / c) as usize + 1,
-        (ext.z / c) as usize + 1,
-    ];
-    let cell_of = |p: &V3| -> [usize; 3] {
+}
+
+/// The mobile spheres binned in cells at least as wide as the largest interaction range, for the
+/// pair search ([`build_pairs`]); the search of any range of spheres is then independent of the
+/// others, so that ranges can run in parallel, or beside other work of a list rebuild.
+pub struct PairBins<'a> {
+    x: &'a [V3],
+    radius: &'a [Real],
+    skin: Real,
+    lo: V3,
+    c: Real,
+    dims: [usize; 3],
+    start: Vec<u32>,
+    members: Vec<u32>,
+}
+
+impl<'a> PairBins<'a> {
+    /// The bins of the spheres at `x` (None for fewer than two spheres).
+    pub fn new(x: &'a [V3], radius: &'a [Real], skin: Real) -> Option<Self> {
+        let n = x.len();
+        if n < 2 {
+            return None;
+        }
+        let rmax = radius.iter().cloned().fold(0.0, Real::max);
+        let (mut lo, mut hi) = (x[0], x[0]);
+        for p in x {
+            lo = V3::new(lo.x.min(p.x), lo.y.min(p.y), lo.z.min(p.z));
+            hi = V3::new(hi.x.max(p.x), hi.y.max(p.y), hi.z.max(p.z));
+        }
+        // Cell edge >= the largest interaction range; grown if the cloud is so spread that the
+        // cell count would exceed a few per particle.
+        let mut c = 2.0 * rmax + skin;
+        let ext = hi - lo;
+        let cells_for = |c: Real| {
+            ((ext.x / c) as usize + 1) * ((ext.y / c) as usize + 1) * ((ext.z / c) as usize + 1)
+        };
+        while cells_for(c) > 8 * n + 64 {
+            c *= 1.5;
+        }
+        let dims = [
+            (ext.x / c) as usize + 1,
+            (ext.y / c) as usize + 1,
+            (ext.z / c) as usize + 1,
+        ];
+        let mut bins = PairBins {
+            x,
+            radius,
+            skin,
+            lo,
+            c,
+            dims,
+            start: Vec::new(),
+            members: vec![0u32; n],
+        };
+        let ncell = dims[0] * dims[1] * dims[2];
+        let mut start = vec![0u32; ncell + 1];
+        let cells: Vec<usize> = x.iter().map(|p| bins.flat(bins.cell_of(p))).collect();
+        for &k in &cells {
+            start[k + 1] += 1;
+        }
+        for k in 0..ncell {
+            start[k + 1] += start[k];
+        }
+        let mut fill = start.clone();
+        for (i, &k) in cells.iter().enumerate() {
+            bins.members[fill[k] as usize] = i as u32;
+            fill[k] += 1;
+        }
+        bins.start = start;
+        Some(bins)
+    }
+
+    #[inline]
+    fn cell_of(&self, p: &V3) -> [usize; 3] {
+        let (lo, c, dims) = (self.lo, self.c, self.dims);
         [
             (((p.x - lo.x) / c) as usize).min(dims[0] - 1),
             (((p.y - lo.y) / c) as usize).min(dims[1] - 1),
             (((p.z - lo.z) / c) as usize).min(dims[2] - 1),
         ]
-    };
-    let flat = |q: [usize; 3]| (q[2] * dims[1] + q[1]) * dims[0] + q[0];
-    let ncell = dims[0] * dims[1] * dims[2];
-    let mut start = vec![0u32; ncell + 1];
-    let cells: Vec<usize> = x.iter().map(|p| flat(cell_of(p))).collect();
-    for &k in &cells {
-        start[k + 1] += 1;
     }
-    for k in 0..ncell {
-        start[k + 1] += start[k];
+
+    #[inline]
+    fn flat(&self, q: [usize; 3]) -> usize {
+        (q[2] * self.dims[1] + q[1]) * self.dims[0] + q[0]
     }
-    let mut fill = start.clone();
-    let mut members = vec![0u32; n];
-    for (i, &k) in cells.iter().enumerate() {
-        members[fill[k] as usize] = i as u32;
-        fill[k] += 1;
-    }
-    // each chunk of spheres lists its pairs apart (in parallel for a large cloud), joined in order
-    let parts = map_sphere_chunks(n, |spheres| {
+
+    /// The pairs (i, j), j > i, of the spheres i in `spheres`, sorted.
+    pub fn pairs_of(&self, spheres: std::ops::Range<usize>) -> (Vec<u32>, Vec<u32>) {
+        let (x, radius, skin, dims) = (self.x, self.radius, self.skin, self.dims);
         let (mut ci, mut cj) = (Vec::new(), Vec::new());
         let mut js: Vec<u32> = Vec::new();
         for i in spheres {
-            let q = cell_of(&x[i]);
+            let q = self.cell_of(&x[i]);
             js.clear();
             for dz in -1i64..=1 {
                 let cz = q[2] as i64 + dz;
@@ -84,8 +132,9 @@ pub fn build_pairs(
                         if cx < 0 || cx >= dims[0] as i64 {
                             continue;
                         }
-                        let k = flat([cx as usize, cy as usize, cz as usize]);
-                        for &j in &members[start[k] as usize..start[k + 1] as usize] {
+                        let k = self.flat([cx as usize, cy as usize, cz as usize]);
+                        for &j in &self.members[self.start[k] as usize..self.start[k + 1] as usize]
+                        {
                             if (j as usize) <= i {
                                 continue;
                             }
@@ -102,10 +151,6 @@ pub fn build_pairs(
             cj.extend_from_slice(&js);
         }
         (ci, cj)
-    });
-    for (ci, cj) in parts {
-        out_i.extend_from_slice(&ci);
-        out_j.extend_from_slice(&cj);
     }
 }
 

@@ -3,10 +3,10 @@
 use crate::contact::ContactParams;
 use crate::container::Container;
 use crate::error::DemError;
-use crate::grid::{build_pairs, StaticGrid};
+use crate::grid::{build_pairs, FixedEntry, PairBins, StaticGrid};
 use crate::math::{Real, V3};
 use crate::state::{Body, FixedList, PairList, PropTable, Props, Slab};
-use crate::team::map_sphere_chunks;
+use crate::team::{map_sphere_chunks, map_sphere_chunks_of};
 use serde::{Deserialize, Serialize};
 
 /// Time-integration scheme.
@@ -377,38 +377,84 @@ impl System {
         }
         let x: Vec<V3> = self.bodies.iter().map(|b| b.x).collect();
         let r: Vec<Real> = self.props.iter().map(|p| p.r).collect();
-        let (mut ni, mut nj) = (Vec::new(), Vec::new());
-        build_pairs(&x, &r, self.cfg.skin, &mut ni, &mut nj);
-        self.pairs.replace(ni, nj, x.len());
         let (zc, _) = self.cfg.container.drive.at(t);
-        self.pairs.x_ref = x.iter().map(|p| V3::new(p.x, p.y, p.z - zc)).collect();
+        let x_ref: Vec<V3> = x.iter().map(|p| V3::new(p.x, p.y, p.z - zc)).collect();
+        // the pair search and the fixed-sphere candidates, chunk by chunk, in one team job
+        let bins = PairBins::new(&x, &r, self.cfg.skin);
+        let passes = if self.sgrid.is_some() { 2 } else { 1 };
+        let mut parts = map_sphere_chunks_of(x.len(), passes, |pass, spheres| match pass {
+            0 => Part::Pairs(
+                bins.as_ref()
+                    .map_or_else(Default::default, |b| b.pairs_of(spheres)),
+            ),
+            _ => Part::Fixed(self.fixed_candidates(&x_ref, spheres)),
+        })
+        .into_iter();
+        let (mut ni, mut nj) = (Vec::new(), Vec::new());
+        for p in parts.next().into_iter().flatten() {
+            if let Part::Pairs((ci, cj)) = p {
+                ni.extend_from_slice(&ci);
+                nj.extend_from_slice(&cj);
+            }
+        }
+        let fixed: Vec<_> = parts
+            .next()
+            .into_iter()
+            .flatten()
+            .filter_map(|p| match p {
+                Part::Fixed(f) => Some(f),
+                Part::Pairs(_) => None,
+            })
+            .collect();
+        drop(bins);
+        self.pairs.replace(ni, nj, x.len());
+        self.pairs.x_ref = x_ref;
         self.pair_out.resize(self.pairs.i.len(), [V3::ZERO; 3]);
-        self.rebuild_fixed_list();
+        if self.sgrid.is_some() {
+            self.fill_fixed_list(fixed);
+        }
         self.counters.neighbor_rebuilds += 1;
     }
 
     /// Fixed spheres within reach + skin of each mobile sphere's box-frame reference position.
     pub(crate) fn rebuild_fixed_list(&mut self) {
-        let Some(g) = &self.sgrid else { return };
-        let skin = self.cfg.skin;
-        let (x_ref, props) = (&self.pairs.x_ref, &self.props);
-        let n = x_ref.len();
+        if self.sgrid.is_none() {
+            return;
+        }
+        let x_ref = &self.pairs.x_ref;
         // by chunks of spheres (in parallel for many), joined in order
-        let parts = map_sphere_chunks(n, |spheres| {
-            let (mut counts, mut entries) = (Vec::with_capacity(spheres.len()), Vec::new());
-            for i in spheres {
-                let (pb, r) = (x_ref[i], props[i].r);
-                let before = entries.len();
-                g.for_candidates(pb, r + skin, |e| {
-                    let reach = r + e.r + skin;
-                    if (pb - V3::new(e.x, e.y, e.z)).norm2() < reach * reach {
-                        entries.push(*e);
-                    }
-                });
-                counts.push((entries.len() - before) as u32);
-            }
-            (counts, entries)
-        });
+        let parts = map_sphere_chunks(x_ref.len(), |spheres| self.fixed_candidates(x_ref, spheres));
+        self.fill_fixed_list(parts);
+    }
+
+    /// The fixed-sphere candidates of the spheres in `spheres` (box-frame positions `x_ref`):
+    /// the count of each sphere, and the entries of all in order.
+    fn fixed_candidates(
+        &self,
+        x_ref: &[V3],
+        spheres: std::ops::Range<usize>,
+    ) -> (Vec<u32>, Vec<FixedEntry>) {
+        let (mut counts, mut entries) = (Vec::with_capacity(spheres.len()), Vec::new());
+        let Some(g) = &self.sgrid else {
+            return (counts, entries);
+        };
+        let (skin, props) = (self.cfg.skin, &self.props);
+        for i in spheres {
+            let (pb, r) = (x_ref[i], props[i].r);
+            let before = entries.len();
+            g.for_candidates(pb, r + skin, |e| {
+                let reach = r + e.r + skin;
+                if (pb - V3::new(e.x, e.y, e.z)).norm2() < reach * reach {
+                    entries.push(*e);
+                }
+            });
+            counts.push((entries.len() - before) as u32);
+        }
+        (counts, entries)
+    }
+
+    /// The fixed-sphere lists from the chunks' candidates, in sphere order.
+    fn fill_fixed_list(&mut self, parts: Vec<(Vec<u32>, Vec<FixedEntry>)>) {
         let fl = &mut self.fixed_list;
         fl.start.clear();
         fl.entries.clear();
@@ -559,4 +605,10 @@ impl System {
         }
         missing
     }
+}
+
+/// One chunk's share of a list rebuild (see [`System::rebuild_pairs_at`]).
+enum Part {
+    Pairs((Vec<u32>, Vec<u32>)),
+    Fixed((Vec<u32>, Vec<FixedEntry>)),
 }

@@ -123,10 +123,30 @@ pub(crate) fn map_sphere_chunks<T: Send>(
     n: usize,
     f: impl Fn(std::ops::Range<usize>) -> T + Sync,
 ) -> Vec<T> {
+    map_sphere_chunks_of(n, 1, |_, r| f(r))
+        .into_iter()
+        .flatten()
+        .collect()
+}
+
+/// `f(pass, range)` for `passes` independent passes over the chunks of the spheres 0..n, all in
+/// one job on the team (one wake-up for several passes of a list rebuild); the values come back
+/// per pass, in sphere order, the same for any thread count.
+pub(crate) fn map_sphere_chunks_of<T: Send>(
+    n: usize,
+    passes: usize,
+    f: impl Fn(usize, std::ops::Range<usize>) -> T + Sync,
+) -> Vec<Vec<T>> {
     let chunk = n.div_ceil(CHUNKS).max(MIN_CHUNK);
-    map_chunks(team_size(n), n.div_ceil(chunk), |c| {
-        f(c * chunk..((c + 1) * chunk).min(n))
+    let nc = n.div_ceil(chunk);
+    let mut all = map_chunks(team_size(n), nc * passes, |c| {
+        let k = c % nc;
+        f(c / nc, k * chunk..((k + 1) * chunk).min(n))
     })
+    .into_iter();
+    (0..passes)
+        .map(|_| all.by_ref().take(nc).collect())
+        .collect()
 }
 
 /// `f(c)` for the chunks c = 0..chunks, on a team of `threads` (thread k takes the chunks
