@@ -391,19 +391,19 @@ impl System {
         })
         .into_iter();
         let (mut ni, mut nj) = (Vec::new(), Vec::new());
-        for p in parts.next().into_iter().flatten() {
-            if let Part::Pairs((ci, cj)) = p {
-                ni.extend_from_slice(&ci);
-                nj.extend_from_slice(&cj);
-            }
+        for p in parts.next().unwrap_or_default() {
+            let Part::Pairs((ci, cj)) = p else {
+                unreachable!("pass 0 is the pair search")
+            };
+            ni.extend_from_slice(&ci);
+            nj.extend_from_slice(&cj);
         }
-        let fixed: Vec<_> = parts
-            .next()
-            .into_iter()
-            .flatten()
-            .filter_map(|p| match p {
-                Part::Fixed(f) => Some(f),
-                Part::Pairs(_) => None,
+        let fixed: Vec<_> = (parts.next().unwrap_or_default().into_iter())
+            .map(|p| {
+                let Part::Fixed(f) = p else {
+                    unreachable!("pass 1 is the fixed-sphere search")
+                };
+                f
             })
             .collect();
         drop(bins);

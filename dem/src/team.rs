@@ -360,6 +360,34 @@ mod tests {
     }
 
     #[test]
+    fn passes_of_sphere_chunks_come_back_per_pass_in_order() {
+        // two passes over 1000 spheres (4 chunks each) and over 5000 (16 chunks): each pass gives
+        // its chunks' ranges in order, covering every sphere once, on any team
+        for n in [1000, 5000] {
+            for threads in 1..=3 {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .expect("pool");
+                let v = pool.install(|| map_sphere_chunks_of(n, 2, |p, r| (p, r.start, r.end)));
+                assert_eq!(v.len(), 2);
+                for (p, chunks) in v.iter().enumerate() {
+                    assert!(
+                        chunks.iter().all(|c| c.0 == p),
+                        "pass {p} on {threads} threads"
+                    );
+                    let mut at = 0;
+                    for c in chunks {
+                        assert_eq!(c.1, at, "pass {p}: chunks in sphere order");
+                        at = c.2;
+                    }
+                    assert_eq!(at, n, "pass {p}: every sphere once");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn chunks_come_back_in_order_for_any_team() {
         for threads in 1..=3 {
             let v = map_chunks(threads, 7, |c| c * c);
