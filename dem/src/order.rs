@@ -2,8 +2,10 @@
 //! so that a pass over them walks the grids and the pair list nearly in order (LAMMPS' atom sort).
 
 use crate::math::{Real, V3};
-use crate::state::Body;
+use crate::state::{Body, Slab};
 use crate::system::System;
+use crate::team::{map_sphere_chunks, sphere_chunk};
+use std::sync::Mutex;
 
 /// Edge of the sorting cells (d).
 const CELL: Real = 2.0;
@@ -38,9 +40,32 @@ impl System {
             new_of_old[o.2 as usize] = k as u32;
         }
         let take = |k: usize| order[k].2 as usize;
-        self.bodies = (0..n).map(|k| self.bodies[take(k)]).collect();
+        // bodies and slabs gathered by the team, chunk by chunk, into the spare arrays
+        let (mut bodies, mut slabs) = std::mem::take(&mut self.spare);
+        bodies.resize(n, Body::default());
+        slabs.resize(n, Slab::default());
+        {
+            let chunk = sphere_chunk(n);
+            let dst: Vec<Mutex<(&mut [Body], &mut [Slab])>> = bodies
+                .chunks_mut(chunk)
+                .zip(slabs.chunks_mut(chunk))
+                .map(Mutex::new)
+                .collect();
+            let (old_b, old_s) = (&self.bodies, &self.slabs);
+            map_sphere_chunks(n, |r| {
+                let mut d = dst[r.start / chunk].lock().expect("chunk lock");
+                let (b, s) = &mut *d;
+                for ((db, ds), k) in b.iter_mut().zip(s.iter_mut()).zip(r) {
+                    *db = old_b[take(k)];
+                    *ds = old_s[take(k)];
+                }
+            });
+        }
+        self.spare = (
+            std::mem::replace(&mut self.bodies, bodies),
+            std::mem::replace(&mut self.slabs, slabs),
+        );
         self.props = self.props.permuted(take);
-        self.slabs = (0..n).map(|k| self.slabs[take(k)]).collect();
         self.wall_touch = (0..n).map(|k| self.wall_touch[take(k)]).collect();
         self.ids = order.iter().map(|o| o.1).collect();
         for (s, &id) in self.ids.iter().enumerate() {

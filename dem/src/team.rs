@@ -129,6 +129,11 @@ pub(crate) fn map_sphere_chunks<T: Send>(
         .collect()
 }
 
+/// Spheres in each chunk of [`map_sphere_chunks`] (the last may hold fewer).
+pub(crate) fn sphere_chunk(n: usize) -> usize {
+    n.div_ceil(CHUNKS).max(MIN_CHUNK)
+}
+
 /// `f(pass, range)` for `passes` independent passes over the chunks of the spheres 0..n, all in
 /// one job on the team (one wake-up for several passes of a list rebuild); the values come back
 /// per pass, in sphere order, the same for any thread count.
@@ -137,7 +142,7 @@ pub(crate) fn map_sphere_chunks_of<T: Send>(
     passes: usize,
     f: impl Fn(usize, std::ops::Range<usize>) -> T + Sync,
 ) -> Vec<Vec<T>> {
-    let chunk = n.div_ceil(CHUNKS).max(MIN_CHUNK);
+    let chunk = sphere_chunk(n);
     let nc = n.div_ceil(chunk);
     let mut all = map_chunks(team_size(n), nc * passes, |c| {
         let k = c % nc;
