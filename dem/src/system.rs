@@ -385,13 +385,15 @@ impl System {
         let x_ref: Vec<V3> = x.iter().map(|p| V3::new(p.x, p.y, p.z - zc)).collect();
         // the pair search and the fixed-sphere candidates, chunk by chunk, in one team job
         let bins = PairBins::new(&x, &r, self.cfg.skin);
-        let passes = if self.sgrid.is_some() { 2 } else { 1 };
-        let mut parts = map_sphere_chunks_of(x.len(), passes, |pass, spheres| match pass {
-            0 => Part::Pairs(
+        let grid = self.sgrid.as_ref();
+        let passes = if grid.is_some() { 2 } else { 1 };
+        let mut parts = map_sphere_chunks_of(x.len(), passes, |pass, spheres| match (pass, grid) {
+            (0, _) => Part::Pairs(
                 bins.as_ref()
                     .map_or_else(Default::default, |b| b.pairs_of(spheres)),
             ),
-            _ => Part::Fixed(self.fixed_candidates(&x_ref, spheres)),
+            (_, Some(g)) => Part::Fixed(self.fixed_candidates(g, &x_ref, spheres)),
+            (_, None) => unreachable!("a second pass only with fixed spheres"),
         })
         .into_iter();
         let (mut ni, mut nj) = (Vec::new(), Vec::new());
@@ -410,11 +412,10 @@ impl System {
                 f
             })
             .collect();
-        drop(bins);
         self.pairs.replace(ni, nj, x.len());
         self.pairs.x_ref = x_ref;
         self.pair_out.resize(self.pairs.i.len(), [V3::ZERO; 3]);
-        if self.sgrid.is_some() {
+        if grid.is_some() {
             self.fill_fixed_list(fixed);
         }
         self.counters.neighbor_rebuilds += 1;
@@ -422,26 +423,24 @@ impl System {
 
     /// Fixed spheres within reach + skin of each mobile sphere's box-frame reference position.
     pub(crate) fn rebuild_fixed_list(&mut self) {
-        if self.sgrid.is_none() {
-            return;
-        }
+        let Some(g) = &self.sgrid else { return };
         let x_ref = &self.pairs.x_ref;
         // by chunks of spheres (in parallel for many), joined in order
-        let parts = map_sphere_chunks(x_ref.len(), |spheres| self.fixed_candidates(x_ref, spheres));
+        let parts = map_sphere_chunks(x_ref.len(), |spheres| {
+            self.fixed_candidates(g, x_ref, spheres)
+        });
         self.fill_fixed_list(parts);
     }
 
-    /// The fixed-sphere candidates of the spheres in `spheres` (box-frame positions `x_ref`):
-    /// the count of each sphere, and the entries of all in order.
+    /// The fixed-sphere candidates in the grid `g` of the spheres in `spheres` (box-frame
+    /// positions `x_ref`): the count of each sphere, and the entries of all in order.
     fn fixed_candidates(
         &self,
+        g: &StaticGrid,
         x_ref: &[V3],
         spheres: std::ops::Range<usize>,
     ) -> (Vec<u32>, Vec<FixedEntry>) {
         let (mut counts, mut entries) = (Vec::with_capacity(spheres.len()), Vec::new());
-        let Some(g) = &self.sgrid else {
-            return (counts, entries);
-        };
         let (skin, props) = (self.cfg.skin, &self.props);
         for i in spheres {
             let (pb, r) = (x_ref[i], props[i].r);

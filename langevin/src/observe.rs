@@ -126,15 +126,7 @@ impl Accum {
         }
         let r: Lane = match speed {
             Some(sp) => *sp,
-            None => {
-                let mut r2 = [0.0; LANES];
-                for c in 0..D {
-                    for k in 0..LANES {
-                        r2[k] += s.u[c][k] * s.u[c][k];
-                    }
-                }
-                r2.map(f64::sqrt)
-            }
+            None => crate::scheme::norm2(&s.u).map(f64::sqrt),
         };
         let speed: [u32; LANES] = std::array::from_fn(|k| (r[k] * inv_ws).min(nb as f64) as u32);
         for k in 0..active {

@@ -131,7 +131,7 @@ impl Carry {
 
 /// |u|^2 of every lane. Component-major loops: each is one vector operation over the lanes.
 #[inline(always)]
-fn norm2<const D: usize>(u: &[Lane; D]) -> Lane {
+pub(crate) fn norm2<const D: usize>(u: &[Lane; D]) -> Lane {
     let mut r2 = [0.0; LANES];
     for c in u.iter() {
         for k in 0..LANES {
