@@ -424,15 +424,9 @@ impl CostFunction for Objective<'_> {
                 let pts =
                     points_at(self.f, &x).map_err(|e| argmin::core::Error::msg(e.to_string()))?;
                 let refs: Vec<&Point> = pts.iter().collect();
-                let failures = run_points(&refs, &self.rel, &dir, self.jobs)
+                run_points(&refs, &self.rel, &dir, self.jobs)
+                    .and_then(|done| done.all_finished())
                     .map_err(|e| argmin::core::Error::msg(e.to_string()))?;
-                if !failures.is_empty() {
-                    return Err(argmin::core::Error::msg(format!(
-                        "{} runs failed:\n  {}",
-                        failures.len(),
-                        failures.join("\n  ")
-                    )));
-                }
                 let rows =
                     score(self.f, &dir).map_err(|e| argmin::core::Error::msg(e.to_string()))?;
                 (rows, t0.elapsed().as_secs_f64(), false)
@@ -517,6 +511,8 @@ pub fn calibrate(
     }
     // a folder holds one calibration: its file is kept there and compared on a restart
     let text = toml::to_string(f)?;
+    // one search per folder: a second `calibrate` on the same log is refused here
+    let _lock = crate::output::claim_dir(dir)?;
     let kept = dir.join("calibration.toml");
     if let Ok(old) = std::fs::read_to_string(&kept) {
         if old != text {
@@ -527,7 +523,6 @@ pub fn calibrate(
             .into());
         }
     }
-    std::fs::create_dir_all(dir)?;
     write_atomic(&kept, text.as_bytes())?;
     let obj = Objective {
         f,

@@ -60,6 +60,7 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
         })?;
     // one pass over the dump for the measurements and the velocity-space estimators
     let clock = DumpClock::of(s)?;
+    let _lock = crate::output::claim_dir(out)?;
     let mut lags = VelocitySpaceSink::new(&clock);
     let a = analyze_dump_with(s, &clock, out, &mut [&mut lags])?;
     let vs = lags.finish(s)?;

@@ -7,7 +7,7 @@ use crate::analysis::stream::EnergyCsv;
 use crate::analysis::structure::{StructureConfig, StructureObserver};
 use crate::analysis::{nan_null, Measure, MeasureConfig, MeasureReport};
 use crate::interop::dump::LammpsDump;
-use crate::output::{ensure_dir, write_atomic, write_json};
+use crate::output::{claim_dir, write_atomic, write_json, FolderLock};
 use crate::Result;
 use granvdf_dem::presets;
 use granvdf_dem::run::{CheckpointPlan, Observer, Runner, Stage};
@@ -47,14 +47,16 @@ pub enum RunTarget {
     Resume(PathBuf),
 }
 
-/// A run ready to start: its folder and scene, whether it starts from step 0, and whether that
-/// is a restart of a folder stopped before its first checkpoint.
+/// A run ready to start: its folder and scene, whether it starts from step 0, whether that
+/// is a restart of a folder stopped before its first checkpoint, and the folder's lock when the
+/// folder exists (hold it until the run ends; a new folder is locked when the run creates it).
 #[derive(Clone, Debug)]
 pub struct OpenRun {
     pub dir: PathBuf,
     pub scene: Scene,
     pub fresh: bool,
     pub restarted: bool,
+    pub lock: Option<FolderLock>,
 }
 
 /// The default output folder of a scene given by name: out/NAME with / as -.
@@ -62,15 +64,19 @@ pub fn default_out(scene: &str) -> PathBuf {
     PathBuf::from("out").join(scene.trim_end_matches(".toml").replace('/', "-"))
 }
 
-/// Resolves a run target; refuses a new run into a folder that holds one (nothing is
-/// overwritten) unless `force` (the caller then replaces it with [`crate::output::replace_existing`]
-/// once the scene is checked), and a resume of a folder that is not a run.
+/// Resolves a run target; refuses a folder that another process writes (a resume of a running
+/// run, a new run into it), a new run into a folder that holds one (nothing is overwritten)
+/// unless `force` (the caller then replaces it with [`crate::output::replace_existing`] once the
+/// scene is checked), and a resume of a folder that is not a run.
 pub fn open_run(t: RunTarget, force: bool) -> Result<OpenRun> {
     match t {
         RunTarget::Resume(d) => {
             let path = d.join("scene.toml");
             let text = std::fs::read_to_string(&path)
                 .map_err(|e| format!("{}: {e} (is it a granvdf run folder?)", path.display()))?;
+            let lock = FolderLock::acquire(&d)?;
+            // read again under the lock: the scene a writer may have just rewritten
+            let text = std::fs::read_to_string(&path).unwrap_or(text);
             let scene = Scene::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))?;
             // stopped before its first checkpoint (during set-up): nothing was recorded, start over
             let has_checkpoint = d.join("checkpoint.bin").exists();
@@ -79,9 +85,14 @@ pub fn open_run(t: RunTarget, force: bool) -> Result<OpenRun> {
                 scene,
                 fresh: !has_checkpoint,
                 restarted: !has_checkpoint,
+                lock: Some(lock),
             })
         }
         RunTarget::New { scene, out } => {
+            let lock = out
+                .is_dir()
+                .then(|| FolderLock::acquire(&out))
+                .transpose()?;
             if !force && (out.join("checkpoint.bin").exists() || out.join("summary.json").exists())
             {
                 return Err(format!("{} already holds a run; continue it with --resume {0}, choose another --out, or --force to replace it (nothing was overwritten)", out.display()).into());
@@ -91,6 +102,7 @@ pub fn open_run(t: RunTarget, force: bool) -> Result<OpenRun> {
                 scene: *scene,
                 fresh: true,
                 restarted: false,
+                lock,
             })
         }
     }
@@ -397,7 +409,8 @@ fn plan_tag(b: &Built) -> u64 {
 }
 
 /// Runs (or resumes, `fresh` false) `scene` in `dir`; returns the summary, also written to
-/// dir/summary.json. Every input is checked before the first byte is written. `on_plan` is told
+/// dir/summary.json. Every input is checked before the first byte is written, and the folder is
+/// locked for the run (refused if another process writes it; see [`crate::output::FolderLock`]). `on_plan` is told
 /// the plan before the first step, `progress` the step count and the horizontal temperature
 /// about every 1000 steps.
 pub fn run_scene(
@@ -418,6 +431,8 @@ pub fn run_scene(
         return Err("--steps must be at least 1".into());
     }
     let mut hook = opts.on_stage.take();
+    // a resume reads the folder under its lock; a fresh run locks it once the scene is checked
+    let resume_lock = (!fresh).then(|| FolderLock::acquire(dir)).transpose()?;
     let mut obs = Observers::new(dir, &built, fresh)?;
     let plan = CheckpointPlan {
         every: ((built.checkpoint_interval / built.config.dt).round() as u64).max(1),
@@ -436,7 +451,10 @@ pub fn run_scene(
         )
         .into());
     }
-    ensure_dir(dir)?;
+    let _lock = match resume_lock {
+        Some(l) => l,
+        None => claim_dir(dir)?,
+    };
     if fresh {
         // a fresh run in a used folder: nothing of an earlier run may stay behind
         for f in ["checkpoint.bin", "summary.json", "phase.csv"] {

@@ -2,7 +2,7 @@
 //! described by an [`EnsembleJob`], write its histograms, correlations and figure, and get a typed
 //! [`LangevinSummary`] back (also written to summary.json).
 
-use crate::output::{ensure_dir, write_atomic, write_json};
+use crate::output::{claim_dir, write_atomic, write_json};
 use crate::plot::figures::fig_density_vs_exact;
 use crate::Result;
 use granvdf_langevin::ensemble::{run_free, EnsembleConfig, Init, Outcome};
@@ -276,7 +276,7 @@ pub fn run_ensemble(
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<LangevinSummary> {
     job.validate()?;
-    ensure_dir(&job.out)?;
+    let _lock = claim_dir(&job.out)?;
     let (summary, out) = simulate(&mut job, progress)?;
     write_outputs(&job, &out, &summary)?;
     Ok(summary)

@@ -13,6 +13,9 @@ pub enum Error {
     /// A bad argument or input value, or a combination the command refuses; the message names it.
     #[error("{0}")]
     Input(String),
+    /// An output folder that another process writes, or that cannot be locked.
+    #[error(transparent)]
+    Lock(#[from] crate::output::LockError),
     /// Reading or writing a file.
     #[error(transparent)]
     Io(#[from] std::io::Error),

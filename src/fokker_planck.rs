@@ -1,7 +1,7 @@
 //! The velocity-space Fokker-Planck steady state as a library call: solve, compare with P_st where
 //! it is known, write density.csv, and get a typed [`FpSummary`] back (also in summary.json).
 
-use crate::output::{ensure_dir, write_atomic, write_json};
+use crate::output::{claim_dir, write_atomic, write_json};
 use crate::Result;
 use clap::ValueEnum;
 use granvdf_langevin::fp::*;
@@ -177,7 +177,7 @@ pub fn solve_steady(
     out: &Path,
 ) -> Result<FpSummary> {
     let (summary, density) = steady(grid, model, flat_start)?;
-    ensure_dir(out)?;
+    let _lock = claim_dir(out)?;
     let refp = reference(grid, model);
     let exact = refp.as_ref().map(|(f, _)| f.as_ref());
     write_atomic(
@@ -568,7 +568,7 @@ pub fn write_relax(
             q.l1_to_steady[k]
         )?;
     }
-    ensure_dir(out)?;
+    let _lock = claim_dir(out)?;
     write_atomic(&out.join("moments.csv"), csv.as_bytes())?;
     write_json(&out.join("summary.json"), &serde_json::to_value(&summary)?)?;
     Ok(summary)

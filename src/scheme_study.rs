@@ -2,7 +2,7 @@
 //! the step dt for each scheme, the wall time to a target error, and the cheapest choice, in
 //! study.csv, study.json and study.png (what `granvdf langevin study` writes).
 
-use crate::output::{ensure_dir, write_atomic, write_json};
+use crate::output::{claim_dir, write_atomic, write_json};
 use crate::plot::figures::{fig_loglog_panels, LogLogPanel};
 use crate::Result;
 use granvdf_langevin::ensemble::EnsembleConfig;
@@ -193,7 +193,7 @@ pub fn write(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<StudyReport> {
     s.config()?;
-    ensure_dir(out)?;
+    let _lock = claim_dir(out)?;
     let rep = run(s, progress)?;
     let mut csv = crate::output::csv_head(
         "granvdf study.csv: bias and cost of each scheme against the step (tau = D/gamma^2).",

@@ -349,12 +349,13 @@ fn a_sweep_killed_and_run_again_gives_the_unbroken_sweep() {
     }
 }
 
-/// Every file of a folder with its bytes (no key dropped).
+/// Every file of a folder with its bytes (no key dropped), but the lock file: a killed run
+/// leaves its own, which the next process to open the folder takes over.
 fn raw(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().path())
-        .filter(|p| p.is_file())
+        .filter(|p| p.is_file() && !p.ends_with(".granvdf.lock"))
         .map(|p| {
             (
                 p.file_name().unwrap().to_string_lossy().into_owned(),
@@ -487,4 +488,47 @@ fn ctrl_c_writes_a_checkpoint_of_the_current_step_and_the_resume_is_exact() {
         serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["resumed_from_step"], step);
     assert_same(&reference, &run, "interrupted with SIGINT");
+}
+
+#[test]
+fn a_full_disk_stops_the_run_with_a_clear_error_and_the_resume_loses_nothing() {
+    let d = tmp("enospc");
+    let sc = scene(&d, "ab2");
+    let sc = sc.to_str().unwrap();
+    let reference = d.join("ref");
+    unbroken(sc, &reference, "1", &[]);
+    let mut failed = 0;
+    // the N-th write of the run (a streamed flush, a checkpoint, a closing output) finds the
+    // disk full after half its bytes: from the step-0 checkpoint to the closing outputs
+    for n in [1, 2, 3, 5, 8, 13, 21, 34, 55, 89] {
+        let run = d.join(format!("full-{n}"));
+        let out = bin()
+            .args(["dem", "run", sc, "--threads", "1", "--out"])
+            .arg(&run)
+            .env("GRANVDF_FAIL_WRITE", n.to_string())
+            .output()
+            .unwrap();
+        if out.status.success() {
+            continue; // the run had fewer writes than n
+        }
+        failed += 1;
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            e.contains("No space left on device") && e.contains(&run.display().to_string()),
+            "write {n}: the error should name the disk and the file: {e}"
+        );
+        assert!(
+            !run.join("summary.json").exists(),
+            "write {n}: a failed run left a summary"
+        );
+        // the space is freed: the resume ends as the unbroken run (a run stopped before it
+        // wrote its scene.toml has nothing to resume: the same command starts it again)
+        if run.join("scene.toml").exists() {
+            resume(&run, 2);
+        } else {
+            unbroken(sc, &run, "2", &[]);
+        }
+        assert_same(&reference, &run, &format!("disk full at write {n}"));
+    }
+    assert!(failed >= 6, "only {failed} runs met the full disk");
 }

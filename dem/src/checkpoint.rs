@@ -2,8 +2,8 @@
 //! file, written atomically (temporary file, fsync, rename), so a resumed run continues bit for bit.
 
 use crate::error::DemError;
-use crate::math::V3;
-use crate::state::{Body, PropTable, Slab, FIXED_SLOTS};
+use crate::math::{Real, V3};
+use crate::state::{Body, PropTable, Slab, FIXED_SLOTS, NO_FIXED};
 use crate::system::System;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -49,12 +49,37 @@ impl<'a> Reader<'a> {
         Reader { buf, pos: 0 }
     }
     fn take(&mut self, n: usize) -> Result<&'a [u8], DemError> {
-        if self.pos + n > self.buf.len() {
-            return Err(DemError::Checkpoint("file is truncated".into()));
+        if n > self.remaining() {
+            return Err(DemError::Checkpoint(format!(
+                "file is truncated or damaged: {n} bytes wanted at byte {} where {} remain",
+                self.pos,
+                self.remaining()
+            )));
         }
         let s = &self.buf[self.pos..self.pos + n];
         self.pos += n;
         Ok(s)
+    }
+    /// The bytes not yet read.
+    pub fn remaining(&self) -> usize {
+        self.buf.len() - self.pos
+    }
+    /// A count of items of at least `item_bytes` bytes each, checked against the bytes that
+    /// remain, so that a damaged length never makes the caller allocate or loop beyond the file.
+    pub fn count(&mut self, item_bytes: usize) -> Result<usize, DemError> {
+        let n = self.u64()?;
+        let fits = usize::try_from(n)
+            .ok()
+            .and_then(|n| n.checked_mul(item_bytes.max(1)))
+            .is_some_and(|b| b <= self.remaining());
+        if !fits {
+            return Err(DemError::Checkpoint(format!(
+                "file is damaged: a count of {n} items of {item_bytes} bytes at byte {} where {} bytes remain",
+                self.pos - 8,
+                self.remaining()
+            )));
+        }
+        Ok(n as usize)
     }
     pub fn u64(&mut self) -> Result<u64, DemError> {
         Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap()))
@@ -69,8 +94,13 @@ impl<'a> Reader<'a> {
         Ok(V3::new(self.f64()?, self.f64()?, self.f64()?))
     }
     pub fn bytes(&mut self) -> Result<&'a [u8], DemError> {
-        let n = self.u64()? as usize;
+        let n = self.count(1)?;
         self.take(n)
+    }
+    /// A vector of f64 written as its length and its values.
+    pub fn f64_vec(&mut self) -> Result<Vec<f64>, DemError> {
+        let n = self.count(8)?;
+        (0..n).map(|_| self.f64()).collect()
     }
 }
 
@@ -161,9 +191,11 @@ impl System {
             .map(|id| self.props[self.slot_of[id] as usize])
             .collect();
         let mut ids = Vec::with_capacity(n);
+        let mut seen = vec![false; n];
         for _ in 0..n {
             let id = r.u32()?;
-            if id as usize >= n {
+            // a permutation of 0..n: every sphere in one slot
+            if id as usize >= n || std::mem::replace(&mut seen[id as usize], true) {
                 return Err(DemError::Checkpoint("corrupt sphere order".into()));
             }
             ids.push(id);
@@ -174,43 +206,65 @@ impl System {
         self.props = PropTable::new(ids.iter().map(|&id| by_id[id as usize]).collect());
         self.ids = ids;
         for b in self.bodies.iter_mut() {
+            let mut v = [V3::ZERO; 6];
+            for x in v.iter_mut() {
+                *x = finite(r.v3()?, "a sphere's state")?;
+            }
             *b = Body {
-                x: r.v3()?,
-                v: r.v3()?,
-                w: r.v3()?,
-                a_prev: r.v3()?,
-                alpha_prev: r.v3()?,
-                v_prev: r.v3()?,
+                x: v[0],
+                v: v[1],
+                w: v[2],
+                a_prev: v[3],
+                alpha_prev: v[4],
+                v_prev: v[5],
             };
         }
+        let nfixed = self.fixed.len();
         for (s, touch) in self.slabs.iter_mut().zip(self.wall_touch.iter_mut()) {
             *touch = r.u32()? as u8;
             let mut slab = Slab::default();
             for v in slab.wall_xi.iter_mut() {
-                *v = r.v3()?;
+                *v = finite(r.v3()?, "a wall spring")?;
             }
             for k in 0..FIXED_SLOTS {
-                slab.fix_id[k] = r.u32()?;
+                let id = r.u32()?;
+                if id != NO_FIXED && id as usize >= nfixed {
+                    return Err(DemError::Checkpoint(format!(
+                        "corrupt contact slab: fixed sphere {id} of {nfixed}"
+                    )));
+                }
+                slab.fix_id[k] = id;
             }
             for v in slab.fix_xi.iter_mut() {
-                *v = r.v3()?;
+                *v = finite(r.v3()?, "a fixed-sphere spring")?;
             }
             *s = slab;
         }
-        let np = r.u64()? as usize;
+        let np = r.count(4 + 4 + 24)?;
         let (mut pi, mut pj, mut xi) = (
             Vec::with_capacity(np),
             Vec::with_capacity(np),
             Vec::with_capacity(np),
         );
         for _ in 0..np {
-            pi.push(r.u32()?);
-            pj.push(r.u32()?);
-            xi.push(r.v3()?);
+            let (i, j) = (r.u32()?, r.u32()?);
+            // the list is sorted with i < j < n (the pair stage and the membership lists index by them)
+            let after_last = pi
+                .last()
+                .zip(pj.last())
+                .is_none_or(|(&a, &b)| (a, b) < (i, j));
+            if !(i < j && (j as usize) < n && after_last) {
+                return Err(DemError::Checkpoint(format!(
+                    "corrupt pair list: pair ({i}, {j}) of {n} spheres"
+                )));
+            }
+            pi.push(i);
+            pj.push(j);
+            xi.push(finite(r.v3()?, "a pair spring")?);
         }
         let mut x_ref = Vec::with_capacity(n);
         for _ in 0..n {
-            x_ref.push(r.v3()?);
+            x_ref.push(finite(r.v3()?, "a reference position")?);
         }
         self.pairs.i = pi;
         self.pairs.j = pj;
@@ -221,7 +275,51 @@ impl System {
         self.pairs.rebuild_members(n);
         self.pair_out.resize(np, [V3::ZERO; 3]);
         self.time = self.steps as f64 * self.cfg.dt;
+        self.check_restored_positions()?;
         Ok(&bytes[r.pos..])
+    }
+
+    /// Refuses a restored state with a sphere outside its box (by more than the blow-up check
+    /// allows), in an open box more than [`MAX_RESTORED_HEIGHT`] above the plate, or moving
+    /// (velocity, spin, last accelerations) by more than its diameter in a step: a state the run
+    /// could not have checkpointed, which would throw spheres far out of the box at the next step.
+    fn check_restored_positions(&self) -> Result<(), DemError> {
+        let c = self.cfg.container;
+        let (zc, _) = self.container_at_now();
+        let dt = self.cfg.dt;
+        let mut bad = None;
+        for (s, b) in self.bodies.iter().enumerate() {
+            let r = self.props[s].r;
+            let out = c
+                .wall_overlaps(b.x.x, b.x.y, b.x.z - zc, r)
+                .iter()
+                .any(|&o| o > crate::health::MAX_WALL_OVERLAP * 2.0 * r);
+            // no step of a running bed moves a sphere (or its surface) by its own diameter
+            let far = |v: V3, per: Real| v.norm2().sqrt() * per > 2.0 * r;
+            let fast = far(b.v, dt)
+                || far(b.v_prev, dt)
+                || far(b.w, r * dt)
+                || far(b.a_prev, dt * dt)
+                || far(b.alpha_prev, r * dt * dt);
+            if out || (b.x.z - zc).abs() > MAX_RESTORED_HEIGHT {
+                bad = Some(format!(
+                    "sphere {} is outside the box at ({:.3e}, {:.3e}, {:.3e})",
+                    self.ids[s], b.x.x, b.x.y, b.x.z
+                ));
+            } else if fast {
+                bad = Some(format!(
+                    "sphere {} moves more than its diameter in one step",
+                    self.ids[s]
+                ));
+            }
+            if bad.is_some() {
+                break;
+            }
+        }
+        match bad {
+            None => Ok(()),
+            Some(what) => Err(DemError::Checkpoint(format!("{what}: the file is damaged"))),
+        }
     }
 
     /// The checkpoint file's bytes: the state, `extra` (observer state), then the length and an
@@ -250,7 +348,28 @@ impl System {
         let body = verified_body(&bytes)?;
         let rest = self.restore_state(body)?;
         let mut r = Reader::new(rest);
-        Ok(r.bytes()?.to_vec())
+        let extra = r.bytes()?.to_vec();
+        if r.remaining() != 0 {
+            return Err(DemError::Checkpoint(format!(
+                "file is damaged: {} bytes after its end",
+                r.remaining()
+            )));
+        }
+        Ok(extra)
+    }
+}
+
+/// The farthest a restored sphere may be from the plate (d), for a box without a board.
+pub const MAX_RESTORED_HEIGHT: f64 = 1e9;
+
+/// `v` if all its components are finite, else a checkpoint error naming `what`.
+fn finite(v: V3, what: &str) -> Result<V3, DemError> {
+    if v.x.is_finite() && v.y.is_finite() && v.z.is_finite() {
+        Ok(v)
+    } else {
+        Err(DemError::Checkpoint(format!(
+            "file is damaged: {what} is not finite"
+        )))
     }
 }
 
@@ -284,6 +403,27 @@ fn verified_body(bytes: &[u8]) -> Result<&[u8], DemError> {
     Ok(&bytes[..n - 16])
 }
 
+/// Writes `bytes` to `file` as a full disk would let it when the test hook asks
+/// (`GRANVDF_FAIL_WRITE=N`: the N-th write of this process, counting streamed flushes and atomic
+/// writes, puts down half its bytes and fails with ENOSPC); otherwise all of them.
+pub fn write_all_or_fault(file: &mut std::fs::File, bytes: &[u8]) -> std::io::Result<()> {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static FAIL_AT: std::sync::OnceLock<Option<u64>> = std::sync::OnceLock::new();
+    static WRITES: AtomicU64 = AtomicU64::new(0);
+    let fail_at = *FAIL_AT.get_or_init(|| {
+        std::env::var("GRANVDF_FAIL_WRITE")
+            .ok()
+            .and_then(|v| v.parse().ok())
+    });
+    if let Some(n) = fail_at {
+        if WRITES.fetch_add(1, Ordering::Relaxed) + 1 == n {
+            file.write_all(&bytes[..bytes.len() / 2])?;
+            return Err(std::io::Error::from_raw_os_error(28)); // ENOSPC
+        }
+    }
+    file.write_all(bytes)
+}
+
 /// Writes `bytes` to `path` via a temporary file in the same folder, fsync, then rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DemError> {
     let tmp = write_temporary(path, bytes)?;
@@ -301,8 +441,12 @@ pub fn write_temporary(path: &Path, bytes: &[u8]) -> Result<PathBuf, DemError> {
         source,
     };
     let mut f = std::fs::File::create(&tmp).map_err(io)?;
-    f.write_all(bytes).map_err(io)?;
-    f.sync_all().map_err(io)?;
+    if let Err(e) = write_all_or_fault(&mut f, bytes).and_then(|_| f.sync_all()) {
+        // a full disk: give back what the half-written file took
+        drop(f);
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io(e));
+    }
     Ok(tmp)
 }
 

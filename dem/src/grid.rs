@@ -55,10 +55,11 @@ impl<'a> PairBins<'a> {
         // cell count would exceed a few per particle.
         let mut c = 2.0 * rmax + skin;
         let ext = hi - lo;
+        // counted in floating point, so that a cloud of any finite extent cannot overflow it
         let cells_for = |c: Real| {
-            ((ext.x / c) as usize + 1) * ((ext.y / c) as usize + 1) * ((ext.z / c) as usize + 1)
+            ((ext.x / c).floor() + 1.0) * ((ext.y / c).floor() + 1.0) * ((ext.z / c).floor() + 1.0)
         };
-        while cells_for(c) > 8 * n + 64 {
+        while cells_for(c) > (8 * n + 64) as Real {
             c *= 1.5;
         }
         let dims = [

@@ -50,6 +50,9 @@ pub enum Stage {
 /// Steps between two health checks (blow-up detection), besides the one before each checkpoint.
 pub const HEALTH_EVERY: u64 = 500;
 
+/// Why a checkpoint of the same scene but other output settings is refused.
+const PLAN_DIFFERS: &str = "written with other output or measurement settings (sampling, energy, dump or checkpoint interval, phase bins, window start or seed); restore the scene.toml the run started with";
+
 /// The loop owner.
 pub struct Runner<'a> {
     /// The observers, borrowed: the caller keeps them and reads their results after the run.
@@ -119,9 +122,18 @@ impl<'a> Runner<'a> {
             ));
         };
         let blob = sys.read_checkpoint(&plan.path)?;
+        // the plan tag closes the blob: settings that differ are named before any observer
+        // reads state laid out for other settings
+        let tag = blob
+            .len()
+            .checked_sub(8)
+            .map(|k| u64::from_le_bytes(blob[k..].try_into().expect("8 bytes")));
+        if tag.is_some_and(|t| t != self.plan_tag) {
+            return Err(DemError::Checkpoint(PLAN_DIFFERS.into()));
+        }
         let mut r = Reader::new(&blob);
-        let n = r.u64()? as usize;
-        if n != self.observers.len() {
+        let n = r.u64()?;
+        if n != self.observers.len() as u64 {
             return Err(DemError::Checkpoint(format!(
                 "holds {n} observers, this run has {}",
                 self.observers.len()
@@ -140,9 +152,13 @@ impl<'a> Runner<'a> {
         }
         let e = r.f64()?;
         if r.u64()? != self.plan_tag {
-            return Err(DemError::Checkpoint(
-                "written with other output or measurement settings (sampling, energy, dump or checkpoint interval, phase bins, window start or seed); restore the scene.toml the run started with".into(),
-            ));
+            return Err(DemError::Checkpoint(PLAN_DIFFERS.into()));
+        }
+        if r.remaining() != 0 {
+            return Err(DemError::Checkpoint(format!(
+                "file is damaged: {} bytes after the observers' state",
+                r.remaining()
+            )));
         }
         self.health.undriven_min_energy = (!e.is_nan()).then_some(e);
         self.resumed = true;

@@ -379,6 +379,7 @@ fn dem_run(
         dir,
         mut scene,
         fresh,
+        lock: _held,
         ..
     } = dem::open_run(target, force && !resuming).map_err(err)?;
     if resuming {

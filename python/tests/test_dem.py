@@ -141,3 +141,27 @@ def test_ctrl_c_leaves_a_checkpoint_and_the_run_resumes(tmp_run):
     # the checkpoint is of the step where Ctrl-C arrived: the resume finishes the run
     s = dem.run(resume=tmp_run)
     assert s["particles"] == 400 and (tmp_run / "summary.json").exists()
+
+
+def test_a_resume_of_a_run_in_progress_is_refused_naming_its_process(tmp_run):
+    """One writer per folder: while another process runs into tmp_run, a resume from here is
+    refused with that process's pid; the other run is not disturbed and its own resume ends it."""
+    p = subprocess.Popen([sys.executable, "-c", CHILD, str(tmp_run)], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    try:
+        ck = tmp_run / "checkpoint.bin"
+        deadline = time.time() + 60
+        while not ck.exists() and time.time() < deadline:
+            time.sleep(0.02)
+        assert ck.exists(), "no step-0 checkpoint within a minute"
+        with pytest.raises(granvdf.GranvdfError, match=f"is in use.*pid {p.pid}"):
+            dem.run(resume=tmp_run)
+        with pytest.raises(granvdf.GranvdfError, match="is in use"):
+            dem.run("paper/steady-1000-6.5", out=tmp_run, force=True, **SMALL)
+        assert ck.exists(), "the refused calls removed nothing"
+    finally:
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=60)
+    assert "interrupted" in out, (out, err)
+    s = dem.run(resume=tmp_run)
+    assert s["particles"] == 400

@@ -121,8 +121,7 @@ impl KickCounter {
         self.rng = r.u64()?;
         let vec =
             |r: &mut granvdf_dem::checkpoint::Reader| -> Result<Vec<f64>, granvdf_dem::DemError> {
-                let n = r.u64()? as usize;
-                (0..n).map(|_| r.f64()).collect()
+                r.f64_vec()
             };
         self.exposure = vec(r)?;
         for q in 0..KICK_THRESHOLDS.len() {

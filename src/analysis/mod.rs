@@ -618,8 +618,20 @@ fn save_blocks(w: &mut Writer, b: &[Sums]) {
 }
 
 fn restore_blocks(r: &mut Reader) -> Result<Vec<Sums>, DemError> {
-    let n = r.u64()? as usize;
+    let n = r.count(Sums::SAVED_BYTES)?;
     (0..n).map(|_| Sums::restore(r)).collect()
+}
+
+/// [`restore_blocks`] of a list whose length the settings fix (phase or strobe bins).
+fn restore_blocks_of(r: &mut Reader, len: usize, what: &str) -> Result<Vec<Sums>, DemError> {
+    let b = restore_blocks(r)?;
+    if b.len() != len {
+        return Err(DemError::Checkpoint(format!(
+            "{} {what} where the settings give {len}: the file is damaged",
+            b.len()
+        )));
+    }
+    Ok(b)
 }
 
 impl Observer for Measure {
@@ -676,19 +688,26 @@ impl Observer for Measure {
         self.blocks = restore_blocks(r)?;
         self.window = restore_blocks(r)?;
         let fb = r.u64()?;
+        // the window's first block is one of the blocks seen
+        if fb != u64::MAX && fb >= self.blocks.len() as u64 {
+            return Err(DemError::Checkpoint(format!(
+                "the window starts at block {fb} of {}: the file is damaged",
+                self.blocks.len()
+            )));
+        }
         self.first_window_block = (fb != u64::MAX).then_some(fb as usize);
         self.hist_h.restore(r)?;
         self.hist_z.restore(r)?;
-        self.phase = restore_blocks(r)?;
-        let ns = r.u64()? as usize;
+        self.phase = restore_blocks_of(r, self.phase.len(), "phase bins")?;
+        let ns = r.count(8)?;
         self.strobe = (0..ns)
-            .map(|_| restore_blocks(r))
+            .map(|_| restore_blocks_of(r, STROBE_BINS, "stroboscope bins"))
             .collect::<Result<_, _>>()?;
         self.msd.restore(r)?;
         self.vs.restore(r)?;
         // as many phase bins as were saved (another count is refused by the plan tag, which
         // names the settings)
-        let np = r.u64()? as usize;
+        let np = r.count(24)?;
         self.vs_phase = (0..np)
             .map(|_| {
                 let mut v = velocity_space::VelocitySpace::new(MOVING_SPEED);
@@ -700,8 +719,15 @@ impl Observer for Measure {
         self.prev = if t.is_nan() {
             None
         } else {
-            let b = r.u64()? as usize;
-            let n = r.u64()? as usize;
+            let b = r.u64()?;
+            if b >= self.window.len() as u64 {
+                return Err(DemError::Checkpoint(format!(
+                    "the last sample is in window block {b} of {}: the file is damaged",
+                    self.window.len()
+                )));
+            }
+            let b = b as usize;
+            let n = r.count(24)?;
             let v = (0..n)
                 .map(|_| Ok(V3::new(r.f64()?, r.f64()?, r.f64()?)))
                 .collect::<Result<Vec<V3>, DemError>>()?;

@@ -152,6 +152,8 @@ impl Sums {
     pub fn moving_fraction(&self) -> Real {
         self.moving / self.ns
     }
+    /// The bytes [`Sums::save`] writes: sixteen sums and the 3 x 4 radial moments.
+    pub const SAVED_BYTES: usize = 8 * (16 + 12);
     pub fn save(&self, w: &mut Writer) {
         for x in [
             self.n,

@@ -98,7 +98,7 @@ impl Msd {
     pub fn restore(&mut self, r: &mut Reader) -> Result<(), DemError> {
         let t0 = r.f64()?;
         self.t0 = (!t0.is_nan()).then_some(t0);
-        let n = r.u64()? as usize;
+        let n = r.count(24)?;
         self.r0.clear();
         self.acc.clear();
         for _ in 0..n {
@@ -106,7 +106,7 @@ impl Msd {
             self.acc.push(r.f64()?);
         }
         self.fit_samples = r.u64()?;
-        let m = r.u64()? as usize;
+        let m = r.count(16)?;
         self.curve.clear();
         for _ in 0..m {
             self.curve.push((r.f64()?, r.f64()?));

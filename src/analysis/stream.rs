@@ -7,7 +7,6 @@ use granvdf_dem::run::Observer;
 use granvdf_dem::DemError;
 use granvdf_dem::System;
 use std::fs::{File, OpenOptions};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// An append-only text file that knows its length, so a checkpoint can record it and a resume
@@ -105,7 +104,7 @@ impl Sink {
             );
         }
         let f = self.file.as_mut().expect("opened above");
-        f.write_all(&self.buf).map_err(io(&self.path))?;
+        granvdf_dem::checkpoint::write_all_or_fault(f, &self.buf).map_err(io(&self.path))?;
         self.buf.clear();
         Ok(())
     }

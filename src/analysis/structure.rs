@@ -587,8 +587,23 @@ fn save_vec(w: &mut Writer, v: &[f64]) {
 
 /// Reads what [`save_vec`] wrote.
 fn restore_vec(r: &mut Reader) -> std::result::Result<Vec<f64>, DemError> {
-    let n = r.u64()? as usize;
-    (0..n).map(|_| r.f64()).collect()
+    r.f64_vec()
+}
+
+/// [`restore_vec`] of a vector whose length the settings fix (bins of r, k or the cell grid).
+fn restore_vec_of(
+    r: &mut Reader,
+    len: usize,
+    what: &str,
+) -> std::result::Result<Vec<f64>, DemError> {
+    let v = r.f64_vec()?;
+    if v.len() != len {
+        return Err(DemError::Checkpoint(format!(
+            "{} {what} where the settings give {len}: the file is damaged",
+            v.len()
+        )));
+    }
+    Ok(v)
 }
 
 impl Structure {
@@ -620,20 +635,21 @@ impl Structure {
     pub fn restore(&mut self, r: &mut Reader) -> std::result::Result<(), DemError> {
         self.frames = r.u64()?;
         self.pair_norm = r.f64()?;
-        self.pairs = restore_vec(r)?;
-        self.vv = restore_vec(r)?;
-        self.vl = restore_vec(r)?;
-        self.vt = restore_vec(r)?;
+        let nr = self.pairs.len();
+        self.pairs = restore_vec_of(r, nr, "pair distance bins")?;
+        self.vv = restore_vec_of(r, self.vv.len(), "correlation bins")?;
+        self.vl = restore_vec_of(r, self.vl.len(), "correlation bins")?;
+        self.vt = restore_vec_of(r, self.vt.len(), "correlation bins")?;
         self.v2 = r.f64()?;
         self.mean_v = [r.f64()?, r.f64()?];
         self.density_ratio = restore_vec(r)?;
         self.flow_rms = restore_vec(r)?;
-        self.wall_n = restore_vec(r)?;
-        self.wall_v2 = restore_vec(r)?;
+        self.wall_n = restore_vec_of(r, self.wall_n.len(), "wall profile bins")?;
+        self.wall_v2 = restore_vec_of(r, self.wall_v2.len(), "wall profile bins")?;
         self.largest_cluster = restore_vec(r)?;
         self.spheres = r.u64()? as usize;
-        self.sk = restore_vec(r)?;
-        self.cell_density = restore_vec(r)?;
+        self.sk = restore_vec_of(r, self.sk.len(), "S(k) bins")?;
+        self.cell_density = restore_vec_of(r, self.cell_density.len(), "density cells")?;
         Ok(())
     }
 }
@@ -699,7 +715,7 @@ impl StructureStream {
 
     fn restore(&mut self, r: &mut Reader) -> std::result::Result<(), DemError> {
         self.window.restore(r)?;
-        let n = r.u64()? as usize;
+        let n = r.count(8 * 16)?;
         self.blocks = (0..n)
             .map(|_| {
                 let mut b = Structure::new(self.cfg.clone())

@@ -141,7 +141,7 @@ impl VelocitySpace {
         self.threshold = r.f64()?;
         let tau = r.f64()?;
         self.tau = (!tau.is_nan()).then_some(tau);
-        let n = r.u64()? as usize;
+        let n = r.count(32)?;
         self.blocks = (0..n)
             .map(|_| {
                 Ok(Sums {

@@ -44,7 +44,7 @@ pub fn run(a: CompareArgs) -> Result {
         .unwrap_or_else(|| PathBuf::from("out").join(format!("compare-{name}")));
     refuse_existing(&out, "compare.json", a.force)?;
     let s = settings_of(Some(&a.input), a.scene.as_deref(), a.dt, a.window)?;
-    replace_existing(&out, &["compare.json", "summary.json"], a.force)?;
+    let _held = replace_existing(&out, &["compare.json", "summary.json"], a.force)?;
     let r = crate::compare::compare(&s, &out, a.threshold)?;
     println!("{}", crate::compare::markdown(&r));
     eprintln!(

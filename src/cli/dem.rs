@@ -218,6 +218,7 @@ fn run_scene(a: RunArgs) -> Result {
         mut scene,
         fresh,
         restarted,
+        lock: held,
     } = dem::open_run(target, a.force && a.resume.is_none())?;
     if restarted {
         eprintln!("granvdf: {} has no checkpoint yet (the run stopped during its set-up): starting it again from step 0", dir.display());
@@ -270,10 +271,12 @@ fn run_scene(a: RunArgs) -> Result {
                 "granvdf: interrupted at step {step}; the checkpoint of that step is written: continue with `granvdf dem run --resume {}`",
                 dir.display()
             );
+            drop(held); // exit skips destructors: the lock file goes now
             std::process::exit(130);
         }
         other => other?,
     };
+    drop(held);
     pb.finish_and_clear();
     let m = &summary.measure;
     eprintln!(

@@ -4,7 +4,7 @@
 use crate::fit::report::fit_all;
 use crate::fit::table::{read_table_with, ColumnNames};
 use crate::fit::{ErrorScale, FitOptions};
-use crate::output::{ensure_dir, write_atomic, write_json};
+use crate::output::{claim_dir, write_atomic, write_json};
 use crate::plot::figures::{fig_diffusion, DiffusionCurves, DIFFUSION_SIZE};
 use crate::Result;
 use clap::Args;
@@ -88,7 +88,7 @@ pub fn run(a: FitArgs) -> Result {
         eprintln!("granvdf: {} has no D error column: unweighted fit (every point weighs the same), parameter errors from the residual scatter (chi^2/dof scaling)", path.display());
     }
     let rep = fit_all(&pts, &opts, a.mass).map_err(|e| format!("{}: {e}", path.display()))?;
-    ensure_dir(&a.out)?;
+    let _lock = claim_dir(&a.out)?;
     let mut v = serde_json::to_value(&rep)?;
     v["table"] = serde_json::Value::String(path.display().to_string());
     v["weighted"] = serde_json::Value::Bool(table.has_d_err);

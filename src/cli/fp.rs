@@ -146,7 +146,7 @@ impl RelaxArgs {
 fn steady(a: SteadyArgs) -> Result {
     refuse_existing(&a.p.out, "summary.json", a.p.force)?;
     let (grid, model) = a.p.problem().build()?;
-    replace_existing(&a.p.out, &["summary.json"], a.p.force)?;
+    let _held = replace_existing(&a.p.out, &["summary.json"], a.p.force)?;
     let summary = solve_steady(grid, &model, a.flat_start, &a.p.out)?;
     if !a.quiet {
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -158,7 +158,7 @@ fn relax(a: RelaxArgs) -> Result {
     refuse_existing(&a.p.out, "summary.json", a.p.force)?;
     let (grid, model) = a.p.problem().build()?;
     a.settings().validate()?;
-    replace_existing(&a.p.out, &["summary.json"], a.p.force)?;
+    let _held = replace_existing(&a.p.out, &["summary.json"], a.p.force)?;
     let summary = write_relax(grid, &model, &a.settings(), &a.p.out)?;
     println!("{}", serde_json::to_string_pretty(&summary)?);
     Ok(())

@@ -10,7 +10,7 @@ use crate::interop::dump::DUMP_FILE;
 use crate::interop::export;
 
 use crate::dem::load_scene;
-use crate::output::{ensure_dir, refuse_existing, replace_existing, write_atomic};
+use crate::output::{claim_dir, refuse_existing, replace_existing, write_atomic};
 use crate::Result;
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
@@ -116,7 +116,7 @@ pub fn export(c: ExportCmd) -> Result {
     crate::dem::apply_overrides(&mut scene, a.particles, a.cycles, None)?;
     let built = scene.build()?;
     let deck = export::deck(&built)?;
-    ensure_dir(&out)?;
+    let _lock = claim_dir(&out)?;
     write_atomic(
         &out.join(export::DATA_NAME),
         export::data_file(&built).as_bytes(),
@@ -152,9 +152,11 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
     });
     refuse_existing(&out, "summary.json", a.force)?;
     let settings = settings_of(input.as_ref(), a.scene.as_deref(), a.dt, a.window)?;
-    replace_existing(&out, &["summary.json"], a.force)?;
+    let _held = replace_existing(&out, &["summary.json"], a.force)?;
     // one pass over the dump for the measurements, the structure and the velocity space
     let clock = DumpClock::of(&settings)?;
+    // held through every file below (the measurements lock it too, for their own part)
+    let _lock = claim_dir(&out)?;
     let mut structure = match a.structure {
         true => Some(StructureSink::new(&settings, &clock, &|c| {
             if let Some(r) = a.r_max {

@@ -305,7 +305,7 @@ fn run_cmd(a: RunArgs) -> Result {
     let mut job = settings.job(interacting, a.out.clone());
     // every input is checked before the output folder is made
     job.validate()?;
-    replace_existing(&a.out, &["summary.json"], a.force)?;
+    let _held = replace_existing(&a.out, &["summary.json"], a.force)?;
     let pb = progress_bar(job.cfg.particle_steps(), "particle-steps");
     run_ensemble(job, &|n| pb.inc(n))?;
     pb.finish_and_clear();
@@ -389,7 +389,7 @@ fn study_cmd(a: StudyArgs) -> Result {
     let settings = a.settings()?;
     // every input is checked before the output folder is made
     settings.config()?;
-    replace_existing(&a.out, &["study.json"], a.force)?;
+    let _held = replace_existing(&a.out, &["study.json"], a.force)?;
     let points = settings.dts.len() * settings.schemes.len();
     let pb = progress_bar(points as u64, "points");
     let rep = scheme_study::write(&settings, &a.out, &|_, _| pb.inc(1))?;

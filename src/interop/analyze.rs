@@ -5,10 +5,9 @@ use super::{dump, export, DumpAnalysis};
 use crate::analysis::structure::{SeriesRow, StructureConfig, StructureReport, StructureStream};
 use crate::analysis::{Measure, MeasureConfig};
 use crate::dem::measure_config;
-use crate::output::{ensure_dir, write_json};
+use crate::output::{claim_dir, write_json};
 use crate::Result;
 use granvdf_dem::scene::Built;
-use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
 /// Which engine wrote the dump: it fixes the step at granvdf's t = 0.
@@ -37,9 +36,8 @@ pub struct AnalyzeSettings {
 
 /// First and last timestep and the frame count, from a quick pass over the file.
 fn scan_steps(path: &Path) -> Result<(u64, u64, usize)> {
-    let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let (mut first, mut last, mut n) = (None, 0, 0);
-    dump::read_frames(BufReader::new(f), |fr| {
+    dump::read_file(path, |fr| {
         first.get_or_insert(fr.step);
         last = fr.step;
         n += 1;
@@ -152,9 +150,8 @@ pub trait FrameSink {
 /// Reads the dump once and hands every frame to each sink in turn; the first error stops it,
 /// named with the dump.
 fn pass(s: &AnalyzeSettings, clock: &DumpClock, sinks: &mut [&mut dyn FrameSink]) -> Result<()> {
-    let f = std::fs::File::open(&s.dump).map_err(|e| format!("{}: {e}", s.dump.display()))?;
     let mut fail = None;
-    dump::read_frames(BufReader::new(f), |fr| {
+    dump::read_file(&s.dump, |fr| {
         if fail.is_none() {
             let t = clock.time(fr.step);
             for sink in sinks.iter_mut() {
@@ -231,7 +228,7 @@ pub fn analyze_dump_with(
     out: &Path,
     extra: &mut [&mut dyn FrameSink],
 ) -> Result<DumpAnalysis> {
-    ensure_dir(out)?;
+    let _lock = claim_dir(out)?;
     let mut ms = MeasureSink {
         m: Measure::new(clock.cfg.clone(), 1, out)?,
         masses: s

@@ -3,7 +3,7 @@
 //! and reads LAMMPS's own loop time of the main run.
 
 use super::export;
-use crate::output::{ensure_dir, write_atomic};
+use crate::output::{claim_dir, write_atomic};
 use crate::Result;
 use granvdf_dem::scene::Scene;
 use serde::{Deserialize, Serialize};
@@ -61,7 +61,7 @@ pub fn bench_lammps(
     out.sample_interval = Some(out.sample_interval.unwrap_or(0.05).min(0.5 * window));
     let built = scene.build()?;
     let main_steps = (built.t_end / dt).round() as u64;
-    ensure_dir(dir)?;
+    let _lock = claim_dir(dir)?;
     write_atomic(
         &dir.join(export::DATA_NAME),
         export::data_file(&built).as_bytes(),

@@ -14,7 +14,8 @@ pub fn reader(text: &str) -> csv::Reader<&[u8]> {
         .from_reader(text.as_bytes())
 }
 
-/// The columns `names` of a CSV file as numbers (NaN where a field is empty or not a number).
+/// The columns `names` of a CSV file as numbers (NaN where a field is empty or says NaN); a row
+/// too short for a column, or a field that is not a number, is an error naming the file and line.
 pub fn read_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut r = reader(&text);
@@ -33,8 +34,28 @@ pub fn read_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>, String
     let mut cols = vec![Vec::new(); names.len()];
     for rec in r.records() {
         let rec = rec.map_err(|e| format!("{}: {e}", path.display()))?;
+        let line = rec.position().map_or(0, |p| p.line());
         for (c, &i) in idx.iter().enumerate() {
-            cols[c].push(rec.get(i).and_then(|s| s.parse().ok()).unwrap_or(f64::NAN));
+            let v = match rec.get(i) {
+                None => {
+                    return Err(format!(
+                        "{} line {line}: {} fields, no `{}` (column {})",
+                        path.display(),
+                        rec.len(),
+                        names[c],
+                        i + 1
+                    ))
+                }
+                Some("") => f64::NAN,
+                Some(s) => s.parse().map_err(|_| {
+                    format!(
+                        "{} line {line}: `{s}` in column `{}` is not a number",
+                        path.display(),
+                        names[c]
+                    )
+                })?,
+            };
+            cols[c].push(v);
         }
     }
     Ok(cols)
@@ -62,6 +83,23 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_malformed_row_names_the_file_and_line() {
+        let p = std::env::temp_dir().join(format!("granvdf-csv-{}.csv", std::process::id()));
+        for (body, want) in [("1,2\n3\n", "line 4"), ("1,2\nx,4\n", "`x`")] {
+            std::fs::write(&p, format!("# about\na,b\n{body}")).unwrap();
+            let e = read_columns(&p, &["a", "b"]).unwrap_err();
+            assert!(
+                e.contains(&p.display().to_string()) && e.contains(want),
+                "{e}"
+            );
+        }
+        std::fs::write(&p, "a,b\n1,\nNaN,2\n").unwrap();
+        let c = read_columns(&p, &["a", "b"]).unwrap();
+        assert!(c[1][0].is_nan() && c[0][1].is_nan() && c[1][1] == 2.0);
+        std::fs::remove_file(&p).unwrap();
+    }
 
     #[test]
     fn text_with_commas_and_quotes_survives_a_round_trip() {

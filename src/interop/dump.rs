@@ -102,13 +102,31 @@ impl Observer for LammpsDump {
     }
 }
 
-/// What can go wrong reading a dump; each names the line.
+/// What can go wrong reading a dump; each names the line (and the file, from [`read_file`]).
 #[derive(Debug, thiserror::Error)]
 pub enum DumpError {
     #[error("reading the dump: {0}")]
     Io(#[from] std::io::Error),
     #[error("dump line {line}: {what}")]
     Format { line: usize, what: String },
+    #[error("{}: {source}", path.display())]
+    File {
+        path: std::path::PathBuf,
+        source: Box<DumpError>,
+    },
+}
+
+/// [`read_frames`] of the dump file at `path`; every error names the file.
+pub fn read_file(
+    path: &Path,
+    f: impl FnMut(Frame) -> Result<(), DumpError>,
+) -> Result<usize, DumpError> {
+    let in_file = |e: DumpError| DumpError::File {
+        path: path.to_path_buf(),
+        source: Box::new(e),
+    };
+    let file = std::fs::File::open(path).map_err(|e| in_file(e.into()))?;
+    read_frames(std::io::BufReader::new(file), f).map_err(in_file)
 }
 
 /// One frame, atoms sorted by id.
@@ -264,21 +282,28 @@ fn read_atoms<R: BufRead>(
     n: usize,
     fr: &mut Frame,
 ) -> Result<(), DumpError> {
-    let mut m = c.mass.map(|_| Vec::with_capacity(n));
+    // the count comes from the file: reserve no more than a modest frame before the lines are seen
+    let mut m = c.mass.map(|_| Vec::with_capacity(n.min(1 << 16)));
     let mut vals = vec![0.0; c.count];
     for _ in 0..n {
         let line = l.need("an atom line")?;
         let mut k = 0;
         for (slot, tok) in vals.iter_mut().zip(line.split_whitespace()) {
             *slot = tok
-                .parse()
-                .map_err(|_| l.err(format!("`{tok}` is not a number")))?;
+                .parse::<Real>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| l.err(format!("`{tok}` is not a finite number")))?;
             k += 1;
         }
         if k != c.count {
             return Err(l.err(format!("{k} values where the header names {}", c.count)));
         }
-        fr.ids.push(vals[c.id] as u64);
+        let id = vals[c.id];
+        if !(id >= 0.0 && id.fract() == 0.0 && id < 9.0e15) {
+            return Err(l.err(format!("atom id `{id}` is not a whole number >= 0")));
+        }
+        fr.ids.push(id as u64);
         fr.x.push(V3::new(vals[c.x[0]], vals[c.x[1]], vals[c.x[2]]));
         fr.v.push(V3::new(vals[c.v[0]], vals[c.v[1]], vals[c.v[2]]));
         if let (Some(m), Some((col, f, e))) = (m.as_mut(), c.mass) {
@@ -340,6 +365,38 @@ ITEM: TIMESTEP\n200\nITEM: TIME\n0.02\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUND
             e.contains("line 9") && e.contains("vx") && e.contains("id x y z"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn non_finite_values_and_fractional_ids_are_refused_with_their_line() {
+        for (bad, want) in [("1 0 0 nan 0 0 0", "`nan`"), ("1.5 0 0 0 0 0 0", "atom id")] {
+            let text = format!("ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS ff ff ff\n0 1\n0 1\n0 1\nITEM: ATOMS id x y z vx vy vz\n{bad}\n");
+            let e = read_frames(text.as_bytes(), |_| Ok(()))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("line 10") && e.contains(want), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_huge_atom_count_is_an_error_at_the_end_of_the_file_not_an_allocation() {
+        let text = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1000000000000000\nITEM: BOX BOUNDS ff ff ff\n0 1\n0 1\n0 1\nITEM: ATOMS id x y z vx vy vz mass\n1 0 0 0 0 0 0 1\n";
+        let e = read_frames(text.as_bytes(), |_| Ok(()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 10") && e.contains("atom line"), "{e}");
+    }
+
+    #[test]
+    fn a_file_error_names_the_file() {
+        let p = std::env::temp_dir().join(format!("granvdf-dump-{}.lammpstrj", std::process::id()));
+        std::fs::write(&p, "ITEM: TIMESTEP\nx\n").unwrap();
+        let e = read_file(&p, |_| Ok(())).unwrap_err().to_string();
+        assert!(
+            e.contains(&p.display().to_string()) && e.contains("line 2"),
+            "{e}"
+        );
+        std::fs::remove_file(&p).unwrap();
     }
 
     #[test]

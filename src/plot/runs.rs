@@ -4,7 +4,7 @@
 use super::figures::{self, ErrSeries, LogLogPanel, Series, VdfOverlays};
 use crate::analysis::MeasureReport;
 use crate::interop::csv::read_columns;
-use crate::output::{ensure_dir, write_atomic};
+use crate::output::{claim_dir, write_atomic};
 use crate::Result;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -135,7 +135,7 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
         .into());
     }
     let ms: Vec<MeasureReport> = dirs.iter().map(|d| measure(d)).collect::<Result<_>>()?;
-    ensure_dir(out)?;
+    let _lock = claim_dir(out)?;
     let mut made = Vec::new();
     let fig = |name: &str| out.join(name);
     let vdfs: Vec<Series> = dirs

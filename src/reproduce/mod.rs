@@ -330,7 +330,10 @@ pub fn run(a: ReproduceArgs) -> Result {
             PathBuf::from("figures")
         }
     });
-    std::fs::create_dir_all(&figs)?;
+    let _locks = (
+        crate::output::claim_dir(&out)?,
+        crate::output::claim_dir(&figs)?,
+    );
     let t0 = Instant::now();
     let (rows, fig4) = points(&m);
     let cmp = compare_points(&m);
@@ -349,15 +352,7 @@ pub fn run(a: ReproduceArgs) -> Result {
         figs.display()
     );
     let runs = out.join("runs");
-    let failures = run_points(&all, Path::new("."), &runs, jobs)?;
-    if !failures.is_empty() {
-        return Err(format!(
-            "{} runs failed:\n  {}",
-            failures.len(),
-            failures.join("\n  ")
-        )
-        .into());
-    }
+    run_points(&all, Path::new("."), &runs, jobs)?.all_finished()?;
     crate::sweep::merge(&runs)?;
     let dem_seconds = t0.elapsed().as_secs_f64();
     // Langevin ensemble and Fokker-Planck solves, through their own commands

@@ -348,7 +348,7 @@ pub fn run(c: SweepCmd) -> Result {
             }
             Ok(())
         }
-        SweepCmd::Merge { dir } => merge(&dir),
+        SweepCmd::Merge { dir } => merge(&dir).map(|_| ()),
         SweepCmd::Plot(a) => crate::sweep::plot::plot(a),
         SweepCmd::Run(a) => run_sweep(a),
     }
@@ -402,47 +402,114 @@ fn run_sweep(a: SweepRunArgs) -> Result {
         jobs,
         dir.display()
     );
-    let failures = run_points(&mine, &rel, &dir, jobs)?;
+    let done = run_points(&mine, &rel, &dir, jobs)?;
     merge(&dir)?;
-    if !failures.is_empty() {
-        return Err(format!(
-            "{} runs failed:\n  {}",
-            failures.len(),
-            failures.join("\n  ")
-        )
-        .into());
+    let missing: Vec<&str> = all
+        .iter()
+        .filter(|p| !dir.join(&p.name).exists())
+        .map(|p| p.name.as_str())
+        .collect();
+    if !missing.is_empty() {
+        eprintln!(
+            "granvdf: {} of the sweep's {} runs are not started (other shards?): {}",
+            missing.len(),
+            all.len(),
+            missing.join(", ")
+        );
     }
-    Ok(())
+    if !done.elsewhere.is_empty() {
+        eprintln!(
+            "granvdf: {} runs are running elsewhere (skipped here; run this sweep again once they end to merge them):\n  {}",
+            done.elsewhere.len(),
+            done.elsewhere.join("\n  ")
+        );
+    }
+    PointsDone {
+        elsewhere: Vec::new(),
+        ..done
+    }
+    .all_finished()
 }
 
-/// Runs `points` into `dir`, `jobs` at a time (one thread each), skipping finished ones; returns
-/// the failures (each also written to its folder's error.txt).
-pub fn run_points(points: &[&Point], rel: &Path, dir: &Path, jobs: usize) -> Result<Vec<String>> {
+/// What became of the points of one [`run_points`] call.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PointsDone {
+    /// The points that failed, each "name: message" (also in the point's error.txt).
+    pub failures: Vec<String>,
+    /// The points another process is running (skipped here), each "name: holder".
+    pub elsewhere: Vec<String>,
+}
+
+impl PointsDone {
+    /// The failures and the points running elsewhere as one error, for callers that need every
+    /// point finished (reproduce, calibrate).
+    pub fn all_finished(self) -> Result {
+        let mut bad = self.failures;
+        bad.extend(
+            self.elsewhere
+                .iter()
+                .map(|e| format!("{e} (running elsewhere)")),
+        );
+        if bad.is_empty() {
+            return Ok(());
+        }
+        Err(format!("{} runs failed:\n  {}", bad.len(), bad.join("\n  ")).into())
+    }
+}
+
+/// Runs `points` into `dir`, `jobs` at a time (one thread each), skipping finished ones and ones
+/// another process is running.
+pub fn run_points(points: &[&Point], rel: &Path, dir: &Path, jobs: usize) -> Result<PointsDone> {
     std::fs::create_dir_all(dir)?;
     let pb = progress_bar(points.len() as u64, "runs");
     let next = AtomicUsize::new(0);
-    let failures = Mutex::new(Vec::new());
+    let done = Mutex::new(PointsDone::default());
     std::thread::scope(|s| {
         for _ in 0..jobs.max(1) {
             s.spawn(|| loop {
                 let k = next.fetch_add(1, Ordering::Relaxed);
                 let Some(p) = points.get(k) else { break };
-                if let Err(e) = run_point(p, rel, dir) {
-                    let msg = format!("{}: {e}", p.name);
-                    let _ = std::fs::write(dir.join(&p.name).join("error.txt"), &msg);
-                    failures.lock().unwrap().push(msg);
+                let outcome = run_point(p, rel, dir);
+                let mut d = done.lock().unwrap();
+                match outcome {
+                    Ok(PointRun::Ran) => {}
+                    Ok(PointRun::Elsewhere(h)) => d.elsewhere.push(format!("{}: {h}", p.name)),
+                    Err(e) => d.failures.push(format!("{}: {e}", p.name)),
                 }
+                drop(d);
                 pb.inc(1);
             });
         }
     });
     pb.finish_and_clear();
-    Ok(failures.into_inner().unwrap())
+    Ok(done.into_inner().unwrap())
 }
 
-/// Runs one point unless finished; resumes it from its checkpoint if interrupted.
-fn run_point(p: &Point, rel: &Path, dir: &Path) -> Result {
+/// A point run to its end (now or before), or left to the process that holds its folder.
+enum PointRun {
+    Ran,
+    Elsewhere(String),
+}
+
+/// Runs one point unless finished or running elsewhere; resumes it from its checkpoint if
+/// interrupted. A failure is also written to the point's error.txt, under its lock.
+fn run_point(p: &Point, rel: &Path, dir: &Path) -> Result<PointRun> {
     let d = dir.join(&p.name);
+    let _lock = match crate::output::claim_dir(&d) {
+        Ok(l) => l,
+        Err(crate::output::LockError::Busy(b)) => {
+            return Ok(PointRun::Elsewhere(b.holder.describe()))
+        }
+        Err(e) => return Err(e.into()),
+    };
+    run_locked_point(p, rel, &d).inspect_err(|e| {
+        let _ = std::fs::write(d.join("error.txt"), format!("{}: {e}", p.name));
+    })?;
+    Ok(PointRun::Ran)
+}
+
+/// [`run_point`] in its locked folder `d`.
+fn run_locked_point(p: &Point, rel: &Path, d: &Path) -> Result {
     let scene = scene_of(p, rel)?;
     // A folder of this name that ran another scene (an earlier sweep file, other settings) is
     // never reused: the scenes are compared, not the names.
@@ -461,7 +528,6 @@ fn run_point(p: &Point, rel: &Path, dir: &Path) -> Result {
     if d.join("summary.json").exists() {
         return Ok(());
     }
-    std::fs::create_dir_all(&d)?;
     let sets: serde_json::Map<String, serde_json::Value> = p
         .set
         .iter()
@@ -479,7 +545,7 @@ fn run_point(p: &Point, rel: &Path, dir: &Path) -> Result {
     // a point with its checkpoint and scene resumes; any other starts afresh
     let fresh = !(d.join("checkpoint.bin").exists() && d.join("scene.toml").exists());
     run_scene(
-        &d,
+        d,
         &scene,
         fresh,
         RunOptions {
@@ -724,7 +790,7 @@ fn cell(v: &serde_json::Value) -> String {
     }
 }
 
-pub fn merge(dir: &Path) -> Result {
+pub fn merge(dir: &Path) -> Result<Merged> {
     let mut rows = Vec::new();
     let mut keys: Vec<String> = Vec::new();
     let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)?
@@ -732,6 +798,7 @@ pub fn merge(dir: &Path) -> Result {
         .filter(|p| p.join("summary.json").exists())
         .collect();
     entries.sort();
+    let pending = pending_runs(dir)?;
     for e in &entries {
         let s: serde_json::Value = serde_json::from_slice(&std::fs::read(e.join("summary.json"))?)?;
         let point: serde_json::Value = std::fs::read(e.join("point.json"))
@@ -777,13 +844,68 @@ pub fn merge(dir: &Path) -> Result {
     let groups = groups(&json);
     write_json(&dir.join("table.json"), &serde_json::Value::Array(json))?;
     write_groups(dir, &keys, &groups)?;
+    let running = pending.iter().filter(|p| p.1).count();
     eprintln!(
-        "granvdf: merged {} runs into {}/table.csv and table.json, {} seed groups into groups.csv and groups.json",
+        "granvdf: merged {} runs into {}/table.csv and table.json, {} seed groups into groups.csv and groups.json{}",
         rows.len(),
         dir.display(),
-        groups.len()
+        groups.len(),
+        if pending.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "; not merged: {running} running now, {} stopped or failed",
+                pending.len() - running
+            )
+        }
     );
-    Ok(())
+    Ok(Merged {
+        merged: rows.len(),
+        running: pending
+            .iter()
+            .filter(|p| p.1)
+            .map(|p| p.0.clone())
+            .collect(),
+        unfinished: pending
+            .iter()
+            .filter(|p| !p.1)
+            .map(|p| p.0.clone())
+            .collect(),
+    })
+}
+
+/// What [`merge`] collected, and the run folders it left out because they have no summary yet.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Merged {
+    pub merged: usize,
+    /// Run folders that a live process is writing.
+    pub running: Vec<String>,
+    /// Run folders that stopped or failed before their summary (a later `sweep run` continues them).
+    pub unfinished: Vec<String>,
+}
+
+/// The run folders of `dir` without a summary, each with whether a live process holds it (read
+/// from its lock file, without taking the lock).
+fn pending_runs(dir: &Path) -> Result<Vec<(String, bool)>> {
+    let mut v: Vec<(String, bool)> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            !p.join("summary.json").exists()
+                && (p.join("point.json").exists() || p.join("scene.toml").exists())
+        })
+        .map(|p| {
+            let alive = crate::output::lock::Holder::read(&p).is_some_and(|h| h.is_alive());
+            (
+                p.file_name()
+                    .unwrap_or_default()
+                    .to_string_lossy()
+                    .into_owned(),
+                alive,
+            )
+        })
+        .collect();
+    v.sort();
+    Ok(v)
 }
 
 /// groups.csv: a line per seed group with the sweep's keys (but the seed) and, per quantity, the

@@ -1,12 +1,18 @@
 //! Output files: atomic writes (temp file, then rename) so that nothing already written is lost.
 
+pub mod lock;
+
 use crate::Result;
+pub use lock::{FolderBusy, FolderLock, LockError, LOCK_FILE};
 use std::path::Path;
 
-/// Writes `bytes` to `path` atomically (the engine's temporary file, fsync and rename).
+/// Writes `bytes` to `path` atomically (the engine's temporary file, fsync and rename); an
+/// error names the file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     granvdf_dem::checkpoint::write_atomic(path, bytes).map_err(|e| match e {
-        granvdf_dem::DemError::Io { source, .. } => source,
+        granvdf_dem::DemError::Io { source, path } => {
+            std::io::Error::new(source.kind(), format!("{path}: {source}"))
+        }
         other => std::io::Error::other(other.to_string()),
     })
 }
@@ -31,18 +37,37 @@ pub fn refuse_existing(dir: &Path, marker: &str, force: bool) -> Result {
     Ok(())
 }
 
-/// With `force`, removes an output folder of an earlier run of the same command (one that holds
-/// one of `markers`), after the caller has checked its inputs; anything else is left alone.
-pub fn replace_existing(dir: &Path, markers: &[&str], force: bool) -> std::io::Result<()> {
-    if force && markers.iter().any(|m| dir.join(m).exists()) {
-        std::fs::remove_dir_all(dir)?;
+/// With `force`, empties an output folder of an earlier run of the same command (one that holds
+/// one of `markers`), after the caller has checked its inputs; anything else is left alone. The
+/// folder is locked first (a folder another process writes is refused, not emptied) and the lock
+/// is returned for the caller to hold while it writes.
+pub fn replace_existing(dir: &Path, markers: &[&str], force: bool) -> Result<Option<FolderLock>> {
+    if !(force && markers.iter().any(|m| dir.join(m).exists())) {
+        return Ok(None);
     }
-    Ok(())
+    let lock = FolderLock::acquire(dir)?;
+    for e in std::fs::read_dir(dir)? {
+        let e = e?;
+        if e.file_name() == LOCK_FILE {
+            continue;
+        }
+        if e.file_type()?.is_dir() {
+            std::fs::remove_dir_all(e.path())?;
+        } else {
+            std::fs::remove_file(e.path())?;
+        }
+    }
+    Ok(Some(lock))
 }
 
-/// Creates the output folder (and parents).
-pub fn ensure_dir(dir: &Path) -> std::io::Result<()> {
-    std::fs::create_dir_all(dir)
+/// Creates the output folder (and parents) and locks it for this process, refusing a folder
+/// that another process writes; hold the lock while writing.
+pub fn claim_dir(dir: &Path) -> Result<FolderLock, LockError> {
+    std::fs::create_dir_all(dir).map_err(|source| LockError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    FolderLock::acquire(dir)
 }
 
 /// Progress of a long command: a bar with rate and ETA on a terminal; otherwise (a log file, a
