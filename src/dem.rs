@@ -1,591 +1,335 @@
-//! DEM runs as library calls: load a scene (preset or file), apply the usual overrides, run or
-//! resume it in a folder with its measurements, streamed outputs and checkpoints, and get a typed
-//! [`RunSummary`] back (also written to summary.json). Nothing here prints: the caller is told the
-//! plan, the progress and each stage through callbacks.
+//! `granvdf dem ...`, `granvdf scene ...`, `granvdf bench dem`.
 
-use crate::analysis::stream::EnergyCsv;
-use crate::analysis::structure::{StructureConfig, StructureObserver};
-use crate::analysis::{nan_null, Measure, MeasureConfig, MeasureReport};
-use crate::interop::dump::LammpsDump;
-use crate::output::{claim_dir, write_atomic, write_json, FolderLock};
-use crate::Result;
+use crate::progress::progress_bar;
+use clap::{Args, Subcommand};
+use granvdf::dem::{
+    self, apply_overrides, load_scene, OpenRun, RunOptions, RunPlan, RunTarget, StageHook,
+};
+use granvdf::Result;
 use granvdf_dem::presets;
-use granvdf_dem::run::{CheckpointPlan, Observer, Runner, Stage};
-use granvdf_dem::scene::{Built, Scene};
-use granvdf_dem::System;
-use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
-use std::time::Instant;
+use granvdf_dem::scene::ScatterSpec;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 
-/// Loads a scene from a preset name or a TOML file.
-pub fn load_scene(what: &str) -> Result<Scene> {
-    if let Some(s) = presets::preset(what) {
-        return Ok(s);
-    }
-    if what.starts_with("paper/") || what.starts_with("lowfriction/") {
-        return Err(format!(
-            "unknown preset `{what}`; the presets are:\n  {}",
-            presets::names().join("\n  ")
-        )
-        .into());
-    }
-    let text = std::fs::read_to_string(what).map_err(|e| {
-        format!(
-            "{what}: {e} (give a scene file or a preset: {})",
-            presets::names().join(", ")
-        )
-    })?;
-    Ok(Scene::from_toml(&text).map_err(|e| format!("{what}: {e}"))?)
+#[derive(Subcommand)]
+pub enum DemCmd {
+    /// Run a scene (a preset name such as paper/steady-1000-6.5, or a TOML file) into --out DIR,
+    /// or continue one with --resume DIR.
+    Run(RunArgs),
+    /// List the presets.
+    Presets,
 }
 
-/// Where a run goes: a new run of a scene into a folder that holds none, or the continuation of
-/// the run in a folder (its own scene.toml and checkpoint).
-#[derive(Clone, Debug)]
-pub enum RunTarget {
-    New { scene: Box<Scene>, out: PathBuf },
-    Resume(PathBuf),
-}
-
-/// A run ready to start: its folder and scene, whether it starts from step 0, whether that
-/// is a restart of a folder stopped before its first checkpoint, and the folder's lock when the
-/// folder exists (hold it until the run ends; a new folder is locked when the run creates it).
-#[derive(Clone, Debug)]
-pub struct OpenRun {
-    pub dir: PathBuf,
-    pub scene: Scene,
-    pub fresh: bool,
-    pub restarted: bool,
-    pub lock: Option<FolderLock>,
-}
-
-/// The default output folder of a scene given by name: out/NAME with / as -.
-pub fn default_out(scene: &str) -> PathBuf {
-    PathBuf::from("out").join(scene.trim_end_matches(".toml").replace('/', "-"))
-}
-
-/// Resolves a run target; refuses a folder that another process writes (a resume of a running
-/// run, a new run into it), a new run into a folder that holds one (nothing is overwritten)
-/// unless `force` (the caller then replaces it with [`crate::output::replace_existing`] once the
-/// scene is checked), and a resume of a folder that is not a run.
-pub fn open_run(t: RunTarget, force: bool) -> Result<OpenRun> {
-    match t {
-        RunTarget::Resume(d) => {
-            let path = d.join("scene.toml");
-            let text = std::fs::read_to_string(&path)
-                .map_err(|e| format!("{}: {e} (is it a granvdf run folder?)", path.display()))?;
-            let lock = FolderLock::acquire(&d)?;
-            // read again under the lock: the scene a writer may have just rewritten
-            let text = std::fs::read_to_string(&path).unwrap_or(text);
-            let scene = Scene::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-            // stopped before its first checkpoint (during set-up): nothing was recorded, start over
-            let has_checkpoint = d.join("checkpoint.bin").exists();
-            Ok(OpenRun {
-                dir: d,
-                scene,
-                fresh: !has_checkpoint,
-                restarted: !has_checkpoint,
-                lock: Some(lock),
-            })
-        }
-        RunTarget::New { scene, out } => {
-            let lock = out
-                .is_dir()
-                .then(|| FolderLock::acquire(&out))
-                .transpose()?;
-            if !force && (out.join("checkpoint.bin").exists() || out.join("summary.json").exists())
-            {
-                return Err(format!("{} already holds a run; continue it with --resume {0}, choose another --out, or --force to replace it (nothing was overwritten)", out.display()).into());
-            }
-            Ok(OpenRun {
-                dir: out,
-                scene: *scene,
-                fresh: true,
-                restarted: false,
-                lock,
-            })
-        }
-    }
-}
-
-/// Most worker threads `--threads` accepts.
-pub const MAX_THREADS: usize = 1024;
-
-/// A rayon pool of `threads` workers (default: every core) and its size; refuses 0 and absurd
-/// counts, so callers check it before they write anything.
-pub fn thread_pool(threads: Option<usize>) -> Result<(usize, rayon::ThreadPool)> {
-    let n = threads.unwrap_or_else(cores);
-    if !(1..=MAX_THREADS).contains(&n) {
-        return Err(format!("--threads = {n} is out of range: must be in [1, {MAX_THREADS}] (omit it to use every core)").into());
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(n)
-        .build()
-        .map_err(|e| format!("thread pool: {e}"))?;
-    Ok((n, pool))
-}
-
-/// Runs `f` on a rayon pool of `threads` workers (default: every core), the caller being one of
-/// them, so a one-thread run has no hand-over between threads. Returns the thread count too.
-pub fn with_threads<T: Send>(
+#[derive(Args)]
+#[command(allow_negative_numbers = true)]
+pub struct RunArgs {
+    /// Preset name or scene file (omit with --resume).
+    scene: Option<String>,
+    /// Output folder (summary.json, energy.csv, dump.lammpstrj, checkpoint.bin, scene.toml).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Continue the run in this folder from its checkpoint.
+    #[arg(long)]
+    resume: Option<PathBuf>,
+    /// Worker threads (default: every core); the results do not depend on it.
+    #[arg(long)]
     threads: Option<usize>,
-    f: impl FnOnce() -> T + Send,
-) -> Result<(usize, T)> {
-    let (n, pool) = thread_pool(threads)?;
-    Ok((n, pool.install(f)))
-}
-
-/// The machine's core count.
-pub fn cores() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get())
-}
-
-/// Applies the command-line overrides `--particles`, `--cycles` and `--seed` to a scene.
-pub fn apply_overrides(
-    scene: &mut Scene,
-    particles: Option<usize>,
+    /// Replace the run already in the output folder (after the scene is checked).
+    #[arg(long)]
+    force: bool,
+    /// Override the run length in drive cycles.
+    #[arg(long)]
     cycles: Option<f64>,
+    /// Override the run length in steps (total, counted from the start).
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Override the number of mobile spheres (the area fraction is kept, so the box shrinks).
+    #[arg(long)]
+    particles: Option<usize>,
+    /// Override the seed.
+    #[arg(long)]
     seed: Option<u64>,
-) -> Result {
-    if let Some(n) = particles {
-        let p = scene
-            .particles
-            .as_mut()
-            .ok_or("--particles needs a scene with a [particles] table")?;
-        if n == 0 {
-            return Err("--particles must be at least 1".into());
+}
+
+#[derive(Subcommand)]
+pub enum SceneCmd {
+    /// Print a preset (or a scene file, resolved) as TOML, to edit and run.
+    Show {
+        /// Preset name (see `granvdf dem presets`) or scene file.
+        preset: String,
+    },
+    /// List every key of a scene file with its default, unit and meaning.
+    Keys,
+}
+
+/// `granvdf bench dem`: builds the letter's bed and times it from rest.
+#[derive(Args)]
+#[command(allow_negative_numbers = true)]
+pub struct BenchDemArgs {
+    /// A preset or scene file to time instead of the generated bed.
+    scene: Option<String>,
+    /// Mobile spheres N.
+    #[arg(long, default_value_t = 1000)]
+    particles: usize,
+    /// Area fraction Psi of the mobile spheres.
+    #[arg(long, default_value_t = 0.065)]
+    area_fraction: f64,
+    /// Projected area fraction of the scatterers (0: none).
+    #[arg(long, default_value_t = 0.21)]
+    scatterers: f64,
+    /// Steps to time.
+    #[arg(long, default_value_t = 20_000)]
+    steps: u64,
+    /// Worker threads (default: every core); the results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Turn off the spatial sort of the spheres in memory (to measure what it buys).
+    #[arg(long)]
+    no_sort: bool,
+    /// Also time the same bed in LAMMPS (1 rank, and every core with mpirun where present) and
+    /// print both engines' speeds and their ratios (the deck in out/bench-lammps).
+    #[arg(long)]
+    lammps: bool,
+    /// The LAMMPS binary for --lammps (default: lmp, lmp_serial, lmp_stable or lmp_mpi on the PATH).
+    #[arg(long)]
+    lammps_bin: Option<PathBuf>,
+}
+
+pub fn bench(a: BenchDemArgs) -> Result {
+    let scene = match &a.scene {
+        Some(p) => load_scene(p)?,
+        None => {
+            let mut s = presets::bed("bench", a.particles, 100.0 * a.area_fraction);
+            s.scatterers = (a.scatterers > 0.0).then(|| ScatterSpec {
+                fraction: a.scatterers,
+                ..s.scatterers.clone().unwrap()
+            });
+            s
         }
-        p.count = n;
+    };
+    if !a.lammps {
+        let line = granvdf::dem::bench(&scene, a.steps, a.threads, !a.no_sort)?;
+        println!("{}", serde_json::to_string(&line)?);
+        return Ok(());
     }
-    if let Some(c) = cycles {
-        if !(c > 0.0) {
-            return Err(format!("--cycles = {c} must be > 0").into());
-        }
-        scene.set_cycles(c);
+    let lmp = match &a.lammps_bin {
+        Some(p) => p.clone(),
+        None => granvdf::interop::bench::find_lammps().ok_or("--lammps: no LAMMPS binary on the PATH (lmp, lmp_serial, lmp_stable, lmp_mpi); install it (Debian: apt-get install lammps) or give --lammps-bin")?,
+    };
+    let cores = dem::cores();
+    let mut ranks = vec![1];
+    if granvdf::interop::bench::runs("mpirun", "--version") && cores > 1 {
+        ranks.push(cores);
     }
-    if let Some(s) = seed {
-        scene.seed = Some(s);
+    let lammps = granvdf::interop::bench::bench_lammps(
+        &scene,
+        a.steps,
+        &lmp,
+        &ranks,
+        &PathBuf::from("out").join("bench-lammps"),
+    )?;
+    let mut line = serde_json::json!({"bench": "dem-vs-lammps", "cores": cores});
+    let mut engines = Vec::new();
+    for l in &lammps {
+        let g = granvdf::dem::bench(&scene, a.steps, Some(l.ranks), !a.no_sort)?;
+        engines.push(serde_json::json!({
+            "workers": l.ranks,
+            "granvdf_steps_per_second": g.steps_per_second,
+            "lammps_steps_per_second": l.steps_per_second,
+            "ratio": g.steps_per_second / l.steps_per_second,
+            "granvdf": g,
+            "lammps": l,
+        }));
     }
+    line["runs"] = serde_json::Value::Array(engines);
+    println!("{}", serde_json::to_string_pretty(&line)?);
     Ok(())
 }
 
-/// The measurement settings of a built scene.
-pub fn measure_config(b: &Built) -> MeasureConfig {
-    let d = b.config.container.drive;
-    let moving = d.amplitude > 0.0 && d.frequency > 0.0;
-    MeasureConfig {
-        t_measure: b.t_measure,
-        t_end: b.t_end,
-        block: if moving { d.period() } else { 2.0 },
-        frequency: d.frequency,
-        phase: d.phase,
-        phase_bins: b.phase_bins,
-        stop_time: d.stop_time,
-        vz_range: (5.0 * d.amplitude * std::f64::consts::TAU * d.frequency).max(10.0),
-    }
+/// The flag a first Ctrl-C (SIGINT or SIGTERM) sets: the run writes a checkpoint and stops; a
+/// second one ends the process at once.
+fn interrupt_flag() -> &'static AtomicBool {
+    static FLAG: AtomicBool = AtomicBool::new(false);
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = ctrlc::set_handler(|| {
+            if FLAG.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+            eprintln!("\ngranvdf: stopping at the next step with a checkpoint (Ctrl-C again to quit at once)");
+        });
+    });
+    &FLAG
 }
 
-/// The structure settings of a scene's box: the defaults of [`StructureConfig::for_box`], the
-/// centres kept a mean radius from the side walls.
-pub fn structure_config(b: &Built) -> StructureConfig {
-    let c = &b.config.container;
-    let mut cfg = StructureConfig::for_box(c.lx, c.ly);
-    let dmean = b.spheres.iter().map(|p| p.d).sum::<f64>() / b.spheres.len().max(1) as f64;
-    cfg.wall_gap = 0.5 * dmean;
-    cfg
-}
-
-/// The kinetic energies and temperature at the end of a run.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FinalEnergies {
-    /// Sum of m v^2 / 2 (m g d).
-    pub translational: f64,
-    /// Sum of I w^2 / 2 (m g d).
-    pub rotational: f64,
-    /// Horizontal temperature m <v_x^2> at the last step (m g d).
-    #[serde(with = "nan_null")]
-    pub temperature_h: f64,
-}
-
-/// What `granvdf dem run` writes to summary.json: the run, its cost, and its measurements
-/// (flattened into the same object). Written and read by this struct only.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RunSummary {
-    pub scene: String,
-    pub seed: u64,
-    /// Steps taken in all (from the start) and in this call.
-    pub steps: u64,
-    pub steps_this_run: u64,
-    /// The step this call resumed from (None: a fresh run).
-    pub resumed_from_step: Option<u64>,
-    /// Time reached (sqrt(d/g)) and the time step.
-    pub simulated_time: f64,
-    pub dt: f64,
-    /// "ab2" or "verlet".
-    pub scheme: String,
-    /// Wall time of this call and its rates.
-    pub wall_seconds: f64,
-    #[serde(with = "nan_null")]
-    pub steps_per_second: f64,
-    #[serde(with = "nan_null")]
-    pub particle_steps_per_second: f64,
-    pub particles: usize,
-    /// Psi = sum of pi d^2/4 over the moving spheres / (Lx Ly): Table 1's area fraction, whether
-    /// the scene gave it or a box.
-    pub area_fraction: f64,
-    pub fixed_spheres: usize,
-    pub scatterers: usize,
-    pub scatterer_fraction: f64,
-    /// Lx, Ly and the board height (None: open top), in d.
-    #[serde(rename = "box")]
-    pub box_size: (f64, f64, Option<f64>),
-    /// Gamma = A (2 pi f)^2 / g (null without gravity).
-    #[serde(with = "nan_null")]
-    pub drive_gamma: f64,
-    pub threads: usize,
-    pub cores: usize,
-    pub integrates_rotation: bool,
-    pub neighbor_rebuilds: u64,
-    pub fixed_slot_overflows: u64,
-    #[serde(rename = "final")]
-    pub final_energies: FinalEnergies,
-    #[serde(flatten)]
-    pub measure: MeasureReport,
-    /// The spatial structure's headline numbers over the window (with
-    /// `output.structure_interval`; structure.json has the rest).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub structure: Option<StructureSummary>,
-}
-
-/// The structure's numbers in summary.json: those the letter's claims are judged by.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct StructureSummary {
-    pub frames: u64,
-    /// Variance of the cell counts over the Poisson value (1: uniform and independent).
-    #[serde(with = "nan_null")]
-    pub density_variance_ratio: f64,
-    /// |mean velocity| and the rms of the cells' mean velocity, over the thermal speed.
-    #[serde(with = "nan_null")]
-    pub mean_flow_over_thermal: f64,
-    #[serde(with = "nan_null")]
-    pub cell_flow_rms_over_thermal: f64,
-    #[serde(with = "nan_null")]
-    pub largest_cluster_fraction: f64,
-    /// Where <v.v>(r)/<v^2> falls below 1/e (d; null: beyond r_max).
-    pub velocity_correlation_length: Option<f64>,
-    /// Width of the layer at the side walls where the density departs from its mean (d).
-    #[serde(with = "nan_null")]
-    pub wall_layer_width: f64,
-    /// S(k) at the box's smallest k (1: independent positions).
-    #[serde(with = "nan_null")]
-    pub s_k_min: f64,
-}
-
-impl StructureSummary {
-    pub fn of(r: &crate::analysis::structure::StructureReport) -> StructureSummary {
-        StructureSummary {
-            frames: r.frames,
-            density_variance_ratio: r.density_variance_ratio,
-            mean_flow_over_thermal: r.mean_flow_over_thermal,
-            cell_flow_rms_over_thermal: r.cell_flow_rms_over_thermal,
-            largest_cluster_fraction: r.largest_cluster_fraction,
-            velocity_correlation_length: r.velocity_correlation_length,
-            wall_layer_width: r.wall_layer_width,
-            s_k_min: r.s_k_min,
-        }
-    }
-}
-
-impl RunSummary {
-    /// Reads DIR/summary.json.
-    pub fn read(dir: &Path) -> Result<RunSummary> {
-        let p = dir.join("summary.json");
-        let bytes = std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display()))?;
-        Ok(serde_json::from_slice(&bytes).map_err(|e| format!("{}: {e}", p.display()))?)
-    }
-}
-
-/// A callback told the name of each stage of a run: `checkpoint-written`, `checkpoint-done`,
-/// `finished-K` (observer K wrote its closing output) and `outputs-written` (every file but
-/// summary.json written).
-pub type StageHook = Box<dyn FnMut(&str) + Send>;
-
-/// What a run will do, told to the caller before the first step.
-pub struct RunPlan<'a> {
-    pub built: &'a Built,
-    pub particles: usize,
-    pub start_step: u64,
-    pub until: u64,
-}
-
-/// How to run: worker threads (default every core), the last step (default the scene's end),
-/// and a stage hook.
-#[derive(Default)]
-pub struct RunOptions {
-    pub threads: Option<usize>,
-    pub steps: Option<u64>,
-    pub on_stage: Option<StageHook>,
-    /// Set to stop the run with a checkpoint of the current step ([`granvdf_dem::DemError::Interrupted`]).
-    pub stop: Option<&'static AtomicBool>,
-}
-
-fn stage_name(s: Stage) -> String {
-    match s {
-        Stage::CheckpointWritten => "checkpoint-written".into(),
-        Stage::CheckpointDone => "checkpoint-done".into(),
-        Stage::Finished(k) => format!("finished-{k}"),
-    }
-}
-
-/// The observers of a run, in a fixed order (the checkpoint relies on it). Nothing is written
-/// here: the streamed files are created, or cut back to the checkpoint on a resume, at their first
-/// flush.
-struct Observers {
-    energy: EnergyCsv,
-    dump: LammpsDump,
-    measure: Measure,
-    /// With `output.structure_interval` only.
-    structure: Option<StructureObserver>,
-}
-
-impl Observers {
-    fn new(dir: &Path, b: &Built, fresh: bool) -> Result<Observers> {
-        let steps = |t: f64| ((t / b.config.dt).round() as u64).max(1);
-        let dump_every = b.dump_interval.map_or(u64::MAX, steps);
-        let (e, d, se) = (
-            dir.join("energy.csv"),
-            dir.join(crate::interop::dump::DUMP_FILE),
-            dir.join("series.csv"),
-        );
-        if !fresh {
-            for p in [&e, &d, &se] {
-                if !p.exists() {
-                    return Err(
-                        format!("{} is missing: cannot resume this run", p.display()).into(),
-                    );
+/// A test hook: `GRANVDF_PAUSE_AT=STAGE[:N]` stops the process (it sleeps until killed) at the
+/// N-th (default first) moment STAGE of the run loop, after printing `granvdf: paused at STAGE`
+/// on stderr, so that tests can SIGKILL it at an exact place. STAGE is `checkpoint-written`
+/// (temporary file synced, not renamed), `checkpoint-done`, `finished-K` (observer K wrote its
+/// closing output) or `outputs-written` (every file but summary.json written).
+fn pause_hook() -> Option<StageHook> {
+    let spec = std::env::var("GRANVDF_PAUSE_AT").ok()?;
+    let (want, mut left) = match spec.split_once(':') {
+        Some((s, n)) => (s.to_string(), n.parse::<u64>().unwrap_or(1)),
+        None => (spec.clone(), 1),
+    };
+    Some(Box::new(move |stage: &str| {
+        if stage == want {
+            left = left.saturating_sub(1);
+            if left == 0 {
+                eprintln!("granvdf: paused at {stage}");
+                loop {
+                    std::thread::sleep(std::time::Duration::from_secs(3600));
                 }
             }
         }
-        Ok(Observers {
-            energy: EnergyCsv::new(&e, steps(b.energy_interval))?,
-            dump: LammpsDump::new(&d, dump_every)?,
-            measure: Measure::new(measure_config(b), steps(b.sample_interval), dir)?,
-            structure: b
-                .structure_interval
-                .map(|t| StructureObserver::new(structure_config(b), &measure_config(b), steps(t)))
-                .transpose()?,
-        })
-    }
+    }))
+}
 
-    fn all(&mut self) -> Vec<&mut dyn Observer> {
-        let mut v: Vec<&mut dyn Observer> =
-            vec![&mut self.energy, &mut self.dump, &mut self.measure];
-        if let Some(s) = self.structure.as_mut() {
-            v.push(s);
+/// `granvdf dem run`.
+pub fn run(c: DemCmd) -> Result {
+    match c {
+        DemCmd::Presets => {
+            let out: String = presets::names()
+                .iter()
+                .map(|n| format!("{n:40} {}\n", presets::about(n).unwrap_or_default()))
+                .collect();
+            print_listing(&out);
+            Ok(())
         }
-        v
+        DemCmd::Run(a) => run_scene(a),
     }
 }
 
-/// FNV-1a of the settings the observers are made with (not the run length, which a resume may
-/// extend).
-fn plan_tag(b: &Built) -> u64 {
-    let m = measure_config(b);
-    let text = format!(
-        "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}{}",
-        b.sample_interval,
-        b.energy_interval,
-        b.dump_interval,
-        b.checkpoint_interval,
-        b.phase_bins,
-        b.t_measure,
-        m.block,
-        b.seed,
-        // absent from the tags of runs without it, so that their checkpoints stay valid
-        b.structure_interval
-            .map_or(String::new(), |t| format!("|structure {t:?}"))
-    );
-    granvdf_dem::checkpoint::fnv1a(text.as_bytes())
-}
-
-/// Runs (or resumes, `fresh` false) `scene` in `dir`; returns the summary, also written to
-/// dir/summary.json. Every input is checked before the first byte is written, and the folder is
-/// locked for the run (refused if another process writes it; see [`crate::output::FolderLock`]). `on_plan` is told
-/// the plan before the first step, `progress` the step count and the horizontal temperature
-/// about every 1000 steps.
-pub fn run_scene(
-    dir: &Path,
-    scene: &Scene,
-    fresh: bool,
-    mut opts: RunOptions,
-    on_plan: &mut dyn FnMut(&RunPlan),
-    progress: &mut (dyn FnMut(u64, f64) + Send),
-) -> Result<RunSummary> {
-    let (threads, pool) = thread_pool(opts.threads)?;
-    let built = scene.build()?;
-    let mut sys = System::new(built.config, &built.spheres, &built.fixed)?;
-    let until = opts
-        .steps
-        .unwrap_or_else(|| (built.t_end / built.config.dt).round() as u64);
-    if fresh && opts.steps == Some(0) {
-        return Err("--steps must be at least 1".into());
-    }
-    let mut hook = opts.on_stage.take();
-    // a resume reads the folder under its lock; a fresh run locks it once the scene is checked
-    let resume_lock = (!fresh).then(|| FolderLock::acquire(dir)).transpose()?;
-    let mut obs = Observers::new(dir, &built, fresh)?;
-    let plan = CheckpointPlan {
-        every: ((built.checkpoint_interval / built.config.dt).round() as u64).max(1),
-        path: dir.join("checkpoint.bin"),
-    };
-    let mut runner = Runner::new(obs.all(), Some(plan));
-    runner.stop = opts.stop;
-    runner.plan_tag = plan_tag(&built);
-    if !fresh {
-        runner.resume(&mut sys)?;
-    }
-    let start_step = sys.steps();
-    if until < start_step {
-        return Err(format!(
-            "the run is already at step {start_step}, past the requested end {until}"
-        )
-        .into());
-    }
-    let _lock = match resume_lock {
-        Some(l) => l,
-        None => claim_dir(dir)?,
-    };
-    if fresh {
-        // a fresh run in a used folder: nothing of an earlier run may stay behind
-        for f in ["checkpoint.bin", "summary.json", "phase.csv"] {
-            let _ = std::fs::remove_file(dir.join(f));
+fn run_scene(a: RunArgs) -> Result {
+    let target = match (&a.resume, &a.out, &a.scene) {
+        (Some(_), Some(_), _) | (Some(_), _, Some(_)) => {
+            return Err("--resume DIR continues the run in DIR with its own scene.toml: give no scene and no --out".into())
         }
-    }
-    // the scene as run (on a resume, with the new run length if one was given)
-    let mut text = format!(
-        "# granvdf scene `{}`, as run (resolved with overrides)\n",
-        built.name
-    );
-    text.push_str(&scene.to_toml());
-    write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
-    if let Some(h) = hook.as_mut() {
-        let h: &mut (dyn FnMut(&str) + Send) = h.as_mut();
-        runner.on_stage = Some(Box::new(move |s: Stage| h(&stage_name(s))));
-    }
-    on_plan(&RunPlan {
-        built: &built,
-        particles: sys.len(),
-        start_step,
-        until,
-    });
-    let t0 = Instant::now();
-    pool.install(|| runner.run(&mut sys, until, 1000, progress))?;
-    drop(runner);
-    let wall = t0.elapsed().as_secs_f64();
-    let done = sys.steps() - start_step;
-    let e = sys.energies();
-    let c = &built.config.container;
-    let measure = obs
-        .measure
-        .report()
-        .cloned()
-        .ok_or("the measurement observer gave no report")?;
-    let mut summary = RunSummary {
-        scene: built.name.clone(),
-        seed: built.seed,
-        steps: sys.steps(),
-        steps_this_run: done,
-        resumed_from_step: (!fresh).then_some(start_step),
-        simulated_time: sys.time(),
-        dt: built.config.dt,
-        scheme: built.config.scheme.name().to_string(),
-        wall_seconds: wall,
-        steps_per_second: done as f64 / wall,
-        particle_steps_per_second: done as f64 * sys.len() as f64 / wall,
-        particles: sys.len(),
-        area_fraction: granvdf_dem::bed::disc_area(
-            &(0..sys.len())
-                .map(|i| 2.0 * sys.radius(i))
-                .collect::<Vec<_>>(),
-        ) / (c.lx * c.ly),
-        fixed_spheres: built.fixed.len(),
-        scatterers: built.scatterer_count,
-        scatterer_fraction: built.scatterer_fraction,
-        box_size: (c.lx, c.ly, c.height),
-        drive_gamma: c.drive.gamma(built.config.gravity),
-        threads,
-        cores: cores(),
-        integrates_rotation: sys.integrates_rotation(),
-        neighbor_rebuilds: sys.counters().neighbor_rebuilds,
-        fixed_slot_overflows: sys.counters().fixed_slot_overflows,
-        final_energies: FinalEnergies {
-            translational: e.translational,
-            rotational: e.rotational,
-            temperature_h: e.temperature_h,
+        (Some(d), None, None) => RunTarget::Resume(d.clone()),
+        (None, out, Some(s)) => RunTarget::New {
+            scene: Box::new(load_scene(s)?),
+            out: out.clone().unwrap_or_else(|| dem::default_out(s)),
         },
-        measure,
-        structure: None,
+        (None, _, None) => return Err("give a scene (a preset such as paper/steady-1000-6.5, or a TOML file), or --resume DIR".into()),
     };
-    if let Some((rep, series)) = obs.structure.as_ref().and_then(|s| s.result()) {
-        if let Some(rep) = rep {
-            crate::plot::runs::write_structure(rep, dir)?;
-            summary.structure = Some(StructureSummary::of(rep));
+    let OpenRun {
+        dir,
+        mut scene,
+        fresh,
+        restarted,
+        lock: held,
+    } = dem::open_run(target, a.force && a.resume.is_none())?;
+    if restarted {
+        eprintln!("granvdf: {} has no checkpoint yet (the run stopped during its set-up): starting it again from step 0", dir.display());
+    }
+    if a.resume.is_none() {
+        apply_overrides(&mut scene, a.particles, a.cycles, a.seed)?;
+    } else if a.particles.is_some() || a.seed.is_some() {
+        return Err("--particles and --seed cannot change on --resume (the checkpoint belongs to the scene as it was)".into());
+    } else if let Some(c) = a.cycles {
+        scene.set_cycles(c);
+    }
+    if a.force && a.resume.is_none() {
+        scene.build()?; // a bad scene replaces nothing
+        granvdf::output::replace_existing(&dir, &["checkpoint.bin", "summary.json"], true)?;
+    }
+    let pb = progress_bar(0, "steps");
+    let opts = RunOptions {
+        threads: a.threads,
+        steps: a.steps,
+        on_stage: pause_hook(),
+        stop: Some(interrupt_flag()),
+    };
+    let mut on_plan = |p: &RunPlan| {
+        let b = p.built;
+        eprintln!(
+            "granvdf: {} — {} spheres, {} fixed ({} scatterers covering {:.3}), box {:.2} x {:.2}, Gamma = {:.2}; steps {} -> {}",
+            b.name,
+            p.particles,
+            b.fixed.len(),
+            b.scatterer_count,
+            b.scatterer_fraction,
+            b.config.container.lx,
+            b.config.container.ly,
+            b.config.container.drive.gamma(b.config.gravity),
+            p.start_step,
+            p.until
+        );
+        pb.set_length(p.until);
+        pb.set_position(p.start_step);
+    };
+    let pb2 = pb.clone();
+    let run = dem::run_scene(&dir, &scene, fresh, opts, &mut on_plan, &mut |s, t| {
+        pb2.set_message(format!("T = {t:.4}"));
+        pb2.set_position(s)
+    });
+    let summary = match run {
+        Err(granvdf::Error::Dem(granvdf_dem::DemError::Interrupted { step })) => {
+            pb.finish_and_clear();
+            eprintln!(
+                "granvdf: interrupted at step {step}; the checkpoint of that step is written: continue with `granvdf dem run --resume {}`",
+                dir.display()
+            );
+            drop(held); // exit skips destructors: the lock file goes now
+            std::process::exit(130);
         }
-        crate::plot::runs::write_structure_series(series, dir)?;
-    }
-    if let Some(h) = hook.as_mut() {
-        h("outputs-written");
-    }
-    write_json(&dir.join("summary.json"), &serde_json::to_value(&summary)?)?;
-    Ok(summary)
+        other => other?,
+    };
+    drop(held);
+    pb.finish_and_clear();
+    let m = &summary.measure;
+    eprintln!(
+        "granvdf: T = {:.4} ± {:.4}, K = {:.3} ± {:.3} (moving spheres {:.3}, moving fraction {:.3}), D = {:.4} ± {:.4}; steady: {} ({}); window t = {:.1} to {:.1}",
+        m.temperature,
+        m.temperature_err,
+        m.flatness,
+        m.flatness_err,
+        m.flatness_moving,
+        m.moving_fraction,
+        m.diffusion,
+        m.diffusion_err,
+        m.steady_verdict.name(),
+        m.steady_reason,
+        m.window[0],
+        m.window[1]
+    );
+    eprintln!("granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, series.csv, msd.csv, energy.csv, dump.lammpstrj, checkpoint.bin, scene.toml}}", dir.display());
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&serde_json::to_value(&summary)?)?
+    );
+    Ok(())
 }
 
-/// What `granvdf bench dem` prints: the speed of a scene stepped from rest, one line.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct DemBench {
-    pub bench: String,
-    pub scene: String,
-    pub particles: usize,
-    pub fixed_spheres: usize,
-    pub steps: u64,
-    pub threads: usize,
-    pub cores: usize,
-    pub wall_seconds: f64,
-    pub steps_per_second: f64,
-    pub particle_steps_per_second: f64,
-    pub neighbor_rebuilds: u64,
-    pub spatial_sort: bool,
+/// Prints a listing to stdout; a closed pipe (`| head`) ends it quietly instead of panicking.
+fn print_listing(text: &str) {
+    use std::io::Write;
+    let _ = std::io::stdout().lock().write_all(text.as_bytes());
 }
 
-/// Times `steps` steps of `scene` from rest on `threads` workers (default: every core), with or
-/// without the spatial sort of the spheres in memory; no observer, no output.
-pub fn bench(
-    scene: &Scene,
-    steps: u64,
-    threads: Option<usize>,
-    spatial_sort: bool,
-) -> Result<DemBench> {
-    let mut built = scene.build()?;
-    built.config.spatial_sort = spatial_sort;
-    let mut sys = System::new(built.config, &built.spheres, &built.fixed)?;
-    let (threads, secs) = with_threads(threads, || {
-        let t0 = Instant::now();
-        sys.run(steps);
-        t0.elapsed().as_secs_f64()
-    })?;
-    let sps = steps as f64 / secs;
-    Ok(DemBench {
-        bench: "dem".into(),
-        scene: built.name,
-        particles: sys.len(),
-        fixed_spheres: built.fixed.len(),
-        steps,
-        threads,
-        cores: cores(),
-        wall_seconds: secs,
-        steps_per_second: sps,
-        particle_steps_per_second: sps * sys.len() as f64,
-        neighbor_rebuilds: sys.counters().neighbor_rebuilds,
-        spatial_sort,
-    })
+/// `granvdf scene show`.
+pub fn scene(c: SceneCmd) -> Result {
+    match c {
+        SceneCmd::Keys => {
+            let mut out = format!(
+                "{:34} {:26} {:14} {:27} meaning\n",
+                "key", "default", "unit", "range"
+            );
+            for k in granvdf_dem::defaults::table() {
+                out.push_str(&format!(
+                    "{:34} {:26} {:14} {:27} {}\n",
+                    k.key, k.default, k.unit, k.range, k.meaning
+                ));
+            }
+            print_listing(&out);
+            Ok(())
+        }
+        SceneCmd::Show { preset } => {
+            let s = load_scene(&preset)?;
+            s.build()?; // refuse to print a scene that does not build
+            println!("# granvdf scene `{preset}`: edit and run with `granvdf dem run FILE --out DIR`\n{}", s.to_toml());
+            Ok(())
+        }
+    }
 }

@@ -1,6 +1,113 @@
-//! `granvdf`: the command line of the toolkit (DEM runs, Langevin ensembles, Fokker-Planck, fits,
-//! figures); everything it does is in the library, [`granvdf::cli`] parses and prints.
+//! `granvdf`, the command line of the toolkit: parses arguments, calls the library (the crate
+//! `granvdf`, which prints nothing) and prints. One module a command group.
 
+mod calibrate;
+mod compare;
+mod dem;
+mod fit;
+mod fp;
+mod interop;
+mod langevin;
+mod plot;
+mod progress;
+mod reproduce;
+mod sweep;
+
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+use clap::{Parser, Subcommand};
+
+/// granvdf: non-Gaussian velocity distributions of a vibrated granular bed, and the
+/// Coulomb-friction Langevin model that explains them.
+#[derive(Parser)]
+#[command(name = "granvdf", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// DEM simulations of a scene (file or preset).
+    #[command(subcommand)]
+    Dem(dem::DemCmd),
+    /// Scenes: print a preset as an editable TOML file.
+    #[command(subcommand)]
+    Scene(dem::SceneCmd),
+    /// Benchmarks: steps per second and particle-steps per second.
+    #[command(subcommand)]
+    Bench(BenchCmd),
+    /// The Coulomb-friction Langevin equation: ensembles and the speed-accuracy study.
+    #[command(subcommand)]
+    Langevin(langevin::LangevinCmd),
+    /// The velocity-space Fokker-Planck equation: steady state and relaxation.
+    #[command(subcommand)]
+    Fp(fp::FpCmd),
+    /// Sweeps: many DEM runs over option values, in parallel, resumable, shardable, merged.
+    #[command(subcommand)]
+    Sweep(sweep::SweepCmd),
+    /// The Coulomb-Langevin models (Gaussian noise, Poisson kicks) at a run's measured
+    /// coefficients against the run: T, K, K_moving, moving fraction, D, the VDFs.
+    Compare(compare::CompareArgs),
+    /// A fitted reading: Nelder-Mead over scene parameters against the letter's Table 1 rows.
+    Calibrate(calibrate::CalibrateArgs),
+    /// Reproduce the letter: Table 1, Figs. 2-4, the Langevin and Fokker-Planck checks, a report.
+    Reproduce(reproduce::ReproduceArgs),
+    /// Export a scene to another engine (LAMMPS data file and input deck).
+    #[command(subcommand)]
+    Export(interop::ExportCmd),
+    /// Measurements (T, K, D, VDFs) on a dump: a LAMMPS run, or a granvdf run folder re-analysed.
+    Analyze(interop::AnalyzeArgs),
+    /// Quick-look figures of run folders (VDF, T and K per cycle, MSD) and their comparison.
+    Plot(plot::PlotArgs),
+    /// Fits of D(T) from a table: D = a sqrt(T) + b, D = a T^b + c, gamma, Langevin comparison, fig4.png.
+    Fit(fit::FitArgs),
+}
+
+#[derive(Subcommand)]
+enum BenchCmd {
+    /// Benchmark the DEM on the letter's bed.
+    Dem(dem::BenchDemArgs),
+    /// Benchmark the Langevin ensemble.
+    Langevin(langevin::BenchLangevinArgs),
+}
+
+/// A flag that takes one of `names` (listed in `--help`), parsed into its library type.
+fn choice<T>(names: &'static [&'static str]) -> impl TypedValueParser<Value = T>
+where
+    T: std::str::FromStr + Clone + Send + Sync + 'static,
+    T::Err: std::fmt::Debug,
+{
+    PossibleValuesParser::new(names).map(|s| s.parse::<T>().expect("a listed name parses"))
+}
+
+fn execute(command: Option<Command>) -> granvdf::Result {
+    match command {
+        None => {
+            eprintln!("granvdf: no command given; running `granvdf reproduce --quick` (`granvdf --help` lists the commands)");
+            reproduce::run(reproduce::ReproduceArgs::quick_default())
+        }
+        Some(Command::Dem(c)) => dem::run(c),
+        Some(Command::Export(c)) => interop::export(c),
+        Some(Command::Analyze(a)) => interop::analyze(a),
+        Some(Command::Plot(a)) => plot::run(a),
+        Some(Command::Scene(c)) => dem::scene(c),
+        Some(Command::Bench(BenchCmd::Dem(a))) => dem::bench(a),
+        Some(Command::Bench(BenchCmd::Langevin(a))) => langevin::bench(a),
+        Some(Command::Langevin(c)) => langevin::run(c),
+        Some(Command::Fp(c)) => fp::run(c),
+        Some(Command::Fit(a)) => fit::run(a),
+        Some(Command::Sweep(c)) => sweep::run(c),
+        Some(Command::Compare(a)) => compare::run(a),
+        Some(Command::Calibrate(a)) => calibrate::run(a),
+        Some(Command::Reproduce(a)) => reproduce::run(a),
+    }
+}
+
+/// The program: parses the command line, runs it, prints an error and exits 1 on failure.
 fn main() {
-    granvdf::cli::main();
+    let cli = Cli::parse();
+    if let Err(e) = execute(cli.command) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
 }

@@ -1,5 +1,8 @@
 //! The measurement pipeline gets known distributions right: Gaussian, Laplace, and spheres at rest.
 
+mod common;
+use common::tmp;
+
 use granvdf::analysis::{Measure, MeasureConfig, MeasureReport};
 use granvdf_dem::V3;
 use rand::{RngExt, SeedableRng};
@@ -33,12 +36,6 @@ fn feed(draw: &mut dyn FnMut() -> f64, dir: &std::path::Path) -> MeasureReport {
         m.sample(t, &x, &v, &vec![1.0; n]).unwrap();
     }
     m.finish_outputs().unwrap()
-}
-
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("granvdf-scenes-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 #[test]

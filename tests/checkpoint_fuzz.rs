@@ -3,13 +3,16 @@
 //! the library, and each either continues or stops with a clean error: never a panic, never an
 //! allocation far beyond the file's size (a counting allocator records the largest one).
 
+mod common;
+use common::tmp;
+
 use granvdf::dem::{run_scene, RunOptions};
 use granvdf_dem::checkpoint::fnv1a;
 use granvdf_dem::scene::Scene;
 use rand::{RngExt, SeedableRng};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::panic::AssertUnwindSafe;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The system allocator, recording the largest single request since the last reset.
@@ -33,13 +36,6 @@ unsafe impl GlobalAlloc for Largest {
 
 #[global_allocator]
 static ALLOC: Largest = Largest;
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("granvdf-fuzz-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 /// 40 spheres under scatterers with every observer on (phase bins, the structure stream, a dump
 /// every 0.05): 12,000 steps, the checkpoint at step 11,000.

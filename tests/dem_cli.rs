@@ -1,36 +1,10 @@
 //! End-to-end tests of `granvdf dem run`: outputs, exact resume from a checkpoint, independence
 //! of the thread count, and the errors a user meets with bad input.
 
+mod common;
+use common::{granvdf, ok, refused, tmp};
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn granvdf(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_granvdf"))
-        .args(args)
-        .output()
-        .expect("granvdf runs")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("granvdf-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn ok(out: std::process::Output) -> String {
-    assert!(
-        out.status.success(),
-        "granvdf failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn err(out: std::process::Output) -> String {
-    assert!(!out.status.success(), "granvdf should have refused");
-    String::from_utf8(out.stderr).unwrap()
-}
 
 fn bytes(p: &Path) -> Vec<u8> {
     std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
@@ -104,7 +78,7 @@ fn a_short_preset_run_writes_every_output_with_the_summary_keys() {
         "first and last frame"
     );
     // the run folder is not overwritten
-    let e = err(granvdf(&[
+    let e = refused(granvdf(&[
         "dem",
         "run",
         "paper/steady-1000-6.5",
@@ -209,7 +183,7 @@ fn a_typo_in_a_scene_file_names_the_key_and_the_allowed_ones() {
         &d,
         &format!("{TWO}[scatterers]\nfraction = 0.2\ncentre_offset = 0.1\n"),
     );
-    let e = err(granvdf(&[
+    let e = refused(granvdf(&[
         "dem",
         "run",
         &f,
@@ -230,7 +204,7 @@ fn a_too_large_time_step_is_refused_with_the_computed_limit() {
         &d,
         &format!("dt = 5e-3\n{TWO}[[sphere]]\nx = [5.0, 5.0, 0.5]\n"),
     );
-    let e = err(granvdf(&[
+    let e = refused(granvdf(&[
         "dem",
         "run",
         &f,
@@ -247,7 +221,7 @@ fn a_too_large_time_step_is_refused_with_the_computed_limit() {
 fn overlapping_initial_spheres_are_refused_with_their_indices() {
     let d = tmp("overlap");
     let f = scene_file(&d, &format!("{TWO}[[sphere]]\nx = [5.0, 5.0, 0.5]\n[[sphere]]\nx = [3.0, 3.0, 0.5]\n[[sphere]]\nx = [5.6, 5.0, 0.5]\n"));
-    let e = err(granvdf(&[
+    let e = refused(granvdf(&[
         "dem",
         "run",
         &f,
@@ -274,7 +248,7 @@ fn every_preset_prints_as_a_scene_file_that_runs() {
         "--out",
         d.join("o").to_str().unwrap(),
     ]));
-    let e = err(granvdf(&["scene", "show", "paper/steady-1000-6.6"]));
+    let e = refused(granvdf(&["scene", "show", "paper/steady-1000-6.6"]));
     assert!(
         e.contains("unknown preset") && e.contains("paper/steady-1000-6.5"),
         "{e}"
@@ -344,7 +318,7 @@ fn bad_values_and_cross_field_errors_name_the_key_and_write_nothing() {
             args.extend(["--out", out.to_str().unwrap()]);
         }
         args.extend(extra.iter().copied());
-        let e = err(granvdf(&args));
+        let e = refused(granvdf(&args));
         for w in want {
             assert!(e.contains(w), "case {k}: the error should say `{w}`: {e}");
         }
@@ -588,7 +562,7 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         "another window, another T"
     );
     // a window beyond the dump, a malformed one, a folder without a dump: refused by name
-    let e = err(granvdf(&[
+    let e = refused(granvdf(&[
         "analyze",
         a.to_str().unwrap(),
         "--window",
@@ -597,7 +571,7 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         d.join("x").to_str().unwrap(),
     ]));
     assert!(e.contains("ends after the dump"), "{e}");
-    let e = err(granvdf(&[
+    let e = refused(granvdf(&[
         "analyze",
         a.to_str().unwrap(),
         "--window",
@@ -606,7 +580,7 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         d.join("x").to_str().unwrap(),
     ]));
     assert!(e.contains("START:END"), "{e}");
-    let e = err(granvdf(&[
+    let e = refused(granvdf(&[
         "analyze",
         d.to_str().unwrap(),
         "--out",
@@ -640,7 +614,7 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
     ] {
         assert!(plots.join(f).exists(), "plot wrote no {f}");
     }
-    let e = err(granvdf(&["plot", d.join("nothing").to_str().unwrap()]));
+    let e = refused(granvdf(&["plot", d.join("nothing").to_str().unwrap()]));
     assert!(e.contains("summary.json"), "{e}");
 }
 
@@ -665,13 +639,13 @@ fn force_replaces_an_earlier_run_only_once_the_new_scene_is_checked() {
     ok(granvdf(&base));
     let first = bytes(&out.join("summary.json"));
     // without --force: refused, naming the way out
-    let e = err(granvdf(&base));
+    let e = refused(granvdf(&base));
     assert!(e.contains("--force"), "{e}");
     // with --force and a bad override: refused, the old run untouched
     let mut bad = base.to_vec();
     bad.extend(["--seed", "3", "--force"]);
     bad[4] = "0"; // --particles 0
-    let e = err(granvdf(&bad));
+    let e = refused(granvdf(&bad));
     assert!(e.contains("particles"), "{e}");
     assert_eq!(bytes(&out.join("summary.json")), first);
     // with --force and a good scene: replaced (another seed, another summary)

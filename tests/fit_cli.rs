@@ -1,22 +1,8 @@
 //! End-to-end tests of `granvdf fit --table FILE.csv --out DIR`: the outputs and their keys on a
 //! table drawn from the letter's law, and the errors a user meets with a bad table.
 
-use std::path::PathBuf;
-use std::process::Command;
-
-fn granvdf(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_granvdf"))
-        .args(args)
-        .output()
-        .expect("granvdf runs")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("granvdf-fit-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+mod common;
+use common::{granvdf, tmp};
 
 /// A table on D = 0.0744 sqrt(T) - 0.0054 with deterministic +-1 sigma scatter, two groups.
 fn letter_table() -> String {

@@ -5,24 +5,14 @@
 //! unbroken run's (the summary's wall-clock fields excepted). Bad checkpoints (another scene,
 //! another format version, truncated) are refused and leave the folder as it was.
 
+mod common;
+use common::{bin, tmp};
+
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_granvdf"));
-    c.env_remove("GRANVDF_PAUSE_AT");
-    c
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("granvdf-kill-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 fn run_ok(c: &mut Command) {
     let out = c.output().expect("granvdf runs");

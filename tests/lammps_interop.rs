@@ -2,6 +2,9 @@
 //! run by `lmp`, read back by the same code as granvdf's own runs. `.ci/run` installs Debian's
 //! `lammps` when no binary is found; `LAMMPS_BIN` names another one.
 
+mod common;
+use common::tmp;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -25,13 +28,6 @@ fn lammps() -> PathBuf {
         }
     }
     panic!("no LAMMPS binary found (lmp, lmp_serial, lmp_stable, lmp_mpi): install it (apt-get install lammps, as .ci/run does) or set LAMMPS_BIN");
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("granvdf-lammps-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 fn run(cmd: &mut Command) -> String {
@@ -156,7 +152,7 @@ d = 1.0
 
 #[test]
 fn lammps_reproduces_granvdfs_restitution_and_duration_for_pair_wall_and_fixed_sphere_impacts() {
-    let dir = scratch("impacts");
+    let dir = tmp("impacts");
     let scene = dir.join("impacts.toml");
     std::fs::write(&scene, IMPACTS).unwrap();
     let lmp = impacts(&run_lammps(&dir, &scene));
@@ -226,7 +222,7 @@ fn series_tz(path: &Path) -> Vec<f64> {
 
 #[test]
 fn lammps_and_granvdf_agree_on_temperature_and_flatness_of_a_steady_bed_within_their_errors() {
-    let dir = scratch("bed");
+    let dir = tmp("bed");
     let scene = dir.join("bed.toml");
     std::fs::write(&scene, BED).unwrap();
     let dump = run_lammps(&dir, &scene);
@@ -316,7 +312,7 @@ fn lammps_and_granvdf_agree_on_temperature_and_flatness_of_a_steady_bed_within_t
 }
 
 fn export_error(scene: &str, name: &str) -> String {
-    let dir = scratch(name);
+    let dir = tmp(name);
     std::fs::write(dir.join("s.toml"), scene).unwrap();
     let o = Command::new(GRANVDF)
         .args(["export", "lammps"])
@@ -347,7 +343,7 @@ fn options_without_a_lammps_equivalent_are_refused_with_their_name() {
         "{e}"
     );
     // the reduced mass is what LAMMPS's mass_velocity uses: exported
-    let dir = scratch("reduced");
+    let dir = tmp("reduced");
     std::fs::write(
         dir.join("s.toml"),
         format!("{poly}[contact.all]\ndamping_mass = \"reduced\"\n"),
@@ -367,7 +363,7 @@ fn options_without_a_lammps_equivalent_are_refused_with_their_name() {
 
 #[test]
 fn a_one_minus_cos_drive_needs_no_pre_roll_and_a_sin_drive_a_quarter_period() {
-    let dir = scratch("forms");
+    let dir = tmp("forms");
     let deck = |form: &str| {
         let s = BED.replace(
             "frequency = 0.5",
@@ -396,7 +392,7 @@ fn a_one_minus_cos_drive_needs_no_pre_roll_and_a_sin_drive_a_quarter_period() {
 
 #[test]
 fn fixed_spheres_in_lammps_follow_granvdfs_sin_drive_of_the_box() {
-    let dir = scratch("drive");
+    let dir = tmp("drive");
     let scene = dir.join("bed.toml");
     std::fs::write(&scene, BED).unwrap();
     let out = dir.join("lammps");
@@ -449,7 +445,7 @@ fn fixed_spheres_in_lammps_follow_granvdfs_sin_drive_of_the_box() {
 
 #[test]
 fn bench_dem_lammps_times_both_engines_on_the_same_bed() {
-    let dir = scratch("bench");
+    let dir = tmp("bench");
     let mut cmd = Command::new(GRANVDF);
     cmd.args([
         "bench",

@@ -4,28 +4,11 @@
 //! one and two threads give the same numbers, and a folder that holds results is never
 //! overwritten.
 
+mod common;
+use common::{absent, granvdf, refused};
+
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn granvdf(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_granvdf"))
-        .args(args)
-        .output()
-        .expect("granvdf runs")
-}
-
-/// The message of a command that must fail.
-fn refused(out: std::process::Output) -> String {
-    assert!(!out.status.success(), "granvdf should have refused");
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("granvdf-lv-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
+use std::path::Path;
 
 fn summary(dir: &Path) -> Value {
     serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap()
@@ -57,7 +40,7 @@ fn run(out: &Path, threads: &str) -> std::process::Output {
 
 #[test]
 fn a_run_writes_every_measured_value_beside_its_exact_one() {
-    let out = tmp("run");
+    let out = absent("run");
     let r = run(&out, "2");
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let s = summary(&out);
@@ -159,7 +142,7 @@ fn a_run_writes_every_measured_value_beside_its_exact_one() {
 
 #[test]
 fn one_and_two_threads_give_the_same_summary() {
-    let (a, b) = (tmp("t1"), tmp("t2"));
+    let (a, b) = (absent("t1"), absent("t2"));
     assert!(run(&a, "1").status.success() && run(&b, "2").status.success());
     let (mut sa, mut sb) = (summary(&a), summary(&b));
     for s in [&mut sa, &mut sb] {
@@ -182,7 +165,7 @@ fn one_and_two_threads_give_the_same_summary() {
 
 #[test]
 fn the_study_writes_its_table_and_figure_and_fp_keeps_its_folder() {
-    let out = tmp("study");
+    let out = absent("study");
     let o = out.to_str().unwrap();
     let r = granvdf(&[
         "langevin",
@@ -205,7 +188,7 @@ fn the_study_writes_its_table_and_figure_and_fp_keeps_its_folder() {
         &std::fs::read(out.join("study.png")).unwrap()[..4],
         b"\x89PNG"
     );
-    let fp = tmp("fp");
+    let fp = absent("fp");
     let f = fp.to_str().unwrap();
     let args = [
         "fp", "steady", "--dim", "1", "--grid", "line", "--quiet", "--out", f,
@@ -220,7 +203,7 @@ fn the_study_writes_its_table_and_figure_and_fp_keeps_its_folder() {
 /// within 4 standard errors; a file of sizes is read as an empirical law; missing flags are named.
 #[test]
 fn kicks_replace_the_gaussian_noise() {
-    let out = tmp("kicks");
+    let out = absent("kicks");
     let o = out.to_str().unwrap();
     let args = [
         "langevin",
@@ -275,7 +258,7 @@ fn kicks_replace_the_gaussian_noise() {
     // an empirical law from a file of sizes, with a header line
     let sizes = out.with_extension("sizes.csv");
     std::fs::write(&sizes, "size\n0.5\n1.0\n1.5\n").unwrap();
-    let o2 = tmp("kicks-file");
+    let o2 = absent("kicks-file");
     let r = granvdf(&[
         "langevin",
         "run",
@@ -304,12 +287,12 @@ fn kicks_replace_the_gaussian_noise() {
         "--noise-law",
         "kicks",
         "--out",
-        tmp("kicks-bad").to_str().unwrap(),
+        absent("kicks-bad").to_str().unwrap(),
     ]));
     assert!(err.contains("--noise-law kicks needs --kick-rate"), "{err}");
     // Gaussian noise on top of the kicks: the mixed law is named, <|u|> = (2 d D + lambda <J^2>)
     // / (2 gamma) is met, and --kick-noise alone is refused by name
-    let o3 = tmp("kicks-noise");
+    let o3 = absent("kicks-noise");
     let r = granvdf(&[
         "langevin",
         "run",
@@ -355,7 +338,7 @@ fn kicks_replace_the_gaussian_noise() {
         "--kick-noise",
         "0.3",
         "--out",
-        tmp("kicks-noise-bad").to_str().unwrap(),
+        absent("kicks-noise-bad").to_str().unwrap(),
     ]));
     assert!(err.contains("--kick-noise need --noise-law kicks"), "{err}");
 }

@@ -3,23 +3,13 @@
 //! skipped, naming the process that holds it, and no file in the folder changes; a holder killed
 //! with SIGKILL leaves no lock behind.
 
+mod common;
+use common::{bin, tmp};
+
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
-
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_granvdf"));
-    c.env_remove("GRANVDF_PAUSE_AT");
-    c
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("granvdf-writer-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use std::process::{Child, Output, Stdio};
 
 fn run(args: &[&str]) -> Output {
     bin().args(args).output().expect("granvdf runs")

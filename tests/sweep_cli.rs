@@ -1,22 +1,8 @@
 //! End-to-end tests of `granvdf sweep`: a product of axes runs once per point, a second call skips
 //! finished runs, shards split the points, merge writes one table row per run, and plot draws it.
 
-use std::path::PathBuf;
-use std::process::Command;
-
-fn granvdf(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_granvdf"))
-        .args(args)
-        .output()
-        .expect("granvdf runs")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("granvdf-sweep-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+mod common;
+use common::{granvdf, tmp};
 
 const SWEEP: &str = r#"
 name = "tiny"

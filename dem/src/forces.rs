@@ -16,6 +16,7 @@ pub(crate) const PAR_MIN: usize = 512;
 
 /// Force on i and torques on i and j of one mobile pair; updates its spring.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)] // flat operands that inline into the hot loop
 pub(crate) fn pair_force(
     p: &ContactParams,
     bi: &Body,
@@ -106,6 +107,7 @@ pub(crate) struct ParticleCtx<'a> {
 }
 
 impl<'a> ParticleCtx<'a> {
+    #[allow(clippy::too_many_arguments)] // flat operands that inline into the hot loop
     pub fn new(
         cfg: &'a SystemConfig,
         zc: Real,
@@ -133,6 +135,7 @@ impl<'a> ParticleCtx<'a> {
 
 /// Force and torque of one contact of i with an immobile partner (wall or fixed sphere) moving at `vw`.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)] // flat operands that inline into the hot loop
 fn immobile_contact(
     p: &ContactParams,
     b: &Body,
@@ -195,6 +198,7 @@ fn pair_sums(c: &ParticleCtx, i: usize, f0: V3) -> (V3, V3) {
 /// Force and torque from the box walls at height `zb` in the box frame: overlaps first; the
 /// contact code runs only for touching walls or tangential springs still to clear.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)] // flat operands that inline into the hot loop
 fn wall_forces(
     c: &ParticleCtx,
     b: &Body,
@@ -249,6 +253,7 @@ fn wall_forces(
 /// Force and torque from the fixed spheres (scatterers, board) near sphere `i`, with their
 /// tangential springs kept in the sphere's slots; the third value counts contacts beyond the slots.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)] // flat operands that inline into the hot loop
 fn fixed_forces(
     c: &ParticleCtx,
     fl: &FixedList,

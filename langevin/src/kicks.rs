@@ -259,6 +259,7 @@ fn kick<const D: usize>(u: &mut [f64; D], k: &Kicks, t: &normal::Tables, rng: &m
 
 /// Advances one trajectory by dt (exactly without noise); `wait` is the time to its next kick.
 #[inline]
+#[allow(clippy::too_many_arguments)] // flat operands that inline into the hot loop
 fn advance<const D: usize>(
     u: &mut [f64; D],
     x: &mut [f64; D],

@@ -155,6 +155,7 @@ pub fn energy_from_force(f: impl Fn(f64) -> f64, r: f64, rc: f64) -> f64 {
 /// visited cell by cell in the fixed neighbour order, by index inside a cell. Returns the pair
 /// energy of `i` with them when `energy` (each pair counted once per partner), else 0.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)] // flat operands that inline into the hot loop
 fn gather_one<const D: usize, L: PairLaw>(
     cl: &CellList<D>,
     b: &BoxGeom,

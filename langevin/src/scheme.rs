@@ -370,7 +370,7 @@ impl Scheme for Strang {
 
     /// Starts with the factor the last step's [`Scheme::finish_carry`] left: the two
     /// half-shrinks between two steps cost one square root and one division together
-    /// ([`shrink_twice`]) where [`Scheme::step`] takes two of each and the moments a third root;
+    /// (`shrink_twice`) where [`Scheme::step`] takes two of each and the moments a third root;
     /// the results differ from [`Scheme::step`]'s in the last bits.
     #[inline(always)]
     fn advance_carry<const D: usize, P: Potential<D>>(

@@ -32,18 +32,9 @@ fn json(v: &impl serde::Serialize) -> PyResult<String> {
     serde_json::to_string(v).map_err(err)
 }
 
-/// Parses a choice the way the CLI does (its value names, case-insensitive).
-fn choice<T: clap::ValueEnum>(field: &str, s: &str) -> PyResult<T> {
-    T::from_str(s, true).map_err(|_| {
-        let names: Vec<String> = T::value_variants()
-            .iter()
-            .filter_map(|v| v.to_possible_value().map(|p| p.get_name().to_string()))
-            .collect();
-        err(format!(
-            "{field} = '{s}' is not one of: {}",
-            names.join(", ")
-        ))
-    })
+/// Parses a choice the way the CLI does (its value names).
+fn choice<T: std::str::FromStr<Err = String>>(field: &str, s: &str) -> PyResult<T> {
+    s.parse().map_err(|e: String| err(format!("{field} = {e}")))
 }
 
 fn arr<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
@@ -54,6 +45,7 @@ fn arr<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
 /// histograms, the VACF and MSD and, with `keep_final`, the final velocities (particles x dim).
 #[pyfunction]
 #[pyo3(signature = (dim, gamma, noise, dt, particles, steps, burn_in, scheme, seed, noise_law, threads, sample_every, hist_every, hist_bins, hist_range, corr_time, corr_lags, keep_final, kick_rate, kick_size, kick_sizes, kick_noise))]
+#[allow(clippy::too_many_arguments)] // the keyword arguments of the Python function
 fn langevin_run<'py>(
     py: Python<'py>,
     dim: usize,
@@ -289,6 +281,7 @@ fn fp_steady<'py>(
 /// A Fokker-Planck relaxation from a Gaussian: the summary (with the fitted decay rate) and the
 /// recorded moments.
 #[pyfunction]
+#[allow(clippy::too_many_arguments)] // the keyword arguments of the Python function
 fn fp_relax<'py>(
     py: Python<'py>,
     problem: ProblemArgs,
@@ -332,6 +325,7 @@ fn fp_relax<'py>(
 /// with resume=out).
 #[pyfunction]
 #[pyo3(signature = (scene, scene_text, out, resume, cycles, particles, seed, threads, force))]
+#[allow(clippy::too_many_arguments)] // the keyword arguments of the Python function
 fn dem_run(
     py: Python<'_>,
     scene: Option<String>,

@@ -3,10 +3,10 @@
 //! (SPEC section 5, issue 5): steady state by a direct or preconditioned solve, relaxation by
 //! implicit time stepping.
 //!
-//! - [`bernoulli`]: B(x) = x / (e^x - 1) without overflow or cancellation.
+//! - [`bernoulli`](mod@bernoulli): B(x) = x / (e^x - 1) without overflow or cancellation.
 //! - [`grid`]: the 1D line, the radial line (d = 1, 2, 3), the 2D square.
 //! - [`drift`]: Coulomb, smoothed and user drifts, and the edge drift the SG flux needs.
-//! - [`assemble`]: the generator K (V dP/dt = -K P).
+//! - [`assemble`](mod@assemble): the generator K (V dP/dt = -K P).
 //! - [`linalg`]: Thomas, ILU(0), BiCGSTAB.
 //! - [`mg`]: the multigrid V-cycle preconditioner on the square.
 //! - [`steady`]: K P = 0 with the null space pinned, normalised.

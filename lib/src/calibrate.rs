@@ -1,0 +1,792 @@
+//! `granvdf calibrate`: a fitted reading of the letter. Nelder-Mead (argmin) searches continuous
+//! scene parameters (wall friction, tangential damping, scatterer height and fraction, ...) for
+//! the smallest chi^2 of the DEM's flatness against the letter's Table 1 rows. Every evaluation
+//! runs the rows (times the seeds) in parallel as a sweep would, with the same seeds at every
+//! point (common random numbers, so the search sees a deterministic function); each one is
+//! appended to `evaluations.jsonl`, and a restarted search replays its log and its finished runs
+//! instead of running them again.
+
+use crate::output::{write_atomic, write_json};
+use crate::progress::Progress;
+use crate::reproduce::{Row, TABLE1};
+use crate::sweep::{run_points, spread, Point};
+use crate::Result;
+use argmin::core::{CostFunction, Executor, State};
+use argmin::solver::neldermead::NelderMead;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// A calibration file (TOML).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationFile {
+    /// Name (default output folder out/calibrate-NAME).
+    pub name: String,
+    /// Table 1 rows compared, by preset (e.g. "paper/steady-1000-6.5") or label; default the 12
+    /// steady rows at N = 1000 and 3000.
+    pub rows: Option<Vec<String>>,
+    /// Fraction of each row's N simulated (1 = the letter's sizes); the box keeps its area fraction.
+    #[serde(default = "one")]
+    pub particles_scale: f64,
+    /// Run length in drive cycles (the letter: 75).
+    #[serde(default = "cycles")]
+    pub cycles: f64,
+    /// Start of the statistics window, cycles (the letter: 25).
+    #[serde(default = "measure_from")]
+    pub measure_from_cycles: f64,
+    /// Seeds 1 to `seeds` per row; a row's K is their mean, its error their spread (or, for one
+    /// seed, the run's jackknife error).
+    #[serde(default = "one_u")]
+    pub seeds: u64,
+    /// The summary column compared with the letter's K (`flatness`, `flatness_scaled`,
+    /// `flatness_radial`, `flatness_strobe_mean`, ...).
+    #[serde(default = "flatness")]
+    pub flatness: String,
+    /// Relative error floor added in quadrature to each row's error: the letter gives K to three
+    /// digits and no error, so a row is not fitted more closely than this fraction of its K.
+    #[serde(default = "floor")]
+    pub error_floor: f64,
+    /// Pull^2 given at least to a row whose bed is not steady (the absorbing state) however
+    /// large its own error.
+    #[serde(default = "dead")]
+    pub unsteady_chi2: f64,
+    /// Nelder-Mead iterations at most (each takes one to n + 2 evaluations).
+    #[serde(default = "iters")]
+    pub max_iterations: u64,
+    /// Stop when the simplex's chi^2 values spread less than this (sample standard deviation).
+    #[serde(default = "tol")]
+    pub tolerance: f64,
+    /// Dotted keys set in every run (e.g. a starting reading).
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+    /// The parameters searched.
+    pub parameter: Vec<Parameter>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn one_u() -> u64 {
+    1
+}
+fn cycles() -> f64 {
+    75.0
+}
+fn measure_from() -> f64 {
+    25.0
+}
+fn flatness() -> String {
+    "flatness".into()
+}
+fn floor() -> f64 {
+    0.03
+}
+fn dead() -> f64 {
+    100.0
+}
+fn iters() -> u64 {
+    30
+}
+fn tol() -> f64 {
+    0.5
+}
+
+/// One searched parameter: a dotted scene key (and keys tied to it), its start, its range and the
+/// initial step of the simplex.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Parameter {
+    pub key: String,
+    #[serde(default)]
+    pub also: Vec<String>,
+    /// Short label (default: the key's last part).
+    pub label: Option<String>,
+    pub start: f64,
+    pub min: f64,
+    pub max: f64,
+    /// Initial simplex step (default a quarter of the range).
+    pub step: Option<f64>,
+}
+
+impl Parameter {
+    fn label(&self) -> String {
+        self.label
+            .clone()
+            .unwrap_or_else(|| self.key.rsplit('.').next().unwrap_or(&self.key).to_string())
+    }
+}
+
+/// One Table 1 row at one evaluation.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RowResult {
+    pub label: String,
+    pub preset: String,
+    pub particles: u64,
+    pub k_letter: f64,
+    /// Mean over the seeds of the chosen flatness.
+    pub k: f64,
+    /// Its error: the standard error from the spread over seeds (or one run's jackknife error).
+    pub k_err: f64,
+    pub error_from: String,
+    /// Seeds whose run was steady, of `seeds`.
+    pub steady: usize,
+    pub seeds: usize,
+    /// (K - K_letter) / sqrt(k_err^2 + (floor K_letter)^2).
+    pub pull: f64,
+    /// This row's term of chi^2 (pull^2, at least `unsteady_chi2` if a seed was not steady).
+    pub chi2: f64,
+}
+
+/// One evaluation of the objective.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Evaluation {
+    pub index: usize,
+    /// The parameters as run (clamped into their ranges).
+    pub x: Vec<f64>,
+    /// The point the search asked for (may lie outside the ranges).
+    pub asked: Vec<f64>,
+    /// Sum of the rows' chi^2, plus a penalty for leaving the ranges.
+    pub chi2: f64,
+    pub rows: Vec<RowResult>,
+    /// Wall-clock seconds of its runs (0 when replayed).
+    pub seconds: f64,
+}
+
+/// The outcome of a calibration.
+#[derive(Debug, Clone, Serialize)]
+pub struct CalibrationReport {
+    pub name: String,
+    pub parameters: Vec<Parameter>,
+    pub flatness: String,
+    pub particles_scale: f64,
+    pub seeds: u64,
+    pub best: Evaluation,
+    /// Rows minus parameters.
+    pub dof: i64,
+    pub chi2_per_dof: f64,
+    /// Rows of the best reading off by more than 2 errors.
+    pub missed: Vec<String>,
+    pub evaluations: usize,
+    pub iterations: u64,
+    pub termination: String,
+    /// Whether the best reading fits most rows (more than half within 2 errors).
+    pub fits_most_rows: bool,
+}
+
+/// Reads a calibration file (TOML); a mistake names the file.
+pub fn load(file: &Path) -> Result<CalibrationFile> {
+    let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
+    Ok(toml::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?)
+}
+
+/// The Table 1 rows a calibration compares (by preset or label).
+pub fn rows_of(f: &CalibrationFile) -> Result<Vec<&'static Row>> {
+    match &f.rows {
+        None => Ok(TABLE1
+            .iter()
+            .filter(|r| r.preset.starts_with("paper/steady-") && (r.n == 1000 || r.n == 3000))
+            .collect()),
+        Some(names) => names
+            .iter()
+            .map(|n| {
+                TABLE1
+                    .iter()
+                    .find(|r| r.preset == n || r.label == n)
+                    .ok_or_else(|| {
+                        let known: Vec<&str> = TABLE1.iter().map(|r| r.preset).collect();
+                        format!(
+                            "rows: `{n}` is not a Table 1 row; the rows are {}",
+                            known.join(", ")
+                        )
+                        .into()
+                    })
+            })
+            .collect(),
+    }
+}
+
+/// Refuses values out of range, by field name and range.
+pub fn check(f: &CalibrationFile) -> Result {
+    let bad = |field: &str, range: &str, v: String| -> Result {
+        Err(format!("{field} = {v} is out of range: must be {range}").into())
+    };
+    if !(f.particles_scale > 0.0 && f.particles_scale <= 1.0) {
+        bad(
+            "particles_scale",
+            "in (0, 1]",
+            f.particles_scale.to_string(),
+        )?;
+    }
+    if !(f.cycles > 0.0) {
+        bad("cycles", "> 0", f.cycles.to_string())?;
+    }
+    if !(f.measure_from_cycles >= 0.0 && f.measure_from_cycles < f.cycles) {
+        bad(
+            "measure_from_cycles",
+            ">= 0 and below cycles",
+            f.measure_from_cycles.to_string(),
+        )?;
+    }
+    if f.seeds == 0 {
+        bad("seeds", ">= 1", "0".into())?;
+    }
+    if !(f.error_floor >= 0.0) {
+        bad("error_floor", ">= 0", f.error_floor.to_string())?;
+    }
+    if f.parameter.is_empty() {
+        return Err("no [[parameter]]: give at least one parameter to search".into());
+    }
+    for (k, p) in f.parameter.iter().enumerate() {
+        let name = format!("parameter[{k}] ({})", p.key);
+        if !(p.min < p.max) {
+            return Err(format!("{name}: min = {} must be below max = {}", p.min, p.max).into());
+        }
+        if !(p.start >= p.min && p.start <= p.max) {
+            bad(
+                &format!("{name}.start"),
+                &format!("in [{}, {}]", p.min, p.max),
+                p.start.to_string(),
+            )?;
+        }
+        if let Some(s) = p.step {
+            if !(s > 0.0 && s <= p.max - p.min) {
+                bad(
+                    &format!("{name}.step"),
+                    &format!("in (0, {}]", p.max - p.min),
+                    s.to_string(),
+                )?;
+            }
+        }
+    }
+    if !crate::sweep::COLUMNS.contains(&f.flatness.as_str()) {
+        return Err(format!(
+            "flatness = `{}` is not a summary column; use flatness, flatness_scaled, flatness_radial, flatness_strobe_mean, flatness_moving or flatness_last5",
+            f.flatness
+        )
+        .into());
+    }
+    rows_of(f)?;
+    Ok(())
+}
+
+/// The folder label of a parameter vector (4 decimals each).
+fn label_of(params: &[Parameter], x: &[f64]) -> String {
+    params
+        .iter()
+        .zip(x)
+        .map(|(p, v)| format!("{}={v:.4}", p.label()))
+        .collect::<Vec<_>>()
+        .join("_")
+}
+
+/// The runs of one evaluation: every row times every seed, largest beds first.
+pub fn points_at(f: &CalibrationFile, x: &[f64]) -> Result<Vec<Point>> {
+    let mut pts = Vec::new();
+    for r in rows_of(f)? {
+        let n = ((r.n as f64 * f.particles_scale).round() as i64).max(1);
+        for seed in 1..=f.seeds {
+            let mut set: Vec<(String, toml::Value)> =
+                f.set.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+            set.push(("particles.count".into(), toml::Value::Integer(n)));
+            set.push(("run.cycles".into(), toml::Value::Float(f.cycles)));
+            set.push((
+                "run.measure_from_cycles".into(),
+                toml::Value::Float(f.measure_from_cycles),
+            ));
+            set.push(("seed".into(), toml::Value::Integer(seed as i64)));
+            for (p, v) in f.parameter.iter().zip(x) {
+                for k in std::iter::once(&p.key).chain(&p.also) {
+                    set.push((k.clone(), toml::Value::Float(*v)));
+                }
+            }
+            pts.push((
+                n,
+                Point {
+                    name: format!("{}_seed={seed}", r.preset.trim_start_matches("paper/")),
+                    entry: r.preset.to_string(),
+                    base: r.preset.to_string(),
+                    set,
+                },
+            ));
+        }
+    }
+    pts.sort_by_key(|(n, _)| std::cmp::Reverse(*n));
+    Ok(pts.into_iter().map(|(_, p)| p).collect())
+}
+
+/// Reads one evaluation's rows from its finished runs and scores them.
+fn score(f: &CalibrationFile, dir: &Path) -> Result<Vec<RowResult>> {
+    let mut out = Vec::new();
+    for r in rows_of(f)? {
+        let mut ks = Vec::new();
+        let mut errs = Vec::new();
+        let mut steady = 0;
+        let mut particles = 0;
+        for seed in 1..=f.seeds {
+            let p = dir
+                .join(format!(
+                    "{}_seed={seed}",
+                    r.preset.trim_start_matches("paper/")
+                ))
+                .join("summary.json");
+            let s: serde_json::Value = serde_json::from_slice(
+                &std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display()))?,
+            )?;
+            let k = s[&f.flatness].as_f64().unwrap_or(f64::NAN);
+            ks.push(k);
+            errs.push(
+                s[format!("{}_err", f.flatness)]
+                    .as_f64()
+                    .unwrap_or(f64::NAN),
+            );
+            steady += usize::from(s["steady"].as_bool() == Some(true));
+            particles = s["particles"].as_u64().unwrap_or(0);
+        }
+        let (k, _, sem) = spread(&ks);
+        let (k_err, from) = match sem {
+            Some(e) => (e, "seeds"),
+            None => (errs[0], "jackknife"),
+        };
+        let sigma = (k_err.powi(2) + (f.error_floor * r.k_letter).powi(2)).sqrt();
+        let pull = (k - r.k_letter) / sigma;
+        let mut chi2 = if pull.is_finite() {
+            pull * pull
+        } else {
+            f.unsteady_chi2
+        };
+        if steady < ks.len() {
+            chi2 = chi2.max(f.unsteady_chi2);
+        }
+        out.push(RowResult {
+            label: r.label.to_string(),
+            preset: r.preset.to_string(),
+            particles,
+            k_letter: r.k_letter,
+            k,
+            k_err,
+            error_from: from.to_string(),
+            steady,
+            seeds: ks.len(),
+            pull,
+            chi2,
+        });
+    }
+    Ok(out)
+}
+
+/// What is told about the search as it goes (the CLI prints it).
+pub type OnEvaluation<'a> = dyn FnMut(&Evaluation, bool) + Send + 'a;
+
+struct Objective<'a> {
+    f: &'a CalibrationFile,
+    rel: PathBuf,
+    dir: PathBuf,
+    jobs: usize,
+    /// Counts the runs of each evaluation.
+    progress: &'a dyn Progress,
+    log: Mutex<Log<'a>>,
+}
+
+struct Log<'a> {
+    done: Vec<Evaluation>,
+    /// Index of the next evaluation (replayed ones count).
+    next: usize,
+    on_eval: Box<OnEvaluation<'a>>,
+}
+
+impl CostFunction for Objective<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, asked: &Vec<f64>) -> std::result::Result<f64, argmin::core::Error> {
+        let params = &self.f.parameter;
+        let x: Vec<f64> = params
+            .iter()
+            .zip(asked)
+            .map(|(p, v)| v.clamp(p.min, p.max))
+            .collect();
+        // leaving the box costs the squared distance in steps, on top of the boundary's chi^2
+        let penalty: f64 = params
+            .iter()
+            .zip(asked.iter().zip(&x))
+            .map(|(p, (a, c))| {
+                let step = p.step.unwrap_or((p.max - p.min) / 4.0);
+                100.0 * ((a - c) / step).powi(2)
+            })
+            .sum();
+        let label = label_of(params, &x);
+        let replay = {
+            let log = self.log.lock().unwrap();
+            log.done
+                .iter()
+                .find(|e| label_of(params, &e.x) == label)
+                .cloned()
+        };
+        let (rows, seconds, replayed) = match replay {
+            Some(e) => (e.rows, 0.0, true),
+            None => {
+                let t0 = std::time::Instant::now();
+                let dir = self.dir.join("runs").join(&label);
+                let pts =
+                    points_at(self.f, &x).map_err(|e| argmin::core::Error::msg(e.to_string()))?;
+                let refs: Vec<&Point> = pts.iter().collect();
+                run_points(&refs, &self.rel, &dir, self.jobs, self.progress)
+                    .and_then(|done| done.all_finished())
+                    .map_err(|e| argmin::core::Error::msg(e.to_string()))?;
+                let rows =
+                    score(self.f, &dir).map_err(|e| argmin::core::Error::msg(e.to_string()))?;
+                (rows, t0.elapsed().as_secs_f64(), false)
+            }
+        };
+        let chi2 = rows.iter().map(|r| r.chi2).sum::<f64>() + penalty;
+        let mut log = self.log.lock().unwrap();
+        let e = Evaluation {
+            index: log.next,
+            x,
+            asked: asked.clone(),
+            chi2,
+            rows,
+            seconds,
+        };
+        log.next += 1;
+        if !replayed {
+            append_line(&self.dir.join("evaluations.jsonl"), &e)
+                .map_err(|err| argmin::core::Error::msg(err.to_string()))?;
+            log.done.push(e.clone());
+        }
+        (log.on_eval)(&e, replayed);
+        Ok(chi2)
+    }
+}
+
+/// Appends one JSON line and syncs it (a line cut by a kill is skipped when the log is read).
+fn append_line(p: &Path, e: &Evaluation) -> Result {
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(p)?;
+    let mut line = serde_json::to_string(e)?;
+    line.push('\n');
+    f.write_all(line.as_bytes())?;
+    f.sync_all()?;
+    Ok(())
+}
+
+/// The evaluations of an earlier search in `dir` (whole lines only).
+pub fn read_log(dir: &Path) -> Vec<Evaluation> {
+    std::fs::read_to_string(dir.join("evaluations.jsonl"))
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect()
+}
+
+/// The starting simplex: the start and one step along each parameter (inward at a bound).
+fn simplex(params: &[Parameter]) -> Vec<Vec<f64>> {
+    let x0: Vec<f64> = params.iter().map(|p| p.start).collect();
+    let mut s = vec![x0.clone()];
+    for (i, p) in params.iter().enumerate() {
+        let step = p.step.unwrap_or((p.max - p.min) / 4.0);
+        let mut x = x0.clone();
+        x[i] = if p.start + step <= p.max {
+            p.start + step
+        } else {
+            p.start - step
+        };
+        s.push(x);
+    }
+    s
+}
+
+/// Runs the search in `dir` (resuming from its log), `jobs` DEM runs at a time.
+pub fn calibrate(
+    f: &CalibrationFile,
+    rel: &Path,
+    dir: &Path,
+    jobs: usize,
+    on_eval: Box<OnEvaluation<'_>>,
+    progress: &dyn Progress,
+) -> Result<CalibrationReport> {
+    check(f)?;
+    // every scene of the first evaluation is built and checked before anything runs
+    for p in points_at(f, &simplex(&f.parameter)[0])? {
+        let b = crate::sweep::scene_of(&p, rel)?
+            .build()
+            .map_err(|e| format!("run `{}`: {e}", p.name))?;
+        granvdf_dem::System::new(b.config, &b.spheres, &b.fixed)
+            .map_err(|e| format!("run `{}`: {e}", p.name))?;
+    }
+    // a folder holds one calibration: its file is kept there and compared on a restart
+    let text = toml::to_string(f)?;
+    // one search per folder: a second `calibrate` on the same log is refused here
+    let _lock = crate::output::claim_dir(dir)?;
+    let kept = dir.join("calibration.toml");
+    if let Ok(old) = std::fs::read_to_string(&kept) {
+        if old != text {
+            return Err(format!(
+                "{}: this folder holds another calibration (its file differs); remove the folder or use another --out",
+                kept.display()
+            )
+            .into());
+        }
+    }
+    write_atomic(&kept, text.as_bytes())?;
+    let obj = Objective {
+        f,
+        rel: rel.to_path_buf(),
+        dir: dir.to_path_buf(),
+        jobs,
+        progress,
+        log: Mutex::new(Log {
+            done: read_log(dir),
+            next: 0,
+            on_eval,
+        }),
+    };
+    let solver = NelderMead::new(simplex(&f.parameter))
+        .with_sd_tolerance(f.tolerance)
+        .map_err(|e| e.to_string())?;
+    let res = Executor::new(obj, solver)
+        .configure(|s| s.max_iters(f.max_iterations))
+        .run()
+        .map_err(|e| e.to_string())?;
+    let iterations = res.state().get_iter();
+    let termination = res.state().get_termination_status().to_string();
+    let obj = res
+        .problem
+        .problem
+        .ok_or("calibrate: the search lost its problem")?;
+    let log = obj.log.into_inner().unwrap();
+    let evaluations = log.next;
+    let best = log
+        .done
+        .iter()
+        .min_by(|a, b| a.chi2.total_cmp(&b.chi2))
+        .cloned()
+        .ok_or("calibrate: no evaluation")?;
+    let dof = best.rows.len() as i64 - f.parameter.len() as i64;
+    let missed: Vec<String> = best
+        .rows
+        .iter()
+        .filter(|r| !(r.pull.abs() <= 2.0) || r.steady < r.seeds)
+        .map(|r| format!("{} ({:+.1} errors)", r.label, r.pull))
+        .collect();
+    let fits_most_rows = 2 * missed.len() < best.rows.len();
+    let report = CalibrationReport {
+        name: f.name.clone(),
+        parameters: f.parameter.clone(),
+        flatness: f.flatness.clone(),
+        particles_scale: f.particles_scale,
+        seeds: f.seeds,
+        chi2_per_dof: best.chi2 / dof.max(1) as f64,
+        dof,
+        missed,
+        evaluations,
+        iterations,
+        termination,
+        fits_most_rows,
+        best,
+    };
+    write_json(
+        &dir.join("calibration.json"),
+        &serde_json::to_value(&report)?,
+    )?;
+    write_atomic(&dir.join("calibration.md"), markdown(&report).as_bytes())?;
+    Ok(report)
+}
+
+/// The report of a calibration as Markdown: the best reading, its rows, what it misses.
+pub fn markdown(r: &CalibrationReport) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(s, "# Calibration `{}`\n", r.name);
+    let _ = writeln!(
+        s,
+        "Nelder-Mead over {} parameters: {} evaluations in {} iterations ({}); `{}` against the letter's K; N at {} of the letter's; {} seed(s) per row.\n",
+        r.parameters.len(),
+        r.evaluations,
+        r.iterations,
+        r.termination,
+        r.flatness,
+        r.particles_scale,
+        r.seeds
+    );
+    let _ = writeln!(s, "Best reading (evaluation {}):\n", r.best.index);
+    for (p, v) in r.parameters.iter().zip(&r.best.x) {
+        let _ = writeln!(
+            s,
+            "- `{}` = {v:.4}{}",
+            p.key,
+            if p.also.is_empty() {
+                String::new()
+            } else {
+                format!(" (also {})", p.also.join(", "))
+            }
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nchi^2 = {:.1} over {} rows, {} dof: chi^2/dof = {:.2}. Rows off by more than 2 errors or not steady: {}.\n",
+        r.best.chi2,
+        r.best.rows.len(),
+        r.dof,
+        r.chi2_per_dof,
+        if r.missed.is_empty() { "none".to_string() } else { r.missed.join("; ") }
+    );
+    let _ = writeln!(
+        s,
+        "| row | N run | letter K | K | error | from | steady | pull |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    for row in &r.best.rows {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {} | {}/{} | {:+.1} |",
+            row.label,
+            row.particles,
+            row.k_letter,
+            row.k,
+            row.k_err,
+            row.error_from,
+            row.steady,
+            row.seeds,
+            row.pull
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn file(extra: &str) -> CalibrationFile {
+        toml::from_str(&format!(
+            "name = \"t\"\n{extra}\n[[parameter]]\nkey = \"contact.bottom.mu\"\nalso = [\"contact.top.mu\"]\nlabel = \"mu_w\"\nstart = 0.3\nmin = 0.0\nmax = 1.0\nstep = 0.2\n"
+        ))
+        .unwrap()
+    }
+
+    /// The default rows are the 12 steady rows at N = 1000 and 3000; an unknown row is refused
+    /// with the rows there are; bad values name their field and range.
+    #[test]
+    fn rows_and_ranges_are_checked() {
+        let f = file("");
+        let rows = rows_of(&f).unwrap();
+        assert_eq!(rows.len(), 12);
+        assert!(rows.iter().all(|r| r.n == 1000 || r.n == 3000));
+        let e = check(&file("rows = [\"paper/steady-1000-7\"]"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`paper/steady-1000-7` is not a Table 1 row"),
+            "{e}"
+        );
+        assert!(e.contains("paper/steady-1000-6.5"), "{e}");
+        let e = check(&file("particles_scale = 1.5"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("particles_scale = 1.5 is out of range: must be in (0, 1]"),
+            "{e}"
+        );
+        let e = check(&file("flatness = \"kurtosis\""))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("flatness = `kurtosis` is not a summary column"),
+            "{e}"
+        );
+        let mut g = file("");
+        g.parameter[0].start = 2.0;
+        let e = check(&g).unwrap_err().to_string();
+        assert!(
+            e.contains("parameter[0] (contact.bottom.mu).start = 2 is out of range"),
+            "{e}"
+        );
+    }
+
+    /// A row's K is the mean over its seeds with the spread's standard error; its pull uses the
+    /// error floor, and a row with an unsteady seed costs at least `unsteady_chi2`.
+    #[test]
+    fn rows_are_scored_from_their_summaries() {
+        let f = file("rows = [\"paper/steady-1000-40\", \"paper/steady-1000-6.5\"]\nseeds = 2\nerror_floor = 0.0");
+        let dir = std::env::temp_dir().join(format!("granvdf-cal-score-{}", std::process::id()));
+        let put = |name: &str, k: f64, steady: bool| {
+            let d = dir.join(name);
+            std::fs::create_dir_all(&d).unwrap();
+            let s = serde_json::json!({"flatness": k, "flatness_err": 0.1, "steady": steady, "particles": 1000});
+            std::fs::write(d.join("summary.json"), s.to_string()).unwrap();
+        };
+        put("steady-1000-40_seed=1", 5.5, true);
+        put("steady-1000-40_seed=2", 5.7, true);
+        put("steady-1000-6.5_seed=1", 8.0, true);
+        put("steady-1000-6.5_seed=2", 8.0, false);
+        let rows = score(&f, &dir).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        let r = &rows[0];
+        assert!(
+            (r.k - 5.6).abs() < 1e-12 && (r.k_err - 0.1).abs() < 1e-12,
+            "{r:?}"
+        );
+        assert!((r.pull - (5.6 - 5.67) / 0.1).abs() < 1e-9, "{r:?}");
+        assert!((r.chi2 - r.pull * r.pull).abs() < 1e-9);
+        assert_eq!((rows[1].steady, rows[1].chi2), (1, 100.0));
+    }
+
+    /// A tiny search runs, logs every evaluation, and a restart replays the log without running
+    /// anything again (same evaluations, same best).
+    #[test]
+    fn a_restarted_search_replays_its_log() {
+        let mut f = file("rows = [\"paper/steady-1000-40\"]\nparticles_scale = 0.012\ncycles = 1.0\nmeasure_from_cycles = 0.5\nmax_iterations = 2");
+        f.tolerance = 0.0;
+        let dir = std::env::temp_dir().join(format!("granvdf-cal-replay-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut fresh = 0;
+        let a = calibrate(
+            &f,
+            Path::new("."),
+            &dir,
+            1,
+            Box::new(|_, replayed| fresh += usize::from(!replayed)),
+            &crate::progress::Quiet,
+        )
+        .unwrap();
+        assert!(a.evaluations >= 3, "{a:?}");
+        assert_eq!(read_log(&dir).len(), fresh);
+        let mut rerun = 0;
+        let b = calibrate(
+            &f,
+            Path::new("."),
+            &dir,
+            1,
+            Box::new(|_, replayed| rerun += usize::from(!replayed)),
+            &crate::progress::Quiet,
+        )
+        .unwrap();
+        assert_eq!(rerun, 0);
+        assert_eq!(
+            (a.best.x.clone(), a.best.chi2),
+            (b.best.x.clone(), b.best.chi2)
+        );
+        assert_eq!(a.evaluations, b.evaluations);
+        assert_eq!(a.best.rows[0].particles, 12);
+        // another calibration in the same folder is refused
+        f.seeds = 2;
+        let e = calibrate(
+            &f,
+            Path::new("."),
+            &dir,
+            1,
+            Box::new(|_, _| {}),
+            &crate::progress::Quiet,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("holds another calibration"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

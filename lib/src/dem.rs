@@ -1,0 +1,591 @@
+//! DEM runs as library calls: load a scene (preset or file), apply the usual overrides, run or
+//! resume it in a folder with its measurements, streamed outputs and checkpoints, and get a typed
+//! [`RunSummary`] back (also written to summary.json). Nothing here prints: the caller is told the
+//! plan, the progress and each stage through callbacks.
+
+use crate::analysis::stream::EnergyCsv;
+use crate::analysis::structure::{StructureConfig, StructureObserver};
+use crate::analysis::{nan_null, Measure, MeasureConfig, MeasureReport};
+use crate::interop::dump::LammpsDump;
+use crate::output::{claim_dir, write_atomic, write_json, FolderLock};
+use crate::Result;
+use granvdf_dem::presets;
+use granvdf_dem::run::{CheckpointPlan, Observer, Runner, Stage};
+use granvdf_dem::scene::{Built, Scene};
+use granvdf_dem::System;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// Loads a scene from a preset name or a TOML file.
+pub fn load_scene(what: &str) -> Result<Scene> {
+    if let Some(s) = presets::preset(what) {
+        return Ok(s);
+    }
+    if what.starts_with("paper/") || what.starts_with("lowfriction/") {
+        return Err(format!(
+            "unknown preset `{what}`; the presets are:\n  {}",
+            presets::names().join("\n  ")
+        )
+        .into());
+    }
+    let text = std::fs::read_to_string(what).map_err(|e| {
+        format!(
+            "{what}: {e} (give a scene file or a preset: {})",
+            presets::names().join(", ")
+        )
+    })?;
+    Ok(Scene::from_toml(&text).map_err(|e| format!("{what}: {e}"))?)
+}
+
+/// Where a run goes: a new run of a scene into a folder that holds none, or the continuation of
+/// the run in a folder (its own scene.toml and checkpoint).
+#[derive(Clone, Debug)]
+pub enum RunTarget {
+    New { scene: Box<Scene>, out: PathBuf },
+    Resume(PathBuf),
+}
+
+/// A run ready to start: its folder and scene, whether it starts from step 0, whether that
+/// is a restart of a folder stopped before its first checkpoint, and the folder's lock when the
+/// folder exists (hold it until the run ends; a new folder is locked when the run creates it).
+#[derive(Clone, Debug)]
+pub struct OpenRun {
+    pub dir: PathBuf,
+    pub scene: Scene,
+    pub fresh: bool,
+    pub restarted: bool,
+    pub lock: Option<FolderLock>,
+}
+
+/// The default output folder of a scene given by name: out/NAME with / as -.
+pub fn default_out(scene: &str) -> PathBuf {
+    PathBuf::from("out").join(scene.trim_end_matches(".toml").replace('/', "-"))
+}
+
+/// Resolves a run target; refuses a folder that another process writes (a resume of a running
+/// run, a new run into it), a new run into a folder that holds one (nothing is overwritten)
+/// unless `force` (the caller then replaces it with [`crate::output::replace_existing`] once the
+/// scene is checked), and a resume of a folder that is not a run.
+pub fn open_run(t: RunTarget, force: bool) -> Result<OpenRun> {
+    match t {
+        RunTarget::Resume(d) => {
+            let path = d.join("scene.toml");
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| format!("{}: {e} (is it a granvdf run folder?)", path.display()))?;
+            let lock = FolderLock::acquire(&d)?;
+            // read again under the lock: the scene a writer may have just rewritten
+            let text = std::fs::read_to_string(&path).unwrap_or(text);
+            let scene = Scene::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+            // stopped before its first checkpoint (during set-up): nothing was recorded, start over
+            let has_checkpoint = d.join("checkpoint.bin").exists();
+            Ok(OpenRun {
+                dir: d,
+                scene,
+                fresh: !has_checkpoint,
+                restarted: !has_checkpoint,
+                lock: Some(lock),
+            })
+        }
+        RunTarget::New { scene, out } => {
+            let lock = out
+                .is_dir()
+                .then(|| FolderLock::acquire(&out))
+                .transpose()?;
+            if !force && (out.join("checkpoint.bin").exists() || out.join("summary.json").exists())
+            {
+                return Err(format!("{} already holds a run; continue it with --resume {0}, choose another --out, or --force to replace it (nothing was overwritten)", out.display()).into());
+            }
+            Ok(OpenRun {
+                dir: out,
+                scene: *scene,
+                fresh: true,
+                restarted: false,
+                lock,
+            })
+        }
+    }
+}
+
+/// Most worker threads `--threads` accepts.
+pub const MAX_THREADS: usize = 1024;
+
+/// A rayon pool of `threads` workers (default: every core) and its size; refuses 0 and absurd
+/// counts, so callers check it before they write anything.
+pub fn thread_pool(threads: Option<usize>) -> Result<(usize, rayon::ThreadPool)> {
+    let n = threads.unwrap_or_else(cores);
+    if !(1..=MAX_THREADS).contains(&n) {
+        return Err(format!("--threads = {n} is out of range: must be in [1, {MAX_THREADS}] (omit it to use every core)").into());
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .map_err(|e| format!("thread pool: {e}"))?;
+    Ok((n, pool))
+}
+
+/// Runs `f` on a rayon pool of `threads` workers (default: every core), the caller being one of
+/// them, so a one-thread run has no hand-over between threads. Returns the thread count too.
+pub fn with_threads<T: Send>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> T + Send,
+) -> Result<(usize, T)> {
+    let (n, pool) = thread_pool(threads)?;
+    Ok((n, pool.install(f)))
+}
+
+/// The machine's core count.
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// Applies the command-line overrides `--particles`, `--cycles` and `--seed` to a scene.
+pub fn apply_overrides(
+    scene: &mut Scene,
+    particles: Option<usize>,
+    cycles: Option<f64>,
+    seed: Option<u64>,
+) -> Result {
+    if let Some(n) = particles {
+        let p = scene
+            .particles
+            .as_mut()
+            .ok_or("--particles needs a scene with a [particles] table")?;
+        if n == 0 {
+            return Err("--particles must be at least 1".into());
+        }
+        p.count = n;
+    }
+    if let Some(c) = cycles {
+        if !(c > 0.0) {
+            return Err(format!("--cycles = {c} must be > 0").into());
+        }
+        scene.set_cycles(c);
+    }
+    if let Some(s) = seed {
+        scene.seed = Some(s);
+    }
+    Ok(())
+}
+
+/// The measurement settings of a built scene.
+pub fn measure_config(b: &Built) -> MeasureConfig {
+    let d = b.config.container.drive;
+    let moving = d.amplitude > 0.0 && d.frequency > 0.0;
+    MeasureConfig {
+        t_measure: b.t_measure,
+        t_end: b.t_end,
+        block: if moving { d.period() } else { 2.0 },
+        frequency: d.frequency,
+        phase: d.phase,
+        phase_bins: b.phase_bins,
+        stop_time: d.stop_time,
+        vz_range: (5.0 * d.amplitude * std::f64::consts::TAU * d.frequency).max(10.0),
+    }
+}
+
+/// The structure settings of a scene's box: the defaults of [`StructureConfig::for_box`], the
+/// centres kept a mean radius from the side walls.
+pub fn structure_config(b: &Built) -> StructureConfig {
+    let c = &b.config.container;
+    let mut cfg = StructureConfig::for_box(c.lx, c.ly);
+    let dmean = b.spheres.iter().map(|p| p.d).sum::<f64>() / b.spheres.len().max(1) as f64;
+    cfg.wall_gap = 0.5 * dmean;
+    cfg
+}
+
+/// The kinetic energies and temperature at the end of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FinalEnergies {
+    /// Sum of m v^2 / 2 (m g d).
+    pub translational: f64,
+    /// Sum of I w^2 / 2 (m g d).
+    pub rotational: f64,
+    /// Horizontal temperature m <v_x^2> at the last step (m g d).
+    #[serde(with = "nan_null")]
+    pub temperature_h: f64,
+}
+
+/// What `granvdf dem run` writes to summary.json: the run, its cost, and its measurements
+/// (flattened into the same object). Written and read by this struct only.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    pub scene: String,
+    pub seed: u64,
+    /// Steps taken in all (from the start) and in this call.
+    pub steps: u64,
+    pub steps_this_run: u64,
+    /// The step this call resumed from (None: a fresh run).
+    pub resumed_from_step: Option<u64>,
+    /// Time reached (sqrt(d/g)) and the time step.
+    pub simulated_time: f64,
+    pub dt: f64,
+    /// "ab2" or "verlet".
+    pub scheme: String,
+    /// Wall time of this call and its rates.
+    pub wall_seconds: f64,
+    #[serde(with = "nan_null")]
+    pub steps_per_second: f64,
+    #[serde(with = "nan_null")]
+    pub particle_steps_per_second: f64,
+    pub particles: usize,
+    /// Psi = sum of pi d^2/4 over the moving spheres / (Lx Ly): Table 1's area fraction, whether
+    /// the scene gave it or a box.
+    pub area_fraction: f64,
+    pub fixed_spheres: usize,
+    pub scatterers: usize,
+    pub scatterer_fraction: f64,
+    /// Lx, Ly and the board height (None: open top), in d.
+    #[serde(rename = "box")]
+    pub box_size: (f64, f64, Option<f64>),
+    /// Gamma = A (2 pi f)^2 / g (null without gravity).
+    #[serde(with = "nan_null")]
+    pub drive_gamma: f64,
+    pub threads: usize,
+    pub cores: usize,
+    pub integrates_rotation: bool,
+    pub neighbor_rebuilds: u64,
+    pub fixed_slot_overflows: u64,
+    #[serde(rename = "final")]
+    pub final_energies: FinalEnergies,
+    #[serde(flatten)]
+    pub measure: MeasureReport,
+    /// The spatial structure's headline numbers over the window (with
+    /// `output.structure_interval`; structure.json has the rest).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub structure: Option<StructureSummary>,
+}
+
+/// The structure's numbers in summary.json: those the letter's claims are judged by.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StructureSummary {
+    pub frames: u64,
+    /// Variance of the cell counts over the Poisson value (1: uniform and independent).
+    #[serde(with = "nan_null")]
+    pub density_variance_ratio: f64,
+    /// |mean velocity| and the rms of the cells' mean velocity, over the thermal speed.
+    #[serde(with = "nan_null")]
+    pub mean_flow_over_thermal: f64,
+    #[serde(with = "nan_null")]
+    pub cell_flow_rms_over_thermal: f64,
+    #[serde(with = "nan_null")]
+    pub largest_cluster_fraction: f64,
+    /// Where <v.v>(r)/<v^2> falls below 1/e (d; null: beyond r_max).
+    pub velocity_correlation_length: Option<f64>,
+    /// Width of the layer at the side walls where the density departs from its mean (d).
+    #[serde(with = "nan_null")]
+    pub wall_layer_width: f64,
+    /// S(k) at the box's smallest k (1: independent positions).
+    #[serde(with = "nan_null")]
+    pub s_k_min: f64,
+}
+
+impl StructureSummary {
+    pub fn of(r: &crate::analysis::structure::StructureReport) -> StructureSummary {
+        StructureSummary {
+            frames: r.frames,
+            density_variance_ratio: r.density_variance_ratio,
+            mean_flow_over_thermal: r.mean_flow_over_thermal,
+            cell_flow_rms_over_thermal: r.cell_flow_rms_over_thermal,
+            largest_cluster_fraction: r.largest_cluster_fraction,
+            velocity_correlation_length: r.velocity_correlation_length,
+            wall_layer_width: r.wall_layer_width,
+            s_k_min: r.s_k_min,
+        }
+    }
+}
+
+impl RunSummary {
+    /// Reads DIR/summary.json.
+    pub fn read(dir: &Path) -> Result<RunSummary> {
+        let p = dir.join("summary.json");
+        let bytes = std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+        Ok(serde_json::from_slice(&bytes).map_err(|e| format!("{}: {e}", p.display()))?)
+    }
+}
+
+/// A callback told the name of each stage of a run: `checkpoint-written`, `checkpoint-done`,
+/// `finished-K` (observer K wrote its closing output) and `outputs-written` (every file but
+/// summary.json written).
+pub type StageHook = Box<dyn FnMut(&str) + Send>;
+
+/// What a run will do, told to the caller before the first step.
+pub struct RunPlan<'a> {
+    pub built: &'a Built,
+    pub particles: usize,
+    pub start_step: u64,
+    pub until: u64,
+}
+
+/// How to run: worker threads (default every core), the last step (default the scene's end),
+/// and a stage hook.
+#[derive(Default)]
+pub struct RunOptions {
+    pub threads: Option<usize>,
+    pub steps: Option<u64>,
+    pub on_stage: Option<StageHook>,
+    /// Set to stop the run with a checkpoint of the current step ([`granvdf_dem::DemError::Interrupted`]).
+    pub stop: Option<&'static AtomicBool>,
+}
+
+fn stage_name(s: Stage) -> String {
+    match s {
+        Stage::CheckpointWritten => "checkpoint-written".into(),
+        Stage::CheckpointDone => "checkpoint-done".into(),
+        Stage::Finished(k) => format!("finished-{k}"),
+    }
+}
+
+/// The observers of a run, in a fixed order (the checkpoint relies on it). Nothing is written
+/// here: the streamed files are created, or cut back to the checkpoint on a resume, at their first
+/// flush.
+struct Observers {
+    energy: EnergyCsv,
+    dump: LammpsDump,
+    measure: Measure,
+    /// With `output.structure_interval` only.
+    structure: Option<StructureObserver>,
+}
+
+impl Observers {
+    fn new(dir: &Path, b: &Built, fresh: bool) -> Result<Observers> {
+        let steps = |t: f64| ((t / b.config.dt).round() as u64).max(1);
+        let dump_every = b.dump_interval.map_or(u64::MAX, steps);
+        let (e, d, se) = (
+            dir.join("energy.csv"),
+            dir.join(crate::interop::dump::DUMP_FILE),
+            dir.join("series.csv"),
+        );
+        if !fresh {
+            for p in [&e, &d, &se] {
+                if !p.exists() {
+                    return Err(
+                        format!("{} is missing: cannot resume this run", p.display()).into(),
+                    );
+                }
+            }
+        }
+        Ok(Observers {
+            energy: EnergyCsv::new(&e, steps(b.energy_interval))?,
+            dump: LammpsDump::new(&d, dump_every)?,
+            measure: Measure::new(measure_config(b), steps(b.sample_interval), dir)?,
+            structure: b
+                .structure_interval
+                .map(|t| StructureObserver::new(structure_config(b), &measure_config(b), steps(t)))
+                .transpose()?,
+        })
+    }
+
+    fn all(&mut self) -> Vec<&mut dyn Observer> {
+        let mut v: Vec<&mut dyn Observer> =
+            vec![&mut self.energy, &mut self.dump, &mut self.measure];
+        if let Some(s) = self.structure.as_mut() {
+            v.push(s);
+        }
+        v
+    }
+}
+
+/// FNV-1a of the settings the observers are made with (not the run length, which a resume may
+/// extend).
+fn plan_tag(b: &Built) -> u64 {
+    let m = measure_config(b);
+    let text = format!(
+        "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}{}",
+        b.sample_interval,
+        b.energy_interval,
+        b.dump_interval,
+        b.checkpoint_interval,
+        b.phase_bins,
+        b.t_measure,
+        m.block,
+        b.seed,
+        // absent from the tags of runs without it, so that their checkpoints stay valid
+        b.structure_interval
+            .map_or(String::new(), |t| format!("|structure {t:?}"))
+    );
+    granvdf_dem::checkpoint::fnv1a(text.as_bytes())
+}
+
+/// Runs (or resumes, `fresh` false) `scene` in `dir`; returns the summary, also written to
+/// dir/summary.json. Every input is checked before the first byte is written, and the folder is
+/// locked for the run (refused if another process writes it; see [`crate::output::FolderLock`]). `on_plan` is told
+/// the plan before the first step, `progress` the step count and the horizontal temperature
+/// about every 1000 steps.
+pub fn run_scene(
+    dir: &Path,
+    scene: &Scene,
+    fresh: bool,
+    mut opts: RunOptions,
+    on_plan: &mut dyn FnMut(&RunPlan),
+    progress: &mut (dyn FnMut(u64, f64) + Send),
+) -> Result<RunSummary> {
+    let (threads, pool) = thread_pool(opts.threads)?;
+    let built = scene.build()?;
+    let mut sys = System::new(built.config, &built.spheres, &built.fixed)?;
+    let until = opts
+        .steps
+        .unwrap_or_else(|| (built.t_end / built.config.dt).round() as u64);
+    if fresh && opts.steps == Some(0) {
+        return Err("--steps must be at least 1".into());
+    }
+    let mut hook = opts.on_stage.take();
+    // a resume reads the folder under its lock; a fresh run locks it once the scene is checked
+    let resume_lock = (!fresh).then(|| FolderLock::acquire(dir)).transpose()?;
+    let mut obs = Observers::new(dir, &built, fresh)?;
+    let plan = CheckpointPlan {
+        every: ((built.checkpoint_interval / built.config.dt).round() as u64).max(1),
+        path: dir.join("checkpoint.bin"),
+    };
+    let mut runner = Runner::new(obs.all(), Some(plan));
+    runner.stop = opts.stop;
+    runner.plan_tag = plan_tag(&built);
+    if !fresh {
+        runner.resume(&mut sys)?;
+    }
+    let start_step = sys.steps();
+    if until < start_step {
+        return Err(format!(
+            "the run is already at step {start_step}, past the requested end {until}"
+        )
+        .into());
+    }
+    let _lock = match resume_lock {
+        Some(l) => l,
+        None => claim_dir(dir)?,
+    };
+    if fresh {
+        // a fresh run in a used folder: nothing of an earlier run may stay behind
+        for f in ["checkpoint.bin", "summary.json", "phase.csv"] {
+            let _ = std::fs::remove_file(dir.join(f));
+        }
+    }
+    // the scene as run (on a resume, with the new run length if one was given)
+    let mut text = format!(
+        "# granvdf scene `{}`, as run (resolved with overrides)\n",
+        built.name
+    );
+    text.push_str(&scene.to_toml());
+    write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
+    if let Some(h) = hook.as_mut() {
+        let h: &mut (dyn FnMut(&str) + Send) = h.as_mut();
+        runner.on_stage = Some(Box::new(move |s: Stage| h(&stage_name(s))));
+    }
+    on_plan(&RunPlan {
+        built: &built,
+        particles: sys.len(),
+        start_step,
+        until,
+    });
+    let t0 = Instant::now();
+    pool.install(|| runner.run(&mut sys, until, 1000, progress))?;
+    drop(runner);
+    let wall = t0.elapsed().as_secs_f64();
+    let done = sys.steps() - start_step;
+    let e = sys.energies();
+    let c = &built.config.container;
+    let measure = obs
+        .measure
+        .report()
+        .cloned()
+        .ok_or("the measurement observer gave no report")?;
+    let mut summary = RunSummary {
+        scene: built.name.clone(),
+        seed: built.seed,
+        steps: sys.steps(),
+        steps_this_run: done,
+        resumed_from_step: (!fresh).then_some(start_step),
+        simulated_time: sys.time(),
+        dt: built.config.dt,
+        scheme: built.config.scheme.name().to_string(),
+        wall_seconds: wall,
+        steps_per_second: done as f64 / wall,
+        particle_steps_per_second: done as f64 * sys.len() as f64 / wall,
+        particles: sys.len(),
+        area_fraction: granvdf_dem::bed::disc_area(
+            &(0..sys.len())
+                .map(|i| 2.0 * sys.radius(i))
+                .collect::<Vec<_>>(),
+        ) / (c.lx * c.ly),
+        fixed_spheres: built.fixed.len(),
+        scatterers: built.scatterer_count,
+        scatterer_fraction: built.scatterer_fraction,
+        box_size: (c.lx, c.ly, c.height),
+        drive_gamma: c.drive.gamma(built.config.gravity),
+        threads,
+        cores: cores(),
+        integrates_rotation: sys.integrates_rotation(),
+        neighbor_rebuilds: sys.counters().neighbor_rebuilds,
+        fixed_slot_overflows: sys.counters().fixed_slot_overflows,
+        final_energies: FinalEnergies {
+            translational: e.translational,
+            rotational: e.rotational,
+            temperature_h: e.temperature_h,
+        },
+        measure,
+        structure: None,
+    };
+    if let Some((rep, series)) = obs.structure.as_ref().and_then(|s| s.result()) {
+        if let Some(rep) = rep {
+            crate::plot::runs::write_structure(rep, dir)?;
+            summary.structure = Some(StructureSummary::of(rep));
+        }
+        crate::plot::runs::write_structure_series(series, dir)?;
+    }
+    if let Some(h) = hook.as_mut() {
+        h("outputs-written");
+    }
+    write_json(&dir.join("summary.json"), &serde_json::to_value(&summary)?)?;
+    Ok(summary)
+}
+
+/// What `granvdf bench dem` prints: the speed of a scene stepped from rest, one line.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DemBench {
+    pub bench: String,
+    pub scene: String,
+    pub particles: usize,
+    pub fixed_spheres: usize,
+    pub steps: u64,
+    pub threads: usize,
+    pub cores: usize,
+    pub wall_seconds: f64,
+    pub steps_per_second: f64,
+    pub particle_steps_per_second: f64,
+    pub neighbor_rebuilds: u64,
+    pub spatial_sort: bool,
+}
+
+/// Times `steps` steps of `scene` from rest on `threads` workers (default: every core), with or
+/// without the spatial sort of the spheres in memory; no observer, no output.
+pub fn bench(
+    scene: &Scene,
+    steps: u64,
+    threads: Option<usize>,
+    spatial_sort: bool,
+) -> Result<DemBench> {
+    let mut built = scene.build()?;
+    built.config.spatial_sort = spatial_sort;
+    let mut sys = System::new(built.config, &built.spheres, &built.fixed)?;
+    let (threads, secs) = with_threads(threads, || {
+        let t0 = Instant::now();
+        sys.run(steps);
+        t0.elapsed().as_secs_f64()
+    })?;
+    let sps = steps as f64 / secs;
+    Ok(DemBench {
+        bench: "dem".into(),
+        scene: built.name,
+        particles: sys.len(),
+        fixed_spheres: built.fixed.len(),
+        steps,
+        threads,
+        cores: cores(),
+        wall_seconds: secs,
+        steps_per_second: sps,
+        particle_steps_per_second: sps * sys.len() as f64,
+        neighbor_rebuilds: sys.counters().neighbor_rebuilds,
+        spatial_sort,
+    })
+}

@@ -1,0 +1,578 @@
+//! The figures of the letter and of the model checks, as PNG files (plotters, bitmap backend, the
+//! embedded DejaVu font of [`crate::plot`]): the scaled VDF against the Gaussian, the 2D
+//! Coulomb-Langevin x-marginal and the Laplace density (Figs. 2, 3), D against T with the fits and
+//! the Langevin prediction (Fig. 4), time series (K per cycle, T(t)), and simulated densities
+//! against exact ones.
+//!
+//! Every function takes plain data and writes one PNG of the stated size (atomically: a temporary
+//! file, then a rename); errors are typed ([`FigureError`]) and nothing prints.
+// Library API for `granvdf reproduce`; the `fit` command uses only part of it.
+
+use crate::fit::{langevin_spatial_diffusion, power_model, sqrt_model, Point};
+use plotters::prelude::*;
+use std::path::Path;
+
+/// Default sizes in pixels (width, height).
+pub const VDF_SIZE: (u32, u32) = (900, 650);
+/// Two panels side by side.
+pub const DIFFUSION_SIZE: (u32, u32) = (1500, 640);
+pub const TIMESERIES_SIZE: (u32, u32) = (900, 520);
+pub const DENSITY_SIZE: (u32, u32) = (900, 650);
+
+/// A labelled series of (x, y) points.
+pub type Series = (String, Vec<(f64, f64)>);
+
+/// A labelled series of (t, y, y_err) points.
+pub type ErrSeries = (String, Vec<(f64, f64, f64)>);
+
+/// Errors while drawing a figure.
+#[derive(Debug, thiserror::Error)]
+pub enum FigureError {
+    #[error("{0}: nothing to draw (every series is empty or has no finite point); pass some data")]
+    Empty(String),
+    #[error("{path}: the figure must be at least 200 x 150 pixels, got {w} x {h}")]
+    TooSmall { path: String, w: u32, h: u32 },
+    #[error("drawing {path}: {message}")]
+    Draw { path: String, message: String },
+}
+
+/// The standard normal density exp(-c^2/2)/sqrt(2 pi): the Gaussian VDF in scaled units c = v/sqrt(T/m).
+pub fn gaussian_scaled(c: f64) -> f64 {
+    (-0.5 * c * c).exp() / (2.0 * std::f64::consts::PI).sqrt()
+}
+
+/// The Laplace density of unit variance, exp(-sqrt(2) |c|) / sqrt(2) (flatness 6).
+pub fn laplace_scaled(c: f64) -> f64 {
+    (-(2f64.sqrt()) * c.abs()).exp() / 2f64.sqrt()
+}
+
+mod panel;
+use panel::*;
+
+/// Which reference densities [`fig_vdf`] draws over the data.
+#[derive(Clone, Copy, Debug)]
+pub struct VdfOverlays {
+    /// The Gaussian exp(-c^2/2)/sqrt(2 pi).
+    pub gaussian: bool,
+    /// The Coulomb-Langevin 2D x-marginal (3/pi) |c| K_1(sqrt(3) |c|), handed in by the caller
+    /// ([`crate::fit::k1_marginal_scaled`] in [`VdfOverlays::letter`]).
+    pub k1: Option<fn(f64) -> f64>,
+    /// The unit-variance Laplace density (what a 1D exponential would give).
+    pub laplace: bool,
+}
+
+impl VdfOverlays {
+    /// The letter's figures: the Gaussian and the model's K_1 marginal.
+    pub fn letter() -> Self {
+        Self {
+            gaussian: true,
+            k1: Some(crate::fit::k1_marginal_scaled),
+            laplace: false,
+        }
+    }
+}
+
+/// The scaled horizontal VDF (letter's Figs. 2, 3): each series is (label, [(c, density)]) with
+/// c = v_x / sqrt(T/m) and the density of c (integral 1), on a log-y axis, with the chosen
+/// reference densities. Size in pixels; [`VDF_SIZE`] is the default.
+pub fn fig_vdf(
+    path: &Path,
+    title: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+    overlays: &VdfOverlays,
+    size: (u32, u32),
+) -> Result<(), FigureError> {
+    let data = || {
+        series
+            .iter()
+            .flat_map(|s| s.1.iter().copied())
+            .filter(|p| p.0.is_finite() && p.1 > 0.0 && p.1.is_finite())
+    };
+    let cmax = data().map(|p| p.0.abs()).fold(0.0, f64::max);
+    let (ylo, yhi) = auto_range(data().map(|p| p.1), true)
+        .ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
+    let x_range = (-cmax.max(1.0) * 1.05, cmax.max(1.0) * 1.05);
+    let y_range = (ylo, yhi.max(0.5) * 3.0);
+    let mut layers: Vec<Layer> = series
+        .iter()
+        .enumerate()
+        .map(|(i, (name, pts))| Layer::markers(name, i, plain(pts)))
+        .collect();
+    let grid = |f: fn(f64) -> f64| sample(f, x_range.0, x_range.1, 600, false);
+    if overlays.gaussian {
+        layers.push(Layer::curve(
+            "Gaussian",
+            Style::Line,
+            GREY,
+            grid(gaussian_scaled),
+        ));
+    }
+    if let Some(k1) = overlays.k1 {
+        layers.push(Layer::curve(
+            "Langevin 2D: (3/π)|c| K₁(√3 |c|)",
+            Style::Line,
+            RGBColor(200, 30, 30),
+            grid(k1),
+        ));
+    }
+    if overlays.laplace {
+        layers.push(Layer::curve(
+            "Laplace: e^(-√2|c|)/√2",
+            Style::Dashed,
+            RGBColor(90, 90, 200),
+            grid(laplace_scaled),
+        ));
+    }
+    let p = Panel {
+        title: title.into(),
+        x_label: "c = v_x / √(T/m)".into(),
+        y_label: "probability density of c".into(),
+        log_x: false,
+        log_y: true,
+        x_range,
+        y_range,
+        legend: SeriesLabelPosition::UpperRight,
+        layers,
+    };
+    render(path, size, &[p])
+}
+
+/// The curves [`fig_diffusion`] draws over the points (parameters as fitted; None to omit).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DiffusionCurves {
+    /// D = a sqrt(T) + b: [a, b].
+    pub sqrt_fit: Option<[f64; 2]>,
+    /// D = a T^b + c: [a, b, c].
+    pub power_fit: Option<[f64; 3]>,
+    /// The letter's D = 0.0735 T^0.452 - 0.0078 and D = 0.0744 sqrt(T) - 0.0054, dashed.
+    pub letter: bool,
+    /// gamma (g) of the Langevin spatial D_x = 10.5 (T/3m)^(3/2) / gamma drawn in panel (b)
+    /// (also at the letter's 0.129 if `letter`).
+    pub langevin_gamma: Option<f64>,
+    /// Mass m of the Langevin relation (1 in the SPEC's units).
+    pub mass: f64,
+}
+
+/// "+ 0.0012" or "- 0.0012".
+fn signed(v: f64) -> String {
+    format!("{} {:.4}", if v < 0.0 { '-' } else { '+' }, v.abs())
+}
+
+fn diffusion_layers(points: &[Point], log: bool) -> Vec<Layer> {
+    let mut groups: Vec<&str> = Vec::new();
+    for p in points {
+        if !groups.contains(&p.group.as_str()) {
+            groups.push(&p.group);
+        }
+    }
+    groups
+        .iter()
+        .enumerate()
+        .map(|(i, g)| {
+            let name = if g.is_empty() {
+                "DEM".into()
+            } else {
+                format!("DEM {g}")
+            };
+            Layer::markers(
+                &name,
+                i,
+                points
+                    .iter()
+                    .filter(|p| p.group == *g && (!log || p.d > 0.0))
+                    .map(|p| [p.t, p.d, p.t_err, p.d_err])
+                    .collect(),
+            )
+        })
+        .collect()
+}
+
+/// D against T with error bars per group (letter's Fig. 4): panel (a) linear axes with the fits
+/// and the letter's curves; panel (b) log-log with the Langevin model's own spatial diffusion at
+/// the fitted gamma. T in m g d, D in d^(1/2) g^(3/2). [`DIFFUSION_SIZE`] is the default size.
+pub fn fig_diffusion(
+    path: &Path,
+    points: &[Point],
+    curves: &DiffusionCurves,
+    size: (u32, u32),
+) -> Result<(), FigureError> {
+    let empty = || FigureError::Empty(path.display().to_string());
+    let ok: Vec<Point> = points
+        .iter()
+        .filter(|p| p.t.is_finite() && p.d.is_finite() && p.t > 0.0)
+        .cloned()
+        .collect();
+    let tmax = ok
+        .iter()
+        .map(|p| p.t + p.t_err.max(0.0))
+        .fold(0.0, f64::max);
+    if ok.is_empty() {
+        return Err(empty());
+    }
+    let x_range = (0.0, tmax * 1.08);
+    let (d0, d1) = auto_range(
+        ok.iter()
+            .flat_map(|p| [p.d - p.d_err.max(0.0), p.d + p.d_err.max(0.0)]),
+        false,
+    )
+    .ok_or_else(empty)?;
+    let y_range = (d0.min(0.0), d1 + 0.15 * (d1 - d0.min(0.0)));
+    let lin = |f: &dyn Fn(f64) -> f64| sample(f, 0.0, x_range.1, 400, false);
+    let mut a = diffusion_layers(&ok, false);
+    if let Some(q) = curves.sqrt_fit {
+        a.push(Layer::curve(
+            &format!("fit: {:.4} √T {}", q[0], signed(q[1])),
+            Style::Line,
+            RGBColor(0, 0, 0),
+            lin(&|t| sqrt_model(&q, t)),
+        ));
+    }
+    if let Some(q) = curves.power_fit {
+        a.push(Layer::curve(
+            &format!("fit: {:.4} T^{:.3} {}", q[0], q[1], signed(q[2])),
+            Style::Line,
+            colour(4),
+            lin(&|t| power_model(&q, t)),
+        ));
+    }
+    if curves.letter {
+        let (pw, sq) = ([0.0735, 0.452, -0.0078], [0.0744, -0.0054]);
+        a.push(Layer::curve(
+            "letter: 0.0735 T^0.452 - 0.0078",
+            Style::Dashed,
+            colour(3),
+            lin(&|t| power_model(&pw, t)),
+        ));
+        a.push(Layer::curve(
+            "letter: 0.0744 √T - 0.0054",
+            Style::Dashed,
+            GREY,
+            lin(&|t| sqrt_model(&sq, t)),
+        ));
+    }
+    let pa = Panel {
+        title: "(a) D against T".into(),
+        x_label: "T  (m g d)".into(),
+        y_label: "D  (d^1/2 g^3/2)".into(),
+        log_x: false,
+        log_y: false,
+        x_range,
+        y_range,
+        legend: SeriesLabelPosition::UpperLeft,
+        layers: a,
+    };
+    let pb = diffusion_log_panel(&ok, curves, path)?;
+    render(path, size, &[pa, pb])
+}
+
+/// Panel (b) of [`fig_diffusion`]: log-log, data, the sqrt fit and the Langevin D_x(T).
+fn diffusion_log_panel(
+    ok: &[Point],
+    curves: &DiffusionCurves,
+    path: &Path,
+) -> Result<Panel, FigureError> {
+    let (t0, t1) = auto_range(ok.iter().map(|p| p.t), true)
+        .ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
+    let logc = |f: &dyn Fn(f64) -> f64| sample(f, t0, t1, 200, true);
+    let mut b = diffusion_layers(ok, true);
+    let mut ys: Vec<f64> = ok.iter().map(|p| p.d).collect();
+    let m = if curves.mass > 0.0 { curves.mass } else { 1.0 };
+    let mut gammas: Vec<(String, f64, Style)> = Vec::new();
+    if let Some(g) = curves.langevin_gamma {
+        gammas.push((format!("Langevin D_x, γ = {g:.3} g (fit)"), g, Style::Line));
+    }
+    if curves.letter {
+        gammas.push((
+            "Langevin D_x, γ = 0.129 g (letter)".into(),
+            0.129,
+            Style::Dashed,
+        ));
+    }
+    if let Some(q) = curves.sqrt_fit {
+        b.push(Layer::curve(
+            "fit: a √T + b",
+            Style::Line,
+            RGBColor(0, 0, 0),
+            logc(&|t| sqrt_model(&q, t)),
+        ));
+    }
+    for (k, (name, g, st)) in gammas.into_iter().enumerate() {
+        let c = logc(&|t| langevin_spatial_diffusion(t, g, m));
+        ys.extend(c.iter().map(|p| p.1));
+        b.push(Layer::curve(
+            &name,
+            st,
+            [RGBColor(200, 30, 30), RGBColor(230, 120, 120)][k],
+            c,
+        ));
+    }
+    let (y0, y1) = auto_range(ys.into_iter(), true)
+        .ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
+    Ok(Panel {
+        title: "(b) measured D and the Langevin model's spatial D_x".into(),
+        x_label: "T  (m g d)".into(),
+        y_label: "D  (d^1/2 g^3/2)".into(),
+        log_x: true,
+        log_y: true,
+        x_range: (t0, t1),
+        y_range: (y0, y1 * 8.0),
+        legend: SeriesLabelPosition::UpperLeft,
+        layers: b,
+    })
+}
+
+/// Series with error bars against a time or a parameter (K per cycle, T(t), K against a sweep
+/// option): each series is (label, [(x, y, y_err)]), markers joined by light lines, with optional
+/// dashed horizontal references (label, y), e.g. K = 3 (Gaussian) and 6 (Laplace). Linear x; y
+/// linear or logarithmic (`log_y`: points and error bar ends that are not positive are left
+/// out). [`TIMESERIES_SIZE`] is the default size.
+#[allow(clippy::too_many_arguments)]
+pub fn fig_timeseries(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[ErrSeries],
+    hlines: &[(String, f64)],
+    log_y: bool,
+    size: (u32, u32),
+) -> Result<(), FigureError> {
+    let empty = || FigureError::Empty(path.display().to_string());
+    let all = || {
+        series
+            .iter()
+            .flat_map(|s| s.1.iter().copied())
+            .filter(|p| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0))
+    };
+    let x_range = auto_range(all().map(|p| p.0), false).ok_or_else(empty)?;
+    let ys = all()
+        .flat_map(|p| [p.1 - p.2.max(0.0), p.1 + p.2.max(0.0)])
+        .chain(hlines.iter().map(|h| h.1));
+    let (y0, y1) = auto_range(ys, log_y).ok_or_else(empty)?;
+    // Room above the data for the legend.
+    let y_range = if log_y {
+        (y0, y1 * 3.0)
+    } else {
+        (y0, y1 + 0.3 * (y1 - y0))
+    };
+    let mut layers: Vec<Layer> = Vec::new();
+    for (i, (name, pts)) in series.iter().enumerate() {
+        let q: Vec<[f64; 4]> = pts
+            .iter()
+            .filter(|p| !log_y || p.1 > 0.0)
+            .map(|&(t, y, e)| [t, y, 0.0, e.max(0.0)])
+            .collect();
+        layers.extend(Layer::joined(name, i, q, lighten(colour(i))));
+    }
+    for (k, (name, y)) in hlines.iter().enumerate() {
+        layers.push(Layer::curve(
+            name,
+            Style::Dashed,
+            [GREY, RGBColor(150, 150, 150)][k % 2],
+            [(x_range.0, *y), (x_range.1, *y)],
+        ));
+    }
+    let p = Panel {
+        title: title.into(),
+        x_label: x_label.into(),
+        y_label: y_label.into(),
+        log_x: false,
+        log_y,
+        x_range,
+        y_range,
+        legend: SeriesLabelPosition::UpperRight,
+        layers,
+    };
+    render(path, size, &[p])
+}
+
+/// Simulated densities (histograms of a Langevin ensemble, Fokker-Planck solutions), each
+/// (label, [(u, density)]) as markers, against exact densities (label, [(u, density)]) as lines, on
+/// a log-y axis (log-x too if `log_x`). The y range follows the simulated data. Use
+/// [`exact_curve`] to tabulate P_st. [`DENSITY_SIZE`] is the default size.
+#[allow(clippy::too_many_arguments)]
+pub fn fig_density_vs_exact(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    samples: &[(String, Vec<(f64, f64)>)],
+    exact: &[(String, Vec<(f64, f64)>)],
+    log_x: bool,
+    size: (u32, u32),
+) -> Result<(), FigureError> {
+    let empty = || FigureError::Empty(path.display().to_string());
+    let data = || {
+        samples
+            .iter()
+            .flat_map(|s| s.1.iter().copied())
+            .filter(|p| p.1 > 0.0 && p.1.is_finite() && (!log_x || p.0 > 0.0))
+    };
+    let x_range = auto_range(data().map(|p| p.0), log_x).ok_or_else(empty)?;
+    let (y0, y1) = auto_range(data().map(|p| p.1), true).ok_or_else(empty)?;
+    let ex_max = exact
+        .iter()
+        .flat_map(|s| s.1.iter())
+        .filter(|p| p.0 >= x_range.0 && p.0 <= x_range.1)
+        .map(|p| p.1)
+        .fold(0.0, f64::max);
+    let y_range = (y0, y1.max(ex_max) * 4.0);
+    let mut layers: Vec<Layer> = samples
+        .iter()
+        .enumerate()
+        .map(|(i, (name, pts))| Layer::markers(name, i, plain(pts)))
+        .collect();
+    for (k, (name, pts)) in exact.iter().enumerate() {
+        let st = if k == 0 { Style::Line } else { Style::Dashed };
+        layers.push(Layer::curve(
+            name,
+            st,
+            [RGBColor(0, 0, 0), RGBColor(200, 30, 30), GREY][k % 3],
+            pts.iter().copied(),
+        ));
+    }
+    let p = Panel {
+        title: title.into(),
+        x_label: x_label.into(),
+        y_label: y_label.into(),
+        log_x,
+        log_y: true,
+        x_range,
+        y_range,
+        legend: SeriesLabelPosition::UpperRight,
+        layers,
+    };
+    render(path, size, &[p])
+}
+
+/// One panel of [`fig_loglog_panels`]: curves drawn as lines with markers, references as dashed
+/// lines, each (label, [(x, y)]).
+pub struct LogLogPanel {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub curves: Vec<(String, Vec<(f64, f64)>)>,
+    pub references: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+/// Panels side by side on log-log axes (error and cost against the step size, say), each
+/// `panel_size` pixels; points that are not positive are left out.
+pub fn fig_loglog_panels(
+    path: &Path,
+    panels: &[LogLogPanel],
+    panel_size: (u32, u32),
+) -> Result<(), FigureError> {
+    let positive: Vec<Vec<(f64, f64)>> = panels
+        .iter()
+        .map(|lp| {
+            let pts = lp
+                .curves
+                .iter()
+                .chain(&lp.references)
+                .flat_map(|c| c.1.iter().copied());
+            pts.filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite())
+                .collect()
+        })
+        .collect();
+    // A panel with no finite positive point (no scheme reached a target, say) is drawn empty,
+    // on the x range of the others, with a note in its title; only all panels empty is an error.
+    let shared_x = auto_range(positive.iter().flatten().map(|p| p.0), true)
+        .ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
+    let mut out = Vec::new();
+    for (lp, pts) in panels.iter().zip(&positive) {
+        let x_range = auto_range(pts.iter().map(|p| p.0), true).unwrap_or(shared_x);
+        let y_range = auto_range(pts.iter().map(|p| p.1), true).unwrap_or((1.0, 10.0));
+        let title = if pts.is_empty() {
+            format!("{} (no finite point)", lp.title)
+        } else {
+            lp.title.clone()
+        };
+        let mut layers = Vec::new();
+        for (i, (name, pts)) in lp.curves.iter().enumerate() {
+            layers.extend(Layer::joined(name, i, plain(pts), colour(i)));
+        }
+        for (name, pts) in &lp.references {
+            layers.push(Layer::curve(name, Style::Dashed, GREY, pts.iter().copied()));
+        }
+        out.push(Panel {
+            title,
+            x_label: lp.x_label.clone(),
+            y_label: lp.y_label.clone(),
+            log_x: true,
+            log_y: true,
+            x_range,
+            y_range,
+            legend: SeriesLabelPosition::UpperLeft,
+            layers,
+        });
+    }
+    render(path, (panel_size.0 * out.len() as u32, panel_size.1), &out)
+}
+
+/// Tabulates `f` at `n` + 1 points on [lo, hi] (geometric spacing if `log`), e.g. P_st for
+/// [`fig_density_vs_exact`].
+pub fn exact_curve(
+    f: impl Fn(f64) -> f64,
+    lo: f64,
+    hi: f64,
+    n: usize,
+    log: bool,
+) -> Vec<(f64, f64)> {
+    sample(f, lo, hi, n.max(1), log)
+}
+
+#[cfg(test)]
+mod tests;
+
+/// Density maps side by side (letter's free cooling: clusters grow): each map is (label, cells
+/// per side, cell density / mean, x fastest), on one colour scale from 0 (white) to 3 x the mean
+/// (black), the mean in mid grey-blue.
+pub fn fig_density_maps(
+    path: &Path,
+    title: &str,
+    maps: &[(String, usize, Vec<f64>)],
+) -> Result<(), FigureError> {
+    if maps.is_empty() || maps.iter().any(|m| m.1 == 0 || m.2.len() != m.1 * m.1) {
+        return Err(FigureError::Empty(path.display().to_string()));
+    }
+    let size = (300 * maps.len() as u32 + 40, 380);
+    let colour = |d: f64| {
+        let t = (d / 3.0).clamp(0.0, 1.0);
+        // white -> steel blue -> near black
+        let (r, g, b) = if t < 0.5 {
+            let u = t / 0.5;
+            (
+                255.0 - u * (255.0 - 70.0),
+                255.0 - u * (255.0 - 110.0),
+                255.0 - u * (255.0 - 170.0),
+            )
+        } else {
+            let u = (t - 0.5) / 0.5;
+            (70.0 - u * 60.0, 110.0 - u * 100.0, 170.0 - u * 140.0)
+        };
+        RGBColor(r as u8, g as u8, b as u8)
+    };
+    panel::render_with(path, size, |root| {
+        let root = root.titled(title, ("sans-serif", 18))?;
+        let areas = root.split_evenly((1, maps.len()));
+        for (a, (label, m, d)) in areas.iter().zip(maps) {
+            let mut c = ChartBuilder::on(a)
+                .caption(label, ("sans-serif", 15))
+                .margin(12)
+                .x_label_area_size(22)
+                .y_label_area_size(28)
+                .build_cartesian_2d(0.0..*m as f64, 0.0..*m as f64)?;
+            c.configure_mesh()
+                .disable_mesh()
+                .x_labels(3)
+                .y_labels(3)
+                .label_style(("sans-serif", 12))
+                .draw()?;
+            c.draw_series((0..m * m).map(|k| {
+                let (i, j) = ((k % m) as f64, (k / m) as f64);
+                Rectangle::new([(i, j), (i + 1.0, j + 1.0)], colour(d[k]).filled())
+            }))?;
+        }
+        Ok(())
+    })
+}

@@ -1,0 +1,457 @@
+//! Quick-look figures of run folders (granvdf runs, analyses of LAMMPS dumps) and their
+//! comparison: `granvdf plot DIR [DIR ...]`.
+
+use super::figures::{self, ErrSeries, LogLogPanel, Series, VdfOverlays};
+use crate::analysis::MeasureReport;
+use crate::interop::csv::read_columns;
+use crate::output::{claim_dir, write_atomic};
+use crate::Result;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The scaled VDF of a run for a figure: the logarithmic bins narrower than `W` (near c = 0) are
+/// pooled into linear bins of width `W`, the wider tail bins kept; bins with few counts left out.
+pub fn vdf_series(dir: &Path, label: &str) -> Result<Series> {
+    const W: f64 = 0.2;
+    let c = read_columns(
+        &dir.join("vdf_h.csv"),
+        &["c_lo", "c_hi", "density", "count"],
+    )?;
+    let n = (0..c[0].len())
+        .find(|&k| c[3][k] > 0.0)
+        .map_or(1.0, |k| c[3][k] / (c[2][k] * (c[1][k] - c[0][k])));
+    // narrow bins merged into bins of W: (count, width covered, width-weighted centre), so a
+    // merged bin at the edge of the narrow ones is divided by the width it really covers
+    let mut lin: std::collections::BTreeMap<i64, (f64, f64, f64)> =
+        std::collections::BTreeMap::new();
+    let mut pts = Vec::new();
+    for k in 0..c[0].len() {
+        let (lo, hi, count) = (c[0][k], c[1][k], c[3][k]);
+        if hi - lo < W {
+            let e = lin.entry((0.5 * (lo + hi) / W).floor() as i64).or_default();
+            e.0 += count;
+            e.1 += hi - lo;
+            e.2 += 0.5 * (lo + hi) * (hi - lo);
+        } else if count >= 5.0 && lo.abs().min(hi.abs()) <= 12.0 {
+            pts.push((0.5 * (lo + hi), count / (n * (hi - lo))));
+        }
+    }
+    pts.extend(
+        lin.values()
+            .filter(|e| e.0 >= 5.0 && e.1 > 0.0)
+            .map(|&(c, w, cw)| (cw / w, c / (n * w))),
+    );
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok((label.to_string(), pts))
+}
+
+/// One measured quantity of every folder, with its difference from the first folder's in
+/// combined standard errors (NaN where an error is unknown).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CompareRow {
+    pub key: String,
+    pub values: Vec<f64>,
+    pub errors: Vec<f64>,
+    /// (x_i - x_0) / sqrt(e_i^2 + e_0^2); the first entry 0.
+    pub z_to_first: Vec<f64>,
+}
+
+/// What `granvdf plot` made.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlotReport {
+    pub folders: Vec<String>,
+    pub labels: Vec<String>,
+    pub figures: Vec<String>,
+    pub rows: Vec<CompareRow>,
+}
+
+impl PlotReport {
+    /// The comparison as a Markdown table.
+    pub fn table(&self) -> String {
+        let mut s = format!("| quantity | {} |\n|---|", self.labels.join(" | "));
+        s.push_str(&"---|".repeat(self.labels.len()));
+        s.push('\n');
+        for r in &self.rows {
+            let _ = write!(s, "| {} |", r.key);
+            for k in 0..r.values.len() {
+                let z = r.z_to_first[k];
+                let z = if k > 0 && z.is_finite() {
+                    format!(" ({z:+.1} σ)")
+                } else {
+                    String::new()
+                };
+                let e = r.errors[k];
+                let e = if e.is_finite() && e > 0.0 {
+                    format!(" ± {e:.4}")
+                } else {
+                    String::new()
+                };
+                let _ = write!(s, " {:.4}{e}{z} |", r.values[k]);
+            }
+            s.push('\n');
+        }
+        s
+    }
+}
+
+fn measure(dir: &Path) -> Result<MeasureReport> {
+    let p = dir.join("summary.json");
+    let text = std::fs::read_to_string(&p).map_err(|e| {
+        format!(
+            "{}: {e} (is it a finished run or analysis folder?)",
+            p.display()
+        )
+    })?;
+    Ok(serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?)
+}
+
+fn per_cycle(dir: &Path, label: &str, col: &str) -> Result<ErrSeries> {
+    let c = read_columns(&dir.join("cycles.csv"), &["t_start", col])?;
+    Ok((
+        label.to_string(),
+        c[0].iter()
+            .zip(&c[1])
+            .filter(|p| p.1.is_finite())
+            .map(|(&t, &v)| (t, v, 0.0))
+            .collect(),
+    ))
+}
+
+/// Draws the figures of `dirs` into `out`: vdf.png (the scaled VDFs on log-y against the
+/// Gaussian and the 2D Coulomb-Langevin marginal), temperature.png and flatness.png (per drive
+/// cycle), msd.png (the MSD with the line 4 D tau of each fitted D); returns the comparison of
+/// T, K, K of the moving spheres, the moving fraction and D.
+pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<PlotReport> {
+    if dirs.is_empty() {
+        return Err("give at least one run folder".into());
+    }
+    if labels.len() != dirs.len() {
+        return Err(format!(
+            "--labels: {} labels for {} folders",
+            labels.len(),
+            dirs.len()
+        )
+        .into());
+    }
+    let ms: Vec<MeasureReport> = dirs.iter().map(|d| measure(d)).collect::<Result<_>>()?;
+    let _lock = claim_dir(out)?;
+    let mut made = Vec::new();
+    let fig = |name: &str| out.join(name);
+    let vdfs: Vec<Series> = dirs
+        .iter()
+        .zip(labels)
+        .map(|(d, l)| vdf_series(d, l))
+        .collect::<Result<_>>()?;
+    figures::fig_vdf(
+        &fig("vdf.png"),
+        "Scaled horizontal VDF, c = v_x / sqrt(<v_x^2>)",
+        &vdfs,
+        &VdfOverlays::letter(),
+        figures::VDF_SIZE,
+    )?;
+    made.push("vdf.png".to_string());
+    for (col, name, title, refs) in [
+        (
+            "temperature",
+            "temperature.png",
+            "Temperature T = m <v_x^2> per drive cycle",
+            vec![],
+        ),
+        (
+            "flatness",
+            "flatness.png",
+            "Flatness K per drive cycle",
+            vec![
+                ("Gaussian".to_string(), 3.0),
+                ("2D Coulomb-Langevin".to_string(), 5.0),
+            ],
+        ),
+    ] {
+        let series: Vec<ErrSeries> = dirs
+            .iter()
+            .zip(labels)
+            .map(|(d, l)| per_cycle(d, l, col))
+            .collect::<Result<_>>()?;
+        figures::fig_timeseries(
+            &fig(name),
+            title,
+            "time (sqrt(d/g))",
+            col,
+            &series,
+            &refs,
+            false,
+            figures::TIMESERIES_SIZE,
+        )?;
+        made.push(name.to_string());
+    }
+    let mut curves = Vec::new();
+    let mut lines = Vec::new();
+    for ((d, l), m) in dirs.iter().zip(labels).zip(&ms) {
+        let c = read_columns(&d.join("msd.csv"), &["tau", "msd"])?;
+        let pts: Vec<(f64, f64)> = c[0].iter().copied().zip(c[1].iter().copied()).collect();
+        if m.diffusion.is_finite() {
+            lines.push((
+                format!("{l}: 4 D tau, D = {:.4}", m.diffusion),
+                pts.iter()
+                    .map(|&(t, _)| (t, 4.0 * m.diffusion * t))
+                    .collect(),
+            ));
+        }
+        curves.push((l.clone(), pts));
+    }
+    figures::fig_loglog_panels(
+        &fig("msd.png"),
+        &[LogLogPanel {
+            title: "Horizontal mean squared displacement".into(),
+            x_label: "lag tau (sqrt(d/g))".into(),
+            y_label: "<|r(t + tau) - r(t)|^2> (d^2)".into(),
+            curves,
+            references: lines,
+        }],
+        (900, 620),
+    )?;
+    made.push("msd.png".to_string());
+    type Pick = fn(&MeasureReport) -> (f64, f64);
+    let picks: [(&str, Pick); 5] = [
+        ("T", |m| (m.temperature, m.temperature_err)),
+        ("K", |m| (m.flatness, m.flatness_err)),
+        ("K of the moving spheres", |m| {
+            (m.flatness_moving, m.flatness_moving_err)
+        }),
+        ("D", |m| (m.diffusion, m.diffusion_err)),
+        ("moving fraction", |m| (m.moving_fraction, f64::NAN)),
+    ];
+    let rows = picks
+        .iter()
+        .map(|(key, f)| {
+            let (values, errors): (Vec<f64>, Vec<f64>) = ms.iter().map(f).unzip();
+            let z_to_first = (0..values.len())
+                .map(|k| {
+                    if k == 0 {
+                        0.0
+                    } else {
+                        (values[k] - values[0]) / errors[k].hypot(errors[0])
+                    }
+                })
+                .collect();
+            CompareRow {
+                key: key.to_string(),
+                values,
+                errors,
+                z_to_first,
+            }
+        })
+        .collect();
+    let rep = PlotReport {
+        folders: dirs.iter().map(|d| d.display().to_string()).collect(),
+        labels: labels.to_vec(),
+        figures: made,
+        rows,
+    };
+    write_atomic(&out.join("compare.md"), rep.table().as_bytes())?;
+    Ok(rep)
+}
+
+/// Writes a structure report: structure.json (last), gr.csv, walls.csv, and the figures gr.png,
+/// velocity_correlation.png and walls.png.
+/// A figure that may have nothing to draw (a bed at rest has no velocity correlations, a short
+/// run no wall profile of 100 samples): left out then; its CSV and structure.json keep the numbers.
+fn unless_empty(r: std::result::Result<(), figures::FigureError>) -> Result {
+    match r {
+        Err(figures::FigureError::Empty(_)) => Ok(()),
+        other => Ok(other?),
+    }
+}
+
+pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &Path) -> Result {
+    use crate::output::{csv_head, write_json};
+    let mut s = csv_head(
+        "granvdf gr.csv: horizontal pair correlation and velocity correlations in the window, edge-corrected\nfor the rectangle the centres reach (uniform independent positions give g = 1 at every r).",
+        &[
+            ("r", "bin centre, d"),
+            ("pairs", "pairs counted in the bin (all frames)"),
+            ("g", "g(r)"),
+            ("g_err", "its Poisson error"),
+            ("vv", "<v_i . v_j> / <|v|^2> of the pairs at r (horizontal)"),
+            ("vl", "longitudinal part <v_i,r v_j,r> / (<|v|^2>/2)"),
+            ("vt", "transverse part / (<|v|^2>/2)"),
+        ],
+    );
+    for b in &st.bins {
+        s.push_str(&format!(
+            "{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.6}\n",
+            b.r, b.pairs, b.g, b.g_err, b.vv, b.vl, b.vt
+        ));
+    }
+    write_atomic(&out.join("gr.csv"), s.as_bytes())?;
+    let mut s = csv_head(
+        "granvdf walls.csv: density and temperature against the distance of the centre from the nearest\nside wall (from the closest a centre can come), against their means over the box.",
+        &[
+            ("distance", "bin centre, d"),
+            ("samples", "sphere-samples in the bin"),
+            ("density_ratio", "density / mean density"),
+            ("temperature_ratio", "<|v|^2> / mean <|v|^2>"),
+        ],
+    );
+    for w in &st.walls {
+        s.push_str(&format!(
+            "{:.3},{},{:.6},{:.6}\n",
+            w.distance, w.samples, w.density_ratio, w.temperature_ratio
+        ));
+    }
+    write_atomic(&out.join("walls.csv"), s.as_bytes())?;
+    let mut s = csv_head(
+        "granvdf sk.csv: the structure factor S(k) = <|rho_k|^2>/N at the smallest wavenumbers of the region\nthe centres reach (k = 2 pi (n_x/lx, n_y/ly)); independent positions give 1.",
+        &[
+            ("k", "|k|, 1/d"),
+            ("s", "S(k), averaged over the modes of this |k| and the frames"),
+            ("modes", "modes (n_x, n_y) of this |k|"),
+        ],
+    );
+    for b in &st.structure_factor {
+        s.push_str(&format!("{:.5},{:.6},{}\n", b.k, b.s, b.modes));
+    }
+    write_atomic(&out.join("sk.csv"), s.as_bytes())?;
+    let pts = |f: &dyn Fn(&crate::analysis::structure::CorrBin) -> f64| -> Vec<(f64, f64, f64)> {
+        st.bins
+            .iter()
+            .filter(|b| b.pairs >= 100)
+            .map(|b| (b.r, f(b), 0.0))
+            .collect()
+    };
+    unless_empty(figures::fig_timeseries(
+        &out.join("gr.png"),
+        "Pair correlation g(r) in the plane (bins of at least 100 pairs)",
+        "r (d)",
+        "g(r)",
+        &[("g(r)".to_string(), pts(&|b| b.g))],
+        &[("uniform".to_string(), 1.0)],
+        false,
+        figures::TIMESERIES_SIZE,
+    ))?;
+    unless_empty(figures::fig_timeseries(
+        &out.join("velocity_correlation.png"),
+        "Velocity correlations against distance",
+        "r (d)",
+        "correlation",
+        &[
+            ("<v_i . v_j> / <v^2>".to_string(), pts(&|b| b.vv)),
+            ("longitudinal".to_string(), pts(&|b| b.vl)),
+            ("transverse".to_string(), pts(&|b| b.vt)),
+        ],
+        &[("none".to_string(), 0.0)],
+        false,
+        figures::TIMESERIES_SIZE,
+    ))?;
+    let w = |f: &dyn Fn(&crate::analysis::structure::WallBin) -> f64| -> Vec<(f64, f64, f64)> {
+        st.walls
+            .iter()
+            .filter(|w| w.samples >= 100 && f(w).is_finite())
+            .map(|w| (w.distance, f(w), 0.0))
+            .collect()
+    };
+    unless_empty(figures::fig_timeseries(
+        &out.join("walls.png"),
+        "Density and T against the distance from the side walls (bins of 100 samples or more)",
+        "distance from the nearest side wall (d)",
+        "ratio to the mean",
+        &[
+            ("density".to_string(), w(&|w| w.density_ratio)),
+            ("temperature".to_string(), w(&|w| w.temperature_ratio)),
+        ],
+        &[("uniform".to_string(), 1.0)],
+        false,
+        figures::TIMESERIES_SIZE,
+    ))?;
+    write_json(&out.join("structure.json"), &serde_json::to_value(st)?)?;
+    Ok(())
+}
+
+/// structure_series.csv and structure_series.png: the structure block by block over the run.
+pub fn write_structure_series(
+    rows: &[crate::analysis::structure::SeriesRow],
+    out: &Path,
+) -> Result {
+    let mut s = crate::output::csv_head(
+        "granvdf structure_series.csv: the spatial structure block by block (a drive cycle; 2 time units\nwhen the box is still) over the whole run, the free cooling after a stop included.",
+        &[
+            ("block", "block index from t = 0"),
+            ("t_start", "start of the block, sqrt(d/g)"),
+            ("frames", "frames in the block"),
+            ("density_variance_ratio", "variance of the cell counts / mean (1: Poisson)"),
+            ("mean_flow_over_thermal", "|mean velocity| / sqrt(<|v|^2>)"),
+            ("cell_flow_rms_over_thermal", "rms of the cells' mean velocity / sqrt(<|v|^2>)"),
+            ("largest_cluster_fraction", "largest cluster of spheres within 1.1 d / all spheres"),
+            ("velocity_correlation_length", "where <v.v>(r)/<v^2> falls below 1/e, d (NaN: beyond r_max)"),
+            ("g_peak", "largest g(r) over bins of 100 pairs or more"),
+            ("s_k_min", "structure factor at the smallest k (1: independent positions)"),
+        ],
+    );
+    for r in rows {
+        s.push_str(&format!(
+            "{},{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.4},{:.5},{:.5}\n",
+            r.block,
+            r.t_start,
+            r.frames,
+            r.density_variance_ratio,
+            r.mean_flow_over_thermal,
+            r.cell_flow_rms_over_thermal,
+            r.largest_cluster_fraction,
+            r.velocity_correlation_length,
+            r.g_peak,
+            r.s_k_min
+        ));
+    }
+    write_atomic(&out.join("structure_series.csv"), s.as_bytes())?;
+    let series = |label: &str, f: &dyn Fn(&crate::analysis::structure::SeriesRow) -> f64| {
+        (
+            label.to_string(),
+            rows.iter()
+                .filter(|r| f(r).is_finite())
+                .map(|r| (r.t_start, f(r), 0.0))
+                .collect::<Vec<_>>(),
+        )
+    };
+    unless_empty(figures::fig_timeseries(
+        &out.join("structure_series.png"),
+        "Structure per block: density variance / Poisson, cell flow, largest cluster, g peak, S(k_min)",
+        "time (sqrt(d/g))",
+        "value",
+        &[
+            series("density variance / Poisson", &|r| r.density_variance_ratio),
+            series("cell flow / thermal speed", &|r| {
+                r.cell_flow_rms_over_thermal
+            }),
+            series("largest cluster fraction", &|r| r.largest_cluster_fraction),
+            series("g(r) peak", &|r| r.g_peak),
+            series("S(k) at the smallest k", &|r| r.s_k_min),
+        ],
+        &[("Poisson, uniform".to_string(), 1.0)],
+        false,
+        figures::TIMESERIES_SIZE,
+    ))?;
+    // density maps of four blocks: the first, a third and two thirds in, the last
+    if rows.len() >= 2 {
+        let n = rows.len();
+        let mut picks: Vec<usize> = vec![0, n / 3, 2 * n / 3, n - 1];
+        picks.dedup();
+        let maps: Vec<(String, usize, Vec<f64>)> = picks
+            .iter()
+            .map(|&k| {
+                let r = &rows[k];
+                (
+                    format!("t = {:.0}", r.t_start),
+                    r.cells,
+                    r.density_map.clone(),
+                )
+            })
+            .collect();
+        figures::fig_density_maps(
+            &out.join("density_maps.png"),
+            "Density per cell / mean (white 0, blue 1.5, black 3) through the run",
+            &maps,
+        )?;
+    }
+    Ok(())
+}

@@ -1,0 +1,1006 @@
+//! `granvdf reproduce`: runs what the letter's Table 1 and figures need (every Table 1 row, a
+//! drive sweep for Fig. 4, a Langevin ensemble and a Fokker-Planck solve), then writes the
+//! figures and a report that sets our numbers beside the letter's, row by row.
+
+use crate::analysis::Verdict;
+use crate::dem::RunSummary;
+use crate::ensemble::{EnsembleSettings, LangevinSummary};
+use crate::fit::{self, FitOptions};
+use crate::fokker_planck::FpSummary;
+use crate::output::write_atomic;
+use crate::plot::figures::{self, DiffusionCurves, VdfOverlays};
+use crate::plot::runs::vdf_series;
+use crate::progress::Progress;
+use crate::sweep::{run_points, Point};
+use crate::Result;
+use granvdf_langevin::fp::{EdgeRule, FpModel, Friction, Grid};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The size of a reproduction.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Size {
+    /// Reduced sizes and lengths, a few minutes on 2 cores (what `cargo run --release` does).
+    #[default]
+    Quick,
+    /// The letter's sizes and lengths (N up to 10000, 75 cycles): the real reproduction.
+    Full,
+    /// A tiny end-to-end check of the pipeline (CI); its numbers mean nothing.
+    Smoke,
+}
+
+/// What `granvdf reproduce` was asked.
+#[derive(Clone, Debug, Default)]
+pub struct Reproduce {
+    pub size: Size,
+    /// Folder for the runs and report.md (None: out/reproduce-MODE).
+    pub out: Option<PathBuf>,
+    /// Folder for the PNG figures (None: figures/, or OUT/figures for a smoke run).
+    pub figures: Option<PathBuf>,
+    /// Runs at once (None: the number of cores).
+    pub jobs: Option<usize>,
+}
+
+/// Sizes and lengths of a mode.
+struct Mode {
+    name: &'static str,
+    /// Fraction of the letter's N (box scaled to keep the area fraction).
+    n_scale: f64,
+    n_min: usize,
+    cycles: f64,
+    measure_from: f64,
+    amplitudes: &'static [f64],
+    langevin: [usize; 2],
+}
+
+const QUICK: Mode = Mode {
+    name: "quick",
+    n_scale: 0.2,
+    n_min: 60,
+    cycles: 30.0,
+    measure_from: 10.0,
+    amplitudes: &[0.6, 0.9, 1.2, 1.5],
+    langevin: [200_000, 4000],
+};
+const FULL: Mode = Mode {
+    name: "full",
+    n_scale: 1.0,
+    n_min: 1,
+    cycles: 75.0,
+    measure_from: 25.0,
+    amplitudes: &[0.5, 0.7, 0.9, 1.2, 1.5, 1.8],
+    langevin: [1_000_000, 10_000],
+};
+const SMOKE: Mode = Mode {
+    name: "smoke",
+    n_scale: 0.02,
+    n_min: 30,
+    cycles: 2.0,
+    measure_from: 1.0,
+    amplitudes: &[0.9, 1.2, 1.5],
+    langevin: [2000, 500],
+};
+
+/// One row of the letter's Table 1: label, preset, the letter's N and K, and which K to compare.
+pub struct Row {
+    pub label: &'static str,
+    pub preset: &'static str,
+    pub n: usize,
+    pub k_letter: f64,
+    /// Compare the flatness of the last 5 cycles (free cooling: the saturated value).
+    pub last: bool,
+}
+
+/// The letter's Table 1, row by row.
+pub const TABLE1: [Row; 19] = [
+    Row {
+        label: "steady 1000, 6.5 %",
+        preset: "paper/steady-1000-6.5",
+        n: 1000,
+        k_letter: 8.00,
+        last: false,
+    },
+    Row {
+        label: "steady 1000, 10 %",
+        preset: "paper/steady-1000-10",
+        n: 1000,
+        k_letter: 7.63,
+        last: false,
+    },
+    Row {
+        label: "steady 1000, 20 %",
+        preset: "paper/steady-1000-20",
+        n: 1000,
+        k_letter: 6.90,
+        last: false,
+    },
+    Row {
+        label: "steady 1000, 30 %",
+        preset: "paper/steady-1000-30",
+        n: 1000,
+        k_letter: 6.26,
+        last: false,
+    },
+    Row {
+        label: "steady 1000, 40 %",
+        preset: "paper/steady-1000-40",
+        n: 1000,
+        k_letter: 5.67,
+        last: false,
+    },
+    Row {
+        label: "steady 1000, 50 %",
+        preset: "paper/steady-1000-50",
+        n: 1000,
+        k_letter: 5.36,
+        last: false,
+    },
+    Row {
+        label: "steady 3000, 6.0 %",
+        preset: "paper/steady-3000-6.0",
+        n: 3000,
+        k_letter: 9.57,
+        last: false,
+    },
+    Row {
+        label: "steady 3000, 10 %",
+        preset: "paper/steady-3000-10",
+        n: 3000,
+        k_letter: 8.13,
+        last: false,
+    },
+    Row {
+        label: "steady 3000, 20 %",
+        preset: "paper/steady-3000-20",
+        n: 3000,
+        k_letter: 7.03,
+        last: false,
+    },
+    Row {
+        label: "steady 3000, 30 %",
+        preset: "paper/steady-3000-30",
+        n: 3000,
+        k_letter: 6.34,
+        last: false,
+    },
+    Row {
+        label: "steady 3000, 40 %",
+        preset: "paper/steady-3000-40",
+        n: 3000,
+        k_letter: 5.64,
+        last: false,
+    },
+    Row {
+        label: "steady 3000, 50 %",
+        preset: "paper/steady-3000-50",
+        n: 3000,
+        k_letter: 5.27,
+        last: false,
+    },
+    Row {
+        label: "steady 10000, 7.2 %",
+        preset: "paper/steady-10000-7.2",
+        n: 10000,
+        k_letter: 6.85,
+        last: false,
+    },
+    Row {
+        label: "free cooling 10000, 7.2 %",
+        preset: "paper/cooling-10000-7.2",
+        n: 10000,
+        k_letter: 4.20,
+        last: true,
+    },
+    Row {
+        label: "no tangential 1000, 6.5 %",
+        preset: "paper/no-tangential-1000-6.5",
+        n: 1000,
+        k_letter: 3.26,
+        last: false,
+    },
+    Row {
+        label: "no tangential 3000, 6.0 %",
+        preset: "paper/no-tangential-3000-6.0",
+        n: 3000,
+        k_letter: 3.43,
+        last: false,
+    },
+    Row {
+        label: "no slip 1000, 6.5 %",
+        preset: "paper/no-slip-1000-6.5",
+        n: 1000,
+        k_letter: 3.27,
+        last: false,
+    },
+    Row {
+        label: "no slip 3000, 6.0 %",
+        preset: "paper/no-slip-3000-6.0",
+        n: 3000,
+        k_letter: 3.43,
+        last: false,
+    },
+    Row {
+        label: "undulation 1300",
+        preset: "paper/undulation-1300",
+        n: 1300,
+        k_letter: 4.10,
+        last: false,
+    },
+];
+
+fn tv(x: f64) -> toml::Value {
+    toml::Value::Float(x)
+}
+
+/// The run settings common to a mode: size, length, window.
+fn sized(m: &Mode, name: String, preset: &str, n: usize) -> Point {
+    let count = ((n as f64 * m.n_scale).round() as usize)
+        .max(m.n_min)
+        .min(n);
+    let mut set = vec![
+        (
+            "particles.count".to_string(),
+            toml::Value::Integer(count as i64),
+        ),
+        ("run.cycles".to_string(), tv(m.cycles)),
+        ("run.measure_from_cycles".to_string(), tv(m.measure_from)),
+    ];
+    if preset.contains("undulation") && count < n {
+        // keep about six layers: narrow the box with the number of spheres
+        set.push((
+            "box.lx".to_string(),
+            tv((60.0 * count as f64 / n as f64).max(4.0)),
+        ));
+    }
+    if preset.contains("cooling") {
+        set.push(("drive.stop_after_cycles".to_string(), tv(m.measure_from)));
+        // frames for the structure over free cooling (the letter's growing correlations)
+        set.push(("output.dump_interval".to_string(), tv(2.0)));
+    }
+    Point {
+        entry: name.clone(),
+        name,
+        base: preset.to_string(),
+        set,
+    }
+}
+
+fn points(m: &Mode) -> (Vec<Point>, Vec<(Point, String)>) {
+    let rows: Vec<Point> = TABLE1
+        .iter()
+        .map(|r| {
+            sized(
+                m,
+                r.preset.trim_start_matches("paper/").to_string(),
+                r.preset,
+                r.n,
+            )
+        })
+        .collect();
+    // Fig. 4 in the low-friction reading: in the literal one the dilute beds of the letter's
+    // Fig. 4 die (docs/reproduction.md), leaving no diffusion to fit
+    let mut fig4 = Vec::new();
+    for (preset, n, g) in [
+        ("lowfriction/steady-1000-6.5", 1000, "N=1000"),
+        ("lowfriction/steady-3000-6.0", 3000, "N=3000"),
+    ] {
+        for &a in m.amplitudes {
+            let mut p = sized(m, format!("fig4-lowfriction-{g}-A={a}"), preset, n);
+            p.set.push(("drive.amplitude".to_string(), tv(a)));
+            fig4.push((p, g.to_string()));
+        }
+    }
+    (rows, fig4)
+}
+
+/// Columns of a CSV by header name.
+fn csv_columns(p: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>> {
+    Ok(crate::interop::csv::read_columns(p, names)?)
+}
+
+/// Runs the reproduction and returns its report (markdown, also written to OUT/report.md).
+pub fn run(a: &Reproduce, progress: &dyn Progress) -> Result<String> {
+    let smoke = a.size == Size::Smoke;
+    let m = match a.size {
+        Size::Full => FULL,
+        Size::Smoke => SMOKE,
+        Size::Quick => QUICK,
+    };
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("reproduce-{}", m.name)));
+    let figs = a.figures.clone().unwrap_or_else(|| {
+        if smoke {
+            out.join("figures")
+        } else {
+            PathBuf::from("figures")
+        }
+    });
+    let _locks = (
+        crate::output::claim_dir(&out)?,
+        crate::output::claim_dir(&figs)?,
+    );
+    let t0 = Instant::now();
+    let (rows, fig4) = points(&m);
+    let cmp = compare_points(&m);
+    let mut all: Vec<&Point> = rows.iter().collect();
+    all.extend(fig4.iter().map(|p| &p.0));
+    all.extend(cmp.iter());
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    progress.note(&format!(
+        "granvdf reproduce --{}: {} DEM runs ({} at a time) into {}, figures into {}",
+        m.name,
+        all.len(),
+        jobs,
+        out.display(),
+        figs.display()
+    ));
+    let runs = out.join("runs");
+    run_points(&all, Path::new("."), &runs, jobs, progress)?.all_finished()?;
+    progress.note(&crate::sweep::merge(&runs)?.to_string());
+    let dem_seconds = t0.elapsed().as_secs_f64();
+    // Langevin ensemble and Fokker-Planck solves, through their own commands
+    let lv = out.join("langevin");
+    let fp = out.join("fp");
+    // These are the report's own outputs, remade on every call (the DEM runs above are reused).
+    for d in [&lv, &fp] {
+        if d.exists() {
+            std::fs::remove_dir_all(d)?;
+        }
+    }
+    let settings = EnsembleSettings {
+        particles: m.langevin[0],
+        steps: m.langevin[1],
+        ..EnsembleSettings::default()
+    };
+    let lv_summary = crate::ensemble::run_ensemble(settings.job(None, lv.clone()), &|_| {})?;
+    // `granvdf fp steady --dim 1 --grid line`: 400 cells, extent 40 D/gamma, edge-mean rule
+    let grid = Grid::Line {
+        cells: 400,
+        extent: 40.0,
+    };
+    grid.validate()?;
+    let mut model = FpModel::with_friction(Friction::Coulomb { gamma: 1.0 }, 1.0)?;
+    model.rule = EdgeRule::EdgeMean;
+    let fp_summary = crate::fokker_planck::solve_steady(grid, &model, false, &fp)?;
+    let report = write_figures_and_report(&m, &out, &figs, &rows, &fig4, &lv_summary, &fp_summary)?;
+    let this_run = format!(
+        "\n## This run\n\nOutput folder `{}`, figures in `{}`. DEM wall time {dem_seconds:.0} s, all {:.0} s, on {} cores.\n",
+        out.display(),
+        figs.display(),
+        t0.elapsed().as_secs_f64(),
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
+    write_atomic(
+        &out.join("report.md"),
+        format!("{report}{this_run}").as_bytes(),
+    )?;
+    if !smoke {
+        write_atomic(
+            &figs.join(format!("report-{}.md", m.name)),
+            report.as_bytes(),
+        )?;
+    }
+    progress.note(&format!(
+        "granvdf: wrote {}/report.md and the figures in {} ({:.0} s)",
+        out.display(),
+        figs.display(),
+        t0.elapsed().as_secs_f64()
+    ));
+    Ok(report)
+}
+
+/// The figures and the report; the report holds no path and no timing of this machine (it is
+/// committed beside the figures), those go into the output folder's copy only.
+fn write_figures_and_report(
+    m: &Mode,
+    out: &Path,
+    figs: &Path,
+    rows: &[Point],
+    fig4: &[(Point, String)],
+    lv: &LangevinSummary,
+    fp: &FpSummary,
+) -> Result<String> {
+    let runs = out.join("runs");
+    let mut r = String::new();
+    table1(&mut r, m, &runs, rows)?;
+    vdf_figures(&runs, figs)?;
+    fig4_and_fits(&mut r, m, out, &runs, figs, fig4)?;
+    model_test(&mut r, out, &runs, figs)?;
+    structure_claims(&mut r, &runs)?;
+    langevin_and_fp(&mut r, out, figs, lv, fp)?;
+    writeln!(r, "\n## Figures\n\nfig2_vdf_steady.png, fig3_vdf_other.png, fig4_diffusion.png, flatness_per_cycle.png, compare_vdf.png, compare_vdf_literal20.png, compare_vdf_walls_reversing.png, langevin_vs_exact.png, fp_vs_exact.png in the figures folder (`--figures`, default `figures/`).")?;
+    Ok(r)
+}
+
+/// A bed of the model test: its run, its preset and reading, the report's name for it, and the
+/// figure its predicted VDFs go to.
+struct CompareBed {
+    run: &'static str,
+    preset: &'static str,
+    set: &'static [(&'static str, f64)],
+    label: &'static str,
+    figure: &'static str,
+}
+
+/// The beds of the model test: the dense literal rows (40 % and 20 %), and the dilute row under
+/// the one reading of the Table 1 study that keeps it steady (walls whose tangential spring
+/// reverses a sticking impact: k_t = 1.4e4, eta_t = 0 at plate, board and side walls).
+const COMPARE_BEDS: [CompareBed; 3] = [
+    CompareBed {
+        run: COMPARE_RUN,
+        preset: "paper/steady-1000-40",
+        set: &[],
+        label: "40 % literal row",
+        figure: "compare_vdf.png",
+    },
+    CompareBed {
+        run: "compare-1000-20",
+        preset: "paper/steady-1000-20",
+        set: &[],
+        label: "20 % literal row",
+        figure: "compare_vdf_literal20.png",
+    },
+    CompareBed {
+        run: "compare-1000-6.5-walls-reversing",
+        preset: "paper/steady-1000-6.5",
+        set: &[
+            ("contact.bottom.kt", 14000.0),
+            ("contact.top.kt", 14000.0),
+            ("contact.side.kt", 14000.0),
+            ("contact.bottom.eta_t", 0.0),
+            ("contact.top.eta_t", 0.0),
+            ("contact.side.eta_t", 0.0),
+        ],
+        label: "6.5 % row under walls reversing, the study's one steady dilute reading",
+        figure: "compare_vdf_walls_reversing.png",
+    },
+];
+
+/// The runs of the model test, each with a dump every 0.05 over its window and ten cycles past
+/// its start (the velocity-space estimators need close frames).
+fn compare_points(m: &Mode) -> Vec<Point> {
+    COMPARE_BEDS
+        .iter()
+        .map(|bed| {
+            let mut p = sized(m, bed.run.into(), bed.preset, 1000);
+            let cycles = m.cycles.min(m.measure_from + 10.0);
+            for (k, v) in p.set.iter_mut() {
+                if k == "run.cycles" {
+                    *v = tv(cycles);
+                }
+            }
+            p.set.push(("output.dump_interval".into(), tv(0.05)));
+            p.set
+                .extend(bed.set.iter().map(|(k, v)| (k.to_string(), tv(*v))));
+            p
+        })
+        .collect()
+}
+
+const COMPARE_RUN: &str = "compare-1000-40";
+
+/// Does the Coulomb-Langevin model describe the bed? `granvdf compare` on each bed of
+/// [`COMPARE_BEDS`]: both models at the coefficients measured in velocity space against the bed.
+fn model_test(r: &mut String, out: &Path, runs: &Path, figs: &Path) -> Result {
+    for bed in &COMPARE_BEDS {
+        let dir = runs.join(bed.run);
+        writeln!(
+            r,
+            "\n## Does the Coulomb-Langevin model describe the bed? (`granvdf compare`, {})\n",
+            bed.label
+        )?;
+        let settings = dump_of(&dir)?;
+        let cmp_out = out.join(bed.run);
+        if cmp_out.exists() {
+            std::fs::remove_dir_all(&cmp_out)?;
+        }
+        match crate::compare::compare(&settings, &cmp_out, 0.1) {
+            Err(e) => writeln!(r, "Not measured: {e}")?,
+            Ok(c) => {
+                writeln!(r, "Measured in velocity space from frames {:.2} apart: gamma_eff = {:.3} ± {:.3}, D_v = {:.3} ± {:.3}; kicks |dv_h| > 0.1 at {}.\n", c.lag, c.gamma_eff, c.gamma_eff_err, c.noise_v, c.noise_v_err, c.kicks.as_ref().map_or("-".into(), |k| format!("{:.2} ± {:.2} per sphere per unit time", k.rate, k.rate_err)))?;
+                writeln!(
+                    r,
+                    "| quantity | DEM | Gaussian-noise model | kicked model |\n|---|---|---|---|"
+                )?;
+                let f = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
+                for row in &c.rows {
+                    let e = if row.dem_err.is_finite() {
+                        format!(" ± {:.3}", row.dem_err)
+                    } else {
+                        String::new()
+                    };
+                    writeln!(
+                        r,
+                        "| {} | {:.3}{e} | {} | {} |",
+                        row.quantity,
+                        row.dem,
+                        f(row.gaussian_noise),
+                        f(row.kicked)
+                    )?;
+                }
+                writeln!(r)?;
+                for v in &c.verdict {
+                    writeln!(r, "- {v}")?;
+                }
+                std::fs::copy(cmp_out.join("compare_vdf.png"), figs.join(bed.figure))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The analysis settings of a run folder's dump.
+fn dump_of(dir: &Path) -> Result<crate::interop::analyze::AnalyzeSettings> {
+    let scene = crate::dem::load_scene(&dir.join("scene.toml").display().to_string())?.build()?;
+    Ok(crate::interop::analyze::AnalyzeSettings {
+        dump: dir.join(crate::interop::dump::DUMP_FILE),
+        engine: crate::interop::analyze::Engine::Granvdf,
+        scene: Some(scene),
+        dt: 1e-4,
+        window: None,
+    })
+}
+
+/// The letter's four claims on the bed's structure, yes or no with the numbers: on the dense
+/// steady row (the model test's run) and over the free cooling of the cooling row.
+fn structure_claims(r: &mut String, runs: &Path) -> Result {
+    writeln!(
+        r,
+        "\n## The letter's claims on the bed's structure (`granvdf analyze --structure`)\n"
+    )?;
+    let steady =
+        crate::interop::analyze::structure_of_dump(&dump_of(&runs.join(COMPARE_RUN))?, &|_| {});
+    let cooling = TABLE1
+        .iter()
+        .find(|row| row.last)
+        .map(|row| runs.join(row.preset.trim_start_matches("paper/")));
+    let series = cooling.as_ref().map(|d| {
+        dump_of(d).and_then(|s| {
+            let stop = s
+                .scene
+                .as_ref()
+                .map_or(0.0, |b| b.config.container.drive.stop_time);
+            Ok((
+                stop,
+                crate::interop::analyze::structure_of_dump(&s, &|_| {})?,
+            ))
+        })
+    });
+    writeln!(
+        r,
+        "| claim | criterion | measured | holds |\n|---|---|---|---|"
+    )?;
+    let yes = |b: bool| if b { "yes" } else { "no" };
+    match steady {
+        Ok((st, _)) => {
+            let uniform = st.density_variance_ratio <= 1.5
+                && st.mean_flow_over_thermal <= 0.1
+                && st.largest_cluster_fraction <= 0.5;
+            writeln!(r, "| uniform density, no flow, no cluster (40 % row) | cell-count variance <= 1.5 Poisson, mean flow <= 0.1 thermal speed, largest cluster <= half the spheres | {:.2} Poisson, flow {:.3}, cluster {:.2} | {} |", st.density_variance_ratio, st.mean_flow_over_thermal, st.largest_cluster_fraction, yes(uniform))?;
+            let short = st.velocity_correlation_length.is_some_and(|l| l <= 2.0);
+            writeln!(r, "| no long-range correlation (40 % row) | <v.v>(r)/<v^2> below 1/e within 2 d | {} | {} |", st.velocity_correlation_length.map_or("beyond r_max".into(), |l| format!("{l:.2} d")), yes(short))?;
+            writeln!(r, "| side walls negligible (40 % row) | layer of density or T off by 20 % at most 2 d wide | {:.2} d | {} |", st.wall_layer_width, yes(st.wall_layer_width <= 2.0))?;
+        }
+        Err(e) => writeln!(r, "| steady-state claims | - | not measured: {e} | - |")?,
+    }
+    match series {
+        Some(Ok((stop, (_, rows)))) => {
+            // blocks after the drive stops, with a finite correlation length
+            let cool: Vec<_> = rows
+                .iter()
+                .filter(|b| b.t_start > stop && b.velocity_correlation_length.is_finite())
+                .collect();
+            let n = cool.len();
+            if n >= 4 {
+                let first = cool[..n / 4]
+                    .iter()
+                    .map(|b| b.velocity_correlation_length)
+                    .sum::<f64>()
+                    / (n / 4) as f64;
+                let last = cool[n - n / 4..]
+                    .iter()
+                    .map(|b| b.velocity_correlation_length)
+                    .sum::<f64>()
+                    / (n / 4) as f64;
+                let q = n / 4;
+                let sk = |b: &[&crate::analysis::structure::SeriesRow]| {
+                    b.iter().map(|r| r.s_k_min).sum::<f64>() / b.len() as f64
+                };
+                let (s0, s1) = (sk(&cool[..q]), sk(&cool[n - q..]));
+                let holds = match (last > 1.2 * first, s1 > 1.2 * s0) {
+                    (true, true) => "yes, in velocity and density",
+                    (true, false) => "yes, in velocity",
+                    (false, true) => "yes, in density",
+                    (false, false) => "no",
+                };
+                writeln!(r, "| correlations grow in free cooling (cooling row) | the velocity correlation length or S(k_min) in the last quarter of the blocks > 1.2 x the first quarter's | correlation length {first:.2} d to {last:.2} d, S(k_min) {s0:.2} to {s1:.2}, over {n} blocks | {holds} |")?;
+            } else {
+                writeln!(r, "| correlations grow in free cooling (cooling row) | - | too few blocks with a correlation length ({n}) | - |")?;
+            }
+        }
+        Some(Err(e)) => writeln!(
+            r,
+            "| correlations grow in free cooling | - | not measured: {e} | - |"
+        )?,
+        None => {}
+    }
+    Ok(())
+}
+
+/// The report's title and its Table 1 (K of every row beside the letter's, with the steady verdict).
+fn table1(r: &mut String, m: &Mode, runs: &Path, rows: &[Point]) -> Result {
+    writeln!(
+        r,
+        "# granvdf reproduction of Kawarada & Hayakawa, Table 1 and Figs. 2-4 (`--{}`)\n",
+        m.name
+    )?;
+    writeln!(r, "Mode `{}`: N = {} x the letter's (at least {}), {} cycles, statistics from cycle {}. Every run's settings are in `runs/*/scene.toml` of the output folder (`--out`, default `out/reproduce-{}`); rerun with `granvdf reproduce --{}`.\n", m.name, m.n_scale, m.n_min, m.cycles, m.measure_from, m.name, m.name)?;
+    writeln!(r, "## Table 1: flatness K = <v_x^4>/<v_x^2>^2\n")?;
+    writeln!(r, "| state | N | K (letter) | K (granvdf) | (ours - letter)/err | K of the moving spheres | T | D | moving | steady |")?;
+    writeln!(r, "|---|---|---|---|---|---|---|---|---|---|")?;
+    let mut notes = Vec::new();
+    for (row, p) in TABLE1.iter().zip(rows) {
+        let s = RunSummary::read(&runs.join(&p.name))?;
+        let m = &s.measure;
+        let (k, e) = if row.last {
+            (m.flatness_last5, m.flatness_last5_err)
+        } else {
+            (m.flatness, m.flatness_err)
+        };
+        let z = (k - row.k_letter) / e;
+        writeln!(
+            r,
+            "| {}{} | {} | {:.2} | {:.2} ± {:.2} | {:+.1} | {:.2} ± {:.2} | {:.4} | {:.4} ± {:.4} | {:.2} | {} |",
+            row.label,
+            if row.last { " (last 5 cycles)" } else { "" },
+            s.particles,
+            row.k_letter,
+            k,
+            e,
+            z,
+            m.flatness_moving,
+            m.flatness_moving_err,
+            m.temperature,
+            m.diffusion,
+            m.diffusion_err,
+            m.moving_fraction,
+            m.steady_verdict.name()
+        )?;
+        if !m.steady && !row.last {
+            notes.push(format!("- {}: {}", row.label, m.steady_reason));
+        }
+    }
+    if !notes.is_empty() {
+        writeln!(
+            r,
+            "\nRows whose window was not a steady state (their K is not comparable):\n\n{}",
+            notes.join("\n")
+        )?;
+    }
+    definitions(r, runs, rows)?;
+    Ok(())
+}
+
+/// Table 1 under each reading of the letter's flatness (SPEC 7a), and which reading fits the
+/// letter's column best (chi^2 over the rows, with each run's jackknife error).
+fn definitions(r: &mut String, runs: &Path, rows: &[Point]) -> Result {
+    writeln!(
+        r,
+        "\n### Table 1 under each reading of the letter's flatness (SPEC section 7a)\n"
+    )?;
+    writeln!(r, "Pooled: <v_x^4>/<v_x^2>^2 over all samples (the table above). Snapshot-scaled: each sample's own K, averaged. Radial: K_r = <c^3><c^-1>/<c>^2 of the speed histogram with bins of 0.1 in c (at 0.05 and 0.2 in brackets; <c^-1> grows as spheres rest). Stroboscopic: the pooled K in each of 20 drive-phase bins, their mean [min, max]. Speed: <|v|^4>/<|v|^2>^2. Errors: jackknife over cycles of one run (one seed).\n")?;
+    writeln!(
+        r,
+        "| state | K (letter) | pooled | snapshot-scaled | radial [0.05, 0.2] | stroboscopic [min, max] | speed |"
+    )?;
+    writeln!(r, "|---|---|---|---|---|---|---|")?;
+    let names = ["pooled", "snapshot-scaled", "radial", "stroboscopic mean"];
+    let mut chi2 = [0.0f64; 4];
+    let mut used = [0usize; 4];
+    for (row, p) in TABLE1.iter().zip(rows).filter(|(row, _)| !row.last) {
+        let m = RunSummary::read(&runs.join(&p.name))?.measure;
+        writeln!(
+            r,
+            "| {} | {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} [{:.2}, {:.2}] | {:.2} ± {:.2} [{:.2}, {:.2}] | {:.2} ± {:.2} |",
+            row.label,
+            row.k_letter,
+            m.flatness,
+            m.flatness_err,
+            m.flatness_scaled,
+            m.flatness_scaled_err,
+            m.flatness_radial,
+            m.flatness_radial_err,
+            m.flatness_radial_half_bin,
+            m.flatness_radial_double_bin,
+            m.flatness_strobe_mean,
+            m.flatness_strobe_mean_err,
+            m.flatness_strobe_min,
+            m.flatness_strobe_max,
+            m.speed_flatness,
+            m.speed_flatness_err
+        )?;
+        for (k, (v, e)) in [
+            (m.flatness, m.flatness_err),
+            (m.flatness_scaled, m.flatness_scaled_err),
+            (m.flatness_radial, m.flatness_radial_err),
+            (m.flatness_strobe_mean, m.flatness_strobe_mean_err),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            if v.is_finite() && e.is_finite() && e > 0.0 {
+                chi2[k] += ((v - row.k_letter) / e).powi(2);
+                used[k] += 1;
+            }
+        }
+    }
+    writeln!(r)?;
+    for k in 0..4 {
+        writeln!(
+            r,
+            "- {}: chi^2 = {:.0} over {} rows",
+            names[k], chi2[k], used[k]
+        )?;
+    }
+    let best = (0..4)
+        .filter(|&k| used[k] > 0)
+        .min_by(|&a, &b| (chi2[a] / used[a] as f64).total_cmp(&(chi2[b] / used[b] as f64)));
+    if let Some(b) = best {
+        writeln!(r, "\nClosest to the letter's column: the {} reading (chi^2 per row {:.1}); with one seed and jackknife errors only, a chi^2 per row far above 1 means no reading reproduces the column at this N and length.", names[b], chi2[b] / used[b] as f64)?;
+    }
+    Ok(())
+}
+
+/// Figs. 2 and 3 (scaled VDFs) and the flatness per drive cycle.
+fn vdf_figures(runs: &Path, figs: &Path) -> Result {
+    let series = |names: &[(&str, &str)]| -> Result<Vec<figures::Series>> {
+        names
+            .iter()
+            .map(|(n, l)| vdf_series(&runs.join(n), l))
+            .collect()
+    };
+    // the rows that stay alive in the literal reading (the dilute ones fall into the absorbing state)
+    let f2 = series(&[
+        ("steady-1000-20", "N = 1000, Ψ = 20 %"),
+        ("steady-1000-30", "N = 1000, Ψ = 30 %"),
+        ("steady-1000-50", "N = 1000, Ψ = 50 %"),
+        ("steady-3000-40", "N = 3000, Ψ = 40 %"),
+    ])?;
+    figures::fig_vdf(
+        &figs.join("fig2_vdf_steady.png"),
+        "Driven beds (paper/ reading): scaled horizontal VDF",
+        &f2,
+        &VdfOverlays::letter(),
+        figures::VDF_SIZE,
+    )?;
+    let f3 = series(&[
+        ("cooling-10000-7.2", "free cooling"),
+        ("no-tangential-3000-6.0", "no tangential"),
+        ("no-slip-3000-6.0", "no slip"),
+        ("undulation-1300", "undulation"),
+    ])?;
+    figures::fig_vdf(
+        &figs.join("fig3_vdf_other.png"),
+        "Cooling, no tangential force, no slip, undulation",
+        &f3,
+        &VdfOverlays::letter(),
+        figures::VDF_SIZE,
+    )?;
+    // K per cycle
+    let per_cycle = |n: &str, label: &str| -> Result<figures::ErrSeries> {
+        let c = csv_columns(&runs.join(n).join("cycles.csv"), &["t_start", "flatness"])?;
+        Ok((
+            label.to_string(),
+            c[0].iter()
+                .zip(&c[1])
+                .filter(|p| p.1.is_finite())
+                .map(|(&t, &k)| (t, k.min(50.0), 0.0))
+                .collect(),
+        ))
+    };
+    let ks = vec![
+        per_cycle("steady-1000-6.5", "driven N = 1000, 6.5 %")?,
+        per_cycle("steady-1000-40", "driven N = 1000, 40 %")?,
+        per_cycle("cooling-10000-7.2", "cooling N = 10000, 7.2 %")?,
+    ];
+    figures::fig_timeseries(
+        &figs.join("flatness_per_cycle.png"),
+        "Flatness per drive cycle (capped at 50)",
+        "time (sqrt(d/g))",
+        "K",
+        &ks,
+        &[("Gaussian".into(), 3.0), ("Laplace".into(), 6.0)],
+        false,
+        figures::TIMESERIES_SIZE,
+    )?;
+    Ok(())
+}
+
+/// Fig. 4 (D against T) and the D(T) fits, with fit.json in the output folder.
+fn fig4_and_fits(
+    r: &mut String,
+    m: &Mode,
+    out: &Path,
+    runs: &Path,
+    figs: &Path,
+    fig4: &[(Point, String)],
+) -> Result {
+    let mut pts = Vec::new();
+    let mut undetermined = 0;
+    for (p, g) in fig4 {
+        let m = RunSummary::read(&runs.join(&p.name))?.measure;
+        let (t, te, d, de) = (
+            m.temperature,
+            m.temperature_err,
+            m.diffusion,
+            m.diffusion_err,
+        );
+        // a window too short or noisy to judge (undetermined) enters, counted below; a drift does not
+        if m.steady_verdict == Verdict::Undetermined {
+            undetermined += 1;
+        }
+        if [t, te, d, de].iter().all(|x| x.is_finite())
+            && de > 0.0
+            && m.steady_verdict != Verdict::No
+        {
+            pts.push(fit::Point {
+                t,
+                t_err: te,
+                d,
+                d_err: de,
+                group: g.clone(),
+            });
+        }
+    }
+    writeln!(
+        r,
+        "\n## Fig. 4: D against T over drive amplitudes {:?} at f = 0.5 (`lowfriction/` reading)\n",
+        m.amplitudes
+    )?;
+    writeln!(r, "In the literal `paper/` reading the dilute beds of Fig. 4 fall into the absorbing state, so the sweep uses the `lowfriction/` presets (plate and board mu = 0.05, scatterers 0.15 below the board).\n")?;
+    writeln!(
+        r,
+        "{} runs of {} enter the fits ({} of them with an undetermined steady verdict: too short or noisy to judge; drifting ones are left out).\n",
+        pts.len(),
+        fig4.len(),
+        undetermined
+    )?;
+    let mut curves = DiffusionCurves {
+        letter: true,
+        mass: 1.0,
+        ..Default::default()
+    };
+    match fit::report::fit_all(&pts, &FitOptions::default(), 1.0) {
+        Ok(rep) => {
+            let (a, ae) = rep.sqrt_fit.param("a").unwrap_or((f64::NAN, f64::NAN));
+            let (b, be) = rep.sqrt_fit.param("b").unwrap_or((f64::NAN, f64::NAN));
+            // a coefficient whose error exceeds its size is not a result: say so and why
+            let t_span = pts.iter().map(|p| p.t).fold(f64::INFINITY, f64::min)
+                ..=pts.iter().map(|p| p.t).fold(0.0, f64::max);
+            let undetermined = !(ae < a.abs());
+            writeln!(r, "| fit | granvdf | letter |\n|---|---|---|")?;
+            if undetermined {
+                writeln!(r, "| D = a sqrt(T) + b | undetermined: a = {a:.4} ± {ae:.4} (its error exceeds its value), b = {b:.4} ± {be:.4}, from {} steady points over T = {:.3} to {:.3} | a = 0.0744, b = -0.0054 |", pts.len(), t_span.start(), t_span.end())?;
+            } else {
+                writeln!(r, "| D = a sqrt(T) + b | a = {a:.4} ± {ae:.4}, b = {b:.4} ± {be:.4} (chi2/dof {}) | a = 0.0744, b = -0.0054 |", rep.sqrt_fit.reduced_chi2.map_or("-".into(), |x| format!("{x:.1}")))?;
+            }
+            if let Some(pf) = &rep.power_fit {
+                writeln!(r, "| D = a T^b + c | a = {:.4} ± {:.4}, b = {:.3} ± {:.3}, c = {:.4} ± {:.4} | 0.0735, 0.452, -0.0078 |", pf.params[0], pf.stderr[0], pf.params[1], pf.stderr[1], pf.params[2], pf.stderr[2])?;
+                curves.power_fit = Some([pf.params[0], pf.params[1], pf.params[2]]);
+            } else if let Some(e) = &rep.power_fit_error {
+                writeln!(
+                    r,
+                    "| D = a T^b + c | not fitted: {e} | 0.0735, 0.452, -0.0078 |"
+                )?;
+            }
+            if undetermined {
+                writeln!(
+                    r,
+                    "| gamma = a sqrt(3) g (the letter's reading) | undetermined (a is): {:.4} ± {:.4} | 0.129 |",
+                    rep.gamma.gamma, rep.gamma.gamma_err
+                )?;
+                writeln!(r, "\nThe sqrt(T) fit is undetermined: too few steady points ({}; a fit of D(T) needs at least 8) over too narrow a range of T. `granvdf reproduce --full` runs the letter's lengths, and `granvdf compare RUN_DIR` measures gamma in velocity space instead of from the MSD.", pts.len())?;
+            } else {
+                writeln!(
+                    r,
+                    "| gamma = a sqrt(3) g (the letter's reading) | {:.4} ± {:.4} | 0.129 |",
+                    rep.gamma.gamma, rep.gamma.gamma_err
+                )?;
+            }
+            writeln!(
+                r,
+                "\nThe Langevin model at that gamma predicts a spatial diffusion D_x = 10.5 (T/3m)^(3/2)/gamma (SPEC section 4, exact result of `granvdf-langevin`); measured D / D_x ranges over [{:.3}, {:.3}]. A ratio far from 1 means the letter's identification of the MSD slope with the velocity-noise strength does not hold.",
+                rep.langevin_summary.ratio_min, rep.langevin_summary.ratio_max
+            )?;
+            curves.sqrt_fit = Some([a, b]);
+            curves.langevin_gamma = Some(rep.gamma.gamma);
+            write_atomic(
+                &out.join("fit.json"),
+                serde_json::to_string_pretty(&rep)?.as_bytes(),
+            )?;
+        }
+        Err(e) => writeln!(r, "No fit: {e}")?,
+    }
+    if !pts.is_empty() {
+        figures::fig_diffusion(
+            &figs.join("fig4_diffusion.png"),
+            &pts,
+            &curves,
+            figures::DIFFUSION_SIZE,
+        )?;
+    }
+    Ok(())
+}
+
+fn langevin_and_fp(
+    r: &mut String,
+    out: &Path,
+    figs: &Path,
+    s: &LangevinSummary,
+    fs: &FpSummary,
+) -> Result {
+    let lv = out.join("langevin");
+    writeln!(
+        r,
+        "\n## The Coulomb-friction Langevin model (d = 2, gamma = D = 1, Strang, dt = 0.01)\n"
+    )?;
+    writeln!(
+        r,
+        "Per-component flatness {:.4} ± {:.4} (exact 5: a 2D exponential gives 5, not the 6 of a 1D Laplace law); <u_x^2> = {:.4} ± {:.4} (exact 3).",
+        s.flatness, s.flatness_err, s.var_component, s.var_component_err
+    )?;
+    let c = csv_columns(&lv.join("hist_component.csv"), &["u", "density"])?;
+    let sim: Vec<(f64, f64)> = (0..c[0].len())
+        .filter(|&k| c[1][k].is_finite() && c[1][k] > 0.0)
+        .map(|k| (c[0][k], c[1][k]))
+        .collect();
+    let st = granvdf_langevin::exact::Stationary::new(2, 1.0, 1.0)?;
+    let exact = figures::exact_curve(|u| st.component_pdf(u), -15.0, 15.0, 600, false);
+    figures::fig_density_vs_exact(
+        &figs.join("langevin_vs_exact.png"),
+        "Langevin ensemble, d = 2: x-marginal",
+        "u_x (D/γ units)",
+        "density",
+        &[("ensemble".into(), sim)],
+        &[("(a²/π)|u|K₁(a|u|)".into(), exact)],
+        false,
+        figures::DENSITY_SIZE,
+    )?;
+    let fp = out.join("fp");
+    let f = csv_columns(&fp.join("density.csv"), &["u", "p", "p_st"])?;
+    let num: Vec<(f64, f64)> = f[0]
+        .iter()
+        .zip(&f[1])
+        .filter(|p| *p.1 > 0.0)
+        .map(|(&u, &p)| (u, p))
+        .step_by(4)
+        .collect();
+    let ex: Vec<(f64, f64)> = f[0]
+        .iter()
+        .zip(&f[2])
+        .filter(|p| *p.1 > 0.0)
+        .map(|(&u, &p)| (u, p))
+        .collect();
+    figures::fig_density_vs_exact(
+        &figs.join("fp_vs_exact.png"),
+        "Fokker-Planck steady state, d = 1",
+        "u (D/γ units)",
+        "density",
+        &[("Scharfetter-Gummel".into(), num)],
+        &[("P_st = (a/2) e^(-a|u|)".into(), ex)],
+        false,
+        figures::DENSITY_SIZE,
+    )?;
+    writeln!(
+        r,
+        "\nFokker-Planck (line grid, d = 1): largest relative error at the nodes {} , L1 error {}.",
+        serde_json::to_string(&fs.max_rel_error_nodes)?,
+        serde_json::to_string(&fs.l1_error)?
+    )?;
+    Ok(())
+}

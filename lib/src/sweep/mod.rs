@@ -1,0 +1,1066 @@
+//! `granvdf sweep`: many runs of a base scene over option values (a product of axes, times a list
+//! of named runs), in parallel on the machine's cores, resumable (finished runs are skipped,
+//! interrupted ones resume from their checkpoint) and shardable (`--shard i/n` for job arrays);
+//! `granvdf sweep merge` collects every summary into one table, `granvdf sweep plot` draws a
+//! column of it against an option.
+
+pub mod plot;
+
+use crate::dem::{load_scene, run_scene, RunOptions};
+use crate::output::{write_atomic, write_json};
+use crate::progress::Progress;
+use crate::Result;
+use granvdf_dem::scene::Scene;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// What `granvdf sweep run` was asked: the sweep file and how to run it.
+#[derive(Clone, Debug, Default)]
+pub struct SweepRun {
+    /// The sweep file (TOML).
+    pub file: PathBuf,
+    /// Output folder (None: out/sweep-NAME).
+    pub out: Option<PathBuf>,
+    /// Runs at once (None: the number of cores); each run uses one thread.
+    pub jobs: Option<usize>,
+    /// Only the runs k with k mod n == i, as (i, n) (for cluster job arrays).
+    pub shard: Option<(usize, usize)>,
+    /// Every point with the seeds 1 to K (folders NAME_seed=k); overrides the file's `seeds`.
+    pub seeds: Option<u64>,
+}
+
+/// A sweep file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepFile {
+    /// Name (default output folder out/sweep-NAME).
+    pub name: String,
+    /// Base scene: a preset name or a scene file (relative to the sweep file).
+    pub base: Option<String>,
+    /// Dotted keys set in every run, e.g. "run.cycles" = 25.
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+    /// Axes: every combination of their values is run.
+    #[serde(default)]
+    pub axis: Vec<Axis>,
+    /// Named runs (each with its own base and settings); the axes apply to each.
+    #[serde(default)]
+    pub run: Vec<RunEntry>,
+    /// Every point is run with the seeds 1 to `seeds` (a `seed` axis in all but name).
+    pub seeds: Option<u64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Axis {
+    /// Dotted key into the scene, e.g. "contact.bottom.mu".
+    pub key: String,
+    /// Further keys that take the same value at each point (plate and board friction together).
+    #[serde(default)]
+    pub also: Vec<String>,
+    pub values: Vec<toml::Value>,
+    /// Short label for run names (default: the last part of the key).
+    pub label: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunEntry {
+    pub name: String,
+    pub base: Option<String>,
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+}
+
+/// One resolved run: its folder name, base and every key it sets.
+#[derive(Debug, Clone)]
+pub struct Point {
+    pub name: String,
+    /// The named run (`[[run]] name`) it comes from, empty for a sweep without named runs.
+    pub entry: String,
+    pub base: String,
+    pub set: Vec<(String, toml::Value)>,
+}
+
+fn text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// A combination of axis values: the name parts and the keys it sets.
+type Combo = (Vec<String>, Vec<(String, toml::Value)>);
+
+/// Every run of a sweep, in a fixed order; with `seeds`, each point once per seed 1..=seeds.
+pub fn points(f: &SweepFile) -> Result<Vec<Point>> {
+    let mut out = points_one_seed(f)?;
+    if let Some(k) = f.seeds {
+        if k == 0 {
+            return Err(
+                "seeds = 0 is out of range: must be >= 1 (the seeds run are 1 to seeds)".into(),
+            );
+        }
+        if let Some(p) = out
+            .iter()
+            .find(|p| p.set.iter().any(|(key, _)| key == "seed"))
+        {
+            return Err(format!(
+                "run `{}` sets `seed` and the sweep asks for seeds 1 to {k}: keep one of the two",
+                p.name
+            )
+            .into());
+        }
+        out = out
+            .into_iter()
+            .flat_map(|p| {
+                (1..=k).map(move |seed| {
+                    let mut q = p.clone();
+                    q.name = format!("{}_seed={seed}", p.name);
+                    q.set
+                        .push(("seed".to_string(), toml::Value::Integer(seed as i64)));
+                    q
+                })
+            })
+            .collect();
+    }
+    Ok(out)
+}
+
+fn points_one_seed(f: &SweepFile) -> Result<Vec<Point>> {
+    let runs: Vec<RunEntry> = if f.run.is_empty() {
+        vec![RunEntry {
+            name: String::new(),
+            base: None,
+            set: BTreeMap::new(),
+        }]
+    } else {
+        f.run
+            .iter()
+            .map(|r| RunEntry {
+                name: r.name.clone(),
+                base: r.base.clone(),
+                set: r.set.clone(),
+            })
+            .collect()
+    };
+    // Each key has one source: two axes (or an axis and its `also`) may not set the same key,
+    // nor may a `set` table set a key an axis varies.
+    let mut axis_keys: Vec<&str> = Vec::new();
+    for a in &f.axis {
+        for k in std::iter::once(&a.key).chain(&a.also) {
+            if axis_keys.contains(&k.as_str()) {
+                return Err(format!(
+                    "key `{k}` is set by two axes (or twice by one); give each key one axis"
+                )
+                .into());
+            }
+            axis_keys.push(k);
+        }
+    }
+    for k in f.set.keys().chain(runs.iter().flat_map(|r| r.set.keys())) {
+        if axis_keys.contains(&k.as_str()) {
+            return Err(
+                format!("key `{k}` is both in a `set` table and on an axis; keep one").into(),
+            );
+        }
+    }
+    let mut out = Vec::new();
+    for r in &runs {
+        let base = r.base.clone().or_else(|| f.base.clone()).ok_or_else(|| {
+            format!(
+                "run `{}` has no base scene: set `base` in the sweep or the run",
+                r.name
+            )
+        })?;
+        let mut combos: Vec<Combo> = vec![(Vec::new(), Vec::new())];
+        for a in &f.axis {
+            if a.values.is_empty() {
+                return Err(format!("axis `{}` has no values", a.key).into());
+            }
+            let label = a
+                .label
+                .clone()
+                .unwrap_or_else(|| a.key.rsplit('.').next().unwrap_or(&a.key).to_string());
+            combos = combos
+                .into_iter()
+                .flat_map(|(names, sets)| {
+                    let label = &label;
+                    a.values
+                        .iter()
+                        .map(move |v| {
+                            let mut n = names.clone();
+                            n.push(format!("{label}={}", text(v)));
+                            let mut s = sets.clone();
+                            s.push((a.key.clone(), v.clone()));
+                            s.extend(a.also.iter().map(|k| (k.clone(), v.clone())));
+                            (n, s)
+                        })
+                        .collect::<Vec<_>>()
+                })
+                .collect();
+        }
+        for (names, sets) in combos {
+            let mut set: Vec<(String, toml::Value)> =
+                f.set.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+            set.extend(r.set.iter().map(|(k, v)| (k.clone(), v.clone())));
+            set.extend(sets);
+            let mut parts: Vec<String> = Vec::new();
+            if !r.name.is_empty() {
+                parts.push(r.name.clone());
+            }
+            parts.extend(names);
+            let name = if parts.is_empty() {
+                "run".to_string()
+            } else {
+                parts.join("_")
+            };
+            let name: String = name
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || "=._-+".contains(c) {
+                        c
+                    } else {
+                        '-'
+                    }
+                })
+                .collect();
+            out.push(Point {
+                name,
+                entry: r.name.clone(),
+                base: base.clone(),
+                set,
+            });
+        }
+    }
+    let mut seen = std::collections::HashSet::new();
+    for p in &out {
+        if !seen.insert(p.name.clone()) {
+            return Err(format!(
+                "two runs are both named `{}`: give the runs distinct names",
+                p.name
+            )
+            .into());
+        }
+    }
+    Ok(out)
+}
+
+/// Sets a dotted key in a TOML table, creating tables on the way.
+fn set_key(root: &mut toml::Table, key: &str, v: toml::Value) -> Result {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut t = root;
+    for p in &parts[..parts.len() - 1] {
+        let e = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = e
+            .as_table_mut()
+            .ok_or_else(|| format!("`{key}`: `{p}` is not a table in the scene"))?;
+    }
+    t.insert(parts[parts.len() - 1].to_string(), v);
+    Ok(())
+}
+
+/// The scene of a point: its base with every key set, checked like a scene file.
+pub fn scene_of(p: &Point, rel: &Path) -> Result<Scene> {
+    let base = if granvdf_dem::presets::preset(&p.base).is_some() {
+        p.base.clone()
+    } else {
+        rel.join(&p.base).display().to_string()
+    };
+    let scene = load_scene(&base)?;
+    let mut table = toml::Table::try_from(&scene)?;
+    for (k, v) in &p.set {
+        set_key(&mut table, k, v.clone())?;
+    }
+    let mut scene: Scene = toml::Value::Table(table)
+        .try_into()
+        .map_err(|e| format!("run `{}`: scene file: {e}", p.name))?;
+    // a sweep that shortens the run without naming a window keeps one, as `dem run --cycles` does
+    let sets = |k: &str| p.set.iter().any(|(key, _)| key == k);
+    if sets("run.cycles") && !sets("run.measure_from_cycles") && !sets("run.measure_from_time") {
+        if let Some(c) = scene.run.as_ref().and_then(|r| r.cycles) {
+            scene.set_cycles(c);
+        }
+    }
+    Ok(scene)
+}
+
+/// Reads and checks a sweep file.
+pub fn load(file: &Path) -> Result<SweepFile> {
+    let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
+    Ok(toml::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?)
+}
+
+/// One line per run of a sweep file (`granvdf sweep list`): index, name, base and the keys set.
+pub fn list(file: &Path, seeds: Option<u64>) -> Result<Vec<String>> {
+    let mut f = load(file)?;
+    if seeds.is_some() {
+        f.seeds = seeds;
+    }
+    Ok(points(&f)?
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let sets: Vec<String> = p
+                .set
+                .iter()
+                .map(|(k, v)| format!("{k}={}", text(v)))
+                .collect();
+            format!("{k:4} {:40} {} {}", p.name, p.base, sets.join(" "))
+        })
+        .collect())
+}
+
+/// Runs the points of a sweep (of its shard) that are not finished, then merges the folder.
+pub fn run_sweep(a: &SweepRun, progress: &dyn Progress) -> Result {
+    let mut f = load(&a.file)?;
+    if a.seeds.is_some() {
+        f.seeds = a.seeds;
+    }
+    let rel = a.file.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("sweep-{}", f.name)));
+    let (si, sn) = a.shard.unwrap_or((0, 1));
+    if sn == 0 || si >= sn {
+        return Err(format!("--shard {si}/{sn}: need 0 <= i < n").into());
+    }
+    let all = points(&f)?;
+    // check every scene (its values, its time step, its initial spheres) before running any
+    for p in &all {
+        let b = scene_of(p, &rel)?
+            .build()
+            .map_err(|e| format!("run `{}`: {e}", p.name))?;
+        granvdf_dem::System::new(b.config, &b.spheres, &b.fixed)
+            .map_err(|e| format!("run `{}`: {e}", p.name))?;
+    }
+    if a.jobs == Some(0) {
+        return Err(
+            "--jobs = 0 is out of range: must be >= 1 (omit it for one run per core)".into(),
+        );
+    }
+    let mine: Vec<&Point> = all
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| k % sn == si)
+        .map(|(_, p)| p)
+        .collect();
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1);
+    progress.note(&format!(
+        "granvdf sweep `{}`: {} runs here (of {}), {} at a time, into {}",
+        f.name,
+        mine.len(),
+        all.len(),
+        jobs,
+        dir.display()
+    ));
+    let done = run_points(&mine, &rel, &dir, jobs, progress)?;
+    progress.note(&merge(&dir)?.to_string());
+    let missing: Vec<&str> = all
+        .iter()
+        .filter(|p| !dir.join(&p.name).exists())
+        .map(|p| p.name.as_str())
+        .collect();
+    if !missing.is_empty() {
+        progress.note(&format!(
+            "granvdf: {} of the sweep's {} runs are not started (other shards?): {}",
+            missing.len(),
+            all.len(),
+            missing.join(", ")
+        ));
+    }
+    if !done.elsewhere.is_empty() {
+        progress.note(&format!(
+            "granvdf: {} runs are running elsewhere (skipped here; run this sweep again once they end to merge them):\n  {}",
+            done.elsewhere.len(),
+            done.elsewhere.join("\n  ")
+        ));
+    }
+    PointsDone {
+        elsewhere: Vec::new(),
+        ..done
+    }
+    .all_finished()
+}
+
+/// What became of the points of one [`run_points`] call.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PointsDone {
+    /// The points that failed, each "name: message" (also in the point's error.txt).
+    pub failures: Vec<String>,
+    /// The points another process is running (skipped here), each "name: holder".
+    pub elsewhere: Vec<String>,
+}
+
+impl PointsDone {
+    /// The failures and the points running elsewhere as one error, for callers that need every
+    /// point finished (reproduce, calibrate).
+    pub fn all_finished(self) -> Result {
+        let mut bad = self.failures;
+        bad.extend(
+            self.elsewhere
+                .iter()
+                .map(|e| format!("{e} (running elsewhere)")),
+        );
+        if bad.is_empty() {
+            return Ok(());
+        }
+        Err(format!("{} runs failed:\n  {}", bad.len(), bad.join("\n  ")).into())
+    }
+}
+
+/// Runs `points` into `dir`, `jobs` at a time (one thread each), skipping finished ones and ones
+/// another process is running; `progress` counts the runs.
+pub fn run_points(
+    points: &[&Point],
+    rel: &Path,
+    dir: &Path,
+    jobs: usize,
+    progress: &dyn Progress,
+) -> Result<PointsDone> {
+    std::fs::create_dir_all(dir)?;
+    progress.start(points.len() as u64, "runs");
+    let next = AtomicUsize::new(0);
+    let done = Mutex::new(PointsDone::default());
+    std::thread::scope(|s| {
+        for _ in 0..jobs.max(1) {
+            s.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let Some(p) = points.get(k) else { break };
+                let outcome = run_point(p, rel, dir);
+                let mut d = done.lock().unwrap();
+                match outcome {
+                    Ok(PointRun::Ran) => {}
+                    Ok(PointRun::Elsewhere(h)) => d.elsewhere.push(format!("{}: {h}", p.name)),
+                    Err(e) => d.failures.push(format!("{}: {e}", p.name)),
+                }
+                drop(d);
+                progress.advance(1);
+            });
+        }
+    });
+    progress.finish();
+    Ok(done.into_inner().unwrap())
+}
+
+/// A point run to its end (now or before), or left to the process that holds its folder.
+enum PointRun {
+    Ran,
+    Elsewhere(String),
+}
+
+/// Runs one point unless finished or running elsewhere; resumes it from its checkpoint if
+/// interrupted. A failure is also written to the point's error.txt, under its lock.
+fn run_point(p: &Point, rel: &Path, dir: &Path) -> Result<PointRun> {
+    let d = dir.join(&p.name);
+    let _lock = match crate::output::claim_dir(&d) {
+        Ok(l) => l,
+        Err(crate::output::LockError::Busy(b)) => {
+            return Ok(PointRun::Elsewhere(b.holder.describe()))
+        }
+        Err(e) => return Err(e.into()),
+    };
+    run_locked_point(p, rel, &d).inspect_err(|e| {
+        let _ = std::fs::write(d.join("error.txt"), format!("{}: {e}", p.name));
+    })?;
+    Ok(PointRun::Ran)
+}
+
+/// [`run_point`] in its locked folder `d`.
+fn run_locked_point(p: &Point, rel: &Path, d: &Path) -> Result {
+    let scene = scene_of(p, rel)?;
+    // A folder of this name that ran another scene (an earlier sweep file, other settings) is
+    // never reused: the scenes are compared, not the names.
+    if let Ok(text) = std::fs::read_to_string(d.join("scene.toml")) {
+        let old = Scene::from_toml(&text)
+            .map_err(|e| format!("{}: {e}", d.join("scene.toml").display()))?;
+        if old != scene {
+            return Err(format!(
+                "{}: this run was started with another scene ({} differ); remove the folder or use another --out",
+                d.display(),
+                scene_differences(&old, &scene)
+            )
+            .into());
+        }
+    }
+    if d.join("summary.json").exists() {
+        return Ok(());
+    }
+    let sets: serde_json::Map<String, serde_json::Value> = p
+        .set
+        .iter()
+        .map(|(k, v)| {
+            (
+                k.clone(),
+                serde_json::to_value(v).unwrap_or(serde_json::Value::Null),
+            )
+        })
+        .collect();
+    write_json(
+        &d.join("point.json"),
+        &serde_json::json!({"name": p.name, "entry": p.entry, "base": p.base, "set": sets}),
+    )?;
+    // a point with its checkpoint and scene resumes; any other starts afresh
+    let fresh = !(d.join("checkpoint.bin").exists() && d.join("scene.toml").exists());
+    run_scene(
+        d,
+        &scene,
+        fresh,
+        RunOptions {
+            threads: Some(1),
+            ..Default::default()
+        },
+        &mut |_| {},
+        &mut |_, _| {},
+    )?;
+    Ok(())
+}
+
+/// The dotted keys whose values differ between two scenes (at most five, then a count).
+fn scene_differences(a: &Scene, b: &Scene) -> String {
+    fn flat(prefix: &str, t: &toml::Table, out: &mut BTreeMap<String, String>) {
+        for (k, v) in t {
+            let key = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            match v {
+                toml::Value::Table(sub) => flat(&key, sub, out),
+                other => {
+                    out.insert(key, other.to_string());
+                }
+            }
+        }
+    }
+    let table = |s: &Scene| {
+        let mut m = BTreeMap::new();
+        flat("", &toml::Table::try_from(s).unwrap_or_default(), &mut m);
+        m
+    };
+    let (ta, tb) = (table(a), table(b));
+    let keys: Vec<String> = ta
+        .keys()
+        .chain(tb.keys())
+        .filter(|k| ta.get(*k) != tb.get(*k))
+        .cloned()
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let n = keys.len();
+    let shown: Vec<String> = keys
+        .iter()
+        .take(5)
+        .map(|k| {
+            format!(
+                "{k}: {} then, {} now",
+                ta.get(k).map_or("unset", |v| v.as_str()),
+                tb.get(k).map_or("unset", |v| v.as_str())
+            )
+        })
+        .collect();
+    if n > 5 {
+        format!("{} and {} more", shown.join("; "), n - 5)
+    } else if shown.is_empty() {
+        "the scenes".to_string()
+    } else {
+        shown.join("; ")
+    }
+}
+
+/// Columns of the merged table taken from each summary.
+pub const COLUMNS: [&str; 43] = [
+    "particles",
+    "area_fraction",
+    "seed",
+    "drive_gamma",
+    "temperature",
+    "temperature_err",
+    "temperature_z",
+    "flatness",
+    "flatness_err",
+    "flatness_last5",
+    "flatness_last5_err",
+    "flatness_moving",
+    "flatness_moving_err",
+    "flatness_x",
+    "flatness_x_err",
+    "flatness_scaled",
+    "flatness_scaled_err",
+    "flatness_radial",
+    "flatness_radial_err",
+    "flatness_radial_bin",
+    "flatness_strobe_min",
+    "flatness_strobe_min_err",
+    "flatness_strobe_mean",
+    "flatness_strobe_mean_err",
+    "flatness_strobe_max",
+    "flatness_strobe_max_err",
+    "speed_flatness",
+    "speed_flatness_err",
+    "diffusion",
+    "diffusion_err",
+    "moving_fraction",
+    "gamma_eff",
+    "gamma_eff_err",
+    "noise_v",
+    "noise_v_err",
+    "kick_rate",
+    "kick_rate_err",
+    "steady",
+    "steady_verdict",
+    "steady_reason",
+    "window",
+    "steps_per_second",
+    "wall_seconds",
+];
+
+/// Columns of groups.csv that are the same for every seed of a point (taken from its first run).
+const SAME_IN_GROUP: [&str; 4] = [
+    "particles",
+    "area_fraction",
+    "drive_gamma",
+    "flatness_radial_bin",
+];
+
+/// The name of a run's seed group: its name without the `seed=...` part.
+pub fn group_name(run: &str) -> String {
+    let parts: Vec<&str> = run.split('_').filter(|p| !p.starts_with("seed=")).collect();
+    if parts.is_empty() {
+        "run".to_string()
+    } else {
+        parts.join("_")
+    }
+}
+
+/// Mean, sample standard deviation and the standard error of the mean of finite values
+/// (the deviation is 0 and the error None for one value).
+pub fn spread(v: &[f64]) -> (f64, f64, Option<f64>) {
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    if v.len() < 2 {
+        return (mean, 0.0, None);
+    }
+    let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    (mean, sd, Some(sd / n.sqrt()))
+}
+
+/// The seed groups of merged rows (rows differing only in `seed`): for each numeric column its
+/// mean over the seeds, `_err` the standard error of that mean from the spread over seeds (for a
+/// single seed, the run's own jackknife error, and `error_from` says which), `_sd` the spread,
+/// `_jk` the jackknife error of the mean (sqrt of the summed squared errors over n); `count`,
+/// `seeds`, and `steady_count` the seeds whose run was steady.
+pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
+    use serde_json::{json, Map, Value};
+    let mut order: Vec<String> = Vec::new();
+    let mut members: BTreeMap<String, Vec<&Value>> = BTreeMap::new();
+    for r in rows {
+        let mut set = r["point"]["set"].as_object().cloned().unwrap_or_default();
+        set.remove("seed");
+        let key = format!("{}|{}", r["point"]["base"], Value::Object(set));
+        if !members.contains_key(&key) {
+            order.push(key.clone());
+        }
+        members.entry(key).or_default().push(r);
+    }
+    order
+        .iter()
+        .map(|key| {
+            let m = &members[key];
+            let first = m[0];
+            let mut set = first["point"]["set"]
+                .as_object()
+                .cloned()
+                .unwrap_or_default();
+            set.remove("seed");
+            let mut o = Map::new();
+            o.insert(
+                "run".into(),
+                group_name(first["run"].as_str().unwrap_or("run")).into(),
+            );
+            o.insert(
+                "point".into(),
+                json!({"base": first["point"]["base"], "entry": first["point"]["entry"], "set": set}),
+            );
+            o.insert("count".into(), m.len().into());
+            o.insert(
+                "seeds".into(),
+                m.iter()
+                    .map(|r| r["seed"].clone())
+                    .collect::<Vec<_>>()
+                    .into(),
+            );
+            o.insert(
+                "error_from".into(),
+                if m.len() > 1 { "seeds" } else { "jackknife" }.into(),
+            );
+            let steady = m
+                .iter()
+                .filter(|r| r["steady"].as_bool() == Some(true))
+                .count();
+            o.insert("steady_count".into(), steady.into());
+            o.insert("steady".into(), (steady == m.len()).into());
+            for c in COLUMNS {
+                if SAME_IN_GROUP.contains(&c) {
+                    o.insert(c.into(), first[c].clone());
+                    continue;
+                }
+                // the wall clock is no property of the point
+                if c.ends_with("_err")
+                    || ["seed", "steady", "steps_per_second", "wall_seconds"].contains(&c)
+                {
+                    continue;
+                }
+                let vals: Vec<f64> = m
+                    .iter()
+                    .filter_map(|r| r[c].as_f64())
+                    .filter(|x| x.is_finite())
+                    .collect();
+                if vals.len() != m.len() {
+                    continue;
+                }
+                let (mean, sd, sem) = spread(&vals);
+                let errs: Vec<f64> = m
+                    .iter()
+                    .filter_map(|r| r[format!("{c}_err")].as_f64())
+                    .collect();
+                let jk = (errs.len() == m.len() && !errs.is_empty())
+                    .then(|| errs.iter().map(|e| e * e).sum::<f64>().sqrt() / errs.len() as f64);
+                o.insert(c.into(), mean.into());
+                o.insert(
+                    format!("{c}_err"),
+                    sem.or(jk).map_or(Value::Null, Value::from),
+                );
+                o.insert(format!("{c}_sd"), sd.into());
+                o.insert(format!("{c}_jk"), jk.map_or(Value::Null, Value::from));
+            }
+            Value::Object(o)
+        })
+        .collect()
+}
+
+/// A JSON value as a CSV cell: empty for null, strings without quotes.
+fn cell(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::Null => String::new(),
+        serde_json::Value::String(s) => s.clone(),
+        o => o.to_string(),
+    }
+}
+
+pub fn merge(dir: &Path) -> Result<Merged> {
+    let mut rows = Vec::new();
+    let mut keys: Vec<String> = Vec::new();
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("summary.json").exists())
+        .collect();
+    entries.sort();
+    let pending = pending_runs(dir)?;
+    for e in &entries {
+        let s: serde_json::Value = serde_json::from_slice(&std::fs::read(e.join("summary.json"))?)?;
+        let point: serde_json::Value = std::fs::read(e.join("point.json"))
+            .ok()
+            .and_then(|b| serde_json::from_slice(&b).ok())
+            .unwrap_or_default();
+        if let Some(m) = point["set"].as_object() {
+            for k in m.keys() {
+                if !keys.contains(k) {
+                    keys.push(k.clone());
+                }
+            }
+        }
+        rows.push((
+            e.file_name().unwrap().to_string_lossy().to_string(),
+            point,
+            s,
+        ));
+    }
+    let mut header: Vec<&str> = vec!["run", "base"];
+    header.extend(keys.iter().map(String::as_str));
+    header.extend(COLUMNS);
+    let mut lines = Vec::new();
+    let mut json = Vec::new();
+    for (name, point, s) in &rows {
+        let mut line = vec![name.clone(), cell(&point["base"])];
+        line.extend(keys.iter().map(|k| cell(&point["set"][k])));
+        line.extend(COLUMNS.iter().map(|c| cell(&s[*c])));
+        lines.push(line);
+        let mut o = serde_json::Map::new();
+        o.insert("run".into(), name.clone().into());
+        o.insert("point".into(), point.clone());
+        for c in COLUMNS {
+            o.insert(c.into(), s[c].clone());
+        }
+        json.push(serde_json::Value::Object(o));
+    }
+    let csv = format!(
+        "# granvdf table.csv: one row per sweep point: its run folder, base scene and the keys the sweep\n# set, then values of its summary.json (same names and units as `dem run`; _err columns are\n# jackknife errors over cycles)\n{}",
+        crate::interop::csv::write_rows(&header, lines)
+    );
+    write_atomic(&dir.join("table.csv"), csv.as_bytes())?;
+    let groups = groups(&json);
+    write_json(&dir.join("table.json"), &serde_json::Value::Array(json))?;
+    write_groups(dir, &keys, &groups)?;
+    Ok(Merged {
+        dir: dir.to_path_buf(),
+        merged: rows.len(),
+        groups: groups.len(),
+        running: pending
+            .iter()
+            .filter(|p| p.1)
+            .map(|p| p.0.clone())
+            .collect(),
+        unfinished: pending
+            .iter()
+            .filter(|p| !p.1)
+            .map(|p| p.0.clone())
+            .collect(),
+    })
+}
+
+/// What [`merge`] collected, and the run folders it left out because they have no summary yet.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Merged {
+    /// The sweep folder.
+    pub dir: PathBuf,
+    /// Runs merged into table.csv and table.json.
+    pub merged: usize,
+    /// Seed groups in groups.csv and groups.json.
+    pub groups: usize,
+    /// Run folders that a live process is writing.
+    pub running: Vec<String>,
+    /// Run folders that stopped or failed before their summary (a later `sweep run` continues them).
+    pub unfinished: Vec<String>,
+}
+
+impl std::fmt::Display for Merged {
+    /// What `granvdf sweep merge` says: what went where, and what was left out.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "granvdf: merged {} runs into {}/table.csv and table.json, {} seed groups into groups.csv and groups.json",
+            self.merged,
+            self.dir.display(),
+            self.groups
+        )?;
+        if !self.running.is_empty() || !self.unfinished.is_empty() {
+            write!(
+                f,
+                "; not merged: {} running now, {} stopped or failed",
+                self.running.len(),
+                self.unfinished.len()
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// The run folders of `dir` without a summary, each with whether a live process holds it (read
+/// from its lock file, without taking the lock).
+fn pending_runs(dir: &Path) -> Result<Vec<(String, bool)>> {
+    let mut v: Vec<(String, bool)> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            !p.join("summary.json").exists()
+                && (p.join("point.json").exists() || p.join("scene.toml").exists())
+        })
+        .map(|p| {
+            let alive = crate::output::lock::Holder::read(&p).is_some_and(|h| h.is_alive());
+            (
+                p.file_name()
+                    .unwrap_or_default()
+                    .to_string_lossy()
+                    .into_owned(),
+                alive,
+            )
+        })
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+/// groups.csv: a line per seed group with the sweep's keys (but the seed) and, per quantity, the
+/// mean, its error (from the spread over seeds) and the jackknife error of the mean.
+fn write_groups(dir: &Path, keys: &[String], groups: &[serde_json::Value]) -> Result {
+    let keys: Vec<&String> = keys.iter().filter(|k| *k != "seed").collect();
+    let quantities: Vec<&str> = COLUMNS
+        .iter()
+        .copied()
+        .filter(|c| {
+            !c.ends_with("_err")
+                && !SAME_IN_GROUP.contains(c)
+                && groups.iter().any(|g| g.get(format!("{c}_sd")).is_some())
+        })
+        .collect();
+    let mut header: Vec<String> = vec!["group".into(), "base".into()];
+    header.extend(keys.iter().map(|k| k.to_string()));
+    header.extend(["count", "steady_count", "error_from"].map(String::from));
+    header.extend(SAME_IN_GROUP.map(String::from));
+    for q in &quantities {
+        header.extend([
+            q.to_string(),
+            format!("{q}_err"),
+            format!("{q}_sd"),
+            format!("{q}_jk"),
+        ]);
+    }
+    let lines: Vec<Vec<String>> = groups
+        .iter()
+        .map(|g| {
+            let mut line = vec![cell(&g["run"]), cell(&g["point"]["base"])];
+            line.extend(keys.iter().map(|k| cell(&g["point"]["set"][k.as_str()])));
+            line.extend(["count", "steady_count", "error_from"].map(|c| cell(&g[c])));
+            line.extend(SAME_IN_GROUP.map(|c| cell(&g[c])));
+            for q in &quantities {
+                for suffix in ["", "_err", "_sd", "_jk"] {
+                    line.push(cell(&g[format!("{q}{suffix}")]));
+                }
+            }
+            line
+        })
+        .collect();
+    let header: Vec<&str> = header.iter().map(String::as_str).collect();
+    let csv = format!(
+        "# granvdf groups.csv: the runs of a sweep that differ only in their seed, one line per group:\n# X is the mean over the seeds, X_err the standard error of that mean from their spread\n# (sd / sqrt(count); the run's jackknife error when count = 1, see error_from), X_sd the spread,\n# X_jk the jackknife error of the mean; steady_count the seeds whose run was steady; particles,\n# area_fraction, drive_gamma and flatness_radial_bin are the same for every seed of a group\n{}",
+        crate::interop::csv::write_rows(&header, lines)
+    );
+    write_atomic(&dir.join("groups.csv"), csv.as_bytes())?;
+    write_json(
+        &dir.join("groups.json"),
+        &serde_json::Value::Array(groups.to_vec()),
+    )?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An axis with `also` sets its further keys to the same value at each point.
+    #[test]
+    fn an_axis_sets_its_tied_keys_to_the_same_value() {
+        let f: SweepFile = toml::from_str(
+            r#"
+name = "t"
+base = "paper/steady-1000-6.5"
+[[axis]]
+key = "contact.bottom.mu"
+also = ["contact.top.mu"]
+label = "mu_w"
+values = [0.05, 0.1]
+"#,
+        )
+        .unwrap();
+        let p = points(&f).unwrap();
+        assert_eq!(p.len(), 2);
+        assert!(p[1].name.contains("mu_w=0.1"), "{}", p[1].name);
+        let v = |pt: &Point, k: &str| {
+            pt.set
+                .iter()
+                .find(|(key, _)| key == k)
+                .map(|(_, v)| v.as_float().unwrap())
+        };
+        assert_eq!(
+            (v(&p[1], "contact.bottom.mu"), v(&p[1], "contact.top.mu")),
+            (Some(0.1), Some(0.1))
+        );
+    }
+
+    /// A key set by two axes, or by an axis and a `set` table, is refused by name.
+    #[test]
+    fn a_key_with_two_sources_is_refused() {
+        let file = |extra: &str| -> SweepFile {
+            toml::from_str(&format!(
+                "name = \"t\"\nbase = \"paper/steady-1000-6.5\"\n{extra}\n[[axis]]\nkey = \"contact.bottom.mu\"\nalso = [\"contact.top.mu\"]\nvalues = [0.05]\n"
+            ))
+            .unwrap()
+        };
+        let e = points(&file("set = { \"contact.top.mu\" = 0.3 }"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`contact.top.mu` is both in a `set` table and on an axis"),
+            "{e}"
+        );
+        let e = points(&file("[[axis]]\nkey = \"contact.top.mu\"\nvalues = [0.1]"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`contact.top.mu` is set by two axes"), "{e}");
+    }
+
+    /// `seeds = K` runs each point with the seeds 1..=K, and refuses a point that sets its seed.
+    #[test]
+    fn seeds_replicate_every_point() {
+        let f: SweepFile = toml::from_str(
+            "name = \"t\"\nbase = \"paper/steady-1000-6.5\"\nseeds = 3\n[[axis]]\nkey = \"contact.bottom.mu\"\nlabel = \"mu\"\nvalues = [0.05, 0.1]\n",
+        )
+        .unwrap();
+        let p = points(&f).unwrap();
+        assert_eq!(p.len(), 6);
+        assert_eq!(p[2].name, "mu=0.05_seed=3");
+        assert_eq!(group_name(&p[2].name), "mu=0.05");
+        let seed = |q: &Point| {
+            q.set
+                .iter()
+                .find(|(k, _)| k == "seed")
+                .map(|(_, v)| v.as_integer())
+        };
+        assert_eq!(
+            p.iter().map(seed).collect::<Vec<_>>()[..3],
+            [Some(Some(1)), Some(Some(2)), Some(Some(3))]
+        );
+        let g: SweepFile = toml::from_str(
+            "name = \"t\"\nbase = \"paper/steady-1000-6.5\"\nseeds = 2\n[[axis]]\nkey = \"seed\"\nvalues = [4]\n",
+        )
+        .unwrap();
+        let e = points(&g).unwrap_err().to_string();
+        assert!(
+            e.contains("sets `seed` and the sweep asks for seeds 1 to 2"),
+            "{e}"
+        );
+    }
+
+    /// Runs that differ only in the seed are grouped: mean, sample spread, its standard error and
+    /// the jackknife error of the mean; a lone run keeps its own jackknife error.
+    #[test]
+    fn groups_give_the_mean_and_spread_over_seeds() {
+        use serde_json::json;
+        let row = |name: &str, mu: f64, seed: u64, k: f64, err: f64, steady: bool| {
+            json!({"run": name, "point": {"base": "b", "set": {"mu": mu, "seed": seed}},
+                   "seed": seed, "flatness": k, "flatness_err": err, "steady": steady,
+                   "particles": 1000})
+        };
+        let rows = vec![
+            row("mu=0.1_seed=1", 0.1, 1, 5.0, 0.3, true),
+            row("mu=0.1_seed=2", 0.1, 2, 6.0, 0.4, true),
+            row("mu=0.1_seed=3", 0.1, 3, 7.0, 0.0, false),
+            row("mu=0.2_seed=1", 0.2, 1, 4.0, 0.2, true),
+        ];
+        let g = groups(&rows);
+        assert_eq!(g.len(), 2);
+        assert_eq!(g[0]["run"], "mu=0.1");
+        assert_eq!(g[0]["count"], 3);
+        assert_eq!(g[0]["steady_count"], 2);
+        assert_eq!(g[0]["steady"], false);
+        assert_eq!(g[0]["particles"], 1000);
+        let f = |v: &serde_json::Value| v.as_f64().unwrap();
+        assert!((f(&g[0]["flatness"]) - 6.0).abs() < 1e-12);
+        assert!((f(&g[0]["flatness_sd"]) - 1.0).abs() < 1e-12);
+        assert!((f(&g[0]["flatness_err"]) - 1.0 / 3f64.sqrt()).abs() < 1e-12);
+        assert!((f(&g[0]["flatness_jk"]) - 0.5 / 3.0).abs() < 1e-12);
+        assert_eq!(g[0]["error_from"], "seeds");
+        assert_eq!(g[1]["error_from"], "jackknife");
+        assert!((f(&g[1]["flatness_err"]) - 0.2).abs() < 1e-12);
+        assert!(g[1]["point"]["set"].get("seed").is_none());
+    }
+}

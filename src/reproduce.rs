@@ -1,0 +1,63 @@
+//! `granvdf reproduce`: the letter's Table 1 and figures (see [`granvdf::reproduce`]); prints the
+//! report.
+
+use crate::progress::Reporter;
+use clap::Args;
+use granvdf::reproduce::{Reproduce, Size};
+use granvdf::Result;
+use std::path::PathBuf;
+
+#[derive(Args, Clone)]
+pub struct ReproduceArgs {
+    /// Reduced sizes and lengths, a few minutes on 2 cores (the default).
+    #[arg(long, conflicts_with_all = ["full", "smoke"])]
+    quick: bool,
+    /// The letter's sizes and lengths (N up to 10000, 75 cycles): the real reproduction.
+    #[arg(long, conflicts_with = "smoke")]
+    full: bool,
+    /// A tiny end-to-end check of the pipeline (CI); its numbers mean nothing.
+    #[arg(long)]
+    smoke: bool,
+    /// Folder for the runs and report.md (default out/reproduce-MODE).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Folder for the PNG figures (default figures/, or OUT/figures for --smoke).
+    #[arg(long)]
+    figures: Option<PathBuf>,
+    /// Runs at once (default: the number of cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+}
+
+impl ReproduceArgs {
+    /// What `cargo run --release` does: the quick reproduction with default folders.
+    pub fn quick_default() -> Self {
+        ReproduceArgs {
+            quick: true,
+            full: false,
+            smoke: false,
+            out: None,
+            figures: None,
+            jobs: None,
+        }
+    }
+}
+
+pub fn run(a: ReproduceArgs) -> Result {
+    let size = if a.full {
+        Size::Full
+    } else if a.smoke {
+        Size::Smoke
+    } else {
+        Size::Quick
+    };
+    let r = Reproduce {
+        size,
+        out: a.out,
+        figures: a.figures,
+        jobs: a.jobs,
+    };
+    let report = granvdf::reproduce::run(&r, &Reporter::default())?;
+    println!("{report}");
+    Ok(())
+}
