@@ -1,12 +1,9 @@
-//! `granvdf fit`: the fits of D(T) from a table (SPEC section 6): fit.json with both fits, gamma
+//! `granvdf fit`: the fits of D(T) from a table (the letter's fit of D(T)): fit.json with both fits, gamma
 //! from the letter's reading and the Langevin comparison, langevin.csv, and fig4.png.
 
 use clap::Args;
-use granvdf::fit::report::fit_all;
-use granvdf::fit::table::{read_table_with, ColumnNames};
-use granvdf::fit::{ErrorScale, FitOptions};
-use granvdf::output::{claim_dir, write_atomic, write_json};
-use granvdf::plot::figures::{fig_diffusion, DiffusionCurves, DIFFUSION_SIZE};
+use granvdf::fit::job::{fit_table, FitJob};
+use granvdf::fit::table::ColumnNames;
 use granvdf::Result;
 use std::path::PathBuf;
 
@@ -58,92 +55,31 @@ pub struct FitArgs {
 
 /// Runs the fits and writes the outputs; prints a short summary.
 pub fn run(a: FitArgs) -> Result {
-    if !(a.mass > 0.0 && a.mass.is_finite()) {
-        return Err(format!("--mass must be a positive number, got {}", a.mass).into());
-    }
-    let path = a
+    let table = a
         .table
         .clone()
         .or(a.table_flag.clone())
         .ok_or("give the table (a CSV file)")?;
-    let spec = ColumnNames {
-        t: a.t_col.clone(),
-        t_err: a.t_err_col.clone(),
-        d: a.d_col.clone(),
-        d_err: a.d_err_col.clone(),
-        group: a.group_col.clone(),
-    };
-    let table = read_table_with(&path, &spec).map_err(|e| format!("{}: {e}", path.display()))?;
-    let pts = table.points;
-    // without errors on D the points weigh alike and the scatter gives the parameter errors
-    let opts = FitOptions {
-        effective_variance: a.effective_variance && table.has_t_err,
-        error_scale: if a.scale_errors || !table.has_d_err {
-            ErrorScale::ReducedChi2
-        } else {
-            ErrorScale::Absolute
+    let job = FitJob {
+        table: table.clone(),
+        columns: ColumnNames {
+            t: a.t_col.clone(),
+            t_err: a.t_err_col.clone(),
+            d: a.d_col.clone(),
+            d_err: a.d_err_col.clone(),
+            group: a.group_col.clone(),
         },
-    };
-    if !table.has_d_err {
-        eprintln!("granvdf: {} has no D error column: unweighted fit (every point weighs the same), parameter errors from the residual scatter (chi^2/dof scaling)", path.display());
-    }
-    let rep = fit_all(&pts, &opts, a.mass).map_err(|e| format!("{}: {e}", path.display()))?;
-    let _lock = claim_dir(&a.out)?;
-    let mut v = serde_json::to_value(&rep)?;
-    v["table"] = serde_json::Value::String(path.display().to_string());
-    v["weighted"] = serde_json::Value::Bool(table.has_d_err);
-    write_json(&a.out.join("fit.json"), &v)?;
-    let rows = rep.langevin.iter().map(|r| {
-        let gm = r.gamma_matching.map(|g| g.to_string()).unwrap_or_default();
-        [
-            r.t.to_string(),
-            r.d_measured.to_string(),
-            r.d_measured_err.to_string(),
-            r.d_langevin.to_string(),
-            r.d_langevin_err.to_string(),
-            r.ratio.to_string(),
-            gm,
-            r.group.clone(),
-        ]
-    });
-    let csv = granvdf::output::csv_head(
-        "granvdf langevin.csv: the measured D beside the Coulomb-Langevin D_x = 10.5 (T/3m)^(3/2)/gamma\nat each T, with the gamma of the letter's reading (SPEC section 4).",
-        &[],
-    ) + &granvdf::interop::csv::write_rows(
-        &[
-            "T",
-            "D_measured",
-            "D_measured_err",
-            "D_langevin",
-            "D_langevin_err",
-            "ratio",
-            "gamma_matching",
-            "group",
-        ],
-        rows,
-    );
-    write_atomic(&a.out.join("langevin.csv"), csv.as_bytes())?;
-    let s = &rep.sqrt_fit;
-    let curves = DiffusionCurves {
-        sqrt_fit: Some([s.params[0], s.params[1]]),
-        power_fit: rep
-            .power_fit
-            .as_ref()
-            .map(|f| [f.params[0], f.params[1], f.params[2]]),
-        letter: !a.no_letter,
-        langevin_gamma: Some(rep.gamma.gamma),
         mass: a.mass,
+        effective_variance: a.effective_variance,
+        scale_errors: a.scale_errors,
+        letter: !a.no_letter,
+        out: a.out.clone(),
     };
-    // unweighted: no error bars (the D_err of 1 is a weight, not an error)
-    let shown: Vec<granvdf::fit::Point> = pts
-        .iter()
-        .map(|p| granvdf::fit::Point {
-            d_err: if table.has_d_err { p.d_err } else { 0.0 },
-            ..p.clone()
-        })
-        .collect();
-    fig_diffusion(&a.out.join("fig4.png"), &shown, &curves, DIFFUSION_SIZE)?;
-    print_summary(&rep, table.has_d_err);
+    let done = fit_table(&job)?;
+    if !done.weighted {
+        eprintln!("granvdf: {} has no D error column: unweighted fit (every point weighs the same), parameter errors from the residual scatter (chi^2/dof scaling)", table.display());
+    }
+    print_summary(&done.report, done.weighted);
     println!("wrote {}", a.out.display());
     Ok(())
 }

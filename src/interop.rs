@@ -3,10 +3,8 @@
 //! mapping and what is refused); the analysis runs granvdf's measurements on a LAMMPS dump.
 
 use granvdf::interop::analyze::{
-    analyze_dump_with, AnalyzeSettings, DumpClock, Engine, FrameSink, StructureSink,
-    VelocitySpaceSink,
+    analyze_dump_with, AnalyzeSettings, DumpClock, FrameSink, StructureSink, VelocitySpaceSink,
 };
-use granvdf::interop::dump::DUMP_FILE;
 use granvdf::interop::export;
 
 use clap::{Args, Subcommand};
@@ -238,43 +236,13 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
     Ok(())
 }
 
-/// The analysis settings of an input: a run folder (its dump and scene) or a LAMMPS dump (with
-/// `--scene` for the box and the drive).
+/// The analysis settings of an input (see [`AnalyzeSettings::of_input`]).
 pub fn settings_of(
     input: Option<&PathBuf>,
     scene: Option<&str>,
     dt: f64,
     window: Option<Window>,
 ) -> Result<AnalyzeSettings> {
-    Ok(match input {
-        Some(dir) if dir.is_dir() => {
-            if scene.is_some() {
-                return Err(
-                    "--scene is for a LAMMPS dump: a run folder brings its own scene.toml".into(),
-                );
-            }
-            let dump = dir.join(DUMP_FILE);
-            if !dump.exists() {
-                return Err(format!("{} holds no {DUMP_FILE}: the run kept no dump (set output.dump_interval in its scene to keep one)", dir.display()).into());
-            }
-            let scene = load_scene(&dir.join("scene.toml").display().to_string())?.build()?;
-            AnalyzeSettings {
-                dump,
-                engine: Engine::Granvdf,
-                scene: Some(scene),
-                dt,
-                window: window.map(|w| w.0),
-            }
-        }
-        Some(dump) => AnalyzeSettings {
-            dump: dump.clone(),
-            engine: Engine::Lammps,
-            scene: scene
-                .map(|s| load_scene(s).and_then(|sc| Ok(sc.build()?)))
-                .transpose()?,
-            dt,
-            window: window.map(|w| w.0),
-        },
-        None => return Err("give a run folder or a LAMMPS dump file".into()),
-    })
+    let input = input.ok_or("give a run folder or a LAMMPS dump file")?;
+    AnalyzeSettings::of_input(input, scene, dt, window.map(|w| w.0))
 }

@@ -163,7 +163,7 @@ fn lammps_reproduces_granvdfs_restitution_and_duration_for_pair_wall_and_fixed_s
         .arg(dir.join("granvdf"))
         .args(["--threads", "1"]));
     let own = impacts(&dir.join("granvdf/dump.lammpstrj"));
-    // the letter's numbers (SPEC section 1): pair e = 0.638, t_c = 0.0100; wall and fixed sphere 0.729, 0.0141
+    // the letter's numbers (the letter's contact model): pair e = 0.638, t_c = 0.0100; wall and fixed sphere 0.729, 0.0141
     let letter = [(0.638, 0.0100), (0.729, 0.0141), (0.729, 0.0141)];
     for (k, what) in ["pair", "wall", "fixed sphere"].iter().enumerate() {
         let ((el, tl), (eg, tg), (e0, t0)) = (lmp[k], own[k], letter[k]);

@@ -1,4 +1,4 @@
-//! The vibrated quasi-2D bed of SPEC section 2: box side from N and the area fraction, random
+//! The vibrated quasi-2D bed of the letter: box side from N and the area fraction, random
 //! scatterers glued under the top board, four corner spheres, and initial placements.
 
 use crate::error::DemError;

@@ -1,4 +1,4 @@
-//! Contact laws of SPEC section 1: the normal spring-dashpot and the tangential sub-models
+//! Contact laws of the letter's model: the normal spring-dashpot and the tangential sub-models
 //! (`history` Cundall-Strack, the letter's `literal` formula, `none`), as pure functions of a
 //! [`ContactGeom`] and a [`ContactParams`], so each can be tested against closed forms.
 

@@ -1,4 +1,4 @@
-//! granvdf-dem: a compact DEM for vibrated granular beds (SPEC section 1): spheres with translation
+//! granvdf-dem: a compact DEM for vibrated granular beds (the letter's contact model): spheres with translation
 //! and rotation, linear spring-dashpot contacts with Coulomb slip, flat walls and fixed spheres
 //! moving with a prescribed container drive, AB2 or velocity-Verlet integration.
 //!

@@ -1,5 +1,5 @@
 //! Named scenes for every row of the letter's Table 1, printable as TOML so a user can edit them.
-//! Two readings of the letter: `paper/...` (the default: SPEC's literal readings, mu = 0.8 on every
+//! Two readings of the letter: `paper/...` (the default: the literal readings, mu = 0.8 on every
 //! wall, scatterer centres 0.15 above the board; it reproduces the dense rows of Table 1 and lets
 //! the dilute bed fall into the absorbing pocket state) and `lowfriction/...` (plate and board with
 //! mu = 0.05, centres 0.15 *below* the board: the dilute bed stays alive, K near the letter's at
@@ -293,7 +293,7 @@ pub fn preset(name: &str) -> Option<Scene> {
     Some(s)
 }
 
-/// The preset with SPEC's literal defaults (names of the `paper/` family), from [`TABLE`].
+/// The preset with the literal defaults (names of the `paper/` family), from [`TABLE`].
 fn literal(name: &str) -> Option<Scene> {
     let stem = name.strip_prefix("paper/")?;
     let row = TABLE.iter().find(|p| p.stem == stem)?;
@@ -320,7 +320,7 @@ fn literal(name: &str) -> Option<Scene> {
     }
 }
 
-/// The undulation scene of the last row (SPEC section 2).
+/// The undulation scene of the last row (the letter's bed).
 fn undulation(name: &str) -> Scene {
     let p = crate::ContactParams {
         kn: 2.0e4,

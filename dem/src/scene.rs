@@ -293,7 +293,7 @@ pub const MAX_BOX_SIDE: Real = 10_000.0;
 /// Most phase bins.
 pub const MAX_PHASE_BINS: usize = 10_000;
 
-/// Start of the measurement window when a scene gives none (cycles; SPEC section 2).
+/// Start of the measurement window when a scene gives none (cycles; the letter's bed).
 pub const DEFAULT_MEASURE_FROM_CYCLES: Real = D::MEASURE_FROM_CYCLES;
 
 impl Scene {
@@ -661,7 +661,7 @@ impl Scene {
             return Err(DemError::range(
                 "output.sample_interval",
                 sample_interval,
-                "must be in (0, 0.05] (SPEC: at most 0.05)",
+                "must be in (0, 0.05] (the letter samples at least every 0.05)",
             ));
         }
         if sample_interval > t_end - t_measure {

@@ -1,5 +1,5 @@
 //! Exact results for the free Coulomb-friction Langevin particle du/dt = -gamma u/|u| + eta,
-//! <eta_a(t) eta_b(s)> = 2 D delta_ab delta(t - s), in d = 1, 2, 3 (SPEC section 4).
+//! <eta_a(t) eta_b(s)> = 2 D delta_ab delta(t - s), in d = 1, 2, 3.
 //!
 //! Units: velocities in \[u\], time in \[t\]; gamma in \[u\]/\[t\], the noise strength D in \[u\]^2/\[t\],
 //! so a = gamma / D is in 1/\[u\].

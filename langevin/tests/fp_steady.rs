@@ -1,4 +1,4 @@
-//! Steady states on the 1D and radial lines against P_st (SPEC section 4), positivity over six
+//! Steady states on the 1D and radial lines against P_st, positivity over six
 //! decades of cell Peclet number, and the convergence order of the smoothed friction.
 
 use granvdf_langevin::fp::*;

@@ -5,10 +5,30 @@
 //! point (common random numbers, so the search sees a deterministic function); each one is
 //! appended to `evaluations.jsonl`, and a restarted search replays its log and its finished runs
 //! instead of running them again.
+//!
+//! ```
+//! use granvdf::calibrate::{check, points_at, rows_of, CalibrationFile};
+//! # fn main() -> granvdf::Result {
+//! let f: CalibrationFile = toml::from_str(r#"
+//! name = "doc"
+//! rows = ["paper/steady-1000-6.5", "paper/steady-1000-40"]
+//! [[parameter]]
+//! key = "contact.bottom.mu"
+//! start = 0.5
+//! min = 0.05
+//! max = 0.8
+//! "#)?;
+//! check(&f)?;
+//! assert_eq!(rows_of(&f)?[1].k_letter, 5.67); // the letter's K at 40 %
+//! // the runs of one evaluation: each row, each seed, at mu = 0.3
+//! assert_eq!(points_at(&f, &[0.3])?.len(), 2 * f.seeds as usize);
+//! # Ok(())
+//! # }
+//! ```
 
+use crate::letter::{Row, TABLE1};
 use crate::output::{write_atomic, write_json};
 use crate::progress::Progress;
-use crate::reproduce::{Row, TABLE1};
 use crate::sweep::{run_points, spread, Point};
 use crate::Result;
 use argmin::core::{CostFunction, Executor, State};

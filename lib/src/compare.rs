@@ -1,9 +1,28 @@
-//! `granvdf compare RUN_DIR`: does the Coulomb-Langevin model describe this DEM run (SPEC section
-//! 7c, issue 13)? From the run's dump it measures the model's coefficients in velocity space
+//! `granvdf compare RUN_DIR`: does the Coulomb-Langevin model describe this DEM run (issue
+//! 13)? From the run's dump it measures the model's coefficients in velocity space
 //! (gamma_eff, D_v) and the horizontal kicks, then sets against the bed, with no free parameter,
 //! (a) the Gaussian-noise model at (gamma_eff, D_v), whose 2D stationary law is exact, and (b) the
 //! kicked Coulomb model at gamma_eff with the measured kick rate and sizes (an ensemble): T, K,
 //! K_moving, the moving fraction, and D_x against the MSD's D; the scaled VDFs on log-y axes.
+//!
+//! ```
+//! use granvdf::compare::markdown;
+//! use granvdf::dem::{apply_overrides, load_scene, run_scene, RunOptions};
+//! use granvdf::interop::analyze::AnalyzeSettings;
+//! # fn main() -> granvdf::Result {
+//! // a short dense bed that keeps its dump, then the models at its own coefficients
+//! let mut scene = load_scene("paper/steady-1000-40")?;
+//! apply_overrides(&mut scene, Some(60), Some(3.0), None)?;
+//! scene.output.get_or_insert_with(Default::default).dump_interval = Some(0.05);
+//! let dir = std::env::temp_dir().join(format!("granvdf-doc-compare-{}", std::process::id()));
+//! let _ = std::fs::remove_dir_all(&dir);
+//! run_scene(&dir, &scene, true, RunOptions { threads: Some(1), ..Default::default() }, &mut |_| {}, &mut |_, _| {})?;
+//! let r = granvdf::compare::compare(&AnalyzeSettings::of_run(&dir)?, &dir.join("compare"), 0.1)?;
+//! assert!(r.gamma_eff > 0.0 && markdown(&r).contains("Gaussian"));
+//! # std::fs::remove_dir_all(&dir)?;
+//! # Ok(())
+//! # }
+//! ```
 
 use crate::analysis::kicks::{predict_with_samples, KickReport, KICK_THRESHOLDS};
 use crate::analysis::MOVING_SPEED;

@@ -2,6 +2,18 @@
 //! resume it in a folder with its measurements, streamed outputs and checkpoints, and get a typed
 //! [`RunSummary`] back (also written to summary.json). Nothing here prints: the caller is told the
 //! plan, the progress and each stage through callbacks.
+//!
+//! ```
+//! use granvdf::dem::{apply_overrides, load_scene};
+//! # fn main() -> granvdf::Result {
+//! let mut scene = load_scene("paper/steady-1000-40")?;
+//! // 100 spheres (the box shrinks to keep 40 % area fraction), 2 drive cycles, seed 7
+//! apply_overrides(&mut scene, Some(100), Some(2.0), Some(7))?;
+//! let built = scene.build()?;
+//! assert_eq!(built.spheres.len(), 100);
+//! # Ok(())
+//! # }
+//! ```
 
 use crate::analysis::stream::EnergyCsv;
 use crate::analysis::structure::{StructureConfig, StructureObserver};

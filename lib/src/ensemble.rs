@@ -1,6 +1,14 @@
 //! Coulomb-friction Langevin ensembles as library calls: run an ensemble (free or interacting)
 //! described by an [`EnsembleJob`], write its histograms, correlations and figure, and get a typed
 //! [`LangevinSummary`] back (also written to summary.json).
+//!
+//! ```
+//! use granvdf::ensemble::EnsembleSettings;
+//! // settings are checked before anything runs: the error names the field and its range
+//! let bad = EnsembleSettings { dt: -0.01, ..Default::default() };
+//! let e = bad.job(None, "out/never".into()).validate().unwrap_err().to_string();
+//! assert!(e.contains("dt"), "{e}");
+//! ```
 
 use crate::output::{claim_dir, write_atomic, write_json};
 use crate::plot::figures::fig_density_vs_exact;

@@ -1,5 +1,15 @@
 //! The library's typed error: what went wrong, from the engine, the Langevin crate, a file, a
 //! table, a figure or the user's input; every message names the key, flag or file and the fix.
+//!
+//! ```
+//! fn positive(x: f64) -> granvdf::Result<f64> {
+//!     if !(x > 0.0) {
+//!         return Err(format!("x = {x} is out of range: must be > 0").into());
+//!     }
+//!     Ok(x)
+//! }
+//! assert_eq!(positive(-1.0).unwrap_err().to_string(), "x = -1 is out of range: must be > 0");
+//! ```
 
 /// Everything a granvdf library function can fail with.
 #[derive(Debug, thiserror::Error)]

@@ -1,5 +1,17 @@
 //! The velocity-space Fokker-Planck steady state as a library call: solve, compare with P_st where
 //! it is known, write density.csv, and get a typed [`FpSummary`] back (also in summary.json).
+//!
+//! ```
+//! use granvdf::fokker_planck::{steady, GridKind, Problem};
+//! # fn main() -> granvdf::Result {
+//! // d = 1, gamma = D = 1 on a line: the steady density is the Laplace law (gamma/2D) e^(-gamma|u|/D)
+//! let p = Problem { dim: 1, grid: GridKind::Line, ..Default::default() };
+//! let (grid, model) = p.build()?;
+//! let (s, _density) = steady(grid, &model, false)?;
+//! assert!(s.l1_error.unwrap() < 1e-3, "{:?}", s.l1_error);
+//! # Ok(())
+//! # }
+//! ```
 
 use crate::output::{claim_dir, write_atomic, write_json};
 use crate::Result;

@@ -48,6 +48,7 @@ pub mod error;
 pub mod fit;
 pub mod fokker_planck;
 pub mod interop;
+pub mod letter;
 pub mod output;
 pub mod plot;
 pub mod progress;

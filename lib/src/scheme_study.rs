@@ -1,6 +1,18 @@
 //! The Langevin scheme study as a library call: the bias of <u_x^2> and of the flatness against
 //! the step dt for each scheme, the wall time to a target error, and the cheapest choice, in
 //! study.csv, study.json and study.png (what `granvdf langevin study` writes).
+//!
+//! ```
+//! use granvdf::scheme_study::{run, StudySettings};
+//! use granvdf_langevin::scheme::SchemeKind;
+//! # fn main() -> granvdf::Result {
+//! let s = StudySettings { dts: vec![0.2, 0.05], schemes: vec![SchemeKind::Strang],
+//!     particles: 1024, duration: 40.0, ..Default::default() };
+//! let r = run(&s, &|_, _| {})?;
+//! assert_eq!(r.rows.len(), 2); // one row a (scheme, dt)
+//! # Ok(())
+//! # }
+//! ```
 
 use crate::output::{claim_dir, write_atomic, write_json};
 use crate::plot::figures::{fig_loglog_panels, LogLogPanel};

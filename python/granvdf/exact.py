@@ -1,5 +1,5 @@
-"""Closed forms of the stationary Coulomb-Langevin law P_st(u) ~ exp(-gamma |u| / D) in d = 1, 2, 3
-(SPEC section 4). The densities take scalars or arrays of any shape, like numpy ufuncs."""
+"""Closed forms of the stationary Coulomb-Langevin law P_st(u) ~ exp(-gamma |u| / D) in d = 1, 2, 3.
+The densities take scalars or arrays of any shape, like numpy ufuncs."""
 
 import json
 

@@ -1,6 +1,6 @@
 //! Velocity-space Fokker-Planck equation dP/dt = div(gamma u/|u| P + D grad P) (+ an external or
 //! user drift) of the Coulomb-friction Langevin model, by Scharfetter-Gummel finite volumes
-//! (SPEC section 5, issue 5): steady state by a direct or preconditioned solve, relaxation by
+//! (issue 5): steady state by a direct or preconditioned solve, relaxation by
 //! implicit time stepping.
 //!
 //! - [`bernoulli`](mod@bernoulli): B(x) = x / (e^x - 1) without overflow or cancellation.
@@ -12,7 +12,7 @@
 //! - [`steady`]: K P = 0 with the null space pinned, normalised.
 //! - [`relax`]: backward Euler and Crank-Nicolson, observers, the fitted decay rate.
 //! - [`density`]: mass, moments, flatness, L1 distances.
-//! - [`reference`](mod@reference): P_st and its moments (SPEC section 4).
+//! - [`reference`](mod@reference): P_st and its moments.
 
 pub mod assemble;
 pub mod bernoulli;

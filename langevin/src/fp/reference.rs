@@ -1,4 +1,4 @@
-//! Closed forms of the force-free Coulomb model (SPEC section 4) that the solver is checked
+//! Closed forms of the force-free Coulomb model that the solver is checked
 //! against: P_st(u) = C exp(-a |u|), a = gamma / D, C = a^d / (S_d (d-1)!), and its moments.
 
 use crate::exact::factorial;

@@ -1,7 +1,35 @@
-//! Measurements of SPEC section 3, streaming: the horizontal VDF, T, the flatness K with a
+//! The letter's measurements, streaming: the horizontal VDF, T, the flatness K with a
 //! jackknife error over cycles, the 2D speed flatness, the moving fraction, per-cycle and
 //! phase-resolved series, the vertical VDF, the MSD and D, and a verdict on steadiness. Fed by
 //! frames (time, positions, velocities, masses), so DEM runs and external dumps share it.
+//!
+//! ```
+//! use granvdf::analysis::{Measure, MeasureConfig};
+//! use granvdf_dem::V3;
+//! use rand::SeedableRng;
+//! use rand_distr::{Distribution, Normal};
+//! # fn main() -> granvdf::Result {
+//! // 20 time units of a still box in blocks of 2, every frame in the window
+//! let cfg = MeasureConfig { t_measure: 0.0, t_end: 20.0, block: 2.0, frequency: 0.0, phase: 0.0,
+//!     phase_bins: 0, stop_time: f64::INFINITY, vz_range: 10.0 };
+//! let dir = std::env::temp_dir().join(format!("granvdf-doc-measure-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir)?;
+//! let mut m = Measure::new(cfg, 1, &dir)?;
+//! let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(1);
+//! let normal = Normal::new(0.0, 1.0).unwrap();
+//! let (n, x) = (400, vec![V3::ZERO; 400]);
+//! for k in 0..=40 {
+//!     let mut g = || normal.sample(&mut rng);
+//!     let v: Vec<V3> = (0..n).map(|_| V3::new(g(), g(), g())).collect();
+//!     m.sample(k as f64 * 0.5, &x, &v, &vec![1.0; n])?;
+//! }
+//! let r = m.finish_outputs()?;
+//! // Gaussian velocities: T = m <v_x^2> = 1 and the flatness K = <c^4>/<c^2>^2 = 3
+//! assert!((r.flatness - 3.0).abs() < 5.0 * r.flatness_err, "{} ± {}", r.flatness, r.flatness_err);
+//! # std::fs::remove_dir_all(&dir)?;
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod histogram;
 pub mod kicks;
@@ -57,7 +85,7 @@ fn nan() -> Real {
     Real::NAN
 }
 
-/// What a run's measurements give (SPEC section 3), with jackknife errors over cycles; written
+/// What a run's measurements give (the letter's measurements), with jackknife errors over cycles; written
 /// into summary.json (non-finite values as null, read back as NaN).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MeasureReport {
@@ -93,7 +121,7 @@ pub struct MeasureReport {
     pub flatness_moving: Real,
     #[serde(with = "nan_null")]
     pub flatness_moving_err: Real,
-    /// The snapshot-scaled component flatness (SPEC 7a): each snapshot's own K, averaged.
+    /// The snapshot-scaled component flatness: each snapshot's own K, averaged.
     #[serde(default, with = "nan_null")]
     pub flatness_scaled: Real,
     #[serde(default, with = "nan_null")]
@@ -111,7 +139,7 @@ pub struct MeasureReport {
     pub flatness_radial_half_bin: Real,
     #[serde(default, with = "nan_null")]
     pub flatness_radial_double_bin: Real,
-    /// The stroboscopic reading (SPEC 7a): the pooled K in each of 20 drive-phase bins of the
+    /// The stroboscopic reading: the pooled K in each of 20 drive-phase bins of the
     /// window, and its min, mean and max over the bins (NaN without a moving box).
     #[serde(default, with = "nan_null")]
     pub flatness_strobe_min: Real,
@@ -145,7 +173,7 @@ pub struct MeasureReport {
     pub vdf_h_below_first_bin: Real,
     /// The Coulomb-Langevin friction gamma_eff = -<dv . v/|v|>/tau and noise strength
     /// D_v = <dv_perp^2>/(2 tau) of the moving spheres, from consecutive samples of the window
-    /// (tau = output.sample_interval), with jackknife errors over cycles (SPEC 7c).
+    /// (tau = output.sample_interval), with jackknife errors over cycles.
     #[serde(default = "nan", with = "nan_null")]
     pub gamma_eff: Real,
     #[serde(default = "nan", with = "nan_null")]
@@ -210,7 +238,7 @@ pub struct Measure {
     series: Sink,
     report: Option<MeasureReport>,
     /// The Coulomb-Langevin coefficients in velocity space and the kicks, from consecutive
-    /// samples of the window (SPEC 7c), and the last sample's block and velocities.
+    /// samples of the window, and the last sample's block and velocities.
     vs: velocity_space::VelocitySpace,
     /// The same estimators by drive phase at the increment's start (with output.phase_bins).
     vs_phase: Vec<velocity_space::VelocitySpace>,
@@ -222,7 +250,7 @@ pub struct Measure {
 /// enough for the kicked model's size law, small in a checkpoint.
 const STREAMED_KICK_SIZES: usize = 20_000;
 
-/// Drive-phase bins of the stroboscopic flatness (SPEC 7a), always on for a moving box.
+/// Drive-phase bins of the stroboscopic flatness, always on for a moving box.
 pub const STROBE_BINS: usize = 20;
 
 /// Min, mean and max over the phase bins of the pooled K of each bin's sums.
@@ -539,8 +567,8 @@ impl Measure {
                 ("temperature_z", "m <v_z^2>, m g d"),
                 ("in_window", "1 if the block is in the statistics window"),
                 ("flatness_moving", "K of the moving spheres only"),
-                ("flatness_scaled", "mean over the block's snapshots of their own K (SPEC 7a)"),
-                ("flatness_radial", "radial-profile K_r = <c^3><c^-1>/<c>^2, bins of 0.1 in c (SPEC 7a)"),
+                ("flatness_scaled", "mean over the block's snapshots of their own K"),
+                ("flatness_radial", "radial-profile K_r = <c^3><c^-1>/<c>^2, bins of 0.1 in c"),
             ],
         );
         let fb = self.first_window_block.unwrap_or(usize::MAX);

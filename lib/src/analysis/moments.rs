@@ -28,7 +28,7 @@ pub struct Sums {
     pub x2: Real,
     pub x4: Real,
     /// Samples (snapshots) counted, and the sum of their own component flatness
-    /// <v_x^4>_s/<v_x^2>_s^2 (the snapshot-scaled reading, SPEC 7a).
+    /// <v_x^4>_s/<v_x^2>_s^2 (the snapshot-scaled reading of the letter's flatness).
     pub snaps: Real,
     pub snap_k: Real,
     /// The radial-profile reading at the bin widths [`RADIAL_BINS`] of c = |v_h|/sqrt(<v_x^2>_s):

@@ -1,5 +1,5 @@
 //! The spatial structure of the bed in the horizontal plane, from frames of positions and
-//! velocities (SPEC's claims of a uniform, uncorrelated bed without flow, clusters or wall
+//! velocities (the letter's claims of a uniform, uncorrelated bed without flow, clusters or wall
 //! layers): the pair correlation g(r) with the exact edge correction of a rectangle, the velocity
 //! correlations against distance, the coarse-grained density against the Poisson value, the mean
 //! flow, the profiles of density and temperature against the distance from the side walls, and

@@ -1,5 +1,5 @@
-//! The Coulomb-Langevin model's coefficients measured where they live, in velocity space (SPEC
-//! section 7c), from velocity increments between frames a lag tau apart: the friction
+//! The Coulomb-Langevin model's coefficients measured where they live, in velocity space (issue
+//! 13), from velocity increments between frames a lag tau apart: the friction
 //! gamma_eff = -<dv . v/|v|>/tau and the noise D_v = <dv_perp^2>/(2 tau) (the part of the
 //! increment across the velocity, where the friction does not act) of the moving spheres, with
 //! errors over blocks, and the model's prediction of T and K from them. The increments measure
@@ -243,7 +243,6 @@ mod tests {
         let (gamma, noise) = (1.5, 0.8);
         let tau_model = noise / (gamma * gamma);
         let r = measure(gamma, noise, 0.001 * tau_model, 10);
-        eprintln!("{r:?}");
         assert!(
             (r.lag_over_tau_model - 0.01).abs() < 0.002,
             "{}",

@@ -1,5 +1,5 @@
 //! Whether the measurement window was a steady state: the drive ran throughout, the horizontal
-//! motion did not die out (SPEC's absorbing pocket state), and T did not drift. A window too short
+//! motion did not die out (the absorbing pocket state), and T did not drift. A window too short
 //! or too noisy to tell is `undetermined`, never `yes`.
 
 use super::moments::Sums;

@@ -2,7 +2,7 @@
 //!
 //! The letter fits D = a sqrt(T) + b to the SPATIAL diffusion coefficient from the MSD, then reads
 //! a as the coefficient of the VELOCITY noise of the Langevin model in 2D, D_v = gamma sqrt(T / 3m)
-//! (SPEC section 4), so gamma = a sqrt(3m) (0.0744 sqrt(3) = 0.129 g). A spatial diffusion
+//!, so gamma = a sqrt(3m) (0.0744 sqrt(3) = 0.129 g). A spatial diffusion
 //! coefficient ([x]^2/[t]) and a velocity-space noise strength ([u]^2/[t]) are different
 //! quantities; the model's own spatial diffusion at that gamma is, for the free particle in d = 2,
 //! D_x = (d+1)(2d+3)/2 D_v^3 / gamma^4 = 10.5 (T/3m)^(3/2) / gamma
@@ -36,7 +36,7 @@ pub struct GammaReading {
 }
 
 /// The letter's reading D = gamma sqrt(T / 3m) of the coefficient `a` (+- `a_err`) for particles of
-/// mass `mass` (m = 1 in the SPEC's units): gamma = a sqrt(3m), in g.
+/// mass `mass` (m = 1 in granvdf's units): gamma = a sqrt(3m), in g.
 ///
 /// ```ignore
 /// let g = gamma_from_sqrt_coefficient(0.0744, 0.001, 1.0);

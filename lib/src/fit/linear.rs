@@ -157,10 +157,6 @@ mod tests {
             cb += ((f.params[1] + 0.0054).abs() < f.stderr[1]) as u32;
             chi2 += f.chi2 / f.dof as f64;
         }
-        eprintln!(
-            "coverage a {ca}/400, b {cb}/400, mean reduced chi2 {:.4}",
-            chi2 / n as f64
-        );
         // Binomial(400, 0.6827): sd 9.3, so +-3.5 sd is [240, 306].
         for c in [ca, cb] {
             assert!((240..=306).contains(&c), "coverage {c}/400");

@@ -1,15 +1,27 @@
-//! The fitting stage (SPEC section 6): the diffusion coefficient D measured by the DEM (from the
+//! The fitting stage (the letter's fit of D(T)): the diffusion coefficient D measured by the DEM (from the
 //! mean-squared displacement) against the granular temperature T (from the VDF), fitted as
 //! D = a sqrt(T) + b (weighted linear least squares) and D = a T^b + c (nonlinear, argmin), with
 //! parameter errors and goodness of fit; gamma from the letter's reading of the coefficient a; the
 //! Coulomb-Langevin model's own spatial diffusion at that gamma beside the measured D.
 //!
-//! Units (SPEC): d = m = g = 1, so T is in m g d and D in sqrt(d) g^(3/2).
+//! Units: d = m = g = 1 (sphere diameter, mass and gravity), so T is in m g d and D in sqrt(d) g^(3/2).
 //!
 //! Everything here takes plain data ([`Point`]) and returns typed errors ([`FitError`]); nothing
 //! prints. The usual entry is [`report::fit_all`], which runs every fit of one table.
+//!
+//! ```
+//! use granvdf::fit::{fit_sqrt, FitOptions, Point};
+//! // the letter's D = 0.0744 sqrt(T) - 0.0054, sampled without noise, comes back exactly
+//! let pts: Vec<Point> = [0.2, 0.5, 1.0, 2.0, 4.0]
+//!     .iter()
+//!     .map(|&t| Point::new(t, 0.0, 0.0744 * f64::sqrt(t) - 0.0054, 0.001))
+//!     .collect();
+//! let f = fit_sqrt(&pts, &FitOptions::default()).unwrap();
+//! assert!((f.params[0] - 0.0744).abs() < 1e-9 && (f.params[1] + 0.0054).abs() < 1e-9);
+//! ```
 // Library API for `granvdf reproduce`; the `fit` command uses only part of it.
 
+pub mod job;
 mod langevin_cmp;
 mod linear;
 mod lm;
@@ -196,13 +208,12 @@ pub fn validate(model: &'static str, pts: &[Point], p: usize) -> Result<(), FitE
 
 /// chi^2, dof, reduced chi^2 and p-value for `n` points and `p` parameters.
 pub(crate) fn goodness(chi2: f64, n: usize, p: usize) -> (usize, Option<f64>, Option<f64>) {
-    use statrs::distribution::{ChiSquared, ContinuousCDF};
     let dof = n.saturating_sub(p);
     if dof == 0 {
         return (0, None, None);
     }
-    let pv = ChiSquared::new(dof as f64).map(|c| c.sf(chi2)).ok();
-    (dof, Some(chi2 / dof as f64), pv)
+    let pv = granvdf_langevin::stats::chi_square_p_value(chi2, dof);
+    (dof, Some(chi2 / dof as f64), (!pv.is_nan()).then_some(pv))
 }
 
 /// Scales a covariance matrix by chi^2 / dof if asked (and dof > 0); returns it with the errors.

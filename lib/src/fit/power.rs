@@ -200,7 +200,6 @@ mod tests {
         let f = fit_power(&pts, &FitOptions::default(), None).unwrap();
         for (name, truth) in [("a", 0.0735), ("b", 0.452), ("c", -0.0078)] {
             let (v, s) = f.param(name).unwrap();
-            eprintln!("power law {name} = {v:.5} +- {s:.5} (truth {truth})");
             assert!(
                 (v - truth).abs() < 3.0 * s,
                 "{name} = {v} +- {s}, truth {truth}"
@@ -239,7 +238,6 @@ mod tests {
         }
         let mean = b.iter().sum::<f64>() / 100.0;
         let sd = (b.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 99.0).sqrt();
-        eprintln!("power law b: mean {mean:.5}, scatter {sd:.5}, mean stated error {se:.5}");
         assert!(
             (sd / se - 1.0).abs() < 0.25,
             "scatter {sd}, mean error {se}"

@@ -7,23 +7,7 @@ use super::{
 };
 use serde::Serialize;
 
-/// The letter's published numbers (Fig. 4 and the text), for comparison.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct LetterValues {
-    /// D = a sqrt(T) + b: [a, b].
-    pub sqrt_fit: [f64; 2],
-    /// D = a T^b + c: [a, b, c].
-    pub power_fit: [f64; 3],
-    /// gamma = 0.129 g.
-    pub gamma: f64,
-}
-
-/// The letter's values.
-pub const LETTER: LetterValues = LetterValues {
-    sqrt_fit: [0.0744, -0.0054],
-    power_fit: [0.0735, 0.452, -0.0078],
-    gamma: 0.129,
-};
+pub use crate::letter::{LetterValues, LETTER};
 
 /// A sqrt fit of the points of one group.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -45,7 +29,7 @@ pub struct ComparisonSummary {
 /// All fits of one table.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct FitReport {
-    /// Units of the numbers (SPEC: d = m = g = 1).
+    /// Units of the numbers (d = m = g = 1).
     pub units: &'static str,
     /// Number of points.
     pub points: usize,

@@ -114,6 +114,51 @@ pub struct DumpClock {
     pub cfg: MeasureConfig,
 }
 
+impl AnalyzeSettings {
+    /// The settings of an input: a run folder (its dump and its scene.toml; `scene` must then be
+    /// None) or a dump file of another engine, with `scene` (a preset or file) for the box and
+    /// the drive. `dt` is the dump's time step when no scene says it; `window` the measurement
+    /// window (None: the scene's, or from a third of the run).
+    pub fn of_input(
+        input: &Path,
+        scene: Option<&str>,
+        dt: f64,
+        window: Option<[f64; 2]>,
+    ) -> Result<AnalyzeSettings> {
+        let load = |s: &str| -> Result<Built> { Ok(crate::dem::load_scene(s)?.build()?) };
+        if input.is_dir() {
+            if scene.is_some() {
+                return Err(
+                    "--scene is for a LAMMPS dump: a run folder brings its own scene.toml".into(),
+                );
+            }
+            let dump = input.join(dump::DUMP_FILE);
+            if !dump.exists() {
+                return Err(format!("{} holds no {}: the run kept no dump (set output.dump_interval in its scene to keep one)", input.display(), dump::DUMP_FILE).into());
+            }
+            return Ok(AnalyzeSettings {
+                dump,
+                engine: Engine::Granvdf,
+                scene: Some(load(&input.join("scene.toml").display().to_string())?),
+                dt,
+                window,
+            });
+        }
+        Ok(AnalyzeSettings {
+            dump: input.to_path_buf(),
+            engine: Engine::Lammps,
+            scene: scene.map(load).transpose()?,
+            dt,
+            window,
+        })
+    }
+
+    /// A granvdf run folder with its own scene and window (what `reproduce` and `compare` read).
+    pub fn of_run(dir: &Path) -> Result<AnalyzeSettings> {
+        Self::of_input(dir, None, 1e-4, None)
+    }
+}
+
 impl DumpClock {
     /// Reads the clock of `s.dump`.
     pub fn of(s: &AnalyzeSettings) -> Result<DumpClock> {

@@ -3,7 +3,7 @@
 //! the plates and side walls as `fix wall/gran granular`, fixed spheres frozen and moved with the
 //! box by `fix move variable`, gravity, time step, run lengths and a dump of the mobile spheres.
 //!
-//! Mapping of the contact law (SPEC section 1), per family:
+//! Mapping of the contact law (the letter's contact model), per family:
 //! - granvdf F_n = k_n delta - m eta_n (v.n); LAMMPS `damping mass_velocity` gives
 //!   F_n = k_n delta - c m_eff (v.n) with m_eff = m_i m_j/(m_i + m_j) for two mobile spheres and
 //!   m_eff = m_i against a wall or a frozen sphere (`fix freeze` makes pair granular use the mobile

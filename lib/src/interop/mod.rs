@@ -1,5 +1,14 @@
 //! Other engines and file formats: the LAMMPS export (data file and deck), the LAMMPS dump format
 //! (one module writes and reads it), and CSV tables.
+//!
+//! ```
+//! # fn main() -> granvdf::Result {
+//! let b = granvdf::dem::load_scene("paper/steady-1000-40")?.build()?;
+//! let deck = granvdf::interop::export::deck(&b)?;
+//! assert!(deck.contains("pair_style granular"));
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod analyze;
 pub mod bench;

@@ -1,4 +1,18 @@
 //! Output files: atomic writes (temp file, then rename) so that nothing already written is lost.
+//!
+//! ```
+//! use granvdf::output::{claim_dir, csv_head, write_atomic};
+//! # fn main() -> granvdf::Result {
+//! let dir = std::env::temp_dir().join(format!("granvdf-doc-output-{}", std::process::id()));
+//! let _lock = claim_dir(&dir)?; // another process writing here now is refused
+//! let csv = csv_head("a table", &[("t", "time, sqrt(d/g)")]) + "0.5\n";
+//! write_atomic(&dir.join("t.csv"), csv.as_bytes())?; // a temporary file renamed into place
+//! assert_eq!(std::fs::read_to_string(dir.join("t.csv"))?, "# a table\n#   t: time, sqrt(d/g)\nt\n0.5\n");
+//! # drop(_lock);
+//! # std::fs::remove_dir_all(&dir)?;
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod lock;
 

@@ -149,7 +149,7 @@ pub struct DiffusionCurves {
     /// gamma (g) of the Langevin spatial D_x = 10.5 (T/3m)^(3/2) / gamma drawn in panel (b)
     /// (also at the letter's 0.129 if `letter`).
     pub langevin_gamma: Option<f64>,
-    /// Mass m of the Langevin relation (1 in the SPEC's units).
+    /// Mass m of the Langevin relation (1 in granvdf's units).
     pub mass: f64,
 }
 
@@ -236,7 +236,10 @@ pub fn fig_diffusion(
         ));
     }
     if curves.letter {
-        let (pw, sq) = ([0.0735, 0.452, -0.0078], [0.0744, -0.0054]);
+        let (pw, sq) = (
+            crate::letter::LETTER.power_fit,
+            crate::letter::LETTER.sqrt_fit,
+        );
         a.push(Layer::curve(
             "letter: 0.0735 T^0.452 - 0.0078",
             Style::Dashed,

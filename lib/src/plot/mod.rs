@@ -1,5 +1,17 @@
 //! What every figure shares: the embedded DejaVu Sans font (so no system font is needed), the
 //! colour cycle and the tick-label format. The figures themselves are in [`figures`].
+//!
+//! ```
+//! use granvdf::plot::figures::fig_timeseries;
+//! # fn main() -> granvdf::Result {
+//! let path = std::env::temp_dir().join(format!("granvdf-doc-plot-{}.png", std::process::id()));
+//! let series = [("run".to_string(), vec![(0.0, 1.0, 0.1), (1.0, 1.2, 0.1), (2.0, 1.1, 0.1)])];
+//! fig_timeseries(&path, "T per cycle", "cycle", "T", &series, &[], false, (600, 400))?;
+//! assert!(std::fs::metadata(&path)?.len() > 1000);
+//! # std::fs::remove_file(&path)?;
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod figures;
 pub mod runs;

@@ -1,12 +1,26 @@
 //! `granvdf reproduce`: runs what the letter's Table 1 and figures need (every Table 1 row, a
 //! drive sweep for Fig. 4, a Langevin ensemble and a Fokker-Planck solve), then writes the
 //! figures and a report that sets our numbers beside the letter's, row by row.
+//!
+//! ```
+//! use granvdf::reproduce::{run, Reproduce, Size};
+//! # fn main() -> granvdf::Result {
+//! // the smoke size: every step of the pipeline in seconds (its numbers mean nothing)
+//! let dir = std::env::temp_dir().join(format!("granvdf-doc-reproduce-{}", std::process::id()));
+//! let r = Reproduce { size: Size::Smoke, out: Some(dir.clone()), figures: None, jobs: Some(2) };
+//! let report = run(&r, &granvdf::progress::Quiet)?;
+//! assert!(report.contains("Table 1") && dir.join("figures/fig2_vdf_steady.png").exists());
+//! # std::fs::remove_dir_all(&dir)?;
+//! # Ok(())
+//! # }
+//! ```
 
 use crate::analysis::Verdict;
 use crate::dem::RunSummary;
 use crate::ensemble::{EnsembleSettings, LangevinSummary};
 use crate::fit::{self, FitOptions};
 use crate::fokker_planck::FpSummary;
+use crate::letter::TABLE1;
 use crate::output::write_atomic;
 use crate::plot::figures::{self, DiffusionCurves, VdfOverlays};
 use crate::plot::runs::vdf_series;
@@ -81,153 +95,6 @@ const SMOKE: Mode = Mode {
     amplitudes: &[0.9, 1.2, 1.5],
     langevin: [2000, 500],
 };
-
-/// One row of the letter's Table 1: label, preset, the letter's N and K, and which K to compare.
-pub struct Row {
-    pub label: &'static str,
-    pub preset: &'static str,
-    pub n: usize,
-    pub k_letter: f64,
-    /// Compare the flatness of the last 5 cycles (free cooling: the saturated value).
-    pub last: bool,
-}
-
-/// The letter's Table 1, row by row.
-pub const TABLE1: [Row; 19] = [
-    Row {
-        label: "steady 1000, 6.5 %",
-        preset: "paper/steady-1000-6.5",
-        n: 1000,
-        k_letter: 8.00,
-        last: false,
-    },
-    Row {
-        label: "steady 1000, 10 %",
-        preset: "paper/steady-1000-10",
-        n: 1000,
-        k_letter: 7.63,
-        last: false,
-    },
-    Row {
-        label: "steady 1000, 20 %",
-        preset: "paper/steady-1000-20",
-        n: 1000,
-        k_letter: 6.90,
-        last: false,
-    },
-    Row {
-        label: "steady 1000, 30 %",
-        preset: "paper/steady-1000-30",
-        n: 1000,
-        k_letter: 6.26,
-        last: false,
-    },
-    Row {
-        label: "steady 1000, 40 %",
-        preset: "paper/steady-1000-40",
-        n: 1000,
-        k_letter: 5.67,
-        last: false,
-    },
-    Row {
-        label: "steady 1000, 50 %",
-        preset: "paper/steady-1000-50",
-        n: 1000,
-        k_letter: 5.36,
-        last: false,
-    },
-    Row {
-        label: "steady 3000, 6.0 %",
-        preset: "paper/steady-3000-6.0",
-        n: 3000,
-        k_letter: 9.57,
-        last: false,
-    },
-    Row {
-        label: "steady 3000, 10 %",
-        preset: "paper/steady-3000-10",
-        n: 3000,
-        k_letter: 8.13,
-        last: false,
-    },
-    Row {
-        label: "steady 3000, 20 %",
-        preset: "paper/steady-3000-20",
-        n: 3000,
-        k_letter: 7.03,
-        last: false,
-    },
-    Row {
-        label: "steady 3000, 30 %",
-        preset: "paper/steady-3000-30",
-        n: 3000,
-        k_letter: 6.34,
-        last: false,
-    },
-    Row {
-        label: "steady 3000, 40 %",
-        preset: "paper/steady-3000-40",
-        n: 3000,
-        k_letter: 5.64,
-        last: false,
-    },
-    Row {
-        label: "steady 3000, 50 %",
-        preset: "paper/steady-3000-50",
-        n: 3000,
-        k_letter: 5.27,
-        last: false,
-    },
-    Row {
-        label: "steady 10000, 7.2 %",
-        preset: "paper/steady-10000-7.2",
-        n: 10000,
-        k_letter: 6.85,
-        last: false,
-    },
-    Row {
-        label: "free cooling 10000, 7.2 %",
-        preset: "paper/cooling-10000-7.2",
-        n: 10000,
-        k_letter: 4.20,
-        last: true,
-    },
-    Row {
-        label: "no tangential 1000, 6.5 %",
-        preset: "paper/no-tangential-1000-6.5",
-        n: 1000,
-        k_letter: 3.26,
-        last: false,
-    },
-    Row {
-        label: "no tangential 3000, 6.0 %",
-        preset: "paper/no-tangential-3000-6.0",
-        n: 3000,
-        k_letter: 3.43,
-        last: false,
-    },
-    Row {
-        label: "no slip 1000, 6.5 %",
-        preset: "paper/no-slip-1000-6.5",
-        n: 1000,
-        k_letter: 3.27,
-        last: false,
-    },
-    Row {
-        label: "no slip 3000, 6.0 %",
-        preset: "paper/no-slip-3000-6.0",
-        n: 3000,
-        k_letter: 3.43,
-        last: false,
-    },
-    Row {
-        label: "undulation 1300",
-        preset: "paper/undulation-1300",
-        n: 1300,
-        k_letter: 4.10,
-        last: false,
-    },
-];
 
 fn tv(x: f64) -> toml::Value {
     toml::Value::Float(x)
@@ -494,7 +361,7 @@ fn model_test(r: &mut String, out: &Path, runs: &Path, figs: &Path) -> Result {
             "\n## Does the Coulomb-Langevin model describe the bed? (`granvdf compare`, {})\n",
             bed.label
         )?;
-        let settings = dump_of(&dir)?;
+        let settings = crate::interop::analyze::AnalyzeSettings::of_run(&dir)?;
         let cmp_out = out.join(bed.run);
         if cmp_out.exists() {
             std::fs::remove_dir_all(&cmp_out)?;
@@ -534,18 +401,6 @@ fn model_test(r: &mut String, out: &Path, runs: &Path, figs: &Path) -> Result {
     Ok(())
 }
 
-/// The analysis settings of a run folder's dump.
-fn dump_of(dir: &Path) -> Result<crate::interop::analyze::AnalyzeSettings> {
-    let scene = crate::dem::load_scene(&dir.join("scene.toml").display().to_string())?.build()?;
-    Ok(crate::interop::analyze::AnalyzeSettings {
-        dump: dir.join(crate::interop::dump::DUMP_FILE),
-        engine: crate::interop::analyze::Engine::Granvdf,
-        scene: Some(scene),
-        dt: 1e-4,
-        window: None,
-    })
-}
-
 /// The letter's four claims on the bed's structure, yes or no with the numbers: on the dense
 /// steady row (the model test's run) and over the free cooling of the cooling row.
 fn structure_claims(r: &mut String, runs: &Path) -> Result {
@@ -553,14 +408,16 @@ fn structure_claims(r: &mut String, runs: &Path) -> Result {
         r,
         "\n## The letter's claims on the bed's structure (`granvdf analyze --structure`)\n"
     )?;
-    let steady =
-        crate::interop::analyze::structure_of_dump(&dump_of(&runs.join(COMPARE_RUN))?, &|_| {});
+    let steady = crate::interop::analyze::structure_of_dump(
+        &crate::interop::analyze::AnalyzeSettings::of_run(&runs.join(COMPARE_RUN))?,
+        &|_| {},
+    );
     let cooling = TABLE1
         .iter()
         .find(|row| row.last)
         .map(|row| runs.join(row.preset.trim_start_matches("paper/")));
     let series = cooling.as_ref().map(|d| {
-        dump_of(d).and_then(|s| {
+        crate::interop::analyze::AnalyzeSettings::of_run(d).and_then(|s| {
             let stop = s
                 .scene
                 .as_ref()
@@ -686,7 +543,7 @@ fn table1(r: &mut String, m: &Mode, runs: &Path, rows: &[Point]) -> Result {
     Ok(())
 }
 
-/// Table 1 under each reading of the letter's flatness (SPEC 7a), and which reading fits the
+/// Table 1 under each reading of the letter's flatness, and which reading fits the
 /// letter's column best (chi^2 over the rows, with each run's jackknife error).
 fn definitions(r: &mut String, runs: &Path, rows: &[Point]) -> Result {
     writeln!(
@@ -914,7 +771,7 @@ fn fig4_and_fits(
             }
             writeln!(
                 r,
-                "\nThe Langevin model at that gamma predicts a spatial diffusion D_x = 10.5 (T/3m)^(3/2)/gamma (SPEC section 4, exact result of `granvdf-langevin`); measured D / D_x ranges over [{:.3}, {:.3}]. A ratio far from 1 means the letter's identification of the MSD slope with the velocity-noise strength does not hold.",
+                "\nThe Langevin model at that gamma predicts a spatial diffusion D_x = 10.5 (T/3m)^(3/2)/gamma (exact result of `granvdf-langevin`); measured D / D_x ranges over [{:.3}, {:.3}]. A ratio far from 1 means the letter's identification of the MSD slope with the velocity-noise strength does not hold.",
                 rep.langevin_summary.ratio_min, rep.langevin_summary.ratio_max
             )?;
             curves.sqrt_fit = Some([a, b]);

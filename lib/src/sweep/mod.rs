@@ -3,6 +3,22 @@
 //! interrupted ones resume from their checkpoint) and shardable (`--shard i/n` for job arrays);
 //! `granvdf sweep merge` collects every summary into one table, `granvdf sweep plot` draws a
 //! column of it against an option.
+//!
+//! ```
+//! use granvdf::sweep::{points, SweepFile};
+//! # fn main() -> granvdf::Result {
+//! let f: SweepFile = toml::from_str(r#"
+//! name = "doc"
+//! base = "paper/steady-1000-40"
+//! seeds = 3
+//! [[axis]]
+//! key = "contact.bottom.mu"
+//! values = [0.05, 0.8]
+//! "#)?;
+//! assert_eq!(points(&f)?.len(), 6); // two values, three seeds each
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod plot;
 
