@@ -6,6 +6,7 @@ mod compare;
 mod dem;
 mod fit;
 mod fp;
+mod infer;
 mod interop;
 mod langevin;
 mod plot;
@@ -59,6 +60,9 @@ enum Command {
     Analyze(interop::AnalyzeArgs),
     /// Quick-look figures of run folders (VDF, T and K per cycle, MSD) and their comparison.
     Plot(plot::PlotArgs),
+    /// The model a bed obeys, read from its dump: Kramers-Moyal drift and noise by speed, at
+    /// several lags and extrapolated to zero lag, against the Coulomb law.
+    Infer(infer::InferArgs),
     /// Fits of D(T) from a table: D = a sqrt(T) + b, D = a T^b + c, gamma, Langevin comparison, fig4.png.
     Fit(fit::FitArgs),
 }
@@ -96,6 +100,7 @@ fn execute(command: Option<Command>) -> granvdf::Result {
         Some(Command::Langevin(c)) => langevin::run(c),
         Some(Command::Fp(c)) => fp::run(c),
         Some(Command::Fit(a)) => fit::run(a),
+        Some(Command::Infer(a)) => infer::run(a),
         Some(Command::Sweep(c)) => sweep::run(c),
         Some(Command::Compare(a)) => compare::run(a),
         Some(Command::Calibrate(a)) => calibrate::run(a),

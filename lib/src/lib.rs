@@ -47,6 +47,7 @@ pub mod ensemble;
 pub mod error;
 pub mod fit;
 pub mod fokker_planck;
+pub mod infer;
 pub mod interop;
 pub mod letter;
 pub mod output;

@@ -11,7 +11,7 @@ Bad input raises granvdf.GranvdfError (a ValueError) naming the field and its al
 """
 
 from ._granvdf import GranvdfError
-from . import dem, exact, fit, fp, langevin
+from . import dem, exact, fit, fp, infer, langevin
 
-__all__ = ["GranvdfError", "dem", "exact", "fit", "fp", "langevin"]
+__all__ = ["GranvdfError", "dem", "exact", "fit", "fp", "infer", "langevin"]
 __version__ = "0.1.0"

@@ -518,6 +518,36 @@ fn fit_law(
     json(&r)
 }
 
+/// Kramers-Moyal coefficients by speed of velocities `v` (frames x particles x dim, flattened)
+/// sampled every `lag`: the estimate as JSON (each lag's bins and the zero-lag extrapolation).
+#[pyfunction]
+#[pyo3(signature = (v, frames, particles, dim, lag, lags, bins, groups, s_max))]
+#[allow(clippy::too_many_arguments)] // the keyword arguments of the Python function
+fn infer_km(
+    py: Python<'_>,
+    v: PyReadonlyArray1<'_, f64>,
+    frames: usize,
+    particles: usize,
+    dim: usize,
+    lag: f64,
+    lags: Vec<usize>,
+    bins: usize,
+    groups: usize,
+    s_max: Option<f64>,
+) -> PyResult<String> {
+    let v = v.as_slice().map_err(err)?;
+    let k = granvdf::infer::km::KmSettings {
+        lags,
+        bins,
+        groups,
+        s_max,
+    };
+    let est = py
+        .detach(|| granvdf::infer::km::estimate(v, frames, particles, dim, lag, &k))
+        .map_err(err)?;
+    json(&est)
+}
+
 #[pymodule]
 fn _granvdf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("GranvdfError", m.py().get_type::<GranvdfError>())?;
@@ -530,5 +560,6 @@ fn _granvdf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scene_toml, m)?)?;
     m.add_function(wrap_pyfunction!(dem_presets, m)?)?;
     m.add_function(wrap_pyfunction!(fit_law, m)?)?;
+    m.add_function(wrap_pyfunction!(infer_km, m)?)?;
     Ok(())
 }

@@ -175,12 +175,12 @@ impl DumpClock {
     }
 
     /// granvdf's time of a frame's step (sqrt(d/g)).
-    fn time(&self, step: u64) -> f64 {
+    pub fn time(&self, step: u64) -> f64 {
         step.saturating_sub(self.step0) as f64 * self.dt
     }
 
     /// Whether time `t` is in the statistics window (half a step of slack at its end).
-    fn in_window(&self, t: f64) -> bool {
+    pub fn in_window(&self, t: f64) -> bool {
         t + 1e-9 >= self.cfg.t_measure && t <= self.cfg.t_end + 0.5 * self.dt
     }
 }

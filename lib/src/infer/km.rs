@@ -1,0 +1,426 @@
+//! Kramers-Moyal coefficients of a velocity process, conditioned on speed: what drift and noise
+//! the data obey, with no model assumed. From the velocities of many particles sampled every
+//! `dt`, the increments dv = v(t + tau) - v(t) of each particle's own series (never across
+//! particles), at the lags tau = k dt asked, give in each speed bin s = |v(t)|
+//! - the drift along the velocity, D1_par(s) = <dv . e>/tau (e = v/|v|; -gamma for Coulomb
+//!   friction, -k s for an Ornstein-Uhlenbeck process);
+//! - the diffusion along and across it, D2_par(s) = <(dv . e)^2>/(2 tau) and
+//!   D2_perp(s) = <|dv - (dv . e) e|^2>/(2 tau (d - 1)) (the noise strength D of
+//!   `du/dt = a(u) + eta`, `<eta eta> = 2 D delta`, as tau -> 0);
+//! - the fourth moment D4_par(s) = <(dv . e)^4>/(24 tau), and the increment's kurtosis ratio
+//!   <(dv . e)^4> / (3 <(dv . e)^2>^2): 1 for Gaussian increments (a diffusion, where the
+//!   Pawula theorem lets the expansion stop at D2), far above 1 where jumps carry the motion.
+//!
+//! Errors come from the spread over `groups` disjoint sets of particles (particle p in set
+//! p mod groups). The zero-lag values are a straight-line extrapolation in tau through the lags,
+//! weighted by those errors; the estimates at different lags share their data, so the error of
+//! the extrapolation is a lower bound.
+//!
+//! ```
+//! use granvdf::infer::km::{estimate, KmSettings};
+//! // one particle at rest in 1D would have no speed; two moving ones, four frames
+//! let v = [1.0, -1.0, 0.9, -0.9, 0.8, -0.8, 0.7, -0.7];
+//! let est = estimate(&v, 4, 2, 1, 0.1, &KmSettings { lags: vec![1], bins: 1, groups: 2, s_max: Some(2.0) })?;
+//! // each particle slows by 0.1 per 0.1 time: D1_par = -1 in the one bin
+//! assert!((est.lags[0].bins[0].d1_par + 1.0).abs() < 1e-12);
+//! # Ok::<(), granvdf::Error>(())
+//! ```
+
+use crate::fit::fit_line;
+use crate::Result;
+use serde::Serialize;
+
+/// How to estimate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KmSettings {
+    /// Lags in sampling intervals (e.g. 1, 2, 4, 8).
+    pub lags: Vec<usize>,
+    /// Speed bins from 0 to `s_max`.
+    pub bins: usize,
+    /// Disjoint particle sets for the errors (at least 2).
+    pub groups: usize,
+    /// Upper end of the speed bins (None: the 99th percentile of the speeds).
+    pub s_max: Option<f64>,
+}
+
+impl Default for KmSettings {
+    fn default() -> Self {
+        KmSettings {
+            lags: vec![1, 2, 4, 8],
+            bins: 16,
+            groups: 8,
+            s_max: None,
+        }
+    }
+}
+
+/// The coefficients in one speed bin, each with its error (NaN where a set had no increment).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct KmBin {
+    /// Bin edges and the mean speed of its increments' starts, in \[u\].
+    pub s_lo: f64,
+    pub s_hi: f64,
+    pub s_mean: f64,
+    /// Increments that start in the bin.
+    pub count: u64,
+    /// Drift along the velocity, \[u\]/\[t\].
+    pub d1_par: f64,
+    pub d1_par_err: f64,
+    /// Diffusion along the velocity, \[u\]^2/\[t\].
+    pub d2_par: f64,
+    pub d2_par_err: f64,
+    /// Diffusion across it (per perpendicular direction; NaN in 1D), \[u\]^2/\[t\].
+    pub d2_perp: f64,
+    pub d2_perp_err: f64,
+    /// Fourth coefficient along the velocity, \[u\]^4/\[t\].
+    pub d4_par: f64,
+    pub d4_par_err: f64,
+    /// <(dv . e)^4> / (3 <(dv . e)^2>^2): 1 for Gaussian increments.
+    pub kurtosis_ratio: f64,
+}
+
+/// The bins at one lag.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct KmLag {
+    /// The lag tau, \[t\], and in sampling intervals.
+    pub tau: f64,
+    pub steps: usize,
+    pub bins: Vec<KmBin>,
+}
+
+/// The estimate: every lag, and the zero-lag extrapolation (with two lags or more).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct KmEstimate {
+    pub dim: usize,
+    pub particles: usize,
+    pub frames: usize,
+    /// Sampling interval, \[t\].
+    pub dt: f64,
+    pub s_max: f64,
+    /// Disjoint sets of particles the errors come from.
+    pub groups: usize,
+    pub lags: Vec<KmLag>,
+    /// D1_par, D2_par, D2_perp and D4_par extrapolated to tau = 0 per bin (counts and speeds of the
+    /// shortest lag; kurtosis ratio NaN).
+    pub zero_lag: Option<Vec<KmBin>>,
+}
+
+/// Sums of one (set, bin).
+#[derive(Clone, Copy, Default)]
+struct Acc {
+    n: u64,
+    s: f64,
+    m1: f64,
+    m2: f64,
+    p2: f64,
+    m4: f64,
+}
+
+/// Estimates the coefficients of `v`, laid out as frames x particles x dim (row-major), sampled
+/// every `dt`.
+pub fn estimate(
+    v: &[f64],
+    frames: usize,
+    particles: usize,
+    dim: usize,
+    dt: f64,
+    k: &KmSettings,
+) -> Result<KmEstimate> {
+    if !(1..=3).contains(&dim) {
+        return Err(format!("dim = {dim} is out of range: must be 1, 2 or 3").into());
+    }
+    if v.len() != frames * particles * dim {
+        return Err(format!(
+            "velocities: {} numbers for {frames} frames x {particles} particles x {dim} components",
+            v.len()
+        )
+        .into());
+    }
+    if !(dt > 0.0 && dt.is_finite()) {
+        return Err(
+            format!("lag = {dt} is out of range: the sampling interval must be > 0").into(),
+        );
+    }
+    if k.bins == 0 || k.groups < 2 || k.groups > particles.max(2) {
+        return Err(format!(
+            "bins = {} and groups = {}: need bins >= 1 and 2 <= groups <= particles ({particles})",
+            k.bins, k.groups
+        )
+        .into());
+    }
+    if let Some(&bad) = k.lags.iter().find(|&&l| l == 0 || l >= frames) {
+        return Err(format!(
+            "lag {bad} is out of range: lags must be in [1, {}] sampling intervals (frames - 1)",
+            frames.saturating_sub(1)
+        )
+        .into());
+    }
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err("velocities: a value is not finite".into());
+    }
+    let speed = |f: usize, p: usize| -> f64 {
+        let o = (f * particles + p) * dim;
+        v[o..o + dim].iter().map(|x| x * x).sum::<f64>().sqrt()
+    };
+    let s_max = match k.s_max {
+        Some(s) if s > 0.0 && s.is_finite() => s,
+        Some(s) => return Err(format!("s_max = {s} is out of range: must be > 0").into()),
+        None => {
+            let mut all: Vec<f64> = (0..frames)
+                .flat_map(|f| (0..particles).map(move |p| (f, p)))
+                .map(|(f, p)| speed(f, p))
+                .collect();
+            all.sort_by(f64::total_cmp);
+            let q = all[((all.len() as f64 * 0.99) as usize).min(all.len() - 1)];
+            if q > 0.0 {
+                q
+            } else {
+                return Err("every speed is 0: nothing moves, no drift to estimate".into());
+            }
+        }
+    };
+    let width = s_max / k.bins as f64;
+    let lags = k
+        .lags
+        .iter()
+        .map(|&l| {
+            let tau = l as f64 * dt;
+            let mut acc = vec![Acc::default(); k.groups * k.bins];
+            for p in 0..particles {
+                let g = p % k.groups;
+                for f in 0..frames - l {
+                    let s = speed(f, p);
+                    if s <= 0.0 || s >= s_max {
+                        continue;
+                    }
+                    let b = ((s / width) as usize).min(k.bins - 1);
+                    let (o0, o1) = ((f * particles + p) * dim, ((f + l) * particles + p) * dim);
+                    let (mut par, mut sq) = (0.0, 0.0);
+                    for c in 0..dim {
+                        let dv = v[o1 + c] - v[o0 + c];
+                        par += dv * v[o0 + c] / s;
+                        sq += dv * dv;
+                    }
+                    let a = &mut acc[g * k.bins + b];
+                    a.n += 1;
+                    a.s += s;
+                    a.m1 += par;
+                    a.m2 += par * par;
+                    a.p2 += (sq - par * par).max(0.0);
+                    a.m4 += par.powi(4);
+                }
+            }
+            KmLag {
+                tau,
+                steps: l,
+                bins: (0..k.bins)
+                    .map(|b| bin_of(&acc, b, k, tau, dim, width))
+                    .collect(),
+            }
+        })
+        .collect::<Vec<_>>();
+    let zero_lag = (lags.len() >= 2).then(|| extrapolate(&lags));
+    Ok(KmEstimate {
+        dim,
+        particles,
+        frames,
+        dt,
+        s_max,
+        groups: k.groups,
+        lags,
+        zero_lag,
+    })
+}
+
+/// Mean over all increments, error from the spread of the per-set means.
+fn bin_of(acc: &[Acc], b: usize, k: &KmSettings, tau: f64, dim: usize, width: f64) -> KmBin {
+    let sets: Vec<&Acc> = (0..k.groups).map(|g| &acc[g * k.bins + b]).collect();
+    let n: u64 = sets.iter().map(|a| a.n).sum();
+    let total = |f: &dyn Fn(&Acc) -> f64| sets.iter().map(|a| f(a)).sum::<f64>();
+    let perp = if dim > 1 { (dim - 1) as f64 } else { f64::NAN };
+    // the coefficient from sums (count, moment sum)
+    let scale = [
+        1.0 / tau,
+        1.0 / (2.0 * tau),
+        1.0 / (2.0 * tau * perp),
+        1.0 / (24.0 * tau),
+    ];
+    let pick = |a: &Acc, i: usize| [a.m1, a.m2, a.p2, a.m4][i];
+    let value = |i: usize| scale[i] * total(&|a| pick(a, i)) / n as f64;
+    let error = |i: usize| {
+        if sets.iter().any(|a| a.n == 0) {
+            return f64::NAN;
+        }
+        let means: Vec<f64> = sets
+            .iter()
+            .map(|a| scale[i] * pick(a, i) / a.n as f64)
+            .collect();
+        let m = means.iter().sum::<f64>() / means.len() as f64;
+        let var = means.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (means.len() - 1) as f64;
+        (var / means.len() as f64).sqrt()
+    };
+    let (m2, m4) = (total(&|a| a.m2), total(&|a| a.m4));
+    KmBin {
+        s_lo: b as f64 * width,
+        s_hi: (b + 1) as f64 * width,
+        s_mean: total(&|a| a.s) / n as f64,
+        count: n,
+        d1_par: value(0),
+        d1_par_err: error(0),
+        d2_par: value(1),
+        d2_par_err: error(1),
+        d2_perp: value(2),
+        d2_perp_err: error(2),
+        d4_par: value(3),
+        d4_par_err: error(3),
+        kurtosis_ratio: m4 * n as f64 / (3.0 * m2 * m2),
+    }
+}
+
+/// Each coefficient of each bin extrapolated linearly in tau to tau = 0.
+fn extrapolate(lags: &[KmLag]) -> Vec<KmBin> {
+    let taus: Vec<f64> = lags.iter().map(|l| l.tau).collect();
+    let at = |b: usize, get: &dyn Fn(&KmBin) -> (f64, f64)| -> (f64, f64) {
+        let (y, e): (Vec<f64>, Vec<f64>) = lags.iter().map(|l| get(&l.bins[b])).unzip();
+        if y.iter().chain(&e).any(|x| !x.is_finite()) || e.iter().any(|x| *x <= 0.0) {
+            return (f64::NAN, f64::NAN);
+        }
+        match fit_line(&taus, &y, &e) {
+            Ok(l) => (l.intercept, l.cov[1][1].sqrt()),
+            Err(_) => (f64::NAN, f64::NAN),
+        }
+    };
+    (0..lags[0].bins.len())
+        .map(|b| {
+            let first = &lags[0].bins[b];
+            let (d1, d1e) = at(b, &|x| (x.d1_par, x.d1_par_err));
+            let (d2, d2e) = at(b, &|x| (x.d2_par, x.d2_par_err));
+            let (dp, dpe) = at(b, &|x| (x.d2_perp, x.d2_perp_err));
+            let (d4, d4e) = at(b, &|x| (x.d4_par, x.d4_par_err));
+            KmBin {
+                d1_par: d1,
+                d1_par_err: d1e,
+                d2_par: d2,
+                d2_par_err: d2e,
+                d2_perp: dp,
+                d2_perp_err: dpe,
+                d4_par: d4,
+                d4_par_err: d4e,
+                kurtosis_ratio: f64::NAN,
+                ..first.clone()
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+
+    /// A 2D Ornstein-Uhlenbeck process du = -k u dt + sqrt(2 D) dW, sampled exactly every `dt`
+    /// from its stationary law.
+    fn ou(k: f64, d: f64, dt: f64, frames: usize, particles: usize, seed: u64) -> Vec<f64> {
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(seed);
+        let z = Normal::new(0.0, 1.0).unwrap();
+        let (decay, kick) = (
+            (-k * dt).exp(),
+            (d / k * (1.0 - (-2.0 * k * dt).exp())).sqrt(),
+        );
+        let mut v: Vec<f64> = (0..2 * particles)
+            .map(|_| (d / k).sqrt() * z.sample(&mut rng))
+            .collect();
+        let mut out = Vec::with_capacity(frames * 2 * particles);
+        for _ in 0..frames {
+            out.extend_from_slice(&v);
+            for x in v.iter_mut() {
+                *x = *x * decay + kick * z.sample(&mut rng);
+            }
+        }
+        out
+    }
+
+    /// Every coefficient at every lag meets the exact finite-lag value of the OU process within
+    /// 5 of its errors, and the zero-lag extrapolation meets the drift -k s and the noise D.
+    /// The errors come from 20 particle sets, so (coefficient - exact)/error follows Student's t
+    /// with 19 degrees of freedom: P(|t| > 5) = 8e-5 per check, under 1 % over the ~100 checks.
+    #[test]
+    fn an_ornstein_uhlenbeck_process_gives_back_its_drift_and_noise_at_every_lag() {
+        let (k, d, dt) = (1.0, 0.5, 0.01);
+        let (frames, particles) = (2000, 400);
+        let v = ou(k, d, dt, frames, particles, 7);
+        let set = KmSettings {
+            bins: 8,
+            groups: 20,
+            s_max: Some(1.5),
+            ..Default::default()
+        };
+        let est = estimate(&v, frames, particles, 2, dt, &set).unwrap();
+        let near = |what: &str, got: f64, err: f64, exact: f64| {
+            assert!(
+                err > 0.0 && (got - exact).abs() < 5.0 * err,
+                "{what}: {got} ± {err}, exact {exact}"
+            );
+        };
+        for lag in &est.lags {
+            let t = lag.tau;
+            let shrink = 1.0 - (-k * t).exp();
+            let var = d / k * (1.0 - (-2.0 * k * t).exp());
+            for b in lag.bins.iter().filter(|b| b.count > 10_000) {
+                let s = b.s_mean;
+                near("D1_par", b.d1_par, b.d1_par_err, -shrink * s / t);
+                near("D2_perp", b.d2_perp, b.d2_perp_err, var / (2.0 * t));
+                // <(dv . e)^2> = var + (shrink s)^2 (the bin's spread of s adds a hair)
+                near(
+                    "D2_par",
+                    b.d2_par,
+                    b.d2_par_err,
+                    (var + (shrink * s).powi(2)) / (2.0 * t),
+                );
+                // Gaussian increments: the kurtosis ratio is 1 up to the drift's share
+                assert!(
+                    (b.kurtosis_ratio - 1.0).abs() < 0.05,
+                    "{}",
+                    b.kurtosis_ratio
+                );
+            }
+        }
+        for b in est.zero_lag.unwrap().iter().filter(|b| b.count > 10_000) {
+            near("D1_par(0)", b.d1_par, b.d1_par_err, -k * b.s_mean);
+            near("D2_perp(0)", b.d2_perp, b.d2_perp_err, d);
+        }
+    }
+
+    #[test]
+    fn bad_shapes_and_lags_are_refused_by_name() {
+        let v = vec![0.5; 2 * 3 * 2];
+        let e = |k: &KmSettings, dim| estimate(&v, 2, 3, dim, 0.1, k).unwrap_err().to_string();
+        let base = KmSettings {
+            lags: vec![1],
+            groups: 2,
+            ..Default::default()
+        };
+        assert!(e(&base, 3).contains("12 numbers for 2 frames x 3 particles x 3"));
+        assert!(e(
+            &KmSettings {
+                lags: vec![2],
+                ..base.clone()
+            },
+            2
+        )
+        .contains("lag 2 is out of range"));
+        assert!(e(
+            &KmSettings {
+                groups: 1,
+                ..base.clone()
+            },
+            2
+        )
+        .contains("groups = 1"));
+        assert!(estimate(&v, 2, 3, 2, 0.0, &base)
+            .unwrap_err()
+            .to_string()
+            .contains("lag = 0"));
+    }
+}

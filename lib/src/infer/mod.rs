@@ -1,0 +1,201 @@
+//! The model a bed itself obeys, read from its velocities (issue 29): [`km`] estimates the
+//! Kramers-Moyal coefficients by speed (drift along the velocity, noise along and across it,
+//! the fourth moment) at several lags and extrapolates them to zero lag; [`infer`] runs it on a
+//! run folder's dump (or a LAMMPS dump) and writes km.csv, km.json and two figures. Where the
+//! drift is a constant -gamma and the noise a constant D, the letter's du/dt = -gamma u/|u| + eta
+//! holds; where they vary with speed, or the increments are far from Gaussian, it does not.
+//!
+//! ```
+//! use granvdf::dem::{apply_overrides, load_scene, run_scene, RunOptions};
+//! use granvdf::infer::{infer, km::KmSettings};
+//! use granvdf::interop::analyze::AnalyzeSettings;
+//! # fn main() -> granvdf::Result {
+//! let mut scene = load_scene("paper/steady-1000-40")?;
+//! apply_overrides(&mut scene, Some(60), Some(3.0), None)?;
+//! scene.output.get_or_insert_with(Default::default).dump_interval = Some(0.05);
+//! let dir = std::env::temp_dir().join(format!("granvdf-doc-infer-{}", std::process::id()));
+//! let _ = std::fs::remove_dir_all(&dir);
+//! run_scene(&dir, &scene, true, RunOptions { threads: Some(1), ..Default::default() }, &mut |_| {}, &mut |_, _| {})?;
+//! let km = KmSettings { bins: 4, groups: 4, ..Default::default() };
+//! let est = infer(&AnalyzeSettings::of_run(&dir)?, &km, &dir.join("infer"))?;
+//! assert_eq!(est.lags.len(), 4);
+//! assert!(dir.join("infer/km.csv").exists());
+//! # std::fs::remove_dir_all(&dir)?;
+//! # Ok(())
+//! # }
+//! ```
+
+pub mod km;
+
+use crate::interop::analyze::{AnalyzeSettings, DumpClock};
+use crate::interop::dump;
+use crate::output::{claim_dir, csv_head, write_atomic, write_json};
+use crate::plot::figures::{fig_timeseries, ErrSeries, TIMESERIES_SIZE};
+use crate::Result;
+use km::{estimate, KmBin, KmEstimate, KmSettings};
+use std::path::Path;
+
+/// Reads the horizontal velocities of the window's frames from the dump of `s`, estimates the
+/// coefficients, and writes km.csv, km.json, km_drift.png and km_noise.png into `out`.
+pub fn infer(s: &AnalyzeSettings, k: &KmSettings, out: &Path) -> Result<KmEstimate> {
+    let clock = DumpClock::of(s)?;
+    let (mut v, mut steps, mut atoms, mut bad) = (Vec::new(), Vec::new(), None, None);
+    dump::read_file(&s.dump, |fr| {
+        let t = clock.time(fr.step);
+        if bad.is_some() || !clock.in_window(t) {
+            return Ok(());
+        }
+        let n = *atoms.get_or_insert(fr.ids.len());
+        if fr.ids.len() != n {
+            bad = Some(format!(
+                "frame at step {} has {} atoms, the first had {n}",
+                fr.step,
+                fr.ids.len()
+            ));
+            return Ok(());
+        }
+        steps.push(fr.step);
+        v.extend(fr.v.iter().flat_map(|q| [q.x, q.y]));
+        Ok(())
+    })?;
+    let name = s.dump.display();
+    if let Some(e) = bad {
+        return Err(format!("{name}: {e}").into());
+    }
+    if steps.len() < 2 {
+        return Err(format!("{name}: {} frames in the window; the lags need at least 2: run the scene with a finer dump (`dump_interval = 0.05` under [output])", steps.len()).into());
+    }
+    let every = steps[1] - steps[0];
+    if let Some(w) = steps.windows(2).find(|w| w[1] - w[0] != every) {
+        return Err(format!(
+            "{name}: frames at steps {} and {} are {} steps apart, the first two {every}: the lags need evenly spaced frames",
+            w[0],
+            w[1],
+            w[1] - w[0]
+        )
+        .into());
+    }
+    let dt = every as f64 * clock.dt;
+    if let Some(&l) = k.lags.iter().max().filter(|&&l| l >= steps.len()) {
+        return Err(format!(
+            "{name}: {} frames in the window, every {dt}; lag {l} needs {}: run the scene with a finer dump (`dump_interval` under [output]) or ask shorter --lags",
+            steps.len(),
+            l + 1
+        )
+        .into());
+    }
+    let est = estimate(&v, steps.len(), atoms.unwrap_or(0), 2, dt, k)?;
+    let _lock = claim_dir(out)?;
+    write_atomic(&out.join("km.csv"), km_csv(&est).as_bytes())?;
+    write_json(&out.join("km.json"), &serde_json::to_value(&est)?)?;
+    let series = |get: &dyn Fn(&KmBin) -> (f64, f64)| -> Vec<ErrSeries> {
+        let row = |bins: &[KmBin]| -> Vec<(f64, f64, f64)> {
+            bins.iter()
+                .filter(|b| b.count > 0)
+                .map(|b| {
+                    let (y, e) = get(b);
+                    (b.s_mean, y, if e.is_finite() { e } else { 0.0 })
+                })
+                .filter(|p| p.1.is_finite())
+                .collect()
+        };
+        let mut v: Vec<ErrSeries> = est
+            .lags
+            .iter()
+            .map(|l| (format!("τ = {:.3}", l.tau), row(&l.bins)))
+            .collect();
+        if let Some(z) = &est.zero_lag {
+            v.push(("τ → 0".into(), row(z)));
+        }
+        v
+    };
+    fig_timeseries(
+        &out.join("km_drift.png"),
+        "Drift along the velocity: Coulomb friction gives a constant -γ",
+        "speed s = |v_h|",
+        "D1_par(s) = <dv·e>/τ",
+        &series(&|b| (b.d1_par, b.d1_par_err)),
+        &[],
+        false,
+        TIMESERIES_SIZE,
+    )?;
+    fig_timeseries(
+        &out.join("km_noise.png"),
+        "Noise across the velocity: the letter's model has a constant D",
+        "speed s = |v_h|",
+        "D2_perp(s) = <dv_perp²>/(2τ)",
+        &series(&|b| (b.d2_perp, b.d2_perp_err)),
+        &[],
+        false,
+        TIMESERIES_SIZE,
+    )?;
+    Ok(est)
+}
+
+/// km.csv: a row per (lag, speed bin); tau = 0 rows are the extrapolation.
+fn km_csv(est: &KmEstimate) -> String {
+    let cols: [(&str, &str); 14] = [
+        ("tau", "lag, sqrt(d/g) (0: extrapolated to zero lag)"),
+        ("s_lo", "speed bin's lower edge, sqrt(g d)"),
+        ("s_hi", "its upper edge"),
+        ("s_mean", "mean speed of the increments' starts"),
+        ("count", "increments starting in the bin"),
+        ("d1_par", "drift along the velocity <dv.e>/tau, g"),
+        ("d1_par_err", "its error (spread over particle sets)"),
+        (
+            "d2_par",
+            "diffusion along the velocity <(dv.e)^2>/(2 tau), g^(3/2) d^(1/2)",
+        ),
+        ("d2_par_err", "its error"),
+        (
+            "d2_perp",
+            "diffusion across the velocity <dv_perp^2>/(2 tau), g^(3/2) d^(1/2)",
+        ),
+        ("d2_perp_err", "its error"),
+        ("d4_par", "fourth coefficient <(dv.e)^4>/(24 tau)"),
+        ("d4_par_err", "its error"),
+        (
+            "kurtosis_ratio",
+            "<(dv.e)^4>/(3 <(dv.e)^2>^2): 1 for Gaussian increments",
+        ),
+    ];
+    let head = csv_head(
+        &format!(
+            "granvdf km.csv: Kramers-Moyal coefficients of the horizontal velocity by speed, {} spheres, {} frames every {} (errors from {} disjoint sets of spheres)",
+            est.particles, est.frames, est.dt, est.groups
+        ),
+        &cols,
+    );
+    let mut rows: Vec<(f64, &KmBin)> = Vec::new();
+    for l in &est.lags {
+        rows.extend(l.bins.iter().map(|b| (l.tau, b)));
+    }
+    if let Some(z) = &est.zero_lag {
+        rows.extend(z.iter().map(|b| (0.0, b)));
+    }
+    let names: Vec<&str> = cols.iter().map(|c| c.0).collect();
+    let body = crate::interop::csv::write_rows(
+        &names,
+        rows.iter().map(|(t, b)| {
+            [
+                *t,
+                b.s_lo,
+                b.s_hi,
+                b.s_mean,
+                b.count as f64,
+                b.d1_par,
+                b.d1_par_err,
+                b.d2_par,
+                b.d2_par_err,
+                b.d2_perp,
+                b.d2_perp_err,
+                b.d4_par,
+                b.d4_par_err,
+                b.kurtosis_ratio,
+            ]
+            .map(|x| x.to_string())
+        }),
+    );
+    // csv_head wrote the header row already when given columns
+    head + body.split_once('\n').map_or("", |(_, rest)| rest)
+}

@@ -1,0 +1,46 @@
+"""The Kramers-Moyal estimator on a process whose coefficients are known exactly."""
+
+import numpy as np
+import pytest
+
+import granvdf
+from granvdf import infer
+
+
+def ou_1d(k, d, dt, frames, particles, seed):
+    """du = -k u dt + sqrt(2 D) dW in 1D, sampled exactly every dt from its stationary law."""
+    rng = np.random.default_rng(seed)
+    decay, kick = np.exp(-k * dt), np.sqrt(d / k * (1 - np.exp(-2 * k * dt)))
+    v = np.empty((frames, particles))
+    v[0] = np.sqrt(d / k) * rng.standard_normal(particles)
+    for f in range(1, frames):
+        v[f] = v[f - 1] * decay + kick * rng.standard_normal(particles)
+    return v
+
+
+def test_an_ornstein_uhlenbeck_series_gives_its_drift_and_noise_at_zero_lag():
+    k, d, dt = 1.0, 0.5, 0.01
+    r = infer.km(ou_1d(k, d, dt, 2000, 400, 3), lag=dt, bins=8, groups=20, s_max=1.5)
+    assert r["dim"] == 1 and len(r["lags"]) == 4
+    z = infer.table(r["zero_lag"])
+    ok = z["count"] > 10_000
+    assert ok.sum() >= 5
+    # errors from 20 particle sets: Student's t with 19 degrees of freedom, P(|t| > 5) ~ 1e-4
+    assert np.all(np.abs(z["d1_par"][ok] + k * z["s_mean"][ok]) < 5 * z["d1_par_err"][ok])
+    assert np.all(np.abs(z["d2_par"][ok] - d) < 5 * z["d2_par_err"][ok])
+    # 1D has no direction across the velocity
+    assert np.all(np.isnan(z["d2_perp"]))
+    # Gaussian increments at the shortest lag: kurtosis ratio 1
+    first = infer.table(r["lags"][0]["bins"])
+    assert np.all(np.abs(first["kurtosis_ratio"][ok] - 1) < 0.05)
+
+
+def test_bad_arrays_and_lags_are_refused_by_name():
+    v = np.ones((10, 4, 2))
+    with pytest.raises(granvdf.GranvdfError, match="frames, particles, dim"):
+        infer.km(np.ones(5), lag=0.1)
+    with pytest.raises(granvdf.GranvdfError, match="lag 10 is out of range"):
+        infer.km(v, lag=0.1, lags=(1, 10), groups=2)
+    v[3, 1, 0] = np.nan
+    with pytest.raises(granvdf.GranvdfError, match="not finite"):
+        infer.km(v, lag=0.1, groups=2)

@@ -1,0 +1,85 @@
+//! `granvdf infer INPUT`: the Kramers-Moyal coefficients of a bed's horizontal velocity by speed
+//! (see [`granvdf::infer`]); prints the zero-lag drift and noise beside the Coulomb law.
+
+use crate::interop::{settings_of, Window};
+use clap::Args;
+use granvdf::infer::km::KmSettings;
+use granvdf::output::{refuse_existing, replace_existing};
+use granvdf::Result;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct InferArgs {
+    /// A run folder that kept a fine dump (output.dump_interval, e.g. 0.05), or a LAMMPS dump
+    /// with --scene.
+    input: PathBuf,
+    /// The scene of a LAMMPS dump (preset or file).
+    #[arg(long)]
+    scene: Option<String>,
+    /// Time step (sqrt(d/g)) of a LAMMPS dump without a scene.
+    #[arg(long, default_value_t = 1e-4)]
+    dt: f64,
+    /// Window START:END in drive cycles, instead of the scene's.
+    #[arg(long, value_parser = crate::interop::parse_window)]
+    window: Option<Window>,
+    /// Lags in dump intervals, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,4,8")]
+    lags: Vec<usize>,
+    /// Speed bins from 0 to --s-max.
+    #[arg(long, default_value_t = 16)]
+    bins: usize,
+    /// Upper end of the speed bins, sqrt(g d) (default: the 99th percentile of the speeds).
+    #[arg(long)]
+    s_max: Option<f64>,
+    /// Disjoint sets of spheres the errors come from.
+    #[arg(long, default_value_t = 8)]
+    groups: usize,
+    /// Output folder (default out/infer-NAME).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace an earlier estimate there.
+    #[arg(long)]
+    force: bool,
+}
+
+pub fn run(a: InferArgs) -> Result {
+    let name = a
+        .input
+        .file_stem()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("infer-{name}")));
+    refuse_existing(&out, "km.json", a.force)?;
+    let s = settings_of(Some(&a.input), a.scene.as_deref(), a.dt, a.window)?;
+    let k = KmSettings {
+        lags: a.lags,
+        bins: a.bins,
+        groups: a.groups,
+        s_max: a.s_max,
+    };
+    let _held = replace_existing(&out, &["km.json"], a.force)?;
+    let est = granvdf::infer::infer(&s, &k, &out)?;
+    let (label, bins) = match &est.zero_lag {
+        Some(z) => ("extrapolated to zero lag", z),
+        None => ("at the one lag", &est.lags[0].bins),
+    };
+    println!(
+        "{} spheres, {} frames every {:.4}; {label}:",
+        est.particles, est.frames, est.dt
+    );
+    println!("     s    count   D1_par (Coulomb: -gamma)   D2_perp (Coulomb: D)");
+    for b in bins.iter().filter(|b| b.count > 0) {
+        println!(
+            "{:6.3} {:8} {:>10.4} ± {:<8.4}     {:>10.5} ± {:<8.5}",
+            b.s_mean, b.count, b.d1_par, b.d1_par_err, b.d2_perp, b.d2_perp_err
+        );
+    }
+    eprintln!(
+        "granvdf: wrote {}/{{km.csv, km.json, km_drift.png, km_noise.png}}",
+        out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,103 @@
+//! `granvdf infer` on a run folder: the coefficients and figures written, the zero-lag drift
+//! printed, an earlier estimate kept unless --force, and a dump too coarse for the lags refused
+//! with what to change.
+
+mod common;
+use common::{granvdf, ok, refused, tmp};
+use std::path::Path;
+
+/// The dense literal bed, 3 cycles measured from the first, with a dump every `dump` (none: the
+/// default first and last frames).
+fn run(dir: &Path, name: &str, dump: Option<f64>) -> String {
+    let base = ok(granvdf(&["scene", "show", "paper/steady-1000-40"]));
+    let mut text = String::new();
+    for l in base.lines() {
+        match l.split(" = ").next() {
+            Some("cycles") => text.push_str("cycles = 3.0"),
+            Some("measure_from_cycles") => text.push_str("measure_from_cycles = 1.0"),
+            _ => text.push_str(l),
+        }
+        text.push('\n');
+        if l == "[output]" {
+            if let Some(d) = dump {
+                text.push_str(&format!("dump_interval = {d}\n"));
+            }
+        }
+    }
+    let scene = dir.join(format!("{name}.toml"));
+    std::fs::write(&scene, text).unwrap();
+    let out = dir.join(name);
+    let (s, o) = (scene.to_string_lossy(), out.to_string_lossy());
+    ok(granvdf(&[
+        "dem",
+        "run",
+        &s,
+        "--particles",
+        "60",
+        "--threads",
+        "1",
+        "--out",
+        &o,
+    ]));
+    o.into_owned()
+}
+
+#[test]
+fn infer_of_a_finely_dumped_run_writes_the_coefficients_and_keeps_them_unless_forced() {
+    let d = tmp("fine");
+    let r = run(&d, "bed", Some(0.05));
+    let out = d.join("km").to_string_lossy().into_owned();
+    let printed = ok(granvdf(&[
+        "infer", &r, "--bins", "6", "--groups", "4", "--out", &out,
+    ]));
+    assert!(printed.contains("60 spheres"), "{printed}");
+    assert!(printed.contains("extrapolated to zero lag"), "{printed}");
+    for f in ["km.csv", "km.json", "km_drift.png", "km_noise.png"] {
+        assert!(Path::new(&out).join(f).exists(), "{f} missing");
+    }
+    let csv = std::fs::read_to_string(Path::new(&out).join("km.csv")).unwrap();
+    // 6 bins at each of the 4 lags and at zero lag
+    let rows = csv.lines().filter(|l| !l.starts_with('#')).count() - 1;
+    assert_eq!(rows, 30);
+    // the window's frames: 2 cycles of period 2 every 0.05, both ends kept
+    let est: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(Path::new(&out).join("km.json")).unwrap())
+            .unwrap();
+    assert_eq!(est["frames"], 81);
+    // a dense bed slows its fast spheres: the drift along the velocity is negative
+    let z = est["zero_lag"].as_array().unwrap();
+    assert!(z
+        .iter()
+        .filter(|b| b["count"].as_u64() > Some(1000))
+        .all(|b| b["d1_par"].as_f64() < Some(0.0)));
+    let before = std::fs::read(Path::new(&out).join("km.json")).unwrap();
+    let again = refused(granvdf(&["infer", &r, "--lags", "1,2", "--out", &out]));
+    assert!(again.contains("--force"), "{again}");
+    assert_eq!(
+        std::fs::read(Path::new(&out).join("km.json")).unwrap(),
+        before
+    );
+    ok(granvdf(&[
+        "infer", &r, "--lags", "1,2", "--groups", "4", "--out", &out, "--force",
+    ]));
+    assert_ne!(
+        std::fs::read(Path::new(&out).join("km.json")).unwrap(),
+        before
+    );
+}
+
+#[test]
+fn a_run_without_a_fine_dump_or_a_lag_past_its_frames_is_refused_with_what_to_change() {
+    let d = tmp("coarse");
+    let coarse = run(&d, "coarse", None);
+    let out = d.join("km").to_string_lossy().into_owned();
+    let e = refused(granvdf(&["infer", &coarse, "--out", &out]));
+    assert!(e.contains("dump_interval = 0.05"), "{e}");
+    assert!(!Path::new(&out).join("km.json").exists());
+    let sparse = run(&d, "sparse", Some(1.0));
+    let e = refused(granvdf(&["infer", &sparse, "--out", &out]));
+    assert!(
+        e.contains("5 frames in the window") && e.contains("lag 8 needs 9"),
+        "{e}"
+    );
+}
