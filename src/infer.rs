@@ -37,6 +37,10 @@ pub struct InferArgs {
     /// Output folder (default out/infer-NAME).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Also the verdict: the model a(s), D(s) read off the bed and the Coulomb model fitted to
+    /// it, their speed laws against the bed's, T and K.
+    #[arg(long)]
+    model: bool,
     /// Replace an earlier estimate there.
     #[arg(long)]
     force: bool,
@@ -61,7 +65,8 @@ pub fn run(a: InferArgs) -> Result {
         s_max: a.s_max,
     };
     let _held = replace_existing(&out, &["km.json"], a.force)?;
-    let est = granvdf::infer::infer(&s, &k, &out)?;
+    let got = granvdf::infer::infer(&s, &k, a.model, &out)?;
+    let est = &got.km;
     let (label, bins) = match &est.zero_lag {
         Some(z) => ("extrapolated to zero lag", z),
         None => ("at the one lag", &est.lags[0].bins),
@@ -77,9 +82,54 @@ pub fn run(a: InferArgs) -> Result {
             b.s_mean, b.count, b.d1_par, b.d1_par_err, b.d2_perp, b.d2_perp_err
         );
     }
-    eprintln!(
-        "granvdf: wrote {}/{{km.csv, km.json, km_drift.png, km_noise.png}}",
-        out.display()
-    );
+    let mut wrote = "km.csv, km.json, km_drift.png, km_noise.png".to_string();
+    if let Some(v) = &got.verdict {
+        print_verdict(v);
+        wrote += ", verdict.json, law.csv, km_law.png";
+    }
+    eprintln!("granvdf: wrote {}/{{{wrote}}}", out.display());
     Ok(())
+}
+
+/// The verdict: the Coulomb constants with their chi^2, and T, K and the speed law per model.
+fn print_verdict(v: &granvdf::infer::model::Verdict) {
+    let yes = |p: f64| if p > 0.01 { "yes" } else { "no" };
+    let (dc, nc) = (&v.drift_constant, &v.noise_constant);
+    println!("drift and noise fitted by a constant (chi2 tests constancy; p > 0.01 passes):");
+    println!(
+        "  drift -gamma: {:.4} ± {:.4}, chi2 {:.1} for {} dof, p = {:.2e}: Coulomb-like? {}",
+        dc.value,
+        dc.err,
+        dc.chi2,
+        dc.dof,
+        dc.p_value,
+        yes(dc.p_value)
+    );
+    println!(
+        "  noise D:      {:.4} ± {:.4}, chi2 {:.1} for {} dof, p = {:.2e}: constant? {}",
+        nc.value,
+        nc.err,
+        nc.chi2,
+        nc.dof,
+        nc.p_value,
+        yes(nc.p_value)
+    );
+    println!(
+        "Coulomb model at the means over the bed's increments: gamma = {:.4}, D = {:.4}",
+        -dc.bed_mean, nc.bed_mean
+    );
+    let (b, i, c) = (&v.bed, &v.inferred, &v.coulomb);
+    println!("            bed               inferred   Coulomb");
+    println!(
+        "T  {:>9.5} ± {:<8.5} {:>9.5} {:>9.5}",
+        b.t, b.t_err, i.t, c.t
+    );
+    println!(
+        "K  {:>9.4} ± {:<8.4} {:>9.4} {:>9.4}",
+        b.k, b.k_err, i.k, c.k
+    );
+    println!(
+        "speed law of the inferred model against the bed's histogram: chi2 {:.1} for {} bins",
+        v.law_chi2, v.law_dof
+    );
 }

@@ -70,6 +70,24 @@ fn infer_of_a_finely_dumped_run_writes_the_coefficients_and_keeps_them_unless_fo
         .iter()
         .filter(|b| b["count"].as_u64() > Some(1000))
         .all(|b| b["d1_par"].as_f64() < Some(0.0)));
+    // the verdict: the Coulomb constants tested, T and K of the bed and of both models
+    let verdict = ok(granvdf(&[
+        "infer", &r, "--bins", "6", "--groups", "4", "--model", "--force", "--out", &out,
+    ]));
+    assert!(
+        verdict.contains("Coulomb-like?") && verdict.contains("constant?"),
+        "{verdict}"
+    );
+    let v: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(Path::new(&out).join("verdict.json")).unwrap(),
+    )
+    .unwrap();
+    for m in ["bed", "inferred", "coulomb"] {
+        assert!(v[m]["t"].as_f64().unwrap() > 0.0, "{m}: {}", v[m]);
+    }
+    for f in ["law.csv", "km_law.png"] {
+        assert!(Path::new(&out).join(f).exists(), "{f} missing");
+    }
     let before = std::fs::read(Path::new(&out).join("km.json")).unwrap();
     let again = refused(granvdf(&["infer", &r, "--lags", "1,2", "--out", &out]));
     assert!(again.contains("--force"), "{again}");

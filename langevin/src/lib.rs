@@ -73,6 +73,8 @@
 //! - [`state`], [`scheme`], [`potential`]: the step.
 //! - [`ensemble`], [`observe`], [`summary`], [`stats`]: the loop, its measurements and error bars.
 //! - [`study`]: bias and cost per scheme and dt.
+//! - [`speed_model`]: drift and noise tabulated by speed (a model measured in a bed), its
+//!   stationary law and Euler-Maruyama ensembles.
 //! - [`cells`], [`pair`], [`interact`]: the box and cell list, pair laws and forces, the
 //!   interacting system and its run loop.
 
@@ -90,6 +92,7 @@ pub mod pair;
 pub mod potential;
 pub mod rng;
 pub mod scheme;
+pub mod speed_model;
 pub mod state;
 pub mod stats;
 pub mod study;

@@ -53,6 +53,9 @@ pub struct Operator {
     pub peclet: Vec<f64>,
     /// The largest |x| over all edges.
     pub max_peclet: f64,
+    /// On the lines, ln(P_{i+1} / P_i) in the zero-flux state: the Peclet number, plus
+    /// ln(D_i / D_{i+1}) with a speed-dependent noise.
+    pub log_ratios: Vec<f64>,
 }
 
 /// Assembles K for `model` on `grid`.
@@ -93,6 +96,12 @@ pub fn assemble(grid: Grid, model: &FpModel) -> Result<Operator, LangevinError> 
             ));
         }
     }
+    if let (Some(_), Grid::Cartesian { .. }) = (&model.speed_noise, grid) {
+        return Err(LangevinError::Incompatible(
+            "a speed-dependent noise (speed_noise) is solved on the line and radial grids only"
+                .into(),
+        ));
+    }
     let volumes = grid.control_volumes();
     match grid {
         Grid::Cartesian { .. } => {
@@ -103,10 +112,11 @@ pub fn assemble(grid: Grid, model: &FpModel) -> Result<Operator, LangevinError> 
                 generator: Generator::Square(st),
                 peclet: Vec::new(),
                 max_peclet,
+                log_ratios: Vec::new(),
             })
         }
         _ => {
-            let (t, peclet) = assemble_line(grid, model);
+            let (t, peclet, log_ratios) = assemble_line(grid, model)?;
             let max_peclet = peclet.iter().fold(0.0f64, |m, x| m.max(x.abs()));
             Ok(Operator {
                 grid,
@@ -114,14 +124,32 @@ pub fn assemble(grid: Grid, model: &FpModel) -> Result<Operator, LangevinError> 
                 generator: Generator::Line(t),
                 peclet,
                 max_peclet,
+                log_ratios,
             })
         }
     }
 }
 
-fn assemble_line(grid: Grid, model: &FpModel) -> (Tridiag, Vec<f64>) {
+/// The line's generator, its edge Peclet numbers and zero-flux log ratios. With a speed-dependent
+/// noise the edge flux is (A / h) (B(-x) D_i P_i - B(x) D_j P_j), x = integral of a/D over the
+/// edge: zero exactly when D_j P_j / D_i P_i = e^x, the continuum's zero-flux law at the nodes.
+fn assemble_line(
+    grid: Grid,
+    model: &FpModel,
+) -> Result<(Tridiag, Vec<f64>, Vec<f64>), LangevinError> {
     let s = grid.axis();
     let n = s.len();
+    if let Some(noise) = &model.speed_noise {
+        let dn: Vec<f64> = s.iter().map(|&x| noise(x.abs())).collect();
+        if let Some(i) = dn.iter().position(|d| !(*d > 0.0 && d.is_finite())) {
+            return Err(out_of_range(
+                "speed_noise",
+                dn[i],
+                &format!("finite and > 0 at every node (node {i}, u = {})", s[i]),
+            ));
+        }
+        return Ok(assemble_line_speed_noise(grid, model, &s, &dn));
+    }
     let d = model.diffusion[0];
     let mut t = Tridiag {
         lower: vec![0.0; n],
@@ -147,7 +175,43 @@ fn assemble_line(grid: Grid, model: &FpModel) -> (Tridiag, Vec<f64>) {
         t.diag[i + 1] += w * b;
         peclet.push(x);
     }
-    (t, peclet)
+    let log_ratios = peclet.clone();
+    Ok((t, peclet, log_ratios))
+}
+
+/// [`assemble_line`] with the noise D_i of each node.
+fn assemble_line_speed_noise(
+    grid: Grid,
+    model: &FpModel,
+    s: &[f64],
+    dn: &[f64],
+) -> (Tridiag, Vec<f64>, Vec<f64>) {
+    let n = s.len();
+    let mut t = Tridiag {
+        lower: vec![0.0; n],
+        diag: vec![0.0; n],
+        upper: vec![0.0; n],
+    };
+    let (mut peclet, mut log_ratios) = (Vec::with_capacity(n - 1), Vec::with_capacity(n - 1));
+    for i in 0..n - 1 {
+        let h = s[i + 1] - s[i];
+        let area = match grid {
+            Grid::Radial { dim, .. } => {
+                sphere_surface(dim) * (0.5 * (s[i] + s[i + 1])).powi(dim as i32 - 1)
+            }
+            _ => 1.0,
+        };
+        let x = model.edge_weight(s[i], s[i + 1]);
+        let w = area / h;
+        let (b, bm) = bernoulli_pair(x);
+        t.diag[i] += w * bm * dn[i];
+        t.upper[i] -= w * b * dn[i + 1];
+        t.lower[i + 1] -= w * bm * dn[i];
+        t.diag[i + 1] += w * b * dn[i + 1];
+        peclet.push(x);
+        log_ratios.push(x + (dn[i] / dn[i + 1]).ln());
+    }
+    (t, peclet, log_ratios)
 }
 
 fn assemble_square(grid: Grid, model: &FpModel) -> (Stencil5, f64) {

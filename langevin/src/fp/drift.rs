@@ -12,6 +12,10 @@ use std::sync::Arc;
 /// A user drift field a(u) in the plane, acceleration in g (u in sqrt(g d)).
 pub type DriftFn = Arc<dyn Fn([f64; 2]) -> [f64; 2] + Send + Sync>;
 
+/// A noise strength D(s) > 0 that depends on the speed s = |u| (Ito form: the equation is
+/// dP/dt = -div(a P) + lap(D P)), in g^2 sqrt(d/g).
+pub type SpeedFn = Arc<dyn Fn(f64) -> f64 + Send + Sync>;
+
 /// The friction part of the drift.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Friction {
@@ -77,6 +81,9 @@ pub struct FpModel {
     pub field: Option<DriftFn>,
     /// Diffusion coefficient D per axis, (x, y), in g^2 sqrt(d/g) (velocity-space noise strength).
     pub diffusion: [f64; 2],
+    /// A noise strength that depends on the speed, D(|u|), replacing `diffusion` (line and
+    /// radial grids only): the SG flux then carries D P, exact for a constant a/D per edge.
+    pub speed_noise: Option<SpeedFn>,
     /// The reduction of the drift along an edge.
     pub rule: EdgeRule,
 }
@@ -88,10 +95,20 @@ impl std::fmt::Debug for FpModel {
             .field("external", &self.external)
             .field("field", &self.field.as_ref().map(|_| "closure"))
             .field("diffusion", &self.diffusion)
+            .field("speed_noise", &self.speed_noise.as_ref().map(|_| "closure"))
             .field("rule", &self.rule)
             .finish()
     }
 }
+
+/// Gauss-Legendre nodes and weights on [0, 1], 5 points (Abramowitz & Stegun 25.4.29).
+const GAUSS5: [(f64, f64); 5] = [
+    (0.046_910_077_030_668_0, 0.118_463_442_528_094_5),
+    (0.230_765_344_947_158_45, 0.239_314_335_249_683_2),
+    (0.5, 0.284_444_444_444_444_45),
+    (0.769_234_655_052_841_5, 0.239_314_335_249_683_2),
+    (0.953_089_922_969_332, 0.118_463_442_528_094_5),
+];
 
 /// Gauss-Legendre nodes and weights on [0, 1], 3 points (Abramowitz & Stegun 25.4.29).
 const GAUSS3: [(f64, f64); 3] = [
@@ -120,6 +137,7 @@ impl FpModel {
             external: [0.0; 2],
             field: None,
             diffusion: [noise; 2],
+            speed_noise: None,
             rule: EdgeRule::default(),
         };
         m.validate()?;
@@ -178,6 +196,32 @@ impl FpModel {
             a[1] += b[1];
         }
         a
+    }
+
+    /// With a speed-dependent noise, the integral of a(s)/D(|s|) along the line edge [a, b]
+    /// (5-point Gauss-Legendre; the drift sampled on the u_x axis): the log of P_b D(b) / P_a D(a)
+    /// in the zero-flux state.
+    ///
+    /// ```
+    /// use std::sync::Arc;
+    /// use granvdf_langevin::fp::FpModel;
+    /// let mut m = FpModel::coulomb(1.0, 1.0).unwrap();
+    /// m.speed_noise = Some(Arc::new(|s: f64| 1.0 + s));
+    /// // integral_1^2 -1/(1 + s) ds = -ln(3/2)
+    /// assert!((m.edge_weight(1.0, 2.0) + 1.5f64.ln()).abs() < 1e-6);
+    /// ```
+    pub fn edge_weight(&self, a: f64, b: f64) -> f64 {
+        let noise = self.speed_noise.as_ref();
+        let h = b - a;
+        GAUSS5
+            .iter()
+            .map(|&(t, w)| {
+                let s = a + t * h;
+                let d = noise.map_or(self.diffusion[0], |f| f(s.abs()));
+                w * self.drift([s, 0.0])[0] / d
+            })
+            .sum::<f64>()
+            * h
     }
 
     /// The constant drift component along the axis-aligned edge from `a` to `b` (axis 0 or 1),

@@ -28,7 +28,7 @@ pub mod steady;
 pub use assemble::{assemble, Generator, Operator, Stencil5, Tridiag};
 pub use bernoulli::{bernoulli, bernoulli_pair};
 pub use density::{edge_integral, edge_integral_rate, Density, Moments};
-pub use drift::{DriftFn, EdgeRule, FpModel, Friction};
+pub use drift::{DriftFn, EdgeRule, FpModel, Friction, SpeedFn};
 pub use grid::{sphere_surface, Grid};
 pub use linalg::{bicgstab, Ilu0, KrylovStats, ThomasLu};
 pub use mg::Multigrid;

@@ -117,7 +117,7 @@ pub fn steady_state_of(
     opts: &SteadyOptions,
 ) -> Result<SteadyState, LangevinError> {
     let (values, iterations, relative_residual, pinned) = match (&op.generator, opts.line_method) {
-        (Generator::Line(_), LineMethod::Recursion) => (recursion(&op.peclet), 0, 0.0, 0),
+        (Generator::Line(_), LineMethod::Recursion) => (recursion(&op.log_ratios), 0, 0.0, 0),
         (Generator::Line(t), LineMethod::Thomas) => {
             let mut pin = potential_minimum(op.grid, model, opts.guess);
             let mut v = pinned_thomas(t, pin)?;
@@ -135,7 +135,7 @@ pub fn steady_state_of(
         values,
     };
     let mass = match (&op.generator, opts.line_method) {
-        (Generator::Line(_), LineMethod::Recursion) => density.mass_with_log_ratios(&op.peclet),
+        (Generator::Line(_), LineMethod::Recursion) => density.mass_with_log_ratios(&op.log_ratios),
         _ => density.speed_moment(0),
     };
     density.values.iter_mut().for_each(|p| *p /= mass);
@@ -155,12 +155,12 @@ pub fn steady_state_of(
     })
 }
 
-/// ln P by the compensated (Neumaier) running sum of the Peclet numbers, then P / max P.
-fn recursion(peclet: &[f64]) -> Vec<f64> {
-    let mut l = Vec::with_capacity(peclet.len() + 1);
+/// ln P by the compensated (Neumaier) running sum of the zero-flux log ratios, then P / max P.
+fn recursion(log_ratios: &[f64]) -> Vec<f64> {
+    let mut l = Vec::with_capacity(log_ratios.len() + 1);
     let (mut sum, mut comp) = (0.0f64, 0.0f64);
     l.push(0.0);
-    for &x in peclet {
+    for &x in log_ratios {
         let t = sum + x;
         comp += if sum.abs() >= x.abs() {
             (sum - t) + x

@@ -13,8 +13,8 @@
 //!
 //! Errors come from the spread over `groups` disjoint sets of particles (particle p in set
 //! p mod groups). The zero-lag values are a straight-line extrapolation in tau through the lags,
-//! weighted by those errors; the estimates at different lags share their data, so the error of
-//! the extrapolation is a lower bound.
+//! weighted by those errors; its error is the spread of the same extrapolation made in each set
+//! alone, so the correlation between lags (they share increments) is counted.
 //!
 //! ```
 //! use granvdf::infer::km::{estimate, KmSettings};
@@ -26,7 +26,6 @@
 //! # Ok::<(), granvdf::Error>(())
 //! ```
 
-use crate::fit::fit_line;
 use crate::Result;
 use serde::Serialize;
 
@@ -210,16 +209,18 @@ pub fn estimate(
                     a.m4 += par.powi(4);
                 }
             }
-            KmLag {
+            let lag = KmLag {
                 tau,
                 steps: l,
                 bins: (0..k.bins)
                     .map(|b| bin_of(&acc, b, k, tau, dim, width))
                     .collect(),
-            }
+            };
+            (lag, acc)
         })
         .collect::<Vec<_>>();
-    let zero_lag = (lags.len() >= 2).then(|| extrapolate(&lags));
+    let zero_lag = (lags.len() >= 2).then(|| extrapolate(&lags, k, dim));
+    let lags: Vec<KmLag> = lags.into_iter().map(|(l, _)| l).collect();
     Ok(KmEstimate {
         dim,
         particles,
@@ -232,32 +233,48 @@ pub fn estimate(
     })
 }
 
+/// Coefficient `i` (D1_par, D2_par, D2_perp, D4_par) of the sums `a` at lag `tau`.
+fn coefficient(a: &Acc, i: usize, tau: f64, dim: usize) -> f64 {
+    let perp = if dim > 1 { (dim - 1) as f64 } else { f64::NAN };
+    let (sum, scale) = match i {
+        0 => (a.m1, 1.0 / tau),
+        1 => (a.m2, 1.0 / (2.0 * tau)),
+        2 => (a.p2, 1.0 / (2.0 * tau * perp)),
+        _ => (a.m4, 1.0 / (24.0 * tau)),
+    };
+    scale * sum / a.n as f64
+}
+
+/// The standard error of the mean of `x` (NaN for fewer than 2 values or any NaN).
+fn sem(x: &[f64]) -> f64 {
+    let k = x.len() as f64;
+    let m = x.iter().sum::<f64>() / k;
+    let var = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (k - 1.0);
+    (var / k).sqrt()
+}
+
 /// Mean over all increments, error from the spread of the per-set means.
 fn bin_of(acc: &[Acc], b: usize, k: &KmSettings, tau: f64, dim: usize, width: f64) -> KmBin {
     let sets: Vec<&Acc> = (0..k.groups).map(|g| &acc[g * k.bins + b]).collect();
     let n: u64 = sets.iter().map(|a| a.n).sum();
     let total = |f: &dyn Fn(&Acc) -> f64| sets.iter().map(|a| f(a)).sum::<f64>();
-    let perp = if dim > 1 { (dim - 1) as f64 } else { f64::NAN };
-    // the coefficient from sums (count, moment sum)
-    let scale = [
-        1.0 / tau,
-        1.0 / (2.0 * tau),
-        1.0 / (2.0 * tau * perp),
-        1.0 / (24.0 * tau),
-    ];
-    let pick = |a: &Acc, i: usize| [a.m1, a.m2, a.p2, a.m4][i];
-    let value = |i: usize| scale[i] * total(&|a| pick(a, i)) / n as f64;
+    let all = Acc {
+        n,
+        s: total(&|a| a.s),
+        m1: total(&|a| a.m1),
+        m2: total(&|a| a.m2),
+        p2: total(&|a| a.p2),
+        m4: total(&|a| a.m4),
+    };
+    let value = |i: usize| coefficient(&all, i, tau, dim);
     let error = |i: usize| {
         if sets.iter().any(|a| a.n == 0) {
             return f64::NAN;
         }
-        let means: Vec<f64> = sets
+        sem(&sets
             .iter()
-            .map(|a| scale[i] * pick(a, i) / a.n as f64)
-            .collect();
-        let m = means.iter().sum::<f64>() / means.len() as f64;
-        let var = means.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (means.len() - 1) as f64;
-        (var / means.len() as f64).sqrt()
+            .map(|a| coefficient(a, i, tau, dim))
+            .collect::<Vec<_>>())
     };
     let (m2, m4) = (total(&|a| a.m2), total(&|a| a.m4));
     KmBin {
@@ -277,26 +294,46 @@ fn bin_of(acc: &[Acc], b: usize, k: &KmSettings, tau: f64, dim: usize, width: f6
     }
 }
 
-/// Each coefficient of each bin extrapolated linearly in tau to tau = 0.
-fn extrapolate(lags: &[KmLag]) -> Vec<KmBin> {
-    let taus: Vec<f64> = lags.iter().map(|l| l.tau).collect();
-    let at = |b: usize, get: &dyn Fn(&KmBin) -> (f64, f64)| -> (f64, f64) {
-        let (y, e): (Vec<f64>, Vec<f64>) = lags.iter().map(|l| get(&l.bins[b])).unzip();
+/// Each coefficient of each bin extrapolated linearly in tau to tau = 0: the weighted straight
+/// line through the lags (weights from their errors), fitted to all increments for the value and
+/// to each particle set alone for the error (the spread of the sets' intercepts, which counts the
+/// correlation between lags that share increments).
+fn extrapolate(lags: &[(KmLag, Vec<Acc>)], k: &KmSettings, dim: usize) -> Vec<KmBin> {
+    let taus: Vec<f64> = lags.iter().map(|l| l.0.tau).collect();
+    let at = |b: usize, i: usize, get: &dyn Fn(&KmBin) -> (f64, f64)| -> (f64, f64) {
+        let (y, e): (Vec<f64>, Vec<f64>) = lags.iter().map(|l| get(&l.0.bins[b])).unzip();
         if y.iter().chain(&e).any(|x| !x.is_finite()) || e.iter().any(|x| *x <= 0.0) {
             return (f64::NAN, f64::NAN);
         }
-        match fit_line(&taus, &y, &e) {
-            Ok(l) => (l.intercept, l.cov[1][1].sqrt()),
-            Err(_) => (f64::NAN, f64::NAN),
-        }
+        // the intercept of the weighted fit is sum c_l y_l
+        let w: Vec<f64> = e.iter().map(|x| x.powi(-2)).collect();
+        let (sw, sx, sxx) = w.iter().zip(&taus).fold((0.0, 0.0, 0.0), |a, (w, x)| {
+            (a.0 + w, a.1 + w * x, a.2 + w * x * x)
+        });
+        let det = sw * sxx - sx * sx;
+        let c: Vec<f64> = w
+            .iter()
+            .zip(&taus)
+            .map(|(w, x)| w * (sxx - sx * x) / det)
+            .collect();
+        let value = c.iter().zip(&y).map(|(c, y)| c * y).sum::<f64>();
+        let per_set: Vec<f64> = (0..k.groups)
+            .map(|g| {
+                lags.iter()
+                    .zip(&c)
+                    .map(|((l, acc), c)| c * coefficient(&acc[g * k.bins + b], i, l.tau, dim))
+                    .sum()
+            })
+            .collect();
+        (value, sem(&per_set))
     };
-    (0..lags[0].bins.len())
+    (0..lags[0].0.bins.len())
         .map(|b| {
-            let first = &lags[0].bins[b];
-            let (d1, d1e) = at(b, &|x| (x.d1_par, x.d1_par_err));
-            let (d2, d2e) = at(b, &|x| (x.d2_par, x.d2_par_err));
-            let (dp, dpe) = at(b, &|x| (x.d2_perp, x.d2_perp_err));
-            let (d4, d4e) = at(b, &|x| (x.d4_par, x.d4_par_err));
+            let first = &lags[0].0.bins[b];
+            let (d1, d1e) = at(b, 0, &|x| (x.d1_par, x.d1_par_err));
+            let (d2, d2e) = at(b, 1, &|x| (x.d2_par, x.d2_par_err));
+            let (dp, dpe) = at(b, 2, &|x| (x.d2_perp, x.d2_perp_err));
+            let (d4, d4e) = at(b, 3, &|x| (x.d4_par, x.d4_par_err));
             KmBin {
                 d1_par: d1,
                 d1_par_err: d1e,

@@ -1,7 +1,9 @@
 //! The model a bed itself obeys, read from its velocities (issue 29): [`km`] estimates the
 //! Kramers-Moyal coefficients by speed (drift along the velocity, noise along and across it,
-//! the fourth moment) at several lags and extrapolates them to zero lag; [`infer`] runs it on a
-//! run folder's dump (or a LAMMPS dump) and writes km.csv, km.json and two figures. Where the
+//! the fourth moment) at several lags and extrapolates them to zero lag; [`model`] turns the
+//! zero-lag coefficients into a speed model and sets its stationary law against the bed's, beside
+//! the Coulomb model fitted to the same coefficients; [`infer`] runs both on a run folder's dump
+//! (or a LAMMPS dump) and writes km.csv, km.json, verdict.json, law.csv and figures. Where the
 //! drift is a constant -gamma and the noise a constant D, the letter's du/dt = -gamma u/|u| + eta
 //! holds; where they vary with speed, or the increments are far from Gaussian, it does not.
 //!
@@ -17,15 +19,19 @@
 //! let _ = std::fs::remove_dir_all(&dir);
 //! run_scene(&dir, &scene, true, RunOptions { threads: Some(1), ..Default::default() }, &mut |_| {}, &mut |_, _| {})?;
 //! let km = KmSettings { bins: 4, groups: 4, ..Default::default() };
-//! let est = infer(&AnalyzeSettings::of_run(&dir)?, &km, &dir.join("infer"))?;
-//! assert_eq!(est.lags.len(), 4);
-//! assert!(dir.join("infer/km.csv").exists());
+//! let got = infer(&AnalyzeSettings::of_run(&dir)?, &km, true, &dir.join("infer"))?;
+//! assert_eq!(got.km.lags.len(), 4);
+//! // the bed's temperature against the inferred model's
+//! let v = got.verdict.unwrap();
+//! assert!(v.bed.t > 0.0 && v.inferred.t > 0.0);
+//! assert!(dir.join("infer/km.csv").exists() && dir.join("infer/law.csv").exists());
 //! # std::fs::remove_dir_all(&dir)?;
 //! # Ok(())
 //! # }
 //! ```
 
 pub mod km;
+pub mod model;
 
 use crate::interop::analyze::{AnalyzeSettings, DumpClock};
 use crate::interop::dump;
@@ -33,11 +39,22 @@ use crate::output::{claim_dir, csv_head, write_atomic, write_json};
 use crate::plot::figures::{fig_timeseries, ErrSeries, TIMESERIES_SIZE};
 use crate::Result;
 use km::{estimate, KmBin, KmEstimate, KmSettings};
+use model::{verdict, Verdict};
 use std::path::Path;
 
+/// What [`infer`] found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inference {
+    pub km: KmEstimate,
+    /// The model's verdict, when asked.
+    pub verdict: Option<Verdict>,
+}
+
 /// Reads the horizontal velocities of the window's frames from the dump of `s`, estimates the
-/// coefficients, and writes km.csv, km.json, km_drift.png and km_noise.png into `out`.
-pub fn infer(s: &AnalyzeSettings, k: &KmSettings, out: &Path) -> Result<KmEstimate> {
+/// coefficients, and writes km.csv, km.json, km_drift.png and km_noise.png into `out`; with
+/// `model`, also the verdict (verdict.json, law.csv, km_law.png) and the Coulomb constants on the
+/// coefficient figures.
+pub fn infer(s: &AnalyzeSettings, k: &KmSettings, model: bool, out: &Path) -> Result<Inference> {
     let clock = DumpClock::of(s)?;
     let (mut v, mut steps, mut atoms, mut bad) = (Vec::new(), Vec::new(), None, None);
     dump::read_file(&s.dump, |fr| {
@@ -85,6 +102,11 @@ pub fn infer(s: &AnalyzeSettings, k: &KmSettings, out: &Path) -> Result<KmEstima
         .into());
     }
     let est = estimate(&v, steps.len(), atoms.unwrap_or(0), 2, dt, k)?;
+    let verdict = if model {
+        Some(verdict(&est, &v)?)
+    } else {
+        None
+    };
     let _lock = claim_dir(out)?;
     write_atomic(&out.join("km.csv"), km_csv(&est).as_bytes())?;
     write_json(&out.join("km.json"), &serde_json::to_value(&est)?)?;
@@ -115,7 +137,18 @@ pub fn infer(s: &AnalyzeSettings, k: &KmSettings, out: &Path) -> Result<KmEstima
         "speed s = |v_h|",
         "D1_par(s) = <dv·e>/τ",
         &series(&|b| (b.d1_par, b.d1_par_err)),
-        &[],
+        &verdict
+            .iter()
+            .map(|v| {
+                (
+                    format!(
+                        "Coulomb: -γ = {:.3} (mean over the bed)",
+                        v.drift_constant.bed_mean
+                    ),
+                    v.drift_constant.bed_mean,
+                )
+            })
+            .collect::<Vec<_>>(),
         false,
         TIMESERIES_SIZE,
     )?;
@@ -125,11 +158,97 @@ pub fn infer(s: &AnalyzeSettings, k: &KmSettings, out: &Path) -> Result<KmEstima
         "speed s = |v_h|",
         "D2_perp(s) = <dv_perp²>/(2τ)",
         &series(&|b| (b.d2_perp, b.d2_perp_err)),
-        &[],
+        &verdict
+            .iter()
+            .map(|v| {
+                (
+                    format!(
+                        "Coulomb: D = {:.3} (isotropic, mean over the bed)",
+                        v.noise_constant.bed_mean
+                    ),
+                    v.noise_constant.bed_mean,
+                )
+            })
+            .collect::<Vec<_>>(),
         false,
         TIMESERIES_SIZE,
     )?;
-    Ok(est)
+    if let Some(v) = &verdict {
+        write_json(&out.join("verdict.json"), &serde_json::to_value(v)?)?;
+        write_atomic(&out.join("law.csv"), law_csv(v).as_bytes())?;
+        let mid = |b: &model::LawBin| 0.5 * (b.s_lo + b.s_hi);
+        let curve = |f: &dyn Fn(&model::LawBin) -> (f64, f64)| -> Vec<(f64, f64, f64)> {
+            v.law
+                .iter()
+                .map(|b| {
+                    let (y, e) = f(b);
+                    (mid(b), y, e)
+                })
+                .collect()
+        };
+        fig_timeseries(
+            &out.join("km_law.png"),
+            "Speed law: the bed against the model read off it and the Coulomb model",
+            "speed s = |v_h|",
+            "p(s)",
+            &[
+                ("bed (histogram)".into(), curve(&|b| (b.p_bed, b.p_bed_err))),
+                (
+                    "inferred a(s), D(s)".into(),
+                    curve(&|b| (b.p_inferred, 0.0)),
+                ),
+                (
+                    format!(
+                        "Coulomb γ = {:.3}, D = {:.3}",
+                        -v.drift_constant.bed_mean, v.noise_constant.bed_mean
+                    ),
+                    curve(&|b| (b.p_coulomb, 0.0)),
+                ),
+            ],
+            &[],
+            false,
+            TIMESERIES_SIZE,
+        )?;
+    }
+    Ok(Inference { km: est, verdict })
+}
+
+/// law.csv: the speed density per bin, the bed's against the two models'.
+fn law_csv(v: &Verdict) -> String {
+    let cols: [(&str, &str); 6] = [
+        ("s_lo", "speed bin's lower edge, sqrt(g d)"),
+        ("s_hi", "its upper edge"),
+        ("p_bed", "the bed's speed density in the bin, 1/sqrt(g d)"),
+        ("p_bed_err", "its error (spread over sets of spheres)"),
+        (
+            "p_inferred",
+            "the stationary law of the model a(s), D(s) read off the bed",
+        ),
+        (
+            "p_coulomb",
+            "the stationary law of the Coulomb model at the fitted gamma and D",
+        ),
+    ];
+    let head = csv_head(
+        "granvdf law.csv: the bed's speed law against the inferred and the Coulomb model",
+        &cols,
+    );
+    let names: Vec<&str> = cols.iter().map(|c| c.0).collect();
+    let body = crate::interop::csv::write_rows(
+        &names,
+        v.law.iter().map(|b| {
+            [
+                b.s_lo,
+                b.s_hi,
+                b.p_bed,
+                b.p_bed_err,
+                b.p_inferred,
+                b.p_coulomb,
+            ]
+            .map(|x| x.to_string())
+        }),
+    );
+    head + body.split_once('\n').map_or("", |(_, rest)| rest)
 }
 
 /// km.csv: a row per (lag, speed bin); tau = 0 rows are the extrapolation.

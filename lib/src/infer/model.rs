@@ -1,0 +1,349 @@
+//! The verdict on one bed: the Kramers-Moyal coefficients at zero lag define a speed model
+//! (drift a(s) along the velocity, noise D(s) = (D2_par + (d - 1) D2_perp)/d); its stationary
+//! speed law is set against the bed's own speed histogram and moments, beside the letter's
+//! Coulomb model with constant gamma and D fitted to the same coefficients. Where the Coulomb
+//! constants fail their chi^2 the drift or the noise is not Coulomb-like; where the inferred model
+//! misses the histogram, no speed-only Markov model with Gaussian noise describes the bed.
+
+use super::km::{KmBin, KmEstimate};
+use crate::Result;
+use granvdf_langevin::speed_model::{SpeedModel, StationaryLaw};
+use granvdf_langevin::stats::chi_square_p_value;
+use serde::Serialize;
+
+/// A coefficient taken as constant over the speed bins: its weighted fit (value, err, and the
+/// chi^2 that tests constancy), and its mean over the bed's increments (each bin weighted by its
+/// count: the effective gamma or D an average over all speeds gives, used for the Coulomb law).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Constant {
+    pub value: f64,
+    pub err: f64,
+    pub bed_mean: f64,
+    pub chi2: f64,
+    pub dof: usize,
+    /// P(chi^2 >= the value) for a constant coefficient.
+    pub p_value: f64,
+}
+
+/// Temperature <u_x^2> (per component) and flatness <u_x^4>/<u_x^2>^2.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Moments {
+    pub t: f64,
+    pub t_err: f64,
+    pub k: f64,
+    pub k_err: f64,
+}
+
+/// The speed density in one histogram bin: the bed's (error from particle sets) and two models'.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LawBin {
+    pub s_lo: f64,
+    pub s_hi: f64,
+    pub p_bed: f64,
+    pub p_bed_err: f64,
+    pub p_inferred: f64,
+    pub p_coulomb: f64,
+}
+
+/// The model read off the bed and how it compares.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Verdict {
+    /// The table of the inferred model: speed, drift a(s), noise D(s).
+    pub speeds: Vec<f64>,
+    pub drift: Vec<f64>,
+    pub noise: Vec<f64>,
+    /// Constant fits; the Coulomb model has gamma = -drift_constant.bed_mean and
+    /// D = noise_constant.bed_mean.
+    pub drift_constant: Constant,
+    pub noise_constant: Constant,
+    pub bed: Moments,
+    /// T and K of the inferred model and of the Coulomb model (errors 0: exact laws).
+    pub inferred: Moments,
+    pub coulomb: Moments,
+    pub law: Vec<LawBin>,
+    /// chi^2 of the inferred law against the bed's histogram (bed errors only), and the bins in
+    /// it. The model was read off the same data, so where it holds the chi^2 falls below the
+    /// bins; far above them, no speed-only Markov model with Gaussian noise gives the bed's law.
+    pub law_chi2: f64,
+    pub law_dof: usize,
+}
+
+/// Bins with fewer increments are left out of the model and the fits.
+pub const MIN_COUNT: u64 = 200;
+
+/// The zero-lag bins (or the shortest lag's) with enough data and finite coefficients.
+fn usable(est: &KmEstimate) -> Vec<&KmBin> {
+    let bins = est.zero_lag.as_ref().unwrap_or(&est.lags[0].bins);
+    bins.iter()
+        .filter(|b| b.count >= MIN_COUNT)
+        .filter(|b| {
+            let perp_ok = est.dim == 1 || b.d2_perp.is_finite() && b.d2_perp_err > 0.0;
+            b.d1_par.is_finite()
+                && b.d2_par.is_finite()
+                && b.d1_par_err > 0.0
+                && b.d2_par_err > 0.0
+                && perp_ok
+        })
+        .collect()
+}
+
+/// The isotropic noise of a bin and its error.
+fn noise_of(b: &KmBin, dim: usize) -> (f64, f64) {
+    if dim == 1 {
+        return (b.d2_par, b.d2_par_err);
+    }
+    let p = (dim - 1) as f64;
+    let d = dim as f64;
+    (
+        (b.d2_par + p * b.d2_perp) / d,
+        (b.d2_par_err.powi(2) + (p * b.d2_perp_err).powi(2)).sqrt() / d,
+    )
+}
+
+fn constant(y: &[(f64, f64)], counts: &[u64]) -> Constant {
+    let n: f64 = counts.iter().map(|&c| c as f64).sum();
+    let bed_mean = y
+        .iter()
+        .zip(counts)
+        .map(|((v, _), &c)| v * c as f64)
+        .sum::<f64>()
+        / n;
+    let w: f64 = y.iter().map(|(_, e)| e.powi(-2)).sum();
+    let value = y.iter().map(|(v, e)| v / (e * e)).sum::<f64>() / w;
+    let chi2 = y
+        .iter()
+        .map(|(v, e)| ((v - value) / e).powi(2))
+        .sum::<f64>();
+    let dof = y.len().saturating_sub(1);
+    Constant {
+        value,
+        err: w.powf(-0.5),
+        bed_mean,
+        chi2,
+        dof,
+        p_value: if dof > 0 {
+            chi_square_p_value(chi2, dof)
+        } else {
+            f64::NAN
+        },
+    }
+}
+
+/// Moments and speed histogram of velocities `v` (frames x particles x dim), errors from the
+/// spread over `groups` particle sets.
+fn bed_law(v: &[f64], est: &KmEstimate, edges: &[f64]) -> (Moments, Vec<(f64, f64)>) {
+    let (dim, n, g) = (est.dim, est.particles, est.groups);
+    let bins = edges.len() - 1;
+    let width = edges[1] - edges[0];
+    // per set: samples, sum u_x^2, sum u_x^4 (components), histogram
+    let mut m = vec![(0.0f64, 0.0f64, 0.0f64); g];
+    let mut h = vec![vec![0.0f64; bins]; g];
+    for (i, u) in v.chunks_exact(dim).enumerate() {
+        let set = (i % n) % g;
+        let s2: f64 = u.iter().map(|x| x * x).sum();
+        for x in u {
+            m[set].0 += 1.0;
+            m[set].1 += x * x;
+            m[set].2 += x.powi(4);
+        }
+        let b = (s2.sqrt() / width) as usize;
+        if b < bins {
+            h[set][b] += 1.0;
+        }
+    }
+    let spread = |vals: &[f64], total: f64| -> (f64, f64) {
+        let k = vals.len() as f64;
+        let mean = vals.iter().sum::<f64>() / k;
+        let var = vals.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (k - 1.0);
+        (total, (var / k).sqrt())
+    };
+    let (c, s2, s4) = m
+        .iter()
+        .fold((0.0, 0.0, 0.0), |a, x| (a.0 + x.0, a.1 + x.1, a.2 + x.2));
+    let t = spread(&m.iter().map(|x| x.1 / x.0).collect::<Vec<_>>(), s2 / c);
+    let k = spread(
+        &m.iter()
+            .map(|x| x.2 / x.0 / (x.1 / x.0).powi(2))
+            .collect::<Vec<_>>(),
+        (s4 / c) / (s2 / c).powi(2),
+    );
+    let per_sample = c / dim as f64;
+    let hist = (0..bins)
+        .map(|b| {
+            let set: Vec<f64> = (0..g)
+                .map(|s| h[s][b] / (m[s].0 / dim as f64) / width)
+                .collect();
+            let total = (0..g).map(|s| h[s][b]).sum::<f64>() / per_sample / width;
+            spread(&set, total)
+        })
+        .collect();
+    (
+        Moments {
+            t: t.0,
+            t_err: t.1,
+            k: k.0,
+            k_err: k.1,
+        },
+        hist,
+    )
+}
+
+fn moments_of(law: &StationaryLaw, dim: usize) -> Moments {
+    let (t, k) = law.temperature_and_flatness(dim);
+    Moments {
+        t,
+        t_err: 0.0,
+        k,
+        k_err: 0.0,
+    }
+}
+
+/// The verdict on the bed whose velocities `v` (frames x particles x dim, as estimated) gave `est`.
+pub fn verdict(est: &KmEstimate, v: &[f64]) -> Result<Verdict> {
+    let rows = usable(est);
+    if rows.len() < 3 {
+        return Err(format!(
+            "{} speed bins have {MIN_COUNT} increments or more with finite coefficients; a model needs 3 (a longer window, more spheres or fewer --bins)",
+            rows.len()
+        )
+        .into());
+    }
+    let dim = est.dim;
+    let speeds: Vec<f64> = rows.iter().map(|b| b.s_mean).collect();
+    let drift: Vec<f64> = rows.iter().map(|b| b.d1_par).collect();
+    let noise_pairs: Vec<(f64, f64)> = rows.iter().map(|b| noise_of(b, dim)).collect();
+    let noise: Vec<f64> = noise_pairs.iter().map(|x| x.0).collect();
+    let counts: Vec<u64> = rows.iter().map(|b| b.count).collect();
+    let drift_constant = constant(
+        &rows
+            .iter()
+            .map(|b| (b.d1_par, b.d1_par_err))
+            .collect::<Vec<_>>(),
+        &counts,
+    );
+    let noise_constant = constant(&noise_pairs, &counts);
+    let inferred = SpeedModel::new(dim, speeds.clone(), drift.clone(), noise.clone())?;
+    let (gamma, d) = (-drift_constant.bed_mean, noise_constant.bed_mean);
+    if !(gamma > 0.0 && d > 0.0) {
+        return Err(format!(
+            "the constant fits give gamma = {gamma} and D = {d}: a Coulomb model needs both > 0"
+        )
+        .into());
+    }
+    let coulomb = SpeedModel::new(dim, vec![0.0, 1.0], vec![-gamma; 2], vec![d; 2])?;
+    // both laws far past the histogram: the slowest decay is exp(-|a|/D s)
+    let extent = 40.0 * est.s_max;
+    let (li, lc) = (
+        inferred.stationary(extent, 40_000),
+        coulomb.stationary(extent, 40_000),
+    );
+    let bins = est.lags[0].bins.len();
+    let edges: Vec<f64> = (0..=bins)
+        .map(|b| b as f64 * est.s_max / bins as f64)
+        .collect();
+    let (bed, hist) = bed_law(v, est, &edges);
+    let law: Vec<LawBin> = (0..bins)
+        .map(|b| {
+            let w = edges[b + 1] - edges[b];
+            LawBin {
+                s_lo: edges[b],
+                s_hi: edges[b + 1],
+                p_bed: hist[b].0,
+                p_bed_err: hist[b].1,
+                p_inferred: li.probability(edges[b], edges[b + 1]) / w,
+                p_coulomb: lc.probability(edges[b], edges[b + 1]) / w,
+            }
+        })
+        .collect();
+    let used: Vec<&LawBin> = law.iter().filter(|b| b.p_bed_err > 0.0).collect();
+    let law_chi2 = used
+        .iter()
+        .map(|b| ((b.p_bed - b.p_inferred) / b.p_bed_err).powi(2))
+        .sum();
+    Ok(Verdict {
+        speeds,
+        drift,
+        noise,
+        drift_constant,
+        noise_constant,
+        bed,
+        inferred: moments_of(&li, dim),
+        coulomb: moments_of(&lc, dim),
+        law_dof: used.len(),
+        law,
+        law_chi2,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::infer::km::{estimate, KmSettings};
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+
+    /// An exact 2D Ornstein-Uhlenbeck series du = -k u dt + sqrt(2 D) dW, (frames, particles, 2).
+    fn ou(k: f64, d: f64, dt: f64, frames: usize, particles: usize, seed: u64) -> Vec<f64> {
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(seed);
+        let z = Normal::new(0.0, 1.0).unwrap();
+        let (decay, kick) = (
+            (-k * dt).exp(),
+            (d / k * (1.0 - (-2.0 * k * dt).exp())).sqrt(),
+        );
+        let mut v: Vec<f64> = (0..2 * particles)
+            .map(|_| (d / k).sqrt() * z.sample(&mut rng))
+            .collect();
+        let mut out = Vec::with_capacity(frames * 2 * particles);
+        for _ in 0..frames {
+            out.extend_from_slice(&v);
+            for x in v.iter_mut() {
+                *x = *x * decay + kick * z.sample(&mut rng);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn an_ornstein_uhlenbeck_bed_has_a_constant_noise_no_coulomb_drift_and_its_model_gives_its_law()
+    {
+        let (k, d, dt) = (1.0, 0.5, 0.01);
+        let (frames, particles) = (2000, 400);
+        let v = ou(k, d, dt, frames, particles, 9);
+        let set = KmSettings {
+            bins: 12,
+            groups: 20,
+            s_max: Some(3.0),
+            ..Default::default()
+        };
+        let est = estimate(&v, frames, particles, 2, dt, &set).unwrap();
+        let got = verdict(&est, &v).unwrap();
+        // the drift -k s is far from constant; the noise is constant (its chi^2 uses errors from 20
+        // sets, so its tail is heavier than chi^2's: p > 1e-3 rather than 0.01) and meets D
+        assert!(
+            got.drift_constant.p_value < 1e-10,
+            "{:?}",
+            got.drift_constant
+        );
+        let n = &got.noise_constant;
+        assert!(n.p_value > 1e-3, "{n:?}");
+        assert!((n.value - d).abs() < 5.0 * n.err, "{n:?}");
+        // the bed is Gaussian with T = D/k; the inferred model gives that law within the bed's error
+        let (b, i) = (&got.bed, &got.inferred);
+        assert!((b.t - d / k).abs() < 4.0 * b.t_err, "{b:?}");
+        assert!((i.t - d / k).abs() < 4.0 * b.t_err, "{i:?} against {b:?}");
+        assert!((i.k - 3.0).abs() < 4.0 * b.k_err, "{i:?} against {b:?}");
+        // the Coulomb model at the bed's mean gamma and D misses it by far
+        assert!(
+            (got.coulomb.t - b.t).abs() > 20.0 * b.t_err,
+            "{:?}",
+            got.coulomb
+        );
+        // the model was read off these data, so its law meets their histogram better than chance
+        assert!(
+            got.law_chi2 < got.law_dof as f64,
+            "{} for {}",
+            got.law_chi2,
+            got.law_dof
+        );
+    }
+}
