@@ -132,4 +132,69 @@ fn print_verdict(v: &granvdf::infer::model::Verdict) {
         "speed law of the inferred model against the bed's histogram: chi2 {:.1} for {} bins",
         v.law_chi2, v.law_dof
     );
+    let r = &v.rest;
+    println!(
+        "at rest (|v_h| <= {}): bed {:.4}, inferred {:.4}, Coulomb {:.4}; the bed's launches: {:.3} per unit rest time, speed after one frame {:.3} (quartiles {:.3}-{:.3}), rest episodes {:.3} long ({} inside the window)",
+        r.threshold,
+        r.fraction,
+        v.rest_fraction_inferred,
+        v.rest_fraction_coulomb,
+        r.launch_rate,
+        r.launch_speed[1],
+        r.launch_speed[0],
+        r.launch_speed[2],
+        r.episode_mean,
+        r.episodes
+    );
+    let ck = &v.markov;
+    let ratio = ck.chi2 / ck.dof as f64;
+    println!(
+        "Chapman-Kolmogorov, {} and {} dump intervals: chi2/dof {:.2} ({:.1} for {}, p = {:.2e}): Markov? {}",
+        ck.lag_steps,
+        2 * ck.lag_steps,
+        ratio,
+        ck.chi2,
+        ck.dof,
+        ck.p_value,
+        if ratio < granvdf::infer::markov::MARKOV_RATIO { "yes" } else { "no" }
+    );
+}
+
+#[derive(Args)]
+pub struct BenchInferArgs {
+    /// Spheres of the synthetic (Ornstein-Uhlenbeck) bed.
+    #[arg(long, default_value_t = 1000)]
+    particles: usize,
+    /// Frames of it.
+    #[arg(long, default_value_t = 4000)]
+    frames: usize,
+    /// Lags in sampling intervals.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,4,8")]
+    lags: Vec<usize>,
+    /// Speed bins.
+    #[arg(long, default_value_t = 16)]
+    bins: usize,
+    /// Worker threads (default: every core).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Timed estimates (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    repeat: usize,
+}
+
+pub fn bench(a: BenchInferArgs) -> Result {
+    let b = granvdf::infer::bench::InferBench {
+        particles: a.particles,
+        frames: a.frames,
+        dim: 2,
+        lags: a.lags,
+        bins: a.bins,
+        threads: a.threads,
+        repeat: a.repeat,
+    };
+    println!(
+        "{}",
+        serde_json::to_string(&granvdf::infer::bench::bench(&b)?)?
+    );
+    Ok(())
 }

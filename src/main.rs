@@ -73,6 +73,8 @@ enum BenchCmd {
     Dem(dem::BenchDemArgs),
     /// Benchmark the Langevin ensemble.
     Langevin(langevin::BenchLangevinArgs),
+    /// Benchmark the Kramers-Moyal estimator of `granvdf infer` (increments per second).
+    Infer(infer::BenchInferArgs),
 }
 
 /// A flag that takes one of `names` (listed in `--help`), parsed into its library type.
@@ -97,6 +99,7 @@ fn execute(command: Option<Command>) -> granvdf::Result {
         Some(Command::Scene(c)) => dem::scene(c),
         Some(Command::Bench(BenchCmd::Dem(a))) => dem::bench(a),
         Some(Command::Bench(BenchCmd::Langevin(a))) => langevin::bench(a),
+        Some(Command::Bench(BenchCmd::Infer(a))) => infer::bench(a),
         Some(Command::Langevin(c)) => langevin::run(c),
         Some(Command::Fp(c)) => fp::run(c),
         Some(Command::Fit(a)) => fit::run(a),

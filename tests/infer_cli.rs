@@ -78,10 +78,12 @@ fn infer_of_a_finely_dumped_run_writes_the_coefficients_and_keeps_them_unless_fo
         verdict.contains("Coulomb-like?") && verdict.contains("constant?"),
         "{verdict}"
     );
+    assert!(verdict.contains("Markov?"), "{verdict}");
     let v: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(Path::new(&out).join("verdict.json")).unwrap(),
     )
     .unwrap();
+    assert!(v["markov"]["dof"].as_u64() > Some(0), "{}", v["markov"]);
     for m in ["bed", "inferred", "coulomb"] {
         assert!(v[m]["t"].as_f64().unwrap() > 0.0, "{m}: {}", v[m]);
     }

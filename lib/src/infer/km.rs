@@ -27,6 +27,7 @@
 //! ```
 
 use crate::Result;
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// How to estimate.
@@ -179,36 +180,27 @@ pub fn estimate(
         }
     };
     let width = s_max / k.bins as f64;
+    // one pass per particle set, in parallel; within a set the sums run over its particles and
+    // frames in order, so the result does not depend on the thread count
+    let per_set: Vec<Vec<Acc>> = (0..k.groups)
+        .into_par_iter()
+        .map(|g| match dim {
+            1 => set_sums::<1>(v, frames, particles, g, k, s_max),
+            2 => set_sums::<2>(v, frames, particles, g, k, s_max),
+            _ => set_sums::<3>(v, frames, particles, g, k, s_max),
+        })
+        .collect();
     let lags = k
         .lags
         .iter()
-        .map(|&l| {
+        .enumerate()
+        .map(|(li, &l)| {
             let tau = l as f64 * dt;
-            let mut acc = vec![Acc::default(); k.groups * k.bins];
-            for p in 0..particles {
-                let g = p % k.groups;
-                for f in 0..frames - l {
-                    let s = speed(f, p);
-                    if s <= 0.0 || s >= s_max {
-                        continue;
-                    }
-                    let b = ((s / width) as usize).min(k.bins - 1);
-                    let (o0, o1) = ((f * particles + p) * dim, ((f + l) * particles + p) * dim);
-                    let (mut par, mut sq) = (0.0, 0.0);
-                    for c in 0..dim {
-                        let dv = v[o1 + c] - v[o0 + c];
-                        par += dv * v[o0 + c] / s;
-                        sq += dv * dv;
-                    }
-                    let a = &mut acc[g * k.bins + b];
-                    a.n += 1;
-                    a.s += s;
-                    a.m1 += par;
-                    a.m2 += par * par;
-                    a.p2 += (sq - par * par).max(0.0);
-                    a.m4 += par.powi(4);
-                }
-            }
+            // acc[g * bins + b] of this lag
+            let acc: Vec<Acc> = per_set
+                .iter()
+                .flat_map(|set| set[li * k.bins..(li + 1) * k.bins].iter().copied())
+                .collect();
             let lag = KmLag {
                 tau,
                 steps: l,
@@ -231,6 +223,64 @@ pub fn estimate(
         lags,
         zero_lag,
     })
+}
+
+/// The sums of particle set `g` (particles g, g + groups, ...) at every lag, laid out as
+/// acc[lag * bins + bin]: each particle's series is gathered once, its speeds and bins computed
+/// once for all lags.
+fn set_sums<const D: usize>(
+    v: &[f64],
+    frames: usize,
+    particles: usize,
+    g: usize,
+    k: &KmSettings,
+    s_max: f64,
+) -> Vec<Acc> {
+    let width = s_max / k.bins as f64;
+    let mut acc = vec![Acc::default(); k.lags.len() * k.bins];
+    let mut series = vec![[0.0f64; D]; frames];
+    // speed, 1/speed and bin of each frame (bin = bins: outside (0, s_max))
+    let mut speed = vec![(0.0f64, 0.0f64, 0usize); frames];
+    for p in (g..particles).step_by(k.groups) {
+        for (f, u) in series.iter_mut().enumerate() {
+            let o = (f * particles + p) * D;
+            u.copy_from_slice(&v[o..o + D]);
+        }
+        for (sp, u) in speed.iter_mut().zip(&series) {
+            let s = u.iter().map(|x| x * x).sum::<f64>().sqrt();
+            *sp = if s > 0.0 && s < s_max {
+                (s, 1.0 / s, ((s / width) as usize).min(k.bins - 1))
+            } else {
+                (s, 0.0, k.bins)
+            };
+        }
+        for (li, &l) in k.lags.iter().enumerate() {
+            let acc = &mut acc[li * k.bins..(li + 1) * k.bins];
+            for f in 0..frames - l {
+                let (s, inv, b) = speed[f];
+                if b == k.bins {
+                    continue;
+                }
+                let (u0, u1) = (&series[f], &series[f + l]);
+                let (mut par, mut sq) = (0.0, 0.0);
+                for c in 0..D {
+                    let dv = u1[c] - u0[c];
+                    par += dv * u0[c];
+                    sq += dv * dv;
+                }
+                par *= inv;
+                let a = &mut acc[b];
+                let par2 = par * par;
+                a.n += 1;
+                a.s += s;
+                a.m1 += par;
+                a.m2 += par2;
+                a.p2 += (sq - par2).max(0.0);
+                a.m4 += par2 * par2;
+            }
+        }
+    }
+    acc
 }
 
 /// Coefficient `i` (D1_par, D2_par, D2_perp, D4_par) of the sums `a` at lag `tau`.
@@ -427,6 +477,22 @@ mod tests {
             near("D1_par(0)", b.d1_par, b.d1_par_err, -k * b.s_mean);
             near("D2_perp(0)", b.d2_perp, b.d2_perp_err, d);
         }
+    }
+
+    #[test]
+    fn the_estimate_does_not_depend_on_the_thread_count() {
+        let v = ou(1.0, 0.5, 0.01, 300, 64, 2);
+        let set = KmSettings::default();
+        let on = |n| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .unwrap()
+                .install(|| estimate(&v, 300, 64, 2, 0.01, &set).unwrap())
+        };
+        // compared through JSON: NaN entries (empty bins) are equal there
+        let json = |e: &KmEstimate| serde_json::to_string(e).unwrap();
+        assert_eq!(json(&on(1)), json(&on(2)));
     }
 
     #[test]

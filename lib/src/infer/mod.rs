@@ -30,8 +30,11 @@
 //! # }
 //! ```
 
+pub mod bench;
 pub mod km;
+pub mod markov;
 pub mod model;
+pub mod rest;
 
 use crate::interop::analyze::{AnalyzeSettings, DumpClock};
 use crate::interop::dump;

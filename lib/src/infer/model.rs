@@ -3,9 +3,13 @@
 //! speed law is set against the bed's own speed histogram and moments, beside the letter's
 //! Coulomb model with constant gamma and D fitted to the same coefficients. Where the Coulomb
 //! constants fail their chi^2 the drift or the noise is not Coulomb-like; where the inferred model
-//! misses the histogram, no speed-only Markov model with Gaussian noise describes the bed.
+//! misses the histogram, no speed-only Markov model with Gaussian noise describes the bed; and
+//! where the Chapman-Kolmogorov test fails ([`super::markov`]), no Markov model of the speed does.
 
 use super::km::{KmBin, KmEstimate};
+use super::markov::{chapman_kolmogorov, CkTest};
+use super::rest::{rest, Rest};
+use crate::analysis::MOVING_SPEED;
 use crate::Result;
 use granvdf_langevin::speed_model::{SpeedModel, StationaryLaw};
 use granvdf_langevin::stats::chi_square_p_value;
@@ -66,7 +70,17 @@ pub struct Verdict {
     /// bins; far above them, no speed-only Markov model with Gaussian noise gives the bed's law.
     pub law_chi2: f64,
     pub law_dof: usize,
+    /// The Chapman-Kolmogorov test of the speed at the shortest lag and twice it.
+    pub markov: CkTest,
+    /// The bed's spheres at rest (speed <= the moving threshold of the run's measurements), and
+    /// the share of each model's law below that speed.
+    pub rest: Rest,
+    pub rest_fraction_inferred: f64,
+    pub rest_fraction_coulomb: f64,
 }
+
+/// Above this share of sphere-frames at rest the bed is dead and no model is made.
+pub const DEAD: f64 = 0.99;
 
 /// Bins with fewer increments are left out of the model and the fits.
 pub const MIN_COUNT: u64 = 200;
@@ -200,6 +214,14 @@ fn moments_of(law: &StationaryLaw, dim: usize) -> Moments {
 
 /// The verdict on the bed whose velocities `v` (frames x particles x dim, as estimated) gave `est`.
 pub fn verdict(est: &KmEstimate, v: &[f64]) -> Result<Verdict> {
+    let rest = rest(v, est.frames, est.particles, est.dim, est.dt, MOVING_SPEED)?;
+    if rest.fraction > DEAD {
+        return Err(format!(
+            "the bed is at rest: {:.2} % of the sphere-frames of the window have |v_h| <= {MOVING_SPEED}; there is no motion to model (a living reading of the scene, or an earlier window)",
+            100.0 * rest.fraction
+        )
+        .into());
+    }
     let rows = usable(est);
     if rows.len() < 3 {
         return Err(format!(
@@ -260,7 +282,20 @@ pub fn verdict(est: &KmEstimate, v: &[f64]) -> Result<Verdict> {
         .iter()
         .map(|b| ((b.p_bed - b.p_inferred) / b.p_bed_err).powi(2))
         .sum();
+    let markov = chapman_kolmogorov(
+        v,
+        est.frames,
+        est.particles,
+        dim,
+        &edges,
+        est.groups,
+        est.lags[0].steps,
+    )?;
     Ok(Verdict {
+        rest_fraction_inferred: li.probability(0.0, MOVING_SPEED),
+        rest_fraction_coulomb: lc.probability(0.0, MOVING_SPEED),
+        rest,
+        markov,
         speeds,
         drift,
         noise,
