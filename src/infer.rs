@@ -3,7 +3,9 @@
 
 use crate::interop::{settings_of, Window};
 use clap::Args;
+use granvdf::infer::correct::CorrectionRun;
 use granvdf::infer::km::KmSettings;
+use granvdf::infer::Extent;
 use granvdf::output::{refuse_existing, replace_existing};
 use granvdf::Result;
 use std::path::PathBuf;
@@ -41,6 +43,10 @@ pub struct InferArgs {
     /// it, their speed laws against the bed's, T and K.
     #[arg(long)]
     model: bool,
+    /// With --model: correct the coefficients for the finite lag by simulating the model at the
+    /// dump's interval until its estimates at the shortest lag meet the bed's (8 steps).
+    #[arg(long, requires = "model")]
+    correct: bool,
     /// Replace an earlier estimate there.
     #[arg(long)]
     force: bool,
@@ -65,7 +71,15 @@ pub fn run(a: InferArgs) -> Result {
         s_max: a.s_max,
     };
     let _held = replace_existing(&out, &["km.json"], a.force)?;
-    let got = granvdf::infer::infer(&s, &k, a.model, &out)?;
+    let extent = match (a.model, a.correct) {
+        (_, true) => Extent::Corrected(CorrectionRun {
+            iterations: 8,
+            ..Default::default()
+        }),
+        (true, false) => Extent::Model,
+        _ => Extent::Coefficients,
+    };
+    let got = granvdf::infer::infer(&s, &k, &extent, &out)?;
     let est = &got.km;
     let (label, bins) = match &est.zero_lag {
         Some(z) => ("extrapolated to zero lag", z),
@@ -83,6 +97,35 @@ pub fn run(a: InferArgs) -> Result {
         );
     }
     let mut wrote = "km.csv, km.json, km_drift.png, km_noise.png".to_string();
+    if let Some(c) = &got.correction {
+        println!("finite-lag correction (largest |bed - model| / error at each lag, per step):");
+        for (i, it) in c.iterations.iter().enumerate() {
+            let f = |x: &[f64]| {
+                x.iter()
+                    .map(|r| format!("{r:.1}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            };
+            println!(
+                "  {}: drift {}   noise {}",
+                if i == 0 {
+                    "raw      ".to_string()
+                } else {
+                    format!("step {i:<4}")
+                },
+                f(&it.drift_residual),
+                f(&it.noise_residual)
+            );
+        }
+        println!("     s   drift raw -> corrected   noise raw -> corrected");
+        for i in 0..c.speeds.len() {
+            println!(
+                "{:6.3} {:>9.4} -> {:<9.4}   {:>8.4} -> {:<8.4}",
+                c.speeds[i], c.raw_drift[i], c.drift[i], c.raw_noise[i], c.noise[i]
+            );
+        }
+        wrote += ", correction.json";
+    }
     if let Some(v) = &got.verdict {
         print_verdict(v);
         wrote += ", verdict.json, law.csv, km_law.png";

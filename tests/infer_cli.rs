@@ -90,6 +90,35 @@ fn infer_of_a_finely_dumped_run_writes_the_coefficients_and_keeps_them_unless_fo
     for f in ["law.csv", "km_law.png"] {
         assert!(Path::new(&out).join(f).exists(), "{f} missing");
     }
+    // the finite-lag correction: only with the model; its steps and residuals written
+    let e = refused(granvdf(&[
+        "infer",
+        &r,
+        "--correct",
+        "--force",
+        "--out",
+        &out,
+    ]));
+    assert!(e.contains("--model"), "{e}");
+    let corrected = ok(granvdf(&[
+        "infer",
+        &r,
+        "--bins",
+        "6",
+        "--groups",
+        "4",
+        "--model",
+        "--correct",
+        "--force",
+        "--out",
+        &out,
+    ]));
+    assert!(corrected.contains("step 8"), "{corrected}");
+    let c: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(Path::new(&out).join("correction.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(c["iterations"].as_array().unwrap().len(), 9);
     let before = std::fs::read(Path::new(&out).join("km.json")).unwrap();
     let again = refused(granvdf(&["infer", &r, "--lags", "1,2", "--out", &out]));
     assert!(again.contains("--force"), "{again}");

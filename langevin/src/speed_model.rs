@@ -295,6 +295,109 @@ impl SpeedModel {
         }
     }
 
+    /// Paths of `particles` trajectories sampled every `every` Euler-Maruyama steps of `dt`,
+    /// `frames` frames from the stationary law: velocities laid out frames x particles x dim,
+    /// as [`SpeedModel`]'s estimators read them. The same result for any number of threads.
+    ///
+    /// ```
+    /// use granvdf_langevin::speed_model::SpeedModel;
+    /// let m = SpeedModel::new(2, vec![0.0, 1.0], vec![-1.0, -1.0], vec![1.0, 1.0]).unwrap();
+    /// let v = m.sample(0.01, 5, 10, 3, 7).unwrap();
+    /// assert_eq!(v.len(), 10 * 3 * 2);
+    /// ```
+    pub fn sample(
+        &self,
+        dt: f64,
+        every: usize,
+        frames: usize,
+        particles: usize,
+        seed: u64,
+    ) -> Result<Vec<f64>, LangevinError> {
+        check_positive("dt", dt)?;
+        check_range("every", every as f64, 1.0, f64::INFINITY, "every >= 1")?;
+        check_range("frames", frames as f64, 1.0, f64::INFINITY, "frames >= 1")?;
+        check_range(
+            "particles",
+            particles as f64,
+            1.0,
+            f64::INFINITY,
+            "particles >= 1",
+        )?;
+        let d = self.dim;
+        let top = self.speeds[self.speeds.len() - 1];
+        let law = self.stationary(top * 4.0, 20_000);
+        let chunks = particles.div_ceil(CHUNK);
+        // chunk-major: chunk c holds frames x (its particles) x dim
+        let parts: Vec<Vec<f64>> = (0..chunks)
+            .into_par_iter()
+            .map(|c| {
+                let ids = c * CHUNK..((c + 1) * CHUNK).min(particles);
+                let n = ids.len();
+                let mut out = vec![0.0; frames * n * d];
+                for (k, i) in ids.enumerate() {
+                    let mut rng = Xoshiro256pp::stream(seed, i as u64);
+                    let mut u = self.start(&law, &mut rng);
+                    for f in 0..frames {
+                        let o = (f * n + k) * d;
+                        out[o..o + d].copy_from_slice(&u[..d]);
+                        for _ in 0..every {
+                            self.step(&mut u, dt, &mut rng);
+                        }
+                    }
+                }
+                out
+            })
+            .collect();
+        let mut v = vec![0.0; frames * particles * d];
+        for (c, part) in parts.iter().enumerate() {
+            let first = c * CHUNK;
+            let n = part.len() / (frames * d);
+            for f in 0..frames {
+                let dst = (f * particles + first) * d;
+                v[dst..dst + n * d].copy_from_slice(&part[f * n * d..(f + 1) * n * d]);
+            }
+        }
+        Ok(v)
+    }
+
+    /// A start from the stationary law: a speed by its cumulative, a uniform direction.
+    fn start(&self, law: &StationaryLaw, rng: &mut Xoshiro256pp) -> [f64; 3] {
+        let d = self.dim;
+        let q = rng.uniform();
+        let k = law
+            .cdf
+            .partition_point(|&x| x < q)
+            .clamp(1, law.s.len() - 1);
+        let t = (q - law.cdf[k - 1]) / (law.cdf[k] - law.cdf[k - 1]).max(f64::MIN_POSITIVE);
+        let s0 = law.s[k - 1] + t.clamp(0.0, 1.0) * (law.s[k] - law.s[k - 1]);
+        let mut u = [0.0f64; 3];
+        let mut norm = 0.0;
+        while norm == 0.0 {
+            for x in u.iter_mut().take(d) {
+                *x = standard_normal(rng);
+            }
+            norm = u[..d].iter().map(|x| x * x).sum::<f64>().sqrt();
+        }
+        u.iter_mut().take(d).for_each(|x| *x *= s0 / norm);
+        u
+    }
+
+    /// One Euler-Maruyama step: u += a(s) e dt + sqrt(2 D(s) dt) xi.
+    #[inline]
+    fn step(&self, u: &mut [f64; 3], dt: f64, rng: &mut Xoshiro256pp) {
+        let d = self.dim;
+        let s = u[..d].iter().map(|x| x * x).sum::<f64>().sqrt();
+        let f = if s > 0.0 {
+            self.drift_at(s) * dt / s
+        } else {
+            0.0
+        };
+        let sigma = (2.0 * self.noise_at(s) * dt).sqrt();
+        for x in u.iter_mut().take(d) {
+            *x += f * *x + sigma * standard_normal(rng);
+        }
+    }
+
     /// Euler-Maruyama ensemble from the stationary law: u += a(s) e dt + sqrt(2 D(s) dt) xi.
     /// The result does not depend on the number of threads.
     pub fn simulate(&self, r: &SpeedRun) -> Result<SpeedSample, LangevinError> {
@@ -355,34 +458,9 @@ impl SpeedModel {
         let width = r.s_max / r.bins as f64;
         for i in c * CHUNK..((c + 1) * CHUNK).min(r.particles) {
             let mut rng = Xoshiro256pp::stream(r.seed, i as u64);
-            // start: a speed from the stationary cumulative, a uniform direction
-            let q = rng.uniform();
-            let k = law
-                .cdf
-                .partition_point(|&x| x < q)
-                .clamp(1, law.s.len() - 1);
-            let t = (q - law.cdf[k - 1]) / (law.cdf[k] - law.cdf[k - 1]).max(f64::MIN_POSITIVE);
-            let s0 = law.s[k - 1] + t.clamp(0.0, 1.0) * (law.s[k] - law.s[k - 1]);
-            let mut u = [0.0f64; 3];
-            let mut norm = 0.0;
-            while norm == 0.0 {
-                for x in u.iter_mut().take(d) {
-                    *x = standard_normal(&mut rng);
-                }
-                norm = u[..d].iter().map(|x| x * x).sum::<f64>().sqrt();
-            }
-            u.iter_mut().take(d).for_each(|x| *x *= s0 / norm);
+            let mut u = self.start(law, &mut rng);
             for step in 0..r.burn_in + r.steps {
-                let s = u[..d].iter().map(|x| x * x).sum::<f64>().sqrt();
-                let f = if s > 0.0 {
-                    self.drift_at(s) * r.dt / s
-                } else {
-                    0.0
-                };
-                let sigma = (2.0 * self.noise_at(s) * r.dt).sqrt();
-                for x in u.iter_mut().take(d) {
-                    *x += f * *x + sigma * standard_normal(&mut rng);
-                }
+                self.step(&mut u, r.dt, &mut rng);
                 if step >= r.burn_in && (step - r.burn_in + 1).is_multiple_of(r.sample_every) {
                     let s2: f64 = u[..d].iter().map(|x| x * x).sum();
                     out.n += 1.0;

@@ -79,6 +79,21 @@ pub struct KmBin {
     pub kurtosis_ratio: f64,
 }
 
+impl KmBin {
+    /// The isotropic noise (D2_par + (d - 1) D2_perp)/d and its error (D2_par in 1D): the D of a
+    /// model whose noise does not depend on direction.
+    pub fn noise(&self, dim: usize) -> (f64, f64) {
+        if dim == 1 {
+            return (self.d2_par, self.d2_par_err);
+        }
+        let (p, d) = ((dim - 1) as f64, dim as f64);
+        (
+            (self.d2_par + p * self.d2_perp) / d,
+            (self.d2_par_err.powi(2) + (p * self.d2_perp_err).powi(2)).sqrt() / d,
+        )
+    }
+}
+
 /// The bins at one lag.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct KmLag {

@@ -9,7 +9,7 @@
 //!
 //! ```
 //! use granvdf::dem::{apply_overrides, load_scene, run_scene, RunOptions};
-//! use granvdf::infer::{infer, km::KmSettings};
+//! use granvdf::infer::{infer, km::KmSettings, Extent};
 //! use granvdf::interop::analyze::AnalyzeSettings;
 //! # fn main() -> granvdf::Result {
 //! let mut scene = load_scene("paper/steady-1000-40")?;
@@ -19,7 +19,7 @@
 //! let _ = std::fs::remove_dir_all(&dir);
 //! run_scene(&dir, &scene, true, RunOptions { threads: Some(1), ..Default::default() }, &mut |_| {}, &mut |_, _| {})?;
 //! let km = KmSettings { bins: 4, groups: 4, ..Default::default() };
-//! let got = infer(&AnalyzeSettings::of_run(&dir)?, &km, true, &dir.join("infer"))?;
+//! let got = infer(&AnalyzeSettings::of_run(&dir)?, &km, &Extent::Model, &dir.join("infer"))?;
 //! assert_eq!(got.km.lags.len(), 4);
 //! // the bed's temperature against the inferred model's
 //! let v = got.verdict.unwrap();
@@ -31,6 +31,7 @@
 //! ```
 
 pub mod bench;
+pub mod correct;
 pub mod km;
 pub mod markov;
 pub mod model;
@@ -41,6 +42,7 @@ use crate::interop::dump;
 use crate::output::{claim_dir, csv_head, write_atomic, write_json};
 use crate::plot::figures::{fig_timeseries, ErrSeries, TIMESERIES_SIZE};
 use crate::Result;
+use correct::{correct, Correction, CorrectionRun};
 use km::{estimate, KmBin, KmEstimate, KmSettings};
 use model::{verdict, Verdict};
 use std::path::Path;
@@ -51,13 +53,32 @@ pub struct Inference {
     pub km: KmEstimate,
     /// The model's verdict, when asked.
     pub verdict: Option<Verdict>,
+    /// The finite-lag correction, when asked.
+    pub correction: Option<Correction>,
+}
+
+/// What [`infer`] adds to the coefficients.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Extent {
+    /// The coefficients alone.
+    #[default]
+    Coefficients,
+    /// And the verdict on the zero-lag model.
+    Model,
+    /// And the verdict on the model corrected for the finite lag by simulating it.
+    Corrected(CorrectionRun),
 }
 
 /// Reads the horizontal velocities of the window's frames from the dump of `s`, estimates the
 /// coefficients, and writes km.csv, km.json, km_drift.png and km_noise.png into `out`; with
 /// `model`, also the verdict (verdict.json, law.csv, km_law.png) and the Coulomb constants on the
-/// coefficient figures.
-pub fn infer(s: &AnalyzeSettings, k: &KmSettings, model: bool, out: &Path) -> Result<Inference> {
+/// coefficient figures; with the correction, correction.json too.
+pub fn infer(
+    s: &AnalyzeSettings,
+    k: &KmSettings,
+    extent: &Extent,
+    out: &Path,
+) -> Result<Inference> {
     let clock = DumpClock::of(s)?;
     let (mut v, mut steps, mut atoms, mut bad) = (Vec::new(), Vec::new(), None, None);
     dump::read_file(&s.dump, |fr| {
@@ -105,10 +126,13 @@ pub fn infer(s: &AnalyzeSettings, k: &KmSettings, model: bool, out: &Path) -> Re
         .into());
     }
     let est = estimate(&v, steps.len(), atoms.unwrap_or(0), 2, dt, k)?;
-    let verdict = if model {
-        Some(verdict(&est, &v)?)
-    } else {
-        None
+    let correction = match extent {
+        Extent::Corrected(run) => Some(correct(&est, k, run)?),
+        _ => None,
+    };
+    let verdict = match extent {
+        Extent::Coefficients => None,
+        _ => Some(verdict(&est, &v, correction.as_ref())?),
     };
     let _lock = claim_dir(out)?;
     write_atomic(&out.join("km.csv"), km_csv(&est).as_bytes())?;
@@ -176,6 +200,9 @@ pub fn infer(s: &AnalyzeSettings, k: &KmSettings, model: bool, out: &Path) -> Re
         false,
         TIMESERIES_SIZE,
     )?;
+    if let Some(c) = &correction {
+        write_json(&out.join("correction.json"), &serde_json::to_value(c)?)?;
+    }
     if let Some(v) = &verdict {
         write_json(&out.join("verdict.json"), &serde_json::to_value(v)?)?;
         write_atomic(&out.join("law.csv"), law_csv(v).as_bytes())?;
@@ -213,7 +240,11 @@ pub fn infer(s: &AnalyzeSettings, k: &KmSettings, model: bool, out: &Path) -> Re
             TIMESERIES_SIZE,
         )?;
     }
-    Ok(Inference { km: est, verdict })
+    Ok(Inference {
+        km: est,
+        verdict,
+        correction,
+    })
 }
 
 /// law.csv: the speed density per bin, the bed's against the two models'.

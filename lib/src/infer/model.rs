@@ -6,6 +6,7 @@
 //! misses the histogram, no speed-only Markov model with Gaussian noise describes the bed; and
 //! where the Chapman-Kolmogorov test fails ([`super::markov`]), no Markov model of the speed does.
 
+use super::correct::Correction;
 use super::km::{KmBin, KmEstimate};
 use super::markov::{chapman_kolmogorov, CkTest};
 use super::rest::{rest, Rest};
@@ -52,7 +53,8 @@ pub struct LawBin {
 /// The model read off the bed and how it compares.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Verdict {
-    /// The table of the inferred model: speed, drift a(s), noise D(s).
+    /// The table of the inferred model: speed, drift a(s), noise D(s) (zero-lag values, or the
+    /// finite-lag corrected ones).
     pub speeds: Vec<f64>,
     pub drift: Vec<f64>,
     pub noise: Vec<f64>,
@@ -99,19 +101,6 @@ fn usable(est: &KmEstimate) -> Vec<&KmBin> {
                 && perp_ok
         })
         .collect()
-}
-
-/// The isotropic noise of a bin and its error.
-fn noise_of(b: &KmBin, dim: usize) -> (f64, f64) {
-    if dim == 1 {
-        return (b.d2_par, b.d2_par_err);
-    }
-    let p = (dim - 1) as f64;
-    let d = dim as f64;
-    (
-        (b.d2_par + p * b.d2_perp) / d,
-        (b.d2_par_err.powi(2) + (p * b.d2_perp_err).powi(2)).sqrt() / d,
-    )
 }
 
 fn constant(y: &[(f64, f64)], counts: &[u64]) -> Constant {
@@ -213,7 +202,8 @@ fn moments_of(law: &StationaryLaw, dim: usize) -> Moments {
 }
 
 /// The verdict on the bed whose velocities `v` (frames x particles x dim, as estimated) gave `est`.
-pub fn verdict(est: &KmEstimate, v: &[f64]) -> Result<Verdict> {
+/// With `corrected`, the inferred model is the finite-lag corrected one ([`mod@super::correct`]).
+pub fn verdict(est: &KmEstimate, v: &[f64], corrected: Option<&Correction>) -> Result<Verdict> {
     let rest = rest(v, est.frames, est.particles, est.dim, est.dt, MOVING_SPEED)?;
     if rest.fraction > DEAD {
         return Err(format!(
@@ -233,7 +223,7 @@ pub fn verdict(est: &KmEstimate, v: &[f64]) -> Result<Verdict> {
     let dim = est.dim;
     let speeds: Vec<f64> = rows.iter().map(|b| b.s_mean).collect();
     let drift: Vec<f64> = rows.iter().map(|b| b.d1_par).collect();
-    let noise_pairs: Vec<(f64, f64)> = rows.iter().map(|b| noise_of(b, dim)).collect();
+    let noise_pairs: Vec<(f64, f64)> = rows.iter().map(|b| b.noise(dim)).collect();
     let noise: Vec<f64> = noise_pairs.iter().map(|x| x.0).collect();
     let counts: Vec<u64> = rows.iter().map(|b| b.count).collect();
     let drift_constant = constant(
@@ -244,6 +234,10 @@ pub fn verdict(est: &KmEstimate, v: &[f64]) -> Result<Verdict> {
         &counts,
     );
     let noise_constant = constant(&noise_pairs, &counts);
+    let (speeds, drift, noise) = match corrected {
+        Some(c) => (c.speeds.clone(), c.drift.clone(), c.noise.clone()),
+        None => (speeds, drift, noise),
+    };
     let inferred = SpeedModel::new(dim, speeds.clone(), drift.clone(), noise.clone())?;
     let (gamma, d) = (-drift_constant.bed_mean, noise_constant.bed_mean);
     if !(gamma > 0.0 && d > 0.0) {
@@ -351,7 +345,7 @@ mod tests {
             ..Default::default()
         };
         let est = estimate(&v, frames, particles, 2, dt, &set).unwrap();
-        let got = verdict(&est, &v).unwrap();
+        let got = verdict(&est, &v, None).unwrap();
         // the drift -k s is far from constant; the noise is constant (its chi^2 uses errors from 20
         // sets, so its tail is heavier than chi^2's: p > 1e-3 rather than 0.01) and meets D
         assert!(
