@@ -49,6 +49,12 @@ pub struct RunArgs {
     /// Override the seed.
     #[arg(long)]
     seed: Option<u64>,
+    /// Print summary.json on stdout instead of the one-line result.
+    #[arg(long, conflicts_with = "quiet")]
+    json: bool,
+    /// Print nothing but errors (no plan, no progress, no result line).
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -220,7 +226,8 @@ fn run_scene(a: RunArgs) -> Result {
         restarted,
         lock: held,
     } = dem::open_run(target, a.force && a.resume.is_none())?;
-    if restarted {
+    let quiet = a.quiet;
+    if restarted && !quiet {
         eprintln!("granvdf: {} has no checkpoint yet (the run stopped during its set-up): starting it again from step 0", dir.display());
     }
     if a.resume.is_none() {
@@ -234,7 +241,11 @@ fn run_scene(a: RunArgs) -> Result {
         scene.build()?; // a bad scene replaces nothing
         granvdf::output::replace_existing(&dir, &["checkpoint.bin", "summary.json"], true)?;
     }
-    let pb = progress_bar(0, "steps");
+    let pb = if quiet {
+        crate::progress::hidden_bar()
+    } else {
+        progress_bar(0, "steps")
+    };
     let opts = RunOptions {
         threads: a.threads,
         steps: a.steps,
@@ -243,6 +254,11 @@ fn run_scene(a: RunArgs) -> Result {
     };
     let mut on_plan = |p: &RunPlan| {
         let b = p.built;
+        pb.set_length(p.until);
+        pb.set_position(p.start_step);
+        if quiet {
+            return;
+        }
         eprintln!(
             "granvdf: {} — {} spheres, {} fixed ({} scatterers covering {:.3}), box {:.2} x {:.2}, Gamma = {:.2}; steps {} -> {}",
             b.name,
@@ -256,8 +272,6 @@ fn run_scene(a: RunArgs) -> Result {
             p.start_step,
             p.until
         );
-        pb.set_length(p.until);
-        pb.set_position(p.start_step);
     };
     let pb2 = pb.clone();
     let run = dem::run_scene(&dir, &scene, fresh, opts, &mut on_plan, &mut |s, t| {
@@ -278,9 +292,19 @@ fn run_scene(a: RunArgs) -> Result {
     };
     drop(held);
     pb.finish_and_clear();
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::to_value(&summary)?)?
+        );
+        return Ok(());
+    }
+    if quiet {
+        return Ok(());
+    }
     let m = &summary.measure;
-    eprintln!(
-        "granvdf: T = {:.4} ± {:.4}, K = {:.3} ± {:.3} (moving spheres {:.3}, moving fraction {:.3}), D = {:.4} ± {:.4}; steady: {} ({}); window t = {:.1} to {:.1}",
+    println!(
+        "T = {:.4} ± {:.4}, K = {:.3} ± {:.3} (moving spheres {:.3}, moving fraction {:.3}), D = {:.4} ± {:.4}; steady: {} ({}); window t = {:.1} to {:.1}",
         m.temperature,
         m.temperature_err,
         m.flatness,
@@ -294,11 +318,7 @@ fn run_scene(a: RunArgs) -> Result {
         m.window[0],
         m.window[1]
     );
-    eprintln!("granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, series.csv, msd.csv, energy.csv, dump.lammpstrj, checkpoint.bin, scene.toml}}", dir.display());
-    println!(
-        "{}",
-        serde_json::to_string_pretty(&serde_json::to_value(&summary)?)?
-    );
+    eprintln!("granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, series.csv, msd.csv, energy.csv, dump.lammpstrj, checkpoint.bin, scene.toml}} (--json prints the summary)", dir.display());
     Ok(())
 }
 

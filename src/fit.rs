@@ -79,6 +79,16 @@ pub fn run(a: FitArgs) -> Result {
     if !done.weighted {
         eprintln!("granvdf: {} has no D error column: unweighted fit (every point weighs the same), parameter errors from the residual scatter (chi^2/dof scaling)", table.display());
     }
+    if !done.dropped.is_empty() {
+        eprintln!(
+            "granvdf: {} rows of {} left out of the fit (listed in fit.json under \"dropped\"):",
+            done.dropped.len(),
+            table.display()
+        );
+        for d in &done.dropped {
+            eprintln!("  line {} ({}): {}", d.line, d.row, d.reason);
+        }
+    }
     print_summary(&done.report, done.weighted);
     println!("wrote {}", a.out.display());
     Ok(())
@@ -103,7 +113,7 @@ fn print_summary(rep: &granvdf::fit::report::FitReport, weighted: bool) {
         ),
         (false, None) => "unweighted, no degree of freedom left".into(),
     };
-    println!("{} points", rep.points);
+    println!("{} points fitted", rep.points);
     println!(
         "D = a sqrt(T) + b: a = {:.5} +- {:.5}, b = {:.5} +- {:.5}; {}",
         s.params[0],

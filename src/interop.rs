@@ -153,6 +153,7 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
     let _held = replace_existing(&out, &["summary.json"], a.force)?;
     // one pass over the dump for the measurements, the structure and the velocity space
     let clock = DumpClock::of(&settings)?;
+    clock.require_window(&settings.dump)?;
     // held through every file below (the measurements lock it too, for their own part)
     let _lock = claim_dir(&out)?;
     let mut structure = match a.structure {
@@ -228,6 +229,8 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
             );
         }
     }
+    // the marker last: a failed structure or velocity-space step leaves a folder a rerun accepts
+    granvdf::interop::analyze::write_summary(&out, &summary)?;
     println!("{}", serde_json::to_string_pretty(&summary)?);
     eprintln!(
         "granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, msd.csv, series.csv}}",

@@ -136,6 +136,14 @@ pub fn progress_bar(total: u64, unit: &str) -> Progress {
     Progress { bar: pb, plain }
 }
 
+/// A bar that shows nothing (`--quiet`).
+pub fn hidden_bar() -> Progress {
+    Progress {
+        bar: indicatif::ProgressBar::hidden(),
+        plain: None,
+    }
+}
+
 /// The library's progress events on stderr: a bar per `start`, each note a line (printed above
 /// the bar, which is redrawn below it).
 #[derive(Default)]

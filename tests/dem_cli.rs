@@ -376,6 +376,7 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
             scene.to_str().unwrap(),
             "--threads",
             "1",
+            "--json",
             "--out",
             out.to_str().unwrap(),
         ]));
@@ -677,6 +678,7 @@ fn phase_bins_give_the_velocity_space_estimators_by_phase() {
         scene.to_str().unwrap(),
         "--threads",
         "1",
+        "--json",
         "--out",
         out.to_str().unwrap(),
     ])))
@@ -695,4 +697,81 @@ fn phase_bins_give_the_velocity_space_estimators_by_phase() {
         lo <= g && g <= hi,
         "run's gamma_eff {g} outside the phases' [{lo}, {hi}]"
     );
+}
+
+/// A run that kept no dump (the default: its first and last frames) has one frame in its window:
+/// `analyze` and `compare` refuse it up front, name the cause and write nothing.
+#[test]
+fn analyze_of_a_run_without_a_fine_dump_is_refused_before_anything_is_written() {
+    let d = tmp("nodump");
+    let run = d.join("run");
+    let r = run.to_string_lossy();
+    ok(granvdf(&[
+        "dem",
+        "run",
+        "paper/steady-1000-40",
+        "--particles",
+        "40",
+        "--cycles",
+        "3",
+        "--out",
+        &r,
+    ]));
+    for args in [
+        vec!["analyze"],
+        vec!["analyze", "--structure", "--velocity-space"],
+        vec!["compare"],
+    ] {
+        let out = d.join(format!("out-{}", args.len()));
+        let o = out.to_string_lossy().into_owned();
+        let mut a = args.clone();
+        a.extend([&*r, "--out", &o]);
+        let e = refused(granvdf(&a));
+        assert!(
+            e.contains("1 frame(s) in the statistics window") && e.contains("dump_interval = 0.05"),
+            "{args:?}: {e}"
+        );
+        assert!(!out.exists(), "{args:?} wrote {}", out.display());
+    }
+}
+
+/// `dem run` ends with the one-line result on stdout; `--json` prints summary.json instead and
+/// `--quiet` prints nothing at all when nothing goes wrong.
+#[test]
+fn a_run_prints_one_result_line_the_summary_with_json_and_nothing_with_quiet() {
+    let d = tmp("print");
+    let run = |name: &str, extra: &[&str]| {
+        let out = d.join(name);
+        let o = out.to_string_lossy().into_owned();
+        let mut args = vec![
+            "dem",
+            "run",
+            "paper/steady-1000-40",
+            "--particles",
+            "30",
+            "--cycles",
+            "0.3",
+            "--out",
+            &o,
+        ];
+        args.extend_from_slice(extra);
+        granvdf(&args)
+    };
+    let plain = run("plain", &[]);
+    let text = ok(plain);
+    assert_eq!(text.lines().count(), 1, "{text}");
+    assert!(
+        text.starts_with("T = ") && text.contains("steady:"),
+        "{text}"
+    );
+    let j: serde_json::Value = serde_json::from_str(&ok(run("json", &["--json"]))).unwrap();
+    assert!(j["temperature"].as_f64().is_some(), "{j}");
+    let q = run("quiet", &["--quiet"]);
+    assert!(q.status.success());
+    assert!(
+        q.stdout.is_empty() && q.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&q.stderr)
+    );
+    assert!(d.join("quiet/summary.json").exists());
 }

@@ -150,3 +150,43 @@ fn a_table_without_errors_and_with_other_column_names_is_fitted_unweighted() {
     ]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("no column \"t2\""));
 }
+
+/// A sweep table's rows whose `steady` is false are left out by name, with their reason, on
+/// stderr and in fit.json, never silently.
+#[test]
+fn rows_a_sweep_marks_not_steady_are_named_where_the_fit_leaves_them_out() {
+    let d = tmp("dropped");
+    let mut text = String::from("name,T,D,D_err,steady,steady_reason\n");
+    for i in 0..10 {
+        let t = 0.2 + 0.2 * i as f64;
+        text += &format!("p{i},{t},{},0.002,true,\n", 0.0744 * t.sqrt() - 0.0054);
+    }
+    text += "dead,0.01,0.001,0.002,false,horizontal motion dies out\n";
+    text += "drift,0.3,0.05,0.002,false,T drifts 38 %\n";
+    let table = d.join("sweep.csv");
+    std::fs::write(&table, text).unwrap();
+    let out = d.join("fit");
+    let o = granvdf(&[
+        "fit",
+        table.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert!(stdout.contains("10 points fitted"), "{stdout}");
+    assert!(
+        stderr.contains("2 rows")
+            && stderr.contains("line 12 (dead): not steady: horizontal motion dies out"),
+        "{stderr}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("fit.json")).unwrap()).unwrap();
+    let dropped = v["dropped"].as_array().unwrap();
+    assert_eq!(dropped.len(), 2);
+    assert_eq!(dropped[1]["row"], "drift");
+    assert_eq!(dropped[1]["reason"], "not steady: T drifts 38 %");
+}

@@ -239,7 +239,7 @@ fn lammps_and_granvdf_agree_on_temperature_and_flatness_of_a_steady_bed_within_t
         .arg(&scene)
         .arg("--out")
         .arg(dir.join("granvdf"))
-        .args(["--threads", "1"]));
+        .args(["--threads", "1", "--json"]));
     let g: serde_json::Value = serde_json::from_str(&text).unwrap();
     for f in [
         "vdf_h.csv",

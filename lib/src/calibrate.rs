@@ -145,18 +145,23 @@ pub struct RowResult {
     pub label: String,
     pub preset: String,
     pub particles: u64,
+    #[serde(deserialize_with = "crate::output::nan_or_number")]
     pub k_letter: f64,
     /// Mean over the seeds of the chosen flatness.
+    #[serde(deserialize_with = "crate::output::nan_or_number")]
     pub k: f64,
     /// Its error: the standard error from the spread over seeds (or one run's jackknife error).
+    #[serde(deserialize_with = "crate::output::nan_or_number")]
     pub k_err: f64,
     pub error_from: String,
     /// Seeds whose run was steady, of `seeds`.
     pub steady: usize,
     pub seeds: usize,
     /// (K - K_letter) / sqrt(k_err^2 + (floor K_letter)^2).
+    #[serde(deserialize_with = "crate::output::nan_or_number")]
     pub pull: f64,
     /// This row's term of chi^2 (pull^2, at least `unsteady_chi2` if a seed was not steady).
+    #[serde(deserialize_with = "crate::output::nan_or_number")]
     pub chi2: f64,
 }
 
@@ -169,9 +174,11 @@ pub struct Evaluation {
     /// The point the search asked for (may lie outside the ranges).
     pub asked: Vec<f64>,
     /// Sum of the rows' chi^2, plus a penalty for leaving the ranges.
+    #[serde(deserialize_with = "crate::output::nan_or_number")]
     pub chi2: f64,
     pub rows: Vec<RowResult>,
     /// Wall-clock seconds of its runs (0 when replayed).
+    #[serde(deserialize_with = "crate::output::nan_or_number")]
     pub seconds: f64,
 }
 

@@ -79,10 +79,12 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
         })?;
     // one pass over the dump for the measurements and the velocity-space estimators
     let clock = DumpClock::of(s)?;
+    clock.require_window(&s.dump)?;
     let _lock = crate::output::claim_dir(out)?;
     let mut lags = VelocitySpaceSink::new(&clock);
     let a = analyze_dump_with(s, &clock, out, &mut [&mut lags])?;
     let vs = lags.finish(s)?;
+    crate::interop::analyze::write_summary(out, &a)?;
     let v = &vs.by_lag[0];
     let m = &a.measure;
     let (g, d) = (v.gamma_eff, v.noise_v);

@@ -439,26 +439,53 @@ impl Measure {
         Ok(())
     }
 
+    /// Whether the last block holds nothing but the sample at the window's end (the end on a
+    /// block's first instant, as when a run stops after a whole number of cycles). Reported, it
+    /// is part of the block before it: alone it would be a one-sample "cycle" that the errors and
+    /// the per-cycle series count as a full one. Kept apart in the state, so that a run resumed
+    /// with a later end goes on exactly as an unbroken one.
+    fn end_sample_alone(&self) -> bool {
+        let tol = 1e-9 * self.cfg.block.max(1.0);
+        let b_end = block_index(self.cfg.t_end, self.cfg.block);
+        let at_end = matches!(&self.prev, Some((t, _, _)) if (t - self.cfg.t_end).abs() <= tol);
+        at_end && b_end > 0 && (self.cfg.t_end - b_end as Real * self.cfg.block).abs() <= tol
+    }
+
+    /// `blocks` as reported: with [`Measure::end_sample_alone`], the last folded into the one
+    /// before it.
+    fn reported<T: Clone>(&self, blocks: &[T], add: impl Fn(&mut T, &T)) -> Vec<T> {
+        let mut v = blocks.to_vec();
+        if self.end_sample_alone() && v.len() >= 2 {
+            let last = v.pop().expect("two blocks");
+            add(v.last_mut().expect("one block"), &last);
+        }
+        v
+    }
+
     /// Writes the CSVs and returns the report (T, K, D, ... with errors, and the verdict).
     pub fn finish_outputs(&mut self) -> Result<MeasureReport, DemError> {
         self.series.flush()?;
+        let window = self.reported(&self.window, |a, b| a.add(b));
+        let strobe = self.reported(&self.strobe, |a, b| {
+            a.iter_mut().zip(b).for_each(|(x, y)| x.add(y))
+        });
         let total = {
             let mut t = Sums::default();
-            self.window.iter().for_each(|b| t.add(b));
+            window.iter().for_each(|b| t.add(b));
             t
         };
-        let (temp, temp_err) = jackknife(&self.window, |s| s.temperature());
-        let (k, k_err) = jackknife(&self.window, |s| s.flatness());
-        let (sk, sk_err) = jackknife(&self.window, |s| s.speed_flatness());
-        let (km, km_err) = jackknife(&self.window, |s| s.flatness_moving());
-        let (kx, kx_err) = jackknife(&self.window, |s| s.flatness_x());
-        let (ks, ks_err) = jackknife(&self.window, |s| s.flatness_scaled());
-        let (kr, kr_err) = jackknife(&self.window, |s| s.flatness_radial(1));
-        let [strobe_min, strobe_mean, strobe_max] = strobe_jackknife(&self.strobe);
-        let last = &self.window[self.window.len().saturating_sub(5)..];
+        let (temp, temp_err) = jackknife(&window, |s| s.temperature());
+        let (k, k_err) = jackknife(&window, |s| s.flatness());
+        let (sk, sk_err) = jackknife(&window, |s| s.speed_flatness());
+        let (km, km_err) = jackknife(&window, |s| s.flatness_moving());
+        let (kx, kx_err) = jackknife(&window, |s| s.flatness_x());
+        let (ks, ks_err) = jackknife(&window, |s| s.flatness_scaled());
+        let (kr, kr_err) = jackknife(&window, |s| s.flatness_radial(1));
+        let [strobe_min, strobe_mean, strobe_max] = strobe_jackknife(&strobe);
+        let last = &window[window.len().saturating_sub(5)..];
         let (k_last, k_last_err) = jackknife(last, |s| s.flatness());
         let diff = self.msd.diffusion();
-        let (steady_verdict, steady_reason) = verdict::judge(&self.cfg, &self.window);
+        let (steady_verdict, steady_reason) = verdict::judge(&self.cfg, &window);
         let scale = temp.sqrt(); // c = v / sqrt(T/m), m = 1
         self.write_csvs(scale)?;
         let vs = self.vs.report();
@@ -572,7 +599,11 @@ impl Measure {
             ],
         );
         let fb = self.first_window_block.unwrap_or(usize::MAX);
-        for (b, x) in self.blocks.iter().enumerate() {
+        for (b, x) in self
+            .reported(&self.blocks, |a, b| a.add(b))
+            .iter()
+            .enumerate()
+        {
             if x.n > 0.0 {
                 s.push_str(&format!(
                     "{b},{:.4},{:.6e},{:.5},{:.5},{:.4},{:.6e},{},{:.5},{:.5},{:.5}\n",
@@ -766,5 +797,57 @@ impl Observer for Measure {
     fn finish(&mut self, _sys: &System) -> Result<(), DemError> {
         self.report = Some(self.finish_outputs()?);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Samples every 0.5 from t = 0 to the window's end at 20 in blocks of 2: ten blocks, the last
+    /// holding t = 18 to 20 inclusive, never an eleventh block of the one sample at t = 20.
+    #[test]
+    fn the_sample_at_the_window_end_is_reported_in_the_last_block_not_as_one_of_its_own() {
+        let cfg = MeasureConfig {
+            t_measure: 0.0,
+            t_end: 20.0,
+            block: 2.0,
+            frequency: 0.0,
+            phase: 0.0,
+            phase_bins: 0,
+            stop_time: f64::INFINITY,
+            vz_range: 10.0,
+        };
+        let dir = std::env::temp_dir().join(format!("granvdf-test-blocks-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut m = Measure::new(cfg, 1, &dir).unwrap();
+        let x = vec![V3::ZERO; 2];
+        for k in 0..=40 {
+            let u = 1.0 + k as f64 * 0.01;
+            m.sample(
+                k as f64 * 0.5,
+                &x,
+                &[V3::new(u, -u, 0.0), V3::new(-u, u, 0.0)],
+                &[1.0; 2],
+            )
+            .unwrap();
+        }
+        // the state keeps the end's sample apart (a resume with a later end goes on from it) ...
+        assert_eq!(m.window.len(), 11);
+        assert!(m.end_sample_alone());
+        // ... and the report folds it into the last cycle
+        let w = m.reported(&m.window, |a, b| a.add(b));
+        assert_eq!(w.len(), 10);
+        assert_eq!(w[9].n, w[0].n * 5.0 / 4.0);
+        m.finish_outputs().unwrap();
+        let csv = std::fs::read_to_string(dir.join("cycles.csv")).unwrap();
+        let rows: Vec<&str> = csv
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .skip(1)
+            .collect();
+        assert_eq!(rows.len(), 10, "{csv}");
+        assert!(rows[9].starts_with("9,18.0000,"), "{}", rows[9]);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -29,11 +29,12 @@ pub struct FitJob {
     pub out: PathBuf,
 }
 
-/// The fits, and whether they were weighted (the table had a D error column).
+/// The fits, whether they were weighted (the table had a D error column), and the rows left out.
 #[derive(Clone, Debug)]
 pub struct FitOutcome {
     pub report: FitReport,
     pub weighted: bool,
+    pub dropped: Vec<crate::fit::table::Dropped>,
 }
 
 /// Reads the table, fits, and writes fit.json, langevin.csv and fig4.png into `job.out`.
@@ -59,6 +60,7 @@ pub fn fit_table(job: &FitJob) -> Result<FitOutcome> {
     let mut v = serde_json::to_value(&rep)?;
     v["table"] = serde_json::Value::String(path.display().to_string());
     v["weighted"] = serde_json::Value::Bool(table.has_d_err);
+    v["dropped"] = serde_json::to_value(&table.dropped)?;
     write_json(&job.out.join("fit.json"), &v)?;
     let rows = rep.langevin.iter().map(|r| {
         let gm = r.gamma_matching.map(|g| g.to_string()).unwrap_or_default();
@@ -113,5 +115,6 @@ pub fn fit_table(job: &FitJob) -> Result<FitOutcome> {
     Ok(FitOutcome {
         report: rep,
         weighted: table.has_d_err,
+        dropped: table.dropped,
     })
 }

@@ -39,10 +39,22 @@ pub struct ColumnNames {
     pub group: Option<String>,
 }
 
-/// A parsed table: its points, and whether it had error columns.
+/// A row the fit left out, and why.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Dropped {
+    /// Line in the file (1 = the header).
+    pub line: usize,
+    /// The row's first field (a sweep table's point name) and the reason.
+    pub row: String,
+    pub reason: String,
+}
+
+/// A parsed table: its points, the rows left out, and whether it had error columns.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Table {
     pub points: Vec<Point>,
+    /// Rows left out (a sweep table's rows whose `steady` is false), with the reason.
+    pub dropped: Vec<Dropped>,
     /// False: no D error column, every D_err set to 1 (fit unweighted, errors from the scatter).
     pub has_d_err: bool,
     pub has_t_err: bool,
@@ -57,6 +69,8 @@ struct Columns {
     group: Option<usize>,
     /// A `steady` column (sweep tables): rows with `false` are left out.
     steady: Option<usize>,
+    /// A `steady_reason` column, quoted when a row is left out.
+    steady_reason: Option<usize>,
     count: usize,
 }
 
@@ -90,6 +104,7 @@ fn columns(names: &[String], spec: &ColumnNames) -> Result<Columns, TableError> 
         d_err: optional(&spec.d_err, "D_err", "diffusion_err")?,
         group: optional(&spec.group, "group", "particles")?,
         steady: names.iter().position(|h| h == "steady"),
+        steady_reason: names.iter().position(|h| h == "steady_reason"),
         count: names.len(),
     })
 }
@@ -121,7 +136,7 @@ pub fn parse_table_with(text: &str, spec: &ColumnNames) -> Result<Table, TableEr
     }
     let names: Vec<String> = header.iter().map(str::to_ascii_lowercase).collect();
     let c = columns(&names, spec)?;
-    let mut out = Vec::new();
+    let (mut out, mut dropped) = (Vec::new(), Vec::new());
     for rec in r.records() {
         let rec = rec.map_err(|e| TableError::Io {
             path: "table".into(),
@@ -137,6 +152,15 @@ pub fn parse_table_with(text: &str, spec: &ColumnNames) -> Result<Table, TableEr
         }
         let f = |k: usize| rec.get(k).unwrap_or("");
         if c.steady.is_some_and(|k| f(k) == "false") {
+            let why = c.steady_reason.map(f).filter(|r| !r.is_empty());
+            dropped.push(Dropped {
+                line,
+                row: f(0).to_string(),
+                reason: match why {
+                    Some(r) => format!("not steady: {r}"),
+                    None => "not steady (steady = false)".into(),
+                },
+            });
             continue;
         }
         let num = |k: usize, column: &'static str| {
@@ -168,6 +192,7 @@ pub fn parse_table_with(text: &str, spec: &ColumnNames) -> Result<Table, TableEr
     }
     Ok(Table {
         points: out,
+        dropped,
         has_d_err: c.d_err.is_some(),
         has_t_err: c.t_err.is_some(),
     })

@@ -35,17 +35,22 @@ pub struct AnalyzeSettings {
 }
 
 /// First and last timestep and the frame count, from a quick pass over the file.
-fn scan_steps(path: &Path) -> Result<(u64, u64, usize)> {
-    let (mut first, mut last, mut n) = (None, 0, 0);
+fn scan_steps(path: &Path) -> Result<Vec<u64>> {
+    let mut steps = Vec::new();
     dump::read_file(path, |fr| {
-        first.get_or_insert(fr.step);
-        last = fr.step;
-        n += 1;
+        steps.push(fr.step);
         Ok(())
     })?;
-    let first = first.ok_or_else(|| format!("{} holds no frame", path.display()))?;
-    Ok((first, last, n))
+    if steps.is_empty() {
+        return Err(format!("{} holds no frame", path.display()).into());
+    }
+    Ok(steps)
 }
+
+/// Fewer frames than this in the statistics window and a dump is not analysed: one or two frames
+/// give a temperature and a flatness with no error and no meaning (the default dump keeps only
+/// the first and last frames).
+pub const MIN_WINDOW_FRAMES: usize = 10;
 
 /// The time step, the step at t = 0 and the measurement settings of a dump whose frames run
 /// from step `first` to `last`, the asked window checked against them.
@@ -109,6 +114,8 @@ pub struct DumpClock {
     pub first: u64,
     pub last: u64,
     pub frames: usize,
+    /// Frames inside the statistics window.
+    pub window_frames: usize,
     pub dt: f64,
     pub step0: u64,
     pub cfg: MeasureConfig,
@@ -162,16 +169,39 @@ impl AnalyzeSettings {
 impl DumpClock {
     /// Reads the clock of `s.dump`.
     pub fn of(s: &AnalyzeSettings) -> Result<DumpClock> {
-        let (first, last, frames) = scan_steps(&s.dump)?;
+        let steps = scan_steps(&s.dump)?;
+        let (first, last) = (steps[0], steps[steps.len() - 1]);
         let (dt, step0, cfg) = timing(s, first, last)?;
-        Ok(DumpClock {
+        let mut clock = DumpClock {
             first,
             last,
-            frames,
+            frames: steps.len(),
+            window_frames: 0,
             dt,
             step0,
             cfg,
-        })
+        };
+        clock.window_frames = steps
+            .iter()
+            .filter(|&&st| clock.in_window(clock.time(st)))
+            .count();
+        Ok(clock)
+    }
+
+    /// Refuses a window with fewer than [`MIN_WINDOW_FRAMES`] frames of `dump`, naming the cause.
+    pub fn require_window(&self, dump: &Path) -> Result<()> {
+        if self.window_frames >= MIN_WINDOW_FRAMES {
+            return Ok(());
+        }
+        Err(format!(
+            "{}: {} frame(s) in the statistics window [{}, {}] of the {} the dump holds; the measurements need at least {MIN_WINDOW_FRAMES} (nothing was written): run the scene with a finer dump (`dump_interval = 0.05` under [output]), or give a --window that holds more frames",
+            dump.display(),
+            self.window_frames,
+            self.cfg.t_measure,
+            self.cfg.t_end,
+            self.frames
+        )
+        .into())
     }
 
     /// granvdf's time of a frame's step (sqrt(d/g)).
@@ -262,17 +292,29 @@ impl FrameSink for MeasureSink {
 /// Runs the measurements of a granvdf run on the dump's frames and writes their files and
 /// summary.json (last) into `out`.
 pub fn analyze_dump(s: &AnalyzeSettings, out: &Path) -> Result<DumpAnalysis> {
-    analyze_dump_with(s, &DumpClock::of(s)?, out, &mut [])
+    let a = analyze_dump_with(s, &DumpClock::of(s)?, out, &mut [])?;
+    write_summary(out, &a)?;
+    Ok(a)
+}
+
+/// Writes summary.json, the file that marks a folder as holding an analysis: written last, so
+/// that an analysis that fails part-way leaves no marker and can be rerun into the folder.
+pub fn write_summary(out: &Path, a: &DumpAnalysis) -> Result<()> {
+    write_json(&out.join("summary.json"), &serde_json::to_value(a)?)?;
+    Ok(())
 }
 
 /// [`analyze_dump`] with the clock already read, and `extra` sinks fed in the same pass (the
-/// structure, the velocity-space lags): the dump is read once more, not once per analysis.
+/// structure, the velocity-space lags): the dump is read once more, not once per analysis. It
+/// writes the measurement files but not summary.json: the caller writes it with
+/// [`write_summary`] once every analysis it asked for has succeeded.
 pub fn analyze_dump_with(
     s: &AnalyzeSettings,
     clock: &DumpClock,
     out: &Path,
     extra: &mut [&mut dyn FrameSink],
 ) -> Result<DumpAnalysis> {
+    clock.require_window(&s.dump)?;
     let _lock = claim_dir(out)?;
     let mut ms = MeasureSink {
         m: Measure::new(clock.cfg.clone(), 1, out)?,
@@ -309,7 +351,6 @@ pub fn analyze_dump_with(
         simulated_time: (clock.last - clock.step0) as f64 * clock.dt,
         measure: ms.m.finish_outputs()?,
     };
-    write_json(&out.join("summary.json"), &serde_json::to_value(&summary)?)?;
     Ok(summary)
 }
 

@@ -104,3 +104,10 @@ pub fn csv_head(about: &str, columns: &[(&str, &str)]) -> String {
     }
     s
 }
+
+/// Reads a number that JSON wrote as null because it was NaN (serde_json writes NaN as null):
+/// `#[serde(deserialize_with = "crate::output::nan_or_number")]` on an f64 field, so that a
+/// record with an undefined error reads back instead of being dropped.
+pub fn nan_or_number<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
+}

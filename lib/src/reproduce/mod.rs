@@ -90,7 +90,8 @@ const SMOKE: Mode = Mode {
     name: "smoke",
     n_scale: 0.02,
     n_min: 30,
-    cycles: 2.0,
+    // two cycles in the window: the jackknife errors need two blocks
+    cycles: 3.0,
     measure_from: 1.0,
     amplitudes: &[0.9, 1.2, 1.5],
     langevin: [2000, 500],
