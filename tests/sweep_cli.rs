@@ -233,3 +233,51 @@ fn seeds_are_run_and_grouped_into_mean_and_spread() {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert!(png.exists());
 }
+
+/// `sweep merge` over a folder of runs that no sweep made groups seeds within a scene only:
+/// two seeds of one preset make one group, another preset its own, and the merge says the folder
+/// mixes scenes.
+#[test]
+fn merging_unrelated_runs_groups_seeds_by_scene_and_says_it_mixes_scenes() {
+    let d = tmp("mixed");
+    for (preset, seed, name) in [
+        ("paper/steady-1000-40", "1", "a1"),
+        ("paper/steady-1000-40", "2", "a2"),
+        ("paper/steady-1000-20", "1", "b1"),
+    ] {
+        let out = d.join(name);
+        let o = granvdf(&[
+            "dem",
+            "run",
+            preset,
+            "--particles",
+            "20",
+            "--cycles",
+            "0.2",
+            "--seed",
+            seed,
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let o = granvdf(&["sweep", "merge", d.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said =
+        String::from_utf8_lossy(&o.stderr).into_owned() + &String::from_utf8_lossy(&o.stdout);
+    assert!(
+        said.contains("merged 3 runs") && said.contains("2 seed groups"),
+        "{said}"
+    );
+    assert!(said.contains("2 different base scenes"), "{said}");
+    let g: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("groups.json")).unwrap()).unwrap();
+    let counts: Vec<u64> = g
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["count"].as_u64().unwrap())
+        .collect();
+    assert_eq!(counts, vec![2, 1], "{g}");
+}

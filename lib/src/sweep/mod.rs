@@ -682,7 +682,12 @@ pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
     for r in rows {
         let mut set = r["point"]["set"].as_object().cloned().unwrap_or_default();
         set.remove("seed");
-        let key = format!("{}|{}", r["point"]["base"], Value::Object(set));
+        let key = format!(
+            "{}|{}|{}",
+            r["point"]["base"],
+            Value::Object(set),
+            r["point"]["identity"]
+        );
         if !members.contains_key(&key) {
             order.push(key.clone());
         }
@@ -773,6 +778,35 @@ fn cell(v: &serde_json::Value) -> String {
     }
 }
 
+/// The point of a run folder that no sweep wrote (no point.json): its scene's name as the base,
+/// and its identity, a hash of its scene.toml with every `seed` key removed, so that runs of one
+/// scene group by seed and runs of different scenes never do.
+fn scene_point(run: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(run.join("scene.toml")).unwrap_or_default();
+    let mut v: toml::Value = text
+        .parse::<toml::Table>()
+        .map(toml::Value::Table)
+        .unwrap_or(toml::Value::String(text.clone()));
+    fn strip(v: &mut toml::Value) {
+        if let toml::Value::Table(t) = v {
+            t.remove("seed");
+            t.iter_mut().for_each(|(_, x)| strip(x));
+        }
+    }
+    strip(&mut v);
+    let name = v
+        .get("name")
+        .and_then(|n| n.as_str())
+        .unwrap_or("unnamed scene")
+        .to_string();
+    // FNV-1a over the canonical text: stable across runs and platforms
+    let canon = v.to_string();
+    let hash = canon.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    });
+    serde_json::json!({"base": name, "set": {}, "identity": format!("{hash:016x}")})
+}
+
 pub fn merge(dir: &Path) -> Result<Merged> {
     let mut rows = Vec::new();
     let mut keys: Vec<String> = Vec::new();
@@ -784,10 +818,14 @@ pub fn merge(dir: &Path) -> Result<Merged> {
     let pending = pending_runs(dir)?;
     for e in &entries {
         let s: serde_json::Value = serde_json::from_slice(&std::fs::read(e.join("summary.json"))?)?;
-        let point: serde_json::Value = std::fs::read(e.join("point.json"))
+        let point: serde_json::Value = match std::fs::read(e.join("point.json"))
             .ok()
             .and_then(|b| serde_json::from_slice(&b).ok())
-            .unwrap_or_default();
+        {
+            Some(p) => p,
+            // a run that no sweep made: it is its own point, named by its scene
+            None => scene_point(e),
+        };
         if let Some(m) = point["set"].as_object() {
             for k in m.keys() {
                 if !keys.contains(k) {
@@ -825,12 +863,17 @@ pub fn merge(dir: &Path) -> Result<Merged> {
     );
     write_atomic(&dir.join("table.csv"), csv.as_bytes())?;
     let groups = groups(&json);
+    let scenes: std::collections::BTreeSet<String> = json
+        .iter()
+        .map(|r| format!("{}|{}", r["point"]["base"], r["point"]["identity"]))
+        .collect();
     write_json(&dir.join("table.json"), &serde_json::Value::Array(json))?;
     write_groups(dir, &keys, &groups)?;
     Ok(Merged {
         dir: dir.to_path_buf(),
         merged: rows.len(),
         groups: groups.len(),
+        scenes: scenes.len(),
         running: pending
             .iter()
             .filter(|p| p.1)
@@ -853,6 +896,9 @@ pub struct Merged {
     pub merged: usize,
     /// Seed groups in groups.csv and groups.json.
     pub groups: usize,
+    /// Different base scenes among the runs (a run without point.json counts by its scene.toml,
+    /// seed aside); seeds are grouped within a scene only.
+    pub scenes: usize,
     /// Run folders that a live process is writing.
     pub running: Vec<String>,
     /// Run folders that stopped or failed before their summary (a later `sweep run` continues them).
@@ -869,6 +915,13 @@ impl std::fmt::Display for Merged {
             self.dir.display(),
             self.groups
         )?;
+        if self.scenes > 1 {
+            write!(
+                f,
+                " ({} different base scenes: seeds are grouped within a scene only)",
+                self.scenes
+            )?;
+        }
         if !self.running.is_empty() || !self.unfinished.is_empty() {
             write!(
                 f,
