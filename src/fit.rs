@@ -11,7 +11,7 @@ use std::path::PathBuf;
 #[command(allow_negative_numbers = true)]
 pub struct FitArgs {
     /// CSV table with a header naming at least T and D (T_err, D_err, group where known; a sweep's
-    /// table.csv works as it is), T in m g d, D in d^1/2 g^3/2; lines starting with '#' are
+    /// table.csv works as it is), T in m g d, D in d^3/2 g^1/2 (an MSD slope); lines starting with '#' are
     /// skipped. Without a D error column the fit is unweighted and its errors come from the scatter.
     table: Option<PathBuf>,
     /// The table, as a flag (same as giving it first).

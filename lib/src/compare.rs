@@ -132,7 +132,7 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
             kicked.as_ref().map(|p| p.flatness_moving),
         ),
         row(
-            "moving fraction (|v_h| > 0.02)",
+            &format!("moving fraction (|v_h| > {MOVING_SPEED})"),
             m.moving_fraction,
             f64::NAN,
             gauss_moving,

@@ -25,7 +25,7 @@ const DIM: usize = 2;
 /// gamma from the letter's reading, with its 1-sigma error.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct GammaReading {
-    /// The fitted coefficient a of D = a sqrt(T) (+ b), in sqrt(d) g^(3/2) / sqrt(m g d).
+    /// The fitted coefficient a of D = a sqrt(T) (+ b), in d^(3/2) g^(1/2) / sqrt(m g d).
     pub a: f64,
     /// Its 1-sigma error.
     pub a_err: f64,
@@ -54,7 +54,7 @@ pub fn gamma_from_sqrt_coefficient(a: f64, a_err: f64, mass: f64) -> GammaReadin
 
 /// The Langevin model's spatial diffusion coefficient at temperature `t` (m g d) for friction
 /// `gamma` (g) and mass `mass` (m): the velocity noise D_v = gamma sqrt(T/3m) that gives T, then
-/// D_x(D_v, gamma) of the free particle in 2D, in d^2 / sqrt(d/g) = sqrt(d) g^(3/2).
+/// D_x(D_v, gamma) of the free particle in 2D, in d^2 / sqrt(d/g) = d^(3/2) g^(1/2).
 ///
 /// ```ignore
 /// // D_x = 10.5 (T/3)^(3/2) / gamma at m = 1.
@@ -69,7 +69,7 @@ pub fn langevin_spatial_diffusion(t: f64, gamma: f64, mass: f64) -> f64 {
 pub struct ComparisonRow {
     /// Temperature, m g d.
     pub t: f64,
-    /// Measured D (MSD), sqrt(d) g^(3/2), and its error.
+    /// Measured D (MSD), d^(3/2) g^(1/2), and its error.
     pub d_measured: f64,
     pub d_measured_err: f64,
     /// Langevin D_x at the fitted gamma, and its error from gamma's (D_x is proportional to 1/gamma).

@@ -70,7 +70,7 @@ pub fn fit_line(x: &[f64], y: &[f64], sigma: &[f64]) -> Result<Line, FitError> {
 /// `opts.effective_variance` 1 / (sigma_D^2 + (a sigma_T / (2 sqrt T))^2), iterated until a
 /// changes by less than 1e-12 relative, at most 100 passes).
 ///
-/// Parameters "a" (sqrt(d) g^(3/2) per sqrt(m g d)) and "b" (sqrt(d) g^(3/2)).
+/// Parameters "a" (d^(3/2) g^(1/2) per sqrt(m g d)) and "b" (d^(3/2) g^(1/2)).
 ///
 /// ```ignore
 /// let pts: Vec<Point> = [1.0, 4.0, 9.0].iter().map(|&t| Point::new(t, 0.0, 2.0 * t.sqrt() - 1.0, 0.1)).collect();

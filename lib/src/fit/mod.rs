@@ -4,7 +4,9 @@
 //! parameter errors and goodness of fit; gamma from the letter's reading of the coefficient a; the
 //! Coulomb-Langevin model's own spatial diffusion at that gamma beside the measured D.
 //!
-//! Units: d = m = g = 1 (sphere diameter, mass and gravity), so T is in m g d and D in sqrt(d) g^(3/2).
+//! Units: d = m = g = 1 (sphere diameter, mass and gravity), so T is in m g d and D in d^(3/2) g^(1/2) (an MSD slope, d^2 per
+//! sqrt(d/g); the letter scales D by d^(1/2) g^(3/2), the unit of a velocity-space diffusion, though
+//! it measures D from the MSD).
 //!
 //! Everything here takes plain data ([`Point`]) and returns typed errors ([`FitError`]); nothing
 //! prints. The usual entry is [`report::fit_all`], which runs every fit of one table.
@@ -45,9 +47,9 @@ pub struct Point {
     pub t: f64,
     /// 1-sigma error of T, in m g d (>= 0; 0 if unknown).
     pub t_err: f64,
-    /// Diffusion coefficient D from <(r - r0)^2> = 4 D t, in sqrt(d) g^(3/2).
+    /// Diffusion coefficient D from <(r - r0)^2> = 4 D t, in d^(3/2) g^(1/2).
     pub d: f64,
-    /// 1-sigma error of D, in sqrt(d) g^(3/2) (> 0).
+    /// 1-sigma error of D, in d^(3/2) g^(1/2) (> 0).
     pub d_err: f64,
     /// Group label, e.g. "N=1000" (free text, may be empty).
     pub group: String,

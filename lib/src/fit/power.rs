@@ -115,8 +115,8 @@ fn best_run(
     best.ok_or_else(|| last_err.expect("at least one start"))
 }
 
-/// Fits D = a T^b + c (parameters "a" in sqrt(d) g^(3/2) per (m g d)^b, "b" dimensionless, "c"
-/// in sqrt(d) g^(3/2)); `start` overrides the automatic starting points.
+/// Fits D = a T^b + c (parameters "a" in d^(3/2) g^(1/2) per (m g d)^b, "b" dimensionless, "c"
+/// in d^(3/2) g^(1/2)); `start` overrides the automatic starting points.
 ///
 /// With `opts.effective_variance` the error of T enters as sigma_eff^2 = sigma_D^2 +
 /// (a b T^(b-1) sigma_T)^2, re-fitted until the parameters change by less than 1e-10 relative.

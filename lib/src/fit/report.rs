@@ -103,7 +103,7 @@ pub fn fit_all(pts: &[Point], opts: &FitOptions, mass: f64) -> Result<FitReport,
     let gamma = gamma_from_sqrt_coefficient(a, sa, mass);
     let langevin = langevin_comparison(pts, &gamma, mass);
     Ok(FitReport {
-        units: "d = m = g = 1: T in m g d, D in sqrt(d) g^(3/2), gamma in g",
+        units: "d = m = g = 1: T in m g d, D in d^(3/2) g^(1/2), gamma in g",
         points: pts.len(),
         mass,
         options: *opts,

@@ -256,7 +256,7 @@ pub fn fig_diffusion(
     let pa = Panel {
         title: "(a) D against T".into(),
         x_label: "T  (m g d)".into(),
-        y_label: "D  (d^1/2 g^3/2)".into(),
+        y_label: "D  (d^3/2 g^1/2)".into(),
         log_x: false,
         log_y: false,
         x_range,
@@ -314,7 +314,7 @@ fn diffusion_log_panel(
     Ok(Panel {
         title: "(b) measured D and the Langevin model's spatial D_x".into(),
         x_label: "T  (m g d)".into(),
-        y_label: "D  (d^1/2 g^3/2)".into(),
+        y_label: "D  (d^3/2 g^1/2)".into(),
         log_x: true,
         log_y: true,
         x_range: (t0, t1),

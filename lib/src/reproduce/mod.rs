@@ -614,20 +614,46 @@ fn definitions(r: &mut String, runs: &Path, rows: &[Point]) -> Result {
     Ok(())
 }
 
+/// A number for the report: three significant digits in scientific notation ("-" if undefined).
+fn sci<T: Into<Option<f64>>>(x: T) -> String {
+    match x.into() {
+        Some(v) if v.is_finite() => format!("{v:.2e}"),
+        _ => "-".into(),
+    }
+}
+
+/// "N = n" of the run in `dir`, with the letter's N beside it when the mode scaled it.
+fn n_label(dir: &Path, letter: usize) -> Result<String> {
+    let n = RunSummary::read(dir)?.particles;
+    Ok(if n == letter {
+        format!("N = {n}")
+    } else {
+        format!("N = {n} (letter {letter})")
+    })
+}
+
 /// Figs. 2 and 3 (scaled VDFs) and the flatness per drive cycle.
 fn vdf_figures(runs: &Path, figs: &Path) -> Result {
     let series = |names: &[(&str, &str)]| -> Result<Vec<figures::Series>> {
         names
             .iter()
-            .map(|(n, l)| vdf_series(&runs.join(n), l))
+            .map(|(n, l)| {
+                // "{N}" in a label: the run's own N (the quick and smoke modes scale it)
+                let letter: usize = n
+                    .split('-')
+                    .find_map(|w| w.parse().ok().filter(|&x: &usize| x >= 100))
+                    .unwrap_or(0);
+                let l = l.replace("{N}", &n_label(&runs.join(n), letter)?);
+                vdf_series(&runs.join(n), &l)
+            })
             .collect()
     };
     // the rows that stay alive in the literal reading (the dilute ones fall into the absorbing state)
     let f2 = series(&[
-        ("steady-1000-20", "N = 1000, Ψ = 20 %"),
-        ("steady-1000-30", "N = 1000, Ψ = 30 %"),
-        ("steady-1000-50", "N = 1000, Ψ = 50 %"),
-        ("steady-3000-40", "N = 3000, Ψ = 40 %"),
+        ("steady-1000-20", "{N}, Ψ = 20 %"),
+        ("steady-1000-30", "{N}, Ψ = 30 %"),
+        ("steady-1000-50", "{N}, Ψ = 50 %"),
+        ("steady-3000-40", "{N}, Ψ = 40 %"),
     ])?;
     figures::fig_vdf(
         &figs.join("fig2_vdf_steady.png"),
@@ -651,6 +677,11 @@ fn vdf_figures(runs: &Path, figs: &Path) -> Result {
     )?;
     // K per cycle
     let per_cycle = |n: &str, label: &str| -> Result<figures::ErrSeries> {
+        let letter: usize = n
+            .split('-')
+            .find_map(|w| w.parse().ok().filter(|&x: &usize| x >= 100))
+            .unwrap_or(0);
+        let label = label.replace("{N}", &n_label(&runs.join(n), letter)?);
         let c = csv_columns(&runs.join(n).join("cycles.csv"), &["t_start", "flatness"])?;
         Ok((
             label.to_string(),
@@ -662,9 +693,9 @@ fn vdf_figures(runs: &Path, figs: &Path) -> Result {
         ))
     };
     let ks = vec![
-        per_cycle("steady-1000-6.5", "driven N = 1000, 6.5 %")?,
-        per_cycle("steady-1000-40", "driven N = 1000, 40 %")?,
-        per_cycle("cooling-10000-7.2", "cooling N = 10000, 7.2 %")?,
+        per_cycle("steady-1000-6.5", "driven {N}, 6.5 %")?,
+        per_cycle("steady-1000-40", "driven {N}, 40 %")?,
+        per_cycle("cooling-10000-7.2", "cooling {N}, 7.2 %")?,
     ];
     figures::fig_timeseries(
         &figs.join("flatness_per_cycle.png"),
@@ -856,9 +887,9 @@ fn langevin_and_fp(
     )?;
     writeln!(
         r,
-        "\nFokker-Planck (line grid, d = 1): largest relative error at the nodes {} , L1 error {}.",
-        serde_json::to_string(&fs.max_rel_error_nodes)?,
-        serde_json::to_string(&fs.l1_error)?
+        "\nFokker-Planck (line grid, d = 1): largest relative error at the nodes {}, L1 error {}.",
+        sci(fs.max_rel_error_nodes),
+        sci(fs.l1_error)
     )?;
     Ok(())
 }
