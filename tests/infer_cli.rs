@@ -150,3 +150,37 @@ fn a_run_without_a_fine_dump_or_a_lag_past_its_frames_is_refused_with_what_to_ch
         "{e}"
     );
 }
+
+/// A dump whose frames hold other spheres (same count, other ids) is refused: increments are
+/// taken along each sphere's own series.
+#[test]
+fn a_dump_whose_spheres_change_between_frames_is_refused() {
+    let d = tmp("ids");
+    let r = run(&d, "bed", Some(0.05));
+    let dump = Path::new(&r).join("dump.lammpstrj");
+    let text = std::fs::read_to_string(&dump).unwrap();
+    // the first atom line of the 60th frame (inside the window) gets an id no frame had
+    let mut frames = 0;
+    let mut out = String::with_capacity(text.len());
+    let mut lines = text.lines();
+    while let Some(l) = lines.next() {
+        out.push_str(l);
+        out.push('\n');
+        if l.starts_with("ITEM: ATOMS") {
+            frames += 1;
+            if frames == 60 {
+                let atom = lines.next().unwrap();
+                let rest = atom.split_once(' ').unwrap().1;
+                out.push_str(&format!("99999 {rest}\n"));
+            }
+        }
+    }
+    std::fs::write(&dump, out).unwrap();
+    let e = refused(granvdf(&[
+        "infer",
+        &r,
+        "--out",
+        &d.join("km").to_string_lossy(),
+    ]));
+    assert!(e.contains("other ids") && e.contains("same spheres"), "{e}");
+}

@@ -81,17 +81,21 @@ pub fn infer(
 ) -> Result<Inference> {
     let clock = DumpClock::of(s)?;
     let (mut v, mut steps, mut atoms, mut bad) = (Vec::new(), Vec::new(), None, None);
+    let mut first_ids: Option<Vec<u64>> = None;
     dump::read_file(&s.dump, |fr| {
         let t = clock.time(fr.step);
         if bad.is_some() || !clock.in_window(t) {
             return Ok(());
         }
         let n = *atoms.get_or_insert(fr.ids.len());
-        if fr.ids.len() != n {
+        let ids0 = first_ids.get_or_insert_with(|| fr.ids.clone());
+        if fr.ids.len() != n || fr.ids != *ids0 {
+            // increments are taken along each sphere's own series: the same spheres in every frame
             bad = Some(format!(
-                "frame at step {} has {} atoms, the first had {n}",
+                "frame at step {} has {} atoms, the first had {n}{}: increments need the same spheres in every frame",
                 fr.step,
-                fr.ids.len()
+                fr.ids.len(),
+                if fr.ids.len() == n { " but other ids" } else { "" }
             ));
             return Ok(());
         }
