@@ -793,7 +793,7 @@ fn fig4_and_fits(
                     "| gamma = a sqrt(3) g (the letter's reading) | undetermined (a is): {:.4} ± {:.4} | 0.129 |",
                     rep.gamma.gamma, rep.gamma.gamma_err
                 )?;
-                writeln!(r, "\nThe sqrt(T) fit is undetermined: too few steady points ({}; a fit of D(T) needs at least 8) over too narrow a range of T. `granvdf reproduce --full` runs the letter's lengths, and `granvdf compare RUN_DIR` measures gamma in velocity space instead of from the MSD.", pts.len())?;
+                writeln!(r, "\nThe sqrt(T) fit is undetermined, so fig4_diffusion.png draws the points and the letter's curves without it: too few steady points ({}; a fit of D(T) needs at least 8) over too narrow a range of T. `granvdf reproduce --full` runs the letter's lengths, and `granvdf compare RUN_DIR` measures gamma in velocity space instead of from the MSD.", pts.len())?;
             } else {
                 writeln!(
                     r,
@@ -806,8 +806,11 @@ fn fig4_and_fits(
                 "\nThe Langevin model at that gamma predicts a spatial diffusion D_x = 10.5 (T/3m)^(3/2)/gamma (exact result of `granvdf-langevin`); measured D / D_x ranges over [{:.3}, {:.3}]. A ratio far from 1 means the letter's identification of the MSD slope with the velocity-noise strength does not hold.",
                 rep.langevin_summary.ratio_min, rep.langevin_summary.ratio_max
             )?;
-            curves.sqrt_fit = Some([a, b]);
-            curves.langevin_gamma = Some(rep.gamma.gamma);
+            // an undetermined fit is not drawn: a line would look like a result
+            if !undetermined {
+                curves.sqrt_fit = Some([a, b]);
+                curves.langevin_gamma = Some(rep.gamma.gamma);
+            }
             write_atomic(
                 &out.join("fit.json"),
                 serde_json::to_string_pretty(&rep)?.as_bytes(),
