@@ -25,6 +25,10 @@ pub type Series = (String, Vec<(f64, f64)>);
 /// A labelled series of (t, y, y_err) points.
 pub type ErrSeries = (String, Vec<(f64, f64, f64)>);
 
+/// The colour of the Langevin model's curves: brown, outside the data's colour cycle
+/// ([`crate::plot::COLOURS`]), so that no run is drawn in the model's colour.
+pub const MODEL: RGBColor = RGBColor(140, 70, 20);
+
 /// Errors while drawing a figure.
 #[derive(Debug, thiserror::Error)]
 pub enum FigureError {
@@ -111,7 +115,7 @@ pub fn fig_vdf(
         layers.push(Layer::curve(
             "Langevin 2D: (3/π)|c| K₁(√3 |c|)",
             Style::Line,
-            RGBColor(200, 30, 30),
+            MODEL,
             grid(k1),
         ));
     }
@@ -119,7 +123,7 @@ pub fn fig_vdf(
         layers.push(Layer::curve(
             "Laplace: e^(-√2|c|)/√2",
             Style::Dashed,
-            RGBColor(90, 90, 200),
+            RGBColor(120, 120, 120),
             grid(laplace_scaled),
         ));
     }
@@ -302,12 +306,7 @@ fn diffusion_log_panel(
     for (k, (name, g, st)) in gammas.into_iter().enumerate() {
         let c = logc(&|t| langevin_spatial_diffusion(t, g, m));
         ys.extend(c.iter().map(|p| p.1));
-        b.push(Layer::curve(
-            &name,
-            st,
-            [RGBColor(200, 30, 30), RGBColor(230, 120, 120)][k],
-            c,
-        ));
+        b.push(Layer::curve(&name, st, [MODEL, lighten(MODEL)][k], c));
     }
     let (y0, y1) = auto_range(ys.into_iter(), true)
         .ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
