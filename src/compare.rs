@@ -33,15 +33,7 @@ pub struct CompareArgs {
 }
 
 pub fn run(a: CompareArgs) -> Result {
-    let name = a
-        .input
-        .file_stem()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(format!("compare-{name}")));
+    let out = crate::interop::out_or_default(&a.out, "compare", Some(&a.input));
     refuse_existing(&out, "compare.json", a.force)?;
     let s = settings_of(Some(&a.input), a.scene.as_deref(), a.dt, a.window)?;
     let _held = replace_existing(&out, &["compare.json", "summary.json"], a.force)?;

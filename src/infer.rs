@@ -53,15 +53,7 @@ pub struct InferArgs {
 }
 
 pub fn run(a: InferArgs) -> Result {
-    let name = a
-        .input
-        .file_stem()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(format!("infer-{name}")));
+    let out = crate::interop::out_or_default(&a.out, "infer", Some(&a.input));
     refuse_existing(&out, "km.json", a.force)?;
     let s = settings_of(Some(&a.input), a.scene.as_deref(), a.dt, a.window)?;
     let k = KmSettings {

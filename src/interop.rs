@@ -101,6 +101,20 @@ pub fn parse_window(s: &str) -> Result<Window, String> {
     Ok(Window([a, b]))
 }
 
+/// The output folder of a command reading `input`: `out` if given, else out/KIND-STEM.
+pub fn out_or_default(
+    out: &Option<PathBuf>,
+    kind: &str,
+    input: Option<&std::path::Path>,
+) -> PathBuf {
+    out.clone().unwrap_or_else(|| {
+        let stem = input
+            .and_then(|p| p.file_stem())
+            .map(|n| n.to_string_lossy().into_owned());
+        PathBuf::from("out").join(format!("{kind}-{}", stem.unwrap_or_default()))
+    })
+}
+
 /// `granvdf export lammps`.
 pub fn export(c: ExportCmd) -> Result {
     let ExportCmd::Lammps(a) = c;
@@ -141,13 +155,7 @@ pub fn export(c: ExportCmd) -> Result {
 /// `granvdf analyze`.
 pub fn analyze(a: AnalyzeArgs) -> Result {
     let input = a.input.clone().or(a.lammps_dump.clone());
-    let out = a.out.clone().unwrap_or_else(|| {
-        let name = input
-            .as_ref()
-            .and_then(|p| p.file_stem())
-            .map(|n| n.to_string_lossy().into_owned());
-        PathBuf::from("out").join(format!("analyze-{}", name.unwrap_or_default()))
-    });
+    let out = out_or_default(&a.out, "analyze", input.as_deref());
     refuse_existing(&out, "summary.json", a.force)?;
     let settings = settings_of(input.as_ref(), a.scene.as_deref(), a.dt, a.window)?;
     let _held = replace_existing(&out, &["summary.json"], a.force)?;

@@ -22,6 +22,7 @@
 //! ```
 
 use crate::error::{check_dim, check_positive, check_range, LangevinError};
+use crate::fp::drift::GAUSS5;
 use crate::fp::{DriftFn, FpModel, Friction, SpeedFn};
 use crate::normal::standard_normal;
 use crate::rng::Xoshiro256pp;
@@ -127,15 +128,6 @@ struct Sums {
     s4: f64,
     hist: Vec<f64>,
 }
-
-/// 5-point Gauss-Legendre nodes and weights on [0, 1].
-const GAUSS5: [(f64, f64); 5] = [
-    (0.046_910_077_030_668_0, 0.118_463_442_528_094_5),
-    (0.230_765_344_947_158_45, 0.239_314_335_249_683_2),
-    (0.5, 0.284_444_444_444_444_45),
-    (0.769_234_655_052_841_5, 0.239_314_335_249_683_2),
-    (0.953_089_922_969_332, 0.118_463_442_528_094_5),
-];
 
 impl SpeedModel {
     /// A model from its table; every value is checked (the error names the field and index).
@@ -324,8 +316,7 @@ impl SpeedModel {
             "particles >= 1",
         )?;
         let d = self.dim;
-        let top = self.speeds[self.speeds.len() - 1];
-        let law = self.stationary(top * 4.0, 20_000);
+        let law = self.start_law();
         let chunks = particles.div_ceil(CHUNK);
         // chunk-major: chunk c holds frames x (its particles) x dim
         let parts: Vec<Vec<f64>> = (0..chunks)
@@ -358,6 +349,11 @@ impl SpeedModel {
             }
         }
         Ok(v)
+    }
+
+    /// The stationary law the trajectories start from: out to four times the last table speed.
+    fn start_law(&self) -> StationaryLaw {
+        self.stationary(self.speeds[self.speeds.len() - 1] * 4.0, 20_000)
     }
 
     /// A start from the stationary law: a speed by its cumulative, a uniform direction.
@@ -418,10 +414,7 @@ impl SpeedModel {
             f64::INFINITY,
             "sample_every >= 1",
         )?;
-        let law = self.stationary(
-            self.speeds[self.speeds.len() - 1].max(r.s_max) * 4.0,
-            20_000,
-        );
+        let law = self.start_law();
         let chunks = r.particles.div_ceil(CHUNK);
         let sums: Vec<Sums> = (0..chunks)
             .into_par_iter()

@@ -111,11 +111,12 @@ pub fn chi_square(observed: &[u64], prob: &[f64], min_expected: f64) -> (f64, us
     (chi2, bins.saturating_sub(1))
 }
 
-/// Upper-tail p-value of a chi-square with `dof` degrees of freedom.
+/// Upper-tail p-value of a chi-square with `dof` degrees of freedom (NaN for none).
 ///
 /// ```
 /// let p = granvdf_langevin::stats::chi_square_p_value(10.0, 10);
 /// assert!((p - 0.4405).abs() < 1e-3);
+/// assert!(granvdf_langevin::stats::chi_square_p_value(1.0, 0).is_nan());
 /// ```
 pub fn chi_square_p_value(chi2: f64, dof: usize) -> f64 {
     use statrs::distribution::{ChiSquared, ContinuousCDF};

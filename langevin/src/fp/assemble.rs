@@ -130,63 +130,29 @@ pub fn assemble(grid: Grid, model: &FpModel) -> Result<Operator, LangevinError> 
     }
 }
 
-/// The line's generator, its edge Peclet numbers and zero-flux log ratios. With a speed-dependent
-/// noise the edge flux is (A / h) (B(-x) D_i P_i - B(x) D_j P_j), x = integral of a/D over the
-/// edge: zero exactly when D_j P_j / D_i P_i = e^x, the continuum's zero-flux law at the nodes.
+/// The line's generator, its edge Peclet numbers and zero-flux log ratios. Node i carries the
+/// noise D_i (the constant D, or D(|u_i|) with a speed-dependent noise), and the edge flux is
+/// (A / h) (B(-x) D_i P_i - B(x) D_j P_j), x = F h / D for a constant noise and the integral of
+/// a/D over the edge otherwise: zero exactly when D_j P_j / D_i P_i = e^x, the continuum's
+/// zero-flux law at the nodes.
 fn assemble_line(
     grid: Grid,
     model: &FpModel,
 ) -> Result<(Tridiag, Vec<f64>, Vec<f64>), LangevinError> {
     let s = grid.axis();
     let n = s.len();
-    if let Some(noise) = &model.speed_noise {
-        let dn: Vec<f64> = s.iter().map(|&x| noise(x.abs())).collect();
-        if let Some(i) = dn.iter().position(|d| !(*d > 0.0 && d.is_finite())) {
-            return Err(out_of_range(
-                "speed_noise",
-                dn[i],
-                &format!("finite and > 0 at every node (node {i}, u = {})", s[i]),
-            ));
-        }
-        return Ok(assemble_line_speed_noise(grid, model, &s, &dn));
-    }
     let d = model.diffusion[0];
-    let mut t = Tridiag {
-        lower: vec![0.0; n],
-        diag: vec![0.0; n],
-        upper: vec![0.0; n],
+    let dn: Vec<f64> = match &model.speed_noise {
+        Some(noise) => s.iter().map(|&x| noise(x.abs())).collect(),
+        None => vec![d; n],
     };
-    let mut peclet = Vec::with_capacity(n - 1);
-    for i in 0..n - 1 {
-        let h = s[i + 1] - s[i];
-        let area = match grid {
-            Grid::Radial { dim, .. } => {
-                sphere_surface(dim) * (0.5 * (s[i] + s[i + 1])).powi(dim as i32 - 1)
-            }
-            _ => 1.0,
-        };
-        let f = model.edge_drift([s[i], 0.0], [s[i + 1], 0.0], 0);
-        let x = f * h / d;
-        let w = area * d / h;
-        let (b, bm) = bernoulli_pair(x);
-        t.diag[i] += w * bm;
-        t.upper[i] -= w * b;
-        t.lower[i + 1] -= w * bm;
-        t.diag[i + 1] += w * b;
-        peclet.push(x);
+    if let Some(i) = dn.iter().position(|d| !(*d > 0.0 && d.is_finite())) {
+        return Err(out_of_range(
+            "speed_noise",
+            dn[i],
+            &format!("finite and > 0 at every node (node {i}, u = {})", s[i]),
+        ));
     }
-    let log_ratios = peclet.clone();
-    Ok((t, peclet, log_ratios))
-}
-
-/// [`assemble_line`] with the noise D_i of each node.
-fn assemble_line_speed_noise(
-    grid: Grid,
-    model: &FpModel,
-    s: &[f64],
-    dn: &[f64],
-) -> (Tridiag, Vec<f64>, Vec<f64>) {
-    let n = s.len();
     let mut t = Tridiag {
         lower: vec![0.0; n],
         diag: vec![0.0; n],
@@ -201,17 +167,23 @@ fn assemble_line_speed_noise(
             }
             _ => 1.0,
         };
-        let x = model.edge_weight(s[i], s[i + 1]);
-        let w = area / h;
+        let x = match model.speed_noise {
+            Some(_) => model.edge_weight(s[i], s[i + 1]),
+            None => model.edge_drift([s[i], 0.0], [s[i + 1], 0.0], 0) * h / d,
+        };
+        let (wi, wj) = (area * dn[i] / h, area * dn[i + 1] / h);
         let (b, bm) = bernoulli_pair(x);
-        t.diag[i] += w * bm * dn[i];
-        t.upper[i] -= w * b * dn[i + 1];
-        t.lower[i + 1] -= w * bm * dn[i];
-        t.diag[i + 1] += w * b * dn[i + 1];
+        t.diag[i] += wi * bm;
+        t.upper[i] -= wj * b;
+        t.lower[i + 1] -= wi * bm;
+        t.diag[i + 1] += wj * b;
         peclet.push(x);
-        log_ratios.push(x + (dn[i] / dn[i + 1]).ln());
+        log_ratios.push(match model.speed_noise {
+            Some(_) => x + (dn[i] / dn[i + 1]).ln(),
+            None => x,
+        });
     }
-    (t, peclet, log_ratios)
+    Ok((t, peclet, log_ratios))
 }
 
 fn assemble_square(grid: Grid, model: &FpModel) -> (Stencil5, f64) {

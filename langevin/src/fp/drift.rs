@@ -102,7 +102,7 @@ impl std::fmt::Debug for FpModel {
 }
 
 /// Gauss-Legendre nodes and weights on [0, 1], 5 points (Abramowitz & Stegun 25.4.29).
-const GAUSS5: [(f64, f64); 5] = [
+pub(crate) const GAUSS5: [(f64, f64); 5] = [
     (0.046_910_077_030_668_0, 0.118_463_442_528_094_5),
     (0.230_765_344_947_158_45, 0.239_314_335_249_683_2),
     (0.5, 0.284_444_444_444_444_45),

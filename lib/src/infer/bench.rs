@@ -64,25 +64,41 @@ pub struct InferBenchResult {
     pub increments_per_second_per_thread: f64,
 }
 
-/// Times [`estimate`] on an exact OU bed (k = 1, D = 0.5, sampled every 0.01).
-pub fn bench(b: &InferBench) -> Result<InferBenchResult> {
-    let (k, d, dt) = (1.0f64, 0.5f64, 0.01f64);
-    let mut rng = Xoshiro256pp::stream(1, 0);
+/// An exact Ornstein-Uhlenbeck bed, du = -k u dt + sqrt(2 D) dW for `particles` x `dim`
+/// independent components sampled every `dt` from the stationary law: frames x particles x dim,
+/// as [`estimate`] reads it (the bench's data, and the tests' process with known coefficients).
+pub fn ornstein_uhlenbeck(
+    k: f64,
+    d: f64,
+    dt: f64,
+    frames: usize,
+    particles: usize,
+    dim: usize,
+    seed: u64,
+) -> Vec<f64> {
+    let mut rng = Xoshiro256pp::stream(seed, 0);
     let (decay, kick) = (
         (-k * dt).exp(),
         (d / k * (1.0 - (-2.0 * k * dt).exp())).sqrt(),
     );
-    let n = b.particles * b.dim;
+    let n = particles * dim;
     let mut u: Vec<f64> = (0..n)
         .map(|_| (d / k).sqrt() * standard_normal(&mut rng))
         .collect();
-    let mut v = Vec::with_capacity(b.frames * n);
-    for _ in 0..b.frames {
+    let mut v = Vec::with_capacity(frames * n);
+    for _ in 0..frames {
         v.extend_from_slice(&u);
         for x in u.iter_mut() {
             *x = *x * decay + kick * standard_normal(&mut rng);
         }
     }
+    v
+}
+
+/// Times [`estimate`] on an exact OU bed (k = 1, D = 0.5, sampled every 0.01).
+pub fn bench(b: &InferBench) -> Result<InferBenchResult> {
+    let dt = 0.01;
+    let v = ornstein_uhlenbeck(1.0, 0.5, dt, b.frames, b.particles, b.dim, 1);
     let set = KmSettings {
         lags: b.lags.clone(),
         bins: b.bins,

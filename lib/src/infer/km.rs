@@ -310,12 +310,9 @@ fn coefficient(a: &Acc, i: usize, tau: f64, dim: usize) -> f64 {
     scale * sum / a.n as f64
 }
 
-/// The standard error of the mean of `x` (NaN for fewer than 2 values or any NaN).
-fn sem(x: &[f64]) -> f64 {
-    let k = x.len() as f64;
-    let m = x.iter().sum::<f64>() / k;
-    let var = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (k - 1.0);
-    (var / k).sqrt()
+/// The standard error of the mean of `x` from its spread (NaN for fewer than 2 values).
+pub(crate) fn sem(x: &[f64]) -> f64 {
+    crate::sweep::spread(x).2.unwrap_or(f64::NAN)
 }
 
 /// Mean over all increments, error from the spread of the per-set means.
@@ -418,29 +415,10 @@ fn extrapolate(lags: &[(KmLag, Vec<Acc>)], k: &KmSettings, dim: usize) -> Vec<Km
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::SeedableRng;
-    use rand_distr::{Distribution, Normal};
 
-    /// A 2D Ornstein-Uhlenbeck process du = -k u dt + sqrt(2 D) dW, sampled exactly every `dt`
-    /// from its stationary law.
+    /// The exact 2D Ornstein-Uhlenbeck bed of [`crate::infer::bench::ornstein_uhlenbeck`].
     fn ou(k: f64, d: f64, dt: f64, frames: usize, particles: usize, seed: u64) -> Vec<f64> {
-        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(seed);
-        let z = Normal::new(0.0, 1.0).unwrap();
-        let (decay, kick) = (
-            (-k * dt).exp(),
-            (d / k * (1.0 - (-2.0 * k * dt).exp())).sqrt(),
-        );
-        let mut v: Vec<f64> = (0..2 * particles)
-            .map(|_| (d / k).sqrt() * z.sample(&mut rng))
-            .collect();
-        let mut out = Vec::with_capacity(frames * 2 * particles);
-        for _ in 0..frames {
-            out.extend_from_slice(&v);
-            for x in v.iter_mut() {
-                *x = *x * decay + kick * z.sample(&mut rng);
-            }
-        }
-        out
+        crate::infer::bench::ornstein_uhlenbeck(k, d, dt, frames, particles, 2, seed)
     }
 
     /// Every coefficient at every lag meets the exact finite-lag value of the OU process within

@@ -28,6 +28,7 @@
 //! # Ok::<(), granvdf::Error>(())
 //! ```
 
+use super::km::sem;
 use crate::Result;
 use granvdf_langevin::stats::chi_square_p_value;
 use serde::Serialize;
@@ -198,10 +199,7 @@ pub fn chapman_kolmogorov(
                 if 0.5 * (t2[k] + sq[k]) < MIN_CELL {
                     continue;
                 }
-                let d: Vec<f64> = diffs.iter().map(|x| x[k]).collect();
-                let m = d.iter().sum::<f64>() / groups as f64;
-                let var = d.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (groups - 1) as f64;
-                let err = (var / groups as f64).sqrt();
+                let err = sem(&diffs.iter().map(|x| x[k]).collect::<Vec<f64>>());
                 if err > 0.0 {
                     chi2 += ((t2[k] - sq[k]) / err).powi(2);
                     dof += 1;
@@ -215,11 +213,7 @@ pub fn chapman_kolmogorov(
             count,
             chi2,
             dof,
-            p_value: if dof > 0 {
-                chi_square_p_value(chi2, dof)
-            } else {
-                f64::NAN
-            },
+            p_value: chi_square_p_value(chi2, dof),
             max_diff,
         });
     }
@@ -230,11 +224,7 @@ pub fn chapman_kolmogorov(
         rows,
         chi2,
         dof,
-        p_value: if dof > 0 {
-            chi_square_p_value(chi2, dof)
-        } else {
-            f64::NAN
-        },
+        p_value: chi_square_p_value(chi2, dof),
     })
 }
 

@@ -7,7 +7,7 @@
 //! where the Chapman-Kolmogorov test fails ([`super::markov`]), no Markov model of the speed does.
 
 use super::correct::Correction;
-use super::km::{KmBin, KmEstimate};
+use super::km::{sem, KmBin, KmEstimate};
 use super::markov::{chapman_kolmogorov, CkTest};
 use super::rest::{rest, Rest};
 use crate::analysis::MOVING_SPEED;
@@ -124,11 +124,7 @@ fn constant(y: &[(f64, f64)], counts: &[u64]) -> Constant {
         bed_mean,
         chi2,
         dof,
-        p_value: if dof > 0 {
-            chi_square_p_value(chi2, dof)
-        } else {
-            f64::NAN
-        },
+        p_value: chi_square_p_value(chi2, dof),
     }
 }
 
@@ -154,12 +150,7 @@ fn bed_law(v: &[f64], est: &KmEstimate, edges: &[f64]) -> (Moments, Vec<(f64, f6
             h[set][b] += 1.0;
         }
     }
-    let spread = |vals: &[f64], total: f64| -> (f64, f64) {
-        let k = vals.len() as f64;
-        let mean = vals.iter().sum::<f64>() / k;
-        let var = vals.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (k - 1.0);
-        (total, (var / k).sqrt())
-    };
+    let spread = |vals: &[f64], total: f64| -> (f64, f64) { (total, sem(vals)) };
     let (c, s2, s4) = m
         .iter()
         .fold((0.0, 0.0, 0.0), |a, x| (a.0 + x.0, a.1 + x.1, a.2 + x.2));
@@ -308,28 +299,10 @@ pub fn verdict(est: &KmEstimate, v: &[f64], corrected: Option<&Correction>) -> R
 mod tests {
     use super::*;
     use crate::infer::km::{estimate, KmSettings};
-    use rand::SeedableRng;
-    use rand_distr::{Distribution, Normal};
 
-    /// An exact 2D Ornstein-Uhlenbeck series du = -k u dt + sqrt(2 D) dW, (frames, particles, 2).
+    /// The exact 2D Ornstein-Uhlenbeck bed of [`crate::infer::bench::ornstein_uhlenbeck`].
     fn ou(k: f64, d: f64, dt: f64, frames: usize, particles: usize, seed: u64) -> Vec<f64> {
-        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(seed);
-        let z = Normal::new(0.0, 1.0).unwrap();
-        let (decay, kick) = (
-            (-k * dt).exp(),
-            (d / k * (1.0 - (-2.0 * k * dt).exp())).sqrt(),
-        );
-        let mut v: Vec<f64> = (0..2 * particles)
-            .map(|_| (d / k).sqrt() * z.sample(&mut rng))
-            .collect();
-        let mut out = Vec::with_capacity(frames * 2 * particles);
-        for _ in 0..frames {
-            out.extend_from_slice(&v);
-            for x in v.iter_mut() {
-                *x = *x * decay + kick * z.sample(&mut rng);
-            }
-        }
-        out
+        crate::infer::bench::ornstein_uhlenbeck(k, d, dt, frames, particles, 2, seed)
     }
 
     #[test]
