@@ -3,13 +3,23 @@
 use crate::progress::progress_bar;
 use clap::{Args, Subcommand};
 use granvdf::dem::{
-    self, apply_overrides, load_scene, OpenRun, RunOptions, RunPlan, RunTarget, StageHook,
+    self, apply_overrides, load_scene, load_scene_with, OpenRun, RunOptions, RunPlan, RunTarget,
+    StageHook,
 };
 use granvdf::Result;
 use granvdf_dem::presets;
 use granvdf_dem::scene::ScatterSpec;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
+
+/// `--set KEY=VALUE`, repeatable: any scene key (`granvdf scene keys`), checked like a scene file.
+#[derive(Args, Default)]
+pub struct SetArgs {
+    /// Set a scene key, e.g. --set contact.bottom.mu=0.3 (repeatable; any key of `granvdf scene
+    /// keys`, checked like the scene file; applied before --particles, --cycles and --seed).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
 
 #[derive(Subcommand)]
 pub enum DemCmd {
@@ -44,7 +54,7 @@ pub struct RunArgs {
     #[arg(long)]
     steps: Option<u64>,
     /// Override the number of mobile spheres (the area fraction is kept, so the box shrinks).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::count)]
     particles: Option<usize>,
     /// Override the seed.
     #[arg(long)]
@@ -55,6 +65,8 @@ pub struct RunArgs {
     /// Print nothing but errors (no plan, no progress, no result line).
     #[arg(long)]
     quiet: bool,
+    #[command(flatten)]
+    set: SetArgs,
 }
 
 #[derive(Subcommand)]
@@ -75,7 +87,7 @@ pub struct BenchDemArgs {
     /// A preset or scene file to time instead of the generated bed.
     scene: Option<String>,
     /// Mobile spheres N.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, value_parser = crate::count)]
     particles: usize,
     /// Area fraction Psi of the mobile spheres.
     #[arg(long, default_value_t = 0.065)]
@@ -89,6 +101,8 @@ pub struct BenchDemArgs {
     /// Worker threads (default: every core); the results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
+    #[command(flatten)]
+    set: SetArgs,
     /// Turn off the spatial sort of the spheres in memory (to measure what it buys).
     #[arg(long)]
     no_sort: bool,
@@ -103,14 +117,14 @@ pub struct BenchDemArgs {
 
 pub fn bench(a: BenchDemArgs) -> Result {
     let scene = match &a.scene {
-        Some(p) => load_scene(p)?,
+        Some(p) => load_scene_with(p, &a.set.set)?,
         None => {
             let mut s = presets::bed("bench", a.particles, 100.0 * a.area_fraction);
             s.scatterers = (a.scatterers > 0.0).then(|| ScatterSpec {
                 fraction: a.scatterers,
                 ..s.scatterers.clone().unwrap()
             });
-            s
+            dem::with_sets(&s, &a.set.set)?
         }
     };
     if !a.lammps {
@@ -214,7 +228,7 @@ fn run_scene(a: RunArgs) -> Result {
         }
         (Some(d), None, None) => RunTarget::Resume(d.clone()),
         (None, out, Some(s)) => RunTarget::New {
-            scene: Box::new(load_scene(s)?),
+            scene: Box::new(load_scene_with(s, &a.set.set)?),
             out: out.clone().unwrap_or_else(|| dem::default_out(s)),
         },
         (None, _, None) => return Err("give a scene (a preset such as paper/steady-1000-6.5, or a TOML file), or --resume DIR".into()),
@@ -232,8 +246,8 @@ fn run_scene(a: RunArgs) -> Result {
     }
     if a.resume.is_none() {
         apply_overrides(&mut scene, a.particles, a.cycles, a.seed)?;
-    } else if a.particles.is_some() || a.seed.is_some() {
-        return Err("--particles and --seed cannot change on --resume (the checkpoint belongs to the scene as it was)".into());
+    } else if a.particles.is_some() || a.seed.is_some() || !a.set.set.is_empty() {
+        return Err("--particles, --seed and --set cannot change on --resume (the checkpoint belongs to the scene as it was)".into());
     } else if let Some(c) = a.cycles {
         scene.set_cycles(c);
     }
@@ -304,7 +318,7 @@ fn run_scene(a: RunArgs) -> Result {
     }
     let m = &summary.measure;
     println!(
-        "T = {:.4} ± {:.4}, K = {:.3} ± {:.3} (moving spheres {:.3}, moving fraction {:.3}), D = {:.4} ± {:.4}; steady: {} ({}); window t = {:.1} to {:.1}",
+        "T = {:.4} ± {:.4}, K = {:.3} ± {:.3} (moving spheres {:.3}, moving fraction {:.3}), D = {:.4} ± {:.4}; steady: {} ({}); {} ({}); window t = {:.1} to {:.1}",
         m.temperature,
         m.temperature_err,
         m.flatness,
@@ -315,6 +329,8 @@ fn run_scene(a: RunArgs) -> Result {
         m.diffusion_err,
         m.steady_verdict.name(),
         m.steady_reason,
+        m.life.name(),
+        m.life_reason,
         m.window[0],
         m.window[1]
     );

@@ -51,6 +51,9 @@ pub struct FitArgs {
     /// Particle mass m in gamma = a sqrt(3m) and D_v = gamma sqrt(T/3m).
     #[arg(long, default_value_t = 1.0)]
     mass: f64,
+    /// Replace an earlier fit in the output folder.
+    #[arg(long)]
+    force: bool,
 }
 
 /// Runs the fits and writes the outputs; prints a short summary.
@@ -60,6 +63,7 @@ pub fn run(a: FitArgs) -> Result {
         .clone()
         .or(a.table_flag.clone())
         .ok_or("give the table (a CSV file)")?;
+    granvdf::output::refuse_existing(&a.out, "fit.json", a.force)?;
     let job = FitJob {
         table: table.clone(),
         columns: ColumnNames {

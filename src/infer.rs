@@ -198,7 +198,7 @@ fn print_verdict(v: &granvdf::infer::model::Verdict) {
 #[derive(Args)]
 pub struct BenchInferArgs {
     /// Spheres of the synthetic (Ornstein-Uhlenbeck) bed.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, value_parser = crate::count)]
     particles: usize,
     /// Frames of it.
     #[arg(long, default_value_t = 4000)]

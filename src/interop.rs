@@ -8,7 +8,6 @@ use granvdf::interop::analyze::{
 use granvdf::interop::export;
 
 use clap::{Args, Subcommand};
-use granvdf::dem::load_scene;
 use granvdf::output::{claim_dir, refuse_existing, replace_existing, write_atomic};
 use granvdf::Result;
 use std::path::PathBuf;
@@ -29,8 +28,10 @@ pub struct ExportArgs {
     /// Replace an earlier export in the output folder.
     #[arg(long)]
     force: bool,
+    #[command(flatten)]
+    set: crate::dem::SetArgs,
     /// Override the number of mobile spheres (area fraction kept).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::count)]
     particles: Option<usize>,
     /// Override the run length in drive cycles (the window starts at a third of it if it would not fit).
     #[arg(long)]
@@ -124,7 +125,7 @@ pub fn export(c: ExportCmd) -> Result {
         PathBuf::from("out").join(format!("lammps-{}", stem.unwrap_or_default()))
     });
     refuse_existing(&out, export::DECK_NAME, a.force)?;
-    let mut scene = load_scene(&a.scene)?;
+    let mut scene = granvdf::dem::load_scene_with(&a.scene, &a.set.set)?;
     granvdf::dem::apply_overrides(&mut scene, a.particles, a.cycles, None)?;
     let built = scene.build()?;
     let deck = export::deck(&built)?;

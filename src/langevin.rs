@@ -76,7 +76,7 @@ pub struct RunArgs {
     #[command(flatten)]
     model: ModelArgs,
     /// Number of independent trajectories.
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(long, default_value_t = 10_000, value_parser = crate::count)]
     particles: usize,
     /// Measured steps per trajectory.
     #[arg(long, default_value_t = 10_000)]
@@ -148,7 +148,7 @@ pub struct StudyArgs {
     #[arg(long, default_value = "em,exact,strang")]
     schemes: String,
     /// Trajectories per point.
-    #[arg(long, default_value_t = 8192)]
+    #[arg(long, default_value_t = 8192, value_parser = crate::count)]
     particles: usize,
     /// Measured time per trajectory, in relaxation times.
     #[arg(long, default_value_t = 400.0)]
@@ -173,7 +173,7 @@ pub struct BenchLangevinArgs {
     #[command(flatten)]
     model: ModelArgs,
     /// Number of independent trajectories.
-    #[arg(long, default_value_t = 1_000_000)]
+    #[arg(long, default_value_t = 1_000_000, value_parser = crate::count)]
     particles: usize,
     /// Steps per trajectory.
     #[arg(long, default_value_t = 200)]
@@ -308,8 +308,18 @@ fn run_cmd(a: RunArgs) -> Result {
     job.validate()?;
     let _held = replace_existing(&a.out, &["summary.json"], a.force)?;
     let pb = progress_bar(job.cfg.particle_steps(), "particle-steps");
-    run_ensemble(job, &|n| pb.inc(n))?;
+    let s = run_ensemble(job, &|n| pb.inc(n))?;
     pb.finish_and_clear();
+    if let Some(x) = s.dt_relax {
+        let bias = s.expected_var_bias.map_or_else(
+            || "no measured bias there (the table is for d = 2, dt <= 0.8)".to_string(),
+            |b| format!("{}'s expected bias of <u_x^2> there {:+.2e}", s.scheme, b),
+        );
+        eprintln!("granvdf: dt = {x:.3e} relaxation times D/gamma^2; {bias}");
+    }
+    for w in &s.warnings {
+        eprintln!("granvdf: warning: {w}");
+    }
     eprintln!("wrote {}", a.out.display());
     Ok(())
 }

@@ -112,7 +112,19 @@ fn execute(command: Option<Command>) -> granvdf::Result {
 }
 
 /// The program: parses the command line, runs it, prints an error and exits 1 on failure.
+/// A count flag (`--particles`): a whole number >= 1, said so when it is not.
+pub fn count(s: &str) -> std::result::Result<usize, String> {
+    match s.trim().parse::<i128>() {
+        Ok(n) if n >= 1 && n <= usize::MAX as i128 => Ok(n as usize),
+        Ok(n) => Err(format!("{n} is out of range: must be a whole number >= 1")),
+        Err(_) => Err(format!(
+            "`{s}` is not a whole number: must be a whole number >= 1"
+        )),
+    }
+}
+
 fn main() {
+    granvdf::provenance::set_command(std::env::args().collect());
     let cli = Cli::parse();
     if let Err(e) = execute(cli.command) {
         eprintln!("error: {e:#}");

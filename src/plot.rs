@@ -18,6 +18,9 @@ pub struct PlotArgs {
     /// DIR/plots for one folder, out/compare for several.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace earlier figures in the output folder.
+    #[arg(long)]
+    force: bool,
 }
 
 pub fn run(a: PlotArgs) -> Result {
@@ -36,6 +39,7 @@ pub fn run(a: PlotArgs) -> Result {
         [one] => one.join("plots"),
         _ => PathBuf::from("out").join("compare"),
     });
+    granvdf::output::refuse_existing(&out, "compare.md", a.force)?;
     let rep = plot_runs(&a.dirs, &labels, &out)?;
     print!("{}", rep.table());
     eprintln!(

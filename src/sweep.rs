@@ -18,6 +18,8 @@ pub enum SweepCmd {
         /// As `sweep run --seeds`.
         #[arg(long)]
         seeds: Option<u64>,
+        #[command(flatten)]
+        set: crate::dem::SetArgs,
     },
     /// Collect DIR/*/summary.json into DIR/table.csv and DIR/table.json, and the runs that differ
     /// only in their seed into DIR/groups.csv and DIR/groups.json (mean, spread, count).
@@ -43,6 +45,8 @@ pub struct SweepRunArgs {
     /// `seeds`. `sweep merge` then gives each point's mean and spread over its seeds.
     #[arg(long)]
     seeds: Option<u64>,
+    #[command(flatten)]
+    set: crate::dem::SetArgs,
 }
 
 #[derive(Args)]
@@ -113,8 +117,8 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 
 pub fn run(c: SweepCmd) -> Result {
     match c {
-        SweepCmd::List { file, seeds } => {
-            for line in sweep::list(&file, seeds)? {
+        SweepCmd::List { file, seeds, set } => {
+            for line in sweep::list(&file, seeds, &set.set)? {
                 println!("{line}");
             }
             Ok(())
@@ -151,6 +155,7 @@ pub fn run(c: SweepCmd) -> Result {
                 jobs: a.jobs,
                 shard,
                 seeds: a.seeds,
+                set: a.set.set,
             };
             sweep::run_sweep(&run, &Reporter::default())
         }

@@ -40,6 +40,38 @@ fn a_short_preset_run_writes_every_output_with_the_summary_keys() {
         assert!(out.join(f).exists(), "{f} missing");
     }
     let s: serde_json::Value = serde_json::from_slice(&bytes(&out.join("summary.json"))).unwrap();
+    // provenance: version, the commit of a checkout, this command line, the scene's hashes
+    let p = &s["provenance"];
+    assert_eq!(p["granvdf_version"], env!("CARGO_PKG_VERSION"), "{p}");
+    let cmd: Vec<&str> = p["command"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a.as_str().unwrap())
+        .collect();
+    assert!(
+        cmd[1..].starts_with(&["dem", "run", "paper/steady-1000-6.5"]),
+        "{cmd:?}"
+    );
+    if std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(".git")
+        .exists()
+    {
+        let c = p["git_commit"].as_str().unwrap_or_default();
+        assert!(
+            c.len() == 40 && c.chars().all(|x| x.is_ascii_hexdigit()),
+            "{p}"
+        );
+    }
+    let scene = std::fs::read_to_string(out.join("scene.toml")).unwrap();
+    let (f, i) = granvdf::provenance::scene_hashes(&scene);
+    assert_eq!(
+        (
+            p["scene_fingerprint"].as_str(),
+            p["scene_identity"].as_str()
+        ),
+        (Some(&f[..]), Some(&i[..]))
+    );
     for k in [
         "steps",
         "simulated_time",
@@ -177,6 +209,42 @@ const TWO: &str =
     "[box]\nlx = 10.0\nly = 10.0\nheight = 1.8\n[drive]\namplitude = 0.0\n[run]\ntime = 0.1\n";
 
 #[test]
+fn a_wrong_number_a_near_preset_name_and_a_driveless_cycle_get_the_range_or_the_fix() {
+    let d = tmp("messages");
+    let o = d.join("o");
+    let run = |scene: &str, extra: &[&str]| {
+        let mut a = vec!["dem", "run", scene, "--out", o.to_str().unwrap()];
+        a.extend_from_slice(extra);
+        refused(granvdf(&a))
+    };
+    // a negative count in a file: its range, not only "expected usize"
+    let f = scene_file(&d, "[particles]\ncount = -5\narea_fraction = 0.2\n");
+    let e = run(&f, &[]);
+    assert!(e.contains("`particles.count` takes 1 to 10^7"), "{e}");
+    // and on the command line
+    let e = run("paper/steady-1000-6.5", &["--particles", "-5"]);
+    assert!(e.contains("must be a whole number >= 1"), "{e}");
+    // a near miss of a preset name: the nearest names, not all of them
+    let e = run("paper/steady-1000-6.x", &[]);
+    assert!(e.contains("did you mean paper/steady-1000-6.5"), "{e}");
+    assert!(
+        e.lines().count() <= 2 && e.contains("granvdf dem presets"),
+        "{e}"
+    );
+    // cycles without a drive: the key to give instead
+    let f = scene_file(
+        &d,
+        "[particles]\ncount = 5\narea_fraction = 0.2\n[drive]\nfrequency = 0.0\n",
+    );
+    let e = run(&f, &[]);
+    assert!(
+        e.contains("run.cycles") && e.contains("give run.time"),
+        "{e}"
+    );
+    assert!(!o.exists(), "nothing is written");
+}
+
+#[test]
 fn a_typo_in_a_scene_file_names_the_key_and_the_allowed_ones() {
     let d = tmp("typo");
     let f = scene_file(
@@ -195,6 +263,54 @@ fn a_typo_in_a_scene_file_names_the_key_and_the_allowed_ones() {
         "{e}"
     );
     assert!(!d.join("o").exists(), "nothing is written for a bad scene");
+}
+
+#[test]
+fn set_changes_any_scene_key_and_is_checked_like_the_file() {
+    let d = tmp("set");
+    let out = d.join("o");
+    let o = out.to_str().unwrap();
+    let run = |extra: &[&str]| {
+        let mut a = vec!["dem", "run", "paper/steady-1000-40", "--particles", "40"];
+        a.extend_from_slice(&["--cycles", "0.1", "--out", o, "--quiet"]);
+        a.extend_from_slice(extra);
+        granvdf(&a)
+    };
+    // a typo names the key and the allowed ones; a wrong type names the key; a bad range too
+    let e = refused(run(&["--set", "box.heigth=2"]));
+    assert!(e.contains("box.heigth") && e.contains("`height`"), "{e}");
+    let e = refused(run(&["--set", "contact.bottom.mu=abc"]));
+    assert!(e.contains("contact.bottom.mu") && e.contains("f64"), "{e}");
+    let e = refused(run(&["--set", "box.height=-2"]));
+    assert!(e.contains("box.height") && e.contains("> 0"), "{e}");
+    let e = refused(run(&["--set", "box.height"]));
+    assert!(e.contains("KEY=VALUE"), "{e}");
+    assert!(!out.exists(), "nothing is written for a refused --set");
+    // a good one lands in the run's scene.toml, as the same scene file would
+    ok(run(&[
+        "--set",
+        "contact.bottom.mu=0.3",
+        "--set",
+        "drive.amplitude=1.1",
+    ]));
+    let scene = std::fs::read_to_string(out.join("scene.toml")).unwrap();
+    let t: toml::Table = toml::from_str(&scene).unwrap_or_else(|e| panic!("{e}\n{scene}"));
+    assert_eq!(
+        t["contact"]["bottom"]["mu"].as_float(),
+        Some(0.3),
+        "{scene}"
+    );
+    assert_eq!(t["drive"]["amplitude"].as_float(), Some(1.1), "{scene}");
+    // and it cannot change a run on --resume
+    let e = refused(granvdf(&[
+        "dem",
+        "run",
+        "--resume",
+        o,
+        "--set",
+        "drive.amplitude=1",
+    ]));
+    assert!(e.contains("--set"), "{e}");
 }
 
 #[test]
@@ -615,6 +731,24 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
     ] {
         assert!(plots.join(f).exists(), "plot wrote no {f}");
     }
+    assert!(
+        table.contains("| steady |") && table.contains("| life |"),
+        "{table}"
+    );
+    // the overwrite rule: the same plot again is refused, --force replaces it
+    let again = |force: &[&str]| {
+        let mut args = vec![
+            "plot",
+            a.to_str().unwrap(),
+            "--out",
+            plots.to_str().unwrap(),
+        ];
+        args.extend_from_slice(force);
+        granvdf(&args)
+    };
+    let e = refused(again(&[]));
+    assert!(e.contains("--force") && e.contains("compare.md"), "{e}");
+    ok(again(&["--force"]));
     let e = refused(granvdf(&["plot", d.join("nothing").to_str().unwrap()]));
     assert!(e.contains("summary.json"), "{e}");
 }

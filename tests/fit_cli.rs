@@ -58,6 +58,25 @@ fn fitting_a_table_writes_fit_json_langevin_csv_and_fig4() {
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     let be = |i: usize| u32::from_be_bytes([png[i], png[i + 1], png[i + 2], png[i + 3]]);
     assert_eq!((be(16), be(20)), (1500, 640));
+    // the overwrite rule: the same fit again is refused, --force replaces it
+    let again = |force: &[&str]| {
+        let mut args = vec![
+            "fit",
+            table.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(force);
+        granvdf(&args)
+    };
+    let o = again(&[]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && e.contains("--force") && e.contains("fit.json"),
+        "{e}"
+    );
+    let o = again(&["--force"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 #[test]
@@ -146,7 +165,7 @@ fn a_table_without_errors_and_with_other_column_names_is_fitted_unweighted() {
         "--t-col",
         "T2",
         "--out",
-        out.to_str().unwrap(),
+        d.join("fit-t2").to_str().unwrap(),
     ]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("no column \"t2\""));
 }

@@ -38,7 +38,8 @@ fn scene(dir: &Path, scheme: &str) -> PathBuf {
 }
 
 /// Summary keys that depend on the wall clock or on how the run was split.
-const VOLATILE: [&str; 6] = [
+const VOLATILE: [&str; 7] = [
+    "provenance",
     "wall_seconds",
     "steps_per_second",
     "particle_steps_per_second",

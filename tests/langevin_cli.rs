@@ -152,6 +152,7 @@ fn one_and_two_threads_give_the_same_summary() {
             "particle_steps_per_second",
             "steps_per_second",
             "threads",
+            "provenance",
         ] {
             o.remove(k);
         }
@@ -341,4 +342,42 @@ fn kicks_replace_the_gaussian_noise() {
         absent("kicks-noise-bad").to_str().unwrap(),
     ]));
     assert!(err.contains("--kick-noise need --noise-law kicks"), "{err}");
+}
+
+/// Every run states its step in relaxation times with the scheme's expected bias, and names the
+/// extremes: a step far beyond the bias table, a noise too faint for the step to resolve, no
+/// friction (no stationary state).
+#[test]
+fn a_run_states_its_step_and_names_the_extremes() {
+    let go = |name: &str, extra: &[&str]| {
+        let out = absent(name);
+        let mut a = vec!["langevin", "run", "--dim", "2", "--particles", "2000"];
+        a.extend_from_slice(&["--burn-in", "100", "--out"]);
+        a.push(out.to_str().unwrap());
+        a.extend_from_slice(extra);
+        let r = granvdf(&a);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        (
+            String::from_utf8_lossy(&r.stderr).into_owned(),
+            summary(&out),
+        )
+    };
+    let (e, s) = go("plain", &["--steps", "200"]);
+    assert!(e.contains("dt = 1.000e-2 relaxation times"), "{e}");
+    assert!(
+        !e.contains("warning") && s["warnings"].as_array().unwrap().is_empty(),
+        "{e}"
+    );
+    assert!(s["expected_var_bias"].as_f64().unwrap().abs() < 1e-4, "{s}");
+    let (e, s) = go("huge", &["--dt", "10", "--steps", "200"]);
+    assert!(
+        e.contains("beyond the measured bias table") && e.contains("cannot resolve"),
+        "{e}"
+    );
+    assert_eq!(s["warnings"].as_array().unwrap().len(), 2, "{s}");
+    let (e, _) = go("faint", &["--noise", "1e-12", "--steps", "200"]);
+    assert!(e.contains("cannot resolve") && e.contains("at rest"), "{e}");
+    let (e, s) = go("free", &["--gamma", "0", "--steps", "20"]);
+    assert!(e.contains("no stationary state"), "{e}");
+    assert!(s["var_component_exact"].is_null(), "{s}");
 }

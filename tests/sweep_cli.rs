@@ -159,6 +159,39 @@ fn a_sweep_with_a_bad_key_is_refused_before_any_run() {
     assert!(!out.exists(), "nothing is written");
 }
 
+#[test]
+fn set_applies_to_every_point_and_refuses_an_axis_key() {
+    let d = tmp("set");
+    let f = d.join("s.toml");
+    std::fs::write(&f, SWEEP).unwrap();
+    let fs = f.to_str().unwrap();
+    let r = granvdf(&["sweep", "list", fs, "--set", "run.cycles=0.05"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let list = String::from_utf8_lossy(&r.stdout);
+    assert_eq!(list.lines().count(), 4, "{list}");
+    assert!(
+        list.lines().all(|l| l.ends_with("run.cycles=0.05")),
+        "the command line's key comes last, after the file's: {list}"
+    );
+    let r = granvdf(&["sweep", "list", fs, "--set", "drive.amplitude=1.0"]);
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success() && e.contains("axis"), "{e}");
+    // a typo is refused before any run, naming the key
+    let out = d.join("o");
+    let r = granvdf(&[
+        "sweep",
+        "run",
+        fs,
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "box.heigth=3",
+    ]);
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success() && e.contains("heigth"), "{e}");
+    assert!(!out.exists(), "nothing is written");
+}
+
 /// `--seeds 3` runs each point with seeds 1 to 3; merge groups them: one line per point in
 /// groups.csv with the mean over seeds, its error from their spread and the jackknife error,
 /// and `sweep plot --seed-means` draws the groups.
@@ -210,7 +243,7 @@ fn seeds_are_run_and_grouped_into_mean_and_spread() {
     let header = csv.lines().find(|l| !l.starts_with('#')).unwrap();
     assert!(
         header.starts_with("group,base,contact.bottom.mu,drive.amplitude,")
-            && header.contains(",count,steady_count,error_from,particles,area_fraction,"),
+            && header.contains(",count,steady_count,alive_count,absorbed_count,error_from,particles,area_fraction,"),
         "{header}"
     );
     assert!(

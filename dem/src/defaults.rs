@@ -32,7 +32,7 @@ pub struct Key {
 }
 
 /// The values a key accepts (what `Scene::build` checks; its errors say the same).
-fn range_of(key: &str) -> &'static str {
+pub(crate) fn range_of(key: &str) -> &'static str {
     let leaf = key.rsplit('.').next().unwrap_or(key);
     if key.starts_with("contact.") {
         return match leaf {

@@ -296,6 +296,40 @@ pub const MAX_PHASE_BINS: usize = 10_000;
 /// Start of the measurement window when a scene gives none (cycles; the letter's bed).
 pub const DEFAULT_MEASURE_FROM_CYCLES: Real = D::MEASURE_FROM_CYCLES;
 
+/// A parse error with the values its key takes added, where the key has a range (a negative
+/// count then says "1 to 10^7", not only "expected usize").
+fn with_range(text: &str, e: &toml::de::Error) -> String {
+    let msg = e.to_string();
+    let key = e.span().and_then(|s| key_at(text, s.start));
+    match key.map(|k| (crate::defaults::range_of(&k), k)) {
+        Some((range, key)) if !range.is_empty() => {
+            format!("{}\n`{key}` takes {range}", msg.trim_end())
+        }
+        _ => msg,
+    }
+}
+
+/// The dotted key of the `key = value` line holding byte `at`, under its `[table]` header.
+fn key_at(text: &str, at: usize) -> Option<String> {
+    let (mut table, mut pos) = (String::new(), 0);
+    for line in text.split_inclusive('\n') {
+        let t = line.trim();
+        if t.starts_with('[') {
+            table = t.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+        }
+        if (pos..pos + line.len()).contains(&at) {
+            let k = t.split_once('=')?.0.trim().trim_matches('"');
+            return Some(if table.is_empty() {
+                k.to_string()
+            } else {
+                format!("{table}.{k}")
+            });
+        }
+        pos += line.len();
+    }
+    None
+}
+
 impl Scene {
     /// Sets the run length to `cycles` drive cycles, keeping a measurement window: a window that
     /// would start at or after the new end starts at a third of the run instead (what
@@ -313,7 +347,7 @@ impl Scene {
 
     /// Parses a scene from TOML text; errors name the key and the line.
     pub fn from_toml(text: &str) -> Result<Scene, DemError> {
-        toml::from_str(text).map_err(|e| DemError::Scene(e.to_string()))
+        toml::from_str(text).map_err(|e| DemError::Scene(with_range(text, &e)))
     }
 
     /// The scene as TOML text.
@@ -596,7 +630,7 @@ impl Scene {
                 (Some(c), None) if period.is_finite() => Ok(c * period),
                 (None, None) if period.is_finite() => Ok(default_cycles * period),
                 _ => Err(DemError::Invalid(format!(
-                    "run: without a drive give the {what}time (time units)"
+                    "run.{what}cycles: without a drive (drive.frequency = 0) a cycle has no length; give run.{what}time instead, in sqrt(d/g)"
                 ))),
             }
         };

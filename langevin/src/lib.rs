@@ -95,6 +95,7 @@ pub mod scheme;
 pub mod speed_model;
 pub mod state;
 pub mod stats;
+pub mod step;
 pub mod study;
 pub mod summary;
 

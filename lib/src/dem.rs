@@ -36,9 +36,15 @@ pub fn load_scene(what: &str) -> Result<Scene> {
         return Ok(s);
     }
     if what.starts_with("paper/") || what.starts_with("lowfriction/") {
+        let names = presets::names();
+        let mut near: Vec<(usize, &str)> =
+            names.iter().map(|n| (edits(what, n), n.as_str())).collect();
+        near.sort();
+        let near: Vec<&str> = near.iter().take(3).map(|x| x.1).collect();
         return Err(format!(
-            "unknown preset `{what}`; the presets are:\n  {}",
-            presets::names().join("\n  ")
+            "unknown preset `{what}`; did you mean {}? (`granvdf dem presets` lists all {})",
+            near.join(", "),
+            names.len()
         )
         .into());
     }
@@ -49,6 +55,119 @@ pub fn load_scene(what: &str) -> Result<Scene> {
         )
     })?;
     Ok(Scene::from_toml(&text).map_err(|e| format!("{what}: {e}"))?)
+}
+
+/// Levenshtein distance: the edits that turn `a` into `b` (for "did you mean").
+fn edits(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let sub = prev + usize::from(ca != cb);
+            prev = row[j + 1];
+            row[j + 1] = sub.min(prev + 1).min(row[j] + 1);
+        }
+    }
+    row[b.len()]
+}
+
+/// [`load_scene`] with each `KEY=VALUE` of `--set` applied ([`parse_set`], [`with_keys`]).
+pub fn load_scene_with(what: &str, sets: &[String]) -> Result<Scene> {
+    with_sets(&load_scene(what)?, sets)
+}
+
+/// The scene with each `KEY=VALUE` of `--set` applied ([`parse_set`], [`with_keys`]).
+pub fn with_sets(scene: &Scene, sets: &[String]) -> Result<Scene> {
+    let pairs: Vec<(String, toml::Value)> =
+        sets.iter().map(|s| parse_set(s)).collect::<Result<_>>()?;
+    with_keys(scene, &pairs)
+}
+
+/// One `KEY=VALUE` of `--set`: a dotted scene key (e.g. `contact.bottom.mu`) and its value as
+/// TOML (`0.8`, `true`, `[1, 2]`, `"text"`); a bare word that is no TOML value is a string.
+///
+/// ```
+/// let (k, v) = granvdf::dem::parse_set("box.top=false").unwrap();
+/// assert_eq!((k.as_str(), v), ("box.top", toml::Value::Boolean(false)));
+/// assert!(granvdf::dem::parse_set("box.top").is_err());
+/// ```
+pub fn parse_set(text: &str) -> Result<(String, toml::Value)> {
+    let (key, value) = text.split_once('=').ok_or_else(|| {
+        format!("--set `{text}`: give KEY=VALUE, e.g. --set contact.bottom.mu=0.8")
+    })?;
+    let key = key.trim();
+    if key.is_empty() || key.split('.').any(|p| p.trim().is_empty()) {
+        return Err(format!(
+            "--set `{text}`: the key must be a dotted scene key such as contact.bottom.mu (`granvdf scene keys` lists them)"
+        )
+        .into());
+    }
+    let value = value.trim();
+    let parsed = toml::from_str::<toml::Table>(&format!("v = {value}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value.to_string()));
+    Ok((key.to_string(), parsed))
+}
+
+/// Sets the dotted `key` in a scene's TOML table, making the tables on its way.
+fn set_key(root: &mut toml::Table, key: &str, v: toml::Value) -> Result {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut t = root;
+    for p in &parts[..parts.len() - 1] {
+        let e = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = e
+            .as_table_mut()
+            .ok_or_else(|| format!("`{key}`: `{p}` is not a table in the scene"))?;
+    }
+    t.insert(parts[parts.len() - 1].to_string(), v);
+    Ok(())
+}
+
+/// The scene with each dotted key set, checked like a scene file after each one (an unknown
+/// key or a wrong type is named with the `key = value` that caused it; ranges are checked when
+/// the scene is built). Setting `run.cycles` without a measurement window keeps one, as
+/// [`apply_overrides`] does.
+///
+/// ```
+/// use granvdf::dem::{load_scene, parse_set, with_keys};
+/// # fn main() -> granvdf::Result {
+/// let base = load_scene("paper/steady-1000-40")?;
+/// let s = with_keys(&base, &[parse_set("contact.bottom.mu=0.3")?])?;
+/// assert_eq!(s.contact.as_ref().unwrap().bottom.as_ref().unwrap().mu, Some(0.3));
+/// let typo = with_keys(&base, &[parse_set("box.heigth=2")?]).unwrap_err().to_string();
+/// assert!(typo.contains("box.heigth") && typo.contains("height"), "{typo}");
+/// # Ok(())
+/// # }
+/// ```
+pub fn with_keys(scene: &Scene, sets: &[(String, toml::Value)]) -> Result<Scene> {
+    let mut table = toml::Table::try_from(scene)?;
+    for (k, v) in sets {
+        set_key(&mut table, k, v.clone())?;
+        toml::Value::Table(table.clone())
+            .try_into::<Scene>()
+            .map_err(|e| {
+                format!(
+                    "`{k} = {v}`: {}",
+                    e.to_string().trim_end().replace('\n', " ")
+                )
+            })?;
+    }
+    let mut out: Scene = toml::Value::Table(table).try_into()?;
+    let sets_key = |k: &str| sets.iter().any(|(key, _)| key == k);
+    if sets_key("run.cycles")
+        && !sets_key("run.measure_from_cycles")
+        && !sets_key("run.measure_from_time")
+    {
+        if let Some(c) = out.run.as_ref().and_then(|r| r.cycles) {
+            out.set_cycles(c);
+        }
+    }
+    Ok(out)
 }
 
 /// Where a run goes: a new run of a scene into a folder that holds none, or the continuation of
@@ -267,6 +386,9 @@ pub struct RunSummary {
     /// `output.structure_interval`; structure.json has the rest).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub structure: Option<StructureSummary>,
+    /// granvdf's version and commit, the command line and the scene's fingerprint.
+    #[serde(default)]
+    pub provenance: Option<crate::provenance::Provenance>,
 }
 
 /// The structure's numbers in summary.json: those the letter's claims are judged by.
@@ -537,6 +659,9 @@ pub fn run_scene(
         },
         measure,
         structure: None,
+        provenance: Some(crate::provenance::Provenance::current(Some(
+            &scene.to_toml(),
+        ))),
     };
     if let Some((rep, series)) = obs.structure.as_ref().and_then(|s| s.result()) {
         if let Some(rep) = rep {

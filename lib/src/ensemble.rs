@@ -10,7 +10,7 @@
 //! assert!(e.contains("dt"), "{e}");
 //! ```
 
-use crate::output::{claim_dir, write_atomic, write_json};
+use crate::output::{claim_dir, write_atomic};
 use crate::plot::figures::fig_density_vs_exact;
 use crate::Result;
 use granvdf_langevin::ensemble::{run_free, EnsembleConfig, Init, Outcome};
@@ -92,6 +92,15 @@ pub struct LangevinSummary {
     pub hist_component_outside: [u64; 2],
     /// Speed samples beyond the range (not in hist_speed.csv).
     pub hist_speed_outside: u64,
+    /// The step in relaxation times, dt gamma^2 / D, and the scheme's expected relative bias of
+    /// <u_x^2> there (from the table measured in d = 2; null elsewhere or beyond it).
+    #[serde(default)]
+    pub dt_relax: Option<f64>,
+    #[serde(default)]
+    pub expected_var_bias: Option<f64>,
+    /// Where the run cannot give what its exact column promises, one sentence each.
+    #[serde(default)]
+    pub warnings: Vec<String>,
 }
 
 /// A kicked ensemble (Coulomb friction and Poisson kicks, [`granvdf_langevin::kicks`]): the
@@ -377,6 +386,18 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
         .collect();
     let free = cfg.gamma > 0.0 && free_particles && cfg.kicks.is_none();
     let l1 = laplace_1d(cfg);
+    let mut step = if free_particles && cfg.kicks.is_none() {
+        granvdf_langevin::step::step_report(cfg.dim, job.scheme, cfg.gamma, cfg.noise, cfg.dt)
+    } else {
+        Default::default()
+    };
+    let zero = out.zero_fraction().value;
+    if zero > 0.5 {
+        step.warnings.push(format!(
+            "{:.1} % of the samples are exactly at rest (u = 0): the moments measure the step, not the stationary law",
+            100.0 * zero
+        ));
+    }
     LangevinSummary {
         dim: cfg.dim,
         gamma: cfg.gamma,
@@ -431,6 +452,9 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
         kicks: kicked_summary(cfg, out),
         hist_component_outside: out.component_outside(),
         hist_speed_outside: out.speed_outside(),
+        dt_relax: step.dt_relax,
+        expected_var_bias: step.expected_bias,
+        warnings: step.warnings,
     }
 }
 
@@ -533,9 +557,10 @@ fn write_outputs(job: &EnsembleJob, out: &Outcome, summary: &LangevinSummary) ->
     write_correlations(job, out)?;
     figure(job, comp_pts, exact_pts)?;
     // last: the folder's marker of finished results
-    write_json(
+    crate::output::write_summary_json(
         &job.out.join("summary.json"),
-        &serde_json::to_value(summary)?,
+        serde_json::to_value(summary)?,
+        None,
     )?;
     Ok(())
 }

@@ -13,7 +13,7 @@
 //! # }
 //! ```
 
-use crate::output::{claim_dir, write_atomic, write_json};
+use crate::output::{claim_dir, write_atomic};
 use crate::Result;
 use granvdf_langevin::fp::*;
 use serde::{Deserialize, Serialize};
@@ -196,7 +196,11 @@ pub fn solve_steady(
         density_csv(&density, exact).as_bytes(),
     )?;
     // last: the folder's marker of finished results
-    write_json(&out.join("summary.json"), &serde_json::to_value(&summary)?)?;
+    crate::output::write_summary_json(
+        &out.join("summary.json"),
+        serde_json::to_value(&summary)?,
+        None,
+    )?;
     Ok(summary)
 }
 
@@ -606,7 +610,11 @@ pub fn write_relax(
     }
     let _lock = claim_dir(out)?;
     write_atomic(&out.join("moments.csv"), csv.as_bytes())?;
-    write_json(&out.join("summary.json"), &serde_json::to_value(&summary)?)?;
+    crate::output::write_summary_json(
+        &out.join("summary.json"),
+        serde_json::to_value(&summary)?,
+        None,
+    )?;
     Ok(summary)
 }
 

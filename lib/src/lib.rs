@@ -53,6 +53,7 @@ pub mod letter;
 pub mod output;
 pub mod plot;
 pub mod progress;
+pub mod provenance;
 pub mod reproduce;
 pub mod scheme_study;
 pub mod sweep;

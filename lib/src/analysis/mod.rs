@@ -40,7 +40,7 @@ pub mod structure;
 pub mod velocity_space;
 mod verdict;
 
-pub use verdict::Verdict;
+pub use verdict::{Life, Verdict, ABSORBED_FRACTION};
 
 use crate::analysis::stream::Sink;
 use granvdf_dem::checkpoint::{Reader, Writer};
@@ -201,6 +201,12 @@ pub struct MeasureReport {
     #[serde(default)]
     pub steady_verdict: Verdict,
     pub steady_reason: String,
+    /// Whether the bed lives through the window (alive, dying, absorbed or undetermined), from
+    /// its moving fraction per cycle, and why.
+    #[serde(default)]
+    pub life: Life,
+    #[serde(default)]
+    pub life_reason: String,
 }
 
 /// Serde for a float that JSON holds as null when it is not finite.
@@ -486,6 +492,7 @@ impl Measure {
         let (k_last, k_last_err) = jackknife(last, |s| s.flatness());
         let diff = self.msd.diffusion();
         let (steady_verdict, steady_reason) = verdict::judge(&self.cfg, &window);
+        let (life, life_reason) = verdict::judge_life(&window);
         let scale = temp.sqrt(); // c = v / sqrt(T/m), m = 1
         self.write_csvs(scale)?;
         let vs = self.vs.report();
@@ -537,6 +544,8 @@ impl Measure {
             steady: steady_verdict == Verdict::Yes,
             steady_verdict,
             steady_reason,
+            life,
+            life_reason,
         })
     }
 

@@ -5,7 +5,7 @@ use super::{dump, export, DumpAnalysis};
 use crate::analysis::structure::{SeriesRow, StructureConfig, StructureReport, StructureStream};
 use crate::analysis::{Measure, MeasureConfig};
 use crate::dem::measure_config;
-use crate::output::{claim_dir, write_json};
+use crate::output::claim_dir;
 use crate::Result;
 use granvdf_dem::scene::Built;
 use std::path::{Path, PathBuf};
@@ -300,7 +300,7 @@ pub fn analyze_dump(s: &AnalyzeSettings, out: &Path) -> Result<DumpAnalysis> {
 /// Writes summary.json, the file that marks a folder as holding an analysis: written last, so
 /// that an analysis that fails part-way leaves no marker and can be rerun into the folder.
 pub fn write_summary(out: &Path, a: &DumpAnalysis) -> Result<()> {
-    write_json(&out.join("summary.json"), &serde_json::to_value(a)?)?;
+    crate::output::write_summary_json(&out.join("summary.json"), serde_json::to_value(a)?, None)?;
     Ok(())
 }
 

@@ -74,6 +74,17 @@ pub fn replace_existing(dir: &Path, markers: &[&str], force: bool) -> Result<Opt
     Ok(Some(lock))
 }
 
+/// Writes a summary.json with its `provenance` block (version, commit, command line; the
+/// scene's fingerprint when `scene_toml` is given).
+pub fn write_summary_json(
+    path: &Path,
+    mut value: serde_json::Value,
+    scene_toml: Option<&str>,
+) -> Result {
+    crate::provenance::Provenance::current(scene_toml).stamp(&mut value);
+    Ok(write_json(path, &value)?)
+}
+
 /// Creates the output folder (and parents) and locks it for this process, refusing a folder
 /// that another process writes; hold the lock while writing.
 pub fn claim_dir(dir: &Path) -> Result<FolderLock, LockError> {

@@ -64,6 +64,10 @@ pub struct PlotReport {
     pub labels: Vec<String>,
     pub figures: Vec<String>,
     pub rows: Vec<CompareRow>,
+    /// Per folder, its steady and life verdicts (`yes`/`no`/`undetermined`,
+    /// `alive`/`dying`/`absorbed`/`undetermined`).
+    #[serde(default)]
+    pub verdicts: Vec<[String; 2]>,
 }
 
 impl PlotReport {
@@ -90,6 +94,15 @@ impl PlotReport {
                 let _ = write!(s, " {:.4}{e}{z} |", r.values[k]);
             }
             s.push('\n');
+        }
+        for (k, name) in ["steady", "life"].iter().enumerate() {
+            if self.verdicts.len() == self.labels.len() {
+                let _ = write!(s, "| {name} |");
+                for v in &self.verdicts {
+                    let _ = write!(s, " {} |", v[k]);
+                }
+                s.push('\n');
+            }
         }
         s
     }
@@ -248,6 +261,10 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
         labels: labels.to_vec(),
         figures: made,
         rows,
+        verdicts: ms
+            .iter()
+            .map(|m| [m.steady_verdict.name().into(), m.life.name().into()])
+            .collect(),
     };
     write_atomic(&out.join("compare.md"), rep.table().as_bytes())?;
     Ok(rep)

@@ -15,7 +15,7 @@
 //! # }
 //! ```
 
-use crate::analysis::Verdict;
+use crate::analysis::{Life, Verdict};
 use crate::dem::RunSummary;
 use crate::ensemble::{EnsembleSettings, LangevinSummary};
 use crate::fit::{self, FitOptions};
@@ -499,8 +499,8 @@ fn table1(r: &mut String, m: &Mode, runs: &Path, rows: &[Point]) -> Result {
     )?;
     writeln!(r, "Mode `{}`: N = {} x the letter's (at least {}), {} cycles, statistics from cycle {}. Every run's settings are in `runs/*/scene.toml` of the output folder (`--out`, default `out/reproduce-{}`); rerun with `granvdf reproduce --{}`.\n", m.name, m.n_scale, m.n_min, m.cycles, m.measure_from, m.name, m.name)?;
     writeln!(r, "## Table 1: flatness K = <v_x^4>/<v_x^2>^2\n")?;
-    writeln!(r, "| state | N | K (letter) | K (granvdf) | (ours - letter)/err | K of the moving spheres | T | D | moving | steady |")?;
-    writeln!(r, "|---|---|---|---|---|---|---|---|---|---|")?;
+    writeln!(r, "| state | N | K (letter) | K (granvdf) | (ours - letter)/err | K of the moving spheres | T | D | moving | steady | life |")?;
+    writeln!(r, "|---|---|---|---|---|---|---|---|---|---|---|")?;
     let mut notes = Vec::new();
     for (row, p) in TABLE1.iter().zip(rows) {
         let s = RunSummary::read(&runs.join(&p.name))?;
@@ -513,7 +513,7 @@ fn table1(r: &mut String, m: &Mode, runs: &Path, rows: &[Point]) -> Result {
         let z = (k - row.k_letter) / e;
         writeln!(
             r,
-            "| {}{} | {} | {:.2} | {:.2} ± {:.2} | {:+.1} | {:.2} ± {:.2} | {:.4} | {:.4} ± {:.4} | {:.2} | {} |",
+            "| {}{} | {} | {:.2} | {:.2} ± {:.2} | {:+.1} | {:.2} ± {:.2} | {:.4} | {:.4} ± {:.4} | {:.2} | {} | {} |",
             row.label,
             if row.last { " (last 5 cycles)" } else { "" },
             s.particles,
@@ -527,16 +527,25 @@ fn table1(r: &mut String, m: &Mode, runs: &Path, rows: &[Point]) -> Result {
             m.diffusion,
             m.diffusion_err,
             m.moving_fraction,
-            m.steady_verdict.name()
+            m.steady_verdict.name(),
+            m.life.name()
         )?;
         if !m.steady && !row.last {
             notes.push(format!("- {}: {}", row.label, m.steady_reason));
+        }
+        if !row.last && matches!(m.life, Life::Dying | Life::Absorbed) {
+            notes.push(format!(
+                "- {}: {}: {}",
+                row.label,
+                m.life.name(),
+                m.life_reason
+            ));
         }
     }
     if !notes.is_empty() {
         writeln!(
             r,
-            "\nRows whose window was not a steady state (their K is not comparable):\n\n{}",
+            "\nRows whose window was not a steady state, or whose bed was dying or absorbed (their K is not comparable):\n\n{}",
             notes.join("\n")
         )?;
     }

@@ -46,6 +46,8 @@ pub struct SweepRun {
     pub shard: Option<(usize, usize)>,
     /// Every point with the seeds 1 to K (folders NAME_seed=k); overrides the file's `seeds`.
     pub seeds: Option<u64>,
+    /// `KEY=VALUE` scene keys set in every point after the file's own (`--set`; not an axis key).
+    pub set: Vec<String>,
 }
 
 /// A sweep file.
@@ -266,21 +268,6 @@ fn points_one_seed(f: &SweepFile) -> Result<Vec<Point>> {
 }
 
 /// Sets a dotted key in a TOML table, creating tables on the way.
-fn set_key(root: &mut toml::Table, key: &str, v: toml::Value) -> Result {
-    let parts: Vec<&str> = key.split('.').collect();
-    let mut t = root;
-    for p in &parts[..parts.len() - 1] {
-        let e = t
-            .entry(p.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        t = e
-            .as_table_mut()
-            .ok_or_else(|| format!("`{key}`: `{p}` is not a table in the scene"))?;
-    }
-    t.insert(parts[parts.len() - 1].to_string(), v);
-    Ok(())
-}
-
 /// The scene of a point: its base with every key set, checked like a scene file.
 pub fn scene_of(p: &Point, rel: &Path) -> Result<Scene> {
     let base = if granvdf_dem::presets::preset(&p.base).is_some() {
@@ -289,21 +276,36 @@ pub fn scene_of(p: &Point, rel: &Path) -> Result<Scene> {
         rel.join(&p.base).display().to_string()
     };
     let scene = load_scene(&base)?;
-    let mut table = toml::Table::try_from(&scene)?;
-    for (k, v) in &p.set {
-        set_key(&mut table, k, v.clone())?;
-    }
-    let mut scene: Scene = toml::Value::Table(table)
-        .try_into()
-        .map_err(|e| format!("run `{}`: scene file: {e}", p.name))?;
-    // a sweep that shortens the run without naming a window keeps one, as `dem run --cycles` does
-    let sets = |k: &str| p.set.iter().any(|(key, _)| key == k);
-    if sets("run.cycles") && !sets("run.measure_from_cycles") && !sets("run.measure_from_time") {
-        if let Some(c) = scene.run.as_ref().and_then(|r| r.cycles) {
-            scene.set_cycles(c);
+    crate::dem::with_keys(&scene, &p.set)
+        .map_err(|e| crate::Error::from(format!("run `{}`: scene file: {e}", p.name)))
+}
+
+/// [`points`] with the command line's `--set KEY=VALUE` applied to every point after the file's
+/// own keys; a key that an axis varies (or `seed` under `seeds`) is refused, since it would
+/// erase the axis.
+pub fn points_with(f: &SweepFile, set: &[String]) -> Result<Vec<Point>> {
+    let extra: Vec<(String, toml::Value)> = set
+        .iter()
+        .map(|s| crate::dem::parse_set(s))
+        .collect::<Result<_>>()?;
+    for (k, _) in &extra {
+        if f.axis.iter().any(|a| &a.key == k || a.also.contains(k)) {
+            return Err(format!(
+                "--set {k}: the sweep varies `{k}` along an axis; drop the --set or the axis"
+            )
+            .into());
+        }
+        if k == "seed" && f.seeds.is_some() {
+            return Err(
+                "--set seed: the sweep runs the seeds 1 to `seeds`; drop one of the two".into(),
+            );
         }
     }
-    Ok(scene)
+    let mut all = points(f)?;
+    for p in &mut all {
+        p.set.extend(extra.iter().cloned());
+    }
+    Ok(all)
 }
 
 /// Reads and checks a sweep file.
@@ -313,12 +315,12 @@ pub fn load(file: &Path) -> Result<SweepFile> {
 }
 
 /// One line per run of a sweep file (`granvdf sweep list`): index, name, base and the keys set.
-pub fn list(file: &Path, seeds: Option<u64>) -> Result<Vec<String>> {
+pub fn list(file: &Path, seeds: Option<u64>, set: &[String]) -> Result<Vec<String>> {
     let mut f = load(file)?;
     if seeds.is_some() {
         f.seeds = seeds;
     }
-    Ok(points(&f)?
+    Ok(points_with(&f, set)?
         .iter()
         .enumerate()
         .map(|(k, p)| {
@@ -347,7 +349,7 @@ pub fn run_sweep(a: &SweepRun, progress: &dyn Progress) -> Result {
     if sn == 0 || si >= sn {
         return Err(format!("--shard {si}/{sn}: need 0 <= i < n").into());
     }
-    let all = points(&f)?;
+    let all = points_with(&f, &a.set)?;
     // check every scene (its values, its time step, its initial spheres) before running any
     for p in &all {
         let b = scene_of(p, &rel)?
@@ -594,7 +596,7 @@ fn scene_differences(a: &Scene, b: &Scene) -> String {
 }
 
 /// Columns of the merged table taken from each summary.
-pub const COLUMNS: [&str; 43] = [
+pub const COLUMNS: [&str; 45] = [
     "particles",
     "area_fraction",
     "seed",
@@ -635,6 +637,8 @@ pub const COLUMNS: [&str; 43] = [
     "steady",
     "steady_verdict",
     "steady_reason",
+    "life",
+    "life_reason",
     "window",
     "steps_per_second",
     "wall_seconds",
@@ -730,6 +734,10 @@ pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
                 .count();
             o.insert("steady_count".into(), steady.into());
             o.insert("steady".into(), (steady == m.len()).into());
+            for (name, life) in [("alive_count", "alive"), ("absorbed_count", "absorbed")] {
+                let n = m.iter().filter(|r| r["life"].as_str() == Some(life)).count();
+                o.insert(name.into(), n.into());
+            }
             for c in COLUMNS {
                 if SAME_IN_GROUP.contains(&c) {
                     o.insert(c.into(), first[c].clone());
@@ -783,28 +791,13 @@ fn cell(v: &serde_json::Value) -> String {
 /// scene group by seed and runs of different scenes never do.
 fn scene_point(run: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(run.join("scene.toml")).unwrap_or_default();
-    let mut v: toml::Value = text
+    let name = text
         .parse::<toml::Table>()
-        .map(toml::Value::Table)
-        .unwrap_or(toml::Value::String(text.clone()));
-    fn strip(v: &mut toml::Value) {
-        if let toml::Value::Table(t) = v {
-            t.remove("seed");
-            t.iter_mut().for_each(|(_, x)| strip(x));
-        }
-    }
-    strip(&mut v);
-    let name = v
-        .get("name")
-        .and_then(|n| n.as_str())
-        .unwrap_or("unnamed scene")
-        .to_string();
-    // FNV-1a over the canonical text: stable across runs and platforms
-    let canon = v.to_string();
-    let hash = canon.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
-    });
-    serde_json::json!({"base": name, "set": {}, "identity": format!("{hash:016x}")})
+        .ok()
+        .and_then(|t| t.get("name").and_then(|n| n.as_str()).map(String::from))
+        .unwrap_or_else(|| "unnamed scene".to_string());
+    let (_, identity) = crate::provenance::scene_hashes(&text);
+    serde_json::json!({"base": name, "set": {}, "identity": identity})
 }
 
 pub fn merge(dir: &Path) -> Result<Merged> {
@@ -973,7 +966,14 @@ fn write_groups(dir: &Path, keys: &[String], groups: &[serde_json::Value]) -> Re
         .collect();
     let mut header: Vec<String> = vec!["group".into(), "base".into()];
     header.extend(keys.iter().map(|k| k.to_string()));
-    header.extend(["count", "steady_count", "error_from"].map(String::from));
+    const COUNTS: [&str; 5] = [
+        "count",
+        "steady_count",
+        "alive_count",
+        "absorbed_count",
+        "error_from",
+    ];
+    header.extend(COUNTS.map(String::from));
     header.extend(SAME_IN_GROUP.map(String::from));
     for q in &quantities {
         header.extend([
@@ -988,7 +988,7 @@ fn write_groups(dir: &Path, keys: &[String], groups: &[serde_json::Value]) -> Re
         .map(|g| {
             let mut line = vec![cell(&g["run"]), cell(&g["point"]["base"])];
             line.extend(keys.iter().map(|k| cell(&g["point"]["set"][k.as_str()])));
-            line.extend(["count", "steady_count", "error_from"].map(|c| cell(&g[c])));
+            line.extend(COUNTS.map(|c| cell(&g[c])));
             line.extend(SAME_IN_GROUP.map(|c| cell(&g[c])));
             for q in &quantities {
                 for suffix in ["", "_err", "_sd", "_jk"] {
@@ -1000,7 +1000,7 @@ fn write_groups(dir: &Path, keys: &[String], groups: &[serde_json::Value]) -> Re
         .collect();
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
     let csv = format!(
-        "# granvdf groups.csv: the runs of a sweep that differ only in their seed, one line per group:\n# X is the mean over the seeds, X_err the standard error of that mean from their spread\n# (sd / sqrt(count); the run's jackknife error when count = 1, see error_from), X_sd the spread,\n# X_jk the jackknife error of the mean; steady_count the seeds whose run was steady; particles,\n# area_fraction, drive_gamma and flatness_radial_bin are the same for every seed of a group\n{}",
+        "# granvdf groups.csv: the runs of a sweep that differ only in their seed, one line per group:\n# X is the mean over the seeds, X_err the standard error of that mean from their spread\n# (sd / sqrt(count); the run's jackknife error when count = 1, see error_from), X_sd the spread,\n# X_jk the jackknife error of the mean; steady_count the seeds whose run was steady, alive_count\n# and absorbed_count those whose bed lived or fell into the absorbing state; particles,\n# area_fraction, drive_gamma and flatness_radial_bin are the same for every seed of a group\n{}",
         crate::interop::csv::write_rows(&header, lines)
     );
     write_atomic(&dir.join("groups.csv"), csv.as_bytes())?;
