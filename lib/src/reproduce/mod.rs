@@ -533,7 +533,8 @@ fn table1(r: &mut String, m: &Mode, runs: &Path, rows: &[Point]) -> Result {
         if !m.steady && !row.last {
             notes.push(format!("- {}: {}", row.label, m.steady_reason));
         }
-        if !row.last && matches!(m.life, Life::Dying | Life::Absorbed) {
+        // an absorbed bed is already named by its steady reason ("horizontal motion dies out")
+        if !row.last && m.life == Life::Dying {
             notes.push(format!(
                 "- {}: {}: {}",
                 row.label,
