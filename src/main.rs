@@ -15,7 +15,8 @@ mod reproduce;
 mod sweep;
 
 use clap::builder::{PossibleValuesParser, TypedValueParser};
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
+use std::path::PathBuf;
 
 /// granvdf: non-Gaussian velocity distributions of a vibrated granular bed, and the
 /// Coulomb-friction Langevin model that explains them.
@@ -65,6 +66,20 @@ enum Command {
     Infer(infer::InferArgs),
     /// Fits of D(T) from a table: D = a sqrt(T) + b, D = a T^b + c, gamma, Langevin comparison, fig4.png.
     Fit(fit::FitArgs),
+    /// The finished run folders under DIR (default out/), up to three levels down: scene, N,
+    /// cycles, T, K and the steady and life verdicts.
+    Runs {
+        /// The folder to look in.
+        #[arg(default_value = "out")]
+        dir: PathBuf,
+    },
+    /// Shell completions on stdout, e.g. `granvdf completions bash > ~/.local/share/bash-completion/completions/granvdf`.
+    Completions {
+        /// bash, zsh, fish, elvish or powershell.
+        shell: clap_complete::Shell,
+    },
+    /// The man page (roff) on stdout, e.g. `granvdf man > granvdf.1 && man ./granvdf.1`.
+    Man,
 }
 
 #[derive(Subcommand)]
@@ -106,12 +121,69 @@ fn execute(command: Option<Command>) -> granvdf::Result {
         Some(Command::Infer(a)) => infer::run(a),
         Some(Command::Sweep(c)) => sweep::run(c),
         Some(Command::Compare(a)) => compare::run(a),
+        Some(Command::Runs { dir }) => runs(&dir),
+        Some(Command::Completions { shell }) => {
+            let mut text = Vec::new();
+            clap_complete::generate(shell, &mut Cli::command(), "granvdf", &mut text);
+            emit(&text)
+        }
+        Some(Command::Man) => {
+            let mut text = Vec::new();
+            clap_mangen::Man::new(Cli::command()).render(&mut text)?;
+            emit(&text)
+        }
         Some(Command::Calibrate(a)) => calibrate::run(a),
         Some(Command::Reproduce(a)) => reproduce::run(a),
     }
 }
 
 /// The program: parses the command line, runs it, prints an error and exits 1 on failure.
+/// Writes `bytes` to stdout; a reader that stops early (`| head`) is no error.
+fn emit(bytes: &[u8]) -> granvdf::Result {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(bytes).and_then(|_| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => Ok(other?),
+    }
+}
+
+/// `granvdf runs DIR`: one line per finished run folder.
+fn runs(dir: &std::path::Path) -> granvdf::Result {
+    use std::fmt::Write;
+    let rows = granvdf::runs::list(dir)?;
+    if rows.is_empty() {
+        eprintln!("granvdf: no finished run folder under {}", dir.display());
+        return Ok(());
+    }
+    let w = rows
+        .iter()
+        .map(|r| r.dir.display().to_string().len())
+        .max()
+        .unwrap_or(3)
+        .max(3);
+    let ws = rows.iter().map(|r| r.scene.len()).max().unwrap_or(5).max(5);
+    let mut text = format!(
+        "{:w$}  {:ws$}  {:>6}  {:>6}  {:>9}  {:>16}  {:12}  life\n",
+        "run", "scene", "N", "cycles", "T", "K", "steady"
+    );
+    for r in rows {
+        let _ = writeln!(
+            text,
+            "{:w$}  {:ws$}  {:>6}  {:>6.1}  {:>9.4}  {:>16}  {:12}  {}",
+            r.dir.display(),
+            r.scene,
+            r.particles,
+            r.cycles,
+            r.temperature,
+            format!("{:.3} ± {:.3}", r.flatness, r.flatness_err),
+            r.steady,
+            r.life
+        );
+    }
+    emit(text.as_bytes())
+}
+
 /// A count flag (`--particles`): a whole number >= 1, said so when it is not.
 pub fn count(s: &str) -> std::result::Result<usize, String> {
     match s.trim().parse::<i128>() {

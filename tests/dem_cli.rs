@@ -95,6 +95,25 @@ fn a_short_preset_run_writes_every_output_with_the_summary_keys() {
     assert_eq!(s["steps"], 3000);
     assert!(s["temperature"].as_f64().unwrap() > 0.0 && s["flatness"].as_f64().unwrap() > 1.0);
     assert_eq!(s["particles"], 60);
+    // `granvdf runs` finds it one level down, with its scene, N, cycles and verdicts
+    let list = ok(granvdf(&["runs", d.to_str().unwrap()]));
+    let line = list
+        .lines()
+        .find(|l| l.contains("paper/steady-1000-6.5"))
+        .unwrap_or_else(|| panic!("{list}"));
+    let cols: Vec<&str> = line.split_whitespace().collect();
+    assert!(
+        cols[0].ends_with("run") && cols[2] == "60" && cols[3] == "0.1",
+        "{line}"
+    );
+    assert!(
+        line.contains(s["steady_verdict"].as_str().unwrap())
+            && line.contains(s["life"].as_str().unwrap()),
+        "{line}"
+    );
+    // completions and the man page
+    assert!(ok(granvdf(&["completions", "bash"])).contains("_granvdf()"));
+    assert!(ok(granvdf(&["man"])).contains(".TH granvdf 1"));
     let csv = String::from_utf8(bytes(&out.join("energy.csv"))).unwrap();
     // comment lines name each column and its unit, then the header row and the rows
     assert!(csv.starts_with("# granvdf energy.csv"));

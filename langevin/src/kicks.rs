@@ -1,4 +1,4 @@
-//! Coulomb friction driven by Poisson kicks (issue 13): du/dt = -gamma u/|u| between kicks
+//! Coulomb friction driven by Poisson kicks: du/dt = -gamma u/|u| between kicks
 //! that arrive at rate lambda and add an isotropic vector J of a given size law. A sphere of the
 //! bed that is hit now and then (a scatterer) and slides to rest in between is this process, not
 //! a Gaussian-noise one: its law has an atom at u = 0 (weight 1 - phi_moving) and a moving part

@@ -55,6 +55,7 @@ pub mod plot;
 pub mod progress;
 pub mod provenance;
 pub mod reproduce;
+pub mod runs;
 pub mod scheme_study;
 pub mod sweep;
 

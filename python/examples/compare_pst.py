@@ -1,8 +1,10 @@
 """An ensemble histogram of u_x against the exact marginal of P_st (d = 2), drawn with matplotlib
-when it is installed (compare_pst.png), else printed as a table.
+when it is installed (out/compare_pst.png), else printed as a table.
 
     python python/examples/compare_pst.py
 """
+
+import os
 
 import numpy as np
 
@@ -33,5 +35,6 @@ else:
     ax.set_ylabel("density")
     ax.legend()
     fig.tight_layout()
-    fig.savefig("compare_pst.png", dpi=120)
-    print("wrote compare_pst.png")
+    os.makedirs("out", exist_ok=True)
+    fig.savefig(os.path.join("out", "compare_pst.png"), dpi=120)
+    print("wrote out/compare_pst.png")

@@ -22,6 +22,20 @@ def scene_toml(scene):
     return _granvdf.scene_toml(str(scene), None)
 
 
+# the CLI's words in the library's messages, as the Python keywords that do the same
+_PY_WORDS = (("--resume ", "resume="), ("--resume", "resume="), ("--force", "force=True"),
+             ("--out", "out="), ("--particles", "particles="), ("--cycles", "cycles="),
+             ("--seed", "seed="), ("--threads", "threads="))
+
+
+def _python_words(e):
+    """The error `e` with its CLI flags named as this module's keywords."""
+    msg = str(e)
+    for flag, kw in _PY_WORDS:
+        msg = msg.replace(flag, kw)
+    return _granvdf.GranvdfError(msg)
+
+
 def run(scene=None, out=None, cycles=None, particles=None, seed=None, threads=None, resume=None,
         force=False):
     """Runs `scene` (a preset name such as "paper/steady-1000-6.5", a TOML file path, or a dict
@@ -29,6 +43,13 @@ def run(scene=None, out=None, cycles=None, particles=None, seed=None, threads=No
     while the bed steps; Ctrl-C writes a checkpoint of the current step and raises
     KeyboardInterrupt (continue with run(resume=out)). force=True replaces an earlier run in `out`
     (once the scene is checked). Returns the summary dict (summary.json)."""
+    try:
+        return _run(scene, out, cycles, particles, seed, threads, resume, force)
+    except _granvdf.GranvdfError as e:
+        raise _python_words(e) from None
+
+
+def _run(scene, out, cycles, particles, seed, threads, resume, force):
     if resume is not None:
         text = _granvdf.dem_run(None, None, None, os.fspath(resume), cycles, particles, seed,
                                 threads, False)
@@ -91,7 +112,12 @@ def load(run_dir, frames=False):
         with open(p) as f:
             out["structure"] = json.load(f)
     if frames:
-        import pandas as pd
+        try:
+            import pandas as pd
+        except ImportError:
+            raise _granvdf.GranvdfError(
+                'load(frames=True) needs pandas: pip install "./python[pandas]" (or pip install '
+                'pandas); frames=False gives the same tables as dicts of numpy arrays') from None
         for name in TABLES:
             if name in out:
                 out[name] = pd.DataFrame(out[name])

@@ -30,8 +30,19 @@ def test_a_preset_run_and_its_folder_load_back_the_same_numbers(tmp_run):
     assert v["count"].sum() > 0 and np.all(v["c_hi"] > v["c_lo"])
     assert "series" in r and r["series"]["time"].size > 0
     # the run's folder refuses a second run, naming the way out
-    with pytest.raises(granvdf.GranvdfError, match="already holds a run"):
+    with pytest.raises(granvdf.GranvdfError, match="already holds a run") as e:
         dem.run("paper/steady-1000-6.5", out=tmp_run, **SMALL)
+    # in Python's words: the keywords that do it, not the CLI's flags
+    assert "resume=" in str(e.value) and "force=True" in str(e.value), e.value
+    assert "--" not in str(e.value), e.value
+    # frames=True: DataFrames with pandas, a message naming the extra without it
+    try:
+        import pandas  # noqa: F401
+    except ImportError:
+        with pytest.raises(granvdf.GranvdfError, match=r"python\[pandas\]"):
+            dem.load(tmp_run, frames=True)
+    else:
+        assert dem.load(tmp_run, frames=True)["vdf_h"]["count"].sum() > 0
 
 
 def test_a_scene_as_a_dict_runs_like_its_toml_file(tmp_path):

@@ -1,7 +1,6 @@
 //! Velocity-space Fokker-Planck equation dP/dt = div(gamma u/|u| P + D grad P) (+ an external or
-//! user drift) of the Coulomb-friction Langevin model, by Scharfetter-Gummel finite volumes
-//! (issue 5): steady state by a direct or preconditioned solve, relaxation by
-//! implicit time stepping.
+//! user drift) of the Coulomb-friction Langevin model, by Scharfetter-Gummel finite volumes:
+//! steady state by a direct or preconditioned solve, relaxation by implicit time stepping.
 //!
 //! - [`bernoulli`](mod@bernoulli): B(x) = x / (e^x - 1) without overflow or cancellation.
 //! - [`grid`]: the 1D line, the radial line (d = 1, 2, 3), the 2D square.

@@ -1,4 +1,4 @@
-//! The horizontal kicks of the DEM spheres (issue 13): velocity jumps |dv_h|
+//! The horizontal kicks of the DEM spheres: velocity jumps |dv_h|
 //! between frames a lag apart above a threshold, their rate per sphere lambda (with a jackknife
 //! error over blocks) and their size law, at several thresholds, since a kick is only defined
 //! up to one (friction alone changes v_h by gamma tau per lag; several hits may fall in one lag).

@@ -1,4 +1,4 @@
-//! The model a bed itself obeys, read from its velocities (issue 29): [`km`] estimates the
+//! The model a bed itself obeys, read from its velocities: [`km`] estimates the
 //! Kramers-Moyal coefficients by speed (drift along the velocity, noise along and across it,
 //! the fourth moment) at several lags and extrapolates them to zero lag; [`model`] turns the
 //! zero-lag coefficients into a speed model and sets its stationary law against the bed's, beside

@@ -559,7 +559,7 @@ fn table1(r: &mut String, m: &Mode, runs: &Path, rows: &[Point]) -> Result {
 fn definitions(r: &mut String, runs: &Path, rows: &[Point]) -> Result {
     writeln!(
         r,
-        "\n### Table 1 under each reading of the letter's flatness (SPEC section 7a)\n"
+        "\n### Table 1 under each reading of the letter's flatness (docs/model.md, \"Which flatness\")\n"
     )?;
     writeln!(r, "Pooled: <v_x^4>/<v_x^2>^2 over all samples (the table above). Snapshot-scaled: each sample's own K, averaged. Radial: K_r = <c^3><c^-1>/<c>^2 of the speed histogram with bins of 0.1 in c (at 0.05 and 0.2 in brackets; <c^-1> grows as spheres rest). Stroboscopic: the pooled K in each of 20 drive-phase bins, their mean [min, max]. Speed: <|v|^4>/<|v|^2>^2. Errors: jackknife over cycles of one run (one seed).\n")?;
     writeln!(
