@@ -102,6 +102,9 @@ pub fn fit_table(job: &FitJob) -> Result<FitOutcome> {
         letter: job.letter,
         langevin_gamma: Some(rep.gamma.gamma),
         mass: job.mass,
+        // a user's table: its groups by their own names, not as "DEM" runs
+        data_prefix: Some(String::new()),
+        ..Default::default()
     };
     // unweighted: no error bars (the D_err of 1 is a weight, not an error)
     let shown: Vec<crate::fit::Point> = pts

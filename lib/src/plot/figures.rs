@@ -155,6 +155,21 @@ pub struct DiffusionCurves {
     pub langevin_gamma: Option<f64>,
     /// Mass m of the Langevin relation (1 in granvdf's units).
     pub mass: f64,
+    /// Legend label of the sqrt(T) fit (default "fit").
+    pub fit_label: String,
+    /// What leads each group's legend label: None for "DEM" (the reproduction's runs), Some("")
+    /// for the group names alone (a user's own table, `granvdf fit`).
+    pub data_prefix: Option<String>,
+}
+
+impl DiffusionCurves {
+    fn fit_name(&self) -> &str {
+        if self.fit_label.is_empty() {
+            "fit"
+        } else {
+            &self.fit_label
+        }
+    }
 }
 
 /// "+ 0.0012" or "- 0.0012".
@@ -162,7 +177,8 @@ fn signed(v: f64) -> String {
     format!("{} {:.4}", if v < 0.0 { '-' } else { '+' }, v.abs())
 }
 
-fn diffusion_layers(points: &[Point], log: bool) -> Vec<Layer> {
+fn diffusion_layers(points: &[Point], log: bool, prefix: Option<&str>) -> Vec<Layer> {
+    let prefix = prefix.unwrap_or("DEM");
     let mut groups: Vec<&str> = Vec::new();
     for p in points {
         if !groups.contains(&p.group.as_str()) {
@@ -173,10 +189,11 @@ fn diffusion_layers(points: &[Point], log: bool) -> Vec<Layer> {
         .iter()
         .enumerate()
         .map(|(i, g)| {
-            let name = if g.is_empty() {
-                "DEM".into()
-            } else {
-                format!("DEM {g}")
+            let name = match (prefix.is_empty(), g.is_empty()) {
+                (true, true) => "data".to_string(),
+                (true, false) => g.to_string(),
+                (false, true) => prefix.to_string(),
+                (false, false) => format!("{prefix} {g}"),
             };
             Layer::markers(
                 &name,
@@ -222,10 +239,10 @@ pub fn fig_diffusion(
     .ok_or_else(empty)?;
     let y_range = (d0.min(0.0), d1 + 0.15 * (d1 - d0.min(0.0)));
     let lin = |f: &dyn Fn(f64) -> f64| sample(f, 0.0, x_range.1, 400, false);
-    let mut a = diffusion_layers(&ok, false);
+    let mut a = diffusion_layers(&ok, false, curves.data_prefix.as_deref());
     if let Some(q) = curves.sqrt_fit {
         a.push(Layer::curve(
-            &format!("fit: {:.4} √T {}", q[0], signed(q[1])),
+            &format!("{}: {:.4} √T {}", curves.fit_name(), q[0], signed(q[1])),
             Style::Line,
             RGBColor(0, 0, 0),
             lin(&|t| sqrt_model(&q, t)),
@@ -235,7 +252,7 @@ pub fn fig_diffusion(
         a.push(Layer::curve(
             &format!("fit: {:.4} T^{:.3} {}", q[0], q[1], signed(q[2])),
             Style::Line,
-            colour(4),
+            RGBColor(90, 60, 150),
             lin(&|t| power_model(&q, t)),
         ));
     }
@@ -247,7 +264,7 @@ pub fn fig_diffusion(
         a.push(Layer::curve(
             "letter: 0.0735 T^0.452 - 0.0078",
             Style::Dashed,
-            colour(3),
+            RGBColor(70, 70, 70),
             lin(&|t| power_model(&pw, t)),
         ));
         a.push(Layer::curve(
@@ -281,7 +298,7 @@ fn diffusion_log_panel(
     let (t0, t1) = auto_range(ok.iter().map(|p| p.t), true)
         .ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
     let logc = |f: &dyn Fn(f64) -> f64| sample(f, t0, t1, 200, true);
-    let mut b = diffusion_layers(ok, true);
+    let mut b = diffusion_layers(ok, true, curves.data_prefix.as_deref());
     let mut ys: Vec<f64> = ok.iter().map(|p| p.d).collect();
     let m = if curves.mass > 0.0 { curves.mass } else { 1.0 };
     let mut gammas: Vec<(String, f64, Style)> = Vec::new();
@@ -297,7 +314,7 @@ fn diffusion_log_panel(
     }
     if let Some(q) = curves.sqrt_fit {
         b.push(Layer::curve(
-            "fit: a √T + b",
+            &format!("{}: a √T + b", curves.fit_name()),
             Style::Line,
             RGBColor(0, 0, 0),
             logc(&|t| sqrt_model(&q, t)),

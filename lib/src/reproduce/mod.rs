@@ -720,6 +720,12 @@ fn vdf_figures(runs: &Path, figs: &Path) -> Result {
     Ok(())
 }
 
+/// The D and T of the twelve Fig. 4 runs of `reproduce --full` (`lowfriction/` reading, 3 of
+/// them steady), as committed in docs/fig4_lowfriction_points.csv: the quick mode draws and fits
+/// them beside its own points, labelled as the full study's, since its own four or eight short
+/// runs cannot determine a fit.
+const FULL_STUDY_FIG4: &str = include_str!("../../../docs/fig4_lowfriction_points.csv");
+
 /// Fig. 4 (D against T) and the D(T) fits, with fit.json in the output folder.
 fn fig4_and_fits(
     r: &mut String,
@@ -828,10 +834,31 @@ fn fig4_and_fits(
         }
         Err(e) => writeln!(r, "No fit: {e}")?,
     }
-    if !pts.is_empty() {
+    let mut drawn = pts.clone();
+    if m.name == QUICK.name {
+        let mut full = fit::table::parse_table(FULL_STUDY_FIG4)
+            .map_err(|e| format!("docs/fig4_lowfriction_points.csv: {e}"))?;
+        full.iter_mut()
+            .for_each(|p| p.group = format!("full study, {} (committed)", p.group));
+        let rep = fit::report::fit_all(&full, &FitOptions::default(), 1.0)?;
+        let (a, ae) = rep.sqrt_fit.param("a").unwrap_or((f64::NAN, f64::NAN));
+        let (b, be) = rep.sqrt_fit.param("b").unwrap_or((f64::NAN, f64::NAN));
+        writeln!(
+            r,
+            "\nBeside these, fig4_diffusion.png draws the {} runs of the committed full study (`granvdf reproduce --full`, the same reading at the letter's N and 75 cycles; docs/fig4_lowfriction_points.csv, of which 3 passed the steadiness test) and their fit, labelled as the full study's: D = a sqrt(T) + b with a = {a:.4} ± {ae:.4}, b = {b:.4} ± {be:.4} (chi2/dof {}: the law does not describe the points within their errors; the letter: a = 0.0744, b = -0.0054).",
+            full.len(),
+            rep.sqrt_fit.reduced_chi2.map_or("-".into(), |x| format!("{x:.1}"))
+        )?;
+        if curves.sqrt_fit.is_none() && ae < a.abs() {
+            curves.sqrt_fit = Some([a, b]);
+            curves.fit_label = "full-study fit".into();
+        }
+        drawn.extend(full);
+    }
+    if !drawn.is_empty() {
         figures::fig_diffusion(
             &figs.join("fig4_diffusion.png"),
-            &pts,
+            &drawn,
             &curves,
             figures::DIFFUSION_SIZE,
         )?;

@@ -143,6 +143,7 @@ fn the_diffusion_figure_is_a_png_of_the_stated_size() {
         letter: true,
         langevin_gamma: Some(g),
         mass: 1.0,
+        ..Default::default()
     };
     let p = out("fig4.png");
     fig_diffusion(&p, &pts, &curves, DIFFUSION_SIZE).unwrap();
