@@ -151,6 +151,9 @@ fn steady(a: SteadyArgs) -> Result {
     if !a.quiet {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     }
+    for w in summary.grid_advice.iter().flat_map(|g| &g.warnings) {
+        eprintln!("granvdf: warning: {w}");
+    }
     Ok(())
 }
 

@@ -381,3 +381,33 @@ fn a_run_states_its_step_and_names_the_extremes() {
     assert!(e.contains("no stationary state"), "{e}");
     assert!(s["var_component_exact"].is_null(), "{s}");
 }
+
+/// The Fokker-Planck solver names a domain too short for D/gamma with the mass it cuts off, and a
+/// square too coarse with its expected error; the default grid says nothing.
+#[test]
+fn fp_steady_names_a_grid_too_short_or_too_coarse_for_the_width() {
+    let go = |name: &str, extra: &[&str]| {
+        let out = absent(name);
+        let mut a = vec!["fp", "steady", "--quiet", "--out", out.to_str().unwrap()];
+        a.extend_from_slice(extra);
+        let r = granvdf(&a);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        (
+            String::from_utf8_lossy(&r.stderr).into_owned(),
+            summary(&out),
+        )
+    };
+    let (e, s) = go("fp-default", &[]);
+    assert!(!e.contains("warning"), "{e}");
+    assert_eq!(s["grid_advice"]["expected_l1_error"], 0.0, "{s}");
+    let (e, s) = go("fp-short", &["--extent", "5"]);
+    assert!(
+        e.contains("reaches 5.000 D/gamma") && e.contains("beyond it"),
+        "{e}"
+    );
+    // the 2D tail beyond 5 D/gamma: e^-5 (1 + 5)
+    let tail = s["grid_advice"]["mass_beyond_extent"].as_f64().unwrap();
+    assert!((tail - 6.0 * (-5f64).exp()).abs() < 1e-12, "{tail}");
+    let (e, _) = go("fp-coarse", &["--grid", "cartesian", "--cells", "40"]);
+    assert!(e.contains("cells are 1.500 D/gamma wide"), "{e}");
+}

@@ -177,6 +177,91 @@ pub struct FpSummary {
     pub iterations: usize,
     pub relative_residual: f64,
     pub max_cell_peclet: f64,
+    /// Where the grid stands against the law's width D/gamma: its extent and spacing in that
+    /// unit, the mass of P_st beyond the extent, the expected L1 error of the spacing (the
+    /// square's measured 0.036 (h gamma/D)^3; 0 on the line and radial grids, exact per cell for
+    /// Coulomb friction), and why the grid may not give what its exact column promises.
+    #[serde(default)]
+    pub grid_advice: Option<GridAdvice>,
+}
+
+/// A grid against the law's width D/gamma (see [`grid_advice`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GridAdvice {
+    pub extent_over_width: Option<f64>,
+    pub spacing_over_width: Option<f64>,
+    pub mass_beyond_extent: Option<f64>,
+    pub expected_l1_error: Option<f64>,
+    pub warnings: Vec<String>,
+}
+
+/// The square's L1 error against P_st per (h gamma / D)^3, measured (`granvdf fp steady --grid
+/// cartesian --cells 100, 200, 400` at gamma = D = 1, range 30: 0.0078, 9.8e-4, 1.2e-4), valid to
+/// h = 1.2 D/gamma.
+pub const CARTESIAN_L1_PER_H3: f64 = 0.036;
+
+/// The mass of the d-dimensional P_st ~ exp(-|u| gamma/D) beyond the speed x D/gamma:
+/// e^-x sum_{k<d} x^k / k!.
+fn tail_mass(dim: usize, x: f64) -> f64 {
+    let (mut term, mut sum) = (1.0, 0.0);
+    for k in 0..dim {
+        if k > 0 {
+            term *= x / k as f64;
+        }
+        sum += term;
+    }
+    (-x).exp() * sum
+}
+
+/// Where `grid` stands for the Coulomb model of friction `gamma` and noise `noise` (`coulomb`:
+/// the plain Coulomb drift, for which the line and radial grids are exact per cell).
+///
+/// ```
+/// use granvdf::fokker_planck::grid_advice;
+/// use granvdf_langevin::fp::Grid;
+/// let short = grid_advice(Grid::Line { cells: 400, extent: 5.0 }, 1.0, 1.0, true);
+/// assert!(short.warnings[0].contains("beyond"));
+/// assert!(grid_advice(Grid::Line { cells: 400, extent: 40.0 }, 1.0, 1.0, true).warnings.is_empty());
+/// ```
+pub fn grid_advice(grid: Grid, gamma: f64, noise: f64, coulomb: bool) -> GridAdvice {
+    let mut a = GridAdvice::default();
+    if !(gamma > 0.0 && noise > 0.0) {
+        a.warnings.push(format!(
+            "gamma = {gamma}, D = {noise}: {}, so the steady state is the zero-flux boundary's, not a law of the model",
+            if gamma > 0.0 { "no noise" } else { "no friction: no stationary state" }
+        ));
+        return a;
+    }
+    let w = noise / gamma;
+    let (x, h) = (grid.extent() / w, grid.spacing() / w);
+    a.extent_over_width = Some(x);
+    a.spacing_over_width = Some(h);
+    let tail = tail_mass(grid.dim(), x);
+    a.mass_beyond_extent = Some(tail);
+    if tail > 1e-6 {
+        a.warnings.push(format!(
+            "the grid reaches {x:.3} D/gamma: P_st holds a mass {tail:.2e} beyond it, which the zero-flux boundary folds back (the moments err by that much or more, the high ones most); widen --extent to at least 25 D/gamma"
+        ));
+    }
+    a.expected_l1_error = match grid {
+        Grid::Cartesian { .. } => Some(CARTESIAN_L1_PER_H3 * h.powi(3)),
+        _ if coulomb => Some(0.0),
+        _ => None,
+    };
+    if let Grid::Cartesian { .. } = grid {
+        let e = CARTESIAN_L1_PER_H3 * h.powi(3);
+        if h > 1.2 {
+            a.warnings.push(format!(
+                "the square's cells are {h:.3} D/gamma wide, beyond the measured error law (to 1.2): expect an L1 error above {:.2}; use more --cells",
+                CARTESIAN_L1_PER_H3 * 1.2f64.powi(3)
+            ));
+        } else if e > 1e-2 {
+            a.warnings.push(format!(
+                "the square's cells are {h:.3} D/gamma wide: expected L1 error {CARTESIAN_L1_PER_H3} (h gamma/D)^3 = {e:.2e}; use more --cells"
+            ));
+        }
+    }
+    a
 }
 
 /// Solves the steady state of `model` on `grid`, compares it with P_st where the model has one,
@@ -261,6 +346,12 @@ pub fn steady(grid: Grid, model: &FpModel, flat_start: bool) -> Result<(FpSummar
         iterations: st.iterations,
         relative_residual: st.relative_residual,
         max_cell_peclet: st.max_peclet,
+        grid_advice: Some(grid_advice(
+            grid,
+            gamma,
+            noise,
+            matches!(model.friction, Friction::Coulomb { .. }) && model.speed_noise.is_none(),
+        )),
     };
     Ok((summary, st.density))
 }
