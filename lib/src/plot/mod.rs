@@ -43,11 +43,34 @@ pub const COLOURS: [RGBColor; 6] = [
 
 /// A compact tick label: 3 significant digits, scientific outside [1e-3, 1e4).
 pub fn short(v: f64) -> String {
+    short_in(v, None)
+}
+
+/// A tick label of an axis: [`short`], except that on a logarithmic axis reaching beyond
+/// [1e-3, 1e4) every power of ten is written 1eK, so that one axis never mixes 0.001 and 1e-4.
+///
+/// ```
+/// use granvdf::plot::tick;
+/// assert_eq!((tick(0.001, (1e-5, 2.0), true), tick(1e-4, (1e-5, 2.0), true)), ("1e-3".into(), "1e-4".into()));
+/// assert_eq!((tick(0.01, (0.005, 2.0), true), tick(2.0, (1e-5, 2.0), true)), ("0.01".into(), "2".into()));
+/// ```
+pub fn tick(v: f64, range: (f64, f64), log: bool) -> String {
+    let wide = log && (range.0.min(range.1) < 1e-3 || range.0.max(range.1) >= 1e4);
+    short_in(v, wide.then_some(()))
+}
+
+fn short_in(v: f64, decades: Option<()>) -> String {
+    if decades.is_some() && v > 0.0 {
+        let k = v.log10().round();
+        if (v / 10f64.powf(k) - 1.0).abs() < 1e-9 {
+            return format!("1e{}", k as i64);
+        }
+    }
     let a = v.abs();
     if v == 0.0 {
         "0".into()
     } else if !(1e-3..1e4).contains(&a) {
-        format!("{v:.1e}")
+        format!("{v:.1e}").replace(".0e", "e")
     } else {
         let s = format!("{v:.3}");
         let s = s.trim_end_matches('0').trim_end_matches('.');

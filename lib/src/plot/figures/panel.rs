@@ -3,7 +3,7 @@
 //! a PNG through a temporary file.
 
 use super::FigureError;
-use crate::plot::{ensure_font, short, COLOURS};
+use crate::plot::{ensure_font, tick, COLOURS};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -261,8 +261,8 @@ macro_rules! draw_panel {
         ch.configure_mesh()
             .x_labels(8)
             .y_labels(8)
-            .x_label_formatter(&|v| short(snap(*v, p.x_range, p.log_x)))
-            .y_label_formatter(&|v| short(snap(*v, p.y_range, p.log_y)))
+            .x_label_formatter(&|v| tick(snap(*v, p.x_range, p.log_x), p.x_range, p.log_x))
+            .y_label_formatter(&|v| tick(snap(*v, p.y_range, p.log_y), p.y_range, p.log_y))
             .x_desc(p.x_label.as_str())
             .y_desc(p.y_label.as_str())
             .label_style(("sans-serif", 15))
