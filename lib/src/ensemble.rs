@@ -391,6 +391,17 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
     } else {
         Default::default()
     };
+    // time blocks give honest errors only when they are long against the velocity's correlation
+    // time; the integrated correlation time of u_x is the Green-Kubo D_x over <u_x^2>
+    let tau = gk.value / var.value;
+    let block = cfg.steps as f64 * cfg.dt / cfg.time_blocks.max(1) as f64;
+    if cfg.time_blocks > 1 && tau.is_finite() && tau > 0.0 && block < 20.0 * tau {
+        step.warnings.push(format!(
+            "the error bars come from {} time blocks of {block:.3} time units, under 20 velocity correlation times (tau = {tau:.3}, Green-Kubo D_x / <u_x^2>): they are too small, by a factor of order sqrt(1 + 2 tau / block) = {:.1} for <u_x> and more for the higher moments; lengthen the run or use fewer --time-blocks",
+            cfg.time_blocks,
+            (1.0 + 2.0 * tau / block).sqrt()
+        ));
+    }
     let zero = out.zero_fraction().value;
     if zero > 0.5 {
         step.warnings.push(format!(
