@@ -184,14 +184,15 @@ fn print_verdict(v: &granvdf::infer::model::Verdict) {
     let ck = &v.markov;
     let ratio = ck.chi2 / ck.dof as f64;
     println!(
-        "Chapman-Kolmogorov, {} and {} dump intervals: chi2/dof {:.2} ({:.1} for {}, p = {:.2e}): Markov? {}",
+        "Chapman-Kolmogorov, {} and {} dump intervals: chi2/dof {:.2} ({:.1} for {}, p = {:.2e}): Markov? {} (the verdict is chi2/dof < {}: an exact Ornstein-Uhlenbeck velocity gives up to 2.8 at short lags, where its p-value is small too, since binned speeds are not exactly Markov)",
         ck.lag_steps,
         2 * ck.lag_steps,
         ratio,
         ck.chi2,
         ck.dof,
         ck.p_value,
-        if ratio < granvdf::infer::markov::MARKOV_RATIO { "yes" } else { "no" }
+        if ratio < granvdf::infer::markov::MARKOV_RATIO { "yes" } else { "no" },
+        granvdf::infer::markov::MARKOV_RATIO
     );
 }
 
