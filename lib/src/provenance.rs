@@ -28,12 +28,10 @@ pub fn set_command(args: Vec<String>) {
     let _ = COMMAND.set(args);
 }
 
-/// FNV-1a, 64 bits, as 16 hex digits: stable across runs and platforms.
+/// FNV-1a ([`granvdf_dem::checkpoint::fnv1a`], the checkpoints' hash) as 16 hex digits: stable
+/// across runs and platforms.
 fn fnv(text: &str) -> String {
-    let h = text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
-    });
-    format!("{h:016x}")
+    format!("{:016x}", granvdf_dem::checkpoint::fnv1a(text.as_bytes()))
 }
 
 /// The fingerprint and identity of a scene given as TOML text (a scene.toml, comments and
