@@ -146,18 +146,16 @@ fn set_key(root: &mut toml::Table, key: &str, v: toml::Value) -> Result {
 /// ```
 pub fn with_keys(scene: &Scene, sets: &[(String, toml::Value)]) -> Result<Scene> {
     let mut table = toml::Table::try_from(scene)?;
+    let mut out = scene.clone();
     for (k, v) in sets {
         set_key(&mut table, k, v.clone())?;
-        toml::Value::Table(table.clone())
-            .try_into::<Scene>()
-            .map_err(|e| {
-                format!(
-                    "`{k} = {v}`: {}",
-                    e.to_string().trim_end().replace('\n', " ")
-                )
-            })?;
+        out = toml::Value::Table(table.clone()).try_into().map_err(|e| {
+            format!(
+                "`{k} = {v}`: {}",
+                e.to_string().trim_end().replace('\n', " ")
+            )
+        })?;
     }
-    let mut out: Scene = toml::Value::Table(table).try_into()?;
     let sets_key = |k: &str| sets.iter().any(|(key, _)| key == k);
     if sets_key("run.cycles")
         && !sets_key("run.measure_from_cycles")
@@ -600,7 +598,8 @@ pub fn run_scene(
         "# granvdf scene `{}`, as run (resolved with overrides)\n",
         built.name
     );
-    text.push_str(&scene.to_toml());
+    let scene_toml = scene.to_toml();
+    text.push_str(&scene_toml);
     write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
     if let Some(h) = hook.as_mut() {
         let h: &mut (dyn FnMut(&str) + Send) = h.as_mut();
@@ -659,9 +658,7 @@ pub fn run_scene(
         },
         measure,
         structure: None,
-        provenance: Some(crate::provenance::Provenance::current(Some(
-            &scene.to_toml(),
-        ))),
+        provenance: Some(crate::provenance::Provenance::current(Some(&scene_toml))),
     };
     if let Some((rep, series)) = obs.structure.as_ref().and_then(|s| s.result()) {
         if let Some(rep) = rep {

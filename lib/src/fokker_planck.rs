@@ -248,8 +248,7 @@ pub fn grid_advice(grid: Grid, gamma: f64, noise: f64, coulomb: bool) -> GridAdv
         _ if coulomb => Some(0.0),
         _ => None,
     };
-    if let Grid::Cartesian { .. } = grid {
-        let e = CARTESIAN_L1_PER_H3 * h.powi(3);
+    if let (Grid::Cartesian { .. }, Some(e)) = (grid, a.expected_l1_error) {
         if h > 1.2 {
             a.warnings.push(format!(
                 "the square's cells are {h:.3} D/gamma wide, beyond the measured error law (to 1.2): expect an L1 error above {:.2}; use more --cells",

@@ -43,7 +43,7 @@ pub const COLOURS: [RGBColor; 6] = [
 
 /// A compact tick label: 3 significant digits, scientific outside [1e-3, 1e4).
 pub fn short(v: f64) -> String {
-    short_in(v, None)
+    short_in(v, false)
 }
 
 /// A tick label of an axis: [`short`], except that on a logarithmic axis reaching beyond
@@ -56,11 +56,12 @@ pub fn short(v: f64) -> String {
 /// ```
 pub fn tick(v: f64, range: (f64, f64), log: bool) -> String {
     let wide = log && (range.0.min(range.1) < 1e-3 || range.0.max(range.1) >= 1e4);
-    short_in(v, wide.then_some(()))
+    short_in(v, wide)
 }
 
-fn short_in(v: f64, decades: Option<()>) -> String {
-    if decades.is_some() && v > 0.0 {
+/// [`short`], with every power of ten written 1eK when `decades`.
+fn short_in(v: f64, decades: bool) -> String {
+    if decades && v > 0.0 {
         let k = v.log10().round();
         if (v / 10f64.powf(k) - 1.0).abs() < 1e-9 {
             return format!("1e{}", k as i64);

@@ -95,8 +95,8 @@ impl PlotReport {
             }
             s.push('\n');
         }
-        for (k, name) in ["steady", "life"].iter().enumerate() {
-            if self.verdicts.len() == self.labels.len() {
+        if self.verdicts.len() == self.labels.len() {
+            for (k, name) in ["steady", "life"].iter().enumerate() {
                 let _ = write!(s, "| {name} |");
                 for v in &self.verdicts {
                     let _ = write!(s, " {} |", v[k]);
