@@ -78,6 +78,24 @@ pub enum SceneCmd {
     },
     /// List every key of a scene file with its default, unit and meaning.
     Keys,
+    /// Measure a scene's lid: the board area where a mobile sphere's top touches the flat board
+    /// without touching a scatterer, the pocket sizes and the connected free regions; writes
+    /// lid.json, pockets.csv and the map lid.png into --out.
+    Lid(LidArgs),
+}
+
+#[derive(Args)]
+pub struct LidArgs {
+    /// Preset name or scene file.
+    scene: String,
+    /// Spacing of the grid of points (d); default 0.05, coarser above a 100 d board.
+    #[arg(long)]
+    resolution: Option<f64>,
+    /// Folder for lid.json, pockets.csv and lid.png.
+    #[arg(long, default_value = "out/lid")]
+    out: PathBuf,
+    #[command(flatten)]
+    set: SetArgs,
 }
 
 /// `granvdf bench dem`: builds the letter's bed and times it from rest.
@@ -121,7 +139,7 @@ pub fn bench(a: BenchDemArgs) -> Result {
         None => {
             let mut s = presets::bed("bench", a.particles, 100.0 * a.area_fraction);
             s.scatterers = (a.scatterers > 0.0).then(|| ScatterSpec {
-                fraction: a.scatterers,
+                fraction: Some(a.scatterers),
                 ..s.scatterers.clone().unwrap()
             });
             dem::with_sets(&s, &a.set.set)?
@@ -359,6 +377,40 @@ pub fn scene(c: SceneCmd) -> Result {
                 ));
             }
             print_listing(&out);
+            Ok(())
+        }
+        SceneCmd::Lid(a) => {
+            let built = load_scene_with(&a.scene, &a.set.set)?.build()?;
+            let Some(map) = dem::measure_lid(&built, a.resolution)? else {
+                return Err(format!(
+                    "{}: the scene has no top board (or no mobile sphere), so no lid",
+                    a.scene
+                )
+                .into());
+            };
+            dem::write_lid(&map, &built, &a.out)?;
+            let r = &map.report;
+            println!(
+                "granvdf: the lid of {} ({} scatterers covering {:.3} of the board, {} fixed spheres in all), for a sphere of radius {:.3} against the board {:.3} above the plate, on a grid of {:.4} d:",
+                built.name,
+                built.scatterer_count,
+                built.scatterer_fraction,
+                built.fixed.len(),
+                r.sphere_radius,
+                built.config.container.height.unwrap_or(f64::NAN),
+                r.resolution
+            );
+            println!(
+                "  free: {:.4} of the board ({:.1} d^2); pockets (the largest free disc around a free point) {:.3} / {:.3} / {:.3} d at 10 / 50 / 90 %, up to {:.3}",
+                r.free_fraction, r.free_area, r.pocket_quantiles[0], r.pocket_quantiles[1], r.pocket_quantiles[2], r.pocket_max
+            );
+            println!(
+                "  {} connected free regions, the largest {:.1} d^2 ({:.0} % of the free area)",
+                r.regions,
+                r.largest_region_area,
+                100.0 * r.largest_region_share
+            );
+            println!("  wrote {}", a.out.join("lid.png").display());
             Ok(())
         }
         SceneCmd::Show { preset } => {

@@ -1,5 +1,5 @@
-//! The vibrated quasi-2D bed of the letter: box side from N and the area fraction, random
-//! scatterers glued under the top board, four corner spheres, and initial placements.
+//! The vibrated quasi-2D bed of the letter: box side from N and the area fraction, four corner
+//! spheres, and initial placements (the scatterers under the top board are in [`crate::lid`]).
 
 use crate::error::DemError;
 use crate::math::{Real, V3};
@@ -34,7 +34,7 @@ pub fn box_side(d: &[Real], psi: Real) -> Real {
 }
 
 /// Uniform hash grid of discs in the plane, for overlap tests during random placement.
-struct DiscGrid {
+pub(crate) struct DiscGrid {
     cell: Real,
     nx: usize,
     ny: usize,
@@ -42,7 +42,7 @@ struct DiscGrid {
 }
 
 impl DiscGrid {
-    fn new(lx: Real, ly: Real, cell: Real) -> Self {
+    pub(crate) fn new(lx: Real, ly: Real, cell: Real) -> Self {
         let nx = ((lx / cell).ceil() as usize).max(1);
         let ny = ((ly / cell).ceil() as usize).max(1);
         DiscGrid {
@@ -59,7 +59,7 @@ impl DiscGrid {
         )
     }
     /// Whether a disc (x, y, r) keeps at least `gap` from every stored disc.
-    fn free(&self, x: Real, y: Real, r: Real, gap: Real) -> bool {
+    pub(crate) fn free(&self, x: Real, y: Real, r: Real, gap: Real) -> bool {
         let (ix, iy) = self.idx(x, y);
         let reach = ((2.0 * r + gap) / self.cell).ceil() as usize + 1;
         for cy in iy.saturating_sub(reach)..=(iy + reach).min(self.ny - 1) {
@@ -74,71 +74,10 @@ impl DiscGrid {
         }
         true
     }
-    fn insert(&mut self, x: Real, y: Real, r: Real) {
+    pub(crate) fn insert(&mut self, x: Real, y: Real, r: Real) {
         let (ix, iy) = self.idx(x, y);
         self.cells[iy * self.nx + ix].push((x, y, r));
     }
-}
-
-/// Most fixed spheres a generated bed may have (memory bound; the letter's largest bed has 25,000).
-pub const MAX_FIXED: usize = 10_000_000;
-
-/// Scatterers glued to the top board: diameters uniform in `d_range`, centres `center_offset`
-/// above the board plane at height `h`, placed at random without overlap of their projections
-/// until they cover `fraction` of the board. Returns the spheres (box frame) and the fraction reached.
-pub fn scatterers(
-    lx: Real,
-    ly: Real,
-    h: Real,
-    fraction: Real,
-    d_range: (Real, Real),
-    center_offset: Real,
-    seed: u64,
-) -> Result<(Vec<FixedSphere>, Real), DemError> {
-    if !(0.0..0.5).contains(&fraction) {
-        return Err(DemError::range(
-            "scatterers.fraction",
-            fraction,
-            "must be in [0, 0.5) (random placement jams near 0.547)",
-        ));
-    }
-    let (lo, hi) = d_range;
-    if !(lo > 0.0 && hi >= lo && hi < lx.min(ly)) {
-        return Err(DemError::Invalid(format!(
-            "scatterers.diameter = [{lo}, {hi}] must satisfy 0 < min <= max < box side"
-        )));
-    }
-    let target = fraction * lx * ly;
-    let expected = target / (0.25 * std::f64::consts::PI * lo * lo);
-    if expected > MAX_FIXED as Real {
-        return Err(DemError::Invalid(format!(
-            "scatterers: covering {fraction} of a {lx} x {ly} board takes about {expected:.3e} scatterers, more than the {MAX_FIXED} allowed; lower scatterers.fraction or the box"
-        )));
-    }
-    let mut r = rng(seed, 2);
-    let mut grid = DiscGrid::new(lx, ly, hi);
-    let (mut out, mut area, mut fails) = (Vec::new(), 0.0, 0u64);
-    while area < target {
-        let d = if hi > lo { r.random_range(lo..hi) } else { lo };
-        let rad = 0.5 * d;
-        let x = r.random_range(rad..lx - rad);
-        let y = r.random_range(rad..ly - rad);
-        if grid.free(x, y, rad, 0.0) {
-            grid.insert(x, y, rad);
-            out.push(FixedSphere {
-                x: V3::new(x, y, h + center_offset),
-                d,
-            });
-            area += std::f64::consts::PI * rad * rad;
-            fails = 0;
-        } else {
-            fails += 1;
-            if fails > 1_000_000 {
-                return Err(DemError::Invalid(format!("scatterers: could not reach the fraction {fraction} (stuck at {:.4}); lower scatterers.fraction", area / (lx * ly))));
-            }
-        }
-    }
-    Ok((out, area / (lx * ly)))
 }
 
 /// Four fixed spheres of diameter `d` on the bottom plate in the corners (box frame).
@@ -306,28 +245,6 @@ pub fn layers(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn scatterers_reach_their_target_fraction_without_overlap() {
-        let l = box_side(&vec![1.0; 1000], 0.065);
-        let (s, phi) = scatterers(l, l, 1.8, 0.21, (0.6, 0.8), 0.15, 1).unwrap();
-        assert!(
-            phi >= 0.21 && phi < 0.21 + 0.8 * 0.8 / (l * l),
-            "fraction {phi}"
-        );
-        assert!(
-            (6300..6900).contains(&s.len()),
-            "about 6600 scatterers for N = 1000: {}",
-            s.len()
-        );
-        for (a, p) in s.iter().enumerate() {
-            assert!(p.d >= 0.6 && p.d <= 0.8 && (p.x.z - 1.95).abs() < 1e-12);
-            for q in &s[a + 1..] {
-                let dist = (p.x.x - q.x.x).hypot(p.x.y - q.x.y);
-                assert!(dist >= 0.5 * (p.d + q.d) - 1e-12);
-            }
-        }
-    }
 
     #[test]
     fn box_side_gives_the_letters_volume_fraction() {

@@ -29,6 +29,7 @@ pub(crate) mod forces;
 pub mod grid;
 pub mod health;
 mod integrate;
+pub mod lid;
 pub mod math;
 mod order;
 pub mod presets;

@@ -252,9 +252,10 @@ pub fn bed(name: &str, n: usize, psi_percent: f64) -> Scene {
             ..Default::default()
         }),
         scatterers: Some(ScatterSpec {
-            fraction: phi_s,
+            fraction: Some(phi_s),
             diameter: Some([0.6, 0.8]),
             center_offset: Some(0.15),
+            ..Default::default()
         }),
         corners: Some(CornerSpec {
             enabled: Some(true),

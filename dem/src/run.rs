@@ -22,6 +22,11 @@ pub trait Observer: Send {
     fn save(&mut self, w: &mut Writer) -> Result<(), DemError>;
     /// Restores the state saved by [`Observer::save`] (truncating its files to what they held).
     fn restore(&mut self, r: &mut Reader) -> Result<(), DemError>;
+    /// Whether the observer asks the run to end here (an absorbed bed, say): the loop then ends
+    /// as if it had reached its last step, checkpoint and closing outputs included.
+    fn done(&self) -> bool {
+        false
+    }
     /// Called once at the end of the run.
     fn finish(&mut self, _sys: &System) -> Result<(), DemError> {
         Ok(())
@@ -165,7 +170,7 @@ impl<'a> Runner<'a> {
         Ok(())
     }
 
-    /// Steps until `sys.steps() == until`, calling observers, checking for blow-ups,
+    /// Steps until `sys.steps() == until` (or an observer is [`Observer::done`]), calling observers, checking for blow-ups,
     /// checkpointing (also at step 0, so a run folder always holds one) and reporting progress
     /// (the callback gets the step count and the horizontal temperature m <v_x^2>, m g d, about
     /// every `progress_every` steps).
@@ -185,6 +190,9 @@ impl<'a> Runner<'a> {
             }
         }
         while sys.steps() < until {
+            if self.observers.iter().any(|o| o.done()) {
+                break;
+            }
             // step in blocks up to the next step where something happens (an observer, a health
             // check, a checkpoint, progress, the end), so the engine's team of threads runs a
             // block, not a step, per parallel region; every event falls on the same step as if

@@ -6,6 +6,7 @@ use crate::contact::{ContactParams, DampingMass, TangentialLaw};
 use crate::container::{Container, Drive, DriveForm};
 use crate::defaults as D;
 use crate::error::DemError;
+use crate::lid::{self, Arrangement, DiameterLaw, LidPlan};
 use crate::math::{Real, V3};
 use crate::system::{Families, FixedSphere, Scheme, Sphere, SystemConfig};
 use serde::{Deserialize, Serialize};
@@ -54,6 +55,9 @@ pub struct RunSpec {
     /// Start of the statistics window in cycles (default 25); `measure_from_time` in time units.
     pub measure_from_cycles: Option<Real>,
     pub measure_from_time: Option<Real>,
+    /// End the run once the bed is absorbed: fewer than 10 % of the spheres moving for three
+    /// whole cycles in a row (default false).
+    pub stop_when_absorbed: Option<bool>,
 }
 
 /// Generated mobile spheres.
@@ -108,16 +112,114 @@ pub struct DriveSpec {
     pub stop_time: Option<Real>,
 }
 
-/// Scatterers glued to the top board.
+/// Scatterers glued to the top board: how many (the fraction), how placed (the arrangement), how
+/// large (diameter and its law) and how high (the plane of their centres).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScatterSpec {
-    /// Projected area fraction phi_s of the board they cover (0: none).
-    pub fraction: Real,
-    /// Diameters uniform in [min, max] (default [0.6, 0.8]).
+    /// Fraction of the board they cover (0: none); its range depends on the arrangement
+    /// ([`lid::fraction_range`]); not used with `arrangement = "given"`.
+    pub fraction: Option<Real>,
+    /// "sequential" (random sequential addition, default), "poisson" (overlapping), "square",
+    /// "hexagonal" (lattices, with `jitter`) or "given" (`positions` or `file`).
+    pub arrangement: Option<Arrangement>,
+    /// Diameters in [min, max] (default [0.6, 0.8]).
     pub diameter: Option<[Real; 2]>,
-    /// Centre height above the board plane (default +0.15: they reach 0.15-0.25 below it).
+    /// "uniform" in d (default), "uniform-area" (d^2 uniform) or "bidisperse" (min or max).
+    pub diameter_law: Option<DiameterLaw>,
+    /// Largest displacement of a lattice site (d), uniform in a disc (default 0).
+    pub jitter: Option<Real>,
+    /// Centre height above the board plane (default +0.15: they reach 0.15-0.25 below it); moves
+    /// with box.height.
     pub center_offset: Option<Real>,
+    /// Centre height above the plate (d), instead of center_offset: the scatterers stay put when
+    /// box.height moves the board.
+    pub plane: Option<Real>,
+    /// The scatterers of `arrangement = "given"`: [x, y, d] each, box frame (d).
+    pub positions: Option<Vec<[Real; 3]>>,
+    /// A CSV file of `x,y,d` lines for `arrangement = "given"`, read when the scene file is
+    /// loaded (relative to it) into `positions`.
+    pub file: Option<String>,
+}
+
+impl ScatterSpec {
+    /// The lid this table asks for under a board `height` above the plate (None: no scatterers,
+    /// a zero fraction); refuses keys that contradict each other, naming them.
+    pub fn plan(&self, height: Real) -> Result<Option<LidPlan>, DemError> {
+        let arrangement = self.arrangement.unwrap_or_default();
+        let given = arrangement == Arrangement::Given;
+        if self.file.is_some() && self.positions.is_none() {
+            return Err(DemError::Invalid(format!(
+                "scatterers.file = {:?} is read when a scene file is loaded (`granvdf dem run FILE`); a scene built in code gives scatterers.positions",
+                self.file.as_deref().unwrap_or_default()
+            )));
+        }
+        if (self.positions.is_some() || self.file.is_some()) && !given {
+            return Err(DemError::Invalid(format!(
+                "scatterers.positions (or file) needs arrangement = \"given\" (not \"{}\")",
+                arrangement.name()
+            )));
+        }
+        let fraction = match (given, self.fraction) {
+            (true, Some(f)) => {
+                return Err(DemError::range(
+                    "scatterers.fraction",
+                    f,
+                    "is set by the positions with arrangement = \"given\": remove it",
+                ))
+            }
+            (true, None) => 0.0,
+            (false, Some(f)) => f,
+            (false, None) => {
+                return Err(DemError::Invalid(format!(
+                    "scatterers.fraction is required, in {} for arrangement = \"{}\"",
+                    lid::fraction_range(arrangement),
+                    arrangement.name()
+                )))
+            }
+        };
+        if !given && fraction == 0.0 {
+            return Ok(None);
+        }
+        let positions = self.positions.clone().unwrap_or_default();
+        if given && positions.is_empty() {
+            return Err(DemError::Invalid("arrangement = \"given\" needs scatterers.positions = [[x, y, d], ...] or scatterers.file".into()));
+        }
+        let diameter = range_pair(
+            "scatterers.diameter",
+            self.diameter.unwrap_or(D::SCATTERER_DIAMETER),
+        )?;
+        let z = match (self.center_offset, self.plane) {
+            (Some(_), Some(_)) => return Err(DemError::Invalid("scatterers.center_offset (above the board) and scatterers.plane (above the plate) place the same centres: give one".into())),
+            (_, Some(p)) => {
+                let r_max = if given {
+                    positions.iter().map(|p| 0.5 * p[2]).fold(0.0, Real::max)
+                } else {
+                    0.5 * diameter.1
+                };
+                if !(p - r_max > 0.0 && p.is_finite()) {
+                    return Err(DemError::range("scatterers.plane", p, format!("must leave the largest scatterer (radius {r_max}) above the plate: > {r_max}")));
+                }
+                p
+            }
+            (offset, None) => {
+                let o = offset.unwrap_or(D::SCATTERER_CENTER_OFFSET);
+                if !o.is_finite() {
+                    return Err(DemError::range("scatterers.center_offset", o, "must be finite"));
+                }
+                height + o
+            }
+        };
+        Ok(Some(LidPlan {
+            arrangement,
+            fraction,
+            diameter,
+            law: self.diameter_law.unwrap_or_default(),
+            jitter: self.jitter.unwrap_or(0.0),
+            z,
+            positions,
+        }))
+    }
 }
 
 /// The four corner spheres on the plate.
@@ -262,6 +364,8 @@ pub struct Built {
     pub scatterer_count: usize,
     pub scatterer_fraction: Real,
     pub corner_count: usize,
+    /// End the run once the bed is absorbed (`run.stop_when_absorbed`).
+    pub stop_when_absorbed: bool,
 }
 
 fn v3(a: [Real; 3]) -> V3 {
@@ -447,6 +551,11 @@ impl Scene {
             scatterer_count: fx.scatterer_count,
             scatterer_fraction: fx.scatterer_fraction,
             corner_count: fx.corner_count,
+            stop_when_absorbed: self
+                .run
+                .as_ref()
+                .and_then(|r| r.stop_when_absorbed)
+                .unwrap_or(false),
         })
     }
 
@@ -560,20 +669,8 @@ impl Scene {
             if !top {
                 return Err(DemError::Invalid("scatterers are glued to the top board: set box.top = true or remove [scatterers]".into()));
             }
-            if s.fraction > 0.0 {
-                let dr = range_pair(
-                    "scatterers.diameter",
-                    s.diameter.unwrap_or(D::SCATTERER_DIAMETER),
-                )?;
-                let (sc, phi) = bed::scatterers(
-                    lx,
-                    ly,
-                    height,
-                    s.fraction,
-                    dr,
-                    s.center_offset.unwrap_or(D::SCATTERER_CENTER_OFFSET),
-                    seed,
-                )?;
+            if let Some(plan) = s.plan(height)? {
+                let (sc, phi) = lid::place(lx, ly, &plan, seed)?;
                 scatterer_count = sc.len();
                 scatterer_fraction = phi;
                 fixed.extend(sc);

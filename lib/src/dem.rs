@@ -54,7 +54,58 @@ pub fn load_scene(what: &str) -> Result<Scene> {
             presets::names().join(", ")
         )
     })?;
-    Ok(Scene::from_toml(&text).map_err(|e| format!("{what}: {e}"))?)
+    let mut scene = Scene::from_toml(&text).map_err(|e| format!("{what}: {e}"))?;
+    resolve_lid_file(&mut scene, &scene_dir(what)).map_err(|e| format!("{what}: {e}"))?;
+    Ok(scene)
+}
+
+/// The folder a scene's relative paths start from: the scene file's, or the working folder for
+/// a preset.
+fn scene_dir(what: &str) -> PathBuf {
+    match Path::new(what).parent() {
+        Some(p) if presets::preset(what).is_none() && !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// Reads `scatterers.file` (relative to `base`) into `scatterers.positions`, so that the scene a
+/// run folder keeps holds the lid itself: one `x,y,d` line per scatterer (d), `#` comments and a
+/// header line allowed.
+pub fn resolve_lid_file(scene: &mut Scene, base: &Path) -> Result<()> {
+    let Some(sc) = scene.scatterers.as_mut() else {
+        return Ok(());
+    };
+    let Some(file) = sc.file.take() else {
+        return Ok(());
+    };
+    let path = base.join(&file);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| format!("scatterers.file = {file:?}: {}: {e}", path.display()))?;
+    let mut positions = Vec::new();
+    for (k, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        let nums: Vec<f64> = fields.iter().filter_map(|f| f.parse().ok()).collect();
+        if nums.len() != fields.len() && positions.is_empty() && nums.is_empty() {
+            continue; // the header
+        }
+        if fields.len() != 3 || nums.len() != 3 {
+            return Err(format!(
+                "scatterers.file = {file:?}, line {}: `{line}` is not `x,y,d` (three numbers, d)",
+                k + 1
+            )
+            .into());
+        }
+        positions.push([nums[0], nums[1], nums[2]]);
+    }
+    if positions.is_empty() {
+        return Err(format!("scatterers.file = {file:?}: no `x,y,d` line").into());
+    }
+    sc.positions = Some(positions);
+    Ok(())
 }
 
 /// Levenshtein distance: the edits that turn `a` into `b` (for "did you mean").
@@ -75,7 +126,25 @@ fn edits(a: &str, b: &str) -> usize {
 
 /// [`load_scene`] with each `KEY=VALUE` of `--set` applied ([`parse_set`], [`with_keys`]).
 pub fn load_scene_with(what: &str, sets: &[String]) -> Result<Scene> {
-    with_sets(&load_scene(what)?, sets)
+    let mut scene = with_sets(&load_scene(what)?, sets)?;
+    // a file named by --set is read from the scene's folder too
+    resolve_lid_file(&mut scene, &scene_dir(what))?;
+    Ok(scene)
+}
+
+/// The lid of a built scene measured for its mobile spheres (their mean radius) pressed against
+/// the board, on a grid of `resolution` d (None: [`granvdf_dem::lid::default_resolution`]);
+/// None for a box without a top board or a scene without mobile spheres.
+pub fn measure_lid(b: &Built, resolution: Option<f64>) -> Result<Option<granvdf_dem::lid::LidMap>> {
+    let c = &b.config.container;
+    let (Some(h), false) = (c.height, b.spheres.is_empty()) else {
+        return Ok(None);
+    };
+    let r = 0.5 * b.spheres.iter().map(|s| s.d).sum::<f64>() / b.spheres.len() as f64;
+    let res = resolution.unwrap_or_else(|| granvdf_dem::lid::default_resolution(c.lx, c.ly));
+    Ok(Some(granvdf_dem::lid::measure(
+        c.lx, c.ly, h, r, &b.fixed, res,
+    )?))
 }
 
 /// The scene with each `KEY=VALUE` of `--set` applied ([`parse_set`], [`with_keys`]).
@@ -384,6 +453,10 @@ pub struct RunSummary {
     /// `output.structure_interval`; structure.json has the rest).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub structure: Option<StructureSummary>,
+    /// What the lid leaves free for a mobile sphere pressed against the board (scenes with
+    /// scatterers; `granvdf scene lid` draws it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lid: Option<granvdf_dem::lid::LidReport>,
     /// granvdf's version and commit, the command line and the scene's fingerprint.
     #[serde(default)]
     pub provenance: Option<crate::provenance::Provenance>,
@@ -501,7 +574,8 @@ impl Observers {
         Ok(Observers {
             energy: EnergyCsv::new(&e, steps(b.energy_interval))?,
             dump: LammpsDump::new(&d, dump_every)?,
-            measure: Measure::new(measure_config(b), steps(b.sample_interval), dir)?,
+            measure: Measure::new(measure_config(b), steps(b.sample_interval), dir)?
+                .stop_when_absorbed(b.stop_when_absorbed),
             structure: b
                 .structure_interval
                 .map(|t| StructureObserver::new(structure_config(b), &measure_config(b), steps(t)))
@@ -658,6 +732,11 @@ pub fn run_scene(
         },
         measure,
         structure: None,
+        lid: if built.scatterer_count > 0 {
+            measure_lid(&built, None)?.map(|m| m.report)
+        } else {
+            None
+        },
         provenance: Some(crate::provenance::Provenance::current(Some(&scene_toml))),
     };
     if let Some((rep, series)) = obs.structure.as_ref().and_then(|s| s.result()) {
@@ -672,6 +751,54 @@ pub fn run_scene(
     }
     write_json(&dir.join("summary.json"), &serde_json::to_value(&summary)?)?;
     Ok(summary)
+}
+
+/// Writes a measured lid into `dir`: lid.json (the report and the regions' areas), pockets.csv
+/// (the distribution of the pocket radius over the free points) and the map lid.png.
+pub fn write_lid(map: &granvdf_dem::lid::LidMap, b: &Built, dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let mut json = serde_json::to_value(&map.report)?;
+    json["region_areas"] = serde_json::to_value(&map.region_areas)?;
+    json["scene"] = b.name.clone().into();
+    json["scatterers"] = b.scatterer_count.into();
+    json["scatterer_fraction"] = b.scatterer_fraction.into();
+    write_json(&dir.join("lid.json"), &json)?;
+    let free: Vec<f32> = map.pocket.iter().copied().filter(|p| !p.is_nan()).collect();
+    let width = 0.02;
+    let top = free.iter().copied().fold(0.0f32, f32::max) as f64;
+    let bins = ((top / width).floor() as usize + 1).max(1);
+    let mut count = vec![0u64; bins];
+    for &p in &free {
+        count[((p as f64 / width) as usize).min(bins - 1)] += 1;
+    }
+    let mut csv = crate::output::csv_head(
+        "granvdf pockets.csv: the pocket radius (the largest disc around a free point of the board that
+stays free, the side walls included) over the free points of the lid's grid.",
+        &[
+            ("radius_lo", "lower edge of the bin, d"),
+            ("radius_hi", "upper edge of the bin, d"),
+            ("points", "free grid points in the bin"),
+            ("share_of_board", "their share of all grid points"),
+        ],
+    );
+    for (k, c) in count.iter().enumerate() {
+        csv.push_str(&format!(
+            "{:.3},{:.3},{c},{:.6e}\n",
+            k as f64 * width,
+            (k + 1) as f64 * width,
+            *c as f64 / map.pocket.len() as f64
+        ));
+    }
+    write_atomic(&dir.join("pockets.csv"), csv.as_bytes())?;
+    let r = &map.report;
+    let title = format!(
+        "{}: the lid, free {:.1} % of the board, {} connected free regions",
+        b.name,
+        100.0 * r.free_fraction,
+        r.regions
+    );
+    crate::plot::figures::fig_lid_map(&dir.join("lid.png"), &title, map, 1.0, 900)?;
+    Ok(())
 }
 
 /// What `granvdf bench dem` prints: the speed of a scene stepped from rest, one line.

@@ -37,10 +37,11 @@ pub mod moments;
 pub mod msd;
 pub mod stream;
 pub mod structure;
+pub mod survival;
 pub mod velocity_space;
 mod verdict;
 
-pub use verdict::{Life, Verdict, ABSORBED_FRACTION};
+pub use verdict::{Life, Verdict, ABSORBED_CYCLES, ABSORBED_FRACTION};
 
 use crate::analysis::stream::Sink;
 use granvdf_dem::checkpoint::{Reader, Writer};
@@ -207,24 +208,19 @@ pub struct MeasureReport {
     pub life: Life,
     #[serde(default)]
     pub life_reason: String,
+    /// The cycle (block from t = 0) from which fewer than 10 % of the spheres moved until the
+    /// run's end, for at least three cycles (null: the bed still moved at the end, a lifetime
+    /// censored at `cycles_observed`), and the cycles the run observed.
+    #[serde(default)]
+    pub absorbed_at_cycle: Option<usize>,
+    #[serde(default)]
+    pub cycles_observed: usize,
+    /// The run ended early because its bed was absorbed (`run.stop_when_absorbed`).
+    #[serde(default)]
+    pub stopped_absorbed: bool,
 }
 
-/// Serde for a float that JSON holds as null when it is not finite.
-pub mod nan_null {
-    use serde::{Deserialize, Deserializer, Serializer};
-
-    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
-        if x.is_finite() {
-            s.serialize_f64(*x)
-        } else {
-            s.serialize_none()
-        }
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
-    }
-}
+pub use granvdf_dem::math::nan_null;
 
 /// The measurement observer; writes its CSVs into `dir` at the end and keeps its report
 /// ([`Measure::report`]).
@@ -250,6 +246,8 @@ pub struct Measure {
     vs_phase: Vec<velocity_space::VelocitySpace>,
     kicks: kicks::KickCounter,
     prev: Option<(Real, usize, Vec<V3>)>,
+    /// Ask the run to end once the bed is absorbed ([`Measure::stop_when_absorbed`]).
+    stop_absorbed: bool,
 }
 
 /// Kick sizes kept per threshold by a run's streamed measurement (a uniform sample of them all):
@@ -372,7 +370,36 @@ impl Measure {
             vs_phase,
             kicks: kicks::KickCounter::with_capacity(STREAMED_KICK_SIZES),
             prev: None,
+            stop_absorbed: false,
         })
+    }
+
+    /// The measurement that ends its run once the bed is absorbed: [`ABSORBED_CYCLES`]
+    /// whole cycles in a row with under [`ABSORBED_FRACTION`] of the spheres moving.
+    pub fn stop_when_absorbed(mut self, on: bool) -> Self {
+        self.stop_absorbed = on;
+        self
+    }
+
+    /// The moving fraction of every whole cycle so far (the block the last sample fell in is
+    /// still filling, so it is left out until the run ends).
+    fn moving_per_cycle(&self, whole_only: bool) -> Vec<Real> {
+        let blocks = self.reported(&self.blocks, |a, b| a.add(b));
+        let n = if whole_only {
+            blocks.len().saturating_sub(1)
+        } else {
+            blocks.len()
+        };
+        blocks[..n]
+            .iter()
+            .filter(|b| b.ns > 0.0)
+            .map(|b| b.moving_fraction())
+            .collect()
+    }
+
+    /// Whether the bed is absorbed by the run's own rule, on the whole cycles so far.
+    fn absorbed_now(&self) -> bool {
+        verdict::lifetime(&self.moving_per_cycle(true)).is_some()
     }
 
     /// Adds one frame: time t, positions and velocities (lab frame) and masses, in sphere order.
@@ -492,7 +519,18 @@ impl Measure {
         let (k_last, k_last_err) = jackknife(last, |s| s.flatness());
         let diff = self.msd.diffusion();
         let (steady_verdict, steady_reason) = verdict::judge(&self.cfg, &window);
-        let (life, life_reason) = verdict::judge_life(&window);
+        let (mut life, mut life_reason) = verdict::judge_life(&window);
+        let moving = self.moving_per_cycle(false);
+        let absorbed_at_cycle = verdict::lifetime(&moving);
+        let stopped_absorbed = self.stop_absorbed && absorbed_at_cycle.is_some();
+        if let (true, Some(c)) = (stopped_absorbed, absorbed_at_cycle) {
+            life = Life::Absorbed;
+            life_reason = format!(
+                "the run stopped after cycle {}: under {:.0} % of the spheres moved from cycle {c} on (run.stop_when_absorbed)",
+                moving.len(),
+                100.0 * verdict::ABSORBED_FRACTION
+            );
+        }
         let scale = temp.sqrt(); // c = v / sqrt(T/m), m = 1
         self.write_csvs(scale)?;
         let vs = self.vs.report();
@@ -546,6 +584,9 @@ impl Measure {
             steady_reason,
             life,
             life_reason,
+            absorbed_at_cycle,
+            cycles_observed: moving.len(),
+            stopped_absorbed,
         })
     }
 
@@ -708,6 +749,9 @@ impl Observer for Measure {
     }
     fn interval(&self) -> u64 {
         self.interval
+    }
+    fn done(&self) -> bool {
+        self.stop_absorbed && self.absorbed_now()
     }
     fn observe(&mut self, sys: &System) -> Result<(), DemError> {
         let n = sys.len();

@@ -66,6 +66,23 @@ impl Life {
 /// Moving fraction of the last cycle below which the bed is absorbed.
 pub const ABSORBED_FRACTION: Real = 0.1;
 
+/// Whole cycles in a row under [`ABSORBED_FRACTION`] that make a bed's death: its lifetime is the
+/// first of them, and `run.stop_when_absorbed` ends a run after them.
+pub const ABSORBED_CYCLES: usize = 3;
+
+/// The bed's lifetime from its moving fraction per cycle (every cycle of the run, from t = 0):
+/// the first cycle of the last run of cycles under [`ABSORBED_FRACTION`] that reaches the run's
+/// end, when that run is at least [`ABSORBED_CYCLES`] long; None when the bed is still moving at
+/// the end (the lifetime is then censored at the cycles observed).
+pub fn lifetime(moving: &[Real]) -> Option<usize> {
+    let trailing = moving
+        .iter()
+        .rev()
+        .take_while(|&&f| f < ABSORBED_FRACTION)
+        .count();
+    (trailing >= ABSORBED_CYCLES).then(|| moving.len() - trailing)
+}
+
 /// Relative change of T between the window's halves below which the window is steady.
 pub const DRIFT_TOLERANCE: Real = 0.1;
 /// A change beyond the tolerance is a drift when it is more than this many standard errors.
@@ -235,6 +252,22 @@ pub fn judge(cfg: &MeasureConfig, window: &[Sums]) -> (Verdict, String) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_lifetime_is_the_start_of_the_last_absorbed_run_of_three_cycles() {
+        let a = ABSORBED_FRACTION;
+        // alive at the end: censored
+        assert_eq!(lifetime(&[0.5, 0.4, 0.5]), None);
+        // two cycles under the threshold at the end are not yet a death
+        assert_eq!(lifetime(&[0.5, 0.5, 0.5 * a, 0.5 * a]), None);
+        // a dip that recovers does not count; the last run of three does, from its first cycle
+        assert_eq!(
+            lifetime(&[0.5, 0.5 * a, 0.5 * a, 0.5 * a, 0.5, 0.4, 0.0, 0.0, 0.0, 0.0]),
+            Some(6)
+        );
+        assert_eq!(lifetime(&[0.0; 3]), Some(0));
+        assert_eq!(lifetime(&[]), None);
+    }
     use crate::analysis::frame_sums;
     use granvdf_dem::V3;
 

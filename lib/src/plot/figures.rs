@@ -595,3 +595,71 @@ pub fn fig_density_maps(
         Ok(())
     })
 }
+
+/// The board seen from below, for a mobile sphere pressed against it ([`granvdf_dem::lid`]): grey
+/// where its top meets a fixed sphere, and the free points coloured by their pocket radius (pale
+/// yellow for a tight pocket to dark red for `pocket_scale` d and more), the board `lx` x `ly`
+/// at most `max_px` pixels a side.
+pub fn fig_lid_map(
+    path: &Path,
+    title: &str,
+    map: &granvdf_dem::lid::LidMap,
+    pocket_scale: f64,
+    max_px: u32,
+) -> Result<(), FigureError> {
+    let rep = &map.report;
+    if map.pocket.len() != rep.nx * rep.ny || rep.nx < 2 || rep.ny < 2 {
+        return Err(FigureError::Empty(path.display().to_string()));
+    }
+    // one drawn cell per block of grid points (the block's first point)
+    let block = ((rep.nx.max(rep.ny) as f64 / max_px.max(100) as f64).ceil() as usize).max(1);
+    let (bx, by) = (rep.nx.div_ceil(block), rep.ny.div_ceil(block));
+    let cell = rep.resolution * block as f64;
+    let aspect = by as f64 / bx as f64;
+    let w = (bx as u32).clamp(300, max_px.max(300)) + 110;
+    let h = ((w - 110) as f64 * aspect) as u32 + 110;
+    let colour = |p: f32| -> RGBColor {
+        if p.is_nan() {
+            return RGBColor(150, 150, 150);
+        }
+        let t = (p as f64 / pocket_scale.max(1e-9)).clamp(0.0, 1.0);
+        // pale yellow -> orange -> dark red
+        let (r, g, b) = if t < 0.5 {
+            let u = t / 0.5;
+            (255.0 - u * 20.0, 240.0 - u * 110.0, 170.0 - u * 140.0)
+        } else {
+            let u = (t - 0.5) / 0.5;
+            (235.0 - u * 115.0, 130.0 - u * 120.0, 30.0 - u * 10.0)
+        };
+        RGBColor(r as u8, g as u8, b as u8)
+    };
+    let r0 = rep.sphere_radius;
+    let (x1, y1) = (r0 + bx as f64 * cell, r0 + by as f64 * cell);
+    panel::render_with(path, (w, h.max(220)), |root| {
+        let root = root.titled(title, ("sans-serif", 16))?;
+        let (root, foot) = root.split_vertically(root.dim_in_pixel().1 - 22);
+        foot.draw_text(
+            &format!("grey: the sphere's top touches a fixed sphere; colour: pocket radius, pale 0 to dark red {pocket_scale} d and more"),
+            &("sans-serif", 13).into_text_style(&foot),
+            (12, 2),
+        )?;
+        let mut c = ChartBuilder::on(&root)
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(40)
+            .build_cartesian_2d(r0..x1, r0..y1)?;
+        c.configure_mesh()
+            .disable_mesh()
+            .x_desc("x (d)")
+            .y_desc("y (d)")
+            .label_style(("sans-serif", 12))
+            .draw()?;
+        c.draw_series((0..bx * by).map(|k| {
+            let (i, j) = (k % bx, k / bx);
+            let p = map.pocket[(j * block).min(rep.ny - 1) * rep.nx + (i * block).min(rep.nx - 1)];
+            let (x, y) = (r0 + i as f64 * cell, r0 + j as f64 * cell);
+            Rectangle::new([(x, y), (x + cell, y + cell)], colour(p).filled())
+        }))?;
+        Ok(())
+    })
+}

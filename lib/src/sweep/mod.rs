@@ -24,6 +24,7 @@ pub mod plot;
 
 use crate::dem::{load_scene, run_scene, RunOptions};
 use crate::output::{write_atomic, write_json};
+use crate::plot::figures;
 use crate::progress::Progress;
 use crate::Result;
 use granvdf_dem::scene::Scene;
@@ -596,7 +597,7 @@ fn scene_differences(a: &Scene, b: &Scene) -> String {
 }
 
 /// Columns of the merged table taken from each summary.
-pub const COLUMNS: [&str; 45] = [
+pub const COLUMNS: [&str; 48] = [
     "particles",
     "area_fraction",
     "seed",
@@ -639,6 +640,9 @@ pub const COLUMNS: [&str; 45] = [
     "steady_reason",
     "life",
     "life_reason",
+    "absorbed_at_cycle",
+    "cycles_observed",
+    "stopped_absorbed",
     "window",
     "steps_per_second",
     "wall_seconds",
@@ -738,6 +742,7 @@ pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
                 let n = m.iter().filter(|r| r["life"].as_str() == Some(life)).count();
                 o.insert(name.into(), n.into());
             }
+            survival_columns(m, &mut o);
             for c in COLUMNS {
                 if SAME_IN_GROUP.contains(&c) {
                     o.insert(c.into(), first[c].clone());
@@ -775,6 +780,146 @@ pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
             Value::Object(o)
         })
         .collect()
+}
+
+/// The Kaplan-Meier survival of a group's beds over its seeds
+/// ([`crate::analysis::survival`]): at the longest run's end (`survival_cycles`), with
+/// Greenwood's error, and the median lifetime (null: more than half still alive); nothing for
+/// runs written before lifetimes were measured.
+fn survival_columns(m: &[&serde_json::Value], o: &mut serde_json::Map<String, serde_json::Value>) {
+    use crate::analysis::survival::{kaplan_meier, median_lifetime, survival_at};
+    let obs: Option<Vec<(f64, bool)>> = m
+        .iter()
+        .map(|r| {
+            let seen = r["cycles_observed"].as_u64().filter(|&c| c > 0)? as f64;
+            Some(match r["absorbed_at_cycle"].as_u64() {
+                Some(c) => (c as f64, true),
+                None => (seen, false),
+            })
+        })
+        .collect();
+    let Some(obs) = obs else {
+        return;
+    };
+    let horizon = m
+        .iter()
+        .filter_map(|r| r["cycles_observed"].as_u64())
+        .max()
+        .unwrap_or(0) as f64;
+    let curve = kaplan_meier(&obs);
+    let (s, e) = survival_at(&curve, horizon);
+    o.insert("survival_cycles".into(), horizon.into());
+    o.insert("survival".into(), s.into());
+    o.insert("survival_err".into(), e.into());
+    o.insert(
+        "lifetime_median".into(),
+        median_lifetime(&curve).map_or(serde_json::Value::Null, Into::into),
+    );
+}
+
+/// survival.csv and survival.png, for sweeps whose groups have two seeds or more with measured
+/// lifetimes: each group's Kaplan-Meier curve with Greenwood's error; and moving_fraction.png,
+/// the moving fraction per cycle of every run (from its cycles.csv).
+fn write_survival(dir: &Path, rows: &[serde_json::Value]) -> Result {
+    use crate::analysis::survival::kaplan_meier;
+    let mut by_group: Vec<(String, Vec<&serde_json::Value>)> = Vec::new();
+    for r in rows {
+        let g = group_name(r["run"].as_str().unwrap_or("run"));
+        match by_group.iter_mut().find(|(k, _)| *k == g) {
+            Some((_, v)) => v.push(r),
+            None => by_group.push((g, vec![r])),
+        }
+    }
+    let mut csv = crate::output::csv_head(
+        "granvdf survival.csv: the Kaplan-Meier share of each group's beds still alive (not absorbed)\nafter t cycles, one line per cycle at which some bed died, with Greenwood's standard error.",
+        &[
+            ("group", "the seed group"),
+            ("seeds", "runs in the group"),
+            ("t", "cycle of the deaths"),
+            ("at_risk", "beds alive and observed at t"),
+            ("events", "beds that died at t"),
+            ("survival", "estimated share alive after t"),
+            ("survival_err", "its standard error"),
+        ],
+    );
+    let mut curves: Vec<figures::ErrSeries> = Vec::new();
+    for (g, m) in &by_group {
+        let obs: Option<Vec<(f64, bool)>> = m
+            .iter()
+            .map(|r| {
+                let seen = r["cycles_observed"].as_u64().filter(|&c| c > 0)? as f64;
+                Some(
+                    r["absorbed_at_cycle"]
+                        .as_u64()
+                        .map_or((seen, false), |c| (c as f64, true)),
+                )
+            })
+            .collect();
+        let Some(obs) = obs.filter(|o| o.len() >= 2) else {
+            continue;
+        };
+        let end = m
+            .iter()
+            .filter_map(|r| r["cycles_observed"].as_u64())
+            .max()
+            .unwrap_or(0) as f64;
+        let mut pts = vec![(0.0, 1.0, 0.0)];
+        for st in kaplan_meier(&obs) {
+            csv.push_str(&format!(
+                "{g},{},{},{},{},{:.6},{:.6}\n",
+                obs.len(),
+                st.t,
+                st.at_risk,
+                st.events,
+                st.survival,
+                st.err
+            ));
+            let before = pts.last().map_or((1.0, 0.0), |p| (p.1, p.2));
+            pts.push((st.t, before.0, before.1));
+            pts.push((st.t, st.survival, st.err));
+        }
+        let last = pts.last().copied().unwrap_or((0.0, 1.0, 0.0));
+        pts.push((end, last.1, last.2));
+        curves.push((format!("{g} ({} seeds)", obs.len()), pts));
+    }
+    if curves.is_empty() {
+        return Ok(());
+    }
+    write_atomic(&dir.join("survival.csv"), csv.as_bytes())?;
+    figures::fig_timeseries(
+        &dir.join("survival.png"),
+        "Beds still alive (Kaplan-Meier over seeds, Greenwood error)",
+        "drive cycles",
+        "share of beds not absorbed",
+        &curves,
+        &[],
+        false,
+        figures::TIMESERIES_SIZE,
+    )?;
+    let mut moving: Vec<figures::ErrSeries> = Vec::new();
+    for r in rows {
+        let name = r["run"].as_str().unwrap_or("run");
+        let path = dir.join(name).join("cycles.csv");
+        if let Ok(c) = crate::interop::csv::read_columns(&path, &["block", "moving_fraction"]) {
+            moving.push((
+                name.to_string(),
+                c[0].iter().zip(&c[1]).map(|(&b, &f)| (b, f, 0.0)).collect(),
+            ));
+        }
+    }
+    if !moving.is_empty() {
+        figures::fig_timeseries(
+            &dir.join("moving_fraction.png"),
+            "Moving fraction per cycle of every run (absorbed under 0.1 for three cycles)",
+            "drive cycle",
+            "moving fraction",
+            &moving,
+            &[("absorbed below".into(), crate::analysis::ABSORBED_FRACTION)],
+            false,
+            figures::TIMESERIES_SIZE,
+        )?;
+    }
+    Ok(())
 }
 
 /// A JSON value as a CSV cell: empty for null, strings without quotes.
@@ -860,6 +1005,7 @@ pub fn merge(dir: &Path) -> Result<Merged> {
         .iter()
         .map(|r| format!("{}|{}", r["point"]["base"], r["point"]["identity"]))
         .collect();
+    write_survival(dir, &json)?;
     write_json(&dir.join("table.json"), &serde_json::Value::Array(json))?;
     write_groups(dir, &keys, &groups)?;
     Ok(Merged {
@@ -966,11 +1112,15 @@ fn write_groups(dir: &Path, keys: &[String], groups: &[serde_json::Value]) -> Re
         .collect();
     let mut header: Vec<String> = vec!["group".into(), "base".into()];
     header.extend(keys.iter().map(|k| k.to_string()));
-    const COUNTS: [&str; 5] = [
+    const COUNTS: [&str; 9] = [
         "count",
         "steady_count",
         "alive_count",
         "absorbed_count",
+        "survival_cycles",
+        "survival",
+        "survival_err",
+        "lifetime_median",
         "error_from",
     ];
     header.extend(COUNTS.map(String::from));
@@ -1000,7 +1150,7 @@ fn write_groups(dir: &Path, keys: &[String], groups: &[serde_json::Value]) -> Re
         .collect();
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
     let csv = format!(
-        "# granvdf groups.csv: the runs of a sweep that differ only in their seed, one line per group:\n# X is the mean over the seeds, X_err the standard error of that mean from their spread\n# (sd / sqrt(count); the run's jackknife error when count = 1, see error_from), X_sd the spread,\n# X_jk the jackknife error of the mean; steady_count the seeds whose run was steady, alive_count\n# and absorbed_count those whose bed lived or fell into the absorbing state; particles,\n# area_fraction, drive_gamma and flatness_radial_bin are the same for every seed of a group\n{}",
+        "# granvdf groups.csv: the runs of a sweep that differ only in their seed, one line per group:\n# X is the mean over the seeds, X_err the standard error of that mean from their spread\n# (sd / sqrt(count); the run's jackknife error when count = 1, see error_from), X_sd the spread,\n# X_jk the jackknife error of the mean; steady_count the seeds whose run was steady, alive_count\n# and absorbed_count those whose bed lived or fell into the absorbing state; survival the\n# Kaplan-Meier share of beds still alive after survival_cycles cycles (Greenwood error\n# survival_err), lifetime_median the cycle by which half had died (empty: fewer); particles,\n# area_fraction, drive_gamma and flatness_radial_bin are the same for every seed of a group\n{}",
         crate::interop::csv::write_rows(&header, lines)
     );
     write_atomic(&dir.join("groups.csv"), csv.as_bytes())?;
