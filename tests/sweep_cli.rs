@@ -243,7 +243,7 @@ fn seeds_are_run_and_grouped_into_mean_and_spread() {
     let header = csv.lines().find(|l| !l.starts_with('#')).unwrap();
     assert!(
         header.starts_with("group,base,contact.bottom.mu,drive.amplitude,")
-            && header.contains(",count,steady_count,alive_count,absorbed_count,error_from,particles,area_fraction,"),
+            && header.contains(",count,steady_count,alive_count,absorbed_count,survival_cycles,survival,survival_err,lifetime_median,error_from,particles,area_fraction,"),
         "{header}"
     );
     assert!(

@@ -750,7 +750,16 @@ pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
                 }
                 // the wall clock is no property of the point
                 if c.ends_with("_err")
-                    || ["seed", "steady", "steps_per_second", "wall_seconds"].contains(&c)
+                    || [
+                        "seed",
+                        "steady",
+                        "steps_per_second",
+                        "wall_seconds",
+                        // the lifetimes are summarised by the survival columns
+                        "absorbed_at_cycle",
+                        "cycles_observed",
+                    ]
+                    .contains(&c)
                 {
                     continue;
                 }
@@ -782,13 +791,11 @@ pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
         .collect()
 }
 
-/// The Kaplan-Meier survival of a group's beds over its seeds
-/// ([`crate::analysis::survival`]): at the longest run's end (`survival_cycles`), with
-/// Greenwood's error, and the median lifetime (null: more than half still alive); nothing for
-/// runs written before lifetimes were measured.
-fn survival_columns(m: &[&serde_json::Value], o: &mut serde_json::Map<String, serde_json::Value>) {
-    use crate::analysis::survival::{kaplan_meier, median_lifetime, survival_at};
-    let obs: Option<Vec<(f64, bool)>> = m
+/// The lifetimes of a group's runs as (cycles, died): the cycle a bed was absorbed, or the
+/// cycles a run observed with its bed alive (censored); and the longest run's cycles. None when
+/// a run was written before lifetimes were measured.
+fn lifetimes(m: &[&serde_json::Value]) -> Option<(Vec<(f64, bool)>, f64)> {
+    let obs = m
         .iter()
         .map(|r| {
             let seen = r["cycles_observed"].as_u64().filter(|&c| c > 0)? as f64;
@@ -797,15 +804,24 @@ fn survival_columns(m: &[&serde_json::Value], o: &mut serde_json::Map<String, se
                 None => (seen, false),
             })
         })
-        .collect();
-    let Some(obs) = obs else {
-        return;
-    };
+        .collect::<Option<Vec<_>>>()?;
     let horizon = m
         .iter()
         .filter_map(|r| r["cycles_observed"].as_u64())
         .max()
         .unwrap_or(0) as f64;
+    Some((obs, horizon))
+}
+
+/// The Kaplan-Meier survival of a group's beds over its seeds
+/// ([`crate::analysis::survival`]): at the longest run's end (`survival_cycles`), with
+/// Greenwood's error, and the median lifetime (null: more than half still alive); nothing for
+/// runs written before lifetimes were measured.
+fn survival_columns(m: &[&serde_json::Value], o: &mut serde_json::Map<String, serde_json::Value>) {
+    use crate::analysis::survival::{kaplan_meier, median_lifetime, survival_at};
+    let Some((obs, horizon)) = lifetimes(m) else {
+        return;
+    };
     let curve = kaplan_meier(&obs);
     let (s, e) = survival_at(&curve, horizon);
     o.insert("survival_cycles".into(), horizon.into());
@@ -844,25 +860,9 @@ fn write_survival(dir: &Path, rows: &[serde_json::Value]) -> Result {
     );
     let mut curves: Vec<figures::ErrSeries> = Vec::new();
     for (g, m) in &by_group {
-        let obs: Option<Vec<(f64, bool)>> = m
-            .iter()
-            .map(|r| {
-                let seen = r["cycles_observed"].as_u64().filter(|&c| c > 0)? as f64;
-                Some(
-                    r["absorbed_at_cycle"]
-                        .as_u64()
-                        .map_or((seen, false), |c| (c as f64, true)),
-                )
-            })
-            .collect();
-        let Some(obs) = obs.filter(|o| o.len() >= 2) else {
+        let Some((obs, end)) = lifetimes(m).filter(|o| o.0.len() >= 2) else {
             continue;
         };
-        let end = m
-            .iter()
-            .filter_map(|r| r["cycles_observed"].as_u64())
-            .max()
-            .unwrap_or(0) as f64;
         let mut pts = vec![(0.0, 1.0, 0.0)];
         for st in kaplan_meier(&obs) {
             csv.push_str(&format!(
