@@ -521,8 +521,15 @@ impl Measure {
         let (steady_verdict, steady_reason) = verdict::judge(&self.cfg, &window);
         let (mut life, mut life_reason) = verdict::judge_life(&window);
         let moving = self.moving_per_cycle(false);
-        let absorbed_at_cycle = verdict::lifetime(&moving);
-        let stopped_absorbed = self.stop_absorbed && absorbed_at_cycle.is_some();
+        // a run cut short by its absorbed bed: the rule that stopped it, on the whole cycles
+        let tol = 1e-9 * self.cfg.block.max(1.0);
+        let short = matches!(&self.prev, Some((t, _, _)) if *t < self.cfg.t_end - tol);
+        let stopped_absorbed = self.stop_absorbed && short && self.absorbed_now();
+        let absorbed_at_cycle = if stopped_absorbed {
+            verdict::lifetime(&self.moving_per_cycle(true))
+        } else {
+            verdict::lifetime(&moving)
+        };
         if let (true, Some(c)) = (stopped_absorbed, absorbed_at_cycle) {
             life = Life::Absorbed;
             life_reason = format!(

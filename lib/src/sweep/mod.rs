@@ -831,21 +831,18 @@ fn survival_columns(m: &[&serde_json::Value], o: &mut serde_json::Map<String, se
         "lifetime_median".into(),
         median_lifetime(&curve).map_or(serde_json::Value::Null, Into::into),
     );
+    o.insert(
+        "survival_curve".into(),
+        serde_json::to_value(&curve).unwrap_or_default(),
+    );
 }
 
 /// survival.csv and survival.png, for sweeps whose groups have two seeds or more with measured
-/// lifetimes: each group's Kaplan-Meier curve with Greenwood's error; and moving_fraction.png,
+/// lifetimes: each group's Kaplan-Meier curve (`survival_curve` of [`groups`]) with Greenwood's
+/// error; and moving_fraction.png,
 /// the moving fraction per cycle of every run (from its cycles.csv).
-fn write_survival(dir: &Path, rows: &[serde_json::Value]) -> Result {
-    use crate::analysis::survival::kaplan_meier;
-    let mut by_group: Vec<(String, Vec<&serde_json::Value>)> = Vec::new();
-    for r in rows {
-        let g = group_name(r["run"].as_str().unwrap_or("run"));
-        match by_group.iter_mut().find(|(k, _)| *k == g) {
-            Some((_, v)) => v.push(r),
-            None => by_group.push((g, vec![r])),
-        }
-    }
+fn write_survival(dir: &Path, rows: &[serde_json::Value], groups: &[serde_json::Value]) -> Result {
+    use crate::analysis::survival::SurvivalStep;
     let mut csv = crate::output::csv_head(
         "granvdf survival.csv: the Kaplan-Meier share of each group's beds still alive (not absorbed)\nafter t cycles, one line per cycle at which some bed died, with Greenwood's standard error.",
         &[
@@ -859,28 +856,31 @@ fn write_survival(dir: &Path, rows: &[serde_json::Value]) -> Result {
         ],
     );
     let mut curves: Vec<figures::ErrSeries> = Vec::new();
-    for (g, m) in &by_group {
-        let Some((obs, end)) = lifetimes(m).filter(|o| o.0.len() >= 2) else {
+    for g in groups {
+        let seeds = g["count"].as_u64().unwrap_or(0);
+        let curve: Option<Vec<SurvivalStep>> =
+            serde_json::from_value(g["survival_curve"].clone()).ok();
+        let (Some(curve), true) = (curve, seeds >= 2) else {
             continue;
         };
+        let name = g["run"].as_str().unwrap_or("run");
         let mut pts = vec![(0.0, 1.0, 0.0)];
-        for st in kaplan_meier(&obs) {
+        for st in &curve {
             csv.push_str(&format!(
-                "{g},{},{},{},{},{:.6},{:.6}\n",
-                obs.len(),
-                st.t,
-                st.at_risk,
-                st.events,
-                st.survival,
-                st.err
+                "{name},{seeds},{},{},{},{:.6},{:.6}\n",
+                st.t, st.at_risk, st.events, st.survival, st.err
             ));
             let before = pts.last().map_or((1.0, 0.0), |p| (p.1, p.2));
             pts.push((st.t, before.0, before.1));
             pts.push((st.t, st.survival, st.err));
         }
         let last = pts.last().copied().unwrap_or((0.0, 1.0, 0.0));
-        pts.push((end, last.1, last.2));
-        curves.push((format!("{g} ({} seeds)", obs.len()), pts));
+        pts.push((
+            g["survival_cycles"].as_f64().unwrap_or(last.0),
+            last.1,
+            last.2,
+        ));
+        curves.push((format!("{name} ({seeds} seeds)"), pts));
     }
     if curves.is_empty() {
         return Ok(());
@@ -1005,7 +1005,7 @@ pub fn merge(dir: &Path) -> Result<Merged> {
         .iter()
         .map(|r| format!("{}|{}", r["point"]["base"], r["point"]["identity"]))
         .collect();
-    write_survival(dir, &json)?;
+    write_survival(dir, &json, &groups)?;
     write_json(&dir.join("table.json"), &serde_json::Value::Array(json))?;
     write_groups(dir, &keys, &groups)?;
     Ok(Merged {
