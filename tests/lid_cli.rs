@@ -191,4 +191,6 @@ fn a_sweep_over_seeds_gives_the_survival_of_its_beds() {
     for f in ["survival.csv", "survival.png", "moving_fraction.png"] {
         assert!(out.join(f).exists(), "{f} missing");
     }
+    // beds at rest from the start have no finite K in any cycle: no K figure, and no failed merge
+    assert!(!out.join("k_per_cycle.png").exists());
 }

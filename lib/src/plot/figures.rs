@@ -25,6 +25,9 @@ pub type Series = (String, Vec<(f64, f64)>);
 /// A labelled series of (t, y, y_err) points.
 pub type ErrSeries = (String, Vec<(f64, f64, f64)>);
 
+/// A group of runs' curves: (label, one [(x, y)] per run), for [`fig_runs_by_group`].
+pub type RunGroup = (String, Vec<Vec<(f64, f64)>>);
+
 /// The colour of the Langevin model's curves: brown, outside the data's colour cycle
 /// ([`crate::plot::COLOURS`]), so that no run is drawn in the model's colour.
 pub const MODEL: RGBColor = RGBColor(140, 70, 20);
@@ -382,6 +385,72 @@ pub fn fig_timeseries(
             .map(|&(t, y, e)| [t, y, 0.0, e.max(0.0)])
             .collect();
         layers.extend(Layer::joined(name, i, q, lighten(colour(i))));
+    }
+    for (k, (name, y)) in hlines.iter().enumerate() {
+        layers.push(Layer::curve(
+            name,
+            Style::Dashed,
+            [GREY, RGBColor(150, 150, 150)][k % 2],
+            [(x_range.0, *y), (x_range.1, *y)],
+        ));
+    }
+    let p = Panel {
+        title: title.into(),
+        x_label: x_label.into(),
+        y_label: y_label.into(),
+        log_x: false,
+        log_y,
+        x_range,
+        y_range,
+        legend: SeriesLabelPosition::UpperRight,
+        layers,
+    };
+    render(path, size, &[p])
+}
+
+/// Many runs' curves against a time, one colour per group (solid for the first six groups,
+/// dashed for the next six) and one legend entry per group: each group is (label, its runs'
+/// [(x, y)]). Dashed grey horizontal references (label, y). Linear x; y linear or logarithmic
+/// (`log_y`: values that are not positive are left out).
+#[allow(clippy::too_many_arguments)]
+pub fn fig_runs_by_group(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    groups: &[RunGroup],
+    hlines: &[(String, f64)],
+    log_y: bool,
+    size: (u32, u32),
+) -> Result<(), FigureError> {
+    let empty = || FigureError::Empty(path.display().to_string());
+    let keep = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0);
+    let all = || {
+        groups
+            .iter()
+            .flat_map(|g| g.1.iter().flatten())
+            .filter(keep)
+    };
+    let x_range = auto_range(all().map(|p| p.0), false).ok_or_else(empty)?;
+    let ys = all().map(|p| p.1).chain(hlines.iter().map(|h| h.1));
+    let (y0, y1) = auto_range(ys, log_y).ok_or_else(empty)?;
+    let y_range = if log_y {
+        (y0, y1 * 3.0)
+    } else {
+        (y0, y1 + 0.3 * (y1 - y0))
+    };
+    let mut layers: Vec<Layer> = Vec::new();
+    for (g, (name, runs)) in groups.iter().enumerate() {
+        let style = if (g / crate::plot::COLOURS.len()).is_multiple_of(2) {
+            Style::Line
+        } else {
+            Style::Dashed
+        };
+        for (k, run) in runs.iter().enumerate() {
+            let label = if k == 0 { name.as_str() } else { "" };
+            let pts = run.iter().filter(keep).copied();
+            layers.push(Layer::curve(label, style, colour(g), pts));
+        }
     }
     for (k, (name, y)) in hlines.iter().enumerate() {
         layers.push(Layer::curve(

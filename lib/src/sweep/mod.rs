@@ -839,8 +839,8 @@ fn survival_columns(m: &[&serde_json::Value], o: &mut serde_json::Map<String, se
 
 /// survival.csv and survival.png, for sweeps whose groups have two seeds or more with measured
 /// lifetimes: each group's Kaplan-Meier curve (`survival_curve` of [`groups`]) with Greenwood's
-/// error; and moving_fraction.png,
-/// the moving fraction per cycle of every run (from its cycles.csv).
+/// error; moving_fraction.png and k_per_cycle.png, the moving fraction and K per cycle of every
+/// run (from its cycles.csv).
 fn write_survival(dir: &Path, rows: &[serde_json::Value], groups: &[serde_json::Value]) -> Result {
     use crate::analysis::survival::SurvivalStep;
     let mut csv = crate::output::csv_head(
@@ -896,26 +896,61 @@ fn write_survival(dir: &Path, rows: &[serde_json::Value], groups: &[serde_json::
         false,
         figures::TIMESERIES_SIZE,
     )?;
-    let mut moving: Vec<figures::ErrSeries> = Vec::new();
-    for r in rows {
-        let name = r["run"].as_str().unwrap_or("run");
-        let path = dir.join(name).join("cycles.csv");
-        if let Ok(c) = crate::interop::csv::read_columns(&path, &["block", "moving_fraction"]) {
-            moving.push((
-                name.to_string(),
-                c[0].iter().zip(&c[1]).map(|(&b, &f)| (b, f, 0.0)).collect(),
-            ));
-        }
-    }
-    if !moving.is_empty() {
-        figures::fig_timeseries(
-            &dir.join("moving_fraction.png"),
-            "Moving fraction per cycle of every run (absorbed under 0.1 for three cycles)",
-            "drive cycle",
+    // per cycle of every run, from its cycles.csv: (column, file, title, axis label, log y)
+    let per_cycle = [
+        (
+            "moving_fraction",
+            "moving_fraction.png",
+            "Moving fraction per cycle of every run, coloured by seed group (absorbed under 0.1 for three cycles)",
             "moving fraction",
-            &moving,
-            &[("absorbed below".into(), crate::analysis::ABSORBED_FRACTION)],
             false,
+        ),
+        (
+            "flatness",
+            "k_per_cycle.png",
+            "K per cycle of every run, coloured by seed group (pooled over the cycle's samples)",
+            "K = <v_x^4>/<v_x^2>^2",
+            true,
+        ),
+    ];
+    for (column, file, title, y_label, log_y) in per_cycle {
+        // one colour per seed group, in the order of the rows
+        let mut series: Vec<figures::RunGroup> = Vec::new();
+        for r in rows {
+            let name = r["run"].as_str().unwrap_or("run");
+            let path = dir.join(name).join("cycles.csv");
+            let Ok(c) = crate::interop::csv::read_columns(&path, &["block", column]) else {
+                continue;
+            };
+            let pts: Vec<(f64, f64)> = c[0].iter().copied().zip(c[1].iter().copied()).collect();
+            let group = group_name(name);
+            match series.iter_mut().find(|s| s.0 == group) {
+                Some(s) => s.1.push(pts),
+                None => series.push((group, vec![pts])),
+            }
+        }
+        // a bed at rest from the start has no finite K: no figure rather than a failed merge
+        let drawable = |p: &(f64, f64)| p.1.is_finite() && (!log_y || p.1 > 0.0);
+        if !series
+            .iter()
+            .flat_map(|s| s.1.iter().flatten())
+            .any(drawable)
+        {
+            continue;
+        }
+        let lines: Vec<(String, f64)> = if column == "moving_fraction" {
+            vec![("absorbed below".into(), crate::analysis::ABSORBED_FRACTION)]
+        } else {
+            vec![]
+        };
+        figures::fig_runs_by_group(
+            &dir.join(file),
+            title,
+            "drive cycle",
+            y_label,
+            &series,
+            &lines,
+            log_y,
             figures::TIMESERIES_SIZE,
         )?;
     }

@@ -340,3 +340,40 @@ fn clipping_keeps_the_part_of_a_line_inside_the_box() {
         "{s:?}"
     );
 }
+
+#[test]
+fn runs_by_group_draw_a_png_of_the_stated_size_and_refuse_no_data() {
+    // two groups of three runs each, K rising from 5 to a death: a PNG of the stated size
+    let run = |k0: f64, s: f64| -> Vec<(f64, f64)> {
+        (0..30)
+            .map(|c| (c as f64, k0 * (s * c as f64).exp()))
+            .collect()
+    };
+    let groups = vec![
+        (
+            "square".to_string(),
+            vec![run(5.0, 0.10), run(5.2, 0.11), run(4.9, 0.09)],
+        ),
+        (
+            "poisson".to_string(),
+            vec![run(6.0, 0.2), run(6.1, 0.21), run(5.8, 0.19)],
+        ),
+    ];
+    let p = out("runs_by_group.png");
+    fig_runs_by_group(
+        &p,
+        "K per cycle",
+        "cycle",
+        "K",
+        &groups,
+        &[],
+        true,
+        TIMESERIES_SIZE,
+    )
+    .unwrap();
+    assert_eq!(png_size(&p), TIMESERIES_SIZE);
+    // NaN K everywhere (a bed at rest) or only non-positive values on a log axis: nothing to draw
+    let nan = vec![("rest".to_string(), vec![vec![(0.0, f64::NAN), (1.0, 0.0)]])];
+    let e = fig_runs_by_group(&p, "t", "x", "y", &nan, &[], true, TIMESERIES_SIZE).unwrap_err();
+    assert!(matches!(e, FigureError::Empty(_)), "{e}");
+}
