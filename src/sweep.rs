@@ -98,6 +98,15 @@ pub struct SweepPlotArgs {
     /// Output PNG (default DIR/plot-Y-X.png, in the first folder).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Rename a legend label, FROM=>TO (repeatable; FROM the whole label as drawn without it),
+    /// e.g. --rename "literal-table: particles=1000=>literal, N = 1000".
+    #[arg(long = "rename", value_name = "FROM=>TO")]
+    renames: Vec<String>,
+    /// A lower panel of the series whose label contains PATTERN over the --series curve named
+    /// REFERENCE at the same x, PATTERN=REFERENCE split at the first `=` (repeatable), e.g.
+    /// --ratio "1000=letter, N = 1000".
+    #[arg(long = "ratio", value_name = "PATTERN=REFERENCE")]
+    ratios: Vec<String>,
 }
 
 /// `--shard i/n`, checked.
@@ -143,6 +152,8 @@ pub fn run(c: SweepCmd) -> Result {
                 references: a.references,
                 seed_means: a.seed_means,
                 out: a.out,
+                renames: a.renames,
+                ratios: a.ratios,
             })?;
             eprintln!("wrote {}", out.display());
             Ok(())

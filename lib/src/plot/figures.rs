@@ -359,32 +359,64 @@ pub fn fig_timeseries(
     log_y: bool,
     size: (u32, u32),
 ) -> Result<(), FigureError> {
-    let empty = || FigureError::Empty(path.display().to_string());
+    let labels = [title, x_label, y_label];
+    let p = series_panel(labels, series, &[], hlines, log_y)
+        .ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
+    render(path, size, &[p])
+}
+
+/// The panel of [`fig_timeseries`] (labels: title, x, y), with reference curves drawn as dashed
+/// black and grey lines with markers; None when no point is finite.
+fn series_panel(
+    labels: [&str; 3],
+    series: &[ErrSeries],
+    references: &[ErrSeries],
+    hlines: &[(String, f64)],
+    log_y: bool,
+) -> Option<Panel> {
     let all = || {
         series
             .iter()
+            .chain(references)
             .flat_map(|s| s.1.iter().copied())
             .filter(|p| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0))
     };
-    let x_range = auto_range(all().map(|p| p.0), false).ok_or_else(empty)?;
+    let x_range = auto_range(all().map(|p| p.0), false)?;
     let ys = all()
         .flat_map(|p| [p.1 - p.2.max(0.0), p.1 + p.2.max(0.0)])
         .chain(hlines.iter().map(|h| h.1));
-    let (y0, y1) = auto_range(ys, log_y).ok_or_else(empty)?;
+    let (y0, y1) = auto_range(ys, log_y)?;
     // Room above the data for the legend.
     let y_range = if log_y {
         (y0, y1 * 3.0)
     } else {
         (y0, y1 + 0.3 * (y1 - y0))
     };
-    let mut layers: Vec<Layer> = Vec::new();
-    for (i, (name, pts)) in series.iter().enumerate() {
-        let q: Vec<[f64; 4]> = pts
-            .iter()
+    let kept = |pts: &[(f64, f64, f64)]| -> Vec<[f64; 4]> {
+        pts.iter()
             .filter(|p| !log_y || p.1 > 0.0)
             .map(|&(t, y, e)| [t, y, 0.0, e.max(0.0)])
-            .collect();
-        layers.extend(Layer::joined(name, i, q, lighten(colour(i))));
+            .collect()
+    };
+    let mut layers: Vec<Layer> = Vec::new();
+    for (i, (name, pts)) in series.iter().enumerate() {
+        layers.extend(Layer::joined(name, i, kept(pts), lighten(colour(i))));
+    }
+    for (k, (name, pts)) in references.iter().enumerate() {
+        let ink = [RGBColor(0, 0, 0), RGBColor(120, 120, 120)][k % 2];
+        let q = kept(pts);
+        layers.push(Layer::curve(
+            "",
+            Style::Dashed,
+            ink,
+            q.iter().map(|p| (p[0], p[1])),
+        ));
+        layers.push(Layer {
+            name: name.clone(),
+            style: Style::Points(MARKERS[(k + 2) % 4]),
+            colour: ink,
+            pts: q,
+        });
     }
     for (k, (name, y)) in hlines.iter().enumerate() {
         layers.push(Layer::curve(
@@ -394,18 +426,92 @@ pub fn fig_timeseries(
             [(x_range.0, *y), (x_range.1, *y)],
         ));
     }
-    let p = Panel {
-        title: title.into(),
-        x_label: x_label.into(),
-        y_label: y_label.into(),
+    Some(Panel {
+        title: labels[0].into(),
+        x_label: labels[1].into(),
+        y_label: labels[2].into(),
         log_x: false,
         log_y,
         x_range,
         y_range,
         legend: SeriesLabelPosition::UpperRight,
         layers,
+    })
+}
+
+/// What [`fig_sweep`] draws: a sweep's series against an option, reference curves (the letter's
+/// values) in black and grey so that no series shares their colour, and optionally each series
+/// over its reference in a lower panel.
+pub struct SweepFigure<'a> {
+    /// Title, x label and y label of the upper panel.
+    pub labels: [&'a str; 3],
+    pub series: &'a [ErrSeries],
+    pub references: &'a [ErrSeries],
+    pub hlines: &'a [(String, f64)],
+    pub log_y: bool,
+    /// One entry per series (same order, so the same colour): y over its reference at the same
+    /// x, with the error scaled alike; empty for a series without a reference. No lower panel
+    /// when every entry is empty.
+    pub ratio: &'a [Vec<(f64, f64, f64)>],
+    /// The lower panel's y label.
+    pub ratio_label: &'a str,
+}
+
+/// A sweep plot (`granvdf sweep plot`): the series of [`SweepFigure`] with error bars; with
+/// ratios, a lower panel (a third of the height) of each ratio around 1 with dashed lines at
+/// 0.95 and 1.05, where differences of a few per cent that a log axis hides are read.
+pub fn fig_sweep(path: &Path, f: &SweepFigure, size: (u32, u32)) -> Result<(), FigureError> {
+    let empty = || FigureError::Empty(path.display().to_string());
+    let top =
+        series_panel(f.labels, f.series, f.references, f.hlines, f.log_y).ok_or_else(empty)?;
+    if f.ratio.iter().all(|r| r.is_empty()) {
+        return render(path, size, &[top]);
+    }
+    let finite = |p: &&(f64, f64, f64)| p.1.is_finite() && p.2.is_finite();
+    let vals = f.ratio.iter().flatten().filter(finite);
+    let ys = vals.flat_map(|p| [p.1 - p.2, p.1 + p.2]).chain([0.9, 1.1]);
+    let (y0, y1) = auto_range(ys, false).ok_or_else(empty)?;
+    let mut layers: Vec<Layer> = Vec::new();
+    for (i, r) in f.ratio.iter().enumerate() {
+        let q: Vec<[f64; 4]> = r
+            .iter()
+            .filter(finite)
+            .map(|&(x, y, e)| [x, y, 0.0, e])
+            .collect();
+        layers.extend(Layer::joined("", i, q, lighten(colour(i))));
+    }
+    let x = top.x_range;
+    layers.push(Layer::curve(
+        "",
+        Style::Line,
+        GREY,
+        [(x.0, 1.0), (x.1, 1.0)],
+    ));
+    for (k, y) in [0.95, 1.05].into_iter().enumerate() {
+        let name = if k == 0 { "reference ± 5 %" } else { "" };
+        layers.push(Layer::curve(
+            name,
+            Style::Dashed,
+            GREY,
+            [(x.0, y), (x.1, y)],
+        ));
+    }
+    let bottom = Panel {
+        title: String::new(),
+        x_label: f.labels[1].into(),
+        y_label: f.ratio_label.into(),
+        log_x: false,
+        log_y: false,
+        x_range: x,
+        y_range: (y0, y1 + 0.15 * (y1 - y0)),
+        legend: SeriesLabelPosition::UpperRight,
+        layers,
     };
-    render(path, size, &[p])
+    let top = Panel {
+        x_label: String::new(),
+        ..top
+    };
+    render_stacked(path, size, &top, &bottom, 0.64)
 }
 
 /// Many runs' curves against a time, one colour per group (solid for the first six groups,

@@ -2,7 +2,7 @@
 //! folders) against one option, a series per value of a grouping key (and per sweep), error bars
 //! from the matching `_err` column, as a PNG; so a sweep is read without a page of numpy.
 
-use crate::plot::figures::{fig_timeseries, ErrSeries};
+use crate::plot::figures::{fig_sweep, ErrSeries, SweepFigure};
 use crate::Result;
 use serde_json::Value;
 use std::path::PathBuf;
@@ -43,6 +43,13 @@ pub struct SweepPlot {
     pub seed_means: bool,
     /// Output PNG (default DIR/plot-Y-X.png, in the first folder).
     pub out: Option<PathBuf>,
+    /// Legend labels renamed, FROM=>TO (repeatable; FROM a whole label as drawn without it), e.g.
+    /// --rename "literal-table: particles=1000=>literal, N = 1000".
+    pub renames: Vec<String>,
+    /// A lower panel of the series whose label contains PATTERN over the reference curve named
+    /// REFERENCE at the same x, PATTERN=REFERENCE split at the first `=` (repeatable), e.g.
+    /// --ratio "1000=letter, N = 1000".
+    pub ratios: Vec<String>,
 }
 
 /// The value of `key` in one row of table.json: a summary column, a key the sweep set, or a
@@ -146,9 +153,13 @@ pub fn plot(a: &SweepPlot) -> Result<PathBuf> {
         }
         series.extend(own);
     }
-    for r in &a.references {
-        series.push(reference(r)?);
-    }
+    let mut references: Vec<ErrSeries> = a
+        .references
+        .iter()
+        .map(|r| reference(r))
+        .collect::<Result<_>>()?;
+    rename(&a.renames, &mut series, &mut references)?;
+    let ratio = ratios(&a.ratios, &series, &references)?;
     let name = |s: &str| s.replace(['/', '.', ' '], "_");
     let out = a.out.clone().unwrap_or_else(|| {
         a.dirs[0].join(format!(
@@ -166,7 +177,22 @@ pub fn plot(a: &SweepPlot) -> Result<PathBuf> {
         a.x_label.as_deref().unwrap_or(&a.x),
         a.y_label.as_deref().unwrap_or(&a.y),
     );
-    fig_timeseries(&out, &title, xl, yl, &series, &hlines, a.log_y, (900, 600))?;
+    let ratio_label = format!("{yl} / reference");
+    let fig = SweepFigure {
+        labels: [&title, xl, yl],
+        series: &series,
+        references: &references,
+        hlines: &hlines,
+        log_y: a.log_y,
+        ratio: &ratio,
+        ratio_label: &ratio_label,
+    };
+    let size = if ratio.iter().all(Vec::is_empty) {
+        (900, 600)
+    } else {
+        (900, 800)
+    };
+    fig_sweep(&out, &fig, size)?;
     Ok(out)
 }
 
@@ -188,6 +214,83 @@ fn reference(s: &str) -> Result<ErrSeries> {
         })
         .collect::<Result<Vec<_>>>()?;
     Ok((label.to_string(), pts))
+}
+
+/// Applies the FROM=>TO renames to the series and reference labels; a FROM that names no label
+/// is refused with the labels there are.
+fn rename(renames: &[String], series: &mut [ErrSeries], refs: &mut [ErrSeries]) -> Result<()> {
+    for r in renames {
+        // labels hold '=' (particles=1000, N = 1000): the separator is "=>"
+        let (from, to) = r
+            .split_once("=>")
+            .ok_or_else(|| format!("--rename `{r}`: expected FROM=>TO"))?;
+        let mut hit = false;
+        for s in series.iter_mut().chain(refs.iter_mut()) {
+            if s.0 == from {
+                s.0 = to.to_string();
+                hit = true;
+            }
+        }
+        if !hit {
+            let all: Vec<&str> = series
+                .iter()
+                .chain(refs.iter())
+                .map(|s| s.0.as_str())
+                .collect();
+            return Err(format!(
+                "--rename `{r}`: no series is labelled `{from}`; the labels are: {}",
+                all.join("; ")
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// For each series, its points over the reference its --ratio names (PATTERN=REFERENCE: the
+/// series whose label contains PATTERN), at the x values the reference has (within 1e-9
+/// relative); empty for a series no --ratio matches.
+fn ratios(
+    specs: &[String],
+    series: &[ErrSeries],
+    refs: &[ErrSeries],
+) -> Result<Vec<Vec<(f64, f64, f64)>>> {
+    let mut out = vec![Vec::new(); series.len()];
+    for spec in specs {
+        // references are labelled with '=' in them (N = 1000): split at the first one
+        let (pat, rname) = spec
+            .split_once('=')
+            .ok_or_else(|| format!("--ratio `{spec}`: expected PATTERN=REFERENCE"))?;
+        let Some(rf) = refs.iter().find(|r| r.0 == rname) else {
+            let names: Vec<&str> = refs.iter().map(|r| r.0.as_str()).collect();
+            return Err(format!("--ratio `{spec}`: no reference curve (--series) is labelled `{rname}`; they are: {}", names.join("; ")).into());
+        };
+        let mut hit = false;
+        for (s, o) in series.iter().zip(out.iter_mut()) {
+            if !s.0.contains(pat) {
+                continue;
+            }
+            hit = true;
+            *o =
+                s.1.iter()
+                    .filter_map(|&(x, y, e)| {
+                        let at =
+                            rf.1.iter()
+                                .find(|p| (p.0 - x).abs() <= 1e-9 * x.abs().max(1.0))?;
+                        (at.1 != 0.0).then(|| (x, y / at.1, e / at.1.abs()))
+                    })
+                    .collect();
+        }
+        if !hit {
+            let names: Vec<&str> = series.iter().map(|r| r.0.as_str()).collect();
+            return Err(format!(
+                "--ratio `{spec}`: no series label contains `{pat}`; they are: {}",
+                names.join("; ")
+            )
+            .into());
+        }
+    }
+    Ok(out)
 }
 
 /// Orders labels with their numbers compared as numbers ("psi=6.5" before "psi=20"; labels
@@ -408,5 +511,58 @@ mod tests {
             e.contains("--y flatnes") && e.contains("flatness_err"),
             "{e}"
         );
+    }
+
+    /// Renames take whole labels with '=' in them; ratios divide by the reference at the same x
+    /// (the dilute rows' x differ between N, so each N names its own letter curve), scale the
+    /// error alike, skip x values the reference lacks, and name what they could not find.
+    #[test]
+    fn renames_and_ratios_follow_the_labels_and_the_x_values() {
+        let mut series = vec![
+            (
+                "lit: particles=1000".to_string(),
+                vec![(0.065, 16.0, 2.0), (0.2, 6.9, 0.1), (0.3, 1.0, 0.1)],
+            ),
+            ("lit: particles=3000".to_string(), vec![(0.06, 9.57, 0.0)]),
+        ];
+        let mut refs = vec![
+            (
+                "letter, N = 1000".to_string(),
+                vec![(0.065, 8.0, 0.0), (0.2, 6.9, 0.0)],
+            ),
+            ("letter, N = 3000".to_string(), vec![(0.06, 9.57, 0.0)]),
+        ];
+        rename(
+            &["lit: particles=1000=>literal, N = 1000".into()],
+            &mut series,
+            &mut refs,
+        )
+        .unwrap();
+        assert_eq!(series[0].0, "literal, N = 1000");
+        let e = rename(&["nothing=>x".into()], &mut series, &mut refs)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("no series is labelled `nothing`") && e.contains("literal, N = 1000"),
+            "{e}"
+        );
+        let specs = [
+            "1000=letter, N = 1000".to_string(),
+            "3000=letter, N = 3000".to_string(),
+        ];
+        let r = ratios(&specs, &series, &refs).unwrap();
+        assert_eq!(r[0], vec![(0.065, 2.0, 0.25), (0.2, 1.0, 0.1 / 6.9)]);
+        assert_eq!(r[1], vec![(0.06, 1.0, 0.0)]);
+        let e = ratios(&["1000=letter".into()], &series, &refs)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("no reference curve") && e.contains("letter, N = 3000"),
+            "{e}"
+        );
+        let e = ratios(&["5000=letter, N = 1000".into()], &series, &refs)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no series label contains `5000`"), "{e}");
     }
 }

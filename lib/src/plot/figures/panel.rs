@@ -457,6 +457,21 @@ pub(super) fn render(path: &Path, size: (u32, u32), panels: &[Panel]) -> Result<
     })
 }
 
+/// Renders `top` over `bottom` into `path`, the top panel taking `top_share` of the height.
+pub(super) fn render_stacked(
+    path: &Path,
+    size: (u32, u32),
+    top: &Panel,
+    bottom: &Panel,
+    top_share: f64,
+) -> Result<(), FigureError> {
+    render_with(path, size, |root| {
+        let (a, b) = root.split_vertically((size.1 as f64 * top_share).round() as u32);
+        draw_one(&a, top)?;
+        draw_one(&b, bottom)
+    })
+}
+
 /// A PNG of `size` pixels drawn by `draw` on a white canvas with the embedded font, written
 /// through a temporary file and renamed into `path` (no half-drawn figure is ever left there).
 pub(super) fn render_with(

@@ -377,3 +377,64 @@ fn runs_by_group_draw_a_png_of_the_stated_size_and_refuse_no_data() {
     let e = fig_runs_by_group(&p, "t", "x", "y", &nan, &[], true, TIMESERIES_SIZE).unwrap_err();
     assert!(matches!(e, FigureError::Empty(_)), "{e}");
 }
+
+#[test]
+fn a_sweep_figure_with_ratios_stacks_a_lower_panel_and_keeps_the_size() {
+    let model = |n: f64| -> Vec<(f64, f64, f64)> {
+        [0.065, 0.1, 0.2, 0.3, 0.4, 0.5]
+            .iter()
+            .map(|&x| (x, 5.0 + n / (x * 100.0), 0.05))
+            .collect()
+    };
+    let series = vec![
+        ("literal, N = 1000".to_string(), model(20.0)),
+        ("best, N = 1000".to_string(), model(10.0)),
+    ];
+    let letter = vec![(
+        "letter, N = 1000".to_string(),
+        vec![
+            (0.065, 8.0, 0.0),
+            (0.1, 7.63, 0.0),
+            (0.2, 6.9, 0.0),
+            (0.3, 6.26, 0.0),
+            (0.4, 5.67, 0.0),
+            (0.5, 5.36, 0.0),
+        ],
+    )];
+    let ratio: Vec<Vec<(f64, f64, f64)>> = series
+        .iter()
+        .map(|s| {
+            s.1.iter()
+                .zip(&letter[0].1)
+                .map(|(p, l)| (p.0, p.1 / l.1, p.2 / l.1))
+                .collect()
+        })
+        .collect();
+    let p = out("sweep_ratio.png");
+    let f = SweepFigure {
+        labels: ["K against Psi (synthetic)", "area fraction", "K"],
+        series: &series,
+        references: &letter,
+        hlines: &[],
+        log_y: true,
+        ratio: &ratio,
+        ratio_label: "K / K_letter",
+    };
+    fig_sweep(&p, &f, (900, 800)).unwrap();
+    assert_eq!(png_size(&p), (900, 800));
+    // without ratios it is one panel, and no finite point is an error
+    let p = out("sweep_single.png");
+    let f = SweepFigure { ratio: &[], ..f };
+    fig_sweep(&p, &f, (900, 600)).unwrap();
+    assert_eq!(png_size(&p), (900, 600));
+    let nan = vec![("x".to_string(), vec![(f64::NAN, 1.0, 0.0)])];
+    let f = SweepFigure {
+        series: &nan,
+        references: &[],
+        ..f
+    };
+    assert!(matches!(
+        fig_sweep(&p, &f, (900, 600)),
+        Err(FigureError::Empty(_))
+    ));
+}
