@@ -163,7 +163,7 @@ fn a_sweep_over_seeds_gives_the_survival_of_its_beds() {
     std::fs::create_dir_all(&d).unwrap();
     std::fs::write(
         d.join("rest.toml"),
-        "name = \"rest\"\n[particles]\ncount = 20\narea_fraction = 0.1\n[drive]\namplitude = 0.0\n[run]\ntime = 20.0\nmeasure_from_time = 0.0\nstop_when_absorbed = true\n",
+        "name = \"rest\"\n[particles]\ncount = 20\narea_fraction = 0.1\n[drive]\namplitude = 0.0\n[run]\ntime = 20.0\nmeasure_from_time = 0.0\nstop_when_absorbed = true\n[scatterers]\narrangement = \"square\"\nfraction = 0.3\ndiameter = [0.7, 0.7]\n",
     )
     .unwrap();
     std::fs::write(
@@ -188,6 +188,11 @@ fn a_sweep_over_seeds_gives_the_survival_of_its_beds() {
     assert_eq!(g["survival"], 0.0, "{g}");
     assert_eq!(g["survival_err"], 0.0, "{g}");
     assert_eq!(g["lifetime_median"], 0.0, "{g}");
+    // the lid measure is a column: a lattice of equal scatterers is the same lid for every seed
+    let free = g["lid_free_fraction"].as_f64().unwrap();
+    assert!(free > 0.0 && free < 0.7, "{g}");
+    assert_eq!(g["lid_free_fraction_sd"], 0.0, "{g}");
+    assert!(g["lid_pocket_max"].as_f64().unwrap() >= g["lid_pocket_p90"].as_f64().unwrap());
     for f in ["survival.csv", "survival.png", "moving_fraction.png"] {
         assert!(out.join(f).exists(), "{f} missing");
     }

@@ -597,7 +597,7 @@ fn scene_differences(a: &Scene, b: &Scene) -> String {
 }
 
 /// Columns of the merged table taken from each summary.
-pub const COLUMNS: [&str; 48] = [
+pub const COLUMNS: [&str; 52] = [
     "particles",
     "area_fraction",
     "seed",
@@ -643,6 +643,10 @@ pub const COLUMNS: [&str; 48] = [
     "absorbed_at_cycle",
     "cycles_observed",
     "stopped_absorbed",
+    "lid_free_fraction",
+    "lid_pocket_median",
+    "lid_pocket_p90",
+    "lid_pocket_max",
     "window",
     "steps_per_second",
     "wall_seconds",
@@ -957,6 +961,21 @@ fn write_survival(dir: &Path, rows: &[serde_json::Value], groups: &[serde_json::
     Ok(())
 }
 
+/// The lid measure of a summary (`lid`, for scenes with scatterers) as flat columns: the board's
+/// free share and the pocket radii at 50 and 90 % and the largest (d); null without a lid.
+fn flatten_lid(s: &mut serde_json::Value) {
+    let lid = s["lid"].clone();
+    if let Some(o) = s.as_object_mut() {
+        o.insert("lid_free_fraction".into(), lid["free_fraction"].clone());
+        o.insert(
+            "lid_pocket_median".into(),
+            lid["pocket_quantiles"][1].clone(),
+        );
+        o.insert("lid_pocket_p90".into(), lid["pocket_quantiles"][2].clone());
+        o.insert("lid_pocket_max".into(), lid["pocket_max"].clone());
+    }
+}
+
 /// A JSON value as a CSV cell: empty for null, strings without quotes.
 fn cell(v: &serde_json::Value) -> String {
     match v {
@@ -990,7 +1009,9 @@ pub fn merge(dir: &Path) -> Result<Merged> {
     entries.sort();
     let pending = pending_runs(dir)?;
     for e in &entries {
-        let s: serde_json::Value = serde_json::from_slice(&std::fs::read(e.join("summary.json"))?)?;
+        let mut s: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(e.join("summary.json"))?)?;
+        flatten_lid(&mut s);
         let point: serde_json::Value = match std::fs::read(e.join("point.json"))
             .ok()
             .and_then(|b| serde_json::from_slice(&b).ok())
