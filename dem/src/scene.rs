@@ -559,11 +559,19 @@ impl Scene {
         })
     }
 
+    /// The drive frequency the scene runs at (per unit time; the default when unset), the one
+    /// reading of it for building the drive and for counting a finished run's cycles.
+    pub fn drive_frequency(&self) -> Real {
+        self.drive
+            .as_ref()
+            .and_then(|d| d.frequency)
+            .unwrap_or(D::DRIVE_FREQUENCY)
+    }
+
     /// The drive z_c(t): amplitude or Gamma, frequency, phase, form, stop.
     fn drive_of(&self, gravity: Real) -> Result<Drive, DemError> {
-        // drive
         let ds = self.drive.clone().unwrap_or_default();
-        let frequency = ds.frequency.unwrap_or(D::DRIVE_FREQUENCY);
+        let frequency = self.drive_frequency();
         if !(frequency >= 0.0 && frequency.is_finite()) {
             return Err(DemError::range(
                 "drive.frequency",

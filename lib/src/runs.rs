@@ -55,15 +55,9 @@ fn row_of(d: &Path) -> Option<RunRow> {
         return None;
     }
     let s = RunSummary::read(d).ok()?;
-    let scene: toml::Table = std::fs::read_to_string(d.join("scene.toml"))
-        .ok()?
-        .parse()
-        .ok()?;
-    let f = scene
-        .get("drive")
-        .and_then(|t| t.get("frequency"))
-        .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
-        .unwrap_or(granvdf_dem::defaults::DRIVE_FREQUENCY);
+    // the frequency as the scene built it; a scene this version no longer reads: cycles unknown
+    let text = std::fs::read_to_string(d.join("scene.toml")).ok()?;
+    let f = granvdf_dem::scene::Scene::from_toml(&text).map_or(f64::NAN, |sc| sc.drive_frequency());
     let m = &s.measure;
     Some(RunRow {
         dir: d.to_path_buf(),
