@@ -112,7 +112,8 @@ pub struct RunArgs {
     #[arg(long)]
     force: bool,
     /// Error bars from this many blocks in time (1: from chunks of trajectories; interacting
-    /// runs need >= 2, default 20 there).
+    /// runs need >= 2, default 64 there; a blocking analysis merges them until they are
+    /// independent, and warns when they never are).
     #[arg(long)]
     time_blocks: Option<usize>,
     /// Soft-sphere diameter sigma: makes the particles interact (harmonic soft spheres in one box).

@@ -412,26 +412,35 @@ fn fp_steady_names_a_grid_too_short_or_too_coarse_for_the_width() {
     assert!(e.contains("cells are 1.500 D/gamma wide"), "{e}");
 }
 
-/// Error bars from time blocks shorter than the velocity's correlation time are too small (over
-/// 100 seeds, blocks of one relaxation time give pulls 4.3 wide: langevin/tests/coverage.rs); a
-/// run that asks for them is told so, and one with error bars from independent trajectories is not.
+/// Error bars from time blocks shorter than the velocity's correlation time are too small; the
+/// blocking analysis merges them until they are independent (langevin/tests/coverage.rs), and a
+/// run whose blocks never get there is told so. One with error bars from independent
+/// trajectories is not.
 #[test]
 fn short_time_blocks_are_named_as_too_small_error_bars() {
     let go = |name: &str, extra: &[&str]| {
         let out = absent(name);
         let mut a = vec!["langevin", "run", "--dim", "2", "--particles", "2000"];
-        a.extend_from_slice(&["--steps", "20000", "--burn-in", "100", "--out"]);
+        if !extra.contains(&"--steps") {
+            a.extend_from_slice(&["--steps", "20000"]);
+        }
+        a.extend_from_slice(&["--burn-in", "100", "--out"]);
         a.push(out.to_str().unwrap());
         a.extend_from_slice(extra);
         let r = granvdf(&a);
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
         String::from_utf8_lossy(&r.stderr).into_owned()
     };
-    let e = go("blocks", &["--time-blocks", "20"]);
+    // 20 blocks of 0.1 relaxation times: merging them leaves 10 that are still correlated
+    let e = go("short", &["--time-blocks", "20", "--steps", "200"]);
     assert!(
-        e.contains("20 time blocks of 10.000 time units") && e.contains("too small"),
+        e.contains("20 time blocks of 0.100 time units") && e.contains("too small"),
         "{e}"
     );
+    // 256 blocks of 0.78 relaxation times: the blocking analysis merges them until they are
+    // independent, and says nothing
+    let e = go("blocks", &["--time-blocks", "256"]);
+    assert!(!e.contains("time blocks"), "{e}");
     let e = go("chunks", &[]);
     assert!(!e.contains("time blocks"), "{e}");
 }

@@ -12,7 +12,8 @@
 //! for bit, and every result is the same on any number of threads.
 //!
 //! The particles of one system are correlated, so the error bars come from blocks in time
-//! (`base.time_blocks`, 20 by default): [`Outcome::chunks`] holds one accumulator per block.
+//! (`base.time_blocks`, 64 by default): [`Outcome::chunks`] holds one accumulator per block, and
+//! the estimates merge them by a blocking analysis until they are independent.
 
 use crate::cells::{Boundary, BoxGeom, CellList};
 use crate::ensemble::{initial, EnsembleConfig, Gauss, NoiseGen, Outcome, ThreePt};
@@ -56,7 +57,7 @@ impl Default for InteractConfig {
         Self {
             base: EnsembleConfig {
                 particles: 256,
-                time_blocks: 20,
+                time_blocks: 64,
                 ..Default::default()
             },
             geom: BoxGeom {
@@ -379,7 +380,7 @@ impl<const D: usize> System<D> {
 /// cfg.base.particles = 64;
 /// (cfg.base.steps, cfg.base.burn_in, cfg.base.dt) = (400, 0, 0.05);
 /// let out = run_soft(&cfg, SchemeKind::Strang, 1.0, 0.5, &|_| {}).unwrap();
-/// assert_eq!(out.chunks.len(), 20);
+/// assert_eq!(out.chunks.len(), 64);
 /// assert!((out.var_component().value - 3.0).abs() < 1.0);
 /// ```
 pub fn run_soft(

@@ -1,18 +1,46 @@
 //! Estimators over an [`Outcome`]: moments, flatness, speed moments, zero mass, correlations and
-//! the spatial diffusion coefficient, each with a jackknife standard error over the chunks.
+//! the spatial diffusion coefficient, each with a jackknife standard error over the chunks (over
+//! blocks in time: the error of a blocking analysis, which merges the blocks until they are
+//! independent).
 
 use crate::ensemble::Outcome;
 use crate::observe::idx;
-use crate::stats::{jackknife, Estimate};
+use crate::stats::{blocking, jackknife, Blocked, Estimate};
+
+/// <u_x^2> pooled over the d components, from the summed accumulators.
+fn var_of(d: f64) -> impl Fn(&[f64]) -> f64 {
+    move |s| (0..3).map(|c| s[idx::U2 + c]).sum::<f64>() / (d * s[idx::N])
+}
+
+/// <u_x^4> / <u_x^2>^2 pooled over the d components, from the summed accumulators.
+fn flatness_of(d: f64) -> impl Fn(&[f64]) -> f64 {
+    move |s| {
+        let n = d * s[idx::N];
+        let m2 = (0..3).map(|c| s[idx::U2 + c]).sum::<f64>() / n;
+        s[idx::U4] / n / (m2 * m2)
+    }
+}
 
 impl Outcome {
     fn sums(&self) -> Vec<Vec<f64>> {
         self.chunks.iter().map(|c| c.sums.clone()).collect()
     }
 
-    /// Jackknife estimate of any function of the summed accumulators.
+    /// Estimate of any function of the summed accumulators: the jackknife over chunks of
+    /// trajectories, or over blocks in time the error of their blocking analysis ([`blocking`]),
+    /// since neighbouring blocks are correlated.
     pub fn estimate(&self, f: impl Fn(&[f64]) -> f64) -> Estimate {
-        jackknife(&self.sums(), &self.total.sums, f)
+        if self.config.time_blocks > 1 {
+            self.blocking(f).estimate
+        } else {
+            jackknife(&self.sums(), &self.total.sums, f)
+        }
+    }
+
+    /// The blocking analysis of `f` over the chunks in their order (meaningful for blocks in
+    /// time: whether the error reached its plateau, and at which merging).
+    pub fn blocking(&self, f: impl Fn(&[f64]) -> f64) -> Blocked {
+        blocking(&self.sums(), &self.total.sums, f)
     }
 
     fn d(&self) -> f64 {
@@ -21,8 +49,27 @@ impl Outcome {
 
     /// Per-component variance <u_x^2>, pooled over components, in \[u\]^2.
     pub fn var_component(&self) -> Estimate {
-        let d = self.d();
-        self.estimate(|s| (0..3).map(|c| s[idx::U2 + c]).sum::<f64>() / (d * s[idx::N]))
+        self.estimate(var_of(self.d()))
+    }
+
+    /// For blocks in time: the first of <u_x^2> and K whose blocking analysis found no plateau
+    /// (its error bar is then a lower bound), with that analysis; None when both converged or
+    /// the errors come from chunks of trajectories.
+    pub fn unconverged_errors(&self) -> Option<(&'static str, Blocked)> {
+        if self.config.time_blocks <= 1 {
+            return None;
+        }
+        let var = self.var_component_blocked();
+        if var.plateau.is_none() {
+            return Some(("<u_x^2>", var));
+        }
+        let k = self.blocking(flatness_of(self.d()));
+        k.plateau.is_none().then_some(("K", k))
+    }
+
+    /// The blocking analysis of <u_x^2> over the chunks in their order (see [`Self::blocking`]).
+    pub fn var_component_blocked(&self) -> Blocked {
+        self.blocking(var_of(self.d()))
     }
 
     /// Variance of component `c` alone, in \[u\]^2.
@@ -32,13 +79,7 @@ impl Outcome {
 
     /// Per-component flatness <u_x^4> / <u_x^2>^2, pooled over components.
     pub fn flatness(&self) -> Estimate {
-        let d = self.d();
-        self.estimate(move |s| {
-            let n = d * s[idx::N];
-            let m2 = (0..3).map(|c| s[idx::U2 + c]).sum::<f64>() / n;
-            let m4 = s[idx::U4] / n;
-            m4 / (m2 * m2)
-        })
+        self.estimate(flatness_of(self.d()))
     }
 
     /// Speed moment <|u|^n>, n in 1..=4, in \[u\]^n.

@@ -186,7 +186,8 @@ pub struct EnsembleSettings {
     /// Stored paths and their spacing in steps.
     pub paths: usize,
     pub path_every: usize,
-    /// Blocks in time for the errors (None: 1, or 20 for an interacting run).
+    /// Blocks in time for the errors (None: 1, or 64 for an interacting run), merged by a
+    /// blocking analysis until they are independent.
     pub time_blocks: Option<usize>,
     /// Worker threads (0: every core).
     pub threads: usize,
@@ -267,7 +268,7 @@ impl EnsembleSettings {
                 path_every: self.path_every,
                 keep_final: self.keep_final,
             },
-            time_blocks: self.time_blocks.unwrap_or(if interacting { 20 } else { 1 }),
+            time_blocks: self.time_blocks.unwrap_or(if interacting { 64 } else { 1 }),
         }
     }
 
@@ -391,13 +392,15 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
     } else {
         Default::default()
     };
-    // time blocks give honest errors only when they are long against the velocity's correlation
-    // time; the integrated correlation time of u_x is the Green-Kubo D_x over <u_x^2>
-    let tau = gk.value / var.value;
-    let block = cfg.steps as f64 * cfg.dt / cfg.time_blocks.max(1) as f64;
-    if cfg.time_blocks > 1 && tau.is_finite() && tau > 0.0 && block < 20.0 * tau {
+    // errors from blocks in time are honest once the blocking analysis, merging neighbouring
+    // blocks, finds them independent; the integrated correlation time of u_x (Green-Kubo D_x over
+    // <u_x^2>) says by how much they fall short where it does not
+    if let Some((what, b)) = out.unconverged_errors() {
+        let tau = gk.value / var.value;
+        let block = cfg.steps as f64 * cfg.dt / cfg.time_blocks as f64;
+        let coarsest = b.levels.last().map_or(cfg.time_blocks, |l| l.batches);
         step.warnings.push(format!(
-            "the error bars come from {} time blocks of {block:.3} time units, under 20 velocity correlation times (tau = {tau:.3}, Green-Kubo D_x / <u_x^2>): they are too small, by a factor of order sqrt(1 + 2 tau / block) = {:.1} for <u_x> and more for the higher moments; lengthen the run or use fewer --time-blocks",
+            "the error bars come from {} time blocks of {block:.3} time units, and merging them into {coarsest} blocks did not make them independent (blocking analysis of {what}): they are too small, by a factor of order sqrt(1 + 2 tau / block) = {:.1} for <u_x> (tau = {tau:.3}, Green-Kubo D_x / <u_x^2>) and more for the higher moments; lengthen the run or use more --time-blocks",
             cfg.time_blocks,
             (1.0 + 2.0 * tau / block).sqrt()
         ));
@@ -455,7 +458,7 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
         cores: crate::dem::cores(),
         steps_per_second: (cfg.steps + cfg.burn_in) as f64 / wall,
         errors: if cfg.time_blocks > 1 {
-            format!("jackknife over {} blocks in time", cfg.time_blocks)
+            format!("blocking analysis of {} blocks in time (jackknife at the level where merged blocks are independent)", cfg.time_blocks)
         } else {
             "jackknife over independent chunks of trajectories".to_string()
         },
