@@ -385,13 +385,7 @@ fn series_panel(
     let ys = all()
         .flat_map(|p| [p.1 - p.2.max(0.0), p.1 + p.2.max(0.0)])
         .chain(hlines.iter().map(|h| h.1));
-    let (y0, y1) = auto_range(ys, log_y)?;
-    // Room above the data for the legend.
-    let y_range = if log_y {
-        (y0, y1 * 3.0)
-    } else {
-        (y0, y1 + 0.3 * (y1 - y0))
-    };
+    let y_data = auto_range(ys, log_y)?;
     let kept = |pts: &[(f64, f64, f64)]| -> Vec<[f64; 4]> {
         pts.iter()
             .filter(|p| !log_y || p.1 > 0.0)
@@ -418,6 +412,24 @@ fn series_panel(
             pts: q,
         });
     }
+    Some(lined_panel(labels, layers, x_range, y_data, hlines, log_y))
+}
+
+/// A linear-x panel of `layers` over `x_range`, with room above the data range `y_data` for
+/// the legend and the dashed grey horizontal references (label, y) drawn last.
+fn lined_panel(
+    labels: [&str; 3],
+    mut layers: Vec<Layer>,
+    x_range: (f64, f64),
+    (y0, y1): (f64, f64),
+    hlines: &[(String, f64)],
+    log_y: bool,
+) -> Panel {
+    let y_range = if log_y {
+        (y0, y1 * 3.0)
+    } else {
+        (y0, y1 + 0.3 * (y1 - y0))
+    };
     for (k, (name, y)) in hlines.iter().enumerate() {
         layers.push(Layer::curve(
             name,
@@ -426,7 +438,7 @@ fn series_panel(
             [(x_range.0, *y), (x_range.1, *y)],
         ));
     }
-    Some(Panel {
+    Panel {
         title: labels[0].into(),
         x_label: labels[1].into(),
         y_label: labels[2].into(),
@@ -436,7 +448,7 @@ fn series_panel(
         y_range,
         legend: SeriesLabelPosition::UpperRight,
         layers,
-    })
+    }
 }
 
 /// What [`fig_sweep`] draws: a sweep's series against an option, reference curves (the letter's
@@ -539,12 +551,7 @@ pub fn fig_runs_by_group(
     };
     let x_range = auto_range(all().map(|p| p.0), false).ok_or_else(empty)?;
     let ys = all().map(|p| p.1).chain(hlines.iter().map(|h| h.1));
-    let (y0, y1) = auto_range(ys, log_y).ok_or_else(empty)?;
-    let y_range = if log_y {
-        (y0, y1 * 3.0)
-    } else {
-        (y0, y1 + 0.3 * (y1 - y0))
-    };
+    let y_data = auto_range(ys, log_y).ok_or_else(empty)?;
     let mut layers: Vec<Layer> = Vec::new();
     for (g, (name, runs)) in groups.iter().enumerate() {
         let style = if (g / crate::plot::COLOURS.len()).is_multiple_of(2) {
@@ -558,25 +565,8 @@ pub fn fig_runs_by_group(
             layers.push(Layer::curve(label, style, colour(g), pts));
         }
     }
-    for (k, (name, y)) in hlines.iter().enumerate() {
-        layers.push(Layer::curve(
-            name,
-            Style::Dashed,
-            [GREY, RGBColor(150, 150, 150)][k % 2],
-            [(x_range.0, *y), (x_range.1, *y)],
-        ));
-    }
-    let p = Panel {
-        title: title.into(),
-        x_label: x_label.into(),
-        y_label: y_label.into(),
-        log_x: false,
-        log_y,
-        x_range,
-        y_range,
-        legend: SeriesLabelPosition::UpperRight,
-        layers,
-    };
+    let labels = [title, x_label, y_label];
+    let p = lined_panel(labels, layers, x_range, y_data, hlines, log_y);
     render(path, size, &[p])
 }
 
