@@ -3,7 +3,8 @@
 //! mapping and what is refused); the analysis runs granvdf's measurements on a LAMMPS dump.
 
 use granvdf::interop::analyze::{
-    analyze_dump_with, AnalyzeSettings, DumpClock, FrameSink, StructureSink, VelocitySpaceSink,
+    analyze_dump_with, AnalyzeSettings, DumpClock, FrameSink, ShapeSink, StructureSink,
+    VelocitySpaceSink,
 };
 use granvdf::interop::export;
 
@@ -78,6 +79,11 @@ pub struct AnalyzeArgs {
     /// (langevin_fit.json). The dump interval must be well below D_v/gamma^2.
     #[arg(long)]
     velocity_space: bool,
+    /// Also the shape of the horizontal VDF: maximum-likelihood fits of one stretched
+    /// exponential exp(-A |c|^alpha) and of a Gaussian core joined to an exponential tail, with
+    /// Akaike's criterion for which the window's samples prefer, and the Sonine a2 (shape.json).
+    #[arg(long)]
+    shape: bool,
     /// Largest distance of g(r) and the velocity correlations (default 10 d or half the box).
     #[arg(long)]
     r_max: Option<f64>,
@@ -176,12 +182,16 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
         false => None,
     };
     let mut lags = a.velocity_space.then(|| VelocitySpaceSink::new(&clock));
+    let mut shape = a.shape.then(|| ShapeSink::new(&clock));
     let mut extra: Vec<&mut dyn FrameSink> = Vec::new();
     if let Some(s) = structure.as_mut() {
         extra.push(s);
     }
     if let Some(l) = lags.as_mut() {
         extra.push(l);
+    }
+    if let Some(sh) = shape.as_mut() {
+        extra.push(sh);
     }
     let summary = analyze_dump_with(&settings, &clock, &out, &mut extra)?;
     if let Some(sink) = structure {
@@ -237,6 +247,17 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
                 p.map_or("-".into(), |p| format!("{:.4}", p.var_component)),
             );
         }
+    }
+    if let Some(sink) = shape {
+        let sh = sink.finish(&settings)?;
+        let mut j = serde_json::to_value(&sh)?;
+        j["errors_from"] = "the observed information, every sample counted as independent: frames of one bed are correlated, so they are lower bounds".into();
+        granvdf::output::write_json(&out.join("shape.json"), &j)?;
+        let (st, ct) = (&sh.stretched, &sh.core_tail);
+        eprintln!(
+            "granvdf: VDF shape over {} components: exp(-A |c|^alpha) with alpha = {:.3} ± {:.3}; Gaussian core to exponential tail at |c| = {:.2} (core width {:.3}); {} preferred by {:.1} in AIC; Sonine a2 = {:.3}",
+            sh.samples, st.params[1], st.errors[1], ct.params[0] * ct.params[1], ct.params[0], sh.preferred, sh.aic_margin, sh.sonine_a2
+        );
     }
     // the marker last: a failed structure or velocity-space step leaves a folder a rerun accepts
     granvdf::interop::analyze::write_summary(&out, &summary)?;

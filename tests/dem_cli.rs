@@ -532,9 +532,28 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
     };
     let same = analyze(&[], "same");
     let moved = analyze(
-        &["--window", "8:12", "--structure", "--velocity-space"],
+        &[
+            "--window",
+            "8:12",
+            "--structure",
+            "--velocity-space",
+            "--shape",
+        ],
         "moved",
     );
+    // the VDF's shape: both maximum-likelihood fits with errors, a verdict, alpha inside the
+    // fit's range
+    let sh: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("moved/shape.json")).unwrap())
+            .unwrap();
+    let alpha = sh["stretched"]["params"][1].as_f64().unwrap();
+    assert!(alpha > 0.2 && alpha < 6.0, "{sh}");
+    assert!(sh["stretched"]["errors"][1].as_f64().unwrap() > 0.0, "{sh}");
+    assert!(
+        ["stretched", "core-tail"].contains(&sh["preferred"].as_str().unwrap()),
+        "{sh}"
+    );
+    assert!(sh["samples"].as_u64().unwrap() > 1000, "{sh}");
     let lf: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("moved/langevin_fit.json")).unwrap())
             .unwrap();

@@ -38,6 +38,7 @@ pub mod msd;
 pub mod stream;
 pub mod structure;
 pub mod survival;
+pub mod vdf_shape;
 pub mod velocity_space;
 mod verdict;
 

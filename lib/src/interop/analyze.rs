@@ -408,6 +408,57 @@ pub fn structure_of_dump(
     sink.finish(s)
 }
 
+/// At most this many velocity components enter the shape fits (the window's samples thinned
+/// evenly beyond it): the likelihood is summed over every sample at each of some 2000 trial
+/// parameters.
+pub const SHAPE_MAX_SAMPLES: usize = 200_000;
+
+/// The horizontal velocity components (v_x and v_y pooled) of every frame in the statistics
+/// window, for the maximum-likelihood shape fits of [`crate::analysis::vdf_shape`].
+pub struct ShapeSink {
+    window: (f64, f64),
+    c: Vec<f64>,
+}
+
+impl ShapeSink {
+    /// The sink of `clock`'s statistics window.
+    pub fn new(clock: &DumpClock) -> ShapeSink {
+        let m = &clock.cfg;
+        ShapeSink {
+            window: (m.t_measure, m.t_end + 0.5 * clock.dt),
+            c: Vec::new(),
+        }
+    }
+
+    /// Both fits and the preferred form over the window's components (thinned evenly to
+    /// [`SHAPE_MAX_SAMPLES`]). Frames of one bed are correlated, so the errors, which count
+    /// every sample as independent, are lower bounds.
+    pub fn finish(self, s: &AnalyzeSettings) -> Result<crate::analysis::vdf_shape::VdfShape> {
+        let step = self.c.len().div_ceil(SHAPE_MAX_SAMPLES).max(1);
+        let c: Vec<f64> = self.c.iter().step_by(step).copied().collect();
+        crate::analysis::vdf_shape::vdf_shape(&c).ok_or_else(|| {
+            format!(
+                "{}: {} velocity components in the statistics window, too few for the shape fits (20 at least)",
+                s.dump.display(),
+                c.len()
+            )
+            .into()
+        })
+    }
+}
+
+impl FrameSink for ShapeSink {
+    fn frame(&mut self, t: f64, fr: &dump::Frame) -> Result<()> {
+        if t >= self.window.0 && t <= self.window.1 {
+            for v in &fr.v {
+                self.c.push(v.x);
+                self.c.push(v.y);
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Multiples of the dump interval at which the velocity-space estimators are evaluated: their
 /// drift with the lag shows how far the frames resolve the model's relaxation.
 pub const LAG_MULTIPLES: [usize; 3] = [1, 2, 4];
