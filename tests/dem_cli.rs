@@ -762,6 +762,7 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
     );
     for f in [
         "vdf.png",
+        "vdf_z.png",
         "temperature.png",
         "flatness.png",
         "msd.png",

@@ -46,6 +46,20 @@ pub fn vdf_series(dir: &Path, label: &str) -> Result<Series> {
     Ok((label.to_string(), pts))
 }
 
+/// The vertical VDF of a run (vdf_z.csv) at its bin centres, bins of fewer than 5 samples left
+/// out.
+pub fn vdf_z_series(dir: &Path, label: &str) -> Result<Series> {
+    let c = read_columns(
+        &dir.join("vdf_z.csv"),
+        &["vz_lo", "vz_hi", "density", "count"],
+    )?;
+    let pts = (0..c[0].len())
+        .filter(|&k| c[3][k] >= 5.0)
+        .map(|k| (0.5 * (c[0][k] + c[1][k]), c[2][k]))
+        .collect();
+    Ok((label.to_string(), pts))
+}
+
 /// One measured quantity of every folder, with its difference from the first folder's in
 /// combined standard errors (NaN where an error is unknown).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -164,6 +178,25 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
         figures::VDF_SIZE,
     )?;
     made.push("vdf.png".to_string());
+    // the vertical VDF, unscaled: lifting and falling spheres make two peaks in a driven bed
+    let vz: Vec<Series> = dirs
+        .iter()
+        .zip(labels)
+        .map(|(d, l)| vdf_z_series(d, l))
+        .collect::<Result<_>>()?;
+    unless_empty(figures::fig_density_vs_exact(
+        &fig("vdf_z.png"),
+        "Vertical VDF in the lab frame, statistics window (unscaled; bins of 5 samples or more)",
+        "v_z  (sqrt(g d))",
+        "density  (1/sqrt(g d))",
+        &vz,
+        &[],
+        false,
+        figures::DENSITY_SIZE,
+    ))?;
+    if fig("vdf_z.png").exists() {
+        made.push("vdf_z.png".to_string());
+    }
     for (col, name, title, refs) in [
         (
             "temperature",
