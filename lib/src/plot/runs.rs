@@ -307,7 +307,7 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
 /// velocity_correlation.png and walls.png.
 /// A figure that may have nothing to draw (a bed at rest has no velocity correlations, a short
 /// run no wall profile of 100 samples): left out then; its CSV and structure.json keep the numbers.
-fn unless_empty(r: std::result::Result<(), figures::FigureError>) -> Result {
+pub(crate) fn unless_empty(r: std::result::Result<(), figures::FigureError>) -> Result {
     match r {
         Err(figures::FigureError::Empty(_)) => Ok(()),
         other => Ok(other?),

@@ -900,54 +900,51 @@ fn write_survival(dir: &Path, rows: &[serde_json::Value], groups: &[serde_json::
         false,
         figures::TIMESERIES_SIZE,
     )?;
-    // per cycle of every run, from its cycles.csv: (column, file, title, axis label, log y)
+    // every run's cycles.csv read once: (its seed group, block, moving fraction, K)
+    let mut cycles: Vec<(String, Vec<Vec<f64>>)> = Vec::new();
+    for r in rows {
+        let name = r["run"].as_str().unwrap_or("run");
+        let path = dir.join(name).join("cycles.csv");
+        let cols = ["block", "moving_fraction", "flatness"];
+        if let Ok(c) = crate::interop::csv::read_columns(&path, &cols) {
+            cycles.push((group_name(name), c));
+        }
+    }
+    let absorbed = vec![(
+        "absorbed below".to_string(),
+        crate::analysis::ABSORBED_FRACTION,
+    )];
+    // per cycle of every run: (column of `cycles`, file, title, axis label, log y, references)
     let per_cycle = [
         (
-            "moving_fraction",
+            1,
             "moving_fraction.png",
             "Moving fraction per cycle of every run, coloured by seed group (absorbed under 0.1 for three cycles)",
             "moving fraction",
             false,
+            absorbed,
         ),
         (
-            "flatness",
+            2,
             "k_per_cycle.png",
             "K per cycle of every run, coloured by seed group (pooled over the cycle's samples)",
             "K = <v_x^4>/<v_x^2>^2",
             true,
+            vec![],
         ),
     ];
-    for (column, file, title, y_label, log_y) in per_cycle {
+    for (col, file, title, y_label, log_y, lines) in per_cycle {
         // one colour per seed group, in the order of the rows
         let mut series: Vec<figures::RunGroup> = Vec::new();
-        for r in rows {
-            let name = r["run"].as_str().unwrap_or("run");
-            let path = dir.join(name).join("cycles.csv");
-            let Ok(c) = crate::interop::csv::read_columns(&path, &["block", column]) else {
-                continue;
-            };
-            let pts: Vec<(f64, f64)> = c[0].iter().copied().zip(c[1].iter().copied()).collect();
-            let group = group_name(name);
-            match series.iter_mut().find(|s| s.0 == group) {
+        for (group, c) in &cycles {
+            let pts: Vec<(f64, f64)> = c[0].iter().copied().zip(c[col].iter().copied()).collect();
+            match series.iter_mut().find(|s| &s.0 == group) {
                 Some(s) => s.1.push(pts),
-                None => series.push((group, vec![pts])),
+                None => series.push((group.clone(), vec![pts])),
             }
         }
         // a bed at rest from the start has no finite K: no figure rather than a failed merge
-        let drawable = |p: &(f64, f64)| p.1.is_finite() && (!log_y || p.1 > 0.0);
-        if !series
-            .iter()
-            .flat_map(|s| s.1.iter().flatten())
-            .any(drawable)
-        {
-            continue;
-        }
-        let lines: Vec<(String, f64)> = if column == "moving_fraction" {
-            vec![("absorbed below".into(), crate::analysis::ABSORBED_FRACTION)]
-        } else {
-            vec![]
-        };
-        figures::fig_runs_by_group(
+        crate::plot::runs::unless_empty(figures::fig_runs_by_group(
             &dir.join(file),
             title,
             "drive cycle",
@@ -956,7 +953,7 @@ fn write_survival(dir: &Path, rows: &[serde_json::Value], groups: &[serde_json::
             &lines,
             log_y,
             figures::TIMESERIES_SIZE,
-        )?;
+        ))?;
     }
     Ok(())
 }
