@@ -155,9 +155,50 @@ fn immobile_contact(
     (n * fnorm + ft, tq)
 }
 
-/// Total force and torque on particle i; updates its wall and fixed-sphere springs.
-/// Returns the number of fixed contacts that found no history slot.
+/// Weight of a sphere, -m g e_z: where its force sum starts.
 #[inline(always)]
+pub(crate) fn weight(pr: &Props, gravity: Real) -> V3 {
+    V3::new(0.0, 0.0, -pr.m * gravity)
+}
+
+/// Pair stage of one thread that owns every sphere: each listed pair in order, its force and
+/// torques added to the sums `acc` (force, torque) of its two spheres; near misses add nothing
+/// (the exact zero that a gathered near miss adds leaves a sum's bits as they are).
+#[allow(clippy::too_many_arguments)] // flat operands that inline into the hot loop
+pub(crate) fn scatter_pairs(
+    p: &ContactParams,
+    bodies: &[Body],
+    props: &PropTable,
+    pairs: &PairList,
+    xi: &mut [V3],
+    acc: &mut [[V3; 2]],
+    dt_hist: Real,
+    rot: bool,
+) {
+    for (q, xi) in xi.iter_mut().enumerate() {
+        let (a, b) = (pairs.i[q] as usize, pairs.j[q] as usize);
+        let (ba, bb) = (&bodies[a], &bodies[b]);
+        let (pa, pb) = (&props[a], &props[b]);
+        let d = ba.x - bb.x;
+        let rsum = pa.r + pb.r;
+        if d.norm2() >= rsum * rsum {
+            *xi = V3::ZERO;
+            continue;
+        }
+        let o = pair_force(p, ba, bb, pa, pb, xi, dt_hist, rot);
+        acc[a][0] += o[0];
+        acc[b][0] -= o[0];
+        if rot {
+            acc[a][1] += o[1];
+            acc[b][1] += o[2];
+        }
+    }
+}
+
+/// Total force and torque on a particle, from the weight and pair sums `(f0, tq0)` on; updates
+/// its wall and fixed-sphere springs. Returns the number of fixed contacts that found no slot.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)] // flat operands that inline into the hot loop
 pub(crate) fn particle_forces(
     c: &ParticleCtx,
     i: usize,
@@ -165,8 +206,10 @@ pub(crate) fn particle_forces(
     pr: &Props,
     slab: &mut Slab,
     touch: &mut u8,
+    f0: V3,
+    tq0: V3,
 ) -> (V3, V3, u64) {
-    let (mut f, mut tq) = pair_sums(c, i, V3::new(0.0, 0.0, -pr.m * c.gravity));
+    let (mut f, mut tq) = (f0, tq0);
     let vw = V3::new(0.0, 0.0, c.vc);
     let zb = b.x.z - c.zc;
     (f, tq) = wall_forces(c, b, pr, zb, vw, slab, touch, f, tq);
@@ -179,7 +222,7 @@ pub(crate) fn particle_forces(
 /// Force and torque on sphere `i` from its pair contacts (the pair stage's outputs, each pair
 /// computed once: the second sphere takes the reaction and its own torque), added to `f0`.
 #[inline(always)]
-fn pair_sums(c: &ParticleCtx, i: usize, f0: V3) -> (V3, V3) {
+pub(crate) fn pair_sums(c: &ParticleCtx, i: usize, f0: V3) -> (V3, V3) {
     let (mut f, mut tq) = (f0, V3::ZERO);
     let (s, e) = (c.pairs.start[i] as usize, c.pairs.start[i + 1] as usize);
     for &mk in &c.pairs.members[s..e] {

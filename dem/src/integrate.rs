@@ -1,7 +1,9 @@
 //! Time integration: one step of second-order Adams-Bashforth (first step Euler) or velocity
 //! Verlet, each as stages over the dense arrays (pair forces, then one pass per particle).
 
-use crate::forces::{pair_force, pair_stage, particle_forces, ParticleCtx, PAR_MIN};
+use crate::forces::{
+    pair_force, pair_stage, pair_sums, particle_forces, scatter_pairs, weight, ParticleCtx, PAR_MIN,
+};
 use crate::math::{max_fast, Real, V3};
 use crate::state::{Body, Slab};
 use crate::system::{Scheme, System};
@@ -118,7 +120,18 @@ impl System {
         let bounds = self.work_split(threads);
         let lim = 0.25 * self.cfg.skin * self.cfg.skin;
         let (nb, np) = (self.bodies.len(), self.pairs.xi.len());
+        // one thread adds each pair's force to its two spheres as it computes it (in pair order,
+        // the order in which a team's sphere gathers the pair outputs: the same sums, bit for bit)
+        let mut acc: Vec<[V3; 2]> = if threads == 1 {
+            self.props
+                .iter()
+                .map(|p| [weight(p, self.cfg.gravity), V3::ZERO])
+                .collect()
+        } else {
+            Vec::new()
+        };
         let shared = Shared {
+            acc: acc.as_mut_ptr(),
             bodies: self.bodies.as_mut_ptr(),
             slabs: self.slabs.as_mut_ptr(),
             touch: self.wall_touch.as_mut_ptr(),
@@ -154,7 +167,13 @@ impl System {
                 let step = steps0 + done;
                 let t = step as Real * dt;
                 // pair stage: this thread's pairs, reading every sphere
-                {
+                if threads == 1 {
+                    // SAFETY: one thread: nothing else reads or writes these arrays meanwhile.
+                    let bodies = unsafe { std::slice::from_raw_parts(sh.bodies, nb) };
+                    let acc = unsafe { std::slice::from_raw_parts_mut(sh.acc, nb) };
+                    let xi = unsafe { std::slice::from_raw_parts_mut(sh.xi, np) };
+                    scatter_pairs(&cfg.families.pair, bodies, props, pairs, xi, acc, dt, rot);
+                } else {
                     // SAFETY: no sphere is written in this stage; each pair's spring and output
                     // are written by the one thread that owns its range (barrier-separated).
                     let bodies = unsafe { std::slice::from_raw_parts(sh.bodies, nb) };
@@ -199,7 +218,16 @@ impl System {
                         )
                     };
                     let pr = &props[i];
-                    let (f, tq, o) = particle_forces(&ctx, i, b, pr, slab, touch);
+                    let (f0, t0) = if threads == 1 {
+                        // SAFETY: sphere i's sums belong to this (only) thread.
+                        let a = unsafe { &mut *sh.acc.add(i) };
+                        let sums = (a[0], a[1]);
+                        *a = [weight(pr, cfg.gravity), V3::ZERO];
+                        sums
+                    } else {
+                        pair_sums(&ctx, i, weight(pr, cfg.gravity))
+                    };
+                    let (f, tq, o) = particle_forces(&ctx, i, b, pr, slab, touch, f0, t0);
                     apply(u, b, f * pr.inv_m, tq * pr.inv_i, dt, rot);
                     over += o;
                     d2 = max_fast(d2, disp2(b, &pairs.x_ref[i], zn));
@@ -379,7 +407,8 @@ impl System {
         type Item<'a> = (usize, ((&'a mut Body, &'a mut Slab), &'a mut u8));
         let work = |(i, ((b, slab), touch)): Item| -> (u64, Real) {
             let pr = &props[i];
-            let (f, tq, over) = particle_forces(&ctx, i, b, pr, slab, touch);
+            let (f0, t0) = pair_sums(&ctx, i, weight(pr, ctx.gravity));
+            let (f, tq, over) = particle_forces(&ctx, i, b, pr, slab, touch, f0, t0);
             apply(u, b, f * pr.inv_m, tq * pr.inv_i, dt, rot);
             (over, zn.map_or(0.0, |z| disp2(b, &x_ref[i], z)))
         };
@@ -425,6 +454,7 @@ struct Slot {
 
 /// The arrays the team writes, each element by one thread in a stage (see `ab2_block`).
 struct Shared {
+    acc: *mut [V3; 2],
     bodies: *mut Body,
     slabs: *mut Slab,
     touch: *mut u8,
