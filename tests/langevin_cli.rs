@@ -437,6 +437,14 @@ fn short_time_blocks_are_named_as_too_small_error_bars() {
         e.contains("20 time blocks of 0.100 time units") && e.contains("too small"),
         "{e}"
     );
+    // the remedy is a longer run (more blocks of the same run are only shorter), or, for these
+    // free particles, errors over independent trajectories
+    assert!(
+        e.contains("lengthen the run (--steps")
+            && e.contains("leave out --time-blocks")
+            && !e.contains("use more --time-blocks"),
+        "{e}"
+    );
     // 256 blocks of 0.78 relaxation times: the blocking analysis merges them until they are
     // independent, and says nothing
     let e = go("blocks", &["--time-blocks", "256"]);

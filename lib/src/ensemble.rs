@@ -399,8 +399,16 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
         let tau = gk.value / var.value;
         let block = cfg.steps as f64 * cfg.dt / cfg.time_blocks as f64;
         let coarsest = b.levels.last().map_or(cfg.time_blocks, |l| l.batches);
+        // more blocks of the same run are only shorter: the blocking analysis already merges
+        // them, so a longer run is what makes them independent (or, for free particles,
+        // errors over independent sets of trajectories)
+        let remedy = if free_particles {
+            "lengthen the run (--steps; the blocks must be long against tau), or leave out --time-blocks to take the errors over independent sets of trajectories"
+        } else {
+            "lengthen the run (--steps): the blocks must be long against tau, and more --time-blocks of the same run only makes each block shorter"
+        };
         step.warnings.push(format!(
-            "the error bars come from {} time blocks of {block:.3} time units, and merging them into {coarsest} blocks did not make them independent (blocking analysis of {what}): they are too small, by a factor of order sqrt(1 + 2 tau / block) = {:.1} for <u_x> (tau = {tau:.3}, Green-Kubo D_x / <u_x^2>) and more for the higher moments; lengthen the run or use more --time-blocks",
+            "the error bars come from {} time blocks of {block:.3} time units, and merging them into {coarsest} blocks did not make them independent (blocking analysis of {what}): they are too small, by a factor of order sqrt(1 + 2 tau / block) = {:.1} for <u_x> (tau = {tau:.3}, Green-Kubo D_x / <u_x^2>) and more for the higher moments; {remedy}",
             cfg.time_blocks,
             (1.0 + 2.0 * tau / block).sqrt()
         ));
