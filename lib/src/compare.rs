@@ -185,7 +185,7 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
     if !kicked_vdf.is_empty() {
         series.push((
             format!("kicked Coulomb model (|dv_h| > {threshold})"),
-            kicked_vdf,
+            kicked_vdf.iter().map(|&(c, y)| (c, y, 0.0)).collect(),
         ));
     }
     fig_vdf(

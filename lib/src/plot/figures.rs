@@ -79,22 +79,23 @@ impl VdfOverlays {
     }
 }
 
-/// The scaled horizontal VDF (letter's Figs. 2, 3): each series is (label, [(c, density)]) with
-/// c = v_x / sqrt(T/m) and the density of c (integral 1), on a log-y axis, with the chosen
-/// reference densities. Size in pixels; [`VDF_SIZE`] is the default.
+/// The scaled horizontal VDF (letter's Figs. 2, 3): each series is (label, [(c, density, error)])
+/// with c = v_x / sqrt(T/m) and the density of c (integral 1), on a log-y axis, the errors as bars
+/// (0: none), with the chosen reference densities. Size in pixels; [`VDF_SIZE`] is the default.
 pub fn fig_vdf(
     path: &Path,
     title: &str,
-    series: &[(String, Vec<(f64, f64)>)],
+    series: &[ErrSeries],
     overlays: &VdfOverlays,
     size: (u32, u32),
 ) -> Result<(), FigureError> {
     let data = || {
         series
             .iter()
-            .flat_map(|s| s.1.iter().copied())
+            .flat_map(|s| s.1.iter().map(|p| (p.0, p.1)))
             .filter(|p| p.0.is_finite() && p.1 > 0.0 && p.1.is_finite())
     };
+    let barred = series.iter().any(|s| s.1.iter().any(|p| p.2 > 0.0));
     let cmax = data().map(|p| p.0.abs()).fold(0.0, f64::max);
     let (ylo, yhi) = auto_range(data().map(|p| p.1), true)
         .ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
@@ -103,7 +104,9 @@ pub fn fig_vdf(
     let mut layers: Vec<Layer> = series
         .iter()
         .enumerate()
-        .map(|(i, (name, pts))| Layer::markers(name, i, plain(pts)))
+        .map(|(i, (name, pts))| {
+            Layer::markers(name, i, pts.iter().map(|p| [p.0, p.1, 0.0, p.2]).collect())
+        })
         .collect();
     let grid = |f: fn(f64) -> f64| sample(f, x_range.0, x_range.1, 600, false);
     if overlays.gaussian {
@@ -133,7 +136,11 @@ pub fn fig_vdf(
     let p = Panel {
         title: title.into(),
         x_label: "c = v_x / √(T/m)".into(),
-        y_label: "probability density of c".into(),
+        y_label: if barred {
+            "probability density of c (bars: counting error)".into()
+        } else {
+            "probability density of c".into()
+        },
         log_x: false,
         log_y: true,
         x_range,

@@ -12,7 +12,9 @@ use std::path::{Path, PathBuf};
 
 /// The scaled VDF of a run for a figure: the logarithmic bins narrower than `W` (near c = 0) are
 /// pooled into linear bins of width `W`, the wider tail bins kept; bins with few counts left out.
-pub fn vdf_series(dir: &Path, label: &str) -> Result<Series> {
+/// Each point carries its counting error, density / sqrt(count): a lower bound, since the samples
+/// of one sphere in successive frames are correlated.
+pub fn vdf_series(dir: &Path, label: &str) -> Result<ErrSeries> {
     const W: f64 = 0.2;
     let c = read_columns(
         &dir.join("vdf_h.csv"),
@@ -34,13 +36,14 @@ pub fn vdf_series(dir: &Path, label: &str) -> Result<Series> {
             e.1 += hi - lo;
             e.2 += 0.5 * (lo + hi) * (hi - lo);
         } else if count >= 5.0 && lo.abs().min(hi.abs()) <= 12.0 {
-            pts.push((0.5 * (lo + hi), count / (n * (hi - lo))));
+            let y = count / (n * (hi - lo));
+            pts.push((0.5 * (lo + hi), y, y / count.sqrt()));
         }
     }
     pts.extend(
         lin.values()
             .filter(|e| e.0 >= 5.0 && e.1 > 0.0)
-            .map(|&(c, w, cw)| (cw / w, c / (n * w))),
+            .map(|&(c, w, cw)| (cw / w, c / (n * w), c / (n * w) / c.sqrt())),
     );
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     Ok((label.to_string(), pts))
@@ -165,7 +168,7 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
     let _lock = claim_dir(out)?;
     let mut made = Vec::new();
     let fig = |name: &str| out.join(name);
-    let vdfs: Vec<Series> = dirs
+    let vdfs: Vec<ErrSeries> = dirs
         .iter()
         .zip(labels)
         .map(|(d, l)| vdf_series(d, l))

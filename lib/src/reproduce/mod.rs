@@ -644,7 +644,7 @@ fn n_label(dir: &Path, letter: usize) -> Result<String> {
 
 /// Figs. 2 and 3 (scaled VDFs) and the flatness per drive cycle.
 fn vdf_figures(runs: &Path, figs: &Path) -> Result {
-    let series = |names: &[(&str, &str)]| -> Result<Vec<figures::Series>> {
+    let series = |names: &[(&str, &str)]| -> Result<Vec<figures::ErrSeries>> {
         names
             .iter()
             .map(|(n, l)| {

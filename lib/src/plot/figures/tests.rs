@@ -31,6 +31,16 @@ fn png_size(p: &Path) -> (u32, u32) {
     (be(16), be(20))
 }
 
+/// [`histogram`] with each bin's counting error, density / sqrt(count).
+fn barred(x: &[f64], w: f64, bins: usize) -> Vec<(f64, f64, f64)> {
+    let h = 2.0 * w / bins as f64;
+    let n = x.len() as f64 * h;
+    histogram(x, w, bins)
+        .into_iter()
+        .map(|(c, y)| (c, y, y / (y * n).sqrt()))
+        .collect()
+}
+
 /// Histogram density of `x` on `bins` bins over [-w, w] (empty bins left out).
 fn histogram(x: &[f64], w: f64, bins: usize) -> Vec<(f64, f64)> {
     let h = 2.0 * w / bins as f64;
@@ -93,8 +103,8 @@ fn the_vdf_figure_is_a_png_of_the_stated_size() {
     let z = Normal::new(0.0, 1.0).unwrap();
     let gauss: Vec<f64> = (0..200_000).map(|_| z.sample(&mut rng)).collect();
     let series = vec![
-        ("Langevin 2D samples".to_string(), histogram(&lang, 8.0, 80)),
-        ("Gaussian samples".to_string(), histogram(&gauss, 8.0, 80)),
+        ("Langevin 2D samples".to_string(), barred(&lang, 8.0, 80)),
+        ("Gaussian samples".to_string(), barred(&gauss, 8.0, 80)),
     ];
     let p = out("vdf.png");
     let ov = VdfOverlays {
@@ -286,7 +296,7 @@ fn empty_or_tiny_figures_are_refused_with_a_clear_error() {
     let e = fig_vdf(
         &p,
         "t",
-        &[("x".into(), vec![(0.0, f64::NAN)])],
+        &[("x".into(), vec![(0.0, f64::NAN, 0.0)])],
         &VdfOverlays::letter(),
         VDF_SIZE,
     )
