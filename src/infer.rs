@@ -12,9 +12,13 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct InferArgs {
-    /// A run folder that kept a fine dump (output.dump_interval, e.g. 0.05), or a LAMMPS dump
-    /// with --scene.
+    /// A run folder that kept a fine dump (output.dump_interval, e.g. 0.05), a LAMMPS dump
+    /// with --scene, or a NumPy .npy array of velocities, shape (frames, particles, dim) or
+    /// (frames, particles) for one component, with --lag.
     input: PathBuf,
+    /// Sampling interval of a .npy array's frames, in the time unit of its velocities.
+    #[arg(long)]
+    lag: Option<f64>,
     /// The scene of a LAMMPS dump (preset or file).
     #[arg(long)]
     scene: Option<String>,
@@ -55,14 +59,13 @@ pub struct InferArgs {
 pub fn run(a: InferArgs) -> Result {
     let out = crate::interop::out_or_default(&a.out, "infer", Some(&a.input));
     refuse_existing(&out, "km.json", a.force)?;
-    let s = settings_of(Some(&a.input), a.scene.as_deref(), a.dt, a.window)?;
+    let npy = a.input.extension().is_some_and(|e| e == "npy");
     let k = KmSettings {
-        lags: a.lags,
+        lags: a.lags.clone(),
         bins: a.bins,
         groups: a.groups,
         s_max: a.s_max,
     };
-    let _held = replace_existing(&out, &["km.json"], a.force)?;
     let extent = match (a.model, a.correct) {
         (_, true) => Extent::Corrected(CorrectionRun {
             iterations: 8,
@@ -71,7 +74,27 @@ pub fn run(a: InferArgs) -> Result {
         (true, false) => Extent::Model,
         _ => Extent::Coefficients,
     };
-    let got = granvdf::infer::infer(&s, &k, &extent, &out)?;
+    let got = if npy {
+        let (v, shape) = npy_velocities(&a)?;
+        let _held = replace_existing(&out, &["km.json"], a.force)?;
+        granvdf::infer::infer_velocities(
+            &v,
+            shape[0],
+            shape[1],
+            shape[2],
+            a.lag.unwrap_or(0.0),
+            &k,
+            &extent,
+            &out,
+        )?
+    } else {
+        if a.lag.is_some() {
+            return Err(format!("--lag is for a .npy array; {} takes its sampling interval from its dump (and --scene or --dt)", a.input.display()).into());
+        }
+        let s = settings_of(Some(&a.input), a.scene.as_deref(), a.dt, a.window)?;
+        let _held = replace_existing(&out, &["km.json"], a.force)?;
+        granvdf::infer::infer(&s, &k, &extent, &out)?
+    };
     let est = &got.km;
     let (label, bins) = match &est.zero_lag {
         Some(z) => ("extrapolated to zero lag", z),
@@ -81,11 +104,21 @@ pub fn run(a: InferArgs) -> Result {
         "{} spheres, {} frames every {:.4}; {label}:",
         est.particles, est.frames, est.dt
     );
-    println!("     s    count   D1_par (Coulomb: -gamma)   D2_perp (Coulomb: D)");
+    // in 1D the noise is along the velocity: there is no direction across it
+    let one = est.dim == 1;
+    println!(
+        "     s    count   D1_par (Coulomb: -gamma)   {} (Coulomb: D)",
+        if one { "D2" } else { "D2_perp" }
+    );
     for b in bins.iter().filter(|b| b.count > 0) {
+        let (n, ne) = if one {
+            (b.d2_par, b.d2_par_err)
+        } else {
+            (b.d2_perp, b.d2_perp_err)
+        };
         println!(
             "{:6.3} {:8} {:>10.4} ± {:<8.4}     {:>10.5} ± {:<8.5}",
-            b.s_mean, b.count, b.d1_par, b.d1_par_err, b.d2_perp, b.d2_perp_err
+            b.s_mean, b.count, b.d1_par, b.d1_par_err, n, ne
         );
     }
     let mut wrote = "km.csv, km.json, km_drift.png, km_noise.png".to_string();
@@ -124,6 +157,31 @@ pub fn run(a: InferArgs) -> Result {
     }
     eprintln!("granvdf: wrote {}/{{{wrote}}}", out.display());
     Ok(())
+}
+
+/// The velocities of a .npy input with their shape (frames, particles, dim), checked against
+/// the options a dump takes.
+fn npy_velocities(a: &InferArgs) -> Result<(Vec<f64>, [usize; 3])> {
+    let name = a.input.display();
+    if a.lag.is_none() {
+        return Err(format!("{name}: a .npy array has no clock: give its sampling interval with --lag (e.g. --lag 0.05)").into());
+    }
+    if a.scene.is_some() || a.window.is_some() {
+        return Err(format!("{name}: --scene and --window are for dumps; cut the array's frames in NumPy (v[start:end])").into());
+    }
+    let arr = granvdf::interop::npy::read(&a.input)?;
+    let shape = match arr.shape[..] {
+        [f, p] => [f, p, 1],
+        [f, p, d] => [f, p, d],
+        _ => {
+            return Err(format!(
+                "{name}: shape {:?}: the velocities must be (frames, particles, dim) or (frames, particles)",
+                arr.shape
+            )
+            .into())
+        }
+    };
+    Ok((arr.data, shape))
 }
 
 /// The verdict: the Coulomb constants with their chi^2, and T, K and the speed law per model.

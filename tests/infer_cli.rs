@@ -184,3 +184,147 @@ fn a_dump_whose_spheres_change_between_frames_is_refused() {
     ]));
     assert!(e.contains("other ids") && e.contains("same spheres"), "{e}");
 }
+
+/// `v` (C order, float64) as a .npy file of `shape`.
+fn write_npy(path: &Path, shape: &[usize], v: &[f64]) {
+    let dims: Vec<String> = shape.iter().map(|n| n.to_string()).collect();
+    let tuple = if dims.len() == 1 {
+        format!("({},)", dims[0])
+    } else {
+        format!("({})", dims.join(", "))
+    };
+    let mut h = format!("{{'descr': '<f8', 'fortran_order': False, 'shape': {tuple}, }}");
+    while (10 + h.len() + 1) % 64 != 0 {
+        h.push(' ');
+    }
+    h.push('\n');
+    let mut b = b"\x93NUMPY\x01\x00".to_vec();
+    b.extend_from_slice(&(h.len() as u16).to_le_bytes());
+    b.extend_from_slice(h.as_bytes());
+    v.iter().for_each(|x| b.extend_from_slice(&x.to_le_bytes()));
+    std::fs::write(path, b).unwrap();
+}
+
+/// Exact samples of the Ornstein-Uhlenbeck velocity du = -k u dt + sqrt(2 D) dW in `dim`
+/// components, every `h`, started from its stationary law: frames x particles x dim.
+fn ou(frames: usize, particles: usize, dim: usize, k: f64, d: f64, h: f64) -> Vec<f64> {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    let mut rng = rand::rngs::StdRng::seed_from_u64(29);
+    let (a, s) = (
+        (-k * h).exp(),
+        (d / k * (1.0 - (-2.0 * k * h).exp())).sqrt(),
+    );
+    let mut u: Vec<f64> = (0..particles * dim)
+        .map(|_| (d / k).sqrt() * Distribution::<f64>::sample(&StandardNormal, &mut rng))
+        .collect();
+    let mut v = Vec::with_capacity(frames * u.len());
+    for _ in 0..frames {
+        v.extend_from_slice(&u);
+        for x in u.iter_mut() {
+            let z: f64 = StandardNormal.sample(&mut rng);
+            *x = a * *x + s * z;
+        }
+    }
+    v
+}
+
+#[test]
+fn a_numpy_array_of_velocities_gives_the_exact_coefficients_of_an_ornstein_uhlenbeck_velocity() {
+    let d = tmp("npy");
+    let (k, diff, h) = (1.0, 0.5, 0.05);
+    let (frames, particles) = (1500, 200);
+    let p = d.join("ou.npy");
+    write_npy(
+        &p,
+        &[frames, particles, 2],
+        &ou(frames, particles, 2, k, diff, h),
+    );
+    let (pn, out) = (
+        p.to_string_lossy(),
+        d.join("km").to_string_lossy().into_owned(),
+    );
+    let printed = ok(granvdf(&[
+        "infer", &pn, "--lag", "0.05", "--bins", "6", "--out", &out,
+    ]));
+    assert!(printed.contains("200 spheres, 1500 frames"), "{printed}");
+    let km: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(Path::new(&out).join("km.json")).unwrap())
+            .unwrap();
+    assert_eq!(km["dim"], 2);
+    // at each lag tau the exact conditional moments: E[du . e | s] = -s (1 - e^(-k tau)), and
+    // across e the variance D/k (1 - e^(-2 k tau)) of the noise alone
+    for lag in km["lags"].as_array().unwrap() {
+        let tau = lag["tau"].as_f64().unwrap();
+        for b in lag["bins"].as_array().unwrap() {
+            if b["count"].as_u64().unwrap() < 2000 {
+                continue;
+            }
+            let g = |f: &str| b[f].as_f64().unwrap();
+            let drift = -g("s_mean") * (1.0 - (-k * tau).exp()) / tau;
+            let across = diff / k * (1.0 - (-2.0 * k * tau).exp()) / (2.0 * tau);
+            assert!(
+                (g("d1_par") - drift).abs() < 4.0 * g("d1_par_err"),
+                "tau {tau}, s {}: drift {} ± {} against {drift}",
+                g("s_mean"),
+                g("d1_par"),
+                g("d1_par_err")
+            );
+            assert!(
+                (g("d2_perp") - across).abs() < 4.0 * g("d2_perp_err"),
+                "tau {tau}, s {}: D2_perp {} ± {} against {across}",
+                g("s_mean"),
+                g("d2_perp"),
+                g("d2_perp_err")
+            );
+        }
+    }
+    // one component: shape (frames, particles)
+    let p1 = d.join("ou1.npy");
+    write_npy(
+        &p1,
+        &[frames, particles],
+        &ou(frames, particles, 1, k, diff, h),
+    );
+    let out1 = d.join("km1").to_string_lossy().into_owned();
+    let printed = ok(granvdf(&[
+        "infer",
+        &p1.to_string_lossy(),
+        "--lag",
+        "0.05",
+        "--bins",
+        "4",
+        "--out",
+        &out1,
+    ]));
+    assert!(printed.contains("200 spheres"), "{printed}");
+    // without its clock, or with a dump's options, the array is refused with what to give
+    let e = refused(granvdf(&[
+        "infer",
+        &pn,
+        "--out",
+        &d.join("x").to_string_lossy(),
+    ]));
+    assert!(e.contains("--lag"), "{e}");
+    let e = refused(granvdf(&[
+        "infer",
+        &pn,
+        "--lag",
+        "0.05",
+        "--window",
+        "1:2",
+        "--out",
+        &d.join("y").to_string_lossy(),
+    ]));
+    assert!(e.contains("v[start:end]"), "{e}");
+    std::fs::write(d.join("bad.npy"), b"not numpy").unwrap();
+    let e = refused(granvdf(&[
+        "infer",
+        &d.join("bad.npy").to_string_lossy(),
+        "--lag",
+        "0.05",
+        "--out",
+        &d.join("z").to_string_lossy(),
+    ]));
+    assert!(e.contains("numpy.save"), "{e}");
+}

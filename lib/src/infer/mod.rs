@@ -129,16 +129,33 @@ pub fn infer(
         )
         .into());
     }
-    let est = estimate(&v, steps.len(), atoms.unwrap_or(0), 2, dt, k)?;
+    infer_velocities(&v, steps.len(), atoms.unwrap_or(0), 2, dt, k, extent, out)
+}
+
+/// [`infer`] on velocities already read: `v` laid out as frames x particles x dim (row-major),
+/// sampled every `dt` (a NumPy array of a user's own simulation or experiment, say).
+#[allow(clippy::too_many_arguments)] // the array, its shape and sampling, then infer's settings
+pub fn infer_velocities(
+    v: &[f64],
+    frames: usize,
+    particles: usize,
+    dim: usize,
+    dt: f64,
+    k: &KmSettings,
+    extent: &Extent,
+    out: &Path,
+) -> Result<Inference> {
+    let est = estimate(v, frames, particles, dim, dt, k)?;
     let correction = match extent {
         Extent::Corrected(run) => Some(correct(&est, k, run)?),
         _ => None,
     };
     let verdict = match extent {
         Extent::Coefficients => None,
-        _ => Some(verdict(&est, &v, correction.as_ref())?),
+        _ => Some(verdict(&est, v, correction.as_ref())?),
     };
     let _lock = claim_dir(out)?;
+    let one = dim == 1;
     write_atomic(&out.join("km.csv"), km_csv(&est).as_bytes())?;
     write_json(&out.join("km.json"), &serde_json::to_value(&est)?)?;
     let series = |get: &dyn Fn(&KmBin) -> (f64, f64)| -> Vec<ErrSeries> {
@@ -185,10 +202,25 @@ pub fn infer(
     )?;
     fig_timeseries(
         &out.join("km_noise.png"),
-        "Noise across the velocity: the letter's model has a constant D",
+        if one {
+            "Noise: the letter's model has a constant D"
+        } else {
+            "Noise across the velocity: the letter's model has a constant D"
+        },
         "speed s = |v_h|",
-        "D2_perp(s) = <dv_perp²>/(2τ)",
-        &series(&|b| (b.d2_perp, b.d2_perp_err)),
+        if one {
+            "D2(s) = <dv²>/(2τ)"
+        } else {
+            "D2_perp(s) = <dv_perp²>/(2τ)"
+        },
+        // in 1D there is no direction across the velocity: the noise along it
+        &series(&|b| {
+            if one {
+                (b.d2_par, b.d2_par_err)
+            } else {
+                (b.d2_perp, b.d2_perp_err)
+            }
+        }),
         &verdict
             .iter()
             .map(|v| {

@@ -1,5 +1,5 @@
 //! Other engines and file formats: the LAMMPS export (data file and deck), the LAMMPS dump format
-//! (one module writes and reads it), and CSV tables.
+//! (one module writes and reads it), CSV tables, and NumPy's `.npy` arrays (read).
 //!
 //! ```
 //! # fn main() -> granvdf::Result {
@@ -15,6 +15,7 @@ pub mod bench;
 pub mod csv;
 pub mod dump;
 pub mod export;
+pub mod npy;
 
 use crate::analysis::MeasureReport;
 use serde::{Deserialize, Serialize};
