@@ -1,10 +1,12 @@
 """The model a velocity process obeys, read from the data: Kramers-Moyal coefficients by speed."""
 
 import json
+import os
 
 import numpy as np
 
 from . import _granvdf
+from .dem import _python_words
 
 
 def km(v, lag, lags=(1, 2, 4, 8), bins=16, groups=8, s_max=None):
@@ -17,6 +19,37 @@ def km(v, lag, lags=(1, 2, 4, 8), bins=16, groups=8, s_max=None):
 
     Returns a dict (the keys of the CLI's km.json) whose "lags" and "zero_lag" entries hold, per
     bin, dicts of numbers; `table(r)` turns one of them into arrays."""
+    flat, frames, particles, dim = _flat(v)
+    return json.loads(_granvdf.infer_km(flat, frames, particles, dim, float(lag),
+                                        [int(x) for x in lags], int(bins), int(groups),
+                                        None if s_max is None else float(s_max)))
+
+
+def model(v, lag, out, correct=False, force=False, lags=(1, 2, 4, 8), bins=16, groups=8,
+          s_max=None):
+    """km(v, ...) and the verdict on it, as `granvdf infer --model` gives for a dump: the speed
+    model a(s), D(s) read off the data and the Coulomb model at the data's mean drift and noise,
+    their stationary speed laws against the data's histogram, T and K of each, the chi^2 tests of
+    a constant drift and noise, the Chapman-Kolmogorov test and the particles at rest. With
+    correct=True the coefficients are first corrected for the finite lag by simulating the model
+    at `lag`. Writes km.json, verdict.json, law.csv (and correction.json) and the figures into
+    the folder `out`, which must not hold an earlier estimate unless force=True.
+
+    Returns a dict with "km" (as km() returns), "verdict" (the keys of verdict.json) and
+    "correction" (None without correct=True)."""
+    flat, frames, particles, dim = _flat(v)
+    try:
+        text = _granvdf.infer_model(flat, frames, particles, dim, float(lag),
+                                    [int(x) for x in lags], int(bins), int(groups),
+                                    None if s_max is None else float(s_max), os.fspath(out),
+                                    bool(correct), bool(force))
+    except _granvdf.GranvdfError as e:
+        raise _python_words(e) from None
+    return json.loads(text)
+
+
+def _flat(v):
+    """v as a flat float64 array in C order, with frames, particles, dim."""
     a = np.asarray(v, dtype=np.float64)
     if a.ndim == 2:
         a = a[:, :, None]
@@ -24,10 +57,7 @@ def km(v, lag, lags=(1, 2, 4, 8), bins=16, groups=8, s_max=None):
         raise _granvdf.GranvdfError(
             f"v has shape {a.shape}: give (frames, particles, dim) or (frames, particles) for 1D")
     frames, particles, dim = a.shape
-    flat = np.ascontiguousarray(a.ravel())
-    return json.loads(_granvdf.infer_km(flat, frames, particles, dim, float(lag),
-                                        [int(x) for x in lags], int(bins), int(groups),
-                                        None if s_max is None else float(s_max)))
+    return np.ascontiguousarray(a.ravel()), frames, particles, dim
 
 
 def table(bins):

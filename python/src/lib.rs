@@ -548,6 +548,57 @@ fn infer_km(
     json(&est)
 }
 
+/// [`infer_km`] and the verdict (with `correct`, on the model corrected for the finite lag),
+/// written into the folder `out` as the CLI writes it (km.json, verdict.json, law.csv, figures):
+/// a JSON object of "km", "verdict" and "correction" (null without `correct`).
+#[pyfunction]
+#[pyo3(signature = (v, frames, particles, dim, lag, lags, bins, groups, s_max, out, correct, force))]
+#[allow(clippy::too_many_arguments)] // the keyword arguments of the Python function
+fn infer_model(
+    py: Python<'_>,
+    v: PyReadonlyArray1<'_, f64>,
+    frames: usize,
+    particles: usize,
+    dim: usize,
+    lag: f64,
+    lags: Vec<usize>,
+    bins: usize,
+    groups: usize,
+    s_max: Option<f64>,
+    out: std::path::PathBuf,
+    correct: bool,
+    force: bool,
+) -> PyResult<String> {
+    use granvdf::infer::{correct::CorrectionRun, Extent};
+    let v = v.as_slice().map_err(err)?;
+    let k = granvdf::infer::km::KmSettings {
+        lags,
+        bins,
+        groups,
+        s_max,
+    };
+    let extent = if correct {
+        Extent::Corrected(CorrectionRun {
+            iterations: 8,
+            ..Default::default()
+        })
+    } else {
+        Extent::Model
+    };
+    granvdf::output::refuse_existing(&out, "km.json", force).map_err(err)?;
+    let got = py
+        .detach(|| -> granvdf::Result<_> {
+            let _held = granvdf::output::replace_existing(&out, &["km.json"], force)?;
+            granvdf::infer::infer_velocities(v, frames, particles, dim, lag, &k, &extent, &out)
+        })
+        .map_err(err)?;
+    json(&serde_json::json!({
+        "km": got.km,
+        "verdict": got.verdict,
+        "correction": got.correction,
+    }))
+}
+
 #[pymodule]
 fn _granvdf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("GranvdfError", m.py().get_type::<GranvdfError>())?;
@@ -561,5 +612,6 @@ fn _granvdf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dem_presets, m)?)?;
     m.add_function(wrap_pyfunction!(fit_law, m)?)?;
     m.add_function(wrap_pyfunction!(infer_km, m)?)?;
+    m.add_function(wrap_pyfunction!(infer_model, m)?)?;
     Ok(())
 }

@@ -44,3 +44,21 @@ def test_bad_arrays_and_lags_are_refused_by_name():
     v[3, 1, 0] = np.nan
     with pytest.raises(granvdf.GranvdfError, match="not finite"):
         infer.km(v, lag=0.1, groups=2)
+
+
+def test_the_verdict_on_an_ornstein_uhlenbeck_series_finds_a_markov_process_with_a_linear_drift(
+        tmp_path):
+    k, d, dt = 1.0, 0.5, 0.05
+    v = ou_1d(k, d, dt, 1500, 200, 5)
+    r = infer.model(v, lag=dt, out=tmp_path / "ou")
+    for f in ["km.json", "verdict.json", "law.csv", "km_law.png"]:
+        assert (tmp_path / "ou" / f).exists(), f
+    verdict = r["verdict"]
+    # a drift -k s is no constant: the Coulomb law is rejected; the noise is constant
+    assert verdict["drift_constant"]["p_value"] < 1e-6
+    assert r["correction"] is None
+    # the bed's T is the stationary D/k within its error
+    assert abs(verdict["bed"]["t"] - d / k) < 4 * verdict["bed"]["t_err"]
+    with pytest.raises(granvdf.GranvdfError, match="force=True"):
+        infer.model(v, lag=dt, out=tmp_path / "ou")
+    infer.model(v, lag=dt, out=tmp_path / "ou", force=True)
