@@ -1,8 +1,12 @@
 //! A Langevin model whose drift and noise depend on the speed alone, as a bed's measured
 //! Kramers-Moyal coefficients give it: du = a(|u|) u/|u| dt + sqrt(2 D(|u|) dt) xi (Ito), with
-//! a(s) and D(s) tabulated at increasing speeds and interpolated linearly (constant beyond the
-//! ends). Coulomb friction is a(s) = -gamma, D(s) = D; a linear drift a = -k s is the
-//! Ornstein-Uhlenbeck process.
+//! a(s) and D(s) tabulated at increasing speeds and interpolated linearly. Below the first speed
+//! both are constant; above the last, D is constant and a continues along the slope of the last
+//! three speeds when that slope is negative, constant otherwise, so that a drift that grows with
+//! the speed keeps its Gaussian-like tail (a constant drift would give an exponential one, and a
+//! K too high: the exact Ornstein-Uhlenbeck law tabulated to its 99th percentile came out with K
+//! 3.22 against 3 that way). Coulomb friction is a(s) = -gamma, D(s) = D; a linear drift a = -k s
+//! is the Ornstein-Uhlenbeck process.
 //!
 //! Its stationary speed density, with zero flux (the only stationary state of a speed process
 //! reflected at 0), is p(s) = s^(d-1) exp(Phi(s)) / D(s) / Z with Phi(s) = integral_0^s a/D:
@@ -200,7 +204,28 @@ impl SpeedModel {
 
     /// The drift along the velocity a(s), \[u\]/\[t\].
     pub fn drift_at(&self, s: f64) -> f64 {
-        self.interp(&self.drift, s)
+        let (x, a) = (&self.speeds, &self.drift);
+        let n = x.len();
+        if n >= 2 && s > x[n - 1] {
+            return a[n - 1] + self.tail_slope() * (s - x[n - 1]);
+        }
+        self.interp(a, s)
+    }
+
+    /// The drift's slope beyond the last speed: the least-squares slope of the last three table
+    /// points (two, for a table of two), or 0 where it is positive (a drift that weakens with
+    /// the speed is not continued: it would leave no stationary law).
+    fn tail_slope(&self) -> f64 {
+        let n = self.speeds.len();
+        let k = n.min(3);
+        let (x, a) = (&self.speeds[n - k..], &self.drift[n - k..]);
+        let (mx, ma) = (
+            x.iter().sum::<f64>() / k as f64,
+            a.iter().sum::<f64>() / k as f64,
+        );
+        let sxx: f64 = x.iter().map(|v| (v - mx) * (v - mx)).sum();
+        let sxa: f64 = x.iter().zip(a).map(|(v, b)| (v - mx) * (b - ma)).sum();
+        (sxa / sxx).min(0.0)
     }
 
     /// The noise strength D(s), \[u\]^2/\[t\].

@@ -192,3 +192,34 @@ fn the_ensemble_does_not_depend_on_the_thread_count() {
         .install(|| m.simulate(&r).unwrap());
     assert_eq!(one, two);
 }
+
+/// The Ornstein-Uhlenbeck drift a = -k s tabulated only to its 99th percentile speed, as a bed's
+/// coefficients are: the drift continued along its slope beyond the table keeps the Gaussian
+/// law's <s^4>/<s^2>^2 (2 in 2D, 3 in 1D); held constant there it gave 1D K = 3.22.
+#[test]
+fn a_linear_drift_tabulated_to_its_99th_percentile_keeps_its_gaussian_tail() {
+    let (k, d): (f64, f64) = (1.0, 0.5);
+    for (dim, ratio, s99) in [
+        (1, 3.0, 2.576 * (d / k).sqrt()),
+        (2, 2.0, (2.0 * 0.5 * 9.21f64).sqrt()),
+    ] {
+        let speeds: Vec<f64> = (0..16).map(|i| (i as f64 + 0.5) * s99 / 16.0).collect();
+        let drift = speeds.iter().map(|s| -k * s).collect();
+        let m = SpeedModel::new(dim, speeds, drift, vec![d; 16]).unwrap();
+        let law = m.stationary(12.0, 24_000);
+        let got = law.mean_s4 / (law.mean_s2 * law.mean_s2);
+        // the exact law's moments: <s^2> = dim D / k
+        assert!(
+            (law.mean_s2 - dim as f64 * d / k).abs() < 1e-3,
+            "{dim}D: <s^2> {}",
+            law.mean_s2
+        );
+        assert!(
+            (got - ratio).abs() < 1e-3,
+            "{dim}D: <s^4>/<s^2>^2 = {got} against {ratio}"
+        );
+    }
+    // a drift that weakens beyond the table is held at its last value, not continued upwards
+    let m = SpeedModel::new(2, vec![0.5, 1.0, 1.5], vec![-1.0, -0.9, -0.8], vec![1.0; 3]).unwrap();
+    assert_eq!(m.drift_at(5.0), -0.8);
+}
