@@ -187,22 +187,7 @@ fn a_dump_whose_spheres_change_between_frames_is_refused() {
 
 /// `v` (C order, float64) as a .npy file of `shape`.
 fn write_npy(path: &Path, shape: &[usize], v: &[f64]) {
-    let dims: Vec<String> = shape.iter().map(|n| n.to_string()).collect();
-    let tuple = if dims.len() == 1 {
-        format!("({},)", dims[0])
-    } else {
-        format!("({})", dims.join(", "))
-    };
-    let mut h = format!("{{'descr': '<f8', 'fortran_order': False, 'shape': {tuple}, }}");
-    while (10 + h.len() + 1) % 64 != 0 {
-        h.push(' ');
-    }
-    h.push('\n');
-    let mut b = b"\x93NUMPY\x01\x00".to_vec();
-    b.extend_from_slice(&(h.len() as u16).to_le_bytes());
-    b.extend_from_slice(h.as_bytes());
-    v.iter().for_each(|x| b.extend_from_slice(&x.to_le_bytes()));
-    std::fs::write(path, b).unwrap();
+    std::fs::write(path, granvdf::interop::npy::encode(v, shape)).unwrap();
 }
 
 /// Exact samples of the Ornstein-Uhlenbeck velocity du = -k u dt + sqrt(2 D) dW in `dim`

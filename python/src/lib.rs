@@ -518,6 +518,21 @@ fn fit_law(
     json(&r)
 }
 
+/// The estimator's settings from the keyword arguments of `infer.km` and `infer.model`.
+fn km_settings(
+    lags: Vec<usize>,
+    bins: usize,
+    groups: usize,
+    s_max: Option<f64>,
+) -> granvdf::infer::km::KmSettings {
+    granvdf::infer::km::KmSettings {
+        lags,
+        bins,
+        groups,
+        s_max,
+    }
+}
+
 /// Kramers-Moyal coefficients by speed of velocities `v` (frames x particles x dim, flattened)
 /// sampled every `lag`: the estimate as JSON (each lag's bins and the zero-lag extrapolation).
 #[pyfunction]
@@ -536,12 +551,7 @@ fn infer_km(
     s_max: Option<f64>,
 ) -> PyResult<String> {
     let v = v.as_slice().map_err(err)?;
-    let k = granvdf::infer::km::KmSettings {
-        lags,
-        bins,
-        groups,
-        s_max,
-    };
+    let k = km_settings(lags, bins, groups, s_max);
     let est = py
         .detach(|| granvdf::infer::km::estimate(v, frames, particles, dim, lag, &k))
         .map_err(err)?;
@@ -571,12 +581,7 @@ fn infer_model(
 ) -> PyResult<String> {
     use granvdf::infer::{correct::CorrectionRun, Extent};
     let v = v.as_slice().map_err(err)?;
-    let k = granvdf::infer::km::KmSettings {
-        lags,
-        bins,
-        groups,
-        s_max,
-    };
+    let k = km_settings(lags, bins, groups, s_max);
     let extent = if correct {
         Extent::Corrected(CorrectionRun {
             iterations: 8,

@@ -4,20 +4,13 @@
 //!
 //! ```
 //! # fn main() -> granvdf::Result {
+//! use granvdf::interop::npy;
 //! let dir = std::env::temp_dir().join(format!("granvdf-doc-npy-{}", std::process::id()));
 //! std::fs::create_dir_all(&dir)?;
 //! let p = dir.join("v.npy");
-//! let mut b = b"\x93NUMPY\x01\x00".to_vec();
-//! let mut h = "{'descr': '<f8', 'fortran_order': False, 'shape': (2, 3), }".to_string();
-//! while (10 + h.len() + 1) % 64 != 0 {
-//!     h.push(' ');
-//! }
-//! h.push('\n');
-//! b.extend_from_slice(&(h.len() as u16).to_le_bytes());
-//! b.extend_from_slice(h.as_bytes());
-//! (0..6).for_each(|k| b.extend_from_slice(&(k as f64).to_le_bytes()));
-//! std::fs::write(&p, b)?;
-//! let a = granvdf::interop::npy::read(&p)?;
+//! let v: Vec<f64> = (0..6).map(f64::from).collect();
+//! std::fs::write(&p, npy::encode(&v, &[2, 3]))?;
+//! let a = npy::read(&p)?;
 //! assert_eq!(a.shape, [2, 3]);
 //! assert_eq!(a.data[4], 4.0);
 //! # std::fs::remove_dir_all(&dir)?;
@@ -110,6 +103,38 @@ pub fn parse(bytes: &[u8]) -> std::result::Result<NpyArray, String> {
     Ok(NpyArray { data, shape })
 }
 
+/// The bytes of a `.npy` file (format 1.0, little-endian float64, C order) holding `data` in
+/// `shape`: what `numpy.load` reads, and what [`parse`] reads back.
+pub fn encode(data: &[f64], shape: &[usize]) -> Vec<u8> {
+    encode_as(
+        "<f8",
+        shape,
+        &data
+            .iter()
+            .flat_map(|x| x.to_le_bytes())
+            .collect::<Vec<_>>(),
+    )
+}
+
+/// A format 1.0 file of dtype `descr` whose body is `body`; the header padded to 64 bytes.
+fn encode_as(descr: &str, shape: &[usize], body: &[u8]) -> Vec<u8> {
+    let dims: Vec<String> = shape.iter().map(|n| n.to_string()).collect();
+    let tuple = match dims.len() {
+        1 => format!("({},)", dims[0]),
+        _ => format!("({})", dims.join(", ")),
+    };
+    let mut h = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {tuple}, }}");
+    while (10 + h.len() + 1) % 64 != 0 {
+        h.push(' ');
+    }
+    h.push('\n');
+    let mut b = b"\x93NUMPY\x01\x00".to_vec();
+    b.extend_from_slice(&(h.len() as u16).to_le_bytes());
+    b.extend_from_slice(h.as_bytes());
+    b.extend_from_slice(body);
+    b
+}
+
 /// The text after `'key':` in a header dict, up to the next key.
 fn value_of<'a>(header: &'a str, key: &str) -> Option<&'a str> {
     let at = header.find(&format!("'{key}'"))?;
@@ -123,42 +148,29 @@ fn value_of<'a>(header: &'a str, key: &str) -> Option<&'a str> {
 mod tests {
     use super::*;
 
-    fn npy(descr: &str, shape: &str, body: &[u8]) -> Vec<u8> {
-        let mut h = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
-        while (10 + h.len() + 1) % 64 != 0 {
-            h.push(' ');
-        }
-        h.push('\n');
-        let mut b = b"\x93NUMPY\x01\x00".to_vec();
-        b.extend_from_slice(&(h.len() as u16).to_le_bytes());
-        b.extend_from_slice(h.as_bytes());
-        b.extend_from_slice(body);
-        b
-    }
-
     #[test]
     fn float64_and_float32_arrays_of_any_rank_are_read_in_c_order() {
         let body: Vec<u8> = (0..24)
             .flat_map(|k| (k as f64 * 0.5).to_le_bytes())
             .collect();
-        let a = parse(&npy("<f8", "(2, 3, 4)", &body)).unwrap();
+        let a = parse(&encode_as("<f8", &[2, 3, 4], &body)).unwrap();
         assert_eq!(a.shape, [2, 3, 4]);
         assert_eq!(a.data[23], 11.5);
         let body: Vec<u8> = (0..5).flat_map(|k| (k as f32).to_le_bytes()).collect();
-        let a = parse(&npy("<f4", "(5,)", &body)).unwrap();
+        let a = parse(&encode_as("<f4", &[5], &body)).unwrap();
         assert_eq!((a.shape, a.data), (vec![5], vec![0.0, 1.0, 2.0, 3.0, 4.0]));
     }
 
     #[test]
     fn other_dtypes_fortran_order_and_short_data_are_refused_with_the_fix() {
-        let e = parse(&npy("<i8", "(2,)", &[0; 16])).unwrap_err();
+        let e = parse(&encode_as("<i8", &[2], &[0; 16])).unwrap_err();
         assert!(e.contains("<i8") && e.contains("astype"), "{e}");
-        let mut f = npy("<f8", "(2,)", &[0; 16]);
+        let mut f = encode(&[0.0; 2], &[2]);
         let at = f.windows(5).position(|w| w == b"False").unwrap();
         f[at..at + 5].copy_from_slice(b"True ");
         let e = parse(&f).unwrap_err();
         assert!(e.contains("Fortran"), "{e}");
-        let e = parse(&npy("<f8", "(3,)", &[0; 16])).unwrap_err();
+        let e = parse(&encode_as("<f8", &[3], &[0; 16])).unwrap_err();
         assert!(e.contains("24 bytes") && e.contains("16"), "{e}");
         assert!(parse(b"PK\x03\x04 a zip")
             .unwrap_err()
