@@ -488,14 +488,23 @@ pub fn fig_sweep(path: &Path, f: &SweepFigure, size: (u32, u32)) -> Result<(), F
     }
     let finite = |p: &&(f64, f64, f64)| p.1.is_finite() && p.2.is_finite();
     let vals = f.ratio.iter().flatten().filter(finite);
-    let ys = vals.flat_map(|p| [p.1 - p.2, p.1 + p.2]).chain([0.9, 1.1]);
-    let (y0, y1) = auto_range(ys, false).ok_or_else(empty)?;
+    let (y0, y1) = ratio_range(vals.map(|p| (p.1, p.2))).ok_or_else(empty)?;
+    let mut clipped = false;
     let mut layers: Vec<Layer> = Vec::new();
     for (i, r) in f.ratio.iter().enumerate() {
+        // a ratio beyond the panel (a dead bed's K over the letter's, say) sits on its edge,
+        // without its error bar, so that the per-cent differences keep the panel
         let q: Vec<[f64; 4]> = r
             .iter()
             .filter(finite)
-            .map(|&(x, y, e)| [x, y, 0.0, e])
+            .map(|&(x, y, e)| {
+                if y < y0 || y > y1 {
+                    clipped = true;
+                    [x, y.clamp(y0, y1), 0.0, 0.0]
+                } else {
+                    [x, y, 0.0, e]
+                }
+            })
             .collect();
         layers.extend(Layer::joined("", i, q, lighten(colour(i))));
     }
@@ -507,7 +516,11 @@ pub fn fig_sweep(path: &Path, f: &SweepFigure, size: (u32, u32)) -> Result<(), F
         [(x.0, 1.0), (x.1, 1.0)],
     ));
     for (k, y) in [0.95, 1.05].into_iter().enumerate() {
-        let name = if k == 0 { "reference ± 5 %" } else { "" };
+        let name = match (k, clipped) {
+            (0, false) => "reference ± 5 %",
+            (0, true) => "reference ± 5 % (points beyond the axis: on its edge)",
+            _ => "",
+        };
         layers.push(Layer::curve(
             name,
             Style::Dashed,
@@ -532,6 +545,17 @@ pub fn fig_sweep(path: &Path, f: &SweepFigure, size: (u32, u32)) -> Result<(), F
     };
     render_stacked(path, size, &top, &bottom, 0.64)
 }
+
+/// The lower panel's range: the ratios with their errors and 0.9-1.1, padded, but never beyond
+/// [`RATIO_LIMITS`], where per-cent differences would vanish beside one far ratio.
+fn ratio_range(vals: impl Iterator<Item = (f64, f64)>) -> Option<(f64, f64)> {
+    let ys = vals.flat_map(|(y, e)| [y - e, y + e]).chain([0.9, 1.1]);
+    let (y0, y1) = auto_range(ys, false)?;
+    Some((y0.max(RATIO_LIMITS.0), y1.min(RATIO_LIMITS.1)))
+}
+
+/// The widest range of a ratio panel.
+const RATIO_LIMITS: (f64, f64) = (0.5, 1.5);
 
 /// Many runs' curves against a time, one colour per group (solid for the first six groups,
 /// dashed for the next six) and one legend entry per group: each group is (label, its runs'

@@ -448,3 +448,14 @@ fn a_sweep_figure_with_ratios_stacks_a_lower_panel_and_keeps_the_size() {
         Err(FigureError::Empty(_))
     ));
 }
+
+#[test]
+fn one_far_ratio_does_not_stretch_the_ratio_panel_past_its_limits() {
+    // a dead bed's K at 700 times the letter's beside rows within a few per cent
+    let (lo, hi) =
+        super::ratio_range([(1.03, 0.01), (0.97, 0.02), (700.0, 500.0)].into_iter()).unwrap();
+    assert_eq!((lo, hi), super::RATIO_LIMITS);
+    // near 1 the range follows the ratios and their errors, and holds 0.9-1.1
+    let (lo, hi) = super::ratio_range([(1.2, 0.05), (0.95, 0.01)].into_iter()).unwrap();
+    assert!(lo < 0.9 && lo > 0.8 && hi > 1.25 && hi < 1.3, "{lo} {hi}");
+}
