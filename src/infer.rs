@@ -3,7 +3,6 @@
 
 use crate::interop::{settings_of, Window};
 use clap::Args;
-use granvdf::infer::correct::CorrectionRun;
 use granvdf::infer::km::KmSettings;
 use granvdf::infer::Extent;
 use granvdf::output::{refuse_existing, replace_existing};
@@ -66,14 +65,7 @@ pub fn run(a: InferArgs) -> Result {
         groups: a.groups,
         s_max: a.s_max,
     };
-    let extent = match (a.model, a.correct) {
-        (_, true) => Extent::Corrected(CorrectionRun {
-            iterations: 8,
-            ..Default::default()
-        }),
-        (true, false) => Extent::Model,
-        _ => Extent::Coefficients,
-    };
+    let extent = Extent::of_flags(a.model, a.correct);
     let got = if npy {
         let (v, shape) = npy_velocities(&a)?;
         let _held = replace_existing(&out, &["km.json"], a.force)?;
@@ -111,11 +103,7 @@ pub fn run(a: InferArgs) -> Result {
         if one { "D2" } else { "D2_perp" }
     );
     for b in bins.iter().filter(|b| b.count > 0) {
-        let (n, ne) = if one {
-            (b.d2_par, b.d2_par_err)
-        } else {
-            (b.d2_perp, b.d2_perp_err)
-        };
+        let (n, ne) = b.shown_noise(est.dim);
         println!(
             "{:6.3} {:8} {:>10.4} ± {:<8.4}     {:>10.5} ± {:<8.5}",
             b.s_mean, b.count, b.d1_par, b.d1_par_err, n, ne

@@ -579,17 +579,9 @@ fn infer_model(
     correct: bool,
     force: bool,
 ) -> PyResult<String> {
-    use granvdf::infer::{correct::CorrectionRun, Extent};
     let v = v.as_slice().map_err(err)?;
     let k = km_settings(lags, bins, groups, s_max);
-    let extent = if correct {
-        Extent::Corrected(CorrectionRun {
-            iterations: 8,
-            ..Default::default()
-        })
-    } else {
-        Extent::Model
-    };
+    let extent = granvdf::infer::Extent::of_flags(true, correct);
     granvdf::output::refuse_existing(&out, "km.json", force).map_err(err)?;
     let got = py
         .detach(|| -> granvdf::Result<_> {

@@ -80,6 +80,16 @@ pub struct KmBin {
 }
 
 impl KmBin {
+    /// The noise the coefficient figure and table show: across the velocity (D2_perp), or
+    /// along it in 1D, where there is no direction across; with its error.
+    pub fn shown_noise(&self, dim: usize) -> (f64, f64) {
+        if dim == 1 {
+            (self.d2_par, self.d2_par_err)
+        } else {
+            (self.d2_perp, self.d2_perp_err)
+        }
+    }
+
     /// The isotropic noise (D2_par + (d - 1) D2_perp)/d and its error (D2_par in 1D): the D of a
     /// model whose noise does not depend on direction.
     pub fn noise(&self, dim: usize) -> (f64, f64) {

@@ -69,6 +69,21 @@ pub enum Extent {
     Corrected(CorrectionRun),
 }
 
+impl Extent {
+    /// The extent the command line's `--model` and `--correct` (which implies the model) ask
+    /// for; the correction takes 8 steps.
+    pub fn of_flags(model: bool, correct: bool) -> Self {
+        match (model, correct) {
+            (_, true) => Extent::Corrected(CorrectionRun {
+                iterations: 8,
+                ..Default::default()
+            }),
+            (true, false) => Extent::Model,
+            _ => Extent::Coefficients,
+        }
+    }
+}
+
 /// Reads the horizontal velocities of the window's frames from the dump of `s`, estimates the
 /// coefficients, and writes km.csv, km.json, km_drift.png and km_noise.png into `out`; with
 /// `model`, also the verdict (verdict.json, law.csv, km_law.png) and the Coulomb constants on the
@@ -213,14 +228,7 @@ pub fn infer_velocities(
         } else {
             "D2_perp(s) = <dv_perp²>/(2τ)"
         },
-        // in 1D there is no direction across the velocity: the noise along it
-        &series(&|b| {
-            if one {
-                (b.d2_par, b.d2_par_err)
-            } else {
-                (b.d2_perp, b.d2_perp_err)
-            }
-        }),
+        &series(&|b| b.shown_noise(dim)),
         &verdict
             .iter()
             .map(|v| {
