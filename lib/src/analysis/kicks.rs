@@ -300,6 +300,27 @@ pub fn predict_with_samples(
     Ok((p, out.final_velocities))
 }
 
+/// The kicks of the window's increments.
+impl crate::analysis::FrameObserver for KickCounter {
+    fn increment(&mut self, i: &crate::analysis::Increment) {
+        // the measurement pairs frames at one lag with the same spheres: nothing to refuse
+        let _ = self.add(i.block, i.v0, i.v1, i.lag);
+    }
+    fn save(
+        &mut self,
+        w: &mut granvdf_dem::checkpoint::Writer,
+    ) -> Result<(), granvdf_dem::DemError> {
+        KickCounter::save(self, w);
+        Ok(())
+    }
+    fn restore(
+        &mut self,
+        r: &mut granvdf_dem::checkpoint::Reader,
+    ) -> Result<(), granvdf_dem::DemError> {
+        KickCounter::restore(self, r)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -115,6 +115,40 @@ impl Msd {
     }
 }
 
+impl Msd {
+    /// Writes msd.csv into `dir`.
+    pub fn write_csv(&self, dir: &std::path::Path) -> Result<(), DemError> {
+        let mut s = crate::output::csv_head(
+            "granvdf msd.csv: horizontal mean squared displacement in the window (unwrapped), averaged\nover spheres and time origins; D of summary.json is its slope / 4 at long lags.",
+            &[
+                ("tau", "lag, sqrt(d/g)"),
+                ("msd", "<|r_h(t + tau) - r_h(t)|^2>, d^2"),
+            ],
+        );
+        for &(t, m) in &self.curve {
+            s.push_str(&format!("{t:.5},{m:.8e}\n"));
+        }
+        granvdf_dem::checkpoint::write_atomic(&dir.join("msd.csv"), s.as_bytes())
+    }
+}
+
+/// The MSD of the window's frames.
+impl super::FrameObserver for Msd {
+    fn frame(&mut self, f: &super::Frame) -> Result<(), DemError> {
+        if f.window_block.is_some() {
+            self.sample(f.t, f.x);
+        }
+        Ok(())
+    }
+    fn save(&mut self, w: &mut Writer) -> Result<(), DemError> {
+        Msd::save(self, w);
+        Ok(())
+    }
+    fn restore(&mut self, r: &mut Reader) -> Result<(), DemError> {
+        Msd::restore(self, r)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,5 +1,6 @@
 //! Streamed outputs of a run: [`Sink`], an append-only file whose length goes into checkpoints,
-//! and the energy time series (CSV) observer. (Snapshots in the LAMMPS dump format are written by
+//! the per-frame series of the measurement ([`SeriesCsv`]) and the energy time series (CSV)
+//! observer. (Snapshots in the LAMMPS dump format are written by
 //! [`crate::interop::dump::LammpsDump`].)
 
 use granvdf_dem::checkpoint::{Reader, Writer};
@@ -107,6 +108,57 @@ impl Sink {
         granvdf_dem::checkpoint::write_all_or_fault(f, &self.buf).map_err(io(&self.path))?;
         self.buf.clear();
         Ok(())
+    }
+}
+
+/// series.csv: one line per frame of the run (all spheres), T, K, the speed flatness, the moving
+/// fraction and m <v_z^2>.
+pub struct SeriesCsv {
+    sink: Sink,
+}
+
+impl SeriesCsv {
+    /// The series of a run in `dir` (its header held until the first flush, as [`Sink`]'s).
+    pub fn new(dir: &Path) -> Result<SeriesCsv, DemError> {
+        let mut sink = Sink::create(&dir.join("series.csv"))?;
+        sink.write(&crate::output::csv_head(
+            "granvdf series.csv: one line per sample (every output.sample_interval), all spheres.",
+            &[
+                ("time", "t, sqrt(d/g)"),
+                ("temperature", "T = m <v_x^2> (x and y pooled), m g d"),
+                ("flatness", "K = <v_x^4>/<v_x^2>^2"),
+                ("speed_flatness", "<|v_h|^4>/<|v_h|^2>^2"),
+                ("moving_fraction", "share of spheres moving"),
+                ("temperature_z", "m <v_z^2>, m g d"),
+            ],
+        ))?;
+        Ok(SeriesCsv { sink })
+    }
+
+    /// Writes what is buffered to disk.
+    pub fn flush(&mut self) -> Result<(), DemError> {
+        self.sink.flush()
+    }
+}
+
+impl super::FrameObserver for SeriesCsv {
+    fn frame(&mut self, f: &super::Frame) -> Result<(), DemError> {
+        let s = f.sums;
+        self.sink.write(&format!(
+            "{:.6},{:.8e},{:.6},{:.6},{:.6},{:.8e}\n",
+            f.t,
+            s.temperature(),
+            s.flatness(),
+            s.speed_flatness(),
+            s.moving_fraction(),
+            s.temperature_z()
+        ))
+    }
+    fn save(&mut self, w: &mut Writer) -> Result<(), DemError> {
+        self.sink.save(w)
+    }
+    fn restore(&mut self, r: &mut Reader) -> Result<(), DemError> {
+        self.sink.restore(r)
     }
 }
 

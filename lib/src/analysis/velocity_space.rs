@@ -191,6 +191,77 @@ impl VelocitySpace {
     }
 }
 
+/// The estimators over the window's increments, and by the drive phase at each increment's start
+/// (with `output.phase_bins`, for phase.csv).
+pub struct PhasedVelocitySpace {
+    all: VelocitySpace,
+    by_phase: Vec<VelocitySpace>,
+}
+
+impl PhasedVelocitySpace {
+    /// Spheres above `threshold` count as moving; `phase_bins` bins of the drive phase (0: none).
+    pub fn new(threshold: f64, phase_bins: usize) -> PhasedVelocitySpace {
+        PhasedVelocitySpace {
+            all: VelocitySpace::new(threshold),
+            by_phase: (0..phase_bins)
+                .map(|_| VelocitySpace::new(threshold))
+                .collect(),
+        }
+    }
+
+    /// The lag of the increments so far (None before the first).
+    pub fn lag(&self) -> Option<f64> {
+        self.all.lag()
+    }
+
+    /// The estimates over every increment (None before any).
+    pub fn report(&self) -> Option<VelocitySpaceReport> {
+        self.all.report()
+    }
+
+    /// The estimates of each phase bin.
+    pub fn reports_by_phase(&self) -> Vec<Option<VelocitySpaceReport>> {
+        self.by_phase.iter().map(|v| v.report()).collect()
+    }
+}
+
+impl crate::analysis::FrameObserver for PhasedVelocitySpace {
+    fn increment(&mut self, i: &crate::analysis::Increment) {
+        // the measurement pairs frames at this one lag with the same spheres: nothing to refuse
+        let _ = self.all.add(i.block, i.v0, i.v1, i.lag);
+        if let (false, Some(ph)) = (self.by_phase.is_empty(), i.phase) {
+            let k = crate::analysis::phase_bin(ph, self.by_phase.len());
+            let _ = self.by_phase[k].add(i.block, i.v0, i.v1, i.lag);
+        }
+    }
+    fn save(
+        &mut self,
+        w: &mut granvdf_dem::checkpoint::Writer,
+    ) -> Result<(), granvdf_dem::DemError> {
+        self.all.save(w);
+        w.u64(self.by_phase.len() as u64);
+        self.by_phase.iter().for_each(|v| v.save(w));
+        Ok(())
+    }
+    fn restore(
+        &mut self,
+        r: &mut granvdf_dem::checkpoint::Reader,
+    ) -> Result<(), granvdf_dem::DemError> {
+        self.all.restore(r)?;
+        // as many phase bins as were saved (another count is refused by the plan tag, which
+        // names the settings)
+        let np = r.count(24)?;
+        let threshold = self.all.threshold;
+        self.by_phase = (0..np)
+            .map(|_| {
+                let mut v = VelocitySpace::new(threshold);
+                v.restore(r).map(|_| v)
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
