@@ -1,0 +1,201 @@
+//! The structure measured on frames of known structure: an ideal gas, lattices, a shear flow.
+
+use super::*;
+use rand::{RngExt, SeedableRng};
+
+fn frame(n: usize, l: f64, seed: u64) -> (Vec<V3>, Vec<V3>) {
+    let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let x = (0..n)
+        .map(|_| V3::new(rng.random::<f64>() * l, rng.random::<f64>() * l, 0.5))
+        .collect();
+    let v = (0..n)
+        .map(|_| V3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, 0.0))
+        .collect();
+    (x, v)
+}
+
+#[test]
+fn an_ideal_gas_has_g_one_no_velocity_correlation_and_poisson_density() {
+    let l = 40.0;
+    let mut s = Structure::new(StructureConfig {
+        wall_gap: 0.0,
+        ..StructureConfig::for_box(l, l)
+    })
+    .unwrap();
+    for seed in 0..40 {
+        let (x, v) = frame(800, l, seed);
+        s.add(&x, &v);
+    }
+    let r = s.report();
+    // g = 1 within 4 Poisson errors in every bin with enough pairs (the edge correction is
+    // exact: no drift with r up to half the box)
+    let mut chi2 = 0.0;
+    let mut n = 0;
+    for b in r.bins.iter().filter(|b| b.pairs > 400) {
+        let z = (b.g - 1.0) / b.g_err;
+        assert!(z.abs() < 4.5, "g({}) = {} ± {}", b.r, b.g, b.g_err);
+        chi2 += z * z;
+        n += 1;
+    }
+    assert!(chi2 / (n as f64) < 1.3, "chi2/dof {}", chi2 / n as f64);
+    // <v.v>/<v^2> has standard error ~ 1/sqrt(pairs): zero within 4 of them
+    for b in r.bins.iter().filter(|b| b.pairs > 400) {
+        assert!(
+            b.vv.abs() < 4.0 / (b.pairs as f64).sqrt(),
+            "vv({}) = {}",
+            b.r,
+            b.vv
+        );
+    }
+    // S(k) of independent uniform points is 1 at every mode: each mode's |rho_k|^2 / N is
+    // exponential with mean 1 - 1/N, so a bin of m modes over 40 frames has error 1/sqrt(40 m)
+    for b in &r.structure_factor {
+        let se = 1.0 / (40.0 * b.modes as f64).sqrt();
+        assert!(
+            (b.s - (1.0 - 1.0 / 800.0)).abs() < 4.0 * se,
+            "S({}) = {} over {} modes",
+            b.k,
+            b.s,
+            b.modes
+        );
+    }
+    assert_eq!(r.structure_factor[0].modes, 2);
+    assert!((r.structure_factor[0].k - 2.0 * std::f64::consts::PI / l).abs() < 1e-12);
+    // cell counts of independent uniform points: variance / mean = 1 - 1/cells^2 (multinomial)
+    let expect = 1.0 - 1.0 / 64.0;
+    let se = expect * (2.0 / 63.0f64).sqrt() / (40f64).sqrt();
+    assert!(
+        (r.density_variance_ratio - expect).abs() < 4.0 * se,
+        "{}",
+        r.density_variance_ratio
+    );
+    // the wall profile of uniform points is flat, within the Poisson error of each frame
+    // of points (800 x 40 samples spread over the shells by their area)
+    for (k, w) in r.walls.iter().enumerate() {
+        let (lo, hi) = (k as f64 * 0.5, (k + 1) as f64 * 0.5);
+        let shell = (l - 2.0 * lo).powi(2) - (l - 2.0 * hi).max(0.0).powi(2);
+        let expected = 800.0 * 40.0 * shell / (l * l);
+        assert!(
+            (w.density_ratio - 1.0).abs() < 4.0 / expected.sqrt(),
+            "{w:?}, {expected} expected"
+        );
+    }
+    assert_eq!(r.wall_layer_width, 0.0);
+}
+
+#[test]
+fn a_square_lattice_puts_its_peaks_at_the_lattice_distances() {
+    let (a, m) = (2.0, 20);
+    let l = a * m as f64;
+    let x: Vec<V3> = (0..m * m)
+        .map(|k| V3::new((k % m) as f64 * a + 1.0, (k / m) as f64 * a + 1.0, 0.5))
+        .collect();
+    let v = vec![V3::new(1.0, 0.0, 0.0); x.len()];
+    let mut s = Structure::new(StructureConfig {
+        wall_gap: 0.0,
+        ..StructureConfig::for_box(l, l)
+    })
+    .unwrap();
+    s.add(&x, &v);
+    let r = s.report();
+    let occupied: Vec<f64> = r.bins.iter().filter(|b| b.pairs > 0).map(|b| b.r).collect();
+    // the first shells: a, a sqrt 2, 2a, a sqrt 5 (each within its bin)
+    for d in [a, a * 2f64.sqrt(), 2.0 * a, a * 5f64.sqrt()] {
+        assert!(
+            occupied.iter().any(|r| (r - d).abs() <= 0.05 + 1e-9),
+            "no peak at {d}"
+        );
+    }
+    assert!(
+        occupied.iter().all(|r| *r >= a - 0.05),
+        "a pair closer than the spacing"
+    );
+    // a rigid translation: every pair correlated, the flow is all the velocity, one cluster
+    // of nothing (spacing 2 > 1.1)
+    assert!(r
+        .bins
+        .iter()
+        .filter(|b| b.pairs > 0)
+        .all(|b| (b.vv - 1.0).abs() < 1e-12));
+    assert!((r.mean_flow_over_thermal - 1.0).abs() < 1e-12);
+    assert!((r.largest_cluster_fraction - 1.0 / 400.0).abs() < 1e-12);
+}
+
+#[test]
+fn a_shear_flow_shows_its_mean_profile_and_its_cells() {
+    // v_x = u (y / L - 1/2): no mean flow, cells' mean velocities spread as the profile
+    let l = 40.0;
+    let (x, _) = frame(4000, l, 9);
+    let u = 2.0;
+    let v: Vec<V3> = x
+        .iter()
+        .map(|p| V3::new(u * (p.y / l - 0.5), 0.0, 0.0))
+        .collect();
+    let mut s = Structure::new(StructureConfig {
+        wall_gap: 0.0,
+        ..StructureConfig::for_box(l, l)
+    })
+    .unwrap();
+    s.add(&x, &v);
+    let r = s.report();
+    assert!(
+        r.mean_flow[0].abs() < 0.02 && r.mean_flow[1] == 0.0,
+        "{:?}",
+        r.mean_flow
+    );
+    // the cells' means follow the profile: their rms is the profile's rms over 8 rows,
+    // u sqrt((1 - 1/64)/12), against a thermal speed of u / sqrt(12)
+    let expect = (1.0f64 - 1.0 / 64.0).sqrt();
+    assert!(
+        (r.cell_flow_rms_over_thermal - expect).abs() < 0.05,
+        "{}",
+        r.cell_flow_rms_over_thermal
+    );
+    // near pairs move alike: the velocity correlation starts near 1
+    assert!(r.bins[5].vv > 0.9, "{}", r.bins[5].vv);
+}
+
+#[test]
+fn the_set_covariance_is_the_shared_area_of_shifted_rectangles() {
+    // Monte-Carlo of the shared area of the box and its copy shifted by r at a random angle
+    let (lx, ly, r) = (30.0, 20.0, 7.0);
+    let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(3);
+    let n = 200_000;
+    let mut acc = 0.0;
+    for _ in 0..n {
+        let t = rng.random::<f64>() * std::f64::consts::TAU;
+        acc += (lx - (r * t.cos()).abs()) * (ly - (r * t.sin()).abs());
+    }
+    assert!((acc / n as f64 - set_covariance(lx, ly, r)).abs() < 0.5);
+    assert!(Structure::new(StructureConfig {
+        r_max: 30.0,
+        ..StructureConfig::for_box(lx, ly)
+    })
+    .is_err());
+}
+
+/// A square lattice of spacing l/6 has its Bragg peak S = N at the mode (6, 0) and nothing at
+/// the modes between (S = 0 up to rounding).
+#[test]
+fn a_lattice_has_its_bragg_peak_in_the_structure_factor() {
+    let l = 12.0;
+    let mut s = Structure::new(StructureConfig {
+        wall_gap: 0.0,
+        ..StructureConfig::for_box(l, l)
+    })
+    .unwrap();
+    let x: Vec<V3> = (0..36)
+        .map(|k| V3::new((k % 6) as f64 * 2.0 + 1.0, (k / 6) as f64 * 2.0 + 1.0, 0.5))
+        .collect();
+    s.add(&x, &vec![V3::ZERO; 36]);
+    let r = s.report();
+    let peak = 2.0 * std::f64::consts::PI * 6.0 / l;
+    for b in &r.structure_factor {
+        if (b.k - peak).abs() < 1e-9 {
+            // (6, 0) and (0, 6): both Bragg peaks
+            assert!((b.s - 36.0).abs() < 1e-9, "{b:?}");
+        } else if b.k < peak {
+            assert!(b.s < 1e-9, "{b:?}");
+        }
+    }
+}
