@@ -5,7 +5,8 @@
 use super::histogram::{LinHist, SignedLogHist};
 use super::moments::{jackknife, Sums};
 use super::{folded, restore_blocks, save_blocks, Frame, FrameObserver, MOVING_SPEED};
-use granvdf_dem::checkpoint::{write_atomic, Reader, Writer};
+use crate::output::run_folder::{write_table, CycleRow, VdfHRow, VdfZRow};
+use granvdf_dem::checkpoint::{Reader, Writer};
 use granvdf_dem::{DemError, Real, V3};
 use std::path::Path;
 
@@ -133,71 +134,52 @@ impl Flatness {
 
     /// Writes vdf_h.csv (scaled by `scale` = sqrt(T/m)), vdf_z.csv and cycles.csv into `dir`.
     pub fn write_csvs(&self, dir: &Path, fold: bool, scale: Real) -> Result<(), DemError> {
-        let mut s = crate::output::csv_head(
-            "granvdf vdf_h.csv: the horizontal VDF in the statistics window (v_x and v_y of every sphere\nat every sample), scaled: c = v / sqrt(<v_x^2>). Logarithmic bins; the density integrates to\nthe share of samples inside the bins (1 minus summary.json's vdf_h_below_first_bin for spheres\nat rest below the smallest |c|).",
-            &[
-                ("c_lo", "lower edge of the bin in c (dimensionless)"),
-                ("c_hi", "upper edge of the bin in c"),
-                ("c", "centre of the bin"),
-                ("density", "samples in the bin / (all samples x bin width): probability density of c"),
-                ("count", "samples in the bin"),
-            ],
-        );
-        for r in self.hist_h.scaled_rows(scale) {
-            s.push_str(&format!(
-                "{:.6e},{:.6e},{:.6e},{:.6e},{}\n",
-                r[0], r[1], r[2], r[3], r[4]
-            ));
-        }
-        write_atomic(&dir.join("vdf_h.csv"), s.as_bytes())?;
-        let mut s = crate::output::csv_head(
-            "granvdf vdf_z.csv: the vertical VDF in the statistics window, unscaled; the density\nintegrates to the share of samples inside the range.",
-            &[
-                ("vz_lo", "lower edge of the bin, sqrt(g d)"),
-                ("vz_hi", "upper edge of the bin, sqrt(g d)"),
-                ("density", "samples in the bin / (all samples x bin width), 1/sqrt(g d)"),
-                ("count", "samples in the bin"),
-            ],
-        );
-        for r in self.hist_z.rows() {
-            s.push_str(&format!("{:.4},{:.4},{:.6e},{}\n", r[0], r[1], r[2], r[3]));
-        }
-        write_atomic(&dir.join("vdf_z.csv"), s.as_bytes())?;
-        let mut s = crate::output::csv_head(
-            "granvdf cycles.csv: statistics per block (a drive cycle; 2 time units when the box is still),\npooled over the samples in the block; the jackknife errors of summary.json are over these blocks.",
-            &[
-                ("block", "block index from t = 0"),
-                ("t_start", "start of the block, sqrt(d/g)"),
-                ("temperature", "T = m <v_x^2> (x and y pooled), m g d"),
-                ("flatness", "K = <v_x^4>/<v_x^2>^2 (x and y pooled)"),
-                ("speed_flatness", "<|v|^4>/<|v|^2>^2 of the horizontal speed"),
-                ("moving_fraction", "share of spheres with |v_h| above the rest threshold"),
-                ("temperature_z", "m <v_z^2>, m g d"),
-                ("in_window", "1 if the block is in the statistics window"),
-                ("flatness_moving", "K of the moving spheres only"),
-                ("flatness_scaled", "mean over the block's snapshots of their own K"),
-                ("flatness_radial", "radial-profile K_r = <c^3><c^-1>/<c>^2, bins of 0.1 in c"),
-            ],
-        );
+        let vdf_h: Vec<VdfHRow> = self
+            .hist_h
+            .scaled_rows(scale)
+            .into_iter()
+            .map(|[c_lo, c_hi, c, density, count]| VdfHRow {
+                c_lo,
+                c_hi,
+                c,
+                density,
+                count,
+            })
+            .collect();
+        write_table(dir, &vdf_h)?;
+        let vdf_z: Vec<VdfZRow> = self
+            .hist_z
+            .rows()
+            .into_iter()
+            .map(|[vz_lo, vz_hi, density, count]| VdfZRow {
+                vz_lo,
+                vz_hi,
+                density,
+                count,
+            })
+            .collect();
+        write_table(dir, &vdf_z)?;
         let fb = self.first_window_block.unwrap_or(usize::MAX);
-        for (b, x) in self.blocks(fold).iter().enumerate() {
-            if x.n > 0.0 {
-                s.push_str(&format!(
-                    "{b},{:.4},{:.6e},{:.5},{:.5},{:.4},{:.6e},{},{:.5},{:.5},{:.5}\n",
-                    b as Real * self.block,
-                    x.temperature(),
-                    x.flatness(),
-                    x.speed_flatness(),
-                    x.moving_fraction(),
-                    x.temperature_z(),
-                    (b >= fb) as u8,
-                    x.flatness_moving(),
-                    x.flatness_scaled(),
-                    x.flatness_radial(1)
-                ));
-            }
-        }
-        write_atomic(&dir.join("cycles.csv"), s.as_bytes())
+        let cycles: Vec<CycleRow> = self
+            .blocks(fold)
+            .iter()
+            .enumerate()
+            .filter(|(_, x)| x.n > 0.0)
+            .map(|(b, x)| CycleRow {
+                block: b,
+                t_start: b as Real * self.block,
+                temperature: x.temperature(),
+                flatness: x.flatness(),
+                speed_flatness: x.speed_flatness(),
+                moving_fraction: x.moving_fraction(),
+                temperature_z: x.temperature_z(),
+                in_window: (b >= fb) as u8,
+                flatness_moving: x.flatness_moving(),
+                flatness_scaled: x.flatness_scaled(),
+                flatness_radial: x.flatness_radial(1),
+            })
+            .collect();
+        write_table(dir, &cycles)
     }
 }
 

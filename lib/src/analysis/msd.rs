@@ -118,17 +118,13 @@ impl Msd {
 impl Msd {
     /// Writes msd.csv into `dir`.
     pub fn write_csv(&self, dir: &std::path::Path) -> Result<(), DemError> {
-        let mut s = crate::output::csv_head(
-            "granvdf msd.csv: horizontal mean squared displacement in the window (unwrapped), averaged\nover spheres and time origins; D of summary.json is its slope / 4 at long lags.",
-            &[
-                ("tau", "lag, sqrt(d/g)"),
-                ("msd", "<|r_h(t + tau) - r_h(t)|^2>, d^2"),
-            ],
-        );
-        for &(t, m) in &self.curve {
-            s.push_str(&format!("{t:.5},{m:.8e}\n"));
-        }
-        granvdf_dem::checkpoint::write_atomic(&dir.join("msd.csv"), s.as_bytes())
+        use crate::output::run_folder::{write_table, MsdRow};
+        let rows: Vec<MsdRow> = self
+            .curve
+            .iter()
+            .map(|&(tau, msd)| MsdRow { tau, msd })
+            .collect();
+        write_table(dir, &rows)
     }
 }
 

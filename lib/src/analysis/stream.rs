@@ -3,6 +3,7 @@
 //! observer. (Snapshots in the LAMMPS dump format are written by
 //! [`crate::interop::dump::LammpsDump`].)
 
+use crate::output::run_folder::{SampleRow, Table};
 use granvdf_dem::checkpoint::{Reader, Writer};
 use granvdf_dem::run::Observer;
 use granvdf_dem::DemError;
@@ -121,17 +122,7 @@ impl SeriesCsv {
     /// The series of a run in `dir` (its header held until the first flush, as [`Sink`]'s).
     pub fn new(dir: &Path) -> Result<SeriesCsv, DemError> {
         let mut sink = Sink::create(&dir.join("series.csv"))?;
-        sink.write(&crate::output::csv_head(
-            "granvdf series.csv: one line per sample (every output.sample_interval), all spheres.",
-            &[
-                ("time", "t, sqrt(d/g)"),
-                ("temperature", "T = m <v_x^2> (x and y pooled), m g d"),
-                ("flatness", "K = <v_x^4>/<v_x^2>^2"),
-                ("speed_flatness", "<|v_h|^4>/<|v_h|^2>^2"),
-                ("moving_fraction", "share of spheres moving"),
-                ("temperature_z", "m <v_z^2>, m g d"),
-            ],
-        ))?;
+        sink.write(&SampleRow::head())?;
         Ok(SeriesCsv { sink })
     }
 
@@ -144,15 +135,15 @@ impl SeriesCsv {
 impl super::FrameObserver for SeriesCsv {
     fn frame(&mut self, f: &super::Frame) -> Result<(), DemError> {
         let s = f.sums;
-        self.sink.write(&format!(
-            "{:.6},{:.8e},{:.6},{:.6},{:.6},{:.8e}\n",
-            f.t,
-            s.temperature(),
-            s.flatness(),
-            s.speed_flatness(),
-            s.moving_fraction(),
-            s.temperature_z()
-        ))
+        let row = SampleRow {
+            time: f.t,
+            temperature: s.temperature(),
+            flatness: s.flatness(),
+            speed_flatness: s.speed_flatness(),
+            moving_fraction: s.moving_fraction(),
+            temperature_z: s.temperature_z(),
+        };
+        self.sink.write(&row.line())
     }
     fn save(&mut self, w: &mut Writer) -> Result<(), DemError> {
         self.sink.save(w)

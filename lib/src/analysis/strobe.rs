@@ -5,7 +5,8 @@
 use super::moments::Sums;
 use super::velocity_space::VelocitySpaceReport;
 use super::{folded, phase_bin, restore_blocks_of, save_blocks, Frame, FrameObserver};
-use granvdf_dem::checkpoint::{write_atomic, Reader, Writer};
+use crate::output::run_folder::{write_table, PhaseRow};
+use granvdf_dem::checkpoint::{Reader, Writer};
 use granvdf_dem::{DemError, Real};
 use std::path::Path;
 
@@ -101,38 +102,28 @@ impl Stroboscope {
         if self.phase.is_empty() {
             return Ok(());
         }
-        let mut s = crate::output::csv_head(
-            "granvdf phase.csv: stroboscopic statistics in the window, by phase of the drive (0..1).",
-            &[
-                ("phase_lo", "lower edge of the phase bin (cycles)"),
-                ("phase_hi", "upper edge of the phase bin (cycles)"),
-                ("temperature", "T = m <v_x^2> at that phase, m g d"),
-                ("flatness", "K = <v_x^4>/<v_x^2>^2 at that phase"),
-                ("moving_fraction", "share of spheres moving at that phase"),
-                ("gamma_eff", "-<dv . v/|v|>/tau of the moving spheres, increments starting at that phase, g"),
-                ("gamma_eff_err", "its jackknife error over cycles"),
-                ("noise_v", "<dv_perp^2>/(2 tau), the same increments, g^2 d / sqrt(d/g)"),
-                ("noise_v_err", "its jackknife error over cycles"),
-            ],
-        );
         let nb = self.phase.len() as Real;
-        for (k, x) in self.phase.iter().enumerate() {
-            let r = by_phase.get(k).and_then(|v| v.as_ref());
-            let g = |f: fn(&VelocitySpaceReport) -> Real| r.map_or(Real::NAN, f);
-            s.push_str(&format!(
-                "{:.4},{:.4},{:.6e},{:.5},{:.4},{:.5},{:.5},{:.5},{:.5}\n",
-                k as Real / nb,
-                (k + 1) as Real / nb,
-                x.temperature(),
-                x.flatness(),
-                x.moving_fraction(),
-                g(|r| r.gamma_eff),
-                g(|r| r.gamma_eff_err),
-                g(|r| r.noise_v),
-                g(|r| r.noise_v_err)
-            ));
-        }
-        write_atomic(&dir.join("phase.csv"), s.as_bytes())
+        let rows: Vec<PhaseRow> = self
+            .phase
+            .iter()
+            .enumerate()
+            .map(|(k, x)| {
+                let r = by_phase.get(k).and_then(|v| v.as_ref());
+                let g = |f: fn(&VelocitySpaceReport) -> Real| r.map_or(Real::NAN, f);
+                PhaseRow {
+                    phase_lo: k as Real / nb,
+                    phase_hi: (k + 1) as Real / nb,
+                    temperature: x.temperature(),
+                    flatness: x.flatness(),
+                    moving_fraction: x.moving_fraction(),
+                    gamma_eff: g(|r| r.gamma_eff),
+                    gamma_eff_err: g(|r| r.gamma_eff_err),
+                    noise_v: g(|r| r.noise_v),
+                    noise_v_err: g(|r| r.noise_v_err),
+                }
+            })
+            .collect();
+        write_table(dir, &rows)
     }
 }
 

@@ -15,6 +15,7 @@
 //! ```
 
 pub mod lock;
+pub mod run_folder;
 
 use crate::Result;
 pub use lock::{FolderBusy, FolderLock, LockError, LOCK_FILE};

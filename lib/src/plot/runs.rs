@@ -3,7 +3,7 @@
 
 use super::figures::{self, ErrSeries, LogLogPanel, Series, VdfOverlays};
 use crate::analysis::MeasureReport;
-use crate::interop::csv::read_columns;
+use crate::output::run_folder::{read_table, CycleRow, MsdRow, VdfHRow, VdfZRow};
 use crate::output::{claim_dir, write_atomic};
 use crate::Result;
 use serde::{Deserialize, Serialize};
@@ -16,20 +16,18 @@ use std::path::{Path, PathBuf};
 /// of one sphere in successive frames are correlated.
 pub fn vdf_series(dir: &Path, label: &str) -> Result<ErrSeries> {
     const W: f64 = 0.2;
-    let c = read_columns(
-        &dir.join("vdf_h.csv"),
-        &["c_lo", "c_hi", "density", "count"],
-    )?;
-    let n = (0..c[0].len())
-        .find(|&k| c[3][k] > 0.0)
-        .map_or(1.0, |k| c[3][k] / (c[2][k] * (c[1][k] - c[0][k])));
+    let rows: Vec<VdfHRow> = read_table(dir)?;
+    let n = rows
+        .iter()
+        .find(|r| r.count > 0.0)
+        .map_or(1.0, |r| r.count / (r.density * (r.c_hi - r.c_lo)));
     // narrow bins merged into bins of W: (count, width covered, width-weighted centre), so a
     // merged bin at the edge of the narrow ones is divided by the width it really covers
     let mut lin: std::collections::BTreeMap<i64, (f64, f64, f64)> =
         std::collections::BTreeMap::new();
     let mut pts = Vec::new();
-    for k in 0..c[0].len() {
-        let (lo, hi, count) = (c[0][k], c[1][k], c[3][k]);
+    for r in &rows {
+        let (lo, hi, count) = (r.c_lo, r.c_hi, r.count);
         if hi - lo < W {
             let e = lin.entry((0.5 * (lo + hi) / W).floor() as i64).or_default();
             e.0 += count;
@@ -52,13 +50,11 @@ pub fn vdf_series(dir: &Path, label: &str) -> Result<ErrSeries> {
 /// The vertical VDF of a run (vdf_z.csv) at its bin centres, bins of fewer than 5 samples left
 /// out.
 pub fn vdf_z_series(dir: &Path, label: &str) -> Result<Series> {
-    let c = read_columns(
-        &dir.join("vdf_z.csv"),
-        &["vz_lo", "vz_hi", "density", "count"],
-    )?;
-    let pts = (0..c[0].len())
-        .filter(|&k| c[3][k] >= 5.0)
-        .map(|k| (0.5 * (c[0][k] + c[1][k]), c[2][k]))
+    let rows: Vec<VdfZRow> = read_table(dir)?;
+    let pts = rows
+        .iter()
+        .filter(|r| r.count >= 5.0)
+        .map(|r| (0.5 * (r.vz_lo + r.vz_hi), r.density))
         .collect();
     Ok((label.to_string(), pts))
 }
@@ -136,14 +132,16 @@ fn measure(dir: &Path) -> Result<MeasureReport> {
     Ok(serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?)
 }
 
-fn per_cycle(dir: &Path, label: &str, col: &str) -> Result<ErrSeries> {
-    let c = read_columns(&dir.join("cycles.csv"), &["t_start", col])?;
+/// The quantity `of` of every block of a run's cycles.csv against the block's start (blocks
+/// where it is undefined left out).
+pub fn per_cycle(dir: &Path, label: &str, of: fn(&CycleRow) -> f64) -> Result<ErrSeries> {
+    let rows: Vec<CycleRow> = read_table(dir)?;
     Ok((
         label.to_string(),
-        c[0].iter()
-            .zip(&c[1])
+        rows.iter()
+            .map(|r| (r.t_start, of(r)))
             .filter(|p| p.1.is_finite())
-            .map(|(&t, &v)| (t, v, 0.0))
+            .map(|(t, v)| (t, v, 0.0))
             .collect(),
     ))
 }
@@ -200,15 +198,17 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
     if fig("vdf_z.png").exists() {
         made.push("vdf_z.png".to_string());
     }
-    for (col, name, title, refs) in [
+    for (col, of, name, title, refs) in [
         (
             "temperature",
+            (|r| r.temperature) as fn(&CycleRow) -> f64,
             "temperature.png",
             "Temperature T = m <v_x^2> per drive cycle",
             vec![],
         ),
         (
             "flatness",
+            |r| r.flatness,
             "flatness.png",
             "Flatness K per drive cycle",
             vec![
@@ -220,7 +220,7 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
         let series: Vec<ErrSeries> = dirs
             .iter()
             .zip(labels)
-            .map(|(d, l)| per_cycle(d, l, col))
+            .map(|(d, l)| per_cycle(d, l, of))
             .collect::<Result<_>>()?;
         figures::fig_timeseries(
             &fig(name),
@@ -237,8 +237,8 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
     let mut curves = Vec::new();
     let mut lines = Vec::new();
     for ((d, l), m) in dirs.iter().zip(labels).zip(&ms) {
-        let c = read_columns(&d.join("msd.csv"), &["tau", "msd"])?;
-        let pts: Vec<(f64, f64)> = c[0].iter().copied().zip(c[1].iter().copied()).collect();
+        let rows: Vec<MsdRow> = read_table(d)?;
+        let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.tau, r.msd)).collect();
         if m.diffusion.is_finite() {
             lines.push((
                 format!("{l}: 4 D tau, D = {:.4}", m.diffusion),

@@ -692,13 +692,12 @@ fn vdf_figures(runs: &Path, figs: &Path) -> Result {
             .find_map(|w| w.parse().ok().filter(|&x: &usize| x >= 100))
             .unwrap_or(0);
         let label = label.replace("{N}", &n_label(&runs.join(n), letter)?);
-        let c = csv_columns(&runs.join(n).join("cycles.csv"), &["t_start", "flatness"])?;
+        // K of a dead bed runs to the thousands: capped where the axis ends
+        let (label, pts) = crate::plot::runs::per_cycle(&runs.join(n), &label, |r| r.flatness)?;
         Ok((
-            label.to_string(),
-            c[0].iter()
-                .zip(&c[1])
-                .filter(|p| p.1.is_finite())
-                .map(|(&t, &k)| (t, k.min(50.0), 0.0))
+            label,
+            pts.into_iter()
+                .map(|(t, k, e)| (t, k.min(50.0), e))
                 .collect(),
         ))
     };

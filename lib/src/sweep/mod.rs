@@ -23,6 +23,7 @@
 pub mod plot;
 
 use crate::dem::{load_scene, run_scene, RunOptions};
+use crate::output::run_folder::{read_table, CycleRow};
 use crate::output::{write_atomic, write_json};
 use crate::plot::figures;
 use crate::progress::Progress;
@@ -900,13 +901,11 @@ fn write_survival(dir: &Path, rows: &[serde_json::Value], groups: &[serde_json::
         false,
         figures::TIMESERIES_SIZE,
     )?;
-    // every run's cycles.csv read once: (its seed group, block, moving fraction, K)
-    let mut cycles: Vec<(String, Vec<Vec<f64>>)> = Vec::new();
+    // every run's cycles.csv read once, with its seed group
+    let mut cycles: Vec<(String, Vec<CycleRow>)> = Vec::new();
     for r in rows {
         let name = r["run"].as_str().unwrap_or("run");
-        let path = dir.join(name).join("cycles.csv");
-        let cols = ["block", "moving_fraction", "flatness"];
-        if let Ok(c) = crate::interop::csv::read_columns(&path, &cols) {
+        if let Ok(c) = read_table::<CycleRow>(&dir.join(name)) {
             cycles.push((group_name(name), c));
         }
     }
@@ -914,10 +913,10 @@ fn write_survival(dir: &Path, rows: &[serde_json::Value], groups: &[serde_json::
         "absorbed below".to_string(),
         crate::analysis::ABSORBED_FRACTION,
     )];
-    // per cycle of every run: (column of `cycles`, file, title, axis label, log y, references)
+    // per cycle of every run: (the quantity, file, title, axis label, log y, references)
     let per_cycle = [
         (
-            1,
+            (|r| r.moving_fraction) as fn(&CycleRow) -> f64,
             "moving_fraction.png",
             "Moving fraction per cycle of every run, coloured by seed group (absorbed under 0.1 for three cycles)",
             "moving fraction",
@@ -925,7 +924,7 @@ fn write_survival(dir: &Path, rows: &[serde_json::Value], groups: &[serde_json::
             absorbed,
         ),
         (
-            2,
+            |r| r.flatness,
             "k_per_cycle.png",
             "K per cycle of every run, coloured by seed group (pooled over the cycle's samples)",
             "K = <v_x^4>/<v_x^2>^2",
@@ -933,11 +932,11 @@ fn write_survival(dir: &Path, rows: &[serde_json::Value], groups: &[serde_json::
             vec![],
         ),
     ];
-    for (col, file, title, y_label, log_y, lines) in per_cycle {
+    for (of, file, title, y_label, log_y, lines) in per_cycle {
         // one colour per seed group, in the order of the rows
         let mut series: Vec<figures::RunGroup> = Vec::new();
         for (group, c) in &cycles {
-            let pts: Vec<(f64, f64)> = c[0].iter().copied().zip(c[col].iter().copied()).collect();
+            let pts: Vec<(f64, f64)> = c.iter().map(|r| (r.block as f64, of(r))).collect();
             match series.iter_mut().find(|s| &s.0 == group) {
                 Some(s) => s.1.push(pts),
                 None => series.push((group.clone(), vec![pts])),
