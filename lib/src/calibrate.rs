@@ -26,6 +26,8 @@
 //! # }
 //! ```
 
+use crate::analysis::flatness::FlatnessDefinition;
+use crate::dem::RunSummary;
 use crate::letter::{Row, TABLE1};
 use crate::output::{write_atomic, write_json};
 use crate::progress::Progress;
@@ -61,10 +63,10 @@ pub struct CalibrationFile {
     /// seed, the run's jackknife error).
     #[serde(default = "one_u")]
     pub seeds: u64,
-    /// The summary column compared with the letter's K (`flatness`, `flatness_scaled`,
-    /// `flatness_radial`, `flatness_strobe_mean`, ...).
+    /// The flatness definition compared with the letter's K (`flatness`, `flatness_scaled`,
+    /// `flatness_radial`, `flatness_strobe_mean`, `flatness_moving` or `flatness_last5`).
     #[serde(default = "flatness")]
-    pub flatness: String,
+    pub flatness: FlatnessDefinition,
     /// Relative error floor added in quadrature to each row's error: the letter gives K to three
     /// digits and no error, so a row is not fitted more closely than this fraction of its K.
     #[serde(default = "floor")]
@@ -98,8 +100,8 @@ fn cycles() -> f64 {
 fn measure_from() -> f64 {
     25.0
 }
-fn flatness() -> String {
-    "flatness".into()
+fn flatness() -> FlatnessDefinition {
+    FlatnessDefinition::Flatness
 }
 fn floor() -> f64 {
     0.03
@@ -187,7 +189,7 @@ pub struct Evaluation {
 pub struct CalibrationReport {
     pub name: String,
     pub parameters: Vec<Parameter>,
-    pub flatness: String,
+    pub flatness: FlatnessDefinition,
     pub particles_scale: f64,
     pub seeds: u64,
     pub best: Evaluation,
@@ -288,13 +290,6 @@ pub fn check(f: &CalibrationFile) -> Result {
             }
         }
     }
-    if !crate::sweep::COLUMNS.contains(&f.flatness.as_str()) {
-        return Err(format!(
-            "flatness = `{}` is not a summary column; use flatness, flatness_scaled, flatness_radial, flatness_strobe_mean, flatness_moving or flatness_last5",
-            f.flatness
-        )
-        .into());
-    }
     rows_of(f)?;
     Ok(())
 }
@@ -353,24 +348,16 @@ fn score(f: &CalibrationFile, dir: &Path) -> Result<Vec<RowResult>> {
         let mut steady = 0;
         let mut particles = 0;
         for seed in 1..=f.seeds {
-            let p = dir
-                .join(format!(
-                    "{}_seed={seed}",
-                    r.preset.trim_start_matches("paper/")
-                ))
-                .join("summary.json");
-            let s: serde_json::Value = serde_json::from_slice(
-                &std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display()))?,
-            )?;
-            let k = s[&f.flatness].as_f64().unwrap_or(f64::NAN);
+            let p = dir.join(format!(
+                "{}_seed={seed}",
+                r.preset.trim_start_matches("paper/")
+            ));
+            let s = RunSummary::read(&p)?;
+            let (k, err) = f.flatness.of(&s.measure);
             ks.push(k);
-            errs.push(
-                s[format!("{}_err", f.flatness)]
-                    .as_f64()
-                    .unwrap_or(f64::NAN),
-            );
-            steady += usize::from(s["steady"].as_bool() == Some(true));
-            particles = s["particles"].as_u64().unwrap_or(0);
+            errs.push(err);
+            steady += usize::from(s.measure.steady);
+            particles = s.particles as u64;
         }
         let (k, _, sem) = spread(&ks);
         let (k_err, from) = match sem {
@@ -605,7 +592,7 @@ pub fn calibrate(
     let report = CalibrationReport {
         name: f.name.clone(),
         parameters: f.parameter.clone(),
-        flatness: f.flatness.clone(),
+        flatness: f.flatness,
         particles_scale: f.particles_scale,
         seeds: f.seeds,
         chi2_per_dof: best.chi2 / dof.max(1) as f64,
@@ -720,13 +707,18 @@ mod tests {
             e.contains("particles_scale = 1.5 is out of range: must be in (0, 1]"),
             "{e}"
         );
-        let e = check(&file("flatness = \"kurtosis\""))
-            .unwrap_err()
-            .to_string();
-        assert!(
-            e.contains("flatness = `kurtosis` is not a summary column"),
-            "{e}"
-        );
+        // a flatness that is not one of the letter's definitions is refused as the file is read,
+        // with the definitions there are
+        let e = toml::from_str::<CalibrationFile>(
+            "name = \"t\"\nflatness = \"kurtosis\"\nparameter = []\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("flatness = \"kurtosis\""), "{e}");
+        assert!(e.contains("unknown variant `kurtosis`"), "{e}");
+        for d in FlatnessDefinition::ALL {
+            assert!(e.contains(&format!("`{d}`")), "{e}");
+        }
         let mut g = file("");
         g.parameter[0].start = 2.0;
         let e = check(&g).unwrap_err().to_string();
@@ -742,11 +734,31 @@ mod tests {
     fn rows_are_scored_from_their_summaries() {
         let f = file("rows = [\"paper/steady-1000-40\", \"paper/steady-1000-6.5\"]\nseeds = 2\nerror_floor = 0.0");
         let dir = std::env::temp_dir().join(format!("granvdf-cal-score-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        // a real summary of a tiny run, its flatness and verdict then set per seed
+        let mut scene = crate::dem::load_scene("paper/steady-1000-40").unwrap();
+        crate::dem::apply_overrides(&mut scene, Some(12), Some(0.1), None).unwrap();
+        let opts = crate::dem::RunOptions {
+            threads: Some(1),
+            ..Default::default()
+        };
+        let run = crate::dem::run_scene(
+            &dir.join("tiny"),
+            &scene,
+            true,
+            opts,
+            &mut |_| {},
+            &mut |_, _| {},
+        )
+        .unwrap();
         let put = |name: &str, k: f64, steady: bool| {
             let d = dir.join(name);
             std::fs::create_dir_all(&d).unwrap();
-            let s = serde_json::json!({"flatness": k, "flatness_err": 0.1, "steady": steady, "particles": 1000});
-            std::fs::write(d.join("summary.json"), s.to_string()).unwrap();
+            let mut s = run.clone();
+            (s.measure.flatness, s.measure.flatness_err) = (k, 0.1);
+            s.measure.steady = steady;
+            s.particles = 1000;
+            std::fs::write(d.join("summary.json"), serde_json::to_string(&s).unwrap()).unwrap();
         };
         put("steady-1000-40_seed=1", 5.5, true);
         put("steady-1000-40_seed=2", 5.7, true);

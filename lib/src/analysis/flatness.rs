@@ -10,6 +10,70 @@ use granvdf_dem::checkpoint::{Reader, Writer};
 use granvdf_dem::{DemError, Real, V3};
 use std::path::Path;
 
+/// The letter's definitions of the flatness K that a run reports (each a field of
+/// [`super::MeasureReport`] with its jackknife error), for a caller that picks one by name, as a
+/// calibration compares one of them with the letter's Table 1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FlatnessDefinition {
+    /// The pooled component flatness <v_x^4>/<v_x^2>^2 over the window (x and y pooled).
+    Flatness,
+    /// Each snapshot's own K, averaged over the snapshots.
+    FlatnessScaled,
+    /// The radial-profile flatness <c^3><c^-1>/<c>^2 of the speed c = |v_h|/sqrt(<v_x^2>).
+    FlatnessRadial,
+    /// The stroboscopic K: the mean over the drive-phase bins of each bin's pooled K.
+    FlatnessStrobeMean,
+    /// K of the moving spheres alone (|v_h| above the moving speed).
+    FlatnessMoving,
+    /// K over the last five cycles of the window.
+    FlatnessLast5,
+}
+
+impl FlatnessDefinition {
+    /// Every definition, in the order the messages list them.
+    pub const ALL: [FlatnessDefinition; 6] = [
+        FlatnessDefinition::Flatness,
+        FlatnessDefinition::FlatnessScaled,
+        FlatnessDefinition::FlatnessRadial,
+        FlatnessDefinition::FlatnessStrobeMean,
+        FlatnessDefinition::FlatnessMoving,
+        FlatnessDefinition::FlatnessLast5,
+    ];
+
+    /// The summary.json field (and sweep column) that holds it.
+    pub fn name(self) -> &'static str {
+        match self {
+            FlatnessDefinition::Flatness => "flatness",
+            FlatnessDefinition::FlatnessScaled => "flatness_scaled",
+            FlatnessDefinition::FlatnessRadial => "flatness_radial",
+            FlatnessDefinition::FlatnessStrobeMean => "flatness_strobe_mean",
+            FlatnessDefinition::FlatnessMoving => "flatness_moving",
+            FlatnessDefinition::FlatnessLast5 => "flatness_last5",
+        }
+    }
+
+    /// This definition's K and its error in a run's measurements.
+    pub fn of(self, m: &super::MeasureReport) -> (Real, Real) {
+        match self {
+            FlatnessDefinition::Flatness => (m.flatness, m.flatness_err),
+            FlatnessDefinition::FlatnessScaled => (m.flatness_scaled, m.flatness_scaled_err),
+            FlatnessDefinition::FlatnessRadial => (m.flatness_radial, m.flatness_radial_err),
+            FlatnessDefinition::FlatnessStrobeMean => {
+                (m.flatness_strobe_mean, m.flatness_strobe_mean_err)
+            }
+            FlatnessDefinition::FlatnessMoving => (m.flatness_moving, m.flatness_moving_err),
+            FlatnessDefinition::FlatnessLast5 => (m.flatness_last5, m.flatness_last5_err),
+        }
+    }
+}
+
+impl std::fmt::Display for FlatnessDefinition {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// Sums of one frame.
 pub fn frame_sums(v: &[V3], m: &[Real]) -> Sums {
     let mut s = Sums::default();
