@@ -21,6 +21,9 @@
 //! ```
 
 pub mod plot;
+mod row;
+
+pub use row::SweepRow;
 
 use crate::dem::{load_scene, run_scene, RunOptions};
 use crate::output::run_folder::{read_table, CycleRow};
@@ -597,62 +600,6 @@ fn scene_differences(a: &Scene, b: &Scene) -> String {
     }
 }
 
-/// Columns of the merged table taken from each summary.
-pub const COLUMNS: [&str; 52] = [
-    "particles",
-    "area_fraction",
-    "seed",
-    "drive_gamma",
-    "temperature",
-    "temperature_err",
-    "temperature_z",
-    "flatness",
-    "flatness_err",
-    "flatness_last5",
-    "flatness_last5_err",
-    "flatness_moving",
-    "flatness_moving_err",
-    "flatness_x",
-    "flatness_x_err",
-    "flatness_scaled",
-    "flatness_scaled_err",
-    "flatness_radial",
-    "flatness_radial_err",
-    "flatness_radial_bin",
-    "flatness_strobe_min",
-    "flatness_strobe_min_err",
-    "flatness_strobe_mean",
-    "flatness_strobe_mean_err",
-    "flatness_strobe_max",
-    "flatness_strobe_max_err",
-    "speed_flatness",
-    "speed_flatness_err",
-    "diffusion",
-    "diffusion_err",
-    "moving_fraction",
-    "gamma_eff",
-    "gamma_eff_err",
-    "noise_v",
-    "noise_v_err",
-    "kick_rate",
-    "kick_rate_err",
-    "steady",
-    "steady_verdict",
-    "steady_reason",
-    "life",
-    "life_reason",
-    "absorbed_at_cycle",
-    "cycles_observed",
-    "stopped_absorbed",
-    "lid_free_fraction",
-    "lid_pocket_median",
-    "lid_pocket_p90",
-    "lid_pocket_max",
-    "window",
-    "steps_per_second",
-    "wall_seconds",
-];
-
 /// Columns of groups.csv that are the same for every seed of a point (taken from its first run).
 const SAME_IN_GROUP: [&str; 4] = [
     "particles",
@@ -748,7 +695,7 @@ pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
                 o.insert(name.into(), n.into());
             }
             survival_columns(m, &mut o);
-            for c in COLUMNS {
+            for &c in SweepRow::COLUMNS {
                 if SAME_IN_GROUP.contains(&c) {
                     o.insert(c.into(), first[c].clone());
                     continue;
@@ -957,21 +904,6 @@ fn write_survival(dir: &Path, rows: &[serde_json::Value], groups: &[serde_json::
     Ok(())
 }
 
-/// The lid measure of a summary (`lid`, for scenes with scatterers) as flat columns: the board's
-/// free share and the pocket radii at 50 and 90 % and the largest (d); null without a lid.
-fn flatten_lid(s: &mut serde_json::Value) {
-    let lid = s["lid"].clone();
-    if let Some(o) = s.as_object_mut() {
-        o.insert("lid_free_fraction".into(), lid["free_fraction"].clone());
-        o.insert(
-            "lid_pocket_median".into(),
-            lid["pocket_quantiles"][1].clone(),
-        );
-        o.insert("lid_pocket_p90".into(), lid["pocket_quantiles"][2].clone());
-        o.insert("lid_pocket_max".into(), lid["pocket_max"].clone());
-    }
-}
-
 /// A JSON value as a CSV cell: empty for null, strings without quotes.
 fn cell(v: &serde_json::Value) -> String {
     match v {
@@ -1005,9 +937,7 @@ pub fn merge(dir: &Path) -> Result<Merged> {
     entries.sort();
     let pending = pending_runs(dir)?;
     for e in &entries {
-        let mut s: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(e.join("summary.json"))?)?;
-        flatten_lid(&mut s);
+        let s = SweepRow::of(&crate::dem::RunSummary::read(e)?).values();
         let point: serde_json::Value = match std::fs::read(e.join("point.json"))
             .ok()
             .and_then(|b| serde_json::from_slice(&b).ok())
@@ -1031,19 +961,19 @@ pub fn merge(dir: &Path) -> Result<Merged> {
     }
     let mut header: Vec<&str> = vec!["run", "base"];
     header.extend(keys.iter().map(String::as_str));
-    header.extend(COLUMNS);
+    header.extend(SweepRow::COLUMNS);
     let mut lines = Vec::new();
     let mut json = Vec::new();
     for (name, point, s) in &rows {
         let mut line = vec![name.clone(), cell(&point["base"])];
         line.extend(keys.iter().map(|k| cell(&point["set"][k])));
-        line.extend(COLUMNS.iter().map(|c| cell(&s[*c])));
+        line.extend(s.iter().map(|(_, v)| cell(v)));
         lines.push(line);
         let mut o = serde_json::Map::new();
         o.insert("run".into(), name.clone().into());
         o.insert("point".into(), point.clone());
-        for c in COLUMNS {
-            o.insert(c.into(), s[c].clone());
+        for (c, v) in s {
+            o.insert(c.to_string(), v.clone());
         }
         json.push(serde_json::Value::Object(o));
     }
@@ -1153,7 +1083,7 @@ fn pending_runs(dir: &Path) -> Result<Vec<(String, bool)>> {
 /// mean, its error (from the spread over seeds) and the jackknife error of the mean.
 fn write_groups(dir: &Path, keys: &[String], groups: &[serde_json::Value]) -> Result {
     let keys: Vec<&String> = keys.iter().filter(|k| *k != "seed").collect();
-    let quantities: Vec<&str> = COLUMNS
+    let quantities: Vec<&str> = SweepRow::COLUMNS
         .iter()
         .copied()
         .filter(|c| {
