@@ -147,7 +147,7 @@ fn steady(a: SteadyArgs) -> Result {
     refuse_existing(&a.p.out, "summary.json", a.p.force)?;
     let (grid, model) = a.p.problem().build()?;
     let _held = replace_existing(&a.p.out, &["summary.json"], a.p.force)?;
-    let summary = solve_steady(grid, &model, a.flat_start, &a.p.out)?;
+    let (summary, _) = solve_steady(grid, &model, a.flat_start, &a.p.out)?;
     if !a.quiet {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     }

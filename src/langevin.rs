@@ -309,7 +309,7 @@ fn run_cmd(a: RunArgs) -> Result {
     job.validate()?;
     let _held = replace_existing(&a.out, &["summary.json"], a.force)?;
     let pb = progress_bar(job.cfg.particle_steps(), "particle-steps");
-    let s = run_ensemble(job, &|n| pb.inc(n))?;
+    let (s, _) = run_ensemble(job, &|n| pb.inc(n))?;
     pb.finish_and_clear();
     if let Some(x) = s.dt_relax {
         let bias = s.expected_var_bias.map_or_else(

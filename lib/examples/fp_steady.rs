@@ -13,7 +13,7 @@ fn main() -> granvdf::Result {
         };
         let model = FpModel::with_friction(Friction::Coulomb { gamma: 1.0 }, 1.0)?;
         let dir = std::env::temp_dir().join(format!("granvdf-example-fp-{dim}"));
-        let s = solve_steady(grid, &model, false, &dir)?;
+        let (s, _density) = solve_steady(grid, &model, false, &dir)?;
         println!(
             "d = {dim}: flatness {:.6} (exact {}), L1 error {:.2e}",
             s.flatness[0],

@@ -13,7 +13,7 @@ fn main() -> granvdf::Result {
             steps: 2000,
             ..Default::default()
         };
-        let s = run_ensemble(settings.job(None, dir), &|_| {})?;
+        let (s, _histogram) = run_ensemble(settings.job(None, dir), &|_| {})?;
         println!(
             "d = {dim}: <u_x^2> = {:.4} ± {:.4} (exact {:.4}), K = {:.4} ± {:.4} (exact {:.4})",
             s.var_component,

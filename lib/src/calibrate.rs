@@ -526,13 +526,8 @@ pub fn calibrate(
 ) -> Result<CalibrationReport> {
     check(f)?;
     // every scene of the first evaluation is built and checked before anything runs
-    for p in points_at(f, &simplex(&f.parameter)[0])? {
-        let b = crate::sweep::scene_of(&p, rel)?
-            .build()
-            .map_err(|e| format!("run `{}`: {e}", p.name))?;
-        granvdf_dem::System::new(b.config, &b.spheres, &b.fixed)
-            .map_err(|e| format!("run `{}`: {e}", p.name))?;
-    }
+    let first = points_at(f, &simplex(&f.parameter)[0])?;
+    crate::sweep::check_points(&first.iter().collect::<Vec<_>>(), rel)?;
     // a folder holds one calibration: its file is kept there and compared on a restart
     let text = toml::to_string(f)?;
     // one search per folder: a second `calibrate` on the same log is refused here

@@ -289,15 +289,16 @@ impl EnsembleSettings {
 }
 
 /// Runs the ensemble and writes its outputs; `progress` is told the particle-steps done.
+/// Returns the summary and the component histogram that hist_component.csv holds.
 pub fn run_ensemble(
     mut job: EnsembleJob,
     progress: &(dyn Fn(u64) + Sync),
-) -> Result<LangevinSummary> {
+) -> Result<(LangevinSummary, Histogram)> {
     job.validate()?;
     let _lock = claim_dir(&job.out)?;
     let (summary, out) = simulate(&mut job, progress)?;
-    write_outputs(&job, &out, &summary)?;
-    Ok(summary)
+    let component = write_outputs(&job, &out, &summary)?;
+    Ok((summary, component))
 }
 
 /// Runs the ensemble of `job` and returns its summary and the raw outcome (histograms,
@@ -521,8 +522,9 @@ pub fn histograms(job: &EnsembleJob, out: &Outcome) -> (Histogram, Histogram) {
     (comp, speed)
 }
 
-/// Writes the histograms, correlations, paths, the figure and summary.json (last) into `job.out`.
-fn write_outputs(job: &EnsembleJob, out: &Outcome, summary: &LangevinSummary) -> Result {
+/// Writes the histograms, correlations, paths, the figure and summary.json (last) into `job.out`;
+/// returns the component histogram.
+fn write_outputs(job: &EnsembleJob, out: &Outcome, summary: &LangevinSummary) -> Result<Histogram> {
     let (comp, speed) = histograms(job, out);
     let mut s = crate::output::csv_head(
         "granvdf hist_component.csv: histogram of one velocity component u_x (all components pooled),\nD/gamma units as run; the density integrates to the share inside the range (the rest is\nhist_component_outside in summary.json).",
@@ -584,7 +586,7 @@ fn write_outputs(job: &EnsembleJob, out: &Outcome, summary: &LangevinSummary) ->
         serde_json::to_value(summary)?,
         None,
     )?;
-    Ok(())
+    Ok(comp)
 }
 
 /// correlations.csv (VACF and MSD against the lag) and, when paths were kept, paths.csv.

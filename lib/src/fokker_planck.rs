@@ -119,8 +119,25 @@ pub fn reference(grid: Grid, model: &FpModel) -> Option<Reference> {
     ))
 }
 
-pub fn density_csv(d: &Density, exact: Option<&dyn Fn([f64; 2]) -> f64>) -> String {
+/// Each grid node with the density there and the exact density (NaN where none is known): the
+/// rows of density.csv.
+pub fn density_nodes(
+    d: &Density,
+    exact: Option<&dyn Fn([f64; 2]) -> f64>,
+) -> Vec<([f64; 2], f64, f64)> {
     let axis = d.grid.axis();
+    d.values
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| {
+            let u = d.grid.point(&axis, k);
+            (u, v, exact.map(|f| f(u)).unwrap_or(f64::NAN))
+        })
+        .collect()
+}
+
+/// density.csv of a density: its nodes ([`density_nodes`]) under the grid's columns.
+pub fn density_csv(d: &Density, exact: Option<&dyn Fn([f64; 2]) -> f64>) -> String {
     let about = "granvdf density.csv: the Fokker-Planck steady state at the grid nodes (P normalised\nover the velocity space of the grid's dimension) and P_st where it is known (NaN otherwise).";
     let (p, e) = (
         ("p", "the numerical density P at the node"),
@@ -135,9 +152,7 @@ pub fn density_csv(d: &Density, exact: Option<&dyn Fn([f64; 2]) -> f64>) -> Stri
             crate::output::csv_head(about, &[("ux", "node, [u]"), ("uy", "node, [u]"), p, e])
         }
     };
-    for (k, v) in d.values.iter().enumerate() {
-        let u = d.grid.point(&axis, k);
-        let e = exact.map(|f| f(u)).unwrap_or(f64::NAN);
+    for (u, v, e) in density_nodes(d, exact) {
         match d.grid {
             Grid::Cartesian { .. } => s.push_str(&format!("{},{},{:e},{:e}\n", u[0], u[1], v, e)),
             _ => s.push_str(&format!("{},{:e},{:e}\n", u[0], v, e)),
@@ -264,13 +279,13 @@ pub fn grid_advice(grid: Grid, gamma: f64, noise: f64, coulomb: bool) -> GridAdv
 }
 
 /// Solves the steady state of `model` on `grid`, compares it with P_st where the model has one,
-/// writes density.csv and summary.json into `out`, and returns the summary.
+/// writes density.csv and summary.json into `out`, and returns the summary and the density.
 pub fn solve_steady(
     grid: Grid,
     model: &FpModel,
     flat_start: bool,
     out: &Path,
-) -> Result<FpSummary> {
+) -> Result<(FpSummary, Density)> {
     let (summary, density) = steady(grid, model, flat_start)?;
     let _lock = claim_dir(out)?;
     let refp = reference(grid, model);
@@ -285,7 +300,7 @@ pub fn solve_steady(
         serde_json::to_value(&summary)?,
         None,
     )?;
-    Ok(summary)
+    Ok((summary, density))
 }
 
 /// Solves the steady state of `model` on `grid` and compares it with P_st where the model has

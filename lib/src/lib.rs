@@ -31,7 +31,7 @@
 //! # fn main() -> granvdf::Result {
 //! let dir = std::env::temp_dir().join(format!("granvdf-doc-lv-{}", std::process::id()));
 //! let settings = EnsembleSettings { particles: 20_000, steps: 500, threads: 1, ..Default::default() };
-//! let s = run_ensemble(settings.job(None, dir.clone()), &|_| {})?;
+//! let (s, _histogram) = run_ensemble(settings.job(None, dir.clone()), &|_| {})?;
 //! // the 2D Coulomb-Langevin flatness is 5 (not the 6 of a 1D Laplace law)
 //! assert!((s.flatness - 5.0).abs() < 5.0 * s.flatness_err + 0.05, "{} ± {}", s.flatness, s.flatness_err);
 //! # std::fs::remove_dir_all(&dir)?;

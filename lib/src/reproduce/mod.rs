@@ -25,7 +25,7 @@ use crate::output::write_atomic;
 use crate::plot::figures::{self, DiffusionCurves, VdfOverlays};
 use crate::plot::runs::vdf_series;
 use crate::progress::Progress;
-use crate::sweep::{run_points, Point};
+use crate::sweep::{check_points, run_points, Point};
 use crate::Result;
 use granvdf_langevin::fp::{EdgeRule, FpModel, Friction, Grid};
 use std::fmt::Write as _;
@@ -162,11 +162,6 @@ fn points(m: &Mode) -> (Vec<Point>, Vec<(Point, String)>) {
     (rows, fig4)
 }
 
-/// Columns of a CSV by header name.
-fn csv_columns(p: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>> {
-    Ok(crate::interop::csv::read_columns(p, names)?)
-}
-
 /// Runs the reproduction and returns its report (markdown, also written to OUT/report.md).
 pub fn run(a: &Reproduce, progress: &dyn Progress) -> Result<String> {
     let smoke = a.size == Size::Smoke;
@@ -208,6 +203,7 @@ pub fn run(a: &Reproduce, progress: &dyn Progress) -> Result<String> {
         figs.display()
     ));
     let runs = out.join("runs");
+    check_points(&all, Path::new("."))?;
     run_points(&all, Path::new("."), &runs, jobs, progress)?.all_finished()?;
     progress.note(&crate::sweep::merge(&runs)?.to_string());
     let dem_seconds = t0.elapsed().as_secs_f64();
@@ -225,7 +221,8 @@ pub fn run(a: &Reproduce, progress: &dyn Progress) -> Result<String> {
         steps: m.langevin[1],
         ..EnsembleSettings::default()
     };
-    let lv_summary = crate::ensemble::run_ensemble(settings.job(None, lv.clone()), &|_| {})?;
+    let (lv_summary, lv_hist) =
+        crate::ensemble::run_ensemble(settings.job(None, lv.clone()), &|_| {})?;
     // `granvdf fp steady --dim 1 --grid line`: 400 cells, extent 40 D/gamma, edge-mean rule
     let grid = Grid::Line {
         cells: 400,
@@ -234,8 +231,18 @@ pub fn run(a: &Reproduce, progress: &dyn Progress) -> Result<String> {
     grid.validate()?;
     let mut model = FpModel::with_friction(Friction::Coulomb { gamma: 1.0 }, 1.0)?;
     model.rule = EdgeRule::EdgeMean;
-    let fp_summary = crate::fokker_planck::solve_steady(grid, &model, false, &fp)?;
-    let report = write_figures_and_report(&m, &out, &figs, &rows, &fig4, &lv_summary, &fp_summary)?;
+    let (fp_summary, density) = crate::fokker_planck::solve_steady(grid, &model, false, &fp)?;
+    let exact = crate::fokker_planck::reference(grid, &model);
+    let models = ModelRuns {
+        fp_nodes: crate::fokker_planck::density_nodes(
+            &density,
+            exact.as_ref().map(|(f, _)| f.as_ref()),
+        ),
+        lv: lv_summary,
+        lv_hist,
+        fp: fp_summary,
+    };
+    let report = write_figures_and_report(&m, &out, &figs, &rows, &fig4, &models)?;
     let this_run = format!(
         "\n## This run\n\nOutput folder `{}`, figures in `{}`. DEM wall time {dem_seconds:.0} s, all {:.0} s, on {} cores.\n",
         out.display(),
@@ -270,8 +277,7 @@ fn write_figures_and_report(
     figs: &Path,
     rows: &[Point],
     fig4: &[(Point, String)],
-    lv: &LangevinSummary,
-    fp: &FpSummary,
+    models: &ModelRuns,
 ) -> Result<String> {
     let runs = out.join("runs");
     let mut r = String::new();
@@ -280,7 +286,7 @@ fn write_figures_and_report(
     fig4_and_fits(&mut r, m, out, &runs, figs, fig4)?;
     model_test(&mut r, out, &runs, figs)?;
     structure_claims(&mut r, &runs)?;
-    langevin_and_fp(&mut r, out, figs, lv, fp)?;
+    langevin_and_fp(&mut r, figs, models)?;
     writeln!(r, "\n## Figures\n\nfig2_vdf_steady.png, fig3_vdf_other.png, fig4_diffusion.png, flatness_per_cycle.png, compare_vdf.png, compare_vdf_literal20.png, compare_vdf_walls_reversing.png, langevin_vs_exact.png, fp_vs_exact.png in the figures folder (`--figures`, default `figures/`).")?;
     Ok(r)
 }
@@ -865,14 +871,17 @@ fn fig4_and_fits(
     Ok(())
 }
 
-fn langevin_and_fp(
-    r: &mut String,
-    out: &Path,
-    figs: &Path,
-    s: &LangevinSummary,
-    fs: &FpSummary,
-) -> Result {
-    let lv = out.join("langevin");
+/// The exact-model checks of the report: the Langevin ensemble with its component histogram,
+/// and the Fokker-Planck steady state at its nodes (u, P, P_st).
+struct ModelRuns {
+    lv: LangevinSummary,
+    lv_hist: crate::ensemble::Histogram,
+    fp: FpSummary,
+    fp_nodes: Vec<([f64; 2], f64, f64)>,
+}
+
+fn langevin_and_fp(r: &mut String, figs: &Path, m: &ModelRuns) -> Result {
+    let (s, fs, h) = (&m.lv, &m.fp, &m.lv_hist);
     writeln!(
         r,
         "\n## The Coulomb-friction Langevin model (d = 2, gamma = D = 1, Strang, dt = 0.01)\n"
@@ -882,10 +891,9 @@ fn langevin_and_fp(
         "Per-component flatness {:.4} ± {:.4} (exact 5: a 2D exponential gives 5, not the 6 of a 1D Laplace law); <u_x^2> = {:.4} ± {:.4} (exact 3).",
         s.flatness, s.flatness_err, s.var_component, s.var_component_err
     )?;
-    let c = csv_columns(&lv.join("hist_component.csv"), &["u", "density"])?;
-    let sim: Vec<(f64, f64)> = (0..c[0].len())
-        .filter(|&k| c[1][k].is_finite() && c[1][k] > 0.0)
-        .map(|k| (c[0][k], c[1][k]))
+    let sim: Vec<(f64, f64)> = (0..h.x.len())
+        .filter(|&k| h.density[k].is_finite() && h.density[k] > 0.0)
+        .map(|k| (h.x[k], h.density[k]))
         .collect();
     let st = granvdf_langevin::exact::Stationary::new(2, 1.0, 1.0)?;
     let exact = figures::exact_curve(|u| st.component_pdf(u), -15.0, 15.0, 600, false);
@@ -899,20 +907,18 @@ fn langevin_and_fp(
         false,
         figures::DENSITY_SIZE,
     )?;
-    let fp = out.join("fp");
-    let f = csv_columns(&fp.join("density.csv"), &["u", "p", "p_st"])?;
-    let num: Vec<(f64, f64)> = f[0]
+    let num: Vec<(f64, f64)> = m
+        .fp_nodes
         .iter()
-        .zip(&f[1])
-        .filter(|p| *p.1 > 0.0)
-        .map(|(&u, &p)| (u, p))
+        .filter(|n| n.1 > 0.0)
+        .map(|n| (n.0[0], n.1))
         .step_by(4)
         .collect();
-    let ex: Vec<(f64, f64)> = f[0]
+    let ex: Vec<(f64, f64)> = m
+        .fp_nodes
         .iter()
-        .zip(&f[2])
-        .filter(|p| *p.1 > 0.0)
-        .map(|(&u, &p)| (u, p))
+        .filter(|n| n.2 > 0.0)
+        .map(|n| (n.0[0], n.2))
         .collect();
     figures::fig_density_vs_exact(
         &figs.join("fp_vs_exact.png"),

@@ -21,11 +21,13 @@
 //! ```
 
 pub mod plot;
+mod pool;
 mod row;
 
+pub use pool::{check_points, run_points, Elsewhere, PointFailure, PointsDone};
 pub use row::SweepRow;
 
-use crate::dem::{load_scene, run_scene, RunOptions};
+use crate::dem::load_scene;
 use crate::output::run_folder::{read_table, CycleRow};
 use crate::output::{write_atomic, write_json};
 use crate::plot::figures;
@@ -35,8 +37,6 @@ use granvdf_dem::scene::Scene;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 /// What `granvdf sweep run` was asked: the sweep file and how to run it.
 #[derive(Clone, Debug, Default)]
@@ -355,14 +355,7 @@ pub fn run_sweep(a: &SweepRun, progress: &dyn Progress) -> Result {
         return Err(format!("--shard {si}/{sn}: need 0 <= i < n").into());
     }
     let all = points_with(&f, &a.set)?;
-    // check every scene (its values, its time step, its initial spheres) before running any
-    for p in &all {
-        let b = scene_of(p, &rel)?
-            .build()
-            .map_err(|e| format!("run `{}`: {e}", p.name))?;
-        granvdf_dem::System::new(b.config, &b.spheres, &b.fixed)
-            .map_err(|e| format!("run `{}`: {e}", p.name))?;
-    }
+    check_points(&all.iter().collect::<Vec<_>>(), &rel)?;
     if a.jobs == Some(0) {
         return Err(
             "--jobs = 0 is out of range: must be >= 1 (omit it for one run per core)".into(),
@@ -405,7 +398,11 @@ pub fn run_sweep(a: &SweepRun, progress: &dyn Progress) -> Result {
         progress.note(&format!(
             "granvdf: {} runs are running elsewhere (skipped here; run this sweep again once they end to merge them):\n  {}",
             done.elsewhere.len(),
-            done.elsewhere.join("\n  ")
+            done.elsewhere
+                .iter()
+                .map(Elsewhere::to_string)
+                .collect::<Vec<_>>()
+                .join("\n  ")
         ));
     }
     PointsDone {
@@ -415,141 +412,8 @@ pub fn run_sweep(a: &SweepRun, progress: &dyn Progress) -> Result {
     .all_finished()
 }
 
-/// What became of the points of one [`run_points`] call.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct PointsDone {
-    /// The points that failed, each "name: message" (also in the point's error.txt).
-    pub failures: Vec<String>,
-    /// The points another process is running (skipped here), each "name: holder".
-    pub elsewhere: Vec<String>,
-}
-
-impl PointsDone {
-    /// The failures and the points running elsewhere as one error, for callers that need every
-    /// point finished (reproduce, calibrate).
-    pub fn all_finished(self) -> Result {
-        let mut bad = self.failures;
-        bad.extend(
-            self.elsewhere
-                .iter()
-                .map(|e| format!("{e} (running elsewhere)")),
-        );
-        if bad.is_empty() {
-            return Ok(());
-        }
-        Err(format!("{} runs failed:\n  {}", bad.len(), bad.join("\n  ")).into())
-    }
-}
-
-/// Runs `points` into `dir`, `jobs` at a time (one thread each), skipping finished ones and ones
-/// another process is running; `progress` counts the runs.
-pub fn run_points(
-    points: &[&Point],
-    rel: &Path,
-    dir: &Path,
-    jobs: usize,
-    progress: &dyn Progress,
-) -> Result<PointsDone> {
-    std::fs::create_dir_all(dir)?;
-    progress.start(points.len() as u64, "runs");
-    let next = AtomicUsize::new(0);
-    let done = Mutex::new(PointsDone::default());
-    std::thread::scope(|s| {
-        for _ in 0..jobs.max(1) {
-            s.spawn(|| loop {
-                let k = next.fetch_add(1, Ordering::Relaxed);
-                let Some(p) = points.get(k) else { break };
-                let outcome = run_point(p, rel, dir);
-                let mut d = done.lock().unwrap();
-                match outcome {
-                    Ok(PointRun::Ran) => {}
-                    Ok(PointRun::Elsewhere(h)) => d.elsewhere.push(format!("{}: {h}", p.name)),
-                    Err(e) => d.failures.push(format!("{}: {e}", p.name)),
-                }
-                drop(d);
-                progress.advance(1);
-            });
-        }
-    });
-    progress.finish();
-    Ok(done.into_inner().unwrap())
-}
-
-/// A point run to its end (now or before), or left to the process that holds its folder.
-enum PointRun {
-    Ran,
-    Elsewhere(String),
-}
-
-/// Runs one point unless finished or running elsewhere; resumes it from its checkpoint if
-/// interrupted. A failure is also written to the point's error.txt, under its lock.
-fn run_point(p: &Point, rel: &Path, dir: &Path) -> Result<PointRun> {
-    let d = dir.join(&p.name);
-    let _lock = match crate::output::claim_dir(&d) {
-        Ok(l) => l,
-        Err(crate::output::LockError::Busy(b)) => {
-            return Ok(PointRun::Elsewhere(b.holder.describe()))
-        }
-        Err(e) => return Err(e.into()),
-    };
-    run_locked_point(p, rel, &d).inspect_err(|e| {
-        let _ = std::fs::write(d.join("error.txt"), format!("{}: {e}", p.name));
-    })?;
-    Ok(PointRun::Ran)
-}
-
-/// [`run_point`] in its locked folder `d`.
-fn run_locked_point(p: &Point, rel: &Path, d: &Path) -> Result {
-    let scene = scene_of(p, rel)?;
-    // A folder of this name that ran another scene (an earlier sweep file, other settings) is
-    // never reused: the scenes are compared, not the names.
-    if let Ok(text) = std::fs::read_to_string(d.join("scene.toml")) {
-        let old = Scene::from_toml(&text)
-            .map_err(|e| format!("{}: {e}", d.join("scene.toml").display()))?;
-        if old != scene {
-            return Err(format!(
-                "{}: this run was started with another scene ({} differ); remove the folder or use another --out",
-                d.display(),
-                scene_differences(&old, &scene)
-            )
-            .into());
-        }
-    }
-    if d.join("summary.json").exists() {
-        return Ok(());
-    }
-    let sets: serde_json::Map<String, serde_json::Value> = p
-        .set
-        .iter()
-        .map(|(k, v)| {
-            (
-                k.clone(),
-                serde_json::to_value(v).unwrap_or(serde_json::Value::Null),
-            )
-        })
-        .collect();
-    write_json(
-        &d.join("point.json"),
-        &serde_json::json!({"name": p.name, "entry": p.entry, "base": p.base, "set": sets}),
-    )?;
-    // a point with its checkpoint and scene resumes; any other starts afresh
-    let fresh = !(d.join("checkpoint.bin").exists() && d.join("scene.toml").exists());
-    run_scene(
-        d,
-        &scene,
-        fresh,
-        RunOptions {
-            threads: Some(1),
-            ..Default::default()
-        },
-        &mut |_| {},
-        &mut |_, _| {},
-    )?;
-    Ok(())
-}
-
 /// The dotted keys whose values differ between two scenes (at most five, then a count).
-fn scene_differences(a: &Scene, b: &Scene) -> String {
+pub(crate) fn scene_differences(a: &Scene, b: &Scene) -> String {
     fn flat(prefix: &str, t: &toml::Table, out: &mut BTreeMap<String, String>) {
         for (k, v) in t {
             let key = if prefix.is_empty() {
