@@ -1,8 +1,8 @@
-//! `granvdf calibrate FILE`: the fitted reading of Table 1 (see [`granvdf::calibrate`]); prints each
+//! `granvdf calibrate FILE`: the fitted reading of Table 1 (see [`granvdf::study::calibrate`]); prints each
 //! evaluation as it lands and the best reading at the end.
 
 use clap::Args;
-use granvdf::calibrate::{calibrate, markdown, CalibrationFile};
+use granvdf::study::calibrate::{calibrate, markdown, CalibrationFile};
 use granvdf::Result;
 use std::path::{Path, PathBuf};
 
@@ -19,7 +19,7 @@ pub struct CalibrateArgs {
 }
 
 pub fn run(a: CalibrateArgs) -> Result {
-    let f: CalibrationFile = granvdf::calibrate::load(&a.file)?;
+    let f: CalibrationFile = granvdf::study::calibrate::load(&a.file)?;
     let rel = a.file.parent().unwrap_or(Path::new(".")).to_path_buf();
     let dir = a
         .out
@@ -37,7 +37,7 @@ pub fn run(a: CalibrateArgs) -> Result {
         "granvdf calibrate `{}`: {} parameters, {} rows x {} seeds per evaluation, {} runs at a time, into {}",
         f.name,
         f.parameter.len(),
-        granvdf::calibrate::rows_of(&f)?.len(),
+        granvdf::study::calibrate::rows_of(&f)?.len(),
         f.seeds,
         jobs,
         dir.display()

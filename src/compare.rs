@@ -1,5 +1,5 @@
 //! `granvdf compare RUN_DIR`: the Coulomb-Langevin models at the run's measured coefficients
-//! against the run (see [`granvdf::compare`]).
+//! against the run (see [`granvdf::fit::compare`]).
 
 use crate::interop::{settings_of, Window};
 use clap::Args;
@@ -37,8 +37,8 @@ pub fn run(a: CompareArgs) -> Result {
     refuse_existing(&out, "compare.json", a.force)?;
     let s = settings_of(Some(&a.input), a.scene.as_deref(), a.dt, a.window)?;
     let _held = replace_existing(&out, &["compare.json", "summary.json"], a.force)?;
-    let r = granvdf::compare::compare(&s, &out, a.threshold)?;
-    println!("{}", granvdf::compare::markdown(&r));
+    let r = granvdf::fit::compare::compare(&s, &out, a.threshold)?;
+    println!("{}", granvdf::fit::compare::markdown(&r));
     eprintln!(
         "granvdf: wrote {}/{{compare.json, compare.md, compare_vdf.png}}",
         out.display()

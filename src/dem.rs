@@ -2,7 +2,7 @@
 
 use crate::progress::progress_bar;
 use clap::{Args, Subcommand};
-use granvdf::dem::{
+use granvdf::jobs::dem::{
     self, apply_overrides, load_scene, load_scene_with, OpenRun, RunOptions, RunPlan, RunTarget,
     StageHook,
 };
@@ -146,7 +146,7 @@ pub fn bench(a: BenchDemArgs) -> Result {
         }
     };
     if !a.lammps {
-        let line = granvdf::dem::bench(&scene, a.steps, a.threads, !a.no_sort)?;
+        let line = granvdf::jobs::dem::bench(&scene, a.steps, a.threads, !a.no_sort)?;
         println!("{}", serde_json::to_string(&line)?);
         return Ok(());
     }
@@ -169,7 +169,7 @@ pub fn bench(a: BenchDemArgs) -> Result {
     let mut line = serde_json::json!({"bench": "dem-vs-lammps", "cores": cores});
     let mut engines = Vec::new();
     for l in &lammps {
-        let g = granvdf::dem::bench(&scene, a.steps, Some(l.ranks), !a.no_sort)?;
+        let g = granvdf::jobs::dem::bench(&scene, a.steps, Some(l.ranks), !a.no_sort)?;
         engines.push(serde_json::json!({
             "workers": l.ranks,
             "granvdf_steps_per_second": g.steps_per_second,

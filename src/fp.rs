@@ -1,7 +1,7 @@
 //! `granvdf fp ...`: the velocity-space Fokker-Planck solver (steady state, relaxation, benchmark).
 
 use clap::{Args, Subcommand};
-use granvdf::fokker_planck::{
+use granvdf::jobs::fokker_planck::{
     solve_steady, write_relax, FrictionKind, GridKind, Problem, RelaxSettings, RuleKind, TimeKind,
 };
 use granvdf::output::{refuse_existing, replace_existing};
@@ -170,7 +170,7 @@ fn relax(a: RelaxArgs) -> Result {
 fn bench(a: BenchArgs) -> Result {
     println!(
         "{}",
-        serde_json::to_string(&granvdf::fokker_planck::bench(a.repeat)?)?
+        serde_json::to_string(&granvdf::jobs::fokker_planck::bench(a.repeat)?)?
     );
     Ok(())
 }

@@ -126,13 +126,13 @@ pub fn out_or_default(
 pub fn export(c: ExportCmd) -> Result {
     let ExportCmd::Lammps(a) = c;
     let out = a.out.clone().unwrap_or_else(|| {
-        let name = granvdf::dem::default_out(&a.scene);
+        let name = granvdf::jobs::dem::default_out(&a.scene);
         let stem = name.file_name().map(|n| n.to_string_lossy().into_owned());
         PathBuf::from("out").join(format!("lammps-{}", stem.unwrap_or_default()))
     });
     refuse_existing(&out, export::DECK_NAME, a.force)?;
-    let mut scene = granvdf::dem::load_scene_with(&a.scene, &a.set.set)?;
-    granvdf::dem::apply_overrides(&mut scene, a.particles, a.cycles, None)?;
+    let mut scene = granvdf::jobs::dem::load_scene_with(&a.scene, &a.set.set)?;
+    granvdf::jobs::dem::apply_overrides(&mut scene, a.particles, a.cycles, None)?;
     let built = scene.build()?;
     let deck = export::deck(&built)?;
     let _lock = claim_dir(&out)?;

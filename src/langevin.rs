@@ -3,9 +3,9 @@
 
 use crate::progress::progress_bar;
 use clap::{Args, Subcommand};
-use granvdf::ensemble::{run_ensemble, EnsembleSettings, Interacting, InteractingSummary};
+use granvdf::jobs::ensemble::{run_ensemble, EnsembleSettings, Interacting, InteractingSummary};
+use granvdf::jobs::scheme_study::{self, StudySettings};
 use granvdf::output::{refuse_existing, replace_existing};
-use granvdf::scheme_study::{self, StudySettings};
 use granvdf::Result;
 use granvdf_langevin::cells::{Boundary, BoxGeom};
 use granvdf_langevin::ensemble::EnsembleConfig;
@@ -436,7 +436,7 @@ pub fn bench(a: BenchLangevinArgs) -> Result {
     };
     println!(
         "{}",
-        serde_json::to_string(&granvdf::ensemble::bench(&settings)?)?
+        serde_json::to_string(&granvdf::jobs::ensemble::bench(&settings)?)?
     );
     Ok(())
 }

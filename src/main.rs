@@ -151,7 +151,7 @@ fn emit(bytes: &[u8]) -> granvdf::Result {
 /// `granvdf runs DIR`: one line per finished run folder.
 fn runs(dir: &std::path::Path) -> granvdf::Result {
     use std::fmt::Write;
-    let rows = granvdf::runs::list(dir)?;
+    let rows = granvdf::output::runs::list(dir)?;
     if rows.is_empty() {
         eprintln!("granvdf: no finished run folder under {}", dir.display());
         return Ok(());
@@ -196,7 +196,7 @@ pub fn count(s: &str) -> std::result::Result<usize, String> {
 }
 
 fn main() {
-    granvdf::provenance::set_command(std::env::args().collect());
+    granvdf::output::provenance::set_command(std::env::args().collect());
     let cli = Cli::parse();
     if let Err(e) = execute(cli.command) {
         eprintln!("error: {e:#}");

@@ -1,9 +1,9 @@
-//! `granvdf reproduce`: the letter's Table 1 and figures (see [`granvdf::reproduce`]); prints the
+//! `granvdf reproduce`: the letter's Table 1 and figures (see [`granvdf::study::reproduce`]); prints the
 //! report.
 
 use crate::progress::Reporter;
 use clap::Args;
-use granvdf::reproduce::{Reproduce, Size};
+use granvdf::study::reproduce::{Reproduce, Size};
 use granvdf::Result;
 use std::path::PathBuf;
 
@@ -57,7 +57,7 @@ pub fn run(a: ReproduceArgs) -> Result {
         figures: a.figures,
         jobs: a.jobs,
     };
-    let report = granvdf::reproduce::run(&r, &Reporter::default())?;
+    let report = granvdf::study::reproduce::run(&r, &Reporter::default())?;
     println!("{report}");
     Ok(())
 }

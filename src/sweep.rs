@@ -1,10 +1,10 @@
-//! `granvdf sweep`: run, list, merge and plot sweeps (see [`granvdf::sweep`]); parses the flags
+//! `granvdf sweep`: run, list, merge and plot sweeps (see [`granvdf::study::sweep`]); parses the flags
 //! and prints.
 
 use crate::progress::Reporter;
 use clap::{Args, Subcommand};
-use granvdf::sweep::plot::SweepPlot;
-use granvdf::sweep::{self, SweepRun};
+use granvdf::study::sweep::plot::SweepPlot;
+use granvdf::study::sweep::{self, SweepRun};
 use granvdf::Result;
 use std::path::PathBuf;
 

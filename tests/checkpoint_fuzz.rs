@@ -6,7 +6,7 @@
 mod common;
 use common::tmp;
 
-use granvdf::dem::{run_scene, RunOptions};
+use granvdf::jobs::dem::{run_scene, RunOptions};
 use granvdf_dem::checkpoint::fnv1a;
 use granvdf_dem::scene::Scene;
 use rand::{RngExt, SeedableRng};

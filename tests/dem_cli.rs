@@ -64,7 +64,7 @@ fn a_short_preset_run_writes_every_output_with_the_summary_keys() {
         );
     }
     let scene = std::fs::read_to_string(out.join("scene.toml")).unwrap();
-    let (f, i) = granvdf::provenance::scene_hashes(&scene);
+    let (f, i) = granvdf::output::provenance::scene_hashes(&scene);
     assert_eq!(
         (
             p["scene_fingerprint"].as_str(),
@@ -856,7 +856,7 @@ fn phase_bins_give_the_velocity_space_estimators_by_phase() {
         out.to_str().unwrap(),
     ])))
     .unwrap();
-    let c = granvdf::interop::csv::read_columns(&out.join("phase.csv"), &["gamma_eff", "noise_v"])
+    let c = granvdf::output::csv::read_columns(&out.join("phase.csv"), &["gamma_eff", "noise_v"])
         .unwrap();
     assert_eq!(c[0].len(), 4);
     assert!(

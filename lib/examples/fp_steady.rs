@@ -1,7 +1,7 @@
 //! The Fokker-Planck steady state on the radial grid in d = 1, 2, 3, against P_st.
 //! `cargo run --release --example fp_steady`
 
-use granvdf::fokker_planck::solve_steady;
+use granvdf::jobs::fokker_planck::solve_steady;
 use granvdf_langevin::fp::{FpModel, Friction, Grid};
 
 fn main() -> granvdf::Result {

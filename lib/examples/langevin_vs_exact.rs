@@ -1,7 +1,7 @@
 //! A Coulomb-friction Langevin ensemble in d = 1, 2, 3 against the exact stationary moments.
 //! `cargo run --release --example langevin_vs_exact`
 
-use granvdf::ensemble::{run_ensemble, EnsembleSettings};
+use granvdf::jobs::ensemble::{run_ensemble, EnsembleSettings};
 
 fn main() -> granvdf::Result {
     for dim in 1..=3 {

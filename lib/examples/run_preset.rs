@@ -1,7 +1,7 @@
 //! Run a preset of the letter's bed, shortened, and print T, K and D with their errors.
 //! `cargo run --release --example run_preset [PRESET] [PARTICLES] [CYCLES]`
 
-use granvdf::dem::{apply_overrides, load_scene, run_scene, RunOptions};
+use granvdf::jobs::dem::{apply_overrides, load_scene, run_scene, RunOptions};
 
 fn main() -> granvdf::Result {
     let args: Vec<String> = std::env::args().collect();

@@ -7,7 +7,7 @@
 //! # Run a preset and read its flatness
 //!
 //! ```
-//! use granvdf::dem::{apply_overrides, load_scene, run_scene, RunOptions};
+//! use granvdf::jobs::dem::{apply_overrides, load_scene, run_scene, RunOptions};
 //! # fn main() -> granvdf::Result {
 //! let mut scene = load_scene("paper/steady-1000-20")?;
 //! // 30 spheres (the box shrinks to keep 20 % area fraction), half a drive cycle
@@ -27,7 +27,7 @@
 //! # A Langevin ensemble against the exact 2D marginal
 //!
 //! ```
-//! use granvdf::ensemble::{run_ensemble, EnsembleSettings};
+//! use granvdf::jobs::ensemble::{run_ensemble, EnsembleSettings};
 //! # fn main() -> granvdf::Result {
 //! let dir = std::env::temp_dir().join(format!("granvdf-doc-lv-{}", std::process::id()));
 //! let settings = EnsembleSettings { particles: 20_000, steps: 500, threads: 1, ..Default::default() };
@@ -40,23 +40,14 @@
 //! ```
 
 pub mod analysis;
-pub mod calibrate;
-pub mod compare;
-pub mod dem;
-pub mod ensemble;
 pub mod error;
 pub mod fit;
-pub mod fokker_planck;
 pub mod infer;
 pub mod interop;
-pub mod letter;
+pub mod jobs;
 pub mod output;
 pub mod plot;
 pub mod progress;
-pub mod provenance;
-pub mod reproduce;
-pub mod runs;
-pub mod scheme_study;
-pub mod sweep;
+pub mod study;
 
 pub use error::{Error, Result};

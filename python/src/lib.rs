@@ -3,9 +3,9 @@
 //! the same keys as the CLI's summary.json) and its arrays as numpy arrays. Errors are raised as
 //! `granvdf.GranvdfError` with the library's message (the key, the value, the range).
 
-use granvdf::ensemble::{self, EnsembleSettings};
 use granvdf::fit::{self, ErrorScale, FitOptions};
-use granvdf::fokker_planck::{self, Problem, RelaxSettings};
+use granvdf::jobs::ensemble::{self, EnsembleSettings};
+use granvdf::jobs::fokker_planck::{self, Problem, RelaxSettings};
 use granvdf_langevin::exact::{self, Stationary};
 use granvdf_langevin::kicks::{KickSize, Kicks};
 use granvdf_langevin::normal::NoiseLaw;
@@ -338,7 +338,7 @@ fn dem_run(
     threads: Option<usize>,
     force: bool,
 ) -> PyResult<String> {
-    use granvdf::dem::{self, OpenRun, RunOptions, RunTarget};
+    use granvdf::jobs::dem::{self, OpenRun, RunOptions, RunTarget};
     let target = match (resume, scene, scene_text) {
         (Some(d), None, None) => {
             if particles.is_some() || seed.is_some() || out.is_some() {
@@ -427,7 +427,7 @@ fn dem_run(
 #[pyo3(signature = (scene=None, scene_json=None))]
 fn scene_toml(scene: Option<String>, scene_json: Option<String>) -> PyResult<String> {
     let s = match (scene, scene_json) {
-        (Some(name), None) => granvdf::dem::load_scene(&name).map_err(err)?,
+        (Some(name), None) => granvdf::jobs::dem::load_scene(&name).map_err(err)?,
         (None, Some(j)) => {
             let v: toml::Value =
                 serde_json::from_str(&j).map_err(|e| err(format!("scene: {e}")))?;

@@ -20,7 +20,7 @@ pub enum FlatnessDefinition {
     Flatness,
     /// Each snapshot's own K, averaged over the snapshots.
     FlatnessScaled,
-    /// The radial-profile flatness <c^3><c^-1>/<c>^2 of the speed c = |v_h|/sqrt(<v_x^2>).
+    /// The radial-profile flatness `<c^3><c^-1>/<c>^2` of the speed `c = |v_h|/sqrt(<v_x^2>)`.
     FlatnessRadial,
     /// The stroboscopic K: the mean over the drive-phase bins of each bin's pooled K.
     FlatnessStrobeMean,

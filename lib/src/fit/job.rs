@@ -78,7 +78,7 @@ pub fn fit_table(job: &FitJob) -> Result<FitOutcome> {
     let csv = crate::output::csv_head(
         "granvdf langevin.csv: the measured D beside the Coulomb-Langevin D_x = 10.5 (T/3m)^(3/2)/gamma\nat each T, with the gamma of the letter's reading D = gamma sqrt(T/3m).",
         &[],
-    ) + &crate::interop::csv::write_rows(
+    ) + &crate::output::csv::write_rows(
         &[
             "T",
             "D_measured",

@@ -23,6 +23,7 @@
 //! ```
 // Library API for `granvdf reproduce`; the `fit` command uses only part of it.
 
+pub mod compare;
 pub mod job;
 mod langevin_cmp;
 mod linear;

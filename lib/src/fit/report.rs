@@ -7,7 +7,7 @@ use super::{
 };
 use serde::Serialize;
 
-pub use crate::letter::{LetterValues, LETTER};
+pub use crate::study::letter::{LetterValues, LETTER};
 
 /// A sqrt fit of the points of one group.
 #[derive(Clone, Debug, PartialEq, Serialize)]

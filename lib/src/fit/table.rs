@@ -123,7 +123,7 @@ pub fn parse_table(text: &str) -> Result<Vec<Point>, TableError> {
 /// Parses CSV text with the columns named by `spec`; a missing T_err is 0, a missing D_err 1
 /// (said in [`Table::has_d_err`]).
 pub fn parse_table_with(text: &str, spec: &ColumnNames) -> Result<Table, TableError> {
-    let mut r = crate::interop::csv::reader(text);
+    let mut r = crate::output::csv::reader(text);
     let header = r
         .headers()
         .map_err(|e| TableError::Io {

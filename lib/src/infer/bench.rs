@@ -105,7 +105,7 @@ pub fn bench(b: &InferBench) -> Result<InferBenchResult> {
         groups: 8.min(b.particles),
         s_max: Some(3.0),
     };
-    let (threads, pool) = crate::dem::thread_pool(b.threads)?;
+    let (threads, pool) = crate::jobs::dem::thread_pool(b.threads)?;
     let run = || pool.install(|| estimate(&v, b.frames, b.particles, b.dim, dt, &set));
     run()?;
     let mut times: Vec<f64> = (0..b.repeat.max(1))
@@ -130,7 +130,7 @@ pub fn bench(b: &InferBench) -> Result<InferBenchResult> {
         lags: b.lags.clone(),
         bins: b.bins,
         threads,
-        cores: crate::dem::cores(),
+        cores: crate::jobs::dem::cores(),
         increments,
         wall_seconds: wall,
         increments_per_second: rate,

@@ -322,7 +322,7 @@ fn coefficient(a: &Acc, i: usize, tau: f64, dim: usize) -> f64 {
 
 /// The standard error of the mean of `x` from its spread (NaN for fewer than 2 values).
 pub(crate) fn sem(x: &[f64]) -> f64 {
-    crate::sweep::spread(x).2.unwrap_or(f64::NAN)
+    crate::study::sweep::spread(x).2.unwrap_or(f64::NAN)
 }
 
 /// Mean over all increments, error from the spread of the per-set means.

@@ -8,7 +8,7 @@
 //! holds; where they vary with speed, or the increments are far from Gaussian, it does not.
 //!
 //! ```
-//! use granvdf::dem::{apply_overrides, load_scene, run_scene, RunOptions};
+//! use granvdf::jobs::dem::{apply_overrides, load_scene, run_scene, RunOptions};
 //! use granvdf::infer::{infer, km::KmSettings, Extent};
 //! use granvdf::interop::analyze::AnalyzeSettings;
 //! # fn main() -> granvdf::Result {
@@ -312,7 +312,7 @@ fn law_csv(v: &Verdict) -> String {
         &cols,
     );
     let names: Vec<&str> = cols.iter().map(|c| c.0).collect();
-    let body = crate::interop::csv::write_rows(
+    let body = crate::output::csv::write_rows(
         &names,
         v.law.iter().map(|b| {
             [
@@ -371,7 +371,7 @@ fn km_csv(est: &KmEstimate) -> String {
         rows.extend(z.iter().map(|b| (0.0, b)));
     }
     let names: Vec<&str> = cols.iter().map(|c| c.0).collect();
-    let body = crate::interop::csv::write_rows(
+    let body = crate::output::csv::write_rows(
         &names,
         rows.iter().map(|(t, b)| {
             [

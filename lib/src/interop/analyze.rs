@@ -4,7 +4,7 @@
 use super::{dump, export, DumpAnalysis};
 use crate::analysis::structure::{SeriesRow, StructureConfig, StructureReport, StructureStream};
 use crate::analysis::{Measure, MeasureConfig};
-use crate::dem::measure_config;
+use crate::jobs::dem::measure_config;
 use crate::output::claim_dir;
 use crate::Result;
 use granvdf_dem::scene::Built;
@@ -132,7 +132,7 @@ impl AnalyzeSettings {
         dt: f64,
         window: Option<[f64; 2]>,
     ) -> Result<AnalyzeSettings> {
-        let load = |s: &str| -> Result<Built> { Ok(crate::dem::load_scene(s)?.build()?) };
+        let load = |s: &str| -> Result<Built> { Ok(crate::jobs::dem::load_scene(s)?.build()?) };
         if input.is_dir() {
             if scene.is_some() {
                 return Err(
@@ -370,7 +370,7 @@ impl StructureSink {
         let b = s.scene.as_ref().ok_or(
             "the structure needs the box: give the run folder, or --scene with a LAMMPS dump",
         )?;
-        let mut cfg = crate::dem::structure_config(b);
+        let mut cfg = crate::jobs::dem::structure_config(b);
         adjust(&mut cfg);
         let m = &clock.cfg;
         Ok(StructureSink {

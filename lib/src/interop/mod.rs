@@ -3,7 +3,7 @@
 //!
 //! ```
 //! # fn main() -> granvdf::Result {
-//! let b = granvdf::dem::load_scene("paper/steady-1000-40")?.build()?;
+//! let b = granvdf::jobs::dem::load_scene("paper/steady-1000-40")?.build()?;
 //! let deck = granvdf::interop::export::deck(&b)?;
 //! assert!(deck.contains("pair_style granular"));
 //! # Ok(())
@@ -12,7 +12,6 @@
 
 pub mod analyze;
 pub mod bench;
-pub mod csv;
 pub mod dump;
 pub mod export;
 pub mod npy;

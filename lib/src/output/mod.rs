@@ -14,8 +14,11 @@
 //! # }
 //! ```
 
+pub mod csv;
 pub mod lock;
+pub mod provenance;
 pub mod run_folder;
+pub mod runs;
 
 use crate::Result;
 pub use lock::{FolderBusy, FolderLock, LockError, LOCK_FILE};
@@ -82,7 +85,7 @@ pub fn write_summary_json(
     mut value: serde_json::Value,
     scene_toml: Option<&str>,
 ) -> Result {
-    crate::provenance::Provenance::current(scene_toml).stamp(&mut value);
+    crate::output::provenance::Provenance::current(scene_toml).stamp(&mut value);
     Ok(write_json(path, &value)?)
 }
 

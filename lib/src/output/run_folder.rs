@@ -2,7 +2,7 @@
 //! vdf_h.csv, vdf_z.csv, msd.csv, phase.csv and series.csv. A row's fields are its columns (the
 //! reader matches them by the header's names, so a renamed field that the writer's columns do not
 //! follow fails the round-trip test, not a figure at run time); each row writes itself in its
-//! file's number formats. summary.json is [`crate::dem::RunSummary`]'s.
+//! file's number formats. summary.json is [`crate::jobs::dem::RunSummary`]'s.
 
 use granvdf_dem::checkpoint::write_atomic;
 use granvdf_dem::{DemError, Real};
@@ -38,7 +38,7 @@ pub fn write_table<R: Table>(dir: &Path, rows: &[R]) -> Result<(), DemError> {
 pub fn read_table<R: Table>(dir: &Path) -> crate::Result<Vec<R>> {
     let p = dir.join(R::FILE);
     let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
-    let rows = crate::interop::csv::reader(&text)
+    let rows = crate::output::csv::reader(&text)
         .deserialize::<R>()
         .collect::<Result<Vec<R>, _>>()
         .map_err(|e| format!("{}: {e}", p.display()))?;

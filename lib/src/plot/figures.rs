@@ -268,8 +268,8 @@ pub fn fig_diffusion(
     }
     if curves.letter {
         let (pw, sq) = (
-            crate::letter::LETTER.power_fit,
-            crate::letter::LETTER.sqrt_fit,
+            crate::study::letter::LETTER.power_fit,
+            crate::study::letter::LETTER.sqrt_fit,
         );
         a.push(Layer::curve(
             "letter: 0.0735 T^0.452 - 0.0078",

@@ -6,8 +6,8 @@
 //! K_moving, the moving fraction, and D_x against the MSD's D; the scaled VDFs on log-y axes.
 //!
 //! ```
-//! use granvdf::compare::markdown;
-//! use granvdf::dem::{apply_overrides, load_scene, run_scene, RunOptions};
+//! use granvdf::fit::compare::markdown;
+//! use granvdf::jobs::dem::{apply_overrides, load_scene, run_scene, RunOptions};
 //! use granvdf::interop::analyze::AnalyzeSettings;
 //! # fn main() -> granvdf::Result {
 //! // a short dense bed that keeps its dump, then the models at its own coefficients
@@ -17,7 +17,7 @@
 //! let dir = std::env::temp_dir().join(format!("granvdf-doc-compare-{}", std::process::id()));
 //! let _ = std::fs::remove_dir_all(&dir);
 //! run_scene(&dir, &scene, true, RunOptions { threads: Some(1), ..Default::default() }, &mut |_| {}, &mut |_, _| {})?;
-//! let r = granvdf::compare::compare(&AnalyzeSettings::of_run(&dir)?, &dir.join("compare"), 0.1)?;
+//! let r = granvdf::fit::compare::compare(&AnalyzeSettings::of_run(&dir)?, &dir.join("compare"), 0.1)?;
 //! assert!(r.gamma_eff > 0.0 && markdown(&r).contains("Gaussian"));
 //! # std::fs::remove_dir_all(&dir)?;
 //! # Ok(())

@@ -5,7 +5,7 @@
 //! column of it against an option.
 //!
 //! ```
-//! use granvdf::sweep::{points, SweepFile};
+//! use granvdf::study::sweep::{points, SweepFile};
 //! # fn main() -> granvdf::Result {
 //! let f: SweepFile = toml::from_str(r#"
 //! name = "doc"
@@ -27,7 +27,7 @@ mod row;
 pub use pool::{check_points, run_points, Elsewhere, PointFailure, PointsDone};
 pub use row::SweepRow;
 
-use crate::dem::load_scene;
+use crate::jobs::dem::load_scene;
 use crate::output::run_folder::{read_table, CycleRow};
 use crate::output::{write_atomic, write_json};
 use crate::plot::figures;
@@ -281,7 +281,7 @@ pub fn scene_of(p: &Point, rel: &Path) -> Result<Scene> {
         rel.join(&p.base).display().to_string()
     };
     let scene = load_scene(&base)?;
-    crate::dem::with_keys(&scene, &p.set)
+    crate::jobs::dem::with_keys(&scene, &p.set)
         .map_err(|e| crate::Error::from(format!("run `{}`: scene file: {e}", p.name)))
 }
 
@@ -291,7 +291,7 @@ pub fn scene_of(p: &Point, rel: &Path) -> Result<Scene> {
 pub fn points_with(f: &SweepFile, set: &[String]) -> Result<Vec<Point>> {
     let extra: Vec<(String, toml::Value)> = set
         .iter()
-        .map(|s| crate::dem::parse_set(s))
+        .map(|s| crate::jobs::dem::parse_set(s))
         .collect::<Result<_>>()?;
     for (k, _) in &extra {
         if f.axis.iter().any(|a| &a.key == k || a.also.contains(k)) {
@@ -787,7 +787,7 @@ fn scene_point(run: &Path) -> serde_json::Value {
         .ok()
         .and_then(|t| t.get("name").and_then(|n| n.as_str()).map(String::from))
         .unwrap_or_else(|| "unnamed scene".to_string());
-    let (_, identity) = crate::provenance::scene_hashes(&text);
+    let (_, identity) = crate::output::provenance::scene_hashes(&text);
     serde_json::json!({"base": name, "set": {}, "identity": identity})
 }
 
@@ -801,7 +801,7 @@ pub fn merge(dir: &Path) -> Result<Merged> {
     entries.sort();
     let pending = pending_runs(dir)?;
     for e in &entries {
-        let s = SweepRow::of(&crate::dem::RunSummary::read(e)?).values();
+        let s = SweepRow::of(&crate::jobs::dem::RunSummary::read(e)?).values();
         let point: serde_json::Value = match std::fs::read(e.join("point.json"))
             .ok()
             .and_then(|b| serde_json::from_slice(&b).ok())
@@ -843,7 +843,7 @@ pub fn merge(dir: &Path) -> Result<Merged> {
     }
     let csv = format!(
         "# granvdf table.csv: one row per sweep point: its run folder, base scene and the keys the sweep\n# set, then values of its summary.json (same names and units as `dem run`; _err columns are\n# jackknife errors over cycles)\n{}",
-        crate::interop::csv::write_rows(&header, lines)
+        crate::output::csv::write_rows(&header, lines)
     );
     write_atomic(&dir.join("table.csv"), csv.as_bytes())?;
     let groups = groups(&json);
@@ -997,7 +997,7 @@ fn write_groups(dir: &Path, keys: &[String], groups: &[serde_json::Value]) -> Re
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
     let csv = format!(
         "# granvdf groups.csv: the runs of a sweep that differ only in their seed, one line per group:\n# X is the mean over the seeds, X_err the standard error of that mean from their spread\n# (sd / sqrt(count); the run's jackknife error when count = 1, see error_from), X_sd the spread,\n# X_jk the jackknife error of the mean; steady_count the seeds whose run was steady, alive_count\n# and absorbed_count those whose bed lived or fell into the absorbing state; survival the\n# Kaplan-Meier share of beds still alive after survival_cycles cycles (Greenwood error\n# survival_err), lifetime_median the cycle by which half had died (empty: fewer); particles,\n# area_fraction, drive_gamma and flatness_radial_bin are the same for every seed of a group\n{}",
-        crate::interop::csv::write_rows(&header, lines)
+        crate::output::csv::write_rows(&header, lines)
     );
     write_atomic(&dir.join("groups.csv"), csv.as_bytes())?;
     write_json(

@@ -3,7 +3,7 @@
 //! [`LangevinSummary`] back (also written to summary.json).
 //!
 //! ```
-//! use granvdf::ensemble::EnsembleSettings;
+//! use granvdf::jobs::ensemble::EnsembleSettings;
 //! // settings are checked before anything runs: the error names the field and its range
 //! let bad = EnsembleSettings { dt: -0.01, ..Default::default() };
 //! let e = bad.job(None, "out/never".into()).validate().unwrap_err().to_string();
@@ -279,7 +279,7 @@ impl EnsembleSettings {
             scheme: self.scheme,
             interacting,
             threads: if self.threads == 0 {
-                crate::dem::cores()
+                crate::jobs::dem::cores()
             } else {
                 self.threads
             },
@@ -308,7 +308,7 @@ pub fn simulate(
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<(LangevinSummary, Outcome)> {
     job.validate()?;
-    let (_, pool) = crate::dem::thread_pool(Some(job.threads))?;
+    let (_, pool) = crate::jobs::dem::thread_pool(Some(job.threads))?;
     let t0 = Instant::now();
     let out = match &job.interacting {
         Some(i) => {
@@ -464,7 +464,7 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
         wall_seconds: wall,
         particle_steps_per_second: cfg.particle_steps() as f64 / wall,
         threads: job.threads,
-        cores: crate::dem::cores(),
+        cores: crate::jobs::dem::cores(),
         steps_per_second: (cfg.steps + cfg.burn_in) as f64 / wall,
         errors: if cfg.time_blocks > 1 {
             format!("blocking analysis of {} blocks in time (jackknife at the level where merged blocks are independent)", cfg.time_blocks)
@@ -691,7 +691,7 @@ pub fn bench(settings: &EnsembleSettings) -> Result<LangevinBench> {
     };
     let cfg = s.config(false);
     cfg.validate()?;
-    let (threads, pool) = crate::dem::thread_pool((s.threads > 0).then_some(s.threads))?;
+    let (threads, pool) = crate::jobs::dem::thread_pool((s.threads > 0).then_some(s.threads))?;
     // warm-up (tables, pages, thread start), then the timed run
     let warm = EnsembleConfig {
         particles: (cfg.particles / 100).max(1),
@@ -712,7 +712,7 @@ pub fn bench(settings: &EnsembleSettings) -> Result<LangevinBench> {
         sample_every: cfg.observe.sample_every,
         hist_every: cfg.observe.hist_every,
         threads,
-        cores: crate::dem::cores(),
+        cores: crate::jobs::dem::cores(),
         wall_seconds: wall,
         particle_steps_per_second: rate,
         particle_steps_per_second_per_thread: rate / threads as f64,

@@ -7,7 +7,7 @@
 //! instead of running them again.
 //!
 //! ```
-//! use granvdf::calibrate::{check, points_at, rows_of, CalibrationFile};
+//! use granvdf::study::calibrate::{check, points_at, rows_of, CalibrationFile};
 //! # fn main() -> granvdf::Result {
 //! let f: CalibrationFile = toml::from_str(r#"
 //! name = "doc"
@@ -27,11 +27,11 @@
 //! ```
 
 use crate::analysis::flatness::FlatnessDefinition;
-use crate::dem::RunSummary;
-use crate::letter::{Row, TABLE1};
+use crate::jobs::dem::RunSummary;
 use crate::output::{write_atomic, write_json};
 use crate::progress::Progress;
-use crate::sweep::{run_points, spread, Point};
+use crate::study::letter::{Row, TABLE1};
+use crate::study::sweep::{run_points, spread, Point};
 use crate::Result;
 use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::neldermead::NelderMead;
@@ -527,7 +527,7 @@ pub fn calibrate(
     check(f)?;
     // every scene of the first evaluation is built and checked before anything runs
     let first = points_at(f, &simplex(&f.parameter)[0])?;
-    crate::sweep::check_points(&first.iter().collect::<Vec<_>>(), rel)?;
+    crate::study::sweep::check_points(&first.iter().collect::<Vec<_>>(), rel)?;
     // a folder holds one calibration: its file is kept there and compared on a restart
     let text = toml::to_string(f)?;
     // one search per folder: a second `calibrate` on the same log is refused here
@@ -731,13 +731,13 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("granvdf-cal-score-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         // a real summary of a tiny run, its flatness and verdict then set per seed
-        let mut scene = crate::dem::load_scene("paper/steady-1000-40").unwrap();
-        crate::dem::apply_overrides(&mut scene, Some(12), Some(0.1), None).unwrap();
-        let opts = crate::dem::RunOptions {
+        let mut scene = crate::jobs::dem::load_scene("paper/steady-1000-40").unwrap();
+        crate::jobs::dem::apply_overrides(&mut scene, Some(12), Some(0.1), None).unwrap();
+        let opts = crate::jobs::dem::RunOptions {
             threads: Some(1),
             ..Default::default()
         };
-        let run = crate::dem::run_scene(
+        let run = crate::jobs::dem::run_scene(
             &dir.join("tiny"),
             &scene,
             true,

@@ -2,7 +2,7 @@
 //! it is known, write density.csv, and get a typed [`FpSummary`] back (also in summary.json).
 //!
 //! ```
-//! use granvdf::fokker_planck::{steady, GridKind, Problem};
+//! use granvdf::jobs::fokker_planck::{steady, GridKind, Problem};
 //! # fn main() -> granvdf::Result {
 //! // d = 1, gamma = D = 1 on a line: the steady density is the Laplace law (gamma/2D) e^(-gamma|u|/D)
 //! let p = Problem { dim: 1, grid: GridKind::Line, ..Default::default() };
@@ -232,7 +232,7 @@ fn tail_mass(dim: usize, x: f64) -> f64 {
 /// the plain Coulomb drift, for which the line and radial grids are exact per cell).
 ///
 /// ```
-/// use granvdf::fokker_planck::grid_advice;
+/// use granvdf::jobs::fokker_planck::grid_advice;
 /// use granvdf_langevin::fp::Grid;
 /// let short = grid_advice(Grid::Line { cells: 400, extent: 5.0 }, 1.0, 1.0, true);
 /// assert!(short.warnings[0].contains("beyond"));

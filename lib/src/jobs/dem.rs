@@ -4,7 +4,7 @@
 //! plan, the progress and each stage through callbacks.
 //!
 //! ```
-//! use granvdf::dem::{apply_overrides, load_scene};
+//! use granvdf::jobs::dem::{apply_overrides, load_scene};
 //! # fn main() -> granvdf::Result {
 //! let mut scene = load_scene("paper/steady-1000-40")?;
 //! // 100 spheres (the box shrinks to keep 40 % area fraction), 2 drive cycles, seed 7
@@ -158,9 +158,9 @@ pub fn with_sets(scene: &Scene, sets: &[String]) -> Result<Scene> {
 /// TOML (`0.8`, `true`, `[1, 2]`, `"text"`); a bare word that is no TOML value is a string.
 ///
 /// ```
-/// let (k, v) = granvdf::dem::parse_set("box.top=false").unwrap();
+/// let (k, v) = granvdf::jobs::dem::parse_set("box.top=false").unwrap();
 /// assert_eq!((k.as_str(), v), ("box.top", toml::Value::Boolean(false)));
-/// assert!(granvdf::dem::parse_set("box.top").is_err());
+/// assert!(granvdf::jobs::dem::parse_set("box.top").is_err());
 /// ```
 pub fn parse_set(text: &str) -> Result<(String, toml::Value)> {
     let (key, value) = text.split_once('=').ok_or_else(|| {
@@ -203,7 +203,7 @@ fn set_key(root: &mut toml::Table, key: &str, v: toml::Value) -> Result {
 /// [`apply_overrides`] does.
 ///
 /// ```
-/// use granvdf::dem::{load_scene, parse_set, with_keys};
+/// use granvdf::jobs::dem::{load_scene, parse_set, with_keys};
 /// # fn main() -> granvdf::Result {
 /// let base = load_scene("paper/steady-1000-40")?;
 /// let s = with_keys(&base, &[parse_set("contact.bottom.mu=0.3")?])?;
@@ -459,7 +459,7 @@ pub struct RunSummary {
     pub lid: Option<granvdf_dem::lid::LidReport>,
     /// granvdf's version and commit, the command line and the scene's fingerprint.
     #[serde(default)]
-    pub provenance: Option<crate::provenance::Provenance>,
+    pub provenance: Option<crate::output::provenance::Provenance>,
 }
 
 /// The structure's numbers in summary.json: those the letter's claims are judged by.
@@ -737,7 +737,9 @@ pub fn run_scene(
         } else {
             None
         },
-        provenance: Some(crate::provenance::Provenance::current(Some(&scene_toml))),
+        provenance: Some(crate::output::provenance::Provenance::current(Some(
+            &scene_toml,
+        ))),
     };
     if let Some((rep, series)) = obs.structure.as_ref().and_then(|s| s.result()) {
         if let Some(rep) = rep {

@@ -3,7 +3,7 @@
 //! figures and a report that sets our numbers beside the letter's, row by row.
 //!
 //! ```
-//! use granvdf::reproduce::{run, Reproduce, Size};
+//! use granvdf::study::reproduce::{run, Reproduce, Size};
 //! # fn main() -> granvdf::Result {
 //! // the smoke size: every step of the pipeline in seconds (its numbers mean nothing)
 //! let dir = std::env::temp_dir().join(format!("granvdf-doc-reproduce-{}", std::process::id()));
@@ -16,16 +16,16 @@
 //! ```
 
 use crate::analysis::{Life, Verdict};
-use crate::dem::RunSummary;
-use crate::ensemble::{EnsembleSettings, LangevinSummary};
 use crate::fit::{self, FitOptions};
-use crate::fokker_planck::FpSummary;
-use crate::letter::TABLE1;
+use crate::jobs::dem::RunSummary;
+use crate::jobs::ensemble::{EnsembleSettings, LangevinSummary};
+use crate::jobs::fokker_planck::FpSummary;
 use crate::output::write_atomic;
 use crate::plot::figures::{self, DiffusionCurves, VdfOverlays};
 use crate::plot::runs::vdf_series;
 use crate::progress::Progress;
-use crate::sweep::{check_points, run_points, Point};
+use crate::study::letter::TABLE1;
+use crate::study::sweep::{check_points, run_points, Point};
 use crate::Result;
 use granvdf_langevin::fp::{EdgeRule, FpModel, Friction, Grid};
 use std::fmt::Write as _;
@@ -205,7 +205,7 @@ pub fn run(a: &Reproduce, progress: &dyn Progress) -> Result<String> {
     let runs = out.join("runs");
     check_points(&all, Path::new("."))?;
     run_points(&all, Path::new("."), &runs, jobs, progress)?.all_finished()?;
-    progress.note(&crate::sweep::merge(&runs)?.to_string());
+    progress.note(&crate::study::sweep::merge(&runs)?.to_string());
     let dem_seconds = t0.elapsed().as_secs_f64();
     // Langevin ensemble and Fokker-Planck solves, through their own commands
     let lv = out.join("langevin");
@@ -222,7 +222,7 @@ pub fn run(a: &Reproduce, progress: &dyn Progress) -> Result<String> {
         ..EnsembleSettings::default()
     };
     let (lv_summary, lv_hist) =
-        crate::ensemble::run_ensemble(settings.job(None, lv.clone()), &|_| {})?;
+        crate::jobs::ensemble::run_ensemble(settings.job(None, lv.clone()), &|_| {})?;
     // `granvdf fp steady --dim 1 --grid line`: 400 cells, extent 40 D/gamma, edge-mean rule
     let grid = Grid::Line {
         cells: 400,
@@ -231,10 +231,10 @@ pub fn run(a: &Reproduce, progress: &dyn Progress) -> Result<String> {
     grid.validate()?;
     let mut model = FpModel::with_friction(Friction::Coulomb { gamma: 1.0 }, 1.0)?;
     model.rule = EdgeRule::EdgeMean;
-    let (fp_summary, density) = crate::fokker_planck::solve_steady(grid, &model, false, &fp)?;
-    let exact = crate::fokker_planck::reference(grid, &model);
+    let (fp_summary, density) = crate::jobs::fokker_planck::solve_steady(grid, &model, false, &fp)?;
+    let exact = crate::jobs::fokker_planck::reference(grid, &model);
     let models = ModelRuns {
-        fp_nodes: crate::fokker_planck::density_nodes(
+        fp_nodes: crate::jobs::fokker_planck::density_nodes(
             &density,
             exact.as_ref().map(|(f, _)| f.as_ref()),
         ),
@@ -373,7 +373,7 @@ fn model_test(r: &mut String, out: &Path, runs: &Path, figs: &Path) -> Result {
         if cmp_out.exists() {
             std::fs::remove_dir_all(&cmp_out)?;
         }
-        match crate::compare::compare(&settings, &cmp_out, 0.1) {
+        match crate::fit::compare::compare(&settings, &cmp_out, 0.1) {
             Err(e) => writeln!(r, "Not measured: {e}")?,
             Ok(c) => {
                 writeln!(r, "Measured in velocity space from frames {:.2} apart: gamma_eff = {:.3} ± {:.3}, D_v = {:.3} ± {:.3}; kicks |dv_h| > 0.1 at {}.\n", c.lag, c.gamma_eff, c.gamma_eff_err, c.noise_v, c.noise_v_err, c.kicks.as_ref().map_or("-".into(), |k| format!("{:.2} ± {:.2} per sphere per unit time", k.rate, k.rate_err)))?;
@@ -729,7 +729,7 @@ fn vdf_figures(runs: &Path, figs: &Path) -> Result {
 /// them steady), as committed in docs/fig4_lowfriction_points.csv: the quick mode draws and fits
 /// them beside its own points, labelled as the full study's, since its own four or eight short
 /// runs cannot determine a fit.
-const FULL_STUDY_FIG4: &str = include_str!("../../../docs/fig4_lowfriction_points.csv");
+const FULL_STUDY_FIG4: &str = include_str!("../../../../docs/fig4_lowfriction_points.csv");
 
 /// Fig. 4 (D against T) and the D(T) fits, with fit.json in the output folder.
 fn fig4_and_fits(
@@ -875,7 +875,7 @@ fn fig4_and_fits(
 /// and the Fokker-Planck steady state at its nodes (u, P, P_st).
 struct ModelRuns {
     lv: LangevinSummary,
-    lv_hist: crate::ensemble::Histogram,
+    lv_hist: crate::jobs::ensemble::Histogram,
     fp: FpSummary,
     fp_nodes: Vec<([f64; 2], f64, f64)>,
 }

@@ -2,7 +2,7 @@
 //! cycles, T, K and its steady and life verdicts, found up to three levels down (a sweep's
 //! points, a reproduction's runs).
 
-use crate::dem::RunSummary;
+use crate::jobs::dem::RunSummary;
 use std::path::{Path, PathBuf};
 
 /// One finished run folder.

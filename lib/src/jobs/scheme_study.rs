@@ -3,7 +3,7 @@
 //! study.csv, study.json and study.png (what `granvdf langevin study` writes).
 //!
 //! ```
-//! use granvdf::scheme_study::{run, StudySettings};
+//! use granvdf::jobs::scheme_study::{run, StudySettings};
 //! use granvdf_langevin::scheme::SchemeKind;
 //! # fn main() -> granvdf::Result {
 //! let s = StudySettings { dts: vec![0.2, 0.05], schemes: vec![SchemeKind::Strang],

@@ -38,8 +38,8 @@ fn fnv(text: &str) -> String {
 /// layout aside): the hashes of its canonical form with and without its `seed` keys.
 ///
 /// ```
-/// let (f1, i1) = granvdf::provenance::scene_hashes("name = \"a\"\nseed = 1\n");
-/// let (f2, i2) = granvdf::provenance::scene_hashes("# a comment\nname = \"a\"\nseed = 2\n");
+/// let (f1, i1) = granvdf::output::provenance::scene_hashes("name = \"a\"\nseed = 1\n");
+/// let (f2, i2) = granvdf::output::provenance::scene_hashes("# a comment\nname = \"a\"\nseed = 2\n");
 /// assert_ne!(f1, f2);
 /// assert_eq!(i1, i2);
 /// ```

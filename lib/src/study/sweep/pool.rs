@@ -3,7 +3,7 @@
 //! with a typed list of what failed and what another process runs.
 
 use super::{scene_differences, scene_of, Point};
-use crate::dem::{run_scene, RunOptions};
+use crate::jobs::dem::{run_scene, RunOptions};
 use crate::output::write_json;
 use crate::progress::Progress;
 use crate::Result;

@@ -3,7 +3,7 @@
 //! and the figures set granvdf's numbers beside these.
 //!
 //! ```
-//! use granvdf::letter::{LETTER, TABLE1};
+//! use granvdf::study::letter::{LETTER, TABLE1};
 //! // the main row: 1000 spheres at 6.5 % area fraction, K = 8.00
 //! let main = TABLE1.iter().find(|r| r.preset == "paper/steady-1000-6.5").unwrap();
 //! assert_eq!((main.n, main.k_letter), (1000, 8.00));

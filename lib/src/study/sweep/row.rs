@@ -2,7 +2,7 @@
 //! read from the typed [`RunSummary`]. The column list is the struct's field list, written once.
 
 use crate::analysis::{Life, Verdict};
-use crate::dem::RunSummary;
+use crate::jobs::dem::RunSummary;
 use granvdf_dem::Real;
 use serde::Serialize;
 
