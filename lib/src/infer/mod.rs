@@ -170,9 +170,33 @@ pub fn infer_velocities(
         _ => Some(verdict(&est, v, correction.as_ref())?),
     };
     let _lock = claim_dir(out)?;
-    let one = dim == 1;
     write_atomic(&out.join("km.csv"), km_csv(&est).as_bytes())?;
     write_json(&out.join("km.json"), &serde_json::to_value(&est)?)?;
+    draw_coefficients(&est, verdict.as_ref(), dim, out)?;
+    if let Some(c) = &correction {
+        write_json(&out.join("correction.json"), &serde_json::to_value(c)?)?;
+    }
+    if let Some(v) = &verdict {
+        write_json(&out.join("verdict.json"), &serde_json::to_value(v)?)?;
+        write_atomic(&out.join("law.csv"), law_csv(v).as_bytes())?;
+        draw_law(v, out)?;
+    }
+    Ok(Inference {
+        km: est,
+        verdict,
+        correction,
+    })
+}
+
+/// km_drift.png and km_noise.png: the drift and the noise by speed at each lag (and at zero lag),
+/// with the Coulomb model's constants when there is a verdict.
+fn draw_coefficients(
+    est: &KmEstimate,
+    verdict: Option<&Verdict>,
+    dim: usize,
+    out: &Path,
+) -> Result {
+    let one = dim == 1;
     let series = |get: &dyn Fn(&KmBin) -> (f64, f64)| -> Vec<ErrSeries> {
         let row = |bins: &[KmBin]| -> Vec<(f64, f64, f64)> {
             bins.iter()
@@ -244,51 +268,45 @@ pub fn infer_velocities(
         false,
         TIMESERIES_SIZE,
     )?;
-    if let Some(c) = &correction {
-        write_json(&out.join("correction.json"), &serde_json::to_value(c)?)?;
-    }
-    if let Some(v) = &verdict {
-        write_json(&out.join("verdict.json"), &serde_json::to_value(v)?)?;
-        write_atomic(&out.join("law.csv"), law_csv(v).as_bytes())?;
-        let mid = |b: &model::LawBin| 0.5 * (b.s_lo + b.s_hi);
-        let curve = |f: &dyn Fn(&model::LawBin) -> (f64, f64)| -> Vec<(f64, f64, f64)> {
-            v.law
-                .iter()
-                .map(|b| {
-                    let (y, e) = f(b);
-                    (mid(b), y, e)
-                })
-                .collect()
-        };
-        fig_timeseries(
-            &out.join("km_law.png"),
-            "Speed law: the bed against the model read off it and the Coulomb model",
-            "speed s = |v_h|",
-            "p(s)",
-            &[
-                ("bed (histogram)".into(), curve(&|b| (b.p_bed, b.p_bed_err))),
-                (
-                    "inferred a(s), D(s)".into(),
-                    curve(&|b| (b.p_inferred, 0.0)),
+    Ok(())
+}
+
+/// km_law.png: the bed's speed law against the inferred and the Coulomb models'.
+fn draw_law(v: &Verdict, out: &Path) -> Result {
+    let mid = |b: &model::LawBin| 0.5 * (b.s_lo + b.s_hi);
+    let curve = |f: &dyn Fn(&model::LawBin) -> (f64, f64)| -> Vec<(f64, f64, f64)> {
+        v.law
+            .iter()
+            .map(|b| {
+                let (y, e) = f(b);
+                (mid(b), y, e)
+            })
+            .collect()
+    };
+    fig_timeseries(
+        &out.join("km_law.png"),
+        "Speed law: the bed against the model read off it and the Coulomb model",
+        "speed s = |v_h|",
+        "p(s)",
+        &[
+            ("bed (histogram)".into(), curve(&|b| (b.p_bed, b.p_bed_err))),
+            (
+                "inferred a(s), D(s)".into(),
+                curve(&|b| (b.p_inferred, 0.0)),
+            ),
+            (
+                format!(
+                    "Coulomb γ = {:.3}, D = {:.3}",
+                    -v.drift_constant.bed_mean, v.noise_constant.bed_mean
                 ),
-                (
-                    format!(
-                        "Coulomb γ = {:.3}, D = {:.3}",
-                        -v.drift_constant.bed_mean, v.noise_constant.bed_mean
-                    ),
-                    curve(&|b| (b.p_coulomb, 0.0)),
-                ),
-            ],
-            &[],
-            false,
-            TIMESERIES_SIZE,
-        )?;
-    }
-    Ok(Inference {
-        km: est,
-        verdict,
-        correction,
-    })
+                curve(&|b| (b.p_coulomb, 0.0)),
+            ),
+        ],
+        &[],
+        false,
+        TIMESERIES_SIZE,
+    )?;
+    Ok(())
 }
 
 /// law.csv: the speed density per bin, the bed's against the two models'.

@@ -688,59 +688,18 @@ pub fn run_scene(
     let t0 = Instant::now();
     pool.install(|| runner.run(&mut sys, until, 1000, progress))?;
     drop(runner);
-    let wall = t0.elapsed().as_secs_f64();
-    let done = sys.steps() - start_step;
-    let e = sys.energies();
-    let c = &built.config.container;
     let measure = obs
         .measure
         .report()
         .cloned()
         .ok_or("the measurement observer gave no report")?;
-    let mut summary = RunSummary {
-        scene: built.name.clone(),
-        seed: built.seed,
-        steps: sys.steps(),
-        steps_this_run: done,
-        resumed_from_step: (!fresh).then_some(start_step),
-        simulated_time: sys.time(),
-        dt: built.config.dt,
-        scheme: built.config.scheme.name().to_string(),
-        wall_seconds: wall,
-        steps_per_second: done as f64 / wall,
-        particle_steps_per_second: done as f64 * sys.len() as f64 / wall,
-        particles: sys.len(),
-        area_fraction: granvdf_dem::bed::disc_area(
-            &(0..sys.len())
-                .map(|i| 2.0 * sys.radius(i))
-                .collect::<Vec<_>>(),
-        ) / (c.lx * c.ly),
-        fixed_spheres: built.fixed.len(),
-        scatterers: built.scatterer_count,
-        scatterer_fraction: built.scatterer_fraction,
-        box_size: (c.lx, c.ly, c.height),
-        drive_gamma: c.drive.gamma(built.config.gravity),
+    let this_call = ThisCall {
+        fresh,
+        start_step,
+        wall: t0.elapsed().as_secs_f64(),
         threads,
-        cores: cores(),
-        integrates_rotation: sys.integrates_rotation(),
-        neighbor_rebuilds: sys.counters().neighbor_rebuilds,
-        fixed_slot_overflows: sys.counters().fixed_slot_overflows,
-        final_energies: FinalEnergies {
-            translational: e.translational,
-            rotational: e.rotational,
-            temperature_h: e.temperature_h,
-        },
-        measure,
-        structure: None,
-        lid: if built.scatterer_count > 0 {
-            measure_lid(&built, None)?.map(|m| m.report)
-        } else {
-            None
-        },
-        provenance: Some(crate::output::provenance::Provenance::current(Some(
-            &scene_toml,
-        ))),
     };
+    let mut summary = RunSummary::of_run(&built, &sys, &this_call, measure, &scene_toml)?;
     if let Some((rep, series)) = obs.structure.as_ref().and_then(|s| s.result()) {
         if let Some(rep) = rep {
             crate::plot::runs::write_structure(rep, dir)?;
@@ -753,6 +712,82 @@ pub fn run_scene(
     }
     write_json(&dir.join("summary.json"), &serde_json::to_value(&summary)?)?;
     Ok(summary)
+}
+
+/// What one call of [`run_scene`] did: whether it started afresh, the step it started from, its
+/// wall time (s) and its threads.
+#[derive(Clone, Copy, Debug)]
+struct ThisCall {
+    fresh: bool,
+    start_step: u64,
+    wall: f64,
+    threads: usize,
+}
+
+impl RunSummary {
+    /// The summary of a run that stopped at `sys`: the scene, this call's cost, the measurements
+    /// and the lid (scenes with scatterers; the structure is added by the caller).
+    fn of_run(
+        built: &Built,
+        sys: &System,
+        this_call: &ThisCall,
+        measure: MeasureReport,
+        scene_toml: &str,
+    ) -> Result<RunSummary> {
+        let ThisCall {
+            fresh,
+            start_step,
+            wall,
+            threads,
+        } = *this_call;
+        let done = sys.steps() - start_step;
+        let e = sys.energies();
+        let c = &built.config.container;
+        Ok(RunSummary {
+            scene: built.name.clone(),
+            seed: built.seed,
+            steps: sys.steps(),
+            steps_this_run: done,
+            resumed_from_step: (!fresh).then_some(start_step),
+            simulated_time: sys.time(),
+            dt: built.config.dt,
+            scheme: built.config.scheme.name().to_string(),
+            wall_seconds: wall,
+            steps_per_second: done as f64 / wall,
+            particle_steps_per_second: done as f64 * sys.len() as f64 / wall,
+            particles: sys.len(),
+            area_fraction: granvdf_dem::bed::disc_area(
+                &(0..sys.len())
+                    .map(|i| 2.0 * sys.radius(i))
+                    .collect::<Vec<_>>(),
+            ) / (c.lx * c.ly),
+            fixed_spheres: built.fixed.len(),
+            scatterers: built.scatterer_count,
+            scatterer_fraction: built.scatterer_fraction,
+            box_size: (c.lx, c.ly, c.height),
+            drive_gamma: c.drive.gamma(built.config.gravity),
+            threads,
+            cores: cores(),
+            integrates_rotation: sys.integrates_rotation(),
+            neighbor_rebuilds: sys.counters().neighbor_rebuilds,
+            fixed_slot_overflows: sys.counters().fixed_slot_overflows,
+            final_energies: FinalEnergies {
+                translational: e.translational,
+                rotational: e.rotational,
+                temperature_h: e.temperature_h,
+            },
+            measure,
+            structure: None,
+            lid: if built.scatterer_count > 0 {
+                measure_lid(built, None)?.map(|m| m.report)
+            } else {
+                None
+            },
+            provenance: Some(crate::output::provenance::Provenance::current(Some(
+                scene_toml,
+            ))),
+        })
+    }
 }
 
 /// Writes a measured lid into `dir`: lid.json (the report and the regions' areas), pockets.csv

@@ -165,6 +165,27 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
     let ms: Vec<MeasureReport> = dirs.iter().map(|d| measure(d)).collect::<Result<_>>()?;
     let _lock = claim_dir(out)?;
     let mut made = Vec::new();
+    draw_vdfs(dirs, labels, out, &mut made)?;
+    draw_per_cycle(dirs, labels, out, &mut made)?;
+    draw_msd(dirs, labels, &ms, out)?;
+    made.push("msd.png".to_string());
+    let rep = PlotReport {
+        folders: dirs.iter().map(|d| d.display().to_string()).collect(),
+        labels: labels.to_vec(),
+        figures: made,
+        rows: compare_rows(&ms),
+        verdicts: ms
+            .iter()
+            .map(|m| [m.steady_verdict.name().into(), m.life.name().into()])
+            .collect(),
+    };
+    write_atomic(&out.join("compare.md"), rep.table().as_bytes())?;
+    Ok(rep)
+}
+
+/// vdf.png (the scaled VDFs against the letter's forms) and vdf_z.png (the vertical VDFs, when
+/// a run has one to draw) of the runs `dirs`; the names drawn go to `made`.
+fn draw_vdfs(dirs: &[PathBuf], labels: &[String], out: &Path, made: &mut Vec<String>) -> Result {
     let fig = |name: &str| out.join(name);
     let vdfs: Vec<ErrSeries> = dirs
         .iter()
@@ -198,6 +219,17 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
     if fig("vdf_z.png").exists() {
         made.push("vdf_z.png".to_string());
     }
+    Ok(())
+}
+
+/// temperature.png and flatness.png: T and K per drive cycle of the runs `dirs`.
+fn draw_per_cycle(
+    dirs: &[PathBuf],
+    labels: &[String],
+    out: &Path,
+    made: &mut Vec<String>,
+) -> Result {
+    let fig = |name: &str| out.join(name);
     for (col, of, name, title, refs) in [
         (
             "temperature",
@@ -234,9 +266,15 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
         )?;
         made.push(name.to_string());
     }
+    Ok(())
+}
+
+/// msd.png: the MSD of each run with the line 4 D tau of its fitted D.
+fn draw_msd(dirs: &[PathBuf], labels: &[String], ms: &[MeasureReport], out: &Path) -> Result {
+    let fig = |name: &str| out.join(name);
     let mut curves = Vec::new();
     let mut lines = Vec::new();
-    for ((d, l), m) in dirs.iter().zip(labels).zip(&ms) {
+    for ((d, l), m) in dirs.iter().zip(labels).zip(ms) {
         let rows: Vec<MsdRow> = read_table(d)?;
         let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.tau, r.msd)).collect();
         if m.diffusion.is_finite() {
@@ -260,7 +298,12 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
         }],
         (900, 620),
     )?;
-    made.push("msd.png".to_string());
+    Ok(())
+}
+
+/// The comparison rows of `plot`: T, K, K of the moving spheres, D and the moving fraction of
+/// each run, with each run's distance from the first in combined errors.
+fn compare_rows(ms: &[MeasureReport]) -> Vec<CompareRow> {
     type Pick = fn(&MeasureReport) -> (f64, f64);
     let picks: [(&str, Pick); 5] = [
         ("T", |m| (m.temperature, m.temperature_err)),
@@ -271,7 +314,7 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
         ("D", |m| (m.diffusion, m.diffusion_err)),
         ("moving fraction", |m| (m.moving_fraction, f64::NAN)),
     ];
-    let rows = picks
+    picks
         .iter()
         .map(|(key, f)| {
             let (values, errors): (Vec<f64>, Vec<f64>) = ms.iter().map(f).unzip();
@@ -291,23 +334,9 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
                 z_to_first,
             }
         })
-        .collect();
-    let rep = PlotReport {
-        folders: dirs.iter().map(|d| d.display().to_string()).collect(),
-        labels: labels.to_vec(),
-        figures: made,
-        rows,
-        verdicts: ms
-            .iter()
-            .map(|m| [m.steady_verdict.name().into(), m.life.name().into()])
-            .collect(),
-    };
-    write_atomic(&out.join("compare.md"), rep.table().as_bytes())?;
-    Ok(rep)
+        .collect()
 }
 
-/// Writes a structure report: structure.json (last), gr.csv, walls.csv, and the figures gr.png,
-/// velocity_correlation.png and walls.png.
 /// A figure that may have nothing to draw (a bed at rest has no velocity correlations, a short
 /// run no wall profile of 100 samples): left out then; its CSV and structure.json keep the numbers.
 pub(crate) fn unless_empty(r: std::result::Result<(), figures::FigureError>) -> Result {
@@ -317,6 +346,8 @@ pub(crate) fn unless_empty(r: std::result::Result<(), figures::FigureError>) -> 
     }
 }
 
+/// Writes a structure report: structure.json (last), gr.csv, walls.csv, and the figures gr.png,
+/// velocity_correlation.png and walls.png.
 pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &Path) -> Result {
     use crate::output::{csv_head, write_json};
     let mut s = csv_head(

@@ -731,15 +731,9 @@ fn vdf_figures(runs: &Path, figs: &Path) -> Result {
 /// runs cannot determine a fit.
 const FULL_STUDY_FIG4: &str = include_str!("../../../../docs/fig4_lowfriction_points.csv");
 
-/// Fig. 4 (D against T) and the D(T) fits, with fit.json in the output folder.
-fn fig4_and_fits(
-    r: &mut String,
-    m: &Mode,
-    out: &Path,
-    runs: &Path,
-    figs: &Path,
-    fig4: &[(Point, String)],
-) -> Result {
+/// The steady or undetermined Fig. 4 runs as fit points (a drifting run is left out), and how
+/// many of them had an undetermined steady verdict.
+fn fig4_points(runs: &Path, fig4: &[(Point, String)]) -> Result<(Vec<fit::Point>, usize)> {
     let mut pts = Vec::new();
     let mut undetermined = 0;
     for (p, g) in fig4 {
@@ -767,25 +761,18 @@ fn fig4_and_fits(
             });
         }
     }
-    writeln!(
-        r,
-        "\n## Fig. 4: D against T over drive amplitudes {:?} at f = 0.5 (`lowfriction/` reading)\n",
-        m.amplitudes
-    )?;
-    writeln!(r, "In the literal `paper/` reading the dilute beds of Fig. 4 fall into the absorbing state, so the sweep uses the `lowfriction/` presets (plate and board mu = 0.05, scatterers 0.15 below the board).\n")?;
-    writeln!(
-        r,
-        "{} runs of {} enter the fits ({} of them with an undetermined steady verdict: too short or noisy to judge; drifting ones are left out).\n",
-        pts.len(),
-        fig4.len(),
-        undetermined
-    )?;
-    let mut curves = DiffusionCurves {
-        letter: true,
-        mass: 1.0,
-        ..Default::default()
-    };
-    match fit::report::fit_all(&pts, &FitOptions::default(), 1.0) {
+    Ok((pts, undetermined))
+}
+
+/// The D(T) fits of `pts` as report rows, fit.json in `out`, and the curves Fig. 4 draws (an
+/// undetermined fit is not drawn: a line would look like a result).
+fn fit_rows(
+    r: &mut String,
+    out: &Path,
+    pts: &[fit::Point],
+    curves: &mut DiffusionCurves,
+) -> Result {
+    match fit::report::fit_all(pts, &FitOptions::default(), 1.0) {
         Ok(rep) => {
             let (a, ae) = rep.sqrt_fit.param("a").unwrap_or((f64::NAN, f64::NAN));
             let (b, be) = rep.sqrt_fit.param("b").unwrap_or((f64::NAN, f64::NAN));
@@ -839,26 +826,64 @@ fn fig4_and_fits(
         }
         Err(e) => writeln!(r, "No fit: {e}")?,
     }
+    Ok(())
+}
+
+/// The committed full study's Fig. 4 points, relabelled as such, with their fit in the report;
+/// their fit is drawn when the quick points' own fit is not.
+fn full_study_points(r: &mut String, curves: &mut DiffusionCurves) -> Result<Vec<fit::Point>> {
+    let mut full = fit::table::parse_table(FULL_STUDY_FIG4)
+        .map_err(|e| format!("docs/fig4_lowfriction_points.csv: {e}"))?;
+    full.iter_mut()
+        .for_each(|p| p.group = format!("full study, {} (committed)", p.group));
+    let rep = fit::report::fit_all(&full, &FitOptions::default(), 1.0)?;
+    let (a, ae) = rep.sqrt_fit.param("a").unwrap_or((f64::NAN, f64::NAN));
+    let (b, be) = rep.sqrt_fit.param("b").unwrap_or((f64::NAN, f64::NAN));
+    writeln!(
+        r,
+        "\nBeside these, fig4_diffusion.png draws the {} runs of the committed full study (`granvdf reproduce --full`, the same reading at the letter's N and 75 cycles; docs/fig4_lowfriction_points.csv, of which 3 passed the steadiness test) and their fit, labelled as the full study's: D = a sqrt(T) + b with a = {a:.4} ± {ae:.4}, b = {b:.4} ± {be:.4} (chi2/dof {}: the law does not describe the points within their errors; the letter: a = 0.0744, b = -0.0054).",
+        full.len(),
+        rep.sqrt_fit.reduced_chi2.map_or("-".into(), |x| format!("{x:.1}"))
+    )?;
+    if curves.sqrt_fit.is_none() && ae < a.abs() {
+        curves.sqrt_fit = Some([a, b]);
+        curves.fit_label = "full-study fit".into();
+    }
+    Ok(full)
+}
+
+/// Fig. 4 (D against T) and the D(T) fits, with fit.json in the output folder.
+fn fig4_and_fits(
+    r: &mut String,
+    m: &Mode,
+    out: &Path,
+    runs: &Path,
+    figs: &Path,
+    fig4: &[(Point, String)],
+) -> Result {
+    let (pts, undetermined) = fig4_points(runs, fig4)?;
+    writeln!(
+        r,
+        "\n## Fig. 4: D against T over drive amplitudes {:?} at f = 0.5 (`lowfriction/` reading)\n",
+        m.amplitudes
+    )?;
+    writeln!(r, "In the literal `paper/` reading the dilute beds of Fig. 4 fall into the absorbing state, so the sweep uses the `lowfriction/` presets (plate and board mu = 0.05, scatterers 0.15 below the board).\n")?;
+    writeln!(
+        r,
+        "{} runs of {} enter the fits ({} of them with an undetermined steady verdict: too short or noisy to judge; drifting ones are left out).\n",
+        pts.len(),
+        fig4.len(),
+        undetermined
+    )?;
+    let mut curves = DiffusionCurves {
+        letter: true,
+        mass: 1.0,
+        ..Default::default()
+    };
+    fit_rows(r, out, &pts, &mut curves)?;
     let mut drawn = pts.clone();
     if m.name == QUICK.name {
-        let mut full = fit::table::parse_table(FULL_STUDY_FIG4)
-            .map_err(|e| format!("docs/fig4_lowfriction_points.csv: {e}"))?;
-        full.iter_mut()
-            .for_each(|p| p.group = format!("full study, {} (committed)", p.group));
-        let rep = fit::report::fit_all(&full, &FitOptions::default(), 1.0)?;
-        let (a, ae) = rep.sqrt_fit.param("a").unwrap_or((f64::NAN, f64::NAN));
-        let (b, be) = rep.sqrt_fit.param("b").unwrap_or((f64::NAN, f64::NAN));
-        writeln!(
-            r,
-            "\nBeside these, fig4_diffusion.png draws the {} runs of the committed full study (`granvdf reproduce --full`, the same reading at the letter's N and 75 cycles; docs/fig4_lowfriction_points.csv, of which 3 passed the steadiness test) and their fit, labelled as the full study's: D = a sqrt(T) + b with a = {a:.4} ± {ae:.4}, b = {b:.4} ± {be:.4} (chi2/dof {}: the law does not describe the points within their errors; the letter: a = 0.0744, b = -0.0054).",
-            full.len(),
-            rep.sqrt_fit.reduced_chi2.map_or("-".into(), |x| format!("{x:.1}"))
-        )?;
-        if curves.sqrt_fit.is_none() && ae < a.abs() {
-            curves.sqrt_fit = Some([a, b]);
-            curves.fit_label = "full-study fit".into();
-        }
-        drawn.extend(full);
+        drawn.extend(full_study_points(r, &mut curves)?);
     }
     if !drawn.is_empty() {
         figures::fig_diffusion(
