@@ -24,7 +24,8 @@
 //! # }
 //! ```
 
-use crate::analysis::kicks::{predict_with_samples, KickReport, KICK_THRESHOLDS};
+use crate::analysis::kicks::{predict_with_samples, KickReport, KickedPrediction, KICK_THRESHOLDS};
+use crate::analysis::MeasureReport;
 use crate::analysis::MOVING_SPEED;
 use crate::interop::analyze::{analyze_dump_with, AnalyzeSettings, DumpClock, VelocitySpaceSink};
 use crate::output::{write_atomic, write_json};
@@ -90,7 +91,6 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
     let (g, d) = (v.gamma_eff, v.noise_v);
     // (a) the Gaussian-noise model: the exact 2D stationary law at (gamma_eff, D_v)
     let st = Stationary::new(2, g, d).ok();
-    let gauss_moving = st.as_ref().map(|p| 1.0 - p.speed_cdf(MOVING_SPEED));
     // (b) the kicked model at the chosen threshold
     let kick = vs.kicks.iter().find(|k| k.threshold == threshold).cloned();
     let mut kicked = None;
@@ -102,6 +102,34 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
             kicked = Some(p);
         }
     }
+    let rows = compare_rows(m, st.as_ref(), kicked.as_ref(), (g, d));
+    let verdict = verdicts(&rows, m);
+    let report = CompareReport {
+        dump: s.dump.display().to_string(),
+        lag: v.lag,
+        gamma_eff: g,
+        gamma_eff_err: v.gamma_eff_err,
+        noise_v: d,
+        noise_v_err: v.noise_v_err,
+        kicks: kick,
+        kicks_by_threshold: vs.kicks.clone(),
+        rows,
+        verdict,
+    };
+    write_json(&out.join("compare.json"), &serde_json::to_value(&report)?)?;
+    write_atomic(&out.join("compare.md"), markdown(&report).as_bytes())?;
+    draw_vdf(out, &kicked_vdf, threshold)?;
+    Ok(report)
+}
+
+/// The rows of the comparison: T, K, K_moving, the moving fraction and D of the bed against the
+/// Gaussian-noise model's exact law `st` and the kicked model's prediction, at (gamma_eff, D_v).
+fn compare_rows(
+    m: &MeasureReport,
+    st: Option<&Stationary>,
+    kicked: Option<&KickedPrediction>,
+    (g, d): (f64, f64),
+) -> Vec<CompareRow> {
     let row = |q: &str, dem: f64, dem_err: f64, gn: Option<f64>, kk: Option<f64>| CompareRow {
         quantity: q.into(),
         dem,
@@ -109,34 +137,34 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
         gaussian_noise: gn,
         kicked: kk,
     };
-    let rows = vec![
+    vec![
         row(
             "T = <v_x^2> (m = 1)",
             m.temperature,
             m.temperature_err,
-            st.as_ref().map(|p| p.component_variance()),
-            kicked.as_ref().map(|p| p.var_component),
+            st.map(|p| p.component_variance()),
+            kicked.map(|p| p.var_component),
         ),
         row(
             "K (pooled component flatness)",
             m.flatness,
             m.flatness_err,
-            st.as_ref().map(|p| p.flatness()),
-            kicked.as_ref().map(|p| p.flatness),
+            st.map(|p| p.flatness()),
+            kicked.map(|p| p.flatness),
         ),
         row(
             "K_moving",
             m.flatness_moving,
             m.flatness_moving_err,
-            st.as_ref().map(|p| p.flatness()),
-            kicked.as_ref().map(|p| p.flatness_moving),
+            st.map(|p| p.flatness()),
+            kicked.map(|p| p.flatness_moving),
         ),
         row(
             &format!("moving fraction (|v_h| > {MOVING_SPEED})"),
             m.moving_fraction,
             f64::NAN,
-            gauss_moving,
-            kicked.as_ref().map(|p| p.moving_fraction),
+            st.map(|p| 1.0 - p.speed_cdf(MOVING_SPEED)),
+            kicked.map(|p| p.moving_fraction),
         ),
         row(
             "D (MSD) against D_x of the model",
@@ -145,8 +173,12 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
             (g > 0.0).then(|| exact::diffusion_x(2, g, d)),
             None,
         ),
-    ];
-    let verdict = ["Gaussian-noise Coulomb-Langevin", "kicked Coulomb"]
+    ]
+}
+
+/// One line per model: whether it describes the bed (T and K within 10 % of the bed's).
+fn verdicts(rows: &[CompareRow], m: &MeasureReport) -> Vec<String> {
+    ["Gaussian-noise Coulomb-Langevin", "kicked Coulomb"]
         .iter()
         .enumerate()
         .map(|(i, name)| {
@@ -166,21 +198,12 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
                 _ => format!("{name} model: not available (no friction or no kicks measured)"),
             }
         })
-        .collect();
-    let report = CompareReport {
-        dump: s.dump.display().to_string(),
-        lag: v.lag,
-        gamma_eff: g,
-        gamma_eff_err: v.gamma_eff_err,
-        noise_v: d,
-        noise_v_err: v.noise_v_err,
-        kicks: kick,
-        kicks_by_threshold: vs.kicks.clone(),
-        rows,
-        verdict,
-    };
-    write_json(&out.join("compare.json"), &serde_json::to_value(&report)?)?;
-    write_atomic(&out.join("compare.md"), markdown(&report).as_bytes())?;
+        .collect()
+}
+
+/// compare_vdf.png: the bed's scaled VDF (from the analysis in `out`) against the kicked
+/// model's samples at the kick threshold.
+fn draw_vdf(out: &Path, kicked_vdf: &[(f64, f64)], threshold: f64) -> Result {
     let mut series = vec![crate::plot::runs::vdf_series(out, "DEM")?];
     if !kicked_vdf.is_empty() {
         series.push((
@@ -195,7 +218,7 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
         &VdfOverlays::letter(),
         VDF_SIZE,
     )?;
-    Ok(report)
+    Ok(())
 }
 
 /// The density of c = v_x / sqrt(<v_x^2>) from (x, y) pairs, both components, bins of 0.2, with
