@@ -217,21 +217,79 @@ pub fn deck(b: &Built) -> Result<String, ExportError> {
     let fam = &cfg.families;
     let pair = model_args("contact.pair", &fam.pair, true, eq)?;
     let fixed = model_args("contact.fixed", &fam.fixed, false, eq)?;
-    let bottom = model_args("contact.bottom", &fam.bottom, false, eq)?;
-    let top = model_args("contact.top", &fam.top, false, eq)?;
-    let side = model_args("contact.side", &fam.side, false, eq)?;
+    let walls = WallArgs {
+        bottom: model_args("contact.bottom", &fam.bottom, false, eq)?,
+        top: model_args("contact.top", &fam.top, false, eq)?,
+        side: model_args("contact.side", &fam.side, false, eq)?,
+    };
     let moving = d.amplitude > 0.0 && d.frequency > 0.0;
     let dt = cfg.dt;
-    let steps = |x: Real| (x / dt).round() as u64;
-    let run_steps = steps(b.t_end);
-    let stop_steps = if moving && d.stop_time < b.t_end {
-        Some(steps(d.stop_time))
+    let mut s = deck_head(b, &t);
+    s.push_str("\n# contact law: F_n = k_n delta - c m_eff (v.n), see granvdf lib/src/interop/export.rs\npair_style granular\n");
+    let _ = writeln!(
+        s,
+        "pair_coeff 1 1 {pair}\npair_coeff 1 2 {fixed}\npair_coeff 2 2 {fixed}"
+    );
+    let _ = writeln!(s, "timestep {dt}\n");
+    // drive of the walls and of the fixed spheres, LAMMPS time tau from step 0
+    let wiggle = if moving {
+        format!(" wiggle z {} {}", d.amplitude, d.period())
     } else {
-        None
+        String::new()
     };
-    let sample = steps(b.sample_interval).max(1);
+    s.push_str("fix freeze fixed freeze\n");
+    if moving {
+        drive_section(&mut s, b, &t);
+    }
+    walls.plates(&mut s, c.height, t.z0, &wiggle);
+    let _ = writeln!(
+        s,
+        "fix sidex mobile wall/gran granular {} xplane 0 {}",
+        walls.side, c.lx
+    );
+    let _ = writeln!(
+        s,
+        "fix sidey mobile wall/gran granular {} yplane 0 {}",
+        walls.side, c.ly
+    );
+    s.push_str("thermo 10000\n");
+    if t.preroll_steps > 0 {
+        let _ = writeln!(s, "\n# pre-roll: walls and fixed spheres reach granvdf's t = 0, mobile spheres held\nrun {}", t.preroll_steps);
+    }
+    run_section(&mut s, b, &walls, moving);
+    Ok(s)
+}
+
+/// The granular arguments of the plate, the board and the side walls.
+struct WallArgs {
+    bottom: String,
+    top: String,
+    side: String,
+}
+
+impl WallArgs {
+    /// The plate at `z` (and the board `height` above it, if any), moving by `wig`.
+    fn plates(&self, s: &mut String, height: Option<Real>, z: Real, wig: &str) {
+        let _ = writeln!(
+            s,
+            "fix bottom mobile wall/gran granular {} zplane {z} NULL{wig}",
+            self.bottom
+        );
+        if let Some(h) = height {
+            let _ = writeln!(
+                s,
+                "fix top mobile wall/gran granular {} zplane NULL {}{wig}",
+                self.top,
+                z + h
+            );
+        }
+    }
+}
+
+/// The deck's head: what it is and how to run it, units, the data file and the neighbour list.
+fn deck_head(b: &Built, t: &Timing) -> String {
+    let cfg = &b.config;
     let mut s = String::new();
-    let w = TAU * d.frequency;
     let _ = writeln!(
         s,
         "# granvdf scene `{}` exported for LAMMPS (granvdf export lammps).\n\
@@ -250,63 +308,44 @@ pub fn deck(b: &Built) -> Result<String, ExportError> {
         "neighbor {} bin\nneigh_modify delay 0 every 1 check yes exclude type 2 2",
         cfg.skin
     );
-    s.push_str("\n# contact law: F_n = k_n delta - c m_eff (v.n), see granvdf lib/src/interop/export.rs\npair_style granular\n");
-    let _ = writeln!(
-        s,
-        "pair_coeff 1 1 {pair}\npair_coeff 1 2 {fixed}\npair_coeff 2 2 {fixed}"
-    );
-    let _ = writeln!(s, "timestep {dt}\n");
-    // drive of the walls and of the fixed spheres, LAMMPS time tau from step 0
-    let wiggle = if moving {
-        format!(" wiggle z {} {}", d.amplitude, d.period())
+    s
+}
+
+/// The fixed spheres' motion: the box's displacement and velocity as LAMMPS variables of time,
+/// held once the drive stops.
+fn drive_section(s: &mut String, b: &Built, t: &Timing) {
+    let d = b.config.container.drive;
+    let w = TAU * d.frequency;
+    let stop_tau = d.stop_time + t.preroll_steps as Real * b.config.dt;
+    let tau = if stop_tau.is_finite() {
+        format!("min(time,{stop_tau})")
+    } else {
+        "time".into()
+    };
+    let on = if stop_tau.is_finite() {
+        format!("*(time<{stop_tau})")
     } else {
         String::new()
     };
-    s.push_str("fix freeze fixed freeze\n");
-    if moving {
-        let stop_tau = d.stop_time + t.preroll_steps as Real * dt;
-        let tau = if stop_tau.is_finite() {
-            format!("min(time,{stop_tau})")
-        } else {
-            "time".into()
-        };
-        let on = if stop_tau.is_finite() {
-            format!("*(time<{stop_tau})")
-        } else {
-            String::new()
-        };
-        let _ = writeln!(s, "variable dz equal {}*(1-cos({w}*{tau}))", d.amplitude);
-        let _ = writeln!(s, "variable vz equal {}*{w}*sin({w}*time){on}", d.amplitude);
-        s.push_str("fix box fixed move variable NULL NULL v_dz NULL NULL v_vz\n");
-    }
-    let walls = |s: &mut String, z: Real, wig: &str| {
-        let _ = writeln!(
-            s,
-            "fix bottom mobile wall/gran granular {bottom} zplane {z} NULL{wig}"
-        );
-        if let Some(h) = c.height {
-            let _ = writeln!(
-                s,
-                "fix top mobile wall/gran granular {top} zplane NULL {}{wig}",
-                z + h
-            );
-        }
+    let _ = writeln!(s, "variable dz equal {}*(1-cos({w}*{tau}))", d.amplitude);
+    let _ = writeln!(s, "variable vz equal {}*{w}*sin({w}*time){on}", d.amplitude);
+    s.push_str("fix box fixed move variable NULL NULL v_dz NULL NULL v_vz\n");
+}
+
+/// The run: integration, gravity and the dump, then the steps (split where the drive stops,
+/// the walls then resting where the drive left them).
+fn run_section(s: &mut String, b: &Built, walls: &WallArgs, moving: bool) {
+    let cfg = &b.config;
+    let c = &cfg.container;
+    let d = c.drive;
+    let steps = |x: Real| (x / cfg.dt).round() as u64;
+    let run_steps = steps(b.t_end);
+    let stop_steps = if moving && d.stop_time < b.t_end {
+        Some(steps(d.stop_time))
+    } else {
+        None
     };
-    walls(&mut s, t.z0, &wiggle);
-    let _ = writeln!(
-        s,
-        "fix sidex mobile wall/gran granular {side} xplane 0 {}",
-        c.lx
-    );
-    let _ = writeln!(
-        s,
-        "fix sidey mobile wall/gran granular {side} yplane 0 {}",
-        c.ly
-    );
-    s.push_str("thermo 10000\n");
-    if t.preroll_steps > 0 {
-        let _ = writeln!(s, "\n# pre-roll: walls and fixed spheres reach granvdf's t = 0, mobile spheres held\nrun {}", t.preroll_steps);
-    }
+    let sample = steps(b.sample_interval).max(1);
     let _ = writeln!(
         s,
         "\nfix integrate mobile nve/sphere\nfix gravity mobile gravity {} vector 0 0 -1",
@@ -324,9 +363,8 @@ pub fn deck(b: &Built) -> Result<String, ExportError> {
             if c.height.is_some() {
                 s.push_str("unfix top\n");
             }
-            walls(&mut s, zs, "");
+            walls.plates(s, c.height, zs, "");
             let _ = writeln!(s, "run {}", run_steps - k);
         }
     }
-    Ok(s)
 }

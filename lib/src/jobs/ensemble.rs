@@ -359,18 +359,11 @@ fn kicked_summary(cfg: &EnsembleConfig, out: &Outcome) -> Option<KickedSummary> 
     })
 }
 
-/// Writes summary.json, the histograms, the correlations, the paths and the figure of a finished
-/// ensemble into `job.out`; returns the summary.
-fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
-    let cfg = &job.cfg;
-    let free_particles = job.interacting.is_none();
-    let st = stationary(job);
-    let ex = |f: &dyn Fn(&Stationary) -> f64| st.as_ref().map(f);
-    let var = out.var_component();
-    let flat = out.flatness();
-    let dx = out.diffusion_x();
-    let gk = out.diffusion_x_green_kubo();
-    let speed_moments = (1..=4)
+/// <|u|^n> for n = 1 to 4 with its error and, where known, the exact value (the stationary law
+/// of free particles, or the kicked model's closed forms).
+fn speed_moments(cfg: &EnsembleConfig, out: &Outcome, st: Option<&Stationary>) -> Vec<SpeedMoment> {
+    let ex = |f: &dyn Fn(&Stationary) -> f64| st.map(f);
+    (1..=4)
         .map(|n| {
             let e = out.speed_moment(n);
             let kicked = cfg.kicks.as_ref().and_then(|k| match n {
@@ -385,9 +378,15 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
                 exact: ex(&|s| s.speed_moment(n as u32)).or(kicked),
             }
         })
-        .collect();
-    let free = cfg.gamma > 0.0 && free_particles && cfg.kicks.is_none();
-    let l1 = laplace_1d(cfg);
+        .collect()
+}
+
+/// The step's report (its size in relaxation times and the scheme's expected bias, free
+/// particles only) with the warnings of the run: error bars from time blocks that are not
+/// independent (`tau` the integrated correlation time of u_x) and a law that sits at rest.
+fn step_report(job: &EnsembleJob, out: &Outcome, tau: f64) -> granvdf_langevin::step::StepReport {
+    let cfg = &job.cfg;
+    let free_particles = job.interacting.is_none();
     let mut step = if free_particles && cfg.kicks.is_none() {
         granvdf_langevin::step::step_report(cfg.dim, job.scheme, cfg.gamma, cfg.noise, cfg.dt)
     } else {
@@ -397,7 +396,6 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
     // blocks, finds them independent; the integrated correlation time of u_x (Green-Kubo D_x over
     // <u_x^2>) says by how much they fall short where it does not
     if let Some((what, b)) = out.unconverged_errors() {
-        let tau = gk.value / var.value;
         let block = cfg.steps as f64 * cfg.dt / cfg.time_blocks as f64;
         let coarsest = b.levels.last().map_or(cfg.time_blocks, |l| l.batches);
         // more blocks of the same run are only shorter: the blocking analysis already merges
@@ -421,6 +419,24 @@ fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
             100.0 * zero
         ));
     }
+    step
+}
+
+/// The summary of a finished ensemble: its settings, moments with their errors and exact values,
+/// diffusion, cost and warnings.
+fn summary_of(job: &EnsembleJob, out: &Outcome, wall: f64) -> LangevinSummary {
+    let cfg = &job.cfg;
+    let free_particles = job.interacting.is_none();
+    let st = stationary(job);
+    let ex = |f: &dyn Fn(&Stationary) -> f64| st.as_ref().map(f);
+    let var = out.var_component();
+    let flat = out.flatness();
+    let dx = out.diffusion_x();
+    let gk = out.diffusion_x_green_kubo();
+    let speed_moments = speed_moments(cfg, out, st.as_ref());
+    let free = cfg.gamma > 0.0 && free_particles && cfg.kicks.is_none();
+    let l1 = laplace_1d(cfg);
+    let step = step_report(job, out, gk.value / var.value);
     LangevinSummary {
         dim: cfg.dim,
         gamma: cfg.gamma,
