@@ -153,25 +153,9 @@ pub fn points(f: &SweepFile) -> Result<Vec<Point>> {
     Ok(out)
 }
 
-fn points_one_seed(f: &SweepFile) -> Result<Vec<Point>> {
-    let runs: Vec<RunEntry> = if f.run.is_empty() {
-        vec![RunEntry {
-            name: String::new(),
-            base: None,
-            set: BTreeMap::new(),
-        }]
-    } else {
-        f.run
-            .iter()
-            .map(|r| RunEntry {
-                name: r.name.clone(),
-                base: r.base.clone(),
-                set: r.set.clone(),
-            })
-            .collect()
-    };
-    // Each key has one source: two axes (or an axis and its `also`) may not set the same key,
-    // nor may a `set` table set a key an axis varies.
+/// Each key has one source: two axes (or an axis and its `also`) may not set the same key, nor
+/// may a `set` table set a key an axis varies.
+fn check_key_sources(f: &SweepFile, runs: &[RunEntry]) -> Result {
     let mut axis_keys: Vec<&str> = Vec::new();
     for a in &f.axis {
         for k in std::iter::once(&a.key).chain(&a.also) {
@@ -191,6 +175,73 @@ fn points_one_seed(f: &SweepFile) -> Result<Vec<Point>> {
             );
         }
     }
+    Ok(())
+}
+
+/// Every combination of the axes' values, each as its name parts (`label=value`) and the keys it
+/// sets (an axis's `also` keys with its value).
+fn axis_combinations(f: &SweepFile) -> Result<Vec<Combo>> {
+    let mut combos: Vec<Combo> = vec![(Vec::new(), Vec::new())];
+    for a in &f.axis {
+        if a.values.is_empty() {
+            return Err(format!("axis `{}` has no values", a.key).into());
+        }
+        let label = a
+            .label
+            .clone()
+            .unwrap_or_else(|| a.key.rsplit('.').next().unwrap_or(&a.key).to_string());
+        combos = combos
+            .into_iter()
+            .flat_map(|(names, sets)| {
+                let label = &label;
+                a.values
+                    .iter()
+                    .map(move |v| {
+                        let mut n = names.clone();
+                        n.push(format!("{label}={}", text(v)));
+                        let mut s = sets.clone();
+                        s.push((a.key.clone(), v.clone()));
+                        s.extend(a.also.iter().map(|k| (k.clone(), v.clone())));
+                        (n, s)
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+    }
+    Ok(combos)
+}
+
+/// A run name with every character but ASCII letters, digits and `=._-+` replaced by `-`.
+fn file_safe(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "=._-+".contains(c) {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect()
+}
+
+fn points_one_seed(f: &SweepFile) -> Result<Vec<Point>> {
+    let runs: Vec<RunEntry> = if f.run.is_empty() {
+        vec![RunEntry {
+            name: String::new(),
+            base: None,
+            set: BTreeMap::new(),
+        }]
+    } else {
+        f.run
+            .iter()
+            .map(|r| RunEntry {
+                name: r.name.clone(),
+                base: r.base.clone(),
+                set: r.set.clone(),
+            })
+            .collect()
+    };
+    check_key_sources(f, &runs)?;
     let mut out = Vec::new();
     for r in &runs {
         let base = r.base.clone().or_else(|| f.base.clone()).ok_or_else(|| {
@@ -199,33 +250,7 @@ fn points_one_seed(f: &SweepFile) -> Result<Vec<Point>> {
                 r.name
             )
         })?;
-        let mut combos: Vec<Combo> = vec![(Vec::new(), Vec::new())];
-        for a in &f.axis {
-            if a.values.is_empty() {
-                return Err(format!("axis `{}` has no values", a.key).into());
-            }
-            let label = a
-                .label
-                .clone()
-                .unwrap_or_else(|| a.key.rsplit('.').next().unwrap_or(&a.key).to_string());
-            combos = combos
-                .into_iter()
-                .flat_map(|(names, sets)| {
-                    let label = &label;
-                    a.values
-                        .iter()
-                        .map(move |v| {
-                            let mut n = names.clone();
-                            n.push(format!("{label}={}", text(v)));
-                            let mut s = sets.clone();
-                            s.push((a.key.clone(), v.clone()));
-                            s.extend(a.also.iter().map(|k| (k.clone(), v.clone())));
-                            (n, s)
-                        })
-                        .collect::<Vec<_>>()
-                })
-                .collect();
-        }
+        let combos = axis_combinations(f)?;
         for (names, sets) in combos {
             let mut set: Vec<(String, toml::Value)> =
                 f.set.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
@@ -241,16 +266,7 @@ fn points_one_seed(f: &SweepFile) -> Result<Vec<Point>> {
             } else {
                 parts.join("_")
             };
-            let name: String = name
-                .chars()
-                .map(|c| {
-                    if c.is_ascii_alphanumeric() || "=._-+".contains(c) {
-                        c
-                    } else {
-                        '-'
-                    }
-                })
-                .collect();
+            let name = file_safe(&name);
             out.push(Point {
                 name,
                 entry: r.name.clone(),
@@ -272,7 +288,6 @@ fn points_one_seed(f: &SweepFile) -> Result<Vec<Point>> {
     Ok(out)
 }
 
-/// Sets a dotted key in a TOML table, creating tables on the way.
 /// The scene of a point: its base with every key set, checked like a scene file.
 pub fn scene_of(p: &Point, rel: &Path) -> Result<Scene> {
     let base = if granvdf_dem::presets::preset(&p.base).is_some() {
