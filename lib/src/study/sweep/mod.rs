@@ -509,6 +509,70 @@ pub fn spread(v: &[f64]) -> (f64, f64, Option<f64>) {
     (mean, sd, Some(sd / n.sqrt()))
 }
 
+/// The identity of a row's seed group: its base scene, the keys its point sets but the seed, and
+/// the scene's identity (a run that no sweep made).
+fn seed_group_key(r: &serde_json::Value) -> String {
+    let mut set = r["point"]["set"].as_object().cloned().unwrap_or_default();
+    set.remove("seed");
+    format!(
+        "{}|{}|{}",
+        r["point"]["base"],
+        serde_json::Value::Object(set),
+        r["point"]["identity"]
+    )
+}
+
+/// The group's columns: those the same in every seed from its first run, and per numeric
+/// quantity its mean over the seeds, `_err` (the spread's standard error, or the jackknife's for
+/// one seed), `_sd` and `_jk`; a quantity not finite in every seed is left out.
+fn column_means(m: &[&serde_json::Value], o: &mut serde_json::Map<String, serde_json::Value>) {
+    use serde_json::Value;
+    let first = m[0];
+    for &c in SweepRow::COLUMNS {
+        if SAME_IN_GROUP.contains(&c) {
+            o.insert(c.into(), first[c].clone());
+            continue;
+        }
+        // the wall clock is no property of the point
+        if c.ends_with("_err")
+            || [
+                "seed",
+                "steady",
+                "steps_per_second",
+                "wall_seconds",
+                // the lifetimes are summarised by the survival columns
+                "absorbed_at_cycle",
+                "cycles_observed",
+            ]
+            .contains(&c)
+        {
+            continue;
+        }
+        let vals: Vec<f64> = m
+            .iter()
+            .filter_map(|r| r[c].as_f64())
+            .filter(|x| x.is_finite())
+            .collect();
+        if vals.len() != m.len() {
+            continue;
+        }
+        let (mean, sd, sem) = spread(&vals);
+        let errs: Vec<f64> = m
+            .iter()
+            .filter_map(|r| r[format!("{c}_err")].as_f64())
+            .collect();
+        let jk = (errs.len() == m.len() && !errs.is_empty())
+            .then(|| errs.iter().map(|e| e * e).sum::<f64>().sqrt() / errs.len() as f64);
+        o.insert(c.into(), mean.into());
+        o.insert(
+            format!("{c}_err"),
+            sem.or(jk).map_or(Value::Null, Value::from),
+        );
+        o.insert(format!("{c}_sd"), sd.into());
+        o.insert(format!("{c}_jk"), jk.map_or(Value::Null, Value::from));
+    }
+}
+
 /// The seed groups of merged rows (rows differing only in `seed`): for each numeric column its
 /// mean over the seeds, `_err` the standard error of that mean from the spread over seeds (for a
 /// single seed, the run's own jackknife error, and `error_from` says which), `_sd` the spread,
@@ -519,14 +583,7 @@ pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
     let mut order: Vec<String> = Vec::new();
     let mut members: BTreeMap<String, Vec<&Value>> = BTreeMap::new();
     for r in rows {
-        let mut set = r["point"]["set"].as_object().cloned().unwrap_or_default();
-        set.remove("seed");
-        let key = format!(
-            "{}|{}|{}",
-            r["point"]["base"],
-            Value::Object(set),
-            r["point"]["identity"]
-        );
+        let key = seed_group_key(r);
         if !members.contains_key(&key) {
             order.push(key.clone());
         }
@@ -574,49 +631,7 @@ pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
                 o.insert(name.into(), n.into());
             }
             survival_columns(m, &mut o);
-            for &c in SweepRow::COLUMNS {
-                if SAME_IN_GROUP.contains(&c) {
-                    o.insert(c.into(), first[c].clone());
-                    continue;
-                }
-                // the wall clock is no property of the point
-                if c.ends_with("_err")
-                    || [
-                        "seed",
-                        "steady",
-                        "steps_per_second",
-                        "wall_seconds",
-                        // the lifetimes are summarised by the survival columns
-                        "absorbed_at_cycle",
-                        "cycles_observed",
-                    ]
-                    .contains(&c)
-                {
-                    continue;
-                }
-                let vals: Vec<f64> = m
-                    .iter()
-                    .filter_map(|r| r[c].as_f64())
-                    .filter(|x| x.is_finite())
-                    .collect();
-                if vals.len() != m.len() {
-                    continue;
-                }
-                let (mean, sd, sem) = spread(&vals);
-                let errs: Vec<f64> = m
-                    .iter()
-                    .filter_map(|r| r[format!("{c}_err")].as_f64())
-                    .collect();
-                let jk = (errs.len() == m.len() && !errs.is_empty())
-                    .then(|| errs.iter().map(|e| e * e).sum::<f64>().sqrt() / errs.len() as f64);
-                o.insert(c.into(), mean.into());
-                o.insert(
-                    format!("{c}_err"),
-                    sem.or(jk).map_or(Value::Null, Value::from),
-                );
-                o.insert(format!("{c}_sd"), sd.into());
-                o.insert(format!("{c}_jk"), jk.map_or(Value::Null, Value::from));
-            }
+            column_means(m, &mut o);
             Value::Object(o)
         })
         .collect()
@@ -727,6 +742,12 @@ fn write_survival(dir: &Path, rows: &[serde_json::Value], groups: &[serde_json::
         false,
         figures::TIMESERIES_SIZE,
     )?;
+    draw_runs_per_cycle(dir, rows)
+}
+
+/// moving_fraction.png and k_per_cycle.png: the moving fraction and K per cycle of every run of
+/// the sweep, coloured by seed group.
+fn draw_runs_per_cycle(dir: &Path, rows: &[serde_json::Value]) -> Result {
     // every run's cycles.csv read once, with its seed group
     let mut cycles: Vec<(String, Vec<CycleRow>)> = Vec::new();
     for r in rows {
