@@ -141,16 +141,14 @@ struct Acc {
     m4: f64,
 }
 
-/// Estimates the coefficients of `v`, laid out as frames x particles x dim (row-major), sampled
-/// every `dt`.
-pub fn estimate(
+/// Refuses a dimension outside 1-3, velocities whose length is not frames x particles x dim or
+/// that are not finite, a sampling interval `dt` <= 0, and bins, groups or lags out of range.
+fn check_input(
     v: &[f64],
-    frames: usize,
-    particles: usize,
-    dim: usize,
+    (frames, particles, dim): (usize, usize, usize),
     dt: f64,
     k: &KmSettings,
-) -> Result<KmEstimate> {
+) -> Result {
     if !(1..=3).contains(&dim) {
         return Err(format!("dim = {dim} is out of range: must be 1, 2 or 3").into());
     }
@@ -183,13 +181,23 @@ pub fn estimate(
     if v.iter().any(|x| !x.is_finite()) {
         return Err("velocities: a value is not finite".into());
     }
+    Ok(())
+}
+
+/// The top of the speed bins: `s_max` when given, else the 99th percentile of every speed of
+/// `v` (refused when every speed is 0).
+fn top_speed(
+    v: &[f64],
+    (frames, particles, dim): (usize, usize, usize),
+    s_max: Option<f64>,
+) -> Result<f64> {
     let speed = |f: usize, p: usize| -> f64 {
         let o = (f * particles + p) * dim;
         v[o..o + dim].iter().map(|x| x * x).sum::<f64>().sqrt()
     };
-    let s_max = match k.s_max {
-        Some(s) if s > 0.0 && s.is_finite() => s,
-        Some(s) => return Err(format!("s_max = {s} is out of range: must be > 0").into()),
+    match s_max {
+        Some(s) if s > 0.0 && s.is_finite() => Ok(s),
+        Some(s) => Err(format!("s_max = {s} is out of range: must be > 0").into()),
         None => {
             let mut all: Vec<f64> = (0..frames)
                 .flat_map(|f| (0..particles).map(move |p| (f, p)))
@@ -198,12 +206,26 @@ pub fn estimate(
             all.sort_by(f64::total_cmp);
             let q = all[((all.len() as f64 * 0.99) as usize).min(all.len() - 1)];
             if q > 0.0 {
-                q
+                Ok(q)
             } else {
-                return Err("every speed is 0: nothing moves, no drift to estimate".into());
+                Err("every speed is 0: nothing moves, no drift to estimate".into())
             }
         }
-    };
+    }
+}
+
+/// Estimates the coefficients of `v`, laid out as frames x particles x dim (row-major), sampled
+/// every `dt`.
+pub fn estimate(
+    v: &[f64],
+    frames: usize,
+    particles: usize,
+    dim: usize,
+    dt: f64,
+    k: &KmSettings,
+) -> Result<KmEstimate> {
+    check_input(v, (frames, particles, dim), dt, k)?;
+    let s_max = top_speed(v, (frames, particles, dim), k.s_max)?;
     let width = s_max / k.bins as f64;
     // one pass per particle set, in parallel; within a set the sums run over its particles and
     // frames in order, so the result does not depend on the thread count

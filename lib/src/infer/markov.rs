@@ -118,6 +118,77 @@ fn product(a: &[f64], b: &[f64], n: usize, m: usize) -> Vec<f64> {
     q
 }
 
+/// Refuses velocities whose length is not frames x particles x dim, a lag whose double does not
+/// fit in the frames, fewer than 2 edges or groups out of [2, particles].
+fn check_input(
+    len: usize,
+    (frames, particles, dim): (usize, usize, usize),
+    edges: usize,
+    groups: usize,
+    lag: usize,
+) -> Result {
+    if len != frames * particles * dim || dim == 0 {
+        return Err(format!(
+            "velocities: {} numbers for {frames} frames x {particles} particles x {dim} components",
+            len
+        )
+        .into());
+    }
+    if lag == 0 || 2 * lag >= frames {
+        return Err(format!(
+            "Chapman-Kolmogorov lag {lag} is out of range: 2 x lag must be below the {frames} frames"
+        )
+        .into());
+    }
+    if edges < 2 || groups < 2 || groups > particles {
+        return Err(format!(
+            "{} bin edges and groups = {groups}: need 2 edges or more and 2 <= groups <= particles ({particles})",
+            edges
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// The test's row of speed bin `i`: chi^2 of the two-lag transition probabilities `t2` against
+/// the one-lag product `sq` (with `n` = bins + 1 states), errors from the sets' `diffs`; cells
+/// below [`MIN_CELL`] and rows a set never visits are left out.
+fn ck_row(
+    i: usize,
+    edges: &[f64],
+    (t2, sq): (&[f64], &[f64]),
+    c2: &[f64],
+    diffs: &[Vec<f64>],
+    row_ok: bool,
+) -> CkRow {
+    let n = edges.len();
+    let count = c2[i * n..(i + 1) * n].iter().sum::<f64>() as u64;
+    let (mut chi2, mut dof, mut max_diff) = (0.0, 0usize, 0.0f64);
+    if row_ok {
+        for j in 0..n {
+            let k = i * n + j;
+            if 0.5 * (t2[k] + sq[k]) < MIN_CELL {
+                continue;
+            }
+            let err = sem(&diffs.iter().map(|x| x[k]).collect::<Vec<f64>>());
+            if err > 0.0 {
+                chi2 += ((t2[k] - sq[k]) / err).powi(2);
+                dof += 1;
+                max_diff = max_diff.max((t2[k] - sq[k]).abs());
+            }
+        }
+    }
+    CkRow {
+        s_lo: edges[i],
+        s_hi: edges[i + 1],
+        count,
+        chi2,
+        dof,
+        p_value: chi_square_p_value(chi2, dof),
+        max_diff,
+    }
+}
+
 /// The Chapman-Kolmogorov test of velocities `v` (frames x particles x dim) over speed bins with
 /// `edges`, at lags `lag` and 2 `lag` sampling intervals, errors from `groups` particle sets.
 pub fn chapman_kolmogorov(
@@ -129,26 +200,7 @@ pub fn chapman_kolmogorov(
     groups: usize,
     lag: usize,
 ) -> Result<CkTest> {
-    if v.len() != frames * particles * dim || dim == 0 {
-        return Err(format!(
-            "velocities: {} numbers for {frames} frames x {particles} particles x {dim} components",
-            v.len()
-        )
-        .into());
-    }
-    if lag == 0 || 2 * lag >= frames {
-        return Err(format!(
-            "Chapman-Kolmogorov lag {lag} is out of range: 2 x lag must be below the {frames} frames"
-        )
-        .into());
-    }
-    if edges.len() < 2 || groups < 2 || groups > particles {
-        return Err(format!(
-            "{} bin edges and groups = {groups}: need 2 edges or more and 2 <= groups <= particles ({particles})",
-            edges.len()
-        )
-        .into());
-    }
+    check_input(v.len(), (frames, particles, dim), edges.len(), groups, lag)?;
     let bins = edges.len() - 1;
     let (n, nm) = (bins + 1, FINE * bins + 1);
     let width = (edges[bins] - edges[0]) / bins as f64;
@@ -189,34 +241,9 @@ pub fn chapman_kolmogorov(
     }
     let t2 = normalise(&c2, n);
     let sq = product(&normalise(&ca, nm), &normalise(&cb, n), n, nm);
-    let mut rows = Vec::with_capacity(bins);
-    for i in 0..bins {
-        let count = c2[i * n..(i + 1) * n].iter().sum::<f64>() as u64;
-        let (mut chi2, mut dof, mut max_diff) = (0.0, 0usize, 0.0f64);
-        if rows_ok[i] {
-            for j in 0..n {
-                let k = i * n + j;
-                if 0.5 * (t2[k] + sq[k]) < MIN_CELL {
-                    continue;
-                }
-                let err = sem(&diffs.iter().map(|x| x[k]).collect::<Vec<f64>>());
-                if err > 0.0 {
-                    chi2 += ((t2[k] - sq[k]) / err).powi(2);
-                    dof += 1;
-                    max_diff = max_diff.max((t2[k] - sq[k]).abs());
-                }
-            }
-        }
-        rows.push(CkRow {
-            s_lo: edges[i],
-            s_hi: edges[i + 1],
-            count,
-            chi2,
-            dof,
-            p_value: chi_square_p_value(chi2, dof),
-            max_diff,
-        });
-    }
+    let rows: Vec<CkRow> = (0..bins)
+        .map(|i| ck_row(i, edges, (&t2, &sq), &c2, &diffs, rows_ok[i]))
+        .collect();
     let chi2 = rows.iter().map(|r| r.chi2).sum();
     let dof = rows.iter().map(|r| r.dof).sum();
     Ok(CkTest {

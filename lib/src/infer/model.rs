@@ -192,9 +192,9 @@ fn moments_of(law: &StationaryLaw, dim: usize) -> Moments {
     }
 }
 
-/// The verdict on the bed whose velocities `v` (frames x particles x dim, as estimated) gave `est`.
-/// With `corrected`, the inferred model is the finite-lag corrected one ([`mod@super::correct`]).
-pub fn verdict(est: &KmEstimate, v: &[f64], corrected: Option<&Correction>) -> Result<Verdict> {
+/// The spheres at rest (refused when nearly all rest: nothing to model) and the speed bins with
+/// enough increments and finite coefficients (at least 3 needed).
+fn living_rows<'a>(est: &'a KmEstimate, v: &[f64]) -> Result<(Rest, Vec<&'a KmBin>)> {
     let rest = rest(v, est.frames, est.particles, est.dim, est.dt, MOVING_SPEED)?;
     if rest.fraction > DEAD {
         return Err(format!(
@@ -211,6 +211,36 @@ pub fn verdict(est: &KmEstimate, v: &[f64], corrected: Option<&Correction>) -> R
         )
         .into());
     }
+    Ok((rest, rows))
+}
+
+/// The speed law per bin of `edges`: the bed's histogram `hist` against the inferred law `li`
+/// and the Coulomb law `lc`.
+fn law_bins(
+    edges: &[f64],
+    hist: &[(f64, f64)],
+    li: &StationaryLaw,
+    lc: &StationaryLaw,
+) -> Vec<LawBin> {
+    (0..edges.len() - 1)
+        .map(|b| {
+            let w = edges[b + 1] - edges[b];
+            LawBin {
+                s_lo: edges[b],
+                s_hi: edges[b + 1],
+                p_bed: hist[b].0,
+                p_bed_err: hist[b].1,
+                p_inferred: li.probability(edges[b], edges[b + 1]) / w,
+                p_coulomb: lc.probability(edges[b], edges[b + 1]) / w,
+            }
+        })
+        .collect()
+}
+
+/// The verdict on the bed whose velocities `v` (frames x particles x dim, as estimated) gave `est`.
+/// With `corrected`, the inferred model is the finite-lag corrected one ([`mod@super::correct`]).
+pub fn verdict(est: &KmEstimate, v: &[f64], corrected: Option<&Correction>) -> Result<Verdict> {
+    let (rest, rows) = living_rows(est, v)?;
     let dim = est.dim;
     let speeds: Vec<f64> = rows.iter().map(|b| b.s_mean).collect();
     let drift: Vec<f64> = rows.iter().map(|b| b.d1_par).collect();
@@ -249,19 +279,7 @@ pub fn verdict(est: &KmEstimate, v: &[f64], corrected: Option<&Correction>) -> R
         .map(|b| b as f64 * est.s_max / bins as f64)
         .collect();
     let (bed, hist) = bed_law(v, est, &edges);
-    let law: Vec<LawBin> = (0..bins)
-        .map(|b| {
-            let w = edges[b + 1] - edges[b];
-            LawBin {
-                s_lo: edges[b],
-                s_hi: edges[b + 1],
-                p_bed: hist[b].0,
-                p_bed_err: hist[b].1,
-                p_inferred: li.probability(edges[b], edges[b + 1]) / w,
-                p_coulomb: lc.probability(edges[b], edges[b + 1]) / w,
-            }
-        })
-        .collect();
+    let law = law_bins(&edges, &hist, &li, &lc);
     let used: Vec<&LawBin> = law.iter().filter(|b| b.p_bed_err > 0.0).collect();
     let law_chi2 = used
         .iter()
