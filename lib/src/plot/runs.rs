@@ -349,7 +349,15 @@ pub(crate) fn unless_empty(r: std::result::Result<(), figures::FigureError>) -> 
 /// Writes a structure report: structure.json (last), gr.csv, walls.csv, and the figures gr.png,
 /// velocity_correlation.png and walls.png.
 pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &Path) -> Result {
-    use crate::output::{csv_head, write_json};
+    structure_tables(st, out)?;
+    structure_figures(st, out)?;
+    crate::output::write_json(&out.join("structure.json"), &serde_json::to_value(st)?)?;
+    Ok(())
+}
+
+/// gr.csv, walls.csv and sk.csv of a structure report.
+fn structure_tables(st: &crate::analysis::structure::StructureReport, out: &Path) -> Result {
+    use crate::output::csv_head;
     let mut s = csv_head(
         "granvdf gr.csv: horizontal pair correlation and velocity correlations in the window, edge-corrected\nfor the rectangle the centres reach (uniform independent positions give g = 1 at every r).",
         &[
@@ -397,6 +405,12 @@ pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &P
         s.push_str(&format!("{:.5},{:.6},{}\n", b.k, b.s, b.modes));
     }
     write_atomic(&out.join("sk.csv"), s.as_bytes())?;
+    Ok(())
+}
+
+/// gr.png, velocity_correlation.png and walls.png of a structure report (each left out when it
+/// has nothing to draw).
+fn structure_figures(st: &crate::analysis::structure::StructureReport, out: &Path) -> Result {
     let pts = |f: &dyn Fn(&crate::analysis::structure::CorrBin) -> f64| -> Vec<(f64, f64, f64)> {
         st.bins
             .iter()
@@ -448,7 +462,6 @@ pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &P
         false,
         figures::TIMESERIES_SIZE,
     ))?;
-    write_json(&out.join("structure.json"), &serde_json::to_value(st)?)?;
     Ok(())
 }
 
@@ -515,6 +528,12 @@ pub fn write_structure_series(
         false,
         figures::TIMESERIES_SIZE,
     ))?;
+    draw_density_maps(rows, out)
+}
+
+/// density_maps.png: the density per cell of four blocks (the first, a third and two thirds in,
+/// the last), for a series of two blocks or more.
+fn draw_density_maps(rows: &[crate::analysis::structure::SeriesRow], out: &Path) -> Result {
     // density maps of four blocks: the first, a third and two thirds in, the last
     if rows.len() >= 2 {
         let n = rows.len();

@@ -162,6 +162,47 @@ fn points(m: &Mode) -> (Vec<Point>, Vec<(Point, String)>) {
     (rows, fig4)
 }
 
+/// The exact-model checks, through the jobs of their own commands: the 2D Coulomb-Langevin
+/// ensemble into OUT/langevin and the 1D Fokker-Planck steady state into OUT/fp (both remade on
+/// every call).
+fn model_runs(m: &Mode, out: &Path) -> Result<ModelRuns> {
+    // Langevin ensemble and Fokker-Planck solves, through their own commands
+    let lv = out.join("langevin");
+    let fp = out.join("fp");
+    // These are the report's own outputs, remade on every call (the DEM runs above are reused).
+    for d in [&lv, &fp] {
+        if d.exists() {
+            std::fs::remove_dir_all(d)?;
+        }
+    }
+    let settings = EnsembleSettings {
+        particles: m.langevin[0],
+        steps: m.langevin[1],
+        ..EnsembleSettings::default()
+    };
+    let (lv_summary, lv_hist) =
+        crate::jobs::ensemble::run_ensemble(settings.job(None, lv.clone()), &|_| {})?;
+    // `granvdf fp steady --dim 1 --grid line`: 400 cells, extent 40 D/gamma, edge-mean rule
+    let grid = Grid::Line {
+        cells: 400,
+        extent: 40.0,
+    };
+    grid.validate()?;
+    let mut model = FpModel::with_friction(Friction::Coulomb { gamma: 1.0 }, 1.0)?;
+    model.rule = EdgeRule::EdgeMean;
+    let (fp_summary, density) = crate::jobs::fokker_planck::solve_steady(grid, &model, false, &fp)?;
+    let exact = crate::jobs::fokker_planck::reference(grid, &model);
+    Ok(ModelRuns {
+        fp_nodes: crate::jobs::fokker_planck::density_nodes(
+            &density,
+            exact.as_ref().map(|(f, _)| f.as_ref()),
+        ),
+        lv: lv_summary,
+        lv_hist,
+        fp: fp_summary,
+    })
+}
+
 /// Runs the reproduction and returns its report (markdown, also written to OUT/report.md).
 pub fn run(a: &Reproduce, progress: &dyn Progress) -> Result<String> {
     let smoke = a.size == Size::Smoke;
@@ -207,41 +248,7 @@ pub fn run(a: &Reproduce, progress: &dyn Progress) -> Result<String> {
     run_points(&all, Path::new("."), &runs, jobs, progress)?.all_finished()?;
     progress.note(&crate::study::sweep::merge(&runs)?.to_string());
     let dem_seconds = t0.elapsed().as_secs_f64();
-    // Langevin ensemble and Fokker-Planck solves, through their own commands
-    let lv = out.join("langevin");
-    let fp = out.join("fp");
-    // These are the report's own outputs, remade on every call (the DEM runs above are reused).
-    for d in [&lv, &fp] {
-        if d.exists() {
-            std::fs::remove_dir_all(d)?;
-        }
-    }
-    let settings = EnsembleSettings {
-        particles: m.langevin[0],
-        steps: m.langevin[1],
-        ..EnsembleSettings::default()
-    };
-    let (lv_summary, lv_hist) =
-        crate::jobs::ensemble::run_ensemble(settings.job(None, lv.clone()), &|_| {})?;
-    // `granvdf fp steady --dim 1 --grid line`: 400 cells, extent 40 D/gamma, edge-mean rule
-    let grid = Grid::Line {
-        cells: 400,
-        extent: 40.0,
-    };
-    grid.validate()?;
-    let mut model = FpModel::with_friction(Friction::Coulomb { gamma: 1.0 }, 1.0)?;
-    model.rule = EdgeRule::EdgeMean;
-    let (fp_summary, density) = crate::jobs::fokker_planck::solve_steady(grid, &model, false, &fp)?;
-    let exact = crate::jobs::fokker_planck::reference(grid, &model);
-    let models = ModelRuns {
-        fp_nodes: crate::jobs::fokker_planck::density_nodes(
-            &density,
-            exact.as_ref().map(|(f, _)| f.as_ref()),
-        ),
-        lv: lv_summary,
-        lv_hist,
-        fp: fp_summary,
-    };
+    let models = model_runs(&m, &out)?;
     let report = write_figures_and_report(&m, &out, &figs, &rows, &fig4, &models)?;
     let this_run = format!(
         "\n## This run\n\nOutput folder `{}`, figures in `{}`. DEM wall time {dem_seconds:.0} s, all {:.0} s, on {} cores.\n",
