@@ -240,17 +240,7 @@ pub fn run(c: DemCmd) -> Result {
 }
 
 fn run_scene(a: RunArgs) -> Result {
-    let target = match (&a.resume, &a.out, &a.scene) {
-        (Some(_), Some(_), _) | (Some(_), _, Some(_)) => {
-            return Err("--resume DIR continues the run in DIR with its own scene.toml: give no scene and no --out".into())
-        }
-        (Some(d), None, None) => RunTarget::Resume(d.clone()),
-        (None, out, Some(s)) => RunTarget::New {
-            scene: Box::new(load_scene_with(s, &a.set.set)?),
-            out: out.clone().unwrap_or_else(|| dem::default_out(s)),
-        },
-        (None, _, None) => return Err("give a scene (a preset such as paper/steady-1000-6.5, or a TOML file), or --resume DIR".into()),
-    };
+    let target = run_target(&a)?;
     let OpenRun {
         dir,
         mut scene,
@@ -262,13 +252,7 @@ fn run_scene(a: RunArgs) -> Result {
     if restarted && !quiet {
         eprintln!("granvdf: {} has no checkpoint yet (the run stopped during its set-up): starting it again from step 0", dir.display());
     }
-    if a.resume.is_none() {
-        apply_overrides(&mut scene, a.particles, a.cycles, a.seed)?;
-    } else if a.particles.is_some() || a.seed.is_some() || !a.set.set.is_empty() {
-        return Err("--particles, --seed and --set cannot change on --resume (the checkpoint belongs to the scene as it was)".into());
-    } else if let Some(c) = a.cycles {
-        scene.set_cycles(c);
-    }
+    adjust_scene(&a, &mut scene)?;
     if a.force && a.resume.is_none() {
         scene.build()?; // a bad scene replaces nothing
         granvdf::output::replace_existing(&dir, &["checkpoint.bin", "summary.json"], true)?;
@@ -285,25 +269,11 @@ fn run_scene(a: RunArgs) -> Result {
         stop: Some(interrupt_flag()),
     };
     let mut on_plan = |p: &RunPlan| {
-        let b = p.built;
         pb.set_length(p.until);
         pb.set_position(p.start_step);
-        if quiet {
-            return;
+        if !quiet {
+            announce_plan(p);
         }
-        eprintln!(
-            "granvdf: {} — {} spheres, {} fixed ({} scatterers covering {:.3}), box {:.2} x {:.2}, Gamma = {:.2}; steps {} -> {}",
-            b.name,
-            p.particles,
-            b.fixed.len(),
-            b.scatterer_count,
-            b.scatterer_fraction,
-            b.config.container.lx,
-            b.config.container.ly,
-            b.config.container.drive.gamma(b.config.gravity),
-            p.start_step,
-            p.until
-        );
     };
     let pb2 = pb.clone();
     let run = dem::run_scene(&dir, &scene, fresh, opts, &mut on_plan, &mut |s, t| {
@@ -331,9 +301,63 @@ fn run_scene(a: RunArgs) -> Result {
         );
         return Ok(());
     }
-    if quiet {
-        return Ok(());
+    if !quiet {
+        print_result(&summary, &dir);
     }
+    Ok(())
+}
+
+/// What `dem run` is asked to do: a new run of the scene into --out (default out/NAME) or the
+/// continuation of the run in --resume; refuses both, or neither.
+fn run_target(a: &RunArgs) -> Result<RunTarget> {
+    Ok(match (&a.resume, &a.out, &a.scene) {
+        (Some(_), Some(_), _) | (Some(_), _, Some(_)) => {
+            return Err("--resume DIR continues the run in DIR with its own scene.toml: give no scene and no --out".into())
+        }
+        (Some(d), None, None) => RunTarget::Resume(d.clone()),
+        (None, out, Some(s)) => RunTarget::New {
+            scene: Box::new(load_scene_with(s, &a.set.set)?),
+            out: out.clone().unwrap_or_else(|| dem::default_out(s)),
+        },
+        (None, _, None) => return Err("give a scene (a preset such as paper/steady-1000-6.5, or a TOML file), or --resume DIR".into()),
+    })
+}
+
+/// Applies --particles, --cycles and --seed to a new run's scene; on --resume only --cycles may
+/// change (the checkpoint belongs to the scene as it was).
+fn adjust_scene(a: &RunArgs, scene: &mut granvdf_dem::scene::Scene) -> Result {
+    if a.resume.is_none() {
+        apply_overrides(scene, a.particles, a.cycles, a.seed)?;
+    } else if a.particles.is_some() || a.seed.is_some() || !a.set.set.is_empty() {
+        return Err("--particles, --seed and --set cannot change on --resume (the checkpoint belongs to the scene as it was)".into());
+    } else if let Some(c) = a.cycles {
+        scene.set_cycles(c);
+    }
+    Ok(())
+}
+
+/// Prints the plan of a run on stderr: the bed (spheres, fixed spheres, scatterers, box in d,
+/// Gamma) and the steps it will go through.
+fn announce_plan(p: &RunPlan) {
+    let b = p.built;
+    eprintln!(
+        "granvdf: {} — {} spheres, {} fixed ({} scatterers covering {:.3}), box {:.2} x {:.2}, Gamma = {:.2}; steps {} -> {}",
+        b.name,
+        p.particles,
+        b.fixed.len(),
+        b.scatterer_count,
+        b.scatterer_fraction,
+        b.config.container.lx,
+        b.config.container.ly,
+        b.config.container.drive.gamma(b.config.gravity),
+        p.start_step,
+        p.until
+    );
+}
+
+/// Prints a finished run's one-line result on stdout (T, K, D with their errors, the verdicts
+/// and the window) and the files it wrote in `dir` on stderr.
+fn print_result(summary: &dem::RunSummary, dir: &std::path::Path) {
     let m = &summary.measure;
     println!(
         "T = {:.4} ± {:.4}, K = {:.3} ± {:.3} (moving spheres {:.3}, moving fraction {:.3}), D = {:.4} ± {:.4}; steady: {} ({}); {} ({}); window t = {:.1} to {:.1}",
@@ -353,7 +377,6 @@ fn run_scene(a: RunArgs) -> Result {
         m.window[1]
     );
     eprintln!("granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, series.csv, msd.csv, energy.csv, dump.lammpstrj, checkpoint.bin, scene.toml}} (--json prints the summary)", dir.display());
-    Ok(())
 }
 
 /// Prints a listing to stdout; a closed pipe (`| head`) ends it quietly instead of panicking.

@@ -3,11 +3,12 @@
 
 use crate::interop::{settings_of, Window};
 use clap::Args;
-use granvdf::infer::km::KmSettings;
-use granvdf::infer::Extent;
+use granvdf::infer::correct::Correction;
+use granvdf::infer::km::{KmEstimate, KmSettings};
+use granvdf::infer::{Extent, Inference};
 use granvdf::output::{refuse_existing, replace_existing};
 use granvdf::Result;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Args)]
 pub struct InferArgs {
@@ -58,7 +59,6 @@ pub struct InferArgs {
 pub fn run(a: InferArgs) -> Result {
     let out = crate::interop::out_or_default(&a.out, "infer", Some(&a.input));
     refuse_existing(&out, "km.json", a.force)?;
-    let npy = a.input.extension().is_some_and(|e| e == "npy");
     let k = KmSettings {
         lags: a.lags.clone(),
         bins: a.bins,
@@ -66,28 +66,51 @@ pub fn run(a: InferArgs) -> Result {
         s_max: a.s_max,
     };
     let extent = Extent::of_flags(a.model, a.correct);
-    let got = if npy {
-        let (v, shape) = npy_velocities(&a)?;
-        let _held = replace_existing(&out, &["km.json"], a.force)?;
+    let got = estimate(&a, &k, &extent, &out)?;
+    print_coefficients(&got.km);
+    let mut wrote = "km.csv, km.json, km_drift.png, km_noise.png".to_string();
+    if let Some(c) = &got.correction {
+        print_correction(c);
+        wrote += ", correction.json";
+    }
+    if let Some(v) = &got.verdict {
+        print_verdict(v);
+        wrote += ", verdict.json, law.csv, km_law.png";
+    }
+    eprintln!("granvdf: wrote {}/{{{wrote}}}", out.display());
+    Ok(())
+}
+
+/// Estimates the coefficients (and what `extent` adds) of a .npy array of velocities or of a
+/// dump, claiming `out` for them once the input is checked.
+fn estimate(a: &InferArgs, k: &KmSettings, extent: &Extent, out: &Path) -> Result<Inference> {
+    let npy = a.input.extension().is_some_and(|e| e == "npy");
+    Ok(if npy {
+        let (v, shape) = npy_velocities(a)?;
+        let _held = replace_existing(out, &["km.json"], a.force)?;
         granvdf::infer::infer_velocities(
             &v,
             shape[0],
             shape[1],
             shape[2],
             a.lag.unwrap_or(0.0),
-            &k,
-            &extent,
-            &out,
+            k,
+            extent,
+            out,
         )?
     } else {
         if a.lag.is_some() {
             return Err(format!("--lag is for a .npy array; {} takes its sampling interval from its dump (and --scene or --dt)", a.input.display()).into());
         }
         let s = settings_of(Some(&a.input), a.scene.as_deref(), a.dt, a.window)?;
-        let _held = replace_existing(&out, &["km.json"], a.force)?;
-        granvdf::infer::infer(&s, &k, &extent, &out)?
-    };
-    let est = &got.km;
+        let _held = replace_existing(out, &["km.json"], a.force)?;
+        granvdf::infer::infer(&s, k, extent, out)?
+    })
+}
+
+/// Prints the drift along the velocity and the noise (across it; along it in 1D) by speed bin,
+/// at zero lag where extrapolated, else at the one lag.
+fn print_coefficients(est: &KmEstimate) {
     let (label, bins) = match &est.zero_lag {
         Some(z) => ("extrapolated to zero lag", z),
         None => ("at the one lag", &est.lags[0].bins),
@@ -109,42 +132,37 @@ pub fn run(a: InferArgs) -> Result {
             b.s_mean, b.count, b.d1_par, b.d1_par_err, n, ne
         );
     }
-    let mut wrote = "km.csv, km.json, km_drift.png, km_noise.png".to_string();
-    if let Some(c) = &got.correction {
-        println!("finite-lag correction (largest |bed - model| / error at each lag, per step):");
-        for (i, it) in c.iterations.iter().enumerate() {
-            let f = |x: &[f64]| {
-                x.iter()
-                    .map(|r| format!("{r:.1}"))
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            };
-            println!(
-                "  {}: drift {}   noise {}",
-                if i == 0 {
-                    "raw      ".to_string()
-                } else {
-                    format!("step {i:<4}")
-                },
-                f(&it.drift_residual),
-                f(&it.noise_residual)
-            );
-        }
-        println!("     s   drift raw -> corrected   noise raw -> corrected");
-        for i in 0..c.speeds.len() {
-            println!(
-                "{:6.3} {:>9.4} -> {:<9.4}   {:>8.4} -> {:<8.4}",
-                c.speeds[i], c.raw_drift[i], c.drift[i], c.raw_noise[i], c.noise[i]
-            );
-        }
-        wrote += ", correction.json";
+}
+
+/// Prints the finite-lag correction: the residuals of each step, then the raw and corrected
+/// drift and noise by speed.
+fn print_correction(c: &Correction) {
+    println!("finite-lag correction (largest |bed - model| / error at each lag, per step):");
+    for (i, it) in c.iterations.iter().enumerate() {
+        let f = |x: &[f64]| {
+            x.iter()
+                .map(|r| format!("{r:.1}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        println!(
+            "  {}: drift {}   noise {}",
+            if i == 0 {
+                "raw      ".to_string()
+            } else {
+                format!("step {i:<4}")
+            },
+            f(&it.drift_residual),
+            f(&it.noise_residual)
+        );
     }
-    if let Some(v) = &got.verdict {
-        print_verdict(v);
-        wrote += ", verdict.json, law.csv, km_law.png";
+    println!("     s   drift raw -> corrected   noise raw -> corrected");
+    for i in 0..c.speeds.len() {
+        println!(
+            "{:6.3} {:>9.4} -> {:<9.4}   {:>8.4} -> {:<8.4}",
+            c.speeds[i], c.raw_drift[i], c.drift[i], c.raw_noise[i], c.noise[i]
+        );
     }
-    eprintln!("granvdf: wrote {}/{{{wrote}}}", out.display());
-    Ok(())
 }
 
 /// The velocities of a .npy input with their shape (frames, particles, dim), checked against

@@ -7,11 +7,12 @@ use granvdf::interop::analyze::{
     VelocitySpaceSink,
 };
 use granvdf::interop::export;
+use granvdf::interop::DumpAnalysis;
 
 use clap::{Args, Subcommand};
 use granvdf::output::{claim_dir, refuse_existing, replace_existing, write_atomic};
 use granvdf::Result;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Subcommand)]
 pub enum ExportCmd {
@@ -195,69 +196,13 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
     }
     let summary = analyze_dump_with(&settings, &clock, &out, &mut extra)?;
     if let Some(sink) = structure {
-        let (st, series) = sink.finish(&settings)?;
-        granvdf::plot::runs::write_structure(&st, &out)?;
-        granvdf::plot::runs::write_structure_series(&series, &out)?;
-        eprintln!(
-            "granvdf: structure over {} frames: density variance / Poisson {:.3}, mean flow / thermal speed {:.3}, cells' flow / thermal {:.3}, largest cluster {:.3} of the spheres, velocity correlation length {}, wall layer {:.2} d",
-            st.frames,
-            st.density_variance_ratio,
-            st.mean_flow_over_thermal,
-            st.cell_flow_rms_over_thermal,
-            st.largest_cluster_fraction,
-            st.velocity_correlation_length.map_or("beyond r_max".to_string(), |l| format!("{l:.2} d")),
-            st.wall_layer_width
-        );
+        report_structure(sink, &settings, &out)?;
     }
     if let Some(sink) = lags {
-        let vsd = sink.finish(&settings)?;
-        let by_lag = &vsd.by_lag;
-        let v = &by_lag[0];
-        let mut j = serde_json::to_value(v)?;
-        j["by_lag"] = serde_json::to_value(by_lag)?;
-        j["kicks"] = serde_json::to_value(&vsd.kicks)?;
-        j["measured"] = serde_json::json!({
-            "flatness": summary.measure.flatness, "flatness_moving": summary.measure.flatness_moving,
-            "moving_fraction": summary.measure.moving_fraction, "temperature": summary.measure.temperature,
-        });
-        granvdf::output::write_json(&out.join("langevin_fit.json"), &j)?;
-        eprintln!(
-            "granvdf: velocity space over {} increments {:.4} apart: gamma_eff = {:.4} ± {:.4}, D_v = {:.4} ± {:.4}; the 2D model predicts <v_x^2> = {:.4} ± {:.4} against {:.4} measured for the moving spheres (lag / model time {:.3})",
-            v.increments, v.lag, v.gamma_eff, v.gamma_eff_err, v.noise_v, v.noise_v_err,
-            v.var_predicted, v.var_predicted_err, v.var_measured, v.lag_over_tau_model
-        );
-        for w in &by_lag[1..] {
-            eprintln!(
-                "granvdf: at a lag of {:.4}: gamma_eff = {:.4} ± {:.4}, D_v = {:.4} ± {:.4} (the drift with the lag is the estimators' O(lag) bias)",
-                w.lag, w.gamma_eff, w.gamma_eff_err, w.noise_v, w.noise_v_err
-            );
-        }
-        eprintln!(
-            "granvdf: the bed: K = {:.2}, K_moving = {:.2}, moving fraction {:.3}, T = {:.4}; the kicked Coulomb model at gamma_eff and each threshold's kicks:",
-            summary.measure.flatness, summary.measure.flatness_moving, summary.measure.moving_fraction, summary.measure.temperature
-        );
-        for k in &vsd.kicks {
-            let p = k.predicted.as_ref();
-            eprintln!(
-                "  |dv_h| > {:.2}: rate {:.3} ± {:.3} per sphere, sizes {:.3} / {:.3} / {:.3} (10/50/90 %) -> K = {}, K_moving = {}, moving fraction {}, <v_x^2> = {}",
-                k.threshold, k.rate, k.rate_err, k.size_quantiles[0], k.size_quantiles[1], k.size_quantiles[2],
-                p.map_or("-".into(), |p| format!("{:.2}", p.flatness)),
-                p.map_or("-".into(), |p| format!("{:.2}", p.flatness_moving)),
-                p.map_or("-".into(), |p| format!("{:.3}", p.moving_fraction)),
-                p.map_or("-".into(), |p| format!("{:.4}", p.var_component)),
-            );
-        }
+        report_velocity_space(sink, &settings, &summary, &out)?;
     }
     if let Some(sink) = shape {
-        let sh = sink.finish(&settings)?;
-        let mut j = serde_json::to_value(&sh)?;
-        j["errors_from"] = "the observed information, every sample counted as independent: frames of one bed are correlated, so they are lower bounds".into();
-        granvdf::output::write_json(&out.join("shape.json"), &j)?;
-        let (st, ct) = (&sh.stretched, &sh.core_tail);
-        eprintln!(
-            "granvdf: VDF shape over {} components: exp(-A |c|^alpha) with alpha = {:.3} ± {:.3}; Gaussian core to exponential tail at |c| = {:.2} (core width {:.3}); {} preferred by {:.1} in AIC; Sonine a2 = {:.3}",
-            sh.samples, st.params[1], st.errors[1], ct.params[0] * ct.params[1], ct.params[0], sh.preferred, sh.aic_margin, sh.sonine_a2
-        );
+        report_shape(sink, &settings, &out)?;
     }
     // the marker last: a failed structure or velocity-space step leaves a folder a rerun accepts
     granvdf::interop::analyze::write_summary(&out, &summary)?;
@@ -265,6 +210,88 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
     eprintln!(
         "granvdf: wrote {}/{{summary.json, vdf_h.csv, vdf_z.csv, cycles.csv, msd.csv, series.csv}}",
         out.display()
+    );
+    Ok(())
+}
+
+/// Writes the structure of the window into `out` (structure.json, gr.csv, walls.csv, their
+/// series and figures) and prints its headline numbers on stderr.
+fn report_structure(sink: StructureSink, settings: &AnalyzeSettings, out: &Path) -> Result {
+    let (st, series) = sink.finish(settings)?;
+    granvdf::plot::runs::write_structure(&st, out)?;
+    granvdf::plot::runs::write_structure_series(&series, out)?;
+    eprintln!(
+        "granvdf: structure over {} frames: density variance / Poisson {:.3}, mean flow / thermal speed {:.3}, cells' flow / thermal {:.3}, largest cluster {:.3} of the spheres, velocity correlation length {}, wall layer {:.2} d",
+        st.frames,
+        st.density_variance_ratio,
+        st.mean_flow_over_thermal,
+        st.cell_flow_rms_over_thermal,
+        st.largest_cluster_fraction,
+        st.velocity_correlation_length.map_or("beyond r_max".to_string(), |l| format!("{l:.2} d")),
+        st.wall_layer_width
+    );
+    Ok(())
+}
+
+/// Writes the velocity-space coefficients by lag, the kicks and the measured K and T beside
+/// them into `out`/langevin_fit.json, and prints them on stderr.
+fn report_velocity_space(
+    sink: VelocitySpaceSink,
+    settings: &AnalyzeSettings,
+    summary: &DumpAnalysis,
+    out: &Path,
+) -> Result {
+    let vsd = sink.finish(settings)?;
+    let by_lag = &vsd.by_lag;
+    let v = &by_lag[0];
+    let mut j = serde_json::to_value(v)?;
+    j["by_lag"] = serde_json::to_value(by_lag)?;
+    j["kicks"] = serde_json::to_value(&vsd.kicks)?;
+    j["measured"] = serde_json::json!({
+        "flatness": summary.measure.flatness, "flatness_moving": summary.measure.flatness_moving,
+        "moving_fraction": summary.measure.moving_fraction, "temperature": summary.measure.temperature,
+    });
+    granvdf::output::write_json(&out.join("langevin_fit.json"), &j)?;
+    eprintln!(
+        "granvdf: velocity space over {} increments {:.4} apart: gamma_eff = {:.4} ± {:.4}, D_v = {:.4} ± {:.4}; the 2D model predicts <v_x^2> = {:.4} ± {:.4} against {:.4} measured for the moving spheres (lag / model time {:.3})",
+        v.increments, v.lag, v.gamma_eff, v.gamma_eff_err, v.noise_v, v.noise_v_err,
+        v.var_predicted, v.var_predicted_err, v.var_measured, v.lag_over_tau_model
+    );
+    for w in &by_lag[1..] {
+        eprintln!(
+            "granvdf: at a lag of {:.4}: gamma_eff = {:.4} ± {:.4}, D_v = {:.4} ± {:.4} (the drift with the lag is the estimators' O(lag) bias)",
+            w.lag, w.gamma_eff, w.gamma_eff_err, w.noise_v, w.noise_v_err
+        );
+    }
+    eprintln!(
+        "granvdf: the bed: K = {:.2}, K_moving = {:.2}, moving fraction {:.3}, T = {:.4}; the kicked Coulomb model at gamma_eff and each threshold's kicks:",
+        summary.measure.flatness, summary.measure.flatness_moving, summary.measure.moving_fraction, summary.measure.temperature
+    );
+    for k in &vsd.kicks {
+        let p = k.predicted.as_ref();
+        eprintln!(
+            "  |dv_h| > {:.2}: rate {:.3} ± {:.3} per sphere, sizes {:.3} / {:.3} / {:.3} (10/50/90 %) -> K = {}, K_moving = {}, moving fraction {}, <v_x^2> = {}",
+            k.threshold, k.rate, k.rate_err, k.size_quantiles[0], k.size_quantiles[1], k.size_quantiles[2],
+            p.map_or("-".into(), |p| format!("{:.2}", p.flatness)),
+            p.map_or("-".into(), |p| format!("{:.2}", p.flatness_moving)),
+            p.map_or("-".into(), |p| format!("{:.3}", p.moving_fraction)),
+            p.map_or("-".into(), |p| format!("{:.4}", p.var_component)),
+        );
+    }
+    Ok(())
+}
+
+/// Writes the fits of the horizontal VDF's shape into `out`/shape.json (errors marked as lower
+/// bounds) and prints the exponent, the core-tail joint and the preferred law on stderr.
+fn report_shape(sink: ShapeSink, settings: &AnalyzeSettings, out: &Path) -> Result {
+    let sh = sink.finish(settings)?;
+    let mut j = serde_json::to_value(&sh)?;
+    j["errors_from"] = "the observed information, every sample counted as independent: frames of one bed are correlated, so they are lower bounds".into();
+    granvdf::output::write_json(&out.join("shape.json"), &j)?;
+    let (st, ct) = (&sh.stretched, &sh.core_tail);
+    eprintln!(
+        "granvdf: VDF shape over {} components: exp(-A |c|^alpha) with alpha = {:.3} ± {:.3}; Gaussian core to exponential tail at |c| = {:.2} (core width {:.3}); {} preferred by {:.1} in AIC; Sonine a2 = {:.3}",
+        sh.samples, st.params[1], st.errors[1], ct.params[0] * ct.params[1], ct.params[0], sh.preferred, sh.aic_margin, sh.sonine_a2
     );
     Ok(())
 }

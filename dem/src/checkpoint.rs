@@ -157,6 +157,28 @@ impl System {
     /// Restores a state written by [`System::state_bytes`] for the same scene; returns the bytes after it.
     pub fn restore_state<'a>(&mut self, bytes: &'a [u8]) -> Result<&'a [u8], DemError> {
         let mut r = Reader::new(bytes);
+        let n = self.read_header(&mut r)?;
+        self.steps = r.u64()?;
+        self.started = r.u64()? != 0;
+        self.counters.neighbor_rebuilds = r.u64()?;
+        self.counters.rotation_updates = r.u64()?;
+        self.counters.fixed_slot_overflows = r.u64()?;
+        self.read_order(&mut r, n)?;
+        self.read_bodies(&mut r)?;
+        self.read_slabs(&mut r)?;
+        let np = self.read_pairs(&mut r, n)?;
+        self.rebuild_fixed_list();
+        self.max_disp2 = None;
+        self.pairs.rebuild_members(n);
+        self.pair_out.resize(np, [V3::ZERO; 3]);
+        self.time = self.steps as f64 * self.cfg.dt;
+        self.check_restored_positions()?;
+        Ok(&bytes[r.pos..])
+    }
+
+    /// Reads and checks the tag, the format version, the scene's fingerprint and the sphere
+    /// count, which it returns: a checkpoint of another format or scene is refused here.
+    fn read_header(&self, r: &mut Reader) -> Result<usize, DemError> {
         if r.take(6)? != MAGIC_TAG {
             return Err(DemError::Checkpoint(
                 "not a granvdf checkpoint (it does not start with GVDFCK)".into(),
@@ -182,11 +204,12 @@ impl System {
                 self.bodies.len()
             )));
         }
-        self.steps = r.u64()?;
-        self.started = r.u64()? != 0;
-        self.counters.neighbor_rebuilds = r.u64()?;
-        self.counters.rotation_updates = r.u64()?;
-        self.counters.fixed_slot_overflows = r.u64()?;
+        Ok(n)
+    }
+
+    /// Reads the storage order of the `n` spheres (a permutation of their ids, checked) and
+    /// moves the particle properties into it.
+    fn read_order(&mut self, r: &mut Reader, n: usize) -> Result<(), DemError> {
         let by_id: Vec<_> = (0..n)
             .map(|id| self.props[self.slot_of[id] as usize])
             .collect();
@@ -205,6 +228,11 @@ impl System {
         }
         self.props = PropTable::new(ids.iter().map(|&id| by_id[id as usize]).collect());
         self.ids = ids;
+        Ok(())
+    }
+
+    /// Reads each sphere's position, velocity, spin and last accelerations (all finite).
+    fn read_bodies(&mut self, r: &mut Reader) -> Result<(), DemError> {
         for b in self.bodies.iter_mut() {
             let mut v = [V3::ZERO; 6];
             for x in v.iter_mut() {
@@ -219,6 +247,12 @@ impl System {
                 v_prev: v[5],
             };
         }
+        Ok(())
+    }
+
+    /// Reads each sphere's contact slab: the walls touched, the wall springs and the fixed-sphere
+    /// contacts (ids checked against the fixed spheres) with their springs.
+    fn read_slabs(&mut self, r: &mut Reader) -> Result<(), DemError> {
         let nfixed = self.fixed.len();
         for (s, touch) in self.slabs.iter_mut().zip(self.wall_touch.iter_mut()) {
             *touch = r.u32()? as u8;
@@ -240,6 +274,12 @@ impl System {
             }
             *s = slab;
         }
+        Ok(())
+    }
+
+    /// Reads the pair list (sorted pairs i < j < `n` with their springs, checked) and the list's
+    /// reference positions into `self.pairs`; returns the number of pairs.
+    fn read_pairs(&mut self, r: &mut Reader, n: usize) -> Result<usize, DemError> {
         let np = r.count(4 + 4 + 24)?;
         let (mut pi, mut pj, mut xi) = (
             Vec::with_capacity(np),
@@ -270,13 +310,7 @@ impl System {
         self.pairs.j = pj;
         self.pairs.xi = xi;
         self.pairs.x_ref = x_ref;
-        self.rebuild_fixed_list();
-        self.max_disp2 = None;
-        self.pairs.rebuild_members(n);
-        self.pair_out.resize(np, [V3::ZERO; 3]);
-        self.time = self.steps as f64 * self.cfg.dt;
-        self.check_restored_positions()?;
-        Ok(&bytes[r.pos..])
+        Ok(np)
     }
 
     /// Refuses a restored state with a sphere outside its box (by more than the blow-up check

@@ -96,10 +96,24 @@ fn key(key: &str, default: impl ToString, unit: &'static str, meaning: &'static 
 }
 
 /// Every key of a scene file (the contact keys once per family: all, pair, fixed, bottom, top,
-/// side), with the defaults above.
+/// side), with the defaults above, section by section in the order `granvdf scene keys` prints.
 pub fn table() -> Vec<Key> {
-    let c = ContactParams::default();
-    let mut t = vec![
+    let mut t = engine_keys();
+    t.extend(run_keys());
+    t.extend(particle_keys());
+    t.extend(box_keys());
+    t.extend(drive_keys());
+    t.extend(scatterer_keys());
+    t.extend(corner_keys());
+    t.extend(output_keys());
+    t.extend(contact_keys());
+    t
+}
+
+/// The top-level keys: the name, the seed and the engine (time step, scheme, gravity, skin, sort).
+#[rustfmt::skip] // one key a line, as the table prints
+fn engine_keys() -> Vec<Key> {
+    vec![
         key("name", "\"scene\"", "", "label of the outputs"),
         key("seed", SEED, "", "seed of every random choice of the set-up (sizes, scatterers, placement)"),
         key("dt", format!("{DT:e}"), "sqrt(d/g)", "time step; at most a tenth of the shortest collision time"),
@@ -107,19 +121,47 @@ pub fn table() -> Vec<Key> {
         key("gravity", GRAVITY, "g", "gravitational acceleration along -z"),
         key("neighbor_skin", NEIGHBOR_SKIN, "d", "neighbour-list skin"),
         key("spatial_sort", true, "", "keep spheres sorted in memory by place (false only to measure its effect)"),
+    ]
+}
+
+/// The `[run]` keys: its length and the statistics window (drive cycles or sqrt(d/g)).
+#[rustfmt::skip] // one key a line, as the table prints
+fn run_keys() -> Vec<Key> {
+    vec![
         key("run.cycles", RUN_CYCLES, "drive cycles", "run length (or run.time)"),
         key("run.time", "(none)", "sqrt(d/g)", "run length in time units, instead of cycles"),
         key("run.measure_from_cycles", MEASURE_FROM_CYCLES, "drive cycles", "start of the statistics window (a third of the run if that is past its end); or measure_from_time"),
         key("run.measure_from_time", "(none)", "sqrt(d/g)", "start of the statistics window in time units"),
         key("run.stop_when_absorbed", false, "", "end the run once fewer than 10 % of the spheres move for three whole cycles"),
+    ]
+}
+
+/// The `[particles]` keys: count, diameters (d), area fraction and placement.
+#[rustfmt::skip] // one key a line, as the table prints
+fn particle_keys() -> Vec<Key> {
+    vec![
         key("particles.count", "(required)", "", "number of mobile spheres N, 1 to 10^7"),
         key("particles.diameter", format!("[{DIAMETER:?}, {DIAMETER:?}]"), "d", "diameters uniform in [min, max]"),
         key("particles.area_fraction", "(none)", "", "Psi = sum(pi d^2/4) / L^2, sets a square box (or give box.lx and box.ly)"),
         key("particles.placement", "\"random-on-plate\"", "", "\"random-on-plate\" (at rest on the plate) or \"layers\" (a loose pile)"),
+    ]
+}
+
+/// The `[box]` keys: the sides and the top board (d).
+#[rustfmt::skip] // one key a line, as the table prints
+fn box_keys() -> Vec<Key> {
+    vec![
         key("box.lx", "(from the area fraction)", "d", "box side along x, at most 10^4"),
         key("box.ly", "(from the area fraction)", "d", "box side along y, at most 10^4"),
         key("box.height", BOX_HEIGHT, "d", "height of the top board above the plate; above the largest diameter"),
         key("box.top", true, "", "whether there is a top board"),
+    ]
+}
+
+/// The `[drive]` keys: amplitude (d) or Gamma, frequency (sqrt(g/d)), form, phase and stop.
+#[rustfmt::skip] // one key a line, as the table prints
+fn drive_keys() -> Vec<Key> {
+    vec![
         key("drive.amplitude", DRIVE_AMPLITUDE, "d", "A of z_c = A sin(2 pi f t + phase) (or drive.gamma)"),
         key("drive.gamma", "(none)", "", "Gamma = A (2 pi f)^2 / g instead of the amplitude; at least 1 to lift a sphere"),
         key("drive.frequency", DRIVE_FREQUENCY, "sqrt(g/d)", "f"),
@@ -127,6 +169,13 @@ pub fn table() -> Vec<Key> {
         key("drive.phase", 0.0, "rad", "phase added to 2 pi f t"),
         key("drive.stop_after_cycles", "(never)", "drive cycles", "the box stops (free cooling); or stop_time"),
         key("drive.stop_time", "(never)", "sqrt(d/g)", "the box stops at this time"),
+    ]
+}
+
+/// The `[scatterers]` keys: fraction, arrangement, diameters and their law, jitter, plane (d).
+#[rustfmt::skip] // one key a line, as the table prints
+fn scatterer_keys() -> Vec<Key> {
+    vec![
         key("scatterers.fraction", "(required in [scatterers])", "", "projected area fraction phi_s of the board (poisson: the covered share); none with \"given\""),
         key("scatterers.arrangement", "\"sequential\"", "", "random sequential addition; \"poisson\" (overlapping), \"square\" or \"hexagonal\" lattices, \"given\" positions"),
         key("scatterers.diameter", format!("[{:?}, {:?}]", SCATTERER_DIAMETER[0], SCATTERER_DIAMETER[1]), "d", "diameters in [min, max]"),
@@ -136,15 +185,36 @@ pub fn table() -> Vec<Key> {
         key("scatterers.plane", "(board + center_offset)", "d", "centre height above the plate instead: stays put when box.height changes"),
         key("scatterers.positions", "(none)", "d", "[[x, y, d], ...] of arrangement = \"given\""),
         key("scatterers.file", "(none)", "", "CSV of x,y,d lines for \"given\", read relative to the scene file"),
+    ]
+}
+
+/// The `[corners]` keys: the four corner spheres and their diameter (d).
+#[rustfmt::skip] // one key a line, as the table prints
+fn corner_keys() -> Vec<Key> {
+    vec![
         key("corners.enabled", "(true for a generated bed with scatterers)", "", "four fixed spheres in the corners of the plate"),
         key("corners.diameter", CORNER_DIAMETER, "d", "their diameter"),
+    ]
+}
+
+/// The `[output]` keys: the sampling, file and checkpoint intervals (sqrt(d/g)) and phase bins.
+#[rustfmt::skip] // one key a line, as the table prints
+fn output_keys() -> Vec<Key> {
+    vec![
         key("output.sample_interval", SAMPLE_INTERVAL, "sqrt(d/g)", "VDF and flatness sampling, in (0, 0.05], within the window"),
         key("output.energy_interval", ENERGY_INTERVAL, "sqrt(d/g)", "energy.csv interval"),
         key("output.dump_interval", "(first and last frame)", "sqrt(d/g)", "dump.lammpstrj interval"),
         key("output.structure_interval", "(off)", "sqrt(d/g)", "spatial structure (g(r), S(k), density maps) streamed into structure.json"),
         key("output.checkpoint_interval", CHECKPOINT_INTERVAL, "sqrt(d/g)", "checkpoint.bin interval"),
         key("output.phase_bins", 0, "", "bins of the drive phase for phase.csv (0: off), at most 10^4"),
-    ];
+    ]
+}
+
+/// The `[contact.FAMILY]` keys of each family (all, pair, fixed, bottom, top, side): springs,
+/// damping, friction and the tangential law, with the letter's coefficients as defaults.
+fn contact_keys() -> Vec<Key> {
+    let c = ContactParams::default();
+    let mut t = Vec::new();
     for fam in ["all", "pair", "fixed", "bottom", "top", "side"] {
         let k = |name: &str| format!("contact.{fam}.{name}");
         t.push(key(&k("kn"), c.kn, "m g / d", "normal spring k_n"));

@@ -190,37 +190,101 @@ pub struct StaticGrid {
 /// Groups up to this size are scanned directly.
 const SCAN_MAX: usize = 16;
 
+/// The fixed spheres `(centre, radius)` clustered by overlapping z-bands: (lowest bottom,
+/// highest top, member indices), the lowest cluster first, members in the order of their bottoms.
+fn height_clusters(fixed: &[(V3, Real)]) -> Vec<(Real, Real, Vec<usize>)> {
+    let mut order: Vec<usize> = (0..fixed.len()).collect();
+    order.sort_by(|&a, &b| (fixed[a].0.z - fixed[a].1).total_cmp(&(fixed[b].0.z - fixed[b].1)));
+    let mut clusters: Vec<(Real, Real, Vec<usize>)> = Vec::new();
+    for id in order {
+        let (c, r) = fixed[id];
+        match clusters.last_mut() {
+            Some(cl) if c.z - r <= cl.1 => {
+                cl.1 = cl.1.max(c.z + r);
+                cl.2.push(id);
+            }
+            _ => clusters.push((c.z - r, c.z + r, vec![id])),
+        }
+    }
+    clusters
+}
+
+/// Fixed sphere `id` as a grid entry.
+fn fixed_entry(fixed: &[(V3, Real)], id: usize) -> FixedEntry {
+    let (c, r) = fixed[id];
+    FixedEntry {
+        x: c.x,
+        y: c.y,
+        z: c.z,
+        r,
+        id: id as u32,
+    }
+}
+
+/// The columns over the floor: `nx` x `ny` squares of edge `cell` (d), a fixed sphere listed
+/// in every column a mobile sphere of radius up to `reach` (d) touching it may stand over.
+#[derive(Clone, Copy)]
+struct Columns {
+    cell: Real,
+    nx: usize,
+    ny: usize,
+    reach: Real,
+}
+
+impl Columns {
+    /// The column lists of the fixed spheres `ids`: start offsets (nx ny + 1) into the entries,
+    /// each column's entries in the order of `ids`.
+    fn fill(&self, fixed: &[(V3, Real)], ids: &[usize]) -> (Vec<u32>, Vec<FixedEntry>) {
+        let Columns {
+            cell,
+            nx,
+            ny,
+            reach,
+        } = *self;
+        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
+        for &id in ids {
+            let (c, r) = fixed[id];
+            let range = r + reach;
+            let ix0 = (((c.x - range) / cell).floor().max(0.0) as usize).min(nx - 1);
+            let ix1 = (((c.x + range) / cell).floor().max(0.0) as usize).min(nx - 1);
+            let iy0 = (((c.y - range) / cell).floor().max(0.0) as usize).min(ny - 1);
+            let iy1 = (((c.y + range) / cell).floor().max(0.0) as usize).min(ny - 1);
+            for iy in iy0..=iy1 {
+                for ix in ix0..=ix1 {
+                    // distance from the centre to the column rectangle
+                    let (x0, y0) = (ix as Real * cell, iy as Real * cell);
+                    let dx = (x0 - c.x).max(0.0).max(c.x - (x0 + cell));
+                    let dy = (y0 - c.y).max(0.0).max(c.y - (y0 + cell));
+                    if dx * dx + dy * dy < range * range {
+                        lists[iy * nx + ix].push(id as u32);
+                    }
+                }
+            }
+        }
+        let mut start = Vec::with_capacity(nx * ny + 1);
+        let mut entries = Vec::new();
+        start.push(0);
+        for l in &lists {
+            entries.extend(l.iter().map(|&id| fixed_entry(fixed, id as usize)));
+            start.push(entries.len() as u32);
+        }
+        (start, entries)
+    }
+}
+
 impl StaticGrid {
     /// Builds the groups and columns (edge `cell`) over [0, lx] x [0, ly] for fixed spheres
     /// `(centre, radius)` and mobile radii up to `reach`.
     pub fn new(fixed: &[(V3, Real)], lx: Real, ly: Real, reach: Real, cell: Real) -> StaticGrid {
         let nx = ((lx / cell).ceil() as usize).max(1);
         let ny = ((ly / cell).ceil() as usize).max(1);
-        // cluster by overlapping z-bands
-        let mut order: Vec<usize> = (0..fixed.len()).collect();
-        order.sort_by(|&a, &b| (fixed[a].0.z - fixed[a].1).total_cmp(&(fixed[b].0.z - fixed[b].1)));
-        let mut clusters: Vec<(Real, Real, Vec<usize>)> = Vec::new();
-        for id in order {
-            let (c, r) = fixed[id];
-            match clusters.last_mut() {
-                Some(cl) if c.z - r <= cl.1 => {
-                    cl.1 = cl.1.max(c.z + r);
-                    cl.2.push(id);
-                }
-                _ => clusters.push((c.z - r, c.z + r, vec![id])),
-            }
-        }
-        let entry = |id: usize| {
-            let (c, r) = fixed[id];
-            FixedEntry {
-                x: c.x,
-                y: c.y,
-                z: c.z,
-                r,
-                id: id as u32,
-            }
+        let columns = Columns {
+            cell,
+            nx,
+            ny,
+            reach,
         };
-        let groups = clusters
+        let groups = height_clusters(fixed)
             .into_iter()
             .map(|(zlo, zhi, mut ids)| {
                 ids.sort_unstable();
@@ -229,36 +293,10 @@ impl StaticGrid {
                         zlo,
                         zhi,
                         start: Vec::new(),
-                        entries: ids.into_iter().map(entry).collect(),
+                        entries: ids.into_iter().map(|id| fixed_entry(fixed, id)).collect(),
                     };
                 }
-                let mut lists: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
-                for &id in &ids {
-                    let (c, r) = fixed[id];
-                    let range = r + reach;
-                    let ix0 = (((c.x - range) / cell).floor().max(0.0) as usize).min(nx - 1);
-                    let ix1 = (((c.x + range) / cell).floor().max(0.0) as usize).min(nx - 1);
-                    let iy0 = (((c.y - range) / cell).floor().max(0.0) as usize).min(ny - 1);
-                    let iy1 = (((c.y + range) / cell).floor().max(0.0) as usize).min(ny - 1);
-                    for iy in iy0..=iy1 {
-                        for ix in ix0..=ix1 {
-                            // distance from the centre to the column rectangle
-                            let (x0, y0) = (ix as Real * cell, iy as Real * cell);
-                            let dx = (x0 - c.x).max(0.0).max(c.x - (x0 + cell));
-                            let dy = (y0 - c.y).max(0.0).max(c.y - (y0 + cell));
-                            if dx * dx + dy * dy < range * range {
-                                lists[iy * nx + ix].push(id as u32);
-                            }
-                        }
-                    }
-                }
-                let mut start = Vec::with_capacity(nx * ny + 1);
-                let mut entries = Vec::new();
-                start.push(0);
-                for l in &lists {
-                    entries.extend(l.iter().map(|&id| entry(id as usize)));
-                    start.push(entries.len() as u32);
-                }
+                let (start, entries) = columns.fill(fixed, &ids);
                 Group {
                     zlo,
                     zhi,

@@ -134,6 +134,25 @@ pub fn place(
     plan: &LidPlan,
     seed: u64,
 ) -> Result<(Vec<FixedSphere>, Real), DemError> {
+    check_shape(lx, ly, plan)?;
+    check_fraction(plan)?;
+    let area = lx * ly;
+    let mean_a = plan.law.mean_area(plan.diameter.0, plan.diameter.1);
+    check_count(lx, ly, plan, area, mean_a)?;
+    let mut r = rng(seed, 2);
+    let out: Vec<FixedSphere> = match plan.arrangement {
+        Arrangement::Sequential => sequential(lx, ly, plan, &mut r)?,
+        Arrangement::Poisson => poisson(lx, ly, plan, area, mean_a, &mut r),
+        Arrangement::Square | Arrangement::Hexagonal => lattice(lx, ly, plan, &mut r)?,
+        Arrangement::Given => given(lx, ly, plan)?,
+    };
+    let reached = covered_fraction(&out, plan.arrangement, area);
+    Ok((out, reached))
+}
+
+/// Refuses a diameter range that does not fit the board (d), or a jitter that is negative or
+/// given to an arrangement without lattice sites to move.
+fn check_shape(lx: Real, ly: Real, plan: &LidPlan) -> Result<(), DemError> {
     let (lo, hi) = plan.diameter;
     if plan.arrangement != Arrangement::Given && !(lo > 0.0 && hi >= lo && hi < lx.min(ly)) {
         return Err(DemError::Invalid(format!(
@@ -159,6 +178,12 @@ pub fn place(
             plan.arrangement.name()
         )));
     }
+    Ok(())
+}
+
+/// Refuses a fraction outside what random sequential addition or the Poisson arrangement can
+/// reach (the lattices check theirs where their spacing is known).
+fn check_fraction(plan: &LidPlan) -> Result<(), DemError> {
     let f = plan.fraction;
     let max = match plan.arrangement {
         Arrangement::Sequential => Some((SEQUENTIAL_MAX, false)),
@@ -178,8 +203,19 @@ pub fn place(
             ));
         }
     }
-    let area = lx * ly;
-    let mean_a = plan.law.mean_area(lo, hi);
+    Ok(())
+}
+
+/// Refuses a generated lid that would take more than [`MAX_FIXED`] scatterers on the board of
+/// `area` (d^2) at a mean projected area `mean_a` (d^2) each.
+fn check_count(
+    lx: Real,
+    ly: Real,
+    plan: &LidPlan,
+    area: Real,
+    mean_a: Real,
+) -> Result<(), DemError> {
+    let f = plan.fraction;
     if plan.arrangement != Arrangement::Given {
         let expected = match plan.arrangement {
             Arrangement::Poisson => -(1.0 - f).ln() * area / mean_a,
@@ -191,57 +227,72 @@ pub fn place(
             )));
         }
     }
-    let mut r = rng(seed, 2);
-    let at = |x: Real, y: Real, d: Real| FixedSphere {
-        x: V3::new(x, y, plan.z),
-        d,
-    };
-    let out: Vec<FixedSphere> = match plan.arrangement {
-        Arrangement::Sequential => sequential(lx, ly, plan, &mut r)?,
-        Arrangement::Poisson => {
-            let n = (-(1.0 - f).ln() * area / mean_a).round() as usize;
-            (0..n)
-                .map(|_| {
-                    let d = plan.law.draw(&mut r, lo, hi);
-                    let rad = 0.5 * d;
-                    let x = r.random_range(rad..lx - rad);
-                    let y = r.random_range(rad..ly - rad);
-                    at(x, y, d)
-                })
-                .collect()
-        }
-        Arrangement::Square | Arrangement::Hexagonal => lattice(lx, ly, plan, &mut r)?,
-        Arrangement::Given => {
-            let mut v = Vec::with_capacity(plan.positions.len());
-            for (k, p) in plan.positions.iter().enumerate() {
-                let [x, y, d] = *p;
-                if !(d > 0.0 && d.is_finite()) {
-                    return Err(DemError::range(
-                        format!("scatterers.positions[{k}] diameter"),
-                        d,
-                        "must be > 0 and finite",
-                    ));
-                }
-                for (name, v, side) in [("x", x, lx), ("y", y, ly)] {
-                    if !(0.0..=side).contains(&v) {
-                        return Err(DemError::range(
-                            format!("scatterers.positions[{k}] {name}"),
-                            v,
-                            format!("must be on the board, in [0, {side}]"),
-                        ));
-                    }
-                }
-                v.push(at(x, y, d));
+    Ok(())
+}
+
+/// The Boolean model: as many independent uniform centres as cover the fraction on average
+/// (overlaps allowed), each drawing its diameter, then x, then y.
+fn poisson(
+    lx: Real,
+    ly: Real,
+    plan: &LidPlan,
+    area: Real,
+    mean_a: Real,
+    r: &mut impl RngExt,
+) -> Vec<FixedSphere> {
+    let (lo, hi) = plan.diameter;
+    let n = (-(1.0 - plan.fraction).ln() * area / mean_a).round() as usize;
+    (0..n)
+        .map(|_| {
+            let d = plan.law.draw(r, lo, hi);
+            let rad = 0.5 * d;
+            let x = r.random_range(rad..lx - rad);
+            let y = r.random_range(rad..ly - rad);
+            FixedSphere {
+                x: V3::new(x, y, plan.z),
+                d,
             }
-            v
+        })
+        .collect()
+}
+
+/// The given positions (x, y, d), each checked: a finite diameter > 0 and a centre on the board.
+fn given(lx: Real, ly: Real, plan: &LidPlan) -> Result<Vec<FixedSphere>, DemError> {
+    let mut v = Vec::with_capacity(plan.positions.len());
+    for (k, p) in plan.positions.iter().enumerate() {
+        let [x, y, d] = *p;
+        if !(d > 0.0 && d.is_finite()) {
+            return Err(DemError::range(
+                format!("scatterers.positions[{k}] diameter"),
+                d,
+                "must be > 0 and finite",
+            ));
         }
-    };
+        for (name, v, side) in [("x", x, lx), ("y", y, ly)] {
+            if !(0.0..=side).contains(&v) {
+                return Err(DemError::range(
+                    format!("scatterers.positions[{k}] {name}"),
+                    v,
+                    format!("must be on the board, in [0, {side}]"),
+                ));
+            }
+        }
+        v.push(FixedSphere {
+            x: V3::new(x, y, plan.z),
+            d,
+        });
+    }
+    Ok(v)
+}
+
+/// The fraction of a board of `area` (d^2) the scatterers cover: their projected area over the
+/// board's, or 1 - exp(-sum(a) / A) for the overlapping Poisson arrangement.
+fn covered_fraction(out: &[FixedSphere], arrangement: Arrangement, area: Real) -> Real {
     let sum_a: Real = out.iter().map(|s| 0.25 * PI * s.d * s.d).sum();
-    let reached = match plan.arrangement {
+    match arrangement {
         Arrangement::Poisson => 1.0 - (-sum_a / area).exp(),
         _ => sum_a / area,
-    };
-    Ok((out, reached))
+    }
 }
 
 /// Random sequential addition: draws (d, x, y) until the projected area reaches the fraction.
@@ -426,33 +477,111 @@ pub fn measure(
     fixed: &[FixedSphere],
     resolution: Real,
 ) -> Result<LidMap, DemError> {
-    if !(resolution > 0.0 && resolution.is_finite()) {
-        return Err(DemError::range(
-            "resolution",
-            resolution,
-            "must be > 0 and finite",
-        ));
+    let g = PointGrid::new(lx, ly, r, resolution)?;
+    let discs = exclusion_discs(fixed, r, h - r);
+    let bins = DiscBins::new(&discs, lx, ly);
+    let pocket = g.pockets(&bins);
+    let (report, region_areas) = summarise(&pocket, g.nx, g.ny, g.hx * g.hy, g.hx.max(g.hy), r);
+    Ok(LidMap {
+        report,
+        pocket,
+        discs,
+        region_areas,
+    })
+}
+
+/// The points a lid is measured on: the centre positions of a sphere of radius `r` on a board
+/// `lx` x `ly` (d), spanning [r, side - r] exactly in gx x gy spacings hx, hy (d).
+struct PointGrid {
+    lx: Real,
+    ly: Real,
+    r: Real,
+    gx: usize,
+    gy: usize,
+    hx: Real,
+    hy: Real,
+    nx: usize,
+    ny: usize,
+}
+
+impl PointGrid {
+    /// The grid for spacings of at most `resolution` (d); refuses a bad resolution, a sphere that
+    /// does not fit the board and more than 10^8 points.
+    fn new(lx: Real, ly: Real, r: Real, resolution: Real) -> Result<PointGrid, DemError> {
+        if !(resolution > 0.0 && resolution.is_finite()) {
+            return Err(DemError::range(
+                "resolution",
+                resolution,
+                "must be > 0 and finite",
+            ));
+        }
+        let (wx, wy) = (lx - 2.0 * r, ly - 2.0 * r);
+        if !(wx > 0.0 && wy > 0.0) {
+            return Err(DemError::Invalid(format!(
+                "a sphere of radius {r} does not fit a {lx} x {ly} board"
+            )));
+        }
+        // the grid spans [r, side - r] exactly: spacings side / n, never above the one asked for
+        let gx = (wx / resolution).ceil().max(1.0) as usize;
+        let gy = (wy / resolution).ceil().max(1.0) as usize;
+        let (hx, hy) = (wx / gx as Real, wy / gy as Real);
+        let (nx, ny) = (gx + 1, gy + 1);
+        if nx.saturating_mul(ny) > 100_000_000 {
+            return Err(DemError::range(
+                "resolution",
+                resolution,
+                format!("gives {nx} x {ny} points, more than 10^8: coarsen it"),
+            ));
+        }
+        Ok(PointGrid {
+            lx,
+            ly,
+            r,
+            gx,
+            gy,
+            hx,
+            hy,
+            nx,
+            ny,
+        })
     }
-    let (wx, wy) = (lx - 2.0 * r, ly - 2.0 * r);
-    if !(wx > 0.0 && wy > 0.0) {
-        return Err(DemError::Invalid(format!(
-            "a sphere of radius {r} does not fit a {lx} x {ly} board"
-        )));
+
+    /// The pocket radius (d) at every point, row-major with y outer, NaN where the sphere
+    /// touches a fixed sphere; the rows in parallel, each point on its own.
+    fn pockets(&self, bins: &DiscBins) -> Vec<f32> {
+        let PointGrid {
+            lx,
+            ly,
+            r,
+            gx,
+            gy,
+            hx,
+            hy,
+            nx,
+            ny,
+        } = *self;
+        (0..ny)
+            .into_par_iter()
+            .flat_map_iter(|k| {
+                let y = if k == gy { ly - r } else { r + k as Real * hy };
+                (0..nx).map(move |i| {
+                    let x = if i == gx { lx - r } else { r + i as Real * hx };
+                    let p = bins.pocket_at(x, y, r, lx, ly);
+                    if p < 0.0 {
+                        f32::NAN
+                    } else {
+                        p as f32
+                    }
+                })
+            })
+            .collect()
     }
-    // the grid spans [r, side - r] exactly: spacings side / n, never above the one asked for
-    let gx = (wx / resolution).ceil().max(1.0) as usize;
-    let gy = (wy / resolution).ceil().max(1.0) as usize;
-    let (hx, hy) = (wx / gx as Real, wy / gy as Real);
-    let (nx, ny) = (gx + 1, gy + 1);
-    if nx.saturating_mul(ny) > 100_000_000 {
-        return Err(DemError::range(
-            "resolution",
-            resolution,
-            format!("gives {nx} x {ny} points, more than 10^8: coarsen it"),
-        ));
-    }
-    let zc = h - r;
-    let discs: Vec<[Real; 3]> = fixed
+}
+
+/// The discs (x, y, radius; d) the fixed spheres exclude from the centre plane `zc` of a sphere
+/// of radius `r`, in the order of `fixed`; a fixed sphere out of its reach excludes none.
+fn exclusion_discs(fixed: &[FixedSphere], r: Real, zc: Real) -> Vec<[Real; 3]> {
+    fixed
         .iter()
         .filter_map(|f| {
             let s = r + 0.5 * f.d;
@@ -460,54 +589,65 @@ pub fn measure(
             let rho2 = s * s - dz * dz;
             (rho2 > 0.0).then(|| [f.x.x, f.x.y, rho2.sqrt()])
         })
-        .collect();
-    let rho_max = discs.iter().map(|d| d[2]).fold(0.0, Real::max);
-    let cell = (2.0 * rho_max).max(1.0);
-    let (cx, cy) = (
-        ((lx / cell).ceil() as usize).max(1),
-        ((ly / cell).ceil() as usize).max(1),
-    );
-    let cell_of = |v: Real, n: usize| ((v / cell).floor().max(0.0) as usize).min(n - 1);
-    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); cx * cy];
-    for (k, d) in discs.iter().enumerate() {
-        bins[cell_of(d[1], cy) * cx + cell_of(d[0], cx)].push(k as u32);
+        .collect()
+}
+
+/// The exclusion discs binned by their centres into square cells at least one disc diameter
+/// wide (at least 1 d), so a point's nearest disc boundary is found by a walk out in rings.
+struct DiscBins<'a> {
+    discs: &'a [[Real; 3]],
+    rho_max: Real,
+    cell: Real,
+    cx: usize,
+    cy: usize,
+    bins: Vec<Vec<u32>>,
+}
+
+impl<'a> DiscBins<'a> {
+    /// Bins `discs` over a board `lx` x `ly` (d), each cell's list in the order of `discs`.
+    fn new(discs: &'a [[Real; 3]], lx: Real, ly: Real) -> DiscBins<'a> {
+        let rho_max = discs.iter().map(|d| d[2]).fold(0.0, Real::max);
+        let cell = (2.0 * rho_max).max(1.0);
+        let (cx, cy) = (
+            ((lx / cell).ceil() as usize).max(1),
+            ((ly / cell).ceil() as usize).max(1),
+        );
+        let mut b = DiscBins {
+            discs,
+            rho_max,
+            cell,
+            cx,
+            cy,
+            bins: vec![Vec::new(); cx * cy],
+        };
+        for (k, d) in discs.iter().enumerate() {
+            let at = b.cell_of(d[1], cy) * cx + b.cell_of(d[0], cx);
+            b.bins[at].push(k as u32);
+        }
+        b
     }
-    // pocket of point (x, y): the nearest disc boundary or side wall; negative inside a disc
-    let pocket_at = |x: Real, y: Real| -> Real {
+
+    /// The cell index of coordinate `v` (d) along an axis of `n` cells, clamped to the board.
+    fn cell_of(&self, v: Real, n: usize) -> usize {
+        ((v / self.cell).floor().max(0.0) as usize).min(n - 1)
+    }
+
+    /// Pocket of point (x, y) for a sphere of radius `r` on a board `lx` x `ly` (d): the
+    /// distance to the nearest disc boundary or side wall; negative inside a disc.
+    fn pocket_at(&self, x: Real, y: Real, r: Real, lx: Real, ly: Real) -> Real {
+        let (cell, cx, cy) = (self.cell, self.cx, self.cy);
         let mut best = (x - r).min(lx - r - x).min(y - r).min(ly - r - y);
-        if discs.is_empty() {
+        if self.discs.is_empty() {
             return best;
         }
-        let (ix, iy) = (cell_of(x, cx) as isize, cell_of(y, cy) as isize);
+        let (ix, iy) = (self.cell_of(x, cx) as isize, self.cell_of(y, cy) as isize);
         let mut ring = 0isize;
         loop {
             // a disc centre in this ring or beyond is at least (ring - 1) cells away
-            if ring > 0 && (ring - 1) as Real * cell - rho_max >= best {
+            if ring > 0 && (ring - 1) as Real * cell - self.rho_max >= best {
                 return best;
             }
-            let mut inside = false;
-            for jy in (iy - ring)..=(iy + ring) {
-                if jy < 0 || jy >= cy as isize {
-                    continue;
-                }
-                let edge_row = jy == iy - ring || jy == iy + ring;
-                let step = if edge_row { 1 } else { (2 * ring).max(1) };
-                let mut jx = ix - ring;
-                while jx <= ix + ring {
-                    if jx >= 0 && jx < cx as isize {
-                        for &k in &bins[jy as usize * cx + jx as usize] {
-                            let d = &discs[k as usize];
-                            let g = ((x - d[0]).powi(2) + (y - d[1]).powi(2)).sqrt() - d[2];
-                            if g < best {
-                                best = g;
-                                inside |= g < 0.0;
-                            }
-                        }
-                    }
-                    jx += step;
-                }
-            }
-            if inside {
+            if self.ring_nearest(x, y, (ix, iy), ring, &mut best) {
                 return best;
             }
             let beyond = ix - ring <= 0
@@ -519,29 +659,43 @@ pub fn measure(
             }
             ring += 1;
         }
-    };
-    let pocket: Vec<f32> = (0..ny)
-        .into_par_iter()
-        .flat_map_iter(|k| {
-            let y = if k == gy { ly - r } else { r + k as Real * hy };
-            (0..nx).map(move |i| {
-                let x = if i == gx { lx - r } else { r + i as Real * hx };
-                let p = pocket_at(x, y);
-                if p < 0.0 {
-                    f32::NAN
-                } else {
-                    p as f32
+    }
+
+    /// Lowers `best` to the distance from (x, y) to the boundary of any disc binned in the ring
+    /// of cells `ring` away from cell `(ix, iy)` that is nearer; true if (x, y) is inside one.
+    fn ring_nearest(
+        &self,
+        x: Real,
+        y: Real,
+        (ix, iy): (isize, isize),
+        ring: isize,
+        best: &mut Real,
+    ) -> bool {
+        let (cx, cy) = (self.cx, self.cy);
+        let mut inside = false;
+        for jy in (iy - ring)..=(iy + ring) {
+            if jy < 0 || jy >= cy as isize {
+                continue;
+            }
+            let edge_row = jy == iy - ring || jy == iy + ring;
+            let step = if edge_row { 1 } else { (2 * ring).max(1) };
+            let mut jx = ix - ring;
+            while jx <= ix + ring {
+                if jx >= 0 && jx < cx as isize {
+                    for &k in &self.bins[jy as usize * cx + jx as usize] {
+                        let d = &self.discs[k as usize];
+                        let g = ((x - d[0]).powi(2) + (y - d[1]).powi(2)).sqrt() - d[2];
+                        if g < *best {
+                            *best = g;
+                            inside |= g < 0.0;
+                        }
+                    }
                 }
-            })
-        })
-        .collect();
-    let (report, region_areas) = summarise(&pocket, nx, ny, hx * hy, hx.max(hy), r);
-    Ok(LidMap {
-        report,
-        pocket,
-        discs,
-        region_areas,
-    })
+                jx += step;
+            }
+        }
+        inside
+    }
 }
 
 /// The report of a pocket grid (free share, pocket quantiles, 4-connected free regions) and the
@@ -576,7 +730,39 @@ fn summarise(
         free.iter().sum::<Real>() / free.len() as Real
     };
     let pocket_max = free.last().copied().unwrap_or(Real::NAN);
-    // connected regions by a flood fill over the free points
+    let sizes = region_sizes(pocket, nx, ny);
+    // a region's area: its share of the points times the area they span
+    let total_area = (nx - 1) as Real * (ny - 1) as Real * cell_area;
+    let mut region_areas: Vec<Real> = sizes
+        .iter()
+        .map(|&s| s as Real / pocket.len() as Real * total_area)
+        .collect();
+    region_areas.sort_by(|a, b| b.total_cmp(a));
+    let largest = region_areas.first().copied().unwrap_or(0.0);
+    let report = LidReport {
+        resolution: h,
+        nx,
+        ny,
+        sphere_radius: r,
+        free_fraction,
+        free_area,
+        pocket_quantiles: [q(0.1), q(0.5), q(0.9)],
+        pocket_mean,
+        pocket_max,
+        regions: region_areas.len(),
+        largest_region_area: largest,
+        largest_region_share: if free_area > 0.0 {
+            largest / free_area
+        } else {
+            Real::NAN
+        },
+    };
+    (report, region_areas)
+}
+
+/// The point counts of the connected free regions of an `nx` x `ny` pocket grid (free: not NaN;
+/// points joined to their four neighbours), by a flood fill, in the order of their first point.
+fn region_sizes(pocket: &[f32], nx: usize, ny: usize) -> Vec<usize> {
     let mut label = vec![u32::MAX; pocket.len()];
     let mut sizes: Vec<usize> = Vec::new();
     let mut stack = Vec::new();
@@ -612,33 +798,7 @@ fn summarise(
         }
         sizes.push(size);
     }
-    // a region's area: its share of the points times the area they span
-    let total_area = (nx - 1) as Real * (ny - 1) as Real * cell_area;
-    let mut region_areas: Vec<Real> = sizes
-        .iter()
-        .map(|&s| s as Real / pocket.len() as Real * total_area)
-        .collect();
-    region_areas.sort_by(|a, b| b.total_cmp(a));
-    let largest = region_areas.first().copied().unwrap_or(0.0);
-    let report = LidReport {
-        resolution: h,
-        nx,
-        ny,
-        sphere_radius: r,
-        free_fraction,
-        free_area,
-        pocket_quantiles: [q(0.1), q(0.5), q(0.9)],
-        pocket_mean,
-        pocket_max,
-        regions: region_areas.len(),
-        largest_region_area: largest,
-        largest_region_share: if free_area > 0.0 {
-            largest / free_area
-        } else {
-            Real::NAN
-        },
-    };
-    (report, region_areas)
+    sizes
 }
 
 #[cfg(test)]

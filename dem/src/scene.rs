@@ -434,6 +434,59 @@ fn key_at(text: &str, at: usize) -> Option<String> {
     None
 }
 
+/// Refuses a box side above [`MAX_BOX_SIDE`], a side not exceeding the largest sphere diameter
+/// `d_max` by 0.01 d, and a top board (`height` above the plate, d) a sphere does not fit under.
+fn check_box_fits(lx: Real, ly: Real, height: Option<Real>, d_max: Real) -> Result<(), DemError> {
+    for (key, side) in [("box.lx", lx), ("box.ly", ly)] {
+        if side > MAX_BOX_SIDE {
+            return Err(DemError::range(key, side, format!("must be at most {MAX_BOX_SIDE} d (raise particles.area_fraction or give a smaller box)")));
+        }
+    }
+    for (key, side) in [("box.lx", lx), ("box.ly", ly)] {
+        if side <= d_max + 0.01 {
+            return Err(DemError::range(key, side, format!("must exceed the largest sphere diameter {d_max} (with a margin of 0.01 d); raise the box or lower particles.area_fraction")));
+        }
+    }
+    if let Some(height) = height.filter(|&h| h <= d_max) {
+        return Err(DemError::range("box.height", height, format!("must exceed the largest sphere diameter {d_max} (spheres must fit between the plate and the board)")));
+    }
+    Ok(())
+}
+
+/// Refuses a moving drive whose Gamma is below 1 for a generated bed: its spheres start at rest
+/// on the plate and would never leave it.
+fn check_drive_lifts(drive: &Drive, gravity: Real, generated: bool) -> Result<(), DemError> {
+    let gamma = drive.gamma(gravity);
+    if generated && drive.amplitude > 0.0 && drive.frequency > 0.0 && gravity > 0.0 && gamma < 1.0 {
+        return Err(DemError::Invalid(format!(
+            "drive: Gamma = A (2 pi f)^2 / g = {gamma:.4} < 1 never lifts a sphere off the plate (the spheres start at rest on it); \
+             raise drive.amplitude or drive.frequency, or set drive.amplitude = 0 for a box at rest"
+        )));
+    }
+    Ok(())
+}
+
+/// Places the generated spheres of diameters `d` in the container (around the fixed spheres on
+/// the plate, or in layers under the board), lifted by the plate's height z_c(0) at the start.
+fn place_generated(
+    d: &[Real],
+    placement: Placement,
+    c: &Container,
+    fixed: &[FixedSphere],
+    seed: u64,
+) -> Result<Vec<Sphere>, DemError> {
+    let mut spheres = match placement {
+        Placement::RandomOnPlate => bed::on_plate(d, c.lx, c.ly, fixed, seed)?,
+        Placement::Layers => bed::layers(d, c.lx, c.ly, c.height, seed)?,
+    };
+    // the plate is at z_c(0) at the start
+    let (zc0, _) = c.drive.at(0.0);
+    for s in spheres.iter_mut() {
+        s.x.z += zc0;
+    }
+    Ok(spheres)
+}
+
 impl Scene {
     /// Sets the run length to `cycles` drive cycles, keeping a measurement window: a window that
     /// would start at or after the new end starts at a third of the run instead (what
@@ -474,64 +527,25 @@ impl Scene {
             Real::INFINITY
         };
         let (mut spheres, lx, ly, generated) = self.mobile_spheres(&bx, seed)?;
-        for (key, side) in [("box.lx", lx), ("box.ly", ly)] {
-            if side > MAX_BOX_SIDE {
-                return Err(DemError::range(key, side, format!("must be at most {MAX_BOX_SIDE} d (raise particles.area_fraction or give a smaller box)")));
-            }
-        }
         // the spheres must fit between plate and board
-        let d_max = match (&generated, &self.sphere) {
-            (Some((d, _)), _) => d.iter().copied().fold(0.0, Real::max),
-            (None, _) => spheres.iter().map(|s| s.d).fold(0.0, Real::max),
+        let d_max = match &generated {
+            Some((d, _)) => d.iter().copied().fold(0.0, Real::max),
+            None => spheres.iter().map(|s| s.d).fold(0.0, Real::max),
         };
-        for (key, side) in [("box.lx", lx), ("box.ly", ly)] {
-            if side <= d_max + 0.01 {
-                return Err(DemError::range(key, side, format!("must exceed the largest sphere diameter {d_max} (with a margin of 0.01 d); raise the box or lower particles.area_fraction")));
-            }
-        }
-        if top && height <= d_max {
-            return Err(DemError::range("box.height", height, format!("must exceed the largest sphere diameter {d_max} (spheres must fit between the plate and the board)")));
-        }
-        let gamma = drive.gamma(gravity);
-        if generated.is_some()
-            && drive.amplitude > 0.0
-            && frequency > 0.0
-            && gravity > 0.0
-            && gamma < 1.0
-        {
-            return Err(DemError::Invalid(format!(
-                "drive: Gamma = A (2 pi f)^2 / g = {gamma:.4} < 1 never lifts a sphere off the plate (the spheres start at rest on it); \
-                 raise drive.amplitude or drive.frequency, or set drive.amplitude = 0 for a box at rest"
-            )));
-        }
+        check_box_fits(lx, ly, top.then_some(height), d_max)?;
+        check_drive_lifts(&drive, gravity, generated.is_some())?;
         let fx = self.fixed_spheres(lx, ly, height, top, generated.is_some(), seed)?;
         let fixed = fx.spheres;
-        if let Some((d, placement)) = generated {
-            spheres = match placement {
-                Placement::RandomOnPlate => bed::on_plate(&d, lx, ly, &fixed, seed)?,
-                Placement::Layers => bed::layers(&d, lx, ly, top.then_some(height), seed)?,
-            };
-            // the plate is at z_c(0) at the start
-            let (zc0, _) = drive.at(0.0);
-            for s in spheres.iter_mut() {
-                s.x.z += zc0;
-            }
-        }
-        let families = self.families();
-        let config = SystemConfig {
-            dt: self.dt.unwrap_or(D::DT),
-            scheme: self.scheme.unwrap_or(Scheme::Ab2),
-            gravity,
-            container: Container {
-                lx,
-                ly,
-                height: top.then_some(height),
-                drive,
-            },
-            families,
-            skin: self.neighbor_skin.unwrap_or(D::NEIGHBOR_SKIN),
-            spatial_sort: self.spatial_sort.unwrap_or(true),
+        let container = Container {
+            lx,
+            ly,
+            height: top.then_some(height),
+            drive,
         };
+        if let Some((d, placement)) = generated {
+            spheres = place_generated(&d, placement, &container, &fixed, seed)?;
+        }
+        let config = self.system_config(gravity, container);
         let (t_end, t_measure) = self.window(period)?;
         let o = self.outputs(t_end, t_measure)?;
         Ok(Built {
@@ -557,6 +571,21 @@ impl Scene {
                 .and_then(|r| r.stop_when_absorbed)
                 .unwrap_or(false),
         })
+    }
+
+    /// The engine's configuration: time step, scheme, gravity (g), the container and the
+    /// contact families, neighbour skin (d) and the spatial sort, with their defaults.
+    fn system_config(&self, gravity: Real, container: Container) -> SystemConfig {
+        let families = self.families();
+        SystemConfig {
+            dt: self.dt.unwrap_or(D::DT),
+            scheme: self.scheme.unwrap_or(Scheme::Ab2),
+            gravity,
+            container,
+            families,
+            skin: self.neighbor_skin.unwrap_or(D::NEIGHBOR_SKIN),
+            spatial_sort: self.spatial_sort.unwrap_or(true),
+        }
     }
 
     /// The drive frequency the scene runs at (per unit time; the default when unset), the one

@@ -201,6 +201,85 @@ fn check_time_step(
     Ok(())
 }
 
+/// Refuses a time step, gravity or neighbour skin that is not a positive (gravity: non-negative)
+/// finite number, a bad container and bad contact coefficients of any family.
+fn validate_config(cfg: &SystemConfig) -> Result<(), DemError> {
+    if !(cfg.dt > 0.0 && cfg.dt.is_finite()) {
+        return Err(DemError::range("dt", cfg.dt, "must be > 0 and finite"));
+    }
+    if !(cfg.gravity >= 0.0 && cfg.gravity.is_finite()) {
+        return Err(DemError::range(
+            "gravity",
+            cfg.gravity,
+            "must be >= 0 and finite",
+        ));
+    }
+    if !(cfg.skin > 0.0 && cfg.skin.is_finite()) {
+        return Err(DemError::range(
+            "neighbor_skin",
+            cfg.skin,
+            "must be > 0 and finite",
+        ));
+    }
+    cfg.container.validate()?;
+    for (name, p) in cfg.families.all() {
+        p.validate(name)?;
+    }
+    Ok(())
+}
+
+/// Refuses a mobile sphere with a diameter that is not positive and finite or a non-finite
+/// position, velocity or spin, and a fixed sphere with a bad diameter (the first one found).
+fn validate_spheres(spheres: &[Sphere], fixed: &[FixedSphere]) -> Result<(), DemError> {
+    for (i, s) in spheres.iter().enumerate() {
+        if !(s.d > 0.0 && s.d.is_finite()) {
+            return Err(DemError::range(
+                format!("sphere[{i}].d"),
+                s.d,
+                "must be > 0",
+            ));
+        }
+        let fin = |v: V3| v.x.is_finite() && v.y.is_finite() && v.z.is_finite();
+        if !(fin(s.x) && fin(s.v) && fin(s.w)) {
+            return Err(DemError::Invalid(format!(
+                "sphere {i} has a non-finite position, velocity or spin"
+            )));
+        }
+    }
+    for (i, s) in fixed.iter().enumerate() {
+        if !(s.d > 0.0 && s.d.is_finite()) {
+            return Err(DemError::range(format!("fixed[{i}].d"), s.d, "must be > 0"));
+        }
+    }
+    Ok(())
+}
+
+/// The search grid of the fixed spheres (cells of 1 d, reach the largest mobile radius `rmax`
+/// plus the skin, d); None without fixed spheres.
+fn fixed_grid(cfg: &SystemConfig, fixed: &[FixedSphere], rmax: Real) -> Option<StaticGrid> {
+    (!fixed.is_empty()).then(|| {
+        let list: Vec<(V3, Real)> = fixed.iter().map(|f| (f.x, 0.5 * f.d)).collect();
+        StaticGrid::new(
+            &list,
+            cfg.container.lx,
+            cfg.container.ly,
+            rmax + cfg.skin,
+            1.0,
+        )
+    })
+}
+
+/// Whether spins must be integrated: some family that can touch a sphere (the top board only
+/// with a board, pairs only with two mobile spheres, ...) has tangential forces.
+fn needs_rotation(cfg: &SystemConfig, mobile: usize, fixed: usize) -> bool {
+    let f = &cfg.families;
+    let mut rotation = f.bottom.has_tangential() || f.side.has_tangential();
+    rotation |= cfg.container.height.is_some() && f.top.has_tangential();
+    rotation |= mobile > 1 && f.pair.has_tangential();
+    rotation |= fixed != 0 && f.fixed.has_tangential();
+    rotation
+}
+
 impl System {
     /// Builds a system, refusing bad parameters, a too large dt and overlapping initial spheres.
     pub fn new(
@@ -208,47 +287,8 @@ impl System {
         spheres: &[Sphere],
         fixed: &[FixedSphere],
     ) -> Result<System, DemError> {
-        if !(cfg.dt > 0.0 && cfg.dt.is_finite()) {
-            return Err(DemError::range("dt", cfg.dt, "must be > 0 and finite"));
-        }
-        if !(cfg.gravity >= 0.0 && cfg.gravity.is_finite()) {
-            return Err(DemError::range(
-                "gravity",
-                cfg.gravity,
-                "must be >= 0 and finite",
-            ));
-        }
-        if !(cfg.skin > 0.0 && cfg.skin.is_finite()) {
-            return Err(DemError::range(
-                "neighbor_skin",
-                cfg.skin,
-                "must be > 0 and finite",
-            ));
-        }
-        cfg.container.validate()?;
-        for (name, p) in cfg.families.all() {
-            p.validate(name)?;
-        }
-        for (i, s) in spheres.iter().enumerate() {
-            if !(s.d > 0.0 && s.d.is_finite()) {
-                return Err(DemError::range(
-                    format!("sphere[{i}].d"),
-                    s.d,
-                    "must be > 0",
-                ));
-            }
-            let fin = |v: V3| v.x.is_finite() && v.y.is_finite() && v.z.is_finite();
-            if !(fin(s.x) && fin(s.v) && fin(s.w)) {
-                return Err(DemError::Invalid(format!(
-                    "sphere {i} has a non-finite position, velocity or spin"
-                )));
-            }
-        }
-        for (i, s) in fixed.iter().enumerate() {
-            if !(s.d > 0.0 && s.d.is_finite()) {
-                return Err(DemError::range(format!("fixed[{i}].d"), s.d, "must be > 0"));
-            }
-        }
+        validate_config(&cfg)?;
+        validate_spheres(spheres, fixed)?;
         let m_min = spheres
             .iter()
             .map(|s| s.d.powi(3))
@@ -270,21 +310,8 @@ impl System {
             })
             .collect();
         let rmax = props.iter().map(|p| p.r).fold(0.0, Real::max);
-        let sgrid = (!fixed.is_empty()).then(|| {
-            let list: Vec<(V3, Real)> = fixed.iter().map(|f| (f.x, 0.5 * f.d)).collect();
-            StaticGrid::new(
-                &list,
-                cfg.container.lx,
-                cfg.container.ly,
-                rmax + cfg.skin,
-                1.0,
-            )
-        });
-        let f = &cfg.families;
-        let mut rotation = f.bottom.has_tangential() || f.side.has_tangential();
-        rotation |= cfg.container.height.is_some() && f.top.has_tangential();
-        rotation |= spheres.len() > 1 && f.pair.has_tangential();
-        rotation |= !fixed.is_empty() && f.fixed.has_tangential();
+        let sgrid = fixed_grid(&cfg, fixed, rmax);
+        let rotation = needs_rotation(&cfg, spheres.len(), fixed.len());
         let mut sys = System {
             cfg,
             slabs: vec![Slab::default(); bodies.len()],

@@ -72,6 +72,51 @@ fn langevin_run<'py>(
     kick_noise: Option<f64>,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
     let scheme: SchemeKind = scheme.parse().map_err(err)?;
+    let (kicks, noise_law, noise) = kick_law(
+        noise_law, noise, kick_rate, kick_size, kick_sizes, kick_noise,
+    )?;
+    let settings = EnsembleSettings {
+        dim,
+        gamma,
+        noise,
+        dt,
+        scheme,
+        noise_law,
+        seed,
+        sample_every,
+        hist_every,
+        particles,
+        steps,
+        burn_in,
+        corr_time,
+        corr_lags,
+        hist_bins,
+        hist_range,
+        threads: threads.unwrap_or(0),
+        keep_final,
+        kicks,
+        ..EnsembleSettings::default()
+    };
+    let mut job = settings.job(None, PathBuf::new());
+    let (summary, out) = py
+        .detach(|| ensemble::simulate(&mut job, &|_| {}))
+        .map_err(err)?;
+    let d = ensemble_arrays(py, &job, out, keep_final.then_some([particles, dim]))?;
+    Ok((json(&summary)?, d))
+}
+
+/// The noise of a Langevin run: with `noise_law = "kicks"` Coulomb friction driven by Poisson
+/// kicks of the given rate and size law, `kick_noise` (default 0) the Gaussian noise on top of
+/// them; otherwise the named noise law at strength `noise`, no kick argument allowed. Returns
+/// the kicks, the law of the Gaussian part and its strength.
+fn kick_law(
+    noise_law: &str,
+    noise: f64,
+    kick_rate: Option<f64>,
+    kick_size: Option<String>,
+    kick_sizes: Option<Vec<f64>>,
+    kick_noise: Option<f64>,
+) -> PyResult<(Option<Kicks>, NoiseLaw, f64)> {
     // "kicks": Coulomb friction driven by Poisson kicks in place of the Gaussian noise
     let kicks = if noise_law == "kicks" {
         let rate = kick_rate.ok_or_else(|| err("noise_law=\"kicks\" needs kick_rate (> 0)"))?;
@@ -112,33 +157,19 @@ fn langevin_run<'py>(
     } else {
         noise
     };
-    let settings = EnsembleSettings {
-        dim,
-        gamma,
-        noise,
-        dt,
-        scheme,
-        noise_law,
-        seed,
-        sample_every,
-        hist_every,
-        particles,
-        steps,
-        burn_in,
-        corr_time,
-        corr_lags,
-        hist_bins,
-        hist_range,
-        threads: threads.unwrap_or(0),
-        keep_final,
-        kicks,
-        ..EnsembleSettings::default()
-    };
-    let mut job = settings.job(None, PathBuf::new());
-    let (summary, out) = py
-        .detach(|| ensemble::simulate(&mut job, &|_| {}))
-        .map_err(err)?;
-    let (comp, speed) = ensemble::histograms(&job, &out);
+    Ok((kicks, noise_law, noise))
+}
+
+/// The arrays of a finished ensemble, in a dict: the component and speed histograms (with the
+/// exact law where known), the VACF and MSD by lag, and with `final_shape` = [particles, dim]
+/// the final velocities in that shape.
+fn ensemble_arrays<'py>(
+    py: Python<'py>,
+    job: &ensemble::EnsembleJob,
+    out: granvdf_langevin::ensemble::Outcome,
+    final_shape: Option<[usize; 2]>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (comp, speed) = ensemble::histograms(job, &out);
     let d = PyDict::new(py);
     for (prefix, h) in [("component", comp), ("speed", speed)] {
         d.set_item(format!("{prefix}_x"), arr(py, h.x))?;
@@ -153,11 +184,11 @@ fn langevin_run<'py>(
     d.set_item("lag", arr(py, lag))?;
     d.set_item("vacf", arr(py, vacf))?;
     d.set_item("msd", arr(py, msd))?;
-    if keep_final {
-        let v = arr(py, out.final_velocities).reshape([particles, dim])?;
+    if let Some(shape) = final_shape {
+        let v = arr(py, out.final_velocities).reshape(shape)?;
         d.set_item("final_velocities", v)?;
     }
-    Ok((json(&summary)?, d))
+    Ok(d)
 }
 
 /// One closed form of the stationary Coulomb-Langevin law at each point of `x`:
@@ -338,8 +369,44 @@ fn dem_run(
     threads: Option<usize>,
     force: bool,
 ) -> PyResult<String> {
-    use granvdf::jobs::dem::{self, OpenRun, RunOptions, RunTarget};
-    let target = match (resume, scene, scene_text) {
+    use granvdf::jobs::dem::{self, OpenRun, RunTarget};
+    let target = dem_target(resume, scene, scene_text, out, particles, seed)?;
+    let resuming = matches!(target, RunTarget::Resume(_));
+    let OpenRun {
+        dir,
+        mut scene,
+        fresh,
+        lock: _held,
+        ..
+    } = dem::open_run(target, force && !resuming).map_err(err)?;
+    if resuming {
+        if let Some(c) = cycles {
+            scene.set_cycles(c);
+        }
+    } else {
+        dem::apply_overrides(&mut scene, particles, cycles, seed).map_err(err)?;
+        if force {
+            scene.build().map_err(err)?; // a bad scene replaces nothing
+            granvdf::output::replace_existing(&dir, &["checkpoint.bin", "summary.json"], true)
+                .map_err(err)?;
+        }
+    }
+    run_with_signals(py, &dir, &scene, fresh, threads)
+}
+
+/// What `dem_run` is asked to do: continue the run in `resume` (no out, particles or seed), or
+/// a new run of a scene given by name or file (`scene`) or as TOML text (`scene_text`, with an
+/// output folder) into `out`.
+fn dem_target(
+    resume: Option<PathBuf>,
+    scene: Option<String>,
+    scene_text: Option<String>,
+    out: Option<PathBuf>,
+    particles: Option<usize>,
+    seed: Option<u64>,
+) -> PyResult<granvdf::jobs::dem::RunTarget> {
+    use granvdf::jobs::dem::{self, RunTarget};
+    Ok(match (resume, scene, scene_text) {
         (Some(d), None, None) => {
             if particles.is_some() || seed.is_some() || out.is_some() {
                 return Err(err(
@@ -367,27 +434,19 @@ fn dem_run(
                 "give one of: a scene (preset, TOML file or dict), or resume=RUN_DIR",
             ))
         }
-    };
-    let resuming = matches!(target, RunTarget::Resume(_));
-    let OpenRun {
-        dir,
-        mut scene,
-        fresh,
-        lock: _held,
-        ..
-    } = dem::open_run(target, force && !resuming).map_err(err)?;
-    if resuming {
-        if let Some(c) = cycles {
-            scene.set_cycles(c);
-        }
-    } else {
-        dem::apply_overrides(&mut scene, particles, cycles, seed).map_err(err)?;
-        if force {
-            scene.build().map_err(err)?; // a bad scene replaces nothing
-            granvdf::output::replace_existing(&dir, &["checkpoint.bin", "summary.json"], true)
-                .map_err(err)?;
-        }
-    }
+    })
+}
+
+/// Runs the scene into `dir` on a thread of its own with the GIL released, checking for Python
+/// signals every 20 ms: a signal (Ctrl-C) stops the run with a checkpoint and is raised.
+fn run_with_signals(
+    py: Python<'_>,
+    dir: &std::path::Path,
+    scene: &granvdf_dem::scene::Scene,
+    fresh: bool,
+    threads: Option<usize>,
+) -> PyResult<String> {
+    use granvdf::jobs::dem::{self, RunOptions};
     // one flag per call, set from the Python thread when a signal (Ctrl-C) arrives
     let stop: &'static AtomicBool = Box::leak(Box::new(AtomicBool::new(false)));
     let (result, signal) = py.detach(|| {
@@ -399,7 +458,7 @@ fn dem_run(
                     on_stage: None,
                     stop: Some(stop),
                 };
-                dem::run_scene(&dir, &scene, fresh, opts, &mut |_| {}, &mut |_, _| {})
+                dem::run_scene(dir, scene, fresh, opts, &mut |_| {}, &mut |_, _| {})
             });
             let mut signal = None;
             while !h.is_finished() {
