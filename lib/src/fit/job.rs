@@ -37,6 +37,39 @@ pub struct FitOutcome {
     pub dropped: Vec<crate::fit::table::Dropped>,
 }
 
+/// langevin.csv: the measured D beside the Coulomb-Langevin D_x at each T of the fit.
+fn langevin_csv(rep: &FitReport) -> String {
+    let rows = rep.langevin.iter().map(|r| {
+        let gm = r.gamma_matching.map(|g| g.to_string()).unwrap_or_default();
+        [
+            r.t.to_string(),
+            r.d_measured.to_string(),
+            r.d_measured_err.to_string(),
+            r.d_langevin.to_string(),
+            r.d_langevin_err.to_string(),
+            r.ratio.to_string(),
+            gm,
+            r.group.clone(),
+        ]
+    });
+    crate::output::csv_head(
+        "granvdf langevin.csv: the measured D beside the Coulomb-Langevin D_x = 10.5 (T/3m)^(3/2)/gamma\nat each T, with the gamma of the letter's reading D = gamma sqrt(T/3m).",
+        &[],
+    ) + &crate::output::csv::write_rows(
+        &[
+            "T",
+            "D_measured",
+            "D_measured_err",
+            "D_langevin",
+            "D_langevin_err",
+            "ratio",
+            "gamma_matching",
+            "group",
+        ],
+        rows,
+    )
+}
+
 /// Reads the table, fits, and writes fit.json, langevin.csv and fig4.png into `job.out`.
 pub fn fit_table(job: &FitJob) -> Result<FitOutcome> {
     if !(job.mass > 0.0 && job.mass.is_finite()) {
@@ -62,36 +95,7 @@ pub fn fit_table(job: &FitJob) -> Result<FitOutcome> {
     v["weighted"] = serde_json::Value::Bool(table.has_d_err);
     v["dropped"] = serde_json::to_value(&table.dropped)?;
     write_json(&job.out.join("fit.json"), &v)?;
-    let rows = rep.langevin.iter().map(|r| {
-        let gm = r.gamma_matching.map(|g| g.to_string()).unwrap_or_default();
-        [
-            r.t.to_string(),
-            r.d_measured.to_string(),
-            r.d_measured_err.to_string(),
-            r.d_langevin.to_string(),
-            r.d_langevin_err.to_string(),
-            r.ratio.to_string(),
-            gm,
-            r.group.clone(),
-        ]
-    });
-    let csv = crate::output::csv_head(
-        "granvdf langevin.csv: the measured D beside the Coulomb-Langevin D_x = 10.5 (T/3m)^(3/2)/gamma\nat each T, with the gamma of the letter's reading D = gamma sqrt(T/3m).",
-        &[],
-    ) + &crate::output::csv::write_rows(
-        &[
-            "T",
-            "D_measured",
-            "D_measured_err",
-            "D_langevin",
-            "D_langevin_err",
-            "ratio",
-            "gamma_matching",
-            "group",
-        ],
-        rows,
-    );
-    write_atomic(&job.out.join("langevin.csv"), csv.as_bytes())?;
+    write_atomic(&job.out.join("langevin.csv"), langevin_csv(&rep).as_bytes())?;
     let s = &rep.sqrt_fit;
     let curves = DiffusionCurves {
         sqrt_fit: Some([s.params[0], s.params[1]]),

@@ -37,6 +37,58 @@ pub struct LammpsRun {
     pub particle_steps_per_second: f64,
 }
 
+/// Runs in.bench in `dir` with LAMMPS `lmp` on `r` ranks (through `mpirun` when more than one)
+/// and returns the loop time of its `main_steps`-step run (s), read from its log.
+fn time_lammps(lmp: &Path, r: usize, dir: &Path, main_steps: u64) -> Result<f64> {
+    let log = format!("log.{r}");
+    let mut cmd = if r == 1 {
+        Command::new(lmp)
+    } else {
+        let mut c = Command::new("mpirun");
+        c.args([
+            "--allow-run-as-root",
+            "--oversubscribe",
+            "-np",
+            &r.to_string(),
+        ])
+        .arg(lmp);
+        c
+    };
+    cmd.args(["-in", "in.bench", "-log", &log, "-screen", "none"])
+        .current_dir(dir);
+    let o = cmd
+        .output()
+        .map_err(|e| format!("{}: {e}", lmp.display()))?;
+    if !o.status.success() {
+        return Err(format!(
+            "LAMMPS ({r} ranks) failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        )
+        .into());
+    }
+    let text = std::fs::read_to_string(dir.join(&log))?;
+    // "Loop time of 2.08 on 1 procs for 10000 steps with 7596 atoms": the main run's line
+    text.lines()
+        .filter_map(|l| l.strip_prefix("Loop time of "))
+        .filter_map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            let s: f64 = w.first()?.parse().ok()?;
+            let k: u64 = w.get(5)?.parse().ok()?;
+            (k == main_steps).then_some(s)
+        })
+        .next_back()
+        .ok_or_else(|| {
+            format!(
+                "{}: no loop time of the {main_steps}-step run",
+                dir.join(&log).display()
+            )
+            .into()
+        })
+}
+
 /// Runs `scene`, cut to `steps` steps after the pre-roll, in LAMMPS `lmp` with each rank count
 /// of `ranks` (more than 1 through `mpirun`), in the folder `dir`.
 pub fn bench_lammps(
@@ -75,53 +127,7 @@ pub fn bench_lammps(
     write_atomic(&dir.join("in.bench"), deck.as_bytes())?;
     let mut out = Vec::new();
     for &r in ranks {
-        let log = format!("log.{r}");
-        let mut cmd = if r == 1 {
-            Command::new(lmp)
-        } else {
-            let mut c = Command::new("mpirun");
-            c.args([
-                "--allow-run-as-root",
-                "--oversubscribe",
-                "-np",
-                &r.to_string(),
-            ])
-            .arg(lmp);
-            c
-        };
-        cmd.args(["-in", "in.bench", "-log", &log, "-screen", "none"])
-            .current_dir(dir);
-        let o = cmd
-            .output()
-            .map_err(|e| format!("{}: {e}", lmp.display()))?;
-        if !o.status.success() {
-            return Err(format!(
-                "LAMMPS ({r} ranks) failed: {}",
-                String::from_utf8_lossy(&o.stderr)
-                    .lines()
-                    .last()
-                    .unwrap_or("")
-            )
-            .into());
-        }
-        let text = std::fs::read_to_string(dir.join(&log))?;
-        // "Loop time of 2.08 on 1 procs for 10000 steps with 7596 atoms": the main run's line
-        let seconds = text
-            .lines()
-            .filter_map(|l| l.strip_prefix("Loop time of "))
-            .filter_map(|l| {
-                let w: Vec<&str> = l.split_whitespace().collect();
-                let s: f64 = w.first()?.parse().ok()?;
-                let k: u64 = w.get(5)?.parse().ok()?;
-                (k == main_steps).then_some(s)
-            })
-            .next_back()
-            .ok_or_else(|| {
-                format!(
-                    "{}: no loop time of the {main_steps}-step run",
-                    dir.join(&log).display()
-                )
-            })?;
+        let seconds = time_lammps(lmp, r, dir, main_steps)?;
         let sps = main_steps as f64 / seconds;
         out.push(LammpsRun {
             ranks: r,

@@ -614,6 +614,33 @@ fn plan_tag(b: &Built) -> u64 {
     granvdf_dem::checkpoint::fnv1a(text.as_bytes())
 }
 
+/// The step a run ends at: `steps` when given (at least 1 for a fresh run), else the scene's end.
+fn last_step(built: &Built, steps: Option<u64>, fresh: bool) -> Result<u64> {
+    if fresh && steps == Some(0) {
+        return Err("--steps must be at least 1".into());
+    }
+    Ok(steps.unwrap_or_else(|| (built.t_end / built.config.dt).round() as u64))
+}
+
+/// Readies the locked folder `dir` of a run: a fresh run removes what an earlier run left
+/// (checkpoint, summary, phase.csv); scene.toml gets the scene as run (on a resume, with the new
+/// run length if one was given). Returns the scene's TOML.
+fn prepare_folder(dir: &Path, scene: &Scene, built: &Built, fresh: bool) -> Result<String> {
+    if fresh {
+        for f in ["checkpoint.bin", "summary.json", "phase.csv"] {
+            let _ = std::fs::remove_file(dir.join(f));
+        }
+    }
+    let mut text = format!(
+        "# granvdf scene `{}`, as run (resolved with overrides)\n",
+        built.name
+    );
+    let scene_toml = scene.to_toml();
+    text.push_str(&scene_toml);
+    write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
+    Ok(scene_toml)
+}
+
 /// Runs (or resumes, `fresh` false) `scene` in `dir`; returns the summary, also written to
 /// dir/summary.json. Every input is checked before the first byte is written, and the folder is
 /// locked for the run (refused if another process writes it; see [`crate::output::FolderLock`]). `on_plan` is told
@@ -630,12 +657,7 @@ pub fn run_scene(
     let (threads, pool) = thread_pool(opts.threads)?;
     let built = scene.build()?;
     let mut sys = System::new(built.config, &built.spheres, &built.fixed)?;
-    let until = opts
-        .steps
-        .unwrap_or_else(|| (built.t_end / built.config.dt).round() as u64);
-    if fresh && opts.steps == Some(0) {
-        return Err("--steps must be at least 1".into());
-    }
+    let until = last_step(&built, opts.steps, fresh)?;
     let mut hook = opts.on_stage.take();
     // a resume reads the folder under its lock; a fresh run locks it once the scene is checked
     let resume_lock = (!fresh).then(|| FolderLock::acquire(dir)).transpose()?;
@@ -661,20 +683,7 @@ pub fn run_scene(
         Some(l) => l,
         None => claim_dir(dir)?,
     };
-    if fresh {
-        // a fresh run in a used folder: nothing of an earlier run may stay behind
-        for f in ["checkpoint.bin", "summary.json", "phase.csv"] {
-            let _ = std::fs::remove_file(dir.join(f));
-        }
-    }
-    // the scene as run (on a resume, with the new run length if one was given)
-    let mut text = format!(
-        "# granvdf scene `{}`, as run (resolved with overrides)\n",
-        built.name
-    );
-    let scene_toml = scene.to_toml();
-    text.push_str(&scene_toml);
-    write_atomic(&dir.join("scene.toml"), text.as_bytes())?;
+    let scene_toml = prepare_folder(dir, scene, &built, fresh)?;
     if let Some(h) = hook.as_mut() {
         let h: &mut (dyn FnMut(&str) + Send) = h.as_mut();
         runner.on_stage = Some(Box::new(move |s: Stage| h(&stage_name(s))));

@@ -278,100 +278,116 @@ impl Table for SampleRow {
 mod tests {
     use super::*;
 
-    /// Each table reads back what it wrote, NaN and infinities included, and its header is its
-    /// row's fields in order: a field renamed without its column fails here.
-    #[test]
-    fn every_table_reads_back_what_it_wrote() {
-        let dir = std::env::temp_dir().join(format!("granvdf-run-folder-{}", std::process::id()));
+    /// Writes `rows` as `R`'s file in a folder of its own, reads it back and checks that the lines
+    /// come back the same (the numbers as the file's formats round them) and that the header is
+    /// the row's fields: a field renamed without its column fails here.
+    fn round_trip<R: Table + PartialEq + std::fmt::Debug + Serialize>(rows: Vec<R>) {
+        let dir = std::env::temp_dir().join(format!(
+            "granvdf-run-folder-{}-{}",
+            std::process::id(),
+            R::FILE
+        ));
         std::fs::create_dir_all(&dir).unwrap();
-        fn check<R: Table + PartialEq + std::fmt::Debug + Serialize>(dir: &Path, rows: Vec<R>) {
-            write_table(dir, &rows).unwrap();
-            let back: Vec<R> = read_table(dir).unwrap();
-            // the numbers as the file's formats round them
-            let again: Vec<String> = back.iter().map(|r| r.line()).collect();
-            let lines: Vec<String> = rows.iter().map(|r| r.line()).collect();
-            assert_eq!(again, lines, "{}", R::FILE);
-            let fields: Vec<String> = serde_json::to_value(&rows[0])
-                .unwrap()
-                .as_object()
-                .unwrap()
-                .keys()
-                .cloned()
-                .collect();
-            let mut fields = fields;
-            fields.sort();
-            let mut cols: Vec<String> = R::COLUMNS.iter().map(|c| c.0.to_string()).collect();
-            cols.sort();
-            assert_eq!(fields, cols, "{}", R::FILE);
-        }
-        let x = |k: f64| 0.1 + k * 1.234567;
-        check(
-            &dir,
-            vec![CycleRow {
-                block: 3,
-                t_start: x(1.0),
-                temperature: x(2.0),
-                flatness: f64::NAN,
-                speed_flatness: x(3.0),
-                moving_fraction: x(4.0),
-                temperature_z: x(5.0),
-                in_window: 1,
-                flatness_moving: f64::INFINITY,
-                flatness_scaled: x(6.0),
-                flatness_radial: x(7.0),
-            }],
-        );
-        check(
-            &dir,
-            vec![VdfHRow {
-                c_lo: -x(1.0),
-                c_hi: x(2.0),
-                c: x(3.0),
-                density: 1e-9,
-                count: 12.0,
-            }],
-        );
-        check(
-            &dir,
-            vec![VdfZRow {
-                vz_lo: -x(1.0),
-                vz_hi: x(2.0),
-                density: 0.5,
-                count: 0.0,
-            }],
-        );
-        check(
-            &dir,
-            vec![MsdRow {
-                tau: x(1.0),
-                msd: x(2.0),
-            }],
-        );
-        check(
-            &dir,
-            vec![PhaseRow {
-                phase_lo: 0.0,
-                phase_hi: 0.125,
-                temperature: x(1.0),
-                flatness: x(2.0),
-                moving_fraction: x(3.0),
-                gamma_eff: f64::NAN,
-                gamma_eff_err: f64::NAN,
-                noise_v: x(4.0),
-                noise_v_err: x(5.0),
-            }],
-        );
-        check(
-            &dir,
-            vec![SampleRow {
-                time: x(1.0),
-                temperature: x(2.0),
-                flatness: x(3.0),
-                speed_flatness: x(4.0),
-                moving_fraction: x(5.0),
-                temperature_z: x(6.0),
-            }],
-        );
+        write_table(&dir, &rows).unwrap();
+        let back: Vec<R> = read_table(&dir).unwrap();
         std::fs::remove_dir_all(&dir).unwrap();
+        let again: Vec<String> = back.iter().map(|r| r.line()).collect();
+        let lines: Vec<String> = rows.iter().map(|r| r.line()).collect();
+        assert_eq!(again, lines, "{}", R::FILE);
+        let mut fields: Vec<String> = serde_json::to_value(&rows[0])
+            .unwrap()
+            .as_object()
+            .unwrap()
+            .keys()
+            .cloned()
+            .collect();
+        fields.sort();
+        let mut cols: Vec<String> = R::COLUMNS.iter().map(|c| c.0.to_string()).collect();
+        cols.sort();
+        assert_eq!(fields, cols, "{}", R::FILE);
+    }
+
+    /// A number with many digits, for the formats' rounding.
+    fn x(k: f64) -> f64 {
+        0.1 + k * 1.234567
+    }
+
+    /// The table reads back what it wrote, NaN and infinities included, under its row's fields.
+    #[test]
+    fn cycles_reads_back_what_it_wrote() {
+        round_trip(vec![CycleRow {
+            block: 3,
+            t_start: x(1.0),
+            temperature: x(2.0),
+            flatness: f64::NAN,
+            speed_flatness: x(3.0),
+            moving_fraction: x(4.0),
+            temperature_z: x(5.0),
+            in_window: 1,
+            flatness_moving: f64::INFINITY,
+            flatness_scaled: x(6.0),
+            flatness_radial: x(7.0),
+        }]);
+    }
+
+    /// The table reads back what it wrote, NaN and infinities included, under its row's fields.
+    #[test]
+    fn vdf_h_reads_back_what_it_wrote() {
+        round_trip(vec![VdfHRow {
+            c_lo: -x(1.0),
+            c_hi: x(2.0),
+            c: x(3.0),
+            density: 1e-9,
+            count: 12.0,
+        }]);
+    }
+
+    /// The table reads back what it wrote, NaN and infinities included, under its row's fields.
+    #[test]
+    fn vdf_z_reads_back_what_it_wrote() {
+        round_trip(vec![VdfZRow {
+            vz_lo: -x(1.0),
+            vz_hi: x(2.0),
+            density: 0.5,
+            count: 0.0,
+        }]);
+    }
+
+    /// The table reads back what it wrote, NaN and infinities included, under its row's fields.
+    #[test]
+    fn msd_reads_back_what_it_wrote() {
+        round_trip(vec![MsdRow {
+            tau: x(1.0),
+            msd: x(2.0),
+        }]);
+    }
+
+    /// The table reads back what it wrote, NaN and infinities included, under its row's fields.
+    #[test]
+    fn phase_reads_back_what_it_wrote() {
+        round_trip(vec![PhaseRow {
+            phase_lo: 0.0,
+            phase_hi: 0.125,
+            temperature: x(1.0),
+            flatness: x(2.0),
+            moving_fraction: x(3.0),
+            gamma_eff: f64::NAN,
+            gamma_eff_err: f64::NAN,
+            noise_v: x(4.0),
+            noise_v_err: x(5.0),
+        }]);
+    }
+
+    /// The table reads back what it wrote, NaN and infinities included, under its row's fields.
+    #[test]
+    fn samples_reads_back_what_it_wrote() {
+        round_trip(vec![SampleRow {
+            time: x(1.0),
+            temperature: x(2.0),
+            flatness: x(3.0),
+            speed_flatness: x(4.0),
+            moving_fraction: x(5.0),
+            temperature_z: x(6.0),
+        }]);
     }
 }

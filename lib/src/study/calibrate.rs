@@ -515,6 +515,59 @@ fn simplex(params: &[Parameter]) -> Vec<Vec<f64>> {
     s
 }
 
+/// A folder holds one calibration: its file is kept there (calibration.toml) and compared on a
+/// restart; another calibration's folder is refused.
+fn keep_file(f: &CalibrationFile, dir: &Path) -> Result {
+    let text = toml::to_string(f)?;
+    let kept = dir.join("calibration.toml");
+    if let Ok(old) = std::fs::read_to_string(&kept) {
+        if old != text {
+            return Err(format!(
+                "{}: this folder holds another calibration (its file differs); remove the folder or use another --out",
+                kept.display()
+            )
+            .into());
+        }
+    }
+    Ok(write_atomic(&kept, text.as_bytes())?)
+}
+
+impl CalibrationReport {
+    /// The report of a search whose best evaluation is `best`, after (evaluations, iterations):
+    /// chi^2 per degree of freedom and the rows it misses (off by more than 2 errors or not
+    /// steady in every seed).
+    fn of_best(
+        f: &CalibrationFile,
+        best: Evaluation,
+        (evaluations, iterations): (usize, u64),
+        termination: String,
+    ) -> CalibrationReport {
+        let dof = best.rows.len() as i64 - f.parameter.len() as i64;
+        let missed: Vec<String> = best
+            .rows
+            .iter()
+            .filter(|r| !(r.pull.abs() <= 2.0) || r.steady < r.seeds)
+            .map(|r| format!("{} ({:+.1} errors)", r.label, r.pull))
+            .collect();
+        let fits_most_rows = 2 * missed.len() < best.rows.len();
+        CalibrationReport {
+            name: f.name.clone(),
+            parameters: f.parameter.clone(),
+            flatness: f.flatness,
+            particles_scale: f.particles_scale,
+            seeds: f.seeds,
+            chi2_per_dof: best.chi2 / dof.max(1) as f64,
+            dof,
+            missed,
+            evaluations,
+            iterations,
+            termination,
+            fits_most_rows,
+            best,
+        }
+    }
+}
+
 /// Runs the search in `dir` (resuming from its log), `jobs` DEM runs at a time.
 pub fn calibrate(
     f: &CalibrationFile,
@@ -528,21 +581,9 @@ pub fn calibrate(
     // every scene of the first evaluation is built and checked before anything runs
     let first = points_at(f, &simplex(&f.parameter)[0])?;
     crate::study::sweep::check_points(&first.iter().collect::<Vec<_>>(), rel)?;
-    // a folder holds one calibration: its file is kept there and compared on a restart
-    let text = toml::to_string(f)?;
     // one search per folder: a second `calibrate` on the same log is refused here
     let _lock = crate::output::claim_dir(dir)?;
-    let kept = dir.join("calibration.toml");
-    if let Ok(old) = std::fs::read_to_string(&kept) {
-        if old != text {
-            return Err(format!(
-                "{}: this folder holds another calibration (its file differs); remove the folder or use another --out",
-                kept.display()
-            )
-            .into());
-        }
-    }
-    write_atomic(&kept, text.as_bytes())?;
+    keep_file(f, dir)?;
     let obj = Objective {
         f,
         rel: rel.to_path_buf(),
@@ -576,29 +617,7 @@ pub fn calibrate(
         .min_by(|a, b| a.chi2.total_cmp(&b.chi2))
         .cloned()
         .ok_or("calibrate: no evaluation")?;
-    let dof = best.rows.len() as i64 - f.parameter.len() as i64;
-    let missed: Vec<String> = best
-        .rows
-        .iter()
-        .filter(|r| !(r.pull.abs() <= 2.0) || r.steady < r.seeds)
-        .map(|r| format!("{} ({:+.1} errors)", r.label, r.pull))
-        .collect();
-    let fits_most_rows = 2 * missed.len() < best.rows.len();
-    let report = CalibrationReport {
-        name: f.name.clone(),
-        parameters: f.parameter.clone(),
-        flatness: f.flatness,
-        particles_scale: f.particles_scale,
-        seeds: f.seeds,
-        chi2_per_dof: best.chi2 / dof.max(1) as f64,
-        dof,
-        missed,
-        evaluations,
-        iterations,
-        termination,
-        fits_most_rows,
-        best,
-    };
+    let report = CalibrationReport::of_best(f, best, (evaluations, iterations), termination);
     write_json(
         &dir.join("calibration.json"),
         &serde_json::to_value(&report)?,

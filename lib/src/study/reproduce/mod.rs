@@ -415,6 +415,49 @@ fn model_test(r: &mut String, out: &Path, runs: &Path, figs: &Path) -> Result {
     Ok(())
 }
 
+/// The claim that correlations grow in free cooling: the velocity correlation length and
+/// S(k_min) of the last quarter of the blocks after the drive's `stop` against the first
+/// quarter's.
+fn cooling_claim(
+    r: &mut String,
+    stop: f64,
+    rows: &[crate::analysis::structure::SeriesRow],
+) -> Result {
+    // blocks after the drive stops, with a finite correlation length
+    let cool: Vec<_> = rows
+        .iter()
+        .filter(|b| b.t_start > stop && b.velocity_correlation_length.is_finite())
+        .collect();
+    let n = cool.len();
+    if n >= 4 {
+        let first = cool[..n / 4]
+            .iter()
+            .map(|b| b.velocity_correlation_length)
+            .sum::<f64>()
+            / (n / 4) as f64;
+        let last = cool[n - n / 4..]
+            .iter()
+            .map(|b| b.velocity_correlation_length)
+            .sum::<f64>()
+            / (n / 4) as f64;
+        let q = n / 4;
+        let sk = |b: &[&crate::analysis::structure::SeriesRow]| {
+            b.iter().map(|r| r.s_k_min).sum::<f64>() / b.len() as f64
+        };
+        let (s0, s1) = (sk(&cool[..q]), sk(&cool[n - q..]));
+        let holds = match (last > 1.2 * first, s1 > 1.2 * s0) {
+            (true, true) => "yes, in velocity and density",
+            (true, false) => "yes, in velocity",
+            (false, true) => "yes, in density",
+            (false, false) => "no",
+        };
+        writeln!(r, "| correlations grow in free cooling (cooling row) | the velocity correlation length or S(k_min) in the last quarter of the blocks > 1.2 x the first quarter's | correlation length {first:.2} d to {last:.2} d, S(k_min) {s0:.2} to {s1:.2}, over {n} blocks | {holds} |")?;
+    } else {
+        writeln!(r, "| correlations grow in free cooling (cooling row) | - | too few blocks with a correlation length ({n}) | - |")?;
+    }
+    Ok(())
+}
+
 /// The letter's four claims on the bed's structure, yes or no with the numbers: on the dense
 /// steady row (the model test's run) and over the free cooling of the cooling row.
 fn structure_claims(r: &mut String, runs: &Path) -> Result {
@@ -460,40 +503,7 @@ fn structure_claims(r: &mut String, runs: &Path) -> Result {
         Err(e) => writeln!(r, "| steady-state claims | - | not measured: {e} | - |")?,
     }
     match series {
-        Some(Ok((stop, (_, rows)))) => {
-            // blocks after the drive stops, with a finite correlation length
-            let cool: Vec<_> = rows
-                .iter()
-                .filter(|b| b.t_start > stop && b.velocity_correlation_length.is_finite())
-                .collect();
-            let n = cool.len();
-            if n >= 4 {
-                let first = cool[..n / 4]
-                    .iter()
-                    .map(|b| b.velocity_correlation_length)
-                    .sum::<f64>()
-                    / (n / 4) as f64;
-                let last = cool[n - n / 4..]
-                    .iter()
-                    .map(|b| b.velocity_correlation_length)
-                    .sum::<f64>()
-                    / (n / 4) as f64;
-                let q = n / 4;
-                let sk = |b: &[&crate::analysis::structure::SeriesRow]| {
-                    b.iter().map(|r| r.s_k_min).sum::<f64>() / b.len() as f64
-                };
-                let (s0, s1) = (sk(&cool[..q]), sk(&cool[n - q..]));
-                let holds = match (last > 1.2 * first, s1 > 1.2 * s0) {
-                    (true, true) => "yes, in velocity and density",
-                    (true, false) => "yes, in velocity",
-                    (false, true) => "yes, in density",
-                    (false, false) => "no",
-                };
-                writeln!(r, "| correlations grow in free cooling (cooling row) | the velocity correlation length or S(k_min) in the last quarter of the blocks > 1.2 x the first quarter's | correlation length {first:.2} d to {last:.2} d, S(k_min) {s0:.2} to {s1:.2}, over {n} blocks | {holds} |")?;
-            } else {
-                writeln!(r, "| correlations grow in free cooling (cooling row) | - | too few blocks with a correlation length ({n}) | - |")?;
-            }
-        }
+        Some(Ok((stop, (_, rows)))) => cooling_claim(r, stop, &rows)?,
         Some(Err(e)) => writeln!(
             r,
             "| correlations grow in free cooling | - | not measured: {e} | - |"
