@@ -437,6 +437,11 @@ fn short_time_blocks_are_named_as_too_small_error_bars() {
         e.contains("20 time blocks of 0.100 time units") && e.contains("too small"),
         "{e}"
     );
+    // so short a run has no Green-Kubo correlation time: the warning says so, not "NaN"
+    assert!(
+        e.contains("too short to measure the correlation time") && !e.contains("NaN"),
+        "{e}"
+    );
     // the remedy is a longer run (more blocks of the same run are only shorter), or, for these
     // free particles, errors over independent trajectories
     assert!(

@@ -406,10 +406,18 @@ fn step_report(job: &EnsembleJob, out: &Outcome, tau: f64) -> granvdf_langevin::
         } else {
             "lengthen the run (--steps): the blocks must be long against tau, and more --time-blocks of the same run only makes each block shorter"
         };
+        // a run too short for the velocity autocorrelation has no Green-Kubo tau to size it by
+        let factor = if tau.is_finite() {
+            format!(
+                "by a factor of order sqrt(1 + 2 tau / block) = {:.1} for <u_x> (tau = {tau:.3}, Green-Kubo D_x / <u_x^2>) and more for the higher moments",
+                (1.0 + 2.0 * tau / block).sqrt()
+            )
+        } else {
+            "by a factor of order sqrt(1 + 2 tau / block) that this run cannot size: it is too short to measure the correlation time tau (Green-Kubo D_x / <u_x^2>)".to_string()
+        };
         step.warnings.push(format!(
-            "the error bars come from {} time blocks of {block:.3} time units, and merging them into {coarsest} blocks did not make them independent (blocking analysis of {what}): they are too small, by a factor of order sqrt(1 + 2 tau / block) = {:.1} for <u_x> (tau = {tau:.3}, Green-Kubo D_x / <u_x^2>) and more for the higher moments; {remedy}",
+            "the error bars come from {} time blocks of {block:.3} time units, and merging them into {coarsest} blocks did not make them independent (blocking analysis of {what}): they are too small, {factor}; {remedy}",
             cfg.time_blocks,
-            (1.0 + 2.0 * tau / block).sqrt()
         ));
     }
     let zero = out.zero_fraction().value;
