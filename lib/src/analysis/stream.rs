@@ -3,7 +3,7 @@
 //! observer. (Snapshots in the LAMMPS dump format are written by
 //! [`crate::interop::dump::LammpsDump`].)
 
-use crate::output::run_folder::{SampleRow, Table};
+use crate::output::run_folder::{EnergyRow, SampleRow, Table};
 use granvdf_dem::checkpoint::{Reader, Writer};
 use granvdf_dem::run::Observer;
 use granvdf_dem::DemError;
@@ -162,19 +162,7 @@ pub struct EnergyCsv {
 impl EnergyCsv {
     pub fn new(path: &Path, interval: u64) -> Result<Self, DemError> {
         let mut sink = Sink::create(path)?;
-        sink.write(&crate::output::csv_head(
-            "granvdf energy.csv: energies of the mobile spheres every output.energy_interval, m g d.",
-            &[
-                ("step", "time step"),
-                ("time", "t, sqrt(d/g)"),
-                ("box_z", "height of the box floor (the drive), d"),
-                ("translational", "sum of m v^2 / 2"),
-                ("rotational", "sum of I w^2 / 2"),
-                ("gravitational", "sum of m g z"),
-                ("elastic", "energy in the normal springs of the contacts"),
-                ("temperature_h", "T = m <v_x^2> at this step"),
-            ],
-        ))?;
+        sink.write(&EnergyRow::head())?;
         Ok(EnergyCsv {
             sink,
             interval: interval.max(1),
@@ -192,17 +180,17 @@ impl Observer for EnergyCsv {
     fn observe(&mut self, sys: &System) -> Result<(), DemError> {
         let e = sys.energies();
         let (zc, _) = sys.container_at_now();
-        self.sink.write(&format!(
-            "{},{:.6},{:.6},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e}\n",
-            sys.steps(),
-            sys.time(),
-            zc,
-            e.translational,
-            e.rotational,
-            e.gravitational,
-            e.elastic,
-            e.temperature_h
-        ))
+        let row = EnergyRow {
+            step: sys.steps(),
+            time: sys.time(),
+            box_z: zc,
+            translational: e.translational,
+            rotational: e.rotational,
+            gravitational: e.gravitational,
+            elastic: e.elastic,
+            temperature_h: e.temperature_h,
+        };
+        self.sink.write(&row.line())
     }
     fn save(&mut self, w: &mut Writer) -> Result<(), DemError> {
         self.sink.save(w)

@@ -1,5 +1,6 @@
 //! The tables of a run folder, each written and read through one row struct: cycles.csv,
-//! vdf_h.csv, vdf_z.csv, msd.csv, phase.csv and series.csv. A row's fields are its columns (the
+//! vdf_h.csv, vdf_z.csv, msd.csv, phase.csv, series.csv, energy.csv and the structure's gr.csv,
+//! walls.csv, sk.csv and structure_series.csv. A row's fields are its columns (the
 //! reader matches them by the header's names, so a renamed field that the writer's columns do not
 //! follow fails the round-trip test, not a figure at run time); each row writes itself in its
 //! file's number formats. summary.json is [`crate::jobs::dem::RunSummary`]'s.
@@ -274,6 +275,193 @@ impl Table for SampleRow {
     }
 }
 
+/// A bin of gr.csv: the pair correlation and the velocity correlations at distance r.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GrRow {
+    pub r: Real,
+    pub pairs: u64,
+    pub g: Real,
+    pub g_err: Real,
+    pub vv: Real,
+    pub vl: Real,
+    pub vt: Real,
+}
+
+impl Table for GrRow {
+    const FILE: &'static str = "gr.csv";
+    const ABOUT: &'static str = "granvdf gr.csv: horizontal pair correlation and velocity correlations in the window, edge-corrected\nfor the rectangle the centres reach (uniform independent positions give g = 1 at every r).";
+    const COLUMNS: &'static [(&'static str, &'static str)] = &[
+        ("r", "bin centre, d"),
+        ("pairs", "pairs counted in the bin (all frames)"),
+        ("g", "g(r)"),
+        ("g_err", "its Poisson error"),
+        ("vv", "<v_i . v_j> / <|v|^2> of the pairs at r (horizontal)"),
+        ("vl", "longitudinal part <v_i,r v_j,r> / (<|v|^2>/2)"),
+        ("vt", "transverse part / (<|v|^2>/2)"),
+    ];
+    fn line(&self) -> String {
+        format!(
+            "{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.6}\n",
+            self.r, self.pairs, self.g, self.g_err, self.vv, self.vl, self.vt
+        )
+    }
+}
+
+/// A bin of walls.csv: density and temperature at a distance from the nearest side wall.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WallRow {
+    pub distance: Real,
+    pub samples: u64,
+    pub density_ratio: Real,
+    pub temperature_ratio: Real,
+}
+
+impl Table for WallRow {
+    const FILE: &'static str = "walls.csv";
+    const ABOUT: &'static str = "granvdf walls.csv: density and temperature against the distance of the centre from the nearest\nside wall (from the closest a centre can come), against their means over the box.";
+    const COLUMNS: &'static [(&'static str, &'static str)] = &[
+        ("distance", "bin centre, d"),
+        ("samples", "sphere-samples in the bin"),
+        ("density_ratio", "density / mean density"),
+        ("temperature_ratio", "<|v|^2> / mean <|v|^2>"),
+    ];
+    fn line(&self) -> String {
+        format!(
+            "{:.3},{},{:.6},{:.6}\n",
+            self.distance, self.samples, self.density_ratio, self.temperature_ratio
+        )
+    }
+}
+
+/// A wavenumber of sk.csv: the structure factor at |k|.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SkRow {
+    pub k: Real,
+    pub s: Real,
+    pub modes: usize,
+}
+
+impl Table for SkRow {
+    const FILE: &'static str = "sk.csv";
+    const ABOUT: &'static str = "granvdf sk.csv: the structure factor S(k) = <|rho_k|^2>/N at the smallest wavenumbers of the region\nthe centres reach (k = 2 pi (n_x/lx, n_y/ly)); independent positions give 1.";
+    const COLUMNS: &'static [(&'static str, &'static str)] = &[
+        ("k", "|k|, 1/d"),
+        (
+            "s",
+            "S(k), averaged over the modes of this |k| and the frames",
+        ),
+        ("modes", "modes (n_x, n_y) of this |k|"),
+    ];
+    fn line(&self) -> String {
+        format!("{:.5},{:.6},{}\n", self.k, self.s, self.modes)
+    }
+}
+
+/// A block of structure_series.csv: the spatial structure of one block of the run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StructureSeriesRow {
+    pub block: usize,
+    pub t_start: Real,
+    pub frames: u64,
+    pub density_variance_ratio: Real,
+    pub mean_flow_over_thermal: Real,
+    pub cell_flow_rms_over_thermal: Real,
+    pub largest_cluster_fraction: Real,
+    pub velocity_correlation_length: Real,
+    pub g_peak: Real,
+    pub s_k_min: Real,
+}
+
+impl Table for StructureSeriesRow {
+    const FILE: &'static str = "structure_series.csv";
+    const ABOUT: &'static str = "granvdf structure_series.csv: the spatial structure block by block (a drive cycle; 2 time units\nwhen the box is still) over the whole run, the free cooling after a stop included.";
+    const COLUMNS: &'static [(&'static str, &'static str)] = &[
+        ("block", "block index from t = 0"),
+        ("t_start", "start of the block, sqrt(d/g)"),
+        ("frames", "frames in the block"),
+        (
+            "density_variance_ratio",
+            "variance of the cell counts / mean (1: Poisson)",
+        ),
+        ("mean_flow_over_thermal", "|mean velocity| / sqrt(<|v|^2>)"),
+        (
+            "cell_flow_rms_over_thermal",
+            "rms of the cells' mean velocity / sqrt(<|v|^2>)",
+        ),
+        (
+            "largest_cluster_fraction",
+            "largest cluster of spheres within 1.1 d / all spheres",
+        ),
+        (
+            "velocity_correlation_length",
+            "where <v.v>(r)/<v^2> falls below 1/e, d (NaN: beyond r_max)",
+        ),
+        ("g_peak", "largest g(r) over bins of 100 pairs or more"),
+        (
+            "s_k_min",
+            "structure factor at the smallest k (1: independent positions)",
+        ),
+    ];
+    fn line(&self) -> String {
+        format!(
+            "{},{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.4},{:.5},{:.5}\n",
+            self.block,
+            self.t_start,
+            self.frames,
+            self.density_variance_ratio,
+            self.mean_flow_over_thermal,
+            self.cell_flow_rms_over_thermal,
+            self.largest_cluster_fraction,
+            self.velocity_correlation_length,
+            self.g_peak,
+            self.s_k_min
+        )
+    }
+}
+
+/// A line of energy.csv: the energy budget of the mobile spheres at a step (streamed as the run
+/// goes, every `output.energy_interval`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EnergyRow {
+    pub step: u64,
+    pub time: Real,
+    pub box_z: Real,
+    pub translational: Real,
+    pub rotational: Real,
+    pub gravitational: Real,
+    pub elastic: Real,
+    pub temperature_h: Real,
+}
+
+impl Table for EnergyRow {
+    const FILE: &'static str = "energy.csv";
+    const ABOUT: &'static str =
+        "granvdf energy.csv: energies of the mobile spheres every output.energy_interval, m g d.";
+    const COLUMNS: &'static [(&'static str, &'static str)] = &[
+        ("step", "time step"),
+        ("time", "t, sqrt(d/g)"),
+        ("box_z", "height of the box floor (the drive), d"),
+        ("translational", "sum of m v^2 / 2"),
+        ("rotational", "sum of I w^2 / 2"),
+        ("gravitational", "sum of m g z"),
+        ("elastic", "energy in the normal springs of the contacts"),
+        ("temperature_h", "T = m <v_x^2> at this step"),
+    ];
+    fn line(&self) -> String {
+        format!(
+            "{},{:.6},{:.6},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e}\n",
+            self.step,
+            self.time,
+            self.box_z,
+            self.translational,
+            self.rotational,
+            self.gravitational,
+            self.elastic,
+            self.temperature_h
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -388,6 +576,52 @@ mod tests {
             speed_flatness: x(4.0),
             moving_fraction: x(5.0),
             temperature_z: x(6.0),
+        }]);
+    }
+    /// The structure's and the energy's tables read back what they wrote.
+    #[test]
+    fn structure_and_energy_tables_read_back_what_they_wrote() {
+        round_trip(vec![GrRow {
+            r: x(1.0),
+            pairs: 17,
+            g: x(2.0),
+            g_err: f64::NAN,
+            vv: -x(3.0),
+            vl: x(4.0),
+            vt: x(5.0),
+        }]);
+        round_trip(vec![WallRow {
+            distance: x(1.0),
+            samples: 3,
+            density_ratio: x(2.0),
+            temperature_ratio: f64::NAN,
+        }]);
+        round_trip(vec![SkRow {
+            k: x(1.0),
+            s: x(2.0),
+            modes: 4,
+        }]);
+        round_trip(vec![StructureSeriesRow {
+            block: 2,
+            t_start: x(1.0),
+            frames: 5,
+            density_variance_ratio: x(2.0),
+            mean_flow_over_thermal: x(3.0),
+            cell_flow_rms_over_thermal: x(4.0),
+            largest_cluster_fraction: x(5.0),
+            velocity_correlation_length: f64::NAN,
+            g_peak: x(6.0),
+            s_k_min: x(7.0),
+        }]);
+        round_trip(vec![EnergyRow {
+            step: 1000,
+            time: x(1.0),
+            box_z: -x(2.0),
+            translational: x(3.0),
+            rotational: 1e-30,
+            gravitational: x(4.0),
+            elastic: 0.0,
+            temperature_h: x(5.0),
         }]);
     }
 }

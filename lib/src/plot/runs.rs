@@ -3,7 +3,9 @@
 
 use super::figures::{self, ErrSeries, LogLogPanel, Series, VdfOverlays};
 use crate::analysis::MeasureReport;
-use crate::output::run_folder::{read_table, CycleRow, MsdRow, VdfHRow, VdfZRow};
+use crate::output::run_folder::{
+    read_table, write_table, CycleRow, MsdRow, StructureSeriesRow, VdfHRow, VdfZRow,
+};
 use crate::output::{claim_dir, write_atomic};
 use crate::Result;
 use serde::{Deserialize, Serialize};
@@ -357,54 +359,42 @@ pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &P
 
 /// gr.csv, walls.csv and sk.csv of a structure report.
 fn structure_tables(st: &crate::analysis::structure::StructureReport, out: &Path) -> Result {
-    use crate::output::csv_head;
-    let mut s = csv_head(
-        "granvdf gr.csv: horizontal pair correlation and velocity correlations in the window, edge-corrected\nfor the rectangle the centres reach (uniform independent positions give g = 1 at every r).",
-        &[
-            ("r", "bin centre, d"),
-            ("pairs", "pairs counted in the bin (all frames)"),
-            ("g", "g(r)"),
-            ("g_err", "its Poisson error"),
-            ("vv", "<v_i . v_j> / <|v|^2> of the pairs at r (horizontal)"),
-            ("vl", "longitudinal part <v_i,r v_j,r> / (<|v|^2>/2)"),
-            ("vt", "transverse part / (<|v|^2>/2)"),
-        ],
-    );
-    for b in &st.bins {
-        s.push_str(&format!(
-            "{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.6}\n",
-            b.r, b.pairs, b.g, b.g_err, b.vv, b.vl, b.vt
-        ));
-    }
-    write_atomic(&out.join("gr.csv"), s.as_bytes())?;
-    let mut s = csv_head(
-        "granvdf walls.csv: density and temperature against the distance of the centre from the nearest\nside wall (from the closest a centre can come), against their means over the box.",
-        &[
-            ("distance", "bin centre, d"),
-            ("samples", "sphere-samples in the bin"),
-            ("density_ratio", "density / mean density"),
-            ("temperature_ratio", "<|v|^2> / mean <|v|^2>"),
-        ],
-    );
-    for w in &st.walls {
-        s.push_str(&format!(
-            "{:.3},{},{:.6},{:.6}\n",
-            w.distance, w.samples, w.density_ratio, w.temperature_ratio
-        ));
-    }
-    write_atomic(&out.join("walls.csv"), s.as_bytes())?;
-    let mut s = csv_head(
-        "granvdf sk.csv: the structure factor S(k) = <|rho_k|^2>/N at the smallest wavenumbers of the region\nthe centres reach (k = 2 pi (n_x/lx, n_y/ly)); independent positions give 1.",
-        &[
-            ("k", "|k|, 1/d"),
-            ("s", "S(k), averaged over the modes of this |k| and the frames"),
-            ("modes", "modes (n_x, n_y) of this |k|"),
-        ],
-    );
-    for b in &st.structure_factor {
-        s.push_str(&format!("{:.5},{:.6},{}\n", b.k, b.s, b.modes));
-    }
-    write_atomic(&out.join("sk.csv"), s.as_bytes())?;
+    use crate::output::run_folder::{GrRow, SkRow, WallRow};
+    let gr: Vec<GrRow> = st
+        .bins
+        .iter()
+        .map(|b| GrRow {
+            r: b.r,
+            pairs: b.pairs,
+            g: b.g,
+            g_err: b.g_err,
+            vv: b.vv,
+            vl: b.vl,
+            vt: b.vt,
+        })
+        .collect();
+    write_table(out, &gr)?;
+    let walls: Vec<WallRow> = st
+        .walls
+        .iter()
+        .map(|w| WallRow {
+            distance: w.distance,
+            samples: w.samples,
+            density_ratio: w.density_ratio,
+            temperature_ratio: w.temperature_ratio,
+        })
+        .collect();
+    write_table(out, &walls)?;
+    let sk: Vec<SkRow> = st
+        .structure_factor
+        .iter()
+        .map(|b| SkRow {
+            k: b.k,
+            s: b.s,
+            modes: b.modes,
+        })
+        .collect();
+    write_table(out, &sk)?;
     Ok(())
 }
 
@@ -470,37 +460,22 @@ pub fn write_structure_series(
     rows: &[crate::analysis::structure::SeriesRow],
     out: &Path,
 ) -> Result {
-    let mut s = crate::output::csv_head(
-        "granvdf structure_series.csv: the spatial structure block by block (a drive cycle; 2 time units\nwhen the box is still) over the whole run, the free cooling after a stop included.",
-        &[
-            ("block", "block index from t = 0"),
-            ("t_start", "start of the block, sqrt(d/g)"),
-            ("frames", "frames in the block"),
-            ("density_variance_ratio", "variance of the cell counts / mean (1: Poisson)"),
-            ("mean_flow_over_thermal", "|mean velocity| / sqrt(<|v|^2>)"),
-            ("cell_flow_rms_over_thermal", "rms of the cells' mean velocity / sqrt(<|v|^2>)"),
-            ("largest_cluster_fraction", "largest cluster of spheres within 1.1 d / all spheres"),
-            ("velocity_correlation_length", "where <v.v>(r)/<v^2> falls below 1/e, d (NaN: beyond r_max)"),
-            ("g_peak", "largest g(r) over bins of 100 pairs or more"),
-            ("s_k_min", "structure factor at the smallest k (1: independent positions)"),
-        ],
-    );
-    for r in rows {
-        s.push_str(&format!(
-            "{},{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.4},{:.5},{:.5}\n",
-            r.block,
-            r.t_start,
-            r.frames,
-            r.density_variance_ratio,
-            r.mean_flow_over_thermal,
-            r.cell_flow_rms_over_thermal,
-            r.largest_cluster_fraction,
-            r.velocity_correlation_length,
-            r.g_peak,
-            r.s_k_min
-        ));
-    }
-    write_atomic(&out.join("structure_series.csv"), s.as_bytes())?;
+    let table: Vec<StructureSeriesRow> = rows
+        .iter()
+        .map(|r| StructureSeriesRow {
+            block: r.block,
+            t_start: r.t_start,
+            frames: r.frames,
+            density_variance_ratio: r.density_variance_ratio,
+            mean_flow_over_thermal: r.mean_flow_over_thermal,
+            cell_flow_rms_over_thermal: r.cell_flow_rms_over_thermal,
+            largest_cluster_fraction: r.largest_cluster_fraction,
+            velocity_correlation_length: r.velocity_correlation_length,
+            g_peak: r.g_peak,
+            s_k_min: r.s_k_min,
+        })
+        .collect();
+    write_table(out, &table)?;
     let series = |label: &str, f: &dyn Fn(&crate::analysis::structure::SeriesRow) -> f64| {
         (
             label.to_string(),
