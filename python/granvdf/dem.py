@@ -1,10 +1,7 @@
 """DEM runs of the vibrated quasi-2D bed and their run folders."""
 
-import csv
 import json
 import os
-
-import numpy as np
 
 from . import _granvdf
 
@@ -67,25 +64,6 @@ def _run(scene, out, cycles, particles, seed, threads, resume, force):
     return json.loads(text)
 
 
-def _table(path):
-    """A CSV with a header row (lines starting with # skipped) as {column: float array}."""
-    with open(path, newline="") as f:
-        rows = [r for r in csv.reader(line for line in f if not line.startswith("#"))]
-    if not rows:
-        return {}
-    head, body = rows[0], rows[1:]
-    cols = {}
-    for k, name in enumerate(head):
-        vals = []
-        for r in body:
-            try:
-                vals.append(float(r[k]) if r[k] != "" else np.nan)
-            except ValueError:
-                vals.append(np.nan)
-        cols[name] = np.array(vals)
-    return cols
-
-
 TABLES = ("vdf_h", "vdf_z", "cycles", "msd", "series", "energy", "phase",
           "gr", "walls", "sk", "structure_series")
 
@@ -103,10 +81,8 @@ def load(run_dir, frames=False):
         raise _granvdf.GranvdfError(f"{run_dir}: no summary.json (is it a finished granvdf run folder?)")
     with open(path) as f:
         out = {"summary": json.load(f)}
-    for name in TABLES:
-        p = os.path.join(run_dir, name + ".csv")
-        if os.path.exists(p):
-            out[name] = _table(p)
+    # every table through the library's row structs (a malformed file names its line)
+    out.update(_granvdf.run_tables(run_dir))
     p = os.path.join(run_dir, "structure.json")
     if os.path.exists(p):
         with open(p) as f:

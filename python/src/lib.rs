@@ -655,6 +655,25 @@ fn infer_model(
     }))
 }
 
+/// Every table of the run folder `dir` (cycles, VDFs, msd, series, energy, phase and the
+/// structure's tables, those present), read through the library's row structs: a dict of name to
+/// {column: float array} in the file's column order.
+#[pyfunction]
+fn run_tables<'py>(py: Python<'py>, dir: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    let tables = py
+        .detach(|| granvdf::output::run_folder::read_all_columns(&dir))
+        .map_err(err)?;
+    let out = PyDict::new(py);
+    for (name, cols) in tables {
+        let d = PyDict::new(py);
+        for (col, values) in cols {
+            d.set_item(col, arr(py, values))?;
+        }
+        out.set_item(name, d)?;
+    }
+    Ok(out)
+}
+
 #[pymodule]
 fn _granvdf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("GranvdfError", m.py().get_type::<GranvdfError>())?;
@@ -669,5 +688,6 @@ fn _granvdf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fit_law, m)?)?;
     m.add_function(wrap_pyfunction!(infer_km, m)?)?;
     m.add_function(wrap_pyfunction!(infer_model, m)?)?;
+    m.add_function(wrap_pyfunction!(run_tables, m)?)?;
     Ok(())
 }

@@ -462,6 +462,54 @@ impl Table for EnergyRow {
     }
 }
 
+/// One table of a run folder as columns: its name (the file without `.csv`) and each column's
+/// name and values (empty and non-finite cells as NaN), in the file's order.
+pub type Columns = (&'static str, Vec<(&'static str, Vec<f64>)>);
+
+/// Every table present in the run folder `dir`, read through its row struct, as columns (what
+/// Python's `load` returns); an error names the file and the line.
+pub fn read_all_columns(dir: &Path) -> crate::Result<Vec<Columns>> {
+    fn columns<R: Table + Serialize>(dir: &Path, out: &mut Vec<Columns>) -> crate::Result<()> {
+        if !dir.join(R::FILE).exists() {
+            return Ok(());
+        }
+        let rows: Vec<R> = read_table(dir)?;
+        // each row's fields in their own text (shortest round trip, inf and NaN kept), then as
+        // numbers under the columns' names
+        let mut cols: Vec<(&'static str, Vec<f64>)> = R::COLUMNS
+            .iter()
+            .map(|c| (c.0, Vec::with_capacity(rows.len())))
+            .collect();
+        for r in &rows {
+            let mut w = csv::WriterBuilder::new()
+                .has_headers(false)
+                .from_writer(Vec::new());
+            w.serialize(r).map_err(|e| format!("{}: {e}", R::FILE))?;
+            let text = w.into_inner().map_err(|e| format!("{}: {e}", R::FILE))?;
+            let cells = String::from_utf8_lossy(&text);
+            let cells: Vec<&str> = cells.trim_end().split(',').collect();
+            for ((_, col), cell) in cols.iter_mut().zip(&cells) {
+                col.push(cell.parse().unwrap_or(f64::NAN));
+            }
+        }
+        out.push((R::FILE.trim_end_matches(".csv"), cols));
+        Ok(())
+    }
+    let mut out = Vec::new();
+    columns::<VdfHRow>(dir, &mut out)?;
+    columns::<VdfZRow>(dir, &mut out)?;
+    columns::<CycleRow>(dir, &mut out)?;
+    columns::<MsdRow>(dir, &mut out)?;
+    columns::<SampleRow>(dir, &mut out)?;
+    columns::<EnergyRow>(dir, &mut out)?;
+    columns::<PhaseRow>(dir, &mut out)?;
+    columns::<GrRow>(dir, &mut out)?;
+    columns::<WallRow>(dir, &mut out)?;
+    columns::<SkRow>(dir, &mut out)?;
+    columns::<StructureSeriesRow>(dir, &mut out)?;
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -493,6 +541,29 @@ mod tests {
         let mut cols: Vec<String> = R::COLUMNS.iter().map(|c| c.0.to_string()).collect();
         cols.sort();
         assert_eq!(fields, cols, "{}", R::FILE);
+        // the fields in the columns' order ([`read_all_columns`] pairs them by position)
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.serialize(&rows[0]).unwrap();
+        let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
+        let names: Vec<&str> = R::COLUMNS.iter().map(|c| c.0).collect();
+        assert_eq!(text.lines().next().unwrap(), names.join(","), "{}", R::FILE);
+    }
+
+    /// Every table present comes back as columns with its infinities and NaN, none absent.
+    #[test]
+    fn a_folder_reads_back_as_columns() {
+        let dir = std::env::temp_dir().join(format!("granvdf-columns-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let m = |tau: f64, msd: f64| MsdRow { tau, msd };
+        write_table(&dir, &[m(0.25, f64::INFINITY), m(1.5, f64::NAN)]).unwrap();
+        let all = read_all_columns(&dir).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(all.len(), 1);
+        let (name, cols) = &all[0];
+        assert_eq!(*name, "msd");
+        assert_eq!(cols[0], ("tau", vec![0.25, 1.5]));
+        assert_eq!(cols[1].0, "msd");
+        assert!(cols[1].1[0] == f64::INFINITY && cols[1].1[1].is_nan());
     }
 
     /// A number with many digits, for the formats' rounding.
