@@ -1,6 +1,6 @@
-//! The pairs of one frame within r_max, by a cell list: the pair correlation g(r) with the exact
-//! edge correction of a rectangle, the velocity correlations against distance, and the largest
-//! cluster of spheres within `cluster_distance` of one another.
+//! The pairs of one frame within r_max, from the engine's neighbour search (`grid::PairBins`): the
+//! pair correlation g(r) with the exact edge correction of a rectangle, the velocity correlations
+//! against distance, and the largest cluster of spheres within `cluster_distance` of one another.
 
 use super::{set_covariance, StructureConfig};
 use granvdf_dem::V3;
@@ -68,45 +68,18 @@ impl Pairs {
     /// Adds the pairs of a frame, positions `x` in the region [0, lx] x [0, ly].
     pub fn add(&mut self, c: &StructureConfig, x: &[V3], v: &[V3]) {
         let n = x.len();
-        let (lx, ly) = c.sides();
         self.pair_norm += n as f64 * (n as f64 - 1.0) / 2.0;
-        // pairs within r_max and within the cluster distance, by a cell list of side r_max
+        // pairs within r_max and within the cluster distance, from the engine's neighbour search
+        // in the plane (discs of diameter `reach` touch when their centres are closer than it)
         let reach = c.r_max.max(c.cluster_distance);
-        let (gx, gy) = (
-            ((lx / reach).floor() as usize).max(1),
-            ((ly / reach).floor() as usize).max(1),
-        );
-        let cell_of = |p: &V3| {
-            let i = ((p.x / lx * gx as f64).floor() as isize).clamp(0, gx as isize - 1) as usize;
-            let j = ((p.y / ly * gy as f64).floor() as isize).clamp(0, gy as isize - 1) as usize;
-            (i, j)
-        };
-        let mut heads = vec![Vec::new(); gx * gy];
-        for (k, p) in x.iter().enumerate() {
-            let (i, j) = cell_of(p);
-            heads[i + gx * j].push(k as u32);
-        }
+        let plane: Vec<V3> = x.iter().map(|p| V3::new(p.x, p.y, 0.0)).collect();
+        let radius = vec![0.5 * reach; n];
         let mut parent: Vec<u32> = (0..n as u32).collect();
         let (r2max, rc2) = (c.r_max * c.r_max, c.cluster_distance * c.cluster_distance);
-        for cj in 0..gy {
-            for ci in 0..gx {
-                let here = &heads[ci + gx * cj];
-                for di in -1i64..=1 {
-                    for dj in -1i64..=1 {
-                        let (ni, nj) = (ci as i64 + di, cj as i64 + dj);
-                        if ni < 0 || nj < 0 || ni >= gx as i64 || nj >= gy as i64 {
-                            continue;
-                        }
-                        let other = &heads[ni as usize + gx * nj as usize];
-                        for &a in here {
-                            for &b in other {
-                                if b > a {
-                                    self.pair(c, x, v, a, b, (r2max, rc2), &mut parent);
-                                }
-                            }
-                        }
-                    }
-                }
+        if let Some(bins) = granvdf_dem::grid::PairBins::new(&plane, &radius, 0.0) {
+            let (ai, bi) = bins.pairs_of(0..n);
+            for (&a, &b) in ai.iter().zip(&bi) {
+                self.pair(c, x, v, a, b, (r2max, rc2), &mut parent);
             }
         }
         let mut size = vec![0u32; n];
