@@ -511,26 +511,27 @@ pub fn spread(v: &[f64]) -> (f64, f64, Option<f64>) {
 
 /// The identity of a row's seed group: its base scene, the keys its point sets but the seed, and
 /// the scene's identity (a run that no sweep made).
-fn seed_group_key(r: &serde_json::Value) -> String {
-    let mut set = r["point"]["set"].as_object().cloned().unwrap_or_default();
+fn seed_group_key(point: &serde_json::Value) -> String {
+    let mut set = point["set"].as_object().cloned().unwrap_or_default();
     set.remove("seed");
     format!(
         "{}|{}|{}",
-        r["point"]["base"],
+        point["base"],
         serde_json::Value::Object(set),
-        r["point"]["identity"]
+        point["identity"]
     )
 }
 
 /// The group's columns: those the same in every seed from its first run, and per numeric
 /// quantity its mean over the seeds, `_err` (the spread's standard error, or the jackknife's for
 /// one seed), `_sd` and `_jk`; a quantity not finite in every seed is left out.
-fn column_means(m: &[&serde_json::Value], o: &mut serde_json::Map<String, serde_json::Value>) {
+fn column_means(m: &[&MergedRun], o: &mut serde_json::Map<String, serde_json::Value>) {
     use serde_json::Value;
-    let first = m[0];
-    for &c in SweepRow::COLUMNS {
+    let values: Vec<Vec<(&str, Value)>> = m.iter().map(|r| r.row.values()).collect();
+    let column = |name: &str| SweepRow::COLUMNS.iter().position(|c| *c == name);
+    for (ci, &c) in SweepRow::COLUMNS.iter().enumerate() {
         if SAME_IN_GROUP.contains(&c) {
-            o.insert(c.into(), first[c].clone());
+            o.insert(c.into(), values[0][ci].1.clone());
             continue;
         }
         // the wall clock is no property of the point
@@ -548,19 +549,18 @@ fn column_means(m: &[&serde_json::Value], o: &mut serde_json::Map<String, serde_
         {
             continue;
         }
-        let vals: Vec<f64> = m
+        let vals: Vec<f64> = values
             .iter()
-            .filter_map(|r| r[c].as_f64())
+            .filter_map(|v| v[ci].1.as_f64())
             .filter(|x| x.is_finite())
             .collect();
         if vals.len() != m.len() {
             continue;
         }
         let (mean, sd, sem) = spread(&vals);
-        let errs: Vec<f64> = m
-            .iter()
-            .filter_map(|r| r[format!("{c}_err")].as_f64())
-            .collect();
+        let errs: Vec<f64> = column(&format!("{c}_err"))
+            .map(|ei| values.iter().filter_map(|v| v[ei].1.as_f64()).collect())
+            .unwrap_or_default();
         let jk = (errs.len() == m.len() && !errs.is_empty())
             .then(|| errs.iter().map(|e| e * e).sum::<f64>().sqrt() / errs.len() as f64);
         o.insert(c.into(), mean.into());
@@ -578,12 +578,13 @@ fn column_means(m: &[&serde_json::Value], o: &mut serde_json::Map<String, serde_
 /// single seed, the run's own jackknife error, and `error_from` says which), `_sd` the spread,
 /// `_jk` the jackknife error of the mean (sqrt of the summed squared errors over n); `count`,
 /// `seeds`, and `steady_count` the seeds whose run was steady.
-pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
+pub fn groups(rows: &[MergedRun]) -> Vec<serde_json::Value> {
+    use crate::analysis::Life;
     use serde_json::{json, Map, Value};
     let mut order: Vec<String> = Vec::new();
-    let mut members: BTreeMap<String, Vec<&Value>> = BTreeMap::new();
+    let mut members: BTreeMap<String, Vec<&MergedRun>> = BTreeMap::new();
     for r in rows {
-        let key = seed_group_key(r);
+        let key = seed_group_key(&r.point);
         if !members.contains_key(&key) {
             order.push(key.clone());
         }
@@ -594,40 +595,31 @@ pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
         .map(|key| {
             let m = &members[key];
             let first = m[0];
-            let mut set = first["point"]["set"]
-                .as_object()
-                .cloned()
-                .unwrap_or_default();
+            let mut set = first.point["set"].as_object().cloned().unwrap_or_default();
             set.remove("seed");
             let mut o = Map::new();
-            o.insert(
-                "run".into(),
-                group_name(first["run"].as_str().unwrap_or("run")).into(),
-            );
+            o.insert("run".into(), group_name(&first.run).into());
             o.insert(
                 "point".into(),
-                json!({"base": first["point"]["base"], "entry": first["point"]["entry"], "set": set}),
+                json!({"base": first.point["base"], "entry": first.point["entry"], "set": set}),
             );
             o.insert("count".into(), m.len().into());
             o.insert(
                 "seeds".into(),
-                m.iter()
-                    .map(|r| r["seed"].clone())
-                    .collect::<Vec<_>>()
-                    .into(),
+                m.iter().map(|r| r.row.seed).collect::<Vec<_>>().into(),
             );
             o.insert(
                 "error_from".into(),
                 if m.len() > 1 { "seeds" } else { "jackknife" }.into(),
             );
-            let steady = m
-                .iter()
-                .filter(|r| r["steady"].as_bool() == Some(true))
-                .count();
+            let steady = m.iter().filter(|r| r.row.steady).count();
             o.insert("steady_count".into(), steady.into());
             o.insert("steady".into(), (steady == m.len()).into());
-            for (name, life) in [("alive_count", "alive"), ("absorbed_count", "absorbed")] {
-                let n = m.iter().filter(|r| r["life"].as_str() == Some(life)).count();
+            for (name, life) in [
+                ("alive_count", Life::Alive),
+                ("absorbed_count", Life::Absorbed),
+            ] {
+                let n = m.iter().filter(|r| r.row.life == life).count();
                 o.insert(name.into(), n.into());
             }
             survival_columns(m, &mut o);
@@ -637,25 +629,43 @@ pub fn groups(rows: &[serde_json::Value]) -> Vec<serde_json::Value> {
         .collect()
 }
 
+/// A run merged into the sweep's table: its folder's name, its point (point.json, or its
+/// scene's identity for a run that no sweep made) and its row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MergedRun {
+    pub run: String,
+    pub point: serde_json::Value,
+    pub row: SweepRow,
+}
+
+impl MergedRun {
+    /// Its object in table.json: the run, its point and every column.
+    fn json(&self) -> serde_json::Value {
+        let mut o = serde_json::Map::new();
+        o.insert("run".into(), self.run.clone().into());
+        o.insert("point".into(), self.point.clone());
+        for (c, v) in self.row.values() {
+            o.insert(c.to_string(), v);
+        }
+        serde_json::Value::Object(o)
+    }
+}
+
 /// The lifetimes of a group's runs as (cycles, died): the cycle a bed was absorbed, or the
 /// cycles a run observed with its bed alive (censored); and the longest run's cycles. None when
 /// a run was written before lifetimes were measured.
-fn lifetimes(m: &[&serde_json::Value]) -> Option<(Vec<(f64, bool)>, f64)> {
+fn lifetimes(m: &[&MergedRun]) -> Option<(Vec<(f64, bool)>, f64)> {
     let obs = m
         .iter()
         .map(|r| {
-            let seen = r["cycles_observed"].as_u64().filter(|&c| c > 0)? as f64;
-            Some(match r["absorbed_at_cycle"].as_u64() {
+            let seen = Some(r.row.cycles_observed).filter(|&c| c > 0)? as f64;
+            Some(match r.row.absorbed_at_cycle {
                 Some(c) => (c as f64, true),
                 None => (seen, false),
             })
         })
         .collect::<Option<Vec<_>>>()?;
-    let horizon = m
-        .iter()
-        .filter_map(|r| r["cycles_observed"].as_u64())
-        .max()
-        .unwrap_or(0) as f64;
+    let horizon = m.iter().map(|r| r.row.cycles_observed).max().unwrap_or(0) as f64;
     Some((obs, horizon))
 }
 
@@ -663,7 +673,7 @@ fn lifetimes(m: &[&serde_json::Value]) -> Option<(Vec<(f64, bool)>, f64)> {
 /// ([`crate::analysis::survival`]): at the longest run's end (`survival_cycles`), with
 /// Greenwood's error, and the median lifetime (null: more than half still alive); nothing for
 /// runs written before lifetimes were measured.
-fn survival_columns(m: &[&serde_json::Value], o: &mut serde_json::Map<String, serde_json::Value>) {
+fn survival_columns(m: &[&MergedRun], o: &mut serde_json::Map<String, serde_json::Value>) {
     use crate::analysis::survival::{kaplan_meier, median_lifetime, survival_at};
     let Some((obs, horizon)) = lifetimes(m) else {
         return;
@@ -687,7 +697,7 @@ fn survival_columns(m: &[&serde_json::Value], o: &mut serde_json::Map<String, se
 /// lifetimes: each group's Kaplan-Meier curve (`survival_curve` of [`groups`]) with Greenwood's
 /// error; moving_fraction.png and k_per_cycle.png, the moving fraction and K per cycle of every
 /// run (from its cycles.csv).
-fn write_survival(dir: &Path, rows: &[serde_json::Value], groups: &[serde_json::Value]) -> Result {
+fn write_survival(dir: &Path, rows: &[MergedRun], groups: &[serde_json::Value]) -> Result {
     use crate::analysis::survival::SurvivalStep;
     let mut csv = crate::output::csv_head(
         "granvdf survival.csv: the Kaplan-Meier share of each group's beds still alive (not absorbed)\nafter t cycles, one line per cycle at which some bed died, with Greenwood's standard error.",
@@ -747,13 +757,12 @@ fn write_survival(dir: &Path, rows: &[serde_json::Value], groups: &[serde_json::
 
 /// moving_fraction.png and k_per_cycle.png: the moving fraction and K per cycle of every run of
 /// the sweep, coloured by seed group.
-fn draw_runs_per_cycle(dir: &Path, rows: &[serde_json::Value]) -> Result {
+fn draw_runs_per_cycle(dir: &Path, rows: &[MergedRun]) -> Result {
     // every run's cycles.csv read once, with its seed group
     let mut cycles: Vec<(String, Vec<CycleRow>)> = Vec::new();
     for r in rows {
-        let name = r["run"].as_str().unwrap_or("run");
-        if let Ok(c) = read_table::<CycleRow>(&dir.join(name)) {
-            cycles.push((group_name(name), c));
+        if let Ok(c) = read_table::<CycleRow>(&dir.join(&r.run)) {
+            cycles.push((group_name(&r.run), c));
         }
     }
     let absorbed = vec![(
@@ -837,7 +846,7 @@ pub fn merge(dir: &Path) -> Result<Merged> {
     entries.sort();
     let pending = pending_runs(dir)?;
     for e in &entries {
-        let s = SweepRow::of(&crate::jobs::dem::RunSummary::read(e)?).values();
+        let row = SweepRow::of(&crate::jobs::dem::RunSummary::read(e)?);
         let point: serde_json::Value = match std::fs::read(e.join("point.json"))
             .ok()
             .and_then(|b| serde_json::from_slice(&b).ok())
@@ -853,41 +862,34 @@ pub fn merge(dir: &Path) -> Result<Merged> {
                 }
             }
         }
-        rows.push((
-            e.file_name().unwrap().to_string_lossy().to_string(),
+        rows.push(MergedRun {
+            run: e.file_name().unwrap().to_string_lossy().to_string(),
             point,
-            s,
-        ));
+            row,
+        });
     }
     let mut header: Vec<&str> = vec!["run", "base"];
     header.extend(keys.iter().map(String::as_str));
     header.extend(SweepRow::COLUMNS);
     let mut lines = Vec::new();
-    let mut json = Vec::new();
-    for (name, point, s) in &rows {
-        let mut line = vec![name.clone(), cell(&point["base"])];
-        line.extend(keys.iter().map(|k| cell(&point["set"][k])));
-        line.extend(s.iter().map(|(_, v)| cell(v)));
+    for r in &rows {
+        let mut line = vec![r.run.clone(), cell(&r.point["base"])];
+        line.extend(keys.iter().map(|k| cell(&r.point["set"][k])));
+        line.extend(r.row.values().iter().map(|(_, v)| cell(v)));
         lines.push(line);
-        let mut o = serde_json::Map::new();
-        o.insert("run".into(), name.clone().into());
-        o.insert("point".into(), point.clone());
-        for (c, v) in s {
-            o.insert(c.to_string(), v.clone());
-        }
-        json.push(serde_json::Value::Object(o));
     }
     let csv = format!(
         "# granvdf table.csv: one row per sweep point: its run folder, base scene and the keys the sweep\n# set, then values of its summary.json (same names and units as `dem run`; _err columns are\n# jackknife errors over cycles)\n{}",
         crate::output::csv::write_rows(&header, lines)
     );
     write_atomic(&dir.join("table.csv"), csv.as_bytes())?;
-    let groups = groups(&json);
-    let scenes: std::collections::BTreeSet<String> = json
+    let groups = groups(&rows);
+    let scenes: std::collections::BTreeSet<String> = rows
         .iter()
-        .map(|r| format!("{}|{}", r["point"]["base"], r["point"]["identity"]))
+        .map(|r| format!("{}|{}", r.point["base"], r.point["identity"]))
         .collect();
-    write_survival(dir, &json, &groups)?;
+    write_survival(dir, &rows, &groups)?;
+    let json: Vec<serde_json::Value> = rows.iter().map(MergedRun::json).collect();
     write_json(&dir.join("table.json"), &serde_json::Value::Array(json))?;
     write_groups(dir, &keys, &groups)?;
     Ok(Merged {
@@ -1136,10 +1138,17 @@ values = [0.05, 0.1]
     #[test]
     fn groups_give_the_mean_and_spread_over_seeds() {
         use serde_json::json;
-        let row = |name: &str, mu: f64, seed: u64, k: f64, err: f64, steady: bool| {
-            json!({"run": name, "point": {"base": "b", "set": {"mu": mu, "seed": seed}},
-                   "seed": seed, "flatness": k, "flatness_err": err, "steady": steady,
-                   "particles": 1000})
+        let row = |name: &str, mu: f64, seed: u64, k: f64, err: f64, steady: bool| MergedRun {
+            run: name.into(),
+            point: json!({"base": "b", "set": {"mu": mu, "seed": seed}}),
+            row: SweepRow {
+                seed,
+                flatness: k,
+                flatness_err: err,
+                steady,
+                particles: 1000,
+                ..Default::default()
+            },
         };
         let rows = vec![
             row("mu=0.1_seed=1", 0.1, 1, 5.0, 0.3, true),

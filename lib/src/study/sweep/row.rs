@@ -12,7 +12,7 @@ macro_rules! sweep_row {
     ($s:ident => { $($(#[$doc:meta])* $name:ident: $ty:ty = $get:expr,)* }) => {
         /// The values of one run that `sweep merge` tabulates (same names and units as
         /// summary.json; NaN and absent values become empty cells and JSON null).
-        #[derive(Clone, Debug, PartialEq, Serialize)]
+        #[derive(Clone, Debug, Default, PartialEq, Serialize)]
         pub struct SweepRow {
             $($(#[$doc])* pub $name: $ty,)*
         }
