@@ -541,6 +541,18 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         ],
         "moved",
     );
+    check_shape(&d);
+    check_velocity_space(&d);
+    check_compare(&d, &a);
+    check_structure(&d, &b, &sa, &sb);
+    check_same_numbers(&same, &moved, &sa, &sb);
+    check_refusals(&d, &a);
+    check_plot(&d, &a);
+}
+
+/// The VDF's shape of the moved window: both maximum-likelihood fits with errors, a verdict,
+/// alpha inside the fit's range.
+fn check_shape(d: &Path) {
     // the VDF's shape: both maximum-likelihood fits with errors, a verdict, alpha inside the
     // fit's range
     let sh: serde_json::Value =
@@ -554,6 +566,11 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         "{sh}"
     );
     assert!(sh["samples"].as_u64().unwrap() > 1000, "{sh}");
+}
+
+/// The velocity-space estimators of the moved window: increments, lags, friction, noise and
+/// the kicks with the kicked model's prediction.
+fn check_velocity_space(d: &Path) {
     let lf: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("moved/langevin_fit.json")).unwrap())
             .unwrap();
@@ -584,6 +601,11 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         "{p}"
     );
     assert!(lf["measured"]["flatness"].as_f64().unwrap() > 1.0, "{lf}");
+}
+
+/// compare: both models at the measured coefficients against the run, with a verdict each;
+/// a threshold that is not one of the kicks' is refused.
+fn check_compare(d: &Path, a: &Path) {
     // compare: both models at the measured coefficients against the run, with a verdict each;
     // the Gaussian-noise model's K is the exact 2D value 5 and its T = 3 (D_v / gamma_eff)^2
     let cmp = d.join("cmp");
@@ -625,6 +647,11 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         !e.status.success() && msg.contains("--threshold 0.3: must be one of"),
         "{msg}"
     );
+}
+
+/// The structure of the moved window, and the same structure streamed by the run measured
+/// from cycle 8, in its files and its summary.
+fn check_structure(d: &Path, b: &Path, sa: &serde_json::Value, sb: &serde_json::Value) {
     // the structure of the same window: its files, and numbers a bed of 100 spheres can have
     let st: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("moved/structure.json")).unwrap())
@@ -683,6 +710,16 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         "{}",
         sa["structure"]
     );
+}
+
+/// The re-analysis of a run's dump gives the run's own numbers in its window and in another
+/// window the numbers of a run measured there.
+fn check_same_numbers(
+    same: &serde_json::Value,
+    moved: &serde_json::Value,
+    sa: &serde_json::Value,
+    sb: &serde_json::Value,
+) {
     assert_eq!(same["source"], "granvdf");
     // the dump holds every sample at 9 decimals: the same frames give the same statistics
     // the velocity-space estimators and the kicks are streamed by the run itself: the same as
@@ -716,6 +753,10 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
         rel(&same, &moved, "temperature") > 1e-6,
         "another window, another T"
     );
+}
+
+/// A window beyond the dump, a malformed one and a folder without a dump are refused by name.
+fn check_refusals(d: &Path, a: &Path) {
     // a window beyond the dump, a malformed one, a folder without a dump: refused by name
     let e = refused(granvdf(&[
         "analyze",
@@ -743,6 +784,11 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
     ]));
     assert!(e.contains("no dump.lammpstrj"), "{e}");
     assert!(!d.join("x").exists());
+}
+
+/// plot of a run and its re-analysis: the same numbers 0 sigma apart, its figures, and the
+/// overwrite rule.
+fn check_plot(d: &Path, a: &Path) {
     // the run and its re-analysis side by side: the same numbers, 0 sigma apart
     let plots = d.join("plots");
     let table = ok(granvdf(&[
