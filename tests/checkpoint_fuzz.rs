@@ -121,32 +121,7 @@ fn damaged_checkpoints_give_clean_errors_never_panics_or_huge_allocations() {
     ];
     let (mut refused, mut ran, mut panics) = (0, 0, Vec::new());
     for k in 0..600 {
-        let mut b = good.clone();
-        let what = match k % 4 {
-            0 => {
-                b.truncate(rng.random_range(0..len));
-                "truncated"
-            }
-            1 => {
-                let i = rng.random_range(0..len);
-                b[i] ^= 1 << rng.random_range(0..8);
-                "bit flip"
-            }
-            2 => {
-                let i = rng.random_range(8..len - 16);
-                b[i] ^= 1 << rng.random_range(0..8);
-                b = resealed(b);
-                "bit flip, resealed"
-            }
-            _ => {
-                // a length-sized field anywhere in the body set to a huge value
-                let i = rng.random_range(8..len - 24);
-                let v = huge[rng.random_range(0..huge.len())];
-                b[i..i + 8].copy_from_slice(&v.to_le_bytes());
-                b = resealed(b);
-                "huge value, resealed"
-            }
-        };
+        let (b, what) = damaged(&good, k, &mut rng, &huge);
         copy_dir(&base, &trial);
         std::fs::write(trial.join("checkpoint.bin"), &b).unwrap();
         LARGEST.store(0, Ordering::Relaxed);
@@ -176,4 +151,43 @@ fn damaged_checkpoints_give_clean_errors_never_panics_or_huge_allocations() {
     assert!(refused >= 300 && ran > 0, "refused {refused}, ran {ran}");
     let _ = std::fs::remove_dir_all(&base);
     let _ = std::fs::remove_dir_all(&trial);
+}
+
+/// Trial `k` of the fuzz: the good checkpoint truncated, with a bit flipped (with and without its
+/// checksum resealed), or with a length-sized field set to one of the `huge` values; and what
+/// was done to it.
+fn damaged(
+    good: &[u8],
+    k: usize,
+    rng: &mut rand::rngs::Xoshiro256PlusPlus,
+    huge: &[u64],
+) -> (Vec<u8>, &'static str) {
+    let mut b = good.to_vec();
+    let len = b.len();
+    let what = match k % 4 {
+        0 => {
+            b.truncate(rng.random_range(0..len));
+            "truncated"
+        }
+        1 => {
+            let i = rng.random_range(0..len);
+            b[i] ^= 1 << rng.random_range(0..8);
+            "bit flip"
+        }
+        2 => {
+            let i = rng.random_range(8..len - 16);
+            b[i] ^= 1 << rng.random_range(0..8);
+            b = resealed(b);
+            "bit flip, resealed"
+        }
+        _ => {
+            // a length-sized field anywhere in the body set to a huge value
+            let i = rng.random_range(8..len - 24);
+            let v = huge[rng.random_range(0..huge.len())];
+            b[i..i + 8].copy_from_slice(&v.to_le_bytes());
+            b = resealed(b);
+            "huge value, resealed"
+        }
+    };
+    (b, what)
 }

@@ -40,6 +40,68 @@ fn a_short_preset_run_writes_every_output_with_the_summary_keys() {
         assert!(out.join(f).exists(), "{f} missing");
     }
     let s: serde_json::Value = serde_json::from_slice(&bytes(&out.join("summary.json"))).unwrap();
+    check_provenance(&s, &out);
+    for k in [
+        "steps",
+        "simulated_time",
+        "wall_seconds",
+        "steps_per_second",
+        "particles",
+        "threads",
+        "seed",
+        "temperature",
+        "flatness",
+        "flatness_err",
+        "speed_flatness",
+        "diffusion",
+        "diffusion_err",
+        "moving_fraction",
+        "steady",
+        "steady_reason",
+    ] {
+        assert!(s.get(k).is_some(), "summary.json lacks {k}");
+    }
+    assert_eq!(s["steps"], 3000);
+    assert!(s["temperature"].as_f64().unwrap() > 0.0 && s["flatness"].as_f64().unwrap() > 1.0);
+    assert_eq!(s["particles"], 60);
+    check_runs_list(&d, &s);
+    check_energy_and_dump(&out);
+    // the run folder is not overwritten
+    let e = refused(granvdf(&[
+        "dem",
+        "run",
+        "paper/steady-1000-6.5",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(
+        e.contains("already holds a run") && e.contains("--resume"),
+        "{e}"
+    );
+}
+
+/// energy.csv names each column and its unit, then its header and a row per energy interval;
+/// the dump holds the first and the last frame.
+fn check_energy_and_dump(out: &Path) {
+    let csv = String::from_utf8(bytes(&out.join("energy.csv"))).unwrap();
+    // comment lines name each column and its unit, then the header row and the rows
+    assert!(csv.starts_with("# granvdf energy.csv"));
+    assert!(csv.contains("#   translational: sum of m v^2 / 2"));
+    let table: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
+    assert!(table[0].starts_with("step,time,"));
+    assert_eq!(table.len(), 1 + 1 + 3000 / 500);
+    let dump = String::from_utf8(bytes(&out.join("dump.lammpstrj"))).unwrap();
+    assert_eq!(
+        dump.matches("ITEM: ATOMS id type x y z vx vy vz wx wy wz radius")
+            .count(),
+        2,
+        "first and last frame"
+    );
+}
+
+/// Provenance in summary.json: the version, the commit of a checkout, this command line and the
+/// scene's hashes.
+fn check_provenance(s: &serde_json::Value, out: &Path) {
     // provenance: version, the commit of a checkout, this command line, the scene's hashes
     let p = &s["provenance"];
     assert_eq!(p["granvdf_version"], env!("CARGO_PKG_VERSION"), "{p}");
@@ -72,29 +134,11 @@ fn a_short_preset_run_writes_every_output_with_the_summary_keys() {
         ),
         (Some(&f[..]), Some(&i[..]))
     );
-    for k in [
-        "steps",
-        "simulated_time",
-        "wall_seconds",
-        "steps_per_second",
-        "particles",
-        "threads",
-        "seed",
-        "temperature",
-        "flatness",
-        "flatness_err",
-        "speed_flatness",
-        "diffusion",
-        "diffusion_err",
-        "moving_fraction",
-        "steady",
-        "steady_reason",
-    ] {
-        assert!(s.get(k).is_some(), "summary.json lacks {k}");
-    }
-    assert_eq!(s["steps"], 3000);
-    assert!(s["temperature"].as_f64().unwrap() > 0.0 && s["flatness"].as_f64().unwrap() > 1.0);
-    assert_eq!(s["particles"], 60);
+}
+
+/// `granvdf runs` finds the run one level down, with its scene, N, cycles and verdicts; the
+/// completions and the man page.
+fn check_runs_list(d: &Path, s: &serde_json::Value) {
     // `granvdf runs` finds it one level down, with its scene, N, cycles and verdicts
     let list = ok(granvdf(&["runs", d.to_str().unwrap()]));
     let line = list
@@ -114,32 +158,6 @@ fn a_short_preset_run_writes_every_output_with_the_summary_keys() {
     // completions and the man page
     assert!(ok(granvdf(&["completions", "bash"])).contains("_granvdf()"));
     assert!(ok(granvdf(&["man"])).contains(".TH granvdf 1"));
-    let csv = String::from_utf8(bytes(&out.join("energy.csv"))).unwrap();
-    // comment lines name each column and its unit, then the header row and the rows
-    assert!(csv.starts_with("# granvdf energy.csv"));
-    assert!(csv.contains("#   translational: sum of m v^2 / 2"));
-    let table: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
-    assert!(table[0].starts_with("step,time,"));
-    assert_eq!(table.len(), 1 + 1 + 3000 / 500);
-    let dump = String::from_utf8(bytes(&out.join("dump.lammpstrj"))).unwrap();
-    assert_eq!(
-        dump.matches("ITEM: ATOMS id type x y z vx vy vz wx wy wz radius")
-            .count(),
-        2,
-        "first and last frame"
-    );
-    // the run folder is not overwritten
-    let e = refused(granvdf(&[
-        "dem",
-        "run",
-        "paper/steady-1000-6.5",
-        "--out",
-        out.to_str().unwrap(),
-    ]));
-    assert!(
-        e.contains("already holds a run") && e.contains("--resume"),
-        "{e}"
-    );
 }
 
 #[test]
@@ -735,13 +753,13 @@ fn check_same_numbers(
         "kick_rate",
     ] {
         assert!(
-            rel(&same, &sa, k) < 1e-6,
+            rel(same, sa, k) < 1e-6,
             "{k}: {} vs the run's {}",
             same[k],
             sa[k]
         );
         assert!(
-            rel(&moved, &sb, k) < 1e-6,
+            rel(moved, sb, k) < 1e-6,
             "{k} in 8:12: {} vs {}",
             moved[k],
             sb[k]
@@ -750,7 +768,7 @@ fn check_same_numbers(
     assert_eq!(same["sphere_samples"], sa["sphere_samples"]);
     assert_eq!(moved["sphere_samples"], sb["sphere_samples"]);
     assert!(
-        rel(&same, &moved, "temperature") > 1e-6,
+        rel(same, moved, "temperature") > 1e-6,
         "another window, another T"
     );
 }

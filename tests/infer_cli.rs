@@ -70,55 +70,7 @@ fn infer_of_a_finely_dumped_run_writes_the_coefficients_and_keeps_them_unless_fo
         .iter()
         .filter(|b| b["count"].as_u64() > Some(1000))
         .all(|b| b["d1_par"].as_f64() < Some(0.0)));
-    // the verdict: the Coulomb constants tested, T and K of the bed and of both models
-    let verdict = ok(granvdf(&[
-        "infer", &r, "--bins", "6", "--groups", "4", "--model", "--force", "--out", &out,
-    ]));
-    assert!(
-        verdict.contains("Coulomb-like?") && verdict.contains("constant?"),
-        "{verdict}"
-    );
-    assert!(verdict.contains("Markov?"), "{verdict}");
-    let v: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(Path::new(&out).join("verdict.json")).unwrap(),
-    )
-    .unwrap();
-    assert!(v["markov"]["dof"].as_u64() > Some(0), "{}", v["markov"]);
-    for m in ["bed", "inferred", "coulomb"] {
-        assert!(v[m]["t"].as_f64().unwrap() > 0.0, "{m}: {}", v[m]);
-    }
-    for f in ["law.csv", "km_law.png"] {
-        assert!(Path::new(&out).join(f).exists(), "{f} missing");
-    }
-    // the finite-lag correction: only with the model; its steps and residuals written
-    let e = refused(granvdf(&[
-        "infer",
-        &r,
-        "--correct",
-        "--force",
-        "--out",
-        &out,
-    ]));
-    assert!(e.contains("--model"), "{e}");
-    let corrected = ok(granvdf(&[
-        "infer",
-        &r,
-        "--bins",
-        "6",
-        "--groups",
-        "4",
-        "--model",
-        "--correct",
-        "--force",
-        "--out",
-        &out,
-    ]));
-    assert!(corrected.contains("step 8"), "{corrected}");
-    let c: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(Path::new(&out).join("correction.json")).unwrap(),
-    )
-    .unwrap();
-    assert_eq!(c["iterations"].as_array().unwrap().len(), 9);
+    check_model_and_correction(&r, &out);
     let before = std::fs::read(Path::new(&out).join("km.json")).unwrap();
     let again = refused(granvdf(&["infer", &r, "--lags", "1,2", "--out", &out]));
     assert!(again.contains("--force"), "{again}");
@@ -133,6 +85,54 @@ fn infer_of_a_finely_dumped_run_writes_the_coefficients_and_keeps_them_unless_fo
         std::fs::read(Path::new(&out).join("km.json")).unwrap(),
         before
     );
+}
+
+/// infer --model on the run `r` into `out`: the Coulomb constants tested, T and K of the bed and
+/// of both models; the finite-lag correction only with the model, its steps and residuals
+/// written.
+fn check_model_and_correction(r: &str, out: &str) {
+    // the verdict: the Coulomb constants tested, T and K of the bed and of both models
+    let verdict = ok(granvdf(&[
+        "infer", r, "--bins", "6", "--groups", "4", "--model", "--force", "--out", out,
+    ]));
+    assert!(
+        verdict.contains("Coulomb-like?") && verdict.contains("constant?"),
+        "{verdict}"
+    );
+    assert!(verdict.contains("Markov?"), "{verdict}");
+    let v: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(Path::new(out).join("verdict.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(v["markov"]["dof"].as_u64() > Some(0), "{}", v["markov"]);
+    for m in ["bed", "inferred", "coulomb"] {
+        assert!(v[m]["t"].as_f64().unwrap() > 0.0, "{m}: {}", v[m]);
+    }
+    for f in ["law.csv", "km_law.png"] {
+        assert!(Path::new(out).join(f).exists(), "{f} missing");
+    }
+    // the finite-lag correction: only with the model; its steps and residuals written
+    let e = refused(granvdf(&["infer", r, "--correct", "--force", "--out", out]));
+    assert!(e.contains("--model"), "{e}");
+    let corrected = ok(granvdf(&[
+        "infer",
+        r,
+        "--bins",
+        "6",
+        "--groups",
+        "4",
+        "--model",
+        "--correct",
+        "--force",
+        "--out",
+        out,
+    ]));
+    assert!(corrected.contains("step 8"), "{corrected}");
+    let c: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(Path::new(out).join("correction.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(c["iterations"].as_array().unwrap().len(), 9);
 }
 
 #[test]
@@ -237,33 +237,7 @@ fn a_numpy_array_of_velocities_gives_the_exact_coefficients_of_an_ornstein_uhlen
         serde_json::from_str(&std::fs::read_to_string(Path::new(&out).join("km.json")).unwrap())
             .unwrap();
     assert_eq!(km["dim"], 2);
-    // at each lag tau the exact conditional moments: E[du . e | s] = -s (1 - e^(-k tau)), and
-    // across e the variance D/k (1 - e^(-2 k tau)) of the noise alone
-    for lag in km["lags"].as_array().unwrap() {
-        let tau = lag["tau"].as_f64().unwrap();
-        for b in lag["bins"].as_array().unwrap() {
-            if b["count"].as_u64().unwrap() < 2000 {
-                continue;
-            }
-            let g = |f: &str| b[f].as_f64().unwrap();
-            let drift = -g("s_mean") * (1.0 - (-k * tau).exp()) / tau;
-            let across = diff / k * (1.0 - (-2.0 * k * tau).exp()) / (2.0 * tau);
-            assert!(
-                (g("d1_par") - drift).abs() < 4.0 * g("d1_par_err"),
-                "tau {tau}, s {}: drift {} ± {} against {drift}",
-                g("s_mean"),
-                g("d1_par"),
-                g("d1_par_err")
-            );
-            assert!(
-                (g("d2_perp") - across).abs() < 4.0 * g("d2_perp_err"),
-                "tau {tau}, s {}: D2_perp {} ± {} against {across}",
-                g("s_mean"),
-                g("d2_perp"),
-                g("d2_perp_err")
-            );
-        }
-    }
+    check_exact_ou_moments(&km, k, diff);
     // one component: shape (frames, particles)
     let p1 = d.join("ou1.npy");
     write_npy(
@@ -312,4 +286,35 @@ fn a_numpy_array_of_velocities_gives_the_exact_coefficients_of_an_ornstein_uhlen
         &d.join("z").to_string_lossy(),
     ]));
     assert!(e.contains("numpy.save"), "{e}");
+}
+
+/// At each lag tau of the estimate `km` of an Ornstein-Uhlenbeck velocity (rate `k`, noise
+/// `diff`), the exact conditional moments in every well-filled bin: E[du . e | s] =
+/// -s (1 - e^(-k tau)), and across e the variance D/k (1 - e^(-2 k tau)) of the noise alone.
+fn check_exact_ou_moments(km: &serde_json::Value, k: f64, diff: f64) {
+    for lag in km["lags"].as_array().unwrap() {
+        let tau = lag["tau"].as_f64().unwrap();
+        for b in lag["bins"].as_array().unwrap() {
+            if b["count"].as_u64().unwrap() < 2000 {
+                continue;
+            }
+            let g = |f: &str| b[f].as_f64().unwrap();
+            let drift = -g("s_mean") * (1.0 - (-k * tau).exp()) / tau;
+            let across = diff / k * (1.0 - (-2.0 * k * tau).exp()) / (2.0 * tau);
+            assert!(
+                (g("d1_par") - drift).abs() < 4.0 * g("d1_par_err"),
+                "tau {tau}, s {}: drift {} ± {} against {drift}",
+                g("s_mean"),
+                g("d1_par"),
+                g("d1_par_err")
+            );
+            assert!(
+                (g("d2_perp") - across).abs() < 4.0 * g("d2_perp_err"),
+                "tau {tau}, s {}: D2_perp {} ± {} against {across}",
+                g("s_mean"),
+                g("d2_perp"),
+                g("d2_perp_err")
+            );
+        }
+    }
 }

@@ -241,37 +241,7 @@ fn lammps_and_granvdf_agree_on_temperature_and_flatness_of_a_steady_bed_within_t
         .arg(dir.join("granvdf"))
         .args(["--threads", "1", "--json"]));
     let g: serde_json::Value = serde_json::from_str(&text).unwrap();
-    for f in [
-        "vdf_h.csv",
-        "vdf_z.csv",
-        "cycles.csv",
-        "msd.csv",
-        "series.csv",
-        "summary.json",
-    ] {
-        assert!(
-            dir.join("analysis").join(f).exists(),
-            "analyze wrote no {f}"
-        );
-    }
-    for k in [
-        "temperature",
-        "flatness",
-        "speed_flatness",
-        "diffusion",
-        "moving_fraction",
-        "steady",
-        "steady_reason",
-        "flatness_err",
-        "diffusion_err",
-    ] {
-        assert!(
-            !l[k].is_null() && !g[k].is_null(),
-            "{k}: LAMMPS {} granvdf {}",
-            l[k],
-            g[k]
-        );
-    }
+    check_outputs_and_keys(&dir, &l, &g);
     // 8 cycles: short enough that a 15 % change of T may be noise (undetermined), but not a
     // drift or the absorbing state
     assert!(
@@ -307,6 +277,42 @@ fn lammps_and_granvdf_agree_on_temperature_and_flatness_of_a_steady_bed_within_t
             "T_z at sample {k}: LAMMPS {} granvdf {}",
             tl[k],
             tg[k]
+        );
+    }
+}
+
+/// analyze of the LAMMPS dump wrote every measurement file, and both summaries carry every
+/// compared key.
+fn check_outputs_and_keys(dir: &std::path::Path, l: &serde_json::Value, g: &serde_json::Value) {
+    for f in [
+        "vdf_h.csv",
+        "vdf_z.csv",
+        "cycles.csv",
+        "msd.csv",
+        "series.csv",
+        "summary.json",
+    ] {
+        assert!(
+            dir.join("analysis").join(f).exists(),
+            "analyze wrote no {f}"
+        );
+    }
+    for k in [
+        "temperature",
+        "flatness",
+        "speed_flatness",
+        "diffusion",
+        "moving_fraction",
+        "steady",
+        "steady_reason",
+        "flatness_err",
+        "diffusion_err",
+    ] {
+        assert!(
+            !l[k].is_null() && !g[k].is_null(),
+            "{k}: LAMMPS {} granvdf {}",
+            l[k],
+            g[k]
         );
     }
 }

@@ -82,6 +82,20 @@ fn a_run_writes_every_measured_value_beside_its_exact_one() {
         );
         assert!((v - x).abs() < 4.5 * e + 0.004 * x, "speed moment {m}");
     }
+    check_histograms(&out, &s);
+    // The same folder again: refused, nothing overwritten.
+    let before = std::fs::read(out.join("summary.json")).unwrap();
+    let err = refused(run(&out, "2"));
+    assert!(
+        err.contains("already holds results") && err.contains("another --out"),
+        "{err}"
+    );
+    assert_eq!(before, std::fs::read(out.join("summary.json")).unwrap());
+}
+
+/// The histogram files: their rows and header, edge bins without a spike (the samples beyond the
+/// range are counted in the summary), every sample counted once, and the figure.
+fn check_histograms(out: &std::path::Path, s: &serde_json::Value) {
     for f in ["hist_component.csv", "hist_speed.csv", "correlations.csv"] {
         let text = std::fs::read_to_string(out.join(f)).unwrap();
         assert!(
@@ -130,14 +144,6 @@ fn a_run_writes_every_measured_value_beside_its_exact_one() {
         &std::fs::read(out.join("hist_component.png")).unwrap()[..4],
         b"\x89PNG"
     );
-    // The same folder again: refused, nothing overwritten.
-    let before = std::fs::read(out.join("summary.json")).unwrap();
-    let err = refused(run(&out, "2"));
-    assert!(
-        err.contains("already holds results") && err.contains("another --out"),
-        "{err}"
-    );
-    assert_eq!(before, std::fs::read(out.join("summary.json")).unwrap());
 }
 
 #[test]
@@ -201,7 +207,7 @@ fn the_study_writes_its_table_and_figure_and_fp_keeps_its_folder() {
 
 /// `--noise-law kicks` runs Coulomb friction driven by Poisson kicks: in d = 1 with exponential
 /// sizes the summary carries the exact atom, <u_x^2> and flatness, and the ensemble meets them
-/// within 4 standard errors; a file of sizes is read as an empirical law; missing flags are named.
+/// within 4 standard errors.
 #[test]
 fn kicks_replace_the_gaussian_noise() {
     let out = absent("kicks");
@@ -256,8 +262,14 @@ fn kicks_replace_the_gaussian_noise() {
         "{} vs {p0}",
         f("zero_fraction")
     );
+}
+
+/// A file of kick sizes is read as an empirical law, and `--noise-law kicks` without its rate is
+/// refused by name.
+#[test]
+fn kick_sizes_from_a_file_and_missing_kick_flags() {
     // an empirical law from a file of sizes, with a header line
-    let sizes = out.with_extension("sizes.csv");
+    let sizes = absent("kicks-sizes").with_extension("sizes.csv");
     std::fs::write(&sizes, "size\n0.5\n1.0\n1.5\n").unwrap();
     let o2 = absent("kicks-file");
     let r = granvdf(&[
@@ -291,8 +303,12 @@ fn kicks_replace_the_gaussian_noise() {
         absent("kicks-bad").to_str().unwrap(),
     ]));
     assert!(err.contains("--noise-law kicks needs --kick-rate"), "{err}");
-    // Gaussian noise on top of the kicks: the mixed law is named, <|u|> = (2 d D + lambda <J^2>)
-    // / (2 gamma) is met, and --kick-noise alone is refused by name
+}
+
+/// Gaussian noise on top of the kicks: the mixed law is named, <|u|> = (2 d D + lambda <J^2>) /
+/// (2 gamma) is met within 4 standard errors, and --kick-noise alone is refused by name.
+#[test]
+fn gaussian_noise_on_top_of_the_kicks() {
     let o3 = absent("kicks-noise");
     let r = granvdf(&[
         "langevin",

@@ -56,7 +56,28 @@ fn a_sweep_runs_every_point_once_and_merges_a_table() {
         scene.contains("amplitude = 0.6") && scene.contains("count = 20"),
         "{scene}"
     );
+    check_plots(&d, &out);
+    // The same run names with other settings are refused, not skipped as finished.
+    std::fs::write(
+        &f,
+        SWEEP.replace("\"particles.count\" = 20", "\"particles.count\" = 21"),
+    )
+    .unwrap();
+    let r = granvdf(&["sweep", "run", fs, "--out", os]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success()
+            && err.contains("started with another scene")
+            && err.contains("particles.count: 20 then, 21 now"),
+        "{err}"
+    );
+}
+
+/// The merged table plots (one sweep and several on one figure); every run gives its area
+/// fraction; a folder without a table and a misspelt key are named in the errors.
+fn check_plots(d: &std::path::Path, out: &std::path::Path) {
     // The merged table plots: T against the amplitude, a series per wall friction.
+    let os = out.to_str().unwrap();
     let png = d.join("t.png");
     let r = granvdf(&[
         "sweep",
@@ -122,20 +143,6 @@ fn a_sweep_runs_every_point_once_and_merges_a_table() {
         !r.status.success()
             && err.contains("--x drive.amplitud")
             && err.contains("drive.amplitude"),
-        "{err}"
-    );
-    // The same run names with other settings are refused, not skipped as finished.
-    std::fs::write(
-        &f,
-        SWEEP.replace("\"particles.count\" = 20", "\"particles.count\" = 21"),
-    )
-    .unwrap();
-    let r = granvdf(&["sweep", "run", fs, "--out", os]);
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert!(
-        !r.status.success()
-            && err.contains("started with another scene")
-            && err.contains("particles.count: 20 then, 21 now"),
         "{err}"
     );
 }
