@@ -5,6 +5,7 @@
 //! follow fails the round-trip test, not a figure at run time); each row writes itself in its
 //! file's number formats. summary.json is [`crate::jobs::dem::RunSummary`]'s.
 
+use crate::analysis::structure::{CorrBin, SkBin, WallBin};
 use granvdf_dem::checkpoint::write_atomic;
 use granvdf_dem::{DemError, Real};
 use serde::de::DeserializeOwned;
@@ -275,19 +276,8 @@ impl Table for SampleRow {
     }
 }
 
-/// A bin of gr.csv: the pair correlation and the velocity correlations at distance r.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct GrRow {
-    pub r: Real,
-    pub pairs: u64,
-    pub g: Real,
-    pub g_err: Real,
-    pub vv: Real,
-    pub vl: Real,
-    pub vt: Real,
-}
-
-impl Table for GrRow {
+/// gr.csv, a row per bin of the structure report: g(r) and the velocity correlations at r.
+impl Table for CorrBin {
     const FILE: &'static str = "gr.csv";
     const ABOUT: &'static str = "granvdf gr.csv: horizontal pair correlation and velocity correlations in the window, edge-corrected\nfor the rectangle the centres reach (uniform independent positions give g = 1 at every r).";
     const COLUMNS: &'static [(&'static str, &'static str)] = &[
@@ -307,16 +297,9 @@ impl Table for GrRow {
     }
 }
 
-/// A bin of walls.csv: density and temperature at a distance from the nearest side wall.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct WallRow {
-    pub distance: Real,
-    pub samples: u64,
-    pub density_ratio: Real,
-    pub temperature_ratio: Real,
-}
-
-impl Table for WallRow {
+/// walls.csv, a row per bin of the structure report: density and temperature at a distance
+/// from the nearest side wall.
+impl Table for WallBin {
     const FILE: &'static str = "walls.csv";
     const ABOUT: &'static str = "granvdf walls.csv: density and temperature against the distance of the centre from the nearest\nside wall (from the closest a centre can come), against their means over the box.";
     const COLUMNS: &'static [(&'static str, &'static str)] = &[
@@ -333,15 +316,8 @@ impl Table for WallRow {
     }
 }
 
-/// A wavenumber of sk.csv: the structure factor at |k|.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SkRow {
-    pub k: Real,
-    pub s: Real,
-    pub modes: usize,
-}
-
-impl Table for SkRow {
+/// sk.csv, a row per wavenumber of the structure report: S(k) at |k|.
+impl Table for SkBin {
     const FILE: &'static str = "sk.csv";
     const ABOUT: &'static str = "granvdf sk.csv: the structure factor S(k) = <|rho_k|^2>/N at the smallest wavenumbers of the region\nthe centres reach (k = 2 pi (n_x/lx, n_y/ly)); independent positions give 1.";
     const COLUMNS: &'static [(&'static str, &'static str)] = &[
@@ -503,9 +479,9 @@ pub fn read_all_columns(dir: &Path) -> crate::Result<Vec<Columns>> {
     columns::<SampleRow>(dir, &mut out)?;
     columns::<EnergyRow>(dir, &mut out)?;
     columns::<PhaseRow>(dir, &mut out)?;
-    columns::<GrRow>(dir, &mut out)?;
-    columns::<WallRow>(dir, &mut out)?;
-    columns::<SkRow>(dir, &mut out)?;
+    columns::<CorrBin>(dir, &mut out)?;
+    columns::<WallBin>(dir, &mut out)?;
+    columns::<SkBin>(dir, &mut out)?;
     columns::<StructureSeriesRow>(dir, &mut out)?;
     Ok(out)
 }
@@ -652,7 +628,7 @@ mod tests {
     /// The structure's and the energy's tables read back what they wrote.
     #[test]
     fn structure_and_energy_tables_read_back_what_they_wrote() {
-        round_trip(vec![GrRow {
+        round_trip(vec![CorrBin {
             r: x(1.0),
             pairs: 17,
             g: x(2.0),
@@ -661,13 +637,13 @@ mod tests {
             vl: x(4.0),
             vt: x(5.0),
         }]);
-        round_trip(vec![WallRow {
+        round_trip(vec![WallBin {
             distance: x(1.0),
             samples: 3,
             density_ratio: x(2.0),
             temperature_ratio: f64::NAN,
         }]);
-        round_trip(vec![SkRow {
+        round_trip(vec![SkBin {
             k: x(1.0),
             s: x(2.0),
             modes: 4,

@@ -359,42 +359,9 @@ pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &P
 
 /// gr.csv, walls.csv and sk.csv of a structure report.
 fn structure_tables(st: &crate::analysis::structure::StructureReport, out: &Path) -> Result {
-    use crate::output::run_folder::{GrRow, SkRow, WallRow};
-    let gr: Vec<GrRow> = st
-        .bins
-        .iter()
-        .map(|b| GrRow {
-            r: b.r,
-            pairs: b.pairs,
-            g: b.g,
-            g_err: b.g_err,
-            vv: b.vv,
-            vl: b.vl,
-            vt: b.vt,
-        })
-        .collect();
-    write_table(out, &gr)?;
-    let walls: Vec<WallRow> = st
-        .walls
-        .iter()
-        .map(|w| WallRow {
-            distance: w.distance,
-            samples: w.samples,
-            density_ratio: w.density_ratio,
-            temperature_ratio: w.temperature_ratio,
-        })
-        .collect();
-    write_table(out, &walls)?;
-    let sk: Vec<SkRow> = st
-        .structure_factor
-        .iter()
-        .map(|b| SkRow {
-            k: b.k,
-            s: b.s,
-            modes: b.modes,
-        })
-        .collect();
-    write_table(out, &sk)?;
+    write_table(out, &st.bins)?;
+    write_table(out, &st.walls)?;
+    write_table(out, &st.structure_factor)?;
     Ok(())
 }
 
