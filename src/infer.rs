@@ -40,6 +40,10 @@ pub struct InferArgs {
     /// Disjoint sets of spheres the errors come from.
     #[arg(long, default_value_t = 8)]
     groups: usize,
+    /// Also a kernel estimate at the bins' centres: an Epanechnikov kernel of this bandwidth in
+    /// speed, sqrt(g d) (km_kernel.csv, km.json's `kernel`, and its curves in the figures).
+    #[arg(long)]
+    kernel: Option<f64>,
     /// Output folder (default out/infer-NAME).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -64,11 +68,15 @@ pub fn run(a: InferArgs) -> Result {
         bins: a.bins,
         groups: a.groups,
         s_max: a.s_max,
+        kernel: a.kernel,
     };
     let extent = Extent::of_flags(a.model, a.correct);
     let got = estimate(&a, &k, &extent, &out)?;
     print_coefficients(&got.km);
     let mut wrote = "km.csv, km.json, km_drift.png, km_noise.png".to_string();
+    if got.km.kernel.is_some() {
+        wrote += ", km_kernel.csv";
+    }
     if let Some(c) = &got.correction {
         print_correction(c);
         wrote += ", correction.json";

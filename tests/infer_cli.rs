@@ -237,7 +237,26 @@ fn a_numpy_array_of_velocities_gives_the_exact_coefficients_of_an_ornstein_uhlen
         serde_json::from_str(&std::fs::read_to_string(Path::new(&out).join("km.json")).unwrap())
             .unwrap();
     assert_eq!(km["dim"], 2);
-    check_exact_ou_moments(&km, k, diff);
+    check_exact_ou_moments(&km, k, diff, 4.0);
+    // the kernel estimate meets the same exact moments at each centre's weighted mean speed;
+    // its errors from 20 sets follow Student's t with 19 degrees of freedom, P(|t| > 5) = 8e-5
+    // per check, under 1 % over its ~50 checks
+    let outk = d.join("kmk").to_string_lossy().into_owned();
+    ok(granvdf(&[
+        "infer", &pn, "--lag", "0.05", "--bins", "6", "--groups", "20", "--kernel", "0.3", "--out",
+        &outk,
+    ]));
+    assert!(Path::new(&outk).join("km_kernel.csv").exists());
+    let kmk: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(Path::new(&outk).join("km.json")).unwrap())
+            .unwrap();
+    assert_eq!(kmk["kernel"]["bandwidth"], 0.3);
+    check_exact_ou_moments(&kmk["kernel"], k, diff, 5.0);
+    let csv = std::fs::read_to_string(Path::new(&outk).join("km_kernel.csv")).unwrap();
+    assert!(
+        csv.contains("Epanechnikov kernel of bandwidth 0.3"),
+        "{csv}"
+    );
     // one component: shape (frames, particles)
     let p1 = d.join("ou1.npy");
     write_npy(
@@ -289,9 +308,9 @@ fn a_numpy_array_of_velocities_gives_the_exact_coefficients_of_an_ornstein_uhlen
 }
 
 /// At each lag tau of the estimate `km` of an Ornstein-Uhlenbeck velocity (rate `k`, noise
-/// `diff`), the exact conditional moments in every well-filled bin: E[du . e | s] =
+/// `diff`), the exact conditional moments within `errors` errors in every well-filled bin: E[du . e | s] =
 /// -s (1 - e^(-k tau)), and across e the variance D/k (1 - e^(-2 k tau)) of the noise alone.
-fn check_exact_ou_moments(km: &serde_json::Value, k: f64, diff: f64) {
+fn check_exact_ou_moments(km: &serde_json::Value, k: f64, diff: f64, errors: f64) {
     for lag in km["lags"].as_array().unwrap() {
         let tau = lag["tau"].as_f64().unwrap();
         for b in lag["bins"].as_array().unwrap() {
@@ -302,14 +321,14 @@ fn check_exact_ou_moments(km: &serde_json::Value, k: f64, diff: f64) {
             let drift = -g("s_mean") * (1.0 - (-k * tau).exp()) / tau;
             let across = diff / k * (1.0 - (-2.0 * k * tau).exp()) / (2.0 * tau);
             assert!(
-                (g("d1_par") - drift).abs() < 4.0 * g("d1_par_err"),
+                (g("d1_par") - drift).abs() < errors * g("d1_par_err"),
                 "tau {tau}, s {}: drift {} ± {} against {drift}",
                 g("s_mean"),
                 g("d1_par"),
                 g("d1_par_err")
             );
             assert!(
-                (g("d2_perp") - across).abs() < 4.0 * g("d2_perp_err"),
+                (g("d2_perp") - across).abs() < errors * g("d2_perp_err"),
                 "tau {tau}, s {}: D2_perp {} ± {} against {across}",
                 g("s_mean"),
                 g("d2_perp"),

@@ -9,24 +9,27 @@ from . import _granvdf
 from .dem import _python_words
 
 
-def km(v, lag, lags=(1, 2, 4, 8), bins=16, groups=8, s_max=None):
+def km(v, lag, lags=(1, 2, 4, 8), bins=16, groups=8, s_max=None, kernel=None):
     """Kramers-Moyal coefficients of velocities v, an array (frames, particles, dim) sampled
     every `lag` (time units), conditioned on the speed s = |v|: the drift along the velocity
     d1_par, the diffusion along and across it d2_par, d2_perp, the fourth coefficient d4_par and
     the increments' kurtosis ratio (1 for Gaussian increments), per speed bin, at each lag
     (in sampling intervals) and extrapolated to zero lag. Increments are taken within each
-    particle's series; errors come from `groups` disjoint sets of particles.
+    particle's series; errors come from `groups` disjoint sets of particles. With kernel=h, also
+    an Epanechnikov kernel estimate of bandwidth h (in speed) about each bin's centre.
 
     Returns a dict (the keys of the CLI's km.json) whose "lags" and "zero_lag" entries hold, per
-    bin, dicts of numbers; `table(r)` turns one of them into arrays."""
+    bin, dicts of numbers (and "kernel", with its own "lags" and "zero_lag", when asked);
+    `table(r)` turns one of them into arrays."""
     flat, frames, particles, dim = _flat(v)
     return json.loads(_granvdf.infer_km(flat, frames, particles, dim, float(lag),
                                         [int(x) for x in lags], int(bins), int(groups),
-                                        None if s_max is None else float(s_max)))
+                                        None if s_max is None else float(s_max),
+                                        None if kernel is None else float(kernel)))
 
 
 def model(v, lag, out, correct=False, force=False, lags=(1, 2, 4, 8), bins=16, groups=8,
-          s_max=None):
+          s_max=None, kernel=None):
     """km(v, ...) and the verdict on it, as `granvdf infer --model` gives for a dump: the speed
     model a(s), D(s) read off the data and the Coulomb model at the data's mean drift and noise,
     their stationary speed laws against the data's histogram, T and K of each, the chi^2 tests of
@@ -41,7 +44,8 @@ def model(v, lag, out, correct=False, force=False, lags=(1, 2, 4, 8), bins=16, g
     try:
         text = _granvdf.infer_model(flat, frames, particles, dim, float(lag),
                                     [int(x) for x in lags], int(bins), int(groups),
-                                    None if s_max is None else float(s_max), os.fspath(out),
+                                    None if s_max is None else float(s_max),
+                                    None if kernel is None else float(kernel), os.fspath(out),
                                     bool(correct), bool(force))
     except _granvdf.GranvdfError as e:
         raise _python_words(e) from None

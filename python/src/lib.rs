@@ -583,19 +583,21 @@ fn km_settings(
     bins: usize,
     groups: usize,
     s_max: Option<f64>,
+    kernel: Option<f64>,
 ) -> granvdf::infer::km::KmSettings {
     granvdf::infer::km::KmSettings {
         lags,
         bins,
         groups,
         s_max,
+        kernel,
     }
 }
 
 /// Kramers-Moyal coefficients by speed of velocities `v` (frames x particles x dim, flattened)
 /// sampled every `lag`: the estimate as JSON (each lag's bins and the zero-lag extrapolation).
 #[pyfunction]
-#[pyo3(signature = (v, frames, particles, dim, lag, lags, bins, groups, s_max))]
+#[pyo3(signature = (v, frames, particles, dim, lag, lags, bins, groups, s_max, kernel))]
 #[allow(clippy::too_many_arguments)] // the keyword arguments of the Python function
 fn infer_km(
     py: Python<'_>,
@@ -608,9 +610,10 @@ fn infer_km(
     bins: usize,
     groups: usize,
     s_max: Option<f64>,
+    kernel: Option<f64>,
 ) -> PyResult<String> {
     let v = v.as_slice().map_err(err)?;
-    let k = km_settings(lags, bins, groups, s_max);
+    let k = km_settings(lags, bins, groups, s_max, kernel);
     let est = py
         .detach(|| granvdf::infer::km::estimate(v, frames, particles, dim, lag, &k))
         .map_err(err)?;
@@ -621,7 +624,7 @@ fn infer_km(
 /// written into the folder `out` as the CLI writes it (km.json, verdict.json, law.csv, figures):
 /// a JSON object of "km", "verdict" and "correction" (null without `correct`).
 #[pyfunction]
-#[pyo3(signature = (v, frames, particles, dim, lag, lags, bins, groups, s_max, out, correct, force))]
+#[pyo3(signature = (v, frames, particles, dim, lag, lags, bins, groups, s_max, kernel, out, correct, force))]
 #[allow(clippy::too_many_arguments)] // the keyword arguments of the Python function
 fn infer_model(
     py: Python<'_>,
@@ -634,12 +637,13 @@ fn infer_model(
     bins: usize,
     groups: usize,
     s_max: Option<f64>,
+    kernel: Option<f64>,
     out: std::path::PathBuf,
     correct: bool,
     force: bool,
 ) -> PyResult<String> {
     let v = v.as_slice().map_err(err)?;
-    let k = km_settings(lags, bins, groups, s_max);
+    let k = km_settings(lags, bins, groups, s_max, kernel);
     let extent = granvdf::infer::Extent::of_flags(true, correct);
     granvdf::output::refuse_existing(&out, "km.json", force).map_err(err)?;
     let got = py

@@ -35,6 +35,21 @@ def test_an_ornstein_uhlenbeck_series_gives_its_drift_and_noise_at_zero_lag():
     assert np.all(np.abs(first["kurtosis_ratio"][ok] - 1) < 0.05)
 
 
+def test_a_kernel_estimate_of_a_1d_ornstein_uhlenbeck_series_meets_its_drift_and_noise():
+    k, d, dt = 1.0, 0.5, 0.01
+    r = infer.km(ou_1d(k, d, dt, 2000, 400, 5), lag=dt, bins=8, groups=20, s_max=1.5,
+                 kernel=0.2)
+    assert "kernel" in r and r["kernel"]["bandwidth"] == 0.2
+    z = infer.table(r["kernel"]["zero_lag"])
+    ok = z["count"] > 10_000
+    assert ok.sum() >= 5
+    # the drift is linear in s: exact at each centre's weighted mean speed; t with 19 dof
+    assert np.all(np.abs(z["d1_par"][ok] + k * z["s_mean"][ok]) < 5 * z["d1_par_err"][ok])
+    assert np.all(np.abs(z["d2_par"][ok] - d) < 5 * z["d2_par_err"][ok])
+    # without kernel=, no kernel estimate
+    assert "kernel" not in infer.km(ou_1d(k, d, dt, 50, 8, 5), lag=dt, bins=2, groups=2)
+
+
 def test_bad_arrays_and_lags_are_refused_by_name():
     v = np.ones((10, 4, 2))
     with pytest.raises(granvdf.GranvdfError, match="frames, particles, dim"):

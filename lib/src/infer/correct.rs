@@ -20,7 +20,7 @@
 //! // data from a known model: Coulomb gamma = 1, D = 1 in 2D, sampled every 0.1
 //! let truth = SpeedModel::new(2, vec![0.0, 4.0], vec![-1.0; 2], vec![1.0; 2]).unwrap();
 //! let v = truth.sample(0.01, 10, 200, 512, 1).unwrap();
-//! let k = KmSettings { lags: vec![1, 2], bins: 6, groups: 4, s_max: Some(4.0) };
+//! let k = KmSettings { lags: vec![1, 2], bins: 6, groups: 4, s_max: Some(4.0), kernel: None };
 //! let est = estimate(&v, 200, 512, 2, 0.1, &k)?;
 //! let run = CorrectionRun { particles: 1024, frames: 200, substeps: 10, iterations: 2, seed: 2 };
 //! let c = correct(&est, &k, &run)?;
@@ -121,8 +121,10 @@ pub fn correct(est: &KmEstimate, k: &KmSettings, run: &CorrectionRun) -> Result<
     let raw_drift: Vec<f64> = bins.iter().map(|&b| first[b].d1_par).collect();
     let raw_noise: Vec<f64> = bins.iter().map(|&b| first[b].noise(dim).0).collect();
     let (mut drift, mut noise) = (raw_drift.clone(), raw_noise.clone());
+    // the correction matches the bins: the simulated model needs no kernel estimate
     let sim_k = KmSettings {
         s_max: Some(est.s_max),
+        kernel: None,
         ..k.clone()
     };
     // iteration 0 measures the raw model; each later one the model after a correction step
@@ -214,6 +216,7 @@ mod tests {
                 bins: 10,
                 groups: 16,
                 s_max: Some(5.0),
+                kernel: None,
             };
             let est = estimate(&v, frames, particles, 2, lag, &k).unwrap();
             let run = CorrectionRun {

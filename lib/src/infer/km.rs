@@ -20,7 +20,7 @@
 //! use granvdf::infer::km::{estimate, KmSettings};
 //! // one particle at rest in 1D would have no speed; two moving ones, four frames
 //! let v = [1.0, -1.0, 0.9, -0.9, 0.8, -0.8, 0.7, -0.7];
-//! let est = estimate(&v, 4, 2, 1, 0.1, &KmSettings { lags: vec![1], bins: 1, groups: 2, s_max: Some(2.0) })?;
+//! let est = estimate(&v, 4, 2, 1, 0.1, &KmSettings { lags: vec![1], bins: 1, groups: 2, s_max: Some(2.0), kernel: None })?;
 //! // each particle slows by 0.1 per 0.1 time: D1_par = -1 in the one bin
 //! assert!((est.lags[0].bins[0].d1_par + 1.0).abs() < 1e-12);
 //! # Ok::<(), granvdf::Error>(())
@@ -41,6 +41,10 @@ pub struct KmSettings {
     pub groups: usize,
     /// Upper end of the speed bins (None: the 99th percentile of the speeds).
     pub s_max: Option<f64>,
+    /// Also a kernel estimate at the bins' centres: each increment weighted by the Epanechnikov
+    /// kernel 1 - ((s - c)/h)^2 of its start's speed s about the centre c, of bandwidth h (in
+    /// speed, \[u\]); None: the bins alone.
+    pub kernel: Option<f64>,
 }
 
 impl Default for KmSettings {
@@ -50,6 +54,7 @@ impl Default for KmSettings {
             bins: 16,
             groups: 8,
             s_max: None,
+            kernel: None,
         }
     }
 }
@@ -128,12 +133,28 @@ pub struct KmEstimate {
     /// D1_par, D2_par, D2_perp and D4_par extrapolated to tau = 0 per bin (counts and speeds of the
     /// shortest lag; kurtosis ratio NaN).
     pub zero_lag: Option<Vec<KmBin>>,
+    /// The kernel estimate ([`KmSettings::kernel`]), when asked.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kernel: Option<KmKernel>,
 }
 
-/// Sums of one (set, bin).
+/// The kernel estimate at the bins' centres: a "bin" per centre c, its edges c -+ h, its count
+/// the increments of positive weight, its speed the weighted mean, its coefficients weighted
+/// means (the same errors over particle sets, the same zero-lag extrapolation).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct KmKernel {
+    /// The Epanechnikov bandwidth h, \[u\].
+    pub bandwidth: f64,
+    pub lags: Vec<KmLag>,
+    pub zero_lag: Option<Vec<KmBin>>,
+}
+
+/// Sums of one (set, bin): `w` the summed weights (1 per increment in a bin, the kernel's
+/// weight in a kernel estimate), the moments weighted alike.
 #[derive(Clone, Copy, Default)]
 struct Acc {
     n: u64,
+    w: f64,
     s: f64,
     m1: f64,
     m2: f64,
@@ -180,6 +201,14 @@ fn check_input(
     }
     if v.iter().any(|x| !x.is_finite()) {
         return Err("velocities: a value is not finite".into());
+    }
+    if let Some(h) = k.kernel {
+        if !(h > 0.0 && h.is_finite()) {
+            return Err(format!(
+                "kernel bandwidth = {h} is out of range: must be > 0 (in speed, like s_max)"
+            )
+            .into());
+        }
     }
     Ok(())
 }
@@ -237,6 +266,50 @@ pub fn estimate(
             _ => set_sums::<3>(v, frames, particles, g, k, s_max),
         })
         .collect();
+    let edges = |b: usize| (b as f64 * width, (b + 1) as f64 * width);
+    let (lags, zero_lag) = assemble(&per_set, k, dt, dim, &edges);
+    let kernel = k.kernel.map(|h| {
+        let per_set: Vec<Vec<Acc>> = (0..k.groups)
+            .into_par_iter()
+            .map(|g| match dim {
+                1 => kernel_sums::<1>(v, frames, particles, g, k, (width, h)),
+                2 => kernel_sums::<2>(v, frames, particles, g, k, (width, h)),
+                _ => kernel_sums::<3>(v, frames, particles, g, k, (width, h)),
+            })
+            .collect();
+        let window = |b: usize| {
+            let c = (b as f64 + 0.5) * width;
+            (c - h, c + h)
+        };
+        let (lags, zero_lag) = assemble(&per_set, k, dt, dim, &window);
+        KmKernel {
+            bandwidth: h,
+            lags,
+            zero_lag,
+        }
+    });
+    Ok(KmEstimate {
+        dim,
+        particles,
+        frames,
+        dt,
+        s_max,
+        groups: k.groups,
+        lags,
+        zero_lag,
+        kernel,
+    })
+}
+
+/// The coefficients at every lag from the sums of each particle set (`per_set[g][lag * bins +
+/// bin]`), the bins' edges from `edges`, and their zero-lag extrapolation (two lags or more).
+fn assemble(
+    per_set: &[Vec<Acc>],
+    k: &KmSettings,
+    dt: f64,
+    dim: usize,
+    edges: &dyn Fn(usize) -> (f64, f64),
+) -> (Vec<KmLag>, Option<Vec<KmBin>>) {
     let lags = k
         .lags
         .iter()
@@ -252,24 +325,72 @@ pub fn estimate(
                 tau,
                 steps: l,
                 bins: (0..k.bins)
-                    .map(|b| bin_of(&acc, b, k, tau, dim, width))
+                    .map(|b| bin_of(&acc, b, k, tau, dim, edges(b)))
                     .collect(),
             };
             (lag, acc)
         })
         .collect::<Vec<_>>();
     let zero_lag = (lags.len() >= 2).then(|| extrapolate(&lags, k, dim));
-    let lags: Vec<KmLag> = lags.into_iter().map(|(l, _)| l).collect();
-    Ok(KmEstimate {
-        dim,
-        particles,
-        frames,
-        dt,
-        s_max,
-        groups: k.groups,
-        lags,
-        zero_lag,
-    })
+    (lags.into_iter().map(|(l, _)| l).collect(), zero_lag)
+}
+
+/// The kernel sums of particle set `g` at every lag, laid out as [`set_sums`]' with a point per
+/// bin centre: each increment whose start's speed s lies within h of a centre c adds its
+/// moments with the Epanechnikov weight 1 - ((s - c)/h)^2 (`(width, h)`: the bins' width, the
+/// bandwidth).
+fn kernel_sums<const D: usize>(
+    v: &[f64],
+    frames: usize,
+    particles: usize,
+    g: usize,
+    k: &KmSettings,
+    (width, h): (f64, f64),
+) -> Vec<Acc> {
+    let mut acc = vec![Acc::default(); k.lags.len() * k.bins];
+    let mut series = vec![[0.0f64; D]; frames];
+    for p in (g..particles).step_by(k.groups) {
+        for (f, u) in series.iter_mut().enumerate() {
+            let o = (f * particles + p) * D;
+            u.copy_from_slice(&v[o..o + D]);
+        }
+        for (li, &l) in k.lags.iter().enumerate() {
+            let acc = &mut acc[li * k.bins..(li + 1) * k.bins];
+            for f in 0..frames - l {
+                let (u0, u1) = (&series[f], &series[f + l]);
+                let s = u0.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if !(s > 0.0) {
+                    continue;
+                }
+                let (mut par, mut sq) = (0.0, 0.0);
+                for c in 0..D {
+                    let dv = u1[c] - u0[c];
+                    par += dv * u0[c];
+                    sq += dv * dv;
+                }
+                par /= s;
+                let par2 = par * par;
+                // the centres (b + 1/2) width within h of s
+                let lo = ((s - h) / width - 0.5).ceil().max(0.0) as usize;
+                let hi = (((s + h) / width - 0.5).floor().max(-1.0) + 1.0) as usize;
+                for (b, a) in acc.iter_mut().enumerate().take(hi.min(k.bins)).skip(lo) {
+                    let x = (s - (b as f64 + 0.5) * width) / h;
+                    let w = 1.0 - x * x;
+                    if w <= 0.0 {
+                        continue;
+                    }
+                    a.n += 1;
+                    a.w += w;
+                    a.s += w * s;
+                    a.m1 += w * par;
+                    a.m2 += w * par2;
+                    a.p2 += w * (sq - par2).max(0.0);
+                    a.m4 += w * par2 * par2;
+                }
+            }
+        }
+    }
+    acc
 }
 
 /// The sums of particle set `g` (particles g, g + groups, ...) at every lag, laid out as
@@ -319,6 +440,7 @@ fn set_sums<const D: usize>(
                 let a = &mut acc[b];
                 let par2 = par * par;
                 a.n += 1;
+                a.w += 1.0;
                 a.s += s;
                 a.m1 += par;
                 a.m2 += par2;
@@ -339,7 +461,7 @@ fn coefficient(a: &Acc, i: usize, tau: f64, dim: usize) -> f64 {
         2 => (a.p2, 1.0 / (2.0 * tau * perp)),
         _ => (a.m4, 1.0 / (24.0 * tau)),
     };
-    scale * sum / a.n as f64
+    scale * sum / a.w
 }
 
 /// The standard error of the mean of `x` from its spread (NaN for fewer than 2 values).
@@ -348,12 +470,14 @@ pub(crate) fn sem(x: &[f64]) -> f64 {
 }
 
 /// Mean over all increments, error from the spread of the per-set means.
-fn bin_of(acc: &[Acc], b: usize, k: &KmSettings, tau: f64, dim: usize, width: f64) -> KmBin {
+fn bin_of(acc: &[Acc], b: usize, k: &KmSettings, tau: f64, dim: usize, edges: (f64, f64)) -> KmBin {
     let sets: Vec<&Acc> = (0..k.groups).map(|g| &acc[g * k.bins + b]).collect();
     let n: u64 = sets.iter().map(|a| a.n).sum();
     let total = |f: &dyn Fn(&Acc) -> f64| sets.iter().map(|a| f(a)).sum::<f64>();
+    let w = total(&|a| a.w);
     let all = Acc {
         n,
+        w,
         s: total(&|a| a.s),
         m1: total(&|a| a.m1),
         m2: total(&|a| a.m2),
@@ -372,9 +496,9 @@ fn bin_of(acc: &[Acc], b: usize, k: &KmSettings, tau: f64, dim: usize, width: f6
     };
     let (m2, m4) = (total(&|a| a.m2), total(&|a| a.m4));
     KmBin {
-        s_lo: b as f64 * width,
-        s_hi: (b + 1) as f64 * width,
-        s_mean: total(&|a| a.s) / n as f64,
+        s_lo: edges.0,
+        s_hi: edges.1,
+        s_mean: total(&|a| a.s) / w,
         count: n,
         d1_par: value(0),
         d1_par_err: error(0),
@@ -384,7 +508,7 @@ fn bin_of(acc: &[Acc], b: usize, k: &KmSettings, tau: f64, dim: usize, width: f6
         d2_perp_err: error(2),
         d4_par: value(3),
         d4_par_err: error(3),
-        kurtosis_ratio: m4 * n as f64 / (3.0 * m2 * m2),
+        kurtosis_ratio: m4 * w / (3.0 * m2 * m2),
     }
 }
 
@@ -502,6 +626,87 @@ mod tests {
             near("D1_par(0)", b.d1_par, b.d1_par_err, -k * b.s_mean);
             near("D2_perp(0)", b.d2_perp, b.d2_perp_err, d);
         }
+    }
+
+    /// The kernel estimate of the same OU velocity meets the exact finite-lag drift at each
+    /// centre's weighted mean speed (the drift is linear in s, so the kernel's weighting leaves it
+    /// exact there) and the noise across the velocity (constant), within 5 errors; it leaves the
+    /// binned estimate as it was, and its weights are Epanechnikov's (a centre's count is the
+    /// increments within h of it).
+    #[test]
+    fn a_kernel_estimate_of_an_ornstein_uhlenbeck_process_meets_its_drift_and_noise() {
+        let (k, d, dt) = (1.0, 0.5, 0.01);
+        let (frames, particles) = (2000, 400);
+        let v = ou(k, d, dt, frames, particles, 11);
+        let bins = KmSettings {
+            bins: 8,
+            groups: 20,
+            s_max: Some(1.5),
+            ..Default::default()
+        };
+        let with = KmSettings {
+            kernel: Some(0.25),
+            ..bins.clone()
+        };
+        let (plain, est) = (
+            estimate(&v, frames, particles, 2, dt, &bins).unwrap(),
+            estimate(&v, frames, particles, 2, dt, &with).unwrap(),
+        );
+        assert_eq!(plain.lags, est.lags);
+        assert!(plain.kernel.is_none());
+        let kern = est.kernel.unwrap();
+        assert_eq!(kern.bandwidth, 0.25);
+        let near = |what: &str, got: f64, err: f64, exact: f64| {
+            assert!(
+                err > 0.0 && (got - exact).abs() < 5.0 * err,
+                "{what}: {got} ± {err}, exact {exact}"
+            );
+        };
+        for lag in &kern.lags {
+            let t = lag.tau;
+            let shrink = 1.0 - (-k * t).exp();
+            let var = d / k * (1.0 - (-2.0 * k * t).exp());
+            for (j, b) in lag.bins.iter().enumerate() {
+                let c = (j as f64 + 0.5) * 1.5 / 8.0;
+                assert!((b.s_lo - (c - 0.25)).abs() < 1e-12 && (b.s_hi - (c + 0.25)).abs() < 1e-12);
+                if b.count < 10_000 {
+                    continue;
+                }
+                near(
+                    "kernel D1_par",
+                    b.d1_par,
+                    b.d1_par_err,
+                    -shrink * b.s_mean / t,
+                );
+                near("kernel D2_perp", b.d2_perp, b.d2_perp_err, var / (2.0 * t));
+            }
+        }
+        // the increments of the first lag within h of the fourth centre, counted directly
+        let (c, l) = (3.5 * 1.5 / 8.0, kern.lags[0].steps);
+        let within = (0..frames - l)
+            .flat_map(|f| (0..particles).map(move |p| (f * particles + p) * 2))
+            .filter(|&o| ((v[o].hypot(v[o + 1]) - c) / 0.25).abs() < 1.0)
+            .count() as u64;
+        assert_eq!(kern.lags[0].bins[3].count, within);
+        for b in kern.zero_lag.unwrap().iter().filter(|b| b.count > 10_000) {
+            near("kernel D1_par(0)", b.d1_par, b.d1_par_err, -k * b.s_mean);
+            near("kernel D2_perp(0)", b.d2_perp, b.d2_perp_err, d);
+        }
+        // a bandwidth of 0 is refused by name
+        let e = estimate(
+            &v,
+            frames,
+            particles,
+            2,
+            dt,
+            &KmSettings {
+                kernel: Some(0.0),
+                ..bins
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("kernel bandwidth = 0 is out of range"), "{e}");
     }
 
     #[test]

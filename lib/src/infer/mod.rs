@@ -170,7 +170,13 @@ pub fn infer_velocities(
         _ => Some(verdict(&est, v, correction.as_ref())?),
     };
     let _lock = claim_dir(out)?;
-    write_atomic(&out.join("km.csv"), km_csv(&est).as_bytes())?;
+    write_atomic(&out.join("km.csv"), km_csv(&est, None).as_bytes())?;
+    if let Some(kern) = &est.kernel {
+        write_atomic(
+            &out.join("km_kernel.csv"),
+            km_csv(&est, Some(kern)).as_bytes(),
+        )?;
+    }
     write_json(&out.join("km.json"), &serde_json::to_value(&est)?)?;
     draw_coefficients(&est, verdict.as_ref(), dim, out)?;
     if let Some(c) = &correction {
@@ -215,6 +221,16 @@ fn draw_coefficients(
             .collect();
         if let Some(z) = &est.zero_lag {
             v.push(("τ → 0".into(), row(z)));
+        }
+        // the kernel estimate's shortest lag and zero lag beside the bins', when asked
+        if let Some(k) = &est.kernel {
+            v.push((
+                format!("kernel h = {}, τ = {:.3}", k.bandwidth, k.lags[0].tau),
+                row(&k.lags[0].bins),
+            ));
+            if let Some(z) = &k.zero_lag {
+                v.push((format!("kernel h = {}, τ → 0", k.bandwidth), row(z)));
+            }
         }
         v
     };
@@ -348,7 +364,7 @@ fn law_csv(v: &Verdict) -> String {
 }
 
 /// km.csv: a row per (lag, speed bin); tau = 0 rows are the extrapolation.
-fn km_csv(est: &KmEstimate) -> String {
+fn km_csv(est: &KmEstimate, kernel: Option<&km::KmKernel>) -> String {
     let cols: [(&str, &str); 14] = [
         ("tau", "lag, sqrt(d/g) (0: extrapolated to zero lag)"),
         ("s_lo", "speed bin's lower edge, sqrt(g d)"),
@@ -374,18 +390,27 @@ fn km_csv(est: &KmEstimate) -> String {
             "<(dv.e)^4>/(3 <(dv.e)^2>^2): 1 for Gaussian increments",
         ),
     ];
-    let head = csv_head(
-        &format!(
-            "granvdf km.csv: Kramers-Moyal coefficients of the horizontal velocity by speed, {} spheres, {} frames every {} (errors from {} disjoint sets of spheres)",
-            est.particles, est.frames, est.dt, est.groups
-        ),
-        &cols,
+    let about = format!(
+        "Kramers-Moyal coefficients of the horizontal velocity by speed, {} spheres, {} frames every {} (errors from {} disjoint sets of spheres)",
+        est.particles, est.frames, est.dt, est.groups
     );
+    let about = match kernel {
+        None => format!("granvdf km.csv: {about}"),
+        Some(k) => format!(
+            "granvdf km_kernel.csv: {about}; an Epanechnikov kernel of bandwidth {} about each bin's centre\n(s_lo, s_hi: centre -+ bandwidth; s_mean, the coefficients: weighted means; count: increments of positive weight)",
+            k.bandwidth
+        ),
+    };
+    let head = csv_head(&about, &cols);
+    let (lags, zero) = match kernel {
+        None => (&est.lags, &est.zero_lag),
+        Some(k) => (&k.lags, &k.zero_lag),
+    };
     let mut rows: Vec<(f64, &KmBin)> = Vec::new();
-    for l in &est.lags {
+    for l in lags {
         rows.extend(l.bins.iter().map(|b| (l.tau, b)));
     }
-    if let Some(z) = &est.zero_lag {
+    if let Some(z) = zero {
         rows.extend(z.iter().map(|b| (0.0, b)));
     }
     let names: Vec<&str> = cols.iter().map(|c| c.0).collect();
