@@ -77,6 +77,9 @@ pub fn run(a: InferArgs) -> Result {
     if got.km.kernel.is_some() {
         wrote += ", km_kernel.csv";
     }
+    if got.km.by_velocity.is_some() {
+        wrote += ", km_velocity.csv, km_velocity.png";
+    }
     if let Some(c) = &got.correction {
         print_correction(c);
         wrote += ", correction.json";

@@ -276,6 +276,21 @@ fn a_numpy_array_of_velocities_gives_the_exact_coefficients_of_an_ornstein_uhlen
         &out1,
     ]));
     assert!(printed.contains("200 spheres"), "{printed}");
+    // in 1D, the coefficients at v itself too
+    for f in ["km_velocity.csv", "km_velocity.png"] {
+        assert!(Path::new(&out1).join(f).exists(), "{f} missing");
+    }
+    let km1: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(Path::new(&out1).join("km.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        km1["by_velocity"]["lags"][0]["bins"]
+            .as_array()
+            .unwrap()
+            .len(),
+        8
+    );
+    assert!(km["by_velocity"].is_null(), "2D has no estimate at v");
     // without its clock, or with a dump's options, the array is refused with what to give
     let e = refused(granvdf(&[
         "infer",

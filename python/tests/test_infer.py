@@ -33,6 +33,11 @@ def test_an_ornstein_uhlenbeck_series_gives_its_drift_and_noise_at_zero_lag():
     # Gaussian increments at the shortest lag: kurtosis ratio 1
     first = infer.table(r["lags"][0]["bins"])
     assert np.all(np.abs(first["kurtosis_ratio"][ok] - 1) < 0.05)
+    # in 1D also at v itself: the drift -k v, odd in v
+    zv = infer.table(r["by_velocity"]["zero_lag"])
+    okv = zv["count"] > 10_000
+    assert okv.sum() >= 8 and np.any(zv["s_mean"][okv] < 0) and np.any(zv["s_mean"][okv] > 0)
+    assert np.all(np.abs(zv["d1_par"][okv] + k * zv["s_mean"][okv]) < 5 * zv["d1_par_err"][okv])
 
 
 def test_a_kernel_estimate_of_a_1d_ornstein_uhlenbeck_series_meets_its_drift_and_noise():

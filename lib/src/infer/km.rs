@@ -136,6 +136,20 @@ pub struct KmEstimate {
     /// The kernel estimate ([`KmSettings::kernel`]), when asked.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kernel: Option<KmKernel>,
+    /// In 1D, the coefficients at the velocity v itself (not its size): a drift or noise that
+    /// differs between v and -v shows here, and is averaged away by the speed bins.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub by_velocity: Option<KmByVelocity>,
+}
+
+/// The 1D estimate at v: 2 `bins` bins of the same width over [-s_max, s_max]; in each, `s_lo`,
+/// `s_hi` and `s_mean` are in v, `d1_par` = <dv>/tau (along +x, not along the velocity),
+/// `d2_par` = <dv^2>/(2 tau), `d4_par` = <dv^4>/(24 tau); the same errors over particle sets and
+/// zero-lag extrapolation as the speed bins.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct KmByVelocity {
+    pub lags: Vec<KmLag>,
+    pub zero_lag: Option<Vec<KmBin>>,
 }
 
 /// The kernel estimate at the bins' centres: a "bin" per centre c, its edges c -+ h, its count
@@ -288,6 +302,21 @@ pub fn estimate(
             zero_lag,
         }
     });
+    let by_velocity = (dim == 1).then(|| {
+        // twice the bins over [-s_max, s_max], the same width as the speed bins
+        let kv = KmSettings {
+            bins: 2 * k.bins,
+            kernel: None,
+            ..k.clone()
+        };
+        let per_set: Vec<Vec<Acc>> = (0..k.groups)
+            .into_par_iter()
+            .map(|g| velocity_sums(v, frames, particles, g, &kv, s_max))
+            .collect();
+        let edges = |b: usize| (-s_max + b as f64 * width, -s_max + (b + 1) as f64 * width);
+        let (lags, zero_lag) = assemble(&per_set, &kv, dt, 1, &edges);
+        KmByVelocity { lags, zero_lag }
+    });
     Ok(KmEstimate {
         dim,
         particles,
@@ -298,7 +327,49 @@ pub fn estimate(
         lags,
         zero_lag,
         kernel,
+        by_velocity,
     })
+}
+
+/// The 1D sums of particle set `g` by the velocity v at the increment's start: `k.bins` bins over
+/// [-s_max, s_max] (those of [`KmByVelocity`]), `s` summing v, `m1`, `m2`, `m4` the powers of
+/// dv itself.
+fn velocity_sums(
+    v: &[f64],
+    frames: usize,
+    particles: usize,
+    g: usize,
+    k: &KmSettings,
+    s_max: f64,
+) -> Vec<Acc> {
+    let width = 2.0 * s_max / k.bins as f64;
+    let mut acc = vec![Acc::default(); k.lags.len() * k.bins];
+    let mut series = vec![0.0f64; frames];
+    for p in (g..particles).step_by(k.groups) {
+        for (f, u) in series.iter_mut().enumerate() {
+            *u = v[f * particles + p];
+        }
+        for (li, &l) in k.lags.iter().enumerate() {
+            let acc = &mut acc[li * k.bins..(li + 1) * k.bins];
+            for f in 0..frames - l {
+                let u = series[f];
+                if !(u.abs() < s_max) {
+                    continue;
+                }
+                let b = (((u + s_max) / width) as usize).min(k.bins - 1);
+                let dv = series[f + l] - u;
+                let dv2 = dv * dv;
+                let a = &mut acc[b];
+                a.n += 1;
+                a.w += 1.0;
+                a.s += u;
+                a.m1 += dv;
+                a.m2 += dv2;
+                a.m4 += dv2 * dv2;
+            }
+        }
+    }
+    acc
 }
 
 /// The coefficients at every lag from the sums of each particle set (`per_set[g][lag * bins +
@@ -707,6 +778,61 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("kernel bandwidth = 0 is out of range"), "{e}");
+    }
+
+    /// In 1D the estimate at v sees a drift that is not odd in v: an OU velocity about a mean m
+    /// (a constant force) has E[dv | v] = -(v - m)(1 - e^(-k tau)), met within 5 errors in every
+    /// well-filled bin of v at the bin's mean v, at every lag and at zero lag, where the speed bins
+    /// cannot tell v from -v. The 2D estimate has no estimate at v.
+    #[test]
+    fn a_1d_estimate_at_v_meets_the_drift_of_an_ornstein_uhlenbeck_velocity_about_a_mean() {
+        let (k, d, dt, m) = (1.0, 0.5, 0.01, 0.3);
+        let (frames, particles) = (2000, 400);
+        let v: Vec<f64> =
+            crate::infer::bench::ornstein_uhlenbeck(k, d, dt, frames, particles, 1, 9)
+                .into_iter()
+                .map(|x| x + m)
+                .collect();
+        let set = KmSettings {
+            bins: 6,
+            groups: 20,
+            s_max: Some(1.5),
+            ..Default::default()
+        };
+        let est = estimate(&v, frames, particles, 1, dt, &set).unwrap();
+        let by_v = est.by_velocity.unwrap();
+        assert_eq!(by_v.lags[0].bins.len(), 12);
+        assert!((by_v.lags[0].bins[0].s_lo + 1.5).abs() < 1e-12);
+        let near = |what: &str, got: f64, err: f64, exact: f64| {
+            assert!(
+                err > 0.0 && (got - exact).abs() < 5.0 * err,
+                "{what}: {got} ± {err}, exact {exact}"
+            );
+        };
+        let mut checked = 0;
+        for lag in &by_v.lags {
+            let t = lag.tau;
+            let shrink = 1.0 - (-k * t).exp();
+            for b in lag.bins.iter().filter(|b| b.count > 10_000) {
+                near(
+                    "D1(v)",
+                    b.d1_par,
+                    b.d1_par_err,
+                    -shrink * (b.s_mean - m) / t,
+                );
+                assert!(b.d2_perp.is_nan());
+                checked += 1;
+            }
+        }
+        for b in by_v.zero_lag.unwrap().iter().filter(|b| b.count > 10_000) {
+            near("D1(v, 0)", b.d1_par, b.d1_par_err, -k * (b.s_mean - m));
+            near("D2(v, 0)", b.d2_par, b.d2_par_err, d);
+            checked += 1;
+        }
+        assert!(checked >= 30, "{checked}");
+        let two = ou(k, d, dt, 100, 20, 9);
+        let e2 = estimate(&two, 100, 20, 2, dt, &KmSettings { groups: 4, ..set }).unwrap();
+        assert!(e2.by_velocity.is_none());
     }
 
     #[test]

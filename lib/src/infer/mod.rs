@@ -170,12 +170,19 @@ pub fn infer_velocities(
         _ => Some(verdict(&est, v, correction.as_ref())?),
     };
     let _lock = claim_dir(out)?;
-    write_atomic(&out.join("km.csv"), km_csv(&est, None).as_bytes())?;
+    write_atomic(&out.join("km.csv"), km_csv(&est, Part::Speed).as_bytes())?;
     if let Some(kern) = &est.kernel {
         write_atomic(
             &out.join("km_kernel.csv"),
-            km_csv(&est, Some(kern)).as_bytes(),
+            km_csv(&est, Part::Kernel(kern)).as_bytes(),
         )?;
+    }
+    if let Some(by_v) = &est.by_velocity {
+        write_atomic(
+            &out.join("km_velocity.csv"),
+            km_csv(&est, Part::Velocity(by_v)).as_bytes(),
+        )?;
+        draw_velocity(by_v, out)?;
     }
     write_json(&out.join("km.json"), &serde_json::to_value(&est)?)?;
     draw_coefficients(&est, verdict.as_ref(), dim, out)?;
@@ -287,6 +294,39 @@ fn draw_coefficients(
     Ok(())
 }
 
+/// km_velocity.png, in 1D: the drift <dv>/tau against v itself at each lag and at zero lag (a
+/// force, or a drift that is not odd in v, shows here; km_velocity.csv has the noise too).
+fn draw_velocity(by_v: &km::KmByVelocity, out: &Path) -> Result {
+    let row = |bins: &[KmBin]| -> Vec<(f64, f64, f64)> {
+        bins.iter()
+            .filter(|b| b.count > 0 && b.d1_par.is_finite())
+            .map(|b| {
+                let e = b.d1_par_err;
+                (b.s_mean, b.d1_par, if e.is_finite() { e } else { 0.0 })
+            })
+            .collect()
+    };
+    let mut series: Vec<ErrSeries> = by_v
+        .lags
+        .iter()
+        .map(|l| (format!("τ = {:.3}", l.tau), row(&l.bins)))
+        .collect();
+    if let Some(z) = &by_v.zero_lag {
+        series.push(("τ → 0".into(), row(z)));
+    }
+    fig_timeseries(
+        &out.join("km_velocity.png"),
+        "Drift at v (1D): odd in v without a force",
+        "velocity v",
+        "D1(v) = <dv>/τ",
+        &series,
+        &[("no drift".to_string(), 0.0)],
+        false,
+        TIMESERIES_SIZE,
+    )?;
+    Ok(())
+}
+
 /// km_law.png: the bed's speed law against the inferred and the Coulomb models'.
 fn draw_law(v: &Verdict, out: &Path) -> Result {
     let mid = |b: &model::LawBin| 0.5 * (b.s_lo + b.s_hi);
@@ -364,7 +404,17 @@ fn law_csv(v: &Verdict) -> String {
 }
 
 /// km.csv: a row per (lag, speed bin); tau = 0 rows are the extrapolation.
-fn km_csv(est: &KmEstimate, kernel: Option<&km::KmKernel>) -> String {
+/// Which estimate a coefficients table holds.
+enum Part<'a> {
+    /// The speed bins (km.csv).
+    Speed,
+    /// The kernel estimate at the bins' centres (km_kernel.csv).
+    Kernel(&'a km::KmKernel),
+    /// In 1D, the bins of v (km_velocity.csv).
+    Velocity(&'a km::KmByVelocity),
+}
+
+fn km_csv(est: &KmEstimate, part: Part) -> String {
     let cols: [(&str, &str); 14] = [
         ("tau", "lag, sqrt(d/g) (0: extrapolated to zero lag)"),
         ("s_lo", "speed bin's lower edge, sqrt(g d)"),
@@ -394,18 +444,26 @@ fn km_csv(est: &KmEstimate, kernel: Option<&km::KmKernel>) -> String {
         "Kramers-Moyal coefficients of the horizontal velocity by speed, {} spheres, {} frames every {} (errors from {} disjoint sets of spheres)",
         est.particles, est.frames, est.dt, est.groups
     );
-    let about = match kernel {
-        None => format!("granvdf km.csv: {about}"),
-        Some(k) => format!(
-            "granvdf km_kernel.csv: {about}; an Epanechnikov kernel of bandwidth {} about each bin's centre\n(s_lo, s_hi: centre -+ bandwidth; s_mean, the coefficients: weighted means; count: increments of positive weight)",
-            k.bandwidth
+    let (about, lags, zero) = match part {
+        Part::Speed => (format!("granvdf km.csv: {about}"), &est.lags, &est.zero_lag),
+        Part::Kernel(k) => (
+            format!(
+                "granvdf km_kernel.csv: {about}; an Epanechnikov kernel of bandwidth {} about each bin's centre\n(s_lo, s_hi: centre -+ bandwidth; s_mean, the coefficients: weighted means; count: increments of positive weight)",
+                k.bandwidth
+            ),
+            &k.lags,
+            &k.zero_lag,
+        ),
+        Part::Velocity(b) => (
+            format!(
+                "granvdf km_velocity.csv: the coefficients of the 1D velocity by v itself, {} spheres, {} frames every {} (errors from {} disjoint sets of spheres)\n(s_lo, s_hi, s_mean: the bin's edges and mean in v, not in speed; d1_par = <dv>/tau along +x, d2_par = <dv^2>/(2 tau), d4_par = <dv^4>/(24 tau))",
+                est.particles, est.frames, est.dt, est.groups
+            ),
+            &b.lags,
+            &b.zero_lag,
         ),
     };
     let head = csv_head(&about, &cols);
-    let (lags, zero) = match kernel {
-        None => (&est.lags, &est.zero_lag),
-        Some(k) => (&k.lags, &k.zero_lag),
-    };
     let mut rows: Vec<(f64, &KmBin)> = Vec::new();
     for l in lags {
         rows.extend(l.bins.iter().map(|b| (l.tau, b)));
