@@ -143,9 +143,9 @@ pub struct KmEstimate {
 }
 
 /// The 1D estimate at v: 2 `bins` bins of the same width over [-s_max, s_max]; in each, `s_lo`,
-/// `s_hi` and `s_mean` are in v, `d1_par` = <dv>/tau (along +x, not along the velocity),
-/// `d2_par` = <dv^2>/(2 tau), `d4_par` = <dv^4>/(24 tau); the same errors over particle sets and
-/// zero-lag extrapolation as the speed bins.
+/// `s_hi` and `s_mean` are in v, `d1_par` = `<dv>/tau` (along +x, not along the velocity),
+/// `d2_par` = `<dv^2>/(2 tau)`, `d4_par` = `<dv^4>/(24 tau)`; the same errors over particle sets
+/// and zero-lag extrapolation as the speed bins.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct KmByVelocity {
     pub lags: Vec<KmLag>,
