@@ -344,28 +344,20 @@ fn velocity_sums(
 ) -> Vec<Acc> {
     let width = 2.0 * s_max / k.bins as f64;
     let mut acc = vec![Acc::default(); k.lags.len() * k.bins];
-    let mut series = vec![0.0f64; frames];
+    let mut series = vec![[0.0f64; 1]; frames];
     for p in (g..particles).step_by(k.groups) {
-        for (f, u) in series.iter_mut().enumerate() {
-            *u = v[f * particles + p];
-        }
+        gather(v, particles, p, &mut series);
         for (li, &l) in k.lags.iter().enumerate() {
             let acc = &mut acc[li * k.bins..(li + 1) * k.bins];
             for f in 0..frames - l {
-                let u = series[f];
+                let u = series[f][0];
                 if !(u.abs() < s_max) {
                     continue;
                 }
                 let b = (((u + s_max) / width) as usize).min(k.bins - 1);
-                let dv = series[f + l] - u;
-                let dv2 = dv * dv;
-                let a = &mut acc[b];
-                a.n += 1;
-                a.w += 1.0;
-                a.s += u;
-                a.m1 += dv;
-                a.m2 += dv2;
-                a.m4 += dv2 * dv2;
+                let dv = series[f + l][0] - u;
+                // dv itself, nothing across it
+                acc[b].add(1.0, u, dv, dv * dv);
             }
         }
     }
@@ -421,10 +413,7 @@ fn kernel_sums<const D: usize>(
     let mut acc = vec![Acc::default(); k.lags.len() * k.bins];
     let mut series = vec![[0.0f64; D]; frames];
     for p in (g..particles).step_by(k.groups) {
-        for (f, u) in series.iter_mut().enumerate() {
-            let o = (f * particles + p) * D;
-            u.copy_from_slice(&v[o..o + D]);
-        }
+        gather(v, particles, p, &mut series);
         for (li, &l) in k.lags.iter().enumerate() {
             let acc = &mut acc[li * k.bins..(li + 1) * k.bins];
             for f in 0..frames - l {
@@ -433,14 +422,8 @@ fn kernel_sums<const D: usize>(
                 if !(s > 0.0) {
                     continue;
                 }
-                let (mut par, mut sq) = (0.0, 0.0);
-                for c in 0..D {
-                    let dv = u1[c] - u0[c];
-                    par += dv * u0[c];
-                    sq += dv * dv;
-                }
-                par /= s;
-                let par2 = par * par;
+                let (par, sq) = increment(u0, u1);
+                let par = par / s;
                 // the centres (b + 1/2) width within h of s
                 let lo = ((s - h) / width - 0.5).ceil().max(0.0) as usize;
                 let hi = (((s + h) / width - 0.5).floor().max(-1.0) + 1.0) as usize;
@@ -450,13 +433,7 @@ fn kernel_sums<const D: usize>(
                     if w <= 0.0 {
                         continue;
                     }
-                    a.n += 1;
-                    a.w += w;
-                    a.s += w * s;
-                    a.m1 += w * par;
-                    a.m2 += w * par2;
-                    a.p2 += w * (sq - par2).max(0.0);
-                    a.m4 += w * par2 * par2;
+                    a.add(w, s, par, sq);
                 }
             }
         }
@@ -481,10 +458,7 @@ fn set_sums<const D: usize>(
     // speed, 1/speed and bin of each frame (bin = bins: outside (0, s_max))
     let mut speed = vec![(0.0f64, 0.0f64, 0usize); frames];
     for p in (g..particles).step_by(k.groups) {
-        for (f, u) in series.iter_mut().enumerate() {
-            let o = (f * particles + p) * D;
-            u.copy_from_slice(&v[o..o + D]);
-        }
+        gather(v, particles, p, &mut series);
         for (sp, u) in speed.iter_mut().zip(&series) {
             let s = u.iter().map(|x| x * x).sum::<f64>().sqrt();
             *sp = if s > 0.0 && s < s_max {
@@ -500,27 +474,49 @@ fn set_sums<const D: usize>(
                 if b == k.bins {
                     continue;
                 }
-                let (u0, u1) = (&series[f], &series[f + l]);
-                let (mut par, mut sq) = (0.0, 0.0);
-                for c in 0..D {
-                    let dv = u1[c] - u0[c];
-                    par += dv * u0[c];
-                    sq += dv * dv;
-                }
-                par *= inv;
-                let a = &mut acc[b];
-                let par2 = par * par;
-                a.n += 1;
-                a.w += 1.0;
-                a.s += s;
-                a.m1 += par;
-                a.m2 += par2;
-                a.p2 += (sq - par2).max(0.0);
-                a.m4 += par2 * par2;
+                let (par, sq) = increment(&series[f], &series[f + l]);
+                acc[b].add(1.0, s, par * inv, sq);
             }
         }
     }
     acc
+}
+
+impl Acc {
+    /// Adds an increment of weight `w` starting at speed `s` (or v, in the 1D estimate at v), with
+    /// its part `par` along the velocity and its squared length `sq`.
+    #[inline(always)]
+    fn add(&mut self, w: f64, s: f64, par: f64, sq: f64) {
+        let par2 = par * par;
+        self.n += 1;
+        self.w += w;
+        self.s += w * s;
+        self.m1 += w * par;
+        self.m2 += w * par2;
+        self.p2 += w * (sq - par2).max(0.0);
+        self.m4 += w * par2 * par2;
+    }
+}
+
+/// Particle `p`'s series from `v` (frames x particles x D, row-major) into `series`.
+#[inline(always)]
+fn gather<const D: usize>(v: &[f64], particles: usize, p: usize, series: &mut [[f64; D]]) {
+    for (f, u) in series.iter_mut().enumerate() {
+        let o = (f * particles + p) * D;
+        u.copy_from_slice(&v[o..o + D]);
+    }
+}
+
+/// The increment from `u0` to `u1`: (dv . u0, |dv|^2), the first still to be divided by |u0|.
+#[inline(always)]
+fn increment<const D: usize>(u0: &[f64; D], u1: &[f64; D]) -> (f64, f64) {
+    let (mut par, mut sq) = (0.0, 0.0);
+    for c in 0..D {
+        let dv = u1[c] - u0[c];
+        par += dv * u0[c];
+        sq += dv * dv;
+    }
+    (par, sq)
 }
 
 /// Coefficient `i` (D1_par, D2_par, D2_perp, D4_par) of the sums `a` at lag `tau`.
@@ -643,6 +639,15 @@ fn extrapolate(lags: &[(KmLag, Vec<Acc>)], k: &KmSettings, dim: usize) -> Vec<Km
 mod tests {
     use super::*;
 
+    /// Asserts `got` within 5 of its errors `err` (> 0) of `exact`: the errors come from 20
+    /// particle sets, so (got - exact)/err follows Student's t with 19 degrees of freedom.
+    fn near(what: &str, got: f64, err: f64, exact: f64) {
+        assert!(
+            err > 0.0 && (got - exact).abs() < 5.0 * err,
+            "{what}: {got} ± {err}, exact {exact}"
+        );
+    }
+
     /// The exact 2D Ornstein-Uhlenbeck bed of [`crate::infer::bench::ornstein_uhlenbeck`].
     fn ou(k: f64, d: f64, dt: f64, frames: usize, particles: usize, seed: u64) -> Vec<f64> {
         crate::infer::bench::ornstein_uhlenbeck(k, d, dt, frames, particles, 2, seed)
@@ -664,12 +669,6 @@ mod tests {
             ..Default::default()
         };
         let est = estimate(&v, frames, particles, 2, dt, &set).unwrap();
-        let near = |what: &str, got: f64, err: f64, exact: f64| {
-            assert!(
-                err > 0.0 && (got - exact).abs() < 5.0 * err,
-                "{what}: {got} ± {err}, exact {exact}"
-            );
-        };
         for lag in &est.lags {
             let t = lag.tau;
             let shrink = 1.0 - (-k * t).exp();
@@ -727,12 +726,6 @@ mod tests {
         assert!(plain.kernel.is_none());
         let kern = est.kernel.unwrap();
         assert_eq!(kern.bandwidth, 0.25);
-        let near = |what: &str, got: f64, err: f64, exact: f64| {
-            assert!(
-                err > 0.0 && (got - exact).abs() < 5.0 * err,
-                "{what}: {got} ± {err}, exact {exact}"
-            );
-        };
         for lag in &kern.lags {
             let t = lag.tau;
             let shrink = 1.0 - (-k * t).exp();
@@ -803,12 +796,6 @@ mod tests {
         let by_v = est.by_velocity.unwrap();
         assert_eq!(by_v.lags[0].bins.len(), 12);
         assert!((by_v.lags[0].bins[0].s_lo + 1.5).abs() < 1e-12);
-        let near = |what: &str, got: f64, err: f64, exact: f64| {
-            assert!(
-                err > 0.0 && (got - exact).abs() < 5.0 * err,
-                "{what}: {got} ± {err}, exact {exact}"
-            );
-        };
         let mut checked = 0;
         for lag in &by_v.lags {
             let t = lag.tau;

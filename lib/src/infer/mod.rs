@@ -43,7 +43,7 @@ use crate::output::{claim_dir, csv_head, write_atomic, write_json};
 use crate::plot::figures::{fig_timeseries, ErrSeries, TIMESERIES_SIZE};
 use crate::Result;
 use correct::{correct, Correction, CorrectionRun};
-use km::{estimate, KmBin, KmEstimate, KmSettings};
+use km::{estimate, KmBin, KmEstimate, KmLag, KmSettings};
 use model::{verdict, Verdict};
 use std::path::Path;
 
@@ -211,32 +211,18 @@ fn draw_coefficients(
 ) -> Result {
     let one = dim == 1;
     let series = |get: &dyn Fn(&KmBin) -> (f64, f64)| -> Vec<ErrSeries> {
-        let row = |bins: &[KmBin]| -> Vec<(f64, f64, f64)> {
-            bins.iter()
-                .filter(|b| b.count > 0)
-                .map(|b| {
-                    let (y, e) = get(b);
-                    (b.s_mean, y, if e.is_finite() { e } else { 0.0 })
-                })
-                .filter(|p| p.1.is_finite())
-                .collect()
-        };
-        let mut v: Vec<ErrSeries> = est
-            .lags
-            .iter()
-            .map(|l| (format!("τ = {:.3}", l.tau), row(&l.bins)))
-            .collect();
-        if let Some(z) = &est.zero_lag {
-            v.push(("τ → 0".into(), row(z)));
-        }
+        let mut v = lag_series(&est.lags, est.zero_lag.as_deref(), get);
         // the kernel estimate's shortest lag and zero lag beside the bins', when asked
         if let Some(k) = &est.kernel {
             v.push((
                 format!("kernel h = {}, τ = {:.3}", k.bandwidth, k.lags[0].tau),
-                row(&k.lags[0].bins),
+                bin_points(&k.lags[0].bins, get),
             ));
             if let Some(z) = &k.zero_lag {
-                v.push((format!("kernel h = {}, τ → 0", k.bandwidth), row(z)));
+                v.push((
+                    format!("kernel h = {}, τ → 0", k.bandwidth),
+                    bin_points(z, get),
+                ));
             }
         }
         v
@@ -294,26 +280,41 @@ fn draw_coefficients(
     Ok(())
 }
 
+/// The points (speed or v, coefficient, error) of the filled bins where `get` is finite; an
+/// error that is not finite is drawn as none.
+fn bin_points(bins: &[KmBin], get: &dyn Fn(&KmBin) -> (f64, f64)) -> Vec<(f64, f64, f64)> {
+    bins.iter()
+        .filter(|b| b.count > 0)
+        .map(|b| {
+            let (y, e) = get(b);
+            (b.s_mean, y, if e.is_finite() { e } else { 0.0 })
+        })
+        .filter(|p| p.1.is_finite())
+        .collect()
+}
+
+/// A series per lag (`τ = ...`) and one at zero lag (`τ → 0`) of the coefficient `get`.
+fn lag_series(
+    lags: &[KmLag],
+    zero: Option<&[KmBin]>,
+    get: &dyn Fn(&KmBin) -> (f64, f64),
+) -> Vec<ErrSeries> {
+    let mut v: Vec<ErrSeries> = lags
+        .iter()
+        .map(|l| (format!("τ = {:.3}", l.tau), bin_points(&l.bins, get)))
+        .collect();
+    if let Some(z) = zero {
+        v.push(("τ → 0".into(), bin_points(z, get)));
+    }
+    v
+}
+
 /// km_velocity.png, in 1D: the drift <dv>/tau against v itself at each lag and at zero lag (a
 /// force, or a drift that is not odd in v, shows here; km_velocity.csv has the noise too).
 fn draw_velocity(by_v: &km::KmByVelocity, out: &Path) -> Result {
-    let row = |bins: &[KmBin]| -> Vec<(f64, f64, f64)> {
-        bins.iter()
-            .filter(|b| b.count > 0 && b.d1_par.is_finite())
-            .map(|b| {
-                let e = b.d1_par_err;
-                (b.s_mean, b.d1_par, if e.is_finite() { e } else { 0.0 })
-            })
-            .collect()
-    };
-    let mut series: Vec<ErrSeries> = by_v
-        .lags
-        .iter()
-        .map(|l| (format!("τ = {:.3}", l.tau), row(&l.bins)))
-        .collect();
-    if let Some(z) = &by_v.zero_lag {
-        series.push(("τ → 0".into(), row(z)));
-    }
+    let series = lag_series(&by_v.lags, by_v.zero_lag.as_deref(), &|b| {
+        (b.d1_par, b.d1_par_err)
+    });
     fig_timeseries(
         &out.join("km_velocity.png"),
         "Drift at v (1D): odd in v without a force",
