@@ -10,16 +10,7 @@ use rand_distr::{Distribution, Exp, Normal};
 
 /// The measurement of 100 time units of a still box in blocks of 2, all in the window.
 fn still_box() -> MeasureConfig {
-    MeasureConfig {
-        t_measure: 0.0,
-        t_end: 100.0,
-        block: 2.0,
-        frequency: 0.0,
-        phase: 0.0,
-        phase_bins: 0,
-        stop_time: f64::INFINITY,
-        vz_range: 10.0,
-    }
+    MeasureConfig::still_box(0.0, 100.0)
 }
 
 fn feed(draw: &mut dyn FnMut() -> f64, dir: &std::path::Path) -> MeasureReport {

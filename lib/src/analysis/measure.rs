@@ -36,6 +36,23 @@ pub struct MeasureConfig {
     pub vz_range: Real,
 }
 
+impl MeasureConfig {
+    /// A box that does not move, measured from `t_measure` to `t_end` in blocks of 2 time units,
+    /// the vertical VDF over +-10 sqrt(g d): what a dump without a scene is read with.
+    pub fn still_box(t_measure: Real, t_end: Real) -> MeasureConfig {
+        MeasureConfig {
+            t_measure,
+            t_end,
+            block: 2.0,
+            frequency: 0.0,
+            phase: 0.0,
+            phase_bins: 0,
+            stop_time: Real::INFINITY,
+            vz_range: 10.0,
+        }
+    }
+}
+
 fn nan() -> Real {
     Real::NAN
 }
@@ -515,16 +532,7 @@ mod tests {
     /// holding t = 18 to 20 inclusive, never an eleventh block of the one sample at t = 20.
     #[test]
     fn the_sample_at_the_window_end_is_reported_in_the_last_block_not_as_one_of_its_own() {
-        let cfg = MeasureConfig {
-            t_measure: 0.0,
-            t_end: 20.0,
-            block: 2.0,
-            frequency: 0.0,
-            phase: 0.0,
-            phase_bins: 0,
-            stop_time: f64::INFINITY,
-            vz_range: 10.0,
-        };
+        let cfg = MeasureConfig::still_box(0.0, 20.0);
         let dir = std::env::temp_dir().join(format!("granvdf-test-blocks-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let mut m = Measure::new(cfg, 1, &dir).unwrap();

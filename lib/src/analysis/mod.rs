@@ -19,8 +19,7 @@
 //! use rand_distr::{Distribution, Normal};
 //! # fn main() -> granvdf::Result {
 //! // 20 time units of a still box in blocks of 2, every frame in the window
-//! let cfg = MeasureConfig { t_measure: 0.0, t_end: 20.0, block: 2.0, frequency: 0.0, phase: 0.0,
-//!     phase_bins: 0, stop_time: f64::INFINITY, vz_range: 10.0 };
+//! let cfg = MeasureConfig::still_box(0.0, 20.0);
 //! let dir = std::env::temp_dir().join(format!("granvdf-doc-measure-{}", std::process::id()));
 //! std::fs::create_dir_all(&dir)?;
 //! let mut m = Measure::new(cfg, 1, &dir)?;

@@ -76,16 +76,7 @@ pub(crate) fn timing(
                 Engine::Granvdf => 0,
             };
             let t_end = (last - step0) as f64 * s.dt;
-            let cfg = MeasureConfig {
-                t_measure: t_end / 3.0,
-                t_end,
-                block: 2.0,
-                frequency: 0.0,
-                phase: 0.0,
-                phase_bins: 0,
-                stop_time: f64::INFINITY,
-                vz_range: 10.0,
-            };
+            let cfg = MeasureConfig::still_box(t_end / 3.0, t_end);
             (s.dt, step0, cfg)
         }
     };
