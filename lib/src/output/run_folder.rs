@@ -5,7 +5,7 @@
 //! follow fails the round-trip test, not a figure at run time); each row writes itself in its
 //! file's number formats. summary.json is [`crate::jobs::dem::RunSummary`]'s.
 
-use crate::analysis::structure::{CorrBin, SkBin, WallBin};
+use crate::analysis::structure::{CorrBin, SeriesRow, SkBin, WallBin};
 use granvdf_dem::checkpoint::write_atomic;
 use granvdf_dem::{DemError, Real};
 use serde::de::DeserializeOwned;
@@ -333,22 +333,9 @@ impl Table for SkBin {
     }
 }
 
-/// A block of structure_series.csv: the spatial structure of one block of the run.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct StructureSeriesRow {
-    pub block: usize,
-    pub t_start: Real,
-    pub frames: u64,
-    pub density_variance_ratio: Real,
-    pub mean_flow_over_thermal: Real,
-    pub cell_flow_rms_over_thermal: Real,
-    pub largest_cluster_fraction: Real,
-    pub velocity_correlation_length: Real,
-    pub g_peak: Real,
-    pub s_k_min: Real,
-}
-
-impl Table for StructureSeriesRow {
+/// structure_series.csv, a row per block of the structure series (its density maps are drawn,
+/// not tabulated).
+impl Table for SeriesRow {
     const FILE: &'static str = "structure_series.csv";
     const ABOUT: &'static str = "granvdf structure_series.csv: the spatial structure block by block (a drive cycle; 2 time units\nwhen the box is still) over the whole run, the free cooling after a stop included.";
     const COLUMNS: &'static [(&'static str, &'static str)] = &[
@@ -482,7 +469,7 @@ pub fn read_all_columns(dir: &Path) -> crate::Result<Vec<Columns>> {
     columns::<CorrBin>(dir, &mut out)?;
     columns::<WallBin>(dir, &mut out)?;
     columns::<SkBin>(dir, &mut out)?;
-    columns::<StructureSeriesRow>(dir, &mut out)?;
+    columns::<SeriesRow>(dir, &mut out)?;
     Ok(out)
 }
 
@@ -648,7 +635,7 @@ mod tests {
             s: x(2.0),
             modes: 4,
         }]);
-        round_trip(vec![StructureSeriesRow {
+        round_trip(vec![SeriesRow {
             block: 2,
             t_start: x(1.0),
             frames: 5,
@@ -659,6 +646,8 @@ mod tests {
             velocity_correlation_length: f64::NAN,
             g_peak: x(6.0),
             s_k_min: x(7.0),
+            density_map: Vec::new(),
+            cells: 0,
         }]);
         round_trip(vec![EnergyRow {
             step: 1000,

@@ -3,9 +3,7 @@
 
 use super::figures::{self, ErrSeries, LogLogPanel, Series, VdfOverlays};
 use crate::analysis::MeasureReport;
-use crate::output::run_folder::{
-    read_table, write_table, CycleRow, MsdRow, StructureSeriesRow, VdfHRow, VdfZRow,
-};
+use crate::output::run_folder::{read_table, write_table, CycleRow, MsdRow, VdfHRow, VdfZRow};
 use crate::output::{claim_dir, write_atomic};
 use crate::Result;
 use serde::{Deserialize, Serialize};
@@ -427,22 +425,7 @@ pub fn write_structure_series(
     rows: &[crate::analysis::structure::SeriesRow],
     out: &Path,
 ) -> Result {
-    let table: Vec<StructureSeriesRow> = rows
-        .iter()
-        .map(|r| StructureSeriesRow {
-            block: r.block,
-            t_start: r.t_start,
-            frames: r.frames,
-            density_variance_ratio: r.density_variance_ratio,
-            mean_flow_over_thermal: r.mean_flow_over_thermal,
-            cell_flow_rms_over_thermal: r.cell_flow_rms_over_thermal,
-            largest_cluster_fraction: r.largest_cluster_fraction,
-            velocity_correlation_length: r.velocity_correlation_length,
-            g_peak: r.g_peak,
-            s_k_min: r.s_k_min,
-        })
-        .collect();
-    write_table(out, &table)?;
+    write_table(out, rows)?;
     let series = |label: &str, f: &dyn Fn(&crate::analysis::structure::SeriesRow) -> f64| {
         (
             label.to_string(),

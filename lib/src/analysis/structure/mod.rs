@@ -231,8 +231,11 @@ pub struct SeriesRow {
     pub g_peak: f64,
     /// S(k) at the smallest k (above 1: density fluctuations on the scale of the box).
     pub s_k_min: f64,
-    /// The block's density map (see [`StructureReport::density_map`]) and its cells per side.
+    /// The block's density map (see [`StructureReport::density_map`]) and its cells per side:
+    /// drawn, not tabulated (structure_series.csv has the scalars).
+    #[serde(skip)]
     pub density_map: Vec<f64>,
+    #[serde(skip)]
     pub cells: usize,
 }
 
