@@ -443,15 +443,15 @@ pub fn read_all_columns(dir: &Path) -> crate::Result<Vec<Columns>> {
             .iter()
             .map(|c| (c.0, Vec::with_capacity(rows.len())))
             .collect();
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(Vec::new());
         for r in &rows {
-            let mut w = csv::WriterBuilder::new()
-                .has_headers(false)
-                .from_writer(Vec::new());
             w.serialize(r).map_err(|e| format!("{}: {e}", R::FILE))?;
-            let text = w.into_inner().map_err(|e| format!("{}: {e}", R::FILE))?;
-            let cells = String::from_utf8_lossy(&text);
-            let cells: Vec<&str> = cells.trim_end().split(',').collect();
-            for ((_, col), cell) in cols.iter_mut().zip(&cells) {
+        }
+        let text = w.into_inner().map_err(|e| format!("{}: {e}", R::FILE))?;
+        for line in String::from_utf8_lossy(&text).lines() {
+            for ((_, col), cell) in cols.iter_mut().zip(line.split(',')) {
                 col.push(cell.parse().unwrap_or(f64::NAN));
             }
         }
