@@ -44,6 +44,11 @@ pub struct InferArgs {
     /// speed, sqrt(g d) (km_kernel.csv, km.json's `kernel`, and its curves in the figures).
     #[arg(long)]
     kernel: Option<f64>,
+    /// Only increments that start in drive-phase bin I of N (I/N, from 0: bin 0 holds phases
+    /// [0, 1/N) of the cycle), to see whether drift and noise follow the drive; a dump of a
+    /// driven scene, without --model.
+    #[arg(long, value_parser = parse_phase_bin)]
+    phase_bin: Option<[usize; 2]>,
     /// Output folder (default out/infer-NAME).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -69,6 +74,8 @@ pub fn run(a: InferArgs) -> Result {
         groups: a.groups,
         s_max: a.s_max,
         kernel: a.kernel,
+        phase_bin: a.phase_bin,
+        ..Default::default()
     };
     let extent = Extent::of_flags(a.model, a.correct);
     let got = estimate(&a, &k, &extent, &out)?;
@@ -90,6 +97,18 @@ pub fn run(a: InferArgs) -> Result {
     }
     eprintln!("granvdf: wrote {}/{{{wrote}}}", out.display());
     Ok(())
+}
+
+/// `I/N`: drive-phase bin I of N.
+fn parse_phase_bin(s: &str) -> std::result::Result<[usize; 2], String> {
+    let bad = || format!("`{s}` is not a phase bin: give I/N, bin I (from 0) of N, e.g. 3/8");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let i: usize = i.trim().parse().map_err(|_| bad())?;
+    let n: usize = n.trim().parse().map_err(|_| bad())?;
+    if n == 0 || i >= n {
+        return Err(format!("`{s}`: bin I of N needs N >= 1 and 0 <= I < N"));
+    }
+    Ok([i, n])
 }
 
 /// Estimates the coefficients (and what `extent` adds) of a .npy array of velocities or of a
@@ -126,8 +145,12 @@ fn print_coefficients(est: &KmEstimate) {
         Some(z) => ("extrapolated to zero lag", z),
         None => ("at the one lag", &est.lags[0].bins),
     };
+    let phase = match (est.phase_bin, est.start_frames) {
+        (Some([i, n]), Some(f)) => format!(", increments from the {f} in phase bin {i}/{n}"),
+        _ => String::new(),
+    };
     println!(
-        "{} spheres, {} frames every {:.4}; {label}:",
+        "{} spheres, {} frames every {:.4}{phase}; {label}:",
         est.particles, est.frames, est.dt
     );
     // in 1D the noise is along the velocity: there is no direction across it

@@ -71,6 +71,7 @@ fn infer_of_a_finely_dumped_run_writes_the_coefficients_and_keeps_them_unless_fo
         .filter(|b| b["count"].as_u64() > Some(1000))
         .all(|b| b["d1_par"].as_f64() < Some(0.0)));
     check_model_and_correction(&r, &out);
+    check_phase_bins(&r, &d);
     let before = std::fs::read(Path::new(&out).join("km.json")).unwrap();
     let again = refused(granvdf(&["infer", &r, "--lags", "1,2", "--out", &out]));
     assert!(again.contains("--force"), "{again}");
@@ -133,6 +134,66 @@ fn check_model_and_correction(r: &str, out: &str) {
     )
     .unwrap();
     assert_eq!(c["iterations"].as_array().unwrap().len(), 9);
+}
+
+/// infer --phase-bin on the run `r`: the two halves of the cycle split the increments of the
+/// whole at the same speed bins (each start frame lies in one half); km.json names the bin;
+/// the model (a whole cycle's law) and a bin past N are refused.
+fn check_phase_bins(r: &str, d: &Path) {
+    let km = |out: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join("km.json")).unwrap()).unwrap()
+    };
+    let lag1 = |v: &serde_json::Value| -> Vec<u64> {
+        v["lags"][0]["bins"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| b["count"].as_u64().unwrap())
+            .collect()
+    };
+    let common = ["--bins", "6", "--groups", "4", "--s-max", "3", "--out"];
+    let all = d.join("phase-all");
+    ok(granvdf(
+        &[&["infer", r][..], &common, &[&all.to_string_lossy()]].concat(),
+    ));
+    let mut sum = vec![0u64; 6];
+    let mut frames = 0;
+    for i in 0..2 {
+        let out = d.join(format!("phase-{i}"));
+        let bin = format!("{i}/2");
+        let printed = ok(granvdf(
+            &[
+                &["infer", r, "--phase-bin", &bin][..],
+                &common,
+                &[&out.to_string_lossy()],
+            ]
+            .concat(),
+        ));
+        assert!(printed.contains(&format!("phase bin {i}/2")), "{printed}");
+        let v = km(&out);
+        assert_eq!(v["phase_bin"], serde_json::json!([i, 2]));
+        frames += v["start_frames"].as_u64().unwrap();
+        for (s, c) in sum.iter_mut().zip(lag1(&v)) {
+            *s += c;
+        }
+    }
+    let whole = km(&all);
+    assert_eq!(frames, whole["frames"].as_u64().unwrap());
+    assert_eq!(sum, lag1(&whole));
+    assert!(whole.get("phase_bin").is_none());
+    let out = d.join("phase-model").to_string_lossy().into_owned();
+    let e = refused(granvdf(&[
+        "infer",
+        r,
+        "--phase-bin",
+        "0/2",
+        "--model",
+        "--out",
+        &out,
+    ]));
+    assert!(e.contains("whole cycle"), "{e}");
+    let e = refused(granvdf(&["infer", r, "--phase-bin", "2/2", "--out", &out]));
+    assert!(e.contains("0 <= I < N"), "{e}");
 }
 
 #[test]

@@ -9,14 +9,16 @@ from . import _granvdf
 from .dem import _python_words
 
 
-def km(v, lag, lags=(1, 2, 4, 8), bins=16, groups=8, s_max=None, kernel=None):
+def km(v, lag, lags=(1, 2, 4, 8), bins=16, groups=8, s_max=None, kernel=None, starts=None):
     """Kramers-Moyal coefficients of velocities v, an array (frames, particles, dim) sampled
     every `lag` (time units), conditioned on the speed s = |v|: the drift along the velocity
     d1_par, the diffusion along and across it d2_par, d2_perp, the fourth coefficient d4_par and
     the increments' kurtosis ratio (1 for Gaussian increments), per speed bin, at each lag
     (in sampling intervals) and extrapolated to zero lag. Increments are taken within each
     particle's series; errors come from `groups` disjoint sets of particles. With kernel=h, also
-    an Epanechnikov kernel estimate of bandwidth h (in speed) about each bin's centre.
+    an Epanechnikov kernel estimate of bandwidth h (in speed) about each bin's centre. With
+    starts, a boolean array of one flag per frame, increments start only at the flagged frames
+    (a phase of a drive, say: the speed bins' top is then taken over those frames).
 
     Returns a dict (the keys of the CLI's km.json) whose "lags" and "zero_lag" entries hold, per
     bin, dicts of numbers (and "kernel", with its own "lags" and "zero_lag", when asked);
@@ -25,7 +27,9 @@ def km(v, lag, lags=(1, 2, 4, 8), bins=16, groups=8, s_max=None, kernel=None):
     return json.loads(_granvdf.infer_km(flat, frames, particles, dim, float(lag),
                                         [int(x) for x in lags], int(bins), int(groups),
                                         None if s_max is None else float(s_max),
-                                        None if kernel is None else float(kernel)))
+                                        None if kernel is None else float(kernel),
+                                        None if starts is None
+                                        else [bool(x) for x in np.asarray(starts).ravel()]))
 
 
 def model(v, lag, out, correct=False, force=False, lags=(1, 2, 4, 8), bins=16, groups=8,

@@ -591,13 +591,14 @@ fn km_settings(
         groups,
         s_max,
         kernel,
+        ..Default::default()
     }
 }
 
 /// Kramers-Moyal coefficients by speed of velocities `v` (frames x particles x dim, flattened)
 /// sampled every `lag`: the estimate as JSON (each lag's bins and the zero-lag extrapolation).
 #[pyfunction]
-#[pyo3(signature = (v, frames, particles, dim, lag, lags, bins, groups, s_max, kernel))]
+#[pyo3(signature = (v, frames, particles, dim, lag, lags, bins, groups, s_max, kernel, starts))]
 #[allow(clippy::too_many_arguments)] // the keyword arguments of the Python function
 fn infer_km(
     py: Python<'_>,
@@ -611,9 +612,13 @@ fn infer_km(
     groups: usize,
     s_max: Option<f64>,
     kernel: Option<f64>,
+    starts: Option<Vec<bool>>,
 ) -> PyResult<String> {
     let v = v.as_slice().map_err(err)?;
-    let k = km_settings(lags, bins, groups, s_max, kernel);
+    let k = granvdf::infer::km::KmSettings {
+        starts,
+        ..km_settings(lags, bins, groups, s_max, kernel)
+    };
     let est = py
         .detach(|| granvdf::infer::km::estimate(v, frames, particles, dim, lag, &k))
         .map_err(err)?;

@@ -55,6 +55,33 @@ def test_a_kernel_estimate_of_a_1d_ornstein_uhlenbeck_series_meets_its_drift_and
     assert "kernel" not in infer.km(ou_1d(k, d, dt, 50, 8, 5), lag=dt, bins=2, groups=2)
 
 
+def test_increments_from_flagged_frames_give_the_drift_of_their_own_step():
+    """An OU velocity whose relaxation rate after even frames is 1 and after odd ones 4: the
+    increments from even frames alone meet -(1 - exp(-k dt)) s / dt of k = 1, from odd ones of
+    k = 4 (one lag, exact at every lag-1 step)."""
+    dt, d, frames, particles = 0.01, 0.5, 2000, 400
+    rng = np.random.default_rng(11)
+    v = np.empty((frames, particles))
+    v[0] = np.sqrt(d) * rng.standard_normal(particles)
+    rates = (1.0, 4.0)
+    for f in range(1, frames):
+        k = rates[(f - 1) % 2]
+        decay, kick = np.exp(-k * dt), np.sqrt(d / k * (1 - np.exp(-2 * k * dt)))
+        v[f] = v[f - 1] * decay + kick * rng.standard_normal(particles)
+    for parity, k in enumerate(rates):
+        starts = np.arange(frames) % 2 == parity
+        r = infer.km(v, lag=dt, lags=(1,), bins=6, groups=20, s_max=1.2, starts=starts)
+        assert r["start_frames"] == frames // 2
+        b = infer.table(r["lags"][0]["bins"])
+        ok = b["count"] > 10_000
+        assert ok.sum() >= 4
+        exact = -(1 - np.exp(-k * dt)) * b["s_mean"][ok] / dt
+        # errors from 20 particle sets: Student's t with 19 degrees of freedom
+        assert np.all(np.abs(b["d1_par"][ok] - exact) < 5 * b["d1_par_err"][ok]), (k, b["d1_par"])
+    with pytest.raises(granvdf.GranvdfError, match="flags for 2000 frames"):
+        infer.km(v, lag=dt, lags=(1,), starts=np.ones(10, dtype=bool))
+
+
 def test_bad_arrays_and_lags_are_refused_by_name():
     v = np.ones((10, 4, 2))
     with pytest.raises(granvdf.GranvdfError, match="frames, particles, dim"):

@@ -37,6 +37,13 @@ pub struct MeasureConfig {
 }
 
 impl MeasureConfig {
+    /// The drive's phase at time `t`, in cycles in [0, 1) (None without drive or after it
+    /// stops).
+    pub fn phase_at(&self, t: Real) -> Option<Real> {
+        (self.frequency > 0.0 && t < self.stop_time)
+            .then(|| (self.frequency * t + self.phase / std::f64::consts::TAU).rem_euclid(1.0))
+    }
+
     /// A box that does not move, measured from `t_measure` to `t_end` in blocks of 2 time units,
     /// the vertical VDF over +-10 sqrt(g d): what a dump without a scene is read with.
     pub fn still_box(t_measure: Real, t_end: Real) -> MeasureConfig {
@@ -268,13 +275,6 @@ impl Measure {
         verdict::lifetime(&self.moving_per_cycle(true)).is_some()
     }
 
-    /// The drive's phase at time `t` in cycles (None without drive or after it stops).
-    fn phase(&self, t: Real) -> Option<Real> {
-        (self.cfg.frequency > 0.0 && t < self.cfg.stop_time).then(|| {
-            (self.cfg.frequency * t + self.cfg.phase / std::f64::consts::TAU).rem_euclid(1.0)
-        })
-    }
-
     /// Adds one frame: time t, positions and velocities (lab frame) and masses, in sphere order.
     pub fn sample(&mut self, t: Real, x: &[V3], v: &[V3], m: &[Real]) -> Result<(), DemError> {
         let sums = frame_sums(v, m);
@@ -288,7 +288,7 @@ impl Measure {
             sums: &sums,
             block,
             window_block,
-            phase: self.phase(t),
+            phase: self.cfg.phase_at(t),
         };
         self.flatness.frame(&f)?;
         self.series.frame(&f)?;
@@ -304,7 +304,7 @@ impl Measure {
             if same && vp.len() == v.len() && lag > 0.0 {
                 let i = Increment {
                     block: *bp,
-                    phase: self.phase(*tp),
+                    phase: self.cfg.phase_at(*tp),
                     v0: vp,
                     v1: v,
                     lag,

@@ -104,7 +104,7 @@ pub fn bench(b: &InferBench) -> Result<InferBenchResult> {
         bins: b.bins,
         groups: 8.min(b.particles),
         s_max: Some(3.0),
-        kernel: None,
+        ..Default::default()
     };
     let (threads, pool) = crate::jobs::dem::thread_pool(b.threads)?;
     let run = || pool.install(|| estimate(&v, b.frames, b.particles, b.dim, dt, &set));

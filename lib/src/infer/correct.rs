@@ -20,7 +20,7 @@
 //! // data from a known model: Coulomb gamma = 1, D = 1 in 2D, sampled every 0.1
 //! let truth = SpeedModel::new(2, vec![0.0, 4.0], vec![-1.0; 2], vec![1.0; 2]).unwrap();
 //! let v = truth.sample(0.01, 10, 200, 512, 1).unwrap();
-//! let k = KmSettings { lags: vec![1, 2], bins: 6, groups: 4, s_max: Some(4.0), kernel: None };
+//! let k = KmSettings { lags: vec![1, 2], bins: 6, groups: 4, s_max: Some(4.0), ..Default::default() };
 //! let est = estimate(&v, 200, 512, 2, 0.1, &k)?;
 //! let run = CorrectionRun { particles: 1024, frames: 200, substeps: 10, iterations: 2, seed: 2 };
 //! let c = correct(&est, &k, &run)?;
@@ -125,6 +125,8 @@ pub fn correct(est: &KmEstimate, k: &KmSettings, run: &CorrectionRun) -> Result<
     let sim_k = KmSettings {
         s_max: Some(est.s_max),
         kernel: None,
+        starts: None,
+        phase_bin: None,
         ..k.clone()
     };
     // iteration 0 measures the raw model; each later one the model after a correction step
@@ -216,7 +218,7 @@ mod tests {
                 bins: 10,
                 groups: 16,
                 s_max: Some(5.0),
-                kernel: None,
+                ..Default::default()
             };
             let est = estimate(&v, frames, particles, 2, lag, &k).unwrap();
             let run = CorrectionRun {

@@ -20,7 +20,7 @@
 //! use granvdf::infer::km::{estimate, KmSettings};
 //! // one particle at rest in 1D would have no speed; two moving ones, four frames
 //! let v = [1.0, -1.0, 0.9, -0.9, 0.8, -0.8, 0.7, -0.7];
-//! let est = estimate(&v, 4, 2, 1, 0.1, &KmSettings { lags: vec![1], bins: 1, groups: 2, s_max: Some(2.0), kernel: None })?;
+//! let est = estimate(&v, 4, 2, 1, 0.1, &KmSettings { lags: vec![1], bins: 1, groups: 2, s_max: Some(2.0), ..Default::default() })?;
 //! // each particle slows by 0.1 per 0.1 time: D1_par = -1 in the one bin
 //! assert!((est.lags[0].bins[0].d1_par + 1.0).abs() < 1e-12);
 //! # Ok::<(), granvdf::Error>(())
@@ -45,6 +45,13 @@ pub struct KmSettings {
     /// kernel 1 - ((s - c)/h)^2 of its start's speed s about the centre c, of bandwidth h (in
     /// speed, \[u\]); None: the bins alone.
     pub kernel: Option<f64>,
+    /// The frames an increment may start at (one flag per frame; None: every frame): a drive
+    /// phase, a part of the window. The speed bins' top is then taken over these frames alone.
+    pub starts: Option<Vec<bool>>,
+    /// The drive-phase bin `[i, n]` (bin i of n equal bins of the cycle, from phase 0) the
+    /// increments start in: [`crate::infer::infer`] turns it into `starts` from a dump's times
+    /// and its scene's drive.
+    pub phase_bin: Option<[usize; 2]>,
 }
 
 impl Default for KmSettings {
@@ -55,6 +62,8 @@ impl Default for KmSettings {
             groups: 8,
             s_max: None,
             kernel: None,
+            starts: None,
+            phase_bin: None,
         }
     }
 }
@@ -136,6 +145,12 @@ pub struct KmEstimate {
     /// The kernel estimate ([`KmSettings::kernel`]), when asked.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kernel: Option<KmKernel>,
+    /// The drive-phase bin `[i, n]` the increments start in, and how many frames they may start
+    /// at, when restricted ([`KmSettings::starts`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phase_bin: Option<[usize; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start_frames: Option<usize>,
     /// In 1D, the coefficients at the velocity v itself (not its size): a drift or noise that
     /// differs between v and -v shows here, and is averaged away by the speed bins.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -216,6 +231,30 @@ fn check_input(
     if v.iter().any(|x| !x.is_finite()) {
         return Err("velocities: a value is not finite".into());
     }
+    match (&k.starts, k.phase_bin) {
+        (None, Some([i, n])) => {
+            return Err(format!("phase bin {i}/{n}: the frames' drive phases are not known here: infer a dump of a driven scene, or give the frames increments may start at").into())
+        }
+        (Some(st), _) if st.len() != frames => {
+            return Err(format!(
+                "starts: {} flags for {frames} frames: one per frame",
+                st.len()
+            )
+            .into())
+        }
+        (Some(st), _) if !st[..frames.saturating_sub(k.lags.iter().max().copied().unwrap_or(1))]
+            .iter()
+            .any(|&b| b) =>
+        {
+            return Err(format!(
+                "{}: no increment can start in it (no allowed frame before the last {} frames)",
+                k.phase_bin.map_or("starts".to_string(), |[i, n]| format!("phase bin {i}/{n}")),
+                k.lags.iter().max().copied().unwrap_or(1)
+            )
+            .into())
+        }
+        _ => {}
+    }
     if let Some(h) = k.kernel {
         if !(h > 0.0 && h.is_finite()) {
             return Err(format!(
@@ -233,6 +272,7 @@ fn top_speed(
     v: &[f64],
     (frames, particles, dim): (usize, usize, usize),
     s_max: Option<f64>,
+    starts: Option<&[bool]>,
 ) -> Result<f64> {
     let speed = |f: usize, p: usize| -> f64 {
         let o = (f * particles + p) * dim;
@@ -243,6 +283,7 @@ fn top_speed(
         Some(s) => Err(format!("s_max = {s} is out of range: must be > 0").into()),
         None => {
             let mut all: Vec<f64> = (0..frames)
+                .filter(|&f| starts.is_none_or(|st| st[f]))
                 .flat_map(|f| (0..particles).map(move |p| (f, p)))
                 .map(|(f, p)| speed(f, p))
                 .collect();
@@ -268,7 +309,7 @@ pub fn estimate(
     k: &KmSettings,
 ) -> Result<KmEstimate> {
     check_input(v, (frames, particles, dim), dt, k)?;
-    let s_max = top_speed(v, (frames, particles, dim), k.s_max)?;
+    let s_max = top_speed(v, (frames, particles, dim), k.s_max, k.starts.as_deref())?;
     let width = s_max / k.bins as f64;
     // one pass per particle set, in parallel; within a set the sums run over its particles and
     // frames in order, so the result does not depend on the thread count
@@ -327,6 +368,11 @@ pub fn estimate(
         lags,
         zero_lag,
         kernel,
+        phase_bin: k.phase_bin,
+        start_frames: k
+            .starts
+            .as_ref()
+            .map(|st| st.iter().filter(|&&b| b).count()),
         by_velocity,
     })
 }
@@ -351,7 +397,7 @@ fn velocity_sums(
             let acc = &mut acc[li * k.bins..(li + 1) * k.bins];
             for f in 0..frames - l {
                 let u = series[f][0];
-                if !(u.abs() < s_max) {
+                if !(u.abs() < s_max) || !may_start(k, f) {
                     continue;
                 }
                 let b = (((u + s_max) / width) as usize).min(k.bins - 1);
@@ -419,7 +465,7 @@ fn kernel_sums<const D: usize>(
             for f in 0..frames - l {
                 let (u0, u1) = (&series[f], &series[f + l]);
                 let s = u0.iter().map(|x| x * x).sum::<f64>().sqrt();
-                if !(s > 0.0) {
+                if !(s > 0.0) || !may_start(k, f) {
                     continue;
                 }
                 let (par, sq) = increment(u0, u1);
@@ -459,9 +505,9 @@ fn set_sums<const D: usize>(
     let mut speed = vec![(0.0f64, 0.0f64, 0usize); frames];
     for p in (g..particles).step_by(k.groups) {
         gather(v, particles, p, &mut series);
-        for (sp, u) in speed.iter_mut().zip(&series) {
+        for (f, (sp, u)) in speed.iter_mut().zip(&series).enumerate() {
             let s = u.iter().map(|x| x * x).sum::<f64>().sqrt();
-            *sp = if s > 0.0 && s < s_max {
+            *sp = if s > 0.0 && s < s_max && may_start(k, f) {
                 (s, 1.0 / s, ((s / width) as usize).min(k.bins - 1))
             } else {
                 (s, 0.0, k.bins)
@@ -496,6 +542,12 @@ impl Acc {
         self.p2 += w * (sq - par2).max(0.0);
         self.m4 += w * par2 * par2;
     }
+}
+
+/// Whether an increment may start at frame `f` ([`KmSettings::starts`]).
+#[inline(always)]
+fn may_start(k: &KmSettings, f: usize) -> bool {
+    k.starts.as_ref().is_none_or(|st| st[f])
 }
 
 /// Particle `p`'s series from `v` (frames x particles x D, row-major) into `series`.
@@ -637,6 +689,70 @@ fn extrapolate(lags: &[(KmLag, Vec<Acc>)], k: &KmSettings, dim: usize) -> Vec<Km
 
 #[cfg(test)]
 mod tests {
+    /// Spheres that slow by 0.1 after even frames and speed up by 0.05 after odd ones: the
+    /// increments from even frames alone give D1 = -0.1/dt, from odd ones +0.05/dt, from all
+    /// the mean of the two; the speed bins' top comes from the allowed frames.
+    #[test]
+    fn increments_start_only_at_the_frames_allowed() {
+        let (frames, particles, dt) = (9, 4, 0.1);
+        let mut v = vec![0.0; frames * particles];
+        for p in 0..particles {
+            let mut u = 2.0 + 0.1 * p as f64;
+            for f in 0..frames {
+                v[f * particles + p] = u;
+                u += if f % 2 == 0 { -0.1 } else { 0.05 };
+            }
+        }
+        let base = KmSettings {
+            lags: vec![1],
+            bins: 1,
+            groups: 2,
+            s_max: Some(5.0),
+            ..Default::default()
+        };
+        let with = |parity: usize| KmSettings {
+            starts: Some((0..frames).map(|f| f % 2 == parity).collect()),
+            ..base.clone()
+        };
+        let d1 = |k: &KmSettings| {
+            estimate(&v, frames, particles, 1, dt, k).unwrap().lags[0].bins[0].d1_par
+        };
+        assert!((d1(&with(0)) + 1.0).abs() < 1e-9, "{}", d1(&with(0)));
+        assert!((d1(&with(1)) - 0.5).abs() < 1e-9, "{}", d1(&with(1)));
+        assert!((d1(&base) + 0.25).abs() < 1e-9, "{}", d1(&base));
+        let got = estimate(&v, frames, particles, 1, dt, &with(1)).unwrap();
+        assert_eq!(got.start_frames, Some(4));
+        assert_eq!(got.lags[0].bins[0].count, 4 * 4);
+        // no flag, or the wrong number of flags, is refused with what is wrong
+        let none = KmSettings {
+            starts: Some(vec![false; frames]),
+            ..base.clone()
+        };
+        let e = estimate(&v, frames, particles, 1, dt, &none)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no increment can start"), "{e}");
+        let short = KmSettings {
+            starts: Some(vec![true; 3]),
+            ..base.clone()
+        };
+        let e = estimate(&v, frames, particles, 1, dt, &short)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("3 flags for 9 frames"), "{e}");
+        let phase = KmSettings {
+            phase_bin: Some([1, 4]),
+            ..base
+        };
+        let e = estimate(&v, frames, particles, 1, dt, &phase)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("phase bin 1/4") && e.contains("driven scene"),
+            "{e}"
+        );
+    }
+
     use super::*;
 
     /// Asserts `got` within 5 of its errors `err` (> 0) of `exact`: the errors come from 20

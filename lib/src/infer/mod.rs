@@ -144,7 +144,53 @@ pub fn infer(
         )
         .into());
     }
+    let k = match k.phase_bin {
+        Some(bin) => {
+            if *extent != Extent::Coefficients {
+                return Err(format!("phase bin {}/{}: the model's stationary law is the whole cycle's, not a phase's: infer the model without the phase bin, the coefficients with it", bin[0], bin[1]).into());
+            }
+            let times: Vec<f64> = steps.iter().map(|&st| clock.time(st)).collect();
+            &KmSettings {
+                starts: Some(phase_starts(&clock.cfg, &times, bin, &name.to_string())?),
+                ..k.clone()
+            }
+        }
+        None => k,
+    };
     infer_velocities(&v, steps.len(), atoms.unwrap_or(0), 2, dt, k, extent, out)
+}
+
+/// Which frames at `times` lie in drive-phase bin `[i, n]` of the drive `cfg` (refused without
+/// a drive, for i >= n, or when no frame of the window is in the bin).
+pub fn phase_starts(
+    cfg: &crate::analysis::MeasureConfig,
+    times: &[f64],
+    [i, n]: [usize; 2],
+    name: &str,
+) -> Result<Vec<bool>> {
+    if n == 0 || i >= n {
+        return Err(format!(
+            "phase bin {i}/{n} is out of range: bin I of N needs N >= 1 and 0 <= I < N"
+        )
+        .into());
+    }
+    if cfg.frequency <= 0.0 {
+        return Err(format!(
+            "{name}: phase bin {i}/{n}, but its scene has no drive (frequency 0): no phase to bin"
+        )
+        .into());
+    }
+    let starts: Vec<bool> = times
+        .iter()
+        .map(|&t| {
+            cfg.phase_at(t)
+                .is_some_and(|p| ((p * n as f64) as usize).min(n - 1) == i)
+        })
+        .collect();
+    if !starts.iter().any(|&b| b) {
+        return Err(format!("{name}: no frame of the window is in phase bin {i}/{n} (the dump's interval may be longer than a bin, or the drive stops before the window)").into());
+    }
+    Ok(starts)
 }
 
 /// [`infer`] on velocities already read: `v` laid out as frames x particles x dim (row-major),
@@ -497,4 +543,41 @@ fn km_csv(est: &KmEstimate, part: Part) -> String {
     );
     // csv_head wrote the header row already when given columns
     head + body.split_once('\n').map_or("", |(_, rest)| rest)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::phase_starts;
+    use crate::analysis::MeasureConfig;
+
+    /// A drive of frequency 0.5 from phase 0: frames every 0.25 fall four to a quarter of the
+    /// cycle, in order, until the drive stops; no drive, or a bin past N, is refused.
+    #[test]
+    fn phase_bins_take_the_frames_of_their_part_of_the_cycle() {
+        let cfg = MeasureConfig {
+            frequency: 0.5,
+            stop_time: 4.0,
+            ..MeasureConfig::still_box(0.0, 6.0)
+        };
+        let times: Vec<f64> = (0..24).map(|f| f as f64 * 0.25).collect();
+        for i in 0..4 {
+            let got = phase_starts(&cfg, &times, [i, 4], "d").unwrap();
+            let want: Vec<bool> = (0..24).map(|f| f < 16 && (f % 8) / 2 == i).collect();
+            assert_eq!(got, want, "bin {i}");
+        }
+        let e = phase_starts(&cfg, &times, [4, 4], "d")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("4/4 is out of range"), "{e}");
+        let still = MeasureConfig::still_box(0.0, 6.0);
+        let e = phase_starts(&still, &times, [0, 4], "d")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no drive"), "{e}");
+        let late: Vec<f64> = times.iter().map(|t| t + 5.0).collect();
+        let e = phase_starts(&cfg, &late, [0, 4], "d")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no frame of the window"), "{e}");
+    }
 }
