@@ -93,7 +93,7 @@ pub fn run(a: InferArgs) -> Result {
     }
     if let Some(v) = &got.verdict {
         print_verdict(v);
-        wrote += ", verdict.json, law.csv, km_law.png";
+        wrote += ", verdict.json, law.csv, km_law.png, km_vacf.png";
     }
     eprintln!("granvdf: wrote {}/{{{wrote}}}", out.display());
     Ok(())
@@ -226,9 +226,13 @@ fn npy_velocities(a: &InferArgs) -> Result<(Vec<f64>, [usize; 3])> {
 
 /// The verdict: the Coulomb constants with their chi^2, and T, K and the speed law per model.
 fn print_verdict(v: &granvdf::infer::model::Verdict) {
-    let yes = |p: f64| if p > 0.01 { "yes" } else { "no" };
+    let yes = |b: bool| if b { "yes" } else { "no" };
     let (dc, nc) = (&v.drift_constant, &v.noise_constant);
-    println!("drift and noise fitted by a constant (chi2 tests constancy; p > 0.01 passes):");
+    let (coulomb_like, constant_noise) = v.coulomb_like();
+    println!(
+        "drift and noise fitted by a constant (chi2 tests constancy; p > {} passes):",
+        granvdf::infer::model::CONSTANT_P
+    );
     println!(
         "  drift -gamma: {:.4} ± {:.4}, chi2 {:.1} for {} dof, p = {:.2e}: Coulomb-like? {}",
         dc.value,
@@ -236,7 +240,7 @@ fn print_verdict(v: &granvdf::infer::model::Verdict) {
         dc.chi2,
         dc.dof,
         dc.p_value,
-        yes(dc.p_value)
+        yes(coulomb_like)
     );
     println!(
         "  noise D:      {:.4} ± {:.4}, chi2 {:.1} for {} dof, p = {:.2e}: constant? {}",
@@ -245,7 +249,7 @@ fn print_verdict(v: &granvdf::infer::model::Verdict) {
         nc.chi2,
         nc.dof,
         nc.p_value,
-        yes(nc.p_value)
+        yes(constant_noise)
     );
     println!(
         "Coulomb model at the means over the bed's increments: gamma = {:.4}, D = {:.4}",
@@ -289,8 +293,28 @@ fn print_verdict(v: &granvdf::infer::model::Verdict) {
         ck.chi2,
         ck.dof,
         ck.p_value,
-        if ratio < granvdf::infer::markov::MARKOV_RATIO { "yes" } else { "no" },
+        yes(v.markov()),
         granvdf::infer::markov::MARKOV_RATIO
+    );
+    let t = &v.vacf;
+    println!(
+        "K of the moving part (|v_h| > {}): inferred {:.4}, Coulomb {:.4}",
+        granvdf::analysis::MOVING_SPEED,
+        v.k_moving_inferred,
+        v.k_moving_coulomb
+    );
+    println!(
+        "velocity autocorrelation to t = {:.2}: the bed's dips to {:.3} ± {:.3} of C(0), the model's C differs by up to {:.3}; Green-Kubo D bed {:.4} ± {:.4}, model {:.4} ({:.2}x): the model holds the bed's memory? {} (D_GK within {:.0} % and no dip)",
+        (t.bed.c.len() - 1) as f64 * t.bed.dt,
+        t.bed_dip,
+        t.bed_dip_err,
+        t.max_diff,
+        t.bed.green_kubo,
+        t.bed.green_kubo_err,
+        t.model.green_kubo,
+        t.green_kubo_ratio,
+        yes(t.holds),
+        100.0 * granvdf::infer::vacf::VACF_TOLERANCE
     );
 }
 

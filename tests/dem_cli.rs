@@ -638,7 +638,13 @@ fn check_compare(d: &Path, a: &Path) {
     let c: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(cmp.join("compare.json")).unwrap()).unwrap();
     let rows = c["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 5, "{c}");
+    // the five quantities, and the bed's Green-Kubo D once the speed model is read off it
+    assert!(c["inferred"].is_object(), "{}", c["inferred_error"]);
+    assert_eq!(rows.len(), 6, "{c}");
+    assert!(
+        rows.iter().all(|r| r["inferred"].as_f64() > Some(0.0)),
+        "{c}"
+    );
     assert!(
         (rows[1]["gaussian_noise"].as_f64().unwrap() - 5.0).abs() < 1e-9,
         "{c}"
@@ -649,7 +655,12 @@ fn check_compare(d: &Path, a: &Path) {
     );
     let t = rows[0]["gaussian_noise"].as_f64().unwrap();
     assert!((t - 3.0 * (dv / g).powi(2)).abs() < 1e-9 * t, "{c}");
-    assert_eq!(c["verdict"].as_array().unwrap().len(), 2);
+    let verdict = c["verdict"].as_array().unwrap();
+    assert_eq!(verdict.len(), 3);
+    assert!(
+        verdict[2].as_str().unwrap().contains("read off the bed"),
+        "{c}"
+    );
     assert!(cmp.join("compare_vdf.png").exists() && cmp.join("compare.md").exists());
     let e = granvdf(&[
         "compare",

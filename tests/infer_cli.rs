@@ -109,8 +109,34 @@ fn check_model_and_correction(r: &str, out: &str) {
     for m in ["bed", "inferred", "coulomb"] {
         assert!(v[m]["t"].as_f64().unwrap() > 0.0, "{m}: {}", v[m]);
     }
-    for f in ["law.csv", "km_law.png"] {
+    for f in ["law.csv", "km_law.png", "km_vacf.png"] {
         assert!(Path::new(out).join(f).exists(), "{f} missing");
+    }
+    // the autocorrelation of the bed and of the model: C(0) is the temperature of each, and
+    // the bed's Green-Kubo D has an error
+    let t = &v["vacf"];
+    let c0 = |w: &str| t[w]["c"][0].as_f64().unwrap();
+    assert!(
+        (c0("bed") / v["bed"]["t"].as_f64().unwrap() - 1.0).abs() < 1e-9,
+        "{t}"
+    );
+    assert!(
+        (c0("model") / v["inferred"]["t"].as_f64().unwrap() - 1.0).abs() < 0.1,
+        "{t}"
+    );
+    assert!(t["bed"]["green_kubo_err"].as_f64() > Some(0.0), "{t}");
+    // compare's third column is the same model: its T and K to the last digit
+    // (compare reads it at infer's default bins and sets)
+    let (cmp, plain) = (format!("{out}-cmp"), format!("{out}-default"));
+    ok(granvdf(&["compare", r, "--out", &cmp]));
+    ok(granvdf(&["infer", r, "--model", "--out", &plain]));
+    let read = |p: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let c = read(&format!("{cmp}/compare.json"));
+    let default = read(&format!("{plain}/verdict.json"));
+    for (row, m) in [(0, "t"), (1, "k")] {
+        assert_eq!(c["rows"][row]["inferred"], default["inferred"][m], "{c}");
     }
     // the finite-lag correction: only with the model; its steps and residuals written
     let e = refused(granvdf(&["infer", r, "--correct", "--force", "--out", out]));

@@ -27,6 +27,9 @@
 use crate::analysis::kicks::{predict_with_samples, KickReport, KickedPrediction, KICK_THRESHOLDS};
 use crate::analysis::MeasureReport;
 use crate::analysis::MOVING_SPEED;
+use crate::infer::km::{estimate, KmSettings};
+use crate::infer::model::{verdict, Verdict};
+use crate::infer::window_velocities;
 use crate::interop::analyze::{analyze_dump_with, AnalyzeSettings, DumpClock, VelocitySpaceSink};
 use crate::output::{write_atomic, write_json};
 use crate::plot::figures::{fig_vdf, VdfOverlays, VDF_SIZE};
@@ -43,6 +46,30 @@ pub struct CompareRow {
     pub dem_err: f64,
     pub gaussian_noise: Option<f64>,
     pub kicked: Option<f64>,
+    /// The speed model read off the bed ([`crate::infer`]).
+    #[serde(default)]
+    pub inferred: Option<f64>,
+}
+
+/// The speed model read off the bed (drift a(s), noise D(s) by speed at zero lag), and its
+/// answers: which parts of the letter's du/dt = -gamma u/|u| + eta hold in the bed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InferredModel {
+    /// The drift a constant -gamma at every speed, the noise a constant D (chi^2 p > 0.01).
+    pub drift_coulomb_like: bool,
+    pub noise_constant: bool,
+    pub drift_p: f64,
+    pub noise_p: f64,
+    /// The Chapman-Kolmogorov chi^2/dof at the shortest lag (Markov below 3).
+    pub ck_ratio: f64,
+    pub markov: bool,
+    /// The bed's most negative C(t)/C(0), and whether the model's Green-Kubo D is within 10 %
+    /// of the bed's with no such dip.
+    pub vacf_dip: f64,
+    pub vacf_holds: bool,
+    /// The model's stationary law against the bed's speed histogram.
+    pub law_chi2: f64,
+    pub law_bins: usize,
 }
 
 /// What `compare` finds.
@@ -60,6 +87,11 @@ pub struct CompareReport {
     /// The kicks at every threshold (their predictions show how much the threshold matters).
     pub kicks_by_threshold: Vec<KickReport>,
     pub rows: Vec<CompareRow>,
+    /// The model read off the bed, or why there is none.
+    #[serde(default)]
+    pub inferred: Option<InferredModel>,
+    #[serde(default)]
+    pub inferred_error: Option<String>,
     /// One line per model: whether it describes the bed (T and K within 10 %).
     pub verdict: Vec<String>,
 }
@@ -102,8 +134,17 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
             kicked = Some(p);
         }
     }
-    let rows = compare_rows(m, st.as_ref(), kicked.as_ref(), (g, d));
-    let verdict = verdicts(&rows, m);
+    // (c) the speed model read off the same dump, with no Coulomb form assumed
+    let read = read_off(s);
+    let mut rows = compare_rows(m, st.as_ref(), kicked.as_ref(), (g, d));
+    if let Ok(v) = &read {
+        add_inferred(&mut rows, v, st.as_ref(), (g, d));
+    }
+    let mut verdict = verdicts(&rows, m);
+    verdict.push(match &read {
+        Ok(v) => inferred_verdict(&rows, m, v),
+        Err(e) => format!("speed model read off the bed: not available ({e})"),
+    });
     let report = CompareReport {
         dump: s.dump.display().to_string(),
         lag: v.lag,
@@ -114,12 +155,94 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
         kicks: kick,
         kicks_by_threshold: vs.kicks.clone(),
         rows,
+        inferred: read.as_ref().ok().map(summary),
+        inferred_error: read.as_ref().err().map(|e| e.to_string()),
         verdict,
     };
     write_json(&out.join("compare.json"), &serde_json::to_value(&report)?)?;
     write_atomic(&out.join("compare.md"), markdown(&report).as_bytes())?;
     draw_vdf(out, &kicked_vdf, threshold)?;
     Ok(report)
+}
+
+/// The speed model read off the dump of `s` at the estimator's defaults (lags 1, 2, 4, 8 dump
+/// intervals, 16 speed bins, 8 sets of spheres), uncorrected for the lag.
+fn read_off(s: &AnalyzeSettings) -> Result<Verdict> {
+    let k = KmSettings::default();
+    let w = window_velocities(s, k.lags.iter().max().copied().unwrap_or(1))?;
+    let est = estimate(&w.v, w.frames, w.spheres, 2, w.dt, &k)?;
+    verdict(&est, &w.v, None)
+}
+
+/// The inferred model's column: its T, K, K_moving and moving fraction from its stationary law,
+/// its Green-Kubo D against the MSD's; and a row of the bed's own Green-Kubo D.
+fn add_inferred(
+    rows: &mut Vec<CompareRow>,
+    v: &Verdict,
+    st: Option<&Stationary>,
+    (g, d): (f64, f64),
+) {
+    let col = [
+        v.inferred.t,
+        v.inferred.k,
+        v.k_moving_inferred,
+        1.0 - v.rest_fraction_inferred,
+        v.vacf.model.green_kubo,
+    ];
+    for (r, x) in rows.iter_mut().zip(col) {
+        r.inferred = Some(x);
+    }
+    rows.push(CompareRow {
+        quantity: "D_GK (the bed's velocity autocorrelation) against the model's".into(),
+        dem: v.vacf.bed.green_kubo,
+        dem_err: v.vacf.bed.green_kubo_err,
+        gaussian_noise: st.and((g > 0.0).then(|| exact::diffusion_x(2, g, d))),
+        kicked: None,
+        inferred: Some(v.vacf.model.green_kubo),
+    });
+}
+
+/// What compare.json keeps of the verdict on the inferred model.
+fn summary(v: &Verdict) -> InferredModel {
+    let (drift_coulomb_like, noise_constant) = v.coulomb_like();
+    InferredModel {
+        drift_coulomb_like,
+        noise_constant,
+        drift_p: v.drift_constant.p_value,
+        noise_p: v.noise_constant.p_value,
+        ck_ratio: v.markov.chi2 / v.markov.dof as f64,
+        markov: v.markov(),
+        vacf_dip: v.vacf.bed_dip,
+        vacf_holds: v.vacf.holds,
+        law_chi2: v.law_chi2,
+        law_bins: v.law_dof,
+    }
+}
+
+/// The inferred model's line: T and K against the bed's, and which parts of the letter's model
+/// hold.
+fn inferred_verdict(rows: &[CompareRow], m: &MeasureReport, v: &Verdict) -> String {
+    let (t, k) = (
+        rows[0].inferred.unwrap_or(f64::NAN),
+        rows[1].inferred.unwrap_or(f64::NAN),
+    );
+    let (rt, rk) = (t / m.temperature, k / m.flatness);
+    let ok = (rt - 1.0).abs() <= DESCRIBES && (rk - 1.0).abs() <= DESCRIBES;
+    let s = summary(v);
+    let yes = |b: bool| if b { "yes" } else { "no" };
+    format!(
+        "speed model read off the bed: T {rt:.2}x and K {rk:.2}x the bed's: it {} the bed; drift Coulomb-like (constant)? {} (p = {:.1e}); noise constant? {} (p = {:.1e}); speed Markov at the dump interval? {} (Chapman-Kolmogorov chi2/dof {:.1}); memory held (Green-Kubo D {:.2}x the bed's, the bed's VACF dips to {:.3})? {}",
+        if ok { "describes" } else { "does not describe" },
+        yes(s.drift_coulomb_like),
+        s.drift_p,
+        yes(s.noise_constant),
+        s.noise_p,
+        yes(s.markov),
+        s.ck_ratio,
+        v.vacf.green_kubo_ratio,
+        s.vacf_dip,
+        yes(s.vacf_holds)
+    )
 }
 
 /// The rows of the comparison: T, K, K_moving, the moving fraction and D of the bed against the
@@ -136,6 +259,7 @@ fn compare_rows(
         dem_err,
         gaussian_noise: gn,
         kicked: kk,
+        inferred: None,
     };
     vec![
         row(
@@ -237,6 +361,32 @@ fn scaled_histogram(v: &[f64], var: f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The table of the bed against the three models, numbers to `digits` decimals.
+pub fn table(r: &CompareReport, digits: usize) -> String {
+    use std::fmt::Write as _;
+    let f = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.digits$}"));
+    let mut s = String::from(
+        "| quantity | DEM | Gaussian-noise model | kicked model | model read off the bed |\n|---|---|---|---|---|\n",
+    );
+    for row in &r.rows {
+        let e = if row.dem_err.is_finite() {
+            format!(" ± {:.digits$}", row.dem_err)
+        } else {
+            String::new()
+        };
+        let _ = writeln!(
+            s,
+            "| {} | {:.digits$}{e} | {} | {} | {} |",
+            row.quantity,
+            row.dem,
+            f(row.gaussian_noise),
+            f(row.kicked),
+            f(row.inferred)
+        );
+    }
+    s
+}
+
 /// compare.md: the table and the verdicts.
 pub fn markdown(r: &CompareReport) -> String {
     use std::fmt::Write as _;
@@ -254,27 +404,7 @@ pub fn markdown(r: &CompareReport) -> String {
             k.threshold, k.rate, k.rate_err, k.size_quantiles[0], k.size_quantiles[1], k.size_quantiles[2]
         );
     }
-    let f = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.4}"));
-    let _ = writeln!(
-        s,
-        "\n| quantity | DEM | Gaussian-noise model | kicked model |"
-    );
-    let _ = writeln!(s, "|---|---|---|---|");
-    for row in &r.rows {
-        let _ = writeln!(
-            s,
-            "| {} | {:.4}{} | {} | {} |",
-            row.quantity,
-            row.dem,
-            if row.dem_err.is_finite() {
-                format!(" ± {:.4}", row.dem_err)
-            } else {
-                String::new()
-            },
-            f(row.gaussian_noise),
-            f(row.kicked)
-        );
-    }
+    let _ = write!(s, "\n{}", table(r, 4));
     let _ = writeln!(
         s,
         "\nThe kicked model at each threshold (how much the definition of a kick matters):\n"

@@ -3,7 +3,8 @@
 //! the fourth moment) at several lags and extrapolates them to zero lag; [`model`] turns the
 //! zero-lag coefficients into a speed model and sets its stationary law against the bed's, beside
 //! the Coulomb model fitted to the same coefficients; [`infer`] runs both on a run folder's dump
-//! (or a LAMMPS dump) and writes km.csv, km.json, verdict.json, law.csv and figures. Where the
+//! (or a LAMMPS dump) and writes km.csv, km.json, verdict.json, law.csv and figures; [`vacf`]
+//! sets the bed's velocity autocorrelation against the model's. Where the
 //! drift is a constant -gamma and the noise a constant D, the letter's du/dt = -gamma u/|u| + eta
 //! holds; where they vary with speed, or the increments are far from Gaussian, it does not.
 //!
@@ -36,6 +37,7 @@ pub mod km;
 pub mod markov;
 pub mod model;
 pub mod rest;
+pub mod vacf;
 
 use crate::interop::analyze::{AnalyzeSettings, DumpClock};
 use crate::interop::dump;
@@ -84,16 +86,22 @@ impl Extent {
     }
 }
 
-/// Reads the horizontal velocities of the window's frames from the dump of `s`, estimates the
-/// coefficients, and writes km.csv, km.json, km_drift.png and km_noise.png into `out`; with
-/// `model`, also the verdict (verdict.json, law.csv, km_law.png) and the Coulomb constants on the
-/// coefficient figures; with the correction, correction.json too.
-pub fn infer(
-    s: &AnalyzeSettings,
-    k: &KmSettings,
-    extent: &Extent,
-    out: &Path,
-) -> Result<Inference> {
+/// The horizontal velocities of a dump's window: frames x spheres x 2, every `dt`, and each
+/// frame's time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WindowVelocities {
+    pub v: Vec<f64>,
+    pub frames: usize,
+    pub spheres: usize,
+    pub dt: f64,
+    pub times: Vec<f64>,
+    /// The dump's measurement settings (window, drive).
+    pub cfg: crate::analysis::MeasureConfig,
+}
+
+/// Reads the horizontal velocities of the window's frames from the dump of `s`, refusing frames
+/// of other spheres, uneven intervals, and windows shorter than `max_lag` + 1 frames.
+pub fn window_velocities(s: &AnalyzeSettings, max_lag: usize) -> Result<WindowVelocities> {
     let clock = DumpClock::of(s)?;
     let (mut v, mut steps, mut atoms, mut bad) = (Vec::new(), Vec::new(), None, None);
     let mut first_ids: Option<Vec<u64>> = None;
@@ -136,28 +144,53 @@ pub fn infer(
         .into());
     }
     let dt = every as f64 * clock.dt;
-    if let Some(&l) = k.lags.iter().max().filter(|&&l| l >= steps.len()) {
+    if max_lag >= steps.len() {
         return Err(format!(
-            "{name}: {} frames in the window, every {dt}; lag {l} needs {}: run the scene with a finer dump (`dump_interval` under [output]) or ask shorter --lags",
+            "{name}: {} frames in the window, every {dt}; lag {max_lag} needs {}: run the scene with a finer dump (`dump_interval` under [output]) or ask shorter --lags",
             steps.len(),
-            l + 1
+            max_lag + 1
         )
         .into());
     }
+    Ok(WindowVelocities {
+        v,
+        frames: steps.len(),
+        spheres: atoms.unwrap_or(0),
+        dt,
+        times: steps.iter().map(|&st| clock.time(st)).collect(),
+        cfg: clock.cfg,
+    })
+}
+
+/// Reads the horizontal velocities of the window's frames from the dump of `s`, estimates the
+/// coefficients, and writes km.csv, km.json, km_drift.png and km_noise.png into `out`; with
+/// `model`, also the verdict (verdict.json, law.csv, km_law.png, km_vacf.png) and the Coulomb
+/// constants on the coefficient figures; with the correction, correction.json too.
+pub fn infer(
+    s: &AnalyzeSettings,
+    k: &KmSettings,
+    extent: &Extent,
+    out: &Path,
+) -> Result<Inference> {
+    let w = window_velocities(s, k.lags.iter().max().copied().unwrap_or(1))?;
     let k = match k.phase_bin {
         Some(bin) => {
             if *extent != Extent::Coefficients {
                 return Err(format!("phase bin {}/{}: the model's stationary law is the whole cycle's, not a phase's: infer the model without the phase bin, the coefficients with it", bin[0], bin[1]).into());
             }
-            let times: Vec<f64> = steps.iter().map(|&st| clock.time(st)).collect();
             &KmSettings {
-                starts: Some(phase_starts(&clock.cfg, &times, bin, &name.to_string())?),
+                starts: Some(phase_starts(
+                    &w.cfg,
+                    &w.times,
+                    bin,
+                    &s.dump.display().to_string(),
+                )?),
                 ..k.clone()
             }
         }
         None => k,
     };
-    infer_velocities(&v, steps.len(), atoms.unwrap_or(0), 2, dt, k, extent, out)
+    infer_velocities(&w.v, w.frames, w.spheres, 2, w.dt, k, extent, out)
 }
 
 /// Which frames at `times` lie in drive-phase bin `[i, n]` of the drive `cfg` (refused without
@@ -239,6 +272,7 @@ pub fn infer_velocities(
         write_json(&out.join("verdict.json"), &serde_json::to_value(v)?)?;
         write_atomic(&out.join("law.csv"), law_csv(v).as_bytes())?;
         draw_law(v, out)?;
+        draw_vacf(&v.vacf, out)?;
     }
     Ok(Inference {
         km: est,
@@ -406,6 +440,41 @@ fn draw_law(v: &Verdict, out: &Path) -> Result {
             ),
         ],
         &[],
+        false,
+        TIMESERIES_SIZE,
+    )?;
+    Ok(())
+}
+
+/// km_vacf.png: C(t)/C(0) of the bed (with its errors) against the inferred model's.
+fn draw_vacf(t: &vacf::VacfTest, out: &Path) -> Result {
+    let curve = |c: &vacf::Vacf, err: bool| -> Vec<(f64, f64, f64)> {
+        let c0 = c.c[0];
+        c.c.iter()
+            .zip(&c.c_err)
+            .enumerate()
+            .map(|(l, (x, e))| (l as f64 * c.dt, x / c0, if err { e / c0 } else { 0.0 }))
+            .collect()
+    };
+    fig_timeseries(
+        &out.join("km_vacf.png"),
+        "Velocity autocorrelation: the bed against the model read off it",
+        "lag t",
+        "C(t) / C(0)",
+        &[
+            (
+                format!(
+                    "bed, D_GK = {:.4} ± {:.4}",
+                    t.bed.green_kubo, t.bed.green_kubo_err
+                ),
+                curve(&t.bed, true),
+            ),
+            (
+                format!("inferred a(s), D(s), D_GK = {:.4}", t.model.green_kubo),
+                curve(&t.model, false),
+            ),
+        ],
+        &[("0".into(), 0.0)],
         false,
         TIMESERIES_SIZE,
     )?;

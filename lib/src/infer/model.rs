@@ -10,6 +10,7 @@ use super::correct::Correction;
 use super::km::{sem, KmBin, KmEstimate};
 use super::markov::{chapman_kolmogorov, CkTest};
 use super::rest::{rest, Rest};
+use super::vacf::{max_lag, vacf, VacfTest};
 use crate::analysis::MOVING_SPEED;
 use crate::Result;
 use granvdf_langevin::speed_model::{SpeedModel, StationaryLaw};
@@ -79,6 +80,38 @@ pub struct Verdict {
     pub rest: Rest,
     pub rest_fraction_inferred: f64,
     pub rest_fraction_coulomb: f64,
+    /// The component flatness of the moving part (speed above the moving threshold) of each
+    /// model's law, beside the bed's K_moving.
+    pub k_moving_inferred: f64,
+    pub k_moving_coulomb: f64,
+    /// The velocity autocorrelation and Green-Kubo D of the bed against the inferred model's
+    /// (memory that the speed bins cannot see).
+    pub vacf: VacfTest,
+}
+
+/// The p-value above which a constant fit passes (the drift is Coulomb-like, the noise
+/// constant).
+pub const CONSTANT_P: f64 = 0.01;
+
+/// The model's particles and steps per sampling interval when its autocorrelation is measured.
+const VACF_PARTICLES: usize = 2000;
+const VACF_SUBSTEPS: usize = 20;
+
+impl Verdict {
+    /// Whether the drift is Coulomb-like (a constant -gamma at every speed) and the noise
+    /// constant, by their chi^2 (p > [`CONSTANT_P`]).
+    pub fn coulomb_like(&self) -> (bool, bool) {
+        (
+            self.drift_constant.p_value > CONSTANT_P,
+            self.noise_constant.p_value > CONSTANT_P,
+        )
+    }
+
+    /// Whether the speed is Markov at the shortest lag by Chapman-Kolmogorov
+    /// ([`super::markov::MARKOV_RATIO`]).
+    pub fn markov(&self) -> bool {
+        self.markov.chi2 / (self.markov.dof as f64) < super::markov::MARKOV_RATIO
+    }
 }
 
 /// Above this share of sphere-frames at rest the bed is dead and no model is made.
@@ -237,6 +270,27 @@ fn law_bins(
         .collect()
 }
 
+/// The component flatness of the part of `law` above the moving threshold (an isotropic law
+/// stays isotropic when its speed is cut): 3 d <s^4> / ((d + 2) <s^2>^2) over s > MOVING_SPEED.
+fn moving_flatness(law: &StationaryLaw, dim: usize) -> f64 {
+    let (mut m2, mut m4) = (0.0, 0.0);
+    for i in 1..law.s.len() {
+        let (a, b) = (law.s[i - 1], law.s[i]);
+        if b <= MOVING_SPEED {
+            continue;
+        }
+        // trapezoid over the part of the cell above the threshold
+        let lo = a.max(MOVING_SPEED);
+        let t = |x: f64| law.p[i - 1] + (law.p[i] - law.p[i - 1]) * (x - a) / (b - a);
+        let h = b - lo;
+        let (pl, pb) = (t(lo), law.p[i]);
+        m2 += 0.5 * h * (pl * lo.powi(2) + pb * b.powi(2));
+        m4 += 0.5 * h * (pl * lo.powi(4) + pb * b.powi(4));
+    }
+    let d = dim as f64;
+    3.0 * d * m4 / ((d + 2.0) * m2 * m2) * (1.0 - law.probability(0.0, MOVING_SPEED))
+}
+
 /// The verdict on the bed whose velocities `v` (frames x particles x dim, as estimated) gave `est`.
 /// With `corrected`, the inferred model is the finite-lag corrected one ([`mod@super::correct`]).
 pub fn verdict(est: &KmEstimate, v: &[f64], corrected: Option<&Correction>) -> Result<Verdict> {
@@ -294,7 +348,32 @@ pub fn verdict(est: &KmEstimate, v: &[f64], corrected: Option<&Correction>) -> R
         est.groups,
         est.lags[0].steps,
     )?;
+    // the model's ensemble at the bed's interval, at least as long as the bed's series
+    let lag = max_lag(est.frames);
+    let frames_sim = (4 * lag + 1).max(est.frames);
+    let sim = inferred.sample(
+        est.dt / VACF_SUBSTEPS as f64,
+        VACF_SUBSTEPS,
+        frames_sim,
+        VACF_PARTICLES,
+        1,
+    )?;
+    let vacf_test = super::vacf::test(
+        vacf(v, est.frames, est.particles, dim, est.dt, lag, est.groups)?,
+        vacf(
+            &sim,
+            frames_sim,
+            VACF_PARTICLES,
+            dim,
+            est.dt,
+            lag,
+            est.groups,
+        )?,
+    );
     Ok(Verdict {
+        k_moving_inferred: moving_flatness(&li, dim),
+        k_moving_coulomb: moving_flatness(&lc, dim),
+        vacf: vacf_test,
         rest_fraction_inferred: li.probability(0.0, MOVING_SPEED),
         rest_fraction_coulomb: lc.probability(0.0, MOVING_SPEED),
         rest,

@@ -384,26 +384,7 @@ fn model_test(r: &mut String, out: &Path, runs: &Path, figs: &Path) -> Result {
             Err(e) => writeln!(r, "Not measured: {e}")?,
             Ok(c) => {
                 writeln!(r, "Measured in velocity space from frames {:.2} apart: gamma_eff = {:.3} ± {:.3}, D_v = {:.3} ± {:.3}; kicks |dv_h| > 0.1 at {}.\n", c.lag, c.gamma_eff, c.gamma_eff_err, c.noise_v, c.noise_v_err, c.kicks.as_ref().map_or("-".into(), |k| format!("{:.2} ± {:.2} per sphere per unit time", k.rate, k.rate_err)))?;
-                writeln!(
-                    r,
-                    "| quantity | DEM | Gaussian-noise model | kicked model |\n|---|---|---|---|"
-                )?;
-                let f = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
-                for row in &c.rows {
-                    let e = if row.dem_err.is_finite() {
-                        format!(" ± {:.3}", row.dem_err)
-                    } else {
-                        String::new()
-                    };
-                    writeln!(
-                        r,
-                        "| {} | {:.3}{e} | {} | {} |",
-                        row.quantity,
-                        row.dem,
-                        f(row.gaussian_noise),
-                        f(row.kicked)
-                    )?;
-                }
+                write!(r, "{}", crate::fit::compare::table(&c, 3))?;
                 writeln!(r)?;
                 for v in &c.verdict {
                     writeln!(r, "- {v}")?;
