@@ -93,7 +93,7 @@ pub fn run(a: InferArgs) -> Result {
     }
     if let Some(v) = &got.verdict {
         print_verdict(v);
-        wrote += ", verdict.json, law.csv, km_law.png, km_vacf.png";
+        wrote += ", verdict.json, law.csv, jumps.csv, km_law.png, km_vacf.png";
     }
     eprintln!("granvdf: wrote {}/{{{wrote}}}", out.display());
     Ok(())
@@ -296,6 +296,7 @@ fn print_verdict(v: &granvdf::infer::model::Verdict) {
         yes(v.markov()),
         granvdf::infer::markov::MARKOV_RATIO
     );
+    print_jumps(v);
     let t = &v.vacf;
     println!(
         "K of the moving part (|v_h| > {}): inferred {:.4}, Coulomb {:.4}",
@@ -316,6 +317,28 @@ fn print_verdict(v: &granvdf::infer::model::Verdict) {
         yes(t.holds),
         100.0 * granvdf::infer::vacf::VACF_TOLERANCE
     );
+}
+
+/// The kicks by speed at the threshold 0.1: rate, median size and direction per speed bin.
+fn print_jumps(v: &granvdf::infer::model::Verdict) {
+    println!("kicks by speed (|dv| > 0.1 between frames; along: <J . e>/<|J|>, -1 braking, 0 isotropic):");
+    println!("     s        rate              median |J|   along");
+    for b in &v.jumps {
+        let Some(j) = b.by_threshold.iter().find(|j| j.threshold == 0.1) else {
+            continue;
+        };
+        if j.count == 0 {
+            continue;
+        }
+        println!(
+            "{:6.3} {:>9.3} ± {:<8.3} {:>8.3}   {:>+7.3}",
+            0.5 * (b.s_lo + b.s_hi),
+            j.rate,
+            j.rate_err,
+            j.size_median,
+            j.along
+        );
+    }
 }
 
 #[derive(Args)]

@@ -33,6 +33,7 @@
 
 pub mod bench;
 pub mod correct;
+pub mod jumps;
 pub mod km;
 pub mod markov;
 pub mod model;
@@ -273,6 +274,7 @@ pub fn infer_velocities(
         write_atomic(&out.join("law.csv"), law_csv(v).as_bytes())?;
         draw_law(v, out)?;
         draw_vacf(&v.vacf, out)?;
+        write_atomic(&out.join("jumps.csv"), jumps_csv(&v.jumps).as_bytes())?;
     }
     Ok(Inference {
         km: est,
@@ -444,6 +446,59 @@ fn draw_law(v: &Verdict, out: &Path) -> Result {
         TIMESERIES_SIZE,
     )?;
     Ok(())
+}
+
+/// jumps.csv: the kicks by speed, a row per speed bin and threshold.
+fn jumps_csv(bins: &[jumps::JumpBin]) -> String {
+    let cols: [(&str, &str); 11] = [
+        (
+            "s_lo",
+            "speed bin's lower edge at the jump's start, sqrt(g d)",
+        ),
+        ("s_hi", "its upper edge"),
+        ("starts", "sphere-frames starting in the bin"),
+        (
+            "threshold",
+            "|dv| between consecutive frames above which a jump counts",
+        ),
+        ("count", "jumps"),
+        (
+            "rate",
+            "jumps per sphere per unit time at this speed, 1/sqrt(d/g)",
+        ),
+        ("rate_err", "its error (spread over sets of spheres)"),
+        ("size_mean", "mean |J|, sqrt(g d)"),
+        ("size_median", "median |J|"),
+        ("size_sq_mean", "<|J|^2>, g d"),
+        (
+            "along",
+            "<J . e>/<|J|>, e the velocity's direction: -1 braking, 0 isotropic",
+        ),
+    ];
+    let head = csv_head("kicks by speed (granvdf infer --model)", &cols);
+    let names: Vec<&str> = cols.iter().map(|c| c.0).collect();
+    let body = crate::output::csv::write_rows(
+        &names,
+        bins.iter().flat_map(|b| {
+            b.by_threshold.iter().map(move |j| {
+                [
+                    b.s_lo,
+                    b.s_hi,
+                    b.starts as f64,
+                    j.threshold,
+                    j.count as f64,
+                    j.rate,
+                    j.rate_err,
+                    j.size_mean,
+                    j.size_median,
+                    j.size_sq_mean,
+                    j.along,
+                ]
+                .map(|x| x.to_string())
+            })
+        }),
+    );
+    head + body.split_once('\n').map_or("", |(_, rest)| rest)
 }
 
 /// km_vacf.png: C(t)/C(0) of the bed (with its errors) against the inferred model's.

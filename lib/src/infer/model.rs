@@ -7,6 +7,7 @@
 //! where the Chapman-Kolmogorov test fails ([`super::markov`]), no Markov model of the speed does.
 
 use super::correct::Correction;
+use super::jumps::{jumps, JumpBin};
 use super::km::{sem, KmBin, KmEstimate};
 use super::markov::{chapman_kolmogorov, CkTest};
 use super::rest::{rest, Rest};
@@ -87,6 +88,10 @@ pub struct Verdict {
     /// The velocity autocorrelation and Green-Kubo D of the bed against the inferred model's
     /// (memory that the speed bins cannot see).
     pub vacf: VacfTest,
+    /// The kicks by speed: frame-to-frame jumps above each of the kick thresholds
+    /// ([`crate::analysis::kicks::KICK_THRESHOLDS`]), their rate, sizes and direction per speed
+    /// bin of the law.
+    pub jumps: Vec<JumpBin>,
 }
 
 /// The p-value above which a constant fit passes (the drift is Coulomb-like, the noise
@@ -370,7 +375,18 @@ pub fn verdict(est: &KmEstimate, v: &[f64], corrected: Option<&Correction>) -> R
             est.groups,
         )?,
     );
+    let jumps = jumps(
+        v,
+        est.frames,
+        est.particles,
+        dim,
+        est.dt,
+        &edges,
+        &crate::analysis::kicks::KICK_THRESHOLDS,
+        est.groups,
+    )?;
     Ok(Verdict {
+        jumps,
         k_moving_inferred: moving_flatness(&li, dim),
         k_moving_coulomb: moving_flatness(&lc, dim),
         vacf: vacf_test,
