@@ -297,6 +297,12 @@ fn print_verdict(v: &granvdf::infer::model::Verdict) {
         granvdf::infer::markov::MARKOV_RATIO
     );
     print_jumps(v);
+    if let Some(r) = &v.resting {
+        println!(
+            "with a resting state (drift and noise of the moving spheres, their stops by speed, {:.3} launches per unit rest time): T {:.5} ± {:.5}, K {:.4}, K_moving {:.4}, at rest {:.4} ± {:.4} (bed {:.4})",
+            r.launch_rate, r.t, r.t_err, r.k, r.k_moving, r.at_rest, r.at_rest_err, v.rest.fraction
+        );
+    }
     let t = &v.vacf;
     println!(
         "K of the moving part (|v_h| > {}): inferred {:.4}, Coulomb {:.4}",

@@ -655,12 +655,22 @@ fn check_compare(d: &Path, a: &Path) {
     );
     let t = rows[0]["gaussian_noise"].as_f64().unwrap();
     assert!((t - 3.0 * (dv / g).powi(2)).abs() < 1e-9 * t, "{c}");
+    // one line per model; a fourth for the resting model where 1 % or more of the bed rests
     let verdict = c["verdict"].as_array().unwrap();
-    assert_eq!(verdict.len(), 3);
     assert!(
         verdict[2].as_str().unwrap().contains("read off the bed"),
         "{c}"
     );
+    let at_rest = 1.0 - c["rows"][3]["dem"].as_f64().unwrap();
+    if at_rest > 0.02 {
+        assert_eq!(verdict.len(), 4, "{c}");
+        assert!(
+            verdict[3].as_str().unwrap().contains("resting state"),
+            "{c}"
+        );
+    } else if at_rest < 0.005 {
+        assert_eq!(verdict.len(), 3, "{c}");
+    }
     assert!(cmp.join("compare_vdf.png").exists() && cmp.join("compare.md").exists());
     let e = granvdf(&[
         "compare",

@@ -90,6 +90,7 @@ pub mod normal;
 pub mod observe;
 pub mod pair;
 pub mod potential;
+pub mod rest_model;
 pub mod rng;
 pub mod scheme;
 pub mod speed_model;

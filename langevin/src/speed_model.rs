@@ -377,12 +377,12 @@ impl SpeedModel {
     }
 
     /// The stationary law the trajectories start from: out to four times the last table speed.
-    fn start_law(&self) -> StationaryLaw {
+    pub(crate) fn start_law(&self) -> StationaryLaw {
         self.stationary(self.speeds[self.speeds.len() - 1] * 4.0, 20_000)
     }
 
     /// A start from the stationary law: a speed by its cumulative, a uniform direction.
-    fn start(&self, law: &StationaryLaw, rng: &mut Xoshiro256pp) -> [f64; 3] {
+    pub(crate) fn start(&self, law: &StationaryLaw, rng: &mut Xoshiro256pp) -> [f64; 3] {
         let d = self.dim;
         let q = rng.uniform();
         let k = law
@@ -405,7 +405,7 @@ impl SpeedModel {
 
     /// One Euler-Maruyama step: u += a(s) e dt + sqrt(2 D(s) dt) xi.
     #[inline]
-    fn step(&self, u: &mut [f64; 3], dt: f64, rng: &mut Xoshiro256pp) {
+    pub(crate) fn step(&self, u: &mut [f64; 3], dt: f64, rng: &mut Xoshiro256pp) {
         let d = self.dim;
         let s = u[..d].iter().map(|x| x * x).sum::<f64>().sqrt();
         let f = if s > 0.0 {

@@ -145,6 +145,19 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
         Ok(v) => inferred_verdict(&rows, m, v),
         Err(e) => format!("speed model read off the bed: not available ({e})"),
     });
+    if let Some(r) = read.as_ref().ok().and_then(|v| v.resting.as_ref()) {
+        let (rt, rk) = (r.t / m.temperature, r.k / m.flatness);
+        let ok = (rt - 1.0).abs() <= DESCRIBES && (rk - 1.0).abs() <= DESCRIBES;
+        verdict.push(format!(
+            "the same with a resting state (the moving spheres' drift and noise, their stops by speed, launches at {:.3} per unit rest time): T {rt:.2}x and K {rk:.2}x the bed's, K_moving {:.2} (bed {:.2}), at rest {:.3} (bed {:.3}): it {} the bed",
+            r.launch_rate,
+            r.k_moving,
+            m.flatness_moving,
+            r.at_rest,
+            1.0 - m.moving_fraction,
+            if ok { "describes" } else { "does not describe" }
+        ));
+    }
     let report = CompareReport {
         dump: s.dump.display().to_string(),
         lag: v.lag,

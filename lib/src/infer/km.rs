@@ -52,6 +52,10 @@ pub struct KmSettings {
     /// increments start in: [`crate::infer::infer`] turns it into `starts` from a dump's times
     /// and its scene's drive.
     pub phase_bin: Option<[usize; 2]>,
+    /// Only the increments whose start and end speeds are both above this (\[u\]): the moving
+    /// part of a bed with resting spheres, whose stops and launches a resting model takes apart
+    /// (None: every increment).
+    pub moving_above: Option<f64>,
 }
 
 impl Default for KmSettings {
@@ -64,6 +68,7 @@ impl Default for KmSettings {
             kernel: None,
             starts: None,
             phase_bin: None,
+            moving_above: None,
         }
     }
 }
@@ -397,7 +402,8 @@ fn velocity_sums(
             let acc = &mut acc[li * k.bins..(li + 1) * k.bins];
             for f in 0..frames - l {
                 let u = series[f][0];
-                if !(u.abs() < s_max) || !may_start(k, f) {
+                let ends_moving = moving(k, u.abs()) && moving(k, series[f + l][0].abs());
+                if !(u.abs() < s_max) || !may_start(k, f) || !ends_moving {
                     continue;
                 }
                 let b = (((u + s_max) / width) as usize).min(k.bins - 1);
@@ -465,7 +471,8 @@ fn kernel_sums<const D: usize>(
             for f in 0..frames - l {
                 let (u0, u1) = (&series[f], &series[f + l]);
                 let s = u0.iter().map(|x| x * x).sum::<f64>().sqrt();
-                if !(s > 0.0) || !may_start(k, f) {
+                let s1 = u1.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if !(s > 0.0) || !may_start(k, f) || !moving(k, s) || !moving(k, s1) {
                     continue;
                 }
                 let (par, sq) = increment(u0, u1);
@@ -507,7 +514,7 @@ fn set_sums<const D: usize>(
         gather(v, particles, p, &mut series);
         for (f, (sp, u)) in speed.iter_mut().zip(&series).enumerate() {
             let s = u.iter().map(|x| x * x).sum::<f64>().sqrt();
-            *sp = if s > 0.0 && s < s_max && may_start(k, f) {
+            *sp = if s > 0.0 && s < s_max && may_start(k, f) && moving(k, s) {
                 (s, 1.0 / s, ((s / width) as usize).min(k.bins - 1))
             } else {
                 (s, 0.0, k.bins)
@@ -517,7 +524,7 @@ fn set_sums<const D: usize>(
             let acc = &mut acc[li * k.bins..(li + 1) * k.bins];
             for f in 0..frames - l {
                 let (s, inv, b) = speed[f];
-                if b == k.bins {
+                if b == k.bins || !moving(k, speed[f + l].0) {
                     continue;
                 }
                 let (par, sq) = increment(&series[f], &series[f + l]);
@@ -548,6 +555,12 @@ impl Acc {
 #[inline(always)]
 fn may_start(k: &KmSettings, f: usize) -> bool {
     k.starts.as_ref().is_none_or(|st| st[f])
+}
+
+/// Whether speed `s` counts as moving ([`KmSettings::moving_above`]).
+#[inline(always)]
+fn moving(k: &KmSettings, s: f64) -> bool {
+    k.moving_above.is_none_or(|t| s > t)
 }
 
 /// Particle `p`'s series from `v` (frames x particles x D, row-major) into `series`.

@@ -8,7 +8,7 @@
 
 use super::correct::Correction;
 use super::jumps::{jumps, JumpBin};
-use super::km::{sem, KmBin, KmEstimate};
+use super::km::{sem, KmBin, KmEstimate, KmSettings};
 use super::markov::{chapman_kolmogorov, CkTest};
 use super::rest::{rest, Rest};
 use super::vacf::{max_lag, vacf, VacfTest};
@@ -92,7 +92,34 @@ pub struct Verdict {
     /// ([`crate::analysis::kicks::KICK_THRESHOLDS`]), their rate, sizes and direction per speed
     /// bin of the law.
     pub jumps: Vec<JumpBin>,
+    /// The model with a resting state, for a bed with spheres at rest (None below
+    /// [`REST_MODEL`] at rest, or without launches or stops to measure).
+    pub resting: Option<RestingVerdict>,
 }
+
+/// The resting model read off the bed: the moving spheres' drift and noise (increments whose
+/// two ends both move), their stopping rate by speed, the launch rate and the launch speeds;
+/// its ensemble's T, K, K_moving and share at rest against the bed's.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RestingVerdict {
+    pub speeds: Vec<f64>,
+    pub drift: Vec<f64>,
+    pub noise: Vec<f64>,
+    /// kappa(s) at the stop bins' centres, 1/\[t\], and lambda.
+    pub stop_speeds: Vec<f64>,
+    pub stop_rate: Vec<f64>,
+    pub launch_rate: f64,
+    pub t: f64,
+    pub t_err: f64,
+    pub k: f64,
+    pub k_moving: f64,
+    /// Share of the model's samples at or below the moving threshold, and its error.
+    pub at_rest: f64,
+    pub at_rest_err: f64,
+}
+
+/// A bed with at least this share of sphere-frames at rest gets the resting model too.
+pub const REST_MODEL: f64 = 0.01;
 
 /// The p-value above which a constant fit passes (the drift is Coulomb-like, the noise
 /// constant).
@@ -233,7 +260,15 @@ fn moments_of(law: &StationaryLaw, dim: usize) -> Moments {
 /// The spheres at rest (refused when nearly all rest: nothing to model) and the speed bins with
 /// enough increments and finite coefficients (at least 3 needed).
 fn living_rows<'a>(est: &'a KmEstimate, v: &[f64]) -> Result<(Rest, Vec<&'a KmBin>)> {
-    let rest = rest(v, est.frames, est.particles, est.dim, est.dt, MOVING_SPEED)?;
+    let rest = rest(
+        v,
+        est.frames,
+        est.particles,
+        est.dim,
+        est.dt,
+        MOVING_SPEED,
+        &edges_of(est),
+    )?;
     if rest.fraction > DEAD {
         return Err(format!(
             "the bed is at rest: {:.2} % of the sphere-frames of the window have |v_h| <= {MOVING_SPEED}; there is no motion to model (a living reading of the scene, or an earlier window)",
@@ -250,6 +285,83 @@ fn living_rows<'a>(est: &'a KmEstimate, v: &[f64]) -> Result<(Rest, Vec<&'a KmBi
         .into());
     }
     Ok((rest, rows))
+}
+
+/// The resting model of a bed with spheres at rest (see [`RestingVerdict`]), simulated at a
+/// twentieth of the sampling interval for 10 launch times (20 time units at least, 400 at most)
+/// of burn-in and 50 time units of samples.
+fn resting_model(est: &KmEstimate, v: &[f64], rest: &Rest) -> Result<Option<RestingVerdict>> {
+    let stops: Vec<&super::rest::StopBin> = rest
+        .stops
+        .iter()
+        .filter(|b| b.frames >= MIN_COUNT && b.rate.is_finite())
+        .collect();
+    let lambda = rest.launch_rate;
+    if rest.fraction < REST_MODEL
+        || stops.is_empty()
+        || !(lambda > 0.0)
+        || rest.launch_speeds.is_empty()
+    {
+        return Ok(None);
+    }
+    let k = KmSettings {
+        lags: est.lags.iter().map(|l| l.steps).collect(),
+        bins: est.lags[0].bins.len(),
+        groups: est.groups,
+        s_max: Some(est.s_max),
+        moving_above: Some(MOVING_SPEED),
+        ..Default::default()
+    };
+    let moving = super::km::estimate(v, est.frames, est.particles, est.dim, est.dt, &k)?;
+    let rows = usable(&moving);
+    if rows.len() < 3 {
+        return Ok(None);
+    }
+    let dim = est.dim;
+    let speeds: Vec<f64> = rows.iter().map(|b| b.s_mean).collect();
+    let drift: Vec<f64> = rows.iter().map(|b| b.d1_par).collect();
+    let noise: Vec<f64> = rows.iter().map(|b| b.noise(dim).0).collect();
+    let model = granvdf_langevin::rest_model::RestingModel::new(
+        SpeedModel::new(dim, speeds.clone(), drift.clone(), noise.clone())?,
+        stops.iter().map(|b| 0.5 * (b.s_lo + b.s_hi)).collect(),
+        stops.iter().map(|b| b.rate).collect(),
+        lambda,
+        rest.launch_speeds.clone(),
+    )?;
+    let dt = est.dt / VACF_SUBSTEPS as f64;
+    let burn = (10.0 / lambda).clamp(20.0, 400.0);
+    let got = model.moments(
+        dt,
+        VACF_PARTICLES,
+        (burn / dt) as usize,
+        (50.0 / dt) as usize,
+        VACF_SUBSTEPS,
+        MOVING_SPEED,
+        1,
+    )?;
+    let [t, k, k_moving] = got.temperature_and_flatness(dim);
+    Ok(Some(RestingVerdict {
+        stop_speeds: model.stop_speeds.clone(),
+        stop_rate: model.stop_rate.clone(),
+        launch_rate: lambda,
+        speeds,
+        drift,
+        noise,
+        t,
+        t_err: got.mean_s2.1 / dim as f64,
+        k,
+        k_moving,
+        at_rest: got.at_rest.0,
+        at_rest_err: got.at_rest.1,
+    }))
+}
+
+/// The edges of the estimate's speed bins, 0 to s_max.
+fn edges_of(est: &KmEstimate) -> Vec<f64> {
+    let bins = est.lags[0].bins.len();
+    (0..=bins)
+        .map(|b| b as f64 * est.s_max / bins as f64)
+        .collect()
 }
 
 /// The speed law per bin of `edges`: the bed's histogram `hist` against the inferred law `li`
@@ -333,10 +445,7 @@ pub fn verdict(est: &KmEstimate, v: &[f64], corrected: Option<&Correction>) -> R
         inferred.stationary(extent, 40_000),
         coulomb.stationary(extent, 40_000),
     );
-    let bins = est.lags[0].bins.len();
-    let edges: Vec<f64> = (0..=bins)
-        .map(|b| b as f64 * est.s_max / bins as f64)
-        .collect();
+    let edges = edges_of(est);
     let (bed, hist) = bed_law(v, est, &edges);
     let law = law_bins(&edges, &hist, &li, &lc);
     let used: Vec<&LawBin> = law.iter().filter(|b| b.p_bed_err > 0.0).collect();
@@ -385,7 +494,9 @@ pub fn verdict(est: &KmEstimate, v: &[f64], corrected: Option<&Correction>) -> R
         &crate::analysis::kicks::KICK_THRESHOLDS,
         est.groups,
     )?;
+    let resting = resting_model(est, v, &rest)?;
     Ok(Verdict {
+        resting,
         jumps,
         k_moving_inferred: moving_flatness(&li, dim),
         k_moving_coulomb: moving_flatness(&lc, dim),
@@ -459,6 +570,75 @@ mod tests {
             "{} for {}",
             got.law_chi2,
             got.law_dof
+        );
+    }
+
+    /// A synthetic bed of moving and resting particles (Coulomb friction gamma = 1, D = 0.5 in
+    /// 2D while moving; stopping at kappa = 0.6, launched at lambda = 1 to speeds 0.5-1.5),
+    /// sampled every 0.05: the resting model read off it gives back its share at rest and T
+    /// within 4 errors (the model's over chunks, the bed's over 20 sets of particles), where the
+    /// model without rest holds under a tenth of the atom; its K comes nearer the bed's (the lag
+    /// bias of the drift at the slowest speeds keeps it 5 % low).
+    #[test]
+    fn a_resting_bed_gives_back_its_rest() {
+        let moving = SpeedModel::new(2, vec![0.0, 1.0], vec![-1.0, -1.0], vec![0.5, 0.5]).unwrap();
+        let truth = granvdf_langevin::rest_model::RestingModel::new(
+            moving,
+            vec![0.0],
+            vec![0.6],
+            1.0,
+            vec![0.5, 1.0, 1.5],
+        )
+        .unwrap();
+        let (frames, particles) = (1500, 400);
+        let v = truth
+            .sample(0.0025, 20, 4000, frames, particles, 3)
+            .unwrap();
+        let set = KmSettings {
+            groups: 20,
+            ..Default::default()
+        };
+        let est = estimate(&v, frames, particles, 2, 0.05, &set).unwrap();
+        let got = verdict(&est, &v, None).unwrap();
+        let r = got.resting.as_ref().expect("a resting model");
+        // the bed's share at rest and its error over 20 sets of particles
+        let share = |g: usize| {
+            let (mut n, mut at) = (0.0, 0.0);
+            for f in 0..frames {
+                for p in (g..particles).step_by(20) {
+                    let o = (f * particles + p) * 2;
+                    n += 1.0;
+                    if v[o].hypot(v[o + 1]) <= MOVING_SPEED {
+                        at += 1.0;
+                    }
+                }
+            }
+            at / n
+        };
+        let bed_err = sem(&(0..20).map(share).collect::<Vec<_>>());
+        let at = got.rest.fraction;
+        assert!(
+            (r.at_rest - at).abs() < 4.0 * r.at_rest_err.hypot(bed_err),
+            "at rest {} ± {} against the bed's {at} ± {bed_err}",
+            r.at_rest,
+            r.at_rest_err
+        );
+        assert!(
+            (r.t - got.bed.t).abs() < 4.0 * r.t_err.hypot(got.bed.t_err),
+            "T {} ± {} against {:?}",
+            r.t,
+            r.t_err,
+            got.bed
+        );
+        // the model without rest misses the atom, and its K is further from the bed's
+        assert!(
+            got.rest_fraction_inferred < 0.1 * at,
+            "{}",
+            got.rest_fraction_inferred
+        );
+        assert!(
+            (r.k - got.bed.k).abs() < (got.inferred.k - got.bed.k).abs(),
+            "{r:?}"
         );
     }
 }

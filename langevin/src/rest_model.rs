@@ -1,0 +1,371 @@
+//! A speed model with a resting state: a moving particle follows a [`SpeedModel`] (drift a(s),
+//! noise D(s)) and stops (u = 0) at a rate kappa(s) that depends on its speed; a resting one is
+//! launched at a rate lambda to a speed drawn from a given law, in a uniform direction. This is
+//! the two-state picture of a bed whose spheres come to rest on the floor and are kicked back
+//! into motion by collisions or the lid: rest is an atom at u = 0 that no diffusion in u holds.
+//!
+//! Exact checks (tests below): with a constant kappa the share of time at rest is
+//! kappa / (kappa + lambda) whatever the moving dynamics; and when the launch speeds are drawn
+//! from the moving model's own stationary law, stopping at a constant rate removes particles
+//! independently of their speed and puts them back with that law, so the moving ones keep it.
+//!
+//! ```
+//! use granvdf_langevin::speed_model::SpeedModel;
+//! use granvdf_langevin::rest_model::RestingModel;
+//! let moving = SpeedModel::new(2, vec![0.0, 1.0], vec![-1.0, -1.0], vec![0.5, 0.5]).unwrap();
+//! let m = RestingModel::new(moving, vec![0.0, 1.0], vec![0.5, 0.5], 1.5, vec![1.0]).unwrap();
+//! let got = m.moments(0.01, 2048, 2000, 4000, 10, 0.0, 3).unwrap();
+//! // 0.5 / (0.5 + 1.5) as dt -> 0; 0.2509 for the chain of steps of 0.01
+//! assert!((got.at_rest.0 - 0.2509).abs() < 5.0 * got.at_rest.1);
+//! ```
+
+use crate::error::{check_positive, check_range, LangevinError};
+use crate::normal::standard_normal;
+use crate::rng::Xoshiro256pp;
+use crate::speed_model::{SpeedModel, CHUNK};
+use rayon::prelude::*;
+
+/// The moving model, the stopping rate by speed, and the launches.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RestingModel {
+    pub moving: SpeedModel,
+    /// kappa(s) >= 0 tabulated at increasing speeds (linear between, constant beyond), 1/\[t\].
+    pub stop_speeds: Vec<f64>,
+    pub stop_rate: Vec<f64>,
+    /// lambda > 0, launches per unit time at rest, 1/\[t\].
+    pub launch_rate: f64,
+    /// The launch speeds, a sample drawn from uniformly (\[u\], > 0).
+    pub launch_speeds: Vec<f64>,
+}
+
+/// What an ensemble of the model measured: the share of samples at or below `rest_speed` (the
+/// resting ones and the moving ones passing by), <s^2>, <s^4>, and <s^2>, <s^4> of the samples
+/// above it; each with its error over chunks of trajectories.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RestingSample {
+    pub at_rest: (f64, f64),
+    pub mean_s2: (f64, f64),
+    pub mean_s4: (f64, f64),
+    pub moving_s2: (f64, f64),
+    pub moving_s4: (f64, f64),
+    pub samples: u64,
+}
+
+impl RestingSample {
+    /// Temperature <s^2>/d and component flatness 3 d <s^4> / ((d + 2) <s^2>^2) of all samples
+    /// and of the moving ones (an isotropic law stays isotropic when its speed is cut).
+    pub fn temperature_and_flatness(&self, dim: usize) -> [f64; 3] {
+        let d = dim as f64;
+        let k = |s2: f64, s4: f64| 3.0 * d * s4 / ((d + 2.0) * s2 * s2);
+        [
+            self.mean_s2.0 / d,
+            k(self.mean_s2.0, self.mean_s4.0),
+            k(self.moving_s2.0, self.moving_s4.0),
+        ]
+    }
+}
+
+impl RestingModel {
+    /// A model from its parts, each checked (the error names the field).
+    pub fn new(
+        moving: SpeedModel,
+        stop_speeds: Vec<f64>,
+        stop_rate: Vec<f64>,
+        launch_rate: f64,
+        launch_speeds: Vec<f64>,
+    ) -> Result<Self, LangevinError> {
+        if stop_speeds.is_empty() || stop_speeds.len() != stop_rate.len() {
+            return Err(LangevinError::Incompatible(format!(
+                "a stopping-rate table needs at least one row and as many rates as speeds ({} speeds, {} rates)",
+                stop_speeds.len(),
+                stop_rate.len()
+            )));
+        }
+        if stop_speeds.windows(2).any(|w| !(w[1] > w[0])) {
+            return Err(LangevinError::Incompatible(
+                "stop_speeds must increase strictly".into(),
+            ));
+        }
+        for &k in &stop_rate {
+            check_range("stop_rate", k, 0.0, f64::MAX, "finite and >= 0")?;
+        }
+        check_positive("launch_rate", launch_rate)?;
+        if launch_speeds.is_empty() {
+            return Err(LangevinError::Incompatible(
+                "launch_speeds: at least one launch speed is needed".into(),
+            ));
+        }
+        for &s in &launch_speeds {
+            check_positive("launch_speeds", s)?;
+        }
+        Ok(RestingModel {
+            moving,
+            stop_speeds,
+            stop_rate,
+            launch_rate,
+            launch_speeds,
+        })
+    }
+
+    /// kappa(s), linear between the table's speeds, constant beyond its ends.
+    pub fn stop_rate_at(&self, s: f64) -> f64 {
+        let (x, k) = (&self.stop_speeds, &self.stop_rate);
+        let i = x.partition_point(|&v| v <= s);
+        if i == 0 {
+            return k[0];
+        }
+        if i >= x.len() {
+            return k[x.len() - 1];
+        }
+        let t = (s - x[i - 1]) / (x[i] - x[i - 1]);
+        k[i - 1] + t * (k[i] - k[i - 1])
+    }
+
+    /// One step of `dt`: a resting particle is launched with probability 1 - exp(-lambda dt);
+    /// a moving one takes the moving model's Euler-Maruyama step, then stops with probability
+    /// 1 - exp(-kappa(s) dt).
+    fn step(&self, u: &mut [f64; 3], resting: &mut bool, dt: f64, rng: &mut Xoshiro256pp) {
+        let d = self.moving.dim;
+        if *resting {
+            if rng.uniform() < 1.0 - (-self.launch_rate * dt).exp() {
+                let i = ((rng.uniform() * self.launch_speeds.len() as f64) as usize)
+                    .min(self.launch_speeds.len() - 1);
+                let s0 = self.launch_speeds[i];
+                let mut norm = 0.0;
+                while norm == 0.0 {
+                    for x in u.iter_mut().take(d) {
+                        *x = standard_normal(rng);
+                    }
+                    norm = u[..d].iter().map(|x| x * x).sum::<f64>().sqrt();
+                }
+                u.iter_mut().take(d).for_each(|x| *x *= s0 / norm);
+                *resting = false;
+            }
+            return;
+        }
+        self.moving.step(u, dt, rng);
+        let s = u[..d].iter().map(|x| x * x).sum::<f64>().sqrt();
+        if rng.uniform() < 1.0 - (-self.stop_rate_at(s) * dt).exp() {
+            *u = [0.0; 3];
+            *resting = true;
+        }
+    }
+
+    /// Paths of `particles` trajectories, `frames` frames every `every` steps of `dt` after
+    /// `burn_in` steps from the moving model's law: velocities laid out frames x particles x dim
+    /// (a resting particle at u = 0). The same result for any number of threads.
+    #[allow(clippy::too_many_arguments)] // an ensemble's settings
+    pub fn sample(
+        &self,
+        dt: f64,
+        every: usize,
+        burn_in: usize,
+        frames: usize,
+        particles: usize,
+        seed: u64,
+    ) -> Result<Vec<f64>, LangevinError> {
+        check_positive("dt", dt)?;
+        check_range("every", every as f64, 1.0, f64::INFINITY, "every >= 1")?;
+        check_range("frames", frames as f64, 1.0, f64::INFINITY, "frames >= 1")?;
+        let d = self.moving.dim;
+        let law = self.moving.start_law();
+        let paths: Vec<Vec<f64>> = (0..particles)
+            .into_par_iter()
+            .map(|i| {
+                let mut rng = Xoshiro256pp::stream(seed, i as u64);
+                let mut u = self.moving.start(&law, &mut rng);
+                let mut resting = false;
+                for _ in 0..burn_in {
+                    self.step(&mut u, &mut resting, dt, &mut rng);
+                }
+                let mut out = Vec::with_capacity(frames * d);
+                for _ in 0..frames {
+                    out.extend_from_slice(&u[..d]);
+                    for _ in 0..every {
+                        self.step(&mut u, &mut resting, dt, &mut rng);
+                    }
+                }
+                out
+            })
+            .collect();
+        let mut v = vec![0.0; frames * particles * d];
+        for (i, p) in paths.iter().enumerate() {
+            for f in 0..frames {
+                let o = (f * particles + i) * d;
+                v[o..o + d].copy_from_slice(&p[f * d..(f + 1) * d]);
+            }
+        }
+        Ok(v)
+    }
+
+    /// An ensemble of `particles` (at least two chunks of [`CHUNK`]) started from the moving
+    /// model's law, `burn_in` steps of `dt`, then `steps` steps sampled every `sample_every`:
+    /// its moments, the share at or below `rest_speed` and the moments above it. The same result
+    /// for any number of threads.
+    #[allow(clippy::too_many_arguments)] // an ensemble's settings
+    pub fn moments(
+        &self,
+        dt: f64,
+        particles: usize,
+        burn_in: usize,
+        steps: usize,
+        sample_every: usize,
+        rest_speed: f64,
+        seed: u64,
+    ) -> Result<RestingSample, LangevinError> {
+        check_positive("dt", dt)?;
+        check_range(
+            "particles",
+            particles as f64,
+            2.0 * CHUNK as f64,
+            f64::INFINITY,
+            &format!("particles >= {} (two chunks, for the errors)", 2 * CHUNK),
+        )?;
+        check_range(
+            "sample_every",
+            sample_every as f64,
+            1.0,
+            f64::INFINITY,
+            "sample_every >= 1",
+        )?;
+        let d = self.moving.dim;
+        let law = self.moving.start_law();
+        let chunks = particles.div_ceil(CHUNK);
+        // per chunk: samples, at rest, s^2, s^4, moving samples, their s^2 and s^4
+        let sums: Vec<[f64; 7]> = (0..chunks)
+            .into_par_iter()
+            .map(|c| {
+                let mut a = [0.0; 7];
+                for i in c * CHUNK..((c + 1) * CHUNK).min(particles) {
+                    let mut rng = Xoshiro256pp::stream(seed, i as u64);
+                    let mut u = self.moving.start(&law, &mut rng);
+                    let mut resting = false;
+                    for step in 0..burn_in + steps {
+                        self.step(&mut u, &mut resting, dt, &mut rng);
+                        if step >= burn_in && (step - burn_in + 1).is_multiple_of(sample_every) {
+                            let s2: f64 = u[..d].iter().map(|x| x * x).sum();
+                            a[0] += 1.0;
+                            a[2] += s2;
+                            a[3] += s2 * s2;
+                            if s2.sqrt() <= rest_speed {
+                                a[1] += 1.0;
+                            } else {
+                                a[4] += 1.0;
+                                a[5] += s2;
+                                a[6] += s2 * s2;
+                            }
+                        }
+                    }
+                }
+                a
+            })
+            .collect();
+        // ratio estimates: the pooled ratio, its error from the spread of the chunks' ratios
+        let ratio = |num: usize, den: usize| -> (f64, f64) {
+            let total =
+                sums.iter().map(|a| a[num]).sum::<f64>() / sums.iter().map(|a| a[den]).sum::<f64>();
+            let per: Vec<f64> = sums.iter().map(|a| a[num] / a[den]).collect();
+            let k = per.len() as f64;
+            let m = per.iter().sum::<f64>() / k;
+            let var = per.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (k - 1.0);
+            (total, (var / k).sqrt())
+        };
+        Ok(RestingSample {
+            at_rest: ratio(1, 0),
+            mean_s2: ratio(2, 0),
+            mean_s4: ratio(3, 0),
+            moving_s2: ratio(5, 4),
+            moving_s4: ratio(6, 4),
+            samples: sums.iter().map(|a| a[0]).sum::<f64>() as u64,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Constant stopping rate kappa: the share at rest (speed 0 exactly, rest_speed 0) is that
+    /// of the two-state chain the steps make, p_s / (p_s + p_l) with p_s = 1 - exp(-kappa dt),
+    /// p_l = 1 - exp(-lambda dt) (kappa / (kappa + lambda) as dt -> 0), within 4 errors, whatever
+    /// the moving dynamics and launches.
+    #[test]
+    fn a_constant_stopping_rate_rests_its_share_of_the_time() {
+        let moving = SpeedModel::new(2, vec![0.0, 2.0], vec![-0.5, -2.0], vec![0.4, 0.8]).unwrap();
+        for (kappa, lambda) in [(0.3, 1.0), (2.0, 0.5)] {
+            let m = RestingModel::new(
+                moving.clone(),
+                vec![0.0],
+                vec![kappa],
+                lambda,
+                vec![0.3, 1.2],
+            )
+            .unwrap();
+            let dt = 0.01;
+            let got = m.moments(dt, 2048, 3000, 20_000, 20, 0.0, 5).unwrap();
+            let (ps, pl) = (1.0 - (-kappa * dt).exp(), 1.0 - (-lambda * dt).exp());
+            let want = ps / (ps + pl);
+            assert!(
+                (got.at_rest.0 - want).abs() < 4.0 * got.at_rest.1,
+                "kappa {kappa}, lambda {lambda}: {:?}, want {want}",
+                got.at_rest
+            );
+        }
+    }
+
+    /// Launches drawn from the moving model's own stationary law and a constant kappa: the
+    /// moving particles keep that law, so their <s^2> and <s^4> meet those of the moving model's
+    /// own ensemble at the same dt (the same Euler step bias) within 4 combined errors.
+    #[test]
+    fn launches_from_the_moving_law_keep_the_moving_law() {
+        let moving = SpeedModel::new(2, vec![0.0, 1.0], vec![-1.0, -1.0], vec![0.5, 0.5]).unwrap();
+        let law = moving.stationary(30.0, 30_000);
+        // 4000 launch speeds at the law's quantiles
+        let launch: Vec<f64> = (0..4000)
+            .map(|i| {
+                let q = (i as f64 + 0.5) / 4000.0;
+                let k = law
+                    .cdf
+                    .partition_point(|&c| c < q)
+                    .clamp(1, law.s.len() - 1);
+                law.s[k]
+            })
+            .collect();
+        let dt = 0.005;
+        let m = RestingModel::new(moving.clone(), vec![0.0], vec![0.7], 1.3, launch).unwrap();
+        let got = m.moments(dt, 2048, 2000, 20_000, 20, 0.0, 9).unwrap();
+        let plain = moving
+            .simulate(&crate::speed_model::SpeedRun {
+                dt,
+                particles: 2048,
+                burn_in: 2000,
+                steps: 20_000,
+                sample_every: 20,
+                bins: 10,
+                s_max: 5.0,
+                seed: 4,
+            })
+            .unwrap();
+        let near = |x: (f64, f64), y: (f64, f64)| (x.0 - y.0).abs() < 4.0 * x.1.hypot(y.1);
+        assert!(
+            near(got.moving_s2, plain.mean_s2),
+            "{:?} against {:?}",
+            got.moving_s2,
+            plain.mean_s2
+        );
+        assert!(
+            near(got.moving_s4, plain.mean_s4),
+            "{:?} against {:?}",
+            got.moving_s4,
+            plain.mean_s4
+        );
+        // and the share at rest is the chain's p_s / (p_s + p_l) (0.35 as dt -> 0)
+        let (ps, pl) = (1.0 - (-0.7 * dt).exp(), 1.0 - (-1.3 * dt).exp());
+        let want = ps / (ps + pl);
+        assert!(
+            (got.at_rest.0 - want).abs() < 4.0 * got.at_rest.1,
+            "{:?}",
+            got.at_rest
+        );
+    }
+}
