@@ -293,6 +293,11 @@ fn report_shape(sink: ShapeSink, settings: &AnalyzeSettings, out: &Path) -> Resu
         "granvdf: VDF shape over {} components: exp(-A |c|^alpha) with alpha = {:.3} ± {:.3}; Gaussian core to exponential tail at |c| = {:.2} (core width {:.3}); {} preferred by {:.1} in AIC; Sonine a2 = {:.3}",
         sh.samples, st.params[1], st.errors[1], ct.params[0] * ct.params[1], ct.params[0], sh.preferred, sh.aic_margin, sh.sonine_a2
     );
+    for (name, f) in [("stretched exponential", st), ("core-tail", ct)] {
+        if f.at_bound {
+            eprintln!("granvdf: warning: the {name} fit sits at an end of its parameter range: that form does not describe this VDF, and its numbers mean nothing (spheres at rest put an atom at c = 0 that neither form holds; look at the moving spheres' K_moving instead)");
+        }
+    }
     Ok(())
 }
 

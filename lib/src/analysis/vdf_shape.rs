@@ -18,6 +18,10 @@ pub struct ShapeFit {
     pub errors: [f64; 2],
     pub log_likelihood: f64,
     pub aic: f64,
+    /// A parameter sits at an end of its search range: the form does not fit, and its values
+    /// and errors mean nothing (a VDF with an atom of resting spheres at c = 0 drives alpha
+    /// to its lower end 0.2 and the core width to its smallest).
+    pub at_bound: bool,
 }
 
 /// Both fits of one sample, the preferred form and the Sonine coefficient of the component,
@@ -29,7 +33,7 @@ pub struct VdfShape {
     pub stretched: ShapeFit,
     /// (s, k): the core's width and the crossover in units of it.
     pub core_tail: ShapeFit,
-    /// "stretched" or "core-tail": the lower AIC.
+    /// "stretched" or "core-tail": the lower AIC ("neither" when both fits sit at a bound).
     pub preferred: &'static str,
     /// AIC of the other form minus the preferred one's (above 10: decisive).
     pub aic_margin: f64,
@@ -100,13 +104,20 @@ fn errors(ll: &dyn Fn(f64, f64) -> f64, p: [f64; 2]) -> [f64; 2] {
     [(i11 / det).sqrt(), (i00 / det).sqrt()]
 }
 
-fn fit_of(ll: &dyn Fn(f64, f64) -> f64, p: [f64; 2]) -> ShapeFit {
+/// The fit at `p`, `at_bound` when a parameter lies within 1e-6 (relative) of an end of its
+/// range `ranges`.
+fn fit_of(ll: &dyn Fn(f64, f64) -> f64, p: [f64; 2], ranges: [[f64; 2]; 2]) -> ShapeFit {
     let l = ll(p[0], p[1]);
+    let near = |x: f64, e: f64| (x - e).abs() <= 1e-6 * e.abs().max(1.0);
     ShapeFit {
         params: p,
         errors: errors(ll, p),
         log_likelihood: l,
         aic: 4.0 - 2.0 * l,
+        at_bound: p
+            .iter()
+            .zip(ranges)
+            .any(|(&x, [lo, hi])| near(x, lo) || near(x, hi)),
     }
 }
 
@@ -122,7 +133,8 @@ pub fn fit_stretched(abs_c: &[f64]) -> ShapeFit {
     };
     let best_a = |alpha: f64| n / (alpha * abs_c.iter().map(|x| x.powf(alpha)).sum::<f64>());
     let alpha = golden_max(|al| ll(best_a(al), al), 0.2, 6.0);
-    fit_of(&ll, [best_a(alpha), alpha])
+    // A has no range of its own: it follows alpha
+    fit_of(&ll, [best_a(alpha), alpha], [[f64::NAN; 2], [0.2, 6.0]])
 }
 
 /// The core-tail fit of |c|: the likelihood maximised over the crossover k in [0.05, 8] with,
@@ -140,7 +152,7 @@ pub fn fit_core_tail(abs_c: &[f64]) -> ShapeFit {
         .exp()
     };
     let k = golden_max(|k| ll(best_s(k), k), 0.05, 8.0);
-    fit_of(&ll, [best_s(k), k])
+    fit_of(&ll, [best_s(k), k], [[0.05 * rms, 20.0 * rms], [0.05, 8.0]])
 }
 
 /// Both fits of the components `c` (any scale: they are divided by their rms first) and the
@@ -156,7 +168,9 @@ pub fn vdf_shape(c: &[f64]) -> Option<VdfShape> {
     let abs_c: Vec<f64> = c.iter().map(|x| x.abs() / rms).collect();
     let stretched = fit_stretched(&abs_c);
     let core_tail = fit_core_tail(&abs_c);
-    let (preferred, margin) = if stretched.aic <= core_tail.aic {
+    let (preferred, margin) = if stretched.at_bound && core_tail.at_bound {
+        ("neither", f64::NAN)
+    } else if stretched.aic <= core_tail.aic {
         ("stretched", core_tail.aic - stretched.aic)
     } else {
         ("core-tail", stretched.aic - core_tail.aic)
@@ -240,6 +254,7 @@ mod tests {
             let c = stretched(a, alpha, 20_000, seed);
             let abs: Vec<f64> = c.iter().map(|x| x.abs()).collect();
             let f = fit_stretched(&abs);
+            assert!(!f.at_bound, "{f:?}");
             for (i, want) in [a, alpha].into_iter().enumerate() {
                 let z = (f.params[i] - want) / f.errors[i];
                 assert!(
@@ -259,6 +274,7 @@ mod tests {
             let c = core_tail(s, k, 20_000, seed);
             let abs: Vec<f64> = c.iter().map(|x| x.abs()).collect();
             let f = fit_core_tail(&abs);
+            assert!(!f.at_bound, "{f:?}");
             for (i, want) in [s, k].into_iter().enumerate() {
                 let z = (f.params[i] - want) / f.errors[i];
                 assert!(
@@ -272,6 +288,17 @@ mod tests {
             assert_eq!(v.preferred, "core-tail", "{v:?}");
             assert!(v.aic_margin > 10.0, "{v:?}");
         }
+    }
+
+    /// A bed with a third of its spheres at rest (components 0) beside Laplace movers: neither
+    /// form holds an atom, both fits run to an end of their range, and no form is preferred.
+    #[test]
+    fn an_atom_at_rest_drives_both_fits_to_their_bounds() {
+        let mut c = stretched(1.0, 1.0, 20_000, 11);
+        c.extend(std::iter::repeat_n(0.0, 10_000));
+        let v = vdf_shape(&c).unwrap();
+        assert!(v.stretched.at_bound && v.core_tail.at_bound, "{v:?}");
+        assert_eq!(v.preferred, "neither");
     }
 
     /// A Gaussian is the stretched form at alpha = 2 (and the core-tail form with no tail): its
