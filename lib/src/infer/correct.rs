@@ -195,10 +195,10 @@ pub fn correct(est: &KmEstimate, k: &KmSettings, run: &CorrectionRun) -> Result<
 mod tests {
     use super::*;
 
-    /// Data of the 2D Coulomb-Langevin model (gamma = D = 1, tau_model = D/gamma^2 = 1) sampled
+    /// Data of the `dim`-dimensional Coulomb-Langevin model (gamma = D = 1, tau_model = D/gamma^2 = 1) sampled
     /// every `lag`, by Euler-Maruyama steps of 0.002 (bias on <u^2> about 0.1 %).
-    fn coulomb(lag: f64, frames: usize, particles: usize, seed: u64) -> Vec<f64> {
-        let m = SpeedModel::new(2, vec![0.0, 10.0], vec![-1.0; 2], vec![1.0; 2]).unwrap();
+    fn coulomb(dim: usize, lag: f64, frames: usize, particles: usize, seed: u64) -> Vec<f64> {
+        let m = SpeedModel::new(dim, vec![0.0, 10.0], vec![-1.0; 2], vec![1.0; 2]).unwrap();
         let every = (lag / 0.005).round().max(1.0) as usize;
         m.sample(lag / every as f64, every, frames, particles, seed)
             .unwrap()
@@ -210,9 +210,25 @@ mod tests {
     /// the measured one) and at least halves the slowest bin's bias. At 0.02 every bin meets it.
     #[test]
     fn the_correction_removes_the_lag_bias_of_a_coulomb_model() {
-        for (lag, exempt) in [(0.2, 1), (0.02, 0)] {
+        check_correction(2, &[(0.2, 1, 0.5), (0.02, 0, 0.5)]);
+    }
+
+    /// The same in 1D, where the velocity crosses 0 instead of turning: at tau/tau_model = 0.2
+    /// the two slowest bins keep a bias, cut to 0.7 of the raw one or less (measured: the
+    /// slowest from 0.62 gamma to 0.26, the next from 0.15 to 0.10, overshooting: the correction's
+    /// steps are smoothed over neighbouring bins and the slowest one's large step leaks into it);
+    /// every other bin meets the truth, and at 0.02 every bin does.
+    #[test]
+    fn the_correction_removes_the_lag_bias_of_a_1d_coulomb_model() {
+        check_correction(1, &[(0.02, 0, 0.7), (0.2, 2, 0.7)]);
+    }
+
+    /// The correction test at each (lag, exempt slowest bins, the share of their raw bias they
+    /// may keep) of `cases`, in `dim` dimensions.
+    fn check_correction(dim: usize, cases: &[(f64, usize, f64)]) {
+        for &(lag, exempt, keep) in cases {
             let (frames, particles) = (400, 2048);
-            let v = coulomb(lag, frames, particles, 5);
+            let v = coulomb(dim, lag, frames, particles, 5);
             let k = KmSettings {
                 lags: vec![1, 2, 4, 8],
                 bins: 10,
@@ -220,7 +236,7 @@ mod tests {
                 s_max: Some(5.0),
                 ..Default::default()
             };
-            let est = estimate(&v, frames, particles, 2, lag, &k).unwrap();
+            let est = estimate(&v, frames, particles, dim, lag, &k).unwrap();
             let run = CorrectionRun {
                 particles: 2048,
                 frames: 400,
@@ -233,7 +249,7 @@ mod tests {
             let tol = |e: f64| 4.0 * std::f64::consts::SQRT_2 * e;
             for (i, s) in c.speeds.iter().enumerate() {
                 let b = raw.iter().find(|b| b.s_mean == *s).unwrap();
-                let (d_err, n_err) = (b.d1_par_err, b.noise(2).1);
+                let (d_err, n_err) = (b.d1_par_err, b.noise(dim).1);
                 if i < exempt {
                     assert!(
                         (b.d1_par + 1.0).abs() > 10.0 * d_err,
@@ -241,8 +257,8 @@ mod tests {
                         b.d1_par
                     );
                     assert!(
-                        (c.drift[i] + 1.0).abs() < 0.5 * (b.d1_par + 1.0).abs(),
-                        "lag {lag}, s {s}: corrected {} from {}",
+                        (c.drift[i] + 1.0).abs() < keep * (b.d1_par + 1.0).abs(),
+                        "dim {dim}, lag {lag}, s {s}: corrected {} from {}",
                         c.drift[i],
                         b.d1_par
                     );
@@ -250,20 +266,20 @@ mod tests {
                 }
                 assert!(
                     (c.drift[i] + 1.0).abs() < tol(d_err),
-                    "lag {lag}, s {s}: drift {} ± {d_err}, raw {}",
+                    "dim {dim}, lag {lag}, s {s}: drift {} ± {d_err}, raw {}",
                     c.drift[i],
                     b.d1_par
                 );
                 assert!(
                     (c.noise[i] - 1.0).abs() < tol(n_err),
-                    "lag {lag}, s {s}: noise {} ± {n_err}",
+                    "dim {dim}, lag {lag}, s {s}: noise {} ± {n_err}",
                     c.noise[i]
                 );
             }
             let end = c.iterations.last().unwrap();
             assert!(
                 end.drift_residual[0] < 3.0,
-                "lag {lag}: residual left {:?}",
+                "dim {dim}, lag {lag}: residual left {:?}",
                 end.drift_residual
             );
         }

@@ -702,6 +702,65 @@ fn extrapolate(lags: &[(KmLag, Vec<Acc>)], k: &KmSettings, dim: usize) -> Vec<Km
 
 #[cfg(test)]
 mod tests {
+    /// Pawula: Gaussian increments have a kurtosis ratio of 1; a velocity that jumps has far
+    /// more. Coulomb friction (gamma = 1) with Poisson kicks (rate 0.5, Gaussian sizes of 0.8 per
+    /// component) sampled every 0.05: a frame holds a kick with probability 0.025, so the ratio is
+    /// near 1/0.025, lowered by friction's share of the increments (measured 28-34); it stays
+    /// above 10 in every bin with data, where an exact Ornstein-Uhlenbeck velocity at the same
+    /// interval gives 1 within 0.05.
+    #[test]
+    fn kicks_have_a_kurtosis_ratio_far_above_gaussian_noise() {
+        use granvdf_langevin::normal::standard_normal;
+        use granvdf_langevin::rng::Xoshiro256pp;
+        let (frames, particles, dt, sub) = (1000, 400, 0.05, 10);
+        let (gamma, rate, size) = (1.0, 0.5, 0.8);
+        let h = dt / sub as f64;
+        let mut v = vec![0.0; frames * particles * 2];
+        for p in 0..particles {
+            let mut rng = Xoshiro256pp::stream(7, p as u64);
+            let mut u = [0.5f64, 0.0];
+            for f in 0..frames {
+                v[(f * particles + p) * 2..(f * particles + p) * 2 + 2].copy_from_slice(&u);
+                for _ in 0..sub {
+                    let s = u[0].hypot(u[1]);
+                    // friction stops at 0 within a step instead of reversing the velocity
+                    let cut = if s > 0.0 {
+                        (1.0 - gamma * h / s).max(0.0)
+                    } else {
+                        0.0
+                    };
+                    u = [u[0] * cut, u[1] * cut];
+                    if rng.uniform() < rate * h {
+                        u[0] += size * standard_normal(&mut rng);
+                        u[1] += size * standard_normal(&mut rng);
+                    }
+                }
+            }
+        }
+        let set = KmSettings {
+            lags: vec![1],
+            bins: 6,
+            groups: 8,
+            s_max: Some(1.5),
+            ..Default::default()
+        };
+        let kicked = estimate(&v, frames, particles, 2, dt, &set).unwrap();
+        let with_data: Vec<&KmBin> = kicked.lags[0]
+            .bins
+            .iter()
+            .filter(|b| b.count > 5000)
+            .collect();
+        assert!(with_data.len() >= 3);
+        for b in with_data {
+            assert!(b.kurtosis_ratio > 10.0, "{b:?}");
+        }
+        let ou = crate::infer::bench::ornstein_uhlenbeck(1.0, 0.5, dt, frames, particles, 2, 3);
+        let gauss = estimate(&ou, frames, particles, 2, dt, &set).unwrap();
+        for b in gauss.lags[0].bins.iter().filter(|b| b.count > 20_000) {
+            assert!((b.kurtosis_ratio - 1.0).abs() < 0.05, "{b:?}");
+        }
+    }
+
     /// Spheres that slow by 0.1 after even frames and speed up by 0.05 after odd ones: the
     /// increments from even frames alone give D1 = -0.1/dt, from odd ones +0.05/dt, from all
     /// the mean of the two; the speed bins' top comes from the allowed frames.
