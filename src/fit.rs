@@ -118,6 +118,9 @@ fn print_summary(rep: &granvdf::fit::report::FitReport, weighted: bool) {
         (false, None) => "unweighted, no degree of freedom left".into(),
     };
     println!("{} points fitted", rep.points);
+    if let Some(why) = &rep.undetermined {
+        println!("D = a sqrt(T) + b is undetermined: {why}");
+    }
     println!(
         "D = a sqrt(T) + b: a = {:.5} +- {:.5}, b = {:.5} +- {:.5}; {}",
         s.params[0],

@@ -53,7 +53,14 @@ pub struct FitReport {
     pub langevin_summary: ComparisonSummary,
     /// The letter's numbers.
     pub letter: LetterValues,
+    /// Why the sqrt(T) fit is no result, if it is not: fewer than [`MIN_FIT_POINTS`] points,
+    /// or a coefficient a whose error is as large as itself.
+    pub undetermined: Option<String>,
 }
+
+/// A fit of D(T) from fewer points than this is reported as undetermined: two or three points
+/// over a narrow range of T fix a line through them and nothing about the law.
+pub const MIN_FIT_POINTS: usize = 8;
 
 fn groups(pts: &[Point]) -> Vec<String> {
     let mut g: Vec<String> = Vec::new();
@@ -102,7 +109,20 @@ pub fn fit_all(pts: &[Point], opts: &FitOptions, mass: f64) -> Result<FitReport,
     let (a, sa) = (sqrt_fit.params[0], sqrt_fit.stderr[0]);
     let gamma = gamma_from_sqrt_coefficient(a, sa, mass);
     let langevin = langevin_comparison(pts, &gamma, mass);
+    let undetermined = if pts.len() < MIN_FIT_POINTS {
+        Some(format!(
+            "{} points; a fit of D(T) needs at least {MIN_FIT_POINTS}",
+            pts.len()
+        ))
+    } else if !(sa < a.abs()) {
+        Some(format!(
+            "a = {a:.4} ± {sa:.4}: its error is as large as its value"
+        ))
+    } else {
+        None
+    };
     Ok(FitReport {
+        undetermined,
         units: "d = m = g = 1: T in m g d, D in d^(3/2) g^(1/2), gamma in g",
         points: pts.len(),
         mass,
@@ -137,5 +157,42 @@ mod tests {
         assert!(r.langevin_summary.ratio_max < 0.05);
         let v = serde_json::to_value(&r).unwrap();
         assert!(v["sqrt_fit"]["p_value"].is_number() && v["langevin"][0]["d_langevin"].is_number());
+        assert_eq!(r.undetermined, None);
+    }
+
+    /// Seven points of the letter's law fit a line, but the report calls it undetermined; eight
+    /// well-measured ones are a result; eight points that zigzag about D = 0.1 are not.
+    #[test]
+    fn fewer_than_eight_points_or_a_coefficient_lost_in_its_error_are_undetermined() {
+        let seven = synthetic(3, 7, 0.002, 0.01, letter_sqrt);
+        let r = fit_all(&seven, &FitOptions::default(), 1.0).unwrap();
+        assert!(
+            r.undetermined.as_deref().unwrap().contains("7 points"),
+            "{:?}",
+            r.undetermined
+        );
+        let eight = synthetic(3, 8, 0.002, 0.01, letter_sqrt);
+        assert_eq!(
+            fit_all(&eight, &FitOptions::default(), 1.0)
+                .unwrap()
+                .undetermined,
+            None
+        );
+        // D alternating by 0.05 about 0.1 over T in [0.2, 3]: no trend in sqrt(T) to speak of
+        let flat: Vec<Point> = (0..8)
+            .map(|i| Point {
+                t: 0.2 + 0.4 * i as f64,
+                t_err: 0.002,
+                d: 0.1 + if i % 2 == 0 { 0.05 } else { -0.05 },
+                d_err: 0.05,
+                group: String::new(),
+            })
+            .collect();
+        let r = fit_all(&flat, &FitOptions::default(), 1.0).unwrap();
+        assert!(
+            r.undetermined.as_deref().unwrap().contains("as large as"),
+            "{:?}",
+            r
+        );
     }
 }

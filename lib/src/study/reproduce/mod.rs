@@ -729,38 +729,65 @@ fn vdf_figures(runs: &Path, figs: &Path) -> Result {
 /// runs cannot determine a fit.
 const FULL_STUDY_FIG4: &str = include_str!("../../../../docs/fig4_lowfriction_points.csv");
 
-/// The steady or undetermined Fig. 4 runs as fit points (a drifting run is left out), and how
-/// many of them had an undetermined steady verdict.
-fn fig4_points(runs: &Path, fig4: &[(Point, String)]) -> Result<(Vec<fit::Point>, usize)> {
-    let mut pts = Vec::new();
-    let mut undetermined = 0;
-    for (p, g) in fig4 {
-        let m = RunSummary::read(&runs.join(&p.name))?.measure;
-        let (t, te, d, de) = (
-            m.temperature,
-            m.temperature_err,
-            m.diffusion,
-            m.diffusion_err,
-        );
-        // a window too short or noisy to judge (undetermined) enters, counted below; a drift does not
-        if m.steady_verdict == Verdict::Undetermined {
-            undetermined += 1;
+/// The Fig. 4 runs as fit points: only those whose steady verdict is "yes" (a drifting run, or
+/// one too short or noisy to judge, never enters a fit; it is drawn apart), and how many were
+/// left out as drifting and as undetermined.
+#[allow(clippy::type_complexity)] // the fitted points, the drawn-only ones, the counts
+fn fig4_points(
+    runs: &Path,
+    fig4: &[(Point, String)],
+) -> Result<(Vec<fit::Point>, Vec<fit::Point>, [usize; 2])> {
+    let rows = fig4
+        .iter()
+        .map(|(p, g)| {
+            let m = RunSummary::read(&runs.join(&p.name))?.measure;
+            let values = [
+                m.temperature,
+                m.temperature_err,
+                m.diffusion,
+                m.diffusion_err,
+            ];
+            Ok((m.steady_verdict, values, g.clone()))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(steady_points(&rows))
+}
+
+/// The points of the `rows` (steady verdict, [T, T_err, D, D_err], group) with finite values
+/// and a positive D error, the steady ones first, then the others with their group renamed
+/// [`NOT_STEADY`] (drawn, never fitted); and the counts left out as drifting and undetermined.
+fn steady_points(
+    rows: &[(Verdict, [f64; 4], String)],
+) -> (Vec<fit::Point>, Vec<fit::Point>, [usize; 2]) {
+    let mut left = [0, 0];
+    let (mut pts, mut out) = (Vec::new(), Vec::new());
+    for (verdict, [t, te, d, de], g) in rows {
+        match verdict {
+            Verdict::Yes => {}
+            Verdict::No => left[0] += 1,
+            Verdict::Undetermined => left[1] += 1,
         }
-        if [t, te, d, de].iter().all(|x| x.is_finite())
-            && de > 0.0
-            && m.steady_verdict != Verdict::No
-        {
-            pts.push(fit::Point {
-                t,
-                t_err: te,
-                d,
-                d_err: de,
-                group: g.clone(),
-            });
+        if [t, te, d, de].iter().all(|x| x.is_finite()) && *de > 0.0 {
+            let steady = *verdict == Verdict::Yes;
+            let p = fit::Point {
+                t: *t,
+                t_err: *te,
+                d: *d,
+                d_err: *de,
+                group: if steady { g.clone() } else { NOT_STEADY.into() },
+            };
+            if steady {
+                pts.push(p)
+            } else {
+                out.push(p)
+            }
         }
     }
-    Ok((pts, undetermined))
+    (pts, out, left)
 }
+
+/// The group of the Fig. 4 points that are drawn but not fitted.
+const NOT_STEADY: &str = "not steady (left out of the fits)";
 
 /// The D(T) fits of `pts` as report rows, fit.json in `out`, and the curves Fig. 4 draws (an
 /// undetermined fit is not drawn: a line would look like a result).
@@ -777,10 +804,10 @@ fn fit_rows(
             // a coefficient whose error exceeds its size is not a result: say so and why
             let t_span = pts.iter().map(|p| p.t).fold(f64::INFINITY, f64::min)
                 ..=pts.iter().map(|p| p.t).fold(0.0, f64::max);
-            let undetermined = !(ae < a.abs());
+            let undetermined = rep.undetermined.is_some();
             writeln!(r, "| fit | granvdf | letter |\n|---|---|---|")?;
-            if undetermined {
-                writeln!(r, "| D = a sqrt(T) + b | undetermined: a = {a:.4} ± {ae:.4} (its error exceeds its value), b = {b:.4} ± {be:.4}, from {} steady points over T = {:.3} to {:.3} | a = 0.0744, b = -0.0054 |", pts.len(), t_span.start(), t_span.end())?;
+            if let Some(why) = &rep.undetermined {
+                writeln!(r, "| D = a sqrt(T) + b | undetermined ({why}): a = {a:.4} ± {ae:.4}, b = {b:.4} ± {be:.4}, from {} steady points over T = {:.3} to {:.3} | a = 0.0744, b = -0.0054 |", pts.len(), t_span.start(), t_span.end())?;
             } else {
                 writeln!(r, "| D = a sqrt(T) + b | a = {a:.4} ± {ae:.4}, b = {b:.4} ± {be:.4} (chi2/dof {}) | a = 0.0744, b = -0.0054 |", rep.sqrt_fit.reduced_chi2.map_or("-".into(), |x| format!("{x:.1}")))?;
             }
@@ -799,7 +826,7 @@ fn fit_rows(
                     "| gamma = a sqrt(3) g (the letter's reading) | undetermined (a is): {:.4} ± {:.4} | 0.129 |",
                     rep.gamma.gamma, rep.gamma.gamma_err
                 )?;
-                writeln!(r, "\nThe sqrt(T) fit is undetermined, so fig4_diffusion.png draws the points and the letter's curves without it: too few steady points ({}; a fit of D(T) needs at least 8) over too narrow a range of T. `granvdf reproduce --full` runs the letter's lengths, and `granvdf compare RUN_DIR` measures gamma in velocity space instead of from the MSD.", pts.len())?;
+                writeln!(r, "\nThe sqrt(T) fit is undetermined, so fig4_diffusion.png draws the points and the letter's curves without it: {} steady points (a fit of D(T) needs at least {}) over too narrow a range of T. `granvdf reproduce --full` runs the letter's lengths, and `granvdf compare RUN_DIR` measures gamma in velocity space instead of from the MSD.", pts.len(), fit::report::MIN_FIT_POINTS)?;
             } else {
                 writeln!(
                     r,
@@ -820,6 +847,15 @@ fn fit_rows(
             write_atomic(
                 &out.join("fit.json"),
                 serde_json::to_string_pretty(&rep)?.as_bytes(),
+            )?;
+        }
+        // too few points for any fit: the same rows, undetermined
+        Err(e) if pts.len() < fit::report::MIN_FIT_POINTS => {
+            writeln!(r, "| fit | granvdf | letter |\n|---|---|---|")?;
+            writeln!(r, "| D = a sqrt(T) + b | undetermined: {} steady points (a fit of D(T) needs at least {}; {e}) | a = 0.0744, b = -0.0054 |", pts.len(), fit::report::MIN_FIT_POINTS)?;
+            writeln!(
+                r,
+                "| gamma = a sqrt(3) g (the letter's reading) | undetermined (no fit) | 0.129 |"
             )?;
         }
         Err(e) => writeln!(r, "No fit: {e}")?,
@@ -843,7 +879,7 @@ fn full_study_points(r: &mut String, curves: &mut DiffusionCurves) -> Result<Vec
         full.len(),
         rep.sqrt_fit.reduced_chi2.map_or("-".into(), |x| format!("{x:.1}"))
     )?;
-    if curves.sqrt_fit.is_none() && ae < a.abs() {
+    if curves.sqrt_fit.is_none() && rep.undetermined.is_none() {
         curves.sqrt_fit = Some([a, b]);
         curves.fit_label = "full-study fit".into();
     }
@@ -859,7 +895,7 @@ fn fig4_and_fits(
     figs: &Path,
     fig4: &[(Point, String)],
 ) -> Result {
-    let (pts, undetermined) = fig4_points(runs, fig4)?;
+    let (pts, not_steady, [drifting, undetermined]) = fig4_points(runs, fig4)?;
     writeln!(
         r,
         "\n## Fig. 4: D against T over drive amplitudes {:?} at f = 0.5 (`lowfriction/` reading)\n",
@@ -868,10 +904,9 @@ fn fig4_and_fits(
     writeln!(r, "In the literal `paper/` reading the dilute beds of Fig. 4 fall into the absorbing state, so the sweep uses the `lowfriction/` presets (plate and board mu = 0.05, scatterers 0.15 below the board).\n")?;
     writeln!(
         r,
-        "{} runs of {} enter the fits ({} of them with an undetermined steady verdict: too short or noisy to judge; drifting ones are left out).\n",
+        "{} runs of {} enter the fits: only steady ones ({drifting} drifting and {undetermined} too short or noisy to judge are left out).\n",
         pts.len(),
         fig4.len(),
-        undetermined
     )?;
     let mut curves = DiffusionCurves {
         letter: true,
@@ -880,6 +915,7 @@ fn fig4_and_fits(
     };
     fit_rows(r, out, &pts, &mut curves)?;
     let mut drawn = pts.clone();
+    drawn.extend(not_steady);
     if m.name == QUICK.name {
         drawn.extend(full_study_points(r, &mut curves)?);
     }
@@ -960,4 +996,30 @@ fn langevin_and_fp(r: &mut String, figs: &Path, m: &ModelRuns) -> Result {
         sci(fs.l1_error)
     )?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Only a steady run enters the Fig. 4 fit: a drifting one and one too short to judge are
+    /// counted out (and drawn apart), and a steady one without a D error is neither.
+    #[test]
+    fn a_run_that_is_not_steady_never_enters_a_fit() {
+        let v = [0.2, 0.01, 0.03, 0.002];
+        let rows = vec![
+            (Verdict::Yes, v, "a".to_string()),
+            (Verdict::No, v, "b".to_string()),
+            (Verdict::Undetermined, v, "c".to_string()),
+            (Verdict::Yes, [0.3, 0.01, 0.04, 0.0], "d".to_string()),
+            (Verdict::Yes, [0.4, 0.01, 0.05, 0.003], "e".to_string()),
+        ];
+        let (pts, drawn, left) = steady_points(&rows);
+        let groups: Vec<&str> = pts.iter().map(|p| p.group.as_str()).collect();
+        assert_eq!(groups, ["a", "e"]);
+        assert_eq!(left, [1, 1]);
+        // the two that are not steady are drawn apart; the one without a D error is not drawn
+        assert_eq!(drawn.len(), 2);
+        assert!(drawn.iter().all(|p| p.group == NOT_STEADY));
+    }
 }
