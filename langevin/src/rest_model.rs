@@ -109,16 +109,7 @@ impl RestingModel {
 
     /// kappa(s), linear between the table's speeds, constant beyond its ends.
     pub fn stop_rate_at(&self, s: f64) -> f64 {
-        let (x, k) = (&self.stop_speeds, &self.stop_rate);
-        let i = x.partition_point(|&v| v <= s);
-        if i == 0 {
-            return k[0];
-        }
-        if i >= x.len() {
-            return k[x.len() - 1];
-        }
-        let t = (s - x[i - 1]) / (x[i] - x[i - 1]);
-        k[i - 1] + t * (k[i] - k[i - 1])
+        crate::speed_model::interp(&self.stop_speeds, &self.stop_rate, s)
     }
 
     /// One step of `dt`: a resting particle is launched with probability 1 - exp(-lambda dt);

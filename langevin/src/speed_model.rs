@@ -33,6 +33,20 @@ use crate::rng::Xoshiro256pp;
 use rayon::prelude::*;
 use std::sync::Arc;
 
+/// The column `col` of a table at increasing speeds `x`, linear between them and constant
+/// beyond the ends, at speed s.
+pub(crate) fn interp(x: &[f64], col: &[f64], s: f64) -> f64 {
+    let i = x.partition_point(|&v| v <= s);
+    if i == 0 {
+        return col[0];
+    }
+    if i >= x.len() {
+        return col[x.len() - 1];
+    }
+    let t = (s - x[i - 1]) / (x[i] - x[i - 1]);
+    col[i - 1] + t * (col[i] - col[i - 1])
+}
+
 /// Drift and noise tabulated against speed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SpeedModel {
@@ -190,16 +204,7 @@ impl SpeedModel {
 
     /// Linear interpolation of a table column at speed s (constant beyond the ends).
     fn interp(&self, col: &[f64], s: f64) -> f64 {
-        let x = &self.speeds;
-        let i = x.partition_point(|&v| v <= s);
-        if i == 0 {
-            return col[0];
-        }
-        if i >= x.len() {
-            return col[x.len() - 1];
-        }
-        let t = (s - x[i - 1]) / (x[i] - x[i - 1]);
-        col[i - 1] + t * (col[i] - col[i - 1])
+        interp(&self.speeds, col, s)
     }
 
     /// The drift along the velocity a(s), \[u\]/\[t\].

@@ -448,6 +448,19 @@ fn draw_law(v: &Verdict, out: &Path) -> Result {
     Ok(())
 }
 
+/// The table of `rows` under `head` (from [`csv_head`], which writes the header row of `cols`
+/// already): the rows without a second header.
+fn with_head<I, R, S>(head: String, cols: &[(&str, &str)], rows: I) -> String
+where
+    I: IntoIterator<Item = R>,
+    R: IntoIterator<Item = S>,
+    S: AsRef<[u8]>,
+{
+    let names: Vec<&str> = cols.iter().map(|c| c.0).collect();
+    let body = crate::output::csv::write_rows(&names, rows);
+    head + body.split_once('\n').map_or("", |(_, rest)| rest)
+}
+
 /// jumps.csv: the kicks by speed, a row per speed bin and threshold.
 fn jumps_csv(bins: &[jumps::JumpBin]) -> String {
     let cols: [(&str, &str); 11] = [
@@ -476,9 +489,9 @@ fn jumps_csv(bins: &[jumps::JumpBin]) -> String {
         ),
     ];
     let head = csv_head("kicks by speed (granvdf infer --model)", &cols);
-    let names: Vec<&str> = cols.iter().map(|c| c.0).collect();
-    let body = crate::output::csv::write_rows(
-        &names,
+    with_head(
+        head,
+        &cols,
         bins.iter().flat_map(|b| {
             b.by_threshold.iter().map(move |j| {
                 [
@@ -497,8 +510,7 @@ fn jumps_csv(bins: &[jumps::JumpBin]) -> String {
                 .map(|x| x.to_string())
             })
         }),
-    );
-    head + body.split_once('\n').map_or("", |(_, rest)| rest)
+    )
 }
 
 /// km_vacf.png: C(t)/C(0) of the bed (with its errors) against the inferred model's.
@@ -556,9 +568,9 @@ fn law_csv(v: &Verdict) -> String {
         "granvdf law.csv: the bed's speed law against the inferred and the Coulomb model",
         &cols,
     );
-    let names: Vec<&str> = cols.iter().map(|c| c.0).collect();
-    let body = crate::output::csv::write_rows(
-        &names,
+    with_head(
+        head,
+        &cols,
         v.law.iter().map(|b| {
             [
                 b.s_lo,
@@ -570,8 +582,7 @@ fn law_csv(v: &Verdict) -> String {
             ]
             .map(|x| x.to_string())
         }),
-    );
-    head + body.split_once('\n').map_or("", |(_, rest)| rest)
+    )
 }
 
 /// km.csv: a row per (lag, speed bin); tau = 0 rows are the extrapolation.
@@ -642,9 +653,9 @@ fn km_csv(est: &KmEstimate, part: Part) -> String {
     if let Some(z) = zero {
         rows.extend(z.iter().map(|b| (0.0, b)));
     }
-    let names: Vec<&str> = cols.iter().map(|c| c.0).collect();
-    let body = crate::output::csv::write_rows(
-        &names,
+    with_head(
+        head,
+        &cols,
         rows.iter().map(|(t, b)| {
             [
                 *t,
@@ -664,9 +675,7 @@ fn km_csv(est: &KmEstimate, part: Part) -> String {
             ]
             .map(|x| x.to_string())
         }),
-    );
-    // csv_head wrote the header row already when given columns
-    head + body.split_once('\n').map_or("", |(_, rest)| rest)
+    )
 }
 
 #[cfg(test)]
