@@ -11,7 +11,8 @@ pub struct PlotArgs {
     /// first being the reference.
     #[arg(required = true)]
     dirs: Vec<PathBuf>,
-    /// Labels of the folders, comma separated (default: the folder names).
+    /// Labels of the folders, comma separated (default: the folder names, with as many parent
+    /// folders as it takes to tell them apart).
     #[arg(long, value_delimiter = ',')]
     labels: Option<Vec<String>>,
     /// Output folder (vdf.png, temperature.png, flatness.png, msd.png, compare.md); default
@@ -24,17 +25,7 @@ pub struct PlotArgs {
 }
 
 pub fn run(a: PlotArgs) -> Result {
-    let labels = a.labels.clone().unwrap_or_else(|| {
-        a.dirs
-            .iter()
-            .map(|d| {
-                d.file_name().map_or_else(
-                    || d.display().to_string(),
-                    |n| n.to_string_lossy().into_owned(),
-                )
-            })
-            .collect()
-    });
+    let labels = a.labels.clone().unwrap_or_else(|| distinct_labels(&a.dirs));
     let out = a.out.clone().unwrap_or_else(|| match a.dirs.as_slice() {
         [one] => one.join("plots"),
         _ => PathBuf::from("out").join("compare"),
@@ -48,4 +39,44 @@ pub fn run(a: PlotArgs) -> Result {
         rep.figures.join(", ")
     );
     Ok(())
+}
+
+/// The folders' names, each with as many of its parent folders as it takes to tell them apart
+/// (out/a/run and out/b/run: a/run and b/run).
+fn distinct_labels(dirs: &[PathBuf]) -> Vec<String> {
+    let parts: Vec<Vec<String>> = dirs
+        .iter()
+        .map(|d| {
+            d.components()
+                .map(|c| c.as_os_str().to_string_lossy().into_owned())
+                .filter(|c| c != "." && c != "/")
+                .collect()
+        })
+        .collect();
+    let deepest = parts.iter().map(Vec::len).max().unwrap_or(1).max(1);
+    let tail = |p: &Vec<String>, k: usize| p[p.len().saturating_sub(k)..].join("/");
+    (1..=deepest)
+        .map(|k| parts.iter().map(|p| tail(p, k)).collect::<Vec<_>>())
+        .find(|l| {
+            let mut seen = std::collections::HashSet::new();
+            l.iter().all(|x| seen.insert(x.clone()))
+        })
+        .unwrap_or_else(|| dirs.iter().map(|d| d.display().to_string()).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::distinct_labels;
+    use std::path::PathBuf;
+
+    #[test]
+    fn labels_take_parent_folders_only_where_names_collide() {
+        let p = |v: &[&str]| v.iter().map(PathBuf::from).collect::<Vec<_>>();
+        assert_eq!(distinct_labels(&p(&["out/a", "out/b"])), ["a", "b"]);
+        assert_eq!(
+            distinct_labels(&p(&["out/x/run", "out/y/run", "z/run"])),
+            ["x/run", "y/run", "z/run"]
+        );
+        assert_eq!(distinct_labels(&p(&["./bed/"])), ["bed"]);
+    }
 }
