@@ -4,7 +4,7 @@
 
 use granvdf::interop::analyze::{
     analyze_dump_with, AnalyzeSettings, DumpClock, FrameSink, ShapeSink, StructureSink,
-    VelocitySpaceSink,
+    VelocitySpaceSink, VzPhaseSink,
 };
 use granvdf::interop::export;
 use granvdf::interop::DumpAnalysis;
@@ -85,6 +85,10 @@ pub struct AnalyzeArgs {
     /// Akaike's criterion for which the window's samples prefer, and the Sonine a2 (shape.json).
     #[arg(long)]
     shape: bool,
+    /// Also the vertical VDF in N drive-phase bins (vdf_z_phase.csv, vdf_z_phase.png): the
+    /// lifting and falling peaks through the cycle.
+    #[arg(long, value_name = "N")]
+    vz_phases: Option<usize>,
     /// Largest distance of g(r) and the velocity correlations (default 10 d or half the box).
     #[arg(long)]
     r_max: Option<f64>,
@@ -184,6 +188,10 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
     };
     let mut lags = a.velocity_space.then(|| VelocitySpaceSink::new(&clock));
     let mut shape = a.shape.then(|| ShapeSink::new(&clock));
+    let mut vz_phase = a
+        .vz_phases
+        .map(|n| VzPhaseSink::new(&clock, n))
+        .transpose()?;
     let mut extra: Vec<&mut dyn FrameSink> = Vec::new();
     if let Some(s) = structure.as_mut() {
         extra.push(s);
@@ -194,6 +202,9 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
     if let Some(sh) = shape.as_mut() {
         extra.push(sh);
     }
+    if let Some(z) = vz_phase.as_mut() {
+        extra.push(z);
+    }
     let summary = analyze_dump_with(&settings, &clock, &out, &mut extra)?;
     if let Some(sink) = structure {
         report_structure(sink, &settings, &out)?;
@@ -203,6 +214,14 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
     }
     if let Some(sink) = shape {
         report_shape(sink, &settings, &out)?;
+    }
+    if let Some(z) = vz_phase {
+        granvdf::output::write_atomic(&out.join("vdf_z_phase.csv"), z.csv().as_bytes())?;
+        z.draw(&out.join("vdf_z_phase.png"))?;
+        eprintln!(
+            "granvdf: wrote {}/{{vdf_z_phase.csv, vdf_z_phase.png}}",
+            out.display()
+        );
     }
     // the marker last: a failed structure or velocity-space step leaves a folder a rerun accepts
     granvdf::interop::analyze::write_summary(&out, &summary)?;

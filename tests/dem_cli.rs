@@ -556,16 +556,57 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
             "--structure",
             "--velocity-space",
             "--shape",
+            "--vz-phases",
+            "4",
         ],
         "moved",
     );
     check_shape(&d);
+    check_vz_phases(&d, &a);
     check_velocity_space(&d);
     check_compare(&d, &a);
     check_structure(&d, &b, &sa, &sb);
     check_same_numbers(&same, &moved, &sa, &sb);
     check_refusals(&d, &a);
     check_plot(&d, &a);
+}
+
+/// The vertical VDF by drive phase of the moved window: four phases, each a density that
+/// integrates to 1, every frame of the window in one of them; the bed moves with the sine
+/// drive, so its mean v_z is positive in the first quarter of the cycle and negative in the
+/// third; no phase bins, or a bin count out of range, is refused.
+fn check_vz_phases(d: &Path, a: &Path) {
+    let csv = std::fs::read_to_string(d.join("moved/vdf_z_phase.csv")).unwrap();
+    assert!(d.join("moved/vdf_z_phase.png").exists());
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("phase_lo"))
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let (mut frames, mut means) = (0.0, Vec::new());
+    for p in 0..4 {
+        let lo = p as f64 / 4.0;
+        let ph: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] == lo).collect();
+        let mass: f64 = ph.iter().map(|r| r[3] * 0.1).sum();
+        assert!((mass - 1.0).abs() < 1e-9, "phase {p}: {mass}");
+        means.push(ph.iter().map(|r| r[2] * r[3] * 0.1).sum::<f64>());
+        frames += ph[0][4];
+    }
+    let st: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("moved/structure.json")).unwrap())
+            .unwrap();
+    assert_eq!(frames, st["frames"].as_f64().unwrap(), "{means:?}");
+    assert!(means[0] > 0.5 && means[2] < -0.5, "{means:?}");
+    let out = d.join("vz0").to_string_lossy().into_owned();
+    let e = refused(granvdf(&[
+        "analyze",
+        a.to_str().unwrap(),
+        "--vz-phases",
+        "0",
+        "--out",
+        &out,
+    ]));
+    assert!(e.contains("--vz-phases 0 is out of range"), "{e}");
 }
 
 /// The VDF's shape of the moved window: both maximum-likelihood fits with errors, a verdict,

@@ -404,6 +404,141 @@ pub fn structure_of_dump(
 /// parameters.
 pub const SHAPE_MAX_SAMPLES: usize = 200_000;
 
+/// The vertical VDF resolved by drive phase: v_z of every sphere in every frame of the window,
+/// histogrammed per phase bin (bins of 0.1 sqrt(g d) over the measurement's +-vz_range), to see
+/// the lifting and falling peaks move through the cycle.
+pub struct VzPhaseSink {
+    cfg: MeasureConfig,
+    window: (f64, f64),
+    phases: usize,
+    /// counts[phase][bin], frames per phase
+    counts: Vec<Vec<u64>>,
+    frames: Vec<u64>,
+}
+
+/// Width of a bin of the phase-resolved vertical VDF, sqrt(g d).
+pub const VZ_PHASE_BIN: f64 = 0.1;
+
+impl VzPhaseSink {
+    /// The sink of `clock`'s window with `phases` phase bins (refused without a drive, or for
+    /// 0 or more than 100 bins).
+    pub fn new(clock: &DumpClock, phases: usize) -> Result<VzPhaseSink> {
+        if !(1..=100).contains(&phases) {
+            return Err(format!("--vz-phases {phases} is out of range: 1 to 100").into());
+        }
+        if clock.cfg.frequency <= 0.0 {
+            return Err(
+                "--vz-phases: the scene has no drive (frequency 0): no phase to bin".into(),
+            );
+        }
+        let bins = (2.0 * clock.cfg.vz_range / VZ_PHASE_BIN).round() as usize;
+        Ok(VzPhaseSink {
+            cfg: clock.cfg.clone(),
+            window: (clock.cfg.t_measure, clock.cfg.t_end + 0.5 * clock.dt),
+            phases,
+            counts: vec![vec![0; bins]; phases],
+            frames: vec![0; phases],
+        })
+    }
+
+    /// vdf_z_phase.csv: per phase bin and v_z bin the density (each phase's normalised to 1
+    /// over the range), with the frames behind it.
+    pub fn csv(&self) -> String {
+        let cols: [(&str, &str); 5] = [
+            ("phase_lo", "drive-phase bin's lower edge, cycles"),
+            ("phase_hi", "its upper edge"),
+            ("vz", "bin centre, sqrt(g d) (lab frame)"),
+            ("density", "density of v_z in the phase bin, 1/sqrt(g d)"),
+            ("frames", "frames in the phase bin"),
+        ];
+        let mut out = crate::output::csv_head(
+            "granvdf vdf_z_phase.csv: the vertical VDF by drive phase (analyze --vz-phases)",
+            &cols,
+        );
+        let lo = -self.cfg.vz_range;
+        for (p, (c, f)) in self.counts.iter().zip(&self.frames).enumerate() {
+            let norm = (c.iter().sum::<u64>() as f64 * VZ_PHASE_BIN).max(f64::MIN_POSITIVE);
+            for (b, &k) in c.iter().enumerate() {
+                out.push_str(&format!(
+                    "{},{},{},{},{}\n",
+                    p as f64 / self.phases as f64,
+                    (p + 1) as f64 / self.phases as f64,
+                    lo + (b as f64 + 0.5) * VZ_PHASE_BIN,
+                    k as f64 / norm,
+                    f
+                ));
+            }
+        }
+        out
+    }
+}
+
+impl VzPhaseSink {
+    /// vdf_z_phase.png: one curve per phase bin (bins with 5 samples or more), log density.
+    pub fn draw(&self, path: &Path) -> Result {
+        let lo = -self.cfg.vz_range;
+        let series: Vec<crate::plot::figures::Series> = self
+            .counts
+            .iter()
+            .enumerate()
+            .map(|(p, c)| {
+                let n = c.iter().sum::<u64>().max(1) as f64;
+                let pts = c
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, &k)| k >= 5)
+                    .map(|(b, &k)| {
+                        (
+                            lo + (b as f64 + 0.5) * VZ_PHASE_BIN,
+                            k as f64 / (n * VZ_PHASE_BIN),
+                        )
+                    })
+                    .collect();
+                (
+                    format!(
+                        "phase {:.2}-{:.2}",
+                        p as f64 / self.phases as f64,
+                        (p + 1) as f64 / self.phases as f64
+                    ),
+                    pts,
+                )
+            })
+            .collect();
+        crate::plot::figures::fig_density_vs_exact(
+            path,
+            "Vertical VDF by drive phase, in cycles from the drive's phase 0 (lab frame)",
+            "v_z  (sqrt(g d))",
+            "density  (1/sqrt(g d))",
+            &series,
+            &[],
+            false,
+            crate::plot::figures::DENSITY_SIZE,
+        )?;
+        Ok(())
+    }
+}
+
+impl FrameSink for VzPhaseSink {
+    fn frame(&mut self, t: f64, fr: &dump::Frame) -> Result<()> {
+        if t < self.window.0 || t > self.window.1 {
+            return Ok(());
+        }
+        let Some(ph) = self.cfg.phase_at(t) else {
+            return Ok(());
+        };
+        let p = ((ph * self.phases as f64) as usize).min(self.phases - 1);
+        self.frames[p] += 1;
+        let bins = self.counts[p].len();
+        for v in &fr.v {
+            let b = (v.z + self.cfg.vz_range) / VZ_PHASE_BIN;
+            if b >= 0.0 && (b as usize) < bins {
+                self.counts[p][b as usize] += 1;
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The horizontal velocity components (v_x and v_y pooled) of every frame in the statistics
 /// window, for the maximum-likelihood shape fits of [`crate::analysis::vdf_shape`].
 pub struct ShapeSink {
