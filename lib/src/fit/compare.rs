@@ -138,16 +138,17 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
     let read = read_off(s);
     let mut rows = compare_rows(m, st.as_ref(), kicked.as_ref(), (g, d));
     if let Ok(v) = &read {
-        add_inferred(&mut rows, v, st.as_ref(), (g, d));
+        add_inferred(&mut rows, v, st.is_some());
     }
+    let inferred = read.as_ref().ok().map(summary);
     let mut verdict = verdicts(&rows, m);
-    verdict.push(match &read {
-        Ok(v) => inferred_verdict(&rows, m, v),
-        Err(e) => format!("speed model read off the bed: not available ({e})"),
+    verdict.push(match (&read, &inferred) {
+        (Ok(v), Some(s)) => inferred_verdict(&rows, m, v, s),
+        (Err(e), _) => format!("speed model read off the bed: not available ({e})"),
+        (Ok(_), None) => unreachable!("a summary is made of every verdict"),
     });
     if let Some(r) = read.as_ref().ok().and_then(|v| v.resting.as_ref()) {
-        let (rt, rk) = (r.t / m.temperature, r.k / m.flatness);
-        let ok = (rt - 1.0).abs() <= DESCRIBES && (rk - 1.0).abs() <= DESCRIBES;
+        let (rt, rk, says) = describes(r.t, r.k, m);
         verdict.push(format!(
             "the same with a resting state (the moving spheres' drift and noise, their stops by speed, launches at {:.3} per unit rest time): T {rt:.2}x and K {rk:.2}x the bed's, K_moving {:.2} (bed {:.2}), at rest {:.3} (bed {:.3}): it {} the bed",
             r.launch_rate,
@@ -155,7 +156,7 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
             m.flatness_moving,
             r.at_rest,
             1.0 - m.moving_fraction,
-            if ok { "describes" } else { "does not describe" }
+            says
         ));
     }
     let report = CompareReport {
@@ -168,7 +169,7 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
         kicks: kick,
         kicks_by_threshold: vs.kicks.clone(),
         rows,
-        inferred: read.as_ref().ok().map(summary),
+        inferred,
         inferred_error: read.as_ref().err().map(|e| e.to_string()),
         verdict,
     };
@@ -188,13 +189,9 @@ fn read_off(s: &AnalyzeSettings) -> Result<Verdict> {
 }
 
 /// The inferred model's column: its T, K, K_moving and moving fraction from its stationary law,
-/// its Green-Kubo D against the MSD's; and a row of the bed's own Green-Kubo D.
-fn add_inferred(
-    rows: &mut Vec<CompareRow>,
-    v: &Verdict,
-    st: Option<&Stationary>,
-    (g, d): (f64, f64),
-) {
+/// its Green-Kubo D against the MSD's; and a row of the bed's own Green-Kubo D (against the
+/// Gaussian-noise model's D_x of the row above, where that model has a law: `gaussian`).
+fn add_inferred(rows: &mut Vec<CompareRow>, v: &Verdict, gaussian: bool) {
     let col = [
         v.inferred.t,
         v.inferred.k,
@@ -209,7 +206,7 @@ fn add_inferred(
         quantity: "D_GK (the bed's velocity autocorrelation) against the model's".into(),
         dem: v.vacf.bed.green_kubo,
         dem_err: v.vacf.bed.green_kubo_err,
-        gaussian_noise: st.and((g > 0.0).then(|| exact::diffusion_x(2, g, d))),
+        gaussian_noise: rows[4].gaussian_noise.filter(|_| gaussian),
         kicked: None,
         inferred: Some(v.vacf.model.green_kubo),
     });
@@ -234,18 +231,21 @@ fn summary(v: &Verdict) -> InferredModel {
 
 /// The inferred model's line: T and K against the bed's, and which parts of the letter's model
 /// hold.
-fn inferred_verdict(rows: &[CompareRow], m: &MeasureReport, v: &Verdict) -> String {
-    let (t, k) = (
+fn inferred_verdict(
+    rows: &[CompareRow],
+    m: &MeasureReport,
+    v: &Verdict,
+    s: &InferredModel,
+) -> String {
+    let (rt, rk, says) = describes(
         rows[0].inferred.unwrap_or(f64::NAN),
         rows[1].inferred.unwrap_or(f64::NAN),
+        m,
     );
-    let (rt, rk) = (t / m.temperature, k / m.flatness);
-    let ok = (rt - 1.0).abs() <= DESCRIBES && (rk - 1.0).abs() <= DESCRIBES;
-    let s = summary(v);
     let yes = |b: bool| if b { "yes" } else { "no" };
     format!(
         "speed model read off the bed: T {rt:.2}x and K {rk:.2}x the bed's: it {} the bed; drift Coulomb-like (constant)? {} (p = {:.1e}); noise constant? {} (p = {:.1e}); speed Markov at the dump interval? {} (Chapman-Kolmogorov chi2/dof {:.1}); memory held (Green-Kubo D {:.2}x the bed's, the bed's VACF dips to {:.3})? {}",
-        if ok { "describes" } else { "does not describe" },
+        says,
         yes(s.drift_coulomb_like),
         s.drift_p,
         yes(s.noise_constant),
@@ -313,6 +313,14 @@ fn compare_rows(
     ]
 }
 
+/// A model's T and K over the bed's, and whether it "describes" the bed (both within
+/// [`DESCRIBES`]) or "does not describe" it.
+fn describes(t: f64, k: f64, m: &MeasureReport) -> (f64, f64, &'static str) {
+    let (rt, rk) = (t / m.temperature, k / m.flatness);
+    let ok = (rt - 1.0).abs() <= DESCRIBES && (rk - 1.0).abs() <= DESCRIBES;
+    (rt, rk, if ok { "describes" } else { "does not describe" })
+}
+
 /// One line per model: whether it describes the bed (T and K within 10 % of the bed's).
 fn verdicts(rows: &[CompareRow], m: &MeasureReport) -> Vec<String> {
     ["Gaussian-noise Coulomb-Langevin", "kicked Coulomb"]
@@ -323,13 +331,9 @@ fn verdicts(rows: &[CompareRow], m: &MeasureReport) -> Vec<String> {
             let (t, k) = (pick(&rows[0]), pick(&rows[1]));
             match (t, k) {
                 (Some(t), Some(k)) => {
-                    let (rt, rk) = (t / m.temperature, k / m.flatness);
-                    let ok = (rt - 1.0).abs() <= DESCRIBES && (rk - 1.0).abs() <= DESCRIBES;
+                    let (rt, rk, says) = describes(t, k, m);
                     format!(
-                        "{name} model: T {:.2}x and K {:.2}x the bed's: it {} the bed (both within 10 % needed)",
-                        rt,
-                        rk,
-                        if ok { "describes" } else { "does not describe" }
+                        "{name} model: T {rt:.2}x and K {rk:.2}x the bed's: it {says} the bed (both within 10 % needed)"
                     )
                 }
                 _ => format!("{name} model: not available (no friction or no kicks measured)"),

@@ -114,6 +114,9 @@ pub fn jumps(
             }
         }
     }
+    for sz in sizes.iter_mut() {
+        sz.sort_by(f64::total_cmp);
+    }
     Ok((0..nb)
         .map(|b| {
             let n: u64 = starts.iter().map(|st| st[b]).sum();
@@ -127,8 +130,7 @@ pub fn jumps(
                         .filter(|&g| starts[g][b] > 0)
                         .map(|g| counts[g][i] as f64 / (starts[g][b] as f64 * dt))
                         .collect();
-                    let sz = &mut sizes[i].clone();
-                    sz.sort_by(f64::total_cmp);
+                    let sz = &sizes[i];
                     let mean = |f: &dyn Fn(f64) -> f64| {
                         if sz.is_empty() {
                             f64::NAN

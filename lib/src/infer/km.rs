@@ -236,6 +236,7 @@ fn check_input(
     if v.iter().any(|x| !x.is_finite()) {
         return Err("velocities: a value is not finite".into());
     }
+    let longest = k.lags.iter().max().copied().unwrap_or(1);
     match (&k.starts, k.phase_bin) {
         (None, Some([i, n])) => {
             return Err(format!("phase bin {i}/{n}: the frames' drive phases are not known here: infer a dump of a driven scene, or give the frames increments may start at").into())
@@ -247,14 +248,14 @@ fn check_input(
             )
             .into())
         }
-        (Some(st), _) if !st[..frames.saturating_sub(k.lags.iter().max().copied().unwrap_or(1))]
+        (Some(st), _) if !st[..frames.saturating_sub(longest)]
             .iter()
             .any(|&b| b) =>
         {
             return Err(format!(
                 "{}: no increment can start in it (no allowed frame before the last {} frames)",
                 k.phase_bin.map_or("starts".to_string(), |[i, n]| format!("phase bin {i}/{n}")),
-                k.lags.iter().max().copied().unwrap_or(1)
+                longest
             )
             .into())
         }
@@ -702,6 +703,8 @@ fn extrapolate(lags: &[(KmLag, Vec<Acc>)], k: &KmSettings, dim: usize) -> Vec<Km
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     /// Pawula: Gaussian increments have a kurtosis ratio of 1; a velocity that jumps has far
     /// more. Coulomb friction (gamma = 1) with Poisson kicks (rate 0.5, Gaussian sizes of 0.8 per
     /// component) sampled every 0.05: a frame holds a kick with probability 0.025, so the ratio is
@@ -824,8 +827,6 @@ mod tests {
             "{e}"
         );
     }
-
-    use super::*;
 
     /// Asserts `got` within 5 of its errors `err` (> 0) of `exact`: the errors come from 20
     /// particle sets, so (got - exact)/err follows Student's t with 19 degrees of freedom.

@@ -455,53 +455,43 @@ impl VzPhaseSink {
             "granvdf vdf_z_phase.csv: the vertical VDF by drive phase (analyze --vz-phases)",
             &cols,
         );
-        let lo = -self.cfg.vz_range;
-        for (p, (c, f)) in self.counts.iter().zip(&self.frames).enumerate() {
-            let norm = (c.iter().sum::<u64>() as f64 * VZ_PHASE_BIN).max(f64::MIN_POSITIVE);
-            for (b, &k) in c.iter().enumerate() {
-                out.push_str(&format!(
-                    "{},{},{},{},{}\n",
-                    p as f64 / self.phases as f64,
-                    (p + 1) as f64 / self.phases as f64,
-                    lo + (b as f64 + 0.5) * VZ_PHASE_BIN,
-                    k as f64 / norm,
-                    f
-                ));
+        for (p, f) in self.frames.iter().enumerate() {
+            let [p_lo, p_hi] = self.phase_edges(p);
+            for (vz, _, density) in self.density(p) {
+                out.push_str(&format!("{p_lo},{p_hi},{vz},{density},{f}\n"));
             }
         }
         out
     }
-}
 
-impl VzPhaseSink {
+    /// Phase bin `p`'s edges, in cycles.
+    fn phase_edges(&self, p: usize) -> [f64; 2] {
+        let n = self.phases as f64;
+        [p as f64 / n, (p + 1) as f64 / n]
+    }
+
+    /// Phase bin `p`'s histogram: (v_z at the bin's centre, count, density normalised to 1 over
+    /// the range).
+    fn density(&self, p: usize) -> impl Iterator<Item = (f64, u64, f64)> + '_ {
+        let c = &self.counts[p];
+        let norm = c.iter().sum::<u64>().max(1) as f64 * VZ_PHASE_BIN;
+        let lo = -self.cfg.vz_range;
+        c.iter()
+            .enumerate()
+            .map(move |(b, &k)| (lo + (b as f64 + 0.5) * VZ_PHASE_BIN, k, k as f64 / norm))
+    }
+
     /// vdf_z_phase.png: one curve per phase bin (bins with 5 samples or more), log density.
     pub fn draw(&self, path: &Path) -> Result {
-        let lo = -self.cfg.vz_range;
-        let series: Vec<crate::plot::figures::Series> = self
-            .counts
-            .iter()
-            .enumerate()
-            .map(|(p, c)| {
-                let n = c.iter().sum::<u64>().max(1) as f64;
-                let pts = c
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, &k)| k >= 5)
-                    .map(|(b, &k)| {
-                        (
-                            lo + (b as f64 + 0.5) * VZ_PHASE_BIN,
-                            k as f64 / (n * VZ_PHASE_BIN),
-                        )
-                    })
+        let series: Vec<crate::plot::figures::Series> = (0..self.phases)
+            .map(|p| {
+                let [p_lo, p_hi] = self.phase_edges(p);
+                let pts = self
+                    .density(p)
+                    .filter(|&(_, k, _)| k >= 5)
+                    .map(|(vz, _, density)| (vz, density))
                     .collect();
-                (
-                    format!(
-                        "phase {:.2}-{:.2}",
-                        p as f64 / self.phases as f64,
-                        (p + 1) as f64 / self.phases as f64
-                    ),
-                    pts,
-                )
+                (format!("phase {p_lo:.2}-{p_hi:.2}"), pts)
             })
             .collect();
         crate::plot::figures::fig_density_vs_exact(
