@@ -29,7 +29,7 @@ use crate::analysis::MeasureReport;
 use crate::analysis::MOVING_SPEED;
 use crate::infer::km::{estimate, KmSettings};
 use crate::infer::model::{verdict, Verdict};
-use crate::infer::window_velocities;
+use crate::infer::WindowSink;
 use crate::interop::analyze::{analyze_dump_with, AnalyzeSettings, DumpClock, VelocitySpaceSink};
 use crate::output::{write_atomic, write_json};
 use crate::plot::figures::{fig_vdf, VdfOverlays, VDF_SIZE};
@@ -115,7 +115,9 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
     clock.require_window(&s.dump)?;
     let _lock = crate::output::claim_dir(out)?;
     let mut lags = VelocitySpaceSink::new(&clock);
-    let a = analyze_dump_with(s, &clock, out, &mut [&mut lags])?;
+    // the window's velocities for the model read off the bed, taken in the same pass
+    let mut window = WindowSink::new(&clock);
+    let a = analyze_dump_with(s, &clock, out, &mut [&mut lags, &mut window])?;
     let vs = lags.finish(s)?;
     crate::interop::analyze::write_summary(out, &a)?;
     let v = &vs.by_lag[0];
@@ -135,7 +137,7 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
         }
     }
     // (c) the speed model read off the same dump, with no Coulomb form assumed
-    let read = read_off(s);
+    let read = read_off(window, &s.dump);
     let mut rows = compare_rows(m, st.as_ref(), kicked.as_ref(), (g, d));
     if let Ok(v) = &read {
         add_inferred(&mut rows, v, st.is_some());
@@ -179,11 +181,11 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
     Ok(report)
 }
 
-/// The speed model read off the dump of `s` at the estimator's defaults (lags 1, 2, 4, 8 dump
-/// intervals, 16 speed bins, 8 sets of spheres), uncorrected for the lag.
-fn read_off(s: &AnalyzeSettings) -> Result<Verdict> {
+/// The speed model read off the window's velocities of `dump` at the estimator's defaults (lags
+/// 1, 2, 4, 8 dump intervals, 16 speed bins, 8 sets of spheres), uncorrected for the lag.
+fn read_off(window: WindowSink, dump: &Path) -> Result<Verdict> {
     let k = KmSettings::default();
-    let w = window_velocities(s, k.lags.iter().max().copied().unwrap_or(1))?;
+    let w = window.finish(dump, k.lags.iter().max().copied().unwrap_or(1))?;
     let est = estimate(&w.v, w.frames, w.spheres, 2, w.dt, &k)?;
     verdict(&est, &w.v, None)
 }

@@ -104,18 +104,86 @@ pub struct WindowVelocities {
 /// of other spheres, uneven intervals, and windows shorter than `max_lag` + 1 frames.
 pub fn window_velocities(s: &AnalyzeSettings, max_lag: usize) -> Result<WindowVelocities> {
     let clock = DumpClock::of(s)?;
-    let (mut v, mut steps, mut atoms, mut bad) = (Vec::new(), Vec::new(), None, None);
-    let mut first_ids: Option<Vec<u64>> = None;
-    dump::read_file(&s.dump, |fr| {
-        let t = clock.time(fr.step);
-        if bad.is_some() || !clock.in_window(t) {
+    let mut w = WindowSink::new(&clock);
+    crate::interop::analyze::pass(s, &clock, &mut [&mut w])?;
+    w.finish(&s.dump, max_lag)
+}
+
+/// The window's horizontal velocities taken frame by frame in a pass over a dump (alone, or
+/// beside the measurements of the same pass); the checks of [`window_velocities`] are made by
+/// [`WindowSink::finish`].
+pub struct WindowSink {
+    clock: DumpClock,
+    v: Vec<f64>,
+    steps: Vec<u64>,
+    first_ids: Option<Vec<u64>>,
+    /// The first frame of other spheres, said by `finish` (the frames after it are not taken).
+    bad: Option<String>,
+}
+
+impl WindowSink {
+    /// The sink of `clock`'s window.
+    pub fn new(clock: &DumpClock) -> WindowSink {
+        WindowSink {
+            clock: clock.clone(),
+            v: Vec::new(),
+            steps: Vec::new(),
+            first_ids: None,
+            bad: None,
+        }
+    }
+
+    /// The velocities taken, refusing (with `dump`'s name) frames of other spheres, uneven
+    /// intervals, and windows shorter than `max_lag` + 1 frames.
+    pub fn finish(self, dump: &Path, max_lag: usize) -> Result<WindowVelocities> {
+        let name = dump.display();
+        let steps = self.steps;
+        if let Some(e) = self.bad {
+            return Err(format!("{name}: {e}").into());
+        }
+        if steps.len() < 2 {
+            return Err(format!("{name}: {} frames in the window; the lags need at least 2: run the scene with a finer dump (`dump_interval = 0.05` under [output])", steps.len()).into());
+        }
+        let every = steps[1] - steps[0];
+        if let Some(w) = steps.windows(2).find(|w| w[1] - w[0] != every) {
+            return Err(format!(
+                "{name}: frames at steps {} and {} are {} steps apart, the first two {every}: the lags need evenly spaced frames",
+                w[0],
+                w[1],
+                w[1] - w[0]
+            )
+            .into());
+        }
+        let dt = every as f64 * self.clock.dt;
+        if max_lag >= steps.len() {
+            return Err(format!(
+                "{name}: {} frames in the window, every {dt}; lag {max_lag} needs {}: run the scene with a finer dump (`dump_interval` under [output]) or ask shorter --lags",
+                steps.len(),
+                max_lag + 1
+            )
+            .into());
+        }
+        Ok(WindowVelocities {
+            v: self.v,
+            frames: steps.len(),
+            spheres: self.first_ids.map_or(0, |ids| ids.len()),
+            dt,
+            times: steps.iter().map(|&st| self.clock.time(st)).collect(),
+            cfg: self.clock.cfg,
+        })
+    }
+}
+
+impl crate::interop::analyze::FrameSink for WindowSink {
+    fn frame(&mut self, t: f64, fr: &dump::Frame) -> Result<()> {
+        if self.bad.is_some() || !self.clock.in_window(t) {
             return Ok(());
         }
-        let n = *atoms.get_or_insert(fr.ids.len());
-        let ids0 = first_ids.get_or_insert_with(|| fr.ids.clone());
+        let ids0 = self.first_ids.get_or_insert_with(|| fr.ids.clone());
+        let n = ids0.len();
         if fr.ids.len() != n || fr.ids != *ids0 {
             // increments are taken along each sphere's own series: the same spheres in every frame
-            bad = Some(format!(
+            self.bad = Some(format!(
                 "frame at step {} has {} atoms, the first had {n}{}: increments need the same spheres in every frame",
                 fr.step,
                 fr.ids.len(),
@@ -123,44 +191,10 @@ pub fn window_velocities(s: &AnalyzeSettings, max_lag: usize) -> Result<WindowVe
             ));
             return Ok(());
         }
-        steps.push(fr.step);
-        v.extend(fr.v.iter().flat_map(|q| [q.x, q.y]));
+        self.steps.push(fr.step);
+        self.v.extend(fr.v.iter().flat_map(|q| [q.x, q.y]));
         Ok(())
-    })?;
-    let name = s.dump.display();
-    if let Some(e) = bad {
-        return Err(format!("{name}: {e}").into());
     }
-    if steps.len() < 2 {
-        return Err(format!("{name}: {} frames in the window; the lags need at least 2: run the scene with a finer dump (`dump_interval = 0.05` under [output])", steps.len()).into());
-    }
-    let every = steps[1] - steps[0];
-    if let Some(w) = steps.windows(2).find(|w| w[1] - w[0] != every) {
-        return Err(format!(
-            "{name}: frames at steps {} and {} are {} steps apart, the first two {every}: the lags need evenly spaced frames",
-            w[0],
-            w[1],
-            w[1] - w[0]
-        )
-        .into());
-    }
-    let dt = every as f64 * clock.dt;
-    if max_lag >= steps.len() {
-        return Err(format!(
-            "{name}: {} frames in the window, every {dt}; lag {max_lag} needs {}: run the scene with a finer dump (`dump_interval` under [output]) or ask shorter --lags",
-            steps.len(),
-            max_lag + 1
-        )
-        .into());
-    }
-    Ok(WindowVelocities {
-        v,
-        frames: steps.len(),
-        spheres: atoms.unwrap_or(0),
-        dt,
-        times: steps.iter().map(|&st| clock.time(st)).collect(),
-        cfg: clock.cfg,
-    })
 }
 
 /// Reads the horizontal velocities of the window's frames from the dump of `s`, estimates the

@@ -215,7 +215,11 @@ pub trait FrameSink {
 
 /// Reads the dump once and hands every frame to each sink in turn; the first error stops it,
 /// named with the dump.
-fn pass(s: &AnalyzeSettings, clock: &DumpClock, sinks: &mut [&mut dyn FrameSink]) -> Result<()> {
+pub(crate) fn pass(
+    s: &AnalyzeSettings,
+    clock: &DumpClock,
+    sinks: &mut [&mut dyn FrameSink],
+) -> Result<()> {
     let mut fail = None;
     dump::read_file(&s.dump, |fr| {
         if fail.is_none() {
