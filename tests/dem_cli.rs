@@ -207,31 +207,44 @@ fn a_resumed_run_equals_an_uninterrupted_one_byte_for_byte() {
 }
 
 #[test]
-fn the_result_does_not_depend_on_the_thread_count() {
-    // a team of 1, 2 and 3 threads (800 spheres: at least 256 a thread), dilute and dense
+fn the_result_does_not_depend_on_the_thread_count_or_the_vector_unit() {
+    // a team of 1, 2 and 3 threads (800 spheres: at least 256 a thread), dilute and dense, on
+    // the CPU's widest vector unit, and one and two threads on the narrower ones (GRANVDF_SIMD
+    // caps the unit; where the CPU lacks one the run takes the widest it has, and still must agree)
     let d = tmp("threads");
     for preset in ["paper/steady-1000-20", "paper/steady-1000-40"] {
         let mut states = Vec::new();
-        for t in ["1", "2", "3"] {
-            let dir = d.join(format!("{}-{t}", preset.replace('/', "-")));
-            ok(granvdf(&[
-                "dem",
-                "run",
-                preset,
-                "--particles",
-                "800",
-                "--steps",
-                "1500",
-                "--threads",
-                t,
-                "--out",
-                dir.to_str().unwrap(),
-            ]));
+        for (t, unit) in [
+            ("1", ""),
+            ("2", ""),
+            ("3", ""),
+            ("1", "baseline"),
+            ("2", "avx2"),
+        ] {
+            let dir = d.join(format!("{}-{t}-{unit}", preset.replace('/', "-")));
+            let out = common::bin()
+                .env("GRANVDF_SIMD", unit)
+                .args([
+                    "dem",
+                    "run",
+                    preset,
+                    "--particles",
+                    "800",
+                    "--steps",
+                    "4000",
+                    "--threads",
+                    t,
+                    "--out",
+                    dir.to_str().unwrap(),
+                ])
+                .output()
+                .expect("granvdf runs");
+            ok(out);
             states.push(bytes(&dir.join("checkpoint.bin")));
         }
         assert!(
-            states[0] == states[1] && states[0] == states[2],
-            "{preset}: the state differs between 1, 2 and 3 threads"
+            states.iter().all(|s| *s == states[0]),
+            "{preset}: the state differs between thread counts or vector units"
         );
     }
 }

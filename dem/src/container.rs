@@ -164,16 +164,22 @@ impl Container {
         ]
     }
 
-    /// Whether a sphere of radius `r` at box-frame `(x, y, zb)` touches any wall: the smallest gap
-    /// below r, the same test as a positive [`Container::wall_overlaps`] in a third of the work.
+    /// The smallest distance (d) from a box-frame point `(x, y, zb)` to a wall: a sphere of radius
+    /// r there touches a wall when r exceeds it.
     #[inline(always)]
-    pub fn touches_a_wall(&self, x: Real, y: Real, zb: Real, r: Real) -> bool {
+    pub fn clearance(&self, x: Real, y: Real, zb: Real) -> Real {
         let gap = min_fast(
             min_fast(min_fast(zb, x), self.lx - x),
             min_fast(y, self.ly - y),
         );
-        let gap = self.height.map_or(gap, |h| min_fast(gap, h - zb));
-        r > gap
+        self.height.map_or(gap, |h| min_fast(gap, h - zb))
+    }
+
+    /// Whether a sphere of radius `r` at box-frame `(x, y, zb)` touches any wall: the smallest gap
+    /// below r, the same test as a positive [`Container::wall_overlaps`] in a third of the work.
+    #[inline(always)]
+    pub fn touches_a_wall(&self, x: Real, y: Real, zb: Real, r: Real) -> bool {
+        r > self.clearance(x, y, zb)
     }
 
     /// Checks the geometry.

@@ -5,9 +5,10 @@ use crate::forces::{
     pair_force, pair_stage, pair_sums, particle_forces, scatter_pairs, weight, ParticleCtx, PAR_MIN,
 };
 use crate::math::{max_fast, Real, V3};
-use crate::state::{Body, Slab};
-use crate::system::{Scheme, System};
+use crate::state::{Body, FixedList, PairList, PropTable, Slab};
+use crate::system::{Scheme, System, SystemConfig};
 use crate::team::{run_team, team_size, SpinBarrier};
+use crate::wide;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -120,16 +121,14 @@ impl System {
         let bounds = self.work_split(threads);
         let lim = 0.25 * self.cfg.skin * self.cfg.skin;
         let (nb, np) = (self.bodies.len(), self.pairs.xi.len());
-        // one thread adds each pair's force to its two spheres as it computes it (in pair order,
-        // the order in which a team's sphere gathers the pair outputs: the same sums, bit for bit)
-        let mut acc: Vec<[V3; 2]> = if threads == 1 {
-            self.props
-                .iter()
-                .map(|p| [weight(p, self.cfg.gravity), V3::ZERO])
-                .collect()
-        } else {
-            Vec::new()
-        };
+        // each sphere's force and torque sums, from its weight: one thread adds each pair's force
+        // to its two spheres as it computes it (in pair order, the order in which a team's sphere
+        // gathers the pair outputs: the same sums, bit for bit)
+        let mut acc: Vec<[V3; 2]> = self
+            .props
+            .iter()
+            .map(|p| [weight(p, self.cfg.gravity), V3::ZERO])
+            .collect();
         let shared = Shared {
             acc: acc.as_mut_ptr(),
             bodies: self.bodies.as_mut_ptr(),
@@ -154,108 +153,34 @@ impl System {
             }
             v
         };
+        let near = &self.near_spheres();
         let barrier = SpinBarrier::new(threads);
         let slots: Vec<Slot> = (0..threads).map(|_| Slot::default()).collect();
         let timed = threads > 1;
-        let body = |k: usize| -> (u64, u64, Real) {
-            let sh = &shared;
-            let br = bounds[k]..bounds[k + 1];
-            let (mut done, mut over_total, mut d2_all) = (0u64, 0u64, 0.0);
-            let mut busy = std::time::Duration::ZERO;
-            while done < n {
-                let t_pair = timed.then(std::time::Instant::now);
-                let step = steps0 + done;
-                let t = step as Real * dt;
-                // pair stage: this thread's pairs, reading every sphere
-                if threads == 1 {
-                    // SAFETY: one thread: nothing else reads or writes these arrays meanwhile.
-                    let bodies = unsafe { std::slice::from_raw_parts(sh.bodies, nb) };
-                    let acc = unsafe { std::slice::from_raw_parts_mut(sh.acc, nb) };
-                    let xi = unsafe { std::slice::from_raw_parts_mut(sh.xi, np) };
-                    scatter_pairs(&cfg.families.pair, bodies, props, pairs, xi, acc, dt, rot);
-                } else {
-                    // SAFETY: no sphere is written in this stage; each pair's spring and output
-                    // are written by the one thread that owns its range (barrier-separated).
-                    let bodies = unsafe { std::slice::from_raw_parts(sh.bodies, nb) };
-                    for &q in &owned[k] {
-                        let q = q as usize;
-                        let (a, b) = (pairs.i[q] as usize, pairs.j[q] as usize);
-                        let (xi, o) = unsafe { (&mut *sh.xi.add(q), &mut *sh.out.add(q)) };
-                        *o = pair_force(
-                            &cfg.families.pair,
-                            &bodies[a],
-                            &bodies[b],
-                            &props[a],
-                            &props[b],
-                            xi,
-                            dt,
-                            rot,
-                        );
-                    }
-                }
-                if let Some(t0) = t_pair {
-                    busy += t0.elapsed();
-                }
-                barrier.wait();
-                let t_part = timed.then(std::time::Instant::now);
-                // particle stage: this thread's spheres, reading every pair output
-                let (zc, vc) = cfg.container.drive.at(t);
-                let zn = cfg.container.drive.at((step + 1) as Real * dt).0;
-                // SAFETY: the pair outputs are not written in this stage.
-                let pair_out = unsafe { std::slice::from_raw_parts(sh.out as *const [V3; 3], np) };
-                let ctx = ParticleCtx::new(cfg, zc, vc, fixed, pairs, pair_out, dt, rot);
-                let u = Update::Ab2 {
-                    first: !started && done == 0,
-                };
-                let (mut over, mut d2) = (0u64, 0.0 as Real);
-                for i in br.clone() {
-                    // SAFETY: sphere i, its slab and wall mask belong to this thread's range alone.
-                    let (b, slab, touch) = unsafe {
-                        (
-                            &mut *sh.bodies.add(i),
-                            &mut *sh.slabs.add(i),
-                            &mut *sh.touch.add(i),
-                        )
-                    };
-                    let pr = &props[i];
-                    let (f0, t0) = if threads == 1 {
-                        // SAFETY: sphere i's sums belong to this (only) thread.
-                        let a = unsafe { &mut *sh.acc.add(i) };
-                        let sums = (a[0], a[1]);
-                        *a = [weight(pr, cfg.gravity), V3::ZERO];
-                        sums
-                    } else {
-                        pair_sums(&ctx, i, weight(pr, cfg.gravity))
-                    };
-                    let (f, tq, o) = particle_forces(&ctx, i, b, pr, slab, touch, f0, t0);
-                    apply(u, b, f * pr.inv_m, tq * pr.inv_i, dt, rot);
-                    over += o;
-                    d2 = max_fast(d2, disp2(b, &pairs.x_ref[i], zn));
-                }
-                if let Some(t0) = t_part {
-                    busy += t0.elapsed();
-                }
-                slots[k].over.store(over, Ordering::Relaxed);
-                slots[k].d2.store(d2.to_bits(), Ordering::Relaxed);
-                barrier.wait();
-                // every thread reduces the same slots the same way, so all stop together
-                let mut d2_max: Real = 0.0;
-                for s in &slots {
-                    over_total += s.over.load(Ordering::Relaxed);
-                    d2_max = d2_max.max(Real::from_bits(s.d2.load(Ordering::Relaxed)));
-                }
-                d2_all = d2_max;
-                done += 1;
-                if d2_max > lim {
-                    break;
-                }
-            }
-            slots[k]
-                .busy_ns
-                .store(busy.as_nanos() as u64, Ordering::Relaxed);
-            (done, over_total, d2_all)
+        let blk = Block {
+            sh: &shared,
+            bounds: &bounds,
+            n,
+            timed,
+            steps0,
+            dt,
+            threads,
+            nb,
+            np,
+            cfg,
+            props,
+            pairs,
+            rot,
+            owned: &owned,
+            fixed,
+            started,
+            near,
+            barrier: &barrier,
+            slots: &slots,
+            lim,
         };
-        let (done, over, d2) = run_team(threads, body);
+        let unit = wide::unit();
+        let (done, over, d2) = run_team(threads, |k| team_thread_on(unit, &blk, k));
         if timed {
             let busy: Vec<f64> = slots
                 .iter()
@@ -267,6 +192,28 @@ impl System {
         self.max_disp2 = Some(d2);
         self.finish_steps(done);
         done
+    }
+
+    /// The spheres a wall or a fixed sphere may touch before the lists are next rebuilt: those
+    /// touching a wall now (springs to clear), with fixed-sphere candidates, or within r + skin of
+    /// a wall at their list position (a sphere moves at most skin/2 from it between rebuilds).
+    /// Until then every other sphere feels only its weight and its pairs.
+    fn near_spheres(&self) -> Vec<u32> {
+        #[cfg(test)]
+        if tests::EVERY_SPHERE_NEAR.get() {
+            return (0..self.bodies.len() as u32).collect();
+        }
+        let c = &self.cfg.container;
+        let fixed = self.sgrid.as_ref().map(|_| &self.fixed_list);
+        (0..self.bodies.len())
+            .filter(|&i| {
+                let x = &self.pairs.x_ref[i];
+                self.wall_touch[i] != 0
+                    || fixed.is_some_and(|fl| fl.start[i + 1] > fl.start[i])
+                    || c.clearance(x.x, x.y, x.z) < self.props[i].r + self.cfg.skin
+            })
+            .map(|i| i as u32)
+            .collect()
     }
 
     /// Moves the team's shares toward equal busy times: a thread that was busy longer than the
@@ -436,6 +383,181 @@ impl System {
     }
 }
 
+/// One team thread's share of an AB2 block (see `System::ab2_block`): its pairs, then its
+/// spheres, step by step; inlined into each vector unit's build.
+#[inline(always)]
+fn team_thread(blk: &Block, k: usize) -> (u64, u64, Real) {
+    let Block {
+        sh,
+        bounds,
+        n,
+        timed,
+        steps0,
+        dt,
+        threads,
+        nb,
+        np,
+        cfg,
+        props,
+        pairs,
+        rot,
+        owned,
+        fixed,
+        started,
+        near,
+        barrier,
+        slots,
+        lim,
+    } = *blk;
+    let br = bounds[k]..bounds[k + 1];
+    let (mut done, mut over_total, mut d2_all) = (0u64, 0u64, 0.0);
+    let mut busy = std::time::Duration::ZERO;
+    while done < n {
+        let t_pair = timed.then(std::time::Instant::now);
+        let step = steps0 + done;
+        let t = step as Real * dt;
+        // pair stage: this thread's pairs, reading every sphere
+        if threads == 1 {
+            // SAFETY: one thread: nothing else reads or writes these arrays meanwhile.
+            let bodies = unsafe { std::slice::from_raw_parts(sh.bodies, nb) };
+            let acc = unsafe { std::slice::from_raw_parts_mut(sh.acc, nb) };
+            let xi = unsafe { std::slice::from_raw_parts_mut(sh.xi, np) };
+            scatter_pairs(&cfg.families.pair, bodies, props, pairs, xi, acc, dt, rot);
+        } else {
+            // SAFETY: no sphere is written in this stage; each pair's spring and output
+            // are written by the one thread that owns its range (barrier-separated).
+            let bodies = unsafe { std::slice::from_raw_parts(sh.bodies, nb) };
+            for &q in &owned[k] {
+                let q = q as usize;
+                let (a, b) = (pairs.i[q] as usize, pairs.j[q] as usize);
+                let (xi, o) = unsafe { (&mut *sh.xi.add(q), &mut *sh.out.add(q)) };
+                *o = pair_force(
+                    &cfg.families.pair,
+                    &bodies[a],
+                    &bodies[b],
+                    &props[a],
+                    &props[b],
+                    xi,
+                    dt,
+                    rot,
+                );
+            }
+        }
+        if let Some(t0) = t_pair {
+            busy += t0.elapsed();
+        }
+        barrier.wait();
+        let t_part = timed.then(std::time::Instant::now);
+        // particle stage: this thread's spheres, reading every pair output
+        let (zc, vc) = cfg.container.drive.at(t);
+        let zn = cfg.container.drive.at((step + 1) as Real * dt).0;
+        // SAFETY: the pair outputs are not written in this stage.
+        let pair_out = unsafe { std::slice::from_raw_parts(sh.out as *const [V3; 3], np) };
+        let ctx = ParticleCtx::new(cfg, zc, vc, fixed, pairs, pair_out, dt, rot);
+        let u = Update::Ab2 {
+            first: !started && done == 0,
+        };
+        let (mut over, mut d2) = (0u64, 0.0 as Real);
+        // SAFETY: sphere i, its sums, slab and wall mask belong to this thread's range
+        // alone (one thread: to it).
+        let (bodies, acc, slabs, touch) = unsafe {
+            (
+                std::slice::from_raw_parts_mut(sh.bodies.add(br.start), br.len()),
+                std::slice::from_raw_parts_mut(sh.acc.add(br.start), br.len()),
+                std::slice::from_raw_parts_mut(sh.slabs.add(br.start), br.len()),
+                std::slice::from_raw_parts_mut(sh.touch.add(br.start), br.len()),
+            )
+        };
+        if threads > 1 {
+            for (k, a) in acc.iter_mut().enumerate() {
+                let i = br.start + k;
+                let (f, tq) = pair_sums(&ctx, i, weight(&props[i], cfg.gravity));
+                *a = [f, tq];
+            }
+        }
+        // walls and fixed spheres on the spheres they may touch, added to the pair sums
+        // in the order a sphere adds them; then every sphere's update
+        let lo = near.partition_point(|&i| (i as usize) < br.start);
+        let hi = near.partition_point(|&i| (i as usize) < br.end);
+        for &i in &near[lo..hi] {
+            let (i, k) = (i as usize, i as usize - br.start);
+            let a = &mut acc[k];
+            let (f, tq, o) = particle_forces(
+                &ctx,
+                i,
+                &bodies[k],
+                &props[i],
+                &mut slabs[k],
+                &mut touch[k],
+                a[0],
+                a[1],
+            );
+            *a = [f, tq];
+            over += o;
+        }
+        for (k, (b, a)) in bodies.iter_mut().zip(acc.iter_mut()).enumerate() {
+            let i = br.start + k;
+            let pr = &props[i];
+            let [f, tq] = std::mem::replace(a, [weight(pr, cfg.gravity), V3::ZERO]);
+            apply(u, b, f * pr.inv_m, tq * pr.inv_i, dt, rot);
+            d2 = max_fast(d2, disp2(b, &pairs.x_ref[i], zn));
+        }
+        if let Some(t0) = t_part {
+            busy += t0.elapsed();
+        }
+        slots[k].over.store(over, Ordering::Relaxed);
+        slots[k].d2.store(d2.to_bits(), Ordering::Relaxed);
+        barrier.wait();
+        // every thread reduces the same slots the same way, so all stop together
+        let mut d2_max: Real = 0.0;
+        for s in slots {
+            over_total += s.over.load(Ordering::Relaxed);
+            d2_max = d2_max.max(Real::from_bits(s.d2.load(Ordering::Relaxed)));
+        }
+        d2_all = d2_max;
+        done += 1;
+        if d2_max > lim {
+            break;
+        }
+    }
+    slots[k]
+        .busy_ns
+        .store(busy.as_nanos() as u64, Ordering::Relaxed);
+    (done, over_total, d2_all)
+}
+
+wide::dispatch!(team_thread_on, team_thread, (blk: &Block, k: usize) -> (u64, u64, Real));
+
+/// What a team thread reads in an AB2 block.
+#[derive(Clone, Copy)]
+struct Block<'a> {
+    sh: &'a Shared,
+    /// Sphere range of each thread.
+    bounds: &'a [usize],
+    /// Most steps to take.
+    n: u64,
+    timed: bool,
+    steps0: u64,
+    dt: Real,
+    threads: usize,
+    nb: usize,
+    np: usize,
+    cfg: &'a SystemConfig,
+    props: &'a PropTable,
+    pairs: &'a PairList,
+    rot: bool,
+    /// The pairs each thread computes (team only).
+    owned: &'a [Vec<u32>],
+    fixed: Option<&'a FixedList>,
+    started: bool,
+    /// The spheres walls or fixed spheres may touch (see `System::near_spheres`).
+    near: &'a [u32],
+    barrier: &'a SpinBarrier,
+    slots: &'a [Slot],
+    /// The squared displacement (skin/2)^2 that ends the block.
+    lim: Real,
+}
+
 /// Squared displacement of a sphere from its list position (box frame, box at height `zc`).
 #[inline(always)]
 fn disp2(b: &Body, r: &V3, zc: Real) -> Real {
@@ -465,3 +587,46 @@ struct Shared {
 // SAFETY: the team's stages are separated by barriers and each element is written by one thread
 // per stage; the pointers outlive the scoped team.
 unsafe impl Sync for Shared {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::preset;
+    use crate::state::NO_FIXED;
+    use std::cell::Cell;
+
+    thread_local! {
+        /// Makes every sphere check its walls and fixed spheres every step (the reference).
+        pub(super) static EVERY_SPHERE_NEAR: Cell<bool> = const { Cell::new(false) };
+    }
+
+    fn bed(name: &str, n: usize) -> System {
+        let mut scene = preset(name).unwrap();
+        scene.particles.as_mut().unwrap().count = n;
+        let b = scene.build().unwrap();
+        System::new(b.config, &b.spheres, &b.fixed).unwrap()
+    }
+
+    #[test]
+    fn skipping_the_spheres_far_from_walls_and_fixed_spheres_changes_no_bit() {
+        for name in ["paper/steady-1000-40", "paper/undulation-1300"] {
+            let (mut fast, mut every) = (bed(name, 300), bed(name, 300));
+            let (mut walls, mut fixed, mut skipped) = (false, false, false);
+            for _ in 0..40 {
+                fast.run(500);
+                EVERY_SPHERE_NEAR.set(true);
+                every.run(500);
+                EVERY_SPHERE_NEAR.set(false);
+                assert_eq!(fast.bodies, every.bodies, "{name} at step {}", fast.steps);
+                assert_eq!(fast.slabs, every.slabs, "{name} at step {}", fast.steps);
+                walls |= fast.wall_touch.iter().any(|&t| t != 0);
+                fixed |= fast.slabs.iter().any(|s| s.fix_id[0] != NO_FIXED);
+                skipped |= fast.near_spheres().len() < fast.len();
+            }
+            // the comparison saw wall contacts, fixed-sphere contacts where the bed has them,
+            // and spheres left out of the wall and fixed-sphere checks
+            assert!(walls && skipped, "{name}: walls {walls}, skipped {skipped}");
+            assert!(fixed || fast.fixed.is_empty(), "{name}: no fixed contact");
+        }
+    }
+}

@@ -38,6 +38,7 @@ pub mod scene;
 pub mod state;
 pub mod system;
 mod team;
+mod wide;
 
 pub use contact::{ContactParams, DampingMass, TangentialLaw};
 pub use container::{Container, Drive, DriveForm};
