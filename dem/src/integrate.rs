@@ -15,8 +15,6 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// What the per-particle pass does after computing the forces.
 #[derive(Clone, Copy)]
 enum Update {
-    /// AB2 (Euler when `first`).
-    Ab2 { first: bool },
     /// Verlet closing half kick: v += a dt/2, and store a.
     VerletKick,
     /// Only store a (Verlet start-up).
@@ -26,25 +24,6 @@ enum Update {
 #[inline(always)]
 fn apply(u: Update, b: &mut Body, a: V3, al: V3, dt: Real, rot: bool) {
     match u {
-        Update::Ab2 { first } => {
-            let v_old = b.v;
-            if first {
-                b.x += v_old * dt;
-                b.v += a * dt;
-                if rot {
-                    b.w += al * dt;
-                }
-            } else {
-                b.x += (v_old * 1.5 - b.v_prev * 0.5) * dt;
-                b.v += (a * 1.5 - b.a_prev * 0.5) * dt;
-                if rot {
-                    b.w += (al * 1.5 - b.alpha_prev * 0.5) * dt;
-                }
-            }
-            b.v_prev = v_old;
-            b.a_prev = a;
-            b.alpha_prev = al;
-        }
         Update::VerletKick => {
             b.v += a * (0.5 * dt);
             if rot {
@@ -58,6 +37,54 @@ fn apply(u: Update, b: &mut Body, a: V3, al: V3, dt: Real, rot: bool) {
             b.alpha_prev = al;
         }
     }
+}
+
+/// One AB2 step of a sphere from its acceleration `a` and angular acceleration `al` (Euler when
+/// `FIRST`; the spin only with `ROT`).
+#[inline(always)]
+fn ab2<const FIRST: bool, const ROT: bool>(b: &mut Body, a: V3, al: V3, dt: Real) {
+    let v_old = b.v;
+    if FIRST {
+        b.x += v_old * dt;
+        b.v += a * dt;
+        if ROT {
+            b.w += al * dt;
+        }
+    } else {
+        b.x += (v_old * 1.5 - b.v_prev * 0.5) * dt;
+        b.v += (a * 1.5 - b.a_prev * 0.5) * dt;
+        if ROT {
+            b.w += (al * 1.5 - b.alpha_prev * 0.5) * dt;
+        }
+    }
+    b.v_prev = v_old;
+    b.a_prev = a;
+    b.alpha_prev = al;
+}
+
+/// The update pass of an AB2 step over a range of spheres: each one's force and torque sums
+/// `acc` turned into its step, the sums reset to the weight for the next step. Returns the
+/// largest squared box-frame displacement from the list positions `x_ref`, box at height `zn`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)] // flat operands that inline into the hot loop
+fn ab2_pass<const FIRST: bool, const ROT: bool>(
+    bodies: &mut [Body],
+    acc: &mut [[V3; 2]],
+    props: &PropTable,
+    first_slot: usize,
+    x_ref: &[V3],
+    gravity: Real,
+    dt: Real,
+    zn: Real,
+) -> Real {
+    let mut d2: Real = 0.0;
+    for (k, ((b, a), r)) in bodies.iter_mut().zip(acc.iter_mut()).zip(x_ref).enumerate() {
+        let pr = &props[first_slot + k];
+        let [f, tq] = std::mem::replace(a, [weight(pr, gravity), V3::ZERO]);
+        ab2::<FIRST, ROT>(b, f * pr.inv_m, tq * pr.inv_i, dt);
+        d2 = max_fast(d2, disp2(b, r, zn));
+    }
+    d2
 }
 
 impl System {
@@ -454,10 +481,7 @@ fn team_thread(blk: &Block, k: usize) -> (u64, u64, Real) {
         // SAFETY: the pair outputs are not written in this stage.
         let pair_out = unsafe { std::slice::from_raw_parts(sh.out as *const [V3; 3], np) };
         let ctx = ParticleCtx::new(cfg, zc, vc, fixed, pairs, pair_out, dt, rot);
-        let u = Update::Ab2 {
-            first: !started && done == 0,
-        };
-        let (mut over, mut d2) = (0u64, 0.0 as Real);
+        let mut over = 0u64;
         // SAFETY: sphere i, its sums, slab and wall mask belong to this thread's range
         // alone (one thread: to it).
         let (bodies, acc, slabs, touch) = unsafe {
@@ -495,13 +519,20 @@ fn team_thread(blk: &Block, k: usize) -> (u64, u64, Real) {
             *a = [f, tq];
             over += o;
         }
-        for (k, (b, a)) in bodies.iter_mut().zip(acc.iter_mut()).enumerate() {
-            let i = br.start + k;
-            let pr = &props[i];
-            let [f, tq] = std::mem::replace(a, [weight(pr, cfg.gravity), V3::ZERO]);
-            apply(u, b, f * pr.inv_m, tq * pr.inv_i, dt, rot);
-            d2 = max_fast(d2, disp2(b, &pairs.x_ref[i], zn));
-        }
+        let x_ref = &pairs.x_ref[br.clone()];
+        let g = cfg.gravity;
+        let d2 = match (!started && done == 0, rot) {
+            (true, true) => ab2_pass::<true, true>(bodies, acc, props, br.start, x_ref, g, dt, zn),
+            (true, false) => {
+                ab2_pass::<true, false>(bodies, acc, props, br.start, x_ref, g, dt, zn)
+            }
+            (false, true) => {
+                ab2_pass::<false, true>(bodies, acc, props, br.start, x_ref, g, dt, zn)
+            }
+            (false, false) => {
+                ab2_pass::<false, false>(bodies, acc, props, br.start, x_ref, g, dt, zn)
+            }
+        };
         if let Some(t0) = t_part {
             busy += t0.elapsed();
         }
