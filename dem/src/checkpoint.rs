@@ -3,7 +3,7 @@
 
 use crate::error::DemError;
 use crate::math::{Real, V3};
-use crate::state::{Body, PropTable, Slab, FIXED_SLOTS, NO_FIXED};
+use crate::state::{Body, PropTable, Slab, FIXED_HELD, FIXED_SLOTS, NO_FIXED, WALL_BITS};
 use crate::system::System;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -138,7 +138,7 @@ impl System {
             }
         }
         for (s, &touch) in self.slabs.iter().zip(&self.wall_touch) {
-            w.u32(touch as u32);
+            w.u32((touch & WALL_BITS) as u32);
             s.wall_xi.iter().for_each(|&v| w.v3(v));
             s.fix_id.iter().for_each(|&k| w.u32(k));
             s.fix_xi.iter().for_each(|&v| w.v3(v));
@@ -255,7 +255,13 @@ impl System {
     fn read_slabs(&mut self, r: &mut Reader) -> Result<(), DemError> {
         let nfixed = self.fixed.len();
         for (s, touch) in self.slabs.iter_mut().zip(self.wall_touch.iter_mut()) {
-            *touch = r.u32()? as u8;
+            let walls = r.u32()?;
+            if walls > WALL_BITS as u32 {
+                return Err(DemError::Checkpoint(format!(
+                    "corrupt contact slab: wall mask {walls}"
+                )));
+            }
+            *touch = walls as u8;
             let mut slab = Slab::default();
             for v in slab.wall_xi.iter_mut() {
                 *v = finite(r.v3()?, "a wall spring")?;
@@ -271,6 +277,9 @@ impl System {
             }
             for v in slab.fix_xi.iter_mut() {
                 *v = finite(r.v3()?, "a fixed-sphere spring")?;
+            }
+            if slab.fix_id[0] != NO_FIXED {
+                *touch |= FIXED_HELD;
             }
             *s = slab;
         }

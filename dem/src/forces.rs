@@ -6,7 +6,8 @@ use crate::contact::{normal_force, tangential_force, ContactGeom, ContactParams}
 use crate::container::{Container, Wall, WALLS, WALL_NORMALS};
 use crate::math::{Real, V3};
 use crate::state::{
-    Body, FixedList, PairList, PropTable, Props, Slab, FIXED_SLOTS, J_SIDE, NO_FIXED,
+    Body, FixedList, PairList, PropTable, Props, Slab, FIXED_HELD, FIXED_SLOTS, J_SIDE, NO_FIXED,
+    WALL_BITS,
 };
 use crate::system::{Families, SystemConfig};
 use rayon::prelude::*;
@@ -214,7 +215,7 @@ pub(crate) fn particle_forces(
     let zb = b.x.z - c.zc;
     (f, tq) = wall_forces(c, b, pr, zb, vw, slab, touch, f, tq);
     match c.fixed {
-        Some(fl) => fixed_forces(c, fl, i, b, pr, zb, vw, slab, f, tq),
+        Some(fl) => fixed_forces(c, fl, i, b, pr, zb, vw, slab, touch, f, tq),
         None => (f, tq, 0),
     }
 }
@@ -254,13 +255,14 @@ fn wall_forces(
     mut tq: V3,
 ) -> (V3, V3) {
     // a free sphere away from the walls (the common case) costs one test
-    if !c.container.touches_a_wall(b.x.x, b.x.y, zb, pr.r) && *touch == 0 {
+    let was = *touch & WALL_BITS;
+    if !c.container.touches_a_wall(b.x.x, b.x.y, zb, pr.r) && was == 0 {
         return (f, tq);
     }
     let deltas = c.container.wall_overlaps(b.x.x, b.x.y, zb, pr.r);
     let touching = deltas.iter().fold(0u8, |m, &d| (m << 1) | (d > 0.0) as u8);
     // only the walls touched now or at the last evaluation: the others' springs are already 0
-    let active = touching | *touch;
+    let active = touching | was;
     for k in 0..WALLS {
         if active & (1 << (WALLS - 1 - k)) == 0 {
             continue;
@@ -289,7 +291,7 @@ fn wall_forces(
             *xi = V3::ZERO;
         }
     }
-    *touch = touching;
+    *touch = touching | (*touch & FIXED_HELD);
     (f, tq)
 }
 
@@ -306,6 +308,7 @@ fn fixed_forces(
     zb: f64,
     vw: V3,
     slab: &mut Slab,
+    touch: &mut u8,
     mut f: V3,
     mut tq: V3,
 ) -> (V3, V3, u64) {
@@ -355,9 +358,10 @@ fn fixed_forces(
             overflow += 1;
         }
     }
-    if cnt > 0 || slab.fix_id[0] != NO_FIXED {
+    if cnt > 0 || *touch & FIXED_HELD != 0 {
         slab.fix_id = ids;
         slab.fix_xi = xis;
+        *touch = (*touch & WALL_BITS) | if cnt > 0 { FIXED_HELD } else { 0 };
     }
     (f, tq, overflow)
 }

@@ -5,7 +5,7 @@ use crate::forces::{
     pair_force, pair_stage, pair_sums, particle_forces, scatter_pairs, weight, ParticleCtx, PAR_MIN,
 };
 use crate::math::{max_fast, Real, V3};
-use crate::state::{Body, FixedList, PairList, PropTable, Slab};
+use crate::state::{Body, FixedList, PairList, PropTable, Slab, WALL_BITS};
 use crate::system::{Scheme, System, SystemConfig};
 use crate::team::{run_team, team_size, SpinBarrier};
 use crate::wide;
@@ -235,7 +235,7 @@ impl System {
         (0..self.bodies.len())
             .filter(|&i| {
                 let x = &self.pairs.x_ref[i];
-                self.wall_touch[i] != 0
+                self.wall_touch[i] & WALL_BITS != 0
                     || fixed.is_some_and(|fl| fl.start[i + 1] > fl.start[i])
                     || c.clearance(x.x, x.y, x.z) < self.props[i].r + self.cfg.skin
             })
@@ -623,7 +623,7 @@ unsafe impl Sync for Shared {}
 mod tests {
     use super::*;
     use crate::presets::preset;
-    use crate::state::NO_FIXED;
+    use crate::state::{FIXED_HELD, NO_FIXED};
     use std::cell::Cell;
 
     thread_local! {
@@ -643,14 +643,27 @@ mod tests {
         for name in ["paper/steady-1000-40", "paper/undulation-1300"] {
             let (mut fast, mut every) = (bed(name, 300), bed(name, 300));
             let (mut walls, mut fixed, mut skipped) = (false, false, false);
+            // a copy restored from `fast` once it holds a fixed spring, then run beside it: the
+            // held bit is not in the checkpoint but read back from the slabs
+            let mut back: Option<System> = None;
             for _ in 0..40 {
                 fast.run(500);
+                if let Some(b) = back.as_mut() {
+                    b.run(500);
+                    assert_eq!(b.state_bytes(), fast.state_bytes(), "{name} restored");
+                    assert_eq!(b.wall_touch, fast.wall_touch, "{name} restored");
+                } else if fast.wall_touch.iter().any(|&t| t & FIXED_HELD != 0) {
+                    let mut b = bed(name, 300);
+                    b.restore_state(&fast.state_bytes()).unwrap();
+                    assert_eq!(b.wall_touch, fast.wall_touch, "{name} restored");
+                    back = Some(b);
+                }
                 EVERY_SPHERE_NEAR.set(true);
                 every.run(500);
                 EVERY_SPHERE_NEAR.set(false);
                 assert_eq!(fast.bodies, every.bodies, "{name} at step {}", fast.steps);
                 assert_eq!(fast.slabs, every.slabs, "{name} at step {}", fast.steps);
-                walls |= fast.wall_touch.iter().any(|&t| t != 0);
+                walls |= fast.wall_touch.iter().any(|&t| t & WALL_BITS != 0);
                 fixed |= fast.slabs.iter().any(|s| s.fix_id[0] != NO_FIXED);
                 skipped |= fast.near_spheres().len() < fast.len();
             }
@@ -658,6 +671,10 @@ mod tests {
             // and spheres left out of the wall and fixed-sphere checks
             assert!(walls && skipped, "{name}: walls {walls}, skipped {skipped}");
             assert!(fixed || fast.fixed.is_empty(), "{name}: no fixed contact");
+            assert!(
+                back.is_some() || fast.fixed.is_empty(),
+                "{name}: no spring held to restore"
+            );
         }
     }
 }

@@ -8,6 +8,13 @@ use crate::math::{Real, V3};
 pub const FIXED_SLOTS: usize = 6;
 /// Marks an empty fixed-contact slot.
 pub const NO_FIXED: u32 = u32::MAX;
+/// The bits of a sphere's contact byte that say which walls it touched at the last evaluation
+/// (bit 5 - k for wall k).
+pub const WALL_BITS: u8 = 0b11_1111;
+/// The bit of a sphere's contact byte set while its fixed-contact slots hold a spring (its
+/// slab's first slot is taken): a sphere near fixed spheres but touching none reads this byte,
+/// not its slab (which, at 10^5 spheres, is not in any cache).
+pub const FIXED_HELD: u8 = 1 << 7;
 
 /// Dynamic state of one mobile sphere (lab frame). For AB2, `a_prev`, `alpha_prev`, `v_prev` hold
 /// the previous step's accelerations and velocity; for velocity Verlet `a_prev`, `alpha_prev` hold

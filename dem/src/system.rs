@@ -113,8 +113,9 @@ pub struct System {
     pub(crate) bodies: Vec<Body>,
     pub(crate) props: PropTable,
     pub(crate) slabs: Vec<Slab>,
-    /// Per sphere, the bit mask of the walls touched at the last evaluation (bit 5 - k for wall
-    /// k), apart from the slabs so that a free sphere reads one byte, not a slab's cache line.
+    /// Per sphere, the walls touched at the last evaluation ([`crate::state::WALL_BITS`]) and
+    /// whether its fixed slots hold a spring ([`crate::state::FIXED_HELD`]), apart from the slabs
+    /// so that a free sphere reads one byte, not a slab's cache lines.
     pub(crate) wall_touch: Vec<u8>,
     pub(crate) pairs: PairList,
     pub(crate) pair_out: Vec<[V3; 3]>,
