@@ -262,9 +262,23 @@ pub fn run(a: &Reproduce, progress: &dyn Progress) -> Result<String> {
         format!("{report}{this_run}").as_bytes(),
     )?;
     if !smoke {
+        // the full study is committed as a result, so it names the build that made it; the
+        // quick report is remade by every `cargo run --release` and must not change with HEAD
+        let made_by = if m.name == "full" {
+            let p = crate::output::provenance::Provenance::current(None);
+            format!(
+                "\nMade by granvdf {} built from commit {} (`granvdf reproduce --full`).\n",
+                p.granvdf_version,
+                p.git_commit
+                    .as_deref()
+                    .unwrap_or("unknown (not built from a checkout)")
+            )
+        } else {
+            String::new()
+        };
         write_atomic(
             &figs.join(format!("report-{}.md", m.name)),
-            report.as_bytes(),
+            format!("{report}{made_by}").as_bytes(),
         )?;
     }
     progress.note(&format!(
