@@ -804,9 +804,10 @@ fn steady_points(
 const NOT_STEADY: &str = "not steady (left out of the fits)";
 
 /// The D(T) fits of `pts` as report rows, fit.json in `out`, and the curves Fig. 4 draws (an
-/// undetermined fit is not drawn: a line would look like a result).
+/// undetermined fit is not drawn: a line would look like a result); `m` says where to look next.
 fn fit_rows(
     r: &mut String,
+    m: &Mode,
     out: &Path,
     pts: &[fit::Point],
     curves: &mut DiffusionCurves,
@@ -840,7 +841,7 @@ fn fit_rows(
                     "| gamma = a sqrt(3) g (the letter's reading) | undetermined (a is): {:.4} ± {:.4} | 0.129 |",
                     rep.gamma.gamma, rep.gamma.gamma_err
                 )?;
-                writeln!(r, "\nThe sqrt(T) fit is undetermined, so fig4_diffusion.png draws the points and the letter's curves without it: {} steady points (a fit of D(T) needs at least {}) over too narrow a range of T. `granvdf reproduce --full` runs the letter's lengths, and `granvdf compare RUN_DIR` measures gamma in velocity space instead of from the MSD.", pts.len(), fit::report::MIN_FIT_POINTS)?;
+                writeln!(r, "\nThe sqrt(T) fit is undetermined, so fig4_diffusion.png draws the points and the letter's curves without it: {} steady points (a fit of D(T) needs at least {}) over too narrow a range of T. {} and `granvdf compare RUN_DIR` measures gamma in velocity space instead of from the MSD.", pts.len(), fit::report::MIN_FIT_POINTS, if m.name == "full" { "`sweeps/drive-scan.toml` scans eight amplitudes in the literal dense rows and the dilute beds' best living reading, three seeds each;" } else { "`granvdf reproduce --full` runs the letter's lengths," })?;
             } else {
                 writeln!(
                     r,
@@ -927,7 +928,7 @@ fn fig4_and_fits(
         mass: 1.0,
         ..Default::default()
     };
-    fit_rows(r, out, &pts, &mut curves)?;
+    fit_rows(r, m, out, &pts, &mut curves)?;
     let mut drawn = pts.clone();
     drawn.extend(not_steady);
     if m.name == QUICK.name {
