@@ -53,7 +53,8 @@ pub struct Dropped {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Table {
     pub points: Vec<Point>,
-    /// Rows left out (a sweep table's rows whose `steady` is false), with the reason.
+    /// Rows left out (a sweep table's rows whose `steady` is false, a groups table's groups with
+    /// a seed that was not steady), with the reason.
     pub dropped: Vec<Dropped>,
     /// False: no D error column, every D_err set to 1 (fit unweighted, errors from the scatter).
     pub has_d_err: bool,
@@ -71,6 +72,9 @@ struct Columns {
     steady: Option<usize>,
     /// A `steady_reason` column, quoted when a row is left out.
     steady_reason: Option<usize>,
+    /// A groups table's `count` and `steady_count` (`granvdf sweep merge`'s groups.csv): a group
+    /// enters only when every one of its seeds is steady.
+    seeds: Option<(usize, usize)>,
     count: usize,
 }
 
@@ -105,6 +109,10 @@ fn columns(names: &[String], spec: &ColumnNames) -> Result<Columns, TableError> 
         group: optional(&spec.group, "group", "particles")?,
         steady: names.iter().position(|h| h == "steady"),
         steady_reason: names.iter().position(|h| h == "steady_reason"),
+        seeds: names
+            .iter()
+            .position(|h| h == "count")
+            .zip(names.iter().position(|h| h == "steady_count")),
         count: names.len(),
     })
 }
@@ -160,6 +168,14 @@ pub fn parse_table_with(text: &str, spec: &ColumnNames) -> Result<Table, TableEr
                     Some(r) => format!("not steady: {r}"),
                     None => "not steady (steady = false)".into(),
                 },
+            });
+            continue;
+        }
+        if let Some((n, s)) = c.seeds.filter(|&(n, s)| f(n) != f(s)) {
+            dropped.push(Dropped {
+                line,
+                row: f(0).to_string(),
+                reason: format!("not steady: {} of its {} seeds steady", f(s), f(n)),
             });
             continue;
         }
@@ -262,6 +278,27 @@ mod tests {
         );
         let e = parse_table("T,T_err,D,D_err\n1,0,x,0.1\n").unwrap_err();
         assert!(e.to_string().contains("line 2, column D"), "{e}");
+    }
+
+    #[test]
+    fn a_run_or_a_seed_group_that_was_not_steady_never_enters() {
+        let t = parse_table_with(
+            "run,T,D,D_err,steady,steady_reason\na,1,0.07,0.01,true,\nb,2,0.1,0.01,false,T drifts\n",
+            &ColumnNames::default(),
+        )
+        .unwrap();
+        assert_eq!(t.points.len(), 1);
+        assert_eq!(t.dropped[0].reason, "not steady: T drifts");
+        // a groups.csv: the group with one seed of three not steady is left out, whatever its mean
+        let t = parse_table_with(
+            "group,count,steady_count,T,D,D_err\na,3,3,1,0.07,0.01\nb,3,2,2,0.1,0.01\nc,1,1,3,0.2,0.01\n",
+            &ColumnNames::default(),
+        )
+        .unwrap();
+        assert_eq!(t.points.iter().map(|p| p.t).collect::<Vec<_>>(), [1.0, 3.0]);
+        assert_eq!(t.dropped.len(), 1);
+        assert_eq!(t.dropped[0].row, "b");
+        assert_eq!(t.dropped[0].reason, "not steady: 2 of its 3 seeds steady");
     }
 
     #[test]
