@@ -493,8 +493,8 @@ fn team_thread(blk: &Block, k: usize) -> (u64, u64, Real) {
             )
         };
         if threads > 1 {
-            for (k, a) in acc.iter_mut().enumerate() {
-                let i = br.start + k;
+            for (s, a) in acc.iter_mut().enumerate() {
+                let i = br.start + s;
                 let (f, tq) = pair_sums(&ctx, i, weight(&props[i], cfg.gravity));
                 *a = [f, tq];
             }
@@ -504,15 +504,16 @@ fn team_thread(blk: &Block, k: usize) -> (u64, u64, Real) {
         let lo = near.partition_point(|&i| (i as usize) < br.start);
         let hi = near.partition_point(|&i| (i as usize) < br.end);
         for &i in &near[lo..hi] {
-            let (i, k) = (i as usize, i as usize - br.start);
-            let a = &mut acc[k];
+            // sphere i is slot s of this thread's range
+            let (i, s) = (i as usize, i as usize - br.start);
+            let a = &mut acc[s];
             let (f, tq, o) = particle_forces(
                 &ctx,
                 i,
-                &bodies[k],
+                &bodies[s],
                 &props[i],
-                &mut slabs[k],
-                &mut touch[k],
+                &mut slabs[s],
+                &mut touch[s],
                 a[0],
                 a[1],
             );
