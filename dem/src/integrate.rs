@@ -137,17 +137,20 @@ impl System {
     }
 
     /// Up to `n` AB2 steps on the current lists, by a team of threads (one parallel region; a
-    /// barrier between the pair stage and the particle stage, one after it); stops after the
+    /// barrier between the pair stage and the particle stage, one after it), or by one thread
+    /// when that stepped faster (`TeamChoice`, timed over the blocks); stops after the
     /// first step that moves a sphere more than half the skin from its list position. Returns
     /// the steps done. Each thread computes its own pairs and spheres, always the same ones for a
     /// given team, and every value does not depend on which thread computed it.
     fn ab2_block(&mut self, n: u64) -> u64 {
-        let threads = team_size(self.bodies.len());
+        let t_block = std::time::Instant::now();
+        let nb = self.bodies.len();
+        let threads = self.team.size(nb, team_size(nb));
         // the spheres split by their work (contacts listed, fixed candidates), each pair given
         // to the thread of its first sphere, so that a thread mostly reads what it wrote
         let bounds = self.work_split(threads);
         let lim = 0.25 * self.cfg.skin * self.cfg.skin;
-        let (nb, np) = (self.bodies.len(), self.pairs.xi.len());
+        let np = self.pairs.xi.len();
         // each sphere's force and torque sums, from its weight: one thread adds each pair's force
         // to its two spheres as it computes it (in pair order, the order in which a team's sphere
         // gathers the pair outputs: the same sums, bit for bit)
@@ -218,6 +221,8 @@ impl System {
         self.counters.fixed_slot_overflows += over;
         self.max_disp2 = Some(d2);
         self.finish_steps(done);
+        self.team
+            .record(threads, done, t_block.elapsed().as_secs_f64());
         done
     }
 

@@ -136,6 +136,8 @@ pub struct System {
     /// Each team thread's share of the work weight in the next block, from the busy times it
     /// measured (equal at first): it moves only who computes what, never a result.
     pub(crate) team_share: Vec<f64>,
+    /// One thread or the whole team for the next block, from the blocks' timings.
+    pub(crate) team: crate::team::TeamChoice,
     /// The arrays the spatial sort gathers the bodies and slabs into, then swaps in: kept from
     /// one rebuild to the next, so that a sort neither allocates nor clears 464 bytes a sphere.
     pub(crate) spare: (Vec<Body>, Vec<Slab>),
@@ -333,6 +335,7 @@ impl System {
             slot_of: (0..spheres.len() as u32).collect(),
             max_disp2: None,
             team_share: Vec::new(),
+            team: Default::default(),
             spare: (Vec::new(), Vec::new()),
         };
         sys.check_overlaps()?;

@@ -81,6 +81,128 @@ impl SpinBarrier {
     }
 }
 
+/// Which team size the AB2 blocks take: the largest allowed or one thread, whichever stepped
+/// faster in its last few blocks. Two threads can be slower than one when a stage lasts a few
+/// microseconds and the cores are far apart (a VM's two vCPUs on distant host cores); either
+/// size gives the same bytes, so the choice changes only the time.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct TeamChoice {
+    /// Seconds per step of the last `KEPT` timed blocks on one thread ([0]) and on the team ([1]),
+    /// oldest first overwritten.
+    per_step: [[Option<f64>; TeamChoice::KEPT]; 2],
+    /// Where the next sample of each size goes.
+    next: [usize; 2],
+    /// Blocks run since the size not chosen was last tried.
+    since_trial: u32,
+    /// Whether a team block has run: the first one also starts the team's threads (about 100
+    /// us), so it is not timed.
+    team_started: bool,
+}
+
+impl TeamChoice {
+    /// Samples kept per size; a size's speed is its best of them (one slow block, a hiccup of
+    /// the host, does not decide).
+    const KEPT: usize = 3;
+    /// Blocks between trials of the size not chosen: often while the two are close, less often
+    /// once one is clearly faster (a trial block costs up to its slowdown once).
+    const RETRY_CLOSE: u32 = 32;
+    const RETRY_CLEAR: u32 = 128;
+    /// Shortest block that is timed: below, the block's set-up dominates its time.
+    const MIN_TIMED_STEPS: u64 = 16;
+    /// Most spheres per thread at which one thread is tried: above, the team's stages last long
+    /// enough that its barriers cost little (N = 10000 on two threads runs 1.6x one).
+    const TRY_ONE_BELOW: usize = 2048;
+
+    /// The best time per step of a size, once it has two samples.
+    fn best(&self, k: usize) -> Option<f64> {
+        let s = self.per_step[k].iter().flatten();
+        (s.clone().count() >= 2).then(|| s.fold(f64::INFINITY, |a, &b| a.min(b)))
+    }
+
+    /// The team size for the next block of `spheres` spheres when `max` threads are allowed.
+    pub fn size(&mut self, spheres: usize, max: usize) -> usize {
+        if max == 1 || spheres / max > Self::TRY_ONE_BELOW {
+            return max;
+        }
+        self.since_trial += 1;
+        let (one, team) = match (self.best(0), self.best(1)) {
+            (_, None) => return max,
+            (None, _) => return 1,
+            (Some(a), Some(b)) => (a, b),
+        };
+        let best_is_team = team <= one;
+        let retry = if (one / team).max(team / one) < 1.3 {
+            Self::RETRY_CLOSE
+        } else {
+            Self::RETRY_CLEAR
+        };
+        let try_other = self.since_trial > retry;
+        if try_other {
+            self.since_trial = 0;
+        }
+        if best_is_team != try_other {
+            max
+        } else {
+            1
+        }
+    }
+
+    /// Records a block of `steps` steps that took `secs` on `threads` threads.
+    pub fn record(&mut self, threads: usize, steps: u64, secs: f64) {
+        if threads > 1 && !std::mem::replace(&mut self.team_started, true) {
+            return;
+        }
+        if steps >= Self::MIN_TIMED_STEPS {
+            let k = (threads > 1) as usize;
+            self.per_step[k][self.next[k]] = Some(secs / steps as f64);
+            self.next[k] = (self.next[k] + 1) % Self::KEPT;
+        }
+    }
+}
+
+#[cfg(test)]
+mod choice_tests {
+    use super::TeamChoice;
+
+    /// Runs `blocks` blocks of 100 steps with the given seconds per step of one thread and of
+    /// the team; returns the share of blocks the team ran.
+    fn run(c: &mut TeamChoice, blocks: usize, one: f64, team: f64) -> f64 {
+        let mut on_team = 0;
+        for _ in 0..blocks {
+            let t = c.size(1000, 2);
+            on_team += (t == 2) as usize;
+            c.record(t, 100, 100.0 * if t == 2 { team } else { one });
+        }
+        on_team as f64 / blocks as f64
+    }
+
+    #[test]
+    fn the_faster_size_runs_most_blocks_and_a_change_of_speed_is_followed() {
+        let mut c = TeamChoice::default();
+        // the team 1.4x faster: it runs all but the trials of one thread
+        assert!(run(&mut c, 1000, 1.4, 1.0) > 0.98);
+        // the team turns 1.2x slower (the host moved a vCPU): one thread takes over
+        assert!(run(&mut c, 1000, 1.0, 1.2) < 0.05);
+        // and back
+        assert!(run(&mut c, 1000, 1.3, 1.0) > 0.95);
+        // a large bed is never tried on one thread; one thread allowed is one thread
+        let mut c = TeamChoice::default();
+        assert!((0..100).all(|_| c.size(10_000, 2) == 2));
+        assert!((0..100).all(|_| c.size(1000, 1) == 1));
+    }
+
+    #[test]
+    fn one_slow_block_does_not_decide() {
+        let mut c = TeamChoice::default();
+        run(&mut c, 50, 1.4, 1.0);
+        // a hiccup: one team block three times as slow
+        let t = c.size(1000, 2);
+        assert_eq!(t, 2);
+        c.record(t, 100, 300.0);
+        assert_eq!(c.size(1000, 2), 2);
+    }
+}
+
 /// Least spheres per thread: below, the barriers cost more than the work they share.
 pub(crate) const MIN_PER_THREAD: usize = 256;
 
