@@ -41,7 +41,7 @@ pub struct RunArgs {
     /// Continue the run in this folder from its checkpoint.
     #[arg(long)]
     resume: Option<PathBuf>,
-    /// Worker threads (default: every core); the results do not depend on it.
+    /// Worker threads at most (default: every core; a bed that steps faster on one thread uses one); the results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
     /// Replace the run already in the output folder (after the scene is checked).
@@ -116,7 +116,7 @@ pub struct BenchDemArgs {
     /// Steps to time.
     #[arg(long, default_value_t = 20_000)]
     steps: u64,
-    /// Worker threads (default: every core); the results do not depend on it.
+    /// Worker threads at most (default: every core; a bed that steps faster on one thread uses one); the results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
     #[command(flatten)]
