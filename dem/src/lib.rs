@@ -46,3 +46,9 @@ pub use energy::Energies;
 pub use error::DemError;
 pub use math::{Real, V3};
 pub use system::{Counters, Families, FixedSphere, Scheme, Sphere, System, SystemConfig};
+
+/// The vector unit the AB2 blocks run on: "avx512", "avx2" or "baseline" (the widest this CPU
+/// has, capped by `GRANVDF_SIMD`); every unit gives the same bytes, only the speed differs.
+pub fn vector_unit() -> &'static str {
+    wide::unit().name()
+}

@@ -12,6 +12,19 @@ pub(crate) enum Unit {
     Avx512,
 }
 
+impl Unit {
+    /// The unit's name, as `GRANVDF_SIMD` takes it.
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            Unit::Baseline => "baseline",
+            #[cfg(target_arch = "x86_64")]
+            Unit::Avx2 => "avx2",
+            #[cfg(target_arch = "x86_64")]
+            Unit::Avx512 => "avx512",
+        }
+    }
+}
+
 /// The widest unit this CPU runs (detected once; `GRANVDF_SIMD=baseline|avx2` caps it, to
 /// measure what each unit buys).
 pub(crate) fn unit() -> Unit {

@@ -862,6 +862,8 @@ pub struct DemBench {
     pub particle_steps_per_second: f64,
     pub neighbor_rebuilds: u64,
     pub spatial_sort: bool,
+    /// The vector unit the steps ran on ([`granvdf_dem::vector_unit`]).
+    pub vector_unit: String,
 }
 
 /// Times `steps` steps of `scene` from rest on `threads` workers (default: every core), with or
@@ -894,5 +896,6 @@ pub fn bench(
         particle_steps_per_second: sps * sys.len() as f64,
         neighbor_rebuilds: sys.counters().neighbor_rebuilds,
         spatial_sort,
+        vector_unit: granvdf_dem::vector_unit().into(),
     })
 }
