@@ -170,8 +170,9 @@ impl System {
         let (cfg, props, pairs) = (&self.cfg, &self.props, &self.pairs);
         let fixed = self.sgrid.as_ref().map(|_| &self.fixed_list);
         let (rot, dt, steps0, started) = (self.rotation, cfg.dt, self.steps, self.started);
+        // the pairs each team thread computes (one thread scatters every pair in order instead)
         let owned: Vec<Vec<u32>> = if threads == 1 {
-            vec![(0..np as u32).collect()]
+            Vec::new()
         } else {
             let mut owner = vec![0u8; nb];
             for k in 0..threads {

@@ -142,13 +142,18 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
     if let Ok(v) = &read {
         add_inferred(&mut rows, v, st.is_some());
     }
-    let inferred = read.as_ref().ok().map(summary);
     let mut verdict = verdicts(&rows, m);
-    verdict.push(match (&read, &inferred) {
-        (Ok(v), Some(s)) => inferred_verdict(&rows, m, v, s),
-        (Err(e), _) => format!("speed model read off the bed: not available ({e})"),
-        (Ok(_), None) => unreachable!("a summary is made of every verdict"),
-    });
+    let (line, inferred) = match &read {
+        Ok(v) => {
+            let s = summary(v);
+            (inferred_verdict(&rows, m, v, &s), Some(s))
+        }
+        Err(e) => (
+            format!("speed model read off the bed: not available ({e})"),
+            None,
+        ),
+    };
+    verdict.push(line);
     if let Some(r) = read.as_ref().ok().and_then(|v| v.resting.as_ref()) {
         let (rt, rk, says) = describes(r.t, r.k, m);
         verdict.push(format!(

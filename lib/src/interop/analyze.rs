@@ -200,9 +200,16 @@ impl DumpClock {
         step.saturating_sub(self.step0) as f64 * self.dt
     }
 
+    /// The statistics window [t_measure, t_end + half a step] (the slack takes the last frame,
+    /// whose time is t_end in floating point only up to rounding).
+    pub fn window(&self) -> (f64, f64) {
+        (self.cfg.t_measure, self.cfg.t_end + 0.5 * self.dt)
+    }
+
     /// Whether time `t` is in the statistics window (half a step of slack at its end).
     pub fn in_window(&self, t: f64) -> bool {
-        t + 1e-9 >= self.cfg.t_measure && t <= self.cfg.t_end + 0.5 * self.dt
+        let (lo, hi) = self.window();
+        t + 1e-9 >= lo && t <= hi
     }
 }
 
@@ -320,7 +327,7 @@ pub fn analyze_dump_with(
         natoms: None,
         // frames after an asked window's end are left out (half a step of slack)
         t_cut: match s.window {
-            Some(_) => clock.cfg.t_end + 0.5 * clock.dt,
+            Some(_) => clock.window().1,
             None => f64::INFINITY,
         },
     };
@@ -367,9 +374,9 @@ impl StructureSink {
         )?;
         let mut cfg = crate::jobs::dem::structure_config(b);
         adjust(&mut cfg);
-        let m = &clock.cfg;
+        let (lo, hi) = clock.window();
         Ok(StructureSink {
-            stream: StructureStream::new(cfg, m.t_measure, m.t_end + 0.5 * clock.dt, m.block)?,
+            stream: StructureStream::new(cfg, lo, hi, clock.cfg.block)?,
         })
     }
 
@@ -438,7 +445,7 @@ impl VzPhaseSink {
         let bins = (2.0 * clock.cfg.vz_range / VZ_PHASE_BIN).round() as usize;
         Ok(VzPhaseSink {
             cfg: clock.cfg.clone(),
-            window: (clock.cfg.t_measure, clock.cfg.t_end + 0.5 * clock.dt),
+            window: clock.window(),
             phases,
             counts: vec![vec![0; bins]; phases],
             frames: vec![0; phases],
@@ -543,9 +550,8 @@ pub struct ShapeSink {
 impl ShapeSink {
     /// The sink of `clock`'s statistics window.
     pub fn new(clock: &DumpClock) -> ShapeSink {
-        let m = &clock.cfg;
         ShapeSink {
-            window: (m.t_measure, m.t_end + 0.5 * clock.dt),
+            window: clock.window(),
             c: Vec::new(),
         }
     }
