@@ -89,7 +89,8 @@ pub struct AnalyzeArgs {
     /// lifting and falling peaks through the cycle.
     #[arg(long, value_name = "N")]
     vz_phases: Option<usize>,
-    /// Largest distance of g(r) and the velocity correlations (default 10 d or half the box).
+    /// Largest distance of g(r) and the velocity correlations (default 20.5 d, the correlation
+    /// decay's last shell at 20 d, or half the box).
     #[arg(long)]
     r_max: Option<f64>,
     /// Bin width of g(r), d.
@@ -249,6 +250,19 @@ fn report_structure(sink: StructureSink, settings: &AnalyzeSettings, out: &Path)
         st.velocity_correlation_length.map_or("beyond r_max".to_string(), |l| format!("{l:.2} d")),
         st.wall_layer_width
     );
+    match &st.correlation_decay {
+        Some(d) => {
+            for (name, c) in [("velocity", &d.velocity), ("density", &d.density)] {
+                if let Some(c) = c {
+                    eprintln!("granvdf: {name} correlation decay: {}", c.line());
+                }
+            }
+        }
+        None => eprintln!(
+            "granvdf: no correlation decay: fewer than {} blocks in the window",
+            granvdf::analysis::structure::decay::MIN_BLOCKS
+        ),
+    }
     Ok(())
 }
 

@@ -22,16 +22,38 @@ pub struct PlotArgs {
     /// Replace earlier figures in the output folder.
     #[arg(long)]
     force: bool,
+    /// Pool the seeds of a sweep point: folders named NAME_seed=K become one curve NAME (the
+    /// VDF from their summed counts, with the seeds' spread as its error; T, K and D their mean
+    /// with its standard error over the seeds).
+    #[arg(long)]
+    pool: bool,
 }
 
 pub fn run(a: PlotArgs) -> Result {
-    let labels = a.labels.clone().unwrap_or_else(|| distinct_labels(&a.dirs));
+    let (groups, names): (Vec<Vec<PathBuf>>, Vec<PathBuf>) = if a.pool {
+        granvdf::plot::runs::seed_groups(&a.dirs)
+            .into_iter()
+            .map(|(name, g)| (g, PathBuf::from(name)))
+            .unzip()
+    } else {
+        a.dirs.iter().map(|d| (vec![d.clone()], d.clone())).unzip()
+    };
+    let labels = a.labels.clone().unwrap_or_else(|| {
+        distinct_labels(&names)
+            .into_iter()
+            .zip(&groups)
+            .map(|(l, g)| match g.len() {
+                1 => l,
+                n => format!("{l} ({n} seeds)"),
+            })
+            .collect()
+    });
     let out = a.out.clone().unwrap_or_else(|| match a.dirs.as_slice() {
         [one] => one.join("plots"),
         _ => PathBuf::from("out").join("compare"),
     });
     granvdf::output::refuse_existing(&out, "compare.md", a.force)?;
-    let rep = plot_runs(&a.dirs, &labels, &out)?;
+    let rep = plot_runs(&groups, &labels, &out)?;
     print!("{}", rep.table());
     eprintln!(
         "granvdf: wrote {}/{{{}, compare.md}}",

@@ -359,6 +359,15 @@ impl Table for SeriesRow {
             "velocity_correlation_length",
             "where <v.v>(r)/<v^2> falls below 1/e, d (NaN: beyond r_max)",
         ),
+        (
+            "velocity_decay_length",
+            "xi of <v.v>(r)/<v^2> = A exp(-r/xi) over shells 1 d wide at 1-20 d, d",
+        ),
+        (
+            "density_decay_length",
+            "xi of g(r) - 1 = A exp(-r/xi) over shells 1 d wide at 2-20 d, d",
+        ),
+        ("velocity_at_5", "<v.v>(r)/<v^2> in the shell at 5 d"),
         ("g_peak", "largest g(r) over bins of 100 pairs or more"),
         (
             "s_k_min",
@@ -367,7 +376,7 @@ impl Table for SeriesRow {
     ];
     fn line(&self) -> String {
         format!(
-            "{},{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.4},{:.5},{:.5}\n",
+            "{},{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.4},{:.4},{:.4},{:.5},{:.5},{:.5}\n",
             self.block,
             self.t_start,
             self.frames,
@@ -376,6 +385,9 @@ impl Table for SeriesRow {
             self.cell_flow_rms_over_thermal,
             self.largest_cluster_fraction,
             self.velocity_correlation_length,
+            self.velocity_decay_length,
+            self.density_decay_length,
+            self.velocity_at_5,
             self.g_peak,
             self.s_k_min
         )
@@ -644,6 +656,9 @@ mod tests {
             cell_flow_rms_over_thermal: x(4.0),
             largest_cluster_fraction: x(5.0),
             velocity_correlation_length: f64::NAN,
+            velocity_decay_length: x(8.0),
+            density_decay_length: f64::NAN,
+            velocity_at_5: -x(9.0),
             g_peak: x(6.0),
             s_k_min: x(7.0),
             density_map: Vec::new(),

@@ -66,6 +66,9 @@ pub struct VdfOverlays {
     pub k1: Option<fn(f64) -> f64>,
     /// The unit-variance Laplace density (what a 1D exponential would give).
     pub laplace: bool,
+    /// What the error bars are, for the y label ("counting error"; seeds pooled: "standard
+    /// error over seeds").
+    pub bars: &'static str,
 }
 
 impl VdfOverlays {
@@ -75,6 +78,7 @@ impl VdfOverlays {
             gaussian: true,
             k1: Some(crate::fit::k1_marginal_scaled),
             laplace: false,
+            bars: "counting error",
         }
     }
 }
@@ -137,7 +141,7 @@ pub fn fig_vdf(
         title: title.into(),
         x_label: "c = v_x / √(T/m)".into(),
         y_label: if barred {
-            "probability density of c (bars: counting error)".into()
+            format!("probability density of c (bars: {})", overlays.bars)
         } else {
             "probability density of c".into()
         },
@@ -368,6 +372,21 @@ pub fn fig_timeseries(
 ) -> Result<(), FigureError> {
     let labels = [title, x_label, y_label];
     let p = series_panel(labels, series, &[], hlines, log_y)
+        .ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
+    render(path, size, &[p])
+}
+
+/// [`fig_timeseries`] with fitted or reference curves beside the series, drawn as dashed black
+/// and grey lines with markers (labels: title, x, y; linear axes).
+pub fn fig_series_with_fits(
+    path: &Path,
+    labels: [&str; 3],
+    series: &[ErrSeries],
+    fits: &[ErrSeries],
+    hlines: &[(String, f64)],
+    size: (u32, u32),
+) -> Result<(), FigureError> {
+    let p = series_panel(labels, series, fits, hlines, false)
         .ok_or_else(|| FigureError::Empty(path.display().to_string()))?;
     render(path, size, &[p])
 }

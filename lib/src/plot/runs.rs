@@ -10,12 +10,17 @@ use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// The scaled VDF of a run for a figure: the logarithmic bins narrower than `W` (near c = 0) are
-/// pooled into linear bins of width `W`, the wider tail bins kept; bins with few counts left out.
-/// Each point carries its counting error, density / sqrt(count): a lower bound, since the samples
-/// of one sphere in successive frames are correlated.
-pub fn vdf_series(dir: &Path, label: &str) -> Result<ErrSeries> {
-    const W: f64 = 0.2;
+/// Bins narrower than this (near c = 0) are pooled into linear bins of this width for a figure.
+const VDF_FIGURE_BIN: f64 = 0.2;
+
+/// A run's samples and its VDF bins (centre, width, count).
+type VdfBins = (f64, Vec<(f64, f64, f64)>);
+
+/// The scaled VDF's bins of a run for a figure: the samples `n` of the histogram and, per bin,
+/// (centre, width, count): the logarithmic bins narrower than [`VDF_FIGURE_BIN`] (near c = 0)
+/// pooled into linear bins of that width, the wider tail bins kept (within |c| <= 12).
+fn vdf_bins(dir: &Path) -> Result<VdfBins> {
+    const W: f64 = VDF_FIGURE_BIN;
     let rows: Vec<VdfHRow> = read_table(dir)?;
     let n = rows
         .iter()
@@ -25,7 +30,7 @@ pub fn vdf_series(dir: &Path, label: &str) -> Result<ErrSeries> {
     // merged bin at the edge of the narrow ones is divided by the width it really covers
     let mut lin: std::collections::BTreeMap<i64, (f64, f64, f64)> =
         std::collections::BTreeMap::new();
-    let mut pts = Vec::new();
+    let mut bins = Vec::new();
     for r in &rows {
         let (lo, hi, count) = (r.c_lo, r.c_hi, r.count);
         if hi - lo < W {
@@ -33,18 +38,141 @@ pub fn vdf_series(dir: &Path, label: &str) -> Result<ErrSeries> {
             e.0 += count;
             e.1 += hi - lo;
             e.2 += 0.5 * (lo + hi) * (hi - lo);
-        } else if count >= 5.0 && lo.abs().min(hi.abs()) <= 12.0 {
-            let y = count / (n * (hi - lo));
-            pts.push((0.5 * (lo + hi), y, y / count.sqrt()));
+        } else if lo.abs().min(hi.abs()) <= 12.0 {
+            bins.push((0.5 * (lo + hi), hi - lo, count));
         }
     }
-    pts.extend(
+    bins.extend(
         lin.values()
-            .filter(|e| e.0 >= 5.0 && e.1 > 0.0)
-            .map(|&(c, w, cw)| (cw / w, c / (n * w), c / (n * w) / c.sqrt())),
+            .filter(|e| e.1 > 0.0)
+            .map(|&(c, w, cw)| (cw / w, w, c)),
     );
-    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    bins.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok((n, bins))
+}
+
+/// The scaled VDF of a run for a figure ([`vdf_bins`]; bins of fewer than 5 samples left out).
+/// Each point carries its counting error, density / sqrt(count): a lower bound, since the samples
+/// of one sphere in successive frames are correlated.
+pub fn vdf_series(dir: &Path, label: &str) -> Result<ErrSeries> {
+    let (n, bins) = vdf_bins(dir)?;
+    let pts = bins
+        .iter()
+        .filter(|b| b.2 >= 5.0)
+        .map(|&(c, w, count)| {
+            let y = count / (n * w);
+            (c, y, y / count.sqrt())
+        })
+        .collect();
     Ok((label.to_string(), pts))
+}
+
+/// The common bins of pooled VDFs, in c (runs bin their own ranges, so their bins differ).
+const POOL_BIN: f64 = 0.25;
+
+/// The counts of a run's vdf_h.csv on the common bins of width [`POOL_BIN`] over |c| <= 12 (a
+/// bin's count shared by overlap, as if spread evenly over it), and its samples.
+fn pooled_bins(dir: &Path) -> Result<(f64, Vec<f64>)> {
+    let rows: Vec<VdfHRow> = read_table(dir)?;
+    let n = rows
+        .iter()
+        .find(|r| r.count > 0.0)
+        .map_or(1.0, |r| r.count / (r.density * (r.c_hi - r.c_lo)));
+    let m = (24.0 / POOL_BIN).round() as usize;
+    let mut counts = vec![0.0; m];
+    for r in rows.iter().filter(|r| r.count > 0.0 && r.c_hi > r.c_lo) {
+        let (a, b) = ((r.c_lo + 12.0) / POOL_BIN, (r.c_hi + 12.0) / POOL_BIN);
+        let per = r.count / (b - a);
+        for (k, c) in counts
+            .iter_mut()
+            .enumerate()
+            .take((b.ceil().max(0.0) as usize).min(m))
+            .skip(a.floor().max(0.0) as usize)
+        {
+            let overlap = (b.min(k as f64 + 1.0) - a.max(k as f64)).max(0.0);
+            *c += per * overlap;
+        }
+    }
+    Ok((n, counts))
+}
+
+/// The scaled VDF of several runs (seeds) pooled on common bins of width [`POOL_BIN`]: each
+/// bin's density from the summed counts over the summed samples, its error the standard error of
+/// the runs' densities in that bin (their spread over seeds, which holds the correlations of
+/// successive frames); bins of fewer than 5 samples in all left out. One run gives
+/// [`vdf_series`].
+pub fn pooled_vdf_series(dirs: &[PathBuf], label: &str) -> Result<ErrSeries> {
+    if dirs.len() == 1 {
+        return vdf_series(&dirs[0], label);
+    }
+    let runs: Vec<(f64, Vec<f64>)> = dirs.iter().map(|d| pooled_bins(d)).collect::<Result<_>>()?;
+    let total: f64 = runs.iter().map(|r| r.0).sum();
+    let k = runs.len() as f64;
+    let pts = (0..runs[0].1.len())
+        .filter_map(|i| {
+            let count: f64 = runs.iter().map(|r| r.1[i]).sum();
+            if count < 5.0 {
+                return None;
+            }
+            let ys: Vec<f64> = runs.iter().map(|r| r.1[i] / (r.0 * POOL_BIN)).collect();
+            let m = ys.iter().sum::<f64>() / k;
+            let var = ys.iter().map(|y| (y - m).powi(2)).sum::<f64>() / (k - 1.0);
+            let c = -12.0 + (i as f64 + 0.5) * POOL_BIN;
+            Some((c, count / (total * POOL_BIN), (var / k).sqrt()))
+        })
+        .collect();
+    Ok((label.to_string(), pts))
+}
+
+/// Series of several runs pooled point by point: at each x that every run has, the mean and
+/// its standard error over the runs (one run: its own series).
+pub fn pool_series(label: &str, runs: &[ErrSeries]) -> ErrSeries {
+    if runs.len() == 1 {
+        return (label.to_string(), runs[0].1.clone());
+    }
+    let key = |x: f64| (x * 1e6).round() as i64;
+    let mut at: std::collections::BTreeMap<i64, (f64, Vec<f64>)> =
+        std::collections::BTreeMap::new();
+    for r in runs {
+        for p in &r.1 {
+            at.entry(key(p.0)).or_insert((p.0, Vec::new())).1.push(p.1);
+        }
+    }
+    let k = runs.len();
+    let pts = at
+        .values()
+        .filter(|(_, ys)| ys.len() == k)
+        .map(|(x, ys)| {
+            let m = ys.iter().sum::<f64>() / k as f64;
+            let var = ys.iter().map(|y| (y - m).powi(2)).sum::<f64>() / (k - 1) as f64;
+            (*x, m, (var / k as f64).sqrt())
+        })
+        .collect();
+    (label.to_string(), pts)
+}
+
+/// Run folders grouped for `plot --pool`: folders named NAME_seed=K share the group NAME (in
+/// the order of their first folder); any other folder is a group of its own.
+pub fn seed_groups(dirs: &[PathBuf]) -> Vec<(String, Vec<PathBuf>)> {
+    let mut groups: Vec<(String, Vec<PathBuf>)> = Vec::new();
+    for d in dirs {
+        let name = d
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| d.display().to_string());
+        let stem = match name.rsplit_once("_seed=") {
+            Some((stem, k)) if !k.is_empty() && k.chars().all(|c| c.is_ascii_digit()) => {
+                let parent = d.parent().map(|p| p.join(stem)).unwrap_or(stem.into());
+                parent.display().to_string()
+            }
+            _ => d.display().to_string(),
+        };
+        match groups.iter_mut().find(|g| g.0 == stem) {
+            Some(g) => g.1.push(d.clone()),
+            None => groups.push((stem, vec![d.clone()])),
+        }
+    }
+    groups
 }
 
 /// The vertical VDF of a run (vdf_z.csv) at its bin centres, bins of fewer than 5 samples left
@@ -146,37 +274,64 @@ pub fn per_cycle(dir: &Path, label: &str, of: fn(&CycleRow) -> f64) -> Result<Er
     ))
 }
 
-/// Draws the figures of `dirs` into `out`: vdf.png (the scaled VDFs on log-y against the
-/// Gaussian and the 2D Coulomb-Langevin marginal), temperature.png and flatness.png (per drive
+/// Draws the figures of the run groups into `out` (each group one curve: a folder alone, or the
+/// seeds of one point pooled, see [`seed_groups`]): vdf.png (the scaled VDFs on log-y against
+/// the Gaussian and the 2D Coulomb-Langevin marginal), temperature.png and flatness.png (per drive
 /// cycle), msd.png (the MSD with the line 4 D tau of each fitted D); returns the comparison of
-/// T, K, K of the moving spheres, the moving fraction and D.
-pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<PlotReport> {
-    if dirs.is_empty() {
+/// T, K, K of the moving spheres, the moving fraction and D (a group's mean over its runs with
+/// the standard error of that mean; a folder alone with its own jackknife error).
+pub fn plot_runs(groups: &[Vec<PathBuf>], labels: &[String], out: &Path) -> Result<PlotReport> {
+    if groups.is_empty() || groups.iter().any(|g| g.is_empty()) {
         return Err("give at least one run folder".into());
     }
-    if labels.len() != dirs.len() {
+    if labels.len() != groups.len() {
         return Err(format!(
-            "--labels: {} labels for {} folders",
+            "--labels: {} labels for {} {}",
             labels.len(),
-            dirs.len()
+            groups.len(),
+            if groups.iter().any(|g| g.len() > 1) {
+                "groups of seeds"
+            } else {
+                "folders"
+            }
         )
         .into());
     }
-    let ms: Vec<MeasureReport> = dirs.iter().map(|d| measure(d)).collect::<Result<_>>()?;
+    let ms: Vec<Vec<MeasureReport>> = groups
+        .iter()
+        .map(|g| g.iter().map(|d| measure(d)).collect::<Result<_>>())
+        .collect::<Result<_>>()?;
     let _lock = claim_dir(out)?;
     let mut made = Vec::new();
-    draw_vdfs(dirs, labels, out, &mut made)?;
-    draw_per_cycle(dirs, labels, out, &mut made)?;
-    draw_msd(dirs, labels, &ms, out)?;
+    draw_vdfs(groups, labels, out, &mut made)?;
+    draw_per_cycle(groups, labels, out, &mut made)?;
+    draw_msd(groups, labels, &ms, out)?;
     made.push("msd.png".to_string());
+    let verdict = |g: &[MeasureReport], f: &dyn Fn(&MeasureReport) -> String| -> String {
+        let names: Vec<String> = g.iter().map(f).collect();
+        if names.iter().all(|n| *n == names[0]) {
+            names[0].clone()
+        } else {
+            names.join("/")
+        }
+    };
     let rep = PlotReport {
-        folders: dirs.iter().map(|d| d.display().to_string()).collect(),
+        folders: groups
+            .iter()
+            .flatten()
+            .map(|d| d.display().to_string())
+            .collect(),
         labels: labels.to_vec(),
         figures: made,
         rows: compare_rows(&ms),
         verdicts: ms
             .iter()
-            .map(|m| [m.steady_verdict.name().into(), m.life.name().into()])
+            .map(|g| {
+                [
+                    verdict(g, &|m| m.steady_verdict.name().into()),
+                    verdict(g, &|m| m.life.name().into()),
+                ]
+            })
             .collect(),
     };
     write_atomic(&out.join("compare.md"), rep.table().as_bytes())?;
@@ -184,27 +339,54 @@ pub fn plot_runs(dirs: &[PathBuf], labels: &[String], out: &Path) -> Result<Plot
 }
 
 /// vdf.png (the scaled VDFs against the letter's forms) and vdf_z.png (the vertical VDFs, when
-/// a run has one to draw) of the runs `dirs`; the names drawn go to `made`.
-fn draw_vdfs(dirs: &[PathBuf], labels: &[String], out: &Path, made: &mut Vec<String>) -> Result {
+/// a run has one to draw) of the run groups; the names drawn go to `made`.
+fn draw_vdfs(
+    groups: &[Vec<PathBuf>],
+    labels: &[String],
+    out: &Path,
+    made: &mut Vec<String>,
+) -> Result {
     let fig = |name: &str| out.join(name);
-    let vdfs: Vec<ErrSeries> = dirs
+    let vdfs: Vec<ErrSeries> = groups
         .iter()
         .zip(labels)
-        .map(|(d, l)| vdf_series(d, l))
+        .map(|(g, l)| pooled_vdf_series(g, l))
         .collect::<Result<_>>()?;
+    let pooled = groups.iter().any(|g| g.len() > 1);
     figures::fig_vdf(
         &fig("vdf.png"),
-        "Scaled horizontal VDF, c = v_x / sqrt(<v_x^2>)",
+        if pooled {
+            "Scaled horizontal VDF, c = v_x / sqrt(<v_x^2>), seeds pooled"
+        } else {
+            "Scaled horizontal VDF, c = v_x / sqrt(<v_x^2>)"
+        },
         &vdfs,
-        &VdfOverlays::letter(),
+        &VdfOverlays {
+            bars: match (pooled, groups.iter().all(|g| g.len() > 1)) {
+                (false, _) => "counting error",
+                (true, true) => "standard error over seeds",
+                (true, false) => "standard error over seeds; a run alone: counting error",
+            },
+            ..VdfOverlays::letter()
+        },
         figures::VDF_SIZE,
     )?;
     made.push("vdf.png".to_string());
     // the vertical VDF, unscaled: lifting and falling spheres make two peaks in a driven bed
-    let vz: Vec<Series> = dirs
+    let vz: Vec<Series> = groups
         .iter()
         .zip(labels)
-        .map(|(d, l)| vdf_z_series(d, l))
+        .map(|(g, l)| {
+            let runs: Vec<ErrSeries> = g
+                .iter()
+                .map(|d| {
+                    vdf_z_series(d, l)
+                        .map(|(l, p)| (l, p.iter().map(|&(x, y)| (x, y, 0.0)).collect()))
+                })
+                .collect::<Result<_>>()?;
+            let (l, p) = pool_series(l, &runs);
+            Ok((l, p.iter().map(|&(x, y, _)| (x, y)).collect()))
+        })
         .collect::<Result<_>>()?;
     unless_empty(figures::fig_density_vs_exact(
         &fig("vdf_z.png"),
@@ -222,9 +404,10 @@ fn draw_vdfs(dirs: &[PathBuf], labels: &[String], out: &Path, made: &mut Vec<Str
     Ok(())
 }
 
-/// temperature.png and flatness.png: T and K per drive cycle of the runs `dirs`.
+/// temperature.png and flatness.png: T and K per drive cycle of the run groups (a group's mean
+/// over its seeds with its standard error).
 fn draw_per_cycle(
-    dirs: &[PathBuf],
+    groups: &[Vec<PathBuf>],
     labels: &[String],
     out: &Path,
     made: &mut Vec<String>,
@@ -249,10 +432,16 @@ fn draw_per_cycle(
             ],
         ),
     ] {
-        let series: Vec<ErrSeries> = dirs
+        let series: Vec<ErrSeries> = groups
             .iter()
             .zip(labels)
-            .map(|(d, l)| per_cycle(d, l, of))
+            .map(|(g, l)| {
+                let runs: Vec<ErrSeries> = g
+                    .iter()
+                    .map(|d| per_cycle(d, l, of))
+                    .collect::<Result<_>>()?;
+                Ok(pool_series(l, &runs))
+            })
             .collect::<Result<_>>()?;
         figures::fig_timeseries(
             &fig(name),
@@ -269,20 +458,37 @@ fn draw_per_cycle(
     Ok(())
 }
 
-/// msd.png: the MSD of each run with the line 4 D tau of its fitted D.
-fn draw_msd(dirs: &[PathBuf], labels: &[String], ms: &[MeasureReport], out: &Path) -> Result {
+/// msd.png: the MSD of each run group (its seeds' mean) with the line 4 D tau of its mean D.
+fn draw_msd(
+    groups: &[Vec<PathBuf>],
+    labels: &[String],
+    ms: &[Vec<MeasureReport>],
+    out: &Path,
+) -> Result {
     let fig = |name: &str| out.join(name);
     let mut curves = Vec::new();
     let mut lines = Vec::new();
-    for ((d, l), m) in dirs.iter().zip(labels).zip(ms) {
-        let rows: Vec<MsdRow> = read_table(d)?;
-        let pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.tau, r.msd)).collect();
-        if m.diffusion.is_finite() {
+    for ((g, l), m) in groups.iter().zip(labels).zip(ms) {
+        let runs: Vec<ErrSeries> = g
+            .iter()
+            .map(|d| {
+                let rows: Vec<MsdRow> = read_table(d)?;
+                Ok((
+                    l.clone(),
+                    rows.iter().map(|r| (r.tau, r.msd, 0.0)).collect(),
+                ))
+            })
+            .collect::<Result<_>>()?;
+        let pts: Vec<(f64, f64)> = pool_series(l, &runs)
+            .1
+            .iter()
+            .map(|&(t, y, _)| (t, y))
+            .collect();
+        let d = m.iter().map(|m| m.diffusion).sum::<f64>() / m.len() as f64;
+        if d.is_finite() {
             lines.push((
-                format!("{l}: 4 D tau, D = {:.4}", m.diffusion),
-                pts.iter()
-                    .map(|&(t, _)| (t, 4.0 * m.diffusion * t))
-                    .collect(),
+                format!("{l}: 4 D tau, D = {d:.4}"),
+                pts.iter().map(|&(t, _)| (t, 4.0 * d * t)).collect(),
             ));
         }
         curves.push((l.clone(), pts));
@@ -302,8 +508,10 @@ fn draw_msd(dirs: &[PathBuf], labels: &[String], ms: &[MeasureReport], out: &Pat
 }
 
 /// The comparison rows of `plot`: T, K, K of the moving spheres, D and the moving fraction of
-/// each run, with each run's distance from the first in combined errors.
-fn compare_rows(ms: &[MeasureReport]) -> Vec<CompareRow> {
+/// each run group, with each one's distance from the first in combined errors. A group of seeds
+/// gives its mean and the standard error of the mean over the seeds; a folder alone its own
+/// (jackknife) error.
+fn compare_rows(ms: &[Vec<MeasureReport>]) -> Vec<CompareRow> {
     type Pick = fn(&MeasureReport) -> (f64, f64);
     let picks: [(&str, Pick); 5] = [
         ("T", |m| (m.temperature, m.temperature_err)),
@@ -314,10 +522,20 @@ fn compare_rows(ms: &[MeasureReport]) -> Vec<CompareRow> {
         ("D", |m| (m.diffusion, m.diffusion_err)),
         ("moving fraction", |m| (m.moving_fraction, f64::NAN)),
     ];
+    let of_group = |g: &[MeasureReport], f: Pick| -> (f64, f64) {
+        if g.len() == 1 {
+            return f(&g[0]);
+        }
+        let v: Vec<f64> = g.iter().map(|m| f(m).0).collect();
+        let k = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / k;
+        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (k - 1.0);
+        (mean, (var / k).sqrt())
+    };
     picks
         .iter()
         .map(|(key, f)| {
-            let (values, errors): (Vec<f64>, Vec<f64>) = ms.iter().map(f).unzip();
+            let (values, errors): (Vec<f64>, Vec<f64>) = ms.iter().map(|g| of_group(g, *f)).unzip();
             let z_to_first = (0..values.len())
                 .map(|k| {
                     if k == 0 {
@@ -347,7 +565,7 @@ pub(crate) fn unless_empty(r: std::result::Result<(), figures::FigureError>) -> 
 }
 
 /// Writes a structure report: structure.json (last), gr.csv, walls.csv, and the figures gr.png,
-/// velocity_correlation.png and walls.png.
+/// velocity_correlation.png, correlation_decay.png and walls.png.
 pub fn write_structure(st: &crate::analysis::structure::StructureReport, out: &Path) -> Result {
     structure_tables(st, out)?;
     structure_figures(st, out)?;
@@ -397,6 +615,9 @@ fn structure_figures(st: &crate::analysis::structure::StructureReport, out: &Pat
         false,
         figures::TIMESERIES_SIZE,
     ))?;
+    if let Some(d) = &st.correlation_decay {
+        draw_decay(d, &out.join("correlation_decay.png"))?;
+    }
     let w = |f: &dyn Fn(&crate::analysis::structure::WallBin) -> f64| -> Vec<(f64, f64, f64)> {
         st.walls
             .iter()
@@ -418,6 +639,44 @@ fn structure_figures(st: &crate::analysis::structure::StructureReport, out: &Pat
         figures::TIMESERIES_SIZE,
     ))?;
     Ok(())
+}
+
+/// correlation_decay.png: the velocity and density correlations over shells 1 d wide with their
+/// errors over blocks, and the fitted A exp(-r / xi) of each.
+fn draw_decay(d: &crate::analysis::structure::CorrelationDecay, path: &Path) -> Result {
+    let (mut series, mut fits) = (Vec::new(), Vec::new());
+    for (name, c) in [("<v.v>(r) / <v^2>", &d.velocity), ("g(r) - 1", &d.density)] {
+        let Some(c) = c else { continue };
+        series.push((
+            format!("{name}, shells of 1 d"),
+            c.shells
+                .iter()
+                .filter(|s| s.value.is_finite())
+                .map(|s| (s.r, s.value, s.err))
+                .collect::<Vec<_>>(),
+        ));
+        let xs = (0..=100).map(|i| c.r_from + (c.r_to - c.r_from) * i as f64 / 100.0);
+        fits.push((
+            format!(
+                "{:.3} exp(-r / {:.2} d), xi ± {:.2}",
+                c.amplitude, c.length, c.length_err
+            ),
+            xs.map(|r| (r, c.amplitude * (-r / c.length).exp(), 0.0))
+                .collect::<Vec<_>>(),
+        ));
+    }
+    unless_empty(figures::fig_series_with_fits(
+        path,
+        [
+            "Correlations against distance, with errors over the window's cycles, and their fitted decay",
+            "r (d)",
+            "correlation",
+        ],
+        &series,
+        &fits,
+        &[("none".to_string(), 0.0)],
+        figures::TIMESERIES_SIZE,
+    ))
 }
 
 /// structure_series.csv and structure_series.png: the structure block by block over the run.
@@ -482,4 +741,106 @@ fn draw_density_maps(rows: &[crate::analysis::structure::SeriesRow], out: &Path)
         )?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    /// A run folder holding only vdf_h.csv: `n` Gaussian samples histogrammed in bins of
+    /// width `w` starting at `lo` (runs bin their own ranges, as measured runs do).
+    fn gaussian_run(dir: &Path, n: usize, lo: f64, w: f64, seed: u64) {
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(seed);
+        let m = ((-2.0 * lo) / w).ceil() as usize;
+        let mut counts = vec![0.0; m];
+        for _ in 0..n {
+            let c: f64 = StandardNormal.sample(&mut rng);
+            let k = ((c - lo) / w).floor();
+            if k >= 0.0 && (k as usize) < m {
+                counts[k as usize] += 1.0;
+            }
+        }
+        let rows: Vec<VdfHRow> = (0..m)
+            .map(|k| {
+                let (a, b) = (lo + k as f64 * w, lo + (k + 1) as f64 * w);
+                VdfHRow {
+                    c_lo: a,
+                    c_hi: b,
+                    c: 0.5 * (a + b),
+                    density: counts[k] / (n as f64 * w),
+                    count: counts[k],
+                }
+            })
+            .collect();
+        std::fs::create_dir_all(dir).unwrap();
+        write_table(dir, &rows).unwrap();
+    }
+
+    #[test]
+    fn seeds_of_a_point_are_grouped_and_other_folders_stand_alone() {
+        let p = |v: &[&str]| v.iter().map(PathBuf::from).collect::<Vec<_>>();
+        let g = seed_groups(&p(&[
+            "s/a_seed=1",
+            "s/b_seed=1",
+            "s/a_seed=2",
+            "x",
+            "s/c_seed=x",
+        ]));
+        let names: Vec<(&str, usize)> = g.iter().map(|(n, d)| (n.as_str(), d.len())).collect();
+        assert_eq!(names, [("s/a", 2), ("s/b", 1), ("x", 1), ("s/c_seed=x", 1)]);
+    }
+
+    #[test]
+    fn pooled_gaussian_runs_give_the_gaussian_within_their_spread() {
+        let root = std::env::temp_dir().join(format!("granvdf-pool-{}", std::process::id()));
+        // three runs with bins of their own (offsets and widths differ)
+        let dirs: Vec<PathBuf> = (0..3)
+            .map(|k| {
+                let d = root.join(format!("g_seed={k}"));
+                gaussian_run(
+                    &d,
+                    200_000,
+                    -6.0 - 0.13 * k as f64,
+                    0.1 + 0.05 * k as f64,
+                    k,
+                );
+                d
+            })
+            .collect();
+        let (_, pts) = pooled_vdf_series(&dirs, "g").unwrap();
+        // the pooled density integrates to the share inside, and meets the Gaussian's bin mean
+        // within 4 standard errors where the bins hold many samples; the spread of three seeds
+        // is an error of its own (its SE uncertain by 50 %), hence 4
+        let area: f64 = pts.iter().map(|p| p.1 * POOL_BIN).sum();
+        assert!((area - 1.0).abs() < 1e-3, "{area}");
+        let mut checked = 0;
+        for &(c, y, e) in pts.iter().filter(|p| p.0.abs() < 2.5) {
+            // the exact mean density over the bin [c - 1/8, c + 1/8]
+            let (a, b) = (c - 0.5 * POOL_BIN, c + 0.5 * POOL_BIN);
+            let cdf = |x: f64| 0.5 * (1.0 + statrs::function::erf::erf(x / 2f64.sqrt()));
+            let exact = (cdf(b) - cdf(a)) / POOL_BIN;
+            // a source bin shared between common bins by overlap smears the density by up to a
+            // bin's width: allowed for by the curvature over the widest source bin (0.2)
+            let smear = 0.2f64.powi(2) / 24.0 * (c * c - 1.0).abs() * exact;
+            assert!(
+                (y - exact).abs() < 4.0 * e + smear,
+                "c = {c}: {y} ± {e} against {exact}"
+            );
+            checked += 1;
+        }
+        assert!(checked >= 18, "{checked}");
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    #[test]
+    fn point_by_point_pooling_gives_the_mean_and_its_standard_error() {
+        let a = ("a".to_string(), vec![(1.0, 2.0, 0.0), (2.0, 4.0, 0.0)]);
+        let b = ("b".to_string(), vec![(1.0, 4.0, 0.0), (3.0, 1.0, 0.0)]);
+        let (_, p) = pool_series("ab", &[a.clone(), b]);
+        // only x = 1 is in both: mean 3, SE sd/sqrt(2) = 1
+        assert_eq!(p, vec![(1.0, 3.0, 1.0)]);
+        assert_eq!(pool_series("a", std::slice::from_ref(&a)).1, a.1);
+    }
 }

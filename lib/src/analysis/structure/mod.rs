@@ -35,13 +35,14 @@ pub struct StructureConfig {
 }
 
 impl StructureConfig {
-    /// The defaults for a box: r up to 10 d (or half the shorter side), bins of 0.1 d, 8 x 8
-    /// cells, wall bins of 0.5 d, clusters of spheres within 1.1 d.
+    /// The defaults for a box: r up to 20.5 d (the correlation decay's last shell, at 20 d; or
+    /// half the shorter side), bins of 0.1 d, 8 x 8 cells, wall bins of 0.5 d, clusters of
+    /// spheres within 1.1 d.
     pub fn for_box(lx: f64, ly: f64) -> StructureConfig {
         StructureConfig {
             lx,
             ly,
-            r_max: 10f64.min(0.5 * (lx.min(ly) - 1.0)),
+            r_max: (decay::FIT_TO as f64 + 0.5 * decay::SHELL).min(0.5 * (lx.min(ly) - 1.0)),
             dr: 0.1,
             cells: 8,
             wall_bin: 0.5,
@@ -104,11 +105,13 @@ pub fn set_covariance(lx: f64, ly: f64, r: f64) -> f64 {
     lx * ly - 2.0 * r * (lx + ly) / std::f64::consts::PI + r * r / std::f64::consts::PI
 }
 
+pub mod decay;
 pub mod fields;
 pub mod pairs;
 pub mod sk;
 pub mod walls;
 
+pub use decay::{CorrelationDecay, Decay, Quantity};
 pub use fields::{FieldReport, Fields};
 pub use pairs::{CorrBin, PairReport, Pairs};
 pub use sk::{SkBin, StructureFactor, SK_MODES};
@@ -207,6 +210,7 @@ impl Structure {
             largest_cluster_fraction: pairs.largest_cluster_fraction,
             velocity_correlation_length: pairs.velocity_correlation_length,
             wall_layer_width: walls.wall_layer_width,
+            correlation_decay: None,
             bins: pairs.bins,
             walls: walls.walls,
             config: self.cfg.clone(),
@@ -227,6 +231,11 @@ pub struct SeriesRow {
     pub largest_cluster_fraction: f64,
     /// NaN: not within r_max.
     pub velocity_correlation_length: f64,
+    /// The block's decay lengths of the velocity and density correlations (shells weighted by
+    /// their pairs), and the velocity correlation at 5 d (NaN: not fitted or beyond r_max).
+    pub velocity_decay_length: f64,
+    pub density_decay_length: f64,
+    pub velocity_at_5: f64,
     /// The largest g(r) over the bins of at least 100 pairs (the contact peak of a dense bed).
     pub g_peak: f64,
     /// S(k) at the smallest k (above 1: density fluctuations on the scale of the box).
@@ -240,8 +249,15 @@ pub struct SeriesRow {
 }
 
 impl SeriesRow {
-    pub fn of(block: usize, t_start: f64, r: &StructureReport) -> SeriesRow {
+    /// The row of block `b` (index `block`, starting at `t_start`).
+    pub fn of(block: usize, t_start: f64, b: &Structure) -> SeriesRow {
+        let r = b.report();
+        let (velocity_decay_length, velocity_at_5) = decay::of_block(b, Quantity::Velocity);
+        let (density_decay_length, _) = decay::of_block(b, Quantity::Density);
         SeriesRow {
+            velocity_decay_length,
+            density_decay_length,
+            velocity_at_5,
             block,
             t_start,
             frames: r.frames,
@@ -281,6 +297,9 @@ pub struct StructureReport {
     pub velocity_correlation_length: Option<f64>,
     /// Width of the layer next to the side walls whose density or T is off by more than 20 %, d.
     pub wall_layer_width: f64,
+    /// The decay of the velocity and density correlations over 1-20 d with errors over the
+    /// window's blocks (None: fewer than three blocks, or a report of frames without blocks).
+    pub correlation_decay: Option<CorrelationDecay>,
     pub bins: Vec<CorrBin>,
     pub walls: Vec<WallBin>,
     /// S(k) = <|rho_k|^2> / N at the smallest wavenumbers of the region (1 for independent
@@ -417,9 +436,23 @@ impl StructureStream {
             .iter()
             .enumerate()
             .filter(|(_, b)| b.frames() > 0)
-            .map(|(k, b)| SeriesRow::of(k, k as f64 * self.block, &b.report()))
+            .map(|(k, b)| SeriesRow::of(k, k as f64 * self.block, b))
             .collect();
-        let rep = (self.window.frames() > 0).then(|| self.window.report());
+        // the window's blocks: those starting within [t0, t1]
+        let in_window: Vec<&Structure> = self
+            .blocks
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| {
+                let t = *k as f64 * self.block;
+                t + 1e-9 >= self.t0 && t <= self.t1
+            })
+            .map(|(_, b)| b)
+            .collect();
+        let rep = (self.window.frames() > 0).then(|| StructureReport {
+            correlation_decay: decay::of_blocks(&in_window),
+            ..self.window.report()
+        });
         (rep, series)
     }
 

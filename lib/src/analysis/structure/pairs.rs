@@ -133,20 +133,36 @@ impl Pairs {
         self.vt[k] += ta * tb;
     }
 
-    /// The report, the frames' mean <|v|^2> being `v2`.
-    pub fn report(&self, c: &StructureConfig, v2: f64) -> PairReport {
+    /// The bounds of distance bin `k` (the last cut at r_max), d.
+    fn bin_bounds(c: &StructureConfig, k: usize) -> (f64, f64) {
+        (k as f64 * c.dr, ((k + 1) as f64 * c.dr).min(c.r_max))
+    }
+
+    /// The centre of distance bin `k`, d.
+    pub(super) fn bin_centre(&self, c: &StructureConfig, k: usize) -> f64 {
+        let (lo, hi) = Self::bin_bounds(c, k);
+        0.5 * (lo + hi)
+    }
+
+    /// The pairs uniform independent points would put in distance bin `k` over the frames
+    /// added: pairs x 2 pi r dr A(r) / area^2.
+    pub(super) fn ideal(&self, c: &StructureConfig, k: usize) -> f64 {
         let (lx, ly) = c.sides();
         let area = lx * ly;
+        let (lo, hi) = Self::bin_bounds(c, k);
+        self.pair_norm
+            * std::f64::consts::PI
+            * (hi * hi - lo * lo)
+            * set_covariance(lx, ly, 0.5 * (lo + hi))
+            / (area * area)
+    }
+
+    /// The report, the frames' mean <|v|^2> being `v2`.
+    pub fn report(&self, c: &StructureConfig, v2: f64) -> PairReport {
         let mut bins = Vec::new();
         for k in 0..self.pairs.len() {
-            let (lo, hi) = (k as f64 * c.dr, ((k + 1) as f64 * c.dr).min(c.r_max));
-            let r = 0.5 * (lo + hi);
-            // expected pairs of uniform points in the shell: pairs x 2 pi r dr A(r) / area^2
-            let ideal = self.pair_norm
-                * std::f64::consts::PI
-                * (hi * hi - lo * lo)
-                * set_covariance(lx, ly, r)
-                / (area * area);
+            let r = self.bin_centre(c, k);
+            let ideal = self.ideal(c, k);
             let np = self.pairs[k];
             bins.push(CorrBin {
                 r,

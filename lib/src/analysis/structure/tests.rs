@@ -17,8 +17,11 @@ fn frame(n: usize, l: f64, seed: u64) -> (Vec<V3>, Vec<V3>) {
 #[test]
 fn an_ideal_gas_has_g_one_no_velocity_correlation_and_poisson_density() {
     let l = 40.0;
+    // r up to a quarter of the box: farther out, a point's pairs in one shell are correlated
+    // through the edges (points near a wall have fewer), and the Poisson error is too small
     let mut s = Structure::new(StructureConfig {
         wall_gap: 0.0,
+        r_max: 10.0,
         ..StructureConfig::for_box(l, l)
     })
     .unwrap();
@@ -198,4 +201,150 @@ fn a_lattice_has_its_bragg_peak_in_the_structure_factor() {
             assert!(b.s < 1e-9, "{b:?}");
         }
     }
+}
+
+#[test]
+fn the_exponential_fit_recovers_its_amplitude_and_length() {
+    // shells of two points each: the form is averaged over a shell as its values are
+    let kern: Vec<Vec<(f64, f64)>> = (1..=20)
+        .map(|k| vec![(k as f64 - 0.25, 0.4), (k as f64 + 0.25, 0.6)])
+        .collect();
+    let y: Vec<f64> = kern
+        .iter()
+        .map(|k| k.iter().map(|(r, q)| q * 0.7 * (-r / 2.5f64).exp()).sum())
+        .collect();
+    let (a, xi, chi2) = decay::fit_exponential(&kern, &y, &[1.0; 20]).unwrap();
+    assert!(
+        (a - 0.7).abs() < 1e-6 && (xi - 2.5).abs() < 1e-6,
+        "{a} {xi}"
+    );
+    assert!(chi2 < 1e-12);
+    assert!(decay::fit_exponential(&kern[..2], &y[..2], &[1.0; 2]).is_none());
+}
+
+/// Frames of `n` uniform points in an l x l box whose velocities are a Gaussian random field with
+/// correlation `amp` exp(-r / xi) between two spheres (plus independent noise of variance
+/// 1 - amp), from `modes` random plane waves whose wavenumbers follow the 2D Fourier transform of
+/// the exponential, xi^2 k / (1 + k^2 xi^2)^(3/2).
+fn correlated_frames(
+    frames: usize,
+    n: usize,
+    l: f64,
+    (amp, xi): (f64, f64),
+    seed: u64,
+) -> Vec<(Vec<V3>, Vec<V3>)> {
+    use rand_distr::{Distribution, StandardNormal};
+    let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let modes = 1500;
+    (0..frames)
+        .map(|_| {
+            let x: Vec<V3> = (0..n)
+                .map(|_| V3::new(rng.random::<f64>() * l, rng.random::<f64>() * l, 0.5))
+                .collect();
+            let field = |rng: &mut rand::rngs::Xoshiro256PlusPlus| -> Vec<f64> {
+                let waves: Vec<(f64, f64, f64)> = (0..modes)
+                    .map(|_| {
+                        let u: f64 = rng.random();
+                        let k = ((1.0 / (1.0 - u)).powi(2) - 1.0).sqrt() / xi;
+                        let t = rng.random::<f64>() * std::f64::consts::TAU;
+                        (
+                            k * t.cos(),
+                            k * t.sin(),
+                            rng.random::<f64>() * std::f64::consts::TAU,
+                        )
+                    })
+                    .collect();
+                let norm = (2.0 / modes as f64).sqrt();
+                x.iter()
+                    .map(|p| {
+                        norm * waves
+                            .iter()
+                            .map(|&(kx, ky, ph)| (kx * p.x + ky * p.y + ph).cos())
+                            .sum::<f64>()
+                    })
+                    .collect()
+            };
+            let (fx, fy) = (field(&mut rng), field(&mut rng));
+            let v = (0..n)
+                .map(|i| {
+                    let (nx, ny): (f64, f64) = (
+                        StandardNormal.sample(&mut rng),
+                        StandardNormal.sample(&mut rng),
+                    );
+                    let (a, b) = (amp.sqrt(), (1.0 - amp).sqrt());
+                    V3::new(a * fx[i] + b * nx, a * fy[i] + b * ny, 0.0)
+                })
+                .collect();
+            (x, v)
+        })
+        .collect()
+}
+
+/// Streams frames a quarter time unit apart in blocks of one time unit, the window being all.
+fn decay_of(frames: &[(Vec<V3>, Vec<V3>)], l: f64) -> CorrelationDecay {
+    let cfg = StructureConfig {
+        wall_gap: 0.0,
+        ..StructureConfig::for_box(l, l)
+    };
+    let mut s = StructureStream::new(cfg, 0.0, f64::INFINITY, 1.0).unwrap();
+    for (k, (x, v)) in frames.iter().enumerate() {
+        s.add(0.25 * k as f64, x, v).unwrap();
+    }
+    s.finish().0.unwrap().correlation_decay.unwrap()
+}
+
+#[test]
+fn a_correlated_velocity_field_gives_back_its_decay_length() {
+    let (l, amp, xi) = (45.0, 0.6, 3.0);
+    let d = decay_of(&correlated_frames(80, 600, l, (amp, xi), 5), l);
+    let v = d.velocity.unwrap();
+    assert_eq!(v.blocks, 20);
+    assert_eq!((v.r_from, v.r_to), (1.0, 20.0));
+    // the error is small enough to mean something, and the truth is within 4 of it
+    assert!(v.length_err < 0.15 * xi, "{v:?}");
+    assert!((v.length - xi).abs() < 4.0 * v.length_err, "{v:?}");
+    assert!((v.amplitude - amp).abs() < 4.0 * v.amplitude_err, "{v:?}");
+    // the tail at 20 d, exp(-20/3) = 0.0013 of it, is zero within its error; at 5 d it is not
+    let at = |r: f64| v.tail.iter().find(|t| t.r == r).unwrap().clone();
+    assert!(at(5.0).z > 4.0, "{:?}", at(5.0));
+    assert!(at(20.0).z.abs() < 4.0, "{:?}", at(20.0));
+}
+
+#[test]
+fn an_ideal_gas_has_no_tail_in_either_correlation() {
+    let l = 40.0;
+    let frames: Vec<_> = (0..40).map(|s| frame(800, l, 100 + s)).collect();
+    let d = decay_of(&frames, l);
+    for c in [d.velocity.unwrap(), d.density.unwrap()] {
+        assert_eq!(
+            c.tail.len(),
+            2,
+            "r_max 19.5 holds the shells at 5 and 10 d only"
+        );
+        for t in &c.tail {
+            assert!(t.z.abs() < 4.0, "{:?}: {t:?}", c.quantity);
+        }
+        // no amplitude: zero within 4 errors at every shell
+        let bad = c
+            .shells
+            .iter()
+            .filter(|s| (s.value / s.err).abs() > 4.0)
+            .count();
+        assert_eq!(bad, 0, "{:?}: {:?}", c.quantity, c.shells);
+    }
+}
+
+#[test]
+fn fewer_than_three_blocks_give_no_decay() {
+    let l = 40.0;
+    let frames: Vec<_> = (0..8).map(|s| frame(300, l, s)).collect();
+    let cfg = StructureConfig {
+        wall_gap: 0.0,
+        ..StructureConfig::for_box(l, l)
+    };
+    let mut s = StructureStream::new(cfg, 0.0, f64::INFINITY, 1.0).unwrap();
+    for (k, (x, v)) in frames.iter().enumerate() {
+        s.add(0.25 * k as f64, x, v).unwrap();
+    }
+    assert!(s.finish().0.unwrap().correlation_decay.is_none());
 }

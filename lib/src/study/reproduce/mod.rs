@@ -410,45 +410,44 @@ fn model_test(r: &mut String, out: &Path, runs: &Path, figs: &Path) -> Result {
     Ok(())
 }
 
-/// The claim that correlations grow in free cooling: the velocity correlation length and
-/// S(k_min) of the last quarter of the blocks after the drive's `stop` against the first
-/// quarter's.
+/// The claim that correlations grow in free cooling: the velocity decay length (the exponential
+/// fit over shells of 1 d) and S(k_min) of the last quarter of the blocks after the drive's
+/// `stop` against the first quarter's, each quarter's mean with the standard error of its blocks.
 fn cooling_claim(
     r: &mut String,
     stop: f64,
     rows: &[crate::analysis::structure::SeriesRow],
 ) -> Result {
-    // blocks after the drive stops, with a finite correlation length
+    // blocks after the drive stops, with a fitted decay length
     let cool: Vec<_> = rows
         .iter()
-        .filter(|b| b.t_start > stop && b.velocity_correlation_length.is_finite())
+        .filter(|b| b.t_start > stop && b.velocity_decay_length.is_finite())
         .collect();
     let n = cool.len();
-    if n >= 4 {
-        let first = cool[..n / 4]
-            .iter()
-            .map(|b| b.velocity_correlation_length)
-            .sum::<f64>()
-            / (n / 4) as f64;
-        let last = cool[n - n / 4..]
-            .iter()
-            .map(|b| b.velocity_correlation_length)
-            .sum::<f64>()
-            / (n / 4) as f64;
+    if n >= 8 {
         let q = n / 4;
-        let sk = |b: &[&crate::analysis::structure::SeriesRow]| {
-            b.iter().map(|r| r.s_k_min).sum::<f64>() / b.len() as f64
-        };
-        let (s0, s1) = (sk(&cool[..q]), sk(&cool[n - q..]));
-        let holds = match (last > 1.2 * first, s1 > 1.2 * s0) {
+        let mean_se =
+            |b: &[&crate::analysis::structure::SeriesRow],
+             f: &dyn Fn(&crate::analysis::structure::SeriesRow) -> f64| {
+                let m = b.iter().map(|r| f(r)).sum::<f64>() / b.len() as f64;
+                let var = b.iter().map(|r| (f(r) - m).powi(2)).sum::<f64>() / (b.len() - 1) as f64;
+                (m, (var / b.len() as f64).sqrt())
+            };
+        let xi = |r: &crate::analysis::structure::SeriesRow| r.velocity_decay_length;
+        let sk = |r: &crate::analysis::structure::SeriesRow| r.s_k_min;
+        let ((x0, e0), (x1, e1)) = (mean_se(&cool[..q], &xi), mean_se(&cool[n - q..], &xi));
+        let ((s0, f0), (s1, f1)) = (mean_se(&cool[..q], &sk), mean_se(&cool[n - q..], &sk));
+        // grown: the last quarter above the first by more than 3 combined errors
+        let grew = |a: f64, ea: f64, b: f64, eb: f64| b - a > 3.0 * (ea * ea + eb * eb).sqrt();
+        let holds = match (grew(x0, e0, x1, e1), grew(s0, f0, s1, f1)) {
             (true, true) => "yes, in velocity and density",
             (true, false) => "yes, in velocity",
             (false, true) => "yes, in density",
             (false, false) => "no",
         };
-        writeln!(r, "| correlations grow in free cooling (cooling row) | the velocity correlation length or S(k_min) in the last quarter of the blocks > 1.2 x the first quarter's | correlation length {first:.2} d to {last:.2} d, S(k_min) {s0:.2} to {s1:.2}, over {n} blocks | {holds} |")?;
+        writeln!(r, "| correlations grow in free cooling (cooling row) | the velocity decay length xi or S(k_min), last quarter of the blocks against the first, above it by more than 3 errors (errors: the spread of the quarter's blocks) | xi {x0:.2} ± {e0:.2} d to {x1:.2} ± {e1:.2} d, S(k_min) {s0:.2} ± {f0:.2} to {s1:.2} ± {f1:.2}, over {n} blocks | {holds} |")?;
     } else {
-        writeln!(r, "| correlations grow in free cooling (cooling row) | - | too few blocks with a correlation length ({n}) | - |")?;
+        writeln!(r, "| correlations grow in free cooling (cooling row) | - | too few blocks with a fitted decay length ({n}, at least 8) | - |")?;
     }
     Ok(())
 }
@@ -491,8 +490,13 @@ fn structure_claims(r: &mut String, runs: &Path) -> Result {
                 && st.mean_flow_over_thermal <= 0.1
                 && st.largest_cluster_fraction <= 0.5;
             writeln!(r, "| uniform density, no flow, no cluster (40 % row) | cell-count variance <= 1.5 Poisson, mean flow <= 0.1 thermal speed, largest cluster <= half the spheres | {:.2} Poisson, flow {:.3}, cluster {:.2} | {} |", st.density_variance_ratio, st.mean_flow_over_thermal, st.largest_cluster_fraction, yes(uniform))?;
-            let short = st.velocity_correlation_length.is_some_and(|l| l <= 2.0);
-            writeln!(r, "| no long-range correlation (40 % row) | <v.v>(r)/<v^2> below 1/e within 2 d | {} | {} |", st.velocity_correlation_length.map_or("beyond r_max".into(), |l| format!("{l:.2} d")), yes(short))?;
+            match st.correlation_decay.as_ref().and_then(|d| d.velocity.as_ref()) {
+                Some(v) => {
+                    let short = v.length <= 2.0 && v.tail_is_zero(3.0);
+                    writeln!(r, "| no long-range correlation (40 % row) | <v.v>(r)/<v^2> = A exp(-r/xi) over shells of 1 d at 1-20 d: xi <= 2 d, and the tail at 5, 10, 20 d zero within 3 errors over the window's cycles | {} | {} |", v.line(), yes(short))?;
+                }
+                None => writeln!(r, "| no long-range correlation (40 % row) | - | not measured: fewer than {} cycles in the window | - |", crate::analysis::structure::decay::MIN_BLOCKS)?,
+            }
             writeln!(r, "| side walls negligible (40 % row) | layer of density or T off by 20 % at most 2 d wide | {:.2} d | {} |", st.wall_layer_width, yes(st.wall_layer_width <= 2.0))?;
         }
         Err(e) => writeln!(r, "| steady-state claims | - | not measured: {e} | - |")?,
