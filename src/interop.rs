@@ -3,8 +3,8 @@
 //! mapping and what is refused); the analysis runs granvdf's measurements on a LAMMPS dump.
 
 use granvdf::interop::analyze::{
-    analyze_dump_with, AnalyzeSettings, DumpClock, FrameSink, ShapeSink, StructureSink,
-    VelocitySpaceSink, VzPhaseSink,
+    analyze_dump_with, AnalyzeSettings, DumpClock, FrameSink, ShapeSink, SideViewSink,
+    StructureSink, VelocitySpaceSink, VzPhaseSink,
 };
 use granvdf::interop::export;
 use granvdf::interop::DumpAnalysis;
@@ -89,6 +89,11 @@ pub struct AnalyzeArgs {
     /// lifting and falling peaks through the cycle.
     #[arg(long, value_name = "N")]
     vz_phases: Option<usize>,
+    /// Also the bed seen from the side at N drive phases of the window's last cycle (1-8;
+    /// side_view.png: x against the height above the plate, the spheres to scale), e.g. the
+    /// caged state of the undulation bed.
+    #[arg(long, value_name = "N")]
+    side_view: Option<usize>,
     /// Largest distance of g(r) and the velocity correlations (default 20.5 d, the correlation
     /// decay's last shell at 20 d, or half the box).
     #[arg(long)]
@@ -193,7 +198,14 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
         .vz_phases
         .map(|n| VzPhaseSink::new(&clock, n))
         .transpose()?;
+    let mut side = a
+        .side_view
+        .map(|n| SideViewSink::new(&settings, &clock, n))
+        .transpose()?;
     let mut extra: Vec<&mut dyn FrameSink> = Vec::new();
+    if let Some(v) = side.as_mut() {
+        extra.push(v);
+    }
     if let Some(s) = structure.as_mut() {
         extra.push(s);
     }
@@ -215,6 +227,10 @@ pub fn analyze(a: AnalyzeArgs) -> Result {
     }
     if let Some(sink) = shape {
         report_shape(sink, &settings, &out)?;
+    }
+    if let Some(v) = side {
+        v.draw(&out.join("side_view.png"))?;
+        eprintln!("granvdf: wrote {}/side_view.png", out.display());
     }
     if let Some(z) = vz_phase {
         granvdf::output::write_atomic(&out.join("vdf_z_phase.csv"), z.csv().as_bytes())?;

@@ -571,9 +571,12 @@ fn analyze_of_a_run_folder_reproduces_the_run_and_another_window_a_run_measured_
             "--shape",
             "--vz-phases",
             "4",
+            "--side-view",
+            "4",
         ],
         "moved",
     );
+    check_side_view(&d, &a);
     check_shape(&d);
     check_vz_phases(&d, &a);
     check_velocity_space(&d);
@@ -620,6 +623,30 @@ fn check_vz_phases(d: &Path, a: &Path) {
         &out,
     ]));
     assert!(e.contains("--vz-phases 0 is out of range"), "{e}");
+}
+
+/// The side view of the moved window and the correlation decay of its structure: a figure of
+/// four phases; the decay fitted over the window's cycles; 9 phases refused by name.
+fn check_side_view(d: &Path, a: &Path) {
+    assert!(d.join("moved/side_view.png").exists());
+    let st: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("moved/structure.json")).unwrap())
+            .unwrap();
+    let v = &st["correlation_decay"]["velocity"];
+    // the window 8:12 holds the cycles 8 to 11 and the last frame's block
+    let blocks = v["blocks"].as_u64().unwrap();
+    assert!((4..=5).contains(&blocks), "{v}");
+    assert!(v["length_err"].as_f64().unwrap() > 0.0, "{v}");
+    let out = d.join("side9").to_string_lossy().into_owned();
+    let e = refused(granvdf(&[
+        "analyze",
+        a.to_str().unwrap(),
+        "--side-view",
+        "9",
+        "--out",
+        &out,
+    ]));
+    assert!(e.contains("--side-view 9 is out of range: 1 to 8"), "{e}");
 }
 
 /// The VDF's shape of the moved window: both maximum-likelihood fits with errors, a verdict,

@@ -540,6 +540,105 @@ impl FrameSink for VzPhaseSink {
     }
 }
 
+/// The bed seen from the side at `phases` drive phases: each phase bin of the cycle keeps the last
+/// window frame that falls in it (so, the window's last cycle), its spheres at (x, z above the
+/// plate at that time, radius); for the caged state of a deep bed.
+pub struct SideViewSink {
+    drive: granvdf_dem::container::Drive,
+    cfg: MeasureConfig,
+    window: (f64, f64),
+    /// Per phase bin: (time, [(x, z above the plate, radius)]).
+    frames: Vec<Option<(f64, crate::plot::figures::Discs)>>,
+    /// The scene's radii in sphere order (the dump's when it has them).
+    radii: Vec<f64>,
+    lx: f64,
+}
+
+impl SideViewSink {
+    /// The sink of `clock`'s window with `phases` phase bins (1 to 8; refused without a drive
+    /// for more than one).
+    pub fn new(s: &AnalyzeSettings, clock: &DumpClock, phases: usize) -> Result<SideViewSink> {
+        if !(1..=8).contains(&phases) {
+            return Err(format!("--side-view {phases} is out of range: 1 to 8 phases").into());
+        }
+        if phases > 1 && clock.cfg.frequency <= 0.0 {
+            return Err("--side-view: the scene has no drive (frequency 0): give 1 phase".into());
+        }
+        let b = s.scene.as_ref().ok_or(
+            "the side view needs the box: give the run folder, or --scene with a LAMMPS dump",
+        )?;
+        Ok(SideViewSink {
+            drive: b.config.container.drive,
+            cfg: clock.cfg.clone(),
+            window: clock.window(),
+            frames: vec![None; phases],
+            radii: b.spheres.iter().map(|p| 0.5 * p.d).collect(),
+            lx: b.config.container.lx,
+        })
+    }
+
+    /// side_view.png: a panel per phase bin that holds a frame, the spheres as discs to scale.
+    pub fn draw(&self, path: &Path) -> Result {
+        let n = self.frames.len() as f64;
+        let panels: Vec<(String, crate::plot::figures::Discs)> = self
+            .frames
+            .iter()
+            .enumerate()
+            .filter_map(|(p, f)| {
+                f.as_ref().map(|(t, xz)| {
+                    let label = if self.frames.len() > 1 {
+                        format!(
+                            "phase {:.2}-{:.2} of the cycle (t = {t:.2}, plate at z = 0)",
+                            p as f64 / n,
+                            (p + 1) as f64 / n
+                        )
+                    } else {
+                        format!("t = {t:.2} (plate at z = 0)")
+                    };
+                    (label, xz.clone())
+                })
+            })
+            .collect();
+        if panels.is_empty() {
+            return Err("--side-view: no frame in the statistics window".into());
+        }
+        crate::plot::figures::fig_side_view(
+            path,
+            "The bed from the side: x against the height above the plate, spheres to scale",
+            &panels,
+            self.lx,
+        )?;
+        Ok(())
+    }
+}
+
+impl FrameSink for SideViewSink {
+    fn frame(&mut self, t: f64, fr: &dump::Frame) -> Result<()> {
+        if t < self.window.0 || t > self.window.1 {
+            return Ok(());
+        }
+        let p = match self.frames.len() {
+            1 => 0,
+            k => self
+                .cfg
+                .phase_at(t)
+                .map_or(0, |ph| ((ph * k as f64) as usize).min(k - 1)),
+        };
+        let plate = self.drive.at(t).0;
+        let r = |i: usize| match &fr.m {
+            Some(m) => 0.5 * m[i].cbrt(),
+            None => self.radii.get(i).copied().unwrap_or(0.5),
+        };
+        let xz =
+            fr.x.iter()
+                .enumerate()
+                .map(|(i, x)| (x.x, x.z - plate, r(i)))
+                .collect();
+        self.frames[p] = Some((t, xz));
+        Ok(())
+    }
+}
+
 /// The horizontal velocity components (v_x and v_y pooled) of every frame in the statistics
 /// window, for the maximum-likelihood shape fits of [`crate::analysis::vdf_shape`].
 pub struct ShapeSink {

@@ -811,6 +811,70 @@ pub fn fig_density_maps(
     })
 }
 
+/// Spheres seen from the side: (x, z, radius) of each, d.
+pub type Discs = Vec<(f64, f64, f64)>;
+
+/// Side views of a bed, one panel per (label, [(x, z, radius)]), stacked: x over [0, lx], z from
+/// the plate (0) to above the highest sphere, the spheres drawn as discs to scale (the panels'
+/// height follows the aspect of the bed, 1400 pixels for lx).
+pub fn fig_side_view(
+    path: &Path,
+    title: &str,
+    panels: &[(String, Discs)],
+    lx: f64,
+) -> Result<(), FigureError> {
+    let top = panels
+        .iter()
+        .flat_map(|p| p.1.iter().map(|s| s.1 + s.2))
+        .fold(0.0f64, f64::max);
+    if panels.is_empty() || !(top > 0.0 && lx > 0.0) {
+        return Err(FigureError::Empty(path.display().to_string()));
+    }
+    let z_top = top.ceil() + 0.5;
+    let (w, margin, y_area, x_area, caption) = (1400u32, 10u32, 40u32, 26u32, 26u32);
+    let plot_w = (w - 2 * margin - y_area) as f64;
+    let px = plot_w / lx;
+    let panel_h = (z_top * px) as u32 + 2 * margin + x_area + caption;
+    let size = (w, panel_h * panels.len() as u32 + 40);
+    panel::render_with(path, size, |root| {
+        let root = root.titled(title, ("sans-serif", 18))?;
+        let areas = root.split_evenly((panels.len(), 1));
+        for (a, (label, spheres)) in areas.iter().zip(panels) {
+            let mut c = ChartBuilder::on(a)
+                .caption(label, ("sans-serif", 15))
+                .margin(margin)
+                .x_label_area_size(x_area)
+                .y_label_area_size(y_area)
+                .build_cartesian_2d(0.0..lx, 0.0..z_top)?;
+            c.configure_mesh()
+                .disable_mesh()
+                .x_labels(13)
+                .y_labels(4)
+                .label_style(("sans-serif", 12))
+                .draw()?;
+            // the discs' radius in pixels from the chart's own x scale
+            let (x0, _) = c.backend_coord(&(0.0, 0.0));
+            let (x1, _) = c.backend_coord(&(lx, 0.0));
+            let scale = (x1 - x0) as f64 / lx;
+            c.draw_series(spheres.iter().map(|&(x, z, r)| {
+                Circle::new(
+                    (x, z),
+                    ((r * scale).round() as i32).max(1),
+                    RGBColor(70, 110, 170).filled(),
+                )
+            }))?;
+            c.draw_series(spheres.iter().map(|&(x, z, r)| {
+                Circle::new(
+                    (x, z),
+                    ((r * scale).round() as i32).max(1),
+                    BLACK.stroke_width(1),
+                )
+            }))?;
+        }
+        Ok(())
+    })
+}
+
 /// The board seen from below, for a mobile sphere pressed against it ([`granvdf_dem::lid`]): grey
 /// where its top meets a fixed sphere, and the free points coloured by their pocket radius (pale
 /// yellow for a tight pocket to dark red for `pocket_scale` d and more), the board `lx` x `ly`
