@@ -27,6 +27,9 @@ pub struct PlotArgs {
     /// with its standard error over the seeds).
     #[arg(long)]
     pool: bool,
+    /// Title of vdf.png (default: what it shows).
+    #[arg(long)]
+    title: Option<String>,
 }
 
 pub fn run(a: PlotArgs) -> Result {
@@ -53,7 +56,7 @@ pub fn run(a: PlotArgs) -> Result {
         _ => PathBuf::from("out").join("compare"),
     });
     granvdf::output::refuse_existing(&out, "compare.md", a.force)?;
-    let rep = plot_runs(&groups, &labels, &out)?;
+    let rep = plot_runs(&groups, &labels, a.title.as_deref(), &out)?;
     print!("{}", rep.table());
     eprintln!(
         "granvdf: wrote {}/{{{}, compare.md}}",

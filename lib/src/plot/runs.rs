@@ -280,7 +280,13 @@ pub fn per_cycle(dir: &Path, label: &str, of: fn(&CycleRow) -> f64) -> Result<Er
 /// cycle), msd.png (the MSD with the line 4 D tau of each fitted D); returns the comparison of
 /// T, K, K of the moving spheres, the moving fraction and D (a group's mean over its runs with
 /// the standard error of that mean; a folder alone with its own jackknife error).
-pub fn plot_runs(groups: &[Vec<PathBuf>], labels: &[String], out: &Path) -> Result<PlotReport> {
+/// `title` replaces vdf.png's own title.
+pub fn plot_runs(
+    groups: &[Vec<PathBuf>],
+    labels: &[String],
+    title: Option<&str>,
+    out: &Path,
+) -> Result<PlotReport> {
     if groups.is_empty() || groups.iter().any(|g| g.is_empty()) {
         return Err("give at least one run folder".into());
     }
@@ -303,7 +309,7 @@ pub fn plot_runs(groups: &[Vec<PathBuf>], labels: &[String], out: &Path) -> Resu
         .collect::<Result<_>>()?;
     let _lock = claim_dir(out)?;
     let mut made = Vec::new();
-    draw_vdfs(groups, labels, out, &mut made)?;
+    draw_vdfs(groups, labels, title, out, &mut made)?;
     draw_per_cycle(groups, labels, out, &mut made)?;
     draw_msd(groups, labels, &ms, out)?;
     made.push("msd.png".to_string());
@@ -343,6 +349,7 @@ pub fn plot_runs(groups: &[Vec<PathBuf>], labels: &[String], out: &Path) -> Resu
 fn draw_vdfs(
     groups: &[Vec<PathBuf>],
     labels: &[String],
+    title: Option<&str>,
     out: &Path,
     made: &mut Vec<String>,
 ) -> Result {
@@ -355,7 +362,9 @@ fn draw_vdfs(
     let pooled = groups.iter().any(|g| g.len() > 1);
     figures::fig_vdf(
         &fig("vdf.png"),
-        if pooled {
+        if let Some(t) = title {
+            t
+        } else if pooled {
             "Scaled horizontal VDF, c = v_x / sqrt(<v_x^2>), seeds pooled"
         } else {
             "Scaled horizontal VDF, c = v_x / sqrt(<v_x^2>)"

@@ -15,6 +15,8 @@ pub const SHELL: f64 = 1.0;
 pub const FIT_TO: usize = 20;
 /// The distances whose correlation is reported against zero, d.
 pub const TAIL_AT: [usize; 3] = [5, 10, 20];
+/// The range of decay lengths the fit searches, d.
+pub const XI_RANGE: (f64, f64) = (0.05, 1e3);
 /// Blocks needed for the jackknife errors.
 pub const MIN_BLOCKS: usize = 3;
 
@@ -167,6 +169,9 @@ pub struct Decay {
     /// The decay length xi, d.
     pub length: f64,
     pub length_err: f64,
+    /// xi ran to an end of the fit's range (0.05 or 1000 d): no decay within the shells (or
+    /// none to measure), and its error means nothing.
+    pub at_bound: bool,
     /// chi^2 per degree of freedom with the shells' jackknife errors (shells are correlated, so
     /// this says how well the form fits, not a probability).
     pub chi2_dof: f64,
@@ -220,7 +225,7 @@ pub fn fit_exponential(
             .sum();
         (a, chi2)
     };
-    let (lo, hi) = (0.05f64.ln(), 1e3f64.ln());
+    let (lo, hi) = (XI_RANGE.0.ln(), XI_RANGE.1.ln());
     let m = 200;
     let grid = |i: usize| lo + (hi - lo) * i as f64 / m as f64;
     let chi: Vec<f64> = (0..=m).map(|i| at(grid(i)).1).collect();
@@ -332,6 +337,7 @@ pub fn of_blocks(blocks: &[&Structure]) -> Option<CorrelationDecay> {
             amplitude_err: jackknife_err(&fits.iter().map(|f| f.0).collect::<Vec<_>>()),
             length: xi,
             length_err: jackknife_err(&fits.iter().map(|f| f.1).collect::<Vec<_>>()),
+            at_bound: !(XI_RANGE.0 * 1.01..=XI_RANGE.1 / 1.01).contains(&xi),
             chi2_dof: chi2 / (used.saturating_sub(2)).max(1) as f64,
             blocks: sums.len(),
             tail,
@@ -351,7 +357,8 @@ pub fn of_blocks(blocks: &[&Structure]) -> Option<CorrelationDecay> {
 }
 
 /// One block's decay length and its value at 5 d, for the series (no error: the shells are
-/// weighted by their pair counts). NaN where it cannot be fitted.
+/// weighted by their pair counts). NaN where it cannot be fitted or runs to a bound of
+/// [`XI_RANGE`].
 pub fn of_block(s: &Structure, q: Quantity) -> (f64, f64) {
     if s.frames == 0 {
         return (f64::NAN, f64::NAN);
@@ -365,8 +372,10 @@ pub fn of_block(s: &Structure, q: Quantity) -> (f64, f64) {
     }
     let at5 = y.get(4).copied().unwrap_or(f64::NAN);
     let kern = sh.kernels(q);
-    let xi =
-        fit_exponential(&kern[from..], &y[from..], &sh.pairs[from..]).map_or(f64::NAN, |f| f.1);
+    let xi = fit_exponential(&kern[from..], &y[from..], &sh.pairs[from..])
+        .map(|f| f.1)
+        .filter(|xi| (XI_RANGE.0 * 1.01..=XI_RANGE.1 / 1.01).contains(xi))
+        .unwrap_or(f64::NAN);
     (xi, at5)
 }
 
@@ -383,10 +392,13 @@ impl Decay {
             .iter()
             .map(|t| format!("{:.0} d {:.4} ± {:.4}", t.r, t.value, t.err))
             .collect();
+        let xi = if self.at_bound {
+            format!("xi = {:.2} d at the fit's bound", self.length)
+        } else {
+            format!("xi = {:.2} ± {:.2} d", self.length, self.length_err)
+        };
         format!(
-            "xi = {:.2} ± {:.2} d (A = {:.3} ± {:.3}, chi^2/dof {:.1} over {:.0}-{:.0} d, {} blocks); tail {}",
-            self.length,
-            self.length_err,
+            "{xi} (A = {:.3} ± {:.3}, chi^2/dof {:.1} over {:.0}-{:.0} d, {} blocks); tail {}",
             self.amplitude,
             self.amplitude_err,
             self.chi2_dof,

@@ -301,7 +301,7 @@ fn a_correlated_velocity_field_gives_back_its_decay_length() {
     assert_eq!(v.blocks, 20);
     assert_eq!((v.r_from, v.r_to), (1.0, 20.0));
     // the error is small enough to mean something, and the truth is within 4 of it
-    assert!(v.length_err < 0.15 * xi, "{v:?}");
+    assert!(!v.at_bound && v.length_err < 0.15 * xi, "{v:?}");
     assert!((v.length - xi).abs() < 4.0 * v.length_err, "{v:?}");
     assert!((v.amplitude - amp).abs() < 4.0 * v.amplitude_err, "{v:?}");
     // the tail at 20 d, exp(-20/3) = 0.0013 of it, is zero within its error; at 5 d it is not
