@@ -313,6 +313,7 @@ pub fn plot_runs(
     draw_per_cycle(groups, labels, out, &mut made)?;
     draw_msd(groups, labels, &ms, out)?;
     made.push("msd.png".to_string());
+    draw_decay_series(groups, labels, out, &mut made)?;
     let verdict = |g: &[MeasureReport], f: &dyn Fn(&MeasureReport) -> String| -> String {
         let names: Vec<String> = g.iter().map(f).collect();
         if names.iter().all(|n| *n == names[0]) {
@@ -463,6 +464,83 @@ fn draw_per_cycle(
             figures::TIMESERIES_SIZE,
         )?;
         made.push(name.to_string());
+    }
+    Ok(())
+}
+
+/// decay_length.png and velocity_at_5.png, when every run has a structure series: the velocity
+/// correlation's decay length and its value at 5 d per block (a group's mean over its seeds
+/// with its standard error; blocks without a fitted length left out), e.g. through free cooling.
+fn draw_decay_series(
+    groups: &[Vec<PathBuf>],
+    labels: &[String],
+    out: &Path,
+    made: &mut Vec<String>,
+) -> Result {
+    use crate::analysis::structure::SeriesRow;
+    if !groups
+        .iter()
+        .flatten()
+        .all(|d| d.join("structure_series.csv").exists())
+    {
+        return Ok(());
+    }
+    for (name, title, y, of) in [
+        (
+            "decay_length.png",
+            "Velocity correlation length per block: <v.v>(r)/<v^2> = A exp(-r/xi) over shells of 1 d",
+            "xi (d)",
+            // a length at the fit's bound is no decay (series written before it was left NaN)
+            (|r: &SeriesRow| {
+                let (lo, hi) = crate::analysis::structure::decay::XI_RANGE;
+                let xi = r.velocity_decay_length;
+                if xi > lo * 1.01 && xi < hi / 1.01 {
+                    xi
+                } else {
+                    f64::NAN
+                }
+            }) as fn(&SeriesRow) -> f64,
+        ),
+        (
+            "velocity_at_5.png",
+            "Velocity correlation <v.v>(r)/<v^2> in the shell at 5 d, per block",
+            "correlation at 5 d",
+            |r: &SeriesRow| r.velocity_at_5,
+        ),
+    ] {
+        let series: Vec<ErrSeries> = groups
+            .iter()
+            .zip(labels)
+            .map(|(g, l)| {
+                let runs: Vec<ErrSeries> = g
+                    .iter()
+                    .map(|d| {
+                        let rows: Vec<SeriesRow> = read_table(d)?;
+                        Ok((
+                            l.clone(),
+                            rows.iter()
+                                .filter(|r| of(r).is_finite())
+                                .map(|r| (r.t_start, of(r), 0.0))
+                                .collect(),
+                        ))
+                    })
+                    .collect::<Result<_>>()?;
+                Ok(pool_series(l, &runs))
+            })
+            .collect::<Result<_>>()?;
+        unless_empty(figures::fig_timeseries(
+            &out.join(name),
+            title,
+            "time (sqrt(d/g))",
+            y,
+            &series,
+            &[("none".to_string(), 0.0)],
+            false,
+            figures::TIMESERIES_SIZE,
+        ))?;
+        if out.join(name).exists() {
+            made.push(name.to_string());
+        }
     }
     Ok(())
 }
@@ -664,7 +742,7 @@ fn draw_decay(d: &crate::analysis::structure::CorrelationDecay, path: &Path) -> 
                 .map(|s| (s.r, s.value, s.err))
                 .collect::<Vec<_>>(),
         ));
-        let xs = (0..=100).map(|i| c.r_from + (c.r_to - c.r_from) * i as f64 / 100.0);
+        let xs = (0..=38).map(|i| c.r_from + (c.r_to - c.r_from) * i as f64 / 38.0);
         fits.push((
             format!(
                 "{:.3} exp(-r / {:.2} d), xi ± {:.2}",
