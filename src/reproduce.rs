@@ -27,6 +27,12 @@ pub struct ReproduceArgs {
     /// Runs at once (default: the number of cores).
     #[arg(long)]
     jobs: Option<usize>,
+    /// With --full: leave out the study sweeps behind the figures at the letter's own sizes
+    /// (Figs. 2 and 3 from living beds with seeds pooled, the correlation through free cooling,
+    /// the undulation scan; about 4 hours on 2 cores when none has run, resumed where they
+    /// stopped): the core reproduction alone, about 9 minutes.
+    #[arg(long, requires = "full")]
+    no_study: bool,
 }
 
 impl ReproduceArgs {
@@ -39,6 +45,7 @@ impl ReproduceArgs {
             out: None,
             figures: None,
             jobs: None,
+            no_study: false,
         }
     }
 }
@@ -56,6 +63,7 @@ pub fn run(a: ReproduceArgs) -> Result {
         out: a.out,
         figures: a.figures,
         jobs: a.jobs,
+        study: !a.no_study,
     };
     let report = granvdf::study::reproduce::run(&r, &Reporter::default())?;
     println!("{report}");

@@ -7,7 +7,7 @@
 //! # fn main() -> granvdf::Result {
 //! // the smoke size: every step of the pipeline in seconds (its numbers mean nothing)
 //! let dir = std::env::temp_dir().join(format!("granvdf-doc-reproduce-{}", std::process::id()));
-//! let r = Reproduce { size: Size::Smoke, out: Some(dir.clone()), figures: None, jobs: Some(2) };
+//! let r = Reproduce { size: Size::Smoke, out: Some(dir.clone()), figures: None, jobs: Some(2), study: false };
 //! let report = run(&r, &granvdf::progress::Quiet)?;
 //! assert!(report.contains("Table 1") && dir.join("figures/fig2_vdf_steady.png").exists());
 //! # std::fs::remove_dir_all(&dir)?;
@@ -32,6 +32,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+pub mod study;
+
 /// The size of a reproduction.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Size {
@@ -54,6 +56,9 @@ pub struct Reproduce {
     pub figures: Option<PathBuf>,
     /// Runs at once (None: the number of cores).
     pub jobs: Option<usize>,
+    /// `--full` only: also the study sweeps and their figures at the letter's own sizes
+    /// ([`study`]).
+    pub study: bool,
 }
 
 /// Sizes and lengths of a mode.
@@ -249,7 +254,12 @@ pub fn run(a: &Reproduce, progress: &dyn Progress) -> Result<String> {
     progress.note(&crate::study::sweep::merge(&runs)?.to_string());
     let dem_seconds = t0.elapsed().as_secs_f64();
     let models = model_runs(&m, &out)?;
-    let report = write_figures_and_report(&m, &out, &figs, &rows, &fig4, &models)?;
+    let mut report = write_figures_and_report(&m, &out, &figs, &rows, &fig4, &models)?;
+    if m.name == "full" && a.study {
+        let dir = out.join("study");
+        study::run_sweeps(&dir, jobs, progress)?;
+        study::figures_and_report(&mut report, &dir, &figs)?;
+    }
     let this_run = format!(
         "\n## This run\n\nOutput folder `{}`, figures in `{}`. DEM wall time {dem_seconds:.0} s, all {:.0} s, on {} cores.\n",
         out.display(),

@@ -1,0 +1,574 @@
+//! The figures at the letter's own sizes, the last stage of `reproduce --full`: the study sweeps
+//! (embedded from sweeps/) run or resumed under OUT/study, then Figs. 2 and 3 from living beds
+//! with the seeds pooled, the vertical VDF, the velocity correlation through free cooling, the
+//! undulation scan and its caged state, each curve's K against the letter's in the report.
+
+use crate::output::write_atomic;
+use crate::plot::figures;
+use crate::progress::Progress;
+use crate::study::letter::TABLE1;
+use crate::Result;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The sweeps behind the study figures, as committed in sweeps/ (name, file text).
+pub const SWEEPS: [(&str, &str); 10] = [
+    (
+        "literal-table",
+        include_str!("../../../../sweeps/literal-table.toml"),
+    ),
+    (
+        "table-12-best",
+        include_str!("../../../../sweeps/table-12-best.toml"),
+    ),
+    (
+        "rows-10000",
+        include_str!("../../../../sweeps/rows-10000.toml"),
+    ),
+    (
+        "fig2-literal-10000",
+        include_str!("../../../../sweeps/fig2-literal-10000.toml"),
+    ),
+    (
+        "fig3-living",
+        include_str!("../../../../sweeps/fig3-living.toml"),
+    ),
+    (
+        "fig3-cooling",
+        include_str!("../../../../sweeps/fig3-cooling.toml"),
+    ),
+    (
+        "correlation-decay",
+        include_str!("../../../../sweeps/correlation-decay.toml"),
+    ),
+    (
+        "undulation-drive-2d",
+        include_str!("../../../../sweeps/undulation-drive-2d.toml"),
+    ),
+    (
+        "undulation-caged",
+        include_str!("../../../../sweeps/undulation-caged.toml"),
+    ),
+    (
+        "drive-scan",
+        include_str!("../../../../sweeps/drive-scan.toml"),
+    ),
+];
+
+/// Runs (or resumes: finished runs are kept) every study sweep into `study`/NAME.
+pub fn run_sweeps(study: &Path, jobs: usize, progress: &dyn Progress) -> Result {
+    std::fs::create_dir_all(study).map_err(|e| format!("{}: {e}", study.display()))?;
+    for (name, text) in SWEEPS {
+        let file = study.join(format!("{name}.toml"));
+        write_atomic(&file, text.as_bytes())?;
+        crate::study::sweep::run_sweep(
+            &crate::study::sweep::SweepRun {
+                file,
+                out: Some(study.join(name)),
+                jobs: Some(jobs),
+                shard: None,
+                seeds: None,
+                set: Vec::new(),
+            },
+            progress,
+        )?;
+    }
+    Ok(())
+}
+
+/// The seed folders NAME_seed=1.. of a sweep point that exist.
+fn seeds(sweep: &Path, point: &str) -> Vec<PathBuf> {
+    (1..=20)
+        .map(|k| sweep.join(format!("{point}_seed={k}")))
+        .filter(|d| d.join("summary.json").exists())
+        .collect()
+}
+
+/// A curve of a study figure: label, the letter's K (NaN: none), the sweep and its point.
+struct Curve {
+    label: &'static str,
+    letter: f64,
+    sweep: &'static str,
+    point: &'static str,
+    /// The K compared: the window's (steady and last-five-cycle windows) or the last five
+    /// cycles' (free cooling measured over all its cycles).
+    last5: bool,
+}
+
+/// The letter's K of a preset of Table 1.
+fn letter_k(preset: &str) -> f64 {
+    TABLE1
+        .iter()
+        .find(|r| r.preset == preset)
+        .map_or(f64::NAN, |r| r.k_letter)
+}
+
+/// Mean and standard error of the mean (NaN for fewer than two).
+fn mean_se(v: &[f64]) -> (f64, f64) {
+    let k = v.len() as f64;
+    let m = v.iter().sum::<f64>() / k;
+    if v.len() < 2 {
+        return (m, f64::NAN);
+    }
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (k - 1.0);
+    (m, (var / k).sqrt())
+}
+
+/// The pooled K of a curve's seeds, how many are steady, and its labelled VDF.
+struct Pooled {
+    k: (f64, f64),
+    steady: usize,
+    seeds: usize,
+    vdf: figures::ErrSeries,
+}
+
+fn pooled(study: &Path, c: &Curve) -> Result<Option<Pooled>> {
+    let dirs = seeds(&study.join(c.sweep), c.point);
+    if dirs.is_empty() {
+        return Ok(None);
+    }
+    let ms: Vec<crate::analysis::MeasureReport> = dirs
+        .iter()
+        .map(|d| -> Result<_> {
+            let p = d.join("summary.json");
+            let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+            Ok(serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?)
+        })
+        .collect::<Result<_>>()?;
+    let ks: Vec<f64> = ms
+        .iter()
+        .map(|m| {
+            if c.last5 {
+                m.flatness_last5
+            } else {
+                m.flatness
+            }
+        })
+        .collect();
+    let k = mean_se(&ks);
+    let steady = ms
+        .iter()
+        .filter(|m| m.steady_verdict == crate::analysis::Verdict::Yes)
+        .count();
+    let label = format!(
+        "{} (K = {:.2} ± {:.2}; letter {:.2}){}",
+        c.label,
+        k.0,
+        k.1,
+        c.letter,
+        if steady < dirs.len() {
+            ", not steady"
+        } else {
+            ""
+        }
+    );
+    Ok(Some(Pooled {
+        k,
+        steady,
+        seeds: dirs.len(),
+        vdf: crate::plot::runs::pooled_vdf_series(&dirs, &label)?,
+    }))
+}
+
+/// A pooled VDF figure of `curves` and its rows of the report's table.
+fn vdf_figure(r: &mut String, study: &Path, path: &Path, title: &str, curves: &[Curve]) -> Result {
+    let mut series = Vec::new();
+    for c in curves {
+        match pooled(study, c)? {
+            Some(p) => {
+                let dev = (p.k.0 - c.letter) / c.letter;
+                writeln!(
+                    r,
+                    "| {} | {} | {:.2} ± {:.2} | {:.2} | {:+.0} % | {}/{} |",
+                    path.file_name()
+                        .map_or(String::new(), |f| f.to_string_lossy().into()),
+                    c.label,
+                    p.k.0,
+                    p.k.1,
+                    c.letter,
+                    100.0 * dev,
+                    p.steady,
+                    p.seeds
+                )?;
+                series.push(p.vdf);
+            }
+            None => writeln!(
+                r,
+                "| {} | {} | not run | {:.2} | - | - |",
+                path.file_name()
+                    .map_or(String::new(), |f| f.to_string_lossy().into()),
+                c.label,
+                c.letter
+            )?,
+        }
+    }
+    if !series.is_empty() {
+        figures::fig_vdf(
+            path,
+            title,
+            &series,
+            &figures::VdfOverlays {
+                bars: "standard error over seeds",
+                ..figures::VdfOverlays::letter()
+            },
+            figures::VDF_SIZE,
+        )?;
+    }
+    Ok(())
+}
+
+/// Figs. 2 and 3 of the two readings at the letter's sizes.
+fn vdf_figures(r: &mut String, study: &Path, figs: &Path) -> Result {
+    let steady = |label, preset: &'static str, sweep, point| Curve {
+        label,
+        letter: letter_k(preset),
+        sweep,
+        point,
+        last5: false,
+    };
+    writeln!(r, "| figure | curve | K (seeds pooled, ± their SE) | K (letter) | off | steady |\n|---|---|---|---|---|---|")?;
+    let rows = |sweep: &'static str, ten: [&'static str; 2]| {
+        vec![
+            steady(
+                "Ψ = 6.0 %, N = 3000",
+                "paper/steady-3000-6.0",
+                sweep,
+                "steady-3000-6.0",
+            ),
+            steady(
+                "Ψ = 10 %, N = 3000",
+                "paper/steady-3000-10",
+                sweep,
+                "steady-3000-10",
+            ),
+            steady(
+                "Ψ = 20 %, N = 3000",
+                "paper/steady-3000-20",
+                sweep,
+                "steady-3000-20",
+            ),
+            steady(
+                "Ψ = 30 %, N = 3000",
+                "paper/steady-3000-30",
+                sweep,
+                "steady-3000-30",
+            ),
+            steady(
+                "Ψ = 40 %, N = 3000",
+                "paper/steady-3000-40",
+                sweep,
+                "steady-3000-40",
+            ),
+            steady(
+                "Ψ = 50 %, N = 3000",
+                "paper/steady-3000-50",
+                sweep,
+                "steady-3000-50",
+            ),
+            steady(
+                "Ψ = 7.2 %, N = 10000",
+                "paper/steady-10000-7.2",
+                ten[0],
+                ten[1],
+            ),
+        ]
+    };
+    vdf_figure(
+        r,
+        study,
+        &figs.join("fig2_literal_pooled.png"),
+        "Fig. 2, literal reading: steady beds at the letter's sizes, seeds pooled",
+        &rows(
+            "literal-table",
+            ["fig2-literal-10000", "literal_steady-10000-7.2"],
+        ),
+    )?;
+    vdf_figure(
+        r,
+        study,
+        &figs.join("fig2_living_pooled.png"),
+        "Fig. 2, the twelve-row search's best reading (dilute beds alive), seeds pooled",
+        &rows("table-12-best", ["rows-10000", "best_steady-10000-7.2"]),
+    )?;
+    let k = letter_k;
+    let c = |label, letter, sweep, point| Curve {
+        label,
+        letter,
+        sweep,
+        point,
+        last5: false,
+    };
+    vdf_figure(
+        r,
+        study,
+        &figs.join("fig3_living_pooled.png"),
+        "Fig. 3 from living beds: free cooling (last 5 cycles), no tangential, no slip, undulation",
+        &[
+            c(
+                "cooling, search's best",
+                k("paper/cooling-10000-7.2"),
+                "fig3-cooling",
+                "best_cooling-10000-7.2",
+            ),
+            c(
+                "cooling, walls reversing",
+                k("paper/cooling-10000-7.2"),
+                "fig3-cooling",
+                "walls_cooling-10000-7.2",
+            ),
+            c(
+                "cooling, square lid 0.30",
+                k("paper/cooling-10000-7.2"),
+                "fig3-cooling",
+                "square_cooling-10000-7.2",
+            ),
+            c(
+                "no tangential, literal",
+                k("paper/no-tangential-3000-6.0"),
+                "fig3-living",
+                "literal_no-tangential-3000-6.0",
+            ),
+            c(
+                "no slip, walls reversing",
+                k("paper/no-slip-3000-6.0"),
+                "fig3-living",
+                "walls_no-slip-3000-6.0",
+            ),
+            c(
+                "undulation, A = 1.2, f = 0.5",
+                k("paper/undulation-1300"),
+                "fig3-living",
+                "undulation-1300",
+            ),
+        ],
+    )?;
+    Ok(())
+}
+
+/// Plots the seed groups of `points` (sweep, point, label) with `plot --pool` into a folder of
+/// `study`, and copies the files `pick` (drawn name, name in `figs`) into `figs`.
+fn pooled_plot(
+    study: &Path,
+    figs: &Path,
+    name: &str,
+    points: &[(&str, &str, &str)],
+    pick: &[(&str, &str)],
+) -> Result<bool> {
+    let (mut groups, mut labels) = (Vec::new(), Vec::new());
+    for (sweep, point, label) in points {
+        let d = seeds(&study.join(sweep), point);
+        if !d.is_empty() {
+            labels.push(format!("{label} ({} seeds)", d.len()));
+            groups.push(d);
+        }
+    }
+    if groups.is_empty() {
+        return Ok(false);
+    }
+    let out = study.join("plots").join(name);
+    crate::plot::runs::plot_runs(&groups, &labels, None, &out)?;
+    for (from, to) in pick {
+        if out.join(from).exists() {
+            std::fs::copy(out.join(from), figs.join(to))
+                .map_err(|e| format!("{}: {e}", figs.join(to).display()))?;
+        }
+    }
+    Ok(true)
+}
+
+/// K over the undulation scan (f, Gamma), a curve per frequency with the seeds' error, and
+/// the drive nearest the letter's K = 4.10.
+fn undulation_scan(r: &mut String, study: &Path, figs: &Path) -> Result {
+    let sweep = study.join("undulation-drive-2d");
+    let mut by_f: std::collections::BTreeMap<String, Vec<(f64, f64, f64)>> = Default::default();
+    let mut best: Option<(f64, String, f64, f64)> = None;
+    let target = letter_k("paper/undulation-1300");
+    for f in ["0.25", "0.35", "0.5", "0.7", "1.0"] {
+        for g in ["1.5", "2.5", "4.0", "6.5", "10.0"] {
+            let point = format!("f={f}_Gamma={g}");
+            let dirs = seeds(&sweep, &point);
+            if dirs.is_empty() {
+                continue;
+            }
+            let ks: Vec<f64> = dirs
+                .iter()
+                .map(|d| -> Result<f64> {
+                    let m: crate::analysis::MeasureReport = serde_json::from_str(
+                        &std::fs::read_to_string(d.join("summary.json"))
+                            .map_err(|e| format!("{}: {e}", d.display()))?,
+                    )
+                    .map_err(|e| format!("{}: {e}", d.display()))?;
+                    Ok(m.flatness)
+                })
+                .collect::<Result<_>>()?;
+            let (k, e) = mean_se(&ks);
+            let gamma: f64 = g.parse().unwrap_or(f64::NAN);
+            by_f.entry(f.to_string()).or_default().push((gamma, k, e));
+            let off = (k - target).abs();
+            if best.as_ref().is_none_or(|b| off < b.0) {
+                best = Some((off, point, k, e));
+            }
+        }
+    }
+    if by_f.is_empty() {
+        return Ok(());
+    }
+    let series: Vec<figures::ErrSeries> = by_f
+        .into_iter()
+        .map(|(f, pts)| (format!("f = {f}"), pts))
+        .collect();
+    figures::fig_timeseries(
+        &figs.join("undulation_scan.png"),
+        "Undulation bed: K over the drive's peak acceleration Gamma, a curve per frequency (3 seeds)",
+        "Gamma = A (2 pi f)^2 / g",
+        "K",
+        &series,
+        &[
+            ("letter 4.10".to_string(), target),
+            ("Gaussian".to_string(), 3.0),
+        ],
+        true,
+        figures::TIMESERIES_SIZE,
+    )?;
+    if let Some((_, point, k, e)) = best {
+        writeln!(r, "\nUndulation scan (`undulation_scan.png`, 25 drives, 3 seeds each): the drive nearest the letter's K = {target:.2} is {point} with K = {k:.2} ± {e:.2}.")?;
+    }
+    Ok(())
+}
+
+/// The caged state: the side view of each undulation-caged run at four phases, and their MSD.
+fn caged(r: &mut String, study: &Path, figs: &Path) -> Result {
+    let sweep = study.join("undulation-caged");
+    for (point, fig) in [
+        ("default-drive", "undulation_side_default.png"),
+        ("nearest-K", "undulation_side_nearest.png"),
+    ] {
+        let Some(d) = seeds(&sweep, point).into_iter().next() else {
+            continue;
+        };
+        let s = crate::interop::analyze::AnalyzeSettings::of_run(&d)?;
+        let clock = crate::interop::analyze::DumpClock::of(&s)?;
+        let mut side = crate::interop::analyze::SideViewSink::new(&s, &clock, 4)?;
+        crate::interop::analyze::pass(&s, &clock, &mut [&mut side])?;
+        side.draw(&figs.join(fig))?;
+        writeln!(
+            r,
+            "- `{fig}`: the {point} undulation bed from the side at four phases of its last cycle."
+        )?;
+    }
+    if pooled_plot(
+        study,
+        figs,
+        "undulation-caged",
+        &[
+            ("undulation-caged", "default-drive", "A = 1.2, f = 0.5"),
+            (
+                "undulation-caged",
+                "nearest-K",
+                "the drive nearest K = 4.10",
+            ),
+        ],
+        &[("msd.png", "undulation_msd.png")],
+    )? {
+        writeln!(r, "- `undulation_msd.png`: their mean-square displacement; a plateau between the ballistic start and the diffusive end is the cage.")?;
+    }
+    Ok(())
+}
+
+/// The report section and figures of the study: run after [`run_sweeps`].
+pub fn figures_and_report(r: &mut String, study: &Path, figs: &Path) -> Result {
+    writeln!(
+        r,
+        "\n## The figures at the letter's own sizes (study sweeps, seeds pooled)\n"
+    )?;
+    writeln!(r, "Each curve pools the seeds of one sweep point (the VDF from their summed counts, its error the seeds' spread; K their mean with its standard error). The sweeps are sweeps/*.toml, run under `OUT/study`.\n")?;
+    vdf_figures(r, study, figs)?;
+    writeln!(r)?;
+    if pooled_plot(
+        study,
+        figs,
+        "vertical",
+        &[
+            ("literal-table", "steady-3000-40", "literal 40 %, N = 3000"),
+            (
+                "table-12-best",
+                "steady-3000-40",
+                "search's best 40 %, N = 3000",
+            ),
+            (
+                "table-12-best",
+                "steady-3000-6.0",
+                "search's best 6.0 %, N = 3000",
+            ),
+        ],
+        &[("vdf_z.png", "vdf_z_pooled.png")],
+    )? {
+        writeln!(r, "- `vdf_z_pooled.png`: the vertical VDF of a dense and a dilute steady bed, seeds pooled: the double peak of the bed lifted and falling with the box.")?;
+    }
+    if pooled_plot(
+        study,
+        figs,
+        "cooling-correlation",
+        &[
+            ("correlation-decay", "literal_cooling-10000-7.2", "literal"),
+            (
+                "correlation-decay",
+                "best_cooling-10000-7.2",
+                "search's best",
+            ),
+        ],
+        &[
+            ("decay_length.png", "cooling_decay_length.png"),
+            ("velocity_at_5.png", "cooling_velocity_at_5.png"),
+        ],
+    )? {
+        writeln!(r, "- `cooling_decay_length.png`, `cooling_velocity_at_5.png`: the velocity correlation's decay length and its value at 5 d per block through the free cooling of the 10000-sphere bed (the drive stops at t = 50).")?;
+    }
+    drive_scan(r, study, figs)?;
+    undulation_scan(r, study, figs)?;
+    caged(r, study, figs)?;
+    Ok(())
+}
+
+/// Fig. 4 from steady beds: D = a sqrt(T) + b per row of the drive scan (its runs, each with its
+/// jackknife errors; a run that is not steady never enters), `fig4_drive_scan.png`.
+fn drive_scan(r: &mut String, study: &Path, figs: &Path) -> Result {
+    let table = study.join("drive-scan").join("table.csv");
+    if !table.exists() {
+        return Ok(());
+    }
+    let out = study.join("plots").join("drive-scan");
+    let fit = crate::fit::job::fit_table(&crate::fit::job::FitJob {
+        table,
+        columns: crate::fit::table::ColumnNames {
+            group: Some("base".into()),
+            ..Default::default()
+        },
+        mass: 1.0,
+        effective_variance: false,
+        scale_errors: false,
+        letter: true,
+        out: out.clone(),
+    })?;
+    std::fs::copy(out.join("fig4.png"), figs.join("fig4_drive_scan.png"))
+        .map_err(|e| format!("{}: {e}", figs.join("fig4_drive_scan.png").display()))?;
+    let rep = &fit.report;
+    writeln!(r, "
+Fig. 4 from the drive scan (`fig4_drive_scan.png`; A = 0.5-2.4 at f = 0.5, {} steady runs of {} entered, {} left out): D = a sqrt(T) + b per row (letter: a = {:.4}):
+", rep.points, rep.points + fit.dropped.len(), fit.dropped.len(), rep.letter.sqrt_fit[0])?;
+    writeln!(r, "| row | a | b | chi^2/dof |\n|---|---|---|---|")?;
+    for g in &rep.sqrt_fit_by_group {
+        let f = &g.fit;
+        writeln!(
+            r,
+            "| {} | {:.4} ± {:.4} | {:.4} ± {:.4} | {:.1} |",
+            g.group,
+            f.params[0],
+            f.stderr[0],
+            f.params[1],
+            f.stderr[1],
+            f.chi2 / f.dof.max(1) as f64
+        )?;
+    }
+    Ok(())
+}
