@@ -151,6 +151,23 @@ pub fn pool_series(label: &str, runs: &[ErrSeries]) -> ErrSeries {
     (label.to_string(), pts)
 }
 
+/// A series per group: `per_run` of each of the group's runs (labelled with the group's label),
+/// pooled point by point with [`pool_series`].
+fn pooled_per_group(
+    groups: &[Vec<PathBuf>],
+    labels: &[String],
+    per_run: &dyn Fn(&Path, &str) -> Result<ErrSeries>,
+) -> Result<Vec<ErrSeries>> {
+    groups
+        .iter()
+        .zip(labels)
+        .map(|(g, l)| {
+            let runs: Vec<ErrSeries> = g.iter().map(|d| per_run(d, l)).collect::<Result<_>>()?;
+            Ok(pool_series(l, &runs))
+        })
+        .collect()
+}
+
 /// Run folders grouped for `plot --pool`: folders named NAME_seed=K share the group NAME (in
 /// the order of their first folder); any other folder is a group of its own.
 pub fn seed_groups(dirs: &[PathBuf]) -> Vec<(String, Vec<PathBuf>)> {
@@ -383,21 +400,13 @@ fn draw_vdfs(
     )?;
     made.push("vdf.png".to_string());
     // the vertical VDF, unscaled: lifting and falling spheres make two peaks in a driven bed
-    let vz: Vec<Series> = groups
-        .iter()
-        .zip(labels)
-        .map(|(g, l)| {
-            let runs: Vec<ErrSeries> = g
-                .iter()
-                .map(|d| {
-                    vdf_z_series(d, l)
-                        .map(|(l, p)| (l, p.iter().map(|&(x, y)| (x, y, 0.0)).collect()))
-                })
-                .collect::<Result<_>>()?;
-            let (l, p) = pool_series(l, &runs);
-            Ok((l, p.iter().map(|&(x, y, _)| (x, y)).collect()))
-        })
-        .collect::<Result<_>>()?;
+    let vz: Vec<Series> = pooled_per_group(groups, labels, &|d, l| {
+        let (l, p) = vdf_z_series(d, l)?;
+        Ok((l, p.iter().map(|&(x, y)| (x, y, 0.0)).collect()))
+    })?
+    .into_iter()
+    .map(|(l, p)| (l, p.iter().map(|&(x, y, _)| (x, y)).collect()))
+    .collect();
     unless_empty(figures::fig_density_vs_exact(
         &fig("vdf_z.png"),
         "Vertical VDF in the lab frame, statistics window (unscaled; bins of 5 samples or more)",
@@ -442,17 +451,7 @@ fn draw_per_cycle(
             ],
         ),
     ] {
-        let series: Vec<ErrSeries> = groups
-            .iter()
-            .zip(labels)
-            .map(|(g, l)| {
-                let runs: Vec<ErrSeries> = g
-                    .iter()
-                    .map(|d| per_cycle(d, l, of))
-                    .collect::<Result<_>>()?;
-                Ok(pool_series(l, &runs))
-            })
-            .collect::<Result<_>>()?;
+        let series = pooled_per_group(groups, labels, &|d, l| per_cycle(d, l, of))?;
         figures::fig_timeseries(
             &fig(name),
             title,
@@ -508,26 +507,16 @@ fn draw_decay_series(
             |r: &SeriesRow| r.velocity_at_5,
         ),
     ] {
-        let series: Vec<ErrSeries> = groups
-            .iter()
-            .zip(labels)
-            .map(|(g, l)| {
-                let runs: Vec<ErrSeries> = g
-                    .iter()
-                    .map(|d| {
-                        let rows: Vec<SeriesRow> = read_table(d)?;
-                        Ok((
-                            l.clone(),
-                            rows.iter()
-                                .filter(|r| of(r).is_finite())
-                                .map(|r| (r.t_start, of(r), 0.0))
-                                .collect(),
-                        ))
-                    })
-                    .collect::<Result<_>>()?;
-                Ok(pool_series(l, &runs))
-            })
-            .collect::<Result<_>>()?;
+        let series = pooled_per_group(groups, labels, &|d, l| {
+            let rows: Vec<SeriesRow> = read_table(d)?;
+            Ok((
+                l.to_string(),
+                rows.iter()
+                    .filter(|r| of(r).is_finite())
+                    .map(|r| (r.t_start, of(r), 0.0))
+                    .collect(),
+            ))
+        })?;
         unless_empty(figures::fig_timeseries(
             &out.join(name),
             title,

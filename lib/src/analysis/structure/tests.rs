@@ -280,8 +280,9 @@ fn correlated_frames(
         .collect()
 }
 
-/// Streams frames a quarter time unit apart in blocks of one time unit, the window being all.
-fn decay_of(frames: &[(Vec<V3>, Vec<V3>)], l: f64) -> CorrelationDecay {
+/// Streams frames a quarter time unit apart in blocks of one time unit, the window being all
+/// (None: fewer than three blocks).
+fn decay_of(frames: &[(Vec<V3>, Vec<V3>)], l: f64) -> Option<CorrelationDecay> {
     let cfg = StructureConfig {
         wall_gap: 0.0,
         ..StructureConfig::for_box(l, l)
@@ -290,13 +291,13 @@ fn decay_of(frames: &[(Vec<V3>, Vec<V3>)], l: f64) -> CorrelationDecay {
     for (k, (x, v)) in frames.iter().enumerate() {
         s.add(0.25 * k as f64, x, v).unwrap();
     }
-    s.finish().0.unwrap().correlation_decay.unwrap()
+    s.finish().0.unwrap().correlation_decay
 }
 
 #[test]
 fn a_correlated_velocity_field_gives_back_its_decay_length() {
     let (l, amp, xi) = (45.0, 0.6, 3.0);
-    let d = decay_of(&correlated_frames(80, 600, l, (amp, xi), 5), l);
+    let d = decay_of(&correlated_frames(80, 600, l, (amp, xi), 5), l).unwrap();
     let v = d.velocity.unwrap();
     assert_eq!(v.blocks, 20);
     assert_eq!((v.r_from, v.r_to), (1.0, 20.0));
@@ -314,7 +315,7 @@ fn a_correlated_velocity_field_gives_back_its_decay_length() {
 fn an_ideal_gas_has_no_tail_in_either_correlation() {
     let l = 40.0;
     let frames: Vec<_> = (0..40).map(|s| frame(800, l, 100 + s)).collect();
-    let d = decay_of(&frames, l);
+    let d = decay_of(&frames, l).unwrap();
     for c in [d.velocity.unwrap(), d.density.unwrap()] {
         assert_eq!(
             c.tail.len(),
@@ -338,13 +339,5 @@ fn an_ideal_gas_has_no_tail_in_either_correlation() {
 fn fewer_than_three_blocks_give_no_decay() {
     let l = 40.0;
     let frames: Vec<_> = (0..8).map(|s| frame(300, l, s)).collect();
-    let cfg = StructureConfig {
-        wall_gap: 0.0,
-        ..StructureConfig::for_box(l, l)
-    };
-    let mut s = StructureStream::new(cfg, 0.0, f64::INFINITY, 1.0).unwrap();
-    for (k, (x, v)) in frames.iter().enumerate() {
-        s.add(0.25 * k as f64, x, v).unwrap();
-    }
-    assert!(s.finish().0.unwrap().correlation_decay.is_none());
+    assert!(decay_of(&frames, l).is_none());
 }
