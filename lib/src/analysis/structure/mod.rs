@@ -332,7 +332,7 @@ fn restore_vec_of(
     let v = r.f64_vec()?;
     if v.len() != len {
         return Err(DemError::Checkpoint(format!(
-            "{} {what} where the settings give {len}: the file is damaged",
+            "{} {what} where the settings give {len}: the file is damaged, or was written with other structure settings (r_max, dr, cells; before 2026-12-24 the default r_max was 10 d, now 20.5 d)",
             v.len()
         )));
     }
