@@ -93,6 +93,8 @@ struct Curve {
     /// The K compared: the window's (steady and last-five-cycle windows) or the last five
     /// cycles' (free cooling measured over all its cycles).
     last5: bool,
+    /// Free cooling: no steady state to test (its steady column says so).
+    cooling: bool,
 }
 
 /// The letter's K of a preset of Table 1.
@@ -156,7 +158,7 @@ fn pooled(study: &Path, c: &Curve) -> Result<Option<Pooled>> {
         k.0,
         k.1,
         c.letter,
-        if steady < dirs.len() {
+        if steady < dirs.len() && !c.cooling {
             ", not steady"
         } else {
             ""
@@ -179,7 +181,7 @@ fn vdf_figure(r: &mut String, study: &Path, path: &Path, title: &str, curves: &[
                 let dev = (p.k.0 - c.letter) / c.letter;
                 writeln!(
                     r,
-                    "| {} | {} | {:.2} ± {:.2} | {:.2} | {:+.0} % | {}/{} |",
+                    "| {} | {} | {:.2} ± {:.2} | {:.2} | {:+.0} % | {} |",
                     path.file_name()
                         .map_or(String::new(), |f| f.to_string_lossy().into()),
                     c.label,
@@ -187,8 +189,11 @@ fn vdf_figure(r: &mut String, study: &Path, path: &Path, title: &str, curves: &[
                     p.k.1,
                     c.letter,
                     100.0 * dev,
-                    p.steady,
-                    p.seeds
+                    if c.cooling {
+                        format!("cooling, {} seeds", p.seeds)
+                    } else {
+                        format!("{}/{}", p.steady, p.seeds)
+                    }
                 )?;
                 series.push(p.vdf);
             }
@@ -225,6 +230,7 @@ fn vdf_figures(r: &mut String, study: &Path, figs: &Path) -> Result {
         sweep,
         point,
         last5: false,
+        cooling: false,
     };
     writeln!(r, "| figure | curve | K (seeds pooled, ± their SE) | K (letter) | off | steady |\n|---|---|---|---|---|---|")?;
     let rows = |sweep: &'static str, ten: [&'static str; 2]| {
@@ -291,12 +297,13 @@ fn vdf_figures(r: &mut String, study: &Path, figs: &Path) -> Result {
         &rows("table-12-best", ["rows-10000", "best_steady-10000-7.2"]),
     )?;
     let k = letter_k;
-    let c = |label, letter, sweep, point| Curve {
+    let c = |label, letter, sweep, point: &'static str| Curve {
         label,
         letter,
         sweep,
         point,
         last5: false,
+        cooling: point.contains("cooling"),
     };
     vdf_figure(
         r,
