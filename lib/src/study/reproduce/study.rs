@@ -560,9 +560,7 @@ fn drive_scan(r: &mut String, study: &Path, figs: &Path) -> Result {
     std::fs::copy(out.join("fig4.png"), figs.join("fig4_drive_scan.png"))
         .map_err(|e| format!("{}: {e}", figs.join("fig4_drive_scan.png").display()))?;
     let rep = &fit.report;
-    writeln!(r, "
-Fig. 4 from the drive scan (`fig4_drive_scan.png`; A = 0.5-2.4 at f = 0.5, {} steady runs of {} entered, {} left out): D = a sqrt(T) + b per row (letter: a = {:.4}):
-", rep.points, rep.points + fit.dropped.len(), fit.dropped.len(), rep.letter.sqrt_fit[0])?;
+    writeln!(r, "\nFig. 4 from the drive scan (`fig4_drive_scan.png`; A = 0.5-2.4 at f = 0.5, {} steady runs of {} entered, {} left out): D = a sqrt(T) + b per row (letter: a = {:.4}). The rows are named by their base scene: the 6.5 % and 6.0 % rows run the twelve-row search's best reading, the others the literal one.\n", rep.points, rep.points + fit.dropped.len(), fit.dropped.len(), rep.letter.sqrt_fit[0])?;
     writeln!(r, "| row | a | b | chi^2/dof |\n|---|---|---|---|")?;
     for g in &rep.sqrt_fit_by_group {
         let f = &g.fit;
