@@ -365,7 +365,11 @@ fn pooled_plot(
     for (sweep, point, label) in points {
         let d = seeds(&study.join(sweep), point);
         if !d.is_empty() {
-            labels.push(format!("{label} ({} seeds)", d.len()));
+            let n = d.len();
+            labels.push(format!(
+                "{label} ({n} seed{})",
+                if n == 1 { "" } else { "s" }
+            ));
             groups.push(d);
         }
     }
@@ -477,9 +481,39 @@ fn caged(r: &mut String, study: &Path, figs: &Path) -> Result {
         ],
         &[("msd.png", "undulation_msd.png")],
     )? {
-        writeln!(r, "- `undulation_msd.png`: their mean-square displacement; a plateau between the ballistic start and the diffusive end is the cage.")?;
+        let mut slopes = Vec::new();
+        for point in ["default-drive", "nearest-K"] {
+            if let Some(d) = seeds(&sweep, point).into_iter().next() {
+                slopes.push(format!("{point} {:.2}", least_msd_slope(&d)?));
+            }
+        }
+        writeln!(r, "- `undulation_msd.png`: their mean-square displacement. A cage shows as a plateau, a local slope d ln MSD / d ln tau well below 1 between the ballistic start (2) and the diffusive end (1); the least local slope from tau = 0.1 to a third of the longest lag: {}.", slopes.join(", "))?;
     }
     Ok(())
+}
+
+/// The least local slope d ln MSD / d ln tau of a run's msd.csv over lags from 0.1 to a third of
+/// the longest, each slope over a factor of about 1.5 in tau (a plateau: well below 1).
+fn least_msd_slope(dir: &Path) -> Result<f64> {
+    let rows: Vec<crate::output::run_folder::MsdRow> = crate::output::run_folder::read_table(dir)?;
+    let pts: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.tau > 0.0 && r.msd > 0.0)
+        .map(|r| (r.tau.ln(), r.msd.ln()))
+        .collect();
+    let last = pts.last().map_or(0.0, |p| p.0);
+    let hi = last - 3f64.ln();
+    let mut least = f64::NAN;
+    for (i, a) in pts
+        .iter()
+        .enumerate()
+        .filter(|(_, a)| a.0 >= 0.1f64.ln() && a.0 <= hi)
+    {
+        if let Some(b) = pts[i..].iter().find(|b| b.0 >= a.0 + 1.5f64.ln()) {
+            least = least.min((b.1 - a.1) / (b.0 - a.0));
+        }
+    }
+    Ok(least)
 }
 
 /// The report section and figures of the study: run after [`run_sweeps`].
