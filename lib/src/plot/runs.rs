@@ -51,7 +51,8 @@ fn vdf_bins(dir: &Path) -> Result<VdfBins> {
     Ok((n, bins))
 }
 
-/// The scaled VDF of a run for a figure ([`vdf_bins`]; bins of fewer than 5 samples left out).
+/// The scaled VDF of a run for a figure (the bins of `vdf_bins`; bins of fewer than 5 samples left
+/// out).
 /// Each point carries its counting error, density / sqrt(count): a lower bound, since the samples
 /// of one sphere in successive frames are correlated.
 pub fn vdf_series(dir: &Path, label: &str) -> Result<ErrSeries> {
@@ -96,7 +97,7 @@ fn pooled_bins(dir: &Path) -> Result<(f64, Vec<f64>)> {
     Ok((n, counts))
 }
 
-/// The scaled VDF of several runs (seeds) pooled on common bins of width [`POOL_BIN`]: each
+/// The scaled VDF of several runs (seeds) pooled on common bins of width 0.25 in c: each
 /// bin's density from the summed counts over the summed samples, its error the standard error of
 /// the runs' densities in that bin (their spread over seeds, which holds the correlations of
 /// successive frames); bins of fewer than 5 samples in all left out. One run gives
