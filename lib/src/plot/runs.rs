@@ -108,7 +108,6 @@ pub fn pooled_vdf_series(dirs: &[PathBuf], label: &str) -> Result<ErrSeries> {
     }
     let runs: Vec<(f64, Vec<f64>)> = dirs.iter().map(|d| pooled_bins(d)).collect::<Result<_>>()?;
     let total: f64 = runs.iter().map(|r| r.0).sum();
-    let k = runs.len() as f64;
     let pts = (0..runs[0].1.len())
         .filter_map(|i| {
             let count: f64 = runs.iter().map(|r| r.1[i]).sum();
@@ -116,13 +115,23 @@ pub fn pooled_vdf_series(dirs: &[PathBuf], label: &str) -> Result<ErrSeries> {
                 return None;
             }
             let ys: Vec<f64> = runs.iter().map(|r| r.1[i] / (r.0 * POOL_BIN)).collect();
-            let m = ys.iter().sum::<f64>() / k;
-            let var = ys.iter().map(|y| (y - m).powi(2)).sum::<f64>() / (k - 1.0);
             let c = -12.0 + (i as f64 + 0.5) * POOL_BIN;
-            Some((c, count / (total * POOL_BIN), (var / k).sqrt()))
+            Some((c, count / (total * POOL_BIN), mean_se(&ys).1))
         })
         .collect();
     Ok((label.to_string(), pts))
+}
+
+/// The mean of `v` and its standard error, sd / sqrt(n) (NaN for fewer than two values): what
+/// pooling seeds gives each point and each measured quantity.
+pub fn mean_se(v: &[f64]) -> (f64, f64) {
+    let k = v.len() as f64;
+    let m = v.iter().sum::<f64>() / k;
+    if v.len() < 2 {
+        return (m, f64::NAN);
+    }
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (k - 1.0);
+    (m, (var / k).sqrt())
 }
 
 /// Series of several runs pooled point by point: at each x that every run has, the mean and
@@ -144,9 +153,8 @@ pub fn pool_series(label: &str, runs: &[ErrSeries]) -> ErrSeries {
         .values()
         .filter(|(_, ys)| ys.len() == k)
         .map(|(x, ys)| {
-            let m = ys.iter().sum::<f64>() / k as f64;
-            let var = ys.iter().map(|y| (y - m).powi(2)).sum::<f64>() / (k - 1) as f64;
-            (*x, m, (var / k as f64).sqrt())
+            let (m, se) = mean_se(ys);
+            (*x, m, se)
         })
         .collect();
     (label.to_string(), pts)
@@ -603,11 +611,7 @@ fn compare_rows(ms: &[Vec<MeasureReport>]) -> Vec<CompareRow> {
         if g.len() == 1 {
             return f(&g[0]);
         }
-        let v: Vec<f64> = g.iter().map(|m| f(m).0).collect();
-        let k = v.len() as f64;
-        let mean = v.iter().sum::<f64>() / k;
-        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (k - 1.0);
-        (mean, (var / k).sqrt())
+        mean_se(&g.iter().map(|m| f(m).0).collect::<Vec<_>>())
     };
     picks
         .iter()

@@ -5,6 +5,7 @@
 
 use crate::output::write_atomic;
 use crate::plot::figures;
+use crate::plot::runs::mean_se;
 use crate::progress::Progress;
 use crate::study::letter::TABLE1;
 use crate::Result;
@@ -103,17 +104,6 @@ fn letter_k(preset: &str) -> f64 {
         .iter()
         .find(|r| r.preset == preset)
         .map_or(f64::NAN, |r| r.k_letter)
-}
-
-/// Mean and standard error of the mean (NaN for fewer than two).
-fn mean_se(v: &[f64]) -> (f64, f64) {
-    let k = v.len() as f64;
-    let m = v.iter().sum::<f64>() / k;
-    if v.len() < 2 {
-        return (m, f64::NAN);
-    }
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (k - 1.0);
-    (m, (var / k).sqrt())
 }
 
 /// The pooled K of a curve's seeds, how many are steady, and its labelled VDF.
