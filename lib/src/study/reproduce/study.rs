@@ -450,12 +450,11 @@ fn caged(r: &mut String, study: &Path, figs: &Path) -> Result {
         let s = crate::interop::analyze::AnalyzeSettings::of_run(&d)?;
         let clock = crate::interop::analyze::DumpClock::of(&s)?;
         let mut side = crate::interop::analyze::SideViewSink::new(&s, &clock, 4)?;
-        crate::interop::analyze::pass(&s, &clock, &mut [&mut side])?;
+        let mut shape = crate::interop::analyze::ShapeSink::new(&clock);
+        crate::interop::analyze::pass(&s, &clock, &mut [&mut side, &mut shape])?;
         side.draw(&figs.join(fig))?;
-        writeln!(
-            r,
-            "- `{fig}`: the {point} undulation bed from the side at four phases of its last cycle."
-        )?;
+        let sh = shape.finish(&s)?;
+        writeln!(r, "- `{fig}`: the {point} undulation bed from the side at four phases of its last cycle. Its VDF's shape over the window: one stretched exponential exp(-A |c|^alpha) with alpha = {:.2} ± {:.2}{} (experiments: 1.5), the {} form preferred (AIC margin {:.0}), Sonine a2 = {:.2}.", sh.stretched.params[1], sh.stretched.errors[1], if sh.stretched.at_bound { ", at the fit's bound" } else { "" }, sh.preferred, sh.aic_margin, sh.sonine_a2)?;
     }
     if pooled_plot(
         study,
@@ -535,6 +534,36 @@ pub fn figures_and_report(r: &mut String, study: &Path, figs: &Path) -> Result {
         &[("vdf_z.png", "vdf_z_pooled.png")],
     )? {
         writeln!(r, "- `vdf_z_pooled.png`: the vertical VDF of a dense and a dilute steady bed, seeds pooled: the double peak of the bed lifted and falling with the box.")?;
+    }
+    if pooled_plot(
+        study,
+        figs,
+        "rows-10000",
+        &[
+            (
+                "rows-10000",
+                "best_steady-10000-7.2",
+                "steady, search's best",
+            ),
+            (
+                "rows-10000",
+                "best_cooling-10000-7.2",
+                "cooling, search's best",
+            ),
+            (
+                "rows-10000",
+                "walls_cooling-10000-7.2",
+                "cooling, walls reversing",
+            ),
+            (
+                "rows-10000",
+                "square_cooling-10000-7.2",
+                "cooling, square lid 0.30",
+            ),
+        ],
+        &[("flatness.png", "rows10000_k_per_cycle.png")],
+    )? {
+        writeln!(r, "- `rows10000_k_per_cycle.png`: K per cycle of the 10000-sphere rows, steady and through the drive's stop after 25 cycles (t = 50), seeds pooled.")?;
     }
     if pooled_plot(
         study,
