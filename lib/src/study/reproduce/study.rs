@@ -13,7 +13,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The sweeps behind the study figures, as committed in sweeps/ (name, file text).
-pub const SWEEPS: [(&str, &str); 10] = [
+pub const SWEEPS: [(&str, &str); 11] = [
     (
         "literal-table",
         include_str!("../../../../sweeps/literal-table.toml"),
@@ -53,6 +53,10 @@ pub const SWEEPS: [(&str, &str); 10] = [
     (
         "drive-scan",
         include_str!("../../../../sweeps/drive-scan.toml"),
+    ),
+    (
+        "study-dumps",
+        include_str!("../../../../sweeps/study-dumps.toml"),
     ),
 ];
 
@@ -454,7 +458,7 @@ fn caged(r: &mut String, study: &Path, figs: &Path) -> Result {
         crate::interop::analyze::pass(&s, &clock, &mut [&mut side, &mut shape])?;
         side.draw(&figs.join(fig))?;
         let sh = shape.finish(&s)?;
-        writeln!(r, "- `{fig}`: the {point} undulation bed from the side at four phases of its last cycle. Its VDF's shape over the window: one stretched exponential exp(-A |c|^alpha) with alpha = {:.2} ± {:.2}{} (experiments: 1.5), the {} form preferred (AIC margin {:.0}), Sonine a2 = {:.2}.", sh.stretched.params[1], sh.stretched.errors[1], if sh.stretched.at_bound { ", at the fit's bound" } else { "" }, sh.preferred, sh.aic_margin, sh.sonine_a2)?;
+        writeln!(r, "- `{fig}`: the {point} undulation bed from the side at four phases of its last cycle. {}", shape_line(&sh))?;
     }
     if pooled_plot(
         study,
@@ -503,6 +507,55 @@ fn least_msd_slope(dir: &Path) -> Result<f64> {
         }
     }
     Ok(least)
+}
+
+/// A VDF's shape fits in a sentence: alpha of the stretched exponential against the
+/// experiments' 1.5, the form the samples prefer, the Sonine a2.
+fn shape_line(sh: &crate::analysis::vdf_shape::VdfShape) -> String {
+    format!("Its VDF's shape over the window: one stretched exponential exp(-A |c|^alpha) with alpha = {:.2} ± {:.2}{} (experiments: 1.5), the {} form preferred (AIC margin {:.0}), Sonine a2 = {:.2}.", sh.stretched.params[1], sh.stretched.errors[1], if sh.stretched.at_bound { ", at the fit's bound" } else { "" }, sh.preferred, sh.aic_margin, sh.sonine_a2)
+}
+
+/// From the runs that keep a dump: the vertical VDF by drive phase of a dense and a dilute
+/// steady bed (vdf_z_phase_*.png), and the VDF's shape of those and of the free cooling.
+fn dump_figures(r: &mut String, study: &Path, figs: &Path) -> Result {
+    let sweep = study.join("study-dumps");
+    for (point, what, fig) in [
+        (
+            "literal_steady-1000-40",
+            "literal 40 % bed (N = 1000)",
+            Some("vdf_z_phase_literal40.png"),
+        ),
+        (
+            "best_steady-1000-6.5",
+            "search's best 6.5 % bed (N = 1000)",
+            Some("vdf_z_phase_best6.5.png"),
+        ),
+        (
+            "best_cooling-10000-7.2",
+            "free cooling of the search's best (N = 10000, last 5 cycles)",
+            None,
+        ),
+    ] {
+        let Some(d) = seeds(&sweep, point).into_iter().next() else {
+            continue;
+        };
+        let s = crate::interop::analyze::AnalyzeSettings::of_run(&d)?;
+        let clock = crate::interop::analyze::DumpClock::of(&s)?;
+        let mut shape = crate::interop::analyze::ShapeSink::new(&clock);
+        match fig {
+            Some(fig) => {
+                let mut vz = crate::interop::analyze::VzPhaseSink::new(&clock, 4)?;
+                crate::interop::analyze::pass(&s, &clock, &mut [&mut shape, &mut vz])?;
+                vz.draw(&figs.join(fig))?;
+                writeln!(r, "- `{fig}`: the vertical VDF of the {what} in four phases of the drive cycle. {}", shape_line(&shape.finish(&s)?))?;
+            }
+            None => {
+                crate::interop::analyze::pass(&s, &clock, &mut [&mut shape])?;
+                writeln!(r, "- The {what}: {}", shape_line(&shape.finish(&s)?))?;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The report section and figures of the study: run after [`run_sweeps`].
@@ -584,6 +637,7 @@ pub fn figures_and_report(r: &mut String, study: &Path, figs: &Path) -> Result {
     )? {
         writeln!(r, "- `cooling_decay_length.png`, `cooling_velocity_at_5.png`: the velocity correlation's decay length and its value at 5 d per block through the free cooling of the 10000-sphere bed (the drive stops at t = 50).")?;
     }
+    dump_figures(r, study, figs)?;
     drive_scan(r, study, figs)?;
     undulation_scan(r, study, figs)?;
     caged(r, study, figs)?;
