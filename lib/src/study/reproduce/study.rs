@@ -512,6 +512,9 @@ fn least_msd_slope(dir: &Path) -> Result<f64> {
 /// A VDF's shape fits in a sentence: alpha of the stretched exponential against the
 /// experiments' 1.5, the form the samples prefer, the Sonine a2.
 fn shape_line(sh: &crate::analysis::vdf_shape::VdfShape) -> String {
+    if sh.stretched.at_bound && sh.core_tail.at_bound {
+        return format!("Its VDF's shape: both fits ran to their bounds (the atom of resting spheres at c = 0 is neither form), so no form is preferred; Sonine a2 = {:.2}.", sh.sonine_a2);
+    }
     format!("Its VDF's shape over the window: one stretched exponential exp(-A |c|^alpha) with alpha = {:.2} ± {:.2}{} (experiments: 1.5), the {} form preferred (AIC margin {:.0}), Sonine a2 = {:.2}.", sh.stretched.params[1], sh.stretched.errors[1], if sh.stretched.at_bound { ", at the fit's bound" } else { "" }, sh.preferred, sh.aic_margin, sh.sonine_a2)
 }
 
