@@ -64,7 +64,7 @@ fn ln_core_tail(x: f64, s: f64, k: f64) -> f64 {
 }
 
 /// Golden-section maximum of f on [lo, hi] (f unimodal there), to a relative width of 1e-7.
-fn golden_max(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
+pub(crate) fn golden_max(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let (mut a, mut b) = (hi - g * (hi - lo), lo + g * (hi - lo));
     let (mut fa, mut fb) = (f(a), f(b));

@@ -7,6 +7,7 @@
 //! contact).
 
 use super::{Structure, StructureConfig};
+use granvdf_langevin::stats::jackknife_se;
 use serde::{Deserialize, Serialize};
 
 /// Shell width, d; shell k (k = 1, 2, ...) covers [k - 1/2, k + 1/2).
@@ -232,26 +233,13 @@ pub fn fit_exponential(
     let best = (0..=m)
         .min_by(|&i, &j| chi[i].total_cmp(&chi[j]))
         .unwrap_or(0);
-    let (mut a, mut b) = (grid(best.saturating_sub(1)), grid((best + 1).min(m)));
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    for _ in 0..60 {
-        let (c, d) = (b - g * (b - a), a + g * (b - a));
-        if at(c).1 < at(d).1 {
-            b = d;
-        } else {
-            a = c;
-        }
-    }
-    let ln_xi = 0.5 * (a + b);
+    let ln_xi = crate::analysis::vdf_shape::golden_max(
+        |x| -at(x).1,
+        grid(best.saturating_sub(1)),
+        grid((best + 1).min(m)),
+    );
     let (amp, chi2) = at(ln_xi);
     Some((amp, ln_xi.exp(), chi2))
-}
-
-/// The jackknife standard error of the leave-one-out estimates `loo` (NaN when any is not finite).
-fn jackknife_err(loo: &[f64]) -> f64 {
-    let n = loo.len() as f64;
-    let m = loo.iter().sum::<f64>() / n;
-    ((n - 1.0) / n * loo.iter().map(|x| (x - m).powi(2)).sum::<f64>()).sqrt()
 }
 
 /// The decays over `blocks` (the window's drive cycles); None with fewer than [`MIN_BLOCKS`]
@@ -299,7 +287,7 @@ pub fn of_blocks(blocks: &[&Structure]) -> Option<CorrelationDecay> {
         let yl: Vec<Vec<f64>> = loo.iter().map(|l| l.values(q)).collect();
         let n = y.len();
         let err: Vec<f64> = (0..n)
-            .map(|k| jackknife_err(&yl.iter().map(|v| v[k]).collect::<Vec<_>>()))
+            .map(|k| jackknife_se(&yl.iter().map(|v| v[k]).collect::<Vec<_>>()))
             .collect();
         let r: Vec<f64> = (1..=n).map(|k| k as f64 * SHELL).collect();
         let from = q.first_shell() - 1;
@@ -334,9 +322,9 @@ pub fn of_blocks(blocks: &[&Structure]) -> Option<CorrelationDecay> {
             r_from: r[from],
             r_to: r[n - 1],
             amplitude: amp,
-            amplitude_err: jackknife_err(&fits.iter().map(|f| f.0).collect::<Vec<_>>()),
+            amplitude_err: jackknife_se(&fits.iter().map(|f| f.0).collect::<Vec<_>>()),
             length: xi,
-            length_err: jackknife_err(&fits.iter().map(|f| f.1).collect::<Vec<_>>()),
+            length_err: jackknife_se(&fits.iter().map(|f| f.1).collect::<Vec<_>>()),
             at_bound: !(XI_RANGE.0 * 1.01..=XI_RANGE.1 / 1.01).contains(&xi),
             chi2_dof: chi2 / (used.saturating_sub(2)).max(1) as f64,
             blocks: sums.len(),
