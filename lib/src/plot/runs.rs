@@ -10,27 +10,26 @@ use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// Bins narrower than this (near c = 0) are pooled into linear bins of this width for a figure.
-const VDF_FIGURE_BIN: f64 = 0.2;
-
-/// A run's samples and its VDF bins (centre, width, count).
-type VdfBins = (f64, Vec<(f64, f64, f64)>);
-
-/// The scaled VDF's bins of a run for a figure: the samples `n` of the histogram and, per bin,
-/// (centre, width, count): the logarithmic bins narrower than [`VDF_FIGURE_BIN`] (near c = 0)
-/// pooled into linear bins of that width, the wider tail bins kept (within |c| <= 12).
-fn vdf_bins(dir: &Path) -> Result<VdfBins> {
-    const W: f64 = VDF_FIGURE_BIN;
-    let rows: Vec<VdfHRow> = read_table(dir)?;
-    let n = rows
-        .iter()
+/// The samples behind a run's vdf_h.csv (from its first non-empty bin; 1 for an empty one).
+fn vdf_samples(rows: &[VdfHRow]) -> f64 {
+    rows.iter()
         .find(|r| r.count > 0.0)
-        .map_or(1.0, |r| r.count / (r.density * (r.c_hi - r.c_lo)));
+        .map_or(1.0, |r| r.count / (r.density * (r.c_hi - r.c_lo)))
+}
+
+/// The scaled VDF of a run for a figure: the logarithmic bins narrower than `W` (near c = 0) are
+/// pooled into linear bins of width `W`, the wider tail bins kept; bins with few counts left out.
+/// Each point carries its counting error, density / sqrt(count): a lower bound, since the samples
+/// of one sphere in successive frames are correlated.
+pub fn vdf_series(dir: &Path, label: &str) -> Result<ErrSeries> {
+    const W: f64 = 0.2;
+    let rows: Vec<VdfHRow> = read_table(dir)?;
+    let n = vdf_samples(&rows);
     // narrow bins merged into bins of W: (count, width covered, width-weighted centre), so a
     // merged bin at the edge of the narrow ones is divided by the width it really covers
     let mut lin: std::collections::BTreeMap<i64, (f64, f64, f64)> =
         std::collections::BTreeMap::new();
-    let mut bins = Vec::new();
+    let mut pts = Vec::new();
     for r in &rows {
         let (lo, hi, count) = (r.c_lo, r.c_hi, r.count);
         if hi - lo < W {
@@ -38,33 +37,17 @@ fn vdf_bins(dir: &Path) -> Result<VdfBins> {
             e.0 += count;
             e.1 += hi - lo;
             e.2 += 0.5 * (lo + hi) * (hi - lo);
-        } else if lo.abs().min(hi.abs()) <= 12.0 {
-            bins.push((0.5 * (lo + hi), hi - lo, count));
+        } else if count >= 5.0 && lo.abs().min(hi.abs()) <= 12.0 {
+            let y = count / (n * (hi - lo));
+            pts.push((0.5 * (lo + hi), y, y / count.sqrt()));
         }
     }
-    bins.extend(
+    pts.extend(
         lin.values()
-            .filter(|e| e.1 > 0.0)
-            .map(|&(c, w, cw)| (cw / w, w, c)),
+            .filter(|e| e.0 >= 5.0 && e.1 > 0.0)
+            .map(|&(c, w, cw)| (cw / w, c / (n * w), c / (n * w) / c.sqrt())),
     );
-    bins.sort_by(|a, b| a.0.total_cmp(&b.0));
-    Ok((n, bins))
-}
-
-/// The scaled VDF of a run for a figure (the bins of `vdf_bins`; bins of fewer than 5 samples left
-/// out).
-/// Each point carries its counting error, density / sqrt(count): a lower bound, since the samples
-/// of one sphere in successive frames are correlated.
-pub fn vdf_series(dir: &Path, label: &str) -> Result<ErrSeries> {
-    let (n, bins) = vdf_bins(dir)?;
-    let pts = bins
-        .iter()
-        .filter(|b| b.2 >= 5.0)
-        .map(|&(c, w, count)| {
-            let y = count / (n * w);
-            (c, y, y / count.sqrt())
-        })
-        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     Ok((label.to_string(), pts))
 }
 
@@ -75,10 +58,7 @@ const POOL_BIN: f64 = 0.25;
 /// bin's count shared by overlap, as if spread evenly over it), and its samples.
 fn pooled_bins(dir: &Path) -> Result<(f64, Vec<f64>)> {
     let rows: Vec<VdfHRow> = read_table(dir)?;
-    let n = rows
-        .iter()
-        .find(|r| r.count > 0.0)
-        .map_or(1.0, |r| r.count / (r.density * (r.c_hi - r.c_lo)));
+    let n = vdf_samples(&rows);
     let m = (24.0 / POOL_BIN).round() as usize;
     let mut counts = vec![0.0; m];
     for r in rows.iter().filter(|r| r.count > 0.0 && r.c_hi > r.c_lo) {
@@ -275,7 +255,7 @@ impl PlotReport {
     }
 }
 
-fn measure(dir: &Path) -> Result<MeasureReport> {
+pub(crate) fn measure(dir: &Path) -> Result<MeasureReport> {
     let p = dir.join("summary.json");
     let text = std::fs::read_to_string(&p).map_err(|e| {
         format!(

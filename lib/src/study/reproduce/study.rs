@@ -95,9 +95,6 @@ struct Curve {
     letter: f64,
     sweep: &'static str,
     point: &'static str,
-    /// The K compared: the window's (steady and last-five-cycle windows) or the last five
-    /// cycles' (free cooling measured over all its cycles).
-    last5: bool,
     /// Free cooling: no steady state to test (its steady column says so).
     cooling: bool,
 }
@@ -125,22 +122,9 @@ fn pooled(study: &Path, c: &Curve) -> Result<Option<Pooled>> {
     }
     let ms: Vec<crate::analysis::MeasureReport> = dirs
         .iter()
-        .map(|d| -> Result<_> {
-            let p = d.join("summary.json");
-            let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
-            Ok(serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?)
-        })
+        .map(|d| crate::plot::runs::measure(d))
         .collect::<Result<_>>()?;
-    let ks: Vec<f64> = ms
-        .iter()
-        .map(|m| {
-            if c.last5 {
-                m.flatness_last5
-            } else {
-                m.flatness
-            }
-        })
-        .collect();
+    let ks: Vec<f64> = ms.iter().map(|m| m.flatness).collect();
     let k = mean_se(&ks);
     let steady = ms
         .iter()
@@ -223,7 +207,6 @@ fn vdf_figures(r: &mut String, study: &Path, figs: &Path) -> Result {
         letter: letter_k(preset),
         sweep,
         point,
-        last5: false,
         cooling: false,
     };
     writeln!(r, "| figure | curve | K (seeds pooled, ± their SE) | K (letter) | off | steady |\n|---|---|---|---|---|---|")?;
@@ -296,7 +279,6 @@ fn vdf_figures(r: &mut String, study: &Path, figs: &Path) -> Result {
         letter,
         sweep,
         point,
-        last5: false,
         cooling: point.contains("cooling"),
     };
     vdf_figure(
@@ -385,34 +367,42 @@ fn pooled_plot(
 /// the drive nearest the letter's K = 4.10.
 fn undulation_scan(r: &mut String, study: &Path, figs: &Path) -> Result {
     let sweep = study.join("undulation-drive-2d");
-    let mut by_f: std::collections::BTreeMap<String, Vec<(f64, f64, f64)>> = Default::default();
-    let mut best: Option<(f64, String, f64, f64)> = None;
     let target = letter_k("paper/undulation-1300");
-    for f in ["0.25", "0.35", "0.5", "0.7", "1.0"] {
-        for g in ["1.5", "2.5", "4.0", "6.5", "10.0"] {
-            let point = format!("f={f}_Gamma={g}");
-            let dirs = seeds(&sweep, &point);
-            if dirs.is_empty() {
-                continue;
-            }
-            let ks: Vec<f64> = dirs
-                .iter()
-                .map(|d| -> Result<f64> {
-                    let m: crate::analysis::MeasureReport = serde_json::from_str(
-                        &std::fs::read_to_string(d.join("summary.json"))
-                            .map_err(|e| format!("{}: {e}", d.display()))?,
-                    )
-                    .map_err(|e| format!("{}: {e}", d.display()))?;
-                    Ok(m.flatness)
-                })
-                .collect::<Result<_>>()?;
-            let (k, e) = mean_se(&ks);
-            let gamma: f64 = g.parse().unwrap_or(f64::NAN);
-            by_f.entry(f.to_string()).or_default().push((gamma, k, e));
-            let off = (k - target).abs();
-            if best.as_ref().is_none_or(|b| off < b.0) {
-                best = Some((off, point, k, e));
-            }
+    // the sweep's points f=F_Gamma=G, from its finished seed folders, in order of f then Gamma
+    let finished: Vec<PathBuf> = std::fs::read_dir(&sweep)
+        .map(|rd| {
+            rd.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|d| d.join("summary.json").exists())
+                .collect()
+        })
+        .unwrap_or_default();
+    type Point = (f64, f64, String, String, Vec<PathBuf>);
+    // (f, Gamma, f as named, the point, its seeds)
+    let mut points: Vec<Point> = crate::plot::runs::seed_groups(&finished)
+        .into_iter()
+        .filter_map(|(stem, dirs)| {
+            let name = Path::new(&stem).file_name()?.to_string_lossy().into_owned();
+            let (f, g) = name.strip_prefix("f=")?.split_once("_Gamma=")?;
+            Some((f.parse().ok()?, g.parse().ok()?, f.to_string(), name, dirs))
+        })
+        .collect();
+    points.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    // a (frequency, points) series per f
+    let mut by_f: Vec<figures::ErrSeries> = Vec::new();
+    let mut best: Option<(f64, String, f64, f64)> = None;
+    for (_, gamma, f, point, dirs) in points {
+        let ks: Vec<f64> = dirs
+            .iter()
+            .map(|d| crate::plot::runs::measure(d).map(|m| m.flatness))
+            .collect::<Result<_>>()?;
+        let (k, e) = mean_se(&ks);
+        match by_f.last_mut() {
+            Some(last) if last.0 == f => last.1.push((gamma, k, e)),
+            _ => by_f.push((f, vec![(gamma, k, e)])),
+        }
+        let off = (k - target).abs();
+        if best.as_ref().is_none_or(|b| off < b.0) {
+            best = Some((off, point, k, e));
         }
     }
     if by_f.is_empty() {
@@ -444,6 +434,7 @@ fn undulation_scan(r: &mut String, study: &Path, figs: &Path) -> Result {
 /// The caged state: the side view of each undulation-caged run at four phases, and their MSD.
 fn caged(r: &mut String, study: &Path, figs: &Path) -> Result {
     let sweep = study.join("undulation-caged");
+    let mut slopes = Vec::new();
     for (point, fig) in [
         ("default-drive", "undulation_side_default.png"),
         ("nearest-K", "undulation_side_nearest.png"),
@@ -459,6 +450,7 @@ fn caged(r: &mut String, study: &Path, figs: &Path) -> Result {
         side.draw(&figs.join(fig))?;
         let sh = shape.finish(&s)?;
         writeln!(r, "- `{fig}`: the {point} undulation bed from the side at four phases of its last cycle. {}", shape_line(&sh))?;
+        slopes.push(format!("{point} {:.2}", least_msd_slope(&d)?));
     }
     if pooled_plot(
         study,
@@ -474,12 +466,6 @@ fn caged(r: &mut String, study: &Path, figs: &Path) -> Result {
         ],
         &[("msd.png", "undulation_msd.png")],
     )? {
-        let mut slopes = Vec::new();
-        for point in ["default-drive", "nearest-K"] {
-            if let Some(d) = seeds(&sweep, point).into_iter().next() {
-                slopes.push(format!("{point} {:.2}", least_msd_slope(&d)?));
-            }
-        }
         writeln!(r, "- `undulation_msd.png`: their mean-square displacement. A cage shows as a plateau, a local slope d ln MSD / d ln tau well below 1 between the ballistic start (2) and the diffusive end (1); the least local slope from tau = 0.1 to a third of the longest lag: {}.", slopes.join(", "))?;
     }
     Ok(())
