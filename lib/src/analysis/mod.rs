@@ -68,6 +68,12 @@ pub use granvdf_dem::math::nan_null;
 /// Horizontal speed above which a sphere counts as moving (sqrt(g d)).
 pub const MOVING_SPEED: Real = 0.05;
 
+/// Whether `t` lies in the statistics window (lo, hi), with 1e-9 of slack at its start for a
+/// frame time that rounds just below it: the one window test of every stream and dump sink.
+pub fn within((lo, hi): (Real, Real), t: Real) -> bool {
+    t + 1e-9 >= lo && t <= hi
+}
+
 /// The block (drive cycle, or 2 time units without drive) that time `t` falls in, counted from
 /// t = 0; a time a rounding error short of a block's start counts in that block.
 pub fn block_index(t: Real, block: Real) -> usize {

@@ -208,14 +208,8 @@ impl DumpClock {
 
     /// Whether time `t` is in the statistics window (half a step of slack at its end).
     pub fn in_window(&self, t: f64) -> bool {
-        within(self.window(), t)
+        crate::analysis::within(self.window(), t)
     }
-}
-
-/// Whether `t` lies in the window (lo, hi) of [`DumpClock::window`], with 1e-9 of slack at its
-/// start for a frame time that rounds just below it: the one test every sink uses.
-pub fn within((lo, hi): (f64, f64), t: f64) -> bool {
-    t + 1e-9 >= lo && t <= hi
 }
 
 /// What takes a dump's frames, in time order, in the one pass that reads them: the
@@ -526,7 +520,7 @@ impl VzPhaseSink {
 
 impl FrameSink for VzPhaseSink {
     fn frame(&mut self, t: f64, fr: &dump::Frame) -> Result<()> {
-        if !within(self.window, t) {
+        if !crate::analysis::within(self.window, t) {
             return Ok(());
         }
         let Some(ph) = self.cfg.phase_at(t) else {
@@ -619,7 +613,7 @@ impl SideViewSink {
 
 impl FrameSink for SideViewSink {
     fn frame(&mut self, t: f64, fr: &dump::Frame) -> Result<()> {
-        if !within(self.window, t) {
+        if !crate::analysis::within(self.window, t) {
             return Ok(());
         }
         let p = match self.frames.len() {
@@ -679,7 +673,7 @@ impl ShapeSink {
 
 impl FrameSink for ShapeSink {
     fn frame(&mut self, t: f64, fr: &dump::Frame) -> Result<()> {
-        if within(self.window, t) {
+        if crate::analysis::within(self.window, t) {
             for v in &fr.v {
                 self.c.push(v.x);
                 self.c.push(v.y);

@@ -344,27 +344,28 @@ pub fn of_blocks(blocks: &[&Structure]) -> Option<CorrelationDecay> {
     })
 }
 
-/// One block's decay length and its value at 5 d, for the series (no error: the shells are
-/// weighted by their pair counts). NaN where it cannot be fitted or runs to a bound of
-/// [`XI_RANGE`].
-pub fn of_block(s: &Structure, q: Quantity) -> (f64, f64) {
+/// One block's decay length and its value at 5 d, of the velocity and of the density (in that
+/// order), for the series (no error: the shells are weighted by their pair counts). NaN where a
+/// length cannot be fitted or runs to a bound of [`XI_RANGE`].
+pub fn of_block(s: &Structure) -> [(f64, f64); 2] {
     if s.frames == 0 {
-        return (f64::NAN, f64::NAN);
+        return [(f64::NAN, f64::NAN); 2];
     }
     let sh = Shells::of(s);
-    let y = sh.values(q);
-    let n = y.len();
-    let from = q.first_shell() - 1;
-    if from >= n {
-        return (f64::NAN, f64::NAN);
-    }
-    let at5 = y.get(4).copied().unwrap_or(f64::NAN);
-    let kern = sh.kernels(q);
-    let xi = fit_exponential(&kern[from..], &y[from..], &sh.pairs[from..])
-        .map(|f| f.1)
-        .filter(|xi| (XI_RANGE.0 * 1.01..=XI_RANGE.1 / 1.01).contains(xi))
-        .unwrap_or(f64::NAN);
-    (xi, at5)
+    [Quantity::Velocity, Quantity::Density].map(|q| {
+        let y = sh.values(q);
+        let from = q.first_shell() - 1;
+        if from >= y.len() {
+            return (f64::NAN, f64::NAN);
+        }
+        let at5 = y.get(4).copied().unwrap_or(f64::NAN);
+        let kern = sh.kernels(q);
+        let xi = fit_exponential(&kern[from..], &y[from..], &sh.pairs[from..])
+            .map(|f| f.1)
+            .filter(|xi| (XI_RANGE.0 * 1.01..=XI_RANGE.1 / 1.01).contains(xi))
+            .unwrap_or(f64::NAN);
+        (xi, at5)
+    })
 }
 
 impl Decay {

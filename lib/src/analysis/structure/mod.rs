@@ -252,8 +252,8 @@ impl SeriesRow {
     /// The row of block `b` (index `block`, starting at `t_start`).
     pub fn of(block: usize, t_start: f64, b: &Structure) -> SeriesRow {
         let r = b.report();
-        let (velocity_decay_length, velocity_at_5) = decay::of_block(b, Quantity::Velocity);
-        let (density_decay_length, _) = decay::of_block(b, Quantity::Density);
+        let [(velocity_decay_length, velocity_at_5), (density_decay_length, _)] =
+            decay::of_block(b);
         SeriesRow {
             velocity_decay_length,
             density_decay_length,
@@ -417,7 +417,7 @@ impl StructureStream {
 
     /// Adds the frame of time `t`.
     pub fn add(&mut self, t: f64, x: &[V3], v: &[V3]) -> Result {
-        if t + 1e-9 >= self.t0 && t <= self.t1 {
+        if crate::analysis::within((self.t0, self.t1), t) {
             self.window.add(x, v);
         }
         let k = crate::analysis::block_index(t, self.block);
@@ -443,10 +443,7 @@ impl StructureStream {
             .blocks
             .iter()
             .enumerate()
-            .filter(|(k, _)| {
-                let t = *k as f64 * self.block;
-                t + 1e-9 >= self.t0 && t <= self.t1
-            })
+            .filter(|(k, _)| crate::analysis::within((self.t0, self.t1), *k as f64 * self.block))
             .map(|(_, b)| b)
             .collect();
         let rep = (self.window.frames() > 0).then(|| StructureReport {
