@@ -121,7 +121,7 @@ pub trait FrameObserver {
 }
 
 /// The bin of `n` that the drive phase `phase` in [0, 1) falls in.
-fn phase_bin(phase: Real, n: usize) -> usize {
+pub(crate) fn phase_bin(phase: Real, n: usize) -> usize {
     ((phase * n as Real) as usize).min(n - 1)
 }
 

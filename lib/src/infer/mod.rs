@@ -252,7 +252,7 @@ pub fn phase_starts(
         .iter()
         .map(|&t| {
             cfg.phase_at(t)
-                .is_some_and(|p| ((p * n as f64) as usize).min(n - 1) == i)
+                .is_some_and(|p| crate::analysis::phase_bin(p, n) == i)
         })
         .collect();
     if !starts.iter().any(|&b| b) {

@@ -526,7 +526,7 @@ impl FrameSink for VzPhaseSink {
         let Some(ph) = self.cfg.phase_at(t) else {
             return Ok(());
         };
-        let p = ((ph * self.phases as f64) as usize).min(self.phases - 1);
+        let p = crate::analysis::phase_bin(ph, self.phases);
         self.frames[p] += 1;
         let bins = self.counts[p].len();
         for v in &fr.v {
@@ -621,7 +621,7 @@ impl FrameSink for SideViewSink {
             k => self
                 .cfg
                 .phase_at(t)
-                .map_or(0, |ph| ((ph * k as f64) as usize).min(k - 1)),
+                .map_or(0, |ph| crate::analysis::phase_bin(ph, k)),
         };
         let plate = self.drive.at(t).0;
         let r = |i: usize| match &fr.m {
