@@ -439,9 +439,7 @@ fn cooling_claim(
         let mean_se =
             |b: &[&crate::analysis::structure::SeriesRow],
              f: &dyn Fn(&crate::analysis::structure::SeriesRow) -> f64| {
-                let m = b.iter().map(|r| f(r)).sum::<f64>() / b.len() as f64;
-                let var = b.iter().map(|r| (f(r) - m).powi(2)).sum::<f64>() / (b.len() - 1) as f64;
-                (m, (var / b.len() as f64).sqrt())
+                crate::plot::runs::mean_se(&b.iter().map(|r| f(r)).collect::<Vec<_>>())
             };
         let xi = |r: &crate::analysis::structure::SeriesRow| r.velocity_decay_length;
         let sk = |r: &crate::analysis::structure::SeriesRow| r.s_k_min;
