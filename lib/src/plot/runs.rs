@@ -703,10 +703,14 @@ fn structure_figures(st: &crate::analysis::structure::StructureReport, out: &Pat
 }
 
 /// correlation_decay.png: the velocity and density correlations over shells 1 d wide with their
-/// errors over blocks, and the fitted A exp(-r / xi) of each.
+/// errors over blocks, and the fitted A exp(-r / xi) of each (the density's against independent
+/// spheres with the bed's mean profile).
 fn draw_decay(d: &crate::analysis::structure::CorrelationDecay, path: &Path) -> Result {
     let (mut series, mut fits) = (Vec::new(), Vec::new());
-    for (name, c) in [("<v.v>(r) / <v^2>", &d.velocity), ("g(r) - 1", &d.density)] {
+    for (name, c) in [
+        ("<v.v>(r) / <v^2>", &d.velocity),
+        ("g(r) - 1 against the mean profile", &d.density),
+    ] {
         let Some(c) = c else { continue };
         series.push((
             format!("{name}, shells of 1 d"),

@@ -4,7 +4,11 @@
 //! errors from leaving out one block (a drive cycle) at a time, and the tail's value at 5, 10 and
 //! 20 d against zero. The velocity correlation is <v_i . v_j>(r) / <|v|^2>; the density one is
 //! h(r) = g(r) - 1, fitted from 2 d (the shell at 1 d holds the excluded volume, h = -1 inside
-//! contact).
+//! contact), against the pairs of two different spheres in frames far apart (the pairs
+//! independent spheres with the window's mean profile would give, [`super::profile`]): the
+//! layers at the side walls, and the pockets of a lid that hold resting spheres, shift the uniform
+//! reference by a few per cent at every distance (`density_uniform` keeps that one, to show it),
+//! which is no correlation between spheres.
 
 use super::{Structure, StructureConfig};
 use granvdf_langevin::stats::jackknife_se;
@@ -22,12 +26,14 @@ pub const XI_RANGE: (f64, f64) = (0.05, 1e3);
 pub const MIN_BLOCKS: usize = 3;
 
 /// A block's sums over the shells: pairs, sum of v_i . v_j, pairs uniform points would give,
-/// and the frames' sum of <|v|^2>.
+/// pairs independent points with the window's mean profile would give, and the frames' sum of
+/// <|v|^2>.
 #[derive(Clone, Debug, Default)]
 struct Shells {
     pairs: Vec<f64>,
     vv: Vec<f64>,
     ideal: Vec<f64>,
+    profiled: Vec<f64>,
     v2: f64,
     frames: f64,
     /// Per shell, its fine bins' centres with their pairs and ideal pairs: a shell's value is
@@ -37,14 +43,16 @@ struct Shells {
 
 impl Shells {
     /// The shells of a block's fine bins (a fine bin counts in the shell of its centre; shells
-    /// that r_max cuts are left out).
-    fn of(s: &Structure) -> Shells {
+    /// that r_max cuts are left out), `factor` per shell turning uniform pairs into the pairs
+    /// of the mean profile ([`super::profile::CrossFrames::factors`]; 1: uniform).
+    fn of(s: &Structure, factor: &[f64]) -> Shells {
         let c = &s.cfg;
         let n = shells_within(c);
         let mut out = Shells {
             pairs: vec![0.0; n],
             vv: vec![0.0; n],
             ideal: vec![0.0; n],
+            profiled: vec![0.0; n],
             v2: s.v2,
             frames: s.frames as f64,
             fine: vec![Vec::new(); n],
@@ -61,6 +69,9 @@ impl Shells {
             out.ideal[shell - 1] += ideal;
             out.fine[shell - 1].push((r, s.pairs.pairs[k], ideal));
         }
+        for k in 0..n {
+            out.profiled[k] = out.ideal[k] * factor.get(k).copied().unwrap_or(1.0);
+        }
         out
     }
 
@@ -69,6 +80,7 @@ impl Shells {
             (&mut self.pairs, &o.pairs),
             (&mut self.vv, &o.vv),
             (&mut self.ideal, &o.ideal),
+            (&mut self.profiled, &o.profiled),
         ] {
             a.iter_mut().zip(b).for_each(|(x, y)| *x += sign * y);
         }
@@ -82,9 +94,10 @@ impl Shells {
         self.fine
             .iter()
             .map(|bins| {
+                // (a shell's profile factor is one number, so it leaves the density's weights)
                 let w = |b: &(f64, f64, f64)| match q {
                     Quantity::Velocity => b.1,
-                    Quantity::Density => b.2,
+                    Quantity::Density | Quantity::DensityUniform => b.2,
                 };
                 let total: f64 = bins.iter().map(w).sum();
                 bins.iter()
@@ -106,7 +119,8 @@ impl Shells {
                 }
                 match q {
                     Quantity::Velocity => self.vv[k] / n / v2,
-                    Quantity::Density => n / self.ideal[k] - 1.0,
+                    Quantity::Density => n / self.profiled[k] - 1.0,
+                    Quantity::DensityUniform => n / self.ideal[k] - 1.0,
                 }
             })
             .collect()
@@ -114,7 +128,7 @@ impl Shells {
 }
 
 /// Shells whose whole width lies within r_max, at most [`FIT_TO`].
-fn shells_within(c: &StructureConfig) -> usize {
+pub(super) fn shells_within(c: &StructureConfig) -> usize {
     (((c.r_max / SHELL) - 0.5 + 1e-9).floor().max(0.0) as usize).min(FIT_TO)
 }
 
@@ -124,8 +138,10 @@ fn shells_within(c: &StructureConfig) -> usize {
 pub enum Quantity {
     /// <v_i . v_j>(r) / <|v|^2>.
     Velocity,
-    /// h(r) = g(r) - 1.
+    /// h(r) = g(r) - 1 against independent spheres with the bed's mean profile.
     Density,
+    /// g(r) - 1 against uniform independent spheres (it holds the mean profile's offset).
+    DensityUniform,
 }
 
 impl Quantity {
@@ -133,7 +149,7 @@ impl Quantity {
     fn first_shell(self) -> usize {
         match self {
             Quantity::Velocity => 1,
-            Quantity::Density => 2,
+            Quantity::Density | Quantity::DensityUniform => 2,
         }
     }
 }
@@ -187,6 +203,9 @@ pub struct Decay {
 pub struct CorrelationDecay {
     pub velocity: Option<Decay>,
     pub density: Option<Decay>,
+    /// The density's against uniform spheres, to show what the mean profile alone does.
+    #[serde(default)]
+    pub density_uniform: Option<Decay>,
 }
 
 /// The least-squares fit of A exp(-r / xi) to shell values y with weights w (1 / err^2), each
@@ -242,13 +261,15 @@ pub fn fit_exponential(
     Some((amp, ln_xi.exp(), chi2))
 }
 
-/// The decays over `blocks` (the window's drive cycles); None with fewer than [`MIN_BLOCKS`]
-/// blocks holding frames.
-pub fn of_blocks(blocks: &[&Structure]) -> Option<CorrelationDecay> {
+/// The decays over `blocks` (the window's drive cycles), the density's against the window's
+/// mean profile (`factor` per shell, [`super::profile::CrossFrames::factors`]; None: no frames
+/// far enough apart, and no density decay beyond the uniform one); None with fewer than
+/// [`MIN_BLOCKS`] blocks holding frames.
+pub fn of_blocks(blocks: &[&Structure], factor: Option<&[f64]>) -> Option<CorrelationDecay> {
     let sums: Vec<Shells> = blocks
         .iter()
         .filter(|b| b.frames > 0)
-        .map(|b| Shells::of(b))
+        .map(|b| Shells::of(b, factor.unwrap_or(&[])))
         .collect();
     if sums.len() < MIN_BLOCKS || sums[0].pairs.is_empty() {
         return None;
@@ -257,6 +278,7 @@ pub fn of_blocks(blocks: &[&Structure]) -> Option<CorrelationDecay> {
         pairs: vec![0.0; sums[0].pairs.len()],
         vv: vec![0.0; sums[0].pairs.len()],
         ideal: vec![0.0; sums[0].pairs.len()],
+        profiled: vec![0.0; sums[0].pairs.len()],
         fine: vec![Vec::new(); sums[0].pairs.len()],
         ..Shells::default()
     };
@@ -340,18 +362,20 @@ pub fn of_blocks(blocks: &[&Structure]) -> Option<CorrelationDecay> {
     };
     Some(CorrelationDecay {
         velocity: decay(Quantity::Velocity),
-        density: decay(Quantity::Density),
+        density: factor.and_then(|_| decay(Quantity::Density)),
+        density_uniform: decay(Quantity::DensityUniform),
     })
 }
 
 /// One block's decay length and its value at 5 d, of the velocity and of the density (in that
-/// order), for the series (no error: the shells are weighted by their pair counts). NaN where a
-/// length cannot be fitted or runs to a bound of [`XI_RANGE`].
+/// order), for the series (no error: the shells are weighted by their pair counts; the density
+/// against uniform spheres, since a block's few frames hold no mean profile of their own). NaN
+/// where a length cannot be fitted or runs to a bound of [`XI_RANGE`].
 pub fn of_block(s: &Structure) -> [(f64, f64); 2] {
     if s.frames == 0 {
         return [(f64::NAN, f64::NAN); 2];
     }
-    let sh = Shells::of(s);
+    let sh = Shells::of(s, &[]);
     [Quantity::Velocity, Quantity::Density].map(|q| {
         let y = sh.values(q);
         let from = q.first_shell() - 1;

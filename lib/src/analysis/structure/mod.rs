@@ -108,6 +108,7 @@ pub fn set_covariance(lx: f64, ly: f64, r: f64) -> f64 {
 pub mod decay;
 pub mod fields;
 pub mod pairs;
+pub mod profile;
 pub mod sk;
 pub mod walls;
 
@@ -232,7 +233,8 @@ pub struct SeriesRow {
     /// NaN: not within r_max.
     pub velocity_correlation_length: f64,
     /// The block's decay lengths of the velocity and density correlations (shells weighted by
-    /// their pairs), and the velocity correlation at 5 d (NaN: not fitted or beyond r_max).
+    /// their pairs; the density's against the block's mean profile), and the velocity
+    /// correlation at 5 d (NaN: not fitted or beyond r_max).
     pub velocity_decay_length: f64,
     pub density_decay_length: f64,
     pub velocity_at_5: f64,
@@ -396,6 +398,8 @@ impl Structure {
 pub struct StructureStream {
     cfg: StructureConfig,
     window: Structure,
+    /// Cross-frame pairs of the window, the reference of its density correlation.
+    cross: profile::CrossFrames,
     blocks: Vec<Structure>,
     /// The window [t0, t1] and the block length (time units).
     t0: f64,
@@ -407,6 +411,15 @@ impl StructureStream {
     pub fn new(cfg: StructureConfig, t0: f64, t1: f64, block: f64) -> Result<StructureStream> {
         Ok(StructureStream {
             window: Structure::new(cfg.clone())?,
+            // frames a quarter of the window apart (5 blocks when it has no end)
+            cross: profile::CrossFrames::new(
+                &cfg,
+                if (t1 - t0).is_finite() {
+                    0.25 * (t1 - t0)
+                } else {
+                    5.0 * block
+                },
+            ),
             cfg,
             blocks: Vec::new(),
             t0,
@@ -419,6 +432,7 @@ impl StructureStream {
     pub fn add(&mut self, t: f64, x: &[V3], v: &[V3]) -> Result {
         if crate::analysis::within((self.t0, self.t1), t) {
             self.window.add(x, v);
+            self.cross.add(&self.cfg, t, x);
         }
         let k = crate::analysis::block_index(t, self.block);
         while self.blocks.len() <= k {
@@ -447,7 +461,12 @@ impl StructureStream {
             .map(|(_, b)| b)
             .collect();
         let rep = (self.window.frames() > 0).then(|| StructureReport {
-            correlation_decay: decay::of_blocks(&in_window),
+            correlation_decay: decay::of_blocks(
+                &in_window,
+                self.cross
+                    .factors(&self.cfg, decay::shells_within(&self.cfg))
+                    .as_deref(),
+            ),
             ..self.window.report()
         });
         (rep, series)
@@ -457,6 +476,7 @@ impl StructureStream {
         self.window.save(w);
         w.u64(self.blocks.len() as u64);
         self.blocks.iter().for_each(|b| b.save(w));
+        self.cross.save(w);
     }
 
     fn restore(&mut self, r: &mut Reader) -> std::result::Result<(), DemError> {
@@ -469,6 +489,7 @@ impl StructureStream {
                 b.restore(r).map(|_| b)
             })
             .collect::<std::result::Result<_, _>>()?;
+        self.cross.restore(r)?;
         Ok(())
     }
 }

@@ -134,7 +134,7 @@ impl Pairs {
     }
 
     /// The bounds of distance bin `k` (the last cut at r_max), d.
-    fn bin_bounds(c: &StructureConfig, k: usize) -> (f64, f64) {
+    pub(super) fn bin_bounds(c: &StructureConfig, k: usize) -> (f64, f64) {
         (k as f64 * c.dr, ((k + 1) as f64 * c.dr).min(c.r_max))
     }
 
@@ -150,10 +150,21 @@ impl Pairs {
         let (lx, ly) = c.sides();
         let area = lx * ly;
         let (lo, hi) = Self::bin_bounds(c, k);
+        // the product in this order (not pair_norm * uniform_share): g(r)'s bytes as before
         self.pair_norm
             * std::f64::consts::PI
             * (hi * hi - lo * lo)
             * set_covariance(lx, ly, 0.5 * (lo + hi))
+            / (area * area)
+    }
+
+    /// The share of uniform independent points' pairs in distance bin `k`: 2 pi r dr A(r) /
+    /// area^2.
+    pub(super) fn uniform_share(c: &StructureConfig, k: usize) -> f64 {
+        let (lx, ly) = c.sides();
+        let area = lx * ly;
+        let (lo, hi) = Self::bin_bounds(c, k);
+        std::f64::consts::PI * (hi * hi - lo * lo) * set_covariance(lx, ly, 0.5 * (lo + hi))
             / (area * area)
     }
 

@@ -341,3 +341,80 @@ fn fewer_than_three_blocks_give_no_decay() {
     let frames: Vec<_> = (0..8).map(|s| frame(300, l, s)).collect();
     assert!(decay_of(&frames, l).is_none());
 }
+
+/// Independent points whose density is `u(x, y)` times the bulk's (at most `top`), by rejection.
+fn profiled_frame(
+    n: usize,
+    l: f64,
+    u: &dyn Fn(f64, f64) -> f64,
+    top: f64,
+    seed: u64,
+) -> (Vec<V3>, Vec<V3>) {
+    let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut x = Vec::with_capacity(n);
+    while x.len() < n {
+        let p = V3::new(rng.random::<f64>() * l, rng.random::<f64>() * l, 0.5);
+        if rng.random::<f64>() * top < u(p.x, p.y) {
+            x.push(p);
+        }
+    }
+    let v = (0..n)
+        .map(|_| V3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, 0.0))
+        .collect();
+    (x, v)
+}
+
+#[test]
+fn the_mean_profile_is_no_density_correlation() {
+    // independent spheres, denser in a layer 1 d wide at each wall, or in 60 fixed pockets of
+    // radius 1 d (a lid's imprint): against uniform points g - 1 is offset at every distance,
+    // against the window's mean map it is zero
+    let l = 40.0;
+    let layer = |x: f64, y: f64| {
+        let w = |s: f64| if s.min(l - s) < 1.0 { 1.8 } else { 1.0 };
+        w(x) * w(y)
+    };
+    let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(77);
+    let pockets: Vec<(f64, f64)> = (0..60)
+        .map(|_| (rng.random::<f64>() * l, rng.random::<f64>() * l))
+        .collect();
+    let pocket = |x: f64, y: f64| {
+        if pockets.iter().any(|p| (p.0 - x).hypot(p.1 - y) < 1.0) {
+            4.0
+        } else {
+            1.0
+        }
+    };
+    for (name, u, top) in [
+        ("wall layer", &layer as &dyn Fn(f64, f64) -> f64, 1.8 * 1.8),
+        ("pockets", &pocket, 4.0),
+    ] {
+        let frames: Vec<_> = (0..60)
+            .map(|s| profiled_frame(800, l, u, top, 300 + s))
+            .collect();
+        let d = decay_of(&frames, l).unwrap();
+        let (prof, unif) = (d.density.unwrap(), d.density_uniform.unwrap());
+        assert_eq!(unif.quantity, Quantity::DensityUniform);
+        let offset = unif
+            .shells
+            .iter()
+            .skip(2)
+            .filter(|s| (s.value / s.err).abs() > 4.0)
+            .count();
+        assert!(
+            offset >= 5,
+            "{name}: the uniform reference shows the profile: {:?}",
+            unif.shells
+        );
+        let bad: Vec<_> = prof
+            .shells
+            .iter()
+            .skip(1)
+            .filter(|s| (s.value / s.err).abs() > 4.0)
+            .collect();
+        assert!(
+            bad.is_empty(),
+            "{name}: the mean map leaves no offset: {bad:?}"
+        );
+    }
+}

@@ -498,10 +498,17 @@ fn structure_claims(r: &mut String, runs: &Path) -> Result {
                 && st.mean_flow_over_thermal <= 0.1
                 && st.largest_cluster_fraction <= 0.5;
             writeln!(r, "| uniform density, no flow, no cluster (40 % row) | cell-count variance <= 1.5 Poisson, mean flow <= 0.1 thermal speed, largest cluster <= half the spheres | {:.2} Poisson, flow {:.3}, cluster {:.2} | {} |", st.density_variance_ratio, st.mean_flow_over_thermal, st.largest_cluster_fraction, yes(uniform))?;
-            match st.correlation_decay.as_ref().and_then(|d| d.velocity.as_ref()) {
-                Some(v) => {
+            match st
+                .correlation_decay
+                .as_ref()
+                .and_then(|d| d.velocity.as_ref().zip(d.density.as_ref()))
+            {
+                Some((v, h)) => {
+                    // the velocity's decay length and tail; the density's tail only: within a
+                    // sphere's displacement over the reference's lag (2-4 d) its reference keeps
+                    // a memory of the neighbours (analysis::structure::profile)
                     let short = !v.at_bound && v.length <= 2.0 && v.tail_is_zero(3.0);
-                    writeln!(r, "| no long-range correlation (40 % row) | <v.v>(r)/<v^2> = A exp(-r/xi) over shells of 1 d at 1-20 d: xi <= 2 d, and the tail at 5, 10, 20 d zero within 3 errors over the window's cycles | {} | {} |", v.line(), yes(short))?;
+                    writeln!(r, "| no long-range correlation (40 % row) | <v.v>(r)/<v^2> = A exp(-r/xi) over shells of 1 d at 1-20 d: xi <= 2 d and its tail at 5, 10, 20 d zero within 3 errors over the window's cycles; h(r) = g(r) - 1 against the pairs of different spheres in frames a quarter of the window apart (the mean profile): its tail zero there too | velocity: {}; density: {} | {} |", v.line(), h.line(), yes(short && h.tail_is_zero(3.0)))?;
                 }
                 None => writeln!(r, "| no long-range correlation (40 % row) | - | not measured: fewer than {} cycles in the window | - |", crate::analysis::structure::decay::MIN_BLOCKS)?,
             }
