@@ -303,6 +303,26 @@ fn print_verdict(v: &granvdf::infer::model::Verdict) {
             r.launch_rate, r.t, r.t_err, r.k, r.k_moving, r.at_rest, r.at_rest_err, v.rest.fraction
         );
     }
+    if let Some(k) = &v.kicked {
+        let pairs: Vec<String> = k
+            .kurtosis_speeds
+            .iter()
+            .zip(k.kurtosis_bed.iter().zip(&k.kurtosis_model))
+            .map(|(s, (b, m))| format!("{s:.2}: {b:.1}/{m:.1}"))
+            .collect();
+        println!(
+            "with the kicks by speed (|dv| > {} between frames as a jump kernel, the rest as drift and noise; {} bins' noise held at the floor): T {:.5} ± {:.5}, K {:.4}, K_moving {:.4}, at rest {:.4} ± {:.4}; the increments' kurtosis ratio bed/model by speed {}",
+            k.threshold,
+            k.noise_floored,
+            k.t,
+            k.t_err,
+            k.k,
+            k.k_moving,
+            k.at_rest,
+            k.at_rest_err,
+            pairs.join(", ")
+        );
+    }
     let t = &v.vacf;
     println!(
         "K of the moving part (|v_h| > {}): inferred {:.4}, Coulomb {:.4}",

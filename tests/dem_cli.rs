@@ -736,22 +736,31 @@ fn check_compare(d: &Path, a: &Path) {
     );
     let t = rows[0]["gaussian_noise"].as_f64().unwrap();
     assert!((t - 3.0 * (dv / g).powi(2)).abs() < 1e-9 * t, "{c}");
-    // one line per model; a fourth for the resting model where 1 % or more of the bed rests
+    // one line per model; then one for the resting model where 1 % or more of the bed rests,
+    // and one for the kicked model where the bed has kicks
     let verdict = c["verdict"].as_array().unwrap();
     assert!(
         verdict[2].as_str().unwrap().contains("read off the bed"),
         "{c}"
     );
+    let line = |s: &str| {
+        verdict
+            .iter()
+            .filter(|v| v.as_str().unwrap().contains(s))
+            .count()
+    };
     let at_rest = 1.0 - c["rows"][3]["dem"].as_f64().unwrap();
     if at_rest > 0.02 {
-        assert_eq!(verdict.len(), 4, "{c}");
-        assert!(
-            verdict[3].as_str().unwrap().contains("resting state"),
-            "{c}"
-        );
+        assert_eq!(line("resting state"), 1, "{c}");
     } else if at_rest < 0.005 {
-        assert_eq!(verdict.len(), 3, "{c}");
+        assert_eq!(line("resting state"), 0, "{c}");
     }
+    assert_eq!(line("kicks by speed"), 1, "{c}");
+    assert_eq!(
+        verdict.len(),
+        3 + line("resting state") + line("kicks by speed"),
+        "{c}"
+    );
     assert!(cmp.join("compare_vdf.png").exists() && cmp.join("compare.md").exists());
     let e = granvdf(&[
         "compare",

@@ -22,8 +22,7 @@
 use crate::error::{check_positive, check_range, LangevinError};
 use crate::normal::standard_normal;
 use crate::rng::Xoshiro256pp;
-use crate::speed_model::{SpeedModel, CHUNK};
-use rayon::prelude::*;
+use crate::speed_model::SpeedModel;
 
 /// The moving model, the stopping rate by speed, and the launches.
 #[derive(Clone, Debug, PartialEq)]
@@ -155,38 +154,21 @@ impl RestingModel {
         particles: usize,
         seed: u64,
     ) -> Result<Vec<f64>, LangevinError> {
-        check_positive("dt", dt)?;
-        check_range("every", every as f64, 1.0, f64::INFINITY, "every >= 1")?;
-        check_range("frames", frames as f64, 1.0, f64::INFINITY, "frames >= 1")?;
-        let d = self.moving.dim;
         let law = self.moving.start_law();
-        let paths: Vec<Vec<f64>> = (0..particles)
-            .into_par_iter()
-            .map(|i| {
-                let mut rng = Xoshiro256pp::stream(seed, i as u64);
-                let mut u = self.moving.start(&law, &mut rng);
-                let mut resting = false;
-                for _ in 0..burn_in {
-                    self.step(&mut u, &mut resting, dt, &mut rng);
-                }
-                let mut out = Vec::with_capacity(frames * d);
-                for _ in 0..frames {
-                    out.extend_from_slice(&u[..d]);
-                    for _ in 0..every {
-                        self.step(&mut u, &mut resting, dt, &mut rng);
-                    }
-                }
-                out
-            })
-            .collect();
-        let mut v = vec![0.0; frames * particles * d];
-        for (i, p) in paths.iter().enumerate() {
-            for f in 0..frames {
-                let o = (f * particles + i) * d;
-                v[o..o + d].copy_from_slice(&p[f * d..(f + 1) * d]);
-            }
-        }
-        Ok(v)
+        crate::markov_paths::paths(
+            self.moving.dim,
+            &crate::markov_paths::Schedule {
+                burn_in,
+                every,
+                frames,
+                particles,
+                seed,
+            },
+            |rng| (self.moving.start(&law, rng), false),
+            |(u, resting), rng| self.step(u, resting, dt, rng),
+            |(u, _)| *u,
+            dt,
+        )
     }
 
     /// An ensemble of `particles` (at least two chunks of [`CHUNK`]) started from the moving
@@ -204,71 +186,22 @@ impl RestingModel {
         rest_speed: f64,
         seed: u64,
     ) -> Result<RestingSample, LangevinError> {
-        check_positive("dt", dt)?;
-        check_range(
-            "particles",
-            particles as f64,
-            2.0 * CHUNK as f64,
-            f64::INFINITY,
-            &format!("particles >= {} (two chunks, for the errors)", 2 * CHUNK),
-        )?;
-        check_range(
-            "sample_every",
-            sample_every as f64,
-            1.0,
-            f64::INFINITY,
-            "sample_every >= 1",
-        )?;
-        let d = self.moving.dim;
         let law = self.moving.start_law();
-        let chunks = particles.div_ceil(CHUNK);
-        // per chunk: samples, at rest, s^2, s^4, moving samples, their s^2 and s^4
-        let sums: Vec<[f64; 7]> = (0..chunks)
-            .into_par_iter()
-            .map(|c| {
-                let mut a = [0.0; 7];
-                for i in c * CHUNK..((c + 1) * CHUNK).min(particles) {
-                    let mut rng = Xoshiro256pp::stream(seed, i as u64);
-                    let mut u = self.moving.start(&law, &mut rng);
-                    let mut resting = false;
-                    for step in 0..burn_in + steps {
-                        self.step(&mut u, &mut resting, dt, &mut rng);
-                        if step >= burn_in && (step - burn_in + 1).is_multiple_of(sample_every) {
-                            let s2: f64 = u[..d].iter().map(|x| x * x).sum();
-                            a[0] += 1.0;
-                            a[2] += s2;
-                            a[3] += s2 * s2;
-                            if s2.sqrt() <= rest_speed {
-                                a[1] += 1.0;
-                            } else {
-                                a[4] += 1.0;
-                                a[5] += s2;
-                                a[6] += s2 * s2;
-                            }
-                        }
-                    }
-                }
-                a
-            })
-            .collect();
-        // ratio estimates: the pooled ratio, its error from the spread of the chunks' ratios
-        let ratio = |num: usize, den: usize| -> (f64, f64) {
-            let total =
-                sums.iter().map(|a| a[num]).sum::<f64>() / sums.iter().map(|a| a[den]).sum::<f64>();
-            let per: Vec<f64> = sums.iter().map(|a| a[num] / a[den]).collect();
-            let k = per.len() as f64;
-            let m = per.iter().sum::<f64>() / k;
-            let var = per.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (k - 1.0);
-            (total, (var / k).sqrt())
-        };
-        Ok(RestingSample {
-            at_rest: ratio(1, 0),
-            mean_s2: ratio(2, 0),
-            mean_s4: ratio(3, 0),
-            moving_s2: ratio(5, 4),
-            moving_s4: ratio(6, 4),
-            samples: sums.iter().map(|a| a[0]).sum::<f64>() as u64,
-        })
+        crate::markov_paths::moments(
+            self.moving.dim,
+            &crate::markov_paths::Schedule {
+                burn_in,
+                every: sample_every,
+                frames: steps / sample_every.max(1),
+                particles,
+                seed,
+            },
+            rest_speed,
+            |rng| (self.moving.start(&law, rng), false),
+            |(u, resting), rng| self.step(u, resting, dt, rng),
+            |(u, _)| *u,
+            dt,
+        )
     }
 }
 

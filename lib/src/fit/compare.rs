@@ -166,6 +166,18 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
             says
         ));
     }
+    if let Some(k) = read.as_ref().ok().and_then(|v| v.kicked.as_ref()) {
+        let (kt, kk, says) = describes(k.t, k.k, m);
+        verdict.push(format!(
+            "the same with the kicks by speed (|dv| > {} as a jump kernel of the measured rates, sizes and directions): T {kt:.2}x and K {kk:.2}x the bed's, K_moving {:.2} (bed {:.2}), at rest {:.3} (bed {:.3}): it {} the bed",
+            k.threshold,
+            k.k_moving,
+            m.flatness_moving,
+            k.at_rest,
+            1.0 - m.moving_fraction,
+            says
+        ));
+    }
     let report = CompareReport {
         dump: s.dump.display().to_string(),
         lag: v.lag,

@@ -61,6 +61,22 @@ pub fn jumps(
     thresholds: &[f64],
     groups: usize,
 ) -> Result<Vec<JumpBin>> {
+    jumps_and_sizes(v, frames, particles, dim, dt, edges, thresholds, groups).map(|j| j.0)
+}
+
+/// [`jumps`], and the sorted sizes |J| of each (bin, threshold), bin-major: the size law a kicked
+/// model draws from.
+#[allow(clippy::too_many_arguments)] // the array, its shape and sampling, the bins
+pub fn jumps_and_sizes(
+    v: &[f64],
+    frames: usize,
+    particles: usize,
+    dim: usize,
+    dt: f64,
+    edges: &[f64],
+    thresholds: &[f64],
+    groups: usize,
+) -> Result<(Vec<JumpBin>, Vec<Vec<f64>>)> {
     if v.len() != frames * particles * dim || dim == 0 || frames < 2 {
         return Err(format!(
             "velocities: {} numbers for {frames} frames x {particles} particles x {dim} components (2 frames or more)",
@@ -117,7 +133,7 @@ pub fn jumps(
     for sz in sizes.iter_mut() {
         sz.sort_by(f64::total_cmp);
     }
-    Ok((0..nb)
+    let bins = (0..nb)
         .map(|b| {
             let n: u64 = starts.iter().map(|st| st[b]).sum();
             let by_threshold = thresholds
@@ -166,7 +182,8 @@ pub fn jumps(
                 by_threshold,
             }
         })
-        .collect())
+        .collect();
+    Ok((bins, sizes))
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@
 //! where the Chapman-Kolmogorov test fails ([`super::markov`]), no Markov model of the speed does.
 
 use super::correct::Correction;
-use super::jumps::{jumps, JumpBin};
+use super::jumps::{jumps_and_sizes, JumpBin};
 use super::km::{sem, KmBin, KmEstimate, KmSettings};
 use super::markov::{chapman_kolmogorov, CkTest};
 use super::rest::{rest, Rest};
@@ -95,7 +95,46 @@ pub struct Verdict {
     /// The model with a resting state, for a bed with spheres at rest (None below
     /// [`REST_MODEL`] at rest, or without launches or stops to measure).
     pub resting: Option<RestingVerdict>,
+    /// The model with the bed's kicks by speed (None without kicks above the threshold).
+    pub kicked: Option<KickedVerdict>,
 }
+
+/// The kicked model read off the bed: the kicks above `threshold` between frames carried as a
+/// jump kernel by speed bin (rate, the measured sizes, the mean cosine with the velocity), the
+/// rest of the drift and noise as the continuous part (the inferred a(s) and D(s) less the
+/// kicks' lambda along <|J|> and lambda <|J|^2> / (2 d)); its ensemble's T, K, K_moving and
+/// share at rest, and the kurtosis ratio of its frame-to-frame increments by speed bin against
+/// the bed's (1 for Gaussian noise; the bed's kicks put it at 3-30).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct KickedVerdict {
+    /// |dv| between frames above which a change is a kick, \[u\]: the smallest kick threshold
+    /// at or above three times the Gaussian spread sqrt(2 d D dt) of the bed's mean noise.
+    pub threshold: f64,
+    /// The continuous part's table (the inferred model's speeds).
+    pub speeds: Vec<f64>,
+    pub drift: Vec<f64>,
+    pub noise: Vec<f64>,
+    /// Speed bins where the kicks' share exceeded the noise, so the continuous noise was held at
+    /// [`KICKED_NOISE_FLOOR`] of the inferred one.
+    pub noise_floored: usize,
+    /// Per speed bin of the law: the kick rate, 1/\[t\], and the mean cosine with the velocity.
+    pub rate: Vec<f64>,
+    pub along: Vec<f64>,
+    pub t: f64,
+    pub t_err: f64,
+    pub k: f64,
+    pub k_moving: f64,
+    pub at_rest: f64,
+    pub at_rest_err: f64,
+    /// Per speed bin (those with [`MIN_COUNT`] increments in both): the centre, and the
+    /// frame-to-frame increments' kurtosis ratio of the bed and of the model.
+    pub kurtosis_speeds: Vec<f64>,
+    pub kurtosis_bed: Vec<f64>,
+    pub kurtosis_model: Vec<f64>,
+}
+
+/// The continuous noise of the kicked model is kept at least this share of the inferred one.
+pub const KICKED_NOISE_FLOOR: f64 = 0.05;
 
 /// The resting model read off the bed: the moving spheres' drift and noise (increments whose
 /// two ends both move), their stopping rate by speed, the launch rate and the launch speeds;
@@ -356,6 +395,158 @@ fn resting_model(est: &KmEstimate, v: &[f64], rest: &Rest) -> Result<Option<Rest
     }))
 }
 
+/// The kicked model of a bed (see [`KickedVerdict`]) from the inferred model's table and the
+/// bed's kicks (`jumps`, their sizes bin-major over `thresholds`), simulated as the resting
+/// model is, and sampled at the bed's interval for its increments.
+#[allow(clippy::too_many_arguments)] // the bed, its model and its kicks
+fn kicked_model(
+    est: &KmEstimate,
+    table: (&[f64], &[f64], &[f64]),
+    mean_noise: f64,
+    edges: &[f64],
+    jumps: &[JumpBin],
+    sizes: &[Vec<f64>],
+    thresholds: &[f64],
+) -> Result<Option<KickedVerdict>> {
+    let dim = est.dim;
+    let spread = 3.0 * (2.0 * dim as f64 * mean_noise * est.dt).sqrt();
+    let Some(ti) = thresholds
+        .iter()
+        .position(|&x| x >= spread)
+        .or(thresholds.len().checked_sub(1))
+    else {
+        return Ok(None);
+    };
+    let nt = thresholds.len();
+    let nb = edges.len() - 1;
+    let stat = |b: usize| &jumps[b].by_threshold[ti];
+    let rate: Vec<f64> = (0..nb)
+        .map(|b| {
+            let s = stat(b);
+            if s.count > 0 && s.rate.is_finite() {
+                s.rate
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    if rate.iter().all(|&r| r <= 0.0) {
+        return Ok(None);
+    }
+    let along: Vec<f64> = (0..nb)
+        .map(|b| {
+            let a = stat(b).along;
+            if a.is_finite() {
+                a.clamp(-1.0, 1.0)
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let kick_sizes: Vec<Vec<f64>> = (0..nb).map(|b| sizes[b * nt + ti].clone()).collect();
+    // the continuous part: the inferred table less the kicks of each speed's bin
+    let (speeds, drift, noise) = table;
+    let bin_of = |s: f64| {
+        edges
+            .partition_point(|&e| e <= s)
+            .saturating_sub(1)
+            .min(nb - 1)
+    };
+    let mut floored = 0;
+    let (mut a_c, mut d_c) = (Vec::new(), Vec::new());
+    for ((&s, &a), &d) in speeds.iter().zip(drift).zip(noise) {
+        let b = bin_of(s);
+        let st = stat(b);
+        let (push, spread) = if rate[b] > 0.0 {
+            (
+                rate[b] * along[b] * st.size_mean,
+                rate[b] * st.size_sq_mean / (2.0 * dim as f64),
+            )
+        } else {
+            (0.0, 0.0)
+        };
+        a_c.push(a - push);
+        let left = d - spread;
+        if left < KICKED_NOISE_FLOOR * d {
+            floored += 1;
+            d_c.push(KICKED_NOISE_FLOOR * d);
+        } else {
+            d_c.push(left);
+        }
+    }
+    let model = granvdf_langevin::jump_model::JumpModel::new(
+        SpeedModel::new(dim, speeds.to_vec(), a_c.clone(), d_c.clone())?,
+        edges.to_vec(),
+        rate.clone(),
+        kick_sizes,
+        along.clone(),
+    )?;
+    let dt = est.dt / VACF_SUBSTEPS as f64;
+    let got = model.moments(
+        dt,
+        VACF_PARTICLES,
+        (20.0 / dt) as usize,
+        (50.0 / dt) as usize,
+        VACF_SUBSTEPS,
+        MOVING_SPEED,
+        1,
+    )?;
+    let [t, k, k_moving] = got.temperature_and_flatness(dim);
+    // its increments between frames, estimated as the bed's were
+    let frames = est.frames.clamp(50, 400);
+    let sim = model.sample(
+        dt,
+        VACF_SUBSTEPS,
+        (20.0 / dt) as usize,
+        frames,
+        VACF_PARTICLES,
+        2,
+    )?;
+    let settings = KmSettings {
+        lags: vec![1],
+        bins: nb,
+        groups: est.groups.min(VACF_PARTICLES),
+        s_max: Some(est.s_max),
+        ..Default::default()
+    };
+    let bed_lag = est
+        .lags
+        .iter()
+        .find(|l| l.steps == 1)
+        .unwrap_or(&est.lags[0]);
+    let sim_est = super::km::estimate(&sim, frames, VACF_PARTICLES, dim, est.dt, &settings)?;
+    let (mut ks, mut kb, mut km) = (Vec::new(), Vec::new(), Vec::new());
+    for (b, m) in bed_lag.bins.iter().zip(&sim_est.lags[0].bins) {
+        if b.count >= MIN_COUNT
+            && m.count >= MIN_COUNT
+            && b.kurtosis_ratio.is_finite()
+            && m.kurtosis_ratio.is_finite()
+        {
+            ks.push(0.5 * (b.s_lo + b.s_hi));
+            kb.push(b.kurtosis_ratio);
+            km.push(m.kurtosis_ratio);
+        }
+    }
+    Ok(Some(KickedVerdict {
+        threshold: thresholds[ti],
+        speeds: speeds.to_vec(),
+        drift: a_c,
+        noise: d_c,
+        noise_floored: floored,
+        rate,
+        along,
+        t,
+        t_err: got.mean_s2.1 / dim as f64,
+        k,
+        k_moving,
+        at_rest: got.at_rest.0,
+        at_rest_err: got.at_rest.1,
+        kurtosis_speeds: ks,
+        kurtosis_bed: kb,
+        kurtosis_model: km,
+    }))
+}
+
 /// The edges of the estimate's speed bins, 0 to s_max.
 fn edges_of(est: &KmEstimate) -> Vec<f64> {
     let bins = est.lags[0].bins.len();
@@ -484,19 +675,30 @@ pub fn verdict(est: &KmEstimate, v: &[f64], corrected: Option<&Correction>) -> R
             est.groups,
         )?,
     );
-    let jumps = jumps(
+    let thresholds = crate::analysis::kicks::KICK_THRESHOLDS;
+    let (jumps, sizes) = jumps_and_sizes(
         v,
         est.frames,
         est.particles,
         dim,
         est.dt,
         &edges,
-        &crate::analysis::kicks::KICK_THRESHOLDS,
+        &thresholds,
         est.groups,
     )?;
     let resting = resting_model(est, v, &rest)?;
+    let kicked = kicked_model(
+        est,
+        (&speeds, &drift, &noise),
+        d,
+        &edges,
+        &jumps,
+        &sizes,
+        &thresholds,
+    )?;
     Ok(Verdict {
         resting,
+        kicked,
         jumps,
         k_moving_inferred: moving_flatness(&li, dim),
         k_moving_coulomb: moving_flatness(&lc, dim),
@@ -640,5 +842,51 @@ mod tests {
             (r.k - got.bed.k).abs() < (got.inferred.k - got.bed.k).abs(),
             "{r:?}"
         );
+    }
+
+    /// A bed that is a kicked speed model (Coulomb friction, weak noise, kicks of 0.6 and 0.9
+    /// at rate 2 braking with mean cosine -0.5): the kicked model read off it has the bed's T
+    /// within 4 combined errors, and its increments' kurtosis ratio (the bed's 4-5) closes at
+    /// least half the gap between the bed's and the 1 of the speed model's Gaussian noise in
+    /// every bin.
+    #[test]
+    fn a_kicked_bed_gives_back_its_kicks() {
+        let between =
+            SpeedModel::new(2, vec![0.0, 1.0], vec![-1.0, -1.0], vec![0.05, 0.05]).unwrap();
+        let truth = granvdf_langevin::jump_model::JumpModel::new(
+            between,
+            vec![0.0, 10.0],
+            vec![2.0],
+            vec![vec![0.6, 0.9]],
+            vec![-0.5],
+        )
+        .unwrap();
+        let (frames, particles) = (1500, 400);
+        let v = truth
+            .sample(0.0025, 20, 4000, frames, particles, 5)
+            .unwrap();
+        let set = KmSettings {
+            groups: 20,
+            ..Default::default()
+        };
+        let est = estimate(&v, frames, particles, 2, 0.05, &set).unwrap();
+        let got = verdict(&est, &v, None).unwrap();
+        let k = got.kicked.as_ref().expect("a kicked model");
+        assert_eq!(
+            k.threshold, 0.4,
+            "3 sqrt(2 d D dt) of the bed's noise: {k:?}"
+        );
+        assert!(
+            (k.t - got.bed.t).abs() < 4.0 * k.t_err.hypot(got.bed.t_err),
+            "T {} ± {} against {:?}",
+            k.t,
+            k.t_err,
+            got.bed
+        );
+        assert!(k.kurtosis_bed.len() >= 4, "{k:?}");
+        for (b, m) in k.kurtosis_bed.iter().zip(&k.kurtosis_model) {
+            assert!(*b > 3.0, "the bed's increments are not Gaussian: {k:?}");
+            assert!((m - b).abs() < 0.5 * (b - 1.0), "bed {b}, model {m}: {k:?}");
+        }
     }
 }
