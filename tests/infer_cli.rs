@@ -9,6 +9,18 @@ use std::path::Path;
 /// The dense literal bed, 3 cycles measured from the first, with a dump every `dump` (none: the
 /// default first and last frames).
 fn run(dir: &Path, name: &str, dump: Option<f64>) -> String {
+    run_with(
+        dir,
+        name,
+        &dump
+            .map(|d| format!("dump_interval = {d}"))
+            .unwrap_or_default(),
+    )
+    .unwrap()
+}
+
+/// [`run`] with `output` lines under [output]: the run folder, or the refusal.
+fn run_with(dir: &Path, name: &str, output: &str) -> Result<String, String> {
     let base = ok(granvdf(&["scene", "show", "paper/steady-1000-40"]));
     let mut text = String::new();
     for l in base.lines() {
@@ -18,17 +30,16 @@ fn run(dir: &Path, name: &str, dump: Option<f64>) -> String {
             _ => text.push_str(l),
         }
         text.push('\n');
-        if l == "[output]" {
-            if let Some(d) = dump {
-                text.push_str(&format!("dump_interval = {d}\n"));
-            }
+        if l == "[output]" && !output.is_empty() {
+            text.push_str(output);
+            text.push('\n');
         }
     }
     let scene = dir.join(format!("{name}.toml"));
     std::fs::write(&scene, text).unwrap();
     let out = dir.join(name);
     let (s, o) = (scene.to_string_lossy(), out.to_string_lossy());
-    ok(granvdf(&[
+    let got = granvdf(&[
         "dem",
         "run",
         &s,
@@ -38,8 +49,46 @@ fn run(dir: &Path, name: &str, dump: Option<f64>) -> String {
         "1",
         "--out",
         &o,
-    ]));
-    o.into_owned()
+    ]);
+    if got.status.success() {
+        Ok(o.into_owned())
+    } else {
+        Err(String::from_utf8_lossy(&got.stderr).into_owned())
+    }
+}
+
+#[test]
+fn a_dump_from_the_window_start_gives_the_whole_dumps_estimate() {
+    let d = tmp("dump-from");
+    let whole = run(&d, "whole", Some(0.05));
+    let window = run_with(&d, "window", "dump_interval = 0.05\ndump_from = 2.0").unwrap();
+    let text = std::fs::read_to_string(Path::new(&window).join("dump.lammpstrj")).unwrap();
+    let first = text.lines().nth(1).unwrap();
+    assert_eq!(first, "20000", "the first frame is at t = 2 (dt 1e-4)");
+    let km = |r: &str, name: &str| {
+        let out = d.join(name).to_string_lossy().into_owned();
+        ok(granvdf(&[
+            "infer", r, "--bins", "6", "--groups", "4", "--out", &out,
+        ]));
+        let mut v: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(Path::new(&out).join("km.json")).unwrap(),
+        )
+        .unwrap();
+        v.as_object_mut().unwrap().retain(|k, _| k != "input");
+        v
+    };
+    assert_eq!(km(&whole, "km-whole"), km(&window, "km-window"));
+    // a start without an interval, or past the end, is refused by name
+    let e = run_with(&d, "no-interval", "dump_from = 2.0").unwrap_err();
+    assert!(
+        e.contains("output.dump_from") && e.contains("dump_interval"),
+        "{e}"
+    );
+    let e = run_with(&d, "late", "dump_interval = 0.05\ndump_from = 7.0").unwrap_err();
+    assert!(
+        e.contains("output.dump_from") && e.contains("before the run's end"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -81,6 +81,7 @@ pub(crate) fn range_of(key: &str) -> &'static str {
         | "output.checkpoint_interval"
         | "output.structure_interval" => "> 0",
         "output.phase_bins" => "0 to 10^4",
+        "output.dump_from" => ">= 0, before the run's end; above 0 needs output.dump_interval",
         _ => "",
     }
 }
@@ -204,6 +205,7 @@ fn output_keys() -> Vec<Key> {
         key("output.sample_interval", SAMPLE_INTERVAL, "sqrt(d/g)", "VDF and flatness sampling, in (0, 0.05], within the window"),
         key("output.energy_interval", ENERGY_INTERVAL, "sqrt(d/g)", "energy.csv interval"),
         key("output.dump_interval", "(first and last frame)", "sqrt(d/g)", "dump.lammpstrj interval"),
+        key("output.dump_from", 0, "sqrt(d/g)", "the time dump.lammpstrj starts at (with dump_interval), e.g. the window's start for a large bed"),
         key("output.structure_interval", "(off)", "sqrt(d/g)", "spatial structure (g(r), S(k), density maps) streamed into structure.json"),
         key("output.checkpoint_interval", CHECKPOINT_INTERVAL, "sqrt(d/g)", "checkpoint.bin interval"),
         key("output.phase_bins", 0, "", "bins of the drive phase for phase.csv (0: off), at most 10^4"),

@@ -295,6 +295,9 @@ pub struct OutputSpec {
     pub energy_interval: Option<Real>,
     /// LAMMPS-format snapshot interval (default: a snapshot at the start and the end only).
     pub dump_interval: Option<Real>,
+    /// The time the dump starts at (default 0): a dump of the statistics window alone, for a
+    /// large bed whose whole run at a fine interval would fill the disk.
+    pub dump_from: Option<Real>,
     /// Checkpoint interval (default 10).
     pub checkpoint_interval: Option<Real>,
     /// Bins of the drive phase for phase-resolved T and K (default 0: off).
@@ -337,6 +340,7 @@ struct OutputPlan {
     sample_interval: Real,
     energy_interval: Real,
     dump_interval: Option<Real>,
+    dump_from: Real,
     checkpoint_interval: Real,
     phase_bins: usize,
     structure_interval: Option<Real>,
@@ -356,6 +360,8 @@ pub struct Built {
     pub sample_interval: Real,
     pub energy_interval: Real,
     pub dump_interval: Option<Real>,
+    /// The time the dump starts at (0: the whole run).
+    pub dump_from: Real,
     pub checkpoint_interval: Real,
     pub phase_bins: usize,
     /// Spatial-structure sampling interval (None: no structure is measured).
@@ -559,6 +565,7 @@ impl Scene {
             sample_interval: o.sample_interval,
             energy_interval: o.energy_interval,
             dump_interval: o.dump_interval,
+            dump_from: o.dump_from,
             checkpoint_interval: o.checkpoint_interval,
             phase_bins: o.phase_bins,
             structure_interval: o.structure_interval,
@@ -859,6 +866,21 @@ impl Scene {
             .dump_interval
             .map(|d| positive("output.dump_interval", d))
             .transpose()?;
+        let dump_from = o.dump_from.unwrap_or(0.0);
+        if !(0.0..t_end).contains(&dump_from) {
+            return Err(DemError::range(
+                "output.dump_from",
+                dump_from,
+                format!("must be >= 0 and before the run's end ({t_end:.4} time units)"),
+            ));
+        }
+        if dump_from > 0.0 && dump_interval.is_none() {
+            return Err(DemError::range(
+                "output.dump_from",
+                dump_from,
+                "needs output.dump_interval: without it the dump holds the first and last frames only".to_string(),
+            ));
+        }
         let structure_interval = o
             .structure_interval
             .map(|d| positive("output.structure_interval", d))
@@ -874,6 +896,7 @@ impl Scene {
             sample_interval,
             energy_interval,
             dump_interval,
+            dump_from,
             checkpoint_interval,
             phase_bins,
             structure_interval,

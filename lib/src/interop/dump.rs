@@ -21,20 +21,24 @@ pub const DUMP_FILE: &str = "dump.lammpstrj";
 pub struct LammpsDump {
     sink: Sink,
     interval: u64,
+    /// No frame before this step (`output.dump_from`).
+    from: u64,
     last: Option<u64>,
 }
 
 impl LammpsDump {
-    pub fn new(path: &Path, interval: u64) -> Result<Self, DemError> {
+    /// A dump every `interval` steps from step `from` (and the run's last frame).
+    pub fn new(path: &Path, interval: u64, from: u64) -> Result<Self, DemError> {
         Ok(LammpsDump {
             sink: Sink::create(path)?,
             interval: interval.max(1),
+            from,
             last: None,
         })
     }
 
     fn frame(&mut self, sys: &System) -> Result<(), DemError> {
-        if self.last == Some(sys.steps()) {
+        if self.last == Some(sys.steps()) || sys.steps() < self.from {
             return Ok(());
         }
         self.last = Some(sys.steps());

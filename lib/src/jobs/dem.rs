@@ -573,7 +573,7 @@ impl Observers {
         }
         Ok(Observers {
             energy: EnergyCsv::new(&e, steps(b.energy_interval))?,
-            dump: LammpsDump::new(&d, dump_every)?,
+            dump: LammpsDump::new(&d, dump_every, (b.dump_from / b.config.dt).round() as u64)?,
             measure: Measure::new(measure_config(b), steps(b.sample_interval), dir)?
                 .stop_when_absorbed(b.stop_when_absorbed),
             structure: b
@@ -607,9 +607,14 @@ fn plan_tag(b: &Built) -> u64 {
         b.t_measure,
         m.block,
         b.seed,
-        // absent from the tags of runs without it, so that their checkpoints stay valid
+        // absent from the tags of runs without them, so that their checkpoints stay valid
         b.structure_interval
             .map_or(String::new(), |t| format!("|structure {t:?}"))
+            + &(if b.dump_from > 0.0 {
+                format!("|dump from {:?}", b.dump_from)
+            } else {
+                String::new()
+            })
     );
     granvdf_dem::checkpoint::fnv1a(text.as_bytes())
 }
