@@ -388,6 +388,7 @@ fn undulation_scan(r: &mut String, study: &Path, figs: &Path) -> Result {
         .collect();
     points.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
     // a (frequency, points) series per f
+    let drives = points.len();
     let mut by_f: Vec<figures::ErrSeries> = Vec::new();
     let mut best: Option<(f64, String, f64, f64)> = None;
     for (_, gamma, f, point, dirs) in points {
@@ -426,7 +427,7 @@ fn undulation_scan(r: &mut String, study: &Path, figs: &Path) -> Result {
         figures::TIMESERIES_SIZE,
     )?;
     if let Some((_, point, k, e)) = best {
-        writeln!(r, "\nUndulation scan (`undulation_scan.png`, 25 drives, 3 seeds each): the drive nearest the letter's K = {target:.2} is {point} with K = {k:.2} ± {e:.2}.")?;
+        writeln!(r, "\nUndulation scan (`undulation_scan.png`, {drives} drives, 3 seeds each): the drive nearest the letter's K = {target:.2} is {point} with K = {k:.2} ± {e:.2}.")?;
     }
     Ok(())
 }
@@ -439,18 +440,36 @@ fn caged(r: &mut String, study: &Path, figs: &Path) -> Result {
         ("default-drive", "undulation_side_default.png"),
         ("nearest-K", "undulation_side_nearest.png"),
     ] {
-        let Some(d) = seeds(&sweep, point).into_iter().next() else {
+        let dirs = seeds(&sweep, point);
+        let Some(first) = dirs.first() else {
             continue;
         };
-        let s = crate::interop::analyze::AnalyzeSettings::of_run(&d)?;
-        let clock = crate::interop::analyze::DumpClock::of(&s)?;
-        let mut side = crate::interop::analyze::SideViewSink::new(&s, &clock, 4)?;
-        let mut shape = crate::interop::analyze::ShapeSink::new(&clock);
-        crate::interop::analyze::pass(&s, &clock, &mut [&mut side, &mut shape])?;
-        side.draw(&figs.join(fig))?;
-        let sh = shape.finish(&s)?;
-        writeln!(r, "- `{fig}`: the {point} undulation bed from the side at four phases of its last cycle. {}", shape_line(&sh))?;
-        slopes.push(format!("{point} {:.2}", least_msd_slope(&d)?));
+        let mut fits = Vec::new();
+        for d in &dirs {
+            let s = crate::interop::analyze::AnalyzeSettings::of_run(d)?;
+            let clock = crate::interop::analyze::DumpClock::of(&s)?;
+            let mut shape = crate::interop::analyze::ShapeSink::new(&clock);
+            if d == first {
+                let mut side = crate::interop::analyze::SideViewSink::new(&s, &clock, 4)?;
+                crate::interop::analyze::pass(&s, &clock, &mut [&mut side, &mut shape])?;
+                side.draw(&figs.join(fig))?;
+            } else {
+                crate::interop::analyze::pass(&s, &clock, &mut [&mut shape])?;
+            }
+            fits.push(shape.finish(&s)?);
+        }
+        writeln!(r, "- `{fig}`: the {point} undulation bed from the side at four phases of its last cycle (seed 1). {}", shape_line(&fits))?;
+        let least: Vec<f64> = dirs
+            .iter()
+            .map(|d| least_msd_slope(d))
+            .collect::<Result<_>>()?;
+        slopes.push(match least.len() {
+            1 => format!("{point} {:.2}", least[0]),
+            n => {
+                let (m, e) = mean_se(&least);
+                format!("{point} {m:.2} ± {e:.2} ({n} seeds)")
+            }
+        });
     }
     if pooled_plot(
         study,
@@ -495,13 +514,61 @@ fn least_msd_slope(dir: &Path) -> Result<f64> {
     Ok(least)
 }
 
-/// A VDF's shape fits in a sentence: alpha of the stretched exponential against the
-/// experiments' 1.5, the form the samples prefer, the Sonine a2.
-fn shape_line(sh: &crate::analysis::vdf_shape::VdfShape) -> String {
-    if sh.stretched.at_bound && sh.core_tail.at_bound {
-        return format!("Its VDF's shape: both fits ran to their bounds (the atom of resting spheres at c = 0 is neither form), so no form is preferred; Sonine a2 = {:.2}.", sh.sonine_a2);
+/// The VDF's shape fits of a point's seeds in a sentence: alpha of the stretched exponential
+/// (the seeds' mean with its standard error, and each seed's) against the experiments' 1.5, the
+/// form each seed prefers, the Sonine a2. Seeds whose fits ran to a bound are counted apart.
+fn shape_line(fits: &[crate::analysis::vdf_shape::VdfShape]) -> String {
+    let n = fits.len();
+    let fitted: Vec<&crate::analysis::vdf_shape::VdfShape> =
+        fits.iter().filter(|s| !s.stretched.at_bound).collect();
+    let (a2, a2_se) = mean_se(&fits.iter().map(|s| s.sonine_a2).collect::<Vec<_>>());
+    let a2 = if n > 1 {
+        format!("Sonine a2 = {a2:.2} ± {a2_se:.2}")
+    } else {
+        format!("Sonine a2 = {a2:.2}")
+    };
+    if fitted.is_empty() {
+        return format!("Its VDF's shape ({n} seed{}): the stretched fit ran to its bound in every seed (the atom of resting spheres at c = 0 is neither form), so alpha is undetermined; {a2}.", if n == 1 { "" } else { "s" });
     }
-    format!("Its VDF's shape over the window: one stretched exponential exp(-A |c|^alpha) with alpha = {:.2} ± {:.2}{} (experiments: 1.5), the {} form preferred (AIC margin {:.0}), Sonine a2 = {:.2}.", sh.stretched.params[1], sh.stretched.errors[1], if sh.stretched.at_bound { ", at the fit's bound" } else { "" }, sh.preferred, sh.aic_margin, sh.sonine_a2)
+    let alphas: Vec<f64> = fitted.iter().map(|s| s.stretched.params[1]).collect();
+    let (alpha, se) = mean_se(&alphas);
+    let each: Vec<String> = fitted
+        .iter()
+        .map(|s| {
+            format!(
+                "{:.2} ± {:.2}",
+                s.stretched.params[1], s.stretched.errors[1]
+            )
+        })
+        .collect();
+    let mut prefer: Vec<(&str, usize)> = Vec::new();
+    for s in fits {
+        match prefer.iter_mut().find(|p| p.0 == s.preferred) {
+            Some(p) => p.1 += 1,
+            None => prefer.push((s.preferred, 1)),
+        }
+    }
+    let prefer: Vec<String> = prefer.iter().map(|(f, k)| format!("{f} {k}/{n}")).collect();
+    let margins: Vec<String> = fits
+        .iter()
+        .map(|s| format!("{:.0}", s.aic_margin))
+        .collect();
+    let spread = if alphas.len() > 1 {
+        format!(
+            "alpha = {alpha:.2} ± {se:.2} over {} seeds (the seeds' spread; each seed's fit: {})",
+            alphas.len(),
+            each.join(", ")
+        )
+    } else {
+        format!("alpha = {} (one seed, its likelihood error)", each[0])
+    };
+    let bound = n - fitted.len();
+    let bound = if bound > 0 {
+        format!("; {bound} of {n} seeds ran to the fit's bound and are left out")
+    } else {
+        String::new()
+    };
+    format!("Its VDF's shape, one stretched exponential exp(-A |c|^alpha): {spread}{bound} (experiments: 1.5); the form preferred: {} (AIC margins {}); {a2}.", prefer.join(", "), margins.join(", "))
 }
 
 /// From the runs that keep a dump: the vertical VDF by drive phase of a dense and a dilute
@@ -525,23 +592,28 @@ fn dump_figures(r: &mut String, study: &Path, figs: &Path) -> Result {
             None,
         ),
     ] {
-        let Some(d) = seeds(&sweep, point).into_iter().next() else {
+        let dirs = seeds(&sweep, point);
+        let mut fits = Vec::new();
+        for (i, d) in dirs.iter().enumerate() {
+            let s = crate::interop::analyze::AnalyzeSettings::of_run(d)?;
+            let clock = crate::interop::analyze::DumpClock::of(&s)?;
+            let mut shape = crate::interop::analyze::ShapeSink::new(&clock);
+            match fig.filter(|_| i == 0) {
+                Some(fig) => {
+                    let mut vz = crate::interop::analyze::VzPhaseSink::new(&clock, 4)?;
+                    crate::interop::analyze::pass(&s, &clock, &mut [&mut shape, &mut vz])?;
+                    vz.draw(&figs.join(fig))?;
+                }
+                None => crate::interop::analyze::pass(&s, &clock, &mut [&mut shape])?,
+            }
+            fits.push(shape.finish(&s)?);
+        }
+        if fits.is_empty() {
             continue;
-        };
-        let s = crate::interop::analyze::AnalyzeSettings::of_run(&d)?;
-        let clock = crate::interop::analyze::DumpClock::of(&s)?;
-        let mut shape = crate::interop::analyze::ShapeSink::new(&clock);
+        }
         match fig {
-            Some(fig) => {
-                let mut vz = crate::interop::analyze::VzPhaseSink::new(&clock, 4)?;
-                crate::interop::analyze::pass(&s, &clock, &mut [&mut shape, &mut vz])?;
-                vz.draw(&figs.join(fig))?;
-                writeln!(r, "- `{fig}`: the vertical VDF of the {what} in four phases of the drive cycle. {}", shape_line(&shape.finish(&s)?))?;
-            }
-            None => {
-                crate::interop::analyze::pass(&s, &clock, &mut [&mut shape])?;
-                writeln!(r, "- The {what}: {}", shape_line(&shape.finish(&s)?))?;
-            }
+            Some(fig) => writeln!(r, "- `{fig}`: the vertical VDF of the {what} in four phases of the drive cycle (seed 1). {}", shape_line(&fits))?,
+            None => writeln!(r, "- The {what}: {}", shape_line(&fits))?,
         }
     }
     Ok(())
