@@ -118,7 +118,7 @@ impl CrossFrames {
 
     /// Per shell of [`super::decay::SHELL`] (centres 1..=`shells`, a fine bin in the shell of
     /// its centre), the share of cross-frame pairs in it over the share uniform spheres put there
-    /// ([`super::pairs::Pairs::uniform_share`]); None before any frame was paired.
+    /// (2 pi r dr A(r) / area^2, as g(r) takes it); None before any frame was paired.
     pub fn factors(&self, c: &StructureConfig, shells: usize) -> Option<Vec<f64>> {
         if self.norm <= 0.0 {
             return None;
