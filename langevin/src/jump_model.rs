@@ -14,6 +14,7 @@
 //!
 //! ```
 //! use granvdf_langevin::jump_model::JumpModel;
+//! use granvdf_langevin::markov_paths::VelocityModel;
 //! use granvdf_langevin::speed_model::SpeedModel;
 //! let between = SpeedModel::new(2, vec![0.0, 1.0], vec![-1.0, -1.0], vec![0.3, 0.3]).unwrap();
 //! // one bin: kicks at rate 2 of size 0.5, three in five braking along -u/|u|
@@ -24,7 +25,6 @@
 
 use crate::error::{check_range, LangevinError};
 use crate::normal::standard_normal;
-use crate::rest_model::RestingSample;
 use crate::rng::Xoshiro256pp;
 use crate::speed_model::SpeedModel;
 
@@ -111,10 +111,19 @@ impl JumpModel {
             .saturating_sub(1)
             .min(self.rate.len() - 1)
     }
+}
 
+impl crate::markov_paths::VelocityModel for JumpModel {
+    type State = [f64; 3];
+    fn speed_model(&self) -> &SpeedModel {
+        &self.between
+    }
+    fn begin(&self, u: [f64; 3]) -> Self::State {
+        u
+    }
     /// One step of `dt`: the motion between kicks (Euler-Maruyama), then a kick with probability
     /// 1 - exp(-lambda dt), lambda, its size and direction those of the speed at the step's start.
-    pub(crate) fn step(&self, u: &mut [f64; 3], dt: f64, rng: &mut Xoshiro256pp) {
+    fn step(&self, u: &mut [f64; 3], dt: f64, rng: &mut Xoshiro256pp) {
         let d = self.between.dim;
         let s0 = u[..d].iter().map(|x| x * x).sum::<f64>().sqrt();
         let e = if s0 > 0.0 {
@@ -149,75 +158,15 @@ impl JumpModel {
             *x += size * y;
         }
     }
-
-    /// Paths of `particles` trajectories, `frames` frames every `every` steps of `dt` after
-    /// `burn_in` steps from the law between kicks: velocities laid out frames x particles x dim.
-    /// The same result for any number of threads.
-    #[allow(clippy::too_many_arguments)] // an ensemble's settings
-    pub fn sample(
-        &self,
-        dt: f64,
-        every: usize,
-        burn_in: usize,
-        frames: usize,
-        particles: usize,
-        seed: u64,
-    ) -> Result<Vec<f64>, LangevinError> {
-        let law = self.between.start_law();
-        crate::markov_paths::paths(
-            self.between.dim,
-            &crate::markov_paths::Schedule {
-                burn_in,
-                every,
-                frames,
-                particles,
-                seed,
-            },
-            |rng| self.between.start(&law, rng),
-            |u, rng| self.step(u, dt, rng),
-            |u| *u,
-            dt,
-        )
-    }
-
-    /// An ensemble of `particles` (at least two chunks) from the law between kicks, `burn_in`
-    /// steps of `dt`, then `steps` steps sampled every `sample_every`: <s^2>, <s^4>, the share
-    /// at or below `rest_speed` and the moments above it. The same result for any number of
-    /// threads.
-    #[allow(clippy::too_many_arguments)] // an ensemble's settings
-    pub fn moments(
-        &self,
-        dt: f64,
-        particles: usize,
-        burn_in: usize,
-        steps: usize,
-        sample_every: usize,
-        rest_speed: f64,
-        seed: u64,
-    ) -> Result<RestingSample, LangevinError> {
-        let law = self.between.start_law();
-        crate::markov_paths::moments(
-            self.between.dim,
-            &crate::markov_paths::Schedule {
-                burn_in,
-                every: sample_every,
-                frames: steps / sample_every.max(1),
-                particles,
-                seed,
-            },
-            rest_speed,
-            |rng| self.between.start(&law, rng),
-            |u, rng| self.step(u, dt, rng),
-            |u| *u,
-            dt,
-        )
+    fn velocity(s: &Self::State) -> [f64; 3] {
+        *s
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::markov_paths::{paths, Schedule};
+    use crate::markov_paths::{paths, Schedule, VelocityModel};
 
     /// One step of dt from u0 = (s0, 0) in 2D with no drift: du = sqrt(2 D dt) xi + J, so
     /// <du . e> = p along <|J|> and <|du|^2> = 4 D dt + p <|J|^2>, p = 1 - exp(-lambda dt), the

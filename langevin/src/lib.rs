@@ -75,6 +75,8 @@
 //! - [`study`]: bias and cost per scheme and dt.
 //! - [`speed_model`]: drift and noise tabulated by speed (a model measured in a bed), its
 //!   stationary law and Euler-Maruyama ensembles.
+//! - [`rest_model`], [`jump_model`]: the speed model with a resting state, and with kicks by
+//!   speed; their ensembles through [`markov_paths::VelocityModel`].
 //! - [`cells`], [`pair`], [`interact`]: the box and cell list, pair laws and forces, the
 //!   interacting system and its run loop.
 

@@ -1,13 +1,94 @@
 //! Ensembles of a one-particle Markov model in velocity (the resting and the kicked speed
-//! models): paths laid out frames x particles x dim, as the bed's estimators read them, and the
-//! moments of the samples with the share at rest. Trajectory i draws from stream (seed, i), so
-//! the result does not depend on the number of threads.
+//! models, [`VelocityModel`]): paths laid out frames x particles x dim, as the bed's estimators
+//! read them, and the moments of the samples with the share at rest. Trajectory i draws from
+//! stream (seed, i), so the result does not depend on the number of threads.
 
 use crate::error::{check_positive, check_range, LangevinError};
 use crate::rest_model::RestingSample;
 use crate::rng::Xoshiro256pp;
-use crate::speed_model::CHUNK;
+use crate::speed_model::{SpeedModel, CHUNK};
 use rayon::prelude::*;
+
+/// A speed model with more to its state (a resting flag, kicks): its paths start from the
+/// stationary law of the speed model it moves by, and its ensembles are [`VelocityModel::sample`]
+/// and [`VelocityModel::moments`].
+pub trait VelocityModel: Sync {
+    /// What a trajectory carries besides its velocity.
+    type State: Send;
+    /// The speed model whose stationary law the trajectories start from.
+    fn speed_model(&self) -> &SpeedModel;
+    /// The state of a trajectory that starts at velocity `u`.
+    fn begin(&self, u: [f64; 3]) -> Self::State;
+    /// One step of `dt`.
+    fn step(&self, s: &mut Self::State, dt: f64, rng: &mut Xoshiro256pp);
+    /// The velocity of a state.
+    fn velocity(s: &Self::State) -> [f64; 3];
+
+    /// Paths of `particles` trajectories, `frames` frames every `every` steps of `dt` after
+    /// `burn_in` steps from the speed model's law: velocities laid out frames x particles x dim
+    /// (a resting particle at u = 0). The same result for any number of threads.
+    #[allow(clippy::too_many_arguments)] // an ensemble's settings
+    fn sample(
+        &self,
+        dt: f64,
+        every: usize,
+        burn_in: usize,
+        frames: usize,
+        particles: usize,
+        seed: u64,
+    ) -> Result<Vec<f64>, LangevinError> {
+        let m = self.speed_model();
+        let law = m.start_law();
+        paths(
+            m.dim,
+            &Schedule {
+                burn_in,
+                every,
+                frames,
+                particles,
+                seed,
+            },
+            |rng| self.begin(m.start(&law, rng)),
+            |s, rng| self.step(s, dt, rng),
+            Self::velocity,
+            dt,
+        )
+    }
+
+    /// An ensemble of `particles` (at least two chunks of [`CHUNK`]) from the speed model's
+    /// law, `burn_in` steps of `dt`, then `steps` steps sampled every `sample_every`: <s^2>,
+    /// <s^4>, the share at or below `rest_speed` and the moments above it. The same result for
+    /// any number of threads.
+    #[allow(clippy::too_many_arguments)] // an ensemble's settings
+    fn moments(
+        &self,
+        dt: f64,
+        particles: usize,
+        burn_in: usize,
+        steps: usize,
+        sample_every: usize,
+        rest_speed: f64,
+        seed: u64,
+    ) -> Result<RestingSample, LangevinError> {
+        let m = self.speed_model();
+        let law = m.start_law();
+        moments(
+            m.dim,
+            &Schedule {
+                burn_in,
+                every: sample_every,
+                frames: steps / sample_every.max(1),
+                particles,
+                seed,
+            },
+            rest_speed,
+            |rng| self.begin(m.start(&law, rng)),
+            |s, rng| self.step(s, dt, rng),
+            Self::velocity,
+            dt,
+        )
+    }
+}
 
 /// When to sample: `burn_in` steps, then `frames` samples `every` steps apart, of `particles`
 /// trajectories from stream `seed`.

@@ -10,6 +10,7 @@
 //! independently of their speed and puts them back with that law, so the moving ones keep it.
 //!
 //! ```
+//! use granvdf_langevin::markov_paths::VelocityModel;
 //! use granvdf_langevin::speed_model::SpeedModel;
 //! use granvdf_langevin::rest_model::RestingModel;
 //! let moving = SpeedModel::new(2, vec![0.0, 1.0], vec![-1.0, -1.0], vec![0.5, 0.5]).unwrap();
@@ -114,7 +115,7 @@ impl RestingModel {
     /// One step of `dt`: a resting particle is launched with probability 1 - exp(-lambda dt);
     /// a moving one takes the moving model's Euler-Maruyama step, then stops with probability
     /// 1 - exp(-kappa(s) dt).
-    fn step(&self, u: &mut [f64; 3], resting: &mut bool, dt: f64, rng: &mut Xoshiro256pp) {
+    fn advance(&self, u: &mut [f64; 3], resting: &mut bool, dt: f64, rng: &mut Xoshiro256pp) {
         let d = self.moving.dim;
         if *resting {
             if rng.uniform() < 1.0 - (-self.launch_rate * dt).exp() {
@@ -140,74 +141,29 @@ impl RestingModel {
             *resting = true;
         }
     }
+}
 
-    /// Paths of `particles` trajectories, `frames` frames every `every` steps of `dt` after
-    /// `burn_in` steps from the moving model's law: velocities laid out frames x particles x dim
-    /// (a resting particle at u = 0). The same result for any number of threads.
-    #[allow(clippy::too_many_arguments)] // an ensemble's settings
-    pub fn sample(
-        &self,
-        dt: f64,
-        every: usize,
-        burn_in: usize,
-        frames: usize,
-        particles: usize,
-        seed: u64,
-    ) -> Result<Vec<f64>, LangevinError> {
-        let law = self.moving.start_law();
-        crate::markov_paths::paths(
-            self.moving.dim,
-            &crate::markov_paths::Schedule {
-                burn_in,
-                every,
-                frames,
-                particles,
-                seed,
-            },
-            |rng| (self.moving.start(&law, rng), false),
-            |(u, resting), rng| self.step(u, resting, dt, rng),
-            |(u, _)| *u,
-            dt,
-        )
+impl crate::markov_paths::VelocityModel for RestingModel {
+    /// The velocity and whether the particle rests.
+    type State = ([f64; 3], bool);
+    fn speed_model(&self) -> &SpeedModel {
+        &self.moving
     }
-
-    /// An ensemble of `particles` (at least two chunks of [`CHUNK`]) started from the moving
-    /// model's law, `burn_in` steps of `dt`, then `steps` steps sampled every `sample_every`:
-    /// its moments, the share at or below `rest_speed` and the moments above it. The same result
-    /// for any number of threads.
-    #[allow(clippy::too_many_arguments)] // an ensemble's settings
-    pub fn moments(
-        &self,
-        dt: f64,
-        particles: usize,
-        burn_in: usize,
-        steps: usize,
-        sample_every: usize,
-        rest_speed: f64,
-        seed: u64,
-    ) -> Result<RestingSample, LangevinError> {
-        let law = self.moving.start_law();
-        crate::markov_paths::moments(
-            self.moving.dim,
-            &crate::markov_paths::Schedule {
-                burn_in,
-                every: sample_every,
-                frames: steps / sample_every.max(1),
-                particles,
-                seed,
-            },
-            rest_speed,
-            |rng| (self.moving.start(&law, rng), false),
-            |(u, resting), rng| self.step(u, resting, dt, rng),
-            |(u, _)| *u,
-            dt,
-        )
+    fn begin(&self, u: [f64; 3]) -> Self::State {
+        (u, false)
+    }
+    fn step(&self, (u, resting): &mut Self::State, dt: f64, rng: &mut Xoshiro256pp) {
+        self.advance(u, resting, dt, rng)
+    }
+    fn velocity(s: &Self::State) -> [f64; 3] {
+        s.0
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::markov_paths::VelocityModel;
 
     /// Constant stopping rate kappa: the share at rest (speed 0 exactly, rest_speed 0) is that
     /// of the two-state chain the steps make, p_s / (p_s + p_l) with p_s = 1 - exp(-kappa dt),

@@ -14,6 +14,7 @@ use super::rest::{rest, Rest};
 use super::vacf::{max_lag, vacf, VacfTest};
 use crate::analysis::MOVING_SPEED;
 use crate::Result;
+use granvdf_langevin::markov_paths::VelocityModel;
 use granvdf_langevin::speed_model::{SpeedModel, StationaryLaw};
 use granvdf_langevin::stats::chi_square_p_value;
 use serde::Serialize;
