@@ -10,7 +10,11 @@
 //! unit time. Exact checks (tests below): one step from a given velocity has the mean push along
 //! it and the mean |du|^2 of those sums with the step's kick probability 1 - exp(-lambda dt); and
 //! kicks small and frequent enough are the diffusion they add, lambda <|J|^2> / (2 d) per
-//! component, so the stationary law is the speed model's with that noise.
+//! component, so the stationary law is the speed model's with that noise. The step's bias is
+//! first order in dt: an Ornstein-Uhlenbeck velocity with isotropic kicks (exact <s^2> 1.025)
+//! gives 1.0413 ± 0.0032 at dt = 0.04 (a relaxation time of 1) and 1.0365 ± 0.0024 at 0.02, and
+//! the Richardson pair 2 m(dt/2) - m(dt) 1.032 ± 0.006; `infer` steps it at a twentieth of the
+//! dump interval (0.0025), a bias near 0.1 %.
 //!
 //! ```
 //! use granvdf_langevin::jump_model::JumpModel;
@@ -279,5 +283,52 @@ mod tests {
         );
         // and the law is not that of the noise between kicks alone (6 D^2 = 1.215 against 1.5)
         assert!(got.mean_s2.0 > 1.4, "{:?}", got.mean_s2);
+    }
+
+    /// The step bias: an Ornstein-Uhlenbeck velocity (a(s) = -s, D = 0.2) kicked at rate 0.5 by
+    /// 1 or 2 in every direction has the exact stationary <s^2> = d (D + lambda <J^2> / (2 d)) / k
+    /// = 1.025 in 2D, whatever the kicks' sizes. The steps give (2 d D + p <J^2> / dt) /
+    /// (2 k - k^2 dt) with p = 1 - exp(-lambda dt): 1.4 % high at dt = 0.04 and 0.7 % at 0.02, first
+    /// order; the pair is measured, its ratio is about a half, and the Richardson value
+    /// 2 m(dt/2) - m(dt) meets the exact one within 4 errors.
+    #[test]
+    fn the_step_bias_is_first_order_and_richardson_removes_it() {
+        let between = SpeedModel::new(2, vec![0.0, 4.0], vec![0.0, -4.0], vec![0.2, 0.2]).unwrap();
+        let m = JumpModel::new(
+            between,
+            vec![0.0, 10.0],
+            vec![0.5],
+            vec![vec![1.0, 2.0]],
+            vec![0.0],
+        )
+        .unwrap();
+        let exact = 2.0 * (0.2 + 0.5 * 2.5 / 4.0);
+        let at = |dt: f64| {
+            let every = (0.1 / dt).round() as usize;
+            m.moments(
+                dt,
+                4096,
+                (10.0 / dt) as usize,
+                (40.0 / dt) as usize,
+                every,
+                0.0,
+                21,
+            )
+            .unwrap()
+            .mean_s2
+        };
+        let (coarse, fine) = (at(0.04), at(0.02));
+        let (bc, bf) = (coarse.0 - exact, fine.0 - exact);
+        assert!(bc > 4.0 * coarse.1, "a bias to measure at 0.04: {coarse:?}");
+        assert!(
+            (bf - 0.5 * bc).abs() < 4.0 * fine.1.hypot(0.5 * coarse.1),
+            "first order: {bc} at 0.04, {bf} at 0.02"
+        );
+        let rich = 2.0 * fine.0 - coarse.0;
+        let err = (4.0 * fine.1 * fine.1 + coarse.1 * coarse.1).sqrt();
+        assert!(
+            (rich - exact).abs() < 4.0 * err,
+            "Richardson {rich} ± {err}, exact {exact}"
+        );
     }
 }
