@@ -748,7 +748,8 @@ fn write_survival(dir: &Path, rows: &[MergedRun], groups: &[serde_json::Value]) 
         "drive cycles",
         "share of beds not absorbed",
         &curves,
-        &[],
+        // the axis from 0, so that a sweep whose beds all live shows 1 against it
+        &[("all absorbed".to_string(), 0.0)],
         false,
         figures::TIMESERIES_SIZE,
     )?;
