@@ -57,9 +57,14 @@ pub struct InferArgs {
     #[arg(long)]
     model: bool,
     /// With --model: correct the coefficients for the finite lag by simulating the model at the
-    /// dump's interval until its estimates at the shortest lag meet the bed's (8 steps).
+    /// dump's interval until its estimates at the shortest lag meet the bed's (--correct-steps).
     #[arg(long, requires = "model")]
     correct: bool,
+    /// With --correct: the correction's steps (1 to 100; each simulates the model once). The
+    /// residuals of each step are printed: where the shortest lag's still falls, more steps
+    /// lower it.
+    #[arg(long, default_value_t = granvdf::infer::CORRECTION_STEPS, requires = "correct", value_parser = correction_steps)]
+    correct_steps: usize,
     /// Replace an earlier estimate there.
     #[arg(long)]
     force: bool,
@@ -77,7 +82,7 @@ pub fn run(a: InferArgs) -> Result {
         phase_bin: a.phase_bin,
         ..Default::default()
     };
-    let extent = Extent::of_flags(a.model, a.correct);
+    let extent = Extent::with_steps(a.model, a.correct, a.correct_steps);
     let got = estimate(&a, &k, &extent, &out)?;
     print_coefficients(&got.km);
     let mut wrote = "km.csv, km.json, km_drift.png, km_noise.png".to_string();
@@ -100,6 +105,14 @@ pub fn run(a: InferArgs) -> Result {
 }
 
 /// `I/N`: drive-phase bin I of N.
+/// `--correct-steps`: 1 to 100.
+fn correction_steps(s: &str) -> std::result::Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if (1..=100).contains(&n) => Ok(n),
+        _ => Err(format!("{s} is out of range: 1 to 100 correction steps")),
+    }
+}
+
 fn parse_phase_bin(s: &str) -> std::result::Result<[usize; 2], String> {
     let bad = || format!("`{s}` is not a phase bin: give I/N, bin I (from 0) of N, e.g. 3/8");
     let (i, n) = s.split_once('/').ok_or_else(bad)?;

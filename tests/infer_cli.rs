@@ -209,6 +209,38 @@ fn check_model_and_correction(r: &str, out: &str) {
     )
     .unwrap();
     assert_eq!(c["iterations"].as_array().unwrap().len(), 9);
+    // --correct-steps sets the steps (the raw model and 2 steps), and is refused out of range
+    ok(granvdf(&[
+        "infer",
+        r,
+        "--bins",
+        "6",
+        "--groups",
+        "4",
+        "--model",
+        "--correct",
+        "--correct-steps",
+        "2",
+        "--force",
+        "--out",
+        out,
+    ]));
+    let c: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(Path::new(out).join("correction.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(c["iterations"].as_array().unwrap().len(), 3);
+    let e = refused(granvdf(&[
+        "infer",
+        r,
+        "--model",
+        "--correct",
+        "--correct-steps",
+        "0",
+        "--out",
+        out,
+    ]));
+    assert!(e.contains("1 to 100"), "{e}");
 }
 
 /// infer --phase-bin on the run `r`: the two halves of the cycle split the increments of the

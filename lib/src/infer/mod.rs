@@ -72,13 +72,22 @@ pub enum Extent {
     Corrected(CorrectionRun),
 }
 
+/// The correction's steps unless asked otherwise: the noise's residual at the shortest lag falls
+/// by about 0.88 a step on the literal 40 % bed (11.4 errors raw, 2.7 after 8 steps).
+pub const CORRECTION_STEPS: usize = 8;
+
 impl Extent {
     /// The extent the command line's `--model` and `--correct` (which implies the model) ask
-    /// for; the correction takes 8 steps.
+    /// for; the correction takes [`CORRECTION_STEPS`] steps.
     pub fn of_flags(model: bool, correct: bool) -> Self {
+        Self::with_steps(model, correct, CORRECTION_STEPS)
+    }
+
+    /// [`Extent::of_flags`] with `steps` correction steps.
+    pub fn with_steps(model: bool, correct: bool, steps: usize) -> Self {
         match (model, correct) {
             (_, true) => Extent::Corrected(CorrectionRun {
-                iterations: 8,
+                iterations: steps,
                 ..Default::default()
             }),
             (true, false) => Extent::Model,
