@@ -368,7 +368,7 @@ fn profiled_frame(
 fn the_mean_profile_is_no_density_correlation() {
     // independent spheres, denser in a layer 1 d wide at each wall, or in 60 fixed pockets of
     // radius 1 d (a lid's imprint): against uniform points g - 1 is offset at every distance,
-    // against the window's mean map it is zero
+    // against the pairs of different spheres in frames far apart it is zero
     let l = 40.0;
     let layer = |x: f64, y: f64| {
         let w = |s: f64| if s.min(l - s) < 1.0 { 1.8 } else { 1.0 };
@@ -414,7 +414,7 @@ fn the_mean_profile_is_no_density_correlation() {
             .collect();
         assert!(
             bad.is_empty(),
-            "{name}: the mean map leaves no offset: {bad:?}"
+            "{name}: the cross-frame pairs leave no offset: {bad:?}"
         );
     }
 }
