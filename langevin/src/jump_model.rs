@@ -28,9 +28,17 @@
 //! ```
 
 use crate::error::{check_range, LangevinError};
-use crate::normal::standard_normal;
 use crate::rng::Xoshiro256pp;
 use crate::speed_model::SpeedModel;
+
+/// The bin of speed s among the bins of `edges` (at least 2, increasing): the nearest bin
+/// outside them.
+pub fn bin_of(edges: &[f64], s: f64) -> usize {
+    edges
+        .partition_point(|&e| e <= s)
+        .saturating_sub(1)
+        .min(edges.len() - 2)
+}
 
 /// The motion between kicks and the kick kernel by speed bin.
 #[derive(Clone, Debug, PartialEq)]
@@ -110,10 +118,7 @@ impl JumpModel {
 
     /// The kick bin of speed s (the nearest bin outside the edges).
     fn bin(&self, s: f64) -> usize {
-        self.edges
-            .partition_point(|&e| e <= s)
-            .saturating_sub(1)
-            .min(self.rate.len() - 1)
+        bin_of(&self.edges, s)
     }
 }
 
@@ -149,13 +154,8 @@ impl crate::markov_paths::VelocityModel for JumpModel {
             let sign = along.signum();
             dir.iter_mut().zip(&e).for_each(|(x, y)| *x = sign * y);
         } else {
-            let mut norm = 0.0;
-            while norm == 0.0 {
-                for x in dir.iter_mut().take(d) {
-                    *x = standard_normal(rng);
-                }
-                norm = dir[..d].iter().map(|x| x * x).sum::<f64>().sqrt();
-            }
+            let (g, norm) = crate::normal::gaussian_direction(d, rng);
+            dir = g;
             dir.iter_mut().take(d).for_each(|x| *x /= norm);
         }
         for (x, y) in u.iter_mut().zip(&dir).take(d) {

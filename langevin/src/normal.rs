@@ -68,6 +68,20 @@ pub fn standard_normal(rng: &mut Xoshiro256pp) -> f64 {
     standard_normal_with(tables(), rng)
 }
 
+/// `d` standard normals (the rest of the array 0), drawn again while all are 0, and their
+/// length: g / |g| is a uniform direction in d dimensions.
+pub(crate) fn gaussian_direction(d: usize, rng: &mut Xoshiro256pp) -> ([f64; 3], f64) {
+    let mut g = [0.0f64; 3];
+    let mut norm = 0.0;
+    while norm == 0.0 {
+        for x in g.iter_mut().take(d) {
+            *x = standard_normal(rng);
+        }
+        norm = g[..d].iter().map(|x| x * x).sum::<f64>().sqrt();
+    }
+    (g, norm)
+}
+
 /// [`standard_normal`] with the tables passed in (hoists the `OnceLock` out of hot loops).
 #[inline(always)]
 pub(crate) fn standard_normal_with(t: &Tables, rng: &mut Xoshiro256pp) -> f64 {

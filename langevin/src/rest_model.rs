@@ -21,7 +21,6 @@
 //! ```
 
 use crate::error::{check_positive, check_range, LangevinError};
-use crate::normal::standard_normal;
 use crate::rng::Xoshiro256pp;
 use crate::speed_model::SpeedModel;
 
@@ -122,13 +121,8 @@ impl RestingModel {
                 let i = ((rng.uniform() * self.launch_speeds.len() as f64) as usize)
                     .min(self.launch_speeds.len() - 1);
                 let s0 = self.launch_speeds[i];
-                let mut norm = 0.0;
-                while norm == 0.0 {
-                    for x in u.iter_mut().take(d) {
-                        *x = standard_normal(rng);
-                    }
-                    norm = u[..d].iter().map(|x| x * x).sum::<f64>().sqrt();
-                }
+                let (g, norm) = crate::normal::gaussian_direction(d, rng);
+                *u = g;
                 u.iter_mut().take(d).for_each(|x| *x *= s0 / norm);
                 *resting = false;
             }

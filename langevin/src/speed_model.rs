@@ -396,14 +396,7 @@ impl SpeedModel {
             .clamp(1, law.s.len() - 1);
         let t = (q - law.cdf[k - 1]) / (law.cdf[k] - law.cdf[k - 1]).max(f64::MIN_POSITIVE);
         let s0 = law.s[k - 1] + t.clamp(0.0, 1.0) * (law.s[k] - law.s[k - 1]);
-        let mut u = [0.0f64; 3];
-        let mut norm = 0.0;
-        while norm == 0.0 {
-            for x in u.iter_mut().take(d) {
-                *x = standard_normal(rng);
-            }
-            norm = u[..d].iter().map(|x| x * x).sum::<f64>().sqrt();
-        }
+        let (mut u, norm) = crate::normal::gaussian_direction(d, rng);
         u.iter_mut().take(d).for_each(|x| *x *= s0 / norm);
         u
     }

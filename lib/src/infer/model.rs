@@ -447,16 +447,10 @@ fn kicked_model(
     let kick_sizes: Vec<Vec<f64>> = (0..nb).map(|b| sizes[b * nt + ti].clone()).collect();
     // the continuous part: the inferred table less the kicks of each speed's bin
     let (speeds, drift, noise) = table;
-    let bin_of = |s: f64| {
-        edges
-            .partition_point(|&e| e <= s)
-            .saturating_sub(1)
-            .min(nb - 1)
-    };
     let mut floored = 0;
     let (mut a_c, mut d_c) = (Vec::new(), Vec::new());
     for ((&s, &a), &d) in speeds.iter().zip(drift).zip(noise) {
-        let b = bin_of(s);
+        let b = granvdf_langevin::jump_model::bin_of(edges, s);
         let st = stat(b);
         let (push, spread) = if rate[b] > 0.0 {
             (
