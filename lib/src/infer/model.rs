@@ -327,6 +327,28 @@ fn living_rows<'a>(est: &'a KmEstimate, v: &[f64]) -> Result<(Rest, Vec<&'a KmBi
     Ok((rest, rows))
 }
 
+/// The ensemble of a model read off the bed: [`VACF_PARTICLES`] trajectories at a
+/// [`VACF_SUBSTEPS`]th of the sampling interval, `burn` time units of burn-in and 50 of samples
+/// (one a sampling interval); its moments, and its T, K and K_moving above the moving threshold.
+fn ensemble<M: VelocityModel>(
+    model: &M,
+    est: &KmEstimate,
+    burn: f64,
+) -> Result<(granvdf_langevin::rest_model::RestingSample, [f64; 3])> {
+    let dt = est.dt / VACF_SUBSTEPS as f64;
+    let got = model.moments(
+        dt,
+        VACF_PARTICLES,
+        (burn / dt) as usize,
+        (50.0 / dt) as usize,
+        VACF_SUBSTEPS,
+        MOVING_SPEED,
+        1,
+    )?;
+    let law = got.temperature_and_flatness(est.dim);
+    Ok((got, law))
+}
+
 /// The resting model of a bed with spheres at rest (see [`RestingVerdict`]), simulated at a
 /// twentieth of the sampling interval for 10 launch times (20 time units at least, 400 at most)
 /// of burn-in and 50 time units of samples.
@@ -368,18 +390,7 @@ fn resting_model(est: &KmEstimate, v: &[f64], rest: &Rest) -> Result<Option<Rest
         lambda,
         rest.launch_speeds.clone(),
     )?;
-    let dt = est.dt / VACF_SUBSTEPS as f64;
-    let burn = (10.0 / lambda).clamp(20.0, 400.0);
-    let got = model.moments(
-        dt,
-        VACF_PARTICLES,
-        (burn / dt) as usize,
-        (50.0 / dt) as usize,
-        VACF_SUBSTEPS,
-        MOVING_SPEED,
-        1,
-    )?;
-    let [t, k, k_moving] = got.temperature_and_flatness(dim);
+    let (got, [t, k, k_moving]) = ensemble(&model, est, (10.0 / lambda).clamp(20.0, 400.0))?;
     Ok(Some(RestingVerdict {
         stop_speeds: model.stop_speeds.clone(),
         stop_rate: model.stop_rate.clone(),
@@ -476,18 +487,9 @@ fn kicked_model(
         kick_sizes,
         along.clone(),
     )?;
-    let dt = est.dt / VACF_SUBSTEPS as f64;
-    let got = model.moments(
-        dt,
-        VACF_PARTICLES,
-        (20.0 / dt) as usize,
-        (50.0 / dt) as usize,
-        VACF_SUBSTEPS,
-        MOVING_SPEED,
-        1,
-    )?;
-    let [t, k, k_moving] = got.temperature_and_flatness(dim);
+    let (got, [t, k, k_moving]) = ensemble(&model, est, 20.0)?;
     // its increments between frames, estimated as the bed's were
+    let dt = est.dt / VACF_SUBSTEPS as f64;
     let frames = est.frames.clamp(50, 400);
     let sim = model.sample(
         dt,
