@@ -155,27 +155,17 @@ pub fn compare(s: &AnalyzeSettings, out: &Path, threshold: f64) -> Result<Compar
     };
     verdict.push(line);
     if let Some(r) = read.as_ref().ok().and_then(|v| v.resting.as_ref()) {
-        let (rt, rk, says) = describes(r.t, r.k, m);
-        verdict.push(format!(
-            "the same with a resting state (the moving spheres' drift and noise, their stops by speed, launches at {:.3} per unit rest time): T {rt:.2}x and K {rk:.2}x the bed's, K_moving {:.2} (bed {:.2}), at rest {:.3} (bed {:.3}): it {} the bed",
-            r.launch_rate,
-            r.k_moving,
-            m.flatness_moving,
-            r.at_rest,
-            1.0 - m.moving_fraction,
-            says
+        verdict.push(with_state(
+            &format!("a resting state (the moving spheres' drift and noise, their stops by speed, launches at {:.3} per unit rest time)", r.launch_rate),
+            [r.t, r.k, r.k_moving, r.at_rest],
+            m,
         ));
     }
     if let Some(k) = read.as_ref().ok().and_then(|v| v.kicked.as_ref()) {
-        let (kt, kk, says) = describes(k.t, k.k, m);
-        verdict.push(format!(
-            "the same with the kicks by speed (|dv| > {} as a jump kernel of the measured rates, sizes and directions): T {kt:.2}x and K {kk:.2}x the bed's, K_moving {:.2} (bed {:.2}), at rest {:.3} (bed {:.3}): it {} the bed",
-            k.threshold,
-            k.k_moving,
-            m.flatness_moving,
-            k.at_rest,
-            1.0 - m.moving_fraction,
-            says
+        verdict.push(with_state(
+            &format!("the kicks by speed (|dv| > {} as a jump kernel of the measured rates, sizes and directions)", k.threshold),
+            [k.t, k.k, k.k_moving, k.at_rest],
+            m,
         ));
     }
     let report = CompareReport {
@@ -330,6 +320,17 @@ fn compare_rows(
             None,
         ),
     ]
+}
+
+/// The verdict line of the speed model read off the bed with `what` added: its T and K against
+/// the bed's (`[t, k, k_moving, at_rest]` of its ensemble), K_moving and the share at rest.
+fn with_state(what: &str, [t, k, k_moving, at_rest]: [f64; 4], m: &MeasureReport) -> String {
+    let (rt, rk, says) = describes(t, k, m);
+    format!(
+        "the same with {what}: T {rt:.2}x and K {rk:.2}x the bed's, K_moving {k_moving:.2} (bed {:.2}), at rest {at_rest:.3} (bed {:.3}): it {says} the bed",
+        m.flatness_moving,
+        1.0 - m.moving_fraction,
+    )
 }
 
 /// A model's T and K over the bed's, and whether it "describes" the bed (both within
