@@ -441,23 +441,14 @@ fn caged(r: &mut String, study: &Path, figs: &Path) -> Result {
         ("nearest-K", "undulation_side_nearest.png"),
     ] {
         let dirs = seeds(&sweep, point);
-        let Some(first) = dirs.first() else {
+        if dirs.is_empty() {
             continue;
-        };
-        let mut fits = Vec::new();
-        for d in &dirs {
-            let s = crate::interop::analyze::AnalyzeSettings::of_run(d)?;
-            let clock = crate::interop::analyze::DumpClock::of(&s)?;
-            let mut shape = crate::interop::analyze::ShapeSink::new(&clock);
-            if d == first {
-                let mut side = crate::interop::analyze::SideViewSink::new(&s, &clock, 4)?;
-                crate::interop::analyze::pass(&s, &clock, &mut [&mut side, &mut shape])?;
-                side.draw(&figs.join(fig))?;
-            } else {
-                crate::interop::analyze::pass(&s, &clock, &mut [&mut shape])?;
-            }
-            fits.push(shape.finish(&s)?);
         }
+        let fits = seed_shapes(&dirs, |s, clock, shape| {
+            let mut side = crate::interop::analyze::SideViewSink::new(s, clock, 4)?;
+            crate::interop::analyze::pass(s, clock, &mut [&mut side, shape])?;
+            side.draw(&figs.join(fig))
+        })?;
         writeln!(r, "- `{fig}`: the {point} undulation bed from the side at four phases of its last cycle (seed 1). {}", shape_line(&fits))?;
         let least: Vec<f64> = dirs
             .iter()
@@ -512,6 +503,32 @@ fn least_msd_slope(dir: &Path) -> Result<f64> {
         }
     }
     Ok(least)
+}
+
+/// The VDF's shape fits of the seed folders `dirs`, each from one pass over its dump: the first
+/// seed's pass is `first` (given the shape sink, it adds the sinks of a figure and draws it), the
+/// others' the shape sink alone.
+fn seed_shapes(
+    dirs: &[PathBuf],
+    first: impl FnOnce(
+        &crate::interop::analyze::AnalyzeSettings,
+        &crate::interop::analyze::DumpClock,
+        &mut crate::interop::analyze::ShapeSink,
+    ) -> Result,
+) -> Result<Vec<crate::analysis::vdf_shape::VdfShape>> {
+    let mut first = Some(first);
+    let mut fits = Vec::with_capacity(dirs.len());
+    for d in dirs {
+        let s = crate::interop::analyze::AnalyzeSettings::of_run(d)?;
+        let clock = crate::interop::analyze::DumpClock::of(&s)?;
+        let mut shape = crate::interop::analyze::ShapeSink::new(&clock);
+        match first.take() {
+            Some(f) => f(&s, &clock, &mut shape)?,
+            None => crate::interop::analyze::pass(&s, &clock, &mut [&mut shape])?,
+        }
+        fits.push(shape.finish(&s)?);
+    }
+    Ok(fits)
 }
 
 /// The VDF's shape fits of a point's seeds in a sentence: alpha of the stretched exponential
@@ -593,24 +610,17 @@ fn dump_figures(r: &mut String, study: &Path, figs: &Path) -> Result {
         ),
     ] {
         let dirs = seeds(&sweep, point);
-        let mut fits = Vec::new();
-        for (i, d) in dirs.iter().enumerate() {
-            let s = crate::interop::analyze::AnalyzeSettings::of_run(d)?;
-            let clock = crate::interop::analyze::DumpClock::of(&s)?;
-            let mut shape = crate::interop::analyze::ShapeSink::new(&clock);
-            match fig.filter(|_| i == 0) {
-                Some(fig) => {
-                    let mut vz = crate::interop::analyze::VzPhaseSink::new(&clock, 4)?;
-                    crate::interop::analyze::pass(&s, &clock, &mut [&mut shape, &mut vz])?;
-                    vz.draw(&figs.join(fig))?;
-                }
-                None => crate::interop::analyze::pass(&s, &clock, &mut [&mut shape])?,
-            }
-            fits.push(shape.finish(&s)?);
-        }
-        if fits.is_empty() {
+        if dirs.is_empty() {
             continue;
         }
+        let fits = seed_shapes(&dirs, |s, clock, shape| match fig {
+            Some(fig) => {
+                let mut vz = crate::interop::analyze::VzPhaseSink::new(clock, 4)?;
+                crate::interop::analyze::pass(s, clock, &mut [shape, &mut vz])?;
+                vz.draw(&figs.join(fig))
+            }
+            None => crate::interop::analyze::pass(s, clock, &mut [shape]),
+        })?;
         match fig {
             Some(fig) => writeln!(r, "- `{fig}`: the vertical VDF of the {what} in four phases of the drive cycle (seed 1). {}", shape_line(&fits))?,
             None => writeln!(r, "- The {what}: {}", shape_line(&fits))?,
