@@ -233,8 +233,9 @@ pub struct SeriesRow {
     /// NaN: not within r_max.
     pub velocity_correlation_length: f64,
     /// The block's decay lengths of the velocity and density correlations (shells weighted by
-    /// their pairs; the density's against the block's mean profile), and the velocity
-    /// correlation at 5 d (NaN: not fitted or beyond r_max).
+    /// their pairs; the density's against uniform spheres, as a block's few frames hold no mean
+    /// profile of their own), and the velocity correlation at 5 d (NaN: not fitted or beyond
+    /// r_max).
     pub velocity_decay_length: f64,
     pub density_decay_length: f64,
     pub velocity_at_5: f64,
