@@ -8,7 +8,7 @@ use crate::math::{max_fast, Real, V3};
 use crate::state::{Body, FixedList, PairList, PropTable, Slab, WALL_BITS};
 use crate::system::{Scheme, System, SystemConfig};
 use crate::team::{run_team, team_size, SpinBarrier};
-use crate::wide;
+use crate::wide::{self, prefetch};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -416,6 +416,12 @@ impl System {
     }
 }
 
+/// Near spheres between a slab's prefetch and its use (each takes a few ns, a miss about 100).
+const AHEAD: usize = 24;
+/// Slabs (bytes, all of a bed's) above which the near stage prefetches them: past the caches'
+/// reach at N = 1e5 (31 MB) it buys 5-10 %, at 1e4 (3 MB, served from L2/L3) it costs 2 %.
+const PREFETCH_SLABS_ABOVE: usize = 8 << 20;
+
 /// One team thread's share of an AB2 block (see `System::ab2_block`): its pairs, then its
 /// spheres, step by step; inlined into each vector unit's build.
 #[inline(always)]
@@ -509,7 +515,17 @@ fn team_thread(blk: &Block, k: usize) -> (u64, u64, Real) {
         // in the order a sphere adds them; then every sphere's update
         let lo = near.partition_point(|&i| (i as usize) < br.start);
         let hi = near.partition_point(|&i| (i as usize) < br.end);
-        for &i in &near[lo..hi] {
+        let pf = nb * std::mem::size_of::<Slab>() > PREFETCH_SLABS_ABOVE;
+        for (j, &i) in near[lo..hi].iter().enumerate() {
+            // a sphere that held a spring last step reads its slab: ask for it ahead
+            if pf {
+                if let Some(&ia) = near[lo..hi].get(j + AHEAD) {
+                    let sa = ia as usize - br.start;
+                    if touch[sa] != 0 {
+                        prefetch(&slabs[sa]);
+                    }
+                }
+            }
             // sphere i is slot s of this thread's range
             let (i, s) = (i as usize, i as usize - br.start);
             let a = &mut acc[s];

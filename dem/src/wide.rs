@@ -86,3 +86,25 @@ macro_rules! dispatch {
     };
 }
 pub(crate) use dispatch;
+
+/// Asks the cache for the bytes of `*t` ahead of their use: a hint, which changes no result.
+/// The slabs of 10^5 spheres (31 MB) are in no cache when a sphere's contact code reads them.
+#[inline(always)]
+pub(crate) fn prefetch<T>(t: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = (t as *const T).cast::<i8>();
+        let n = std::mem::size_of::<T>();
+        let mut o = 0;
+        while o < n {
+            // SAFETY: a prefetch reads nothing and faults on no address; p + o lies in *t.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(o)) };
+            o += 64;
+        }
+        // SAFETY: as above; the last byte of *t, whose line the loop may have missed.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(n - 1)) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = t;
+}
