@@ -98,6 +98,41 @@ pub struct LidArgs {
     set: SetArgs,
 }
 
+/// `granvdf bench traffic`: the AB2 update pass alone (no contacts), in the solver's body layout
+/// and as a structure of arrays, per bed size: what its bytes cost on this machine.
+#[derive(Args)]
+pub struct BenchTrafficArgs {
+    /// Bed sizes N to time, comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = [1000, 10000, 100000, 300000], value_parser = crate::count)]
+    particles: Vec<usize>,
+    /// Sphere-steps per timed run (each run takes this over N steps); best of three runs.
+    #[arg(long, default_value_t = 100_000_000, value_parser = crate::count)]
+    sphere_steps: usize,
+}
+
+/// Prints one JSON line per bed size: ns per sphere and step in each layout, and the bandwidth
+/// the solver's pass reaches at its bytes per sphere.
+pub fn bench_traffic(a: BenchTrafficArgs) -> Result {
+    use granvdf_dem::traffic::{update_traffic, PASS_BYTES};
+    for &n in &a.particles {
+        let steps = (a.sphere_steps / n).max(1) as u64;
+        let t = update_traffic(n, steps, 3);
+        let line = serde_json::json!({
+            "bench": "traffic",
+            "particles": n,
+            "steps": steps,
+            "bytes_per_sphere": PASS_BYTES,
+            "body_ns_per_sphere": t.body_ns,
+            "soa_ns_per_sphere": t.soa_ns,
+            "body_gb_per_second": PASS_BYTES as f64 / t.body_ns,
+            "vector_unit": granvdf_dem::vector_unit(),
+            "cores": dem::cores(),
+        });
+        println!("{line}");
+    }
+    Ok(())
+}
+
 /// `granvdf bench dem`: builds the letter's bed and times it from rest.
 #[derive(Args)]
 #[command(allow_negative_numbers = true)]

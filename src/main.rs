@@ -90,6 +90,9 @@ enum BenchCmd {
     Langevin(langevin::BenchLangevinArgs),
     /// Benchmark the Kramers-Moyal estimator of `granvdf infer` (increments per second).
     Infer(infer::BenchInferArgs),
+    /// Time the DEM's update pass alone, in its body layout and as a structure of arrays, per
+    /// bed size (what the pass's bytes cost on this machine).
+    Traffic(dem::BenchTrafficArgs),
 }
 
 /// A flag that takes one of `names` (listed in `--help`), parsed into its library type.
@@ -115,6 +118,7 @@ fn execute(command: Option<Command>) -> granvdf::Result {
         Some(Command::Bench(BenchCmd::Dem(a))) => dem::bench(a),
         Some(Command::Bench(BenchCmd::Langevin(a))) => langevin::bench(a),
         Some(Command::Bench(BenchCmd::Infer(a))) => infer::bench(a),
+        Some(Command::Bench(BenchCmd::Traffic(a))) => dem::bench_traffic(a),
         Some(Command::Langevin(c)) => langevin::run(c),
         Some(Command::Fp(c)) => fp::run(c),
         Some(Command::Fit(a)) => fit::run(a),

@@ -67,7 +67,7 @@ fn ab2<const FIRST: bool, const ROT: bool>(b: &mut Body, a: V3, al: V3, dt: Real
 /// largest squared box-frame displacement from the list positions `x_ref`, box at height `zn`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)] // flat operands that inline into the hot loop
-fn ab2_pass<const FIRST: bool, const ROT: bool>(
+pub(crate) fn ab2_pass<const FIRST: bool, const ROT: bool>(
     bodies: &mut [Body],
     acc: &mut [[V3; 2]],
     props: &PropTable,

@@ -38,6 +38,7 @@ pub mod scene;
 pub mod state;
 pub mod system;
 mod team;
+pub mod traffic;
 mod wide;
 
 pub use contact::{ContactParams, DampingMass, TangentialLaw};
