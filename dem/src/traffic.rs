@@ -12,15 +12,21 @@ use crate::wide;
 
 /// Bytes the update pass reads or writes per sphere: the body twice, the sums twice, the list
 /// position once.
-pub const PASS_BYTES: usize = 2 * std::mem::size_of::<Body>() + 2 * 48 + 24;
+pub const PASS_BYTES: usize = 2 * std::mem::size_of::<Body>()
+    + 2 * std::mem::size_of::<[V3; 2]>()
+    + std::mem::size_of::<V3>();
 
 /// One bed size timed: nanoseconds per sphere and step for the solver's pass and for the same
 /// arithmetic on a structure of arrays (best of `repeats` runs of `steps` steps each).
 #[derive(Clone, Copy, Debug)]
 pub struct Traffic {
+    /// Spheres N.
     pub particles: usize,
+    /// Passes per timed run.
     pub steps: u64,
+    /// ns per sphere and pass, the solver's pass over its bodies.
     pub body_ns: f64,
+    /// ns per sphere and pass, the same arithmetic on the structure of arrays.
     pub soa_ns: f64,
 }
 
