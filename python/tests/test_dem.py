@@ -124,7 +124,10 @@ def test_the_gil_is_released_while_the_bed_steps(tmp_run):
 
 
 CHILD = r"""
-import sys, granvdf
+import signal, sys, granvdf
+# a shell without job control starts background children with SIGINT ignored; Python then keeps
+# no KeyboardInterrupt handler, so the test sets it whatever started it
+signal.signal(signal.SIGINT, signal.default_int_handler)
 try:
     granvdf.dem.run("paper/steady-1000-6.5", out=sys.argv[1], particles=400, cycles=40.0,
                     threads=1)
