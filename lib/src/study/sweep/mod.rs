@@ -1050,6 +1050,52 @@ fn write_groups(dir: &Path, keys: &[String], groups: &[serde_json::Value]) -> Re
 mod tests {
     use super::*;
 
+    /// Every sweep, calibration and scene file the repository ships resolves: each point's scene
+    /// takes its keys and values, and each distinct scene of up to 3000 spheres builds (its lid,
+    /// its ranges), so that a study a page of the docs names does not stop at its first run.
+    #[test]
+    fn every_shipped_sweep_and_calibration_resolves() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let mut files: Vec<PathBuf> = ["sweeps", "calibrations"]
+            .iter()
+            .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        files.sort();
+        assert!(files.len() > 40, "{} files", files.len());
+        let mut built = std::collections::BTreeSet::new();
+        for file in &files {
+            let rel = file.parent().unwrap();
+            let pts = if file.parent().unwrap().ends_with("calibrations") {
+                let f = crate::study::calibrate::load(file).unwrap();
+                crate::study::calibrate::check(&f).unwrap_or_else(|e| panic!("{file:?}: {e}"));
+                let x: Vec<f64> = f.parameter.iter().map(|p| p.start).collect();
+                crate::study::calibrate::points_at(&f, &x).unwrap()
+            } else if let Ok(f) = load(file) {
+                points(&f).unwrap_or_else(|e| panic!("{file:?}: {e}"))
+            } else {
+                // a scene file that sweeps take as their base
+                let text = std::fs::read_to_string(file).unwrap();
+                let scene = Scene::from_toml(&text).unwrap_or_else(|e| panic!("{file:?}: {e}"));
+                scene.build().unwrap_or_else(|e| panic!("{file:?}: {e}"));
+                continue;
+            };
+            for p in &pts {
+                let scene = scene_of(p, rel).unwrap_or_else(|e| panic!("{file:?}: {e}"));
+                let mut key = p.set.clone();
+                key.retain(|(k, _)| k != "seed");
+                let key = format!("{} {key:?}", p.base);
+                let n = scene.particles.as_ref().map_or(0, |q| q.count);
+                if n <= 3000 && built.insert(key) {
+                    scene
+                        .build()
+                        .unwrap_or_else(|e| panic!("{file:?}, run {}: {e}", p.name));
+                }
+            }
+        }
+    }
+
     /// An axis with `also` sets its further keys to the same value at each point.
     #[test]
     fn an_axis_sets_its_tied_keys_to_the_same_value() {
