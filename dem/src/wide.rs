@@ -102,8 +102,10 @@ pub(crate) fn prefetch<T>(t: &T) {
             unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(o)) };
             o += 64;
         }
-        // SAFETY: as above; the last byte of *t, whose line the loop may have missed.
-        unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(n - 1)) };
+        if n > 0 {
+            // SAFETY: as above; the last byte of *t, whose line the loop may have missed.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(n - 1)) };
+        }
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = t;
