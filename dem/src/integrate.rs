@@ -449,6 +449,8 @@ fn team_thread(blk: &Block, k: usize) -> (u64, u64, Real) {
         lim,
     } = *blk;
     let br = bounds[k]..bounds[k + 1];
+    // whether the near stage prefetches slabs: the bed's size decides, once a block
+    let pf = nb * std::mem::size_of::<Slab>() > PREFETCH_SLABS_ABOVE;
     let (mut done, mut over_total, mut d2_all) = (0u64, 0u64, 0.0);
     let mut busy = std::time::Duration::ZERO;
     while done < n {
@@ -515,7 +517,6 @@ fn team_thread(blk: &Block, k: usize) -> (u64, u64, Real) {
         // in the order a sphere adds them; then every sphere's update
         let lo = near.partition_point(|&i| (i as usize) < br.start);
         let hi = near.partition_point(|&i| (i as usize) < br.end);
-        let pf = nb * std::mem::size_of::<Slab>() > PREFETCH_SLABS_ABOVE;
         for (j, &i) in near[lo..hi].iter().enumerate() {
             // a sphere that held a spring last step reads its slab: ask for it ahead
             if pf {
