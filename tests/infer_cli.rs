@@ -204,10 +204,7 @@ fn check_model_and_correction(r: &str, out: &str) {
         out,
     ]));
     assert!(corrected.contains("step 8"), "{corrected}");
-    let c: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(Path::new(out).join("correction.json")).unwrap(),
-    )
-    .unwrap();
+    let c = read(&format!("{out}/correction.json"));
     assert_eq!(c["iterations"].as_array().unwrap().len(), 9);
     // --correct-steps sets the steps (the raw model and 2 steps), and is refused out of range
     ok(granvdf(&[
@@ -225,10 +222,7 @@ fn check_model_and_correction(r: &str, out: &str) {
         "--out",
         out,
     ]));
-    let c: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(Path::new(out).join("correction.json")).unwrap(),
-    )
-    .unwrap();
+    let c = read(&format!("{out}/correction.json"));
     assert_eq!(c["iterations"].as_array().unwrap().len(), 3);
     let e = refused(granvdf(&[
         "infer",

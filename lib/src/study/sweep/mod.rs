@@ -1067,7 +1067,7 @@ mod tests {
         let mut built = std::collections::BTreeSet::new();
         for file in &files {
             let rel = file.parent().unwrap();
-            let pts = if file.parent().unwrap().ends_with("calibrations") {
+            let pts = if rel.ends_with("calibrations") {
                 let f = crate::study::calibrate::load(file).unwrap();
                 crate::study::calibrate::check(&f).unwrap_or_else(|e| panic!("{file:?}: {e}"));
                 let x: Vec<f64> = f.parameter.iter().map(|p| p.start).collect();
