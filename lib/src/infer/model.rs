@@ -723,6 +723,16 @@ mod tests {
     use super::*;
     use crate::infer::km::{estimate, KmSettings};
 
+    /// The verdict on a synthetic 2D bed sampled every 0.05, with errors over 20 sets of particles.
+    fn verdict_of_bed(v: &[f64], frames: usize, particles: usize) -> Verdict {
+        let set = KmSettings {
+            groups: 20,
+            ..Default::default()
+        };
+        let est = estimate(v, frames, particles, 2, 0.05, &set).unwrap();
+        verdict(&est, v, None).unwrap()
+    }
+
     /// The exact 2D Ornstein-Uhlenbeck bed of [`crate::infer::bench::ornstein_uhlenbeck`].
     fn ou(k: f64, d: f64, dt: f64, frames: usize, particles: usize, seed: u64) -> Vec<f64> {
         crate::infer::bench::ornstein_uhlenbeck(k, d, dt, frames, particles, 2, seed)
@@ -793,12 +803,7 @@ mod tests {
         let v = truth
             .sample(0.0025, 20, 4000, frames, particles, 3)
             .unwrap();
-        let set = KmSettings {
-            groups: 20,
-            ..Default::default()
-        };
-        let est = estimate(&v, frames, particles, 2, 0.05, &set).unwrap();
-        let got = verdict(&est, &v, None).unwrap();
+        let got = verdict_of_bed(&v, frames, particles);
         let r = got.resting.as_ref().expect("a resting model");
         // the bed's share at rest and its error over 20 sets of particles
         let share = |g: usize| {
@@ -862,12 +867,7 @@ mod tests {
         let v = truth
             .sample(0.0025, 20, 4000, frames, particles, 5)
             .unwrap();
-        let set = KmSettings {
-            groups: 20,
-            ..Default::default()
-        };
-        let est = estimate(&v, frames, particles, 2, 0.05, &set).unwrap();
-        let got = verdict(&est, &v, None).unwrap();
+        let got = verdict_of_bed(&v, frames, particles);
         let k = got.kicked.as_ref().expect("a kicked model");
         assert_eq!(
             k.threshold, 0.4,
