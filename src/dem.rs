@@ -16,7 +16,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 #[derive(Args, Default)]
 pub struct SetArgs {
     /// Set a scene key, e.g. --set contact.bottom.mu=0.3 (repeatable; any key of `granvdf scene
-    /// keys`, checked like the scene file; applied before --particles, --cycles and --seed).
+    /// keys`, checked like the scene file; applied before --particles, --cycles and --seed). A key
+    /// that says what another does replaces it: drive.gamma for drive.amplitude, scatterers.plane
+    /// for scatterers.center_offset, run.time for run.cycles.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
 }

@@ -93,8 +93,23 @@ fn a_lattice_too_dense_for_its_diameters_is_refused_with_its_largest_fraction() 
         "paper/steady-1000-6.5",
         "--set",
         "scatterers.plane=2.0",
+        "--set",
+        "scatterers.center_offset=0.15",
     ]));
     assert!(e.contains("center_offset") && e.contains("plane"), "{e}");
+    // one of the two alone replaces the preset's center_offset
+    let d = tmp("plane");
+    ok(granvdf(&[
+        "scene",
+        "lid",
+        "paper/steady-1000-6.5",
+        "--set",
+        "scatterers.plane=2.0",
+        "--resolution",
+        "0.2",
+        "--out",
+        d.to_str().unwrap(),
+    ]));
     let e = refused(granvdf(&[
         "scene",
         "lid",

@@ -197,9 +197,34 @@ fn set_key(root: &mut toml::Table, key: &str, v: toml::Value) -> Result {
     Ok(())
 }
 
+/// Removes the dotted `key` from a scene's TOML table, if it is there.
+fn remove_key(root: &mut toml::Table, key: &str) {
+    let (path, last) = key.rsplit_once('.').unwrap_or(("", key));
+    let mut t = root;
+    for p in path.split('.').filter(|p| !p.is_empty()) {
+        match t.get_mut(p).and_then(toml::Value::as_table_mut) {
+            Some(next) => t = next,
+            None => return,
+        }
+    }
+    t.remove(last);
+}
+
+/// Scene keys that say the same thing two ways (a scene gives one of each pair): setting one
+/// replaces the other in the base, so `--set drive.gamma=3` works on a preset that gives
+/// `drive.amplitude`.
+const ALTERNATIVE_KEYS: [(&str, &str); 5] = [
+    ("drive.amplitude", "drive.gamma"),
+    ("drive.stop_after_cycles", "drive.stop_time"),
+    ("run.cycles", "run.time"),
+    ("run.measure_from_cycles", "run.measure_from_time"),
+    ("scatterers.center_offset", "scatterers.plane"),
+];
+
 /// The scene with each dotted key set, checked like a scene file after each one (an unknown
 /// key or a wrong type is named with the `key = value` that caused it; ranges are checked when
-/// the scene is built). Setting `run.cycles` without a measurement window keeps one, as
+/// the scene is built). A key of [`ALTERNATIVE_KEYS`] drops its partner from the base unless
+/// both are set. Setting `run.cycles` without a measurement window keeps one, as
 /// [`apply_overrides`] does.
 ///
 /// ```
@@ -215,6 +240,14 @@ fn set_key(root: &mut toml::Table, key: &str, v: toml::Value) -> Result {
 /// ```
 pub fn with_keys(scene: &Scene, sets: &[(String, toml::Value)]) -> Result<Scene> {
     let mut table = toml::Table::try_from(scene)?;
+    let sets_key = |k: &str| sets.iter().any(|(key, _)| key == k);
+    for (a, b) in ALTERNATIVE_KEYS {
+        for (given, other) in [(a, b), (b, a)] {
+            if sets_key(given) && !sets_key(other) {
+                remove_key(&mut table, other);
+            }
+        }
+    }
     let mut out = scene.clone();
     for (k, v) in sets {
         set_key(&mut table, k, v.clone())?;
@@ -225,7 +258,6 @@ pub fn with_keys(scene: &Scene, sets: &[(String, toml::Value)]) -> Result<Scene>
             )
         })?;
     }
-    let sets_key = |k: &str| sets.iter().any(|(key, _)| key == k);
     if sets_key("run.cycles")
         && !sets_key("run.measure_from_cycles")
         && !sets_key("run.measure_from_time")
@@ -903,4 +935,37 @@ pub fn bench(
         spatial_sort,
         vector_unit: granvdf_dem::vector_unit().into(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Setting one key of an alternative pair on a preset that gives the other replaces it, and
+    /// the scene builds; setting both is still refused by the scene's own check.
+    #[test]
+    fn a_set_key_replaces_its_alternative_in_the_base() {
+        let base = load_scene("paper/steady-1000-6.5").unwrap();
+        let lid = base.scatterers.as_ref().unwrap();
+        assert!(lid.center_offset.is_some() && lid.plane.is_none());
+        let s = with_sets(&base, &["scatterers.plane=1.95".into()]).unwrap();
+        let lid = s.scatterers.as_ref().unwrap();
+        assert_eq!((lid.center_offset, lid.plane), (None, Some(1.95)));
+        s.build().unwrap();
+        let drive = base.drive.as_ref().unwrap();
+        assert!(drive.amplitude.is_some());
+        let s = with_sets(&base, &["drive.gamma=3".into()]).unwrap();
+        let drive = s.drive.as_ref().unwrap();
+        assert_eq!((drive.amplitude, drive.gamma), (None, Some(3.0)));
+        let both = with_sets(
+            &base,
+            &[
+                "scatterers.plane=1.95".into(),
+                "scatterers.center_offset=0.15".into(),
+            ],
+        )
+        .unwrap();
+        let err = both.build().unwrap_err().to_string();
+        assert!(err.contains("give one"), "{err}");
+    }
 }
