@@ -200,6 +200,13 @@ pub fn count(s: &str) -> std::result::Result<usize, String> {
 }
 
 fn main() {
+    // Rust ignores SIGPIPE, so `granvdf scene show ... | head` would panic in println! once head
+    // has gone; the default action ends the program quietly instead, as any Unix tool.
+    #[cfg(unix)]
+    // SAFETY: set before any thread starts; SIG_DFL is a valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     granvdf::output::provenance::set_command(std::env::args().collect());
     let cli = Cli::parse();
     if let Err(e) = execute(cli.command) {

@@ -421,6 +421,32 @@ fn every_preset_prints_as_a_scene_file_that_runs() {
     );
 }
 
+/// A reader that stops early (`granvdf scene keys | head -1`) ends the program quietly, with no
+/// panic from a print into the closed pipe.
+#[test]
+fn a_closed_output_pipe_ends_the_program_without_a_panic() {
+    for args in [
+        &["scene", "keys"][..],
+        &["scene", "show", "paper/steady-1000-6.5"],
+    ] {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader); // the reader is gone before the first line is written
+        let out = common::bin()
+            .args(args)
+            .stdout(writer)
+            .output()
+            .expect("granvdf runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        #[cfg(unix)]
+        {
+            use std::os::unix::process::ExitStatusExt;
+            let sigpipe = 13;
+            assert_eq!(out.status.signal(), Some(sigpipe), "{args:?}: {err}");
+        }
+    }
+}
+
 #[test]
 fn bad_values_and_cross_field_errors_name_the_key_and_write_nothing() {
     let d = tmp("cross");
