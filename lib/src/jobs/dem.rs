@@ -223,8 +223,9 @@ const ALTERNATIVE_KEYS: [(&str, &str); 5] = [
 
 /// The scene with each dotted key set, checked like a scene file after each one (an unknown
 /// key or a wrong type is named with the `key = value` that caused it; ranges are checked when
-/// the scene is built). A key of [`ALTERNATIVE_KEYS`] drops its partner from the base unless
-/// both are set. Setting `run.cycles` without a measurement window keeps one, as
+/// the scene is built). A key that says what another does (`drive.gamma` and
+/// `drive.amplitude`, `scatterers.plane` and `scatterers.center_offset`, `run.time` and
+/// `run.cycles`, ...) drops the other from the base unless both are set. Setting `run.cycles` without a measurement window keeps one, as
 /// [`apply_overrides`] does.
 ///
 /// ```
