@@ -61,10 +61,11 @@ pub fn run(a: CalibrateArgs) -> Result {
                 .map(|r| format!("worst {} K {:.2} vs {:.2}", r.label, r.k, r.k_letter))
                 .unwrap_or_default();
             eprintln!(
-                "eval {:3}{} chi2 {:9.1}  {}  ({worst}, {:.0} s)",
+                "eval {:3}{} chi2 {:9.1} ± {:5.1}  {}  ({worst}, {:.0} s)",
                 e.index,
                 if replayed { " (from the log)" } else { "" },
                 e.chi2,
+                e.chi2_noise,
                 x.join(" "),
                 e.seconds
             );

@@ -78,7 +78,9 @@ pub struct CalibrationFile {
     /// Nelder-Mead iterations at most (each takes one to n + 2 evaluations).
     #[serde(default = "iters")]
     pub max_iterations: u64,
-    /// Stop when the simplex's chi^2 values spread less than this (sample standard deviation).
+    /// Stop when the simplex's chi^2 values spread less than this (sample standard deviation);
+    /// below the evaluations' own `chi2_noise` it is met by chance only. Like `max_iterations`,
+    /// it may change when a search resumes.
     #[serde(default = "tol")]
     pub tolerance: f64,
     /// Dotted keys set in every run (e.g. a starting reading).
@@ -178,6 +180,10 @@ pub struct Evaluation {
     /// Sum of the rows' chi^2, plus a penalty for leaving the ranges.
     #[serde(deserialize_with = "crate::output::nan_or_number")]
     pub chi2: f64,
+    /// The standard deviation of `chi2` that the seeds' noise alone gives ([`chi2_noise`]): a
+    /// difference between two evaluations below it says nothing, and so does a simplex spread.
+    #[serde(default, deserialize_with = "crate::output::nan_or_number")]
+    pub chi2_noise: f64,
     pub rows: Vec<RowResult>,
     /// Wall-clock seconds of its runs (0 when replayed).
     #[serde(deserialize_with = "crate::output::nan_or_number")]
@@ -391,6 +397,26 @@ fn score(f: &CalibrationFile, dir: &Path) -> Result<Vec<RowResult>> {
     Ok(out)
 }
 
+/// The standard deviation of an evaluation's chi^2 from its rows' seed errors: a row's pull is
+/// taken as normal with mean `pull` and standard deviation s = k_err / sigma, so its pull^2 has
+/// variance 2 s^4 + 4 pull^2 s^2. Rows held at `unsteady_chi2` add nothing. With two seeds a
+/// row's k_err is itself rough (one degree of freedom), and so is this.
+pub fn chi2_noise(rows: &[RowResult], error_floor: f64) -> f64 {
+    rows.iter()
+        .filter(|r| r.pull.is_finite() && r.steady == r.seeds)
+        .map(|r| {
+            let sigma = (r.k_err.powi(2) + (error_floor * r.k_letter).powi(2)).sqrt();
+            let s2 = (r.k_err / sigma).powi(2);
+            if s2.is_finite() {
+                2.0 * s2 * s2 + 4.0 * r.pull * r.pull * s2
+            } else {
+                0.0
+            }
+        })
+        .sum::<f64>()
+        .sqrt()
+}
+
 /// What is told about the search as it goes (the CLI prints it).
 pub type OnEvaluation<'a> = dyn FnMut(&Evaluation, bool) + Send + 'a;
 
@@ -462,6 +488,7 @@ impl CostFunction for Objective<'_> {
             x,
             asked: asked.clone(),
             chi2,
+            chi2_noise: chi2_noise(&rows, self.f.error_floor),
             rows,
             seconds,
         };
@@ -516,12 +543,24 @@ fn simplex(params: &[Parameter]) -> Vec<Vec<f64>> {
 }
 
 /// A folder holds one calibration: its file is kept there (calibration.toml) and compared on a
-/// restart; another calibration's folder is refused.
+/// restart; another calibration's folder is refused. The stop rule (`max_iterations`,
+/// `tolerance`) may change between restarts: it decides when the search ends, not what an
+/// evaluation runs or where the search goes, so a running search can be given more iterations.
 fn keep_file(f: &CalibrationFile, dir: &Path) -> Result {
     let text = toml::to_string(f)?;
     let kept = dir.join("calibration.toml");
+    let without_stop_rule = |c: &CalibrationFile| {
+        let mut c = c.clone();
+        (c.max_iterations, c.tolerance) = (0, 0.0);
+        toml::to_string(&c).ok()
+    };
     if let Ok(old) = std::fs::read_to_string(&kept) {
-        if old != text {
+        let same = old == text
+            || toml::from_str::<CalibrationFile>(&old)
+                .ok()
+                .and_then(|o| without_stop_rule(&o))
+                .is_some_and(|o| Some(o) == without_stop_rule(f));
+        if !same {
             return Err(format!(
                 "{}: this folder holds another calibration (its file differs); remove the folder or use another --out",
                 kept.display()
@@ -591,7 +630,14 @@ pub fn calibrate(
         jobs,
         progress,
         log: Mutex::new(Log {
-            done: read_log(dir),
+            // a log written before chi2_noise existed gets it from its rows
+            done: read_log(dir)
+                .into_iter()
+                .map(|mut e| {
+                    e.chi2_noise = chi2_noise(&e.rows, f.error_floor);
+                    e
+                })
+                .collect(),
             next: 0,
             on_eval,
         }),
@@ -657,8 +703,9 @@ pub fn markdown(r: &CalibrationReport) -> String {
     }
     let _ = writeln!(
         s,
-        "\nchi^2 = {:.1} over {} rows, {} dof: chi^2/dof = {:.2}. Rows off by more than 2 errors or not steady: {}.\n",
+        "\nchi^2 = {:.1} (± {:.1} from the seeds' noise) over {} rows, {} dof: chi^2/dof = {:.2}. Rows off by more than 2 errors or not steady: {}.\n",
         r.best.chi2,
+        r.best.chi2_noise,
         r.best.rows.len(),
         r.dof,
         r.chi2_per_dof,
@@ -788,6 +835,61 @@ mod tests {
         assert!((r.pull - (5.6 - 5.67) / 0.1).abs() < 1e-9, "{r:?}");
         assert!((r.chi2 - r.pull * r.pull).abs() < 1e-9);
         assert_eq!((rows[1].steady, rows[1].chi2), (1, 100.0));
+        // with no floor s = 1: pull^2 has variance 2 + 4 pull^2; the unsteady row adds nothing
+        let noise = chi2_noise(&rows, 0.0);
+        assert!(
+            (noise - (2.0 + 4.0 * r.pull * r.pull).sqrt()).abs() < 1e-9,
+            "{noise}"
+        );
+    }
+
+    /// The noise of chi^2 is what the seeds' spread gives it: over many draws of two-seed rows
+    /// of known spread, the standard deviation of chi^2 comes out as `chi2_noise` says with the
+    /// true error (to the sampling error of a standard deviation over 4000 draws, 1.1 %).
+    #[test]
+    fn the_noise_of_chi2_is_its_spread_over_seed_draws() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(7);
+        let (floor, sd_seed) = (0.03, 0.06);
+        let truth = [(8.0, 7.4), (6.9, 4.8), (5.36, 5.2)]; // (letter, mean K)
+        let row = |k_letter: f64, k: f64, k_err: f64| {
+            let sigma = (k_err.powi(2) + (floor * k_letter).powi(2)).sqrt();
+            let pull = (k - k_letter) / sigma;
+            RowResult {
+                label: String::new(),
+                preset: String::new(),
+                particles: 1000,
+                k_letter,
+                k,
+                k_err,
+                error_from: "seeds".into(),
+                steady: 2,
+                seeds: 2,
+                pull,
+                chi2: pull * pull,
+            }
+        };
+        let k_err = sd_seed / 2f64.sqrt();
+        let expected = chi2_noise(&truth.map(|(l, k)| row(l, k, k_err)), floor);
+        let draws = 4000;
+        let chi2: Vec<f64> = (0..draws)
+            .map(|_| {
+                truth
+                    .iter()
+                    .map(|&(l, k)| {
+                        let n = Normal::new(k, k_err).unwrap();
+                        row(l, n.sample(&mut rng), k_err).chi2
+                    })
+                    .sum()
+            })
+            .collect();
+        let (_, sd, _) = spread(&chi2);
+        let rel = (sd / expected - 1.0).abs();
+        assert!(
+            rel < 3.0 * (0.5 / draws as f64).sqrt(),
+            "{sd} vs {expected}"
+        );
     }
 
     /// A tiny search runs, logs every evaluation, and a restart replays the log without running
@@ -827,6 +929,24 @@ mod tests {
         );
         assert_eq!(a.evaluations, b.evaluations);
         assert_eq!(a.best.rows[0].particles, 12);
+        // more iterations resume the same search: the logged evaluations are replayed and
+        // only the new ones run
+        f.max_iterations = 4;
+        let mut more = 0;
+        let c = calibrate(
+            &f,
+            Path::new("."),
+            &dir,
+            1,
+            Box::new(|_, replayed| more += usize::from(!replayed)),
+            &crate::progress::Quiet,
+        )
+        .unwrap();
+        assert_eq!(read_log(&dir).len(), fresh + more);
+        assert!(
+            c.iterations > a.iterations && c.best.chi2 <= a.best.chi2,
+            "{c:?}"
+        );
         // another calibration in the same folder is refused
         f.seeds = 2;
         let e = calibrate(
