@@ -900,28 +900,25 @@ mod tests {
         f.tolerance = 0.0;
         let dir = std::env::temp_dir().join(format!("granvdf-cal-replay-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        let mut fresh = 0;
-        let a = calibrate(
-            &f,
-            Path::new("."),
-            &dir,
-            1,
-            Box::new(|_, replayed| fresh += usize::from(!replayed)),
-            &crate::progress::Quiet,
-        )
-        .unwrap();
+        // the search's report and how many evaluations it ran (not replayed from the log)
+        let search = |f: &CalibrationFile| {
+            let mut fresh = 0;
+            let r = calibrate(
+                f,
+                Path::new("."),
+                &dir,
+                1,
+                Box::new(|_, replayed| fresh += usize::from(!replayed)),
+                &crate::progress::Quiet,
+            );
+            (r, fresh)
+        };
+        let (a, fresh) = search(&f);
+        let a = a.unwrap();
         assert!(a.evaluations >= 3, "{a:?}");
         assert_eq!(read_log(&dir).len(), fresh);
-        let mut rerun = 0;
-        let b = calibrate(
-            &f,
-            Path::new("."),
-            &dir,
-            1,
-            Box::new(|_, replayed| rerun += usize::from(!replayed)),
-            &crate::progress::Quiet,
-        )
-        .unwrap();
+        let (b, rerun) = search(&f);
+        let b = b.unwrap();
         assert_eq!(rerun, 0);
         assert_eq!(
             (a.best.x.clone(), a.best.chi2),
@@ -932,16 +929,8 @@ mod tests {
         // more iterations resume the same search: the logged evaluations are replayed and
         // only the new ones run
         f.max_iterations = 4;
-        let mut more = 0;
-        let c = calibrate(
-            &f,
-            Path::new("."),
-            &dir,
-            1,
-            Box::new(|_, replayed| more += usize::from(!replayed)),
-            &crate::progress::Quiet,
-        )
-        .unwrap();
+        let (c, more) = search(&f);
+        let c = c.unwrap();
         assert_eq!(read_log(&dir).len(), fresh + more);
         assert!(
             c.iterations > a.iterations && c.best.chi2 <= a.best.chi2,
@@ -949,16 +938,7 @@ mod tests {
         );
         // another calibration in the same folder is refused
         f.seeds = 2;
-        let e = calibrate(
-            &f,
-            Path::new("."),
-            &dir,
-            1,
-            Box::new(|_, _| {}),
-            &crate::progress::Quiet,
-        )
-        .unwrap_err()
-        .to_string();
+        let e = search(&f).0.unwrap_err().to_string();
         assert!(e.contains("holds another calibration"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
