@@ -345,6 +345,12 @@ pub fn points_at(f: &CalibrationFile, x: &[f64]) -> Result<Vec<Point>> {
     Ok(pts.into_iter().map(|(_, p)| p).collect())
 }
 
+/// A row's error in its pull: its own error and the floor's share of the letter's K, in
+/// quadrature.
+fn row_sigma(k_err: f64, k_letter: f64, error_floor: f64) -> f64 {
+    (k_err.powi(2) + (error_floor * k_letter).powi(2)).sqrt()
+}
+
 /// Reads one evaluation's rows from its finished runs and scores them.
 fn score(f: &CalibrationFile, dir: &Path) -> Result<Vec<RowResult>> {
     let mut out = Vec::new();
@@ -370,7 +376,7 @@ fn score(f: &CalibrationFile, dir: &Path) -> Result<Vec<RowResult>> {
             Some(e) => (e, "seeds"),
             None => (errs[0], "jackknife"),
         };
-        let sigma = (k_err.powi(2) + (f.error_floor * r.k_letter).powi(2)).sqrt();
+        let sigma = row_sigma(k_err, r.k_letter, f.error_floor);
         let pull = (k - r.k_letter) / sigma;
         let mut chi2 = if pull.is_finite() {
             pull * pull
@@ -405,7 +411,7 @@ pub fn chi2_noise(rows: &[RowResult], error_floor: f64) -> f64 {
     rows.iter()
         .filter(|r| r.pull.is_finite() && r.steady == r.seeds)
         .map(|r| {
-            let sigma = (r.k_err.powi(2) + (error_floor * r.k_letter).powi(2)).sqrt();
+            let sigma = row_sigma(r.k_err, r.k_letter, error_floor);
             let s2 = (r.k_err / sigma).powi(2);
             if s2.is_finite() {
                 2.0 * s2 * s2 + 4.0 * r.pull * r.pull * s2
@@ -854,7 +860,7 @@ mod tests {
         let (floor, sd_seed) = (0.03, 0.06);
         let truth = [(8.0, 7.4), (6.9, 4.8), (5.36, 5.2)]; // (letter, mean K)
         let row = |k_letter: f64, k: f64, k_err: f64| {
-            let sigma = (k_err.powi(2) + (floor * k_letter).powi(2)).sqrt();
+            let sigma = row_sigma(k_err, k_letter, floor);
             let pull = (k - k_letter) / sigma;
             RowResult {
                 label: String::new(),
