@@ -403,21 +403,26 @@ fn score(f: &CalibrationFile, dir: &Path) -> Result<Vec<RowResult>> {
     Ok(out)
 }
 
-/// The standard deviation of an evaluation's chi^2 from its rows' seed errors: a row's pull is
-/// taken as normal with mean `pull` and standard deviation s = k_err / sigma, so its pull^2 has
-/// variance 2 s^4 + 4 pull^2 s^2. Rows held at `unsteady_chi2` add nothing. With two seeds a
-/// row's k_err is itself rough (one degree of freedom), and so is this.
-pub fn chi2_noise(rows: &[RowResult], error_floor: f64) -> f64 {
+/// The standard deviation of an evaluation's chi^2 from its rows' seed noise. A steady row's pull
+/// is taken as normal with mean `pull` and standard deviation s = k_err / sigma, so its pull^2
+/// has variance v = 2 s^4 + 4 pull^2 s^2. Whether a bed counts as steady is a yes/no per seed:
+/// with p = steady / seeds, every seed is steady with chance q = p^seeds, and the row scores
+/// pull^2 (chance q) or `unsteady_chi2`, so it adds q v + q (1 - q) (unsteady_chi2 - pull^2)^2;
+/// a row whose seeds agree adds v (all steady) or nothing (none). With two seeds p, k_err and so
+/// this are rough (one degree of freedom).
+pub fn chi2_noise(rows: &[RowResult], error_floor: f64, unsteady_chi2: f64) -> f64 {
     rows.iter()
-        .filter(|r| r.pull.is_finite() && r.steady == r.seeds)
         .map(|r| {
             let sigma = row_sigma(r.k_err, r.k_letter, error_floor);
             let s2 = (r.k_err / sigma).powi(2);
-            if s2.is_finite() {
-                2.0 * s2 * s2 + 4.0 * r.pull * r.pull * s2
+            let (v, jump) = if r.pull.is_finite() && s2.is_finite() {
+                let p2 = r.pull * r.pull;
+                (2.0 * s2 * s2 + 4.0 * p2 * s2, (unsteady_chi2 - p2).max(0.0))
             } else {
-                0.0
-            }
+                (0.0, 0.0)
+            };
+            let q = (r.steady as f64 / r.seeds.max(1) as f64).powi(r.seeds as i32);
+            q * v + q * (1.0 - q) * jump * jump
         })
         .sum::<f64>()
         .sqrt()
@@ -494,7 +499,7 @@ impl CostFunction for Objective<'_> {
             x,
             asked: asked.clone(),
             chi2,
-            chi2_noise: chi2_noise(&rows, self.f.error_floor),
+            chi2_noise: chi2_noise(&rows, self.f.error_floor, self.f.unsteady_chi2),
             rows,
             seconds,
         };
@@ -636,11 +641,12 @@ pub fn calibrate(
         jobs,
         progress,
         log: Mutex::new(Log {
-            // a log written before chi2_noise existed gets it from its rows
+            // chi2_noise is computed again from the logged rows (a log from before it, or from
+            // before it counted the steadiness yes/no, gets today's)
             done: read_log(dir)
                 .into_iter()
                 .map(|mut e| {
-                    e.chi2_noise = chi2_noise(&e.rows, f.error_floor);
+                    e.chi2_noise = chi2_noise(&e.rows, f.error_floor, f.unsteady_chi2);
                     e
                 })
                 .collect(),
@@ -830,7 +836,7 @@ mod tests {
         put("steady-1000-40_seed=1", 5.5, true);
         put("steady-1000-40_seed=2", 5.7, true);
         put("steady-1000-6.5_seed=1", 8.0, true);
-        put("steady-1000-6.5_seed=2", 8.0, false);
+        put("steady-1000-6.5_seed=2", 8.2, false);
         let rows = score(&f, &dir).unwrap();
         std::fs::remove_dir_all(&dir).unwrap();
         let r = &rows[0];
@@ -840,28 +846,50 @@ mod tests {
         );
         assert!((r.pull - (5.6 - 5.67) / 0.1).abs() < 1e-9, "{r:?}");
         assert!((r.chi2 - r.pull * r.pull).abs() < 1e-9);
-        assert_eq!((rows[1].steady, rows[1].chi2), (1, 100.0));
-        // with no floor s = 1: pull^2 has variance 2 + 4 pull^2; the unsteady row adds nothing
-        let noise = chi2_noise(&rows, 0.0);
+        let u = &rows[1];
+        assert_eq!((u.steady, u.chi2), (1, 100.0));
+        assert!((u.pull - (8.1 - 8.0) / 0.1).abs() < 1e-9, "{u:?}");
+        // with no floor s = 1: pull^2 has variance 2 + 4 pull^2; the row with one steady seed of
+        // two is all steady with chance 1/4, scoring pull^2 = 1 instead of 100
+        let steady_row = 2.0 + 4.0 * r.pull * r.pull;
+        let flip_row = 0.25 * (2.0 + 4.0) + 0.25 * 0.75 * 99f64.powi(2);
+        let noise = chi2_noise(&rows, 0.0, 100.0);
         assert!(
-            (noise - (2.0 + 4.0 * r.pull * r.pull).sqrt()).abs() < 1e-9,
+            (noise - (steady_row + flip_row).sqrt()).abs() < 1e-9,
             "{noise}"
         );
+        // rows whose seeds are all unsteady add nothing: their chi^2 is held at 100
+        let mut dead = rows[1].clone();
+        dead.steady = 0;
+        assert_eq!(chi2_noise(&[dead], 0.0, 100.0), 0.0);
     }
 
-    /// The noise of chi^2 is what the seeds' spread gives it: over many draws of two-seed rows
-    /// of known spread, the standard deviation of chi^2 comes out as `chi2_noise` says with the
-    /// true error (to the sampling error of a standard deviation over 4000 draws, 1.1 %).
+    /// The noise of chi^2 is what the seeds give it: over many draws of two-seed rows of known
+    /// spread, one of them at the edge of the absorbing state (each seed steady with chance 1/2),
+    /// the standard deviation of chi^2 comes out as `chi2_noise` says with the true error and
+    /// chance, to 3 standard errors of a standard deviation over 4000 draws (from their fourth
+    /// moment: 1.1 % for a normal chi^2).
     #[test]
     fn the_noise_of_chi2_is_its_spread_over_seed_draws() {
-        use rand::SeedableRng;
+        use rand::{RngExt, SeedableRng};
         use rand_distr::{Distribution, Normal};
         let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(7);
-        let (floor, sd_seed) = (0.03, 0.06);
-        let truth = [(8.0, 7.4), (6.9, 4.8), (5.36, 5.2)]; // (letter, mean K)
-        let row = |k_letter: f64, k: f64, k_err: f64| {
+        let (floor, sd_seed, seeds) = (0.03, 0.06, 2usize);
+        // (letter, mean K, chance that a seed's bed is steady)
+        let truth = [
+            (8.0, 7.4, 1.0),
+            (6.9, 4.8, 1.0),
+            (5.36, 5.2, 1.0),
+            (9.57, 10.6, 0.5),
+        ];
+        let row = |k_letter: f64, k: f64, k_err: f64, steady: usize| {
             let sigma = row_sigma(k_err, k_letter, floor);
             let pull = (k - k_letter) / sigma;
+            let chi2 = if steady == seeds {
+                pull * pull
+            } else {
+                (pull * pull).max(100.0)
+            };
             RowResult {
                 label: String::new(),
                 preset: String::new(),
@@ -870,32 +898,47 @@ mod tests {
                 k,
                 k_err,
                 error_from: "seeds".into(),
-                steady: 2,
-                seeds: 2,
+                steady,
+                seeds,
                 pull,
-                chi2: pull * pull,
+                chi2,
             }
         };
-        let k_err = sd_seed / 2f64.sqrt();
-        let expected = chi2_noise(&truth.map(|(l, k)| row(l, k, k_err)), floor);
+        let k_err = sd_seed / (seeds as f64).sqrt();
+        // the row as one evaluation would see it if its seeds' share of steady beds were exact
+        let expected = chi2_noise(
+            &truth.map(|(l, k, p)| row(l, k, k_err, (p * seeds as f64) as usize)),
+            floor,
+            100.0,
+        );
         let draws = 4000;
         let chi2: Vec<f64> = (0..draws)
             .map(|_| {
                 truth
                     .iter()
-                    .map(|&(l, k)| {
+                    .map(|&(l, k, p)| {
                         let n = Normal::new(k, k_err).unwrap();
-                        row(l, n.sample(&mut rng), k_err).chi2
+                        let steady = (0..seeds).filter(|_| rng.random_bool(p)).count();
+                        row(l, n.sample(&mut rng), k_err, steady).chi2
                     })
                     .sum()
             })
             .collect();
-        let (_, sd, _) = spread(&chi2);
+        let (mean, sd, _) = spread(&chi2);
+        let moment = |k: i32| chi2.iter().map(|c| (c - mean).powi(k)).sum::<f64>() / draws as f64;
+        let rel_se = ((moment(4) / moment(2).powi(2) - 1.0) / (4.0 * draws as f64)).sqrt();
         let rel = (sd / expected - 1.0).abs();
         assert!(
-            rel < 3.0 * (0.5 / draws as f64).sqrt(),
-            "{sd} vs {expected}"
+            rel < 3.0 * rel_se,
+            "{sd} vs {expected} (relative error {rel}, se {rel_se})"
         );
+        // the edge row's yes/no is most of it: without it the noise would be a third
+        let steady: Vec<RowResult> = truth[..3]
+            .iter()
+            .map(|&(l, k, _)| row(l, k, k_err, seeds))
+            .collect();
+        let smooth = chi2_noise(&steady, floor, 100.0);
+        assert!(smooth < expected / 3.0, "{smooth} vs {expected}");
     }
 
     /// A tiny search runs, logs every evaluation, and a restart replays the log without running
