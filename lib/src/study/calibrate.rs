@@ -403,13 +403,13 @@ fn score(f: &CalibrationFile, dir: &Path) -> Result<Vec<RowResult>> {
     Ok(out)
 }
 
-/// The standard deviation of an evaluation's chi^2 from its rows' seed noise. A steady row's pull
-/// is taken as normal with mean `pull` and standard deviation s = k_err / sigma, so its pull^2
-/// has variance v = 2 s^4 + 4 pull^2 s^2. Whether a bed counts as steady is a yes/no per seed:
-/// with p = steady / seeds, every seed is steady with chance q = p^seeds, and the row scores
-/// pull^2 (chance q) or `unsteady_chi2`, so it adds q v + q (1 - q) (unsteady_chi2 - pull^2)^2;
-/// a row whose seeds agree adds v (all steady) or nothing (none). With two seeds p, k_err and so
-/// this are rough (one degree of freedom).
+/// The standard deviation of an evaluation's chi^2 from its rows' seed noise. A row's pull is
+/// taken as normal with mean `pull` and standard deviation s = k_err / sigma, so its pull^2 has
+/// variance v = 2 s^4 + 4 pull^2 s^2. Whether a bed counts as steady is a yes/no per seed: with
+/// p = steady / seeds, every seed is steady with chance q = p^seeds, and the row scores pull^2
+/// (chance q) or max(pull^2, `unsteady_chi2`). Not counted: the noise of k_err itself (one
+/// degree of freedom with two seeds), which for a row whose error is its seeds' spread rather
+/// than the floor (a dying bed's) can be larger than all of this; only more seeds measure it.
 pub fn chi2_noise(rows: &[RowResult], error_floor: f64, unsteady_chi2: f64) -> f64 {
     rows.iter()
         .map(|r| {
@@ -422,7 +422,9 @@ pub fn chi2_noise(rows: &[RowResult], error_floor: f64, unsteady_chi2: f64) -> f
                 (0.0, 0.0)
             };
             let q = (r.steady as f64 / r.seeds.max(1) as f64).powi(r.seeds as i32);
-            q * v + q * (1.0 - q) * jump * jump
+            // a row held at unsteady_chi2 varies only where its pull^2 is above it
+            let held = if jump > 0.0 { 0.0 } else { v };
+            q * v + (1.0 - q) * held + q * (1.0 - q) * jump * jump
         })
         .sum::<f64>()
         .sqrt()
@@ -858,10 +860,17 @@ mod tests {
             (noise - (steady_row + flip_row).sqrt()).abs() < 1e-9,
             "{noise}"
         );
-        // rows whose seeds are all unsteady add nothing: their chi^2 is held at 100
+        // a row whose seeds are all unsteady adds nothing while its chi^2 is held at 100, and
+        // its pull's noise once pull^2 is above that
         let mut dead = rows[1].clone();
         dead.steady = 0;
-        assert_eq!(chi2_noise(&[dead], 0.0, 100.0), 0.0);
+        assert_eq!(chi2_noise(std::slice::from_ref(&dead), 0.0, 100.0), 0.0);
+        dead.pull = 12.0;
+        let noise = chi2_noise(&[dead], 0.0, 100.0);
+        assert!(
+            (noise - (2.0f64 + 4.0 * 144.0).sqrt()).abs() < 1e-9,
+            "{noise}"
+        );
     }
 
     /// The noise of chi^2 is what the seeds give it: over many draws of two-seed rows of known
