@@ -351,6 +351,21 @@ fn row_sigma(k_err: f64, k_letter: f64, error_floor: f64) -> f64 {
     (k_err.powi(2) + (error_floor * k_letter).powi(2)).sqrt()
 }
 
+/// A row's term of chi^2: pull^2 (`unsteady_chi2` if the pull is not a number), and at least
+/// `unsteady_chi2` unless every seed's bed was steady.
+fn row_chi2(pull: f64, all_steady: bool, unsteady_chi2: f64) -> f64 {
+    let chi2 = if pull.is_finite() {
+        pull * pull
+    } else {
+        unsteady_chi2
+    };
+    if all_steady {
+        chi2
+    } else {
+        chi2.max(unsteady_chi2)
+    }
+}
+
 /// Reads one evaluation's rows from its finished runs and scores them.
 fn score(f: &CalibrationFile, dir: &Path) -> Result<Vec<RowResult>> {
     let mut out = Vec::new();
@@ -378,14 +393,7 @@ fn score(f: &CalibrationFile, dir: &Path) -> Result<Vec<RowResult>> {
         };
         let sigma = row_sigma(k_err, r.k_letter, f.error_floor);
         let pull = (k - r.k_letter) / sigma;
-        let mut chi2 = if pull.is_finite() {
-            pull * pull
-        } else {
-            f.unsteady_chi2
-        };
-        if steady < ks.len() {
-            chi2 = chi2.max(f.unsteady_chi2);
-        }
+        let chi2 = row_chi2(pull, steady == ks.len(), f.unsteady_chi2);
         out.push(RowResult {
             label: r.label.to_string(),
             preset: r.preset.to_string(),
@@ -894,11 +902,7 @@ mod tests {
         let row = |k_letter: f64, k: f64, k_err: f64, steady: usize| {
             let sigma = row_sigma(k_err, k_letter, floor);
             let pull = (k - k_letter) / sigma;
-            let chi2 = if steady == seeds {
-                pull * pull
-            } else {
-                (pull * pull).max(100.0)
-            };
+            let chi2 = row_chi2(pull, steady == seeds, 100.0);
             RowResult {
                 label: String::new(),
                 preset: String::new(),
